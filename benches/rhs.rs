@@ -9,7 +9,7 @@
 //!   f (and M when it depends on the state) with the same solve machinery
 //!   ([`LinearSolver`], the solver inside `MassSolver`);
 //! - `rhs/<model>/hand_dense`: the hand-written dense nalgebra formulation of the paper's
-//!   eq. 23–30 ([`kanegen_runtime::hand_dense`]) on stack matrices, in its fastest form: a
+//!   eq. 23–30 ([`kanegen_testkit::hand_dense`]) on stack matrices, in its fastest form: a
 //!   constant M (prescribed hub) folded into the modal matrices once, so a call is dense
 //!   matrix-vector products only; a free hub's M assembled from its affine form and
 //!   LU-factored per call. `seed_free_full` has none: the full-order equations are
@@ -35,8 +35,8 @@ use kanegen_codegen::kane::{DeriveOptions, derive};
 use kanegen_codegen::model::{ModelSpec, Motion};
 use kanegen_codegen::optimize::Program;
 use kanegen_runtime::Model;
-use kanegen_runtime::hand_dense::{DenseRhs, FixedRhs};
 use kanegen_runtime::linalg::{LinearSolver, MassSolver};
+use kanegen_testkit::hand_dense::{DenseRhs, FixedRhs};
 
 /// Number of states cycled through.
 const STATES: usize = 8;

@@ -63,7 +63,7 @@ pub static INFO: kanegen_runtime::ModelInfo = kanegen_runtime::ModelInfo {
     initial_u: &INITIAL_U,
     simulation: kanegen_runtime::SimulationDefaults {
         t_end: 1e1f64,
-        integrator: "wilson-theta",
+        integrator: kanegen_runtime::Method::WilsonTheta,
         step: 1e-3f64,
         rtol: 1e-8f64,
         atol: 1e-10f64,
@@ -186,11 +186,11 @@ static SPIN_FIRST: [f64; ND * ND] = {
 /// Zero- and first-order linearisations at constant spin.
 pub static SPIN_MATRICES: kanegen_runtime::SpinMatrices = kanegen_runtime::SpinMatrices {
     nd: ND,
-    mass: &SPIN_MASS,
-    gyroscopic: &SPIN_GYROSCOPIC,
-    stiffness: &SPIN_STIFFNESS,
-    spin_zero: &SPIN_ZERO,
-    spin_first: &SPIN_FIRST,
+    mass: std::borrow::Cow::Borrowed(&SPIN_MASS),
+    gyroscopic: std::borrow::Cow::Borrowed(&SPIN_GYROSCOPIC),
+    stiffness: std::borrow::Cow::Borrowed(&SPIN_STIFFNESS),
+    spin_zero: std::borrow::Cow::Borrowed(&SPIN_ZERO),
+    spin_first: std::borrow::Cow::Borrowed(&SPIN_FIRST),
 };
 /// The model file this code was generated from (`kanegen inspect` re-derives it).
 pub static SOURCE: (&str, &str) = (

@@ -46,7 +46,7 @@ fn rhs_prints_udot_and_rejects_bad_input() {
     assert_eq!(udot.len(), 9);
     // Cross-check one entry against the library: same solve.
     let m = kanegen::find("seed_spinup_omega10").unwrap();
-    let want = kanegen_runtime::cli::rhs(
+    let want = kanegen_cli::app::rhs(
         m,
         2.0,
         &[0.0, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0],

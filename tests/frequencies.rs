@@ -5,9 +5,10 @@
 use std::f64::consts::PI;
 use std::path::PathBuf;
 
+use kanegen_cli::analysis as commands;
+use kanegen_cli::validation::{Counts, Derived, TABLE1_PLATE};
+use kanegen_runtime::analysis::Truncation;
 use kanegen_runtime::analysis::frequencies::{self, Stability};
-use kanegen_runtime::analysis::validation::{Counts, Derived, TABLE1_PLATE};
-use kanegen_runtime::analysis::{SpinView, Truncation, commands};
 use kanegen_runtime::{Model, Order};
 
 fn model(name: &str) -> &'static dyn Model {
@@ -36,10 +37,10 @@ fn generated_jacobians_agree_with_the_generated_spin_matrices() {
             Order::First => Truncation::First,
             Order::Full => continue,
         };
-        let view = SpinView::from(m.spin_matrices().expect("generated models have them"));
+        let view = m.spin_matrices().expect("generated models have them");
         for omega in [0.0, 0.7, commands::default_spin(*m), 13.0] {
             let lin = frequencies::linearize(*m, omega).unwrap();
-            let d = lin.discrepancy(&view, truncation).unwrap();
+            let d = lin.discrepancy(view, truncation).unwrap();
             assert!(d <= 1e-12, "{} at Ω = {omega}: {d}", info.name);
         }
     }
@@ -74,11 +75,11 @@ fn study_plate_is_the_seed_model() {
     let derived = Derived::new(&TABLE1_PLATE, Counts::seed([3, 2])).unwrap();
     assert_eq!(derived.spin.nd, compiled.nd);
     for (a, b) in [
-        (&derived.spin.mass[..], compiled.mass),
-        (&derived.spin.gyroscopic[..], compiled.gyroscopic),
-        (&derived.spin.stiffness[..], compiled.stiffness),
-        (&derived.spin.spin_zero[..], compiled.spin_zero),
-        (&derived.spin.spin_first[..], compiled.spin_first),
+        (&derived.spin.mass[..], &compiled.mass[..]),
+        (&derived.spin.gyroscopic[..], &compiled.gyroscopic[..]),
+        (&derived.spin.stiffness[..], &compiled.stiffness[..]),
+        (&derived.spin.spin_zero[..], &compiled.spin_zero[..]),
+        (&derived.spin.spin_first[..], &compiled.spin_first[..]),
     ] {
         let scale = b.iter().fold(0.0f64, |s, x| s.max(x.abs()));
         for (x, y) in a.iter().zip(b) {

@@ -1,4 +1,4 @@
-//! The hand-written dense formulation (`kanegen_runtime::hand_dense`, the paper's eq. 23–30
+//! The hand-written dense formulation (`kanegen_testkit::hand_dense`, the paper's eq. 23–30
 //! re-derived) against the generated models: u̇ = M⁻¹ f at random states, to 1e-9
 //! relative per entry. The two share only the mode-function quadrature, so agreement
 //! checks the generator's derivation, truncation and emission independently of its
@@ -8,10 +8,10 @@ use std::f64::consts::PI;
 
 use kanegen_codegen::model::{ModelSpec, Motion};
 use kanegen_runtime::Model;
-use kanegen_runtime::hand_dense::{
+use kanegen_runtime::linalg::MassSolver;
+use kanegen_testkit::hand_dense::{
     DenseRhs, FixedRhs, HandDenseError, ModalMatrices, stiffening_by_parts,
 };
-use kanegen_runtime::linalg::MassSolver;
 
 /// A 64-bit linear congruential generator (Knuth's MMIX constants).
 struct Lcg(u64);
@@ -217,7 +217,7 @@ fn variants_match_interpreter() {
                 ramp_time,
             } = spec.hub.motion
             {
-                let (w, wd) = kanegen_runtime::hand_dense::spin_law(steady_rate, ramp_time, t);
+                let (w, wd) = kanegen_testkit::hand_dense::spin_law(steady_rate, ramp_time, t);
                 values[eom.omega as usize] = w;
                 values[eom.omega_dot as usize] = wd;
             }

@@ -2,8 +2,8 @@
 //!
 //! Scene 2.1 (Fig. 4): prescribed spin-up; scene 2.2 (Fig. 5–7): free hub.
 
+use kanegen_cli::simulate::{SimOptions, SimResult, simulate};
 use kanegen_runtime::integrate::Outcome;
-use kanegen_runtime::sim::{SimOptions, SimResult, simulate};
 
 fn run(name: &str, opts: SimOptions) -> SimResult {
     let m = kanegen::find(name).unwrap_or_else(|| panic!("model {name} compiled"));
@@ -92,7 +92,7 @@ fn wilson_at_the_paper_step_agrees_with_tight_dormand_prince() {
             ..SimOptions::default()
         },
     );
-    let diff = kanegen_runtime::demo::relative_difference(&w, &d, "tip");
+    let diff = kanegen_cli::demo::relative_difference(&w, &d, "tip");
     // Wilson-θ is second order: at h = 1e-4 its error is far below the physics.
     assert!(diff < 1e-5, "relative difference {diff}");
     assert!(diff > 0.0);
@@ -106,8 +106,8 @@ fn free_hub_slow_first_and_zero_order_are_close() {
         opts("wilson-theta", Some(1e-3), 0.05),
     );
     assert!(!first.diverged() && !zero.diverged());
-    let tip = kanegen_runtime::demo::relative_difference(&zero, &first, "tip");
-    let omega = kanegen_runtime::demo::relative_difference(&zero, &first, "omega");
+    let tip = kanegen_cli::demo::relative_difference(&zero, &first, "tip");
+    let omega = kanegen_cli::demo::relative_difference(&zero, &first, "omega");
     assert!(tip < 0.1, "tip differs by {tip} of its peak");
     assert!(omega < 0.05, "ω differs by {omega} of its peak");
 }

@@ -1,7 +1,8 @@
 //! The stiff solver on the many-mode scene (issue 5): orders of magnitude fewer steps than
 //! an explicit method at the same tolerance, through the stability campaign's code path.
 
-use kanegen_runtime::stability_campaign::{SCENES, TOLERANCE, run_one};
+use kanegen_cli::stability::{SCENES, TOLERANCE, run_one};
+use kanegen_runtime::Method;
 
 #[test]
 fn radau5_takes_orders_of_magnitude_fewer_steps_than_dopri5_on_many_modes() {
@@ -11,8 +12,8 @@ fn radau5_takes_orders_of_magnitude_fewer_steps_than_dopri5_on_many_modes() {
         .expect("scene");
     let model = kanegen::find(scene.model).expect("stab_many_modes is compiled in");
     // --quick: 1 s of the spin-up ramp, both at rtol 1e-6, atol 1e-9.
-    let radau = run_one(model, scene, "radau5", true);
-    let dopri = run_one(model, scene, "dopri5", true);
+    let radau = run_one(model, scene, Method::Radau5, true);
+    let dopri = run_one(model, scene, Method::Dopri5, true);
     eprintln!("radau5: {radau:?}\ndopri5: {dopri:?}");
     assert_eq!(TOLERANCE, (1e-6, 1e-9));
     for c in [&radau, &dopri] {
@@ -45,7 +46,7 @@ fn explicit_method_beyond_its_limit_is_stopped_with_the_limit_in_the_verdict() {
         .find(|s| s.model == "stab_thin_plate")
         .expect("scene");
     let model = kanegen::find(scene.model).expect("compiled in");
-    let rk4 = run_one(model, scene, "rk4", true);
+    let rk4 = run_one(model, scene, Method::Rk4, true);
     assert!(!rk4.bounded, "{rk4:?}");
     let limit = rk4.explicit_limit.expect("limit");
     assert!(limit < scene.step, "limit {limit}");
@@ -57,6 +58,6 @@ fn explicit_method_beyond_its_limit_is_stopped_with_the_limit_in_the_verdict() {
     );
     assert!(!rk4.verdict.contains("NaN") && !rk4.verdict.contains("inf"));
     // An implicit method at the same step is bounded.
-    let newmark = run_one(model, scene, "newmark", true);
+    let newmark = run_one(model, scene, Method::Newmark, true);
     assert!(newmark.bounded && newmark.completed, "{}", newmark.verdict);
 }

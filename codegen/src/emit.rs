@@ -8,7 +8,9 @@ use quote::{format_ident, quote};
 
 use crate::expr::Sym;
 use crate::kane::{EquationsOfMotion, SpinMatrices, SymbolKind};
-use crate::model::{ModelSpec, Motion, Order};
+use kanegen_core::ModeFamily;
+
+use crate::model::{ModelSpec, Motion};
 use crate::optimize::{OpCount, PExpr, Program};
 
 /// An identifier from a name made of ASCII lower-case letters, digits and `_`, not
@@ -25,6 +27,19 @@ pub fn ident(name: &str) -> syn::Ident {
             .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
     assert!(ok, "invalid identifier {name:?}");
     syn::Ident::new(name, Span::call_site())
+}
+
+/// The identifier of an enum variant of the runtime's vocabulary (`Order::First`,
+/// `Method::Radau5`): its `Debug` name, which is CamelCase ASCII by construction.
+///
+/// # Panics
+/// On a name outside `[A-Z][A-Za-z0-9]*` (a bug, not a user error).
+pub fn variant(value: impl std::fmt::Debug) -> syn::Ident {
+    let name = format!("{value:?}");
+    let ok = name.starts_with(|c: char| c.is_ascii_uppercase())
+        && name.chars().all(|c| c.is_ascii_alphanumeric());
+    assert!(ok, "invalid variant name {name:?}");
+    syn::Ident::new(&name, Span::call_site())
 }
 
 /// A float literal with the shortest representation that round-trips (plain or
@@ -498,11 +513,8 @@ pub fn emit_model(
     let (q0, u0) = initial_state(spec, eom);
     let q0: Vec<TokenStream> = q0.into_iter().map(float).collect();
     let u0: Vec<TokenStream> = u0.into_iter().map(float).collect();
-    let order = match spec.order {
-        Order::Zero => quote!(kanegen_runtime::Order::Zero),
-        Order::First => quote!(kanegen_runtime::Order::First),
-        Order::Full => quote!(kanegen_runtime::Order::Full),
-    };
+    let order = variant(spec.order);
+    let order = quote!(kanegen_runtime::Order::#order);
     let (motion, spin_fns, spin_method) = match spec.hub.motion {
         Motion::SpinUp {
             steady_rate,
@@ -564,7 +576,7 @@ pub fn emit_model(
     let sim = &spec.simulation;
     let (t_end, integ, step, rtol, atol) = (
         float(sim.t_end),
-        sim.integrator.as_str(),
+        variant(sim.integrator),
         float(sim.step),
         float(sim.rtol),
         float(sim.atol),
@@ -581,7 +593,7 @@ pub fn emit_model(
                     self.forcing_at_spin(spin_law(t), q, u, out);
                 }
                 fn forcing_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
-                    kanegen_runtime::linear::eval(&FORCING_TABLE, spin, q, u, out);
+                    kanegen_runtime::linear_tables::eval(&FORCING_TABLE, spin, q, u, out);
                 }
             },
             quote! {
@@ -589,7 +601,7 @@ pub fn emit_model(
                     self.forcing_dq_at_spin(spin_law(t), q, u, out);
                 }
                 fn forcing_dq_at_spin(&self, spin: (f64, f64), _q: &[f64], _u: &[f64], out: &mut [f64]) {
-                    kanegen_runtime::linear::jacobian(&FORCING_TABLE, spin, false, out);
+                    kanegen_runtime::linear_tables::jacobian(&FORCING_TABLE, spin, false, out);
                 }
             },
             quote! {
@@ -597,7 +609,7 @@ pub fn emit_model(
                     self.forcing_du_at_spin(spin_law(t), q, u, out);
                 }
                 fn forcing_du_at_spin(&self, spin: (f64, f64), _q: &[f64], _u: &[f64], out: &mut [f64]) {
-                    kanegen_runtime::linear::jacobian(&FORCING_TABLE, spin, true, out);
+                    kanegen_runtime::linear_tables::jacobian(&FORCING_TABLE, spin, true, out);
                 }
             },
             items,
@@ -633,7 +645,7 @@ pub fn emit_model(
                     self.acceleration_at_spin(spin_law(t), q, u, out);
                 }
                 fn acceleration_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
-                    kanegen_runtime::linear::eval(&ACCELERATION_TABLE, spin, q, u, out);
+                    kanegen_runtime::linear_tables::eval(&ACCELERATION_TABLE, spin, q, u, out);
                 }
             }
         }
@@ -704,7 +716,7 @@ pub fn emit_model(
             initial_u: &INITIAL_U,
             simulation: kanegen_runtime::SimulationDefaults {
                 t_end: #t_end,
-                integrator: #integ,
+                integrator: kanegen_runtime::Method::#integ,
                 step: #step,
                 rtol: #rtol,
                 atol: #atol,
@@ -723,11 +735,11 @@ pub fn emit_model(
         /// Zero- and first-order linearisations at constant spin.
         pub static SPIN_MATRICES: kanegen_runtime::SpinMatrices = kanegen_runtime::SpinMatrices {
             nd: ND,
-            mass: &SPIN_MASS,
-            gyroscopic: &SPIN_GYROSCOPIC,
-            stiffness: &SPIN_STIFFNESS,
-            spin_zero: &SPIN_ZERO,
-            spin_first: &SPIN_FIRST,
+            mass: std::borrow::Cow::Borrowed(&SPIN_MASS),
+            gyroscopic: std::borrow::Cow::Borrowed(&SPIN_GYROSCOPIC),
+            stiffness: std::borrow::Cow::Borrowed(&SPIN_STIFFNESS),
+            spin_zero: std::borrow::Cow::Borrowed(&SPIN_ZERO),
+            spin_first: std::borrow::Cow::Borrowed(&SPIN_FIRST),
         };
 
         #out_items
@@ -770,8 +782,8 @@ pub fn emit_model(
          // model {name}: order {}, hub {}, {} degrees of freedom\n\
          // mass constant: {mc}, symmetric: {ms}; linear in the state: {lin}\n\
          // operation counts after CSE (adds/muls/divs/calls/negs):\n",
-        order_str(spec.order),
-        motion_str(&spec.hub.motion),
+        spec.order.as_str(),
+        spec.hub.motion.as_str(),
         eom.dof,
     );
     let symbolic = symbolic_outputs(spec);
@@ -790,7 +802,7 @@ pub fn emit_model(
 }
 
 /// Smallest number of degrees of freedom for which a model that is linear in the state
-/// gets table-driven forcing, acceleration and Jacobians (`kanegen_runtime::linear`)
+/// gets table-driven forcing, acceleration and Jacobians (`kanegen_runtime::linear_tables`)
 /// instead of unrolled code. Chosen with `benches/scaling.sh` ([n, 1] spin-up models):
 /// unrolled, 48 modes compile in 2.5 s and take 0.33 µs per RHS against 0.48 µs
 /// table-driven, so unrolled wins there; at 100 modes unrolled code takes 16 s to compile
@@ -867,7 +879,7 @@ fn linear_table(eom: &EquationsOfMotion, polys: &[crate::expr::Poly], name: &str
         };
         let u = coo(&by_column(u));
         quote! {
-            kanegen_runtime::linear::HubTerm {
+            kanegen_runtime::linear_tables::HubTerm {
                 omega: #a,
                 omega_dot: #b,
                 constant: &[#(#c),*],
@@ -880,7 +892,7 @@ fn linear_table(eom: &EquationsOfMotion, polys: &[crate::expr::Poly], name: &str
     let id = format_ident!("{}", name);
     let n = index(eom.dof);
     quote! {
-        static #id: kanegen_runtime::linear::LinearTable = kanegen_runtime::linear::LinearTable {
+        static #id: kanegen_runtime::linear_tables::LinearTable = kanegen_runtime::linear_tables::LinearTable {
             len: #n,
             terms: &[#(#terms),*],
         };
@@ -905,23 +917,6 @@ pub fn symbolic_outputs(spec: &ModelSpec) -> bool {
     nx * ny <= SYMBOLIC_OUTPUT_MAX_TRANSVERSE
 }
 
-/// `order` as in the model file.
-pub fn order_str(o: Order) -> &'static str {
-    match o {
-        Order::Zero => "zero",
-        Order::First => "first",
-        Order::Full => "full",
-    }
-}
-
-/// `motion` as in the model file.
-pub fn motion_str(m: &Motion) -> &'static str {
-    match m {
-        Motion::SpinUp { .. } => "spin_up",
-        Motion::Free => "free",
-    }
-}
-
 /// The initial (q, u) of the model in coordinate order.
 pub fn initial_state(spec: &ModelSpec, eom: &EquationsOfMotion) -> (Vec<f64>, Vec<f64>) {
     let init = &spec.initial;
@@ -932,9 +927,13 @@ pub fn initial_state(spec: &ModelSpec, eom: &EquationsOfMotion) -> (Vec<f64>, Ve
         u.push(init.omega);
     }
     for (fam, vals, rates) in [
-        ("stretch_x", &init.stretch_x, &init.stretch_x_rate),
-        ("stretch_y", &init.stretch_y, &init.stretch_y_rate),
-        ("transverse", &init.transverse, &init.transverse_rate),
+        (ModeFamily::StretchX, &init.stretch_x, &init.stretch_x_rate),
+        (ModeFamily::StretchY, &init.stretch_y, &init.stretch_y_rate),
+        (
+            ModeFamily::Transverse,
+            &init.transverse,
+            &init.transverse_rate,
+        ),
     ] {
         let count = eom.modes.iter().filter(|m| m.family == fam).count();
         for k in 0..count {

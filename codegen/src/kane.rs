@@ -15,6 +15,8 @@ use std::collections::BTreeMap;
 
 use crate::expr::{Graph, Id, Monomial, Poly, Sym, Truncation};
 use crate::model::{ModelSpec, Motion, Order};
+use kanegen_core::ModeFamily;
+
 use crate::modes::{self, Fn1, Integrator1D};
 
 /// Relative size (to ∫|integrand|) below which a modal integral is zero to rounding.
@@ -102,8 +104,8 @@ pub enum SymbolKind {
 /// One assumed mode: its family, 1-based indices and shape φ(ξ, η) = fx(ξ) · fy(η).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mode {
-    /// `stretch_x`, `stretch_y` or `transverse`.
-    pub family: &'static str,
+    /// The family.
+    pub family: ModeFamily,
     /// x-index.
     pub i: u32,
     /// y-index.
@@ -113,8 +115,8 @@ pub struct Mode {
 impl Mode {
     fn xfn(&self, d: u8) -> Fn1 {
         match self.family {
-            "transverse" => Fn1::Clamped { m: self.i, d },
-            _ => Fn1::Sine { i: self.i, d },
+            ModeFamily::Transverse => Fn1::Clamped { m: self.i, d },
+            ModeFamily::StretchX | ModeFamily::StretchY => Fn1::Sine { i: self.i, d },
         }
     }
 
@@ -128,7 +130,7 @@ impl Mode {
     }
 }
 
-fn family_modes(family: &'static str, counts: [u32; 2]) -> Vec<Mode> {
+fn family_modes(family: ModeFamily, counts: [u32; 2]) -> Vec<Mode> {
     let mut out = Vec::new();
     if counts[0] == 0 || counts[1] == 0 {
         return out;
@@ -143,9 +145,9 @@ fn family_modes(family: &'static str, counts: [u32; 2]) -> Vec<Mode> {
 
 /// The assumed modes of a model in PHYSICS.md order: stretch_x, stretch_y, transverse.
 pub fn modes_of(spec: &ModelSpec) -> Vec<Mode> {
-    let mut m = family_modes("stretch_x", spec.modes.stretch_x);
-    m.extend(family_modes("stretch_y", spec.modes.stretch_y));
-    m.extend(family_modes("transverse", spec.modes.transverse));
+    let mut m = family_modes(ModeFamily::StretchX, spec.modes.stretch_x);
+    m.extend(family_modes(ModeFamily::StretchY, spec.modes.stretch_y));
+    m.extend(family_modes(ModeFamily::Transverse, spec.modes.transverse));
     m
 }
 
@@ -325,7 +327,7 @@ impl<'a> Deriver<'a> {
     }
 
     /// Sum of c_k · φ_k · q_k over the modes of one family.
-    fn field(&mut self, family: &str, dx: u8, dy: u8, coord: &[Id]) -> Id {
+    fn field(&mut self, family: ModeFamily, dx: u8, dy: u8, coord: &[Id]) -> Id {
         let mut terms = Vec::new();
         for (k, &c) in coord.iter().enumerate() {
             if self.modes[k].family == family {
@@ -340,14 +342,14 @@ impl<'a> Deriver<'a> {
     fn position(&mut self, foreshortening: bool) -> [Id; 3] {
         let r0 = self.g.constant(self.spec.hub.radius);
         let qd = self.qd.clone();
-        let s = self.field("stretch_x", 0, 0, &qd);
-        let r = self.field("stretch_y", 0, 0, &qd);
-        let w = self.field("transverse", 0, 0, &qd);
+        let s = self.field(ModeFamily::StretchX, 0, 0, &qd);
+        let r = self.field(ModeFamily::StretchY, 0, 0, &qd);
+        let w = self.field(ModeFamily::Transverse, 0, 0, &qd);
         let mut r1 = vec![r0, self.x, s];
         let mut r2 = vec![self.y, r];
         if foreshortening {
             let tr: Vec<usize> = (0..self.modes.len())
-                .filter(|&k| self.modes[k].family == "transverse")
+                .filter(|&k| self.modes[k].family == ModeFamily::Transverse)
                 .collect();
             for (ia, &k) in tr.iter().enumerate() {
                 for &l in &tr[ia..] {
@@ -461,13 +463,13 @@ impl<'a> Deriver<'a> {
         let beta2 = e / (2.0 * (1.0 + nu)) * h;
         let beta3 = e * h.powi(3) / (12.0 * (1.0 - nu * nu));
         let qd = self.qd.clone();
-        let sx = self.field("stretch_x", 1, 0, &qd);
-        let sy = self.field("stretch_x", 0, 1, &qd);
-        let rx = self.field("stretch_y", 1, 0, &qd);
-        let ry = self.field("stretch_y", 0, 1, &qd);
-        let wxx = self.field("transverse", 2, 0, &qd);
-        let wyy = self.field("transverse", 0, 2, &qd);
-        let wxy = self.field("transverse", 1, 1, &qd);
+        let sx = self.field(ModeFamily::StretchX, 1, 0, &qd);
+        let sy = self.field(ModeFamily::StretchX, 0, 1, &qd);
+        let rx = self.field(ModeFamily::StretchY, 1, 0, &qd);
+        let ry = self.field(ModeFamily::StretchY, 0, 1, &qd);
+        let wxx = self.field(ModeFamily::Transverse, 2, 0, &qd);
+        let wyy = self.field(ModeFamily::Transverse, 0, 2, &qd);
+        let wxy = self.field(ModeFamily::Transverse, 1, 1, &qd);
         let g = &mut self.g;
         let sx2 = g.pow(sx, 2);
         let ry2 = g.pow(ry, 2);
@@ -736,7 +738,7 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
         momentum = d.integrate_poly(&out_polys[1], rho);
         momentum.add_term(vec![(omega, 1)], spec.hub.inertia);
         for (k, m) in modes.iter().enumerate() {
-            if m.family == "transverse" {
+            if m.family == ModeFamily::Transverse {
                 let val = modes::eval(m.xfn(0), 1.0) * modes::eval(m.yfn(0), 0.5);
                 // F_n(½) vanishes exactly for even n (antisymmetric about the centre line).
                 if !(opts.exploit_symmetry && m.j % 2 == 0) {
@@ -881,25 +883,7 @@ fn polys_close(a: &Poly, b: &Poly, rel: f64) -> bool {
     })
 }
 
-/// The deformation equations linearised about the undeformed state at a constant spin
-/// Ω (ω̇ = 0), for the zero- and first-order truncations:
-/// `M q̈ + Ω G q̇ + (K + Ω² C) q = (static load)`, matrices nd × nd, column-major, over
-/// the deformation coordinates only (a free hub's θ, ω excluded).
-#[derive(Clone, Debug, PartialEq)]
-pub struct SpinMatrices {
-    /// Number of deformation coordinates.
-    pub nd: usize,
-    /// Mass M.
-    pub mass: Vec<f64>,
-    /// Gyroscopic matrix G (per unit Ω).
-    pub gyroscopic: Vec<f64>,
-    /// Elastic stiffness K.
-    pub stiffness: Vec<f64>,
-    /// Spin stiffness C (per Ω²) of the zero-order model (centrifugal softening only).
-    pub spin_zero: Vec<f64>,
-    /// Spin stiffness C (per Ω²) of the first-order model (softening + dynamic stiffening).
-    pub spin_first: Vec<f64>,
-}
+pub use kanegen_core::SpinMatrices;
 
 /// Coefficient of a monomial in a polynomial (0 when absent).
 fn coef(p: &Poly, mut m: Monomial) -> f64 {
@@ -950,26 +934,28 @@ pub fn spin_matrices_with(
     let off = usize::from(first.free_hub);
     let n = first.dof;
     let nd = n - off;
-    let mut out = SpinMatrices {
-        nd,
-        mass: vec![0.0; nd * nd],
-        gyroscopic: vec![0.0; nd * nd],
-        stiffness: vec![0.0; nd * nd],
-        spin_zero: vec![0.0; nd * nd],
-        spin_first: vec![0.0; nd * nd],
-    };
+    let zeros = || vec![0.0; nd * nd];
+    let (mut mass, mut gyroscopic, mut stiffness) = (zeros(), zeros(), zeros());
+    let (mut spin_zero, mut spin_first) = (zeros(), zeros());
     for c in 0..nd {
         for r in 0..nd {
             let (rr, cc) = (r + off, c + off);
             let k = r + c * nd;
             let f1 = &first.forcing_polys[rr];
             let f0 = &zero.forcing_polys[rr];
-            out.mass[k] = coef(&first.mass_polys[rr + cc * n], vec![]);
-            out.stiffness[k] = -coef(f1, vec![(first.q[cc], 1)]);
-            out.gyroscopic[k] = -coef(f1, vec![(first.omega, 1), (first.u[cc], 1)]);
-            out.spin_first[k] = -coef(f1, vec![(first.omega, 2), (first.q[cc], 1)]);
-            out.spin_zero[k] = -coef(f0, vec![(zero.omega, 2), (zero.q[cc], 1)]);
+            mass[k] = coef(&first.mass_polys[rr + cc * n], vec![]);
+            stiffness[k] = -coef(f1, vec![(first.q[cc], 1)]);
+            gyroscopic[k] = -coef(f1, vec![(first.omega, 1), (first.u[cc], 1)]);
+            spin_first[k] = -coef(f1, vec![(first.omega, 2), (first.q[cc], 1)]);
+            spin_zero[k] = -coef(f0, vec![(zero.omega, 2), (zero.q[cc], 1)]);
         }
     }
-    out
+    SpinMatrices {
+        nd,
+        mass: mass.into(),
+        gyroscopic: gyroscopic.into(),
+        stiffness: stiffness.into(),
+        spin_zero: spin_zero.into(),
+        spin_first: spin_first.into(),
+    }
 }

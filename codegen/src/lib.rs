@@ -17,7 +17,7 @@ pub mod expr;
 pub mod inspect;
 pub mod kane;
 pub mod model;
-pub mod modes;
+pub use kanegen_core::{grid, modes, quadrature};
 pub mod optimize;
 pub mod tables;
 

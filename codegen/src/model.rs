@@ -1,6 +1,4 @@
 //! TOML model files → [`ModelSpec`]: parsing, defaults and validation with located errors.
-//!
-//! OWNER: helper "model". Public API below is the contract used by the rest of codegen.
 
 use std::fmt;
 use std::ops::Range;
@@ -9,30 +7,7 @@ use std::path::{Path, PathBuf};
 use toml::Spanned;
 use toml::de::{DeTable, DeValue};
 
-/// Order of approximation (PHYSICS.md §5). TOML: `order = "zero" | "first" | "full"`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Order {
-    /// Traditional model without foreshortening.
-    Zero,
-    /// Kane/Yoo first-order model.
-    First,
-    /// Nothing truncated.
-    Full,
-}
-
-/// Hub motion. TOML: `[hub] motion = "spin_up" | "free"`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Motion {
-    /// Prescribed spin-up (eq. 31).
-    SpinUp {
-        /// Ω, rad/s, > 0.
-        steady_rate: f64,
-        /// T, s, > 0.
-        ramp_time: f64,
-    },
-    /// Free hub.
-    Free,
-}
+pub use kanegen_core::{Method, Motion, Order};
 
 /// `[hub]`.
 #[derive(Clone, Debug, PartialEq)]
@@ -99,8 +74,8 @@ pub struct Initial {
 pub struct Simulation {
     /// End time, s (> 0).
     pub t_end: f64,
-    /// One of [`INTEGRATORS`].
-    pub integrator: String,
+    /// The integration method.
+    pub integrator: Method,
     /// Fixed step, s (> 0).
     pub step: f64,
     /// Relative tolerance for adaptive methods (> 0).
@@ -108,18 +83,6 @@ pub struct Simulation {
     /// Absolute tolerance for adaptive methods (> 0).
     pub atol: f64,
 }
-
-/// Integrator names accepted in `[simulation] integrator`.
-pub const INTEGRATORS: &[&str] = &[
-    "wilson-theta",
-    "rk4",
-    "dopri5",
-    "newmark",
-    "hht",
-    "generalized-alpha",
-    "dop853",
-    "radau5",
-];
 
 /// A validated model.
 #[derive(Clone, Debug, PartialEq)]
@@ -942,16 +905,15 @@ fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
     };
 
     // order
-    const ORDERS: &[&str] = &["zero", "first", "full"];
-    let order = match choice(cx, root, "order", ORDERS, " (order of approximation)") {
-        Got::Ok(i) => [Order::Zero, Order::First, Order::Full].get(i).copied(),
+    let order = match choice(cx, root, "order", Order::NAMES, " (order of approximation)") {
+        Got::Ok(i) => Order::ALL.get(i).copied(),
         Got::Bad => None,
         Got::Absent => {
             missing(
                 cx,
                 root,
                 "order",
-                &format!("must be one of {}", quoted_list(ORDERS)),
+                &format!("must be one of {}", quoted_list(Order::NAMES)),
             );
             None
         }
@@ -1029,7 +991,6 @@ fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
     })
 }
 
-const MOTIONS: &[&str] = &["spin_up", "free"];
 const MOTION_EXPLAIN: &str = " (\"spin_up\": prescribed spin-up law, eq. 31; \"free\": free hub)";
 
 /// The motion named in `[hub]`, without recording errors.
@@ -1042,7 +1003,7 @@ fn motion_kind_of(tab: &Tab<'_, '_>) -> Option<MotionKind> {
 }
 
 fn validate_hub(cx: &mut Cx<'_>, tab: &Tab<'_, '_>) -> Option<Hub> {
-    let kind = match choice(cx, tab, "motion", MOTIONS, MOTION_EXPLAIN) {
+    let kind = match choice(cx, tab, "motion", Motion::NAMES, MOTION_EXPLAIN) {
         Got::Ok(0) => Some(MotionKind::SpinUp),
         Got::Ok(_) => Some(MotionKind::Free),
         Got::Bad => None,
@@ -1051,7 +1012,10 @@ fn validate_hub(cx: &mut Cx<'_>, tab: &Tab<'_, '_>) -> Option<Hub> {
                 cx,
                 tab,
                 "motion",
-                &format!("must be one of {}{MOTION_EXPLAIN}", quoted_list(MOTIONS)),
+                &format!(
+                    "must be one of {}{MOTION_EXPLAIN}",
+                    quoted_list(Motion::NAMES)
+                ),
             );
             None
         }
@@ -1322,7 +1286,7 @@ fn validate_simulation(cx: &mut Cx<'_>, tab: Option<&Tab<'_, '_>>) -> Option<Sim
     let atol = default_number(cx, tab, "atol", Rule::new(Bound::Positive, ""), 1e-10);
     let integrator = match tab {
         None => Some(0),
-        Some(t) => match choice(cx, t, "integrator", INTEGRATORS, "") {
+        Some(t) => match choice(cx, t, "integrator", Method::NAMES, "") {
             Got::Ok(i) => Some(i),
             Got::Absent => Some(0),
             Got::Bad => None,
@@ -1330,7 +1294,7 @@ fn validate_simulation(cx: &mut Cx<'_>, tab: Option<&Tab<'_, '_>>) -> Option<Sim
     };
     Some(Simulation {
         t_end: t_end?,
-        integrator: INTEGRATORS.get(integrator?)?.to_string(),
+        integrator: *Method::ALL.get(integrator?)?,
         step: step?,
         rtol: rtol?,
         atol: atol?,

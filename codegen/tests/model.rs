@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use kanegen_codegen::model::{
-    INTEGRATORS, Motion, Order, check_files, load_files, parse_model, parse_model_file,
+    Method, Motion, Order, check_files, load_files, parse_model, parse_model_file,
 };
 
 const FILE: &str = "models/bad_model.toml";
@@ -152,7 +152,7 @@ fn every_seed_file_parses() {
         assert_eq!(spec.initial.transverse.len(), 6);
         assert_eq!(spec.initial.stretch_x.len(), 2);
         assert_eq!(spec.initial.stretch_y_rate.len(), 1);
-        assert_eq!(spec.simulation.integrator, "wilson-theta");
+        assert_eq!(spec.simulation.integrator, Method::WilsonTheta);
         let order = if stem.ends_with("_zero") {
             Order::Zero
         } else if stem.ends_with("_full") {
@@ -217,7 +217,7 @@ fn defaults() {
     assert_eq!(spec.initial.stretch_y, vec![0.0; 1]);
     assert_eq!(spec.initial.stretch_y_rate, vec![0.0; 1]);
     assert_eq!(spec.simulation.t_end, 10.0);
-    assert_eq!(spec.simulation.integrator, "wilson-theta");
+    assert_eq!(spec.simulation.integrator, Method::WilsonTheta);
     assert_eq!(spec.simulation.step, 1e-4);
     assert_eq!(spec.simulation.rtol, 1e-8);
     assert_eq!(spec.simulation.atol, 1e-10);
@@ -282,15 +282,19 @@ fn free_hub_and_optional_fields() {
     assert_eq!(spec.initial.stretch_x, vec![1e-6, 2e-6]);
     assert_eq!(spec.initial.stretch_y, vec![3e-6]);
     assert_eq!(spec.simulation.t_end, 100.0);
-    assert_eq!(spec.simulation.integrator, "rk4");
+    assert_eq!(spec.simulation.integrator, Method::Rk4);
     assert_eq!(spec.simulation.rtol, 1e-6);
     assert_eq!(spec.simulation.atol, 1e-9);
 
     // Every integrator name is accepted.
-    for name in INTEGRATORS {
+    for name in Method::NAMES {
         let t = format!("{BASE}[simulation]\nintegrator = \"{name}\"\n");
         assert_eq!(
-            parse_model(FILE, &t).expect("valid").simulation.integrator,
+            parse_model(FILE, &t)
+                .expect("valid")
+                .simulation
+                .integrator
+                .as_str(),
             *name
         );
     }
@@ -976,7 +980,7 @@ fn simulation_rules() {
         "simulation.integrator",
         &["got \"euler\""],
     );
-    for name in INTEGRATORS {
+    for name in Method::NAMES {
         assert!(e.contains(&format!("\"{name}\"")), "{e}");
     }
 }

@@ -2,8 +2,8 @@
 //! quadrature over the plate from static tables (PHYSICS.md §2, §5, §6).
 //!
 //! The symbolic energy of a model expands (Σ H1_kl q_k u_l)² into O(N⁴) terms for N
-//! transverse modes. Large models instead emit an [`OutputTables`] (computed at build time
-//! by `kanegen_codegen::tables`) and call [`outputs`], which costs O(P·(nx + p)) per call
+//! transverse modes. Large models instead emit an [`OutputTables`] (built by
+//! `kanegen_core::grid`, emitted by the generator or rebuilt once at run time) and call [`outputs`], which costs O(P·(nx + p)) per call
 //! for P quadrature points, nx transverse x-indices and p points per panel:
 //!
 //! 1. the fields s, ṡ, ṙ, u3, u̇3, ∂u3/∂x, ∂u̇3/∂x, ∂u3/∂y, ∂u̇3/∂y at every point of a
@@ -25,177 +25,15 @@ use std::cell::RefCell;
 
 use crate::model::Outputs;
 
-/// Largest number of points per panel an [`Axis`] may have.
-pub const MAX_PER_PANEL: usize = 64;
+pub use kanegen_core::grid::{
+    Axis, Family, GridOptions, GridSpec, MAX_PER_PANEL, OutputTables, Values,
+};
 
-/// One direction of the tensor grid: equal panels on [0, 1], each with the same
-/// Gauss–Legendre rule of `per_panel` points.
-#[derive(Clone, Copy, Debug)]
-pub struct Axis {
-    /// Points per panel p (1 ≤ p ≤ [`MAX_PER_PANEL`]).
-    pub per_panel: usize,
-    /// Nodes in the non-dimensional coordinate (ξ = x/a or η = y/b), ascending; the length
-    /// is a multiple of `per_panel`.
-    pub nodes: &'static [f64],
-    /// Quadrature weights on [0, 1] (they sum to 1).
-    pub weights: &'static [f64],
-    /// Integration matrix of one panel, p × p column-major, in the non-dimensional
-    /// coordinate: ∫ from the panel's start to its node l of g ≈
-    /// Σ_k `panel_integral[k·p + l]` g(node k).
-    pub panel_integral: &'static [f64],
-}
-
-impl Axis {
-    /// Number of nodes.
-    pub fn len(&self) -> usize {
-        self.nodes.len()
-    }
-
-    /// True when the axis has no nodes.
-    pub fn is_empty(&self) -> bool {
-        self.nodes.is_empty()
-    }
-}
-
-/// One assumed-mode family, φ_(i,n)(ξ, η) = X_i(ξ) Y_n(η), modes ordered with the
-/// x-index outer and the y-index inner.
-#[derive(Clone, Copy, Debug)]
-pub struct Family {
-    /// Number of x-indices (0: the family is absent).
-    pub nx: usize,
-    /// Number of y-indices (0: the family is absent).
-    pub ny: usize,
-    /// X_i at the ξ nodes, `nx × len(x axis)`, i outer.
-    pub x: &'static [f64],
-    /// ∂X_i/∂x = X_i'(ξ)/a at the ξ nodes (transverse family; empty otherwise).
-    pub x_d: &'static [f64],
-    /// Y_n at the η nodes, `ny × len(y axis)`, n outer.
-    pub y: &'static [f64],
-    /// ∂Y_n/∂y = Y_n'(η)/b at the η nodes (transverse family; empty otherwise).
-    pub y_d: &'static [f64],
-}
-
-impl Family {
-    /// An absent family.
-    pub const EMPTY: Family = Family {
-        nx: 0,
-        ny: 0,
-        x: &[],
-        x_d: &[],
-        y: &[],
-        y_d: &[],
-    };
-
-    /// Number of modes (coordinates) of the family.
-    pub fn len(&self) -> usize {
-        self.nx * self.ny
-    }
-
-    /// True when the family has no modes.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-}
-
-/// Everything [`outputs`] needs about a model, computed at build time.
-#[derive(Clone, Copy, Debug)]
-pub struct OutputTables {
-    /// Plate length a, m.
-    pub length: f64,
-    /// Plate width b, m.
-    pub width: f64,
-    /// Hub radius r0, m.
-    pub hub_radius: f64,
-    /// Areal density ρ, kg/m².
-    pub areal_density: f64,
-    /// Hub moment of inertia J, kg m².
-    pub hub_inertia: f64,
-    /// Grid in ξ.
-    pub x: Axis,
-    /// Grid in η.
-    pub y: Axis,
-    /// In-plane modes of s (u1).
-    pub stretch_x: Family,
-    /// In-plane modes of r (u2).
-    pub stretch_y: Family,
-    /// Transverse modes of u3 (values and first derivatives).
-    pub transverse: Family,
-    /// Tip deflection u3(a, b/2) per transverse coordinate.
-    pub tip: &'static [f64],
-    /// Strain stiffness K over the deformation coordinates, upper triangle: entries
-    /// (r, s, K_rs) with r ≤ s, so U = ½ Σ_r K_rr q_r² + Σ_{r<s} K_rs q_r q_s.
-    pub stiffness: &'static [(u32, u32, f64)],
-}
-
-impl OutputTables {
-    /// Number of deformation coordinates (stretch_x, stretch_y, transverse).
-    pub fn deformation_count(&self) -> usize {
-        self.stretch_x.len() + self.stretch_y.len() + self.transverse.len()
-    }
-
-    /// Number of quadrature points P of the tensor grid.
-    pub fn point_count(&self) -> usize {
-        self.x.len() * self.y.len()
-    }
-
-    /// Checks the table sizes against each other (O(1); [`outputs`] calls it).
-    ///
-    /// # Panics
-    /// On inconsistent tables (a generator bug).
-    pub fn check(&self) {
-        for (name, axis) in [("x", &self.x), ("y", &self.y)] {
-            let p = axis.per_panel;
-            assert!(
-                (1..=MAX_PER_PANEL).contains(&p)
-                    && !axis.is_empty()
-                    && axis.len() % p == 0
-                    && axis.weights.len() == axis.len()
-                    && axis.panel_integral.len() == p * p,
-                "inconsistent {name} axis"
-            );
-        }
-        let (px, py) = (self.x.len(), self.y.len());
-        let families = [
-            ("stretch_x", &self.stretch_x, false),
-            ("stretch_y", &self.stretch_y, false),
-            ("transverse", &self.transverse, true),
-        ];
-        for (name, f, derivatives) in families {
-            let nd = |n: usize| if derivatives && !f.is_empty() { n } else { 0 };
-            assert!(
-                f.x.len() == f.nx * px
-                    && f.y.len() == f.ny * py
-                    && f.x_d.len() == nd(f.nx * px)
-                    && f.y_d.len() == nd(f.ny * py),
-                "inconsistent {name} tables"
-            );
-        }
-        assert_eq!(
-            self.tip.len(),
-            self.transverse.len(),
-            "inconsistent tip table"
-        );
-        let nd = self.deformation_count();
-        assert!(
-            self.stiffness
-                .iter()
-                .all(|&(r, c, _)| r <= c && (c as usize) < nd),
-            "inconsistent stiffness"
-        );
-    }
-
-    /// Length of the scratch buffer [`outputs_with_scratch`] uses.
-    pub fn scratch_len(&self) -> usize {
-        let (px, py) = (self.x.len(), self.y.len());
-        let nx = self
-            .stretch_x
-            .nx
-            .max(self.stretch_y.nx)
-            .max(self.transverse.nx);
-        // 9 fields on the grid, 2 contractions over y (nx × py each), and the panel rows
-        // of the cumulative integral along y ((p + 1) × px).
-        9 * px * py + 2 * nx * py + (self.y.per_panel + 1) * px
-    }
+/// The output tables of `spec` on the default grid: what the generator would have
+/// emitted, rebuilt from the few numbers a large generated model carries (call it once
+/// per model and process; generated code keeps the result in a `LazyLock`).
+pub fn build_tables(spec: &GridSpec) -> OutputTables {
+    OutputTables::build(spec, GridOptions::default())
 }
 
 /// Hub state and the quantities of PHYSICS.md §6 at one state, allocation-free after the
@@ -206,7 +44,8 @@ impl OutputTables {
 /// coordinates and speeds in the model's order (stretch_x, stretch_y, transverse).
 ///
 /// # Panics
-/// If `q_def` or `u_def` does not have [`OutputTables::deformation_count`] entries.
+/// If `q_def` or `u_def` does not have [`OutputTables::deformation_count`] entries, or
+/// the tables are inconsistent ([`OutputTables::check`]).
 pub fn outputs(
     tables: &OutputTables,
     omega: f64,
@@ -238,7 +77,10 @@ pub fn outputs_with_scratch(
     q_def: &[f64],
     u_def: &[f64],
 ) -> Outputs {
-    tables.check();
+    if let Err(e) = tables.check() {
+        // Generated tables are consistent by construction; a hand-built table is not.
+        panic!("{e}");
+    }
     let nd = tables.deformation_count();
     assert_eq!(
         q_def.len(),
@@ -283,17 +125,17 @@ pub fn outputs_with_scratch(
         s.fill(0.0);
         sd.fill(0.0);
     } else {
-        contract_y(sx.y, sx.nx, sx.ny, py, qsx, z0);
-        contract_x(sx.x, sx.nx, px, py, z0, s);
-        contract_y(sx.y, sx.nx, sx.ny, py, usx, z0);
-        contract_x(sx.x, sx.nx, px, py, z0, sd);
+        contract_y(&sx.y, sx.nx, sx.ny, py, qsx, z0);
+        contract_x(&sx.x, sx.nx, px, py, z0, s);
+        contract_y(&sx.y, sx.nx, sx.ny, py, usx, z0);
+        contract_x(&sx.x, sx.nx, px, py, z0, sd);
     }
     let sy = &tables.stretch_y;
     if sy.is_empty() {
         rd.fill(0.0);
     } else {
-        contract_y(sy.y, sy.nx, sy.ny, py, usy, z0);
-        contract_x(sy.x, sy.nx, px, py, z0, rd);
+        contract_y(&sy.y, sy.nx, sy.ny, py, usy, z0);
+        contract_x(&sy.x, sy.nx, px, py, z0, rd);
     }
     let tr = &tables.transverse;
     if tr.is_empty() {
@@ -305,8 +147,8 @@ pub fn outputs_with_scratch(
             (qtr, &mut *w, &mut *wx, &mut *wy),
             (utr, &mut *wd, &mut *wdx, &mut *wdy),
         ] {
-            contract_y(tr.y, tr.nx, tr.ny, py, c, z0);
-            contract_y(tr.y_d, tr.nx, tr.ny, py, c, z1);
+            contract_y(&tr.y, tr.nx, tr.ny, py, c, z0);
+            contract_y(&tr.y_d, tr.nx, tr.ny, py, c, z1);
             contract_x3(tr, px, py, z0, z1, [val, dx, dy]);
         }
     }
@@ -346,7 +188,7 @@ pub fn outputs_with_scratch(
     let j_hub = tables.hub_inertia;
 
     let mut strain = 0.0;
-    for &(r, c, k) in tables.stiffness {
+    for &(r, c, k) in tables.stiffness.iter() {
         let (r, c) = (r as usize, c as usize);
         let f = if r == c { 0.5 } else { 1.0 };
         strain += f * k * q_def[r] * q_def[c];
@@ -483,66 +325,4 @@ fn cumulative_rows(axis: &Axis, px: usize, g: &mut [f64], buf: &mut [f64]) {
             }
         }
     }
-}
-
-fn leak(v: &[f64]) -> &'static [f64] {
-    v.to_vec().leak()
-}
-
-fn runtime_axis(a: &kanegen_codegen::tables::AxisData) -> Axis {
-    Axis {
-        per_panel: a.per_panel,
-        nodes: leak(&a.nodes),
-        weights: leak(&a.weights),
-        panel_integral: leak(&a.panel_integral),
-    }
-}
-
-fn runtime_family(f: &kanegen_codegen::tables::FamilyData) -> Family {
-    Family {
-        nx: f.nx,
-        ny: f.ny,
-        x: leak(&f.x),
-        x_d: leak(&f.x_d),
-        y: leak(&f.y),
-        y_d: leak(&f.y_d),
-    }
-}
-
-/// Run-time tables from the generator's table data. The slices are leaked: call it once
-/// per model and process (generated code keeps the result in a `LazyLock`).
-pub fn tables_from_data(d: &kanegen_codegen::tables::OutputTableData) -> OutputTables {
-    OutputTables {
-        length: d.length,
-        width: d.width,
-        hub_radius: d.hub_radius,
-        areal_density: d.areal_density,
-        hub_inertia: d.hub_inertia,
-        x: runtime_axis(&d.x),
-        y: runtime_axis(&d.y),
-        stretch_x: runtime_family(&d.stretch_x),
-        stretch_y: runtime_family(&d.stretch_y),
-        transverse: runtime_family(&d.transverse),
-        tip: leak(&d.tip),
-        stiffness: d.stiffness.clone().leak(),
-    }
-}
-
-/// Output tables of a compiled model rebuilt from its embedded model file and strain
-/// stiffness, with the same grid the generator would have emitted.
-///
-/// # Panics
-/// When the embedded model file no longer validates — impossible for a file the build
-/// itself generated from.
-pub fn tables_from_source(path: &str, text: &str, stiffness: &[(u32, u32, f64)]) -> OutputTables {
-    let spec = match kanegen_codegen::model::parse_model(path, text) {
-        Ok(s) => s,
-        Err(e) => panic!("embedded model file {path} is invalid: {e:?}"),
-    };
-    let data = kanegen_codegen::tables::output_tables_with_stiffness(
-        &spec,
-        stiffness.to_vec(),
-        kanegen_codegen::tables::GridOptions::default(),
-    );
-    tables_from_data(&data)
 }

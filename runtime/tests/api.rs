@@ -1,25 +1,24 @@
 //! The driver's contract: names, settings, observer control, progress, divergence.
 
-mod common;
-
 use std::ops::ControlFlow;
 
-use common::{fixed, run};
 use kanegen_runtime::integrate::{
-    DivergenceLimits, DivergenceReason, INTEGRATOR_NAMES, IntegrateError, Outcome, OutputSpec, Run,
-    Settings, State, by_name, simulate,
+    DivergenceLimits, DivergenceReason, IntegrateError, Outcome, OutputSpec, Run, Settings, State,
+    by_name, simulate,
 };
 use kanegen_runtime::problems::HarmonicOscillator;
+use kanegen_runtime::problems::{fixed, run};
 use kanegen_runtime::{Model, ModelInfo, Motion, Order, Outputs, SimulationDefaults};
 
 #[test]
 fn every_name_constructs_and_unknown_names_list_the_valid_ones() {
-    for name in INTEGRATOR_NAMES {
+    for &method in kanegen_runtime::Method::ALL {
+        let name = method.as_str();
         let integrator = by_name(name, &Settings::default()).unwrap();
         assert_eq!(integrator.name(), name);
         assert_eq!(
             integrator.stability_polynomial().is_some(),
-            kanegen_runtime::integrate::is_explicit(name)
+            method.is_explicit()
         );
     }
     for bad in ["RK4", "wilson", "dopri", ""] {
@@ -190,7 +189,7 @@ fn start_state_override_and_dimension_checks() {
 #[test]
 fn step_not_multiple_of_span_lands_on_t_end() {
     let model = HarmonicOscillator::new(1.0);
-    for name in INTEGRATOR_NAMES {
+    for name in kanegen_runtime::Method::NAMES {
         let mut integrator = by_name(name, &fixed(0.3)).unwrap();
         let (report, samples) = run(&model, integrator.as_mut(), 1.0, OutputSpec::Steps);
         assert_eq!(report.t_reached, 1.0, "{name}");
@@ -217,7 +216,7 @@ static BLOWUP: ModelInfo = ModelInfo {
     initial_u: &[1.0],
     simulation: SimulationDefaults {
         t_end: 2.0,
-        integrator: "dopri5",
+        integrator: kanegen_runtime::Method::Dopri5,
         step: 1e-3,
         rtol: 1e-6,
         atol: 1e-9,

@@ -1,10 +1,8 @@
 //! Orders of convergence and work counts against exact solutions.
 
-mod common;
-
-use common::{fixed, max_error, orders, run_named};
 use kanegen_runtime::integrate::{Outcome, Settings};
 use kanegen_runtime::problems::{HarmonicOscillator, TwoDof};
+use kanegen_runtime::problems::{fixed, max_error, orders, run_named};
 
 const T_END: f64 = 10.0;
 

@@ -1,10 +1,9 @@
 //! Sampling at exact output times through each method's dense output.
 
-mod common;
-
-use common::{fixed, max_error, run};
 use kanegen_runtime::integrate::{OutputSpec, Settings, by_name};
+use kanegen_runtime::problems;
 use kanegen_runtime::problems::{ExactSolution, HarmonicOscillator, TwoDof};
+use kanegen_runtime::problems::{fixed, max_error, run};
 
 #[test]
 fn dopri5_dense_output_matches_the_exact_solution_at_exact_times() {
@@ -61,7 +60,7 @@ fn dense_output_is_fourth_order_between_steps() {
         assert_eq!(report.stats.steps, 1);
         errs.push(max_error(&model, &samples[1..3]));
     }
-    let p: Vec<f64> = common::orders(&errs);
+    let p: Vec<f64> = problems::orders(&errs);
     eprintln!("dopri5 mid-step errors {errs:?}, local orders {p:?}");
     for o in p {
         assert!(o > 4.7, "local order {o}");

@@ -1,17 +1,16 @@
 //! Newmark, HHT-α, generalized-α, DOP853 and Radau5: orders against exact solutions,
 //! spectral radii, Newton skipped on linear problems, stiff efficiency.
 
-mod common;
-
-use common::{ManyModes, fixed, max_error, orders, run, run_named};
 use kanegen_runtime::Model;
 use kanegen_runtime::integrate::{
     AlphaParameters, ExplicitRk, GeneralizedAlpha, Integrator, Outcome, OutputSpec, Radau5,
     Settings, by_name, rk,
 };
+use kanegen_runtime::problems;
 use kanegen_runtime::problems::{
     DoublePendulum, ExactSolution, HarmonicOscillator, SpinningSpring, TwoDof,
 };
+use kanegen_runtime::problems::{ManyModes, fixed, max_error, orders, run, run_named};
 use nalgebra::Matrix3;
 
 const STRUCTURAL: [&str; 3] = ["newmark", "hht", "generalized-alpha"];
@@ -265,7 +264,7 @@ fn radau5_takes_orders_of_magnitude_fewer_steps_than_explicit_methods_on_many_mo
 /// explicit methods carry rounding-level noise in the fast modes whose velocities, ω = 1e4
 /// times larger, dominate a velocity error: dop853 at rtol 1e-6 shows 2.6e-7 in q but
 /// 2.6e-3 in u).
-fn displacement_error(model: &ManyModes, samples: &[common::Sample]) -> f64 {
+fn displacement_error(model: &ManyModes, samples: &[problems::Sample]) -> f64 {
     let (mut q, mut u) = (vec![0.0; 12], vec![0.0; 12]);
     let mut err: f64 = 0.0;
     for s in samples {

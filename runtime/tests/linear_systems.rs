@@ -1,13 +1,12 @@
 //! Linear systems: the 2-DOF system with known modes, and a linear problem whose Jacobian
 //! depends on t (the situation of a linear scene under a prescribed spin-up).
 
-mod common;
-
-use common::{Sample, fixed, orders, run_named};
 use kanegen_runtime::Model;
 use kanegen_runtime::integrate::Settings;
 use kanegen_runtime::integrate::stability::linearized_eigenvalues;
+use kanegen_runtime::problems;
 use kanegen_runtime::problems::{Mathieu, TwoDof};
+use kanegen_runtime::problems::{Sample, fixed, orders, run_named};
 
 #[test]
 fn two_dof_linearization_has_the_known_modes() {
@@ -70,7 +69,7 @@ fn reference(model: &Mathieu, t_end: f64) -> Vec<f64> {
         ..Settings::default()
     };
     let mut integrator = kanegen_runtime::integrate::by_name("dopri5", &settings).unwrap();
-    let (_, s) = common::run(
+    let (_, s) = problems::run(
         model,
         integrator.as_mut(),
         t_end,
@@ -88,7 +87,7 @@ fn wilson_linear_path_handles_time_dependent_jacobians() {
     for h in [0.02, 0.01, 0.005] {
         let mut integrator =
             kanegen_runtime::integrate::by_name("wilson-theta", &fixed(h)).unwrap();
-        let (report, s) = common::run(
+        let (report, s) = problems::run(
             &model,
             integrator.as_mut(),
             t_end,

@@ -1,15 +1,14 @@
 //! Nonlinear mass matrices: Newton inside Wilson-θ, conservation laws.
 
-mod common;
-
-use common::{fixed, run_named};
 use kanegen_runtime::Model;
 use kanegen_runtime::integrate::{
     IntegrateError, Outcome, OutputSpec, Run, Settings, by_name, simulate,
 };
+use kanegen_runtime::problems;
 use kanegen_runtime::problems::{DoublePendulum, SpinningSpring};
+use kanegen_runtime::problems::{fixed, run_named};
 
-fn energy_drift(model: &dyn Model, samples: &[common::Sample]) -> f64 {
+fn energy_drift(model: &dyn Model, samples: &[problems::Sample]) -> f64 {
     let e0 = model.outputs(0.0, &samples[0].q, &samples[0].u).energy;
     samples
         .iter()

@@ -1,12 +1,10 @@
 //! The stiff pair (ω = 1 beside ω = 1e4): Wilson-θ far beyond the explicit limit, RK4 there.
 
-mod common;
-
-use common::{fixed, run_named};
 use kanegen_runtime::Model;
 use kanegen_runtime::integrate::stability::{explicit_step_limit, linearized_eigenvalues};
 use kanegen_runtime::integrate::{DivergenceReason, Outcome, rk};
 use kanegen_runtime::problems::StiffPair;
+use kanegen_runtime::problems::{fixed, run_named};
 
 /// RK4's limit for the fast mode: 2√2/ω.
 fn rk4_limit() -> f64 {

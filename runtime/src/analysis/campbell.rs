@@ -2,13 +2,11 @@
 //! truncations of one model side by side (from its spin matrices), plus the model's own
 //! full-order linearisation about the steady deformed state when it is a full-order model.
 
-use std::f64::consts::PI;
-use std::path::Path;
 use std::str::FromStr;
 
 use super::frequencies::{self, Mode};
-use super::plot::{Chart, Series, Stroke};
-use super::{AnalysisError, SpinView, Truncation, write_atomic};
+use super::{AnalysisError, Truncation, spin_system};
+use crate::SpinMatrices;
 use crate::model::{Model, Motion, Order};
 
 /// Most spin rates one diagram evaluates.
@@ -109,8 +107,8 @@ pub struct Campbell {
     pub branches: Vec<Branch>,
 }
 
-/// Whether any mode is unstable.
-fn unstable(modes: &[Mode]) -> bool {
+/// Whether any mode is unstable (divergent or fluttering).
+pub fn unstable(modes: &[Mode]) -> bool {
     modes.iter().any(Mode::is_unstable)
 }
 
@@ -173,10 +171,10 @@ impl Campbell {
                 info.name
             ))
         })?;
-        let view = SpinView::from(sm);
+        let view = sm;
         let flags = transverse_flags(model);
         let omegas = range.values();
-        let mut c = Campbell::of_spin_matrices(info.name, &view, &flags, &omegas)?;
+        let mut c = Campbell::of_spin_matrices(info.name, view, &flags, &omegas)?;
         if info.order == Order::Full {
             let eval = |w: f64| -> Result<Vec<Mode>, AnalysisError> {
                 frequencies::spectrum(model, w).map(|s| s.modes)
@@ -192,14 +190,14 @@ impl Campbell {
     /// A failed eigenproblem.
     pub fn of_spin_matrices(
         model: &str,
-        view: &SpinView<'_>,
+        view: &SpinMatrices,
         transverse: &[bool],
         omegas: &[f64],
     ) -> Result<Campbell, AnalysisError> {
         let mut branches = Vec::new();
         for t in [Truncation::Zero, Truncation::First] {
             let eval = |w: f64| -> Result<Vec<Mode>, AnalysisError> {
-                frequencies::solve(&view.system(t, w)?, transverse)
+                frequencies::solve(&spin_system(view, t, w)?, transverse)
             };
             branches.push(branch(t.as_str(), omegas, &eval)?);
         }
@@ -211,120 +209,12 @@ impl Campbell {
     }
 
     /// The first `count` transverse-dominated modes of a branch at grid point `i`.
-    fn transverse(modes: &[Mode], count: usize) -> Vec<&Mode> {
+    /// The first `count` transverse-dominated modes of one spin rate.
+    pub fn transverse(modes: &[Mode], count: usize) -> Vec<&Mode> {
         modes
             .iter()
             .filter(|m| m.is_transverse())
             .take(count)
             .collect()
-    }
-
-    /// The diagram as CSV: `omega_rad_s, spin_hz` (the line f = Ω/2π), then for each branch
-    /// the frequencies (Hz, negative when divergent) of its first `count`
-    /// transverse-dominated modes and a column `<branch>_unstable` (0/1).
-    ///
-    /// # Errors
-    /// A CSV encoding error.
-    pub fn to_csv(&self, count: usize) -> Result<Vec<u8>, AnalysisError> {
-        let e = |e: csv::Error| AnalysisError(format!("cannot encode the CSV: {e}"));
-        let mut w = csv::Writer::from_writer(Vec::new());
-        let mut header = vec!["omega_rad_s".to_owned(), "spin_hz".to_owned()];
-        for b in &self.branches {
-            header.extend((1..=count).map(|k| format!("{}_{k}_hz", b.name)));
-            header.push(format!("{}_unstable", b.name));
-        }
-        w.write_record(&header).map_err(e)?;
-        for (i, &omega) in self.omegas.iter().enumerate() {
-            let mut row = vec![format!("{omega}"), format!("{}", omega / (2.0 * PI))];
-            for b in &self.branches {
-                let t = Self::transverse(&b.modes[i], count);
-                for k in 0..count {
-                    row.push(
-                        t.get(k)
-                            .map_or(String::new(), |m| format!("{}", m.frequency_hz)),
-                    );
-                }
-                row.push(if unstable(&b.modes[i]) { "1" } else { "0" }.to_owned());
-            }
-            w.write_record(&row).map_err(e)?;
-        }
-        w.into_inner()
-            .map_err(|e| AnalysisError(format!("cannot encode the CSV: {e}")))
-    }
-
-    /// Write [`Campbell::to_csv`] atomically.
-    ///
-    /// # Errors
-    /// As [`Campbell::to_csv`] and [`write_atomic`].
-    pub fn write_csv(&self, path: &Path, count: usize) -> Result<(), AnalysisError> {
-        write_atomic(path, &self.to_csv(count)?)
-    }
-
-    /// The chart: each branch's first `count` transverse-dominated modes (zero order red
-    /// dashed, first order blue, full order green dotted), the line f = Ω/2π, and a
-    /// vertical line where the zero-order model loses stability.
-    pub fn chart(&self, count: usize) -> Chart {
-        let mut series = Vec::new();
-        let (w0, w1) = (
-            self.omegas.first().copied().unwrap_or(0.0),
-            self.omegas.last().copied().unwrap_or(0.0),
-        );
-        series.push(Series {
-            label: Some("f = Ω/2π".to_owned()),
-            points: vec![(w0, w0 / (2.0 * PI)), (w1, w1 / (2.0 * PI))],
-            color: (120, 120, 120),
-            stroke: Stroke::Dotted,
-        });
-        for b in &self.branches {
-            let (color, stroke) = match b.name {
-                "zero" => ((200, 30, 30), Stroke::Dashed),
-                "first" => ((20, 60, 200), Stroke::Solid),
-                _ => ((20, 150, 60), Stroke::Dotted),
-            };
-            for k in 0..count {
-                let points: Vec<(f64, f64)> = self
-                    .omegas
-                    .iter()
-                    .zip(&b.modes)
-                    .filter_map(|(&w, m)| {
-                        Self::transverse(m, count)
-                            .get(k)
-                            .map(|m| (w, m.frequency_hz))
-                    })
-                    .collect();
-                if points.is_empty() {
-                    continue;
-                }
-                series.push(Series {
-                    label: (k == 0).then(|| format!("{} order", b.name)),
-                    points,
-                    color,
-                    stroke,
-                });
-            }
-        }
-        if let Some(zero) = self.branches.iter().find(|b| b.name == "zero")
-            && let Some(wc) = zero.loss_of_stability
-        {
-            let (lo, hi) = series
-                .iter()
-                .flat_map(|s| s.points.iter().map(|p| p.1))
-                .fold((f64::MAX, f64::MIN), |(lo, hi), y| (lo.min(y), hi.max(y)));
-            series.push(Series {
-                label: Some(format!("zero order loses stability, Ω = {wc:.4} rad/s")),
-                points: vec![(wc, lo), (wc, hi)],
-                color: (200, 30, 30),
-                stroke: Stroke::Dotted,
-            });
-        }
-        Chart {
-            title: format!(
-                "Campbell diagram of {} (first {count} transverse modes; divergent modes plotted as −σ/2π)",
-                self.model
-            ),
-            x_label: "spin rate Ω (rad/s)".to_owned(),
-            y_label: "frequency (Hz)".to_owned(),
-            series,
-        }
     }
 }

@@ -18,7 +18,8 @@ use std::f64::consts::PI;
 
 use nalgebra::{Cholesky, Complex, DMatrix, DVector, Schur, SymmetricEigen};
 
-use super::{AnalysisError, SpinView, Truncation};
+use super::{AnalysisError, Truncation, spin_system};
+use crate::SpinMatrices;
 use crate::model::{Model, Motion, Order};
 
 /// `M q̈ + C q̇ + K q = 0` over the deformation coordinates.
@@ -370,13 +371,13 @@ impl Linearization {
     /// (max over M, C and K). Meaningful about the undeformed state.
     ///
     /// # Errors
-    /// As [`SpinView::system`], or a size mismatch.
+    /// As [`spin_system`], or a size mismatch.
     pub fn discrepancy(
         &self,
-        view: &SpinView<'_>,
+        view: &SpinMatrices,
         truncation: Truncation,
     ) -> Result<f64, AnalysisError> {
-        let other = view.system(truncation, self.omega)?;
+        let other = spin_system(view, truncation, self.omega)?;
         let n = self.system.mass.nrows();
         if other.mass.nrows() != n {
             return Err(AnalysisError(format!(
@@ -400,13 +401,21 @@ impl Linearization {
 
 /// Equations `M(q) u̇ = f(Ω, q, u)` that can be linearised: a compiled [`Model`] or the
 /// generator's polynomials.
-trait Equations {
+/// Equations of motion at a constant spin, as the linearisation needs them: a compiled
+/// [`Model`] or equations evaluated some other way (the generator's interpreter).
+/// Matrices are column-major `dof × dof`.
+pub trait Equations {
+    /// Number of generalized coordinates.
     fn dof(&self) -> usize;
     /// 1 for a free hub (θ and ω first), 0 for a prescribed one.
     fn offset(&self) -> usize;
+    /// Mass matrix at q.
     fn mass(&self, q: &[f64], out: &mut [f64]);
+    /// Forcing at spin ω (ω̇ = 0).
     fn forcing(&self, omega: f64, q: &[f64], u: &[f64], out: &mut [f64]);
+    /// ∂f/∂q at spin ω.
     fn forcing_dq(&self, omega: f64, q: &[f64], u: &[f64], out: &mut [f64]);
+    /// ∂f/∂u at spin ω.
     fn forcing_du(&self, omega: f64, q: &[f64], u: &[f64], out: &mut [f64]);
 }
 
@@ -433,77 +442,6 @@ impl Equations for Compiled<'_> {
     }
 }
 
-/// The generator's polynomials evaluated directly (the interpreter path).
-struct Interpreted<'a> {
-    eom: &'a kanegen_codegen::kane::EquationsOfMotion,
-    /// ∂f_r/∂q_c and ∂f_r/∂u_c, column-major.
-    dq: Vec<kanegen_codegen::expr::Poly>,
-    du: Vec<kanegen_codegen::expr::Poly>,
-}
-
-impl<'a> Interpreted<'a> {
-    fn new(eom: &'a kanegen_codegen::kane::EquationsOfMotion) -> Self {
-        let n = eom.dof;
-        let mut dq = Vec::with_capacity(n * n);
-        let mut du = Vec::with_capacity(n * n);
-        for c in 0..n {
-            for r in 0..n {
-                dq.push(eom.forcing_polys[r].diff(eom.q[c]));
-                du.push(eom.forcing_polys[r].diff(eom.u[c]));
-            }
-        }
-        Interpreted { eom, dq, du }
-    }
-
-    fn values(&self, omega: f64, q: &[f64], u: &[f64]) -> Vec<f64> {
-        let mut v = vec![0.0; self.eom.graph.symbol_count()];
-        for (i, &s) in self.eom.q.iter().enumerate() {
-            v[s as usize] = q[i];
-        }
-        for (i, &s) in self.eom.u.iter().enumerate() {
-            v[s as usize] = u[i];
-        }
-        if !self.eom.free_hub {
-            v[self.eom.omega as usize] = omega;
-        }
-        v
-    }
-}
-
-impl Equations for Interpreted<'_> {
-    fn dof(&self) -> usize {
-        self.eom.dof
-    }
-    fn offset(&self) -> usize {
-        usize::from(self.eom.free_hub)
-    }
-    fn mass(&self, q: &[f64], out: &mut [f64]) {
-        let u = vec![0.0; self.eom.dof];
-        let v = self.values(0.0, q, &u);
-        for (o, p) in out.iter_mut().zip(&self.eom.mass_polys) {
-            *o = p.eval(&v);
-        }
-    }
-    fn forcing(&self, omega: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        let v = self.values(omega, q, u);
-        for (o, p) in out.iter_mut().zip(&self.eom.forcing_polys) {
-            *o = p.eval(&v);
-        }
-    }
-    fn forcing_dq(&self, omega: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        let v = self.values(omega, q, u);
-        for (o, p) in out.iter_mut().zip(&self.dq) {
-            *o = p.eval(&v);
-        }
-    }
-    fn forcing_du(&self, omega: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        let v = self.values(omega, q, u);
-        for (o, p) in out.iter_mut().zip(&self.du) {
-            *o = p.eval(&v);
-        }
-    }
-}
-
 /// Linearise a compiled model's deformation equations at constant spin `omega` (rad/s):
 /// zero and first order about the undeformed state, full order about the steady deformed
 /// state (Newton on f(q*, 0) = 0 with the generated ∂f/∂q). A free hub is held at
@@ -522,19 +460,20 @@ pub fn linearize(model: &dyn Model, omega: f64) -> Result<Linearization, Analysi
     linearize_with(&Compiled(model), info.name, info.order, coordinates, omega)
 }
 
-/// As [`linearize`], for equations derived in-process by the generator
-/// (`kanegen_codegen::kane::derive`), evaluated from its polynomials.
+/// As [`linearize`], for any [`Equations`] (e.g. equations derived in-process and
+/// evaluated by the generator's interpreter), whose deformation coordinates are named
+/// `coordinates`.
 ///
 /// # Errors
 /// As [`linearize`].
-pub fn linearize_derived(
-    eom: &kanegen_codegen::kane::EquationsOfMotion,
+pub fn linearize_equations(
+    eq: &dyn Equations,
     name: &str,
     order: Order,
+    coordinates: Vec<String>,
     omega: f64,
 ) -> Result<Linearization, AnalysisError> {
-    let coordinates = eom.modes.iter().map(|m| m.coordinate_name()).collect();
-    linearize_with(&Interpreted::new(eom), name, order, coordinates, omega)
+    linearize_with(eq, name, order, coordinates, omega)
 }
 
 fn linearize_with(

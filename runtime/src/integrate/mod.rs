@@ -70,29 +70,7 @@ pub use rk::{ExplicitRk, Tableau};
 pub use wilson::WilsonTheta;
 
 use crate::linalg::{LinalgError, MassSolver};
-use crate::{Model, ModelInfo, SimulationDefaults};
-
-/// The names [`by_name`] accepts, in the order they are listed to users.
-pub const INTEGRATOR_NAMES: [&str; 8] = [
-    "wilson-theta",
-    "newmark",
-    "hht",
-    "generalized-alpha",
-    "rk4",
-    "dopri5",
-    "dop853",
-    "radau5",
-];
-
-/// True for the methods that choose their own steps (they take `rtol`/`atol`, not `step`).
-pub fn is_adaptive(name: &str) -> bool {
-    matches!(name, "dopri5" | "dop853" | "radau5")
-}
-
-/// True for the explicit methods (stability-limited on stiff models).
-pub fn is_explicit(name: &str) -> bool {
-    matches!(name, "rk4" | "dopri5" | "dop853")
-}
+use crate::{Method, Model, ModelInfo, SimulationDefaults};
 
 /// Work counters of an integrator since its last [`Integrator::init`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -179,7 +157,7 @@ impl Settings {
 /// Why integration could not go on.
 #[derive(Clone, Debug, PartialEq)]
 pub enum IntegrateError {
-    /// [`by_name`] got a name outside [`INTEGRATOR_NAMES`].
+    /// [`by_name`] got a name outside [`Method::NAMES`].
     UnknownIntegrator {
         /// The name asked for.
         name: String,
@@ -244,7 +222,7 @@ impl fmt::Display for IntegrateError {
             IntegrateError::UnknownIntegrator { name } => write!(
                 f,
                 "unknown integrator `{name}`; valid names: {}",
-                INTEGRATOR_NAMES.join(", ")
+                Method::NAMES.join(", ")
             ),
             IntegrateError::InvalidSetting {
                 name,
@@ -322,7 +300,7 @@ pub trait Integrator: Send {
     fn stability_polynomial(&self) -> Option<&[f64]>;
 }
 
-/// The integrator called `name` (one of [`INTEGRATOR_NAMES`]), configured from `settings`.
+/// The integrator called `name` (one of [`Method::NAMES`]), configured from `settings`.
 ///
 /// # Errors
 /// [`IntegrateError::UnknownIntegrator`] (its message lists the valid names), or
@@ -338,30 +316,52 @@ pub trait Integrator: Send {
 /// # Ok::<(), kanegen_runtime::integrate::IntegrateError>(())
 /// ```
 pub fn by_name(name: &str, settings: &Settings) -> Result<Box<dyn Integrator>, IntegrateError> {
-    match name {
-        "wilson-theta" => Ok(Box::new(WilsonTheta::new(settings)?)),
-        "newmark" => Ok(Box::new(GeneralizedAlpha::new(
+    let method = name
+        .parse::<Method>()
+        .map_err(|_| IntegrateError::UnknownIntegrator {
+            name: name.to_owned(),
+        })?;
+    by_method(method, settings)
+}
+
+/// The integrator of `method`, configured from `settings`.
+///
+/// # Errors
+/// [`IntegrateError::InvalidSetting`] for a setting the method uses.
+///
+/// # Example
+/// ```
+/// use kanegen_runtime::integrate::{by_method, Settings};
+/// use kanegen_runtime::Method;
+/// let radau = by_method(Method::Radau5, &Settings::default())?;
+/// assert_eq!(radau.name(), Method::Radau5.as_str());
+/// # Ok::<(), kanegen_runtime::integrate::IntegrateError>(())
+/// ```
+pub fn by_method(
+    method: Method,
+    settings: &Settings,
+) -> Result<Box<dyn Integrator>, IntegrateError> {
+    match method {
+        Method::WilsonTheta => Ok(Box::new(WilsonTheta::new(settings)?)),
+        Method::Newmark => Ok(Box::new(GeneralizedAlpha::new(
             "newmark",
             AlphaParameters::newmark(),
             settings,
         )?)),
-        "hht" => Ok(Box::new(GeneralizedAlpha::new(
+        Method::Hht => Ok(Box::new(GeneralizedAlpha::new(
             "hht",
             AlphaParameters::hht(settings.hht_alpha)?,
             settings,
         )?)),
-        "generalized-alpha" => Ok(Box::new(GeneralizedAlpha::new(
+        Method::GeneralizedAlpha => Ok(Box::new(GeneralizedAlpha::new(
             "generalized-alpha",
             AlphaParameters::generalized_alpha(settings.rho_inf)?,
             settings,
         )?)),
-        "rk4" => Ok(Box::new(ExplicitRk::fixed(&rk::RK4, settings.step)?)),
-        "dopri5" => Ok(Box::new(ExplicitRk::adaptive(&rk::DOPRI5, settings)?)),
-        "dop853" => Ok(Box::new(ExplicitRk::adaptive(&rk::DOP853, settings)?)),
-        "radau5" => Ok(Box::new(Radau5::adaptive(settings)?)),
-        _ => Err(IntegrateError::UnknownIntegrator {
-            name: name.to_owned(),
-        }),
+        Method::Rk4 => Ok(Box::new(ExplicitRk::fixed(&rk::RK4, settings.step)?)),
+        Method::Dopri5 => Ok(Box::new(ExplicitRk::adaptive(&rk::DOPRI5, settings)?)),
+        Method::Dop853 => Ok(Box::new(ExplicitRk::adaptive(&rk::DOP853, settings)?)),
+        Method::Radau5 => Ok(Box::new(Radau5::adaptive(settings)?)),
     }
 }
 

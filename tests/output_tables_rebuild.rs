@@ -1,22 +1,18 @@
 //! The run-time rebuild of output tables (used by generated models whose tables are too
-//! large to emit) gives exactly the tables the generator would have emitted.
+//! large to emit) gives exactly the tables the generator would have emitted: both come
+//! from the few numbers of a `GridSpec`, with no model file parsed at run time.
 
-use kanegen_codegen::tables::{GridOptions, output_tables};
-use kanegen_runtime::fields::{outputs, tables_from_data, tables_from_source};
+use kanegen_codegen::tables::{grid_spec, output_tables, strain_stiffness};
+use kanegen_core::grid::GridOptions;
+use kanegen_runtime::fields::{build_tables, outputs};
 
 #[test]
-fn tables_rebuilt_from_the_model_file_equal_the_emitted_ones() {
-    let path = "models/seed_free_full.toml";
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../models/seed_free_full.toml"
-    ))
-    .unwrap();
-    let spec = kanegen_codegen::model::parse_model(path, &text).unwrap();
+fn tables_rebuilt_from_the_grid_spec_equal_the_emitted_ones() {
+    let spec = kanegen_testkit::spec("seed_free_full");
     let eom = kanegen_codegen::kane::derive(&spec, Default::default());
-    let data = output_tables(&spec, &eom, GridOptions::default());
-    let emitted = tables_from_data(&data);
-    let rebuilt = tables_from_source(path, &text, &data.stiffness);
+    let emitted = output_tables(&spec, &eom, GridOptions::default());
+    let rebuilt = build_tables(&grid_spec(&spec, strain_stiffness(&eom)));
+    assert_eq!(emitted, rebuilt, "the two builds differ");
     let nd = emitted.deformation_count();
     assert_eq!(nd, rebuilt.deformation_count());
     let q: Vec<f64> = (0..nd).map(|i| 0.01 * (i as f64 - 3.0)).collect();

@@ -1,6 +1,4 @@
-//! Assumed-mode families (PHYSICS.md §3) and their integrals on [0, 1].
-//!
-//! OWNER: helper "modes". Public API below is the contract used by `kane`.
+//! Assumed-mode families (docs/physics.md §3) and their integrals on [0, 1].
 //!
 //! Every spatial function kanegen integrates is separable, f(ξ) g(η), so every plate
 //! integral is a product of one-dimensional integrals of products of [`Fn1`] on [0, 1].
@@ -24,7 +22,9 @@
 //!   at those inner points are tabulated once, so a kernel table costs O(nodes × 10).
 
 use std::collections::BTreeMap;
-use std::f64::consts::{FRAC_PI_2, PI};
+use std::f64::consts::FRAC_PI_2;
+
+use crate::quadrature::gauss_legendre_symmetric;
 use std::sync::{Arc, OnceLock};
 
 /// A function of one non-dimensional variable (ξ = x/a or η = y/b) on [0, 1].
@@ -400,61 +400,13 @@ const FREQ_MARGIN: f64 = 4.0;
 /// Largest ω h / 2 used by [`eval`] for the kernels (cheap, so very conservative).
 const EVAL_KAPPA: f64 = 6.0;
 
-/// n-point Gauss–Legendre nodes (ascending) and weights on [−1, 1], by Newton's method
-/// on the three-term recurrence of the Legendre polynomials.
-fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
-    let mut x = vec![0.0; n];
-    let mut w = vec![0.0; n];
-    let nf = n as f64;
-    // Legendre P_n and its derivative at t.
-    let legendre = |t: f64| -> (f64, f64) {
-        let (mut p0, mut p1) = (1.0, t);
-        for k in 2..=n {
-            let kf = k as f64;
-            let p2 = ((2.0 * kf - 1.0) * t * p1 - (kf - 1.0) * p0) / kf;
-            p0 = p1;
-            p1 = p2;
-        }
-        if n == 0 {
-            return (1.0, 0.0);
-        }
-        if n == 1 {
-            return (t, 1.0);
-        }
-        let dp = nf * (t * p1 - p0) / (t * t - 1.0);
-        (p1, dp)
-    };
-    for i in 0..n.div_ceil(2) {
-        // i-th largest root.
-        let mut t = (PI * (i as f64 + 0.75) / (nf + 0.5)).cos();
-        for _ in 0..100 {
-            let (p, dp) = legendre(t);
-            let dt = p / dp;
-            t -= dt;
-            if dt.abs() <= 1e-17 {
-                break;
-            }
-        }
-        let (_, dp) = legendre(t);
-        let wt = 2.0 / ((1.0 - t * t) * dp * dp);
-        x[n - 1 - i] = t;
-        x[i] = -t;
-        w[n - 1 - i] = wt;
-        w[i] = wt;
-    }
-    if n % 2 == 1 {
-        x[n / 2] = 0.0;
-    }
-    (x, w)
-}
-
 fn rule(n: usize) -> &'static (Vec<f64>, Vec<f64>) {
     static OUTER: OnceLock<(Vec<f64>, Vec<f64>)> = OnceLock::new();
     static INNER: OnceLock<(Vec<f64>, Vec<f64>)> = OnceLock::new();
     if n == GL_N {
-        OUTER.get_or_init(|| gauss_legendre(GL_N))
+        OUTER.get_or_init(|| gauss_legendre_symmetric(GL_N))
     } else {
-        INNER.get_or_init(|| gauss_legendre(INNER_N))
+        INNER.get_or_init(|| gauss_legendre_symmetric(INNER_N))
     }
 }
 
@@ -747,11 +699,11 @@ mod tests {
 
     #[test]
     fn gauss_legendre_small_rules_match_closed_forms() {
-        let (x, w) = gauss_legendre(2);
+        let (x, w) = gauss_legendre_symmetric(2);
         let r = 1.0 / 3.0_f64.sqrt();
         assert!((x[0] + r).abs() < 2.5e-16 && (x[1] - r).abs() < 2.5e-16);
         assert!((w[0] - 1.0).abs() < 5e-16 && (w[1] - 1.0).abs() < 5e-16);
-        let (x, w) = gauss_legendre(3);
+        let (x, w) = gauss_legendre_symmetric(3);
         let r = 0.6_f64.sqrt();
         assert!((x[0] + r).abs() < 2.5e-16 && x[1] == 0.0 && (x[2] - r).abs() < 2.5e-16);
         assert!((w[0] - 5.0 / 9.0).abs() < 5e-16 && (w[1] - 8.0 / 9.0).abs() < 5e-16);
@@ -759,7 +711,7 @@ mod tests {
 
     #[test]
     fn gauss_legendre_32_integrates_monomials_exactly() {
-        let (x, w) = gauss_legendre(GL_N);
+        let (x, w) = gauss_legendre_symmetric(GL_N);
         assert!((w.iter().sum::<f64>() - 2.0).abs() < 4e-15);
         for k in 0..2 * GL_N {
             let q: f64 = x.iter().zip(&w).map(|(x, w)| w * x.powi(k as i32)).sum();

@@ -4,7 +4,8 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use super::{AnalysisError, write_atomic};
+use crate::output::write_atomic;
+use kanegen_runtime::analysis::AnalysisError;
 
 /// How a series is stroked.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -146,6 +147,6 @@ impl Chart {
     /// As [`Chart::to_svg`] and [`write_atomic`].
     pub fn write_svg(&self, path: &Path) -> Result<(), AnalysisError> {
         let svg = self.to_svg()?;
-        write_atomic(path, svg.as_bytes())
+        Ok(write_atomic(path, svg.as_bytes())?)
     }
 }

@@ -5,15 +5,16 @@
 
 use std::f64::consts::PI;
 
+use kanegen_cli::output::write_atomic;
+use kanegen_cli::validation::{
+    self, Counts, Derived, LEISSA_SQUARE, Plate, StudyOptions, TABLE1_PLATE, WRIGHT_FLAPWISE,
+};
 use kanegen_codegen::kane::{self, DeriveOptions};
 use kanegen_runtime::Order;
+use kanegen_runtime::analysis::Truncation;
 use kanegen_runtime::analysis::beam::{self, Plane};
 use kanegen_runtime::analysis::campbell::{Campbell, SpinRange};
 use kanegen_runtime::analysis::frequencies::{self, Mode, QuadraticSystem, Stability};
-use kanegen_runtime::analysis::validation::{
-    self, Counts, Derived, LEISSA_SQUARE, Plate, StudyOptions, TABLE1_PLATE, WRIGHT_FLAPWISE,
-};
-use kanegen_runtime::analysis::{SpinView, Truncation, write_atomic};
 use nalgebra::DMatrix;
 
 fn transverse_hz(modes: &[Mode]) -> Vec<f64> {
@@ -79,10 +80,9 @@ fn zero_order_jacobians_of_a_derived_model_agree_with_the_spin_matrices() {
     );
     let sm = kane::spin_matrices(&spec, DeriveOptions::default());
     for omega in [0.0, 7.5, 20.0] {
-        let lin = frequencies::linearize_derived(&eom, "zero", Order::Zero, omega).unwrap();
-        let d = lin
-            .discrepancy(&SpinView::from(&sm), Truncation::Zero)
-            .unwrap();
+        let lin =
+            kanegen_cli::validation::linearize_derived(&eom, "zero", Order::Zero, omega).unwrap();
+        let d = lin.discrepancy(&sm, Truncation::Zero).unwrap();
         assert!(d <= 1e-12, "Ω = {omega}: {d}");
         assert_eq!(lin.newton_iterations, 0);
     }
@@ -294,7 +294,7 @@ fn full_order_is_linearised_about_its_steady_deformed_state() {
             ..DeriveOptions::default()
         },
     );
-    let lin = frequencies::linearize_derived(&eom, "full", Order::Full, 10.0).unwrap();
+    let lin = kanegen_cli::validation::linearize_derived(&eom, "full", Order::Full, 10.0).unwrap();
     assert!(lin.newton_iterations >= 1);
     // The centrifugal load stretches the plate (q_stretch_x_1_1 first); no transverse load.
     assert!(lin.equilibrium[0] > 0.0, "{:?}", lin.equilibrium);
@@ -339,8 +339,7 @@ fn campbell_marks_the_zero_order_loss_of_stability_and_writes_files() {
     let d = Derived::new(&TABLE1_PLATE, Counts::transverse_only([3, 2])).unwrap();
     let f0 = d.transverse_modes(Truncation::Zero, 0.0, 1).unwrap()[0].frequency_hz;
     let omegas = "0:20:1".parse::<SpinRange>().unwrap().values();
-    let c = Campbell::of_spin_matrices("plate", &SpinView::from(&d.spin), &d.transverse, &omegas)
-        .unwrap();
+    let c = Campbell::of_spin_matrices("plate", &d.spin, &d.transverse, &omegas).unwrap();
     assert_eq!(c.branches.len(), 2);
     let zero = &c.branches[0];
     let wc = zero.loss_of_stability.unwrap();
@@ -354,8 +353,10 @@ fn campbell_marks_the_zero_order_loss_of_stability_and_writes_files() {
     let dir = scratch("campbell");
     let csv = dir.join("c.csv");
     let svg = dir.join("c.svg");
-    c.write_csv(&csv, 3).unwrap();
-    c.chart(3).write_svg(&svg).unwrap();
+    kanegen_cli::analysis::write_campbell_csv(&c, &csv, 3).unwrap();
+    kanegen_cli::analysis::campbell_chart(&c, 3)
+        .write_svg(&svg)
+        .unwrap();
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
     assert_eq!(

@@ -1,15 +1,16 @@
 //! Work-precision: the reference, the ladders, time-to-target interpolation, the CSV.
 
+use kanegen_cli::stability::{Case, json};
+use kanegen_cli::workprecision::{Point, TimeTo, WpOptions, run};
+use kanegen_runtime::Method;
 use kanegen_runtime::integrate::Stats;
 use kanegen_runtime::problems::TwoDof;
-use kanegen_runtime::stability_campaign::{Case, json};
-use kanegen_runtime::workprecision::{Point, TimeTo, WpOptions, run};
 
 #[test]
 fn study_on_a_problem_with_an_exact_solution() {
     let model = TwoDof::new();
     let opts = WpOptions {
-        methods: vec!["newmark".into(), "radau5".into()],
+        methods: vec![Method::Newmark, Method::Radau5],
         t_end: Some(2.0),
         intervals: 200,
         run_budget: 0.5,
@@ -44,18 +45,13 @@ fn study_on_a_problem_with_an_exact_solution() {
     assert!(csv.starts_with("method,setting,error,time_s,steps,rhs_evals\n"));
     assert_eq!(csv.lines().count(), wp.points.len() + 1);
     assert!(!csv.contains("NaN") && !csv.contains("inf"));
-    let svg = kanegen_runtime::output::svg(&wp.panels(), 900, 380).unwrap();
+    let svg = kanegen_cli::output::svg(&wp.panels(), 900, 380).unwrap();
     assert!(svg.contains("paper: Wilson"));
-    assert!(
-        run(
-            &model,
-            &WpOptions {
-                methods: vec!["euler".into()],
-                ..opts
-            }
-        )
-        .is_err()
-    );
+    // An unknown method cannot reach `run` any more (the options hold `Method`s); the
+    // word is refused where it is parsed, with the valid names.
+    let e = "euler".parse::<Method>().unwrap_err().to_string();
+    assert!(e.contains("wilson-theta") && e.contains("radau5"), "{e}");
+    let _ = opts;
 }
 
 fn point(method: &str, error: f64, time_s: f64) -> Point {
@@ -74,7 +70,7 @@ fn point(method: &str, error: f64, time_s: f64) -> Point {
 fn time_to_a_target_is_interpolated_on_the_log_log_curve() {
     let model = TwoDof::new();
     let opts = WpOptions {
-        methods: vec!["newmark".into()],
+        methods: vec![Method::Newmark],
         t_end: Some(0.5),
         intervals: 10,
         run_budget: 0.01,
@@ -100,7 +96,7 @@ fn time_to_a_target_is_interpolated_on_the_log_log_curve() {
 fn campaign_json_has_the_fields_and_no_non_finite_numbers() {
     let case = Case {
         scene: "stab_x",
-        method: "rk4",
+        method: Method::Rk4,
         setting: "h = 1e-3 s".into(),
         t_end: 1.0,
         t_reached: 0.01,

@@ -9,22 +9,19 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use crate::model::{Model, Motion};
+use crate::Registry;
 use crate::output::{Panel, Series, write_atomic, write_svg};
-use crate::sim::{SimOptions, SimResult, simulate};
-
-fn find<'a>(models: &[&'a dyn Model], name: &str) -> Result<&'a dyn Model, String> {
-    crate::cli::find_model(models, name)
-}
+use crate::simulate::{SimOptions, SimResult, simulate};
+use kanegen_runtime::model::Motion;
 
 fn run_scene(
-    models: &[&dyn Model],
+    models: &Registry<'_>,
     dir: &Path,
     name: &str,
     opts: SimOptions,
     log: &mut String,
 ) -> Result<SimResult, String> {
-    let m = find(models, name)?;
+    let m = models.find(name)?;
     eprintln!("running {name} …");
     let r = simulate(m, &opts)?;
     let stem = format!("{name}_{}", r.integrator);
@@ -45,7 +42,9 @@ fn curve(r: &SimResult, column: &str, label: &str) -> Series {
 fn outcome_word(r: &SimResult) -> String {
     if r.diverged() {
         match &r.report.outcome {
-            crate::integrate::Outcome::Diverged { t, .. } => format!("diverged at t = {t:.3} s"),
+            kanegen_runtime::integrate::Outcome::Diverged { t, .. } => {
+                format!("diverged at t = {t:.3} s")
+            }
             _ => "diverged".into(),
         }
     } else {
@@ -76,13 +75,15 @@ pub fn relative_difference(a: &SimResult, b: &SimResult, column: &str) -> f64 {
 ///
 /// # Errors
 /// A missing seed model, an integration failure that is not divergence, or a file error.
-pub fn run_demo(models: &[&dyn Model], dir: &Path) -> Result<String, String> {
+pub fn run_demo(models: &Registry<'_>, dir: &Path) -> Result<String, String> {
     let mut log = String::new();
     let mut table = String::from(
         "| scene | model | order | integrator | steps | RHS evals | wall [s] | max abs(tip) [m] | energy drift (max, rel.) | result |\n|---|---|---|---|---:|---:|---:|---:|---:|---|\n",
     );
-    let mut row = |scene: &str, r: &SimResult, models: &[&dyn Model]| {
-        let order = find(models, r.model).map_or("?", |m| m.info().order.as_str());
+    let mut row = |scene: &str, r: &SimResult, models: &Registry<'_>| {
+        let order = models
+            .find(r.model)
+            .map_or("?", |m| m.info().order.as_str());
         let _ = writeln!(
             table,
             "| {scene} | {} | {order} | {} ({}) | {} | {} | {:.2} | {:.4e} | {} | {} |",

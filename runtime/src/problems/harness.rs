@@ -1,19 +1,20 @@
-//! Helpers shared by the integrator tests.
-#![allow(dead_code)]
+//! Running a problem and measuring it: the helpers the integrator tests, benches and
+//! examples share (collect every sample, error against an exact solution, observed order).
 
 use std::ops::ControlFlow;
 
-use kanegen_runtime::Model;
-use kanegen_runtime::integrate::{
-    Integrator, OutputSpec, Report, Run, Settings, by_name, simulate,
-};
-use kanegen_runtime::problems::ExactSolution;
+use super::ExactSolution;
+use crate::Model;
+use crate::integrate::{Integrator, OutputSpec, Report, Run, Settings, by_name, simulate};
 
 /// One observer sample.
 #[derive(Clone, Debug)]
 pub struct Sample {
+    /// Time, s.
     pub t: f64,
+    /// Coordinates.
     pub q: Vec<f64>,
+    /// Speeds.
     pub u: Vec<f64>,
 }
 
@@ -89,18 +90,21 @@ pub fn fixed(step: f64) -> Settings {
 /// under a spin-up). A many-mode stiff problem with an exact solution, linear with
 /// constant mass.
 pub struct ManyModes {
+    /// Modal frequencies ω_i, rad/s.
     pub omega: [f64; MANY],
+    /// Loading frequency ν, rad/s.
     pub nu: f64,
     q: [[f64; MANY]; MANY],
     k: Vec<f64>,
 }
 
+/// Number of modes of [`ManyModes`].
 pub const MANY: usize = 12;
 
-static MANY_INFO: kanegen_runtime::ModelInfo = kanegen_runtime::ModelInfo {
+static MANY_INFO: crate::ModelInfo = crate::ModelInfo {
     name: "many-modes",
-    order: kanegen_runtime::Order::Full,
-    motion: kanegen_runtime::Motion::SpinUp {
+    order: crate::Order::Full,
+    motion: crate::Motion::SpinUp {
         steady_rate: 0.0,
         ramp_time: 1.0,
     },
@@ -113,9 +117,9 @@ static MANY_INFO: kanegen_runtime::ModelInfo = kanegen_runtime::ModelInfo {
     linear: true,
     initial_q: &[0.0; MANY],
     initial_u: &[0.0; MANY],
-    simulation: kanegen_runtime::SimulationDefaults {
+    simulation: crate::SimulationDefaults {
         t_end: 10.0,
-        integrator: "radau5",
+        integrator: crate::Method::Radau5,
         step: 1e-3,
         rtol: 1e-6,
         atol: 1e-9,
@@ -123,6 +127,7 @@ static MANY_INFO: kanegen_runtime::ModelInfo = kanegen_runtime::ModelInfo {
 };
 
 impl ManyModes {
+    /// The problem as documented on the type.
     pub fn new() -> Self {
         let omega: [f64; MANY] = std::array::from_fn(|i| 10f64.powf(4.0 * i as f64 / 11.0));
         let q = Self::reflector();
@@ -166,7 +171,13 @@ impl ManyModes {
     }
 }
 
-impl kanegen_runtime::problems::ExactSolution for ManyModes {
+impl Default for ManyModes {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl super::ExactSolution for ManyModes {
     fn exact(&self, t: f64, q: &mut [f64], u: &mut [f64]) {
         q.fill(0.0);
         u.fill(0.0);
@@ -181,7 +192,7 @@ impl kanegen_runtime::problems::ExactSolution for ManyModes {
 }
 
 impl Model for ManyModes {
-    fn info(&self) -> &'static kanegen_runtime::ModelInfo {
+    fn info(&self) -> &'static crate::ModelInfo {
         &MANY_INFO
     }
     fn spin(&self, _t: f64) -> Option<(f64, f64)> {
@@ -209,14 +220,14 @@ impl Model for ManyModes {
     fn mass_v_dq(&self, _t: f64, _q: &[f64], _v: &[f64], out: &mut [f64]) {
         out.fill(0.0);
     }
-    fn outputs(&self, _t: f64, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
+    fn outputs(&self, _t: f64, q: &[f64], u: &[f64]) -> crate::Outputs {
         let mut e = 0.5 * u.iter().map(|x| x * x).sum::<f64>();
         for r in 0..MANY {
             for c in 0..MANY {
                 e += 0.5 * q[r] * self.k[r + c * MANY] * q[c];
             }
         }
-        kanegen_runtime::Outputs {
+        crate::Outputs {
             omega: 0.0,
             theta: 0.0,
             tip: q[0],

@@ -13,19 +13,21 @@
 //! energy and momentum drift (free full-order scenes, where the equations conserve both),
 //! steps, rejected steps, wall time and a verdict in words. An explicit method beyond its
 //! stability limit is stopped by the driver's divergence detection, and the verdict quotes
-//! the limit estimated from the linearization ([`crate::integrate::stability`]); no
+//! the limit estimated from the linearization ([`kanegen_runtime::integrate::stability`]); no
 //! non-finite number is ever printed (absent values are `—` in text, `null` in JSON).
 
 use std::fmt::Write as _;
 use std::ops::ControlFlow;
 use std::time::Instant;
 
-use crate::integrate::stability::{explicit_step_limit, linearized_eigenvalues};
-use crate::integrate::{
-    self, DivergenceReason, INTEGRATOR_NAMES, Outcome, OutputSpec, Run, Settings, State,
-    is_adaptive, is_explicit,
+use kanegen_runtime::Method;
+use kanegen_runtime::integrate::stability::{explicit_step_limit, linearized_eigenvalues};
+use kanegen_runtime::integrate::{
+    self, DivergenceReason, Outcome, OutputSpec, Run, Settings, State,
 };
-use crate::model::{Model, Motion, Order};
+use kanegen_runtime::model::{Model, Motion, Order};
+
+use crate::Registry;
 
 /// One scene of the campaign.
 #[derive(Clone, Copy, Debug)]
@@ -130,7 +132,7 @@ pub struct Case {
     /// Model name.
     pub scene: &'static str,
     /// Integrator name.
-    pub method: &'static str,
+    pub method: Method,
     /// The setting, as text (`h = 1e-3 s` or `rtol 1e-6`).
     pub setting: String,
     /// End time asked for, s.
@@ -159,9 +161,9 @@ pub struct Case {
     pub verdict: String,
 }
 
-fn settings(model: &dyn Model, scene: &Scene, method: &str) -> (Settings, String) {
+fn settings(model: &dyn Model, scene: &Scene, method: Method) -> (Settings, String) {
     let mut s = Settings::from_defaults(&model.info().simulation);
-    if is_adaptive(method) {
+    if method.is_adaptive() {
         (s.rtol, s.atol) = TOLERANCE;
         (s, format!("rtol {:e}", s.rtol))
     } else {
@@ -177,14 +179,14 @@ fn explicit_limit(model: &dyn Model, poly: &[f64]) -> Option<f64> {
 }
 
 /// Run one (scene, method); `model` must be the scene's model.
-pub fn run_one(model: &dyn Model, scene: &Scene, method: &'static str, quick: bool) -> Case {
+pub fn run_one(model: &dyn Model, scene: &Scene, method: Method, quick: bool) -> Case {
     let info = model.info();
     let t_end = if quick {
         info.simulation.t_end.min(scene.quick_t_end)
     } else {
         info.simulation.t_end
     };
-    let budget = if is_explicit(method) {
+    let budget = if method.is_explicit() {
         STEP_BUDGET[usize::from(quick)]
     } else {
         IMPLICIT_STEP_BUDGET
@@ -207,7 +209,7 @@ pub fn run_one(model: &dyn Model, scene: &Scene, method: &'static str, quick: bo
         explicit_limit: None,
         verdict: String::new(),
     };
-    let mut integrator = match integrate::by_name(method, &settings) {
+    let mut integrator = match integrate::by_method(method, &settings) {
         Ok(i) => i,
         Err(e) => {
             case.verdict = format!("not run: {e}");
@@ -286,7 +288,7 @@ pub fn run_one(model: &dyn Model, scene: &Scene, method: &'static str, quick: bo
             if let Some(d) = case.energy_drift {
                 let _ = write!(v, "; energy drift {d:.1e}");
             }
-            if is_adaptive(method) {
+            if method.is_adaptive() {
                 let _ = write!(v, "; mean step {mean_step:.2e} s");
             }
             if let Some(l) = case.explicit_limit
@@ -323,7 +325,7 @@ pub fn run_one(model: &dyn Model, scene: &Scene, method: &'static str, quick: bo
             // physics diverges. A fixed step beyond the limit is the method's instability.
             let limit = explicit_step_limit_exceeded
                 .or(case.explicit_limit.filter(|l| *step > *l))
-                .filter(|_| bounded || !is_adaptive(method));
+                .filter(|_| bounded || !method.is_adaptive());
             match (limit, bounded) {
                 (Some(l), _) => format!(
                     "UNSTABLE, stopped at t = {t:.4} s ({what}{rate}): step {step:.2e} s \
@@ -366,11 +368,11 @@ fn describe(reason: &DivergenceReason, n: usize) -> String {
 ///
 /// # Errors
 /// A scene's model is not compiled in.
-pub fn run(models: &[&dyn Model], o: CampaignOptions) -> Result<Vec<Case>, String> {
+pub fn run(models: &Registry<'_>, o: CampaignOptions) -> Result<Vec<Case>, String> {
     let mut cases = Vec::new();
     for scene in &SCENES {
-        let model = crate::cli::find_model(models, scene.model)?;
-        for method in INTEGRATOR_NAMES {
+        let model = models.find(scene.model)?;
+        for &method in Method::ALL {
             cases.push(run_one(model, scene, method, o.quick));
         }
     }
@@ -391,7 +393,7 @@ pub fn json(cases: &[Case]) -> serde_json::Value {
             .map(|c| {
                 serde_json::json!({
                     "scene": c.scene,
-                    "method": c.method,
+                    "method": c.method.as_str(),
                     "setting": c.setting,
                     "bounded": c.bounded,
                     "completed": c.completed,
@@ -412,8 +414,8 @@ pub fn json(cases: &[Case]) -> serde_json::Value {
 }
 
 /// Whether `method` is implicit (the methods that must stay bounded on every bounded scene).
-pub fn is_implicit(method: &str) -> bool {
-    !is_explicit(method)
+pub fn is_implicit(method: Method) -> bool {
+    !method.is_explicit()
 }
 
 /// The campaign as text: one table per scene, then the summary.
@@ -478,7 +480,7 @@ pub fn summary(cases: &[Case]) -> String {
     }
     let stopped: Vec<&Case> = cases
         .iter()
-        .filter(|c| is_explicit(c.method) && bounded_scene(c) && !c.bounded)
+        .filter(|c| c.method.is_explicit() && bounded_scene(c) && !c.bounded)
         .collect();
     let _ = writeln!(
         s,
@@ -522,10 +524,10 @@ pub fn summary(cases: &[Case]) -> String {
     }
     let radau = cases
         .iter()
-        .find(|c| c.scene == "stab_many_modes" && c.method == "radau5");
+        .find(|c| c.scene == "stab_many_modes" && c.method == Method::Radau5);
     let dopri = cases
         .iter()
-        .find(|c| c.scene == "stab_many_modes" && c.method == "dopri5");
+        .find(|c| c.scene == "stab_many_modes" && c.method == Method::Dopri5);
     if let (Some(r), Some(d)) = (radau, dopri)
         && r.steps > 0
     {

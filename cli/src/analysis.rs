@@ -4,11 +4,16 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::campbell::{Campbell, SpinRange};
-use super::frequencies::{self, Stability};
-use super::validation::{StudyOptions, report};
-use super::{AnalysisError, SpinView, Truncation, write_atomic};
-use crate::model::{Model, Motion, Order};
+use std::f64::consts::PI;
+
+use kanegen_runtime::analysis::campbell::{Campbell, SpinRange, unstable};
+
+use crate::output::write_atomic;
+use crate::plot::{Chart, Series, Stroke};
+use crate::validation::{StudyOptions, report};
+use kanegen_runtime::analysis::frequencies::{self, Stability};
+use kanegen_runtime::analysis::{AnalysisError, Truncation};
+use kanegen_runtime::model::{Model, Motion, Order};
 
 /// The spin rate of a model's own scene: Ω of a prescribed spin-up, ω(0) of a free hub.
 pub fn default_spin(model: &dyn Model) -> f64 {
@@ -35,8 +40,8 @@ pub fn frequencies_command(
     // The jacobian linearisation must match the generator's spin matrices (zero and first
     // order, about the undeformed state).
     let check = match (info.order, model.spin_matrices()) {
-        (Order::Zero, Some(sm)) => Some(lin.discrepancy(&SpinView::from(sm), Truncation::Zero)?),
-        (Order::First, Some(sm)) => Some(lin.discrepancy(&SpinView::from(sm), Truncation::First)?),
+        (Order::Zero, Some(sm)) => Some(lin.discrepancy(sm, Truncation::Zero)?),
+        (Order::First, Some(sm)) => Some(lin.discrepancy(sm, Truncation::First)?),
         _ => None,
     };
     if json {
@@ -123,17 +128,17 @@ pub fn campbell_command(
     let range: SpinRange = range.parse()?;
     let c = Campbell::of_model(model, &range)?;
     if plot.is_none() && out.is_none() {
-        let csv = c.to_csv(count)?;
+        let csv = campbell_csv(&c, count)?;
         return String::from_utf8(csv)
             .map_err(|e| AnalysisError(format!("the CSV is not UTF-8: {e}")));
     }
     let mut text = String::new();
     if let Some(p) = out {
-        c.write_csv(p, count)?;
+        write_campbell_csv(&c, p, count)?;
         let _ = writeln!(text, "wrote {}", p.display());
     }
     if let Some(p) = plot {
-        c.chart(count).write_svg(p)?;
+        campbell_chart(&c, count).write_svg(p)?;
         let _ = writeln!(text, "wrote {}", p.display());
     }
     for b in &c.branches {
@@ -171,5 +176,114 @@ pub fn validate_command(quick: bool, out: Option<&Path>) -> Result<String, Analy
             Ok(format!("wrote {}\n", p.display()))
         }
         None => Ok(md),
+    }
+}
+
+/// The diagram as CSV: `omega_rad_s, spin_hz` (the line f = Ω/2π), then for each branch
+/// the frequencies (Hz, negative when divergent) of its first `count`
+/// transverse-dominated modes and a column `<branch>_unstable` (0/1).
+///
+/// # Errors
+/// A CSV encoding error.
+pub fn campbell_csv(c: &Campbell, count: usize) -> Result<Vec<u8>, AnalysisError> {
+    let e = |e: csv::Error| AnalysisError(format!("cannot encode the CSV: {e}"));
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut header = vec!["omega_rad_s".to_owned(), "spin_hz".to_owned()];
+    for b in &c.branches {
+        header.extend((1..=count).map(|k| format!("{}_{k}_hz", b.name)));
+        header.push(format!("{}_unstable", b.name));
+    }
+    w.write_record(&header).map_err(e)?;
+    for (i, &omega) in c.omegas.iter().enumerate() {
+        let mut row = vec![format!("{omega}"), format!("{}", omega / (2.0 * PI))];
+        for b in &c.branches {
+            let t = Campbell::transverse(&b.modes[i], count);
+            for k in 0..count {
+                row.push(
+                    t.get(k)
+                        .map_or(String::new(), |m| format!("{}", m.frequency_hz)),
+                );
+            }
+            row.push(if unstable(&b.modes[i]) { "1" } else { "0" }.to_owned());
+        }
+        w.write_record(&row).map_err(e)?;
+    }
+    w.into_inner()
+        .map_err(|e| AnalysisError(format!("cannot encode the CSV: {e}")))
+}
+
+/// Write [`campbell_csv`] atomically.
+///
+/// # Errors
+/// As [`campbell_csv`] and [`write_atomic`].
+pub fn write_campbell_csv(c: &Campbell, path: &Path, count: usize) -> Result<(), AnalysisError> {
+    Ok(write_atomic(path, &campbell_csv(c, count)?)?)
+}
+
+/// The chart: each branch's first `count` transverse-dominated modes (zero order red
+/// dashed, first order blue, full order green dotted), the line f = Ω/2π, and a
+/// vertical line where the zero-order model loses stability.
+pub fn campbell_chart(c: &Campbell, count: usize) -> Chart {
+    let mut series = Vec::new();
+    let (w0, w1) = (
+        c.omegas.first().copied().unwrap_or(0.0),
+        c.omegas.last().copied().unwrap_or(0.0),
+    );
+    series.push(Series {
+        label: Some("f = Ω/2π".to_owned()),
+        points: vec![(w0, w0 / (2.0 * PI)), (w1, w1 / (2.0 * PI))],
+        color: (120, 120, 120),
+        stroke: Stroke::Dotted,
+    });
+    for b in &c.branches {
+        let (color, stroke) = match b.name {
+            "zero" => ((200, 30, 30), Stroke::Dashed),
+            "first" => ((20, 60, 200), Stroke::Solid),
+            _ => ((20, 150, 60), Stroke::Dotted),
+        };
+        for k in 0..count {
+            let points: Vec<(f64, f64)> = c
+                .omegas
+                .iter()
+                .zip(&b.modes)
+                .filter_map(|(&w, m)| {
+                    Campbell::transverse(m, count)
+                        .get(k)
+                        .map(|m| (w, m.frequency_hz))
+                })
+                .collect();
+            if points.is_empty() {
+                continue;
+            }
+            series.push(Series {
+                label: (k == 0).then(|| format!("{} order", b.name)),
+                points,
+                color,
+                stroke,
+            });
+        }
+    }
+    if let Some(zero) = c.branches.iter().find(|b| b.name == "zero")
+        && let Some(wc) = zero.loss_of_stability
+    {
+        let (lo, hi) = series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.1))
+            .fold((f64::MAX, f64::MIN), |(lo, hi), y| (lo.min(y), hi.max(y)));
+        series.push(Series {
+            label: Some(format!("zero order loses stability, Ω = {wc:.4} rad/s")),
+            points: vec![(wc, lo), (wc, hi)],
+            color: (200, 30, 30),
+            stroke: Stroke::Dotted,
+        });
+    }
+    Chart {
+        title: format!(
+            "Campbell diagram of {} (first {count} transverse modes; divergent modes plotted as −σ/2π)",
+            c.model
+        ),
+        x_label: "spin rate Ω (rad/s)".to_owned(),
+        y_label: "frequency (Hz)".to_owned(),
+        series,
     }
 }

@@ -1,20 +1,11 @@
 //! Table-driven outputs (`kanegen_codegen::tables` + `kanegen_runtime::fields`) against the
 //! symbolic outputs of the derivation, evaluated by the expression graph.
 //!
-//! kanegen-codegen does not depend on kanegen-runtime (the runtime depends on the
-//! codegen), so the two runtime files the table path needs are compiled into this test
-//! directly: `fields.rs` names only `crate::model::Outputs`.
+//! The tables are built by `kanegen_core::grid` (through the generator's
+//! `tables::output_tables`) and evaluated by `kanegen_runtime::fields`, the two crates the
+//! generated code of a large model uses.
 //!
-//! Timing: `CARGO_TARGET_DIR=/work/target-tables cargo test --release -p kanegen-codegen
-//! --test tables -- --nocapture timing`.
-
-#[allow(dead_code, missing_docs)]
-#[path = "../../runtime/src/model.rs"]
-mod model;
-
-#[allow(dead_code, missing_docs)]
-#[path = "../../runtime/src/fields.rs"]
-mod fields;
+//! Timing: `cargo test --release --test output_tables -- --nocapture timing`.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -22,56 +13,15 @@ use std::time::Instant;
 use kanegen_codegen::kane::{self, DeriveOptions, EquationsOfMotion};
 use kanegen_codegen::model::{ModelSpec, parse_model};
 use kanegen_codegen::modes::{self, Fn1, Integrator1D};
-use kanegen_codegen::tables::{
-    self, AxisData, FamilyData, GridOptions, OutputTableData, composite_axis,
-};
+use kanegen_codegen::tables;
+use kanegen_core::grid::{self, Axis, GridOptions, OutputTables};
+use kanegen_core::quadrature;
+use kanegen_runtime::fields;
 
 /// Agreement required between the table and the symbolic outputs.
 const AGREE: f64 = 1e-10;
 /// Largest change allowed when the grid is doubled.
 const CONVERGED: f64 = 1e-12;
-
-fn leak(v: &[f64]) -> &'static [f64] {
-    v.to_vec().leak()
-}
-
-fn runtime_axis(a: &AxisData) -> fields::Axis {
-    fields::Axis {
-        per_panel: a.per_panel,
-        nodes: leak(&a.nodes),
-        weights: leak(&a.weights),
-        panel_integral: leak(&a.panel_integral),
-    }
-}
-
-fn runtime_family(f: &FamilyData) -> fields::Family {
-    fields::Family {
-        nx: f.nx,
-        ny: f.ny,
-        x: leak(&f.x),
-        x_d: leak(&f.x_d),
-        y: leak(&f.y),
-        y_d: leak(&f.y_d),
-    }
-}
-
-/// The runtime tables of `d` (leaked: each test builds a handful).
-fn runtime_tables(d: &OutputTableData) -> fields::OutputTables {
-    fields::OutputTables {
-        length: d.length,
-        width: d.width,
-        hub_radius: d.hub_radius,
-        areal_density: d.areal_density,
-        hub_inertia: d.hub_inertia,
-        x: runtime_axis(&d.x),
-        y: runtime_axis(&d.y),
-        stretch_x: runtime_family(&d.stretch_x),
-        stretch_y: runtime_family(&d.stretch_y),
-        transverse: runtime_family(&d.transverse),
-        tip: leak(&d.tip),
-        stiffness: d.stiffness.clone().leak(),
-    }
-}
 
 /// SplitMix64 → uniform in [−1, 1).
 struct Rng(u64);
@@ -103,8 +53,8 @@ fn random_state(spec: &ModelSpec, rng: &mut Rng) -> State {
     let mut u = Vec::new();
     for m in kane::modes_of(spec) {
         let (n, amp) = match m.family {
-            "transverse" => (spec.modes.transverse, 0.15),
-            "stretch_x" => (spec.modes.stretch_x, 1e-2),
+            kanegen_core::ModeFamily::Transverse => (spec.modes.transverse, 0.15),
+            kanegen_core::ModeFamily::StretchX => (spec.modes.stretch_x, 1e-2),
             _ => (spec.modes.stretch_y, 1e-2),
         };
         let per = amp * a / f64::from(n[0] * n[1]);
@@ -153,14 +103,14 @@ fn rel(a: f64, b: f64, scale: f64) -> f64 {
     if s == 0.0 { 0.0 } else { (a - b).abs() / s }
 }
 
-fn tip_scale(d: &OutputTableData, st: &State) -> f64 {
+fn tip_scale(d: &OutputTables, st: &State) -> f64 {
     let nt = d.tip.len();
     let qt = &st.q[st.q.len() - nt..];
     d.tip.iter().zip(qt).map(|(c, q)| (c * q).abs()).sum()
 }
 
 fn seed_models() -> Vec<(String, ModelSpec)> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models");
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models");
     let files = kanegen_codegen::model_files(&dir).expect("models/ is readable");
     assert!(!files.is_empty(), "no seed models in {}", dir.display());
     files
@@ -236,7 +186,7 @@ fn table_outputs_match_the_symbolic_outputs() {
     for (label, spec) in agreement_models() {
         let eom = kane::derive(&spec, DeriveOptions::default());
         let data = tables::output_tables(&spec, &eom, GridOptions::default());
-        let t = runtime_tables(&data);
+        let t = data.clone();
         let mut rng = Rng(0x5EED ^ spec.name.len() as u64);
         let mut model_worst = [0.0f64; 3];
         for _ in 0..20 {
@@ -344,15 +294,15 @@ fn doubling_the_grid_changes_nothing() {
                 ..Default::default()
             },
         );
-        let t1 = runtime_tables(&tables::output_tables(&spec, &eom, GridOptions::default()));
-        let t2 = runtime_tables(&tables::output_tables(
+        let t1 = tables::output_tables(&spec, &eom, GridOptions::default());
+        let t2 = tables::output_tables(
             &spec,
             &eom,
             GridOptions {
                 refine: 2,
                 ..Default::default()
             },
-        ));
+        );
         let mut rng = Rng(11);
         let mut worst = 0.0f64;
         for _ in 0..10 {
@@ -395,7 +345,7 @@ fn grid_sizing_survey() {
             ..Default::default()
         },
     );
-    let reference = runtime_tables(&tables::output_tables(
+    let reference = tables::output_tables(
         &spec,
         &eom,
         GridOptions {
@@ -403,20 +353,20 @@ fn grid_sizing_survey() {
             refine: 2,
             ..Default::default()
         },
-    ));
+    );
     let mut rng = Rng(3);
     let states: Vec<State> = (0..5).map(|_| random_state(&spec, &mut rng)).collect();
     let refs: Vec<[f64; 3]> = states.iter().map(|s| table(&reference, s)).collect();
     println!("factors  grid        points  max rel. error (energy, momentum)");
     for factors in [2.0, 3.0, 4.0, 5.0, 6.0] {
-        let t = runtime_tables(&tables::output_tables(
+        let t = tables::output_tables(
             &spec,
             &eom,
             GridOptions {
                 factors,
                 ..Default::default()
             },
-        ));
+        );
         let mut worst = 0.0f64;
         for (s, r) in states.iter().zip(&refs) {
             let v = table(&t, s);
@@ -428,7 +378,7 @@ fn grid_sizing_survey() {
             t.y.len(),
             t.point_count()
         );
-        if factors >= tables::FACTORS {
+        if factors >= grid::FACTORS {
             assert!(
                 worst < CONVERGED,
                 "default sizing not converged: {worst:.1e}"
@@ -438,16 +388,16 @@ fn grid_sizing_survey() {
 }
 
 /// ∫₀¹ Π factors on `axis`.
-fn integrate_on(axis: &AxisData, factors: &[Fn1]) -> f64 {
+fn integrate_on(axis: &Axis, factors: &[Fn1]) -> f64 {
     axis.nodes
         .iter()
-        .zip(&axis.weights)
+        .zip(axis.weights.iter())
         .map(|(&s, &w)| w * factors.iter().map(|&f| modes::eval(f, s)).product::<f64>())
         .sum()
 }
 
 /// Largest error (relative to max |K|) of the cumulative ∫₀^ξ C_m' C_m' at the nodes.
-fn kernel_error_on(axis: &AxisData, m: u32) -> f64 {
+fn kernel_error_on(axis: &Axis, m: u32) -> f64 {
     let g: Vec<f64> = axis
         .nodes
         .iter()
@@ -474,7 +424,7 @@ fn kernel_error_on(axis: &AxisData, m: u32) -> f64 {
 
 /// Error of `axis` on the three integrands of the highest mode m: ∫₀¹ of a product of 4
 /// and of 6 of its functions, and the cumulative ∫₀^ξ C_m'² at the nodes.
-fn errors_on(axis: &AxisData, m: u32, quad: &mut Integrator1D) -> [f64; 3] {
+fn errors_on(axis: &Axis, m: u32, quad: &mut Integrator1D) -> [f64; 3] {
     let c0 = Fn1::Clamped { m, d: 0 };
     let c1 = Fn1::Clamped { m, d: 1 };
     let four = [c0, c0, c1, c1];
@@ -518,7 +468,7 @@ fn fewest(mut err: impl FnMut(usize) -> [f64; 3], tol: f64) -> [usize; 3] {
 /// and (b) the foreshortening kernel ∫₀^ξ C_m'² at the nodes, for composite rules of
 /// p-point panels and for one global Gauss–Legendre rule (its integration matrix is
 /// P × P and costs P per point). Printed as points per unit β; asserted: the default
-/// grid (`tables::axis_for(FACTORS β)`) reaches 1e-14 on all three.
+/// grid (`Axis::resolving(FACTORS β)`) reaches 1e-14 on all three.
 #[test]
 fn quadrature_survey() {
     let release = !cfg!(debug_assertions);
@@ -534,7 +484,7 @@ fn quadrature_survey() {
         let beta = Fn1::Clamped { m, d: 0 }.frequency();
         let mut line = format!("m {m:>3} beta {beta:>6.1}:");
         for p in [8usize, 16, 24, 32] {
-            let panels = fewest(|n| errors_on(&composite_axis(p, n), m, &mut quad), TOL);
+            let panels = fewest(|n| errors_on(&Axis::composite(p, n), m, &mut quad), TOL);
             let d = panels.map(|n| (n * p) as f64 / beta);
             line += &format!("  p={p}: {:.1}/{:.1}/{:.1}", d[0], d[1], d[2]);
         }
@@ -544,7 +494,7 @@ fn quadrature_survey() {
             let d = points.map(|n| n as f64 / beta);
             line += &format!("  global: {:.1}/{:.1}/{:.1}", d[0], d[1], d[2]);
         }
-        let axis = tables::axis_for(tables::FACTORS * beta, GridOptions::default());
+        let axis = Axis::resolving(grid::FACTORS * beta, GridOptions::default());
         let e = errors_on(&axis, m, &mut quad);
         line += &format!(
             "  default {} points ({:.1}/beta): {:.0e}/{:.0e}/{:.0e}",
@@ -564,13 +514,13 @@ fn quadrature_survey() {
 }
 
 /// One panel of n points (any n), for the survey.
-fn global_axis(n: usize) -> AxisData {
-    let (nodes, weights) = tables::gauss_legendre(n);
-    AxisData {
+fn global_axis(n: usize) -> Axis {
+    let (nodes, weights) = quadrature::gauss_legendre(n);
+    Axis {
         per_panel: n,
-        nodes,
-        weights,
-        panel_integral: transpose(&tables::integration_matrix(n), n),
+        nodes: nodes.into(),
+        weights: weights.into(),
+        panel_integral: transpose(&quadrature::integration_matrix(n), n).into(),
     }
 }
 
@@ -581,8 +531,8 @@ fn transpose(m: &[f64], n: usize) -> Vec<f64> {
 #[test]
 fn integration_matrix_is_exact_for_polynomials() {
     for n in [1usize, 2, 4, 8, 24, 32] {
-        let (s, _) = tables::gauss_legendre(n);
-        let m = tables::integration_matrix(n);
+        let (s, _) = quadrature::gauss_legendre(n);
+        let m = quadrature::integration_matrix(n);
         for deg in 0..n as i32 {
             for (i, &si) in s.iter().enumerate() {
                 let approx: f64 = (0..n).map(|k| m[i * n + k] * s[k].powi(deg)).sum();
@@ -658,7 +608,7 @@ fn time_outputs(modes: [[u32; 2]; 3]) {
     let tokens = tables::emit_table_outputs(&spec, &eom);
     let t_emit = t0.elapsed();
     let source_len = tokens.items.to_string().len();
-    let t = runtime_tables(&data);
+    let t = data.clone();
     let mut rng = Rng(99);
     let st = random_state(&spec, &mut rng);
     let mut scratch = Vec::new();

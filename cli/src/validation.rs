@@ -2,7 +2,7 @@
 //! (Jiang & Li 2006) with increasing mode counts, the rotating cantilever beam against
 //! the published rotating-beam frequencies, and the non-rotating cantilever plate against
 //! Leissa's Ritz values. Every number is computed here, by the generator
-//! (`kanegen_codegen::kane::spin_matrices` / `derive`) and [`super::frequencies`]; only the
+//! (`kanegen_codegen::kane::spin_matrices` / `derive`) and [`kanegen_runtime::analysis::frequencies`]; only the
 //! reference values below are transcribed.
 
 use std::f64::consts::PI;
@@ -11,10 +11,10 @@ use std::fmt::Write as _;
 use kanegen_codegen::kane::{self, DeriveOptions};
 use kanegen_codegen::model::{ModelSpec, parse_model};
 
-use super::beam::{self, Plane};
-use super::frequencies::{self, Mode};
-use super::{AnalysisError, SpinView, Truncation};
-use crate::model::Order;
+use kanegen_runtime::analysis::beam::{self, Plane};
+use kanegen_runtime::analysis::frequencies::{self, Mode};
+use kanegen_runtime::analysis::{AnalysisError, Truncation, spin_system};
+use kanegen_runtime::model::Order;
 
 /// Jiang & Li (2006), Table 2: the first five frequencies (Hz) of the Table 1 plate.
 pub mod paper {
@@ -187,8 +187,10 @@ impl Derived {
     /// # Errors
     /// As [`frequencies::solve`].
     pub fn modes(&self, truncation: Truncation, omega: f64) -> Result<Vec<Mode>, AnalysisError> {
-        let view = SpinView::from(&self.spin);
-        frequencies::solve(&view.system(truncation, omega)?, &self.transverse)
+        frequencies::solve(
+            &spin_system(&self.spin, truncation, omega)?,
+            &self.transverse,
+        )
     }
 
     /// The first `count` transverse-dominated modes at spin `omega`.
@@ -381,7 +383,7 @@ fn table2(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisError> {
             ..DeriveOptions::default()
         },
     );
-    let full_lin = frequencies::linearize_derived(&eom, "study", Order::Full, OMEGA)?;
+    let full_lin = linearize_derived(&eom, "study", Order::Full, OMEGA)?;
     let full: Vec<Mode> = full_lin
         .modes()?
         .into_iter()
@@ -792,4 +794,90 @@ fn leissa(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisError> {
         lo_dev, hi_dev, lt[0], lt[1],
     );
     Ok(())
+}
+
+/// The generator's polynomials evaluated directly (the interpreter path).
+struct Interpreted<'a> {
+    eom: &'a kanegen_codegen::kane::EquationsOfMotion,
+    /// ∂f_r/∂q_c and ∂f_r/∂u_c, column-major.
+    dq: Vec<kanegen_codegen::expr::Poly>,
+    du: Vec<kanegen_codegen::expr::Poly>,
+}
+
+impl<'a> Interpreted<'a> {
+    fn new(eom: &'a kanegen_codegen::kane::EquationsOfMotion) -> Self {
+        let n = eom.dof;
+        let mut dq = Vec::with_capacity(n * n);
+        let mut du = Vec::with_capacity(n * n);
+        for c in 0..n {
+            for r in 0..n {
+                dq.push(eom.forcing_polys[r].diff(eom.q[c]));
+                du.push(eom.forcing_polys[r].diff(eom.u[c]));
+            }
+        }
+        Interpreted { eom, dq, du }
+    }
+
+    fn values(&self, omega: f64, q: &[f64], u: &[f64]) -> Vec<f64> {
+        let mut v = vec![0.0; self.eom.graph.symbol_count()];
+        for (i, &s) in self.eom.q.iter().enumerate() {
+            v[s as usize] = q[i];
+        }
+        for (i, &s) in self.eom.u.iter().enumerate() {
+            v[s as usize] = u[i];
+        }
+        if !self.eom.free_hub {
+            v[self.eom.omega as usize] = omega;
+        }
+        v
+    }
+}
+
+impl kanegen_runtime::analysis::frequencies::Equations for Interpreted<'_> {
+    fn dof(&self) -> usize {
+        self.eom.dof
+    }
+    fn offset(&self) -> usize {
+        usize::from(self.eom.free_hub)
+    }
+    fn mass(&self, q: &[f64], out: &mut [f64]) {
+        let u = vec![0.0; self.eom.dof];
+        let v = self.values(0.0, q, &u);
+        for (o, p) in out.iter_mut().zip(&self.eom.mass_polys) {
+            *o = p.eval(&v);
+        }
+    }
+    fn forcing(&self, omega: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
+        let v = self.values(omega, q, u);
+        for (o, p) in out.iter_mut().zip(&self.eom.forcing_polys) {
+            *o = p.eval(&v);
+        }
+    }
+    fn forcing_dq(&self, omega: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
+        let v = self.values(omega, q, u);
+        for (o, p) in out.iter_mut().zip(&self.dq) {
+            *o = p.eval(&v);
+        }
+    }
+    fn forcing_du(&self, omega: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
+        let v = self.values(omega, q, u);
+        for (o, p) in out.iter_mut().zip(&self.du) {
+            *o = p.eval(&v);
+        }
+    }
+}
+
+/// As [`frequencies::linearize`], for equations derived in-process by the generator
+/// (`kanegen_codegen::kane::derive`), evaluated from its polynomials.
+///
+/// # Errors
+/// As [`frequencies::linearize`].
+pub fn linearize_derived(
+    eom: &kanegen_codegen::kane::EquationsOfMotion,
+    name: &str,
+    order: Order,
+    omega: f64,
+) -> Result<frequencies::Linearization, AnalysisError> {
+    let coordinates = eom.modes.iter().map(|m| m.coordinate_name()).collect();
+    frequencies::linearize_equations(&Interpreted::new(eom), name, order, coordinates, omega)
 }

@@ -20,11 +20,12 @@ use std::fmt::Write as _;
 use std::ops::ControlFlow;
 use std::time::Instant;
 
-use crate::integrate::{
-    self, Integrator, Outcome, OutputSpec, Run, Settings, State, Stats, by_name, is_adaptive,
-};
-use crate::model::{Model, Motion};
 use crate::output::{Panel, Series, csv_text};
+use kanegen_runtime::Method;
+use kanegen_runtime::integrate::{
+    self, Integrator, Outcome, OutputSpec, Run, Settings, State, Stats, by_method, by_name,
+};
+use kanegen_runtime::model::{Model, Motion};
 
 /// Steps of the fixed-step methods, s (a 1-2-5 ladder that contains the paper's 1e-4 s).
 pub const FIXED_LADDER: [f64; 10] = [1e-2, 5e-3, 2e-3, 1e-3, 5e-4, 2e-4, 1e-4, 5e-5, 2e-5, 1e-5];
@@ -40,8 +41,8 @@ pub const TARGETS: [f64; 2] = [1e-3, 1e-6];
 /// What to measure.
 #[derive(Clone, Debug)]
 pub struct WpOptions {
-    /// Integrator names (default: all of [`integrate::INTEGRATOR_NAMES`]).
-    pub methods: Vec<String>,
+    /// Methods (default: all of [`Method::ALL`]).
+    pub methods: Vec<Method>,
     /// End time, s (default: the model's `[simulation] t_end`).
     pub t_end: Option<f64>,
     /// Number of output intervals (samples at k·t_end/`intervals`).
@@ -53,10 +54,7 @@ pub struct WpOptions {
 impl Default for WpOptions {
     fn default() -> Self {
         WpOptions {
-            methods: integrate::INTEGRATOR_NAMES
-                .iter()
-                .map(|s| s.to_string())
-                .collect(),
+            methods: Method::ALL.to_vec(),
             t_end: None,
             intervals: 2000,
             run_budget: 3.0,
@@ -237,9 +235,9 @@ fn run_landing(
     })
 }
 
-fn settings_for(model: &dyn Model, name: &str, setting: f64) -> Settings {
+fn settings_for(model: &dyn Model, method: Method, setting: f64) -> Settings {
     let mut s = Settings::from_defaults(&model.info().simulation);
-    if is_adaptive(name) {
+    if method.is_adaptive() {
         s.rtol = setting;
         s.atol = setting * ATOL_SCALE;
     } else {
@@ -260,12 +258,12 @@ fn relative_norm(a: &[f64], b: &[f64]) -> f64 {
 
 fn reference(model: &dyn Model, grid: (f64, f64), weights: &[f64]) -> Result<Reference, String> {
     let start = Instant::now();
-    let runs = [("dop853", 1e-13), ("radau5", 1e-12)];
+    let runs = [(Method::Dop853, 1e-13), (Method::Radau5, 1e-12)];
     let mut trajectories = Vec::new();
-    for (name, tol) in runs {
-        let mut s = settings_for(model, name, tol);
+    for (method, tol) in runs {
+        let mut s = settings_for(model, method, tol);
         s.atol = tol * ATOL_SCALE;
-        let mut integrator = by_name(name, &s).map_err(|e| e.to_string())?;
+        let mut integrator = by_method(method, &s).map_err(|e| e.to_string())?;
         trajectories.push(run_landing(model, integrator.as_mut(), grid, weights)?);
     }
     let (a, b) = (&trajectories[0], &trajectories[1]);
@@ -310,13 +308,14 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// Measure one (method, setting): warm-up, error, timed runs.
 fn measure(
     model: &dyn Model,
-    name: &str,
+    method: Method,
     setting: f64,
     grid: (f64, f64),
     weights: &[f64],
     r: &Reference,
 ) -> Result<Result<(Point, f64), Failure>, String> {
-    let settings = settings_for(model, name, setting);
+    let name = method.as_str();
+    let settings = settings_for(model, method, setting);
     let (traj, warm) = run_once(model, name, &settings, grid, weights)?;
     if traj.outcome != Outcome::Completed || traj.tip.len() != r.tip.len() {
         return Ok(Err(Failure {
@@ -357,14 +356,6 @@ fn measure(
 /// Unknown methods, a reference that fails, or an integration error that is not divergence.
 pub fn run(model: &dyn Model, o: &WpOptions) -> Result<WorkPrecision, String> {
     let info = model.info();
-    for m in &o.methods {
-        if !integrate::INTEGRATOR_NAMES.contains(&m.as_str()) {
-            return Err(format!(
-                "unknown method `{m}`; valid names: {}",
-                integrate::INTEGRATOR_NAMES.join(", ")
-            ));
-        }
-    }
     let t_end = o.t_end.unwrap_or(info.simulation.t_end);
     if !(t_end.is_finite() && t_end > 0.0) {
         return Err(format!("--t-end must be a finite number > 0, got {t_end}"));
@@ -376,16 +367,17 @@ pub fn run(model: &dyn Model, o: &WpOptions) -> Result<WorkPrecision, String> {
     let mut points = Vec::new();
     let mut failures = Vec::new();
     let mut paper = None;
-    for name in &o.methods {
-        let ladder: &[f64] = if is_adaptive(name) {
+    for &method in &o.methods {
+        let name = method.as_str();
+        let ladder: &[f64] = if method.is_adaptive() {
             &TOLERANCE_LADDER
         } else {
             &FIXED_LADDER
         };
         for &setting in ladder {
-            match measure(model, name, setting, grid, &weights, &reference)? {
+            match measure(model, method, setting, grid, &weights, &reference)? {
                 Ok((point, warm)) => {
-                    if (name.as_str(), setting) == PAPER {
+                    if (name, setting) == PAPER {
                         paper = Some(points.len());
                     }
                     let (error, last) = (point.error, setting);
@@ -401,7 +393,8 @@ pub fn run(model: &dyn Model, o: &WpOptions) -> Result<WorkPrecision, String> {
     }
     if paper.is_none() {
         let (name, h) = PAPER;
-        if let Ok((point, _)) = measure(model, name, h, grid, &weights, &reference)? {
+        let method = name.parse::<Method>().map_err(|e| e.to_string())?;
+        if let Ok((point, _)) = measure(model, method, h, grid, &weights, &reference)? {
             paper = Some(points.len());
             points.push(point);
         }

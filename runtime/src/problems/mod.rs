@@ -13,6 +13,12 @@
 //! Each has a fixed initial state (its [`ModelInfo`] is static); [`ExactSolution::exact`] is
 //! the solution from that state at t = 0.
 
+mod harness;
+mod rng;
+
+pub use harness::*;
+pub use rng::Lcg;
+
 use crate::{Model, ModelInfo, Motion, Order, Outputs, SimulationDefaults};
 
 /// A model whose solution from its initial state is known in closed form.
@@ -48,7 +54,7 @@ const fn info(
         initial_u,
         simulation: SimulationDefaults {
             t_end,
-            integrator: "dopri5",
+            integrator: crate::Method::Dopri5,
             step: 1e-3,
             rtol: 1e-8,
             atol: 1e-10,

@@ -4,9 +4,9 @@
 use std::ops::ControlFlow;
 use std::time::{Duration, Instant};
 
-use crate::integrate::{self, Outcome, OutputSpec, Report, Run, Settings};
-use crate::model::{Model, Motion};
 use crate::output::{Panel, Series, Table};
+use kanegen_runtime::integrate::{self, Outcome, OutputSpec, Report, Run, Settings};
+use kanegen_runtime::model::{Model, Motion};
 
 /// What to run. `None` fields take the model's `[simulation]` defaults.
 #[derive(Clone, Debug, Default)]
@@ -225,7 +225,10 @@ pub fn resolve(
     if let Some(a) = o.hht_alpha {
         s.hht_alpha = a;
     }
-    let adaptive = integrate::is_adaptive(&name);
+    let method = name.parse::<kanegen_runtime::Method>().map_err(|_| {
+        integrate::IntegrateError::UnknownIntegrator { name: name.clone() }.to_string()
+    })?;
+    let adaptive = method.is_adaptive();
     if adaptive && o.step.is_some() {
         return Err(format!(
             "--step is for fixed-step methods; `{name}` is adaptive: use --rtol/--atol"

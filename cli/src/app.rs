@@ -7,7 +7,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use crate::model::Model;
+use crate::registry::Registry;
+
+use kanegen_runtime::model::Model;
 
 /// Exit code of a run whose input was rejected (unknown model, bad values, invalid files)
 /// or that failed (an integration error that is not divergence, an unwritable file).
@@ -185,21 +187,6 @@ pub enum Command {
     },
 }
 
-/// Find a model by name, or an error listing the known ones.
-pub fn find_model<'a>(models: &[&'a dyn Model], name: &str) -> Result<&'a dyn Model, String> {
-    models
-        .iter()
-        .copied()
-        .find(|m| m.info().name == name)
-        .ok_or_else(|| {
-            let known: Vec<&str> = models.iter().map(|m| m.info().name).collect();
-            format!(
-                "unknown model `{name}`; the compiled models are: {} (add models/{name}.toml and rebuild to create it)",
-                known.join(", ")
-            )
-        })
-}
-
 /// Run the command line on `args` (including the program name).
 pub fn run<I, T>(models: &[&dyn Model], args: I) -> ExitCode
 where
@@ -217,7 +204,7 @@ where
             };
         }
     };
-    match execute(models, cli.command) {
+    match execute(&Registry::new(models), cli.command) {
         Ok(()) if DIVERGED.load(std::sync::atomic::Ordering::Relaxed) => {
             ExitCode::from(EXIT_DIVERGED)
         }
@@ -229,12 +216,12 @@ where
     }
 }
 
-fn execute(models: &[&dyn Model], cmd: Command) -> Result<(), String> {
+fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
     let mut out = std::io::stdout().lock();
     let w = |r: std::io::Result<()>| r.map_err(|e| format!("cannot write to stdout: {e}"));
     match cmd {
         Command::List => {
-            for m in models {
+            for m in models.all() {
                 let i = m.info();
                 w(writeln!(
                     out,
@@ -248,7 +235,7 @@ fn execute(models: &[&dyn Model], cmd: Command) -> Result<(), String> {
             Ok(())
         }
         Command::Rhs { model, t, q, u } => {
-            let m = find_model(models, &model)?;
+            let m = models.find(&model)?;
             let udot = rhs(m, t, &q, &u)?;
             let json = serde_json::json!({
                 "model": m.info().name,
@@ -271,8 +258,8 @@ fn execute(models: &[&dyn Model], cmd: Command) -> Result<(), String> {
             out: csv_path,
             plot,
         } => {
-            let m = find_model(models, &model)?;
-            let opts = crate::sim::SimOptions {
+            let m = models.find(&model)?;
+            let opts = crate::simulate::SimOptions {
                 t_end,
                 integrator,
                 step,
@@ -284,12 +271,12 @@ fn execute(models: &[&dyn Model], cmd: Command) -> Result<(), String> {
                 hht_alpha,
                 progress: true,
             };
-            let r = crate::sim::simulate(m, &opts)?;
+            let r = crate::simulate::simulate(m, &opts)?;
             if let Some(p) = &csv_path {
                 r.table.write(p)?;
             }
             if let Some(p) = &plot {
-                let free = matches!(m.info().motion, crate::model::Motion::Free);
+                let free = matches!(m.info().motion, kanegen_runtime::model::Motion::Free);
                 crate::output::write_svg(p, &r.panels(free))?;
             }
             eprintln!("{}", r.summary());
@@ -308,7 +295,7 @@ fn execute(models: &[&dyn Model], cmd: Command) -> Result<(), String> {
             w(writeln!(out, "{report}\ndemo written to {}", dir.display()))
         }
         Command::Inspect { model, json } => {
-            let m = find_model(models, &model)?;
+            let m = models.find(&model)?;
             let report = inspect(m)?;
             if json {
                 w(writeln!(out, "{}", inspect_json(&report)))
@@ -317,9 +304,9 @@ fn execute(models: &[&dyn Model], cmd: Command) -> Result<(), String> {
             }
         }
         Command::Frequencies { model, omega, json } => {
-            let m = find_model(models, &model)?;
-            let text = crate::analysis::commands::frequencies_command(m, omega, json)
-                .map_err(|e| e.to_string())?;
+            let m = models.find(&model)?;
+            let text =
+                crate::analysis::frequencies_command(m, omega, json).map_err(|e| e.to_string())?;
             w(write!(out, "{text}"))
         }
         Command::Campbell {
@@ -329,8 +316,8 @@ fn execute(models: &[&dyn Model], cmd: Command) -> Result<(), String> {
             out: csv,
             modes,
         } => {
-            let m = find_model(models, &model)?;
-            let text = crate::analysis::commands::campbell_command(
+            let m = models.find(&model)?;
+            let text = crate::analysis::campbell_command(
                 m,
                 &omega,
                 plot.as_deref(),
@@ -341,7 +328,7 @@ fn execute(models: &[&dyn Model], cmd: Command) -> Result<(), String> {
             w(write!(out, "{text}"))
         }
         Command::ValidateFrequencies { quick, out: md } => {
-            let text = crate::analysis::commands::validate_command(quick, md.as_deref())
+            let text = crate::analysis::validate_command(quick, md.as_deref())
                 .map_err(|e| e.to_string())?;
             w(write!(out, "{text}"))
         }
@@ -352,13 +339,23 @@ fn execute(models: &[&dyn Model], cmd: Command) -> Result<(), String> {
             out: csv_path,
             plot,
         } => {
-            let m = find_model(models, &model)?;
+            let m = models.find(&model)?;
             let mut opts = crate::workprecision::WpOptions {
                 t_end,
                 ..Default::default()
             };
             if !methods.is_empty() {
-                opts.methods = methods;
+                opts.methods = methods
+                    .iter()
+                    .map(|m| {
+                        m.parse::<kanegen_runtime::Method>().map_err(|_| {
+                            format!(
+                                "unknown method `{m}`; valid names: {}",
+                                kanegen_runtime::Method::NAMES.join(", ")
+                            )
+                        })
+                    })
+                    .collect::<Result<_, _>>()?;
             }
             let wp = crate::workprecision::run(m, &opts)?;
             if let Some(p) = &csv_path {
@@ -376,14 +373,11 @@ fn execute(models: &[&dyn Model], cmd: Command) -> Result<(), String> {
             Ok(())
         }
         Command::Stability { json, quick } => {
-            let cases = crate::stability_campaign::run(
-                models,
-                crate::stability_campaign::CampaignOptions { quick },
-            )?;
+            let cases = crate::stability::run(models, crate::stability::CampaignOptions { quick })?;
             if json {
-                w(writeln!(out, "{}", crate::stability_campaign::json(&cases)))
+                w(writeln!(out, "{}", crate::stability::json(&cases)))
             } else {
-                w(write!(out, "{}", crate::stability_campaign::text(&cases)))
+                w(write!(out, "{}", crate::stability::text(&cases)))
             }
         }
         Command::Check { files } => {
@@ -422,7 +416,7 @@ pub fn rhs(m: &dyn Model, t: f64, q: &[f64], u: &[f64]) -> Result<Vec<f64>, Stri
     }
     let mut f = vec![0.0; n];
     m.forcing(t, q, u, &mut f);
-    crate::linalg::MassSolver::new(info)
+    kanegen_runtime::linalg::MassSolver::new(info)
         .solve(m, t, q, &mut f)
         .map_err(|e| format!("model `{}` at this state: {e}", info.name))?;
     Ok(f)

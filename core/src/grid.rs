@@ -1,0 +1,505 @@
+//! Output tables: the tensor grid over the plate and the mode values at its nodes, from
+//! which the runtime (`kanegen_runtime::fields`) evaluates tip deflection, energy and
+//! momentum of large models by quadrature.
+//!
+//! One set of types serves both producers: the generator emits small tables as `static`
+//! literals ([`Cow::Borrowed`]), and the runtime rebuilds large ones once per process from
+//! the few numbers of a [`GridSpec`] ([`Cow::Owned`], via [`OutputTables::build`]) — the
+//! same function the generator calls, so both give the same tables bit for bit.
+//!
+//! # The grid
+//! A tensor grid of composite Gauss–Legendre rules, one per direction (ξ = x/a, η = y/b):
+//! equal panels of [`PER_PANEL`] = 32 points, as many as make ω h / 2 ≤ [`KAPPA`] = 20
+//! (the rule of [`crate::modes::Integrator1D`]) for ω = [`FACTORS`] × (largest
+//! [`Fn1::frequency`] of the direction's mode functions), i.e. products of up to 6 mode
+//! functions: 4.8 points per unit β. A direction whose functions are all polynomials
+//! (F_1, F_2 only) gets one panel of [`POLY_POINTS`] points, exact for its integrands
+//! (degree ≤ 4 in η).
+//!
+//! The foreshortening integrals ∫₀^ξ g at the nodes are the full panels below (their
+//! weights) plus the partial panel by its spectral integration matrix S (∫ of the
+//! interpolant through the panel's nodes; exact for polynomials of degree < p).
+//!
+//! # Why this rule (`tests/output_tables.rs`, `quadrature_survey`)
+//! Fewest points per unit β for 1e-14 on the highest clamped mode m, for ∫₀¹ of 4 / of 6
+//! of its functions and for the cumulative kernel ∫₀^ξ C_m'² at the nodes, over
+//! m = 3 … 100 (β ≈ 8 … 313; below, one panel is more than enough):
+//!
+//! | rule                | 4 factors | 6 factors | kernel    |
+//! |---------------------|-----------|-----------|-----------|
+//! | composite p = 8     | 6.0–7.7   | 8.5–10.5  | 19.9–27.8 |
+//! | composite p = 16    | 2.1–3.8   | 3.5–4.7   | 5.4–7.7   |
+//! | composite p = 24    | 1.3–2.9   | 2.7–3.5   | 3.4–5.7   |
+//! | composite p = 32    | 1.0–3.8   | 2.4–3.8   | 2.7–3.8   |
+//! | global, m ≤ 32      | 1.3–2.5   | 1.7–2.9   | 1.4–3.2   |
+//!
+//! (The 6-factor products round at a few 1e-15 of their magnitude, so their column is
+//! noisy.) The cumulative integral (an interpolation) is the binding constraint, not the
+//! quadrature. A global rule needs about half the points but its integration matrix costs
+//! P_x per point (and P_x² table entries), against p for the composite one: for β ≈ 100
+//! that is ~150 against 32 operations per point, so the composite rule wins beyond a few
+//! modes and is as good below. The default (4.8/β) has a 1.3–1.8× margin over the
+//! composite p = 32 kernel need; doubling the grid changes the outputs by < 1e-15.
+
+use std::borrow::Cow;
+
+use crate::modes::{Fn1, eval};
+use crate::quadrature::{gauss_legendre, integration_matrix};
+
+/// Points per panel of a direction with oscillating or exponential mode functions.
+pub const PER_PANEL: usize = 32;
+
+/// Largest ω h / 2 of a panel (ω: resolved frequency, h: panel width in ξ or η).
+pub const KAPPA: f64 = 20.0;
+
+/// Number of mode-function factors whose product the grid resolves (the energy density
+/// has up to 4: (∫ u3_x u̇3_x)², R1² with R1 ∋ ∫ u3_x²; the rest is margin).
+pub const FACTORS: f64 = 6.0;
+
+/// Points of the single panel of a direction whose functions are all polynomials.
+pub const POLY_POINTS: usize = 4;
+
+/// Largest number of points per panel an [`Axis`] may have.
+pub const MAX_PER_PANEL: usize = 64;
+
+/// A table of numbers: a `static` literal of generated code, or built at run time.
+pub type Values = Cow<'static, [f64]>;
+
+/// How the grid is sized.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridOptions {
+    /// Points per panel (oscillating directions).
+    pub per_panel: usize,
+    /// Largest ω h / 2 of a panel.
+    pub kappa: f64,
+    /// Number of mode-function factors resolved.
+    pub factors: f64,
+    /// Multiplier of the number of panels (2 doubles the grid, for convergence checks).
+    pub refine: usize,
+}
+
+impl Default for GridOptions {
+    fn default() -> Self {
+        GridOptions {
+            per_panel: PER_PANEL,
+            kappa: KAPPA,
+            factors: FACTORS,
+            refine: 1,
+        }
+    }
+}
+
+/// What the tables of a model depend on: the plate, the hub, the mode counts and the
+/// strain stiffness (which the generator derives). Generated code of a large model
+/// carries exactly this and builds its tables on first use.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GridSpec {
+    /// Plate length a, m.
+    pub length: f64,
+    /// Plate width b, m.
+    pub width: f64,
+    /// Hub radius r0, m.
+    pub hub_radius: f64,
+    /// Areal density ρ, kg/m².
+    pub areal_density: f64,
+    /// Hub moment of inertia J, kg m².
+    pub hub_inertia: f64,
+    /// `[nx, ny]` of the stretch_x family.
+    pub stretch_x: [u32; 2],
+    /// `[nx, ny]` of the stretch_y family.
+    pub stretch_y: [u32; 2],
+    /// `[nx, ny]` of the transverse family.
+    pub transverse: [u32; 2],
+    /// Strain stiffness, upper triangle (r, s, K_rs), r ≤ s, over the deformation
+    /// coordinates.
+    pub stiffness: Cow<'static, [(u32, u32, f64)]>,
+}
+
+/// One direction of the tensor grid: equal panels on [0, 1], each with the same
+/// Gauss–Legendre rule of `per_panel` points.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Axis {
+    /// Points per panel p (1 ≤ p ≤ [`MAX_PER_PANEL`]).
+    pub per_panel: usize,
+    /// Nodes in the non-dimensional coordinate (ξ = x/a or η = y/b), ascending; the length
+    /// is a multiple of `per_panel`.
+    pub nodes: Values,
+    /// Quadrature weights on [0, 1] (they sum to 1).
+    pub weights: Values,
+    /// Integration matrix of one panel, p × p column-major, in the non-dimensional
+    /// coordinate: ∫ from the panel's start to its node l of g ≈
+    /// Σ_k `panel_integral[k·p + l]` g(node k).
+    pub panel_integral: Values,
+}
+
+impl Axis {
+    /// Number of nodes.
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// True when the axis has no nodes.
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    /// A composite grid on [0, 1]: `panels` equal panels of the `per_panel`-point rule
+    /// (`per_panel` is clamped to 1..=[`MAX_PER_PANEL`], `panels` to ≥ 1).
+    pub fn composite(per_panel: usize, panels: usize) -> Axis {
+        let per_panel = per_panel.clamp(1, MAX_PER_PANEL);
+        let panels = panels.max(1);
+        let (s, w) = gauss_legendre(per_panel);
+        let h = 1.0 / panels as f64;
+        let mut nodes = Vec::with_capacity(panels * per_panel);
+        let mut weights = Vec::with_capacity(panels * per_panel);
+        for p in 0..panels {
+            for (sk, wk) in s.iter().zip(&w) {
+                nodes.push((p as f64 + sk) * h);
+                weights.push(wk * h);
+            }
+        }
+        let s_ref = integration_matrix(per_panel);
+        let panel_integral = (0..per_panel * per_panel)
+            .map(|kl| {
+                let (k, l) = (kl / per_panel, kl % per_panel);
+                s_ref[l * per_panel + k] * h
+            })
+            .collect::<Vec<_>>();
+        Axis {
+            per_panel,
+            nodes: nodes.into(),
+            weights: weights.into(),
+            panel_integral: panel_integral.into(),
+        }
+    }
+
+    /// The grid of one direction resolving total frequency `omega` (0: polynomials only).
+    pub fn resolving(omega: f64, opts: GridOptions) -> Axis {
+        let refine = opts.refine.max(1);
+        if omega <= 0.0 {
+            return Axis::composite(POLY_POINTS, refine);
+        }
+        let panels = (omega / (2.0 * opts.kappa)).ceil().max(1.0) as usize;
+        Axis::composite(opts.per_panel, panels * refine)
+    }
+}
+
+/// One assumed-mode family, φ_(i,n)(ξ, η) = X_i(ξ) Y_n(η), modes ordered with the
+/// x-index outer and the y-index inner.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Family {
+    /// Number of x-indices (0: the family is absent).
+    pub nx: usize,
+    /// Number of y-indices (0: the family is absent).
+    pub ny: usize,
+    /// X_i at the ξ nodes, `nx × len(x axis)`, i outer.
+    pub x: Values,
+    /// ∂X_i/∂x = X_i'(ξ)/a at the ξ nodes (transverse family; empty otherwise).
+    pub x_d: Values,
+    /// Y_n at the η nodes, `ny × len(y axis)`, n outer.
+    pub y: Values,
+    /// ∂Y_n/∂y = Y_n'(η)/b at the η nodes (transverse family; empty otherwise).
+    pub y_d: Values,
+}
+
+impl Family {
+    /// An absent family.
+    pub const EMPTY: Family = Family {
+        nx: 0,
+        ny: 0,
+        x: Cow::Borrowed(&[]),
+        x_d: Cow::Borrowed(&[]),
+        y: Cow::Borrowed(&[]),
+        y_d: Cow::Borrowed(&[]),
+    };
+
+    /// Number of modes (coordinates) of the family.
+    pub fn len(&self) -> usize {
+        self.nx * self.ny
+    }
+
+    /// True when the family has no modes.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The tables of a family with `counts` whose x-functions are `xfn(i, d)` and whose
+    /// y-functions are the free-free F_n; with `derivatives`, also the first derivatives
+    /// scaled to physical coordinates (÷ a, ÷ b).
+    fn tabulate(
+        counts: [u32; 2],
+        xfn: impl Fn(u32, u8) -> Fn1,
+        derivatives: bool,
+        (a, b): (f64, f64),
+        x: &Axis,
+        y: &Axis,
+    ) -> Family {
+        if counts[0] == 0 || counts[1] == 0 {
+            return Family::EMPTY;
+        }
+        let table = |f: &dyn Fn(u32) -> Fn1, count: u32, nodes: &[f64], scale: f64| -> Values {
+            (1..=count)
+                .flat_map(|i| nodes.iter().map(move |&s| scale * eval(f(i), s)))
+                .collect::<Vec<_>>()
+                .into()
+        };
+        let yfn = |d: u8| move |n: u32| Fn1::FreeFree { n, d };
+        let mut out = Family {
+            nx: counts[0] as usize,
+            ny: counts[1] as usize,
+            x: table(&|i| xfn(i, 0), counts[0], &x.nodes, 1.0),
+            y: table(&yfn(0), counts[1], &y.nodes, 1.0),
+            ..Family::EMPTY
+        };
+        if derivatives {
+            out.x_d = table(&|i| xfn(i, 1), counts[0], &x.nodes, 1.0 / a);
+            out.y_d = table(&yfn(1), counts[1], &y.nodes, 1.0 / b);
+        }
+        out
+    }
+}
+
+/// A located inconsistency of [`OutputTables`] (a generator bug, never a user error).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct InconsistentTables(pub &'static str);
+
+impl std::fmt::Display for InconsistentTables {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "inconsistent output tables: {}", self.0)
+    }
+}
+
+impl std::error::Error for InconsistentTables {}
+
+/// Everything the runtime's output evaluation needs about a model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OutputTables {
+    /// Plate length a, m.
+    pub length: f64,
+    /// Plate width b, m.
+    pub width: f64,
+    /// Hub radius r0, m.
+    pub hub_radius: f64,
+    /// Areal density ρ, kg/m².
+    pub areal_density: f64,
+    /// Hub moment of inertia J, kg m².
+    pub hub_inertia: f64,
+    /// Grid in ξ.
+    pub x: Axis,
+    /// Grid in η.
+    pub y: Axis,
+    /// In-plane modes of s (u1).
+    pub stretch_x: Family,
+    /// In-plane modes of r (u2).
+    pub stretch_y: Family,
+    /// Transverse modes of u3 (values and first derivatives).
+    pub transverse: Family,
+    /// Tip deflection u3(a, b/2) per transverse coordinate.
+    pub tip: Values,
+    /// Strain stiffness K over the deformation coordinates, upper triangle: entries
+    /// (r, s, K_rs) with r ≤ s, so U = ½ Σ_r K_rr q_r² + Σ_{r<s} K_rs q_r q_s.
+    pub stiffness: Cow<'static, [(u32, u32, f64)]>,
+}
+
+/// Largest [`Fn1::frequency`] among the x- and the y-functions of the modes of `spec`.
+pub fn frequencies(spec: &GridSpec) -> (f64, f64) {
+    let mut fx: f64 = 0.0;
+    let mut fy: f64 = 0.0;
+    for (c, xf) in [
+        (
+            spec.transverse,
+            Fn1::Clamped {
+                m: spec.transverse[0],
+                d: 0,
+            },
+        ),
+        (
+            spec.stretch_x,
+            Fn1::Sine {
+                i: spec.stretch_x[0],
+                d: 0,
+            },
+        ),
+        (
+            spec.stretch_y,
+            Fn1::Sine {
+                i: spec.stretch_y[0],
+                d: 0,
+            },
+        ),
+    ] {
+        if c[0] > 0 && c[1] > 0 {
+            fx = fx.max(xf.frequency());
+            fy = fy.max(Fn1::FreeFree { n: c[1], d: 0 }.frequency());
+        }
+    }
+    (fx, fy)
+}
+
+impl OutputTables {
+    /// The tables of `spec` on the grid `opts`: what the generator emits and what a
+    /// large compiled model rebuilds at run time.
+    pub fn build(spec: &GridSpec, opts: GridOptions) -> OutputTables {
+        let (fx, fy) = frequencies(spec);
+        let x = Axis::resolving(opts.factors * fx, opts);
+        let y = Axis::resolving(opts.factors * fy, opts);
+        let dims = (spec.length, spec.width);
+        let clamped = |m: u32, d: u8| Fn1::Clamped { m, d };
+        let sine = |i: u32, d: u8| Fn1::Sine { i, d };
+        let stretch_x = Family::tabulate(spec.stretch_x, sine, false, dims, &x, &y);
+        let stretch_y = Family::tabulate(spec.stretch_y, sine, false, dims, &x, &y);
+        let transverse = Family::tabulate(spec.transverse, clamped, true, dims, &x, &y);
+        let mut tip = Vec::new();
+        let [nx, ny] = spec.transverse;
+        if nx > 0 && ny > 0 {
+            for i in 1..=nx {
+                for n in 1..=ny {
+                    // F_n(½) vanishes exactly for even n (antisymmetric about the centre).
+                    let v = if n % 2 == 0 {
+                        0.0
+                    } else {
+                        eval(clamped(i, 0), 1.0) * eval(Fn1::FreeFree { n, d: 0 }, 0.5)
+                    };
+                    tip.push(v);
+                }
+            }
+        }
+        OutputTables {
+            length: spec.length,
+            width: spec.width,
+            hub_radius: spec.hub_radius,
+            areal_density: spec.areal_density,
+            hub_inertia: spec.hub_inertia,
+            x,
+            y,
+            stretch_x,
+            stretch_y,
+            transverse,
+            tip: tip.into(),
+            stiffness: spec.stiffness.clone(),
+        }
+    }
+
+    /// Number of deformation coordinates (stretch_x, stretch_y, transverse).
+    pub fn deformation_count(&self) -> usize {
+        self.stretch_x.len() + self.stretch_y.len() + self.transverse.len()
+    }
+
+    /// Number of quadrature points P of the tensor grid.
+    pub fn point_count(&self) -> usize {
+        self.x.len() * self.y.len()
+    }
+
+    /// Number of f64 values in the tables (what emitting them as literals costs).
+    pub fn table_len(&self) -> usize {
+        let axis = |a: &Axis| a.nodes.len() + a.weights.len() + a.panel_integral.len();
+        let fam = |f: &Family| f.x.len() + f.x_d.len() + f.y.len() + f.y_d.len();
+        axis(&self.x)
+            + axis(&self.y)
+            + fam(&self.stretch_x)
+            + fam(&self.stretch_y)
+            + fam(&self.transverse)
+            + self.tip.len()
+            + 3 * self.stiffness.len()
+    }
+
+    /// Checks the table sizes against each other (O(1)).
+    ///
+    /// # Errors
+    /// [`InconsistentTables`] naming the first inconsistent table.
+    pub fn check(&self) -> Result<(), InconsistentTables> {
+        for (name, axis) in [("x axis", &self.x), ("y axis", &self.y)] {
+            let p = axis.per_panel;
+            if !((1..=MAX_PER_PANEL).contains(&p)
+                && !axis.is_empty()
+                && axis.len() % p == 0
+                && axis.weights.len() == axis.len()
+                && axis.panel_integral.len() == p * p)
+            {
+                return Err(InconsistentTables(name));
+            }
+        }
+        let (px, py) = (self.x.len(), self.y.len());
+        let families = [
+            ("stretch_x", &self.stretch_x, false),
+            ("stretch_y", &self.stretch_y, false),
+            ("transverse", &self.transverse, true),
+        ];
+        for (name, f, derivatives) in families {
+            let nd = |n: usize| if derivatives && !f.is_empty() { n } else { 0 };
+            if !(f.x.len() == f.nx * px
+                && f.y.len() == f.ny * py
+                && f.x_d.len() == nd(f.nx * px)
+                && f.y_d.len() == nd(f.ny * py))
+            {
+                return Err(InconsistentTables(name));
+            }
+        }
+        if self.tip.len() != self.transverse.len() {
+            return Err(InconsistentTables("tip"));
+        }
+        let nd = self.deformation_count();
+        if !self
+            .stiffness
+            .iter()
+            .all(|&(r, c, _)| r <= c && (c as usize) < nd)
+        {
+            return Err(InconsistentTables("stiffness"));
+        }
+        Ok(())
+    }
+
+    /// Length of the scratch buffer the runtime's output evaluation uses.
+    pub fn scratch_len(&self) -> usize {
+        let (px, py) = (self.x.len(), self.y.len());
+        let nx = self
+            .stretch_x
+            .nx
+            .max(self.stretch_y.nx)
+            .max(self.transverse.nx);
+        // 9 fields on the grid, 2 contractions over y (nx × py each), and the panel rows
+        // of the cumulative integral along y ((p + 1) × px).
+        9 * px * py + 2 * nx * py + (self.y.per_panel + 1) * px
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec() -> GridSpec {
+        GridSpec {
+            length: 1.0,
+            width: 0.5,
+            hub_radius: 0.0,
+            areal_density: 7.5,
+            hub_inertia: 0.0,
+            stretch_x: [2, 1],
+            stretch_y: [1, 1],
+            transverse: [3, 2],
+            stiffness: Cow::Borrowed(&[(0, 0, 1.0)]),
+        }
+    }
+
+    #[test]
+    fn built_tables_are_consistent_and_weights_sum_to_one() {
+        let t = OutputTables::build(&spec(), GridOptions::default());
+        assert_eq!(t.check(), Ok(()));
+        assert_eq!(t.deformation_count(), 2 + 1 + 6);
+        for a in [&t.x, &t.y] {
+            let s: f64 = a.weights.iter().sum();
+            assert!((s - 1.0).abs() < 1e-14, "{s}");
+        }
+        // η has only F_1, F_2 (polynomials): one panel of POLY_POINTS points.
+        assert_eq!(t.y.len(), POLY_POINTS);
+        // The tip of C_m is ±2 and F_1(½) = 1, F_2(½) = 0.
+        assert!((t.tip[0].abs() - 2.0).abs() < 1e-12 && t.tip[1] == 0.0);
+    }
+
+    #[test]
+    fn inconsistent_tables_are_named() {
+        let mut t = OutputTables::build(&spec(), GridOptions::default());
+        t.tip = Cow::Owned(vec![0.0]);
+        assert_eq!(t.check(), Err(InconsistentTables("tip")));
+    }
+}

@@ -1,0 +1,256 @@
+//! kanegen-core: the vocabulary that kanegen's generator (`kanegen-codegen`) and its
+//! runtime (`kanegen-runtime`) share, defined once.
+//!
+//! - [`Order`], [`Motion`], [`Method`], [`ModeFamily`]: one enum each, with the spelling
+//!   used in model files and on the command line ([`std::fmt::Display`] and
+//!   [`std::str::FromStr`] agree, and `ALL` lists the values in the order users see them).
+//! - [`modes`]: the assumed-mode functions of the plate (clamped-free and free-free beam
+//!   functions, stretch sines, foreshortening kernels) and the quadrature of their
+//!   products ([`modes::Integrator1D`]).
+//! - [`quadrature`]: the one Gauss–Legendre rule and its integration matrix.
+//! - [`SpinMatrices`]: the spin linearisation the generator derives and the runtime
+//!   analyses.
+//! - [`grid`]: the output tables (tensor grid, mode values at the nodes) from which the
+//!   runtime evaluates tip deflection, energy and momentum of large models.
+//!
+//! The crate has no dependencies: the generator adds syn/quote/toml on top, the runtime
+//! nalgebra, and neither depends on the other.
+//!
+//! # Example
+//! ```
+//! use kanegen_core::{Method, Order};
+//! let m: Method = "radau5".parse()?;
+//! assert!(m.is_adaptive() && !m.is_explicit());
+//! assert_eq!(Order::First.to_string(), "first");
+//! # Ok::<(), kanegen_core::ParseError>(())
+//! ```
+#![warn(missing_docs)]
+#![forbid(unsafe_code)]
+
+pub mod grid;
+pub mod modes;
+pub mod quadrature;
+pub mod spin;
+
+pub use spin::SpinMatrices;
+
+use std::fmt;
+use std::str::FromStr;
+
+/// A word that is not one of an enum's spellings.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ParseError {
+    /// What was being parsed (`order`, `motion`, `integrator`, `mode family`).
+    pub what: &'static str,
+    /// The word given.
+    pub given: String,
+    /// The accepted spellings, in order.
+    pub allowed: &'static [&'static str],
+}
+
+impl fmt::Display for ParseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "unknown {} `{}`; expected one of: {}",
+            self.what,
+            self.given,
+            self.allowed.join(", ")
+        )
+    }
+}
+
+impl std::error::Error for ParseError {}
+
+/// Defines a fieldless enum with one spelling per variant, `ALL`, `NAMES`, `as_str`,
+/// `Display` and `FromStr` from a single list.
+macro_rules! spelled_enum {
+    (
+        $(#[$meta:meta])*
+        $name:ident, $what:literal {
+            $( $(#[$vmeta:meta])* $variant:ident => $spelling:literal ),+ $(,)?
+        }
+    ) => {
+        $(#[$meta])*
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        pub enum $name {
+            $( $(#[$vmeta])* $variant ),+
+        }
+
+        impl $name {
+            /// Every value, in the order users see them listed.
+            pub const ALL: &'static [$name] = &[$($name::$variant),+];
+            /// The spellings of [`Self::ALL`], in the same order.
+            pub const NAMES: &'static [&'static str] = &[$($spelling),+];
+
+            /// The spelling used in model files and on the command line.
+            pub const fn as_str(self) -> &'static str {
+                match self {
+                    $($name::$variant => $spelling),+
+                }
+            }
+        }
+
+        impl fmt::Display for $name {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str(self.as_str())
+            }
+        }
+
+        impl FromStr for $name {
+            type Err = ParseError;
+            fn from_str(s: &str) -> Result<Self, ParseError> {
+                match s {
+                    $($spelling => Ok($name::$variant),)+
+                    _ => Err(ParseError {
+                        what: $what,
+                        given: s.to_owned(),
+                        allowed: $name::NAMES,
+                    }),
+                }
+            }
+        }
+    };
+}
+
+spelled_enum! {
+    /// Order of approximation (docs/physics.md, "Orders of approximation").
+    /// TOML: `order = "zero" | "first" | "full"`.
+    Order, "order" {
+        /// Traditional linear model: no foreshortening, degree ≤ 1 in the deformation.
+        Zero => "zero",
+        /// Kane/Yoo first-order model: foreshortening kept, degree ≤ 1 in the deformation.
+        First => "first",
+        /// Nothing truncated.
+        Full => "full",
+    }
+}
+
+spelled_enum! {
+    /// One of the three assumed-mode families of the plate, in coordinate order.
+    ModeFamily, "mode family" {
+        /// In-plane stretch s along x (φ1 = sine in ξ × G_n(η)).
+        StretchX => "stretch_x",
+        /// In-plane stretch r along y (φ2: the same functions as stretch_x).
+        StretchY => "stretch_y",
+        /// Transverse deflection u3 (φ3 = clamped-free C_m(ξ) × free-free F_n(η)).
+        Transverse => "transverse",
+    }
+}
+
+spelled_enum! {
+    /// A time-integration method of the runtime. TOML `[simulation] integrator` and
+    /// `kanegen simulate --integrator`.
+    Method, "integrator" {
+        /// Wilson-θ (the paper's method), fixed step.
+        WilsonTheta => "wilson-theta",
+        /// Newmark average acceleration, fixed step.
+        Newmark => "newmark",
+        /// Hilber–Hughes–Taylor α, fixed step.
+        Hht => "hht",
+        /// Chung–Hulbert generalized-α, fixed step.
+        GeneralizedAlpha => "generalized-alpha",
+        /// Classical Runge–Kutta of order 4, fixed step.
+        Rk4 => "rk4",
+        /// Dormand–Prince 5(4), adaptive.
+        Dopri5 => "dopri5",
+        /// Dormand–Prince 8(5,3), adaptive.
+        Dop853 => "dop853",
+        /// Radau IIA of order 5, adaptive, L-stable.
+        Radau5 => "radau5",
+    }
+}
+
+impl Method {
+    /// True for the methods that choose their own steps (they take `rtol`/`atol`, not a
+    /// fixed step).
+    pub const fn is_adaptive(self) -> bool {
+        matches!(self, Method::Dopri5 | Method::Dop853 | Method::Radau5)
+    }
+
+    /// True for the explicit methods (stability-limited on stiff models).
+    pub const fn is_explicit(self) -> bool {
+        matches!(self, Method::Rk4 | Method::Dopri5 | Method::Dop853)
+    }
+
+    /// True for the second-order structural methods (Wilson-θ and the Newmark family).
+    pub const fn is_structural(self) -> bool {
+        matches!(
+            self,
+            Method::WilsonTheta | Method::Newmark | Method::Hht | Method::GeneralizedAlpha
+        )
+    }
+}
+
+/// How the hub moves (docs/physics.md, "The system").
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Motion {
+    /// Prescribed spin-up law (paper eq. 31): ω = Ω/T (t − T/(2π) sin(2πt/T)) for t ≤ T,
+    /// Ω after.
+    SpinUp {
+        /// Ω, rad/s.
+        steady_rate: f64,
+        /// T, s.
+        ramp_time: f64,
+    },
+    /// The hub rate ω is a generalized speed; θ and ω come first in q and u.
+    Free,
+}
+
+impl Motion {
+    /// The spellings of `[hub] motion`.
+    pub const NAMES: &'static [&'static str] = &["spin_up", "free"];
+
+    /// The spelling used in model files (`spin_up` | `free`).
+    pub const fn as_str(&self) -> &'static str {
+        match self {
+            Motion::SpinUp { .. } => "spin_up",
+            Motion::Free => "free",
+        }
+    }
+
+    /// True for a free hub.
+    pub const fn is_free(&self) -> bool {
+        matches!(self, Motion::Free)
+    }
+}
+
+impl fmt::Display for Motion {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spellings_round_trip_and_unknown_words_list_the_choices() {
+        for &m in Method::ALL {
+            assert_eq!(m.as_str().parse::<Method>(), Ok(m));
+        }
+        for &o in Order::ALL {
+            assert_eq!(o.to_string().parse::<Order>(), Ok(o));
+        }
+        for &f in ModeFamily::ALL {
+            assert_eq!(f.as_str().parse::<ModeFamily>(), Ok(f));
+        }
+        let e = "euler".parse::<Method>().unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "unknown integrator `euler`; expected one of: wilson-theta, newmark, hht, \
+             generalized-alpha, rk4, dopri5, dop853, radau5"
+        );
+        assert!("Transverse".parse::<ModeFamily>().is_err());
+    }
+
+    #[test]
+    fn method_classes_partition_the_methods() {
+        for &m in Method::ALL {
+            let classes = [m.is_structural(), m.is_explicit(), m == Method::Radau5];
+            assert_eq!(classes.iter().filter(|&&c| c).count(), 1, "{m}");
+        }
+        assert_eq!(Method::ALL.iter().filter(|m| m.is_adaptive()).count(), 3);
+    }
+}
