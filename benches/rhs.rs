@@ -1,5 +1,5 @@
 //! One right-hand-side evaluation, u̇ = M⁻¹ f at one state with the solve included, for the
-//! seed scenes, three ways side by side (issue 6):
+//! seed scenes, three ways side by side:
 //!
 //! - `rhs/<model>/generated`: the compiled model's `acceleration` (constant M: M⁻¹
 //!   folded in at generation time), else its `forcing` and the runtime's

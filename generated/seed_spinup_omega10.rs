@@ -195,7 +195,7 @@ pub static SPIN_MATRICES: kanegen_runtime::SpinMatrices = kanegen_runtime::SpinM
 /// The model file this code was generated from (`kanegen inspect` re-derives it).
 pub static SOURCE: (&str, &str) = (
     "models/seed_spinup_omega10.toml",
-    "# Paper scene 2.1, prescribed spin-up (Jiang & Li 2006, Fig. 4; PHYSICS.md section 7):\n# Table 1 plate, spin-up law eq. 31 with T = 5 s and Omega = 10 rad/s, first-order model.\n\nname = \"seed_spinup_omega10\"\norder = \"first\"\n\n[hub]\nmotion = \"spin_up\"\ninertia = 0.0\nradius = 0.0\nsteady_rate = 10.0\nramp_time = 5.0\n\n[plate] # Table 1\nlength = 1.0\nwidth = 0.5\nthickness = 0.0025\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 7.5\n\n[modes]\ntransverse = [3, 2]\nstretch_x = [2, 1]\nstretch_y = [1, 1]\n\n[simulation] # the paper integrates with Wilson-theta, step 1e-4 s\nt_end = 20.0\nintegrator = \"wilson-theta\"\nstep = 1.0e-4\n",
+    "# Paper scene 2.1, prescribed spin-up (Jiang & Li 2006, Fig. 4; docs/physics.md §8):\n# Table 1 plate, spin-up law eq. 31 with T = 5 s and Omega = 10 rad/s, first-order model.\n\nname = \"seed_spinup_omega10\"\norder = \"first\"\n\n[hub]\nmotion = \"spin_up\"\ninertia = 0.0\nradius = 0.0\nsteady_rate = 10.0\nramp_time = 5.0\n\n[plate] # Table 1\nlength = 1.0\nwidth = 0.5\nthickness = 0.0025\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 7.5\n\n[modes]\ntransverse = [3, 2]\nstretch_x = [2, 1]\nstretch_y = [1, 1]\n\n[simulation] # the paper integrates with Wilson-theta, step 1e-4 s\nt_end = 20.0\nintegrator = \"wilson-theta\"\nstep = 1.0e-4\n",
 );
 /// The generated equations of motion.
 pub struct Model;

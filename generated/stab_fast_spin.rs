@@ -195,7 +195,7 @@ pub static SPIN_MATRICES: kanegen_runtime::SpinMatrices = kanegen_runtime::SpinM
 /// The model file this code was generated from (`kanegen inspect` re-derives it).
 pub static SOURCE: (&str, &str) = (
     "models/stab_fast_spin.toml",
-    "# Stability campaign (issue 5): spin far above the first transverse frequency\n# (Omega = 100 rad/s against 12.57 rad/s), Table 1 plate, first order: dynamic stiffening\n# keeps the plate bounded where the zero-order model would diverge.\n\nname = \"stab_fast_spin\"\norder = \"first\"\n\n[hub]\nmotion = \"spin_up\"\ninertia = 0.0\nradius = 0.0\nsteady_rate = 100.0\nramp_time = 10.0\n\n[plate] # Table 1\nlength = 1.0\nwidth = 0.5\nthickness = 0.0025\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 7.5\n\n[modes]\ntransverse = [3, 2]\nstretch_x = [2, 1]\nstretch_y = [1, 1]\n\n[simulation]\nt_end = 15.0\nintegrator = \"radau5\"\nrtol = 1.0e-6\natol = 1.0e-9\n",
+    "# Stability campaign spin far above the first transverse frequency\n# (Omega = 100 rad/s against 12.57 rad/s), Table 1 plate, first order: dynamic stiffening\n# keeps the plate bounded where the zero-order model would diverge.\n\nname = \"stab_fast_spin\"\norder = \"first\"\n\n[hub]\nmotion = \"spin_up\"\ninertia = 0.0\nradius = 0.0\nsteady_rate = 100.0\nramp_time = 10.0\n\n[plate] # Table 1\nlength = 1.0\nwidth = 0.5\nthickness = 0.0025\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 7.5\n\n[modes]\ntransverse = [3, 2]\nstretch_x = [2, 1]\nstretch_y = [1, 1]\n\n[simulation]\nt_end = 15.0\nintegrator = \"radau5\"\nrtol = 1.0e-6\natol = 1.0e-9\n",
 );
 /// The generated equations of motion.
 pub struct Model;

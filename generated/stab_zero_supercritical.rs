@@ -195,7 +195,7 @@ pub static SPIN_MATRICES: kanegen_runtime::SpinMatrices = kanegen_runtime::SpinM
 /// The model file this code was generated from (`kanegen inspect` re-derives it).
 pub static SOURCE: (&str, &str) = (
     "models/stab_zero_supercritical.toml",
-    "# Stability campaign (issue 5): the zero-order model above its critical speed\n# (Omega = 20 rad/s > 12.57 rad/s). The physics of this model diverges (no dynamic\n# stiffness): every method must report divergence, none may hide it.\n\nname = \"stab_zero_supercritical\"\norder = \"zero\"\n\n[hub]\nmotion = \"spin_up\"\ninertia = 0.0\nradius = 0.0\nsteady_rate = 20.0\nramp_time = 5.0\n\n[plate] # Table 1\nlength = 1.0\nwidth = 0.5\nthickness = 0.0025\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 7.5\n\n[modes]\ntransverse = [3, 2]\nstretch_x = [2, 1]\nstretch_y = [1, 1]\n\n[simulation]\nt_end = 10.0\nintegrator = \"wilson-theta\"\nstep = 1.0e-3\n",
+    "# Stability campaign the zero-order model above its critical speed\n# (Omega = 20 rad/s > 12.57 rad/s). The physics of this model diverges (no dynamic\n# stiffness): every method must report divergence, none may hide it.\n\nname = \"stab_zero_supercritical\"\norder = \"zero\"\n\n[hub]\nmotion = \"spin_up\"\ninertia = 0.0\nradius = 0.0\nsteady_rate = 20.0\nramp_time = 5.0\n\n[plate] # Table 1\nlength = 1.0\nwidth = 0.5\nthickness = 0.0025\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 7.5\n\n[modes]\ntransverse = [3, 2]\nstretch_x = [2, 1]\nstretch_y = [1, 1]\n\n[simulation]\nt_end = 10.0\nintegrator = \"wilson-theta\"\nstep = 1.0e-3\n",
 );
 /// The generated equations of motion.
 pub struct Model;

@@ -1,4 +1,4 @@
-//! Brute-force check of kanegen's equations of motion against PHYSICS.md §2–§5.
+//! Brute-force check of kanegen's equations of motion against docs/physics.md §2–§5.
 //!
 //! The kinematics of §2 are coded here DIRECTLY in f64 arithmetic (no expression graph):
 //! at every point of a 2-D Gauss–Legendre grid over the plate the position R, its time
@@ -16,7 +16,7 @@
 //!   H2_kl(x, y) = ∫₀ʸ φ3_k,y φ3_l,y dy' by a nested 1-D quadrature at every plate point
 //!   (only the plain mode functions and their derivatives come from
 //!   `kanegen_codegen::modes::eval`, which is itself spot-checked against the formulas of
-//!   PHYSICS.md §3 below);
+//!   docs/physics.md §3 below);
 //! - the truncation of the first and zero orders is obtained by evaluating the
 //!   brute-force F* at λ-scaled deformation (q, u, u̇ of the modes times λ; θ, ω, ω̇
 //!   untouched) at 9 values of λ and extracting the λ⁰ and λ¹ coefficients by exact
@@ -173,7 +173,7 @@ impl ModeDef {
     }
 }
 
-/// PHYSICS.md §3/§4 ordering: stretch_x, stretch_y, transverse; x-index outer.
+/// docs/physics.md §3/§4 ordering: stretch_x, stretch_y, transverse; x-index outer.
 fn mode_list(spec: &ModelSpec) -> Vec<ModeDef> {
     let mut out = Vec::new();
     for (fam, c) in [
@@ -770,7 +770,7 @@ fn check_seed(name: &str, seed: u64) -> Worst {
     let spec = seed_spec(name);
     let model = kanegen::find(name).unwrap_or_else(|| panic!("model {name} not compiled"));
     let info = model.info();
-    // The compiled model's description must match the file and PHYSICS.md's ordering.
+    // The compiled model's description must match the file and the ordering of docs/physics.md §3.
     let mut names: Vec<String> = Vec::new();
     if matches!(spec.hub.motion, Motion::Free) {
         names.push("theta".into());
@@ -842,7 +842,7 @@ fn check_scene(label: &str, toml_text: &str, seed: u64) -> Worst {
 // Tests.
 
 /// The mode functions the brute force takes from `modes::eval` agree with the formulas of
-/// PHYSICS.md §3 (own roots, own derivatives by finite differences, own normalisation).
+/// docs/physics.md §3 (own roots, own derivatives by finite differences, own normalisation).
 #[test]
 fn mode_functions_match_physics_md() {
     // Roots of cos β cosh β = ∓1 by bisection.

@@ -1,5 +1,5 @@
-//! Conservation laws of the full-order free-hub model (PHYSICS.md §5) and closed-form
-//! checks of the outputs (PHYSICS.md §6).
+//! Conservation laws of the full-order free-hub model (docs/physics.md §5) and closed-form
+//! checks of the outputs (docs/physics.md §6).
 //!
 //! The accelerations u̇ come from the GENERATED code (M u̇ = f solved here by Gaussian
 //! elimination); the partial derivatives of E and H are exact, taken symbolically on the

@@ -1,4 +1,4 @@
-//! The paper's scenes (PHYSICS.md §7) end to end: what kanegen must show.
+//! The paper's scenes (docs/physics.md §8) end to end: what kanegen must show.
 //!
 //! Scene 2.1 (Fig. 4): prescribed spin-up; scene 2.2 (Fig. 5–7): free hub.
 

@@ -1,4 +1,4 @@
-//! The stiff solver on the many-mode scene (issue 5): orders of magnitude fewer steps than
+//! The stiff solver on the many-mode scene orders of magnitude fewer steps than
 //! an explicit method at the same tolerance, through the stability campaign's code path.
 
 use kanegen_cli::stability::{SCENES, TOLERANCE, run_one};

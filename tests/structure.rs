@@ -1,7 +1,7 @@
-//! Structural consequences of the orders of approximation (PHYSICS.md §5), checked
+//! Structural consequences of the orders of approximation (docs/physics.md §5), checked
 //! numerically on the generated code and symbolically on the expression graph, and the
 //! centrifugal softening / dynamic stiffening of the transverse modes at constant spin
-//! (PHYSICS.md §5, §7: Δω² ≈ 0.19 Ω² for the first mode at first order, −Ω² at zero order).
+//! (docs/physics.md §5, §7: Δω² ≈ 0.19 Ω² for the first mode at first order, −Ω² at zero order).
 
 use kanegen_codegen::kane::EquationsOfMotion;
 use kanegen_codegen::model::{ModelSpec, Motion, Order};
@@ -477,7 +477,7 @@ fn southwell_first_mode() -> f64 {
 
 /// First order at constant Ω: −∂f/∂q (transverse) = K₀ − Ω² M_tt + Ω² K_stiff; the (1,1)
 /// stiffening entry is positive and the net rise of mode 1 is ≈ 0.193 Ω² M₁₁ (Southwell
-/// coefficient 1.193 minus the softening 1, PHYSICS.md §7), within 2 %.
+/// coefficient 1.193 minus the softening 1, docs/physics.md §8), within 2 %.
 #[test]
 fn first_order_dynamic_stiffening() {
     let sw = southwell_first_mode();

@@ -56,7 +56,7 @@ pub const LEISSA_SQUARE: [f64; 5] = [3.4917, 8.5246, 21.429, 27.331, 31.111];
 /// The plate of a study: the generator's own `[plate]` table.
 pub use kanegen_codegen::model::Plate;
 
-/// The paper's Table 1 plate (PHYSICS.md §7).
+/// The paper's Table 1 plate (docs/physics.md §8).
 pub const TABLE1_PLATE: Plate = Plate {
     length: 1.0,
     width: 0.5,
@@ -517,7 +517,7 @@ fn table2(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisError> {
          state its basis). The paper's zero-order row is √(f0² − (Ω/2π)²) of its own \
          natural row, and so is kanegen's: without foreshortening the transverse equations \
          are M q̈ + (K − Ω² M) q = 0, up to a Coriolis coupling to the stretch modes too \
-         weak to show in five digits. The first-order rows differ (PHYSICS.md §7). A \
+         weak to show in five digits. The first-order rows differ (docs/physics.md §8). A \
          consistent first-order derivation adds the centrifugal tension of the \
          foreshortening, N_x = ½ ρ Ω² (a² − x²), to that softening; the first mode of the \
          plate is, up to its Poisson coupling, the first beam mode across a uniform \
@@ -680,7 +680,7 @@ fn rotating_beam(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisEr
          The series solution reproduces Wright et al.'s flapwise values to {max_series_pub:.1e} \
          (the print precision is 1e-4) and the in-plane relation to {max_series_inplane:.1e}; \
          its first flapwise Southwell coefficient is {:.5}, so the in-plane one is {:.5} \
-         (the 0.193 of PHYSICS.md §7). The zero-order model has no stiffening: \
+         (the 0.193 of docs/physics.md §8). The zero-order model has no stiffening: \
          λ1 = √(λ0² − γ²), divergent above γ = λ0 = 3.516.\n",
         beam::southwell(Plane::Flapwise, 1),
         beam::southwell(Plane::InPlane, 1),

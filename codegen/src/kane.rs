@@ -1,4 +1,4 @@
-//! Kane's method for a hub with a cantilevered plate (PHYSICS.md §2, §4, §5).
+//! Kane's method for a hub with a cantilevered plate (docs/physics.md §2, §4, §5).
 //!
 //! The derivation is symbolic from the kinematics on:
 //! 1. the position R of a plate point is written with *spatial* symbols (x, y, mode
@@ -143,7 +143,7 @@ fn family_modes(family: ModeFamily, counts: [u32; 2]) -> Vec<Mode> {
     out
 }
 
-/// The assumed modes of a model in PHYSICS.md order: stretch_x, stretch_y, transverse.
+/// The assumed modes of a model in docs/physics.md order: stretch_x, stretch_y, transverse.
 pub fn modes_of(spec: &ModelSpec) -> Vec<Mode> {
     let mut m = family_modes(ModeFamily::StretchX, spec.modes.stretch_x);
     m.extend(family_modes(ModeFamily::StretchY, spec.modes.stretch_y));
@@ -224,7 +224,7 @@ pub struct EquationsOfMotion {
     pub energy: Id,
     /// Angular momentum about a2 with the exact kinematics.
     pub momentum: Id,
-    /// Strain energy U(q) (PHYSICS.md §4), a quadratic form in the deformation coordinates.
+    /// Strain energy U(q) (docs/physics.md §4), a quadratic form in the deformation coordinates.
     pub strain_energy: Poly,
     /// M does not depend on q or t.
     pub mass_constant: bool,
@@ -455,7 +455,7 @@ impl<'a> Deriver<'a> {
         out
     }
 
-    /// Strain energy U(q) as a polynomial (PHYSICS.md §4).
+    /// Strain energy U(q) as a polynomial (docs/physics.md §4).
     fn strain_energy(&mut self) -> Poly {
         let p = &self.spec.plate;
         let (e, nu, h) = (p.youngs_modulus, p.poisson_ratio, p.thickness);

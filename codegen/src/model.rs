@@ -55,7 +55,7 @@ pub struct Initial {
     pub omega: f64,
     /// Hub angle θ(0) (free hub).
     pub theta: f64,
-    /// Modal coordinates, PHYSICS.md order.
+    /// Modal coordinates, docs/physics.md order.
     pub stretch_x: Vec<f64>,
     /// Rates.
     pub stretch_x_rate: Vec<f64>,
@@ -1094,7 +1094,7 @@ fn validate_plate(cx: &mut Cx<'_>, tab: &Tab<'_, '_>) -> Option<Plate> {
     })
 }
 
-/// Counts of each family (None where invalid), in PHYSICS.md order.
+/// Counts of each family (None where invalid), in docs/physics.md order.
 #[derive(Clone, Copy)]
 struct Families {
     stretch_x: Option<[u32; 2]>,
@@ -1114,7 +1114,7 @@ impl Families {
 
 /// Validate `[modes]`; returns the per-family counts and the full [`Modes`] when valid.
 fn validate_modes(cx: &mut Cx<'_>, tab: &Got<Tab<'_, '_>>) -> (Families, Option<Modes>) {
-    const STRETCH_WHY: &str = " (the stretch families use G_1, G_2 only, PHYSICS.md section 3)";
+    const STRETCH_WHY: &str = " (the stretch families use G_1, G_2 only, docs/physics.md §3)";
     let tab = match tab {
         Got::Bad => {
             let unknown = Families {

@@ -1,5 +1,5 @@
 //! Outputs (tip deflection, energy, angular momentum) evaluated at run time by
-//! quadrature over the plate from static tables (PHYSICS.md §2, §5, §6).
+//! quadrature over the plate from static tables (docs/physics.md §2, §5, §6).
 //!
 //! The symbolic energy of a model expands (Σ H1_kl q_k u_l)² into O(N⁴) terms for N
 //! transverse modes. Large models instead emit an [`OutputTables`] (built by
@@ -36,7 +36,7 @@ pub fn build_tables(spec: &GridSpec) -> OutputTables {
     OutputTables::build(spec, GridOptions::default())
 }
 
-/// Hub state and the quantities of PHYSICS.md §6 at one state, allocation-free after the
+/// Hub state and the quantities of docs/physics.md §6 at one state, allocation-free after the
 /// first call on a thread. Cost O(P·(nx + p) + N·P_y) for P = P_x·P_y points, nx
 /// x-indices, p points per panel and N modes.
 ///

@@ -56,7 +56,7 @@ impl ModelInfo {
     }
 }
 
-/// Quantities every output reports (PHYSICS.md §6), always with the exact kinematics.
+/// Quantities every output reports (docs/physics.md §6), always with the exact kinematics.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Outputs {
     /// Hub rate ω, rad/s.

@@ -2,7 +2,7 @@
 //! generated code is benchmarked against, and an independent check of the generator.
 //!
 //! The equations are the paper's modal-matrix form (Jiang & Li 2006, eq. 23–30), corrected
-//! per PHYSICS.md §8 and re-derived here from the kinematics of PHYSICS.md §2, with the hub
+//! per docs/physics.md §9 and re-derived here from the kinematics of docs/physics.md §2, with the hub
 //! radius r0 kept. With X = r0 + x + u1, the hub-frame acceleration of a plate point is
 //!
 //! ```text
@@ -11,7 +11,7 @@
 //!
 //! and the partial velocities are φ1 a1 (stretch_x), φ2 a2 (stretch_y),
 //! φ3k a3 − (Σ_l H1_lk q3_l) a1 − (Σ_l H2_lk q3_l) a2 (transverse, the last two terms only
-//! with foreshortening, H1, H2 the kernels of PHYSICS.md §9) and u3 a1 − X a3 (free hub ω).
+//! with foreshortening, H1, H2 the kernels of docs/physics.md §7) and u3 a1 − X a3 (free hub ω).
 //! Keeping degree ≤ 1 in the deformation gives, with ρ the areal density and all integrals
 //! over the plate,
 //!
@@ -50,7 +50,7 @@ use nalgebra::{
     MatrixViewMut, OMatrix, OVector, U1,
 };
 
-/// One assumed mode φ(x, y) = fx(ξ) fy(η) (PHYSICS.md §3).
+/// One assumed mode φ(x, y) = fx(ξ) fy(η) (docs/physics.md §3).
 #[derive(Clone, Copy, Debug)]
 struct Shape {
     transverse: bool,

@@ -597,7 +597,7 @@ pub fn spectrum(model: &dyn Model, omega: f64) -> Result<Spectrum, AnalysisError
 }
 
 /// The transverse flags of a spin-matrix model whose deformation coordinates are ordered
-/// stretch_x, stretch_y, transverse (PHYSICS.md §4) with `n_transverse` transverse ones.
+/// stretch_x, stretch_y, transverse (docs/physics.md §4) with `n_transverse` transverse ones.
 pub fn transverse_last(nd: usize, n_transverse: usize) -> Vec<bool> {
     (0..nd).map(|i| i + n_transverse >= nd).collect()
 }

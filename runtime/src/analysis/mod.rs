@@ -42,7 +42,7 @@ impl From<String> for AnalysisError {
     }
 }
 
-/// Which truncation of the spin matrices to use (PHYSICS.md §5).
+/// Which truncation of the spin matrices to use (docs/physics.md §5).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Truncation {
     /// No foreshortening: centrifugal softening only.
