@@ -176,11 +176,7 @@ impl Interpreted {
 }
 
 fn spec_of(name: &str) -> ModelSpec {
-    let file = format!("models/{name}.toml");
-    let path = format!("{}/{file}", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
-    kanegen_codegen::model::parse_model(&file, &text)
-        .unwrap_or_else(|e| panic!("{file} does not parse: {e:?}"))
+    kanegen_testkit::spec(name)
 }
 
 /// Entry-wise agreement to 1e-9 relative of two evaluations of u̇.

@@ -43,34 +43,7 @@ const INNER: usize = 24;
 // ---------------------------------------------------------------------------------------
 // Small utilities: random numbers, Gauss–Legendre nodes.
 
-/// A 64-bit linear congruential generator (Knuth's MMIX constants).
-struct Lcg(u64);
-
-impl Lcg {
-    fn new(seed: u64) -> Self {
-        let mut l = Lcg(seed ^ 0x9E37_79B9_7F4A_7C15);
-        l.next_u64();
-        l
-    }
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6_364_136_223_846_793_005)
-            .wrapping_add(1_442_695_040_888_963_407);
-        self.0
-    }
-    /// Uniform in [0, 1) from the high 53 bits.
-    fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// Uniform in [−m, m].
-    fn sym(&mut self, m: f64) -> f64 {
-        m * (2.0 * self.unit() - 1.0)
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-}
+use kanegen_testkit::Lcg;
 
 /// Gauss–Legendre nodes and weights on [−1, 1], by Newton's method on P_n.
 fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
@@ -761,9 +734,7 @@ fn check_case(label: &str, spec: &ModelSpec, kane: &Kane, states: usize, seed: u
 }
 
 fn seed_spec(name: &str) -> ModelSpec {
-    let path = format!("{}/models/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
-    parse_model(&format!("models/{name}.toml"), &text).unwrap_or_else(|e| panic!("{name}: {e:?}"))
+    kanegen_testkit::spec(name)
 }
 
 fn check_seed(name: &str, seed: u64) -> Worst {

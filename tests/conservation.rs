@@ -26,11 +26,7 @@ struct Derived {
 
 fn load(name: &str) -> Derived {
     let model = kanegen::find(name).unwrap_or_else(|| panic!("model {name} is not compiled"));
-    let rel = format!("models/{name}.toml");
-    let path = format!("{}/{rel}", env!("CARGO_MANIFEST_DIR"));
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
-    let spec = kanegen_codegen::model::parse_model(&rel, &text)
-        .unwrap_or_else(|e| panic!("{rel} does not parse: {e:?}"));
+    let spec = kanegen_testkit::spec(name);
     let eom = kanegen_codegen::kane::derive(&spec, Default::default());
     assert_eq!(eom.dof, model.info().dof(), "{name}: dof");
     Derived { model, spec, eom }

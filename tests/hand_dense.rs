@@ -13,30 +13,10 @@ use kanegen_testkit::hand_dense::{
     DenseRhs, FixedRhs, HandDenseError, ModalMatrices, stiffening_by_parts,
 };
 
-/// A 64-bit linear congruential generator (Knuth's MMIX constants).
-struct Lcg(u64);
-
-impl Lcg {
-    fn new(seed: u64) -> Self {
-        Lcg(seed ^ 0x9e37_79b9_7f4a_7c15)
-    }
-
-    /// Uniform in [lo, hi).
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6_364_136_223_846_793_005)
-            .wrapping_add(1_442_695_040_888_963_407);
-        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
-    }
-}
+use kanegen_testkit::Lcg;
 
 fn spec(name: &str) -> ModelSpec {
-    let file = format!("models/{name}.toml");
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/").to_owned() + &file)
-        .unwrap_or_else(|e| panic!("{file}: {e}"));
-    kanegen_codegen::model::parse_model(&file, &text)
-        .unwrap_or_else(|e| panic!("{file} does not parse: {e:?}"))
+    kanegen_testkit::spec(name)
 }
 
 fn model(name: &str) -> &'static dyn Model {

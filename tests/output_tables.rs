@@ -17,25 +17,12 @@ use kanegen_codegen::tables;
 use kanegen_core::grid::{self, Axis, GridOptions, OutputTables};
 use kanegen_core::quadrature;
 use kanegen_runtime::fields;
+use kanegen_testkit::Lcg;
 
 /// Agreement required between the table and the symbolic outputs.
 const AGREE: f64 = 1e-10;
 /// Largest change allowed when the grid is doubled.
 const CONVERGED: f64 = 1e-12;
-
-/// SplitMix64 → uniform in [−1, 1).
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        2.0 * ((z >> 11) as f64 / (1u64 << 53) as f64) - 1.0
-    }
-}
 
 /// One state: ω, θ, deformation q and u.
 struct State {
@@ -47,7 +34,7 @@ struct State {
 
 /// A random state with large deflections (foreshortening matters): transverse up to
 /// 0.15 a in total, stretch up to 1e-2 a, speeds of the same order per second.
-fn random_state(spec: &ModelSpec, rng: &mut Rng) -> State {
+fn random_state(spec: &ModelSpec, rng: &mut Lcg) -> State {
     let a = spec.plate.length;
     let mut q = Vec::new();
     let mut u = Vec::new();
@@ -58,13 +45,13 @@ fn random_state(spec: &ModelSpec, rng: &mut Rng) -> State {
             _ => (spec.modes.stretch_y, 1e-2),
         };
         let per = amp * a / f64::from(n[0] * n[1]);
-        q.push(per * rng.next());
-        u.push(per * rng.next() * 3.0);
+        q.push(per * rng.sym(1.0));
+        u.push(per * rng.sym(1.0) * 3.0);
     }
-    let omega = rng.next().signum() * (0.5 + 1.5 * rng.next().abs());
+    let omega = rng.sym(1.0).signum() * (0.5 + 1.5 * rng.sym(1.0).abs());
     State {
         omega,
-        theta: 3.0 * rng.next(),
+        theta: 3.0 * rng.sym(1.0),
         q,
         u,
     }
@@ -187,7 +174,7 @@ fn table_outputs_match_the_symbolic_outputs() {
         let eom = kane::derive(&spec, DeriveOptions::default());
         let data = tables::output_tables(&spec, &eom, GridOptions::default());
         let t = data.clone();
-        let mut rng = Rng(0x5EED ^ spec.name.len() as u64);
+        let mut rng = Lcg::new(0x5EED ^ spec.name.len() as u64);
         let mut model_worst = [0.0f64; 3];
         for _ in 0..20 {
             let st = random_state(&spec, &mut rng);
@@ -240,7 +227,7 @@ fn stiffness_reproduces_the_strain_energy() {
             },
         );
         let k = tables::strain_stiffness(&eom);
-        let mut rng = Rng(7);
+        let mut rng = Lcg::new(7);
         let st = random_state(&spec, &mut rng);
         let mut values = vec![0.0; eom.graph.symbol_count()];
         let off = usize::from(eom.free_hub);
@@ -303,7 +290,7 @@ fn doubling_the_grid_changes_nothing() {
                 ..Default::default()
             },
         );
-        let mut rng = Rng(11);
+        let mut rng = Lcg::new(11);
         let mut worst = 0.0f64;
         for _ in 0..10 {
             let st = random_state(&spec, &mut rng);
@@ -354,7 +341,7 @@ fn grid_sizing_survey() {
             ..Default::default()
         },
     );
-    let mut rng = Rng(3);
+    let mut rng = Lcg::new(3);
     let states: Vec<State> = (0..5).map(|_| random_state(&spec, &mut rng)).collect();
     let refs: Vec<[f64; 3]> = states.iter().map(|s| table(&reference, s)).collect();
     println!("factors  grid        points  max rel. error (energy, momentum)");
@@ -609,7 +596,7 @@ fn time_outputs(modes: [[u32; 2]; 3]) {
     let t_emit = t0.elapsed();
     let source_len = tokens.items.to_string().len();
     let t = data.clone();
-    let mut rng = Rng(99);
+    let mut rng = Lcg::new(99);
     let st = random_state(&spec, &mut rng);
     let mut scratch = Vec::new();
     let first = fields::outputs_with_scratch(&t, &mut scratch, st.omega, st.theta, &st.q, &st.u);

@@ -85,6 +85,17 @@ pub fn generate_with(
     opts: kane::DeriveOptions,
 ) -> Result<Generated, Error> {
     let spec = model::parse_model(file, text).map_err(Error::Model)?;
+    Ok(generate_spec(spec, file, text, opts))
+}
+
+/// The code of an already validated model (`file` and `text` go into the header and the
+/// embedded `SOURCE`).
+pub fn generate_spec(
+    spec: model::ModelSpec,
+    file: &str,
+    text: &str,
+    opts: kane::DeriveOptions,
+) -> Generated {
     // Outputs are symbolic for small models and table-driven above the threshold; the
     // O(N⁴) exact-kinematics energy is then never expanded.
     let symbolic = emit::symbolic_outputs(&spec);
@@ -97,7 +108,7 @@ pub fn generate_with(
     );
     let spin = kane::spin_matrices_with(&spec, opts, Some(&eom));
     let source = emit::emit_model(&spec, &eom, &spin, file, text);
-    Ok(Generated { spec, source })
+    Generated { spec, source }
 }
 
 /// The model files of a folder (`*.toml`), sorted by file name.
@@ -152,9 +163,7 @@ pub fn write_if_changed(path: &Path, contents: &str) -> Result<(), Error> {
 /// All model errors of all files, or the first I/O error.
 pub fn build_models(root: &Path, models_dir: &Path, out_dir: &Path) -> Result<Vec<PathBuf>, Error> {
     let files = model_files(models_dir)?;
-    let mut errors = Vec::new();
-    let mut generated = Vec::new();
-    let mut names: Vec<(String, String)> = Vec::new();
+    let mut texts = Vec::with_capacity(files.len());
     for f in &files {
         let text = std::fs::read_to_string(f).map_err(|source| Error::Io {
             path: f.clone(),
@@ -165,30 +174,15 @@ pub fn build_models(root: &Path, models_dir: &Path, out_dir: &Path) -> Result<Ve
             .unwrap_or(f)
             .to_string_lossy()
             .replace('\\', "/");
-        match generate(&label, &text) {
-            Ok(g) => {
-                if let Some((_, other)) = names.iter().find(|(n, _)| *n == g.spec.name) {
-                    errors.push(model::ModelError {
-                        file: label.clone(),
-                        location: None,
-                        key: Some("name".into()),
-                        message: format!(
-                            "model name `{}` is already used by {other}; names must be unique",
-                            g.spec.name
-                        ),
-                    });
-                } else {
-                    names.push((g.spec.name.clone(), label.clone()));
-                    generated.push(g);
-                }
-            }
-            Err(Error::Model(errs)) => errors.extend(errs),
-            Err(e) => return Err(e),
-        }
+        texts.push((label, text));
     }
-    if !errors.is_empty() {
-        return Err(Error::Model(errors));
-    }
+    // Every file validated and the names checked unique before anything is generated.
+    let specs = model::load_texts(&texts).map_err(Error::Model)?;
+    let mut generated: Vec<Generated> = specs
+        .into_iter()
+        .zip(&texts)
+        .map(|(spec, (label, text))| generate_spec(spec, label, text, Default::default()))
+        .collect();
     generated.sort_by(|a, b| a.spec.name.cmp(&b.spec.name));
     for g in &generated {
         write_if_changed(&out_dir.join(format!("{}.rs", g.spec.name)), &g.source)?;

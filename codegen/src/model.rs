@@ -164,13 +164,36 @@ pub fn check_files(paths: &[PathBuf]) -> Vec<ModelError> {
 /// # Errors
 /// Every problem of every file, and one error per duplicated name.
 pub fn load_files(paths: &[PathBuf]) -> Result<Vec<ModelSpec>, Vec<ModelError>> {
+    unique_names(
+        paths
+            .iter()
+            .map(|p| (p.display().to_string(), read_and_parse(p))),
+    )
+}
+
+/// As [`load_files`] for files already read: `(label, text)` pairs, the label naming the
+/// file in messages (what `build.rs` uses: paths relative to the repository).
+///
+/// # Errors
+/// As [`load_files`].
+pub fn load_texts(files: &[(String, String)]) -> Result<Vec<ModelSpec>, Vec<ModelError>> {
+    unique_names(
+        files
+            .iter()
+            .map(|(label, text)| (label.clone(), parse_located(label, text))),
+    )
+}
+
+/// The one check that model names are unique across files, over parsed files in order.
+fn unique_names(
+    parsed: impl Iterator<Item = (String, Result<Parsed, Vec<ModelError>>)>,
+) -> Result<Vec<ModelSpec>, Vec<ModelError>> {
     let mut errors = Vec::new();
     let mut specs = Vec::new();
     // (name, file, location of the explicit `name` value, if any)
     let mut seen: Vec<(String, String, Option<Loc>)> = Vec::new();
-    for path in paths {
-        let file = path.display().to_string();
-        match read_and_parse(path) {
+    for (file, result) in parsed {
+        match result {
             Err(mut errs) => errors.append(&mut errs),
             Ok(parsed) => {
                 let name = parsed.spec.name.clone();

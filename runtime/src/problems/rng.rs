@@ -30,6 +30,11 @@ impl Lcg {
         lo + (hi - lo) * self.unit()
     }
 
+    /// Uniform in [−m, m).
+    pub fn sym(&mut self, m: f64) -> f64 {
+        m * (2.0 * self.unit() - 1.0)
+    }
+
     /// Magnitude uniform in [lo, hi), random sign.
     pub fn signed(&mut self, lo: f64, hi: f64) -> f64 {
         let m = self.range(lo, hi);
