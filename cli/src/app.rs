@@ -2,7 +2,7 @@
 //! models; model files are validated with the generator's own code path.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -216,34 +216,12 @@ where
     }
 }
 
+/// Dispatch a parsed command to its handler; every handler writes to the locked stdout.
 fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
     let mut out = std::io::stdout().lock();
-    let w = |r: std::io::Result<()>| r.map_err(|e| format!("cannot write to stdout: {e}"));
     match cmd {
-        Command::List => {
-            for m in models.all() {
-                let i = m.info();
-                w(writeln!(
-                    out,
-                    "{:<32} order={:<5} motion={:<7} dof={}",
-                    i.name,
-                    i.order.as_str(),
-                    i.motion.as_str(),
-                    i.dof()
-                ))?;
-            }
-            Ok(())
-        }
-        Command::Rhs { model, t, q, u } => {
-            let m = models.find(&model)?;
-            let udot = rhs(m, t, &q, &u)?;
-            let json = serde_json::json!({
-                "model": m.info().name,
-                "t": t,
-                "udot": udot,
-            });
-            w(writeln!(out, "{json}"))
-        }
+        Command::List => cmd_list(models, &mut out),
+        Command::Rhs { model, t, q, u } => cmd_rhs(models, &mut out, &model, t, &q, &u),
         Command::Simulate {
             model,
             t_end,
@@ -258,7 +236,6 @@ fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
             out: csv_path,
             plot,
         } => {
-            let m = models.find(&model)?;
             let opts = crate::simulate::SimOptions {
                 t_end,
                 integrator,
@@ -271,43 +248,12 @@ fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
                 hht_alpha,
                 progress: true,
             };
-            let r = crate::simulate::simulate(m, &opts)?;
-            if let Some(p) = &csv_path {
-                r.table.write(p)?;
-            }
-            if let Some(p) = &plot {
-                let free = matches!(m.info().motion, kanegen_runtime::model::Motion::Free);
-                crate::output::write_svg(p, &r.panels(free))?;
-            }
-            eprintln!("{}", r.summary());
-            for (what, p) in [("CSV", &csv_path), ("plot", &plot)] {
-                if let Some(p) = p {
-                    eprintln!("  {what}: {}", p.display());
-                }
-            }
-            if r.diverged() {
-                DIVERGED.store(true, std::sync::atomic::Ordering::Relaxed);
-            }
-            Ok(())
+            cmd_simulate(models, &model, &opts, csv_path.as_ref(), plot.as_ref())
         }
-        Command::Demo { out: dir } => {
-            let report = crate::demo::run_demo(models, &dir)?;
-            w(writeln!(out, "{report}\ndemo written to {}", dir.display()))
-        }
-        Command::Inspect { model, json } => {
-            let m = models.find(&model)?;
-            let report = inspect(m)?;
-            if json {
-                w(writeln!(out, "{}", inspect_json(&report)))
-            } else {
-                w(write!(out, "{}", inspect_text(&report)))
-            }
-        }
+        Command::Demo { out: dir } => cmd_demo(models, &mut out, &dir),
+        Command::Inspect { model, json } => cmd_inspect(models, &mut out, &model, json),
         Command::Frequencies { model, omega, json } => {
-            let m = models.find(&model)?;
-            let text =
-                crate::analysis::frequencies_command(m, omega, json).map_err(|e| e.to_string())?;
-            w(write!(out, "{text}"))
+            cmd_frequencies(models, &mut out, &model, omega, json)
         }
         Command::Campbell {
             model,
@@ -315,22 +261,16 @@ fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
             plot,
             out: csv,
             modes,
-        } => {
-            let m = models.find(&model)?;
-            let text = crate::analysis::campbell_command(
-                m,
-                &omega,
-                plot.as_deref(),
-                csv.as_deref(),
-                modes,
-            )
-            .map_err(|e| e.to_string())?;
-            w(write!(out, "{text}"))
-        }
+        } => cmd_campbell(
+            models,
+            &mut out,
+            &model,
+            &omega,
+            (plot.as_deref(), csv.as_deref()),
+            modes,
+        ),
         Command::ValidateFrequencies { quick, out: md } => {
-            let text = crate::analysis::validate_command(quick, md.as_deref())
-                .map_err(|e| e.to_string())?;
-            w(write!(out, "{text}"))
+            cmd_validate_frequencies(&mut out, quick, md.as_deref())
         }
         Command::WorkPrecision {
             model,
@@ -338,59 +278,225 @@ fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
             t_end,
             out: csv_path,
             plot,
-        } => {
-            let m = models.find(&model)?;
-            let mut opts = crate::workprecision::WpOptions {
-                t_end,
-                ..Default::default()
-            };
-            if !methods.is_empty() {
-                opts.methods = methods
-                    .iter()
-                    .map(|m| {
-                        m.parse::<kanegen_runtime::Method>().map_err(|_| {
-                            format!(
-                                "unknown method `{m}`; valid names: {}",
-                                kanegen_runtime::Method::NAMES.join(", ")
-                            )
-                        })
-                    })
-                    .collect::<Result<_, _>>()?;
-            }
-            let wp = crate::workprecision::run(m, &opts)?;
-            if let Some(p) = &csv_path {
-                crate::output::write_atomic(p, &wp.csv()?)?;
-            }
-            if let Some(p) = &plot {
-                crate::output::write_svg(p, &wp.panels())?;
-            }
-            w(write!(out, "{}", wp.text()))?;
-            for (what, p) in [("CSV", &csv_path), ("plot", &plot)] {
-                if let Some(p) = p {
-                    eprintln!("  {what}: {}", p.display());
-                }
-            }
-            Ok(())
+        } => cmd_work_precision(
+            models,
+            &mut out,
+            &model,
+            &methods,
+            t_end,
+            (csv_path.as_ref(), plot.as_ref()),
+        ),
+        Command::Stability { json, quick } => cmd_stability(models, &mut out, json, quick),
+        Command::Check { files } => cmd_check(&mut out, &files),
+    }
+}
+
+/// A failed write to stdout as the command's error message.
+fn w(r: std::io::Result<()>) -> Result<(), String> {
+    r.map_err(|e| format!("cannot write to stdout: {e}"))
+}
+
+/// Tell the user on stderr where the requested output files went.
+fn report_paths(paths: [(&str, Option<&PathBuf>); 2]) {
+    for (what, p) in paths {
+        if let Some(p) = p {
+            eprintln!("  {what}: {}", p.display());
         }
-        Command::Stability { json, quick } => {
-            let cases = crate::stability::run(models, crate::stability::CampaignOptions { quick })?;
-            if json {
-                w(writeln!(out, "{}", crate::stability::json(&cases)))
-            } else {
-                w(write!(out, "{}", crate::stability::text(&cases)))
-            }
+    }
+}
+
+/// `kanegen list`: one aligned line per compiled model.
+fn cmd_list(models: &Registry<'_>, out: &mut impl Write) -> Result<(), String> {
+    for m in models.all() {
+        let i = m.info();
+        w(writeln!(
+            out,
+            "{:<32} order={:<5} motion={:<7} dof={}",
+            i.name,
+            i.order.as_str(),
+            i.motion.as_str(),
+            i.dof()
+        ))?;
+    }
+    Ok(())
+}
+
+/// `kanegen rhs`: u̇ at one state as JSON.
+fn cmd_rhs(
+    models: &Registry<'_>,
+    out: &mut impl Write,
+    model: &str,
+    t: f64,
+    q: &[f64],
+    u: &[f64],
+) -> Result<(), String> {
+    let m = models.find(model)?;
+    let udot = rhs(m, t, q, u)?;
+    let json = serde_json::json!({
+        "model": m.info().name,
+        "t": t,
+        "udot": udot,
+    });
+    w(writeln!(out, "{json}"))
+}
+
+/// `kanegen simulate`: integrate, write the requested files, summarise on stderr, and
+/// flag a divergence for the exit code (the result is still written).
+fn cmd_simulate(
+    models: &Registry<'_>,
+    model: &str,
+    opts: &crate::simulate::SimOptions,
+    csv_path: Option<&PathBuf>,
+    plot: Option<&PathBuf>,
+) -> Result<(), String> {
+    let m = models.find(model)?;
+    let r = crate::simulate::simulate(m, opts)?;
+    if let Some(p) = csv_path {
+        r.table.write(p)?;
+    }
+    if let Some(p) = plot {
+        let free = matches!(m.info().motion, kanegen_runtime::model::Motion::Free);
+        crate::output::write_svg(p, &r.panels(free))?;
+    }
+    eprintln!("{}", r.summary());
+    report_paths([("CSV", csv_path), ("plot", plot)]);
+    if r.diverged() {
+        DIVERGED.store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+    Ok(())
+}
+
+/// `kanegen demo`: the paper's scenes into a folder; the report also goes to stdout.
+fn cmd_demo(models: &Registry<'_>, out: &mut impl Write, dir: &Path) -> Result<(), String> {
+    let report = crate::demo::run_demo(models, dir)?;
+    w(writeln!(out, "{report}\ndemo written to {}", dir.display()))
+}
+
+/// `kanegen inspect`: what the generator emits for a model, as tables or JSON.
+fn cmd_inspect(
+    models: &Registry<'_>,
+    out: &mut impl Write,
+    model: &str,
+    json: bool,
+) -> Result<(), String> {
+    let m = models.find(model)?;
+    let report = inspect(m)?;
+    if json {
+        w(writeln!(out, "{}", inspect_json(&report)))
+    } else {
+        w(write!(out, "{}", inspect_text(&report)))
+    }
+}
+
+/// `kanegen frequencies`: natural frequencies at constant spin.
+fn cmd_frequencies(
+    models: &Registry<'_>,
+    out: &mut impl Write,
+    model: &str,
+    omega: Option<f64>,
+    json: bool,
+) -> Result<(), String> {
+    let m = models.find(model)?;
+    let text = crate::analysis::frequencies_command(m, omega, json).map_err(|e| e.to_string())?;
+    w(write!(out, "{text}"))
+}
+
+/// `kanegen campbell`: frequencies against spin; `(plot, csv)` are the optional files.
+fn cmd_campbell(
+    models: &Registry<'_>,
+    out: &mut impl Write,
+    model: &str,
+    omega: &str,
+    (plot, csv): (Option<&Path>, Option<&Path>),
+    modes: usize,
+) -> Result<(), String> {
+    let m = models.find(model)?;
+    let text =
+        crate::analysis::campbell_command(m, omega, plot, csv, modes).map_err(|e| e.to_string())?;
+    w(write!(out, "{text}"))
+}
+
+/// `kanegen validate-frequencies`: the README's validation tables as Markdown.
+fn cmd_validate_frequencies(
+    out: &mut impl Write,
+    quick: bool,
+    md: Option<&Path>,
+) -> Result<(), String> {
+    let text = crate::analysis::validate_command(quick, md).map_err(|e| e.to_string())?;
+    w(write!(out, "{text}"))
+}
+
+/// The `--methods` names as integrators, rejecting unknown names with the valid list.
+fn parse_methods(methods: &[String]) -> Result<Vec<kanegen_runtime::Method>, String> {
+    methods
+        .iter()
+        .map(|m| {
+            m.parse::<kanegen_runtime::Method>().map_err(|_| {
+                format!(
+                    "unknown method `{m}`; valid names: {}",
+                    kanegen_runtime::Method::NAMES.join(", ")
+                )
+            })
+        })
+        .collect()
+}
+
+/// `kanegen work-precision`: error against run time per integrator; `(csv, plot)` are the
+/// optional files, whose paths are reported on stderr after the table.
+fn cmd_work_precision(
+    models: &Registry<'_>,
+    out: &mut impl Write,
+    model: &str,
+    methods: &[String],
+    t_end: Option<f64>,
+    (csv_path, plot): (Option<&PathBuf>, Option<&PathBuf>),
+) -> Result<(), String> {
+    let m = models.find(model)?;
+    let mut opts = crate::workprecision::WpOptions {
+        t_end,
+        ..Default::default()
+    };
+    if !methods.is_empty() {
+        opts.methods = parse_methods(methods)?;
+    }
+    let wp = crate::workprecision::run(m, &opts)?;
+    if let Some(p) = csv_path {
+        crate::output::write_atomic(p, &wp.csv()?)?;
+    }
+    if let Some(p) = plot {
+        crate::output::write_svg(p, &wp.panels())?;
+    }
+    w(write!(out, "{}", wp.text()))?;
+    report_paths([("CSV", csv_path), ("plot", plot)]);
+    Ok(())
+}
+
+/// `kanegen stability`: the numerical-stability campaign, as tables or JSON.
+fn cmd_stability(
+    models: &Registry<'_>,
+    out: &mut impl Write,
+    json: bool,
+    quick: bool,
+) -> Result<(), String> {
+    let cases = crate::stability::run(models, crate::stability::CampaignOptions { quick })?;
+    if json {
+        w(writeln!(out, "{}", crate::stability::json(&cases)))
+    } else {
+        w(write!(out, "{}", crate::stability::text(&cases)))
+    }
+}
+
+/// `kanegen check`: validate model files; each problem on stderr, and an error (exit 1)
+/// when there is any.
+fn cmd_check(out: &mut impl Write, files: &[PathBuf]) -> Result<(), String> {
+    let errs = kanegen_codegen::model::check_files(files);
+    if errs.is_empty() {
+        w(writeln!(out, "{} model file(s) valid", files.len()))
+    } else {
+        for e in &errs {
+            eprintln!("{e}");
         }
-        Command::Check { files } => {
-            let errs = kanegen_codegen::model::check_files(&files);
-            if errs.is_empty() {
-                w(writeln!(out, "{} model file(s) valid", files.len()))
-            } else {
-                for e in &errs {
-                    eprintln!("{e}");
-                }
-                Err(format!("{} problem(s) in the model files", errs.len()))
-            }
-        }
+        Err(format!("{} problem(s) in the model files", errs.len()))
     }
 }
 

@@ -71,21 +71,23 @@ pub fn relative_difference(a: &SimResult, b: &SimResult, column: &str) -> f64 {
     diff / peak.max(f64::MIN_POSITIVE)
 }
 
-/// Run the demo into `dir`. Returns the report text (also written to `dir/report.md`).
-///
-/// # Errors
-/// A missing seed model, an integration failure that is not divergence, or a file error.
-pub fn run_demo(models: &Registry<'_>, dir: &Path) -> Result<String, String> {
-    let mut log = String::new();
-    let mut table = String::from(
-        "| scene | model | order | integrator | steps | RHS evals | wall [s] | max abs(tip) [m] | energy drift (max, rel.) | result |\n|---|---|---|---|---:|---:|---:|---:|---:|---|\n",
-    );
-    let mut row = |scene: &str, r: &SimResult, models: &Registry<'_>| {
+/// The summary table at the top of the report: one row per run, in run order.
+struct RunTable(String);
+
+impl RunTable {
+    fn new() -> Self {
+        RunTable(String::from(
+            "| scene | model | order | integrator | steps | RHS evals | wall [s] | max abs(tip) [m] | energy drift (max, rel.) | result |\n|---|---|---|---|---:|---:|---:|---:|---:|---|\n",
+        ))
+    }
+
+    /// Append the row of run `r` of `scene`.
+    fn row(&mut self, scene: &str, r: &SimResult, models: &Registry<'_>) {
         let order = models
             .find(r.model)
             .map_or("?", |m| m.info().order.as_str());
         let _ = writeln!(
-            table,
+            self.0,
             "| {scene} | {} | {order} | {} ({}) | {} | {} | {:.2} | {:.4e} | {} | {} |",
             r.model,
             r.integrator,
@@ -101,25 +103,34 @@ pub fn run_demo(models: &Registry<'_>, dir: &Path) -> Result<String, String> {
             },
             outcome_word(r)
         );
-    };
+    }
+}
 
-    // Scene 2.1: prescribed spin-up, Wilson-θ at the paper's step.
+/// The first-order spin-up runs of scene 2.1 (Wilson-θ at the paper's step), which the
+/// integrator comparison reuses.
+struct SpinUp {
+    s10: SimResult,
+    s15: SimResult,
+}
+
+/// Scene 2.1 (paper Fig. 4): first order stays bounded at Ω = 10 and 15 rad/s, zero
+/// order diverges at 15 rad/s, above the first natural frequency.
+fn scene_spinup(
+    models: &Registry<'_>,
+    dir: &Path,
+    table: &mut RunTable,
+    log: &mut String,
+) -> Result<SpinUp, String> {
     let _ = writeln!(log, "## Scene 2.1: prescribed spin-up (paper Fig. 4)\n");
     let spin = |dt: f64| SimOptions {
         dt_out: Some(dt),
         ..SimOptions::default()
     };
-    let s10 = run_scene(models, dir, "seed_spinup_omega10", spin(1e-3), &mut log)?;
-    let s15 = run_scene(models, dir, "seed_spinup_omega15", spin(1e-3), &mut log)?;
-    let s15z = run_scene(
-        models,
-        dir,
-        "seed_spinup_omega15_zero",
-        spin(1e-3),
-        &mut log,
-    )?;
+    let s10 = run_scene(models, dir, "seed_spinup_omega10", spin(1e-3), log)?;
+    let s15 = run_scene(models, dir, "seed_spinup_omega15", spin(1e-3), log)?;
+    let s15z = run_scene(models, dir, "seed_spinup_omega15_zero", spin(1e-3), log)?;
     for r in [&s10, &s15, &s15z] {
-        row("2.1", r, models);
+        table.row("2.1", r, models);
     }
     write_svg(
         &dir.join("fig4_spinup.svg"),
@@ -147,14 +158,26 @@ pub fn run_demo(models: &Registry<'_>, dir: &Path) -> Result<String, String> {
             },
         ],
     )?;
+    Ok(SpinUp { s10, s15 })
+}
 
-    // Wilson-θ at the paper's step against Dormand–Prince at a tight tolerance.
+/// Check the paper's fixed-step Wilson-θ against Dormand–Prince at a tight tolerance on
+/// the first-order spin-up runs, so the scene results are not an integrator artefact.
+fn wilson_against_dopri(
+    models: &Registry<'_>,
+    dir: &Path,
+    spin: &SpinUp,
+    log: &mut String,
+) -> Result<(), String> {
     let _ = writeln!(
         log,
         "## Wilson-θ (h = 1e-4 s) against Dormand–Prince 5(4) (rtol 1e-10, atol 1e-12)\n"
     );
     let mut cmp = String::new();
-    for (name, wil) in [("seed_spinup_omega10", &s10), ("seed_spinup_omega15", &s15)] {
+    for (name, wil) in [
+        ("seed_spinup_omega10", &spin.s10),
+        ("seed_spinup_omega15", &spin.s15),
+    ] {
         let d = run_scene(
             models,
             dir,
@@ -166,7 +189,7 @@ pub fn run_demo(models: &Registry<'_>, dir: &Path) -> Result<String, String> {
                 dt_out: Some(1e-3),
                 ..SimOptions::default()
             },
-            &mut log,
+            log,
         )?;
         let diff = relative_difference(wil, &d, "tip");
         let _ = writeln!(
@@ -177,50 +200,80 @@ pub fn run_demo(models: &Registry<'_>, dir: &Path) -> Result<String, String> {
     }
     log.push_str(&cmp);
     log.push('\n');
+    Ok(())
+}
 
-    // Scene 2.2: free hub.
+/// The five free-hub runs of scene 2.2.
+struct FreeHub {
+    slow: SimResult,
+    slow_z: SimResult,
+    fast: SimResult,
+    fast_z: SimResult,
+    full: SimResult,
+}
+
+/// Scene 2.2 (paper Fig. 5–7): run the free hub at ω0 = 0.02 and 1.6 rad/s, first and
+/// zero order, and the full-order model, and write what the runs show into the log.
+fn scene_free_hub(
+    models: &Registry<'_>,
+    dir: &Path,
+    table: &mut RunTable,
+    log: &mut String,
+) -> Result<FreeHub, String> {
     let _ = writeln!(log, "## Scene 2.2: free hub (paper Fig. 5–7)\n");
     let free = || SimOptions {
         dt_out: Some(0.01),
         ..SimOptions::default()
     };
-    let slow = run_scene(models, dir, "seed_free_slow", free(), &mut log)?;
-    let slow_z = run_scene(models, dir, "seed_free_slow_zero", free(), &mut log)?;
-    let fast = run_scene(models, dir, "seed_free_fast", free(), &mut log)?;
-    let fast_z = run_scene(models, dir, "seed_free_fast_zero", free(), &mut log)?;
-    let full = run_scene(models, dir, "seed_free_full", free(), &mut log)?;
-    for r in [&slow, &slow_z, &fast, &fast_z, &full] {
-        row("2.2", r, models);
+    let h = FreeHub {
+        slow: run_scene(models, dir, "seed_free_slow", free(), log)?,
+        slow_z: run_scene(models, dir, "seed_free_slow_zero", free(), log)?,
+        fast: run_scene(models, dir, "seed_free_fast", free(), log)?,
+        fast_z: run_scene(models, dir, "seed_free_fast_zero", free(), log)?,
+        full: run_scene(models, dir, "seed_free_full", free(), log)?,
+    };
+    for r in [&h.slow, &h.slow_z, &h.fast, &h.fast_z, &h.full] {
+        table.row("2.2", r, models);
     }
-    let slow_diff = relative_difference(&slow_z, &slow, "tip");
+    let slow_diff = relative_difference(&h.slow_z, &h.slow, "tip");
     let _ = writeln!(
         log,
         "- ω0 = 0.02 rad/s: zero and first order differ by {slow_diff:.3e} of the peak tip deflection\n- ω0 = 1.6 rad/s: zero order {}, first order {}\n- full order: energy drift (end, max) = ({:.3e}, {:.3e}), angular momentum drift (end, max) = ({:.3e}, {:.3e}), relative\n",
-        outcome_word(&fast_z),
-        outcome_word(&fast),
-        full.energy_drift().0,
-        full.energy_drift().1,
-        full.momentum_drift().0,
-        full.momentum_drift().1,
+        outcome_word(&h.fast_z),
+        outcome_word(&h.fast),
+        h.full.energy_drift().0,
+        h.full.energy_drift().1,
+        h.full.momentum_drift().0,
+        h.full.momentum_drift().1,
     );
-    let pair = |title: &str, a: &SimResult, b: &SimResult, col: &str, y: &str| Panel {
+    Ok(h)
+}
+
+/// First against zero order on one quantity.
+fn pair(title: &str, a: &SimResult, b: &SimResult, col: &str, y: &str) -> Panel {
+    Panel {
         title: title.into(),
         x_label: "t [s]".into(),
         y_label: y.into(),
         series: vec![curve(a, col, "first order"), curve(b, col, "zero order")],
         log: (false, false),
-    };
+    }
+}
+
+/// Fig. 5 and 6: first against zero order, hub rate and tip, at the slow and the fast
+/// initial rate (zero and first order agree when slow and part when fast).
+fn write_free_hub_figures(dir: &Path, h: &FreeHub) -> Result<(), String> {
     write_svg(
         &dir.join("fig5_free_slow.svg"),
         &[
             pair(
                 "ω0 = 0.02 rad/s: hub rate",
-                &slow,
-                &slow_z,
+                &h.slow,
+                &h.slow_z,
                 "omega",
                 "ω [rad/s]",
             ),
-            pair("ω0 = 0.02 rad/s: tip", &slow, &slow_z, "tip", "tip [m]"),
+            pair("ω0 = 0.02 rad/s: tip", &h.slow, &h.slow_z, "tip", "tip [m]"),
         ],
     )?;
     write_svg(
@@ -228,14 +281,19 @@ pub fn run_demo(models: &Registry<'_>, dir: &Path) -> Result<String, String> {
         &[
             pair(
                 "ω0 = 1.6 rad/s: hub rate",
-                &fast,
-                &fast_z,
+                &h.fast,
+                &h.fast_z,
                 "omega",
                 "ω [rad/s]",
             ),
-            pair("ω0 = 1.6 rad/s: tip", &fast, &fast_z, "tip", "tip [m]"),
+            pair("ω0 = 1.6 rad/s: tip", &h.fast, &h.fast_z, "tip", "tip [m]"),
         ],
-    )?;
+    )
+}
+
+/// Fig. 7, the drift study: the full-order model against first order, and its energy and
+/// angular momentum, which exact kinematics must conserve (a check on the integrator).
+fn write_drift_figure(dir: &Path, h: &FreeHub) -> Result<(), String> {
     write_svg(
         &dir.join("fig7_free_full.svg"),
         &[
@@ -244,8 +302,8 @@ pub fn run_demo(models: &Registry<'_>, dir: &Path) -> Result<String, String> {
                 x_label: "t [s]".into(),
                 y_label: "tip [m]".into(),
                 series: vec![
-                    curve(&full, "tip", "full order"),
-                    curve(&fast, "tip", "first order"),
+                    curve(&h.full, "tip", "full order"),
+                    curve(&h.fast, "tip", "first order"),
                 ],
                 log: (false, false),
             },
@@ -254,19 +312,39 @@ pub fn run_demo(models: &Registry<'_>, dir: &Path) -> Result<String, String> {
                 x_label: "t [s]".into(),
                 y_label: "relative change".into(),
                 series: vec![
-                    relative_series(&full, "energy"),
-                    relative_series(&full, "momentum"),
+                    relative_series(&h.full, "energy"),
+                    relative_series(&h.full, "momentum"),
                 ],
                 log: (false, false),
             },
         ],
-    )?;
+    )
+}
 
+/// Assemble `report.md` from the run table and the scene log, and write it atomically so
+/// a failed demo never leaves a half-written report.
+fn write_report(dir: &Path, table: &RunTable, log: &str) -> Result<String, String> {
+    let table = &table.0;
     let report = format!(
         "# kanegen demo: the paper's scenes\n\n{table}\n{log}Files: one CSV and one SVG per run (`<model>_<integrator>.*`), and fig4_spinup.svg, fig5_free_slow.svg, fig6_free_fast.svg, fig7_free_full.svg.\n"
     );
     write_atomic(&dir.join("report.md"), report.as_bytes())?;
     Ok(report)
+}
+
+/// Run the demo into `dir`. Returns the report text (also written to `dir/report.md`).
+///
+/// # Errors
+/// A missing seed model, an integration failure that is not divergence, or a file error.
+pub fn run_demo(models: &Registry<'_>, dir: &Path) -> Result<String, String> {
+    let mut log = String::new();
+    let mut table = RunTable::new();
+    let spin = scene_spinup(models, dir, &mut table, &mut log)?;
+    wilson_against_dopri(models, dir, &spin, &mut log)?;
+    let free = scene_free_hub(models, dir, &mut table, &mut log)?;
+    write_free_hub_figures(dir, &free)?;
+    write_drift_figure(dir, &free)?;
+    write_report(dir, &table, &log)
 }
 
 fn relative_series(r: &SimResult, column: &str) -> Series {

@@ -303,38 +303,232 @@ fn sig5(x: f64) -> String {
 
 const OMEGA: f64 = 10.0;
 
+/// The Table 2 convergence study at Ω = 0, computed once and shared by every table that
+/// needs the natural frequencies (the largest count is the expensive eigenproblem).
+struct Convergence {
+    /// One derived model per transverse count, in the order of the study.
+    derived: Vec<Derived>,
+    /// The first five transverse-dominated natural modes of each entry of `derived`.
+    naturals: Vec<Vec<Mode>>,
+    /// `(m,n)` labels of the natural modes of the largest count.
+    labels: Vec<String>,
+    /// The lowest stretch-dominated natural frequency of the largest count, Hz.
+    lowest_stretch: f64,
+}
+
+impl Convergence {
+    /// Derive every count of the study and solve its natural modes.
+    fn new(plate: &Plate, opts: &StudyOptions) -> Result<Self, AnalysisError> {
+        let mut derived = Vec::new();
+        for &t in &opts.table2_counts {
+            derived.push(Derived::new(plate, Counts::seed(t))?);
+        }
+        let Some(best) = derived.last() else {
+            return Err(AnalysisError(
+                "no mode counts for the Table 2 study".to_owned(),
+            ));
+        };
+        let best_all = best.modes(Truncation::First, 0.0)?;
+        let lowest_stretch = best_all
+            .iter()
+            .find(|m| !m.is_transverse())
+            .map_or(f64::NAN, |m| m.frequency_hz);
+        let best_natural = transverse_five(best_all);
+        let labels = best_natural.iter().map(|m| best.label(m)).collect();
+        let mut naturals = Vec::new();
+        for d in &derived[..derived.len() - 1] {
+            naturals.push(d.transverse_modes(Truncation::First, 0.0, 5)?);
+        }
+        naturals.push(best_natural);
+        Ok(Convergence {
+            derived,
+            naturals,
+            labels,
+            lowest_stretch,
+        })
+    }
+
+    /// The largest count: the converged reference of the other tables.
+    fn best(&self) -> &Derived {
+        &self.derived[self.derived.len() - 1]
+    }
+
+    /// The smallest count: the seed models' basis.
+    fn seed(&self) -> &Derived {
+        &self.derived[0]
+    }
+
+    /// Natural frequencies (Hz) of the largest count.
+    fn best_natural_hz(&self) -> Vec<f64> {
+        frequencies_hz(&self.naturals[self.naturals.len() - 1])
+    }
+}
+
+/// The first five transverse-dominated modes of a full mode list (as
+/// [`Derived::transverse_modes`] with a count of five).
+fn transverse_five(modes: Vec<Mode>) -> Vec<Mode> {
+    modes
+        .into_iter()
+        .filter(Mode::is_transverse)
+        .take(5)
+        .collect()
+}
+
+fn frequencies_hz(modes: &[Mode]) -> Vec<f64> {
+    modes.iter().map(|m| m.frequency_hz).collect()
+}
+
+/// The modes of every row of the Ω = 10 rad/s table: the truncated models of the study
+/// and the full model linearised about its steady deformed state.
+struct SpinRows {
+    /// Zero order, largest count.
+    zero: Vec<Mode>,
+    /// First order, largest count.
+    first: Vec<Mode>,
+    /// First order, the seed models' count.
+    seed_first: Vec<Mode>,
+    /// Full order, linearised.
+    full: Vec<Mode>,
+    /// Transverse counts of the full-order row.
+    full_transverse: [u32; 2],
+    /// Largest relative deviation of the full-order row from first order at its count.
+    full_dev: f64,
+}
+
+impl SpinRows {
+    /// Solve every row at Ω = [`OMEGA`].
+    fn new(plate: &Plate, conv: &Convergence, opts: &StudyOptions) -> Result<Self, AnalysisError> {
+        let zero = conv.best().transverse_modes(Truncation::Zero, OMEGA, 5)?;
+        let first = conv.best().transverse_modes(Truncation::First, OMEGA, 5)?;
+        let seed_first = conv.seed().transverse_modes(Truncation::First, OMEGA, 5)?;
+        let full_counts = Counts::seed(opts.full_counts);
+        let (full, full_dev) = full_order_row(plate, full_counts)?;
+        Ok(SpinRows {
+            zero,
+            first,
+            seed_first,
+            full,
+            full_transverse: full_counts.transverse,
+            full_dev,
+        })
+    }
+}
+
+/// The full model, nothing truncated, linearised at Ω about its steady deformed state,
+/// and its largest relative deviation from the first-order model with the same counts:
+/// the evidence that the first-order truncation loses nothing at this order.
+fn full_order_row(plate: &Plate, counts: Counts) -> Result<(Vec<Mode>, f64), AnalysisError> {
+    let full_spec = plate_spec(plate, Order::Full, &counts)?;
+    let eom = kane::derive(
+        &full_spec,
+        DeriveOptions {
+            outputs: false,
+            ..DeriveOptions::default()
+        },
+    );
+    let full_lin = linearize_derived(&eom, "study", Order::Full, OMEGA)?;
+    let full = transverse_five(full_lin.modes()?);
+    let full_first = Derived::new(plate, counts)?.transverse_modes(Truncation::First, OMEGA, 5)?;
+    let full_dev = full
+        .iter()
+        .zip(&full_first)
+        .map(|(a, b)| ((a.frequency_hz - b.frequency_hz) / b.frequency_hz).abs())
+        .fold(0.0f64, f64::max);
+    Ok((full, full_dev))
+}
+
+/// Spin stiffening Δω²/Ω² of the paper, of kanegen and of the uniform beam at the same
+/// non-dimensional spin: the quantity in which the first-order rows disagree.
+struct Stiffening {
+    /// The paper's first-order row against its natural row.
+    paper: Vec<f64>,
+    /// kanegen, the seed models' count.
+    seed: Vec<f64>,
+    /// kanegen, the largest count.
+    ours: Vec<f64>,
+    /// γ = Ω √(ρa⁴/D) of the plate at Ω.
+    gamma: f64,
+    /// The in-plane rotating cantilever's first and second mode at γ.
+    beam: [f64; 2],
+    /// K_S − 1 of the first in-plane beam mode (Ω → 0).
+    southwell1: f64,
+}
+
+impl Stiffening {
+    /// Compute the coefficients from the already solved rows.
+    fn new(plate: &Plate, conv: &Convergence, rows: &SpinRows) -> Self {
+        let paper = spin_coefficients(&paper::NATURAL, &paper::FIRST_10, OMEGA);
+        let ours = spin_coefficients(&conv.best_natural_hz(), &frequencies_hz(&rows.first), OMEGA);
+        let seed = spin_coefficients(
+            &frequencies_hz(&conv.naturals[0]),
+            &frequencies_hz(&rows.seed_first),
+            OMEGA,
+        );
+        // The uniform beam at the same non-dimensional spin (the plate's bending modes
+        // (1,1) and (2,1) are beam modes across a uniform width).
+        let gamma = OMEGA * time_scale(plate);
+        let b0 = beam::rotating_cantilever(0.0, Plane::InPlane, 2);
+        let bg = beam::rotating_cantilever(gamma, Plane::InPlane, 2);
+        let secant = |k: usize| match (b0.get(k), bg.get(k)) {
+            (Some(a), Some(b)) => (b * b - a * a) / (gamma * gamma),
+            _ => f64::NAN,
+        };
+        Stiffening {
+            paper,
+            seed,
+            ours,
+            gamma,
+            beam: [secant(0), secant(1)],
+            southwell1: beam::southwell(Plane::InPlane, 1),
+        }
+    }
+
+    /// The smallest and largest ratio paper / kanegen over the five modes.
+    fn ratio_range(&self) -> (f64, f64) {
+        let ratios: Vec<f64> = self
+            .paper
+            .iter()
+            .zip(&self.ours)
+            .map(|(p, o)| p / o)
+            .collect();
+        (
+            ratios.iter().copied().fold(f64::MAX, f64::min),
+            ratios.iter().copied().fold(f64::MIN, f64::max),
+        )
+    }
+}
+
+/// The paper's Table 2 section: convergence, Ω = 10 rad/s, stiffening, explanation.
+/// Everything is solved first, then written, so each table reads typed results.
 fn table2(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisError> {
     let plate = TABLE1_PLATE;
-    let mut derived = Vec::new();
-    for &t in &opts.table2_counts {
-        derived.push(Derived::new(&plate, Counts::seed(t))?);
-    }
-    let Some(best) = derived.last() else {
-        return Err(AnalysisError(
-            "no mode counts for the Table 2 study".to_owned(),
-        ));
-    };
-    let nat_best = best.transverse_modes(Truncation::First, 0.0, 5)?;
-    let labels: Vec<String> = nat_best.iter().map(|m| best.label(m)).collect();
-    let lowest_stretch = best
-        .modes(Truncation::First, 0.0)?
-        .iter()
-        .find(|m| !m.is_transverse())
-        .map_or(f64::NAN, |m| m.frequency_hz);
-    let bt = best.counts.transverse;
+    let conv = Convergence::new(&plate, opts)?;
+    let rows = SpinRows::new(&plate, &conv, opts)?;
+    let stiff = Stiffening::new(&plate, &conv, &rows);
+    write_table2_convergence(out, &conv);
+    write_table2_at_omega(out, &conv, &rows);
+    write_table2_stiffening(out, &conv, &stiff);
+    write_table2_explanation(out, &conv, &rows, &stiff);
+    Ok(())
+}
 
+/// The section heading and the natural-frequency convergence rows with the paper's row,
+/// which show that the Ritz basis converges from above.
+fn write_table2_convergence(out: &mut String, conv: &Convergence) {
+    let bt = conv.best().counts.transverse;
     let _ = writeln!(
         out,
         "### The paper's Table 2 (Table 1 plate: a = 1 m, b = 0.5 m, h = 2.5 mm)\n\n\
          Reproduce with `cargo run --release -- validate-frequencies` (all tables of this \
          section). The first five transverse-dominated modes (kinetic weight Σ M_ii |v_i|² \
          more than half in the transverse coordinates; the lowest stretch mode is at \
-         {lowest_stretch:.0} Hz). Mode shapes by their dominant assumed mode (m,n) = \
+         {:.0} Hz). Mode shapes by their dominant assumed mode (m,n) = \
          C_m(ξ) F_n(η) at {}×{}: {}. Stretch families as in the seed models (stretch_x \
          [2, 1], stretch_y [1, 1]).\n",
+        conv.lowest_stretch,
         bt[0],
         bt[1],
-        labels.join(", ")
+        conv.labels.join(", ")
     );
     let _ = writeln!(
         out,
@@ -345,59 +539,34 @@ fn table2(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisError> {
     head.extend((1..=5).map(|k| format!("f{k}")));
     out.push_str(&row(&head));
     out.push_str(&sep(head.len()));
-    let mut naturals = Vec::new();
-    for d in &derived {
-        let m = d.transverse_modes(Truncation::First, 0.0, 5)?;
+    for (d, m) in conv.derived.iter().zip(&conv.naturals) {
         let t = d.counts.transverse;
         let mut cells = vec![format!("{}×{}", t[0], t[1]), d.spin.nd.to_string()];
-        cells.extend(hz(&m));
+        cells.extend(hz(m));
         out.push_str(&row(&cells));
-        naturals.push(m);
     }
     let mut cells = vec!["paper".to_owned(), String::new()];
     cells.extend(paper::NATURAL.iter().map(|&f| sig5(f)));
     out.push_str(&row(&cells));
     out.push('\n');
+}
 
-    // Ω = 10 rad/s.
-    let f0: Vec<f64> = nat_best.iter().map(|m| m.frequency_hz).collect();
-    let zero = best.transverse_modes(Truncation::Zero, OMEGA, 5)?;
-    let first = best.transverse_modes(Truncation::First, OMEGA, 5)?;
-    let seed = &derived[0];
-    let seed_first = seed.transverse_modes(Truncation::First, OMEGA, 5)?;
-    let seed_nat: Vec<f64> = naturals[0].iter().map(|m| m.frequency_hz).collect();
-    let softened = |f: &[f64]| -> Vec<String> {
-        f.iter()
-            .map(|f| {
-                let w2 = (2.0 * PI * f).powi(2) - OMEGA * OMEGA;
-                format!("{:.4}", w2.signum() * w2.abs().sqrt() / (2.0 * PI))
-            })
-            .collect()
-    };
-    let full_counts = Counts::seed(opts.full_counts);
-    let full_spec = plate_spec(&plate, Order::Full, &full_counts)?;
-    let eom = kane::derive(
-        &full_spec,
-        DeriveOptions {
-            outputs: false,
-            ..DeriveOptions::default()
-        },
-    );
-    let full_lin = linearize_derived(&eom, "study", Order::Full, OMEGA)?;
-    let full: Vec<Mode> = full_lin
-        .modes()?
-        .into_iter()
-        .filter(Mode::is_transverse)
-        .take(5)
-        .collect();
-    let full_first =
-        Derived::new(&plate, full_counts)?.transverse_modes(Truncation::First, OMEGA, 5)?;
-    let full_dev = full
-        .iter()
-        .zip(&full_first)
-        .map(|(a, b)| ((a.frequency_hz - b.frequency_hz) / b.frequency_hz).abs())
-        .fold(0.0f64, f64::max);
+/// √(f0² − (Ω/2π)²) of each frequency: the zero-order softening of a natural row.
+fn softened(f: &[f64]) -> Vec<String> {
+    f.iter()
+        .map(|f| {
+            let w2 = (2.0 * PI * f).powi(2) - OMEGA * OMEGA;
+            format!("{:.4}", w2.signum() * w2.abs().sqrt() / (2.0 * PI))
+        })
+        .collect()
+}
 
+/// The Ω = 10 rad/s table: the paper's zero- and first-order rows beside kanegen's, with
+/// the softening relation that both zero-order rows obey.
+fn write_table2_at_omega(out: &mut String, conv: &Convergence, rows: &SpinRows) {
+    let bt = conv.best().counts.transverse;
+    let st = conv.seed().counts.transverse;
+    let ft = rows.full_transverse;
     let _ = writeln!(out, "**At Ω = {OMEGA} rad/s (Hz)**\n");
     let mut head = vec!["".to_owned()];
     head.extend((1..=5).map(|k| format!("f{k}")));
@@ -417,68 +586,43 @@ fn table2(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisError> {
     );
     line(
         format!("kanegen zero order, {}×{}", bt[0], bt[1]),
-        hz(&zero),
+        hz(&rows.zero),
     );
     line(
         format!("√(f0² − (Ω/2π)²) of kanegen's natural {}×{}", bt[0], bt[1]),
-        softened(&f0),
+        softened(&conv.best_natural_hz()),
     );
     line("paper, first order (P)".to_owned(), fmt(&paper::FIRST_10));
-    let st = seed.counts.transverse;
     line(
         format!("kanegen first order, {}×{} (the seed models)", st[0], st[1]),
-        hz(&seed_first),
+        hz(&rows.seed_first),
     );
     line(
         format!("kanegen first order, {}×{}", bt[0], bt[1]),
-        hz(&first),
+        hz(&rows.first),
     );
-    let ft = full_counts.transverse;
     line(
         format!(
             "kanegen full order, {}×{}, about the steady deformed state",
             ft[0], ft[1]
         ),
-        hz(&full),
+        hz(&rows.full),
     );
     out.push('\n');
+}
 
-    // Spin coefficients.
-    let paper_k = spin_coefficients(&paper::NATURAL, &paper::FIRST_10, OMEGA);
-    let ours_k = spin_coefficients(
-        &f0,
-        &first.iter().map(|m| m.frequency_hz).collect::<Vec<_>>(),
-        OMEGA,
-    );
-    let seed_k = spin_coefficients(
-        &seed_nat,
-        &seed_first
-            .iter()
-            .map(|m| m.frequency_hz)
-            .collect::<Vec<_>>(),
-        OMEGA,
-    );
-    // The uniform beam at the same non-dimensional spin (the plate's bending modes (1,1)
-    // and (2,1) are beam modes across a uniform width).
-    let gamma = OMEGA * time_scale(&plate);
-    let b0 = beam::rotating_cantilever(0.0, Plane::InPlane, 2);
-    let bg = beam::rotating_cantilever(gamma, Plane::InPlane, 2);
-    let secant = |k: usize| match (b0.get(k), bg.get(k)) {
-        (Some(a), Some(b)) => (b * b - a * a) / (gamma * gamma),
-        _ => f64::NAN,
-    };
-    let (beam1, beam2) = (secant(0), secant(1));
-    let southwell1 = beam::southwell(Plane::InPlane, 1);
+/// The spin-stiffening table: the paper, kanegen at two counts, and the uniform beam at
+/// the same γ, per mode.
+fn write_table2_stiffening(out: &mut String, conv: &Convergence, k: &Stiffening) {
+    let bt = conv.best().counts.transverse;
+    let st = conv.seed().counts.transverse;
     let _ = writeln!(
         out,
         "**Spin stiffening Δω²/Ω² = ((2π f_Ω)² − (2π f_0)²)/Ω² at Ω = {OMEGA} rad/s**\n"
     );
-    let ratios: Vec<f64> = paper_k.iter().zip(&ours_k).map(|(p, o)| p / o).collect();
-    let ratio_lo = ratios.iter().copied().fold(f64::MAX, f64::min);
-    let ratio_hi = ratios.iter().copied().fold(f64::MIN, f64::max);
     let mut head = vec!["".to_owned()];
     head.extend(
-        labels
+        conv.labels
             .iter()
             .enumerate()
             .map(|(k, l)| format!("mode {} {l}", k + 1)),
@@ -487,15 +631,17 @@ fn table2(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisError> {
     out.push_str(&sep(head.len()));
     let f3 = |v: &[f64]| v.iter().map(|x| format!("{x:.3}")).collect::<Vec<_>>();
     let mut c = vec!["paper (P)".to_owned()];
-    c.extend(f3(&paper_k));
+    c.extend(f3(&k.paper));
     out.push_str(&row(&c));
     let mut c = vec![format!("kanegen first order, {}×{}", st[0], st[1])];
-    c.extend(f3(&seed_k));
+    c.extend(f3(&k.seed));
     out.push_str(&row(&c));
     let mut c = vec![format!("kanegen first order, {}×{}", bt[0], bt[1])];
-    c.extend(f3(&ours_k));
+    c.extend(f3(&k.ours));
     out.push_str(&row(&c));
-    let beam_cells: Vec<String> = labels
+    let [beam1, beam2] = k.beam;
+    let beam_cells: Vec<String> = conv
+        .labels
         .iter()
         .map(|l| match l.as_str() {
             "(1,1)" => format!("{beam1:.3}"),
@@ -504,12 +650,23 @@ fn table2(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisError> {
         })
         .collect();
     let mut c = vec![format!(
-        "uniform beam, in-plane bending, same γ = Ω √(ρa⁴/D) = {gamma:.3} (series solution)"
+        "uniform beam, in-plane bending, same γ = Ω √(ρa⁴/D) = {:.3} (series solution)",
+        k.gamma
     )];
     c.extend(beam_cells);
     out.push_str(&row(&c));
     out.push('\n');
+}
 
+/// The prose that reads the tables: why kanegen's first-order row, not the paper's, is
+/// the consistent one, with the numbers of the tables above.
+fn write_table2_explanation(out: &mut String, conv: &Convergence, rows: &SpinRows, k: &Stiffening) {
+    let bt = conv.best().counts.transverse;
+    let st = conv.seed().counts.transverse;
+    let ft = rows.full_transverse;
+    let f0 = conv.best_natural_hz();
+    let (ratio_lo, ratio_hi) = k.ratio_range();
+    let (gamma, beam1) = (k.gamma, k.beam[0]);
     let _ = writeln!(
         out,
         "Reading the tables. The natural row converges from above toward the paper's, \
@@ -540,22 +697,21 @@ fn table2(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisError> {
         100.0 * (1.0 - paper::NATURAL[0] / f0[0]),
         bt[0],
         bt[1],
-        southwell1,
-        seed_k[0],
+        k.southwell1,
+        k.seed[0],
         st[0],
         st[1],
-        ours_k[0],
+        k.ours[0],
         bt[0],
         bt[1],
-        paper_k[0],
-        paper_k[0] / beam1,
+        k.paper[0],
+        k.paper[0] / beam1,
         ratio_lo,
         ratio_hi,
-        full_dev,
+        rows.full_dev,
         ft[0],
         ft[1],
     );
-    Ok(())
 }
 
 fn rotating_beam(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisError> {
