@@ -245,10 +245,12 @@ struct Deriver<'a> {
     x: Id,
     y: Id,
     modes: Vec<Mode>,
-    /// Node of each deformation coordinate, speed and acceleration.
-    qd: Vec<Id>,
-    ud: Vec<Id>,
-    udd: Vec<Id>,
+    /// Nodes of the deformation coordinates q_k (the coordinates, not their rates).
+    q_nodes: Vec<Id>,
+    /// Nodes of the deformation speeds u_k.
+    u_nodes: Vec<Id>,
+    /// Nodes of the deformation accelerations u̇_k.
+    u_dot_nodes: Vec<Id>,
     omega: Id,
     omega_dot: Id,
     /// Rates for the chain rule: q → u, u → u̇, ω → ω̇.
@@ -341,10 +343,10 @@ impl<'a> Deriver<'a> {
     /// Hub-frame position of a plate point: (r0 + x + u1, y + u2, u3).
     fn position(&mut self, foreshortening: bool) -> [Id; 3] {
         let r0 = self.g.constant(self.spec.hub.radius);
-        let qd = self.qd.clone();
-        let s = self.field(ModeFamily::StretchX, 0, 0, &qd);
-        let r = self.field(ModeFamily::StretchY, 0, 0, &qd);
-        let w = self.field(ModeFamily::Transverse, 0, 0, &qd);
+        let q = self.q_nodes.clone();
+        let s = self.field(ModeFamily::StretchX, 0, 0, &q);
+        let r = self.field(ModeFamily::StretchY, 0, 0, &q);
+        let w = self.field(ModeFamily::Transverse, 0, 0, &q);
         let mut r1 = vec![r0, self.x, s];
         let mut r2 = vec![self.y, r];
         if foreshortening {
@@ -358,7 +360,7 @@ impl<'a> Deriver<'a> {
                     for (which, acc) in [(1u8, &mut r1), (2u8, &mut r2)] {
                         let h = self.kernel(which, k, l);
                         let cc = self.g.constant(c);
-                        acc.push(self.g.mul([cc, h, qd[k], qd[l]]));
+                        acc.push(self.g.mul([cc, h, q[k], q[l]]));
                     }
                 }
             }
@@ -462,14 +464,14 @@ impl<'a> Deriver<'a> {
         let beta1 = e * h / (1.0 - nu * nu);
         let beta2 = e / (2.0 * (1.0 + nu)) * h;
         let beta3 = e * h.powi(3) / (12.0 * (1.0 - nu * nu));
-        let qd = self.qd.clone();
-        let sx = self.field(ModeFamily::StretchX, 1, 0, &qd);
-        let sy = self.field(ModeFamily::StretchX, 0, 1, &qd);
-        let rx = self.field(ModeFamily::StretchY, 1, 0, &qd);
-        let ry = self.field(ModeFamily::StretchY, 0, 1, &qd);
-        let wxx = self.field(ModeFamily::Transverse, 2, 0, &qd);
-        let wyy = self.field(ModeFamily::Transverse, 0, 2, &qd);
-        let wxy = self.field(ModeFamily::Transverse, 1, 1, &qd);
+        let q = self.q_nodes.clone();
+        let sx = self.field(ModeFamily::StretchX, 1, 0, &q);
+        let sy = self.field(ModeFamily::StretchX, 0, 1, &q);
+        let rx = self.field(ModeFamily::StretchY, 1, 0, &q);
+        let ry = self.field(ModeFamily::StretchY, 0, 1, &q);
+        let wxx = self.field(ModeFamily::Transverse, 2, 0, &q);
+        let wyy = self.field(ModeFamily::Transverse, 0, 2, &q);
+        let wxy = self.field(ModeFamily::Transverse, 1, 1, &q);
         let g = &mut self.g;
         let sx2 = g.pow(sx, 2);
         let ry2 = g.pow(ry, 2);
@@ -496,180 +498,394 @@ impl<'a> Deriver<'a> {
     }
 }
 
-/// Derive the equations of motion of a validated model.
-pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
-    let modes = modes_of(spec);
-    let free_hub = matches!(spec.hub.motion, Motion::Free);
-    let max_index = modes.iter().map(|m| m.i.max(m.j)).max().unwrap_or(1);
-    // Products in ρ V·V of the full order reach two kernels and two mode functions
-    // per variable, and x² in the hub inertia: allow 8 factors.
-    let quad = Integrator1D::new(max_index, 8);
-    let mut d = Deriver {
-        spec,
-        opts,
-        g: Graph::new(),
-        kinds: Vec::new(),
-        quad,
-        integral_cache: BTreeMap::new(),
-        x: Id(0),
-        y: Id(0),
-        modes: modes.clone(),
-        qd: Vec::new(),
-        ud: Vec::new(),
-        udd: Vec::new(),
-        omega: Id(0),
-        omega_dot: Id(0),
-        rates: Vec::new(),
-        spatial_memo: BTreeMap::new(),
-    };
+/// The temporal symbols of one derivation, indexed by coordinate (θ / ω first for a free
+/// hub). Kept together because every later stage differentiates or substitutes by them.
+struct TemporalSymbols {
+    /// Generalized coordinates q.
+    q: Vec<Sym>,
+    /// Generalized speeds u.
+    u: Vec<Sym>,
+    /// Generalized accelerations u̇.
+    u_dot: Vec<Sym>,
+    /// Direction vector v of ∂(M v)/∂q.
+    v: Vec<Sym>,
+    /// Hub rate ω.
+    omega: Sym,
+    /// Hub acceleration ω̇.
+    omega_dot: Sym,
+}
 
-    // Temporal symbols. Index offset: a free hub puts θ / ω first.
-    let off = usize::from(free_hub);
-    let nd = modes.len();
-    let n = nd + off;
-    let mut q = Vec::new();
-    let mut u = Vec::new();
-    let mut ud = Vec::new();
-    let mut v = Vec::new();
-    let (omega, omega_dot);
-    if free_hub {
-        let (sq, _) = d.sym("theta", SymbolKind::Coordinate(0));
-        let (su, nu) = d.sym("omega", SymbolKind::Speed(0));
-        let (sa, na) = d.sym("omega_dot", SymbolKind::Acceleration(0));
-        let (sv, _) = d.sym("v_omega", SymbolKind::Direction(0));
-        q.push(sq);
-        u.push(su);
-        ud.push(sa);
-        v.push(sv);
-        omega = su;
-        omega_dot = sa;
-        d.omega = nu;
-        d.omega_dot = na;
-    } else {
-        let (sw, nw) = d.sym("omega", SymbolKind::HubRate);
-        let (sa, na) = d.sym("omega_dot", SymbolKind::HubAcceleration);
-        omega = sw;
-        omega_dot = sa;
-        d.omega = nw;
-        d.omega_dot = na;
-    }
-    for (k, m) in modes.iter().enumerate() {
-        let name = m.coordinate_name();
-        let stem = &name[2..];
-        let (sq, nq) = d.sym(&name, SymbolKind::Coordinate(k + off));
-        let (su, nu) = d.sym(&format!("u_{stem}"), SymbolKind::Speed(k + off));
-        let (sa, na) = d.sym(&format!("ud_{stem}"), SymbolKind::Acceleration(k + off));
-        let (sv, _) = d.sym(&format!("v_{stem}"), SymbolKind::Direction(k + off));
-        q.push(sq);
-        u.push(su);
-        ud.push(sa);
-        v.push(sv);
-        d.qd.push(nq);
-        d.ud.push(nu);
-        d.udd.push(na);
-        d.rates.push((sq, nu));
-        d.rates.push((su, na));
-    }
-    d.rates.push((omega, d.omega_dot));
-    let (_, x) = d.sym(
-        "x",
-        SymbolKind::Spatial(Separable {
-            scale: spec.plate.length,
-            xi: vec![Fn1::Coord],
-            eta: vec![],
-        }),
-    );
-    let (_, y) = d.sym(
-        "y",
-        SymbolKind::Spatial(Separable {
-            scale: spec.plate.width,
-            xi: vec![],
-            eta: vec![Fn1::Coord],
-        }),
-    );
-    d.x = x;
-    d.y = y;
+/// What the kinematics stage hands on: the position R (reused for the outputs when it
+/// already has the exact kinematics) and the integrands V_r · a of the inertia forces.
+struct Kinematics {
+    /// Hub-frame position R of a plate point.
+    position: [Id; 3],
+    /// Whether `position` includes the foreshortening terms.
+    foreshortening: bool,
+    /// V_r · a for every generalized speed u_r.
+    integrands: Vec<Id>,
+}
 
-    // Kinematics of the model (foreshortening except at zero order).
-    let foreshortening = spec.order != Order::Zero;
-    let r = d.position(foreshortening);
-    let vel = d.velocity(r);
-    let acc = d.acceleration(vel);
+/// Kane's residual F*_r + F_r and the strain energy it was built from.
+struct Residual {
+    /// Strain energy U(q).
+    strain_energy: Poly,
+    /// F*_r + F_r, one per coordinate.
+    residual: Vec<Poly>,
+}
 
-    // Partial velocities by differentiation with respect to the generalized speeds.
-    let mut integrands = Vec::with_capacity(n);
-    for &s in &u {
-        let vr = [
-            d.g.diff(vel[0], s),
-            d.g.diff(vel[1], s),
-            d.g.diff(vel[2], s),
-        ];
-        integrands.push(d.dot(vr, acc));
-    }
+/// M, f and the Jacobians as polynomials in the temporal symbols.
+struct Assembled {
+    /// M (n × n, column-major).
+    mass: Vec<Poly>,
+    /// f (n).
+    forcing: Vec<Poly>,
+    /// ∂f/∂q (n × n, column-major).
+    forcing_dq: Vec<Poly>,
+    /// ∂f/∂u (n × n, column-major).
+    forcing_du: Vec<Poly>,
+    /// ∂(M v)/∂q (n × n, column-major).
+    mass_v_dq: Vec<Poly>,
+}
 
-    // Truncation weights: deformation coordinates, speeds and accelerations weigh 1.
-    let mut weight = vec![0u32; d.kinds.len()];
-    for (s, kind) in d.kinds.iter().enumerate() {
-        let deformation = match kind {
-            SymbolKind::Coordinate(i) | SymbolKind::Speed(i) | SymbolKind::Acceleration(i) => {
-                *i >= off
-            }
-            _ => false,
-        };
-        if deformation {
-            weight[s] = 1;
+/// Structure of the equations, read off the polynomials (never assumed from the order).
+struct StructureFlags {
+    /// M does not depend on q or t.
+    mass_constant: bool,
+    /// M is symmetric (to 1e-12 relative per entry).
+    mass_symmetric: bool,
+    /// f is affine in (q, u) and M is constant.
+    linear: bool,
+}
+
+/// Tip deflection, energy and momentum with the exact kinematics.
+struct OutputPolys {
+    tip: Poly,
+    energy: Poly,
+    momentum: Poly,
+}
+
+/// Graph nodes of everything the generated code evaluates.
+struct Lowered {
+    mass: Vec<Id>,
+    forcing: Vec<Id>,
+    acceleration: Option<Vec<Id>>,
+    forcing_dq: Vec<Id>,
+    forcing_du: Vec<Id>,
+    mass_v_dq: Vec<Id>,
+    tip: Id,
+    energy: Id,
+    momentum: Id,
+}
+
+impl<'a> Deriver<'a> {
+    /// An empty builder for `spec`: the quadrature is sized once for the highest mode
+    /// index so that every modal integral of the derivation can share it.
+    fn new(spec: &'a ModelSpec, opts: DeriveOptions, modes: Vec<Mode>) -> Self {
+        let max_index = modes.iter().map(|m| m.i.max(m.j)).max().unwrap_or(1);
+        // Products in ρ V·V of the full order reach two kernels and two mode functions
+        // per variable, and x² in the hub inertia: allow 8 factors.
+        let quad = Integrator1D::new(max_index, 8);
+        Deriver {
+            spec,
+            opts,
+            g: Graph::new(),
+            kinds: Vec::new(),
+            quad,
+            integral_cache: BTreeMap::new(),
+            x: Id(0),
+            y: Id(0),
+            modes,
+            q_nodes: Vec::new(),
+            u_nodes: Vec::new(),
+            u_dot_nodes: Vec::new(),
+            omega: Id(0),
+            omega_dot: Id(0),
+            rates: Vec::new(),
+            spatial_memo: BTreeMap::new(),
         }
     }
-    let trunc = Truncation {
-        weight: weight.clone(),
-        max_degree: match spec.order {
-            Order::Zero | Order::First => Some(1),
-            Order::Full => None,
-        },
-    };
-    let expanded =
-        d.g.expand_all(&integrands, &trunc)
-            .expect("kinematics are polynomial");
-    let rho = spec.plate.areal_density;
-    let mut fstar: Vec<Poly> = expanded.iter().map(|p| d.integrate_poly(p, -rho)).collect();
-    if free_hub {
-        // −J ω̇ ∂ω/∂u_r: only the hub equation.
-        fstar[0].add_term(vec![(omega_dot, 1)], -spec.hub.inertia);
-    }
-    let u_energy = d.strain_energy();
-    let mut residual = Vec::with_capacity(n);
-    for r in 0..n {
-        let mut p = fstar[r].clone();
-        p.add_scaled(&u_energy.diff(q[r]), -1.0);
-        residual.push(p);
+
+    /// Create the temporal symbols (q, u, u̇, v per coordinate, ω, ω̇) and the plate
+    /// coordinates x, y. Symbol indices are part of the generated code's names, so the
+    /// creation order here is fixed: hub first, then each mode, then x and y.
+    fn temporal_symbols(&mut self, free_hub: bool) -> TemporalSymbols {
+        let off = usize::from(free_hub);
+        let mut q = Vec::new();
+        let mut u = Vec::new();
+        let mut u_dot = Vec::new();
+        let mut v = Vec::new();
+        let (omega, omega_dot);
+        if free_hub {
+            let (sq, _) = self.sym("theta", SymbolKind::Coordinate(0));
+            let (su, nu) = self.sym("omega", SymbolKind::Speed(0));
+            let (sa, na) = self.sym("omega_dot", SymbolKind::Acceleration(0));
+            let (sv, _) = self.sym("v_omega", SymbolKind::Direction(0));
+            q.push(sq);
+            u.push(su);
+            u_dot.push(sa);
+            v.push(sv);
+            omega = su;
+            omega_dot = sa;
+            self.omega = nu;
+            self.omega_dot = na;
+        } else {
+            let (sw, nw) = self.sym("omega", SymbolKind::HubRate);
+            let (sa, na) = self.sym("omega_dot", SymbolKind::HubAcceleration);
+            omega = sw;
+            omega_dot = sa;
+            self.omega = nw;
+            self.omega_dot = na;
+        }
+        for (k, m) in self.modes.clone().iter().enumerate() {
+            let name = m.coordinate_name();
+            let stem = &name[2..];
+            let (sq, nq) = self.sym(&name, SymbolKind::Coordinate(k + off));
+            let (su, nu) = self.sym(&format!("u_{stem}"), SymbolKind::Speed(k + off));
+            let (sa, na) = self.sym(&format!("ud_{stem}"), SymbolKind::Acceleration(k + off));
+            let (sv, _) = self.sym(&format!("v_{stem}"), SymbolKind::Direction(k + off));
+            q.push(sq);
+            u.push(su);
+            u_dot.push(sa);
+            v.push(sv);
+            self.q_nodes.push(nq);
+            self.u_nodes.push(nu);
+            self.u_dot_nodes.push(na);
+            self.rates.push((sq, nu));
+            self.rates.push((su, na));
+        }
+        self.rates.push((omega, self.omega_dot));
+        let (a, b) = (self.spec.plate.length, self.spec.plate.width);
+        let (_, x) = self.sym(
+            "x",
+            SymbolKind::Spatial(Separable {
+                scale: a,
+                xi: vec![Fn1::Coord],
+                eta: vec![],
+            }),
+        );
+        let (_, y) = self.sym(
+            "y",
+            SymbolKind::Spatial(Separable {
+                scale: b,
+                xi: vec![],
+                eta: vec![Fn1::Coord],
+            }),
+        );
+        self.x = x;
+        self.y = y;
+        TemporalSymbols {
+            q,
+            u,
+            u_dot,
+            v,
+            omega,
+            omega_dot,
+        }
     }
 
-    // M_rs = −∂(F*_r + F_r)/∂u̇_s, f_r = (F*_r + F_r) at u̇ = 0.
-    let is_acc = |s: Sym, kinds: &[SymbolKind]| {
-        matches!(kinds.get(s as usize), Some(SymbolKind::Acceleration(_)))
-    };
-    let mut mass_polys = vec![Poly::zero(); n * n];
+    /// R, V = ω a2 × R + dR/dt, a = dV/dt + ω a2 × V and the partial velocities
+    /// V_r = ∂V/∂u_r, reduced to the integrands V_r · a of F*_r (docs/physics.md §2).
+    /// Foreshortening is left out at zero order, where it is not part of the model.
+    fn kinematics(&mut self, u: &[Sym]) -> Kinematics {
+        let foreshortening = self.spec.order != Order::Zero;
+        let r = self.position(foreshortening);
+        let vel = self.velocity(r);
+        let acc = self.acceleration(vel);
+        // Partial velocities by differentiation with respect to the generalized speeds.
+        let mut integrands = Vec::with_capacity(u.len());
+        for &s in u {
+            let vr = [
+                self.g.diff(vel[0], s),
+                self.g.diff(vel[1], s),
+                self.g.diff(vel[2], s),
+            ];
+            integrands.push(self.dot(vr, acc));
+        }
+        Kinematics {
+            position: r,
+            foreshortening,
+            integrands,
+        }
+    }
+
+    /// F*_r = −∫ ρ V_r · a dA (− J ω̇ for the hub equation of a free hub), expanded and
+    /// truncated by degree in the deformation variables for the zero and first orders,
+    /// with every spatial monomial replaced by its plate integral.
+    fn inertia_forces(
+        &mut self,
+        kin: &Kinematics,
+        syms: &TemporalSymbols,
+        free_hub: bool,
+    ) -> Vec<Poly> {
+        let off = usize::from(free_hub);
+        // Truncation weights: deformation coordinates, speeds and accelerations weigh 1.
+        let mut weight = vec![0u32; self.kinds.len()];
+        for (s, kind) in self.kinds.iter().enumerate() {
+            let deformation = match kind {
+                SymbolKind::Coordinate(i) | SymbolKind::Speed(i) | SymbolKind::Acceleration(i) => {
+                    *i >= off
+                }
+                _ => false,
+            };
+            if deformation {
+                weight[s] = 1;
+            }
+        }
+        let trunc = Truncation {
+            weight,
+            max_degree: match self.spec.order {
+                Order::Zero | Order::First => Some(1),
+                Order::Full => None,
+            },
+        };
+        let expanded = self
+            .g
+            .expand_all(&kin.integrands, &trunc)
+            .expect("kinematics are polynomial");
+        let rho = self.spec.plate.areal_density;
+        let mut fstar: Vec<Poly> = expanded
+            .iter()
+            .map(|p| self.integrate_poly(p, -rho))
+            .collect();
+        if free_hub {
+            // −J ω̇ ∂ω/∂u_r: only the hub equation.
+            fstar[0].add_term(vec![(syms.omega_dot, 1)], -self.spec.hub.inertia);
+        }
+        fstar
+    }
+
+    /// The active forces F_r = −∂U/∂q_r of the strain energy, added to F*_r: the
+    /// residual of Kane's equations, from which M and f are read.
+    fn active_forces(&mut self, fstar: Vec<Poly>, q: &[Sym]) -> Residual {
+        let strain_energy = self.strain_energy();
+        let residual = fstar
+            .into_iter()
+            .zip(q)
+            .map(|(mut p, &qr)| {
+                p.add_scaled(&strain_energy.diff(qr), -1.0);
+                p
+            })
+            .collect();
+        Residual {
+            strain_energy,
+            residual,
+        }
+    }
+
+    /// Tip deflection, T + U and the angular momentum about a2, always with the exact
+    /// kinematics (foreshortening on) whatever the order of the equations, so that
+    /// conservation checks measure the truncation error of the equations only.
+    fn outputs(
+        &mut self,
+        kin: &Kinematics,
+        syms: &TemporalSymbols,
+        strain_energy: &Poly,
+        off: usize,
+    ) -> OutputPolys {
+        let (mut energy, mut momentum, mut tip) = (Poly::zero(), Poly::zero(), Poly::zero());
+        if !self.opts.outputs {
+            return OutputPolys {
+                tip,
+                energy,
+                momentum,
+            };
+        }
+        let rho = self.spec.plate.areal_density;
+        let inertia = self.spec.hub.inertia;
+        let r_exact = if kin.foreshortening {
+            kin.position
+        } else {
+            self.position(true)
+        };
+        let v_exact = self.velocity(r_exact);
+        let vv = self.dot(v_exact, v_exact);
+        // (R × V)·a2 = R3 V1 − R1 V3.
+        let r3v1 = self.g.mul([r_exact[2], v_exact[0]]);
+        let r1v3 = self.g.mul([r_exact[0], v_exact[2]]);
+        let h_dens = self.g.sub(r3v1, r1v3);
+        let none = Truncation::none();
+        let out_polys = self
+            .g
+            .expand_all(&[vv, h_dens], &none)
+            .expect("kinematics are polynomial");
+        energy = self.integrate_poly(&out_polys[0], 0.5 * rho);
+        energy.add_scaled(strain_energy, 1.0);
+        energy.add_term(vec![(syms.omega, 2)], 0.5 * inertia);
+        momentum = self.integrate_poly(&out_polys[1], rho);
+        momentum.add_term(vec![(syms.omega, 1)], inertia);
+        for (k, m) in self.modes.iter().enumerate() {
+            if m.family == ModeFamily::Transverse {
+                let val = modes::eval(m.xfn(0), 1.0) * modes::eval(m.yfn(0), 0.5);
+                // F_n(½) vanishes exactly for even n (antisymmetric about the centre line).
+                if !(self.opts.exploit_symmetry && m.j % 2 == 0) {
+                    tip.add_term(vec![(syms.q[k + off], 1)], val);
+                }
+            }
+        }
+        OutputPolys {
+            tip,
+            energy,
+            momentum,
+        }
+    }
+}
+
+/// M_rs = −∂(F*_r + F_r)/∂u̇_s, f_r = (F*_r + F_r) at u̇ = 0, and the Jacobians ∂f/∂q,
+/// ∂f/∂u, ∂(M v)/∂q by differentiating the same polynomials (so they are exact).
+fn assemble(residual: &[Poly], syms: &TemporalSymbols, kinds: &[SymbolKind]) -> Assembled {
+    let n = residual.len();
+    let is_acc = |s: Sym| matches!(kinds.get(s as usize), Some(SymbolKind::Acceleration(_)));
+    let mut mass = vec![Poly::zero(); n * n];
     for r in 0..n {
-        for (c, &a) in ud.iter().enumerate() {
+        for (c, &a) in syms.u_dot.iter().enumerate() {
             let mut p = residual[r].diff(a);
             for val in p.terms.values_mut() {
                 *val = -*val;
             }
-            mass_polys[r + c * n] = p;
+            mass[r + c * n] = p;
         }
     }
-    let forcing_polys: Vec<Poly> = residual
+    let forcing: Vec<Poly> = residual
         .iter()
         .map(|p| {
             let mut f = p.clone();
-            f.terms
-                .retain(|m, _| m.iter().all(|&(s, _)| !is_acc(s, &d.kinds)));
+            f.terms.retain(|m, _| m.iter().all(|&(s, _)| !is_acc(s)));
             f
         })
         .collect();
+    let jacobian = |wrt: &[Sym]| -> Vec<Poly> {
+        wrt.iter()
+            .flat_map(|&s| forcing.iter().map(move |f| f.diff(s)))
+            .collect()
+    };
+    let forcing_dq = jacobian(&syms.q);
+    let forcing_du = jacobian(&syms.u);
+    let mut mass_v_dq = Vec::with_capacity(n * n);
+    for &qc in &syms.q {
+        for r in 0..n {
+            let mut p = Poly::zero();
+            for (s, &vs) in syms.v.iter().enumerate() {
+                let dm = mass[r + s * n].diff(qc);
+                p.add_scaled(&dm.mul_truncated(&mono(vs), &Truncation::none()), 1.0);
+            }
+            mass_v_dq.push(p);
+        }
+    }
+    Assembled {
+        mass,
+        forcing,
+        forcing_dq,
+        forcing_du,
+        mass_v_dq,
+    }
+}
 
-    // Structure flags, computed from the polynomials (not assumed from the order).
-    let kinds = d.kinds.clone();
+/// Constant mass, symmetry and linearity, computed from the polynomials: the emitter and
+/// the runtime choose solvers and table-driven code by these, so they must be facts about
+/// the derived equations rather than expectations from the model's order.
+fn structure_flags(kinds: &[SymbolKind], a: &Assembled) -> StructureFlags {
+    let n = a.forcing.len();
     let depends_on_state = |p: &Poly| {
         !p.is_free_of(|s| {
             matches!(
@@ -681,10 +897,9 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
             )
         })
     };
-    let mass_constant = !mass_polys.iter().any(depends_on_state);
-    let mass_symmetric = (0..n).all(|r| {
-        (0..n).all(|c| polys_close(&mass_polys[r + c * n], &mass_polys[c + r * n], 1e-12))
-    });
+    let mass_constant = !a.mass.iter().any(depends_on_state);
+    let mass_symmetric =
+        (0..n).all(|r| (0..n).all(|c| polys_close(&a.mass[r + c * n], &a.mass[c + r * n], 1e-12)));
     let state_weight = |s: Sym| {
         u32::from(matches!(
             kinds[s as usize],
@@ -692,96 +907,92 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
         ))
     };
     let linear = mass_constant
-        && forcing_polys.iter().all(|p| {
+        && a.forcing.iter().all(|p| {
             p.terms
                 .keys()
                 .all(|m| m.iter().map(|&(s, e)| state_weight(s) * e).sum::<u32>() <= 1)
         });
-
-    // Jacobians by differentiating the same polynomials.
-    let jacobian = |wrt: &[Sym]| -> Vec<Poly> {
-        wrt.iter()
-            .flat_map(|&s| forcing_polys.iter().map(move |f| f.diff(s)))
-            .collect()
-    };
-    let forcing_dq = jacobian(&q);
-    let forcing_du = jacobian(&u);
-    let mut mass_v_dq = Vec::with_capacity(n * n);
-    for &qc in &q {
-        for r in 0..n {
-            let mut p = Poly::zero();
-            for (s, &vs) in v.iter().enumerate() {
-                let dm = mass_polys[r + s * n].diff(qc);
-                p.add_scaled(&dm.mul_truncated(&mono(vs), &Truncation::none()), 1.0);
-            }
-            mass_v_dq.push(p);
-        }
+    StructureFlags {
+        mass_constant,
+        mass_symmetric,
+        linear,
     }
+}
 
-    // Outputs with the exact kinematics (foreshortening always on).
-    let (mut energy, mut momentum, mut tip) = (Poly::zero(), Poly::zero(), Poly::zero());
-    if opts.outputs {
-        let r_exact = if foreshortening { r } else { d.position(true) };
-        let v_exact = d.velocity(r_exact);
-        let vv = d.dot(v_exact, v_exact);
-        // (R × V)·a2 = R3 V1 − R1 V3.
-        let r3v1 = d.g.mul([r_exact[2], v_exact[0]]);
-        let r1v3 = d.g.mul([r_exact[0], v_exact[2]]);
-        let h_dens = d.g.sub(r3v1, r1v3);
-        let none = Truncation::none();
-        let out_polys =
-            d.g.expand_all(&[vv, h_dens], &none)
-                .expect("kinematics are polynomial");
-        energy = d.integrate_poly(&out_polys[0], 0.5 * rho);
-        energy.add_scaled(&u_energy, 1.0);
-        energy.add_term(vec![(omega, 2)], 0.5 * spec.hub.inertia);
-        momentum = d.integrate_poly(&out_polys[1], rho);
-        momentum.add_term(vec![(omega, 1)], spec.hub.inertia);
-        for (k, m) in modes.iter().enumerate() {
-            if m.family == ModeFamily::Transverse {
-                let val = modes::eval(m.xfn(0), 1.0) * modes::eval(m.yfn(0), 0.5);
-                // F_n(½) vanishes exactly for even n (antisymmetric about the centre line).
-                if !(opts.exploit_symmetry && m.j % 2 == 0) {
-                    tip.add_term(vec![(q[k + off], 1)], val);
+/// u̇ = M⁻¹ f with a constant M inverted at generation time: the generated code then
+/// needs no linear solve. `None` when M is singular.
+fn constant_mass_acceleration(a: &Assembled) -> Option<Vec<Poly>> {
+    let n = a.forcing.len();
+    let m: Vec<f64> = a
+        .mass
+        .iter()
+        .map(|p| p.terms.get(&Vec::new()).copied().unwrap_or(0.0))
+        .collect();
+    invert(&m, n).map(|inv| {
+        (0..n)
+            .map(|r| {
+                let mut p = Poly::zero();
+                for (c, f) in a.forcing.iter().enumerate() {
+                    let k = inv[r + c * n];
+                    if k != 0.0 {
+                        p.add_scaled(f, k);
+                    }
                 }
-            }
-        }
-    }
+                p
+            })
+            .collect()
+    })
+}
 
-    let mut g = d.g;
+/// Turn the polynomials into Horner-form graph nodes for the emitter. The order of the
+/// conversions fixes node ids, which the generated code's temporaries follow.
+fn lower(g: &mut Graph, a: &Assembled, acc: Option<&[Poly]>, out: &OutputPolys) -> Lowered {
     let to_ids =
         |g: &mut Graph, ps: &[Poly]| ps.iter().map(|p| g.from_poly_horner(p)).collect::<Vec<_>>();
-    let mass = to_ids(&mut g, &mass_polys);
-    let forcing = to_ids(&mut g, &forcing_polys);
-    let acceleration_polys: Option<Vec<Poly>> = if mass_constant {
-        let m: Vec<f64> = mass_polys
-            .iter()
-            .map(|p| p.terms.get(&Vec::new()).copied().unwrap_or(0.0))
-            .collect();
-        invert(&m, n).map(|inv| {
-            (0..n)
-                .map(|r| {
-                    let mut p = Poly::zero();
-                    for (c, f) in forcing_polys.iter().enumerate() {
-                        let k = inv[r + c * n];
-                        if k != 0.0 {
-                            p.add_scaled(f, k);
-                        }
-                    }
-                    p
-                })
-                .collect()
-        })
+    let mass = to_ids(g, &a.mass);
+    let forcing = to_ids(g, &a.forcing);
+    let acceleration = acc.map(|ps| to_ids(g, ps));
+    let forcing_dq = to_ids(g, &a.forcing_dq);
+    let forcing_du = to_ids(g, &a.forcing_du);
+    let mass_v_dq = to_ids(g, &a.mass_v_dq);
+    Lowered {
+        mass,
+        forcing,
+        acceleration,
+        forcing_dq,
+        forcing_du,
+        mass_v_dq,
+        tip: g.from_poly_horner(&out.tip),
+        energy: g.from_poly_horner(&out.energy),
+        momentum: g.from_poly_horner(&out.momentum),
+    }
+}
+
+/// Derive the equations of motion of a validated model.
+pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
+    let modes = modes_of(spec);
+    let free_hub = matches!(spec.hub.motion, Motion::Free);
+    let off = usize::from(free_hub);
+    let n = modes.len() + off;
+    let mut d = Deriver::new(spec, opts, modes.clone());
+    let syms = d.temporal_symbols(free_hub);
+    let kin = d.kinematics(&syms.u);
+    let fstar = d.inertia_forces(&kin, &syms, free_hub);
+    let Residual {
+        strain_energy,
+        residual,
+    } = d.active_forces(fstar, &syms.q);
+    let assembled = assemble(&residual, &syms, &d.kinds);
+    let flags = structure_flags(&d.kinds, &assembled);
+    let outputs = d.outputs(&kin, &syms, &strain_energy, off);
+
+    let mut g = d.g;
+    let acceleration_polys = if flags.mass_constant {
+        constant_mass_acceleration(&assembled)
     } else {
         None
     };
-    let acceleration = acceleration_polys.as_ref().map(|ps| to_ids(&mut g, ps));
-    let forcing_dq = to_ids(&mut g, &forcing_dq);
-    let forcing_du = to_ids(&mut g, &forcing_du);
-    let mass_v_dq = to_ids(&mut g, &mass_v_dq);
-    let tip = g.from_poly_horner(&tip);
-    let energy = g.from_poly_horner(&energy);
-    let momentum = g.from_poly_horner(&momentum);
+    let lowered = lower(&mut g, &assembled, acceleration_polys.as_deref(), &outputs);
 
     let mut coordinates = Vec::new();
     if free_hub {
@@ -796,29 +1007,29 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
         coordinates,
         modes,
         free_hub,
-        q,
-        u,
-        ud,
-        v,
-        omega,
-        omega_dot,
+        q: syms.q,
+        u: syms.u,
+        ud: syms.u_dot,
+        v: syms.v,
+        omega: syms.omega,
+        omega_dot: syms.omega_dot,
         kane_residual: residual,
-        mass_polys,
-        forcing_polys,
-        mass,
-        forcing,
-        forcing_dq,
-        forcing_du,
-        mass_v_dq,
-        acceleration,
+        mass_polys: assembled.mass,
+        forcing_polys: assembled.forcing,
+        mass: lowered.mass,
+        forcing: lowered.forcing,
+        forcing_dq: lowered.forcing_dq,
+        forcing_du: lowered.forcing_du,
+        mass_v_dq: lowered.mass_v_dq,
+        acceleration: lowered.acceleration,
         acceleration_polys,
-        tip,
-        energy,
-        momentum,
-        strain_energy: u_energy,
-        mass_constant,
-        mass_symmetric,
-        linear,
+        tip: lowered.tip,
+        energy: lowered.energy,
+        momentum: lowered.momentum,
+        strain_energy,
+        mass_constant: flags.mass_constant,
+        mass_symmetric: flags.mass_symmetric,
+        linear: flags.linear,
     }
 }
 
