@@ -1381,4 +1381,579 @@ impl kanegen_runtime::Model for Model {
             momentum: out[2],
         }
     }
+    fn required_torque(
+        &self,
+        t: f64,
+        q: &[f64],
+        u: &[f64],
+        u_dot: &[f64],
+    ) -> Option<f64> {
+        let q = &q[..9];
+        let u = &u[..9];
+        let u_dot = &u_dot[..9];
+        let mut out = [0.0f64; 1];
+        let (omega, omega_dot) = spin_law(t);
+        let q_stretch_x_1_1 = q[0];
+        let u_stretch_x_1_1 = u[0];
+        let q_stretch_x_2_1 = q[1];
+        let u_stretch_x_2_1 = u[1];
+        let q_transverse_1_1 = q[3];
+        let u_transverse_1_1 = u[3];
+        let q_transverse_1_2 = q[4];
+        let u_transverse_1_2 = u[4];
+        let q_transverse_2_1 = q[5];
+        let u_transverse_2_1 = u[5];
+        let q_transverse_2_2 = q[6];
+        let u_transverse_2_2 = u[6];
+        let q_transverse_3_1 = q[7];
+        let u_transverse_3_1 = u[7];
+        let q_transverse_3_2 = q[8];
+        let u_transverse_3_2 = u[8];
+        let ud_stretch_x_1_1 = u_dot[0];
+        let ud_stretch_x_2_1 = u_dot[1];
+        let ud_transverse_1_1 = u_dot[3];
+        let ud_transverse_1_2 = u_dot[4];
+        let ud_transverse_2_1 = u_dot[5];
+        let ud_transverse_2_2 = u_dot[6];
+        let ud_transverse_3_1 = u_dot[7];
+        let ud_transverse_3_2 = u_dot[8];
+        let e0 = q_transverse_3_1 * q_transverse_3_1;
+        let e1 = q_transverse_3_2 * q_transverse_3_2;
+        let e2 = -5.264452515311757f64 * u_stretch_x_1_1;
+        let e3 = 2.0830088456345672f64 * u_stretch_x_2_1;
+        let e4 = u_transverse_3_1 * u_transverse_3_1;
+        let e5 = -28.270110539717614f64 * u_stretch_x_1_1;
+        let e6 = 11.158590956164055f64 * u_stretch_x_2_1;
+        let e7 = u_transverse_3_2 * u_transverse_3_2;
+        let e8 = q_transverse_2_1
+            * (70.1416749085955f64 * q_transverse_2_1
+                - 13.395751012001078f64 * q_transverse_3_1);
+        let e9 = -5.264452515311757f64 * q_stretch_x_1_1;
+        let e10 = 2.0830088456345672f64 * q_stretch_x_2_1;
+        let e11 = 151.2482556125024f64 * e0;
+        let e12 = -26.791502024002156f64 * q_transverse_3_2;
+        let e13 = q_transverse_1_2
+            * (280.566699634382f64 * q_transverse_2_2 + e12
+                - 40.45467202787868f64 * q_transverse_1_2);
+        let e14 = q_transverse_2_2
+            * (122.86366980946914f64 * q_transverse_3_2
+                - 249.6505556709707f64 * q_transverse_2_2);
+        let e15 = 4.895013353770309f64 * q_stretch_x_1_1;
+        let e16 = -10.44159003778642f64 * q_stretch_x_2_1;
+        let e17 = -257.68037901939783f64 * e0;
+        let e18 = -257.68037901939783f64 * e1;
+        let e19 = q_transverse_1_2
+            * (604.9930224500096f64 * q_transverse_3_2
+                - 26.791502024002156f64 * q_transverse_2_2
+                - 29.95232573013828f64 * q_transverse_1_2);
+        let e20 = q_transverse_2_2
+            * (61.43183490473457f64 * q_transverse_2_2
+                - 515.3607580387957f64 * q_transverse_3_2);
+        let e21 = 7.7402311602945995f64 * q_stretch_x_1_1;
+        let e22 = -1.201065663805192f64 * q_stretch_x_2_1;
+        let e23 = -412.95422714761344f64 * e1;
+        let e24 = q_transverse_2_1
+            * (122.86366980946914f64 * q_transverse_3_1
+                - 249.6505556709707f64 * q_transverse_2_1);
+        let e25 = q_transverse_2_1
+            * (61.43183490473457f64 * q_transverse_2_1
+                - 515.3607580387957f64 * q_transverse_3_1);
+        let e26 = -412.95422714761344f64 * e0;
+        let e27 = -28.270110539717614f64 * q_stretch_x_1_1;
+        let e28 = 11.158590956164055f64 * q_stretch_x_2_1;
+        let e29 = 860.9605951824326f64 * e0;
+        let e30 = q_transverse_2_2
+            * (3443.842380729731f64 * q_transverse_3_2
+                - 273.94131041020034f64 * q_transverse_2_2);
+        let e31 = -5.343417452043615f64 * q_stretch_x_1_1;
+        let e32 = -23.455283657937088f64 * q_stretch_x_2_1;
+        let e33 = -333.79802745192006f64 * e1;
+        let e34 = -333.79802745192006f64 * e0;
+        let e35 = -79.65425815275319f64 * q_stretch_x_1_1;
+        let e36 = 21.35076105763226f64 * q_stretch_x_2_1;
+        let e37 = q_transverse_2_1
+            * (140.283349817191f64 * u_transverse_2_1
+                - 40.45467202787868f64 * u_transverse_1_1
+                - 13.395751012001078f64 * u_transverse_3_1);
+        let e38 = q_transverse_3_1
+            * (302.4965112250048f64 * u_transverse_3_1
+                - 29.95232573013828f64 * u_transverse_1_1
+                - 13.395751012001078f64 * u_transverse_2_1);
+        let e39 = 122.86366980946914f64 * u_transverse_2_1
+            - 26.791502024002156f64 * u_transverse_1_1
+            - 515.3607580387957f64 * u_transverse_3_1;
+        let e40 = q_transverse_3_1 * e39;
+        let e41 = 122.86366980946914f64 * u_transverse_2_2
+            - 26.791502024002156f64 * u_transverse_1_2
+            - 515.3607580387957f64 * u_transverse_3_2;
+        let e42 = 4.895013353770309f64 * u_stretch_x_1_1;
+        let e43 = -10.44159003778642f64 * u_stretch_x_2_1;
+        let e44 = 7.7402311602945995f64 * u_stretch_x_1_1;
+        let e45 = -1.201065663805192f64 * u_stretch_x_2_1;
+        let e46 = -10.528905030623514f64 * q_stretch_x_1_1;
+        let e47 = 4.1660176912691345f64 * q_stretch_x_2_1;
+        let e48 = q_transverse_3_1
+            * (61.43183490473457f64 * u_transverse_1_1
+                - 273.94131041020034f64 * u_transverse_2_1
+                + 1721.9211903648652f64 * u_transverse_3_1);
+        let e49 = -5.343417452043615f64 * u_stretch_x_1_1;
+        let e50 = -23.455283657937088f64 * u_stretch_x_2_1;
+        let e51 = -56.54022107943523f64 * q_stretch_x_1_1;
+        let e52 = 22.31718191232811f64 * q_stretch_x_2_1;
+        let e53 = -79.65425815275319f64 * u_stretch_x_1_1;
+        let e54 = 21.35076105763226f64 * u_stretch_x_2_1;
+        let e55 = 11.22007380485799f64 * u_transverse_2_2;
+        let e56 = 9.960922824052284f64 * u_transverse_3_2;
+        let e57 = 0.7956330281475542f64 * ud_transverse_1_2
+            - 43.55233838517321f64 * ud_transverse_2_2
+            + 4.82847641640749f64 * ud_transverse_3_2;
+        let e58 = 0.09372532341589229f64 * ud_transverse_1_2
+            - 0.5927934230421821f64 * ud_transverse_2_2
+            - 117.52815631991493f64 * ud_transverse_3_2;
+        let e59 = 4.235682993365307f64 * u_transverse_3_2;
+        let e60 = -14.58122810292075f64 * u_transverse_2_2;
+        let e61 = 7.7246685466233815f64 * u_transverse_3_2;
+        let e62 = 14.485555141126229f64 * ud_transverse_1_1
+            + 4.000000000000015f64 * ud_transverse_2_1
+            - 17.30767160883783f64 * ud_transverse_3_1;
+        let e63 = 2.8961921302158924f64 * ud_transverse_1_1
+            - 8.501634692892633f64 * ud_transverse_2_1
+            + 1.5348548661834824f64 * ud_transverse_3_1;
+        let e64 = 2.8961921302158924f64 * ud_transverse_1_2;
+        let e65 = -8.501634692892633f64 * ud_transverse_2_2;
+        let e66 = -43.116977910568295f64 * u_transverse_3_2;
+        let e67 = 2.3033987071737103f64 * u_transverse_2_2;
+        let e68 = -14.827056833690838f64 * u_transverse_3_2;
+        let e69 = 51.35054974311205f64 * ud_transverse_1_1
+            + 7.056282985699212f64 * ud_transverse_2_1
+            - 4.000000000000002f64 * ud_transverse_3_1;
+        let e70 = 15.647420837581908f64 * u_transverse_3_2;
+        out[0] = omega
+            * (q_transverse_1_1
+                * (q_transverse_1_1
+                    * (e2 + e3
+                        + q_transverse_1_1
+                            * (17.237896878417306f64 * u_transverse_1_1
+                                - 13.48489067595956f64 * u_transverse_2_1
+                                - 9.98410857671276f64 * u_transverse_3_1)
+                        + q_transverse_1_2
+                            * (51.71369063525192f64 * u_transverse_1_2
+                                - 40.45467202787868f64 * u_transverse_2_2
+                                - 29.95232573013828f64 * u_transverse_3_2) + e37
+                        + q_transverse_2_2
+                            * (140.283349817191f64 * u_transverse_2_2
+                                - 40.45467202787868f64 * u_transverse_1_2
+                                - 13.395751012001078f64 * u_transverse_3_2) + e38
+                        + q_transverse_3_2
+                            * (302.4965112250048f64 * u_transverse_3_2
+                                - 29.95232573013828f64 * u_transverse_1_2
+                                - 13.395751012001078f64 * u_transverse_2_2))
+                    + q_transverse_2_1
+                        * (q_transverse_1_2
+                            * (280.566699634382f64 * u_transverse_2_2
+                                - 80.90934405575736f64 * u_transverse_1_2
+                                - 26.791502024002156f64 * u_transverse_3_2)
+                            + q_transverse_2_1
+                                * (140.283349817191f64 * u_transverse_1_1
+                                    - 249.6505556709707f64 * u_transverse_2_1
+                                    + 61.43183490473457f64 * u_transverse_3_1)
+                            + q_transverse_2_2
+                                * (280.566699634382f64 * u_transverse_1_2
+                                    - 499.3011113419414f64 * u_transverse_2_2
+                                    + 122.86366980946914f64 * u_transverse_3_2) + e40
+                            + q_transverse_3_2 * e41 + e42 + e43)
+                    + q_transverse_3_1
+                        * (q_transverse_1_2
+                            * (604.9930224500096f64 * u_transverse_3_2
+                                - 59.90465146027656f64 * u_transverse_1_2
+                                - 26.791502024002156f64 * u_transverse_2_2)
+                            + q_transverse_2_2 * e41
+                            + q_transverse_3_1
+                                * (302.4965112250048f64 * u_transverse_1_1
+                                    - 257.68037901939783f64 * u_transverse_2_1
+                                    - 412.9542271476134f64 * u_transverse_3_1)
+                            + q_transverse_3_2
+                                * (604.9930224500096f64 * u_transverse_1_2
+                                    - 515.3607580387957f64 * u_transverse_2_2
+                                    - 825.9084542952269f64 * u_transverse_3_2) + e44 + e45)
+                    + u_transverse_1_1
+                        * (q_transverse_1_2
+                            * (51.71369063525192f64 * q_transverse_1_2
+                                - 80.90934405575736f64 * q_transverse_2_2
+                                - 59.90465146027656f64 * q_transverse_3_2)
+                            - 1.450022805811921f64
+                            + q_transverse_2_2
+                                * (140.283349817191f64 * q_transverse_2_2 + e12) + e46 + e47
+                            + 302.4965112250048f64 * e1)
+                    + u_transverse_2_1
+                        * (5.143914625855709f64 + e13 + e14 + e15 + e16 + e18)
+                    + u_transverse_3_1
+                        * (5.942844152321866f64 + e19 + e20 + e21 + e22 + e23))
+                + q_transverse_1_2
+                    * (q_transverse_1_2
+                        * (e2 + e3 + e37 + e38
+                            + q_transverse_1_2
+                                * (31.02821438115115f64 * u_transverse_1_2
+                                    - 24.2728032167272f64 * u_transverse_2_2
+                                    - 17.971395438082965f64 * u_transverse_3_2)
+                            + q_transverse_2_2
+                                * (252.51002967094377f64 * u_transverse_2_2
+                                    - 72.81840965018161f64 * u_transverse_1_2
+                                    - 24.112351821601933f64 * u_transverse_3_2)
+                            + q_transverse_3_2
+                                * (544.4937202050086f64 * u_transverse_3_2
+                                    - 53.914186314248894f64 * u_transverse_1_2
+                                    - 24.112351821601933f64 * u_transverse_2_2))
+                        + q_transverse_2_2
+                            * (e40 + e42 + e43
+                                + q_transverse_2_1
+                                    * (280.566699634382f64 * u_transverse_1_1
+                                        - 499.3011113419414f64 * u_transverse_2_1
+                                        + 122.86366980946914f64 * u_transverse_3_1)
+                                + q_transverse_2_2
+                                    * (252.51002967094377f64 * u_transverse_1_2
+                                        - 449.3710002077471f64 * u_transverse_2_2
+                                        + 110.57730282852222f64 * u_transverse_3_2)
+                                + q_transverse_3_2
+                                    * (221.15460565704444f64 * u_transverse_2_2
+                                        - 48.22470364320387f64 * u_transverse_1_2
+                                        - 927.6493644698319f64 * u_transverse_3_2))
+                        + q_transverse_3_2
+                            * (e44 + e45 + q_transverse_2_1 * e39
+                                + q_transverse_3_1
+                                    * (604.9930224500096f64 * u_transverse_1_1
+                                        - 515.3607580387957f64 * u_transverse_2_1
+                                        - 825.9084542952269f64 * u_transverse_3_1)
+                                + q_transverse_3_2
+                                    * (544.4937202050086f64 * u_transverse_1_2
+                                        - 463.82468223491594f64 * u_transverse_2_2
+                                        - 743.3176088657042f64 * u_transverse_3_2))
+                        + u_transverse_1_2
+                            * (e46 - 1.450022805811921f64 + e47
+                                + q_transverse_2_1
+                                    * (140.283349817191f64 * q_transverse_2_1
+                                        - 26.791502024002156f64 * q_transverse_3_1)
+                                + 302.4965112250048f64 * e0)
+                        + u_transverse_2_2
+                            * (5.143914625855709f64 + e15 + e16 + e17 + e24)
+                        + u_transverse_3_2
+                            * (5.942844152321866f64 + e21 + e22 + e25 + e26))
+                + q_transverse_2_1
+                    * (q_transverse_2_1
+                        * (e5 + e6
+                            + q_transverse_2_1
+                                * (542.7208707312815f64 * u_transverse_2_1
+                                    - 91.31377013673344f64 * u_transverse_3_1
+                                    - 83.21685189032357f64 * u_transverse_1_1)
+                            + q_transverse_2_2
+                                * (1628.1626121938443f64 * u_transverse_2_2
+                                    - 249.6505556709707f64 * u_transverse_1_2
+                                    - 273.94131041020034f64 * u_transverse_3_2) + e48
+                            + q_transverse_3_2
+                                * (61.43183490473457f64 * u_transverse_1_2
+                                    - 273.94131041020034f64 * u_transverse_2_2
+                                    + 1721.9211903648652f64 * u_transverse_3_2))
+                        + q_transverse_3_1
+                            * (q_transverse_2_2
+                                * (122.86366980946914f64 * u_transverse_1_2
+                                    - 547.8826208204007f64 * u_transverse_2_2
+                                    + 3443.842380729731f64 * u_transverse_3_2)
+                                + q_transverse_3_1
+                                    * (1721.9211903648652f64 * u_transverse_2_1
+                                        - 257.68037901939783f64 * u_transverse_1_1
+                                        - 333.7980274519201f64 * u_transverse_3_1)
+                                + q_transverse_3_2
+                                    * (3443.842380729731f64 * u_transverse_2_2
+                                        - 515.3607580387957f64 * u_transverse_1_2
+                                        - 667.5960549038401f64 * u_transverse_3_2) + e49 + e50)
+                        + u_transverse_1_1
+                            * (5.143914625855709f64 + e14 + e15 + e16 + e18)
+                        + u_transverse_2_1
+                            * (q_transverse_2_2
+                                * (1628.1626121938443f64 * q_transverse_2_2
+                                    - 547.8826208204007f64 * q_transverse_3_2)
+                                - 41.08668648057063f64 + e51 + e52
+                                + 1721.9211903648652f64 * e1)
+                        + u_transverse_3_1
+                            * (e30 - 1.270559135711421f64 + e31 + e32 + e33))
+                + q_transverse_2_2
+                    * (q_transverse_2_2
+                        * (e5 + e6 + e48
+                            + q_transverse_2_2
+                                * (976.8975673163064f64 * u_transverse_2_2
+                                    - 149.79033340258238f64 * u_transverse_1_2
+                                    - 164.36478624612016f64 * u_transverse_3_2)
+                            + q_transverse_3_2
+                                * (110.57730282852222f64 * u_transverse_1_2
+                                    - 493.0943587383604f64 * u_transverse_2_2
+                                    + 3099.4581426567565f64 * u_transverse_3_2))
+                        + q_transverse_3_2
+                            * (e49 + e50
+                                + q_transverse_3_1
+                                    * (3443.842380729731f64 * u_transverse_2_1
+                                        - 515.3607580387957f64 * u_transverse_1_1
+                                        - 667.5960549038401f64 * u_transverse_3_1)
+                                + q_transverse_3_2
+                                    * (3099.4581426567565f64 * u_transverse_2_2
+                                        - 463.82468223491594f64 * u_transverse_1_2
+                                        - 600.836449413456f64 * u_transverse_3_2))
+                        + u_transverse_1_2 * (5.143914625855709f64 + e15 + e16 + e17)
+                        + u_transverse_2_2
+                            * (e51 - 41.08668648057063f64 + e52
+                                + 1721.9211903648652f64 * e0)
+                        + u_transverse_3_2 * (e31 - 1.270559135711421f64 + e32 + e34))
+                + q_transverse_3_1
+                    * (q_transverse_3_1
+                        * (q_transverse_3_1
+                            * (3749.3531884827107f64 * u_transverse_3_1
+                                - 137.6514090492045f64 * u_transverse_1_1
+                                - 111.26600915064002f64 * u_transverse_2_1)
+                            + q_transverse_3_2
+                                * (11248.059565448133f64 * u_transverse_3_2
+                                    - 412.95422714761344f64 * u_transverse_1_2
+                                    - 333.79802745192006f64 * u_transverse_2_2) + e53 + e54)
+                        + u_transverse_1_1 * (5.942844152321866f64 + e21 + e22 + e23)
+                        + u_transverse_2_1 * (e31 - 1.270559135711421f64 + e32 + e33)
+                        + u_transverse_3_1
+                            * (42.70152211526452f64 * q_stretch_x_2_1
+                                - 126.44639909895741f64
+                                - 159.30851630550637f64 * q_stretch_x_1_1
+                                + 11248.059565448133f64 * e1))
+                + q_transverse_3_2
+                    * (q_transverse_3_2
+                        * (e53 + e54
+                            + q_transverse_3_2
+                                * (6748.835739268879f64 * u_transverse_3_2
+                                    - 247.77253628856803f64 * u_transverse_1_2
+                                    - 200.278816471152f64 * u_transverse_2_2))
+                        + q_stretch_x_1_1
+                            * (7.7402311602945995f64 * u_transverse_1_2
+                                - 5.343417452043615f64 * u_transverse_2_2
+                                - 159.30851630550637f64 * u_transverse_3_2)
+                        + q_stretch_x_2_1
+                            * (42.70152211526452f64 * u_transverse_3_2
+                                - 1.201065663805192f64 * u_transverse_1_2
+                                - 23.455283657937088f64 * u_transverse_2_2)
+                        + 5.942844152321866f64 * u_transverse_1_2
+                        - 1.270559135711421f64 * u_transverse_2_2
+                        - 126.44639909895741f64 * u_transverse_3_2)
+                + u_stretch_x_1_1
+                    * (3.039635509270136f64 + 3.7500000000000036f64 * q_stretch_x_1_1)
+                + u_stretch_x_2_1
+                    * (3.7500000000000027f64 * q_stretch_x_2_1 - 0.3377372788077926f64))
+            + omega_dot
+                * (1.2500000000000004f64
+                    + q_transverse_1_1
+                        * (q_transverse_1_1
+                            * (q_transverse_1_1
+                                * (4.3094742196043265f64 * q_transverse_1_1
+                                    - 13.48489067595956f64 * q_transverse_2_1
+                                    - 9.98410857671276f64 * q_transverse_3_1)
+                                - 0.7250114029059604f64
+                                + q_transverse_1_2
+                                    * (25.85684531762596f64 * q_transverse_1_2
+                                        - 40.45467202787868f64 * q_transverse_2_2
+                                        - 29.95232573013828f64 * q_transverse_3_2) + e8
+                                + q_transverse_2_2
+                                    * (70.1416749085955f64 * q_transverse_2_2
+                                        - 13.395751012001078f64 * q_transverse_3_2) + e9 + e10 + e11
+                                + 151.2482556125024f64 * e1)
+                            + q_transverse_2_1
+                                * (5.143914625855709f64 + e13
+                                    + q_transverse_2_1
+                                        * (61.43183490473457f64 * q_transverse_3_1
+                                            - 83.21685189032357f64 * q_transverse_2_1) + e14 + e15 + e16
+                                    + e17 + e18)
+                            + q_transverse_3_1
+                                * (5.942844152321866f64 + e19 + e20 + e21 + e22 + e23
+                                    - 137.6514090492045f64 * e0))
+                    + q_transverse_1_2
+                        * (q_transverse_1_2
+                            * (e8 - 0.7250114029059604f64 + e9 + e10 + e11
+                                + q_transverse_1_2
+                                    * (7.757053595287788f64 * q_transverse_1_2
+                                        - 24.2728032167272f64 * q_transverse_2_2
+                                        - 17.971395438082965f64 * q_transverse_3_2)
+                                + q_transverse_2_2
+                                    * (126.25501483547188f64 * q_transverse_2_2
+                                        - 24.112351821601933f64 * q_transverse_3_2)
+                                + 272.2468601025043f64 * e1)
+                            + q_transverse_2_2
+                                * (5.143914625855709f64 + e15 + e16 + e17 + e24
+                                    + q_transverse_2_2
+                                        * (110.57730282852222f64 * q_transverse_3_2
+                                            - 149.79033340258238f64 * q_transverse_2_2)
+                                    - 463.82468223491594f64 * e1)
+                            + q_transverse_3_2
+                                * (5.942844152321866f64 + e21 + e22 + e25 + e26
+                                    - 247.77253628856803f64 * e1))
+                    + q_transverse_2_1
+                        * (q_transverse_2_1
+                            * (q_transverse_2_1
+                                * (135.68021768282037f64 * q_transverse_2_1
+                                    - 91.31377013673344f64 * q_transverse_3_1)
+                                - 20.543343240285314f64
+                                + q_transverse_2_2
+                                    * (814.0813060969222f64 * q_transverse_2_2
+                                        - 273.94131041020034f64 * q_transverse_3_2) + e27 + e28
+                                + e29 + 860.9605951824326f64 * e1)
+                            + q_transverse_3_1
+                                * (e30 - 1.270559135711421f64 + e31 + e32 + e33
+                                    - 111.26600915064002f64 * e0))
+                    + q_transverse_2_2
+                        * (q_transverse_2_2
+                            * (e27 - 20.543343240285314f64 + e28 + e29
+                                + q_transverse_2_2
+                                    * (244.2243918290766f64 * q_transverse_2_2
+                                        - 164.36478624612016f64 * q_transverse_3_2)
+                                + 1549.7290713283783f64 * e1)
+                            + q_transverse_3_2
+                                * (e31 - 1.270559135711421f64 + e32 + e34
+                                    - 200.278816471152f64 * e1))
+                    + e0
+                        * (e35 - 63.22319954947871f64 + e36 + 5624.0297827240665f64 * e1
+                            + 937.3382971206777f64 * e0)
+                    + e1
+                        * (e35 - 63.22319954947871f64 + e36 + 1687.2089348172196f64 * e1)
+                    + q_stretch_x_1_1
+                        * (3.039635509270136f64
+                            + 1.8750000000000018f64 * q_stretch_x_1_1)
+                    + q_stretch_x_2_1
+                        * (1.8750000000000013f64 * q_stretch_x_2_1
+                            - 0.3377372788077926f64))
+            + q_transverse_1_1
+                * (q_transverse_1_1
+                    * (5.212220388355218f64 * ud_transverse_2_1
+                        - 4.0000000000000036f64 * ud_transverse_1_1
+                        + 4.933598750318196f64 * ud_transverse_3_1)
+                    + u_transverse_1_1
+                        * (11.22007380485799f64 * u_transverse_2_1
+                            + 9.960922824052284f64 * u_transverse_3_1
+                            - 8.000000000000007f64 * u_transverse_1_1)
+                    + q_transverse_1_2
+                        * (10.424440776710435f64 * ud_transverse_2_2
+                            - 8.000000000000007f64 * ud_transverse_1_2
+                            + 9.867197500636392f64 * ud_transverse_3_2)
+                    + u_transverse_1_2
+                        * (e55 - 8.000000000000007f64 * u_transverse_1_2 + e56)
+                    + q_transverse_2_1
+                        * (0.7956330281475542f64 * ud_transverse_1_1
+                            - 43.55233838517321f64 * ud_transverse_2_1
+                            + 4.82847641640749f64 * ud_transverse_3_1)
+                    + q_transverse_2_2 * e57
+                    + q_transverse_3_1
+                        * (0.09372532341589229f64 * ud_transverse_1_1
+                            - 0.5927934230421821f64 * ud_transverse_2_1
+                            - 117.52815631991493f64 * ud_transverse_3_1)
+                    + q_transverse_3_2 * e58
+                    + u_transverse_2_1
+                        * (4.235682993365307f64 * u_transverse_3_1
+                            - 43.55233838517321f64 * u_transverse_2_1)
+                    + u_transverse_2_2 * (e59 - 43.55233838517321f64 * u_transverse_2_2)
+                    + 2.5419820004505445f64 * ud_stretch_x_1_1
+                    - 0.73532413945707f64 * ud_stretch_x_2_1 - 117.52815631991493f64 * e4
+                    - 117.52815631991493f64 * e7)
+            + q_transverse_2_1
+                * (u_transverse_1_1
+                    * (0.7956330281475542f64 * u_transverse_1_1
+                        - 14.58122810292075f64 * u_transverse_2_1
+                        + 7.7246685466233815f64 * u_transverse_3_1)
+                    + q_transverse_1_2 * e57
+                    + u_transverse_1_2
+                        * (0.7956330281475542f64 * u_transverse_1_2 + e60 + e61)
+                    + q_transverse_2_1 * e62
+                    + q_transverse_2_2
+                        * (28.97111028225246f64 * ud_transverse_1_2
+                            + 8.00000000000003f64 * ud_transverse_2_2
+                            - 34.61534321767566f64 * ud_transverse_3_2)
+                    + q_transverse_3_1 * e63
+                    + q_transverse_3_2
+                        * (e64 + e65 + 1.5348548661834824f64 * ud_transverse_3_2)
+                    + u_transverse_2_1
+                        * (8.00000000000003f64 * u_transverse_2_1
+                            - 43.116977910568295f64 * u_transverse_3_1)
+                    + u_transverse_2_2 * (8.00000000000003f64 * u_transverse_2_2 + e66)
+                    + 0.7259827872547014f64 * ud_stretch_x_1_1
+                    + 2.294690990935615f64 * ud_stretch_x_2_1
+                    + 1.5348548661834824f64 * e4 + 1.5348548661834824f64 * e7)
+            + q_transverse_3_1
+                * (u_transverse_1_1
+                    * (0.09372532341589229f64 * u_transverse_1_1
+                        + 2.3033987071737103f64 * u_transverse_2_1
+                        - 14.827056833690838f64 * u_transverse_3_1)
+                    + q_transverse_1_2 * e58
+                    + u_transverse_1_2
+                        * (0.09372532341589229f64 * u_transverse_1_2 + e67 + e68)
+                    + q_transverse_2_2
+                        * (e64 + e65 + 1.5348548661834815f64 * ud_transverse_3_2)
+                    + q_transverse_3_1 * e69
+                    + q_transverse_3_2
+                        * (102.70109948622408f64 * ud_transverse_1_2
+                            + 14.112565971398425f64 * ud_transverse_2_2
+                            - 8.000000000000004f64 * ud_transverse_3_2)
+                    + u_transverse_2_1
+                        * (15.647420837581908f64 * u_transverse_3_1
+                            - 8.501634692892633f64 * u_transverse_2_1)
+                    + u_transverse_2_2 * (e70 - 8.501634692892633f64 * u_transverse_2_2)
+                    + 0.1530367125972996f64 * ud_stretch_x_1_1
+                    + 1.052616081673998f64 * ud_stretch_x_2_1 - 8.000000000000004f64 * e4
+                    - 8.000000000000004f64 * e7)
+            + q_transverse_1_2
+                * (u_transverse_1_1
+                    * (e55 + e56 - 16.000000000000014f64 * u_transverse_1_2)
+                    + ud_transverse_1_1
+                        * (0.7956330281475542f64 * q_transverse_2_2
+                            + 0.09372532341589229f64 * q_transverse_3_2
+                            - 4.0000000000000036f64 * q_transverse_1_2)
+                    + u_transverse_2_1
+                        * (e59 + 11.22007380485799f64 * u_transverse_1_2
+                            - 87.10467677034642f64 * u_transverse_2_2)
+                    + ud_transverse_2_1
+                        * (5.212220388355218f64 * q_transverse_1_2
+                            - 43.55233838517321f64 * q_transverse_2_2
+                            - 0.5927934230421821f64 * q_transverse_3_2)
+                    + u_transverse_3_1
+                        * (9.960922824052284f64 * u_transverse_1_2
+                            + 4.235682993365307f64 * u_transverse_2_2
+                            - 235.05631263982986f64 * u_transverse_3_2)
+                    + ud_transverse_3_1
+                        * (4.82847641640749f64 * q_transverse_2_2
+                            - 117.52815631991493f64 * q_transverse_3_2
+                            + 4.933598750318196f64 * q_transverse_1_2))
+            + q_transverse_2_2
+                * (u_transverse_1_1
+                    * (e60 + e61 + 1.5912660562951084f64 * u_transverse_1_2)
+                    + u_transverse_2_1
+                        * (e66 - 14.58122810292075f64 * u_transverse_1_2
+                            + 16.00000000000006f64 * u_transverse_2_2)
+                    + q_transverse_2_2 * e62
+                    + u_transverse_3_1
+                        * (7.7246685466233815f64 * u_transverse_1_2
+                            - 43.116977910568295f64 * u_transverse_2_2
+                            + 3.069709732366965f64 * u_transverse_3_2)
+                    + q_transverse_3_2 * e63)
+            + q_transverse_3_2
+                * (u_transverse_1_1
+                    * (e67 + e68 + 0.18745064683178458f64 * u_transverse_1_2)
+                    + u_transverse_2_1
+                        * (e70 + 2.3033987071737103f64 * u_transverse_1_2
+                            - 17.003269385785266f64 * u_transverse_2_2)
+                    + u_transverse_3_1
+                        * (15.647420837581908f64 * u_transverse_2_2
+                            - 14.827056833690838f64 * u_transverse_1_2
+                            - 16.000000000000007f64 * u_transverse_3_2)
+                    + q_transverse_3_2 * e69)
+            + q_stretch_x_1_1
+                * (-2.5419820004505445f64 * ud_transverse_1_1
+                    - 0.7259827872547014f64 * ud_transverse_2_1
+                    - 0.1530367125972996f64 * ud_transverse_3_1)
+            + q_stretch_x_2_1
+                * (0.73532413945707f64 * ud_transverse_1_1
+                    - 2.294690990935615f64 * ud_transverse_2_1
+                    - 1.052616081673998f64 * ud_transverse_3_1)
+            - 2.133096538912167f64 * ud_transverse_1_1
+            - 0.3403754508239507f64 * ud_transverse_2_1
+            - 0.12156140388654181f64 * ud_transverse_3_1;
+        Some(out[0])
+    }
 }

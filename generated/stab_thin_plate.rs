@@ -1389,4 +1389,582 @@ impl kanegen_runtime::Model for Model {
             momentum: out[2],
         }
     }
+    fn required_torque(
+        &self,
+        t: f64,
+        q: &[f64],
+        u: &[f64],
+        u_dot: &[f64],
+    ) -> Option<f64> {
+        let q = &q[..9];
+        let u = &u[..9];
+        let u_dot = &u_dot[..9];
+        let mut out = [0.0f64; 1];
+        let (omega, omega_dot) = spin_law(t);
+        let q_stretch_x_1_1 = q[0];
+        let u_stretch_x_1_1 = u[0];
+        let q_stretch_x_2_1 = q[1];
+        let u_stretch_x_2_1 = u[1];
+        let q_transverse_1_1 = q[3];
+        let u_transverse_1_1 = u[3];
+        let q_transverse_1_2 = q[4];
+        let u_transverse_1_2 = u[4];
+        let q_transverse_2_1 = q[5];
+        let u_transverse_2_1 = u[5];
+        let q_transverse_2_2 = q[6];
+        let u_transverse_2_2 = u[6];
+        let q_transverse_3_1 = q[7];
+        let u_transverse_3_1 = u[7];
+        let q_transverse_3_2 = q[8];
+        let u_transverse_3_2 = u[8];
+        let ud_stretch_x_1_1 = u_dot[0];
+        let ud_stretch_x_2_1 = u_dot[1];
+        let ud_transverse_1_1 = u_dot[3];
+        let ud_transverse_1_2 = u_dot[4];
+        let ud_transverse_2_1 = u_dot[5];
+        let ud_transverse_2_2 = u_dot[6];
+        let ud_transverse_3_1 = u_dot[7];
+        let ud_transverse_3_2 = u_dot[8];
+        let e0 = q_transverse_3_1 * q_transverse_3_1;
+        let e1 = q_transverse_3_2 * q_transverse_3_2;
+        let e2 = -0.2105781006124703f64 * u_stretch_x_1_1;
+        let e3 = 0.08332035382538269f64 * u_stretch_x_2_1;
+        let e4 = u_transverse_3_1 * u_transverse_3_1;
+        let e5 = -1.1308044215887045f64 * u_stretch_x_1_1;
+        let e6 = 0.44634363824656215f64 * u_stretch_x_2_1;
+        let e7 = u_transverse_3_2 * u_transverse_3_2;
+        let e8 = q_transverse_2_1
+            * (2.80566699634382f64 * q_transverse_2_1
+                - 0.535830040480043f64 * q_transverse_3_1);
+        let e9 = -0.2105781006124703f64 * q_stretch_x_1_1;
+        let e10 = 0.08332035382538269f64 * q_stretch_x_2_1;
+        let e11 = 6.0499302245000965f64 * e0;
+        let e12 = -1.071660080960086f64 * q_transverse_3_2;
+        let e13 = q_transverse_1_2
+            * (11.222667985375281f64 * q_transverse_2_2 + e12
+                - 1.6181868811151472f64 * q_transverse_1_2);
+        let e14 = q_transverse_2_2
+            * (4.914546792378765f64 * q_transverse_3_2
+                - 9.986022226838827f64 * q_transverse_2_2);
+        let e15 = 0.19580053415081233f64 * q_stretch_x_1_1;
+        let e16 = -0.4176636015114568f64 * q_stretch_x_2_1;
+        let e17 = -10.307215160775913f64 * e0;
+        let e18 = -10.307215160775913f64 * e1;
+        let e19 = q_transverse_1_2
+            * (24.199720898000383f64 * q_transverse_3_2
+                - 1.071660080960086f64 * q_transverse_2_2
+                - 1.1980930292055312f64 * q_transverse_1_2);
+        let e20 = q_transverse_2_2
+            * (2.4572733961893825f64 * q_transverse_2_2
+                - 20.614430321551826f64 * q_transverse_3_2);
+        let e21 = 0.30960924641178394f64 * q_stretch_x_1_1;
+        let e22 = -0.04804262655220767f64 * q_stretch_x_2_1;
+        let e23 = -16.51816908590454f64 * e1;
+        let e24 = q_transverse_2_1
+            * (4.914546792378765f64 * q_transverse_3_1
+                - 9.986022226838827f64 * q_transverse_2_1);
+        let e25 = q_transverse_2_1
+            * (2.4572733961893825f64 * q_transverse_2_1
+                - 20.614430321551826f64 * q_transverse_3_1);
+        let e26 = -16.51816908590454f64 * e0;
+        let e27 = -1.1308044215887045f64 * q_stretch_x_1_1;
+        let e28 = 0.44634363824656215f64 * q_stretch_x_2_1;
+        let e29 = 34.438423807297305f64 * e0;
+        let e30 = q_transverse_2_2
+            * (137.75369522918922f64 * q_transverse_3_2
+                - 10.957652416408012f64 * q_transverse_2_2);
+        let e31 = -0.21373669808174459f64 * q_stretch_x_1_1;
+        let e32 = -0.9382113463174835f64 * q_stretch_x_2_1;
+        let e33 = -13.351921098076803f64 * e1;
+        let e34 = -13.351921098076803f64 * e0;
+        let e35 = -3.186170326110127f64 * q_stretch_x_1_1;
+        let e36 = 0.8540304423052903f64 * q_stretch_x_2_1;
+        let e37 = q_transverse_2_1
+            * (5.61133399268764f64 * u_transverse_2_1
+                - 1.6181868811151472f64 * u_transverse_1_1
+                - 0.535830040480043f64 * u_transverse_3_1);
+        let e38 = q_transverse_3_1
+            * (12.099860449000193f64 * u_transverse_3_1
+                - 1.1980930292055312f64 * u_transverse_1_1
+                - 0.535830040480043f64 * u_transverse_2_1);
+        let e39 = 4.914546792378765f64 * u_transverse_2_1
+            - 1.071660080960086f64 * u_transverse_1_1
+            - 20.614430321551826f64 * u_transverse_3_1;
+        let e40 = q_transverse_3_1 * e39;
+        let e41 = 4.914546792378765f64 * u_transverse_2_2
+            - 1.071660080960086f64 * u_transverse_1_2
+            - 20.614430321551826f64 * u_transverse_3_2;
+        let e42 = 0.19580053415081233f64 * u_stretch_x_1_1;
+        let e43 = -0.4176636015114568f64 * u_stretch_x_2_1;
+        let e44 = 0.30960924641178394f64 * u_stretch_x_1_1;
+        let e45 = -0.04804262655220767f64 * u_stretch_x_2_1;
+        let e46 = -0.4211562012249406f64 * q_stretch_x_1_1;
+        let e47 = 0.16664070765076539f64 * q_stretch_x_2_1;
+        let e48 = q_transverse_3_1
+            * (2.4572733961893825f64 * u_transverse_1_1
+                - 10.957652416408012f64 * u_transverse_2_1
+                + 68.87684761459461f64 * u_transverse_3_1);
+        let e49 = -0.21373669808174459f64 * u_stretch_x_1_1;
+        let e50 = -0.9382113463174835f64 * u_stretch_x_2_1;
+        let e51 = -2.261608843177409f64 * q_stretch_x_1_1;
+        let e52 = 0.8926872764931243f64 * q_stretch_x_2_1;
+        let e53 = -3.186170326110127f64 * u_stretch_x_1_1;
+        let e54 = 0.8540304423052903f64 * u_stretch_x_2_1;
+        let e55 = 0.44880295219431954f64 * u_transverse_2_2;
+        let e56 = 0.3984369129620914f64 * u_transverse_3_2;
+        let e57 = 0.03182532112590217f64 * ud_transverse_1_2
+            - 1.7420935354069282f64 * ud_transverse_2_2
+            + 0.19313905665629955f64 * ud_transverse_3_2;
+        let e58 = 0.0037490129366356917f64 * ud_transverse_1_2
+            - 0.02371173692168728f64 * ud_transverse_2_2
+            - 4.7011262527965965f64 * ud_transverse_3_2;
+        let e59 = 0.16942731973461228f64 * u_transverse_3_2;
+        let e60 = -0.5832491241168299f64 * u_transverse_2_2;
+        let e61 = 0.30898674186493524f64 * u_transverse_3_2;
+        let e62 = 0.5794222056450491f64 * ud_transverse_1_1
+            + 0.1600000000000006f64 * ud_transverse_2_1
+            - 0.6923068643535133f64 * ud_transverse_3_1;
+        let e63 = 0.11584768520863568f64 * ud_transverse_1_1;
+        let e64 = -0.34006538771570527f64 * ud_transverse_2_1;
+        let e65 = 0.11584768520863568f64 * ud_transverse_1_2;
+        let e66 = -0.34006538771570527f64 * ud_transverse_2_2;
+        let e67 = -1.7246791164227318f64 * u_transverse_3_2;
+        let e68 = 0.0921359482869484f64 * u_transverse_2_2;
+        let e69 = -0.5930822733476335f64 * u_transverse_3_2;
+        let e70 = 2.0540219897244816f64 * ud_transverse_1_1
+            + 0.2822513194279685f64 * ud_transverse_2_1
+            - 0.16000000000000006f64 * ud_transverse_3_1;
+        let e71 = 0.6258968335032763f64 * u_transverse_3_2;
+        out[0] = omega
+            * (q_transverse_1_1
+                * (q_transverse_1_1
+                    * (e2 + e3
+                        + q_transverse_1_1
+                            * (0.6895158751366922f64 * u_transverse_1_1
+                                - 0.5393956270383824f64 * u_transverse_2_1
+                                - 0.3993643430685104f64 * u_transverse_3_1)
+                        + q_transverse_1_2
+                            * (2.0685476254100768f64 * u_transverse_1_2
+                                - 1.6181868811151472f64 * u_transverse_2_2
+                                - 1.1980930292055312f64 * u_transverse_3_2) + e37
+                        + q_transverse_2_2
+                            * (5.61133399268764f64 * u_transverse_2_2
+                                - 1.6181868811151472f64 * u_transverse_1_2
+                                - 0.535830040480043f64 * u_transverse_3_2) + e38
+                        + q_transverse_3_2
+                            * (12.099860449000193f64 * u_transverse_3_2
+                                - 1.1980930292055312f64 * u_transverse_1_2
+                                - 0.535830040480043f64 * u_transverse_2_2))
+                    + q_transverse_2_1
+                        * (q_transverse_1_2
+                            * (11.222667985375281f64 * u_transverse_2_2
+                                - 3.2363737622302944f64 * u_transverse_1_2
+                                - 1.071660080960086f64 * u_transverse_3_2)
+                            + q_transverse_2_1
+                                * (5.61133399268764f64 * u_transverse_1_1
+                                    - 9.986022226838827f64 * u_transverse_2_1
+                                    + 2.4572733961893825f64 * u_transverse_3_1)
+                            + q_transverse_2_2
+                                * (11.222667985375281f64 * u_transverse_1_2
+                                    - 19.972044453677654f64 * u_transverse_2_2
+                                    + 4.914546792378765f64 * u_transverse_3_2) + e40
+                            + q_transverse_3_2 * e41 + e42 + e43)
+                    + q_transverse_3_1
+                        * (q_transverse_1_2
+                            * (24.199720898000383f64 * u_transverse_3_2
+                                - 2.3961860584110624f64 * u_transverse_1_2
+                                - 1.071660080960086f64 * u_transverse_2_2)
+                            + q_transverse_2_2 * e41
+                            + q_transverse_3_1
+                                * (12.099860449000193f64 * u_transverse_1_1
+                                    - 10.307215160775913f64 * u_transverse_2_1
+                                    - 16.518169085904535f64 * u_transverse_3_1)
+                            + q_transverse_3_2
+                                * (24.199720898000383f64 * u_transverse_1_2
+                                    - 20.614430321551826f64 * u_transverse_2_2
+                                    - 33.03633817180908f64 * u_transverse_3_2) + e44 + e45)
+                    + u_transverse_1_1
+                        * (q_transverse_1_2
+                            * (2.0685476254100768f64 * q_transverse_1_2
+                                - 3.2363737622302944f64 * q_transverse_2_2
+                                - 2.3961860584110624f64 * q_transverse_3_2)
+                            - 0.05800091223247683f64
+                            + q_transverse_2_2
+                                * (e12 + 5.61133399268764f64 * q_transverse_2_2) + e46 + e47
+                            + 12.099860449000193f64 * e1)
+                    + u_transverse_2_1
+                        * (0.20575658503422836f64 + e13 + e14 + e15 + e16 + e18)
+                    + u_transverse_3_1
+                        * (0.23771376609287465f64 + e19 + e20 + e21 + e22 + e23))
+                + q_transverse_1_2
+                    * (q_transverse_1_2
+                        * (e2 + e3 + e37 + e38
+                            + q_transverse_1_2
+                                * (1.241128575246046f64 * u_transverse_1_2
+                                    - 0.970912128669088f64 * u_transverse_2_2
+                                    - 0.7188558175233185f64 * u_transverse_3_2)
+                            + q_transverse_2_2
+                                * (10.10040118683775f64 * u_transverse_2_2
+                                    - 2.912736386007264f64 * u_transverse_1_2
+                                    - 0.9644940728640774f64 * u_transverse_3_2)
+                            + q_transverse_3_2
+                                * (21.779748808200342f64 * u_transverse_3_2
+                                    - 2.1565674525699556f64 * u_transverse_1_2
+                                    - 0.9644940728640774f64 * u_transverse_2_2))
+                        + q_transverse_2_2
+                            * (e40 + e42 + e43
+                                + q_transverse_2_1
+                                    * (11.222667985375281f64 * u_transverse_1_1
+                                        - 19.972044453677654f64 * u_transverse_2_1
+                                        + 4.914546792378765f64 * u_transverse_3_1)
+                                + q_transverse_2_2
+                                    * (10.10040118683775f64 * u_transverse_1_2
+                                        - 17.974840008309883f64 * u_transverse_2_2
+                                        + 4.423092113140887f64 * u_transverse_3_2)
+                                + q_transverse_3_2
+                                    * (8.846184226281775f64 * u_transverse_2_2
+                                        - 1.9289881457281548f64 * u_transverse_1_2
+                                        - 37.10597457879328f64 * u_transverse_3_2))
+                        + q_transverse_3_2
+                            * (e44 + e45 + q_transverse_2_1 * e39
+                                + q_transverse_3_1
+                                    * (24.199720898000383f64 * u_transverse_1_1
+                                        - 20.614430321551826f64 * u_transverse_2_1
+                                        - 33.03633817180908f64 * u_transverse_3_1)
+                                + q_transverse_3_2
+                                    * (21.779748808200342f64 * u_transverse_1_2
+                                        - 18.55298728939664f64 * u_transverse_2_2
+                                        - 29.732704354628165f64 * u_transverse_3_2))
+                        + u_transverse_1_2
+                            * (e46 - 0.05800091223247683f64 + e47
+                                + q_transverse_2_1
+                                    * (5.61133399268764f64 * q_transverse_2_1
+                                        - 1.071660080960086f64 * q_transverse_3_1)
+                                + 12.099860449000193f64 * e0)
+                        + u_transverse_2_2
+                            * (0.20575658503422836f64 + e15 + e16 + e17 + e24)
+                        + u_transverse_3_2
+                            * (0.23771376609287465f64 + e21 + e22 + e25 + e26))
+                + q_transverse_2_1
+                    * (q_transverse_2_1
+                        * (e5 + e6
+                            + q_transverse_2_1
+                                * (21.708834829251256f64 * u_transverse_2_1
+                                    - 3.652550805469337f64 * u_transverse_3_1
+                                    - 3.3286740756129425f64 * u_transverse_1_1)
+                            + q_transverse_2_2
+                                * (65.12650448775376f64 * u_transverse_2_2
+                                    - 9.986022226838827f64 * u_transverse_1_2
+                                    - 10.957652416408012f64 * u_transverse_3_2) + e48
+                            + q_transverse_3_2
+                                * (2.4572733961893825f64 * u_transverse_1_2
+                                    - 10.957652416408012f64 * u_transverse_2_2
+                                    + 68.87684761459461f64 * u_transverse_3_2))
+                        + q_transverse_3_1
+                            * (q_transverse_2_2
+                                * (4.914546792378765f64 * u_transverse_1_2
+                                    - 21.915304832816023f64 * u_transverse_2_2
+                                    + 137.75369522918922f64 * u_transverse_3_2)
+                                + q_transverse_3_1
+                                    * (68.87684761459461f64 * u_transverse_2_1
+                                        - 10.307215160775913f64 * u_transverse_1_1
+                                        - 13.351921098076803f64 * u_transverse_3_1)
+                                + q_transverse_3_2
+                                    * (137.75369522918922f64 * u_transverse_2_2
+                                        - 20.614430321551826f64 * u_transverse_1_2
+                                        - 26.703842196153605f64 * u_transverse_3_2) + e49 + e50)
+                        + u_transverse_1_1
+                            * (0.20575658503422836f64 + e14 + e15 + e16 + e18)
+                        + u_transverse_2_1
+                            * (q_transverse_2_2
+                                * (65.12650448775376f64 * q_transverse_2_2
+                                    - 21.915304832816023f64 * q_transverse_3_2)
+                                - 1.643467459222825f64 + e51 + e52
+                                + 68.87684761459461f64 * e1)
+                        + u_transverse_3_1
+                            * (e30 - 0.05082236542845684f64 + e31 + e32 + e33))
+                + q_transverse_2_2
+                    * (q_transverse_2_2
+                        * (e5 + e6 + e48
+                            + q_transverse_2_2
+                                * (39.07590269265226f64 * u_transverse_2_2
+                                    - 5.991613336103295f64 * u_transverse_1_2
+                                    - 6.574591449844806f64 * u_transverse_3_2)
+                            + q_transverse_3_2
+                                * (4.423092113140887f64 * u_transverse_1_2
+                                    - 19.723774349534416f64 * u_transverse_2_2
+                                    + 123.97832570627027f64 * u_transverse_3_2))
+                        + q_transverse_3_2
+                            * (e49 + e50
+                                + q_transverse_3_1
+                                    * (137.75369522918922f64 * u_transverse_2_1
+                                        - 20.614430321551826f64 * u_transverse_1_1
+                                        - 26.703842196153605f64 * u_transverse_3_1)
+                                + q_transverse_3_2
+                                    * (123.97832570627027f64 * u_transverse_2_2
+                                        - 18.55298728939664f64 * u_transverse_1_2
+                                        - 24.033457976538237f64 * u_transverse_3_2))
+                        + u_transverse_1_2 * (0.20575658503422836f64 + e15 + e16 + e17)
+                        + u_transverse_2_2
+                            * (e51 - 1.643467459222825f64 + e52
+                                + 68.87684761459461f64 * e0)
+                        + u_transverse_3_2 * (e31 - 0.05082236542845684f64 + e32 + e34))
+                + q_transverse_3_1
+                    * (q_transverse_3_1
+                        * (q_transverse_3_1
+                            * (149.97412753930843f64 * u_transverse_3_1
+                                - 5.506056361968179f64 * u_transverse_1_1
+                                - 4.450640366025601f64 * u_transverse_2_1)
+                            + q_transverse_3_2
+                                * (449.9223826179253f64 * u_transverse_3_2
+                                    - 16.51816908590454f64 * u_transverse_1_2
+                                    - 13.351921098076803f64 * u_transverse_2_2) + e53 + e54)
+                        + u_transverse_1_1 * (0.23771376609287465f64 + e21 + e22 + e23)
+                        + u_transverse_2_1 * (e31 - 0.05082236542845684f64 + e32 + e33)
+                        + u_transverse_3_1
+                            * (1.7080608846105807f64 * q_stretch_x_2_1
+                                - 5.057855963958297f64
+                                - 6.372340652220254f64 * q_stretch_x_1_1
+                                + 449.9223826179253f64 * e1))
+                + q_transverse_3_2
+                    * (q_transverse_3_2
+                        * (e53 + e54
+                            + q_transverse_3_2
+                                * (269.95342957075513f64 * u_transverse_3_2
+                                    - 9.91090145154272f64 * u_transverse_1_2
+                                    - 8.011152658846079f64 * u_transverse_2_2))
+                        + q_stretch_x_1_1
+                            * (0.30960924641178394f64 * u_transverse_1_2
+                                - 0.21373669808174459f64 * u_transverse_2_2
+                                - 6.372340652220254f64 * u_transverse_3_2)
+                        + q_stretch_x_2_1
+                            * (1.7080608846105807f64 * u_transverse_3_2
+                                - 0.04804262655220767f64 * u_transverse_1_2
+                                - 0.9382113463174835f64 * u_transverse_2_2)
+                        + 0.23771376609287465f64 * u_transverse_1_2
+                        - 0.05082236542845684f64 * u_transverse_2_2
+                        - 5.057855963958297f64 * u_transverse_3_2)
+                + u_stretch_x_1_1
+                    * (0.12158542037080543f64 + 0.15000000000000013f64 * q_stretch_x_1_1)
+                + u_stretch_x_2_1
+                    * (0.1500000000000001f64 * q_stretch_x_2_1
+                        - 0.013509491152311702f64))
+            + omega_dot
+                * (0.050000000000000024f64
+                    + q_transverse_1_1
+                        * (q_transverse_1_1
+                            * (q_transverse_1_1
+                                * (0.17237896878417305f64 * q_transverse_1_1
+                                    - 0.5393956270383824f64 * q_transverse_2_1
+                                    - 0.3993643430685104f64 * q_transverse_3_1)
+                                - 0.029000456116238416f64
+                                + q_transverse_1_2
+                                    * (1.0342738127050384f64 * q_transverse_1_2
+                                        - 1.6181868811151472f64 * q_transverse_2_2
+                                        - 1.1980930292055312f64 * q_transverse_3_2) + e8
+                                + q_transverse_2_2
+                                    * (2.80566699634382f64 * q_transverse_2_2
+                                        - 0.535830040480043f64 * q_transverse_3_2) + e9 + e10 + e11
+                                + 6.0499302245000965f64 * e1)
+                            + q_transverse_2_1
+                                * (0.20575658503422836f64 + e13
+                                    + q_transverse_2_1
+                                        * (2.4572733961893825f64 * q_transverse_3_1
+                                            - 3.3286740756129425f64 * q_transverse_2_1) + e14 + e15
+                                    + e16 + e17 + e18)
+                            + q_transverse_3_1
+                                * (0.23771376609287465f64 + e19 + e20 + e21 + e22 + e23
+                                    - 5.506056361968179f64 * e0))
+                    + q_transverse_1_2
+                        * (q_transverse_1_2
+                            * (e8 - 0.029000456116238416f64 + e9 + e10 + e11
+                                + q_transverse_1_2
+                                    * (0.3102821438115115f64 * q_transverse_1_2
+                                        - 0.970912128669088f64 * q_transverse_2_2
+                                        - 0.7188558175233185f64 * q_transverse_3_2)
+                                + q_transverse_2_2
+                                    * (5.050200593418875f64 * q_transverse_2_2
+                                        - 0.9644940728640774f64 * q_transverse_3_2)
+                                + 10.889874404100171f64 * e1)
+                            + q_transverse_2_2
+                                * (0.20575658503422836f64 + e15 + e16 + e17 + e24
+                                    + q_transverse_2_2
+                                        * (4.423092113140887f64 * q_transverse_3_2
+                                            - 5.991613336103295f64 * q_transverse_2_2)
+                                    - 18.55298728939664f64 * e1)
+                            + q_transverse_3_2
+                                * (0.23771376609287465f64 + e21 + e22 + e25 + e26
+                                    - 9.91090145154272f64 * e1))
+                    + q_transverse_2_1
+                        * (q_transverse_2_1
+                            * (q_transverse_2_1
+                                * (5.427208707312814f64 * q_transverse_2_1
+                                    - 3.652550805469337f64 * q_transverse_3_1)
+                                - 0.8217337296114124f64
+                                + q_transverse_2_2
+                                    * (32.56325224387688f64 * q_transverse_2_2
+                                        - 10.957652416408012f64 * q_transverse_3_2) + e27 + e28
+                                + e29 + 34.438423807297305f64 * e1)
+                            + q_transverse_3_1
+                                * (e30 - 0.05082236542845684f64 + e31 + e32 + e33
+                                    - 4.450640366025601f64 * e0))
+                    + q_transverse_2_2
+                        * (q_transverse_2_2
+                            * (e27 - 0.8217337296114124f64 + e28 + e29
+                                + q_transverse_2_2
+                                    * (9.768975673163064f64 * q_transverse_2_2
+                                        - 6.574591449844806f64 * q_transverse_3_2)
+                                + 61.989162853135134f64 * e1)
+                            + q_transverse_3_2
+                                * (e31 - 0.05082236542845684f64 + e32 + e34
+                                    - 8.011152658846079f64 * e1))
+                    + e0
+                        * (e35 - 2.5289279819791486f64 + e36 + 224.96119130896264f64 * e1
+                            + 37.49353188482711f64 * e0)
+                    + e1
+                        * (e35 - 2.5289279819791486f64 + e36 + 67.48835739268878f64 * e1)
+                    + q_stretch_x_1_1
+                        * (0.12158542037080543f64
+                            + 0.07500000000000007f64 * q_stretch_x_1_1)
+                    + q_stretch_x_2_1
+                        * (0.07500000000000005f64 * q_stretch_x_2_1
+                            - 0.013509491152311702f64))
+            + q_transverse_1_1
+                * (q_transverse_1_1
+                    * (0.20848881553420867f64 * ud_transverse_2_1
+                        - 0.16000000000000011f64 * ud_transverse_1_1
+                        + 0.19734395001272784f64 * ud_transverse_3_1)
+                    + u_transverse_1_1
+                        * (0.44880295219431954f64 * u_transverse_2_1
+                            + 0.3984369129620914f64 * u_transverse_3_1
+                            - 0.32000000000000023f64 * u_transverse_1_1)
+                    + q_transverse_1_2
+                        * (0.41697763106841734f64 * ud_transverse_2_2
+                            - 0.32000000000000023f64 * ud_transverse_1_2
+                            + 0.3946879000254557f64 * ud_transverse_3_2)
+                    + u_transverse_1_2
+                        * (e55 - 0.32000000000000023f64 * u_transverse_1_2 + e56)
+                    + q_transverse_2_1
+                        * (0.03182532112590217f64 * ud_transverse_1_1
+                            - 1.7420935354069282f64 * ud_transverse_2_1
+                            + 0.19313905665629955f64 * ud_transverse_3_1)
+                    + q_transverse_2_2 * e57
+                    + q_transverse_3_1
+                        * (0.0037490129366356917f64 * ud_transverse_1_1
+                            - 0.02371173692168728f64 * ud_transverse_2_1
+                            - 4.7011262527965965f64 * ud_transverse_3_1)
+                    + q_transverse_3_2 * e58
+                    + u_transverse_2_1
+                        * (0.16942731973461228f64 * u_transverse_3_1
+                            - 1.7420935354069282f64 * u_transverse_2_1)
+                    + u_transverse_2_2 * (e59 - 1.7420935354069282f64 * u_transverse_2_2)
+                    + 0.10167928001802178f64 * ud_stretch_x_1_1
+                    - 0.029412965578282796f64 * ud_stretch_x_2_1
+                    - 4.7011262527965965f64 * e4 - 4.7011262527965965f64 * e7)
+            + q_transverse_2_1
+                * (u_transverse_1_1
+                    * (0.03182532112590217f64 * u_transverse_1_1
+                        - 0.5832491241168299f64 * u_transverse_2_1
+                        + 0.30898674186493524f64 * u_transverse_3_1)
+                    + q_transverse_1_2 * e57
+                    + u_transverse_1_2
+                        * (0.03182532112590217f64 * u_transverse_1_2 + e60 + e61)
+                    + q_transverse_2_1 * e62
+                    + q_transverse_2_2
+                        * (1.1588444112900982f64 * ud_transverse_1_2
+                            + 0.3200000000000012f64 * ud_transverse_2_2
+                            - 1.3846137287070266f64 * ud_transverse_3_2)
+                    + q_transverse_3_1
+                        * (e63 + e64 + 0.06139419464733929f64 * ud_transverse_3_1)
+                    + q_transverse_3_2
+                        * (e65 + e66 + 0.06139419464733929f64 * ud_transverse_3_2)
+                    + u_transverse_2_1
+                        * (0.3200000000000012f64 * u_transverse_2_1
+                            - 1.7246791164227318f64 * u_transverse_3_1)
+                    + u_transverse_2_2 * (0.3200000000000012f64 * u_transverse_2_2 + e67)
+                    + 0.029039311490188055f64 * ud_stretch_x_1_1
+                    + 0.0917876396374246f64 * ud_stretch_x_2_1
+                    + 0.06139419464733929f64 * e4 + 0.06139419464733929f64 * e7)
+            + q_transverse_3_1
+                * (u_transverse_1_1
+                    * (0.0037490129366356917f64 * u_transverse_1_1
+                        + 0.0921359482869484f64 * u_transverse_2_1
+                        - 0.5930822733476335f64 * u_transverse_3_1)
+                    + q_transverse_1_2 * e58
+                    + u_transverse_1_2
+                        * (0.0037490129366356917f64 * u_transverse_1_2 + e68 + e69)
+                    + q_transverse_2_2
+                        * (e65 + e66 + 0.061394194647339306f64 * ud_transverse_3_2)
+                    + q_transverse_3_1 * e70
+                    + q_transverse_3_2
+                        * (4.108043979448963f64 * ud_transverse_1_2
+                            + 0.564502638855937f64 * ud_transverse_2_2
+                            - 0.3200000000000001f64 * ud_transverse_3_2)
+                    + u_transverse_2_1
+                        * (0.6258968335032763f64 * u_transverse_3_1
+                            - 0.34006538771570527f64 * u_transverse_2_1)
+                    + u_transverse_2_2
+                        * (e71 - 0.34006538771570527f64 * u_transverse_2_2)
+                    + 0.006121468503891983f64 * ud_stretch_x_1_1
+                    + 0.04210464326695992f64 * ud_stretch_x_2_1
+                    - 0.3200000000000001f64 * e4 - 0.3200000000000001f64 * e7)
+            + q_transverse_1_2
+                * (u_transverse_1_1
+                    * (e55 + e56 - 0.6400000000000005f64 * u_transverse_1_2)
+                    + ud_transverse_1_1
+                        * (0.03182532112590217f64 * q_transverse_2_2
+                            + 0.0037490129366356917f64 * q_transverse_3_2
+                            - 0.16000000000000011f64 * q_transverse_1_2)
+                    + u_transverse_2_1
+                        * (e59 + 0.44880295219431954f64 * u_transverse_1_2
+                            - 3.4841870708138565f64 * u_transverse_2_2)
+                    + ud_transverse_2_1
+                        * (0.20848881553420867f64 * q_transverse_1_2
+                            - 1.7420935354069282f64 * q_transverse_2_2
+                            - 0.02371173692168728f64 * q_transverse_3_2)
+                    + u_transverse_3_1
+                        * (0.3984369129620914f64 * u_transverse_1_2
+                            + 0.16942731973461228f64 * u_transverse_2_2
+                            - 9.402252505593193f64 * u_transverse_3_2)
+                    + ud_transverse_3_1
+                        * (0.19313905665629955f64 * q_transverse_2_2
+                            - 4.7011262527965965f64 * q_transverse_3_2
+                            + 0.19734395001272784f64 * q_transverse_1_2))
+            + q_transverse_2_2
+                * (u_transverse_1_1
+                    * (e60 + e61 + 0.06365064225180433f64 * u_transverse_1_2)
+                    + u_transverse_2_1
+                        * (e67 - 0.5832491241168299f64 * u_transverse_1_2
+                            + 0.6400000000000023f64 * u_transverse_2_2)
+                    + q_transverse_2_2 * e62
+                    + u_transverse_3_1
+                        * (0.30898674186493524f64 * u_transverse_1_2
+                            - 1.7246791164227318f64 * u_transverse_2_2
+                            + 0.12278838929467858f64 * u_transverse_3_2)
+                    + q_transverse_3_2
+                        * (e63 + e64 + 0.061394194647339306f64 * ud_transverse_3_1))
+            + q_transverse_3_2
+                * (u_transverse_1_1
+                    * (e68 + e69 + 0.007498025873271383f64 * u_transverse_1_2)
+                    + u_transverse_2_1
+                        * (e71 + 0.0921359482869484f64 * u_transverse_1_2
+                            - 0.6801307754314105f64 * u_transverse_2_2)
+                    + u_transverse_3_1
+                        * (0.6258968335032763f64 * u_transverse_2_2
+                            - 0.5930822733476335f64 * u_transverse_1_2
+                            - 0.6400000000000002f64 * u_transverse_3_2)
+                    + q_transverse_3_2 * e70)
+            + q_stretch_x_1_1
+                * (-0.10167928001802178f64 * ud_transverse_1_1
+                    - 0.029039311490188055f64 * ud_transverse_2_1
+                    - 0.006121468503891983f64 * ud_transverse_3_1)
+            + q_stretch_x_2_1
+                * (0.029412965578282796f64 * ud_transverse_1_1
+                    - 0.0917876396374246f64 * ud_transverse_2_1
+                    - 0.04210464326695992f64 * ud_transverse_3_1)
+            - 0.08532386155648668f64 * ud_transverse_1_1
+            - 0.013615018032958028f64 * ud_transverse_2_1
+            - 0.004862456155461672f64 * ud_transverse_3_1;
+        Some(out[0])
+    }
 }

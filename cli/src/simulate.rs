@@ -41,7 +41,7 @@ pub struct SimResult {
     pub integrator: String,
     /// Fixed step or tolerance used, for the summary.
     pub setting: String,
-    /// Rows: `t, omega, tip, energy, momentum, [theta], q_…`.
+    /// Rows: `t, omega, tip, energy, momentum, torque, [theta], q_…`.
     pub table: Table,
     /// The driver's report (outcome and statistics).
     pub report: Report,
@@ -94,7 +94,15 @@ impl SimResult {
     /// The energy drift as text: relative (end, max) for a free hub; a prescribed hub does
     /// work on the plate, so its energy is not conserved and no drift is quoted.
     pub fn energy_drift_text(&self) -> String {
-        if self.free_hub {
+        let torqued = self
+            .table
+            .column("torque")
+            .unwrap_or_default()
+            .iter()
+            .any(|&v| v != 0.0);
+        if self.free_hub && torqued {
+            "n/a (the hub torque does work on the system)".into()
+        } else if self.free_hub {
             let (end, max) = self.energy_drift();
             format!("({end:.3e}, {max:.3e}) relative")
         } else {
@@ -159,6 +167,16 @@ impl SimResult {
             series: vec![Series::line("tip", series("tip"), 4000)],
             log: (false, false),
         }];
+        let torque = self.table.column("torque").unwrap_or_default();
+        if free_hub && torque.iter().any(|v| v.is_finite() && *v != 0.0) {
+            panels.push(Panel {
+                title: "hub torque".into(),
+                x_label: "t [s]".into(),
+                y_label: "τ [N m]".into(),
+                series: vec![Series::line("torque", series("torque"), 4000)],
+                log: (false, false),
+            });
+        }
         if free_hub {
             panels.push(Panel {
                 title: "hub rate".into(),
@@ -175,7 +193,7 @@ impl SimResult {
 /// The CSV header of a model's trajectory.
 pub fn header(model: &dyn Model) -> Vec<String> {
     let info = model.info();
-    let mut h: Vec<String> = ["t", "omega", "tip", "energy", "momentum"]
+    let mut h: Vec<String> = ["t", "omega", "tip", "energy", "momentum", "torque"]
         .iter()
         .map(|s| s.to_string())
         .collect();
@@ -256,6 +274,12 @@ pub fn resolve(
 /// # Errors
 /// Invalid options or an integration failure that is not divergence.
 pub fn simulate(model: &dyn Model, o: &SimOptions) -> Result<SimResult, String> {
+    // The model file's `[hub.torque]` law acts on the free hub at run time.
+    let driven = kanegen_runtime::torque::WithTorque::from_model_file(model);
+    let model: &dyn Model = match &driven {
+        Some(d) => d,
+        None => model,
+    };
     let info = model.info();
     let (name, settings, t_end, setting) = resolve(model, o)?;
     let mut integ = integrate::by_name(&name, &settings).map_err(|e| e.to_string())?;
@@ -273,7 +297,14 @@ pub fn simulate(model: &dyn Model, o: &SimOptions) -> Result<SimResult, String> 
     let mut observer = |t: f64, q: &[f64], u: &[f64]| {
         let out = model.outputs(t, q, u);
         let mut row = Vec::with_capacity(table.header.len());
-        row.extend_from_slice(&[t, out.omega, out.tip, out.energy, out.momentum]);
+        row.extend_from_slice(&[
+            t,
+            out.omega,
+            out.tip,
+            out.energy,
+            out.momentum,
+            torque_column(model, t, q, u),
+        ]);
         if free {
             row.push(out.theta);
             row.extend_from_slice(&q[1..]);
@@ -333,4 +364,16 @@ pub fn simulate(model: &dyn Model, o: &SimOptions) -> Result<SimResult, String> 
         wall: start.elapsed(),
         free_hub: free,
     })
+}
+
+/// The `torque` column: the applied hub torque of a free hub (0 without a law), or the
+/// torque a prescribed hub must exert, τ_req = −F*_ω at the computed u̇ (NaN for models
+/// that do not generate it, the large table-driven ones).
+pub fn torque_column(model: &dyn Model, t: f64, q: &[f64], u: &[f64]) -> f64 {
+    if model.info().motion == Motion::Free {
+        return model.applied_torque(t, q, u).unwrap_or(0.0);
+    }
+    let mut u_dot = vec![0.0; u.len()];
+    model.acceleration(t, q, u, &mut u_dot);
+    model.required_torque(t, q, u, &u_dot).unwrap_or(f64::NAN)
 }

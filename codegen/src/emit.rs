@@ -10,7 +10,7 @@ use crate::expr::Sym;
 use crate::kane::{EquationsOfMotion, SpinMatrices, SymbolKind};
 use kanegen_core::ModeFamily;
 
-use crate::model::{ModelSpec, Motion};
+use crate::model::{ModelSpec, Motion, TorqueLaw};
 use crate::optimize::{OpCount, PExpr, Program};
 
 /// An identifier from a name made of ASCII lower-case letters, digits and `_`, not
@@ -780,12 +780,130 @@ impl<'a> ModelEmitter<'a> {
         }
     }
 
+    /// `TORQUE_LAW` and `Model::torque_law` when the file has `[hub.torque]` (nothing
+    /// otherwise): the law as data, applied at run time by `WithTorque`.
+    fn torque_law_items(&self) -> (TokenStream, TokenStream) {
+        let Some(law) = &self.spec.torque else {
+            return (TokenStream::new(), TokenStream::new());
+        };
+        let value = match law {
+            TorqueLaw::BangBang {
+                magnitude,
+                switch_time,
+            } => {
+                let (m, s) = (float(*magnitude), float(*switch_time));
+                quote!(kanegen_runtime::TorqueLaw::BangBang { magnitude: #m, switch_time: #s })
+            }
+            TorqueLaw::Table { times, values } => {
+                let ts: Vec<TokenStream> = times.iter().copied().map(float).collect();
+                let vs: Vec<TokenStream> = values.iter().copied().map(float).collect();
+                quote!(kanegen_runtime::TorqueLaw::Table {
+                    times: std::borrow::Cow::Borrowed(&[#(#ts),*]),
+                    values: std::borrow::Cow::Borrowed(&[#(#vs),*]),
+                })
+            }
+            TorqueLaw::Pd {
+                target_angle,
+                stiffness,
+                damping,
+            } => {
+                let (a, k, c) = (float(*target_angle), float(*stiffness), float(*damping));
+                quote!(kanegen_runtime::TorqueLaw::Pd {
+                    target_angle: #a,
+                    stiffness: #k,
+                    damping: #c,
+                })
+            }
+        };
+        (
+            quote! {
+                /// The `[hub.torque]` law of the model file (not in the equations above:
+                /// `kanegen_runtime::torque::WithTorque` applies it).
+                pub static TORQUE_LAW: kanegen_runtime::TorqueLaw = #value;
+            },
+            quote! {
+                fn torque_law(&self) -> Option<&'static kanegen_runtime::TorqueLaw> {
+                    Some(&TORQUE_LAW)
+                }
+            },
+        )
+    }
+
+    /// `Model::required_torque` of a prescribed hub with symbolic outputs (nothing
+    /// otherwise): τ_req = −F*_ω at (t, q, u, u̇).
+    fn required_torque_method(&self) -> TokenStream {
+        let (eom, names) = (self.eom, &self.names);
+        let Some(id) = eom.required_torque else {
+            return TokenStream::new();
+        };
+        let p = Program::build(&eom.graph, &[id]);
+        let inputs = p.inputs();
+        let (acc, rest): (Vec<Sym>, Vec<Sym>) = inputs
+            .iter()
+            .partition(|&&s| matches!(eom.symbols[s as usize], SymbolKind::Acceleration(_)));
+        let pro = prologue(eom, &rest, names, false);
+        let mut loads = TokenStream::new();
+        for &s in &acc {
+            if let SymbolKind::Acceleration(i) = eom.symbols[s as usize] {
+                let (n, i) = (&names[s as usize], index(i));
+                loads.extend(quote!(let #n = u_dot[#i];));
+            }
+        }
+        let reads =
+            |kind: fn(&SymbolKind) -> bool| rest.iter().any(|&s| kind(&eom.symbols[s as usize]));
+        let n = index(eom.dof);
+        let arg = |used: bool, name: &str| {
+            if used {
+                ident(name)
+            } else {
+                ident(&format!("_{name}"))
+            }
+        };
+        let uses_q = reads(|k| matches!(k, SymbolKind::Coordinate(_)));
+        let uses_u = reads(|k| matches!(k, SymbolKind::Speed(_)));
+        let (qn, un, an, tn) = (
+            arg(uses_q, "q"),
+            arg(uses_u, "u"),
+            arg(!acc.is_empty(), "u_dot"),
+            arg(pro.uses_t, "t"),
+        );
+        let check = |used: bool, name: &syn::Ident| {
+            if used {
+                quote!(let #name = &#name[..#n];)
+            } else {
+                quote!()
+            }
+        };
+        let (cq, cu, ca) = (
+            check(uses_q, &qn),
+            check(uses_u, &un),
+            check(!acc.is_empty(), &an),
+        );
+        let body = program_body(&p, names, &ident("out"));
+        let pro_body = pro.body;
+        quote! {
+            fn required_torque(&self, #tn: f64, #qn: &[f64], #un: &[f64], #an: &[f64]) -> Option<f64> {
+                #cq
+                #cu
+                #ca
+                let mut out = [0.0f64; 1];
+                #pro_body
+                #loads
+                #body
+                Some(out[0])
+            }
+        }
+    }
+
     /// `SOURCE`, the `Model` type and its `impl kanegen_runtime::Model`, with the
     /// evaluation methods spliced in after the descriptive ones.
     fn model_impl(&self, methods: TokenStream) -> TokenStream {
         let (source_path, source_text) = (self.source_path, self.source_text);
         let spin_method = self.spin_method();
+        let (torque_static, torque_method) = self.torque_law_items();
+        let required = self.required_torque_method();
         quote! {
+            #torque_static
             /// The model file this code was generated from (`kanegen inspect` re-derives it).
             pub static SOURCE: (&str, &str) = (#source_path, #source_text);
 
@@ -803,7 +921,9 @@ impl<'a> ModelEmitter<'a> {
                 fn spin_matrices(&self) -> Option<&'static kanegen_runtime::SpinMatrices> {
                     Some(&SPIN_MATRICES)
                 }
+                #torque_method
                 #methods
+                #required
             }
         }
     }

@@ -14,7 +14,7 @@
 use std::collections::BTreeMap;
 
 use crate::expr::{Graph, Id, Monomial, Poly, Sym, Truncation};
-use crate::model::{ModelSpec, Motion, Order};
+use crate::model::{Damping, ModelSpec, Motion, Order};
 use kanegen_core::ModeFamily;
 
 use crate::modes::{self, Fn1, Integrator1D};
@@ -232,6 +232,13 @@ pub struct EquationsOfMotion {
     pub mass_symmetric: bool,
     /// f is affine in (q, u) and M is constant.
     pub linear: bool,
+    /// Prescribed hub (with outputs): the hub torque that holds the motion,
+    /// τ_req = −F*_ω = J ω̇ + ∫∫ ρ (∂V/∂ω) · a dA with the exact kinematics, in q, u, u̇,
+    /// ω, ω̇ (docs/physics.md §10). `None` for a free hub or without outputs.
+    pub required_torque: Option<Id>,
+    /// The damping matrix C = α M0 + β K of `[damping]` (deformation block, nd × nd,
+    /// column-major), whose −C q̇ is in f; `None` when undamped.
+    pub damping: Option<Vec<f64>>,
 }
 
 /// Builder state shared by the derivation steps.
@@ -496,6 +503,63 @@ impl<'a> Deriver<'a> {
             .expect("strain energy density is a polynomial");
         self.integrate_poly(&poly, 0.5)
     }
+}
+
+impl Deriver<'_> {
+    /// τ_req = −F*_ω of a prescribed hub with the exact kinematics (foreshortening on):
+    /// J ω̇ + ρ ∫∫ (∂V/∂ω) · a dA, ∂V/∂ω = a2 × R the partial velocity of the hub rate.
+    fn required_torque(&mut self, syms: &TemporalSymbols) -> Poly {
+        let r = self.position(true);
+        let vel = self.velocity(r);
+        let acc = self.acceleration(vel);
+        let v_omega = [
+            self.g.diff(vel[0], syms.omega),
+            self.g.diff(vel[1], syms.omega),
+            self.g.diff(vel[2], syms.omega),
+        ];
+        let integrand = self.dot(v_omega, acc);
+        let expanded = self
+            .g
+            .expand(integrand, &Truncation::none())
+            .expect("kinematics are polynomial");
+        let rho = self.spec.plate.areal_density;
+        let mut tau = self.integrate_poly(&expanded, rho);
+        tau.add_term(vec![(syms.omega_dot, 1)], self.spec.hub.inertia);
+        tau
+    }
+}
+
+/// Add the generalized forces −(α M0 + β K) u of `[damping]` to the deformation rows of
+/// Kane's residual (docs/physics.md §11): M0 the deformation block of the mass matrix at
+/// q = 0 (read off the u̇ terms of the residual), K = ∂²U/∂q∂q at q = 0 (the strain
+/// stiffness, no spin terms). Returns C = α M0 + β K (nd × nd, column-major).
+fn add_damping(
+    residual: &mut [Poly],
+    strain_energy: &Poly,
+    syms: &TemporalSymbols,
+    off: usize,
+    damping: Damping,
+) -> Vec<f64> {
+    let nd = residual.len() - off;
+    let (alpha, beta) = (damping.mass_proportional, damping.stiffness_proportional);
+    let mut c = vec![0.0; nd * nd];
+    for r in 0..nd {
+        let du = strain_energy.diff(syms.q[off + r]);
+        for s in 0..nd {
+            let m0 = -coef(&residual[off + r], vec![(syms.u_dot[off + s], 1)]);
+            let k = coef(&du.diff(syms.q[off + s]), vec![]);
+            c[r + s * nd] = alpha * m0 + beta * k;
+        }
+    }
+    for r in 0..nd {
+        for s in 0..nd {
+            let v = c[r + s * nd];
+            if v != 0.0 {
+                residual[off + r].add_term(vec![(syms.u[off + s], 1)], -v);
+            }
+        }
+    }
+    c
 }
 
 /// The temporal symbols of one derivation, indexed by coordinate (θ / ω first for a free
@@ -980,19 +1044,31 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
     let fstar = d.inertia_forces(&kin, &syms, free_hub);
     let Residual {
         strain_energy,
-        residual,
+        mut residual,
     } = d.active_forces(fstar, &syms.q);
+    let damping = (!spec.damping.is_none())
+        .then(|| add_damping(&mut residual, &strain_energy, &syms, off, spec.damping));
     let assembled = assemble(&residual, &syms, &d.kinds);
     let flags = structure_flags(&d.kinds, &assembled);
     let outputs = d.outputs(&kin, &syms, &strain_energy, off);
 
-    let mut g = d.g;
     let acceleration_polys = if flags.mass_constant {
         constant_mass_acceleration(&assembled)
     } else {
         None
     };
-    let lowered = lower(&mut g, &assembled, acceleration_polys.as_deref(), &outputs);
+    let lowered = lower(
+        &mut d.g,
+        &assembled,
+        acceleration_polys.as_deref(),
+        &outputs,
+    );
+    // After lowering, so that the nodes of the other methods keep their ids.
+    let required_torque = (!free_hub && opts.outputs).then(|| {
+        let p = d.required_torque(&syms);
+        d.g.from_poly_horner(&p)
+    });
+    let g = d.g;
 
     let mut coordinates = Vec::new();
     if free_hub {
@@ -1030,6 +1106,8 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
         mass_constant: flags.mass_constant,
         mass_symmetric: flags.mass_symmetric,
         linear: flags.linear,
+        required_torque,
+        damping,
     }
 }
 

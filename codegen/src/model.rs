@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use toml::Spanned;
 use toml::de::{DeTable, DeValue};
 
-pub use kanegen_core::{Method, Motion, Order};
+pub use kanegen_core::{Method, Motion, Order, TorqueLaw};
 
 /// `[hub]`.
 #[derive(Clone, Debug, PartialEq)]
@@ -101,6 +101,26 @@ pub struct ModelSpec {
     pub initial: Initial,
     /// Simulation defaults.
     pub simulation: Simulation,
+    /// `[hub.torque]` (free hub only): the law applied at run time; `None`: no torque.
+    pub torque: Option<TorqueLaw>,
+    /// `[damping]`; absent: undamped (both 0).
+    pub damping: Damping,
+}
+
+/// `[damping]`: the deformation rows gain −(α M0 + β K) q̇ (docs/physics.md §11).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Damping {
+    /// α = `mass_proportional`, 1/s (≥ 0).
+    pub mass_proportional: f64,
+    /// β = `stiffness_proportional`, s (≥ 0).
+    pub stiffness_proportional: f64,
+}
+
+impl Damping {
+    /// True when both coefficients vanish (the equations are those of no `[damping]`).
+    pub fn is_none(&self) -> bool {
+        self.mass_proportional == 0.0 && self.stiffness_proportional == 0.0
+    }
 }
 
 /// A model-file error located in the file.
@@ -258,8 +278,27 @@ const ROOT_KEYS: &[&str] = &[
     "modes",
     "initial",
     "simulation",
+    "damping",
 ];
-const HUB_KEYS: &[&str] = &["motion", "inertia", "radius", "steady_rate", "ramp_time"];
+const HUB_KEYS: &[&str] = &[
+    "motion",
+    "inertia",
+    "radius",
+    "steady_rate",
+    "ramp_time",
+    "torque",
+];
+const TORQUE_KEYS: &[&str] = &[
+    "law",
+    "magnitude",
+    "switch_time",
+    "times",
+    "values",
+    "target_angle",
+    "stiffness",
+    "damping",
+];
+const DAMPING_KEYS: &[&str] = &["mass_proportional", "stiffness_proportional"];
 const PLATE_KEYS: &[&str] = &[
     "length",
     "width",
@@ -1000,6 +1039,17 @@ fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
         Got::Bad => None,
     };
 
+    // [hub.torque], [damping]
+    let torque = match hub_tab.as_ref() {
+        Some(t) => validate_torque(cx, t, motion_kind),
+        None => Some(None),
+    };
+    let damping = match sub_table(cx, root, "damping", DAMPING_KEYS) {
+        Got::Ok(t) => validate_damping(cx, &t),
+        Got::Absent => Some(Damping::default()),
+        Got::Bad => None,
+    };
+
     Some(Parsed {
         spec: ModelSpec {
             name: name?,
@@ -1009,6 +1059,8 @@ fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
             modes: modes?,
             initial: initial?,
             simulation: simulation?,
+            torque: torque?,
+            damping: damping?,
         },
         name_location,
     })
@@ -1321,5 +1373,212 @@ fn validate_simulation(cx: &mut Cx<'_>, tab: Option<&Tab<'_, '_>>) -> Option<Sim
         step: step?,
         rtol: rtol?,
         atol: atol?,
+    })
+}
+
+/// `[hub.torque]`: `Some(None)` when absent, `None` when invalid (errors recorded).
+fn validate_torque(
+    cx: &mut Cx<'_>,
+    hub: &Tab<'_, '_>,
+    motion: Option<MotionKind>,
+) -> Option<Option<TorqueLaw>> {
+    let Some(v) = hub.get("torque") else {
+        return Some(None);
+    };
+    let span = v.span();
+    let DeValue::Table(t) = v.get_ref() else {
+        let msg = format!(
+            "wrong type: expected a table [hub.torque] (keys: {}), got {}",
+            TORQUE_KEYS.join(", "),
+            type_name(v.get_ref())
+        );
+        cx.push(Some(&span), Some("hub.torque".to_owned()), msg);
+        return None;
+    };
+    let tab = Tab {
+        path: "hub.torque",
+        table: t,
+        span: Some(span.clone()),
+    };
+    check_keys(cx, &tab, TORQUE_KEYS);
+    if motion == Some(MotionKind::SpinUp) {
+        cx.push(
+            Some(&span),
+            Some("hub.torque".to_owned()),
+            "a torque law needs motion = \"free\"; a prescribed hub's torque is an output \
+             (the `torque` column of `kanegen simulate`), remove [hub.torque]"
+                .to_owned(),
+        );
+        return None;
+    }
+    const EXPLAIN: &str = " (\"bang_bang\": +magnitude on [0, switch_time), -magnitude on \
+                           [switch_time, 2 switch_time); \"table\": piecewise linear through \
+                           times, values; \"pd\": -stiffness (theta - target_angle) - damping omega)";
+    let law = match choice(cx, &tab, "law", TorqueLaw::NAMES, EXPLAIN) {
+        Got::Ok(i) => i,
+        Got::Bad => return None,
+        Got::Absent => {
+            missing(
+                cx,
+                &tab,
+                "law",
+                &format!("must be one of {}{EXPLAIN}", quoted_list(TorqueLaw::NAMES)),
+            );
+            return None;
+        }
+    };
+    let keys_of: [&[&str]; 3] = [
+        &["magnitude", "switch_time"],
+        &["times", "values"],
+        &["target_angle", "stiffness", "damping"],
+    ];
+    for (k, _) in t.iter() {
+        let name: &str = k.get_ref();
+        if name != "law" && TORQUE_KEYS.contains(&name) && !keys_of[law].contains(&name) {
+            let msg = format!(
+                "not a key of law = \"{}\" (its keys: {})",
+                TorqueLaw::NAMES[law],
+                keys_of[law].join(", ")
+            );
+            cx.push(Some(&k.span()), Some(tab.key(name)), msg);
+        }
+    }
+    match law {
+        0 => {
+            let magnitude = required_number(cx, &tab, "magnitude", Rule::new(Bound::Finite, "N m"));
+            let switch_time =
+                required_number(cx, &tab, "switch_time", Rule::new(Bound::Positive, "s"));
+            Some(Some(TorqueLaw::BangBang {
+                magnitude: magnitude?,
+                switch_time: switch_time?,
+            }))
+        }
+        1 => {
+            let times = torque_list(cx, &tab, "times", "s");
+            let values = torque_list(cx, &tab, "values", "N m");
+            let (times, values) = (times?, values?);
+            let mut ok = true;
+            if times.len() < 2 {
+                let span = tab.get("times").map(|v| v.span());
+                cx.push(
+                    span.as_ref(),
+                    Some(tab.key("times")),
+                    format!("must have at least 2 entries, got {}", times.len()),
+                );
+                ok = false;
+            }
+            if let Some(i) = (1..times.len()).find(|&i| times[i] <= times[i - 1]) {
+                let span = tab.get("times").map(|v| v.span());
+                cx.push(
+                    span.as_ref(),
+                    Some(tab.key("times")),
+                    format!(
+                        "must be strictly increasing, but times[{i}] = {} follows times[{}] = {}",
+                        times[i],
+                        i - 1,
+                        times[i - 1]
+                    ),
+                );
+                ok = false;
+            }
+            if values.len() != times.len() {
+                let span = tab.get("values").map(|v| v.span());
+                cx.push(
+                    span.as_ref(),
+                    Some(tab.key("values")),
+                    format!(
+                        "must have as many entries as times ({}), got {}",
+                        times.len(),
+                        values.len()
+                    ),
+                );
+                ok = false;
+            }
+            ok.then(|| {
+                Some(TorqueLaw::Table {
+                    times: times.into(),
+                    values: values.into(),
+                })
+            })
+        }
+        _ => {
+            let target_angle =
+                required_number(cx, &tab, "target_angle", Rule::new(Bound::Finite, "rad"));
+            let stiffness = required_number(
+                cx,
+                &tab,
+                "stiffness",
+                Rule::new(Bound::NonNegative, "N m/rad"),
+            );
+            let damping = required_number(
+                cx,
+                &tab,
+                "damping",
+                Rule::new(Bound::NonNegative, "N m s/rad"),
+            );
+            Some(Some(TorqueLaw::Pd {
+                target_angle: target_angle?,
+                stiffness: stiffness?,
+                damping: damping?,
+            }))
+        }
+    }
+}
+
+/// A required list of finite numbers of `[hub.torque]`.
+fn torque_list(
+    cx: &mut Cx<'_>,
+    tab: &Tab<'_, '_>,
+    key: &str,
+    unit: &'static str,
+) -> Option<Vec<f64>> {
+    let Some(v) = tab.get(key) else {
+        missing(cx, tab, key, &format!("an array of numbers ({unit})"));
+        return None;
+    };
+    let span = v.span();
+    let DeValue::Array(items) = v.get_ref() else {
+        let msg = format!(
+            "wrong type: expected an array of numbers ({unit}), got {} `{}`",
+            type_name(v.get_ref()),
+            cx.excerpt(&span)
+        );
+        cx.push(Some(&span), Some(tab.key(key)), msg);
+        return None;
+    };
+    let mut out = Vec::with_capacity(items.len());
+    let mut ok = true;
+    for (i, item) in items.iter().enumerate() {
+        match check_number(
+            cx,
+            item,
+            format!("{}[{i}]", tab.key(key)),
+            Rule::new(Bound::Finite, unit),
+        ) {
+            Some(x) => out.push(x),
+            None => ok = false,
+        }
+    }
+    ok.then_some(out)
+}
+
+fn validate_damping(cx: &mut Cx<'_>, tab: &Tab<'_, '_>) -> Option<Damping> {
+    let alpha = default_number(
+        cx,
+        Some(tab),
+        "mass_proportional",
+        Rule::new(Bound::NonNegative, "1/s"),
+        0.0,
+    );
+    let beta = default_number(
+        cx,
+        Some(tab),
+        "stiffness_proportional",
+        Rule::new(Bound::NonNegative, "s"),
+        0.0,
+    );
+    Some(Damping {
+        mass_proportional: alpha?,
+        stiffness_proportional: beta?,
     })
 }

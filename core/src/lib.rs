@@ -10,6 +10,7 @@
 //! - [`quadrature`]: the one Gauss–Legendre rule and its integration matrix.
 //! - [`SpinMatrices`]: the spin linearisation the generator derives and the runtime
 //!   analyses.
+//! - [`TorqueLaw`]: the hub torque laws of `[hub.torque]` as data.
 //! - [`grid`]: the output tables (tensor grid, mode values at the nodes) from which the
 //!   runtime evaluates tip deflection, energy and momentum of large models.
 //!
@@ -31,8 +32,10 @@ pub mod grid;
 pub mod modes;
 pub mod quadrature;
 pub mod spin;
+pub mod torque;
 
 pub use spin::SpinMatrices;
+pub use torque::TorqueLaw;
 
 use std::fmt;
 use std::str::FromStr;

@@ -9,6 +9,8 @@
 //!   evaluation of large linear models; [`fields`]: table-driven outputs of large models.
 //! - [`analysis`]: frequencies under spin (the gyroscopic eigenproblem), Campbell diagrams,
 //!   the rotating-beam reference.
+//! - [`torque`]: a hub torque on a free hub — a Rust closure or the model file's law —
+//!   added by [`torque::WithTorque`].
 //! - [`problems`]: test problems with known solutions, shared by tests, benches and
 //!   examples; [`check`]: finite-difference checks of a model's Jacobians.
 //!
@@ -41,6 +43,7 @@ pub mod linalg;
 pub mod linear_tables;
 pub mod model;
 pub mod problems;
+pub mod torque;
 
-pub use kanegen_core::{Method, ModeFamily, Motion, Order, ParseError};
+pub use kanegen_core::{Method, ModeFamily, Motion, Order, ParseError, TorqueLaw};
 pub use model::{Model, ModelInfo, Outputs, SimulationDefaults, SpinMatrices};

@@ -4,7 +4,7 @@
 //! (nalgebra's layout): entry (r, c) of an `rows × cols` matrix is at `r + c * rows`.
 //! Callers pass slices of exactly the documented length; the methods write every entry.
 
-pub use kanegen_core::{Method, Motion, Order, SpinMatrices};
+pub use kanegen_core::{Method, Motion, Order, SpinMatrices, TorqueLaw};
 
 /// Defaults for a simulation, from the model's `[simulation]` table.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -182,4 +182,37 @@ pub trait Model: Sync {
     }
     /// Tip deflection, energy, momentum and hub state.
     fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> Outputs;
+    /// The torque law of the model file's `[hub.torque]` table (free hub), which the
+    /// equations above do **not** contain: apply it with
+    /// [`WithTorque`](crate::torque::WithTorque) (`kanegen simulate` does). `None`: no law.
+    fn torque_law(&self) -> Option<&'static TorqueLaw> {
+        None
+    }
+    /// The hub torque that holds a prescribed motion, τ_req = −F*_ω (docs/physics.md §10),
+    /// at (t, q, u) with generalized accelerations `u_dot`: what a motor must deliver.
+    /// `None` for a free hub and for models that do not provide it.
+    fn required_torque(&self, t: f64, q: &[f64], u: &[f64], u_dot: &[f64]) -> Option<f64> {
+        let _ = (t, q, u, u_dot);
+        None
+    }
+    /// The hub torque applied at (t, q, u) by a torque wrapper
+    /// ([`WithTorque`](crate::torque::WithTorque)); `None` when the model applies none.
+    fn applied_torque(&self, t: f64, q: &[f64], u: &[f64]) -> Option<f64> {
+        let _ = (t, q, u);
+        None
+    }
+    /// Times at which the right-hand side is not smooth (corners of a torque law).
+    /// [`simulate`](crate::integrate::simulate) ends a step on each one in (t0, t_end) and
+    /// restarts the method there. Default: none.
+    fn breakpoints(&self) -> Vec<f64> {
+        Vec::new()
+    }
+    /// The model restricted to the smooth piece between two consecutive breakpoints
+    /// `(lo, hi)`: evaluated at or beyond the ends it continues that piece (one-sided
+    /// limits), so that a step ending on a corner sees the piece it integrates.
+    /// `None` (the default): the model itself.
+    fn piece(&self, lo: f64, hi: f64) -> Option<Box<dyn Model + '_>> {
+        let _ = (lo, hi);
+        None
+    }
 }

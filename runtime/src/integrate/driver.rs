@@ -223,6 +223,9 @@ pub type Observer<'a> = dyn FnMut(f64, &[f64], &[f64]) -> ControlFlow<()> + 'a;
 /// Divergence (non-finite state, a component past the bound, a collapsed adaptive step, a
 /// Newton failure once ‖q‖ has grown tenfold and is still growing) is an
 /// [`Outcome::Diverged`], not an error; samples after the last healthy step are not emitted.
+/// Breakpoints of the model ([`Model::breakpoints`]) in (t0, t_end) are hit exactly: a
+/// step ends on each, and the method restarts there on the next smooth piece
+/// ([`Model::piece`]); the statistics add up over the pieces.
 /// A free hub's angle θ = q\[0\] grows in healthy runs and is left out of the bound, the
 /// growth measures and the initial scale.
 ///
@@ -268,15 +271,54 @@ pub fn simulate(
     };
 
     if emit(t0, &start.q, &start.u).is_break() {
-        return Ok(report(Outcome::Stopped { t: t0 }, &*integrator, samples));
+        return Ok(report(
+            Outcome::Stopped { t: t0 },
+            &*integrator,
+            &Stats::default(),
+            samples,
+        ));
     }
     let (mut qs, mut us) = (vec![0.0; n], vec![0.0; n]);
     let mut next_sample = 1u64;
     let mut reported = 0.0;
     let span = t_end - t0;
 
+    // Corners of the right-hand side in (t0, t_end): every step ends on them, and the
+    // method restarts there on the next smooth piece (its history belongs to the last).
+    let mut corners: Vec<f64> = model
+        .breakpoints()
+        .into_iter()
+        .filter(|&b| b.is_finite() && b > t0 && b < t_end)
+        .collect();
+    corners.sort_by(f64::total_cmp);
+    corners.dedup();
+    let mut corners = corners.into_iter().peekable();
+    let mut piece_lo = f64::NEG_INFINITY;
+    let mut piece_hi = corners.peek().copied().unwrap_or(f64::INFINITY);
+    let mut piece_model = model.piece(piece_lo, piece_hi);
+    let mut done = Stats::default();
+    if let Some(m) = piece_model.as_deref() {
+        integrator.init(m, t0, &start.q, &start.u)?;
+    }
+
     while integrator.t() < t_end {
-        let reason = match integrator.step(model, t_end) {
+        if integrator.t() >= piece_hi {
+            // On a corner: restart on the next piece.
+            corners.next();
+            piece_lo = piece_hi;
+            piece_hi = corners.peek().copied().unwrap_or(f64::INFINITY);
+            add_stats(&mut done, &integrator.stats());
+            let (t, q, u) = (
+                integrator.t(),
+                integrator.q().to_vec(),
+                integrator.u().to_vec(),
+            );
+            piece_model = model.piece(piece_lo, piece_hi);
+            integrator.init(piece_model.as_deref().unwrap_or(model), t, &q, &u)?;
+        }
+        let model: &dyn Model = piece_model.as_deref().unwrap_or(model);
+        let t_stop = piece_hi.min(t_end);
+        let reason = match integrator.step(model, t_stop) {
             Ok(()) => {
                 let (q, u) = (integrator.q(), integrator.u());
                 record(&mut history, limits.history, integrator.t(), &q[skip..]);
@@ -308,7 +350,7 @@ pub fn simulate(
                 growth_rate: fit_slope(&history),
                 explicit_step_limit_exceeded,
             };
-            return Ok(report(outcome, &*integrator, samples));
+            return Ok(report(outcome, &*integrator, &done, samples));
         }
         if max_abs(&q[skip..]).max(max_abs(u)) <= 1e-3 * bound {
             reference.t = t;
@@ -336,7 +378,7 @@ pub fn simulate(
             }
         };
         if stop {
-            return Ok(report(Outcome::Stopped { t }, &*integrator, samples));
+            return Ok(report(Outcome::Stopped { t }, &*integrator, &done, samples));
         }
         if let Some(p) = progress.as_mut() {
             let fraction = if span > 0.0 { (t - t0) / span } else { 1.0 };
@@ -349,13 +391,15 @@ pub fn simulate(
     if let Some(p) = progress.as_mut() {
         p(1.0);
     }
-    Ok(report(Outcome::Completed, &*integrator, samples))
+    Ok(report(Outcome::Completed, &*integrator, &done, samples))
 }
 
-fn report(outcome: Outcome, integrator: &dyn Integrator, samples: usize) -> Report {
+fn report(outcome: Outcome, integrator: &dyn Integrator, done: &Stats, samples: usize) -> Report {
+    let mut stats = *done;
+    add_stats(&mut stats, &integrator.stats());
     Report {
         outcome,
-        stats: integrator.stats(),
+        stats,
         t_reached: integrator.t(),
         samples,
     }
@@ -431,4 +475,15 @@ fn fit_slope(points: &VecDeque<(f64, f64)>) -> Option<f64> {
         (a + (t - mt) * (y - my), b + (t - mt) * (t - mt))
     });
     (stt > 0.0).then(|| sty / stt)
+}
+
+/// `acc += s`, counter by counter (work done on earlier smooth pieces).
+fn add_stats(acc: &mut Stats, s: &Stats) {
+    acc.steps += s.steps;
+    acc.rhs_evals += s.rhs_evals;
+    acc.jac_evals += s.jac_evals;
+    acc.rejected += s.rejected;
+    acc.newton_iters += s.newton_iters;
+    acc.mass_evals += s.mass_evals;
+    acc.factorizations += s.factorizations;
 }

@@ -1,0 +1,385 @@
+//! A hub torque τ(t, θ, ω, q, u) acting on a free hub: a controller in the loop, or one of
+//! the built-in laws of a model file's `[hub.torque]` table (docs/physics.md §10).
+//!
+//! The generated equations M u̇ = f contain no torque. [`WithTorque`] wraps any free-hub
+//! [`Model`] and adds τ to the hub equation (f₀ += τ, since ∂ω/∂u_r = δ_r0) and its
+//! derivatives to ∂f/∂q and ∂f/∂u, so every integrator — explicit or implicit — runs the
+//! controlled system. A torque is anything implementing [`HubTorque`]: a closure through
+//! [`from_fn`] (Jacobian by finite differences), a type of your own with an analytic
+//! [`HubTorque::jacobian`], or a [`TorqueLaw`] (the file's `bang_bang`, `table`, `pd`).
+//! Corners of τ(t) are [`HubTorque::breakpoints`]: [`simulate`](crate::integrate::simulate)
+//! ends a step exactly on each and restarts the method there.
+//!
+//! # Example: a PD controller written as a closure
+//! ```
+//! use std::ops::ControlFlow;
+//! use kanegen_runtime::integrate::{by_name, simulate, OutputSpec, Run, Settings};
+//! use kanegen_runtime::problems::SpinningSpring;
+//! use kanegen_runtime::torque::{from_fn, WithTorque};
+//!
+//! // A free hub carrying a mass on a radial spring, spinning at 2 rad/s.
+//! let rotor = SpinningSpring::new();
+//! // Slew to 1 rad and stop: PD on the hub angle plus feedback of the spring rate u[0].
+//! let pd = from_fn(|_t, theta, omega, _q: &[f64], u: &[f64]| {
+//!     -20.0 * (theta - 1.0) - 10.0 * omega - 0.5 * u[0]
+//! });
+//! let model = WithTorque::new(&rotor, &pd)?;
+//! let mut integ = by_name("radau5", &Settings { rtol: 1e-8, atol: 1e-10, ..Settings::default() })?;
+//! let mut theta = 0.0;
+//! simulate(&model, integ.as_mut(), &Run::new(30.0, OutputSpec::Steps),
+//!     &mut |_t, q, _u| { theta = q[0]; ControlFlow::Continue(()) }, None)?;
+//! assert!((theta - 1.0).abs() < 1e-3);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use std::fmt;
+
+pub use kanegen_core::TorqueLaw;
+
+use crate::{Model, ModelInfo, Motion, Outputs, SpinMatrices};
+
+/// ∂τ/∂(θ, ω, q, u) at one state (q, u: the deformation coordinates and speeds).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TorqueJacobian {
+    /// ∂τ/∂θ.
+    pub d_theta: f64,
+    /// ∂τ/∂ω.
+    pub d_omega: f64,
+    /// ∂τ/∂q_k, one per deformation coordinate.
+    pub d_q: Vec<f64>,
+    /// ∂τ/∂u_k, one per deformation speed.
+    pub d_u: Vec<f64>,
+}
+
+/// A hub torque τ(t, θ, ω, q, u), N·m, on a free hub. `q` and `u` are the deformation
+/// coordinates and speeds (the model's q\[1..\], u\[1..\]).
+pub trait HubTorque: Sync {
+    /// τ at one state.
+    fn torque(&self, t: f64, theta: f64, omega: f64, q: &[f64], u: &[f64]) -> f64;
+    /// ∂τ/∂(θ, ω, q, u), or `None` (the default): central finite differences are used.
+    fn jacobian(
+        &self,
+        t: f64,
+        theta: f64,
+        omega: f64,
+        q: &[f64],
+        u: &[f64],
+    ) -> Option<TorqueJacobian> {
+        let _ = (t, theta, omega, q, u);
+        None
+    }
+    /// Times where τ is not smooth in t. Default: none.
+    fn breakpoints(&self) -> Vec<f64> {
+        Vec::new()
+    }
+    /// τ on the smooth piece `(lo, hi)` between two breakpoints, continued to t at or
+    /// beyond its ends. The default evaluates [`HubTorque::torque`] at t moved one ulp
+    /// inside the piece when t is at or beyond an end.
+    #[allow(clippy::too_many_arguments)]
+    fn torque_on_piece(
+        &self,
+        (lo, hi): (f64, f64),
+        t: f64,
+        theta: f64,
+        omega: f64,
+        q: &[f64],
+        u: &[f64],
+    ) -> f64 {
+        let t = if t >= hi {
+            hi.next_down()
+        } else if t <= lo {
+            lo.next_up()
+        } else {
+            t
+        };
+        self.torque(t, theta, omega, q, u)
+    }
+    /// True when τ is affine in (θ, ω, q, u) on each piece (implicit methods may then keep
+    /// one exact Newton iteration on linear models). Default: false.
+    fn is_affine(&self) -> bool {
+        false
+    }
+}
+
+impl HubTorque for TorqueLaw {
+    fn torque(&self, t: f64, theta: f64, omega: f64, _q: &[f64], _u: &[f64]) -> f64 {
+        self.value(t, theta, omega)
+    }
+    fn jacobian(
+        &self,
+        _t: f64,
+        _theta: f64,
+        _omega: f64,
+        q: &[f64],
+        u: &[f64],
+    ) -> Option<TorqueJacobian> {
+        let (d_theta, d_omega) = self.gradient();
+        Some(TorqueJacobian {
+            d_theta,
+            d_omega,
+            d_q: vec![0.0; q.len()],
+            d_u: vec![0.0; u.len()],
+        })
+    }
+    fn breakpoints(&self) -> Vec<f64> {
+        TorqueLaw::breakpoints(self)
+    }
+    fn torque_on_piece(
+        &self,
+        (lo, hi): (f64, f64),
+        t: f64,
+        theta: f64,
+        omega: f64,
+        _q: &[f64],
+        _u: &[f64],
+    ) -> f64 {
+        let inside = if hi.is_finite() && lo.is_finite() {
+            0.5 * (lo + hi)
+        } else if lo.is_finite() {
+            lo + 1.0
+        } else {
+            hi - 1.0
+        };
+        self.value_on_piece(inside, t, theta, omega)
+    }
+    fn is_affine(&self) -> bool {
+        true
+    }
+}
+
+/// A closure `|t, theta, omega, q, u| -> τ` as a [`HubTorque`] (see [`from_fn`]).
+#[derive(Clone, Debug)]
+pub struct FnTorque<F> {
+    f: F,
+    breakpoints: Vec<f64>,
+}
+
+/// Wrap a closure τ(t, θ, ω, q, u) (q, u: deformation coordinates and speeds) as a
+/// [`HubTorque`] without breakpoints, its Jacobian by finite differences.
+pub fn from_fn<F>(f: F) -> FnTorque<F>
+where
+    F: Fn(f64, f64, f64, &[f64], &[f64]) -> f64 + Sync,
+{
+    FnTorque {
+        f,
+        breakpoints: Vec::new(),
+    }
+}
+
+impl<F> FnTorque<F> {
+    /// The same closure with the times where it is not smooth in t.
+    pub fn with_breakpoints(mut self, breakpoints: Vec<f64>) -> Self {
+        self.breakpoints = breakpoints;
+        self
+    }
+}
+
+impl<F> HubTorque for FnTorque<F>
+where
+    F: Fn(f64, f64, f64, &[f64], &[f64]) -> f64 + Sync,
+{
+    fn torque(&self, t: f64, theta: f64, omega: f64, q: &[f64], u: &[f64]) -> f64 {
+        (self.f)(t, theta, omega, q, u)
+    }
+    fn breakpoints(&self) -> Vec<f64> {
+        self.breakpoints.clone()
+    }
+}
+
+/// [`WithTorque::new`] was given a model whose hub is not free.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct NotFreeHub {
+    /// The model's name.
+    pub model: &'static str,
+}
+
+impl fmt::Display for NotFreeHub {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "model {}: a hub torque needs a free hub (motion = \"free\"); a prescribed hub's \
+             torque is an output (Model::required_torque)",
+            self.model
+        )
+    }
+}
+
+impl std::error::Error for NotFreeHub {}
+
+/// A free-hub [`Model`] with a hub torque added to its hub equation.
+pub struct WithTorque<'a> {
+    model: &'a dyn Model,
+    torque: &'a dyn HubTorque,
+    info: &'static ModelInfo,
+    piece: Option<(f64, f64)>,
+}
+
+impl<'a> WithTorque<'a> {
+    /// `model` driven by `torque`.
+    ///
+    /// # Errors
+    /// [`NotFreeHub`] when the model's hub motion is prescribed.
+    pub fn new(model: &'a dyn Model, torque: &'a dyn HubTorque) -> Result<Self, NotFreeHub> {
+        let inner = model.info();
+        if inner.motion != Motion::Free {
+            return Err(NotFreeHub { model: inner.name });
+        }
+        let info = if inner.linear && !torque.is_affine() {
+            // A torque that is not affine makes the equations non-linear; the integrators
+            // read that from `info`, which lives for the program (one small copy per
+            // such wrapper).
+            Box::leak(Box::new(ModelInfo {
+                linear: false,
+                ..*inner
+            }))
+        } else {
+            inner
+        };
+        Ok(WithTorque {
+            model,
+            torque,
+            info,
+            piece: None,
+        })
+    }
+
+    /// `model` driven by the torque law of its model file ([`Model::torque_law`]);
+    /// `None` when the file has none.
+    pub fn from_model_file(model: &'a dyn Model) -> Option<Self> {
+        let law: &'static TorqueLaw = model.torque_law()?;
+        WithTorque::new(model, law).ok()
+    }
+
+    /// τ at (t, q, u), q and u the model's full vectors (θ, ω first).
+    pub fn torque_at(&self, t: f64, q: &[f64], u: &[f64]) -> f64 {
+        let (theta, omega) = (q[0], u[0]);
+        match self.piece {
+            Some(p) => self
+                .torque
+                .torque_on_piece(p, t, theta, omega, &q[1..], &u[1..]),
+            None => self.torque.torque(t, theta, omega, &q[1..], &u[1..]),
+        }
+    }
+
+    /// ∂τ/∂q and ∂τ/∂u over the model's full vectors (analytic when the torque gives
+    /// them, else central differences).
+    fn gradients(&self, t: f64, q: &[f64], u: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let t_eval = match self.piece {
+            Some((_, hi)) if t >= hi => hi.next_down(),
+            Some((lo, _)) if t <= lo => lo.next_up(),
+            _ => t,
+        };
+        if let Some(j) = self.torque.jacobian(t_eval, q[0], u[0], &q[1..], &u[1..]) {
+            let dq = std::iter::once(j.d_theta).chain(j.d_q).collect();
+            let du = std::iter::once(j.d_omega).chain(j.d_u).collect();
+            return (dq, du);
+        }
+        let n = q.len();
+        let (mut qq, mut uu) = (q.to_vec(), u.to_vec());
+        let mut dq = vec![0.0; n];
+        let mut du = vec![0.0; n];
+        let eps = f64::EPSILON.cbrt();
+        for i in 0..n {
+            let h = eps * q[i].abs().max(1.0);
+            qq[i] = q[i] + h;
+            let plus = self.torque_at(t, &qq, u);
+            qq[i] = q[i] - h;
+            let minus = self.torque_at(t, &qq, u);
+            qq[i] = q[i];
+            dq[i] = (plus - minus) / (2.0 * h);
+            let h = eps * u[i].abs().max(1.0);
+            uu[i] = u[i] + h;
+            let plus = self.torque_at(t, q, &uu);
+            uu[i] = u[i] - h;
+            let minus = self.torque_at(t, q, &uu);
+            uu[i] = u[i];
+            du[i] = (plus - minus) / (2.0 * h);
+        }
+        (dq, du)
+    }
+
+    /// Add row 0 of a torque gradient to a column-major n × n Jacobian.
+    fn add_row(out: &mut [f64], g: &[f64]) {
+        let n = g.len();
+        for (c, v) in g.iter().enumerate() {
+            out[c * n] += v;
+        }
+    }
+}
+
+impl Model for WithTorque<'_> {
+    fn info(&self) -> &'static ModelInfo {
+        self.info
+    }
+    fn spin(&self, t: f64) -> Option<(f64, f64)> {
+        self.model.spin(t)
+    }
+    fn mass(&self, t: f64, q: &[f64], m: &mut [f64]) {
+        self.model.mass(t, q, m);
+    }
+    fn forcing(&self, t: f64, q: &[f64], u: &[f64], f: &mut [f64]) {
+        self.model.forcing(t, q, u, f);
+        f[0] += self.torque_at(t, q, u);
+    }
+    fn forcing_dq(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
+        self.model.forcing_dq(t, q, u, out);
+        Self::add_row(out, &self.gradients(t, q, u).0);
+    }
+    fn forcing_du(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
+        self.model.forcing_du(t, q, u, out);
+        Self::add_row(out, &self.gradients(t, q, u).1);
+    }
+    fn mass_v_dq(&self, t: f64, q: &[f64], v: &[f64], out: &mut [f64]) {
+        self.model.mass_v_dq(t, q, v, out);
+    }
+    fn forcing_at_spin(&self, _spin: (f64, f64), q: &[f64], u: &[f64], f: &mut [f64]) {
+        self.forcing(0.0, q, u, f);
+    }
+    fn forcing_dq_at_spin(&self, _spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
+        self.forcing_dq(0.0, q, u, out);
+    }
+    fn forcing_du_at_spin(&self, _spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
+        self.forcing_du(0.0, q, u, out);
+    }
+    fn evaluate_all(
+        &self,
+        t: f64,
+        q: &[f64],
+        u: &[f64],
+        m: &mut [f64],
+        f: &mut [f64],
+        dq: &mut [f64],
+        du: &mut [f64],
+    ) {
+        self.model.evaluate_all(t, q, u, m, f, dq, du);
+        f[0] += self.torque_at(t, q, u);
+        let (gq, gu) = self.gradients(t, q, u);
+        Self::add_row(dq, &gq);
+        Self::add_row(du, &gu);
+    }
+    fn source(&self) -> Option<(&'static str, &'static str)> {
+        self.model.source()
+    }
+    fn spin_matrices(&self) -> Option<&'static SpinMatrices> {
+        self.model.spin_matrices()
+    }
+    fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> Outputs {
+        self.model.outputs(t, q, u)
+    }
+    fn applied_torque(&self, t: f64, q: &[f64], u: &[f64]) -> Option<f64> {
+        Some(self.torque_at(t, q, u))
+    }
+    fn breakpoints(&self) -> Vec<f64> {
+        let mut b = self.torque.breakpoints();
+        b.extend(self.model.breakpoints());
+        b
+    }
+    fn piece(&self, lo: f64, hi: f64) -> Option<Box<dyn Model + '_>> {
+        Some(Box::new(WithTorque {
+            model: self.model,
+            torque: self.torque,
+            info: self.info,
+            piece: Some((lo, hi)),
+        }))
+    }
+}
