@@ -85,7 +85,7 @@ pub enum Command {
         /// Write rows at exactly t = 0, S, 2S, …; without it every step is written.
         #[arg(long)]
         dt_out: Option<f64>,
-        /// CSV output: t, omega, tip, energy, momentum, [theta], q_<family>_<m>_<n>…
+        /// CSV output: t, omega, tip, energy, momentum, torque, [theta], q_<family>_<m>_<n>… (torque: the applied hub torque of a free hub, or the torque that holds a prescribed motion)
         #[arg(long)]
         out: Option<PathBuf>,
         /// SVG plot of the tip deflection (and ω for a free hub) against time.
