@@ -122,7 +122,7 @@ fn simulate_writes_csv_and_plot_at_exact_output_times() {
     let mut lines = text.lines();
     let header = lines.next().unwrap();
     assert!(
-        header.starts_with("t,omega,tip,energy,momentum,theta,q_stretch_x_1_1"),
+        header.starts_with("t,omega,tip,energy,momentum,torque,theta,q_stretch_x_1_1"),
         "{header}"
     );
     assert!(header.ends_with("q_transverse_3_2"));

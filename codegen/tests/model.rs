@@ -420,7 +420,7 @@ fn unknown_keys() {
         &[
             "unknown key",
             "at the top level",
-            "name, order, hub, plate, modes, initial, simulation",
+            "name, order, hub, plate, modes, initial, simulation, damping",
         ],
     );
 
@@ -440,12 +440,27 @@ fn unknown_keys() {
         &["t_end, integrator, step, rtol, atol"],
     );
 
-    let text = with(BASE, "ramp_time = 5.0", "ramp_time = 5.0\ntorque = 1");
+    let text = with(BASE, "ramp_time = 5.0", "ramp_time = 5.0\nmotor = 1");
     expect_one(
         &text,
         Some("7:1"),
+        "hub.motor",
+        &[
+            "unknown key",
+            "motion, inertia, radius, steady_rate, ramp_time, torque",
+        ],
+    );
+
+    // `torque` is a key of [hub] since the torque laws (docs/physics.md §10): a table.
+    let text = with(BASE, "ramp_time = 5.0", "ramp_time = 5.0\ntorque = 1");
+    expect_one(
+        &text,
+        Some("7:10"),
         "hub.torque",
-        &["motion, inertia, radius, steady_rate, ramp_time"],
+        &[
+            "expected a table [hub.torque]",
+            "law, magnitude, switch_time",
+        ],
     );
 
     let text = with(
