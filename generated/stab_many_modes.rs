@@ -7110,4 +7110,21 @@ impl kanegen_runtime::Model for Model {
             &u[..27],
         )
     }
+    fn outputs_at_spin(
+        &self,
+        spin: (f64, f64),
+        theta: f64,
+        q: &[f64],
+        u: &[f64],
+    ) -> Option<kanegen_runtime::Outputs> {
+        Some(
+            kanegen_runtime::fields::outputs(
+                &OUTPUT_TABLES,
+                spin.0,
+                theta,
+                &q[..27],
+                &u[..27],
+            ),
+        )
+    }
 }

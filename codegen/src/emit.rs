@@ -451,6 +451,59 @@ fn method(
     }
 }
 
+/// The outputs of a prescribed hub: a module-level `outputs_at(spin, theta, q, u)` (the
+/// program, with (ω, ω̇) and θ given) and the two trait methods calling it — `outputs`
+/// with the file's spin law, `outputs_at_spin` with a law set at run time.
+fn prescribed_outputs(
+    eom: &EquationsOfMotion,
+    names: &[syn::Ident],
+    p: &Program,
+) -> (TokenStream, TokenStream) {
+    let mut all = p.inputs();
+    all.push(eom.omega);
+    all.sort_unstable();
+    all.dedup();
+    let pro = prologue(eom, &all, names, true);
+    let body = program_body(p, names, &ident("out"));
+    let pro_body = pro.body;
+    let n = index(eom.dof);
+    let uses_u = all
+        .iter()
+        .any(|&s| matches!(eom.symbols[s as usize], SymbolKind::Speed(_)));
+    let uname = if uses_u { quote!(u) } else { quote!(_u) };
+    let ucheck = if uses_u {
+        quote!(let u = &u[..#n];)
+    } else {
+        quote!()
+    };
+    let item = quote! {
+        /// Tip, energy and momentum with the hub motion given: (ω, ω̇) and θ.
+        fn outputs_at(spin: (f64, f64), theta: f64, q: &[f64], #uname: &[f64]) -> kanegen_runtime::Outputs {
+            let q = &q[..#n];
+            #ucheck
+            let mut out = [0.0f64; 3];
+            #pro_body
+            #body
+            kanegen_runtime::Outputs {
+                omega,
+                theta,
+                tip: out[0],
+                energy: out[1],
+                momentum: out[2],
+            }
+        }
+    };
+    let methods = quote! {
+        fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
+            outputs_at(spin_law(t), spin_angle(t), q, u)
+        }
+        fn outputs_at_spin(&self, spin: (f64, f64), theta: f64, q: &[f64], u: &[f64]) -> Option<kanegen_runtime::Outputs> {
+            Some(outputs_at(spin, theta, q, u))
+        }
+    };
+    (methods, item)
+}
+
 fn outputs_method(eom: &EquationsOfMotion, names: &[syn::Ident], p: &Program) -> TokenStream {
     let mut all = p.inputs();
     all.push(eom.omega);
@@ -901,7 +954,9 @@ impl<'a> ModelEmitter<'a> {
     /// `outputs` and the items it needs: symbolic for few transverse modes, otherwise
     /// quadrature from static tables (see [`SYMBOLIC_OUTPUT_MAX_TRANSVERSE`]).
     fn outputs(&self) -> (TokenStream, TokenStream) {
-        if symbolic_outputs(self.spec) {
+        if symbolic_outputs(self.spec) && !self.eom.free_hub {
+            prescribed_outputs(self.eom, &self.names, &self.progs.outputs)
+        } else if symbolic_outputs(self.spec) {
             (
                 outputs_method(self.eom, &self.names, &self.progs.outputs),
                 TokenStream::new(),

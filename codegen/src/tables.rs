@@ -258,10 +258,15 @@ fn outputs_method(eom: &EquationsOfMotion) -> TokenStream {
             }
         }
     } else {
+        // The spin law enters only through (ω, θ): `outputs_at_spin` takes them as given
+        // (a run-time spin law), `outputs` evaluates the file's law.
         quote! {
             fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
                 let (omega, _) = spin_law(t);
                 kanegen_runtime::fields::outputs(&OUTPUT_TABLES, omega, spin_angle(t), &q[..#n], &u[..#n])
+            }
+            fn outputs_at_spin(&self, spin: (f64, f64), theta: f64, q: &[f64], u: &[f64]) -> Option<kanegen_runtime::Outputs> {
+                Some(kanegen_runtime::fields::outputs(&OUTPUT_TABLES, spin.0, theta, &q[..#n], &u[..#n]))
             }
         }
     }

@@ -36,6 +36,7 @@
 pub mod analysis;
 pub mod check;
 pub mod fields;
+pub mod inputs;
 pub mod integrate;
 pub mod linalg;
 pub mod linear_tables;

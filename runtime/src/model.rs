@@ -112,39 +112,7 @@ pub trait Model: Sync {
     /// implements it with M⁻¹ folded into its coefficients at generation time (no solve
     /// at run time); the provided method assembles M and f and solves with LU.
     fn acceleration(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        let n = self.info().dof();
-        let mut m = vec![0.0; n * n];
-        self.mass(t, q, &mut m);
-        self.forcing(t, q, u, out);
-        // Gaussian elimination with partial pivoting (no dependency: this file is also
-        // compiled into codegen's table tests).
-        let at = |r: usize, c: usize| r + c * n;
-        for col in 0..n {
-            let piv = (col..n)
-                .max_by(|&i, &j| m[at(i, col)].abs().total_cmp(&m[at(j, col)].abs()))
-                .unwrap_or(col);
-            if m[at(piv, col)] == 0.0 {
-                out.iter_mut().for_each(|x| *x = f64::NAN);
-                return;
-            }
-            for c in 0..n {
-                m.swap(at(piv, c), at(col, c));
-            }
-            out.swap(piv, col);
-            for r in col + 1..n {
-                let f = m[at(r, col)] / m[at(col, col)];
-                if f != 0.0 {
-                    for c in col..n {
-                        m[at(r, c)] -= f * m[at(col, c)];
-                    }
-                    out[r] -= f * out[col];
-                }
-            }
-        }
-        for r in (0..n).rev() {
-            let s: f64 = (r + 1..n).map(|c| m[at(r, c)] * out[c]).sum();
-            out[r] = (out[r] - s) / m[at(r, r)];
-        }
+        solve_acceleration(self, t, q, u, out);
     }
     /// u̇ with the hub motion given (see [`Model::forcing_at_spin`]); the provided
     /// method ignores `spin`.
@@ -180,6 +148,64 @@ pub trait Model: Sync {
     fn spin_matrices(&self) -> Option<&'static SpinMatrices> {
         None
     }
+    /// The outputs with the hub motion given: `spin` = (ω, ω̇) and the hub angle `theta`
+    /// of a prescribed hub, instead of its spin law at t (what lets a run change the spin
+    /// law, see [`crate::inputs::Configured`]). Generated prescribed-hub models implement
+    /// it; the provided method returns `None` (free hubs carry ω and θ in the state).
+    fn outputs_at_spin(
+        &self,
+        spin: (f64, f64),
+        theta: f64,
+        q: &[f64],
+        u: &[f64],
+    ) -> Option<Outputs> {
+        let _ = (spin, theta, q, u);
+        None
+    }
     /// Tip deflection, energy, momentum and hub state.
     fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> Outputs;
+}
+
+/// u̇ = M⁻¹ f at (t, q, u) by assembling M and f and solving with partial pivoting (what
+/// [`Model::acceleration`] provides; NaN when M is singular).
+pub fn solve_acceleration<M: Model + ?Sized>(
+    model: &M,
+    t: f64,
+    q: &[f64],
+    u: &[f64],
+    out: &mut [f64],
+) {
+    let n = model.info().dof();
+    let mut m = vec![0.0; n * n];
+    model.mass(t, q, &mut m);
+    model.forcing(t, q, u, out);
+    // Gaussian elimination with partial pivoting (no dependency: this file is also
+    // compiled into codegen's table tests).
+    let at = |r: usize, c: usize| r + c * n;
+    for col in 0..n {
+        let piv = (col..n)
+            .max_by(|&i, &j| m[at(i, col)].abs().total_cmp(&m[at(j, col)].abs()))
+            .unwrap_or(col);
+        if m[at(piv, col)] == 0.0 {
+            out.iter_mut().for_each(|x| *x = f64::NAN);
+            return;
+        }
+        for c in 0..n {
+            m.swap(at(piv, c), at(col, c));
+        }
+        out.swap(piv, col);
+        for r in col + 1..n {
+            let f = m[at(r, col)] / m[at(col, col)];
+            if f != 0.0 {
+                for c in col..n {
+                    m[at(r, c)] -= f * m[at(col, c)];
+                }
+                out[r] -= f * out[col];
+            }
+        }
+    }
+    for r in (0..n).rev() {
+        let s: f64 = (r + 1..n).map(|c| m[at(r, c)] * out[c]).sum();
+        out[r] = (out[r] - s) / m[at(r, r)];
+    }
 }
