@@ -40,8 +40,12 @@ pub enum Command {
     List,
     /// Solve M u̇ = f at one state and print {"udot": [...]} as JSON.
     Rhs {
-        /// Model name (see `kanegen list`).
+        /// Model name (see `kanegen list`) or path to a model file.
         model: String,
+        /// Set a run-time input, e.g. `hub.steady_rate=12` or `initial.transverse=[0.01]`
+        /// (repeatable; validated like the model file).
+        #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+        set: Vec<crate::scene::Setting>,
         /// Time, s.
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         t: f64,
@@ -55,8 +59,12 @@ pub enum Command {
     /// Integrate a model; write its trajectory (CSV) and a plot (SVG). Defaults come
     /// from the model's `[simulation]` table. Exit code 3 when the run diverged.
     Simulate {
-        /// Model name (see `kanegen list`).
+        /// Model name (see `kanegen list`) or path to a model file.
         model: String,
+        /// Set a run-time input, e.g. `hub.steady_rate=12` or `initial.transverse=[0.01]`
+        /// (repeatable; validated like the model file).
+        #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+        set: Vec<crate::scene::Setting>,
         /// End time, s.
         #[arg(long)]
         t_end: Option<f64>,
@@ -101,7 +109,7 @@ pub enum Command {
     /// What the generator emits for a model: degrees of freedom, nonzero and constant
     /// entries, operation counts with and without specialisation.
     Inspect {
-        /// Model name (see `kanegen list`).
+        /// Model name (see `kanegen list`) or path to a model file.
         model: String,
         /// Print one JSON object instead of tables.
         #[arg(long)]
@@ -111,8 +119,12 @@ pub enum Command {
     /// the quadratic (gyroscopic) eigenproblem of the generated Jacobians. Divergent modes
     /// are reported as −σ/2π and flagged.
     Frequencies {
-        /// Model name (see `kanegen list`).
+        /// Model name (see `kanegen list`) or path to a model file.
         model: String,
+        /// Set a run-time input, e.g. `hub.steady_rate=12` or `initial.transverse=[0.01]`
+        /// (repeatable; validated like the model file).
+        #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+        set: Vec<crate::scene::Setting>,
         /// Spin rate Ω, rad/s (default: the model's steady rate, or ω(0) of a free hub).
         #[arg(long, allow_negative_numbers = true)]
         omega: Option<f64>,
@@ -124,8 +136,12 @@ pub enum Command {
     /// (and full order for full-order models), with f = Ω/2π and the zero-order loss of
     /// stability. Without --plot/--out the CSV goes to stdout.
     Campbell {
-        /// Model name (see `kanegen list`).
+        /// Model name (see `kanegen list`) or path to a model file.
         model: String,
+        /// Set a run-time input, e.g. `hub.steady_rate=12` or `initial.transverse=[0.01]`
+        /// (repeatable; validated like the model file).
+        #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+        set: Vec<crate::scene::Setting>,
         /// Spin range FROM:TO:STEP, rad/s.
         #[arg(long, allow_hyphen_values = true)]
         omega: String,
@@ -153,8 +169,12 @@ pub enum Command {
     /// methods at very tight tolerance, a ladder of steps or tolerances per method, median
     /// wall times; text table to stdout, CSV and a log-log SVG on request.
     WorkPrecision {
-        /// Model name (see `kanegen list`).
+        /// Model name (see `kanegen list`) or path to a model file.
         model: String,
+        /// Set a run-time input, e.g. `hub.steady_rate=12` or `initial.transverse=[0.01]`
+        /// (repeatable; validated like the model file).
+        #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+        set: Vec<crate::scene::Setting>,
         /// Comma-separated integrators (default: all).
         #[arg(long, value_delimiter = ',')]
         methods: Vec<String>,
@@ -179,6 +199,18 @@ pub enum Command {
         #[arg(long)]
         quick: bool,
     },
+    /// The Rust the build would generate for a model file (byte-identical to the build's
+    /// output for the same file); errors as `check`.
+    Generate {
+        /// Model file.
+        file: PathBuf,
+        /// Output file (default: stdout).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Simulate a grid of run-time inputs in parallel: the product of every --vary, N
+    /// points each, ends included; one CSV row per point, a plot of a metric.
+    Sweep(crate::sweep::SweepArgs),
     /// Validate model files with the build's own code path; exit 1 on any error.
     Check {
         /// Model files.
@@ -221,9 +253,16 @@ fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
     let mut out = std::io::stdout().lock();
     match cmd {
         Command::List => cmd_list(models, &mut out),
-        Command::Rhs { model, t, q, u } => cmd_rhs(models, &mut out, &model, t, &q, &u),
+        Command::Rhs {
+            model,
+            set,
+            t,
+            q,
+            u,
+        } => cmd_rhs(models, &mut out, (&model, &set), t, &q, &u),
         Command::Simulate {
             model,
+            set,
             t_end,
             integrator,
             step,
@@ -248,15 +287,25 @@ fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
                 hht_alpha,
                 progress: true,
             };
-            cmd_simulate(models, &model, &opts, csv_path.as_ref(), plot.as_ref())
+            cmd_simulate(
+                models,
+                (&model, &set),
+                &opts,
+                csv_path.as_ref(),
+                plot.as_ref(),
+            )
         }
         Command::Demo { out: dir } => cmd_demo(models, &mut out, &dir),
         Command::Inspect { model, json } => cmd_inspect(models, &mut out, &model, json),
-        Command::Frequencies { model, omega, json } => {
-            cmd_frequencies(models, &mut out, &model, omega, json)
-        }
+        Command::Frequencies {
+            model,
+            set,
+            omega,
+            json,
+        } => cmd_frequencies(models, &mut out, (&model, &set), omega, json),
         Command::Campbell {
             model,
+            set,
             omega,
             plot,
             out: csv,
@@ -264,7 +313,7 @@ fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
         } => cmd_campbell(
             models,
             &mut out,
-            &model,
+            (&model, &set),
             &omega,
             (plot.as_deref(), csv.as_deref()),
             modes,
@@ -274,6 +323,7 @@ fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
         }
         Command::WorkPrecision {
             model,
+            set,
             methods,
             t_end,
             out: csv_path,
@@ -281,13 +331,15 @@ fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
         } => cmd_work_precision(
             models,
             &mut out,
-            &model,
+            (&model, &set),
             &methods,
             t_end,
             (csv_path.as_ref(), plot.as_ref()),
         ),
         Command::Stability { json, quick } => cmd_stability(models, &mut out, json, quick),
         Command::Check { files } => cmd_check(&mut out, &files),
+        Command::Generate { file, out: rs } => cmd_generate(&mut out, &file, rs.as_deref()),
+        Command::Sweep(args) => crate::sweep::command(models, &args),
     }
 }
 
@@ -325,12 +377,14 @@ fn cmd_list(models: &Registry<'_>, out: &mut impl Write) -> Result<(), String> {
 fn cmd_rhs(
     models: &Registry<'_>,
     out: &mut impl Write,
-    model: &str,
+    model: (&str, &[crate::scene::Setting]),
     t: f64,
     q: &[f64],
     u: &[f64],
 ) -> Result<(), String> {
-    let m = models.find(model)?;
+    let loaded = crate::scene::Loaded::open(models, model.0)?;
+    let scene = loaded.with_sets(model.1)?;
+    let m = scene.model();
     let udot = rhs(m, t, q, u)?;
     let json = serde_json::json!({
         "model": m.info().name,
@@ -344,12 +398,14 @@ fn cmd_rhs(
 /// flag a divergence for the exit code (the result is still written).
 fn cmd_simulate(
     models: &Registry<'_>,
-    model: &str,
+    model: (&str, &[crate::scene::Setting]),
     opts: &crate::simulate::SimOptions,
     csv_path: Option<&PathBuf>,
     plot: Option<&PathBuf>,
 ) -> Result<(), String> {
-    let m = models.find(model)?;
+    let loaded = crate::scene::Loaded::open(models, model.0)?;
+    let scene = loaded.with_sets(model.1)?;
+    let m = scene.model();
     let r = crate::simulate::simulate(m, opts)?;
     if let Some(p) = csv_path {
         r.table.write(p)?;
@@ -379,8 +435,8 @@ fn cmd_inspect(
     model: &str,
     json: bool,
 ) -> Result<(), String> {
-    let m = models.find(model)?;
-    let report = inspect(m)?;
+    let loaded = crate::scene::Loaded::open(models, model)?;
+    let report = inspect(loaded.model())?;
     if json {
         w(writeln!(out, "{}", inspect_json(&report)))
     } else {
@@ -392,11 +448,13 @@ fn cmd_inspect(
 fn cmd_frequencies(
     models: &Registry<'_>,
     out: &mut impl Write,
-    model: &str,
+    model: (&str, &[crate::scene::Setting]),
     omega: Option<f64>,
     json: bool,
 ) -> Result<(), String> {
-    let m = models.find(model)?;
+    let loaded = crate::scene::Loaded::open(models, model.0)?;
+    let scene = loaded.with_sets(model.1)?;
+    let m = scene.model();
     let text = crate::analysis::frequencies_command(m, omega, json).map_err(|e| e.to_string())?;
     w(write!(out, "{text}"))
 }
@@ -405,12 +463,14 @@ fn cmd_frequencies(
 fn cmd_campbell(
     models: &Registry<'_>,
     out: &mut impl Write,
-    model: &str,
+    model: (&str, &[crate::scene::Setting]),
     omega: &str,
     (plot, csv): (Option<&Path>, Option<&Path>),
     modes: usize,
 ) -> Result<(), String> {
-    let m = models.find(model)?;
+    let loaded = crate::scene::Loaded::open(models, model.0)?;
+    let scene = loaded.with_sets(model.1)?;
+    let m = scene.model();
     let text =
         crate::analysis::campbell_command(m, omega, plot, csv, modes).map_err(|e| e.to_string())?;
     w(write!(out, "{text}"))
@@ -446,12 +506,14 @@ fn parse_methods(methods: &[String]) -> Result<Vec<kanegen_runtime::Method>, Str
 fn cmd_work_precision(
     models: &Registry<'_>,
     out: &mut impl Write,
-    model: &str,
+    model: (&str, &[crate::scene::Setting]),
     methods: &[String],
     t_end: Option<f64>,
     (csv_path, plot): (Option<&PathBuf>, Option<&PathBuf>),
 ) -> Result<(), String> {
-    let m = models.find(model)?;
+    let loaded = crate::scene::Loaded::open(models, model.0)?;
+    let scene = loaded.with_sets(model.1)?;
+    let m = scene.model();
     let mut opts = crate::workprecision::WpOptions {
         t_end,
         ..Default::default()
@@ -497,6 +559,32 @@ fn cmd_check(out: &mut impl Write, files: &[PathBuf]) -> Result<(), String> {
             eprintln!("{e}");
         }
         Err(format!("{} problem(s) in the model files", errs.len()))
+    }
+}
+
+/// `kanegen generate`: the generated Rust of one model file, to `--out` or stdout. The
+/// header names the file as given (relative to the current folder when inside it), as
+/// `build.rs` names `models/<name>.toml` from the repository root.
+fn cmd_generate(out: &mut impl Write, file: &Path, rs: Option<&Path>) -> Result<(), String> {
+    let text = std::fs::read_to_string(file)
+        .map_err(|e| format!("cannot read model file {}: {e}", file.display()))?;
+    let label = crate::scene::file_label(file);
+    match kanegen_codegen::generate(&label, &text) {
+        Ok(g) => match rs {
+            Some(p) => {
+                crate::output::write_atomic(p, g.source.as_bytes())?;
+                eprintln!("model `{}`: {} written", g.spec.name, p.display());
+                Ok(())
+            }
+            None => w(write!(out, "{}", g.source)),
+        },
+        Err(kanegen_codegen::Error::Model(errs)) => {
+            for e in &errs {
+                eprintln!("{e}");
+            }
+            Err(format!("{} problem(s) in the model files", errs.len()))
+        }
+        Err(e) => Err(e.to_string()),
     }
 }
 

@@ -14,11 +14,14 @@
 pub mod analysis;
 pub mod app;
 pub mod demo;
+pub mod interpreted;
 pub mod output;
 pub mod plot;
 pub mod registry;
+pub mod scene;
 pub mod simulate;
 pub mod stability;
+pub mod sweep;
 pub mod validation;
 pub mod workprecision;
 

@@ -1,0 +1,238 @@
+//! A model file that is not compiled in, derived at start-up and evaluated without a
+//! rebuild: [`Interpreted`] runs the straight-line programs the emitter would turn into
+//! Rust (`kanegen_codegen::emit::Programs`, CSE'd, interpreted by
+//! `kanegen_codegen::optimize::Program::eval`) — the same derivation, slower evaluation.
+//! Large models' outputs use the same quadrature tables the generated code would carry.
+
+use std::time::{Duration, Instant};
+
+use kanegen_codegen::emit::{self, Programs};
+use kanegen_codegen::expr::Sym;
+use kanegen_codegen::kane::{self, DeriveOptions};
+use kanegen_codegen::model::ModelSpec;
+use kanegen_codegen::optimize::Program;
+use kanegen_runtime::fields::{GridOptions, OutputTables};
+use kanegen_runtime::inputs::SpinUp;
+use kanegen_runtime::{Model, ModelInfo, Outputs, SimulationDefaults, SpinMatrices};
+
+/// The equations of a model file, derived now and evaluated by interpretation.
+pub struct Interpreted {
+    info: &'static ModelInfo,
+    law: Option<SpinUp>,
+    free: bool,
+    symbols: usize,
+    q: Vec<Sym>,
+    u: Vec<Sym>,
+    v: Vec<Sym>,
+    omega: Sym,
+    omega_dot: Sym,
+    progs: Programs,
+    acceleration: Option<Program>,
+    tables: Option<OutputTables>,
+    spin: &'static SpinMatrices,
+    source: (&'static str, &'static str),
+    derivation: Duration,
+}
+
+impl Interpreted {
+    /// Derive `spec` (read from `file` with contents `text`). The description, spin
+    /// matrices and source live for the rest of the process (a model is loaded once per
+    /// command).
+    pub fn derive(spec: &ModelSpec, file: &str, text: &str) -> Interpreted {
+        let start = Instant::now();
+        let symbolic = emit::symbolic_outputs(spec);
+        let eom = kane::derive(
+            spec,
+            DeriveOptions {
+                outputs: symbolic,
+                ..DeriveOptions::default()
+            },
+        );
+        let spin = kane::spin_matrices_with(spec, DeriveOptions::default(), Some(&eom));
+        let tables = (!symbolic).then(|| {
+            kanegen_codegen::tables::output_tables(spec, &eom, GridOptions::default())
+        });
+        let (q0, u0) = emit::initial_state(spec, &eom);
+        let coordinates: Vec<&'static str> = eom
+            .coordinates
+            .iter()
+            .map(|c| &*Box::leak(c.clone().into_boxed_str()))
+            .collect();
+        let sim = &spec.simulation;
+        let info = ModelInfo {
+            name: Box::leak(spec.name.clone().into_boxed_str()),
+            order: spec.order,
+            motion: spec.hub.motion,
+            coordinates: Box::leak(coordinates.into_boxed_slice()),
+            hub_inertia: spec.hub.inertia,
+            mass_constant: eom.mass_constant,
+            mass_symmetric: eom.mass_symmetric,
+            linear: eom.linear,
+            initial_q: Box::leak(q0.into_boxed_slice()),
+            initial_u: Box::leak(u0.into_boxed_slice()),
+            simulation: SimulationDefaults {
+                t_end: sim.t_end,
+                integrator: sim.integrator,
+                step: sim.step,
+                rtol: sim.rtol,
+                atol: sim.atol,
+            },
+        };
+        let progs = Programs::new(&eom);
+        let acceleration = eom
+            .acceleration
+            .as_ref()
+            .map(|ids| Program::build(&eom.graph, ids));
+        Interpreted {
+            info: Box::leak(Box::new(info)),
+            law: SpinUp::of(spec.hub.motion),
+            free: eom.free_hub,
+            symbols: eom.graph.symbol_count(),
+            q: eom.q.clone(),
+            u: eom.u.clone(),
+            v: eom.v.clone(),
+            omega: eom.omega,
+            omega_dot: eom.omega_dot,
+            progs,
+            acceleration,
+            tables,
+            spin: Box::leak(Box::new(spin)),
+            source: (
+                Box::leak(file.to_owned().into_boxed_str()),
+                Box::leak(text.to_owned().into_boxed_str()),
+            ),
+            derivation: start.elapsed(),
+        }
+    }
+
+    /// How long the derivation took.
+    pub fn derivation_time(&self) -> Duration {
+        self.derivation
+    }
+
+    /// (ω, ω̇) of the file's law at t ((0, 0) for a free hub, whose ω is u\[0\]).
+    fn spin_at(&self, t: f64) -> (f64, f64) {
+        self.law.map_or((0.0, 0.0), |l| l.rate(t))
+    }
+
+    /// Symbol values: q, u (or the direction v), and (ω, ω̇) of a prescribed hub.
+    fn values(&self, spin: (f64, f64), q: &[f64], u: Option<&[f64]>, v: Option<&[f64]>) -> Vec<f64> {
+        let mut vals = vec![0.0; self.symbols];
+        let n = self.q.len();
+        for i in 0..n {
+            vals[self.q[i] as usize] = q[i];
+            if let Some(u) = u {
+                vals[self.u[i] as usize] = u[i];
+            }
+            if let Some(v) = v {
+                vals[self.v[i] as usize] = v[i];
+            }
+        }
+        if !self.free {
+            vals[self.omega as usize] = spin.0;
+            vals[self.omega_dot as usize] = spin.1;
+        }
+        vals
+    }
+
+    fn outputs_with(&self, omega: f64, theta: f64, q: &[f64], u: &[f64]) -> Outputs {
+        let n = self.q.len();
+        let off = usize::from(self.free);
+        if let Some(t) = &self.tables {
+            return kanegen_runtime::fields::outputs(t, omega, theta, &q[off..n], &u[off..n]);
+        }
+        let mut out = [0.0; 3];
+        let vals = self.values((omega, 0.0), q, Some(u), None);
+        self.progs.outputs.eval(&vals, &mut out);
+        Outputs {
+            omega,
+            theta,
+            tip: out[0],
+            energy: out[1],
+            momentum: out[2],
+        }
+    }
+}
+
+impl Model for Interpreted {
+    fn info(&self) -> &'static ModelInfo {
+        self.info
+    }
+    fn spin(&self, t: f64) -> Option<(f64, f64)> {
+        self.law.map(|l| l.rate(t))
+    }
+    fn mass(&self, t: f64, q: &[f64], m: &mut [f64]) {
+        let vals = self.values(self.spin_at(t), q, None, None);
+        self.progs.mass.eval(&vals, m);
+    }
+    fn forcing(&self, t: f64, q: &[f64], u: &[f64], f: &mut [f64]) {
+        self.forcing_at_spin(self.spin_at(t), q, u, f);
+    }
+    fn forcing_dq(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
+        self.forcing_dq_at_spin(self.spin_at(t), q, u, out);
+    }
+    fn forcing_du(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
+        self.forcing_du_at_spin(self.spin_at(t), q, u, out);
+    }
+    fn mass_v_dq(&self, t: f64, q: &[f64], v: &[f64], out: &mut [f64]) {
+        let vals = self.values(self.spin_at(t), q, None, Some(v));
+        self.progs.mass_v_dq.eval(&vals, out);
+    }
+    fn forcing_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], f: &mut [f64]) {
+        let vals = self.values(spin, q, Some(u), None);
+        self.progs.forcing.eval(&vals, f);
+    }
+    fn forcing_dq_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
+        let vals = self.values(spin, q, Some(u), None);
+        self.progs.forcing_dq.eval(&vals, out);
+    }
+    fn forcing_du_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
+        let vals = self.values(spin, q, Some(u), None);
+        self.progs.forcing_du.eval(&vals, out);
+    }
+    fn acceleration(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
+        if self.acceleration.is_some() {
+            self.acceleration_at_spin(self.spin_at(t), q, u, out);
+        } else {
+            kanegen_runtime::model::solve_acceleration(self, t, q, u, out);
+        }
+    }
+    fn acceleration_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
+        match &self.acceleration {
+            Some(p) => p.eval(&self.values(spin, q, Some(u), None), out),
+            None => {
+                let n = self.q.len();
+                let mut m = vec![0.0; n * n];
+                self.mass(0.0, q, &mut m);
+                self.forcing_at_spin(spin, q, u, out);
+                let lu = nalgebra::DMatrix::from_column_slice(n, n, &m).lu();
+                let b = nalgebra::DVector::from_column_slice(out);
+                match lu.solve(&b) {
+                    Some(x) => out.copy_from_slice(x.as_slice()),
+                    None => out.iter_mut().for_each(|x| *x = f64::NAN),
+                }
+            }
+        }
+    }
+    fn source(&self) -> Option<(&'static str, &'static str)> {
+        Some(self.source)
+    }
+    fn spin_matrices(&self) -> Option<&'static SpinMatrices> {
+        Some(self.spin)
+    }
+    fn outputs_at_spin(
+        &self,
+        spin: (f64, f64),
+        theta: f64,
+        q: &[f64],
+        u: &[f64],
+    ) -> Option<Outputs> {
+        (!self.free).then(|| self.outputs_with(spin.0, theta, q, u))
+    }
+    fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> Outputs {
+        match self.law {
+            Some(l) => self.outputs_with(l.rate(t).0, l.angle(t), q, u),
+            None => self.outputs_with(u[0], q[0], q, u),
+        }
+    }
+}

@@ -1,0 +1,341 @@
+//! What a command runs: a model named on the command line — a compiled model's name or
+//! a path to a model file — with its run-time inputs changed by `--set KEY=VALUE`.
+//!
+//! - [`Loaded::open`]: a name is looked up in the [`Registry`]; anything ending in
+//!   `.toml` or containing a path separator is a file. A file whose text is a compiled
+//!   model's source runs that model; any other file is derived now and interpreted
+//!   ([`crate::interpreted::Interpreted`]), with one line on stderr saying so.
+//! - [`Loaded::with_sets`]: `--set` values are validated by re-validating the model file
+//!   with the values applied (the build's own rules, `kanegen_codegen::model`), and
+//!   reach the equations through [`kanegen_runtime::inputs::Configured`]. Only keys that
+//!   are inputs of the equations ([`INPUT_KEYS`], [`INPUT_PREFIXES`]) can be set; keys
+//!   folded into the generated code ([`FOLDED_KEYS`], [`FOLDED_PREFIXES`]) are refused.
+
+use std::path::Path;
+
+use kanegen_codegen::model::{ModelError, ModelSpec};
+use kanegen_runtime::inputs::Configured;
+use kanegen_runtime::{Model, ModelInfo};
+
+use crate::interpreted::Interpreted;
+use crate::registry::Registry;
+
+/// Keys always settable per run (PHYSICS.md §12): the spin law and the initial state.
+pub const INPUT_KEYS: &[&str] = &[
+    "hub.steady_rate",
+    "hub.ramp_time",
+    "initial.omega",
+    "initial.theta",
+    "initial.stretch_x",
+    "initial.stretch_x_rate",
+    "initial.stretch_y",
+    "initial.stretch_y_rate",
+    "initial.transverse",
+    "initial.transverse_rate",
+];
+
+/// Prefixes of further input keys (none yet; the hub torque law's `hub.torque.` joins
+/// here).
+pub const INPUT_PREFIXES: &[&str] = &[];
+
+/// Keys that enter the derived equations and are folded into the generated code.
+pub const FOLDED_KEYS: &[&str] = &[
+    "hub.inertia",
+    "hub.radius",
+    "plate.length",
+    "plate.width",
+    "plate.thickness",
+    "plate.youngs_modulus",
+    "plate.poisson_ratio",
+    "plate.areal_density",
+];
+
+/// Prefixes of folded keys.
+pub const FOLDED_PREFIXES: &[&str] = &["plate.", "damping."];
+
+/// True when a model argument names a file rather than a compiled model: it ends in
+/// `.toml` or contains a path separator.
+pub fn is_path(arg: &str) -> bool {
+    arg.ends_with(".toml") || arg.contains('/') || arg.contains(std::path::MAIN_SEPARATOR)
+}
+
+/// One `--set KEY=VALUE`, split.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Setting {
+    /// The dotted key as typed.
+    pub key: String,
+    /// The value as typed (a TOML value; a bare word is a string).
+    pub value: String,
+}
+
+impl std::str::FromStr for Setting {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s.split_once('=') {
+            Some((k, v)) if !k.trim().is_empty() && !v.trim().is_empty() => Ok(Setting {
+                key: k.trim().to_owned(),
+                value: v.trim().to_owned(),
+            }),
+            _ => Err(format!(
+                "--set expects KEY=VALUE (e.g. --set hub.steady_rate=12), got `{s}`"
+            )),
+        }
+    }
+}
+
+/// How a key may be set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum KeyKind {
+    /// An input: settable per run.
+    Input,
+    /// Folded into the generated code: refused.
+    Folded,
+    /// Not a key that can be set.
+    Unknown,
+}
+
+/// The kind of a dotted key.
+pub fn key_kind(key: &str) -> KeyKind {
+    if INPUT_KEYS.contains(&key) || INPUT_PREFIXES.iter().any(|p| key.starts_with(p)) {
+        KeyKind::Input
+    } else if FOLDED_KEYS.contains(&key) || FOLDED_PREFIXES.iter().any(|p| key.starts_with(p)) {
+        KeyKind::Folded
+    } else {
+        KeyKind::Unknown
+    }
+}
+
+/// The model a command runs on, before `--set`.
+pub struct Loaded<'a> {
+    base: Base<'a>,
+    /// `(file label, text)` of the model file, when known.
+    source: Option<(String, String)>,
+}
+
+enum Base<'a> {
+    Compiled(&'a dyn Model),
+    Interpreted(Box<Interpreted>),
+}
+
+impl<'a> Loaded<'a> {
+    /// Resolve a model argument: a compiled model's name, or a path to a model file.
+    ///
+    /// # Errors
+    /// An unknown name (listing the compiled models), an unreadable file (naming it) or
+    /// an invalid one (every problem, located, as `kanegen check` reports them).
+    pub fn open(models: &Registry<'a>, arg: &str) -> Result<Loaded<'a>, String> {
+        if !is_path(arg) {
+            let m = models.find(arg)?;
+            return Ok(Loaded {
+                base: Base::Compiled(m),
+                source: m.source().map(|(p, t)| (p.to_owned(), t.to_owned())),
+            });
+        }
+        let text = std::fs::read_to_string(arg)
+            .map_err(|e| format!("cannot read model file {arg}: {e}"))?;
+        let label = arg.replace('\\', "/");
+        let spec = kanegen_codegen::model::parse_model(&label, &text).map_err(errors)?;
+        if let Ok(m) = models.find(&spec.name)
+            && m.source().is_some_and(|(_, t)| t == text)
+        {
+            return Ok(Loaded {
+                base: Base::Compiled(m),
+                source: Some((label, text)),
+            });
+        }
+        let m = Interpreted::derive(&spec, &label, &text);
+        eprintln!(
+            "note: {arg} (model `{}`) is not compiled in: derived in {:.2} s and evaluated by the \
+             interpreter, slower than compiled code; for full speed copy it to models/ and rebuild \
+             (cargo build --release)",
+            spec.name,
+            m.derivation_time().as_secs_f64()
+        );
+        Ok(Loaded {
+            base: Base::Interpreted(Box::new(m)),
+            source: Some((label, text)),
+        })
+    }
+
+    /// The model as loaded (no `--set`).
+    pub fn model(&self) -> &dyn Model {
+        match &self.base {
+            Base::Compiled(m) => *m,
+            Base::Interpreted(m) => m.as_ref(),
+        }
+    }
+
+    /// True when the model is interpreted (not compiled in).
+    pub fn interpreted(&self) -> bool {
+        matches!(self.base, Base::Interpreted(_))
+    }
+
+    /// The validated model file with `sets` applied (no settings: the file as it is).
+    ///
+    /// # Errors
+    /// As [`Loaded::with_sets`].
+    pub fn spec_with(&self, sets: &[Setting]) -> Result<ModelSpec, String> {
+        let name = self.model().info().name;
+        let (label, text) = self
+            .source
+            .as_ref()
+            .ok_or_else(|| format!("model `{name}` carries no model file to apply --set to"))?;
+        for s in sets {
+            match key_kind(&s.key) {
+                KeyKind::Input => {}
+                KeyKind::Folded => {
+                    return Err(format!(
+                        "--set {}: `{}` enters the derived equations and is folded into the \
+                         generated code of model `{name}`; to set it per run, list it under \
+                         `[parameters] runtime = [\"{}\"]` in {label} and rebuild",
+                        s.key, s.key, s.key
+                    ));
+                }
+                KeyKind::Unknown => {
+                    return Err(format!(
+                        "--set {}: not a key that can be set per run; the settable keys are: {}",
+                        s.key,
+                        INPUT_KEYS.join(", ")
+                    ));
+                }
+            }
+        }
+        let text = apply_sets(text, sets)?;
+        kanegen_codegen::model::parse_model(label, &text).map_err(|errs| {
+            errs.iter()
+                .map(|e| match sets.iter().rfind(|s| e.key.as_deref() == Some(&s.key)) {
+                    Some(s) => format!("--set {}={}: {}", s.key, s.value, e.message),
+                    None => format!("with --set applied: {e}"),
+                })
+                .collect::<Vec<_>>()
+                .join("\n")
+        })
+    }
+
+    /// The model with `sets` applied to its run-time inputs.
+    ///
+    /// # Errors
+    /// A key that is folded into the generated code (saying how to make it a run-time
+    /// parameter), a key that is not settable (listing those that are), a value the model
+    /// file's validation rejects (its message, naming `--set KEY`).
+    pub fn with_sets(&self, sets: &[Setting]) -> Result<Scene<'_>, String> {
+        if sets.is_empty() {
+            return Ok(Scene::Plain(self.model()));
+        }
+        let spec = self.spec_with(sets)?;
+        let base = self.model();
+        let info = Box::leak(Box::new(configured_info(base.info(), &spec)));
+        Configured::new(base, info)
+            .map(Scene::Set)
+            .map_err(|e| e.to_string())
+    }
+}
+
+/// A model ready to run: as loaded, or with `--set` inputs.
+pub enum Scene<'a> {
+    /// No `--set`.
+    Plain(&'a dyn Model),
+    /// With run-time inputs.
+    Set(Configured<'a>),
+}
+
+impl Scene<'_> {
+    /// The model to run.
+    pub fn model(&self) -> &dyn Model {
+        match self {
+            Scene::Plain(m) => *m,
+            Scene::Set(c) => c,
+        }
+    }
+}
+
+/// `base` with the motion and initial state of `spec`.
+fn configured_info(base: &ModelInfo, spec: &ModelSpec) -> ModelInfo {
+    let (q, u) = initial_state(spec);
+    ModelInfo {
+        motion: spec.hub.motion,
+        initial_q: Box::leak(q.into_boxed_slice()),
+        initial_u: Box::leak(u.into_boxed_slice()),
+        ..*base
+    }
+}
+
+/// The initial (q, u) of a spec in coordinate order (what the generated `INITIAL_Q`,
+/// `INITIAL_U` hold), from the mode list alone.
+pub fn initial_state(spec: &ModelSpec) -> (Vec<f64>, Vec<f64>) {
+    use kanegen_core::ModeFamily;
+    let init = &spec.initial;
+    let modes = kanegen_codegen::kane::modes_of(spec);
+    let (mut q, mut u) = (Vec::new(), Vec::new());
+    if matches!(spec.hub.motion, kanegen_runtime::Motion::Free) {
+        q.push(init.theta);
+        u.push(init.omega);
+    }
+    for (fam, vals, rates) in [
+        (ModeFamily::StretchX, &init.stretch_x, &init.stretch_x_rate),
+        (ModeFamily::StretchY, &init.stretch_y, &init.stretch_y_rate),
+        (
+            ModeFamily::Transverse,
+            &init.transverse,
+            &init.transverse_rate,
+        ),
+    ] {
+        let count = modes.iter().filter(|m| m.family == fam).count();
+        for k in 0..count {
+            q.push(vals.get(k).copied().unwrap_or(0.0));
+            u.push(rates.get(k).copied().unwrap_or(0.0));
+        }
+    }
+    (q, u)
+}
+
+/// The model file's text with each `KEY=VALUE` written into its table (created when
+/// absent). VALUE is read as a TOML value; anything that is not one is a string.
+///
+/// # Errors
+/// A key whose parent is not a table.
+pub fn apply_sets(text: &str, sets: &[Setting]) -> Result<String, String> {
+    let mut doc: toml::Table = text
+        .parse()
+        .map_err(|e| format!("the model file does not parse: {e}"))?;
+    for s in sets {
+        let value = format!("v = {}", s.value)
+            .parse::<toml::Table>()
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .unwrap_or_else(|| toml::Value::String(s.value.clone()));
+        let parts: Vec<&str> = s.key.split('.').collect();
+        let (last, parents) = parts
+            .split_last()
+            .ok_or_else(|| format!("--set {}: empty key", s.key))?;
+        let mut table = &mut doc;
+        for p in parents {
+            let entry = table
+                .entry((*p).to_owned())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+            table = entry
+                .as_table_mut()
+                .ok_or_else(|| format!("--set {}: `{p}` is not a table in the model file", s.key))?;
+        }
+        table.insert((*last).to_owned(), value);
+    }
+    toml::to_string(&doc).map_err(|e| format!("cannot apply --set: {e}"))
+}
+
+fn errors(errs: Vec<ModelError>) -> String {
+    errs.iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// The label a file gets in a generated header: the path as given, `/`-separated, or
+/// relative to the current folder when it is inside it (what `build.rs` writes for the
+/// project's models when run from the repository root).
+pub fn file_label(path: &Path) -> String {
+    let rel = std::env::current_dir()
+        .ok()
+        .and_then(|cwd| path.strip_prefix(cwd).ok().map(Path::to_path_buf))
+        .unwrap_or_else(|| path.to_path_buf());
+    rel.to_string_lossy().replace('\\', "/")
+}
