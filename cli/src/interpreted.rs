@@ -49,9 +49,8 @@ impl Interpreted {
             },
         );
         let spin = kane::spin_matrices_with(spec, DeriveOptions::default(), Some(&eom));
-        let tables = (!symbolic).then(|| {
-            kanegen_codegen::tables::output_tables(spec, &eom, GridOptions::default())
-        });
+        let tables = (!symbolic)
+            .then(|| kanegen_codegen::tables::output_tables(spec, &eom, GridOptions::default()));
         let (q0, u0) = emit::initial_state(spec, &eom);
         let coordinates: Vec<&'static str> = eom
             .coordinates
@@ -116,7 +115,13 @@ impl Interpreted {
     }
 
     /// Symbol values: q, u (or the direction v), and (ω, ω̇) of a prescribed hub.
-    fn values(&self, spin: (f64, f64), q: &[f64], u: Option<&[f64]>, v: Option<&[f64]>) -> Vec<f64> {
+    fn values(
+        &self,
+        spin: (f64, f64),
+        q: &[f64],
+        u: Option<&[f64]>,
+        v: Option<&[f64]>,
+    ) -> Vec<f64> {
         let mut vals = vec![0.0; self.symbols];
         let n = self.q.len();
         for i in 0..n {

@@ -203,10 +203,12 @@ impl<'a> Loaded<'a> {
         let text = apply_sets(text, sets)?;
         kanegen_codegen::model::parse_model(label, &text).map_err(|errs| {
             errs.iter()
-                .map(|e| match sets.iter().rfind(|s| e.key.as_deref() == Some(&s.key)) {
-                    Some(s) => format!("--set {}={}: {}", s.key, s.value, e.message),
-                    None => format!("with --set applied: {e}"),
-                })
+                .map(
+                    |e| match sets.iter().rfind(|s| e.key.as_deref() == Some(&s.key)) {
+                        Some(s) => format!("--set {}={}: {}", s.key, s.value, e.message),
+                        None => format!("with --set applied: {e}"),
+                    },
+                )
                 .collect::<Vec<_>>()
                 .join("\n")
         })
@@ -313,9 +315,9 @@ pub fn apply_sets(text: &str, sets: &[Setting]) -> Result<String, String> {
             let entry = table
                 .entry((*p).to_owned())
                 .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-            table = entry
-                .as_table_mut()
-                .ok_or_else(|| format!("--set {}: `{p}` is not a table in the model file", s.key))?;
+            table = entry.as_table_mut().ok_or_else(|| {
+                format!("--set {}: `{p}` is not a table in the model file", s.key)
+            })?;
         }
         table.insert((*last).to_owned(), value);
     }

@@ -34,7 +34,12 @@ pub struct SweepArgs {
     pub model: Vec<String>,
     /// A varied input KEY=FROM:TO:N: N ≥ 2 points from FROM to TO, ends included
     /// (repeatable: the grid is the product).
-    #[arg(long = "vary", required = true, value_name = "KEY=FROM:TO:N", allow_hyphen_values = true)]
+    #[arg(
+        long = "vary",
+        required = true,
+        value_name = "KEY=FROM:TO:N",
+        allow_hyphen_values = true
+    )]
     pub vary: Vec<String>,
     /// Set a run-time input for every point (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
@@ -82,7 +87,9 @@ pub struct Vary {
 impl std::str::FromStr for Vary {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        let bad = |why: &str| format!("--vary {s}: {why}; expected KEY=FROM:TO:N, e.g. hub.steady_rate=5:20:16");
+        let bad = |why: &str| {
+            format!("--vary {s}: {why}; expected KEY=FROM:TO:N, e.g. hub.steady_rate=5:20:16")
+        };
         let (key, range) = s.split_once('=').ok_or_else(|| bad("no `=`"))?;
         let parts: Vec<&str> = range.split(':').collect();
         let [from, to, n] = parts.as_slice() else {
@@ -104,7 +111,9 @@ impl std::str::FromStr for Vary {
             return Err(bad(&format!("N = {n}: a sweep needs N ≥ 2 points")));
         }
         if from == to {
-            return Err(bad("FROM = TO: the range is empty (use --set for a single value)"));
+            return Err(bad(
+                "FROM = TO: the range is empty (use --set for a single value)",
+            ));
         }
         let values = (0..n)
             .map(|i| {
@@ -236,13 +245,12 @@ pub fn float_text(x: f64) -> String {
 /// A bad --vary, an invalid value at some point (named), options the integrator
 /// rejects, or an integration failure that is not divergence.
 pub fn run(models: &Registry<'_>, a: &SweepArgs, progress: bool) -> Result<Vec<Row>, String> {
-    let varies: Vec<Vary> = a
-        .vary
-        .iter()
-        .map(|v| v.parse())
-        .collect::<Result<_, _>>()?;
+    let varies: Vec<Vary> = a.vary.iter().map(|v| v.parse()).collect::<Result<_, _>>()?;
     if let Some(k) = varies.iter().enumerate().find_map(|(i, v)| {
-        varies[..i].iter().any(|w| w.key == v.key).then(|| v.key.clone())
+        varies[..i]
+            .iter()
+            .any(|w| w.key == v.key)
+            .then(|| v.key.clone())
     }) {
         return Err(format!("--vary {k} is given twice"));
     }
@@ -441,7 +449,10 @@ pub fn command(models: &Registry<'_>, a: &SweepArgs) -> Result<(), String> {
     let keys: Vec<String> = a
         .vary
         .iter()
-        .map(|v| v.split_once('=').map_or(v.clone(), |(k, _)| k.trim().to_owned()))
+        .map(|v| {
+            v.split_once('=')
+                .map_or(v.clone(), |(k, _)| k.trim().to_owned())
+        })
         .collect();
     if let Some(p) = &a.out {
         crate::output::write_atomic(p, &csv(a, &keys, &rows)?)?;
