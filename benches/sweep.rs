@@ -22,6 +22,7 @@ fn args(threads: usize) -> SweepArgs {
         out: None,
         plot: None,
         metric: "residual_tip".into(),
+        log_y: false,
     }
 }
 

@@ -73,6 +73,9 @@ pub struct SweepArgs {
     /// final_omega, steps, wall_s.
     #[arg(long, default_value = "residual_tip")]
     pub metric: String,
+    /// Logarithmic metric axis in the plot.
+    #[arg(long)]
+    pub log_y: bool,
 }
 
 /// One `--vary KEY=FROM:TO:N`.
@@ -436,7 +439,7 @@ pub fn panels(a: &SweepArgs, keys: &[String], rows: &[Row]) -> Result<Vec<Panel>
         x_label: keys[0].clone(),
         y_label: a.metric.clone(),
         series,
-        log: (false, false),
+        log: (false, a.log_y),
     }])
 }
 
