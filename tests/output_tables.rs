@@ -548,9 +548,23 @@ fn emitted_items_and_method_parse() {
             .unwrap_or_else(|e| panic!("{label}: items do not parse: {e}"));
         assert!(file.items.iter().any(|i| matches!(i,
             syn::Item::Static(s) if s.ident == "OUTPUT_TABLES")));
-        let method: syn::ImplItemFn = syn::parse2(tok.method.clone())
+        // `outputs`, and for a prescribed hub also `outputs_at_spin` (a run-time spin law).
+        let block: syn::ItemImpl = syn::parse_str(&format!("impl M {{ {} }}", tok.method))
             .unwrap_or_else(|e| panic!("{label}: method does not parse: {e}"));
-        assert_eq!(method.sig.ident, "outputs");
+        let names: Vec<String> = block
+            .items
+            .iter()
+            .filter_map(|i| match i {
+                syn::ImplItem::Fn(f) => Some(f.sig.ident.to_string()),
+                _ => None,
+            })
+            .collect();
+        let want: &[&str] = if eom.free_hub {
+            &["outputs"]
+        } else {
+            &["outputs", "outputs_at_spin"]
+        };
+        assert_eq!(names, want, "{label}");
         let text = tok.method.to_string();
         if eom.free_hub {
             assert!(text.contains("u [0]") && text.contains("q [0]"), "{text}");
