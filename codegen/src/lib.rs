@@ -29,6 +29,16 @@ use std::path::{Path, PathBuf};
 pub enum Error {
     /// The model file is invalid (every problem found, located).
     Model(Vec<model::ModelError>),
+    /// A validated model the generator could not turn into code: a derived quantity out
+    /// of range (naming the key that caused it) or an internal failure, never a panic.
+    Generate {
+        /// The model file.
+        file: String,
+        /// The dotted key that caused it, when known.
+        key: Option<String>,
+        /// What went wrong.
+        message: String,
+    },
     /// Reading a model or writing an output failed.
     Io {
         /// The file concerned.
@@ -49,6 +59,13 @@ impl fmt::Display for Error {
                     write!(f, "{e}")?;
                 }
                 Ok(())
+            }
+            Error::Generate { file, key, message } => {
+                write!(f, "{file}: ")?;
+                if let Some(k) = key {
+                    write!(f, "key `{k}`: ")?;
+                }
+                write!(f, "{message}")
             }
             Error::Io { path, source } => write!(f, "{}: {source}", path.display()),
         }
@@ -85,7 +102,49 @@ pub fn generate_with(
     opts: kane::DeriveOptions,
 ) -> Result<Generated, Error> {
     let spec = model::parse_model(file, text).map_err(Error::Model)?;
-    Ok(generate_spec(spec, file, text, opts))
+    try_generate_spec(spec, file, text, opts)
+}
+
+/// [`generate_spec`] that never panics: the spec's derived quantities are checked first
+/// ([`model::check_derived`], an error naming the key), and any failure of an internal
+/// invariant of the derivation or the emitter becomes [`Error::Generate`].
+///
+/// # Errors
+/// [`Error::Generate`] naming the file (and the key, when one caused it).
+pub fn try_generate_spec(
+    spec: model::ModelSpec,
+    file: &str,
+    text: &str,
+    opts: kane::DeriveOptions,
+) -> Result<Generated, Error> {
+    if let Err(e) = model::check_derived(&spec) {
+        return Err(Error::Generate {
+            file: file.to_owned(),
+            key: Some(e.key),
+            message: e.message,
+        });
+    }
+    // The checks above and in `model` keep every input-dependent failure out of the
+    // pipeline; this is the net for a broken internal invariant, so that a model file can
+    // never crash the build script or `kanegen` with a panic.
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        generate_spec(spec, file, text, opts)
+    }))
+    .map_err(|payload| {
+        let what = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("unknown failure");
+        Error::Generate {
+            file: file.to_owned(),
+            key: None,
+            message: format!(
+                "internal error of the generator ({what}); the model passed validation, so \
+                 this is a kanegen bug: please report it with the model file"
+            ),
+        }
+    })
 }
 
 /// The code of an already validated model (`file` and `text` go into the header and the
@@ -181,8 +240,8 @@ pub fn build_models(root: &Path, models_dir: &Path, out_dir: &Path) -> Result<Ve
     let mut generated: Vec<Generated> = specs
         .into_iter()
         .zip(&texts)
-        .map(|(spec, (label, text))| generate_spec(spec, label, text, Default::default()))
-        .collect();
+        .map(|(spec, (label, text))| try_generate_spec(spec, label, text, Default::default()))
+        .collect::<Result<_, _>>()?;
     generated.sort_by(|a, b| a.spec.name.cmp(&b.spec.name));
     for g in &generated {
         write_if_changed(&out_dir.join(format!("{}.rs", g.spec.name)), &g.source)?;

@@ -231,6 +231,46 @@ fn unique_names(
     }
 }
 
+/// What kanegen accepts: mode counts the generator handles within 60 s and 4 GB on a
+/// 2-core machine (measured with `benches/limits.sh`, README "Limits"), and value ranges
+/// in which every derived quantity (D = E h³/12(1−ν²), modal masses, stiffnesses, ω²,
+/// frequencies) stays finite and representable. [`parse_model`] (and so `kanegen check`)
+/// refuses anything outside them, naming the key and the limit.
+pub mod limits {
+    /// Most transverse modes nx·ny of a zero- or first-order model.
+    pub const MAX_TRANSVERSE: u32 = 100;
+    /// Most transverse modes nx·ny of a full-order model.
+    pub const MAX_TRANSVERSE_FULL: u32 = 20;
+    /// Most modes nx·ny of each stretch family.
+    pub const MAX_STRETCH: u32 = 40;
+    /// Most degrees of freedom in total (modes, plus the hub angle of a free hub).
+    pub const MAX_DOF: u32 = 181;
+    /// Smallest accepted value of a positive time, rate or tolerance.
+    pub const MIN_POSITIVE: f64 = 1e-12;
+    /// Range of the plate's length and width, m.
+    pub const PLATE_SIDE: (f64, f64) = (1e-3, 1e3);
+    /// Range of the plate's thickness, m.
+    pub const PLATE_THICKNESS: (f64, f64) = (1e-6, 1.0);
+    /// Range of Young's modulus, Pa.
+    pub const YOUNGS_MODULUS: (f64, f64) = (1e3, 1e13);
+    /// Range of the areal density, kg/m².
+    pub const AREAL_DENSITY: (f64, f64) = (1e-6, 1e6);
+    /// Largest hub inertia, kg m².
+    pub const MAX_HUB_INERTIA: f64 = 1e12;
+    /// Largest hub radius, m.
+    pub const MAX_HUB_RADIUS: f64 = 1e3;
+    /// Largest hub rate (steady rate, initial ω), rad/s.
+    pub const MAX_RATE: f64 = 1e4;
+    /// Largest |initial θ|, rad.
+    pub const MAX_ANGLE: f64 = 1e6;
+    /// Largest |initial modal coordinate or rate| (m, m/s).
+    pub const MAX_MODAL: f64 = 1e3;
+    /// Largest time (t_end, step, ramp_time), s.
+    pub const MAX_TIME: f64 = 1e9;
+    /// Largest tolerance (rtol, atol).
+    pub const MAX_TOLERANCE: f64 = 1.0;
+}
+
 // ---------------------------------------------------------------------------------------
 // Implementation
 // ---------------------------------------------------------------------------------------
@@ -469,11 +509,26 @@ enum Bound {
 struct Rule {
     bound: Bound,
     unit: &'static str,
+    /// Inclusive range kanegen supports (README "Limits"), on top of `bound`.
+    range: Option<(f64, f64)>,
 }
 
 impl Rule {
     const fn new(bound: Bound, unit: &'static str) -> Self {
-        Self { bound, unit }
+        Self {
+            bound,
+            unit,
+            range: None,
+        }
+    }
+
+    /// The same rule restricted to `lo..=hi`: the range in which every quantity derived
+    /// from the value stays finite and representable (README "Limits").
+    const fn within(self, lo: f64, hi: f64) -> Self {
+        Self {
+            range: Some((lo, hi)),
+            ..self
+        }
     }
 
     fn describe(self) -> String {
@@ -499,6 +554,24 @@ impl Rule {
                 Bound::Poisson => (0.0..0.5).contains(&x),
             }
     }
+
+    /// For a value the bound accepts: why it is outside kanegen's range, if it is.
+    fn out_of_range(self, x: f64) -> Option<String> {
+        let (lo, hi) = self.range?;
+        if (lo..=hi).contains(&x) {
+            return None;
+        }
+        let unit = if self.unit.is_empty() {
+            String::new()
+        } else {
+            format!(" {}", self.unit)
+        };
+        Some(format!(
+            "must be in {lo:e}..={hi:e}{unit}: kanegen's range, in which D = E h^3/12(1-nu^2), \
+             the modal masses, stiffnesses and frequencies stay finite and representable \
+             (see README \"Limits\")"
+        ))
+    }
 }
 
 /// Check one value against a numeric rule; records an error and returns None when bad.
@@ -515,7 +588,14 @@ fn check_number(cx: &mut Cx<'_>, v: &Spanned<DeValue<'_>>, key: String, rule: Ru
             cx.push(Some(&span), Some(key), msg);
             None
         }
-        Some(x) if rule.accepts(x) => Some(x),
+        Some(x) if rule.accepts(x) => match rule.out_of_range(x) {
+            None => Some(x),
+            Some(why) => {
+                let msg = format!("{why}, got {}", cx.excerpt(&span));
+                cx.push(Some(&span), Some(key), msg);
+                None
+            }
+        },
         Some(_) => {
             let msg = format!("{}, got {}", rule.describe(), cx.excerpt(&span));
             cx.push(Some(&span), Some(key), msg);
@@ -826,7 +906,7 @@ fn vector(
             cx,
             item,
             format!("{dk}[{i}]"),
-            Rule::new(Bound::Finite, unit),
+            Rule::new(Bound::Finite, unit).within(-limits::MAX_MODAL, limits::MAX_MODAL),
         ) {
             Some(x) => out.push(x),
             None => ok = false,
@@ -845,16 +925,21 @@ fn parse_located(file: &str, text: &str) -> Result<Parsed, Vec<ModelError>> {
     if !syntax.is_empty() {
         for e in syntax.iter().take(MAX_SYNTAX_ERRORS) {
             let span = e.span();
-            cx.push(
-                span.as_ref(),
-                None,
-                format!("TOML syntax error: {}", e.message()),
-            );
+            let message = match span
+                .as_ref()
+                .and_then(|s| duplicate_key(text, e.message(), s))
+            {
+                Some(named) => format!("TOML syntax error: {named}"),
+                None => format!("TOML syntax error: {}", e.message()),
+            };
+            cx.push(span.as_ref(), None, message);
         }
         if syntax.len() > MAX_SYNTAX_ERRORS {
             let more = syntax.len() - MAX_SYNTAX_ERRORS;
+            // Located at the first error not shown.
+            let next = syntax.get(MAX_SYNTAX_ERRORS).and_then(|e| e.span());
             cx.push(
-                None,
+                Some(&next.unwrap_or(0..0)),
                 None,
                 format!("{more} further TOML syntax errors not shown"),
             );
@@ -875,6 +960,69 @@ fn parse_located(file: &str, text: &str) -> Result<Parsed, Vec<ModelError>> {
         }
         _ => Err(cx.finish()),
     }
+}
+
+/// A "duplicate key" syntax error reworded to name the dotted key and both lines. toml
+/// gives the span of the second occurrence; the first is the earlier line of the same
+/// table that assigns the same key.
+fn duplicate_key(text: &str, message: &str, span: &Span) -> Option<String> {
+    if !message.contains("duplicate key") {
+        return None;
+    }
+    let raw = text.get(span.clone())?.trim();
+    let key = raw
+        .split('=')
+        .next()?
+        .trim()
+        .trim_matches(|c| c == '"' || c == '\'' || c == '[' || c == ']');
+    if key.is_empty() {
+        return None;
+    }
+    let line_of = |off: usize| text.get(..off).map_or(0, |t| t.matches('\n').count()) + 1;
+    let second = line_of(span.start);
+    // The table the second occurrence is in: the last header line before it.
+    let lines: Vec<&str> = text.lines().collect();
+    let mut table = String::new();
+    let mut start = 0;
+    for (i, l) in lines.iter().enumerate().take(second.saturating_sub(1)) {
+        let t = l.trim();
+        if t.starts_with('[') {
+            table = t.trim_matches(|c| c == '[' || c == ']').trim().to_owned();
+            start = i;
+        }
+    }
+    let assigns = |l: &str| {
+        l.split('=').next().is_some_and(|k| {
+            k.trim().trim_matches(|c| c == '"' || c == '\'') == key && l.contains('=')
+        })
+    };
+    let first = lines
+        .iter()
+        .enumerate()
+        .take(second.saturating_sub(1))
+        .skip(start)
+        .find(|(_, l)| assigns(l))
+        .map(|(i, _)| i + 1);
+    let dotted = if table.is_empty() {
+        key.to_owned()
+    } else {
+        format!("{table}.{key}")
+    };
+    let place = if table.is_empty() {
+        "at the top level".to_owned()
+    } else {
+        format!("in [{table}]")
+    };
+    Some(match first {
+        Some(f) => format!(
+            "duplicate key `{dotted}` {place}: first set on line {f}, again on line {second}; \
+             a key may be given once, remove one of them"
+        ),
+        None => format!(
+            "duplicate key `{dotted}` {place} (again on line {second}); a key may be given \
+             once, remove one of them"
+        ),
+    })
 }
 
 /// Validate the whole document; returns the spec when every part could be read
@@ -985,6 +1133,10 @@ fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
     // [modes]
     let modes_tab = sub_table(cx, root, "modes", MODES_KEYS);
     let (families, modes) = validate_modes(cx, &modes_tab);
+    let modes = match (&modes_tab, modes) {
+        (Got::Ok(t), Some(m)) => mode_limits(cx, t, m, order, motion_kind).then_some(m),
+        (_, m) => m,
+    };
 
     // [initial]
     let initial = match sub_table(cx, root, "initial", INITIAL_KEYS) {
@@ -1000,18 +1152,136 @@ fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
         Got::Bad => None,
     };
 
+    let spec = ModelSpec {
+        name: name?,
+        order: order?,
+        hub: hub?,
+        plate: plate?,
+        modes: modes?,
+        initial: initial?,
+        simulation: simulation?,
+    };
+    if let Err(e) = check_derived(&spec) {
+        let span = root
+            .get(e.key.split('.').next().unwrap_or(""))
+            .map(|v| v.span());
+        cx.push(span.as_ref(), Some(e.key), e.message);
+    }
     Some(Parsed {
-        spec: ModelSpec {
-            name: name?,
-            order: order?,
-            hub: hub?,
-            plate: plate?,
-            modes: modes?,
-            initial: initial?,
-            simulation: simulation?,
-        },
+        spec,
         name_location,
     })
+}
+
+/// A derived quantity of a spec that is not finite and representable.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DerivedError {
+    /// The dotted key whose value makes it so (the first of the keys it depends on).
+    pub key: String,
+    /// Which quantity, its value, and what it depends on.
+    pub message: String,
+}
+
+/// Check that the quantities the derivation builds from the spec's values are finite,
+/// non-zero where they divide, and far from overflow: the bending stiffness
+/// D = E h³/12(1−ν²), the plate mass ρ a b, the hub-and-plate inertia, the largest modal
+/// stiffness and ω² of each family present (beam eigenvalue bound (n + 1)π). Every spec
+/// [`parse_model`] accepts passes; a hand-built [`ModelSpec`] may not.
+///
+/// # Errors
+/// The first quantity out of range, naming the key that caused it.
+pub fn check_derived(spec: &ModelSpec) -> Result<(), DerivedError> {
+    // Values this far from overflow leave room for the products of the derivation
+    // (squares of rates, integrals of products of mode functions, the energy).
+    const HUGE: f64 = 1e150;
+    const TINY: f64 = 1e-150;
+    let p = &spec.plate;
+    let (a, b, h) = (p.length, p.width, p.thickness);
+    let m = spec.modes;
+    let max_n = |c: [u32; 2], i: usize| {
+        if family_len(c) == 0 {
+            0.0
+        } else {
+            f64::from(c[i])
+        }
+    };
+    let lx = std::f64::consts::PI
+        * (1.0
+            + max_n(m.transverse, 0)
+                .max(max_n(m.stretch_x, 0))
+                .max(max_n(m.stretch_y, 0)));
+    let ly = std::f64::consts::PI
+        * (1.0
+            + max_n(m.transverse, 1)
+                .max(max_n(m.stretch_x, 1))
+                .max(max_n(m.stretch_y, 1)));
+    let d = p.youngs_modulus * h.powi(3) / (12.0 * (1.0 - p.poisson_ratio * p.poisson_ratio));
+    let mass = p.areal_density * a * b;
+    let arm = spec.hub.radius + a;
+    let inertia = spec.hub.inertia + mass * arm * arm;
+    let bend = d * ((lx / a).powi(2) + (ly / b).powi(2)).powi(2);
+    let stretch = p.youngs_modulus * h * ((lx / a).powi(2) + (ly / b).powi(2));
+    let (rate, rate_key) = match spec.hub.motion {
+        Motion::SpinUp { steady_rate, .. } => (steady_rate, "hub.steady_rate"),
+        Motion::Free => (spec.initial.omega.abs(), "initial.omega"),
+    };
+    let checks: [(&str, &str, f64, bool); 7] = [
+        (
+            "plate.thickness",
+            "the bending stiffness D = E h^3/12(1-nu^2) (plate.thickness, plate.youngs_modulus, plate.poisson_ratio)",
+            d,
+            true,
+        ),
+        (
+            "plate.areal_density",
+            "the plate mass rho a b (plate.areal_density, plate.length, plate.width)",
+            mass,
+            true,
+        ),
+        (
+            "hub.inertia",
+            "the inertia J + rho a b (r0 + a)^2 (hub.inertia, hub.radius, plate.*)",
+            inertia,
+            false,
+        ),
+        (
+            "plate.length",
+            "the largest bending stiffness D k^4 a b (plate.length, plate.width, [modes])",
+            bend * a * b,
+            true,
+        ),
+        (
+            "plate.length",
+            "the largest omega^2 = D k^4 / rho of the bending modes (plate.*, [modes])",
+            bend / p.areal_density,
+            true,
+        ),
+        (
+            "plate.youngs_modulus",
+            "the largest omega^2 = E h k^2 / rho of the stretch modes (plate.*, [modes])",
+            stretch / p.areal_density,
+            true,
+        ),
+        (
+            rate_key,
+            "the centrifugal load rho a b (r0 + a) Omega^2 (hub rate, plate.*)",
+            mass * arm * rate * rate,
+            false,
+        ),
+    ];
+    for (key, what, v, divides) in checks {
+        let bad = !v.is_finite() || v.abs() > HUGE || (divides && v.abs() < TINY);
+        if bad {
+            return Err(DerivedError {
+                key: key.to_owned(),
+                message: format!(
+                    "{what} is {v:e}, outside the representable range {TINY:e}..{HUGE:e} \
+                     the derivation needs; choose values within README \"Limits\""
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 const MOTION_EXPLAIN: &str = " (\"spin_up\": prescribed spin-up law, eq. 31; \"free\": free hub)";
@@ -1047,18 +1317,19 @@ fn validate_hub(cx: &mut Cx<'_>, tab: &Tab<'_, '_>) -> Option<Hub> {
         cx,
         Some(tab),
         "inertia",
-        Rule::new(Bound::NonNegative, "kg m^2"),
+        Rule::new(Bound::NonNegative, "kg m^2").within(0.0, limits::MAX_HUB_INERTIA),
         0.0,
     );
     let radius = default_number(
         cx,
         Some(tab),
         "radius",
-        Rule::new(Bound::NonNegative, "m"),
+        Rule::new(Bound::NonNegative, "m").within(0.0, limits::MAX_HUB_RADIUS),
         0.0,
     );
-    let rate_rule = Rule::new(Bound::Positive, "rad/s");
-    let ramp_rule = Rule::new(Bound::Positive, "s");
+    let rate_rule =
+        Rule::new(Bound::Positive, "rad/s").within(limits::MIN_POSITIVE, limits::MAX_RATE);
+    let ramp_rule = Rule::new(Bound::Positive, "s").within(limits::MIN_POSITIVE, limits::MAX_TIME);
     let motion = match kind {
         Some(MotionKind::SpinUp) => {
             let steady_rate = required_number(cx, tab, "steady_rate", rate_rule);
@@ -1098,15 +1369,14 @@ fn validate_hub(cx: &mut Cx<'_>, tab: &Tab<'_, '_>) -> Option<Hub> {
 }
 
 fn validate_plate(cx: &mut Cx<'_>, tab: &Tab<'_, '_>) -> Option<Plate> {
-    let mut get = |key: &str, bound: Bound, unit: &'static str| {
-        required_number(cx, tab, key, Rule::new(bound, unit))
-    };
-    let length = get("length", Bound::Positive, "m");
-    let width = get("width", Bound::Positive, "m");
-    let thickness = get("thickness", Bound::Positive, "m");
-    let youngs_modulus = get("youngs_modulus", Bound::Positive, "Pa");
-    let poisson_ratio = get("poisson_ratio", Bound::Poisson, "");
-    let areal_density = get("areal_density", Bound::Positive, "kg/m^2");
+    let mut get = |key: &str, rule: Rule| required_number(cx, tab, key, rule);
+    let positive = |unit, (lo, hi)| Rule::new(Bound::Positive, unit).within(lo, hi);
+    let length = get("length", positive("m", limits::PLATE_SIDE));
+    let width = get("width", positive("m", limits::PLATE_SIDE));
+    let thickness = get("thickness", positive("m", limits::PLATE_THICKNESS));
+    let youngs_modulus = get("youngs_modulus", positive("Pa", limits::YOUNGS_MODULUS));
+    let poisson_ratio = get("poisson_ratio", Rule::new(Bound::Poisson, ""));
+    let areal_density = get("areal_density", positive("kg/m^2", limits::AREAL_DENSITY));
     Some(Plate {
         length: length?,
         width: width?,
@@ -1194,6 +1464,55 @@ fn validate_modes(cx: &mut Cx<'_>, tab: &Got<Tab<'_, '_>>) -> (Families, Option<
     (families, Some(modes))
 }
 
+/// The measured limits of the generator on the mode counts (README "Limits"); records an
+/// error and returns false when a count or the total is beyond them.
+fn mode_limits(
+    cx: &mut Cx<'_>,
+    tab: &Tab<'_, '_>,
+    m: Modes,
+    order: Option<Order>,
+    motion: Option<MotionKind>,
+) -> bool {
+    let why = "which generate in <= 60 s and 4 GB on a 2-core machine (see README \"Limits\")";
+    let full = order == Some(Order::Full);
+    let max_transverse = if full {
+        limits::MAX_TRANSVERSE_FULL
+    } else {
+        limits::MAX_TRANSVERSE
+    };
+    let order_name = if full { " at order \"full\"" } else { "" };
+    let mut ok = true;
+    for (key, c, max, what) in [
+        ("transverse", m.transverse, max_transverse, "transverse"),
+        ("stretch_x", m.stretch_x, limits::MAX_STRETCH, "stretch_x"),
+        ("stretch_y", m.stretch_y, limits::MAX_STRETCH, "stretch_y"),
+    ] {
+        let n = family_len(c);
+        if n > max as usize {
+            let span = tab.get(key).map(|v| v.span());
+            let msg = format!(
+                "[{}, {}] is {n} {what} modes; at most {max}{order_name}, {why}",
+                c[0], c[1]
+            );
+            cx.push(span.as_ref(), Some(tab.key(key)), msg);
+            ok = false;
+        }
+    }
+    let hub = usize::from(motion == Some(MotionKind::Free));
+    let dof = family_len(m.transverse) + family_len(m.stretch_x) + family_len(m.stretch_y) + hub;
+    if ok && dof > limits::MAX_DOF as usize {
+        let span = tab.span.clone();
+        let msg = format!(
+            "{dof} degrees of freedom in total (modes{}); at most {}, {why}",
+            if hub == 1 { " and the hub angle" } else { "" },
+            limits::MAX_DOF
+        );
+        cx.push(span.as_ref(), Some("modes".to_owned()), msg);
+        ok = false;
+    }
+    ok
+}
+
 /// Number of modes of a family (0 when absent).
 fn family_len(c: [u32; 2]) -> usize {
     if c[0] == 0 || c[1] == 0 {
@@ -1225,7 +1544,12 @@ fn validate_initial(
     motion: Option<MotionKind>,
 ) -> Option<Initial> {
     let mut hub_value = |key: &str, unit: &'static str| -> Option<f64> {
-        let rule = Rule::new(Bound::Finite, unit);
+        let max = if key == "omega" {
+            limits::MAX_RATE
+        } else {
+            limits::MAX_ANGLE
+        };
+        let rule = Rule::new(Bound::Finite, unit).within(-max, max);
         match number(cx, tab, key, rule) {
             Got::Absent => Some(0.0),
             Got::Bad => None,
@@ -1303,10 +1627,12 @@ fn validate_initial(
 }
 
 fn validate_simulation(cx: &mut Cx<'_>, tab: Option<&Tab<'_, '_>>) -> Option<Simulation> {
-    let t_end = default_number(cx, tab, "t_end", Rule::new(Bound::Positive, "s"), 10.0);
-    let step = default_number(cx, tab, "step", Rule::new(Bound::Positive, "s"), 1e-4);
-    let rtol = default_number(cx, tab, "rtol", Rule::new(Bound::Positive, ""), 1e-8);
-    let atol = default_number(cx, tab, "atol", Rule::new(Bound::Positive, ""), 1e-10);
+    let time = Rule::new(Bound::Positive, "s").within(limits::MIN_POSITIVE, limits::MAX_TIME);
+    let tol = Rule::new(Bound::Positive, "").within(limits::MIN_POSITIVE, limits::MAX_TOLERANCE);
+    let t_end = default_number(cx, tab, "t_end", time, 10.0);
+    let step = default_number(cx, tab, "step", time, 1e-4);
+    let rtol = default_number(cx, tab, "rtol", tol, 1e-8);
+    let atol = default_number(cx, tab, "atol", tol, 1e-10);
     let integrator = match tab {
         None => Some(0),
         Some(t) => match choice(cx, t, "integrator", Method::NAMES, "") {

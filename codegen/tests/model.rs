@@ -328,16 +328,18 @@ fn free_hub_and_optional_fields() {
     assert!(parse_model(FILE, &t).is_ok());
     let t = with(BASE, "poisson_ratio = 0.3", "poisson_ratio = 0.4999");
     assert!(parse_model(FILE, &t).is_ok());
-    let t = with(BASE, "transverse = [3, 2]", "transverse = [200, 200]");
+    // The largest counts accepted are the measured limits (README "Limits"); beyond them
+    // see `mode_counts_beyond_the_measured_limits_are_refused_with_the_limit`.
+    let t = with(BASE, "transverse = [3, 2]", "transverse = [10, 10]");
     assert_eq!(
         parse_model(FILE, &t)
             .expect("valid")
             .initial
             .transverse
             .len(),
-        40_000
+        100
     );
-    let t = with(BASE, "stretch_x = [2, 1]", "stretch_x = [200, 2]");
+    let t = with(BASE, "stretch_x = [2, 1]", "stretch_x = [20, 2]");
     assert!(parse_model(FILE, &t).is_ok());
 }
 
@@ -1252,4 +1254,144 @@ fn mutated_seed_files_never_panic() {
             }
         }
     }
+}
+
+// ---- Limits: what `check` accepts, the generator can do (README "Limits") ----------
+
+/// The single error of `text`, which must be rejected.
+fn only_error(text: &str) -> kanegen_codegen::model::ModelError {
+    let Err(errs) = parse_model(FILE, text) else {
+        panic!("must be rejected:\n{text}");
+    };
+    assert_eq!(errs.len(), 1, "{errs:#?}");
+    errs.into_iter().next().unwrap()
+}
+
+#[test]
+fn mode_counts_beyond_the_measured_limits_are_refused_with_the_limit() {
+    use kanegen_codegen::model::limits;
+    for counts in ["[200, 200]", "[64, 64]", "[30, 30]"] {
+        let e = only_error(&with(
+            BASE,
+            "transverse = [3, 2]",
+            &format!("transverse = {counts}"),
+        ));
+        assert_eq!(e.key.as_deref(), Some("modes.transverse"), "{e}");
+        assert_eq!(e.location, Some((17, 14)), "{e}");
+        let text = e.to_string();
+        assert!(
+            text.contains(&format!("at most {}", limits::MAX_TRANSVERSE)),
+            "{text}"
+        );
+        assert!(text.contains("60 s") && text.contains("README"), "{text}");
+    }
+    // The limit itself is accepted, one more is not.
+    let n = limits::MAX_TRANSVERSE;
+    assert!(
+        parse_model(
+            FILE,
+            &with(
+                BASE,
+                "transverse = [3, 2]",
+                &format!("transverse = [{n}, 1]")
+            )
+        )
+        .is_ok()
+    );
+    let e = only_error(&with(
+        BASE,
+        "transverse = [3, 2]",
+        &format!("transverse = [{}, 1]", n + 1),
+    ));
+    assert!(
+        e.message.contains(&format!("{} transverse modes", n + 1)),
+        "{e}"
+    );
+    // The full order has its own, smaller limit.
+    let full = with(BASE, "order = \"first\"", "order = \"full\"");
+    let m = limits::MAX_TRANSVERSE_FULL;
+    let e = only_error(&with(
+        &full,
+        "transverse = [3, 2]",
+        &format!("transverse = [{}, 1]", m + 1),
+    ));
+    assert!(
+        e.message
+            .contains(&format!("at most {m} at order \"full\"")),
+        "{e}"
+    );
+    // Stretch families.
+    let s = limits::MAX_STRETCH;
+    let e = only_error(&with(
+        BASE,
+        "stretch_x = [2, 1]",
+        &format!("stretch_x = [{}, 1]", s + 1),
+    ));
+    assert_eq!(e.key.as_deref(), Some("modes.stretch_x"), "{e}");
+}
+
+#[test]
+fn values_whose_derived_quantities_overflow_are_refused_naming_the_key() {
+    for (from, to, key, line) in [
+        ("length = 1.0", "length = 1e-200", "plate.length", 9),
+        ("width = 0.5", "width = 1e300", "plate.width", 10),
+        (
+            "thickness = 0.0025",
+            "thickness = 1e-300",
+            "plate.thickness",
+            11,
+        ),
+        (
+            "youngs_modulus = 7.0e10",
+            "youngs_modulus = 1e308",
+            "plate.youngs_modulus",
+            12,
+        ),
+        (
+            "areal_density = 7.5",
+            "areal_density = 5e-324",
+            "plate.areal_density",
+            14,
+        ),
+        (
+            "steady_rate = 10.0",
+            "steady_rate = 1e200",
+            "hub.steady_rate",
+            5,
+        ),
+    ] {
+        let e = only_error(&with(BASE, from, to));
+        assert_eq!(e.key.as_deref(), Some(key), "{e}");
+        assert_eq!(e.location.map(|l| l.0), Some(line), "{e}");
+        assert!(e.message.contains("Limits"), "{e}");
+    }
+    let free = free_base();
+    let e = only_error(&with(
+        &free,
+        "inertia = 500.0",
+        "inertia = 500.0\nradius = 1.7976931348623157e308",
+    ));
+    assert_eq!(e.key.as_deref(), Some("hub.radius"), "{e}");
+    // Values at the ends of the ranges are accepted and generate.
+    use kanegen_codegen::model::limits;
+    let (lo, hi) = limits::PLATE_SIDE;
+    let edge = with(
+        &with(BASE, "length = 1.0", &format!("length = {lo:e}")),
+        "width = 0.5",
+        &format!("width = {hi:e}"),
+    );
+    kanegen_codegen::generate(FILE, &edge).unwrap_or_else(|e| panic!("{e}"));
+}
+
+#[test]
+fn a_duplicate_key_names_the_key_and_both_lines() {
+    let text = with(BASE, "width = 0.5\n", "width = 0.5\nwidth = 0.7\n");
+    let e = only_error(&text);
+    assert_eq!(e.location.map(|l| l.0), Some(11), "{e}");
+    assert!(e.message.contains("`plate.width`"), "{e}");
+    assert!(
+        e.message.contains("line 10") && e.message.contains("line 11"),
+        "{e}"
+    );
+    assert!(e.message.contains("[plate]"), "{e}");
 }
