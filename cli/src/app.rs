@@ -20,6 +20,17 @@ pub const EXIT_USAGE: u8 = 1;
 /// syntax errors exit 2.
 pub const EXIT_DIVERGED: u8 = 3;
 
+/// Exit code of `simulate` stopped by SIGINT (Ctrl-C) or SIGTERM: the rows computed so
+/// far were written as a complete CSV and the summary says "interrupted at t = …"
+/// (128 + SIGINT, the shell convention).
+pub const EXIT_INTERRUPTED: u8 = 130;
+
+/// Largest CSV `simulate` writes without `--force`, bytes (estimated before the run).
+pub const MAX_OUTPUT_BYTES: f64 = 1e9;
+
+/// Set by `simulate` when SIGINT or SIGTERM stopped the run (read once by [`run`]).
+static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 /// Set by commands whose result is a divergence (read once by [`run`]).
 static DIVERGED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
@@ -53,7 +64,8 @@ pub enum Command {
         u: Vec<f64>,
     },
     /// Integrate a model; write its trajectory (CSV) and a plot (SVG). Defaults come
-    /// from the model's `[simulation]` table. Exit code 3 when the run diverged.
+    /// from the model's `[simulation]` table. Exit code 3 when the run diverged, 130 when
+    /// interrupted by SIGINT or SIGTERM (the rows computed so far are written).
     Simulate {
         /// Model name (see `kanegen list`).
         model: String,
@@ -91,6 +103,9 @@ pub enum Command {
         /// SVG plot of the tip deflection (and ω for a free hub) against time.
         #[arg(long)]
         plot: Option<PathBuf>,
+        /// Write the CSV even when it is estimated above 1 GB.
+        #[arg(long)]
+        force: bool,
     },
     /// Run the paper's scenes and write their plots, CSVs and a report into a folder.
     Demo {
@@ -205,6 +220,9 @@ where
         }
     };
     match execute(&Registry::new(models), cli.command) {
+        Ok(()) if INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) => {
+            ExitCode::from(EXIT_INTERRUPTED)
+        }
         Ok(()) if DIVERGED.load(std::sync::atomic::Ordering::Relaxed) => {
             ExitCode::from(EXIT_DIVERGED)
         }
@@ -235,6 +253,7 @@ fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
             dt_out,
             out: csv_path,
             plot,
+            force,
         } => {
             let opts = crate::simulate::SimOptions {
                 t_end,
@@ -248,7 +267,14 @@ fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
                 hht_alpha,
                 progress: true,
             };
-            cmd_simulate(models, &model, &opts, csv_path.as_ref(), plot.as_ref())
+            cmd_simulate(
+                models,
+                &model,
+                &opts,
+                csv_path.as_ref(),
+                plot.as_ref(),
+                force,
+            )
         }
         Command::Demo { out: dir } => cmd_demo(models, &mut out, &dir),
         Command::Inspect { model, json } => cmd_inspect(models, &mut out, &model, json),
@@ -340,19 +366,42 @@ fn cmd_rhs(
     w(writeln!(out, "{json}"))
 }
 
-/// `kanegen simulate`: integrate, write the requested files, summarise on stderr, and
-/// flag a divergence for the exit code (the result is still written).
+/// `kanegen simulate`: integrate, streaming the CSV rows as they are computed (renamed
+/// into place at the end), write the plot, summarise on stderr, and flag a divergence or
+/// an interruption (SIGINT/SIGTERM) for the exit code (the result is still written).
 fn cmd_simulate(
     models: &Registry<'_>,
     model: &str,
     opts: &crate::simulate::SimOptions,
     csv_path: Option<&PathBuf>,
     plot: Option<&PathBuf>,
+    force: bool,
 ) -> Result<(), String> {
     let m = models.find(model)?;
-    let r = crate::simulate::simulate(m, opts)?;
-    if let Some(p) = csv_path {
-        r.table.write(p)?;
+    if let Some(p) = csv_path
+        && !force
+    {
+        output_size_guard(m, opts, p)?;
+    }
+    let stop = crate::simulate::interrupt_flag()?;
+    let mut csv = match csv_path {
+        Some(p) => Some(crate::output::CsvStream::create(
+            p,
+            &crate::simulate::header(m),
+        )?),
+        None => None,
+    };
+    let mut sink = |row: &[f64]| match csv.as_mut() {
+        Some(c) => c.write_row(row),
+        None => Ok(()),
+    };
+    // On an error `csv` is dropped unfinished, which removes its temporary file.
+    let r = crate::simulate::simulate_with(m, opts, &mut sink, Some(stop))?;
+    if let Some(c) = csv {
+        c.finish()?;
+    }
+    if r.interrupted {
+        INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed);
     }
     if let Some(p) = plot {
         let free = matches!(m.info().motion, kanegen_runtime::model::Motion::Free);
@@ -364,6 +413,32 @@ fn cmd_simulate(
         DIVERGED.store(true, std::sync::atomic::Ordering::Relaxed);
     }
     Ok(())
+}
+
+/// Refuse a CSV estimated above [`MAX_OUTPUT_BYTES`], with the estimate and the fix.
+fn output_size_guard(
+    m: &dyn Model,
+    opts: &crate::simulate::SimOptions,
+    path: &Path,
+) -> Result<(), String> {
+    let Some((rows, cols, bytes)) = crate::simulate::estimate_output(m, opts)? else {
+        return Ok(());
+    };
+    if bytes <= MAX_OUTPUT_BYTES {
+        return Ok(());
+    }
+    let (t_end, dt) = match crate::simulate::resolve(m, opts) {
+        Ok((_, _, t_end, _)) => (t_end, t_end / 1e5),
+        Err(e) => return Err(e),
+    };
+    Err(format!(
+        "{}: the CSV would be about {:.1} GB ({rows:.0} rows x {cols} columns x <= 24 bytes), \
+         more than the 1 GB limit; write fewer rows with --dt-out (e.g. --dt-out {dt:e} gives \
+         {} rows up to t = {t_end} s), or pass --force to write it anyway",
+        path.display(),
+        bytes / 1e9,
+        (t_end / dt).floor() + 1.0
+    ))
 }
 
 /// `kanegen demo`: the paper's scenes into a folder; the report also goes to stdout.

@@ -13,6 +13,20 @@ use plotters::prelude::*;
 /// # Errors
 /// A message naming the file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
+    let tmp = temporary_beside(path)?;
+    std::fs::write(&tmp, bytes).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        format!("cannot write {}: {e}", tmp.display())
+    })?;
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        format!("cannot move {} into place: {e}", path.display())
+    })
+}
+
+/// The temporary file beside `path` that [`write_atomic`] and [`CsvStream`] write first:
+/// `.NAME.tmpPID` in the same folder (created if needed).
+fn temporary_beside(path: &Path) -> Result<PathBuf, String> {
     let parent = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -25,12 +39,152 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
     let mut tmp_name = std::ffi::OsString::from(".");
     tmp_name.push(name);
     tmp_name.push(format!(".tmp{}", std::process::id()));
-    let tmp = parent.join(tmp_name);
-    std::fs::write(&tmp, bytes).map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        format!("cannot move {} into place: {e}", path.display())
-    })
+    Ok(parent.join(tmp_name))
+}
+
+/// A CSV file written row by row as a run computes them: into a temporary file in the
+/// destination folder, renamed into place by [`CsvStream::finish`]. Dropped unfinished
+/// (an error, a panic unwinding), it removes the temporary file, so none is left behind;
+/// only complete rows are ever written.
+pub struct CsvStream {
+    path: PathBuf,
+    tmp: PathBuf,
+    writer: Option<csv::Writer<std::io::BufWriter<std::fs::File>>>,
+    columns: usize,
+    rows: u64,
+}
+
+impl CsvStream {
+    /// Create the temporary file beside `path` and write the header.
+    ///
+    /// # Errors
+    /// A message naming the file.
+    pub fn create<H: AsRef<str>>(path: &Path, header: &[H]) -> Result<CsvStream, String> {
+        let tmp = temporary_beside(path)?;
+        let file = std::fs::File::create(&tmp)
+            .map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
+        let mut stream = CsvStream {
+            path: path.to_path_buf(),
+            tmp,
+            writer: Some(csv::Writer::from_writer(std::io::BufWriter::new(file))),
+            columns: header.len(),
+            rows: 0,
+        };
+        let r = match stream.writer.as_mut() {
+            Some(w) => w.write_record(header.iter().map(AsRef::as_ref)),
+            None => Ok(()),
+        };
+        r.map_err(|e| stream.error(&e))?;
+        Ok(stream)
+    }
+
+    fn error(&self, e: &dyn std::fmt::Display) -> String {
+        format!("cannot write {}: {e}", self.tmp.display())
+    }
+
+    /// Append one row (shortest round-trip numbers, as [`Table::to_csv`]).
+    ///
+    /// # Errors
+    /// A row of the wrong length, or a write failure naming the file.
+    pub fn write_row(&mut self, row: &[f64]) -> Result<(), String> {
+        if row.len() != self.columns {
+            return Err(format!(
+                "row {} has {} values for {} columns",
+                self.rows,
+                row.len(),
+                self.columns
+            ));
+        }
+        let r = match self.writer.as_mut() {
+            Some(w) => w.write_record(row.iter().map(|v| v.to_string())),
+            None => Ok(()),
+        };
+        r.map_err(|e| self.error(&e))?;
+        self.rows += 1;
+        Ok(())
+    }
+
+    /// Rows written so far (header not counted).
+    pub fn rows(&self) -> u64 {
+        self.rows
+    }
+
+    /// Flush, close and rename the file into place.
+    ///
+    /// # Errors
+    /// A message naming the file (the temporary file is removed).
+    pub fn finish(mut self) -> Result<(), String> {
+        let Some(w) = self.writer.take() else {
+            return Ok(());
+        };
+        let file = w
+            .into_inner()
+            .map_err(|e| self.error(&e.error().to_string()))?;
+        file.into_inner()
+            .map_err(|e| self.error(&e.error().to_string()))?
+            .sync_all()
+            .map_err(|e| self.error(&e))?;
+        std::fs::rename(&self.tmp, &self.path)
+            .map_err(|e| format!("cannot move {} into place: {e}", self.path.display()))
+    }
+}
+
+impl Drop for CsvStream {
+    fn drop(&mut self) {
+        // Finished streams were renamed; an unfinished one leaves nothing behind.
+        let _ = std::fs::remove_file(&self.tmp);
+    }
+}
+
+/// A bounded, thinned copy of a long series for a plot: at most about `2·cap` points in
+/// memory whatever the length of the run, keeping per bucket the first, lowest and highest
+/// point (so peaks survive) and always the last point.
+#[derive(Clone, Debug)]
+pub struct Decimator {
+    cap: usize,
+    points: Vec<(f64, f64)>,
+    last: Option<(f64, f64)>,
+}
+
+impl Decimator {
+    /// Keep about `cap` points (at least 6).
+    pub fn new(cap: usize) -> Decimator {
+        Decimator {
+            cap: cap.max(6),
+            points: Vec::new(),
+            last: None,
+        }
+    }
+
+    /// Add a point.
+    pub fn push(&mut self, p: (f64, f64)) {
+        self.points.push(p);
+        self.last = Some(p);
+        if self.points.len() >= 2 * self.cap {
+            self.points = thin(std::mem::take(&mut self.points), self.cap);
+        }
+    }
+
+    /// Points held now (bounded by about `2·cap`).
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// True when no point was added.
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// The thinned series, ending with the last point added.
+    pub fn points(&self) -> Vec<(f64, f64)> {
+        let mut out = thin(self.points.clone(), self.cap);
+        if let Some(l) = self.last
+            && out.last() != Some(&l)
+        {
+            out.push(l);
+        }
+        out
+    }
 }
 
 /// A table of named columns, written as CSV with the `csv` crate.

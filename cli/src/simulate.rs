@@ -2,9 +2,11 @@
 //! coordinates, summarise it, plot it.
 
 use std::ops::ControlFlow;
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use crate::output::{Panel, Series, Table};
+use crate::output::{Decimator, Panel, Series, Table};
 use kanegen_runtime::integrate::{self, Outcome, OutputSpec, Report, Run, Settings};
 use kanegen_runtime::model::{Model, Motion};
 
@@ -33,6 +35,136 @@ pub struct SimOptions {
     pub progress: bool,
 }
 
+/// Points kept per plotted series (the plot of a run of any length is drawn from about
+/// this many points, thinned while the run goes).
+pub const PLOT_POINTS: usize = 4000;
+
+/// Start, end and largest deviation from the start of one output column.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Drift {
+    /// The first value.
+    pub first: Option<f64>,
+    /// The last value.
+    pub last: f64,
+    /// max |v − first|.
+    pub max_dev: f64,
+}
+
+impl Drift {
+    fn push(&mut self, v: f64) {
+        let first = *self.first.get_or_insert(v);
+        self.last = v;
+        self.max_dev = self.max_dev.max((v - first).abs());
+    }
+
+    /// (end − first)/|first| and max |v − first|/|first|; (0, 0) without rows.
+    pub fn relative(&self) -> (f64, f64) {
+        let Some(v0) = self.first else {
+            return (0.0, 0.0);
+        };
+        let scale = v0.abs().max(f64::MIN_POSITIVE);
+        ((self.last - v0) / scale, self.max_dev / scale)
+    }
+}
+
+/// What the summary and the plot need from the rows, in memory bounded whatever the run's
+/// length: running extremes and drifts, and thinned series for the plot.
+#[derive(Clone, Debug)]
+pub struct RunStats {
+    /// Rows seen.
+    pub rows: u64,
+    /// max |tip|.
+    pub max_tip: f64,
+    /// The last row's tip deflection (NaN without rows).
+    pub last_tip: f64,
+    /// Energy column.
+    pub energy: Drift,
+    /// Momentum column.
+    pub momentum: Drift,
+    /// (t, tip), thinned.
+    pub tip: Decimator,
+    /// (t, ω), thinned.
+    pub omega: Decimator,
+}
+
+impl Default for RunStats {
+    fn default() -> Self {
+        RunStats {
+            rows: 0,
+            max_tip: 0.0,
+            last_tip: f64::NAN,
+            energy: Drift::default(),
+            momentum: Drift::default(),
+            tip: Decimator::new(PLOT_POINTS),
+            omega: Decimator::new(PLOT_POINTS),
+        }
+    }
+}
+
+impl RunStats {
+    /// Take one row `t, omega, tip, energy, momentum, …`.
+    fn push(&mut self, row: &[f64]) {
+        let [t, omega, tip, energy, momentum, ..] = *row else {
+            return;
+        };
+        self.rows += 1;
+        self.max_tip = self.max_tip.max(tip.abs());
+        self.last_tip = tip;
+        self.energy.push(energy);
+        self.momentum.push(momentum);
+        self.tip.push((t, tip));
+        self.omega.push((t, omega));
+    }
+}
+
+/// Estimated size of the CSV of a run: (rows, columns, bytes), with at most 24 bytes per
+/// field (a shortest round-trip f64 and its separator). `None` when the number of rows
+/// cannot be known before the run (an adaptive method without `--dt-out`).
+///
+/// # Errors
+/// Invalid options, as [`simulate`].
+pub fn estimate_output(
+    model: &dyn Model,
+    o: &SimOptions,
+) -> Result<Option<(f64, usize, f64)>, String> {
+    let (name, settings, t_end, _) = resolve(model, o)?;
+    let columns = header(model).len();
+    let interval = match o.dt_out {
+        Some(dt) => dt,
+        None => {
+            let adaptive = name
+                .parse::<kanegen_runtime::Method>()
+                .is_ok_and(|m| m.is_adaptive());
+            if adaptive {
+                return Ok(None);
+            }
+            settings.step
+        }
+    };
+    if !(interval.is_finite() && interval > 0.0) {
+        return Ok(None);
+    }
+    let rows = (t_end / interval).floor() + 1.0;
+    Ok(Some((rows, columns, rows * columns as f64 * 24.0)))
+}
+
+/// The process-wide flag set by SIGINT (Ctrl-C) and SIGTERM, installing the handler on
+/// first use. A run given it stops at its next output row.
+///
+/// # Errors
+/// The handler could not be installed.
+pub fn interrupt_flag() -> Result<&'static AtomicBool, String> {
+    static FLAG: AtomicBool = AtomicBool::new(false);
+    static INSTALLED: OnceLock<Result<(), String>> = OnceLock::new();
+    INSTALLED
+        .get_or_init(|| {
+            ctrlc::set_handler(|| FLAG.store(true, Ordering::SeqCst))
+                .map_err(|e| format!("cannot install the SIGINT/SIGTERM handler: {e}"))
+        })
+        .clone()?;
+    Ok(&FLAG)
+}
+
 /// A finished (or diverged) run.
 pub struct SimResult {
     /// The model's name.
@@ -41,8 +173,13 @@ pub struct SimResult {
     pub integrator: String,
     /// Fixed step or tolerance used, for the summary.
     pub setting: String,
-    /// Rows: `t, omega, tip, energy, momentum, [theta], q_…`.
+    /// Rows: `t, omega, tip, energy, momentum, [theta], q_…` ([`simulate`]); only the
+    /// header when the rows were streamed ([`simulate_with`]).
     pub table: Table,
+    /// Summary statistics and plot series of the rows (bounded memory).
+    pub stats: RunStats,
+    /// The run was stopped by SIGINT or SIGTERM (at `report.t_reached`).
+    pub interrupted: bool,
     /// The driver's report (outcome and statistics).
     pub report: Report,
     /// Wall time of the integration (output sampling included).
@@ -55,35 +192,17 @@ pub struct SimResult {
 impl SimResult {
     /// max |tip| over the rows.
     pub fn max_tip(&self) -> f64 {
-        self.table
-            .column("tip")
-            .unwrap_or_default()
-            .iter()
-            .fold(0.0, |m, v| m.max(v.abs()))
+        self.stats.max_tip
     }
 
     /// (E_end − E_0)/|E_0| and max |E − E_0|/|E_0| over the rows.
     pub fn energy_drift(&self) -> (f64, f64) {
-        let e = self.table.column("energy").unwrap_or_default();
-        let Some(&e0) = e.first() else {
-            return (0.0, 0.0);
-        };
-        let scale = e0.abs().max(f64::MIN_POSITIVE);
-        let last = e.last().copied().unwrap_or(e0);
-        let max = e.iter().fold(0.0f64, |m, v| m.max((v - e0).abs()));
-        ((last - e0) / scale, max / scale)
+        self.stats.energy.relative()
     }
 
     /// Same as [`SimResult::energy_drift`] for the angular momentum.
     pub fn momentum_drift(&self) -> (f64, f64) {
-        let h = self.table.column("momentum").unwrap_or_default();
-        let Some(&h0) = h.first() else {
-            return (0.0, 0.0);
-        };
-        let scale = h0.abs().max(f64::MIN_POSITIVE);
-        let last = h.last().copied().unwrap_or(h0);
-        let max = h.iter().fold(0.0f64, |m, v| m.max((v - h0).abs()));
-        ((last - h0) / scale, max / scale)
+        self.stats.momentum.relative()
     }
 
     /// True when the run diverged.
@@ -121,13 +240,12 @@ impl SimResult {
             self.energy_drift_text()
         );
         match &self.report.outcome {
+            Outcome::Stopped { t } if self.interrupted => out.push_str(&format!(
+                "\n  interrupted at t = {t:.6} s (SIGINT/SIGTERM): {} complete rows up to there were written",
+                self.stats.rows
+            )),
             Outcome::Diverged { t, .. } => {
-                let tip = self
-                    .table
-                    .rows
-                    .last()
-                    .map_or(f64::NAN, |r| r[2])
-                    .to_string();
+                let tip = self.stats.last_tip.to_string();
                 out.push_str(&format!(
                     "\n  DIVERGED: {} (last written row: tip = {tip} m; rows up to t = {t:.6} s were written)",
                     self.report.outcome
@@ -140,10 +258,11 @@ impl SimResult {
 
     /// The figure: tip deflection against time, and ω against time for a free hub.
     pub fn panels(&self, free_hub: bool) -> Vec<Panel> {
-        let t = self.table.column("t").unwrap_or_default();
         let series = |name: &str| -> Vec<(f64, f64)> {
-            let v = self.table.column(name).unwrap_or_default();
-            t.iter().copied().zip(v).collect()
+            match name {
+                "tip" => self.stats.tip.points(),
+                _ => self.stats.omega.points(),
+            }
         };
         let title = format!(
             "{} — {} ({}){}",
@@ -156,7 +275,7 @@ impl SimResult {
             title,
             x_label: "t [s]".into(),
             y_label: "tip deflection u3(a, b/2) [m]".into(),
-            series: vec![Series::line("tip", series("tip"), 4000)],
+            series: vec![Series::line("tip", series("tip"), PLOT_POINTS)],
             log: (false, false),
         }];
         if free_hub {
@@ -164,7 +283,7 @@ impl SimResult {
                 title: "hub rate".into(),
                 x_label: "t [s]".into(),
                 y_label: "ω [rad/s]".into(),
-                series: vec![Series::line("omega", series("omega"), 4000)],
+                series: vec![Series::line("omega", series("omega"), PLOT_POINTS)],
                 log: (false, false),
             });
         }
@@ -251,11 +370,33 @@ pub fn resolve(
     Ok((name, s, t_end, setting))
 }
 
-/// Run a model.
+/// Run a model, keeping every row in [`SimResult::table`].
 ///
 /// # Errors
 /// Invalid options or an integration failure that is not divergence.
 pub fn simulate(model: &dyn Model, o: &SimOptions) -> Result<SimResult, String> {
+    let mut rows = Vec::new();
+    let mut keep = |row: &[f64]| {
+        rows.push(row.to_vec());
+        Ok(())
+    };
+    let mut r = simulate_with(model, o, &mut keep, None)?;
+    r.table.rows = rows;
+    Ok(r)
+}
+
+/// Run a model, handing each row to `sink` as it is computed (nothing accumulates: the
+/// summary and the plot come from [`RunStats`]). With `stop`, the run ends at the next
+/// output row once the flag is set ([`SimResult::interrupted`]).
+///
+/// # Errors
+/// Invalid options, an integration failure that is not divergence, or the sink's error.
+pub fn simulate_with(
+    model: &dyn Model,
+    o: &SimOptions,
+    sink: &mut dyn FnMut(&[f64]) -> Result<(), String>,
+    stop: Option<&AtomicBool>,
+) -> Result<SimResult, String> {
     let info = model.info();
     let (name, settings, t_end, setting) = resolve(model, o)?;
     let mut integ = integrate::by_name(&name, &settings).map_err(|e| e.to_string())?;
@@ -266,21 +407,33 @@ pub fn simulate(model: &dyn Model, o: &SimOptions) -> Result<SimResult, String> 
     };
     let run = Run::new(t_end, output);
     let free = matches!(info.motion, Motion::Free);
-    let mut table = Table {
+    let table = Table {
         header: header(model),
         rows: Vec::new(),
     };
+    let mut stats = RunStats::default();
+    let mut sink_error = None;
+    let mut interrupted = false;
+    let mut row = Vec::with_capacity(table.header.len());
     let mut observer = |t: f64, q: &[f64], u: &[f64]| {
         let out = model.outputs(t, q, u);
-        let mut row = Vec::with_capacity(table.header.len());
+        row.clear();
         row.extend_from_slice(&[t, out.omega, out.tip, out.energy, out.momentum]);
         if free {
             row.push(out.theta);
-            row.extend_from_slice(&q[1..]);
+            row.extend_from_slice(q.get(1..).unwrap_or_default());
         } else {
             row.extend_from_slice(q);
         }
-        table.rows.push(row);
+        stats.push(&row);
+        if let Err(e) = sink(&row) {
+            sink_error = Some(e);
+            return ControlFlow::Break(());
+        }
+        if stop.is_some_and(|f| f.load(Ordering::SeqCst)) {
+            interrupted = true;
+            return ControlFlow::Break(());
+        }
         ControlFlow::Continue(())
     };
     let start = Instant::now();
@@ -324,11 +477,16 @@ pub fn simulate(model: &dyn Model, o: &SimOptions) -> Result<SimResult, String> 
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
+    if let Some(e) = sink_error {
+        return Err(e);
+    }
     Ok(SimResult {
         model: info.name,
         integrator: name,
         setting,
         table,
+        stats,
+        interrupted,
         report,
         wall: start.elapsed(),
         free_hub: free,

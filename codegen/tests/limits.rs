@@ -56,7 +56,7 @@ fn largest_accepted_model_generates_within_limits() {
         return;
     }
     for order in ["zero", "first", "full"] {
-        let text = largest(&order);
+        let text = largest(order);
         assert!(
             kanegen_codegen::model::parse_model("models/largest.toml", &text).is_ok(),
             "{order}: the largest model must be accepted"
