@@ -5,10 +5,10 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
-/// The generated models, one module per `models/<name>.toml`.
-pub mod models {
-    include!(concat!(env!("OUT_DIR"), "/registry.rs"));
-}
+kanegen_runtime::include_models!(
+    /// The generated models, one module per `models/<name>.toml`.
+    pub mod models
+);
 
 pub use kanegen_runtime::Model;
 

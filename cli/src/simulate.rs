@@ -5,8 +5,9 @@ use std::ops::ControlFlow;
 use std::time::{Duration, Instant};
 
 use crate::output::{Panel, Series, Table};
-use kanegen_runtime::integrate::{self, Outcome, OutputSpec, Report, Run, Settings};
+use kanegen_runtime::integrate::{self, Outcome, Report, Settings};
 use kanegen_runtime::model::{Model, Motion};
+use kanegen_runtime::simulation::{SampleRef, Sampling, Simulation};
 
 /// What to run. `None` fields take the model's `[simulation]` defaults.
 #[derive(Clone, Debug, Default)]
@@ -258,27 +259,34 @@ pub fn resolve(
 pub fn simulate(model: &dyn Model, o: &SimOptions) -> Result<SimResult, String> {
     let info = model.info();
     let (name, settings, t_end, setting) = resolve(model, o)?;
-    let mut integ = integrate::by_name(&name, &settings).map_err(|e| e.to_string())?;
-    let output = match o.dt_out {
-        Some(dt) if dt.is_finite() && dt > 0.0 => OutputSpec::Interval(dt),
+    let method = name.parse::<kanegen_runtime::Method>().map_err(|_| {
+        integrate::IntegrateError::UnknownIntegrator { name: name.clone() }.to_string()
+    })?;
+    // Settings are checked before the output interval, as they always were.
+    integrate::by_method(method, &settings).map_err(|e| e.to_string())?;
+    let sampling = match o.dt_out {
+        Some(dt) if dt.is_finite() && dt > 0.0 => Sampling::Every(dt),
         Some(dt) => return Err(format!("--dt-out must be a finite number > 0, got {dt}")),
-        None => OutputSpec::Steps,
+        None => Sampling::EveryStep,
     };
-    let run = Run::new(t_end, output);
+    let sim = Simulation::new(model)
+        .method(method)
+        .settings(settings)
+        .t_end(t_end)
+        .sampling(sampling);
     let free = matches!(info.motion, Motion::Free);
     let mut table = Table {
         header: header(model),
         rows: Vec::new(),
     };
-    let mut observer = |t: f64, q: &[f64], u: &[f64]| {
-        let out = model.outputs(t, q, u);
+    let mut observer = |s: &SampleRef<'_>| {
         let mut row = Vec::with_capacity(table.header.len());
-        row.extend_from_slice(&[t, out.omega, out.tip, out.energy, out.momentum]);
+        row.extend_from_slice(&[s.t, s.omega, s.tip, s.energy, s.momentum]);
         if free {
-            row.push(out.theta);
-            row.extend_from_slice(&q[1..]);
+            row.push(s.theta);
+            row.extend_from_slice(&s.q[1..]);
         } else {
-            row.extend_from_slice(q);
+            row.extend_from_slice(s.q);
         }
         table.rows.push(row);
         ControlFlow::Continue(())
@@ -313,14 +321,9 @@ pub fn simulate(model: &dyn Model, o: &SimOptions) -> Result<SimResult, String> 
             b.set_position((f * 1000.0) as u64);
         }
     };
-    let report = integrate::simulate(
-        model,
-        integ.as_mut(),
-        &run,
-        &mut observer,
-        Some(&mut progress),
-    )
-    .map_err(|e| format!("{}: integration failed: {e}", info.name))?;
+    let report = sim
+        .run_with_progress(&mut observer, &mut progress)
+        .map_err(|e| format!("{}: integration failed: {e}", info.name))?;
     if let Some(b) = &bar {
         b.finish_and_clear();
     }

@@ -7,11 +7,35 @@
 //! generalized forces → [`kane::EquationsOfMotion`]) → [`optimize`] (CSE →
 //! [`optimize::Program`]) → [`emit`] (formatted Rust).
 //!
-//! [`generate`] runs the whole pipeline on one file's text; [`build_models`] is what
-//! `build.rs` calls.
+//! [`generate`] runs the whole pipeline on one file's text; [`Builder`] is what a
+//! `build.rs` calls ([`build_models`] is the same without options).
+//!
+//! # Use it from your own crate
+//!
+//! `Cargo.toml`: `kanegen-codegen` as a build-dependency, `kanegen-runtime` as a
+//! dependency. `build.rs`, with the model files in `models/*.toml`:
+//!
+//! ```no_run
+//! fn main() -> Result<(), kanegen_codegen::Error> {
+//!     kanegen_codegen::Builder::new().compile().map(drop)
+//! }
+//! ```
+//!
+//! The crate's code (`kanegen_runtime::include_models!` includes `OUT_DIR/registry.rs`):
+//!
+//! ```ignore
+//! kanegen_runtime::include_models!(mod models);
+//! for model in models::MODELS {
+//!     println!("{}", model.info().name);
+//! }
+//! ```
+//!
+//! A bad model file fails the build with every problem located (file, line:column, key,
+//! what is allowed); [`Error`]'s `Debug` is its message, so `?` in `main` prints it as is.
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
+mod builder;
 pub mod emit;
 pub mod expr;
 pub mod inspect;
@@ -21,11 +45,15 @@ pub use kanegen_core::{grid, modes, quadrature};
 pub mod optimize;
 pub mod tables;
 
+pub use builder::{Builder, Compiled, Snapshots};
+
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-/// An error of the generator: the model file's problems, or I/O.
-#[derive(Debug)]
+/// An error of the generator: the model file's problems, I/O, the builder's configuration
+/// or a stale snapshot. `Debug` prints the same message as `Display` (what a build script
+/// returning `Result<(), Error>` shows).
+#[non_exhaustive]
 pub enum Error {
     /// The model file is invalid (every problem found, located).
     Model(Vec<model::ModelError>),
@@ -36,6 +64,21 @@ pub enum Error {
         /// The error.
         source: std::io::Error,
     },
+    /// The [`Builder`] cannot run as configured (no output folder, no model files).
+    Config(String),
+    /// A snapshot differs from the generated code ([`Snapshots::Check`]).
+    Snapshot {
+        /// The snapshot file.
+        path: PathBuf,
+        /// What differs and how to refresh it.
+        detail: String,
+    },
+}
+
+impl fmt::Debug for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        fmt::Display::fmt(self, f)
+    }
 }
 
 impl fmt::Display for Error {
@@ -51,6 +94,8 @@ impl fmt::Display for Error {
                 Ok(())
             }
             Error::Io { path, source } => write!(f, "{}: {source}", path.display()),
+            Error::Config(message) => f.write_str(message),
+            Error::Snapshot { path, detail } => write!(f, "{}: {detail}", path.display()),
         }
     }
 }
@@ -157,42 +202,13 @@ pub fn write_if_changed(path: &Path, contents: &str) -> Result<(), Error> {
 /// into `out_dir`: `<name>.rs` per model and `registry.rs`. Returns the model files read.
 ///
 /// Every file is validated before anything is written, so a bad model leaves no
-/// half-written output.
+/// half-written output. [`Builder`] does the same with options and prints the
+/// `cargo:rerun-if-changed` lines.
 ///
 /// # Errors
 /// All model errors of all files, or the first I/O error.
 pub fn build_models(root: &Path, models_dir: &Path, out_dir: &Path) -> Result<Vec<PathBuf>, Error> {
-    let files = model_files(models_dir)?;
-    let mut texts = Vec::with_capacity(files.len());
-    for f in &files {
-        let text = std::fs::read_to_string(f).map_err(|source| Error::Io {
-            path: f.clone(),
-            source,
-        })?;
-        let label = f
-            .strip_prefix(root)
-            .unwrap_or(f)
-            .to_string_lossy()
-            .replace('\\', "/");
-        texts.push((label, text));
-    }
-    // Every file validated and the names checked unique before anything is generated.
-    let specs = model::load_texts(&texts).map_err(Error::Model)?;
-    let mut generated: Vec<Generated> = specs
-        .into_iter()
-        .zip(&texts)
-        .map(|(spec, (label, text))| generate_spec(spec, label, text, Default::default()))
-        .collect();
-    generated.sort_by(|a, b| a.spec.name.cmp(&b.spec.name));
-    for g in &generated {
-        write_if_changed(&out_dir.join(format!("{}.rs", g.spec.name)), &g.source)?;
-    }
-    let registry = emit::emit_registry(
-        &generated
-            .iter()
-            .map(|g| g.spec.name.clone())
-            .collect::<Vec<_>>(),
-    );
-    write_if_changed(&out_dir.join("registry.rs"), &registry)?;
+    let (files, generated) = builder::generate_dir(root, models_dir)?;
+    builder::write_outputs(out_dir, &generated)?;
     Ok(files)
 }

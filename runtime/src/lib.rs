@@ -12,6 +12,39 @@
 //! - [`problems`]: test problems with known solutions, shared by tests, benches and
 //!   examples; [`check`]: finite-difference checks of a model's Jacobians.
 //!
+//! - [`simulation`]: the library entry points — [`simulation::Simulation`] (pick a method
+//!   and settings, run to a time, sample at every step, at an interval or at chosen
+//!   times, read tip, energy, momentum, θ, ω; divergence is a result) and
+//!   [`simulation::frequencies`] at a spin rate.
+//! - [`include_models!`]: the registry of models that `kanegen_codegen::Builder` generated
+//!   in a `build.rs`.
+//!
+//! # Use it from your own crate
+//!
+//! `build.rs` (with `kanegen-codegen` as a build-dependency) generates the models of
+//! `models/*.toml` into `OUT_DIR`:
+//!
+//! ```ignore
+//! fn main() -> Result<(), kanegen_codegen::Error> {
+//!     kanegen_codegen::Builder::new().compile().map(drop)
+//! }
+//! ```
+//!
+//! `main.rs` includes them and runs one:
+//!
+//! ```ignore
+//! use kanegen_runtime::simulation::{Sampling, Simulation};
+//!
+//! kanegen_runtime::include_models!(mod models);
+//!
+//! fn main() -> Result<(), kanegen_runtime::integrate::IntegrateError> {
+//!     let model = &models::panel::Model; // or models::MODELS[i]: &dyn Model
+//!     let run = Simulation::new(model).sampling(Sampling::Every(0.01)).run()?;
+//!     println!("max |tip| = {:e} m, diverged: {}", run.max_tip(), run.diverged());
+//!     Ok(())
+//! }
+//! ```
+//!
 //! The crate parses no TOML and generates no code (that is `kanegen-codegen`, used at
 //! build time); it has no command line (that is `kanegen-cli`).
 //!
@@ -41,6 +74,40 @@ pub mod linalg;
 pub mod linear_tables;
 pub mod model;
 pub mod problems;
+pub mod simulation;
+
+/// Includes the registry of generated models that `kanegen_codegen::Builder` (or
+/// `kanegen_codegen::build_models`) wrote in the build script, `OUT_DIR/registry.rs`: one
+/// module per model (`<name>::Model`, a unit struct implementing [`Model`]) and
+/// `MODELS: &[&dyn Model]`, sorted by name.
+///
+/// `include_models!(mod models)` defines the module `models` holding them (attributes and
+/// a visibility may come first: `include_models!(/** docs */ pub mod models)`); unused
+/// models raise no dead-code warnings. `include_models!()` expands to the bare
+/// `include!(concat!(env!("OUT_DIR"), "/registry.rs"))`, for a module of your own.
+///
+/// ```ignore
+/// kanegen_runtime::include_models!(mod models);
+///
+/// let all: &[&dyn kanegen_runtime::Model] = models::MODELS;
+/// let panel = &models::panel::Model; // from models/panel.toml
+/// ```
+///
+/// The generated code names `kanegen_runtime::…` paths, so the crate must depend on this
+/// crate under its own name.
+#[macro_export]
+macro_rules! include_models {
+    () => {
+        include!(concat!(env!("OUT_DIR"), "/registry.rs"));
+    };
+    ($(#[$attr:meta])* $vis:vis mod $name:ident) => {
+        $(#[$attr])*
+        #[allow(dead_code)]
+        $vis mod $name {
+            include!(concat!(env!("OUT_DIR"), "/registry.rs"));
+        }
+    };
+}
 
 pub use kanegen_core::{Method, ModeFamily, Motion, Order, ParseError};
 pub use model::{Model, ModelInfo, Outputs, SimulationDefaults, SpinMatrices};

@@ -234,6 +234,55 @@ pub fn simulate(
     integrator: &mut dyn Integrator,
     run: &Run,
     observer: &mut Observer<'_>,
+    progress: Option<&mut dyn FnMut(f64)>,
+) -> Result<Report, IntegrateError> {
+    drive(
+        model,
+        integrator,
+        run,
+        Schedule::Spec(run.output),
+        observer,
+        progress,
+    )
+}
+
+/// [`simulate`] with the observer called at the chosen `times` only (ascending, within
+/// [t0, t_end]; through the method's dense output), instead of `run.output`.
+///
+/// # Errors
+/// As [`simulate`], and [`IntegrateError::InvalidSetting`] for a sample time that is not
+/// finite, out of [t0, t_end] or out of order.
+pub fn simulate_at(
+    model: &dyn Model,
+    integrator: &mut dyn Integrator,
+    run: &Run,
+    times: &[f64],
+    observer: &mut Observer<'_>,
+    progress: Option<&mut dyn FnMut(f64)>,
+) -> Result<Report, IntegrateError> {
+    drive(
+        model,
+        integrator,
+        run,
+        Schedule::Times(times),
+        observer,
+        progress,
+    )
+}
+
+/// When the observer is called: as an [`OutputSpec`] says, or at chosen times.
+#[derive(Clone, Copy)]
+enum Schedule<'a> {
+    Spec(OutputSpec),
+    Times(&'a [f64]),
+}
+
+fn drive(
+    model: &dyn Model,
+    integrator: &mut dyn Integrator,
+    run: &Run,
+    schedule: Schedule<'_>,
+    observer: &mut Observer<'_>,
     mut progress: Option<&mut dyn FnMut(f64)>,
 ) -> Result<Report, IntegrateError> {
     let info = model.info();
@@ -248,8 +297,22 @@ pub fn simulate(
             requirement: "finite and ≥ the start time",
         });
     }
-    if let OutputSpec::Interval(dt) = run.output {
-        require_positive("output interval", dt)?;
+    match schedule {
+        Schedule::Spec(OutputSpec::Interval(dt)) => require_positive("output interval", dt)?,
+        Schedule::Spec(OutputSpec::Steps) => {}
+        Schedule::Times(times) => {
+            let mut previous = t0;
+            for &ts in times {
+                if !(ts.is_finite() && ts >= previous && ts <= t_end) {
+                    return Err(IntegrateError::InvalidSetting {
+                        name: "sample time",
+                        value: ts,
+                        requirement: "finite, ascending and within [t0, t_end]",
+                    });
+                }
+                previous = ts;
+            }
+        }
     }
     integrator.init(model, t0, &start.q, &start.u)?;
 
@@ -267,8 +330,17 @@ pub fn simulate(
         observer(t, q, u)
     };
 
-    if emit(t0, &start.q, &start.u).is_break() {
-        return Ok(report(Outcome::Stopped { t: t0 }, &*integrator, samples));
+    // Chosen times: the next one not yet sampled; those at t0 are the start state.
+    let mut next_time = 0;
+    let start_samples = match schedule {
+        Schedule::Spec(_) => 1,
+        Schedule::Times(times) => times.iter().take_while(|&&ts| ts <= t0).count(),
+    };
+    for _ in 0..start_samples {
+        next_time += 1;
+        if emit(t0, &start.q, &start.u).is_break() {
+            return Ok(report(Outcome::Stopped { t: t0 }, &*integrator, samples));
+        }
     }
     let (mut qs, mut us) = (vec![0.0; n], vec![0.0; n]);
     let mut next_sample = 1u64;
@@ -315,9 +387,24 @@ pub fn simulate(
             reference.q.copy_from_slice(q);
             reference.u.copy_from_slice(u);
         }
-        let stop = match run.output {
-            OutputSpec::Steps => emit(t, q, u).is_break(),
-            OutputSpec::Interval(dt) => {
+        let stop = match schedule {
+            Schedule::Spec(OutputSpec::Steps) => emit(t, q, u).is_break(),
+            Schedule::Times(times) => {
+                let mut stop = false;
+                while let Some(&ts) = times.get(next_time) {
+                    if ts > t {
+                        break;
+                    }
+                    integrator.interpolate(ts, &mut qs, &mut us);
+                    next_time += 1;
+                    if emit(ts, &qs, &us).is_break() {
+                        stop = true;
+                        break;
+                    }
+                }
+                stop
+            }
+            Schedule::Spec(OutputSpec::Interval(dt)) => {
                 let mut stop = false;
                 let slack = 1e-9 * dt;
                 loop {

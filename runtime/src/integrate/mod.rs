@@ -62,7 +62,8 @@ use std::fmt;
 
 pub use controller::{ControllerSettings, StepController, StepDecision};
 pub use driver::{
-    DivergenceLimits, DivergenceReason, Observer, Outcome, OutputSpec, Report, Run, State, simulate,
+    DivergenceLimits, DivergenceReason, Observer, Outcome, OutputSpec, Report, Run, State,
+    simulate, simulate_at,
 };
 pub use newmark::{AlphaParameters, GeneralizedAlpha};
 pub use radau::Radau5;
