@@ -85,8 +85,11 @@ pub enum Command {
         /// Write rows at exactly t = 0, S, 2S, …; without it every step is written.
         #[arg(long)]
         dt_out: Option<f64>,
-        /// CSV output: t, omega, tip, energy, momentum, [theta], q_<family>_<m>_<n>…
-        #[arg(long)]
+        /// CSV output file (columns: see the help text).
+        #[arg(
+            long,
+            help = "CSV output: t, omega, tip, energy, momentum, [theta], q_<family>_<m>_<n>…"
+        )]
         out: Option<PathBuf>,
         /// SVG plot of the tip deflection (and ω for a free hub) against time.
         #[arg(long)]
