@@ -170,8 +170,7 @@ fn invalid_sample_times_and_settings_are_errors() {
         .method(Method::Rk4)
         .step(-1.0)
         .run()
-        .err()
-        .expect("negative step");
+        .expect_err("negative step");
     assert!(
         matches!(err, IntegrateError::InvalidSetting { name: "step", .. }),
         "{err}"
@@ -179,8 +178,7 @@ fn invalid_sample_times_and_settings_are_errors() {
     let err = Simulation::new(&model)
         .sampling(Sampling::Every(0.0))
         .run()
-        .err()
-        .expect("zero interval");
+        .expect_err("zero interval");
     assert!(
         matches!(err, IntegrateError::InvalidSetting { .. }),
         "{err}"
