@@ -1,7 +1,30 @@
 //! kanegen: the compiled models of `models/*.toml` and their registry.
 //!
 //! `build.rs` runs the generator on every model file; each model becomes a module of
-//! [`models`] implementing [`kanegen_runtime::Model`].
+//! [`models`] implementing [`kanegen_runtime::Model`]. It is built exactly as a downstream
+//! crate is: `build.rs` calls `kanegen_codegen::Builder::new().models_dir("models").compile()`
+//! and this file calls [`kanegen_runtime::include_models!`].
+//!
+//! # Example: a compiled model through the library API
+//! ```
+//! use kanegen_runtime::simulation::{frequencies, Sampling, Simulation};
+//!
+//! // models/seed_free_fast.toml: free hub at 1.6 rad/s, tip bent 0.5 m, first order.
+//! let model = kanegen::find("seed_free_fast").expect("compiled");
+//! let run = Simulation::new(model) // Wilson-θ, h = 1e-3 s from its [simulation] table
+//!     .t_end(2.0)
+//!     .sampling(Sampling::Every(0.5))
+//!     .run()?;
+//! assert!(run.completed());
+//! let t: Vec<f64> = run.samples.iter().map(|s| s.t).collect();
+//! assert_eq!(t, [0.0, 0.5, 1.0, 1.5, 2.0]);
+//! assert!((run.samples[0].tip - 0.5).abs() < 1e-12);
+//! assert!((run.samples[0].omega - 1.6).abs() < 1e-12);
+//!
+//! let spectrum = frequencies(model, 1.6)?;
+//! assert!(spectrum.modes[0].frequency_hz > 0.0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
