@@ -372,7 +372,9 @@ pub fn run(models: &Registry<'_>, o: CampaignOptions) -> Result<Vec<Case>, Strin
     let mut cases = Vec::new();
     for scene in &SCENES {
         let model = models.find(scene.model)?;
-        for &method in Method::ALL {
+        // `exact-linear` is `radau5` on every stiff stretch it could fail on (the ramp, or
+        // the whole run off the linear prescribed scenes): the campaign keeps its eight.
+        for &method in Method::ALL.iter().filter(|&&m| m != Method::ExactLinear) {
             cases.push(run_one(model, scene, method, o.quick));
         }
     }

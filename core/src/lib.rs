@@ -158,6 +158,9 @@ spelled_enum! {
         Dop853 => "dop853",
         /// Radau IIA of order 5, adaptive, L-stable.
         Radau5 => "radau5",
+        /// `radau5` through a prescribed spin-up ramp, then the exact solution of the
+        /// constant linear system after it (linear constant-mass scenes; else `radau5`).
+        ExactLinear => "exact-linear",
     }
 }
 
@@ -165,7 +168,10 @@ impl Method {
     /// True for the methods that choose their own steps (they take `rtol`/`atol`, not a
     /// fixed step).
     pub const fn is_adaptive(self) -> bool {
-        matches!(self, Method::Dopri5 | Method::Dop853 | Method::Radau5)
+        matches!(
+            self,
+            Method::Dopri5 | Method::Dop853 | Method::Radau5 | Method::ExactLinear
+        )
     }
 
     /// True for the explicit methods (stability-limited on stiff models).
@@ -240,7 +246,7 @@ mod tests {
         assert_eq!(
             e.to_string(),
             "unknown integrator `euler`; expected one of: wilson-theta, newmark, hht, \
-             generalized-alpha, rk4, dopri5, dop853, radau5"
+             generalized-alpha, rk4, dopri5, dop853, radau5, exact-linear"
         );
         assert!("Transverse".parse::<ModeFamily>().is_err());
     }
@@ -248,9 +254,10 @@ mod tests {
     #[test]
     fn method_classes_partition_the_methods() {
         for &m in Method::ALL {
-            let classes = [m.is_structural(), m.is_explicit(), m == Method::Radau5];
+            let implicit_adaptive = matches!(m, Method::Radau5 | Method::ExactLinear);
+            let classes = [m.is_structural(), m.is_explicit(), implicit_adaptive];
             assert_eq!(classes.iter().filter(|&&c| c).count(), 1, "{m}");
         }
-        assert_eq!(Method::ALL.iter().filter(|m| m.is_adaptive()).count(), 3);
+        assert_eq!(Method::ALL.iter().filter(|m| m.is_adaptive()).count(), 4);
     }
 }

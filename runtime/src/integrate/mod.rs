@@ -1,6 +1,6 @@
 //! Time integration of M(t, q) u̇ = f(t, q, u), q̇ = u.
 //!
-//! Eight methods sit behind one object-safe [`Integrator`] trait, chosen by name at run time
+//! Nine methods sit behind one object-safe [`Integrator`] trait, chosen by name at run time
 //! with [`by_name`]:
 //!
 //! | name | method | step | dense output |
@@ -13,6 +13,7 @@
 //! | `dopri5` | [`ExplicitRk`] with [`rk::DOPRI5`], [`StepController`] | adaptive | 4th-order continuous extension |
 //! | `dop853` | [`ExplicitRk`] with [`rk::DOP853`], [`StepController`] | adaptive | 7th-order continuous extension |
 //! | `radau5` | [`Radau5`]: Radau IIA order 5, L-stable, [`StepController`] (predictive) | adaptive | quintic Hermite in q |
+//! | `exact-linear` | [`ExactLinear`]: `radau5` through a spin-up ramp, then the exact modal solution of the constant linear system | adaptive, then exact | exact after the ramp |
 //!
 //! The four structural methods share one Newton machinery on the acceleration
 //! ([`structural`]); every adaptive method uses the one [`StepController`]. On models with
@@ -51,6 +52,7 @@
 
 pub mod controller;
 mod driver;
+pub mod exact;
 pub mod newmark;
 pub mod radau;
 pub mod rk;
@@ -64,6 +66,7 @@ pub use controller::{ControllerSettings, StepController, StepDecision};
 pub use driver::{
     DivergenceLimits, DivergenceReason, Observer, Outcome, OutputSpec, Report, Run, State, simulate,
 };
+pub use exact::ExactLinear;
 pub use newmark::{AlphaParameters, GeneralizedAlpha};
 pub use radau::Radau5;
 pub use rk::{ExplicitRk, Tableau};
@@ -362,6 +365,7 @@ pub fn by_method(
         Method::Dopri5 => Ok(Box::new(ExplicitRk::adaptive(&rk::DOPRI5, settings)?)),
         Method::Dop853 => Ok(Box::new(ExplicitRk::adaptive(&rk::DOP853, settings)?)),
         Method::Radau5 => Ok(Box::new(Radau5::adaptive(settings)?)),
+        Method::ExactLinear => Ok(Box::new(ExactLinear::new(settings)?)),
     }
 }
 
