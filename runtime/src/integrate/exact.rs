@@ -240,7 +240,7 @@ fn decompose(model: &dyn Model, n: usize, t: f64, y0: &[f64], t_stop: f64) -> Op
     let av = &ac * &v;
     for (kk, l) in lambda.iter().enumerate() {
         let r = (av.column(kk) - v.column(kk) * *l).norm();
-        if !(r <= 1e-10 * norm) {
+        if r.is_nan() || r > 1e-10 * norm {
             return None;
         }
     }
@@ -253,7 +253,8 @@ fn decompose(model: &dyn Model, n: usize, t: f64, y0: &[f64], t_stop: f64) -> Op
     let coeffs = v.clone().lu().solve(&d0)?;
     let back = &v * &coeffs;
     let scale = d0.camax().max(f64::MIN_POSITIVE);
-    if !((back - &d0).camax() <= 1e-9 * scale) || !coeffs.iter().all(|z| z.re.is_finite()) {
+    let miss = (back - &d0).camax();
+    if miss.is_nan() || miss > 1e-9 * scale || !coeffs.iter().all(|z| z.re.is_finite()) {
         return None;
     }
     // A is real: its eigenvalues come in conjugate pairs whose terms are conjugate, so
@@ -336,12 +337,13 @@ impl Integrator for ExactLinear {
     }
 
     fn step(&mut self, model: &dyn Model, t_stop: f64) -> Result<(), IntegrateError> {
-        if self.modal.is_none() && !self.refused {
-            if let Some(ramp) = self.ramp_end {
-                if self.radau.t() >= ramp && t_stop > self.radau.t() {
-                    self.switch(model, t_stop);
-                }
-            }
+        if let Some(ramp) = self.ramp_end
+            && self.modal.is_none()
+            && !self.refused
+            && self.radau.t() >= ramp
+            && t_stop > self.radau.t()
+        {
+            self.switch(model, t_stop);
         }
         let Some(modal) = &self.modal else {
             let stop = match self.ramp_end {
