@@ -20,7 +20,7 @@ use kanegen_runtime::{Model, ModelInfo};
 use crate::interpreted::Interpreted;
 use crate::registry::Registry;
 
-/// Keys always settable per run (PHYSICS.md §12): the spin law and the initial state.
+/// Keys always settable per run (docs/physics.md, run-time inputs): the spin law and the initial state.
 pub const INPUT_KEYS: &[&str] = &[
     "hub.steady_rate",
     "hub.ramp_time",
@@ -34,9 +34,9 @@ pub const INPUT_KEYS: &[&str] = &[
     "initial.transverse_rate",
 ];
 
-/// Prefixes of further input keys (none yet; the hub torque law's `hub.torque.` joins
-/// here).
-pub const INPUT_PREFIXES: &[&str] = &[];
+/// Prefixes of further input keys: every key of the hub torque law (`[hub.torque]`,
+/// docs/physics.md §10), validated like the file's by re-validating the model text.
+pub const INPUT_PREFIXES: &[&str] = &["hub.torque."];
 
 /// Keys that enter the derived equations and are folded into the generated code.
 pub const FOLDED_KEYS: &[&str] = &[
@@ -227,8 +227,11 @@ impl<'a> Loaded<'a> {
         let spec = self.spec_with(sets)?;
         let base = self.model();
         let info = Box::leak(Box::new(configured_info(base.info(), &spec)));
+        // A set `hub.torque.*` value changes the law the run applies (leaked once per
+        // run, as the info above: `Model::torque_law` hands out `&'static`).
+        let torque = spec.torque.clone().map(|law| &*Box::leak(Box::new(law)));
         Configured::new(base, info)
-            .map(Scene::Set)
+            .map(|c| Scene::Set(c.with_torque_law(torque)))
             .map_err(|e| e.to_string())
     }
 }

@@ -1,4 +1,4 @@
-//! Run-time inputs of a compiled model (docs/physics.md, PHYSICS.md §12): the prescribed
+//! Run-time inputs of a compiled model (docs/physics.md, run-time parameters): the prescribed
 //! spin-up law and the initial state are not folded into the equations, so a run can
 //! change them without regenerating code.
 //!
@@ -9,7 +9,7 @@
 
 use std::fmt;
 
-use crate::{Model, ModelInfo, Motion, Outputs, SpinMatrices};
+use crate::{Model, ModelInfo, Motion, Outputs, SpinMatrices, TorqueLaw};
 
 /// The prescribed spin-up law of the paper (eq. 31): ω rises smoothly from 0 to Ω over
 /// the ramp time T, then stays at Ω.
@@ -105,6 +105,7 @@ pub struct Configured<'a> {
     base: &'a dyn Model,
     info: &'static ModelInfo,
     law: Option<SpinUp>,
+    torque: Option<&'static TorqueLaw>,
 }
 
 impl<'a> Configured<'a> {
@@ -141,7 +142,19 @@ impl<'a> Configured<'a> {
                 });
             }
         }
-        Ok(Configured { base, info, law })
+        Ok(Configured {
+            base,
+            info,
+            law,
+            torque: base.torque_law(),
+        })
+    }
+
+    /// The same with the hub torque law `torque` instead of the base model's (a free hub's
+    /// `[hub.torque]` with values set per run); `None` removes the law.
+    pub fn with_torque_law(mut self, torque: Option<&'static TorqueLaw>) -> Self {
+        self.torque = torque;
+        self
     }
 
     /// The wrapped model.
@@ -231,6 +244,18 @@ impl Model for Configured<'_> {
     }
     fn spin_matrices(&self) -> Option<&'static SpinMatrices> {
         self.base.spin_matrices()
+    }
+    fn torque_law(&self) -> Option<&'static TorqueLaw> {
+        self.torque
+    }
+    fn required_torque(&self, t: f64, q: &[f64], u: &[f64], u_dot: &[f64]) -> Option<f64> {
+        // The base's hub row at this model's prescribed (ω, ω̇) is not available through
+        // the trait; only the unchanged spin law gives the base's own value.
+        if self.law == SpinUp::of(self.base.info().motion) {
+            self.base.required_torque(t, q, u, u_dot)
+        } else {
+            None
+        }
     }
     fn outputs_at_spin(
         &self,
