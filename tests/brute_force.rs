@@ -596,8 +596,28 @@ fn rel(a: f64, b: f64, scale: f64) -> f64 {
     }
 }
 
-/// Compare kanegen with the brute force at `states` random states.
+/// Compare kanegen with the brute force at `states` random states; assert agreement to
+/// `TOL`.
 fn check_case(label: &str, spec: &ModelSpec, kane: &Kane, states: usize, seed: u64) -> Worst {
+    let (worst, failures) = measure_case(label, spec, kane, states, seed);
+    assert!(
+        failures.is_empty(),
+        "{} mismatches:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+    worst
+}
+
+/// The comparison of [`check_case`] without the assertion: the worst relative errors and
+/// a description of every comparison above `TOL`.
+fn measure_case(
+    label: &str,
+    spec: &ModelSpec,
+    kane: &Kane,
+    states: usize,
+    seed: u64,
+) -> (Worst, Vec<String>) {
     let brute = Brute::new(spec, GRID, INNER);
     let n = brute.dof();
     let nd = brute.modes.len();
@@ -724,13 +744,7 @@ fn check_case(label: &str, spec: &ModelSpec, kane: &Kane, states: usize, seed: u
         "{label:<34} n={n:>2} worst rel: total {:.2e}  inertia {:.2e}  elastic {:.2e}",
         worst.total, worst.inertia, worst.elastic
     );
-    assert!(
-        failures.is_empty(),
-        "{} mismatches:\n{}",
-        failures.len(),
-        failures.join("\n")
-    );
-    worst
+    (worst, failures)
 }
 
 fn seed_spec(name: &str) -> ModelSpec {
@@ -982,7 +996,7 @@ fn seeds_prescribed_first_and_zero() {
     w = w.max(check_seed("seed_spinup_omega15", 2).max());
     w = w.max(check_seed("seed_spinup_omega15_zero", 3).max());
     println!(
-        "prescribed seeds: worst {w:.2e} in {:.2} s",
+        "prescribed seeds: measured worst {w:.2e}; asserted ≤ {TOL:.0e} ({:.2} s)",
         t0.elapsed().as_secs_f64()
     );
 }
@@ -996,7 +1010,7 @@ fn seeds_free_hub() {
     w = w.max(check_seed("seed_free_fast_zero", 6).max());
     w = w.max(check_seed("seed_free_full", 7).max());
     println!(
-        "free seeds: worst {w:.2e} in {:.2} s",
+        "free seeds: measured worst {w:.2e}; asserted ≤ {TOL:.0e} ({:.2} s)",
         t0.elapsed().as_secs_f64()
     );
 }
@@ -1075,4 +1089,60 @@ fn derived_first_and_zero() {
         ),
         26,
     );
+}
+
+/// Mutation tests: each planted error of `kane::Mutation`, derived through the same
+/// entry point as the generator (`kane::derive` with the options `generate_with` passes
+/// on), must make the brute-force comparison FAIL — by orders of magnitude above `TOL` —
+/// while the unmutated derivation of the same scene passes. The scene has every
+/// ingredient the mutations touch: first order (foreshortening), a spinning and
+/// accelerating hub with moving modes (Coriolis), and stretch families with G_2 in both
+/// directions and a plate length ≠ 1 (shear strain, x-derivatives of the stretch modes).
+#[test]
+fn planted_errors_are_caught() {
+    use kane::Mutation;
+    let toml_text = scene_toml(
+        "first",
+        "free",
+        3.0,
+        0.2,
+        "transverse = [2, 3]\nstretch_x = [1, 2]\nstretch_y = [2, 2]",
+    );
+    let spec = parse_model("brute_scene.toml", &toml_text).expect("valid scene");
+    let derive_with = |mutation: Option<Mutation>| {
+        let opts = kane::DeriveOptions {
+            mutation,
+            ..kane::DeriveOptions::default()
+        };
+        Kane::Derived(Box::new(kane::derive(&spec, opts)))
+    };
+    let (clean, failures) = measure_case("unmutated", &spec, &derive_with(None), 4, 31);
+    assert!(
+        failures.is_empty(),
+        "the unmutated derivation must pass: {failures:?}"
+    );
+    println!(
+        "unmutated: measured {:.2e}; asserted ≤ {TOL:.0e}",
+        clean.max()
+    );
+    for mutation in [
+        Mutation::ShearTypo,
+        Mutation::DropCoriolis,
+        Mutation::ForeshorteningSign,
+        Mutation::StretchDerivative,
+    ] {
+        let label = format!("{mutation:?}");
+        let (w, failures) = measure_case(&label, &spec, &derive_with(Some(mutation)), 4, 31);
+        println!(
+            "{label}: measured discrepancy {:.2e}, {} comparisons above TOL; asserted ≥ {:.0e}",
+            w.max(),
+            failures.len(),
+            1e3 * TOL
+        );
+        assert!(
+            w.max() >= 1e3 * TOL && !failures.is_empty(),
+            "{label}: the planted error was not caught (worst {:.2e})",
+            w.max()
+        );
+    }
 }

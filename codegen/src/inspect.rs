@@ -152,6 +152,7 @@ pub fn inspect(spec: &ModelSpec) -> Report {
         DeriveOptions {
             exploit_symmetry: false,
             outputs: false,
+            ..DeriveOptions::default()
         },
     );
     let progs = crate::emit::Programs::new(&eom);

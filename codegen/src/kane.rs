@@ -160,6 +160,26 @@ pub struct DeriveOptions {
     /// Derive the outputs (tip, energy, momentum with the exact kinematics); off for
     /// derivations whose outputs are not used (the energy is the costliest expansion).
     pub outputs: bool,
+    /// A deliberately planted error, for the mutation tests of `tests/brute_force.rs`
+    /// only (they check that the brute-force comparison catches it). `None` (the default)
+    /// leaves the derivation untouched; the generator never sets it.
+    #[doc(hidden)]
+    pub mutation: Option<Mutation>,
+}
+
+/// A planted error of the derivation (see [`DeriveOptions::mutation`]): each one is a
+/// mistake the brute-force check must catch.
+#[doc(hidden)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mutation {
+    /// The paper's shear typo: β2 (s_x + r_y)² instead of β2 (s_y + r_x)² in U.
+    ShearTypo,
+    /// The Coriolis term 2 ω a2 × Ṙ dropped from the acceleration.
+    DropCoriolis,
+    /// The foreshortening enters R with + ½ Σ H_kl q_k q_l instead of −.
+    ForeshorteningSign,
+    /// The x-derivatives of the stretch modes taken in ξ, without the chain-rule 1/a.
+    StretchDerivative,
 }
 
 impl Default for DeriveOptions {
@@ -167,6 +187,7 @@ impl Default for DeriveOptions {
         DeriveOptions {
             exploit_symmetry: true,
             outputs: true,
+            mutation: None,
         }
     }
 }
@@ -281,8 +302,15 @@ impl<'a> Deriver<'a> {
     fn mode_fn(&mut self, k: usize, dx: u8, dy: u8) -> Id {
         let m = self.modes[k].clone();
         let (a, b) = (self.spec.plate.length, self.spec.plate.width);
-        let scale = a.powi(-i32::from(dx)) * b.powi(-i32::from(dy));
-        let name = format!("phi_{}_{}_{}_d{}{}", m.family, m.i, m.j, dx, dy);
+        let mut scale = a.powi(-i32::from(dx)) * b.powi(-i32::from(dy));
+        let mut name = format!("phi_{}_{}_{}_d{}{}", m.family, m.i, m.j, dx, dy);
+        if self.opts.mutation == Some(Mutation::StretchDerivative)
+            && m.family != ModeFamily::Transverse
+            && dx > 0
+        {
+            scale *= a.powi(i32::from(dx));
+            name.push_str("_mutated");
+        }
         self.spatial(
             name,
             Separable {
@@ -356,7 +384,10 @@ impl<'a> Deriver<'a> {
             for (ia, &k) in tr.iter().enumerate() {
                 for &l in &tr[ia..] {
                     // −½ Σ_k Σ_l H_kl q_k q_l = −Σ_{k≤l} c_kl H_kl q_k q_l, c = ½ on the diagonal.
-                    let c = if k == l { -0.5 } else { -1.0 };
+                    let mut c = if k == l { -0.5 } else { -1.0 };
+                    if self.opts.mutation == Some(Mutation::ForeshorteningSign) {
+                        c = -c;
+                    }
                     for (which, acc) in [(1u8, &mut r1), (2u8, &mut r2)] {
                         let h = self.kernel(which, k, l);
                         let cc = self.g.constant(c);
@@ -479,7 +510,11 @@ impl<'a> Deriver<'a> {
         let sxry = g.scale(2.0 * nu, sxry);
         let m1 = g.add([sx2, ry2, sxry]);
         let m1 = g.scale(beta1, m1);
-        let shear = g.add([sy, rx]);
+        let shear = if self.opts.mutation == Some(Mutation::ShearTypo) {
+            g.add([sx, ry])
+        } else {
+            g.add([sy, rx])
+        };
         let shear = g.pow(shear, 2);
         let m2 = g.scale(beta2, shear);
         let wxx2 = g.pow(wxx, 2);
@@ -691,7 +726,20 @@ impl<'a> Deriver<'a> {
         let foreshortening = self.spec.order != Order::Zero;
         let r = self.position(foreshortening);
         let vel = self.velocity(r);
-        let acc = self.acceleration(vel);
+        let mut acc = self.acceleration(vel);
+        if self.opts.mutation == Some(Mutation::DropCoriolis) {
+            // a − 2 ω a2 × Ṙ (a2 × a1 = −a3, a2 × a3 = a1).
+            let rates = self.rates.clone();
+            let rd: Vec<Id> = r
+                .iter()
+                .map(|&c| self.g.time_derivative(c, &rates))
+                .collect();
+            let w2 = self.g.scale(2.0, self.omega);
+            let c1 = self.g.mul([w2, rd[2]]);
+            let c3 = self.g.mul([w2, rd[0]]);
+            acc[0] = self.g.sub(acc[0], c1);
+            acc[2] = self.g.add([acc[2], c3]);
+        }
         // Partial velocities by differentiation with respect to the generalized speeds.
         let mut integrands = Vec::with_capacity(u.len());
         for &s in u {
