@@ -74,7 +74,17 @@ fn assert_close(what: &str, a: &[f64], b: &[f64], rel: f64) {
 /// u̇ of the stack-matrix variant (its dimension is a type, so it is built by the caller).
 type Rhs<'a> = &'a dyn Fn(f64, &[f64], &[f64], &mut [f64]) -> bool;
 
+/// Relative tolerance per entry of u̇ (hand-dense against generated). Both sides solve a
+/// system with the same constant mass matrix, so they agree to a small multiple of its
+/// condition number times rounding; the measured worst is printed next to it.
+const RHS_TOL: f64 = 1e-10;
+
 fn check_model(name: &str, fixed: Rhs<'_>) {
+    check_model_to(name, fixed, RHS_TOL);
+}
+
+/// [`check_model`] to the relative tolerance `tol` per entry.
+fn check_model_to(name: &str, fixed: Rhs<'_>, tol: f64) {
     let spec = spec(name);
     let m = model(name);
     let n = m.info().dof();
@@ -100,13 +110,65 @@ fn check_model(name: &str, fixed: Rhs<'_>) {
         let (mut hd, mut hf) = (vec![0.0; n], vec![0.0; n]);
         assert!(dense.rhs(t, &q, &u, &mut hd), "{name}: dense M singular");
         assert!(fixed(t, &q, &u, &mut hf), "{name}: fixed M singular");
-        assert_close(&format!("{name} (DMatrix) at t = {t}"), &hd, &g, 1e-9);
-        assert_close(&format!("{name} (SMatrix) at t = {t}"), &hf, &g, 1e-9);
+        assert_close(&format!("{name} (DMatrix) at t = {t}"), &hd, &g, tol);
+        assert_close(&format!("{name} (SMatrix) at t = {t}"), &hf, &g, tol);
         for (x, y) in hd.iter().zip(&g) {
             worst = worst.max((x - y).abs() / y.abs());
         }
     }
-    eprintln!("{name}: largest relative difference of u̇ over 50 states: {worst:.2e}");
+    eprintln!(
+        "{name}: largest relative difference of u̇ over 50 states: measured {worst:.2e}; \
+         asserted ≤ {tol:.0e}"
+    );
+}
+
+/// The table-driven code path: `models/large_table_driven.toml` has 64 degrees of freedom
+/// (linear, prescribed: equations from `kanegen_runtime::linear_tables`) and 56 > 8
+/// transverse modes (outputs from quadrature tables). Its u̇ against the hand-written
+/// dense formulation, and its tip output against Σ C_m(1) F_n(½) q_mn written here.
+#[test]
+fn large_table_driven_matches_generated() {
+    use kanegen_codegen::modes::{Fn1, eval};
+    let name = "large_table_driven";
+    let source = include_str!("../generated/large_table_driven.rs");
+    assert!(
+        source.contains("static FORCING_TABLE") && source.contains("static OUTPUT_TABLES"),
+        "{name} must exercise the table-driven equations and outputs"
+    );
+    let m = model(name);
+    assert!(m.info().dof() >= 64, "{name}: {} DOF", m.info().dof());
+    let s = spec(name);
+    let dense = DenseRhs::dense(&s).unwrap();
+    // Modes up to C_8 F_7: elastic forces of the high modes ~1e5 times those of mode 1 at
+    // these random states, so u̇ carries cancellation ~1e5 times larger than the seeds'.
+    check_model_to(name, &|t, q, u, out| dense.rhs(t, q, u, out), 1e-8);
+
+    let n = m.info().dof();
+    let [nx, ny] = s.modes.transverse;
+    let first = n - (nx * ny) as usize;
+    let mut rng = Lcg::new(8);
+    let mut worst = 0.0f64;
+    for _ in 0..10 {
+        let (t, q, u) = random_state(&mut rng, &s, n);
+        let mut tip = 0.0;
+        let mut mag = 0.0;
+        for i in 1..=nx {
+            for j in 1..=ny {
+                let k = first + ((i - 1) * ny + (j - 1)) as usize;
+                let phi = eval(Fn1::Clamped { m: i, d: 0 }, 1.0)
+                    * eval(Fn1::FreeFree { n: j, d: 0 }, 0.5);
+                tip += phi * q[k];
+                mag += (phi * q[k]).abs();
+            }
+        }
+        let got = m.outputs(t, &q, &u).tip;
+        worst = worst.max((got - tip).abs() / mag);
+    }
+    eprintln!("{name}: tip output, measured {worst:.2e} of Σ|terms|; asserted ≤ 1e-13");
+    assert!(
+        worst <= 1e-13,
+        "{name}: tip output off by {worst:e} of Σ|terms|"
+    );
 }
 
 #[test]
