@@ -14,9 +14,11 @@
 //! the solution from that state at t = 0.
 
 mod harness;
+mod kepler;
 mod rng;
 
 pub use harness::*;
+pub use kepler::Kepler;
 pub use rng::Lcg;
 
 use crate::{Model, ModelInfo, Motion, Order, Outputs, SimulationDefaults};
