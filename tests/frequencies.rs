@@ -51,19 +51,46 @@ fn seed_plate_first_mode_and_southwell_coefficient() {
     let m = model("seed_spinup_omega10");
     let s = frequencies::spectrum(m, 0.0).unwrap();
     let f0 = s.modes[0].frequency_hz;
-    // K/M of q_transverse_1_1 = 619.1087…/3.75.
-    assert!(rel(f0, (619.108_742_404_156_7_f64 / 3.75).sqrt() / (2.0 * PI)) <= 1e-9);
+    // Mode (1,1) is the first cantilever mode, uniform across the width: decoupled from
+    // every other assumed mode at rest (orthogonality; ∫F2'' = 0), so its frequency is the
+    // beam's closed form ω0² = β1⁴ D/(ρ a⁴), D = E h³/(12(1 − ν²)), to the quadrature.
+    let spec = kanegen_testkit::spec("seed_spinup_omega10");
+    let p = &spec.plate;
+    let mut beta = 1.875f64;
+    for _ in 0..50 {
+        let g = beta.cos() * beta.cosh() + 1.0;
+        let dg = -beta.sin() * beta.cosh() + beta.cos() * beta.sinh();
+        beta -= g / dg;
+    }
+    let d = p.youngs_modulus * p.thickness.powi(3) / (12.0 * (1.0 - p.poisson_ratio.powi(2)));
+    let closed = (beta.powi(4) * d / (p.areal_density * p.length.powi(4))).sqrt() / (2.0 * PI);
+    eprintln!(
+        "f1 = {f0:.12} Hz, closed form {closed:.12} Hz: measured {:.1e}; asserted ≤ 1e-12",
+        rel(f0, closed)
+    );
+    assert!(rel(f0, closed) <= 1e-12);
     assert!(rel(f0, 2.045) <= 1e-3);
     assert_eq!(
         s.linearization.coordinates[s.modes[0].dominant],
         "q_transverse_1_1"
     );
-    // First order at small spin: Δω²/Ω² → 0.725/3.75 = 0.193, the in-plane Southwell
-    // coefficient 1.193 − 1 of the rotating cantilever.
+    // First order at small spin: Δω²/Ω² → K_S − 1 = 0.193, the in-plane Southwell
+    // coefficient of the rotating cantilever (published 1.193; the runtime's series
+    // solution of the rotating beam, independent of the generator, to 1e-4).
     let omega = 0.1;
     let f = frequencies::spectrum(m, omega).unwrap().modes[0].frequency_hz;
     let k = (2.0 * PI).powi(2) * (f * f - f0 * f0) / (omega * omega);
     assert!(rel(k, 0.193) <= 0.01, "Δω²/Ω² = {k}");
+    let series = kanegen_runtime::analysis::beam::southwell(
+        kanegen_runtime::analysis::beam::Plane::InPlane,
+        1,
+    );
+    eprintln!(
+        "Δω²/Ω² = {k:.7}, beam series {series:.7}: measured {:.1e}; asserted ≤ 1e-4",
+        rel(k, series)
+    );
+    assert!(rel(k, series) <= 1e-4, "Δω²/Ω² = {k} vs series {series}");
+    // Regression pin (a value this code produced, not evidence): 0.725_011_4/3.75.
     assert!(rel(k, 0.725_011_4 / 3.75) <= 1e-4, "Δω²/Ω² = {k}");
 }
 

@@ -477,6 +477,19 @@ fn southwell_first_mode() -> f64 {
 #[test]
 fn first_order_dynamic_stiffening() {
     let sw = southwell_first_mode();
+    // The test's own Simpson rule against independent values: the published 1.1933
+    // (Wright et al. 1982, four decimals) and the runtime's rotating-beam series solution.
+    let series = kanegen_runtime::analysis::beam::southwell(
+        kanegen_runtime::analysis::beam::Plane::Flapwise,
+        1,
+    );
+    eprintln!("Southwell K_S: Simpson {sw:.9}, series {series:.9}, published 1.1933");
+    assert!((sw - 1.1933).abs() < 5e-5, "Southwell quadrature {sw}");
+    assert!(
+        (sw - series).abs() < 1e-5,
+        "Southwell {sw} vs series {series}"
+    );
+    // Regression pin (this test's own Simpson value, not evidence).
     assert!(
         (sw - 1.193_336_374).abs() < 1e-6,
         "Southwell quadrature {sw}"
@@ -514,6 +527,13 @@ fn first_order_dynamic_stiffening() {
         assert!(
             (net - 0.193).abs() <= 0.02 * 0.193,
             "{name}: net stiffening of mode (1,1) = {net:.5} Ω² M₁₁, expected 0.193 ± 2 %"
+        );
+        // Mode (1,1) is the beam mode: its stiffening is the Rayleigh quotient K_S − 1
+        // itself (measured to 1e-7; asserted 1e-5).
+        assert!(
+            (net - (sw - 1.0)).abs() <= 1e-5,
+            "{name}: net stiffening {net} vs Southwell − 1 = {}",
+            sw - 1.0
         );
         // The stiffening entry itself against the independent Rayleigh quotient
         // ∫∫ ½ ρ (a² − x²) φ_x² dA / M₁₁ (eq. 30 for r0 = 0; F_1 = 1 so no y-kernel).

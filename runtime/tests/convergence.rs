@@ -66,7 +66,9 @@ fn dopri5_error_follows_the_tolerance() {
         rows.push((tol, err, s.steps, s.rejected));
     }
     eprintln!("dopri5 (tol, error, steps, rejected): {rows:?}");
-    // Pinned behaviour of the controller (Hairer's PI, β = 0.04) and hinit.
+    // REGRESSION PIN, not evidence: step counts this controller (Hairer's PI, β = 0.04)
+    // and hinit produced; a change flags a controller change. The validation is the
+    // error bounds and slopes below.
     let steps: Vec<usize> = rows.iter().map(|r| r.2).collect();
     assert_eq!(steps, [12, 18, 27, 42, 65, 102, 161, 254]);
     for &(tol, err, _, _) in &rows {
