@@ -318,10 +318,12 @@ fn jacobians_match_finite_differences() {
     const TOL: f64 = 1e-6;
     // The stability campaign's `stab_*` scenes are extreme by design (a hub 1e6 times
     // heavier than the panel makes central differences of M v pure rounding); they are
-    // covered exactly by `generated_equals_interpreted`.
+    // covered exactly by `generated_equals_interpreted`. So is `large_table_driven`
+    // (modes up to C_8 F_7: elastic terms 1e5 times mode 1's, central differences
+    // dominated by rounding), which `tests/hand_dense.rs` checks as well.
     for model in kanegen::all()
         .iter()
-        .filter(|m| !m.info().name.starts_with("stab_"))
+        .filter(|m| !m.info().name.starts_with("stab_") && m.info().name != "large_table_driven")
     {
         let info = model.info();
         let spec = spec_of(info.name);
@@ -504,7 +506,14 @@ fn time_dependence_is_through_the_spin_law() {
         let Motion::SpinUp { ramp_time, .. } = spec.hub.motion else {
             continue;
         };
-        let eom = kanegen_codegen::kane::derive(&spec, Default::default());
+        // Only M and f are compared: the outputs (O(N⁴) for many modes) are not derived.
+        let eom = kanegen_codegen::kane::derive(
+            &spec,
+            kanegen_codegen::kane::DeriveOptions {
+                outputs: false,
+                ..Default::default()
+            },
+        );
         let n = eom.dof;
         let mut rng = Lcg::new(77);
         let s0 = random_state(&mut rng, &spec, n);
