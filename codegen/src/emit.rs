@@ -603,6 +603,12 @@ impl<'a> ModelEmitter<'a> {
             spec.hub.motion.as_str(),
             eom.dof,
         );
+        if spec.modes.transverse_family != kanegen_core::TransverseFamily::Beam {
+            header.push_str(&format!(
+                "// transverse family: {} (docs/physics.md §13)\n",
+                spec.modes.transverse_family
+            ));
+        }
         let symbolic = symbolic_outputs(spec);
         for (m, c) in self.progs.counts() {
             if m == "outputs" && !symbolic {

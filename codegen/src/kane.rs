@@ -15,7 +15,7 @@ use std::collections::BTreeMap;
 
 use crate::expr::{Graph, Id, Monomial, Poly, Sym, Truncation};
 use crate::model::{ModelSpec, Motion, Order};
-use kanegen_core::ModeFamily;
+use kanegen_core::{ModeFamily, TransverseFamily};
 
 use crate::modes::{self, Fn1, Integrator1D};
 
@@ -53,6 +53,16 @@ fn eta_parity(f: Fn1) -> Parity {
     match f {
         Fn1::One => Parity::Even,
         Fn1::FreeFree { n, d } => free_free_parity(n, d),
+        // Y_n = P_{n−1}(2η − 1) has the parity of F_n: (−1)^{n−1} about ½, flipped by
+        // each derivative.
+        Fn1::PolyY { n, d } => free_free_parity(n, d),
+        Fn1::PolyYKernel { n, l } => {
+            if free_free_parity(n, 1).times(free_free_parity(l, 1)) == Parity::Odd {
+                Parity::Even
+            } else {
+                Parity::Mixed
+            }
+        }
         Fn1::FreeFreeKernel { n, l } => {
             // K(η) = ∫₀^η g with g = F_n' F_l'. If g is odd about ½, K is even;
             // otherwise K has no parity.
@@ -66,9 +76,12 @@ fn eta_parity(f: Fn1) -> Parity {
     }
 }
 
-/// True when the function is identically zero (F_1' , F_1'', F_2'').
+/// True when the function is identically zero (F_1' , F_1'', F_2''; derivatives of the
+/// polynomial family beyond their degree).
 fn is_zero_fn(f: Fn1) -> bool {
-    matches!(f, Fn1::FreeFree { n: 1, d } if d >= 1) || matches!(f, Fn1::FreeFree { n: 2, d: 2 })
+    matches!(f, Fn1::FreeFree { n: 1, d } if d >= 1)
+        || matches!(f, Fn1::FreeFree { n: 2, d: 2 })
+        || (matches!(f, Fn1::PolyX { .. } | Fn1::PolyY { .. }) && f.is_identically_zero())
 }
 
 /// A separable spatial function: `scale · Π xi(ξ) · Π eta(η)`.
@@ -110,18 +123,39 @@ pub struct Mode {
     pub i: u32,
     /// y-index.
     pub j: u32,
+    /// The model's transverse basis (`[modes] transverse_family`); the stretch families
+    /// ignore it.
+    pub basis: TransverseFamily,
 }
 
 impl Mode {
-    fn xfn(&self, d: u8) -> Fn1 {
-        match self.family {
-            ModeFamily::Transverse => Fn1::Clamped { m: self.i, d },
-            ModeFamily::StretchX | ModeFamily::StretchY => Fn1::Sine { i: self.i, d },
+    /// The function of ξ of this mode (derivative `d`).
+    pub fn xfn(&self, d: u8) -> Fn1 {
+        match (self.family, self.basis) {
+            (ModeFamily::Transverse, TransverseFamily::Beam) => Fn1::Clamped { m: self.i, d },
+            (ModeFamily::Transverse, TransverseFamily::Polynomial) => Fn1::PolyX { m: self.i, d },
+            (ModeFamily::StretchX | ModeFamily::StretchY, _) => Fn1::Sine { i: self.i, d },
         }
     }
 
-    fn yfn(&self, d: u8) -> Fn1 {
-        Fn1::FreeFree { n: self.j, d }
+    /// The function of η of this mode (derivative `d`).
+    pub fn yfn(&self, d: u8) -> Fn1 {
+        match (self.family, self.basis) {
+            (ModeFamily::Transverse, TransverseFamily::Polynomial) => Fn1::PolyY { n: self.j, d },
+            _ => Fn1::FreeFree { n: self.j, d },
+        }
+    }
+
+    /// The foreshortening kernel ∫₀ of the product of the first derivatives of the
+    /// x-functions (`which` = 1) or the y-functions (2) of two transverse modes of `basis`.
+    fn kernel_fn(basis: TransverseFamily, which: u8, a: u32, b: u32) -> Fn1 {
+        let (m, l) = (a.min(b), a.max(b));
+        match (basis, which) {
+            (TransverseFamily::Beam, 1) => Fn1::ClampedKernel { m, l },
+            (TransverseFamily::Beam, _) => Fn1::FreeFreeKernel { n: m, l },
+            (TransverseFamily::Polynomial, 1) => Fn1::PolyXKernel { m, l },
+            (TransverseFamily::Polynomial, _) => Fn1::PolyYKernel { n: m, l },
+        }
     }
 
     /// The coordinate name, `q_<family>_<i>_<j>`.
@@ -130,14 +164,19 @@ impl Mode {
     }
 }
 
-fn family_modes(family: ModeFamily, counts: [u32; 2]) -> Vec<Mode> {
+fn family_modes(family: ModeFamily, counts: [u32; 2], basis: TransverseFamily) -> Vec<Mode> {
     let mut out = Vec::new();
     if counts[0] == 0 || counts[1] == 0 {
         return out;
     }
     for i in 1..=counts[0] {
         for j in 1..=counts[1] {
-            out.push(Mode { family, i, j });
+            out.push(Mode {
+                family,
+                i,
+                j,
+                basis,
+            });
         }
     }
     out
@@ -145,9 +184,18 @@ fn family_modes(family: ModeFamily, counts: [u32; 2]) -> Vec<Mode> {
 
 /// The assumed modes of a model in docs/physics.md order: stretch_x, stretch_y, transverse.
 pub fn modes_of(spec: &ModelSpec) -> Vec<Mode> {
-    let mut m = family_modes(ModeFamily::StretchX, spec.modes.stretch_x);
-    m.extend(family_modes(ModeFamily::StretchY, spec.modes.stretch_y));
-    m.extend(family_modes(ModeFamily::Transverse, spec.modes.transverse));
+    let basis = spec.modes.transverse_family;
+    let mut m = family_modes(ModeFamily::StretchX, spec.modes.stretch_x, basis);
+    m.extend(family_modes(
+        ModeFamily::StretchY,
+        spec.modes.stretch_y,
+        basis,
+    ));
+    m.extend(family_modes(
+        ModeFamily::Transverse,
+        spec.modes.transverse,
+        basis,
+    ));
     m
 }
 
@@ -300,10 +348,7 @@ impl<'a> Deriver<'a> {
         let sep = if which == 1 {
             Separable {
                 scale: 1.0 / a,
-                xi: vec![Fn1::ClampedKernel {
-                    m: mk.i.min(ml.i),
-                    l: mk.i.max(ml.i),
-                }],
+                xi: vec![Mode::kernel_fn(mk.basis, 1, mk.i, ml.i)],
                 eta: vec![mk.yfn(0), ml.yfn(0)],
             }
         } else {
@@ -313,10 +358,7 @@ impl<'a> Deriver<'a> {
             Separable {
                 scale: 1.0 / b,
                 xi: vec![mk.xfn(0), ml.xfn(0)],
-                eta: vec![Fn1::FreeFreeKernel {
-                    n: mk.j.min(ml.j),
-                    l: mk.j.max(ml.j),
-                }],
+                eta: vec![Mode::kernel_fn(mk.basis, 2, mk.j, ml.j)],
             }
         };
         // Kernels are symmetric in (k, l): name them by the sorted pair of (i, j) keys.

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use toml::Spanned;
 use toml::de::{DeTable, DeValue};
 
-pub use kanegen_core::{Method, Motion, Order};
+pub use kanegen_core::{Method, Motion, Order, TransverseFamily};
 
 /// `[hub]`.
 #[derive(Clone, Debug, PartialEq)]
@@ -46,6 +46,8 @@ pub struct Modes {
     pub stretch_x: [u32; 2],
     /// Stretch r family (ny ≤ 2).
     pub stretch_y: [u32; 2],
+    /// Basis of the transverse family (`transverse_family`, default `"beam"`).
+    pub transverse_family: TransverseFamily,
 }
 
 /// `[initial]`, every vector filled to its family's length (default zeros).
@@ -268,7 +270,7 @@ const PLATE_KEYS: &[&str] = &[
     "poisson_ratio",
     "areal_density",
 ];
-const MODES_KEYS: &[&str] = &["transverse", "stretch_x", "stretch_y"];
+const MODES_KEYS: &[&str] = &["transverse", "stretch_x", "stretch_y", "transverse_family"];
 const INITIAL_KEYS: &[&str] = &[
     "omega",
     "theta",
@@ -1123,6 +1125,7 @@ struct Families {
     stretch_x: Option<[u32; 2]>,
     stretch_y: Option<[u32; 2]>,
     transverse: Option<[u32; 2]>,
+    transverse_family: Option<TransverseFamily>,
 }
 
 impl Families {
@@ -1131,7 +1134,19 @@ impl Families {
             transverse: self.transverse?,
             stretch_x: self.stretch_x?,
             stretch_y: self.stretch_y?,
+            transverse_family: self.transverse_family?,
         })
+    }
+}
+
+/// `[modes] transverse_family`: one of [`TransverseFamily::NAMES`], default `"beam"`.
+fn transverse_family(cx: &mut Cx<'_>, tab: &Tab<'_, '_>) -> Option<TransverseFamily> {
+    const WHY: &str = " (the basis of the transverse family: beam functions, docs/physics.md \
+                       §3, or polynomials, §13)";
+    match choice(cx, tab, "transverse_family", TransverseFamily::NAMES, WHY) {
+        Got::Ok(i) => TransverseFamily::ALL.get(i).copied(),
+        Got::Absent => Some(TransverseFamily::Beam),
+        Got::Bad => None,
     }
 }
 
@@ -1144,6 +1159,7 @@ fn validate_modes(cx: &mut Cx<'_>, tab: &Got<Tab<'_, '_>>) -> (Families, Option<
                 stretch_x: None,
                 stretch_y: None,
                 transverse: None,
+                transverse_family: None,
             };
             return (unknown, None);
         }
@@ -1159,6 +1175,7 @@ fn validate_modes(cx: &mut Cx<'_>, tab: &Got<Tab<'_, '_>>) -> (Families, Option<
                 stretch_x: Some([0, 0]),
                 stretch_y: Some([0, 0]),
                 transverse: Some([0, 0]),
+                transverse_family: Some(TransverseFamily::Beam),
             };
             return (absent, None);
         }
@@ -1173,6 +1190,7 @@ fn validate_modes(cx: &mut Cx<'_>, tab: &Got<Tab<'_, '_>>) -> (Families, Option<
         transverse: get("transverse", MAX_COUNT, ""),
         stretch_x: get("stretch_x", MAX_STRETCH_NY, STRETCH_WHY),
         stretch_y: get("stretch_y", MAX_STRETCH_NY, STRETCH_WHY),
+        transverse_family: transverse_family(cx, tab),
     };
     let Some(modes) = families.modes() else {
         return (families, None);

@@ -71,7 +71,8 @@ pub fn grid_spec(spec: &ModelSpec, stiffness: Vec<(u32, u32, f64)>) -> GridSpec 
 
 /// The tables of a model on the grid `opts`.
 pub fn output_tables(spec: &ModelSpec, eom: &EquationsOfMotion, opts: GridOptions) -> OutputTables {
-    OutputTables::build(&grid_spec(spec, strain_stiffness(eom)), opts)
+    let grid = grid_spec(spec, strain_stiffness(eom));
+    OutputTables::build_for(&grid, spec.modes.transverse_family, opts)
 }
 
 /// The generated pieces of table-driven outputs.
@@ -104,11 +105,12 @@ fn stiffness_entries(k: &[(u32, u32, f64)]) -> Vec<TokenStream> {
 /// Table-driven outputs of a model, on the default grid.
 pub fn emit_table_outputs(spec: &ModelSpec, eom: &EquationsOfMotion) -> TableOutputTokens {
     let grid = grid_spec(spec, strain_stiffness(eom));
-    let data = OutputTables::build(&grid, GridOptions::default());
+    let family = spec.modes.transverse_family;
+    let data = OutputTables::build_for(&grid, family, GridOptions::default());
     let items = if data.table_len() <= MAX_LITERAL_TABLE {
         emit_tables(&data)
     } else {
-        emit_grid_spec(&grid)
+        emit_grid_spec(&grid, family)
     };
     TableOutputTokens {
         items,
@@ -116,8 +118,9 @@ pub fn emit_table_outputs(spec: &ModelSpec, eom: &EquationsOfMotion) -> TableOut
     }
 }
 
-/// `OUTPUT_TABLES` as a `LazyLock` built on first use from the numbers of `g`.
-fn emit_grid_spec(g: &GridSpec) -> TokenStream {
+/// `OUTPUT_TABLES` as a `LazyLock` built on first use from the numbers of `g` (and the
+/// transverse basis `family`: beam models call `build_tables`, as they always have).
+fn emit_grid_spec(g: &GridSpec, family: kanegen_core::TransverseFamily) -> TokenStream {
     let len = Literal::usize_unsuffixed(g.stiffness.len());
     let entries = stiffness_entries(&g.stiffness);
     let (a, b, r0, rho, j) = (
@@ -131,6 +134,15 @@ fn emit_grid_spec(g: &GridSpec) -> TokenStream {
         let (x, y) = (Literal::u32_suffixed(c[0]), Literal::u32_suffixed(c[1]));
         quote!([#x, #y])
     };
+    let (build, family_arg) = match family {
+        kanegen_core::TransverseFamily::Beam => {
+            (quote!(kanegen_runtime::fields::build_tables), quote!())
+        }
+        kanegen_core::TransverseFamily::Polynomial => (
+            quote!(kanegen_runtime::fields::build_tables_for),
+            quote!(, kanegen_runtime::TransverseFamily::Polynomial),
+        ),
+    };
     let (sx, sy, tr) = (
         counts(g.stretch_x),
         counts(g.stretch_y),
@@ -142,7 +154,7 @@ fn emit_grid_spec(g: &GridSpec) -> TokenStream {
         /// Output tables, built once on first use (too large to emit as literals).
         static OUTPUT_TABLES: std::sync::LazyLock<kanegen_runtime::fields::OutputTables> =
             std::sync::LazyLock::new(|| {
-                kanegen_runtime::fields::build_tables(&kanegen_runtime::fields::GridSpec {
+                #build(&kanegen_runtime::fields::GridSpec {
                     length: #a,
                     width: #b,
                     hub_radius: #r0,
@@ -152,7 +164,7 @@ fn emit_grid_spec(g: &GridSpec) -> TokenStream {
                     stretch_y: #sy,
                     transverse: #tr,
                     stiffness: std::borrow::Cow::Borrowed(&OUTPUT_STIFFNESS),
-                })
+                } #family_arg)
             });
     }
 }

@@ -43,6 +43,7 @@
 
 use std::borrow::Cow;
 
+use crate::TransverseFamily;
 use crate::modes::{Fn1, eval};
 use crate::quadrature::{gauss_legendre, integration_matrix};
 
@@ -229,6 +230,7 @@ impl Family {
     fn tabulate(
         counts: [u32; 2],
         xfn: impl Fn(u32, u8) -> Fn1,
+        yfn: impl Fn(u32, u8) -> Fn1 + Copy,
         derivatives: bool,
         (a, b): (f64, f64),
         x: &Axis,
@@ -243,7 +245,7 @@ impl Family {
                 .collect::<Vec<_>>()
                 .into()
         };
-        let yfn = |d: u8| move |n: u32| Fn1::FreeFree { n, d };
+        let yfn = |d: u8| move |n: u32| yfn(n, d);
         let mut out = Family {
             nx: counts[0] as usize,
             ny: counts[1] as usize,
@@ -303,16 +305,28 @@ pub struct OutputTables {
 
 /// Largest [`Fn1::frequency`] among the x- and the y-functions of the modes of `spec`.
 pub fn frequencies(spec: &GridSpec) -> (f64, f64) {
+    frequencies_for(spec, TransverseFamily::Beam)
+}
+
+/// The functions of ξ and of η of the transverse family `family`, `(m, d) → Fn1`.
+pub fn transverse_functions(family: TransverseFamily) -> (fn(u32, u8) -> Fn1, fn(u32, u8) -> Fn1) {
+    match family {
+        TransverseFamily::Beam => (|m, d| Fn1::Clamped { m, d }, |n, d| Fn1::FreeFree { n, d }),
+        TransverseFamily::Polynomial => (|m, d| Fn1::PolyX { m, d }, |n, d| Fn1::PolyY { n, d }),
+    }
+}
+
+/// [`frequencies`] with the transverse family in the basis `family`.
+pub fn frequencies_for(spec: &GridSpec, family: TransverseFamily) -> (f64, f64) {
+    let (tx, ty) = transverse_functions(family);
     let mut fx: f64 = 0.0;
     let mut fy: f64 = 0.0;
+    let [nt, mt] = spec.transverse;
+    if nt > 0 && mt > 0 {
+        fx = tx(nt, 0).frequency();
+        fy = ty(mt, 0).frequency();
+    }
     for (c, xf) in [
-        (
-            spec.transverse,
-            Fn1::Clamped {
-                m: spec.transverse[0],
-                d: 0,
-            },
-        ),
         (
             spec.stretch_x,
             Fn1::Sine {
@@ -338,27 +352,34 @@ pub fn frequencies(spec: &GridSpec) -> (f64, f64) {
 
 impl OutputTables {
     /// The tables of `spec` on the grid `opts`: what the generator emits and what a
-    /// large compiled model rebuilds at run time.
+    /// large compiled model rebuilds at run time (beam-function transverse family).
     pub fn build(spec: &GridSpec, opts: GridOptions) -> OutputTables {
-        let (fx, fy) = frequencies(spec);
+        OutputTables::build_for(spec, TransverseFamily::Beam, opts)
+    }
+
+    /// [`OutputTables::build`] with the transverse family in the basis `family`.
+    pub fn build_for(spec: &GridSpec, family: TransverseFamily, opts: GridOptions) -> OutputTables {
+        let (fx, fy) = frequencies_for(spec, family);
         let x = Axis::resolving(opts.factors * fx, opts);
         let y = Axis::resolving(opts.factors * fy, opts);
         let dims = (spec.length, spec.width);
-        let clamped = |m: u32, d: u8| Fn1::Clamped { m, d };
+        let (tx, ty) = transverse_functions(family);
         let sine = |i: u32, d: u8| Fn1::Sine { i, d };
-        let stretch_x = Family::tabulate(spec.stretch_x, sine, false, dims, &x, &y);
-        let stretch_y = Family::tabulate(spec.stretch_y, sine, false, dims, &x, &y);
-        let transverse = Family::tabulate(spec.transverse, clamped, true, dims, &x, &y);
+        let free_free = |n: u32, d: u8| Fn1::FreeFree { n, d };
+        let stretch_x = Family::tabulate(spec.stretch_x, sine, free_free, false, dims, &x, &y);
+        let stretch_y = Family::tabulate(spec.stretch_y, sine, free_free, false, dims, &x, &y);
+        let transverse = Family::tabulate(spec.transverse, tx, ty, true, dims, &x, &y);
         let mut tip = Vec::new();
         let [nx, ny] = spec.transverse;
         if nx > 0 && ny > 0 {
             for i in 1..=nx {
                 for n in 1..=ny {
-                    // F_n(½) vanishes exactly for even n (antisymmetric about the centre).
+                    // F_n(½) and Y_n(½) vanish exactly for even n (antisymmetric about the
+                    // centre).
                     let v = if n % 2 == 0 {
                         0.0
                     } else {
-                        eval(clamped(i, 0), 1.0) * eval(Fn1::FreeFree { n, d: 0 }, 0.5)
+                        eval(tx(i, 0), 1.0) * eval(ty(n, 0), 0.5)
                     };
                     tip.push(v);
                 }

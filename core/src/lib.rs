@@ -1,7 +1,7 @@
 //! kanegen-core: the vocabulary that kanegen's generator (`kanegen-codegen`) and its
 //! runtime (`kanegen-runtime`) share, defined once.
 //!
-//! - [`Order`], [`Motion`], [`Method`], [`ModeFamily`]: one enum each, with the spelling
+//! - [`Order`], [`Motion`], [`Method`], [`ModeFamily`], [`TransverseFamily`]: one enum each, with the spelling
 //!   used in model files and on the command line ([`std::fmt::Display`] and
 //!   [`std::str::FromStr`] agree, and `ALL` lists the values in the order users see them).
 //! - [`modes`]: the assumed-mode functions of the plate (clamped-free and free-free beam
@@ -139,6 +139,20 @@ spelled_enum! {
 }
 
 spelled_enum! {
+    /// The basis of the transverse family (docs/physics.md §3 and §13).
+    /// TOML: `[modes] transverse_family = "beam" | "polynomial"` (default `"beam"`).
+    #[derive(Default)]
+    TransverseFamily, "transverse family" {
+        /// Beam-function products C_m(ξ) F_n(η) (docs/physics.md §3).
+        #[default]
+        Beam => "beam",
+        /// Polynomials X_m(ξ) Y_n(η) = ξ² P_{m−1}(2ξ − 1) · P_{n−1}(2η − 1) (shifted
+        /// Legendre; docs/physics.md §13): the span of ξ^(i+1) η^j.
+        Polynomial => "polynomial",
+    }
+}
+
+spelled_enum! {
     /// A time-integration method of the runtime. TOML `[simulation] integrator` and
     /// `kanegen simulate --integrator`.
     Method, "integrator" {
@@ -236,6 +250,17 @@ mod tests {
         for &f in ModeFamily::ALL {
             assert_eq!(f.as_str().parse::<ModeFamily>(), Ok(f));
         }
+        for &f in TransverseFamily::ALL {
+            assert_eq!(f.as_str().parse::<TransverseFamily>(), Ok(f));
+        }
+        assert_eq!(TransverseFamily::default(), TransverseFamily::Beam);
+        assert_eq!(
+            "legendre"
+                .parse::<TransverseFamily>()
+                .unwrap_err()
+                .to_string(),
+            "unknown transverse family `legendre`; expected one of: beam, polynomial"
+        );
         let e = "euler".parse::<Method>().unwrap_err();
         assert_eq!(
             e.to_string(),

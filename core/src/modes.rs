@@ -12,6 +12,9 @@
 //!   phase does not grow with β. Values stay accurate to ~1e-13 absolute (times β^d for
 //!   the d-th derivative) for β in the hundreds; the roots are solved once and cached
 //!   (the first 512 of each family).
+//! * The polynomial family (X_m = ξ² P_{m−1}(2ξ − 1), Y_n = P_{n−1}(2η − 1)) is evaluated
+//!   by the Legendre three-term recurrence and its derivatives (stable on [−1, 1]); its
+//!   frequency for the quadrature is 3 × degree (see `poly_frequency`).
 //! * [`Integrator1D`] uses composite 32-point Gauss–Legendre panels on [0, 1]. The panel
 //!   width h is chosen so that ω h / 2 ≤ 20, where ω is the largest total frequency of a
 //!   product (sum of the β of its factors; a kernel counts β_m + β_l). If a product needs
@@ -71,6 +74,35 @@ pub enum Fn1 {
         /// Second mode index.
         l: u32,
     },
+    /// d-th derivative (any d) of X_m(ξ) = ξ² P_{m−1}(2ξ − 1), m ≥ 1 (polynomial
+    /// transverse family, docs/physics.md §13; P_k the Legendre polynomial).
+    PolyX {
+        /// Mode index, 1-based (degree m + 1).
+        m: u32,
+        /// Derivative order.
+        d: u8,
+    },
+    /// d-th derivative (any d) of Y_n(η) = P_{n−1}(2η − 1), n ≥ 1 (shifted Legendre).
+    PolyY {
+        /// Mode index, 1-based (degree n − 1).
+        n: u32,
+        /// Derivative order.
+        d: u8,
+    },
+    /// Foreshortening kernel ∫₀^ξ X_m'(s) X_l'(s) ds, m ≤ l.
+    PolyXKernel {
+        /// First mode index.
+        m: u32,
+        /// Second mode index.
+        l: u32,
+    },
+    /// Foreshortening kernel ∫₀^η Y_n'(s) Y_l'(s) ds, n ≤ l.
+    PolyYKernel {
+        /// First mode index.
+        n: u32,
+        /// Second mode index.
+        l: u32,
+    },
 }
 
 impl Fn1 {
@@ -80,6 +112,8 @@ impl Fn1 {
         match self {
             Fn1::ClampedKernel { m, l } if m > l => Fn1::ClampedKernel { m: l, l: m },
             Fn1::FreeFreeKernel { n, l } if n > l => Fn1::FreeFreeKernel { n: l, l: n },
+            Fn1::PolyXKernel { m, l } if m > l => Fn1::PolyXKernel { m: l, l: m },
+            Fn1::PolyYKernel { n, l } if n > l => Fn1::PolyYKernel { n: l, l: n },
             f => f,
         }
     }
@@ -95,8 +129,39 @@ impl Fn1 {
             Fn1::Sine { i, .. } => sine_wavenumber(i),
             Fn1::ClampedKernel { m, l } => clamped_frequency(m) + clamped_frequency(l),
             Fn1::FreeFreeKernel { n, l } => free_free_frequency(n) + free_free_frequency(l),
+            Fn1::PolyX { m, .. } => poly_frequency(m + 1),
+            Fn1::PolyY { n, .. } => poly_frequency(n.saturating_sub(1)),
+            Fn1::PolyXKernel { m, l } => poly_frequency(m + 1) + poly_frequency(l + 1),
+            Fn1::PolyYKernel { n, l } => {
+                poly_frequency(n.saturating_sub(1)) + poly_frequency(l.saturating_sub(1))
+            }
         }
     }
+
+    /// True for the functions that vanish identically: derivatives of a polynomial beyond
+    /// its degree (F_1', F_1'', F_2'' of the free-free family; X_m^(d) for d > m + 1;
+    /// Y_n^(d) for d ≥ n).
+    pub fn is_identically_zero(self) -> bool {
+        match self {
+            Fn1::FreeFree { n: 1, d } => d >= 1,
+            Fn1::FreeFree { n: 2, d } => d >= 2,
+            Fn1::PolyX { m, d } => u32::from(d) > m + 1,
+            Fn1::PolyY { n, d } => u32::from(d) >= n,
+            Fn1::PolyYKernel { n, l } => n == 1 || l == 1,
+            _ => false,
+        }
+    }
+}
+
+/// The frequency assigned to a polynomial of degree p on [0, 1]: 3p. A Chebyshev-like
+/// polynomial T_p(2ξ − 1) oscillates at 2p per unit ξ at the centre of the interval and
+/// faster near its ends, where equal panels have no node clustering; 2p leaves 1e-12
+/// (relative) errors for degree-110 products, 3p integrates them to rounding. Degrees 0
+/// and 1 count 0, like F_1 and F_2. Any product of total degree ≤ 63 is integrated
+/// exactly by every grid (32-point panels) anyway (`codegen/tests/poly_modes.rs` checks
+/// products up to degree ~160 against single-panel rules exact for their degree).
+fn poly_frequency(p: u32) -> f64 {
+    if p <= 1 { 0.0 } else { 3.0 * f64::from(p) }
 }
 
 /// Upper estimate of β_m: β_m − (2m − 1)π/2 < 0.31 for all m ≥ 1.
@@ -327,6 +392,57 @@ enum Pointwise {
     Beam(Beam, u32),
     /// d-th derivative of sin(k x).
     Sine(f64, u32),
+    /// d-th derivative of X_m (`true`) or Y_n (`false`), by the Legendre recurrence.
+    Legendre {
+        index: u32,
+        d: u32,
+        x_basis: bool,
+    },
+}
+
+/// P_n^{(k)}(t) for k = 0..=d (the Legendre polynomial of degree n and its first d
+/// derivatives with respect to t), by the three-term recurrence differentiated k times:
+/// (j + 1) P_{j+1}^{(k)} = (2j + 1)(t P_j^{(k)} + k P_j^{(k−1)}) − j P_{j−1}^{(k)}.
+/// Forward recurrence is stable on [−1, 1] (|P_j| ≤ 1).
+pub fn legendre_derivatives(n: u32, d: u32, t: f64) -> Vec<f64> {
+    let d = d as usize;
+    // prev[k] = P_{j−1}^{(k)}, cur[k] = P_j^{(k)}.
+    let mut prev = vec![0.0; d + 1];
+    let mut cur = vec![0.0; d + 1];
+    cur[0] = 1.0;
+    for j in 0..n {
+        let jf = f64::from(j);
+        let mut next = vec![0.0; d + 1];
+        for k in 0..=d {
+            let lower = if k == 0 { 0.0 } else { k as f64 * cur[k - 1] };
+            next[k] = ((2.0 * jf + 1.0) * (t * cur[k] + lower) - jf * prev[k]) / (jf + 1.0);
+        }
+        prev = cur;
+        cur = next;
+    }
+    cur
+}
+
+/// d-th derivative of X_m(ξ) = ξ² P_{m−1}(2ξ − 1) (`x_basis`) or Y_n(η) = P_{n−1}(2η − 1).
+fn legendre_basis(index: u32, d: u32, x_basis: bool, x: f64) -> f64 {
+    assert!(index >= 1, "polynomial mode index is 1-based, got 0");
+    let t = 2.0 * x - 1.0;
+    let p = legendre_derivatives(index - 1, d, t);
+    // d/dx = 2 d/dt.
+    let scaled = |k: u32| p[k as usize] * pow_int(2.0, k);
+    if !x_basis {
+        return scaled(d);
+    }
+    // Leibniz: (x² P)^{(d)} = x² P^{(d)} + 2 d x P^{(d−1)} + d (d − 1) P^{(d−2)}.
+    let df = f64::from(d);
+    let mut v = x * x * scaled(d);
+    if d >= 1 {
+        v += 2.0 * df * x * scaled(d - 1);
+    }
+    if d >= 2 {
+        v += df * (df - 1.0) * scaled(d - 2);
+    }
+    v
 }
 
 impl Pointwise {
@@ -347,6 +463,7 @@ impl Pointwise {
                 };
                 pow_int(k, d) * v
             }
+            Pointwise::Legendre { index, d, x_basis } => legendre_basis(index, d, x_basis, x),
         }
     }
 }
@@ -384,6 +501,22 @@ fn prepare(f: Fn1) -> Prepared {
         }
         Fn1::FreeFreeKernel { n, l } => {
             return Prepared::Kernel(Fn1::FreeFree { n, d: 1 }, Fn1::FreeFree { n: l, d: 1 });
+        }
+        Fn1::PolyX { m, d } => Pointwise::Legendre {
+            index: m,
+            d: u32::from(d),
+            x_basis: true,
+        },
+        Fn1::PolyY { n, d } => Pointwise::Legendre {
+            index: n,
+            d: u32::from(d),
+            x_basis: false,
+        },
+        Fn1::PolyXKernel { m, l } => {
+            return Prepared::Kernel(Fn1::PolyX { m, d: 1 }, Fn1::PolyX { m: l, d: 1 });
+        }
+        Fn1::PolyYKernel { n, l } => {
+            return Prepared::Kernel(Fn1::PolyY { n, d: 1 }, Fn1::PolyY { n: l, d: 1 });
         }
     };
     Prepared::Point(p)

@@ -36,6 +36,12 @@ pub fn build_tables(spec: &GridSpec) -> OutputTables {
     OutputTables::build(spec, GridOptions::default())
 }
 
+/// [`build_tables`] for a model whose transverse family is in the basis `family`
+/// (`[modes] transverse_family`; [`build_tables`] is the beam family).
+pub fn build_tables_for(spec: &GridSpec, family: kanegen_core::TransverseFamily) -> OutputTables {
+    OutputTables::build_for(spec, family, GridOptions::default())
+}
+
 /// Hub state and the quantities of docs/physics.md §6 at one state, allocation-free after the
 /// first call on a thread. Cost O(P·(nx + p) + N·P_y) for P = P_x·P_y points, nx
 /// x-indices, p points per panel and N modes.

@@ -42,5 +42,5 @@ pub mod linear_tables;
 pub mod model;
 pub mod problems;
 
-pub use kanegen_core::{Method, ModeFamily, Motion, Order, ParseError};
+pub use kanegen_core::{Method, ModeFamily, Motion, Order, ParseError, TransverseFamily};
 pub use model::{Model, ModelInfo, Outputs, SimulationDefaults, SpinMatrices};
