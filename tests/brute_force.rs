@@ -133,6 +133,41 @@ struct ModeDef {
     fam: Family,
     i: u32,
     j: u32,
+    /// Transverse mode of the polynomial family (docs/physics.md §13): evaluated here by
+    /// its explicit monomial expansion ([`poly_mode`]), not by `modes::eval`.
+    poly: bool,
+}
+
+/// Monomial coefficients of the shifted Legendre polynomial P_n(2x − 1):
+/// Σ_k (−1)^{n−k} C(n, k) C(n + k, k) x^k.
+fn shifted_legendre_monomials(n: u32) -> Vec<f64> {
+    let binom =
+        |n: u32, k: u32| (0..k).fold(1.0, |acc, i| acc * f64::from(n - i) / f64::from(i + 1));
+    (0..=n)
+        .map(|k| {
+            let sign = if (n - k) % 2 == 0 { 1.0 } else { -1.0 };
+            sign * binom(n, k) * binom(n + k, k)
+        })
+        .collect()
+}
+
+/// d-th derivative at x of X_m(x) = x² P_{m−1}(2x − 1) (`x_basis`) or
+/// Y_n(x) = P_{n−1}(2x − 1), from the explicit monomial expansion.
+fn poly_mode(index: u32, x_basis: bool, d: u8, x: f64) -> f64 {
+    let p = shifted_legendre_monomials(index - 1);
+    let shift = if x_basis { 2 } else { 0 };
+    let d = u32::from(d);
+    p.iter()
+        .enumerate()
+        .map(|(k, &c)| {
+            let k = k as u32 + shift;
+            if k < d {
+                return 0.0;
+            }
+            let falling: f64 = (0..d).map(|i| f64::from(k - i)).product();
+            c * falling * x.powi((k - d) as i32)
+        })
+        .sum()
 }
 
 impl ModeDef {
@@ -148,6 +183,7 @@ impl ModeDef {
 
 /// docs/physics.md §3/§4 ordering: stretch_x, stretch_y, transverse; x-index outer.
 fn mode_list(spec: &ModelSpec) -> Vec<ModeDef> {
+    let poly = spec.modes.transverse_family == kanegen_codegen::model::TransverseFamily::Polynomial;
     let mut out = Vec::new();
     for (fam, c) in [
         (Family::StretchX, spec.modes.stretch_x),
@@ -159,7 +195,12 @@ fn mode_list(spec: &ModelSpec) -> Vec<ModeDef> {
         }
         for i in 1..=c[0] {
             for j in 1..=c[1] {
-                out.push(ModeDef { fam, i, j });
+                out.push(ModeDef {
+                    fam,
+                    i,
+                    j,
+                    poly: poly && fam == Family::Transverse,
+                });
             }
         }
     }
@@ -218,6 +259,11 @@ impl Brute {
         let mut cache = FnCache::default();
         // φ_k and its physical derivatives at (x, y).
         let mut phi_d = |k: usize, dx: u8, dy: u8, x: f64, y: f64| -> f64 {
+            let md = modes[k];
+            if md.poly {
+                return poly_mode(md.i, true, dx, x / a) * poly_mode(md.j, false, dy, y / b)
+                    / (a.powi(i32::from(dx)) * b.powi(i32::from(dy)));
+            }
             let (fx, fy) = modes[k].fns(dx, dy);
             cache.get(fx, x / a) * cache.get(fy, y / b)
                 / (a.powi(i32::from(dx)) * b.powi(i32::from(dy)))
@@ -1075,4 +1121,48 @@ fn derived_first_and_zero() {
         ),
         26,
     );
+}
+
+/// The polynomial transverse family (docs/physics.md §13) at every order, free and
+/// prescribed hubs, with the stretch families alongside.
+#[test]
+fn derived_polynomial_family() {
+    let modes = "transverse = [3, 3]\ntransverse_family = \"polynomial\"\nstretch_x = [1, 2]\n\
+                 stretch_y = [1, 1]";
+    check_scene(
+        "full/spin_up poly r0=0.2 T[3,3]",
+        &scene_toml("full", "spin_up", 0.0, 0.2, modes),
+        31,
+    );
+    check_scene(
+        "full/free poly J=4 r0=0.3 T[3,3]",
+        &scene_toml("full", "free", 4.0, 0.3, modes),
+        32,
+    );
+    check_scene(
+        "first/free poly J=0 r0=0.35 T[3,3]",
+        &scene_toml("first", "free", 0.0, 0.35, modes),
+        33,
+    );
+    check_scene(
+        "first/spin_up poly r0=0 T[3,3]",
+        &scene_toml("first", "spin_up", 0.0, 0.0, modes),
+        34,
+    );
+    check_scene(
+        "zero/spin_up poly r0=0.2 T[3,3]",
+        &scene_toml("zero", "spin_up", 0.0, 0.2, modes),
+        35,
+    );
+    check_scene(
+        "zero/free poly J=25 r0=0.35 T[3,3]",
+        &scene_toml("zero", "free", 25.0, 0.35, modes),
+        36,
+    );
+}
+
+/// The compiled polynomial-family model (models/poly_free_full.toml).
+#[test]
+fn compiled_polynomial_model() {
+    check_seed("poly_free_full", 41);
 }

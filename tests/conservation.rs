@@ -187,7 +187,22 @@ fn hub_arm_integral(spec: &ModelSpec) -> f64 {
 /// the sum of the magnitudes of the terms.
 #[test]
 fn full_order_conserves_energy_and_momentum() {
-    let mut d = load("seed_free_full");
+    check_conservation("seed_free_full");
+}
+
+/// The same for the polynomial transverse family (docs/physics.md §13).
+#[test]
+fn full_order_polynomial_family_conserves_energy_and_momentum() {
+    let d = load("poly_free_full");
+    assert_eq!(
+        d.spec.modes.transverse_family,
+        kanegen_codegen::model::TransverseFamily::Polynomial
+    );
+    check_conservation("poly_free_full");
+}
+
+fn check_conservation(name: &str) {
+    let mut d = load(name);
     assert_eq!(d.spec.order, kanegen_codegen::model::Order::Full);
     assert!(d.eom.free_hub);
     let grads = gradients(&mut d.eom);
@@ -214,7 +229,7 @@ fn full_order_conserves_energy_and_momentum() {
             r.dh.abs() / r.dh_scale
         );
     }
-    eprintln!("seed_free_full: max relative dE/dt {worst_e:e}, dH/dt {worst_h:e}");
+    eprintln!("{name}: max relative dE/dt {worst_e:e}, dH/dt {worst_h:e}");
 }
 
 /// Negative control: the truncated orders do not conserve the exact E (nor H) at a state

@@ -1253,3 +1253,42 @@ fn mutated_seed_files_never_panic() {
         }
     }
 }
+
+#[test]
+fn transverse_family_choices() {
+    use kanegen_codegen::model::TransverseFamily;
+    let beam = parse_model(FILE, BASE).expect("base parses");
+    assert_eq!(beam.modes.transverse_family, TransverseFamily::Beam);
+    let text = with(
+        BASE,
+        "transverse = [3, 2]\n",
+        "transverse = [3, 2]\ntransverse_family = \"polynomial\"\n",
+    );
+    let poly = parse_model(FILE, &text).expect("polynomial parses");
+    assert_eq!(poly.modes.transverse_family, TransverseFamily::Polynomial);
+    let text = with(
+        BASE,
+        "transverse = [3, 2]\n",
+        "transverse = [3, 2]\ntransverse_family = \"legendre\"\n",
+    );
+    expect_one(
+        &text,
+        Some("18:21"),
+        "modes.transverse_family",
+        &[
+            "must be one of \"beam\", \"polynomial\"",
+            "got \"legendre\"",
+        ],
+    );
+    let text = with(
+        BASE,
+        "transverse = [3, 2]\n",
+        "transverse = [3, 2]\ntransverse_family = 2\n",
+    );
+    expect_one(
+        &text,
+        Some("18:21"),
+        "modes.transverse_family",
+        &["wrong type: expected a string"],
+    );
+}
