@@ -145,7 +145,7 @@ fn shifted_legendre_monomials(n: u32) -> Vec<f64> {
         |n: u32, k: u32| (0..k).fold(1.0, |acc, i| acc * f64::from(n - i) / f64::from(i + 1));
     (0..=n)
         .map(|k| {
-            let sign = if (n - k) % 2 == 0 { 1.0 } else { -1.0 };
+            let sign = if (n - k).is_multiple_of(2) { 1.0 } else { -1.0 };
             sign * binom(n, k) * binom(n + k, k)
         })
         .collect()

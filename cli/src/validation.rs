@@ -149,6 +149,21 @@ pub fn plate_spec(
     })
 }
 
+/// [`plate_spec`] with the transverse family in the basis `family` (docs/physics.md §13).
+///
+/// # Errors
+/// As [`plate_spec`].
+pub fn plate_spec_with(
+    plate: &Plate,
+    order: Order,
+    counts: &Counts,
+    family: kanegen_core::TransverseFamily,
+) -> Result<ModelSpec, AnalysisError> {
+    let mut spec = plate_spec(plate, order, counts)?;
+    spec.modes.transverse_family = family;
+    Ok(spec)
+}
+
 /// A derived study model: its spin matrices and coordinate names.
 pub struct Derived {
     /// The counts it was derived with.
@@ -167,7 +182,19 @@ impl Derived {
     /// # Errors
     /// As [`plate_spec`].
     pub fn new(plate: &Plate, counts: Counts) -> Result<Self, AnalysisError> {
-        let spec = plate_spec(plate, Order::First, &counts)?;
+        Derived::with_family(plate, counts, kanegen_core::TransverseFamily::Beam)
+    }
+
+    /// [`Derived::new`] with the transverse family in the basis `family`.
+    ///
+    /// # Errors
+    /// As [`plate_spec`].
+    pub fn with_family(
+        plate: &Plate,
+        counts: Counts,
+        family: kanegen_core::TransverseFamily,
+    ) -> Result<Self, AnalysisError> {
+        let spec = plate_spec_with(plate, Order::First, &counts, family)?;
         let spin = kane::spin_matrices(&spec, DeriveOptions::default());
         let coordinates: Vec<String> = kane::modes_of(&spec)
             .iter()
@@ -232,6 +259,11 @@ pub struct StudyOptions {
     pub beam_counts: Vec<u32>,
     /// Transverse counts of the Leissa comparison (square and a/b = 2 plates).
     pub leissa_counts: Vec<[u32; 2]>,
+    /// Transverse counts of the side-by-side convergence of the two families (the
+    /// reference is the polynomial family at the last count + [2, 2]).
+    pub leissa_convergence: Vec<[u32; 2]>,
+    /// Transverse counts of the comparison with NASA SP-160 (both families).
+    pub published_counts: [u32; 2],
 }
 
 impl StudyOptions {
@@ -242,6 +274,8 @@ impl StudyOptions {
             full_counts: [4, 3],
             beam_counts: vec![4, 6, 8],
             leissa_counts: vec![[6, 6], [8, 8]],
+            leissa_convergence: vec![[2, 2], [3, 2], [4, 3], [5, 4], [6, 5], [8, 6], [10, 8]],
+            published_counts: [10, 10],
         }
     }
 
@@ -252,6 +286,8 @@ impl StudyOptions {
             full_counts: [3, 2],
             beam_counts: vec![4],
             leissa_counts: vec![[4, 4]],
+            leissa_convergence: vec![[2, 2], [4, 3]],
+            published_counts: [6, 6],
         }
     }
 }
@@ -289,7 +325,240 @@ pub fn report(opts: &StudyOptions) -> Result<String, AnalysisError> {
     table2(&mut out, opts)?;
     rotating_beam(&mut out, opts)?;
     leissa(&mut out, opts)?;
+    family_convergence(&mut out, opts)?;
+    published_bounds(&mut out, opts)?;
     Ok(out)
+}
+
+/// λ = ω a² √(ρ/D) of the transverse modes of `plate` at rest: `(λ, symmetric about the
+/// centre line)` in ascending order (symmetric: the dominant coordinate has odd n; the two
+/// parities decouple exactly).
+pub fn plate_lambdas(
+    plate: &Plate,
+    counts: [u32; 2],
+    family: kanegen_core::TransverseFamily,
+) -> Result<Vec<(f64, bool)>, AnalysisError> {
+    let d = Derived::with_family(plate, Counts::transverse_only(counts), family)?;
+    let ts = time_scale(plate);
+    let ny = counts[1] as usize;
+    Ok(d.modes(Truncation::First, 0.0)?
+        .iter()
+        .filter(|m| m.is_transverse())
+        .map(|m| {
+            (
+                2.0 * PI * m.frequency_hz * ts,
+                (m.dominant % ny).is_multiple_of(2),
+            )
+        })
+        .collect())
+}
+
+/// The counts of the side-by-side convergence study and its reference count.
+fn convergence_counts(opts: &StudyOptions) -> (Vec<[u32; 2]>, [u32; 2]) {
+    let counts = opts.leissa_convergence.clone();
+    let reference = counts.last().map_or([8, 6], |c| [c[0] + 2, c[1] + 2]);
+    (counts, reference)
+}
+
+/// Largest relative error of the first five λ of each family against `reference`, per
+/// count: `(counts, dof, beam error, polynomial error)`.
+pub type ConvergenceRow = ([u32; 2], usize, f64, f64);
+
+/// The side-by-side convergence of the two transverse families on the Table 1 plate.
+///
+/// # Errors
+/// A failed derivation input or eigenproblem.
+pub fn convergence_rows(
+    opts: &StudyOptions,
+) -> Result<(Vec<ConvergenceRow>, Vec<f64>), AnalysisError> {
+    use kanegen_core::TransverseFamily::{Beam, Polynomial};
+    let (counts, reference) = convergence_counts(opts);
+    let lam5 = |c: [u32; 2], f| -> Result<Vec<f64>, AnalysisError> {
+        Ok(plate_lambdas(&TABLE1_PLATE, c, f)?
+            .into_iter()
+            .take(5)
+            .map(|(l, _)| l)
+            .collect())
+    };
+    let truth = lam5(reference, Polynomial)?;
+    let err = |l: &[f64]| {
+        l.iter()
+            .zip(&truth)
+            .map(|(a, b)| (a - b).abs() / b)
+            .fold(0.0f64, f64::max)
+    };
+    let mut rows = Vec::new();
+    for c in counts {
+        let b = lam5(c, Beam)?;
+        let p = lam5(c, Polynomial)?;
+        rows.push((c, (c[0] * c[1]) as usize, err(&b), err(&p)));
+    }
+    Ok((rows, truth))
+}
+
+fn family_convergence(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisError> {
+    let (_, reference) = convergence_counts(opts);
+    let (rows, truth) = convergence_rows(opts)?;
+    let _ = writeln!(
+        out,
+        "### Convergence of the two transverse families
+
+         Reproduce with `cargo run --release -- validate-frequencies`. The Table 1 plate at          rest (a/b = 2), first five λ = ω a² √(ρ/D); the error is the largest relative          difference of the five from the polynomial family at {}×{} (λ = {}). Both are Ritz          bases, so both converge from above.
+",
+        reference[0],
+        reference[1],
+        truth.iter().map(|l| format!("{l:.4}")).collect::<Vec<_>>().join(", ")
+    );
+    out.push_str(&row(&[
+        "counts".to_owned(),
+        "DOF".to_owned(),
+        "beam error".to_owned(),
+        "polynomial error".to_owned(),
+    ]));
+    out.push_str(&sep(4));
+    for (c, dof, b, p) in &rows {
+        out.push_str(&row(&[
+            format!("{}×{}", c[0], c[1]),
+            format!("{dof}"),
+            format!("{b:.2e}"),
+            format!("{p:.2e}"),
+        ]));
+    }
+    out.push('\n');
+    Ok(())
+}
+
+/// A published value or rigorous bound: (plate, mode label, source, lower, upper); a value
+/// has lower = upper.
+type Published = (&'static str, &'static str, &'static str, f64, f64);
+
+/// Leissa, Vibration of Plates (NASA SP-160, 1969), cantilever plates, ν = 0.3,
+/// λ = ω a² √(ρh/D), a the length from the clamped edge: Tables 4.49 (rigorous bounds of
+/// the symmetric modes), 4.51/4.52 (a/b = 1 values) and 4.48 (Barton's values). The
+/// symmetric modes are numbered among the symmetric modes (S1, S2, …), all modes by
+/// their rank (λ1, λ2, …).
+pub const SP160: &[Published] = &[
+    ("a/b = 1", "S1", "SP-160 T4.49 bounds", 3.4305, 3.4823),
+    ("a/b = 1", "S2", "SP-160 T4.49 bounds", 20.874, 21.367),
+    ("a/b = 1", "S3", "SP-160 T4.49 bounds", 26.501, 27.278),
+    ("a/b = 1", "S4", "SP-160 T4.49 bounds", 51.502, 54.301),
+    ("a/b = 2", "S1", "SP-160 T4.49 bounds", 3.3856, 3.4575),
+    ("a/b = 2", "S2", "SP-160 T4.49 bounds", 21.062, 21.550),
+    ("a/b = 2", "S3", "SP-160 T4.49 bounds", 58.946, 60.477),
+    ("a/b = 1", "λ1", "SP-160 T4.51/4.52", 3.472, 3.472),
+    ("a/b = 1", "λ2", "SP-160 T4.51/4.52", 8.55, 8.55),
+    ("a/b = 1", "λ3", "SP-160 T4.51/4.52", 21.29, 21.29),
+    ("a/b = 1", "λ4", "SP-160 T4.51/4.52", 27.2, 27.2),
+    ("a/b = 1", "λ5", "SP-160 T4.51/4.52", 31.1, 31.1),
+    ("a/b = 1", "λ6", "SP-160 T4.51/4.52", 54.3, 54.3),
+    ("a/b = 2", "λ1", "Barton, SP-160 T4.48", 3.472, 3.472),
+    ("a/b = 2", "λ2", "Barton, SP-160 T4.48", 14.93, 14.93),
+    ("a/b = 2", "λ3", "Barton, SP-160 T4.48", 21.61, 21.61),
+    ("a/b = 2", "λ4", "Barton, SP-160 T4.48", 48.71, 48.71),
+    ("a/b = 2", "λ5", "Barton, SP-160 T4.48", 94.49, 94.49),
+    ("a/b = 1/2", "λ1", "Barton, SP-160 T4.48", 3.508, 3.508),
+    ("a/b = 1/2", "λ2", "Barton, SP-160 T4.48", 5.372, 5.372),
+    ("a/b = 1/2", "λ3", "Barton, SP-160 T4.48", 10.26, 10.26),
+    ("a/b = 1/2", "λ4", "Barton, SP-160 T4.48", 21.96, 21.96),
+    ("a/b = 1/2", "λ5", "Barton, SP-160 T4.48", 24.85, 24.85),
+];
+
+/// kanegen's λ for a published entry: the mode `label` (λk: k-th of all, Sk: k-th
+/// symmetric) from `(λ, symmetric)` in ascending order.
+pub fn pick(lams: &[(f64, bool)], label: &str) -> Option<f64> {
+    let (kind, k) = label.split_at(label.char_indices().nth(1).map_or(0, |(i, _)| i));
+    let k: usize = k.parse().ok()?;
+    let mut it = lams.iter().filter(|(_, s)| kind != "S" || *s);
+    it.nth(k.checked_sub(1)?).map(|(l, _)| *l)
+}
+
+/// The plate of an SP-160 aspect ratio (a = 1 m from the clamped edge).
+pub fn sp160_plate(aspect: &str) -> Plate {
+    let width = match aspect {
+        "a/b = 1" => 1.0,
+        "a/b = 2" => 0.5,
+        _ => 2.0,
+    };
+    Plate {
+        width,
+        ..TABLE1_PLATE
+    }
+}
+
+fn published_bounds(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisError> {
+    use kanegen_core::TransverseFamily::{Beam, Polynomial};
+    let [nx, ny] = opts.published_counts;
+    let _ = writeln!(
+        out,
+        "### Published values and rigorous bounds (NASA SP-160)
+
+         Reproduce with `cargo run --release -- validate-frequencies`. Leissa, *Vibration of          Plates*, NASA SP-160 (1969), cantilever plates, ν = 0.3, λ = ω a² √(ρh/D), a the          length from the clamped edge; Sk is the k-th mode symmetric about the centre line,          λk the k-th of all. kanegen at {nx}×{ny} in both families; the relative difference          is to the value, or to the nearer end of a bound interval (0 inside).
+"
+    );
+    out.push_str(&row(&[
+        "plate".into(),
+        "mode".into(),
+        "source".into(),
+        "published".into(),
+        "beam".into(),
+        "Δ beam".into(),
+        "polynomial".into(),
+        "Δ polynomial".into(),
+    ]));
+    out.push_str(&sep(8));
+    type Lambdas = Vec<(f64, bool)>;
+    let mut cache: Vec<(&str, Lambdas, Lambdas)> = Vec::new();
+    for &(plate, label, source, lo, hi) in SP160 {
+        if !cache.iter().any(|(p, _, _)| *p == plate) {
+            let pl = sp160_plate(plate);
+            cache.push((
+                plate,
+                plate_lambdas(&pl, [nx, ny], Beam)?,
+                plate_lambdas(&pl, [nx, ny], Polynomial)?,
+            ));
+        }
+        let Some((_, b, p)) = cache.iter().find(|(p, _, _)| *p == plate) else {
+            continue;
+        };
+        let diff = |v: f64| {
+            if v < lo {
+                (v - lo) / lo
+            } else if v > hi {
+                (v - hi) / hi
+            } else {
+                0.0
+            }
+        };
+        let cell = |v: Option<f64>| match v {
+            Some(v) => (format!("{v:.4}"), format!("{:+.2} %", 100.0 * diff(v))),
+            None => ("–".to_owned(), "–".to_owned()),
+        };
+        let (bv, bd) = cell(pick(b, label));
+        let (pv, pd) = cell(pick(p, label));
+        let published = if lo == hi {
+            format!("{lo}")
+        } else {
+            format!("[{lo}, {hi}]")
+        };
+        out.push_str(&row(&[
+            plate.into(),
+            label.into(),
+            source.into(),
+            published,
+            bv,
+            bd,
+            pv,
+            pd,
+        ]));
+    }
+    out.push_str(
+        "\nThe beam-function basis misses the clamped-edge Poisson effect and converges \
+         slowly from above: its S1 lies above the rigorous upper bound at every count shown, \
+         as Leissa 1973's 36-term value (3.4917) does. The polynomial family's converged \
+         symmetric values fall inside the bounds. Barton's values lie above the rigorous \
+         upper bounds for the symmetric modes.\n\n",
+    );
+    Ok(())
 }
 
 /// A published value with five significant digits, as printed (12.500, 2.0005).

@@ -16,7 +16,7 @@ fn shifted_legendre(n: u32) -> Vec<f64> {
     let n = u64::from(n);
     (0..=n)
         .map(|k| {
-            let sign = if (n - k) % 2 == 0 { 1.0 } else { -1.0 };
+            let sign = if (n - k).is_multiple_of(2) { 1.0 } else { -1.0 };
             sign * binom(n, k) * binom(n + k, k)
         })
         .collect()

@@ -308,8 +308,11 @@ pub fn frequencies(spec: &GridSpec) -> (f64, f64) {
     frequencies_for(spec, TransverseFamily::Beam)
 }
 
+/// A family's mode function: (1-based index, derivative order) → [`Fn1`].
+pub type ModeFn = fn(u32, u8) -> Fn1;
+
 /// The functions of ξ and of η of the transverse family `family`, `(m, d) → Fn1`.
-pub fn transverse_functions(family: TransverseFamily) -> (fn(u32, u8) -> Fn1, fn(u32, u8) -> Fn1) {
+pub fn transverse_functions(family: TransverseFamily) -> (ModeFn, ModeFn) {
     match family {
         TransverseFamily::Beam => (|m, d| Fn1::Clamped { m, d }, |n, d| Fn1::FreeFree { n, d }),
         TransverseFamily::Polynomial => (|m, d| Fn1::PolyX { m, d }, |n, d| Fn1::PolyY { n, d }),
