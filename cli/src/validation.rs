@@ -552,11 +552,12 @@ fn published_bounds(out: &mut String, opts: &StudyOptions) -> Result<(), Analysi
         ]));
     }
     out.push_str(
-        "\nThe beam-function basis misses the clamped-edge Poisson effect and converges \
-         slowly from above: its S1 lies above the rigorous upper bound at every count shown, \
-         as Leissa 1973's 36-term value (3.4917) does. The polynomial family's converged \
-         symmetric values fall inside the bounds. Barton's values lie above the rigorous \
-         upper bounds for the symmetric modes.\n\n",
+        "\nRitz values converge from above. Leissa 1973's 36-term beam-function value for \
+         S1 of the square plate (3.4917) lies above the rigorous upper bound 3.4823, so \
+         agreement with it shows the basis, not the plate; the Δ beam column shows where \
+         kanegen's beam family lands. The polynomial family's symmetric λ lie inside every \
+         Table 4.49 bound from 8×8 on (cli/tests/published.rs). Barton's values lie above \
+         the rigorous upper bounds for the symmetric modes.\n\n",
     );
     Ok(())
 }
