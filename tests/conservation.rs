@@ -187,7 +187,22 @@ fn hub_arm_integral(spec: &ModelSpec) -> f64 {
 /// the sum of the magnitudes of the terms.
 #[test]
 fn full_order_conserves_energy_and_momentum() {
-    let mut d = load("seed_free_full");
+    check_conservation("seed_free_full");
+}
+
+/// The same for the polynomial transverse family (docs/physics.md §13).
+#[test]
+fn full_order_polynomial_family_conserves_energy_and_momentum() {
+    let d = load("poly_free_full");
+    assert_eq!(
+        d.spec.modes.transverse_family,
+        kanegen_codegen::model::TransverseFamily::Polynomial
+    );
+    check_conservation("poly_free_full");
+}
+
+fn check_conservation(name: &str) {
+    let mut d = load(name);
     assert_eq!(d.spec.order, kanegen_codegen::model::Order::Full);
     assert!(d.eom.free_hub);
     let grads = gradients(&mut d.eom);
@@ -214,7 +229,7 @@ fn full_order_conserves_energy_and_momentum() {
             r.dh.abs() / r.dh_scale
         );
     }
-    eprintln!("seed_free_full: max relative dE/dt {worst_e:e}, dH/dt {worst_h:e}");
+    eprintln!("{name}: max relative dE/dt {worst_e:e}, dH/dt {worst_h:e}");
 }
 
 /// Negative control: the truncated orders do not conserve the exact E (nor H) at a state
@@ -290,13 +305,15 @@ fn outputs_match_graph() {
 fn rigid_energy_and_momentum_closed_form() {
     let mut free = 0;
     for model in kanegen::all() {
+        // The compiled model and its file only: no derivation is needed here (deriving the
+        // outputs of the 64-degree-of-freedom model alone would take most of a minute).
         let name = model.info().name;
-        let d = load(name);
-        let n = d.eom.dof;
-        let inertia = d.spec.hub.inertia + d.spec.plate.areal_density * hub_arm_integral(&d.spec);
-        assert_eq!(d.model.info().hub_inertia, d.spec.hub.inertia, "{name}: J");
+        let spec = kanegen_testkit::spec(name);
+        let n = model.info().dof();
+        let inertia = spec.hub.inertia + spec.plate.areal_density * hub_arm_integral(&spec);
+        assert_eq!(model.info().hub_inertia, spec.hub.inertia, "{name}: J");
         let mut cases = Vec::new();
-        if d.eom.free_hub {
+        if spec.hub.motion.is_free() {
             free += 1;
             for (theta, omega) in [(0.0, 1.0), (0.7, -0.3), (-2.0, 1.6), (1.0, 0.02)] {
                 let mut q = vec![0.0; n];
@@ -306,7 +323,7 @@ fn rigid_energy_and_momentum_closed_form() {
                 cases.push((0.0, q, u, omega));
             }
         } else {
-            let kanegen_codegen::model::Motion::SpinUp { ramp_time, .. } = d.spec.hub.motion else {
+            let kanegen_codegen::model::Motion::SpinUp { ramp_time, .. } = spec.hub.motion else {
                 unreachable!()
             };
             for t in [0.3 * ramp_time, 0.8 * ramp_time, 2.0 * ramp_time] {
@@ -315,7 +332,7 @@ fn rigid_energy_and_momentum_closed_form() {
             }
         }
         for (t, q, u, omega) in cases {
-            let o = d.model.outputs(t, &q, &u);
+            let o = model.outputs(t, &q, &u);
             let e = 0.5 * inertia * omega * omega;
             let h = inertia * omega;
             assert!(

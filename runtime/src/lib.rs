@@ -113,5 +113,7 @@ macro_rules! include_models {
     };
 }
 
-pub use kanegen_core::{Method, ModeFamily, Motion, Order, ParseError, TorqueLaw};
+pub use kanegen_core::{
+    Method, ModeFamily, Motion, Order, ParseError, TorqueLaw, TransverseFamily,
+};
 pub use model::{Model, ModelInfo, Outputs, SimulationDefaults, SpinMatrices};
