@@ -5,7 +5,8 @@
 //! [`Model`] and adds τ to the hub equation (f₀ += τ, since ∂ω/∂u_r = δ_r0) and its
 //! derivatives to ∂f/∂q and ∂f/∂u, so every integrator — explicit or implicit — runs the
 //! controlled system. A torque is anything implementing [`HubTorque`]: a closure through
-//! [`from_fn`] (Jacobian by finite differences), a type of your own with an analytic
+//! [`from_fn`] (Jacobian by finite differences, or analytic with
+//! [`FnTorque::with_jacobian`]), a type of your own with an analytic
 //! [`HubTorque::jacobian`], or a [`TorqueLaw`] (the file's `bang_bang`, `table`, `pd`).
 //! Corners of τ(t) are [`HubTorque::breakpoints`]: [`simulate`](crate::integrate::simulate)
 //! ends a step exactly on each and restarts the method there.
@@ -147,15 +148,54 @@ impl HubTorque for TorqueLaw {
     }
 }
 
+/// An analytic Jacobian of a closure torque: `|t, theta, omega, q, u| -> TorqueJacobian`
+/// (see [`FnTorque::with_jacobian`]).
+pub type JacobianFn = dyn Fn(f64, f64, f64, &[f64], &[f64]) -> TorqueJacobian + Send + Sync;
+
 /// A closure `|t, theta, omega, q, u| -> τ` as a [`HubTorque`] (see [`from_fn`]).
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct FnTorque<F> {
     f: F,
     breakpoints: Vec<f64>,
+    jacobian: Option<std::sync::Arc<JacobianFn>>,
+}
+
+impl<F> fmt::Debug for FnTorque<F> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("FnTorque")
+            .field("breakpoints", &self.breakpoints)
+            .field("analytic_jacobian", &self.jacobian.is_some())
+            .finish_non_exhaustive()
+    }
 }
 
 /// Wrap a closure τ(t, θ, ω, q, u) (q, u: deformation coordinates and speeds) as a
-/// [`HubTorque`] without breakpoints, its Jacobian by finite differences.
+/// [`HubTorque`] without breakpoints, its Jacobian by finite differences (or analytic,
+/// with [`FnTorque::with_jacobian`]).
+///
+/// # Example: PD on θ plus modal-rate feedback, with its analytic Jacobian
+/// ```
+/// use kanegen_runtime::torque::{from_fn, HubTorque, TorqueJacobian};
+///
+/// // τ = −k (θ − θ*) − c ω − g u₁ (u₁: the first deformation speed).
+/// let (k, c, g, target) = (20.0, 10.0, 0.5, 1.0);
+/// let law = from_fn(move |_t, theta, omega, _q: &[f64], u: &[f64]| {
+///     -k * (theta - target) - c * omega - g * u[0]
+/// })
+/// .with_jacobian(move |_t, _theta, _omega, q: &[f64], u: &[f64]| {
+///     let mut d_u = vec![0.0; u.len()];
+///     d_u[0] = -g;
+///     TorqueJacobian { d_theta: -k, d_omega: -c, d_q: vec![0.0; q.len()], d_u }
+/// });
+/// let (q, u) = ([0.01, 0.0], [0.2, 0.0]);
+/// assert_eq!(law.torque(0.0, 0.5, 0.1, &q, &u), -20.0 * (0.5 - 1.0) - 10.0 * 0.1 - 0.5 * 0.2);
+/// let j = law.jacobian(0.0, 0.5, 0.1, &q, &u).expect("analytic");
+/// assert_eq!((j.d_theta, j.d_omega, j.d_u[0]), (-20.0, -10.0, -0.5));
+/// // Without `with_jacobian`, `jacobian` is `None` and the wrapper differentiates numerically.
+/// assert!(from_fn(|_t, theta, _w, _q: &[f64], _u: &[f64]| -theta)
+///     .jacobian(0.0, 0.0, 0.0, &q, &u)
+///     .is_none());
+/// ```
 pub fn from_fn<F>(f: F) -> FnTorque<F>
 where
     F: Fn(f64, f64, f64, &[f64], &[f64]) -> f64 + Sync,
@@ -163,6 +203,7 @@ where
     FnTorque {
         f,
         breakpoints: Vec::new(),
+        jacobian: None,
     }
 }
 
@@ -170,6 +211,17 @@ impl<F> FnTorque<F> {
     /// The same closure with the times where it is not smooth in t.
     pub fn with_breakpoints(mut self, breakpoints: Vec<f64>) -> Self {
         self.breakpoints = breakpoints;
+        self
+    }
+
+    /// The same closure with its analytic Jacobian ∂τ/∂(θ, ω, q, u), returned by
+    /// [`HubTorque::jacobian`] instead of `None` (the implicit methods then use it instead
+    /// of central differences). `d_q` and `d_u` must have the lengths of `q` and `u`.
+    pub fn with_jacobian<J>(mut self, jacobian: J) -> Self
+    where
+        J: Fn(f64, f64, f64, &[f64], &[f64]) -> TorqueJacobian + Send + Sync + 'static,
+    {
+        self.jacobian = Some(std::sync::Arc::new(jacobian));
         self
     }
 }
@@ -180,6 +232,16 @@ where
 {
     fn torque(&self, t: f64, theta: f64, omega: f64, q: &[f64], u: &[f64]) -> f64 {
         (self.f)(t, theta, omega, q, u)
+    }
+    fn jacobian(
+        &self,
+        t: f64,
+        theta: f64,
+        omega: f64,
+        q: &[f64],
+        u: &[f64],
+    ) -> Option<TorqueJacobian> {
+        self.jacobian.as_ref().map(|j| j(t, theta, omega, q, u))
     }
     fn breakpoints(&self) -> Vec<f64> {
         self.breakpoints.clone()
