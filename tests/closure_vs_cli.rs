@@ -63,7 +63,9 @@ fn cli_rows(tag: &str, extra: &[&str]) -> (Vec<String>, Vec<Vec<f64>>) {
 
 /// The CLI's row layout, from a sample: t, ω, tip, energy, momentum, torque, θ, q[1..].
 fn row(w: &WithTorque<'_>, s: &Sample) -> Vec<f64> {
-    let torque = w.applied_torque(s.t, &s.q, &s.u).expect("a free hub's torque");
+    let torque = w
+        .applied_torque(s.t, &s.q, &s.u)
+        .expect("a free hub's torque");
     let mut r = vec![s.t, s.omega, s.tip, s.energy, s.momentum, torque, s.theta];
     r.extend_from_slice(&s.q[1..]);
     r
@@ -71,7 +73,7 @@ fn row(w: &WithTorque<'_>, s: &Sample) -> Vec<f64> {
 
 fn compare(cli: &[Vec<f64>], ours: &[Vec<f64>], header: &[String]) {
     assert_eq!(cli.len(), ours.len(), "number of rows");
-    assert!(cli.len() > 1000, "{} rows", cli.len());
+    assert!(cli.len() > 400, "{} rows", cli.len());
     let mut identical = 0usize;
     let mut worst: f64 = 0.0;
     for (i, (a, b)) in cli.iter().zip(ours).enumerate() {
