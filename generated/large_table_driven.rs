@@ -22531,4 +22531,21 @@ impl kanegen_runtime::Model for Model {
             &u[..64],
         )
     }
+    fn outputs_at_spin(
+        &self,
+        spin: (f64, f64),
+        theta: f64,
+        q: &[f64],
+        u: &[f64],
+    ) -> Option<kanegen_runtime::Outputs> {
+        Some(
+            kanegen_runtime::fields::outputs(
+                &OUTPUT_TABLES,
+                spin.0,
+                theta,
+                &q[..64],
+                &u[..64],
+            ),
+        )
+    }
 }
