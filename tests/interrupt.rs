@@ -172,3 +172,67 @@ fn a_failed_run_leaves_no_temporary_file() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `kanegen sweep` stopped by SIGINT: exit 130, and the CSV holds the points that were
+/// complete (each row whole), none of those not run; no temporary file is left.
+#[test]
+fn sweep_interrupted_keeps_the_complete_points() {
+    let dir = common::scratch("interrupt", "sweep");
+    let csv = dir.join("sweep.csv");
+    // 40 points of 200 s each on one thread: far longer than the wait below.
+    let child = Command::new(env!("CARGO_BIN_EXE_kanegen"))
+        .args([
+            "sweep",
+            "seed_spinup_omega10",
+            "--vary",
+            "hub.steady_rate=1:12:40",
+            "--t-end",
+            "200",
+            "--threads",
+            "1",
+            "--out",
+        ])
+        .arg(&csv)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("kanegen runs");
+    std::thread::sleep(Duration::from_millis(1500));
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(status.success());
+    let sent = Instant::now();
+    let out = child.wait_with_output().expect("kanegen ends");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        sent.elapsed() < Duration::from_secs(10),
+        "took {:?} to stop",
+        sent.elapsed()
+    );
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, vec!["sweep.csv".to_owned()], "{names:?}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(header[0], "hub.steady_rate");
+    let rows: Vec<&str> = lines.collect();
+    assert!(
+        rows.len() < 40,
+        "the sweep was not interrupted: {} rows",
+        rows.len()
+    );
+    for r in &rows {
+        let cells: Vec<&str> = r.split(',').collect();
+        assert_eq!(cells.len(), header.len(), "{r}");
+        let rate: f64 = cells[0].parse().unwrap();
+        assert!((1.0..=12.0).contains(&rate), "{r}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -362,7 +362,12 @@ fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
         Command::Stability { json, quick } => cmd_stability(models, &mut out, json, quick),
         Command::Check { files } => cmd_check(&mut out, &files),
         Command::Generate { file, out: rs } => cmd_generate(&mut out, &file, rs.as_deref()),
-        Command::Sweep(args) => crate::sweep::command(models, &args),
+        Command::Sweep(args) => {
+            if crate::sweep::command(models, &args)? {
+                INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+            Ok(())
+        }
     }
 }
 

@@ -393,12 +393,25 @@ pub fn resolve(
 /// # Errors
 /// Invalid options or an integration failure that is not divergence.
 pub fn simulate(model: &dyn Model, o: &SimOptions) -> Result<SimResult, String> {
+    simulate_until(model, o, None)
+}
+
+/// [`simulate`], stopping at the next output row once `stop` is set
+/// ([`SimResult::interrupted`]).
+///
+/// # Errors
+/// As [`simulate`].
+pub fn simulate_until(
+    model: &dyn Model,
+    o: &SimOptions,
+    stop: Option<&AtomicBool>,
+) -> Result<SimResult, String> {
     let mut rows = Vec::new();
     let mut keep = |row: &[f64]| {
         rows.push(row.to_vec());
         Ok(())
     };
-    let mut r = simulate_with(model, o, &mut keep, None)?;
+    let mut r = simulate_with(model, o, &mut keep, stop)?;
     r.table.rows = rows;
     Ok(r)
 }

@@ -2,6 +2,7 @@
 //! thread pool), one result row per point. A diverged point is a result, not an error.
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -248,6 +249,22 @@ pub fn float_text(x: f64) -> String {
 /// A bad --vary, an invalid value at some point (named), options the integrator
 /// rejects, or an integration failure that is not divergence.
 pub fn run(models: &Registry<'_>, a: &SweepArgs, progress: bool) -> Result<Vec<Row>, String> {
+    run_until(models, a, progress, None).map(|(rows, _)| rows)
+}
+
+/// [`run`], stopping early once `stop` is set (SIGINT/SIGTERM): points not started are
+/// skipped and a point interrupted mid-run is dropped, so every row returned is a
+/// complete run. Returns the rows (grid order, complete points only) and whether the
+/// sweep was interrupted.
+///
+/// # Errors
+/// As [`run`].
+pub fn run_until(
+    models: &Registry<'_>,
+    a: &SweepArgs,
+    progress: bool,
+    stop: Option<&AtomicBool>,
+) -> Result<(Vec<Row>, bool), String> {
     let varies: Vec<Vary> = a.vary.iter().map(|v| v.parse()).collect::<Result<_, _>>()?;
     if let Some(k) = varies.iter().enumerate().find_map(|(i, v)| {
         varies[..i]
@@ -299,37 +316,56 @@ pub fn run(models: &Registry<'_>, a: &SweepArgs, progress: bool) -> Result<Vec<R
         .map_err(|e| format!("cannot start the thread pool: {e}"))?;
     let bar = progress_bar(progress, scenes.len());
     let start = Instant::now();
-    let results: Vec<Result<Row, String>> = pool.install(|| {
+    let stopped = || stop.is_some_and(|f| f.load(Ordering::SeqCst));
+    let results: Vec<Result<Option<Row>, String>> = pool.install(|| {
         scenes
             .par_iter()
             .map(|(mi, p, scene)| {
+                if stopped() {
+                    return Ok(None);
+                }
                 let m = scene.model();
                 let (_, _, t_end, _) = crate::simulate::resolve(m, &opts)?;
-                let r = crate::simulate::simulate(m, &opts)?;
+                let r = crate::simulate::simulate_until(m, &opts, stop)?;
+                if r.interrupted {
+                    return Ok(None);
+                }
                 let mut row = row_of(&r, m, t_end);
                 row.model = *mi;
                 row.point = p.clone();
                 if let Some(b) = &bar {
                     b.inc(1);
                 }
-                Ok(row)
+                Ok(Some(row))
             })
             .collect()
     });
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let rows: Vec<Row> = results.into_iter().collect::<Result<_, _>>()?;
+    let total = results.len();
+    let rows: Vec<Row> = results
+        .into_iter()
+        .collect::<Result<Vec<_>, _>>()?
+        .into_iter()
+        .flatten()
+        .collect();
+    let interrupted = stopped();
     if progress {
         let diverged = rows.iter().filter(|r| r.diverged).count();
         eprintln!(
-            "sweep: {} point(s) on {} thread(s) in {:.2} s; {diverged} diverged",
+            "sweep: {} point(s) on {} thread(s) in {:.2} s; {diverged} diverged{}",
             rows.len(),
             pool.current_num_threads(),
-            start.elapsed().as_secs_f64()
+            start.elapsed().as_secs_f64(),
+            if interrupted {
+                format!("; interrupted: {} of {total} points complete", rows.len())
+            } else {
+                String::new()
+            }
         );
     }
-    Ok(rows)
+    Ok((rows, interrupted))
 }
 
 fn progress_bar(on: bool, len: usize) -> Option<indicatif::ProgressBar> {
@@ -447,8 +483,11 @@ pub fn panels(a: &SweepArgs, keys: &[String], rows: &[Row]) -> Result<Vec<Panel>
 ///
 /// # Errors
 /// As [`run`], and unwritable outputs.
-pub fn command(models: &Registry<'_>, a: &SweepArgs) -> Result<(), String> {
-    let rows = run(models, a, true)?;
+/// Returns whether the sweep was interrupted (SIGINT/SIGTERM): the rows of the points
+/// completed by then are written all the same.
+pub fn command(models: &Registry<'_>, a: &SweepArgs) -> Result<bool, String> {
+    let stop = crate::simulate::interrupt_flag()?;
+    let (rows, interrupted) = run_until(models, a, true, Some(stop))?;
     let keys: Vec<String> = a
         .vary
         .iter()
@@ -469,5 +508,5 @@ pub fn command(models: &Registry<'_>, a: &SweepArgs) -> Result<(), String> {
         let text = csv(a, &keys, &rows)?;
         print!("{}", String::from_utf8_lossy(&text));
     }
-    Ok(())
+    Ok(interrupted)
 }
