@@ -4,7 +4,7 @@
 //! `cargo run --release --example slew_figure` writes `docs/slew.svg`.
 
 use kanegen_cli::output::{Panel, Series, write_svg};
-use kanegen_cli::simulate::{SimOptions, simulate};
+use kanegen_cli::simulate::{SimOptions, run_scene};
 
 fn main() -> Result<(), String> {
     let opts = SimOptions {
@@ -17,7 +17,7 @@ fn main() -> Result<(), String> {
         ("slew_bang_bang_zero", "zero order"),
     ] {
         let model = kanegen::find(name).ok_or(format!("model {name} is not compiled"))?;
-        runs.push((label, simulate(model, &opts)?));
+        runs.push((label, run_scene(model, &opts)?));
     }
     let panel = |column: &str, title: &str, y_label: &str| Panel {
         title: title.into(),

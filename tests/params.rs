@@ -10,7 +10,7 @@ use std::path::PathBuf;
 
 use kanegen_cli::Registry;
 use kanegen_cli::scene::{Loaded, Setting};
-use kanegen_cli::simulate::{SimOptions, simulate};
+use kanegen_cli::simulate::{SimOptions, run_scene};
 use kanegen_runtime::Model;
 
 mod common;
@@ -182,8 +182,8 @@ fn set_steady_rate_equals_model_with_rate_folded_in() {
         dt_out: Some(0.5),
         ..SimOptions::default()
     };
-    let a = simulate(set.model(), &opts).unwrap();
-    let b = simulate(folded.model(), &opts).unwrap();
+    let a = run_scene(set.model(), &opts).unwrap();
+    let b = run_scene(folded.model(), &opts).unwrap();
     assert_eq!(a.table.header, b.table.header);
     assert_eq!(a.table.rows.len(), b.table.rows.len());
     let (ta, tb): (Vec<f64>, Vec<f64>) = (a.table.rows.concat(), b.table.rows.concat());
@@ -196,7 +196,7 @@ fn set_steady_rate_equals_model_with_rate_folded_in() {
     }
     assert!((a.max_tip() - b.max_tip()).abs() <= 1e-12 * a.max_tip());
     // And the rate did change the run: not the file's 10 rad/s.
-    let c = simulate(base.model(), &opts).unwrap();
+    let c = run_scene(base.model(), &opts).unwrap();
     let (wa, wc) = (
         a.table.column("omega").unwrap(),
         c.table.column("omega").unwrap(),
@@ -323,7 +323,7 @@ fn sweep_rows_equal_single_runs() {
             step: Some(1e-3),
             ..SimOptions::default()
         };
-        let r = simulate(s.model(), &opts).unwrap();
+        let r = run_scene(s.model(), &opts).unwrap();
         assert_eq!(row.max_tip, r.max_tip(), "rate {rate}");
         assert_eq!(row.diverged, r.diverged(), "rate {rate}");
         assert_eq!(row.steps, r.report.stats.steps);

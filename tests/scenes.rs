@@ -2,7 +2,7 @@
 //!
 //! Scene 2.1 (Fig. 4): prescribed spin-up; scene 2.2 (Fig. 5–7): free hub.
 
-use kanegen_cli::simulate::{SimOptions, SimResult, simulate};
+use kanegen_cli::simulate::{SimOptions, SimResult, run_scene};
 use kanegen_codegen::model::Motion;
 use kanegen_runtime::integrate::Outcome;
 
@@ -77,7 +77,7 @@ fn one_mode_estimate(name: &str, first_order: bool, t_end: f64) -> (f64, Option<
 
 fn run(name: &str, opts: SimOptions) -> SimResult {
     let m = kanegen::find(name).unwrap_or_else(|| panic!("model {name} compiled"));
-    simulate(m, &opts).unwrap_or_else(|e| panic!("{name}: {e}"))
+    run_scene(m, &opts).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
 fn opts(integrator: &str, step: Option<f64>, dt_out: f64) -> SimOptions {

@@ -454,7 +454,7 @@ fn cmd_simulate(
         None => Ok(()),
     };
     // On an error `csv` is dropped unfinished, which removes its temporary file.
-    let r = crate::simulate::simulate_with(m, opts, &mut sink, Some(stop))?;
+    let r = crate::simulate::run_streaming(m, opts, &mut sink, Some(stop))?;
     if let Some(c) = csv {
         c.finish()?;
     }

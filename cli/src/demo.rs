@@ -11,7 +11,7 @@ use std::path::Path;
 
 use crate::Registry;
 use crate::output::{Panel, Series, write_atomic, write_svg};
-use crate::simulate::{SimOptions, SimResult, simulate};
+use crate::simulate::{self, SimOptions, SimResult};
 use kanegen_runtime::model::Motion;
 
 fn run_scene(
@@ -23,7 +23,7 @@ fn run_scene(
 ) -> Result<SimResult, String> {
     let m = models.find(name)?;
     eprintln!("running {name} …");
-    let r = simulate(m, &opts)?;
+    let r = simulate::run_scene(m, &opts)?;
     let stem = format!("{name}_{}", r.integrator);
     r.table.write(&dir.join(format!("{stem}.csv")))?;
     let free = matches!(m.info().motion, Motion::Free);

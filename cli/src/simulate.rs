@@ -122,7 +122,7 @@ impl RunStats {
 /// cannot be known before the run (an adaptive method without `--dt-out`).
 ///
 /// # Errors
-/// Invalid options, as [`simulate`].
+/// Invalid options, as [`run_scene`].
 pub fn estimate_output(
     model: &dyn Model,
     o: &SimOptions,
@@ -173,8 +173,8 @@ pub struct SimResult {
     pub integrator: String,
     /// Fixed step or tolerance used, for the summary.
     pub setting: String,
-    /// Rows: `t, omega, tip, energy, momentum, torque, [theta], q_…` ([`simulate`]); only
-    /// the header when the rows were streamed ([`simulate_with`]).
+    /// Rows: `t, omega, tip, energy, momentum, torque, [theta], q_…` ([`run_scene`]); only
+    /// the header when the rows were streamed ([`run_streaming`]).
     pub table: Table,
     /// Summary statistics and plot series of the rows (bounded memory).
     pub stats: RunStats,
@@ -392,16 +392,16 @@ pub fn resolve(
 ///
 /// # Errors
 /// Invalid options or an integration failure that is not divergence.
-pub fn simulate(model: &dyn Model, o: &SimOptions) -> Result<SimResult, String> {
-    simulate_until(model, o, None)
+pub fn run_scene(model: &dyn Model, o: &SimOptions) -> Result<SimResult, String> {
+    run_scene_until(model, o, None)
 }
 
-/// [`simulate`], stopping at the next output row once `stop` is set
+/// [`run_scene`], stopping at the next output row once `stop` is set
 /// ([`SimResult::interrupted`]).
 ///
 /// # Errors
-/// As [`simulate`].
-pub fn simulate_until(
+/// As [`run_scene`].
+pub fn run_scene_until(
     model: &dyn Model,
     o: &SimOptions,
     stop: Option<&AtomicBool>,
@@ -411,7 +411,7 @@ pub fn simulate_until(
         rows.push(row.to_vec());
         Ok(())
     };
-    let mut r = simulate_with(model, o, &mut keep, stop)?;
+    let mut r = run_streaming(model, o, &mut keep, stop)?;
     r.table.rows = rows;
     Ok(r)
 }
@@ -422,7 +422,7 @@ pub fn simulate_until(
 ///
 /// # Errors
 /// Invalid options, an integration failure that is not divergence, or the sink's error.
-pub fn simulate_with(
+pub fn run_streaming(
     model: &dyn Model,
     o: &SimOptions,
     sink: &mut dyn FnMut(&[f64]) -> Result<(), String>,

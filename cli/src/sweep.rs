@@ -326,7 +326,7 @@ pub fn run_until(
                 }
                 let m = scene.model();
                 let (_, _, t_end, _) = crate::simulate::resolve(m, &opts)?;
-                let r = crate::simulate::simulate_until(m, &opts, stop)?;
+                let r = crate::simulate::run_scene_until(m, &opts, stop)?;
                 if r.interrupted {
                     return Ok(None);
                 }
