@@ -123,14 +123,16 @@ pub fn campbell_command(
     count: usize,
 ) -> Result<String, AnalysisError> {
     if count == 0 {
-        return Err(AnalysisError("--modes must be at least 1".to_owned()));
+        return Err(AnalysisError::InvalidInput(
+            "--modes must be at least 1".to_owned(),
+        ));
     }
     let range: SpinRange = range.parse()?;
     let c = Campbell::of_model(model, &range)?;
     if plot.is_none() && out.is_none() {
         let csv = campbell_csv(&c, count)?;
         return String::from_utf8(csv)
-            .map_err(|e| AnalysisError(format!("the CSV is not UTF-8: {e}")));
+            .map_err(|e| AnalysisError::Other(format!("the CSV is not UTF-8: {e}")));
     }
     let mut text = String::new();
     if let Some(p) = out {
@@ -186,7 +188,7 @@ pub fn validate_command(quick: bool, out: Option<&Path>) -> Result<String, Analy
 /// # Errors
 /// A CSV encoding error.
 pub fn campbell_csv(c: &Campbell, count: usize) -> Result<Vec<u8>, AnalysisError> {
-    let e = |e: csv::Error| AnalysisError(format!("cannot encode the CSV: {e}"));
+    let e = |e: csv::Error| AnalysisError::Other(format!("cannot encode the CSV: {e}"));
     let mut w = csv::Writer::from_writer(Vec::new());
     let mut header = vec!["omega_rad_s".to_owned(), "spin_hz".to_owned()];
     for b in &c.branches {
@@ -209,7 +211,7 @@ pub fn campbell_csv(c: &Campbell, count: usize) -> Result<Vec<u8>, AnalysisError
         w.write_record(&row).map_err(e)?;
     }
     w.into_inner()
-        .map_err(|e| AnalysisError(format!("cannot encode the CSV: {e}")))
+        .map_err(|e| AnalysisError::Other(format!("cannot encode the CSV: {e}")))
 }
 
 /// Write [`campbell_csv`] atomically.

@@ -45,7 +45,7 @@ pub struct Chart {
 }
 
 fn err<E: std::fmt::Display>(e: E) -> AnalysisError {
-    AnalysisError(format!("cannot draw the chart: {e}"))
+    AnalysisError::Other(format!("cannot draw the chart: {e}"))
 }
 
 impl Chart {
@@ -68,7 +68,7 @@ impl Chart {
             y1 = y1.max(y);
         }
         if x0 > x1 {
-            return Err(AnalysisError(
+            return Err(AnalysisError::InvalidInput(
                 "nothing to plot: no finite points".to_owned(),
             ));
         }

@@ -140,7 +140,7 @@ pub fn plate_spec(
         pair(counts.stretch_y),
     );
     parse_model("study.toml", &text).map_err(|errs| {
-        AnalysisError(
+        AnalysisError::InvalidInput(
             errs.iter()
                 .map(ToString::to_string)
                 .collect::<Vec<_>>()
@@ -594,7 +594,7 @@ impl Convergence {
             derived.push(Derived::new(plate, Counts::seed(t))?);
         }
         let Some(best) = derived.last() else {
-            return Err(AnalysisError(
+            return Err(AnalysisError::InvalidInput(
                 "no mode counts for the Table 2 study".to_owned(),
             ));
         };
@@ -997,7 +997,7 @@ fn rotating_beam(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisEr
         derived.push(Derived::new(&plate, Counts::transverse_only([n, 1]))?);
     }
     let Some(best) = derived.last() else {
-        return Err(AnalysisError(
+        return Err(AnalysisError::InvalidInput(
             "no mode counts for the beam study".to_owned(),
         ));
     };

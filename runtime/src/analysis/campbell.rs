@@ -29,7 +29,7 @@ impl FromStr for SpinRange {
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let parts: Vec<&str> = s.split(':').collect();
         let usage = || {
-            AnalysisError(format!(
+            AnalysisError::InvalidInput(format!(
                 "the spin range `{s}` is not FROM:TO:STEP (rad/s, e.g. 0:20:0.5)"
             ))
         };
@@ -38,14 +38,14 @@ impl FromStr for SpinRange {
         }
         let num = |p: &str, what: &str| -> Result<f64, AnalysisError> {
             let v: f64 = p.trim().parse().map_err(|_| {
-                AnalysisError(format!(
+                AnalysisError::InvalidInput(format!(
                     "in the spin range `{s}`: {what} `{p}` is not a number"
                 ))
             })?;
             if v.is_finite() {
                 Ok(v)
             } else {
-                Err(AnalysisError(format!(
+                Err(AnalysisError::InvalidInput(format!(
                     "in the spin range `{s}`: {what} must be finite"
                 )))
             }
@@ -56,18 +56,18 @@ impl FromStr for SpinRange {
             step: num(parts[2], "STEP")?,
         };
         if r.step <= 0.0 {
-            return Err(AnalysisError(format!(
+            return Err(AnalysisError::InvalidInput(format!(
                 "in the spin range `{s}`: STEP must be positive"
             )));
         }
         if r.to < r.from {
-            return Err(AnalysisError(format!(
+            return Err(AnalysisError::InvalidInput(format!(
                 "in the spin range `{s}`: TO must not be below FROM"
             )));
         }
         let n = ((r.to - r.from) / r.step + 1e-9).floor() + 1.0;
         if n > MAX_POINTS as f64 {
-            return Err(AnalysisError(format!(
+            return Err(AnalysisError::InvalidInput(format!(
                 "the spin range `{s}` has {n} points; at most {MAX_POINTS} are allowed (use a larger STEP)"
             )));
         }
@@ -166,7 +166,7 @@ impl Campbell {
     pub fn of_model(model: &dyn Model, range: &SpinRange) -> Result<Campbell, AnalysisError> {
         let info = model.info();
         let sm = model.spin_matrices().ok_or_else(|| {
-            AnalysisError(format!(
+            AnalysisError::Unsupported(format!(
                 "`{}` provides no spin matrices (only generated models do)",
                 info.name
             ))

@@ -101,20 +101,20 @@ pub fn solve(sys: &QuadraticSystem, transverse: &[bool]) -> Result<Vec<Mode>, An
         ("stiffness", &sys.stiffness),
     ] {
         if m.nrows() != n || m.ncols() != n {
-            return Err(AnalysisError(format!(
+            return Err(AnalysisError::Dimension(format!(
                 "the {what} matrix is {}×{}, expected {n}×{n}",
                 m.nrows(),
                 m.ncols()
             )));
         }
         if m.iter().any(|x| !x.is_finite()) {
-            return Err(AnalysisError(format!(
+            return Err(AnalysisError::Dimension(format!(
                 "the {what} matrix has a non-finite entry (the linearisation point is not a valid state)"
             )));
         }
     }
     if transverse.len() != n {
-        return Err(AnalysisError(format!(
+        return Err(AnalysisError::Dimension(format!(
             "{} transverse flags for {n} coordinates",
             transverse.len()
         )));
@@ -124,7 +124,7 @@ pub fn solve(sys: &QuadraticSystem, transverse: &[bool]) -> Result<Vec<Mode>, An
     }
     let a = state_matrix(sys)?;
     let schur = Schur::try_new(a, f64::EPSILON, 10_000 * n).ok_or_else(|| {
-        AnalysisError("the eigenvalue iteration (real Schur form) did not converge".to_owned())
+        AnalysisError::NoConvergence("the eigenvalue iteration (real Schur form)".to_owned())
     })?;
     let eig = schur.complex_eigenvalues();
     let scale = eig
@@ -240,12 +240,12 @@ fn state_matrix(sys: &QuadraticSystem) -> Result<DMatrix<f64>, AnalysisError> {
         let linv = chol
             .l()
             .solve_lower_triangular(&DMatrix::identity(n, n))
-            .ok_or_else(|| AnalysisError("the mass matrix is singular".to_owned()))?;
+            .ok_or_else(|| AnalysisError::SingularMass)?;
         let kt = &linv * &sys.stiffness * linv.transpose();
         let gt = &linv * &sys.damping * linv.transpose();
         let ks = (&kt + kt.transpose()) * 0.5;
         let eig = SymmetricEigen::try_new(ks, f64::EPSILON, 10_000 * n).ok_or_else(|| {
-            AnalysisError("the symmetric eigenvalue iteration did not converge".to_owned())
+            AnalysisError::NoConvergence("the symmetric eigenvalue iteration".to_owned())
         })?;
         let v = eig.eigenvectors;
         let p = v.transpose() * kt * &v;
@@ -272,10 +272,10 @@ fn state_matrix(sys: &QuadraticSystem) -> Result<DMatrix<f64>, AnalysisError> {
         let lu = sys.mass.clone().lu();
         let mk = lu
             .solve(&sys.stiffness)
-            .ok_or_else(|| AnalysisError("the mass matrix is singular".to_owned()))?;
+            .ok_or_else(|| AnalysisError::SingularMass)?;
         let mc = lu
             .solve(&sys.damping)
-            .ok_or_else(|| AnalysisError("the mass matrix is singular".to_owned()))?;
+            .ok_or_else(|| AnalysisError::SingularMass)?;
         for i in 0..n {
             a[(i, n + i)] = 1.0;
             for j in 0..n {
@@ -330,8 +330,8 @@ fn mode_shape(
             return Ok(x);
         }
     }
-    Err(AnalysisError(format!(
-        "no mode shape found for the eigenvalue {lambda}"
+    Err(AnalysisError::NoConvergence(format!(
+        "the mode-shape search for the eigenvalue {lambda}"
     )))
 }
 
@@ -380,7 +380,7 @@ impl Linearization {
         let other = spin_system(view, truncation, self.omega)?;
         let n = self.system.mass.nrows();
         if other.mass.nrows() != n {
-            return Err(AnalysisError(format!(
+            return Err(AnalysisError::Dimension(format!(
                 "the spin matrices have {} coordinates, the linearisation {n}",
                 other.mass.nrows()
             )));
@@ -484,7 +484,7 @@ fn linearize_with(
     omega: f64,
 ) -> Result<Linearization, AnalysisError> {
     if !omega.is_finite() {
-        return Err(AnalysisError(format!(
+        return Err(AnalysisError::InvalidInput(format!(
             "the spin rate {omega} is not finite"
         )));
     }
@@ -552,7 +552,7 @@ fn steady_state(
         let j = DMatrix::from_fn(nd, nd, |r, c| jac[(r + off) + (c + off) * n]);
         let rhs = DVector::from_fn(nd, |r, _| -f[r + off]);
         let delta = j.lu().solve(&rhs).ok_or_else(|| {
-            AnalysisError(format!(
+            AnalysisError::NoSteadyState(format!(
                 "`{name}` has no steady deformed state at Ω = {omega} rad/s: the stiffness is singular (a divergence speed)"
             ))
         })?;
@@ -569,7 +569,7 @@ fn steady_state(
             return Ok(it);
         }
     }
-    Err(AnalysisError(format!(
+    Err(AnalysisError::NoSteadyState(format!(
         "`{name}`: Newton found no steady deformed state at Ω = {omega} rad/s in {MAX_ITER} iterations"
     )))
 }

@@ -24,13 +24,39 @@ use std::fmt;
 
 use crate::SpinMatrices;
 
-/// An analysis that could not be carried out, as a message for the user.
+/// An analysis that could not be carried out. `Display` words it for a user.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct AnalysisError(pub String);
+#[non_exhaustive]
+pub enum AnalysisError {
+    /// An argument outside what the analysis accepts (the message names it and the range).
+    InvalidInput(String),
+    /// A matrix or vector of the wrong size, or with a non-finite entry.
+    Dimension(String),
+    /// The mass matrix is singular.
+    SingularMass,
+    /// An iteration did not converge (which one).
+    NoConvergence(String),
+    /// No steady deformed state: Newton failed or the stiffness is singular (a divergence
+    /// speed); the message names the model and the spin.
+    NoSteadyState(String),
+    /// The model lacks what the analysis needs (e.g. spin matrices).
+    Unsupported(String),
+    /// A failure outside the analysis proper, from an application built on it (writing
+    /// or drawing its results).
+    Other(String),
+}
 
 impl fmt::Display for AnalysisError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
+        match self {
+            AnalysisError::InvalidInput(m)
+            | AnalysisError::Dimension(m)
+            | AnalysisError::NoSteadyState(m)
+            | AnalysisError::Unsupported(m)
+            | AnalysisError::Other(m) => f.write_str(m),
+            AnalysisError::SingularMass => f.write_str("the mass matrix is singular"),
+            AnalysisError::NoConvergence(what) => write!(f, "{what} did not converge"),
+        }
     }
 }
 
@@ -38,7 +64,7 @@ impl std::error::Error for AnalysisError {}
 
 impl From<String> for AnalysisError {
     fn from(s: String) -> Self {
-        AnalysisError(s)
+        AnalysisError::Other(s)
     }
 }
 
@@ -82,7 +108,7 @@ pub fn spin_system(
         ("spin stiffness", spin),
     ] {
         if m.len() != n * n {
-            return Err(AnalysisError(format!(
+            return Err(AnalysisError::Dimension(format!(
                 "the {what} matrix has {} entries, expected {n}² = {}",
                 m.len(),
                 n * n
