@@ -282,11 +282,17 @@ pub struct EquationsOfMotion {
     pub forcing_du: Vec<Id>,
     /// ∂(M v)/∂q (n × n, column-major).
     pub mass_v_dq: Vec<Id>,
-    /// u̇ = M⁻¹ f with the constant M inverted at generation time (`None` when M depends
-    /// on the state).
+    /// u̇ = M⁻¹ f without a run-time factorization: with the constant M inverted at
+    /// generation time, or (see `bordered`) a free hub's bordered solve with the constant
+    /// deformation block inverted at generation time; `None` otherwise.
     pub acceleration: Option<Vec<Id>>,
-    /// The same as polynomials.
+    /// The same as polynomials (constant M only: the bordered solve is rational in q).
     pub acceleration_polys: Option<Vec<Poly>>,
+    /// A free hub whose M = [[m00, bᵀ], [c, A]] has a constant, invertible deformation
+    /// block A (zero and first order): `acceleration` is the bordered solve
+    /// y = A⁻¹ f_d, z = A⁻¹ c, ω̇ = (f_0 − bᵀ y)/(m00 − bᵀ z), q̈ = y − z ω̇, with A⁻¹
+    /// folded into the polynomials of y and z.
+    pub bordered: bool,
     /// Tip deflection u3(a, b/2).
     pub tip: Id,
     /// T + U with the exact kinematics.
@@ -1040,17 +1046,7 @@ fn assemble(residual: &[Poly], syms: &TemporalSymbols, kinds: &[SymbolKind]) -> 
 /// the derived equations rather than expectations from the model's order.
 fn structure_flags(kinds: &[SymbolKind], a: &Assembled) -> StructureFlags {
     let n = a.forcing.len();
-    let depends_on_state = |p: &Poly| {
-        !p.is_free_of(|s| {
-            matches!(
-                kinds[s as usize],
-                SymbolKind::Coordinate(_)
-                    | SymbolKind::Speed(_)
-                    | SymbolKind::HubRate
-                    | SymbolKind::HubAcceleration
-            )
-        })
-    };
+    let depends_on_state = |p: &Poly| depends_on_state(kinds, p);
     let mass_constant = !a.mass.iter().any(depends_on_state);
     let mass_symmetric =
         (0..n).all(|r| (0..n).all(|c| polys_close(&a.mass[r + c * n], &a.mass[c + r * n], 1e-12)));
@@ -1071,6 +1067,87 @@ fn structure_flags(kinds: &[SymbolKind], a: &Assembled) -> StructureFlags {
         mass_symmetric,
         linear,
     }
+}
+
+/// True when `p` reads q, u, ω or ω̇.
+fn depends_on_state(kinds: &[SymbolKind], p: &Poly) -> bool {
+    !p.is_free_of(|s| {
+        matches!(
+            kinds[s as usize],
+            SymbolKind::Coordinate(_)
+                | SymbolKind::Speed(_)
+                | SymbolKind::HubRate
+                | SymbolKind::HubAcceleration
+        )
+    })
+}
+
+/// A⁻¹ (nd × nd, column-major, nd = n − 1) of a free hub's M = [[m00, bᵀ], [c, A]] when
+/// its deformation block A is constant (checked on the polynomials, entry by entry) and
+/// invertible; `None` otherwise (a full-order M(q), a singular A).
+fn constant_deformation_block_inverse(kinds: &[SymbolKind], a: &Assembled) -> Option<Vec<f64>> {
+    let n = a.forcing.len();
+    let nd = n.checked_sub(1).filter(|&nd| nd > 0)?;
+    let mut block = Vec::with_capacity(nd * nd);
+    for c in 1..n {
+        for r in 1..n {
+            let p = &a.mass[r + c * n];
+            if depends_on_state(kinds, p) {
+                return None;
+            }
+            block.push(p.terms.get(&Vec::new()).copied().unwrap_or(0.0));
+        }
+    }
+    invert(&block, nd)
+}
+
+/// The bordered solve of a free hub with a constant deformation block (inverse `a_inv`):
+/// y = A⁻¹ f_d and z = A⁻¹ c as polynomials (A⁻¹ folded in), then
+/// ω̇ = (f_0 − bᵀ y)/(m00 − bᵀ z) and q̈ = y − z ω̇ as graph nodes over the lowered M and f.
+fn bordered_acceleration(
+    g: &mut Graph,
+    a: &Assembled,
+    a_inv: &[f64],
+    mass: &[Id],
+    forcing: &[Id],
+) -> Vec<Id> {
+    let n = a.forcing.len();
+    let nd = n - 1;
+    let fold = |g: &mut Graph, col: &[Poly]| -> Vec<Id> {
+        (0..nd)
+            .map(|i| {
+                let mut p = Poly::zero();
+                for j in 0..nd {
+                    let k = a_inv[i + j * nd];
+                    if k != 0.0 {
+                        p.add_scaled(&col[j], k);
+                    }
+                }
+                g.from_poly_horner(&p)
+            })
+            .collect()
+    };
+    // f_d = f[1..n]; c = column 0 of M without m00, rows 1..n.
+    let y = fold(g, &a.forcing[1..n]);
+    let z = fold(g, &a.mass[1..n]);
+    // bᵀ = row 0 of M without m00: entries (0, j + 1).
+    let b: Vec<Id> = (0..nd).map(|j| mass[(j + 1) * n]).collect();
+    let dot = |g: &mut Graph, v: &[Id]| -> Id {
+        let terms: Vec<Id> = b.iter().zip(v).map(|(&bi, &vi)| g.mul([bi, vi])).collect();
+        g.add(terms)
+    };
+    let by = dot(g, &y);
+    let bz = dot(g, &z);
+    let num = g.sub(forcing[0], by);
+    let den = g.sub(mass[0], bz);
+    let omega_dot = g.div(num, den);
+    let mut acc = Vec::with_capacity(n);
+    acc.push(omega_dot);
+    for (&yi, &zi) in y.iter().zip(&z) {
+        let zw = g.mul([zi, omega_dot]);
+        acc.push(g.sub(yi, zw));
+    }
+    acc
 }
 
 /// u̇ = M⁻¹ f with a constant M inverted at generation time: the generated code then
@@ -1147,12 +1224,26 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
     } else {
         None
     };
-    let lowered = lower(
+    let mut lowered = lower(
         &mut d.g,
         &assembled,
         acceleration_polys.as_deref(),
         &outputs,
     );
+    // After lowering, so that the nodes of the other methods keep their ids.
+    let a_inv = (free_hub && !flags.mass_constant)
+        .then(|| constant_deformation_block_inverse(&d.kinds, &assembled))
+        .flatten();
+    let bordered = a_inv.is_some();
+    if let Some(a_inv) = a_inv {
+        lowered.acceleration = Some(bordered_acceleration(
+            &mut d.g,
+            &assembled,
+            &a_inv,
+            &lowered.mass,
+            &lowered.forcing,
+        ));
+    }
     // After lowering, so that the nodes of the other methods keep their ids.
     let required_torque = (!free_hub && opts.outputs).then(|| {
         let p = d.required_torque(&syms);
@@ -1189,6 +1280,7 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
         mass_v_dq: lowered.mass_v_dq,
         acceleration: lowered.acceleration,
         acceleration_polys,
+        bordered,
         tip: lowered.tip,
         energy: lowered.energy,
         momentum: lowered.momentum,
