@@ -2,7 +2,8 @@
 //! seed scenes, three ways side by side:
 //!
 //! - `rhs/<model>/generated`: the compiled model's `acceleration` (constant M: M⁻¹
-//!   folded in at generation time), else its `forcing` and the runtime's
+//!   folded in at generation time; a free hub at zero/first order: the bordered solve with
+//!   the constant deformation block's inverse folded in), else its `forcing` and the runtime's
 //!   [`MassSolver`] (a constant M evaluated and factored once, at construction; a
 //!   state-dependent M evaluated and factored on every call);
 //! - `rhs/<model>/interpreted`: the generator's straight-line [`Program`] interpreter for
@@ -84,13 +85,16 @@ fn states(spec: &ModelSpec, n: usize) -> Vec<State> {
 struct Generated {
     model: &'static dyn Model,
     solver: MassSolver,
+    /// The model's `acceleration` needs no run-time solve (constant M, or bordered).
+    folded: bool,
 }
 
 impl Generated {
-    fn new(model: &'static dyn Model, s: &State) -> Self {
+    fn new(model: &'static dyn Model, folded: bool, s: &State) -> Self {
         let mut g = Generated {
             model,
             solver: MassSolver::new(model.info()),
+            folded,
         };
         // A constant M is evaluated and factored here, once.
         let mut out = vec![0.0; s.q.len()];
@@ -99,8 +103,9 @@ impl Generated {
     }
 
     fn rhs(&mut self, s: &State, out: &mut [f64]) {
-        if self.model.info().mass_constant {
-            // M⁻¹ folded into the generated coefficients: no solve at run time.
+        if self.folded {
+            // M⁻¹ (or the deformation block's inverse) folded into the generated
+            // coefficients: no factorization at run time.
             self.model.acceleration(s.t, &s.q, &s.u, out);
             return;
         }
@@ -231,7 +236,15 @@ fn bench_model(c: &mut Criterion, name: &str) {
     let model = kanegen::find(name).unwrap_or_else(|| panic!("model {name} is not compiled"));
     let n = model.info().dof();
     let states = states(&spec, n);
-    let mut generated = Generated::new(model, &states[0]);
+    let eom = derive(
+        &spec,
+        DeriveOptions {
+            outputs: false,
+            ..DeriveOptions::default()
+        },
+    );
+    let folded = eom.mass_constant || eom.bordered;
+    let mut generated = Generated::new(model, folded, &states[0]);
     let mut interpreted = Interpreted::new(&spec, model);
     let hand = fixed_hand_dense(&spec, n, true);
     let factored = fixed_hand_dense(&spec, n, false).filter(|_| model.info().mass_constant);
@@ -289,7 +302,7 @@ fn parts(c: &mut Criterion, name: &str) {
     let model = kanegen::find(name).unwrap_or_else(|| panic!("model {name} is not compiled"));
     let n = model.info().dof();
     let states = states(&spec, n);
-    let mut solver = Generated::new(model, &states[0]).solver;
+    let mut solver = Generated::new(model, false, &states[0]).solver;
     let mut group = c.benchmark_group(format!("rhs_parts/{name}"));
     time(&mut group, "spin_law", &states, |s, out| {
         let (w, wd) = model.spin(s.t).unwrap_or_default();

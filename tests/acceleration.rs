@@ -1,6 +1,11 @@
 //! `acceleration` (u̇ with the constant M⁻¹ folded in at generation time) equals the solve
-//! of M u̇ = f, for every compiled model with a constant mass matrix.
+//! of M u̇ = f, for every compiled model with a constant mass matrix; and for every free
+//! hub, whose zero/first-order `acceleration` is the bordered solve with the constant
+//! deformation block's inverse folded in, the bordered structure is detected exactly when
+//! it holds and the result equals the solve at random states.
 
+use kanegen_codegen::kane::{DeriveOptions, derive};
+use kanegen_core::{Motion, Order};
 use kanegen_runtime::linalg::MassSolver;
 
 #[test]
@@ -51,4 +56,126 @@ fn provided_acceleration_solves_state_dependent_mass() {
     for (g, w) in got.iter().zip(&want) {
         assert!((g - w).abs() <= 1e-12 * w.abs().max(1.0), "{g} vs {w}");
     }
+}
+
+/// Seeded states (a 64-bit LCG with Knuth's MMIX constants): q in ±0.3 (stretch ±3e-6),
+/// u in ±1 (stretch ±1e-2), ω in [0.5, 2].
+fn random_states(
+    info: &kanegen_runtime::ModelInfo,
+    count: usize,
+) -> Vec<(f64, Vec<f64>, Vec<f64>)> {
+    let mut x: u64 = 0x626f_7264_6572_6564;
+    let mut uniform = |lo: f64, hi: f64| {
+        x = x
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        lo + (hi - lo) * ((x >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    let n = info.dof();
+    (0..count)
+        .map(|_| {
+            let t = uniform(0.0, 10.0);
+            let mut q: Vec<f64> = (0..n).map(|_| uniform(-0.3, 0.3)).collect();
+            let mut u: Vec<f64> = (0..n).map(|_| uniform(-1.0, 1.0)).collect();
+            u[0] = uniform(0.5, 2.0);
+            for (i, name) in info.coordinates.iter().enumerate() {
+                if name.starts_with("q_stretch") {
+                    q[i] *= 1e-5;
+                    u[i] *= 1e-2;
+                }
+            }
+            (t, q, u)
+        })
+        .collect()
+}
+
+#[test]
+fn bordered_solve_is_detected_exactly_when_the_deformation_block_is_constant() {
+    let mut bordered = 0;
+    for m in kanegen::all() {
+        let info = m.info();
+        if !matches!(info.motion, Motion::Free) || info.mass_constant {
+            continue;
+        }
+        let n = info.dof();
+        // The deformation block A (rows and columns 1..n) of the compiled M at random
+        // states: constant to the bit, or not.
+        let states = random_states(info, 8);
+        let block = |q: &[f64]| {
+            let mut mm = vec![0.0; n * n];
+            m.mass(0.0, q, &mut mm);
+            (1..n)
+                .flat_map(|c| (1..n).map(move |r| r + c * n))
+                .map(|k| mm[k])
+                .collect::<Vec<f64>>()
+        };
+        let a0 = block(&states[0].1);
+        let constant = states.iter().all(|(_, q, _)| block(q) == a0);
+        let eom = derive(
+            &kanegen_testkit::spec(info.name),
+            DeriveOptions {
+                outputs: false,
+                ..DeriveOptions::default()
+            },
+        );
+        assert_eq!(eom.bordered, constant, "{}: bordered detection", info.name);
+        assert_eq!(
+            constant,
+            info.order != Order::Full,
+            "{}: the deformation block is constant exactly at zero/first order",
+            info.name
+        );
+        assert_eq!(eom.acceleration.is_some(), eom.bordered, "{}", info.name);
+        bordered += usize::from(eom.bordered);
+    }
+    assert!(bordered >= 4, "only {bordered} bordered models");
+}
+
+#[test]
+fn bordered_solve_equals_both_generic_solves_at_random_states() {
+    let mut checked = 0;
+    for m in kanegen::all() {
+        let info = m.info();
+        if !matches!(info.motion, Motion::Free) || info.mass_constant {
+            continue;
+        }
+        let eom = derive(
+            &kanegen_testkit::spec(info.name),
+            DeriveOptions {
+                outputs: false,
+                ..DeriveOptions::default()
+            },
+        );
+        if !eom.bordered {
+            // Full order: `acceleration` is the provided solve itself.
+            continue;
+        }
+        let n = info.dof();
+        let mut solver = MassSolver::new(info);
+        let mut worst = 0.0f64;
+        for (t, q, u) in random_states(info, 64) {
+            let mut want = vec![0.0; n];
+            m.forcing(t, &q, &u, &mut want);
+            solver.solve(*m, t, &q, &mut want).unwrap();
+            let mut generic = vec![0.0; n];
+            kanegen_runtime::model::solve_acceleration(*m, t, &q, &u, &mut generic);
+            let mut got = vec![0.0; n];
+            m.acceleration(t, &q, &u, &mut got);
+            for i in 0..n {
+                for (what, w) in [("MassSolver", want[i]), ("solve_acceleration", generic[i])] {
+                    let err = (got[i] - w).abs() / w.abs().max(f64::MIN_POSITIVE);
+                    worst = worst.max(err);
+                    assert!(
+                        (got[i] - w).abs() <= 1e-11 * w.abs(),
+                        "{}: u̇[{i}] = {:e} vs {what} {w:e} (relative {err:e})",
+                        info.name,
+                        got[i]
+                    );
+                }
+            }
+        }
+        eprintln!("{}: worst relative difference {worst:.1e}", info.name);
+        checked += 1;
+    }
+    assert!(checked >= 4, "only {checked} bordered models");
 }
