@@ -110,7 +110,9 @@ pub trait Model: Sync {
     }
     /// u̇ = M⁻¹ f at (t, q, u): the right-hand side. A generated model with a constant M
     /// implements it with M⁻¹ folded into its coefficients at generation time (no solve
-    /// at run time); the provided method assembles M and f and solves with LU.
+    /// at run time), a free hub with a constant deformation block (zero/first order) with
+    /// a bordered solve whose block inverse is folded in likewise; the provided method
+    /// assembles M and f and solves with LU.
     fn acceleration(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
         solve_acceleration(self, t, q, u, out);
     }
