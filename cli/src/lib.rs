@@ -14,6 +14,7 @@
 pub mod analysis;
 pub mod app;
 pub mod demo;
+pub mod figure;
 pub mod interpreted;
 pub mod output;
 pub mod plot;

@@ -1,11 +1,14 @@
-//! Output files: atomic writes, CSV of trajectories, SVG line charts.
+//! Output files: atomic writes, CSV of trajectories, SVG line charts (drawn by
+//! [`crate::figure`], which formats the ticks, places the legend and clips runaway curves).
 //!
 //! Every file is written to a temporary file in the destination folder and renamed into
 //! place, so a reader never sees a half-written file, whatever happens to the run.
 
 use std::path::{Path, PathBuf};
 
-use plotters::prelude::*;
+use plotters::style::RGBColor;
+
+use crate::figure::{self, Curve, Spec, Style};
 
 /// Write `bytes` to `path` atomically (temporary file beside it, then rename), creating
 /// the parent folder if needed.
@@ -360,145 +363,45 @@ fn range(vals: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-fn draw_panel<DB: DrawingBackend>(
-    area: &DrawingArea<DB, plotters::coord::Shift>,
-    p: &Panel,
-) -> Result<(), String>
-where
-    DB::ErrorType: 'static,
-{
+/// The panel as a [`crate::figure::Spec`]: series that share a label share a colour and
+/// one legend entry (a line and its markers).
+fn spec(p: &Panel) -> Spec<'_> {
     let pts = || p.series.iter().flat_map(|s| s.points.iter());
-    let (x0, x1) = range(pts().map(|q| q.0), p.log.0);
-    let (y0, y1) = range(pts().map(|q| q.1), p.log.1);
-    let mut b = ChartBuilder::on(area);
-    b.caption(&p.title, ("sans-serif", 18))
-        .margin(12)
-        .x_label_area_size(36)
-        .y_label_area_size(64);
-    // Log axes: ticks as 1e-6, 2e-6, … (the default prints the rounding of 10^k).
-    let tick = |log: bool| {
-        move |v: &f64| {
-            if log {
-                format!("{v:.0e}")
-            } else {
-                format!("{v}")
-            }
-        }
-    };
-    let (fx, fy) = (tick(p.log.0), tick(p.log.1));
-    // Series that share a label share a colour and one legend entry (a line and its
-    // markers); the legend goes to the corner with the fewest points.
+    let x = range(pts().map(|q| q.0), p.log.0);
+    let y = range(pts().map(|q| q.1), p.log.1);
     let mut labels: Vec<&str> = Vec::new();
-    let colour_of: Vec<(usize, bool)> = p
+    let curves = p
         .series
         .iter()
-        .map(|s| match labels.iter().position(|l| *l == s.label) {
-            Some(i) => (i, false),
-            None => {
-                labels.push(&s.label);
-                (labels.len() - 1, true)
+        .map(|s| {
+            let (k, first) = match labels.iter().position(|l| *l == s.label) {
+                Some(i) => (i, false),
+                None => {
+                    labels.push(&s.label);
+                    (labels.len() - 1, true)
+                }
+            };
+            Curve {
+                label: first.then_some(s.label.as_str()),
+                points: &s.points,
+                color: COLORS[k % COLORS.len()],
+                style: if s.markers {
+                    Style::Markers
+                } else {
+                    Style::Solid
+                },
             }
         })
         .collect();
-    let corner = legend_corner(p, (x0, x1), (y0, y1));
-    macro_rules! body {
-        ($chart:expr) => {{
-            let mut chart = $chart;
-            chart
-                .configure_mesh()
-                .x_desc(p.x_label.as_str())
-                .y_desc(p.y_label.as_str())
-                .x_label_formatter(&fx)
-                .y_label_formatter(&fy)
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw()
-                .map_err(|e| e.to_string())?;
-            for (s, &(k, first)) in p.series.iter().zip(&colour_of) {
-                let c = COLORS[k % COLORS.len()];
-                let pts: Vec<(f64, f64)> = s
-                    .points
-                    .iter()
-                    .copied()
-                    .filter(|q| q.0.is_finite() && q.1.is_finite())
-                    .filter(|q| (!p.log.0 || q.0 > 0.0) && (!p.log.1 || q.1 > 0.0))
-                    .collect();
-                if s.markers {
-                    let drawn = chart
-                        .draw_series(pts.iter().map(|&q| Circle::new(q, 4, c.filled())))
-                        .map_err(|e| e.to_string())?;
-                    if first {
-                        drawn
-                            .label(s.label.as_str())
-                            .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
-                    }
-                } else {
-                    let drawn = chart
-                        .draw_series(LineSeries::new(pts, c.stroke_width(2)))
-                        .map_err(|e| e.to_string())?;
-                    if first {
-                        drawn.label(s.label.as_str()).legend(move |(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
-                        });
-                    }
-                }
-            }
-            chart
-                .configure_series_labels()
-                .position(corner)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(|e| e.to_string())?;
-        }};
+    Spec {
+        title: &p.title,
+        x_label: &p.x_label,
+        y_label: &p.y_label,
+        curves,
+        log: p.log,
+        x,
+        y,
     }
-    match p.log {
-        (false, false) => body!(
-            b.build_cartesian_2d(x0..x1, y0..y1)
-                .map_err(|e| e.to_string())?
-        ),
-        (true, true) => body!(
-            b.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
-                .map_err(|e| e.to_string())?
-        ),
-        (false, true) => body!(
-            b.build_cartesian_2d(x0..x1, (y0..y1).log_scale())
-                .map_err(|e| e.to_string())?
-        ),
-        (true, false) => body!(
-            b.build_cartesian_2d((x0..x1).log_scale(), y0..y1)
-                .map_err(|e| e.to_string())?
-        ),
-    }
-    Ok(())
-}
-
-/// The corner of the plot area holding the fewest points (for the legend).
-fn legend_corner(p: &Panel, x: (f64, f64), y: (f64, f64)) -> SeriesLabelPosition {
-    let unit = |v: f64, (lo, hi): (f64, f64), log: bool| {
-        if log {
-            (v.ln() - lo.ln()) / (hi.ln() - lo.ln())
-        } else {
-            (v - lo) / (hi - lo)
-        }
-    };
-    let mut count = [0usize; 4];
-    for q in p.series.iter().flat_map(|s| s.points.iter()) {
-        let (u, v) = (unit(q.0, x, p.log.0), unit(q.1, y, p.log.1));
-        if !(u.is_finite() && v.is_finite()) {
-            continue;
-        }
-        let (right, top) = (u > 0.5, v > 0.5);
-        count[usize::from(right) + 2 * usize::from(top)] += 1;
-    }
-    let corners = [
-        SeriesLabelPosition::LowerLeft,
-        SeriesLabelPosition::LowerRight,
-        SeriesLabelPosition::UpperLeft,
-        SeriesLabelPosition::UpperRight,
-    ];
-    // Ties go to the upper right, the usual place.
-    let best = (0..4).rev().min_by_key(|&i| count[i]).unwrap_or(3);
-    corners[best].clone()
 }
 
 /// Render panels stacked vertically into an SVG document.
@@ -506,18 +409,8 @@ fn legend_corner(p: &Panel, x: (f64, f64), y: (f64, f64)) -> SeriesLabelPosition
 /// # Errors
 /// A plotting failure, as text.
 pub fn svg(panels: &[Panel], width: u32, panel_height: u32) -> Result<String, String> {
-    let mut text = String::new();
-    {
-        let height = panel_height * panels.len().max(1) as u32;
-        let root = SVGBackend::with_string(&mut text, (width, height)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
-        let areas = root.split_evenly((panels.len().max(1), 1));
-        for (a, p) in areas.iter().zip(panels) {
-            draw_panel(a, p)?;
-        }
-        root.present().map_err(|e| e.to_string())?;
-    }
-    Ok(text)
+    let specs: Vec<Spec<'_>> = panels.iter().map(spec).collect();
+    figure::render(&specs, width, panel_height)
 }
 
 /// Render and write an SVG atomically.

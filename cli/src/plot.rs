@@ -1,9 +1,10 @@
-//! A small SVG line chart (plotters, SVG backend) for the analyses.
+//! A small SVG line chart for the analyses, drawn by [`crate::figure`] like every plot.
 
 use std::path::Path;
 
-use plotters::prelude::*;
+use plotters::style::RGBColor;
 
+use crate::figure::{self, Curve, Spec, Style};
 use crate::output::write_atomic;
 use kanegen_runtime::analysis::AnalysisError;
 
@@ -76,68 +77,33 @@ impl Chart {
             x0 -= 0.5;
             x1 += 0.5;
         }
-        // Headroom above the data for the legend (drawn in the upper left corner).
+        // The legend sits in a band above the plot (crate::figure), so no headroom.
         let span = (y1 - y0).max(1e-12);
-        let rows = self.series.iter().filter(|s| s.label.is_some()).count();
-        let p = (0.04 * (rows as f64 + 1.0)).min(0.5);
-        let (y0, y1) = (y0 - 0.03 * span, y1 + span * p / (1.0 - p));
-
-        let mut buf = String::new();
-        {
-            let root = SVGBackend::with_string(&mut buf, (960, 640)).into_drawing_area();
-            root.fill(&WHITE).map_err(err)?;
-            let mut chart = ChartBuilder::on(&root)
-                .caption(&self.title, ("sans-serif", 20))
-                .margin(16)
-                .x_label_area_size(48)
-                .y_label_area_size(64)
-                .build_cartesian_2d(x0..x1, y0..y1)
-                .map_err(err)?;
-            chart
-                .configure_mesh()
-                .x_desc(self.x_label.as_str())
-                .y_desc(self.y_label.as_str())
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw()
-                .map_err(err)?;
-            for s in &self.series {
-                let color = RGBColor(s.color.0, s.color.1, s.color.2);
-                let style = ShapeStyle {
-                    color: color.to_rgba(),
-                    filled: false,
-                    stroke_width: if s.stroke == Stroke::Dotted { 1 } else { 2 },
-                };
-                let points: Vec<(f64, f64)> = s
-                    .points
-                    .iter()
-                    .copied()
-                    .filter(|(x, y)| x.is_finite() && y.is_finite())
-                    .collect();
-                let anno = match s.stroke {
-                    Stroke::Solid => chart
-                        .draw_series(LineSeries::new(points, style))
-                        .map_err(err)?,
-                    Stroke::Dashed => chart
-                        .draw_series(DashedLineSeries::new(points, 8, 5, style))
-                        .map_err(err)?,
-                    Stroke::Dotted => chart
-                        .draw_series(DashedLineSeries::new(points, 2, 4, style))
-                        .map_err(err)?,
-                };
-                if let Some(label) = &s.label {
-                    anno.label(label.as_str())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
-                }
-            }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(err)?;
-            root.present().map_err(err)?;
-        }
+        let (y0, y1) = (y0 - 0.03 * span, y1 + 0.03 * span);
+        let curves = self
+            .series
+            .iter()
+            .map(|s| Curve {
+                label: s.label.as_deref(),
+                points: &s.points,
+                color: RGBColor(s.color.0, s.color.1, s.color.2),
+                style: match s.stroke {
+                    Stroke::Solid => Style::Solid,
+                    Stroke::Dashed => Style::Dashed,
+                    Stroke::Dotted => Style::Dotted,
+                },
+            })
+            .collect();
+        let spec = Spec {
+            title: &self.title,
+            x_label: &self.x_label,
+            y_label: &self.y_label,
+            curves,
+            log: (false, false),
+            x: (x0, x1),
+            y: (y0, y1),
+        };
+        let buf = figure::render(&[spec], 960, 640).map_err(err)?;
         Ok(buf)
     }
 
