@@ -127,11 +127,23 @@ pub fn linear_tick_labels(ticks: &[f64]) -> Vec<String> {
 /// Label of a tick on a logarithmic axis: three significant digits at most, trailing
 /// zeros dropped, plain between 1e-3 and 1e4, else scientific (`2.5e-6`).
 pub fn log_tick_label(v: f64) -> String {
+    log_label(v, !(-3.0..4.0).contains(&v.log10().floor()))
+}
+
+/// True when a logarithmic axis over `range` has a decade outside 1e-3 … 1e3: then all its
+/// labels are scientific, so one axis never mixes `0.01` with `1e-5`.
+fn log_axis_scientific((lo, hi): (f64, f64)) -> bool {
+    let (a, b) = (lo.log10().ceil(), hi.log10().floor());
+    !(a.is_finite() && b.is_finite()) || a.min(b) < -3.0 || a.max(b) >= 4.0
+}
+
+/// [`log_tick_label`] with the notation chosen by the caller.
+fn log_label(v: f64, scientific: bool) -> String {
     if !(v.is_finite() && v > 0.0) {
         return format!("{v}");
     }
     let e = v.log10().floor();
-    if (-3.0..4.0).contains(&e) {
+    if !scientific {
         let d = (2.0 - e).max(0.0) as usize;
         let text = format!("{v:.d$}");
         if text.contains('.') {
@@ -370,22 +382,23 @@ where
     };
     let widest = if spec.log.1 {
         let (lo, hi) = spec.y;
-        let mut v = lo.max(1e-300);
+        let sci = log_axis_scientific(spec.y);
+        let mut v = 10f64.powf(lo.max(1e-300).log10().floor());
         let mut wd: usize = 4;
         while v <= hi * 10.0 {
-            wd = wd.max(log_tick_label(v).chars().count());
+            wd = wd.max(log_label(v, sci).chars().count());
+            wd = wd.max(log_label(2.5 * v, sci).chars().count());
             v *= 10.0;
         }
-        wd.max(log_tick_label(lo).len())
-            .max(log_tick_label(hi).len())
+        wd
     } else {
         yl.iter().map(|l| l.chars().count()).max().unwrap_or(1)
     };
     let y_area = text_width(&"0".repeat(widest), tick_size) + desc_size * 1.4 + 18.0;
-    let label_of = |ticks: Vec<f64>, labels: Vec<String>, log: bool| {
+    let label_of = |ticks: Vec<f64>, labels: Vec<String>, log: Option<bool>| {
         move |v: &f64| {
-            if log {
-                return log_tick_label(*v);
+            if let Some(sci) = log {
+                return log_label(*v, sci);
             }
             ticks
                 .iter()
@@ -393,8 +406,8 @@ where
                 .map_or_else(|| significant(*v), |i| labels[i].clone())
         }
     };
-    let fx = label_of(xt, xl, spec.log.0);
-    let fy = label_of(yt, yl, spec.log.1);
+    let fx = label_of(xt, xl, spec.log.0.then(|| log_axis_scientific(spec.x)));
+    let fy = label_of(yt, yl, spec.log.1.then(|| log_axis_scientific(spec.y)));
     let mut b = ChartBuilder::on(&body);
     b.margin_left(px(6.0))
         .margin_right(px(18.0))
@@ -662,6 +675,9 @@ mod tests {
         assert_eq!(log_tick_label(2.5e-6), "2.5e-6");
         assert_eq!(log_tick_label(0.1), "0.1");
         assert_eq!(log_tick_label(100.0), "100");
+        assert_eq!(log_label(0.01, true), "1e-2");
+        assert!(log_axis_scientific((3e-6, 0.05)));
+        assert!(!log_axis_scientific((6e-4, 1.6)));
     }
 
     #[test]
