@@ -269,13 +269,43 @@ fn text_width(text: &str, size: f64) -> f64 {
     text.chars().count() as f64 * 0.58 * size
 }
 
-/// Draw one plot into `area` (of a backend drawn at [`SCALE`]).
+/// The y range drawn: the spec's, or the clipped one when a curve runs away.
+fn drawn_y(spec: &Spec<'_>) -> (f64, f64) {
+    runaway(&spec.curves, spec.log.1).map_or(spec.y, |(_, y)| y)
+}
+
+/// Width in px of the left label area: the widest y tick label, the axis description and
+/// a margin.
+fn y_label_area(spec: &Spec<'_>) -> f64 {
+    let (tick_size, desc_size) = (13.0, 14.0);
+    let y = drawn_y(spec);
+    let widest = if spec.log.1 {
+        let (lo, hi) = y;
+        let sci = log_axis_scientific(y);
+        let mut v = 10f64.powf(lo.max(1e-300).log10().floor());
+        let mut wd: usize = 4;
+        while v <= hi * 10.0 {
+            wd = wd.max(log_label(v, sci).chars().count());
+            wd = wd.max(log_label(2.5 * v, sci).chars().count());
+            v *= 10.0;
+        }
+        wd
+    } else {
+        let (_, labels) = linear_axis(y);
+        labels.iter().map(|l| l.chars().count()).max().unwrap_or(1)
+    };
+    text_width(&"0".repeat(widest), tick_size) + desc_size * 1.4 + 18.0
+}
+
+/// Draw one plot into `area` (of a backend drawn at [`SCALE`]), with a left label area of
+/// at least `y_area` px (so stacked plots share their left edge).
 ///
 /// # Errors
 /// A drawing failure, as text.
 pub fn draw<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     spec: &Spec<'_>,
+    y_area: f64,
 ) -> Result<(), String>
 where
     DB::ErrorType: 'static,
@@ -380,21 +410,7 @@ where
     } else {
         linear_axis(spec.y)
     };
-    let widest = if spec.log.1 {
-        let (lo, hi) = spec.y;
-        let sci = log_axis_scientific(spec.y);
-        let mut v = 10f64.powf(lo.max(1e-300).log10().floor());
-        let mut wd: usize = 4;
-        while v <= hi * 10.0 {
-            wd = wd.max(log_label(v, sci).chars().count());
-            wd = wd.max(log_label(2.5 * v, sci).chars().count());
-            v *= 10.0;
-        }
-        wd
-    } else {
-        yl.iter().map(|l| l.chars().count()).max().unwrap_or(1)
-    };
-    let y_area = text_width(&"0".repeat(widest), tick_size) + desc_size * 1.4 + 18.0;
+    let y_area = y_area.max(y_label_area(&spec));
     let label_of = |ticks: Vec<f64>, labels: Vec<String>, log: Option<bool>| {
         move |v: &f64| {
             if let Some(sci) = log {
@@ -581,8 +597,10 @@ pub fn render(specs: &[Spec<'_>], width: u32, height: u32) -> Result<String, Str
         let root = SVGBackend::with_string(&mut text, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let areas = root.split_evenly((specs.len().max(1), 1));
+        // One left edge for stacked plots: the widest label area of them all.
+        let y_area = specs.iter().map(y_label_area).fold(0.0, f64::max);
         for (a, s) in areas.iter().zip(specs) {
-            draw(a, s)?;
+            draw(a, s, y_area)?;
         }
         root.present().map_err(|e| e.to_string())?;
     }
