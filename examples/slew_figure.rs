@@ -36,7 +36,7 @@ fn main() -> Result<(), String> {
     let panels = [
         panel(
             "theta",
-            "bang-bang slew, τ0 = 0.5 N m, s = 2 s: hub angle",
+            "bang-bang slew, τ0 = 0.5 N m, s = 2 s: hub angle (first and zero order coincide at this slow rate)",
             "θ [rad]",
         ),
         panel("omega", "hub rate", "ω [rad/s]"),
