@@ -240,7 +240,7 @@ fn state_matrix(sys: &QuadraticSystem) -> Result<DMatrix<f64>, AnalysisError> {
         let linv = chol
             .l()
             .solve_lower_triangular(&DMatrix::identity(n, n))
-            .ok_or_else(|| AnalysisError::SingularMass)?;
+            .ok_or(AnalysisError::SingularMass)?;
         let kt = &linv * &sys.stiffness * linv.transpose();
         let gt = &linv * &sys.damping * linv.transpose();
         let ks = (&kt + kt.transpose()) * 0.5;
@@ -272,10 +272,8 @@ fn state_matrix(sys: &QuadraticSystem) -> Result<DMatrix<f64>, AnalysisError> {
         let lu = sys.mass.clone().lu();
         let mk = lu
             .solve(&sys.stiffness)
-            .ok_or_else(|| AnalysisError::SingularMass)?;
-        let mc = lu
-            .solve(&sys.damping)
-            .ok_or_else(|| AnalysisError::SingularMass)?;
+            .ok_or(AnalysisError::SingularMass)?;
+        let mc = lu.solve(&sys.damping).ok_or(AnalysisError::SingularMass)?;
         for i in 0..n {
             a[(i, n + i)] = 1.0;
             for j in 0..n {
