@@ -48,6 +48,72 @@ pub const WRIGHT_FLAPWISE: [[f64; 3]; 13] = [
     [13.1702, 37.6031, 79.6145],
 ];
 
+/// Spins Ω̄ = Ω √(m L⁴/EI) of [`BIR_OUT_OF_PLANE`].
+pub const BIR_SPINS: [f64; 8] = [0.0, 1.0, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0];
+
+/// Out-of-plane (flapwise) ω̄ = ω √(m L⁴/EI) of the uniform rotating cantilever, hub
+/// radius 0, modes 1 and 2 at [`BIR_SPINS`]: Wright et al. (1982) as tabulated by Bir,
+/// "Structural dynamics verification of rotorcraft comprehensive analysis system (RCAS)
+/// for isotropic and composite beams", AIAA 2009-1035 (2009), Table 3a.
+pub const BIR_OUT_OF_PLANE: [[f64; 2]; 8] = [
+    [3.516, 22.035],
+    [3.682, 22.181],
+    [4.137, 22.615],
+    [5.585, 24.273],
+    [7.360, 26.809],
+    [9.257, 29.995],
+    [11.202, 33.640],
+    [13.170, 37.603],
+];
+
+/// In-plane (chordwise) first-mode ω̄ of the uniform rotating cantilever, hub radius 0,
+/// slenderness L/r = 70 (r = √(I/A)), extensible, with the Coriolis coupling to the axial
+/// motion: Hamza-Cherif & Houmat, Fourier p-version finite elements (2004): `(Ω̄, ω̄)`.
+pub const HAMZA_CHERIF_IN_PLANE: [(f64, f64); 5] = [
+    (2.0, 3.6195),
+    (4.0, 3.888),
+    (6.0, 4.2393),
+    (8.0, 4.6105),
+    (10.0, 4.97),
+];
+
+/// The slenderness L/r of [`HAMZA_CHERIF_IN_PLANE`].
+pub const HAMZA_CHERIF_SLENDERNESS: f64 = 70.0;
+
+/// A beam-like plate: ν = 0, L = 1 m, b = 0.05 m, one width function makes it a uniform
+/// Euler–Bernoulli beam (m = ρ b, EI = D b = E h³ b/12). With `slenderness` s the
+/// thickness is h = √12 L/s, so that L/r = s with r = √(I/A) = h/√12 of the bending
+/// (thickness) direction, and the axial-to-bending stiffness ratio EA L²/EI is s²;
+/// without it h is the Table 1 plate's 2.5 mm (L/r = 1386).
+pub fn beam_plate(slenderness: Option<f64>) -> Plate {
+    let length = 1.0;
+    Plate {
+        length,
+        width: 0.05,
+        thickness: slenderness.map_or(TABLE1_PLATE.thickness, |s| 12f64.sqrt() * length / s),
+        poisson_ratio: 0.0,
+        ..TABLE1_PLATE
+    }
+}
+
+/// λ = ω √(m L⁴/EI) of the first `count` transverse-dominated first-order modes of a
+/// derived beam-like plate at Ω̄ = `gamma`.
+///
+/// # Errors
+/// As [`frequencies::solve`].
+pub fn beam_lambdas(
+    d: &Derived,
+    plate: &Plate,
+    gamma: f64,
+    count: usize,
+) -> Result<Vec<f64>, AnalysisError> {
+    let ts = time_scale(plate);
+    Ok(d.transverse_modes(Truncation::First, gamma / ts, count)?
+        .iter()
+        .map(|m| 2.0 * PI * m.frequency_hz * ts)
+        .collect())
+}
+
 /// Leissa, "The free vibration of rectangular plates", J. Sound Vib. 31(3) (1973) 257–293,
 /// cantilever (C-F-F-F) square plate, ν = 0.3: λ = ω a² √(ρ/D), modes 1–5, from a
 /// 36-term Ritz series of beam-function products (the basis kanegen uses).
@@ -324,6 +390,7 @@ pub fn report(opts: &StudyOptions) -> Result<String, AnalysisError> {
     let mut out = String::new();
     table2(&mut out, opts)?;
     rotating_beam(&mut out, opts)?;
+    published_rotating_beam(&mut out, opts)?;
     leissa(&mut out, opts)?;
     family_convergence(&mut out, opts)?;
     published_bounds(&mut out, opts)?;
@@ -1114,6 +1181,170 @@ fn rotating_beam(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisEr
     Ok(())
 }
 
+/// The rotating beam against Bir 2009 Table 3a and Hamza-Cherif & Houmat 2004.
+fn published_rotating_beam(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisError> {
+    let n = opts.beam_counts.last().copied().unwrap_or(8);
+    let thin = beam_plate(None);
+    let inext = Derived::new(&thin, Counts::transverse_only([n, 1]))?;
+    let s = HAMZA_CHERIF_SLENDERNESS;
+    let stocky = beam_plate(Some(s));
+    let ns = [n, 1];
+    let ext = Derived::new(
+        &stocky,
+        Counts {
+            transverse: [n, 1],
+            stretch_x: ns,
+            stretch_y: [0, 0],
+        },
+    )?;
+    let _ = writeln!(
+        out,
+        "### The rotating beam against published tables (Bir 2009, Hamza-Cherif & Houmat 2004)\n\n\
+         Reproduce with `cargo run --release -- validate-frequencies`. A beam-like plate: \
+         ν = 0, L = 1 m, b = 0.05 m, h = 2.5 mm, transverse modes [{n}, 1] (one width \
+         function: a uniform Euler–Bernoulli beam, hub radius 0), no stretch families, first \
+         order. Published: the out-of-plane ω̄ = ω √(m L⁴/EI) of Wright et al. (1982) as \
+         tabulated by Bir (2009), AIAA 2009-1035, Table 3a, at Ω̄ = Ω √(m L⁴/EI). kanegen's \
+         plate bends in the plane of rotation, where the inextensible beam has \
+         ω̄²(in-plane) = ω̄²(out-of-plane) − Ω̄²: \"derived in-plane\" is that relation \
+         applied to the published value; the relative difference is kanegen's to it.\n"
+    );
+    let head = [
+        "mode",
+        "Ω̄",
+        "source",
+        "published ω̄ out-of-plane",
+        "derived in-plane √(ω̄² − Ω̄²)",
+        "kanegen in-plane",
+        "rel. difference",
+    ]
+    .map(str::to_owned);
+    out.push_str(&row(&head));
+    out.push_str(&sep(head.len()));
+    let (mut worst, mut ritz, mut rounding) = (0.0f64, 0.0f64, 0.0f64);
+    let mut rows = [Vec::new(), Vec::new()];
+    for (gamma, published) in BIR_SPINS.iter().zip(&BIR_OUT_OF_PLANE) {
+        let ours = beam_lambdas(&inext, &thin, *gamma, 2)?;
+        let series = beam::rotating_cantilever(*gamma, Plane::InPlane, 2);
+        for (k, (p, l)) in published.iter().zip(&ours).enumerate() {
+            let derived = (p * p - gamma * gamma).sqrt();
+            let d = (l - derived) / derived;
+            worst = worst.max(d.abs());
+            // Half a unit of the third decimal, carried through the relation.
+            rounding = rounding.max(5e-4 * p / (derived * derived));
+            if let Some(x) = series.get(k) {
+                ritz = ritz.max(((l - x) / x).abs());
+            }
+            rows[k].push(row(&[
+                format!("{}", k + 1),
+                format!("{gamma}"),
+                "Wright 1982, Bir 2009 T3a".to_owned(),
+                format!("{p:.3}"),
+                format!("{derived:.4}"),
+                format!("{l:.4}"),
+                format!("{d:+.1e}"),
+            ]));
+        }
+    }
+    for r in rows.concat() {
+        out.push_str(&r);
+    }
+    out.push('\n');
+    let _ = writeln!(
+        out,
+        "Largest |relative difference|: {worst:.1e}. It is made of the print precision — half \
+         a unit of the third decimal carried through the relation, δω̄_in/ω̄_in = \
+         ω̄_out δω̄_out/ω̄_in², at most {rounding:.1e} (Ω̄ = 12, mode 1) — and the Ritz error \
+         of [{n}, 1], at most {ritz:.1e} against the series solution of the same beam \
+         equation (previous section); it converges from above with N. Two effects move a real beam off this row, both absent here by \
+         construction: extensibility (the centrifugal load stretches the beam, and the \
+         axial motion softens by −m Ω² u) and the Coriolis coupling 2 Ω u̇ between in-plane \
+         bending and axial motion. kanegen has both once a stretch_x family is present. \
+         Hamza-Cherif & Houmat (2004) include them for a beam of slenderness L/r = {s} \
+         (r = √(I/A)). For kanegen's plate r = h/√12 in the bending (thickness) direction, \
+         so L/r = {s} is h = √12 L/{s} = {:.4} m, and EA L²/EI = (L/r)² = {:.0}: the \
+         beam-like plate above with that thickness and stretch_x [{}, {}] (stretch_y absent; \
+         ν = 0, so it would not couple), first order.\n",
+        stocky.thickness,
+        s * s,
+        ns[0],
+        ns[1],
+    );
+    let head = [
+        "Ω̄",
+        "Hamza-Cherif & Houmat 2004, L/r = 70",
+        "inextensible in-plane (series)",
+        "kanegen, no stretch",
+        "rel. difference",
+        &format!("kanegen, L/r = {s}, stretch_x [{}, {}]", ns[0], ns[1]),
+        "rel. difference",
+    ]
+    .map(|c| c.to_owned());
+    out.push_str(&row(&head));
+    out.push_str(&sep(head.len()));
+    for &(gamma, published) in &HAMZA_CHERIF_IN_PLANE {
+        let series = beam::rotating_cantilever(gamma, Plane::InPlane, 1)
+            .first()
+            .copied()
+            .unwrap_or(f64::NAN);
+        let a = beam_lambdas(&inext, &thin, gamma, 1)?
+            .first()
+            .copied()
+            .unwrap_or(f64::NAN);
+        let b = beam_lambdas(&ext, &stocky, gamma, 1)?
+            .first()
+            .copied()
+            .unwrap_or(f64::NAN);
+        out.push_str(&row(&[
+            format!("{gamma}"),
+            format!("{published}"),
+            format!("{series:.4}"),
+            format!("{a:.4}"),
+            format!("{:+.1e}", (a - published) / published),
+            format!("{b:.4}"),
+            format!("{:+.1e}", (b - published) / published),
+        ]));
+    }
+    out.push('\n');
+    let thin_ext = Derived::new(
+        &thin,
+        Counts {
+            transverse: [n, 1],
+            stretch_x: ns,
+            stretch_y: [0, 0],
+        },
+    )?;
+    let at10 = |d: &Derived, p: &Plate| -> Result<f64, AnalysisError> {
+        Ok(beam_lambdas(d, p, 10.0, 1)?
+            .first()
+            .copied()
+            .unwrap_or(f64::NAN))
+    };
+    let (a, b) = (at10(&inext, &thin)?, at10(&thin_ext, &thin)?);
+    let (c, e) = (
+        at10(
+            &Derived::new(&stocky, Counts::transverse_only([n, 1]))?,
+            &stocky,
+        )?,
+        at10(&ext, &stocky)?,
+    );
+    let _ = writeln!(
+        out,
+        "Without stretch modes kanegen is the inextensible beam at any thickness (at Ω̄ = 10: \
+         {c:.4} for L/r = {s}, {a:.4} for the 2.5 mm plate) and lies {:.1} % above \
+         Hamza-Cherif & Houmat at Ω̄ = 10. The stretch_x family brings in extensibility and \
+         the Coriolis coupling together and lowers λ1 at Ω̄ = 10 by {:.2} % for L/r = {s} \
+         (to {e:.4}, {:+.1e} from the published 4.97), but only by {:.1e} for the 2.5 mm plate \
+         (L/r = {:.0}): the effect scales with the axial compliance, EI/(EA L²) = (r/L)².\n",
+        100.0 * (c - 4.97) / 4.97,
+        100.0 * (c - e) / c,
+        (e - 4.97) / 4.97,
+        (a - b) / a,
+        12f64.sqrt() * thin.length / thin.thickness,
+    );
+    Ok(())
+}
+
 fn leissa(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisError> {
     let square = Plate {
         width: 1.0,
@@ -1212,8 +1443,8 @@ fn leissa(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisError> {
          energy against an independent computation in the same basis: {square_check}. For the paper's aspect ratio (a/b = 2: clamped \
          along the 0.5 m edge) the table gives kanegen's converging values and the paper's \
          natural row in the same units; the paper's values lie {:.2}–{:.2} % below \
-         kanegen's {}×{}. The cantilever tables of NASA SP-160 (Leissa 1969) could not be \
-         consulted for this comparison, so no a/b = 2 value of Leissa's is quoted here. \
+         kanegen's {}×{}. The a/b = 2 values of NASA SP-160 (Leissa 1969: Barton's Table 4.48 \
+         and the rigorous bounds of Table 4.49) are compared in the SP-160 section below. \
          For contrast, the wide plate (a/b = 1/2, clamped along the 2 m edge) has its \
          torsion mode second at λ2 = {wide_torsion:.2}, where the a/b = 2 plate's second \
          (torsion) mode is at {long_torsion:.1}.\n",

@@ -394,6 +394,8 @@ fn quick_study_report_has_every_table() {
         "### The paper's Table 2",
         "| paper, first order (P) | 2.4726 |",
         "### The rotating cantilever beam",
+        "### The rotating beam against published tables",
+        "Wright 1982, Bir 2009 T3a",
         "### The non-rotating cantilever plate",
         "validate-frequencies",
     ] {
