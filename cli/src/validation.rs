@@ -261,18 +261,41 @@ impl Derived {
         family: kanegen_core::TransverseFamily,
     ) -> Result<Self, AnalysisError> {
         let spec = plate_spec_with(plate, Order::First, &counts, family)?;
-        let spin = kane::spin_matrices(&spec, DeriveOptions::default());
-        let coordinates: Vec<String> = kane::modes_of(&spec)
+        Ok(Derived::from_spec(&spec, counts))
+    }
+
+    /// [`Derived::with_family`] for a reference count above the generator's code-emission
+    /// limit (`limits::MAX_TRANSVERSE`, set by the time and memory of *generating* a
+    /// model): the spec is validated with `valid` transverse counts and then given
+    /// `counts`; only the spin matrices are derived, no code is emitted.
+    fn reference(
+        plate: &Plate,
+        counts: Counts,
+        valid: [u32; 2],
+        family: kanegen_core::TransverseFamily,
+    ) -> Result<Self, AnalysisError> {
+        let checked = Counts {
+            transverse: valid,
+            ..counts
+        };
+        let mut spec = plate_spec_with(plate, Order::First, &checked, family)?;
+        spec.modes.transverse = counts.transverse;
+        Ok(Derived::from_spec(&spec, counts))
+    }
+
+    fn from_spec(spec: &ModelSpec, counts: Counts) -> Self {
+        let spin = kane::spin_matrices(spec, DeriveOptions::default());
+        let coordinates: Vec<String> = kane::modes_of(spec)
             .iter()
             .map(kane::Mode::coordinate_name)
             .collect();
         let transverse = frequencies::transverse_last(spin.nd, counts.n_transverse());
-        Ok(Derived {
+        Derived {
             counts,
             spin,
             transverse,
             coordinates,
-        })
+        }
     }
 
     /// Every mode at spin `omega`.
@@ -447,7 +470,23 @@ pub fn convergence_rows(
             .map(|(l, _)| l)
             .collect())
     };
-    let truth = lam5(reference, Polynomial)?;
+    // The reference may exceed the code-emission limit (12×10 = 120 > 100): it is derived
+    // from a spec validated at the largest study count.
+    let valid = counts.last().copied().unwrap_or(reference);
+    let d = Derived::reference(
+        &TABLE1_PLATE,
+        Counts::transverse_only(reference),
+        valid,
+        Polynomial,
+    )?;
+    let ts = time_scale(&TABLE1_PLATE);
+    let truth: Vec<f64> = d
+        .modes(Truncation::First, 0.0)?
+        .iter()
+        .filter(|m| m.is_transverse())
+        .take(5)
+        .map(|m| 2.0 * PI * m.frequency_hz * ts)
+        .collect();
     let err = |l: &[f64]| {
         l.iter()
             .zip(&truth)
@@ -468,13 +507,15 @@ fn family_convergence(out: &mut String, opts: &StudyOptions) -> Result<(), Analy
     let (rows, truth) = convergence_rows(opts)?;
     let _ = writeln!(
         out,
-        "### Convergence of the two transverse families
-
-         Reproduce with `cargo run --release -- validate-frequencies`. The Table 1 plate at          rest (a/b = 2), first five λ = ω a² √(ρ/D); the error is the largest relative          difference of the five from the polynomial family at {}×{} (λ = {}). Both are Ritz          bases, so both converge from above.
-",
+        "### Convergence of the two transverse families\n\n\
+         Reproduce with `cargo run --release -- validate-frequencies`. The Table 1 plate at rest (a/b = 2), first five λ = ω a² √(ρ/D); the error is the largest relative difference of the five from the polynomial family at {}×{} (λ = {}). Both are Ritz bases, so both converge from above.\n",
         reference[0],
         reference[1],
-        truth.iter().map(|l| format!("{l:.4}")).collect::<Vec<_>>().join(", ")
+        truth
+            .iter()
+            .map(|l| format!("{l:.4}"))
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     out.push_str(&row(&[
         "counts".to_owned(),
@@ -557,10 +598,8 @@ fn published_bounds(out: &mut String, opts: &StudyOptions) -> Result<(), Analysi
     let [nx, ny] = opts.published_counts;
     let _ = writeln!(
         out,
-        "### Published values and rigorous bounds (NASA SP-160)
-
-         Reproduce with `cargo run --release -- validate-frequencies`. Leissa, *Vibration of          Plates*, NASA SP-160 (1969), cantilever plates, ν = 0.3, λ = ω a² √(ρh/D), a the          length from the clamped edge; Sk is the k-th mode symmetric about the centre line,          λk the k-th of all. kanegen at {nx}×{ny} in both families; the relative difference          is to the value, or to the nearer end of a bound interval (0 inside).
-"
+        "### Published values and rigorous bounds (NASA SP-160)\n\n\
+         Reproduce with `cargo run --release -- validate-frequencies`. Leissa, *Vibration of Plates*, NASA SP-160 (1969), cantilever plates, ν = 0.3, λ = ω a² √(ρh/D), a the length from the clamped edge; Sk is the k-th mode symmetric about the centre line, λk the k-th of all. kanegen at {nx}×{ny} in both families; the relative difference is to the value, or to the nearer end of a bound interval (0 inside).\n"
     );
     out.push_str(&row(&[
         "plate".into(),
