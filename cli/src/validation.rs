@@ -67,8 +67,9 @@ pub const BIR_OUT_OF_PLANE: [[f64; 2]; 8] = [
 ];
 
 /// In-plane (chordwise) first-mode ω̄ of the uniform rotating cantilever, hub radius 0,
-/// slenderness L/r = 70 (r = √(I/A)), extensible, with the Coriolis coupling to the axial
-/// motion: Hamza-Cherif & Houmat, Fourier p-version finite elements (2004): `(Ω̄, ω̄)`.
+/// slenderness L/r = 70 (r = √(I/A)), a model with axial motion (extensible, Coriolis
+/// coupled): Hamza-Cherif & Houmat (2004), `(Ω̄, ω̄)`, as quoted in issue 13 (the paper
+/// itself was not re-read for this table).
 pub const HAMZA_CHERIF_IN_PLANE: [(f64, f64); 5] = [
     (2.0, 3.6195),
     (4.0, 3.888),
