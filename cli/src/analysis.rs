@@ -166,12 +166,30 @@ pub fn campbell_command(
 /// # Errors
 /// A failed study or an unwritable file.
 pub fn validate_command(quick: bool, out: Option<&Path>) -> Result<String, AnalysisError> {
+    validate_command_with_plot(quick, out, None)
+}
+
+/// [`validate_command`], and with `plot` the convergence of the two transverse families
+/// (largest relative error of the first five λ against degrees of freedom, log-log) as an
+/// SVG.
+///
+/// # Errors
+/// As [`validate_command`], and a plot that cannot be drawn or written.
+pub fn validate_command_with_plot(
+    quick: bool,
+    out: Option<&Path>,
+    plot: Option<&Path>,
+) -> Result<String, AnalysisError> {
     let opts = if quick {
         StudyOptions::quick()
     } else {
         StudyOptions::full()
     };
     let md = report(&opts)?;
+    if let Some(p) = plot {
+        let (rows, _) = crate::validation::convergence_rows(&opts)?;
+        crate::output::write_svg(p, &[convergence_panel(&rows)]).map_err(AnalysisError::Other)?;
+    }
     match out {
         Some(p) => {
             write_atomic(p, md.as_bytes())?;
@@ -287,5 +305,27 @@ pub fn campbell_chart(c: &Campbell, count: usize) -> Chart {
         x_label: "spin rate Ω (rad/s)".to_owned(),
         y_label: "frequency (Hz)".to_owned(),
         series,
+    }
+}
+
+/// The convergence of the two transverse families as one log-log panel.
+pub fn convergence_panel(rows: &[crate::validation::ConvergenceRow]) -> crate::output::Panel {
+    let series = |label: &str, pick: fn(&crate::validation::ConvergenceRow) -> f64| {
+        crate::output::Series::line(
+            label,
+            rows.iter().map(|r| (r.1 as f64, pick(r))).collect(),
+            rows.len().max(2),
+        )
+    };
+    crate::output::Panel {
+        title: "Convergence of the first five natural frequencies, Table 1 plate at rest"
+            .to_owned(),
+        x_label: "transverse degrees of freedom".to_owned(),
+        y_label: "largest relative error of λ1…λ5".to_owned(),
+        series: vec![
+            series("beam functions (default)", |r| r.2),
+            series("polynomial (transverse_family = \"polynomial\")", |r| r.3),
+        ],
+        log: (true, true),
     }
 }

@@ -182,6 +182,10 @@ pub enum Command {
         /// Markdown output file.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// SVG of the convergence of both transverse families (error against degrees of
+        /// freedom).
+        #[arg(long)]
+        plot: Option<PathBuf>,
     },
     /// Error against run time for every integrator on one model: a reference from two
     /// methods at very tight tolerance, a ladder of steps or tolerances per method, median
@@ -341,9 +345,11 @@ fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
             (plot.as_deref(), csv.as_deref()),
             modes,
         ),
-        Command::ValidateFrequencies { quick, out: md } => {
-            cmd_validate_frequencies(&mut out, quick, md.as_deref())
-        }
+        Command::ValidateFrequencies {
+            quick,
+            out: md,
+            plot,
+        } => cmd_validate_frequencies(&mut out, quick, md.as_deref(), plot.as_deref()),
         Command::WorkPrecision {
             model,
             set,
@@ -558,8 +564,10 @@ fn cmd_validate_frequencies(
     out: &mut impl Write,
     quick: bool,
     md: Option<&Path>,
+    plot: Option<&Path>,
 ) -> Result<(), String> {
-    let text = crate::analysis::validate_command(quick, md).map_err(|e| e.to_string())?;
+    let text =
+        crate::analysis::validate_command_with_plot(quick, md, plot).map_err(|e| e.to_string())?;
     w(write!(out, "{text}"))
 }
 

@@ -402,3 +402,29 @@ fn quick_study_report_has_every_table() {
         assert!(md.contains(needle), "missing {needle:?}");
     }
 }
+
+/// `validate-frequencies --plot`: the convergence of both transverse families as a
+/// log-log SVG with one curve per family (drawn from the study's own rows).
+#[test]
+fn convergence_plot_has_both_families() {
+    let svg = scratch("convergence").join("families.svg");
+    kanegen_cli::analysis::validate_command_with_plot(true, None, Some(&svg)).unwrap();
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("viewBox"), "not an SVG of the renderer");
+    assert!(text.contains("beam functions (default)"), "no beam curve");
+    assert!(
+        text.contains("polynomial (transverse_family"),
+        "no polynomial curve"
+    );
+    let (rows, _) =
+        kanegen_cli::validation::convergence_rows(&kanegen_cli::validation::StudyOptions::quick())
+            .unwrap();
+    assert!(rows.len() >= 2, "a convergence study needs two counts");
+    // Each family's points are the errors of the study: finite and positive (log axis).
+    for r in &rows {
+        assert!(
+            r.2.is_finite() && r.2 > 0.0 && r.3.is_finite() && r.3 > 0.0,
+            "{r:?}"
+        );
+    }
+}
