@@ -183,7 +183,8 @@ impl Builder {
         if self.rerun_if_changed {
             println!("cargo:rerun-if-changed={}", models_dir.display());
         }
-        let (files, generated) = generate_dir(&root, &models_dir)?;
+        let cache = out_dir.join(CACHE_DIR);
+        let (files, generated, pending) = generate_dir_cached(&root, &models_dir, Some(&cache))?;
         if self.rerun_if_changed {
             for f in &files {
                 println!("cargo:rerun-if-changed={}", f.display());
@@ -199,7 +200,12 @@ impl Builder {
             path: out_dir.clone(),
             source,
         })?;
+        // A key about to be rewritten must not survive a failed write of its file.
+        for (key_file, _) in &pending {
+            let _ = std::fs::remove_file(key_file);
+        }
         write_outputs(&out_dir, &generated)?;
+        write_keys(&pending);
         if let Some(dir) = &self.snapshot_dir {
             let dir = resolve(dir);
             let bless = std::env::var_os("KANEGEN_BLESS").is_some_and(|v| v == "1");
@@ -242,6 +248,47 @@ pub(crate) fn generate_dir(
     root: &Path,
     models_dir: &Path,
 ) -> Result<(Vec<PathBuf>, Vec<Generated>), Error> {
+    generate_dir_cached(root, models_dir, None).map(|(f, g, _)| (f, g))
+}
+
+/// Cache keys to record once the generated files they describe are written.
+type PendingKeys = Vec<(PathBuf, String)>;
+
+/// Folder of the generation cache inside the output folder.
+const CACHE_DIR: &str = ".kanegen-cache";
+
+/// What a cached generated file depends on: the generator (the running executable — the
+/// build script that embeds this crate, relinked whenever the generator changes), the
+/// file's label and its text. A different key regenerates the model.
+fn cache_key(fingerprint: u64, label: &str, text: &str) -> String {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    fingerprint.hash(&mut h);
+    label.hash(&mut h);
+    text.hash(&mut h);
+    format!("{:016x} {}", h.finish(), text.len())
+}
+
+/// A fingerprint of the running generator (its executable's bytes), or `None` when it
+/// cannot be read (then nothing is cached).
+fn generator_fingerprint() -> Option<u64> {
+    use std::hash::{Hash, Hasher};
+    let exe = std::env::current_exe().ok()?;
+    let bytes = std::fs::read(exe).ok()?;
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    bytes.hash(&mut h);
+    Some(h.finish())
+}
+
+/// [`generate_dir`], reusing the generated code of a model whose file and generator are
+/// unchanged since the last run (`cache`: a folder of `<name>.key` files beside the
+/// outputs). Editing one model then derives that model only; the output is the same
+/// bytes either way, since generation is deterministic.
+pub(crate) fn generate_dir_cached(
+    root: &Path,
+    models_dir: &Path,
+    cache: Option<&Path>,
+) -> Result<(Vec<PathBuf>, Vec<Generated>, PendingKeys), Error> {
     let files = model_files(models_dir)?;
     let mut texts = Vec::with_capacity(files.len());
     for f in &files {
@@ -258,13 +305,47 @@ pub(crate) fn generate_dir(
     }
     // Every file validated and the names checked unique before anything is generated.
     let specs = model::load_texts(&texts).map_err(Error::Model)?;
-    let mut generated: Vec<Generated> = specs
-        .into_iter()
-        .zip(&texts)
-        .map(|(spec, (label, text))| try_generate_spec(spec, label, text, Default::default()))
-        .collect::<Result<_, _>>()?;
+    let fingerprint = cache.and_then(|_| generator_fingerprint());
+    let mut generated: Vec<Generated> = Vec::with_capacity(specs.len());
+    let mut pending = PendingKeys::new();
+    for (spec, (label, text)) in specs.into_iter().zip(&texts) {
+        let cached = match (cache, fingerprint) {
+            (Some(dir), Some(fp)) => {
+                let key = cache_key(fp, label, text);
+                let key_file = dir.join(format!("{}.key", spec.name));
+                let out_file = dir.parent().map(|d| d.join(format!("{}.rs", spec.name)));
+                let hit = std::fs::read_to_string(&key_file).is_ok_and(|k| k == key);
+                let source = out_file
+                    .filter(|_| hit)
+                    .and_then(|p| std::fs::read_to_string(p).ok());
+                Some((key, key_file, source))
+            }
+            _ => None,
+        };
+        match cached {
+            Some((_, _, Some(source))) => generated.push(Generated { spec, source }),
+            Some((key, key_file, None)) => {
+                generated.push(try_generate_spec(spec, label, text, Default::default())?);
+                // Recorded only after the code is written (`write_keys`): a key never
+                // vouches for a file that was not produced from it.
+                pending.push((key_file, key));
+            }
+            None => generated.push(try_generate_spec(spec, label, text, Default::default())?),
+        }
+    }
     generated.sort_by(|a, b| a.spec.name.cmp(&b.spec.name));
-    Ok((files, generated))
+    Ok((files, generated, pending))
+}
+
+/// Record the cache keys of freshly written files (failures only cost a regeneration
+/// next time).
+fn write_keys(pending: &PendingKeys) {
+    for (key_file, key) in pending {
+        if let Some(dir) = key_file.parent() {
+            let _ = std::fs::create_dir_all(dir);
+        }
+        let _ = std::fs::write(key_file, key);
+    }
 }
 
 /// `<name>.rs` per model and `registry.rs` into `out_dir`.

@@ -165,3 +165,45 @@ fn snapshots_are_written_then_checked() {
     assert!(err.to_string().contains("gone.rs"), "{err}");
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// The generation cache: an unchanged model is not derived again (its key file is kept
+/// and its output is byte-identical), and a changed model is regenerated — never served
+/// stale from the cache.
+#[test]
+fn cached_generation_reuses_unchanged_models_and_regenerates_changed_ones() {
+    let root = scratch("cache");
+    let a = root.join("models/a.toml");
+    let b = root.join("models/b.toml");
+    write(&a, PANEL);
+    write(&b, PANEL);
+    builder(&root).compile().unwrap();
+    let out = root.join("out");
+    let key_a = out.join(".kanegen-cache/a.key");
+    let key_b = out.join(".kanegen-cache/b.key");
+    assert!(key_a.exists() && key_b.exists(), "no cache keys written");
+    let first_b = std::fs::read_to_string(out.join("b.rs")).unwrap();
+    let key_b_text = std::fs::read_to_string(&key_b).unwrap();
+
+    // A semantic change to `a` only: `a` is regenerated, and equals `generate` of the new
+    // text; `b` is served from the cache, byte-identical, with the same key.
+    let changed = PANEL.replace("inertia = 200.0", "inertia = 300.0");
+    write(&a, &changed);
+    builder(&root).compile().unwrap();
+    let want_a = generate("models/a.toml", &changed).unwrap().source;
+    assert_eq!(std::fs::read_to_string(out.join("a.rs")).unwrap(), want_a);
+    assert!(want_a.contains("300"), "the new inertia is in the code");
+    assert_eq!(std::fs::read_to_string(out.join("b.rs")).unwrap(), first_b);
+    assert_eq!(std::fs::read_to_string(&key_b).unwrap(), key_b_text);
+
+    // A cached file edited behind the builder's back is not trusted blindly when its key
+    // no longer matches the model: changing `b` regenerates it from the model file.
+    write(&out.join("b.rs"), "// tampered");
+    let changed_b = PANEL.replace("inertia = 200.0", "inertia = 250.0");
+    write(&b, &changed_b);
+    builder(&root).compile().unwrap();
+    assert_eq!(
+        std::fs::read_to_string(out.join("b.rs")).unwrap(),
+        generate("models/b.toml", &changed_b).unwrap().source
+    );
+    std::fs::remove_dir_all(&root).unwrap();
+}
