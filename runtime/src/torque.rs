@@ -323,41 +323,43 @@ impl<'a> WithTorque<'a> {
         }
     }
 
-    /// ∂τ/∂q and ∂τ/∂u over the model's full vectors (analytic when the torque gives
-    /// them, else central differences).
-    fn gradients(&self, t: f64, q: &[f64], u: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    /// ∂τ/∂q (`wrt_q`) or ∂τ/∂u over the model's full vectors: analytic when the torque
+    /// gives them, else central differences of that one argument only (`forcing_dq` and
+    /// `forcing_du` each need one of the two).
+    fn gradient(&self, t: f64, q: &[f64], u: &[f64], wrt_q: bool) -> Vec<f64> {
         let t_eval = match self.piece {
             Some((_, hi)) if t >= hi => hi.next_down(),
             Some((lo, _)) if t <= lo => lo.next_up(),
             _ => t,
         };
         if let Some(j) = self.torque.jacobian(t_eval, q[0], u[0], &q[1..], &u[1..]) {
-            let dq = std::iter::once(j.d_theta).chain(j.d_q).collect();
-            let du = std::iter::once(j.d_omega).chain(j.d_u).collect();
-            return (dq, du);
+            return if wrt_q {
+                std::iter::once(j.d_theta).chain(j.d_q).collect()
+            } else {
+                std::iter::once(j.d_omega).chain(j.d_u).collect()
+            };
         }
-        let n = q.len();
-        let (mut qq, mut uu) = (q.to_vec(), u.to_vec());
-        let mut dq = vec![0.0; n];
-        let mut du = vec![0.0; n];
+        let x = if wrt_q { q } else { u };
+        let mut xx = x.to_vec();
+        let mut g = vec![0.0; x.len()];
         let eps = f64::EPSILON.cbrt();
-        for i in 0..n {
-            let h = eps * q[i].abs().max(1.0);
-            qq[i] = q[i] + h;
-            let plus = self.torque_at(t, &qq, u);
-            qq[i] = q[i] - h;
-            let minus = self.torque_at(t, &qq, u);
-            qq[i] = q[i];
-            dq[i] = (plus - minus) / (2.0 * h);
-            let h = eps * u[i].abs().max(1.0);
-            uu[i] = u[i] + h;
-            let plus = self.torque_at(t, q, &uu);
-            uu[i] = u[i] - h;
-            let minus = self.torque_at(t, q, &uu);
-            uu[i] = u[i];
-            du[i] = (plus - minus) / (2.0 * h);
+        let at = |xx: &[f64]| {
+            if wrt_q {
+                self.torque_at(t, xx, u)
+            } else {
+                self.torque_at(t, q, xx)
+            }
+        };
+        for i in 0..x.len() {
+            let h = eps * x[i].abs().max(1.0);
+            xx[i] = x[i] + h;
+            let plus = at(&xx);
+            xx[i] = x[i] - h;
+            let minus = at(&xx);
+            xx[i] = x[i];
+            g[i] = (plus - minus) / (2.0 * h);
         }
-        (dq, du)
+        g
     }
 
     /// Add row 0 of a torque gradient to a column-major n × n Jacobian.
@@ -385,11 +387,11 @@ impl Model for WithTorque<'_> {
     }
     fn forcing_dq(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
         self.model.forcing_dq(t, q, u, out);
-        Self::add_row(out, &self.gradients(t, q, u).0);
+        Self::add_row(out, &self.gradient(t, q, u, true));
     }
     fn forcing_du(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
         self.model.forcing_du(t, q, u, out);
-        Self::add_row(out, &self.gradients(t, q, u).1);
+        Self::add_row(out, &self.gradient(t, q, u, false));
     }
     fn mass_v_dq(&self, t: f64, q: &[f64], v: &[f64], out: &mut [f64]) {
         self.model.mass_v_dq(t, q, v, out);
@@ -415,9 +417,8 @@ impl Model for WithTorque<'_> {
     ) {
         self.model.evaluate_all(t, q, u, m, f, dq, du);
         f[0] += self.torque_at(t, q, u);
-        let (gq, gu) = self.gradients(t, q, u);
-        Self::add_row(dq, &gq);
-        Self::add_row(du, &gu);
+        Self::add_row(dq, &self.gradient(t, q, u, true));
+        Self::add_row(du, &self.gradient(t, q, u, false));
     }
     fn source(&self) -> Option<(&'static str, &'static str)> {
         self.model.source()
