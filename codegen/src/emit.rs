@@ -451,21 +451,28 @@ fn method(
     }
 }
 
-/// The outputs of a prescribed hub: a module-level `outputs_at(spin, theta, q, u)` (the
-/// program, with (ω, ω̇) and θ given) and the two trait methods calling it — `outputs`
-/// with the file's spin law, `outputs_at_spin` with a law set at run time.
-fn prescribed_outputs(
+/// What both outputs emitters share: the prologue binding the program's inputs (and ω),
+/// the program body writing `out`, the dof literal, and the `u` parameter name and slice
+/// (`_u` when the outputs do not read the speeds).
+struct OutputsParts {
+    pro_body: TokenStream,
+    body: TokenStream,
+    n: proc_macro2::Literal,
+    uname: TokenStream,
+    ucheck: TokenStream,
+}
+
+fn outputs_parts(
     eom: &EquationsOfMotion,
     names: &[syn::Ident],
     p: &Program,
-) -> (TokenStream, TokenStream) {
+    prescribed: bool,
+) -> OutputsParts {
     let mut all = p.inputs();
     all.push(eom.omega);
     all.sort_unstable();
     all.dedup();
-    let pro = prologue(eom, &all, names, true);
-    let body = program_body(p, names, &ident("out"));
-    let pro_body = pro.body;
+    let pro = prologue(eom, &all, names, prescribed);
     let n = index(eom.dof);
     let uses_u = all
         .iter()
@@ -476,6 +483,30 @@ fn prescribed_outputs(
     } else {
         quote!()
     };
+    OutputsParts {
+        pro_body: pro.body,
+        body: program_body(p, names, &ident("out")),
+        n,
+        uname,
+        ucheck,
+    }
+}
+
+/// The outputs of a prescribed hub: a module-level `outputs_at(spin, theta, q, u)` (the
+/// program, with (ω, ω̇) and θ given) and the two trait methods calling it — `outputs`
+/// with the file's spin law, `outputs_at_spin` with a law set at run time.
+fn prescribed_outputs(
+    eom: &EquationsOfMotion,
+    names: &[syn::Ident],
+    p: &Program,
+) -> (TokenStream, TokenStream) {
+    let OutputsParts {
+        pro_body,
+        body,
+        n,
+        uname,
+        ucheck,
+    } = outputs_parts(eom, names, p, true);
     let item = quote! {
         /// Tip, energy and momentum with the hub motion given: (ω, ω̇) and θ.
         fn outputs_at(spin: (f64, f64), theta: f64, q: &[f64], #uname: &[f64]) -> kanegen_runtime::Outputs {
@@ -505,29 +536,19 @@ fn prescribed_outputs(
 }
 
 fn outputs_method(eom: &EquationsOfMotion, names: &[syn::Ident], p: &Program) -> TokenStream {
-    let mut all = p.inputs();
-    all.push(eom.omega);
-    all.sort_unstable();
-    all.dedup();
-    let pro = prologue(eom, &all, names, false);
-    let body = program_body(p, names, &ident("out"));
-    let pro_body = pro.body;
-    let n = index(eom.dof);
+    let OutputsParts {
+        pro_body,
+        body,
+        n,
+        uname,
+        ucheck,
+    } = outputs_parts(eom, names, p, false);
     // The hub-rate symbol is named `omega` for both hub kinds (field shorthand below).
     debug_assert_eq!(names[eom.omega as usize], "omega");
     let theta = if eom.free_hub {
         quote!(q[0])
     } else {
         quote!(spin_angle(t))
-    };
-    let uses_u = all
-        .iter()
-        .any(|&s| matches!(eom.symbols[s as usize], SymbolKind::Speed(_)));
-    let uname = if uses_u { quote!(u) } else { quote!(_u) };
-    let ucheck = if uses_u {
-        quote!(let u = &u[..#n];)
-    } else {
-        quote!()
     };
     let t = if eom.free_hub { quote!(_t) } else { quote!(t) };
     quote! {
