@@ -38,8 +38,14 @@ impl Interpreted {
     /// Derive `spec` (read from `file` with contents `text`). The description, spin
     /// matrices and source live for the rest of the process (a model is loaded once per
     /// command).
+    ///
+    /// Run-time parameters (`[parameters] runtime`) are folded: the derivation runs now,
+    /// with the values the spec has, so a value set per run is simply derived in.
     pub fn derive(spec: &ModelSpec, file: &str, text: &str) -> Interpreted {
         let start = Instant::now();
+        let mut folded = spec.clone();
+        folded.parameters.clear();
+        let spec = &folded;
         let symbolic = emit::symbolic_outputs(spec);
         let eom = kane::derive(
             spec,

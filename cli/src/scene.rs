@@ -15,7 +15,7 @@ use std::path::Path;
 
 use kanegen_codegen::model::{ModelError, ModelSpec};
 use kanegen_runtime::inputs::Configured;
-use kanegen_runtime::{Model, ModelInfo};
+use kanegen_runtime::{Model, ModelInfo, Parameter};
 
 use crate::interpreted::Interpreted;
 use crate::registry::Registry;
@@ -88,6 +88,8 @@ impl std::str::FromStr for Setting {
 pub enum KeyKind {
     /// An input: settable per run.
     Input,
+    /// A run-time parameter of this model (`[parameters] runtime`): settable per run.
+    Runtime,
     /// Folded into the generated code: refused.
     Folded,
     /// Not a key that can be set.
@@ -180,9 +182,15 @@ impl<'a> Loaded<'a> {
             .source
             .as_ref()
             .ok_or_else(|| format!("model `{name}` carries no model file to apply --set to"))?;
+        let listed = self.runtime_keys();
         for s in sets {
-            match key_kind(&s.key) {
-                KeyKind::Input => {}
+            let kind = if listed.iter().any(|k| *k == s.key) {
+                KeyKind::Runtime
+            } else {
+                key_kind(&s.key)
+            };
+            match kind {
+                KeyKind::Input | KeyKind::Runtime => {}
                 KeyKind::Folded => {
                     return Err(format!(
                         "--set {}: `{}` enters the derived equations and is folded into the \
@@ -192,10 +200,13 @@ impl<'a> Loaded<'a> {
                     ));
                 }
                 KeyKind::Unknown => {
+                    let mut keys: Vec<String> = INPUT_KEYS.iter().map(|k| (*k).to_owned()).collect();
+                    keys.push("hub.torque.*".to_owned());
+                    keys.extend(listed.iter().map(|k| format!("{k} (run-time parameter)")));
                     return Err(format!(
                         "--set {}: not a key that can be set per run; the settable keys are: {}",
                         s.key,
-                        INPUT_KEYS.join(", ")
+                        keys.join(", ")
                     ));
                 }
             }
@@ -226,13 +237,56 @@ impl<'a> Loaded<'a> {
         }
         let spec = self.spec_with(sets)?;
         let base = self.model();
-        let info = Box::leak(Box::new(configured_info(base.info(), &spec)));
         // A set `hub.torque.*` value changes the law the run applies (leaked once per
-        // run, as the info above: `Model::torque_law` hands out `&'static`).
+        // run: `Model::torque_law` hands out `&'static`).
         let torque = spec.torque.clone().map(|law| &*Box::leak(Box::new(law)));
-        Configured::new(base, info)
+        let listed = self.runtime_keys();
+        let sets_parameter = sets.iter().any(|s| listed.iter().any(|k| *k == s.key));
+        let configured = if !sets_parameter {
+            Configured::new(base, configured_info(base.info(), &spec))
+        } else {
+            // Run-time parameters: the same equations instantiated with the set values
+            // (compiled), or derived with them folded in (interpreted).
+            let owned: Box<dyn Model + Send> = match &self.base {
+                Base::Compiled(m) => {
+                    let values: Vec<f64> = m
+                        .runtime_parameters()
+                        .iter()
+                        .map(|k| match k.parse::<Parameter>() {
+                            Ok(p) => spec.parameter_value(p),
+                            Err(_) => f64::NAN,
+                        })
+                        .collect();
+                    match m.with_parameters(&values) {
+                        Some(r) => r.map_err(|e| format!("--set: {e}"))?,
+                        None => return Err(format!("model `{}` has no run-time parameters", base.info().name)),
+                    }
+                }
+                Base::Interpreted(_) => {
+                    let (label, text) = self.source.as_ref().ok_or("no model file")?;
+                    let text = apply_sets(text, sets)?;
+                    Box::new(Interpreted::derive(&spec, label, &text))
+                }
+            };
+            let info = configured_info(owned.info(), &spec);
+            Configured::owning(owned, info)
+        };
+        configured
             .map(|c| Scene::Set(c.with_torque_law(torque)))
             .map_err(|e| e.to_string())
+    }
+
+    /// The keys of `[parameters] runtime` of the model file (empty when none or unknown).
+    pub fn runtime_keys(&self) -> Vec<&'static str> {
+        match &self.base {
+            Base::Compiled(m) => m.runtime_parameters().to_vec(),
+            Base::Interpreted(_) => self
+                .source
+                .as_ref()
+                .and_then(|(l, t)| kanegen_codegen::model::parse_model(l, t).ok())
+                .map(|s| s.parameters.iter().map(|p| p.as_str()).collect())
+                .unwrap_or_default(),
+        }
     }
 }
 

@@ -358,6 +358,10 @@ pub(crate) fn write_outputs(out_dir: &Path, generated: &[Generated]) -> Result<(
             .iter()
             .map(|g| g.spec.name.clone())
             .collect::<Vec<_>>(),
+        &generated
+            .iter()
+            .map(|g| !g.spec.parameters.is_empty())
+            .collect::<Vec<_>>(),
     );
     write_if_changed(&out_dir.join("registry.rs"), &registry)
 }

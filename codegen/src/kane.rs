@@ -15,6 +15,7 @@ use std::collections::BTreeMap;
 
 use crate::expr::{Graph, Id, Monomial, Poly, Sym, Truncation};
 use crate::model::{Damping, ModelSpec, Motion, Order};
+use crate::params::{Coef, symbolic_coefficients};
 use kanegen_core::{ModeFamily, TransverseFamily};
 
 use crate::modes::{self, Fn1, Integrator1D};
@@ -84,11 +85,14 @@ fn is_zero_fn(f: Fn1) -> bool {
         || (matches!(f, Fn1::PolyX { .. } | Fn1::PolyY { .. }) && f.is_identically_zero())
 }
 
-/// A separable spatial function: `scale · Π xi(ξ) · Π eta(η)`.
+/// A separable spatial function: `scale · a^pows[0] · b^pows[1] · Π xi(ξ) · Π eta(η)`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Separable {
     /// Constant factor.
     pub scale: f64,
+    /// Powers of a and b kept symbolic (run-time `plate.length` / `plate.width`); zero
+    /// when the lengths are folded into `scale`.
+    pub pows: [i32; 2],
     /// Factors in ξ = x/a.
     pub xi: Vec<Fn1>,
     /// Factors in η = y/b.
@@ -112,6 +116,8 @@ pub enum SymbolKind {
     HubAcceleration,
     /// A function of the plate coordinates.
     Spatial(Separable),
+    /// A run-time parameter coefficient (docs/physics.md §12), constant in time.
+    Parameter(Coef),
 }
 
 /// One assumed mode: its family, 1-based indices and shape φ(ξ, η) = fx(ξ) · fy(η).
@@ -312,8 +318,34 @@ pub struct EquationsOfMotion {
     /// ω, ω̇ (docs/physics.md §10). `None` for a free hub or without outputs.
     pub required_torque: Option<Id>,
     /// The damping matrix C = α M0 + β K of `[damping]` (deformation block, nd × nd,
-    /// column-major), whose −C q̇ is in f; `None` when undamped.
+    /// column-major), whose −C q̇ is in f, at the file's values; `None` when undamped.
     pub damping: Option<Vec<f64>>,
+    /// The run-time parameter coefficients and their symbols (created first, so that
+    /// every derivation of the same spec gives them the same symbols); empty when every
+    /// key is folded.
+    pub coefficients: Vec<(Coef, Sym)>,
+    /// With run-time parameters, the inverse that folded models take at generation time
+    /// must be taken when the parameters are known: of the constant M, or of a free hub's
+    /// constant deformation block. `None`: no such inverse (or folded in already).
+    pub runtime_inverse: Option<RuntimeInverse>,
+}
+
+/// Which constant matrix a model with run-time parameters inverts once per parameter set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RuntimeInverseKind {
+    /// M (constant in the state): u̇ = M⁻¹ f.
+    Mass,
+    /// The deformation block A of a free hub's M: the bordered solve.
+    DeformationBlock,
+}
+
+/// The inverse a model with run-time parameters takes once per parameter set.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RuntimeInverse {
+    /// Of which matrix.
+    pub kind: RuntimeInverseKind,
+    /// Its value at the file's parameter values (column-major), for the default instance.
+    pub default: Vec<f64>,
 }
 
 /// Builder state shared by the derivation steps.
@@ -323,7 +355,7 @@ struct Deriver<'a> {
     g: Graph,
     kinds: Vec<SymbolKind>,
     quad: Integrator1D,
-    integral_cache: BTreeMap<Vec<(Sym, u32)>, f64>,
+    integral_cache: BTreeMap<Vec<(Sym, u32)>, (f64, [i32; 2])>,
     x: Id,
     y: Id,
     modes: Vec<Mode>,
@@ -338,6 +370,10 @@ struct Deriver<'a> {
     /// Rates for the chain rule: q → u, u → u̇, ω → ω̇.
     rates: Vec<(Sym, Id)>,
     spatial_memo: BTreeMap<String, Id>,
+    /// Symbol and node of each symbolic run-time coefficient.
+    coef: BTreeMap<Coef, (Sym, Id)>,
+    /// a and b are symbolic (run-time `plate.length` / `plate.width`).
+    symbolic_ab: [bool; 2],
 }
 
 impl<'a> Deriver<'a> {
@@ -362,20 +398,25 @@ impl<'a> Deriver<'a> {
 
     fn mode_fn(&mut self, k: usize, dx: u8, dy: u8) -> Id {
         let m = self.modes[k].clone();
-        let (a, b) = (self.spec.plate.length, self.spec.plate.width);
-        let mut scale = a.powi(-i32::from(dx)) * b.powi(-i32::from(dy));
+        let (sa, pa) = self.length_power(0, -i32::from(dx));
+        let (sb, pb) = self.length_power(1, -i32::from(dy));
+        let mut scale = sa * sb;
+        let mut pows = [pa, pb];
         let mut name = format!("phi_{}_{}_{}_d{}{}", m.family, m.i, m.j, dx, dy);
         if self.opts.mutation == Some(Mutation::StretchDerivative)
             && m.family != ModeFamily::Transverse
             && dx > 0
         {
-            scale *= a.powi(i32::from(dx));
+            let (f, p) = self.length_power(0, i32::from(dx));
+            scale *= f;
+            pows[0] += p;
             name.push_str("_mutated");
         }
         self.spatial(
             name,
             Separable {
                 scale,
+                pows,
                 xi: vec![m.xfn(dx)],
                 eta: vec![m.yfn(dy)],
             },
@@ -386,9 +427,11 @@ impl<'a> Deriver<'a> {
     fn kernel(&mut self, which: u8, k: usize, l: usize) -> Id {
         let (mk, ml) = (self.modes[k].clone(), self.modes[l].clone());
         let (a, b) = (self.spec.plate.length, self.spec.plate.width);
+        let [sa, sb] = self.symbolic_ab;
         let sep = if which == 1 {
             Separable {
-                scale: 1.0 / a,
+                scale: if sa { 1.0 } else { 1.0 / a },
+                pows: [-i32::from(sa), 0],
                 xi: vec![Mode::kernel_fn(mk.basis, 1, mk.i, ml.i)],
                 eta: vec![mk.yfn(0), ml.yfn(0)],
             }
@@ -397,7 +440,8 @@ impl<'a> Deriver<'a> {
                 return self.g.constant(0.0);
             }
             Separable {
-                scale: 1.0 / b,
+                scale: if sb { 1.0 } else { 1.0 / b },
+                pows: [0, -i32::from(sb)],
                 xi: vec![mk.xfn(0), ml.xfn(0)],
                 eta: vec![Mode::kernel_fn(mk.basis, 2, mk.j, ml.j)],
             }
@@ -425,7 +469,7 @@ impl<'a> Deriver<'a> {
 
     /// Hub-frame position of a plate point: (r0 + x + u1, y + u2, u3).
     fn position(&mut self, foreshortening: bool) -> [Id; 3] {
-        let r0 = self.g.constant(self.spec.hub.radius);
+        let r0 = self.coef_node(Coef::R0, self.spec.hub.radius);
         let q = self.q_nodes.clone();
         let s = self.field(ModeFamily::StretchX, 0, 0, &q);
         let r = self.field(ModeFamily::StretchY, 0, 0, &q);
@@ -490,11 +534,14 @@ impl<'a> Deriver<'a> {
     }
 
     /// ∫∫ (monomial in spatial symbols) dA, memoised; exact zeros by parity.
-    fn integrate_spatial(&mut self, m: &[(Sym, u32)]) -> f64 {
+    fn integrate_spatial(&mut self, m: &[(Sym, u32)]) -> (f64, [i32; 2]) {
         if let Some(&v) = self.integral_cache.get(m) {
             return v;
         }
-        let mut scale = self.spec.plate.length * self.spec.plate.width;
+        let (sa, pa) = self.length_power(0, 1);
+        let (sb, pb) = self.length_power(1, 1);
+        let mut scale = sa * sb;
+        let mut pows = [pa, pb];
         let mut xi = Vec::new();
         let mut eta = Vec::new();
         for &(s, e) in m {
@@ -503,6 +550,8 @@ impl<'a> Deriver<'a> {
             };
             for _ in 0..e {
                 scale *= sep.scale;
+                pows[0] += sep.pows[0];
+                pows[1] += sep.pows[1];
                 xi.extend_from_slice(&sep.xi);
                 eta.extend_from_slice(&sep.eta);
             }
@@ -526,19 +575,35 @@ impl<'a> Deriver<'a> {
                 scale * ix * iy
             }
         };
+        let v = (v, if v == 0.0 { [0, 0] } else { pows });
         self.integral_cache.insert(m.to_vec(), v);
         v
     }
 
     /// Replace every spatial monomial by its plate integral, times `factor`.
     fn integrate_poly(&mut self, p: &Poly, factor: f64) -> Poly {
+        self.integrate_poly_times(p, (factor, Vec::new()))
+    }
+
+    /// [`Self::integrate_poly`] times `factor.0 · factor.1` (a monomial of run-time
+    /// coefficients, empty when they are folded).
+    fn integrate_poly_times(&mut self, p: &Poly, factor: (f64, Monomial)) -> Poly {
         let mut out = Poly::zero();
         for (m, &c) in &p.terms {
             let (spatial, temporal): (Monomial, Monomial) = m
                 .iter()
                 .partition(|&&(s, _)| matches!(self.kinds[s as usize], SymbolKind::Spatial(_)));
-            let v = self.integrate_spatial(&spatial);
-            out.add_term(temporal, c * v * factor);
+            let (v, pows) = self.integrate_spatial(&spatial);
+            let mut extra = factor.1.clone();
+            if pows != [0, 0] {
+                extra = crate::expr::monomial_mul(&extra, &self.length_monomial(pows));
+            }
+            let mono = if extra.is_empty() {
+                temporal
+            } else {
+                crate::expr::monomial_mul(&temporal, &extra)
+            };
+            out.add_term(mono, c * v * factor.0);
         }
         out
     }
@@ -550,6 +615,9 @@ impl<'a> Deriver<'a> {
         let beta1 = e * h / (1.0 - nu * nu);
         let beta2 = e / (2.0 * (1.0 + nu)) * h;
         let beta3 = e * h.powi(3) / (12.0 * (1.0 - nu * nu));
+        if self.coef.contains_key(&Coef::Beta1) {
+            return self.strain_energy_symbolic();
+        }
         let q = self.q_nodes.clone();
         let sx = self.field(ModeFamily::StretchX, 1, 0, &q);
         let sy = self.field(ModeFamily::StretchX, 0, 1, &q);
@@ -586,6 +654,49 @@ impl<'a> Deriver<'a> {
             .expect("strain energy density is a polynomial");
         self.integrate_poly(&poly, 0.5)
     }
+
+    /// The strain energy with the stiffness coefficients as run-time symbols:
+    /// β1 (s_x² + r_y²) + 2νβ1 s_x r_y + β2 (s_y + r_x)² + β3 (w_xx² + w_yy²)
+    /// + 2νβ3 w_xx w_yy + 2(1−ν)β3 w_xy², the density of [`Self::strain_energy`] regrouped.
+    fn strain_energy_symbolic(&mut self) -> Poly {
+        let c = |d: &Self, k: Coef| d.coef[&k].1;
+        let (b1, b1nu, b2) = (c(self, Coef::Beta1), c(self, Coef::Beta1Nu), c(self, Coef::Beta2));
+        let (b3, b3nu, b3tw) = (
+            c(self, Coef::Beta3),
+            c(self, Coef::Beta3Nu),
+            c(self, Coef::Beta3Twist),
+        );
+        let q = self.q_nodes.clone();
+        let sx = self.field(ModeFamily::StretchX, 1, 0, &q);
+        let sy = self.field(ModeFamily::StretchX, 0, 1, &q);
+        let rx = self.field(ModeFamily::StretchY, 1, 0, &q);
+        let ry = self.field(ModeFamily::StretchY, 0, 1, &q);
+        let wxx = self.field(ModeFamily::Transverse, 2, 0, &q);
+        let wyy = self.field(ModeFamily::Transverse, 0, 2, &q);
+        let wxy = self.field(ModeFamily::Transverse, 1, 1, &q);
+        let mutated = self.opts.mutation == Some(Mutation::ShearTypo);
+        let g = &mut self.g;
+        let sx2 = g.pow(sx, 2);
+        let ry2 = g.pow(ry, 2);
+        let sq = g.add([sx2, ry2]);
+        let t1 = g.mul([b1, sq]);
+        let t2 = g.mul([b1nu, sx, ry]);
+        let shear = if mutated { g.add([sx, ry]) } else { g.add([sy, rx]) };
+        let shear = g.pow(shear, 2);
+        let t3 = g.mul([b2, shear]);
+        let wxx2 = g.pow(wxx, 2);
+        let wyy2 = g.pow(wyy, 2);
+        let wsq = g.add([wxx2, wyy2]);
+        let t4 = g.mul([b3, wsq]);
+        let t5 = g.mul([b3nu, wxx, wyy]);
+        let twist = g.pow(wxy, 2);
+        let t6 = g.mul([b3tw, twist]);
+        let dens = g.add([t1, t2, t3, t4, t5, t6]);
+        let poly = g
+            .expand(dens, &Truncation::none())
+            .expect("strain energy density is a polynomial");
+        self.integrate_poly(&poly, 0.5)
+    }
 }
 
 impl Deriver<'_> {
@@ -605,9 +716,15 @@ impl Deriver<'_> {
             .g
             .expand(integrand, &Truncation::none())
             .expect("kinematics are polynomial");
-        let rho = self.spec.plate.areal_density;
-        let mut tau = self.integrate_poly(&expanded, rho);
-        tau.add_term(vec![(syms.omega_dot, 1)], self.spec.hub.inertia);
+        let rho = self.coef_factor(Coef::Rho, self.spec.plate.areal_density);
+        let mut tau = self.integrate_poly_times(&expanded, rho);
+        self.add_coef_term(
+            &mut tau,
+            vec![(syms.omega_dot, 1)],
+            Coef::J,
+            self.spec.hub.inertia,
+            1.0,
+        );
         tau
     }
 }
@@ -643,6 +760,83 @@ fn add_damping(
         }
     }
     c
+}
+
+/// [`add_damping`] with run-time coefficients: M0 and K are polynomials in them, and α, β
+/// may be symbols (`alpha`, `beta` as `(factor, monomial)`). Returns C as polynomials.
+fn add_damping_symbolic(
+    residual: &mut [Poly],
+    strain_energy: &Poly,
+    syms: &TemporalSymbols,
+    off: usize,
+    kinds: &[SymbolKind],
+    alpha: (f64, Monomial),
+    beta: (f64, Monomial),
+) -> Vec<Poly> {
+    let nd = residual.len() - off;
+    let times = |p: &Poly, (f, m): &(f64, Monomial)| -> Poly {
+        let mut out = Poly::zero();
+        for (pm, c) in &p.terms {
+            out.add_term(crate::expr::monomial_mul(pm, m), c * f);
+        }
+        out
+    };
+    let mut c = vec![Poly::zero(); nd * nd];
+    for r in 0..nd {
+        let du = strain_energy.diff(syms.q[off + r]);
+        for s in 0..nd {
+            let mut m0 = parameter_part(kinds, &residual[off + r], &[(syms.u_dot[off + s], 1)]);
+            m0.terms.values_mut().for_each(|v| *v = -*v);
+            let k = parameter_part(kinds, &du.diff(syms.q[off + s]), &[]);
+            let mut entry = times(&m0, &alpha);
+            entry.add_scaled(&times(&k, &beta), 1.0);
+            c[r + s * nd] = entry;
+        }
+    }
+    for r in 0..nd {
+        for s in 0..nd {
+            let term = times(&c[r + s * nd], &(1.0, vec![(syms.u[off + s], 1)]));
+            residual[off + r].add_scaled(&term, -1.0);
+        }
+    }
+    c
+}
+
+/// True for the symbol of a run-time coefficient.
+fn is_parameter(kinds: &[SymbolKind], s: Sym) -> bool {
+    matches!(kinds.get(s as usize), Some(SymbolKind::Parameter(_)))
+}
+
+/// The coefficient of the monomial `m` of the other symbols in `p`, as a polynomial in
+/// the run-time coefficients (the number of [`coef`] when every key is folded).
+fn parameter_part(kinds: &[SymbolKind], p: &Poly, m: &[(Sym, u32)]) -> Poly {
+    let mut m = m.to_vec();
+    m.sort_unstable();
+    let mut out = Poly::zero();
+    for (pm, c) in &p.terms {
+        let (par, rest): (Monomial, Monomial) = pm.iter().partition(|&&(s, _)| is_parameter(kinds, s));
+        if rest == m {
+            out.add_term(par, *c);
+        }
+    }
+    out
+}
+
+/// `p` with every run-time coefficient replaced by its value in `spec`.
+pub fn fold_parameters(p: &Poly, kinds: &[SymbolKind], spec: &ModelSpec) -> Poly {
+    let mut out = Poly::zero();
+    for (m, c) in &p.terms {
+        let mut f = *c;
+        let mut rest = Vec::with_capacity(m.len());
+        for &(s, e) in m {
+            match &kinds[s as usize] {
+                SymbolKind::Parameter(k) => f *= k.value(spec).powi(e as i32),
+                _ => rest.push((s, e)),
+            }
+        }
+        out.add_term(rest, f);
+    }
+    out
 }
 
 /// The temporal symbols of one derivation, indexed by coordinate (θ / ω first for a free
@@ -733,7 +927,7 @@ impl<'a> Deriver<'a> {
         // Products in ρ V·V of the full order reach two kernels and two mode functions
         // per variable, and x² in the hub inertia: allow 8 factors.
         let quad = Integrator1D::new(max_index, 8);
-        Deriver {
+        let mut d = Deriver {
             spec,
             opts,
             g: Graph::new(),
@@ -750,6 +944,69 @@ impl<'a> Deriver<'a> {
             omega_dot: Id(0),
             rates: Vec::new(),
             spatial_memo: BTreeMap::new(),
+            coef: BTreeMap::new(),
+            symbolic_ab: [false; 2],
+        };
+        // Run-time coefficients first, in `Coef::ALL` order: every derivation of the spec
+        // (its own order and the spin matrices' zero/first) gives them the same symbols.
+        for c in symbolic_coefficients(spec) {
+            let (s, id) = d.sym(c.name(), SymbolKind::Parameter(c));
+            d.coef.insert(c, (s, id));
+        }
+        d.symbolic_ab = [d.coef.contains_key(&Coef::A), d.coef.contains_key(&Coef::B)];
+        d
+    }
+
+    /// The node of coefficient `c`: its symbol when it is a run-time parameter, otherwise
+    /// the constant `value` (exactly the node a folded model has always had).
+    fn coef_node(&mut self, c: Coef, value: f64) -> Id {
+        match self.coef.get(&c) {
+            Some(&(_, id)) => id,
+            None => self.g.constant(value),
+        }
+    }
+
+    /// `(factor, monomial)` of coefficient `c` in a polynomial term: `(1, c)` when it is
+    /// a run-time parameter, `(value, 1)` when folded.
+    fn coef_factor(&self, c: Coef, value: f64) -> (f64, Monomial) {
+        match self.coef.get(&c) {
+            Some(&(s, _)) => (1.0, vec![(s, 1)]),
+            None => (value, Vec::new()),
+        }
+    }
+
+    /// `poly += scale · c · m` with the coefficient `c` folded to `value` or kept a symbol.
+    fn add_coef_term(&self, poly: &mut Poly, m: Monomial, c: Coef, value: f64, scale: f64) {
+        let (f, cm) = self.coef_factor(c, value);
+        let m = if cm.is_empty() {
+            m
+        } else {
+            crate::expr::monomial_mul(&m, &cm)
+        };
+        poly.add_term(m, scale * f);
+    }
+
+    /// The monomial a^pa b^pb of symbolic lengths (symbols a, 1/a, b, 1/b).
+    fn length_monomial(&self, pows: [i32; 2]) -> Monomial {
+        let mut m: Monomial = Vec::new();
+        for (p, (pos, neg)) in pows.iter().zip([(Coef::A, Coef::InvA), (Coef::B, Coef::InvB)]) {
+            if *p == 0 {
+                continue;
+            }
+            let c = if *p > 0 { pos } else { neg };
+            let (s, _) = self.coef[&c];
+            m = crate::expr::monomial_mul(&m, &[(s, p.unsigned_abs())]);
+        }
+        m
+    }
+
+    /// `a^-d` as (numeric factor, power kept symbolic) for the length `which` (0: a, 1: b).
+    fn length_power(&self, which: usize, exp: i32) -> (f64, i32) {
+        let len = [self.spec.plate.length, self.spec.plate.width][which];
+        if self.symbolic_ab[which] {
+            (1.0, exp)
+        } else {
+            (len.powi(exp), 0)
         }
     }
 
@@ -802,11 +1059,13 @@ impl<'a> Deriver<'a> {
             self.rates.push((su, na));
         }
         self.rates.push((omega, self.omega_dot));
-        let (a, b) = (self.spec.plate.length, self.spec.plate.width);
+        let (a, pa) = self.length_power(0, 1);
+        let (b, pb) = self.length_power(1, 1);
         let (_, x) = self.sym(
             "x",
             SymbolKind::Spatial(Separable {
                 scale: a,
+                pows: [pa, 0],
                 xi: vec![Fn1::Coord],
                 eta: vec![],
             }),
@@ -815,6 +1074,7 @@ impl<'a> Deriver<'a> {
             "y",
             SymbolKind::Spatial(Separable {
                 scale: b,
+                pows: [0, pb],
                 xi: vec![],
                 eta: vec![Fn1::Coord],
             }),
@@ -903,14 +1163,17 @@ impl<'a> Deriver<'a> {
             .g
             .expand_all(&kin.integrands, &trunc)
             .expect("kinematics are polynomial");
-        let rho = self.spec.plate.areal_density;
+        let (rho, rho_m) = self.coef_factor(Coef::Rho, self.spec.plate.areal_density);
         let mut fstar: Vec<Poly> = expanded
             .iter()
-            .map(|p| self.integrate_poly(p, -rho))
+            .map(|p| self.integrate_poly_times(p, (-rho, rho_m.clone())))
             .collect();
         if free_hub {
             // −J ω̇ ∂ω/∂u_r: only the hub equation.
-            fstar[0].add_term(vec![(syms.omega_dot, 1)], -self.spec.hub.inertia);
+            let j = self.spec.hub.inertia;
+            let mut hub = std::mem::take(&mut fstar[0]);
+            self.add_coef_term(&mut hub, vec![(syms.omega_dot, 1)], Coef::J, j, -1.0);
+            fstar[0] = hub;
         }
         fstar
     }
@@ -969,11 +1232,12 @@ impl<'a> Deriver<'a> {
             .g
             .expand_all(&[vv, h_dens], &none)
             .expect("kinematics are polynomial");
-        energy = self.integrate_poly(&out_polys[0], 0.5 * rho);
+        let (rf, rm) = self.coef_factor(Coef::Rho, rho);
+        energy = self.integrate_poly_times(&out_polys[0], (0.5 * rf, rm.clone()));
         energy.add_scaled(strain_energy, 1.0);
-        energy.add_term(vec![(syms.omega, 2)], 0.5 * inertia);
-        momentum = self.integrate_poly(&out_polys[1], rho);
-        momentum.add_term(vec![(syms.omega, 1)], inertia);
+        self.add_coef_term(&mut energy, vec![(syms.omega, 2)], Coef::J, inertia, 0.5);
+        momentum = self.integrate_poly_times(&out_polys[1], (rf, rm));
+        self.add_coef_term(&mut momentum, vec![(syms.omega, 1)], Coef::J, inertia, 1.0);
         for (k, m) in self.modes.iter().enumerate() {
             if m.family == ModeFamily::Transverse {
                 let val = modes::eval(m.xfn(0), 1.0) * modes::eval(m.yfn(0), 0.5);
@@ -1213,17 +1477,88 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
         strain_energy,
         mut residual,
     } = d.active_forces(fstar, &syms.q);
-    let damping = (!spec.damping.is_none())
-        .then(|| add_damping(&mut residual, &strain_energy, &syms, off, spec.damping));
+    let has_parameters = !d.coef.is_empty();
+    let damped = !spec.damping.is_none()
+        || d.coef.contains_key(&Coef::Alpha)
+        || d.coef.contains_key(&Coef::BetaDamping);
+    let damping = if !damped {
+        None
+    } else if has_parameters {
+        let alpha = d.coef_factor(Coef::Alpha, spec.damping.mass_proportional);
+        let beta = d.coef_factor(Coef::BetaDamping, spec.damping.stiffness_proportional);
+        let c = add_damping_symbolic(
+            &mut residual,
+            &strain_energy,
+            &syms,
+            off,
+            &d.kinds,
+            alpha,
+            beta,
+        );
+        Some(
+            c.iter()
+                .map(|p| coef(&fold_parameters(p, &d.kinds, spec), vec![]))
+                .collect(),
+        )
+    } else {
+        Some(add_damping(
+            &mut residual,
+            &strain_energy,
+            &syms,
+            off,
+            spec.damping,
+        ))
+    };
     let assembled = assemble(&residual, &syms, &d.kinds);
     let flags = structure_flags(&d.kinds, &assembled);
     let outputs = d.outputs(&kin, &syms, &strain_energy, off);
 
-    let acceleration_polys = if flags.mass_constant {
+    let mass_has_parameters = assembled
+        .mass
+        .iter()
+        .any(|p| !p.is_free_of(|s| is_parameter(&d.kinds, s)));
+    let acceleration_polys = if flags.mass_constant && !mass_has_parameters {
         constant_mass_acceleration(&assembled)
     } else {
         None
     };
+    // With run-time parameters in M, the inverse a folded model takes now is taken when
+    // the parameters are known (the file's values here, for the default instance).
+    let folded = || Assembled {
+        mass: assembled
+            .mass
+            .iter()
+            .map(|p| fold_parameters(p, &d.kinds, spec))
+            .collect(),
+        forcing: Vec::new(),
+        forcing_dq: Vec::new(),
+        forcing_du: Vec::new(),
+        mass_v_dq: Vec::new(),
+    };
+    let mut runtime_inverse = None;
+    if mass_has_parameters && flags.mass_constant {
+        let m = folded();
+        let n = assembled.forcing.len();
+        let vals: Vec<f64> = m.mass.iter().map(|p| coef(p, vec![])).collect();
+        runtime_inverse = invert(&vals, n).map(|default| RuntimeInverse {
+            kind: RuntimeInverseKind::Mass,
+            default,
+        });
+    } else if mass_has_parameters && free_hub {
+        let mut m = folded();
+        m.forcing = assembled.forcing.clone();
+        let block_free = (1..n).all(|c| {
+            (1..n).all(|r| !depends_on_state(&d.kinds, &assembled.mass[r + c * n]))
+        });
+        if block_free {
+            runtime_inverse = constant_deformation_block_inverse(&d.kinds, &m).map(|default| {
+                RuntimeInverse {
+                    kind: RuntimeInverseKind::DeformationBlock,
+                    default,
+                }
+            });
+        }
+    }
     let mut lowered = lower(
         &mut d.g,
         &assembled,
@@ -1231,7 +1566,7 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
         &outputs,
     );
     // After lowering, so that the nodes of the other methods keep their ids.
-    let a_inv = (free_hub && !flags.mass_constant)
+    let a_inv = (free_hub && !flags.mass_constant && !mass_has_parameters)
         .then(|| constant_deformation_block_inverse(&d.kinds, &assembled))
         .flatten();
     let bordered = a_inv.is_some();
@@ -1290,6 +1625,8 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
         linear: flags.linear,
         required_torque,
         damping,
+        coefficients: d.coef.iter().map(|(&c, &(s, _))| (c, s)).collect(),
+        runtime_inverse,
     }
 }
 
@@ -1375,6 +1712,97 @@ pub fn spin_matrices_with(
     opts: DeriveOptions,
     own: Option<&EquationsOfMotion>,
 ) -> SpinMatrices {
+    if !spec.parameters.is_empty() {
+        let polys = spin_matrix_polys(spec, opts, own);
+        let num = |m: &[Poly]| -> Vec<f64> {
+            m.iter()
+                .map(|p| {
+                    let v: Vec<f64> = polys
+                        .symbols
+                        .iter()
+                        .map(|k| match k {
+                            SymbolKind::Parameter(c) => c.value(spec),
+                            _ => 0.0,
+                        })
+                        .collect();
+                    p.eval(&v)
+                })
+                .collect()
+        };
+        return SpinMatrices {
+            nd: polys.nd,
+            mass: num(&polys.matrices[0]).into(),
+            gyroscopic: num(&polys.matrices[1]).into(),
+            stiffness: num(&polys.matrices[2]).into(),
+            spin_zero: num(&polys.matrices[3]).into(),
+            spin_first: num(&polys.matrices[4]).into(),
+        };
+    }
+    with_spin_derivations(spec, opts, own, |zero, first| {
+        spin_matrices_of(zero, first)
+    })
+}
+
+/// The five spin matrices as polynomials in the run-time coefficients (docs/physics.md
+/// §12): what a model with run-time parameters evaluates once per parameter set.
+pub struct SpinPolys {
+    /// Number of deformation coordinates.
+    pub nd: usize,
+    /// Mass, gyroscopic, stiffness, zero-order spin, first-order spin (nd × nd each,
+    /// column-major).
+    pub matrices: [Vec<Poly>; 5],
+    /// The symbol kinds of the derivation (the coefficients are its first symbols).
+    pub symbols: Vec<SymbolKind>,
+}
+
+/// [`SpinPolys`] of a spec (reusing `own` as [`spin_matrices_with`] does).
+pub fn spin_matrix_polys(
+    spec: &ModelSpec,
+    opts: DeriveOptions,
+    own: Option<&EquationsOfMotion>,
+) -> SpinPolys {
+    with_spin_derivations(spec, opts, own, |zero, first| {
+        let off = usize::from(first.free_hub);
+        let n = first.dof;
+        let nd = n - off;
+        let kinds = &first.symbols;
+        let part = |p: &Poly, m: Vec<(Sym, u32)>| parameter_part(kinds, p, &m);
+        let neg = |mut p: Poly| {
+            p.terms.values_mut().for_each(|v| *v = -*v);
+            p
+        };
+        let mut matrices: [Vec<Poly>; 5] = Default::default();
+        for c in 0..nd {
+            for r in 0..nd {
+                let (rr, cc) = (r + off, c + off);
+                let f1 = &first.forcing_polys[rr];
+                let f0 = &zero.forcing_polys[rr];
+                matrices[0].push(part(&first.mass_polys[rr + cc * n], vec![]));
+                matrices[1].push(neg(part(f1, vec![(first.omega, 1), (first.u[cc], 1)])));
+                matrices[2].push(neg(part(f1, vec![(first.q[cc], 1)])));
+                matrices[3].push(neg(parameter_part(
+                    &zero.symbols,
+                    f0,
+                    &[(zero.omega, 2), (zero.q[cc], 1)],
+                )));
+                matrices[4].push(neg(part(f1, vec![(first.omega, 2), (first.q[cc], 1)])));
+            }
+        }
+        SpinPolys {
+            nd,
+            matrices,
+            symbols: first.symbols.clone(),
+        }
+    })
+}
+
+/// Run `f` on the zero- and first-order derivations of `spec` (reusing `own` for its order).
+fn with_spin_derivations<R>(
+    spec: &ModelSpec,
+    opts: DeriveOptions,
+    own: Option<&EquationsOfMotion>,
+    f: impl FnOnce(&EquationsOfMotion, &EquationsOfMotion) -> R,
+) -> R {
     let derive_at = |order: Order| {
         let mut s = spec.clone();
         s.order = order;
@@ -1402,6 +1830,11 @@ pub fn spin_matrices_with(
             &first_owned
         }
     };
+    f(zero, first)
+}
+
+/// The spin matrices of folded derivations (numbers read off the polynomials).
+fn spin_matrices_of(zero: &EquationsOfMotion, first: &EquationsOfMotion) -> SpinMatrices {
     let off = usize::from(first.free_hub);
     let n = first.dof;
     let nd = n - off;

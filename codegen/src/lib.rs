@@ -43,6 +43,7 @@ pub mod kane;
 pub mod model;
 pub use kanegen_core::{grid, modes, quadrature};
 pub mod optimize;
+pub mod params;
 pub mod tables;
 
 pub use builder::{Builder, Compiled, Snapshots};

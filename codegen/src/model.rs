@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use toml::Spanned;
 use toml::de::{DeTable, DeValue};
 
-pub use kanegen_core::{Method, Motion, Order, TorqueLaw, TransverseFamily};
+pub use kanegen_core::{Method, Motion, Order, Parameter, TorqueLaw, TransverseFamily};
 
 /// `[hub]`.
 #[derive(Clone, Debug, PartialEq)]
@@ -107,6 +107,32 @@ pub struct ModelSpec {
     pub torque: Option<TorqueLaw>,
     /// `[damping]`; absent: undamped (both 0).
     pub damping: Damping,
+    /// `[parameters] runtime`: keys kept as symbols of the generated code (their file
+    /// values are the defaults), in the order listed; empty: everything folded.
+    pub parameters: Vec<Parameter>,
+}
+
+impl ModelSpec {
+    /// The value of a run-time parameter key in this spec.
+    pub fn parameter_value(&self, p: Parameter) -> f64 {
+        match p {
+            Parameter::PlateLength => self.plate.length,
+            Parameter::PlateWidth => self.plate.width,
+            Parameter::PlateThickness => self.plate.thickness,
+            Parameter::YoungsModulus => self.plate.youngs_modulus,
+            Parameter::PoissonRatio => self.plate.poisson_ratio,
+            Parameter::ArealDensity => self.plate.areal_density,
+            Parameter::HubInertia => self.hub.inertia,
+            Parameter::HubRadius => self.hub.radius,
+            Parameter::MassProportional => self.damping.mass_proportional,
+            Parameter::StiffnessProportional => self.damping.stiffness_proportional,
+        }
+    }
+
+    /// True when `p` is listed under `[parameters] runtime`.
+    pub fn is_runtime(&self, p: Parameter) -> bool {
+        self.parameters.contains(&p)
+    }
 }
 
 /// `[damping]`: the deformation rows gain −(α M0 + β K) q̇ (docs/physics.md §11).
@@ -321,7 +347,9 @@ const ROOT_KEYS: &[&str] = &[
     "initial",
     "simulation",
     "damping",
+    "parameters",
 ];
+const PARAMETERS_KEYS: &[&str] = &["runtime"];
 const HUB_KEYS: &[&str] = &[
     "motion",
     "inertia",
@@ -1204,6 +1232,12 @@ fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
         Got::Bad => None,
     };
 
+    let parameters = match sub_table(cx, root, "parameters", PARAMETERS_KEYS) {
+        Got::Ok(t) => validate_parameters(cx, &t, modes, motion_kind, order),
+        Got::Absent => Some(Vec::new()),
+        Got::Bad => None,
+    };
+
     let spec = ModelSpec {
         name: name?,
         order: order?,
@@ -1214,6 +1248,7 @@ fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
         simulation: simulation?,
         torque: torque?,
         damping: damping?,
+        parameters: parameters?,
     };
     if let Err(e) = check_derived(&spec) {
         let span = root
@@ -1925,4 +1960,96 @@ fn validate_damping(cx: &mut Cx<'_>, tab: &Tab<'_, '_>) -> Option<Damping> {
         mass_proportional: alpha?,
         stiffness_proportional: beta?,
     })
+}
+
+/// `[parameters] runtime = ["plate.youngs_modulus", …]`: each entry one of
+/// [`Parameter::NAMES`], listed once; refused for table-driven models (many transverse
+/// modes or degrees of freedom), whose tables hold numbers.
+fn validate_parameters(
+    cx: &mut Cx<'_>,
+    tab: &Tab<'_, '_>,
+    modes: Option<Modes>,
+    motion: Option<MotionKind>,
+    order: Option<Order>,
+) -> Option<Vec<Parameter>> {
+    let key = tab.key("runtime");
+    let allowed = quoted_list(Parameter::NAMES);
+    let Some(v) = tab.get("runtime") else {
+        return Some(Vec::new());
+    };
+    let span = v.span();
+    let DeValue::Array(items) = v.get_ref() else {
+        let msg = format!(
+            "wrong type: expected an array of keys, got {} `{}`; allowed keys: {allowed}",
+            type_name(v.get_ref()),
+            cx.excerpt(&span)
+        );
+        cx.push(Some(&span), Some(key), msg);
+        return None;
+    };
+    let mut out = Vec::new();
+    let mut ok = true;
+    for (i, item) in items.iter().enumerate() {
+        let ispan = item.span();
+        let ikey = format!("{key}[{i}]");
+        let DeValue::String(s) = item.get_ref() else {
+            let msg = format!(
+                "wrong type: expected a key as a string, got {} `{}`; allowed keys: {allowed}",
+                type_name(item.get_ref()),
+                cx.excerpt(&ispan)
+            );
+            cx.push(Some(&ispan), Some(ikey), msg);
+            ok = false;
+            continue;
+        };
+        match s.parse::<Parameter>() {
+            Ok(p) if out.contains(&p) => {
+                let msg = format!("`{s}` is listed twice; list each key once");
+                cx.push(Some(&ispan), Some(ikey), msg);
+                ok = false;
+            }
+            Ok(p) => out.push(p),
+            Err(_) => {
+                let what = if s.starts_with("hub.steady_rate")
+                    || s.starts_with("hub.ramp_time")
+                    || s.starts_with("hub.torque.")
+                    || s.starts_with("initial.")
+                {
+                    " (it is an input of the equations, always settable with --set: do not list it)"
+                } else {
+                    ""
+                };
+                let msg = format!("unknown run-time parameter `{s}`{what}; allowed keys: {allowed}");
+                cx.push(Some(&ispan), Some(ikey), msg);
+                ok = false;
+            }
+        }
+    }
+    if !out.is_empty()
+        && let Some(m) = modes
+    {
+        let [nx, ny] = m.transverse;
+        let dof = family_len(m.transverse)
+            + family_len(m.stretch_x)
+            + family_len(m.stretch_y)
+            + usize::from(motion == Some(MotionKind::Free));
+        let table_driven = motion == Some(MotionKind::SpinUp)
+            && order != Some(Order::Full)
+            && dof >= crate::emit::TABLE_DRIVEN_MIN_DOF;
+        if nx * ny > crate::emit::SYMBOLIC_OUTPUT_MAX_TRANSVERSE || table_driven {
+            let msg = format!(
+                "run-time parameters need a model whose equations and outputs are generated as \
+                 code: at most {} transverse modes (nx*ny, here {}) and, for a prescribed \
+                 zero/first-order hub, fewer than {} degrees of freedom (here {dof}); larger \
+                 models are table-driven with numeric tables, so fold the keys (remove them \
+                 from the list) or use fewer modes",
+                crate::emit::SYMBOLIC_OUTPUT_MAX_TRANSVERSE,
+                nx * ny,
+                crate::emit::TABLE_DRIVEN_MIN_DOF,
+            );
+            cx.push(Some(&span), Some(key), msg);
+            ok = false;
+        }
+    }
+    ok.then_some(out)
 }

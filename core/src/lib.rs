@@ -289,3 +289,58 @@ mod tests {
         assert_eq!(Method::ALL.iter().filter(|m| m.is_adaptive()).count(), 4);
     }
 }
+
+spelled_enum! {
+    /// A key of `[plate]`, `[hub]` or `[damping]` that enters the derived equations and can
+    /// be kept a symbol of the generated code by listing it under `[parameters] runtime`
+    /// (docs/physics.md §12). The spelling is the dotted key of `--set KEY=VALUE`.
+    Parameter, "run-time parameter" {
+        /// a, m (> 0).
+        PlateLength => "plate.length",
+        /// b, m (> 0).
+        PlateWidth => "plate.width",
+        /// h, m (> 0).
+        PlateThickness => "plate.thickness",
+        /// E, Pa (> 0).
+        YoungsModulus => "plate.youngs_modulus",
+        /// ν (0 ≤ ν < 0.5).
+        PoissonRatio => "plate.poisson_ratio",
+        /// ρ, kg/m² (> 0).
+        ArealDensity => "plate.areal_density",
+        /// J, kg m² (≥ 0).
+        HubInertia => "hub.inertia",
+        /// r0, m (≥ 0).
+        HubRadius => "hub.radius",
+        /// α, 1/s (≥ 0).
+        MassProportional => "damping.mass_proportional",
+        /// β, s (≥ 0).
+        StiffnessProportional => "damping.stiffness_proportional",
+    }
+}
+
+impl Parameter {
+    /// The range a value must lie in, as the model file's validation words it: `None`
+    /// when `value` is allowed, otherwise what is allowed.
+    pub fn out_of_range(self, value: f64) -> Option<&'static str> {
+        let ok = match self {
+            Parameter::PlateLength
+            | Parameter::PlateWidth
+            | Parameter::PlateThickness
+            | Parameter::YoungsModulus
+            | Parameter::ArealDensity => value.is_finite() && value > 0.0,
+            Parameter::PoissonRatio => (0.0..0.5).contains(&value),
+            Parameter::HubInertia
+            | Parameter::HubRadius
+            | Parameter::MassProportional
+            | Parameter::StiffnessProportional => value.is_finite() && value >= 0.0,
+        };
+        (!ok).then_some(match self {
+            Parameter::PoissonRatio => "must satisfy 0 <= value < 0.5",
+            Parameter::HubInertia
+            | Parameter::HubRadius
+            | Parameter::MassProportional
+            | Parameter::StiffnessProportional => "must be a finite number >= 0",
+            _ => "must be a finite number > 0",
+        })
+    }
+}

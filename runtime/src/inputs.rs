@@ -102,10 +102,17 @@ impl std::error::Error for InputsError {}
 /// A model with its run-time inputs replaced: `info` gives the motion (spin law) and the
 /// initial state; everything else is the wrapped model's.
 pub struct Configured<'a> {
-    base: &'a dyn Model,
-    info: &'static ModelInfo,
+    base: Base<'a>,
+    info: ModelInfo,
     law: Option<SpinUp>,
     torque: Option<&'static TorqueLaw>,
+}
+
+/// The wrapped model: borrowed, or owned (a model instantiated with other run-time
+/// parameter values for this run).
+enum Base<'a> {
+    Borrowed(&'a dyn Model),
+    Owned(Box<dyn Model + Send + 'a>),
 }
 
 impl<'a> Configured<'a> {
@@ -115,8 +122,24 @@ impl<'a> Configured<'a> {
     /// [`InputsError`] when `info` does not describe `base`'s equations (other degrees of
     /// freedom, coordinates, order or hub kind), or a prescribed `base` cannot evaluate
     /// its outputs at a given spin.
-    pub fn new(base: &'a dyn Model, info: &'static ModelInfo) -> Result<Self, InputsError> {
-        let b = base.info();
+    pub fn new(base: &'a dyn Model, info: ModelInfo) -> Result<Self, InputsError> {
+        Self::with_base(Base::Borrowed(base), info)
+    }
+
+    /// [`Configured::new`] owning its model (e.g. one from [`Model::with_parameters`]).
+    ///
+    /// # Errors
+    /// As [`Configured::new`].
+    pub fn owning(base: Box<dyn Model + Send + 'a>, info: ModelInfo) -> Result<Self, InputsError> {
+        Self::with_base(Base::Owned(base), info)
+    }
+
+    fn with_base(base: Base<'a>, info: ModelInfo) -> Result<Self, InputsError> {
+        let m: &dyn Model = match &base {
+            Base::Borrowed(m) => *m,
+            Base::Owned(m) => m.as_ref(),
+        };
+        let b = m.info();
         let mismatch = |what: &str| InputsError::Mismatch {
             model: b.name.to_owned(),
             what: what.to_owned(),
@@ -136,17 +159,18 @@ impl<'a> Configured<'a> {
         }
         if law.is_some() {
             let z = vec![0.0; b.dof()];
-            if base.outputs_at_spin((0.0, 0.0), 0.0, &z, &z).is_none() {
+            if m.outputs_at_spin((0.0, 0.0), 0.0, &z, &z).is_none() {
                 return Err(InputsError::NoOutputsAtSpin {
                     model: b.name.to_owned(),
                 });
             }
         }
+        let torque = m.torque_law();
         Ok(Configured {
             base,
             info,
             law,
-            torque: base.torque_law(),
+            torque,
         })
     }
 
@@ -158,8 +182,11 @@ impl<'a> Configured<'a> {
     }
 
     /// The wrapped model.
-    pub fn base(&self) -> &'a dyn Model {
-        self.base
+    pub fn base(&self) -> &dyn Model {
+        match &self.base {
+            Base::Borrowed(m) => *m,
+            Base::Owned(m) => m.as_ref(),
+        }
     }
 
     /// (ω, ω̇) at t of this model's law, `None` for a free hub.
@@ -169,55 +196,55 @@ impl<'a> Configured<'a> {
 }
 
 impl Model for Configured<'_> {
-    fn info(&self) -> &'static ModelInfo {
-        self.info
+    fn info(&self) -> &ModelInfo {
+        &self.info
     }
     fn spin(&self, t: f64) -> Option<(f64, f64)> {
         self.at(t)
     }
     fn mass(&self, t: f64, q: &[f64], m: &mut [f64]) {
-        self.base.mass(t, q, m);
+        self.base().mass(t, q, m);
     }
     fn forcing(&self, t: f64, q: &[f64], u: &[f64], f: &mut [f64]) {
         match self.at(t) {
-            Some(s) => self.base.forcing_at_spin(s, q, u, f),
-            None => self.base.forcing(t, q, u, f),
+            Some(s) => self.base().forcing_at_spin(s, q, u, f),
+            None => self.base().forcing(t, q, u, f),
         }
     }
     fn forcing_dq(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
         match self.at(t) {
-            Some(s) => self.base.forcing_dq_at_spin(s, q, u, out),
-            None => self.base.forcing_dq(t, q, u, out),
+            Some(s) => self.base().forcing_dq_at_spin(s, q, u, out),
+            None => self.base().forcing_dq(t, q, u, out),
         }
     }
     fn forcing_du(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
         match self.at(t) {
-            Some(s) => self.base.forcing_du_at_spin(s, q, u, out),
-            None => self.base.forcing_du(t, q, u, out),
+            Some(s) => self.base().forcing_du_at_spin(s, q, u, out),
+            None => self.base().forcing_du(t, q, u, out),
         }
     }
     fn mass_v_dq(&self, t: f64, q: &[f64], v: &[f64], out: &mut [f64]) {
-        self.base.mass_v_dq(t, q, v, out);
+        self.base().mass_v_dq(t, q, v, out);
     }
     fn forcing_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], f: &mut [f64]) {
-        self.base.forcing_at_spin(spin, q, u, f);
+        self.base().forcing_at_spin(spin, q, u, f);
     }
     fn forcing_dq_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.base.forcing_dq_at_spin(spin, q, u, out);
+        self.base().forcing_dq_at_spin(spin, q, u, out);
     }
     fn forcing_du_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.base.forcing_du_at_spin(spin, q, u, out);
+        self.base().forcing_du_at_spin(spin, q, u, out);
     }
     fn acceleration(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
         match self.at(t) {
             // A constant M is folded into the generated `acceleration_at_spin`.
-            Some(s) if self.info.mass_constant => self.base.acceleration_at_spin(s, q, u, out),
+            Some(s) if self.info.mass_constant => self.base().acceleration_at_spin(s, q, u, out),
             Some(_) => crate::model::solve_acceleration(self, t, q, u, out),
-            None => self.base.acceleration(t, q, u, out),
+            None => self.base().acceleration(t, q, u, out),
         }
     }
     fn acceleration_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.base.acceleration_at_spin(spin, q, u, out);
+        self.base().acceleration_at_spin(spin, q, u, out);
     }
     fn evaluate_all(
         &self,
@@ -236,14 +263,20 @@ impl Model for Configured<'_> {
             self.forcing_dq(t, q, u, dq);
             self.forcing_du(t, q, u, du);
         } else {
-            self.base.evaluate_all(t, q, u, m, f, dq, du);
+            self.base().evaluate_all(t, q, u, m, f, dq, du);
         }
     }
     fn source(&self) -> Option<(&'static str, &'static str)> {
-        self.base.source()
+        self.base().source()
     }
-    fn spin_matrices(&self) -> Option<&'static SpinMatrices> {
-        self.base.spin_matrices()
+    fn spin_matrices(&self) -> Option<&SpinMatrices> {
+        self.base().spin_matrices()
+    }
+    fn runtime_parameters(&self) -> &'static [&'static str] {
+        self.base().runtime_parameters()
+    }
+    fn parameter_values(&self) -> &[f64] {
+        self.base().parameter_values()
     }
     fn torque_law(&self) -> Option<&'static TorqueLaw> {
         self.torque
@@ -251,8 +284,8 @@ impl Model for Configured<'_> {
     fn required_torque(&self, t: f64, q: &[f64], u: &[f64], u_dot: &[f64]) -> Option<f64> {
         // The base's hub row at this model's prescribed (ω, ω̇) is not available through
         // the trait; only the unchanged spin law gives the base's own value.
-        if self.law == SpinUp::of(self.base.info().motion) {
-            self.base.required_torque(t, q, u, u_dot)
+        if self.law == SpinUp::of(self.base().info().motion) {
+            self.base().required_torque(t, q, u, u_dot)
         } else {
             None
         }
@@ -264,15 +297,15 @@ impl Model for Configured<'_> {
         q: &[f64],
         u: &[f64],
     ) -> Option<Outputs> {
-        self.base.outputs_at_spin(spin, theta, q, u)
+        self.base().outputs_at_spin(spin, theta, q, u)
     }
     fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> Outputs {
         match self.law {
             Some(l) => self
-                .base
+                .base()
                 .outputs_at_spin(l.rate(t), l.angle(t), q, u)
-                .unwrap_or_else(|| self.base.outputs(t, q, u)),
-            None => self.base.outputs(t, q, u),
+                .unwrap_or_else(|| self.base().outputs(t, q, u)),
+            None => self.base().outputs(t, q, u),
         }
     }
 }

@@ -114,6 +114,8 @@ macro_rules! include_models {
 }
 
 pub use kanegen_core::{
-    Method, ModeFamily, Motion, Order, ParseError, TorqueLaw, TransverseFamily,
+    Method, ModeFamily, Motion, Order, Parameter, ParseError, TorqueLaw, TransverseFamily,
 };
-pub use model::{Model, ModelInfo, Outputs, SimulationDefaults, SpinMatrices};
+pub use model::{
+    Model, ModelInfo, Outputs, ParameterError, SimulationDefaults, SpinMatrices, check_parameters,
+};

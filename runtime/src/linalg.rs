@@ -312,3 +312,56 @@ mod tests {
         );
     }
 }
+
+/// The inverse of a column-major n × n matrix (LU with partial pivoting); `None` when it
+/// is singular or not finite. What a model with run-time parameters computes once per
+/// parameter set where a folded model has the inverse in its coefficients.
+pub fn inverse(n: usize, m: &[f64]) -> Option<Vec<f64>> {
+    let a = nalgebra::DMatrix::from_column_slice(n, n, &m[..n * n]);
+    let inv = a.lu().try_inverse()?;
+    inv.iter().all(|x| x.is_finite()).then(|| inv.as_slice().to_vec())
+}
+
+/// `out = a · x` for a column-major n × n matrix `a`.
+pub fn mat_vec(n: usize, a: &[f64], x: &[f64], out: &mut [f64]) {
+    let (a, x, out) = (&a[..n * n], &x[..n], &mut out[..n]);
+    out.fill(0.0);
+    for (c, &xc) in x.iter().enumerate() {
+        if xc != 0.0 {
+            for (o, &acr) in out.iter_mut().zip(&a[c * n..(c + 1) * n]) {
+                *o += acr * xc;
+            }
+        }
+    }
+}
+
+/// u̇ = M⁻¹ f of a free hub by the bordered solve (docs/physics.md §12): M = [[m00, bᵀ],
+/// [c, A]] (n × n, column-major) with the inverse `a_inv` of its constant deformation
+/// block A ((n−1) × (n−1)) known: y = A⁻¹ f_d, z = A⁻¹ c, ω̇ = (f_0 − bᵀy)/(m00 − bᵀz),
+/// q̈ = y − z ω̇.
+pub fn bordered_solve(n: usize, a_inv: &[f64], m: &[f64], f: &[f64], out: &mut [f64]) {
+    let nd = n - 1;
+    // No allocation for the sizes models have (this runs once per right-hand side).
+    let mut stack = [0.0f64; 128];
+    let mut heap;
+    let buf: &mut [f64] = if 2 * nd <= stack.len() {
+        &mut stack[..2 * nd]
+    } else {
+        heap = vec![0.0; 2 * nd];
+        &mut heap
+    };
+    let (y, z) = buf.split_at_mut(nd);
+    mat_vec(nd, a_inv, &f[1..n], y);
+    mat_vec(nd, a_inv, &m[1..n], z);
+    let (mut by, mut bz) = (0.0, 0.0);
+    for j in 0..nd {
+        let b = m[(j + 1) * n];
+        by += b * y[j];
+        bz += b * z[j];
+    }
+    let w = (f[0] - by) / (m[0] - bz);
+    out[0] = w;
+    for j in 0..nd {
+        out[j + 1] = y[j] - z[j] * w;
+    }
+}

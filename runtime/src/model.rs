@@ -76,8 +76,9 @@ pub struct Outputs {
 /// For a free hub q = (θ, q1, q2, q3) and u = (ω, q̇1, q̇2, q̇3); for a prescribed hub
 /// q = (q1, q2, q3) and ω(t), ω̇(t) come from [`Model::spin`].
 pub trait Model: Sync {
-    /// Static description.
-    fn info(&self) -> &'static ModelInfo;
+    /// Description (static for a folded model; a model with run-time parameters carries
+    /// its own, whose `hub_inertia` follows `hub.inertia`).
+    fn info(&self) -> &ModelInfo;
     /// Prescribed hub rate and acceleration (ω, ω̇) at time t; `None` for a free hub.
     fn spin(&self, t: f64) -> Option<(f64, f64)>;
     /// Mass matrix M (n × n, column-major) at (t, q).
@@ -147,7 +148,30 @@ pub trait Model: Sync {
     }
     /// The zero- and first-order linearisations at constant spin (generated models
     /// provide them; hand-written test problems need not).
-    fn spin_matrices(&self) -> Option<&'static SpinMatrices> {
+    fn spin_matrices(&self) -> Option<&SpinMatrices> {
+        None
+    }
+    /// The keys of `[parameters] runtime` (docs/physics.md §12) this model keeps as
+    /// symbols, in the order of [`Model::parameter_values`] and [`Model::with_parameters`];
+    /// empty for a model whose keys are all folded.
+    fn runtime_parameters(&self) -> &'static [&'static str] {
+        &[]
+    }
+    /// The values of [`Model::runtime_parameters`] this instance evaluates with.
+    fn parameter_values(&self) -> &[f64] {
+        &[]
+    }
+    /// The same equations with other run-time parameter values (in the order of
+    /// [`Model::runtime_parameters`]); `None` for a model without run-time parameters.
+    ///
+    /// # Errors
+    /// A value out of its key's range (the model file's rule), a wrong number of values,
+    /// or a parameter set whose constant matrices are singular.
+    fn with_parameters(
+        &self,
+        values: &[f64],
+    ) -> Option<Result<Box<dyn Model + Send>, ParameterError>> {
+        let _ = values;
         None
     }
     /// The outputs with the hub motion given: `spin` = (ω, ω̇) and the hub angle `theta`
@@ -199,6 +223,50 @@ pub trait Model: Sync {
         let _ = (lo, hi);
         None
     }
+}
+
+/// Why a model cannot be instantiated with given run-time parameter values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParameterError {
+    /// The key (`plate.youngs_modulus`, …), or the model name for a problem of the set.
+    pub key: String,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl std::fmt::Display for ParameterError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "run-time parameter {}: {}", self.key, self.message)
+    }
+}
+
+impl std::error::Error for ParameterError {}
+
+/// Check run-time parameter `values` against `names` (the keys' ranges, the count): what
+/// generated `with_parameters` calls before it evaluates anything.
+///
+/// # Errors
+/// The first value out of range, naming its key and the rule.
+pub fn check_parameters(names: &[&str], values: &[f64]) -> Result<(), ParameterError> {
+    if names.len() != values.len() {
+        return Err(ParameterError {
+            key: names.join(", "),
+            message: format!("expected {} values, got {}", names.len(), values.len()),
+        });
+    }
+    for (name, &v) in names.iter().zip(values) {
+        let rule = match name.parse::<kanegen_core::Parameter>() {
+            Ok(p) => p.out_of_range(v),
+            Err(_) => Some("is not a run-time parameter key"),
+        };
+        if let Some(rule) = rule {
+            return Err(ParameterError {
+                key: (*name).to_owned(),
+                message: format!("{rule}, got {v}"),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// u̇ = M⁻¹ f at (t, q, u) by assembling M and f and solving with partial pivoting (what

@@ -272,7 +272,7 @@ impl std::error::Error for NotFreeHub {}
 pub struct WithTorque<'a> {
     model: &'a dyn Model,
     torque: &'a dyn HubTorque,
-    info: &'static ModelInfo,
+    info: ModelInfo,
     piece: Option<(f64, f64)>,
 }
 
@@ -286,16 +286,11 @@ impl<'a> WithTorque<'a> {
         if inner.motion != Motion::Free {
             return Err(NotFreeHub { model: inner.name });
         }
-        let info = if inner.linear && !torque.is_affine() {
-            // A torque that is not affine makes the equations non-linear; the integrators
-            // read that from `info`, which lives for the program (one small copy per
-            // such wrapper).
-            Box::leak(Box::new(ModelInfo {
-                linear: false,
-                ..*inner
-            }))
-        } else {
-            inner
+        // A torque that is not affine makes the equations non-linear; the integrators
+        // read that from `info`.
+        let info = ModelInfo {
+            linear: inner.linear && torque.is_affine(),
+            ..*inner
         };
         Ok(WithTorque {
             model,
@@ -372,8 +367,8 @@ impl<'a> WithTorque<'a> {
 }
 
 impl Model for WithTorque<'_> {
-    fn info(&self) -> &'static ModelInfo {
-        self.info
+    fn info(&self) -> &ModelInfo {
+        &self.info
     }
     fn spin(&self, t: f64) -> Option<(f64, f64)> {
         self.model.spin(t)
@@ -423,8 +418,14 @@ impl Model for WithTorque<'_> {
     fn source(&self) -> Option<(&'static str, &'static str)> {
         self.model.source()
     }
-    fn spin_matrices(&self) -> Option<&'static SpinMatrices> {
+    fn spin_matrices(&self) -> Option<&SpinMatrices> {
         self.model.spin_matrices()
+    }
+    fn runtime_parameters(&self) -> &'static [&'static str] {
+        self.model.runtime_parameters()
+    }
+    fn parameter_values(&self) -> &[f64] {
+        self.model.parameter_values()
     }
     fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> Outputs {
         self.model.outputs(t, q, u)
