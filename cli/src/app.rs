@@ -746,6 +746,17 @@ pub fn inspect_json(r: &kanegen_codegen::inspect::Report) -> serde_json::Value {
             "unspecialised": ops_json(&r.rhs_unspecialised),
             "ratio": r.rhs_ratio(),
         },
+        "runtime_parameters": r.parameters.as_ref().map(|p| serde_json::json!({
+            "keys": p.keys,
+            "coefficients": p.coefficients,
+            "acceleration": p.acceleration,
+            "acceleration_folded": p.acceleration_folded,
+            "methods": p.methods.iter().map(|m| serde_json::json!({
+                "name": m.name,
+                "runtime": ops_json(&m.specialised),
+                "folded": ops_json(&m.unspecialised),
+            })).collect::<Vec<_>>(),
+        })),
     })
 }
 
@@ -814,5 +825,39 @@ pub fn inspect_text(r: &kanegen_codegen::inspect::Report) -> String {
         row(&r.rhs_unspecialised),
         r.rhs_ratio()
     );
+    if let Some(p) = &r.parameters {
+        let _ = writeln!(
+            s,
+            "\nrun-time parameters (docs/physics.md §12): {}\ncoefficients read: {}",
+            p.keys.join(", "),
+            p.coefficients.join(", ")
+        );
+        let _ = writeln!(
+            s,
+            "{:<12} {:>30} {:>30} {:>8}",
+            "operations", "run-time (+ * / call neg)", "folded (+ * / call neg)", "cost"
+        );
+        for m in &p.methods {
+            let (a, b) = (m.specialised.total(), m.unspecialised.total());
+            let cost = match (a, b) {
+                (0, 0) => "same".to_owned(),
+                (_, 0) => format!("+{a} ops"),
+                _ => format!("{:.2}x", a as f64 / b as f64),
+            };
+            let _ = writeln!(
+                s,
+                "{:<12} {:>30} {:>30} {:>8}",
+                m.name,
+                row(&m.specialised),
+                row(&m.unspecialised),
+                cost
+            );
+        }
+        let _ = writeln!(
+            s,
+            "acceleration: {} (folded: {})",
+            p.acceleration, p.acceleration_folded
+        );
+    }
     s
 }

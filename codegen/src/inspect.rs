@@ -60,6 +60,26 @@ pub struct Report {
     pub mass_constant: bool,
     /// The equations are linear in the state (implicit methods skip Newton).
     pub linear: bool,
+    /// What keeping `[parameters] runtime` symbolic costs; `None` when nothing is listed.
+    pub parameters: Option<ParameterCost>,
+}
+
+/// The cost of run-time parameters: the emitted methods of the model against the same
+/// model with every key folded (docs/physics.md §12).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParameterCost {
+    /// The keys of `[parameters] runtime`, as listed.
+    pub keys: Vec<String>,
+    /// The coefficients the generated code reads (names in the generated code).
+    pub coefficients: Vec<String>,
+    /// Per method (`mass`, `forcing`, `forcing_dq`, `forcing_du`, `mass_v_dq`,
+    /// `acceleration`): `specialised` with the parameters symbolic, `unspecialised`
+    /// holding the folded model's count.
+    pub methods: Vec<MethodOps>,
+    /// How the acceleration is computed with the parameters symbolic.
+    pub acceleration: &'static str,
+    /// How the folded model computes it.
+    pub acceleration_folded: &'static str,
 }
 
 impl Report {
@@ -138,6 +158,90 @@ fn jacobian_polys(eom: &EquationsOfMotion) -> [Vec<Poly>; 3] {
     [jac(&eom.q), jac(&eom.u), mv]
 }
 
+/// Operations of one u̇ = M⁻¹ f as the generated code computes it, and how.
+fn acceleration_cost(eom: &EquationsOfMotion, progs: &crate::emit::Programs) -> (OpCount, &'static str) {
+    let n = eom.dof;
+    let mut c = progs.forcing.op_count();
+    if let Some(ids) = &eom.acceleration {
+        let p = crate::optimize::Program::build(&eom.graph, ids);
+        let how = if eom.bordered {
+            "bordered solve, block inverse folded in"
+        } else {
+            "M⁻¹ folded into the coefficients"
+        };
+        return (p.op_count(), how);
+    }
+    match eom.runtime_inverse.as_ref().map(|r| r.kind) {
+        Some(kane::RuntimeInverseKind::Mass) => {
+            c.muls += n * n;
+            c.adds += n * (n - 1);
+            (c, "f, then M⁻¹ f with M⁻¹ computed once per parameter set")
+        }
+        Some(kane::RuntimeInverseKind::DeformationBlock) => {
+            let nd = n - 1;
+            c = sum(c, progs.mass.op_count());
+            c.muls += 2 * nd * nd + 3 * nd;
+            c.adds += 2 * nd * (nd - 1) + 3 * nd + 2;
+            c.divs += 1;
+            (c, "M and f, then the bordered solve with the block inverse computed once per parameter set")
+        }
+        None => {
+            if !eom.mass_constant {
+                c = sum(c, progs.mass.op_count());
+            }
+            // Partially pivoted LU of M and the two triangular solves.
+            c.muls += n * n * n / 3 + n * n;
+            c.adds += n * n * n / 3 + n * n;
+            c.divs += n * (n + 1) / 2;
+            (c, "M and f, then an LU solve")
+        }
+    }
+}
+
+/// The cost of the run-time parameters of `spec` (its derivation `eom`): its methods
+/// against those of the same spec with every key folded.
+fn parameter_cost(spec: &ModelSpec, eom: &EquationsOfMotion, progs: &crate::emit::Programs) -> ParameterCost {
+    let mut folded_spec = spec.clone();
+    folded_spec.parameters.clear();
+    let folded = kane::derive(
+        &folded_spec,
+        DeriveOptions {
+            outputs: false,
+            ..DeriveOptions::default()
+        },
+    );
+    let fprogs = crate::emit::Programs::new(&folded);
+    let (acc, how) = acceleration_cost(eom, progs);
+    let (facc, fhow) = acceleration_cost(&folded, &fprogs);
+    let pairs = [
+        ("mass", &progs.mass, &fprogs.mass),
+        ("forcing", &progs.forcing, &fprogs.forcing),
+        ("forcing_dq", &progs.forcing_dq, &fprogs.forcing_dq),
+        ("forcing_du", &progs.forcing_du, &fprogs.forcing_du),
+        ("mass_v_dq", &progs.mass_v_dq, &fprogs.mass_v_dq),
+    ];
+    let mut methods: Vec<MethodOps> = pairs
+        .iter()
+        .map(|(name, a, b)| MethodOps {
+            name,
+            specialised: a.op_count(),
+            unspecialised: b.op_count(),
+        })
+        .collect();
+    methods.push(MethodOps {
+        name: "acceleration",
+        specialised: acc,
+        unspecialised: facc,
+    });
+    ParameterCost {
+        keys: spec.parameters.iter().map(|p| p.as_str().to_owned()).collect(),
+        coefficients: eom.coefficients.iter().map(|(c, _)| c.name().to_owned()).collect(),
+        methods,
+        acceleration: how,
+        acceleration_folded: fhow,
+    }
+}
+
 /// Inspect a validated model.
 pub fn inspect(spec: &ModelSpec) -> Report {
     let eom = kane::derive(
@@ -207,6 +311,7 @@ pub fn inspect(spec: &ModelSpec) -> Report {
         rhs_unspecialised,
         mass_constant: eom.mass_constant,
         linear: eom.linear,
+        parameters: (!spec.parameters.is_empty()).then(|| parameter_cost(spec, &eom, &progs)),
     }
 }
 
