@@ -27,6 +27,9 @@
 //! state-dependent M is really refactored each call (the solvers skip refactoring a matrix
 //! equal to the last one). All three are checked against each other before timing.
 //!
+//! `rhs_parameters/<model>/{folded,runtime}`: a model with run-time parameters against the
+//! same model folded (see [`parameters`]).
+//!
 //! `cargo bench --bench rhs` (quick: `-- --warm-up-time 1 --measurement-time 3`).
 
 use std::hint::black_box;
@@ -319,7 +322,35 @@ fn parts(c: &mut Criterion, name: &str) {
     group.finish();
 }
 
+/// The RHS of a model with run-time parameters (generated with them as symbols, its
+/// constant inverse computed once per parameter set) against the same model folded:
+/// `rhs_parameters/<folded>/{folded,runtime}` — param_free_fast keeps three keys (E, ρ, J)
+/// symbolic, param_spinup five (a, b, h, ν, r0).
+fn parameters(c: &mut Criterion, folded: &str, runtime: &str) {
+    let spec = spec_of(folded);
+    let f = kanegen::find(folded).unwrap_or_else(|| panic!("model {folded} is not compiled"));
+    let r = kanegen::find(runtime).unwrap_or_else(|| panic!("model {runtime} is not compiled"));
+    let n = f.info().dof();
+    let states = states(&spec, n);
+    for s in &states {
+        let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
+        f.acceleration(s.t, &s.q, &s.u, &mut a);
+        r.acceleration(s.t, &s.q, &s.u, &mut b);
+        check(&format!("{runtime} vs {folded}"), &b, &a);
+    }
+    let mut group = c.benchmark_group(format!("rhs_parameters/{folded}"));
+    time(&mut group, "folded", &states, |s, out| {
+        f.acceleration(s.t, &s.q, &s.u, out)
+    });
+    time(&mut group, "runtime", &states, |s, out| {
+        r.acceleration(s.t, &s.q, &s.u, out)
+    });
+    group.finish();
+}
+
 fn rhs(c: &mut Criterion) {
+    parameters(c, "seed_free_fast", "param_free_fast");
+    parameters(c, "seed_spinup_omega10", "param_spinup");
     for name in [
         "seed_spinup_omega10",
         "seed_spinup_omega15_zero",
