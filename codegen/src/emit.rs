@@ -190,6 +190,14 @@ fn prologue(
                 let k = index(coefficient_index(eom, s));
                 body.extend(quote!(let #n = self.coef[#k];));
             }
+            SymbolKind::Compound(j) => {
+                let j = index(*j);
+                body.extend(quote!(let #n = self.k[#j];));
+            }
+            SymbolKind::Gain(j) => {
+                let j = index(*j);
+                body.extend(quote!(let #n = self.g[#j];));
+            }
             SymbolKind::Acceleration(_) | SymbolKind::Spatial(_) => {
                 unreachable!("generated methods never read accelerations or spatial symbols")
             }
@@ -1196,37 +1204,7 @@ impl<'a> ModelEmitter<'a> {
                 let p = Program::build(&eom.graph, ids);
                 method(eom, &self.names, "acceleration", Some("u"), &p)
             }
-            None => match eom.runtime_inverse.as_ref().map(|r| r.kind) {
-                Some(RuntimeInverseKind::Mass) => quote! {
-                    fn acceleration(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-                        let mut f = [0.0f64; DOF];
-                        self.forcing(t, q, u, &mut f);
-                        kanegen_runtime::linalg::mat_vec(DOF, &self.inverse, &f, out);
-                    }
-                    fn acceleration_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
-                        let mut f = [0.0f64; DOF];
-                        self.forcing_at_spin(spin, q, u, &mut f);
-                        kanegen_runtime::linalg::mat_vec(DOF, &self.inverse, &f, out);
-                    }
-                },
-                Some(RuntimeInverseKind::DeformationBlock) => quote! {
-                    fn acceleration(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-                        let mut m = [0.0f64; DOF * DOF];
-                        let mut f = [0.0f64; DOF];
-                        self.mass(t, q, &mut m);
-                        self.forcing(t, q, u, &mut f);
-                        kanegen_runtime::linalg::bordered_solve(DOF, &self.inverse, &m, &f, out);
-                    }
-                    fn acceleration_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
-                        let mut m = [0.0f64; DOF * DOF];
-                        let mut f = [0.0f64; DOF];
-                        self.mass(0.0, q, &mut m);
-                        self.forcing_at_spin(spin, q, u, &mut f);
-                        kanegen_runtime::linalg::bordered_solve(DOF, &self.inverse, &m, &f, out);
-                    }
-                },
-                None => TokenStream::new(),
-            },
+            None => TokenStream::new(),
         }
     }
 
@@ -1281,7 +1259,7 @@ impl<'a> ModelEmitter<'a> {
             .map(|(c, _)| float(c.value(spec)))
             .collect();
         let spin_fn = self.spin_matrices_fn();
-        let (inverse_static, inverse_default, inverse_compute) = self.inverse_items();
+        let (gain_items, default_g, inverse_compute) = self.gain_items();
         let j_index = spec
             .parameters
             .iter()
@@ -1293,6 +1271,33 @@ impl<'a> ModelEmitter<'a> {
             }
             None => quote!(let info = INFO;),
         };
+        // Compound coefficients: (number, [(coefficient index, exponent)]) and their
+        // values at the file's parameters, multiplied in the order `with_parameters` does.
+        let nk = index(eom.compounds.len());
+        let compound_rows: Vec<TokenStream> = eom
+            .compounds
+            .iter()
+            .map(|(c, m)| {
+                let c = float(*c);
+                let fs: Vec<TokenStream> = m
+                    .iter()
+                    .map(|&(s, e)| {
+                        let (i, e) = (index(coefficient_index(eom, s)), index(e as usize));
+                        quote!((#i, #e))
+                    })
+                    .collect();
+                quote!((#c, &[#(#fs),*]))
+            })
+            .collect();
+        let default_k: Vec<TokenStream> = eom
+            .compounds
+            .iter()
+            .map(|(c, m)| {
+                float(crate::kane::compound_value(*c, m, |s| {
+                    eom.coefficients[coefficient_index(eom, s)].0.value(spec)
+                }))
+            })
+            .collect();
         let coef_names: Vec<&str> = eom.coefficients.iter().map(|(c, _)| c.name()).collect();
         let coef_doc = format!(" The run-time coefficients: {}.", coef_names.join(", "));
         quote! {
@@ -1310,19 +1315,34 @@ impl<'a> ModelEmitter<'a> {
                 [#(#exprs),*]
             }
             #spin_fn
-            #inverse_static
+            #gain_items
+            /// Number of compound coefficients.
+            const NK: usize = #nk;
+            /// The compound coefficients the equations read: a number times a product of
+            /// run-time coefficients `(index into coef, exponent)`, one per distinct term.
+            static COMPOUNDS: [(f64, &[(usize, i32)]); NK] = [#(#compound_rows),*];
+            /// The compound coefficients from the run-time coefficients.
+            fn compounds(c: &[f64; NC]) -> [f64; NK] {
+                core::array::from_fn(|j| {
+                    let (number, factors) = COMPOUNDS[j];
+                    factors.iter().fold(number, |acc, &(i, e)| acc * c[i].powi(e))
+                })
+            }
             /// The generated equations of motion with run-time parameters (docs/physics.md §12).
             pub struct Model {
                 values: [f64; NP],
                 coef: [f64; NC],
+                k: [f64; NK],
+                g: [f64; NG],
                 info: kanegen_runtime::ModelInfo,
                 spin: kanegen_runtime::SpinMatrices,
-                inverse: std::borrow::Cow<'static, [f64]>,
             }
             /// The model at the file's values (its coefficients, spin matrices and inverse computed at generation time).
             pub static MODEL: Model = Model {
                 values: [#(#defaults),*],
                 coef: [#(#default_coef),*],
+                k: [#(#default_k),*],
+                g: [#(#default_g),*],
                 info: INFO,
                 spin: kanegen_runtime::SpinMatrices {
                     nd: ND,
@@ -1332,7 +1352,6 @@ impl<'a> ModelEmitter<'a> {
                     spin_zero: std::borrow::Cow::Borrowed(&SPIN_ZERO),
                     spin_first: std::borrow::Cow::Borrowed(&SPIN_FIRST),
                 },
-                inverse: #inverse_default,
             };
             impl Model {
                 /// The equations with these run-time parameter values (in the order of `PARAMETERS`).
@@ -1347,9 +1366,10 @@ impl<'a> ModelEmitter<'a> {
                     let mut model = Model {
                         values,
                         coef,
+                        k: compounds(&coef),
+                        g: [0.0; NG],
                         info,
                         spin: spin_matrices_at(&coef),
-                        inverse: std::borrow::Cow::Borrowed(&[]),
                     };
                     #inverse_compute
                     Ok(model)
@@ -1416,22 +1436,65 @@ impl<'a> ModelEmitter<'a> {
         }
     }
 
-    /// `DEFAULT_INVERSE` (the inverse at the file's values), its `Cow`, and the statements of
-    /// `with_parameters` that compute it for other values.
-    fn inverse_items(&self) -> (TokenStream, TokenStream, TokenStream) {
-        let Some(inv) = &self.eom.runtime_inverse else {
-            return (
-                TokenStream::new(),
-                quote!(std::borrow::Cow::Borrowed(&[])),
-                TokenStream::new(),
+    /// `NG` and the `GAIN_TERMS_<i>` tables, the gains at the file's values (literals for
+    /// `MODEL`), and the statements of `with_parameters` that take the run-time inverse
+    /// and compute the gains from it.
+    fn gain_items(&self) -> (TokenStream, Vec<TokenStream>, TokenStream) {
+        let eom = self.eom;
+        let ng: usize = eom.gains.iter().map(|b| b.rows * b.cols).sum();
+        let ngl = index(ng);
+        let mut items = quote! {
+            /// Number of gains (run-time matrix products the acceleration reads).
+            const NG: usize = #ngl;
+        };
+        let Some(inv) = &eom.runtime_inverse else {
+            return (items, Vec::new(), TokenStream::new());
+        };
+        let default_k: Vec<f64> = eom
+            .compounds
+            .iter()
+            .map(|(c, m)| {
+                crate::kane::compound_value(*c, m, |s| {
+                    eom.coefficients[coefficient_index(eom, s)].0.value(self.spec)
+                })
+            })
+            .collect();
+        let mut default_g = Vec::with_capacity(ng);
+        let mut fill = TokenStream::new();
+        for (b, block) in eom.gains.iter().enumerate() {
+            default_g.extend(block.product(&default_k, &inv.default));
+            let name = format_ident!("GAIN_TERMS_{}", b);
+            let len = index(block.terms.len());
+            let rows: Vec<TokenStream> = block
+                .terms
+                .iter()
+                .map(|&(j, k, c, comp)| {
+                    let (j, k, c) = (index(j), index(k), float(c));
+                    let comp = match comp {
+                        Some(i) => {
+                            let i = index(i);
+                            quote!(#i)
+                        }
+                        None => quote!(kanegen_runtime::linalg::NO_COMPOUND),
+                    };
+                    quote!((#j, #k, #c, #comp))
+                })
+                .collect();
+            let doc = format!(
+                " Block {b} of the gains: ({rows} rows) × ({cols} basis monomials), terms (row, monomial, number, compound).",
+                rows = block.rows,
+                cols = block.cols
             );
-        };
-        let lits: Vec<TokenStream> = inv.default.iter().copied().map(float).collect();
-        let len = index(inv.default.len());
-        let stat = quote! {
-            /// The inverse the acceleration applies, at the file's values.
-            static DEFAULT_INVERSE: [f64; #len] = [#(#lits),*];
-        };
+            items.extend(quote! {
+                #[doc = #doc]
+                static #name: [(usize, usize, f64, usize); #len] = [#(#rows),*];
+            });
+            let (r, c, first) = (index(block.rows), index(block.cols), index(block.first));
+            let end = index(block.first + block.rows * block.cols);
+            fill.extend(quote! {
+                kanegen_runtime::linalg::gains(#r, #c, &#name, &model.k, &inverse, &mut model.g[#first..#end]);
+            });
+        }
         let (n, take) = match inv.kind {
             RuntimeInverseKind::Mass => (quote!(DOF), quote!(m.to_vec())),
             RuntimeInverseKind::DeformationBlock => (
@@ -1447,13 +1510,9 @@ impl<'a> ModelEmitter<'a> {
                 key: PARAMETERS.join(", "),
                 message: format!("the mass matrix is singular at {:?}", values),
             })?;
-            model.inverse = std::borrow::Cow::Owned(inverse);
+            #fill
         };
-        (
-            stat,
-            quote!(std::borrow::Cow::Borrowed(&DEFAULT_INVERSE)),
-            compute,
-        )
+        (items, default_g.into_iter().map(float).collect(), compute)
     }
 
     /// `outputs` and the items it needs: symbolic for few transverse modes, otherwise

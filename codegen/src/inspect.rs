@@ -164,7 +164,9 @@ fn acceleration_cost(eom: &EquationsOfMotion, progs: &crate::emit::Programs) -> 
     let mut c = progs.forcing.op_count();
     if let Some(ids) = &eom.acceleration {
         let p = crate::optimize::Program::build(&eom.graph, ids);
-        let how = if eom.bordered {
+        let how = if !eom.gains.is_empty() {
+            "the products of the run-time inverse and the coefficients (gains) computed once per parameter set"
+        } else if eom.bordered {
             "bordered solve, block inverse folded in"
         } else {
             "M⁻¹ folded into the coefficients"

@@ -118,6 +118,69 @@ pub enum SymbolKind {
     Spatial(Separable),
     /// A run-time parameter coefficient (docs/physics.md §12), constant in time.
     Parameter(Coef),
+    /// A compound coefficient (index into `EquationsOfMotion::compounds`): a term's
+    /// number times its product of run-time coefficients, computed once per parameter
+    /// set so that a term costs what it costs folded.
+    Compound(usize),
+    /// An entry of a run-time matrix product (index into the model's gain array, see
+    /// [`GainBlock`]): what a folded model has as a number folded from a generation-time
+    /// inverse.
+    Gain(usize),
+}
+
+/// A product T · P computed once per parameter set, T the model's run-time inverse (M⁻¹,
+/// or a free hub's A⁻¹) and P polynomials written on a basis of monomials: G = T P̂ with
+/// P̂[j, k] the coefficient of basis monomial k in P_j. The lowered expressions read
+/// G[i, k] = gains[first + i + k · rows] where the folded model has T folded into numbers.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GainBlock {
+    /// Rows of T, of P and of the product.
+    pub rows: usize,
+    /// Basis monomials.
+    pub cols: usize,
+    /// The terms of P: `(j, k, number, compound)`, P̂[j, k] += number · K_compound (or
+    /// the number alone).
+    pub terms: Vec<(usize, usize, f64, Option<usize>)>,
+    /// Index of G[0, 0] in the gain array.
+    pub first: usize,
+}
+
+impl GainBlock {
+    /// G = T P̂ (column-major, rows × cols) with the compound values `k` and T (rows × rows,
+    /// column-major): the arithmetic of the generated `with_parameters`.
+    pub fn product(&self, k: &[f64], t: &[f64]) -> Vec<f64> {
+        gain_product(self.rows, self.cols, &self.terms, k, t)
+    }
+}
+
+/// G = T P̂ of a [`GainBlock`]'s parts (the generated code calls the runtime's copy of
+/// this arithmetic, `kanegen_runtime::linalg::gains`).
+pub fn gain_product(
+    rows: usize,
+    cols: usize,
+    terms: &[(usize, usize, f64, Option<usize>)],
+    k: &[f64],
+    t: &[f64],
+) -> Vec<f64> {
+    let mut p = vec![0.0; rows * cols];
+    for &(j, c, number, compound) in terms {
+        p[j + c * rows] += match compound {
+            Some(i) => number * k[i],
+            None => number,
+        };
+    }
+    let mut g = vec![0.0; rows * cols];
+    for c in 0..cols {
+        for j in 0..rows {
+            let pj = p[j + c * rows];
+            if pj != 0.0 {
+                for i in 0..rows {
+                    g[i + c * rows] += t[i + j * rows] * pj;
+                }
+            }
+        }
+    }
+    g
 }
 
 /// One assumed mode: its family, 1-based indices and shape φ(ξ, η) = fx(ξ) · fy(η).
@@ -328,6 +391,13 @@ pub struct EquationsOfMotion {
     /// must be taken when the parameters are known: of the constant M, or of a free hub's
     /// constant deformation block. `None`: no such inverse (or folded in already).
     pub runtime_inverse: Option<RuntimeInverse>,
+    /// The compound coefficients the lowered expressions read: `(number, monomial of
+    /// run-time coefficient symbols)`, value = number × Π coefficient^exponent.
+    pub compounds: Vec<(f64, Monomial)>,
+    /// The run-time matrix products the acceleration reads (with run-time parameters and
+    /// a run-time inverse): one block for M⁻¹ f, or two for a free hub's bordered solve
+    /// (A⁻¹ f_d, then A⁻¹ c).
+    pub gains: Vec<GainBlock>,
 }
 
 /// Which constant matrix a model with run-time parameters inverts once per parameter set.
@@ -1394,20 +1464,33 @@ fn bordered_acceleration(
     // f_d = f[1..n]; c = column 0 of M without m00, rows 1..n.
     let y = fold(g, &a.forcing[1..n]);
     let z = fold(g, &a.mass[1..n]);
+    bordered_combine(g, n, &y, &z, mass, forcing)
+}
+
+/// ω̇ = (f_0 − bᵀ y)/(m00 − bᵀ z), q̈ = y − z ω̇ from y = A⁻¹ f_d, z = A⁻¹ c as nodes.
+fn bordered_combine(
+    g: &mut Graph,
+    n: usize,
+    y: &[Id],
+    z: &[Id],
+    mass: &[Id],
+    forcing: &[Id],
+) -> Vec<Id> {
+    let nd = n - 1;
     // bᵀ = row 0 of M without m00: entries (0, j + 1).
     let b: Vec<Id> = (0..nd).map(|j| mass[(j + 1) * n]).collect();
     let dot = |g: &mut Graph, v: &[Id]| -> Id {
         let terms: Vec<Id> = b.iter().zip(v).map(|(&bi, &vi)| g.mul([bi, vi])).collect();
         g.add(terms)
     };
-    let by = dot(g, &y);
-    let bz = dot(g, &z);
+    let by = dot(g, y);
+    let bz = dot(g, z);
     let num = g.sub(forcing[0], by);
     let den = g.sub(mass[0], bz);
     let omega_dot = g.div(num, den);
     let mut acc = Vec::with_capacity(n);
     acc.push(omega_dot);
-    for (&yi, &zi) in y.iter().zip(&z) {
+    for (&yi, &zi) in y.iter().zip(z) {
         let zw = g.mul([zi, omega_dot]);
         acc.push(g.sub(yi, zw));
     }
@@ -1559,11 +1642,37 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
             });
         }
     }
+    // With run-time parameters, each term's number and product of coefficients become
+    // one compound coefficient of the lowered code (the polynomials above keep the
+    // coefficients, for the spin matrices and the inverses).
+    let mut compounds = CompoundTable::default();
+    let compounded;
+    let compounded_outputs;
+    let (to_lower, out_to_lower) = if has_parameters {
+        let mut c = |ps: &[Poly]| -> Vec<Poly> {
+            ps.iter().map(|p| compounds.apply(&mut d, p)).collect()
+        };
+        compounded = Assembled {
+            mass: c(&assembled.mass),
+            forcing: c(&assembled.forcing),
+            forcing_dq: c(&assembled.forcing_dq),
+            forcing_du: c(&assembled.forcing_du),
+            mass_v_dq: c(&assembled.mass_v_dq),
+        };
+        compounded_outputs = OutputPolys {
+            tip: compounds.apply(&mut d, &outputs.tip),
+            energy: compounds.apply(&mut d, &outputs.energy),
+            momentum: compounds.apply(&mut d, &outputs.momentum),
+        };
+        (&compounded, &compounded_outputs)
+    } else {
+        (&assembled, &outputs)
+    };
     let mut lowered = lower(
         &mut d.g,
-        &assembled,
+        to_lower,
         acceleration_polys.as_deref(),
-        &outputs,
+        out_to_lower,
     );
     // After lowering, so that the nodes of the other methods keep their ids.
     let a_inv = (free_hub && !flags.mass_constant && !mass_has_parameters)
@@ -1579,9 +1688,60 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
             &lowered.forcing,
         ));
     }
+    // With a run-time inverse, the products a folded model folds now are gains computed
+    // once per parameter set: the acceleration costs what the folded one does.
+    let mut gains = Vec::new();
+    let components = |off: usize| -> Vec<usize> {
+        let m = n - off;
+        let mut comp: Vec<usize> = (0..m).collect();
+        fn root(c: &mut [usize], i: usize) -> usize {
+            let mut r = i;
+            while c[r] != r {
+                r = c[r];
+            }
+            c[i] = r;
+            r
+        }
+        for r in 0..m {
+            for c in 0..m {
+                if !assembled.mass[(r + off) + (c + off) * n].terms.is_empty() {
+                    let (a, b) = (root(&mut comp, r), root(&mut comp, c));
+                    comp[a.max(b)] = a.min(b);
+                }
+            }
+        }
+        (0..m).map(|i| root(&mut comp, i)).collect()
+    };
+    match runtime_inverse.as_ref().map(|r| r.kind) {
+        Some(RuntimeInverseKind::Mass) => {
+            let comp = components(0);
+            let acc = gain_polys(&mut d, &mut gains, &to_lower.forcing, &comp);
+            let ids = acc.iter().map(|p| d.g.from_poly_horner(p)).collect();
+            lowered.acceleration = Some(ids);
+        }
+        Some(RuntimeInverseKind::DeformationBlock) => {
+            let comp = components(1);
+            let y = gain_polys(&mut d, &mut gains, &to_lower.forcing[1..n], &comp);
+            let z = gain_polys(&mut d, &mut gains, &to_lower.mass[1..n], &comp);
+            let y: Vec<Id> = y.iter().map(|p| d.g.from_poly_horner(p)).collect();
+            let z: Vec<Id> = z.iter().map(|p| d.g.from_poly_horner(p)).collect();
+            lowered.acceleration = Some(bordered_combine(
+                &mut d.g,
+                n,
+                &y,
+                &z,
+                &lowered.mass,
+                &lowered.forcing,
+            ));
+        }
+        None => {}
+    }
     // After lowering, so that the nodes of the other methods keep their ids.
     let required_torque = (!free_hub && opts.outputs).then(|| {
-        let p = d.required_torque(&syms);
+        let mut p = d.required_torque(&syms);
+        if has_parameters {
+            p = compounds.apply(&mut d, &p);
+        }
         d.g.from_poly_horner(&p)
     });
     let g = d.g;
@@ -1627,7 +1787,116 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
         damping,
         coefficients: d.coef.iter().map(|(&c, &(s, _))| (c, s)).collect(),
         runtime_inverse,
+        compounds: compounds.list,
+        gains,
     }
+}
+
+/// The polynomials T · P of a run-time inverse T and compounded polynomials `p`, with the
+/// entries of G = T P̂ as gain symbols (appended to `blocks`): out_i = Σ_k G[i,k] φ_k.
+///
+/// `component[j]`: the connected component of row j in the sparsity graph of the matrix T
+/// inverts (structural zeros of the polynomials, the same for every parameter value): T
+/// is zero between components, so G[i, k] is structurally zero unless some P̂[j, k] of
+/// i's component is not, and only those entries become symbols.
+fn gain_polys(
+    d: &mut Deriver<'_>,
+    blocks: &mut Vec<GainBlock>,
+    p: &[Poly],
+    component: &[usize],
+) -> Vec<Poly> {
+    let rows = p.len();
+    let mut basis: BTreeMap<Monomial, usize> = BTreeMap::new();
+    let mut terms = Vec::new();
+    for (j, pj) in p.iter().enumerate() {
+        for (m, &c) in &pj.terms {
+            let (comp, rest): (Monomial, Monomial) = m
+                .iter()
+                .partition(|&&(s, _)| matches!(d.kinds[s as usize], SymbolKind::Compound(_)));
+            let next = basis.len();
+            let k = *basis.entry(rest).or_insert(next);
+            let compound = comp.first().map(|&(s, _)| match d.kinds[s as usize] {
+                SymbolKind::Compound(i) => i,
+                _ => unreachable!("partitioned on compounds"),
+            });
+            terms.push((j, k, c, compound));
+        }
+    }
+    let cols = basis.len();
+    let first = blocks.iter().map(|b| b.rows * b.cols).sum::<usize>();
+    let mut used = vec![false; rows * cols];
+    for &(j, k, _, _) in &terms {
+        for i in 0..rows {
+            if component[i] == component[j] {
+                used[i + k * rows] = true;
+            }
+        }
+    }
+    let mut syms = vec![None; rows * cols];
+    for (e, sym) in syms.iter_mut().enumerate() {
+        if used[e] {
+            *sym = Some(d.sym(&format!("g{}", first + e), SymbolKind::Gain(first + e)).0);
+        }
+    }
+    let mut out = vec![Poly::zero(); rows];
+    for (m, &k) in &basis {
+        for (i, o) in out.iter_mut().enumerate() {
+            if let Some(s) = syms[i + k * rows] {
+                o.add_term(crate::expr::monomial_mul(m, &[(s, 1)]), 1.0);
+            }
+        }
+    }
+    blocks.push(GainBlock {
+        rows,
+        cols,
+        terms,
+        first,
+    });
+    out
+}
+
+/// The compound coefficients of one derivation, deduplicated by (number, monomial).
+#[derive(Default)]
+struct CompoundTable {
+    index: BTreeMap<(u64, Monomial), Sym>,
+    list: Vec<(f64, Monomial)>,
+}
+
+impl CompoundTable {
+    /// `p` with every term that reads run-time coefficients rewritten as
+    /// K · (its other symbols), K a compound coefficient symbol.
+    fn apply(&mut self, d: &mut Deriver<'_>, p: &Poly) -> Poly {
+        let mut out = Poly::zero();
+        for (m, &c) in &p.terms {
+            let (par, rest): (Monomial, Monomial) =
+                m.iter().partition(|&&(s, _)| is_parameter(&d.kinds, s));
+            if par.is_empty() {
+                out.add_term(rest, c);
+                continue;
+            }
+            let key = (c.to_bits(), par.clone());
+            let sym = match self.index.get(&key) {
+                Some(&s) => s,
+                None => {
+                    let j = self.list.len();
+                    let (s, _) = d.sym(&format!("k{j}"), SymbolKind::Compound(j));
+                    self.index.insert(key, s);
+                    self.list.push((c, par));
+                    s
+                }
+            };
+            out.add_term(crate::expr::monomial_mul(&rest, &[(sym, 1)]), 1.0);
+        }
+        out
+    }
+}
+
+/// The value of compound coefficient `(number, monomial)` with the run-time coefficients
+/// at `value(coef)`, multiplied in monomial order (the arithmetic the generated code does).
+pub fn compound_value(number: f64, monomial: &[(Sym, u32)], value: impl Fn(Sym) -> f64) -> f64 {
+    monomial
+        .iter()
+        .fold(number, |acc, &(s, e)| acc * value(s).powi(e as i32))
 }
 
 /// The inverse of a column-major n × n matrix by Gauss–Jordan elimination with partial

@@ -76,6 +76,13 @@ fn eval_nodes(e: &EquationsOfMotion, spec: &ModelSpec, ids: &[kanegen_codegen::e
     let values: Vec<f64> = (0..e.graph.symbol_count())
         .map(|s| match &e.symbols[s] {
             SymbolKind::Parameter(c) => c.value(spec),
+            SymbolKind::Compound(j) => {
+                let (number, m) = &e.compounds[*j];
+                kane::compound_value(*number, m, |c| match &e.symbols[c as usize] {
+                    SymbolKind::Parameter(k) => k.value(spec),
+                    other => panic!("compound reads {other:?}"),
+                })
+            }
             _ => state(e.graph.symbol_name(s as u32)),
         })
         .collect();

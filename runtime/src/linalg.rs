@@ -322,46 +322,40 @@ pub fn inverse(n: usize, m: &[f64]) -> Option<Vec<f64>> {
     inv.iter().all(|x| x.is_finite()).then(|| inv.as_slice().to_vec())
 }
 
-/// `out = a · x` for a column-major n × n matrix `a`.
-pub fn mat_vec(n: usize, a: &[f64], x: &[f64], out: &mut [f64]) {
-    let (a, x, out) = (&a[..n * n], &x[..n], &mut out[..n]);
+/// No compound coefficient: the term's number alone (see [`gains`]).
+pub const NO_COMPOUND: usize = usize::MAX;
+
+/// The gains of a model with run-time parameters (docs/physics.md §12): G = T P̂ written
+/// into `out` (rows × cols, column-major), T the model's run-time inverse (rows × rows,
+/// column-major) and P̂[j, k] = Σ number · k[compound] over `terms` = (j, k, number,
+/// compound), compound [`NO_COMPOUND`] for the number alone. What a folded model has
+/// folded into its coefficients at generation time; computed once per parameter set.
+pub fn gains(
+    rows: usize,
+    cols: usize,
+    terms: &[(usize, usize, f64, usize)],
+    k: &[f64],
+    t: &[f64],
+    out: &mut [f64],
+) {
+    let mut p = vec![0.0; rows * cols];
+    for &(j, c, number, compound) in terms {
+        p[j + c * rows] += if compound == NO_COMPOUND {
+            number
+        } else {
+            number * k[compound]
+        };
+    }
+    let out = &mut out[..rows * cols];
     out.fill(0.0);
-    for (c, &xc) in x.iter().enumerate() {
-        if xc != 0.0 {
-            for (o, &acr) in out.iter_mut().zip(&a[c * n..(c + 1) * n]) {
-                *o += acr * xc;
+    for c in 0..cols {
+        for j in 0..rows {
+            let pj = p[j + c * rows];
+            if pj != 0.0 {
+                for i in 0..rows {
+                    out[i + c * rows] += t[i + j * rows] * pj;
+                }
             }
         }
-    }
-}
-
-/// u̇ = M⁻¹ f of a free hub by the bordered solve (docs/physics.md §12): M = [[m00, bᵀ],
-/// [c, A]] (n × n, column-major) with the inverse `a_inv` of its constant deformation
-/// block A ((n−1) × (n−1)) known: y = A⁻¹ f_d, z = A⁻¹ c, ω̇ = (f_0 − bᵀy)/(m00 − bᵀz),
-/// q̈ = y − z ω̇.
-pub fn bordered_solve(n: usize, a_inv: &[f64], m: &[f64], f: &[f64], out: &mut [f64]) {
-    let nd = n - 1;
-    // No allocation for the sizes models have (this runs once per right-hand side).
-    let mut stack = [0.0f64; 128];
-    let mut heap;
-    let buf: &mut [f64] = if 2 * nd <= stack.len() {
-        &mut stack[..2 * nd]
-    } else {
-        heap = vec![0.0; 2 * nd];
-        &mut heap
-    };
-    let (y, z) = buf.split_at_mut(nd);
-    mat_vec(nd, a_inv, &f[1..n], y);
-    mat_vec(nd, a_inv, &m[1..n], z);
-    let (mut by, mut bz) = (0.0, 0.0);
-    for j in 0..nd {
-        let b = m[(j + 1) * n];
-        by += b * y[j];
-        bz += b * z[j];
-    }
-    let w = (f[0] - by) / (m[0] - bz);
-    out[0] = w;
-    for j in 0..nd {
-        out[j + 1] = y[j] - z[j] * w;
     }
 }
