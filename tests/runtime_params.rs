@@ -42,10 +42,22 @@ fn same_model(what: &str, a: &dyn Model, b: &dyn Model, seed: u64) {
     for k in 0..5 {
         let t = rng.range(0.0, 8.0);
         let q: Vec<f64> = (0..n)
-            .map(|i| if free && i == 0 { rng.range(-2.0, 2.0) } else { rng.signed(0.001, 0.05) })
+            .map(|i| {
+                if free && i == 0 {
+                    rng.range(-2.0, 2.0)
+                } else {
+                    rng.signed(0.001, 0.05)
+                }
+            })
             .collect();
         let u: Vec<f64> = (0..n)
-            .map(|i| if free && i == 0 { rng.signed(0.5, 2.0) } else { rng.signed(0.01, 0.3) })
+            .map(|i| {
+                if free && i == 0 {
+                    rng.signed(0.5, 2.0)
+                } else {
+                    rng.signed(0.01, 0.3)
+                }
+            })
             .collect();
         let w = format!("{what} state {k}");
         let ra = kanegen_cli::app::rhs(a, t, &q, &u).unwrap();
@@ -76,7 +88,10 @@ fn same_model(what: &str, a: &dyn Model, b: &dyn Model, seed: u64) {
             &[ob.tip, ob.energy, ob.momentum, ob.omega, ob.theta],
             1e-12,
         );
-        if let (Some(x), Some(y)) = (a.required_torque(t, &q, &u, &ra), b.required_torque(t, &q, &u, &ra)) {
+        if let (Some(x), Some(y)) = (
+            a.required_torque(t, &q, &u, &ra),
+            b.required_torque(t, &q, &u, &ra),
+        ) {
             rel_close(&format!("{w}: τ_req"), &[x], &[y], 1e-12);
         }
     }
@@ -112,19 +127,25 @@ fn folded_copy(tag: &str, name: &str, edits: &[(&str, &str)]) -> std::path::Path
 #[test]
 fn defaults_equal_the_folded_models() {
     let reg = registry();
-    for (p, f) in [("param_free_fast", "seed_free_fast"), ("param_spinup", "seed_spinup_omega10")] {
+    for (p, f) in [
+        ("param_free_fast", "seed_free_fast"),
+        ("param_spinup", "seed_spinup_omega10"),
+    ] {
         let (pm, fm) = (reg.find(p).unwrap(), reg.find(f).unwrap());
         assert!(!pm.runtime_parameters().is_empty() && fm.runtime_parameters().is_empty());
         same_model(&format!("{p} vs {f}"), pm, fm, 0x5eed);
     }
 }
 
+/// `(key, line of the model file, value)`.
+type Edit<'a> = (&'a str, &'a str, &'a str);
+
 /// `--set` of run-time parameters on the compiled model equals the model file with the
 /// values folded in (derived now, interpreted), to 1e-12, for several value sets.
 #[test]
 fn set_parameters_equal_model_with_values_folded_in() {
     let reg = registry();
-    let cases: [(&str, &[(&str, &str, &str)]); 4] = [
+    let cases: [(&str, &[Edit]); 4] = [
         (
             "param_free_fast",
             &[
@@ -133,7 +154,10 @@ fn set_parameters_equal_model_with_values_folded_in() {
                 ("hub.inertia", "inertia = 500.0", "812.5"),
             ],
         ),
-        ("param_free_fast", &[("hub.inertia", "inertia = 500.0", "60.0")]),
+        (
+            "param_free_fast",
+            &[("hub.inertia", "inertia = 500.0", "60.0")],
+        ),
         (
             "param_spinup",
             &[
@@ -144,7 +168,13 @@ fn set_parameters_equal_model_with_values_folded_in() {
                 ("hub.radius", "radius = 0.0", "0.6"),
             ],
         ),
-        ("param_spinup", &[("plate.length", "length = 1.0", "0.7"), ("hub.steady_rate", "steady_rate = 10.0", "7.5")]),
+        (
+            "param_spinup",
+            &[
+                ("plate.length", "length = 1.0", "0.7"),
+                ("hub.steady_rate", "steady_rate = 10.0", "7.5"),
+            ],
+        ),
     ];
     for (k, (name, sets)) in cases.iter().enumerate() {
         let loaded = Loaded::open(&reg, name).unwrap();
@@ -165,10 +195,19 @@ fn set_parameters_equal_model_with_values_folded_in() {
         let path = folded_copy(&format!("set{k}"), name, &edits);
         let folded = Loaded::open(&reg, path.to_str().unwrap()).unwrap();
         assert!(folded.interpreted());
-        same_model(&format!("{name} case {k}"), scene.model(), folded.model(), 0xa11 + k as u64);
+        same_model(
+            &format!("{name} case {k}"),
+            scene.model(),
+            folded.model(),
+            0xa11 + k as u64,
+        );
         // The values did change the equations.
         let base = reg.find(name).unwrap();
-        let (t, q, u) = (1.0, vec![0.01; base.info().dof()], vec![0.1; base.info().dof()]);
+        let (t, q, u) = (
+            1.0,
+            vec![0.01; base.info().dof()],
+            vec![0.1; base.info().dof()],
+        );
         assert_ne!(
             kanegen_cli::app::rhs(base, t, &q, &u).unwrap(),
             kanegen_cli::app::rhs(scene.model(), t, &q, &u).unwrap(),
@@ -183,10 +222,25 @@ fn rhs_command_with_set_equals_folded_file() {
     let path = folded_copy(
         "rhs",
         "param_free_fast",
-        &[("youngs_modulus = 7.0e10", "youngs_modulus = 4.0e10"), ("inertia = 500.0", "inertia = 350.0")],
+        &[
+            ("youngs_modulus = 7.0e10", "youngs_modulus = 4.0e10"),
+            ("inertia = 500.0", "inertia = 350.0"),
+        ],
     );
-    let state = ["--q", "0.3,0.01,0.002,-0.003,0.2,0.05,-0.02,0.01,0.004,0.001", "--u", "1.2,0.1,-0.2,0.03,0.4,-0.05,0.02,0.01,-0.01,0.3"];
-    let mut a = vec!["rhs", "param_free_fast", "--set", "plate.youngs_modulus=4e10", "--set", "hub.inertia=350"];
+    let state = [
+        "--q",
+        "0.3,0.01,0.002,-0.003,0.2,0.05,-0.02,0.01,0.004,0.001",
+        "--u",
+        "1.2,0.1,-0.2,0.03,0.4,-0.05,0.02,0.01,-0.01,0.3",
+    ];
+    let mut a = vec![
+        "rhs",
+        "param_free_fast",
+        "--set",
+        "plate.youngs_modulus=4e10",
+        "--set",
+        "hub.inertia=350",
+    ];
     a.extend(state);
     let mut b = vec!["rhs", path.to_str().unwrap()];
     b.extend(state);
@@ -194,18 +248,34 @@ fn rhs_command_with_set_equals_folded_file() {
         let (code, out, err) = kanegen(args);
         assert_eq!(code, 0, "{args:?}: {err}");
         let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-        v["udot"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+        v["udot"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
     };
     rel_close("rhs --set vs file", &udot(&a), &udot(&b), 1e-12);
     // frequencies --set reads the spin matrices computed for the set values.
-    let (code, out, err) = kanegen(&["frequencies", "param_spinup", "--set", "plate.length=1.4", "--json"]);
+    let (code, out, err) = kanegen(&[
+        "frequencies",
+        "param_spinup",
+        "--set",
+        "plate.length=1.4",
+        "--json",
+    ]);
     assert_eq!(code, 0, "{err}");
     let fp = folded_copy("freq", "param_spinup", &[("length = 1.0", "length = 1.4")]);
     let (code2, out2, err2) = kanegen(&["frequencies", fp.to_str().unwrap(), "--json"]);
     assert_eq!(code2, 0, "{err2}");
     let hz = |s: &str| -> Vec<f64> {
         let v: serde_json::Value = serde_json::from_str(s).unwrap();
-        v["frequencies_hz"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+        v["frequencies_hz"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
     };
     rel_close("frequencies --set vs file", &hz(&out), &hz(&out2), 1e-10);
 }
@@ -222,22 +292,40 @@ fn library_api_and_errors() {
     let m = param_free_fast::Model::with_parameters([6.0e10, 8.1, 900.0]).unwrap();
     assert_eq!(m.info().hub_inertia, 900.0);
     assert_eq!(m.parameter_values(), &[6.0e10, 8.1, 900.0]);
-    let e = param_free_fast::Model::with_parameters([6.0e10, -1.0, 900.0]).err().unwrap();
+    let e = param_free_fast::Model::with_parameters([6.0e10, -1.0, 900.0])
+        .err()
+        .unwrap();
     assert_eq!(e.key, "plate.areal_density");
     assert!(e.to_string().contains("must be a finite number > 0"), "{e}");
-    let e = param_spinup::Model::with_parameters([1.0, 0.5, 0.0025, 0.5, 0.0]).err().unwrap();
-    assert!(e.key == "plate.poisson_ratio" && e.message.contains("< 0.5"), "{e}");
+    let e = param_spinup::Model::with_parameters([1.0, 0.5, 0.0025, 0.5, 0.0])
+        .err()
+        .unwrap();
+    assert!(
+        e.key == "plate.poisson_ratio" && e.message.contains("< 0.5"),
+        "{e}"
+    );
     let dynm: &dyn Model = &param_spinup::MODEL;
     let e = dynm.with_parameters(&[1.0]).unwrap().err().unwrap();
     assert!(e.message.contains("expected 5 values, got 1"), "{e}");
-    assert!(kanegen::find("seed_free_fast").unwrap().with_parameters(&[]).is_none());
+    assert!(
+        kanegen::find("seed_free_fast")
+            .unwrap()
+            .with_parameters(&[])
+            .is_none()
+    );
     // --set of a folded key of a parameterised model is still refused, naming the list.
     let (code, _, err) = kanegen(&["rhs", "param_free_fast", "--set", "plate.thickness=0.004"]);
     assert_eq!(code, 1);
-    assert!(err.contains("--set plate.thickness") && err.contains("[parameters] runtime"), "{err}");
+    assert!(
+        err.contains("--set plate.thickness") && err.contains("[parameters] runtime"),
+        "{err}"
+    );
     let (code, _, err) = kanegen(&["rhs", "param_free_fast", "--set", "plate.youngs_modulus=0"]);
     assert_eq!(code, 1);
-    assert!(err.contains("--set plate.youngs_modulus=0") && err.contains("> 0"), "{err}");
+    assert!(
+        err.contains("--set plate.youngs_modulus=0") && err.contains("> 0"),
+        "{err}"
+    );
     let (code, _, err) = kanegen(&["rhs", "param_free_fast", "--set", "nope=1"]);
     assert_eq!(code, 1);
     assert!(err.contains("hub.inertia (run-time parameter)"), "{err}");
@@ -245,7 +333,10 @@ fn library_api_and_errors() {
     let (code, out, err) = kanegen(&["inspect", "param_free_fast"]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("run-time parameters (docs/physics.md §12): plate.youngs_modulus, plate.areal_density, hub.inertia"), "{out}");
-    assert!(out.contains("acceleration") && out.contains("folded"), "{out}");
+    assert!(
+        out.contains("acceleration") && out.contains("folded"),
+        "{out}"
+    );
 }
 
 /// A sweep over a run-time parameter runs (no rebuild) and its rows equal single runs.
@@ -254,8 +345,16 @@ fn sweep_over_a_runtime_parameter() {
     let dir = common::scratch("sweep", "param");
     let csv = dir.join("s.csv");
     let (code, _, err) = kanegen(&[
-        "sweep", "param_spinup", "--vary", "plate.length=0.8:1.2:3", "--t-end", "6",
-        "--integrator", "radau5", "--out", csv.to_str().unwrap(),
+        "sweep",
+        "param_spinup",
+        "--vary",
+        "plate.length=0.8:1.2:3",
+        "--t-end",
+        "6",
+        "--integrator",
+        "radau5",
+        "--out",
+        csv.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{err}");
     let text = std::fs::read_to_string(&csv).unwrap();
@@ -263,6 +362,9 @@ fn sweep_over_a_runtime_parameter() {
     assert!(rows[0].starts_with("plate.length,max_tip"), "{text}");
     assert_eq!(rows.len(), 4, "{text}");
     // Longer panels are softer: the peak tip deflection grows with a.
-    let tips: Vec<f64> = rows[1..].iter().map(|r| r.split(',').nth(1).unwrap().parse().unwrap()).collect();
+    let tips: Vec<f64> = rows[1..]
+        .iter()
+        .map(|r| r.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
     assert!(tips[0] < tips[1] && tips[1] < tips[2], "{tips:?}");
 }

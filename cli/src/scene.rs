@@ -200,7 +200,8 @@ impl<'a> Loaded<'a> {
                     ));
                 }
                 KeyKind::Unknown => {
-                    let mut keys: Vec<String> = INPUT_KEYS.iter().map(|k| (*k).to_owned()).collect();
+                    let mut keys: Vec<String> =
+                        INPUT_KEYS.iter().map(|k| (*k).to_owned()).collect();
                     keys.push("hub.torque.*".to_owned());
                     keys.extend(listed.iter().map(|k| format!("{k} (run-time parameter)")));
                     return Err(format!(
@@ -259,7 +260,12 @@ impl<'a> Loaded<'a> {
                         .collect();
                     match m.with_parameters(&values) {
                         Some(r) => r.map_err(|e| format!("--set: {e}"))?,
-                        None => return Err(format!("model `{}` has no run-time parameters", base.info().name)),
+                        None => {
+                            return Err(format!(
+                                "model `{}` has no run-time parameters",
+                                base.info().name
+                            ));
+                        }
                     }
                 }
                 Base::Interpreted(_) => {

@@ -7,7 +7,7 @@ use proc_macro2::{Span, TokenStream};
 use quote::{format_ident, quote};
 
 use crate::expr::Sym;
-use crate::kane::{RuntimeInverseKind, EquationsOfMotion, SpinMatrices, SymbolKind};
+use crate::kane::{EquationsOfMotion, RuntimeInverseKind, SpinMatrices, SymbolKind};
 use kanegen_core::ModeFamily;
 
 use crate::model::{ModelSpec, Motion, TorqueLaw};
@@ -1396,7 +1396,10 @@ impl<'a> ModelEmitter<'a> {
         let mut g = crate::expr::Graph::new();
         let mut names = Vec::new();
         for (k, (c, s)) in eom.coefficients.iter().enumerate() {
-            assert_eq!(*s as usize, k, "run-time coefficients are the first symbols");
+            assert_eq!(
+                *s as usize, k,
+                "run-time coefficients are the first symbols"
+            );
             g.new_symbol(c.name());
             names.push(ident(c.name()));
         }
@@ -1455,7 +1458,9 @@ impl<'a> ModelEmitter<'a> {
             .iter()
             .map(|(c, m)| {
                 crate::kane::compound_value(*c, m, |s| {
-                    eom.coefficients[coefficient_index(eom, s)].0.value(self.spec)
+                    eom.coefficients[coefficient_index(eom, s)]
+                        .0
+                        .value(self.spec)
                 })
             })
             .collect();
@@ -1499,7 +1504,12 @@ impl<'a> ModelEmitter<'a> {
             RuntimeInverseKind::Mass => (quote!(DOF), quote!(m.to_vec())),
             RuntimeInverseKind::DeformationBlock => (
                 quote!(DOF - 1),
-                quote!((1..DOF).flat_map(|c| (1..DOF).map(move |r| (r, c))).map(|(r, c)| m[r + c * DOF]).collect::<Vec<f64>>()),
+                quote!(
+                    (1..DOF)
+                        .flat_map(|c| (1..DOF).map(move |r| (r, c)))
+                        .map(|(r, c)| m[r + c * DOF])
+                        .collect::<Vec<f64>>()
+                ),
             ),
         };
         let compute = quote! {
@@ -1712,7 +1722,13 @@ pub fn emit_registry(names: &[String], parameterised: &[bool]) -> String {
     let entries: Vec<TokenStream> = mods
         .iter()
         .zip(parameterised)
-        .map(|(m, &p)| if p { quote!(&#m::MODEL) } else { quote!(&#m::Model) })
+        .map(|(m, &p)| {
+            if p {
+                quote!(&#m::MODEL)
+            } else {
+                quote!(&#m::Model)
+            }
+        })
         .collect();
     let files: Vec<String> = names.iter().map(|n| format!("/{n}.rs")).collect();
     let docs: Vec<String> = names

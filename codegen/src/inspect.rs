@@ -159,7 +159,10 @@ fn jacobian_polys(eom: &EquationsOfMotion) -> [Vec<Poly>; 3] {
 }
 
 /// Operations of one u̇ = M⁻¹ f as the generated code computes it, and how.
-fn acceleration_cost(eom: &EquationsOfMotion, progs: &crate::emit::Programs) -> (OpCount, &'static str) {
+fn acceleration_cost(
+    eom: &EquationsOfMotion,
+    progs: &crate::emit::Programs,
+) -> (OpCount, &'static str) {
     let n = eom.dof;
     let mut c = progs.forcing.op_count();
     if let Some(ids) = &eom.acceleration {
@@ -185,7 +188,10 @@ fn acceleration_cost(eom: &EquationsOfMotion, progs: &crate::emit::Programs) -> 
             c.muls += 2 * nd * nd + 3 * nd;
             c.adds += 2 * nd * (nd - 1) + 3 * nd + 2;
             c.divs += 1;
-            (c, "M and f, then the bordered solve with the block inverse computed once per parameter set")
+            (
+                c,
+                "M and f, then the bordered solve with the block inverse computed once per parameter set",
+            )
         }
         None => {
             if !eom.mass_constant {
@@ -202,7 +208,11 @@ fn acceleration_cost(eom: &EquationsOfMotion, progs: &crate::emit::Programs) -> 
 
 /// The cost of the run-time parameters of `spec` (its derivation `eom`): its methods
 /// against those of the same spec with every key folded.
-fn parameter_cost(spec: &ModelSpec, eom: &EquationsOfMotion, progs: &crate::emit::Programs) -> ParameterCost {
+fn parameter_cost(
+    spec: &ModelSpec,
+    eom: &EquationsOfMotion,
+    progs: &crate::emit::Programs,
+) -> ParameterCost {
     let mut folded_spec = spec.clone();
     folded_spec.parameters.clear();
     let folded = kane::derive(
@@ -236,8 +246,16 @@ fn parameter_cost(spec: &ModelSpec, eom: &EquationsOfMotion, progs: &crate::emit
         unspecialised: facc,
     });
     ParameterCost {
-        keys: spec.parameters.iter().map(|p| p.as_str().to_owned()).collect(),
-        coefficients: eom.coefficients.iter().map(|(c, _)| c.name().to_owned()).collect(),
+        keys: spec
+            .parameters
+            .iter()
+            .map(|p| p.as_str().to_owned())
+            .collect(),
+        coefficients: eom
+            .coefficients
+            .iter()
+            .map(|(c, _)| c.name().to_owned())
+            .collect(),
         methods,
         acceleration: how,
         acceleration_folded: fhow,

@@ -418,6 +418,9 @@ pub struct RuntimeInverse {
     pub default: Vec<f64>,
 }
 
+/// A plate integral: its value and the powers of a and b kept symbolic.
+type Integral = (f64, [i32; 2]);
+
 /// Builder state shared by the derivation steps.
 struct Deriver<'a> {
     spec: &'a ModelSpec,
@@ -425,7 +428,7 @@ struct Deriver<'a> {
     g: Graph,
     kinds: Vec<SymbolKind>,
     quad: Integrator1D,
-    integral_cache: BTreeMap<Vec<(Sym, u32)>, (f64, [i32; 2])>,
+    integral_cache: BTreeMap<Monomial, Integral>,
     x: Id,
     y: Id,
     modes: Vec<Mode>,
@@ -730,7 +733,11 @@ impl<'a> Deriver<'a> {
     /// + 2νβ3 w_xx w_yy + 2(1−ν)β3 w_xy², the density of [`Self::strain_energy`] regrouped.
     fn strain_energy_symbolic(&mut self) -> Poly {
         let c = |d: &Self, k: Coef| d.coef[&k].1;
-        let (b1, b1nu, b2) = (c(self, Coef::Beta1), c(self, Coef::Beta1Nu), c(self, Coef::Beta2));
+        let (b1, b1nu, b2) = (
+            c(self, Coef::Beta1),
+            c(self, Coef::Beta1Nu),
+            c(self, Coef::Beta2),
+        );
         let (b3, b3nu, b3tw) = (
             c(self, Coef::Beta3),
             c(self, Coef::Beta3Nu),
@@ -751,7 +758,11 @@ impl<'a> Deriver<'a> {
         let sq = g.add([sx2, ry2]);
         let t1 = g.mul([b1, sq]);
         let t2 = g.mul([b1nu, sx, ry]);
-        let shear = if mutated { g.add([sx, ry]) } else { g.add([sy, rx]) };
+        let shear = if mutated {
+            g.add([sx, ry])
+        } else {
+            g.add([sy, rx])
+        };
         let shear = g.pow(shear, 2);
         let t3 = g.mul([b2, shear]);
         let wxx2 = g.pow(wxx, 2);
@@ -884,7 +895,8 @@ fn parameter_part(kinds: &[SymbolKind], p: &Poly, m: &[(Sym, u32)]) -> Poly {
     m.sort_unstable();
     let mut out = Poly::zero();
     for (pm, c) in &p.terms {
-        let (par, rest): (Monomial, Monomial) = pm.iter().partition(|&&(s, _)| is_parameter(kinds, s));
+        let (par, rest): (Monomial, Monomial) =
+            pm.iter().partition(|&&(s, _)| is_parameter(kinds, s));
         if rest == m {
             out.add_term(par, *c);
         }
@@ -1059,7 +1071,10 @@ impl<'a> Deriver<'a> {
     /// The monomial a^pa b^pb of symbolic lengths (symbols a, 1/a, b, 1/b).
     fn length_monomial(&self, pows: [i32; 2]) -> Monomial {
         let mut m: Monomial = Vec::new();
-        for (p, (pos, neg)) in pows.iter().zip([(Coef::A, Coef::InvA), (Coef::B, Coef::InvB)]) {
+        for (p, (pos, neg)) in pows
+            .iter()
+            .zip([(Coef::A, Coef::InvA), (Coef::B, Coef::InvB)])
+        {
             if *p == 0 {
                 continue;
             }
@@ -1630,16 +1645,14 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
     } else if mass_has_parameters && free_hub {
         let mut m = folded();
         m.forcing = assembled.forcing.clone();
-        let block_free = (1..n).all(|c| {
-            (1..n).all(|r| !depends_on_state(&d.kinds, &assembled.mass[r + c * n]))
-        });
+        let block_free =
+            (1..n).all(|c| (1..n).all(|r| !depends_on_state(&d.kinds, &assembled.mass[r + c * n])));
         if block_free {
-            runtime_inverse = constant_deformation_block_inverse(&d.kinds, &m).map(|default| {
-                RuntimeInverse {
+            runtime_inverse =
+                constant_deformation_block_inverse(&d.kinds, &m).map(|default| RuntimeInverse {
                     kind: RuntimeInverseKind::DeformationBlock,
                     default,
-                }
-            });
+                });
         }
     }
     // With run-time parameters, each term's number and product of coefficients become
@@ -1649,9 +1662,8 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
     let compounded;
     let compounded_outputs;
     let (to_lower, out_to_lower) = if has_parameters {
-        let mut c = |ps: &[Poly]| -> Vec<Poly> {
-            ps.iter().map(|p| compounds.apply(&mut d, p)).collect()
-        };
+        let mut c =
+            |ps: &[Poly]| -> Vec<Poly> { ps.iter().map(|p| compounds.apply(&mut d, p)).collect() };
         compounded = Assembled {
             mass: c(&assembled.mass),
             forcing: c(&assembled.forcing),
@@ -1835,7 +1847,10 @@ fn gain_polys(
     let mut syms = vec![None; rows * cols];
     for (e, sym) in syms.iter_mut().enumerate() {
         if used[e] {
-            *sym = Some(d.sym(&format!("g{}", first + e), SymbolKind::Gain(first + e)).0);
+            *sym = Some(
+                d.sym(&format!("g{}", first + e), SymbolKind::Gain(first + e))
+                    .0,
+            );
         }
     }
     let mut out = vec![Poly::zero(); rows];
@@ -2007,9 +2022,7 @@ pub fn spin_matrices_with(
             spin_first: num(&polys.matrices[4]).into(),
         };
     }
-    with_spin_derivations(spec, opts, own, |zero, first| {
-        spin_matrices_of(zero, first)
-    })
+    with_spin_derivations(spec, opts, own, spin_matrices_of)
 }
 
 /// The five spin matrices as polynomials in the run-time coefficients (docs/physics.md

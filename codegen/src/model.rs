@@ -2019,7 +2019,8 @@ fn validate_parameters(
                 } else {
                     ""
                 };
-                let msg = format!("unknown run-time parameter `{s}`{what}; allowed keys: {allowed}");
+                let msg =
+                    format!("unknown run-time parameter `{s}`{what}; allowed keys: {allowed}");
                 cx.push(Some(&ispan), Some(ikey), msg);
                 ok = false;
             }

@@ -150,9 +150,13 @@ impl Coef {
     /// (called only for the keys the coefficient is formed from).
     pub fn tokens(self, mut key: impl FnMut(Parameter) -> TokenStream) -> TokenStream {
         match self {
-            Coef::A | Coef::B | Coef::Rho | Coef::J | Coef::R0 | Coef::Alpha | Coef::BetaDamping => {
-                key(self.depends_on()[0])
-            }
+            Coef::A
+            | Coef::B
+            | Coef::Rho
+            | Coef::J
+            | Coef::R0
+            | Coef::Alpha
+            | Coef::BetaDamping => key(self.depends_on()[0]),
             Coef::InvA | Coef::InvB => {
                 let k = key(self.depends_on()[0]);
                 quote!(1.0 / #k)

@@ -9,9 +9,7 @@
 //! Also: the model-file rules of `[parameters]`, located.
 
 use kanegen_codegen::expr::Poly;
-use kanegen_codegen::kane::{
-    self, DeriveOptions, EquationsOfMotion, SymbolKind, fold_parameters,
-};
+use kanegen_codegen::kane::{self, DeriveOptions, EquationsOfMotion, SymbolKind, fold_parameters};
 use kanegen_codegen::model::{ModelSpec, Parameter, parse_model};
 use kanegen_codegen::optimize::Program;
 
@@ -46,23 +44,30 @@ fn derive(s: &ModelSpec) -> EquationsOfMotion {
 /// largest coefficient of the polynomial; monomials are compared by symbol name, since
 /// the symbolic derivation numbers its symbols differently.
 fn same_poly(what: &str, a: &Poly, ea: &EquationsOfMotion, b: &Poly, eb: &EquationsOfMotion) {
-    let named = |p: &Poly, e: &EquationsOfMotion| -> std::collections::BTreeMap<Vec<(String, u32)>, f64> {
-        p.terms
-            .iter()
-            .map(|(m, c)| {
-                let mut k: Vec<(String, u32)> = m
-                    .iter()
-                    .map(|&(s, x)| (e.graph.symbol_name(s).to_owned(), x))
-                    .collect();
-                k.sort();
-                (k, *c)
-            })
-            .collect()
-    };
+    let named =
+        |p: &Poly, e: &EquationsOfMotion| -> std::collections::BTreeMap<Vec<(String, u32)>, f64> {
+            p.terms
+                .iter()
+                .map(|(m, c)| {
+                    let mut k: Vec<(String, u32)> = m
+                        .iter()
+                        .map(|&(s, x)| (e.graph.symbol_name(s).to_owned(), x))
+                        .collect();
+                    k.sort();
+                    (k, *c)
+                })
+                .collect()
+        };
     let (na, nb) = (named(a, ea), named(b, eb));
-    let scale = na.values().chain(nb.values()).fold(0.0f64, |m, c| m.max(c.abs()));
+    let scale = na
+        .values()
+        .chain(nb.values())
+        .fold(0.0f64, |m, c| m.max(c.abs()));
     for k in na.keys().chain(nb.keys()) {
-        let (x, y) = (na.get(k).copied().unwrap_or(0.0), nb.get(k).copied().unwrap_or(0.0));
+        let (x, y) = (
+            na.get(k).copied().unwrap_or(0.0),
+            nb.get(k).copied().unwrap_or(0.0),
+        );
         assert!(
             (x - y).abs() <= 1e-12 * scale,
             "{what}: monomial {k:?}: symbolic-then-folded {x:e} vs folded {y:e} (scale {scale:e})"
@@ -72,7 +77,12 @@ fn same_poly(what: &str, a: &Poly, ea: &EquationsOfMotion, b: &Poly, eb: &Equati
 
 /// Evaluate graph nodes of a derivation at values given by symbol name (coefficients at
 /// the spec's values).
-fn eval_nodes(e: &EquationsOfMotion, spec: &ModelSpec, ids: &[kanegen_codegen::expr::Id], state: &dyn Fn(&str) -> f64) -> Vec<f64> {
+fn eval_nodes(
+    e: &EquationsOfMotion,
+    spec: &ModelSpec,
+    ids: &[kanegen_codegen::expr::Id],
+    state: &dyn Fn(&str) -> f64,
+) -> Vec<f64> {
     let values: Vec<f64> = (0..e.graph.symbol_count())
         .map(|s| match &e.symbols[s] {
             SymbolKind::Parameter(c) => c.value(spec),
@@ -93,7 +103,10 @@ fn eval_nodes(e: &EquationsOfMotion, spec: &ModelSpec, ids: &[kanegen_codegen::e
 }
 
 fn check(order: &str, free: bool, runtime: &[&str]) {
-    let what = format!("{order} {} {runtime:?}", if free { "free" } else { "spin_up" });
+    let what = format!(
+        "{order} {} {runtime:?}",
+        if free { "free" } else { "spin_up" }
+    );
     let sym_spec = spec(order, free, runtime);
     let fold_spec = spec(order, free, &[]);
     let (es, ef) = (derive(&sym_spec), derive(&fold_spec));
@@ -106,14 +119,22 @@ fn check(order: &str, free: bool, runtime: &[&str]) {
     for (i, (a, b)) in es.forcing_polys.iter().zip(&ef.forcing_polys).enumerate() {
         same_poly(&format!("{what}: f[{i}]"), &fold(a), &es, b, &ef);
     }
-    same_poly(&format!("{what}: U"), &fold(&es.strain_energy), &es, &ef.strain_energy, &ef);
+    same_poly(
+        &format!("{what}: U"),
+        &fold(&es.strain_energy),
+        &es,
+        &ef.strain_energy,
+        &ef,
+    );
     // The structure the emitter chooses by must not depend on whether keys are symbols.
     assert_eq!(es.mass_constant, ef.mass_constant, "{what}");
     assert_eq!(es.linear, ef.linear, "{what}");
     assert_eq!(es.mass_symmetric, ef.mass_symmetric, "{what}");
     // Outputs and τ_req (graph nodes) at a state, by symbol name.
     let state = |name: &str| -> f64 {
-        let h = name.bytes().fold(7u64, |h, b| h.wrapping_mul(31).wrapping_add(u64::from(b)));
+        let h = name
+            .bytes()
+            .fold(7u64, |h, b| h.wrapping_mul(31).wrapping_add(u64::from(b)));
         0.01 + (h % 997) as f64 / 997.0 * 0.05
     };
     let mut ids_s = vec![es.tip, es.energy, es.momentum];
@@ -127,7 +148,10 @@ fn check(order: &str, free: bool, runtime: &[&str]) {
         eval_nodes(&ef, &fold_spec, &ids_f, &state),
     );
     for (k, (a, b)) in vs.iter().zip(&vf).enumerate() {
-        assert!((a - b).abs() <= 1e-12 * b.abs().max(1e-300), "{what}: output {k}: {a:e} vs {b:e}");
+        assert!(
+            (a - b).abs() <= 1e-12 * b.abs().max(1e-300),
+            "{what}: output {k}: {a:e} vs {b:e}"
+        );
     }
     // Damping matrix and spin matrices at the file's values.
     let (ds, df) = (es.damping.clone().unwrap(), ef.damping.clone().unwrap());
@@ -148,18 +172,29 @@ fn check(order: &str, free: bool, runtime: &[&str]) {
     ] {
         let scale = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         for (x, y) in a.iter().zip(b.iter()) {
-            assert!((x - y).abs() <= 1e-12 * scale, "{what}: spin {name} {x:e} vs {y:e}");
+            assert!(
+                (x - y).abs() <= 1e-12 * scale,
+                "{what}: spin {name} {x:e} vs {y:e}"
+            );
         }
     }
     // A constant matrix the folded model inverts at generation time is inverted once per
     // parameter set instead: the default inverse times the folded M is the identity.
     if let Some(inv) = &es.runtime_inverse {
-        let n = if inv.kind == kane::RuntimeInverseKind::Mass { ef.dof } else { ef.dof - 1 };
+        let n = if inv.kind == kane::RuntimeInverseKind::Mass {
+            ef.dof
+        } else {
+            ef.dof - 1
+        };
         let off = ef.dof - n;
         let m: Vec<f64> = (0..n * n)
             .map(|k| {
                 let (r, c) = (k % n + off, k / n + off);
-                ef.mass_polys[r + c * ef.dof].terms.get(&Vec::new()).copied().unwrap_or(0.0)
+                ef.mass_polys[r + c * ef.dof]
+                    .terms
+                    .get(&Vec::new())
+                    .copied()
+                    .unwrap_or(0.0)
             })
             .collect();
         for r in 0..n {
@@ -193,7 +228,11 @@ fn folded_models_have_no_coefficients() {
 fn errors(text: &str) -> String {
     match parse_model("m.toml", text) {
         Ok(_) => panic!("accepted:\n{text}"),
-        Err(e) => e.iter().map(ToString::to_string).collect::<Vec<_>>().join("\n"),
+        Err(e) => e
+            .iter()
+            .map(ToString::to_string)
+            .collect::<Vec<_>>()
+            .join("\n"),
     }
 }
 
@@ -203,23 +242,39 @@ fn parameters_table_is_validated_with_located_errors() {
     let with = |list: &str| base.replace("runtime = [\"plate.youngs_modulus\"]", list);
     let e = errors(&with("runtime = [\"plate.bogus\"]"));
     assert!(
-        e.contains("m.toml:") && e.contains("parameters.runtime[0]") && e.contains("unknown run-time parameter `plate.bogus`")
+        e.contains("m.toml:")
+            && e.contains("parameters.runtime[0]")
+            && e.contains("unknown run-time parameter `plate.bogus`")
             && e.contains("\"plate.youngs_modulus\""),
         "{e}"
     );
     let e = errors(&with("runtime = [\"hub.steady_rate\"]"));
     assert!(e.contains("always settable with --set"), "{e}");
     let e = errors(&with("runtime = [\"hub.inertia\", \"hub.inertia\"]"));
-    assert!(e.contains("parameters.runtime[1]") && e.contains("listed twice"), "{e}");
+    assert!(
+        e.contains("parameters.runtime[1]") && e.contains("listed twice"),
+        "{e}"
+    );
     let e = errors(&with("runtime = \"plate.width\""));
-    assert!(e.contains("parameters.runtime") && e.contains("expected an array"), "{e}");
+    assert!(
+        e.contains("parameters.runtime") && e.contains("expected an array"),
+        "{e}"
+    );
     let e = errors(&with("runtime = [3]"));
-    assert!(e.contains("parameters.runtime[0]") && e.contains("expected a key as a string"), "{e}");
+    assert!(
+        e.contains("parameters.runtime[0]") && e.contains("expected a key as a string"),
+        "{e}"
+    );
     let e = errors(&with("runtim = []"));
     assert!(e.contains("unknown key") && e.contains("runtime"), "{e}");
     // Table-driven models hold numbers: refused, saying why.
-    let e = errors(&with("runtime = [\"plate.width\"]").replace("transverse = [2, 3]", "transverse = [3, 3]"));
-    assert!(e.contains("parameters.runtime") && e.contains("table-driven"), "{e}");
+    let e = errors(
+        &with("runtime = [\"plate.width\"]").replace("transverse = [2, 3]", "transverse = [3, 3]"),
+    );
+    assert!(
+        e.contains("parameters.runtime") && e.contains("table-driven"),
+        "{e}"
+    );
     // An empty list is the folded model.
     let s = parse_model("m.toml", &with("runtime = []")).unwrap();
     assert!(s.parameters.is_empty());

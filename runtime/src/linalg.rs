@@ -319,7 +319,9 @@ mod tests {
 pub fn inverse(n: usize, m: &[f64]) -> Option<Vec<f64>> {
     let a = nalgebra::DMatrix::from_column_slice(n, n, &m[..n * n]);
     let inv = a.lu().try_inverse()?;
-    inv.iter().all(|x| x.is_finite()).then(|| inv.as_slice().to_vec())
+    inv.iter()
+        .all(|x| x.is_finite())
+        .then(|| inv.as_slice().to_vec())
 }
 
 /// No compound coefficient: the term's number alone (see [`gains`]).
