@@ -192,10 +192,15 @@ impl<'a> Loaded<'a> {
             match kind {
                 KeyKind::Input | KeyKind::Runtime => {}
                 KeyKind::Folded => {
+                    let then = if self.interpreted() {
+                        " (this file is derived at start-up: no rebuild needed)"
+                    } else {
+                        " and rebuild"
+                    };
                     return Err(format!(
                         "--set {}: `{}` enters the derived equations and is folded into the \
                          generated code of model `{name}`; to set it per run, list it under \
-                         `[parameters] runtime = [\"{}\"]` in {label} and rebuild",
+                         `[parameters] runtime = [\"{}\"]` in {label}{then}",
                         s.key, s.key, s.key
                     ));
                 }
