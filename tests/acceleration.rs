@@ -118,15 +118,22 @@ fn bordered_solve_is_detected_exactly_when_the_deformation_block_is_constant() {
                 ..DeriveOptions::default()
             },
         );
-        assert_eq!(eom.bordered, constant, "{}: bordered detection", info.name);
+        // Folded: the block's inverse folded in (`bordered`); with run-time parameters in
+        // M: taken per parameter set (`runtime_inverse`), the bordered solve all the same.
+        let runtime_block = eom
+            .runtime_inverse
+            .as_ref()
+            .is_some_and(|r| r.kind == kanegen_codegen::kane::RuntimeInverseKind::DeformationBlock);
+        let bordered_solve = eom.bordered || runtime_block;
+        assert_eq!(bordered_solve, constant, "{}: bordered detection", info.name);
         assert_eq!(
             constant,
             info.order != Order::Full,
             "{}: the deformation block is constant exactly at zero/first order",
             info.name
         );
-        assert_eq!(eom.acceleration.is_some(), eom.bordered, "{}", info.name);
-        bordered += usize::from(eom.bordered);
+        assert_eq!(eom.acceleration.is_some(), bordered_solve, "{}", info.name);
+        bordered += usize::from(bordered_solve);
     }
     assert!(bordered >= 4, "only {bordered} bordered models");
 }
@@ -146,8 +153,9 @@ fn bordered_solve_equals_both_generic_solves_at_random_states() {
                 ..DeriveOptions::default()
             },
         );
-        if !eom.bordered {
-            // Full order: `acceleration` is the provided solve itself.
+        if eom.acceleration.is_none() {
+            // Full order: `acceleration` is the provided solve itself. (A model with
+            // run-time parameters has the bordered solve through its gains: checked too.)
             continue;
         }
         let n = info.dof();
