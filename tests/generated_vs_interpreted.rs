@@ -44,7 +44,13 @@ fn spec_of(name: &str) -> ModelSpec {
         .filter(|s| s.name == name)
         .collect();
     assert_eq!(found.len(), 1, "exactly one model file must define {name}");
-    found.pop().unwrap()
+    let mut spec = found.pop().unwrap();
+    // The interpreter below evaluates the graph at numbers only: a model with run-time
+    // parameters is compared, as compiled (`MODEL`, the file's values), with its folded
+    // derivation (the symbolic one is checked in codegen/tests/runtime_parameters.rs and
+    // tests/runtime_params.rs).
+    spec.parameters.clear();
+    spec
 }
 
 /// (ω, ω̇) of the spin-up law, eq. 31, written out here from Ω and T.

@@ -108,7 +108,10 @@ fn seed_models() -> Vec<(String, ModelSpec)> {
                 f.file_name().expect("file name").to_string_lossy()
             );
             let text = std::fs::read_to_string(f).expect("model file is readable");
-            let spec = parse_model(&label, &text).unwrap_or_else(|e| panic!("{label}: {e:?}"));
+            let mut spec = parse_model(&label, &text).unwrap_or_else(|e| panic!("{label}: {e:?}"));
+            // Tables hold numbers: a model with run-time parameters is tabulated at its
+            // file's values (table-driven models refuse `[parameters]`).
+            spec.parameters.clear();
             (label, spec)
         })
         .collect()
