@@ -125,7 +125,11 @@ fn bordered_solve_is_detected_exactly_when_the_deformation_block_is_constant() {
             .as_ref()
             .is_some_and(|r| r.kind == kanegen_codegen::kane::RuntimeInverseKind::DeformationBlock);
         let bordered_solve = eom.bordered || runtime_block;
-        assert_eq!(bordered_solve, constant, "{}: bordered detection", info.name);
+        assert_eq!(
+            bordered_solve, constant,
+            "{}: bordered detection",
+            info.name
+        );
         assert_eq!(
             constant,
             info.order != Order::Full,

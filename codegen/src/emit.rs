@@ -901,6 +901,7 @@ impl<'a> ModelEmitter<'a> {
     /// linearisations the runtime's modal analysis reads without re-deriving.
     fn spin_matrix_statics(&self) -> TokenStream {
         let spin = self.spin;
+        let value = spin_matrices_value();
         let nd = index(spin.nd);
         let (sm, sg, sk, s0, s1) = (
             matrix_literal(&spin.mass),
@@ -918,14 +919,7 @@ impl<'a> ModelEmitter<'a> {
             static SPIN_ZERO: [f64; ND * ND] = #s0;
             static SPIN_FIRST: [f64; ND * ND] = #s1;
             /// Zero- and first-order linearisations at constant spin.
-            pub static SPIN_MATRICES: kanegen_runtime::SpinMatrices = kanegen_runtime::SpinMatrices {
-                nd: ND,
-                mass: std::borrow::Cow::Borrowed(&SPIN_MASS),
-                gyroscopic: std::borrow::Cow::Borrowed(&SPIN_GYROSCOPIC),
-                stiffness: std::borrow::Cow::Borrowed(&SPIN_STIFFNESS),
-                spin_zero: std::borrow::Cow::Borrowed(&SPIN_ZERO),
-                spin_first: std::borrow::Cow::Borrowed(&SPIN_FIRST),
-            };
+            pub static SPIN_MATRICES: kanegen_runtime::SpinMatrices = #value;
         }
     }
 
@@ -1259,6 +1253,7 @@ impl<'a> ModelEmitter<'a> {
             .map(|(c, _)| float(c.value(spec)))
             .collect();
         let spin_fn = self.spin_matrices_fn();
+        let spin_value = spin_matrices_value();
         let (gain_items, default_g, inverse_compute) = self.gain_items();
         let j_index = spec
             .parameters
@@ -1344,14 +1339,7 @@ impl<'a> ModelEmitter<'a> {
                 k: [#(#default_k),*],
                 g: [#(#default_g),*],
                 info: INFO,
-                spin: kanegen_runtime::SpinMatrices {
-                    nd: ND,
-                    mass: std::borrow::Cow::Borrowed(&SPIN_MASS),
-                    gyroscopic: std::borrow::Cow::Borrowed(&SPIN_GYROSCOPIC),
-                    stiffness: std::borrow::Cow::Borrowed(&SPIN_STIFFNESS),
-                    spin_zero: std::borrow::Cow::Borrowed(&SPIN_ZERO),
-                    spin_first: std::borrow::Cow::Borrowed(&SPIN_FIRST),
-                },
+                spin: #spin_value,
             };
             impl Model {
                 /// The equations with these run-time parameter values (in the order of `PARAMETERS`).
@@ -1475,12 +1463,11 @@ impl<'a> ModelEmitter<'a> {
                 .iter()
                 .map(|&(j, k, c, comp)| {
                     let (j, k, c) = (index(j), index(k), float(c));
-                    let comp = match comp {
-                        Some(i) => {
-                            let i = index(i);
-                            quote!(#i)
-                        }
-                        None => quote!(kanegen_runtime::linalg::NO_COMPOUND),
+                    let comp = if comp == kanegen_core::gains::NO_COMPOUND {
+                        quote!(kanegen_runtime::linalg::NO_COMPOUND)
+                    } else {
+                        let i = index(comp);
+                        quote!(#i)
                     };
                     quote!((#j, #k, #c, #comp))
                 })
@@ -1538,6 +1525,20 @@ impl<'a> ModelEmitter<'a> {
         } else {
             let t = crate::tables::emit_table_outputs(self.spec, self.eom);
             (t.method, t.items)
+        }
+    }
+}
+
+/// The `SpinMatrices` value borrowing the five `SPIN_*` statics.
+fn spin_matrices_value() -> TokenStream {
+    quote! {
+        kanegen_runtime::SpinMatrices {
+            nd: ND,
+            mass: std::borrow::Cow::Borrowed(&SPIN_MASS),
+            gyroscopic: std::borrow::Cow::Borrowed(&SPIN_GYROSCOPIC),
+            stiffness: std::borrow::Cow::Borrowed(&SPIN_STIFFNESS),
+            spin_zero: std::borrow::Cow::Borrowed(&SPIN_ZERO),
+            spin_first: std::borrow::Cow::Borrowed(&SPIN_FIRST),
         }
     }
 }

@@ -138,9 +138,9 @@ pub struct GainBlock {
     pub rows: usize,
     /// Basis monomials.
     pub cols: usize,
-    /// The terms of P: `(j, k, number, compound)`, P̂[j, k] += number · K_compound (or
-    /// the number alone).
-    pub terms: Vec<(usize, usize, f64, Option<usize>)>,
+    /// The terms of P: `(j, k, number, compound)`, P̂[j, k] += number · K_compound (the
+    /// number alone for [`kanegen_core::gains::NO_COMPOUND`]).
+    pub terms: Vec<(usize, usize, f64, usize)>,
     /// Index of G[0, 0] in the gain array.
     pub first: usize,
 }
@@ -149,38 +149,10 @@ impl GainBlock {
     /// G = T P̂ (column-major, rows × cols) with the compound values `k` and T (rows × rows,
     /// column-major): the arithmetic of the generated `with_parameters`.
     pub fn product(&self, k: &[f64], t: &[f64]) -> Vec<f64> {
-        gain_product(self.rows, self.cols, &self.terms, k, t)
+        let mut g = vec![0.0; self.rows * self.cols];
+        kanegen_core::gains::gains(self.rows, self.cols, &self.terms, k, t, &mut g);
+        g
     }
-}
-
-/// G = T P̂ of a [`GainBlock`]'s parts (the generated code calls the runtime's copy of
-/// this arithmetic, `kanegen_runtime::linalg::gains`).
-pub fn gain_product(
-    rows: usize,
-    cols: usize,
-    terms: &[(usize, usize, f64, Option<usize>)],
-    k: &[f64],
-    t: &[f64],
-) -> Vec<f64> {
-    let mut p = vec![0.0; rows * cols];
-    for &(j, c, number, compound) in terms {
-        p[j + c * rows] += match compound {
-            Some(i) => number * k[i],
-            None => number,
-        };
-    }
-    let mut g = vec![0.0; rows * cols];
-    for c in 0..cols {
-        for j in 0..rows {
-            let pj = p[j + c * rows];
-            if pj != 0.0 {
-                for i in 0..rows {
-                    g[i + c * rows] += t[i + j * rows] * pj;
-                }
-            }
-        }
-    }
-    g
 }
 
 /// One assumed mode: its family, 1-based indices and shape φ(ξ, η) = fx(ξ) · fy(η).
@@ -681,6 +653,20 @@ impl<'a> Deriver<'a> {
         out
     }
 
+    /// The strain fields s_x, s_y, r_x, r_y, w_xx, w_yy, w_xy of the strain energy.
+    fn strain_fields(&mut self) -> [Id; 7] {
+        let q = self.q_nodes.clone();
+        [
+            self.field(ModeFamily::StretchX, 1, 0, &q),
+            self.field(ModeFamily::StretchX, 0, 1, &q),
+            self.field(ModeFamily::StretchY, 1, 0, &q),
+            self.field(ModeFamily::StretchY, 0, 1, &q),
+            self.field(ModeFamily::Transverse, 2, 0, &q),
+            self.field(ModeFamily::Transverse, 0, 2, &q),
+            self.field(ModeFamily::Transverse, 1, 1, &q),
+        ]
+    }
+
     /// Strain energy U(q) as a polynomial (docs/physics.md §4).
     fn strain_energy(&mut self) -> Poly {
         let p = &self.spec.plate;
@@ -691,14 +677,7 @@ impl<'a> Deriver<'a> {
         if self.coef.contains_key(&Coef::Beta1) {
             return self.strain_energy_symbolic();
         }
-        let q = self.q_nodes.clone();
-        let sx = self.field(ModeFamily::StretchX, 1, 0, &q);
-        let sy = self.field(ModeFamily::StretchX, 0, 1, &q);
-        let rx = self.field(ModeFamily::StretchY, 1, 0, &q);
-        let ry = self.field(ModeFamily::StretchY, 0, 1, &q);
-        let wxx = self.field(ModeFamily::Transverse, 2, 0, &q);
-        let wyy = self.field(ModeFamily::Transverse, 0, 2, &q);
-        let wxy = self.field(ModeFamily::Transverse, 1, 1, &q);
+        let [sx, sy, rx, ry, wxx, wyy, wxy] = self.strain_fields();
         let g = &mut self.g;
         let sx2 = g.pow(sx, 2);
         let ry2 = g.pow(ry, 2);
@@ -743,14 +722,7 @@ impl<'a> Deriver<'a> {
             c(self, Coef::Beta3Nu),
             c(self, Coef::Beta3Twist),
         );
-        let q = self.q_nodes.clone();
-        let sx = self.field(ModeFamily::StretchX, 1, 0, &q);
-        let sy = self.field(ModeFamily::StretchX, 0, 1, &q);
-        let rx = self.field(ModeFamily::StretchY, 1, 0, &q);
-        let ry = self.field(ModeFamily::StretchY, 0, 1, &q);
-        let wxx = self.field(ModeFamily::Transverse, 2, 0, &q);
-        let wyy = self.field(ModeFamily::Transverse, 0, 2, &q);
-        let wxy = self.field(ModeFamily::Transverse, 1, 1, &q);
+        let [sx, sy, rx, ry, wxx, wyy, wxy] = self.strain_fields();
         let mutated = self.opts.mutation == Some(Mutation::ShearTypo);
         let g = &mut self.g;
         let sx2 = g.pow(sx, 2);
@@ -1827,10 +1799,14 @@ fn gain_polys(
                 .partition(|&&(s, _)| matches!(d.kinds[s as usize], SymbolKind::Compound(_)));
             let next = basis.len();
             let k = *basis.entry(rest).or_insert(next);
-            let compound = comp.first().map(|&(s, _)| match d.kinds[s as usize] {
-                SymbolKind::Compound(i) => i,
-                _ => unreachable!("partitioned on compounds"),
-            });
+            let compound = comp
+                .first()
+                .map_or(kanegen_core::gains::NO_COMPOUND, |&(s, _)| {
+                    match d.kinds[s as usize] {
+                        SymbolKind::Compound(i) => i,
+                        _ => unreachable!("partitioned on compounds"),
+                    }
+                });
             terms.push((j, k, c, compound));
         }
     }

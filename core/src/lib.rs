@@ -28,6 +28,7 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod gains;
 pub mod grid;
 pub mod modes;
 pub mod quadrature;
