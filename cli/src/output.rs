@@ -52,9 +52,11 @@ fn temporary_beside(path: &Path) -> Result<PathBuf, String> {
 pub struct CsvStream {
     path: PathBuf,
     tmp: PathBuf,
-    writer: Option<csv::Writer<std::io::BufWriter<std::fs::File>>>,
+    writer: Option<std::io::BufWriter<std::fs::File>>,
     columns: usize,
     rows: u64,
+    /// One row's text, reused.
+    line: Vec<u8>,
 }
 
 impl CsvStream {
@@ -69,12 +71,15 @@ impl CsvStream {
         let mut stream = CsvStream {
             path: path.to_path_buf(),
             tmp,
-            writer: Some(csv::Writer::from_writer(std::io::BufWriter::new(file))),
+            writer: Some(std::io::BufWriter::with_capacity(1 << 16, file)),
             columns: header.len(),
             rows: 0,
+            line: Vec::new(),
         };
+        // The header through the csv crate (names are quoted if they need it).
+        let text = csv_text(header, &[])?;
         let r = match stream.writer.as_mut() {
-            Some(w) => w.write_record(header.iter().map(AsRef::as_ref)),
+            Some(w) => std::io::Write::write_all(w, &text),
             None => Ok(()),
         };
         r.map_err(|e| stream.error(&e))?;
@@ -98,8 +103,18 @@ impl CsvStream {
                 self.columns
             ));
         }
+        // Numbers never need CSV quoting: the row is formatted straight into one buffer.
+        let mut buf = ryu::Buffer::new();
+        self.line.clear();
+        for (i, &v) in row.iter().enumerate() {
+            if i > 0 {
+                self.line.push(b',');
+            }
+            self.line.extend_from_slice(number(&mut buf, v).as_bytes());
+        }
+        self.line.push(b'\n');
         let r = match self.writer.as_mut() {
-            Some(w) => w.write_record(row.iter().map(|v| v.to_string())),
+            Some(w) => std::io::Write::write_all(w, &self.line),
             None => Ok(()),
         };
         r.map_err(|e| self.error(&e))?;
@@ -120,13 +135,13 @@ impl CsvStream {
         let Some(w) = self.writer.take() else {
             return Ok(());
         };
-        let file = w
-            .into_inner()
-            .map_err(|e| self.error(&e.error().to_string()))?;
-        file.into_inner()
-            .map_err(|e| self.error(&e.error().to_string()))?
-            .sync_all()
-            .map_err(|e| self.error(&e))?;
+        // Flushed and closed, not fsync'ed: the rename makes the file appear complete or
+        // not at all, which is what readers need; surviving a power cut is not promised (a
+        // run can be repeated). The fsync cost 1.4 ms of a 9 ms kane1987_beam run (ext4).
+        drop(
+            w.into_inner()
+                .map_err(|e| self.error(&e.error().to_string()))?,
+        );
         std::fs::rename(&self.tmp, &self.path)
             .map_err(|e| format!("cannot move {} into place: {e}", self.path.display()))
     }
@@ -208,7 +223,10 @@ impl Table {
         let rows: Vec<Vec<String>> = self
             .rows
             .iter()
-            .map(|r| r.iter().map(|v| v.to_string()).collect())
+            .map(|r| {
+                let mut buf = ryu::Buffer::new();
+                r.iter().map(|&v| number(&mut buf, v).to_owned()).collect()
+            })
             .collect();
         csv_text(&self.header, &rows)
     }
@@ -226,6 +244,25 @@ impl Table {
         let i = self.header.iter().position(|h| h == name)?;
         Some(self.rows.iter().map(|r| r[i]).collect())
     }
+}
+
+/// A number as CSV text: the shortest text that reads back as the same f64 (ryu), an
+/// integral value without ".0", non-finite values as Rust prints them (NaN, inf, -inf).
+/// It replaces `f64::to_string`, which allocates and writes small values in full
+/// (0.0000000002355…): on a 3001-row run of kane1987_beam the formatting was a quarter of
+/// the process's time.
+pub fn number(buf: &mut ryu::Buffer, v: f64) -> &str {
+    if !v.is_finite() {
+        return if v.is_nan() {
+            "NaN"
+        } else if v > 0.0 {
+            "inf"
+        } else {
+            "-inf"
+        };
+    }
+    let s = buf.format_finite(v);
+    s.strip_suffix(".0").unwrap_or(s)
 }
 
 /// CSV text of a header and rows of already formatted fields (text columns welcome).
