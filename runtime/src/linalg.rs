@@ -11,7 +11,7 @@
 
 use std::fmt;
 
-use nalgebra::{Cholesky, DMatrix, DVectorViewMut, Dyn, LU};
+use nalgebra::{DMatrix, DVectorViewMut, Dyn, LU};
 
 use crate::{Model, ModelInfo};
 
@@ -41,7 +41,11 @@ impl std::error::Error for LinalgError {}
 enum Factorization {
     /// A diagonal matrix (modal masses of orthogonal modes): the reciprocals.
     Diagonal(Vec<f64>),
-    Cholesky(Cholesky<f64, Dyn>),
+    /// The Cholesky factor of [`cholesky_into`], in a buffer the solver keeps: a
+    /// state-dependent mass matrix is factored at every right-hand side, and nalgebra's
+    /// `Cholesky::new` (a fresh `DMatrix`, strided column solves) was a fifth of a
+    /// kane1987_beam run.
+    Cholesky(Vec<f64>),
     Lu(LU<f64, Dyn, Dyn>),
 }
 
@@ -101,7 +105,10 @@ impl LinearSolver {
             n * n,
             "LinearSolver::factor: matrix has the wrong size"
         );
-        self.factorization = None;
+        let spare = match self.factorization.take() {
+            Some(Factorization::Cholesky(buffer)) => buffer,
+            _ => Vec::new(),
+        };
         self.factored.clear();
         if a.iter().any(|x| !x.is_finite()) {
             return Err(LinalgError::NonFinite);
@@ -115,7 +122,8 @@ impl LinearSolver {
             Factorization::Diagonal(d.iter().map(|x| 1.0 / x).collect())
         } else {
             let cholesky = if self.symmetric {
-                Cholesky::new(DMatrix::from_column_slice(n, n, a)).map(Factorization::Cholesky)
+                let mut l = spare;
+                cholesky_into(a, n, &mut l).then_some(Factorization::Cholesky(l))
             } else {
                 None
             };
@@ -148,20 +156,23 @@ impl LinearSolver {
             self.n,
             "LinearSolver::solve_in_place: wrong length"
         );
-        if let Some(Factorization::Diagonal(inv)) = &self.factorization {
-            for (x, d) in b.iter_mut().zip(inv) {
-                *x *= d;
+        match &self.factorization {
+            Some(Factorization::Diagonal(inv)) => {
+                for (x, d) in b.iter_mut().zip(inv) {
+                    *x *= d;
+                }
+                return Ok(());
             }
-            return Ok(());
+            Some(Factorization::Cholesky(l)) => {
+                cholesky_solve(l, self.n, b);
+                return Ok(());
+            }
+            _ => {}
         }
         let mut x = DVectorViewMut::from_slice(b, self.n);
         match &self.factorization {
             None => Err(LinalgError::NotFactored),
-            Some(Factorization::Diagonal(_)) => Ok(()),
-            Some(Factorization::Cholesky(c)) => {
-                c.solve_mut(&mut x);
-                Ok(())
-            }
+            Some(Factorization::Diagonal(_) | Factorization::Cholesky(_)) => Ok(()),
             Some(Factorization::Lu(lu)) => {
                 if lu.solve_mut(&mut x) {
                     Ok(())
@@ -180,6 +191,130 @@ impl LinearSolver {
     /// Number of factorizations actually performed (reuses not counted).
     pub fn factorizations(&self) -> usize {
         self.factorizations
+    }
+}
+
+/// Factor the symmetric `a` (column-major n × n; only its lower triangle is read) as
+/// A = L Lᵀ into `l`: L lower triangular, column-major, its diagonal holding 1/L_jj.
+/// False when a pivot is not positive (or NaN): the matrix is not positive definite.
+/// Sizes up to 16 run on fixed-size arrays, where the compiler unrolls the loops and
+/// drops the bounds checks (an 8 × 8 factor and solve: about 5× fewer instructions than
+/// the same loops over slices).
+pub(crate) fn cholesky_into(a: &[f64], n: usize, l: &mut Vec<f64>) -> bool {
+    macro_rules! fixed {
+        ($($n:literal)*) => {
+            match n {
+                $($n => cholesky_fixed::<$n>(a, l),)*
+                _ => cholesky_any(a, n, l),
+            }
+        };
+    }
+    fixed!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+}
+
+/// Overwrite `b` with (L Lᵀ)⁻¹ b for the factor of [`cholesky_into`].
+pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
+    macro_rules! fixed {
+        ($($n:literal)*) => {
+            match n {
+                $($n => solve_fixed::<$n>(l, b),)*
+                _ => solve_any(l, n, b),
+            }
+        };
+    }
+    fixed!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+}
+
+fn cholesky_fixed<const N: usize>(a: &[f64], out: &mut Vec<f64>) -> bool {
+    // c[j][i] = L[i, j]: columns.
+    let mut c = [[0.0f64; N]; N];
+    for (cj, aj) in c.iter_mut().zip(a.chunks_exact(N)) {
+        cj.copy_from_slice(aj);
+    }
+    for j in 0..N {
+        let mut d = c[j][j];
+        for k in 0..j {
+            d -= c[k][j] * c[k][j];
+        }
+        if !(d > 0.0) {
+            return false;
+        }
+        let inv = 1.0 / d.sqrt();
+        c[j][j] = inv;
+        for i in j + 1..N {
+            let mut s = c[j][i];
+            for k in 0..j {
+                s -= c[k][i] * c[k][j];
+            }
+            c[j][i] = s * inv;
+        }
+    }
+    out.clear();
+    out.extend(c.iter().flatten());
+    true
+}
+
+fn solve_fixed<const N: usize>(l: &[f64], b: &mut [f64]) {
+    let mut c = [[0.0f64; N]; N];
+    for (cj, lj) in c.iter_mut().zip(l.chunks_exact(N)) {
+        cj.copy_from_slice(lj);
+    }
+    let mut x = [0.0f64; N];
+    x.copy_from_slice(b);
+    // L y = b by columns, then Lᵀ x = y by rows of Lᵀ (columns of L).
+    for j in 0..N {
+        x[j] *= c[j][j];
+        for i in j + 1..N {
+            x[i] -= c[j][i] * x[j];
+        }
+    }
+    for j in (0..N).rev() {
+        let mut s = x[j];
+        for i in j + 1..N {
+            s -= c[j][i] * x[i];
+        }
+        x[j] = s * c[j][j];
+    }
+    b.copy_from_slice(&x);
+}
+
+fn cholesky_any(a: &[f64], n: usize, l: &mut Vec<f64>) -> bool {
+    l.clear();
+    l.extend_from_slice(a);
+    for j in 0..n {
+        let mut d = l[j + j * n];
+        for k in 0..j {
+            d -= l[j + k * n] * l[j + k * n];
+        }
+        if !(d > 0.0) {
+            return false;
+        }
+        let inv = 1.0 / d.sqrt();
+        l[j + j * n] = inv;
+        for i in j + 1..n {
+            let mut s = l[i + j * n];
+            for k in 0..j {
+                s -= l[i + k * n] * l[j + k * n];
+            }
+            l[i + j * n] = s * inv;
+        }
+    }
+    true
+}
+
+fn solve_any(l: &[f64], n: usize, b: &mut [f64]) {
+    for j in 0..n {
+        b[j] *= l[j + j * n];
+        for i in j + 1..n {
+            b[i] -= l[i + j * n] * b[j];
+        }
+    }
+    for j in (0..n).rev() {
+        let mut s = b[j];
+        for i in j + 1..n {
+            s -= l[i + j * n] * b[i];
+        }
+        b[j] = s * l[j + j * n];
     }
 }
 
@@ -270,6 +405,40 @@ mod tests {
             let mut b = [1.0, 2.0];
             s.solve_in_place(&mut b).unwrap();
             assert!((b[0] - 1.0 / 11.0).abs() < 1e-15 && (b[1] - 7.0 / 11.0).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn cholesky_matches_lu_at_fixed_and_general_sizes() {
+        // A = B Bᵀ + n I for a seeded B: symmetric positive definite, at the sizes that run
+        // on fixed arrays (≤ 16) and beyond.
+        for n in [1usize, 2, 5, 8, 16, 17, 30] {
+            let mut seed = 12345u64 + n as u64;
+            let mut rand = || {
+                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            };
+            let b: Vec<f64> = (0..n * n).map(|_| rand()).collect();
+            let mut a = vec![0.0; n * n];
+            for i in 0..n {
+                for j in 0..n {
+                    a[i + j * n] = (0..n).map(|k| b[i + k * n] * b[j + k * n]).sum::<f64>()
+                        + if i == j { n as f64 } else { 0.0 };
+                }
+            }
+            let rhs: Vec<f64> = (0..n).map(|_| rand()).collect();
+            let mut x_chol = rhs.clone();
+            let mut chol = LinearSolver::new(n, true);
+            chol.factor(&a).unwrap();
+            assert!(n == 1 || matches!(chol.factorization, Some(Factorization::Cholesky(_))));
+            chol.solve_in_place(&mut x_chol).unwrap();
+            let mut x_lu = rhs.clone();
+            let mut lu = LinearSolver::new(n, false);
+            lu.factor(&a).unwrap();
+            lu.solve_in_place(&mut x_lu).unwrap();
+            for (c, l) in x_chol.iter().zip(&x_lu) {
+                assert!((c - l).abs() < 1e-13, "n = {n}: {c} vs {l}");
+            }
         }
     }
 
