@@ -233,7 +233,7 @@ impl SimResult {
     pub fn summary(&self) -> String {
         let s = &self.report.stats;
         let mut out = format!(
-            "model {}: {} ({}), t = {:.6} s reached\n  steps {}, rejected {}, RHS evaluations {}, Jacobian evaluations {}, Newton iterations {}\n  wall time {:.3} s; max |tip| = {:.6e} m; energy drift (end, max) = {}",
+            "model {}: {} ({}), t = {:.6} s reached\n  steps {}, rejected {}, RHS evaluations {}, Jacobian evaluations {}, Newton iterations {}, factorizations {}\n  wall time {:.3} s; max |tip| = {:.6e} m; energy drift (end, max) = {}",
             self.model,
             self.integrator,
             self.setting,
@@ -243,6 +243,7 @@ impl SimResult {
             s.rhs_evals,
             s.jac_evals,
             s.newton_iters,
+            s.factorizations,
             self.wall.as_secs_f64(),
             self.max_tip(),
             self.energy_drift_text()

@@ -232,21 +232,24 @@ fn cholesky_fixed<const N: usize>(a: &[f64], out: &mut Vec<f64>) -> bool {
         cj.copy_from_slice(aj);
     }
     for j in 0..N {
-        let mut d = c[j][j];
-        for k in 0..j {
-            d -= c[k][j] * c[k][j];
+        // Columns 0..j are final; column j is being computed.
+        let (done, rest) = c.split_at_mut(j);
+        let cj = &mut rest[0];
+        let mut d = cj[j];
+        for ck in done.iter() {
+            d -= ck[j] * ck[j];
         }
-        if !(d > 0.0) {
+        if d.is_nan() || d <= 0.0 {
             return false;
         }
         let inv = 1.0 / d.sqrt();
-        c[j][j] = inv;
+        cj[j] = inv;
         for i in j + 1..N {
-            let mut s = c[j][i];
-            for k in 0..j {
-                s -= c[k][i] * c[k][j];
+            let mut s = cj[i];
+            for ck in done.iter() {
+                s -= ck[i] * ck[j];
             }
-            c[j][i] = s * inv;
+            cj[i] = s * inv;
         }
     }
     out.clear();
@@ -286,7 +289,7 @@ fn cholesky_any(a: &[f64], n: usize, l: &mut Vec<f64>) -> bool {
         for k in 0..j {
             d -= l[j + k * n] * l[j + k * n];
         }
-        if !(d > 0.0) {
+        if d.is_nan() || d <= 0.0 {
             return false;
         }
         let inv = 1.0 / d.sqrt();
@@ -415,7 +418,9 @@ mod tests {
         for n in [1usize, 2, 5, 8, 16, 17, 30] {
             let mut seed = 12345u64 + n as u64;
             let mut rand = || {
-                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
             };
             let b: Vec<f64> = (0..n * n).map(|_| rand()).collect();
