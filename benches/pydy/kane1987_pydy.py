@@ -304,11 +304,12 @@ def pydy_solve(rhs, P, n, grid, method, rtol, atol):
     # of the axial modes (measured: 20 s and 260k RHS calls at rtol 1e-6 without it).
     # A copy per call (~0.3 us beside pydy's ~23 us per call) is the correct use.
     fun = lambda t, x: rhs(x, t, r, p).copy()  # noqa: E731
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     sol = solve_ivp(fun, (0.0, P["t_end"]), np.zeros(2 * n), method=method,
                     rtol=rtol, atol=atol, t_eval=grid)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     assert sol.success, sol.message
+    sol.cpu = cpu
     return sol, wall
 
 
@@ -325,28 +326,34 @@ def read_csv(path):
 
 
 def run_kanegen(exe, model, args, out, repeats):
-    """Wall times of the whole `kanegen simulate` process: hyperfine (no shell, exec to
-    exit) when it is installed, else perf_counter around subprocess.run (which adds
-    Python's own spawn cost to kanegen's)."""
+    """The whole `kanegen simulate` process, `repeats` times: wall time (hyperfine, exec to
+    exit without a shell, when it is installed; else perf_counter around the spawn, which
+    adds Python's own spawn cost) and CPU time (user + system of the child, from wait4: what
+    a loaded machine disturbs least)."""
     cmd = [exe, "simulate", model, *args, "--out", out]
     r = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     if r.returncode != 0:
         sys.exit(f"{' '.join(cmd)} failed:\n{r.stderr.decode()}")
     if repeats <= 1:
-        return [float("nan")], cmd, "-"
+        return {"wall": [float("nan")], "cpu": [float("nan")], "how": "-"}, cmd
+    walls, cpus = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        _, _, ru = os.wait4(p.pid, 0)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(ru.ru_utime + ru.ru_stime)
+        p.returncode = 0
+    how = "perf_counter"
     if shutil.which("hyperfine"):
         js = out + ".json"
         subprocess.run(["hyperfine", "-N", "-w", "3", "-r", str(repeats), "--export-json", js,
                         shlex.join(cmd)], check=True, stdout=subprocess.DEVNULL,
                        stderr=subprocess.DEVNULL)
         with open(js) as f:
-            return json.load(f)["results"][0]["times"], cmd, "hyperfine"
-    walls = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        walls.append(time.perf_counter() - t0)
-    return walls, cmd, "subprocess"
+            walls = json.load(f)["results"][0]["times"]
+        how = "hyperfine"
+    return {"wall": walls, "cpu": cpus, "how": how}, cmd
 
 
 def err(tip, ref, peak):
@@ -397,7 +404,7 @@ def main():
 
     # The reference: kanegen radau5 at rtol 1e-12.
     ref_csv = os.path.join(tmp, "ref.csv")
-    _, cmd, _ = run_kanegen(a.kanegen, "kane1987_beam",
+    _, cmd = run_kanegen(a.kanegen, "kane1987_beam",
                          ["--rtol", "1e-12", "--atol", "1e-14", "--dt-out", str(a.dt_out)], ref_csv, 1)
     tg, ref = read_csv(ref_csv)
     assert np.allclose(tg, grid, atol=1e-9), "output grids differ"
@@ -411,16 +418,17 @@ def main():
               f"(two independent derivations of the same model)")
 
     # PyDy's solve, timed alone.
-    pydy_walls = []
+    pydy_walls, pydy_cpus = [], []
     for _ in range(a.pydy_repeats):
         sol, wall = pydy_solve(rhs, P, n, grid, "Radau", a.pydy_rtol, a.pydy_atol)
         pydy_walls.append(wall)
+        pydy_cpus.append(sol.cpu)
     e_pydy = err(tip_of(sol, eqs), ref, peak)
-    t_pydy = min(pydy_walls)
-    print(f"PyDy Cython RHS + scipy Radau rtol {a.pydy_rtol:g} atol {a.pydy_atol:g}: solve "
-          f"best {t_pydy * 1e3:.0f} ms, median {statistics.median(pydy_walls) * 1e3:.0f} ms "
-          f"({a.pydy_repeats} runs; {sol.nfev} RHS, {sol.njev} Jacobians, {sol.nlu} LU); "
-          f"error {e_pydy:.2e} of the peak")
+    t_pydy, c_pydy = min(pydy_walls), min(pydy_cpus)
+    print(f"PyDy Cython RHS + scipy Radau rtol {a.pydy_rtol:g} atol {a.pydy_atol:g}, solve alone "
+          f"({a.pydy_repeats} runs): wall best {t_pydy * 1e3:.0f} ms, median "
+          f"{statistics.median(pydy_walls) * 1e3:.0f} ms; CPU best {c_pydy * 1e3:.0f} ms "
+          f"({sol.nfev} RHS, {sol.njev} Jacobians, {sol.nlu} LU); error {e_pydy:.2e} of the peak")
 
     # kanegen, whole process, CSV written; error measured on that CSV.
     print(f"kanegen: the whole process `kanegen simulate kane1987_beam --rtol R --atol A "
@@ -430,22 +438,24 @@ def main():
         rt, at = pair.split(":")
         out = os.path.join(tmp, f"k_{rt}_{at}.csv")
         args = ["--rtol", rt, "--atol", at, "--dt-out", str(a.dt_out)]
-        walls, _, how = run_kanegen(a.kanegen, "kane1987_beam", args, out, a.repeats)
+        t, _ = run_kanegen(a.kanegen, "kane1987_beam", args, out, a.repeats)
         _, tip = read_csv(out)
         e = err(tip, ref, peak)
-        tb, tm = min(walls), statistics.median(walls)
+        tb, tm, cb = min(t["wall"]), statistics.median(t["wall"]), min(t["cpu"])
         ok = e <= e_pydy
-        print(f"  rtol {rt} atol {at}: best {tb * 1e3:.2f} ms, median {tm * 1e3:.2f} ms ({how}), "
-              f"error {e:.2e}{'  <= PyDy error' if ok else ''}")
+        print(f"  rtol {rt} atol {at}: wall best {tb * 1e3:.2f} ms, median {tm * 1e3:.2f} ms "
+              f"({t['how']}); CPU best {cb * 1e3:.2f} ms; error {e:.2e}"
+              f"{'  <= PyDy error' if ok else ''}")
         if ok and (best is None or tb < best[1]):
-            best = (pair, tb, tm, e)
+            best = (pair, tb, tm, cb, e)
     if best is None:
         print("no kanegen setting tried reached PyDy's error")
         return 1
-    pair, tb, tm, e = best
+    pair, tb, tm, cb, e = best
     print(f"fastest kanegen at equal or smaller error: rtol:atol {pair} ({e:.2e} <= {e_pydy:.2e}); "
-          f"PyDy solve / kanegen whole process = {t_pydy / tb:.0f}x (best/best), "
-          f"{statistics.median(pydy_walls) / tm:.0f}x (median/median)")
+          f"PyDy solve / kanegen whole process = {t_pydy / tb:.0f}x wall (best/best), "
+          f"{statistics.median(pydy_walls) / tm:.0f}x wall (median/median), "
+          f"{c_pydy / cb:.0f}x CPU (best/best)")
     print(f"load average after: {os.getloadavg()[0]:.2f}")
     return 0
 
