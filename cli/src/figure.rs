@@ -37,6 +37,8 @@ pub enum Style {
     Dotted,
     /// Filled circles, no line.
     Markers,
+    /// Larger filled circles ringed in black, no line: a point singled out.
+    Highlight,
 }
 
 /// One curve of a [`Spec`].
@@ -477,6 +479,11 @@ where
                                 )
                                 .map_err(|x| x.to_string())?;
                         }
+                        Style::Highlight => {
+                            chart
+                                .draw_series(piece.iter().flat_map(|&q| highlight(q, c.color)))
+                                .map_err(|x| x.to_string())?;
+                        }
                         Style::Solid => {
                             chart
                                 .draw_series(LineSeries::new(piece, stroke(c)))
@@ -549,6 +556,15 @@ fn stroke(c: &Curve<'_>) -> ShapeStyle {
     }
 }
 
+/// A highlighted point at [`SCALE`]: a filled circle of radius 6 px ringed in black (it covers
+/// the 4 px markers of a curve through the same point, and stays visible in its colour).
+fn highlight<C: Copy>(at: C, color: RGBColor) -> [Circle<C, u32>; 2] {
+    [
+        Circle::new(at, 6 * SCALE, color.filled()),
+        Circle::new(at, 6 * SCALE, BLACK.stroke_width(SCALE + SCALE / 2)),
+    ]
+}
+
 /// The legend sample of a curve, starting at `at` (left end, vertical middle).
 fn draw_sample<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
@@ -561,6 +577,9 @@ where
     let s = SCALE as i32;
     let r = match c.style {
         Style::Markers => area.draw(&Circle::new((x + 12 * s, y), 4 * SCALE, c.color.filled())),
+        Style::Highlight => highlight((x + 12 * s, y), c.color)
+            .into_iter()
+            .try_for_each(|e| area.draw(&e)),
         Style::Solid => area.draw(&PathElement::new(vec![(x, y), (x + 24 * s, y)], stroke(c))),
         Style::Dashed | Style::Dotted => {
             let (on, off) = if c.style == Style::Dashed {

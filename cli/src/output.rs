@@ -258,6 +258,9 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Draw markers instead of a line.
     pub markers: bool,
+    /// Draw the markers enlarged and ringed in black (a point singled out, e.g. the
+    /// paper's choice on a work-precision diagram).
+    pub highlight: bool,
 }
 
 impl Series {
@@ -268,6 +271,7 @@ impl Series {
             label: label.to_string(),
             points: thin(points, max_points),
             markers: false,
+            highlight: false,
         }
     }
 
@@ -277,6 +281,15 @@ impl Series {
             label: label.to_string(),
             points,
             markers: true,
+            highlight: false,
+        }
+    }
+
+    /// Enlarged markers ringed in black at `points`: stand out over the curves under them.
+    pub fn highlight(label: &str, points: Vec<(f64, f64)>) -> Series {
+        Series {
+            highlight: true,
+            ..Series::markers(label, points)
         }
     }
 }
@@ -385,7 +398,9 @@ fn spec(p: &Panel) -> Spec<'_> {
                 label: first.then_some(s.label.as_str()),
                 points: &s.points,
                 color: COLORS[k % COLORS.len()],
-                style: if s.markers {
+                style: if s.highlight {
+                    Style::Highlight
+                } else if s.markers {
                     Style::Markers
                 } else {
                     Style::Solid

@@ -533,8 +533,8 @@ impl WorkPrecision {
         }
         if let Some(p) = self.paper_point() {
             let label = "paper: Wilson-θ, h = 1e-4 s";
-            time.push(Series::markers(label, vec![(p.error, p.time_s)]));
-            work.push(Series::markers(
+            time.push(Series::highlight(label, vec![(p.error, p.time_s)]));
+            work.push(Series::highlight(
                 label,
                 vec![(p.error, p.stats.rhs_evals as f64)],
             ));
