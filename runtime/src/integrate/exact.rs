@@ -34,34 +34,112 @@ use crate::{Model, Motion};
 
 type C64 = Complex<f64>;
 
+/// Samples between two direct evaluations of the phasors e^{λ τ} (see [`Phasors`]).
+const REANCHOR: usize = 32;
+
+/// The phasors e^{λ_k τ} of the last evaluation, reused for the next one.
+///
+/// Dense output asks for equally spaced times (t0 + j·dt, each rounded), so after two
+/// gaps of (nearly) the same δ the next phasors are the last ones times e^{λ δ}: one
+/// complex product per mode instead of an exp and a sin_cos of a large argument. A gap d
+/// that differs from δ by rounding is taken exactly to first order, e^{λ d} =
+/// e^{λ δ} (1 + λ (d − δ)), allowed only while max |λ (d − δ)| ≤ 1e-8, so the neglected
+/// term is below 5e-17, under the rounding of the products. Every [`REANCHOR`] samples,
+/// and on any other gap, the phasors are evaluated directly: the recurrence adds at most a
+/// few ε per sample, ≤ ~100 ε relative over a run of [`REANCHOR`], against the ε|λ|τ
+/// that rounding τ itself costs a direct evaluation.
+#[derive(Default)]
+struct Phasors {
+    /// τ of `z`, or `None` before the first evaluation.
+    tau: Option<f64>,
+    /// e^{λ_k τ}.
+    z: Vec<C64>,
+    /// The gap of the last evaluation (τ minus the τ before it).
+    gap: f64,
+    /// δ and e^{λ_k δ} of the recurrence, once computed.
+    step: Option<(f64, Vec<C64>)>,
+    /// Samples since the last direct evaluation.
+    since: usize,
+}
+
 /// The modal form of the solution after the ramp (see the module documentation).
 struct Modal {
     /// Time the modal coordinates refer to (the end of the ramp).
     t_start: f64,
     /// Eigenvalues λ_k of A, one of each conjugate pair.
     lambda: Vec<C64>,
-    /// w_ik = V_ik c_k (doubled for a pair), column-major 2n × (kept λ) (rows: q then u).
-    w: Vec<C64>,
+    /// max_k |λ_k|.
+    lambda_max: f64,
+    /// Re and Im of w_ik = V_ik c_k (doubled for a pair), column-major 2n × (kept λ)
+    /// (rows: q then u), stored apart so that a sample is two contiguous axpys per mode.
+    wr: Vec<f64>,
+    wi: Vec<f64>,
     /// Static solution y_p = (−K⁻¹f₀, 0).
     yp: Vec<f64>,
     /// Largest real part of the eigenvalues (growth of the fastest-growing mode).
     growth: f64,
+    /// The phasors of the last sample (`eval` takes `&self`, as `interpolate` does).
+    phasors: std::cell::RefCell<Phasors>,
+}
+
+fn exp_all(lambda: &[C64], tau: f64, z: &mut Vec<C64>) {
+    z.clear();
+    z.extend(lambda.iter().map(|l| {
+        let (s, c) = (l.im * tau).sin_cos();
+        let r = (l.re * tau).exp();
+        C64::new(r * c, r * s)
+    }));
 }
 
 impl Modal {
+    /// Bring the phasors to τ (see [`Phasors`]).
+    fn advance(&self, p: &mut Phasors, tau: f64) {
+        let Some(prev) = p.tau else {
+            exp_all(&self.lambda, tau, &mut p.z);
+            p.tau = Some(tau);
+            return;
+        };
+        let d = tau - prev;
+        let near = |a: f64, b: f64| self.lambda_max * (a - b).abs() <= 1e-8;
+        let reuse = p.since + 1 < REANCHOR && d != 0.0;
+        match &p.step {
+            Some((delta, e)) if reuse && near(d, *delta) => {
+                let dd = d - delta;
+                for ((z, e), l) in p.z.iter_mut().zip(e).zip(&self.lambda) {
+                    *z *= e * (C64::new(1.0, 0.0) + l * dd);
+                }
+                p.since += 1;
+            }
+            _ => {
+                exp_all(&self.lambda, tau, &mut p.z);
+                p.since = 0;
+                if d != 0.0 && near(d, p.gap) {
+                    let mut e = Vec::with_capacity(self.lambda.len());
+                    exp_all(&self.lambda, d, &mut e);
+                    p.step = Some((d, e));
+                }
+            }
+        }
+        p.gap = d;
+        p.tau = Some(tau);
+    }
+
     /// (q, u)(t) into `q` and `u` (length n each).
     fn eval(&self, t: f64, q: &mut [f64], u: &mut [f64]) {
         let (m, n) = (self.yp.len(), q.len());
-        let tau = t - self.t_start;
+        let mut p = self.phasors.borrow_mut();
+        self.advance(&mut p, t - self.t_start);
         q.copy_from_slice(&self.yp[..n]);
         u.copy_from_slice(&self.yp[n..]);
-        for (k, l) in self.lambda.iter().enumerate() {
-            let (s, c) = (l.im * tau).sin_cos();
-            let r = (l.re * tau).exp();
-            let (er, ei) = (r * c, r * s);
-            let (wq, wu) = self.w[k * m..(k + 1) * m].split_at(n);
-            for (yi, w) in q.iter_mut().zip(wq).chain(u.iter_mut().zip(wu)) {
-                *yi += w.re * er - w.im * ei;
+        for (k, z) in p.z.iter().enumerate() {
+            let (er, ei) = (z.re, z.im);
+            let (wrq, wru) = self.wr[k * m..(k + 1) * m].split_at(n);
+            let (wiq, wiu) = self.wi[k * m..(k + 1) * m].split_at(n);
+            for ((y, a), b) in q.iter_mut().zip(wrq).zip(wiq) {
+                *y += a * er - b * ei;
+            }
+            for ((y, a), b) in u.iter_mut().zip(wru).zip(wiu) {
+                *y += a * er - b * ei;
             }
         }
     }
@@ -265,7 +343,7 @@ fn decompose(model: &dyn Model, n: usize, t: f64, y0: &[f64], t_stop: f64) -> Op
     if upper != lower {
         return None;
     }
-    let (mut kept, mut w) = (Vec::new(), Vec::new());
+    let (mut kept, mut wr, mut wi) = (Vec::new(), Vec::new(), Vec::new());
     for (kk, l) in lambda.iter().enumerate() {
         let weight = if l.im > thr {
             2.0
@@ -277,19 +355,25 @@ fn decompose(model: &dyn Model, n: usize, t: f64, y0: &[f64], t_stop: f64) -> Op
         kept.push(*l);
         for i in 0..n2 {
             let unscale = if i < n { 1.0 } else { ws };
-            w.push(v[(i, kk)] * coeffs[kk] * (weight * unscale));
+            let w = v[(i, kk)] * coeffs[kk] * (weight * unscale);
+            wr.push(w.re);
+            wi.push(w.im);
         }
     }
     let mut yp = vec![0.0; n2];
     yp[..n].copy_from_slice(qp.as_slice());
     let lambda = kept;
     let growth = lambda.iter().fold(f64::NEG_INFINITY, |g, l| g.max(l.re));
+    let lambda_max = lambda.iter().fold(0.0f64, |s, l| s.max(l.norm()));
     let modal = Modal {
         t_start: t,
         lambda,
-        w,
+        lambda_max,
+        wr,
+        wi,
         yp,
         growth,
+        phasors: Default::default(),
     };
     // The paired form must give back y(t).
     let (mut q, mut u) = (vec![0.0; n], vec![0.0; n]);
@@ -432,5 +516,71 @@ impl Integrator for ExactLinear {
 
     fn stability_polynomial(&self) -> Option<&[f64]> {
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A modal form with a slow, a stiff, a growing and a real mode (n = 2, m = 4).
+    fn modal(stiff: f64) -> Modal {
+        let lambda = vec![
+            C64::new(-0.01, 3.0),
+            C64::new(0.0, stiff),
+            C64::new(0.02, 40.0),
+            C64::new(-5.0, 0.0),
+        ];
+        let m = 4;
+        let wr: Vec<f64> = (0..m * lambda.len())
+            .map(|i| (i as f64 * 0.37).sin())
+            .collect();
+        let wi: Vec<f64> = (0..m * lambda.len())
+            .map(|i| (i as f64 * 0.91).cos())
+            .collect();
+        Modal {
+            t_start: 5.0,
+            lambda_max: stiff.max(40.0),
+            lambda,
+            wr,
+            wi,
+            yp: vec![0.1, -0.2, 0.0, 0.0],
+            growth: 0.02,
+            phasors: Default::default(),
+        }
+    }
+
+    /// The recurrence over equally spaced (rounded) times, with re-anchoring, a jump back
+    /// and an irregular gap, agrees with a direct evaluation at every sample to rounding:
+    /// that of the direct evaluation's phase argument, ε |λ| τ (τ ≤ 15 here).
+    #[test]
+    fn phasor_recurrence_matches_direct_evaluation() {
+        for stiff in [60.0, 2.4e4] {
+            let worst = recurrence_against_direct(stiff);
+            assert!(
+                worst < 4.0 * f64::EPSILON * stiff * 15.0,
+                "{stiff}: {worst:e}"
+            );
+        }
+    }
+
+    fn recurrence_against_direct(stiff: f64) -> f64 {
+        let (a, direct) = (modal(stiff), modal(stiff));
+        let (mut q, mut u, mut qd, mut ud) = ([0.0; 2], [0.0; 2], [0.0; 2], [0.0; 2]);
+        let mut times: Vec<f64> = (500..=2000).map(|k| k as f64 * 0.01).collect();
+        times.extend([7.3, 7.31, 7.3137, 19.0]);
+        let mut worst = 0.0f64;
+        for t in times {
+            a.eval(t, &mut q, &mut u);
+            *direct.phasors.borrow_mut() = Phasors::default();
+            direct.eval(t, &mut qd, &mut ud);
+            let scale = qd.iter().chain(&ud).fold(1.0f64, |s, x| s.max(x.abs()));
+            for (x, y) in q.iter().chain(&u).zip(qd.iter().chain(&ud)) {
+                worst = worst.max((x - y).abs() / scale);
+            }
+        }
+        assert!(a.phasors.borrow().step.is_some());
+        eprintln!("|λ| ≤ {stiff}: {worst:e}");
+        worst
     }
 }
