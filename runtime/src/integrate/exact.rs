@@ -60,6 +60,8 @@ struct Phasors {
     step: Option<(f64, Vec<C64>)>,
     /// Samples since the last direct evaluation.
     since: usize,
+    /// Scratch for y = (q, u).
+    y: Vec<f64>,
 }
 
 /// The modal form of the solution after the ramp (see the module documentation).
@@ -126,22 +128,26 @@ impl Modal {
 
     /// (q, u)(t) into `q` and `u` (length n each).
     fn eval(&self, t: f64, q: &mut [f64], u: &mut [f64]) {
-        let (m, n) = (self.yp.len(), q.len());
-        let mut p = self.phasors.borrow_mut();
-        self.advance(&mut p, t - self.t_start);
-        q.copy_from_slice(&self.yp[..n]);
-        u.copy_from_slice(&self.yp[n..]);
-        for (k, z) in p.z.iter().enumerate() {
+        let n = q.len();
+        let mut guard = self.phasors.borrow_mut();
+        let p = &mut *guard;
+        self.advance(p, t - self.t_start);
+        let m = self.yp.len();
+        p.y.clear();
+        p.y.extend_from_slice(&self.yp);
+        let y = &mut p.y[..m];
+        for ((z, wr), wi) in
+            p.z.iter()
+                .zip(self.wr.chunks_exact(m))
+                .zip(self.wi.chunks_exact(m))
+        {
             let (er, ei) = (z.re, z.im);
-            let (wrq, wru) = self.wr[k * m..(k + 1) * m].split_at(n);
-            let (wiq, wiu) = self.wi[k * m..(k + 1) * m].split_at(n);
-            for ((y, a), b) in q.iter_mut().zip(wrq).zip(wiq) {
-                *y += a * er - b * ei;
-            }
-            for ((y, a), b) in u.iter_mut().zip(wru).zip(wiu) {
+            for ((y, a), b) in y.iter_mut().zip(wr).zip(wi) {
                 *y += a * er - b * ei;
             }
         }
+        q.copy_from_slice(&y[..n]);
+        u.copy_from_slice(&y[n..]);
     }
 }
 

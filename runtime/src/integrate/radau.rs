@@ -168,15 +168,19 @@ struct Jacobian {
 }
 
 impl Jacobian {
+    #[inline(never)]
     fn index_nonzeros(&mut self, n: usize) {
         for (nz, a) in [(&mut self.m_nz, &self.m), (&mut self.fu_nz, &self.fu)] {
             nz.clear();
-            nz.extend(
-                a.iter()
-                    .enumerate()
-                    .filter(|(_, v)| **v != 0.0)
-                    .map(|(k, v)| (k % n, k / n, *v)),
-            );
+            // Column by column (no division per entry: this runs on every new Jacobian).
+            for (c, col) in a.chunks_exact(n.max(1)).enumerate() {
+                nz.extend(
+                    col.iter()
+                        .enumerate()
+                        .filter(|(_, v)| **v != 0.0)
+                        .map(|(r, v)| (r, c, *v)),
+                );
+            }
         }
     }
 }
@@ -200,6 +204,9 @@ struct DenseLu<T> {
 
 impl<T: ComplexField<RealField = f64> + Copy> DenseLu<T> {
     /// Factor `a` (n × n, column-major); `None` when a pivot is zero.
+    // This and the step's other parts are kept out of line: inlined into the one large
+    // `Integrator::step` they ran ~6 % more instructions (callgrind, spin-up ramp).
+    #[inline(never)]
     fn new(n: usize, mut a: Vec<T>) -> Option<Self> {
         let mut piv = vec![0; n];
         for k in 0..n {
@@ -220,15 +227,18 @@ impl<T: ComplexField<RealField = f64> + Copy> DenseLu<T> {
                 }
             }
             let inv = T::one() / a[k + k * n];
-            for i in k + 1..n {
-                a[i + k * n] *= inv;
+            for x in &mut a[k * n + k + 1..(k + 1) * n] {
+                *x *= inv;
             }
-            for j in k + 1..n {
-                let akj = a[k + j * n];
+            // Columns j > k: a[k+1.., j] −= l_k a[k, j], over slices (no bounds checks in
+            // the inner loop; the same operations in the same order).
+            let (left, right) = a.split_at_mut((k + 1) * n);
+            let lk = &left[k * n + k + 1..];
+            for col in right.chunks_exact_mut(n) {
+                let akj = col[k];
                 if akj != T::zero() {
-                    for i in k + 1..n {
-                        let lik = a[i + k * n];
-                        a[i + j * n] -= lik * akj;
+                    for (x, &l) in col[k + 1..].iter_mut().zip(lk) {
+                        *x -= l * akj;
                     }
                 }
             }
@@ -237,22 +247,26 @@ impl<T: ComplexField<RealField = f64> + Copy> DenseLu<T> {
     }
 
     /// Overwrite `b` with A⁻¹ b.
+    #[inline(never)]
     fn solve(&self, b: &mut [T]) {
         let (n, a) = (self.n, &self.lu);
         for (k, &p) in self.piv.iter().enumerate() {
             b.swap(k, p);
         }
+        // Over slices (no bounds checks in the inner loops; the same operations in order).
         for k in 0..n {
-            let bk = b[k];
-            for i in k + 1..n {
-                b[i] -= a[i + k * n] * bk;
+            let (head, tail) = b[..n].split_at_mut(k + 1);
+            let bk = head[k];
+            for (x, &l) in tail.iter_mut().zip(&a[k * n + k + 1..(k + 1) * n]) {
+                *x -= l * bk;
             }
         }
         for k in (0..n).rev() {
-            b[k] /= a[k + k * n];
-            let bk = b[k];
-            for i in 0..k {
-                b[i] -= a[i + k * n] * bk;
+            let (head, tail) = b[..n].split_at_mut(k);
+            tail[0] /= a[k + k * n];
+            let bk = tail[0];
+            for (x, &u) in head.iter_mut().zip(&a[k * n..k * n + k]) {
+                *x -= u * bk;
             }
         }
     }
@@ -477,6 +491,7 @@ impl Radau5 {
     }
 
     /// Evaluate the Jacobian pieces at the current point.
+    #[inline(never)]
     fn evaluate_jacobian(&mut self, model: &dyn Model) {
         let n = self.n;
         let (t, (q, u)) = (self.track.t, self.track.y.split_at(n));
@@ -517,6 +532,7 @@ impl Radau5 {
     }
 
     /// Factor σ²M − σ f_u − K for σ = γ/h and (α + iβ)/h, unless already done for (h, J).
+    #[inline(never)]
     fn factor(&mut self, h: f64) -> Result<(), IntegrateError> {
         if self
             .factors
@@ -572,6 +588,7 @@ impl Radau5 {
     }
 
     /// Simplified Newton for the stages of a step of size h (factorizations ready).
+    #[inline(never)]
     fn newton(&mut self, model: &dyn Model, h: f64) -> Result<NewtonOutcome, IntegrateError> {
         let n2 = 2 * self.n;
         let t = self.track.t;
@@ -683,6 +700,7 @@ impl Radau5 {
     }
 
     /// Solve the real system for g[0] and the complex one for g[1] + i g[2], in place.
+    #[inline(never)]
     fn solve_stages(&mut self, h: f64, g: &mut [Vec<f64>; 3]) {
         let n = self.n;
         let Some(f) = &self.factors else { return };
@@ -705,6 +723,7 @@ impl Radau5 {
 
     /// Hairer's error estimate (ESTRAD): ((γ/h) I − J)⁻¹ (F0 + Σ dᵢ Zᵢ / h), once more
     /// through F after a rejection or on the first step.
+    #[inline(never)]
     fn error_estimate(&mut self, model: &dyn Model, h: f64) -> Result<f64, IntegrateError> {
         let (n, n2) = (self.n, 2 * self.n);
         for (i, v) in self.f2.iter_mut().enumerate() {
@@ -756,6 +775,7 @@ impl Radau5 {
     }
 
     /// Accept the step of size h ending at t_new: new state, collocation polynomial, F0.
+    #[inline(never)]
     fn accept(&mut self, model: &dyn Model, h: f64, t_new: f64) -> Result<(), IntegrateError> {
         let (i_c1m1, i_c2m1, i_c1mc2) = (1.0 / (C1 - 1.0), 1.0 / (C2 - 1.0), 1.0 / (C1 - C2));
         let (i_c1, i_c2) = (1.0 / C1, 1.0 / C2);
