@@ -18,9 +18,12 @@
 //! the steps after T are as long as the end time allows (a step only ends to let the driver
 //! check for divergence: at most a doubling of the fastest-growing mode per step).
 //!
-//! The eigenvectors come from the complex Schur form of A (nalgebra) by back substitution,
-//! after scaling u by 1/ω_s (ω_s² = max |diag M⁻¹K|) so that ‖A‖ ~ ω_max rather than ω_max²
-//! (the eigenvalues of the slow transverse modes then carry an absolute error ~ε ω_max, not
+//! The eigenvalues come from the real Schur form of A (nalgebra), the eigenvectors from two
+//! steps of inverse iteration per eigenvalue on the n × n quadratic eigenproblem (should
+//! their residuals not be at rounding level: from the complex Schur form by back
+//! substitution, twice the work), after scaling u by 1/ω_s (ω_s² = max |diag M⁻¹K|) so
+//! that ‖A‖ ~ ω_max rather than ω_max² (the eigenvalues of the slow transverse modes then
+//! carry an absolute error ~ε ω_max, not
 //! ~ε ω_max²). The decomposition is accepted only if every eigenpair's residual and the
 //! reconstruction of y(T) are at rounding level; otherwise — a defective or nearly
 //! defective A, a singular K (a zero frequency), a model whose equations still change
@@ -292,42 +295,18 @@ fn decompose(model: &dyn Model, n: usize, t: f64, y0: &[f64], t_stop: f64) -> Op
         return None;
     }
     let ac = a.map(|x| C64::new(x, 0.0));
-    let (qs, ts) = nalgebra::Schur::try_new(ac.clone(), 1e-15, 10_000)?.unpack();
-    // Eigenvectors of the triangular T by back substitution, then V = Q X.
-    let mut x = DMatrix::<C64>::zeros(n2, n2);
-    let tiny = f64::EPSILON * norm;
-    for kk in 0..n2 {
-        let lk = ts[(kk, kk)];
-        x[(kk, kk)] = C64::new(1.0, 0.0);
-        for j in (0..kk).rev() {
-            let mut s = C64::new(0.0, 0.0);
-            for l in j + 1..=kk {
-                s += ts[(j, l)] * x[(l, kk)];
-            }
-            let mut d = ts[(j, j)] - lk;
-            if d.norm() < tiny {
-                d = C64::new(tiny, 0.0);
-            }
-            x[(j, kk)] = -s / d;
-        }
-    }
-    let mut v = qs * x;
-    for mut col in v.column_iter_mut() {
-        let nrm = col.norm();
-        if !(nrm.is_finite() && nrm > 0.0) {
-            return None;
-        }
-        col /= C64::new(nrm, 0.0);
-    }
-    let lambda: Vec<C64> = (0..n2).map(|i| ts[(i, i)]).collect();
-    // Every eigenpair at rounding level.
-    let av = &ac * &v;
-    for (kk, l) in lambda.iter().enumerate() {
-        let r = (av.column(kk) - v.column(kk) * *l).norm();
-        if r.is_nan() || r > 1e-10 * norm {
-            return None;
-        }
-    }
+    // Eigenpairs at rounding level: the fast way (real Schur, inverse iteration), else the
+    // complex Schur form.
+    let residuals_ok = |(lambda, v): &(Vec<C64>, DMatrix<C64>)| {
+        let av = &ac * v;
+        lambda.iter().enumerate().all(|(kk, l)| {
+            let r = (av.column(kk) - v.column(kk) * *l).norm();
+            r <= 1e-10 * norm
+        })
+    };
+    let (lambda, v) = eigen_real_schur(&a, &mk, &mc, ws)
+        .filter(residuals_ok)
+        .or_else(|| eigen_complex_schur(&ac, norm).filter(residuals_ok))?;
     // Modal coordinates of x(t) − x_p.
     let mut d0 = DVector::<C64>::zeros(n2);
     for i in 0..n {
@@ -391,6 +370,86 @@ fn decompose(model: &dyn Model, n: usize, t: f64, y0: &[f64], t_stop: f64) -> Op
         .zip(y0)
         .all(|(a, b)| (a - b).abs() <= 1e-9 * y_scale);
     ok.then_some(modal)
+}
+
+/// Unit eigenvectors of the balanced A (columns) and its eigenvalues, from the complex Schur
+/// form: eigenvectors of the triangular T by back substitution, then V = Q X.
+fn eigen_complex_schur(ac: &DMatrix<C64>, norm: f64) -> Option<(Vec<C64>, DMatrix<C64>)> {
+    let n2 = ac.nrows();
+    let (qs, ts) = nalgebra::Schur::try_new(ac.clone(), 1e-15, 10_000)?.unpack();
+    let mut x = DMatrix::<C64>::zeros(n2, n2);
+    let tiny = f64::EPSILON * norm;
+    for kk in 0..n2 {
+        let lk = ts[(kk, kk)];
+        x[(kk, kk)] = C64::new(1.0, 0.0);
+        for j in (0..kk).rev() {
+            let mut s = C64::new(0.0, 0.0);
+            for l in j + 1..=kk {
+                s += ts[(j, l)] * x[(l, kk)];
+            }
+            let mut d = ts[(j, j)] - lk;
+            if d.norm() < tiny {
+                d = C64::new(tiny, 0.0);
+            }
+            x[(j, kk)] = -s / d;
+        }
+    }
+    let mut v = qs * x;
+    normalize_columns(&mut v)?;
+    Some(((0..n2).map(|i| ts[(i, i)]).collect(), v))
+}
+
+/// The same from the real Schur form (eigenvalues only, a third of the complex form's
+/// work) and, per eigenvalue λ, two steps of inverse iteration on the n × n quadratic
+/// (λ² I − λ M⁻¹C − M⁻¹K) x = 0 that the eigenvectors (x, λ x / ω_s) of the balanced A
+/// satisfy. `None` when a solve fails; the caller checks the residuals either way.
+fn eigen_real_schur(
+    a: &DMatrix<f64>,
+    mk: &DMatrix<f64>,
+    mc: &DMatrix<f64>,
+    ws: f64,
+) -> Option<(Vec<C64>, DMatrix<C64>)> {
+    let (n, n2) = (mk.nrows(), a.nrows());
+    let lambda: Vec<C64> = nalgebra::Schur::try_new(a.clone(), 1e-15, 10_000)?
+        .complex_eigenvalues()
+        .iter()
+        .copied()
+        .collect();
+    let mut v = DMatrix::<C64>::zeros(n2, n2);
+    for (kk, &l) in lambda.iter().enumerate() {
+        let p = DMatrix::<C64>::from_fn(n, n, |i, j| {
+            let diag = if i == j { l * l } else { C64::new(0.0, 0.0) };
+            diag - l * mc[(i, j)] - C64::new(mk[(i, j)], 0.0)
+        });
+        let lu = p.lu();
+        // A start with no special direction, then two inverse-iteration steps.
+        let mut x = DVector::<C64>::from_fn(n, |i, _| C64::new(1.0 + 0.3 * (i as f64).sin(), 0.0));
+        for _ in 0..2 {
+            x = lu.solve(&x)?;
+            let nrm = x.norm();
+            if !(nrm.is_finite() && nrm > 0.0) {
+                return None;
+            }
+            x /= C64::new(nrm, 0.0);
+        }
+        for i in 0..n {
+            v[(i, kk)] = x[i];
+            v[(n + i, kk)] = l * x[i] / ws;
+        }
+    }
+    normalize_columns(&mut v)?;
+    Some((lambda, v))
+}
+
+fn normalize_columns(v: &mut DMatrix<C64>) -> Option<()> {
+    for mut col in v.column_iter_mut() {
+        let nrm = col.norm();
+        if !(nrm.is_finite() && nrm > 0.0) {
+            return None;
+        }
+        col /= C64::new(nrm, 0.0);
+    }
+    Some(())
 }
 
 impl Integrator for ExactLinear {
