@@ -23,12 +23,14 @@
 //! their residuals not be at rounding level: from the complex Schur form by back
 //! substitution, twice the work), after scaling u by 1/ω_s (ω_s² = max |diag M⁻¹K|) so
 //! that ‖A‖ ~ ω_max rather than ω_max² (the eigenvalues of the slow transverse modes then
-//! carry an absolute error ~ε ω_max, not
-//! ~ε ω_max²). The decomposition is accepted only if every eigenpair's residual and the
-//! reconstruction of y(T) are at rounding level; otherwise — a defective or nearly
-//! defective A, a singular K (a zero frequency), a model whose equations still change
-//! after T, a free hub, a nonlinear or varying-mass model — the run simply continues with
-//! `radau5`, whose results it then reproduces exactly.
+//! carry an absolute error ~ε ω_max, not ~ε ω_max²). The decomposition is accepted only if
+//! every eigenpair's residual and the reconstruction of y(T) are at rounding level;
+//! otherwise — a defective or nearly defective A, a singular K (a zero frequency), a model
+//! whose equations still change after T, a free hub, a nonlinear or varying-mass model —
+//! the run simply continues with `radau5`, whose results it then reproduces exactly.
+//!
+//! The samples after T cost one complex product per mode for the phasors e^{λ_k τ} at
+//! equally spaced times (see [`Phasors`]) and one axpy per mode over y = (q, u).
 
 use nalgebra::{Complex, DMatrix, DVector};
 
