@@ -203,6 +203,10 @@ pub enum Command {
         /// End time, s (default: the model's).
         #[arg(long)]
         t_end: Option<f64>,
+        /// Comma-separated rtols of the adaptive methods (default: half-decade steps
+        /// 1e-3, 3e-4, …, 1e-11), e.g. `--rtols 7e-7,5e-7,3e-7`.
+        #[arg(long, value_delimiter = ',')]
+        rtols: Vec<f64>,
         /// CSV output: method, setting, error, time_s, steps, rhs_evals.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -355,6 +359,7 @@ fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
             set,
             methods,
             t_end,
+            rtols,
             out: csv_path,
             plot,
         } => cmd_work_precision(
@@ -362,7 +367,7 @@ fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
             &mut out,
             (&model, &set),
             &methods,
-            t_end,
+            (t_end, &rtols),
             (csv_path.as_ref(), plot.as_ref()),
         ),
         Command::Stability { json, quick } => cmd_stability(models, &mut out, json, quick),
@@ -586,14 +591,15 @@ fn parse_methods(methods: &[String]) -> Result<Vec<kanegen_runtime::Method>, Str
         .collect()
 }
 
-/// `kanegen work-precision`: error against run time per integrator; `(csv, plot)` are the
-/// optional files, whose paths are reported on stderr after the table.
+/// `kanegen work-precision`: error against run time per integrator; `(t_end, rtols)` are
+/// the end time and the adaptive methods' ladder when given (an empty list: the default);
+/// `(csv, plot)` are the optional files, whose paths are reported on stderr after the table.
 fn cmd_work_precision(
     models: &Registry<'_>,
     out: &mut impl Write,
     model: (&str, &[crate::scene::Setting]),
     methods: &[String],
-    t_end: Option<f64>,
+    (t_end, rtols): (Option<f64>, &[f64]),
     (csv_path, plot): (Option<&PathBuf>, Option<&PathBuf>),
 ) -> Result<(), String> {
     let loaded = crate::scene::Loaded::open(models, model.0)?;
@@ -601,6 +607,7 @@ fn cmd_work_precision(
     let m = scene.model();
     let mut opts = crate::workprecision::WpOptions {
         t_end,
+        rtols: (!rtols.is_empty()).then(|| rtols.to_vec()),
         ..Default::default()
     };
     if !methods.is_empty() {

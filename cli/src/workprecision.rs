@@ -5,7 +5,7 @@
 //!   `dop853`), each stepping onto every output time (no interpolation); their agreement
 //!   is reported and must lie far below the errors measured.
 //! - For each method a **ladder**: fixed steps ([`FIXED_LADDER`]) or tolerances
-//!   ([`TOLERANCE_LADDER`], atol = rtol × [`ATOL_SCALE`]). A ladder stops once the error is
+//!   ([`TOLERANCE_LADDER`] or `--rtols`, atol = rtol × [`ATOL_SCALE`]). A ladder stops once the error is
 //!   below 1e-11 or a run takes longer than the time budget.
 //! - **Error** = max over the output times of |tip − tip_ref| / max |tip_ref| (the samples
 //!   come from each method's dense output, as `kanegen simulate --dt-out` gives them); the
@@ -29,8 +29,13 @@ use kanegen_runtime::model::{Model, Motion};
 
 /// Steps of the fixed-step methods, s (a 1-2-5 ladder that contains the paper's 1e-4 s).
 pub const FIXED_LADDER: [f64; 10] = [1e-2, 5e-3, 2e-3, 1e-3, 5e-4, 2e-4, 1e-4, 5e-5, 2e-5, 1e-5];
-/// Relative tolerances of the adaptive methods.
-pub const TOLERANCE_LADDER: [f64; 9] = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11];
+/// Relative tolerances of the adaptive methods: half-decade steps (1, 3 per decade), so
+/// that a measured point lies within a factor ~3 of any error on a curve (a user aiming at
+/// a given error picks an rtol between decades).
+pub const TOLERANCE_LADDER: [f64; 17] = [
+    1e-3, 3e-4, 1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 3e-8, 1e-8, 3e-9, 1e-9, 3e-10, 1e-10,
+    3e-11, 1e-11,
+];
 /// atol = rtol × this (the generalized coordinates of the scenes are of order 1e-3–1).
 pub const ATOL_SCALE: f64 = 1e-3;
 /// The paper's integrator and step (Jiang & Li 2006: Wilson-θ, 1e-4 s).
@@ -49,6 +54,8 @@ pub struct WpOptions {
     pub intervals: usize,
     /// A ladder stops after a warm-up run longer than this, s.
     pub run_budget: f64,
+    /// Tolerances of the adaptive methods in place of [`TOLERANCE_LADDER`] (`--rtols`).
+    pub rtols: Option<Vec<f64>>,
 }
 
 impl Default for WpOptions {
@@ -58,6 +65,7 @@ impl Default for WpOptions {
             t_end: None,
             intervals: 2000,
             run_budget: 3.0,
+            rtols: None,
         }
     }
 }
@@ -360,6 +368,11 @@ pub fn run(model: &dyn Model, o: &WpOptions) -> Result<WorkPrecision, String> {
     if !(t_end.is_finite() && t_end > 0.0) {
         return Err(format!("--t-end must be a finite number > 0, got {t_end}"));
     }
+    if let Some(r) = &o.rtols
+        && (r.is_empty() || !r.iter().all(|x| x.is_finite() && *x > 0.0 && *x < 1.0))
+    {
+        return Err(format!("--rtols must be numbers in (0, 1), got {r:?}"));
+    }
     let intervals = o.intervals.max(1);
     let grid = (t_end, t_end / intervals as f64);
     let weights = tip_weights(model)?;
@@ -370,7 +383,7 @@ pub fn run(model: &dyn Model, o: &WpOptions) -> Result<WorkPrecision, String> {
     for &method in &o.methods {
         let name = method.as_str();
         let ladder: &[f64] = if method.is_adaptive() {
-            &TOLERANCE_LADDER
+            o.rtols.as_deref().unwrap_or(&TOLERANCE_LADDER)
         } else {
             &FIXED_LADDER
         };
@@ -473,6 +486,15 @@ impl WorkPrecision {
         let (a, b) = (pts[k - 1], pts[k]);
         let s = (target.ln() - a.error.ln()) / (b.error.ln() - a.error.ln());
         TimeTo::Interpolated((a.time_s.ln() + s * (b.time_s.ln() - a.time_s.ln())).exp())
+    }
+
+    /// The cheapest measured point of `method` whose error is at most `target` (no
+    /// interpolation: a run that was actually timed).
+    pub fn cheapest_at_most(&self, method: &str, target: f64) -> Option<&Point> {
+        self.method_points(method)
+            .into_iter()
+            .filter(|p| p.error <= target)
+            .min_by(|a, b| a.time_s.total_cmp(&b.time_s))
     }
 
     /// The method with the smallest time to `target`, and that time.
@@ -672,6 +694,17 @@ impl WorkPrecision {
                 None => {
                     let _ = writeln!(s);
                 }
+            }
+            if let Some(q) = self.cheapest_at_most(m, err) {
+                let _ = writeln!(
+                    s,
+                    "  measured (no interpolation): the cheapest {m} run with tip error ≤ \
+                     {err:.3e} is setting {:e}, tip error {:.3e} in {:.3e} s: {:.0}× faster",
+                    q.setting,
+                    q.error,
+                    q.time_s,
+                    time / q.time_s
+                );
             }
         }
         s

@@ -14,6 +14,7 @@ fn study_on_a_problem_with_an_exact_solution() {
         t_end: Some(2.0),
         intervals: 200,
         run_budget: 0.5,
+        rtols: None,
     };
     let wp = run(&model, &opts).unwrap();
     // The two reference methods agree far below every measured error.
@@ -74,6 +75,7 @@ fn time_to_a_target_is_interpolated_on_the_log_log_curve() {
         t_end: Some(0.5),
         intervals: 10,
         run_budget: 0.01,
+        rtols: None,
     };
     let mut wp = run(&model, &opts).unwrap();
     wp.points = vec![
@@ -90,6 +92,10 @@ fn time_to_a_target_is_interpolated_on_the_log_log_curve() {
     assert_eq!(wp.time_to("a", 1e-6), TimeTo::NotReached(1e-4));
     assert_eq!(wp.time_to("b", 1e-6), TimeTo::AtMost(5.0));
     assert_eq!(wp.fastest(1e-3), Some(("b", 5.0)));
+    // The measured counterpart: the cheapest run actually at or below the target.
+    let q = wp.cheapest_at_most("a", 1e-3).expect("a point below 1e-3");
+    assert_eq!((q.error, q.time_s), (1e-4, 100.0));
+    assert!(wp.cheapest_at_most("a", 1e-6).is_none());
 }
 
 #[test]
