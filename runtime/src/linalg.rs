@@ -392,6 +392,19 @@ impl MassSolver {
     }
 }
 
+/// The inverse of a column-major n × n matrix (LU with partial pivoting); `None` when it
+/// is singular or not finite. What a model with run-time parameters computes once per
+/// parameter set where a folded model has the inverse in its coefficients.
+pub fn inverse(n: usize, m: &[f64]) -> Option<Vec<f64>> {
+    let a = nalgebra::DMatrix::from_column_slice(n, n, &m[..n * n]);
+    let inv = a.lu().try_inverse()?;
+    inv.iter()
+        .all(|x| x.is_finite())
+        .then(|| inv.as_slice().to_vec())
+}
+
+pub use kanegen_core::gains::{NO_COMPOUND, gains};
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -486,16 +499,3 @@ mod tests {
         );
     }
 }
-
-/// The inverse of a column-major n × n matrix (LU with partial pivoting); `None` when it
-/// is singular or not finite. What a model with run-time parameters computes once per
-/// parameter set where a folded model has the inverse in its coefficients.
-pub fn inverse(n: usize, m: &[f64]) -> Option<Vec<f64>> {
-    let a = nalgebra::DMatrix::from_column_slice(n, n, &m[..n * n]);
-    let inv = a.lu().try_inverse()?;
-    inv.iter()
-        .all(|x| x.is_finite())
-        .then(|| inv.as_slice().to_vec())
-}
-
-pub use kanegen_core::gains::{NO_COMPOUND, gains};
