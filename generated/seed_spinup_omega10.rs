@@ -1395,11 +1395,20 @@ impl kanegen_runtime::Model for Model {
         u: &[f64],
         u_dot: &[f64],
     ) -> Option<f64> {
+        self.required_torque_at_spin(spin_law(t), q, u, u_dot)
+    }
+    fn required_torque_at_spin(
+        &self,
+        spin: (f64, f64),
+        q: &[f64],
+        u: &[f64],
+        u_dot: &[f64],
+    ) -> Option<f64> {
         let q = &q[..9];
         let u = &u[..9];
         let u_dot = &u_dot[..9];
         let mut out = [0.0f64; 1];
-        let (omega, omega_dot) = spin_law(t);
+        let (omega, omega_dot) = spin;
         let q_stretch_x_1_1 = q[0];
         let u_stretch_x_1_1 = u[0];
         let q_stretch_x_2_1 = q[1];

@@ -195,6 +195,13 @@ fn set_steady_rate_equals_model_with_rate_folded_in() {
         rel_close(&ca, &cb, 1e-12).unwrap_or_else(|e| panic!("column {}: {e}", a.table.header[c]));
     }
     assert!((a.max_tip() - b.max_tip()).abs() <= 1e-12 * a.max_tip());
+    // The torque the hub must exert under the set law is reported (the base model's hub
+    // row at the set (ω, ω̇)), and compared above with the file that has 12 folded in.
+    let tau = a.table.column("torque").unwrap();
+    assert!(
+        tau.iter().all(|x| x.is_finite()) && tau.iter().any(|x| *x != 0.0),
+        "{tau:?}"
+    );
     // And the rate did change the run: not the file's 10 rad/s.
     let c = run_scene(base.model(), &opts).unwrap();
     let (wa, wc) = (

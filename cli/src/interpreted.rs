@@ -28,6 +28,8 @@ pub struct Interpreted {
     omega_dot: Sym,
     progs: Programs,
     acceleration: Option<Program>,
+    /// τ_req of a prescribed hub and the generalized-acceleration symbols it reads.
+    required: Option<(Program, Vec<Sym>)>,
     tables: Option<OutputTables>,
     spin: &'static SpinMatrices,
     source: (&'static str, &'static str),
@@ -88,8 +90,12 @@ impl Interpreted {
             .acceleration
             .as_ref()
             .map(|ids| Program::build(&eom.graph, ids));
+        let required = eom
+            .required_torque
+            .map(|id| (Program::build(&eom.graph, &[id]), eom.ud.clone()));
         Interpreted {
             info: Box::leak(Box::new(info)),
+            required,
             law: SpinUp::of(spec.hub.motion),
             free: eom.free_hub,
             symbols: eom.graph.symbol_count(),
@@ -224,6 +230,25 @@ impl Model for Interpreted {
                 }
             }
         }
+    }
+    fn required_torque(&self, t: f64, q: &[f64], u: &[f64], u_dot: &[f64]) -> Option<f64> {
+        self.required_torque_at_spin(self.spin_at(t), q, u, u_dot)
+    }
+    fn required_torque_at_spin(
+        &self,
+        spin: (f64, f64),
+        q: &[f64],
+        u: &[f64],
+        u_dot: &[f64],
+    ) -> Option<f64> {
+        let (p, ud) = self.required.as_ref()?;
+        let mut vals = self.values(spin, q, Some(u), None);
+        for (&s, &a) in ud.iter().zip(u_dot) {
+            vals[s as usize] = a;
+        }
+        let mut out = [0.0];
+        p.eval(&vals, &mut out);
+        Some(out[0])
     }
     fn source(&self) -> Option<(&'static str, &'static str)> {
         Some(self.source)

@@ -984,7 +984,7 @@ impl<'a> ModelEmitter<'a> {
         let (acc, rest): (Vec<Sym>, Vec<Sym>) = inputs
             .iter()
             .partition(|&&s| matches!(eom.symbols[s as usize], SymbolKind::Acceleration(_)));
-        let pro = prologue(eom, &rest, names, false);
+        let pro = prologue(eom, &rest, names, true);
         let mut loads = TokenStream::new();
         for &s in &acc {
             if let SymbolKind::Acceleration(i) = eom.symbols[s as usize] {
@@ -1004,11 +1004,10 @@ impl<'a> ModelEmitter<'a> {
         };
         let uses_q = reads(|k| matches!(k, SymbolKind::Coordinate(_)));
         let uses_u = reads(|k| matches!(k, SymbolKind::Speed(_)));
-        let (qn, un, an, tn) = (
+        let (qn, un, an) = (
             arg(uses_q, "q"),
             arg(uses_u, "u"),
             arg(!acc.is_empty(), "u_dot"),
-            arg(pro.uses_t, "t"),
         );
         let check = |used: bool, name: &syn::Ident| {
             if used {
@@ -1024,8 +1023,17 @@ impl<'a> ModelEmitter<'a> {
         );
         let body = program_body(&p, names, &ident("out"));
         let pro_body = pro.body;
+        let (spin_arg, spin_val) = if pro.uses_t {
+            (quote!(spin), quote!(spin_law(t)))
+        } else {
+            (quote!(_spin), quote!((0.0, 0.0)))
+        };
+        let tn = if pro.uses_t { quote!(t) } else { quote!(_t) };
         quote! {
-            fn required_torque(&self, #tn: f64, #qn: &[f64], #un: &[f64], #an: &[f64]) -> Option<f64> {
+            fn required_torque(&self, #tn: f64, q: &[f64], u: &[f64], u_dot: &[f64]) -> Option<f64> {
+                self.required_torque_at_spin(#spin_val, q, u, u_dot)
+            }
+            fn required_torque_at_spin(&self, #spin_arg: (f64, f64), #qn: &[f64], #un: &[f64], #an: &[f64]) -> Option<f64> {
                 #cq
                 #cu
                 #ca

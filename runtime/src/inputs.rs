@@ -282,13 +282,23 @@ impl Model for Configured<'_> {
         self.torque
     }
     fn required_torque(&self, t: f64, q: &[f64], u: &[f64], u_dot: &[f64]) -> Option<f64> {
-        // The base's hub row at this model's prescribed (ω, ω̇) is not available through
-        // the trait; only the unchanged spin law gives the base's own value.
-        if self.law == SpinUp::of(self.base().info().motion) {
-            self.base().required_torque(t, q, u, u_dot)
-        } else {
-            None
+        // With the base's own spin law, the base's value (bit-identical); with another,
+        // the base's hub row at this model's (ω, ω̇).
+        match self.law {
+            Some(l) if self.law != SpinUp::of(self.base().info().motion) => {
+                self.base().required_torque_at_spin(l.rate(t), q, u, u_dot)
+            }
+            _ => self.base().required_torque(t, q, u, u_dot),
         }
+    }
+    fn required_torque_at_spin(
+        &self,
+        spin: (f64, f64),
+        q: &[f64],
+        u: &[f64],
+        u_dot: &[f64],
+    ) -> Option<f64> {
+        self.base().required_torque_at_spin(spin, q, u, u_dot)
     }
     fn outputs_at_spin(
         &self,

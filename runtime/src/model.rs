@@ -203,6 +203,19 @@ pub trait Model: Sync {
         let _ = (t, q, u, u_dot);
         None
     }
+    /// [`Model::required_torque`] with the hub motion given, `spin` = (ω, ω̇) instead of
+    /// the model's spin law (what a run with another spin law reports, see
+    /// [`crate::inputs::Configured`]). `None` where `required_torque` is.
+    fn required_torque_at_spin(
+        &self,
+        spin: (f64, f64),
+        q: &[f64],
+        u: &[f64],
+        u_dot: &[f64],
+    ) -> Option<f64> {
+        let _ = (spin, q, u, u_dot);
+        None
+    }
     /// The hub torque applied at (t, q, u) by a torque wrapper
     /// ([`WithTorque`](crate::torque::WithTorque)); `None` when the model applies none.
     fn applied_torque(&self, t: f64, q: &[f64], u: &[f64]) -> Option<f64> {
