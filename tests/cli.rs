@@ -25,6 +25,15 @@ fn list_shows_every_model_with_order_motion_dof() {
         .find(|l| l.starts_with("seed_free_full "))
         .unwrap();
     assert!(free.contains("order=full") && free.contains("motion=free") && free.contains("dof=10"));
+    assert!(!free.contains("parameters="), "{free}");
+    let param = out
+        .lines()
+        .find(|l| l.starts_with("param_free_fast "))
+        .unwrap();
+    assert!(
+        param.ends_with(" parameters=plate.youngs_modulus,plate.areal_density,hub.inertia"),
+        "{param}"
+    );
     assert_eq!(out.lines().count(), kanegen::all().len());
 }
 

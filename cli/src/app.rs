@@ -396,13 +396,20 @@ fn report_paths(paths: [(&str, Option<&PathBuf>); 2]) {
     }
 }
 
-/// `kanegen list`: one aligned line per compiled model.
+/// `kanegen list`: one aligned line per compiled model (models with run-time parameters
+/// end with `parameters=KEY,…`).
 fn cmd_list(models: &Registry<'_>, out: &mut impl Write) -> Result<(), String> {
     for m in models.all() {
         let i = m.info();
+        let params = m.runtime_parameters();
+        let params = if params.is_empty() {
+            String::new()
+        } else {
+            format!(" parameters={}", params.join(","))
+        };
         w(writeln!(
             out,
-            "{:<32} order={:<5} motion={:<7} dof={}",
+            "{:<32} order={:<5} motion={:<7} dof={}{params}",
             i.name,
             i.order.as_str(),
             i.motion.as_str(),
