@@ -297,6 +297,21 @@ fn library_api_and_errors() {
         .unwrap();
     assert_eq!(e.key, "plate.areal_density");
     assert!(e.to_string().contains("must be a finite number > 0"), "{e}");
+    // The same ranges as the model file's (one definition, kanegen_core::Parameter::range).
+    let e = param_free_fast::Model::with_parameters([1e20, 8.1, 900.0])
+        .err()
+        .unwrap();
+    assert!(
+        e.key == "plate.youngs_modulus" && e.message.contains("must lie in [1e3, 1e13] Pa"),
+        "{e}"
+    );
+    let (code, _, err) = kanegen(&[
+        "rhs",
+        "param_free_fast",
+        "--set",
+        "plate.youngs_modulus=1e20",
+    ]);
+    assert_eq!(code, 1, "the file's rule refuses it too: {err}");
     let e = param_spinup::Model::with_parameters([1.0, 0.5, 0.0025, 0.5, 0.0])
         .err()
         .unwrap();

@@ -285,6 +285,7 @@ fn unique_names(
 /// frequencies) stays finite and representable. [`parse_model`] (and so `kanegen check`)
 /// refuses anything outside them, naming the key and the limit.
 pub mod limits {
+    use super::Parameter;
     /// Most transverse modes nx·ny of a zero- or first-order model.
     pub const MAX_TRANSVERSE: u32 = 100;
     /// Most transverse modes nx·ny of a full-order model.
@@ -296,17 +297,17 @@ pub mod limits {
     /// Smallest accepted value of a positive time, rate or tolerance.
     pub const MIN_POSITIVE: f64 = 1e-12;
     /// Range of the plate's length and width, m.
-    pub const PLATE_SIDE: (f64, f64) = (1e-3, 1e3);
+    pub const PLATE_SIDE: (f64, f64) = Parameter::PlateLength.range();
     /// Range of the plate's thickness, m.
-    pub const PLATE_THICKNESS: (f64, f64) = (1e-6, 1.0);
+    pub const PLATE_THICKNESS: (f64, f64) = Parameter::PlateThickness.range();
     /// Range of Young's modulus, Pa.
-    pub const YOUNGS_MODULUS: (f64, f64) = (1e3, 1e13);
+    pub const YOUNGS_MODULUS: (f64, f64) = Parameter::YoungsModulus.range();
     /// Range of the areal density, kg/m².
-    pub const AREAL_DENSITY: (f64, f64) = (1e-6, 1e6);
+    pub const AREAL_DENSITY: (f64, f64) = Parameter::ArealDensity.range();
     /// Largest hub inertia, kg m².
-    pub const MAX_HUB_INERTIA: f64 = 1e12;
+    pub const MAX_HUB_INERTIA: f64 = Parameter::HubInertia.range().1;
     /// Largest hub radius, m.
-    pub const MAX_HUB_RADIUS: f64 = 1e3;
+    pub const MAX_HUB_RADIUS: f64 = Parameter::HubRadius.range().1;
     /// Largest hub rate (steady rate, initial ω), rad/s.
     pub const MAX_RATE: f64 = 1e4;
     /// Largest |initial θ|, rad.

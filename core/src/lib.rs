@@ -320,28 +320,60 @@ spelled_enum! {
 }
 
 impl Parameter {
-    /// The range a value must lie in, as the model file's validation words it: `None`
-    /// when `value` is allowed, otherwise what is allowed.
-    pub fn out_of_range(self, value: f64) -> Option<&'static str> {
-        let ok = match self {
+    /// The closed interval a value must also lie in, one definition for the model file's
+    /// validation (`kanegen_codegen::model::limits`) and for `with_parameters`: inside it
+    /// every derived quantity stays finite and representable. The Poisson ratio's upper
+    /// end 0.5 is excluded (see [`Parameter::out_of_range`]).
+    pub const fn range(self) -> (f64, f64) {
+        match self {
+            Parameter::PlateLength | Parameter::PlateWidth => (1e-3, 1e3),
+            Parameter::PlateThickness => (1e-6, 1.0),
+            Parameter::YoungsModulus => (1e3, 1e13),
+            Parameter::ArealDensity => (1e-6, 1e6),
+            Parameter::HubInertia => (0.0, 1e12),
+            Parameter::HubRadius => (0.0, 1e3),
+            Parameter::PoissonRatio => (0.0, 0.5),
+            Parameter::MassProportional | Parameter::StiffnessProportional => (0.0, f64::INFINITY),
+        }
+    }
+
+    /// The unit of a value (as the model file's messages spell it).
+    pub const fn unit(self) -> &'static str {
+        match self {
             Parameter::PlateLength
             | Parameter::PlateWidth
             | Parameter::PlateThickness
-            | Parameter::YoungsModulus
-            | Parameter::ArealDensity => value.is_finite() && value > 0.0,
-            Parameter::PoissonRatio => (0.0..0.5).contains(&value),
-            Parameter::HubInertia
-            | Parameter::HubRadius
-            | Parameter::MassProportional
-            | Parameter::StiffnessProportional => value.is_finite() && value >= 0.0,
-        };
-        (!ok).then_some(match self {
-            Parameter::PoissonRatio => "must satisfy 0 <= value < 0.5",
-            Parameter::HubInertia
-            | Parameter::HubRadius
-            | Parameter::MassProportional
-            | Parameter::StiffnessProportional => "must be a finite number >= 0",
-            _ => "must be a finite number > 0",
-        })
+            | Parameter::HubRadius => "m",
+            Parameter::YoungsModulus => "Pa",
+            Parameter::PoissonRatio => "",
+            Parameter::ArealDensity => "kg/m^2",
+            Parameter::HubInertia => "kg m^2",
+            Parameter::MassProportional => "1/s",
+            Parameter::StiffnessProportional => "s",
+        }
+    }
+
+    /// What is wrong with `value` for this key, as the model file's validation words it;
+    /// `None` when it is allowed (the sign rule, then [`Parameter::range`]).
+    pub fn out_of_range(self, value: f64) -> Option<String> {
+        let positive = matches!(
+            self,
+            Parameter::PlateLength
+                | Parameter::PlateWidth
+                | Parameter::PlateThickness
+                | Parameter::YoungsModulus
+                | Parameter::ArealDensity
+        );
+        let (lo, hi) = self.range();
+        if self == Parameter::PoissonRatio {
+            return (!(lo..hi).contains(&value)).then(|| "must satisfy 0 <= value < 0.5".into());
+        }
+        let sign_ok = value.is_finite() && if positive { value > 0.0 } else { value >= 0.0 };
+        if !sign_ok {
+            let rule = if positive { "> 0" } else { ">= 0" };
+            return Some(format!("must be a finite number {rule}"));
+        }
+        (!(lo..=hi).contains(&value))
+            .then(|| format!("must lie in [{lo:e}, {hi:e}] {}", self.unit()))
     }
 }

@@ -270,7 +270,7 @@ pub fn check_parameters(names: &[&str], values: &[f64]) -> Result<(), ParameterE
     for (name, &v) in names.iter().zip(values) {
         let rule = match name.parse::<kanegen_core::Parameter>() {
             Ok(p) => p.out_of_range(v),
-            Err(_) => Some("is not a run-time parameter key"),
+            Err(_) => Some("is not a run-time parameter key".to_owned()),
         };
         if let Some(rule) = rule {
             return Err(ParameterError {
