@@ -176,34 +176,14 @@ fn acceleration_cost(
         };
         return (p.op_count(), how);
     }
-    match eom.runtime_inverse.as_ref().map(|r| r.kind) {
-        Some(kane::RuntimeInverseKind::Mass) => {
-            c.muls += n * n;
-            c.adds += n * (n - 1);
-            (c, "f, then M⁻¹ f with M⁻¹ computed once per parameter set")
-        }
-        Some(kane::RuntimeInverseKind::DeformationBlock) => {
-            let nd = n - 1;
-            c = sum(c, progs.mass.op_count());
-            c.muls += 2 * nd * nd + 3 * nd;
-            c.adds += 2 * nd * (nd - 1) + 3 * nd + 2;
-            c.divs += 1;
-            (
-                c,
-                "M and f, then the bordered solve with the block inverse computed once per parameter set",
-            )
-        }
-        None => {
-            if !eom.mass_constant {
-                c = sum(c, progs.mass.op_count());
-            }
-            // Partially pivoted LU of M and the two triangular solves.
-            c.muls += n * n * n / 3 + n * n;
-            c.adds += n * n * n / 3 + n * n;
-            c.divs += n * (n + 1) / 2;
-            (c, "M and f, then an LU solve")
-        }
+    if !eom.mass_constant {
+        c = sum(c, progs.mass.op_count());
     }
+    // Partially pivoted LU of M and the two triangular solves.
+    c.muls += n * n * n / 3 + n * n;
+    c.adds += n * n * n / 3 + n * n;
+    c.divs += n * (n + 1) / 2;
+    (c, "M and f, then an LU solve")
 }
 
 /// The cost of the run-time parameters of `spec` (its derivation `eom`): its methods

@@ -1484,6 +1484,39 @@ fn bordered_combine(
     acc
 }
 
+/// The inverse a model with run-time parameters in M takes once per parameter set, at the
+/// values of `spec` (the default instance's): of M when it is constant, of a free hub's
+/// deformation block when that block is; `None` otherwise or when it is singular.
+fn runtime_inverse_at(
+    kinds: &[SymbolKind],
+    spec: &ModelSpec,
+    mass: &[Poly],
+    free_hub: bool,
+    mass_constant: bool,
+) -> Option<RuntimeInverse> {
+    let n = (mass.len() as f64).sqrt() as usize;
+    let value = |r: usize, c: usize| coef(&fold_parameters(&mass[r + c * n], kinds, spec), vec![]);
+    if mass_constant {
+        let vals: Vec<f64> = (0..n * n).map(|k| value(k % n, k / n)).collect();
+        return invert(&vals, n).map(|default| RuntimeInverse {
+            kind: RuntimeInverseKind::Mass,
+            default,
+        });
+    }
+    let block_constant = (1..n).all(|c| (1..n).all(|r| !depends_on_state(kinds, &mass[r + c * n])));
+    if !free_hub || n < 2 || !block_constant {
+        return None;
+    }
+    let block: Vec<f64> = (1..n)
+        .flat_map(|c| (1..n).map(move |r| (r, c)))
+        .map(|(r, c)| value(r, c))
+        .collect();
+    invert(&block, n - 1).map(|default| RuntimeInverse {
+        kind: RuntimeInverseKind::DeformationBlock,
+        default,
+    })
+}
+
 /// u̇ = M⁻¹ f with a constant M inverted at generation time: the generated code then
 /// needs no linear solve. `None` when M is singular.
 fn constant_mass_acceleration(a: &Assembled) -> Option<Vec<Poly>> {
@@ -1594,39 +1627,17 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
     };
     // With run-time parameters in M, the inverse a folded model takes now is taken when
     // the parameters are known (the file's values here, for the default instance).
-    let folded = || Assembled {
-        mass: assembled
-            .mass
-            .iter()
-            .map(|p| fold_parameters(p, &d.kinds, spec))
-            .collect(),
-        forcing: Vec::new(),
-        forcing_dq: Vec::new(),
-        forcing_du: Vec::new(),
-        mass_v_dq: Vec::new(),
+    let runtime_inverse = if mass_has_parameters {
+        runtime_inverse_at(
+            &d.kinds,
+            spec,
+            &assembled.mass,
+            free_hub,
+            flags.mass_constant,
+        )
+    } else {
+        None
     };
-    let mut runtime_inverse = None;
-    if mass_has_parameters && flags.mass_constant {
-        let m = folded();
-        let n = assembled.forcing.len();
-        let vals: Vec<f64> = m.mass.iter().map(|p| coef(p, vec![])).collect();
-        runtime_inverse = invert(&vals, n).map(|default| RuntimeInverse {
-            kind: RuntimeInverseKind::Mass,
-            default,
-        });
-    } else if mass_has_parameters && free_hub {
-        let mut m = folded();
-        m.forcing = assembled.forcing.clone();
-        let block_free =
-            (1..n).all(|c| (1..n).all(|r| !depends_on_state(&d.kinds, &assembled.mass[r + c * n])));
-        if block_free {
-            runtime_inverse =
-                constant_deformation_block_inverse(&d.kinds, &m).map(|default| RuntimeInverse {
-                    kind: RuntimeInverseKind::DeformationBlock,
-                    default,
-                });
-        }
-    }
     // With run-time parameters, each term's number and product of coefficients become
     // one compound coefficient of the lowered code (the polynomials above keep the
     // coefficients, for the spin matrices and the inverses).
@@ -1974,21 +1985,15 @@ pub fn spin_matrices_with(
 ) -> SpinMatrices {
     if !spec.parameters.is_empty() {
         let polys = spin_matrix_polys(spec, opts, own);
-        let num = |m: &[Poly]| -> Vec<f64> {
-            m.iter()
-                .map(|p| {
-                    let v: Vec<f64> = polys
-                        .symbols
-                        .iter()
-                        .map(|k| match k {
-                            SymbolKind::Parameter(c) => c.value(spec),
-                            _ => 0.0,
-                        })
-                        .collect();
-                    p.eval(&v)
-                })
-                .collect()
-        };
+        let values: Vec<f64> = polys
+            .symbols
+            .iter()
+            .map(|k| match k {
+                SymbolKind::Parameter(c) => c.value(spec),
+                _ => 0.0,
+            })
+            .collect();
+        let num = |m: &[Poly]| -> Vec<f64> { m.iter().map(|p| p.eval(&values)).collect() };
         return SpinMatrices {
             nd: polys.nd,
             mass: num(&polys.matrices[0]).into(),
