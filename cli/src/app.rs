@@ -472,7 +472,7 @@ fn cmd_simulate(
         None => Ok(()),
     };
     // On an error `csv` is dropped unfinished, which removes its temporary file.
-    let r = crate::simulate::run_streaming(m, opts, &mut sink, Some(stop))?;
+    let r = crate::simulate::run_streaming_threaded(m, opts, &mut sink, Some(stop))?;
     if let Some(c) = csv {
         c.finish()?;
     }

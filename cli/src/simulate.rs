@@ -426,8 +426,80 @@ pub fn run_scene_until(
 pub fn run_streaming(
     model: &dyn Model,
     o: &SimOptions,
-    sink: &mut dyn FnMut(&[f64]) -> Result<(), String>,
+    sink: &mut (dyn FnMut(&[f64]) -> Result<(), String> + Send),
     stop: Option<&AtomicBool>,
+) -> Result<SimResult, String> {
+    stream(model, o, sink, stop, false)
+}
+
+/// [`run_streaming`] with the rows made on a second thread: the integrating thread only
+/// copies each sampled state (t, q, u); the other evaluates the outputs and the `torque`
+/// column (a u̇ per row), keeps the statistics and calls `sink` — so writing a CSV
+/// overlaps the integration instead of following each step. The rows, their order and
+/// their values are those of [`run_streaming`]. On a machine with one core it is
+/// [`run_streaming`].
+///
+/// A failing `sink` stops the run at the next sampled state after the failure.
+///
+/// # Errors
+/// As [`run_streaming`].
+pub fn run_streaming_threaded(
+    model: &dyn Model,
+    o: &SimOptions,
+    sink: &mut (dyn FnMut(&[f64]) -> Result<(), String> + Send),
+    stop: Option<&AtomicBool>,
+) -> Result<SimResult, String> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    stream(model, o, sink, stop, threads > 1)
+}
+
+/// Sampled states handed to the row thread at a time.
+const BATCH: usize = 64;
+/// Batches in flight before the integrating thread waits for the row thread.
+const BATCHES_IN_FLIGHT: usize = 32;
+
+/// Makes the CSV rows `t, omega, tip, energy, momentum, torque, [theta], q_…` of sampled
+/// states, keeping its buffers.
+struct RowMaker<'m> {
+    model: &'m dyn Model,
+    free: bool,
+    row: Vec<f64>,
+    u_dot: Vec<f64>,
+}
+
+impl<'m> RowMaker<'m> {
+    fn new(model: &'m dyn Model) -> Self {
+        let info = model.info();
+        RowMaker {
+            model,
+            free: matches!(info.motion, Motion::Free),
+            row: Vec::with_capacity(header(model).len()),
+            u_dot: vec![0.0; info.dof()],
+        }
+    }
+
+    fn make(&mut self, t: f64, q: &[f64], u: &[f64]) -> &[f64] {
+        let out = self.model.outputs(t, q, u);
+        let torque = torque_with(self.model, t, q, u, &mut self.u_dot);
+        let row = &mut self.row;
+        row.clear();
+        row.extend_from_slice(&[t, out.omega, out.tip, out.energy, out.momentum, torque]);
+        if self.free {
+            row.push(out.theta);
+            row.extend_from_slice(q.get(1..).unwrap_or_default());
+        } else {
+            row.extend_from_slice(q);
+        }
+        &self.row
+    }
+}
+
+fn stream(
+    model: &dyn Model,
+    o: &SimOptions,
+    sink: &mut (dyn FnMut(&[f64]) -> Result<(), String> + Send),
+    stop: Option<&AtomicBool>,
+    threaded: bool,
 ) -> Result<SimResult, String> {
     // The model file's `[hub.torque]` law acts on the free hub at run time.
     let driven = kanegen_runtime::torque::WithTorque::from_model_file(model);
@@ -448,38 +520,6 @@ pub fn run_streaming(
     let table = Table {
         header: header(model),
         rows: Vec::new(),
-    };
-    let mut stats = RunStats::default();
-    let mut sink_error = None;
-    let mut interrupted = false;
-    let mut row = Vec::with_capacity(table.header.len());
-    let mut observer = |t: f64, q: &[f64], u: &[f64]| {
-        let out = model.outputs(t, q, u);
-        row.clear();
-        row.extend_from_slice(&[
-            t,
-            out.omega,
-            out.tip,
-            out.energy,
-            out.momentum,
-            torque_column(model, t, q, u),
-        ]);
-        if free {
-            row.push(out.theta);
-            row.extend_from_slice(q.get(1..).unwrap_or_default());
-        } else {
-            row.extend_from_slice(q);
-        }
-        stats.push(&row);
-        if let Err(e) = sink(&row) {
-            sink_error = Some(e);
-            return ControlFlow::Break(());
-        }
-        if stop.is_some_and(|f| f.load(Ordering::SeqCst)) {
-            interrupted = true;
-            return ControlFlow::Break(());
-        }
-        ControlFlow::Continue(())
     };
     let start = Instant::now();
     let bar = if o.progress {
@@ -511,14 +551,109 @@ pub fn run_streaming(
             b.set_position((f * 1000.0) as u64);
         }
     };
-    let report = integrate::simulate(
-        model,
-        integ.as_mut(),
-        &run,
-        &mut observer,
-        Some(&mut progress),
-    )
-    .map_err(|e| format!("{}: integration failed: {e}", info.name))?;
+    let interrupted_by = |stop: Option<&AtomicBool>| stop.is_some_and(|f| f.load(Ordering::SeqCst));
+    let mut interrupted = false;
+    let (report, stats, sink_error) = if threaded {
+        // The integrating thread fills batches of (t, q…, u…); the row thread turns them
+        // into rows and hands the emptied batches back for reuse.
+        let n = info.dof();
+        let width = 1 + 2 * n;
+        let failed = AtomicBool::new(false);
+        std::thread::scope(|scope| {
+            let (to_rows, batches) = std::sync::mpsc::sync_channel::<Vec<f64>>(BATCHES_IN_FLIGHT);
+            let (give_back, returned) = std::sync::mpsc::channel::<Vec<f64>>();
+            let failed = &failed;
+            let rows = scope.spawn(move || {
+                let mut maker = RowMaker::new(model);
+                let mut stats = RunStats::default();
+                let mut error = None;
+                for batch in batches {
+                    if error.is_none() {
+                        for state in batch.chunks_exact(width) {
+                            let (q, u) = state[1..].split_at(n);
+                            let row = maker.make(state[0], q, u);
+                            stats.push(row);
+                            if let Err(e) = sink(row) {
+                                error = Some(e);
+                                failed.store(true, Ordering::SeqCst);
+                                break;
+                            }
+                        }
+                    }
+                    let mut batch = batch;
+                    batch.clear();
+                    // The integrating thread may have finished: then the batch is dropped.
+                    let _ = give_back.send(batch);
+                }
+                (stats, error)
+            });
+            let mut batch = Vec::with_capacity(BATCH * width);
+            let mut hang_up = false;
+            let mut observer = |t: f64, q: &[f64], u: &[f64]| {
+                batch.push(t);
+                batch.extend_from_slice(q);
+                batch.extend_from_slice(u);
+                if batch.len() >= BATCH * width {
+                    let fresh = returned
+                        .try_recv()
+                        .unwrap_or_else(|_| Vec::with_capacity(BATCH * width));
+                    let full = std::mem::replace(&mut batch, fresh);
+                    // The row thread ends only after this thread hangs up or on a panic.
+                    hang_up |= to_rows.send(full).is_err();
+                }
+                if hang_up || failed.load(Ordering::SeqCst) {
+                    return ControlFlow::Break(());
+                }
+                if interrupted_by(stop) {
+                    interrupted = true;
+                    return ControlFlow::Break(());
+                }
+                ControlFlow::Continue(())
+            };
+            let report = integrate::simulate(
+                model,
+                integ.as_mut(),
+                &run,
+                &mut observer,
+                Some(&mut progress),
+            );
+            if !batch.is_empty() {
+                let _ = to_rows.send(std::mem::take(&mut batch));
+            }
+            drop(to_rows);
+            let (stats, error) = match rows.join() {
+                Ok(r) => r,
+                Err(panic) => std::panic::resume_unwind(panic),
+            };
+            (report, stats, error)
+        })
+    } else {
+        let mut maker = RowMaker::new(model);
+        let mut stats = RunStats::default();
+        let mut sink_error = None;
+        let mut observer = |t: f64, q: &[f64], u: &[f64]| {
+            let row = maker.make(t, q, u);
+            stats.push(row);
+            if let Err(e) = sink(row) {
+                sink_error = Some(e);
+                return ControlFlow::Break(());
+            }
+            if interrupted_by(stop) {
+                interrupted = true;
+                return ControlFlow::Break(());
+            }
+            ControlFlow::Continue(())
+        };
+        let report = integrate::simulate(
+            model,
+            integ.as_mut(),
+            &run,
+            &mut observer,
+            Some(&mut progress),
+        );
+        (report, stats, sink_error)
+    };
+    let report = report.map_err(|e| format!("{}: integration failed: {e}", info.name))?;
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
@@ -542,10 +677,14 @@ pub fn run_streaming(
 /// torque a prescribed hub must exert, τ_req = −F*_ω at the computed u̇ (NaN for models
 /// that do not generate it, the large table-driven ones).
 pub fn torque_column(model: &dyn Model, t: f64, q: &[f64], u: &[f64]) -> f64 {
+    torque_with(model, t, q, u, &mut vec![0.0; u.len()])
+}
+
+/// [`torque_column`] with a caller's buffer for u̇.
+fn torque_with(model: &dyn Model, t: f64, q: &[f64], u: &[f64], u_dot: &mut [f64]) -> f64 {
     if model.info().motion == Motion::Free {
         return model.applied_torque(t, q, u).unwrap_or(0.0);
     }
-    let mut u_dot = vec![0.0; u.len()];
-    model.acceleration(t, q, u, &mut u_dot);
-    model.required_torque(t, q, u, &u_dot).unwrap_or(f64::NAN)
+    model.acceleration(t, q, u, u_dot);
+    model.required_torque(t, q, u, u_dot).unwrap_or(f64::NAN)
 }
