@@ -110,10 +110,15 @@ impl LinearSolver {
             _ => Vec::new(),
         };
         self.factored.clear();
-        if a.iter().any(|x| !x.is_finite()) {
+        if !a.iter().all(|x| x.is_finite()) {
             return Err(LinalgError::NonFinite);
         }
-        let diagonal = (0..n).all(|c| (0..n).all(|r| r == c || a[r + c * n] == 0.0));
+        // Column by column, stopping at the first nonzero off the diagonal (no index
+        // arithmetic per entry: this runs at every right-hand side of a state-dependent M).
+        let diagonal = a
+            .chunks_exact(n.max(1))
+            .enumerate()
+            .all(|(c, col)| col.iter().enumerate().all(|(r, &x)| r == c || x == 0.0));
         let factorization = if diagonal {
             let d: Vec<f64> = (0..n).map(|i| a[i + i * n]).collect();
             if d.contains(&0.0) {
@@ -226,11 +231,13 @@ pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
 }
 
 fn cholesky_fixed<const N: usize>(a: &[f64], out: &mut Vec<f64>) -> bool {
-    // c[j][i] = L[i, j]: columns.
-    let mut c = [[0.0f64; N]; N];
-    for (cj, aj) in c.iter_mut().zip(a.chunks_exact(N)) {
-        cj.copy_from_slice(aj);
-    }
+    // In place in `out`, columns as arrays: c[j][i] = L[i, j].
+    out.clear();
+    out.extend_from_slice(&a[..N * N]);
+    let (cols, _) = out.as_chunks_mut::<N>();
+    let Ok(c) = <&mut [[f64; N]; N]>::try_from(cols) else {
+        return cholesky_any(a, N, out);
+    };
     for j in 0..N {
         // Columns 0..j are final; column j is being computed.
         let (done, rest) = c.split_at_mut(j);
@@ -252,18 +259,17 @@ fn cholesky_fixed<const N: usize>(a: &[f64], out: &mut Vec<f64>) -> bool {
             cj[i] = s * inv;
         }
     }
-    out.clear();
-    out.extend(c.iter().flatten());
     true
 }
 
 fn solve_fixed<const N: usize>(l: &[f64], b: &mut [f64]) {
-    let mut c = [[0.0f64; N]; N];
-    for (cj, lj) in c.iter_mut().zip(l.chunks_exact(N)) {
-        cj.copy_from_slice(lj);
-    }
-    let mut x = [0.0f64; N];
-    x.copy_from_slice(b);
+    let (cols, _) = l.as_chunks::<N>();
+    let (Ok(c), Ok(x)) = (
+        <&[[f64; N]; N]>::try_from(cols),
+        <&mut [f64; N]>::try_from(&mut b[..N]),
+    ) else {
+        return solve_any(l, N, b);
+    };
     // L y = b by columns, then Lᵀ x = y by rows of Lᵀ (columns of L).
     for j in 0..N {
         x[j] *= c[j][j];
@@ -278,7 +284,6 @@ fn solve_fixed<const N: usize>(l: &[f64], b: &mut [f64]) {
         }
         x[j] = s * c[j][j];
     }
-    b.copy_from_slice(&x);
 }
 
 fn cholesky_any(a: &[f64], n: usize, l: &mut Vec<f64>) -> bool {

@@ -209,65 +209,176 @@ impl<T: ComplexField<RealField = f64> + Copy> DenseLu<T> {
     #[inline(never)]
     fn new(n: usize, mut a: Vec<T>) -> Option<Self> {
         let mut piv = vec![0; n];
-        for k in 0..n {
-            let (mut p, mut best) = (k, 0.0);
-            for i in k..n {
-                let m = a[i + k * n].norm1();
-                if m > best {
-                    (p, best) = (i, m);
+        macro_rules! fixed {
+            ($($n:literal)*) => {
+                match n {
+                    $($n => lu_fixed::<T, $n>(&mut a, &mut piv),)*
+                    _ => lu_any(n, &mut a, &mut piv),
                 }
-            }
-            if best == 0.0 || !best.is_finite() {
-                return None;
-            }
-            piv[k] = p;
-            if p != k {
-                for j in 0..n {
-                    a.swap(k + j * n, p + j * n);
-                }
-            }
-            let inv = T::one() / a[k + k * n];
-            for x in &mut a[k * n + k + 1..(k + 1) * n] {
-                *x *= inv;
-            }
-            // Columns j > k: a[k+1.., j] −= l_k a[k, j], over slices (no bounds checks in
-            // the inner loop; the same operations in the same order).
-            let (left, right) = a.split_at_mut((k + 1) * n);
-            let lk = &left[k * n + k + 1..];
-            for col in right.chunks_exact_mut(n) {
-                let akj = col[k];
-                if akj != T::zero() {
-                    for (x, &l) in col[k + 1..].iter_mut().zip(lk) {
-                        *x -= l * akj;
-                    }
-                }
-            }
+            };
         }
-        Some(DenseLu { n, lu: a, piv })
+        fixed!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16).then_some(DenseLu { n, lu: a, piv })
     }
 
     /// Overwrite `b` with A⁻¹ b.
     #[inline(never)]
     fn solve(&self, b: &mut [T]) {
-        let (n, a) = (self.n, &self.lu);
-        for (k, &p) in self.piv.iter().enumerate() {
-            b.swap(k, p);
+        macro_rules! fixed {
+            ($($n:literal)*) => {
+                match self.n {
+                    $($n => solve_fixed::<T, $n>(&self.lu, &self.piv, b),)*
+                    n => solve_any(n, &self.lu, &self.piv, b),
+                }
+            };
         }
-        // Over slices (no bounds checks in the inner loops; the same operations in order).
-        for k in 0..n {
-            let (head, tail) = b[..n].split_at_mut(k + 1);
-            let bk = head[k];
-            for (x, &l) in tail.iter_mut().zip(&a[k * n + k + 1..(k + 1) * n]) {
-                *x -= l * bk;
+        fixed!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+    }
+}
+
+// The LU loops, for any n and (the same operations in the same order) for n ≤ 16 on
+// fixed-size arrays, where the compiler unrolls them and drops the bounds checks: an
+// 8 × 8 complex solve ran ~1200 instructions over slices.
+
+/// Partial-pivoting LU of the column-major n × n `a` in place; false at a zero pivot.
+fn lu_any<T: ComplexField<RealField = f64> + Copy>(
+    n: usize,
+    a: &mut [T],
+    piv: &mut [usize],
+) -> bool {
+    for k in 0..n {
+        let (mut p, mut best) = (k, 0.0);
+        for i in k..n {
+            let m = a[i + k * n].norm1();
+            if m > best {
+                (p, best) = (i, m);
             }
         }
-        for k in (0..n).rev() {
-            let (head, tail) = b[..n].split_at_mut(k);
-            tail[0] /= a[k + k * n];
-            let bk = tail[0];
-            for (x, &u) in head.iter_mut().zip(&a[k * n..k * n + k]) {
-                *x -= u * bk;
+        if best == 0.0 || !best.is_finite() {
+            return false;
+        }
+        piv[k] = p;
+        if p != k {
+            for j in 0..n {
+                a.swap(k + j * n, p + j * n);
             }
+        }
+        let inv = T::one() / a[k + k * n];
+        for x in &mut a[k * n + k + 1..(k + 1) * n] {
+            *x *= inv;
+        }
+        // Columns j > k: a[k+1.., j] −= l_k a[k, j], over slices (no bounds checks in
+        // the inner loop).
+        let (left, right) = a.split_at_mut((k + 1) * n);
+        let lk = &left[k * n + k + 1..];
+        for col in right.chunks_exact_mut(n) {
+            let akj = col[k];
+            if akj != T::zero() {
+                for (x, &l) in col[k + 1..].iter_mut().zip(lk) {
+                    *x -= l * akj;
+                }
+            }
+        }
+    }
+    true
+}
+
+/// [`lu_any`] for n = N.
+fn lu_fixed<T: ComplexField<RealField = f64> + Copy, const N: usize>(
+    a: &mut [T],
+    piv: &mut [usize],
+) -> bool {
+    let (cols, _) = a.as_chunks_mut::<N>();
+    let Ok(c) = <&mut [[T; N]; N]>::try_from(cols) else {
+        return false;
+    };
+    for k in 0..N {
+        let (mut p, mut best) = (k, 0.0);
+        for i in k..N {
+            let m = c[k][i].norm1();
+            if m > best {
+                (p, best) = (i, m);
+            }
+        }
+        if best == 0.0 || !best.is_finite() {
+            return false;
+        }
+        piv[k] = p;
+        if p != k {
+            for col in c.iter_mut() {
+                col.swap(k, p);
+            }
+        }
+        let inv = T::one() / c[k][k];
+        for x in &mut c[k][k + 1..] {
+            *x *= inv;
+        }
+        let lk = c[k];
+        for col in c[k + 1..].iter_mut() {
+            let akj = col[k];
+            if akj != T::zero() {
+                for i in k + 1..N {
+                    col[i] -= lk[i] * akj;
+                }
+            }
+        }
+    }
+    true
+}
+
+/// Overwrite `b` with A⁻¹ b for the factors of [`lu_any`].
+fn solve_any<T: ComplexField<RealField = f64> + Copy>(
+    n: usize,
+    a: &[T],
+    piv: &[usize],
+    b: &mut [T],
+) {
+    for (k, &p) in piv.iter().enumerate() {
+        b.swap(k, p);
+    }
+    for k in 0..n {
+        let (head, tail) = b[..n].split_at_mut(k + 1);
+        let bk = head[k];
+        for (x, &l) in tail.iter_mut().zip(&a[k * n + k + 1..(k + 1) * n]) {
+            *x -= l * bk;
+        }
+    }
+    for k in (0..n).rev() {
+        let (head, tail) = b[..n].split_at_mut(k);
+        tail[0] /= a[k + k * n];
+        let bk = tail[0];
+        for (x, &u) in head.iter_mut().zip(&a[k * n..k * n + k]) {
+            *x -= u * bk;
+        }
+    }
+}
+
+/// [`solve_any`] for n = N.
+fn solve_fixed<T: ComplexField<RealField = f64> + Copy, const N: usize>(
+    a: &[T],
+    piv: &[usize],
+    b: &mut [T],
+) {
+    let (cols, _) = a.as_chunks::<N>();
+    let (Ok(c), Ok(x)) = (
+        <&[[T; N]; N]>::try_from(cols),
+        <&mut [T; N]>::try_from(&mut b[..N]),
+    ) else {
+        return solve_any(N, a, piv, b);
+    };
+    for (k, &p) in piv.iter().enumerate() {
+        x.swap(k, p);
+    }
+    for k in 0..N {
+        let bk = x[k];
+        for i in k + 1..N {
+            x[i] -= c[k][i] * bk;
+        }
+    }
+    for k in (0..N).rev() {
+        x[k] /= c[k][k];
+        let bk = x[k];
+        for i in 0..k {
+            x[i] -= c[k][i] * bk;
         }
     }
 }
@@ -828,6 +939,26 @@ fn reduced_solve<T: ComplexField<RealField = f64> + Copy>(
     r2: &mut [T],
     work: &mut [Vec<T>; 2],
 ) {
+    macro_rules! fixed {
+        ($($n:literal)*) => {
+            match r1.len() {
+                $($n => reduced_solve_fixed::<T, $n>(lu, sigma, j, r1, r2),)*
+                _ => reduced_solve_any(lu, sigma, j, r1, r2, work),
+            }
+        };
+    }
+    fixed!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+}
+
+/// [`reduced_solve`] over the nonzeros of M and f_u.
+fn reduced_solve_any<T: ComplexField<RealField = f64> + Copy>(
+    lu: &DenseLu<T>,
+    sigma: T,
+    j: &Jacobian,
+    r1: &mut [T],
+    r2: &mut [T],
+    work: &mut [Vec<T>; 2],
+) {
     let n = r1.len();
     let [s, rhs] = work;
     s.resize(n, T::zero());
@@ -845,6 +976,42 @@ fn reduced_solve<T: ComplexField<RealField = f64> + Copy>(
     }
     lu.solve(rhs);
     for i in 0..n {
+        r2[i] = sigma * rhs[i] - r1[i];
+        r1[i] = rhs[i];
+    }
+}
+
+/// [`reduced_solve`] for n = N on fixed-size arrays: M s − f_u r1 as dense products (at
+/// these sizes cheaper than walking the nonzeros; the zeros add exact zeros).
+fn reduced_solve_fixed<T: ComplexField<RealField = f64> + Copy, const N: usize>(
+    lu: &DenseLu<T>,
+    sigma: T,
+    j: &Jacobian,
+    r1: &mut [T],
+    r2: &mut [T],
+) {
+    let (Ok(r1), Ok(r2)) = (<&mut [T; N]>::try_from(r1), <&mut [T; N]>::try_from(r2)) else {
+        return;
+    };
+    let (m, _) = j.m.as_chunks::<N>();
+    let (fu, _) = j.fu.as_chunks::<N>();
+    let mut s = [T::zero(); N];
+    for i in 0..N {
+        s[i] = r2[i] + sigma * r1[i];
+    }
+    let mut rhs = [T::zero(); N];
+    for (col, &sc) in m.iter().zip(&s) {
+        for (x, &v) in rhs.iter_mut().zip(col) {
+            *x += sc.scale(v);
+        }
+    }
+    for (col, &rc) in fu.iter().zip(r1.iter()) {
+        for (x, &v) in rhs.iter_mut().zip(col) {
+            *x -= rc.scale(v);
+        }
+    }
+    lu.solve(&mut rhs);
+    for i in 0..N {
         r2[i] = sigma * rhs[i] - r1[i];
         r1[i] = rhs[i];
     }
