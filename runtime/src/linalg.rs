@@ -206,11 +206,18 @@ impl LinearSolver {
 /// drops the bounds checks (an 8 × 8 factor and solve: about 5× fewer instructions than
 /// the same loops over slices).
 pub(crate) fn cholesky_into(a: &[f64], n: usize, l: &mut Vec<f64>) -> bool {
+    l.clear();
+    l.extend_from_slice(&a[..n * n]);
+    cholesky_in_place(l, n)
+}
+
+/// [`cholesky_into`] in place: `a` (n × n, column-major) is overwritten by the factor.
+pub(crate) fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
     macro_rules! fixed {
         ($($n:literal)*) => {
             match n {
-                $($n => cholesky_fixed::<$n>(a, l),)*
-                _ => cholesky_any(a, n, l),
+                $($n => cholesky_fixed::<$n>(a),)*
+                _ => cholesky_any(a, n),
             }
         };
     }
@@ -230,13 +237,11 @@ pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
     fixed!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
 }
 
-fn cholesky_fixed<const N: usize>(a: &[f64], out: &mut Vec<f64>) -> bool {
-    // In place in `out`, columns as arrays: c[j][i] = L[i, j].
-    out.clear();
-    out.extend_from_slice(&a[..N * N]);
-    let (cols, _) = out.as_chunks_mut::<N>();
+fn cholesky_fixed<const N: usize>(a: &mut [f64]) -> bool {
+    // Columns as arrays: c[j][i] = L[i, j].
+    let (cols, _) = a.as_chunks_mut::<N>();
     let Ok(c) = <&mut [[f64; N]; N]>::try_from(cols) else {
-        return cholesky_any(a, N, out);
+        return cholesky_any(a, N);
     };
     for j in 0..N {
         // Columns 0..j are final; column j is being computed.
@@ -286,9 +291,7 @@ fn solve_fixed<const N: usize>(l: &[f64], b: &mut [f64]) {
     }
 }
 
-fn cholesky_any(a: &[f64], n: usize, l: &mut Vec<f64>) -> bool {
-    l.clear();
-    l.extend_from_slice(a);
+fn cholesky_any(l: &mut [f64], n: usize) -> bool {
     for j in 0..n {
         let mut d = l[j + j * n];
         for k in 0..j {
@@ -358,6 +361,11 @@ impl MassSolver {
             self.evaluations += 1;
             self.evaluated = true;
         }
+        &self.matrix
+    }
+
+    /// The matrix of the last evaluation (column-major).
+    pub(crate) fn matrix(&self) -> &[f64] {
         &self.matrix
     }
 

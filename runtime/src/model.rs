@@ -293,15 +293,30 @@ pub fn solve_acceleration<M: Model + ?Sized>(
     out: &mut [f64],
 ) {
     let n = model.info().dof();
-    let mut m = vec![0.0; n * n];
-    model.mass(t, q, &mut m);
+    // On the stack up to 16 degrees of freedom (this runs at every CSV row: two
+    // allocations were a tenth of its cost).
+    let (mut stack, mut heap) = ([0.0f64; 256], Vec::new());
+    let m: &mut [f64] = if n * n <= stack.len() {
+        &mut stack[..n * n]
+    } else {
+        heap.resize(n * n, 0.0);
+        &mut heap
+    };
+    model.mass(t, q, m);
     model.forcing(t, q, u, out);
     if model.info().mass_symmetric {
         // The CSV's torque column needs u̇ at every output row: Cholesky is a third of
         // the elimination's work.
-        let mut factor = Vec::new();
-        if crate::linalg::cholesky_into(&m, n, &mut factor) {
-            crate::linalg::cholesky_solve(&factor, n, out);
+        let (mut stack, mut heap) = ([0.0f64; 256], Vec::new());
+        let factor: &mut [f64] = if n * n <= stack.len() {
+            &mut stack[..n * n]
+        } else {
+            heap.resize(n * n, 0.0);
+            &mut heap
+        };
+        factor.copy_from_slice(m);
+        if crate::linalg::cholesky_in_place(factor, n) {
+            crate::linalg::cholesky_solve(factor, n, out);
             return;
         }
     }

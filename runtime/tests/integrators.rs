@@ -315,3 +315,54 @@ fn implicit_methods_converge_on_nonlinear_problems() {
         }
     }
 }
+
+/// Radau5's Newton iteration on a state-dependent M works on the residuals f − M(q) U̇ at
+/// the stages (no factorization of M per stage): it must still converge to the
+/// collocation solution, of order 5 — on the double pendulum, whose M(q) varies with
+/// cos(θ₁ − θ₂), against a DOP853 reference at 1e-13.
+#[test]
+fn radau5_is_fifth_order_with_a_state_dependent_mass() {
+    let model = DoublePendulum::new();
+    assert!(!model.info().mass_constant);
+    let t_end = 2.0;
+    let tight = Settings {
+        rtol: 1e-13,
+        atol: 1e-13,
+        ..Settings::default()
+    };
+    let (_, reference) = run_named(&model, "dop853", &tight, t_end);
+    let exact = reference.last().unwrap();
+    assert_eq!(exact.t, t_end);
+    let errors: Vec<f64> = [0.02, 0.01, 0.005]
+        .iter()
+        .map(|&h| {
+            let settings = Settings {
+                step: h,
+                rtol: 1e-13,
+                atol: 1e-13,
+                ..Settings::default()
+            };
+            let mut radau = Radau5::fixed(&settings).unwrap();
+            let (report, samples) = run(&model, &mut radau, t_end, OutputSpec::Steps);
+            assert_eq!(report.outcome, Outcome::Completed);
+            let s = report.stats;
+            eprintln!("h = {h}: {s:?}");
+            // The residual form carried the iteration: the standard one factors M at
+            // every stage (a factorization per right-hand side).
+            assert!(2 * s.factorizations < s.rhs_evals, "{s:?}");
+            let last = samples.last().unwrap();
+            assert_eq!(last.t, t_end);
+            last.q
+                .iter()
+                .zip(&exact.q)
+                .chain(last.u.iter().zip(&exact.u))
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    let p = orders(&errors);
+    eprintln!("radau5 double pendulum: errors {errors:?} orders {p:.3?}");
+    for o in p {
+        assert!((o - 5.0).abs() < 0.5, "order {o}: {errors:?}");
+    }
+}
