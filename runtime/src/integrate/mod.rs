@@ -622,11 +622,7 @@ impl FirstOrder {
         model.forcing(t, q, u, du);
         self.forcing_evals += 1;
         let m = self.mass.evaluate(model, t, q);
-        for (col, a) in m.chunks_exact(n.max(1)).zip(u_dot) {
-            for (d, mc) in du.iter_mut().zip(col) {
-                *d -= mc * a;
-            }
-        }
+        crate::linalg::sub_mat_vec(m, n, u_dot, du);
         if du.iter().any(|x| !x.is_finite()) {
             return Err(IntegrateError::NonFinite { t });
         }
