@@ -21,10 +21,37 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
         let _ = std::fs::remove_file(&tmp);
         format!("cannot write {}: {e}", tmp.display())
     })?;
-    std::fs::rename(&tmp, path).map_err(|e| {
+    move_into_place(&tmp, path).inspect_err(|_| {
         let _ = std::fs::remove_file(&tmp);
-        format!("cannot move {} into place: {e}", path.display())
     })
+}
+
+/// Rename the finished `tmp` to `path`. An existing file at `path` is first moved aside
+/// (`.NAME.oldPID`) and removed after, rather than renamed over: ext4 flushes the new
+/// file's data inside a rename that replaces a file (`auto_da_alloc`), which took 1.6–3.5
+/// ms of a 15 ms `kanegen simulate` (`strace -T`), against 0.07 ms for a rename to a free
+/// name. Readers still never see a partial file; for the moment between the two renames
+/// there is none (a crash there leaves the old one under the `.old` name).
+fn move_into_place(tmp: &Path, path: &Path) -> Result<(), String> {
+    let fail = |e: std::io::Error| format!("cannot move {} into place: {e}", path.display());
+    let existing = std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_file());
+    if !existing {
+        return std::fs::rename(tmp, path).map_err(fail);
+    }
+    let mut old_name = std::ffi::OsString::from(".");
+    old_name.push(path.file_name().unwrap_or_default());
+    old_name.push(format!(".old{}", std::process::id()));
+    let old = path.with_file_name(old_name);
+    if std::fs::rename(path, &old).is_err() {
+        // Cannot move it aside (permissions, say): replace it in one rename.
+        return std::fs::rename(tmp, path).map_err(fail);
+    }
+    if let Err(e) = std::fs::rename(tmp, path) {
+        let _ = std::fs::rename(&old, path);
+        return Err(fail(e));
+    }
+    let _ = std::fs::remove_file(&old);
+    Ok(())
 }
 
 /// The temporary file beside `path` that [`write_atomic`] and [`CsvStream`] write first:
@@ -142,8 +169,7 @@ impl CsvStream {
             w.into_inner()
                 .map_err(|e| self.error(&e.error().to_string()))?,
         );
-        std::fs::rename(&self.tmp, &self.path)
-            .map_err(|e| format!("cannot move {} into place: {e}", self.path.display()))
+        move_into_place(&self.tmp, &self.path)
     }
 }
 
