@@ -516,6 +516,31 @@ mod tests {
     }
 
     #[test]
+    fn replacing_a_file_leaves_only_the_new_one() {
+        let dir = std::env::temp_dir().join(format!("kanegen-replace-{}", std::process::id()));
+        let p = dir.join("run.csv");
+        write_atomic(&p, b"old\n").unwrap();
+        // Streamed: the old file stays in place until the new one is complete.
+        let mut s = CsvStream::create(&p, &["t"]).unwrap();
+        s.write_row(&[0.5]).unwrap();
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "old\n");
+        s.finish().unwrap();
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "t\n0.5\n");
+        write_atomic(&p, b"third\n").unwrap();
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "third\n");
+        // Neither the temporary nor the moved-aside old file is left behind.
+        let names: Vec<_> = std::fs::read_dir(&dir).unwrap().flatten().collect();
+        assert_eq!(names.len(), 1, "{names:?}");
+        // An unfinished stream leaves the old file as it was.
+        let mut s = CsvStream::create(&p, &["t"]).unwrap();
+        s.write_row(&[1.0]).unwrap();
+        drop(s);
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "third\n");
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn thinning_keeps_extremes() {
         let pts: Vec<(f64, f64)> = (0..10_000)
             .map(|i| {
