@@ -131,14 +131,15 @@ use coefficients::{C1, C2, DD, T, TI};
 /// Newton iterations per step (Hairer's NIT).
 const NIT: usize = 7;
 /// Keep the Jacobian while the Newton contraction θ stays below this (Hairer's THET).
-const THET: f64 = 0.001;
+pub(super) const THET: f64 = 0.001;
 /// Keep the factorizations while h_new/h ∈ [QUOT1, QUOT2].
-const QUOT1: f64 = 1.0;
-const QUOT2: f64 = 1.2;
-const UROUND: f64 = 1e-16;
+pub(super) const QUOT1: f64 = 1.0;
+pub(super) const QUOT2: f64 = 1.2;
+pub(super) const UROUND: f64 = 1e-16;
 
+/// Fixed or adaptive stepping (shared with [`super::Radau9`]).
 #[derive(Clone, Debug)]
-enum Stepping {
+pub(super) enum Stepping {
     Fixed {
         h: f64,
     },
@@ -151,23 +152,95 @@ enum Stepping {
     },
 }
 
-/// Jacobian pieces at the point they were evaluated: M, f_u and K = ∂f/∂q − ∂(M a)/∂q.
+/// Jacobian pieces at the point they were evaluated: M, f_u and K = ∂f/∂q − ∂(M a)/∂q
+/// (shared with [`super::Radau9`]).
 #[derive(Default)]
-struct Jacobian {
-    m: Vec<f64>,
-    fu: Vec<f64>,
-    k: Vec<f64>,
+pub(super) struct Jacobian {
+    pub(super) m: Vec<f64>,
+    pub(super) fu: Vec<f64>,
+    pub(super) k: Vec<f64>,
     /// Bumped whenever the pieces change (the factorizations record the version they used).
-    version: u64,
+    pub(super) version: u64,
     /// Evaluated at the start of the current step.
-    fresh: bool,
+    pub(super) fresh: bool,
     /// The nonzero entries (row, column, value) of M and f_u, for the right-hand sides of
     /// the reduced systems (a modal mass is often diagonal, f_u sparse).
     m_nz: Vec<(usize, usize, f64)>,
     fu_nz: Vec<(usize, usize, f64)>,
+    /// The previous M and f_u of a linear model, to detect that they stopped changing.
+    previous: Vec<f64>,
+    /// The Jacobian did not change between the last two evaluations (linear models).
+    pub(super) constant: bool,
+    /// Work space of the evaluation: f, ∂f/∂q, ∂(M v)/∂q.
+    jf: Vec<f64>,
+    jfq: Vec<f64>,
+    jmvq: Vec<f64>,
 }
 
 impl Jacobian {
+    /// Zeroed pieces for n degrees of freedom.
+    pub(super) fn new(n: usize) -> Self {
+        Jacobian {
+            m: vec![0.0; n * n],
+            fu: vec![0.0; n * n],
+            k: vec![0.0; n * n],
+            jf: vec![0.0; n],
+            jfq: vec![0.0; n * n],
+            jmvq: vec![0.0; n * n],
+            ..Jacobian::default()
+        }
+    }
+
+    /// Evaluate the pieces at (t, y) with y = (q, u); `accel` is M⁻¹f there (for ∂(M a)/∂q
+    /// when M varies). `linear`: compare with the last evaluation to set
+    /// [`Jacobian::constant`] (the version is then kept when nothing changed).
+    #[inline(never)]
+    pub(super) fn evaluate(
+        &mut self,
+        model: &dyn Model,
+        (t, y, accel): (f64, &[f64], &[f64]),
+        linear: bool,
+        mass_constant: bool,
+        stats: &mut Stats,
+    ) {
+        let n = self.jf.len();
+        let (q, u) = y.split_at(n);
+        model.evaluate_all(
+            t,
+            q,
+            u,
+            &mut self.m,
+            &mut self.jf,
+            &mut self.jfq,
+            &mut self.fu,
+        );
+        stats.rhs_evals += 1;
+        stats.mass_evals += 1;
+        stats.jac_evals += 1;
+        if !mass_constant {
+            model.mass_v_dq(t, q, accel, &mut self.jmvq);
+            for (fq, m) in self.jfq.iter_mut().zip(&self.jmvq) {
+                *fq -= m;
+            }
+        }
+        let unchanged = linear && self.version > 0 && self.jfq == self.k && {
+            let old = &self.previous;
+            old[..n * n] == self.m[..] && old[n * n..] == self.fu[..]
+        };
+        std::mem::swap(&mut self.k, &mut self.jfq);
+        if linear {
+            self.previous.clear();
+            self.previous.extend_from_slice(&self.m);
+            self.previous.extend_from_slice(&self.fu);
+        }
+        self.constant = unchanged;
+        if !unchanged {
+            self.version += 1;
+            self.index_nonzeros(n);
+        }
+        self.fresh = true;
+    }
+
     #[inline(never)]
     fn index_nonzeros(&mut self, n: usize) {
         for (nz, a) in [(&mut self.m_nz, &self.m), (&mut self.fu_nz, &self.fu)] {
@@ -196,7 +269,7 @@ struct Factors {
 /// LU with partial pivoting of a small dense column-major matrix, real or complex: at the
 /// sizes of the scenes (n ≤ 30) plain loops are several times faster than a general
 /// library factorization, and Radau5 factors two matrices whenever h or J changes.
-struct DenseLu<T> {
+pub(super) struct DenseLu<T> {
     n: usize,
     lu: Vec<T>,
     piv: Vec<usize>,
@@ -207,7 +280,7 @@ impl<T: ComplexField<RealField = f64> + Copy> DenseLu<T> {
     // This and the step's other parts are kept out of line: inlined into the one large
     // `Integrator::step` they ran ~6 % more instructions (callgrind, spin-up ramp).
     #[inline(never)]
-    fn new(n: usize, mut a: Vec<T>) -> Option<Self> {
+    pub(super) fn new(n: usize, mut a: Vec<T>) -> Option<Self> {
         let mut piv = vec![0; n];
         for k in 0..n {
             let (mut p, mut best) = (k, 0.0);
@@ -248,7 +321,7 @@ impl<T: ComplexField<RealField = f64> + Copy> DenseLu<T> {
 
     /// Overwrite `b` with A⁻¹ b.
     #[inline(never)]
-    fn solve(&self, b: &mut [T]) {
+    pub(super) fn solve(&self, b: &mut [T]) {
         let (n, a) = (self.n, &self.lu);
         for (k, &p) in self.piv.iter().enumerate() {
             b.swap(k, p);
@@ -273,7 +346,7 @@ impl<T: ComplexField<RealField = f64> + Copy> DenseLu<T> {
 }
 
 /// Why a Newton attempt gave up.
-enum NewtonOutcome {
+pub(super) enum NewtonOutcome {
     Converged,
     /// Converging too slowly for this h: retry with h × factor.
     Shrink(f64),
@@ -301,10 +374,6 @@ pub struct Radau5 {
     f0: Vec<f64>,
     f0_prev: Vec<f64>,
     jac: Jacobian,
-    /// Previous Jacobian of a linear model, to detect that it stopped changing.
-    jac_previous: Vec<f64>,
-    /// The Jacobian did not change between the last two step starts (linear models).
-    jac_constant: bool,
     factors: Option<Factors>,
     /// Stage increments Z_i (2n each), transformed W_i = T⁻¹ Z, stage derivatives.
     z: [Vec<f64>; 3],
@@ -325,9 +394,6 @@ pub struct Radau5 {
     f2: Vec<f64>,
     err_cont: Vec<f64>,
     y_new: Vec<f64>,
-    jf: Vec<f64>,
-    jfq: Vec<f64>,
-    jmvq: Vec<f64>,
     faccon: f64,
     theta: f64,
     /// Newton iterations of the last attempt.
@@ -411,8 +477,6 @@ impl Radau5 {
             f0: Vec::new(),
             f0_prev: Vec::new(),
             jac: Jacobian::default(),
-            jac_previous: Vec::new(),
-            jac_constant: false,
             factors: None,
             z: Default::default(),
             w: Default::default(),
@@ -429,9 +493,6 @@ impl Radau5 {
             f2: Vec::new(),
             err_cont: Vec::new(),
             y_new: Vec::new(),
-            jf: Vec::new(),
-            jfq: Vec::new(),
-            jmvq: Vec::new(),
             faccon: 1.0,
             theta: THET,
             last_newton: 0,
@@ -491,44 +552,15 @@ impl Radau5 {
     }
 
     /// Evaluate the Jacobian pieces at the current point.
-    #[inline(never)]
     fn evaluate_jacobian(&mut self, model: &dyn Model) {
         let n = self.n;
-        let (t, (q, u)) = (self.track.t, self.track.y.split_at(n));
-        model.evaluate_all(
-            t,
-            q,
-            u,
-            &mut self.jac.m,
-            &mut self.jf,
-            &mut self.jfq,
-            &mut self.jac.fu,
+        self.jac.evaluate(
+            model,
+            (self.track.t, &self.track.y, &self.f0[n..]),
+            self.linear,
+            self.mass_constant,
+            &mut self.stats,
         );
-        self.stats.rhs_evals += 1;
-        self.stats.mass_evals += 1;
-        self.stats.jac_evals += 1;
-        if !self.mass_constant {
-            model.mass_v_dq(t, q, &self.f0[n..], &mut self.jmvq);
-            for (fq, m) in self.jfq.iter_mut().zip(&self.jmvq) {
-                *fq -= m;
-            }
-        }
-        let unchanged = self.linear && self.jac.version > 0 && self.jfq == self.jac.k && {
-            let old = &self.jac_previous;
-            old[..n * n] == self.jac.m[..] && old[n * n..] == self.jac.fu[..]
-        };
-        std::mem::swap(&mut self.jac.k, &mut self.jfq);
-        if self.linear {
-            self.jac_previous.clear();
-            self.jac_previous.extend_from_slice(&self.jac.m);
-            self.jac_previous.extend_from_slice(&self.jac.fu);
-        }
-        self.jac_constant = unchanged;
-        if !unchanged {
-            self.jac.version += 1;
-            self.jac.index_nonzeros(n);
-        }
-        self.jac.fresh = true;
     }
 
     /// Factor σ²M − σ f_u − K for σ = γ/h and (α + iβ)/h, unless already done for (h, J).
@@ -592,7 +624,7 @@ impl Radau5 {
     fn newton(&mut self, model: &dyn Model, h: f64) -> Result<NewtonOutcome, IntegrateError> {
         let n2 = 2 * self.n;
         let t = self.track.t;
-        let exact = self.linear && self.jac_constant;
+        let exact = self.linear && self.jac.constant;
         // Starting values: extrapolate the last collocation polynomial, or zero (also when
         // one exact iteration follows, from any start).
         if exact || self.first || self.h_old == 0.0 {
@@ -820,7 +852,7 @@ fn transform(m: &[[f64; 3]; 3], input: &[Vec<f64>; 3], out: &mut [Vec<f64>; 3]) 
 
 /// Solve (σ I − J) [x; y] = [r1; r2] in place through the factored n × n matrix
 /// σ²M − σ f_u − K: x = S⁻¹ (M (r2 + σ r1) − f_u r1), y = σ x − r1.
-fn reduced_solve<T: ComplexField<RealField = f64> + Copy>(
+pub(super) fn reduced_solve<T: ComplexField<RealField = f64> + Copy>(
     lu: &DenseLu<T>,
     sigma: T,
     j: &Jacobian,
@@ -875,17 +907,7 @@ impl Integrator for Radau5 {
         let mut rhs = FirstOrder::new(info);
         rhs.eval(model, t0, &self.track.y, &mut self.f0)?;
         self.rhs = Some(rhs);
-        self.jac = Jacobian {
-            m: vec![0.0; n * n],
-            fu: vec![0.0; n * n],
-            k: vec![0.0; n * n],
-            version: 0,
-            fresh: false,
-            m_nz: Vec::new(),
-            fu_nz: Vec::new(),
-        };
-        self.jac_previous.clear();
-        self.jac_constant = false;
+        self.jac = Jacobian::new(n);
         self.factors = None;
         for v in self
             .z
@@ -913,9 +935,6 @@ impl Integrator for Radau5 {
         ] {
             *v = vec![0.0; 2 * n];
         }
-        self.jf = vec![0.0; n];
-        self.jfq = vec![0.0; n * n];
-        self.jmvq = vec![0.0; n * n];
         self.faccon = 1.0;
         self.theta = THET;
         self.h_old = 0.0;
