@@ -55,6 +55,7 @@ mod driver;
 pub mod exact;
 pub mod newmark;
 pub mod radau;
+pub mod radau9;
 pub mod rk;
 pub mod stability;
 pub mod structural;
@@ -70,6 +71,7 @@ pub use driver::{
 pub use exact::ExactLinear;
 pub use newmark::{AlphaParameters, GeneralizedAlpha};
 pub use radau::Radau5;
+pub use radau9::Radau9;
 pub use rk::{ExplicitRk, Tableau};
 pub use wilson::WilsonTheta;
 
