@@ -81,7 +81,7 @@ pub enum Command {
         #[arg(long)]
         t_end: Option<f64>,
         /// Integrator: wilson-theta, newmark, hht, generalized-alpha, rk4, dopri5, dop853,
-        /// radau5, exact-linear.
+        /// radau5, radau9, exact-linear.
         #[arg(long)]
         integrator: Option<String>,
         /// Fixed step, s (wilson-theta, newmark, hht, generalized-alpha, rk4).

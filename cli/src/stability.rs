@@ -373,7 +373,7 @@ pub fn run(models: &Registry<'_>, o: CampaignOptions) -> Result<Vec<Case>, Strin
     for scene in &SCENES {
         let model = models.find(scene.model)?;
         // `exact-linear` is `radau5` on every stiff stretch it could fail on (the ramp, or
-        // the whole run off the linear prescribed scenes): the campaign keeps its eight.
+        // the whole run off the linear prescribed scenes): the campaign runs the others.
         for &method in Method::ALL.iter().filter(|&&m| m != Method::ExactLinear) {
             cases.push(run_one(model, scene, method, o.quick));
         }

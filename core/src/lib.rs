@@ -176,6 +176,8 @@ spelled_enum! {
         Dop853 => "dop853",
         /// Radau IIA of order 5, adaptive, L-stable.
         Radau5 => "radau5",
+        /// Radau IIA of order 9 (five stages), adaptive, L-stable.
+        Radau9 => "radau9",
         /// `radau5` through a prescribed spin-up ramp, then the exact solution of the
         /// constant linear system after it (linear constant-mass scenes; else `radau5`).
         ExactLinear => "exact-linear",
@@ -188,7 +190,7 @@ impl Method {
     pub const fn is_adaptive(self) -> bool {
         matches!(
             self,
-            Method::Dopri5 | Method::Dop853 | Method::Radau5 | Method::ExactLinear
+            Method::Dopri5 | Method::Dop853 | Method::Radau5 | Method::Radau9 | Method::ExactLinear
         )
     }
 
@@ -275,7 +277,7 @@ mod tests {
         assert_eq!(
             e.to_string(),
             "unknown integrator `euler`; expected one of: wilson-theta, newmark, hht, \
-             generalized-alpha, rk4, dopri5, dop853, radau5, exact-linear"
+             generalized-alpha, rk4, dopri5, dop853, radau5, radau9, exact-linear"
         );
         assert!("Transverse".parse::<ModeFamily>().is_err());
     }
@@ -283,11 +285,12 @@ mod tests {
     #[test]
     fn method_classes_partition_the_methods() {
         for &m in Method::ALL {
-            let implicit_adaptive = matches!(m, Method::Radau5 | Method::ExactLinear);
+            let implicit_adaptive =
+                matches!(m, Method::Radau5 | Method::Radau9 | Method::ExactLinear);
             let classes = [m.is_structural(), m.is_explicit(), implicit_adaptive];
             assert_eq!(classes.iter().filter(|&&c| c).count(), 1, "{m}");
         }
-        assert_eq!(Method::ALL.iter().filter(|m| m.is_adaptive()).count(), 4);
+        assert_eq!(Method::ALL.iter().filter(|m| m.is_adaptive()).count(), 5);
     }
 }
 

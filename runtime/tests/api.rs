@@ -27,7 +27,7 @@ fn every_name_constructs_and_unknown_names_list_the_valid_ones() {
             err.to_string(),
             format!(
                 "unknown integrator `{bad}`; valid names: wilson-theta, newmark, hht, \
-                 generalized-alpha, rk4, dopri5, dop853, radau5, exact-linear"
+                 generalized-alpha, rk4, dopri5, dop853, radau5, radau9, exact-linear"
             )
         );
     }

@@ -1,6 +1,6 @@
 //! Time integration of M(t, q) u̇ = f(t, q, u), q̇ = u.
 //!
-//! Nine methods sit behind one object-safe [`Integrator`] trait, chosen by name at run time
+//! Ten methods sit behind one object-safe [`Integrator`] trait, chosen by name at run time
 //! with [`by_name`]:
 //!
 //! | name | method | step | dense output |
@@ -13,6 +13,7 @@
 //! | `dopri5` | [`ExplicitRk`] with [`rk::DOPRI5`], [`StepController`] | adaptive | 4th-order continuous extension |
 //! | `dop853` | [`ExplicitRk`] with [`rk::DOP853`], [`StepController`] | adaptive | 7th-order continuous extension |
 //! | `radau5` | [`Radau5`]: Radau IIA order 5, L-stable, [`StepController`] (predictive) | adaptive | quintic Hermite in q |
+//! | `radau9` | [`Radau9`]: Radau IIA order 9 (5 stages), L-stable, [`StepController`] (predictive) | adaptive | degree-8 Hermite in q over the last two steps |
 //! | `exact-linear` | [`ExactLinear`]: `radau5` through a spin-up ramp, then the exact modal solution of the constant linear system | adaptive, then exact | exact after the ramp |
 //!
 //! The four structural methods share one Newton machinery on the acceleration
@@ -102,7 +103,8 @@ pub struct Stats {
 pub struct Settings {
     /// Fixed step, s (`wilson-theta`, `newmark`, `hht`, `generalized-alpha`, `rk4`).
     pub step: f64,
-    /// Relative tolerance (adaptive methods; `radau5` in fixed-step mode uses it for Newton).
+    /// Relative tolerance (adaptive methods; `radau5` and `radau9` in fixed-step mode use it
+    /// for Newton).
     pub rtol: f64,
     /// Absolute tolerance (adaptive methods).
     pub atol: f64,
@@ -368,6 +370,7 @@ pub fn by_method(
         Method::Dopri5 => Ok(Box::new(ExplicitRk::adaptive(&rk::DOPRI5, settings)?)),
         Method::Dop853 => Ok(Box::new(ExplicitRk::adaptive(&rk::DOP853, settings)?)),
         Method::Radau5 => Ok(Box::new(Radau5::adaptive(settings)?)),
+        Method::Radau9 => Ok(Box::new(Radau9::adaptive(settings)?)),
         Method::ExactLinear => Ok(Box::new(ExactLinear::new(settings)?)),
     }
 }
