@@ -1,9 +1,10 @@
-//! Newmark, HHT-α, generalized-α, DOP853 and Radau5: orders against exact solutions,
-//! spectral radii, Newton skipped on linear problems, stiff efficiency.
+//! Newmark, HHT-α, generalized-α, DOP853, Radau5 and Radau9: orders against exact
+//! solutions, spectral radii, Newton skipped on linear problems, stiff efficiency, dense
+//! output, conservation.
 
 use kanegen_runtime::Model;
 use kanegen_runtime::integrate::{
-    AlphaParameters, ExplicitRk, GeneralizedAlpha, Integrator, Outcome, OutputSpec, Radau5,
+    AlphaParameters, ExplicitRk, GeneralizedAlpha, Integrator, Outcome, OutputSpec, Radau5, Radau9,
     Settings, by_name, rk,
 };
 use kanegen_runtime::problems;
@@ -90,9 +91,36 @@ fn radau5_is_fifth_order() {
 }
 
 #[test]
+fn radau9_is_ninth_order() {
+    // Fixed steps (Newton to rounding level), step sizes above the rounding floor (the
+    // finest errors are ~1e-11–1e-12): each halving must gain 2^9 ≈ 512, within ±0.7 in
+    // the exponent (an order-8 method gains 256, a stage-order-5 one 64).
+    let make = |h| -> Box<dyn Integrator> {
+        let settings = Settings {
+            step: h,
+            rtol: 1e-14,
+            atol: 1e-14,
+            ..Settings::default()
+        };
+        Box::new(Radau9::fixed(&settings).unwrap())
+    };
+    let check = |label: &str, e: &[f64]| {
+        let p = orders(e);
+        eprintln!("{label}: errors {e:?} orders {p:.3?}; asserted 9 ± 0.7");
+        for o in p {
+            assert!((o - 9.0).abs() < 0.7, "{label}: order {o}, expected 9");
+        }
+    };
+    let e = ladder(&HarmonicOscillator::new(1.0), &[2.0, 1.0, 0.5], 10.0, make);
+    check("radau9 oscillator", &e);
+    let e = ladder(&TwoDof::new(), &[0.8, 0.4, 0.2], 20.0, make);
+    check("radau9 two-dof", &e);
+}
+
+#[test]
 fn adaptive_errors_follow_the_tolerance() {
     let model = TwoDof::new();
-    for name in ["dop853", "radau5"] {
+    for name in ["dop853", "radau5", "radau9"] {
         let mut rows = Vec::new();
         for k in [4, 6, 8, 10] {
             let tol = 10f64.powi(-k);
@@ -144,6 +172,71 @@ fn dense_outputs_keep_the_accuracy_of_the_steps() {
     }
 }
 
+/// Max over the samples of |q − q_exact| and of |u − u_exact|, separately.
+fn q_and_u_errors<M: ExactSolution>(model: &M, samples: &[problems::Sample]) -> (f64, f64) {
+    let n = model.info().dof();
+    let (mut q, mut u) = (vec![0.0; n], vec![0.0; n]);
+    let (mut eq, mut eu) = (0.0f64, 0.0f64);
+    for s in samples {
+        model.exact(s.t, &mut q, &mut u);
+        for i in 0..n {
+            eq = eq.max((s.q[i] - q[i]).abs());
+            eu = eu.max((s.u[i] - u[i]).abs());
+        }
+    }
+    (eq, eu)
+}
+
+#[test]
+fn radau9_dense_output_is_as_accurate_as_its_steps() {
+    // Samples every 0.01 s between steps of ~0.1–0.2 s. From the second step on, the
+    // dense output is the degree-8 Hermite interpolant in q over the last two steps: its q
+    // must stay within 3× the error at the steps (the collocation polynomial, O(h⁶),
+    // measured 5.5e-8 / 5.7e-9 against 1.8e-9 / 4.6e-11 at the steps, fails this). Its
+    // u, the derivative, is O(h⁸) (measured 2.1e-8 and 8.5e-10: up to 18× the error of u
+    // at the steps; the collocation polynomial's u is 150 tol at tol 1e-10); the first
+    // step of a run interpolates with the collocation polynomial. Over the whole run q
+    // within 3 tol, u within 10 tol.
+    let model = TwoDof::new();
+    for tol in [1e-8, 1e-10] {
+        let settings = Settings {
+            rtol: tol,
+            atol: tol,
+            ..Settings::default()
+        };
+        let mut integrator = by_name("radau9", &settings).unwrap();
+        let (report, samples) = run(
+            &model,
+            integrator.as_mut(),
+            20.0,
+            OutputSpec::Interval(0.01),
+        );
+        assert_eq!(samples.len(), 2001);
+        let (_, at_steps) = run_named(&model, "radau9", &settings, 20.0);
+        let first_step = at_steps[1].t;
+        let (steps_q, steps_u) = q_and_u_errors(&model, &at_steps);
+        let later: Vec<_> = samples
+            .iter()
+            .filter(|s| s.t > first_step)
+            .cloned()
+            .collect();
+        let (dense_q, dense_u) = q_and_u_errors(&model, &samples);
+        let (later_q, _) = q_and_u_errors(&model, &later);
+        eprintln!(
+            "radau9 tol {tol:e}: {} steps (the first to {first_step:.3} s); dense q \
+             {dense_q:.2e} (after the first step {later_q:.2e}), u {dense_u:.2e}; at the \
+             steps q {steps_q:.2e}, u {steps_u:.2e}",
+            report.stats.steps
+        );
+        assert!(report.stats.steps * 5 < samples.len(), "{:?}", report.stats);
+        assert!(later_q < 3.0 * steps_q, "{later_q} vs {steps_q}");
+        assert!(
+            dense_q < 3.0 * tol && dense_u < 10.0 * tol,
+            "{dense_q}, {dense_u}"
+        );
+    }
+}
+
 #[test]
 fn linear_problems_skip_newton() {
     let model = TwoDof::new();
@@ -162,13 +255,15 @@ fn linear_problems_skip_newton() {
         atol: 1e-8,
         ..Settings::default()
     };
-    let (report, _) = run_named(&model, "radau5", &settings, 20.0);
-    let s = report.stats;
-    eprintln!("radau5 two-dof: {s:?}");
-    assert!(
-        s.newton_iters <= s.steps + s.rejected + 7,
-        "radau5 iterated on a linear problem: {s:?}"
-    );
+    for (name, nit) in [("radau5", 7), ("radau9", 12)] {
+        let (report, _) = run_named(&model, name, &settings, 20.0);
+        let s = report.stats;
+        eprintln!("{name} two-dof: {s:?}");
+        assert!(
+            s.newton_iters <= s.steps + s.rejected + nit,
+            "{name} iterated on a linear problem: {s:?}"
+        );
+    }
 }
 
 /// The amplification matrix of one step of the family on ẍ = −ω²x at ωh = `wh` (h = 1),
@@ -260,6 +355,41 @@ fn radau5_takes_orders_of_magnitude_fewer_steps_than_explicit_methods_on_many_mo
     assert!(radau.factorizations < 2 * radau.steps, "{radau:?}");
 }
 
+#[test]
+fn radau9_meets_the_tolerance_on_a_stiff_problem_with_fewer_evaluations_than_radau5() {
+    // Twelve modes from 1 to 1e4 rad/s (stiffness ratio 1e4), exact solution: the error
+    // must be within 10 rtol (atol = 1e-3 rtol, the displacements are ≲ 1), the fast modes
+    // must not limit the step, and at the tight tolerance the order-9 method must need
+    // fewer right-hand sides than radau5 for an error no larger.
+    let model = ManyModes::new();
+    for rtol in [1e-6, 1e-9] {
+        let settings = Settings {
+            rtol,
+            atol: 1e-3 * rtol,
+            ..Settings::default()
+        };
+        let mut row = Vec::new();
+        for name in ["radau9", "radau5"] {
+            let (report, samples) = run_named(&model, name, &settings, 10.0);
+            assert_eq!(report.outcome, Outcome::Completed, "{name}");
+            let err = displacement_error(&model, &samples);
+            eprintln!("{name} rtol {rtol:e}: error {err:.2e}, {:?}", report.stats);
+            row.push((err, report.stats));
+        }
+        let [(e9, s9), (e5, s5)] = [row[0], row[1]];
+        assert!(e9 < 10.0 * rtol, "radau9 rtol {rtol}: error {e9}");
+        assert!(s9.steps < 1000, "radau9 limited by the fast modes: {s9:?}");
+        // Three matrices (one real, two complex) per factorization, reused across steps.
+        assert!(s9.factorizations < 3 * s9.steps, "{s9:?}");
+        if rtol < 1e-8 {
+            assert!(
+                s9.rhs_evals < s5.rhs_evals && e9 <= e5,
+                "radau9 {e9:.2e} with {s9:?} against radau5 {e5:.2e} with {s5:?}"
+            );
+        }
+    }
+}
+
 /// Max over the samples of |q − q_exact| (displacements only: at the stability boundary the
 /// explicit methods carry rounding-level noise in the fast modes whose velocities, ω = 1e4
 /// times larger, dominate a velocity error: dop853 at rtol 1e-6 shows 2.6e-7 in q but
@@ -294,6 +424,7 @@ fn implicit_methods_converge_on_nonlinear_problems() {
             ("hht", fixed(1e-3), 1e-4),
             ("generalized-alpha", fixed(1e-3), 1e-4),
             ("radau5", tight, 1e-7),
+            ("radau9", tight, 1e-7),
             ("dop853", tight, 1e-7),
         ] {
             let (report, samples) = run_named(model, name, &settings, t_end);
@@ -314,4 +445,42 @@ fn implicit_methods_converge_on_nonlinear_problems() {
             }
         }
     }
+}
+
+#[test]
+fn radau9_conserves_energy_and_momentum_of_the_spinning_spring() {
+    // A free hub with a sliding mass on a spring (q-dependent mass matrix, Coriolis terms):
+    // energy and angular momentum are invariants of the equations, not of the method, so
+    // their drift over 50 s measures the accumulated error; it must shrink with the
+    // tolerance and stay below 1e-7 at rtol 1e-9.
+    let model = SpinningSpring::new();
+    let mut drifts = Vec::new();
+    for rtol in [1e-6, 1e-9] {
+        let settings = Settings {
+            rtol,
+            atol: 1e-2 * rtol,
+            ..Settings::default()
+        };
+        let (report, samples) = run_named(&model, "radau9", &settings, 50.0);
+        assert_eq!(report.outcome, Outcome::Completed);
+        let o0 = model.outputs(0.0, &samples[0].q, &samples[0].u);
+        let (mut de, mut dm) = (0.0f64, 0.0f64);
+        for x in &samples {
+            let o = model.outputs(x.t, &x.q, &x.u);
+            de = de.max((o.energy - o0.energy).abs() / o0.energy.abs());
+            dm = dm.max((o.momentum - o0.momentum).abs() / o0.momentum.abs());
+        }
+        eprintln!(
+            "radau9 spinning spring rtol {rtol:e}: energy drift {de:.2e}, momentum drift \
+             {dm:.2e}, {:?}",
+            report.stats
+        );
+        drifts.push((de, dm));
+    }
+    let [(e6, m6), (e9, m9)] = [drifts[0], drifts[1]];
+    assert!(e9 < 1e-7 && m9 < 1e-7, "rtol 1e-9: {e9:e}, {m9:e}");
+    assert!(
+        e9 < 0.1 * e6 && m9 < 0.1 * m6,
+        "drift not shrinking: {drifts:?}"
+    );
 }

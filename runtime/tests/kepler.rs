@@ -8,7 +8,7 @@ use std::f64::consts::TAU;
 
 use kanegen_runtime::Model;
 use kanegen_runtime::integrate::{
-    ExplicitRk, Integrator, Outcome, OutputSpec, Radau5, Settings, by_name, rk,
+    ExplicitRk, Integrator, Outcome, OutputSpec, Radau5, Radau9, Settings, by_name, rk,
 };
 use kanegen_runtime::problems::{ExactSolution, Kepler, fixed, max_error, orders, run, run_named};
 
@@ -134,9 +134,30 @@ fn radau5_is_fifth_order() {
 }
 
 #[test]
+fn radau9_is_ninth_order() {
+    // Nonlinear, state-dependent Jacobian: the transformed Newton iteration and the
+    // five-stage coefficients must give order 9 here too (±0.7; measured 8.85, 8.6: at 30
+    // steps per period the pericentre is pre-asymptotic, beyond 160 rounding sets in).
+    let e = ladder(&[40, 80, 160], |h| -> Box<dyn Integrator> {
+        let settings = Settings {
+            step: h,
+            rtol: 1e-14,
+            atol: 1e-14,
+            ..Settings::default()
+        };
+        Box::new(Radau9::fixed(&settings).unwrap())
+    });
+    let p = orders(&e);
+    eprintln!("kepler radau9: errors {e:?}; measured orders {p:.3?}; asserted 9 ± 0.7");
+    for o in p {
+        assert!((o - 9.0).abs() < 0.7, "radau9: order {o}, expected 9");
+    }
+}
+
+#[test]
 fn adaptive_errors_follow_the_tolerance() {
     let model = Kepler::new();
-    for name in ["dopri5", "dop853", "radau5"] {
+    for name in ["dopri5", "dop853", "radau5", "radau9"] {
         let mut rows = Vec::new();
         for k in [5, 7, 9, 11] {
             let tol = 10f64.powi(-k);
