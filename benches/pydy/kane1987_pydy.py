@@ -374,7 +374,8 @@ def main():
     ap.add_argument("--repeats", type=int, default=20, help="kanegen process repeats")
     ap.add_argument("--kanegen-tol", default="1e-8:1e-10,1e-8:5e-11,1e-8:4e-11,1e-8:3e-11,"
                     "1e-7:3e-11,1e-7:2e-11",
-                    help="radau5 rtol:atol pairs tried (the tip error is set mostly by atol)")
+                    help="rtol:atol pairs tried, radau5 unless written method:rtol:atol "
+                    "(the tip error is set mostly by atol)")
     ap.add_argument("--no-crosscheck", action="store_true",
                     help="skip scipy Radau at rtol 1e-11 on the PyDy model")
     a = ap.parse_args()
@@ -431,19 +432,20 @@ def main():
           f"({sol.nfev} RHS, {sol.njev} Jacobians, {sol.nlu} LU); error {e_pydy:.2e} of the peak")
 
     # kanegen, whole process, CSV written; error measured on that CSV.
-    print(f"kanegen: the whole process `kanegen simulate kane1987_beam --rtol R --atol A "
-          f"--dt-out {a.dt_out} --out <csv>` (radau5), {a.repeats} runs each:")
+    print(f"kanegen: the whole process `kanegen simulate kane1987_beam --integrator M --rtol R "
+          f"--atol A --dt-out {a.dt_out} --out <csv>`, {a.repeats} runs each:")
     best = None
     for pair in a.kanegen_tol.split(","):
-        rt, at = pair.split(":")
-        out = os.path.join(tmp, f"k_{rt}_{at}.csv")
-        args = ["--rtol", rt, "--atol", at, "--dt-out", str(a.dt_out)]
+        parts = pair.split(":")
+        method, (rt, at) = (parts[0], parts[1:]) if len(parts) == 3 else ("radau5", parts)
+        out = os.path.join(tmp, f"k_{method}_{rt}_{at}.csv")
+        args = ["--integrator", method, "--rtol", rt, "--atol", at, "--dt-out", str(a.dt_out)]
         t, _ = run_kanegen(a.kanegen, "kane1987_beam", args, out, a.repeats)
         _, tip = read_csv(out)
         e = err(tip, ref, peak)
         tb, tm, cb = min(t["wall"]), statistics.median(t["wall"]), min(t["cpu"])
         ok = e <= e_pydy
-        print(f"  rtol {rt} atol {at}: wall best {tb * 1e3:.2f} ms, median {tm * 1e3:.2f} ms "
+        print(f"  {method} rtol {rt} atol {at}: wall best {tb * 1e3:.2f} ms, median {tm * 1e3:.2f} ms "
               f"({t['how']}); CPU best {cb * 1e3:.2f} ms; error {e:.2e}"
               f"{'  <= PyDy error' if ok else ''}")
         if ok and (best is None or tb < best[1]):
@@ -452,7 +454,7 @@ def main():
         print("no kanegen setting tried reached PyDy's error")
         return 1
     pair, tb, tm, cb, e = best
-    print(f"fastest kanegen at equal or smaller error: rtol:atol {pair} ({e:.2e} <= {e_pydy:.2e}); "
+    print(f"fastest kanegen at equal or smaller error: {pair} ({e:.2e} <= {e_pydy:.2e}); "
           f"PyDy solve / kanegen whole process = {t_pydy / tb:.0f}x wall (best/best), "
           f"{statistics.median(pydy_walls) / tm:.0f}x wall (median/median), "
           f"{c_pydy / cb:.0f}x CPU (best/best)")
