@@ -372,8 +372,8 @@ def main():
     ap.add_argument("--pydy-atol", type=float, default=1e-9)
     ap.add_argument("--pydy-repeats", type=int, default=5)
     ap.add_argument("--repeats", type=int, default=20, help="kanegen process repeats")
-    ap.add_argument("--kanegen-tol", default="1e-8:1e-10,1e-8:5e-11,1e-8:4e-11,1e-8:3e-11,"
-                    "1e-7:3e-11,1e-7:2e-11",
+    ap.add_argument("--kanegen-tol", default="radau9:1e-7:1.2e-10,radau9:2e-8:8e-11,"
+                    "radau9:1e-8:7e-11,radau9:1e-8:5e-11,1e-8:5e-11,1e-8:3e-11,1e-7:3e-11",
                     help="rtol:atol pairs tried, radau5 unless written method:rtol:atol "
                     "(the tip error is set mostly by atol)")
     ap.add_argument("--no-crosscheck", action="store_true",
@@ -406,7 +406,8 @@ def main():
     # The reference: kanegen radau5 at rtol 1e-12.
     ref_csv = os.path.join(tmp, "ref.csv")
     _, cmd = run_kanegen(a.kanegen, "kane1987_beam",
-                         ["--rtol", "1e-12", "--atol", "1e-14", "--dt-out", str(a.dt_out)], ref_csv, 1)
+                         ["--integrator", "radau5", "--rtol", "1e-12", "--atol", "1e-14",
+                          "--dt-out", str(a.dt_out)], ref_csv, 1)
     tg, ref = read_csv(ref_csv)
     assert np.allclose(tg, grid, atol=1e-9), "output grids differ"
     peak = float(np.max(np.abs(ref)))
