@@ -4,6 +4,7 @@
 use std::ops::ControlFlow;
 use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::TrySendError;
 use std::time::{Duration, Instant};
 
 use crate::output::{Decimator, Panel, Series, Table};
@@ -436,8 +437,10 @@ pub fn run_streaming(
 /// copies each sampled state (t, q, u); the other evaluates the outputs and the `torque`
 /// column (a u̇ per row), keeps the statistics and calls `sink` — so writing a CSV
 /// overlaps the integration instead of following each step. The rows, their order and
-/// their values are those of [`run_streaming`]. On a machine with one core it is
-/// [`run_streaming`].
+/// their values are those of [`run_streaming`]. When the row thread falls behind (four
+/// batches of 64 states waiting) the integrating thread makes the next batch's rows itself,
+/// so the work splits between the two as their speeds allow. On a machine with one core it
+/// is [`run_streaming`].
 ///
 /// A failing `sink` stops the run at the next sampled state after the failure.
 ///
@@ -455,8 +458,16 @@ pub fn run_streaming_threaded(
 
 /// Sampled states handed to the row thread at a time.
 const BATCH: usize = 64;
-/// Batches in flight before the integrating thread waits for the row thread.
-const BATCHES_IN_FLIGHT: usize = 32;
+/// Batches in flight before the integrating thread makes rows itself.
+const BATCHES_IN_FLIGHT: usize = 4;
+
+/// What the integrating thread hands the row thread, in the rows' order.
+enum Batch {
+    /// Sampled states (t, q…, u…) whose rows are still to be made.
+    States(Vec<f64>),
+    /// Rows the integrating thread made itself while the row thread was behind.
+    Rows(Vec<f64>),
+}
 
 /// Makes the CSV rows `t, omega, tip, energy, momentum, torque, [theta], q_…` of sampled
 /// states, keeping its buffers.
@@ -558,36 +569,59 @@ fn stream(
         // into rows and hands the emptied batches back for reuse.
         let n = info.dof();
         let width = 1 + 2 * n;
+        let columns = table.header.len();
         let failed = AtomicBool::new(false);
         std::thread::scope(|scope| {
-            let (to_rows, batches) = std::sync::mpsc::sync_channel::<Vec<f64>>(BATCHES_IN_FLIGHT);
+            let (to_rows, batches) = std::sync::mpsc::sync_channel::<Batch>(BATCHES_IN_FLIGHT);
             let (give_back, returned) = std::sync::mpsc::channel::<Vec<f64>>();
             let failed = &failed;
             let rows = scope.spawn(move || {
                 let mut maker = RowMaker::new(model);
                 let mut stats = RunStats::default();
                 let mut error = None;
-                for batch in batches {
-                    if error.is_none() {
-                        for state in batch.chunks_exact(width) {
-                            let (q, u) = state[1..].split_at(n);
-                            let row = maker.make(state[0], q, u);
-                            stats.push(row);
-                            if let Err(e) = sink(row) {
-                                error = Some(e);
-                                failed.store(true, Ordering::SeqCst);
-                                break;
-                            }
-                        }
+                let mut take = |row: &[f64], stats: &mut RunStats| {
+                    stats.push(row);
+                    let r = sink(row);
+                    if r.is_err() {
+                        failed.store(true, Ordering::SeqCst);
                     }
-                    let mut batch = batch;
-                    batch.clear();
-                    // The integrating thread may have finished: then the batch is dropped.
-                    let _ = give_back.send(batch);
+                    r
+                };
+                for batch in batches {
+                    let mut buffer = match batch {
+                        Batch::States(states) => {
+                            if error.is_none() {
+                                for state in states.chunks_exact(width) {
+                                    let (q, u) = state[1..].split_at(n);
+                                    let row = maker.make(state[0], q, u);
+                                    if let Err(e) = take(row, &mut stats) {
+                                        error = Some(e);
+                                        break;
+                                    }
+                                }
+                            }
+                            states
+                        }
+                        Batch::Rows(rows) => {
+                            if error.is_none() {
+                                for row in rows.chunks_exact(columns) {
+                                    if let Err(e) = take(row, &mut stats) {
+                                        error = Some(e);
+                                        break;
+                                    }
+                                }
+                            }
+                            rows
+                        }
+                    };
+                    buffer.clear();
+                    // The integrating thread may have finished: then the buffer is dropped.
+                    let _ = give_back.send(buffer);
                 }
                 (stats, error)
             });
             let mut batch = Vec::with_capacity(BATCH * width);
+            let mut own_rows = RowMaker::new(model);
             let mut hang_up = false;
             let mut observer = |t: f64, q: &[f64], u: &[f64]| {
                 batch.push(t);
@@ -599,7 +633,20 @@ fn stream(
                         .unwrap_or_else(|_| Vec::with_capacity(BATCH * width));
                     let full = std::mem::replace(&mut batch, fresh);
                     // The row thread ends only after this thread hangs up or on a panic.
-                    hang_up |= to_rows.send(full).is_err();
+                    hang_up |= match to_rows.try_send(Batch::States(full)) {
+                        Ok(()) => false,
+                        Err(TrySendError::Full(Batch::States(states))) => {
+                            // The row thread is behind: make this batch's rows here (the
+                            // work then splits between the threads as their speeds allow).
+                            let mut made = Vec::with_capacity(BATCH * columns);
+                            for state in states.chunks_exact(width) {
+                                let (q, u) = state[1..].split_at(n);
+                                made.extend_from_slice(own_rows.make(state[0], q, u));
+                            }
+                            to_rows.send(Batch::Rows(made)).is_err()
+                        }
+                        Err(_) => true,
+                    };
                 }
                 if hang_up || failed.load(Ordering::SeqCst) {
                     return ControlFlow::Break(());
@@ -618,7 +665,7 @@ fn stream(
                 Some(&mut progress),
             );
             if !batch.is_empty() {
-                let _ = to_rows.send(std::mem::take(&mut batch));
+                let _ = to_rows.send(Batch::States(std::mem::take(&mut batch)));
             }
             drop(to_rows);
             let (stats, error) = match rows.join() {
