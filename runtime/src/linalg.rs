@@ -224,36 +224,6 @@ pub(crate) fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
     fixed!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
 }
 
-/// out −= M x for the column-major n × n `m` (fixed-size loops up to n = 16).
-pub(crate) fn sub_mat_vec(m: &[f64], n: usize, x: &[f64], out: &mut [f64]) {
-    fn fixed<const N: usize>(m: &[f64], x: &[f64], out: &mut [f64]) {
-        let (cols, _) = m.as_chunks::<N>();
-        let Ok(out) = <&mut [f64; N]>::try_from(&mut out[..N]) else {
-            return;
-        };
-        for (col, &a) in cols.iter().zip(x) {
-            for (d, &mc) in out.iter_mut().zip(col) {
-                *d -= mc * a;
-            }
-        }
-    }
-    macro_rules! dispatch {
-        ($($n:literal)*) => {
-            match n {
-                $($n => fixed::<$n>(m, x, out),)*
-                _ => {
-                    for (col, a) in m.chunks_exact(n.max(1)).zip(x) {
-                        for (d, mc) in out.iter_mut().zip(col) {
-                            *d -= mc * a;
-                        }
-                    }
-                }
-            }
-        };
-    }
-    dispatch!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
-}
-
 /// Overwrite `b` with (L Lᵀ)⁻¹ b for the factor of [`cholesky_into`].
 pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
     macro_rules! fixed {
@@ -391,11 +361,6 @@ impl MassSolver {
             self.evaluations += 1;
             self.evaluated = true;
         }
-        &self.matrix
-    }
-
-    /// The matrix of the last evaluation (column-major).
-    pub(crate) fn matrix(&self) -> &[f64] {
         &self.matrix
     }
 

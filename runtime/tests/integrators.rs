@@ -447,10 +447,9 @@ fn implicit_methods_converge_on_nonlinear_problems() {
     }
 }
 
-/// Radau5's Newton iteration on a state-dependent M works on the residuals f − M(q) U̇ at
-/// the stages (no factorization of M per stage): it must still converge to the
-/// collocation solution, of order 5 — on the double pendulum, whose M(q) varies with
-/// cos(θ₁ − θ₂), against a DOP853 reference at 1e-13.
+/// Radau5 with a state-dependent M (the reduced systems, the fixed-size solves): fifth
+/// order on the double pendulum, whose M(q) varies with cos(θ₁ − θ₂), against a DOP853
+/// reference at 1e-13.
 #[test]
 fn radau5_is_fifth_order_with_a_state_dependent_mass() {
     let model = DoublePendulum::new();
@@ -476,11 +475,7 @@ fn radau5_is_fifth_order_with_a_state_dependent_mass() {
             let mut radau = Radau5::fixed(&settings).unwrap();
             let (report, samples) = run(&model, &mut radau, t_end, OutputSpec::Steps);
             assert_eq!(report.outcome, Outcome::Completed);
-            let s = report.stats;
-            eprintln!("h = {h}: {s:?}");
-            // The residual form carried the iteration: the standard one factors M at
-            // every stage (a factorization per right-hand side).
-            assert!(2 * s.factorizations < s.rhs_evals, "{s:?}");
+            eprintln!("h = {h}: {:?}", report.stats);
             let last = samples.last().unwrap();
             assert_eq!(last.t, t_end);
             last.q

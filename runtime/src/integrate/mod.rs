@@ -609,36 +609,6 @@ impl FirstOrder {
         }
     }
 
-    /// The residual of M(t, q) u̇ = f(t, q, u) at a given u̇, with y = (q, u): `dy` =
-    /// (u, f − M u̇). What an implicit method's Newton iteration can use instead of
-    /// M⁻¹f when M varies with q: no factorization of M per evaluation.
-    pub(crate) fn mass_residual(
-        &mut self,
-        model: &dyn Model,
-        t: f64,
-        y: &[f64],
-        u_dot: &[f64],
-        dy: &mut [f64],
-    ) -> Result<(), IntegrateError> {
-        let n = self.n;
-        let (q, u) = y.split_at(n);
-        let (dq, du) = dy.split_at_mut(n);
-        dq.copy_from_slice(u);
-        model.forcing(t, q, u, du);
-        self.forcing_evals += 1;
-        let m = self.mass.evaluate(model, t, q);
-        crate::linalg::sub_mat_vec(m, n, u_dot, du);
-        if du.iter().any(|x| !x.is_finite()) {
-            return Err(IntegrateError::NonFinite { t });
-        }
-        Ok(())
-    }
-
-    /// M of the last evaluation that needed it (column-major).
-    pub(crate) fn last_mass(&self) -> &[f64] {
-        self.mass.matrix()
-    }
-
     /// Add this evaluator's counters to `stats`.
     pub(crate) fn add_to(&self, stats: &mut Stats) {
         stats.rhs_evals += self.forcing_evals;

@@ -32,15 +32,6 @@
 //! right-hand sides of the reduced systems use only the nonzeros of M and f_u (a modal
 //! mass is often diagonal).
 //!
-//! A third: when M varies with q, the Newton iteration works on the stage residuals
-//! f(Y_s) − M(q_s) U̇_s (U̇ = (A⁻¹ ⊗ I) Z_u / h, the stage accelerations of the iterate)
-//! instead of M(q_s)⁻¹ f(Y_s) − U̇_s, so no stage factors M: the reduced systems take
-//! them as the already multiplied M r₂. The fixed point is the same (the collocation
-//! solution); the contraction changes by about ‖I − M_J⁻¹ M(q_s)‖, so the form is used
-//! while M at the step start is within 5 % of the Jacobian's, and a step whose Newton
-//! iteration fails in it is retried in the standard form (until the next Jacobian). On
-//! the Kane 1987 beam this removed 6 of the 7 factorizations of M per step.
-//!
 //! `fixed` mode (constant h, no error control) exists for convergence studies; Newton
 //! failures are then errors rather than step reductions.
 //!
@@ -488,16 +479,6 @@ pub struct Radau5 {
     n: usize,
     linear: bool,
     mass_constant: bool,
-    /// Newton on the residuals f − M(q) U̇ at the stages (M varies with q: no
-    /// factorization of M per stage; see [`Radau5::newton`]).
-    mass_residuals: bool,
-    /// The stage accelerations U̇_s of the current iterate (n each).
-    u_dot: [Vec<f64>; 3],
-    /// M at the current point (state-dependent M), to compare with the Jacobian's.
-    mass_now: Vec<f64>,
-    /// The residual form failed to converge on this Jacobian: the standard form until
-    /// the next Jacobian.
-    mass_residuals_blocked: bool,
     rhs: Option<FirstOrder>,
     track: Track,
     /// F(t, y) at the current point and at the start of the last step.
@@ -602,10 +583,6 @@ impl Radau5 {
             n: 0,
             linear: false,
             mass_constant: false,
-            mass_residuals: false,
-            u_dot: Default::default(),
-            mass_now: Vec::new(),
-            mass_residuals_blocked: false,
             rhs: None,
             track: Track::default(),
             f0: Vec::new(),
@@ -695,7 +672,6 @@ impl Radau5 {
             self.mass_constant,
             &mut self.stats,
         );
-        self.mass_residuals_blocked = false;
     }
 
     /// Factor σ²M − σ f_u − K for σ = γ/h and (α + iβ)/h, unless already done for (h, J).
@@ -778,35 +754,16 @@ impl Radau5 {
             }
             transform(&TI, &self.z, &mut self.w);
         }
-        self.mass_residuals = !self.mass_constant
-            && !self.mass_residuals_blocked
-            && mass_close(&self.mass_now, &self.jac.m);
         self.faccon = self.faccon.max(UROUND).powf(0.8);
         self.theta = THET;
         let (mut dynold, mut thqold) = (0.0, 0.0);
         for newt in 1..=NIT {
-            if self.mass_residuals {
-                self.stage_accelerations(h);
-            }
             let rhs = self.rhs.as_mut().ok_or(IntegrateError::NotInitialized)?;
             for (s, c) in [C1, C2, 1.0].into_iter().enumerate() {
                 for ((ys, y), z) in self.y_stage.iter_mut().zip(&self.track.y).zip(&self.z[s]) {
                     *ys = y + z;
                 }
-                let evaluated = if self.mass_residuals {
-                    // fz = (u, f − M U̇ + U̇): below, T⁻¹ fz − ΛW/h then leaves T⁻¹ of the
-                    // residuals f − M U̇ in the u rows (T⁻¹ U̇ = ΛW_u/h exactly).
-                    let u_dot = &self.u_dot[s];
-                    let r =
-                        rhs.mass_residual(model, t + c * h, &self.y_stage, u_dot, &mut self.fz[s]);
-                    for (f, a) in self.fz[s][self.n..].iter_mut().zip(u_dot) {
-                        *f += a;
-                    }
-                    r
-                } else {
-                    rhs.eval(model, t + c * h, &self.y_stage, &mut self.fz[s])
-                };
-                match evaluated {
+                match rhs.eval(model, t + c * h, &self.y_stage, &mut self.fz[s]) {
                     Ok(()) => {}
                     Err(IntegrateError::NonFinite { .. }) => {
                         return Ok(NewtonOutcome::Failed {
@@ -885,21 +842,6 @@ impl Radau5 {
         })
     }
 
-    /// The stage accelerations of the current iterate, U̇ = (A⁻¹ ⊗ I) Z_u / h =
-    /// (T Λ ⊗ I) W_u / h (A⁻¹ = T Λ T⁻¹), into `u_dot`.
-    fn stage_accelerations(&mut self, h: f64) {
-        let n = self.n;
-        let (sr, a, b) = (self.gamma / h, self.alpha / h, self.beta / h);
-        let [w0, w1, w2] = &self.w;
-        for i in 0..n {
-            let (x, y, z) = (w0[n + i], w1[n + i], w2[n + i]);
-            let lw = [sr * x, a * y - b * z, b * y + a * z];
-            for (ud, t) in self.u_dot.iter_mut().zip(&T) {
-                ud[i] = t[0] * lw[0] + t[1] * lw[1] + t[2] * lw[2];
-            }
-        }
-    }
-
     /// Solve the real system for g[0] and the complex one for g[1] + i g[2], in place.
     #[inline(never)]
     fn solve_stages(&mut self, h: f64, g: &mut [Vec<f64>; 3]) {
@@ -907,16 +849,15 @@ impl Radau5 {
         let Some(f) = &self.factors else { return };
         let j = &self.jac;
         let sr = self.gamma / h;
-        let forces = self.mass_residuals;
         let (x, y) = g[0].split_at_mut(n);
-        reduced_solve(&f.real, sr, j, x, y, forces, &mut self.rr);
+        reduced_solve(&f.real, sr, j, x, y, &mut self.rr);
         let sc = C64::new(self.alpha / h, self.beta / h);
         let [r1, r2] = &mut self.rc;
         for i in 0..n {
             r1[i] = C64::new(g[1][i], g[2][i]);
             r2[i] = C64::new(g[1][n + i], g[2][n + i]);
         }
-        reduced_solve(&f.complex, sc, j, r1, r2, forces, &mut self.wc);
+        reduced_solve(&f.complex, sc, j, r1, r2, &mut self.wc);
         for i in 0..n {
             (g[1][i], g[2][i]) = (r1[i].re, r1[i].im);
             (g[1][n + i], g[2][n + i]) = (r2[i].re, r2[i].im);
@@ -938,7 +879,7 @@ impl Radau5 {
         let solve = |cont: &mut [f64], rr: &mut [Vec<f64>; 2], fac: &Option<Factors>| {
             if let Some(f) = fac {
                 let (x, y) = cont.split_at_mut(n);
-                reduced_solve(&f.real, sr, &self.jac, x, y, false, rr);
+                reduced_solve(&f.real, sr, &self.jac, x, y, rr);
             }
         };
         solve(&mut self.err_cont, &mut self.rr, &self.factors);
@@ -1004,31 +945,10 @@ impl Radau5 {
         let rhs = self.rhs.as_mut().ok_or(IntegrateError::NotInitialized)?;
         std::mem::swap(&mut self.f0, &mut self.f0_prev);
         rhs.eval(model, t_new, &self.track.y, &mut self.f0)?;
-        if !self.mass_constant {
-            self.mass_now.copy_from_slice(rhs.last_mass());
-        }
         self.keep_jacobian = self.theta <= THET;
         self.jac.fresh = false;
         Ok(())
     }
-}
-
-/// How far M at the current point may be from the Jacobian's M (max-norm, relative) for
-/// the Newton iteration to work on the residuals f − M U̇: that iteration contracts by
-/// about ‖I − M_J⁻¹M(q)‖ more than the standard one.
-const MASS_RESIDUAL_TOL: f64 = 0.05;
-
-/// max |a − b| ≤ MASS_RESIDUAL_TOL · max |b| (false when `a` is empty).
-pub(super) fn mass_close(a: &[f64], b: &[f64]) -> bool {
-    if a.is_empty() || a.len() != b.len() {
-        return false;
-    }
-    let (mut diff, mut size) = (0.0f64, 0.0f64);
-    for (x, y) in a.iter().zip(b) {
-        diff = diff.max((x - y).abs());
-        size = size.max(y.abs());
-    }
-    diff <= MASS_RESIDUAL_TOL * size
 }
 
 /// out_s = Σ_j m[s][j] in_j for the 3 × 3 matrix m (T or T⁻¹).
@@ -1042,22 +962,20 @@ fn transform(m: &[[f64; 3]; 3], input: &[Vec<f64>; 3], out: &mut [Vec<f64>; 3]) 
 }
 
 /// Solve (σ I − J) [x; y] = [r1; r2] in place through the factored n × n matrix
-/// σ²M − σ f_u − K: x = S⁻¹ (M (r2 + σ r1) − f_u r1), y = σ x − r1. With `forces`, r2
-/// holds M r2 already (residuals f − M U̇ of the Newton iteration on M(q) u̇ = f).
+/// σ²M − σ f_u − K: x = S⁻¹ (M (r2 + σ r1) − f_u r1), y = σ x − r1.
 pub(super) fn reduced_solve<T: ComplexField<RealField = f64> + Copy>(
     lu: &DenseLu<T>,
     sigma: T,
     j: &Jacobian,
     r1: &mut [T],
     r2: &mut [T],
-    forces: bool,
     work: &mut [Vec<T>; 2],
 ) {
     macro_rules! fixed {
         ($($n:literal)*) => {
             match r1.len() {
-                $($n => reduced_solve_fixed::<T, $n>(lu, sigma, j, r1, r2, forces),)*
-                _ => reduced_solve_any(lu, sigma, j, r1, r2, forces, work),
+                $($n => reduced_solve_fixed::<T, $n>(lu, sigma, j, r1, r2),)*
+                _ => reduced_solve_any(lu, sigma, j, r1, r2, work),
             }
         };
     }
@@ -1071,7 +989,6 @@ fn reduced_solve_any<T: ComplexField<RealField = f64> + Copy>(
     j: &Jacobian,
     r1: &mut [T],
     r2: &mut [T],
-    forces: bool,
     work: &mut [Vec<T>; 2],
 ) {
     let n = r1.len();
@@ -1079,24 +996,15 @@ fn reduced_solve_any<T: ComplexField<RealField = f64> + Copy>(
     s.resize(n, T::zero());
     rhs.resize(n, T::zero());
     for i in 0..n {
-        s[i] = if forces {
-            sigma * r1[i]
-        } else {
-            r2[i] + sigma * r1[i]
-        };
+        s[i] = r2[i] + sigma * r1[i];
     }
-    // rhs = M s − f_u r1 over the nonzero entries (+ r2 when it is M r2 already).
+    // rhs = M s − f_u r1 over the nonzero entries.
     rhs.fill(T::zero());
     for &(r, c, v) in &j.m_nz {
         rhs[r] += s[c].scale(v);
     }
     for &(r, c, v) in &j.fu_nz {
         rhs[r] -= r1[c].scale(v);
-    }
-    if forces {
-        for (x, &r) in rhs.iter_mut().zip(r2.iter()) {
-            *x += r;
-        }
     }
     lu.solve(rhs);
     for i in 0..n {
@@ -1113,7 +1021,6 @@ fn reduced_solve_fixed<T: ComplexField<RealField = f64> + Copy, const N: usize>(
     j: &Jacobian,
     r1: &mut [T],
     r2: &mut [T],
-    forces: bool,
 ) {
     let (Ok(r1), Ok(r2)) = (<&mut [T; N]>::try_from(r1), <&mut [T; N]>::try_from(r2)) else {
         return;
@@ -1122,11 +1029,7 @@ fn reduced_solve_fixed<T: ComplexField<RealField = f64> + Copy, const N: usize>(
     let (fu, _) = j.fu.as_chunks::<N>();
     let mut s = [T::zero(); N];
     for i in 0..N {
-        s[i] = if forces {
-            sigma * r1[i]
-        } else {
-            r2[i] + sigma * r1[i]
-        };
+        s[i] = r2[i] + sigma * r1[i];
     }
     let mut rhs = [T::zero(); N];
     for (col, &sc) in m.iter().zip(&s) {
@@ -1137,11 +1040,6 @@ fn reduced_solve_fixed<T: ComplexField<RealField = f64> + Copy, const N: usize>(
     for (col, &rc) in fu.iter().zip(r1.iter()) {
         for (x, &v) in rhs.iter_mut().zip(col) {
             *x -= rc.scale(v);
-        }
-    }
-    if forces {
-        for (x, &r) in rhs.iter_mut().zip(r2.iter()) {
-            *x += r;
         }
     }
     lu.solve(&mut rhs);
@@ -1169,19 +1067,12 @@ impl Integrator for Radau5 {
         self.n = n;
         self.linear = info.linear && info.mass_constant;
         self.mass_constant = info.mass_constant;
-        self.mass_residuals = false;
-        self.mass_residuals_blocked = false;
-        self.u_dot = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
         self.track = Track::start(t0, q0, u0);
         self.stats = Stats::default();
         self.f0 = vec![0.0; 2 * n];
         self.f0_prev = vec![0.0; 2 * n];
         let mut rhs = FirstOrder::new(info);
         rhs.eval(model, t0, &self.track.y, &mut self.f0)?;
-        self.mass_now.clear();
-        if !info.mass_constant {
-            self.mass_now.extend_from_slice(rhs.last_mass());
-        }
         self.rhs = Some(rhs);
         self.jac = Jacobian::new(n);
         self.factors = None;
@@ -1249,16 +1140,7 @@ impl Integrator for Radau5 {
             let outcome = match self.factor(h) {
                 Ok(()) => {
                     self.singular = 0;
-                    match self.newton(model, h)? {
-                        NewtonOutcome::Converged => NewtonOutcome::Converged,
-                        // The residual form is the faster path, not a different method:
-                        // where it does not converge, the same step in the standard form.
-                        _ if self.mass_residuals => {
-                            self.mass_residuals_blocked = true;
-                            continue;
-                        }
-                        other => other,
-                    }
+                    self.newton(model, h)?
                 }
                 Err(IntegrateError::Linalg { .. }) if adaptive && self.singular < 5 => {
                     self.singular += 1;

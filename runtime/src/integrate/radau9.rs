@@ -10,8 +10,8 @@
 //! while h changes by less than 20 % and the Jacobian kept while Newton contracts fast
 //! (θ ≤ 0.001).
 //!
-//! Why a higher order: on the stiff scenes the right-hand side (an M(q) factorization and
-//! the forcing) dominates the cost, and at the tight tolerances of the validation runs an
+//! Why a higher order: on the stiff scenes the right-hand side (M(q) and the forcing)
+//! dominates the cost, and at the tight tolerances of the validation runs an
 //! order-9 method takes far longer steps. A step costs 5 right-hand sides per Newton
 //! iteration (3 for `radau5`) and three factorizations instead of two.
 //!
@@ -73,8 +73,7 @@ use nalgebra::{Complex, ComplexField};
 
 use super::controller::{StepController, StepDecision};
 use super::radau::{
-    DenseLu, Jacobian, NewtonOutcome, QUOT1, QUOT2, Stepping, THET, UROUND, mass_close,
-    reduced_solve,
+    DenseLu, Jacobian, NewtonOutcome, QUOT1, QUOT2, Stepping, THET, UROUND, reduced_solve,
 };
 use super::{
     FirstOrder, IntegrateError, Integrator, Settings, Stats, Track, check_dims, invalid,
@@ -288,15 +287,6 @@ pub struct Radau9 {
     n: usize,
     linear: bool,
     mass_constant: bool,
-    /// Newton on the residuals f − M(q) U̇ at the stages (as radau5: no factorization of
-    /// a state-dependent M per stage).
-    mass_residuals: bool,
-    /// The residual form failed on this Jacobian: the standard form until the next.
-    mass_residuals_blocked: bool,
-    /// The stage accelerations U̇_s of the current iterate (n each).
-    u_dot: [Vec<f64>; S],
-    /// M at the current point (state-dependent M), to compare with the Jacobian's.
-    mass_now: Vec<f64>,
     rhs: Option<FirstOrder>,
     track: Track,
     /// F(t, y) at the current point.
@@ -413,10 +403,6 @@ impl Radau9 {
             n: 0,
             linear: false,
             mass_constant: false,
-            mass_residuals: false,
-            mass_residuals_blocked: false,
-            u_dot: Default::default(),
-            mass_now: Vec::new(),
             rhs: None,
             track: Track::default(),
             f0: Vec::new(),
@@ -515,7 +501,6 @@ impl Radau9 {
             self.mass_constant,
             &mut self.stats,
         );
-        self.mass_residuals_blocked = false;
     }
 
     /// Factor σ²M − σ f_u − K for σ = γ/h and (αₖ + iβₖ)/h, unless already done for (h, J).
@@ -602,34 +587,16 @@ impl Radau9 {
         // Extrapolate the last collocation polynomial, or start from zero (also when one
         // exact iteration follows, from any start).
         self.starting_values(h, exact || self.first || self.h_old == 0.0);
-        self.mass_residuals = !self.mass_constant
-            && !self.mass_residuals_blocked
-            && mass_close(&self.mass_now, &self.jac.m);
         self.faccon = self.faccon.max(UROUND).powf(0.8);
         self.theta = THET;
         let (mut dynold, mut thqold) = (0.0, 0.0);
         for newt in 1..=NIT {
-            if self.mass_residuals {
-                self.stage_accelerations(h);
-            }
             let rhs = self.rhs.as_mut().ok_or(IntegrateError::NotInitialized)?;
             for (s, c) in C.into_iter().enumerate() {
                 for ((ys, y), z) in self.y_stage.iter_mut().zip(&self.track.y).zip(&self.z[s]) {
                     *ys = y + z;
                 }
-                let evaluated = if self.mass_residuals {
-                    // fz = (u, f − M U̇ + U̇): T⁻¹ fz − ΛW/h leaves T⁻¹ of the residuals.
-                    let u_dot = &self.u_dot[s];
-                    let r =
-                        rhs.mass_residual(model, t + c * h, &self.y_stage, u_dot, &mut self.fz[s]);
-                    for (f, a) in self.fz[s][self.n..].iter_mut().zip(u_dot) {
-                        *f += a;
-                    }
-                    r
-                } else {
-                    rhs.eval(model, t + c * h, &self.y_stage, &mut self.fz[s])
-                };
-                match evaluated {
+                match rhs.eval(model, t + c * h, &self.y_stage, &mut self.fz[s]) {
                     Ok(()) => {}
                     Err(IntegrateError::NonFinite { .. }) => {
                         return Ok(NewtonOutcome::Failed {
@@ -710,27 +677,6 @@ impl Radau9 {
         })
     }
 
-    /// The stage accelerations of the current iterate, U̇ = (A⁻¹ ⊗ I) Z_u / h =
-    /// (T Λ ⊗ I) W_u / h, into `u_dot`.
-    fn stage_accelerations(&mut self, h: f64) {
-        let n = self.n;
-        let sr = GAMMA / h;
-        let (a1, b1, a2, b2) = (ALPHA[0] / h, BETA[0] / h, ALPHA[1] / h, BETA[1] / h);
-        let w = &self.w;
-        for i in n..2 * n {
-            let lw = [
-                sr * w[0][i],
-                a1 * w[1][i] - b1 * w[2][i],
-                b1 * w[1][i] + a1 * w[2][i],
-                a2 * w[3][i] - b2 * w[4][i],
-                b2 * w[3][i] + a2 * w[4][i],
-            ];
-            for (ud, t) in self.u_dot.iter_mut().zip(&T) {
-                ud[i - n] = t.iter().zip(&lw).map(|(a, b)| a * b).sum();
-            }
-        }
-    }
-
     /// Solve the real system for g[0] and the complex ones for g[1] + i g[2] and
     /// g[3] + i g[4], in place.
     #[inline(never)]
@@ -739,8 +685,7 @@ impl Radau9 {
         let Some(f) = &self.factors else { return };
         let j = &self.jac;
         let (x, y) = g[0].split_at_mut(n);
-        let forces = self.mass_residuals;
-        reduced_solve(&f.real, GAMMA / h, j, x, y, forces, &mut self.rr);
+        reduced_solve(&f.real, GAMMA / h, j, x, y, &mut self.rr);
         for k in 0..2 {
             let sc = C64::new(ALPHA[k], BETA[k]) / h;
             let [r1, r2] = &mut self.rc;
@@ -749,7 +694,7 @@ impl Radau9 {
                 r1[i] = C64::new(re[i], im[i]);
                 r2[i] = C64::new(re[n + i], im[n + i]);
             }
-            reduced_solve(&f.complex[k], sc, j, r1, r2, forces, &mut self.wc);
+            reduced_solve(&f.complex[k], sc, j, r1, r2, &mut self.wc);
             for i in 0..n {
                 (g[1 + 2 * k][i], g[2 + 2 * k][i]) = (r1[i].re, r1[i].im);
                 (g[1 + 2 * k][n + i], g[2 + 2 * k][n + i]) = (r2[i].re, r2[i].im);
@@ -778,7 +723,7 @@ impl Radau9 {
         let solve = |cont: &mut [f64], rr: &mut [Vec<f64>; 2], fac: &Option<Factors>| {
             if let Some(f) = fac {
                 let (x, y) = cont.split_at_mut(n);
-                reduced_solve(&f.real, sr, &self.jac, x, y, false, rr);
+                reduced_solve(&f.real, sr, &self.jac, x, y, rr);
             }
         };
         solve(&mut self.err_cont, &mut self.rr, &self.factors);
@@ -888,9 +833,6 @@ impl Radau9 {
         self.update_scale();
         let rhs = self.rhs.as_mut().ok_or(IntegrateError::NotInitialized)?;
         rhs.eval(model, t_new, &self.track.y, &mut self.f0)?;
-        if !self.mass_constant {
-            self.mass_now.copy_from_slice(rhs.last_mass());
-        }
         self.update_hermite();
         self.keep_jacobian = self.theta <= THET;
         self.jac.fresh = false;
@@ -935,13 +877,6 @@ impl Integrator for Radau9 {
         };
         let mut rhs = FirstOrder::new(info);
         rhs.eval(model, t0, &self.track.y, &mut self.f0)?;
-        self.mass_now.clear();
-        if !info.mass_constant {
-            self.mass_now.extend_from_slice(rhs.last_mass());
-        }
-        self.mass_residuals = false;
-        self.mass_residuals_blocked = false;
-        self.u_dot = std::array::from_fn(|_| vec![0.0; n]);
         self.rhs = Some(rhs);
         self.jac = Jacobian::new(n);
         self.factors = None;
@@ -1014,16 +949,7 @@ impl Integrator for Radau9 {
             let outcome = match self.factor(h) {
                 Ok(()) => {
                     self.singular = 0;
-                    match self.newton(model, h)? {
-                        NewtonOutcome::Converged => NewtonOutcome::Converged,
-                        // As radau5: where the residual form does not converge, the same
-                        // step in the standard form.
-                        _ if self.mass_residuals => {
-                            self.mass_residuals_blocked = true;
-                            continue;
-                        }
-                        other => other,
-                    }
+                    self.newton(model, h)?
                 }
                 Err(IntegrateError::Linalg { .. }) if adaptive && self.singular < 5 => {
                     self.singular += 1;
