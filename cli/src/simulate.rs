@@ -438,7 +438,7 @@ pub fn run_streaming(
 /// column (a u̇ per row), keeps the statistics and calls `sink` — so writing a CSV
 /// overlaps the integration instead of following each step. The rows, their order and
 /// their values are those of [`run_streaming`]. When the row thread falls behind (four
-/// batches of 64 states waiting) the integrating thread makes the next batch's rows itself,
+/// batches of 16 states waiting) the integrating thread makes the next batch's rows itself,
 /// so the work splits between the two as their speeds allow. On a machine with one core it
 /// is [`run_streaming`].
 ///
@@ -456,8 +456,9 @@ pub fn run_streaming_threaded(
     stream(model, o, sink, stop, threads > 1)
 }
 
-/// Sampled states handed to the row thread at a time.
-const BATCH: usize = 64;
+/// Sampled states handed to the row thread at a time (small, so that little is left for
+/// the row thread alone when the integration ends).
+const BATCH: usize = 16;
 /// Batches in flight before the integrating thread makes rows itself.
 const BATCHES_IN_FLIGHT: usize = 4;
 
@@ -665,7 +666,14 @@ fn stream(
                 Some(&mut progress),
             );
             if !batch.is_empty() {
-                let _ = to_rows.send(Batch::States(std::mem::take(&mut batch)));
+                // The last states: their rows made here, while the row thread finishes
+                // what it has.
+                let mut made = Vec::with_capacity(BATCH * columns);
+                for state in batch.chunks_exact(width) {
+                    let (q, u) = state[1..].split_at(n);
+                    made.extend_from_slice(own_rows.make(state[0], q, u));
+                }
+                let _ = to_rows.send(Batch::Rows(made));
             }
             drop(to_rows);
             let (stats, error) = match rows.join() {
