@@ -490,6 +490,17 @@ impl<'m> RowMaker<'m> {
         }
     }
 
+    /// The rows of a batch of sampled states (t, q…, u…), one after the other.
+    fn make_all(&mut self, states: &[f64], columns: usize) -> Vec<f64> {
+        let n = self.u_dot.len();
+        let mut rows = Vec::with_capacity(states.len() / (1 + 2 * n) * columns);
+        for state in states.chunks_exact(1 + 2 * n) {
+            let (q, u) = state[1..].split_at(n);
+            rows.extend_from_slice(self.make(state[0], q, u));
+        }
+        rows
+    }
+
     fn make(&mut self, t: f64, q: &[f64], u: &[f64]) -> &[f64] {
         let out = self.model.outputs(t, q, u);
         let torque = torque_with(self.model, t, q, u, &mut self.u_dot);
@@ -639,11 +650,7 @@ fn stream(
                         Err(TrySendError::Full(Batch::States(states))) => {
                             // The row thread is behind: make this batch's rows here (the
                             // work then splits between the threads as their speeds allow).
-                            let mut made = Vec::with_capacity(BATCH * columns);
-                            for state in states.chunks_exact(width) {
-                                let (q, u) = state[1..].split_at(n);
-                                made.extend_from_slice(own_rows.make(state[0], q, u));
-                            }
+                            let made = own_rows.make_all(&states, columns);
                             to_rows.send(Batch::Rows(made)).is_err()
                         }
                         Err(_) => true,
@@ -668,12 +675,7 @@ fn stream(
             if !batch.is_empty() {
                 // The last states: their rows made here, while the row thread finishes
                 // what it has.
-                let mut made = Vec::with_capacity(BATCH * columns);
-                for state in batch.chunks_exact(width) {
-                    let (q, u) = state[1..].split_at(n);
-                    made.extend_from_slice(own_rows.make(state[0], q, u));
-                }
-                let _ = to_rows.send(Batch::Rows(made));
+                let _ = to_rows.send(Batch::Rows(own_rows.make_all(&batch, columns)));
             }
             drop(to_rows);
             let (stats, error) = match rows.join() {

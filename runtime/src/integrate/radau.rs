@@ -366,8 +366,8 @@ fn lu_fixed<T: ComplexField<RealField = f64> + Copy, const N: usize>(
     };
     for k in 0..N {
         let (mut p, mut best) = (k, 0.0);
-        for i in k..N {
-            let m = c[k][i].norm1();
+        for (i, x) in c[k].iter().enumerate().skip(k) {
+            let m = x.norm1();
             if m > best {
                 (p, best) = (i, m);
             }
