@@ -295,25 +295,23 @@ pub fn solve_acceleration<M: Model + ?Sized>(
     let n = model.info().dof();
     // On the stack up to 16 degrees of freedom (this runs at every CSV row: two
     // allocations were a tenth of its cost).
+    fn scratch<'a>(stack: &'a mut [f64; 256], heap: &'a mut Vec<f64>, len: usize) -> &'a mut [f64] {
+        if len <= stack.len() {
+            &mut stack[..len]
+        } else {
+            heap.resize(len, 0.0);
+            heap
+        }
+    }
     let (mut stack, mut heap) = ([0.0f64; 256], Vec::new());
-    let m: &mut [f64] = if n * n <= stack.len() {
-        &mut stack[..n * n]
-    } else {
-        heap.resize(n * n, 0.0);
-        &mut heap
-    };
+    let m = scratch(&mut stack, &mut heap, n * n);
     model.mass(t, q, m);
     model.forcing(t, q, u, out);
     if model.info().mass_symmetric {
         // The CSV's torque column needs u̇ at every output row: Cholesky is a third of
         // the elimination's work.
         let (mut stack, mut heap) = ([0.0f64; 256], Vec::new());
-        let factor: &mut [f64] = if n * n <= stack.len() {
-            &mut stack[..n * n]
-        } else {
-            heap.resize(n * n, 0.0);
-            &mut heap
-        };
+        let factor = scratch(&mut stack, &mut heap, n * n);
         factor.copy_from_slice(m);
         if crate::linalg::cholesky_in_place(factor, n) {
             crate::linalg::cholesky_solve(factor, n, out);

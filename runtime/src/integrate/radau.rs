@@ -132,9 +132,12 @@ use coefficients::{C1, C2, DD, T, TI};
 const NIT: usize = 7;
 /// Keep the Jacobian while the Newton contraction θ stays below this (Hairer's THET).
 pub(super) const THET: f64 = 0.001;
+/// The largest n whose LU, solves and reduced right-hand sides run on fixed-size arrays
+/// (the `fixed!` lists below go up to it).
+const FIXED_MAX: usize = 16;
 /// Keep the factorizations while h_new/h ∈ [QUOT1, QUOT2].
-pub(super) const QUOT1: f64 = 1.0;
-pub(super) const QUOT2: f64 = 1.2;
+const QUOT1: f64 = 1.0;
+const QUOT2: f64 = 1.2;
 pub(super) const UROUND: f64 = 1e-16;
 
 /// Fixed or adaptive stepping (shared with [`super::Radau9`]).
@@ -175,6 +178,100 @@ pub(super) struct Jacobian {
     jf: Vec<f64>,
     jfq: Vec<f64>,
     jmvq: Vec<f64>,
+}
+
+/// Hairer's starting step heuristic for a method of order `order`: from ‖f(y0)‖ and a
+/// difference quotient of f along one explicit Euler step (norms weighted by `scal`). Used
+/// by [`Radau5`] and [`super::Radau9`]; `y_stage` is work space.
+pub(super) fn initial_step(
+    rhs: &mut FirstOrder,
+    model: &dyn Model,
+    (t0, y0, f0): (f64, &[f64], &[f64]),
+    scal: &[f64],
+    y_stage: &mut [f64],
+    (order, max_step): (f64, f64),
+) -> Result<f64, IntegrateError> {
+    let norm2 = |v: &[f64]| -> f64 {
+        (v.iter()
+            .zip(scal)
+            .map(|(v, s)| (v / s).powi(2))
+            .sum::<f64>()
+            / v.len() as f64)
+            .sqrt()
+    };
+    let (dnf, dny) = (norm2(f0), norm2(y0));
+    let h = if dnf <= 1e-10 || dny <= 1e-10 {
+        1e-6
+    } else {
+        0.01 * dny / dnf
+    }
+    .min(max_step);
+    for (s, (y, f)) in y_stage.iter_mut().zip(y0.iter().zip(f0)) {
+        *s = y + h * f;
+    }
+    let mut f1 = vec![0.0; y0.len()];
+    match rhs.eval(model, t0 + h, y_stage, &mut f1) {
+        Ok(()) => {}
+        Err(IntegrateError::NonFinite { .. }) => return Ok(h * 1e-3),
+        Err(e) => return Err(e),
+    }
+    let diff: Vec<f64> = f1.iter().zip(f0).map(|(a, b)| a - b).collect();
+    let der2 = norm2(&diff) / h;
+    let der12 = der2.max(dnf);
+    let h1 = if der12 <= 1e-15 {
+        (h * 1e-3).max(1e-6)
+    } else {
+        (0.01 / der12).powf(1.0 / order)
+    };
+    Ok((100.0 * h).min(h1).min(max_step))
+}
+
+impl Stepping {
+    /// Hairer's decision on a step of size h whose Newton iteration converged (with
+    /// `newton` = (iterations taken, the method's NIT)) and whose error estimate is `err`:
+    /// the controller with the safety factor 0.9 (1 + 2 NIT)/(newt + 2 NIT), lower after
+    /// more Newton iterations, and a rejected first step retried ten times smaller. Fixed
+    /// stepping accepts every step.
+    pub(super) fn decide(
+        &mut self,
+        h: f64,
+        err: f64,
+        (newt, nit): (usize, usize),
+        first: bool,
+    ) -> StepDecision {
+        match self {
+            Stepping::Fixed { .. } => StepDecision::Accept { next: h },
+            Stepping::Adaptive { controller, .. } => {
+                let safety = 0.9 * (1.0 + 2.0 * nit as f64) / (newt as f64 + 2.0 * nit as f64);
+                let d = controller.decide_with_safety(h, err, safety);
+                if first && matches!(d, StepDecision::Reject { .. }) {
+                    StepDecision::Reject { retry: 0.1 * h }
+                } else {
+                    d
+                }
+            }
+        }
+    }
+
+    /// After an accepted step of size h for which the controller proposes `next`: h is kept
+    /// while the Jacobian is and next/h ∈ [QUOT1, QUOT2] (the factorizations stay valid).
+    pub(super) fn accepted(&mut self, h: f64, next: f64, keep_jacobian: bool) {
+        if let Stepping::Adaptive { h: h_next, .. } = self {
+            let qt = next / h;
+            *h_next = if keep_jacobian && (QUOT1..=QUOT2).contains(&qt) {
+                h
+            } else {
+                next
+            };
+        }
+    }
+
+    /// After a rejected or failed attempt: the step to try next (adaptive stepping).
+    pub(super) fn retry(&mut self, h_new: f64) {
+        if let Stepping::Adaptive { h, .. } = self {
+            *h = h_new;
+        }
+    }
 }
 
 impl Jacobian {
@@ -236,7 +333,10 @@ impl Jacobian {
         self.constant = unchanged;
         if !unchanged {
             self.version += 1;
-            self.index_nonzeros(n);
+            // Only the general reduced solve reads them; up to FIXED_MAX it is dense.
+            if n > FIXED_MAX {
+                self.index_nonzeros(n);
+            }
         }
         self.fresh = true;
     }
@@ -631,35 +731,15 @@ impl Radau5 {
     /// Hairer's starting step heuristic (as for the explicit methods), order 5.
     fn initial_step(&mut self, model: &dyn Model, max_step: f64) -> Result<f64, IntegrateError> {
         let rhs = self.rhs.as_mut().ok_or(IntegrateError::NotInitialized)?;
-        let (y0, f0, sk) = (&self.track.y, &self.f0, &self.scal);
-        let norm2 = |v: &[f64]| -> f64 {
-            (v.iter().zip(sk).map(|(v, s)| (v / s).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
-        };
-        let (dnf, dny) = (norm2(f0), norm2(y0));
-        let h = if dnf <= 1e-10 || dny <= 1e-10 {
-            1e-6
-        } else {
-            0.01 * dny / dnf
-        }
-        .min(max_step);
-        for (s, (y, f)) in self.y_stage.iter_mut().zip(y0.iter().zip(f0)) {
-            *s = y + h * f;
-        }
-        let mut f1 = vec![0.0; y0.len()];
-        match rhs.eval(model, self.track.t + h, &self.y_stage, &mut f1) {
-            Ok(()) => {}
-            Err(IntegrateError::NonFinite { .. }) => return Ok(h * 1e-3),
-            Err(e) => return Err(e),
-        }
-        let diff: Vec<f64> = f1.iter().zip(f0).map(|(a, b)| a - b).collect();
-        let der2 = norm2(&diff) / h;
-        let der12 = der2.max(dnf);
-        let h1 = if der12 <= 1e-15 {
-            (h * 1e-3).max(1e-6)
-        } else {
-            (0.01 / der12).powf(1.0 / 5.0)
-        };
-        Ok((100.0 * h).min(h1).min(max_step))
+        let (t, y0, f0) = (self.track.t, &self.track.y, &self.f0);
+        initial_step(
+            rhs,
+            model,
+            (t, y0, f0),
+            &self.scal,
+            &mut self.y_stage,
+            (5.0, max_step),
+        )
     }
 
     /// Evaluate the Jacobian pieces at the current point.
@@ -1156,33 +1236,14 @@ impl Integrator for Radau5 {
                         Stepping::Fixed { .. } => 0.0,
                         Stepping::Adaptive { .. } => self.error_estimate(model, h)?,
                     };
-                    let decision = match &mut self.stepping {
-                        Stepping::Fixed { .. } => StepDecision::Accept { next: h },
-                        Stepping::Adaptive { controller, .. } => {
-                            // Hairer: a smaller safety factor after more Newton iterations.
-                            let safety = 0.9 * (1.0 + 2.0 * NIT as f64)
-                                / (self.last_newton as f64 + 2.0 * NIT as f64);
-                            let d = controller.decide_with_safety(h, err, safety);
-                            if self.first && matches!(d, StepDecision::Reject { .. }) {
-                                // Hairer: a rejected first step is retried ten times smaller.
-                                StepDecision::Reject { retry: 0.1 * h }
-                            } else {
-                                d
-                            }
-                        }
-                    };
+                    let decision =
+                        self.stepping
+                            .decide(h, err, (self.last_newton, NIT), self.first);
                     match decision {
                         StepDecision::Accept { next } => {
                             self.accept(model, h, t_new)?;
                             self.reject = false;
-                            if let Stepping::Adaptive { h: h_next, .. } = &mut self.stepping {
-                                let qt = next / h;
-                                *h_next = if self.keep_jacobian && (QUOT1..=QUOT2).contains(&qt) {
-                                    h
-                                } else {
-                                    next
-                                };
-                            }
+                            self.stepping.accepted(h, next, self.keep_jacobian);
                             return Ok(());
                         }
                         StepDecision::Reject { retry } => retry / h,
@@ -1203,9 +1264,7 @@ impl Integrator for Radau5 {
             };
             self.reject = true;
             self.stats.rejected += 1;
-            if let Stepping::Adaptive { h: h_next, .. } = &mut self.stepping {
-                *h_next = h * retry_factor;
-            }
+            self.stepping.retry(h * retry_factor);
             // Hairer: after a rejection the Jacobian is re-evaluated unless it is fresh.
             self.keep_jacobian = false;
         }

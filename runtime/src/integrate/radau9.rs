@@ -72,9 +72,7 @@
 use nalgebra::{Complex, ComplexField};
 
 use super::controller::{StepController, StepDecision};
-use super::radau::{
-    DenseLu, Jacobian, NewtonOutcome, QUOT1, QUOT2, Stepping, THET, UROUND, reduced_solve,
-};
+use super::radau::{DenseLu, Jacobian, NewtonOutcome, Stepping, THET, UROUND, reduced_solve};
 use super::{
     FirstOrder, IntegrateError, Integrator, Settings, Stats, Track, check_dims, invalid,
     require_positive,
@@ -460,35 +458,15 @@ impl Radau9 {
     /// Hairer's starting step heuristic (as `radau5`), for order 9.
     fn initial_step(&mut self, model: &dyn Model, max_step: f64) -> Result<f64, IntegrateError> {
         let rhs = self.rhs.as_mut().ok_or(IntegrateError::NotInitialized)?;
-        let (y0, f0, sk) = (&self.track.y, &self.f0, &self.scal);
-        let norm2 = |v: &[f64]| -> f64 {
-            (v.iter().zip(sk).map(|(v, s)| (v / s).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
-        };
-        let (dnf, dny) = (norm2(f0), norm2(y0));
-        let h = if dnf <= 1e-10 || dny <= 1e-10 {
-            1e-6
-        } else {
-            0.01 * dny / dnf
-        }
-        .min(max_step);
-        for (s, (y, f)) in self.y_stage.iter_mut().zip(y0.iter().zip(f0)) {
-            *s = y + h * f;
-        }
-        let mut f1 = vec![0.0; y0.len()];
-        match rhs.eval(model, self.track.t + h, &self.y_stage, &mut f1) {
-            Ok(()) => {}
-            Err(IntegrateError::NonFinite { .. }) => return Ok(h * 1e-3),
-            Err(e) => return Err(e),
-        }
-        let diff: Vec<f64> = f1.iter().zip(f0).map(|(a, b)| a - b).collect();
-        let der2 = norm2(&diff) / h;
-        let der12 = der2.max(dnf);
-        let h1 = if der12 <= 1e-15 {
-            (h * 1e-3).max(1e-6)
-        } else {
-            (0.01 / der12).powf(1.0 / 9.0)
-        };
-        Ok((100.0 * h).min(h1).min(max_step))
+        let (t, y0, f0) = (self.track.t, &self.track.y, &self.f0);
+        super::radau::initial_step(
+            rhs,
+            model,
+            (t, y0, f0),
+            &self.scal,
+            &mut self.y_stage,
+            (9.0, max_step),
+        )
     }
 
     /// Evaluate the Jacobian pieces at the current point.
@@ -965,33 +943,14 @@ impl Integrator for Radau9 {
                         Stepping::Fixed { .. } => 0.0,
                         Stepping::Adaptive { .. } => self.error_estimate(model, h)?,
                     };
-                    let decision = match &mut self.stepping {
-                        Stepping::Fixed { .. } => StepDecision::Accept { next: h },
-                        Stepping::Adaptive { controller, .. } => {
-                            // Hairer: a smaller safety factor after more Newton iterations.
-                            let safety = 0.9 * (1.0 + 2.0 * NIT as f64)
-                                / (self.last_newton as f64 + 2.0 * NIT as f64);
-                            let d = controller.decide_with_safety(h, err, safety);
-                            if self.first && matches!(d, StepDecision::Reject { .. }) {
-                                // Hairer: a rejected first step is retried ten times smaller.
-                                StepDecision::Reject { retry: 0.1 * h }
-                            } else {
-                                d
-                            }
-                        }
-                    };
+                    let decision =
+                        self.stepping
+                            .decide(h, err, (self.last_newton, NIT), self.first);
                     match decision {
                         StepDecision::Accept { next } => {
                             self.accept(model, h, t_new)?;
                             self.reject = false;
-                            if let Stepping::Adaptive { h: h_next, .. } = &mut self.stepping {
-                                let qt = next / h;
-                                *h_next = if self.keep_jacobian && (QUOT1..=QUOT2).contains(&qt) {
-                                    h
-                                } else {
-                                    next
-                                };
-                            }
+                            self.stepping.accepted(h, next, self.keep_jacobian);
                             return Ok(());
                         }
                         StepDecision::Reject { retry } => retry / h,
@@ -1012,9 +971,7 @@ impl Integrator for Radau9 {
             };
             self.reject = true;
             self.stats.rejected += 1;
-            if let Stepping::Adaptive { h: h_next, .. } = &mut self.stepping {
-                *h_next = h * retry_factor;
-            }
+            self.stepping.retry(h * retry_factor);
             // Hairer: after a rejection the Jacobian is re-evaluated unless it is fresh.
             self.keep_jacobian = false;
         }
