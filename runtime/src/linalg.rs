@@ -110,7 +110,7 @@ impl LinearSolver {
             _ => Vec::new(),
         };
         self.factored.clear();
-        if !a.iter().all(|x| x.is_finite()) {
+        if !all_finite(a) {
             return Err(LinalgError::NonFinite);
         }
         // Column by column, stopping at the first nonzero off the diagonal (no index
@@ -197,6 +197,22 @@ impl LinearSolver {
     pub fn factorizations(&self) -> usize {
         self.factorizations
     }
+}
+
+/// True when every entry is finite: x·0 is 0 for a finite x and NaN otherwise, summed
+/// in four independent lanes without a branch per entry (this runs at every right-hand
+/// side of a state-dependent M; the short-circuiting `all` was a third of the factoring's
+/// overhead).
+fn all_finite(a: &[f64]) -> bool {
+    let (chunks, rest) = a.as_chunks::<4>();
+    let mut lanes = [0.0f64; 4];
+    for c in chunks {
+        for (l, x) in lanes.iter_mut().zip(c) {
+            *l += x * 0.0;
+        }
+    }
+    let tail: f64 = rest.iter().map(|x| x * 0.0).sum();
+    (lanes.iter().sum::<f64>() + tail) == 0.0
 }
 
 /// Factor the symmetric `a` (column-major n × n; only its lower triangle is read) as
@@ -416,6 +432,22 @@ pub use kanegen_core::gains::{NO_COMPOUND, gains};
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn non_finite_entries_are_found_at_every_position() {
+        for len in 0..21usize {
+            let a: Vec<f64> = (0..len).map(|i| (i as f64 - 7.5) * 1e300).collect();
+            assert!(all_finite(&a), "len {len}");
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                for at in 0..len {
+                    let mut b = a.clone();
+                    b[at] = bad;
+                    assert!(!all_finite(&b), "{bad} at {at} of {len}");
+                }
+            }
+        }
+        assert!(all_finite(&[-0.0, f64::MIN, f64::MAX, 5e-324]));
+    }
 
     #[test]
     fn cholesky_lu_and_reuse() {

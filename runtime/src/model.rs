@@ -293,30 +293,36 @@ pub fn solve_acceleration<M: Model + ?Sized>(
     out: &mut [f64],
 ) {
     let n = model.info().dof();
-    // On the stack up to 16 degrees of freedom (this runs at every CSV row: two
-    // allocations were a tenth of its cost).
-    fn scratch<'a>(stack: &'a mut [f64; 256], heap: &'a mut Vec<f64>, len: usize) -> &'a mut [f64] {
-        if len <= stack.len() {
-            &mut stack[..len]
-        } else {
-            heap.resize(len, 0.0);
-            heap
-        }
+    // On the stack up to 16 degrees of freedom, in a buffer of about M's size (this runs
+    // at every CSV row: two allocations were a tenth of its cost, then zeroing two 2 KB
+    // arrays for an 8 × 8 M another 2 %).
+    match n * n {
+        0..=64 => solve_acceleration_in(model, t, q, u, out, &mut [0.0; 64][..n * n]),
+        65..=256 => solve_acceleration_in(model, t, q, u, out, &mut [0.0; 256][..n * n]),
+        _ => solve_acceleration_in(model, t, q, u, out, &mut vec![0.0; n * n]),
     }
-    let (mut stack, mut heap) = ([0.0f64; 256], Vec::new());
-    let m = scratch(&mut stack, &mut heap, n * n);
-    model.mass(t, q, m);
+}
+
+fn solve_acceleration_in<M: Model + ?Sized>(
+    model: &M,
+    t: f64,
+    q: &[f64],
+    u: &[f64],
+    out: &mut [f64],
+    m: &mut [f64],
+) {
+    let n = model.info().dof();
     model.forcing(t, q, u, out);
+    model.mass(t, q, m);
     if model.info().mass_symmetric {
         // The CSV's torque column needs u̇ at every output row: Cholesky is a third of
-        // the elimination's work.
-        let (mut stack, mut heap) = ([0.0f64; 256], Vec::new());
-        let factor = scratch(&mut stack, &mut heap, n * n);
-        factor.copy_from_slice(m);
-        if crate::linalg::cholesky_in_place(factor, n) {
-            crate::linalg::cholesky_solve(factor, n, out);
+        // the elimination's work. It factors M in place; where M is not positive
+        // definite, M is evaluated again for the elimination.
+        if crate::linalg::cholesky_in_place(m, n) {
+            crate::linalg::cholesky_solve(m, n, out);
             return;
         }
+        model.mass(t, q, m);
     }
     // Gaussian elimination with partial pivoting.
     let at = |r: usize, c: usize| r + c * n;
