@@ -307,7 +307,11 @@ impl Numbers {
             };
         }
         let s = self.digits.format_finite(v);
-        if let Some(plus) = s.as_bytes().iter().position(|&b| b == b'+') {
+        // Only large numbers are written with an exponent of 10 ≥ 0 (zmij and ryu from
+        // 1e16 on; scanning every number for the '+' doubled the cost).
+        if v.abs() >= 1e15
+            && let Some(plus) = s.as_bytes().iter().position(|&b| b == b'+')
+        {
             self.exponent_form.clear();
             self.exponent_form.push_str(&s[..plus]);
             self.exponent_form.push_str(&s[plus + 1..]);
@@ -561,7 +565,7 @@ mod tests {
             f64::MIN_POSITIVE,
             5e-324,
             -5e-324,
-            2.2250738585072009e-308,
+            f64::from_bits(0x000f_ffff_ffff_ffff), // the largest subnormal
             0.758499897,
             14.98,
             123456789012345680.0,

@@ -9,7 +9,8 @@ use std::time::{Duration, Instant};
 
 use crate::output::{Decimator, Panel, Series, Table};
 use kanegen_runtime::integrate::{self, Outcome, OutputSpec, Report, Run, Settings};
-use kanegen_runtime::model::{Model, Motion};
+use kanegen_runtime::model::{Model, Motion, Outputs, outputs_and_torque};
+use kanegen_runtime::{LANES, Lanes};
 
 /// What to run. `None` fields take the model's `[simulation]` defaults.
 #[derive(Clone, Debug, Default)]
@@ -475,26 +476,50 @@ enum Batch {
 struct RowMaker<'m> {
     model: &'m dyn Model,
     free: bool,
+    n: usize,
     row: Vec<f64>,
-    u_dot: Vec<f64>,
+    q: Vec<Lanes>,
+    u: Vec<Lanes>,
 }
 
 impl<'m> RowMaker<'m> {
     fn new(model: &'m dyn Model) -> Self {
         let info = model.info();
+        let n = info.dof();
         RowMaker {
             model,
             free: matches!(info.motion, Motion::Free),
+            n,
             row: Vec::with_capacity(header(model).len()),
-            u_dot: vec![0.0; info.dof()],
+            q: vec![Lanes::ZERO; n],
+            u: vec![Lanes::ZERO; n],
         }
     }
 
-    /// The rows of a batch of sampled states (t, q…, u…), one after the other.
+    /// The rows of a batch of sampled states (t, q…, u…), one after the other: LANES
+    /// states at a time through [`Model::outputs_and_torque_lanes`], the rest one by one
+    /// (the same numbers either way).
     fn make_all(&mut self, states: &[f64], columns: usize) -> Vec<f64> {
-        let n = self.u_dot.len();
-        let mut rows = Vec::with_capacity(states.len() / (1 + 2 * n) * columns);
-        for state in states.chunks_exact(1 + 2 * n) {
+        let (n, width) = (self.n, 1 + 2 * self.n);
+        let mut rows = Vec::with_capacity(states.len() / width * columns);
+        let groups = states.chunks_exact(width * LANES);
+        let rest = groups.remainder();
+        for group in groups {
+            let state = |l: usize| &group[l * width..(l + 1) * width];
+            let states: [&[f64]; LANES] = std::array::from_fn(state);
+            for k in 0..n {
+                self.q[k] = Lanes::gather(states, 1 + k);
+                self.u[k] = Lanes::gather(states, 1 + n + k);
+            }
+            let t = states.map(|s| s[0]);
+            let mut out = [(Outputs::default(), 0.0); LANES];
+            self.model
+                .outputs_and_torque_lanes(t, &self.q, &self.u, &mut out);
+            for (s, (o, torque)) in states.iter().zip(out) {
+                rows.extend_from_slice(self.row_of(s[0], &s[1..1 + n], o, torque));
+            }
+        }
+        for state in rest.chunks_exact(width) {
             let (q, u) = state[1..].split_at(n);
             rows.extend_from_slice(self.make(state[0], q, u));
         }
@@ -502,8 +527,11 @@ impl<'m> RowMaker<'m> {
     }
 
     fn make(&mut self, t: f64, q: &[f64], u: &[f64]) -> &[f64] {
-        let out = self.model.outputs(t, q, u);
-        let torque = torque_with(self.model, t, q, u, &mut self.u_dot);
+        let (out, torque) = outputs_and_torque(self.model, t, q, u);
+        self.row_of(t, q, out, torque)
+    }
+
+    fn row_of(&mut self, t: f64, q: &[f64], out: Outputs, torque: f64) -> &[f64] {
         let row = &mut self.row;
         row.clear();
         row.extend_from_slice(&[t, out.omega, out.tip, out.energy, out.momentum, torque]);
@@ -603,9 +631,8 @@ fn stream(
                     let mut buffer = match batch {
                         Batch::States(states) => {
                             if error.is_none() {
-                                for state in states.chunks_exact(width) {
-                                    let (q, u) = state[1..].split_at(n);
-                                    let row = maker.make(state[0], q, u);
+                                let rows = maker.make_all(&states, columns);
+                                for row in rows.chunks_exact(columns) {
                                     if let Err(e) = take(row, &mut stats) {
                                         error = Some(e);
                                         break;
@@ -734,14 +761,5 @@ fn stream(
 /// torque a prescribed hub must exert, τ_req = −F*_ω at the computed u̇ (NaN for models
 /// that do not generate it, the large table-driven ones).
 pub fn torque_column(model: &dyn Model, t: f64, q: &[f64], u: &[f64]) -> f64 {
-    torque_with(model, t, q, u, &mut vec![0.0; u.len()])
-}
-
-/// [`torque_column`] with a caller's buffer for u̇.
-fn torque_with(model: &dyn Model, t: f64, q: &[f64], u: &[f64], u_dot: &mut [f64]) -> f64 {
-    if model.info().motion == Motion::Free {
-        return model.applied_torque(t, q, u).unwrap_or(0.0);
-    }
-    model.acceleration(t, q, u, u_dot);
-    model.required_torque(t, q, u, u_dot).unwrap_or(f64::NAN)
+    outputs_and_torque(model, t, q, u).1
 }

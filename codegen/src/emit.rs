@@ -242,10 +242,47 @@ fn program_body_split(
     names: &[syn::Ident],
     segments: &[(syn::Ident, usize)],
 ) -> TokenStream {
+    program_body_typed(p, names, segments, false)
+}
+
+/// True when `e` reads no input and no temporary (a number, however written).
+fn is_constant(e: &PExpr) -> bool {
+    match e {
+        PExpr::Const(_) => true,
+        PExpr::Input(_) | PExpr::Temp(_) => false,
+        PExpr::Neg(x) | PExpr::Pow(x, _) | PExpr::Sin(x) | PExpr::Cos(x) => is_constant(x),
+        PExpr::Add(ts) => ts.iter().all(|(_, t)| is_constant(t)),
+        PExpr::Mul(fs) => fs.iter().all(is_constant),
+        PExpr::Div(a, b) => is_constant(a) && is_constant(b),
+    }
+}
+
+/// [`program_body_split`] over `f64` (`lanes` false) or `kanegen_runtime::Lanes` values
+/// (`lanes` true): the same text but for numbers standing alone, which become
+/// `Lanes::splat(…)` (an operation with a number and a `Lanes` value is a `Lanes` value).
+fn program_body_typed(
+    p: &Program,
+    names: &[syn::Ident],
+    segments: &[(syn::Ident, usize)],
+    lanes: bool,
+) -> TokenStream {
+    let value = |e: &PExpr| -> TokenStream {
+        let t = expr_tokens(e, names);
+        if lanes && is_constant(e) {
+            quote!(kanegen_runtime::Lanes::splat(#t))
+        } else {
+            t
+        }
+    };
+    let zero = if lanes {
+        quote!(kanegen_runtime::Lanes::ZERO)
+    } else {
+        quote!(0.0)
+    };
     let mut body = TokenStream::new();
     for (i, e) in p.temps.iter().enumerate() {
         let n = format_ident!("e{}", i);
-        let t = expr_tokens(e, names);
+        let t = value(e);
         body.extend(quote!(let #n = #t;));
     }
     let mut start = 0;
@@ -257,10 +294,10 @@ fn program_body_split(
             .filter(|(s, _)| (start..end).contains(s))
             .count();
         if written < *len {
-            body.extend(quote!(#arr.fill(0.0);));
+            body.extend(quote!(#arr.fill(#zero);));
         }
         for (slot, e) in p.outputs.iter().filter(|(s, _)| (start..end).contains(s)) {
-            let t = expr_tokens(e, names);
+            let t = value(e);
             let i = index(slot - start);
             body.extend(quote!(#arr[#i] = #t;));
         }
@@ -323,6 +360,15 @@ fn evaluate_all_method(eom: &EquationsOfMotion, names: &[syn::Ident], p: &Progra
             #body
         }
     }
+}
+
+/// How generated lane code computes u̇ (see `ModelEmitter::lane_rows_kind`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum LaneAcceleration {
+    /// The model's `acceleration` program (constant M folded in).
+    Program,
+    /// M and f, then a Cholesky solve at run time.
+    Cholesky,
 }
 
 /// The emitted methods' programs, for inspection and operation counts.
@@ -469,6 +515,71 @@ fn method(
             #body
         }
     }
+}
+
+/// A module-level function evaluating `p` at [`LANES`](kanegen_runtime) states at once:
+/// `fn name(spin, q, u, u_dot, out)` over `kanegen_runtime::Lanes` values, the hub motion
+/// given (the arguments a program does not read are named `_…`). Bit for bit the scalar
+/// method's results in every lane (see `kanegen_runtime::lanes`).
+fn lane_function(
+    eom: &EquationsOfMotion,
+    names: &[syn::Ident],
+    name: &str,
+    p: &Program,
+) -> (TokenStream, bool) {
+    let inputs = p.inputs();
+    let (acc, rest): (Vec<Sym>, Vec<Sym>) = inputs
+        .iter()
+        .partition(|&&s| matches!(eom.symbols[s as usize], SymbolKind::Acceleration(_)));
+    let pro = prologue(eom, &rest, names, true);
+    let mut loads = TokenStream::new();
+    for &s in &acc {
+        if let SymbolKind::Acceleration(i) = eom.symbols[s as usize] {
+            let (n, i) = (&names[s as usize], index(i));
+            loads.extend(quote!(let #n = u_dot[#i];));
+        }
+    }
+    let reads =
+        |kind: fn(&SymbolKind) -> bool| rest.iter().any(|&s| kind(&eom.symbols[s as usize]));
+    let n = index(eom.dof);
+    let len = index(p.slots);
+    let arg = |used: bool, name: &str| -> (syn::Ident, TokenStream) {
+        if used {
+            let id = ident(name);
+            (id.clone(), quote!(let #id = &#id[..#n];))
+        } else {
+            (ident(&format!("_{name}")), TokenStream::new())
+        }
+    };
+    let (qn, cq) = arg(reads(|k| matches!(k, SymbolKind::Coordinate(_))), "q");
+    let (un, cu) = arg(reads(|k| matches!(k, SymbolKind::Speed(_))), "u");
+    let (an, ca) = arg(!acc.is_empty(), "u_dot");
+    let spin = if pro.uses_t {
+        quote!(spin)
+    } else {
+        quote!(_spin)
+    };
+    let body = program_body_typed(p, names, &[(ident("out"), p.slots)], true);
+    let pro_body = pro.body;
+    let fname = ident(name);
+    let tokens = quote! {
+        pub(super) fn #fname(
+            #spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
+            #qn: &[kanegen_runtime::Lanes],
+            #un: &[kanegen_runtime::Lanes],
+            #an: &[kanegen_runtime::Lanes],
+            out: &mut [kanegen_runtime::Lanes],
+        ) {
+            #cq
+            #cu
+            #ca
+            let out = &mut out[..#len];
+            #pro_body
+            #loads
+            #body
+        }
+    };
+    (tokens, pro.uses_t)
 }
 
 /// What both outputs emitters share: the prologue binding the program's inputs (and ω),
@@ -729,11 +840,21 @@ impl<'a> ModelEmitter<'a> {
         } else {
             ""
         };
+        let lanes = match self.lane_rows_kind() {
+            Some(LaneAcceleration::Program) => {
+                "// CSV rows: acceleration, outputs and required torque also at 4 states at once\n"
+            }
+            Some(LaneAcceleration::Cholesky) => {
+                "// mass, forcing, outputs and required torque also at 4 states at once (CSV \
+                 rows; M and f: implicit stages)\n"
+            }
+            None => "",
+        };
         let mut header = format!(
             "// @generated by kanegen-codegen from {} — do not edit\n\
              // model {}: order {}, hub {}, {} degrees of freedom\n\
              {family}{runtime}// mass constant: {mc}, symmetric: {ms}; linear in the state: {lin}\n\
-             {bordered}\
+             {bordered}{lanes}\
              // operation counts after CSE (adds/muls/divs/calls/negs):\n",
             self.source_path,
             spec.name,
@@ -1135,6 +1256,7 @@ impl<'a> ModelEmitter<'a> {
         } else {
             TokenStream::new()
         };
+        let (m_rows, row_items) = self.lane_rows().unwrap_or_default();
         Methods {
             methods: quote! {
                 #m_mass
@@ -1143,10 +1265,175 @@ impl<'a> ModelEmitter<'a> {
                 #m_acc
                 #m_all
                 #m_out
+                #m_rows
             },
-            out_items,
+            out_items: quote!(#out_items #row_items),
             table_items,
         }
+    }
+
+    /// How a prescribed model computes u̇ for its CSV rows at several states at once
+    /// (`None`: it does not; the runtime's provided method takes the states one by one):
+    /// the unrolled programs of a model whose rows need u̇ for the required torque, with no
+    /// run-time coefficients — its `acceleration` program when it has one (constant M),
+    /// else M and f with a Cholesky solve (M symmetric, as `solve_acceleration` does).
+    fn lane_rows_kind(&self) -> Option<LaneAcceleration> {
+        let eom = self.eom;
+        let eligible = !eom.free_hub
+            && !self.table_driven
+            && eom.coefficients.is_empty()
+            && eom.required_torque.is_some()
+            && symbolic_outputs(self.spec);
+        if !eligible {
+            None
+        } else if eom.acceleration.is_some() {
+            Some(LaneAcceleration::Program)
+        } else if eom.mass_symmetric {
+            Some(LaneAcceleration::Cholesky)
+        } else {
+            None
+        }
+    }
+
+    /// `outputs_and_torque_lanes` (the method) and the lane functions it calls (the
+    /// module-level items), for the models [`Self::lane_rows_kind`] names.
+    fn lane_rows(&self) -> Option<(TokenStream, TokenStream)> {
+        let kind = self.lane_rows_kind()?;
+        let (eom, names, progs) = (self.eom, &self.names, &self.progs);
+        let torque = Program::build(&eom.graph, &[eom.required_torque?]);
+        let n = index(eom.dof);
+        let mut items = quote! {
+            /// Tip, energy and momentum, as `outputs_at` computes them.
+        };
+        items.extend(lane_function(eom, names, "outputs_lanes", &progs.outputs).0);
+        items.extend(quote! {
+            /// The required torque, as `required_torque_at_spin` computes it.
+        });
+        items.extend(lane_function(eom, names, "required_torque_lanes", &torque).0);
+        let mut stage_methods = TokenStream::new();
+        let acceleration = match kind {
+            LaneAcceleration::Program => {
+                let ids = eom.acceleration.as_ref()?;
+                items.extend(quote! {
+                    /// u̇, as `acceleration_at_spin` computes it.
+                });
+                items.extend(
+                    lane_function(
+                        eom,
+                        names,
+                        "acceleration_lanes",
+                        &Program::build(&eom.graph, ids),
+                    )
+                    .0,
+                );
+                quote! {
+                    |spin, q, u, u_dot: &mut [kanegen_runtime::Lanes; #n]| {
+                        lane_programs::acceleration_lanes(spin, q, u, &[], u_dot);
+                        [true; kanegen_runtime::LANES]
+                    }
+                }
+            }
+            LaneAcceleration::Cholesky => {
+                let nn = index(eom.dof * eom.dof);
+                items.extend(quote! {
+                    /// M, as `mass` computes it.
+                });
+                let (mass, mass_spin) = lane_function(eom, names, "mass_lanes", &progs.mass);
+                items.extend(mass);
+                items.extend(quote! {
+                    /// f, as `forcing_at_spin` computes it.
+                });
+                let (forcing, forcing_spin) =
+                    lane_function(eom, names, "forcing_lanes", &progs.forcing);
+                items.extend(forcing);
+                // The integrators' stages: the same programs at states of several times.
+                let spin_of = |reads: bool| {
+                    if reads {
+                        quote! {{
+                            let s = t.map(spin_law);
+                            (kanegen_runtime::Lanes(s.map(|s| s.0)), kanegen_runtime::Lanes(s.map(|s| s.1)))
+                        }}
+                    } else {
+                        quote!((kanegen_runtime::Lanes::ZERO, kanegen_runtime::Lanes::ZERO))
+                    }
+                };
+                let (ms, fs) = (spin_of(mass_spin), spin_of(forcing_spin));
+                let tm = if mass_spin { quote!(t) } else { quote!(_t) };
+                let tf = if forcing_spin { quote!(t) } else { quote!(_t) };
+                stage_methods = quote! {
+                    fn mass_lanes(
+                        &self,
+                        #tm: [f64; kanegen_runtime::LANES],
+                        q: &[kanegen_runtime::Lanes],
+                        out: &mut [kanegen_runtime::Lanes],
+                    ) -> bool {
+                        lane_programs::mass_lanes(#ms, q, &[], &[], out);
+                        true
+                    }
+                    fn forcing_lanes(
+                        &self,
+                        #tf: [f64; kanegen_runtime::LANES],
+                        q: &[kanegen_runtime::Lanes],
+                        u: &[kanegen_runtime::Lanes],
+                        out: &mut [kanegen_runtime::Lanes],
+                    ) -> bool {
+                        lane_programs::forcing_lanes(#fs, q, u, &[], out);
+                        true
+                    }
+                };
+                quote! {
+                    |spin, q, u, u_dot: &mut [kanegen_runtime::Lanes; #n]| {
+                        lane_programs::forcing_lanes(spin, q, u, &[], u_dot);
+                        let mut m = [kanegen_runtime::Lanes::ZERO; #nn];
+                        lane_programs::mass_lanes(spin, q, u, &[], &mut m);
+                        kanegen_runtime::lanes::cholesky_solve::<#n>(&mut m, u_dot)
+                    }
+                }
+            }
+        };
+        // In a module of their own, so that rustc compiles them in a codegen unit of their
+        // own, beside the scalar methods' (on two cores a rebuild takes the longer of the
+        // two, not their sum).
+        let items = quote! {
+            /// The programs below evaluated at `LANES` states at once (`kanegen_runtime::lanes`):
+            /// bit for bit the scalar methods' results in every lane. For the CSV rows, and
+            /// where M and f are here, for the stages of the implicit integrators.
+            mod lane_programs {
+                #items
+            }
+        };
+        let method = quote! {
+            fn outputs_and_torque_lanes(
+                &self,
+                t: [f64; kanegen_runtime::LANES],
+                q: &[kanegen_runtime::Lanes],
+                u: &[kanegen_runtime::Lanes],
+                out: &mut [(kanegen_runtime::Outputs, f64); kanegen_runtime::LANES],
+            ) {
+                kanegen_runtime::lanes::prescribed_rows(
+                    self,
+                    t,
+                    q,
+                    u,
+                    out,
+                    spin_law,
+                    spin_angle,
+                    #acceleration,
+                    |spin, q, u| {
+                        let mut o = [kanegen_runtime::Lanes::ZERO; 3];
+                        lane_programs::outputs_lanes(spin, q, u, &[], &mut o);
+                        o
+                    },
+                    |spin, q, u, u_dot| {
+                        let mut o = [kanegen_runtime::Lanes::ZERO; 1];
+                        lane_programs::required_torque_lanes(spin, q, u, u_dot, &mut o);
+                        o[0]
+                    },
+                );
+            }
+            #stage_methods
+        };
+        Some((method, items))
     }
 
     /// `forcing`, `forcing_dq` and `forcing_du`: unrolled programs, or for large linear

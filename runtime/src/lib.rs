@@ -73,6 +73,7 @@ pub mod check;
 pub mod fields;
 pub mod inputs;
 pub mod integrate;
+pub mod lanes;
 pub mod linalg;
 pub mod linear_tables;
 pub mod model;
@@ -116,6 +117,7 @@ macro_rules! include_models {
 pub use kanegen_core::{
     Method, ModeFamily, Motion, Order, Parameter, ParseError, TorqueLaw, TransverseFamily,
 };
+pub use lanes::{LANES, Lanes};
 pub use model::{
     Model, ModelInfo, Outputs, ParameterError, SimulationDefaults, SpinMatrices, check_parameters,
 };

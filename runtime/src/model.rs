@@ -57,7 +57,7 @@ impl ModelInfo {
 }
 
 /// Quantities every output reports (docs/physics.md §6), always with the exact kinematics.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Outputs {
     /// Hub rate ω, rad/s.
     pub omega: f64,
@@ -190,6 +190,49 @@ pub trait Model: Sync {
     }
     /// Tip deflection, energy, momentum and hub state.
     fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> Outputs;
+    /// M at [`LANES`](crate::lanes::LANES) states at once (lane l of `q[k]` is state l's
+    /// entry k; `t[l]` its time), bit for bit [`Model::mass`] in every lane. `false` (the
+    /// provided method, which writes nothing): not provided, evaluate the states one by
+    /// one. Generated for the prescribed full-order models, whose M depends on q.
+    fn mass_lanes(
+        &self,
+        t: [f64; crate::lanes::LANES],
+        q: &[crate::lanes::Lanes],
+        out: &mut [crate::lanes::Lanes],
+    ) -> bool {
+        let _ = (t, q, out);
+        false
+    }
+    /// f at [`LANES`](crate::lanes::LANES) states at once, as [`Model::mass_lanes`] is M.
+    fn forcing_lanes(
+        &self,
+        t: [f64; crate::lanes::LANES],
+        q: &[crate::lanes::Lanes],
+        u: &[crate::lanes::Lanes],
+        out: &mut [crate::lanes::Lanes],
+    ) -> bool {
+        let _ = (t, q, u, out);
+        false
+    }
+    /// [`outputs_and_torque`] at [`LANES`](crate::lanes::LANES) states at once: lane l of
+    /// `q[k]` and `u[k]` is state l's entry k, `out[l]` its result. Generated prescribed
+    /// models evaluate their programs once for all lanes (bit for bit the one-state
+    /// results); the provided method evaluates the states one by one.
+    fn outputs_and_torque_lanes(
+        &self,
+        t: [f64; crate::lanes::LANES],
+        q: &[crate::lanes::Lanes],
+        u: &[crate::lanes::Lanes],
+        out: &mut [(Outputs, f64); crate::lanes::LANES],
+    ) {
+        let mut ql = vec![0.0; q.len()];
+        let mut ul = vec![0.0; u.len()];
+        for (l, o) in out.iter_mut().enumerate() {
+            ql.iter_mut().zip(q).for_each(|(x, v)| *x = v.0[l]);
+            ul.iter_mut().zip(u).for_each(|(x, v)| *x = v.0[l]);
+            *o = outputs_and_torque(self, t[l], &ql, &ul);
+        }
+    }
     /// The torque law of the model file's `[hub.torque]` table (free hub), which the
     /// equations above do **not** contain: apply it with
     /// [`WithTorque`](crate::torque::WithTorque) (`kanegen simulate` does). `None`: no law.
@@ -280,6 +323,36 @@ pub fn check_parameters(names: &[&str], values: &[f64]) -> Result<(), ParameterE
         }
     }
     Ok(())
+}
+
+/// What a CSV row holds beyond the state: [`Model::outputs`] and the hub torque — the
+/// applied torque of a free hub (0 without a law), or the torque a prescribed hub must
+/// exert, τ_req = −F*_ω at the computed u̇ (NaN for models that do not generate it, the
+/// large table-driven ones).
+pub fn outputs_and_torque<M: Model + ?Sized>(
+    model: &M,
+    t: f64,
+    q: &[f64],
+    u: &[f64],
+) -> (Outputs, f64) {
+    let out = model.outputs(t, q, u);
+    if model.info().motion == Motion::Free {
+        return (out, model.applied_torque(t, q, u).unwrap_or(0.0));
+    }
+    let n = u.len();
+    let mut stack = [0.0f64; 16];
+    let mut heap = Vec::new();
+    let u_dot = if n <= stack.len() {
+        &mut stack[..n]
+    } else {
+        heap.resize(n, 0.0);
+        &mut heap[..]
+    };
+    model.acceleration(t, q, u, u_dot);
+    (
+        out,
+        model.required_torque(t, q, u, u_dot).unwrap_or(f64::NAN),
+    )
 }
 
 /// u̇ = M⁻¹ f at (t, q, u) by assembling M and f and solving: Cholesky when the model

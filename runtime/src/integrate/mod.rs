@@ -76,6 +76,7 @@ pub use radau9::Radau9;
 pub use rk::{ExplicitRk, Tableau};
 pub use wilson::WilsonTheta;
 
+use crate::lanes::{LANES, Lanes};
 use crate::linalg::{LinalgError, MassSolver};
 use crate::{Method, Model, ModelInfo, SimulationDefaults};
 
@@ -536,6 +537,14 @@ pub(crate) struct FirstOrder {
     inverse: Option<Inverse>,
     tmp: Vec<f64>,
     forcing_evals: usize,
+    /// [`FirstOrder::eval_lanes`]: whether the model has lane programs (until it says
+    /// not), the packed states, f and M, and the M solves done there.
+    lanes: bool,
+    lane_q: Vec<Lanes>,
+    lane_u: Vec<Lanes>,
+    lane_f: Vec<Lanes>,
+    lane_m: Vec<Lanes>,
+    lane_solves: usize,
 }
 
 enum Inverse {
@@ -552,7 +561,70 @@ impl FirstOrder {
             inverse: None,
             tmp: vec![0.0; info.dof()],
             forcing_evals: 0,
+            lanes: !info.mass_constant && info.mass_symmetric,
+            lane_q: vec![Lanes::ZERO; info.dof()],
+            lane_u: vec![Lanes::ZERO; info.dof()],
+            lane_f: vec![Lanes::ZERO; info.dof()],
+            lane_m: vec![Lanes::ZERO; info.dof() * info.dof()],
+            lane_solves: 0,
         }
+    }
+
+    /// [`FirstOrder::eval`] at [`LANES`] states at once (state l at time `t[l]`): f and M
+    /// from the model's lane programs and one Cholesky pass for all lanes, where the model
+    /// has them (a state-dependent symmetric M, the prescribed full-order scenes); else,
+    /// and in any lane the mass solver would treat otherwise (M not finite, diagonal or
+    /// not positive definite), `eval` state by state. The results and the counts are bit
+    /// for bit and one for one those of `eval` at each state.
+    pub(crate) fn eval_lanes(
+        &mut self,
+        model: &dyn Model,
+        t: [f64; LANES],
+        y: [&[f64]; LANES],
+        dy: [&mut [f64]; LANES],
+    ) -> Result<(), IntegrateError> {
+        let n = self.n;
+        if self.lanes {
+            for k in 0..n {
+                self.lane_q[k] = Lanes::gather(y, k);
+                self.lane_u[k] = Lanes::gather(y, n + k);
+            }
+            self.lanes = model.forcing_lanes(t, &self.lane_q, &self.lane_u, &mut self.lane_f)
+                && model.mass_lanes(t, &self.lane_q, &mut self.lane_m);
+        }
+        if !self.lanes {
+            for ((t, y), dy) in t.into_iter().zip(y).zip(dy) {
+                self.eval(model, t, y, dy)?;
+            }
+            return Ok(());
+        }
+        // What `MassSolver` does otherwise: an error for a non-finite M, the diagonal
+        // shortcut for a diagonal one (other rounding than Cholesky's).
+        // (x · 0 is 0 for a finite x, NaN otherwise: one pass for all lanes.)
+        let probe = self
+            .lane_m
+            .iter()
+            .fold(Lanes::ZERO, |acc, &x| acc + x * 0.0);
+        let plain: [bool; LANES] = std::array::from_fn(|l| {
+            let m = &self.lane_m;
+            let diagonal = (0..n).all(|c| (0..n).all(|r| r == c || m[r + c * n].0[l] == 0.0));
+            probe.0[l] == 0.0 && !diagonal
+        });
+        let solved = crate::lanes::cholesky_solve_n(&mut self.lane_m, n, &mut self.lane_f);
+        for (l, ((t, y), dy)) in t.into_iter().zip(y).zip(dy).enumerate() {
+            if plain[l] && solved[l] {
+                let (dq, du) = dy.split_at_mut(n);
+                dq.copy_from_slice(&y[n..2 * n]);
+                du.iter_mut()
+                    .zip(&self.lane_f)
+                    .for_each(|(d, f)| *d = f.0[l]);
+                self.forcing_evals += 1;
+                self.lane_solves += 1;
+            } else {
+                self.eval(model, t, y, dy)?;
+            }
+        }
+        Ok(())
     }
 
     pub(crate) fn eval(
@@ -612,8 +684,8 @@ impl FirstOrder {
     /// Add this evaluator's counters to `stats`.
     pub(crate) fn add_to(&self, stats: &mut Stats) {
         stats.rhs_evals += self.forcing_evals;
-        stats.mass_evals += self.mass.evaluations();
-        stats.factorizations += self.mass.factorizations();
+        stats.mass_evals += self.mass.evaluations() + self.lane_solves;
+        stats.factorizations += self.mass.factorizations() + self.lane_solves;
     }
 }
 

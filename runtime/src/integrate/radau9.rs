@@ -317,6 +317,9 @@ pub struct Radau9 {
     /// 1 / scal.
     inv_scal: Vec<f64>,
     y_stage: Vec<f64>,
+    /// The five stage values of a Newton iterate (four evaluated at once, see
+    /// `FirstOrder::eval_lanes`).
+    y_stages: [Vec<f64>; S],
     /// Work vectors: Newton right-hand sides, reduced solves, error estimate.
     g: [Vec<f64>; S],
     rr: [Vec<f64>; 2],
@@ -423,6 +426,7 @@ impl Radau9 {
             scal: Vec::new(),
             inv_scal: Vec::new(),
             y_stage: Vec::new(),
+            y_stages: Default::default(),
             g: Default::default(),
             rr: Default::default(),
             rc: Default::default(),
@@ -570,19 +574,31 @@ impl Radau9 {
         let (mut dynold, mut thqold) = (0.0, 0.0);
         for newt in 1..=NIT {
             let rhs = self.rhs.as_mut().ok_or(IntegrateError::NotInitialized)?;
-            for (s, c) in C.into_iter().enumerate() {
-                for ((ys, y), z) in self.y_stage.iter_mut().zip(&self.track.y).zip(&self.z[s]) {
+            for (ys, z) in self.y_stages.iter_mut().zip(&self.z) {
+                for ((ys, y), z) in ys.iter_mut().zip(&self.track.y).zip(z) {
                     *ys = y + z;
                 }
-                match rhs.eval(model, t + c * h, &self.y_stage, &mut self.fz[s]) {
-                    Ok(()) => {}
-                    Err(IntegrateError::NonFinite { .. }) => {
-                        return Ok(NewtonOutcome::Failed {
-                            increment: f64::INFINITY,
-                        });
-                    }
-                    Err(e) => return Err(e),
+            }
+            // Stages 1–4 at once, then stage 5.
+            let [y0, y1, y2, y3, y4] = &self.y_stages;
+            let [f0, f1, f2, f3, f4] = &mut self.fz;
+            let ts = C.map(|c| t + c * h);
+            let evaluated = rhs
+                .eval_lanes(
+                    model,
+                    [ts[0], ts[1], ts[2], ts[3]],
+                    [y0, y1, y2, y3],
+                    [f0, f1, f2, f3],
+                )
+                .and_then(|()| rhs.eval(model, ts[4], y4, f4));
+            match evaluated {
+                Ok(()) => {}
+                Err(IntegrateError::NonFinite { .. }) => {
+                    return Ok(NewtonOutcome::Failed {
+                        increment: f64::INFINITY,
+                    });
                 }
+                Err(e) => return Err(e),
             }
             // Right-hand sides T⁻¹F − (Λ/h) W, then the increments, in g.
             let mut g = std::mem::take(&mut self.g);
@@ -872,6 +888,7 @@ impl Integrator for Radau9 {
         self.inv_scal = vec![0.0; 2 * n];
         self.update_scale();
         self.y_stage = vec![0.0; 2 * n];
+        self.y_stages = std::array::from_fn(|_| vec![0.0; 2 * n]);
         self.rr = [vec![0.0; n], vec![0.0; n]];
         self.rc = [vec![C64::new(0.0, 0.0); n], vec![C64::new(0.0, 0.0); n]];
         self.wc = [vec![C64::new(0.0, 0.0); n], vec![C64::new(0.0, 0.0); n]];
