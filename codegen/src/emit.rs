@@ -517,6 +517,27 @@ fn method(
     }
 }
 
+/// The inputs of `p` other than accelerations, the statements loading its accelerations
+/// from `u_dot`, and whether it reads any (the required torque's programs).
+fn acceleration_loads(
+    eom: &EquationsOfMotion,
+    names: &[syn::Ident],
+    p: &Program,
+) -> (Vec<Sym>, TokenStream, bool) {
+    let (acc, rest): (Vec<Sym>, Vec<Sym>) = p
+        .inputs()
+        .into_iter()
+        .partition(|&s| matches!(eom.symbols[s as usize], SymbolKind::Acceleration(_)));
+    let mut loads = TokenStream::new();
+    for &s in &acc {
+        if let SymbolKind::Acceleration(i) = eom.symbols[s as usize] {
+            let (n, i) = (&names[s as usize], index(i));
+            loads.extend(quote!(let #n = u_dot[#i];));
+        }
+    }
+    (rest, loads, !acc.is_empty())
+}
+
 /// A module-level function evaluating `p` at [`LANES`](kanegen_runtime) states at once:
 /// `fn name(spin, q, u, u_dot, out)` over `kanegen_runtime::Lanes` values, the hub motion
 /// given (the arguments a program does not read are named `_…`). Bit for bit the scalar
@@ -527,18 +548,8 @@ fn lane_function(
     name: &str,
     p: &Program,
 ) -> (TokenStream, bool) {
-    let inputs = p.inputs();
-    let (acc, rest): (Vec<Sym>, Vec<Sym>) = inputs
-        .iter()
-        .partition(|&&s| matches!(eom.symbols[s as usize], SymbolKind::Acceleration(_)));
+    let (rest, loads, reads_acc) = acceleration_loads(eom, names, p);
     let pro = prologue(eom, &rest, names, true);
-    let mut loads = TokenStream::new();
-    for &s in &acc {
-        if let SymbolKind::Acceleration(i) = eom.symbols[s as usize] {
-            let (n, i) = (&names[s as usize], index(i));
-            loads.extend(quote!(let #n = u_dot[#i];));
-        }
-    }
     let reads =
         |kind: fn(&SymbolKind) -> bool| rest.iter().any(|&s| kind(&eom.symbols[s as usize]));
     let n = index(eom.dof);
@@ -553,7 +564,7 @@ fn lane_function(
     };
     let (qn, cq) = arg(reads(|k| matches!(k, SymbolKind::Coordinate(_))), "q");
     let (un, cu) = arg(reads(|k| matches!(k, SymbolKind::Speed(_))), "u");
-    let (an, ca) = arg(!acc.is_empty(), "u_dot");
+    let (an, ca) = arg(reads_acc, "u_dot");
     let spin = if pro.uses_t {
         quote!(spin)
     } else {
@@ -1101,18 +1112,8 @@ impl<'a> ModelEmitter<'a> {
             return TokenStream::new();
         };
         let p = Program::build(&eom.graph, &[id]);
-        let inputs = p.inputs();
-        let (acc, rest): (Vec<Sym>, Vec<Sym>) = inputs
-            .iter()
-            .partition(|&&s| matches!(eom.symbols[s as usize], SymbolKind::Acceleration(_)));
+        let (rest, loads, reads_acc) = acceleration_loads(eom, names, &p);
         let pro = prologue(eom, &rest, names, true);
-        let mut loads = TokenStream::new();
-        for &s in &acc {
-            if let SymbolKind::Acceleration(i) = eom.symbols[s as usize] {
-                let (n, i) = (&names[s as usize], index(i));
-                loads.extend(quote!(let #n = u_dot[#i];));
-            }
-        }
         let reads =
             |kind: fn(&SymbolKind) -> bool| rest.iter().any(|&s| kind(&eom.symbols[s as usize]));
         let n = index(eom.dof);
@@ -1125,11 +1126,7 @@ impl<'a> ModelEmitter<'a> {
         };
         let uses_q = reads(|k| matches!(k, SymbolKind::Coordinate(_)));
         let uses_u = reads(|k| matches!(k, SymbolKind::Speed(_)));
-        let (qn, un, an) = (
-            arg(uses_q, "q"),
-            arg(uses_u, "u"),
-            arg(!acc.is_empty(), "u_dot"),
-        );
+        let (qn, un, an) = (arg(uses_q, "q"), arg(uses_u, "u"), arg(reads_acc, "u_dot"));
         let check = |used: bool, name: &syn::Ident| {
             if used {
                 quote!(let #name = &#name[..#n];)
@@ -1140,7 +1137,7 @@ impl<'a> ModelEmitter<'a> {
         let (cq, cu, ca) = (
             check(uses_q, &qn),
             check(uses_u, &un),
-            check(!acc.is_empty(), &an),
+            check(reads_acc, &an),
         );
         let body = program_body(&p, names, &ident("out"));
         let pro_body = pro.body;
