@@ -352,6 +352,42 @@ mod tests {
     }
 
     #[test]
+    fn rows_whose_acceleration_failed_are_computed_one_by_one() {
+        let model = crate::problems::HarmonicOscillator::new(1.5);
+        let t = [0.0, 0.5, 1.0, 1.5];
+        let q = [Lanes([0.1, 0.2, 0.3, 0.4])];
+        let u = [Lanes([-1.0, -2.0, -3.0, -4.0])];
+        let mut out = [(Outputs::default(), 0.0); LANES];
+        prescribed_rows::<1, _, _, _, _>(
+            &model,
+            t,
+            &q,
+            &u,
+            &mut out,
+            |t| (t, 2.0 * t),
+            |t| 3.0 * t,
+            |_, _, _, u_dot| {
+                u_dot[0] = Lanes([7.0; LANES]);
+                [true, false, true, false]
+            },
+            |spin, _, _| [spin.0, spin.1, Lanes::splat(5.0)],
+            |_, _, _, u_dot| u_dot[0] + 1.0,
+        );
+        for l in [0, 2] {
+            let (o, torque) = out[l];
+            assert_eq!((o.omega, o.theta), (t[l], 3.0 * t[l]));
+            assert_eq!((o.tip, o.energy, o.momentum), (t[l], 2.0 * t[l], 5.0));
+            assert_eq!(torque, 8.0, "the torque sees the lanes' u̇");
+        }
+        for l in [1, 3] {
+            let want = crate::model::outputs_and_torque(&model, t[l], &[q[0].0[l]], &[u[0].0[l]]);
+            let (o, torque) = out[l];
+            assert_eq!(o, want.0, "lane {l} from the one-state path");
+            assert!(torque.to_bits() == want.1.to_bits() || (torque.is_nan() && want.1.is_nan()));
+        }
+    }
+
+    #[test]
     fn lane_arithmetic_is_scalar_arithmetic_per_lane() {
         let a = Lanes([1.5, -2.0, 3.25, 1e-300]);
         let b = Lanes([0.1, 7.0, -0.3, 1e10]);
