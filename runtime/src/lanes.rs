@@ -109,52 +109,38 @@ impl Neg for Lanes {
     }
 }
 
+impl crate::linalg::Entry for Lanes {
+    type Pivots = [bool; LANES];
+    const ALL: [bool; LANES] = [true; LANES];
+    #[inline(always)]
+    fn keep(self, mut pivots: [bool; LANES]) -> Option<[bool; LANES]> {
+        for (p, &d) in pivots.iter_mut().zip(&self.0) {
+            if d.is_nan() || d <= 0.0 {
+                *p = false;
+            }
+        }
+        pivots.contains(&true).then_some(pivots)
+    }
+    #[inline(always)]
+    fn inv_sqrt(self) -> Lanes {
+        1.0 / self.sqrt()
+    }
+}
+
 /// Overwrite `b` with M⁻¹ b in every lane where M (N × N, column-major, lower triangle
-/// read) is positive definite, by the Cholesky factorization and the two triangular solves
-/// of [`crate::linalg`] in their order of operations (so a lane's result is bit for bit the
-/// scalar solve's). `m` is overwritten by the factor. Lane l of the result is `false`
-/// where a pivot was not positive (or NaN): that lane of `b` is then meaningless and the
-/// caller solves it another way.
+/// read) is positive definite, by [`crate::linalg`]'s Cholesky factorization and triangular
+/// solves over lanes (so a lane's result is bit for bit the one-matrix solve). `m` is
+/// overwritten by the factor. Lane l of the result is `false` where a pivot was not
+/// positive (or NaN): that lane of `b` is then meaningless and the caller solves it another
+/// way.
 pub fn cholesky_solve<const N: usize>(m: &mut [Lanes], b: &mut [Lanes]) -> [bool; LANES] {
     let (cols, _) = m.as_chunks_mut::<N>();
     let c = <&mut [[Lanes; N]; N]>::try_from(&mut cols[..N]).expect("M is N × N");
     let x = <&mut [Lanes; N]>::try_from(&mut b[..N]).expect("b has N entries");
-    let mut ok = [true; LANES];
-    for j in 0..N {
-        let (done, rest) = c.split_at_mut(j);
-        let cj = &mut rest[0];
-        let mut d = cj[j];
-        for ck in done.iter() {
-            d = d - ck[j] * ck[j];
-        }
-        for (flag, &dl) in ok.iter_mut().zip(&d.0) {
-            if dl.is_nan() || dl <= 0.0 {
-                *flag = false;
-            }
-        }
-        let inv = 1.0 / d.sqrt();
-        cj[j] = inv;
-        for i in j + 1..N {
-            let mut s = cj[i];
-            for ck in done.iter() {
-                s = s - ck[i] * ck[j];
-            }
-            cj[i] = s * inv;
-        }
-    }
-    for j in 0..N {
-        x[j] = x[j] * c[j][j];
-        for i in j + 1..N {
-            x[i] = x[i] - c[j][i] * x[j];
-        }
-    }
-    for j in (0..N).rev() {
-        let mut s = x[j];
-        for i in j + 1..N {
-            s = s - c[j][i] * x[i];
-        }
-        x[j] = s * c[j][j];
-    }
+    let Some(ok) = crate::linalg::factor_columns(c) else {
+        return [false; LANES];
+    };
+    crate::linalg::solve_columns(c, x);
     ok
 }
 
@@ -165,49 +151,17 @@ pub fn cholesky_solve_n(m: &mut [Lanes], n: usize, b: &mut [Lanes]) -> [bool; LA
         ($($n:literal)*) => {
             match n {
                 $($n => cholesky_solve::<$n>(m, b),)*
-                _ => cholesky_solve_any(m, n, b),
+                _ => match crate::linalg::factor_slices(m, n) {
+                    Some(ok) => {
+                        crate::linalg::solve_slices(m, n, b);
+                        ok
+                    }
+                    None => [false; LANES],
+                },
             }
         };
     }
     fixed!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
-}
-
-fn cholesky_solve_any(l: &mut [Lanes], n: usize, b: &mut [Lanes]) -> [bool; LANES] {
-    let mut ok = [true; LANES];
-    for j in 0..n {
-        let mut d = l[j + j * n];
-        for k in 0..j {
-            d = d - l[j + k * n] * l[j + k * n];
-        }
-        for (flag, &dl) in ok.iter_mut().zip(&d.0) {
-            if dl.is_nan() || dl <= 0.0 {
-                *flag = false;
-            }
-        }
-        let inv = 1.0 / d.sqrt();
-        l[j + j * n] = inv;
-        for i in j + 1..n {
-            let mut s = l[i + j * n];
-            for k in 0..j {
-                s = s - l[i + k * n] * l[j + k * n];
-            }
-            l[i + j * n] = s * inv;
-        }
-    }
-    for j in 0..n {
-        b[j] = b[j] * l[j + j * n];
-        for i in j + 1..n {
-            b[i] = b[i] - l[i + j * n] * b[j];
-        }
-    }
-    for j in (0..n).rev() {
-        let mut s = b[j];
-        for i in j + 1..n {
-            s = s - l[i + j * n] * b[i];
-        }
-        b[j] = s * l[j + j * n];
-    }
-    ok
 }
 
 /// [`Model::outputs_and_torque_lanes`] of a prescribed model from its lane programs (what

@@ -256,90 +256,139 @@ pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
 fn cholesky_fixed<const N: usize>(a: &mut [f64]) -> bool {
     // Columns as arrays: c[j][i] = L[i, j].
     let (cols, _) = a.as_chunks_mut::<N>();
-    let Ok(c) = <&mut [[f64; N]; N]>::try_from(cols) else {
-        return cholesky_any(a, N);
-    };
+    match <&mut [[f64; N]; N]>::try_from(cols) {
+        Ok(c) => factor_columns(c).is_some(),
+        Err(_) => cholesky_any(a, N),
+    }
+}
+
+fn solve_fixed<const N: usize>(l: &[f64], b: &mut [f64]) {
+    let (cols, _) = l.as_chunks::<N>();
+    match (
+        <&[[f64; N]; N]>::try_from(cols),
+        <&mut [f64; N]>::try_from(&mut b[..N]),
+    ) {
+        (Ok(c), Ok(x)) => solve_columns(c, x),
+        _ => solve_any(l, N, b),
+    }
+}
+
+fn cholesky_any(l: &mut [f64], n: usize) -> bool {
+    factor_slices(l, n).is_some()
+}
+
+fn solve_any(l: &[f64], n: usize, b: &mut [f64]) {
+    solve_slices(l, n, b)
+}
+
+/// What the Cholesky loops need of an entry: `f64`, or
+/// [`Lanes`](crate::lanes::Lanes) for several matrices at once (each operation the
+/// scalar one, lane by lane, so a lane's factor is bit for bit the one-matrix factor).
+pub(crate) trait Entry:
+    Copy + std::ops::Sub<Output = Self> + std::ops::Mul<Output = Self>
+{
+    /// Which of the matrices are positive definite so far (one flag, or one per lane).
+    type Pivots: Copy;
+    /// All of them (before the first pivot).
+    const ALL: Self::Pivots;
+    /// `pivots` without the matrices whose pivot `self` is not positive (or NaN); `None`
+    /// when none is left, where the factorization stops.
+    fn keep(self, pivots: Self::Pivots) -> Option<Self::Pivots>;
+    /// 1 / √self, what the factor's diagonal holds.
+    fn inv_sqrt(self) -> Self;
+}
+
+impl Entry for f64 {
+    type Pivots = bool;
+    const ALL: bool = true;
+    #[inline(always)]
+    fn keep(self, pivots: bool) -> Option<bool> {
+        (!(self.is_nan() || self <= 0.0)).then_some(pivots)
+    }
+    #[inline(always)]
+    fn inv_sqrt(self) -> f64 {
+        1.0 / self.sqrt()
+    }
+}
+
+/// Factor the columns `c` (c[j][i] = A[i, j], lower triangle read) in place as
+/// A = L Lᵀ, the diagonal holding 1/L_jj.
+pub(crate) fn factor_columns<T: Entry, const N: usize>(c: &mut [[T; N]; N]) -> Option<T::Pivots> {
+    let mut pivots = T::ALL;
     for j in 0..N {
         // Columns 0..j are final; column j is being computed.
         let (done, rest) = c.split_at_mut(j);
         let cj = &mut rest[0];
         let mut d = cj[j];
         for ck in done.iter() {
-            d -= ck[j] * ck[j];
+            d = d - ck[j] * ck[j];
         }
-        if d.is_nan() || d <= 0.0 {
-            return false;
-        }
-        let inv = 1.0 / d.sqrt();
+        pivots = d.keep(pivots)?;
+        let inv = d.inv_sqrt();
         cj[j] = inv;
         for i in j + 1..N {
             let mut s = cj[i];
             for ck in done.iter() {
-                s -= ck[i] * ck[j];
+                s = s - ck[i] * ck[j];
             }
             cj[i] = s * inv;
         }
     }
-    true
+    Some(pivots)
 }
 
-fn solve_fixed<const N: usize>(l: &[f64], b: &mut [f64]) {
-    let (cols, _) = l.as_chunks::<N>();
-    let (Ok(c), Ok(x)) = (
-        <&[[f64; N]; N]>::try_from(cols),
-        <&mut [f64; N]>::try_from(&mut b[..N]),
-    ) else {
-        return solve_any(l, N, b);
-    };
-    // L y = b by columns, then Lᵀ x = y by rows of Lᵀ (columns of L).
+/// Overwrite `x` with (L Lᵀ)⁻¹ x for the factor of [`factor_columns`]: L y = x by
+/// columns, then Lᵀ x = y by rows of Lᵀ (columns of L).
+pub(crate) fn solve_columns<T: Entry, const N: usize>(c: &[[T; N]; N], x: &mut [T; N]) {
     for j in 0..N {
-        x[j] *= c[j][j];
+        x[j] = x[j] * c[j][j];
         for i in j + 1..N {
-            x[i] -= c[j][i] * x[j];
+            x[i] = x[i] - c[j][i] * x[j];
         }
     }
     for j in (0..N).rev() {
         let mut s = x[j];
         for i in j + 1..N {
-            s -= c[j][i] * x[i];
+            s = s - c[j][i] * x[i];
         }
         x[j] = s * c[j][j];
     }
 }
 
-fn cholesky_any(l: &mut [f64], n: usize) -> bool {
+/// [`factor_columns`] for an n known at run time, over a column-major slice.
+pub(crate) fn factor_slices<T: Entry>(l: &mut [T], n: usize) -> Option<T::Pivots> {
+    let mut pivots = T::ALL;
     for j in 0..n {
         let mut d = l[j + j * n];
         for k in 0..j {
-            d -= l[j + k * n] * l[j + k * n];
+            d = d - l[j + k * n] * l[j + k * n];
         }
-        if d.is_nan() || d <= 0.0 {
-            return false;
-        }
-        let inv = 1.0 / d.sqrt();
+        pivots = d.keep(pivots)?;
+        let inv = d.inv_sqrt();
         l[j + j * n] = inv;
         for i in j + 1..n {
             let mut s = l[i + j * n];
             for k in 0..j {
-                s -= l[i + k * n] * l[j + k * n];
+                s = s - l[i + k * n] * l[j + k * n];
             }
             l[i + j * n] = s * inv;
         }
     }
-    true
+    Some(pivots)
 }
 
-fn solve_any(l: &[f64], n: usize, b: &mut [f64]) {
+/// [`solve_columns`] for an n known at run time.
+pub(crate) fn solve_slices<T: Entry>(l: &[T], n: usize, b: &mut [T]) {
     for j in 0..n {
-        b[j] *= l[j + j * n];
+        b[j] = b[j] * l[j + j * n];
         for i in j + 1..n {
-            b[i] -= l[i + j * n] * b[j];
+            b[i] = b[i] - l[i + j * n] * b[j];
         }
     }
     for j in (0..n).rev() {
         let mut s = b[j];
         for i in j + 1..n {
-            s -= l[i + j * n] * b[i];
+            s = s - l[i + j * n] * b[i];
         }
         b[j] = s * l[j + j * n];
     }
