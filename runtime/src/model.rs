@@ -225,12 +225,19 @@ pub trait Model: Sync {
         u: &[crate::lanes::Lanes],
         out: &mut [(Outputs, f64); crate::lanes::LANES],
     ) {
-        let mut ql = vec![0.0; q.len()];
-        let mut ul = vec![0.0; u.len()];
+        // One state's q and u, on the stack up to 16 degrees of freedom.
+        let (mut stack, mut heap) = ([0.0f64; 32], Vec::new());
+        let both = if q.len() + u.len() <= stack.len() {
+            &mut stack[..q.len() + u.len()]
+        } else {
+            heap.resize(q.len() + u.len(), 0.0);
+            &mut heap[..]
+        };
+        let (ql, ul) = both.split_at_mut(q.len());
         for (l, o) in out.iter_mut().enumerate() {
             ql.iter_mut().zip(q).for_each(|(x, v)| *x = v.0[l]);
             ul.iter_mut().zip(u).for_each(|(x, v)| *x = v.0[l]);
-            *o = outputs_and_torque(self, t[l], &ql, &ul);
+            *o = outputs_and_torque(self, t[l], ql, ul);
         }
     }
     /// The torque law of the model file's `[hub.torque]` table (free hub), which the
