@@ -280,7 +280,7 @@ impl Table {
 /// The digits come from zmij (about twice ryu's speed: on a 3001-row run of kane1987_beam
 /// ryu was 15 % of the process's instructions); the layout is ryu's, which the CSV files
 /// have always had: zmij writes a positive exponent as `e+21` where ryu writes `e21`, the
-/// one difference, removed here (the unit tests compare with ryu on two million values).
+/// one difference, removed here (the unit tests compare with ryu on 600 000 values).
 /// It replaces `f64::to_string`, which allocates and writes small values in full
 /// (0.0000000002355…).
 #[derive(Default)]

@@ -619,37 +619,29 @@ fn stream(
                 let mut maker = RowMaker::new(model);
                 let mut stats = RunStats::default();
                 let mut error = None;
-                let mut take = |row: &[f64], stats: &mut RunStats| {
-                    stats.push(row);
-                    let r = sink(row);
-                    if r.is_err() {
-                        failed.store(true, Ordering::SeqCst);
+                // Each row of a batch to the statistics and the sink, until the sink fails.
+                let mut take = |rows: &[f64], stats: &mut RunStats, error: &mut Option<String>| {
+                    for row in rows.chunks_exact(columns) {
+                        if error.is_some() {
+                            return;
+                        }
+                        stats.push(row);
+                        if let Err(e) = sink(row) {
+                            failed.store(true, Ordering::SeqCst);
+                            *error = Some(e);
+                        }
                     }
-                    r
                 };
                 for batch in batches {
                     let mut buffer = match batch {
                         Batch::States(states) => {
                             if error.is_none() {
-                                let rows = maker.make_all(&states, columns);
-                                for row in rows.chunks_exact(columns) {
-                                    if let Err(e) = take(row, &mut stats) {
-                                        error = Some(e);
-                                        break;
-                                    }
-                                }
+                                take(&maker.make_all(&states, columns), &mut stats, &mut error);
                             }
                             states
                         }
                         Batch::Rows(rows) => {
-                            if error.is_none() {
-                                for row in rows.chunks_exact(columns) {
-                                    if let Err(e) = take(row, &mut stats) {
-                                        error = Some(e);
-                                        break;
-                                    }
-                                }
-                            }
+                            take(&rows, &mut stats, &mut error);
                             rows
                         }
                     };
@@ -755,11 +747,4 @@ fn stream(
         wall: start.elapsed(),
         free_hub: free,
     })
-}
-
-/// The `torque` column: the applied hub torque of a free hub (0 without a law), or the
-/// torque a prescribed hub must exert, τ_req = −F*_ω at the computed u̇ (NaN for models
-/// that do not generate it, the large table-driven ones).
-pub fn torque_column(model: &dyn Model, t: f64, q: &[f64], u: &[f64]) -> f64 {
-    outputs_and_torque(model, t, q, u).1
 }

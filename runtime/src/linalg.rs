@@ -113,13 +113,7 @@ impl LinearSolver {
         if !all_finite(a) {
             return Err(LinalgError::NonFinite);
         }
-        // Column by column, stopping at the first nonzero off the diagonal (no index
-        // arithmetic per entry: this runs at every right-hand side of a state-dependent M).
-        let diagonal = a
-            .chunks_exact(n.max(1))
-            .enumerate()
-            .all(|(c, col)| col.iter().enumerate().all(|(r, &x)| r == c || x == 0.0));
-        let factorization = if diagonal {
+        let factorization = if is_diagonal(n, |k| a[k]) {
             let d: Vec<f64> = (0..n).map(|i| a[i + i * n]).collect();
             if d.contains(&0.0) {
                 return Err(LinalgError::Singular);
@@ -197,6 +191,14 @@ impl LinearSolver {
     pub fn factorizations(&self) -> usize {
         self.factorizations
     }
+}
+
+/// True when the n × n column-major matrix with entries `entry(r + c n)` has zeros off
+/// its diagonal: what decides the mass solver's diagonal shortcut (also for a lane of
+/// several matrices, `integrate::FirstOrder::eval_lanes`). Column by column, stopping at
+/// the first nonzero (this runs at every right-hand side of a state-dependent M).
+pub(crate) fn is_diagonal(n: usize, entry: impl Fn(usize) -> f64) -> bool {
+    (0..n).all(|c| (0..n).all(|r| r == c || entry(r + c * n) == 0.0))
 }
 
 /// True when every entry is finite: x·0 is 0 for a finite x and NaN otherwise, summed

@@ -225,20 +225,14 @@ pub trait Model: Sync {
         u: &[crate::lanes::Lanes],
         out: &mut [(Outputs, f64); crate::lanes::LANES],
     ) {
-        // One state's q and u, on the stack up to 16 degrees of freedom.
-        let (mut stack, mut heap) = ([0.0f64; 32], Vec::new());
-        let both = if q.len() + u.len() <= stack.len() {
-            &mut stack[..q.len() + u.len()]
-        } else {
-            heap.resize(q.len() + u.len(), 0.0);
-            &mut heap[..]
-        };
-        let (ql, ul) = both.split_at_mut(q.len());
-        for (l, o) in out.iter_mut().enumerate() {
-            ql.iter_mut().zip(q).for_each(|(x, v)| *x = v.0[l]);
-            ul.iter_mut().zip(u).for_each(|(x, v)| *x = v.0[l]);
-            *o = outputs_and_torque(self, t[l], ql, ul);
-        }
+        with_scratch(q.len() + u.len(), |both| {
+            let (ql, ul) = both.split_at_mut(q.len());
+            for (l, o) in out.iter_mut().enumerate() {
+                ql.iter_mut().zip(q).for_each(|(x, v)| *x = v.0[l]);
+                ul.iter_mut().zip(u).for_each(|(x, v)| *x = v.0[l]);
+                *o = outputs_and_torque(self, t[l], ql, ul);
+            }
+        });
     }
     /// The torque law of the model file's `[hub.torque]` table (free hub), which the
     /// equations above do **not** contain: apply it with
@@ -346,20 +340,22 @@ pub fn outputs_and_torque<M: Model + ?Sized>(
     if model.info().motion == Motion::Free {
         return (out, model.applied_torque(t, q, u).unwrap_or(0.0));
     }
-    let n = u.len();
-    let mut stack = [0.0f64; 16];
-    let mut heap = Vec::new();
-    let u_dot = if n <= stack.len() {
-        &mut stack[..n]
-    } else {
-        heap.resize(n, 0.0);
-        &mut heap[..]
-    };
-    model.acceleration(t, q, u, u_dot);
-    (
-        out,
-        model.required_torque(t, q, u, u_dot).unwrap_or(f64::NAN),
-    )
+    let torque = with_scratch(u.len(), |u_dot| {
+        model.acceleration(t, q, u, u_dot);
+        model.required_torque(t, q, u, u_dot).unwrap_or(f64::NAN)
+    });
+    (out, torque)
+}
+
+/// `f` on a zeroed buffer of `len` values, on the stack up to 256 (16 degrees of freedom
+/// squared), else on the heap: the per-row evaluations of the CSV use it (two allocations
+/// were a tenth of a row's cost, zeroing two 2 KB arrays for an 8 × 8 M another 2 %).
+fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [f64]) -> R) -> R {
+    match len {
+        0..=64 => f(&mut [0.0; 64][..len]),
+        65..=256 => f(&mut [0.0; 256][..len]),
+        _ => f(&mut vec![0.0; len]),
+    }
 }
 
 /// u̇ = M⁻¹ f at (t, q, u) by assembling M and f and solving: Cholesky when the model
@@ -373,14 +369,7 @@ pub fn solve_acceleration<M: Model + ?Sized>(
     out: &mut [f64],
 ) {
     let n = model.info().dof();
-    // On the stack up to 16 degrees of freedom, in a buffer of about M's size (this runs
-    // at every CSV row: two allocations were a tenth of its cost, then zeroing two 2 KB
-    // arrays for an 8 × 8 M another 2 %).
-    match n * n {
-        0..=64 => solve_acceleration_in(model, t, q, u, out, &mut [0.0; 64][..n * n]),
-        65..=256 => solve_acceleration_in(model, t, q, u, out, &mut [0.0; 256][..n * n]),
-        _ => solve_acceleration_in(model, t, q, u, out, &mut vec![0.0; n * n]),
-    }
+    with_scratch(n * n, |m| solve_acceleration_in(model, t, q, u, out, m));
 }
 
 fn solve_acceleration_in<M: Model + ?Sized>(

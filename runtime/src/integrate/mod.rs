@@ -607,8 +607,7 @@ impl FirstOrder {
             .fold(Lanes::ZERO, |acc, &x| acc + x * 0.0);
         let plain: [bool; LANES] = std::array::from_fn(|l| {
             let m = &self.lane_m;
-            let diagonal = (0..n).all(|c| (0..n).all(|r| r == c || m[r + c * n].0[l] == 0.0));
-            probe.0[l] == 0.0 && !diagonal
+            probe.0[l] == 0.0 && !crate::linalg::is_diagonal(n, |k| m[k].0[l])
         });
         let solved = crate::lanes::cholesky_solve_n(&mut self.lane_m, n, &mut self.lane_f);
         for (l, ((t, y), dy)) in t.into_iter().zip(y).zip(dy).enumerate() {

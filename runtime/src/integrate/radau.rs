@@ -462,7 +462,7 @@ fn lu_fixed<T: ComplexField<RealField = f64> + Copy, const N: usize>(
 ) -> bool {
     let (cols, _) = a.as_chunks_mut::<N>();
     let Ok(c) = <&mut [[T; N]; N]>::try_from(cols) else {
-        return false;
+        return lu_any(N, a, piv);
     };
     for k in 0..N {
         let (mut p, mut best) = (k, 0.0);
@@ -567,12 +567,99 @@ pub(super) enum NewtonOutcome {
     },
 }
 
+/// Hairer's watch over the simplified Newton iteration of a step (shared with
+/// [`super::Radau9`]): the contraction θ of the last iterates, faccon = θ/(1 − θ) carried
+/// from step to step, and the stopping tolerance fnewt.
+#[derive(Clone, Debug)]
+pub(super) struct Contraction {
+    /// Stop when faccon·‖ΔW‖ ≤ fnewt.
+    pub(super) fnewt: f64,
+    faccon: f64,
+    /// The last contraction estimate (the Jacobian is kept while it stays below THET).
+    pub(super) theta: f64,
+    dynold: f64,
+    thqold: f64,
+    /// Iterations allowed (Hairer's NIT).
+    nit: usize,
+}
+
+impl Contraction {
+    /// Before the first step.
+    pub(super) fn new(fnewt: f64, nit: usize) -> Self {
+        Contraction {
+            fnewt,
+            faccon: 1.0,
+            theta: THET,
+            dynold: 0.0,
+            thqold: 0.0,
+            nit,
+        }
+    }
+
+    /// At the start of a step's iteration.
+    pub(super) fn start(&mut self) {
+        self.faccon = self.faccon.max(UROUND).powf(0.8);
+        self.theta = THET;
+        (self.dynold, self.thqold) = (0.0, 0.0);
+    }
+
+    /// After iterate `newt` (from 1), whose finite scaled increment norm is `dyno`, before
+    /// the increment is applied: the outcome when the iteration stops there — diverging
+    /// (θ ≥ 0.99), or (`adaptive`) converging too slowly for this h. `exact`: one exact
+    /// iteration, nothing to estimate.
+    pub(super) fn check(
+        &mut self,
+        newt: usize,
+        dyno: f64,
+        exact: bool,
+        adaptive: bool,
+    ) -> Option<NewtonOutcome> {
+        if newt > 1 && !exact {
+            let thq = dyno / self.dynold;
+            self.theta = if newt == 2 {
+                thq
+            } else {
+                (thq * self.thqold).sqrt()
+            };
+            self.thqold = thq;
+            if self.theta < 0.99 {
+                self.faccon = self.theta / (1.0 - self.theta);
+                // Iterations left after this one (−1 at the last), as the methods had it:
+                // the usize difference wrapped for the step factor.
+                let left = self.nit.wrapping_sub(1).wrapping_sub(newt);
+                let dyth = self.faccon * dyno * self.theta.powi(left as i32) / self.fnewt;
+                if dyth >= 1.0 && adaptive {
+                    let qnewt = dyth.clamp(1e-4, 20.0);
+                    let hhfac = 0.8 * qnewt.powf(-1.0 / (4.0 + left as f64));
+                    return Some(NewtonOutcome::Shrink(hhfac));
+                }
+            } else {
+                return Some(NewtonOutcome::Failed { increment: dyno });
+            }
+        }
+        self.dynold = dyno.max(UROUND);
+        None
+    }
+
+    /// After the increment of iterate `newt` is applied: converged, or failed at the last
+    /// allowed iterate, or `None` to go on.
+    pub(super) fn settled(&self, newt: usize, dyno: f64, exact: bool) -> Option<NewtonOutcome> {
+        if exact || self.faccon * dyno <= self.fnewt {
+            Some(NewtonOutcome::Converged)
+        } else if newt == self.nit {
+            Some(NewtonOutcome::Failed { increment: dyno })
+        } else {
+            None
+        }
+    }
+}
+
 /// Radau IIA order 5 (see the module documentation).
 pub struct Radau5 {
     stepping: Stepping,
     rtol: f64,
     atol: f64,
-    fnewt: f64,
+    newton: Contraction,
     gamma: f64,
     alpha: f64,
     beta: f64,
@@ -605,8 +692,6 @@ pub struct Radau5 {
     f2: Vec<f64>,
     err_cont: Vec<f64>,
     y_new: Vec<f64>,
-    faccon: f64,
-    theta: f64,
     /// Newton iterations of the last attempt.
     last_newton: usize,
     h_old: f64,
@@ -676,7 +761,7 @@ impl Radau5 {
             stepping,
             rtol,
             atol,
-            fnewt,
+            newton: Contraction::new(fnewt, NIT),
             gamma,
             alpha,
             beta,
@@ -704,8 +789,6 @@ impl Radau5 {
             f2: Vec::new(),
             err_cont: Vec::new(),
             y_new: Vec::new(),
-            faccon: 1.0,
-            theta: THET,
             last_newton: 0,
             h_old: 0.0,
             first: true,
@@ -834,9 +917,7 @@ impl Radau5 {
             }
             transform(&TI, &self.z, &mut self.w);
         }
-        self.faccon = self.faccon.max(UROUND).powf(0.8);
-        self.theta = THET;
-        let (mut dynold, mut thqold) = (0.0, 0.0);
+        self.newton.start();
         for newt in 1..=NIT {
             let rhs = self.rhs.as_mut().ok_or(IntegrateError::NotInitialized)?;
             for (s, c) in [C1, C2, 1.0].into_iter().enumerate() {
@@ -879,30 +960,11 @@ impl Radau5 {
             }
             self.stats.newton_iters += 1;
             self.last_newton = newt;
-            if newt > 1 && !exact {
-                let thq = dyno / dynold;
-                self.theta = if newt == 2 {
-                    thq
-                } else {
-                    (thq * thqold).sqrt()
-                };
-                thqold = thq;
-                if self.theta < 0.99 {
-                    self.faccon = self.theta / (1.0 - self.theta);
-                    let dyth =
-                        self.faccon * dyno * self.theta.powi((NIT - 1 - newt) as i32) / self.fnewt;
-                    if dyth >= 1.0 && matches!(self.stepping, Stepping::Adaptive { .. }) {
-                        let qnewt = dyth.clamp(1e-4, 20.0);
-                        let hhfac = 0.8 * qnewt.powf(-1.0 / (4.0 + (NIT - 1 - newt) as f64));
-                        self.g = g;
-                        return Ok(NewtonOutcome::Shrink(hhfac));
-                    }
-                } else {
-                    self.g = g;
-                    return Ok(NewtonOutcome::Failed { increment: dyno });
-                }
+            let adaptive = matches!(self.stepping, Stepping::Adaptive { .. });
+            if let Some(outcome) = self.newton.check(newt, dyno, exact, adaptive) {
+                self.g = g;
+                return Ok(outcome);
             }
-            dynold = dyno.max(UROUND);
             for (ws, gs) in self.w.iter_mut().zip(&g) {
                 for (w, d) in ws.iter_mut().zip(gs) {
                     *w += d;
@@ -910,11 +972,8 @@ impl Radau5 {
             }
             transform(&T, &self.w, &mut self.z);
             self.g = g;
-            if exact || self.faccon * dyno <= self.fnewt {
-                return Ok(NewtonOutcome::Converged);
-            }
-            if newt == NIT {
-                return Ok(NewtonOutcome::Failed { increment: dyno });
+            if let Some(outcome) = self.newton.settled(newt, dyno, exact) {
+                return Ok(outcome);
             }
         }
         Ok(NewtonOutcome::Failed {
@@ -1025,7 +1084,7 @@ impl Radau5 {
         let rhs = self.rhs.as_mut().ok_or(IntegrateError::NotInitialized)?;
         std::mem::swap(&mut self.f0, &mut self.f0_prev);
         rhs.eval(model, t_new, &self.track.y, &mut self.f0)?;
-        self.keep_jacobian = self.theta <= THET;
+        self.keep_jacobian = self.newton.theta <= THET;
         self.jac.fresh = false;
         Ok(())
     }
@@ -1102,9 +1161,9 @@ fn reduced_solve_fixed<T: ComplexField<RealField = f64> + Copy, const N: usize>(
     r1: &mut [T],
     r2: &mut [T],
 ) {
-    let (Ok(r1), Ok(r2)) = (<&mut [T; N]>::try_from(r1), <&mut [T; N]>::try_from(r2)) else {
-        return;
-    };
+    // The halves of one stage vector (n each): a mismatch is a bug of the caller.
+    let r1 = <&mut [T; N]>::try_from(r1).expect("r1 has n entries");
+    let r2 = <&mut [T; N]>::try_from(r2).expect("r2 has n entries");
     let (m, _) = j.m.as_chunks::<N>();
     let (fu, _) = j.fu.as_chunks::<N>();
     let mut s = [T::zero(); N];
@@ -1182,8 +1241,7 @@ impl Integrator for Radau5 {
         ] {
             *v = vec![0.0; 2 * n];
         }
-        self.faccon = 1.0;
-        self.theta = THET;
+        self.newton = Contraction::new(self.newton.fnewt, NIT);
         self.h_old = 0.0;
         self.first = true;
         self.reject = false;
@@ -1256,7 +1314,7 @@ impl Integrator for Radau5 {
                             t: self.track.t,
                             iterations: NIT,
                             increment,
-                            tolerance: self.fnewt,
+                            tolerance: self.newton.fnewt,
                         });
                     }
                     0.5

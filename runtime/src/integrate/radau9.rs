@@ -72,7 +72,9 @@
 use nalgebra::{Complex, ComplexField};
 
 use super::controller::{StepController, StepDecision};
-use super::radau::{DenseLu, Jacobian, NewtonOutcome, Stepping, THET, UROUND, reduced_solve};
+use super::radau::{
+    Contraction, DenseLu, Jacobian, NewtonOutcome, Stepping, THET, UROUND, reduced_solve,
+};
 use super::{
     FirstOrder, IntegrateError, Integrator, Settings, Stats, Track, check_dims, invalid,
     require_positive,
@@ -281,7 +283,7 @@ pub struct Radau9 {
     stepping: Stepping,
     rtol: f64,
     atol: f64,
-    fnewt: f64,
+    newton: Contraction,
     n: usize,
     linear: bool,
     mass_constant: bool,
@@ -329,8 +331,6 @@ pub struct Radau9 {
     f2: Vec<f64>,
     err_cont: Vec<f64>,
     y_new: Vec<f64>,
-    faccon: f64,
-    theta: f64,
     /// Newton iterations of the last attempt.
     last_newton: usize,
     h_old: f64,
@@ -400,7 +400,7 @@ impl Radau9 {
             stepping,
             rtol,
             atol,
-            fnewt,
+            newton: Contraction::new(fnewt, NIT),
             n: 0,
             linear: false,
             mass_constant: false,
@@ -435,8 +435,6 @@ impl Radau9 {
             f2: Vec::new(),
             err_cont: Vec::new(),
             y_new: Vec::new(),
-            faccon: 1.0,
-            theta: THET,
             last_newton: 0,
             h_old: 0.0,
             first: true,
@@ -569,9 +567,7 @@ impl Radau9 {
         // Extrapolate the last collocation polynomial, or start from zero (also when one
         // exact iteration follows, from any start).
         self.starting_values(h, exact || self.first || self.h_old == 0.0);
-        self.faccon = self.faccon.max(UROUND).powf(0.8);
-        self.theta = THET;
-        let (mut dynold, mut thqold) = (0.0, 0.0);
+        self.newton.start();
         for newt in 1..=NIT {
             let rhs = self.rhs.as_mut().ok_or(IntegrateError::NotInitialized)?;
             for (ys, z) in self.y_stages.iter_mut().zip(&self.z) {
@@ -628,30 +624,11 @@ impl Radau9 {
             }
             self.stats.newton_iters += 1;
             self.last_newton = newt;
-            if newt > 1 && !exact {
-                let thq = dyno / dynold;
-                self.theta = if newt == 2 {
-                    thq
-                } else {
-                    (thq * thqold).sqrt()
-                };
-                thqold = thq;
-                if self.theta < 0.99 {
-                    self.faccon = self.theta / (1.0 - self.theta);
-                    let dyth =
-                        self.faccon * dyno * self.theta.powi((NIT - 1 - newt) as i32) / self.fnewt;
-                    if dyth >= 1.0 && matches!(self.stepping, Stepping::Adaptive { .. }) {
-                        let qnewt = dyth.clamp(1e-4, 20.0);
-                        let hhfac = 0.8 * qnewt.powf(-1.0 / (4.0 + (NIT - 1 - newt) as f64));
-                        self.g = g;
-                        return Ok(NewtonOutcome::Shrink(hhfac));
-                    }
-                } else {
-                    self.g = g;
-                    return Ok(NewtonOutcome::Failed { increment: dyno });
-                }
+            let adaptive = matches!(self.stepping, Stepping::Adaptive { .. });
+            if let Some(outcome) = self.newton.check(newt, dyno, exact, adaptive) {
+                self.g = g;
+                return Ok(outcome);
             }
-            dynold = dyno.max(UROUND);
             for (ws, gs) in self.w.iter_mut().zip(&g) {
                 for (w, d) in ws.iter_mut().zip(gs) {
                     *w += d;
@@ -659,11 +636,8 @@ impl Radau9 {
             }
             transform(&T, &self.w, &mut self.z);
             self.g = g;
-            if exact || self.faccon * dyno <= self.fnewt {
-                return Ok(NewtonOutcome::Converged);
-            }
-            if newt == NIT {
-                return Ok(NewtonOutcome::Failed { increment: dyno });
+            if let Some(outcome) = self.newton.settled(newt, dyno, exact) {
+                return Ok(outcome);
             }
         }
         Ok(NewtonOutcome::Failed {
@@ -828,7 +802,7 @@ impl Radau9 {
         let rhs = self.rhs.as_mut().ok_or(IntegrateError::NotInitialized)?;
         rhs.eval(model, t_new, &self.track.y, &mut self.f0)?;
         self.update_hermite();
-        self.keep_jacobian = self.theta <= THET;
+        self.keep_jacobian = self.newton.theta <= THET;
         self.jac.fresh = false;
         Ok(())
     }
@@ -900,8 +874,7 @@ impl Integrator for Radau9 {
         ] {
             *v = vec![0.0; 2 * n];
         }
-        self.faccon = 1.0;
-        self.theta = THET;
+        self.newton = Contraction::new(self.newton.fnewt, NIT);
         self.h_old = 0.0;
         self.first = true;
         self.reject = false;
@@ -980,7 +953,7 @@ impl Integrator for Radau9 {
                             t: self.track.t,
                             iterations: NIT,
                             increment,
-                            tolerance: self.fnewt,
+                            tolerance: self.newton.fnewt,
                         });
                     }
                     0.5
