@@ -624,13 +624,12 @@ impl Contraction {
             self.thqold = thq;
             if self.theta < 0.99 {
                 self.faccon = self.theta / (1.0 - self.theta);
-                // Iterations left after this one (−1 at the last), as the methods had it:
-                // the usize difference wrapped for the step factor.
-                let left = self.nit.wrapping_sub(1).wrapping_sub(newt);
-                let dyth = self.faccon * dyno * self.theta.powi(left as i32) / self.fnewt;
+                // Hairer's NIT − 1 − NEWT: −1 at the last iterate.
+                let left = self.nit as i32 - 1 - newt as i32;
+                let dyth = self.faccon * dyno * self.theta.powi(left) / self.fnewt;
                 if dyth >= 1.0 && adaptive {
                     let qnewt = dyth.clamp(1e-4, 20.0);
-                    let hhfac = 0.8 * qnewt.powf(-1.0 / (4.0 + left as f64));
+                    let hhfac = 0.8 * qnewt.powf(-1.0 / (4.0 + f64::from(left)));
                     return Some(NewtonOutcome::Shrink(hhfac));
                 }
             } else {
@@ -1420,6 +1419,30 @@ impl Integrator for Radau5 {
 #[cfg(test)]
 mod tests {
     use super::coefficients::*;
+
+    #[test]
+    fn newton_watch_shrinks_h_by_hairers_factor_also_at_the_last_iterate() {
+        use super::{Contraction, NewtonOutcome};
+        // Hairer (radau5.f): THETA = THQ at the 2nd iterate, else √(THQ·THQOLD); FACCON =
+        // THETA/(1−THETA); DYTH = FACCON·DYNO·THETA^(NIT−1−NEWT)/FNEWT and, for DYTH ≥ 1,
+        // HHFAC = 0.8·QNEWT^(−1/(4+NIT−1−NEWT)) with QNEWT = min(20, max(1e-4, DYTH)).
+        let (fnewt, nit) = (0.3, 4);
+        let mut c = Contraction::new(fnewt, nit);
+        c.start();
+        // Iterates 1–3 go on: θ = 0.5, DYTH = 0.25/0.3 < 1 at the 2nd and the 3rd.
+        for (newt, dyno) in [(1, 1.0), (2, 0.5), (3, 0.25)] {
+            assert!(c.check(newt, dyno, false, true).is_none(), "iterate {newt}");
+        }
+        // The 4th (= NIT, NIT − 1 − NEWT = −1): THQ = 0.8, θ = √(0.8·0.5).
+        let theta = (0.8f64 * 0.5).sqrt();
+        let dyth = theta / (1.0 - theta) * 0.2 * theta.powi(-1) / fnewt;
+        assert!(dyth > 1.0);
+        let want = 0.8 * dyth.clamp(1e-4, 20.0).powf(-1.0 / 3.0);
+        match c.check(4, 0.2, false, true) {
+            Some(NewtonOutcome::Shrink(f)) => assert!((f - want).abs() < 1e-15, "{f} vs {want}"),
+            _ => panic!("expected a shrink at the last iterate"),
+        }
+    }
 
     fn mul(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
         std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
