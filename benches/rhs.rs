@@ -109,10 +109,17 @@ impl Generated {
         if self.folded {
             // M⁻¹ (or the deformation block's inverse) folded into the generated
             // coefficients: no factorization at run time.
-            self.model.acceleration(s.t, &s.q, &s.u, out);
+            kanegen_runtime::acceleration(
+                self.model,
+                self.model.info().hub_at(s.t),
+                &s.q,
+                &s.u,
+                out,
+            );
             return;
         }
-        self.model.forcing(s.t, &s.q, &s.u, out);
+        self.model
+            .forcing(self.model.info().hub_at(s.t), &s.q, &s.u, out);
         self.solver
             .solve(self.model, s.t, &s.q, out)
             .expect("mass matrix factors");
@@ -168,7 +175,7 @@ impl Interpreted {
             self.values[u] = s.u[i];
         }
         // A free hub's ω is u[0], already set.
-        if let Some((w, wd)) = self.model.spin(s.t) {
+        if let Some((w, wd)) = kanegen_testkit::spin(self.model, s.t) {
             self.values[self.omega] = w;
             self.values[self.omega_dot] = wd;
         }
@@ -308,12 +315,21 @@ fn parts(c: &mut Criterion, name: &str) {
     let mut solver = Generated::new(model, false, &states[0]).solver;
     let mut group = c.benchmark_group(format!("rhs_parts/{name}"));
     time(&mut group, "spin_law", &states, |s, out| {
-        let (w, wd) = model.spin(s.t).unwrap_or_default();
+        let (w, wd) = kanegen_testkit::spin(model, s.t).unwrap_or_default();
         out[0] = w;
         out[1] = wd;
     });
     time(&mut group, "forcing_at_spin", &states, |s, out| {
-        model.forcing_at_spin((s.u[0], s.u[1]), &s.q, &s.u, out)
+        model.forcing(
+            kanegen_runtime::HubState {
+                omega: s.u[0],
+                omega_dot: s.u[1],
+                ..Default::default()
+            },
+            &s.q,
+            &s.u,
+            out,
+        )
     });
     time(&mut group, "mass_solve", &states, |s, out| {
         out.copy_from_slice(&s.u);
@@ -334,16 +350,16 @@ fn parameters(c: &mut Criterion, folded: &str, runtime: &str) {
     let states = states(&spec, n);
     for s in &states {
         let (mut a, mut b) = (vec![0.0; n], vec![0.0; n]);
-        f.acceleration(s.t, &s.q, &s.u, &mut a);
-        r.acceleration(s.t, &s.q, &s.u, &mut b);
+        kanegen_runtime::acceleration(f, f.info().hub_at(s.t), &s.q, &s.u, &mut a);
+        kanegen_runtime::acceleration(r, r.info().hub_at(s.t), &s.q, &s.u, &mut b);
         check(&format!("{runtime} vs {folded}"), &b, &a);
     }
     let mut group = c.benchmark_group(format!("rhs_parameters/{folded}"));
     time(&mut group, "folded", &states, |s, out| {
-        f.acceleration(s.t, &s.q, &s.u, out)
+        kanegen_runtime::acceleration(f, f.info().hub_at(s.t), &s.q, &s.u, out)
     });
     time(&mut group, "runtime", &states, |s, out| {
-        r.acceleration(s.t, &s.q, &s.u, out)
+        kanegen_runtime::acceleration(r, r.info().hub_at(s.t), &s.q, &s.u, out)
     });
     group.finish();
 }

@@ -11,6 +11,11 @@
 //   outputs       715    854    0    0   20
 //   all          2761   2548    0    0  251
 
+/// The model file this code was generated from (`kanegen inspect` re-derives it).
+pub const SOURCE: (&str, &str) = (
+    "models/kane1987_beam.toml",
+    "# Kane, Ryan & Banerjee, \"Dynamics of a cantilever beam attached to a moving base\",\n# JGCD 10(2) 1987: the spin-up of an 8 m aluminium beam, prescribed hub rate eq. 31 with\n# Omega = 6 rad/s, T = 15 s (above the 1st natural frequency 2.91 rad/s), full order.\n# Beam data: L = 8 m, E = 6.8952e10 Pa, rho = 2766.67 kg/m^3, A = 7.2968e-5 m^2,\n# I = 8.2189e-9 m^4. As a kanegen plate: nu = 0, one width function (F_1 = 1, so no\n# y-curvature, twist or width foreshortening: Euler-Bernoulli), and a rectangular section\n# b x h with b h = A and b h^3/12 = I, i.e. h = sqrt(12 I/A), b = A/h, areal density\n# rho h. Then D b = E I, rho h b = rho A and the membrane stiffness E h b = E A exactly.\n# Bending is in the plane of rotation (u3 along a3, spin about a2).\n# Axial stretch only (stretch_x, one width function): a beam has no width displacement,\n# so stretch_y is absent. Three axial modes: the centrifugal stretch is quasi-static (the\n# first axial mode is at 980 rad/s) and the sine series converges algebraically: against\n# 6 axial modes the tip deflection of 3 differs by 1.1e-9 of its peak (2: 3.9e-9, 1: 2.1e-7).\n# First transverse frequency at rest: Euler-Bernoulli 1.8751^2 sqrt(EI/(rho A L^4)) =\n# 2.91076 rad/s; `kanegen frequencies kane1987_beam --omega 0` gives the model's.\n\nname = \"kane1987_beam\"\norder = \"full\"\n\n[hub]\nmotion = \"spin_up\"\ninertia = 0.0\nradius = 0.0\nsteady_rate = 6.0\nramp_time = 15.0\n\n[plate]\nlength = 8.0\nwidth = 0.001984728896717174\nthickness = 0.03676471890981795\nyoungs_modulus = 6.8952e10\npoisson_ratio = 0.0\nareal_density = 101.71584486622604\n\n[modes]\ntransverse = [5, 1]\nstretch_x = [3, 1]\n\n# radau9 (order 9): at equal tip error a third of radau5's steps and under half its\n# right-hand sides (README, \"Kane 1987 beam against SymPy/PyDy\"); this pair gives a tip\n# error of 9.2e-9 of the peak against a rtol 1e-12 reference.\n[simulation]\nt_end = 30.0\nintegrator = \"radau9\"\nrtol = 1.0e-8\natol = 5.0e-11\n",
+);
 /// Degrees of freedom (length of q and of u).
 pub const DOF: usize = 8;
 /// Names of the generalized coordinates.
@@ -66,35 +71,9 @@ pub static INFO: kanegen_runtime::ModelInfo = kanegen_runtime::ModelInfo {
         rtol: 1e-8f64,
         atol: 5e-11f64,
     },
+    torque_law: None,
+    source: Some(SOURCE),
 };
-/// Ω, rad/s.
-const STEADY_RATE: f64 = 6.0f64;
-/// T, s.
-const RAMP_TIME: f64 = 15.0f64;
-/// The spin-up law (paper eq. 31): (ω, ω̇) at time t.
-#[inline]
-fn spin_law(t: f64) -> (f64, f64) {
-    if t <= 0.0 {
-        (0.0, 0.0)
-    } else if t < RAMP_TIME {
-        let k = core::f64::consts::TAU / RAMP_TIME;
-        let r = STEADY_RATE / RAMP_TIME;
-        (r * (t - (k * t).sin() / k), r * (1.0 - (k * t).cos()))
-    } else {
-        (STEADY_RATE, 0.0)
-    }
-}
-/// The hub angle, ∫₀ᵗ ω dt, of the spin-up law.
-fn spin_angle(t: f64) -> f64 {
-    if t <= 0.0 {
-        0.0
-    } else if t < RAMP_TIME {
-        let k = core::f64::consts::TAU / RAMP_TIME;
-        STEADY_RATE / RAMP_TIME * (0.5 * t * t + ((k * t).cos() - 1.0) / (k * k))
-    } else {
-        STEADY_RATE * (t - 0.5 * RAMP_TIME)
-    }
-}
 /// Number of deformation coordinates.
 const ND: usize = 8;
 static SPIN_MASS: [f64; ND * ND] = {
@@ -274,924 +253,11 @@ pub static SPIN_MATRICES: kanegen_runtime::SpinMatrices = kanegen_runtime::SpinM
     spin_zero: std::borrow::Cow::Borrowed(&SPIN_ZERO),
     spin_first: std::borrow::Cow::Borrowed(&SPIN_FIRST),
 };
-/// Tip, energy and momentum with the hub motion given: (ω, ω̇) and θ.
-fn outputs_at(
-    spin: (f64, f64),
-    theta: f64,
-    q: &[f64],
-    u: &[f64],
-) -> kanegen_runtime::Outputs {
-    let q = &q[..8];
-    let u = &u[..8];
-    let mut out = [0.0f64; 3];
-    let (omega, _) = spin;
-    let q_stretch_x_1_1 = q[0];
-    let u_stretch_x_1_1 = u[0];
-    let q_stretch_x_2_1 = q[1];
-    let u_stretch_x_2_1 = u[1];
-    let q_stretch_x_3_1 = q[2];
-    let u_stretch_x_3_1 = u[2];
-    let q_transverse_1_1 = q[3];
-    let u_transverse_1_1 = u[3];
-    let q_transverse_2_1 = q[4];
-    let u_transverse_2_1 = u[4];
-    let q_transverse_3_1 = q[5];
-    let u_transverse_3_1 = u[5];
-    let q_transverse_4_1 = q[6];
-    let u_transverse_4_1 = u[6];
-    let q_transverse_5_1 = q[7];
-    let u_transverse_5_1 = u[7];
-    let e0 = q_transverse_5_1 * q_transverse_5_1;
-    let e1 = -0.5599894320684166f64 * q_transverse_2_1;
-    let e2 = -0.926294766334997f64 * q_transverse_3_1;
-    let e3 = -1.6114342269569246f64 * q_transverse_4_1;
-    let e4 = -0.7487400431213747f64 * q_transverse_3_1;
-    let e5 = -7.556416663175907f64 * q_transverse_4_1;
-    let e6 = 6.661512195680798f64 * q_transverse_4_1;
-    let e7 = u_transverse_5_1 * u_transverse_5_1;
-    let e8 = q_transverse_1_1
-        * (q_transverse_1_1
-            * (0.28059589073975577f64 * u_transverse_2_1
-                - 0.21533693499733358f64 * u_transverse_1_1
-                + 0.2655965083500487f64 * u_transverse_3_1
-                + 0.1733246563836948f64 * u_transverse_4_1
-                + 0.14452215962565162f64 * u_transverse_5_1)
-            + q_transverse_2_1
-                * (0.04283229441598537f64 * u_transverse_1_1
-                    - 2.3446067649574776f64 * u_transverse_2_1
-                    + 0.25993732805402336f64 * u_transverse_3_1
-                    + 1.1407669450708429f64 * u_transverse_4_1
-                    + 0.6711979286472991f64 * u_transverse_5_1)
-            + q_transverse_3_1
-                * (0.005045630969003018f64 * u_transverse_1_1
-                    - 0.03191257970112077f64 * u_transverse_2_1
-                    - 6.327038239454488f64 * u_transverse_3_1
-                    - 0.6853081099859215f64 * u_transverse_4_1
-                    + 2.286201482307301f64 * u_transverse_5_1)
-            + q_transverse_4_1
-                * (8.814087149134811e-4f64 * u_transverse_1_1
-                    + 0.9064607750735193f64 * u_transverse_2_1
-                    - 0.8514105691302554f64 * u_transverse_3_1
-                    - 12.645261105334223f64 * u_transverse_4_1
-                    - 2.2526749037823683f64 * u_transverse_5_1)
-            + q_transverse_5_1
-                * (2.674489067534643e-4f64 * u_transverse_1_1
-                    + 0.5114258018283955f64 * u_transverse_2_1
-                    + 2.158629733034126f64 * u_transverse_3_1
-                    - 2.369813527790616f64 * u_transverse_4_1
-                    - 21.21694047690246f64 * u_transverse_5_1)
-            + 1.0947652255908205f64 * u_stretch_x_1_1
-            - 0.31668489284047435f64 * u_stretch_x_2_1
-            + 0.048795607482567824f64 * u_stretch_x_3_1);
-    let e9 = q_transverse_2_1
-        * (q_transverse_2_1
-            * (0.7798187614562468f64 * u_transverse_1_1
-                + 0.21533693499733414f64 * u_transverse_2_1
-                - 0.9317452390468761f64 * u_transverse_3_1
-                + 0.3548075889505851f64 * u_transverse_4_1
-                + 0.5282874549118869f64 * u_transverse_5_1)
-            + q_transverse_3_1
-                * (0.15591428412102246f64 * u_transverse_1_1
-                    - 0.4576789893086236f64 * u_transverse_2_1
-                    + 0.08262773563742334f64 * u_transverse_3_1
-                    - 3.0008044477858786f64 * u_transverse_4_1
-                    + 0.6361079599923327f64 * u_transverse_5_1)
-            + q_transverse_4_1
-                * (0.06868685206092832f64 * u_transverse_2_1
-                    - 0.8782806871395027f64 * u_transverse_1_1
-                    - 2.076298720815745f64 * u_transverse_3_1
-                    - 0.7274587977875427f64 * u_transverse_4_1
-                    - 4.920445524791752f64 * u_transverse_5_1)
-            + q_transverse_5_1
-                * (0.0358467609479021f64 * u_transverse_2_1
-                    - 0.504449742512405f64 * u_transverse_1_1
-                    + 0.2038942353597062f64 * u_transverse_3_1
-                    - 4.217743190044963f64 * u_transverse_4_1
-                    - 1.9036615769702236f64 * u_transverse_5_1)
-            + 0.312661816536497f64 * u_stretch_x_1_1
-            + 0.9882634495081379f64 * u_stretch_x_2_1
-            - 0.45534817889430673f64 * u_stretch_x_3_1);
-    let e10 = q_transverse_3_1
-        * (q_transverse_3_1
-            * (2.7644174980274627f64 * u_transverse_1_1
-                + 0.3798695876535749f64 * u_transverse_2_1
-                - 0.21533693499733358f64 * u_transverse_3_1
-                + 0.26983592716374183f64 * u_transverse_4_1
-                - 1.6135060262776049f64 * u_transverse_5_1)
-            + q_transverse_4_1
-                * (1.002419353878349f64 * u_transverse_1_1
-                    + 1.025852159190865f64 * u_transverse_2_1
-                    + 0.3144451661790168f64 * u_transverse_3_1
-                    - 0.6767264261290992f64 * u_transverse_4_1
-                    + 0.4021345549881979f64 * u_transverse_5_1)
-            + q_transverse_5_1
-                * (0.07612960994275256f64 * u_transverse_4_1
-                    - 2.1173837252966683f64 * u_transverse_1_1
-                    - 0.04120215752605562f64 * u_transverse_2_1
-                    - 0.6394062782316219f64 * u_transverse_3_1
-                    - 1.0471273206061968f64 * u_transverse_5_1)
-            + 0.06590891326554055f64 * u_stretch_x_1_1
-            + 0.4533342415131631f64 * u_stretch_x_2_1
-            + 0.9099712976391466f64 * u_stretch_x_3_1);
-    let e11 = q_transverse_4_1
-        * (q_transverse_4_1
-            * (5.921420760772745f64 * u_transverse_1_1
-                + 0.778746385661762f64 * u_transverse_2_1
-                - 0.057085645865335266f64 * u_transverse_3_1
-                + 0.21533693499733428f64 * u_transverse_4_1
-                - 0.3629835518511989f64 * u_transverse_5_1)
-            + q_transverse_5_1
-                * (2.535151138837055f64 * u_transverse_1_1
-                    + 3.080915269225524f64 * u_transverse_2_1
-                    + 0.5122451276697806f64 * u_transverse_3_1
-                    - 0.362846400380225f64 * u_transverse_4_1
-                    + 0.35324593907945995f64 * u_transverse_5_1)
-            + 0.04798122530020173f64 * u_stretch_x_1_1
-            + 0.07445127213365758f64 * u_stretch_x_2_1
-            + 0.4863034806653266f64 * u_stretch_x_3_1);
-    let e12 = q_transverse_5_1
-        * (q_transverse_5_1
-            * (10.20630856464428f64 * u_transverse_1_1
-                + 1.3632652658732525f64 * u_transverse_2_1
-                + 0.1313313745807792f64 * u_transverse_3_1
-                + 0.2504697714057621f64 * u_transverse_4_1
-                - 0.2153369349973341f64 * u_transverse_5_1)
-            + 0.022569324533016265f64 * u_stretch_x_1_1
-            + 0.10281575138456961f64 * u_stretch_x_2_1
-            + 0.06235470903359228f64 * u_stretch_x_3_1);
-    let e13 = q_stretch_x_1_1
-        * (-1.0947652255908205f64 * u_transverse_1_1
-            - 0.312661816536497f64 * u_transverse_2_1
-            - 0.06590891326554055f64 * u_transverse_3_1
-            - 0.04798122530020173f64 * u_transverse_4_1
-            - 0.022569324533016265f64 * u_transverse_5_1);
-    let e14 = q_stretch_x_2_1
-        * (0.31668489284047435f64 * u_transverse_1_1
-            - 0.9882634495081379f64 * u_transverse_2_1
-            - 0.4533342415131631f64 * u_transverse_3_1
-            - 0.07445127213365758f64 * u_transverse_4_1
-            - 0.10281575138456961f64 * u_transverse_5_1);
-    let e15 = q_stretch_x_3_1
-        * (0.45534817889430673f64 * u_transverse_2_1
-            - 0.048795607482567824f64 * u_transverse_1_1
-            - 0.9099712976391466f64 * u_transverse_3_1
-            - 0.4863034806653266f64 * u_transverse_4_1
-            - 0.06235470903359228f64 * u_transverse_5_1);
-    let e16 = -7.349351531884258f64 * u_transverse_1_1;
-    let e17 = -1.1727265012602417f64 * u_transverse_2_1;
-    let e18 = -0.41882656203041335f64 * u_transverse_3_1;
-    let e19 = -0.2137305432653409f64 * u_transverse_4_1;
-    let e20 = -0.1292929698402586f64 * u_transverse_5_1;
-    let e21 = 0.13175964654648947f64 * u_stretch_x_1_1;
-    let e22 = -0.28105749940445235f64 * u_stretch_x_2_1;
-    let e23 = 0.15923518380804833f64 * u_stretch_x_3_1;
-    let e24 = 0.20834470677858657f64 * u_stretch_x_1_1;
-    let e25 = -0.03232922484679361f64 * u_stretch_x_2_1;
-    let e26 = -0.25125358919275353f64 * u_stretch_x_3_1;
-    let e27 = -0.14382939206679202f64 * u_stretch_x_1_1;
-    let e28 = -0.6313486115491517f64 * u_stretch_x_2_1;
-    let e29 = 0.4183392970007628f64 * u_stretch_x_3_1;
-    out[0] = 2.0f64 * q_transverse_1_1 + 2.0f64 * q_transverse_3_1
-        - 2.000000000000001f64 * q_transverse_2_1
-        - 2.0000000000000004f64 * q_transverse_4_1
-        + 2.0000000000000004f64 * q_transverse_5_1;
-    out[1] = omega
-        * (omega
-            * (17.226954799786675f64
-                + q_transverse_1_1
-                    * (q_transverse_2_1
-                        * (1.1076748094197235f64
-                            + q_transverse_2_1
-                                * (0.20669598499449576f64 * q_transverse_3_1
-                                    - 0.07718212384377621f64 * q_transverse_4_1
-                                    - 0.125309818409488f64 * q_transverse_5_1
-                                    - 0.2799947160342083f64 * q_transverse_2_1)
-                            + q_transverse_3_1
-                                * (1.0578338191324748f64 * q_transverse_4_1
-                                    + 0.20719599396294436f64 * q_transverse_5_1
-                                    - 0.8670016097966922f64 * q_transverse_3_1)
-                            + q_transverse_4_1
-                                * (1.3058284746624167f64 * q_transverse_5_1
-                                    - 1.1910692460119587f64 * q_transverse_4_1)
-                            + 0.13175964654648947f64 * q_stretch_x_1_1
-                            - 0.28105749940445235f64 * q_stretch_x_2_1
-                            + 0.15923518380804833f64 * q_stretch_x_3_1
-                            - 1.8875883913137677f64 * e0)
-                        + q_transverse_3_1
-                            * (1.2797138449278167f64
-                                + q_transverse_3_1
-                                    * (0.721143500942873f64 * q_transverse_5_1
-                                        - 0.9896931456176993f64 * q_transverse_4_1
-                                        - 0.4631473831674985f64 * q_transverse_3_1)
-                                + q_transverse_4_1
-                                    * (-1.4234700607444342f64 * q_transverse_5_1
-                                        - 1.1492022992681683f64 * q_transverse_4_1)
-                                + 0.20834470677858657f64 * q_stretch_x_1_1
-                                - 0.03232922484679361f64 * q_stretch_x_2_1
-                                - 0.25125358919275353f64 * q_stretch_x_3_1
-                                - 1.48724901032696f64 * e0)
-                        + q_transverse_4_1
-                            * (0.8824721966863072f64
-                                + q_transverse_4_1
-                                    * (-0.9842621397931077f64 * q_transverse_5_1
-                                        - 0.8057171134784623f64 * q_transverse_4_1)
-                                + 0.13927547919535324f64 * q_stretch_x_1_1
-                                + 0.07838996602542454f64 * q_stretch_x_2_1
-                                - 0.05768090540148656f64 * q_stretch_x_3_1
-                                - 1.9277268536197494f64 * e0)
-                        + q_transverse_5_1
-                            * (0.7333441056698147f64
-                                + 0.11749516931036323f64 * q_stretch_x_1_1
-                                + 0.03025807795359719f64 * q_stretch_x_2_1
-                                + 0.0635258992470722f64 * q_stretch_x_3_1
-                                - 0.951011514555498f64 * e0)
-                        + q_transverse_1_1
-                            * (q_transverse_1_1
-                                * (0.014499827654681581f64 * q_transverse_1_1
-                                    - 0.045371797295863305f64 * q_transverse_2_1
-                                    - 0.03359292718109243f64 * q_transverse_3_1
-                                    - 0.021282435270480796f64 * q_transverse_4_1
-                                    - 0.018041679914398184f64 * q_transverse_5_1)
-                                - 0.15612173333988644f64
-                                + q_transverse_2_1
-                                    * (0.23600145766244257f64 * q_transverse_2_1
-                                        - 0.04507187445174578f64 * q_transverse_3_1
-                                        - 0.12940472377851345f64 * q_transverse_4_1
-                                        - 0.0608880286639793f64 * q_transverse_5_1)
-                                + q_transverse_3_1
-                                    * (0.05831652034152338f64 * q_transverse_4_1
-                                        - 0.2779507748306218f64 * q_transverse_5_1
-                                        + 0.5088958716763984f64 * q_transverse_3_1)
-                                + q_transverse_4_1
-                                    * (0.22425588214265546f64 * q_transverse_5_1
-                                        + 0.9123325302418793f64 * q_transverse_4_1)
-                                - 0.14170388363577952f64 * q_stretch_x_1_1
-                                + 0.05606859254891017f64 * q_stretch_x_2_1
-                                - 0.01097985894374702f64 * q_stretch_x_3_1
-                                + 1.4707459296649399f64 * e0))
-                + q_transverse_2_1
-                    * (q_transverse_3_1
-                        * (q_transverse_3_1
-                            * (0.2960111030803534f64 * q_transverse_4_1
-                                - 2.1814216186719912f64 * q_transverse_5_1
-                                - 0.3743700215606873f64 * q_transverse_3_1)
-                            - 0.2735983100169612f64
-                            + q_transverse_4_1
-                                * (5.817623129120172f64 * q_transverse_5_1
-                                    - 1.9519665346723687f64 * q_transverse_4_1)
-                            - 0.14382939206679202f64 * q_stretch_x_1_1
-                            - 0.6313486115491517f64 * q_stretch_x_2_1
-                            + 0.4183392970007628f64 * q_stretch_x_3_1
-                            - 0.17660660260162883f64 * e0)
-                        + q_transverse_4_1
-                            * (4.702718201582464f64
-                                + q_transverse_4_1
-                                    * (-5.759899736767631f64 * q_transverse_5_1
-                                        - 3.7782083315879533f64 * q_transverse_4_1)
-                                + 0.7350650328697176f64 * q_stretch_x_1_1
-                                - 0.2521379984426879f64 * q_stretch_x_2_1
-                                - 0.5218702963036969f64 * q_stretch_x_3_1
-                                - 8.331265063618488f64 * e0)
-                        + q_transverse_5_1
-                            * (3.051055276725039f64
-                                + 0.4916707850253628f64 * q_stretch_x_1_1
-                                + 0.2763631399167356f64 * q_stretch_x_2_1
-                                - 0.2709424190415866f64 * q_stretch_x_3_1
-                                - 4.541723161054469f64 * e0)
-                        + q_transverse_2_1
-                            * (q_transverse_2_1
-                                * (0.4565150346185865f64 * q_transverse_2_1
-                                    - 0.3072379278796121f64 * q_transverse_3_1
-                                    - 0.5482651155832101f64 * q_transverse_4_1
-                                    - 0.41516332767564534f64 * q_transverse_5_1)
-                                - 4.423740567961226f64
-                                + q_transverse_3_1
-                                    * (2.896822120626015f64 * q_transverse_3_1
-                                        - 0.47288459597172405f64 * q_transverse_4_1
-                                        - 1.2502765234986142f64 * q_transverse_5_1)
-                                + q_transverse_4_1
-                                    * (0.9412918612691811f64 * q_transverse_5_1
-                                        + 5.422022728322329f64 * q_transverse_4_1)
-                                - 0.7609498694573252f64 * q_stretch_x_1_1
-                                + 0.30035709692366636f64 * q_stretch_x_2_1
-                                - 0.21349551793255164f64 * q_stretch_x_3_1
-                                + 8.307216506669118f64 * e0))
-                + q_transverse_3_1
-                    * (q_transverse_4_1
-                        * (q_transverse_4_1
-                            * (0.6215623315254657f64 * q_transverse_5_1
-                                + 3.330756097840399f64 * q_transverse_4_1)
-                            - 5.288037829603061f64
-                            - 1.009133094432042f64 * q_stretch_x_1_1
-                            - 1.2938582829026133f64 * q_stretch_x_2_1
-                            + 0.7758222711773921f64 * q_stretch_x_3_1
-                            + 1.0884186939663056f64 * e0)
-                        + q_transverse_5_1
-                            * (9.939549032840258f64
-                                + 1.5164690849693803f64 * q_stretch_x_1_1
-                                - 0.7358644658358029f64 * q_stretch_x_2_1
-                                - 1.005176816661084f64 * q_stretch_x_3_1
-                                - 14.024619098314016f64 * e0)
-                        + q_transverse_3_1
-                            * (q_transverse_3_1
-                                * (1.2709117314690774f64 * q_transverse_4_1
-                                    - 3.97441119620291f64 * q_transverse_5_1
-                                    + 3.153805561837289f64 * q_transverse_3_1)
-                                - 13.614290011709532f64
-                                + q_transverse_4_1
-                                    * (1.6531193757234157f64 * q_transverse_5_1
-                                        + 14.947796239304044f64 * q_transverse_4_1)
-                                - 2.1440629762625276f64 * q_stretch_x_1_1
-                                + 0.5747009307513692f64 * q_stretch_x_2_1
-                                - 0.18825431416905214f64 * q_stretch_x_3_1
-                                + 23.96124304643139f64 * e0))
-                + q_transverse_4_1
-                    * (q_transverse_5_1
-                        * (1.15417809295774f64 * q_stretch_x_3_1 - 13.841035656477034f64
-                            - 2.4583969443497407f64 * q_stretch_x_1_1
-                            - 2.283673763804933f64 * q_stretch_x_2_1
-                            + 17.527746359726525f64 * e0)
-                        + q_transverse_4_1
-                            * (q_transverse_4_1
-                                * (9.79838018238641f64 * q_transverse_5_1
-                                    + 12.53850529007413f64 * q_transverse_4_1)
-                                - 28.307699542083267f64
-                                - 4.366956942337111f64 * q_stretch_x_1_1
-                                + 0.9141007353940932f64 * q_stretch_x_2_1
-                                - 0.21747035343339743f64 * q_stretch_x_3_1
-                                + 50.56500691630905f64 * e0))
-                + e0
-                    * (1.3399419231660894f64 * q_stretch_x_2_1 - 48.29017675350232f64
-                        - 7.394394180626513f64 * q_stretch_x_1_1
-                        - 0.2921256508424989f64 * q_stretch_x_3_1
-                        + 35.34370161494328f64 * e0)
-                + q_stretch_x_1_1
-                    * (5.236366352602316f64 + 0.40375675312000037f64 * q_stretch_x_1_1)
-                + q_stretch_x_2_1
-                    * (0.40375675312000037f64 * q_stretch_x_2_1 - 0.5818184836224791f64)
-                + q_stretch_x_3_1
-                    * (0.20945465410409225f64
-                        + 0.40375675312000037f64 * q_stretch_x_3_1)) + e8 + e9 + e10
-            + e11 + e12 + e13 + e14 + e15 + e16 + e17 + e18 + e19 + e20)
-        + q_transverse_1_1
-            * (u_transverse_1_1
-                * (q_transverse_1_1
-                    * (0.057999310618726325f64 * u_transverse_1_1
-                        - 0.09074359459172661f64 * u_transverse_2_1
-                        - 0.06718585436218485f64 * u_transverse_3_1
-                        - 0.04256487054096159f64 * u_transverse_4_1
-                        - 0.03608335982879637f64 * u_transverse_5_1)
-                    + q_transverse_2_1
-                        * (0.7896353012224375f64 * u_transverse_2_1
-                            - 0.0751401894750705f64 * u_transverse_3_1
-                            - 0.26219862880648925f64 * u_transverse_4_1
-                            - 0.13225493857524873f64 * u_transverse_5_1
-                            - 0.09074359459172661f64 * u_transverse_1_1)
-                    + q_transverse_3_1
-                        * (1.8618567169101712f64 * u_transverse_3_1
-                            - 0.0751401894750705f64 * u_transverse_2_1
-                            + 0.12766571230447177f64 * u_transverse_4_1
-                            - 0.5716311980477873f64 * u_transverse_5_1
-                            - 0.06718585436218485f64 * u_transverse_1_1)
-                    + q_transverse_4_1
-                        * (0.12766571230447177f64 * u_transverse_3_1
-                            - 0.26219862880648925f64 * u_transverse_2_1
-                            + 3.500081260756218f64 * u_transverse_4_1
-                            + 0.472080281631233f64 * u_transverse_5_1
-                            - 0.04256487054096159f64 * u_transverse_1_1)
-                    + q_transverse_5_1
-                        * (0.472080281631233f64 * u_transverse_4_1
-                            - 0.13225493857524873f64 * u_transverse_2_1
-                            - 0.5716311980477873f64 * u_transverse_3_1
-                            + 5.74360364091715f64 * u_transverse_5_1
-                            - 0.03608335982879637f64 * u_transverse_1_1)
-                    - 0.28340776727155903f64 * u_stretch_x_1_1
-                    + 0.11213718509782034f64 * u_stretch_x_2_1
-                    - 0.02195971788749404f64 * u_stretch_x_3_1)
-                + u_transverse_2_1
-                    * (u_transverse_2_1
-                        * (e1 + 0.31518403266951045f64 * q_transverse_3_1
-                            + 0.061437563899254644f64 * q_transverse_4_1
-                            - 0.018331297496345742f64 * q_transverse_5_1
-                            + 0.07718526471366634f64 * q_transverse_1_1)
-                        + u_transverse_3_1
-                            * (0.0982079373194811f64 * q_transverse_2_1
-                                - 1.4761532824461354f64 * q_transverse_3_1
-                                + 0.9629424434152827f64 * q_transverse_4_1
-                                + 0.29774860685282534f64 * q_transverse_5_1
-                                - 0.01500355942842104f64 * q_transverse_1_1)
-                        + u_transverse_4_1
-                            * (0.5811576674999304f64 * q_transverse_3_1
-                                - 2.296546893595105f64 * q_transverse_4_1
-                                - 0.21580181158680706f64 * q_transverse_2_1
-                                + 1.0615494868230284f64 * q_transverse_5_1
-                                + 0.0033891812494623525f64 * q_transverse_1_1)
-                        + u_transverse_5_1
-                            * (0.1519032368974734f64 * q_transverse_3_1
-                                - 3.65902206717647f64 * q_transverse_5_1
-                                - 0.23228833932263024f64 * q_transverse_2_1
-                                + 0.9274425326713224f64 * q_transverse_4_1
-                                + 0.010478881247290146f64 * q_transverse_1_1) + e21 + e22
-                        + e23)
-                + u_transverse_3_1
-                    * (u_transverse_3_1
-                        * (e2 - 0.25784993714724885f64 * q_transverse_2_1
-                            - 0.5770232997047519f64 * q_transverse_4_1
-                            + 0.9170845949708979f64 * q_transverse_5_1
-                            + 0.08686338489771107f64 * q_transverse_1_1)
-                        + u_transverse_4_1
-                            * (0.5715675273497367f64 * q_transverse_2_1
-                                - 2.1544739422527024f64 * q_transverse_4_1
-                                - 1.4023629915306466f64 * q_transverse_3_1
-                                - 1.1015490214170858f64 * q_transverse_5_1
-                                - 0.011032671621424996f64 * q_transverse_1_1)
-                        + u_transverse_5_1
-                            * (0.5252024069148482f64 * q_transverse_3_1
-                                - 3.2357724171805264f64 * q_transverse_5_1
-                                - 0.03525985582441001f64 * q_transverse_2_1
-                                - 1.374513659269484f64 * q_transverse_4_1
-                                + 0.015729648386543605f64 * q_transverse_1_1) + e24 + e25
-                        + e26)
-                + u_transverse_4_1
-                    * (u_transverse_4_1
-                        * (e3 - 0.08559159842881196f64 * q_transverse_2_1
-                            - 0.14393065628363416f64 * q_transverse_3_1
-                            - 0.4456397653427169f64 * q_transverse_5_1
-                            + 0.07462443010564956f64 * q_transverse_1_1)
-                        + u_transverse_5_1
-                            * (0.6226649298304826f64 * q_transverse_2_1
-                                - 3.2509806095485088f64 * q_transverse_5_1
-                                - 0.37087744080229856f64 * q_transverse_3_1
-                                - 1.5228845142434986f64 * q_transverse_4_1
-                                - 0.023568517345922115f64 * q_transverse_1_1)
-                        + 0.13927547919535324f64 * u_stretch_x_1_1
-                        + 0.07838996602542454f64 * u_stretch_x_2_1
-                        - 0.05768090540148656f64 * u_stretch_x_3_1)
-                + u_transverse_5_1
-                    * (u_transverse_5_1
-                        * (0.26127439652660644f64 * q_transverse_3_1
-                            - 0.11615471545106529f64 * q_transverse_2_1
-                            - 0.6044730976909903f64 * q_transverse_4_1
-                            - 1.902023029110996f64 * q_transverse_5_1
-                            + 0.06969003887130479f64 * q_transverse_1_1)
-                        + 0.11749516931036323f64 * u_stretch_x_1_1
-                        + 0.03025807795359719f64 * u_stretch_x_2_1
-                        + 0.0635258992470722f64 * u_stretch_x_3_1)
-                + 6.841669834482203f64 * q_transverse_1_1)
-        + q_transverse_2_1
-            * (u_transverse_1_1
-                * (e21 + e22 + e23
-                    + q_transverse_2_1
-                        * (0.31518403266951045f64 * u_transverse_3_1
-                            - 0.5599894320684166f64 * u_transverse_2_1
-                            + 0.061437563899254644f64 * u_transverse_4_1
-                            - 0.018331297496345742f64 * u_transverse_5_1
-                            + 0.07718526471366634f64 * u_transverse_1_1)
-                    + q_transverse_3_1
-                        * (0.0982079373194811f64 * u_transverse_2_1
-                            - 1.4761532824461354f64 * u_transverse_3_1
-                            + 0.9629424434152827f64 * u_transverse_4_1
-                            + 0.29774860685282534f64 * u_transverse_5_1
-                            - 0.01500355942842104f64 * u_transverse_1_1)
-                    + q_transverse_4_1
-                        * (0.5811576674999304f64 * u_transverse_3_1
-                            - 0.21580181158680706f64 * u_transverse_2_1
-                            - 2.296546893595105f64 * u_transverse_4_1
-                            + 1.0615494868230284f64 * u_transverse_5_1
-                            + 0.0033891812494623525f64 * u_transverse_1_1)
-                    + q_transverse_5_1
-                        * (0.1519032368974734f64 * u_transverse_3_1
-                            - 0.23228833932263024f64 * u_transverse_2_1
-                            + 0.9274425326713224f64 * u_transverse_4_1
-                            - 3.65902206717647f64 * u_transverse_5_1
-                            + 0.010478881247290146f64 * u_transverse_1_1))
-                + u_transverse_2_1
-                    * (q_transverse_2_1
-                        * (1.826060138474346f64 * u_transverse_2_1
-                            - 0.6144758557592243f64 * u_transverse_3_1
-                            - 1.0965302311664202f64 * u_transverse_4_1
-                            - 0.8303266553512907f64 * u_transverse_5_1)
-                        + q_transverse_3_1
-                            * (10.45834270400841f64 * u_transverse_3_1
-                                - 0.32128475715735105f64 * u_transverse_4_1
-                                - 2.528359247972996f64 * u_transverse_5_1
-                                - 0.6144758557592243f64 * u_transverse_2_1)
-                        + q_transverse_4_1
-                            * (20.026483668342543f64 * u_transverse_4_1
-                                - 0.32128475715735105f64 * u_transverse_3_1
-                                + 1.967674953569159f64 * u_transverse_5_1
-                                - 1.0965302311664202f64 * u_transverse_2_1)
-                        + q_transverse_5_1
-                            * (1.967674953569159f64 * u_transverse_4_1
-                                - 2.528359247972996f64 * u_transverse_3_1
-                                + 31.912889538774007f64 * u_transverse_5_1
-                                - 0.8303266553512907f64 * u_transverse_2_1)
-                        - 1.5218997389146505f64 * u_stretch_x_1_1
-                        + 0.6007141938473327f64 * u_stretch_x_2_1
-                        - 0.4269910358651033f64 * u_stretch_x_3_1)
-                + u_transverse_3_1
-                    * (u_transverse_3_1
-                        * (e4 + 2.0019151152028196f64 * q_transverse_4_1
-                            - 0.8140994954616609f64 * q_transverse_5_1
-                            + 0.5644728892478248f64 * q_transverse_2_1)
-                        + u_transverse_4_1
-                            * (6.300102456973713f64 * q_transverse_5_1
-                                - 2.303756717493702f64 * q_transverse_4_1
-                                - 1.4098929090421128f64 * q_transverse_3_1
-                                - 0.624484434786097f64 * q_transverse_2_1)
-                        + u_transverse_5_1
-                            * (2.8837424597186265f64 * q_transverse_4_1
-                                - 0.44223056334562494f64 * q_transverse_5_1
-                                - 3.548743741882322f64 * q_transverse_3_1
-                                + 0.027806200975767584f64 * q_transverse_2_1) + e27 + e28
-                        + e29)
-                + u_transverse_4_1
-                    * (u_transverse_4_1
-                        * (e5 - 1.6001763518510355f64 * q_transverse_3_1
-                            - 3.023157611975273f64 * q_transverse_5_1
-                            + 0.8308036224733859f64 * q_transverse_2_1)
-                        + u_transverse_5_1
-                            * (2.451401341548003f64 * q_transverse_3_1
-                                - 14.842282955861336f64 * q_transverse_5_1
-                                - 8.49664186155999f64 * q_transverse_4_1
-                                - 0.0850912310307969f64 * q_transverse_2_1)
-                        + 0.7350650328697176f64 * u_stretch_x_1_1
-                        - 0.2521379984426879f64 * u_stretch_x_2_1
-                        - 0.5218702963036969f64 * u_stretch_x_3_1)
-                + u_transverse_5_1
-                    * (u_transverse_5_1
-                        * (0.08901735814236725f64 * q_transverse_3_1
-                            - 1.820247171375642f64 * q_transverse_4_1
-                            - 9.083446322108937f64 * q_transverse_5_1
-                            + 0.6579882439512303f64 * q_transverse_2_1)
-                        + 0.4916707850253628f64 * u_stretch_x_1_1
-                        + 0.2763631399167356f64 * u_stretch_x_2_1
-                        - 0.2709424190415866f64 * u_stretch_x_3_1)
-                + 268.69938665668934f64 * q_transverse_2_1)
-        + q_transverse_3_1
-            * (u_transverse_1_1
-                * (e24 + e25 + e26
-                    + q_transverse_3_1
-                        * (0.9170845949708979f64 * u_transverse_5_1
-                            - 0.25784993714724885f64 * u_transverse_2_1
-                            - 0.926294766334997f64 * u_transverse_3_1
-                            - 0.5770232997047519f64 * u_transverse_4_1
-                            + 0.08686338489771107f64 * u_transverse_1_1)
-                    + q_transverse_4_1
-                        * (0.5715675273497367f64 * u_transverse_2_1
-                            - 1.4023629915306466f64 * u_transverse_3_1
-                            - 2.1544739422527024f64 * u_transverse_4_1
-                            - 1.1015490214170858f64 * u_transverse_5_1
-                            - 0.011032671621424996f64 * u_transverse_1_1)
-                    + q_transverse_5_1
-                        * (0.5252024069148482f64 * u_transverse_3_1
-                            - 0.03525985582441001f64 * u_transverse_2_1
-                            - 1.374513659269484f64 * u_transverse_4_1
-                            - 3.2357724171805264f64 * u_transverse_5_1
-                            + 0.015729648386543605f64 * u_transverse_1_1))
-                + u_transverse_2_1
-                    * (e27 + e28 + e29
-                        + q_transverse_3_1
-                            * (2.0019151152028196f64 * u_transverse_4_1
-                                - 0.7487400431213747f64 * u_transverse_3_1
-                                - 0.8140994954616609f64 * u_transverse_5_1
-                                + 0.5644728892478248f64 * u_transverse_2_1)
-                        + q_transverse_4_1
-                            * (6.300102456973713f64 * u_transverse_5_1
-                                - 1.4098929090421128f64 * u_transverse_3_1
-                                - 2.303756717493702f64 * u_transverse_4_1
-                                - 0.624484434786097f64 * u_transverse_2_1)
-                        + q_transverse_5_1
-                            * (2.8837424597186265f64 * u_transverse_4_1
-                                - 3.548743741882322f64 * u_transverse_3_1
-                                - 0.44223056334562494f64 * u_transverse_5_1
-                                + 0.027806200975767584f64 * u_transverse_2_1))
-                + u_transverse_3_1
-                    * (q_transverse_3_1
-                        * (2.541823462938155f64 * u_transverse_4_1
-                            - 7.94882239240582f64 * u_transverse_5_1
-                            + 12.615222247349156f64 * u_transverse_3_1)
-                        + q_transverse_4_1
-                            * (54.83590877538354f64 * u_transverse_4_1
-                                + 5.884976912795178f64 * u_transverse_5_1
-                                + 2.541823462938155f64 * u_transverse_3_1)
-                        + q_transverse_5_1
-                            * (5.884976912795178f64 * u_transverse_4_1
-                                + 89.68955753056538f64 * u_transverse_5_1
-                                - 7.94882239240582f64 * u_transverse_3_1)
-                        - 4.288125952525055f64 * u_stretch_x_1_1
-                        + 1.1494018615027384f64 * u_stretch_x_2_1
-                        - 0.3765086283381043f64 * u_stretch_x_3_1)
-                + u_transverse_4_1
-                    * (u_transverse_4_1
-                        * (e6 + 8.672428468784515f64 * q_transverse_5_1
-                            + 2.477638090916316f64 * q_transverse_3_1)
-                        + u_transverse_5_1
-                            * (7.313822349145751f64 * q_transverse_5_1
-                                - 7.429303805733584f64 * q_transverse_4_1
-                                - 2.578738161348347f64 * q_transverse_3_1)
-                        - 1.009133094432042f64 * u_stretch_x_1_1
-                        - 1.2938582829026133f64 * u_stretch_x_2_1
-                        + 0.7758222711773921f64 * u_stretch_x_3_1)
-                + u_transverse_5_1
-                    * (u_transverse_5_1
-                        * (3.077707327580095f64 * q_transverse_3_1
-                            - 5.136984961213139f64 * q_transverse_4_1
-                            - 28.049238196628032f64 * q_transverse_5_1)
-                        + 1.5164690849693803f64 * u_stretch_x_1_1
-                        - 0.7358644658358029f64 * u_stretch_x_2_1
-                        - 1.005176816661084f64 * u_stretch_x_3_1)
-                + 2106.646762305724f64 * q_transverse_3_1)
-        + q_transverse_4_1
-            * (q_transverse_4_1
-                * (8089.598635341977f64
-                    + u_transverse_1_1
-                        * (0.07462443010564956f64 * u_transverse_1_1
-                            - 0.08559159842881196f64 * u_transverse_2_1
-                            - 0.14393065628363416f64 * u_transverse_3_1
-                            - 1.6114342269569246f64 * u_transverse_4_1
-                            - 0.4456397653427169f64 * u_transverse_5_1)
-                    + u_transverse_2_1
-                        * (0.8308036224733859f64 * u_transverse_2_1
-                            - 1.6001763518510355f64 * u_transverse_3_1
-                            - 7.556416663175907f64 * u_transverse_4_1
-                            - 3.023157611975273f64 * u_transverse_5_1)
-                    + u_transverse_3_1
-                        * (6.661512195680798f64 * u_transverse_4_1
-                            + 8.672428468784515f64 * u_transverse_5_1
-                            + 2.477638090916316f64 * u_transverse_3_1)
-                    + u_transverse_4_1
-                        * (19.59676036477282f64 * u_transverse_5_1
-                            + 50.15402116029652f64 * u_transverse_4_1)
-                    + 8.618616690336019f64 * e7)
-                + q_transverse_5_1
-                    * (u_transverse_1_1
-                        * (0.6226649298304826f64 * u_transverse_2_1
-                            - 0.37087744080229856f64 * u_transverse_3_1
-                            - 1.5228845142434986f64 * u_transverse_4_1
-                            - 3.2509806095485088f64 * u_transverse_5_1
-                            - 0.023568517345922115f64 * u_transverse_1_1)
-                        + u_transverse_2_1
-                            * (2.451401341548003f64 * u_transverse_3_1
-                                - 8.49664186155999f64 * u_transverse_4_1
-                                - 14.842282955861336f64 * u_transverse_5_1
-                                - 0.0850912310307969f64 * u_transverse_2_1)
-                        + u_transverse_3_1
-                            * (7.313822349145751f64 * u_transverse_5_1
-                                - 7.429303805733584f64 * u_transverse_4_1
-                                - 2.578738161348347f64 * u_transverse_3_1)
-                        + u_transverse_4_1
-                            * (185.02279428456416f64 * u_transverse_5_1
-                                + 19.59676036477282f64 * u_transverse_4_1)
-                        + 35.05549271945305f64 * e7)
-                + u_stretch_x_1_1
-                    * (0.13927547919535324f64 * u_transverse_1_1
-                        + 0.7350650328697176f64 * u_transverse_2_1
-                        - 1.009133094432042f64 * u_transverse_3_1
-                        - 8.733913884674221f64 * u_transverse_4_1
-                        - 2.4583969443497407f64 * u_transverse_5_1)
-                + u_stretch_x_2_1
-                    * (0.07838996602542454f64 * u_transverse_1_1
-                        - 0.2521379984426879f64 * u_transverse_2_1
-                        - 1.2938582829026133f64 * u_transverse_3_1
-                        + 1.8282014707881864f64 * u_transverse_4_1
-                        - 2.283673763804933f64 * u_transverse_5_1)
-                + u_stretch_x_3_1
-                    * (0.7758222711773921f64 * u_transverse_3_1
-                        - 0.05768090540148656f64 * u_transverse_1_1
-                        - 0.5218702963036969f64 * u_transverse_2_1
-                        - 0.43494070686679487f64 * u_transverse_4_1
-                        + 1.15417809295774f64 * u_transverse_5_1))
-        + q_transverse_5_1
-            * (q_transverse_5_1
-                * (22106.00843952228f64
-                    + u_transverse_1_1
-                        * (0.26127439652660644f64 * u_transverse_3_1
-                            - 0.11615471545106529f64 * u_transverse_2_1
-                            - 0.6044730976909903f64 * u_transverse_4_1
-                            - 1.902023029110996f64 * u_transverse_5_1
-                            + 0.06969003887130479f64 * u_transverse_1_1)
-                    + u_transverse_2_1
-                        * (0.08901735814236725f64 * u_transverse_3_1
-                            - 1.820247171375642f64 * u_transverse_4_1
-                            - 9.083446322108937f64 * u_transverse_5_1
-                            + 0.6579882439512303f64 * u_transverse_2_1)
-                    + u_transverse_3_1
-                        * (3.077707327580095f64 * u_transverse_3_1
-                            - 5.136984961213139f64 * u_transverse_4_1
-                            - 28.049238196628032f64 * u_transverse_5_1)
-                    + u_transverse_4_1
-                        * (35.05549271945305f64 * u_transverse_5_1
-                            + 8.618616690336019f64 * u_transverse_4_1)
-                    + 141.3748064597731f64 * e7)
-                + u_stretch_x_1_1
-                    * (0.11749516931036323f64 * u_transverse_1_1
-                        + 0.4916707850253628f64 * u_transverse_2_1
-                        + 1.5164690849693803f64 * u_transverse_3_1
-                        - 2.4583969443497407f64 * u_transverse_4_1
-                        - 14.788788361253026f64 * u_transverse_5_1)
-                + u_stretch_x_2_1
-                    * (0.03025807795359719f64 * u_transverse_1_1
-                        + 0.2763631399167356f64 * u_transverse_2_1
-                        - 0.7358644658358029f64 * u_transverse_3_1
-                        - 2.283673763804933f64 * u_transverse_4_1
-                        + 2.679883846332179f64 * u_transverse_5_1)
-                + u_stretch_x_3_1
-                    * (0.0635258992470722f64 * u_transverse_1_1
-                        - 0.2709424190415866f64 * u_transverse_2_1
-                        - 1.005176816661084f64 * u_transverse_3_1
-                        + 1.15417809295774f64 * u_transverse_4_1
-                        - 0.5842513016849978f64 * u_transverse_5_1))
-        + 387944.0417785975f64 * (q_stretch_x_1_1 * q_stretch_x_1_1)
-        + 0.40375675312000037f64 * (u_stretch_x_1_1 * u_stretch_x_1_1)
-        + 3491496.3760073776f64 * (q_stretch_x_2_1 * q_stretch_x_2_1)
-        + 0.40375675312000037f64 * (u_stretch_x_2_1 * u_stretch_x_2_1)
-        + 9698601.044464938f64 * (q_stretch_x_3_1 * q_stretch_x_3_1)
-        + 0.40375675312000037f64 * (u_stretch_x_3_1 * u_stretch_x_3_1)
-        + 0.8075135062400007f64 * (u_transverse_1_1 * u_transverse_1_1)
-        + 0.807513506240001f64 * (u_transverse_2_1 * u_transverse_2_1)
-        + 0.8075135062400007f64 * (u_transverse_3_1 * u_transverse_3_1)
-        + 0.807513506240001f64 * (u_transverse_4_1 * u_transverse_4_1)
-        + 0.8075135062400006f64 * e7;
-    out[2] = e8 + e9 + e10 + e11 + e12 + e13 + e14 + e15 + e16 + e17 + e18 + e19 + e20
-        + omega
-            * (34.45390959957335f64
-                + q_transverse_1_1
-                    * (q_transverse_1_1
-                        * (q_transverse_2_1
-                            * (0.47200291532488514f64 * q_transverse_2_1
-                                - 0.09014374890349156f64 * q_transverse_3_1
-                                - 0.2588094475570269f64 * q_transverse_4_1
-                                - 0.1217760573279586f64 * q_transverse_5_1)
-                            - 0.3122434666797729f64
-                            + q_transverse_3_1
-                                * (0.11663304068304677f64 * q_transverse_4_1
-                                    - 0.5559015496612436f64 * q_transverse_5_1
-                                    + 1.0177917433527968f64 * q_transverse_3_1)
-                            + q_transverse_4_1
-                                * (0.4485117642853109f64 * q_transverse_5_1
-                                    + 1.8246650604837586f64 * q_transverse_4_1)
-                            - 0.28340776727155903f64 * q_stretch_x_1_1
-                            + 0.11213718509782034f64 * q_stretch_x_2_1
-                            - 0.02195971788749404f64 * q_stretch_x_3_1
-                            + 2.9414918593298798f64 * e0
-                            + q_transverse_1_1
-                                * (0.028999655309363163f64 * q_transverse_1_1
-                                    - 0.09074359459172661f64 * q_transverse_2_1
-                                    - 0.06718585436218485f64 * q_transverse_3_1
-                                    - 0.04256487054096159f64 * q_transverse_4_1
-                                    - 0.03608335982879637f64 * q_transverse_5_1))
-                        + q_transverse_2_1
-                            * (2.215349618839447f64
-                                + q_transverse_2_1
-                                    * (e1 + 0.4133919699889915f64 * q_transverse_3_1
-                                        - 0.15436424768755241f64 * q_transverse_4_1
-                                        - 0.250619636818976f64 * q_transverse_5_1)
-                                + q_transverse_3_1
-                                    * (2.1156676382649495f64 * q_transverse_4_1
-                                        - 1.7340032195933843f64 * q_transverse_3_1
-                                        + 0.4143919879258887f64 * q_transverse_5_1)
-                                + q_transverse_4_1
-                                    * (2.6116569493248334f64 * q_transverse_5_1
-                                        - 2.3821384920239175f64 * q_transverse_4_1)
-                                + 0.26351929309297895f64 * q_stretch_x_1_1
-                                - 0.5621149988089047f64 * q_stretch_x_2_1
-                                + 0.31847036761609665f64 * q_stretch_x_3_1
-                                - 3.7751767826275353f64 * e0)
-                        + q_transverse_3_1
-                            * (2.5594276898556334f64
-                                + q_transverse_3_1
-                                    * (e2 - 1.9793862912353986f64 * q_transverse_4_1
-                                        + 1.442287001885746f64 * q_transverse_5_1)
-                                + q_transverse_4_1
-                                    * (-2.2984045985363366f64 * q_transverse_4_1
-                                        - 2.8469401214888683f64 * q_transverse_5_1)
-                                + 0.41668941355717315f64 * q_stretch_x_1_1
-                                - 0.06465844969358722f64 * q_stretch_x_2_1
-                                - 0.5025071783855071f64 * q_stretch_x_3_1
-                                - 2.97449802065392f64 * e0)
-                        + q_transverse_4_1
-                            * (1.7649443933726143f64
-                                + q_transverse_4_1
-                                    * (e3 - 1.9685242795862155f64 * q_transverse_5_1)
-                                + 0.2785509583907065f64 * q_stretch_x_1_1
-                                + 0.15677993205084909f64 * q_stretch_x_2_1
-                                - 0.11536181080297311f64 * q_stretch_x_3_1
-                                - 3.8554537072394988f64 * e0)
-                        + q_transverse_5_1
-                            * (1.4666882113396293f64 - 1.902023029110996f64 * e0
-                                + 0.23499033862072646f64 * q_stretch_x_1_1
-                                + 0.06051615590719438f64 * q_stretch_x_2_1
-                                + 0.1270517984941444f64 * q_stretch_x_3_1))
-                + q_transverse_2_1
-                    * (q_transverse_2_1
-                        * (q_transverse_3_1
-                            * (5.79364424125203f64 * q_transverse_3_1
-                                - 0.9457691919434481f64 * q_transverse_4_1
-                                - 2.5005530469972284f64 * q_transverse_5_1)
-                            - 8.847481135922452f64
-                            + q_transverse_4_1
-                                * (1.8825837225383621f64 * q_transverse_5_1
-                                    + 10.844045456644658f64 * q_transverse_4_1)
-                            - 1.5218997389146505f64 * q_stretch_x_1_1
-                            + 0.6007141938473327f64 * q_stretch_x_2_1
-                            - 0.4269910358651033f64 * q_stretch_x_3_1
-                            + 16.614433013338235f64 * e0
-                            + q_transverse_2_1
-                                * (0.913030069237173f64 * q_transverse_2_1
-                                    - 0.6144758557592243f64 * q_transverse_3_1
-                                    - 1.0965302311664202f64 * q_transverse_4_1
-                                    - 0.8303266553512907f64 * q_transverse_5_1))
-                        + q_transverse_3_1
-                            * (q_transverse_3_1
-                                * (e4 + 0.5920222061607068f64 * q_transverse_4_1
-                                    - 4.3628432373439825f64 * q_transverse_5_1)
-                                - 0.5471966200339224f64
-                                + q_transverse_4_1
-                                    * (11.635246258240343f64 * q_transverse_5_1
-                                        - 3.9039330693447374f64 * q_transverse_4_1)
-                                - 0.28765878413358403f64 * q_stretch_x_1_1
-                                - 1.2626972230983033f64 * q_stretch_x_2_1
-                                + 0.8366785940015256f64 * q_stretch_x_3_1
-                                - 0.35321320520325766f64 * e0)
-                        + q_transverse_4_1
-                            * (9.405436403164927f64
-                                + q_transverse_4_1
-                                    * (e5 - 11.519799473535262f64 * q_transverse_5_1)
-                                + 1.4701300657394352f64 * q_stretch_x_1_1
-                                - 0.5042759968853758f64 * q_stretch_x_2_1
-                                - 1.0437405926073937f64 * q_stretch_x_3_1
-                                - 16.662530127236977f64 * e0)
-                        + q_transverse_5_1
-                            * (6.102110553450078f64 - 9.083446322108937f64 * e0
-                                + 0.9833415700507256f64 * q_stretch_x_1_1
-                                + 0.5527262798334712f64 * q_stretch_x_2_1
-                                - 0.5418848380831732f64 * q_stretch_x_3_1))
-                + q_transverse_3_1
-                    * (q_transverse_3_1
-                        * (q_transverse_4_1
-                            * (3.3062387514468314f64 * q_transverse_5_1
-                                + 29.895592478608087f64 * q_transverse_4_1)
-                            - 27.228580023419063f64
-                            - 4.288125952525055f64 * q_stretch_x_1_1
-                            + 1.1494018615027384f64 * q_stretch_x_2_1
-                            - 0.3765086283381043f64 * q_stretch_x_3_1
-                            + 47.92248609286278f64 * e0
-                            + q_transverse_3_1
-                                * (2.541823462938155f64 * q_transverse_4_1
-                                    - 7.94882239240582f64 * q_transverse_5_1
-                                    + 6.307611123674578f64 * q_transverse_3_1))
-                        + q_transverse_4_1
-                            * (q_transverse_4_1
-                                * (e6 + 1.2431246630509314f64 * q_transverse_5_1)
-                                - 10.576075659206122f64
-                                - 2.018266188864084f64 * q_stretch_x_1_1
-                                - 2.5877165658052266f64 * q_stretch_x_2_1
-                                + 1.5516445423547842f64 * q_stretch_x_3_1
-                                + 2.1768373879326113f64 * e0)
-                        + q_transverse_5_1
-                            * (19.879098065680516f64 - 28.049238196628032f64 * e0
-                                + 3.0329381699387605f64 * q_stretch_x_1_1
-                                - 1.4717289316716058f64 * q_stretch_x_2_1
-                                - 2.010353633322168f64 * q_stretch_x_3_1))
-                + q_transverse_4_1
-                    * (q_transverse_4_1
-                        * (1.8282014707881864f64 * q_stretch_x_2_1 - 56.61539908416653f64
-                            - 8.733913884674221f64 * q_stretch_x_1_1
-                            - 0.43494070686679487f64 * q_stretch_x_3_1
-                            + 101.1300138326181f64 * e0
-                            + q_transverse_4_1
-                                * (19.59676036477282f64 * q_transverse_5_1
-                                    + 25.07701058014826f64 * q_transverse_4_1))
-                        + q_transverse_5_1
-                            * (35.05549271945305f64 * e0 - 27.68207131295407f64
-                                - 4.916793888699481f64 * q_stretch_x_1_1
-                                - 4.567347527609866f64 * q_stretch_x_2_1
-                                + 2.30835618591548f64 * q_stretch_x_3_1))
-                + e0
-                    * (2.679883846332179f64 * q_stretch_x_2_1 - 96.58035350700465f64
-                        - 14.788788361253026f64 * q_stretch_x_1_1
-                        - 0.5842513016849978f64 * q_stretch_x_3_1
-                        + 70.68740322988656f64 * e0)
-                + q_stretch_x_1_1
-                    * (10.472732705204631f64 + 0.8075135062400007f64 * q_stretch_x_1_1)
-                + q_stretch_x_2_1
-                    * (0.8075135062400007f64 * q_stretch_x_2_1 - 1.1636369672449582f64)
-                + q_stretch_x_3_1
-                    * (0.4189093082081845f64 + 0.8075135062400007f64 * q_stretch_x_3_1));
-    kanegen_runtime::Outputs {
-        omega,
-        theta,
-        tip: out[0],
-        energy: out[1],
-        momentum: out[2],
-    }
-}
 /// The programs below evaluated at `LANES` states at once (`kanegen_runtime::lanes`):
 /// bit for bit the scalar methods' results in every lane. For the CSV rows, and
 /// where M and f are here, for the stages of the implicit integrators.
 mod lane_programs {
-    /// Tip, energy and momentum, as `outputs_at` computes them.
+    /// Tip, energy and momentum, as `Model::outputs` computes them.
     pub(super) fn outputs_lanes(
         spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
         q: &[kanegen_runtime::Lanes],
@@ -2106,7 +1172,7 @@ mod lane_programs {
                         * (0.4189093082081845f64
                             + 0.8075135062400007f64 * q_stretch_x_3_1));
     }
-    /// The required torque, as `required_torque_at_spin` computes it.
+    /// The required torque, as `RequiredTorque::required_torque` computes it.
     pub(super) fn required_torque_lanes(
         spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
         q: &[kanegen_runtime::Lanes],
@@ -2946,7 +2012,7 @@ mod lane_programs {
             - 0.2137305432653409f64 * ud_transverse_4_1
             - 0.1292929698402586f64 * ud_transverse_5_1;
     }
-    /// M, as `mass` computes it.
+    /// M, as `Model::mass` computes it.
     pub(super) fn mass_lanes(
         _spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
         q: &[kanegen_runtime::Lanes],
@@ -3369,7 +2435,7 @@ mod lane_programs {
                     + 17.237233380672038f64 * q_transverse_4_1)
             + 282.7496129195462f64 * e0;
     }
-    /// f, as `forcing_at_spin` computes it.
+    /// f, as `Model::forcing` computes it.
     pub(super) fn forcing_lanes(
         spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
         q: &[kanegen_runtime::Lanes],
@@ -4519,27 +3585,13 @@ mod lane_programs {
             - 44212.01687904456f64 * q_transverse_5_1;
     }
 }
-/// The model file this code was generated from (`kanegen inspect` re-derives it).
-pub static SOURCE: (&str, &str) = (
-    "models/kane1987_beam.toml",
-    "# Kane, Ryan & Banerjee, \"Dynamics of a cantilever beam attached to a moving base\",\n# JGCD 10(2) 1987: the spin-up of an 8 m aluminium beam, prescribed hub rate eq. 31 with\n# Omega = 6 rad/s, T = 15 s (above the 1st natural frequency 2.91 rad/s), full order.\n# Beam data: L = 8 m, E = 6.8952e10 Pa, rho = 2766.67 kg/m^3, A = 7.2968e-5 m^2,\n# I = 8.2189e-9 m^4. As a kanegen plate: nu = 0, one width function (F_1 = 1, so no\n# y-curvature, twist or width foreshortening: Euler-Bernoulli), and a rectangular section\n# b x h with b h = A and b h^3/12 = I, i.e. h = sqrt(12 I/A), b = A/h, areal density\n# rho h. Then D b = E I, rho h b = rho A and the membrane stiffness E h b = E A exactly.\n# Bending is in the plane of rotation (u3 along a3, spin about a2).\n# Axial stretch only (stretch_x, one width function): a beam has no width displacement,\n# so stretch_y is absent. Three axial modes: the centrifugal stretch is quasi-static (the\n# first axial mode is at 980 rad/s) and the sine series converges algebraically: against\n# 6 axial modes the tip deflection of 3 differs by 1.1e-9 of its peak (2: 3.9e-9, 1: 2.1e-7).\n# First transverse frequency at rest: Euler-Bernoulli 1.8751^2 sqrt(EI/(rho A L^4)) =\n# 2.91076 rad/s; `kanegen frequencies kane1987_beam --omega 0` gives the model's.\n\nname = \"kane1987_beam\"\norder = \"full\"\n\n[hub]\nmotion = \"spin_up\"\ninertia = 0.0\nradius = 0.0\nsteady_rate = 6.0\nramp_time = 15.0\n\n[plate]\nlength = 8.0\nwidth = 0.001984728896717174\nthickness = 0.03676471890981795\nyoungs_modulus = 6.8952e10\npoisson_ratio = 0.0\nareal_density = 101.71584486622604\n\n[modes]\ntransverse = [5, 1]\nstretch_x = [3, 1]\n\n# radau9 (order 9): at equal tip error a third of radau5's steps and under half its\n# right-hand sides (README, \"Kane 1987 beam against SymPy/PyDy\"); this pair gives a tip\n# error of 9.2e-9 of the peak against a rtol 1e-12 reference.\n[simulation]\nt_end = 30.0\nintegrator = \"radau9\"\nrtol = 1.0e-8\natol = 5.0e-11\n",
-);
 /// The generated equations of motion.
 pub struct Model;
 impl kanegen_runtime::Model for Model {
     fn info(&self) -> &'static kanegen_runtime::ModelInfo {
         &INFO
     }
-    fn spin(&self, t: f64) -> Option<(f64, f64)> {
-        Some(spin_law(t))
-    }
-    fn source(&self) -> Option<(&'static str, &'static str)> {
-        Some(SOURCE)
-    }
-    fn spin_matrices(&self) -> Option<&'static kanegen_runtime::SpinMatrices> {
-        Some(&SPIN_MATRICES)
-    }
-    fn mass(&self, _t: f64, q: &[f64], out: &mut [f64]) {
+    fn mass(&self, _hub: kanegen_runtime::HubState, q: &[f64], out: &mut [f64]) {
         let q = &q[..8];
         let out = &mut out[..64];
         let q_transverse_1_1 = q[3];
@@ -4955,14 +4007,18 @@ impl kanegen_runtime::Model for Model {
                     + 17.237233380672038f64 * q_transverse_4_1)
             + 282.7496129195462f64 * e0;
     }
-    fn forcing(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_at_spin(spin_law(t), q, u, out);
-    }
-    fn forcing_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
+    fn forcing(
+        &self,
+        hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) {
         let q = &q[..8];
         let u = &u[..8];
         let out = &mut out[..8];
-        let (omega, omega_dot) = spin;
+        let omega = hub.omega;
+        let omega_dot = hub.omega_dot;
         let q_stretch_x_1_1 = q[0];
         let u_stretch_x_1_1 = u[0];
         let q_stretch_x_2_1 = q[1];
@@ -6100,1708 +5156,13 @@ impl kanegen_runtime::Model for Model {
                     - 282.7496129195462f64 * q_transverse_5_1)
             - 44212.01687904456f64 * q_transverse_5_1;
     }
-    fn forcing_dq(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_dq_at_spin(spin_law(t), q, u, out);
-    }
-    fn forcing_dq_at_spin(
+    fn mass_v_dq(
         &self,
-        spin: (f64, f64),
+        _hub: kanegen_runtime::HubState,
         q: &[f64],
-        u: &[f64],
+        v: &[f64],
         out: &mut [f64],
     ) {
-        let q = &q[..8];
-        let u = &u[..8];
-        let out = &mut out[..64];
-        let (omega, omega_dot) = spin;
-        let q_stretch_x_1_1 = q[0];
-        let q_stretch_x_2_1 = q[1];
-        let q_stretch_x_3_1 = q[2];
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_2_1 = q[4];
-        let u_transverse_2_1 = u[4];
-        let q_transverse_3_1 = q[5];
-        let u_transverse_3_1 = u[5];
-        let q_transverse_4_1 = q[6];
-        let u_transverse_4_1 = u[6];
-        let q_transverse_5_1 = q[7];
-        let u_transverse_5_1 = u[7];
-        let e0 = q_transverse_5_1 * q_transverse_5_1;
-        let e1 = u_transverse_5_1 * u_transverse_5_1;
-        let e2 = -0.09014374890349156f64 * q_transverse_3_1;
-        let e3 = -0.2588094475570269f64 * q_transverse_4_1;
-        let e4 = -0.1217760573279586f64 * q_transverse_5_1;
-        let e5 = 0.11663304068304677f64 * q_transverse_4_1;
-        let e6 = -0.5559015496612436f64 * q_transverse_5_1;
-        let e7 = 0.4485117642853109f64 * q_transverse_5_1;
-        let e8 = 1.0578338191324748f64 * q_transverse_4_1;
-        let e9 = 0.20719599396294436f64 * q_transverse_5_1;
-        let e10 = 1.3058284746624167f64 * q_transverse_5_1;
-        let e11 = -1.4234700607444342f64 * q_transverse_5_1;
-        let e12 = q_transverse_4_1 * (e11 - 1.1492022992681683f64 * q_transverse_4_1);
-        let e13 = 0.20834470677858657f64 * q_stretch_x_1_1;
-        let e14 = -0.03232922484679361f64 * q_stretch_x_2_1;
-        let e15 = -0.25125358919275353f64 * q_stretch_x_3_1;
-        let e16 = -1.48724901032696f64 * e0;
-        let e17 = 0.11749516931036323f64 * q_stretch_x_1_1;
-        let e18 = 0.03025807795359719f64 * q_stretch_x_2_1;
-        let e19 = 0.0635258992470722f64 * q_stretch_x_3_1;
-        let e20 = 0.4133919699889915f64 * q_transverse_3_1;
-        let e21 = -0.15436424768755241f64 * q_transverse_4_1;
-        let e22 = -0.250619636818976f64 * q_transverse_5_1;
-        let e23 = -0.9457691919434481f64 * q_transverse_4_1;
-        let e24 = -2.5005530469972284f64 * q_transverse_5_1;
-        let e25 = 1.8825837225383621f64 * q_transverse_5_1;
-        let e26 = 5.817623129120172f64 * q_transverse_5_1;
-        let e27 = q_transverse_4_1 * (e26 - 1.9519665346723687f64 * q_transverse_4_1);
-        let e28 = -0.14382939206679202f64 * q_stretch_x_1_1;
-        let e29 = -0.6313486115491517f64 * q_stretch_x_2_1;
-        let e30 = 0.4183392970007628f64 * q_stretch_x_3_1;
-        let e31 = -0.17660660260162883f64 * e0;
-        let e32 = 0.4916707850253628f64 * q_stretch_x_1_1;
-        let e33 = 0.2763631399167356f64 * q_stretch_x_2_1;
-        let e34 = -0.2709424190415866f64 * q_stretch_x_3_1;
-        let e35 = 0.5156998742944977f64 * u_transverse_3_1;
-        let e36 = 0.17118319685762393f64 * u_transverse_4_1;
-        let e37 = 0.23230943090213058f64 * u_transverse_5_1;
-        let e38 = -1.7340032195933843f64 * q_transverse_3_1;
-        let e39 = q_transverse_2_1
-            * (e8 + e9 + e38 + 0.20669598499449576f64 * q_transverse_2_1);
-        let e40 = -1.9793862912353986f64 * q_transverse_4_1;
-        let e41 = 1.442287001885746f64 * q_transverse_5_1;
-        let e42 = 0.5920222061607068f64 * q_transverse_4_1;
-        let e43 = -4.3628432373439825f64 * q_transverse_5_1;
-        let e44 = q_transverse_3_1
-            * (e42 + e43 - 1.123110064682062f64 * q_transverse_3_1);
-        let e45 = 3.3062387514468314f64 * q_transverse_5_1;
-        let e46 = -1.009133094432042f64 * q_stretch_x_1_1;
-        let e47 = -1.2938582829026133f64 * q_stretch_x_2_1;
-        let e48 = 0.7758222711773921f64 * q_stretch_x_3_1;
-        let e49 = 1.0884186939663056f64 * e0;
-        let e50 = 0.2878613125672683f64 * u_transverse_4_1;
-        let e51 = -0.5225487930532129f64 * u_transverse_5_1;
-        let e52 = 1.0578338191324748f64 * q_transverse_3_1;
-        let e53 = -2.3821384920239175f64 * q_transverse_4_1;
-        let e54 = -2.2984045985363366f64 * q_transverse_4_1;
-        let e55 = -1.9685242795862155f64 * q_transverse_5_1;
-        let e56 = -3.9039330693447374f64 * q_transverse_4_1;
-        let e57 = -11.519799473535262f64 * q_transverse_5_1;
-        let e58 = 1.2431246630509314f64 * q_transverse_5_1;
-        let e59 = q_transverse_4_1 * (e58 + 9.992268293521196f64 * q_transverse_4_1);
-        let e60 = -2.4583969443497407f64 * q_stretch_x_1_1;
-        let e61 = -2.283673763804933f64 * q_stretch_x_2_1;
-        let e62 = 1.15417809295774f64 * q_stretch_x_3_1;
-        let e63 = 1.2089461953819807f64 * u_transverse_5_1;
-        let e64 = 0.20719599396294436f64 * q_transverse_3_1;
-        let e65 = 1.3058284746624167f64 * q_transverse_4_1;
-        let e66 = -3.7751767826275353f64 * q_transverse_5_1;
-        let e67 = q_transverse_2_1
-            * (e64 + e65 + e66 - 0.125309818409488f64 * q_transverse_2_1);
-        let e68 = -1.4234700607444342f64 * q_transverse_4_1;
-        let e69 = -2.97449802065392f64 * q_transverse_5_1;
-        let e70 = q_transverse_3_1
-            * (e68 + e69 + 0.721143500942873f64 * q_transverse_3_1);
-        let e71 = -3.8554537072394988f64 * q_transverse_5_1;
-        let e72 = q_transverse_4_1 * (e71 - 0.9842621397931077f64 * q_transverse_4_1);
-        let e73 = 5.817623129120172f64 * q_transverse_4_1;
-        let e74 = -0.35321320520325766f64 * q_transverse_5_1;
-        let e75 = q_transverse_3_1
-            * (e73 + e74 - 2.1814216186719912f64 * q_transverse_3_1);
-        let e76 = -16.662530127236977f64 * q_transverse_5_1;
-        let e77 = q_transverse_4_1 * (e76 - 5.759899736767631f64 * q_transverse_4_1);
-        let e78 = 2.1768373879326113f64 * q_transverse_5_1;
-        let e79 = omega * omega;
-        let e80 = 0.8075135062400007f64 * e79;
-        let e81 = (0.13175964654648947f64 * q_transverse_2_1
-            - 0.28340776727155903f64 * q_transverse_1_1
-            + 0.20834470677858657f64 * q_transverse_3_1
-            + 0.13927547919535324f64 * q_transverse_4_1
-            + 0.11749516931036323f64 * q_transverse_5_1) * e79;
-        let e82 = (0.13175964654648947f64 * q_transverse_1_1
-            - 1.5218997389146505f64 * q_transverse_2_1
-            - 0.14382939206679202f64 * q_transverse_3_1
-            + 0.7350650328697176f64 * q_transverse_4_1
-            + 0.4916707850253628f64 * q_transverse_5_1) * e79;
-        let e83 = (0.20834470677858657f64 * q_transverse_1_1
-            - 0.14382939206679202f64 * q_transverse_2_1
-            - 4.288125952525055f64 * q_transverse_3_1
-            - 1.009133094432042f64 * q_transverse_4_1
-            + 1.5164690849693803f64 * q_transverse_5_1) * e79;
-        let e84 = (0.13927547919535324f64 * q_transverse_1_1
-            + 0.7350650328697176f64 * q_transverse_2_1
-            - 1.009133094432042f64 * q_transverse_3_1
-            - 8.733913884674221f64 * q_transverse_4_1
-            - 2.4583969443497407f64 * q_transverse_5_1) * e79;
-        let e85 = (0.11749516931036323f64 * q_transverse_1_1
-            + 0.4916707850253628f64 * q_transverse_2_1
-            + 1.5164690849693803f64 * q_transverse_3_1
-            - 2.4583969443497407f64 * q_transverse_4_1
-            - 14.788788361253026f64 * q_transverse_5_1) * e79;
-        let e86 = (0.11213718509782034f64 * q_transverse_1_1
-            - 0.28105749940445235f64 * q_transverse_2_1
-            - 0.03232922484679361f64 * q_transverse_3_1
-            + 0.07838996602542454f64 * q_transverse_4_1
-            + 0.03025807795359719f64 * q_transverse_5_1) * e79;
-        let e87 = (0.6007141938473327f64 * q_transverse_2_1
-            - 0.28105749940445235f64 * q_transverse_1_1
-            - 0.6313486115491517f64 * q_transverse_3_1
-            - 0.2521379984426879f64 * q_transverse_4_1
-            + 0.2763631399167356f64 * q_transverse_5_1) * e79;
-        let e88 = (1.1494018615027384f64 * q_transverse_3_1
-            - 0.03232922484679361f64 * q_transverse_1_1
-            - 0.6313486115491517f64 * q_transverse_2_1
-            - 1.2938582829026133f64 * q_transverse_4_1
-            - 0.7358644658358029f64 * q_transverse_5_1) * e79;
-        let e89 = (0.07838996602542454f64 * q_transverse_1_1
-            - 0.2521379984426879f64 * q_transverse_2_1
-            - 1.2938582829026133f64 * q_transverse_3_1
-            + 1.8282014707881864f64 * q_transverse_4_1
-            - 2.283673763804933f64 * q_transverse_5_1) * e79;
-        let e90 = (0.03025807795359719f64 * q_transverse_1_1
-            + 0.2763631399167356f64 * q_transverse_2_1
-            - 0.7358644658358029f64 * q_transverse_3_1
-            - 2.283673763804933f64 * q_transverse_4_1
-            + 2.679883846332179f64 * q_transverse_5_1) * e79;
-        let e91 = (0.15923518380804833f64 * q_transverse_2_1
-            - 0.02195971788749404f64 * q_transverse_1_1
-            - 0.25125358919275353f64 * q_transverse_3_1
-            - 0.05768090540148656f64 * q_transverse_4_1
-            + 0.0635258992470722f64 * q_transverse_5_1) * e79;
-        let e92 = (0.15923518380804833f64 * q_transverse_1_1
-            - 0.4269910358651033f64 * q_transverse_2_1
-            + 0.4183392970007628f64 * q_transverse_3_1
-            - 0.5218702963036969f64 * q_transverse_4_1
-            - 0.2709424190415866f64 * q_transverse_5_1) * e79;
-        let e93 = (0.4183392970007628f64 * q_transverse_2_1
-            - 0.25125358919275353f64 * q_transverse_1_1
-            - 0.3765086283381043f64 * q_transverse_3_1
-            + 0.7758222711773921f64 * q_transverse_4_1
-            - 1.005176816661084f64 * q_transverse_5_1) * e79;
-        let e94 = (0.7758222711773921f64 * q_transverse_3_1
-            - 0.05768090540148656f64 * q_transverse_1_1
-            - 0.5218702963036969f64 * q_transverse_2_1
-            - 0.43494070686679487f64 * q_transverse_4_1
-            + 1.15417809295774f64 * q_transverse_5_1) * e79;
-        let e95 = (0.0635258992470722f64 * q_transverse_1_1
-            - 0.2709424190415866f64 * q_transverse_2_1
-            - 1.005176816661084f64 * q_transverse_3_1
-            + 1.15417809295774f64 * q_transverse_4_1
-            - 0.5842513016849978f64 * q_transverse_5_1) * e79;
-        let e96 = omega
-            * (1.1076748094197235f64
-                + q_transverse_3_1 * (e8 + e9 - 0.8670016097966922f64 * q_transverse_3_1)
-                + q_transverse_4_1 * (e10 - 1.1910692460119587f64 * q_transverse_4_1)
-                + 0.13175964654648947f64 * q_stretch_x_1_1
-                - 0.28105749940445235f64 * q_stretch_x_2_1
-                + 0.15923518380804833f64 * q_stretch_x_3_1 - 1.8875883913137677f64 * e0
-                + q_transverse_2_1
-                    * (e20 + e21 + e22 - 0.8399841481026249f64 * q_transverse_2_1)
-                + q_transverse_1_1
-                    * (e2 + e3 + e4 + 0.9440058306497703f64 * q_transverse_2_1
-                        - 0.13611539188758992f64 * q_transverse_1_1));
-        let e97 = u_transverse_1_1
-            * (0.03000711885684208f64 * u_transverse_3_1
-                - 0.30874105885466535f64 * u_transverse_2_1
-                - 0.006778362498924705f64 * u_transverse_4_1
-                - 0.02095776249458029f64 * u_transverse_5_1
-                + 0.09074359459172661f64 * u_transverse_1_1);
-        let e98 = u_transverse_2_1
-            * (0.036662594992691484f64 * u_transverse_5_1
-                - 0.6303680653390209f64 * u_transverse_3_1
-                - 0.12287512779850929f64 * u_transverse_4_1
-                + 0.5599894320684166f64 * u_transverse_2_1);
-        let e99 = u_transverse_3_1
-            * (1.2183033452988865f64 * u_transverse_3_1
-                - 0.9725325835654763f64 * u_transverse_4_1
-                - 0.48491169957470875f64 * u_transverse_5_1);
-        let e100 = u_transverse_4_1
-            * (2.2109552951662934f64 * u_transverse_4_1
-                - 1.3663270896638682f64 * u_transverse_5_1);
-        let e101 = 3.5428673517254046f64 * e1;
-        let e102 = -0.09014374890349156f64 * q_transverse_2_1;
-        let e103 = 2.0355834867055935f64 * q_transverse_3_1;
-        let e104 = u_transverse_1_1
-            * (0.03000711885684208f64 * u_transverse_2_1
-                - 0.3474535395908443f64 * u_transverse_3_1
-                + 0.02206534324284999f64 * u_transverse_4_1
-                - 0.03145929677308721f64 * u_transverse_5_1
-                + 0.06718585436218485f64 * u_transverse_1_1);
-        let e105 = u_transverse_2_1
-            * (e35 - 0.9533523032650891f64 * u_transverse_4_1
-                - 0.11058551413094193f64 * u_transverse_5_1
-                + 0.21697609535002935f64 * u_transverse_2_1);
-        let e106 = u_transverse_3_1
-            * (1.1540465994095037f64 * u_transverse_4_1
-                - 1.8341691899417958f64 * u_transverse_5_1
-                + 0.926294766334997f64 * u_transverse_3_1);
-        let e107 = u_transverse_4_1
-            * (2.105185239884271f64 * u_transverse_5_1
-                + 2.010543285969068f64 * u_transverse_4_1);
-        let e108 = 3.497046813707133f64 * e1;
-        let e109 = omega
-            * (0.8824721966863072f64 + 0.13927547919535324f64 * q_stretch_x_1_1
-                + 0.07838996602542454f64 * q_stretch_x_2_1
-                - 0.05768090540148656f64 * q_stretch_x_3_1 - 1.9277268536197494f64 * e0
-                + q_transverse_2_1
-                    * (e10 + e52 + e53 - 0.07718212384377621f64 * q_transverse_2_1)
-                + q_transverse_3_1
-                    * (e11 + e54 - 0.9896931456176993f64 * q_transverse_3_1)
-                + q_transverse_4_1 * (e55 - 2.417151340435387f64 * q_transverse_4_1)
-                + q_transverse_1_1
-                    * (e7 - 0.2588094475570269f64 * q_transverse_2_1
-                        + 0.11663304068304677f64 * q_transverse_3_1
-                        + 3.6493301209675173f64 * q_transverse_4_1
-                        - 0.06384730581144239f64 * q_transverse_1_1));
-        let e110 = u_transverse_1_1
-            * (0.02206534324284999f64 * u_transverse_3_1
-                - 0.006778362498924705f64 * u_transverse_2_1
-                - 0.29849772042259826f64 * u_transverse_4_1
-                + 0.04713703469184423f64 * u_transverse_5_1
-                + 0.04256487054096159f64 * u_transverse_1_1);
-        let e111 = u_transverse_2_1
-            * (e36 - 0.18978275143438433f64 * u_transverse_3_1
-                - 0.7567718839821888f64 * u_transverse_5_1
-                + 0.2772393754860617f64 * u_transverse_2_1);
-        let e112 = u_transverse_3_1
-            * (e50 + 0.09791280294990029f64 * u_transverse_5_1
-                + 0.8253396918258948f64 * u_transverse_3_1);
-        let e113 = u_transverse_4_1
-            * (0.8912795306854338f64 * u_transverse_5_1
-                + 1.6114342269569246f64 * u_transverse_4_1);
-        let e114 = 2.6465075118575183f64 * e1;
-        let e115 = -0.1217760573279586f64 * q_transverse_2_1;
-        let e116 = -0.5559015496612436f64 * q_transverse_3_1;
-        let e117 = 0.4485117642853109f64 * q_transverse_4_1;
-        let e118 = 5.8829837186597596f64 * q_transverse_5_1;
-        let e119 = u_transverse_1_1
-            * (0.04713703469184423f64 * u_transverse_4_1
-                - 0.02095776249458029f64 * u_transverse_2_1
-                - 0.03145929677308721f64 * u_transverse_3_1
-                - 0.27876015548521915f64 * u_transverse_5_1
-                + 0.03608335982879637f64 * u_transverse_1_1);
-        let e120 = u_transverse_2_1
-            * (e37 + 0.18110522577976196f64 * u_transverse_3_1
-                - 0.4885579756787765f64 * u_transverse_4_1
-                + 0.2139570418262845f64 * u_transverse_2_1);
-        let e121 = u_transverse_3_1
-            * (e51 + 0.6438420786546969f64 * u_transverse_4_1
-                + 0.39188218805604963f64 * u_transverse_3_1);
-        let e122 = u_transverse_4_1 * (e63 + 1.0772447489007817f64 * u_transverse_4_1);
-        let e123 = 1.902023029110996f64 * e1;
-        let e124 = q_transverse_1_1
-            * (e8 + e9 + e38 + 0.4133919699889915f64 * q_transverse_2_1
-                - 0.04507187445174578f64 * q_transverse_1_1);
-        let e125 = 11.58728848250406f64 * q_transverse_3_1;
-        let e126 = u_transverse_1_1
-            * (e35 - 0.6303680653390209f64 * u_transverse_2_1
-                - 0.18978275143438433f64 * u_transverse_4_1
-                + 0.18110522577976196f64 * u_transverse_5_1
-                + 0.06013663004664947f64 * u_transverse_1_1);
-        let e127 = u_transverse_2_1
-            * (1.248968869572194f64 * u_transverse_4_1
-                - 2.257891556991299f64 * u_transverse_3_1
-                - 0.05561240195153517f64 * u_transverse_5_1
-                + 0.6144758557592243f64 * u_transverse_2_1);
-        let e128 = u_transverse_3_1
-            * (1.6281989909233219f64 * u_transverse_5_1
-                - 4.003830230405639f64 * u_transverse_4_1
-                + 0.7487400431213747f64 * u_transverse_3_1);
-        let e129 = u_transverse_4_1
-            * (0.7035803656426667f64 * u_transverse_4_1
-                - 6.732443575144337f64 * u_transverse_5_1);
-        let e130 = 0.5312479214879922f64 * e1;
-        let e131 = omega
-            * (4.702718201582464f64 + 0.7350650328697176f64 * q_stretch_x_1_1
-                - 0.2521379984426879f64 * q_stretch_x_2_1
-                - 0.5218702963036969f64 * q_stretch_x_3_1 - 8.331265063618488f64 * e0
-                + q_transverse_3_1
-                    * (e26 + e56 + 0.2960111030803534f64 * q_transverse_3_1)
-                + q_transverse_4_1 * (e57 - 11.33462499476386f64 * q_transverse_4_1)
-                + q_transverse_1_1
-                    * (e10 + e52 + e53 - 0.15436424768755241f64 * q_transverse_2_1
-                        - 0.12940472377851345f64 * q_transverse_1_1)
-                + q_transverse_2_1
-                    * (e25 - 0.9457691919434481f64 * q_transverse_3_1
-                        + 21.688090913289315f64 * q_transverse_4_1
-                        - 1.6447953467496303f64 * q_transverse_2_1));
-        let e132 = u_transverse_1_1
-            * (e36 - 0.12287512779850929f64 * u_transverse_2_1
-                - 0.9533523032650891f64 * u_transverse_3_1
-                - 0.4885579756787765f64 * u_transverse_5_1
-                + 0.2655878100559516f64 * u_transverse_1_1);
-        let e133 = u_transverse_2_1
-            * (1.248968869572194f64 * u_transverse_3_1
-                - 3.3232144898935436f64 * u_transverse_4_1
-                + 0.1701824620615938f64 * u_transverse_5_1
-                + 1.0965302311664202f64 * u_transverse_2_1);
-        let e134 = 3.200352703702071f64 * u_transverse_4_1;
-        let e135 = u_transverse_3_1
-            * (e134 - 5.8677613388030885f64 * u_transverse_5_1
-                + 3.4118080242449325f64 * u_transverse_3_1);
-        let e136 = u_transverse_4_1
-            * (6.046315223950546f64 * u_transverse_5_1
-                + 7.556416663175907f64 * u_transverse_4_1);
-        let e137 = 13.022035784485693f64 * e1;
-        let e138 = q_transverse_1_1
-            * (e64 + e65 + e66 - 0.250619636818976f64 * q_transverse_2_1
-                - 0.0608880286639793f64 * q_transverse_1_1);
-        let e139 = -2.5005530469972284f64 * q_transverse_3_1;
-        let e140 = 1.8825837225383621f64 * q_transverse_4_1;
-        let e141 = 33.22886602667647f64 * q_transverse_5_1;
-        let e142 = u_transverse_1_1
-            * (0.036662594992691484f64 * u_transverse_2_1
-                - 0.11058551413094193f64 * u_transverse_3_1
-                - 0.7567718839821888f64 * u_transverse_4_1 + e37
-                + 0.14273381982253888f64 * u_transverse_1_1);
-        let e143 = u_transverse_2_1
-            * (0.1701824620615938f64 * u_transverse_4_1
-                - 0.05561240195153517f64 * u_transverse_3_1
-                - 2.6319529758049214f64 * u_transverse_5_1
-                + 0.8303266553512907f64 * u_transverse_2_1);
-        let e144 = -0.1780347162847345f64 * u_transverse_5_1;
-        let e145 = u_transverse_3_1
-            * (0.9649586557070831f64 * u_transverse_4_1 + e144
-                + 2.734644246420661f64 * u_transverse_3_1);
-        let e146 = 3.640494342751284f64 * u_transverse_5_1;
-        let e147 = u_transverse_4_1 * (e146 + 5.4734842495847165f64 * u_transverse_4_1);
-        let e148 = 9.083446322108937f64 * e1;
-        let e149 = q_transverse_1_1
-            * (e11 + e54 + 1.0578338191324748f64 * q_transverse_2_1
-                - 1.9793862912353986f64 * q_transverse_3_1
-                + 0.05831652034152338f64 * q_transverse_1_1);
-        let e150 = q_transverse_2_1
-            * (e26 + e56 + 0.5920222061607068f64 * q_transverse_3_1
-                - 0.47288459597172405f64 * q_transverse_2_1);
-        let e151 = 59.791184957216174f64 * q_transverse_4_1;
-        let e152 = u_transverse_1_1
-            * (1.1540465994095037f64 * u_transverse_3_1
-                - 0.9725325835654763f64 * u_transverse_2_1 + e50
-                + 0.6438420786546969f64 * u_transverse_5_1
-                - 0.13869838392589676f64 * u_transverse_1_1);
-        let e153 = u_transverse_2_1
-            * (e134 - 4.003830230405639f64 * u_transverse_3_1
-                + 0.9649586557070831f64 * u_transverse_5_1
-                - 0.303199677628746f64 * u_transverse_2_1);
-        let e154 = u_transverse_3_1
-            * (5.157476322696694f64 * u_transverse_5_1
-                - 9.910552363665264f64 * u_transverse_4_1
-                - 2.541823462938155f64 * u_transverse_3_1);
-        let e155 = u_transverse_4_1
-            * (-17.34485693756903f64 * u_transverse_5_1
-                - 6.661512195680798f64 * u_transverse_4_1);
-        let e156 = -12.45080731035889f64 * e1;
-        let e157 = omega
-            * (9.939549032840258f64 + 1.5164690849693803f64 * q_stretch_x_1_1
-                - 0.7358644658358029f64 * q_stretch_x_2_1
-                - 1.005176816661084f64 * q_stretch_x_3_1
-                + q_transverse_4_1 * (e78 + 0.6215623315254657f64 * q_transverse_4_1)
-                - 42.073857294942044f64 * e0
-                + q_transverse_1_1
-                    * (e68 + e69 + 0.20719599396294436f64 * q_transverse_2_1
-                        + 1.442287001885746f64 * q_transverse_3_1
-                        - 0.2779507748306218f64 * q_transverse_1_1)
-                + q_transverse_2_1
-                    * (e73 + e74 - 4.3628432373439825f64 * q_transverse_3_1
-                        - 1.2502765234986142f64 * q_transverse_2_1)
-                + q_transverse_3_1
-                    * (3.3062387514468314f64 * q_transverse_4_1
-                        + 95.84497218572557f64 * q_transverse_5_1
-                        - 11.92323358860873f64 * q_transverse_3_1));
-        let e158 = u_transverse_1_1
-            * (0.09791280294990029f64 * u_transverse_4_1
-                - 0.48491169957470875f64 * u_transverse_2_1
-                - 1.8341691899417958f64 * u_transverse_3_1 + e51
-                + 0.5873608464343308f64 * u_transverse_1_1);
-        let e159 = u_transverse_2_1
-            * (e144 + 1.6281989909233219f64 * u_transverse_3_1
-                - 5.8677613388030885f64 * u_transverse_4_1
-                + 2.5561654489487635f64 * u_transverse_2_1);
-        let e160 = u_transverse_3_1
-            * (5.157476322696694f64 * u_transverse_4_1
-                - 12.31082931032038f64 * u_transverse_5_1
-                + 7.94882239240582f64 * u_transverse_3_1);
-        let e161 = 10.273969922426279f64 * u_transverse_5_1;
-        let e162 = u_transverse_4_1 * (e161 + 16.1017322745181f64 * u_transverse_4_1);
-        let e163 = 28.049238196628032f64 * e1;
-        let e164 = q_transverse_1_1
-            * (e71 + 1.3058284746624167f64 * q_transverse_2_1
-                - 1.4234700607444342f64 * q_transverse_3_1
-                - 1.9685242795862155f64 * q_transverse_4_1
-                + 0.22425588214265546f64 * q_transverse_1_1);
-        let e165 = q_transverse_2_1
-            * (e76 + 5.817623129120172f64 * q_transverse_3_1
-                - 11.519799473535262f64 * q_transverse_4_1
-                + 0.9412918612691811f64 * q_transverse_2_1);
-        let e166 = q_transverse_3_1
-            * (e78 + 1.2431246630509314f64 * q_transverse_4_1
-                + 1.6531193757234157f64 * q_transverse_3_1);
-        let e167 = 202.2600276652362f64 * q_transverse_5_1;
-        let e168 = u_transverse_1_1
-            * (2.105185239884271f64 * u_transverse_3_1
-                - 1.3663270896638682f64 * u_transverse_2_1
-                + 0.8912795306854338f64 * u_transverse_4_1 + e63
-                - 0.49564879897715514f64 * u_transverse_1_1);
-        let e169 = u_transverse_2_1
-            * (e146 - 6.732443575144337f64 * u_transverse_3_1
-                + 6.046315223950546f64 * u_transverse_4_1
-                - 2.052766184599956f64 * u_transverse_2_1);
-        let e170 = u_transverse_3_1
-            * (e161 - 17.34485693756903f64 * u_transverse_4_1
-                - 8.463715074143526f64 * u_transverse_3_1);
-        let e171 = u_transverse_4_1
-            * (-34.474466761344075f64 * u_transverse_5_1
-                - 19.59676036477282f64 * u_transverse_4_1);
-        let e172 = -35.05549271945305f64 * e1;
-        out.fill(0.0);
-        out[0] = e80 - 775888.083557195f64;
-        out[3] = e81 + 1.0947652255908205f64 * omega_dot;
-        out[4] = e82 + 0.312661816536497f64 * omega_dot;
-        out[5] = e83 + 0.06590891326554055f64 * omega_dot;
-        out[6] = e84 + 0.04798122530020173f64 * omega_dot;
-        out[7] = e85 + 0.022569324533016265f64 * omega_dot;
-        out[9] = e80 - 6982992.752014755f64;
-        out[11] = e86 - 0.31668489284047435f64 * omega_dot;
-        out[12] = e87 + 0.9882634495081379f64 * omega_dot;
-        out[13] = e88 + 0.4533342415131631f64 * omega_dot;
-        out[14] = e89 + 0.07445127213365758f64 * omega_dot;
-        out[15] = e90 + 0.10281575138456961f64 * omega_dot;
-        out[18] = e80 - 19397202.088929877f64;
-        out[19] = e91 + 0.048795607482567824f64 * omega_dot;
-        out[20] = e92 - 0.45534817889430673f64 * omega_dot;
-        out[21] = e93 + 0.9099712976391466f64 * omega_dot;
-        out[22] = e94 + 0.4863034806653266f64 * omega_dot;
-        out[23] = e95 + 0.06235470903359228f64 * omega_dot;
-        out[24] = e81 - 1.0947652255908205f64 * omega_dot;
-        out[25] = e86 + 0.31668489284047435f64 * omega_dot;
-        out[26] = e91 - 0.048795607482567824f64 * omega_dot;
-        out[27] = omega
-            * (omega
-                * (q_transverse_2_1
-                    * (e2 + e3 + e4 + 0.47200291532488514f64 * q_transverse_2_1)
-                    - 0.3122434666797729f64
-                    + q_transverse_3_1
-                        * (e5 + e6 + 1.0177917433527968f64 * q_transverse_3_1)
-                    + q_transverse_4_1 * (e7 + 1.8246650604837586f64 * q_transverse_4_1)
-                    - 0.28340776727155903f64 * q_stretch_x_1_1
-                    + 0.11213718509782034f64 * q_stretch_x_2_1
-                    - 0.02195971788749404f64 * q_stretch_x_3_1
-                    + 2.9414918593298798f64 * e0
-                    + q_transverse_1_1
-                        * (0.17399793185617898f64 * q_transverse_1_1
-                            - 0.27223078377517984f64 * q_transverse_2_1
-                            - 0.20155756308655454f64 * q_transverse_3_1
-                            - 0.12769461162288478f64 * q_transverse_4_1
-                            - 0.10825007948638911f64 * q_transverse_5_1))
-                + 0.5183594870635262f64 * u_transverse_2_1
-                + 0.5261473857310944f64 * u_transverse_3_1
-                + 0.3457679040524761f64 * u_transverse_4_1
-                + 0.2887768703445498f64 * u_transverse_5_1) - 13.683339668964406f64
-            + omega_dot
-                * (0.43067386999466717f64 * q_transverse_1_1
-                    - 0.04283229441598537f64 * q_transverse_2_1
-                    - 0.005045630969003018f64 * q_transverse_3_1
-                    - 8.814087149134811e-4f64 * q_transverse_4_1
-                    - 2.674489067534643e-4f64 * q_transverse_5_1)
-            + u_transverse_1_1
-                * (0.18148718918345322f64 * u_transverse_2_1
-                    + 0.1343717087243697f64 * u_transverse_3_1
-                    + 0.08512974108192319f64 * u_transverse_4_1
-                    + 0.07216671965759273f64 * u_transverse_5_1
-                    - 0.11599862123745265f64 * u_transverse_1_1)
-            + u_transverse_2_1
-                * (0.12027326009329894f64 * u_transverse_3_1
-                    + 0.5311756201119032f64 * u_transverse_4_1
-                    + 0.28546763964507776f64 * u_transverse_5_1
-                    - 0.6352647717951049f64 * u_transverse_2_1)
-            + u_transverse_3_1
-                * (1.1747216928686617f64 * u_transverse_5_1
-                    - 0.2773967678517935f64 * u_transverse_4_1
-                    - 1.688129947114749f64 * u_transverse_3_1)
-            + u_transverse_4_1
-                * (-0.9912975979543103f64 * u_transverse_5_1
-                    - 3.350832400544919f64 * u_transverse_4_1)
-            - 5.60422356317454f64 * e1;
-        out[28] = omega
-            * (e96 - 0.5183594870635262f64 * u_transverse_1_1
-                + 0.2918499077551441f64 * u_transverse_3_1
-                + 0.23430616999732345f64 * u_transverse_4_1
-                + 0.15977212681890368f64 * u_transverse_5_1)
-            + omega_dot
-                * (2.3446067649574776f64 * q_transverse_2_1
-                    + 0.03191257970112077f64 * q_transverse_3_1
-                    - 0.9064607750735193f64 * q_transverse_4_1
-                    - 0.5114258018283955f64 * q_transverse_5_1
-                    - 0.5611917814795115f64 * q_transverse_1_1) + e97 + e98 + e99 + e100
-            + e101;
-        out[29] = omega
-            * (omega
-                * (1.2797138449278167f64 + e12 + e13 + e14 + e15 + e16 + e39
-                    + q_transverse_3_1
-                        * (e40 + e41 - 1.3894421495024953f64 * q_transverse_3_1)
-                    + q_transverse_1_1
-                        * (e5 + e6 + e102 + e103
-                            - 0.10077878154327728f64 * q_transverse_1_1))
-                - 0.5261473857310944f64 * u_transverse_1_1
-                - 0.2918499077551441f64 * u_transverse_2_1
-                + 0.16610245914433389f64 * u_transverse_4_1
-                + 0.12757174927317477f64 * u_transverse_5_1)
-            + omega_dot
-                * (6.327038239454488f64 * q_transverse_3_1
-                    - 0.25993732805402336f64 * q_transverse_2_1
-                    + 0.8514105691302554f64 * q_transverse_4_1
-                    - 2.158629733034126f64 * q_transverse_5_1
-                    - 0.5311930167000974f64 * q_transverse_1_1) + e104 + e105 + e106
-            + e107 + e108;
-        out[30] = omega
-            * (e109 - 0.3457679040524761f64 * u_transverse_1_1
-                - 0.23430616999732345f64 * u_transverse_2_1
-                - 0.16610245914433389f64 * u_transverse_3_1
-                + 0.11713862400824746f64 * u_transverse_5_1)
-            + omega_dot
-                * (0.6853081099859215f64 * q_transverse_3_1
-                    - 1.1407669450708429f64 * q_transverse_2_1
-                    + 12.645261105334223f64 * q_transverse_4_1
-                    + 2.369813527790616f64 * q_transverse_5_1
-                    - 0.3466493127673896f64 * q_transverse_1_1) + e110 + e111 + e112
-            + e113 + e114;
-        out[31] = omega
-            * (omega
-                * (0.7333441056698147f64 + e17 + e18 + e19 + e67 + e70 + e72
-                    - 2.8530345436664937f64 * e0
-                    + q_transverse_1_1
-                        * (e115 + e116 + e117 + e118
-                            - 0.05412503974319455f64 * q_transverse_1_1))
-                - 0.2887768703445498f64 * u_transverse_1_1
-                - 0.15977212681890368f64 * u_transverse_2_1
-                - 0.12757174927317477f64 * u_transverse_3_1
-                - 0.11713862400824746f64 * u_transverse_4_1)
-            + omega_dot
-                * (2.2526749037823683f64 * q_transverse_4_1
-                    - 0.6711979286472991f64 * q_transverse_2_1
-                    - 2.286201482307301f64 * q_transverse_3_1
-                    + 21.21694047690246f64 * q_transverse_5_1
-                    - 0.28904431925130325f64 * q_transverse_1_1) + e119 + e120 + e121
-            + e122 + e123;
-        out[32] = e82 - 0.312661816536497f64 * omega_dot;
-        out[33] = e87 - 0.9882634495081379f64 * omega_dot;
-        out[34] = e92 + 0.45534817889430673f64 * omega_dot;
-        out[35] = e97 + e98 + e99 + e100 + e101
-            + omega
-                * (e96 - 3.9042442878699712f64 * u_transverse_2_1
-                    + 0.10402304393300088f64 * u_transverse_3_1
-                    + 2.0190476322103454f64 * u_transverse_4_1
-                    + 1.1756476711597041f64 * u_transverse_5_1)
-            + omega_dot
-                * (0.8782806871395027f64 * q_transverse_4_1
-                    - 0.15591428412102246f64 * q_transverse_3_1
-                    + 0.504449742512405f64 * q_transverse_5_1
-                    - 0.04283229441598537f64 * q_transverse_1_1
-                    - 1.5596375229124937f64 * q_transverse_2_1);
-        out[36] = omega
-            * (omega
-                * (q_transverse_3_1
-                    * (e23 + e24 + 5.79364424125203f64 * q_transverse_3_1)
-                    - 8.847481135922452f64
-                    + q_transverse_4_1 * (e25 + 10.844045456644658f64 * q_transverse_4_1)
-                    - 1.5218997389146505f64 * q_stretch_x_1_1
-                    + 0.6007141938473327f64 * q_stretch_x_2_1
-                    - 0.4269910358651033f64 * q_stretch_x_3_1
-                    + 16.614433013338235f64 * e0
-                    + q_transverse_1_1
-                        * (e20 + e21 + e22 - 1.6799682962052498f64 * q_transverse_2_1
-                            + 0.47200291532488514f64 * q_transverse_1_1)
-                    + q_transverse_2_1
-                        * (5.478180415423038f64 * q_transverse_2_1
-                            - 1.843427567277673f64 * q_transverse_3_1
-                            - 3.2895906934992607f64 * q_transverse_4_1
-                            - 2.4909799660538723f64 * q_transverse_5_1))
-                + 3.9042442878699712f64 * u_transverse_1_1
-                - 1.4058114887851285f64 * u_transverse_3_1
-                + 0.6409283258402418f64 * u_transverse_4_1
-                + 1.0207281488758717f64 * u_transverse_5_1) - 537.3987733133787f64
-            + omega_dot
-                * (0.4576789893086236f64 * q_transverse_3_1
-                    - 0.06868685206092832f64 * q_transverse_4_1
-                    - 0.0358467609479021f64 * q_transverse_5_1
-                    + 2.3446067649574776f64 * q_transverse_1_1
-                    - 0.4306738699946683f64 * q_transverse_2_1)
-            + u_transverse_1_1
-                * (1.1199788641368331f64 * u_transverse_2_1
-                    + 0.4339521907000587f64 * u_transverse_3_1
-                    + 0.5544787509721234f64 * u_transverse_4_1
-                    + 0.427914083652569f64 * u_transverse_5_1
-                    - 0.6352647717951049f64 * u_transverse_1_1)
-            + u_transverse_2_1
-                * (1.2289517115184485f64 * u_transverse_3_1
-                    + 2.1930604623328405f64 * u_transverse_4_1
-                    + 1.6606533107025814f64 * u_transverse_5_1
-                    - 3.652120276948692f64 * u_transverse_2_1)
-            + u_transverse_3_1
-                * (5.112330897897527f64 * u_transverse_5_1
-                    - 0.606399355257492f64 * u_transverse_4_1
-                    - 9.32939692551276f64 * u_transverse_3_1)
-            + u_transverse_4_1
-                * (-4.105532369199912f64 * u_transverse_5_1
-                    - 18.36487642339577f64 * u_transverse_4_1)
-            - 30.596913050871546f64 * e1;
-        out[37] = omega
-            * (omega
-                * (e27 - 0.2735983100169612f64 + e28 + e29 + e30 + e31 + e44 + e124
-                    + q_transverse_2_1
-                        * (e23 + e24 + e125 - 0.9217137836388364f64 * q_transverse_2_1))
-                - 0.10402304393300088f64 * u_transverse_1_1
-                + 1.4058114887851285f64 * u_transverse_2_1
-                - 0.9245057269701336f64 * u_transverse_4_1
-                + 0.4322137246326264f64 * u_transverse_5_1)
-            + omega_dot
-                * (2.076298720815745f64 * q_transverse_4_1
-                    - 0.08262773563742334f64 * q_transverse_3_1
-                    - 0.2038942353597062f64 * q_transverse_5_1
-                    - 0.25993732805402336f64 * q_transverse_1_1
-                    + 1.8634904780937522f64 * q_transverse_2_1) + e126 + e127 + e128
-            + e129 + e130;
-        out[38] = omega
-            * (e131 - 2.0190476322103454f64 * u_transverse_1_1
-                - 0.6409283258402418f64 * u_transverse_2_1
-                + 0.9245057269701336f64 * u_transverse_3_1
-                - 0.7027023347467876f64 * u_transverse_5_1)
-            + omega_dot
-                * (3.0008044477858786f64 * q_transverse_3_1
-                    + 0.7274587977875427f64 * q_transverse_4_1
-                    + 4.217743190044963f64 * q_transverse_5_1
-                    - 1.1407669450708429f64 * q_transverse_1_1
-                    - 0.7096151779011702f64 * q_transverse_2_1) + e132 + e133 + e135
-            + e136 + e137;
-        out[39] = omega
-            * (omega
-                * (3.051055276725039f64 + e32 + e33 + e34 + e75 + e77
-                    - 13.625169483163408f64 * e0 + e138
-                    + q_transverse_2_1
-                        * (e139 + e140 + e141 - 1.245489983026936f64 * q_transverse_2_1))
-                - 1.1756476711597041f64 * u_transverse_1_1
-                - 1.0207281488758717f64 * u_transverse_2_1
-                - 0.4322137246326264f64 * u_transverse_3_1
-                + 0.7027023347467876f64 * u_transverse_4_1)
-            + omega_dot
-                * (4.920445524791752f64 * q_transverse_4_1
-                    - 0.6361079599923327f64 * q_transverse_3_1
-                    + 1.9036615769702236f64 * q_transverse_5_1
-                    - 0.6711979286472991f64 * q_transverse_1_1
-                    - 1.0565749098237738f64 * q_transverse_2_1) + e142 + e143 + e145
-            + e147 + e148;
-        out[40] = e83 - 0.06590891326554055f64 * omega_dot;
-        out[41] = e88 - 0.4533342415131631f64 * omega_dot;
-        out[42] = e93 - 0.9099712976391466f64 * omega_dot;
-        out[43] = e104 + e105 + e106 + e107 + e108
-            + omega
-                * (omega
-                    * (1.2797138449278167f64 + e12 + e13 + e14 + e15 + e16 + e39
-                        + q_transverse_1_1
-                            * (e5 + e6 + e102 + e103
-                                - 0.10077878154327727f64 * q_transverse_1_1)
-                        + q_transverse_3_1
-                            * (e40 + e41 - 1.3894421495024956f64 * q_transverse_3_1))
-                    - 0.18782686382214323f64 * u_transverse_2_1
-                    - 11.855873235509414f64 * u_transverse_3_1
-                    - 1.6877274638642705f64 * u_transverse_4_1
-                    + 4.403585207603969f64 * u_transverse_5_1)
-            + omega_dot
-                * (2.1173837252966683f64 * q_transverse_5_1
-                    - 1.002419353878349f64 * q_transverse_4_1
-                    - 0.005045630969003018f64 * q_transverse_1_1
-                    - 0.15591428412102246f64 * q_transverse_2_1
-                    - 5.5288349960549255f64 * q_transverse_3_1);
-        out[44] = e126 + e127 + e128 + e129 + e130
-            + omega
-                * (omega
-                    * (e27 - 0.2735983100169612f64 + e28 + e29 + e30 + e31 + e44 + e124
-                        + q_transverse_2_1
-                            * (e23 + e24 + e125
-                                - 0.9217137836388365f64 * q_transverse_2_1))
-                    + 0.18782686382214323f64 * u_transverse_1_1
-                    - 0.6771114396697264f64 * u_transverse_3_1
-                    - 4.0266566069767435f64 * u_transverse_4_1
-                    + 0.6773101175183882f64 * u_transverse_5_1)
-            + omega_dot
-                * (0.04120215752605562f64 * q_transverse_5_1
-                    - 1.025852159190865f64 * q_transverse_4_1
-                    + 0.03191257970112077f64 * q_transverse_1_1
-                    + 0.4576789893086236f64 * q_transverse_2_1
-                    - 0.7597391753071498f64 * q_transverse_3_1);
-        out[45] = omega
-            * (omega
-                * (q_transverse_4_1 * (e45 + 29.895592478608087f64 * q_transverse_4_1)
-                    - 27.228580023419063f64 - 4.288125952525055f64 * q_stretch_x_1_1
-                    + 1.1494018615027384f64 * q_stretch_x_2_1
-                    - 0.3765086283381043f64 * q_stretch_x_3_1 + 47.92248609286278f64 * e0
-                    + q_transverse_1_1
-                        * (e40 + e41 - 1.7340032195933843f64 * q_transverse_2_1
-                            - 2.7788842990049907f64 * q_transverse_3_1
-                            + 1.0177917433527968f64 * q_transverse_1_1)
-                    + q_transverse_2_1
-                        * (e42 + e43 - 2.246220129364124f64 * q_transverse_3_1
-                            + 5.79364424125203f64 * q_transverse_2_1)
-                    + q_transverse_3_1
-                        * (7.625470388814464f64 * q_transverse_4_1
-                            - 23.84646717721746f64 * q_transverse_5_1
-                            + 37.84566674204747f64 * q_transverse_3_1))
-                + 11.855873235509414f64 * u_transverse_1_1
-                + 0.6771114396697264f64 * u_transverse_2_1
-                + 0.2252266881484669f64 * u_transverse_4_1
-                - 2.587605774323588f64 * u_transverse_5_1) - 4213.293524611448f64
-            + omega_dot
-                * (0.6394062782316219f64 * q_transverse_5_1
-                    - 0.3144451661790168f64 * q_transverse_4_1
-                    + 6.327038239454488f64 * q_transverse_1_1
-                    - 0.08262773563742334f64 * q_transverse_2_1
-                    + 0.43067386999466717f64 * q_transverse_3_1)
-            + u_transverse_1_1
-                * (2.436606690597773f64 * u_transverse_2_1
-                    + 1.852589532669994f64 * u_transverse_3_1
-                    + 1.6506793836517897f64 * u_transverse_4_1
-                    + 0.7837643761120993f64 * u_transverse_5_1
-                    - 1.688129947114749f64 * u_transverse_1_1)
-            + u_transverse_2_1
-                * (1.4974800862427493f64 * u_transverse_3_1
-                    + 6.823616048489865f64 * u_transverse_4_1
-                    + 5.469288492841322f64 * u_transverse_5_1
-                    - 9.32939692551276f64 * u_transverse_2_1)
-            + u_transverse_3_1
-                * (15.89764478481164f64 * u_transverse_5_1
-                    - 5.08364692587631f64 * u_transverse_4_1
-                    - 25.23044449469831f64 * u_transverse_3_1)
-            + u_transverse_4_1
-                * (-16.92743014828705f64 * u_transverse_5_1
-                    - 49.88063259355091f64 * u_transverse_4_1)
-            - 83.5341428754052f64 * e1;
-        out[46] = omega
-            * (omega
-                * (e46 - 5.288037829603061f64 + e47 + e48 + e49 + e59 + e149 + e150
-                    + q_transverse_3_1
-                        * (e45 + e151 + 3.8127351944072325f64 * q_transverse_3_1))
-                + 1.6877274638642705f64 * u_transverse_1_1
-                + 4.0266566069767435f64 * u_transverse_2_1
-                - 0.2252266881484669f64 * u_transverse_3_1
-                + 0.3260049450454453f64 * u_transverse_5_1)
-            + omega_dot
-                * (0.6767264261290992f64 * q_transverse_4_1
-                    - 0.07612960994275256f64 * q_transverse_5_1
-                    + 0.6853081099859215f64 * q_transverse_1_1
-                    + 3.0008044477858786f64 * q_transverse_2_1
-                    - 0.5396718543274837f64 * q_transverse_3_1) + e152 + e153 + e154
-            + e155 + e156;
-        out[47] = omega
-            * (e157 - 4.403585207603969f64 * u_transverse_1_1
-                - 0.6773101175183882f64 * u_transverse_2_1
-                + 2.587605774323588f64 * u_transverse_3_1
-                - 0.3260049450454453f64 * u_transverse_4_1)
-            + omega_dot
-                * (1.0471273206061968f64 * q_transverse_5_1
-                    - 0.4021345549881979f64 * q_transverse_4_1
-                    - 2.286201482307301f64 * q_transverse_1_1
-                    - 0.6361079599923327f64 * q_transverse_2_1
-                    + 3.2270120525552097f64 * q_transverse_3_1) + e158 + e159 + e160
-            + e162 + e163;
-        out[48] = e84 - 0.04798122530020173f64 * omega_dot;
-        out[49] = e89 - 0.07445127213365758f64 * omega_dot;
-        out[50] = e94 - 0.4863034806653266f64 * omega_dot;
-        out[51] = e110 + e111 + e112 + e113 + e114
-            + omega
-                * (e109 + 1.784741462213022f64 * u_transverse_2_1
-                    - 1.8538299230086044f64 * u_transverse_3_1
-                    - 24.488102626879712f64 * u_transverse_4_1
-                    - 4.7878260426194235f64 * u_transverse_5_1)
-            + omega_dot
-                * (0.8782806871395027f64 * q_transverse_2_1
-                    - 2.535151138837055f64 * q_transverse_5_1
-                    - 8.814087149134811e-4f64 * q_transverse_1_1
-                    - 1.002419353878349f64 * q_transverse_3_1
-                    - 11.84284152154549f64 * q_transverse_4_1);
-        out[52] = e132 + e133 + e135 + e136 + e137
-            + omega
-                * (e131 - 1.784741462213022f64 * u_transverse_1_1
-                    - 3.1021508800066098f64 * u_transverse_3_1
-                    - 2.284951569111067f64 * u_transverse_4_1
-                    - 8.001360794017277f64 * u_transverse_5_1)
-            + omega_dot
-                * (-3.080915269225524f64 * q_transverse_5_1
-                    - 0.9064607750735193f64 * q_transverse_1_1
-                    - 0.06868685206092832f64 * q_transverse_2_1
-                    - 1.025852159190865f64 * q_transverse_3_1
-                    - 1.557492771323524f64 * q_transverse_4_1);
-        out[53] = e152 + e153 + e154 + e155 + e156
-            + omega
-                * (omega
-                    * (e46 - 5.288037829603061f64 + e47 + e48 + e49 + e59 + e149 + e150
-                        + q_transverse_3_1
-                            * (e45 + e151 + 3.812735194407232f64 * q_transverse_3_1))
-                    + 1.8538299230086044f64 * u_transverse_1_1
-                    + 3.1021508800066098f64 * u_transverse_2_1
-                    - 0.5625551343984286f64 * u_transverse_4_1
-                    - 0.1101105726815827f64 * u_transverse_5_1)
-            + omega_dot
-                * (0.8514105691302554f64 * q_transverse_1_1
-                    - 0.5122451276697806f64 * q_transverse_5_1
-                    + 2.076298720815745f64 * q_transverse_2_1
-                    - 0.3144451661790168f64 * q_transverse_3_1
-                    + 0.11417129173067053f64 * q_transverse_4_1);
-        out[54] = omega
-            * (omega
-                * (1.8282014707881864f64 * q_stretch_x_2_1 - 56.61539908416653f64
-                    - 8.733913884674221f64 * q_stretch_x_1_1
-                    - 0.43494070686679487f64 * q_stretch_x_3_1
-                    + 101.1300138326181f64 * e0
-                    + q_transverse_1_1
-                        * (e55 - 2.3821384920239175f64 * q_transverse_2_1
-                            - 2.2984045985363366f64 * q_transverse_3_1
-                            - 4.834302680870774f64 * q_transverse_4_1
-                            + 1.8246650604837586f64 * q_transverse_1_1)
-                    + q_transverse_2_1
-                        * (e57 - 3.9039330693447374f64 * q_transverse_3_1
-                            - 22.66924998952772f64 * q_transverse_4_1
-                            + 10.844045456644658f64 * q_transverse_2_1)
-                    + q_transverse_3_1
-                        * (e58 + 19.984536587042392f64 * q_transverse_4_1
-                            + 29.895592478608087f64 * q_transverse_3_1)
-                    + q_transverse_4_1
-                        * (58.790281094318466f64 * q_transverse_5_1
-                            + 150.46206348088958f64 * q_transverse_4_1))
-                + 24.488102626879712f64 * u_transverse_1_1
-                + 2.284951569111067f64 * u_transverse_2_1
-                + 0.5625551343984286f64 * u_transverse_3_1
-                - 0.36312070332217283f64 * u_transverse_5_1) - 16179.197270683953f64
-            + omega_dot
-                * (0.362846400380225f64 * q_transverse_5_1
-                    + 12.645261105334223f64 * q_transverse_1_1
-                    + 0.7274587977875427f64 * q_transverse_2_1
-                    + 0.6767264261290992f64 * q_transverse_3_1
-                    - 0.43067386999466856f64 * q_transverse_4_1)
-            + u_transverse_1_1
-                * (4.421910590332587f64 * u_transverse_2_1
-                    + 4.021086571938136f64 * u_transverse_3_1
-                    + 3.2228684539138492f64 * u_transverse_4_1
-                    + 2.1544894978015634f64 * u_transverse_5_1
-                    - 3.350832400544919f64 * u_transverse_1_1)
-            + u_transverse_2_1
-                * (1.4071607312853334f64 * u_transverse_3_1
-                    + 15.112833326351813f64 * u_transverse_4_1
-                    + 10.946968499169433f64 * u_transverse_5_1
-                    - 18.36487642339577f64 * u_transverse_2_1)
-            + u_transverse_3_1
-                * (32.2034645490362f64 * u_transverse_5_1
-                    - 13.323024391361596f64 * u_transverse_4_1
-                    - 49.88063259355091f64 * u_transverse_3_1)
-            + u_transverse_4_1
-                * (-39.19352072954564f64 * u_transverse_5_1
-                    - 100.30804232059305f64 * u_transverse_4_1)
-            - 167.78556090389213f64 * e1;
-        out[55] = omega
-            * (omega
-                * (e60 - 13.841035656477034f64 + e61 + e62 + 52.58323907917957f64 * e0
-                    + e164 + e165 + e166
-                    + q_transverse_4_1
-                        * (e167 + 29.39514054715923f64 * q_transverse_4_1))
-                + 4.7878260426194235f64 * u_transverse_1_1
-                + 8.001360794017277f64 * u_transverse_2_1
-                + 0.1101105726815827f64 * u_transverse_3_1
-                + 0.36312070332217283f64 * u_transverse_4_1)
-            + omega_dot
-                * (2.2526749037823683f64 * q_transverse_1_1
-                    - 0.35324593907945995f64 * q_transverse_5_1
-                    + 4.920445524791752f64 * q_transverse_2_1
-                    - 0.4021345549881979f64 * q_transverse_3_1
-                    + 0.7259671037023978f64 * q_transverse_4_1) + e168 + e169 + e170
-            + e171 + e172;
-        out[56] = e85 - 0.022569324533016265f64 * omega_dot;
-        out[57] = e90 - 0.10281575138456961f64 * omega_dot;
-        out[58] = e95 - 0.06235470903359228f64 * omega_dot;
-        out[59] = e119 + e120 + e121 + e122 + e123
-            + omega
-                * (omega
-                    * (0.7333441056698147f64 + e17 + e18 + e19 + e67 + e70 + e72
-                        + q_transverse_1_1
-                            * (e115 + e116 + e117 + e118
-                                - 0.054125039743194554f64 * q_transverse_1_1)
-                        - 2.853034543666494f64 * e0)
-                    + 1.0158755443408005f64 * u_transverse_2_1
-                    + 4.2760134583307945f64 * u_transverse_3_1
-                    - 4.904964666627671f64 * u_transverse_4_1
-                    - 41.62955760619102f64 * u_transverse_5_1)
-            + omega_dot
-                * (0.504449742512405f64 * q_transverse_2_1
-                    - 2.674489067534643e-4f64 * q_transverse_1_1
-                    + 2.1173837252966683f64 * q_transverse_3_1
-                    - 2.535151138837055f64 * q_transverse_4_1
-                    - 20.41261712928856f64 * q_transverse_5_1);
-        out[60] = e142 + e143 + e145 + e147 + e148
-            + omega
-                * (omega
-                    * (3.051055276725039f64 + e32 + e33 + e34 + e75 + e77 + e138
-                        + q_transverse_2_1
-                            * (e139 + e140 + e141
-                                - 1.2454899830269361f64 * q_transverse_2_1)
-                        - 13.625169483163406f64 * e0)
-                    - 1.0158755443408005f64 * u_transverse_1_1
-                    + 0.2450963928857618f64 * u_transverse_3_1
-                    - 7.298658459270488f64 * u_transverse_4_1
-                    - 4.630192108716729f64 * u_transverse_5_1)
-            + omega_dot
-                * (0.04120215752605562f64 * q_transverse_3_1
-                    - 0.5114258018283955f64 * q_transverse_1_1
-                    - 0.0358467609479021f64 * q_transverse_2_1
-                    - 3.080915269225524f64 * q_transverse_4_1
-                    - 2.726530531746505f64 * q_transverse_5_1);
-        out[61] = e158 + e159 + e160 + e162 + e163
-            + omega
-                * (e157 - 4.2760134583307945f64 * u_transverse_1_1
-                    - 0.2450963928857618f64 * u_transverse_2_1
-                    - 0.436115517727028f64 * u_transverse_4_1
-                    - 1.3097900697677551f64 * u_transverse_5_1)
-            + omega_dot
-                * (0.6394062782316219f64 * q_transverse_3_1
-                    - 2.158629733034126f64 * q_transverse_1_1
-                    - 0.2038942353597062f64 * q_transverse_2_1
-                    - 0.5122451276697806f64 * q_transverse_4_1
-                    - 0.2626627491615584f64 * q_transverse_5_1);
-        out[62] = e168 + e169 + e170 + e171 + e172
-            + omega
-                * (omega
-                    * (e60 - 13.841035656477034f64 + e61 + e62 + e164 + e165 + e166
-                        + q_transverse_4_1
-                            * (e167 + 29.395140547159233f64 * q_transverse_4_1)
-                        + 52.58323907917958f64 * e0)
-                    + 4.904964666627671f64 * u_transverse_1_1
-                    + 7.298658459270488f64 * u_transverse_2_1
-                    + 0.436115517727028f64 * u_transverse_3_1
-                    - 0.1476936037320643f64 * u_transverse_5_1)
-            + omega_dot
-                * (2.369813527790616f64 * q_transverse_1_1
-                    + 4.217743190044963f64 * q_transverse_2_1
-                    - 0.07612960994275256f64 * q_transverse_3_1
-                    + 0.362846400380225f64 * q_transverse_4_1
-                    - 0.5009395428115242f64 * q_transverse_5_1);
-        out[63] = omega
-            * (omega
-                * (2.679883846332179f64 * q_stretch_x_2_1 - 96.58035350700465f64
-                    - 14.788788361253026f64 * q_stretch_x_1_1
-                    - 0.5842513016849978f64 * q_stretch_x_3_1
-                    + q_transverse_1_1
-                        * (2.9414918593298798f64 * q_transverse_1_1
-                            - 3.7751767826275353f64 * q_transverse_2_1
-                            - 2.97449802065392f64 * q_transverse_3_1
-                            - 3.8554537072394988f64 * q_transverse_4_1
-                            - 5.706069087332987f64 * q_transverse_5_1)
-                    + q_transverse_2_1
-                        * (16.614433013338235f64 * q_transverse_2_1
-                            - 0.35321320520325766f64 * q_transverse_3_1
-                            - 16.662530127236977f64 * q_transverse_4_1
-                            - 27.250338966326815f64 * q_transverse_5_1)
-                    + q_transverse_3_1
-                        * (2.1768373879326113f64 * q_transverse_4_1
-                            - 84.14771458988409f64 * q_transverse_5_1
-                            + 47.92248609286278f64 * q_transverse_3_1)
-                    + q_transverse_4_1
-                        * (105.16647815835914f64 * q_transverse_5_1
-                            + 101.1300138326181f64 * q_transverse_4_1)
-                    + 424.1244193793193f64 * e0)
-                + 41.62955760619102f64 * u_transverse_1_1
-                + 4.630192108716729f64 * u_transverse_2_1
-                + 1.3097900697677551f64 * u_transverse_3_1
-                + 0.1476936037320643f64 * u_transverse_4_1) - 44212.01687904456f64
-            + omega_dot
-                * (21.21694047690246f64 * q_transverse_1_1
-                    + 1.9036615769702236f64 * q_transverse_2_1
-                    + 1.0471273206061968f64 * q_transverse_3_1
-                    - 0.35324593907945995f64 * q_transverse_4_1
-                    + 0.4306738699946682f64 * q_transverse_5_1)
-            + u_transverse_1_1
-                * (7.085734703450809f64 * u_transverse_2_1
-                    + 6.994093627414266f64 * u_transverse_3_1
-                    + 5.293015023715037f64 * u_transverse_4_1
-                    + 3.804046058221992f64 * u_transverse_5_1
-                    - 5.60422356317454f64 * u_transverse_1_1)
-            + u_transverse_2_1
-                * (1.0624958429759843f64 * u_transverse_3_1
-                    + 26.044071568971386f64 * u_transverse_4_1
-                    + 18.166892644217874f64 * u_transverse_5_1
-                    - 30.596913050871546f64 * u_transverse_2_1)
-            + u_transverse_3_1
-                * (56.098476393256064f64 * u_transverse_5_1
-                    - 24.90161462071778f64 * u_transverse_4_1
-                    - 83.5341428754052f64 * u_transverse_3_1)
-            + u_transverse_4_1
-                * (-70.1109854389061f64 * u_transverse_5_1
-                    - 167.78556090389213f64 * u_transverse_4_1)
-            - 282.7496129195462f64 * e1;
-    }
-    fn forcing_du(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_du_at_spin(spin_law(t), q, u, out);
-    }
-    fn forcing_du_at_spin(
-        &self,
-        spin: (f64, f64),
-        q: &[f64],
-        u: &[f64],
-        out: &mut [f64],
-    ) {
-        let q = &q[..8];
-        let u = &u[..8];
-        let out = &mut out[..64];
-        let (omega, _) = spin;
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_2_1 = q[4];
-        let u_transverse_2_1 = u[4];
-        let q_transverse_3_1 = q[5];
-        let u_transverse_3_1 = u[5];
-        let q_transverse_4_1 = q[6];
-        let u_transverse_4_1 = u[6];
-        let q_transverse_5_1 = q[7];
-        let u_transverse_5_1 = u[7];
-        let e0 = -0.30874105885466535f64 * u_transverse_2_1;
-        let e1 = 0.03000711885684208f64 * u_transverse_3_1;
-        let e2 = -0.006778362498924705f64 * u_transverse_4_1;
-        let e3 = -0.02095776249458029f64 * u_transverse_5_1;
-        let e4 = 0.03000711885684208f64 * u_transverse_2_1;
-        let e5 = -0.3474535395908443f64 * u_transverse_3_1;
-        let e6 = 0.02206534324284999f64 * u_transverse_4_1;
-        let e7 = -0.03145929677308721f64 * u_transverse_5_1;
-        let e8 = -0.006778362498924705f64 * u_transverse_2_1;
-        let e9 = 0.02206534324284999f64 * u_transverse_3_1;
-        let e10 = -0.29849772042259826f64 * u_transverse_4_1;
-        let e11 = 0.04713703469184423f64 * u_transverse_5_1;
-        let e12 = -0.02095776249458029f64 * u_transverse_2_1;
-        let e13 = -0.03145929677308721f64 * u_transverse_3_1;
-        let e14 = 0.04713703469184423f64 * u_transverse_4_1;
-        let e15 = -0.27876015548521915f64 * u_transverse_5_1;
-        let e16 = 1.1199788641368331f64 * u_transverse_2_1;
-        let e17 = -0.6303680653390209f64 * u_transverse_2_1;
-        let e18 = 0.5156998742944977f64 * u_transverse_3_1;
-        let e19 = -0.18978275143438433f64 * u_transverse_4_1;
-        let e20 = 0.18110522577976196f64 * u_transverse_5_1;
-        let e21 = -0.12287512779850929f64 * u_transverse_2_1;
-        let e22 = -0.9533523032650891f64 * u_transverse_3_1;
-        let e23 = 0.17118319685762393f64 * u_transverse_4_1;
-        let e24 = -0.4885579756787765f64 * u_transverse_5_1;
-        let e25 = 0.036662594992691484f64 * u_transverse_2_1;
-        let e26 = -0.11058551413094193f64 * u_transverse_3_1;
-        let e27 = -0.7567718839821888f64 * u_transverse_4_1;
-        let e28 = 0.23230943090213058f64 * u_transverse_5_1;
-        let e29 = 1.852589532669994f64 * u_transverse_3_1;
-        let e30 = -0.9725325835654763f64 * u_transverse_2_1;
-        let e31 = 1.1540465994095037f64 * u_transverse_3_1;
-        let e32 = 0.2878613125672683f64 * u_transverse_4_1;
-        let e33 = 0.6438420786546969f64 * u_transverse_5_1;
-        let e34 = -0.48491169957470875f64 * u_transverse_2_1;
-        let e35 = -1.8341691899417958f64 * u_transverse_3_1;
-        let e36 = 0.09791280294990029f64 * u_transverse_4_1;
-        let e37 = -0.5225487930532129f64 * u_transverse_5_1;
-        let e38 = 3.2228684539138492f64 * u_transverse_4_1;
-        let e39 = -1.3663270896638682f64 * u_transverse_2_1;
-        let e40 = 2.105185239884271f64 * u_transverse_3_1;
-        let e41 = 0.8912795306854338f64 * u_transverse_4_1;
-        let e42 = 1.2089461953819807f64 * u_transverse_5_1;
-        let e43 = 3.804046058221992f64 * u_transverse_5_1;
-        let e44 = -0.6303680653390209f64 * u_transverse_3_1;
-        let e45 = -0.12287512779850929f64 * u_transverse_4_1;
-        let e46 = 0.036662594992691484f64 * u_transverse_5_1;
-        let e47 = -0.9725325835654763f64 * u_transverse_4_1;
-        let e48 = -0.48491169957470875f64 * u_transverse_5_1;
-        let e49 = -1.3663270896638682f64 * u_transverse_5_1;
-        let e50 = -0.9533523032650891f64 * u_transverse_4_1;
-        let e51 = -0.11058551413094193f64 * u_transverse_5_1;
-        let e52 = 1.1540465994095037f64 * u_transverse_4_1;
-        let e53 = -1.8341691899417958f64 * u_transverse_5_1;
-        let e54 = 2.105185239884271f64 * u_transverse_5_1;
-        let e55 = -0.18978275143438433f64 * u_transverse_3_1;
-        let e56 = -0.7567718839821888f64 * u_transverse_5_1;
-        let e57 = 0.09791280294990029f64 * u_transverse_5_1;
-        let e58 = 0.8912795306854338f64 * u_transverse_5_1;
-        let e59 = 0.18110522577976196f64 * u_transverse_3_1;
-        let e60 = -0.4885579756787765f64 * u_transverse_4_1;
-        let e61 = 0.6438420786546969f64 * u_transverse_4_1;
-        let e62 = -2.257891556991299f64 * u_transverse_3_1;
-        let e63 = 1.248968869572194f64 * u_transverse_4_1;
-        let e64 = -0.05561240195153517f64 * u_transverse_5_1;
-        let e65 = -4.003830230405639f64 * u_transverse_4_1;
-        let e66 = 1.6281989909233219f64 * u_transverse_5_1;
-        let e67 = -6.732443575144337f64 * u_transverse_5_1;
-        let e68 = 1.248968869572194f64 * u_transverse_3_1;
-        let e69 = -3.3232144898935436f64 * u_transverse_4_1;
-        let e70 = 0.1701824620615938f64 * u_transverse_5_1;
-        let e71 = 3.200352703702071f64 * u_transverse_4_1;
-        let e72 = -5.8677613388030885f64 * u_transverse_5_1;
-        let e73 = 6.046315223950546f64 * u_transverse_5_1;
-        let e74 = -0.05561240195153517f64 * u_transverse_3_1;
-        let e75 = 0.1701824620615938f64 * u_transverse_4_1;
-        let e76 = -2.6319529758049214f64 * u_transverse_5_1;
-        let e77 = 0.9649586557070831f64 * u_transverse_4_1;
-        let e78 = -0.1780347162847345f64 * u_transverse_5_1;
-        let e79 = 3.640494342751284f64 * u_transverse_5_1;
-        let e80 = 1.4974800862427493f64 * u_transverse_3_1;
-        let e81 = -4.003830230405639f64 * u_transverse_3_1;
-        let e82 = 0.9649586557070831f64 * u_transverse_5_1;
-        let e83 = -9.910552363665264f64 * u_transverse_4_1;
-        let e84 = 5.157476322696694f64 * u_transverse_5_1;
-        let e85 = -17.34485693756903f64 * u_transverse_5_1;
-        let e86 = 1.6281989909233219f64 * u_transverse_3_1;
-        let e87 = -5.8677613388030885f64 * u_transverse_4_1;
-        let e88 = 5.157476322696694f64 * u_transverse_4_1;
-        let e89 = -12.31082931032038f64 * u_transverse_5_1;
-        let e90 = 10.273969922426279f64 * u_transverse_5_1;
-        let e91 = 15.112833326351813f64 * u_transverse_4_1;
-        let e92 = -13.323024391361596f64 * u_transverse_4_1;
-        let e93 = -6.732443575144337f64 * u_transverse_3_1;
-        let e94 = 6.046315223950546f64 * u_transverse_4_1;
-        let e95 = -17.34485693756903f64 * u_transverse_4_1;
-        let e96 = -34.474466761344075f64 * u_transverse_5_1;
-        let e97 = 18.166892644217874f64 * u_transverse_5_1;
-        let e98 = 56.098476393256064f64 * u_transverse_5_1;
-        let e99 = -70.1109854389061f64 * u_transverse_5_1;
-        let e100 = 0.18148718918345322f64 * u_transverse_1_1;
-        let e101 = 0.1343717087243697f64 * u_transverse_1_1;
-        let e102 = 0.08512974108192319f64 * u_transverse_1_1;
-        let e103 = 0.07216671965759273f64 * u_transverse_1_1;
-        let e104 = 0.12027326009329894f64 * u_transverse_1_1;
-        let e105 = 0.5311756201119032f64 * u_transverse_1_1;
-        let e106 = 0.28546763964507776f64 * u_transverse_1_1;
-        let e107 = -0.2773967678517935f64 * u_transverse_1_1;
-        let e108 = 1.1747216928686617f64 * u_transverse_1_1;
-        let e109 = -0.9912975979543103f64 * u_transverse_1_1;
-        let e110 = -0.30874105885466535f64 * u_transverse_1_1;
-        let e111 = 0.03000711885684208f64 * u_transverse_1_1;
-        let e112 = 0.4339521907000587f64 * u_transverse_2_1;
-        let e113 = -0.006778362498924705f64 * u_transverse_1_1;
-        let e114 = 0.5544787509721234f64 * u_transverse_2_1;
-        let e115 = -0.02095776249458029f64 * u_transverse_1_1;
-        let e116 = 0.427914083652569f64 * u_transverse_2_1;
-        let e117 = -0.6303680653390209f64 * u_transverse_1_1;
-        let e118 = 1.2289517115184485f64 * u_transverse_2_1;
-        let e119 = -0.12287512779850929f64 * u_transverse_1_1;
-        let e120 = 2.1930604623328405f64 * u_transverse_2_1;
-        let e121 = 0.036662594992691484f64 * u_transverse_1_1;
-        let e122 = 1.6606533107025814f64 * u_transverse_2_1;
-        let e123 = -0.9725325835654763f64 * u_transverse_1_1;
-        let e124 = -0.606399355257492f64 * u_transverse_2_1;
-        let e125 = -0.48491169957470875f64 * u_transverse_1_1;
-        let e126 = 5.112330897897527f64 * u_transverse_2_1;
-        let e127 = -1.3663270896638682f64 * u_transverse_1_1;
-        let e128 = -4.105532369199912f64 * u_transverse_2_1;
-        let e129 = 2.436606690597773f64 * u_transverse_3_1;
-        let e130 = -0.3474535395908443f64 * u_transverse_1_1;
-        let e131 = 0.5156998742944977f64 * u_transverse_2_1;
-        let e132 = 0.02206534324284999f64 * u_transverse_1_1;
-        let e133 = -0.18978275143438433f64 * u_transverse_2_1;
-        let e134 = 1.6506793836517897f64 * u_transverse_3_1;
-        let e135 = -0.03145929677308721f64 * u_transverse_1_1;
-        let e136 = 0.18110522577976196f64 * u_transverse_2_1;
-        let e137 = 0.7837643761120993f64 * u_transverse_3_1;
-        let e138 = 0.5156998742944977f64 * u_transverse_1_1;
-        let e139 = -2.257891556991299f64 * u_transverse_2_1;
-        let e140 = -0.9533523032650891f64 * u_transverse_1_1;
-        let e141 = 1.248968869572194f64 * u_transverse_2_1;
-        let e142 = 6.823616048489865f64 * u_transverse_3_1;
-        let e143 = -0.11058551413094193f64 * u_transverse_1_1;
-        let e144 = -0.05561240195153517f64 * u_transverse_2_1;
-        let e145 = 5.469288492841322f64 * u_transverse_3_1;
-        let e146 = 1.1540465994095037f64 * u_transverse_1_1;
-        let e147 = -4.003830230405639f64 * u_transverse_2_1;
-        let e148 = -5.08364692587631f64 * u_transverse_3_1;
-        let e149 = -1.8341691899417958f64 * u_transverse_1_1;
-        let e150 = 1.6281989909233219f64 * u_transverse_2_1;
-        let e151 = 15.89764478481164f64 * u_transverse_3_1;
-        let e152 = 2.105185239884271f64 * u_transverse_1_1;
-        let e153 = -6.732443575144337f64 * u_transverse_2_1;
-        let e154 = -16.92743014828705f64 * u_transverse_3_1;
-        let e155 = -0.9725325835654763f64 * u_transverse_3_1;
-        let e156 = 4.421910590332587f64 * u_transverse_4_1;
-        let e157 = -0.9533523032650891f64 * u_transverse_2_1;
-        let e158 = 4.021086571938136f64 * u_transverse_4_1;
-        let e159 = -0.29849772042259826f64 * u_transverse_1_1;
-        let e160 = 0.17118319685762393f64 * u_transverse_2_1;
-        let e161 = 0.2878613125672683f64 * u_transverse_3_1;
-        let e162 = 0.04713703469184423f64 * u_transverse_1_1;
-        let e163 = -0.4885579756787765f64 * u_transverse_2_1;
-        let e164 = 0.6438420786546969f64 * u_transverse_3_1;
-        let e165 = 2.1544894978015634f64 * u_transverse_4_1;
-        let e166 = -0.18978275143438433f64 * u_transverse_1_1;
-        let e167 = 1.4071607312853334f64 * u_transverse_4_1;
-        let e168 = 0.17118319685762393f64 * u_transverse_1_1;
-        let e169 = -3.3232144898935436f64 * u_transverse_2_1;
-        let e170 = 3.200352703702071f64 * u_transverse_3_1;
-        let e171 = -0.7567718839821888f64 * u_transverse_1_1;
-        let e172 = 0.1701824620615938f64 * u_transverse_2_1;
-        let e173 = 0.9649586557070831f64 * u_transverse_3_1;
-        let e174 = 10.946968499169433f64 * u_transverse_4_1;
-        let e175 = 0.2878613125672683f64 * u_transverse_1_1;
-        let e176 = 3.200352703702071f64 * u_transverse_2_1;
-        let e177 = -9.910552363665264f64 * u_transverse_3_1;
-        let e178 = 0.09791280294990029f64 * u_transverse_1_1;
-        let e179 = -5.8677613388030885f64 * u_transverse_2_1;
-        let e180 = 5.157476322696694f64 * u_transverse_3_1;
-        let e181 = 32.2034645490362f64 * u_transverse_4_1;
-        let e182 = 0.8912795306854338f64 * u_transverse_1_1;
-        let e183 = 6.046315223950546f64 * u_transverse_2_1;
-        let e184 = -17.34485693756903f64 * u_transverse_3_1;
-        let e185 = -39.19352072954564f64 * u_transverse_4_1;
-        let e186 = -0.48491169957470875f64 * u_transverse_3_1;
-        let e187 = -1.3663270896638682f64 * u_transverse_4_1;
-        let e188 = 7.085734703450809f64 * u_transverse_5_1;
-        let e189 = -0.11058551413094193f64 * u_transverse_2_1;
-        let e190 = 2.105185239884271f64 * u_transverse_4_1;
-        let e191 = 6.994093627414266f64 * u_transverse_5_1;
-        let e192 = -0.7567718839821888f64 * u_transverse_2_1;
-        let e193 = 0.09791280294990029f64 * u_transverse_3_1;
-        let e194 = 5.293015023715037f64 * u_transverse_5_1;
-        let e195 = -0.27876015548521915f64 * u_transverse_1_1;
-        let e196 = 0.23230943090213058f64 * u_transverse_2_1;
-        let e197 = -0.5225487930532129f64 * u_transverse_3_1;
-        let e198 = 1.2089461953819807f64 * u_transverse_4_1;
-        let e199 = 0.18110522577976196f64 * u_transverse_1_1;
-        let e200 = -6.732443575144337f64 * u_transverse_4_1;
-        let e201 = 1.0624958429759843f64 * u_transverse_5_1;
-        let e202 = -0.4885579756787765f64 * u_transverse_1_1;
-        let e203 = -5.8677613388030885f64 * u_transverse_3_1;
-        let e204 = 26.044071568971386f64 * u_transverse_5_1;
-        let e205 = 0.23230943090213058f64 * u_transverse_1_1;
-        let e206 = -2.6319529758049214f64 * u_transverse_2_1;
-        let e207 = -0.1780347162847345f64 * u_transverse_3_1;
-        let e208 = 3.640494342751284f64 * u_transverse_4_1;
-        let e209 = 0.6438420786546969f64 * u_transverse_1_1;
-        let e210 = 0.9649586557070831f64 * u_transverse_2_1;
-        let e211 = -24.90161462071778f64 * u_transverse_5_1;
-        let e212 = -0.5225487930532129f64 * u_transverse_1_1;
-        let e213 = -0.1780347162847345f64 * u_transverse_2_1;
-        let e214 = -12.31082931032038f64 * u_transverse_3_1;
-        let e215 = 10.273969922426279f64 * u_transverse_4_1;
-        let e216 = 1.2089461953819807f64 * u_transverse_1_1;
-        let e217 = 3.640494342751284f64 * u_transverse_2_1;
-        let e218 = 10.273969922426279f64 * u_transverse_3_1;
-        let e219 = -34.474466761344075f64 * u_transverse_4_1;
-        out.fill(0.0);
-        out[3] = 2.189530451181641f64 * omega;
-        out[4] = 0.625323633072994f64 * omega;
-        out[5] = 0.1318178265310811f64 * omega;
-        out[6] = 0.09596245060040345f64 * omega;
-        out[7] = 0.04513864906603253f64 * omega;
-        out[11] = -0.6333697856809487f64 * omega;
-        out[12] = 1.9765268990162759f64 * omega;
-        out[13] = 0.9066684830263262f64 * omega;
-        out[14] = 0.14890254426731517f64 * omega;
-        out[15] = 0.20563150276913922f64 * omega;
-        out[19] = 0.09759121496513565f64 * omega;
-        out[20] = -0.9106963577886135f64 * omega;
-        out[21] = 1.8199425952782933f64 * omega;
-        out[22] = 0.9726069613306532f64 * omega;
-        out[23] = 0.12470941806718457f64 * omega;
-        out[24] = 0.5668155345431181f64 * u_transverse_1_1
-            - 0.26351929309297895f64 * u_transverse_2_1
-            - 0.41668941355717315f64 * u_transverse_3_1
-            - 0.2785509583907065f64 * u_transverse_4_1
-            - 0.23499033862072646f64 * u_transverse_5_1 - 2.189530451181641f64 * omega;
-        out[25] = 0.5621149988089047f64 * u_transverse_2_1
-            + 0.06465844969358722f64 * u_transverse_3_1
-            - 0.15677993205084909f64 * u_transverse_4_1
-            - 0.06051615590719438f64 * u_transverse_5_1 + 0.6333697856809487f64 * omega
-            - 0.22427437019564067f64 * u_transverse_1_1;
-        out[26] = 0.5025071783855071f64 * u_transverse_3_1
-            - 0.31847036761609665f64 * u_transverse_2_1
-            + 0.11536181080297311f64 * u_transverse_4_1
-            - 0.1270517984941444f64 * u_transverse_5_1 - 0.09759121496513565f64 * omega
-            + 0.04391943577498808f64 * u_transverse_1_1;
-        out[27] = q_transverse_1_1
-            * (0.18148718918345322f64 * u_transverse_2_1
-                + 0.1343717087243697f64 * u_transverse_3_1
-                + 0.08512974108192319f64 * u_transverse_4_1
-                + 0.07216671965759273f64 * u_transverse_5_1
-                - 0.2319972424749053f64 * u_transverse_1_1)
-            + q_transverse_2_1 * (e0 + e1 + e2 + e3 + e100)
-            + q_transverse_3_1 * (e4 + e5 + e6 + e7 + e101)
-            + q_transverse_4_1 * (e8 + e9 + e10 + e11 + e102)
-            + q_transverse_5_1 * (e12 + e13 + e14 + e15 + e103);
-        out[28] = q_transverse_1_1
-            * (e0 + e1 + e2 + e3 + e100 - 0.5183594870635262f64 * omega)
-            + q_transverse_2_1
-                * (e16 + 0.4339521907000587f64 * u_transverse_3_1
-                    + 0.5544787509721234f64 * u_transverse_4_1
-                    + 0.427914083652569f64 * u_transverse_5_1
-                    + 3.9042442878699712f64 * omega
-                    - 1.2705295435902098f64 * u_transverse_1_1)
-            + q_transverse_3_1
-                * (e17 + e18 + e19 + e20 + 0.18782686382214323f64 * omega + e104)
-            + q_transverse_4_1
-                * (e21 + e22 + e23 + e24 - 1.784741462213022f64 * omega + e105)
-            + q_transverse_5_1
-                * (e25 + e26 + e27 + e28 - 1.0158755443408005f64 * omega + e106);
-        out[29] = q_transverse_1_1
-            * (e4 + e5 + e6 + e7 + e101 - 0.5261473857310944f64 * omega)
-            + q_transverse_2_1
-                * (e17 + e18 + e19 + e20 + e104 - 0.10402304393300088f64 * omega)
-            + q_transverse_3_1
-                * (2.436606690597773f64 * u_transverse_2_1 + e29
-                    + 1.6506793836517897f64 * u_transverse_4_1
-                    + 0.7837643761120993f64 * u_transverse_5_1
-                    + 11.855873235509414f64 * omega
-                    - 3.376259894229498f64 * u_transverse_1_1)
-            + q_transverse_4_1
-                * (e30 + e31 + e32 + e33 + 1.8538299230086044f64 * omega + e107)
-            + q_transverse_5_1
-                * (e34 + e35 + e36 + e37 - 4.2760134583307945f64 * omega + e108);
-        out[30] = q_transverse_1_1
-            * (e8 + e9 + e10 + e11 + e102 - 0.3457679040524761f64 * omega)
-            + q_transverse_2_1
-                * (e21 + e22 + e23 + e24 + e105 - 2.0190476322103454f64 * omega)
-            + q_transverse_3_1
-                * (e30 + e31 + e32 + e33 + e107 + 1.6877274638642705f64 * omega)
-            + q_transverse_4_1
-                * (4.421910590332587f64 * u_transverse_2_1
-                    + 4.021086571938136f64 * u_transverse_3_1 + e38
-                    + 2.1544894978015634f64 * u_transverse_5_1
-                    + 24.488102626879712f64 * omega
-                    - 6.701664801089838f64 * u_transverse_1_1)
-            + q_transverse_5_1
-                * (e39 + e40 + e41 + e42 + 4.904964666627671f64 * omega + e109);
-        out[31] = q_transverse_1_1
-            * (e12 + e13 + e14 + e15 + e103 - 0.2887768703445498f64 * omega)
-            + q_transverse_2_1
-                * (e25 + e26 + e27 + e28 + e106 - 1.1756476711597041f64 * omega)
-            + q_transverse_3_1
-                * (e34 + e35 + e36 + e37 + e108 - 4.403585207603969f64 * omega)
-            + q_transverse_4_1
-                * (e39 + e40 + e41 + e42 + e109 + 4.7878260426194235f64 * omega)
-            + q_transverse_5_1
-                * (7.085734703450809f64 * u_transverse_2_1
-                    + 6.994093627414266f64 * u_transverse_3_1
-                    + 5.293015023715037f64 * u_transverse_4_1 + e43
-                    + 41.62955760619102f64 * omega
-                    - 11.20844712634908f64 * u_transverse_1_1);
-        out[32] = 0.28765878413358403f64 * u_transverse_3_1
-            - 1.4701300657394352f64 * u_transverse_4_1
-            - 0.9833415700507256f64 * u_transverse_5_1 - 0.625323633072994f64 * omega
-            - 0.26351929309297895f64 * u_transverse_1_1
-            + 3.043799477829301f64 * u_transverse_2_1;
-        out[33] = 1.2626972230983033f64 * u_transverse_3_1
-            + 0.5042759968853758f64 * u_transverse_4_1
-            - 0.5527262798334712f64 * u_transverse_5_1 - 1.9765268990162759f64 * omega
-            + 0.5621149988089047f64 * u_transverse_1_1
-            - 1.2014283876946654f64 * u_transverse_2_1;
-        out[34] = 1.0437405926073937f64 * u_transverse_4_1
-            - 0.8366785940015256f64 * u_transverse_3_1
-            + 0.5418848380831732f64 * u_transverse_5_1 + 0.9106963577886135f64 * omega
-            - 0.31847036761609665f64 * u_transverse_1_1
-            + 0.8539820717302066f64 * u_transverse_2_1;
-        out[35] = q_transverse_1_1
-            * (0.12027326009329894f64 * u_transverse_3_1
-                + 0.5311756201119032f64 * u_transverse_4_1
-                + 0.28546763964507776f64 * u_transverse_5_1 + e100
-                + 0.5183594870635262f64 * omega
-                - 1.2705295435902098f64 * u_transverse_2_1)
-            + q_transverse_2_1
-                * (e16 + e44 + e45 + e46 - 3.9042442878699712f64 * omega + e110)
-            + q_transverse_3_1
-                * (e18 + e50 + e51 - 0.18782686382214323f64 * omega + e111 + e112)
-            + q_transverse_4_1
-                * (e23 + e55 + e56 + 1.784741462213022f64 * omega + e113 + e114)
-            + q_transverse_5_1
-                * (e28 + e59 + e60 + 1.0158755443408005f64 * omega + e115 + e116);
-        out[36] = q_transverse_1_1 * (e16 + e44 + e45 + e46 + e110)
-            + q_transverse_2_1
-                * (1.2289517115184485f64 * u_transverse_3_1
-                    + 2.1930604623328405f64 * u_transverse_4_1
-                    + 1.6606533107025814f64 * u_transverse_5_1
-                    + 1.1199788641368331f64 * u_transverse_1_1
-                    - 7.304240553897384f64 * u_transverse_2_1)
-            + q_transverse_3_1 * (e62 + e63 + e64 + e117 + e118)
-            + q_transverse_4_1 * (e68 + e69 + e70 + e119 + e120)
-            + q_transverse_5_1 * (e74 + e75 + e76 + e121 + e122);
-        out[37] = q_transverse_1_1
-            * (e18 + e50 + e51 + e111 + e112 - 0.2918499077551441f64 * omega)
-            + q_transverse_2_1
-                * (e62 + e63 + e64 + e117 + e118 + 1.4058114887851285f64 * omega)
-            + q_transverse_3_1
-                * (e80 + 6.823616048489865f64 * u_transverse_4_1
-                    + 5.469288492841322f64 * u_transverse_5_1
-                    + 0.6771114396697264f64 * omega
-                    + 2.436606690597773f64 * u_transverse_1_1
-                    - 18.65879385102552f64 * u_transverse_2_1)
-            + q_transverse_4_1
-                * (e71 + e81 + e82 + 3.1021508800066098f64 * omega + e123 + e124)
-            + q_transverse_5_1
-                * (e78 + e86 + e87 - 0.2450963928857618f64 * omega + e125 + e126);
-        out[38] = q_transverse_1_1
-            * (e23 + e55 + e56 + e113 + e114 - 0.23430616999732345f64 * omega)
-            + q_transverse_2_1
-                * (e68 + e69 + e70 + e119 + e120 - 0.6409283258402418f64 * omega)
-            + q_transverse_3_1
-                * (e71 + e81 + e82 + e123 + e124 + 4.0266566069767435f64 * omega)
-            + q_transverse_4_1
-                * (1.4071607312853334f64 * u_transverse_3_1 + e91
-                    + 10.946968499169433f64 * u_transverse_5_1
-                    + 2.284951569111067f64 * omega
-                    + 4.421910590332587f64 * u_transverse_1_1
-                    - 36.72975284679154f64 * u_transverse_2_1)
-            + q_transverse_5_1
-                * (e79 + e93 + e94 + 7.298658459270488f64 * omega + e127 + e128);
-        out[39] = q_transverse_1_1
-            * (e28 + e59 + e60 + e115 + e116 - 0.15977212681890368f64 * omega)
-            + q_transverse_2_1
-                * (e74 + e75 + e76 + e121 + e122 - 1.0207281488758717f64 * omega)
-            + q_transverse_3_1
-                * (e78 + e86 + e87 + e125 + e126 - 0.6773101175183882f64 * omega)
-            + q_transverse_4_1
-                * (e79 + e93 + e94 + e127 + e128 + 8.001360794017277f64 * omega)
-            + q_transverse_5_1
-                * (1.0624958429759843f64 * u_transverse_3_1
-                    + 26.044071568971386f64 * u_transverse_4_1 + e97
-                    + 4.630192108716729f64 * omega
-                    + 7.085734703450809f64 * u_transverse_1_1
-                    - 61.19382610174309f64 * u_transverse_2_1);
-        out[40] = 2.018266188864084f64 * u_transverse_4_1
-            - 3.0329381699387605f64 * u_transverse_5_1 - 0.1318178265310811f64 * omega
-            - 0.41668941355717315f64 * u_transverse_1_1
-            + 0.28765878413358403f64 * u_transverse_2_1
-            + 8.57625190505011f64 * u_transverse_3_1;
-        out[41] = 2.5877165658052266f64 * u_transverse_4_1
-            + 1.4717289316716058f64 * u_transverse_5_1 - 0.9066684830263262f64 * omega
-            + 0.06465844969358722f64 * u_transverse_1_1
-            + 1.2626972230983033f64 * u_transverse_2_1
-            - 2.2988037230054768f64 * u_transverse_3_1;
-        out[42] = 2.010353633322168f64 * u_transverse_5_1
-            - 1.5516445423547842f64 * u_transverse_4_1 - 1.8199425952782933f64 * omega
-            + 0.5025071783855071f64 * u_transverse_1_1
-            - 0.8366785940015256f64 * u_transverse_2_1
-            + 0.7530172566762086f64 * u_transverse_3_1;
-        out[43] = q_transverse_1_1
-            * (1.1747216928686617f64 * u_transverse_5_1
-                - 0.2773967678517935f64 * u_transverse_4_1 + e101
-                + 0.5261473857310944f64 * omega
-                + 0.12027326009329894f64 * u_transverse_2_1
-                - 3.376259894229498f64 * u_transverse_3_1)
-            + q_transverse_2_1
-                * (e17 + e47 + e48 + e111 + 0.10402304393300088f64 * omega + e129)
-            + q_transverse_3_1
-                * (e29 + e52 + e53 - 11.855873235509414f64 * omega + e130 + e131)
-            + q_transverse_4_1
-                * (e32 + e57 - 1.8538299230086044f64 * omega + e132 + e133 + e134)
-            + q_transverse_5_1
-                * (e37 + e61 + 4.2760134583307945f64 * omega + e135 + e136 + e137);
-        out[44] = q_transverse_1_1
-            * (e17 + e47 + e48 + e111 + e129 + 0.2918499077551441f64 * omega)
-            + q_transverse_2_1
-                * (5.112330897897527f64 * u_transverse_5_1
-                    - 0.606399355257492f64 * u_transverse_4_1 + e118
-                    - 1.4058114887851285f64 * omega
-                    + 0.4339521907000587f64 * u_transverse_1_1
-                    - 18.65879385102552f64 * u_transverse_3_1)
-            + q_transverse_3_1
-                * (e65 + e66 + e80 - 0.6771114396697264f64 * omega + e138 + e139)
-            + q_transverse_4_1
-                * (e71 + e72 - 3.1021508800066098f64 * omega + e140 + e141 + e142)
-            + q_transverse_5_1
-                * (e77 + e78 + 0.2450963928857618f64 * omega + e143 + e144 + e145);
-        out[45] = q_transverse_1_1 * (e29 + e52 + e53 + e130 + e131)
-            + q_transverse_2_1 * (e65 + e66 + e80 + e138 + e139)
-            + q_transverse_3_1
-                * (15.89764478481164f64 * u_transverse_5_1
-                    - 5.08364692587631f64 * u_transverse_4_1
-                    + 1.852589532669994f64 * u_transverse_1_1
-                    + 1.4974800862427493f64 * u_transverse_2_1
-                    - 50.46088898939662f64 * u_transverse_3_1)
-            + q_transverse_4_1 * (e83 + e84 + e146 + e147 + e148)
-            + q_transverse_5_1 * (e88 + e89 + e149 + e150 + e151);
-        out[46] = q_transverse_1_1
-            * (e32 + e57 + e132 + e133 + e134 - 0.16610245914433389f64 * omega)
-            + q_transverse_2_1
-                * (e71 + e72 + e140 + e141 + e142 + 0.9245057269701336f64 * omega)
-            + q_transverse_3_1
-                * (e83 + e84 + e146 + e147 + e148 - 0.2252266881484669f64 * omega)
-            + q_transverse_4_1
-                * (e92 + 32.2034645490362f64 * u_transverse_5_1
-                    + 0.5625551343984286f64 * omega
-                    + 4.021086571938136f64 * u_transverse_1_1
-                    + 1.4071607312853334f64 * u_transverse_2_1
-                    - 99.76126518710181f64 * u_transverse_3_1)
-            + q_transverse_5_1
-                * (e90 + e95 + 0.436115517727028f64 * omega + e152 + e153 + e154);
-        out[47] = q_transverse_1_1
-            * (e37 + e61 + e135 + e136 + e137 - 0.12757174927317477f64 * omega)
-            + q_transverse_2_1
-                * (e77 + e78 + e143 + e144 + e145 - 0.4322137246326264f64 * omega)
-            + q_transverse_3_1
-                * (e88 + e89 + e149 + e150 + e151 + 2.587605774323588f64 * omega)
-            + q_transverse_4_1
-                * (e90 + e95 + e152 + e153 + e154 + 0.1101105726815827f64 * omega)
-            + q_transverse_5_1
-                * (e98 - 24.90161462071778f64 * u_transverse_4_1
-                    + 1.3097900697677551f64 * omega
-                    + 6.994093627414266f64 * u_transverse_1_1
-                    + 1.0624958429759843f64 * u_transverse_2_1
-                    - 167.0682857508104f64 * u_transverse_3_1);
-        out[48] = 4.916793888699481f64 * u_transverse_5_1
-            - 0.09596245060040345f64 * omega - 0.2785509583907065f64 * u_transverse_1_1
-            - 1.4701300657394352f64 * u_transverse_2_1
-            + 2.018266188864084f64 * u_transverse_3_1
-            + 17.467827769348443f64 * u_transverse_4_1;
-        out[49] = 4.567347527609866f64 * u_transverse_5_1
-            - 0.14890254426731517f64 * omega - 0.15677993205084909f64 * u_transverse_1_1
-            + 0.5042759968853758f64 * u_transverse_2_1
-            + 2.5877165658052266f64 * u_transverse_3_1
-            - 3.656402941576373f64 * u_transverse_4_1;
-        out[50] = 0.11536181080297311f64 * u_transverse_1_1
-            - 2.30835618591548f64 * u_transverse_5_1 - 0.9726069613306532f64 * omega
-            + 1.0437405926073937f64 * u_transverse_2_1
-            - 1.5516445423547842f64 * u_transverse_3_1
-            + 0.8698814137335897f64 * u_transverse_4_1;
-        out[51] = q_transverse_1_1
-            * (e102 - 0.9912975979543103f64 * u_transverse_5_1
-                + 0.3457679040524761f64 * omega
-                + 0.5311756201119032f64 * u_transverse_2_1
-                - 0.2773967678517935f64 * u_transverse_3_1
-                - 6.701664801089838f64 * u_transverse_4_1)
-            + q_transverse_2_1
-                * (e21 + e49 + e113 + 2.0190476322103454f64 * omega + e155 + e156)
-            + q_transverse_3_1
-                * (e31 + e54 + e132 - 1.6877274638642705f64 * omega + e157 + e158)
-            + q_transverse_4_1
-                * (e38 + e58 - 24.488102626879712f64 * omega + e159 + e160 + e161)
-            + q_transverse_5_1
-                * (e42 - 4.904964666627671f64 * omega + e162 + e163 + e164 + e165);
-        out[52] = q_transverse_1_1
-            * (e21 + e49 + e113 + e155 + e156 + 0.23430616999732345f64 * omega)
-            + q_transverse_2_1
-                * (e120 - 4.105532369199912f64 * u_transverse_5_1
-                    + 0.6409283258402418f64 * omega
-                    + 0.5544787509721234f64 * u_transverse_1_1
-                    - 0.606399355257492f64 * u_transverse_3_1
-                    - 36.72975284679154f64 * u_transverse_4_1)
-            + q_transverse_3_1
-                * (e67 + e81 + e141 - 4.0266566069767435f64 * omega + e166 + e167)
-            + q_transverse_4_1
-                * (e73 + e91 - 2.284951569111067f64 * omega + e168 + e169 + e170)
-            + q_transverse_5_1
-                * (e79 - 7.298658459270488f64 * omega + e171 + e172 + e173 + e174);
-        out[53] = q_transverse_1_1
-            * (e31 + e54 + e132 + e157 + e158 + 0.16610245914433389f64 * omega)
-            + q_transverse_2_1
-                * (e67 + e81 + e141 + e166 + e167 - 0.9245057269701336f64 * omega)
-            + q_transverse_3_1
-                * (e148 - 16.92743014828705f64 * u_transverse_5_1
-                    + 0.2252266881484669f64 * omega
-                    + 1.6506793836517897f64 * u_transverse_1_1
-                    + 6.823616048489865f64 * u_transverse_2_1
-                    - 99.76126518710181f64 * u_transverse_4_1)
-            + q_transverse_4_1
-                * (e85 + e92 - 0.5625551343984286f64 * omega + e175 + e176 + e177)
-            + q_transverse_5_1
-                * (e90 - 0.436115517727028f64 * omega + e178 + e179 + e180 + e181);
-        out[54] = q_transverse_1_1 * (e38 + e58 + e159 + e160 + e161)
-            + q_transverse_2_1 * (e73 + e91 + e168 + e169 + e170)
-            + q_transverse_3_1 * (e85 + e92 + e175 + e176 + e177)
-            + q_transverse_4_1
-                * (3.2228684539138492f64 * u_transverse_1_1
-                    - 39.19352072954564f64 * u_transverse_5_1
-                    + 15.112833326351813f64 * u_transverse_2_1
-                    - 13.323024391361596f64 * u_transverse_3_1
-                    - 200.6160846411861f64 * u_transverse_4_1)
-            + q_transverse_5_1 * (e96 + e182 + e183 + e184 + e185);
-        out[55] = q_transverse_1_1
-            * (e42 + e162 + e163 + e164 + e165 - 0.11713862400824746f64 * omega)
-            + q_transverse_2_1
-                * (e79 + e171 + e172 + e173 + e174 + 0.7027023347467876f64 * omega)
-            + q_transverse_3_1
-                * (e90 + e178 + e179 + e180 + e181 - 0.3260049450454453f64 * omega)
-            + q_transverse_4_1
-                * (e96 + e182 + e183 + e184 + e185 + 0.36312070332217283f64 * omega)
-            + q_transverse_5_1
-                * (e99 + 0.1476936037320643f64 * omega
-                    + 5.293015023715037f64 * u_transverse_1_1
-                    + 26.044071568971386f64 * u_transverse_2_1
-                    - 24.90161462071778f64 * u_transverse_3_1
-                    - 335.57112180778427f64 * u_transverse_4_1);
-        out[56] = 4.916793888699481f64 * u_transverse_4_1
-            - 0.04513864906603253f64 * omega - 0.23499033862072646f64 * u_transverse_1_1
-            - 0.9833415700507256f64 * u_transverse_2_1
-            - 3.0329381699387605f64 * u_transverse_3_1
-            + 29.577576722506052f64 * u_transverse_5_1;
-        out[57] = 1.4717289316716058f64 * u_transverse_3_1
-            - 0.20563150276913922f64 * omega - 0.06051615590719438f64 * u_transverse_1_1
-            - 0.5527262798334712f64 * u_transverse_2_1
-            + 4.567347527609866f64 * u_transverse_4_1
-            - 5.359767692664358f64 * u_transverse_5_1;
-        out[58] = 0.5418848380831732f64 * u_transverse_2_1
-            - 0.12470941806718457f64 * omega - 0.1270517984941444f64 * u_transverse_1_1
-            + 2.010353633322168f64 * u_transverse_3_1
-            - 2.30835618591548f64 * u_transverse_4_1
-            + 1.1685026033699957f64 * u_transverse_5_1;
-        out[59] = q_transverse_1_1
-            * (e103 + 0.2887768703445498f64 * omega
-                + 0.28546763964507776f64 * u_transverse_2_1
-                + 1.1747216928686617f64 * u_transverse_3_1
-                - 0.9912975979543103f64 * u_transverse_4_1
-                - 11.20844712634908f64 * u_transverse_5_1)
-            + q_transverse_2_1
-                * (e25 + e115 + 1.1756476711597041f64 * omega + e186 + e187 + e188)
-            + q_transverse_3_1
-                * (e35 + e135 + 4.403585207603969f64 * omega + e189 + e190 + e191)
-            + q_transverse_4_1
-                * (e41 + e162 - 4.7878260426194235f64 * omega + e192 + e193 + e194)
-            + q_transverse_5_1
-                * (e43 - 41.62955760619102f64 * omega + e195 + e196 + e197 + e198);
-        out[60] = q_transverse_1_1
-            * (e25 + e115 + e186 + e187 + e188 + 0.15977212681890368f64 * omega)
-            + q_transverse_2_1
-                * (e122 + 1.0207281488758717f64 * omega
-                    + 0.427914083652569f64 * u_transverse_1_1
-                    + 5.112330897897527f64 * u_transverse_3_1
-                    - 4.105532369199912f64 * u_transverse_4_1
-                    - 61.19382610174309f64 * u_transverse_5_1)
-            + q_transverse_3_1
-                * (e86 + e144 + 0.6773101175183882f64 * omega + e199 + e200 + e201)
-            + q_transverse_4_1
-                * (e94 + e172 - 8.001360794017277f64 * omega + e202 + e203 + e204)
-            + q_transverse_5_1
-                * (e97 - 4.630192108716729f64 * omega + e205 + e206 + e207 + e208);
-        out[61] = q_transverse_1_1
-            * (e35 + e135 + e189 + e190 + e191 + 0.12757174927317477f64 * omega)
-            + q_transverse_2_1
-                * (e86 + e144 + e199 + e200 + e201 + 0.4322137246326264f64 * omega)
-            + q_transverse_3_1
-                * (e151 - 2.587605774323588f64 * omega
-                    + 0.7837643761120993f64 * u_transverse_1_1
-                    + 5.469288492841322f64 * u_transverse_2_1
-                    - 16.92743014828705f64 * u_transverse_4_1
-                    - 167.0682857508104f64 * u_transverse_5_1)
-            + q_transverse_4_1
-                * (e95 + e180 - 0.1101105726815827f64 * omega + e209 + e210 + e211)
-            + q_transverse_5_1
-                * (e98 - 1.3097900697677551f64 * omega + e212 + e213 + e214 + e215);
-        out[62] = q_transverse_1_1
-            * (e41 + e162 + e192 + e193 + e194 + 0.11713862400824746f64 * omega)
-            + q_transverse_2_1
-                * (e94 + e172 + e202 + e203 + e204 - 0.7027023347467876f64 * omega)
-            + q_transverse_3_1
-                * (e95 + e180 + e209 + e210 + e211 + 0.3260049450454453f64 * omega)
-            + q_transverse_4_1
-                * (e185 - 0.36312070332217283f64 * omega
-                    + 2.1544894978015634f64 * u_transverse_1_1
-                    + 10.946968499169433f64 * u_transverse_2_1
-                    + 32.2034645490362f64 * u_transverse_3_1
-                    - 335.57112180778427f64 * u_transverse_5_1)
-            + q_transverse_5_1
-                * (e99 - 0.1476936037320643f64 * omega + e216 + e217 + e218 + e219);
-        out[63] = q_transverse_1_1 * (e43 + e195 + e196 + e197 + e198)
-            + q_transverse_2_1 * (e97 + e205 + e206 + e207 + e208)
-            + q_transverse_3_1 * (e98 + e212 + e213 + e214 + e215)
-            + q_transverse_4_1 * (e99 + e216 + e217 + e218 + e219)
-            + q_transverse_5_1
-                * (3.804046058221992f64 * u_transverse_1_1
-                    + 18.166892644217874f64 * u_transverse_2_1
-                    + 56.098476393256064f64 * u_transverse_3_1
-                    - 70.1109854389061f64 * u_transverse_4_1
-                    - 565.4992258390924f64 * u_transverse_5_1);
-    }
-    fn mass_v_dq(&self, _t: f64, q: &[f64], v: &[f64], out: &mut [f64]) {
         let q = &q[..8];
         let v = &v[..8];
         let out = &mut out[..64];
@@ -8342,7 +5703,7 @@ impl kanegen_runtime::Model for Model {
     }
     fn evaluate_all(
         &self,
-        t: f64,
+        hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
         m: &mut [f64],
@@ -8356,7 +5717,8 @@ impl kanegen_runtime::Model for Model {
         let f = &mut f[..8];
         let dq = &mut dq[..64];
         let du = &mut du[..64];
-        let (omega, omega_dot) = spin_law(t);
+        let omega = hub.omega;
+        let omega_dot = hub.omega_dot;
         let q_stretch_x_1_1 = q[0];
         let u_stretch_x_1_1 = u[0];
         let q_stretch_x_2_1 = q[1];
@@ -11025,33 +8387,950 @@ impl kanegen_runtime::Model for Model {
                     - 70.1109854389061f64 * u_transverse_4_1
                     - 565.4992258390924f64 * u_transverse_5_1);
     }
-    fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
-        outputs_at(spin_law(t), spin_angle(t), q, u)
-    }
-    fn outputs_at_spin(
+    fn outputs(
         &self,
-        spin: (f64, f64),
-        theta: f64,
+        hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
-    ) -> Option<kanegen_runtime::Outputs> {
-        Some(outputs_at(spin, theta, q, u))
+    ) -> kanegen_runtime::Outputs {
+        let q = &q[..8];
+        let u = &u[..8];
+        let mut out = [0.0f64; 3];
+        let omega = hub.omega;
+        let q_stretch_x_1_1 = q[0];
+        let u_stretch_x_1_1 = u[0];
+        let q_stretch_x_2_1 = q[1];
+        let u_stretch_x_2_1 = u[1];
+        let q_stretch_x_3_1 = q[2];
+        let u_stretch_x_3_1 = u[2];
+        let q_transverse_1_1 = q[3];
+        let u_transverse_1_1 = u[3];
+        let q_transverse_2_1 = q[4];
+        let u_transverse_2_1 = u[4];
+        let q_transverse_3_1 = q[5];
+        let u_transverse_3_1 = u[5];
+        let q_transverse_4_1 = q[6];
+        let u_transverse_4_1 = u[6];
+        let q_transverse_5_1 = q[7];
+        let u_transverse_5_1 = u[7];
+        let e0 = q_transverse_5_1 * q_transverse_5_1;
+        let e1 = -0.5599894320684166f64 * q_transverse_2_1;
+        let e2 = -0.926294766334997f64 * q_transverse_3_1;
+        let e3 = -1.6114342269569246f64 * q_transverse_4_1;
+        let e4 = -0.7487400431213747f64 * q_transverse_3_1;
+        let e5 = -7.556416663175907f64 * q_transverse_4_1;
+        let e6 = 6.661512195680798f64 * q_transverse_4_1;
+        let e7 = u_transverse_5_1 * u_transverse_5_1;
+        let e8 = q_transverse_1_1
+            * (q_transverse_1_1
+                * (0.28059589073975577f64 * u_transverse_2_1
+                    - 0.21533693499733358f64 * u_transverse_1_1
+                    + 0.2655965083500487f64 * u_transverse_3_1
+                    + 0.1733246563836948f64 * u_transverse_4_1
+                    + 0.14452215962565162f64 * u_transverse_5_1)
+                + q_transverse_2_1
+                    * (0.04283229441598537f64 * u_transverse_1_1
+                        - 2.3446067649574776f64 * u_transverse_2_1
+                        + 0.25993732805402336f64 * u_transverse_3_1
+                        + 1.1407669450708429f64 * u_transverse_4_1
+                        + 0.6711979286472991f64 * u_transverse_5_1)
+                + q_transverse_3_1
+                    * (0.005045630969003018f64 * u_transverse_1_1
+                        - 0.03191257970112077f64 * u_transverse_2_1
+                        - 6.327038239454488f64 * u_transverse_3_1
+                        - 0.6853081099859215f64 * u_transverse_4_1
+                        + 2.286201482307301f64 * u_transverse_5_1)
+                + q_transverse_4_1
+                    * (8.814087149134811e-4f64 * u_transverse_1_1
+                        + 0.9064607750735193f64 * u_transverse_2_1
+                        - 0.8514105691302554f64 * u_transverse_3_1
+                        - 12.645261105334223f64 * u_transverse_4_1
+                        - 2.2526749037823683f64 * u_transverse_5_1)
+                + q_transverse_5_1
+                    * (2.674489067534643e-4f64 * u_transverse_1_1
+                        + 0.5114258018283955f64 * u_transverse_2_1
+                        + 2.158629733034126f64 * u_transverse_3_1
+                        - 2.369813527790616f64 * u_transverse_4_1
+                        - 21.21694047690246f64 * u_transverse_5_1)
+                + 1.0947652255908205f64 * u_stretch_x_1_1
+                - 0.31668489284047435f64 * u_stretch_x_2_1
+                + 0.048795607482567824f64 * u_stretch_x_3_1);
+        let e9 = q_transverse_2_1
+            * (q_transverse_2_1
+                * (0.7798187614562468f64 * u_transverse_1_1
+                    + 0.21533693499733414f64 * u_transverse_2_1
+                    - 0.9317452390468761f64 * u_transverse_3_1
+                    + 0.3548075889505851f64 * u_transverse_4_1
+                    + 0.5282874549118869f64 * u_transverse_5_1)
+                + q_transverse_3_1
+                    * (0.15591428412102246f64 * u_transverse_1_1
+                        - 0.4576789893086236f64 * u_transverse_2_1
+                        + 0.08262773563742334f64 * u_transverse_3_1
+                        - 3.0008044477858786f64 * u_transverse_4_1
+                        + 0.6361079599923327f64 * u_transverse_5_1)
+                + q_transverse_4_1
+                    * (0.06868685206092832f64 * u_transverse_2_1
+                        - 0.8782806871395027f64 * u_transverse_1_1
+                        - 2.076298720815745f64 * u_transverse_3_1
+                        - 0.7274587977875427f64 * u_transverse_4_1
+                        - 4.920445524791752f64 * u_transverse_5_1)
+                + q_transverse_5_1
+                    * (0.0358467609479021f64 * u_transverse_2_1
+                        - 0.504449742512405f64 * u_transverse_1_1
+                        + 0.2038942353597062f64 * u_transverse_3_1
+                        - 4.217743190044963f64 * u_transverse_4_1
+                        - 1.9036615769702236f64 * u_transverse_5_1)
+                + 0.312661816536497f64 * u_stretch_x_1_1
+                + 0.9882634495081379f64 * u_stretch_x_2_1
+                - 0.45534817889430673f64 * u_stretch_x_3_1);
+        let e10 = q_transverse_3_1
+            * (q_transverse_3_1
+                * (2.7644174980274627f64 * u_transverse_1_1
+                    + 0.3798695876535749f64 * u_transverse_2_1
+                    - 0.21533693499733358f64 * u_transverse_3_1
+                    + 0.26983592716374183f64 * u_transverse_4_1
+                    - 1.6135060262776049f64 * u_transverse_5_1)
+                + q_transverse_4_1
+                    * (1.002419353878349f64 * u_transverse_1_1
+                        + 1.025852159190865f64 * u_transverse_2_1
+                        + 0.3144451661790168f64 * u_transverse_3_1
+                        - 0.6767264261290992f64 * u_transverse_4_1
+                        + 0.4021345549881979f64 * u_transverse_5_1)
+                + q_transverse_5_1
+                    * (0.07612960994275256f64 * u_transverse_4_1
+                        - 2.1173837252966683f64 * u_transverse_1_1
+                        - 0.04120215752605562f64 * u_transverse_2_1
+                        - 0.6394062782316219f64 * u_transverse_3_1
+                        - 1.0471273206061968f64 * u_transverse_5_1)
+                + 0.06590891326554055f64 * u_stretch_x_1_1
+                + 0.4533342415131631f64 * u_stretch_x_2_1
+                + 0.9099712976391466f64 * u_stretch_x_3_1);
+        let e11 = q_transverse_4_1
+            * (q_transverse_4_1
+                * (5.921420760772745f64 * u_transverse_1_1
+                    + 0.778746385661762f64 * u_transverse_2_1
+                    - 0.057085645865335266f64 * u_transverse_3_1
+                    + 0.21533693499733428f64 * u_transverse_4_1
+                    - 0.3629835518511989f64 * u_transverse_5_1)
+                + q_transverse_5_1
+                    * (2.535151138837055f64 * u_transverse_1_1
+                        + 3.080915269225524f64 * u_transverse_2_1
+                        + 0.5122451276697806f64 * u_transverse_3_1
+                        - 0.362846400380225f64 * u_transverse_4_1
+                        + 0.35324593907945995f64 * u_transverse_5_1)
+                + 0.04798122530020173f64 * u_stretch_x_1_1
+                + 0.07445127213365758f64 * u_stretch_x_2_1
+                + 0.4863034806653266f64 * u_stretch_x_3_1);
+        let e12 = q_transverse_5_1
+            * (q_transverse_5_1
+                * (10.20630856464428f64 * u_transverse_1_1
+                    + 1.3632652658732525f64 * u_transverse_2_1
+                    + 0.1313313745807792f64 * u_transverse_3_1
+                    + 0.2504697714057621f64 * u_transverse_4_1
+                    - 0.2153369349973341f64 * u_transverse_5_1)
+                + 0.022569324533016265f64 * u_stretch_x_1_1
+                + 0.10281575138456961f64 * u_stretch_x_2_1
+                + 0.06235470903359228f64 * u_stretch_x_3_1);
+        let e13 = q_stretch_x_1_1
+            * (-1.0947652255908205f64 * u_transverse_1_1
+                - 0.312661816536497f64 * u_transverse_2_1
+                - 0.06590891326554055f64 * u_transverse_3_1
+                - 0.04798122530020173f64 * u_transverse_4_1
+                - 0.022569324533016265f64 * u_transverse_5_1);
+        let e14 = q_stretch_x_2_1
+            * (0.31668489284047435f64 * u_transverse_1_1
+                - 0.9882634495081379f64 * u_transverse_2_1
+                - 0.4533342415131631f64 * u_transverse_3_1
+                - 0.07445127213365758f64 * u_transverse_4_1
+                - 0.10281575138456961f64 * u_transverse_5_1);
+        let e15 = q_stretch_x_3_1
+            * (0.45534817889430673f64 * u_transverse_2_1
+                - 0.048795607482567824f64 * u_transverse_1_1
+                - 0.9099712976391466f64 * u_transverse_3_1
+                - 0.4863034806653266f64 * u_transverse_4_1
+                - 0.06235470903359228f64 * u_transverse_5_1);
+        let e16 = -7.349351531884258f64 * u_transverse_1_1;
+        let e17 = -1.1727265012602417f64 * u_transverse_2_1;
+        let e18 = -0.41882656203041335f64 * u_transverse_3_1;
+        let e19 = -0.2137305432653409f64 * u_transverse_4_1;
+        let e20 = -0.1292929698402586f64 * u_transverse_5_1;
+        let e21 = 0.13175964654648947f64 * u_stretch_x_1_1;
+        let e22 = -0.28105749940445235f64 * u_stretch_x_2_1;
+        let e23 = 0.15923518380804833f64 * u_stretch_x_3_1;
+        let e24 = 0.20834470677858657f64 * u_stretch_x_1_1;
+        let e25 = -0.03232922484679361f64 * u_stretch_x_2_1;
+        let e26 = -0.25125358919275353f64 * u_stretch_x_3_1;
+        let e27 = -0.14382939206679202f64 * u_stretch_x_1_1;
+        let e28 = -0.6313486115491517f64 * u_stretch_x_2_1;
+        let e29 = 0.4183392970007628f64 * u_stretch_x_3_1;
+        out[0] = 2.0f64 * q_transverse_1_1 + 2.0f64 * q_transverse_3_1
+            - 2.000000000000001f64 * q_transverse_2_1
+            - 2.0000000000000004f64 * q_transverse_4_1
+            + 2.0000000000000004f64 * q_transverse_5_1;
+        out[1] = omega
+            * (omega
+                * (17.226954799786675f64
+                    + q_transverse_1_1
+                        * (q_transverse_2_1
+                            * (1.1076748094197235f64
+                                + q_transverse_2_1
+                                    * (0.20669598499449576f64 * q_transverse_3_1
+                                        - 0.07718212384377621f64 * q_transverse_4_1
+                                        - 0.125309818409488f64 * q_transverse_5_1
+                                        - 0.2799947160342083f64 * q_transverse_2_1)
+                                + q_transverse_3_1
+                                    * (1.0578338191324748f64 * q_transverse_4_1
+                                        + 0.20719599396294436f64 * q_transverse_5_1
+                                        - 0.8670016097966922f64 * q_transverse_3_1)
+                                + q_transverse_4_1
+                                    * (1.3058284746624167f64 * q_transverse_5_1
+                                        - 1.1910692460119587f64 * q_transverse_4_1)
+                                + 0.13175964654648947f64 * q_stretch_x_1_1
+                                - 0.28105749940445235f64 * q_stretch_x_2_1
+                                + 0.15923518380804833f64 * q_stretch_x_3_1
+                                - 1.8875883913137677f64 * e0)
+                            + q_transverse_3_1
+                                * (1.2797138449278167f64
+                                    + q_transverse_3_1
+                                        * (0.721143500942873f64 * q_transverse_5_1
+                                            - 0.9896931456176993f64 * q_transverse_4_1
+                                            - 0.4631473831674985f64 * q_transverse_3_1)
+                                    + q_transverse_4_1
+                                        * (-1.4234700607444342f64 * q_transverse_5_1
+                                            - 1.1492022992681683f64 * q_transverse_4_1)
+                                    + 0.20834470677858657f64 * q_stretch_x_1_1
+                                    - 0.03232922484679361f64 * q_stretch_x_2_1
+                                    - 0.25125358919275353f64 * q_stretch_x_3_1
+                                    - 1.48724901032696f64 * e0)
+                            + q_transverse_4_1
+                                * (0.8824721966863072f64
+                                    + q_transverse_4_1
+                                        * (-0.9842621397931077f64 * q_transverse_5_1
+                                            - 0.8057171134784623f64 * q_transverse_4_1)
+                                    + 0.13927547919535324f64 * q_stretch_x_1_1
+                                    + 0.07838996602542454f64 * q_stretch_x_2_1
+                                    - 0.05768090540148656f64 * q_stretch_x_3_1
+                                    - 1.9277268536197494f64 * e0)
+                            + q_transverse_5_1
+                                * (0.7333441056698147f64
+                                    + 0.11749516931036323f64 * q_stretch_x_1_1
+                                    + 0.03025807795359719f64 * q_stretch_x_2_1
+                                    + 0.0635258992470722f64 * q_stretch_x_3_1
+                                    - 0.951011514555498f64 * e0)
+                            + q_transverse_1_1
+                                * (q_transverse_1_1
+                                    * (0.014499827654681581f64 * q_transverse_1_1
+                                        - 0.045371797295863305f64 * q_transverse_2_1
+                                        - 0.03359292718109243f64 * q_transverse_3_1
+                                        - 0.021282435270480796f64 * q_transverse_4_1
+                                        - 0.018041679914398184f64 * q_transverse_5_1)
+                                    - 0.15612173333988644f64
+                                    + q_transverse_2_1
+                                        * (0.23600145766244257f64 * q_transverse_2_1
+                                            - 0.04507187445174578f64 * q_transverse_3_1
+                                            - 0.12940472377851345f64 * q_transverse_4_1
+                                            - 0.0608880286639793f64 * q_transverse_5_1)
+                                    + q_transverse_3_1
+                                        * (0.05831652034152338f64 * q_transverse_4_1
+                                            - 0.2779507748306218f64 * q_transverse_5_1
+                                            + 0.5088958716763984f64 * q_transverse_3_1)
+                                    + q_transverse_4_1
+                                        * (0.22425588214265546f64 * q_transverse_5_1
+                                            + 0.9123325302418793f64 * q_transverse_4_1)
+                                    - 0.14170388363577952f64 * q_stretch_x_1_1
+                                    + 0.05606859254891017f64 * q_stretch_x_2_1
+                                    - 0.01097985894374702f64 * q_stretch_x_3_1
+                                    + 1.4707459296649399f64 * e0))
+                    + q_transverse_2_1
+                        * (q_transverse_3_1
+                            * (q_transverse_3_1
+                                * (0.2960111030803534f64 * q_transverse_4_1
+                                    - 2.1814216186719912f64 * q_transverse_5_1
+                                    - 0.3743700215606873f64 * q_transverse_3_1)
+                                - 0.2735983100169612f64
+                                + q_transverse_4_1
+                                    * (5.817623129120172f64 * q_transverse_5_1
+                                        - 1.9519665346723687f64 * q_transverse_4_1)
+                                - 0.14382939206679202f64 * q_stretch_x_1_1
+                                - 0.6313486115491517f64 * q_stretch_x_2_1
+                                + 0.4183392970007628f64 * q_stretch_x_3_1
+                                - 0.17660660260162883f64 * e0)
+                            + q_transverse_4_1
+                                * (4.702718201582464f64
+                                    + q_transverse_4_1
+                                        * (-5.759899736767631f64 * q_transverse_5_1
+                                            - 3.7782083315879533f64 * q_transverse_4_1)
+                                    + 0.7350650328697176f64 * q_stretch_x_1_1
+                                    - 0.2521379984426879f64 * q_stretch_x_2_1
+                                    - 0.5218702963036969f64 * q_stretch_x_3_1
+                                    - 8.331265063618488f64 * e0)
+                            + q_transverse_5_1
+                                * (3.051055276725039f64
+                                    + 0.4916707850253628f64 * q_stretch_x_1_1
+                                    + 0.2763631399167356f64 * q_stretch_x_2_1
+                                    - 0.2709424190415866f64 * q_stretch_x_3_1
+                                    - 4.541723161054469f64 * e0)
+                            + q_transverse_2_1
+                                * (q_transverse_2_1
+                                    * (0.4565150346185865f64 * q_transverse_2_1
+                                        - 0.3072379278796121f64 * q_transverse_3_1
+                                        - 0.5482651155832101f64 * q_transverse_4_1
+                                        - 0.41516332767564534f64 * q_transverse_5_1)
+                                    - 4.423740567961226f64
+                                    + q_transverse_3_1
+                                        * (2.896822120626015f64 * q_transverse_3_1
+                                            - 0.47288459597172405f64 * q_transverse_4_1
+                                            - 1.2502765234986142f64 * q_transverse_5_1)
+                                    + q_transverse_4_1
+                                        * (0.9412918612691811f64 * q_transverse_5_1
+                                            + 5.422022728322329f64 * q_transverse_4_1)
+                                    - 0.7609498694573252f64 * q_stretch_x_1_1
+                                    + 0.30035709692366636f64 * q_stretch_x_2_1
+                                    - 0.21349551793255164f64 * q_stretch_x_3_1
+                                    + 8.307216506669118f64 * e0))
+                    + q_transverse_3_1
+                        * (q_transverse_4_1
+                            * (q_transverse_4_1
+                                * (0.6215623315254657f64 * q_transverse_5_1
+                                    + 3.330756097840399f64 * q_transverse_4_1)
+                                - 5.288037829603061f64
+                                - 1.009133094432042f64 * q_stretch_x_1_1
+                                - 1.2938582829026133f64 * q_stretch_x_2_1
+                                + 0.7758222711773921f64 * q_stretch_x_3_1
+                                + 1.0884186939663056f64 * e0)
+                            + q_transverse_5_1
+                                * (9.939549032840258f64
+                                    + 1.5164690849693803f64 * q_stretch_x_1_1
+                                    - 0.7358644658358029f64 * q_stretch_x_2_1
+                                    - 1.005176816661084f64 * q_stretch_x_3_1
+                                    - 14.024619098314016f64 * e0)
+                            + q_transverse_3_1
+                                * (q_transverse_3_1
+                                    * (1.2709117314690774f64 * q_transverse_4_1
+                                        - 3.97441119620291f64 * q_transverse_5_1
+                                        + 3.153805561837289f64 * q_transverse_3_1)
+                                    - 13.614290011709532f64
+                                    + q_transverse_4_1
+                                        * (1.6531193757234157f64 * q_transverse_5_1
+                                            + 14.947796239304044f64 * q_transverse_4_1)
+                                    - 2.1440629762625276f64 * q_stretch_x_1_1
+                                    + 0.5747009307513692f64 * q_stretch_x_2_1
+                                    - 0.18825431416905214f64 * q_stretch_x_3_1
+                                    + 23.96124304643139f64 * e0))
+                    + q_transverse_4_1
+                        * (q_transverse_5_1
+                            * (1.15417809295774f64 * q_stretch_x_3_1
+                                - 13.841035656477034f64
+                                - 2.4583969443497407f64 * q_stretch_x_1_1
+                                - 2.283673763804933f64 * q_stretch_x_2_1
+                                + 17.527746359726525f64 * e0)
+                            + q_transverse_4_1
+                                * (q_transverse_4_1
+                                    * (9.79838018238641f64 * q_transverse_5_1
+                                        + 12.53850529007413f64 * q_transverse_4_1)
+                                    - 28.307699542083267f64
+                                    - 4.366956942337111f64 * q_stretch_x_1_1
+                                    + 0.9141007353940932f64 * q_stretch_x_2_1
+                                    - 0.21747035343339743f64 * q_stretch_x_3_1
+                                    + 50.56500691630905f64 * e0))
+                    + e0
+                        * (1.3399419231660894f64 * q_stretch_x_2_1 - 48.29017675350232f64
+                            - 7.394394180626513f64 * q_stretch_x_1_1
+                            - 0.2921256508424989f64 * q_stretch_x_3_1
+                            + 35.34370161494328f64 * e0)
+                    + q_stretch_x_1_1
+                        * (5.236366352602316f64
+                            + 0.40375675312000037f64 * q_stretch_x_1_1)
+                    + q_stretch_x_2_1
+                        * (0.40375675312000037f64 * q_stretch_x_2_1
+                            - 0.5818184836224791f64)
+                    + q_stretch_x_3_1
+                        * (0.20945465410409225f64
+                            + 0.40375675312000037f64 * q_stretch_x_3_1)) + e8 + e9 + e10
+                + e11 + e12 + e13 + e14 + e15 + e16 + e17 + e18 + e19 + e20)
+            + q_transverse_1_1
+                * (u_transverse_1_1
+                    * (q_transverse_1_1
+                        * (0.057999310618726325f64 * u_transverse_1_1
+                            - 0.09074359459172661f64 * u_transverse_2_1
+                            - 0.06718585436218485f64 * u_transverse_3_1
+                            - 0.04256487054096159f64 * u_transverse_4_1
+                            - 0.03608335982879637f64 * u_transverse_5_1)
+                        + q_transverse_2_1
+                            * (0.7896353012224375f64 * u_transverse_2_1
+                                - 0.0751401894750705f64 * u_transverse_3_1
+                                - 0.26219862880648925f64 * u_transverse_4_1
+                                - 0.13225493857524873f64 * u_transverse_5_1
+                                - 0.09074359459172661f64 * u_transverse_1_1)
+                        + q_transverse_3_1
+                            * (1.8618567169101712f64 * u_transverse_3_1
+                                - 0.0751401894750705f64 * u_transverse_2_1
+                                + 0.12766571230447177f64 * u_transverse_4_1
+                                - 0.5716311980477873f64 * u_transverse_5_1
+                                - 0.06718585436218485f64 * u_transverse_1_1)
+                        + q_transverse_4_1
+                            * (0.12766571230447177f64 * u_transverse_3_1
+                                - 0.26219862880648925f64 * u_transverse_2_1
+                                + 3.500081260756218f64 * u_transverse_4_1
+                                + 0.472080281631233f64 * u_transverse_5_1
+                                - 0.04256487054096159f64 * u_transverse_1_1)
+                        + q_transverse_5_1
+                            * (0.472080281631233f64 * u_transverse_4_1
+                                - 0.13225493857524873f64 * u_transverse_2_1
+                                - 0.5716311980477873f64 * u_transverse_3_1
+                                + 5.74360364091715f64 * u_transverse_5_1
+                                - 0.03608335982879637f64 * u_transverse_1_1)
+                        - 0.28340776727155903f64 * u_stretch_x_1_1
+                        + 0.11213718509782034f64 * u_stretch_x_2_1
+                        - 0.02195971788749404f64 * u_stretch_x_3_1)
+                    + u_transverse_2_1
+                        * (u_transverse_2_1
+                            * (e1 + 0.31518403266951045f64 * q_transverse_3_1
+                                + 0.061437563899254644f64 * q_transverse_4_1
+                                - 0.018331297496345742f64 * q_transverse_5_1
+                                + 0.07718526471366634f64 * q_transverse_1_1)
+                            + u_transverse_3_1
+                                * (0.0982079373194811f64 * q_transverse_2_1
+                                    - 1.4761532824461354f64 * q_transverse_3_1
+                                    + 0.9629424434152827f64 * q_transverse_4_1
+                                    + 0.29774860685282534f64 * q_transverse_5_1
+                                    - 0.01500355942842104f64 * q_transverse_1_1)
+                            + u_transverse_4_1
+                                * (0.5811576674999304f64 * q_transverse_3_1
+                                    - 2.296546893595105f64 * q_transverse_4_1
+                                    - 0.21580181158680706f64 * q_transverse_2_1
+                                    + 1.0615494868230284f64 * q_transverse_5_1
+                                    + 0.0033891812494623525f64 * q_transverse_1_1)
+                            + u_transverse_5_1
+                                * (0.1519032368974734f64 * q_transverse_3_1
+                                    - 3.65902206717647f64 * q_transverse_5_1
+                                    - 0.23228833932263024f64 * q_transverse_2_1
+                                    + 0.9274425326713224f64 * q_transverse_4_1
+                                    + 0.010478881247290146f64 * q_transverse_1_1) + e21 + e22
+                            + e23)
+                    + u_transverse_3_1
+                        * (u_transverse_3_1
+                            * (e2 - 0.25784993714724885f64 * q_transverse_2_1
+                                - 0.5770232997047519f64 * q_transverse_4_1
+                                + 0.9170845949708979f64 * q_transverse_5_1
+                                + 0.08686338489771107f64 * q_transverse_1_1)
+                            + u_transverse_4_1
+                                * (0.5715675273497367f64 * q_transverse_2_1
+                                    - 2.1544739422527024f64 * q_transverse_4_1
+                                    - 1.4023629915306466f64 * q_transverse_3_1
+                                    - 1.1015490214170858f64 * q_transverse_5_1
+                                    - 0.011032671621424996f64 * q_transverse_1_1)
+                            + u_transverse_5_1
+                                * (0.5252024069148482f64 * q_transverse_3_1
+                                    - 3.2357724171805264f64 * q_transverse_5_1
+                                    - 0.03525985582441001f64 * q_transverse_2_1
+                                    - 1.374513659269484f64 * q_transverse_4_1
+                                    + 0.015729648386543605f64 * q_transverse_1_1) + e24 + e25
+                            + e26)
+                    + u_transverse_4_1
+                        * (u_transverse_4_1
+                            * (e3 - 0.08559159842881196f64 * q_transverse_2_1
+                                - 0.14393065628363416f64 * q_transverse_3_1
+                                - 0.4456397653427169f64 * q_transverse_5_1
+                                + 0.07462443010564956f64 * q_transverse_1_1)
+                            + u_transverse_5_1
+                                * (0.6226649298304826f64 * q_transverse_2_1
+                                    - 3.2509806095485088f64 * q_transverse_5_1
+                                    - 0.37087744080229856f64 * q_transverse_3_1
+                                    - 1.5228845142434986f64 * q_transverse_4_1
+                                    - 0.023568517345922115f64 * q_transverse_1_1)
+                            + 0.13927547919535324f64 * u_stretch_x_1_1
+                            + 0.07838996602542454f64 * u_stretch_x_2_1
+                            - 0.05768090540148656f64 * u_stretch_x_3_1)
+                    + u_transverse_5_1
+                        * (u_transverse_5_1
+                            * (0.26127439652660644f64 * q_transverse_3_1
+                                - 0.11615471545106529f64 * q_transverse_2_1
+                                - 0.6044730976909903f64 * q_transverse_4_1
+                                - 1.902023029110996f64 * q_transverse_5_1
+                                + 0.06969003887130479f64 * q_transverse_1_1)
+                            + 0.11749516931036323f64 * u_stretch_x_1_1
+                            + 0.03025807795359719f64 * u_stretch_x_2_1
+                            + 0.0635258992470722f64 * u_stretch_x_3_1)
+                    + 6.841669834482203f64 * q_transverse_1_1)
+            + q_transverse_2_1
+                * (u_transverse_1_1
+                    * (e21 + e22 + e23
+                        + q_transverse_2_1
+                            * (0.31518403266951045f64 * u_transverse_3_1
+                                - 0.5599894320684166f64 * u_transverse_2_1
+                                + 0.061437563899254644f64 * u_transverse_4_1
+                                - 0.018331297496345742f64 * u_transverse_5_1
+                                + 0.07718526471366634f64 * u_transverse_1_1)
+                        + q_transverse_3_1
+                            * (0.0982079373194811f64 * u_transverse_2_1
+                                - 1.4761532824461354f64 * u_transverse_3_1
+                                + 0.9629424434152827f64 * u_transverse_4_1
+                                + 0.29774860685282534f64 * u_transverse_5_1
+                                - 0.01500355942842104f64 * u_transverse_1_1)
+                        + q_transverse_4_1
+                            * (0.5811576674999304f64 * u_transverse_3_1
+                                - 0.21580181158680706f64 * u_transverse_2_1
+                                - 2.296546893595105f64 * u_transverse_4_1
+                                + 1.0615494868230284f64 * u_transverse_5_1
+                                + 0.0033891812494623525f64 * u_transverse_1_1)
+                        + q_transverse_5_1
+                            * (0.1519032368974734f64 * u_transverse_3_1
+                                - 0.23228833932263024f64 * u_transverse_2_1
+                                + 0.9274425326713224f64 * u_transverse_4_1
+                                - 3.65902206717647f64 * u_transverse_5_1
+                                + 0.010478881247290146f64 * u_transverse_1_1))
+                    + u_transverse_2_1
+                        * (q_transverse_2_1
+                            * (1.826060138474346f64 * u_transverse_2_1
+                                - 0.6144758557592243f64 * u_transverse_3_1
+                                - 1.0965302311664202f64 * u_transverse_4_1
+                                - 0.8303266553512907f64 * u_transverse_5_1)
+                            + q_transverse_3_1
+                                * (10.45834270400841f64 * u_transverse_3_1
+                                    - 0.32128475715735105f64 * u_transverse_4_1
+                                    - 2.528359247972996f64 * u_transverse_5_1
+                                    - 0.6144758557592243f64 * u_transverse_2_1)
+                            + q_transverse_4_1
+                                * (20.026483668342543f64 * u_transverse_4_1
+                                    - 0.32128475715735105f64 * u_transverse_3_1
+                                    + 1.967674953569159f64 * u_transverse_5_1
+                                    - 1.0965302311664202f64 * u_transverse_2_1)
+                            + q_transverse_5_1
+                                * (1.967674953569159f64 * u_transverse_4_1
+                                    - 2.528359247972996f64 * u_transverse_3_1
+                                    + 31.912889538774007f64 * u_transverse_5_1
+                                    - 0.8303266553512907f64 * u_transverse_2_1)
+                            - 1.5218997389146505f64 * u_stretch_x_1_1
+                            + 0.6007141938473327f64 * u_stretch_x_2_1
+                            - 0.4269910358651033f64 * u_stretch_x_3_1)
+                    + u_transverse_3_1
+                        * (u_transverse_3_1
+                            * (e4 + 2.0019151152028196f64 * q_transverse_4_1
+                                - 0.8140994954616609f64 * q_transverse_5_1
+                                + 0.5644728892478248f64 * q_transverse_2_1)
+                            + u_transverse_4_1
+                                * (6.300102456973713f64 * q_transverse_5_1
+                                    - 2.303756717493702f64 * q_transverse_4_1
+                                    - 1.4098929090421128f64 * q_transverse_3_1
+                                    - 0.624484434786097f64 * q_transverse_2_1)
+                            + u_transverse_5_1
+                                * (2.8837424597186265f64 * q_transverse_4_1
+                                    - 0.44223056334562494f64 * q_transverse_5_1
+                                    - 3.548743741882322f64 * q_transverse_3_1
+                                    + 0.027806200975767584f64 * q_transverse_2_1) + e27 + e28
+                            + e29)
+                    + u_transverse_4_1
+                        * (u_transverse_4_1
+                            * (e5 - 1.6001763518510355f64 * q_transverse_3_1
+                                - 3.023157611975273f64 * q_transverse_5_1
+                                + 0.8308036224733859f64 * q_transverse_2_1)
+                            + u_transverse_5_1
+                                * (2.451401341548003f64 * q_transverse_3_1
+                                    - 14.842282955861336f64 * q_transverse_5_1
+                                    - 8.49664186155999f64 * q_transverse_4_1
+                                    - 0.0850912310307969f64 * q_transverse_2_1)
+                            + 0.7350650328697176f64 * u_stretch_x_1_1
+                            - 0.2521379984426879f64 * u_stretch_x_2_1
+                            - 0.5218702963036969f64 * u_stretch_x_3_1)
+                    + u_transverse_5_1
+                        * (u_transverse_5_1
+                            * (0.08901735814236725f64 * q_transverse_3_1
+                                - 1.820247171375642f64 * q_transverse_4_1
+                                - 9.083446322108937f64 * q_transverse_5_1
+                                + 0.6579882439512303f64 * q_transverse_2_1)
+                            + 0.4916707850253628f64 * u_stretch_x_1_1
+                            + 0.2763631399167356f64 * u_stretch_x_2_1
+                            - 0.2709424190415866f64 * u_stretch_x_3_1)
+                    + 268.69938665668934f64 * q_transverse_2_1)
+            + q_transverse_3_1
+                * (u_transverse_1_1
+                    * (e24 + e25 + e26
+                        + q_transverse_3_1
+                            * (0.9170845949708979f64 * u_transverse_5_1
+                                - 0.25784993714724885f64 * u_transverse_2_1
+                                - 0.926294766334997f64 * u_transverse_3_1
+                                - 0.5770232997047519f64 * u_transverse_4_1
+                                + 0.08686338489771107f64 * u_transverse_1_1)
+                        + q_transverse_4_1
+                            * (0.5715675273497367f64 * u_transverse_2_1
+                                - 1.4023629915306466f64 * u_transverse_3_1
+                                - 2.1544739422527024f64 * u_transverse_4_1
+                                - 1.1015490214170858f64 * u_transverse_5_1
+                                - 0.011032671621424996f64 * u_transverse_1_1)
+                        + q_transverse_5_1
+                            * (0.5252024069148482f64 * u_transverse_3_1
+                                - 0.03525985582441001f64 * u_transverse_2_1
+                                - 1.374513659269484f64 * u_transverse_4_1
+                                - 3.2357724171805264f64 * u_transverse_5_1
+                                + 0.015729648386543605f64 * u_transverse_1_1))
+                    + u_transverse_2_1
+                        * (e27 + e28 + e29
+                            + q_transverse_3_1
+                                * (2.0019151152028196f64 * u_transverse_4_1
+                                    - 0.7487400431213747f64 * u_transverse_3_1
+                                    - 0.8140994954616609f64 * u_transverse_5_1
+                                    + 0.5644728892478248f64 * u_transverse_2_1)
+                            + q_transverse_4_1
+                                * (6.300102456973713f64 * u_transverse_5_1
+                                    - 1.4098929090421128f64 * u_transverse_3_1
+                                    - 2.303756717493702f64 * u_transverse_4_1
+                                    - 0.624484434786097f64 * u_transverse_2_1)
+                            + q_transverse_5_1
+                                * (2.8837424597186265f64 * u_transverse_4_1
+                                    - 3.548743741882322f64 * u_transverse_3_1
+                                    - 0.44223056334562494f64 * u_transverse_5_1
+                                    + 0.027806200975767584f64 * u_transverse_2_1))
+                    + u_transverse_3_1
+                        * (q_transverse_3_1
+                            * (2.541823462938155f64 * u_transverse_4_1
+                                - 7.94882239240582f64 * u_transverse_5_1
+                                + 12.615222247349156f64 * u_transverse_3_1)
+                            + q_transverse_4_1
+                                * (54.83590877538354f64 * u_transverse_4_1
+                                    + 5.884976912795178f64 * u_transverse_5_1
+                                    + 2.541823462938155f64 * u_transverse_3_1)
+                            + q_transverse_5_1
+                                * (5.884976912795178f64 * u_transverse_4_1
+                                    + 89.68955753056538f64 * u_transverse_5_1
+                                    - 7.94882239240582f64 * u_transverse_3_1)
+                            - 4.288125952525055f64 * u_stretch_x_1_1
+                            + 1.1494018615027384f64 * u_stretch_x_2_1
+                            - 0.3765086283381043f64 * u_stretch_x_3_1)
+                    + u_transverse_4_1
+                        * (u_transverse_4_1
+                            * (e6 + 8.672428468784515f64 * q_transverse_5_1
+                                + 2.477638090916316f64 * q_transverse_3_1)
+                            + u_transverse_5_1
+                                * (7.313822349145751f64 * q_transverse_5_1
+                                    - 7.429303805733584f64 * q_transverse_4_1
+                                    - 2.578738161348347f64 * q_transverse_3_1)
+                            - 1.009133094432042f64 * u_stretch_x_1_1
+                            - 1.2938582829026133f64 * u_stretch_x_2_1
+                            + 0.7758222711773921f64 * u_stretch_x_3_1)
+                    + u_transverse_5_1
+                        * (u_transverse_5_1
+                            * (3.077707327580095f64 * q_transverse_3_1
+                                - 5.136984961213139f64 * q_transverse_4_1
+                                - 28.049238196628032f64 * q_transverse_5_1)
+                            + 1.5164690849693803f64 * u_stretch_x_1_1
+                            - 0.7358644658358029f64 * u_stretch_x_2_1
+                            - 1.005176816661084f64 * u_stretch_x_3_1)
+                    + 2106.646762305724f64 * q_transverse_3_1)
+            + q_transverse_4_1
+                * (q_transverse_4_1
+                    * (8089.598635341977f64
+                        + u_transverse_1_1
+                            * (0.07462443010564956f64 * u_transverse_1_1
+                                - 0.08559159842881196f64 * u_transverse_2_1
+                                - 0.14393065628363416f64 * u_transverse_3_1
+                                - 1.6114342269569246f64 * u_transverse_4_1
+                                - 0.4456397653427169f64 * u_transverse_5_1)
+                        + u_transverse_2_1
+                            * (0.8308036224733859f64 * u_transverse_2_1
+                                - 1.6001763518510355f64 * u_transverse_3_1
+                                - 7.556416663175907f64 * u_transverse_4_1
+                                - 3.023157611975273f64 * u_transverse_5_1)
+                        + u_transverse_3_1
+                            * (6.661512195680798f64 * u_transverse_4_1
+                                + 8.672428468784515f64 * u_transverse_5_1
+                                + 2.477638090916316f64 * u_transverse_3_1)
+                        + u_transverse_4_1
+                            * (19.59676036477282f64 * u_transverse_5_1
+                                + 50.15402116029652f64 * u_transverse_4_1)
+                        + 8.618616690336019f64 * e7)
+                    + q_transverse_5_1
+                        * (u_transverse_1_1
+                            * (0.6226649298304826f64 * u_transverse_2_1
+                                - 0.37087744080229856f64 * u_transverse_3_1
+                                - 1.5228845142434986f64 * u_transverse_4_1
+                                - 3.2509806095485088f64 * u_transverse_5_1
+                                - 0.023568517345922115f64 * u_transverse_1_1)
+                            + u_transverse_2_1
+                                * (2.451401341548003f64 * u_transverse_3_1
+                                    - 8.49664186155999f64 * u_transverse_4_1
+                                    - 14.842282955861336f64 * u_transverse_5_1
+                                    - 0.0850912310307969f64 * u_transverse_2_1)
+                            + u_transverse_3_1
+                                * (7.313822349145751f64 * u_transverse_5_1
+                                    - 7.429303805733584f64 * u_transverse_4_1
+                                    - 2.578738161348347f64 * u_transverse_3_1)
+                            + u_transverse_4_1
+                                * (185.02279428456416f64 * u_transverse_5_1
+                                    + 19.59676036477282f64 * u_transverse_4_1)
+                            + 35.05549271945305f64 * e7)
+                    + u_stretch_x_1_1
+                        * (0.13927547919535324f64 * u_transverse_1_1
+                            + 0.7350650328697176f64 * u_transverse_2_1
+                            - 1.009133094432042f64 * u_transverse_3_1
+                            - 8.733913884674221f64 * u_transverse_4_1
+                            - 2.4583969443497407f64 * u_transverse_5_1)
+                    + u_stretch_x_2_1
+                        * (0.07838996602542454f64 * u_transverse_1_1
+                            - 0.2521379984426879f64 * u_transverse_2_1
+                            - 1.2938582829026133f64 * u_transverse_3_1
+                            + 1.8282014707881864f64 * u_transverse_4_1
+                            - 2.283673763804933f64 * u_transverse_5_1)
+                    + u_stretch_x_3_1
+                        * (0.7758222711773921f64 * u_transverse_3_1
+                            - 0.05768090540148656f64 * u_transverse_1_1
+                            - 0.5218702963036969f64 * u_transverse_2_1
+                            - 0.43494070686679487f64 * u_transverse_4_1
+                            + 1.15417809295774f64 * u_transverse_5_1))
+            + q_transverse_5_1
+                * (q_transverse_5_1
+                    * (22106.00843952228f64
+                        + u_transverse_1_1
+                            * (0.26127439652660644f64 * u_transverse_3_1
+                                - 0.11615471545106529f64 * u_transverse_2_1
+                                - 0.6044730976909903f64 * u_transverse_4_1
+                                - 1.902023029110996f64 * u_transverse_5_1
+                                + 0.06969003887130479f64 * u_transverse_1_1)
+                        + u_transverse_2_1
+                            * (0.08901735814236725f64 * u_transverse_3_1
+                                - 1.820247171375642f64 * u_transverse_4_1
+                                - 9.083446322108937f64 * u_transverse_5_1
+                                + 0.6579882439512303f64 * u_transverse_2_1)
+                        + u_transverse_3_1
+                            * (3.077707327580095f64 * u_transverse_3_1
+                                - 5.136984961213139f64 * u_transverse_4_1
+                                - 28.049238196628032f64 * u_transverse_5_1)
+                        + u_transverse_4_1
+                            * (35.05549271945305f64 * u_transverse_5_1
+                                + 8.618616690336019f64 * u_transverse_4_1)
+                        + 141.3748064597731f64 * e7)
+                    + u_stretch_x_1_1
+                        * (0.11749516931036323f64 * u_transverse_1_1
+                            + 0.4916707850253628f64 * u_transverse_2_1
+                            + 1.5164690849693803f64 * u_transverse_3_1
+                            - 2.4583969443497407f64 * u_transverse_4_1
+                            - 14.788788361253026f64 * u_transverse_5_1)
+                    + u_stretch_x_2_1
+                        * (0.03025807795359719f64 * u_transverse_1_1
+                            + 0.2763631399167356f64 * u_transverse_2_1
+                            - 0.7358644658358029f64 * u_transverse_3_1
+                            - 2.283673763804933f64 * u_transverse_4_1
+                            + 2.679883846332179f64 * u_transverse_5_1)
+                    + u_stretch_x_3_1
+                        * (0.0635258992470722f64 * u_transverse_1_1
+                            - 0.2709424190415866f64 * u_transverse_2_1
+                            - 1.005176816661084f64 * u_transverse_3_1
+                            + 1.15417809295774f64 * u_transverse_4_1
+                            - 0.5842513016849978f64 * u_transverse_5_1))
+            + 387944.0417785975f64 * (q_stretch_x_1_1 * q_stretch_x_1_1)
+            + 0.40375675312000037f64 * (u_stretch_x_1_1 * u_stretch_x_1_1)
+            + 3491496.3760073776f64 * (q_stretch_x_2_1 * q_stretch_x_2_1)
+            + 0.40375675312000037f64 * (u_stretch_x_2_1 * u_stretch_x_2_1)
+            + 9698601.044464938f64 * (q_stretch_x_3_1 * q_stretch_x_3_1)
+            + 0.40375675312000037f64 * (u_stretch_x_3_1 * u_stretch_x_3_1)
+            + 0.8075135062400007f64 * (u_transverse_1_1 * u_transverse_1_1)
+            + 0.807513506240001f64 * (u_transverse_2_1 * u_transverse_2_1)
+            + 0.8075135062400007f64 * (u_transverse_3_1 * u_transverse_3_1)
+            + 0.807513506240001f64 * (u_transverse_4_1 * u_transverse_4_1)
+            + 0.8075135062400006f64 * e7;
+        out[2] = e8 + e9 + e10 + e11 + e12 + e13 + e14 + e15 + e16 + e17 + e18 + e19
+            + e20
+            + omega
+                * (34.45390959957335f64
+                    + q_transverse_1_1
+                        * (q_transverse_1_1
+                            * (q_transverse_2_1
+                                * (0.47200291532488514f64 * q_transverse_2_1
+                                    - 0.09014374890349156f64 * q_transverse_3_1
+                                    - 0.2588094475570269f64 * q_transverse_4_1
+                                    - 0.1217760573279586f64 * q_transverse_5_1)
+                                - 0.3122434666797729f64
+                                + q_transverse_3_1
+                                    * (0.11663304068304677f64 * q_transverse_4_1
+                                        - 0.5559015496612436f64 * q_transverse_5_1
+                                        + 1.0177917433527968f64 * q_transverse_3_1)
+                                + q_transverse_4_1
+                                    * (0.4485117642853109f64 * q_transverse_5_1
+                                        + 1.8246650604837586f64 * q_transverse_4_1)
+                                - 0.28340776727155903f64 * q_stretch_x_1_1
+                                + 0.11213718509782034f64 * q_stretch_x_2_1
+                                - 0.02195971788749404f64 * q_stretch_x_3_1
+                                + 2.9414918593298798f64 * e0
+                                + q_transverse_1_1
+                                    * (0.028999655309363163f64 * q_transverse_1_1
+                                        - 0.09074359459172661f64 * q_transverse_2_1
+                                        - 0.06718585436218485f64 * q_transverse_3_1
+                                        - 0.04256487054096159f64 * q_transverse_4_1
+                                        - 0.03608335982879637f64 * q_transverse_5_1))
+                            + q_transverse_2_1
+                                * (2.215349618839447f64
+                                    + q_transverse_2_1
+                                        * (e1 + 0.4133919699889915f64 * q_transverse_3_1
+                                            - 0.15436424768755241f64 * q_transverse_4_1
+                                            - 0.250619636818976f64 * q_transverse_5_1)
+                                    + q_transverse_3_1
+                                        * (2.1156676382649495f64 * q_transverse_4_1
+                                            - 1.7340032195933843f64 * q_transverse_3_1
+                                            + 0.4143919879258887f64 * q_transverse_5_1)
+                                    + q_transverse_4_1
+                                        * (2.6116569493248334f64 * q_transverse_5_1
+                                            - 2.3821384920239175f64 * q_transverse_4_1)
+                                    + 0.26351929309297895f64 * q_stretch_x_1_1
+                                    - 0.5621149988089047f64 * q_stretch_x_2_1
+                                    + 0.31847036761609665f64 * q_stretch_x_3_1
+                                    - 3.7751767826275353f64 * e0)
+                            + q_transverse_3_1
+                                * (2.5594276898556334f64
+                                    + q_transverse_3_1
+                                        * (e2 - 1.9793862912353986f64 * q_transverse_4_1
+                                            + 1.442287001885746f64 * q_transverse_5_1)
+                                    + q_transverse_4_1
+                                        * (-2.2984045985363366f64 * q_transverse_4_1
+                                            - 2.8469401214888683f64 * q_transverse_5_1)
+                                    + 0.41668941355717315f64 * q_stretch_x_1_1
+                                    - 0.06465844969358722f64 * q_stretch_x_2_1
+                                    - 0.5025071783855071f64 * q_stretch_x_3_1
+                                    - 2.97449802065392f64 * e0)
+                            + q_transverse_4_1
+                                * (1.7649443933726143f64
+                                    + q_transverse_4_1
+                                        * (e3 - 1.9685242795862155f64 * q_transverse_5_1)
+                                    + 0.2785509583907065f64 * q_stretch_x_1_1
+                                    + 0.15677993205084909f64 * q_stretch_x_2_1
+                                    - 0.11536181080297311f64 * q_stretch_x_3_1
+                                    - 3.8554537072394988f64 * e0)
+                            + q_transverse_5_1
+                                * (1.4666882113396293f64 - 1.902023029110996f64 * e0
+                                    + 0.23499033862072646f64 * q_stretch_x_1_1
+                                    + 0.06051615590719438f64 * q_stretch_x_2_1
+                                    + 0.1270517984941444f64 * q_stretch_x_3_1))
+                    + q_transverse_2_1
+                        * (q_transverse_2_1
+                            * (q_transverse_3_1
+                                * (5.79364424125203f64 * q_transverse_3_1
+                                    - 0.9457691919434481f64 * q_transverse_4_1
+                                    - 2.5005530469972284f64 * q_transverse_5_1)
+                                - 8.847481135922452f64
+                                + q_transverse_4_1
+                                    * (1.8825837225383621f64 * q_transverse_5_1
+                                        + 10.844045456644658f64 * q_transverse_4_1)
+                                - 1.5218997389146505f64 * q_stretch_x_1_1
+                                + 0.6007141938473327f64 * q_stretch_x_2_1
+                                - 0.4269910358651033f64 * q_stretch_x_3_1
+                                + 16.614433013338235f64 * e0
+                                + q_transverse_2_1
+                                    * (0.913030069237173f64 * q_transverse_2_1
+                                        - 0.6144758557592243f64 * q_transverse_3_1
+                                        - 1.0965302311664202f64 * q_transverse_4_1
+                                        - 0.8303266553512907f64 * q_transverse_5_1))
+                            + q_transverse_3_1
+                                * (q_transverse_3_1
+                                    * (e4 + 0.5920222061607068f64 * q_transverse_4_1
+                                        - 4.3628432373439825f64 * q_transverse_5_1)
+                                    - 0.5471966200339224f64
+                                    + q_transverse_4_1
+                                        * (11.635246258240343f64 * q_transverse_5_1
+                                            - 3.9039330693447374f64 * q_transverse_4_1)
+                                    - 0.28765878413358403f64 * q_stretch_x_1_1
+                                    - 1.2626972230983033f64 * q_stretch_x_2_1
+                                    + 0.8366785940015256f64 * q_stretch_x_3_1
+                                    - 0.35321320520325766f64 * e0)
+                            + q_transverse_4_1
+                                * (9.405436403164927f64
+                                    + q_transverse_4_1
+                                        * (e5 - 11.519799473535262f64 * q_transverse_5_1)
+                                    + 1.4701300657394352f64 * q_stretch_x_1_1
+                                    - 0.5042759968853758f64 * q_stretch_x_2_1
+                                    - 1.0437405926073937f64 * q_stretch_x_3_1
+                                    - 16.662530127236977f64 * e0)
+                            + q_transverse_5_1
+                                * (6.102110553450078f64 - 9.083446322108937f64 * e0
+                                    + 0.9833415700507256f64 * q_stretch_x_1_1
+                                    + 0.5527262798334712f64 * q_stretch_x_2_1
+                                    - 0.5418848380831732f64 * q_stretch_x_3_1))
+                    + q_transverse_3_1
+                        * (q_transverse_3_1
+                            * (q_transverse_4_1
+                                * (3.3062387514468314f64 * q_transverse_5_1
+                                    + 29.895592478608087f64 * q_transverse_4_1)
+                                - 27.228580023419063f64
+                                - 4.288125952525055f64 * q_stretch_x_1_1
+                                + 1.1494018615027384f64 * q_stretch_x_2_1
+                                - 0.3765086283381043f64 * q_stretch_x_3_1
+                                + 47.92248609286278f64 * e0
+                                + q_transverse_3_1
+                                    * (2.541823462938155f64 * q_transverse_4_1
+                                        - 7.94882239240582f64 * q_transverse_5_1
+                                        + 6.307611123674578f64 * q_transverse_3_1))
+                            + q_transverse_4_1
+                                * (q_transverse_4_1
+                                    * (e6 + 1.2431246630509314f64 * q_transverse_5_1)
+                                    - 10.576075659206122f64
+                                    - 2.018266188864084f64 * q_stretch_x_1_1
+                                    - 2.5877165658052266f64 * q_stretch_x_2_1
+                                    + 1.5516445423547842f64 * q_stretch_x_3_1
+                                    + 2.1768373879326113f64 * e0)
+                            + q_transverse_5_1
+                                * (19.879098065680516f64 - 28.049238196628032f64 * e0
+                                    + 3.0329381699387605f64 * q_stretch_x_1_1
+                                    - 1.4717289316716058f64 * q_stretch_x_2_1
+                                    - 2.010353633322168f64 * q_stretch_x_3_1))
+                    + q_transverse_4_1
+                        * (q_transverse_4_1
+                            * (1.8282014707881864f64 * q_stretch_x_2_1
+                                - 56.61539908416653f64
+                                - 8.733913884674221f64 * q_stretch_x_1_1
+                                - 0.43494070686679487f64 * q_stretch_x_3_1
+                                + 101.1300138326181f64 * e0
+                                + q_transverse_4_1
+                                    * (19.59676036477282f64 * q_transverse_5_1
+                                        + 25.07701058014826f64 * q_transverse_4_1))
+                            + q_transverse_5_1
+                                * (35.05549271945305f64 * e0 - 27.68207131295407f64
+                                    - 4.916793888699481f64 * q_stretch_x_1_1
+                                    - 4.567347527609866f64 * q_stretch_x_2_1
+                                    + 2.30835618591548f64 * q_stretch_x_3_1))
+                    + e0
+                        * (2.679883846332179f64 * q_stretch_x_2_1 - 96.58035350700465f64
+                            - 14.788788361253026f64 * q_stretch_x_1_1
+                            - 0.5842513016849978f64 * q_stretch_x_3_1
+                            + 70.68740322988656f64 * e0)
+                    + q_stretch_x_1_1
+                        * (10.472732705204631f64
+                            + 0.8075135062400007f64 * q_stretch_x_1_1)
+                    + q_stretch_x_2_1
+                        * (0.8075135062400007f64 * q_stretch_x_2_1
+                            - 1.1636369672449582f64)
+                    + q_stretch_x_3_1
+                        * (0.4189093082081845f64
+                            + 0.8075135062400007f64 * q_stretch_x_3_1));
+        kanegen_runtime::Outputs {
+            omega,
+            theta: hub.theta,
+            tip: out[0],
+            energy: out[1],
+            momentum: out[2],
+        }
     }
-    fn outputs_and_torque_lanes(
+    fn capabilities(&self) -> kanegen_runtime::Capabilities<'_> {
+        kanegen_runtime::Capabilities {
+            spin_matrices: Some(&SPIN_MATRICES),
+            row_lanes: Some(self),
+            stage_lanes: Some(self),
+            required_torque: Some(self),
+            ..kanegen_runtime::Capabilities::default()
+        }
+    }
+}
+impl kanegen_runtime::RowLanes for Model {
+    fn rows(
         &self,
-        t: [f64; kanegen_runtime::LANES],
+        hub: &[kanegen_runtime::HubState; kanegen_runtime::LANES],
         q: &[kanegen_runtime::Lanes],
         u: &[kanegen_runtime::Lanes],
         out: &mut [(kanegen_runtime::Outputs, f64); kanegen_runtime::LANES],
     ) {
-        kanegen_runtime::lanes::prescribed_rows(
+        kanegen_runtime::rows::prescribed(
             self,
-            t,
+            hub,
             q,
             u,
             out,
-            spin_law,
-            spin_angle,
             |spin, q, u, u_dot: &mut [kanegen_runtime::Lanes; 8]| {
                 lane_programs::forcing_lanes(spin, q, u, &[], u_dot);
                 let mut m = [kanegen_runtime::Lanes::ZERO; 64];
@@ -11070,64 +9349,40 @@ impl kanegen_runtime::Model for Model {
             },
         );
     }
-    fn mass_lanes(
+}
+impl kanegen_runtime::StageLanes for Model {
+    fn mass(
         &self,
-        _t: [f64; kanegen_runtime::LANES],
+        hub: &[kanegen_runtime::HubState; kanegen_runtime::LANES],
         q: &[kanegen_runtime::Lanes],
         out: &mut [kanegen_runtime::Lanes],
-    ) -> bool {
-        lane_programs::mass_lanes(
-            (kanegen_runtime::Lanes::ZERO, kanegen_runtime::Lanes::ZERO),
-            q,
-            &[],
-            &[],
-            out,
-        );
-        true
+    ) {
+        lane_programs::mass_lanes(kanegen_runtime::rows::spin(hub), q, &[], &[], out);
     }
-    fn forcing_lanes(
+    fn forcing(
         &self,
-        t: [f64; kanegen_runtime::LANES],
+        hub: &[kanegen_runtime::HubState; kanegen_runtime::LANES],
         q: &[kanegen_runtime::Lanes],
         u: &[kanegen_runtime::Lanes],
         out: &mut [kanegen_runtime::Lanes],
-    ) -> bool {
-        lane_programs::forcing_lanes(
-            {
-                let s = t.map(spin_law);
-                (
-                    kanegen_runtime::Lanes(s.map(|s| s.0)),
-                    kanegen_runtime::Lanes(s.map(|s| s.1)),
-                )
-            },
-            q,
-            u,
-            &[],
-            out,
-        );
-        true
+    ) {
+        lane_programs::forcing_lanes(kanegen_runtime::rows::spin(hub), q, u, &[], out);
     }
+}
+impl kanegen_runtime::RequiredTorque for Model {
     fn required_torque(
         &self,
-        t: f64,
+        hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
         u_dot: &[f64],
-    ) -> Option<f64> {
-        self.required_torque_at_spin(spin_law(t), q, u, u_dot)
-    }
-    fn required_torque_at_spin(
-        &self,
-        spin: (f64, f64),
-        q: &[f64],
-        u: &[f64],
-        u_dot: &[f64],
-    ) -> Option<f64> {
+    ) -> f64 {
         let q = &q[..8];
         let u = &u[..8];
         let u_dot = &u_dot[..8];
         let mut out = [0.0f64; 1];
-        let (omega, omega_dot) = spin;
+        let omega = hub.omega;
+        let omega_dot = hub.omega_dot;
         let q_stretch_x_1_1 = q[0];
         let u_stretch_x_1_1 = u[0];
         let q_stretch_x_2_1 = q[1];
@@ -11954,6 +10209,6 @@ impl kanegen_runtime::Model for Model {
             - 0.41882656203041335f64 * ud_transverse_3_1
             - 0.2137305432653409f64 * ud_transverse_4_1
             - 0.1292929698402586f64 * ud_transverse_5_1;
-        Some(out[0])
+        out[0]
     }
 }

@@ -10,6 +10,11 @@
 //   outputs    table-driven quadrature (see OUTPUT_TABLES)
 //   all          2387   2648    0    0  137
 
+/// The model file this code was generated from (`kanegen inspect` re-derives it).
+pub const SOURCE: (&str, &str) = (
+    "models/large_table_driven.toml",
+    "# The table-driven code path (docs/architecture.md; codegen/src/emit.rs): a linear\n# prescribed model of at least TABLE_DRIVEN_MIN_DOF = 64 degrees of freedom has its\n# equations emitted as dense tables (`kanegen_runtime::linear_tables`), and more than\n# 8 transverse modes switch the outputs to quadrature tables. No scene of the paper needs\n# it; it is compiled so that `tests/hand_dense.rs` checks that path in every test run.\n# Table 1 plate, first-order spin-up as in seed_spinup_omega10; 56 + 6 + 2 = 64 DOF.\n\nname = \"large_table_driven\"\norder = \"first\"\n\n[hub]\nmotion = \"spin_up\"\ninertia = 0.0\nradius = 0.0\nsteady_rate = 10.0\nramp_time = 5.0\n\n[plate] # Table 1\nlength = 1.0\nwidth = 0.5\nthickness = 0.0025\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 7.5\n\n[modes]\ntransverse = [8, 7]\nstretch_x = [3, 2]\nstretch_y = [1, 2]\n\n[simulation]\nt_end = 20.0\nintegrator = \"radau5\"\nrtol = 1.0e-8\natol = 1.0e-11\n",
+);
 /// Degrees of freedom (length of q and of u).
 pub const DOF: usize = 64;
 /// Names of the generalized coordinates.
@@ -233,35 +238,9 @@ pub static INFO: kanegen_runtime::ModelInfo = kanegen_runtime::ModelInfo {
         rtol: 1e-8f64,
         atol: 1e-11f64,
     },
+    torque_law: None,
+    source: Some(SOURCE),
 };
-/// Ω, rad/s.
-const STEADY_RATE: f64 = 1e1f64;
-/// T, s.
-const RAMP_TIME: f64 = 5.0f64;
-/// The spin-up law (paper eq. 31): (ω, ω̇) at time t.
-#[inline]
-fn spin_law(t: f64) -> (f64, f64) {
-    if t <= 0.0 {
-        (0.0, 0.0)
-    } else if t < RAMP_TIME {
-        let k = core::f64::consts::TAU / RAMP_TIME;
-        let r = STEADY_RATE / RAMP_TIME;
-        (r * (t - (k * t).sin() / k), r * (1.0 - (k * t).cos()))
-    } else {
-        (STEADY_RATE, 0.0)
-    }
-}
-/// The hub angle, ∫₀ᵗ ω dt, of the spin-up law.
-fn spin_angle(t: f64) -> f64 {
-    if t <= 0.0 {
-        0.0
-    } else if t < RAMP_TIME {
-        let k = core::f64::consts::TAU / RAMP_TIME;
-        STEADY_RATE / RAMP_TIME * (0.5 * t * t + ((k * t).cos() - 1.0) / (k * k))
-    } else {
-        STEADY_RATE * (t - 0.5 * RAMP_TIME)
-    }
-}
 /// Number of deformation coordinates.
 const ND: usize = 64;
 static SPIN_MASS: [f64; ND * ND] = {
@@ -22387,27 +22366,13 @@ static ACCELERATION_TABLE: kanegen_runtime::linear_tables::LinearTable = kanegen
         },
     ],
 };
-/// The model file this code was generated from (`kanegen inspect` re-derives it).
-pub static SOURCE: (&str, &str) = (
-    "models/large_table_driven.toml",
-    "# The table-driven code path (docs/architecture.md; codegen/src/emit.rs): a linear\n# prescribed model of at least TABLE_DRIVEN_MIN_DOF = 64 degrees of freedom has its\n# equations emitted as dense tables (`kanegen_runtime::linear_tables`), and more than\n# 8 transverse modes switch the outputs to quadrature tables. No scene of the paper needs\n# it; it is compiled so that `tests/hand_dense.rs` checks that path in every test run.\n# Table 1 plate, first-order spin-up as in seed_spinup_omega10; 56 + 6 + 2 = 64 DOF.\n\nname = \"large_table_driven\"\norder = \"first\"\n\n[hub]\nmotion = \"spin_up\"\ninertia = 0.0\nradius = 0.0\nsteady_rate = 10.0\nramp_time = 5.0\n\n[plate] # Table 1\nlength = 1.0\nwidth = 0.5\nthickness = 0.0025\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 7.5\n\n[modes]\ntransverse = [8, 7]\nstretch_x = [3, 2]\nstretch_y = [1, 2]\n\n[simulation]\nt_end = 20.0\nintegrator = \"radau5\"\nrtol = 1.0e-8\natol = 1.0e-11\n",
-);
 /// The generated equations of motion.
 pub struct Model;
 impl kanegen_runtime::Model for Model {
     fn info(&self) -> &'static kanegen_runtime::ModelInfo {
         &INFO
     }
-    fn spin(&self, t: f64) -> Option<(f64, f64)> {
-        Some(spin_law(t))
-    }
-    fn source(&self) -> Option<(&'static str, &'static str)> {
-        Some(SOURCE)
-    }
-    fn spin_matrices(&self) -> Option<&'static kanegen_runtime::SpinMatrices> {
-        Some(&SPIN_MATRICES)
-    }
-    fn mass(&self, _t: f64, _q: &[f64], out: &mut [f64]) {
+    fn mass(&self, _hub: kanegen_runtime::HubState, _q: &[f64], out: &mut [f64]) {
         let out = &mut out[..4096];
         out.fill(0.0);
         out[0] = 1.875000000000002f64;
@@ -22475,77 +22440,92 @@ impl kanegen_runtime::Model for Model {
         out[4030] = 3.7500000000000067f64;
         out[4095] = 3.7500000000000036f64;
     }
-    fn forcing(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_at_spin(spin_law(t), q, u, out);
-    }
-    fn forcing_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
-        kanegen_runtime::linear_tables::eval(&FORCING_TABLE, spin, q, u, out);
-    }
-    fn forcing_dq(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_dq_at_spin(spin_law(t), q, u, out);
-    }
-    fn forcing_dq_at_spin(
+    fn forcing(
         &self,
-        spin: (f64, f64),
-        _q: &[f64],
-        _u: &[f64],
-        out: &mut [f64],
-    ) {
-        kanegen_runtime::linear_tables::jacobian(&FORCING_TABLE, spin, false, out);
-    }
-    fn forcing_du(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_du_at_spin(spin_law(t), q, u, out);
-    }
-    fn forcing_du_at_spin(
-        &self,
-        spin: (f64, f64),
-        _q: &[f64],
-        _u: &[f64],
-        out: &mut [f64],
-    ) {
-        kanegen_runtime::linear_tables::jacobian(&FORCING_TABLE, spin, true, out);
-    }
-    fn mass_v_dq(&self, _t: f64, _q: &[f64], _v: &[f64], out: &mut [f64]) {
-        let out = &mut out[..4096];
-        out.fill(0.0);
-    }
-    fn acceleration(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.acceleration_at_spin(spin_law(t), q, u, out);
-    }
-    fn acceleration_at_spin(
-        &self,
-        spin: (f64, f64),
+        hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
         out: &mut [f64],
     ) {
-        kanegen_runtime::linear_tables::eval(&ACCELERATION_TABLE, spin, q, u, out);
+        kanegen_runtime::linear_tables::eval(
+            &FORCING_TABLE,
+            (hub.omega, hub.omega_dot),
+            q,
+            u,
+            out,
+        );
     }
-    fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
-        let (omega, _) = spin_law(t);
+    fn mass_v_dq(
+        &self,
+        _hub: kanegen_runtime::HubState,
+        _q: &[f64],
+        _v: &[f64],
+        out: &mut [f64],
+    ) {
+        let out = &mut out[..4096];
+        out.fill(0.0);
+    }
+    fn evaluate_all(
+        &self,
+        hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+        m: &mut [f64],
+        f: &mut [f64],
+        dq: &mut [f64],
+        du: &mut [f64],
+    ) {
+        kanegen_runtime::Model::mass(self, hub, q, m);
+        kanegen_runtime::Model::forcing(self, hub, q, u, f);
+        kanegen_runtime::linear_tables::jacobian(
+            &FORCING_TABLE,
+            (hub.omega, hub.omega_dot),
+            false,
+            dq,
+        );
+        kanegen_runtime::linear_tables::jacobian(
+            &FORCING_TABLE,
+            (hub.omega, hub.omega_dot),
+            true,
+            du,
+        );
+    }
+    fn outputs(
+        &self,
+        hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+    ) -> kanegen_runtime::Outputs {
         kanegen_runtime::fields::outputs(
             &OUTPUT_TABLES,
-            omega,
-            spin_angle(t),
+            hub.omega,
+            hub.theta,
             &q[..64],
             &u[..64],
         )
     }
-    fn outputs_at_spin(
+    fn capabilities(&self) -> kanegen_runtime::Capabilities<'_> {
+        kanegen_runtime::Capabilities {
+            spin_matrices: Some(&SPIN_MATRICES),
+            acceleration: Some(self),
+            ..kanegen_runtime::Capabilities::default()
+        }
+    }
+}
+impl kanegen_runtime::Acceleration for Model {
+    fn acceleration(
         &self,
-        spin: (f64, f64),
-        theta: f64,
+        hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
-    ) -> Option<kanegen_runtime::Outputs> {
-        Some(
-            kanegen_runtime::fields::outputs(
-                &OUTPUT_TABLES,
-                spin.0,
-                theta,
-                &q[..64],
-                &u[..64],
-            ),
-        )
+        out: &mut [f64],
+    ) {
+        kanegen_runtime::linear_tables::eval(
+            &ACCELERATION_TABLE,
+            (hub.omega, hub.omega_dot),
+            q,
+            u,
+            out,
+        );
     }
 }

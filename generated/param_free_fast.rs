@@ -11,6 +11,11 @@
 //   outputs       553    637    0    0    0
 //   all            97    128    0    0    0
 
+/// The model file this code was generated from (`kanegen inspect` re-derives it).
+pub const SOURCE: (&str, &str) = (
+    "models/param_free_fast.toml",
+    "# The free-hub scene seed_free_fast (Jiang & Li 2006, Figs. 5-7) with three run-time\n# parameters (docs/physics.md §12): the panel stiffness, its areal density and the hub\n# inertia stay symbols of the generated code, so a study can vary them per run\n#   kanegen simulate param_free_fast --set plate.youngs_modulus=5e10 --set hub.inertia=800\n# without a rebuild. Their file values are the defaults: unset, the run is seed_free_fast.\n\nname = \"param_free_fast\"\norder = \"first\"\n\n[hub]\nmotion = \"free\"\ninertia = 500.0\nradius = 0.0\n\n[plate]\nlength = 4.0\nwidth = 1.5\nthickness = 0.003\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 8.1\n\n[modes]\ntransverse = [3, 2]\nstretch_x = [2, 1]\nstretch_y = [1, 1]\n\n[initial]\nomega = 1.6\ntransverse = [0.25, 0.0, 0.0, 0.0, 0.0, 0.0]\n\n[simulation]\nt_end = 100.0\nintegrator = \"wilson-theta\"\nstep = 1.0e-3\n\n[parameters]\nruntime = [\"plate.youngs_modulus\", \"plate.areal_density\", \"hub.inertia\"]\n",
+);
 /// Degrees of freedom (length of q and of u).
 pub const DOF: usize = 10;
 /// Names of the generalized coordinates.
@@ -69,6 +74,8 @@ pub const INFO: kanegen_runtime::ModelInfo = kanegen_runtime::ModelInfo {
         rtol: 1e-8f64,
         atol: 1e-10f64,
     },
+    torque_law: None,
+    source: Some(SOURCE),
 };
 /// Number of deformation coordinates.
 const ND: usize = 9;
@@ -1281,7 +1288,12 @@ impl Model {
             spin: spin_matrices_at(&coef),
         };
         let mut m = [0.0f64; DOF * DOF];
-        kanegen_runtime::Model::mass(&model, 0.0, &[0.0f64; DOF], &mut m);
+        kanegen_runtime::Model::mass(
+            &model,
+            kanegen_runtime::HubState::default(),
+            &[0.0f64; DOF],
+            &mut m,
+        );
         let block = (1..DOF)
             .flat_map(|c| (1..DOF).map(move |r| (r, c)))
             .map(|(r, c)| m[r + c * DOF])
@@ -1314,47 +1326,11 @@ impl Model {
         &self.values
     }
 }
-/// The model file this code was generated from (`kanegen inspect` re-derives it).
-pub static SOURCE: (&str, &str) = (
-    "models/param_free_fast.toml",
-    "# The free-hub scene seed_free_fast (Jiang & Li 2006, Figs. 5-7) with three run-time\n# parameters (docs/physics.md §12): the panel stiffness, its areal density and the hub\n# inertia stay symbols of the generated code, so a study can vary them per run\n#   kanegen simulate param_free_fast --set plate.youngs_modulus=5e10 --set hub.inertia=800\n# without a rebuild. Their file values are the defaults: unset, the run is seed_free_fast.\n\nname = \"param_free_fast\"\norder = \"first\"\n\n[hub]\nmotion = \"free\"\ninertia = 500.0\nradius = 0.0\n\n[plate]\nlength = 4.0\nwidth = 1.5\nthickness = 0.003\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 8.1\n\n[modes]\ntransverse = [3, 2]\nstretch_x = [2, 1]\nstretch_y = [1, 1]\n\n[initial]\nomega = 1.6\ntransverse = [0.25, 0.0, 0.0, 0.0, 0.0, 0.0]\n\n[simulation]\nt_end = 100.0\nintegrator = \"wilson-theta\"\nstep = 1.0e-3\n\n[parameters]\nruntime = [\"plate.youngs_modulus\", \"plate.areal_density\", \"hub.inertia\"]\n",
-);
 impl kanegen_runtime::Model for Model {
     fn info(&self) -> &kanegen_runtime::ModelInfo {
         &self.info
     }
-    fn spin(&self, _t: f64) -> Option<(f64, f64)> {
-        None
-    }
-    fn source(&self) -> Option<(&'static str, &'static str)> {
-        Some(SOURCE)
-    }
-    fn spin_matrices(&self) -> Option<&kanegen_runtime::SpinMatrices> {
-        Some(&self.spin)
-    }
-    fn runtime_parameters(&self) -> &'static [&'static str] {
-        &PARAMETERS
-    }
-    fn parameter_values(&self) -> &[f64] {
-        &self.values
-    }
-    fn with_parameters(
-        &self,
-        values: &[f64],
-    ) -> Option<
-        Result<Box<dyn kanegen_runtime::Model + Send>, kanegen_runtime::ParameterError>,
-    > {
-        Some(
-            kanegen_runtime::check_parameters(&PARAMETERS, values)
-                .and_then(|()| {
-                    let mut v = DEFAULTS;
-                    v.copy_from_slice(values);
-                    Model::with_parameters(v)
-                        .map(|m| Box::new(m) as Box<dyn kanegen_runtime::Model + Send>)
-                }),
-        )
-    }
-    fn mass(&self, _t: f64, q: &[f64], out: &mut [f64]) {
+    fn mass(&self, _hub: kanegen_runtime::HubState, q: &[f64], out: &mut [f64]) {
         let q = &q[..10];
         let out = &mut out[..100];
         let q_stretch_x_1_1 = q[1];
@@ -1406,10 +1382,13 @@ impl kanegen_runtime::Model for Model {
         out[88] = k23;
         out[99] = k23;
     }
-    fn forcing(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_at_spin((0.0, 0.0), q, u, out);
-    }
-    fn forcing_at_spin(&self, _spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
+    fn forcing(
+        &self,
+        _hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) {
         let q = &q[..10];
         let u = &u[..10];
         let out = &mut out[..10];
@@ -1502,163 +1481,13 @@ impl kanegen_runtime::Model for Model {
             + q_transverse_3_2 * (k56 + k57) + q_transverse_1_2 * k45
             + q_transverse_2_2 * k52;
     }
-    fn forcing_dq(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_dq_at_spin((0.0, 0.0), q, u, out);
-    }
-    fn forcing_dq_at_spin(
+    fn mass_v_dq(
         &self,
-        _spin: (f64, f64),
+        _hub: kanegen_runtime::HubState,
         _q: &[f64],
-        u: &[f64],
+        v: &[f64],
         out: &mut [f64],
     ) {
-        let u = &u[..10];
-        let out = &mut out[..100];
-        let omega = u[0];
-        let k19 = self.k[19];
-        let k20 = self.k[20];
-        let k30 = self.k[30];
-        let k35 = self.k[35];
-        let k36 = self.k[36];
-        let k39 = self.k[39];
-        let k40 = self.k[40];
-        let k41 = self.k[41];
-        let k42 = self.k[42];
-        let k43 = self.k[43];
-        let k44 = self.k[44];
-        let k45 = self.k[45];
-        let k48 = self.k[48];
-        let k49 = self.k[49];
-        let k50 = self.k[50];
-        let k51 = self.k[51];
-        let k52 = self.k[52];
-        let k55 = self.k[55];
-        let k56 = self.k[56];
-        let k57 = self.k[57];
-        let e0 = omega * omega;
-        let e1 = k39 * e0;
-        let e2 = k40 * e0;
-        let e3 = k41 * e0;
-        let e4 = k44 + e2;
-        let e5 = k45 + e3;
-        let e6 = k48 * e0;
-        let e7 = k49 * e0;
-        let e8 = k52 + e7;
-        let e9 = k55 * e0;
-        out.fill(0.0);
-        out[11] = k30 + k19 * e0;
-        out[22] = k35 + k20 * e0;
-        out[33] = k36;
-        out[44] = k42 + e1;
-        out[46] = e2;
-        out[48] = e3;
-        out[55] = k42 + k43 + e1;
-        out[57] = e4;
-        out[59] = e5;
-        out[64] = e2;
-        out[66] = k50 + e6;
-        out[68] = e7;
-        out[75] = e4;
-        out[77] = k50 + k51 + e6;
-        out[79] = e8;
-        out[84] = e3;
-        out[86] = e7;
-        out[88] = k56 + e9;
-        out[95] = e5;
-        out[97] = e8;
-        out[99] = k56 + k57 + e9;
-    }
-    fn forcing_du(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_du_at_spin((0.0, 0.0), q, u, out);
-    }
-    fn forcing_du_at_spin(
-        &self,
-        _spin: (f64, f64),
-        q: &[f64],
-        u: &[f64],
-        out: &mut [f64],
-    ) {
-        let q = &q[..10];
-        let u = &u[..10];
-        let out = &mut out[..100];
-        let omega = u[0];
-        let q_stretch_x_1_1 = q[1];
-        let u_stretch_x_1_1 = u[1];
-        let q_stretch_x_2_1 = q[2];
-        let u_stretch_x_2_1 = u[2];
-        let q_transverse_1_1 = q[4];
-        let u_transverse_1_1 = u[4];
-        let q_transverse_1_2 = q[5];
-        let q_transverse_2_1 = q[6];
-        let u_transverse_2_1 = u[6];
-        let q_transverse_2_2 = q[7];
-        let q_transverse_3_1 = q[8];
-        let u_transverse_3_1 = u[8];
-        let q_transverse_3_2 = q[9];
-        let k1 = self.k[1];
-        let k2 = self.k[2];
-        let k21 = self.k[21];
-        let k23 = self.k[23];
-        let k24 = self.k[24];
-        let k25 = self.k[25];
-        let k26 = self.k[26];
-        let k27 = self.k[27];
-        let k28 = self.k[28];
-        let k31 = self.k[31];
-        let k32 = self.k[32];
-        let k33 = self.k[33];
-        let k37 = self.k[37];
-        let k38 = self.k[38];
-        let k46 = self.k[46];
-        let k47 = self.k[47];
-        let k53 = self.k[53];
-        let k54 = self.k[54];
-        let k58 = self.k[58];
-        let k59 = self.k[59];
-        let k60 = self.k[60];
-        let k61 = self.k[61];
-        let k62 = self.k[62];
-        let k63 = self.k[63];
-        out.fill(0.0);
-        out[0] = u_stretch_x_1_1 * k24 + u_stretch_x_2_1 * k25;
-        out[1] = u_transverse_1_1 * k26 + u_transverse_2_1 * k27 + u_transverse_3_1 * k28
-            + omega * (k1 + q_stretch_x_1_1 * k21);
-        out[2] = u_transverse_1_1 * k31 + u_transverse_2_1 * k32 + u_transverse_3_1 * k33
-            + omega * (k2 + q_stretch_x_2_1 * k23);
-        out[4] = u_stretch_x_1_1 * k37 + u_stretch_x_2_1 * k38
-            + omega
-                * (q_transverse_1_1 * k58 + q_transverse_2_1 * k59
-                    + q_transverse_3_1 * k60);
-        out[5] = omega
-            * (q_transverse_1_2 * k58 + q_transverse_2_2 * k59 + q_transverse_3_2 * k60);
-        out[6] = u_stretch_x_1_1 * k46 + u_stretch_x_2_1 * k47
-            + omega
-                * (q_transverse_1_1 * k59 + q_transverse_2_1 * k61
-                    + q_transverse_3_1 * k62);
-        out[7] = omega
-            * (q_transverse_1_2 * k59 + q_transverse_2_2 * k61 + q_transverse_3_2 * k62);
-        out[8] = u_stretch_x_1_1 * k53 + u_stretch_x_2_1 * k54
-            + omega
-                * (q_transverse_1_1 * k60 + q_transverse_2_1 * k62
-                    + q_transverse_3_1 * k63);
-        out[9] = omega
-            * (q_transverse_1_2 * k60 + q_transverse_2_2 * k62 + q_transverse_3_2 * k63);
-        out[10] = omega * k24;
-        out[14] = omega * k37;
-        out[16] = omega * k46;
-        out[18] = omega * k53;
-        out[20] = omega * k25;
-        out[24] = omega * k38;
-        out[26] = omega * k47;
-        out[28] = omega * k54;
-        out[41] = omega * k26;
-        out[42] = omega * k31;
-        out[61] = omega * k27;
-        out[62] = omega * k32;
-        out[81] = omega * k28;
-        out[82] = omega * k33;
-    }
-    fn mass_v_dq(&self, _t: f64, _q: &[f64], v: &[f64], out: &mut [f64]) {
         let v = &v[..10];
         let out = &mut out[..100];
         let v_omega = v[0];
@@ -1692,166 +1521,9 @@ impl kanegen_runtime::Model for Model {
         out[81] = v_omega * k6;
         out[82] = v_omega * k9;
     }
-    fn acceleration(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.acceleration_at_spin((0.0, 0.0), q, u, out);
-    }
-    fn acceleration_at_spin(
-        &self,
-        _spin: (f64, f64),
-        q: &[f64],
-        u: &[f64],
-        out: &mut [f64],
-    ) {
-        let q = &q[..10];
-        let u = &u[..10];
-        let out = &mut out[..10];
-        let omega = u[0];
-        let q_stretch_x_1_1 = q[1];
-        let u_stretch_x_1_1 = u[1];
-        let q_stretch_x_2_1 = q[2];
-        let u_stretch_x_2_1 = u[2];
-        let q_stretch_y_1_1 = q[3];
-        let q_transverse_1_1 = q[4];
-        let u_transverse_1_1 = u[4];
-        let q_transverse_1_2 = q[5];
-        let q_transverse_2_1 = q[6];
-        let u_transverse_2_1 = u[6];
-        let q_transverse_2_2 = q[7];
-        let q_transverse_3_1 = q[8];
-        let u_transverse_3_1 = u[8];
-        let q_transverse_3_2 = q[9];
-        let k0 = self.k[0];
-        let k1 = self.k[1];
-        let k2 = self.k[2];
-        let k3 = self.k[3];
-        let k10 = self.k[10];
-        let k13 = self.k[13];
-        let k16 = self.k[16];
-        let k24 = self.k[24];
-        let k25 = self.k[25];
-        let g0 = self.g[0];
-        let g1 = self.g[1];
-        let g9 = self.g[9];
-        let g10 = self.g[10];
-        let g18 = self.g[18];
-        let g19 = self.g[19];
-        let g27 = self.g[27];
-        let g36 = self.g[36];
-        let g37 = self.g[37];
-        let g45 = self.g[45];
-        let g55 = self.g[55];
-        let g64 = self.g[64];
-        let g74 = self.g[74];
-        let g84 = self.g[84];
-        let g86 = self.g[86];
-        let g88 = self.g[88];
-        let g93 = self.g[93];
-        let g95 = self.g[95];
-        let g97 = self.g[97];
-        let g102 = self.g[102];
-        let g104 = self.g[104];
-        let g106 = self.g[106];
-        let g111 = self.g[111];
-        let g113 = self.g[113];
-        let g115 = self.g[115];
-        let g120 = self.g[120];
-        let g122 = self.g[122];
-        let g124 = self.g[124];
-        let g129 = self.g[129];
-        let g139 = self.g[139];
-        let g141 = self.g[141];
-        let g143 = self.g[143];
-        let g148 = self.g[148];
-        let g150 = self.g[150];
-        let g152 = self.g[152];
-        let g157 = self.g[157];
-        let g159 = self.g[159];
-        let g161 = self.g[161];
-        let g166 = self.g[166];
-        let g168 = self.g[168];
-        let g170 = self.g[170];
-        let g175 = self.g[175];
-        let g177 = self.g[177];
-        let g179 = self.g[179];
-        let g184 = self.g[184];
-        let g186 = self.g[186];
-        let g188 = self.g[188];
-        let g194 = self.g[194];
-        let g205 = self.g[205];
-        let g207 = self.g[207];
-        let g208 = self.g[208];
-        let g216 = self.g[216];
-        let g217 = self.g[217];
-        let g225 = self.g[225];
-        let g226 = self.g[226];
-        let g237 = self.g[237];
-        let g239 = self.g[239];
-        let g241 = self.g[241];
-        let g246 = self.g[246];
-        let g248 = self.g[248];
-        let g250 = self.g[250];
-        let g255 = self.g[255];
-        let g257 = self.g[257];
-        let g259 = self.g[259];
-        let e0 = omega * omega;
-        let e1 = omega
-            * (omega
-                * (q_transverse_1_1 * g102 + q_transverse_2_1 * g111
-                    + q_transverse_3_1 * g120) + u_stretch_x_1_1 * g84
-                + u_stretch_x_2_1 * g93);
-        let e2 = q_transverse_1_1 * g129;
-        let e3 = omega
-            * (omega
-                * (q_transverse_1_1 * g104 + q_transverse_2_1 * g113
-                    + q_transverse_3_1 * g122) + u_stretch_x_1_1 * g86
-                + u_stretch_x_2_1 * g95);
-        let e4 = q_transverse_2_1 * g194;
-        let e5 = omega
-            * (omega
-                * (q_transverse_1_1 * g106 + q_transverse_2_1 * g115
-                    + q_transverse_3_1 * g124) + u_stretch_x_1_1 * g88
-                + u_stretch_x_2_1 * g97);
-        let e6 = q_transverse_3_1 * g205;
-        let e7 = g255 + q_stretch_x_1_1 * g237 + q_stretch_x_2_1 * g246;
-        let e8 = g257 + q_stretch_x_1_1 * g239 + q_stretch_x_2_1 * g248;
-        let e9 = g259 + q_stretch_x_1_1 * g241 + q_stretch_x_2_1 * g250;
-        let e10 = omega * (u_stretch_x_1_1 * k24 + u_stretch_x_2_1 * k25)
-            - (k10 * (e1 + e2) + k13 * (e3 + e4) + k16 * (e5 + e6));
-        let e11 = k0 + k3 + q_stretch_x_1_1 * k1 + q_stretch_x_2_1 * k2
-            - (k10 * e7 + k13 * e8 + k16 * e9);
-        let e12 = 1.0f64 / e11;
-        out[0] = e10 * e12;
-        out[1] = omega
-            * (omega * (g36 + q_stretch_x_1_1 * g27) + u_transverse_1_1 * g0
-                + u_transverse_2_1 * g9 + u_transverse_3_1 * g18) + q_stretch_x_1_1 * g45
-            - (q_transverse_1_1 * g207 + q_transverse_2_1 * g216
-                + q_transverse_3_1 * g225) * e10 * e12;
-        out[2] = omega
-            * (omega * (g37 + q_stretch_x_2_1 * g55) + u_transverse_1_1 * g1
-                + u_transverse_2_1 * g10 + u_transverse_3_1 * g19)
-            + q_stretch_x_2_1 * g64
-            - (q_transverse_1_1 * g208 + q_transverse_2_1 * g217
-                + q_transverse_3_1 * g226) * e10 * e12;
-        out[3] = q_stretch_y_1_1 * g74;
-        out[4] = e1 + e2 - e7 * e10 * e12;
-        out[5] = e0
-            * (q_transverse_1_2 * g139 + q_transverse_2_2 * g148
-                + q_transverse_3_2 * g157) + q_transverse_1_2 * g166
-            + q_transverse_2_2 * g175 + q_transverse_3_2 * g184;
-        out[6] = e3 + e4 - e8 * e10 * e12;
-        out[7] = e0
-            * (q_transverse_1_2 * g141 + q_transverse_2_2 * g150
-                + q_transverse_3_2 * g159) + q_transverse_1_2 * g168
-            + q_transverse_2_2 * g177 + q_transverse_3_2 * g186;
-        out[8] = e5 + e6 - e9 * e10 * e12;
-        out[9] = e0
-            * (q_transverse_1_2 * g143 + q_transverse_2_2 * g152
-                + q_transverse_3_2 * g161) + q_transverse_1_2 * g170
-            + q_transverse_2_2 * g179 + q_transverse_3_2 * g188;
-    }
     fn evaluate_all(
         &self,
-        _t: f64,
+        _hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
         m: &mut [f64],
@@ -2074,7 +1746,12 @@ impl kanegen_runtime::Model for Model {
         du[81] = omega * k28;
         du[82] = omega * k33;
     }
-    fn outputs(&self, _t: f64, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
+    fn outputs(
+        &self,
+        _hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+    ) -> kanegen_runtime::Outputs {
         let q = &q[..10];
         let u = &u[..10];
         let mut out = [0.0f64; 3];
@@ -2844,5 +2521,192 @@ impl kanegen_runtime::Model for Model {
             energy: out[1],
             momentum: out[2],
         }
+    }
+    fn capabilities(&self) -> kanegen_runtime::Capabilities<'_> {
+        kanegen_runtime::Capabilities {
+            spin_matrices: Some(&self.spin),
+            acceleration: Some(self),
+            parameters: Some(self),
+            ..kanegen_runtime::Capabilities::default()
+        }
+    }
+}
+impl kanegen_runtime::Parameters for Model {
+    fn keys(&self) -> &'static [&'static str] {
+        &PARAMETERS
+    }
+    fn values(&self) -> &[f64] {
+        &self.values
+    }
+    fn with_values(
+        &self,
+        values: &[f64],
+    ) -> Result<
+        Box<dyn kanegen_runtime::Model + Send>,
+        kanegen_runtime::ParameterError,
+    > {
+        kanegen_runtime::check_parameters(&PARAMETERS, values)
+            .and_then(|()| {
+                let mut v = DEFAULTS;
+                v.copy_from_slice(values);
+                Model::with_parameters(v)
+                    .map(|m| Box::new(m) as Box<dyn kanegen_runtime::Model + Send>)
+            })
+    }
+}
+impl kanegen_runtime::Acceleration for Model {
+    fn acceleration(
+        &self,
+        _hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) {
+        let q = &q[..10];
+        let u = &u[..10];
+        let out = &mut out[..10];
+        let omega = u[0];
+        let q_stretch_x_1_1 = q[1];
+        let u_stretch_x_1_1 = u[1];
+        let q_stretch_x_2_1 = q[2];
+        let u_stretch_x_2_1 = u[2];
+        let q_stretch_y_1_1 = q[3];
+        let q_transverse_1_1 = q[4];
+        let u_transverse_1_1 = u[4];
+        let q_transverse_1_2 = q[5];
+        let q_transverse_2_1 = q[6];
+        let u_transverse_2_1 = u[6];
+        let q_transverse_2_2 = q[7];
+        let q_transverse_3_1 = q[8];
+        let u_transverse_3_1 = u[8];
+        let q_transverse_3_2 = q[9];
+        let k0 = self.k[0];
+        let k1 = self.k[1];
+        let k2 = self.k[2];
+        let k3 = self.k[3];
+        let k10 = self.k[10];
+        let k13 = self.k[13];
+        let k16 = self.k[16];
+        let k24 = self.k[24];
+        let k25 = self.k[25];
+        let g0 = self.g[0];
+        let g1 = self.g[1];
+        let g9 = self.g[9];
+        let g10 = self.g[10];
+        let g18 = self.g[18];
+        let g19 = self.g[19];
+        let g27 = self.g[27];
+        let g36 = self.g[36];
+        let g37 = self.g[37];
+        let g45 = self.g[45];
+        let g55 = self.g[55];
+        let g64 = self.g[64];
+        let g74 = self.g[74];
+        let g84 = self.g[84];
+        let g86 = self.g[86];
+        let g88 = self.g[88];
+        let g93 = self.g[93];
+        let g95 = self.g[95];
+        let g97 = self.g[97];
+        let g102 = self.g[102];
+        let g104 = self.g[104];
+        let g106 = self.g[106];
+        let g111 = self.g[111];
+        let g113 = self.g[113];
+        let g115 = self.g[115];
+        let g120 = self.g[120];
+        let g122 = self.g[122];
+        let g124 = self.g[124];
+        let g129 = self.g[129];
+        let g139 = self.g[139];
+        let g141 = self.g[141];
+        let g143 = self.g[143];
+        let g148 = self.g[148];
+        let g150 = self.g[150];
+        let g152 = self.g[152];
+        let g157 = self.g[157];
+        let g159 = self.g[159];
+        let g161 = self.g[161];
+        let g166 = self.g[166];
+        let g168 = self.g[168];
+        let g170 = self.g[170];
+        let g175 = self.g[175];
+        let g177 = self.g[177];
+        let g179 = self.g[179];
+        let g184 = self.g[184];
+        let g186 = self.g[186];
+        let g188 = self.g[188];
+        let g194 = self.g[194];
+        let g205 = self.g[205];
+        let g207 = self.g[207];
+        let g208 = self.g[208];
+        let g216 = self.g[216];
+        let g217 = self.g[217];
+        let g225 = self.g[225];
+        let g226 = self.g[226];
+        let g237 = self.g[237];
+        let g239 = self.g[239];
+        let g241 = self.g[241];
+        let g246 = self.g[246];
+        let g248 = self.g[248];
+        let g250 = self.g[250];
+        let g255 = self.g[255];
+        let g257 = self.g[257];
+        let g259 = self.g[259];
+        let e0 = omega * omega;
+        let e1 = omega
+            * (omega
+                * (q_transverse_1_1 * g102 + q_transverse_2_1 * g111
+                    + q_transverse_3_1 * g120) + u_stretch_x_1_1 * g84
+                + u_stretch_x_2_1 * g93);
+        let e2 = q_transverse_1_1 * g129;
+        let e3 = omega
+            * (omega
+                * (q_transverse_1_1 * g104 + q_transverse_2_1 * g113
+                    + q_transverse_3_1 * g122) + u_stretch_x_1_1 * g86
+                + u_stretch_x_2_1 * g95);
+        let e4 = q_transverse_2_1 * g194;
+        let e5 = omega
+            * (omega
+                * (q_transverse_1_1 * g106 + q_transverse_2_1 * g115
+                    + q_transverse_3_1 * g124) + u_stretch_x_1_1 * g88
+                + u_stretch_x_2_1 * g97);
+        let e6 = q_transverse_3_1 * g205;
+        let e7 = g255 + q_stretch_x_1_1 * g237 + q_stretch_x_2_1 * g246;
+        let e8 = g257 + q_stretch_x_1_1 * g239 + q_stretch_x_2_1 * g248;
+        let e9 = g259 + q_stretch_x_1_1 * g241 + q_stretch_x_2_1 * g250;
+        let e10 = omega * (u_stretch_x_1_1 * k24 + u_stretch_x_2_1 * k25)
+            - (k10 * (e1 + e2) + k13 * (e3 + e4) + k16 * (e5 + e6));
+        let e11 = k0 + k3 + q_stretch_x_1_1 * k1 + q_stretch_x_2_1 * k2
+            - (k10 * e7 + k13 * e8 + k16 * e9);
+        let e12 = 1.0f64 / e11;
+        out[0] = e10 * e12;
+        out[1] = omega
+            * (omega * (g36 + q_stretch_x_1_1 * g27) + u_transverse_1_1 * g0
+                + u_transverse_2_1 * g9 + u_transverse_3_1 * g18) + q_stretch_x_1_1 * g45
+            - (q_transverse_1_1 * g207 + q_transverse_2_1 * g216
+                + q_transverse_3_1 * g225) * e10 * e12;
+        out[2] = omega
+            * (omega * (g37 + q_stretch_x_2_1 * g55) + u_transverse_1_1 * g1
+                + u_transverse_2_1 * g10 + u_transverse_3_1 * g19)
+            + q_stretch_x_2_1 * g64
+            - (q_transverse_1_1 * g208 + q_transverse_2_1 * g217
+                + q_transverse_3_1 * g226) * e10 * e12;
+        out[3] = q_stretch_y_1_1 * g74;
+        out[4] = e1 + e2 - e7 * e10 * e12;
+        out[5] = e0
+            * (q_transverse_1_2 * g139 + q_transverse_2_2 * g148
+                + q_transverse_3_2 * g157) + q_transverse_1_2 * g166
+            + q_transverse_2_2 * g175 + q_transverse_3_2 * g184;
+        out[6] = e3 + e4 - e8 * e10 * e12;
+        out[7] = e0
+            * (q_transverse_1_2 * g141 + q_transverse_2_2 * g150
+                + q_transverse_3_2 * g159) + q_transverse_1_2 * g168
+            + q_transverse_2_2 * g177 + q_transverse_3_2 * g186;
+        out[8] = e5 + e6 - e9 * e10 * e12;
+        out[9] = e0
+            * (q_transverse_1_2 * g143 + q_transverse_2_2 * g152
+                + q_transverse_3_2 * g161) + q_transverse_1_2 * g170
+            + q_transverse_2_2 * g179 + q_transverse_3_2 * g188;
     }
 }

@@ -11,6 +11,11 @@
 //   outputs       604    638    0    0    0
 //   all            83    110    0    0    0
 
+/// The model file this code was generated from (`kanegen inspect` re-derives it).
+pub const SOURCE: (&str, &str) = (
+    "models/param_spinup.toml",
+    "# The paper's spin-up scene seed_spinup_omega10 with the plate's geometry and the hub\n# radius as run-time parameters (docs/physics.md §12): a and b enter every modal integral as\n# powers of a and b, h and nu the stiffness coefficients. A sweep over them needs no rebuild:\n#   kanegen sweep param_spinup --vary plate.length=0.8:1.2:5 --t-end 10\n\nname = \"param_spinup\"\norder = \"first\"\n\n[hub]\nmotion = \"spin_up\"\ninertia = 0.0\nradius = 0.0\nsteady_rate = 10.0\nramp_time = 5.0\n\n[plate] # Table 1\nlength = 1.0\nwidth = 0.5\nthickness = 0.0025\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 7.5\n\n[modes]\ntransverse = [3, 2]\nstretch_x = [2, 1]\nstretch_y = [1, 1]\n\n[simulation] # adaptive: a sweep runs many of these\nt_end = 20.0\nintegrator = \"radau5\"\nstep = 1.0e-3\n\n[parameters]\nruntime = [\"plate.length\", \"plate.width\", \"plate.thickness\", \"plate.poisson_ratio\", \"hub.radius\"]\n",
+);
 /// Degrees of freedom (length of q and of u).
 pub const DOF: usize = 9;
 /// Names of the generalized coordinates.
@@ -69,35 +74,9 @@ pub const INFO: kanegen_runtime::ModelInfo = kanegen_runtime::ModelInfo {
         rtol: 1e-8f64,
         atol: 1e-10f64,
     },
+    torque_law: None,
+    source: Some(SOURCE),
 };
-/// Ω, rad/s.
-const STEADY_RATE: f64 = 1e1f64;
-/// T, s.
-const RAMP_TIME: f64 = 5.0f64;
-/// The spin-up law (paper eq. 31): (ω, ω̇) at time t.
-#[inline]
-fn spin_law(t: f64) -> (f64, f64) {
-    if t <= 0.0 {
-        (0.0, 0.0)
-    } else if t < RAMP_TIME {
-        let k = core::f64::consts::TAU / RAMP_TIME;
-        let r = STEADY_RATE / RAMP_TIME;
-        (r * (t - (k * t).sin() / k), r * (1.0 - (k * t).cos()))
-    } else {
-        (STEADY_RATE, 0.0)
-    }
-}
-/// The hub angle, ∫₀ᵗ ω dt, of the spin-up law.
-fn spin_angle(t: f64) -> f64 {
-    if t <= 0.0 {
-        0.0
-    } else if t < RAMP_TIME {
-        let k = core::f64::consts::TAU / RAMP_TIME;
-        STEADY_RATE / RAMP_TIME * (0.5 * t * t + ((k * t).cos() - 1.0) / (k * k))
-    } else {
-        STEADY_RATE * (t - 0.5 * RAMP_TIME)
-    }
-}
 /// Number of deformation coordinates.
 const ND: usize = 9;
 static SPIN_MASS: [f64; ND * ND] = {
@@ -1540,7 +1519,12 @@ impl Model {
             spin: spin_matrices_at(&coef),
         };
         let mut m = [0.0f64; DOF * DOF];
-        kanegen_runtime::Model::mass(&model, 0.0, &[0.0f64; DOF], &mut m);
+        kanegen_runtime::Model::mass(
+            &model,
+            kanegen_runtime::HubState::default(),
+            &[0.0f64; DOF],
+            &mut m,
+        );
         let block = m.to_vec();
         let inverse = kanegen_runtime::linalg::inverse(DOF, &block)
             .ok_or_else(|| kanegen_runtime::ParameterError {
@@ -1562,19 +1546,395 @@ impl Model {
         &self.values
     }
 }
-impl Model {
-    /// Tip, energy and momentum with the hub motion given: (ω, ω̇) and θ.
-    fn outputs_at(
+impl kanegen_runtime::Model for Model {
+    fn info(&self) -> &kanegen_runtime::ModelInfo {
+        &self.info
+    }
+    fn mass(&self, _hub: kanegen_runtime::HubState, _q: &[f64], out: &mut [f64]) {
+        let out = &mut out[..81];
+        let k0 = self.k[0];
+        let k1 = self.k[1];
+        let k2 = self.k[2];
+        let k3 = self.k[3];
+        let k4 = self.k[4];
+        out.fill(0.0);
+        out[0] = k0;
+        out[10] = k1;
+        out[20] = k0;
+        out[30] = k2;
+        out[40] = k2;
+        out[50] = k3;
+        out[60] = k3;
+        out[70] = k4;
+        out[80] = k4;
+    }
+    fn forcing(
         &self,
-        spin: (f64, f64),
-        theta: f64,
+        hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) {
+        let q = &q[..9];
+        let u = &u[..9];
+        let out = &mut out[..9];
+        let omega = hub.omega;
+        let omega_dot = hub.omega_dot;
+        let q_stretch_x_1_1 = q[0];
+        let u_stretch_x_1_1 = u[0];
+        let q_stretch_x_2_1 = q[1];
+        let u_stretch_x_2_1 = u[1];
+        let q_stretch_y_1_1 = q[2];
+        let q_transverse_1_1 = q[3];
+        let u_transverse_1_1 = u[3];
+        let q_transverse_1_2 = q[4];
+        let q_transverse_2_1 = q[5];
+        let u_transverse_2_1 = u[5];
+        let q_transverse_2_2 = q[6];
+        let q_transverse_3_1 = q[7];
+        let u_transverse_3_1 = u[7];
+        let q_transverse_3_2 = q[8];
+        let k0 = self.k[0];
+        let k1 = self.k[1];
+        let k5 = self.k[5];
+        let k6 = self.k[6];
+        let k7 = self.k[7];
+        let k8 = self.k[8];
+        let k9 = self.k[9];
+        let k10 = self.k[10];
+        let k11 = self.k[11];
+        let k12 = self.k[12];
+        let k13 = self.k[13];
+        let k14 = self.k[14];
+        let k15 = self.k[15];
+        let k16 = self.k[16];
+        let k17 = self.k[17];
+        let k18 = self.k[18];
+        let k19 = self.k[19];
+        let k20 = self.k[20];
+        let k21 = self.k[21];
+        let k22 = self.k[22];
+        let k23 = self.k[23];
+        let k24 = self.k[24];
+        let k25 = self.k[25];
+        let k26 = self.k[26];
+        let k27 = self.k[27];
+        let k28 = self.k[28];
+        let k29 = self.k[29];
+        let k30 = self.k[30];
+        let k31 = self.k[31];
+        let k32 = self.k[32];
+        let k33 = self.k[33];
+        let k34 = self.k[34];
+        let k35 = self.k[35];
+        let k36 = self.k[36];
+        let k37 = self.k[37];
+        let k38 = self.k[38];
+        let k39 = self.k[39];
+        let k40 = self.k[40];
+        let k41 = self.k[41];
+        let k42 = self.k[42];
+        let k43 = self.k[43];
+        let k44 = self.k[44];
+        let k45 = self.k[45];
+        let k46 = self.k[46];
+        let k47 = self.k[47];
+        let k48 = self.k[48];
+        let k49 = self.k[49];
+        let k50 = self.k[50];
+        let k51 = self.k[51];
+        let k52 = self.k[52];
+        let k53 = self.k[53];
+        let k54 = self.k[54];
+        let k55 = self.k[55];
+        let k56 = self.k[56];
+        let k57 = self.k[57];
+        let k58 = self.k[58];
+        let k59 = self.k[59];
+        let k60 = self.k[60];
+        let k61 = self.k[61];
+        let k62 = self.k[62];
+        let e0 = k27 + k34;
+        let e1 = k28 + k35;
+        let e2 = k29 + k36;
+        let e3 = omega * omega;
+        let e4 = k43 + k49;
+        let e5 = k44 + k50;
+        let e6 = k56 + k61;
+        out[0] = omega
+            * (omega * (k5 + k12 + q_stretch_x_1_1 * k0) + u_transverse_1_1 * k6
+                + u_transverse_2_1 * k7 + u_transverse_3_1 * k8)
+            + omega_dot
+                * (q_transverse_1_1 * k9 + q_transverse_2_1 * k10
+                    + q_transverse_3_1 * k11) + q_stretch_x_1_1 * k13;
+        out[1] = omega
+            * (omega * (k14 + k21 + q_stretch_x_2_1 * k1) + u_transverse_1_1 * k15
+                + u_transverse_2_1 * k16 + u_transverse_3_1 * k17)
+            + omega_dot
+                * (q_transverse_1_1 * k18 + q_transverse_2_1 * k19
+                    + q_transverse_3_1 * k20) + q_stretch_x_2_1 * k22;
+        out[2] = q_stretch_y_1_1 * k23;
+        out[3] = omega
+            * (omega
+                * (q_transverse_1_1 * e0 + q_transverse_2_1 * e1 + q_transverse_3_1 * e2)
+                + u_stretch_x_1_1 * k25 + u_stretch_x_2_1 * k26)
+            + omega_dot * (k24 + k32 + q_stretch_x_1_1 * k30 + q_stretch_x_2_1 * k31)
+            + q_transverse_1_1 * k33;
+        out[4] = (q_transverse_1_2 * e0 + q_transverse_2_2 * e1 + q_transverse_3_2 * e2)
+            * e3 + q_transverse_1_2 * (k33 + k37) + q_transverse_2_2 * k38
+            + q_transverse_3_2 * k39;
+        out[5] = omega
+            * (omega
+                * (q_transverse_1_1 * e1 + q_transverse_2_1 * e4 + q_transverse_3_1 * e5)
+                + u_stretch_x_1_1 * k41 + u_stretch_x_2_1 * k42)
+            + omega_dot * (k40 + k47 + q_stretch_x_1_1 * k45 + q_stretch_x_2_1 * k46)
+            + q_transverse_2_1 * k48;
+        out[6] = e3
+            * (q_transverse_1_2 * e1 + q_transverse_2_2 * e4 + q_transverse_3_2 * e5)
+            + q_transverse_2_2 * (k48 + k51) + q_transverse_1_2 * k38
+            + q_transverse_3_2 * k52;
+        out[7] = omega
+            * (omega
+                * (q_transverse_1_1 * e2 + q_transverse_2_1 * e5 + q_transverse_3_1 * e6)
+                + u_stretch_x_1_1 * k54 + u_stretch_x_2_1 * k55)
+            + omega_dot * (k53 + k59 + q_stretch_x_1_1 * k57 + q_stretch_x_2_1 * k58)
+            + q_transverse_3_1 * k60;
+        out[8] = e3
+            * (q_transverse_1_2 * e2 + q_transverse_2_2 * e5 + q_transverse_3_2 * e6)
+            + q_transverse_3_2 * (k60 + k62) + q_transverse_1_2 * k39
+            + q_transverse_2_2 * k52;
+    }
+    fn mass_v_dq(
+        &self,
+        _hub: kanegen_runtime::HubState,
+        _q: &[f64],
+        _v: &[f64],
+        out: &mut [f64],
+    ) {
+        let out = &mut out[..81];
+        out.fill(0.0);
+    }
+    fn evaluate_all(
+        &self,
+        hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+        m: &mut [f64],
+        f: &mut [f64],
+        dq: &mut [f64],
+        du: &mut [f64],
+    ) {
+        let q = &q[..9];
+        let u = &u[..9];
+        let m = &mut m[..81];
+        let f = &mut f[..9];
+        let dq = &mut dq[..81];
+        let du = &mut du[..81];
+        let omega = hub.omega;
+        let omega_dot = hub.omega_dot;
+        let q_stretch_x_1_1 = q[0];
+        let u_stretch_x_1_1 = u[0];
+        let q_stretch_x_2_1 = q[1];
+        let u_stretch_x_2_1 = u[1];
+        let q_stretch_y_1_1 = q[2];
+        let q_transverse_1_1 = q[3];
+        let u_transverse_1_1 = u[3];
+        let q_transverse_1_2 = q[4];
+        let q_transverse_2_1 = q[5];
+        let u_transverse_2_1 = u[5];
+        let q_transverse_2_2 = q[6];
+        let q_transverse_3_1 = q[7];
+        let u_transverse_3_1 = u[7];
+        let q_transverse_3_2 = q[8];
+        let k0 = self.k[0];
+        let k1 = self.k[1];
+        let k2 = self.k[2];
+        let k3 = self.k[3];
+        let k4 = self.k[4];
+        let k5 = self.k[5];
+        let k6 = self.k[6];
+        let k7 = self.k[7];
+        let k8 = self.k[8];
+        let k9 = self.k[9];
+        let k10 = self.k[10];
+        let k11 = self.k[11];
+        let k12 = self.k[12];
+        let k13 = self.k[13];
+        let k14 = self.k[14];
+        let k15 = self.k[15];
+        let k16 = self.k[16];
+        let k17 = self.k[17];
+        let k18 = self.k[18];
+        let k19 = self.k[19];
+        let k20 = self.k[20];
+        let k21 = self.k[21];
+        let k22 = self.k[22];
+        let k23 = self.k[23];
+        let k24 = self.k[24];
+        let k25 = self.k[25];
+        let k26 = self.k[26];
+        let k27 = self.k[27];
+        let k28 = self.k[28];
+        let k29 = self.k[29];
+        let k30 = self.k[30];
+        let k31 = self.k[31];
+        let k32 = self.k[32];
+        let k33 = self.k[33];
+        let k34 = self.k[34];
+        let k35 = self.k[35];
+        let k36 = self.k[36];
+        let k37 = self.k[37];
+        let k38 = self.k[38];
+        let k39 = self.k[39];
+        let k40 = self.k[40];
+        let k41 = self.k[41];
+        let k42 = self.k[42];
+        let k43 = self.k[43];
+        let k44 = self.k[44];
+        let k45 = self.k[45];
+        let k46 = self.k[46];
+        let k47 = self.k[47];
+        let k48 = self.k[48];
+        let k49 = self.k[49];
+        let k50 = self.k[50];
+        let k51 = self.k[51];
+        let k52 = self.k[52];
+        let k53 = self.k[53];
+        let k54 = self.k[54];
+        let k55 = self.k[55];
+        let k56 = self.k[56];
+        let k57 = self.k[57];
+        let k58 = self.k[58];
+        let k59 = self.k[59];
+        let k60 = self.k[60];
+        let k61 = self.k[61];
+        let k62 = self.k[62];
+        let e0 = k27 + k34;
+        let e1 = k28 + k35;
+        let e2 = k29 + k36;
+        let e3 = omega * omega;
+        let e4 = k43 + k49;
+        let e5 = k44 + k50;
+        let e6 = k56 + k61;
+        let e7 = e0 * e3;
+        let e8 = e1 * e3;
+        let e9 = e2 * e3;
+        let e10 = k38 + e8;
+        let e11 = k39 + e9;
+        let e12 = e3 * e4;
+        let e13 = e3 * e5;
+        let e14 = k52 + e13;
+        let e15 = e3 * e6;
+        m.fill(0.0);
+        m[0] = k0;
+        m[10] = k1;
+        m[20] = k0;
+        m[30] = k2;
+        m[40] = k2;
+        m[50] = k3;
+        m[60] = k3;
+        m[70] = k4;
+        m[80] = k4;
+        f[0] = omega
+            * (omega * (k5 + k12 + q_stretch_x_1_1 * k0) + u_transverse_1_1 * k6
+                + u_transverse_2_1 * k7 + u_transverse_3_1 * k8)
+            + omega_dot
+                * (q_transverse_1_1 * k9 + q_transverse_2_1 * k10
+                    + q_transverse_3_1 * k11) + q_stretch_x_1_1 * k13;
+        f[1] = omega
+            * (omega * (k14 + k21 + q_stretch_x_2_1 * k1) + u_transverse_1_1 * k15
+                + u_transverse_2_1 * k16 + u_transverse_3_1 * k17)
+            + omega_dot
+                * (q_transverse_1_1 * k18 + q_transverse_2_1 * k19
+                    + q_transverse_3_1 * k20) + q_stretch_x_2_1 * k22;
+        f[2] = q_stretch_y_1_1 * k23;
+        f[3] = omega
+            * (omega
+                * (q_transverse_1_1 * e0 + q_transverse_2_1 * e1 + q_transverse_3_1 * e2)
+                + u_stretch_x_1_1 * k25 + u_stretch_x_2_1 * k26)
+            + omega_dot * (k24 + k32 + q_stretch_x_1_1 * k30 + q_stretch_x_2_1 * k31)
+            + q_transverse_1_1 * k33;
+        f[4] = (q_transverse_1_2 * e0 + q_transverse_2_2 * e1 + q_transverse_3_2 * e2)
+            * e3 + q_transverse_1_2 * (k33 + k37) + q_transverse_2_2 * k38
+            + q_transverse_3_2 * k39;
+        f[5] = omega
+            * (omega
+                * (q_transverse_1_1 * e1 + q_transverse_2_1 * e4 + q_transverse_3_1 * e5)
+                + u_stretch_x_1_1 * k41 + u_stretch_x_2_1 * k42)
+            + omega_dot * (k40 + k47 + q_stretch_x_1_1 * k45 + q_stretch_x_2_1 * k46)
+            + q_transverse_2_1 * k48;
+        f[6] = e3
+            * (q_transverse_1_2 * e1 + q_transverse_2_2 * e4 + q_transverse_3_2 * e5)
+            + q_transverse_2_2 * (k48 + k51) + q_transverse_1_2 * k38
+            + q_transverse_3_2 * k52;
+        f[7] = omega
+            * (omega
+                * (q_transverse_1_1 * e2 + q_transverse_2_1 * e5 + q_transverse_3_1 * e6)
+                + u_stretch_x_1_1 * k54 + u_stretch_x_2_1 * k55)
+            + omega_dot * (k53 + k59 + q_stretch_x_1_1 * k57 + q_stretch_x_2_1 * k58)
+            + q_transverse_3_1 * k60;
+        f[8] = e3
+            * (q_transverse_1_2 * e2 + q_transverse_2_2 * e5 + q_transverse_3_2 * e6)
+            + q_transverse_3_2 * (k60 + k62) + q_transverse_1_2 * k39
+            + q_transverse_2_2 * k52;
+        dq.fill(0.0);
+        dq[0] = k13 + k0 * e3;
+        dq[3] = omega_dot * k30;
+        dq[5] = omega_dot * k45;
+        dq[7] = omega_dot * k57;
+        dq[10] = k22 + k1 * e3;
+        dq[12] = omega_dot * k31;
+        dq[14] = omega_dot * k46;
+        dq[16] = omega_dot * k58;
+        dq[20] = k23;
+        dq[27] = omega_dot * k9;
+        dq[28] = omega_dot * k18;
+        dq[30] = k33 + e7;
+        dq[32] = e8;
+        dq[34] = e9;
+        dq[40] = k33 + k37 + e7;
+        dq[42] = e10;
+        dq[44] = e11;
+        dq[45] = omega_dot * k10;
+        dq[46] = omega_dot * k19;
+        dq[48] = e8;
+        dq[50] = k48 + e12;
+        dq[52] = e13;
+        dq[58] = e10;
+        dq[60] = k48 + k51 + e12;
+        dq[62] = e14;
+        dq[63] = omega_dot * k11;
+        dq[64] = omega_dot * k20;
+        dq[66] = e9;
+        dq[68] = e13;
+        dq[70] = k60 + e15;
+        dq[76] = e11;
+        dq[78] = e14;
+        dq[80] = k60 + k62 + e15;
+        du.fill(0.0);
+        du[3] = omega * k25;
+        du[5] = omega * k41;
+        du[7] = omega * k54;
+        du[12] = omega * k26;
+        du[14] = omega * k42;
+        du[16] = omega * k55;
+        du[27] = omega * k6;
+        du[28] = omega * k15;
+        du[45] = omega * k7;
+        du[46] = omega * k16;
+        du[63] = omega * k8;
+        du[64] = omega * k17;
+    }
+    fn outputs(
+        &self,
+        hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
     ) -> kanegen_runtime::Outputs {
         let q = &q[..9];
         let u = &u[..9];
         let mut out = [0.0f64; 3];
-        let (omega, _) = spin;
+        let omega = hub.omega;
         let q_stretch_x_1_1 = q[0];
         let u_stretch_x_1_1 = u[0];
         let q_stretch_x_2_1 = q[1];
@@ -2389,346 +2749,49 @@ impl Model {
                     + q_stretch_x_2_1 * (k269 + k276 + q_stretch_x_2_1 * k1));
         kanegen_runtime::Outputs {
             omega,
-            theta,
+            theta: hub.theta,
             tip: out[0],
             energy: out[1],
             momentum: out[2],
         }
     }
+    fn capabilities(&self) -> kanegen_runtime::Capabilities<'_> {
+        kanegen_runtime::Capabilities {
+            spin_matrices: Some(&self.spin),
+            acceleration: Some(self),
+            required_torque: Some(self),
+            parameters: Some(self),
+            ..kanegen_runtime::Capabilities::default()
+        }
+    }
 }
-/// The model file this code was generated from (`kanegen inspect` re-derives it).
-pub static SOURCE: (&str, &str) = (
-    "models/param_spinup.toml",
-    "# The paper's spin-up scene seed_spinup_omega10 with the plate's geometry and the hub\n# radius as run-time parameters (docs/physics.md §12): a and b enter every modal integral as\n# powers of a and b, h and nu the stiffness coefficients. A sweep over them needs no rebuild:\n#   kanegen sweep param_spinup --vary plate.length=0.8:1.2:5 --t-end 10\n\nname = \"param_spinup\"\norder = \"first\"\n\n[hub]\nmotion = \"spin_up\"\ninertia = 0.0\nradius = 0.0\nsteady_rate = 10.0\nramp_time = 5.0\n\n[plate] # Table 1\nlength = 1.0\nwidth = 0.5\nthickness = 0.0025\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 7.5\n\n[modes]\ntransverse = [3, 2]\nstretch_x = [2, 1]\nstretch_y = [1, 1]\n\n[simulation] # adaptive: a sweep runs many of these\nt_end = 20.0\nintegrator = \"radau5\"\nstep = 1.0e-3\n\n[parameters]\nruntime = [\"plate.length\", \"plate.width\", \"plate.thickness\", \"plate.poisson_ratio\", \"hub.radius\"]\n",
-);
-impl kanegen_runtime::Model for Model {
-    fn info(&self) -> &kanegen_runtime::ModelInfo {
-        &self.info
-    }
-    fn spin(&self, t: f64) -> Option<(f64, f64)> {
-        Some(spin_law(t))
-    }
-    fn source(&self) -> Option<(&'static str, &'static str)> {
-        Some(SOURCE)
-    }
-    fn spin_matrices(&self) -> Option<&kanegen_runtime::SpinMatrices> {
-        Some(&self.spin)
-    }
-    fn runtime_parameters(&self) -> &'static [&'static str] {
+impl kanegen_runtime::Parameters for Model {
+    fn keys(&self) -> &'static [&'static str] {
         &PARAMETERS
     }
-    fn parameter_values(&self) -> &[f64] {
+    fn values(&self) -> &[f64] {
         &self.values
     }
-    fn with_parameters(
+    fn with_values(
         &self,
         values: &[f64],
-    ) -> Option<
-        Result<Box<dyn kanegen_runtime::Model + Send>, kanegen_runtime::ParameterError>,
+    ) -> Result<
+        Box<dyn kanegen_runtime::Model + Send>,
+        kanegen_runtime::ParameterError,
     > {
-        Some(
-            kanegen_runtime::check_parameters(&PARAMETERS, values)
-                .and_then(|()| {
-                    let mut v = DEFAULTS;
-                    v.copy_from_slice(values);
-                    Model::with_parameters(v)
-                        .map(|m| Box::new(m) as Box<dyn kanegen_runtime::Model + Send>)
-                }),
-        )
+        kanegen_runtime::check_parameters(&PARAMETERS, values)
+            .and_then(|()| {
+                let mut v = DEFAULTS;
+                v.copy_from_slice(values);
+                Model::with_parameters(v)
+                    .map(|m| Box::new(m) as Box<dyn kanegen_runtime::Model + Send>)
+            })
     }
-    fn mass(&self, _t: f64, _q: &[f64], out: &mut [f64]) {
-        let out = &mut out[..81];
-        let k0 = self.k[0];
-        let k1 = self.k[1];
-        let k2 = self.k[2];
-        let k3 = self.k[3];
-        let k4 = self.k[4];
-        out.fill(0.0);
-        out[0] = k0;
-        out[10] = k1;
-        out[20] = k0;
-        out[30] = k2;
-        out[40] = k2;
-        out[50] = k3;
-        out[60] = k3;
-        out[70] = k4;
-        out[80] = k4;
-    }
-    fn forcing(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_at_spin(spin_law(t), q, u, out);
-    }
-    fn forcing_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
-        let q = &q[..9];
-        let u = &u[..9];
-        let out = &mut out[..9];
-        let (omega, omega_dot) = spin;
-        let q_stretch_x_1_1 = q[0];
-        let u_stretch_x_1_1 = u[0];
-        let q_stretch_x_2_1 = q[1];
-        let u_stretch_x_2_1 = u[1];
-        let q_stretch_y_1_1 = q[2];
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_1_2 = q[4];
-        let q_transverse_2_1 = q[5];
-        let u_transverse_2_1 = u[5];
-        let q_transverse_2_2 = q[6];
-        let q_transverse_3_1 = q[7];
-        let u_transverse_3_1 = u[7];
-        let q_transverse_3_2 = q[8];
-        let k0 = self.k[0];
-        let k1 = self.k[1];
-        let k5 = self.k[5];
-        let k6 = self.k[6];
-        let k7 = self.k[7];
-        let k8 = self.k[8];
-        let k9 = self.k[9];
-        let k10 = self.k[10];
-        let k11 = self.k[11];
-        let k12 = self.k[12];
-        let k13 = self.k[13];
-        let k14 = self.k[14];
-        let k15 = self.k[15];
-        let k16 = self.k[16];
-        let k17 = self.k[17];
-        let k18 = self.k[18];
-        let k19 = self.k[19];
-        let k20 = self.k[20];
-        let k21 = self.k[21];
-        let k22 = self.k[22];
-        let k23 = self.k[23];
-        let k24 = self.k[24];
-        let k25 = self.k[25];
-        let k26 = self.k[26];
-        let k27 = self.k[27];
-        let k28 = self.k[28];
-        let k29 = self.k[29];
-        let k30 = self.k[30];
-        let k31 = self.k[31];
-        let k32 = self.k[32];
-        let k33 = self.k[33];
-        let k34 = self.k[34];
-        let k35 = self.k[35];
-        let k36 = self.k[36];
-        let k37 = self.k[37];
-        let k38 = self.k[38];
-        let k39 = self.k[39];
-        let k40 = self.k[40];
-        let k41 = self.k[41];
-        let k42 = self.k[42];
-        let k43 = self.k[43];
-        let k44 = self.k[44];
-        let k45 = self.k[45];
-        let k46 = self.k[46];
-        let k47 = self.k[47];
-        let k48 = self.k[48];
-        let k49 = self.k[49];
-        let k50 = self.k[50];
-        let k51 = self.k[51];
-        let k52 = self.k[52];
-        let k53 = self.k[53];
-        let k54 = self.k[54];
-        let k55 = self.k[55];
-        let k56 = self.k[56];
-        let k57 = self.k[57];
-        let k58 = self.k[58];
-        let k59 = self.k[59];
-        let k60 = self.k[60];
-        let k61 = self.k[61];
-        let k62 = self.k[62];
-        let e0 = k27 + k34;
-        let e1 = k28 + k35;
-        let e2 = k29 + k36;
-        let e3 = omega * omega;
-        let e4 = k43 + k49;
-        let e5 = k44 + k50;
-        let e6 = k56 + k61;
-        out[0] = omega
-            * (omega * (k5 + k12 + q_stretch_x_1_1 * k0) + u_transverse_1_1 * k6
-                + u_transverse_2_1 * k7 + u_transverse_3_1 * k8)
-            + omega_dot
-                * (q_transverse_1_1 * k9 + q_transverse_2_1 * k10
-                    + q_transverse_3_1 * k11) + q_stretch_x_1_1 * k13;
-        out[1] = omega
-            * (omega * (k14 + k21 + q_stretch_x_2_1 * k1) + u_transverse_1_1 * k15
-                + u_transverse_2_1 * k16 + u_transverse_3_1 * k17)
-            + omega_dot
-                * (q_transverse_1_1 * k18 + q_transverse_2_1 * k19
-                    + q_transverse_3_1 * k20) + q_stretch_x_2_1 * k22;
-        out[2] = q_stretch_y_1_1 * k23;
-        out[3] = omega
-            * (omega
-                * (q_transverse_1_1 * e0 + q_transverse_2_1 * e1 + q_transverse_3_1 * e2)
-                + u_stretch_x_1_1 * k25 + u_stretch_x_2_1 * k26)
-            + omega_dot * (k24 + k32 + q_stretch_x_1_1 * k30 + q_stretch_x_2_1 * k31)
-            + q_transverse_1_1 * k33;
-        out[4] = (q_transverse_1_2 * e0 + q_transverse_2_2 * e1 + q_transverse_3_2 * e2)
-            * e3 + q_transverse_1_2 * (k33 + k37) + q_transverse_2_2 * k38
-            + q_transverse_3_2 * k39;
-        out[5] = omega
-            * (omega
-                * (q_transverse_1_1 * e1 + q_transverse_2_1 * e4 + q_transverse_3_1 * e5)
-                + u_stretch_x_1_1 * k41 + u_stretch_x_2_1 * k42)
-            + omega_dot * (k40 + k47 + q_stretch_x_1_1 * k45 + q_stretch_x_2_1 * k46)
-            + q_transverse_2_1 * k48;
-        out[6] = e3
-            * (q_transverse_1_2 * e1 + q_transverse_2_2 * e4 + q_transverse_3_2 * e5)
-            + q_transverse_2_2 * (k48 + k51) + q_transverse_1_2 * k38
-            + q_transverse_3_2 * k52;
-        out[7] = omega
-            * (omega
-                * (q_transverse_1_1 * e2 + q_transverse_2_1 * e5 + q_transverse_3_1 * e6)
-                + u_stretch_x_1_1 * k54 + u_stretch_x_2_1 * k55)
-            + omega_dot * (k53 + k59 + q_stretch_x_1_1 * k57 + q_stretch_x_2_1 * k58)
-            + q_transverse_3_1 * k60;
-        out[8] = e3
-            * (q_transverse_1_2 * e2 + q_transverse_2_2 * e5 + q_transverse_3_2 * e6)
-            + q_transverse_3_2 * (k60 + k62) + q_transverse_1_2 * k39
-            + q_transverse_2_2 * k52;
-    }
-    fn forcing_dq(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_dq_at_spin(spin_law(t), q, u, out);
-    }
-    fn forcing_dq_at_spin(
+}
+impl kanegen_runtime::Acceleration for Model {
+    fn acceleration(
         &self,
-        spin: (f64, f64),
-        _q: &[f64],
-        _u: &[f64],
-        out: &mut [f64],
-    ) {
-        let out = &mut out[..81];
-        let (omega, omega_dot) = spin;
-        let k0 = self.k[0];
-        let k1 = self.k[1];
-        let k9 = self.k[9];
-        let k10 = self.k[10];
-        let k11 = self.k[11];
-        let k13 = self.k[13];
-        let k18 = self.k[18];
-        let k19 = self.k[19];
-        let k20 = self.k[20];
-        let k22 = self.k[22];
-        let k23 = self.k[23];
-        let k27 = self.k[27];
-        let k28 = self.k[28];
-        let k29 = self.k[29];
-        let k30 = self.k[30];
-        let k31 = self.k[31];
-        let k33 = self.k[33];
-        let k34 = self.k[34];
-        let k35 = self.k[35];
-        let k36 = self.k[36];
-        let k37 = self.k[37];
-        let k38 = self.k[38];
-        let k39 = self.k[39];
-        let k43 = self.k[43];
-        let k44 = self.k[44];
-        let k45 = self.k[45];
-        let k46 = self.k[46];
-        let k48 = self.k[48];
-        let k49 = self.k[49];
-        let k50 = self.k[50];
-        let k51 = self.k[51];
-        let k52 = self.k[52];
-        let k56 = self.k[56];
-        let k57 = self.k[57];
-        let k58 = self.k[58];
-        let k60 = self.k[60];
-        let k61 = self.k[61];
-        let k62 = self.k[62];
-        let e0 = omega * omega;
-        let e1 = (k27 + k34) * e0;
-        let e2 = (k28 + k35) * e0;
-        let e3 = (k29 + k36) * e0;
-        let e4 = k38 + e2;
-        let e5 = k39 + e3;
-        let e6 = e0 * (k43 + k49);
-        let e7 = e0 * (k44 + k50);
-        let e8 = k52 + e7;
-        let e9 = e0 * (k56 + k61);
-        out.fill(0.0);
-        out[0] = k13 + k0 * e0;
-        out[3] = omega_dot * k30;
-        out[5] = omega_dot * k45;
-        out[7] = omega_dot * k57;
-        out[10] = k22 + k1 * e0;
-        out[12] = omega_dot * k31;
-        out[14] = omega_dot * k46;
-        out[16] = omega_dot * k58;
-        out[20] = k23;
-        out[27] = omega_dot * k9;
-        out[28] = omega_dot * k18;
-        out[30] = k33 + e1;
-        out[32] = e2;
-        out[34] = e3;
-        out[40] = k33 + k37 + e1;
-        out[42] = e4;
-        out[44] = e5;
-        out[45] = omega_dot * k10;
-        out[46] = omega_dot * k19;
-        out[48] = e2;
-        out[50] = k48 + e6;
-        out[52] = e7;
-        out[58] = e4;
-        out[60] = k48 + k51 + e6;
-        out[62] = e8;
-        out[63] = omega_dot * k11;
-        out[64] = omega_dot * k20;
-        out[66] = e3;
-        out[68] = e7;
-        out[70] = k60 + e9;
-        out[76] = e5;
-        out[78] = e8;
-        out[80] = k60 + k62 + e9;
-    }
-    fn forcing_du(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_du_at_spin(spin_law(t), q, u, out);
-    }
-    fn forcing_du_at_spin(
-        &self,
-        spin: (f64, f64),
-        _q: &[f64],
-        _u: &[f64],
-        out: &mut [f64],
-    ) {
-        let out = &mut out[..81];
-        let (omega, _) = spin;
-        let k6 = self.k[6];
-        let k7 = self.k[7];
-        let k8 = self.k[8];
-        let k15 = self.k[15];
-        let k16 = self.k[16];
-        let k17 = self.k[17];
-        let k25 = self.k[25];
-        let k26 = self.k[26];
-        let k41 = self.k[41];
-        let k42 = self.k[42];
-        let k54 = self.k[54];
-        let k55 = self.k[55];
-        out.fill(0.0);
-        out[3] = omega * k25;
-        out[5] = omega * k41;
-        out[7] = omega * k54;
-        out[12] = omega * k26;
-        out[14] = omega * k42;
-        out[16] = omega * k55;
-        out[27] = omega * k6;
-        out[28] = omega * k15;
-        out[45] = omega * k7;
-        out[46] = omega * k16;
-        out[63] = omega * k8;
-        out[64] = omega * k17;
-    }
-    fn mass_v_dq(&self, _t: f64, _q: &[f64], _v: &[f64], out: &mut [f64]) {
-        let out = &mut out[..81];
-        out.fill(0.0);
-    }
-    fn acceleration(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.acceleration_at_spin(spin_law(t), q, u, out);
-    }
-    fn acceleration_at_spin(
-        &self,
-        spin: (f64, f64),
+        hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
         out: &mut [f64],
@@ -2736,7 +2799,8 @@ impl kanegen_runtime::Model for Model {
         let q = &q[..9];
         let u = &u[..9];
         let out = &mut out[..9];
-        let (omega, omega_dot) = spin;
+        let omega = hub.omega;
+        let omega_dot = hub.omega_dot;
         let q_stretch_x_1_1 = q[0];
         let u_stretch_x_1_1 = u[0];
         let q_stretch_x_2_1 = q[1];
@@ -2863,249 +2927,21 @@ impl kanegen_runtime::Model for Model {
                 + q_transverse_3_2 * g215) + q_transverse_1_2 * g224
             + q_transverse_2_2 * g233 + q_transverse_3_2 * g242;
     }
-    fn evaluate_all(
-        &self,
-        t: f64,
-        q: &[f64],
-        u: &[f64],
-        m: &mut [f64],
-        f: &mut [f64],
-        dq: &mut [f64],
-        du: &mut [f64],
-    ) {
-        let q = &q[..9];
-        let u = &u[..9];
-        let m = &mut m[..81];
-        let f = &mut f[..9];
-        let dq = &mut dq[..81];
-        let du = &mut du[..81];
-        let (omega, omega_dot) = spin_law(t);
-        let q_stretch_x_1_1 = q[0];
-        let u_stretch_x_1_1 = u[0];
-        let q_stretch_x_2_1 = q[1];
-        let u_stretch_x_2_1 = u[1];
-        let q_stretch_y_1_1 = q[2];
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_1_2 = q[4];
-        let q_transverse_2_1 = q[5];
-        let u_transverse_2_1 = u[5];
-        let q_transverse_2_2 = q[6];
-        let q_transverse_3_1 = q[7];
-        let u_transverse_3_1 = u[7];
-        let q_transverse_3_2 = q[8];
-        let k0 = self.k[0];
-        let k1 = self.k[1];
-        let k2 = self.k[2];
-        let k3 = self.k[3];
-        let k4 = self.k[4];
-        let k5 = self.k[5];
-        let k6 = self.k[6];
-        let k7 = self.k[7];
-        let k8 = self.k[8];
-        let k9 = self.k[9];
-        let k10 = self.k[10];
-        let k11 = self.k[11];
-        let k12 = self.k[12];
-        let k13 = self.k[13];
-        let k14 = self.k[14];
-        let k15 = self.k[15];
-        let k16 = self.k[16];
-        let k17 = self.k[17];
-        let k18 = self.k[18];
-        let k19 = self.k[19];
-        let k20 = self.k[20];
-        let k21 = self.k[21];
-        let k22 = self.k[22];
-        let k23 = self.k[23];
-        let k24 = self.k[24];
-        let k25 = self.k[25];
-        let k26 = self.k[26];
-        let k27 = self.k[27];
-        let k28 = self.k[28];
-        let k29 = self.k[29];
-        let k30 = self.k[30];
-        let k31 = self.k[31];
-        let k32 = self.k[32];
-        let k33 = self.k[33];
-        let k34 = self.k[34];
-        let k35 = self.k[35];
-        let k36 = self.k[36];
-        let k37 = self.k[37];
-        let k38 = self.k[38];
-        let k39 = self.k[39];
-        let k40 = self.k[40];
-        let k41 = self.k[41];
-        let k42 = self.k[42];
-        let k43 = self.k[43];
-        let k44 = self.k[44];
-        let k45 = self.k[45];
-        let k46 = self.k[46];
-        let k47 = self.k[47];
-        let k48 = self.k[48];
-        let k49 = self.k[49];
-        let k50 = self.k[50];
-        let k51 = self.k[51];
-        let k52 = self.k[52];
-        let k53 = self.k[53];
-        let k54 = self.k[54];
-        let k55 = self.k[55];
-        let k56 = self.k[56];
-        let k57 = self.k[57];
-        let k58 = self.k[58];
-        let k59 = self.k[59];
-        let k60 = self.k[60];
-        let k61 = self.k[61];
-        let k62 = self.k[62];
-        let e0 = k27 + k34;
-        let e1 = k28 + k35;
-        let e2 = k29 + k36;
-        let e3 = omega * omega;
-        let e4 = k43 + k49;
-        let e5 = k44 + k50;
-        let e6 = k56 + k61;
-        let e7 = e0 * e3;
-        let e8 = e1 * e3;
-        let e9 = e2 * e3;
-        let e10 = k38 + e8;
-        let e11 = k39 + e9;
-        let e12 = e3 * e4;
-        let e13 = e3 * e5;
-        let e14 = k52 + e13;
-        let e15 = e3 * e6;
-        m.fill(0.0);
-        m[0] = k0;
-        m[10] = k1;
-        m[20] = k0;
-        m[30] = k2;
-        m[40] = k2;
-        m[50] = k3;
-        m[60] = k3;
-        m[70] = k4;
-        m[80] = k4;
-        f[0] = omega
-            * (omega * (k5 + k12 + q_stretch_x_1_1 * k0) + u_transverse_1_1 * k6
-                + u_transverse_2_1 * k7 + u_transverse_3_1 * k8)
-            + omega_dot
-                * (q_transverse_1_1 * k9 + q_transverse_2_1 * k10
-                    + q_transverse_3_1 * k11) + q_stretch_x_1_1 * k13;
-        f[1] = omega
-            * (omega * (k14 + k21 + q_stretch_x_2_1 * k1) + u_transverse_1_1 * k15
-                + u_transverse_2_1 * k16 + u_transverse_3_1 * k17)
-            + omega_dot
-                * (q_transverse_1_1 * k18 + q_transverse_2_1 * k19
-                    + q_transverse_3_1 * k20) + q_stretch_x_2_1 * k22;
-        f[2] = q_stretch_y_1_1 * k23;
-        f[3] = omega
-            * (omega
-                * (q_transverse_1_1 * e0 + q_transverse_2_1 * e1 + q_transverse_3_1 * e2)
-                + u_stretch_x_1_1 * k25 + u_stretch_x_2_1 * k26)
-            + omega_dot * (k24 + k32 + q_stretch_x_1_1 * k30 + q_stretch_x_2_1 * k31)
-            + q_transverse_1_1 * k33;
-        f[4] = (q_transverse_1_2 * e0 + q_transverse_2_2 * e1 + q_transverse_3_2 * e2)
-            * e3 + q_transverse_1_2 * (k33 + k37) + q_transverse_2_2 * k38
-            + q_transverse_3_2 * k39;
-        f[5] = omega
-            * (omega
-                * (q_transverse_1_1 * e1 + q_transverse_2_1 * e4 + q_transverse_3_1 * e5)
-                + u_stretch_x_1_1 * k41 + u_stretch_x_2_1 * k42)
-            + omega_dot * (k40 + k47 + q_stretch_x_1_1 * k45 + q_stretch_x_2_1 * k46)
-            + q_transverse_2_1 * k48;
-        f[6] = e3
-            * (q_transverse_1_2 * e1 + q_transverse_2_2 * e4 + q_transverse_3_2 * e5)
-            + q_transverse_2_2 * (k48 + k51) + q_transverse_1_2 * k38
-            + q_transverse_3_2 * k52;
-        f[7] = omega
-            * (omega
-                * (q_transverse_1_1 * e2 + q_transverse_2_1 * e5 + q_transverse_3_1 * e6)
-                + u_stretch_x_1_1 * k54 + u_stretch_x_2_1 * k55)
-            + omega_dot * (k53 + k59 + q_stretch_x_1_1 * k57 + q_stretch_x_2_1 * k58)
-            + q_transverse_3_1 * k60;
-        f[8] = e3
-            * (q_transverse_1_2 * e2 + q_transverse_2_2 * e5 + q_transverse_3_2 * e6)
-            + q_transverse_3_2 * (k60 + k62) + q_transverse_1_2 * k39
-            + q_transverse_2_2 * k52;
-        dq.fill(0.0);
-        dq[0] = k13 + k0 * e3;
-        dq[3] = omega_dot * k30;
-        dq[5] = omega_dot * k45;
-        dq[7] = omega_dot * k57;
-        dq[10] = k22 + k1 * e3;
-        dq[12] = omega_dot * k31;
-        dq[14] = omega_dot * k46;
-        dq[16] = omega_dot * k58;
-        dq[20] = k23;
-        dq[27] = omega_dot * k9;
-        dq[28] = omega_dot * k18;
-        dq[30] = k33 + e7;
-        dq[32] = e8;
-        dq[34] = e9;
-        dq[40] = k33 + k37 + e7;
-        dq[42] = e10;
-        dq[44] = e11;
-        dq[45] = omega_dot * k10;
-        dq[46] = omega_dot * k19;
-        dq[48] = e8;
-        dq[50] = k48 + e12;
-        dq[52] = e13;
-        dq[58] = e10;
-        dq[60] = k48 + k51 + e12;
-        dq[62] = e14;
-        dq[63] = omega_dot * k11;
-        dq[64] = omega_dot * k20;
-        dq[66] = e9;
-        dq[68] = e13;
-        dq[70] = k60 + e15;
-        dq[76] = e11;
-        dq[78] = e14;
-        dq[80] = k60 + k62 + e15;
-        du.fill(0.0);
-        du[3] = omega * k25;
-        du[5] = omega * k41;
-        du[7] = omega * k54;
-        du[12] = omega * k26;
-        du[14] = omega * k42;
-        du[16] = omega * k55;
-        du[27] = omega * k6;
-        du[28] = omega * k15;
-        du[45] = omega * k7;
-        du[46] = omega * k16;
-        du[63] = omega * k8;
-        du[64] = omega * k17;
-    }
-    fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
-        self.outputs_at(spin_law(t), spin_angle(t), q, u)
-    }
-    fn outputs_at_spin(
-        &self,
-        spin: (f64, f64),
-        theta: f64,
-        q: &[f64],
-        u: &[f64],
-    ) -> Option<kanegen_runtime::Outputs> {
-        Some(self.outputs_at(spin, theta, q, u))
-    }
+}
+impl kanegen_runtime::RequiredTorque for Model {
     fn required_torque(
         &self,
-        t: f64,
+        hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
         u_dot: &[f64],
-    ) -> Option<f64> {
-        self.required_torque_at_spin(spin_law(t), q, u, u_dot)
-    }
-    fn required_torque_at_spin(
-        &self,
-        spin: (f64, f64),
-        q: &[f64],
-        u: &[f64],
-        u_dot: &[f64],
-    ) -> Option<f64> {
+    ) -> f64 {
         let q = &q[..9];
         let u = &u[..9];
         let u_dot = &u_dot[..9];
         let mut out = [0.0f64; 1];
-        let (omega, omega_dot) = spin;
+        let omega = hub.omega;
+        let omega_dot = hub.omega_dot;
         let q_stretch_x_1_1 = q[0];
         let u_stretch_x_1_1 = u[0];
         let q_stretch_x_2_1 = q[1];
@@ -3728,6 +3564,6 @@ impl kanegen_runtime::Model for Model {
                 * (k64 + k102 + q_stretch_x_1_1 * k10 + q_stretch_x_2_1 * k19)
             + ud_transverse_3_1
                 * (k65 + k103 + q_stretch_x_1_1 * k11 + q_stretch_x_2_1 * k20);
-        Some(out[0])
+        out[0]
     }
 }

@@ -12,6 +12,11 @@
 //   all            60     95    0    0   16
 //   acceleration     55     75    1    0    8
 
+/// The model file this code was generated from (`kanegen inspect` re-derives it).
+pub const SOURCE: (&str, &str) = (
+    "models/seed_free_fast_zero.toml",
+    "# Paper scene 2.2, free hub (Jiang & Li 2006, Figs. 5-7; docs/physics.md §8):\n# J = 500 kg m^2, initial hub rate omega = 1.6 rad/s, initial tip deflection 0.5 m in the\n# first transverse mode (q3_(1,1) = 0.25), zero-order model. The paper's \"equivalent panel\"\n# is not given; this is kanegen's panel (first transverse natural frequency near 1 rad/s).\n# The zero-order (traditional) model diverges at omega = 1.6 rad/s.\n\nname = \"seed_free_fast_zero\"\norder = \"zero\"\n\n[hub]\nmotion = \"free\"\ninertia = 500.0\nradius = 0.0\n\n[plate]\nlength = 4.0\nwidth = 1.5\nthickness = 0.003\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 8.1\n\n[modes]\ntransverse = [3, 2]\nstretch_x = [2, 1]\nstretch_y = [1, 1]\n\n[initial]\nomega = 1.6\ntransverse = [0.25, 0.0, 0.0, 0.0, 0.0, 0.0]\n\n[simulation]\nt_end = 100.0\nintegrator = \"wilson-theta\"\nstep = 1.0e-3\n",
+);
 /// Degrees of freedom (length of q and of u).
 pub const DOF: usize = 10;
 /// Names of the generalized coordinates.
@@ -70,6 +75,8 @@ pub static INFO: kanegen_runtime::ModelInfo = kanegen_runtime::ModelInfo {
         rtol: 1e-8f64,
         atol: 1e-10f64,
     },
+    torque_law: None,
+    source: Some(SOURCE),
 };
 /// Number of deformation coordinates.
 const ND: usize = 9;
@@ -166,27 +173,13 @@ pub static SPIN_MATRICES: kanegen_runtime::SpinMatrices = kanegen_runtime::SpinM
     spin_zero: std::borrow::Cow::Borrowed(&SPIN_ZERO),
     spin_first: std::borrow::Cow::Borrowed(&SPIN_FIRST),
 };
-/// The model file this code was generated from (`kanegen inspect` re-derives it).
-pub static SOURCE: (&str, &str) = (
-    "models/seed_free_fast_zero.toml",
-    "# Paper scene 2.2, free hub (Jiang & Li 2006, Figs. 5-7; docs/physics.md §8):\n# J = 500 kg m^2, initial hub rate omega = 1.6 rad/s, initial tip deflection 0.5 m in the\n# first transverse mode (q3_(1,1) = 0.25), zero-order model. The paper's \"equivalent panel\"\n# is not given; this is kanegen's panel (first transverse natural frequency near 1 rad/s).\n# The zero-order (traditional) model diverges at omega = 1.6 rad/s.\n\nname = \"seed_free_fast_zero\"\norder = \"zero\"\n\n[hub]\nmotion = \"free\"\ninertia = 500.0\nradius = 0.0\n\n[plate]\nlength = 4.0\nwidth = 1.5\nthickness = 0.003\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 8.1\n\n[modes]\ntransverse = [3, 2]\nstretch_x = [2, 1]\nstretch_y = [1, 1]\n\n[initial]\nomega = 1.6\ntransverse = [0.25, 0.0, 0.0, 0.0, 0.0, 0.0]\n\n[simulation]\nt_end = 100.0\nintegrator = \"wilson-theta\"\nstep = 1.0e-3\n",
-);
 /// The generated equations of motion.
 pub struct Model;
 impl kanegen_runtime::Model for Model {
     fn info(&self) -> &'static kanegen_runtime::ModelInfo {
         &INFO
     }
-    fn spin(&self, _t: f64) -> Option<(f64, f64)> {
-        None
-    }
-    fn source(&self) -> Option<(&'static str, &'static str)> {
-        Some(SOURCE)
-    }
-    fn spin_matrices(&self) -> Option<&'static kanegen_runtime::SpinMatrices> {
-        Some(&SPIN_MATRICES)
-    }
-    fn mass(&self, _t: f64, q: &[f64], out: &mut [f64]) {
+    fn mass(&self, _hub: kanegen_runtime::HubState, q: &[f64], out: &mut [f64]) {
         let q = &q[..10];
         let out = &mut out[..100];
         let q_stretch_x_1_1 = q[1];
@@ -222,10 +215,13 @@ impl kanegen_runtime::Model for Model {
         out[88] = 48.60000000000004f64;
         out[99] = 48.60000000000004f64;
     }
-    fn forcing(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_at_spin((0.0, 0.0), q, u, out);
-    }
-    fn forcing_at_spin(&self, _spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
+    fn forcing(
+        &self,
+        _hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) {
         let q = &q[..10];
         let u = &u[..10];
         let out = &mut out[..10];
@@ -286,106 +282,13 @@ impl kanegen_runtime::Model for Model {
             - 1910.1190437613545f64 * q_transverse_1_2
             + 10832.338459329787f64 * q_transverse_2_2;
     }
-    fn forcing_dq(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_dq_at_spin((0.0, 0.0), q, u, out);
-    }
-    fn forcing_dq_at_spin(
+    fn mass_v_dq(
         &self,
-        _spin: (f64, f64),
+        _hub: kanegen_runtime::HubState,
         _q: &[f64],
-        u: &[f64],
+        v: &[f64],
         out: &mut [f64],
     ) {
-        let u = &u[..10];
-        let out = &mut out[..100];
-        let omega = u[0];
-        let e0 = omega * omega;
-        let e1 = 48.600000000000044f64 * e0;
-        let e2 = 48.600000000000065f64 * e0;
-        let e3 = 48.60000000000004f64 * e0;
-        out.fill(0.0);
-        out[11] = 24.300000000000022f64 * e0 - 106762547.60793787f64;
-        out[22] = 24.30000000000002f64 * e0 - 960862928.4714408f64;
-        out[33] = -37366891.66277826f64;
-        out[44] = e1 - 50.14780813473668f64;
-        out[55] = e1 - 2302.532685648233f64;
-        out[57] = 3576.401092220808f64;
-        out[59] = -1910.1190437613545f64;
-        out[66] = e2 - 1969.502418849314f64;
-        out[75] = 3576.401092220808f64;
-        out[77] = e2 - 17679.472717018896f64;
-        out[79] = 10832.338459329787f64;
-        out[88] = e3 - 15441.218328210527f64;
-        out[95] = -1910.1190437613545f64;
-        out[97] = 10832.338459329787f64;
-        out[99] = e3 - 52901.45002470792f64;
-    }
-    fn forcing_du(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_du_at_spin((0.0, 0.0), q, u, out);
-    }
-    fn forcing_du_at_spin(
-        &self,
-        _spin: (f64, f64),
-        q: &[f64],
-        u: &[f64],
-        out: &mut [f64],
-    ) {
-        let q = &q[..10];
-        let u = &u[..10];
-        let out = &mut out[..100];
-        let omega = u[0];
-        let q_stretch_x_1_1 = q[1];
-        let u_stretch_x_1_1 = u[1];
-        let q_stretch_x_2_1 = q[2];
-        let u_stretch_x_2_1 = u[2];
-        let q_transverse_1_1 = q[4];
-        let u_transverse_1_1 = u[4];
-        let q_transverse_1_2 = q[5];
-        let q_transverse_2_1 = q[6];
-        let u_transverse_2_1 = u[6];
-        let q_transverse_2_2 = q[7];
-        let q_transverse_3_1 = q[8];
-        let u_transverse_3_1 = u[8];
-        let q_transverse_3_2 = q[9];
-        out.fill(0.0);
-        out[0] = 17.508300533395968f64 * u_stretch_x_2_1
-            - 157.5747048005638f64 * u_stretch_x_1_1;
-        out[1] = omega * (157.5747048005638f64 + 48.600000000000044f64 * q_stretch_x_1_1)
-            - 65.88817345167811f64 * u_transverse_1_1
-            - 18.81747384564186f64 * u_transverse_2_1
-            - 3.9667115905220047f64 * u_transverse_3_1;
-        out[2] = 19.059601694727252f64 * u_transverse_1_1
-            - 59.47839048505115f64 * u_transverse_2_1
-            - 27.283808836990026f64 * u_transverse_3_1
-            + omega * (48.60000000000004f64 * q_stretch_x_2_1 - 17.508300533395968f64);
-        out[4] = 65.88817345167811f64 * u_stretch_x_1_1
-            - 19.059601694727252f64 * u_stretch_x_2_1
-            + 97.20000000000009f64 * omega * q_transverse_1_1;
-        out[5] = 97.20000000000009f64 * omega * q_transverse_1_2;
-        out[6] = 18.81747384564186f64 * u_stretch_x_1_1
-            + 59.47839048505115f64 * u_stretch_x_2_1
-            + 97.20000000000013f64 * omega * q_transverse_2_1;
-        out[7] = 97.20000000000013f64 * omega * q_transverse_2_2;
-        out[8] = 3.9667115905220047f64 * u_stretch_x_1_1
-            + 27.283808836990026f64 * u_stretch_x_2_1
-            + 97.20000000000007f64 * omega * q_transverse_3_1;
-        out[9] = 97.20000000000007f64 * omega * q_transverse_3_2;
-        out[10] = -157.5747048005638f64 * omega;
-        out[14] = 65.88817345167811f64 * omega;
-        out[16] = 18.81747384564186f64 * omega;
-        out[18] = 3.9667115905220047f64 * omega;
-        out[20] = 17.508300533395968f64 * omega;
-        out[24] = -19.059601694727252f64 * omega;
-        out[26] = 59.47839048505115f64 * omega;
-        out[28] = 27.283808836990026f64 * omega;
-        out[41] = -65.88817345167811f64 * omega;
-        out[42] = 19.059601694727252f64 * omega;
-        out[61] = -18.81747384564186f64 * omega;
-        out[62] = -59.47839048505115f64 * omega;
-        out[81] = -3.9667115905220047f64 * omega;
-        out[82] = -27.283808836990026f64 * omega;
-    }
-    fn mass_v_dq(&self, _t: f64, _q: &[f64], v: &[f64], out: &mut [f64]) {
         let v = &v[..10];
         let out = &mut out[..100];
         let v_omega = v[0];
@@ -405,100 +308,9 @@ impl kanegen_runtime::Model for Model {
         out[81] = 1.9833557952610024f64 * v_omega;
         out[82] = 13.641904418495013f64 * v_omega;
     }
-    fn acceleration(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.acceleration_at_spin((0.0, 0.0), q, u, out);
-    }
-    fn acceleration_at_spin(
-        &self,
-        _spin: (f64, f64),
-        q: &[f64],
-        u: &[f64],
-        out: &mut [f64],
-    ) {
-        let q = &q[..10];
-        let u = &u[..10];
-        let out = &mut out[..10];
-        let omega = u[0];
-        let q_stretch_x_1_1 = q[1];
-        let u_stretch_x_1_1 = u[1];
-        let q_stretch_x_2_1 = q[2];
-        let u_stretch_x_2_1 = u[2];
-        let q_stretch_y_1_1 = q[3];
-        let q_transverse_1_1 = q[4];
-        let u_transverse_1_1 = u[4];
-        let q_transverse_1_2 = q[5];
-        let q_transverse_2_1 = q[6];
-        let u_transverse_2_1 = u[6];
-        let q_transverse_2_2 = q[7];
-        let q_transverse_3_1 = q[8];
-        let u_transverse_3_1 = u[8];
-        let q_transverse_3_2 = q[9];
-        let e0 = omega * omega;
-        let e1 = omega
-            * (omega * q_transverse_1_1 + 1.3557237335736225f64 * u_stretch_x_1_1
-                - 0.39217287437710363f64 * u_stretch_x_2_1);
-        let e2 = -1.0318479040069266f64 * q_transverse_1_1;
-        let e3 = omega
-            * (omega * q_transverse_2_1 + 0.38719081986917353f64 * u_stretch_x_1_1
-                + 1.2238351951656599f64 * u_stretch_x_2_1);
-        let e4 = -40.524741128586655f64 * q_transverse_2_1;
-        let e5 = omega
-            * (0.08161958005189303f64 * u_stretch_x_1_1
-                + 0.5613952435594651f64 * u_stretch_x_2_1
-                + 0.9999999999999999f64 * omega * q_transverse_3_1);
-        let e6 = -317.72054173272664f64 * q_transverse_3_1;
-        let e7 = 0.19608643718855182f64 * q_stretch_x_2_1 - 2.275302974839643f64
-            - 0.6778618667868113f64 * q_stretch_x_1_1;
-        let e8 = -0.36306714754554686f64 - 0.19359540993458677f64 * q_stretch_x_1_1
-            - 0.6119175975828299f64 * q_stretch_x_2_1;
-        let e9 = -0.12966549747897782f64 - 0.040809790025946514f64 * q_stretch_x_1_1
-            - 0.28069762177973256f64 * q_stretch_x_2_1;
-        let e10 = omega
-            * (17.508300533395968f64 * u_stretch_x_2_1
-                - 157.5747048005638f64 * u_stretch_x_1_1)
-            - (-110.57972457720675f64 * (e1 + e2) - 17.6450633707136f64 * (e3 + e4)
-                - 6.301743177478327f64 * (e5 + e6));
-        let e11 = 759.2f64 + 157.5747048005638f64 * q_stretch_x_1_1
-            - 17.508300533395968f64 * q_stretch_x_2_1
-            - (-110.57972457720675f64 * e7 - 17.6450633707136f64 * e8
-                - 6.301743177478327f64 * e9);
-        let e12 = 1.0f64 / e11;
-        out[0] = e10 * e12;
-        out[1] = omega
-            * (omega * (3.242277876554808f64 + q_stretch_x_1_1)
-                - 2.711447467147245f64 * u_transverse_1_1
-                - 0.7743816397383475f64 * u_transverse_2_1
-                - 0.16323916010378606f64 * u_transverse_3_1)
-            - 4393520.477692913f64 * q_stretch_x_1_1
-            - (1.3557237335736225f64 * q_transverse_1_1
-                + 0.38719081986917375f64 * q_transverse_2_1
-                + 0.08161958005189303f64 * q_transverse_3_1) * e10 * e12;
-        out[2] = omega
-            * (omega * (0.9999999999999999f64 * q_stretch_x_2_1 - 0.36025309739497846f64)
-                + 0.7843457487542073f64 * u_transverse_1_1
-                - 2.447670390331321f64 * u_transverse_2_1
-                - 1.1227904871189303f64 * u_transverse_3_1)
-            - 39541684.299236216f64 * q_stretch_x_2_1
-            - (1.2238351951656605f64 * q_transverse_2_1
-                - 0.39217287437710363f64 * q_transverse_1_1
-                + 0.5613952435594651f64 * q_transverse_3_1) * e10 * e12;
-        out[3] = -1537732.1671925196f64 * q_stretch_y_1_1;
-        out[4] = e1 + e2 - e7 * e10 * e12;
-        out[5] = q_transverse_1_2 * (e0 - 47.377215754078826f64)
-            + 73.58849983993426f64 * q_transverse_2_2
-            - 39.30286098274389f64 * q_transverse_3_2;
-        out[6] = e3 + e4 - e8 * e10 * e12;
-        out[7] = q_transverse_2_2 * (e0 - 363.77515878639656f64)
-            + 73.58849983993423f64 * q_transverse_1_2
-            + 222.88762261995416f64 * q_transverse_3_2;
-        out[8] = e5 + e6 - e9 * e10 * e12;
-        out[9] = q_transverse_3_2 * (0.9999999999999999f64 * e0 - 1088.507202154483f64)
-            - 39.30286098274389f64 * q_transverse_1_2
-            + 222.88762261995427f64 * q_transverse_2_2;
-    }
     fn evaluate_all(
         &self,
-        _t: f64,
+        _hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
         m: &mut [f64],
@@ -638,7 +450,12 @@ impl kanegen_runtime::Model for Model {
         du[81] = -3.9667115905220047f64 * omega;
         du[82] = -27.283808836990026f64 * omega;
     }
-    fn outputs(&self, _t: f64, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
+    fn outputs(
+        &self,
+        _hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+    ) -> kanegen_runtime::Outputs {
         let q = &q[..10];
         let u = &u[..10];
         let mut out = [0.0f64; 3];
@@ -1329,5 +1146,102 @@ impl kanegen_runtime::Model for Model {
             energy: out[1],
             momentum: out[2],
         }
+    }
+    fn capabilities(&self) -> kanegen_runtime::Capabilities<'_> {
+        kanegen_runtime::Capabilities {
+            spin_matrices: Some(&SPIN_MATRICES),
+            acceleration: Some(self),
+            ..kanegen_runtime::Capabilities::default()
+        }
+    }
+}
+impl kanegen_runtime::Acceleration for Model {
+    fn acceleration(
+        &self,
+        _hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) {
+        let q = &q[..10];
+        let u = &u[..10];
+        let out = &mut out[..10];
+        let omega = u[0];
+        let q_stretch_x_1_1 = q[1];
+        let u_stretch_x_1_1 = u[1];
+        let q_stretch_x_2_1 = q[2];
+        let u_stretch_x_2_1 = u[2];
+        let q_stretch_y_1_1 = q[3];
+        let q_transverse_1_1 = q[4];
+        let u_transverse_1_1 = u[4];
+        let q_transverse_1_2 = q[5];
+        let q_transverse_2_1 = q[6];
+        let u_transverse_2_1 = u[6];
+        let q_transverse_2_2 = q[7];
+        let q_transverse_3_1 = q[8];
+        let u_transverse_3_1 = u[8];
+        let q_transverse_3_2 = q[9];
+        let e0 = omega * omega;
+        let e1 = omega
+            * (omega * q_transverse_1_1 + 1.3557237335736225f64 * u_stretch_x_1_1
+                - 0.39217287437710363f64 * u_stretch_x_2_1);
+        let e2 = -1.0318479040069266f64 * q_transverse_1_1;
+        let e3 = omega
+            * (omega * q_transverse_2_1 + 0.38719081986917353f64 * u_stretch_x_1_1
+                + 1.2238351951656599f64 * u_stretch_x_2_1);
+        let e4 = -40.524741128586655f64 * q_transverse_2_1;
+        let e5 = omega
+            * (0.08161958005189303f64 * u_stretch_x_1_1
+                + 0.5613952435594651f64 * u_stretch_x_2_1
+                + 0.9999999999999999f64 * omega * q_transverse_3_1);
+        let e6 = -317.72054173272664f64 * q_transverse_3_1;
+        let e7 = 0.19608643718855182f64 * q_stretch_x_2_1 - 2.275302974839643f64
+            - 0.6778618667868113f64 * q_stretch_x_1_1;
+        let e8 = -0.36306714754554686f64 - 0.19359540993458677f64 * q_stretch_x_1_1
+            - 0.6119175975828299f64 * q_stretch_x_2_1;
+        let e9 = -0.12966549747897782f64 - 0.040809790025946514f64 * q_stretch_x_1_1
+            - 0.28069762177973256f64 * q_stretch_x_2_1;
+        let e10 = omega
+            * (17.508300533395968f64 * u_stretch_x_2_1
+                - 157.5747048005638f64 * u_stretch_x_1_1)
+            - (-110.57972457720675f64 * (e1 + e2) - 17.6450633707136f64 * (e3 + e4)
+                - 6.301743177478327f64 * (e5 + e6));
+        let e11 = 759.2f64 + 157.5747048005638f64 * q_stretch_x_1_1
+            - 17.508300533395968f64 * q_stretch_x_2_1
+            - (-110.57972457720675f64 * e7 - 17.6450633707136f64 * e8
+                - 6.301743177478327f64 * e9);
+        let e12 = 1.0f64 / e11;
+        out[0] = e10 * e12;
+        out[1] = omega
+            * (omega * (3.242277876554808f64 + q_stretch_x_1_1)
+                - 2.711447467147245f64 * u_transverse_1_1
+                - 0.7743816397383475f64 * u_transverse_2_1
+                - 0.16323916010378606f64 * u_transverse_3_1)
+            - 4393520.477692913f64 * q_stretch_x_1_1
+            - (1.3557237335736225f64 * q_transverse_1_1
+                + 0.38719081986917375f64 * q_transverse_2_1
+                + 0.08161958005189303f64 * q_transverse_3_1) * e10 * e12;
+        out[2] = omega
+            * (omega * (0.9999999999999999f64 * q_stretch_x_2_1 - 0.36025309739497846f64)
+                + 0.7843457487542073f64 * u_transverse_1_1
+                - 2.447670390331321f64 * u_transverse_2_1
+                - 1.1227904871189303f64 * u_transverse_3_1)
+            - 39541684.299236216f64 * q_stretch_x_2_1
+            - (1.2238351951656605f64 * q_transverse_2_1
+                - 0.39217287437710363f64 * q_transverse_1_1
+                + 0.5613952435594651f64 * q_transverse_3_1) * e10 * e12;
+        out[3] = -1537732.1671925196f64 * q_stretch_y_1_1;
+        out[4] = e1 + e2 - e7 * e10 * e12;
+        out[5] = q_transverse_1_2 * (e0 - 47.377215754078826f64)
+            + 73.58849983993426f64 * q_transverse_2_2
+            - 39.30286098274389f64 * q_transverse_3_2;
+        out[6] = e3 + e4 - e8 * e10 * e12;
+        out[7] = q_transverse_2_2 * (e0 - 363.77515878639656f64)
+            + 73.58849983993423f64 * q_transverse_1_2
+            + 222.88762261995416f64 * q_transverse_3_2;
+        out[8] = e5 + e6 - e9 * e10 * e12;
+        out[9] = q_transverse_3_2 * (0.9999999999999999f64 * e0 - 1088.507202154483f64)
+            - 39.30286098274389f64 * q_transverse_1_2
+            + 222.88762261995427f64 * q_transverse_2_2;
     }
 }

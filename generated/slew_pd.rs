@@ -10,6 +10,18 @@
 //   outputs       147    193    0    0    7
 //   all           698    763    0    0   62
 
+/// The model file this code was generated from (`kanegen inspect` re-derives it).
+pub const SOURCE: (&str, &str) = (
+    "models/slew_pd.toml",
+    "# Closed-loop slew to 0.5 rad under a PD law on the hub angle (full order: with the torque, dE/dt = tau omega exactly).\n# Table 1 plate (docs/physics.md §7) on a free hub of J = 2 kg m^2, starting at rest.\n\nname = \"slew_pd\"\norder = \"full\"\n\n[hub]\nmotion = \"free\"\ninertia = 2.0\nradius = 0.0\n\n[hub.torque]\nlaw = \"pd\"\ntarget_angle = 0.5\nstiffness = 4.0\ndamping = 4.0\n\n[plate] # Table 1\nlength = 1.0\nwidth = 0.5\nthickness = 0.0025\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 7.5\n\n[modes]\ntransverse = [3, 1]\nstretch_x = [1, 1]\n\n[simulation]\nt_end = 20.0\nintegrator = \"wilson-theta\"\nstep = 1.0e-3\n",
+);
+/// The `[hub.torque]` law of the model file (not in the equations above:
+/// `kanegen_runtime::torque::WithTorque` applies it).
+pub static TORQUE_LAW: kanegen_runtime::TorqueLaw = kanegen_runtime::TorqueLaw::Pd {
+    target_angle: 0.5f64,
+    stiffness: 4.0f64,
+    damping: 4.0f64,
+};
 /// Degrees of freedom (length of q and of u).
 pub const DOF: usize = 5;
 /// Names of the generalized coordinates.
@@ -41,6 +53,8 @@ pub static INFO: kanegen_runtime::ModelInfo = kanegen_runtime::ModelInfo {
         rtol: 1e-8f64,
         atol: 1e-10f64,
     },
+    torque_law: Some(&TORQUE_LAW),
+    source: Some(SOURCE),
 };
 /// Number of deformation coordinates.
 const ND: usize = 4;
@@ -143,37 +157,13 @@ pub static SPIN_MATRICES: kanegen_runtime::SpinMatrices = kanegen_runtime::SpinM
     spin_zero: std::borrow::Cow::Borrowed(&SPIN_ZERO),
     spin_first: std::borrow::Cow::Borrowed(&SPIN_FIRST),
 };
-/// The `[hub.torque]` law of the model file (not in the equations above:
-/// `kanegen_runtime::torque::WithTorque` applies it).
-pub static TORQUE_LAW: kanegen_runtime::TorqueLaw = kanegen_runtime::TorqueLaw::Pd {
-    target_angle: 0.5f64,
-    stiffness: 4.0f64,
-    damping: 4.0f64,
-};
-/// The model file this code was generated from (`kanegen inspect` re-derives it).
-pub static SOURCE: (&str, &str) = (
-    "models/slew_pd.toml",
-    "# Closed-loop slew to 0.5 rad under a PD law on the hub angle (full order: with the torque, dE/dt = tau omega exactly).\n# Table 1 plate (docs/physics.md §7) on a free hub of J = 2 kg m^2, starting at rest.\n\nname = \"slew_pd\"\norder = \"full\"\n\n[hub]\nmotion = \"free\"\ninertia = 2.0\nradius = 0.0\n\n[hub.torque]\nlaw = \"pd\"\ntarget_angle = 0.5\nstiffness = 4.0\ndamping = 4.0\n\n[plate] # Table 1\nlength = 1.0\nwidth = 0.5\nthickness = 0.0025\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 7.5\n\n[modes]\ntransverse = [3, 1]\nstretch_x = [1, 1]\n\n[simulation]\nt_end = 20.0\nintegrator = \"wilson-theta\"\nstep = 1.0e-3\n",
-);
 /// The generated equations of motion.
 pub struct Model;
 impl kanegen_runtime::Model for Model {
     fn info(&self) -> &'static kanegen_runtime::ModelInfo {
         &INFO
     }
-    fn spin(&self, _t: f64) -> Option<(f64, f64)> {
-        None
-    }
-    fn source(&self) -> Option<(&'static str, &'static str)> {
-        Some(SOURCE)
-    }
-    fn spin_matrices(&self) -> Option<&'static kanegen_runtime::SpinMatrices> {
-        Some(&SPIN_MATRICES)
-    }
-    fn torque_law(&self) -> Option<&'static kanegen_runtime::TorqueLaw> {
-        Some(&TORQUE_LAW)
-    }
-    fn mass(&self, _t: f64, q: &[f64], out: &mut [f64]) {
+    fn mass(&self, _hub: kanegen_runtime::HubState, q: &[f64], out: &mut [f64]) {
         let q = &q[..5];
         let out = &mut out[..25];
         let q_stretch_x_1_1 = q[1];
@@ -325,10 +315,13 @@ impl kanegen_runtime::Model for Model {
                     - 222.53201830128003f64 * q_transverse_3_1)
             + 3749.3531884827107f64 * e0;
     }
-    fn forcing(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_at_spin((0.0, 0.0), q, u, out);
-    }
-    fn forcing_at_spin(&self, _spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
+    fn forcing(
+        &self,
+        _hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) {
         let q = &q[..5];
         let u = &u[..5];
         let out = &mut out[..5];
@@ -622,711 +615,13 @@ impl kanegen_runtime::Model for Model {
                     - 3749.3531884827107f64 * q_transverse_3_1)
             - 190632.3250396362f64 * q_transverse_3_1;
     }
-    fn forcing_dq(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_dq_at_spin((0.0, 0.0), q, u, out);
-    }
-    fn forcing_dq_at_spin(
+    fn mass_v_dq(
         &self,
-        _spin: (f64, f64),
+        _hub: kanegen_runtime::HubState,
         q: &[f64],
-        u: &[f64],
+        v: &[f64],
         out: &mut [f64],
     ) {
-        let q = &q[..5];
-        let u = &u[..5];
-        let out = &mut out[..25];
-        let omega = u[0];
-        let q_stretch_x_1_1 = q[1];
-        let u_stretch_x_1_1 = u[1];
-        let q_transverse_1_1 = q[2];
-        let u_transverse_1_1 = u[2];
-        let q_transverse_2_1 = q[3];
-        let u_transverse_2_1 = u[3];
-        let q_transverse_3_1 = q[4];
-        let u_transverse_3_1 = u[4];
-        let e0 = q_transverse_3_1 * q_transverse_3_1;
-        let e1 = -13.395751012001078f64 * q_transverse_3_1;
-        let e2 = 61.43183490473457f64 * q_transverse_3_1;
-        let e3 = 26.791502024002156f64 * u_transverse_1_1
-            - 122.86366980946914f64 * u_transverse_2_1
-            + 515.3607580387957f64 * u_transverse_3_1;
-        let e4 = q_transverse_3_1 * e3;
-        let e5 = -4.895013353770309f64 * u_stretch_x_1_1;
-        let e6 = -7.7402311602945995f64 * u_stretch_x_1_1;
-        let e7 = 10.528905030623514f64 * u_transverse_1_1
-            - 4.895013353770309f64 * u_transverse_2_1
-            - 7.7402311602945995f64 * u_transverse_3_1;
-        let e8 = 5.343417452043615f64 * u_stretch_x_1_1;
-        let e9 = 56.54022107943523f64 * u_transverse_2_1
-            - 4.895013353770309f64 * u_transverse_1_1
-            + 5.343417452043615f64 * u_transverse_3_1;
-        let e10 = 5.343417452043615f64 * u_transverse_2_1
-            - 7.7402311602945995f64 * u_transverse_1_1
-            + 159.30851630550637f64 * u_transverse_3_1;
-        let e11 = u_transverse_3_1 * u_transverse_3_1;
-        let e12 = 3.8701155801472997f64 * q_stretch_x_1_1;
-        let e13 = -2.6717087260218073f64 * q_stretch_x_1_1;
-        let e14 = 76.63523202662975f64 * u_transverse_3_1;
-        let e15 = -257.68037901939783f64 * q_transverse_3_1;
-        let e16 = q_transverse_2_1 * (e15 + 30.715917452367286f64 * q_transverse_2_1);
-        let e17 = omega * omega;
-        let e18 = (2.4475066768851543f64 * q_transverse_2_1
-            - 5.264452515311757f64 * q_transverse_1_1
-            + 3.8701155801472997f64 * q_transverse_3_1) * e17;
-        let e19 = (2.4475066768851543f64 * q_transverse_1_1
-            - 28.270110539717614f64 * q_transverse_2_1
-            - 2.6717087260218073f64 * q_transverse_3_1) * e17;
-        let e20 = (3.8701155801472997f64 * q_transverse_1_1
-            - 2.6717087260218073f64 * q_transverse_2_1
-            - 79.65425815275319f64 * q_transverse_3_1) * e17;
-        let e21 = omega
-            * (2.5719573129278546f64 + 2.4475066768851543f64 * q_stretch_x_1_1
-                - 128.84018950969892f64 * e0
-                + q_transverse_2_1 * (e2 - 124.82527783548535f64 * q_transverse_2_1)
-                + q_transverse_1_1
-                    * (e1 + 140.283349817191f64 * q_transverse_2_1
-                        - 20.22733601393934f64 * q_transverse_1_1));
-        let e22 = u_transverse_1_1
-            * (4.459187660634444f64 * u_transverse_3_1
-                - 45.880256833188575f64 * u_transverse_2_1
-                + 13.48489067595956f64 * u_transverse_1_1);
-        let e23 = u_transverse_2_1
-            * (83.21685189032357f64 * u_transverse_2_1
-                - 93.67542122348158f64 * u_transverse_3_1);
-        let e24 = 181.04514699276805f64 * e11;
-        let e25 = q_transverse_1_1
-            * (302.4965112250048f64 * q_transverse_3_1
-                - 13.395751012001078f64 * q_transverse_2_1
-                - 14.97616286506914f64 * q_transverse_1_1);
-        let e26 = u_transverse_1_1
-            * (4.459187660634444f64 * u_transverse_2_1
-                - 51.63309892492295f64 * u_transverse_3_1
-                + 9.98410857671276f64 * u_transverse_1_1);
-        let e27 = u_transverse_2_1 * (e14 + 32.243586318747006f64 * u_transverse_2_1);
-        let e28 = 137.6514090492045f64 * e11;
-        let e29 = q_transverse_1_1
-            * (e15 + 61.43183490473457f64 * q_transverse_2_1
-                - 6.697875506000539f64 * q_transverse_1_1);
-        let e30 = q_transverse_2_1
-            * (1721.9211903648652f64 * q_transverse_3_1
-                - 136.97065520510017f64 * q_transverse_2_1);
-        let e31 = u_transverse_1_1
-            * (e14 - 93.67542122348158f64 * u_transverse_2_1
-                + 8.936563351366633f64 * u_transverse_1_1);
-        let e32 = u_transverse_2_1
-            * (91.31377013673344f64 * u_transverse_2_1
-                - 335.5324520831335f64 * u_transverse_3_1);
-        let e33 = 111.26600915064002f64 * e11;
-        out.fill(0.0);
-        out[5] = omega
-            * (q_transverse_1_1 * e7 + q_transverse_2_1 * e9 + q_transverse_3_1 * e10
-                - 3.7500000000000036f64 * u_stretch_x_1_1);
-        out[6] = 1.8750000000000018f64 * e17 - 118625052.89770873f64;
-        out[7] = e18;
-        out[8] = e19;
-        out[9] = e20;
-        out[10] = omega
-            * (q_transverse_2_1
-                * (q_transverse_2_1
-                    * (249.6505556709707f64 * u_transverse_2_1
-                        - 140.283349817191f64 * u_transverse_1_1
-                        - 61.43183490473457f64 * u_transverse_3_1) + e4 + e5)
-                + q_transverse_3_1
-                    * (q_transverse_3_1
-                        * (257.68037901939783f64 * u_transverse_2_1
-                            - 302.4965112250048f64 * u_transverse_1_1
-                            + 412.9542271476134f64 * u_transverse_3_1) + e6)
-                + q_stretch_x_1_1 * e7 + 1.450022805811921f64 * u_transverse_1_1
-                - 5.143914625855709f64 * u_transverse_2_1
-                - 5.942844152321866f64 * u_transverse_3_1
-                + q_transverse_1_1
-                    * (q_transverse_1_1
-                        * (40.45467202787868f64 * u_transverse_2_1
-                            - 51.71369063525192f64 * u_transverse_1_1
-                            + 29.95232573013828f64 * u_transverse_3_1)
-                        + q_transverse_2_1
-                            * (80.90934405575736f64 * u_transverse_1_1
-                                - 280.566699634382f64 * u_transverse_2_1
-                                + 26.791502024002156f64 * u_transverse_3_1)
-                        + q_transverse_3_1
-                            * (59.90465146027656f64 * u_transverse_1_1
-                                + 26.791502024002156f64 * u_transverse_2_1
-                                - 604.9930224500096f64 * u_transverse_3_1)
-                        + 10.528905030623514f64 * u_stretch_x_1_1))
-            + u_transverse_1_1
-                * (8.000000000000007f64 * u_transverse_1_1
-                    - 11.22007380485799f64 * u_transverse_2_1
-                    - 9.960922824052284f64 * u_transverse_3_1)
-            + u_transverse_2_1
-                * (43.55233838517321f64 * u_transverse_2_1
-                    - 4.235682993365307f64 * u_transverse_3_1)
-            + 117.52815631991493f64 * e11;
-        out[11] = e18;
-        out[12] = omega
-            * (omega
-                * (q_transverse_2_1 * (e1 + 70.1416749085955f64 * q_transverse_2_1)
-                    - 0.7250114029059604f64 - 5.264452515311757f64 * q_stretch_x_1_1
-                    + 151.2482556125024f64 * e0
-                    + q_transverse_1_1
-                        * (25.85684531762596f64 * q_transverse_1_1
-                            - 40.45467202787868f64 * q_transverse_2_1
-                            - 29.95232573013828f64 * q_transverse_3_1))
-                + 9.628807748562881f64 * u_transverse_2_1
-                + 9.7734721772205f64 * u_transverse_3_1) - 619.1087424041567f64
-            + u_transverse_1_1
-                * (26.96978135191912f64 * u_transverse_2_1
-                    - 17.237896878417306f64 * u_transverse_1_1
-                    + 19.96821715342552f64 * u_transverse_3_1)
-            + u_transverse_2_1
-                * (17.873126702733266f64 * u_transverse_3_1
-                    - 94.40309298400243f64 * u_transverse_2_1)
-            - 250.86341230008185f64 * e11;
-        out[13] = omega
-            * (e21 - 9.628807748562881f64 * u_transverse_1_1
-                + 5.421269839449671f64 * u_transverse_3_1) + e22 + e23 + e24;
-        out[14] = omega
-            * (omega
-                * (2.971422076160933f64 + e12 + e16 - 206.4771135738067f64 * e0 + e25)
-                - 9.7734721772205f64 * u_transverse_1_1
-                - 5.421269839449671f64 * u_transverse_2_1) + e26 + e27 + e28;
-        out[15] = omega
-            * (q_transverse_3_1
-                * (q_transverse_3_1
-                    * (257.68037901939783f64 * u_transverse_1_1
-                        - 1721.9211903648652f64 * u_transverse_2_1
-                        + 333.7980274519201f64 * u_transverse_3_1) + e8)
-                + q_stretch_x_1_1 * e9 - 5.143914625855709f64 * u_transverse_1_1
-                + 41.08668648057063f64 * u_transverse_2_1
-                + 1.270559135711421f64 * u_transverse_3_1
-                + q_transverse_1_1
-                    * (e4 + e5
-                        + q_transverse_1_1
-                            * (40.45467202787868f64 * u_transverse_1_1
-                                - 140.283349817191f64 * u_transverse_2_1
-                                + 13.395751012001078f64 * u_transverse_3_1)
-                        + q_transverse_2_1
-                            * (499.3011113419414f64 * u_transverse_2_1
-                                - 280.566699634382f64 * u_transverse_1_1
-                                - 122.86366980946914f64 * u_transverse_3_1))
-                + q_transverse_2_1
-                    * (q_transverse_2_1
-                        * (249.6505556709707f64 * u_transverse_1_1
-                            - 1628.1626121938443f64 * u_transverse_2_1
-                            + 273.94131041020034f64 * u_transverse_3_1)
-                        + q_transverse_3_1
-                            * (547.8826208204007f64 * u_transverse_2_1
-                                - 122.86366980946914f64 * u_transverse_1_1
-                                - 3443.8423807297304f64 * u_transverse_3_1)
-                        + 56.54022107943523f64 * u_stretch_x_1_1))
-            + u_transverse_1_1
-                * (14.58122810292075f64 * u_transverse_2_1
-                    - 7.7246685466233815f64 * u_transverse_3_1
-                    - 0.7956330281475542f64 * u_transverse_1_1)
-            + u_transverse_2_1
-                * (43.116977910568295f64 * u_transverse_3_1
-                    - 8.00000000000003f64 * u_transverse_2_1)
-            - 1.5348548661834824f64 * e11;
-        out[16] = e19;
-        out[17] = e22 + e23 + e24
-            + omega
-                * (e21 - 72.52344866742567f64 * u_transverse_2_1
-                    + 1.9322842861915968f64 * u_transverse_3_1);
-        out[18] = omega
-            * (omega
-                * (860.9605951824326f64 * e0 - 20.543343240285314f64
-                    - 28.270110539717614f64 * q_stretch_x_1_1
-                    + q_transverse_1_1
-                        * (e2 - 249.6505556709707f64 * q_transverse_2_1
-                            + 70.1416749085955f64 * q_transverse_1_1)
-                    + q_transverse_2_1
-                        * (814.0813060969222f64 * q_transverse_2_1
-                            - 273.94131041020034f64 * q_transverse_3_1))
-                + 72.52344866742567f64 * u_transverse_1_1
-                - 26.11370852478303f64 * u_transverse_3_1) - 24314.844677152036f64
-            + u_transverse_1_1
-                * (166.43370378064714f64 * u_transverse_2_1
-                    + 64.48717263749401f64 * u_transverse_3_1
-                    - 94.40309298400243f64 * u_transverse_1_1)
-            + u_transverse_2_1
-                * (182.62754027346688f64 * u_transverse_3_1
-                    - 542.7208707312815f64 * u_transverse_2_1)
-            - 1386.3887382817318f64 * e11;
-        out[19] = omega
-            * (omega
-                * (e13 - 0.6352795678557105f64 - 166.89901372596006f64 * e0 + e29 + e30)
-                - 1.9322842861915968f64 * u_transverse_1_1
-                + 26.11370852478303f64 * u_transverse_2_1) + e31 + e32 + e33;
-        out[20] = omega
-            * (q_stretch_x_1_1 * e10 - 5.942844152321866f64 * u_transverse_1_1
-                + 1.270559135711421f64 * u_transverse_2_1
-                + 126.44639909895741f64 * u_transverse_3_1
-                + q_transverse_1_1
-                    * (e6
-                        + q_transverse_1_1
-                            * (29.95232573013828f64 * u_transverse_1_1
-                                + 13.395751012001078f64 * u_transverse_2_1
-                                - 302.4965112250048f64 * u_transverse_3_1)
-                        + q_transverse_2_1 * e3
-                        + q_transverse_3_1
-                            * (515.3607580387957f64 * u_transverse_2_1
-                                - 604.9930224500096f64 * u_transverse_1_1
-                                + 825.9084542952268f64 * u_transverse_3_1))
-                + q_transverse_2_1
-                    * (e8
-                        + q_transverse_2_1
-                            * (273.94131041020034f64 * u_transverse_2_1
-                                - 61.43183490473457f64 * u_transverse_1_1
-                                - 1721.9211903648652f64 * u_transverse_3_1)
-                        + q_transverse_3_1
-                            * (515.3607580387957f64 * u_transverse_1_1
-                                - 3443.8423807297304f64 * u_transverse_2_1
-                                + 667.5960549038402f64 * u_transverse_3_1))
-                + q_transverse_3_1
-                    * (q_transverse_3_1
-                        * (412.95422714761344f64 * u_transverse_1_1
-                            + 333.79802745192006f64 * u_transverse_2_1
-                            - 11248.059565448133f64 * u_transverse_3_1)
-                        + 159.30851630550637f64 * u_stretch_x_1_1))
-            + u_transverse_1_1
-                * (14.827056833690838f64 * u_transverse_3_1
-                    - 2.3033987071737103f64 * u_transverse_2_1
-                    - 0.09372532341589229f64 * u_transverse_1_1)
-            + u_transverse_2_1
-                * (8.501634692892633f64 * u_transverse_2_1
-                    - 15.647420837581908f64 * u_transverse_3_1)
-            + 8.000000000000004f64 * e11;
-        out[21] = e20;
-        out[22] = e26 + e27 + e28
-            + omega
-                * (omega
-                    * (2.971422076160933f64 + e12 + e16 + e25
-                        - 206.47711357380672f64 * e0)
-                    - 3.4889855532580745f64 * u_transverse_2_1
-                    - 220.229255806139f64 * u_transverse_3_1);
-        out[23] = e31 + e32 + e33
-            + omega
-                * (omega
-                    * (e13 - 0.6352795678557105f64 + e29 + e30
-                        - 166.89901372596003f64 * e0)
-                    + 3.4889855532580745f64 * u_transverse_1_1
-                    - 12.577711105214943f64 * u_transverse_3_1);
-        out[24] = omega
-            * (omega
-                * (q_transverse_1_1
-                    * (151.2482556125024f64 * q_transverse_1_1
-                        - 257.68037901939783f64 * q_transverse_2_1
-                        - 412.9542271476134f64 * q_transverse_3_1) - 63.22319954947871f64
-                    - 79.65425815275319f64 * q_stretch_x_1_1
-                    + q_transverse_2_1
-                        * (860.9605951824326f64 * q_transverse_2_1
-                            - 333.7980274519201f64 * q_transverse_3_1)
-                    + 5624.0297827240665f64 * e0)
-                + 220.229255806139f64 * u_transverse_1_1
-                + 12.577711105214943f64 * u_transverse_2_1) - 190632.3250396362f64
-            + u_transverse_1_1
-                * (362.0902939855361f64 * u_transverse_2_1
-                    + 275.302818098409f64 * u_transverse_3_1
-                    - 250.86341230008185f64 * u_transverse_1_1)
-            + u_transverse_2_1
-                * (222.53201830128003f64 * u_transverse_3_1
-                    - 1386.3887382817318f64 * u_transverse_2_1)
-            - 3749.3531884827107f64 * e11;
-    }
-    fn forcing_du(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_du_at_spin((0.0, 0.0), q, u, out);
-    }
-    fn forcing_du_at_spin(
-        &self,
-        _spin: (f64, f64),
-        q: &[f64],
-        u: &[f64],
-        out: &mut [f64],
-    ) {
-        let q = &q[..5];
-        let u = &u[..5];
-        let out = &mut out[..25];
-        let omega = u[0];
-        let q_stretch_x_1_1 = q[1];
-        let u_stretch_x_1_1 = u[1];
-        let q_transverse_1_1 = q[2];
-        let u_transverse_1_1 = u[2];
-        let q_transverse_2_1 = q[3];
-        let u_transverse_2_1 = u[3];
-        let q_transverse_3_1 = q[4];
-        let u_transverse_3_1 = u[4];
-        let e0 = q_transverse_3_1 * q_transverse_3_1;
-        let e1 = 4.895013353770309f64 * q_stretch_x_1_1;
-        let e2 = -257.68037901939783f64 * e0;
-        let e3 = 7.7402311602945995f64 * q_stretch_x_1_1;
-        let e4 = -5.343417452043615f64 * q_stretch_x_1_1;
-        let e5 = 10.528905030623514f64 * u_transverse_1_1;
-        let e6 = -4.895013353770309f64 * u_transverse_2_1;
-        let e7 = -7.7402311602945995f64 * u_transverse_3_1;
-        let e8 = -4.895013353770309f64 * u_transverse_1_1;
-        let e9 = 56.54022107943523f64 * u_transverse_2_1;
-        let e10 = 5.343417452043615f64 * u_transverse_3_1;
-        let e11 = -7.7402311602945995f64 * u_transverse_1_1;
-        let e12 = 5.343417452043615f64 * u_transverse_2_1;
-        let e13 = 159.30851630550637f64 * u_transverse_3_1;
-        let e14 = -3.7500000000000036f64 * q_stretch_x_1_1;
-        let e15 = -45.880256833188575f64 * u_transverse_2_1;
-        let e16 = 4.459187660634444f64 * u_transverse_3_1;
-        let e17 = 4.459187660634444f64 * u_transverse_2_1;
-        let e18 = -51.63309892492295f64 * u_transverse_3_1;
-        let e19 = 166.43370378064714f64 * u_transverse_2_1;
-        let e20 = -93.67542122348158f64 * u_transverse_2_1;
-        let e21 = 76.63523202662975f64 * u_transverse_3_1;
-        let e22 = 275.302818098409f64 * u_transverse_3_1;
-        let e23 = 140.283349817191f64 * q_transverse_2_1;
-        let e24 = -93.67542122348158f64 * u_transverse_3_1;
-        let e25 = -335.5324520831335f64 * u_transverse_3_1;
-        let e26 = 222.53201830128003f64 * u_transverse_3_1;
-        let e27 = -140.283349817191f64 * q_transverse_2_1;
-        let e28 = -4.895013353770309f64 * q_stretch_x_1_1;
-        let e29 = 257.68037901939783f64 * e0;
-        let e30 = -7.7402311602945995f64 * q_stretch_x_1_1;
-        let e31 = 26.96978135191912f64 * u_transverse_1_1;
-        let e32 = 19.96821715342552f64 * u_transverse_1_1;
-        let e33 = 17.873126702733266f64 * u_transverse_1_1;
-        let e34 = 5.343417452043615f64 * q_stretch_x_1_1;
-        let e35 = -45.880256833188575f64 * u_transverse_1_1;
-        let e36 = 4.459187660634444f64 * u_transverse_1_1;
-        let e37 = 64.48717263749401f64 * u_transverse_2_1;
-        let e38 = -93.67542122348158f64 * u_transverse_1_1;
-        let e39 = 182.62754027346688f64 * u_transverse_2_1;
-        let e40 = 362.0902939855361f64 * u_transverse_3_1;
-        let e41 = -51.63309892492295f64 * u_transverse_1_1;
-        let e42 = 76.63523202662975f64 * u_transverse_2_1;
-        let e43 = 76.63523202662975f64 * u_transverse_1_1;
-        let e44 = -335.5324520831335f64 * u_transverse_2_1;
-        out.fill(0.0);
-        out[0] = q_transverse_1_1
-            * (q_transverse_1_1
-                * (q_transverse_1_1
-                    * (13.48489067595956f64 * u_transverse_2_1
-                        - 17.237896878417306f64 * u_transverse_1_1
-                        + 9.98410857671276f64 * u_transverse_3_1)
-                    + q_transverse_2_1
-                        * (40.45467202787868f64 * u_transverse_1_1
-                            - 140.283349817191f64 * u_transverse_2_1
-                            + 13.395751012001078f64 * u_transverse_3_1)
-                    + q_transverse_3_1
-                        * (29.95232573013828f64 * u_transverse_1_1
-                            + 13.395751012001078f64 * u_transverse_2_1
-                            - 302.4965112250048f64 * u_transverse_3_1)
-                    + 5.264452515311757f64 * u_stretch_x_1_1)
-                + q_transverse_2_1
-                    * (q_transverse_2_1
-                        * (249.6505556709707f64 * u_transverse_2_1
-                            - 140.283349817191f64 * u_transverse_1_1
-                            - 61.43183490473457f64 * u_transverse_3_1)
-                        + q_transverse_3_1
-                            * (26.791502024002156f64 * u_transverse_1_1
-                                - 122.86366980946914f64 * u_transverse_2_1
-                                + 515.3607580387957f64 * u_transverse_3_1)
-                        - 4.895013353770309f64 * u_stretch_x_1_1)
-                + q_transverse_3_1
-                    * (q_transverse_3_1
-                        * (257.68037901939783f64 * u_transverse_2_1
-                            - 302.4965112250048f64 * u_transverse_1_1
-                            + 412.9542271476134f64 * u_transverse_3_1)
-                        - 7.7402311602945995f64 * u_stretch_x_1_1)
-                + q_stretch_x_1_1 * (e5 + e6 + e7)
-                + 1.450022805811921f64 * u_transverse_1_1
-                - 5.143914625855709f64 * u_transverse_2_1
-                - 5.942844152321866f64 * u_transverse_3_1)
-            + q_transverse_2_1
-                * (q_transverse_2_1
-                    * (q_transverse_2_1
-                        * (83.21685189032357f64 * u_transverse_1_1
-                            - 542.7208707312815f64 * u_transverse_2_1
-                            + 91.31377013673344f64 * u_transverse_3_1)
-                        + q_transverse_3_1
-                            * (273.94131041020034f64 * u_transverse_2_1
-                                - 61.43183490473457f64 * u_transverse_1_1
-                                - 1721.9211903648652f64 * u_transverse_3_1)
-                        + 28.270110539717614f64 * u_stretch_x_1_1)
-                    + q_transverse_3_1
-                        * (q_transverse_3_1
-                            * (257.68037901939783f64 * u_transverse_1_1
-                                - 1721.9211903648652f64 * u_transverse_2_1
-                                + 333.7980274519201f64 * u_transverse_3_1)
-                            + 5.343417452043615f64 * u_stretch_x_1_1)
-                    + q_stretch_x_1_1 * (e8 + e9 + e10)
-                    - 5.143914625855709f64 * u_transverse_1_1
-                    + 41.08668648057063f64 * u_transverse_2_1
-                    + 1.270559135711421f64 * u_transverse_3_1)
-            + q_transverse_3_1
-                * (q_transverse_3_1
-                    * (q_transverse_3_1
-                        * (137.6514090492045f64 * u_transverse_1_1
-                            + 111.26600915064002f64 * u_transverse_2_1
-                            - 3749.3531884827107f64 * u_transverse_3_1)
-                        + 79.65425815275319f64 * u_stretch_x_1_1)
-                    + q_stretch_x_1_1 * (e11 + e12 + e13)
-                    - 5.942844152321866f64 * u_transverse_1_1
-                    + 1.270559135711421f64 * u_transverse_2_1
-                    + 126.44639909895741f64 * u_transverse_3_1)
-            + u_stretch_x_1_1 * (e14 - 3.039635509270136f64);
-        out[1] = omega
-            * (3.039635509270136f64 - 79.65425815275319f64 * e0
-                + q_transverse_1_1
-                    * (4.895013353770309f64 * q_transverse_2_1
-                        - 5.264452515311757f64 * q_transverse_1_1
-                        + 7.7402311602945995f64 * q_transverse_3_1)
-                + q_transverse_2_1
-                    * (-28.270110539717614f64 * q_transverse_2_1
-                        - 5.343417452043615f64 * q_transverse_3_1)
-                + 3.7500000000000036f64 * q_stretch_x_1_1)
-            - 5.083964000901089f64 * u_transverse_1_1
-            - 1.451965574509403f64 * u_transverse_2_1
-            - 0.3060734251945992f64 * u_transverse_3_1;
-        out[2] = u_transverse_2_1
-            * (9.628807748562881f64 * q_transverse_1_1
-                - 72.52344866742567f64 * q_transverse_2_1
-                - 3.4889855532580745f64 * q_transverse_3_1)
-            + u_transverse_3_1
-                * (9.7734721772205f64 * q_transverse_1_1
-                    + 1.9322842861915968f64 * q_transverse_2_1
-                    - 220.229255806139f64 * q_transverse_3_1)
-            + 5.083964000901089f64 * u_stretch_x_1_1
-            + omega
-                * (q_transverse_2_1
-                    * (5.143914625855709f64
-                        + q_transverse_2_1
-                            * (61.43183490473457f64 * q_transverse_3_1
-                                - 83.21685189032357f64 * q_transverse_2_1) + e1 + e2)
-                    + q_transverse_3_1
-                        * (5.942844152321866f64 + e3 - 137.6514090492045f64 * e0)
-                    + q_transverse_1_1
-                        * (q_transverse_1_1
-                            * (17.237896878417306f64 * q_transverse_1_1
-                                - 40.45467202787868f64 * q_transverse_2_1
-                                - 29.95232573013828f64 * q_transverse_3_1)
-                            - 1.450022805811921f64
-                            + q_transverse_2_1
-                                * (e23 - 26.791502024002156f64 * q_transverse_3_1)
-                            - 10.528905030623514f64 * q_stretch_x_1_1
-                            + 302.4965112250048f64 * e0));
-        out[3] = u_transverse_1_1
-            * (72.52344866742567f64 * q_transverse_2_1
-                - 9.628807748562881f64 * q_transverse_1_1
-                + 3.4889855532580745f64 * q_transverse_3_1)
-            + u_transverse_3_1
-                * (5.421269839449671f64 * q_transverse_1_1
-                    - 26.11370852478303f64 * q_transverse_2_1
-                    - 12.577711105214943f64 * q_transverse_3_1)
-            + 1.451965574509403f64 * u_stretch_x_1_1
-            + omega
-                * (q_transverse_3_1
-                    * (e4 - 1.270559135711421f64 - 111.26600915064002f64 * e0)
-                    + q_transverse_1_1
-                        * (5.143914625855709f64 + e1 + e2
-                            + q_transverse_1_1
-                                * (e23 - 13.395751012001078f64 * q_transverse_3_1
-                                    - 13.48489067595956f64 * q_transverse_1_1)
-                            + q_transverse_2_1
-                                * (122.86366980946914f64 * q_transverse_3_1
-                                    - 249.6505556709707f64 * q_transverse_2_1))
-                    + q_transverse_2_1
-                        * (q_transverse_2_1
-                            * (542.7208707312815f64 * q_transverse_2_1
-                                - 273.94131041020034f64 * q_transverse_3_1)
-                            - 41.08668648057063f64
-                            - 56.54022107943523f64 * q_stretch_x_1_1
-                            + 1721.9211903648652f64 * e0));
-        out[4] = u_transverse_1_1
-            * (220.229255806139f64 * q_transverse_3_1
-                - 9.7734721772205f64 * q_transverse_1_1
-                - 1.9322842861915968f64 * q_transverse_2_1)
-            + u_transverse_2_1
-                * (26.11370852478303f64 * q_transverse_2_1
-                    - 5.421269839449671f64 * q_transverse_1_1
-                    + 12.577711105214943f64 * q_transverse_3_1)
-            + 0.3060734251945992f64 * u_stretch_x_1_1
-            + omega
-                * (q_transverse_1_1
-                    * (5.942844152321866f64 + e3
-                        + q_transverse_1_1
-                            * (302.4965112250048f64 * q_transverse_3_1
-                                - 9.98410857671276f64 * q_transverse_1_1
-                                - 13.395751012001078f64 * q_transverse_2_1)
-                        + q_transverse_2_1
-                            * (61.43183490473457f64 * q_transverse_2_1
-                                - 515.3607580387957f64 * q_transverse_3_1)
-                        - 412.9542271476134f64 * e0)
-                    + q_transverse_2_1
-                        * (e4 - 1.270559135711421f64
-                            + q_transverse_2_1
-                                * (1721.9211903648652f64 * q_transverse_3_1
-                                    - 91.31377013673344f64 * q_transverse_2_1)
-                            - 333.7980274519201f64 * e0)
-                    + q_transverse_3_1
-                        * (3749.3531884827107f64 * e0 - 126.44639909895741f64
-                            - 159.30851630550637f64 * q_stretch_x_1_1));
-        out[5] = omega
-            * (e14 - 3.039635509270136f64
-                + q_transverse_1_1
-                    * (5.264452515311757f64 * q_transverse_1_1
-                        - 4.895013353770309f64 * q_transverse_2_1
-                        - 7.7402311602945995f64 * q_transverse_3_1)
-                + q_transverse_2_1
-                    * (5.343417452043615f64 * q_transverse_3_1
-                        + 28.270110539717614f64 * q_transverse_2_1)
-                + 79.65425815275319f64 * e0);
-        out[7] = 5.083964000901089f64 * omega;
-        out[8] = 1.451965574509403f64 * omega;
-        out[9] = 0.3060734251945992f64 * omega;
-        out[10] = omega
-            * (q_transverse_1_1
-                * (1.450022805811921f64
-                    + q_transverse_1_1
-                        * (40.45467202787868f64 * q_transverse_2_1
-                            + 29.95232573013828f64 * q_transverse_3_1
-                            - 17.237896878417306f64 * q_transverse_1_1)
-                    + q_transverse_2_1 * (26.791502024002156f64 * q_transverse_3_1 + e27)
-                    + 10.528905030623514f64 * q_stretch_x_1_1
-                    - 302.4965112250048f64 * e0)
-                + q_transverse_2_1
-                    * (q_transverse_2_1
-                        * (83.21685189032357f64 * q_transverse_2_1
-                            - 61.43183490473457f64 * q_transverse_3_1)
-                        - 5.143914625855709f64 + e28 + e29)
-                + q_transverse_3_1
-                    * (e30 - 5.942844152321866f64 + 137.6514090492045f64 * e0))
-            + q_transverse_1_1
-                * (16.000000000000014f64 * u_transverse_1_1
-                    - 11.22007380485799f64 * u_transverse_2_1
-                    - 9.960922824052284f64 * u_transverse_3_1)
-            + q_transverse_2_1
-                * (14.58122810292075f64 * u_transverse_2_1
-                    - 7.7246685466233815f64 * u_transverse_3_1
-                    - 1.5912660562951084f64 * u_transverse_1_1)
-            + q_transverse_3_1
-                * (14.827056833690838f64 * u_transverse_3_1
-                    - 2.3033987071737103f64 * u_transverse_2_1
-                    - 0.18745064683178458f64 * u_transverse_1_1);
-        out[11] = e5 + e6 + e7 - 5.083964000901089f64 * omega;
-        out[12] = q_transverse_1_1
-            * (26.96978135191912f64 * u_transverse_2_1
-                + 19.96821715342552f64 * u_transverse_3_1
-                - 34.47579375683461f64 * u_transverse_1_1)
-            + q_transverse_2_1 * (e15 + e16 + e31)
-            + q_transverse_3_1 * (e17 + e18 + e32);
-        out[13] = q_transverse_1_1 * (e15 + e16 + e31 - 9.628807748562881f64 * omega)
-            + q_transverse_2_1
-                * (e19 + 64.48717263749401f64 * u_transverse_3_1
-                    + 72.52344866742567f64 * omega
-                    - 188.80618596800485f64 * u_transverse_1_1)
-            + q_transverse_3_1 * (e20 + e21 + 3.4889855532580745f64 * omega + e33);
-        out[14] = q_transverse_1_1 * (e17 + e18 + e32 - 9.7734721772205f64 * omega)
-            + q_transverse_2_1 * (e20 + e21 + e33 - 1.9322842861915968f64 * omega)
-            + q_transverse_3_1
-                * (362.0902939855361f64 * u_transverse_2_1 + e22
-                    + 220.229255806139f64 * omega
-                    - 501.7268246001637f64 * u_transverse_1_1);
-        out[15] = omega
-            * (q_transverse_1_1
-                * (e28 - 5.143914625855709f64 + e29
-                    + q_transverse_1_1
-                        * (e27 + 13.395751012001078f64 * q_transverse_3_1
-                            + 13.48489067595956f64 * q_transverse_1_1)
-                    + q_transverse_2_1
-                        * (249.6505556709707f64 * q_transverse_2_1
-                            - 122.86366980946914f64 * q_transverse_3_1))
-                + q_transverse_2_1
-                    * (41.08668648057063f64
-                        + q_transverse_2_1
-                            * (273.94131041020034f64 * q_transverse_3_1
-                                - 542.7208707312815f64 * q_transverse_2_1)
-                        + 56.54022107943523f64 * q_stretch_x_1_1
-                        - 1721.9211903648652f64 * e0)
-                + q_transverse_3_1
-                    * (1.270559135711421f64 + e34 + 111.26600915064002f64 * e0))
-            + q_transverse_1_1
-                * (87.10467677034642f64 * u_transverse_2_1
-                    - 4.235682993365307f64 * u_transverse_3_1
-                    - 11.22007380485799f64 * u_transverse_1_1)
-            + q_transverse_2_1
-                * (43.116977910568295f64 * u_transverse_3_1
-                    + 14.58122810292075f64 * u_transverse_1_1
-                    - 16.00000000000006f64 * u_transverse_2_1)
-            + q_transverse_3_1
-                * (17.003269385785266f64 * u_transverse_2_1
-                    - 15.647420837581908f64 * u_transverse_3_1
-                    - 2.3033987071737103f64 * u_transverse_1_1);
-        out[16] = e8 + e9 + e10 - 1.451965574509403f64 * omega;
-        out[17] = q_transverse_1_1
-            * (17.873126702733266f64 * u_transverse_3_1 + e31
-                + 9.628807748562881f64 * omega
-                - 188.80618596800485f64 * u_transverse_2_1)
-            + q_transverse_2_1 * (e19 + e24 - 72.52344866742567f64 * omega + e35)
-            + q_transverse_3_1 * (e21 - 3.4889855532580745f64 * omega + e36 + e37);
-        out[18] = q_transverse_1_1 * (e19 + e24 + e35)
-            + q_transverse_2_1
-                * (182.62754027346688f64 * u_transverse_3_1
-                    + 166.43370378064714f64 * u_transverse_1_1
-                    - 1085.441741462563f64 * u_transverse_2_1)
-            + q_transverse_3_1 * (e25 + e38 + e39);
-        out[19] = q_transverse_1_1 * (e21 + e36 + e37 - 5.421269839449671f64 * omega)
-            + q_transverse_2_1 * (e25 + e38 + e39 + 26.11370852478303f64 * omega)
-            + q_transverse_3_1
-                * (e26 + 12.577711105214943f64 * omega
-                    + 362.0902939855361f64 * u_transverse_1_1
-                    - 2772.7774765634636f64 * u_transverse_2_1);
-        out[20] = omega
-            * (q_transverse_1_1
-                * (e30 - 5.942844152321866f64
-                    + q_transverse_1_1
-                        * (13.395751012001078f64 * q_transverse_2_1
-                            - 302.4965112250048f64 * q_transverse_3_1
-                            + 9.98410857671276f64 * q_transverse_1_1)
-                    + q_transverse_2_1
-                        * (515.3607580387957f64 * q_transverse_3_1
-                            - 61.43183490473457f64 * q_transverse_2_1)
-                    + 412.9542271476134f64 * e0)
-                + q_transverse_2_1
-                    * (1.270559135711421f64 + e34
-                        + q_transverse_2_1
-                            * (91.31377013673344f64 * q_transverse_2_1
-                                - 1721.9211903648652f64 * q_transverse_3_1)
-                        + 333.7980274519201f64 * e0)
-                + q_transverse_3_1
-                    * (126.44639909895741f64 + 159.30851630550637f64 * q_stretch_x_1_1
-                        - 3749.3531884827107f64 * e0))
-            + q_transverse_1_1
-                * (235.05631263982986f64 * u_transverse_3_1
-                    - 9.960922824052284f64 * u_transverse_1_1
-                    - 4.235682993365307f64 * u_transverse_2_1)
-            + q_transverse_2_1
-                * (43.116977910568295f64 * u_transverse_2_1
-                    - 7.7246685466233815f64 * u_transverse_1_1
-                    - 3.069709732366965f64 * u_transverse_3_1)
-            + q_transverse_3_1
-                * (14.827056833690838f64 * u_transverse_1_1
-                    - 15.647420837581908f64 * u_transverse_2_1
-                    + 16.000000000000007f64 * u_transverse_3_1);
-        out[21] = e11 + e12 + e13 - 0.3060734251945992f64 * omega;
-        out[22] = q_transverse_1_1
-            * (e32 + 9.7734721772205f64 * omega
-                + 17.873126702733266f64 * u_transverse_2_1
-                - 501.7268246001637f64 * u_transverse_3_1)
-            + q_transverse_2_1 * (e20 + e36 + 1.9322842861915968f64 * omega + e40)
-            + q_transverse_3_1 * (e22 - 220.229255806139f64 * omega + e41 + e42);
-        out[23] = q_transverse_1_1 * (e20 + e36 + e40 + 5.421269839449671f64 * omega)
-            + q_transverse_2_1
-                * (e39 - 26.11370852478303f64 * omega
-                    + 64.48717263749401f64 * u_transverse_1_1
-                    - 2772.7774765634636f64 * u_transverse_3_1)
-            + q_transverse_3_1 * (e26 - 12.577711105214943f64 * omega + e43 + e44);
-        out[24] = q_transverse_1_1 * (e22 + e41 + e42)
-            + q_transverse_2_1 * (e26 + e43 + e44)
-            + q_transverse_3_1
-                * (275.302818098409f64 * u_transverse_1_1
-                    + 222.53201830128003f64 * u_transverse_2_1
-                    - 7498.706376965421f64 * u_transverse_3_1);
-    }
-    fn mass_v_dq(&self, _t: f64, q: &[f64], v: &[f64], out: &mut [f64]) {
         let q = &q[..5];
         let v = &v[..5];
         let out = &mut out[..25];
@@ -1543,7 +838,7 @@ impl kanegen_runtime::Model for Model {
     }
     fn evaluate_all(
         &self,
-        _t: f64,
+        _hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
         m: &mut [f64],
@@ -2365,7 +1660,12 @@ impl kanegen_runtime::Model for Model {
                     + 222.53201830128003f64 * u_transverse_2_1
                     - 7498.706376965421f64 * u_transverse_3_1);
     }
-    fn outputs(&self, _t: f64, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
+    fn outputs(
+        &self,
+        _hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+    ) -> kanegen_runtime::Outputs {
         let q = &q[..5];
         let u = &u[..5];
         let mut out = [0.0f64; 3];
@@ -2586,6 +1886,12 @@ impl kanegen_runtime::Model for Model {
             tip: out[0],
             energy: out[1],
             momentum: out[2],
+        }
+    }
+    fn capabilities(&self) -> kanegen_runtime::Capabilities<'_> {
+        kanegen_runtime::Capabilities {
+            spin_matrices: Some(&SPIN_MATRICES),
+            ..kanegen_runtime::Capabilities::default()
         }
     }
 }

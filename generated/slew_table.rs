@@ -12,6 +12,17 @@
 //   all            40     67    0    0   16
 //   acceleration     36     51    1    0    9
 
+/// The model file this code was generated from (`kanegen inspect` re-derives it).
+pub const SOURCE: (&str, &str) = (
+    "models/slew_table.toml",
+    "# Slew under a tabulated torque: triangular pulses +0.5 N m then -0.5 N m (first order).\n# Table 1 plate (docs/physics.md §7) on a free hub of J = 2 kg m^2, starting at rest.\n\nname = \"slew_table\"\norder = \"first\"\n\n[hub]\nmotion = \"free\"\ninertia = 2.0\nradius = 0.0\n\n[hub.torque]\nlaw = \"table\"\ntimes = [0.0, 1.0, 2.0, 3.0, 4.0]\nvalues = [0.0, 0.5, 0.0, -0.5, 0.0]\n\n[plate] # Table 1\nlength = 1.0\nwidth = 0.5\nthickness = 0.0025\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 7.5\n\n[modes]\ntransverse = [3, 1]\nstretch_x = [1, 1]\n\n[simulation]\nt_end = 8.0\nintegrator = \"wilson-theta\"\nstep = 1.0e-3\n",
+);
+/// The `[hub.torque]` law of the model file (not in the equations above:
+/// `kanegen_runtime::torque::WithTorque` applies it).
+pub static TORQUE_LAW: kanegen_runtime::TorqueLaw = kanegen_runtime::TorqueLaw::Table {
+    times: std::borrow::Cow::Borrowed(&[0.0f64, 1.0f64, 2.0f64, 3.0f64, 4.0f64]),
+    values: std::borrow::Cow::Borrowed(&[0.0f64, 0.5f64, 0.0f64, -0.5f64, 0.0f64]),
+};
 /// Degrees of freedom (length of q and of u).
 pub const DOF: usize = 5;
 /// Names of the generalized coordinates.
@@ -43,6 +54,8 @@ pub static INFO: kanegen_runtime::ModelInfo = kanegen_runtime::ModelInfo {
         rtol: 1e-8f64,
         atol: 1e-10f64,
     },
+    torque_law: Some(&TORQUE_LAW),
+    source: Some(SOURCE),
 };
 /// Number of deformation coordinates.
 const ND: usize = 4;
@@ -145,36 +158,13 @@ pub static SPIN_MATRICES: kanegen_runtime::SpinMatrices = kanegen_runtime::SpinM
     spin_zero: std::borrow::Cow::Borrowed(&SPIN_ZERO),
     spin_first: std::borrow::Cow::Borrowed(&SPIN_FIRST),
 };
-/// The `[hub.torque]` law of the model file (not in the equations above:
-/// `kanegen_runtime::torque::WithTorque` applies it).
-pub static TORQUE_LAW: kanegen_runtime::TorqueLaw = kanegen_runtime::TorqueLaw::Table {
-    times: std::borrow::Cow::Borrowed(&[0.0f64, 1.0f64, 2.0f64, 3.0f64, 4.0f64]),
-    values: std::borrow::Cow::Borrowed(&[0.0f64, 0.5f64, 0.0f64, -0.5f64, 0.0f64]),
-};
-/// The model file this code was generated from (`kanegen inspect` re-derives it).
-pub static SOURCE: (&str, &str) = (
-    "models/slew_table.toml",
-    "# Slew under a tabulated torque: triangular pulses +0.5 N m then -0.5 N m (first order).\n# Table 1 plate (docs/physics.md §7) on a free hub of J = 2 kg m^2, starting at rest.\n\nname = \"slew_table\"\norder = \"first\"\n\n[hub]\nmotion = \"free\"\ninertia = 2.0\nradius = 0.0\n\n[hub.torque]\nlaw = \"table\"\ntimes = [0.0, 1.0, 2.0, 3.0, 4.0]\nvalues = [0.0, 0.5, 0.0, -0.5, 0.0]\n\n[plate] # Table 1\nlength = 1.0\nwidth = 0.5\nthickness = 0.0025\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 7.5\n\n[modes]\ntransverse = [3, 1]\nstretch_x = [1, 1]\n\n[simulation]\nt_end = 8.0\nintegrator = \"wilson-theta\"\nstep = 1.0e-3\n",
-);
 /// The generated equations of motion.
 pub struct Model;
 impl kanegen_runtime::Model for Model {
     fn info(&self) -> &'static kanegen_runtime::ModelInfo {
         &INFO
     }
-    fn spin(&self, _t: f64) -> Option<(f64, f64)> {
-        None
-    }
-    fn source(&self) -> Option<(&'static str, &'static str)> {
-        Some(SOURCE)
-    }
-    fn spin_matrices(&self) -> Option<&'static kanegen_runtime::SpinMatrices> {
-        Some(&SPIN_MATRICES)
-    }
-    fn torque_law(&self) -> Option<&'static kanegen_runtime::TorqueLaw> {
-        Some(&TORQUE_LAW)
-    }
-    fn mass(&self, _t: f64, q: &[f64], out: &mut [f64]) {
+    fn mass(&self, _hub: kanegen_runtime::HubState, q: &[f64], out: &mut [f64]) {
         let q = &q[..5];
         let out = &mut out[..25];
         let q_stretch_x_1_1 = q[1];
@@ -197,10 +187,13 @@ impl kanegen_runtime::Model for Model {
         out[20] = -0.12156140388654181f64;
         out[24] = 3.7500000000000027f64;
     }
-    fn forcing(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_at_spin((0.0, 0.0), q, u, out);
-    }
-    fn forcing_at_spin(&self, _spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
+    fn forcing(
+        &self,
+        _hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) {
         let q = &q[..5];
         let u = &u[..5];
         let out = &mut out[..5];
@@ -242,87 +235,13 @@ impl kanegen_runtime::Model for Model {
                 + 0.3060734251945992f64 * u_stretch_x_1_1)
             - 190632.3250396362f64 * q_transverse_3_1;
     }
-    fn forcing_dq(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_dq_at_spin((0.0, 0.0), q, u, out);
-    }
-    fn forcing_dq_at_spin(
+    fn mass_v_dq(
         &self,
-        _spin: (f64, f64),
+        _hub: kanegen_runtime::HubState,
         _q: &[f64],
-        u: &[f64],
+        v: &[f64],
         out: &mut [f64],
     ) {
-        let u = &u[..5];
-        let out = &mut out[..25];
-        let omega = u[0];
-        let e0 = omega * omega;
-        let e1 = 2.5719573129278546f64 * e0;
-        let e2 = 2.971422076160933f64 * e0;
-        let e3 = -0.6352795678557105f64 * e0;
-        out.fill(0.0);
-        out[6] = 1.8750000000000018f64 * e0 - 118625052.89770873f64;
-        out[12] = -619.1087424041567f64 - 0.7250114029059604f64 * e0;
-        out[13] = e1;
-        out[14] = e2;
-        out[17] = e1;
-        out[18] = -24314.844677152036f64 - 20.543343240285314f64 * e0;
-        out[19] = e3;
-        out[22] = e2;
-        out[23] = e3;
-        out[24] = -190632.3250396362f64 - 63.22319954947871f64 * e0;
-    }
-    fn forcing_du(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_du_at_spin((0.0, 0.0), q, u, out);
-    }
-    fn forcing_du_at_spin(
-        &self,
-        _spin: (f64, f64),
-        q: &[f64],
-        u: &[f64],
-        out: &mut [f64],
-    ) {
-        let q = &q[..5];
-        let u = &u[..5];
-        let out = &mut out[..25];
-        let omega = u[0];
-        let q_stretch_x_1_1 = q[1];
-        let u_stretch_x_1_1 = u[1];
-        let q_transverse_1_1 = q[2];
-        let u_transverse_1_1 = u[2];
-        let q_transverse_2_1 = q[3];
-        let u_transverse_2_1 = u[3];
-        let q_transverse_3_1 = q[4];
-        let u_transverse_3_1 = u[4];
-        out.fill(0.0);
-        out[0] = -3.039635509270136f64 * u_stretch_x_1_1;
-        out[1] = omega * (3.039635509270136f64 + 3.7500000000000036f64 * q_stretch_x_1_1)
-            - 5.083964000901089f64 * u_transverse_1_1
-            - 1.451965574509403f64 * u_transverse_2_1
-            - 0.3060734251945992f64 * u_transverse_3_1;
-        out[2] = 5.083964000901089f64 * u_stretch_x_1_1
-            + omega
-                * (5.143914625855709f64 * q_transverse_2_1
-                    - 1.450022805811921f64 * q_transverse_1_1
-                    + 5.942844152321866f64 * q_transverse_3_1);
-        out[3] = 1.451965574509403f64 * u_stretch_x_1_1
-            + omega
-                * (5.143914625855709f64 * q_transverse_1_1
-                    - 41.08668648057063f64 * q_transverse_2_1
-                    - 1.270559135711421f64 * q_transverse_3_1);
-        out[4] = 0.3060734251945992f64 * u_stretch_x_1_1
-            + omega
-                * (5.942844152321866f64 * q_transverse_1_1
-                    - 1.270559135711421f64 * q_transverse_2_1
-                    - 126.44639909895741f64 * q_transverse_3_1);
-        out[5] = -3.039635509270136f64 * omega;
-        out[7] = 5.083964000901089f64 * omega;
-        out[8] = 1.451965574509403f64 * omega;
-        out[9] = 0.3060734251945992f64 * omega;
-        out[11] = -5.083964000901089f64 * omega;
-        out[16] = -1.451965574509403f64 * omega;
-        out[21] = -0.3060734251945992f64 * omega;
-    }
-    fn mass_v_dq(&self, _t: f64, _q: &[f64], v: &[f64], out: &mut [f64]) {
         let v = &v[..5];
         let out = &mut out[..25];
         let v_omega = v[0];
@@ -335,76 +254,9 @@ impl kanegen_runtime::Model for Model {
         out[16] = 0.7259827872547014f64 * v_omega;
         out[21] = 0.1530367125972996f64 * v_omega;
     }
-    fn acceleration(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.acceleration_at_spin((0.0, 0.0), q, u, out);
-    }
-    fn acceleration_at_spin(
-        &self,
-        _spin: (f64, f64),
-        q: &[f64],
-        u: &[f64],
-        out: &mut [f64],
-    ) {
-        let q = &q[..5];
-        let u = &u[..5];
-        let out = &mut out[..5];
-        let omega = u[0];
-        let q_stretch_x_1_1 = q[1];
-        let u_stretch_x_1_1 = u[1];
-        let q_transverse_1_1 = q[2];
-        let u_transverse_1_1 = u[2];
-        let q_transverse_2_1 = q[3];
-        let u_transverse_2_1 = u[3];
-        let q_transverse_3_1 = q[4];
-        let u_transverse_3_1 = u[4];
-        let e0 = omega
-            * (omega
-                * (0.6858552834474273f64 * q_transverse_2_1
-                    - 0.19333637410825597f64 * q_transverse_1_1
-                    + 0.7923792203095815f64 * q_transverse_3_1)
-                + 1.3557237335736225f64 * u_stretch_x_1_1);
-        let e1 = -165.09566464110833f64 * q_transverse_1_1;
-        let e2 = omega
-            * (omega
-                * (0.685855283447427f64 * q_transverse_1_1
-                    - 5.4782248640760765f64 * q_transverse_2_1
-                    - 0.16940788476152258f64 * q_transverse_3_1)
-                + 0.38719081986917364f64 * u_stretch_x_1_1);
-        let e3 = -6483.958580573868f64 * q_transverse_2_1;
-        let e4 = omega
-            * (omega
-                * (0.7923792203095816f64 * q_transverse_1_1
-                    - 0.1694078847615227f64 * q_transverse_2_1
-                    - 16.85951987986098f64 * q_transverse_3_1)
-                + 0.08161958005189306f64 * u_stretch_x_1_1);
-        let e5 = -50835.28667723629f64 * q_transverse_3_1;
-        let e6 = -0.5688257437099107f64 - 0.6778618667868113f64 * q_stretch_x_1_1;
-        let e7 = -0.09076678688638674f64 - 0.19359540993458682f64 * q_stretch_x_1_1;
-        let e8 = -0.03241637436974446f64 - 0.04080979002594653f64 * q_stretch_x_1_1;
-        let e9 = -3.039635509270136f64 * omega * u_stretch_x_1_1
-            - (-2.133096538912167f64 * (e0 + e1) - 0.3403754508239507f64 * (e2 + e3)
-                - 0.12156140388654181f64 * (e4 + e5));
-        let e10 = 3.2500000000000004f64 + 3.039635509270136f64 * q_stretch_x_1_1
-            - (-2.133096538912167f64 * e6 - 0.3403754508239507f64 * e7
-                - 0.12156140388654181f64 * e8);
-        let e11 = 1.0f64 / e10;
-        out[0] = e9 * e11;
-        out[1] = omega
-            * (omega * (0.8105694691387022f64 + q_stretch_x_1_1)
-                - 2.711447467147245f64 * u_transverse_1_1
-                - 0.7743816397383475f64 * u_transverse_2_1
-                - 0.16323916010378609f64 * u_transverse_3_1)
-            - 63266694.878777936f64 * q_stretch_x_1_1
-            - (1.3557237335736225f64 * q_transverse_1_1
-                + 0.38719081986917375f64 * q_transverse_2_1
-                + 0.08161958005189304f64 * q_transverse_3_1) * e9 * e11;
-        out[2] = e0 + e1 - e6 * e9 * e11;
-        out[3] = e2 + e3 - e7 * e9 * e11;
-        out[4] = e4 + e5 - e8 * e9 * e11;
-    }
     fn evaluate_all(
         &self,
-        _t: f64,
+        _hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
         m: &mut [f64],
@@ -512,7 +364,12 @@ impl kanegen_runtime::Model for Model {
         du[16] = -1.451965574509403f64 * omega;
         du[21] = -0.3060734251945992f64 * omega;
     }
-    fn outputs(&self, _t: f64, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
+    fn outputs(
+        &self,
+        _hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+    ) -> kanegen_runtime::Outputs {
         let q = &q[..5];
         let u = &u[..5];
         let mut out = [0.0f64; 3];
@@ -734,5 +591,78 @@ impl kanegen_runtime::Model for Model {
             energy: out[1],
             momentum: out[2],
         }
+    }
+    fn capabilities(&self) -> kanegen_runtime::Capabilities<'_> {
+        kanegen_runtime::Capabilities {
+            spin_matrices: Some(&SPIN_MATRICES),
+            acceleration: Some(self),
+            ..kanegen_runtime::Capabilities::default()
+        }
+    }
+}
+impl kanegen_runtime::Acceleration for Model {
+    fn acceleration(
+        &self,
+        _hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) {
+        let q = &q[..5];
+        let u = &u[..5];
+        let out = &mut out[..5];
+        let omega = u[0];
+        let q_stretch_x_1_1 = q[1];
+        let u_stretch_x_1_1 = u[1];
+        let q_transverse_1_1 = q[2];
+        let u_transverse_1_1 = u[2];
+        let q_transverse_2_1 = q[3];
+        let u_transverse_2_1 = u[3];
+        let q_transverse_3_1 = q[4];
+        let u_transverse_3_1 = u[4];
+        let e0 = omega
+            * (omega
+                * (0.6858552834474273f64 * q_transverse_2_1
+                    - 0.19333637410825597f64 * q_transverse_1_1
+                    + 0.7923792203095815f64 * q_transverse_3_1)
+                + 1.3557237335736225f64 * u_stretch_x_1_1);
+        let e1 = -165.09566464110833f64 * q_transverse_1_1;
+        let e2 = omega
+            * (omega
+                * (0.685855283447427f64 * q_transverse_1_1
+                    - 5.4782248640760765f64 * q_transverse_2_1
+                    - 0.16940788476152258f64 * q_transverse_3_1)
+                + 0.38719081986917364f64 * u_stretch_x_1_1);
+        let e3 = -6483.958580573868f64 * q_transverse_2_1;
+        let e4 = omega
+            * (omega
+                * (0.7923792203095816f64 * q_transverse_1_1
+                    - 0.1694078847615227f64 * q_transverse_2_1
+                    - 16.85951987986098f64 * q_transverse_3_1)
+                + 0.08161958005189306f64 * u_stretch_x_1_1);
+        let e5 = -50835.28667723629f64 * q_transverse_3_1;
+        let e6 = -0.5688257437099107f64 - 0.6778618667868113f64 * q_stretch_x_1_1;
+        let e7 = -0.09076678688638674f64 - 0.19359540993458682f64 * q_stretch_x_1_1;
+        let e8 = -0.03241637436974446f64 - 0.04080979002594653f64 * q_stretch_x_1_1;
+        let e9 = -3.039635509270136f64 * omega * u_stretch_x_1_1
+            - (-2.133096538912167f64 * (e0 + e1) - 0.3403754508239507f64 * (e2 + e3)
+                - 0.12156140388654181f64 * (e4 + e5));
+        let e10 = 3.2500000000000004f64 + 3.039635509270136f64 * q_stretch_x_1_1
+            - (-2.133096538912167f64 * e6 - 0.3403754508239507f64 * e7
+                - 0.12156140388654181f64 * e8);
+        let e11 = 1.0f64 / e10;
+        out[0] = e9 * e11;
+        out[1] = omega
+            * (omega * (0.8105694691387022f64 + q_stretch_x_1_1)
+                - 2.711447467147245f64 * u_transverse_1_1
+                - 0.7743816397383475f64 * u_transverse_2_1
+                - 0.16323916010378609f64 * u_transverse_3_1)
+            - 63266694.878777936f64 * q_stretch_x_1_1
+            - (1.3557237335736225f64 * q_transverse_1_1
+                + 0.38719081986917375f64 * q_transverse_2_1
+                + 0.08161958005189304f64 * q_transverse_3_1) * e9 * e11;
+        out[2] = e0 + e1 - e6 * e9 * e11;
+        out[3] = e2 + e3 - e7 * e9 * e11;
+        out[4] = e4 + e5 - e8 * e9 * e11;
     }
 }

@@ -11,6 +11,11 @@
 //   outputs       562    657    0    0   34
 //   all            66    110    0    0   18
 
+/// The model file this code was generated from (`kanegen inspect` re-derives it).
+pub const SOURCE: (&str, &str) = (
+    "models/stab_fast_spin.toml",
+    "# Stability campaign spin far above the first transverse frequency\n# (Omega = 100 rad/s against 12.57 rad/s), Table 1 plate, first order: dynamic stiffening\n# keeps the plate bounded where the zero-order model would diverge.\n\nname = \"stab_fast_spin\"\norder = \"first\"\n\n[hub]\nmotion = \"spin_up\"\ninertia = 0.0\nradius = 0.0\nsteady_rate = 100.0\nramp_time = 10.0\n\n[plate] # Table 1\nlength = 1.0\nwidth = 0.5\nthickness = 0.0025\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 7.5\n\n[modes]\ntransverse = [3, 2]\nstretch_x = [2, 1]\nstretch_y = [1, 1]\n\n[simulation]\nt_end = 15.0\nintegrator = \"radau5\"\nrtol = 1.0e-6\natol = 1.0e-9\n",
+);
 /// Degrees of freedom (length of q and of u).
 pub const DOF: usize = 9;
 /// Names of the generalized coordinates.
@@ -69,35 +74,9 @@ pub static INFO: kanegen_runtime::ModelInfo = kanegen_runtime::ModelInfo {
         rtol: 1e-6f64,
         atol: 1e-9f64,
     },
+    torque_law: None,
+    source: Some(SOURCE),
 };
-/// Ω, rad/s.
-const STEADY_RATE: f64 = 1e2f64;
-/// T, s.
-const RAMP_TIME: f64 = 1e1f64;
-/// The spin-up law (paper eq. 31): (ω, ω̇) at time t.
-#[inline]
-fn spin_law(t: f64) -> (f64, f64) {
-    if t <= 0.0 {
-        (0.0, 0.0)
-    } else if t < RAMP_TIME {
-        let k = core::f64::consts::TAU / RAMP_TIME;
-        let r = STEADY_RATE / RAMP_TIME;
-        (r * (t - (k * t).sin() / k), r * (1.0 - (k * t).cos()))
-    } else {
-        (STEADY_RATE, 0.0)
-    }
-}
-/// The hub angle, ∫₀ᵗ ω dt, of the spin-up law.
-fn spin_angle(t: f64) -> f64 {
-    if t <= 0.0 {
-        0.0
-    } else if t < RAMP_TIME {
-        let k = core::f64::consts::TAU / RAMP_TIME;
-        STEADY_RATE / RAMP_TIME * (0.5 * t * t + ((k * t).cos() - 1.0) / (k * k))
-    } else {
-        STEADY_RATE * (t - 0.5 * RAMP_TIME)
-    }
-}
 /// Number of deformation coordinates.
 const ND: usize = 9;
 static SPIN_MASS: [f64; ND * ND] = {
@@ -193,699 +172,11 @@ pub static SPIN_MATRICES: kanegen_runtime::SpinMatrices = kanegen_runtime::SpinM
     spin_zero: std::borrow::Cow::Borrowed(&SPIN_ZERO),
     spin_first: std::borrow::Cow::Borrowed(&SPIN_FIRST),
 };
-/// Tip, energy and momentum with the hub motion given: (ω, ω̇) and θ.
-fn outputs_at(
-    spin: (f64, f64),
-    theta: f64,
-    q: &[f64],
-    u: &[f64],
-) -> kanegen_runtime::Outputs {
-    let q = &q[..9];
-    let u = &u[..9];
-    let mut out = [0.0f64; 3];
-    let (omega, _) = spin;
-    let q_stretch_x_1_1 = q[0];
-    let u_stretch_x_1_1 = u[0];
-    let q_stretch_x_2_1 = q[1];
-    let u_stretch_x_2_1 = u[1];
-    let q_stretch_y_1_1 = q[2];
-    let u_stretch_y_1_1 = u[2];
-    let q_transverse_1_1 = q[3];
-    let u_transverse_1_1 = u[3];
-    let q_transverse_1_2 = q[4];
-    let u_transverse_1_2 = u[4];
-    let q_transverse_2_1 = q[5];
-    let u_transverse_2_1 = u[5];
-    let q_transverse_2_2 = q[6];
-    let u_transverse_2_2 = u[6];
-    let q_transverse_3_1 = q[7];
-    let u_transverse_3_1 = u[7];
-    let q_transverse_3_2 = q[8];
-    let u_transverse_3_2 = u[8];
-    let e0 = q_transverse_3_1 * q_transverse_3_1;
-    let e1 = q_transverse_3_2 * q_transverse_3_2;
-    let e2 = q_transverse_2_1
-        * (35.07083745429775f64 * q_transverse_2_1
-            - 6.697875506000539f64 * q_transverse_3_1);
-    let e3 = -2.6322262576558786f64 * q_stretch_x_1_1;
-    let e4 = 1.0415044228172836f64 * q_stretch_x_2_1;
-    let e5 = 75.6241278062512f64 * e0;
-    let e6 = -13.395751012001078f64 * q_transverse_3_2;
-    let e7 = 2.4475066768851543f64 * q_stretch_x_1_1;
-    let e8 = -5.22079501889321f64 * q_stretch_x_2_1;
-    let e9 = -128.84018950969892f64 * e0;
-    let e10 = 3.8701155801472997f64 * q_stretch_x_1_1;
-    let e11 = -0.600532831902596f64 * q_stretch_x_2_1;
-    let e12 = 61.43183490473457f64 * q_transverse_3_1;
-    let e13 = -14.135055269858807f64 * q_stretch_x_1_1;
-    let e14 = 5.579295478082027f64 * q_stretch_x_2_1;
-    let e15 = 430.4802975912163f64 * e0;
-    let e16 = -2.6717087260218073f64 * q_stretch_x_1_1;
-    let e17 = -11.727641828968544f64 * q_stretch_x_2_1;
-    let e18 = -39.82712907637659f64 * q_stretch_x_1_1;
-    let e19 = 10.67538052881613f64 * q_stretch_x_2_1;
-    let e20 = 0.7956330281475542f64 * u_transverse_1_2
-        - 43.55233838517321f64 * u_transverse_2_2
-        + 4.82847641640749f64 * u_transverse_3_2;
-    let e21 = 0.09372532341589229f64 * u_transverse_1_2
-        - 0.5927934230421821f64 * u_transverse_2_2
-        - 117.52815631991493f64 * u_transverse_3_2;
-    let e22 = q_transverse_1_1
-        * (q_transverse_1_1
-            * (5.212220388355218f64 * u_transverse_2_1
-                - 4.0000000000000036f64 * u_transverse_1_1
-                + 4.933598750318196f64 * u_transverse_3_1)
-            + q_transverse_1_2
-                * (10.424440776710435f64 * u_transverse_2_2
-                    - 8.000000000000007f64 * u_transverse_1_2
-                    + 9.867197500636392f64 * u_transverse_3_2)
-            + q_transverse_2_1
-                * (0.7956330281475542f64 * u_transverse_1_1
-                    - 43.55233838517321f64 * u_transverse_2_1
-                    + 4.82847641640749f64 * u_transverse_3_1) + q_transverse_2_2 * e20
-            + q_transverse_3_1
-                * (0.09372532341589229f64 * u_transverse_1_1
-                    - 0.5927934230421821f64 * u_transverse_2_1
-                    - 117.52815631991493f64 * u_transverse_3_1) + q_transverse_3_2 * e21
-            + 2.5419820004505445f64 * u_stretch_x_1_1
-            - 0.73532413945707f64 * u_stretch_x_2_1);
-    let e23 = 2.8961921302158924f64 * u_transverse_1_2;
-    let e24 = -8.501634692892633f64 * u_transverse_2_2;
-    let e25 = q_transverse_2_1
-        * (q_transverse_1_2 * e20
-            + q_transverse_2_1
-                * (14.485555141126229f64 * u_transverse_1_1
-                    + 4.000000000000015f64 * u_transverse_2_1
-                    - 17.30767160883783f64 * u_transverse_3_1)
-            + q_transverse_2_2
-                * (28.97111028225246f64 * u_transverse_1_2
-                    + 8.00000000000003f64 * u_transverse_2_2
-                    - 34.61534321767566f64 * u_transverse_3_2)
-            + q_transverse_3_1
-                * (2.8961921302158924f64 * u_transverse_1_1
-                    - 8.501634692892633f64 * u_transverse_2_1
-                    + 1.5348548661834824f64 * u_transverse_3_1)
-            + q_transverse_3_2 * (e23 + e24 + 1.5348548661834824f64 * u_transverse_3_2)
-            + 0.7259827872547014f64 * u_stretch_x_1_1
-            + 2.294690990935615f64 * u_stretch_x_2_1);
-    let e26 = q_transverse_3_1
-        * (q_transverse_1_2 * e21
-            + q_transverse_2_2 * (e23 + e24 + 1.5348548661834815f64 * u_transverse_3_2)
-            + q_transverse_3_1
-                * (51.35054974311205f64 * u_transverse_1_1
-                    + 7.056282985699212f64 * u_transverse_2_1
-                    - 4.000000000000002f64 * u_transverse_3_1)
-            + q_transverse_3_2
-                * (102.70109948622408f64 * u_transverse_1_2
-                    + 14.112565971398425f64 * u_transverse_2_2
-                    - 8.000000000000004f64 * u_transverse_3_2)
-            + 0.1530367125972996f64 * u_stretch_x_1_1
-            + 1.052616081673998f64 * u_stretch_x_2_1);
-    let e27 = u_transverse_1_1
-        * (q_transverse_1_2
-            * (0.7956330281475542f64 * q_transverse_2_2
-                + 0.09372532341589229f64 * q_transverse_3_2
-                - 4.0000000000000036f64 * q_transverse_1_2) - 2.133096538912167f64
-            + q_transverse_2_2
-                * (2.8961921302158924f64 * q_transverse_3_2
-                    + 14.485555141126229f64 * q_transverse_2_2)
-            - 2.5419820004505445f64 * q_stretch_x_1_1
-            + 0.73532413945707f64 * q_stretch_x_2_1 + 51.35054974311205f64 * e1);
-    let e28 = u_transverse_2_1
-        * (q_transverse_1_2
-            * (5.212220388355218f64 * q_transverse_1_2
-                - 43.55233838517321f64 * q_transverse_2_2
-                - 0.5927934230421821f64 * q_transverse_3_2) - 0.3403754508239507f64
-            + q_transverse_2_2
-                * (4.000000000000015f64 * q_transverse_2_2
-                    - 8.501634692892633f64 * q_transverse_3_2)
-            - 0.7259827872547014f64 * q_stretch_x_1_1
-            - 2.294690990935615f64 * q_stretch_x_2_1 + 7.056282985699212f64 * e1);
-    let e29 = u_transverse_3_1
-        * (q_transverse_1_2
-            * (4.82847641640749f64 * q_transverse_2_2
-                - 117.52815631991493f64 * q_transverse_3_2
-                + 4.933598750318196f64 * q_transverse_1_2) - 0.12156140388654181f64
-            + q_transverse_2_2
-                * (1.5348548661834824f64 * q_transverse_3_2
-                    - 17.30767160883783f64 * q_transverse_2_2)
-            - 0.1530367125972996f64 * q_stretch_x_1_1
-            - 1.052616081673998f64 * q_stretch_x_2_1 - 4.000000000000002f64 * e1);
-    let e30 = -26.96978135191912f64 * u_transverse_1_1;
-    let e31 = 117.34322140059672f64 * u_transverse_2_1;
-    let e32 = -11.166157181683856f64 * u_transverse_3_1;
-    let e33 = e30 + e31 + e32;
-    let e34 = -19.96821715342552f64 * u_transverse_1_1;
-    let e35 = -11.166157181683856f64 * u_transverse_2_1;
-    let e36 = 276.6799617625433f64 * u_transverse_3_1;
-    let e37 = -5.264452515311757f64 * u_stretch_x_1_1;
-    let e38 = 2.0830088456345672f64 * u_stretch_x_2_1;
-    let e39 = -166.43370378064714f64 * u_transverse_2_1;
-    let e40 = 117.34322140059672f64 * u_transverse_1_1 + e39
-        + 14.594124292993783f64 * u_transverse_3_1;
-    let e41 = -11.166157181683856f64 * u_transverse_1_1;
-    let e42 = -219.36276300608293f64 * u_transverse_3_1;
-    let e43 = 2.4475066768851543f64 * u_stretch_x_1_1;
-    let e44 = -5.22079501889321f64 * u_stretch_x_2_1;
-    let e45 = 4.5676985594077255f64 * u_stretch_y_1_1;
-    let e46 = 14.594124292993783f64 * u_transverse_2_1;
-    let e47 = e41 + e46 - 76.63523202662975f64 * u_transverse_3_1;
-    let e48 = 3.8701155801472997f64 * u_stretch_x_1_1;
-    let e49 = -0.600532831902596f64 * u_stretch_x_2_1;
-    let e50 = u_transverse_3_1 * u_transverse_3_1;
-    let e51 = -182.62754027346688f64 * u_transverse_2_1;
-    let e52 = 1554.1549643232986f64 * u_transverse_3_1;
-    let e53 = u_transverse_1_1
-        * (46.83771061174079f64 * u_transverse_3_1
-            - 83.21685189032357f64 * u_transverse_2_1
-            + 11.470064208297144f64 * u_transverse_1_1);
-    let e54 = u_transverse_2_1
-        * (271.36043536564074f64 * u_transverse_2_1
-            - 91.31377013673344f64 * u_transverse_3_1);
-    let e55 = 83.88311302078337f64 * e50;
-    let e56 = u_transverse_1_1 * (e42 + e46 - 2.229593830317222f64 * u_transverse_1_1);
-    let e57 = u_transverse_2_1 * (e52 - 91.31377013673344f64 * u_transverse_2_1);
-    let e58 = -111.26600915064002f64 * e50;
-    let e59 = -11.166157181683856f64 * u_transverse_2_2;
-    let e60 = 276.6799617625433f64 * u_transverse_3_2;
-    let e61 = -83.21685189032357f64 * q_transverse_2_1;
-    let e62 = e61 + 46.83771061174079f64 * q_transverse_3_1
-        + 11.470064208297144f64 * q_transverse_1_1;
-    let e63 = 14.594124292993783f64 * q_transverse_2_1
-        - 219.36276300608293f64 * q_transverse_3_1
-        - 2.229593830317222f64 * q_transverse_1_1;
-    let e64 = -219.36276300608293f64 * u_transverse_3_2;
-    let e65 = 12.908274731230737f64 * q_transverse_1_1
-        - 38.317616013314876f64 * q_transverse_2_1
-        - 137.6514090492045f64 * q_transverse_3_1;
-    let e66 = u_transverse_3_2 * u_transverse_3_2;
-    let e67 = 14.594124292993783f64 * u_transverse_2_2;
-    let e68 = 1554.1549643232986f64 * u_transverse_3_2;
-    let e69 = -222.53201830128003f64 * u_transverse_3_2;
-    let e70 = u_transverse_1_1
-        * (12.908274731230737f64 * u_transverse_1_1
-            - 38.317616013314876f64 * u_transverse_2_1
-            - 137.6514090492045f64 * u_transverse_3_1);
-    let e71 = u_transverse_2_1
-        * (83.88311302078337f64 * u_transverse_2_1
-            - 111.26600915064002f64 * u_transverse_3_1);
-    let e72 = 1874.6765942413554f64 * e50;
-    let e73 = q_transverse_2_1
-        * (70.1416749085955f64 * q_transverse_2_1
-            - 13.395751012001078f64 * q_transverse_3_1);
-    let e74 = -5.264452515311757f64 * q_stretch_x_1_1;
-    let e75 = 2.0830088456345672f64 * q_stretch_x_2_1;
-    let e76 = 151.2482556125024f64 * e0;
-    let e77 = 4.895013353770309f64 * q_stretch_x_1_1;
-    let e78 = -10.44159003778642f64 * q_stretch_x_2_1;
-    let e79 = -257.68037901939783f64 * e0;
-    let e80 = 7.7402311602945995f64 * q_stretch_x_1_1;
-    let e81 = -1.201065663805192f64 * q_stretch_x_2_1;
-    let e82 = -28.270110539717614f64 * q_stretch_x_1_1;
-    let e83 = 11.158590956164055f64 * q_stretch_x_2_1;
-    let e84 = 860.9605951824326f64 * e0;
-    let e85 = -5.343417452043615f64 * q_stretch_x_1_1;
-    let e86 = -23.455283657937088f64 * q_stretch_x_2_1;
-    let e87 = -79.65425815275319f64 * q_stretch_x_1_1;
-    let e88 = 21.35076105763226f64 * q_stretch_x_2_1;
-    out[0] = 2.0f64 * q_transverse_1_1 + 2.0f64 * q_transverse_3_1
-        - 2.000000000000001f64 * q_transverse_2_1;
-    out[1] = omega
-        * (omega
-            * (0.6250000000000002f64
-                + q_transverse_1_1
-                    * (q_transverse_1_1
-                        * (q_transverse_1_1
-                            * (2.1547371098021633f64 * q_transverse_1_1
-                                - 6.74244533797978f64 * q_transverse_2_1
-                                - 4.99205428835638f64 * q_transverse_3_1)
-                            - 0.3625057014529802f64
-                            + q_transverse_1_2
-                                * (12.92842265881298f64 * q_transverse_1_2
-                                    - 20.22733601393934f64 * q_transverse_2_2
-                                    - 14.97616286506914f64 * q_transverse_3_2) + e2
-                            + q_transverse_2_2
-                                * (35.07083745429775f64 * q_transverse_2_2
-                                    - 6.697875506000539f64 * q_transverse_3_2) + e3 + e4 + e5
-                            + 75.6241278062512f64 * e1)
-                        + q_transverse_2_1
-                            * (2.5719573129278546f64
-                                + q_transverse_1_2
-                                    * (140.283349817191f64 * q_transverse_2_2 + e6
-                                        - 20.22733601393934f64 * q_transverse_1_2)
-                                + q_transverse_2_1
-                                    * (30.715917452367286f64 * q_transverse_3_1
-                                        - 41.608425945161784f64 * q_transverse_2_1)
-                                + q_transverse_2_2
-                                    * (61.43183490473457f64 * q_transverse_3_2
-                                        - 124.82527783548535f64 * q_transverse_2_2) + e7 + e8 + e9
-                                - 128.84018950969892f64 * e1)
-                        + q_transverse_3_1
-                            * (2.971422076160933f64
-                                + q_transverse_1_2
-                                    * (302.4965112250048f64 * q_transverse_3_2
-                                        - 13.395751012001078f64 * q_transverse_2_2
-                                        - 14.97616286506914f64 * q_transverse_1_2)
-                                + q_transverse_2_2
-                                    * (30.715917452367286f64 * q_transverse_2_2
-                                        - 257.68037901939783f64 * q_transverse_3_2) + e10 + e11
-                                - 206.47711357380672f64 * e1 - 68.82570452460224f64 * e0))
-                + q_transverse_1_2
-                    * (q_transverse_1_2
-                        * (e2 - 0.3625057014529802f64 + e3 + e4 + e5
-                            + q_transverse_1_2
-                                * (3.878526797643894f64 * q_transverse_1_2
-                                    - 12.1364016083636f64 * q_transverse_2_2
-                                    - 8.985697719041482f64 * q_transverse_3_2)
-                            + q_transverse_2_2
-                                * (63.12750741773594f64 * q_transverse_2_2
-                                    - 12.056175910800967f64 * q_transverse_3_2)
-                            + 136.12343005125214f64 * e1)
-                        + q_transverse_2_2
-                            * (2.5719573129278546f64 + e7 + e8 + e9
-                                + q_transverse_2_1
-                                    * (e12 - 124.82527783548535f64 * q_transverse_2_1)
-                                + q_transverse_2_2
-                                    * (55.28865141426111f64 * q_transverse_3_2
-                                        - 74.89516670129119f64 * q_transverse_2_2)
-                                - 231.91234111745797f64 * e1)
-                        + q_transverse_3_2
-                            * (2.971422076160933f64 + e10 + e11
-                                + q_transverse_2_1
-                                    * (30.715917452367286f64 * q_transverse_2_1
-                                        - 257.68037901939783f64 * q_transverse_3_1)
-                                - 206.47711357380672f64 * e0 - 123.88626814428402f64 * e1))
-                + q_transverse_2_1
-                    * (q_transverse_2_1
-                        * (q_transverse_2_1
-                            * (67.84010884141018f64 * q_transverse_2_1
-                                - 45.65688506836672f64 * q_transverse_3_1)
-                            - 10.271671620142657f64
-                            + q_transverse_2_2
-                                * (407.0406530484611f64 * q_transverse_2_2
-                                    - 136.97065520510017f64 * q_transverse_3_2) + e13 + e14
-                            + e15 + 430.4802975912163f64 * e1)
-                        + q_transverse_3_1
-                            * (q_transverse_2_2
-                                * (1721.9211903648654f64 * q_transverse_3_2
-                                    - 136.97065520510017f64 * q_transverse_2_2)
-                                - 0.6352795678557105f64 + e16 + e17
-                                - 166.89901372596003f64 * e1 - 55.63300457532001f64 * e0))
-                + q_transverse_2_2
-                    * (q_transverse_2_2
-                        * (e13 - 10.271671620142657f64 + e14 + e15
-                            + q_transverse_2_2
-                                * (122.1121959145383f64 * q_transverse_2_2
-                                    - 82.18239312306008f64 * q_transverse_3_2)
-                            + 774.8645356641891f64 * e1)
-                        + q_transverse_3_2
-                            * (e16 - 0.6352795678557105f64 + e17
-                                - 166.89901372596003f64 * e0 - 100.139408235576f64 * e1))
-                + e0
-                    * (e18 - 31.611599774739354f64 + e19 + 2812.0148913620333f64 * e1
-                        + 468.66914856033884f64 * e0)
-                + e1 * (e18 - 31.611599774739354f64 + e19 + 843.6044674086098f64 * e1)
-                + q_stretch_x_1_1
-                    * (1.519817754635068f64 + 0.9375000000000009f64 * q_stretch_x_1_1)
-                + q_stretch_x_2_1
-                    * (0.9375000000000007f64 * q_stretch_x_2_1 - 0.1688686394038963f64))
-            + e22 + e25 + e26 + e27 + e28 + e29)
-        + q_transverse_1_2
-            * (u_transverse_1_2
-                * (q_transverse_1_1
-                    * (34.47579375683461f64 * u_transverse_1_1
-                        - 26.96978135191912f64 * u_transverse_2_1
-                        - 19.96821715342552f64 * u_transverse_3_1)
-                    + q_transverse_1_2
-                        * (239.48722184185416f64 * u_transverse_3_2
-                            - 747.5029769383655f64 * u_transverse_2_2
-                            + 861.0304905827101f64 * u_transverse_1_2)
-                    + q_transverse_2_1 * e33
-                    + q_transverse_2_2
-                        * (2060.2993596307733f64 * u_transverse_2_2
-                            - 1288.7902768465526f64 * u_transverse_3_2
-                            - 747.5029769383655f64 * u_transverse_1_2)
-                    + q_transverse_3_1 * (e34 + e35 + e36)
-                    + q_transverse_3_2
-                        * (2097.251566265825f64 * u_transverse_3_2
-                            - 1288.7902768465526f64 * u_transverse_2_2
-                            + 239.48722184185416f64 * u_transverse_1_2) + e37 + e38
-                    - 41.71708295135243f64 * u_stretch_y_1_1)
-                + u_transverse_2_2
-                    * (q_transverse_1_1
-                        * (e30 + 45.880256833188575f64 * u_transverse_2_1
-                            - 4.459187660634444f64 * u_transverse_3_1)
-                        + q_transverse_2_1 * e40
-                        + u_transverse_2_2
-                            * (517.0459515008527f64 * q_transverse_3_2
-                                - 337.6884658112664f64 * q_transverse_2_2
-                                + 482.91650585235965f64 * q_transverse_1_2)
-                        + q_transverse_3_1
-                            * (e41 + 93.67542122348158f64 * u_transverse_2_1 + e42)
-                        + u_transverse_3_2
-                            * (891.7455685268272f64 * q_transverse_2_2
-                                - 670.1944020613921f64 * q_transverse_3_2
-                                - 638.3588658543318f64 * q_transverse_1_2) + e43 + e44
-                        + e45)
-                + u_transverse_3_2
-                    * (q_transverse_1_1
-                        * (e34 - 4.459187660634444f64 * u_transverse_2_1
-                            + 51.63309892492295f64 * u_transverse_3_1)
-                        + q_transverse_2_1 * e47
-                        + q_transverse_3_1
-                            * (276.6799617625433f64 * u_transverse_1_1
-                                - 219.36276300608293f64 * u_transverse_2_1
-                                - 275.302818098409f64 * u_transverse_3_1)
-                        + u_transverse_3_2
-                            * (423.04180328952714f64 * q_transverse_1_2
-                                - 206.64242314918818f64 * q_transverse_2_2
-                                - 70.81088816334005f64 * q_transverse_3_2) + e48 + e49
-                        + 0.764718767650217f64 * u_stretch_y_1_1)
-                + u_transverse_1_1
-                    * (u_transverse_1_1
-                        * (8.618948439208653f64 * q_transverse_1_2
-                            - 13.48489067595956f64 * q_transverse_2_2
-                            - 9.98410857671276f64 * q_transverse_3_2)
-                        + u_transverse_2_1
-                            * (117.34322140059672f64 * q_transverse_2_2
-                                - 11.166157181683856f64 * q_transverse_3_2
-                                - 13.48489067595956f64 * q_transverse_1_2)
-                        + u_transverse_3_1
-                            * (276.6799617625433f64 * q_transverse_3_2
-                                - 11.166157181683856f64 * q_transverse_2_2
-                                - 9.98410857671276f64 * q_transverse_1_2))
-                + u_transverse_2_1
-                    * (u_transverse_2_1
-                        * (46.83771061174079f64 * q_transverse_3_2
-                            - 83.21685189032357f64 * q_transverse_2_2
-                            + 11.470064208297144f64 * q_transverse_1_2)
-                        + u_transverse_3_1
-                            * (14.594124292993783f64 * q_transverse_2_2
-                                - 219.36276300608293f64 * q_transverse_3_2
-                                - 2.229593830317222f64 * q_transverse_1_2))
-                + (12.908274731230737f64 * q_transverse_1_2
-                    - 38.317616013314876f64 * q_transverse_2_2
-                    - 137.6514090492045f64 * q_transverse_3_2) * e50
-                - 24836.118695977846f64 * q_transverse_2_2
-                + 13264.715581676079f64 * q_transverse_3_2
-                + 8130.335195901719f64 * q_transverse_1_2)
-        + q_transverse_2_2
-            * (u_transverse_1_2
-                * (e43 + e44 + e45 + q_transverse_1_1 * e33
-                    + q_transverse_2_1
-                        * (e39 + 45.880256833188575f64 * u_transverse_1_1
-                            + 93.67542122348158f64 * u_transverse_3_1)
-                    + q_transverse_2_2
-                        * (517.0459515008527f64 * u_transverse_3_2
-                            - 337.6884658112664f64 * u_transverse_2_2
-                            + 482.91650585235965f64 * u_transverse_1_2)
-                    + q_transverse_3_1
-                        * (e42 + e46 - 4.459187660634444f64 * u_transverse_1_1)
-                    + q_transverse_3_2
-                        * (891.7455685268272f64 * u_transverse_2_2
-                            - 670.1944020613921f64 * u_transverse_3_2
-                            - 638.3588658543318f64 * u_transverse_1_2))
-                + u_transverse_2_2
-                    * (q_transverse_1_1 * e40
-                        + q_transverse_2_1
-                            * (1085.441741462563f64 * u_transverse_2_1
-                                - 166.43370378064714f64 * u_transverse_1_1
-                                - 182.62754027346688f64 * u_transverse_3_1)
-                        + q_transverse_3_1
-                            * (14.594124292993783f64 * u_transverse_1_1 + e51 + e52)
-                        + q_transverse_2_2
-                            * (1129.4747688091684f64 * u_transverse_2_2
-                                - 359.2307622952352f64 * u_transverse_3_2)
-                        + q_transverse_3_2
-                            * (4536.964016234872f64 * u_transverse_3_2
-                                - 359.2307622952352f64 * u_transverse_2_2)
-                        - 28.270110539717614f64 * u_stretch_x_1_1
-                        + 11.158590956164055f64 * u_stretch_x_2_1
-                        - 33.4124052659394f64 * u_stretch_y_1_1)
-                + u_transverse_3_2
-                    * (q_transverse_1_1 * e47
-                        + q_transverse_2_1
-                            * (e51 + 93.67542122348158f64 * u_transverse_1_1
-                                + 335.5324520831335f64 * u_transverse_3_1)
-                        + q_transverse_3_1
-                            * (1554.1549643232986f64 * u_transverse_2_1
-                                - 219.36276300608293f64 * u_transverse_1_1
-                                - 222.53201830128003f64 * u_transverse_3_1)
-                        + u_transverse_3_2
-                            * (585.8608735506439f64 * q_transverse_2_2
-                                - 240.7687533377179f64 * q_transverse_3_2)
-                        - 2.6717087260218073f64 * u_stretch_x_1_1
-                        - 11.727641828968544f64 * u_stretch_x_2_1
-                        + 7.861049555041298f64 * u_stretch_y_1_1)
-                + q_transverse_2_2 * (66705.93031833154f64 + e53 + e54 + e55)
-                + q_transverse_3_2 * (e56 - 75224.57263423468f64 + e57 + e58))
-        + q_transverse_1_1
-            * (u_transverse_1_1
-                * (e37 + e38
-                    + q_transverse_1_1
-                        * (8.618948439208653f64 * u_transverse_1_1
-                            - 13.48489067595956f64 * u_transverse_2_1
-                            - 9.98410857671276f64 * u_transverse_3_1)
-                    + q_transverse_2_1
-                        * (e31 + e32 - 13.48489067595956f64 * u_transverse_1_1)
-                    + q_transverse_3_1
-                        * (e35 + e36 - 9.98410857671276f64 * u_transverse_1_1)
-                    + q_transverse_3_2
-                        * (e59 - 19.96821715342552f64 * u_transverse_1_2 + e60))
-                + u_transverse_1_2
-                    * (q_transverse_1_1
-                        * (8.618948439208653f64 * u_transverse_1_2
-                            - 13.48489067595956f64 * u_transverse_2_2
-                            - 9.98410857671276f64 * u_transverse_3_2)
-                        + q_transverse_2_1
-                            * (117.34322140059672f64 * u_transverse_2_2
-                                - 11.166157181683856f64 * u_transverse_3_2
-                                - 13.48489067595956f64 * u_transverse_1_2)
-                        + q_transverse_3_1
-                            * (e59 + e60 - 9.98410857671276f64 * u_transverse_1_2)
-                        + q_transverse_3_2 * (e35 + e36))
-                + u_transverse_2_1
-                    * (e43 + e44 + u_transverse_2_1 * e62 + u_transverse_3_1 * e63
-                        + q_transverse_3_2
-                            * (93.67542122348158f64 * u_transverse_2_2 + e64))
-                + u_transverse_2_2
-                    * (u_transverse_2_2 * e62 + u_transverse_3_2 * e63
-                        - 219.36276300608293f64 * u_transverse_3_1 * q_transverse_3_2)
-                + u_transverse_3_1
-                    * (e48 + e49 + u_transverse_3_1 * e65
-                        - 275.302818098409f64 * q_transverse_3_2 * u_transverse_3_2)
-                + e65 * e66 + 309.55437120207836f64 * q_transverse_1_1)
-        + q_transverse_2_1
-            * (q_transverse_2_1
-                * (12157.422338576018f64 + e53 + e54 + e55
-                    + u_transverse_1_2
-                        * (46.83771061174079f64 * u_transverse_3_2
-                            - 83.21685189032357f64 * u_transverse_2_2
-                            + 11.470064208297144f64 * u_transverse_1_2)
-                    + u_transverse_2_2
-                        * (271.36043536564074f64 * u_transverse_2_2
-                            - 91.31377013673344f64 * u_transverse_3_2)
-                    + 83.88311302078337f64 * e66)
-                + q_transverse_3_1
-                    * (e56 + e57 + e58
-                        + u_transverse_1_2
-                            * (e64 + e67 - 2.229593830317222f64 * u_transverse_1_2)
-                        + u_transverse_2_2
-                            * (e68 - 91.31377013673344f64 * u_transverse_2_2)
-                        - 111.26600915064002f64 * e66)
-                + q_transverse_3_2
-                    * (u_transverse_1_1
-                        * (e64 + e67 - 4.459187660634444f64 * u_transverse_1_2)
-                        + u_transverse_2_1
-                            * (e68 + 14.594124292993783f64 * u_transverse_1_2
-                                - 182.62754027346688f64 * u_transverse_2_2)
-                        + u_transverse_3_1
-                            * (1554.1549643232986f64 * u_transverse_2_2
-                                - 219.36276300608293f64 * u_transverse_1_2 + e69))
-                + u_stretch_x_1_1
-                    * (2.4475066768851543f64 * u_transverse_1_1
-                        - 28.270110539717614f64 * u_transverse_2_1
-                        - 2.6717087260218073f64 * u_transverse_3_1)
-                + u_stretch_x_2_1
-                    * (11.158590956164055f64 * u_transverse_2_1
-                        - 5.22079501889321f64 * u_transverse_1_1
-                        - 11.727641828968544f64 * u_transverse_3_1))
-        + q_transverse_3_2
-            * (q_transverse_3_2
-                * (225386.4114659897f64 + e70
-                    + u_transverse_1_2
-                        * (423.04180328952714f64 * u_transverse_1_2
-                            - 206.64242314918818f64 * u_transverse_2_2
-                            - 70.81088816334005f64 * u_transverse_3_2) + e71
-                    + u_transverse_2_2
-                        * (585.8608735506439f64 * u_transverse_2_2
-                            - 240.7687533377179f64 * u_transverse_3_2) + e72
-                    + 3983.8427649293376f64 * e66)
-                + q_transverse_3_1
-                    * (u_transverse_1_1
-                        * (51.63309892492295f64 * u_transverse_1_2
-                            - 76.63523202662975f64 * u_transverse_2_2
-                            - 275.302818098409f64 * u_transverse_3_2)
-                        + u_transverse_2_1
-                            * (e69 - 76.63523202662975f64 * u_transverse_1_2
-                                + 335.5324520831335f64 * u_transverse_2_2)
-                        + u_transverse_3_1
-                            * (7498.706376965421f64 * u_transverse_3_2
-                                - 275.302818098409f64 * u_transverse_1_2
-                                - 222.53201830128003f64 * u_transverse_2_2))
-                + u_stretch_x_1_1
-                    * (3.8701155801472997f64 * u_transverse_1_2
-                        - 2.6717087260218073f64 * u_transverse_2_2
-                        - 79.65425815275319f64 * u_transverse_3_2)
-                + u_stretch_x_2_1
-                    * (21.35076105763226f64 * u_transverse_3_2
-                        - 0.600532831902596f64 * u_transverse_1_2
-                        - 11.727641828968544f64 * u_transverse_2_2)
-                + u_stretch_y_1_1
-                    * (0.764718767650217f64 * u_transverse_1_2
-                        + 7.861049555041298f64 * u_transverse_2_2
-                        - 30.223194223538467f64 * u_transverse_3_2))
-        + q_transverse_3_1
-            * (q_transverse_3_1
-                * (95316.1625198181f64 + e70 + e71 + e72
-                    + u_transverse_1_2
-                        * (12.908274731230737f64 * u_transverse_1_2
-                            - 38.317616013314876f64 * u_transverse_2_2
-                            - 137.6514090492045f64 * u_transverse_3_2)
-                    + u_transverse_2_2
-                        * (83.88311302078337f64 * u_transverse_2_2
-                            - 111.26600915064002f64 * u_transverse_3_2)
-                    + 1874.6765942413554f64 * e66)
-                + u_stretch_x_1_1
-                    * (3.8701155801472997f64 * u_transverse_1_1
-                        - 2.6717087260218073f64 * u_transverse_2_1
-                        - 79.65425815275319f64 * u_transverse_3_1)
-                + u_stretch_x_2_1
-                    * (21.35076105763226f64 * u_transverse_3_1
-                        - 0.600532831902596f64 * u_transverse_1_1
-                        - 11.727641828968544f64 * u_transverse_2_1))
-        + 59312526.448854364f64 * (q_stretch_x_1_1 * q_stretch_x_1_1)
-        + 0.9375000000000009f64 * (u_stretch_x_1_1 * u_stretch_x_1_1)
-        + 533812738.0396893f64 * (q_stretch_x_2_1 * q_stretch_x_2_1)
-        + 0.9375000000000007f64 * (u_stretch_x_2_1 * u_stretch_x_2_1)
-        + 20759384.25709903f64 * (q_stretch_y_1_1 * q_stretch_y_1_1)
-        + 0.9375000000000009f64 * (u_stretch_y_1_1 * u_stretch_y_1_1)
-        + 1.8750000000000018f64 * (u_transverse_1_1 * u_transverse_1_1)
-        + 1.8750000000000018f64 * (u_transverse_1_2 * u_transverse_1_2)
-        + 1.8750000000000024f64 * (u_transverse_2_1 * u_transverse_2_1)
-        + 1.8750000000000024f64 * (u_transverse_2_2 * u_transverse_2_2)
-        + 1.8750000000000013f64 * e50 + 1.8750000000000013f64 * e66;
-    out[2] = e22 + e25 + e26 + e27 + e28 + e29
-        + omega
-            * (1.2500000000000004f64
-                + q_transverse_1_1
-                    * (q_transverse_1_1
-                        * (q_transverse_1_1
-                            * (4.3094742196043265f64 * q_transverse_1_1
-                                - 13.48489067595956f64 * q_transverse_2_1
-                                - 9.98410857671276f64 * q_transverse_3_1)
-                            - 0.7250114029059604f64
-                            + q_transverse_1_2
-                                * (25.85684531762596f64 * q_transverse_1_2
-                                    - 40.45467202787868f64 * q_transverse_2_2
-                                    - 29.95232573013828f64 * q_transverse_3_2) + e73
-                            + q_transverse_2_2
-                                * (e6 + 70.1416749085955f64 * q_transverse_2_2) + e74 + e75
-                            + e76 + 151.2482556125024f64 * e1)
-                        + q_transverse_2_1
-                            * (5.143914625855709f64
-                                + q_transverse_1_2
-                                    * (280.566699634382f64 * q_transverse_2_2
-                                        - 26.791502024002156f64 * q_transverse_3_2
-                                        - 40.45467202787868f64 * q_transverse_1_2)
-                                + q_transverse_2_1 * (e12 + e61)
-                                + q_transverse_2_2
-                                    * (122.86366980946914f64 * q_transverse_3_2
-                                        - 249.6505556709707f64 * q_transverse_2_2) + e77 + e78 + e79
-                                - 257.68037901939783f64 * e1)
-                        + q_transverse_3_1
-                            * (5.942844152321866f64
-                                + q_transverse_1_2
-                                    * (604.9930224500096f64 * q_transverse_3_2
-                                        - 26.791502024002156f64 * q_transverse_2_2
-                                        - 29.95232573013828f64 * q_transverse_1_2)
-                                + q_transverse_2_2
-                                    * (61.43183490473457f64 * q_transverse_2_2
-                                        - 515.3607580387957f64 * q_transverse_3_2) + e80 + e81
-                                - 412.95422714761344f64 * e1 - 137.6514090492045f64 * e0))
-                + q_transverse_1_2
-                    * (q_transverse_1_2
-                        * (e73 - 0.7250114029059604f64 + e74 + e75 + e76
-                            + q_transverse_1_2
-                                * (7.757053595287788f64 * q_transverse_1_2
-                                    - 24.2728032167272f64 * q_transverse_2_2
-                                    - 17.971395438082965f64 * q_transverse_3_2)
-                            + q_transverse_2_2
-                                * (126.25501483547188f64 * q_transverse_2_2
-                                    - 24.112351821601933f64 * q_transverse_3_2)
-                            + 272.2468601025043f64 * e1)
-                        + q_transverse_2_2
-                            * (5.143914625855709f64 + e77 + e78 + e79
-                                + q_transverse_2_1
-                                    * (122.86366980946914f64 * q_transverse_3_1
-                                        - 249.6505556709707f64 * q_transverse_2_1)
-                                + q_transverse_2_2
-                                    * (110.57730282852222f64 * q_transverse_3_2
-                                        - 149.79033340258238f64 * q_transverse_2_2)
-                                - 463.82468223491594f64 * e1)
-                        + q_transverse_3_2
-                            * (5.942844152321866f64 + e80 + e81
-                                + q_transverse_2_1
-                                    * (61.43183490473457f64 * q_transverse_2_1
-                                        - 515.3607580387957f64 * q_transverse_3_1)
-                                - 412.95422714761344f64 * e0 - 247.77253628856803f64 * e1))
-                + q_transverse_2_1
-                    * (q_transverse_2_1
-                        * (q_transverse_2_1
-                            * (135.68021768282037f64 * q_transverse_2_1
-                                - 91.31377013673344f64 * q_transverse_3_1)
-                            - 20.543343240285314f64
-                            + q_transverse_2_2
-                                * (814.0813060969222f64 * q_transverse_2_2
-                                    - 273.94131041020034f64 * q_transverse_3_2) + e82 + e83
-                            + e84 + 860.9605951824326f64 * e1)
-                        + q_transverse_3_1
-                            * (q_transverse_2_2
-                                * (3443.842380729731f64 * q_transverse_3_2
-                                    - 273.94131041020034f64 * q_transverse_2_2)
-                                - 1.270559135711421f64 + e85 + e86
-                                - 333.79802745192006f64 * e1 - 111.26600915064002f64 * e0))
-                + q_transverse_2_2
-                    * (q_transverse_2_2
-                        * (e82 - 20.543343240285314f64 + e83 + e84
-                            + q_transverse_2_2
-                                * (244.2243918290766f64 * q_transverse_2_2
-                                    - 164.36478624612016f64 * q_transverse_3_2)
-                            + 1549.7290713283783f64 * e1)
-                        + q_transverse_3_2
-                            * (e85 - 1.270559135711421f64 + e86
-                                - 333.79802745192006f64 * e0 - 200.278816471152f64 * e1))
-                + e0
-                    * (e87 - 63.22319954947871f64 + e88 + 5624.0297827240665f64 * e1
-                        + 937.3382971206777f64 * e0)
-                + e1 * (e87 - 63.22319954947871f64 + e88 + 1687.2089348172196f64 * e1)
-                + q_stretch_x_1_1
-                    * (3.039635509270136f64 + 1.8750000000000018f64 * q_stretch_x_1_1)
-                + q_stretch_x_2_1
-                    * (1.8750000000000013f64 * q_stretch_x_2_1 - 0.3377372788077926f64));
-    kanegen_runtime::Outputs {
-        omega,
-        theta,
-        tip: out[0],
-        energy: out[1],
-        momentum: out[2],
-    }
-}
 /// The programs below evaluated at `LANES` states at once (`kanegen_runtime::lanes`):
 /// bit for bit the scalar methods' results in every lane. For the CSV rows, and
 /// where M and f are here, for the stages of the implicit integrators.
 mod lane_programs {
-    /// Tip, energy and momentum, as `outputs_at` computes them.
+    /// Tip, energy and momentum, as `Model::outputs` computes them.
     pub(super) fn outputs_lanes(
         spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
         q: &[kanegen_runtime::Lanes],
@@ -1578,7 +869,7 @@ mod lane_programs {
                         * (1.8750000000000013f64 * q_stretch_x_2_1
                             - 0.3377372788077926f64));
     }
-    /// The required torque, as `required_torque_at_spin` computes it.
+    /// The required torque, as `RequiredTorque::required_torque` computes it.
     pub(super) fn required_torque_lanes(
         spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
         q: &[kanegen_runtime::Lanes],
@@ -2153,7 +1444,7 @@ mod lane_programs {
             - 0.3403754508239507f64 * ud_transverse_2_1
             - 0.12156140388654181f64 * ud_transverse_3_1;
     }
-    /// u̇, as `acceleration_at_spin` computes it.
+    /// u̇, as `Acceleration::acceleration` computes it.
     pub(super) fn acceleration_lanes(
         spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
         q: &[kanegen_runtime::Lanes],
@@ -2257,27 +1548,13 @@ mod lane_programs {
             - 120206.08611519443f64 * q_transverse_3_2;
     }
 }
-/// The model file this code was generated from (`kanegen inspect` re-derives it).
-pub static SOURCE: (&str, &str) = (
-    "models/stab_fast_spin.toml",
-    "# Stability campaign spin far above the first transverse frequency\n# (Omega = 100 rad/s against 12.57 rad/s), Table 1 plate, first order: dynamic stiffening\n# keeps the plate bounded where the zero-order model would diverge.\n\nname = \"stab_fast_spin\"\norder = \"first\"\n\n[hub]\nmotion = \"spin_up\"\ninertia = 0.0\nradius = 0.0\nsteady_rate = 100.0\nramp_time = 10.0\n\n[plate] # Table 1\nlength = 1.0\nwidth = 0.5\nthickness = 0.0025\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 7.5\n\n[modes]\ntransverse = [3, 2]\nstretch_x = [2, 1]\nstretch_y = [1, 1]\n\n[simulation]\nt_end = 15.0\nintegrator = \"radau5\"\nrtol = 1.0e-6\natol = 1.0e-9\n",
-);
 /// The generated equations of motion.
 pub struct Model;
 impl kanegen_runtime::Model for Model {
     fn info(&self) -> &'static kanegen_runtime::ModelInfo {
         &INFO
     }
-    fn spin(&self, t: f64) -> Option<(f64, f64)> {
-        Some(spin_law(t))
-    }
-    fn source(&self) -> Option<(&'static str, &'static str)> {
-        Some(SOURCE)
-    }
-    fn spin_matrices(&self) -> Option<&'static kanegen_runtime::SpinMatrices> {
-        Some(&SPIN_MATRICES)
-    }
-    fn mass(&self, _t: f64, _q: &[f64], out: &mut [f64]) {
+    fn mass(&self, _hub: kanegen_runtime::HubState, _q: &[f64], out: &mut [f64]) {
         let out = &mut out[..81];
         out.fill(0.0);
         out[0] = 1.8750000000000018f64;
@@ -2290,14 +1567,18 @@ impl kanegen_runtime::Model for Model {
         out[70] = 3.7500000000000027f64;
         out[80] = 3.7500000000000027f64;
     }
-    fn forcing(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_at_spin(spin_law(t), q, u, out);
-    }
-    fn forcing_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
+    fn forcing(
+        &self,
+        hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) {
         let q = &q[..9];
         let u = &u[..9];
         let out = &mut out[..9];
-        let (omega, omega_dot) = spin;
+        let omega = hub.omega;
+        let omega_dot = hub.omega_dot;
         let q_stretch_x_1_1 = q[0];
         let u_stretch_x_1_1 = u[0];
         let q_stretch_x_2_1 = q[1];
@@ -2388,201 +1669,19 @@ impl kanegen_runtime::Model for Model {
             + 75224.57263423468f64 * q_transverse_2_2
             - 450772.8229319794f64 * q_transverse_3_2;
     }
-    fn forcing_dq(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_dq_at_spin(spin_law(t), q, u, out);
-    }
-    fn forcing_dq_at_spin(
+    fn mass_v_dq(
         &self,
-        spin: (f64, f64),
+        _hub: kanegen_runtime::HubState,
         _q: &[f64],
-        _u: &[f64],
+        _v: &[f64],
         out: &mut [f64],
     ) {
         let out = &mut out[..81];
-        let (omega, omega_dot) = spin;
-        let e0 = omega * omega;
-        let e1 = -0.7250114029059604f64 * e0;
-        let e2 = 2.5719573129278546f64 * e0;
-        let e3 = 2.971422076160933f64 * e0;
-        let e4 = 24836.118695977846f64 + e2;
-        let e5 = e3 - 13264.715581676079f64;
-        let e6 = -20.543343240285314f64 * e0;
-        let e7 = -0.6352795678557105f64 * e0;
-        let e8 = 75224.57263423468f64 + e7;
-        let e9 = -63.22319954947871f64 * e0;
         out.fill(0.0);
-        out[0] = 1.8750000000000018f64 * e0 - 118625052.89770873f64;
-        out[3] = 2.5419820004505445f64 * omega_dot;
-        out[5] = 0.7259827872547014f64 * omega_dot;
-        out[7] = 0.1530367125972996f64 * omega_dot;
-        out[10] = 1.8750000000000013f64 * e0 - 1067625476.0793786f64;
-        out[12] = -0.73532413945707f64 * omega_dot;
-        out[14] = 2.294690990935615f64 * omega_dot;
-        out[16] = 1.052616081673998f64 * omega_dot;
-        out[20] = -41518768.51419806f64;
-        out[27] = -2.5419820004505445f64 * omega_dot;
-        out[28] = 0.73532413945707f64 * omega_dot;
-        out[30] = e1 - 619.1087424041567f64;
-        out[32] = e2;
-        out[34] = e3;
-        out[40] = e1 - 16260.670391803438f64;
-        out[42] = e4;
-        out[44] = e5;
-        out[45] = -0.7259827872547014f64 * omega_dot;
-        out[46] = -2.294690990935615f64 * omega_dot;
-        out[48] = e2;
-        out[50] = e6 - 24314.844677152036f64;
-        out[52] = e7;
-        out[58] = e4;
-        out[60] = e6 - 133411.86063666307f64;
-        out[62] = e8;
-        out[63] = -0.1530367125972996f64 * omega_dot;
-        out[64] = -1.052616081673998f64 * omega_dot;
-        out[66] = e3;
-        out[68] = e7;
-        out[70] = e9 - 190632.3250396362f64;
-        out[76] = e5;
-        out[78] = e8;
-        out[80] = e9 - 450772.8229319794f64;
-    }
-    fn forcing_du(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_du_at_spin(spin_law(t), q, u, out);
-    }
-    fn forcing_du_at_spin(
-        &self,
-        spin: (f64, f64),
-        _q: &[f64],
-        _u: &[f64],
-        out: &mut [f64],
-    ) {
-        let out = &mut out[..81];
-        let (omega, _) = spin;
-        out.fill(0.0);
-        out[3] = 5.083964000901089f64 * omega;
-        out[5] = 1.451965574509403f64 * omega;
-        out[7] = 0.3060734251945992f64 * omega;
-        out[12] = -1.47064827891414f64 * omega;
-        out[14] = 4.58938198187123f64 * omega;
-        out[16] = 2.105232163347996f64 * omega;
-        out[27] = -5.083964000901089f64 * omega;
-        out[28] = 1.47064827891414f64 * omega;
-        out[45] = -1.451965574509403f64 * omega;
-        out[46] = -4.58938198187123f64 * omega;
-        out[63] = -0.3060734251945992f64 * omega;
-        out[64] = -2.105232163347996f64 * omega;
-    }
-    fn mass_v_dq(&self, _t: f64, _q: &[f64], _v: &[f64], out: &mut [f64]) {
-        let out = &mut out[..81];
-        out.fill(0.0);
-    }
-    fn acceleration(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.acceleration_at_spin(spin_law(t), q, u, out);
-    }
-    fn acceleration_at_spin(
-        &self,
-        spin: (f64, f64),
-        q: &[f64],
-        u: &[f64],
-        out: &mut [f64],
-    ) {
-        let q = &q[..9];
-        let u = &u[..9];
-        let out = &mut out[..9];
-        let (omega, omega_dot) = spin;
-        let q_stretch_x_1_1 = q[0];
-        let u_stretch_x_1_1 = u[0];
-        let q_stretch_x_2_1 = q[1];
-        let u_stretch_x_2_1 = u[1];
-        let q_stretch_y_1_1 = q[2];
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_1_2 = q[4];
-        let q_transverse_2_1 = q[5];
-        let u_transverse_2_1 = u[5];
-        let q_transverse_2_2 = q[6];
-        let q_transverse_3_1 = q[7];
-        let u_transverse_3_1 = u[7];
-        let q_transverse_3_2 = q[8];
-        let e0 = omega * omega;
-        out[0] = omega
-            * (omega * (0.8105694691387022f64 + q_stretch_x_1_1)
-                - 2.711447467147245f64 * u_transverse_1_1
-                - 0.7743816397383475f64 * u_transverse_2_1
-                - 0.16323916010378609f64 * u_transverse_3_1)
-            + omega_dot
-                * (-1.3557237335736225f64 * q_transverse_1_1
-                    - 0.38719081986917375f64 * q_transverse_2_1
-                    - 0.08161958005189304f64 * q_transverse_3_1)
-            - 63266694.878777936f64 * q_stretch_x_1_1;
-        out[1] = omega
-            * (omega * (q_stretch_x_2_1 - 0.09006327434874463f64)
-                + 0.7843457487542075f64 * u_transverse_1_1
-                - 2.447670390331321f64 * u_transverse_2_1
-                - 1.1227904871189305f64 * u_transverse_3_1)
-            + omega_dot
-                * (0.39217287437710374f64 * q_transverse_1_1
-                    - 1.2238351951656605f64 * q_transverse_2_1
-                    - 0.5613952435594652f64 * q_transverse_3_1)
-            - 569400253.9090016f64 * q_stretch_x_2_1;
-        out[2] = -22143343.207572278f64 * q_stretch_y_1_1;
-        out[3] = omega
-            * (omega
-                * (0.6858552834474273f64 * q_transverse_2_1
-                    - 0.19333637410825597f64 * q_transverse_1_1
-                    + 0.7923792203095815f64 * q_transverse_3_1)
-                + 1.3557237335736225f64 * u_stretch_x_1_1
-                - 0.39217287437710363f64 * u_stretch_x_2_1)
-            + omega_dot
-                * (0.5688257437099107f64 + 0.6778618667868113f64 * q_stretch_x_1_1
-                    - 0.19608643718855182f64 * q_stretch_x_2_1)
-            - 165.09566464110833f64 * q_transverse_1_1;
-        out[4] = e0
-            * (0.6858552834474273f64 * q_transverse_2_2
-                - 0.19333637410825597f64 * q_transverse_1_2
-                + 0.7923792203095815f64 * q_transverse_3_2)
-            - 4336.17877114758f64 * q_transverse_1_2
-            + 6622.964985594087f64 * q_transverse_2_2
-            - 3537.2574884469514f64 * q_transverse_3_2;
-        out[5] = omega
-            * (omega
-                * (0.685855283447427f64 * q_transverse_1_1
-                    - 5.4782248640760765f64 * q_transverse_2_1
-                    - 0.16940788476152258f64 * q_transverse_3_1)
-                + 0.38719081986917364f64 * u_stretch_x_1_1
-                + 1.2238351951656599f64 * u_stretch_x_2_1)
-            + omega_dot
-                * (0.09076678688638674f64 + 0.19359540993458682f64 * q_stretch_x_1_1
-                    + 0.6119175975828299f64 * q_stretch_x_2_1)
-            - 6483.958580573868f64 * q_transverse_2_1;
-        out[6] = e0
-            * (0.685855283447427f64 * q_transverse_1_2
-                - 5.4782248640760765f64 * q_transverse_2_2
-                - 0.16940788476152258f64 * q_transverse_3_2)
-            + 6622.964985594084f64 * q_transverse_1_2
-            - 35576.49616977677f64 * q_transverse_2_2
-            + 20059.886035795887f64 * q_transverse_3_2;
-        out[7] = omega
-            * (omega
-                * (0.7923792203095816f64 * q_transverse_1_1
-                    - 0.1694078847615227f64 * q_transverse_2_1
-                    - 16.85951987986098f64 * q_transverse_3_1)
-                + 0.08161958005189306f64 * u_stretch_x_1_1
-                + 0.5613952435594652f64 * u_stretch_x_2_1)
-            + omega_dot
-                * (0.03241637436974446f64 + 0.04080979002594653f64 * q_stretch_x_1_1
-                    + 0.2806976217797326f64 * q_stretch_x_2_1)
-            - 50835.28667723629f64 * q_transverse_3_1;
-        out[8] = e0
-            * (0.7923792203095816f64 * q_transverse_1_2
-                - 0.1694078847615227f64 * q_transverse_2_2
-                - 16.85951987986098f64 * q_transverse_3_2)
-            - 3537.2574884469523f64 * q_transverse_1_2
-            + 20059.886035795902f64 * q_transverse_2_2
-            - 120206.08611519443f64 * q_transverse_3_2;
     }
     fn evaluate_all(
         &self,
-        t: f64,
+        hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
         m: &mut [f64],
@@ -2596,7 +1695,8 @@ impl kanegen_runtime::Model for Model {
         let f = &mut f[..9];
         let dq = &mut dq[..81];
         let du = &mut du[..81];
-        let (omega, omega_dot) = spin_law(t);
+        let omega = hub.omega;
+        let omega_dot = hub.omega_dot;
         let q_stretch_x_1_1 = q[0];
         let u_stretch_x_1_1 = u[0];
         let q_stretch_x_2_1 = q[1];
@@ -2753,33 +1853,833 @@ impl kanegen_runtime::Model for Model {
         du[63] = -0.3060734251945992f64 * omega;
         du[64] = -2.105232163347996f64 * omega;
     }
-    fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
-        outputs_at(spin_law(t), spin_angle(t), q, u)
-    }
-    fn outputs_at_spin(
+    fn outputs(
         &self,
-        spin: (f64, f64),
-        theta: f64,
+        hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
-    ) -> Option<kanegen_runtime::Outputs> {
-        Some(outputs_at(spin, theta, q, u))
+    ) -> kanegen_runtime::Outputs {
+        let q = &q[..9];
+        let u = &u[..9];
+        let mut out = [0.0f64; 3];
+        let omega = hub.omega;
+        let q_stretch_x_1_1 = q[0];
+        let u_stretch_x_1_1 = u[0];
+        let q_stretch_x_2_1 = q[1];
+        let u_stretch_x_2_1 = u[1];
+        let q_stretch_y_1_1 = q[2];
+        let u_stretch_y_1_1 = u[2];
+        let q_transverse_1_1 = q[3];
+        let u_transverse_1_1 = u[3];
+        let q_transverse_1_2 = q[4];
+        let u_transverse_1_2 = u[4];
+        let q_transverse_2_1 = q[5];
+        let u_transverse_2_1 = u[5];
+        let q_transverse_2_2 = q[6];
+        let u_transverse_2_2 = u[6];
+        let q_transverse_3_1 = q[7];
+        let u_transverse_3_1 = u[7];
+        let q_transverse_3_2 = q[8];
+        let u_transverse_3_2 = u[8];
+        let e0 = q_transverse_3_1 * q_transverse_3_1;
+        let e1 = q_transverse_3_2 * q_transverse_3_2;
+        let e2 = q_transverse_2_1
+            * (35.07083745429775f64 * q_transverse_2_1
+                - 6.697875506000539f64 * q_transverse_3_1);
+        let e3 = -2.6322262576558786f64 * q_stretch_x_1_1;
+        let e4 = 1.0415044228172836f64 * q_stretch_x_2_1;
+        let e5 = 75.6241278062512f64 * e0;
+        let e6 = -13.395751012001078f64 * q_transverse_3_2;
+        let e7 = 2.4475066768851543f64 * q_stretch_x_1_1;
+        let e8 = -5.22079501889321f64 * q_stretch_x_2_1;
+        let e9 = -128.84018950969892f64 * e0;
+        let e10 = 3.8701155801472997f64 * q_stretch_x_1_1;
+        let e11 = -0.600532831902596f64 * q_stretch_x_2_1;
+        let e12 = 61.43183490473457f64 * q_transverse_3_1;
+        let e13 = -14.135055269858807f64 * q_stretch_x_1_1;
+        let e14 = 5.579295478082027f64 * q_stretch_x_2_1;
+        let e15 = 430.4802975912163f64 * e0;
+        let e16 = -2.6717087260218073f64 * q_stretch_x_1_1;
+        let e17 = -11.727641828968544f64 * q_stretch_x_2_1;
+        let e18 = -39.82712907637659f64 * q_stretch_x_1_1;
+        let e19 = 10.67538052881613f64 * q_stretch_x_2_1;
+        let e20 = 0.7956330281475542f64 * u_transverse_1_2
+            - 43.55233838517321f64 * u_transverse_2_2
+            + 4.82847641640749f64 * u_transverse_3_2;
+        let e21 = 0.09372532341589229f64 * u_transverse_1_2
+            - 0.5927934230421821f64 * u_transverse_2_2
+            - 117.52815631991493f64 * u_transverse_3_2;
+        let e22 = q_transverse_1_1
+            * (q_transverse_1_1
+                * (5.212220388355218f64 * u_transverse_2_1
+                    - 4.0000000000000036f64 * u_transverse_1_1
+                    + 4.933598750318196f64 * u_transverse_3_1)
+                + q_transverse_1_2
+                    * (10.424440776710435f64 * u_transverse_2_2
+                        - 8.000000000000007f64 * u_transverse_1_2
+                        + 9.867197500636392f64 * u_transverse_3_2)
+                + q_transverse_2_1
+                    * (0.7956330281475542f64 * u_transverse_1_1
+                        - 43.55233838517321f64 * u_transverse_2_1
+                        + 4.82847641640749f64 * u_transverse_3_1)
+                + q_transverse_2_2 * e20
+                + q_transverse_3_1
+                    * (0.09372532341589229f64 * u_transverse_1_1
+                        - 0.5927934230421821f64 * u_transverse_2_1
+                        - 117.52815631991493f64 * u_transverse_3_1)
+                + q_transverse_3_2 * e21 + 2.5419820004505445f64 * u_stretch_x_1_1
+                - 0.73532413945707f64 * u_stretch_x_2_1);
+        let e23 = 2.8961921302158924f64 * u_transverse_1_2;
+        let e24 = -8.501634692892633f64 * u_transverse_2_2;
+        let e25 = q_transverse_2_1
+            * (q_transverse_1_2 * e20
+                + q_transverse_2_1
+                    * (14.485555141126229f64 * u_transverse_1_1
+                        + 4.000000000000015f64 * u_transverse_2_1
+                        - 17.30767160883783f64 * u_transverse_3_1)
+                + q_transverse_2_2
+                    * (28.97111028225246f64 * u_transverse_1_2
+                        + 8.00000000000003f64 * u_transverse_2_2
+                        - 34.61534321767566f64 * u_transverse_3_2)
+                + q_transverse_3_1
+                    * (2.8961921302158924f64 * u_transverse_1_1
+                        - 8.501634692892633f64 * u_transverse_2_1
+                        + 1.5348548661834824f64 * u_transverse_3_1)
+                + q_transverse_3_2
+                    * (e23 + e24 + 1.5348548661834824f64 * u_transverse_3_2)
+                + 0.7259827872547014f64 * u_stretch_x_1_1
+                + 2.294690990935615f64 * u_stretch_x_2_1);
+        let e26 = q_transverse_3_1
+            * (q_transverse_1_2 * e21
+                + q_transverse_2_2
+                    * (e23 + e24 + 1.5348548661834815f64 * u_transverse_3_2)
+                + q_transverse_3_1
+                    * (51.35054974311205f64 * u_transverse_1_1
+                        + 7.056282985699212f64 * u_transverse_2_1
+                        - 4.000000000000002f64 * u_transverse_3_1)
+                + q_transverse_3_2
+                    * (102.70109948622408f64 * u_transverse_1_2
+                        + 14.112565971398425f64 * u_transverse_2_2
+                        - 8.000000000000004f64 * u_transverse_3_2)
+                + 0.1530367125972996f64 * u_stretch_x_1_1
+                + 1.052616081673998f64 * u_stretch_x_2_1);
+        let e27 = u_transverse_1_1
+            * (q_transverse_1_2
+                * (0.7956330281475542f64 * q_transverse_2_2
+                    + 0.09372532341589229f64 * q_transverse_3_2
+                    - 4.0000000000000036f64 * q_transverse_1_2) - 2.133096538912167f64
+                + q_transverse_2_2
+                    * (2.8961921302158924f64 * q_transverse_3_2
+                        + 14.485555141126229f64 * q_transverse_2_2)
+                - 2.5419820004505445f64 * q_stretch_x_1_1
+                + 0.73532413945707f64 * q_stretch_x_2_1 + 51.35054974311205f64 * e1);
+        let e28 = u_transverse_2_1
+            * (q_transverse_1_2
+                * (5.212220388355218f64 * q_transverse_1_2
+                    - 43.55233838517321f64 * q_transverse_2_2
+                    - 0.5927934230421821f64 * q_transverse_3_2) - 0.3403754508239507f64
+                + q_transverse_2_2
+                    * (4.000000000000015f64 * q_transverse_2_2
+                        - 8.501634692892633f64 * q_transverse_3_2)
+                - 0.7259827872547014f64 * q_stretch_x_1_1
+                - 2.294690990935615f64 * q_stretch_x_2_1 + 7.056282985699212f64 * e1);
+        let e29 = u_transverse_3_1
+            * (q_transverse_1_2
+                * (4.82847641640749f64 * q_transverse_2_2
+                    - 117.52815631991493f64 * q_transverse_3_2
+                    + 4.933598750318196f64 * q_transverse_1_2) - 0.12156140388654181f64
+                + q_transverse_2_2
+                    * (1.5348548661834824f64 * q_transverse_3_2
+                        - 17.30767160883783f64 * q_transverse_2_2)
+                - 0.1530367125972996f64 * q_stretch_x_1_1
+                - 1.052616081673998f64 * q_stretch_x_2_1 - 4.000000000000002f64 * e1);
+        let e30 = -26.96978135191912f64 * u_transverse_1_1;
+        let e31 = 117.34322140059672f64 * u_transverse_2_1;
+        let e32 = -11.166157181683856f64 * u_transverse_3_1;
+        let e33 = e30 + e31 + e32;
+        let e34 = -19.96821715342552f64 * u_transverse_1_1;
+        let e35 = -11.166157181683856f64 * u_transverse_2_1;
+        let e36 = 276.6799617625433f64 * u_transverse_3_1;
+        let e37 = -5.264452515311757f64 * u_stretch_x_1_1;
+        let e38 = 2.0830088456345672f64 * u_stretch_x_2_1;
+        let e39 = -166.43370378064714f64 * u_transverse_2_1;
+        let e40 = 117.34322140059672f64 * u_transverse_1_1 + e39
+            + 14.594124292993783f64 * u_transverse_3_1;
+        let e41 = -11.166157181683856f64 * u_transverse_1_1;
+        let e42 = -219.36276300608293f64 * u_transverse_3_1;
+        let e43 = 2.4475066768851543f64 * u_stretch_x_1_1;
+        let e44 = -5.22079501889321f64 * u_stretch_x_2_1;
+        let e45 = 4.5676985594077255f64 * u_stretch_y_1_1;
+        let e46 = 14.594124292993783f64 * u_transverse_2_1;
+        let e47 = e41 + e46 - 76.63523202662975f64 * u_transverse_3_1;
+        let e48 = 3.8701155801472997f64 * u_stretch_x_1_1;
+        let e49 = -0.600532831902596f64 * u_stretch_x_2_1;
+        let e50 = u_transverse_3_1 * u_transverse_3_1;
+        let e51 = -182.62754027346688f64 * u_transverse_2_1;
+        let e52 = 1554.1549643232986f64 * u_transverse_3_1;
+        let e53 = u_transverse_1_1
+            * (46.83771061174079f64 * u_transverse_3_1
+                - 83.21685189032357f64 * u_transverse_2_1
+                + 11.470064208297144f64 * u_transverse_1_1);
+        let e54 = u_transverse_2_1
+            * (271.36043536564074f64 * u_transverse_2_1
+                - 91.31377013673344f64 * u_transverse_3_1);
+        let e55 = 83.88311302078337f64 * e50;
+        let e56 = u_transverse_1_1
+            * (e42 + e46 - 2.229593830317222f64 * u_transverse_1_1);
+        let e57 = u_transverse_2_1 * (e52 - 91.31377013673344f64 * u_transverse_2_1);
+        let e58 = -111.26600915064002f64 * e50;
+        let e59 = -11.166157181683856f64 * u_transverse_2_2;
+        let e60 = 276.6799617625433f64 * u_transverse_3_2;
+        let e61 = -83.21685189032357f64 * q_transverse_2_1;
+        let e62 = e61 + 46.83771061174079f64 * q_transverse_3_1
+            + 11.470064208297144f64 * q_transverse_1_1;
+        let e63 = 14.594124292993783f64 * q_transverse_2_1
+            - 219.36276300608293f64 * q_transverse_3_1
+            - 2.229593830317222f64 * q_transverse_1_1;
+        let e64 = -219.36276300608293f64 * u_transverse_3_2;
+        let e65 = 12.908274731230737f64 * q_transverse_1_1
+            - 38.317616013314876f64 * q_transverse_2_1
+            - 137.6514090492045f64 * q_transverse_3_1;
+        let e66 = u_transverse_3_2 * u_transverse_3_2;
+        let e67 = 14.594124292993783f64 * u_transverse_2_2;
+        let e68 = 1554.1549643232986f64 * u_transverse_3_2;
+        let e69 = -222.53201830128003f64 * u_transverse_3_2;
+        let e70 = u_transverse_1_1
+            * (12.908274731230737f64 * u_transverse_1_1
+                - 38.317616013314876f64 * u_transverse_2_1
+                - 137.6514090492045f64 * u_transverse_3_1);
+        let e71 = u_transverse_2_1
+            * (83.88311302078337f64 * u_transverse_2_1
+                - 111.26600915064002f64 * u_transverse_3_1);
+        let e72 = 1874.6765942413554f64 * e50;
+        let e73 = q_transverse_2_1
+            * (70.1416749085955f64 * q_transverse_2_1
+                - 13.395751012001078f64 * q_transverse_3_1);
+        let e74 = -5.264452515311757f64 * q_stretch_x_1_1;
+        let e75 = 2.0830088456345672f64 * q_stretch_x_2_1;
+        let e76 = 151.2482556125024f64 * e0;
+        let e77 = 4.895013353770309f64 * q_stretch_x_1_1;
+        let e78 = -10.44159003778642f64 * q_stretch_x_2_1;
+        let e79 = -257.68037901939783f64 * e0;
+        let e80 = 7.7402311602945995f64 * q_stretch_x_1_1;
+        let e81 = -1.201065663805192f64 * q_stretch_x_2_1;
+        let e82 = -28.270110539717614f64 * q_stretch_x_1_1;
+        let e83 = 11.158590956164055f64 * q_stretch_x_2_1;
+        let e84 = 860.9605951824326f64 * e0;
+        let e85 = -5.343417452043615f64 * q_stretch_x_1_1;
+        let e86 = -23.455283657937088f64 * q_stretch_x_2_1;
+        let e87 = -79.65425815275319f64 * q_stretch_x_1_1;
+        let e88 = 21.35076105763226f64 * q_stretch_x_2_1;
+        out[0] = 2.0f64 * q_transverse_1_1 + 2.0f64 * q_transverse_3_1
+            - 2.000000000000001f64 * q_transverse_2_1;
+        out[1] = omega
+            * (omega
+                * (0.6250000000000002f64
+                    + q_transverse_1_1
+                        * (q_transverse_1_1
+                            * (q_transverse_1_1
+                                * (2.1547371098021633f64 * q_transverse_1_1
+                                    - 6.74244533797978f64 * q_transverse_2_1
+                                    - 4.99205428835638f64 * q_transverse_3_1)
+                                - 0.3625057014529802f64
+                                + q_transverse_1_2
+                                    * (12.92842265881298f64 * q_transverse_1_2
+                                        - 20.22733601393934f64 * q_transverse_2_2
+                                        - 14.97616286506914f64 * q_transverse_3_2) + e2
+                                + q_transverse_2_2
+                                    * (35.07083745429775f64 * q_transverse_2_2
+                                        - 6.697875506000539f64 * q_transverse_3_2) + e3 + e4 + e5
+                                + 75.6241278062512f64 * e1)
+                            + q_transverse_2_1
+                                * (2.5719573129278546f64
+                                    + q_transverse_1_2
+                                        * (140.283349817191f64 * q_transverse_2_2 + e6
+                                            - 20.22733601393934f64 * q_transverse_1_2)
+                                    + q_transverse_2_1
+                                        * (30.715917452367286f64 * q_transverse_3_1
+                                            - 41.608425945161784f64 * q_transverse_2_1)
+                                    + q_transverse_2_2
+                                        * (61.43183490473457f64 * q_transverse_3_2
+                                            - 124.82527783548535f64 * q_transverse_2_2) + e7 + e8 + e9
+                                    - 128.84018950969892f64 * e1)
+                            + q_transverse_3_1
+                                * (2.971422076160933f64
+                                    + q_transverse_1_2
+                                        * (302.4965112250048f64 * q_transverse_3_2
+                                            - 13.395751012001078f64 * q_transverse_2_2
+                                            - 14.97616286506914f64 * q_transverse_1_2)
+                                    + q_transverse_2_2
+                                        * (30.715917452367286f64 * q_transverse_2_2
+                                            - 257.68037901939783f64 * q_transverse_3_2) + e10 + e11
+                                    - 206.47711357380672f64 * e1 - 68.82570452460224f64 * e0))
+                    + q_transverse_1_2
+                        * (q_transverse_1_2
+                            * (e2 - 0.3625057014529802f64 + e3 + e4 + e5
+                                + q_transverse_1_2
+                                    * (3.878526797643894f64 * q_transverse_1_2
+                                        - 12.1364016083636f64 * q_transverse_2_2
+                                        - 8.985697719041482f64 * q_transverse_3_2)
+                                + q_transverse_2_2
+                                    * (63.12750741773594f64 * q_transverse_2_2
+                                        - 12.056175910800967f64 * q_transverse_3_2)
+                                + 136.12343005125214f64 * e1)
+                            + q_transverse_2_2
+                                * (2.5719573129278546f64 + e7 + e8 + e9
+                                    + q_transverse_2_1
+                                        * (e12 - 124.82527783548535f64 * q_transverse_2_1)
+                                    + q_transverse_2_2
+                                        * (55.28865141426111f64 * q_transverse_3_2
+                                            - 74.89516670129119f64 * q_transverse_2_2)
+                                    - 231.91234111745797f64 * e1)
+                            + q_transverse_3_2
+                                * (2.971422076160933f64 + e10 + e11
+                                    + q_transverse_2_1
+                                        * (30.715917452367286f64 * q_transverse_2_1
+                                            - 257.68037901939783f64 * q_transverse_3_1)
+                                    - 206.47711357380672f64 * e0 - 123.88626814428402f64 * e1))
+                    + q_transverse_2_1
+                        * (q_transverse_2_1
+                            * (q_transverse_2_1
+                                * (67.84010884141018f64 * q_transverse_2_1
+                                    - 45.65688506836672f64 * q_transverse_3_1)
+                                - 10.271671620142657f64
+                                + q_transverse_2_2
+                                    * (407.0406530484611f64 * q_transverse_2_2
+                                        - 136.97065520510017f64 * q_transverse_3_2) + e13 + e14
+                                + e15 + 430.4802975912163f64 * e1)
+                            + q_transverse_3_1
+                                * (q_transverse_2_2
+                                    * (1721.9211903648654f64 * q_transverse_3_2
+                                        - 136.97065520510017f64 * q_transverse_2_2)
+                                    - 0.6352795678557105f64 + e16 + e17
+                                    - 166.89901372596003f64 * e1 - 55.63300457532001f64 * e0))
+                    + q_transverse_2_2
+                        * (q_transverse_2_2
+                            * (e13 - 10.271671620142657f64 + e14 + e15
+                                + q_transverse_2_2
+                                    * (122.1121959145383f64 * q_transverse_2_2
+                                        - 82.18239312306008f64 * q_transverse_3_2)
+                                + 774.8645356641891f64 * e1)
+                            + q_transverse_3_2
+                                * (e16 - 0.6352795678557105f64 + e17
+                                    - 166.89901372596003f64 * e0 - 100.139408235576f64 * e1))
+                    + e0
+                        * (e18 - 31.611599774739354f64 + e19 + 2812.0148913620333f64 * e1
+                            + 468.66914856033884f64 * e0)
+                    + e1
+                        * (e18 - 31.611599774739354f64 + e19 + 843.6044674086098f64 * e1)
+                    + q_stretch_x_1_1
+                        * (1.519817754635068f64
+                            + 0.9375000000000009f64 * q_stretch_x_1_1)
+                    + q_stretch_x_2_1
+                        * (0.9375000000000007f64 * q_stretch_x_2_1
+                            - 0.1688686394038963f64)) + e22 + e25 + e26 + e27 + e28
+                + e29)
+            + q_transverse_1_2
+                * (u_transverse_1_2
+                    * (q_transverse_1_1
+                        * (34.47579375683461f64 * u_transverse_1_1
+                            - 26.96978135191912f64 * u_transverse_2_1
+                            - 19.96821715342552f64 * u_transverse_3_1)
+                        + q_transverse_1_2
+                            * (239.48722184185416f64 * u_transverse_3_2
+                                - 747.5029769383655f64 * u_transverse_2_2
+                                + 861.0304905827101f64 * u_transverse_1_2)
+                        + q_transverse_2_1 * e33
+                        + q_transverse_2_2
+                            * (2060.2993596307733f64 * u_transverse_2_2
+                                - 1288.7902768465526f64 * u_transverse_3_2
+                                - 747.5029769383655f64 * u_transverse_1_2)
+                        + q_transverse_3_1 * (e34 + e35 + e36)
+                        + q_transverse_3_2
+                            * (2097.251566265825f64 * u_transverse_3_2
+                                - 1288.7902768465526f64 * u_transverse_2_2
+                                + 239.48722184185416f64 * u_transverse_1_2) + e37 + e38
+                        - 41.71708295135243f64 * u_stretch_y_1_1)
+                    + u_transverse_2_2
+                        * (q_transverse_1_1
+                            * (e30 + 45.880256833188575f64 * u_transverse_2_1
+                                - 4.459187660634444f64 * u_transverse_3_1)
+                            + q_transverse_2_1 * e40
+                            + u_transverse_2_2
+                                * (517.0459515008527f64 * q_transverse_3_2
+                                    - 337.6884658112664f64 * q_transverse_2_2
+                                    + 482.91650585235965f64 * q_transverse_1_2)
+                            + q_transverse_3_1
+                                * (e41 + 93.67542122348158f64 * u_transverse_2_1 + e42)
+                            + u_transverse_3_2
+                                * (891.7455685268272f64 * q_transverse_2_2
+                                    - 670.1944020613921f64 * q_transverse_3_2
+                                    - 638.3588658543318f64 * q_transverse_1_2) + e43 + e44
+                            + e45)
+                    + u_transverse_3_2
+                        * (q_transverse_1_1
+                            * (e34 - 4.459187660634444f64 * u_transverse_2_1
+                                + 51.63309892492295f64 * u_transverse_3_1)
+                            + q_transverse_2_1 * e47
+                            + q_transverse_3_1
+                                * (276.6799617625433f64 * u_transverse_1_1
+                                    - 219.36276300608293f64 * u_transverse_2_1
+                                    - 275.302818098409f64 * u_transverse_3_1)
+                            + u_transverse_3_2
+                                * (423.04180328952714f64 * q_transverse_1_2
+                                    - 206.64242314918818f64 * q_transverse_2_2
+                                    - 70.81088816334005f64 * q_transverse_3_2) + e48 + e49
+                            + 0.764718767650217f64 * u_stretch_y_1_1)
+                    + u_transverse_1_1
+                        * (u_transverse_1_1
+                            * (8.618948439208653f64 * q_transverse_1_2
+                                - 13.48489067595956f64 * q_transverse_2_2
+                                - 9.98410857671276f64 * q_transverse_3_2)
+                            + u_transverse_2_1
+                                * (117.34322140059672f64 * q_transverse_2_2
+                                    - 11.166157181683856f64 * q_transverse_3_2
+                                    - 13.48489067595956f64 * q_transverse_1_2)
+                            + u_transverse_3_1
+                                * (276.6799617625433f64 * q_transverse_3_2
+                                    - 11.166157181683856f64 * q_transverse_2_2
+                                    - 9.98410857671276f64 * q_transverse_1_2))
+                    + u_transverse_2_1
+                        * (u_transverse_2_1
+                            * (46.83771061174079f64 * q_transverse_3_2
+                                - 83.21685189032357f64 * q_transverse_2_2
+                                + 11.470064208297144f64 * q_transverse_1_2)
+                            + u_transverse_3_1
+                                * (14.594124292993783f64 * q_transverse_2_2
+                                    - 219.36276300608293f64 * q_transverse_3_2
+                                    - 2.229593830317222f64 * q_transverse_1_2))
+                    + (12.908274731230737f64 * q_transverse_1_2
+                        - 38.317616013314876f64 * q_transverse_2_2
+                        - 137.6514090492045f64 * q_transverse_3_2) * e50
+                    - 24836.118695977846f64 * q_transverse_2_2
+                    + 13264.715581676079f64 * q_transverse_3_2
+                    + 8130.335195901719f64 * q_transverse_1_2)
+            + q_transverse_2_2
+                * (u_transverse_1_2
+                    * (e43 + e44 + e45 + q_transverse_1_1 * e33
+                        + q_transverse_2_1
+                            * (e39 + 45.880256833188575f64 * u_transverse_1_1
+                                + 93.67542122348158f64 * u_transverse_3_1)
+                        + q_transverse_2_2
+                            * (517.0459515008527f64 * u_transverse_3_2
+                                - 337.6884658112664f64 * u_transverse_2_2
+                                + 482.91650585235965f64 * u_transverse_1_2)
+                        + q_transverse_3_1
+                            * (e42 + e46 - 4.459187660634444f64 * u_transverse_1_1)
+                        + q_transverse_3_2
+                            * (891.7455685268272f64 * u_transverse_2_2
+                                - 670.1944020613921f64 * u_transverse_3_2
+                                - 638.3588658543318f64 * u_transverse_1_2))
+                    + u_transverse_2_2
+                        * (q_transverse_1_1 * e40
+                            + q_transverse_2_1
+                                * (1085.441741462563f64 * u_transverse_2_1
+                                    - 166.43370378064714f64 * u_transverse_1_1
+                                    - 182.62754027346688f64 * u_transverse_3_1)
+                            + q_transverse_3_1
+                                * (14.594124292993783f64 * u_transverse_1_1 + e51 + e52)
+                            + q_transverse_2_2
+                                * (1129.4747688091684f64 * u_transverse_2_2
+                                    - 359.2307622952352f64 * u_transverse_3_2)
+                            + q_transverse_3_2
+                                * (4536.964016234872f64 * u_transverse_3_2
+                                    - 359.2307622952352f64 * u_transverse_2_2)
+                            - 28.270110539717614f64 * u_stretch_x_1_1
+                            + 11.158590956164055f64 * u_stretch_x_2_1
+                            - 33.4124052659394f64 * u_stretch_y_1_1)
+                    + u_transverse_3_2
+                        * (q_transverse_1_1 * e47
+                            + q_transverse_2_1
+                                * (e51 + 93.67542122348158f64 * u_transverse_1_1
+                                    + 335.5324520831335f64 * u_transverse_3_1)
+                            + q_transverse_3_1
+                                * (1554.1549643232986f64 * u_transverse_2_1
+                                    - 219.36276300608293f64 * u_transverse_1_1
+                                    - 222.53201830128003f64 * u_transverse_3_1)
+                            + u_transverse_3_2
+                                * (585.8608735506439f64 * q_transverse_2_2
+                                    - 240.7687533377179f64 * q_transverse_3_2)
+                            - 2.6717087260218073f64 * u_stretch_x_1_1
+                            - 11.727641828968544f64 * u_stretch_x_2_1
+                            + 7.861049555041298f64 * u_stretch_y_1_1)
+                    + q_transverse_2_2 * (66705.93031833154f64 + e53 + e54 + e55)
+                    + q_transverse_3_2 * (e56 - 75224.57263423468f64 + e57 + e58))
+            + q_transverse_1_1
+                * (u_transverse_1_1
+                    * (e37 + e38
+                        + q_transverse_1_1
+                            * (8.618948439208653f64 * u_transverse_1_1
+                                - 13.48489067595956f64 * u_transverse_2_1
+                                - 9.98410857671276f64 * u_transverse_3_1)
+                        + q_transverse_2_1
+                            * (e31 + e32 - 13.48489067595956f64 * u_transverse_1_1)
+                        + q_transverse_3_1
+                            * (e35 + e36 - 9.98410857671276f64 * u_transverse_1_1)
+                        + q_transverse_3_2
+                            * (e59 - 19.96821715342552f64 * u_transverse_1_2 + e60))
+                    + u_transverse_1_2
+                        * (q_transverse_1_1
+                            * (8.618948439208653f64 * u_transverse_1_2
+                                - 13.48489067595956f64 * u_transverse_2_2
+                                - 9.98410857671276f64 * u_transverse_3_2)
+                            + q_transverse_2_1
+                                * (117.34322140059672f64 * u_transverse_2_2
+                                    - 11.166157181683856f64 * u_transverse_3_2
+                                    - 13.48489067595956f64 * u_transverse_1_2)
+                            + q_transverse_3_1
+                                * (e59 + e60 - 9.98410857671276f64 * u_transverse_1_2)
+                            + q_transverse_3_2 * (e35 + e36))
+                    + u_transverse_2_1
+                        * (e43 + e44 + u_transverse_2_1 * e62 + u_transverse_3_1 * e63
+                            + q_transverse_3_2
+                                * (93.67542122348158f64 * u_transverse_2_2 + e64))
+                    + u_transverse_2_2
+                        * (u_transverse_2_2 * e62 + u_transverse_3_2 * e63
+                            - 219.36276300608293f64 * u_transverse_3_1
+                                * q_transverse_3_2)
+                    + u_transverse_3_1
+                        * (e48 + e49 + u_transverse_3_1 * e65
+                            - 275.302818098409f64 * q_transverse_3_2 * u_transverse_3_2)
+                    + e65 * e66 + 309.55437120207836f64 * q_transverse_1_1)
+            + q_transverse_2_1
+                * (q_transverse_2_1
+                    * (12157.422338576018f64 + e53 + e54 + e55
+                        + u_transverse_1_2
+                            * (46.83771061174079f64 * u_transverse_3_2
+                                - 83.21685189032357f64 * u_transverse_2_2
+                                + 11.470064208297144f64 * u_transverse_1_2)
+                        + u_transverse_2_2
+                            * (271.36043536564074f64 * u_transverse_2_2
+                                - 91.31377013673344f64 * u_transverse_3_2)
+                        + 83.88311302078337f64 * e66)
+                    + q_transverse_3_1
+                        * (e56 + e57 + e58
+                            + u_transverse_1_2
+                                * (e64 + e67 - 2.229593830317222f64 * u_transverse_1_2)
+                            + u_transverse_2_2
+                                * (e68 - 91.31377013673344f64 * u_transverse_2_2)
+                            - 111.26600915064002f64 * e66)
+                    + q_transverse_3_2
+                        * (u_transverse_1_1
+                            * (e64 + e67 - 4.459187660634444f64 * u_transverse_1_2)
+                            + u_transverse_2_1
+                                * (e68 + 14.594124292993783f64 * u_transverse_1_2
+                                    - 182.62754027346688f64 * u_transverse_2_2)
+                            + u_transverse_3_1
+                                * (1554.1549643232986f64 * u_transverse_2_2
+                                    - 219.36276300608293f64 * u_transverse_1_2 + e69))
+                    + u_stretch_x_1_1
+                        * (2.4475066768851543f64 * u_transverse_1_1
+                            - 28.270110539717614f64 * u_transverse_2_1
+                            - 2.6717087260218073f64 * u_transverse_3_1)
+                    + u_stretch_x_2_1
+                        * (11.158590956164055f64 * u_transverse_2_1
+                            - 5.22079501889321f64 * u_transverse_1_1
+                            - 11.727641828968544f64 * u_transverse_3_1))
+            + q_transverse_3_2
+                * (q_transverse_3_2
+                    * (225386.4114659897f64 + e70
+                        + u_transverse_1_2
+                            * (423.04180328952714f64 * u_transverse_1_2
+                                - 206.64242314918818f64 * u_transverse_2_2
+                                - 70.81088816334005f64 * u_transverse_3_2) + e71
+                        + u_transverse_2_2
+                            * (585.8608735506439f64 * u_transverse_2_2
+                                - 240.7687533377179f64 * u_transverse_3_2) + e72
+                        + 3983.8427649293376f64 * e66)
+                    + q_transverse_3_1
+                        * (u_transverse_1_1
+                            * (51.63309892492295f64 * u_transverse_1_2
+                                - 76.63523202662975f64 * u_transverse_2_2
+                                - 275.302818098409f64 * u_transverse_3_2)
+                            + u_transverse_2_1
+                                * (e69 - 76.63523202662975f64 * u_transverse_1_2
+                                    + 335.5324520831335f64 * u_transverse_2_2)
+                            + u_transverse_3_1
+                                * (7498.706376965421f64 * u_transverse_3_2
+                                    - 275.302818098409f64 * u_transverse_1_2
+                                    - 222.53201830128003f64 * u_transverse_2_2))
+                    + u_stretch_x_1_1
+                        * (3.8701155801472997f64 * u_transverse_1_2
+                            - 2.6717087260218073f64 * u_transverse_2_2
+                            - 79.65425815275319f64 * u_transverse_3_2)
+                    + u_stretch_x_2_1
+                        * (21.35076105763226f64 * u_transverse_3_2
+                            - 0.600532831902596f64 * u_transverse_1_2
+                            - 11.727641828968544f64 * u_transverse_2_2)
+                    + u_stretch_y_1_1
+                        * (0.764718767650217f64 * u_transverse_1_2
+                            + 7.861049555041298f64 * u_transverse_2_2
+                            - 30.223194223538467f64 * u_transverse_3_2))
+            + q_transverse_3_1
+                * (q_transverse_3_1
+                    * (95316.1625198181f64 + e70 + e71 + e72
+                        + u_transverse_1_2
+                            * (12.908274731230737f64 * u_transverse_1_2
+                                - 38.317616013314876f64 * u_transverse_2_2
+                                - 137.6514090492045f64 * u_transverse_3_2)
+                        + u_transverse_2_2
+                            * (83.88311302078337f64 * u_transverse_2_2
+                                - 111.26600915064002f64 * u_transverse_3_2)
+                        + 1874.6765942413554f64 * e66)
+                    + u_stretch_x_1_1
+                        * (3.8701155801472997f64 * u_transverse_1_1
+                            - 2.6717087260218073f64 * u_transverse_2_1
+                            - 79.65425815275319f64 * u_transverse_3_1)
+                    + u_stretch_x_2_1
+                        * (21.35076105763226f64 * u_transverse_3_1
+                            - 0.600532831902596f64 * u_transverse_1_1
+                            - 11.727641828968544f64 * u_transverse_2_1))
+            + 59312526.448854364f64 * (q_stretch_x_1_1 * q_stretch_x_1_1)
+            + 0.9375000000000009f64 * (u_stretch_x_1_1 * u_stretch_x_1_1)
+            + 533812738.0396893f64 * (q_stretch_x_2_1 * q_stretch_x_2_1)
+            + 0.9375000000000007f64 * (u_stretch_x_2_1 * u_stretch_x_2_1)
+            + 20759384.25709903f64 * (q_stretch_y_1_1 * q_stretch_y_1_1)
+            + 0.9375000000000009f64 * (u_stretch_y_1_1 * u_stretch_y_1_1)
+            + 1.8750000000000018f64 * (u_transverse_1_1 * u_transverse_1_1)
+            + 1.8750000000000018f64 * (u_transverse_1_2 * u_transverse_1_2)
+            + 1.8750000000000024f64 * (u_transverse_2_1 * u_transverse_2_1)
+            + 1.8750000000000024f64 * (u_transverse_2_2 * u_transverse_2_2)
+            + 1.8750000000000013f64 * e50 + 1.8750000000000013f64 * e66;
+        out[2] = e22 + e25 + e26 + e27 + e28 + e29
+            + omega
+                * (1.2500000000000004f64
+                    + q_transverse_1_1
+                        * (q_transverse_1_1
+                            * (q_transverse_1_1
+                                * (4.3094742196043265f64 * q_transverse_1_1
+                                    - 13.48489067595956f64 * q_transverse_2_1
+                                    - 9.98410857671276f64 * q_transverse_3_1)
+                                - 0.7250114029059604f64
+                                + q_transverse_1_2
+                                    * (25.85684531762596f64 * q_transverse_1_2
+                                        - 40.45467202787868f64 * q_transverse_2_2
+                                        - 29.95232573013828f64 * q_transverse_3_2) + e73
+                                + q_transverse_2_2
+                                    * (e6 + 70.1416749085955f64 * q_transverse_2_2) + e74 + e75
+                                + e76 + 151.2482556125024f64 * e1)
+                            + q_transverse_2_1
+                                * (5.143914625855709f64
+                                    + q_transverse_1_2
+                                        * (280.566699634382f64 * q_transverse_2_2
+                                            - 26.791502024002156f64 * q_transverse_3_2
+                                            - 40.45467202787868f64 * q_transverse_1_2)
+                                    + q_transverse_2_1 * (e12 + e61)
+                                    + q_transverse_2_2
+                                        * (122.86366980946914f64 * q_transverse_3_2
+                                            - 249.6505556709707f64 * q_transverse_2_2) + e77 + e78 + e79
+                                    - 257.68037901939783f64 * e1)
+                            + q_transverse_3_1
+                                * (5.942844152321866f64
+                                    + q_transverse_1_2
+                                        * (604.9930224500096f64 * q_transverse_3_2
+                                            - 26.791502024002156f64 * q_transverse_2_2
+                                            - 29.95232573013828f64 * q_transverse_1_2)
+                                    + q_transverse_2_2
+                                        * (61.43183490473457f64 * q_transverse_2_2
+                                            - 515.3607580387957f64 * q_transverse_3_2) + e80 + e81
+                                    - 412.95422714761344f64 * e1 - 137.6514090492045f64 * e0))
+                    + q_transverse_1_2
+                        * (q_transverse_1_2
+                            * (e73 - 0.7250114029059604f64 + e74 + e75 + e76
+                                + q_transverse_1_2
+                                    * (7.757053595287788f64 * q_transverse_1_2
+                                        - 24.2728032167272f64 * q_transverse_2_2
+                                        - 17.971395438082965f64 * q_transverse_3_2)
+                                + q_transverse_2_2
+                                    * (126.25501483547188f64 * q_transverse_2_2
+                                        - 24.112351821601933f64 * q_transverse_3_2)
+                                + 272.2468601025043f64 * e1)
+                            + q_transverse_2_2
+                                * (5.143914625855709f64 + e77 + e78 + e79
+                                    + q_transverse_2_1
+                                        * (122.86366980946914f64 * q_transverse_3_1
+                                            - 249.6505556709707f64 * q_transverse_2_1)
+                                    + q_transverse_2_2
+                                        * (110.57730282852222f64 * q_transverse_3_2
+                                            - 149.79033340258238f64 * q_transverse_2_2)
+                                    - 463.82468223491594f64 * e1)
+                            + q_transverse_3_2
+                                * (5.942844152321866f64 + e80 + e81
+                                    + q_transverse_2_1
+                                        * (61.43183490473457f64 * q_transverse_2_1
+                                            - 515.3607580387957f64 * q_transverse_3_1)
+                                    - 412.95422714761344f64 * e0 - 247.77253628856803f64 * e1))
+                    + q_transverse_2_1
+                        * (q_transverse_2_1
+                            * (q_transverse_2_1
+                                * (135.68021768282037f64 * q_transverse_2_1
+                                    - 91.31377013673344f64 * q_transverse_3_1)
+                                - 20.543343240285314f64
+                                + q_transverse_2_2
+                                    * (814.0813060969222f64 * q_transverse_2_2
+                                        - 273.94131041020034f64 * q_transverse_3_2) + e82 + e83
+                                + e84 + 860.9605951824326f64 * e1)
+                            + q_transverse_3_1
+                                * (q_transverse_2_2
+                                    * (3443.842380729731f64 * q_transverse_3_2
+                                        - 273.94131041020034f64 * q_transverse_2_2)
+                                    - 1.270559135711421f64 + e85 + e86
+                                    - 333.79802745192006f64 * e1 - 111.26600915064002f64 * e0))
+                    + q_transverse_2_2
+                        * (q_transverse_2_2
+                            * (e82 - 20.543343240285314f64 + e83 + e84
+                                + q_transverse_2_2
+                                    * (244.2243918290766f64 * q_transverse_2_2
+                                        - 164.36478624612016f64 * q_transverse_3_2)
+                                + 1549.7290713283783f64 * e1)
+                            + q_transverse_3_2
+                                * (e85 - 1.270559135711421f64 + e86
+                                    - 333.79802745192006f64 * e0 - 200.278816471152f64 * e1))
+                    + e0
+                        * (e87 - 63.22319954947871f64 + e88 + 5624.0297827240665f64 * e1
+                            + 937.3382971206777f64 * e0)
+                    + e1
+                        * (e87 - 63.22319954947871f64 + e88 + 1687.2089348172196f64 * e1)
+                    + q_stretch_x_1_1
+                        * (3.039635509270136f64
+                            + 1.8750000000000018f64 * q_stretch_x_1_1)
+                    + q_stretch_x_2_1
+                        * (1.8750000000000013f64 * q_stretch_x_2_1
+                            - 0.3377372788077926f64));
+        kanegen_runtime::Outputs {
+            omega,
+            theta: hub.theta,
+            tip: out[0],
+            energy: out[1],
+            momentum: out[2],
+        }
     }
-    fn outputs_and_torque_lanes(
+    fn capabilities(&self) -> kanegen_runtime::Capabilities<'_> {
+        kanegen_runtime::Capabilities {
+            spin_matrices: Some(&SPIN_MATRICES),
+            acceleration: Some(self),
+            row_lanes: Some(self),
+            required_torque: Some(self),
+            ..kanegen_runtime::Capabilities::default()
+        }
+    }
+}
+impl kanegen_runtime::Acceleration for Model {
+    fn acceleration(
         &self,
-        t: [f64; kanegen_runtime::LANES],
+        hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) {
+        let q = &q[..9];
+        let u = &u[..9];
+        let out = &mut out[..9];
+        let omega = hub.omega;
+        let omega_dot = hub.omega_dot;
+        let q_stretch_x_1_1 = q[0];
+        let u_stretch_x_1_1 = u[0];
+        let q_stretch_x_2_1 = q[1];
+        let u_stretch_x_2_1 = u[1];
+        let q_stretch_y_1_1 = q[2];
+        let q_transverse_1_1 = q[3];
+        let u_transverse_1_1 = u[3];
+        let q_transverse_1_2 = q[4];
+        let q_transverse_2_1 = q[5];
+        let u_transverse_2_1 = u[5];
+        let q_transverse_2_2 = q[6];
+        let q_transverse_3_1 = q[7];
+        let u_transverse_3_1 = u[7];
+        let q_transverse_3_2 = q[8];
+        let e0 = omega * omega;
+        out[0] = omega
+            * (omega * (0.8105694691387022f64 + q_stretch_x_1_1)
+                - 2.711447467147245f64 * u_transverse_1_1
+                - 0.7743816397383475f64 * u_transverse_2_1
+                - 0.16323916010378609f64 * u_transverse_3_1)
+            + omega_dot
+                * (-1.3557237335736225f64 * q_transverse_1_1
+                    - 0.38719081986917375f64 * q_transverse_2_1
+                    - 0.08161958005189304f64 * q_transverse_3_1)
+            - 63266694.878777936f64 * q_stretch_x_1_1;
+        out[1] = omega
+            * (omega * (q_stretch_x_2_1 - 0.09006327434874463f64)
+                + 0.7843457487542075f64 * u_transverse_1_1
+                - 2.447670390331321f64 * u_transverse_2_1
+                - 1.1227904871189305f64 * u_transverse_3_1)
+            + omega_dot
+                * (0.39217287437710374f64 * q_transverse_1_1
+                    - 1.2238351951656605f64 * q_transverse_2_1
+                    - 0.5613952435594652f64 * q_transverse_3_1)
+            - 569400253.9090016f64 * q_stretch_x_2_1;
+        out[2] = -22143343.207572278f64 * q_stretch_y_1_1;
+        out[3] = omega
+            * (omega
+                * (0.6858552834474273f64 * q_transverse_2_1
+                    - 0.19333637410825597f64 * q_transverse_1_1
+                    + 0.7923792203095815f64 * q_transverse_3_1)
+                + 1.3557237335736225f64 * u_stretch_x_1_1
+                - 0.39217287437710363f64 * u_stretch_x_2_1)
+            + omega_dot
+                * (0.5688257437099107f64 + 0.6778618667868113f64 * q_stretch_x_1_1
+                    - 0.19608643718855182f64 * q_stretch_x_2_1)
+            - 165.09566464110833f64 * q_transverse_1_1;
+        out[4] = e0
+            * (0.6858552834474273f64 * q_transverse_2_2
+                - 0.19333637410825597f64 * q_transverse_1_2
+                + 0.7923792203095815f64 * q_transverse_3_2)
+            - 4336.17877114758f64 * q_transverse_1_2
+            + 6622.964985594087f64 * q_transverse_2_2
+            - 3537.2574884469514f64 * q_transverse_3_2;
+        out[5] = omega
+            * (omega
+                * (0.685855283447427f64 * q_transverse_1_1
+                    - 5.4782248640760765f64 * q_transverse_2_1
+                    - 0.16940788476152258f64 * q_transverse_3_1)
+                + 0.38719081986917364f64 * u_stretch_x_1_1
+                + 1.2238351951656599f64 * u_stretch_x_2_1)
+            + omega_dot
+                * (0.09076678688638674f64 + 0.19359540993458682f64 * q_stretch_x_1_1
+                    + 0.6119175975828299f64 * q_stretch_x_2_1)
+            - 6483.958580573868f64 * q_transverse_2_1;
+        out[6] = e0
+            * (0.685855283447427f64 * q_transverse_1_2
+                - 5.4782248640760765f64 * q_transverse_2_2
+                - 0.16940788476152258f64 * q_transverse_3_2)
+            + 6622.964985594084f64 * q_transverse_1_2
+            - 35576.49616977677f64 * q_transverse_2_2
+            + 20059.886035795887f64 * q_transverse_3_2;
+        out[7] = omega
+            * (omega
+                * (0.7923792203095816f64 * q_transverse_1_1
+                    - 0.1694078847615227f64 * q_transverse_2_1
+                    - 16.85951987986098f64 * q_transverse_3_1)
+                + 0.08161958005189306f64 * u_stretch_x_1_1
+                + 0.5613952435594652f64 * u_stretch_x_2_1)
+            + omega_dot
+                * (0.03241637436974446f64 + 0.04080979002594653f64 * q_stretch_x_1_1
+                    + 0.2806976217797326f64 * q_stretch_x_2_1)
+            - 50835.28667723629f64 * q_transverse_3_1;
+        out[8] = e0
+            * (0.7923792203095816f64 * q_transverse_1_2
+                - 0.1694078847615227f64 * q_transverse_2_2
+                - 16.85951987986098f64 * q_transverse_3_2)
+            - 3537.2574884469523f64 * q_transverse_1_2
+            + 20059.886035795902f64 * q_transverse_2_2
+            - 120206.08611519443f64 * q_transverse_3_2;
+    }
+}
+impl kanegen_runtime::RowLanes for Model {
+    fn rows(
+        &self,
+        hub: &[kanegen_runtime::HubState; kanegen_runtime::LANES],
         q: &[kanegen_runtime::Lanes],
         u: &[kanegen_runtime::Lanes],
         out: &mut [(kanegen_runtime::Outputs, f64); kanegen_runtime::LANES],
     ) {
-        kanegen_runtime::lanes::prescribed_rows(
+        kanegen_runtime::rows::prescribed(
             self,
-            t,
+            hub,
             q,
             u,
             out,
-            spin_law,
-            spin_angle,
             |spin, q, u, u_dot: &mut [kanegen_runtime::Lanes; 9]| {
                 lane_programs::acceleration_lanes(spin, q, u, &[], u_dot);
                 [true; kanegen_runtime::LANES]
@@ -2796,27 +2696,21 @@ impl kanegen_runtime::Model for Model {
             },
         );
     }
+}
+impl kanegen_runtime::RequiredTorque for Model {
     fn required_torque(
         &self,
-        t: f64,
+        hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
         u_dot: &[f64],
-    ) -> Option<f64> {
-        self.required_torque_at_spin(spin_law(t), q, u, u_dot)
-    }
-    fn required_torque_at_spin(
-        &self,
-        spin: (f64, f64),
-        q: &[f64],
-        u: &[f64],
-        u_dot: &[f64],
-    ) -> Option<f64> {
+    ) -> f64 {
         let q = &q[..9];
         let u = &u[..9];
         let u_dot = &u_dot[..9];
         let mut out = [0.0f64; 1];
-        let (omega, omega_dot) = spin;
+        let omega = hub.omega;
+        let omega_dot = hub.omega_dot;
         let q_stretch_x_1_1 = q[0];
         let u_stretch_x_1_1 = u[0];
         let q_stretch_x_2_1 = q[1];
@@ -3378,6 +3272,6 @@ impl kanegen_runtime::Model for Model {
             - 2.133096538912167f64 * ud_transverse_1_1
             - 0.3403754508239507f64 * ud_transverse_2_1
             - 0.12156140388654181f64 * ud_transverse_3_1;
-        Some(out[0])
+        out[0]
     }
 }

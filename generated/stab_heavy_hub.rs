@@ -10,6 +10,11 @@
 //   outputs        64     88    0    0    0
 //   all           215    263    0    0   23
 
+/// The model file this code was generated from (`kanegen inspect` re-derives it).
+pub const SOURCE: (&str, &str) = (
+    "models/stab_heavy_hub.toml",
+    "# Stability campaign a hub far heavier than the panel\n# (J = 1e6 kg m^2), full order, free hub spinning at 1.6 rad/s (above the first transverse\n# frequency, about 1 rad/s), 0.5 m initial tip deflection. Energy and momentum conserved.\n\nname = \"stab_heavy_hub\"\norder = \"full\"\n\n[hub]\nmotion = \"free\"\ninertia = 1.0e6\nradius = 0.0\n\n[plate] # kanegen's free-hub panel (docs/physics.md §8)\nlength = 4.0\nwidth = 1.5\nthickness = 0.003\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 8.1\n\n[modes] # few modes: the full order costs O(N^4) in the transverse count\ntransverse = [2, 1]\nstretch_x = [1, 1]\nstretch_y = [1, 1]\n\n[initial]\nomega = 1.6\ntransverse = [0.25, 0.0]\n\n[simulation]\nt_end = 50.0\nintegrator = \"radau5\"\nrtol = 1.0e-6\natol = 1.0e-9\n",
+);
 /// Degrees of freedom (length of q and of u).
 pub const DOF: usize = 5;
 /// Names of the generalized coordinates.
@@ -41,6 +46,8 @@ pub static INFO: kanegen_runtime::ModelInfo = kanegen_runtime::ModelInfo {
         rtol: 1e-6f64,
         atol: 1e-9f64,
     },
+    torque_law: None,
+    source: Some(SOURCE),
 };
 /// Number of deformation coordinates.
 const ND: usize = 4;
@@ -132,27 +139,13 @@ pub static SPIN_MATRICES: kanegen_runtime::SpinMatrices = kanegen_runtime::SpinM
     spin_zero: std::borrow::Cow::Borrowed(&SPIN_ZERO),
     spin_first: std::borrow::Cow::Borrowed(&SPIN_FIRST),
 };
-/// The model file this code was generated from (`kanegen inspect` re-derives it).
-pub static SOURCE: (&str, &str) = (
-    "models/stab_heavy_hub.toml",
-    "# Stability campaign a hub far heavier than the panel\n# (J = 1e6 kg m^2), full order, free hub spinning at 1.6 rad/s (above the first transverse\n# frequency, about 1 rad/s), 0.5 m initial tip deflection. Energy and momentum conserved.\n\nname = \"stab_heavy_hub\"\norder = \"full\"\n\n[hub]\nmotion = \"free\"\ninertia = 1.0e6\nradius = 0.0\n\n[plate] # kanegen's free-hub panel (docs/physics.md §8)\nlength = 4.0\nwidth = 1.5\nthickness = 0.003\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 8.1\n\n[modes] # few modes: the full order costs O(N^4) in the transverse count\ntransverse = [2, 1]\nstretch_x = [1, 1]\nstretch_y = [1, 1]\n\n[initial]\nomega = 1.6\ntransverse = [0.25, 0.0]\n\n[simulation]\nt_end = 50.0\nintegrator = \"radau5\"\nrtol = 1.0e-6\natol = 1.0e-9\n",
-);
 /// The generated equations of motion.
 pub struct Model;
 impl kanegen_runtime::Model for Model {
     fn info(&self) -> &'static kanegen_runtime::ModelInfo {
         &INFO
     }
-    fn spin(&self, _t: f64) -> Option<(f64, f64)> {
-        None
-    }
-    fn source(&self) -> Option<(&'static str, &'static str)> {
-        Some(SOURCE)
-    }
-    fn spin_matrices(&self) -> Option<&'static kanegen_runtime::SpinMatrices> {
-        Some(&SPIN_MATRICES)
-    }
-    fn mass(&self, _t: f64, q: &[f64], out: &mut [f64]) {
+    fn mass(&self, _hub: kanegen_runtime::HubState, q: &[f64], out: &mut [f64]) {
         let q = &q[..5];
         let out = &mut out[..25];
         let q_stretch_x_1_1 = q[1];
@@ -219,10 +212,13 @@ impl kanegen_runtime::Model for Model {
                     - 134.81130006232416f64 * q_transverse_2_1)
             + 439.6039052923379f64 * e0;
     }
-    fn forcing(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_at_spin((0.0, 0.0), q, u, out);
-    }
-    fn forcing_at_spin(&self, _spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
+    fn forcing(
+        &self,
+        _hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) {
         let q = &q[..5];
         let u = &u[..5];
         let out = &mut out[..5];
@@ -330,264 +326,13 @@ impl kanegen_runtime::Model for Model {
             + q_transverse_2_1 * (-1969.502418849314f64 - 439.6039052923379f64 * e3)
             + 67.40565003116208f64 * q_transverse_1_1 * e3;
     }
-    fn forcing_dq(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_dq_at_spin((0.0, 0.0), q, u, out);
-    }
-    fn forcing_dq_at_spin(
+    fn mass_v_dq(
         &self,
-        _spin: (f64, f64),
+        _hub: kanegen_runtime::HubState,
         q: &[f64],
-        u: &[f64],
+        v: &[f64],
         out: &mut [f64],
     ) {
-        let q = &q[..5];
-        let u = &u[..5];
-        let out = &mut out[..25];
-        let omega = u[0];
-        let q_stretch_x_1_1 = q[1];
-        let u_stretch_x_1_1 = u[1];
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_2_1 = q[4];
-        let u_transverse_2_1 = u[4];
-        let e0 = q_transverse_2_1 * q_transverse_2_1;
-        let e1 = 202.21695009348625f64 * e0 - 66.66513355108998f64
-            - 15.859843266215796f64 * q_stretch_x_1_1;
-        let e2 = u_transverse_2_1 * u_transverse_2_1;
-        let e3 = u_transverse_1_1
-            * (10.922761447527243f64 * u_transverse_1_1
-                - 37.16300803488274f64 * u_transverse_2_1);
-        let e4 = 67.40565003116208f64 * e2;
-        let e5 = omega * omega;
-        let e6 = (7.929921633107898f64 * q_transverse_2_1
-            - 17.056826149610092f64 * q_transverse_1_1) * e5;
-        let e7 = (7.929921633107898f64 * q_transverse_1_1
-            - 91.59515814868507f64 * q_transverse_2_1) * e5;
-        let e8 = omega
-            * (33.33256677554499f64 + 7.929921633107898f64 * q_stretch_x_1_1
-                - 101.10847504674312f64 * e0
-                + q_transverse_1_1
-                    * (113.62951335192471f64 * q_transverse_2_1
-                        - 16.384142171290865f64 * q_transverse_1_1));
-        out.fill(0.0);
-        out[5] = omega
-            * (q_transverse_1_1
-                * (34.113652299220185f64 * u_transverse_1_1
-                    - 15.859843266215796f64 * u_transverse_2_1)
-                + q_transverse_2_1
-                    * (183.19031629737015f64 * u_transverse_2_1
-                        - 15.859843266215796f64 * u_transverse_1_1)
-                - 48.600000000000044f64 * u_stretch_x_1_1);
-        out[6] = 24.300000000000022f64 * e5 - 106762547.60793787f64;
-        out[8] = e6;
-        out[9] = e7;
-        out[12] = -37366891.66277826f64;
-        out[15] = omega
-            * (u_transverse_1_1
-                * (18.792295563322497f64 + 34.113652299220185f64 * q_stretch_x_1_1
-                    - 113.62951335192471f64 * e0) + u_transverse_2_1 * e1
-                - 15.859843266215796f64 * u_stretch_x_1_1 * q_transverse_2_1
-                + q_transverse_1_1
-                    * (q_transverse_1_1
-                        * (32.76828434258173f64 * u_transverse_2_1
-                            - 41.88808941455406f64 * u_transverse_1_1)
-                        + q_transverse_2_1
-                            * (65.53656868516346f64 * u_transverse_1_1
-                                - 227.25902670384943f64 * u_transverse_2_1)
-                        + 34.113652299220185f64 * u_stretch_x_1_1))
-            + u_transverse_1_1
-                * (25.92000000000002f64 * u_transverse_1_1
-                    - 36.35303912773988f64 * u_transverse_2_1)
-            + 141.10957636796118f64 * e2;
-        out[16] = e6;
-        out[18] = u_transverse_1_1
-            * (21.845522895054486f64 * u_transverse_2_1
-                - 13.962696471518019f64 * u_transverse_1_1) - 50.14780813473668f64
-            - 76.46650531704196f64 * e2
-            + omega
-                * (omega
-                    * (56.81475667596236f64 * e0 - 9.396147781661249f64
-                        - 17.056826149610092f64 * q_stretch_x_1_1
-                        + q_transverse_1_1
-                            * (20.94404470727703f64 * q_transverse_1_1
-                                - 32.76828434258173f64 * q_transverse_2_1))
-                    + 31.19733710534373f64 * u_transverse_2_1);
-        out[19] = e3 + e4 + omega * (e8 - 31.19733710534373f64 * u_transverse_1_1);
-        out[20] = omega
-            * (q_transverse_1_1
-                * (q_transverse_1_1
-                    * (32.76828434258173f64 * u_transverse_1_1
-                        - 113.62951335192471f64 * u_transverse_2_1)
-                    + q_transverse_2_1
-                        * (404.4339001869725f64 * u_transverse_2_1
-                            - 227.25902670384943f64 * u_transverse_1_1)
-                    - 15.859843266215796f64 * u_stretch_x_1_1) + u_transverse_1_1 * e1
-                + u_transverse_2_1
-                    * (532.4834567881952f64 + 183.19031629737015f64 * q_stretch_x_1_1
-                        - 1318.8117158770137f64 * e0)
-                + 183.19031629737015f64 * u_stretch_x_1_1 * q_transverse_2_1)
-            + u_transverse_1_1
-                * (47.24317905346322f64 * u_transverse_2_1
-                    - 2.5778510111980757f64 * u_transverse_1_1)
-            - 25.920000000000098f64 * e2;
-        out[21] = e7;
-        out[23] = e3 + e4 + omega * (e8 - 234.97597368245914f64 * u_transverse_2_1);
-        out[24] = omega
-            * (omega
-                * (q_transverse_1_1
-                    * (56.81475667596236f64 * q_transverse_1_1
-                        - 202.21695009348625f64 * q_transverse_2_1)
-                    - 266.2417283940976f64 - 91.59515814868507f64 * q_stretch_x_1_1
-                    + 659.4058579385069f64 * e0)
-                + 234.97597368245914f64 * u_transverse_1_1) - 1969.502418849314f64
-            - 439.6039052923379f64 * e2
-            + u_transverse_1_1
-                * (134.81130006232416f64 * u_transverse_2_1
-                    - 76.46650531704196f64 * u_transverse_1_1);
-    }
-    fn forcing_du(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_du_at_spin((0.0, 0.0), q, u, out);
-    }
-    fn forcing_du_at_spin(
-        &self,
-        _spin: (f64, f64),
-        q: &[f64],
-        u: &[f64],
-        out: &mut [f64],
-    ) {
-        let q = &q[..5];
-        let u = &u[..5];
-        let out = &mut out[..25];
-        let omega = u[0];
-        let q_stretch_x_1_1 = q[1];
-        let u_stretch_x_1_1 = u[1];
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_2_1 = q[4];
-        let u_transverse_2_1 = u[4];
-        let e0 = q_transverse_2_1 * q_transverse_2_1;
-        let e1 = 15.859843266215796f64 * q_stretch_x_1_1;
-        let e2 = 34.113652299220185f64 * q_stretch_x_1_1;
-        let e3 = -113.62951335192471f64 * e0;
-        let e4 = -15.859843266215796f64 * q_stretch_x_1_1;
-        let e5 = 202.21695009348625f64 * e0;
-        let e6 = e4 - 66.66513355108998f64 + 67.40565003116208f64 * e0;
-        let e7 = 532.4834567881952f64 + 183.19031629737015f64 * q_stretch_x_1_1
-            - 439.6039052923379f64 * e0;
-        let e8 = -48.600000000000044f64 * q_stretch_x_1_1;
-        let e9 = -37.16300803488274f64 * u_transverse_2_1;
-        let e10 = 134.81130006232416f64 * u_transverse_2_1;
-        let e11 = 21.845522895054486f64 * u_transverse_1_1;
-        let e12 = -37.16300803488274f64 * u_transverse_1_1;
-        out.fill(0.0);
-        out[0] = q_transverse_1_1
-            * (q_transverse_1_1
-                * (q_transverse_1_1
-                    * (10.922761447527243f64 * u_transverse_2_1
-                        - 13.962696471518019f64 * u_transverse_1_1)
-                    + q_transverse_2_1
-                        * (32.76828434258173f64 * u_transverse_1_1
-                            - 113.62951335192471f64 * u_transverse_2_1)
-                    + 17.056826149610092f64 * u_stretch_x_1_1)
-                + u_transverse_1_1 * (18.792295563322497f64 + e2 + e3)
-                + u_transverse_2_1 * (e4 - 66.66513355108998f64 + e5)
-                - 15.859843266215796f64 * u_stretch_x_1_1 * q_transverse_2_1)
-            + q_transverse_2_1
-                * (u_transverse_1_1 * e6 + u_transverse_2_1 * e7
-                    + 91.59515814868507f64 * u_stretch_x_1_1 * q_transverse_2_1)
-            + u_stretch_x_1_1 * (e8 - 157.5747048005638f64);
-        out[1] = omega
-            * (157.5747048005638f64 - 91.59515814868507f64 * e0
-                + q_transverse_1_1
-                    * (15.859843266215796f64 * q_transverse_2_1
-                        - 17.056826149610092f64 * q_transverse_1_1)
-                + 48.600000000000044f64 * q_stretch_x_1_1)
-            - 65.88817345167811f64 * u_transverse_1_1
-            - 18.81747384564186f64 * u_transverse_2_1;
-        out[3] = u_transverse_2_1
-            * (31.19733710534373f64 * q_transverse_1_1
-                - 234.97597368245914f64 * q_transverse_2_1)
-            + 65.88817345167811f64 * u_stretch_x_1_1
-            + omega
-                * (q_transverse_2_1
-                    * (66.66513355108998f64 + e1 - 67.40565003116208f64 * e0)
-                    + q_transverse_1_1
-                        * (q_transverse_1_1
-                            * (13.962696471518019f64 * q_transverse_1_1
-                                - 32.76828434258173f64 * q_transverse_2_1)
-                            - 18.792295563322497f64
-                            - 34.113652299220185f64 * q_stretch_x_1_1
-                            + 113.62951335192471f64 * e0));
-        out[4] = u_transverse_1_1
-            * (234.97597368245914f64 * q_transverse_2_1
-                - 31.19733710534373f64 * q_transverse_1_1)
-            + 18.81747384564186f64 * u_stretch_x_1_1
-            + omega
-                * (q_transverse_1_1
-                    * (66.66513355108998f64 + e1
-                        + q_transverse_1_1
-                            * (113.62951335192471f64 * q_transverse_2_1
-                                - 10.922761447527243f64 * q_transverse_1_1)
-                        - 202.21695009348625f64 * e0)
-                    + q_transverse_2_1
-                        * (439.6039052923379f64 * e0 - 532.4834567881952f64
-                            - 183.19031629737015f64 * q_stretch_x_1_1));
-        out[5] = omega
-            * (e8 - 157.5747048005638f64
-                + q_transverse_1_1
-                    * (17.056826149610092f64 * q_transverse_1_1
-                        - 15.859843266215796f64 * q_transverse_2_1)
-                + 91.59515814868507f64 * e0);
-        out[8] = 65.88817345167811f64 * omega;
-        out[9] = 18.81747384564186f64 * omega;
-        out[15] = omega
-            * (q_transverse_1_1
-                * (18.792295563322497f64 + e2 + e3
-                    + q_transverse_1_1
-                        * (32.76828434258173f64 * q_transverse_2_1
-                            - 13.962696471518019f64 * q_transverse_1_1))
-                + q_transverse_2_1 * e6)
-            + q_transverse_1_1
-                * (51.84000000000004f64 * u_transverse_1_1
-                    - 36.35303912773988f64 * u_transverse_2_1)
-            + q_transverse_2_1
-                * (47.24317905346322f64 * u_transverse_2_1
-                    - 5.155702022396151f64 * u_transverse_1_1);
-        out[16] = 34.113652299220185f64 * u_transverse_1_1
-            - 15.859843266215796f64 * u_transverse_2_1 - 65.88817345167811f64 * omega;
-        out[18] = q_transverse_1_1
-            * (21.845522895054486f64 * u_transverse_2_1
-                - 27.925392943036037f64 * u_transverse_1_1)
-            + q_transverse_2_1 * (e9 + e11);
-        out[19] = q_transverse_1_1 * (e9 + e11 - 31.19733710534373f64 * omega)
-            + q_transverse_2_1
-                * (e10 + 234.97597368245914f64 * omega
-                    - 152.93301063408393f64 * u_transverse_1_1);
-        out[20] = omega
-            * (q_transverse_1_1
-                * (e4 - 66.66513355108998f64 + e5
-                    + q_transverse_1_1
-                        * (10.922761447527243f64 * q_transverse_1_1
-                            - 113.62951335192471f64 * q_transverse_2_1))
-                + q_transverse_2_1 * e7)
-            + q_transverse_1_1
-                * (282.21915273592236f64 * u_transverse_2_1
-                    - 36.35303912773988f64 * u_transverse_1_1)
-            + q_transverse_2_1
-                * (47.24317905346322f64 * u_transverse_1_1
-                    - 51.840000000000195f64 * u_transverse_2_1);
-        out[21] = 183.19031629737015f64 * u_transverse_2_1
-            - 15.859843266215796f64 * u_transverse_1_1 - 18.81747384564186f64 * omega;
-        out[23] = q_transverse_1_1
-            * (e11 + 31.19733710534373f64 * omega
-                - 152.93301063408393f64 * u_transverse_2_1)
-            + q_transverse_2_1 * (e10 - 234.97597368245914f64 * omega + e12);
-        out[24] = q_transverse_1_1 * (e10 + e12)
-            + q_transverse_2_1
-                * (134.81130006232416f64 * u_transverse_1_1
-                    - 879.2078105846758f64 * u_transverse_2_1);
-    }
-    fn mass_v_dq(&self, _t: f64, q: &[f64], v: &[f64], out: &mut [f64]) {
         let q = &q[..5];
         let v = &v[..5];
         let out = &mut out[..25];
@@ -672,7 +417,7 @@ impl kanegen_runtime::Model for Model {
     }
     fn evaluate_all(
         &self,
-        _t: f64,
+        _hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
         m: &mut [f64],
@@ -974,7 +719,12 @@ impl kanegen_runtime::Model for Model {
                 * (134.81130006232416f64 * u_transverse_1_1
                     - 879.2078105846758f64 * u_transverse_2_1);
     }
-    fn outputs(&self, _t: f64, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
+    fn outputs(
+        &self,
+        _hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+    ) -> kanegen_runtime::Outputs {
         let q = &q[..5];
         let u = &u[..5];
         let mut out = [0.0f64; 3];
@@ -1081,6 +831,12 @@ impl kanegen_runtime::Model for Model {
             tip: out[0],
             energy: out[1],
             momentum: out[2],
+        }
+    }
+    fn capabilities(&self) -> kanegen_runtime::Capabilities<'_> {
+        kanegen_runtime::Capabilities {
+            spin_matrices: Some(&SPIN_MATRICES),
+            ..kanegen_runtime::Capabilities::default()
         }
     }
 }

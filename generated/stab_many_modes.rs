@@ -10,6 +10,11 @@
 //   outputs    table-driven quadrature (see OUTPUT_TABLES)
 //   all           380    616    0    0  103
 
+/// The model file this code was generated from (`kanegen inspect` re-derives it).
+pub const SOURCE: (&str, &str) = (
+    "models/stab_many_modes.toml",
+    "# Stability campaign many modes. The Table 1 plate spun up as in scene 2.1\n# (Omega = 10 rad/s, T = 5 s), first order, with 12 transverse and 15 stretch modes.\n# stretch_x (7, 1) reaches (2i-1) pi/2 sqrt(beta1/rho)/a = 13 pi/2 * 5064 = 1.03e5 rad/s\n# beside a first transverse mode of 12.6 rad/s: stiffness ratio ~1e4\n# (`kanegen frequencies stab_many_modes --omega 0` lists them).\n# Transverse count kept at 12 (the generator's energy output costs O(N^4) in it).\n\nname = \"stab_many_modes\"\norder = \"first\"\n\n[hub]\nmotion = \"spin_up\"\ninertia = 0.0\nradius = 0.0\nsteady_rate = 10.0\nramp_time = 5.0\n\n[plate] # Table 1\nlength = 1.0\nwidth = 0.5\nthickness = 0.0025\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 7.5\n\n[modes]\ntransverse = [6, 2]\nstretch_x = [7, 1]\nstretch_y = [4, 2]\n\n[simulation]\nt_end = 10.0\nintegrator = \"radau5\"\nrtol = 1.0e-6\natol = 1.0e-9\n",
+);
 /// Degrees of freedom (length of q and of u).
 pub const DOF: usize = 27;
 /// Names of the generalized coordinates.
@@ -122,35 +127,9 @@ pub static INFO: kanegen_runtime::ModelInfo = kanegen_runtime::ModelInfo {
         rtol: 1e-6f64,
         atol: 1e-9f64,
     },
+    torque_law: None,
+    source: Some(SOURCE),
 };
-/// Ω, rad/s.
-const STEADY_RATE: f64 = 1e1f64;
-/// T, s.
-const RAMP_TIME: f64 = 5.0f64;
-/// The spin-up law (paper eq. 31): (ω, ω̇) at time t.
-#[inline]
-fn spin_law(t: f64) -> (f64, f64) {
-    if t <= 0.0 {
-        (0.0, 0.0)
-    } else if t < RAMP_TIME {
-        let k = core::f64::consts::TAU / RAMP_TIME;
-        let r = STEADY_RATE / RAMP_TIME;
-        (r * (t - (k * t).sin() / k), r * (1.0 - (k * t).cos()))
-    } else {
-        (STEADY_RATE, 0.0)
-    }
-}
-/// The hub angle, ∫₀ᵗ ω dt, of the spin-up law.
-fn spin_angle(t: f64) -> f64 {
-    if t <= 0.0 {
-        0.0
-    } else if t < RAMP_TIME {
-        let k = core::f64::consts::TAU / RAMP_TIME;
-        STEADY_RATE / RAMP_TIME * (0.5 * t * t + ((k * t).cos() - 1.0) / (k * k))
-    } else {
-        STEADY_RATE * (t - 0.5 * RAMP_TIME)
-    }
-}
 /// Number of deformation coordinates.
 const ND: usize = 27;
 static SPIN_MASS: [f64; ND * ND] = {
@@ -4935,27 +4914,13 @@ static OUTPUT_TABLES: kanegen_runtime::fields::OutputTables = kanegen_runtime::f
     tip: std::borrow::Cow::Borrowed(&OUTPUT_TIP),
     stiffness: std::borrow::Cow::Borrowed(&OUTPUT_STIFFNESS),
 };
-/// The model file this code was generated from (`kanegen inspect` re-derives it).
-pub static SOURCE: (&str, &str) = (
-    "models/stab_many_modes.toml",
-    "# Stability campaign many modes. The Table 1 plate spun up as in scene 2.1\n# (Omega = 10 rad/s, T = 5 s), first order, with 12 transverse and 15 stretch modes.\n# stretch_x (7, 1) reaches (2i-1) pi/2 sqrt(beta1/rho)/a = 13 pi/2 * 5064 = 1.03e5 rad/s\n# beside a first transverse mode of 12.6 rad/s: stiffness ratio ~1e4\n# (`kanegen frequencies stab_many_modes --omega 0` lists them).\n# Transverse count kept at 12 (the generator's energy output costs O(N^4) in it).\n\nname = \"stab_many_modes\"\norder = \"first\"\n\n[hub]\nmotion = \"spin_up\"\ninertia = 0.0\nradius = 0.0\nsteady_rate = 10.0\nramp_time = 5.0\n\n[plate] # Table 1\nlength = 1.0\nwidth = 0.5\nthickness = 0.0025\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 7.5\n\n[modes]\ntransverse = [6, 2]\nstretch_x = [7, 1]\nstretch_y = [4, 2]\n\n[simulation]\nt_end = 10.0\nintegrator = \"radau5\"\nrtol = 1.0e-6\natol = 1.0e-9\n",
-);
 /// The generated equations of motion.
 pub struct Model;
 impl kanegen_runtime::Model for Model {
     fn info(&self) -> &'static kanegen_runtime::ModelInfo {
         &INFO
     }
-    fn spin(&self, t: f64) -> Option<(f64, f64)> {
-        Some(spin_law(t))
-    }
-    fn source(&self) -> Option<(&'static str, &'static str)> {
-        Some(SOURCE)
-    }
-    fn spin_matrices(&self) -> Option<&'static kanegen_runtime::SpinMatrices> {
-        Some(&SPIN_MATRICES)
-    }
-    fn mass(&self, _t: f64, _q: &[f64], out: &mut [f64]) {
+    fn mass(&self, _hub: kanegen_runtime::HubState, _q: &[f64], out: &mut [f64]) {
         let out = &mut out[..729];
         out.fill(0.0);
         out[0] = 1.875000000000002f64;
@@ -4986,14 +4951,18 @@ impl kanegen_runtime::Model for Model {
         out[700] = 3.750000000000004f64;
         out[728] = 3.750000000000005f64;
     }
-    fn forcing(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_at_spin(spin_law(t), q, u, out);
-    }
-    fn forcing_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
+    fn forcing(
+        &self,
+        hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) {
         let q = &q[..27];
         let u = &u[..27];
         let out = &mut out[..27];
-        let (omega, omega_dot) = spin;
+        let omega = hub.omega;
+        let omega_dot = hub.omega_dot;
         let q_stretch_x_1_1 = q[0];
         let u_stretch_x_1_1 = u[0];
         let q_stretch_x_2_1 = q[1];
@@ -5435,841 +5404,19 @@ impl kanegen_runtime::Model for Model {
             + 207266.01067298706f64 * q_transverse_5_2
             - 5584966.180547967f64 * q_transverse_6_2;
     }
-    fn forcing_dq(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_dq_at_spin(spin_law(t), q, u, out);
-    }
-    fn forcing_dq_at_spin(
+    fn mass_v_dq(
         &self,
-        spin: (f64, f64),
+        _hub: kanegen_runtime::HubState,
         _q: &[f64],
-        _u: &[f64],
+        _v: &[f64],
         out: &mut [f64],
     ) {
         let out = &mut out[..729];
-        let (omega, omega_dot) = spin;
-        let e0 = omega * omega;
-        let e1 = 1.875000000000002f64 * e0;
-        let e2 = 1.8750000000000018f64 * e0;
-        let e3 = -0.7250114029059618f64 * e0;
-        let e4 = 2.5719573129278586f64 * e0;
-        let e5 = 2.971422076160931f64 * e0;
-        let e6 = 2.0490497756393626f64 * e0;
-        let e7 = 1.702782910137772f64 * e0;
-        let e8 = 1.3964481948890652f64 * e0;
-        let e9 = 24836.11869597786f64 + 2.571957312927859f64 * e0;
-        let e10 = 2.9714220761609313f64 * e0 - 13264.715581676104f64;
-        let e11 = 22189.287945976448f64 + 2.049049775639363f64 * e0;
-        let e12 = 1.7027829101377723f64 * e0 - 15453.774608685302f64;
-        let e13 = 21021.57346198092f64 + 1.3964481948890655f64 * e0;
-        let e14 = -20.54334324028533f64 * e0;
-        let e15 = -0.6352795678557083f64 * e0;
-        let e16 = 10.919441668566277f64 * e0;
-        let e17 = 7.084375183390675f64 * e0;
-        let e18 = 7.286273377369375f64 * e0;
-        let e19 = 75224.57263423473f64 - 0.6352795678557084f64 * e0;
-        let e20 = 10.919441668566279f64 * e0 - 45710.24025447245f64;
-        let e21 = 76863.81510380727f64 + 7.084375183390676f64 * e0;
-        let e22 = 7.286273377369377f64 * e0 - 50950.31645850692f64;
-        let e23 = -12.278520240079912f64 * e0;
-        let e24 = 23.079062198417898f64 * e0;
-        let e25 = 12.471621998571672f64 * e0;
-        let e26 = 119970.13824111613f64 - 12.278520240079915f64 * e0;
-        let e27 = 23.079062198417905f64 * e0 - 67852.97337663792f64;
-        let e28 = 127395.59350705653f64 + 12.471621998571676f64 * e0;
-        let e29 = -32.138090143821444f64 * e0;
-        let e30 = 36.90328485698552f64 * e0;
-        let e31 = 163960.32952964611f64 - 32.13809014382145f64 * e0;
-        let e32 = 36.90328485698553f64 * e0 - 90463.2125190253f64;
-        let e33 = -59.70079678683731f64 * e0;
-        let e34 = 207266.01067298706f64 - 59.70079678683732f64 * e0;
         out.fill(0.0);
-        out[0] = e1 - 118625052.8977087f64;
-        out[8] = 99926008.12897377f64;
-        out[10] = 99926008.12897375f64;
-        out[12] = 33308669.376324605f64;
-        out[14] = 33308669.376324598f64;
-        out[15] = 2.541982000450545f64 * omega_dot;
-        out[17] = 0.7259827872547006f64 * omega_dot;
-        out[19] = 0.15303671259729995f64 * omega_dot;
-        out[21] = 0.11140965041783438f64 * omega_dot;
-        out[23] = 0.05240467580096232f64 * omega_dot;
-        out[25] = 0.04305010810768569f64 * omega_dot;
-        out[28] = e2 - 1067625476.0793786f64;
-        out[35] = -299778024.3869213f64;
-        out[37] = 99926008.12897381f64;
-        out[39] = 299778024.3869213f64;
-        out[41] = 59955604.87738423f64;
-        out[42] = -0.7353241394570708f64 * omega_dot;
-        out[44] = 2.2946909909356155f64 * omega_dot;
-        out[46] = 1.0526160816739982f64 * omega_dot;
-        out[48] = 0.17287157944961856f64 * omega_dot;
-        out[50] = 0.23873227179035195f64 * omega_dot;
-        out[52] = 0.08657329170332405f64 * omega_dot;
-        out[56] = e2 - 2965626322.4427185f64;
-        out[62] = 166543346.8816231f64;
-        out[64] = -499630040.64486885f64;
-        out[66] = 99926008.12897375f64;
-        out[68] = 499630040.64486885f64;
-        out[69] = 0.113300599089451f64 * omega_dot;
-        out[71] = -1.057292328647535f64 * omega_dot;
-        out[73] = 2.112901109255631f64 * omega_dot;
-        out[75] = 1.129168762133975f64 * omega_dot;
-        out[77] = 0.14478405442699546f64 * omega_dot;
-        out[79] = 0.2997781548120398f64 * omega_dot;
-        out[84] = e2 - 5812627591.987728f64;
-        out[89] = -233160685.63427225f64;
-        out[91] = 139896411.38056326f64;
-        out[93] = -699482056.9028164f64;
-        out[95] = 99926008.12897362f64;
-        out[96] = -0.10531454220350353f64 * omega_dot;
-        out[98] = 0.1781746228242757f64 * omega_dot;
-        out[100] = -1.1289439623776099f64 * omega_dot;
-        out[102] = 2.0455577306338446f64 * omega_dot;
-        out[104] = 1.1569327123748057f64 * omega_dot;
-        out[106] = 0.12014636588561961f64 * omega_dot;
-        out[112] = e1 - 9608629284.714405f64;
-        out[116] = 179866814.63215283f64;
-        out[118] = -299778024.38692135f64;
-        out[120] = 128476296.16582328f64;
-        out[122] = -899334073.1607637f64;
-        out[123] = 0.04233527163904673f64 * omega_dot;
-        out[125] = -0.24082182831055537f64 * omega_dot;
-        out[127] = 0.14453359022842685f64 * omega_dot;
-        out[129] = -1.1569426197022323f64 * omega_dot;
-        out[131] = 2.007627657020377f64 * omega_dot;
-        out[133] = 1.1700252576167045f64 * omega_dot;
-        out[140] = e2 - 14353631400.622755f64;
-        out[143] = -219837217.88374212f64;
-        out[145] = 157026584.20267293f64;
-        out[147] = -366395363.13957053f64;
-        out[149] = 122131787.71319f64;
-        out[150] = -0.03969644299187261f64 * omega_dot;
-        out[152] = 0.08854488089218178f64 * omega_dot;
-        out[154] = -0.2996624478075697f64 * omega_dot;
-        out[156] = 0.1201574519272117f64 * omega_dot;
-        out[158] = -1.1700248311734274f64 * omega_dot;
-        out[160] = 1.983514796262225f64 * omega_dot;
-        out[168] = e1 - 20047633939.712776f64;
-        out[170] = 185576872.23952237f64;
-        out[172] = -259807621.13533154f64;
-        out[174] = 144337567.29740646f64;
-        out[176] = -433012701.89222f64;
-        out[177] = 0.02166251468599669f64 * omega_dot;
-        out[179] = -0.1056899592695851f64 * omega_dot;
-        out[181] = 0.08876724839621497f64 * omega_dot;
-        out[183] = -0.33218669273144286f64 * omega_dot;
-        out[185] = 0.10156931174841828f64 * omega_dot;
-        out[187] = -1.1771977844992536f64 * omega_dot;
-        out[196] = -41518768.51419805f64;
-        out[216] = 99926008.12897377f64;
-        out[217] = -299778024.3869213f64;
-        out[218] = 166543346.8816231f64;
-        out[219] = -233160685.63427225f64;
-        out[220] = 179866814.63215283f64;
-        out[221] = -219837217.88374212f64;
-        out[222] = 185576872.23952237f64;
-        out[224] = -2349211076.2065086f64;
-        out[252] = -373668916.6277825f64;
-        out[270] = 99926008.12897375f64;
-        out[271] = 99926008.12897381f64;
-        out[272] = -499630040.64486885f64;
-        out[273] = 139896411.38056326f64;
-        out[274] = -299778024.38692135f64;
-        out[275] = 157026584.20267293f64;
-        out[276] = -259807621.13533154f64;
-        out[280] = -2681361224.320092f64;
-        out[308] = -1037969212.8549515f64;
-        out[324] = 33308669.376324605f64;
-        out[325] = 299778024.3869213f64;
-        out[326] = 99926008.12897375f64;
-        out[327] = -699482056.9028164f64;
-        out[328] = 128476296.16582328f64;
-        out[329] = -366395363.13957053f64;
-        out[330] = 144337567.29740646f64;
-        out[336] = -3345661520.547261f64;
-        out[364] = -2034419657.195705f64;
-        out[378] = 33308669.376324598f64;
-        out[379] = 59955604.87738423f64;
-        out[380] = 499630040.64486885f64;
-        out[381] = 99926008.12897362f64;
-        out[382] = -899334073.1607637f64;
-        out[383] = 122131787.71319f64;
-        out[384] = -433012701.89222f64;
-        out[392] = -4342111964.888015f64;
-        out[405] = -2.541982000450545f64 * omega_dot;
-        out[406] = 0.7353241394570708f64 * omega_dot;
-        out[407] = -0.113300599089451f64 * omega_dot;
-        out[408] = 0.10531454220350353f64 * omega_dot;
-        out[409] = -0.04233527163904673f64 * omega_dot;
-        out[410] = 0.03969644299187261f64 * omega_dot;
-        out[411] = -0.02166251468599669f64 * omega_dot;
-        out[420] = e3 - 619.1087424041567f64;
-        out[422] = e4;
-        out[424] = e5;
-        out[426] = e6;
-        out[428] = e7;
-        out[430] = e8;
-        out[448] = e3 - 16260.670391803444f64;
-        out[450] = e9;
-        out[452] = e10;
-        out[454] = e11;
-        out[456] = e12;
-        out[458] = e13;
-        out[459] = -0.7259827872547006f64 * omega_dot;
-        out[460] = -2.2946909909356155f64 * omega_dot;
-        out[461] = 1.057292328647535f64 * omega_dot;
-        out[462] = -0.1781746228242757f64 * omega_dot;
-        out[463] = 0.24082182831055537f64 * omega_dot;
-        out[464] = -0.08854488089218178f64 * omega_dot;
-        out[465] = 0.1056899592695851f64 * omega_dot;
-        out[474] = e4;
-        out[476] = e14 - 24314.844677152025f64;
-        out[478] = e15;
-        out[480] = e16;
-        out[482] = e17;
-        out[484] = e18;
-        out[502] = e9;
-        out[504] = e14 - 133411.8606366631f64;
-        out[506] = e19;
-        out[508] = e20;
-        out[510] = e21;
-        out[512] = e22;
-        out[513] = -0.15303671259729995f64 * omega_dot;
-        out[514] = -1.0526160816739982f64 * omega_dot;
-        out[515] = -2.112901109255631f64 * omega_dot;
-        out[516] = 1.1289439623776099f64 * omega_dot;
-        out[517] = -0.14453359022842685f64 * omega_dot;
-        out[518] = 0.2996624478075697f64 * omega_dot;
-        out[519] = -0.08876724839621497f64 * omega_dot;
-        out[528] = e5;
-        out[530] = e15;
-        out[532] = -190632.32503963623f64 - 63.22319954947873f64 * e0;
-        out[534] = e23;
-        out[536] = e24;
-        out[538] = e25;
-        out[556] = e10;
-        out[558] = e19;
-        out[560] = -450772.82293197955f64 - 63.22319954947874f64 * e0;
-        out[562] = e26;
-        out[564] = e27;
-        out[566] = e28;
-        out[567] = -0.11140965041783438f64 * omega_dot;
-        out[568] = -0.17287157944961856f64 * omega_dot;
-        out[569] = -1.129168762133975f64 * omega_dot;
-        out[570] = -2.0455577306338446f64 * omega_dot;
-        out[571] = 1.1569426197022323f64 * omega_dot;
-        out[572] = -0.1201574519272117f64 * omega_dot;
-        out[573] = 0.33218669273144286f64 * omega_dot;
-        out[582] = e6;
-        out[584] = e16;
-        out[586] = e23;
-        out[588] = -732034.9211297479f64 - 131.4577062334143f64 * e0;
-        out[590] = e29;
-        out[592] = e30;
-        out[610] = e11;
-        out[612] = e20;
-        out[614] = e26;
-        out[616] = -1212954.6047101067f64 - 131.45770623341434f64 * e0;
-        out[618] = e31;
-        out[620] = e32;
-        out[621] = -0.05240467580096232f64 * omega_dot;
-        out[622] = -0.23873227179035195f64 * omega_dot;
-        out[623] = -0.14478405442699546f64 * omega_dot;
-        out[624] = -1.1569327123748057f64 * omega_dot;
-        out[625] = -2.007627657020377f64 * omega_dot;
-        out[626] = 1.1700248311734274f64 * omega_dot;
-        out[627] = -0.10156931174841828f64 * omega_dot;
-        out[636] = e7;
-        out[638] = e17;
-        out[640] = e24;
-        out[642] = e29;
-        out[644] = -2000392.2164718308f64 - 224.25403590935446f64 * e0;
-        out[646] = e33;
-        out[664] = e12;
-        out[666] = e21;
-        out[668] = e27;
-        out[670] = e31;
-        out[672] = -2768148.3340140185f64 - 224.2540359093545f64 * e0;
-        out[674] = e34;
-        out[675] = -0.04305010810768569f64 * omega_dot;
-        out[676] = -0.08657329170332405f64 * omega_dot;
-        out[677] = -0.2997781548120398f64 * omega_dot;
-        out[678] = -0.12014636588561961f64 * omega_dot;
-        out[679] = -1.1700252576167045f64 * omega_dot;
-        out[680] = -1.983514796262225f64 * omega_dot;
-        out[681] = 1.1771977844992536f64 * omega_dot;
-        out[690] = e8;
-        out[692] = e18;
-        out[694] = e25;
-        out[696] = e30;
-        out[698] = e33;
-        out[700] = -4463912.513592917f64 - 341.73428432256367f64 * e0;
-        out[718] = e13;
-        out[720] = e22;
-        out[722] = e28;
-        out[724] = e32;
-        out[726] = e34;
-        out[728] = -5584966.180547967f64 - 341.7342843225637f64 * e0;
-    }
-    fn forcing_du(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_du_at_spin(spin_law(t), q, u, out);
-    }
-    fn forcing_du_at_spin(
-        &self,
-        spin: (f64, f64),
-        _q: &[f64],
-        _u: &[f64],
-        out: &mut [f64],
-    ) {
-        let out = &mut out[..729];
-        let (omega, _) = spin;
-        out.fill(0.0);
-        out[15] = 5.08396400090109f64 * omega;
-        out[17] = 1.4519655745094011f64 * omega;
-        out[19] = 0.3060734251945999f64 * omega;
-        out[21] = 0.22281930083566875f64 * omega;
-        out[23] = 0.10480935160192464f64 * omega;
-        out[25] = 0.08610021621537138f64 * omega;
-        out[42] = -1.4706482789141415f64 * omega;
-        out[44] = 4.589381981871231f64 * omega;
-        out[46] = 2.1052321633479965f64 * omega;
-        out[48] = 0.3457431588992371f64 * omega;
-        out[50] = 0.4774645435807039f64 * omega;
-        out[52] = 0.1731465834066481f64 * omega;
-        out[69] = 0.226601198178902f64 * omega;
-        out[71] = -2.11458465729507f64 * omega;
-        out[73] = 4.225802218511262f64 * omega;
-        out[75] = 2.25833752426795f64 * omega;
-        out[77] = 0.2895681088539909f64 * omega;
-        out[79] = 0.5995563096240796f64 * omega;
-        out[96] = -0.21062908440700706f64 * omega;
-        out[98] = 0.3563492456485514f64 * omega;
-        out[100] = -2.2578879247552197f64 * omega;
-        out[102] = 4.091115461267689f64 * omega;
-        out[104] = 2.3138654247496113f64 * omega;
-        out[106] = 0.24029273177123922f64 * omega;
-        out[123] = 0.08467054327809347f64 * omega;
-        out[125] = -0.48164365662111075f64 * omega;
-        out[127] = 0.2890671804568537f64 * omega;
-        out[129] = -2.3138852394044647f64 * omega;
-        out[131] = 4.015255314040754f64 * omega;
-        out[133] = 2.340050515233409f64 * omega;
-        out[150] = -0.07939288598374522f64 * omega;
-        out[152] = 0.17708976178436356f64 * omega;
-        out[154] = -0.5993248956151394f64 * omega;
-        out[156] = 0.2403149038544234f64 * omega;
-        out[158] = -2.3400496623468547f64 * omega;
-        out[160] = 3.96702959252445f64 * omega;
-        out[177] = 0.04332502937199338f64 * omega;
-        out[179] = -0.2113799185391702f64 * omega;
-        out[181] = 0.17753449679242994f64 * omega;
-        out[183] = -0.6643733854628857f64 * omega;
-        out[185] = 0.20313862349683656f64 * omega;
-        out[187] = -2.354395568998507f64 * omega;
-        out[405] = -5.08396400090109f64 * omega;
-        out[406] = 1.4706482789141415f64 * omega;
-        out[407] = -0.226601198178902f64 * omega;
-        out[408] = 0.21062908440700706f64 * omega;
-        out[409] = -0.08467054327809347f64 * omega;
-        out[410] = 0.07939288598374522f64 * omega;
-        out[411] = -0.04332502937199338f64 * omega;
-        out[459] = -1.4519655745094011f64 * omega;
-        out[460] = -4.589381981871231f64 * omega;
-        out[461] = 2.11458465729507f64 * omega;
-        out[462] = -0.3563492456485514f64 * omega;
-        out[463] = 0.48164365662111075f64 * omega;
-        out[464] = -0.17708976178436356f64 * omega;
-        out[465] = 0.2113799185391702f64 * omega;
-        out[513] = -0.3060734251945999f64 * omega;
-        out[514] = -2.1052321633479965f64 * omega;
-        out[515] = -4.225802218511262f64 * omega;
-        out[516] = 2.2578879247552197f64 * omega;
-        out[517] = -0.2890671804568537f64 * omega;
-        out[518] = 0.5993248956151394f64 * omega;
-        out[519] = -0.17753449679242994f64 * omega;
-        out[567] = -0.22281930083566875f64 * omega;
-        out[568] = -0.3457431588992371f64 * omega;
-        out[569] = -2.25833752426795f64 * omega;
-        out[570] = -4.091115461267689f64 * omega;
-        out[571] = 2.3138852394044647f64 * omega;
-        out[572] = -0.2403149038544234f64 * omega;
-        out[573] = 0.6643733854628857f64 * omega;
-        out[621] = -0.10480935160192464f64 * omega;
-        out[622] = -0.4774645435807039f64 * omega;
-        out[623] = -0.2895681088539909f64 * omega;
-        out[624] = -2.3138654247496113f64 * omega;
-        out[625] = -4.015255314040754f64 * omega;
-        out[626] = 2.3400496623468547f64 * omega;
-        out[627] = -0.20313862349683656f64 * omega;
-        out[675] = -0.08610021621537138f64 * omega;
-        out[676] = -0.1731465834066481f64 * omega;
-        out[677] = -0.5995563096240796f64 * omega;
-        out[678] = -0.24029273177123922f64 * omega;
-        out[679] = -2.340050515233409f64 * omega;
-        out[680] = -3.96702959252445f64 * omega;
-        out[681] = 2.354395568998507f64 * omega;
-    }
-    fn mass_v_dq(&self, _t: f64, _q: &[f64], _v: &[f64], out: &mut [f64]) {
-        let out = &mut out[..729];
-        out.fill(0.0);
-    }
-    fn acceleration(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.acceleration_at_spin(spin_law(t), q, u, out);
-    }
-    fn acceleration_at_spin(
-        &self,
-        spin: (f64, f64),
-        q: &[f64],
-        u: &[f64],
-        out: &mut [f64],
-    ) {
-        let q = &q[..27];
-        let u = &u[..27];
-        let out = &mut out[..27];
-        let (omega, omega_dot) = spin;
-        let q_stretch_x_1_1 = q[0];
-        let u_stretch_x_1_1 = u[0];
-        let q_stretch_x_2_1 = q[1];
-        let u_stretch_x_2_1 = u[1];
-        let q_stretch_x_3_1 = q[2];
-        let u_stretch_x_3_1 = u[2];
-        let q_stretch_x_4_1 = q[3];
-        let u_stretch_x_4_1 = u[3];
-        let q_stretch_x_5_1 = q[4];
-        let u_stretch_x_5_1 = u[4];
-        let q_stretch_x_6_1 = q[5];
-        let u_stretch_x_6_1 = u[5];
-        let q_stretch_x_7_1 = q[6];
-        let u_stretch_x_7_1 = u[6];
-        let q_stretch_y_1_1 = q[7];
-        let q_stretch_y_1_2 = q[8];
-        let q_stretch_y_2_1 = q[9];
-        let q_stretch_y_2_2 = q[10];
-        let q_stretch_y_3_1 = q[11];
-        let q_stretch_y_3_2 = q[12];
-        let q_stretch_y_4_1 = q[13];
-        let q_stretch_y_4_2 = q[14];
-        let q_transverse_1_1 = q[15];
-        let u_transverse_1_1 = u[15];
-        let q_transverse_1_2 = q[16];
-        let q_transverse_2_1 = q[17];
-        let u_transverse_2_1 = u[17];
-        let q_transverse_2_2 = q[18];
-        let q_transverse_3_1 = q[19];
-        let u_transverse_3_1 = u[19];
-        let q_transverse_3_2 = q[20];
-        let q_transverse_4_1 = q[21];
-        let u_transverse_4_1 = u[21];
-        let q_transverse_4_2 = q[22];
-        let q_transverse_5_1 = q[23];
-        let u_transverse_5_1 = u[23];
-        let q_transverse_5_2 = q[24];
-        let q_transverse_6_1 = q[25];
-        let u_transverse_6_1 = u[25];
-        let q_transverse_6_2 = q[26];
-        let e0 = omega * omega;
-        out[0] = omega
-            * (omega * (0.8105694691387022f64 + q_stretch_x_1_1)
-                - 2.711447467147245f64 * u_transverse_1_1
-                - 0.7743816397383464f64 * u_transverse_2_1
-                - 0.16323916010378645f64 * u_transverse_3_1
-                - 0.11883696044568988f64 * u_transverse_4_1
-                - 0.05589832085435975f64 * u_transverse_5_1
-                - 0.04592011531486469f64 * u_transverse_6_1)
-            + omega_dot
-                * (-1.3557237335736225f64 * q_transverse_1_1
-                    - 0.3871908198691732f64 * q_transverse_2_1
-                    - 0.08161958005189322f64 * q_transverse_3_1
-                    - 0.05941848022284494f64 * q_transverse_4_1
-                    - 0.027949160427179875f64 * q_transverse_5_1
-                    - 0.022960057657432344f64 * q_transverse_6_1)
-            - 63266694.87877791f64 * q_stretch_x_1_1
-            + 53293871.00211929f64 * q_stretch_y_1_2
-            + 53293871.00211928f64 * q_stretch_y_2_2
-            + 17764623.667373106f64 * q_stretch_y_3_2
-            + 17764623.6673731f64 * q_stretch_y_4_2;
-        out[1] = omega
-            * (omega * (q_stretch_x_2_1 - 0.09006327434874482f64)
-                + 0.7843457487542081f64 * u_transverse_1_1
-                - 2.447670390331321f64 * u_transverse_2_1
-                - 1.1227904871189305f64 * u_transverse_3_1
-                - 0.18439635141292632f64 * u_transverse_4_1
-                - 0.2546477565763752f64 * u_transverse_5_1
-                - 0.09234484448354557f64 * u_transverse_6_1)
-            + omega_dot
-                * (0.3921728743771041f64 * q_transverse_1_1
-                    - 1.2238351951656605f64 * q_transverse_2_1
-                    - 0.5613952435594652f64 * q_transverse_3_1
-                    - 0.09219817570646316f64 * q_transverse_4_1
-                    - 0.1273238782881876f64 * q_transverse_5_1
-                    - 0.04617242224177279f64 * q_transverse_6_1)
-            - 569400253.9090015f64 * q_stretch_x_2_1
-            - 159881613.00635788f64 * q_stretch_y_1_2
-            + 53293871.00211932f64 * q_stretch_y_2_2
-            + 159881613.00635788f64 * q_stretch_y_3_2
-            + 31976322.601271562f64 * q_stretch_y_4_2;
-        out[2] = omega
-            * (omega * (0.032422778765548194f64 + q_stretch_x_3_1)
-                - 0.12085397236208097f64 * u_transverse_1_1
-                + 1.1277784838907032f64 * u_transverse_2_1
-                - 2.2537611832060045f64 * u_transverse_3_1
-                - 1.2044466796095723f64 * u_transverse_4_1
-                - 0.15443632472212837f64 * u_transverse_5_1
-                - 0.31976336513284215f64 * u_transverse_6_1)
-            + omega_dot
-                * (0.5638892419453516f64 * q_transverse_2_1
-                    - 0.06042698618104048f64 * q_transverse_1_1
-                    - 1.1268805916030022f64 * q_transverse_3_1
-                    - 0.6022233398047862f64 * q_transverse_4_1
-                    - 0.07721816236106419f64 * q_transverse_5_1
-                    - 0.15988168256642107f64 * q_transverse_6_1)
-            - 1581667371.9694486f64 * q_stretch_x_3_1
-            + 88823118.33686557f64 * q_stretch_y_1_2
-            - 266469355.01059648f64 * q_stretch_y_2_2
-            + 53293871.00211929f64 * q_stretch_y_3_2
-            + 266469355.01059648f64 * q_stretch_y_4_2;
-        out[3] = omega
-            * (omega * (q_stretch_x_4_1 - 0.016542234064055143f64)
-                + 0.11233551168373701f64 * u_transverse_1_1
-                - 0.1900529310125606f64 * u_transverse_2_1
-                + 1.2042068932027827f64 * u_transverse_3_1
-                - 2.1819282460094325f64 * u_transverse_4_1
-                - 1.2340615598664584f64 * u_transverse_5_1
-                - 0.12815612361132747f64 * u_transverse_6_1)
-            + omega_dot
-                * (0.056167755841868505f64 * q_transverse_1_1
-                    - 0.0950264655062803f64 * q_transverse_2_1
-                    + 0.6021034466013914f64 * q_transverse_3_1
-                    - 1.0909641230047162f64 * q_transverse_4_1
-                    - 0.6170307799332292f64 * q_transverse_5_1
-                    - 0.06407806180566374f64 * q_transverse_6_1)
-            - 3100068049.060119f64 * q_stretch_x_4_1
-            - 124352365.67161176f64 * q_stretch_y_1_2
-            + 74611419.402967f64 * q_stretch_y_2_2
-            - 373057097.0148351f64 * q_stretch_y_3_2
-            + 53293871.00211922f64 * q_stretch_y_4_2;
-        out[4] = omega
-            * (omega * (0.010007030483193785f64 + q_stretch_x_5_1)
-                - 0.0451576230816498f64 * u_transverse_1_1
-                + 0.2568766168645921f64 * u_transverse_2_1
-                - 0.15416916291032182f64 * u_transverse_3_1
-                + 1.2340721276823798f64 * u_transverse_4_1
-                - 2.1414695008217333f64 * u_transverse_5_1
-                - 1.248026941457817f64 * u_transverse_6_1)
-            + omega_dot
-                * (0.12843830843229606f64 * q_transverse_2_1
-                    - 0.0225788115408249f64 * q_transverse_1_1
-                    - 0.07708458145516091f64 * q_transverse_3_1
-                    + 0.6170360638411899f64 * q_transverse_4_1
-                    - 1.0707347504108666f64 * q_transverse_5_1
-                    - 0.6240134707289084f64 * q_transverse_6_1)
-            - 5124602285.18101f64 * q_stretch_x_5_1
-            + 95928967.80381474f64 * q_stretch_y_1_2
-            - 159881613.00635788f64 * q_stretch_y_2_2
-            + 68520691.288439f64 * q_stretch_y_3_2
-            - 479644839.0190735f64 * q_stretch_y_4_2;
-        out[5] = omega
-            * (omega * (q_stretch_x_6_1 - 0.006698921232551f64)
-                + 0.04234287252466408f64 * u_transverse_1_1
-                - 0.09444787295166049f64 * u_transverse_2_1
-                + 0.3196399443280741f64 * u_transverse_3_1
-                - 0.12816794872235904f64 * u_transverse_4_1
-                + 1.2480264865849882f64 * u_transverse_5_1
-                - 2.1157491160130384f64 * u_transverse_6_1)
-            + omega_dot
-                * (0.02117143626233204f64 * q_transverse_1_1
-                    - 0.047223936475830244f64 * q_transverse_2_1
-                    + 0.15981997216403704f64 * q_transverse_3_1
-                    - 0.06408397436117952f64 * q_transverse_4_1
-                    + 0.6240132432924941f64 * q_transverse_5_1
-                    - 1.0578745580065192f64 * q_transverse_6_1)
-            - 7655270080.3321295f64 * q_stretch_x_6_1
-            - 117246516.20466237f64 * q_stretch_y_1_2
-            + 83747511.57475883f64 * q_stretch_y_2_2
-            - 195410860.34110412f64 * q_stretch_y_3_2
-            + 65136953.44703461f64 * q_stretch_y_4_2;
-        out[6] = omega
-            * (omega * (0.004796269048158178f64 + q_stretch_x_7_1)
-                - 0.02310668233172978f64 * u_transverse_1_1
-                + 0.112735956554224f64 * u_transverse_2_1
-                - 0.09468506495596253f64 * u_transverse_3_1
-                + 0.35433247224687203f64 * u_transverse_4_1
-                - 0.10834059919831272f64 * u_transverse_5_1
-                + 1.2556776367992026f64 * u_transverse_6_1)
-            + omega_dot
-                * (0.056367978277112f64 * q_transverse_2_1
-                    - 0.01155334116586489f64 * q_transverse_1_1
-                    - 0.047342532477981265f64 * q_transverse_3_1
-                    + 0.17716623612343602f64 * q_transverse_4_1
-                    - 0.05417029959915636f64 * q_transverse_5_1
-                    + 0.6278388183996013f64 * q_transverse_6_1)
-            - 10692071434.51347f64 * q_stretch_x_7_1
-            + 98974331.86107849f64 * q_stretch_y_1_2
-            - 138564064.60551f64 * q_stretch_y_2_2
-            + 76980035.89195003f64 * q_stretch_y_3_2
-            - 230940107.67585042f64 * q_stretch_y_4_2;
-        out[7] = -22143343.20757227f64 * q_stretch_y_1_1;
-        out[8] = 53293871.00211927f64 * q_stretch_x_1_1
-            - 159881613.00635782f64 * q_stretch_x_2_1
-            + 88823118.33686553f64 * q_stretch_x_3_1
-            - 124352365.67161171f64 * q_stretch_x_4_1
-            + 95928967.80381472f64 * q_stretch_x_5_1
-            - 117246516.20466232f64 * q_stretch_x_6_1
-            + 98974331.86107847f64 * q_stretch_x_7_1
-            - 1252912573.976803f64 * q_stretch_y_1_2;
-        out[9] = -199290088.8681505f64 * q_stretch_y_2_1;
-        out[10] = 53293871.00211928f64 * q_stretch_x_1_1
-            + 53293871.00211931f64 * q_stretch_x_2_1
-            - 266469355.01059645f64 * q_stretch_x_3_1
-            + 74611419.40296699f64 * q_stretch_x_4_1
-            - 159881613.00635788f64 * q_stretch_x_5_1
-            + 83747511.57475881f64 * q_stretch_x_6_1
-            - 138564064.60551f64 * q_stretch_x_7_1
-            - 1430059319.637381f64 * q_stretch_y_2_2;
-        out[11] = -553583580.189307f64 * q_stretch_y_3_1;
-        out[12] = 17764623.667373106f64 * q_stretch_x_1_1
-            + 159881613.00635785f64 * q_stretch_x_2_1
-            + 53293871.00211928f64 * q_stretch_x_3_1
-            - 373057097.014835f64 * q_stretch_x_4_1
-            + 68520691.288439f64 * q_stretch_x_5_1
-            - 195410860.3411041f64 * q_stretch_x_6_1
-            + 76980035.89195003f64 * q_stretch_x_7_1
-            - 1784352810.9585373f64 * q_stretch_y_3_2;
-        out[13] = -1085023817.1710417f64 * q_stretch_y_4_1;
-        out[14] = 17764623.6673731f64 * q_stretch_x_1_1
-            + 31976322.601271555f64 * q_stretch_x_2_1
-            + 266469355.01059645f64 * q_stretch_x_3_1
-            + 53293871.002119206f64 * q_stretch_x_4_1
-            - 479644839.0190735f64 * q_stretch_x_5_1
-            + 65136953.4470346f64 * q_stretch_x_6_1
-            - 230940107.67585042f64 * q_stretch_x_7_1
-            - 2315793047.9402723f64 * q_stretch_y_4_2;
-        out[15] = omega
-            * (omega
-                * (0.6858552834474282f64 * q_transverse_2_1
-                    - 0.19333637410825627f64 * q_transverse_1_1
-                    + 0.7923792203095807f64 * q_transverse_3_1
-                    + 0.5464132735038295f64 * q_transverse_4_1
-                    + 0.4540754427034054f64 * q_transverse_5_1
-                    + 0.37238618530375034f64 * q_transverse_6_1)
-                + 1.3557237335736225f64 * u_stretch_x_1_1
-                - 0.39217287437710396f64 * u_stretch_x_2_1
-                + 0.06042698618104047f64 * u_stretch_x_3_1
-                - 0.05616775584186849f64 * u_stretch_x_4_1
-                + 0.0225788115408249f64 * u_stretch_x_5_1
-                - 0.021171436262332036f64 * u_stretch_x_6_1
-                + 0.01155334116586489f64 * u_stretch_x_7_1)
-            + omega_dot
-                * (0.5688257437099107f64 + 0.6778618667868113f64 * q_stretch_x_1_1
-                    - 0.19608643718855198f64 * q_stretch_x_2_1
-                    + 0.030213493090520235f64 * q_stretch_x_3_1
-                    - 0.028083877920934246f64 * q_stretch_x_4_1
-                    + 0.01128940577041245f64 * q_stretch_x_5_1
-                    - 0.010585718131166018f64 * q_stretch_x_6_1
-                    + 0.005776670582932445f64 * q_stretch_x_7_1)
-            - 165.09566464110827f64 * q_transverse_1_1;
-        out[16] = e0
-            * (0.6858552834474282f64 * q_transverse_2_2
-                - 0.19333637410825624f64 * q_transverse_1_2
-                + 0.7923792203095807f64 * q_transverse_3_2
-                + 0.5464132735038295f64 * q_transverse_4_2
-                + 0.4540754427034054f64 * q_transverse_5_2
-                + 0.37238618530375034f64 * q_transverse_6_2)
-            - 4336.17877114758f64 * q_transverse_1_2
-            + 6622.964985594088f64 * q_transverse_2_2
-            - 3537.257488446957f64 * q_transverse_3_2
-            + 5917.143452260379f64 * q_transverse_4_2
-            - 4121.006562316075f64 * q_transverse_5_2
-            + 5605.752923194905f64 * q_transverse_6_2;
-        out[17] = omega
-            * (omega
-                * (0.6858552834474281f64 * q_transverse_1_1
-                    - 5.478224864076082f64 * q_transverse_2_1
-                    - 0.169407884761522f64 * q_transverse_3_1
-                    + 2.91185111161767f64 * q_transverse_4_1
-                    + 1.8891667155708443f64 * q_transverse_5_1
-                    + 1.9430062339651644f64 * q_transverse_6_1)
-                + 0.38719081986917314f64 * u_stretch_x_1_1
-                + 1.22383519516566f64 * u_stretch_x_2_1
-                - 0.5638892419453513f64 * u_stretch_x_3_1
-                + 0.09502646550628026f64 * u_stretch_x_4_1
-                - 0.12843830843229603f64 * u_stretch_x_5_1
-                + 0.047223936475830224f64 * u_stretch_x_6_1
-                - 0.056367978277111985f64 * u_stretch_x_7_1)
-            + omega_dot
-                * (0.09076678688638655f64 + 0.19359540993458657f64 * q_stretch_x_1_1
-                    + 0.61191759758283f64 * q_stretch_x_2_1
-                    - 0.28194462097267564f64 * q_stretch_x_3_1
-                    + 0.04751323275314013f64 * q_stretch_x_4_1
-                    - 0.06421915421614802f64 * q_stretch_x_5_1
-                    + 0.023611968237915112f64 * q_stretch_x_6_1
-                    - 0.028183989138555993f64 * q_stretch_x_7_1)
-            - 6483.958580573865f64 * q_transverse_2_1;
-        out[18] = e0
-            * (0.6858552834474281f64 * q_transverse_1_2
-                - 5.47822486407608f64 * q_transverse_2_2
-                - 0.169407884761522f64 * q_transverse_3_2
-                + 2.91185111161767f64 * q_transverse_4_2
-                + 1.889166715570844f64 * q_transverse_5_2
-                + 1.9430062339651644f64 * q_transverse_6_2)
-            + 6622.964985594086f64 * q_transverse_1_2
-            - 35576.49616977677f64 * q_transverse_2_2
-            + 20059.8860357959f64 * q_transverse_3_2
-            - 12189.397401192635f64 * q_transverse_4_2
-            + 20497.01736101524f64 * q_transverse_5_2
-            - 13586.751055601824f64 * q_transverse_6_2;
-        out[19] = omega
-            * (omega
-                * (0.7923792203095807f64 * q_transverse_1_1
-                    - 0.16940788476152202f64 * q_transverse_2_1
-                    - 16.859519879860976f64 * q_transverse_3_1
-                    - 3.2742720640213063f64 * q_transverse_4_1
-                    + 6.154416586244766f64 * q_transverse_5_1
-                    + 3.3257658662857756f64 * q_transverse_6_1)
-                + 0.08161958005189322f64 * u_stretch_x_1_1
-                + 0.5613952435594651f64 * u_stretch_x_2_1
-                + 1.126880591603002f64 * u_stretch_x_3_1
-                - 0.6021034466013913f64 * u_stretch_x_4_1
-                + 0.07708458145516091f64 * u_stretch_x_5_1
-                - 0.15981997216403698f64 * u_stretch_x_6_1
-                + 0.047342532477981265f64 * u_stretch_x_7_1)
-            + omega_dot
-                * (0.032416374369744545f64 + 0.04080979002594661f64 * q_stretch_x_1_1
-                    + 0.28069762177973256f64 * q_stretch_x_2_1
-                    + 0.563440295801501f64 * q_stretch_x_3_1
-                    - 0.30105172330069563f64 * q_stretch_x_4_1
-                    + 0.038542290727580454f64 * q_stretch_x_5_1
-                    - 0.07990998608201849f64 * q_stretch_x_6_1
-                    + 0.023671266238990633f64 * q_stretch_x_7_1)
-            - 50835.286677236276f64 * q_transverse_3_1;
-        out[20] = e0
-            * (0.7923792203095807f64 * q_transverse_1_2
-                - 0.16940788476152202f64 * q_transverse_2_2
-                - 16.859519879860976f64 * q_transverse_3_2
-                - 3.2742720640213068f64 * q_transverse_4_2
-                + 6.154416586244767f64 * q_transverse_5_2
-                + 3.325765866285776f64 * q_transverse_6_2)
-            - 3537.257488446957f64 * q_transverse_1_2
-            + 20059.886035795902f64 * q_transverse_2_2
-            - 120206.0861151944f64 * q_transverse_3_2
-            + 31992.036864297595f64 * q_transverse_4_2
-            - 18094.12623377009f64 * q_transverse_5_2
-            + 33972.158268548366f64 * q_transverse_6_2;
-        out[21] = omega
-            * (omega
-                * (0.5464132735038292f64 * q_transverse_1_1
-                    + 2.9118511116176697f64 * q_transverse_2_1
-                    - 3.274272064021305f64 * q_transverse_3_1
-                    - 35.05538832891043f64 * q_transverse_4_1
-                    - 8.570157371685706f64 * q_transverse_5_1
-                    + 9.84087596186279f64 * q_transverse_6_1)
-                + 0.05941848022284491f64 * u_stretch_x_1_1
-                + 0.0921981757064631f64 * u_stretch_x_2_1
-                + 0.6022233398047858f64 * u_stretch_x_3_1
-                + 1.0909641230047156f64 * u_stretch_x_4_1
-                - 0.6170360638411897f64 * u_stretch_x_5_1
-                + 0.06408397436117948f64 * u_stretch_x_6_1
-                - 0.17716623612343593f64 * u_stretch_x_7_1)
-            + omega_dot
-                * (0.01654233502085051f64 + 0.029709240111422456f64 * q_stretch_x_1_1
-                    + 0.04609908785323155f64 * q_stretch_x_2_1
-                    + 0.3011116699023929f64 * q_stretch_x_3_1
-                    + 0.5454820615023578f64 * q_stretch_x_4_1
-                    - 0.30851803192059485f64 * q_stretch_x_5_1
-                    + 0.03204198718058974f64 * q_stretch_x_6_1
-                    - 0.08858311806171797f64 * q_stretch_x_7_1)
-            - 195209.3123012658f64 * q_transverse_4_1;
-        out[22] = e0
-            * (0.5464132735038293f64 * q_transverse_1_2
-                + 2.9118511116176693f64 * q_transverse_2_2
-                - 3.2742720640213054f64 * q_transverse_3_2
-                - 35.05538832891043f64 * q_transverse_4_2
-                - 8.570157371685706f64 * q_transverse_5_2
-                + 9.84087596186279f64 * q_transverse_6_2)
-            + 5917.143452260376f64 * q_transverse_1_2
-            - 12189.397401192631f64 * q_transverse_2_2
-            + 31992.03686429758f64 * q_transverse_3_2
-            - 323454.5612560279f64 * q_transverse_4_2
-            + 43722.75454123889f64 * q_transverse_5_2
-            - 24123.523338406707f64 * q_transverse_6_2;
-        out[23] = omega
-            * (omega
-                * (0.45407544270340533f64 * q_transverse_1_1
-                    + 1.8891667155708443f64 * q_transverse_2_1
-                    + 6.154416586244765f64 * q_transverse_3_1
-                    - 8.570157371685708f64 * q_transverse_4_1
-                    - 59.801076242494446f64 * q_transverse_5_1
-                    - 15.92021247648993f64 * q_transverse_6_1)
-                + 0.02794916042717987f64 * u_stretch_x_1_1
-                + 0.12732387828818753f64 * u_stretch_x_2_1
-                + 0.07721816236106414f64 * u_stretch_x_3_1
-                + 0.6170307799332289f64 * u_stretch_x_4_1
-                + 1.0707347504108664f64 * u_stretch_x_5_1
-                - 0.6240132432924939f64 * u_stretch_x_6_1
-                + 0.05417029959915635f64 * u_stretch_x_7_1)
-            + omega_dot
-                * (0.010007028430574027f64 + 0.013974580213589934f64 * q_stretch_x_1_1
-                    + 0.06366193914409377f64 * q_stretch_x_2_1
-                    + 0.03860908118053207f64 * q_stretch_x_3_1
-                    + 0.30851538996661443f64 * q_stretch_x_4_1
-                    + 0.5353673752054332f64 * q_stretch_x_5_1
-                    - 0.31200662164624693f64 * q_stretch_x_6_1
-                    + 0.027085149799578174f64 * q_stretch_x_7_1)
-            - 533437.9243924875f64 * q_transverse_5_1;
-        out[24] = e0
-            * (0.4540754427034053f64 * q_transverse_1_2
-                + 1.889166715570844f64 * q_transverse_2_2
-                + 6.154416586244766f64 * q_transverse_3_2
-                - 8.570157371685708f64 * q_transverse_4_2
-                - 59.801076242494446f64 * q_transverse_5_2
-                - 15.92021247648993f64 * q_transverse_6_2)
-            - 4121.006562316074f64 * q_transverse_1_2
-            + 20497.01736101524f64 * q_transverse_2_2
-            - 18094.126233770086f64 * q_transverse_3_2
-            + 43722.7545412389f64 * q_transverse_4_2
-            - 738172.8890704039f64 * q_transverse_5_2
-            + 55270.93617946313f64 * q_transverse_6_2;
-        out[25] = omega
-            * (omega
-                * (0.37238618530375034f64 * q_transverse_1_1
-                    + 1.9430062339651648f64 * q_transverse_2_1
-                    + 3.3257658662857756f64 * q_transverse_3_1
-                    + 9.840875961862796f64 * q_transverse_4_1
-                    - 15.920212476489931f64 * q_transverse_5_1
-                    - 91.12914248601689f64 * q_transverse_6_1)
-                + 0.022960057657432344f64 * u_stretch_x_1_1
-                + 0.04617242224177278f64 * u_stretch_x_2_1
-                + 0.15988168256642105f64 * u_stretch_x_3_1
-                + 0.06407806180566372f64 * u_stretch_x_4_1
-                + 0.6240134707289084f64 * u_stretch_x_5_1
-                + 1.057874558006519f64 * u_stretch_x_6_1
-                - 0.6278388183996013f64 * u_stretch_x_7_1)
-            + omega_dot
-                * (0.006698921281133786f64 + 0.011480028828716172f64 * q_stretch_x_1_1
-                    + 0.02308621112088639f64 * q_stretch_x_2_1
-                    + 0.07994084128321052f64 * q_stretch_x_3_1
-                    + 0.03203903090283186f64 * q_stretch_x_4_1
-                    + 0.3120067353644542f64 * q_stretch_x_5_1
-                    + 0.5289372790032595f64 * q_stretch_x_6_1
-                    - 0.31391940919980066f64 * q_stretch_x_7_1)
-            - 1190376.6702914431f64 * q_transverse_6_1;
-        out[26] = e0
-            * (0.37238618530375034f64 * q_transverse_1_2
-                + 1.9430062339651648f64 * q_transverse_2_2
-                + 3.325765866285776f64 * q_transverse_3_2
-                + 9.840875961862796f64 * q_transverse_4_2
-                - 15.920212476489933f64 * q_transverse_5_2
-                - 91.12914248601687f64 * q_transverse_6_2)
-            + 5605.752923194905f64 * q_transverse_1_2
-            - 13586.751055601828f64 * q_transverse_2_2
-            + 33972.158268548366f64 * q_transverse_3_2
-            - 24123.523338406714f64 * q_transverse_4_2
-            + 55270.93617946315f64 * q_transverse_5_2
-            - 1489324.3148127892f64 * q_transverse_6_2;
     }
     fn evaluate_all(
         &self,
-        t: f64,
+        hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
         m: &mut [f64],
@@ -6283,7 +5430,8 @@ impl kanegen_runtime::Model for Model {
         let f = &mut f[..27];
         let dq = &mut dq[..729];
         let du = &mut du[..729];
-        let (omega, omega_dot) = spin_law(t);
+        let omega = hub.omega;
+        let omega_dot = hub.omega_dot;
         let q_stretch_x_1_1 = q[0];
         let u_stretch_x_1_1 = u[0];
         let q_stretch_x_2_1 = q[1];
@@ -7100,31 +6248,479 @@ impl kanegen_runtime::Model for Model {
         du[680] = -3.96702959252445f64 * omega;
         du[681] = 2.354395568998507f64 * omega;
     }
-    fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
-        let (omega, _) = spin_law(t);
+    fn outputs(
+        &self,
+        hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+    ) -> kanegen_runtime::Outputs {
         kanegen_runtime::fields::outputs(
             &OUTPUT_TABLES,
-            omega,
-            spin_angle(t),
+            hub.omega,
+            hub.theta,
             &q[..27],
             &u[..27],
         )
     }
-    fn outputs_at_spin(
+    fn capabilities(&self) -> kanegen_runtime::Capabilities<'_> {
+        kanegen_runtime::Capabilities {
+            spin_matrices: Some(&SPIN_MATRICES),
+            acceleration: Some(self),
+            ..kanegen_runtime::Capabilities::default()
+        }
+    }
+}
+impl kanegen_runtime::Acceleration for Model {
+    fn acceleration(
         &self,
-        spin: (f64, f64),
-        theta: f64,
+        hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
-    ) -> Option<kanegen_runtime::Outputs> {
-        Some(
-            kanegen_runtime::fields::outputs(
-                &OUTPUT_TABLES,
-                spin.0,
-                theta,
-                &q[..27],
-                &u[..27],
-            ),
-        )
+        out: &mut [f64],
+    ) {
+        let q = &q[..27];
+        let u = &u[..27];
+        let out = &mut out[..27];
+        let omega = hub.omega;
+        let omega_dot = hub.omega_dot;
+        let q_stretch_x_1_1 = q[0];
+        let u_stretch_x_1_1 = u[0];
+        let q_stretch_x_2_1 = q[1];
+        let u_stretch_x_2_1 = u[1];
+        let q_stretch_x_3_1 = q[2];
+        let u_stretch_x_3_1 = u[2];
+        let q_stretch_x_4_1 = q[3];
+        let u_stretch_x_4_1 = u[3];
+        let q_stretch_x_5_1 = q[4];
+        let u_stretch_x_5_1 = u[4];
+        let q_stretch_x_6_1 = q[5];
+        let u_stretch_x_6_1 = u[5];
+        let q_stretch_x_7_1 = q[6];
+        let u_stretch_x_7_1 = u[6];
+        let q_stretch_y_1_1 = q[7];
+        let q_stretch_y_1_2 = q[8];
+        let q_stretch_y_2_1 = q[9];
+        let q_stretch_y_2_2 = q[10];
+        let q_stretch_y_3_1 = q[11];
+        let q_stretch_y_3_2 = q[12];
+        let q_stretch_y_4_1 = q[13];
+        let q_stretch_y_4_2 = q[14];
+        let q_transverse_1_1 = q[15];
+        let u_transverse_1_1 = u[15];
+        let q_transverse_1_2 = q[16];
+        let q_transverse_2_1 = q[17];
+        let u_transverse_2_1 = u[17];
+        let q_transverse_2_2 = q[18];
+        let q_transverse_3_1 = q[19];
+        let u_transverse_3_1 = u[19];
+        let q_transverse_3_2 = q[20];
+        let q_transverse_4_1 = q[21];
+        let u_transverse_4_1 = u[21];
+        let q_transverse_4_2 = q[22];
+        let q_transverse_5_1 = q[23];
+        let u_transverse_5_1 = u[23];
+        let q_transverse_5_2 = q[24];
+        let q_transverse_6_1 = q[25];
+        let u_transverse_6_1 = u[25];
+        let q_transverse_6_2 = q[26];
+        let e0 = omega * omega;
+        out[0] = omega
+            * (omega * (0.8105694691387022f64 + q_stretch_x_1_1)
+                - 2.711447467147245f64 * u_transverse_1_1
+                - 0.7743816397383464f64 * u_transverse_2_1
+                - 0.16323916010378645f64 * u_transverse_3_1
+                - 0.11883696044568988f64 * u_transverse_4_1
+                - 0.05589832085435975f64 * u_transverse_5_1
+                - 0.04592011531486469f64 * u_transverse_6_1)
+            + omega_dot
+                * (-1.3557237335736225f64 * q_transverse_1_1
+                    - 0.3871908198691732f64 * q_transverse_2_1
+                    - 0.08161958005189322f64 * q_transverse_3_1
+                    - 0.05941848022284494f64 * q_transverse_4_1
+                    - 0.027949160427179875f64 * q_transverse_5_1
+                    - 0.022960057657432344f64 * q_transverse_6_1)
+            - 63266694.87877791f64 * q_stretch_x_1_1
+            + 53293871.00211929f64 * q_stretch_y_1_2
+            + 53293871.00211928f64 * q_stretch_y_2_2
+            + 17764623.667373106f64 * q_stretch_y_3_2
+            + 17764623.6673731f64 * q_stretch_y_4_2;
+        out[1] = omega
+            * (omega * (q_stretch_x_2_1 - 0.09006327434874482f64)
+                + 0.7843457487542081f64 * u_transverse_1_1
+                - 2.447670390331321f64 * u_transverse_2_1
+                - 1.1227904871189305f64 * u_transverse_3_1
+                - 0.18439635141292632f64 * u_transverse_4_1
+                - 0.2546477565763752f64 * u_transverse_5_1
+                - 0.09234484448354557f64 * u_transverse_6_1)
+            + omega_dot
+                * (0.3921728743771041f64 * q_transverse_1_1
+                    - 1.2238351951656605f64 * q_transverse_2_1
+                    - 0.5613952435594652f64 * q_transverse_3_1
+                    - 0.09219817570646316f64 * q_transverse_4_1
+                    - 0.1273238782881876f64 * q_transverse_5_1
+                    - 0.04617242224177279f64 * q_transverse_6_1)
+            - 569400253.9090015f64 * q_stretch_x_2_1
+            - 159881613.00635788f64 * q_stretch_y_1_2
+            + 53293871.00211932f64 * q_stretch_y_2_2
+            + 159881613.00635788f64 * q_stretch_y_3_2
+            + 31976322.601271562f64 * q_stretch_y_4_2;
+        out[2] = omega
+            * (omega * (0.032422778765548194f64 + q_stretch_x_3_1)
+                - 0.12085397236208097f64 * u_transverse_1_1
+                + 1.1277784838907032f64 * u_transverse_2_1
+                - 2.2537611832060045f64 * u_transverse_3_1
+                - 1.2044466796095723f64 * u_transverse_4_1
+                - 0.15443632472212837f64 * u_transverse_5_1
+                - 0.31976336513284215f64 * u_transverse_6_1)
+            + omega_dot
+                * (0.5638892419453516f64 * q_transverse_2_1
+                    - 0.06042698618104048f64 * q_transverse_1_1
+                    - 1.1268805916030022f64 * q_transverse_3_1
+                    - 0.6022233398047862f64 * q_transverse_4_1
+                    - 0.07721816236106419f64 * q_transverse_5_1
+                    - 0.15988168256642107f64 * q_transverse_6_1)
+            - 1581667371.9694486f64 * q_stretch_x_3_1
+            + 88823118.33686557f64 * q_stretch_y_1_2
+            - 266469355.01059648f64 * q_stretch_y_2_2
+            + 53293871.00211929f64 * q_stretch_y_3_2
+            + 266469355.01059648f64 * q_stretch_y_4_2;
+        out[3] = omega
+            * (omega * (q_stretch_x_4_1 - 0.016542234064055143f64)
+                + 0.11233551168373701f64 * u_transverse_1_1
+                - 0.1900529310125606f64 * u_transverse_2_1
+                + 1.2042068932027827f64 * u_transverse_3_1
+                - 2.1819282460094325f64 * u_transverse_4_1
+                - 1.2340615598664584f64 * u_transverse_5_1
+                - 0.12815612361132747f64 * u_transverse_6_1)
+            + omega_dot
+                * (0.056167755841868505f64 * q_transverse_1_1
+                    - 0.0950264655062803f64 * q_transverse_2_1
+                    + 0.6021034466013914f64 * q_transverse_3_1
+                    - 1.0909641230047162f64 * q_transverse_4_1
+                    - 0.6170307799332292f64 * q_transverse_5_1
+                    - 0.06407806180566374f64 * q_transverse_6_1)
+            - 3100068049.060119f64 * q_stretch_x_4_1
+            - 124352365.67161176f64 * q_stretch_y_1_2
+            + 74611419.402967f64 * q_stretch_y_2_2
+            - 373057097.0148351f64 * q_stretch_y_3_2
+            + 53293871.00211922f64 * q_stretch_y_4_2;
+        out[4] = omega
+            * (omega * (0.010007030483193785f64 + q_stretch_x_5_1)
+                - 0.0451576230816498f64 * u_transverse_1_1
+                + 0.2568766168645921f64 * u_transverse_2_1
+                - 0.15416916291032182f64 * u_transverse_3_1
+                + 1.2340721276823798f64 * u_transverse_4_1
+                - 2.1414695008217333f64 * u_transverse_5_1
+                - 1.248026941457817f64 * u_transverse_6_1)
+            + omega_dot
+                * (0.12843830843229606f64 * q_transverse_2_1
+                    - 0.0225788115408249f64 * q_transverse_1_1
+                    - 0.07708458145516091f64 * q_transverse_3_1
+                    + 0.6170360638411899f64 * q_transverse_4_1
+                    - 1.0707347504108666f64 * q_transverse_5_1
+                    - 0.6240134707289084f64 * q_transverse_6_1)
+            - 5124602285.18101f64 * q_stretch_x_5_1
+            + 95928967.80381474f64 * q_stretch_y_1_2
+            - 159881613.00635788f64 * q_stretch_y_2_2
+            + 68520691.288439f64 * q_stretch_y_3_2
+            - 479644839.0190735f64 * q_stretch_y_4_2;
+        out[5] = omega
+            * (omega * (q_stretch_x_6_1 - 0.006698921232551f64)
+                + 0.04234287252466408f64 * u_transverse_1_1
+                - 0.09444787295166049f64 * u_transverse_2_1
+                + 0.3196399443280741f64 * u_transverse_3_1
+                - 0.12816794872235904f64 * u_transverse_4_1
+                + 1.2480264865849882f64 * u_transverse_5_1
+                - 2.1157491160130384f64 * u_transverse_6_1)
+            + omega_dot
+                * (0.02117143626233204f64 * q_transverse_1_1
+                    - 0.047223936475830244f64 * q_transverse_2_1
+                    + 0.15981997216403704f64 * q_transverse_3_1
+                    - 0.06408397436117952f64 * q_transverse_4_1
+                    + 0.6240132432924941f64 * q_transverse_5_1
+                    - 1.0578745580065192f64 * q_transverse_6_1)
+            - 7655270080.3321295f64 * q_stretch_x_6_1
+            - 117246516.20466237f64 * q_stretch_y_1_2
+            + 83747511.57475883f64 * q_stretch_y_2_2
+            - 195410860.34110412f64 * q_stretch_y_3_2
+            + 65136953.44703461f64 * q_stretch_y_4_2;
+        out[6] = omega
+            * (omega * (0.004796269048158178f64 + q_stretch_x_7_1)
+                - 0.02310668233172978f64 * u_transverse_1_1
+                + 0.112735956554224f64 * u_transverse_2_1
+                - 0.09468506495596253f64 * u_transverse_3_1
+                + 0.35433247224687203f64 * u_transverse_4_1
+                - 0.10834059919831272f64 * u_transverse_5_1
+                + 1.2556776367992026f64 * u_transverse_6_1)
+            + omega_dot
+                * (0.056367978277112f64 * q_transverse_2_1
+                    - 0.01155334116586489f64 * q_transverse_1_1
+                    - 0.047342532477981265f64 * q_transverse_3_1
+                    + 0.17716623612343602f64 * q_transverse_4_1
+                    - 0.05417029959915636f64 * q_transverse_5_1
+                    + 0.6278388183996013f64 * q_transverse_6_1)
+            - 10692071434.51347f64 * q_stretch_x_7_1
+            + 98974331.86107849f64 * q_stretch_y_1_2
+            - 138564064.60551f64 * q_stretch_y_2_2
+            + 76980035.89195003f64 * q_stretch_y_3_2
+            - 230940107.67585042f64 * q_stretch_y_4_2;
+        out[7] = -22143343.20757227f64 * q_stretch_y_1_1;
+        out[8] = 53293871.00211927f64 * q_stretch_x_1_1
+            - 159881613.00635782f64 * q_stretch_x_2_1
+            + 88823118.33686553f64 * q_stretch_x_3_1
+            - 124352365.67161171f64 * q_stretch_x_4_1
+            + 95928967.80381472f64 * q_stretch_x_5_1
+            - 117246516.20466232f64 * q_stretch_x_6_1
+            + 98974331.86107847f64 * q_stretch_x_7_1
+            - 1252912573.976803f64 * q_stretch_y_1_2;
+        out[9] = -199290088.8681505f64 * q_stretch_y_2_1;
+        out[10] = 53293871.00211928f64 * q_stretch_x_1_1
+            + 53293871.00211931f64 * q_stretch_x_2_1
+            - 266469355.01059645f64 * q_stretch_x_3_1
+            + 74611419.40296699f64 * q_stretch_x_4_1
+            - 159881613.00635788f64 * q_stretch_x_5_1
+            + 83747511.57475881f64 * q_stretch_x_6_1
+            - 138564064.60551f64 * q_stretch_x_7_1
+            - 1430059319.637381f64 * q_stretch_y_2_2;
+        out[11] = -553583580.189307f64 * q_stretch_y_3_1;
+        out[12] = 17764623.667373106f64 * q_stretch_x_1_1
+            + 159881613.00635785f64 * q_stretch_x_2_1
+            + 53293871.00211928f64 * q_stretch_x_3_1
+            - 373057097.014835f64 * q_stretch_x_4_1
+            + 68520691.288439f64 * q_stretch_x_5_1
+            - 195410860.3411041f64 * q_stretch_x_6_1
+            + 76980035.89195003f64 * q_stretch_x_7_1
+            - 1784352810.9585373f64 * q_stretch_y_3_2;
+        out[13] = -1085023817.1710417f64 * q_stretch_y_4_1;
+        out[14] = 17764623.6673731f64 * q_stretch_x_1_1
+            + 31976322.601271555f64 * q_stretch_x_2_1
+            + 266469355.01059645f64 * q_stretch_x_3_1
+            + 53293871.002119206f64 * q_stretch_x_4_1
+            - 479644839.0190735f64 * q_stretch_x_5_1
+            + 65136953.4470346f64 * q_stretch_x_6_1
+            - 230940107.67585042f64 * q_stretch_x_7_1
+            - 2315793047.9402723f64 * q_stretch_y_4_2;
+        out[15] = omega
+            * (omega
+                * (0.6858552834474282f64 * q_transverse_2_1
+                    - 0.19333637410825627f64 * q_transverse_1_1
+                    + 0.7923792203095807f64 * q_transverse_3_1
+                    + 0.5464132735038295f64 * q_transverse_4_1
+                    + 0.4540754427034054f64 * q_transverse_5_1
+                    + 0.37238618530375034f64 * q_transverse_6_1)
+                + 1.3557237335736225f64 * u_stretch_x_1_1
+                - 0.39217287437710396f64 * u_stretch_x_2_1
+                + 0.06042698618104047f64 * u_stretch_x_3_1
+                - 0.05616775584186849f64 * u_stretch_x_4_1
+                + 0.0225788115408249f64 * u_stretch_x_5_1
+                - 0.021171436262332036f64 * u_stretch_x_6_1
+                + 0.01155334116586489f64 * u_stretch_x_7_1)
+            + omega_dot
+                * (0.5688257437099107f64 + 0.6778618667868113f64 * q_stretch_x_1_1
+                    - 0.19608643718855198f64 * q_stretch_x_2_1
+                    + 0.030213493090520235f64 * q_stretch_x_3_1
+                    - 0.028083877920934246f64 * q_stretch_x_4_1
+                    + 0.01128940577041245f64 * q_stretch_x_5_1
+                    - 0.010585718131166018f64 * q_stretch_x_6_1
+                    + 0.005776670582932445f64 * q_stretch_x_7_1)
+            - 165.09566464110827f64 * q_transverse_1_1;
+        out[16] = e0
+            * (0.6858552834474282f64 * q_transverse_2_2
+                - 0.19333637410825624f64 * q_transverse_1_2
+                + 0.7923792203095807f64 * q_transverse_3_2
+                + 0.5464132735038295f64 * q_transverse_4_2
+                + 0.4540754427034054f64 * q_transverse_5_2
+                + 0.37238618530375034f64 * q_transverse_6_2)
+            - 4336.17877114758f64 * q_transverse_1_2
+            + 6622.964985594088f64 * q_transverse_2_2
+            - 3537.257488446957f64 * q_transverse_3_2
+            + 5917.143452260379f64 * q_transverse_4_2
+            - 4121.006562316075f64 * q_transverse_5_2
+            + 5605.752923194905f64 * q_transverse_6_2;
+        out[17] = omega
+            * (omega
+                * (0.6858552834474281f64 * q_transverse_1_1
+                    - 5.478224864076082f64 * q_transverse_2_1
+                    - 0.169407884761522f64 * q_transverse_3_1
+                    + 2.91185111161767f64 * q_transverse_4_1
+                    + 1.8891667155708443f64 * q_transverse_5_1
+                    + 1.9430062339651644f64 * q_transverse_6_1)
+                + 0.38719081986917314f64 * u_stretch_x_1_1
+                + 1.22383519516566f64 * u_stretch_x_2_1
+                - 0.5638892419453513f64 * u_stretch_x_3_1
+                + 0.09502646550628026f64 * u_stretch_x_4_1
+                - 0.12843830843229603f64 * u_stretch_x_5_1
+                + 0.047223936475830224f64 * u_stretch_x_6_1
+                - 0.056367978277111985f64 * u_stretch_x_7_1)
+            + omega_dot
+                * (0.09076678688638655f64 + 0.19359540993458657f64 * q_stretch_x_1_1
+                    + 0.61191759758283f64 * q_stretch_x_2_1
+                    - 0.28194462097267564f64 * q_stretch_x_3_1
+                    + 0.04751323275314013f64 * q_stretch_x_4_1
+                    - 0.06421915421614802f64 * q_stretch_x_5_1
+                    + 0.023611968237915112f64 * q_stretch_x_6_1
+                    - 0.028183989138555993f64 * q_stretch_x_7_1)
+            - 6483.958580573865f64 * q_transverse_2_1;
+        out[18] = e0
+            * (0.6858552834474281f64 * q_transverse_1_2
+                - 5.47822486407608f64 * q_transverse_2_2
+                - 0.169407884761522f64 * q_transverse_3_2
+                + 2.91185111161767f64 * q_transverse_4_2
+                + 1.889166715570844f64 * q_transverse_5_2
+                + 1.9430062339651644f64 * q_transverse_6_2)
+            + 6622.964985594086f64 * q_transverse_1_2
+            - 35576.49616977677f64 * q_transverse_2_2
+            + 20059.8860357959f64 * q_transverse_3_2
+            - 12189.397401192635f64 * q_transverse_4_2
+            + 20497.01736101524f64 * q_transverse_5_2
+            - 13586.751055601824f64 * q_transverse_6_2;
+        out[19] = omega
+            * (omega
+                * (0.7923792203095807f64 * q_transverse_1_1
+                    - 0.16940788476152202f64 * q_transverse_2_1
+                    - 16.859519879860976f64 * q_transverse_3_1
+                    - 3.2742720640213063f64 * q_transverse_4_1
+                    + 6.154416586244766f64 * q_transverse_5_1
+                    + 3.3257658662857756f64 * q_transverse_6_1)
+                + 0.08161958005189322f64 * u_stretch_x_1_1
+                + 0.5613952435594651f64 * u_stretch_x_2_1
+                + 1.126880591603002f64 * u_stretch_x_3_1
+                - 0.6021034466013913f64 * u_stretch_x_4_1
+                + 0.07708458145516091f64 * u_stretch_x_5_1
+                - 0.15981997216403698f64 * u_stretch_x_6_1
+                + 0.047342532477981265f64 * u_stretch_x_7_1)
+            + omega_dot
+                * (0.032416374369744545f64 + 0.04080979002594661f64 * q_stretch_x_1_1
+                    + 0.28069762177973256f64 * q_stretch_x_2_1
+                    + 0.563440295801501f64 * q_stretch_x_3_1
+                    - 0.30105172330069563f64 * q_stretch_x_4_1
+                    + 0.038542290727580454f64 * q_stretch_x_5_1
+                    - 0.07990998608201849f64 * q_stretch_x_6_1
+                    + 0.023671266238990633f64 * q_stretch_x_7_1)
+            - 50835.286677236276f64 * q_transverse_3_1;
+        out[20] = e0
+            * (0.7923792203095807f64 * q_transverse_1_2
+                - 0.16940788476152202f64 * q_transverse_2_2
+                - 16.859519879860976f64 * q_transverse_3_2
+                - 3.2742720640213068f64 * q_transverse_4_2
+                + 6.154416586244767f64 * q_transverse_5_2
+                + 3.325765866285776f64 * q_transverse_6_2)
+            - 3537.257488446957f64 * q_transverse_1_2
+            + 20059.886035795902f64 * q_transverse_2_2
+            - 120206.0861151944f64 * q_transverse_3_2
+            + 31992.036864297595f64 * q_transverse_4_2
+            - 18094.12623377009f64 * q_transverse_5_2
+            + 33972.158268548366f64 * q_transverse_6_2;
+        out[21] = omega
+            * (omega
+                * (0.5464132735038292f64 * q_transverse_1_1
+                    + 2.9118511116176697f64 * q_transverse_2_1
+                    - 3.274272064021305f64 * q_transverse_3_1
+                    - 35.05538832891043f64 * q_transverse_4_1
+                    - 8.570157371685706f64 * q_transverse_5_1
+                    + 9.84087596186279f64 * q_transverse_6_1)
+                + 0.05941848022284491f64 * u_stretch_x_1_1
+                + 0.0921981757064631f64 * u_stretch_x_2_1
+                + 0.6022233398047858f64 * u_stretch_x_3_1
+                + 1.0909641230047156f64 * u_stretch_x_4_1
+                - 0.6170360638411897f64 * u_stretch_x_5_1
+                + 0.06408397436117948f64 * u_stretch_x_6_1
+                - 0.17716623612343593f64 * u_stretch_x_7_1)
+            + omega_dot
+                * (0.01654233502085051f64 + 0.029709240111422456f64 * q_stretch_x_1_1
+                    + 0.04609908785323155f64 * q_stretch_x_2_1
+                    + 0.3011116699023929f64 * q_stretch_x_3_1
+                    + 0.5454820615023578f64 * q_stretch_x_4_1
+                    - 0.30851803192059485f64 * q_stretch_x_5_1
+                    + 0.03204198718058974f64 * q_stretch_x_6_1
+                    - 0.08858311806171797f64 * q_stretch_x_7_1)
+            - 195209.3123012658f64 * q_transverse_4_1;
+        out[22] = e0
+            * (0.5464132735038293f64 * q_transverse_1_2
+                + 2.9118511116176693f64 * q_transverse_2_2
+                - 3.2742720640213054f64 * q_transverse_3_2
+                - 35.05538832891043f64 * q_transverse_4_2
+                - 8.570157371685706f64 * q_transverse_5_2
+                + 9.84087596186279f64 * q_transverse_6_2)
+            + 5917.143452260376f64 * q_transverse_1_2
+            - 12189.397401192631f64 * q_transverse_2_2
+            + 31992.03686429758f64 * q_transverse_3_2
+            - 323454.5612560279f64 * q_transverse_4_2
+            + 43722.75454123889f64 * q_transverse_5_2
+            - 24123.523338406707f64 * q_transverse_6_2;
+        out[23] = omega
+            * (omega
+                * (0.45407544270340533f64 * q_transverse_1_1
+                    + 1.8891667155708443f64 * q_transverse_2_1
+                    + 6.154416586244765f64 * q_transverse_3_1
+                    - 8.570157371685708f64 * q_transverse_4_1
+                    - 59.801076242494446f64 * q_transverse_5_1
+                    - 15.92021247648993f64 * q_transverse_6_1)
+                + 0.02794916042717987f64 * u_stretch_x_1_1
+                + 0.12732387828818753f64 * u_stretch_x_2_1
+                + 0.07721816236106414f64 * u_stretch_x_3_1
+                + 0.6170307799332289f64 * u_stretch_x_4_1
+                + 1.0707347504108664f64 * u_stretch_x_5_1
+                - 0.6240132432924939f64 * u_stretch_x_6_1
+                + 0.05417029959915635f64 * u_stretch_x_7_1)
+            + omega_dot
+                * (0.010007028430574027f64 + 0.013974580213589934f64 * q_stretch_x_1_1
+                    + 0.06366193914409377f64 * q_stretch_x_2_1
+                    + 0.03860908118053207f64 * q_stretch_x_3_1
+                    + 0.30851538996661443f64 * q_stretch_x_4_1
+                    + 0.5353673752054332f64 * q_stretch_x_5_1
+                    - 0.31200662164624693f64 * q_stretch_x_6_1
+                    + 0.027085149799578174f64 * q_stretch_x_7_1)
+            - 533437.9243924875f64 * q_transverse_5_1;
+        out[24] = e0
+            * (0.4540754427034053f64 * q_transverse_1_2
+                + 1.889166715570844f64 * q_transverse_2_2
+                + 6.154416586244766f64 * q_transverse_3_2
+                - 8.570157371685708f64 * q_transverse_4_2
+                - 59.801076242494446f64 * q_transverse_5_2
+                - 15.92021247648993f64 * q_transverse_6_2)
+            - 4121.006562316074f64 * q_transverse_1_2
+            + 20497.01736101524f64 * q_transverse_2_2
+            - 18094.126233770086f64 * q_transverse_3_2
+            + 43722.7545412389f64 * q_transverse_4_2
+            - 738172.8890704039f64 * q_transverse_5_2
+            + 55270.93617946313f64 * q_transverse_6_2;
+        out[25] = omega
+            * (omega
+                * (0.37238618530375034f64 * q_transverse_1_1
+                    + 1.9430062339651648f64 * q_transverse_2_1
+                    + 3.3257658662857756f64 * q_transverse_3_1
+                    + 9.840875961862796f64 * q_transverse_4_1
+                    - 15.920212476489931f64 * q_transverse_5_1
+                    - 91.12914248601689f64 * q_transverse_6_1)
+                + 0.022960057657432344f64 * u_stretch_x_1_1
+                + 0.04617242224177278f64 * u_stretch_x_2_1
+                + 0.15988168256642105f64 * u_stretch_x_3_1
+                + 0.06407806180566372f64 * u_stretch_x_4_1
+                + 0.6240134707289084f64 * u_stretch_x_5_1
+                + 1.057874558006519f64 * u_stretch_x_6_1
+                - 0.6278388183996013f64 * u_stretch_x_7_1)
+            + omega_dot
+                * (0.006698921281133786f64 + 0.011480028828716172f64 * q_stretch_x_1_1
+                    + 0.02308621112088639f64 * q_stretch_x_2_1
+                    + 0.07994084128321052f64 * q_stretch_x_3_1
+                    + 0.03203903090283186f64 * q_stretch_x_4_1
+                    + 0.3120067353644542f64 * q_stretch_x_5_1
+                    + 0.5289372790032595f64 * q_stretch_x_6_1
+                    - 0.31391940919980066f64 * q_stretch_x_7_1)
+            - 1190376.6702914431f64 * q_transverse_6_1;
+        out[26] = e0
+            * (0.37238618530375034f64 * q_transverse_1_2
+                + 1.9430062339651648f64 * q_transverse_2_2
+                + 3.325765866285776f64 * q_transverse_3_2
+                + 9.840875961862796f64 * q_transverse_4_2
+                - 15.920212476489933f64 * q_transverse_5_2
+                - 91.12914248601687f64 * q_transverse_6_2)
+            + 5605.752923194905f64 * q_transverse_1_2
+            - 13586.751055601828f64 * q_transverse_2_2
+            + 33972.158268548366f64 * q_transverse_3_2
+            - 24123.523338406714f64 * q_transverse_4_2
+            + 55270.93617946315f64 * q_transverse_5_2
+            - 1489324.3148127892f64 * q_transverse_6_2;
     }
 }

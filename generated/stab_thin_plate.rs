@@ -11,6 +11,11 @@
 //   outputs       562    657    0    0   34
 //   all            66    110    0    0   18
 
+/// The model file this code was generated from (`kanegen inspect` re-derives it).
+pub const SOURCE: (&str, &str) = (
+    "models/stab_thin_plate.toml",
+    "# Stability campaign a very thin plate, h = 1e-4 m (areal density scaled with\n# h: 0.3 kg/m^2 = 3000 kg/m^3 x 1e-4 m). Bending frequencies scale with h (the first falls\n# to about 0.5 rad/s), stretch frequencies do not (8e3 - 2.4e4 rad/s): stiffness ratio 5e4.\n# Gentle spin-up to Omega = 0.5 rad/s over 20 s, first order.\n\nname = \"stab_thin_plate\"\norder = \"first\"\n\n[hub]\nmotion = \"spin_up\"\ninertia = 0.0\nradius = 0.0\nsteady_rate = 0.5\nramp_time = 20.0\n\n[plate]\nlength = 1.0\nwidth = 0.5\nthickness = 1.0e-4\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 0.3\n\n[modes]\ntransverse = [3, 2]\nstretch_x = [2, 1]\nstretch_y = [1, 1]\n\n[simulation]\nt_end = 40.0\nintegrator = \"radau5\"\nrtol = 1.0e-6\natol = 1.0e-9\n",
+);
 /// Degrees of freedom (length of q and of u).
 pub const DOF: usize = 9;
 /// Names of the generalized coordinates.
@@ -69,35 +74,9 @@ pub static INFO: kanegen_runtime::ModelInfo = kanegen_runtime::ModelInfo {
         rtol: 1e-6f64,
         atol: 1e-9f64,
     },
+    torque_law: None,
+    source: Some(SOURCE),
 };
-/// Ω, rad/s.
-const STEADY_RATE: f64 = 0.5f64;
-/// T, s.
-const RAMP_TIME: f64 = 2e1f64;
-/// The spin-up law (paper eq. 31): (ω, ω̇) at time t.
-#[inline]
-fn spin_law(t: f64) -> (f64, f64) {
-    if t <= 0.0 {
-        (0.0, 0.0)
-    } else if t < RAMP_TIME {
-        let k = core::f64::consts::TAU / RAMP_TIME;
-        let r = STEADY_RATE / RAMP_TIME;
-        (r * (t - (k * t).sin() / k), r * (1.0 - (k * t).cos()))
-    } else {
-        (STEADY_RATE, 0.0)
-    }
-}
-/// The hub angle, ∫₀ᵗ ω dt, of the spin-up law.
-fn spin_angle(t: f64) -> f64 {
-    if t <= 0.0 {
-        0.0
-    } else if t < RAMP_TIME {
-        let k = core::f64::consts::TAU / RAMP_TIME;
-        STEADY_RATE / RAMP_TIME * (0.5 * t * t + ((k * t).cos() - 1.0) / (k * k))
-    } else {
-        STEADY_RATE * (t - 0.5 * RAMP_TIME)
-    }
-}
 /// Number of deformation coordinates.
 const ND: usize = 9;
 static SPIN_MASS: [f64; ND * ND] = {
@@ -193,701 +172,11 @@ pub static SPIN_MATRICES: kanegen_runtime::SpinMatrices = kanegen_runtime::SpinM
     spin_zero: std::borrow::Cow::Borrowed(&SPIN_ZERO),
     spin_first: std::borrow::Cow::Borrowed(&SPIN_FIRST),
 };
-/// Tip, energy and momentum with the hub motion given: (ω, ω̇) and θ.
-fn outputs_at(
-    spin: (f64, f64),
-    theta: f64,
-    q: &[f64],
-    u: &[f64],
-) -> kanegen_runtime::Outputs {
-    let q = &q[..9];
-    let u = &u[..9];
-    let mut out = [0.0f64; 3];
-    let (omega, _) = spin;
-    let q_stretch_x_1_1 = q[0];
-    let u_stretch_x_1_1 = u[0];
-    let q_stretch_x_2_1 = q[1];
-    let u_stretch_x_2_1 = u[1];
-    let q_stretch_y_1_1 = q[2];
-    let u_stretch_y_1_1 = u[2];
-    let q_transverse_1_1 = q[3];
-    let u_transverse_1_1 = u[3];
-    let q_transverse_1_2 = q[4];
-    let u_transverse_1_2 = u[4];
-    let q_transverse_2_1 = q[5];
-    let u_transverse_2_1 = u[5];
-    let q_transverse_2_2 = q[6];
-    let u_transverse_2_2 = u[6];
-    let q_transverse_3_1 = q[7];
-    let u_transverse_3_1 = u[7];
-    let q_transverse_3_2 = q[8];
-    let u_transverse_3_2 = u[8];
-    let e0 = q_transverse_3_1 * q_transverse_3_1;
-    let e1 = q_transverse_3_2 * q_transverse_3_2;
-    let e2 = q_transverse_2_1
-        * (1.40283349817191f64 * q_transverse_2_1
-            - 0.2679150202400215f64 * q_transverse_3_1);
-    let e3 = -0.10528905030623514f64 * q_stretch_x_1_1;
-    let e4 = 0.041660176912691346f64 * q_stretch_x_2_1;
-    let e5 = 3.0249651122500483f64 * e0;
-    let e6 = -0.535830040480043f64 * q_transverse_3_2;
-    let e7 = 0.09790026707540617f64 * q_stretch_x_1_1;
-    let e8 = -0.2088318007557284f64 * q_stretch_x_2_1;
-    let e9 = -5.153607580387956f64 * e0;
-    let e10 = 0.15480462320589197f64 * q_stretch_x_1_1;
-    let e11 = -0.024021313276103837f64 * q_stretch_x_2_1;
-    let e12 = 2.4572733961893825f64 * q_transverse_3_1;
-    let e13 = -0.5654022107943523f64 * q_stretch_x_1_1;
-    let e14 = 0.22317181912328107f64 * q_stretch_x_2_1;
-    let e15 = 17.219211903648652f64 * e0;
-    let e16 = -0.10686834904087229f64 * q_stretch_x_1_1;
-    let e17 = -0.46910567315874174f64 * q_stretch_x_2_1;
-    let e18 = -1.5930851630550635f64 * q_stretch_x_1_1;
-    let e19 = 0.4270152211526452f64 * q_stretch_x_2_1;
-    let e20 = 0.03182532112590217f64 * u_transverse_1_2
-        - 1.7420935354069282f64 * u_transverse_2_2
-        + 0.19313905665629955f64 * u_transverse_3_2;
-    let e21 = 0.0037490129366356917f64 * u_transverse_1_2
-        - 0.02371173692168728f64 * u_transverse_2_2
-        - 4.7011262527965965f64 * u_transverse_3_2;
-    let e22 = q_transverse_1_1
-        * (q_transverse_1_1
-            * (0.20848881553420867f64 * u_transverse_2_1
-                - 0.16000000000000011f64 * u_transverse_1_1
-                + 0.19734395001272784f64 * u_transverse_3_1)
-            + q_transverse_1_2
-                * (0.41697763106841734f64 * u_transverse_2_2
-                    - 0.32000000000000023f64 * u_transverse_1_2
-                    + 0.3946879000254557f64 * u_transverse_3_2)
-            + q_transverse_2_1
-                * (0.03182532112590217f64 * u_transverse_1_1
-                    - 1.7420935354069282f64 * u_transverse_2_1
-                    + 0.19313905665629955f64 * u_transverse_3_1) + q_transverse_2_2 * e20
-            + q_transverse_3_1
-                * (0.0037490129366356917f64 * u_transverse_1_1
-                    - 0.02371173692168728f64 * u_transverse_2_1
-                    - 4.7011262527965965f64 * u_transverse_3_1) + q_transverse_3_2 * e21
-            + 0.10167928001802178f64 * u_stretch_x_1_1
-            - 0.029412965578282796f64 * u_stretch_x_2_1);
-    let e23 = 0.11584768520863568f64 * u_transverse_1_2;
-    let e24 = -0.34006538771570527f64 * u_transverse_2_2;
-    let e25 = q_transverse_2_1
-        * (q_transverse_1_2 * e20
-            + q_transverse_2_1
-                * (0.5794222056450491f64 * u_transverse_1_1
-                    + 0.1600000000000006f64 * u_transverse_2_1
-                    - 0.6923068643535133f64 * u_transverse_3_1)
-            + q_transverse_2_2
-                * (1.1588444112900982f64 * u_transverse_1_2
-                    + 0.3200000000000012f64 * u_transverse_2_2
-                    - 1.3846137287070266f64 * u_transverse_3_2)
-            + q_transverse_3_1
-                * (0.11584768520863568f64 * u_transverse_1_1
-                    - 0.34006538771570527f64 * u_transverse_2_1
-                    + 0.06139419464733929f64 * u_transverse_3_1)
-            + q_transverse_3_2 * (e23 + e24 + 0.06139419464733929f64 * u_transverse_3_2)
-            + 0.029039311490188055f64 * u_stretch_x_1_1
-            + 0.0917876396374246f64 * u_stretch_x_2_1);
-    let e26 = q_transverse_3_1
-        * (q_transverse_1_2 * e21
-            + q_transverse_2_2 * (e23 + e24 + 0.061394194647339306f64 * u_transverse_3_2)
-            + q_transverse_3_1
-                * (2.0540219897244816f64 * u_transverse_1_1
-                    + 0.2822513194279685f64 * u_transverse_2_1
-                    - 0.16000000000000006f64 * u_transverse_3_1)
-            + q_transverse_3_2
-                * (4.108043979448963f64 * u_transverse_1_2
-                    + 0.564502638855937f64 * u_transverse_2_2
-                    - 0.3200000000000001f64 * u_transverse_3_2)
-            + 0.006121468503891983f64 * u_stretch_x_1_1
-            + 0.04210464326695992f64 * u_stretch_x_2_1);
-    let e27 = u_transverse_1_1
-        * (q_transverse_1_2
-            * (0.03182532112590217f64 * q_transverse_2_2
-                + 0.0037490129366356917f64 * q_transverse_3_2
-                - 0.16000000000000011f64 * q_transverse_1_2) - 0.08532386155648668f64
-            + q_transverse_2_2
-                * (0.11584768520863568f64 * q_transverse_3_2
-                    + 0.5794222056450491f64 * q_transverse_2_2)
-            - 0.10167928001802178f64 * q_stretch_x_1_1
-            + 0.029412965578282796f64 * q_stretch_x_2_1 + 2.0540219897244816f64 * e1);
-    let e28 = u_transverse_2_1
-        * (q_transverse_1_2
-            * (0.20848881553420867f64 * q_transverse_1_2
-                - 1.7420935354069282f64 * q_transverse_2_2
-                - 0.02371173692168728f64 * q_transverse_3_2) - 0.013615018032958028f64
-            + q_transverse_2_2
-                * (0.1600000000000006f64 * q_transverse_2_2
-                    - 0.34006538771570527f64 * q_transverse_3_2)
-            - 0.029039311490188055f64 * q_stretch_x_1_1
-            - 0.0917876396374246f64 * q_stretch_x_2_1 + 0.2822513194279685f64 * e1);
-    let e29 = u_transverse_3_1
-        * (q_transverse_1_2
-            * (0.19313905665629955f64 * q_transverse_2_2
-                - 4.7011262527965965f64 * q_transverse_3_2
-                + 0.19734395001272784f64 * q_transverse_1_2) - 0.004862456155461672f64
-            + q_transverse_2_2
-                * (0.061394194647339306f64 * q_transverse_3_2
-                    - 0.6923068643535133f64 * q_transverse_2_2)
-            - 0.006121468503891983f64 * q_stretch_x_1_1
-            - 0.04210464326695992f64 * q_stretch_x_2_1 - 0.16000000000000006f64 * e1);
-    let e30 = -1.0787912540767648f64 * u_transverse_1_1;
-    let e31 = 4.693728856023869f64 * u_transverse_2_1;
-    let e32 = -0.4466462872673541f64 * u_transverse_3_1;
-    let e33 = e30 + e31 + e32;
-    let e34 = -0.7987286861370207f64 * u_transverse_1_1;
-    let e35 = -0.4466462872673541f64 * u_transverse_2_1;
-    let e36 = 11.067198470501733f64 * u_transverse_3_1;
-    let e37 = -0.2105781006124703f64 * u_stretch_x_1_1;
-    let e38 = 0.08332035382538269f64 * u_stretch_x_2_1;
-    let e39 = -6.657348151225885f64 * u_transverse_2_1;
-    let e40 = 4.693728856023869f64 * u_transverse_1_1 + e39
-        + 0.5837649717197513f64 * u_transverse_3_1;
-    let e41 = -0.4466462872673541f64 * u_transverse_1_1;
-    let e42 = -8.774510520243318f64 * u_transverse_3_1;
-    let e43 = 0.09790026707540617f64 * u_stretch_x_1_1;
-    let e44 = -0.2088318007557284f64 * u_stretch_x_2_1;
-    let e45 = 0.18270794237630902f64 * u_stretch_y_1_1;
-    let e46 = 0.5837649717197513f64 * u_transverse_2_1;
-    let e47 = e41 + e46 - 3.06540928106519f64 * u_transverse_3_1;
-    let e48 = 0.15480462320589197f64 * u_stretch_x_1_1;
-    let e49 = -0.024021313276103837f64 * u_stretch_x_2_1;
-    let e50 = u_transverse_3_1 * u_transverse_3_1;
-    let e51 = -7.305101610938674f64 * u_transverse_2_1;
-    let e52 = 62.16619857293194f64 * u_transverse_3_1;
-    let e53 = u_transverse_1_1
-        * (1.8735084244696314f64 * u_transverse_3_1
-            - 3.3286740756129425f64 * u_transverse_2_1
-            + 0.4588025683318857f64 * u_transverse_1_1);
-    let e54 = u_transverse_2_1
-        * (10.854417414625628f64 * u_transverse_2_1
-            - 3.652550805469337f64 * u_transverse_3_1);
-    let e55 = 3.355324520831335f64 * e50;
-    let e56 = u_transverse_1_1 * (e42 + e46 - 0.08918375321268887f64 * u_transverse_1_1);
-    let e57 = u_transverse_2_1 * (e52 - 3.652550805469337f64 * u_transverse_2_1);
-    let e58 = -4.450640366025601f64 * e50;
-    let e59 = -0.4466462872673541f64 * u_transverse_2_2;
-    let e60 = 11.067198470501733f64 * u_transverse_3_2;
-    let e61 = -3.3286740756129425f64 * q_transverse_2_1;
-    let e62 = e61 + 1.8735084244696314f64 * q_transverse_3_1
-        + 0.4588025683318857f64 * q_transverse_1_1;
-    let e63 = 0.5837649717197513f64 * q_transverse_2_1
-        - 8.774510520243318f64 * q_transverse_3_1
-        - 0.08918375321268887f64 * q_transverse_1_1;
-    let e64 = -8.774510520243318f64 * u_transverse_3_2;
-    let e65 = 0.5163309892492295f64 * q_transverse_1_1
-        - 1.532704640532595f64 * q_transverse_2_1
-        - 5.506056361968179f64 * q_transverse_3_1;
-    let e66 = u_transverse_3_2 * u_transverse_3_2;
-    let e67 = 0.5837649717197513f64 * u_transverse_2_2;
-    let e68 = 62.16619857293194f64 * u_transverse_3_2;
-    let e69 = -8.901280732051202f64 * u_transverse_3_2;
-    let e70 = u_transverse_1_1
-        * (0.5163309892492295f64 * u_transverse_1_1
-            - 1.532704640532595f64 * u_transverse_2_1
-            - 5.506056361968179f64 * u_transverse_3_1);
-    let e71 = u_transverse_2_1
-        * (3.355324520831335f64 * u_transverse_2_1
-            - 4.450640366025601f64 * u_transverse_3_1);
-    let e72 = 74.98706376965421f64 * e50;
-    let e73 = q_transverse_2_1
-        * (2.80566699634382f64 * q_transverse_2_1
-            - 0.535830040480043f64 * q_transverse_3_1);
-    let e74 = -0.2105781006124703f64 * q_stretch_x_1_1;
-    let e75 = 0.08332035382538269f64 * q_stretch_x_2_1;
-    let e76 = 6.0499302245000965f64 * e0;
-    let e77 = 0.19580053415081233f64 * q_stretch_x_1_1;
-    let e78 = -0.4176636015114568f64 * q_stretch_x_2_1;
-    let e79 = -10.307215160775913f64 * e0;
-    let e80 = 0.30960924641178394f64 * q_stretch_x_1_1;
-    let e81 = -0.04804262655220767f64 * q_stretch_x_2_1;
-    let e82 = -1.1308044215887045f64 * q_stretch_x_1_1;
-    let e83 = 0.44634363824656215f64 * q_stretch_x_2_1;
-    let e84 = 34.438423807297305f64 * e0;
-    let e85 = -0.21373669808174459f64 * q_stretch_x_1_1;
-    let e86 = -0.9382113463174835f64 * q_stretch_x_2_1;
-    let e87 = -3.186170326110127f64 * q_stretch_x_1_1;
-    let e88 = 0.8540304423052903f64 * q_stretch_x_2_1;
-    out[0] = 2.0f64 * q_transverse_1_1 + 2.0f64 * q_transverse_3_1
-        - 2.000000000000001f64 * q_transverse_2_1;
-    out[1] = omega
-        * (omega
-            * (0.025000000000000012f64
-                + q_transverse_1_1
-                    * (q_transverse_1_1
-                        * (q_transverse_1_1
-                            * (0.08618948439208653f64 * q_transverse_1_1
-                                - 0.2696978135191912f64 * q_transverse_2_1
-                                - 0.1996821715342552f64 * q_transverse_3_1)
-                            - 0.014500228058119208f64
-                            + q_transverse_1_2
-                                * (0.5171369063525192f64 * q_transverse_1_2
-                                    - 0.8090934405575736f64 * q_transverse_2_2
-                                    - 0.5990465146027656f64 * q_transverse_3_2) + e2
-                            + q_transverse_2_2
-                                * (1.40283349817191f64 * q_transverse_2_2
-                                    - 0.2679150202400215f64 * q_transverse_3_2) + e3 + e4 + e5
-                            + 3.0249651122500483f64 * e1)
-                        + q_transverse_2_1
-                            * (0.10287829251711418f64
-                                + q_transverse_1_2
-                                    * (5.611333992687641f64 * q_transverse_2_2 + e6
-                                        - 0.8090934405575736f64 * q_transverse_1_2)
-                                + q_transverse_2_1
-                                    * (1.2286366980946912f64 * q_transverse_3_1
-                                        - 1.6643370378064712f64 * q_transverse_2_1)
-                                + q_transverse_2_2
-                                    * (2.4572733961893825f64 * q_transverse_3_2
-                                        - 4.9930111134194135f64 * q_transverse_2_2) + e7 + e8 + e9
-                                - 5.153607580387956f64 * e1)
-                        + q_transverse_3_1
-                            * (0.11885688304643732f64
-                                + q_transverse_1_2
-                                    * (12.099860449000191f64 * q_transverse_3_2
-                                        - 0.535830040480043f64 * q_transverse_2_2
-                                        - 0.5990465146027656f64 * q_transverse_1_2)
-                                + q_transverse_2_2
-                                    * (1.2286366980946912f64 * q_transverse_2_2
-                                        - 10.307215160775913f64 * q_transverse_3_2) + e10 + e11
-                                - 8.25908454295227f64 * e1 - 2.7530281809840895f64 * e0))
-                + q_transverse_1_2
-                    * (q_transverse_1_2
-                        * (e2 - 0.014500228058119208f64 + e3 + e4 + e5
-                            + q_transverse_1_2
-                                * (0.15514107190575574f64 * q_transverse_1_2
-                                    - 0.485456064334544f64 * q_transverse_2_2
-                                    - 0.35942790876165925f64 * q_transverse_3_2)
-                            + q_transverse_2_2
-                                * (2.5251002967094376f64 * q_transverse_2_2
-                                    - 0.4822470364320387f64 * q_transverse_3_2)
-                            + 5.4449372020500855f64 * e1)
-                        + q_transverse_2_2
-                            * (0.10287829251711418f64 + e7 + e8 + e9
-                                + q_transverse_2_1
-                                    * (e12 - 4.9930111134194135f64 * q_transverse_2_1)
-                                + q_transverse_2_2
-                                    * (2.2115460565704437f64 * q_transverse_3_2
-                                        - 2.9958066680516473f64 * q_transverse_2_2)
-                                - 9.27649364469832f64 * e1)
-                        + q_transverse_3_2
-                            * (0.11885688304643732f64 + e10 + e11
-                                + q_transverse_2_1
-                                    * (1.2286366980946912f64 * q_transverse_2_1
-                                        - 10.307215160775913f64 * q_transverse_3_1)
-                                - 8.25908454295227f64 * e0 - 4.95545072577136f64 * e1))
-                + q_transverse_2_1
-                    * (q_transverse_2_1
-                        * (q_transverse_2_1
-                            * (2.713604353656407f64 * q_transverse_2_1
-                                - 1.8262754027346686f64 * q_transverse_3_1)
-                            - 0.4108668648057062f64
-                            + q_transverse_2_2
-                                * (16.28162612193844f64 * q_transverse_2_2
-                                    - 5.478826208204006f64 * q_transverse_3_2) + e13 + e14 + e15
-                            + 17.219211903648652f64 * e1)
-                        + q_transverse_3_1
-                            * (q_transverse_2_2
-                                * (68.87684761459461f64 * q_transverse_3_2
-                                    - 5.478826208204006f64 * q_transverse_2_2)
-                                - 0.02541118271422842f64 + e16 + e17
-                                - 6.675960549038401f64 * e1 - 2.2253201830128004f64 * e0))
-                + q_transverse_2_2
-                    * (q_transverse_2_2
-                        * (e13 - 0.4108668648057062f64 + e14 + e15
-                            + q_transverse_2_2
-                                * (4.884487836581532f64 * q_transverse_2_2
-                                    - 3.287295724922403f64 * q_transverse_3_2)
-                            + 30.994581426567567f64 * e1)
-                        + q_transverse_3_2
-                            * (e16 - 0.02541118271422842f64 + e17
-                                - 6.675960549038401f64 * e0 - 4.0055763294230395f64 * e1))
-                + e0
-                    * (e18 - 1.2644639909895743f64 + e19 + 112.48059565448132f64 * e1
-                        + 18.746765942413553f64 * e0)
-                + e1 * (e18 - 1.2644639909895743f64 + e19 + 33.74417869634439f64 * e1)
-                + q_stretch_x_1_1
-                    * (0.060792710185402714f64
-                        + 0.03750000000000003f64 * q_stretch_x_1_1)
-                + q_stretch_x_2_1
-                    * (0.037500000000000026f64 * q_stretch_x_2_1
-                        - 0.006754745576155851f64)) + e22 + e25 + e26 + e27 + e28 + e29)
-        + q_transverse_1_2
-            * (u_transverse_1_2
-                * (q_transverse_1_1
-                    * (1.3790317502733844f64 * u_transverse_1_1
-                        - 1.0787912540767648f64 * u_transverse_2_1
-                        - 0.7987286861370207f64 * u_transverse_3_1)
-                    + q_transverse_1_2
-                        * (9.579488873674167f64 * u_transverse_3_2
-                            - 29.900119077534615f64 * u_transverse_2_2
-                            + 34.441219623308406f64 * u_transverse_1_2)
-                    + q_transverse_2_1 * e33
-                    + q_transverse_2_2
-                        * (82.41197438523093f64 * u_transverse_2_2
-                            - 51.551611073862105f64 * u_transverse_3_2
-                            - 29.900119077534615f64 * u_transverse_1_2)
-                    + q_transverse_3_1 * (e34 + e35 + e36)
-                    + q_transverse_3_2
-                        * (83.890062650633f64 * u_transverse_3_2
-                            - 51.551611073862105f64 * u_transverse_2_2
-                            + 9.579488873674167f64 * u_transverse_1_2) + e37 + e38
-                    - 1.6686833180540972f64 * u_stretch_y_1_1)
-                + u_transverse_2_2
-                    * (q_transverse_1_1
-                        * (e30 + 1.8352102733275428f64 * u_transverse_2_1
-                            - 0.17836750642537774f64 * u_transverse_3_1)
-                        + q_transverse_2_1 * e40
-                        + u_transverse_2_2
-                            * (20.681838060034103f64 * q_transverse_3_2
-                                - 13.507538632450654f64 * q_transverse_2_2
-                                + 19.316660234094385f64 * q_transverse_1_2)
-                        + q_transverse_3_1
-                            * (e41 + 3.747016848939263f64 * u_transverse_2_1 + e42)
-                        + u_transverse_3_2
-                            * (35.66982274107309f64 * q_transverse_2_2
-                                - 26.807776082455685f64 * q_transverse_3_2
-                                - 25.534354634173276f64 * q_transverse_1_2) + e43 + e44
-                        + e45)
-                + u_transverse_3_2
-                    * (q_transverse_1_1
-                        * (e34 - 0.17836750642537774f64 * u_transverse_2_1
-                            + 2.065323956996918f64 * u_transverse_3_1)
-                        + q_transverse_2_1 * e47
-                        + q_transverse_3_1
-                            * (11.067198470501733f64 * u_transverse_1_1
-                                - 8.774510520243318f64 * u_transverse_2_1
-                                - 11.012112723936358f64 * u_transverse_3_1)
-                        + u_transverse_3_2
-                            * (16.921672131581087f64 * q_transverse_1_2
-                                - 8.265696925967529f64 * q_transverse_2_2
-                                - 2.832435526533601f64 * q_transverse_3_2) + e48 + e49
-                        + 0.03058875070600868f64 * u_stretch_y_1_1)
-                + u_transverse_1_1
-                    * (u_transverse_1_1
-                        * (0.3447579375683461f64 * q_transverse_1_2
-                            - 0.5393956270383824f64 * q_transverse_2_2
-                            - 0.3993643430685104f64 * q_transverse_3_2)
-                        + u_transverse_2_1
-                            * (4.693728856023869f64 * q_transverse_2_2
-                                - 0.4466462872673541f64 * q_transverse_3_2
-                                - 0.5393956270383824f64 * q_transverse_1_2)
-                        + u_transverse_3_1
-                            * (11.067198470501733f64 * q_transverse_3_2
-                                - 0.4466462872673541f64 * q_transverse_2_2
-                                - 0.3993643430685104f64 * q_transverse_1_2))
-                + u_transverse_2_1
-                    * (u_transverse_2_1
-                        * (1.8735084244696314f64 * q_transverse_3_2
-                            - 3.3286740756129425f64 * q_transverse_2_2
-                            + 0.4588025683318857f64 * q_transverse_1_2)
-                        + u_transverse_3_1
-                            * (0.5837649717197513f64 * q_transverse_2_2
-                                - 8.774510520243318f64 * q_transverse_3_2
-                                - 0.08918375321268887f64 * q_transverse_1_2))
-                + (0.5163309892492295f64 * q_transverse_1_2
-                    - 1.532704640532595f64 * q_transverse_2_2
-                    - 5.506056361968179f64 * q_transverse_3_2) * e50
-                - 1.5895115965425817f64 * q_transverse_2_2
-                + 0.8489417972272688f64 * q_transverse_3_2
-                + 0.5203414525377098f64 * q_transverse_1_2)
-        + q_transverse_2_2
-            * (u_transverse_1_2
-                * (e43 + e44 + e45 + q_transverse_1_1 * e33
-                    + q_transverse_2_1
-                        * (e39 + 1.8352102733275428f64 * u_transverse_1_1
-                            + 3.747016848939263f64 * u_transverse_3_1)
-                    + q_transverse_2_2
-                        * (20.681838060034103f64 * u_transverse_3_2
-                            - 13.507538632450654f64 * u_transverse_2_2
-                            + 19.316660234094385f64 * u_transverse_1_2)
-                    + q_transverse_3_1
-                        * (e42 + e46 - 0.17836750642537774f64 * u_transverse_1_1)
-                    + q_transverse_3_2
-                        * (35.66982274107309f64 * u_transverse_2_2
-                            - 26.807776082455685f64 * u_transverse_3_2
-                            - 25.534354634173276f64 * u_transverse_1_2))
-                + u_transverse_2_2
-                    * (q_transverse_1_1 * e40
-                        + q_transverse_2_1
-                            * (43.41766965850251f64 * u_transverse_2_1
-                                - 6.657348151225885f64 * u_transverse_1_1
-                                - 7.305101610938674f64 * u_transverse_3_1)
-                        + q_transverse_3_1
-                            * (0.5837649717197513f64 * u_transverse_1_1 + e51 + e52)
-                        + q_transverse_2_2
-                            * (45.17899075236673f64 * u_transverse_2_2
-                                - 14.369230491809407f64 * u_transverse_3_2)
-                        + q_transverse_3_2
-                            * (181.4785606493949f64 * u_transverse_3_2
-                                - 14.369230491809407f64 * u_transverse_2_2)
-                        - 1.1308044215887045f64 * u_stretch_x_1_1
-                        + 0.44634363824656215f64 * u_stretch_x_2_1
-                        - 1.336496210637576f64 * u_stretch_y_1_1)
-                + u_transverse_3_2
-                    * (q_transverse_1_1 * e47
-                        + q_transverse_2_1
-                            * (e51 + 3.747016848939263f64 * u_transverse_1_1
-                                + 13.42129808332534f64 * u_transverse_3_1)
-                        + q_transverse_3_1
-                            * (62.16619857293194f64 * u_transverse_2_1
-                                - 8.774510520243318f64 * u_transverse_1_1
-                                - 8.901280732051202f64 * u_transverse_3_1)
-                        + u_transverse_3_2
-                            * (23.434434942025756f64 * q_transverse_2_2
-                                - 9.630750133508714f64 * q_transverse_3_2)
-                        - 0.10686834904087229f64 * u_stretch_x_1_1
-                        - 0.46910567315874174f64 * u_stretch_x_2_1
-                        + 0.31444198220165187f64 * u_stretch_y_1_1)
-                + q_transverse_2_2 * (4.269179540373217f64 + e53 + e54 + e55)
-                + q_transverse_3_2 * (e56 - 4.814372648591018f64 + e57 + e58))
-        + q_transverse_1_1
-            * (u_transverse_1_1
-                * (e37 + e38
-                    + q_transverse_1_1
-                        * (0.3447579375683461f64 * u_transverse_1_1
-                            - 0.5393956270383824f64 * u_transverse_2_1
-                            - 0.3993643430685104f64 * u_transverse_3_1)
-                    + q_transverse_2_1
-                        * (e31 + e32 - 0.5393956270383824f64 * u_transverse_1_1)
-                    + q_transverse_3_1
-                        * (e35 + e36 - 0.3993643430685104f64 * u_transverse_1_1)
-                    + q_transverse_3_2
-                        * (e59 - 0.7987286861370207f64 * u_transverse_1_2 + e60))
-                + u_transverse_1_2
-                    * (q_transverse_1_1
-                        * (0.3447579375683461f64 * u_transverse_1_2
-                            - 0.5393956270383824f64 * u_transverse_2_2
-                            - 0.3993643430685104f64 * u_transverse_3_2)
-                        + q_transverse_2_1
-                            * (4.693728856023869f64 * u_transverse_2_2
-                                - 0.4466462872673541f64 * u_transverse_3_2
-                                - 0.5393956270383824f64 * u_transverse_1_2)
-                        + q_transverse_3_1
-                            * (e59 + e60 - 0.3993643430685104f64 * u_transverse_1_2)
-                        + q_transverse_3_2 * (e35 + e36))
-                + u_transverse_2_1
-                    * (e43 + e44 + u_transverse_2_1 * e62 + u_transverse_3_1 * e63
-                        + q_transverse_3_2
-                            * (3.747016848939263f64 * u_transverse_2_2 + e64))
-                + u_transverse_2_2
-                    * (u_transverse_2_2 * e62 + u_transverse_3_2 * e63
-                        - 8.774510520243318f64 * u_transverse_3_1 * q_transverse_3_2)
-                + u_transverse_3_1
-                    * (e48 + e49 + u_transverse_3_1 * e65
-                        - 11.012112723936358f64 * q_transverse_3_2 * u_transverse_3_2)
-                + e65 * e66 + 0.01981147975693301f64 * q_transverse_1_1)
-        + q_transverse_2_1
-            * (q_transverse_2_1
-                * (0.7780750296688649f64 + e53 + e54 + e55
-                    + u_transverse_1_2
-                        * (1.8735084244696314f64 * u_transverse_3_2
-                            - 3.3286740756129425f64 * u_transverse_2_2
-                            + 0.4588025683318857f64 * u_transverse_1_2)
-                    + u_transverse_2_2
-                        * (10.854417414625628f64 * u_transverse_2_2
-                            - 3.652550805469337f64 * u_transverse_3_2)
-                    + 3.355324520831335f64 * e66)
-                + q_transverse_3_1
-                    * (e56 + e57 + e58
-                        + u_transverse_1_2
-                            * (e64 + e67 - 0.08918375321268887f64 * u_transverse_1_2)
-                        + u_transverse_2_2
-                            * (e68 - 3.652550805469337f64 * u_transverse_2_2)
-                        - 4.450640366025601f64 * e66)
-                + q_transverse_3_2
-                    * (u_transverse_1_1
-                        * (e64 + e67 - 0.17836750642537774f64 * u_transverse_1_2)
-                        + u_transverse_2_1
-                            * (e68 + 0.5837649717197513f64 * u_transverse_1_2
-                                - 7.305101610938674f64 * u_transverse_2_2)
-                        + u_transverse_3_1
-                            * (62.16619857293194f64 * u_transverse_2_2
-                                - 8.774510520243318f64 * u_transverse_1_2 + e69))
-                + u_stretch_x_1_1
-                    * (0.09790026707540617f64 * u_transverse_1_1
-                        - 1.1308044215887045f64 * u_transverse_2_1
-                        - 0.10686834904087229f64 * u_transverse_3_1)
-                + u_stretch_x_2_1
-                    * (0.44634363824656215f64 * u_transverse_2_1
-                        - 0.2088318007557284f64 * u_transverse_1_1
-                        - 0.46910567315874174f64 * u_transverse_3_1))
-        + q_transverse_3_2
-            * (q_transverse_3_2
-                * (14.424730333823337f64 + e70
-                    + u_transverse_1_2
-                        * (16.921672131581087f64 * u_transverse_1_2
-                            - 8.265696925967529f64 * u_transverse_2_2
-                            - 2.832435526533601f64 * u_transverse_3_2) + e71
-                    + u_transverse_2_2
-                        * (23.434434942025756f64 * u_transverse_2_2
-                            - 9.630750133508714f64 * u_transverse_3_2) + e72
-                    + 159.3537105971735f64 * e66)
-                + q_transverse_3_1
-                    * (u_transverse_1_1
-                        * (2.065323956996918f64 * u_transverse_1_2
-                            - 3.06540928106519f64 * u_transverse_2_2
-                            - 11.012112723936358f64 * u_transverse_3_2)
-                        + u_transverse_2_1
-                            * (e69 - 3.06540928106519f64 * u_transverse_1_2
-                                + 13.42129808332534f64 * u_transverse_2_2)
-                        + u_transverse_3_1
-                            * (299.94825507861685f64 * u_transverse_3_2
-                                - 11.012112723936358f64 * u_transverse_1_2
-                                - 8.901280732051202f64 * u_transverse_2_2))
-                + u_stretch_x_1_1
-                    * (0.15480462320589197f64 * u_transverse_1_2
-                        - 0.10686834904087229f64 * u_transverse_2_2
-                        - 3.186170326110127f64 * u_transverse_3_2)
-                + u_stretch_x_2_1
-                    * (0.8540304423052903f64 * u_transverse_3_2
-                        - 0.024021313276103837f64 * u_transverse_1_2
-                        - 0.46910567315874174f64 * u_transverse_2_2)
-                + u_stretch_y_1_1
-                    * (0.03058875070600868f64 * u_transverse_1_2
-                        + 0.31444198220165187f64 * u_transverse_2_2
-                        - 1.2089277689415387f64 * u_transverse_3_2))
-        + q_transverse_3_1
-            * (q_transverse_3_1
-                * (6.100234401268357f64 + e70 + e71 + e72
-                    + u_transverse_1_2
-                        * (0.5163309892492295f64 * u_transverse_1_2
-                            - 1.532704640532595f64 * u_transverse_2_2
-                            - 5.506056361968179f64 * u_transverse_3_2)
-                    + u_transverse_2_2
-                        * (3.355324520831335f64 * u_transverse_2_2
-                            - 4.450640366025601f64 * u_transverse_3_2)
-                    + 74.98706376965421f64 * e66)
-                + u_stretch_x_1_1
-                    * (0.15480462320589197f64 * u_transverse_1_1
-                        - 0.10686834904087229f64 * u_transverse_2_1
-                        - 3.186170326110127f64 * u_transverse_3_1)
-                + u_stretch_x_2_1
-                    * (0.8540304423052903f64 * u_transverse_3_1
-                        - 0.024021313276103837f64 * u_transverse_1_1
-                        - 0.46910567315874174f64 * u_transverse_2_1))
-        + 2372501.0579541745f64 * (q_stretch_x_1_1 * q_stretch_x_1_1)
-        + 0.03750000000000003f64 * (u_stretch_x_1_1 * u_stretch_x_1_1)
-        + 21352509.521587573f64 * (q_stretch_x_2_1 * q_stretch_x_2_1)
-        + 0.037500000000000026f64 * (u_stretch_x_2_1 * u_stretch_x_2_1)
-        + 830375.3702839612f64 * (q_stretch_y_1_1 * q_stretch_y_1_1)
-        + 0.03750000000000003f64 * (u_stretch_y_1_1 * u_stretch_y_1_1)
-        + 0.07500000000000007f64 * (u_transverse_1_1 * u_transverse_1_1)
-        + 0.07500000000000007f64 * (u_transverse_1_2 * u_transverse_1_2)
-        + 0.0750000000000001f64 * (u_transverse_2_1 * u_transverse_2_1)
-        + 0.0750000000000001f64 * (u_transverse_2_2 * u_transverse_2_2)
-        + 0.07500000000000005f64 * e50 + 0.07500000000000005f64 * e66;
-    out[2] = e22 + e25 + e26 + e27 + e28 + e29
-        + omega
-            * (0.050000000000000024f64
-                + q_transverse_1_1
-                    * (q_transverse_1_1
-                        * (q_transverse_1_1
-                            * (0.17237896878417305f64 * q_transverse_1_1
-                                - 0.5393956270383824f64 * q_transverse_2_1
-                                - 0.3993643430685104f64 * q_transverse_3_1)
-                            - 0.029000456116238416f64
-                            + q_transverse_1_2
-                                * (1.0342738127050384f64 * q_transverse_1_2
-                                    - 1.6181868811151472f64 * q_transverse_2_2
-                                    - 1.1980930292055312f64 * q_transverse_3_2) + e73
-                            + q_transverse_2_2
-                                * (e6 + 2.80566699634382f64 * q_transverse_2_2) + e74 + e75
-                            + e76 + 6.0499302245000965f64 * e1)
-                        + q_transverse_2_1
-                            * (0.20575658503422836f64
-                                + q_transverse_1_2
-                                    * (11.222667985375281f64 * q_transverse_2_2
-                                        - 1.071660080960086f64 * q_transverse_3_2
-                                        - 1.6181868811151472f64 * q_transverse_1_2)
-                                + q_transverse_2_1 * (e12 + e61)
-                                + q_transverse_2_2
-                                    * (4.914546792378765f64 * q_transverse_3_2
-                                        - 9.986022226838827f64 * q_transverse_2_2) + e77 + e78 + e79
-                                - 10.307215160775913f64 * e1)
-                        + q_transverse_3_1
-                            * (0.23771376609287465f64
-                                + q_transverse_1_2
-                                    * (24.199720898000383f64 * q_transverse_3_2
-                                        - 1.071660080960086f64 * q_transverse_2_2
-                                        - 1.1980930292055312f64 * q_transverse_1_2)
-                                + q_transverse_2_2
-                                    * (2.4572733961893825f64 * q_transverse_2_2
-                                        - 20.614430321551826f64 * q_transverse_3_2) + e80 + e81
-                                - 16.51816908590454f64 * e1 - 5.506056361968179f64 * e0))
-                + q_transverse_1_2
-                    * (q_transverse_1_2
-                        * (e73 - 0.029000456116238416f64 + e74 + e75 + e76
-                            + q_transverse_1_2
-                                * (0.3102821438115115f64 * q_transverse_1_2
-                                    - 0.970912128669088f64 * q_transverse_2_2
-                                    - 0.7188558175233185f64 * q_transverse_3_2)
-                            + q_transverse_2_2
-                                * (5.050200593418875f64 * q_transverse_2_2
-                                    - 0.9644940728640774f64 * q_transverse_3_2)
-                            + 10.889874404100171f64 * e1)
-                        + q_transverse_2_2
-                            * (0.20575658503422836f64 + e77 + e78 + e79
-                                + q_transverse_2_1
-                                    * (4.914546792378765f64 * q_transverse_3_1
-                                        - 9.986022226838827f64 * q_transverse_2_1)
-                                + q_transverse_2_2
-                                    * (4.423092113140887f64 * q_transverse_3_2
-                                        - 5.991613336103295f64 * q_transverse_2_2)
-                                - 18.55298728939664f64 * e1)
-                        + q_transverse_3_2
-                            * (0.23771376609287465f64 + e80 + e81
-                                + q_transverse_2_1
-                                    * (2.4572733961893825f64 * q_transverse_2_1
-                                        - 20.614430321551826f64 * q_transverse_3_1)
-                                - 16.51816908590454f64 * e0 - 9.91090145154272f64 * e1))
-                + q_transverse_2_1
-                    * (q_transverse_2_1
-                        * (q_transverse_2_1
-                            * (5.427208707312814f64 * q_transverse_2_1
-                                - 3.652550805469337f64 * q_transverse_3_1)
-                            - 0.8217337296114124f64
-                            + q_transverse_2_2
-                                * (32.56325224387688f64 * q_transverse_2_2
-                                    - 10.957652416408012f64 * q_transverse_3_2) + e82 + e83
-                            + e84 + 34.438423807297305f64 * e1)
-                        + q_transverse_3_1
-                            * (q_transverse_2_2
-                                * (137.75369522918922f64 * q_transverse_3_2
-                                    - 10.957652416408012f64 * q_transverse_2_2)
-                                - 0.05082236542845684f64 + e85 + e86
-                                - 13.351921098076803f64 * e1 - 4.450640366025601f64 * e0))
-                + q_transverse_2_2
-                    * (q_transverse_2_2
-                        * (e82 - 0.8217337296114124f64 + e83 + e84
-                            + q_transverse_2_2
-                                * (9.768975673163064f64 * q_transverse_2_2
-                                    - 6.574591449844806f64 * q_transverse_3_2)
-                            + 61.989162853135134f64 * e1)
-                        + q_transverse_3_2
-                            * (e85 - 0.05082236542845684f64 + e86
-                                - 13.351921098076803f64 * e0 - 8.011152658846079f64 * e1))
-                + e0
-                    * (e87 - 2.5289279819791486f64 + e88 + 224.96119130896264f64 * e1
-                        + 37.49353188482711f64 * e0)
-                + e1 * (e87 - 2.5289279819791486f64 + e88 + 67.48835739268878f64 * e1)
-                + q_stretch_x_1_1
-                    * (0.12158542037080543f64 + 0.07500000000000007f64 * q_stretch_x_1_1)
-                + q_stretch_x_2_1
-                    * (0.07500000000000005f64 * q_stretch_x_2_1
-                        - 0.013509491152311702f64));
-    kanegen_runtime::Outputs {
-        omega,
-        theta,
-        tip: out[0],
-        energy: out[1],
-        momentum: out[2],
-    }
-}
 /// The programs below evaluated at `LANES` states at once (`kanegen_runtime::lanes`):
 /// bit for bit the scalar methods' results in every lane. For the CSV rows, and
 /// where M and f are here, for the stages of the implicit integrators.
 mod lane_programs {
-    /// Tip, energy and momentum, as `outputs_at` computes them.
+    /// Tip, energy and momentum, as `Model::outputs` computes them.
     pub(super) fn outputs_lanes(
         spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
         q: &[kanegen_runtime::Lanes],
@@ -1584,7 +873,7 @@ mod lane_programs {
                         * (0.07500000000000005f64 * q_stretch_x_2_1
                             - 0.013509491152311702f64));
     }
-    /// The required torque, as `required_torque_at_spin` computes it.
+    /// The required torque, as `RequiredTorque::required_torque` computes it.
     pub(super) fn required_torque_lanes(
         spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
         q: &[kanegen_runtime::Lanes],
@@ -2162,7 +1451,7 @@ mod lane_programs {
             - 0.013615018032958028f64 * ud_transverse_2_1
             - 0.004862456155461672f64 * ud_transverse_3_1;
     }
-    /// u̇, as `acceleration_at_spin` computes it.
+    /// u̇, as `Acceleration::acceleration` computes it.
     pub(super) fn acceleration_lanes(
         spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
         q: &[kanegen_runtime::Lanes],
@@ -2266,27 +1555,13 @@ mod lane_programs {
             - 192.32973778431102f64 * q_transverse_3_2;
     }
 }
-/// The model file this code was generated from (`kanegen inspect` re-derives it).
-pub static SOURCE: (&str, &str) = (
-    "models/stab_thin_plate.toml",
-    "# Stability campaign a very thin plate, h = 1e-4 m (areal density scaled with\n# h: 0.3 kg/m^2 = 3000 kg/m^3 x 1e-4 m). Bending frequencies scale with h (the first falls\n# to about 0.5 rad/s), stretch frequencies do not (8e3 - 2.4e4 rad/s): stiffness ratio 5e4.\n# Gentle spin-up to Omega = 0.5 rad/s over 20 s, first order.\n\nname = \"stab_thin_plate\"\norder = \"first\"\n\n[hub]\nmotion = \"spin_up\"\ninertia = 0.0\nradius = 0.0\nsteady_rate = 0.5\nramp_time = 20.0\n\n[plate]\nlength = 1.0\nwidth = 0.5\nthickness = 1.0e-4\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\nareal_density = 0.3\n\n[modes]\ntransverse = [3, 2]\nstretch_x = [2, 1]\nstretch_y = [1, 1]\n\n[simulation]\nt_end = 40.0\nintegrator = \"radau5\"\nrtol = 1.0e-6\natol = 1.0e-9\n",
-);
 /// The generated equations of motion.
 pub struct Model;
 impl kanegen_runtime::Model for Model {
     fn info(&self) -> &'static kanegen_runtime::ModelInfo {
         &INFO
     }
-    fn spin(&self, t: f64) -> Option<(f64, f64)> {
-        Some(spin_law(t))
-    }
-    fn source(&self) -> Option<(&'static str, &'static str)> {
-        Some(SOURCE)
-    }
-    fn spin_matrices(&self) -> Option<&'static kanegen_runtime::SpinMatrices> {
-        Some(&SPIN_MATRICES)
-    }
-    fn mass(&self, _t: f64, _q: &[f64], out: &mut [f64]) {
+    fn mass(&self, _hub: kanegen_runtime::HubState, _q: &[f64], out: &mut [f64]) {
         let out = &mut out[..81];
         out.fill(0.0);
         out[0] = 0.07500000000000007f64;
@@ -2299,14 +1574,18 @@ impl kanegen_runtime::Model for Model {
         out[70] = 0.1500000000000001f64;
         out[80] = 0.1500000000000001f64;
     }
-    fn forcing(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_at_spin(spin_law(t), q, u, out);
-    }
-    fn forcing_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
+    fn forcing(
+        &self,
+        hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) {
         let q = &q[..9];
         let u = &u[..9];
         let out = &mut out[..9];
-        let (omega, omega_dot) = spin;
+        let omega = hub.omega;
+        let omega_dot = hub.omega_dot;
         let q_stretch_x_1_1 = q[0];
         let u_stretch_x_1_1 = u[0];
         let q_stretch_x_2_1 = q[1];
@@ -2399,201 +1678,19 @@ impl kanegen_runtime::Model for Model {
             + 4.814372648591018f64 * q_transverse_2_2
             - 28.849460667646674f64 * q_transverse_3_2;
     }
-    fn forcing_dq(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_dq_at_spin(spin_law(t), q, u, out);
-    }
-    fn forcing_dq_at_spin(
+    fn mass_v_dq(
         &self,
-        spin: (f64, f64),
+        _hub: kanegen_runtime::HubState,
         _q: &[f64],
-        _u: &[f64],
+        _v: &[f64],
         out: &mut [f64],
     ) {
         let out = &mut out[..81];
-        let (omega, omega_dot) = spin;
-        let e0 = omega * omega;
-        let e1 = -0.029000456116238416f64 * e0;
-        let e2 = 0.10287829251711418f64 * e0;
-        let e3 = 0.11885688304643732f64 * e0;
-        let e4 = 1.5895115965425817f64 + e2;
-        let e5 = e3 - 0.8489417972272688f64;
-        let e6 = -0.8217337296114124f64 * e0;
-        let e7 = -0.02541118271422842f64 * e0;
-        let e8 = 4.814372648591018f64 + e7;
-        let e9 = -2.5289279819791486f64 * e0;
         out.fill(0.0);
-        out[0] = 0.07500000000000007f64 * e0 - 4745002.115908349f64;
-        out[3] = 0.10167928001802178f64 * omega_dot;
-        out[5] = 0.029039311490188055f64 * omega_dot;
-        out[7] = 0.006121468503891983f64 * omega_dot;
-        out[10] = 0.07500000000000005f64 * e0 - 42705019.043175146f64;
-        out[12] = -0.029412965578282796f64 * omega_dot;
-        out[14] = 0.0917876396374246f64 * omega_dot;
-        out[16] = 0.04210464326695992f64 * omega_dot;
-        out[20] = -1660750.7405679224f64;
-        out[27] = -0.10167928001802178f64 * omega_dot;
-        out[28] = 0.029412965578282796f64 * omega_dot;
-        out[30] = e1 - 0.03962295951386602f64;
-        out[32] = e2;
-        out[34] = e3;
-        out[40] = e1 - 1.0406829050754196f64;
-        out[42] = e4;
-        out[44] = e5;
-        out[45] = -0.029039311490188055f64 * omega_dot;
-        out[46] = -0.0917876396374246f64 * omega_dot;
-        out[48] = e2;
-        out[50] = e6 - 1.5561500593377298f64;
-        out[52] = e7;
-        out[58] = e4;
-        out[60] = e6 - 8.538359080746433f64;
-        out[62] = e8;
-        out[63] = -0.006121468503891983f64 * omega_dot;
-        out[64] = -0.04210464326695992f64 * omega_dot;
-        out[66] = e3;
-        out[68] = e7;
-        out[70] = e9 - 12.200468802536713f64;
-        out[76] = e5;
-        out[78] = e8;
-        out[80] = e9 - 28.849460667646674f64;
-    }
-    fn forcing_du(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_du_at_spin(spin_law(t), q, u, out);
-    }
-    fn forcing_du_at_spin(
-        &self,
-        spin: (f64, f64),
-        _q: &[f64],
-        _u: &[f64],
-        out: &mut [f64],
-    ) {
-        let out = &mut out[..81];
-        let (omega, _) = spin;
-        out.fill(0.0);
-        out[3] = 0.20335856003604355f64 * omega;
-        out[5] = 0.05807862298037611f64 * omega;
-        out[7] = 0.012242937007783967f64 * omega;
-        out[12] = -0.05882593115656559f64 * omega;
-        out[14] = 0.1835752792748492f64 * omega;
-        out[16] = 0.08420928653391983f64 * omega;
-        out[27] = -0.20335856003604355f64 * omega;
-        out[28] = 0.05882593115656559f64 * omega;
-        out[45] = -0.05807862298037611f64 * omega;
-        out[46] = -0.1835752792748492f64 * omega;
-        out[63] = -0.012242937007783967f64 * omega;
-        out[64] = -0.08420928653391983f64 * omega;
-    }
-    fn mass_v_dq(&self, _t: f64, _q: &[f64], _v: &[f64], out: &mut [f64]) {
-        let out = &mut out[..81];
-        out.fill(0.0);
-    }
-    fn acceleration(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.acceleration_at_spin(spin_law(t), q, u, out);
-    }
-    fn acceleration_at_spin(
-        &self,
-        spin: (f64, f64),
-        q: &[f64],
-        u: &[f64],
-        out: &mut [f64],
-    ) {
-        let q = &q[..9];
-        let u = &u[..9];
-        let out = &mut out[..9];
-        let (omega, omega_dot) = spin;
-        let q_stretch_x_1_1 = q[0];
-        let u_stretch_x_1_1 = u[0];
-        let q_stretch_x_2_1 = q[1];
-        let u_stretch_x_2_1 = u[1];
-        let q_stretch_y_1_1 = q[2];
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_1_2 = q[4];
-        let q_transverse_2_1 = q[5];
-        let u_transverse_2_1 = u[5];
-        let q_transverse_2_2 = q[6];
-        let q_transverse_3_1 = q[7];
-        let u_transverse_3_1 = u[7];
-        let q_transverse_3_2 = q[8];
-        let e0 = omega * omega;
-        out[0] = omega
-            * (omega * (0.8105694691387021f64 + q_stretch_x_1_1)
-                - 2.711447467147245f64 * u_transverse_1_1
-                - 0.7743816397383474f64 * u_transverse_2_1
-                - 0.16323916010378609f64 * u_transverse_3_1)
-            + omega_dot
-                * (-1.3557237335736225f64 * q_transverse_1_1
-                    - 0.3871908198691737f64 * q_transverse_2_1
-                    - 0.08161958005189304f64 * q_transverse_3_1)
-            - 63266694.87877793f64 * q_stretch_x_1_1;
-        out[1] = omega
-            * (omega * (q_stretch_x_2_1 - 0.09006327434874462f64)
-                + 0.7843457487542073f64 * u_transverse_1_1
-                - 2.447670390331321f64 * u_transverse_2_1
-                - 1.1227904871189303f64 * u_transverse_3_1)
-            + omega_dot
-                * (0.39217287437710363f64 * q_transverse_1_1
-                    - 1.2238351951656605f64 * q_transverse_2_1
-                    - 0.5613952435594651f64 * q_transverse_3_1)
-            - 569400253.9090015f64 * q_stretch_x_2_1;
-        out[2] = -22143343.207572278f64 * q_stretch_y_1_1;
-        out[3] = omega
-            * (omega
-                * (0.6858552834474273f64 * q_transverse_2_1
-                    - 0.19333637410825594f64 * q_transverse_1_1
-                    + 0.7923792203095814f64 * q_transverse_3_1)
-                + 1.3557237335736225f64 * u_stretch_x_1_1
-                - 0.3921728743771036f64 * u_stretch_x_2_1)
-            + omega_dot
-                * (0.5688257437099107f64 + 0.6778618667868113f64 * q_stretch_x_1_1
-                    - 0.1960864371885518f64 * q_stretch_x_2_1)
-            - 0.2641530634257732f64 * q_transverse_1_1;
-        out[4] = e0
-            * (0.6858552834474273f64 * q_transverse_2_2
-                - 0.19333637410825594f64 * q_transverse_1_2
-                + 0.7923792203095814f64 * q_transverse_3_2)
-            - 6.937886033836125f64 * q_transverse_1_2
-            + 10.596743976950535f64 * q_transverse_2_2
-            - 5.659611981515121f64 * q_transverse_3_2;
-        out[5] = omega
-            * (omega
-                * (0.685855283447427f64 * q_transverse_1_1
-                    - 5.478224864076076f64 * q_transverse_2_1
-                    - 0.16940788476152258f64 * q_transverse_3_1)
-                + 0.3871908198691736f64 * u_stretch_x_1_1
-                + 1.2238351951656599f64 * u_stretch_x_2_1)
-            + omega_dot
-                * (0.09076678688638674f64 + 0.1935954099345868f64 * q_stretch_x_1_1
-                    + 0.6119175975828299f64 * q_stretch_x_2_1)
-            - 10.374333728918185f64 * q_transverse_2_1;
-        out[6] = e0
-            * (0.685855283447427f64 * q_transverse_1_2
-                - 5.478224864076076f64 * q_transverse_2_2
-                - 0.16940788476152258f64 * q_transverse_3_2)
-            + 10.596743976950531f64 * q_transverse_1_2
-            - 56.92239387164282f64 * q_transverse_2_2
-            + 32.095817657273415f64 * q_transverse_3_2;
-        out[7] = omega
-            * (omega
-                * (0.7923792203095815f64 * q_transverse_1_1
-                    - 0.1694078847615227f64 * q_transverse_2_1
-                    - 16.85951987986098f64 * q_transverse_3_1)
-                + 0.08161958005189306f64 * u_stretch_x_1_1
-                + 0.5613952435594651f64 * u_stretch_x_2_1)
-            + omega_dot
-                * (0.032416374369744455f64 + 0.04080979002594653f64 * q_stretch_x_1_1
-                    + 0.28069762177973256f64 * q_stretch_x_2_1)
-            - 81.33645868357803f64 * q_transverse_3_1;
-        out[8] = e0
-            * (0.7923792203095815f64 * q_transverse_1_2
-                - 0.1694078847615227f64 * q_transverse_2_2
-                - 16.85951987986098f64 * q_transverse_3_2)
-            - 5.659611981515122f64 * q_transverse_1_2
-            + 32.09581765727343f64 * q_transverse_2_2
-            - 192.32973778431102f64 * q_transverse_3_2;
     }
     fn evaluate_all(
         &self,
-        t: f64,
+        hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
         m: &mut [f64],
@@ -2607,7 +1704,8 @@ impl kanegen_runtime::Model for Model {
         let f = &mut f[..9];
         let dq = &mut dq[..81];
         let du = &mut du[..81];
-        let (omega, omega_dot) = spin_law(t);
+        let omega = hub.omega;
+        let omega_dot = hub.omega_dot;
         let q_stretch_x_1_1 = q[0];
         let u_stretch_x_1_1 = u[0];
         let q_stretch_x_2_1 = q[1];
@@ -2766,33 +1864,837 @@ impl kanegen_runtime::Model for Model {
         du[63] = -0.012242937007783967f64 * omega;
         du[64] = -0.08420928653391983f64 * omega;
     }
-    fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
-        outputs_at(spin_law(t), spin_angle(t), q, u)
-    }
-    fn outputs_at_spin(
+    fn outputs(
         &self,
-        spin: (f64, f64),
-        theta: f64,
+        hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
-    ) -> Option<kanegen_runtime::Outputs> {
-        Some(outputs_at(spin, theta, q, u))
+    ) -> kanegen_runtime::Outputs {
+        let q = &q[..9];
+        let u = &u[..9];
+        let mut out = [0.0f64; 3];
+        let omega = hub.omega;
+        let q_stretch_x_1_1 = q[0];
+        let u_stretch_x_1_1 = u[0];
+        let q_stretch_x_2_1 = q[1];
+        let u_stretch_x_2_1 = u[1];
+        let q_stretch_y_1_1 = q[2];
+        let u_stretch_y_1_1 = u[2];
+        let q_transverse_1_1 = q[3];
+        let u_transverse_1_1 = u[3];
+        let q_transverse_1_2 = q[4];
+        let u_transverse_1_2 = u[4];
+        let q_transverse_2_1 = q[5];
+        let u_transverse_2_1 = u[5];
+        let q_transverse_2_2 = q[6];
+        let u_transverse_2_2 = u[6];
+        let q_transverse_3_1 = q[7];
+        let u_transverse_3_1 = u[7];
+        let q_transverse_3_2 = q[8];
+        let u_transverse_3_2 = u[8];
+        let e0 = q_transverse_3_1 * q_transverse_3_1;
+        let e1 = q_transverse_3_2 * q_transverse_3_2;
+        let e2 = q_transverse_2_1
+            * (1.40283349817191f64 * q_transverse_2_1
+                - 0.2679150202400215f64 * q_transverse_3_1);
+        let e3 = -0.10528905030623514f64 * q_stretch_x_1_1;
+        let e4 = 0.041660176912691346f64 * q_stretch_x_2_1;
+        let e5 = 3.0249651122500483f64 * e0;
+        let e6 = -0.535830040480043f64 * q_transverse_3_2;
+        let e7 = 0.09790026707540617f64 * q_stretch_x_1_1;
+        let e8 = -0.2088318007557284f64 * q_stretch_x_2_1;
+        let e9 = -5.153607580387956f64 * e0;
+        let e10 = 0.15480462320589197f64 * q_stretch_x_1_1;
+        let e11 = -0.024021313276103837f64 * q_stretch_x_2_1;
+        let e12 = 2.4572733961893825f64 * q_transverse_3_1;
+        let e13 = -0.5654022107943523f64 * q_stretch_x_1_1;
+        let e14 = 0.22317181912328107f64 * q_stretch_x_2_1;
+        let e15 = 17.219211903648652f64 * e0;
+        let e16 = -0.10686834904087229f64 * q_stretch_x_1_1;
+        let e17 = -0.46910567315874174f64 * q_stretch_x_2_1;
+        let e18 = -1.5930851630550635f64 * q_stretch_x_1_1;
+        let e19 = 0.4270152211526452f64 * q_stretch_x_2_1;
+        let e20 = 0.03182532112590217f64 * u_transverse_1_2
+            - 1.7420935354069282f64 * u_transverse_2_2
+            + 0.19313905665629955f64 * u_transverse_3_2;
+        let e21 = 0.0037490129366356917f64 * u_transverse_1_2
+            - 0.02371173692168728f64 * u_transverse_2_2
+            - 4.7011262527965965f64 * u_transverse_3_2;
+        let e22 = q_transverse_1_1
+            * (q_transverse_1_1
+                * (0.20848881553420867f64 * u_transverse_2_1
+                    - 0.16000000000000011f64 * u_transverse_1_1
+                    + 0.19734395001272784f64 * u_transverse_3_1)
+                + q_transverse_1_2
+                    * (0.41697763106841734f64 * u_transverse_2_2
+                        - 0.32000000000000023f64 * u_transverse_1_2
+                        + 0.3946879000254557f64 * u_transverse_3_2)
+                + q_transverse_2_1
+                    * (0.03182532112590217f64 * u_transverse_1_1
+                        - 1.7420935354069282f64 * u_transverse_2_1
+                        + 0.19313905665629955f64 * u_transverse_3_1)
+                + q_transverse_2_2 * e20
+                + q_transverse_3_1
+                    * (0.0037490129366356917f64 * u_transverse_1_1
+                        - 0.02371173692168728f64 * u_transverse_2_1
+                        - 4.7011262527965965f64 * u_transverse_3_1)
+                + q_transverse_3_2 * e21 + 0.10167928001802178f64 * u_stretch_x_1_1
+                - 0.029412965578282796f64 * u_stretch_x_2_1);
+        let e23 = 0.11584768520863568f64 * u_transverse_1_2;
+        let e24 = -0.34006538771570527f64 * u_transverse_2_2;
+        let e25 = q_transverse_2_1
+            * (q_transverse_1_2 * e20
+                + q_transverse_2_1
+                    * (0.5794222056450491f64 * u_transverse_1_1
+                        + 0.1600000000000006f64 * u_transverse_2_1
+                        - 0.6923068643535133f64 * u_transverse_3_1)
+                + q_transverse_2_2
+                    * (1.1588444112900982f64 * u_transverse_1_2
+                        + 0.3200000000000012f64 * u_transverse_2_2
+                        - 1.3846137287070266f64 * u_transverse_3_2)
+                + q_transverse_3_1
+                    * (0.11584768520863568f64 * u_transverse_1_1
+                        - 0.34006538771570527f64 * u_transverse_2_1
+                        + 0.06139419464733929f64 * u_transverse_3_1)
+                + q_transverse_3_2
+                    * (e23 + e24 + 0.06139419464733929f64 * u_transverse_3_2)
+                + 0.029039311490188055f64 * u_stretch_x_1_1
+                + 0.0917876396374246f64 * u_stretch_x_2_1);
+        let e26 = q_transverse_3_1
+            * (q_transverse_1_2 * e21
+                + q_transverse_2_2
+                    * (e23 + e24 + 0.061394194647339306f64 * u_transverse_3_2)
+                + q_transverse_3_1
+                    * (2.0540219897244816f64 * u_transverse_1_1
+                        + 0.2822513194279685f64 * u_transverse_2_1
+                        - 0.16000000000000006f64 * u_transverse_3_1)
+                + q_transverse_3_2
+                    * (4.108043979448963f64 * u_transverse_1_2
+                        + 0.564502638855937f64 * u_transverse_2_2
+                        - 0.3200000000000001f64 * u_transverse_3_2)
+                + 0.006121468503891983f64 * u_stretch_x_1_1
+                + 0.04210464326695992f64 * u_stretch_x_2_1);
+        let e27 = u_transverse_1_1
+            * (q_transverse_1_2
+                * (0.03182532112590217f64 * q_transverse_2_2
+                    + 0.0037490129366356917f64 * q_transverse_3_2
+                    - 0.16000000000000011f64 * q_transverse_1_2) - 0.08532386155648668f64
+                + q_transverse_2_2
+                    * (0.11584768520863568f64 * q_transverse_3_2
+                        + 0.5794222056450491f64 * q_transverse_2_2)
+                - 0.10167928001802178f64 * q_stretch_x_1_1
+                + 0.029412965578282796f64 * q_stretch_x_2_1
+                + 2.0540219897244816f64 * e1);
+        let e28 = u_transverse_2_1
+            * (q_transverse_1_2
+                * (0.20848881553420867f64 * q_transverse_1_2
+                    - 1.7420935354069282f64 * q_transverse_2_2
+                    - 0.02371173692168728f64 * q_transverse_3_2)
+                - 0.013615018032958028f64
+                + q_transverse_2_2
+                    * (0.1600000000000006f64 * q_transverse_2_2
+                        - 0.34006538771570527f64 * q_transverse_3_2)
+                - 0.029039311490188055f64 * q_stretch_x_1_1
+                - 0.0917876396374246f64 * q_stretch_x_2_1 + 0.2822513194279685f64 * e1);
+        let e29 = u_transverse_3_1
+            * (q_transverse_1_2
+                * (0.19313905665629955f64 * q_transverse_2_2
+                    - 4.7011262527965965f64 * q_transverse_3_2
+                    + 0.19734395001272784f64 * q_transverse_1_2)
+                - 0.004862456155461672f64
+                + q_transverse_2_2
+                    * (0.061394194647339306f64 * q_transverse_3_2
+                        - 0.6923068643535133f64 * q_transverse_2_2)
+                - 0.006121468503891983f64 * q_stretch_x_1_1
+                - 0.04210464326695992f64 * q_stretch_x_2_1
+                - 0.16000000000000006f64 * e1);
+        let e30 = -1.0787912540767648f64 * u_transverse_1_1;
+        let e31 = 4.693728856023869f64 * u_transverse_2_1;
+        let e32 = -0.4466462872673541f64 * u_transverse_3_1;
+        let e33 = e30 + e31 + e32;
+        let e34 = -0.7987286861370207f64 * u_transverse_1_1;
+        let e35 = -0.4466462872673541f64 * u_transverse_2_1;
+        let e36 = 11.067198470501733f64 * u_transverse_3_1;
+        let e37 = -0.2105781006124703f64 * u_stretch_x_1_1;
+        let e38 = 0.08332035382538269f64 * u_stretch_x_2_1;
+        let e39 = -6.657348151225885f64 * u_transverse_2_1;
+        let e40 = 4.693728856023869f64 * u_transverse_1_1 + e39
+            + 0.5837649717197513f64 * u_transverse_3_1;
+        let e41 = -0.4466462872673541f64 * u_transverse_1_1;
+        let e42 = -8.774510520243318f64 * u_transverse_3_1;
+        let e43 = 0.09790026707540617f64 * u_stretch_x_1_1;
+        let e44 = -0.2088318007557284f64 * u_stretch_x_2_1;
+        let e45 = 0.18270794237630902f64 * u_stretch_y_1_1;
+        let e46 = 0.5837649717197513f64 * u_transverse_2_1;
+        let e47 = e41 + e46 - 3.06540928106519f64 * u_transverse_3_1;
+        let e48 = 0.15480462320589197f64 * u_stretch_x_1_1;
+        let e49 = -0.024021313276103837f64 * u_stretch_x_2_1;
+        let e50 = u_transverse_3_1 * u_transverse_3_1;
+        let e51 = -7.305101610938674f64 * u_transverse_2_1;
+        let e52 = 62.16619857293194f64 * u_transverse_3_1;
+        let e53 = u_transverse_1_1
+            * (1.8735084244696314f64 * u_transverse_3_1
+                - 3.3286740756129425f64 * u_transverse_2_1
+                + 0.4588025683318857f64 * u_transverse_1_1);
+        let e54 = u_transverse_2_1
+            * (10.854417414625628f64 * u_transverse_2_1
+                - 3.652550805469337f64 * u_transverse_3_1);
+        let e55 = 3.355324520831335f64 * e50;
+        let e56 = u_transverse_1_1
+            * (e42 + e46 - 0.08918375321268887f64 * u_transverse_1_1);
+        let e57 = u_transverse_2_1 * (e52 - 3.652550805469337f64 * u_transverse_2_1);
+        let e58 = -4.450640366025601f64 * e50;
+        let e59 = -0.4466462872673541f64 * u_transverse_2_2;
+        let e60 = 11.067198470501733f64 * u_transverse_3_2;
+        let e61 = -3.3286740756129425f64 * q_transverse_2_1;
+        let e62 = e61 + 1.8735084244696314f64 * q_transverse_3_1
+            + 0.4588025683318857f64 * q_transverse_1_1;
+        let e63 = 0.5837649717197513f64 * q_transverse_2_1
+            - 8.774510520243318f64 * q_transverse_3_1
+            - 0.08918375321268887f64 * q_transverse_1_1;
+        let e64 = -8.774510520243318f64 * u_transverse_3_2;
+        let e65 = 0.5163309892492295f64 * q_transverse_1_1
+            - 1.532704640532595f64 * q_transverse_2_1
+            - 5.506056361968179f64 * q_transverse_3_1;
+        let e66 = u_transverse_3_2 * u_transverse_3_2;
+        let e67 = 0.5837649717197513f64 * u_transverse_2_2;
+        let e68 = 62.16619857293194f64 * u_transverse_3_2;
+        let e69 = -8.901280732051202f64 * u_transverse_3_2;
+        let e70 = u_transverse_1_1
+            * (0.5163309892492295f64 * u_transverse_1_1
+                - 1.532704640532595f64 * u_transverse_2_1
+                - 5.506056361968179f64 * u_transverse_3_1);
+        let e71 = u_transverse_2_1
+            * (3.355324520831335f64 * u_transverse_2_1
+                - 4.450640366025601f64 * u_transverse_3_1);
+        let e72 = 74.98706376965421f64 * e50;
+        let e73 = q_transverse_2_1
+            * (2.80566699634382f64 * q_transverse_2_1
+                - 0.535830040480043f64 * q_transverse_3_1);
+        let e74 = -0.2105781006124703f64 * q_stretch_x_1_1;
+        let e75 = 0.08332035382538269f64 * q_stretch_x_2_1;
+        let e76 = 6.0499302245000965f64 * e0;
+        let e77 = 0.19580053415081233f64 * q_stretch_x_1_1;
+        let e78 = -0.4176636015114568f64 * q_stretch_x_2_1;
+        let e79 = -10.307215160775913f64 * e0;
+        let e80 = 0.30960924641178394f64 * q_stretch_x_1_1;
+        let e81 = -0.04804262655220767f64 * q_stretch_x_2_1;
+        let e82 = -1.1308044215887045f64 * q_stretch_x_1_1;
+        let e83 = 0.44634363824656215f64 * q_stretch_x_2_1;
+        let e84 = 34.438423807297305f64 * e0;
+        let e85 = -0.21373669808174459f64 * q_stretch_x_1_1;
+        let e86 = -0.9382113463174835f64 * q_stretch_x_2_1;
+        let e87 = -3.186170326110127f64 * q_stretch_x_1_1;
+        let e88 = 0.8540304423052903f64 * q_stretch_x_2_1;
+        out[0] = 2.0f64 * q_transverse_1_1 + 2.0f64 * q_transverse_3_1
+            - 2.000000000000001f64 * q_transverse_2_1;
+        out[1] = omega
+            * (omega
+                * (0.025000000000000012f64
+                    + q_transverse_1_1
+                        * (q_transverse_1_1
+                            * (q_transverse_1_1
+                                * (0.08618948439208653f64 * q_transverse_1_1
+                                    - 0.2696978135191912f64 * q_transverse_2_1
+                                    - 0.1996821715342552f64 * q_transverse_3_1)
+                                - 0.014500228058119208f64
+                                + q_transverse_1_2
+                                    * (0.5171369063525192f64 * q_transverse_1_2
+                                        - 0.8090934405575736f64 * q_transverse_2_2
+                                        - 0.5990465146027656f64 * q_transverse_3_2) + e2
+                                + q_transverse_2_2
+                                    * (1.40283349817191f64 * q_transverse_2_2
+                                        - 0.2679150202400215f64 * q_transverse_3_2) + e3 + e4 + e5
+                                + 3.0249651122500483f64 * e1)
+                            + q_transverse_2_1
+                                * (0.10287829251711418f64
+                                    + q_transverse_1_2
+                                        * (5.611333992687641f64 * q_transverse_2_2 + e6
+                                            - 0.8090934405575736f64 * q_transverse_1_2)
+                                    + q_transverse_2_1
+                                        * (1.2286366980946912f64 * q_transverse_3_1
+                                            - 1.6643370378064712f64 * q_transverse_2_1)
+                                    + q_transverse_2_2
+                                        * (2.4572733961893825f64 * q_transverse_3_2
+                                            - 4.9930111134194135f64 * q_transverse_2_2) + e7 + e8 + e9
+                                    - 5.153607580387956f64 * e1)
+                            + q_transverse_3_1
+                                * (0.11885688304643732f64
+                                    + q_transverse_1_2
+                                        * (12.099860449000191f64 * q_transverse_3_2
+                                            - 0.535830040480043f64 * q_transverse_2_2
+                                            - 0.5990465146027656f64 * q_transverse_1_2)
+                                    + q_transverse_2_2
+                                        * (1.2286366980946912f64 * q_transverse_2_2
+                                            - 10.307215160775913f64 * q_transverse_3_2) + e10 + e11
+                                    - 8.25908454295227f64 * e1 - 2.7530281809840895f64 * e0))
+                    + q_transverse_1_2
+                        * (q_transverse_1_2
+                            * (e2 - 0.014500228058119208f64 + e3 + e4 + e5
+                                + q_transverse_1_2
+                                    * (0.15514107190575574f64 * q_transverse_1_2
+                                        - 0.485456064334544f64 * q_transverse_2_2
+                                        - 0.35942790876165925f64 * q_transverse_3_2)
+                                + q_transverse_2_2
+                                    * (2.5251002967094376f64 * q_transverse_2_2
+                                        - 0.4822470364320387f64 * q_transverse_3_2)
+                                + 5.4449372020500855f64 * e1)
+                            + q_transverse_2_2
+                                * (0.10287829251711418f64 + e7 + e8 + e9
+                                    + q_transverse_2_1
+                                        * (e12 - 4.9930111134194135f64 * q_transverse_2_1)
+                                    + q_transverse_2_2
+                                        * (2.2115460565704437f64 * q_transverse_3_2
+                                            - 2.9958066680516473f64 * q_transverse_2_2)
+                                    - 9.27649364469832f64 * e1)
+                            + q_transverse_3_2
+                                * (0.11885688304643732f64 + e10 + e11
+                                    + q_transverse_2_1
+                                        * (1.2286366980946912f64 * q_transverse_2_1
+                                            - 10.307215160775913f64 * q_transverse_3_1)
+                                    - 8.25908454295227f64 * e0 - 4.95545072577136f64 * e1))
+                    + q_transverse_2_1
+                        * (q_transverse_2_1
+                            * (q_transverse_2_1
+                                * (2.713604353656407f64 * q_transverse_2_1
+                                    - 1.8262754027346686f64 * q_transverse_3_1)
+                                - 0.4108668648057062f64
+                                + q_transverse_2_2
+                                    * (16.28162612193844f64 * q_transverse_2_2
+                                        - 5.478826208204006f64 * q_transverse_3_2) + e13 + e14 + e15
+                                + 17.219211903648652f64 * e1)
+                            + q_transverse_3_1
+                                * (q_transverse_2_2
+                                    * (68.87684761459461f64 * q_transverse_3_2
+                                        - 5.478826208204006f64 * q_transverse_2_2)
+                                    - 0.02541118271422842f64 + e16 + e17
+                                    - 6.675960549038401f64 * e1 - 2.2253201830128004f64 * e0))
+                    + q_transverse_2_2
+                        * (q_transverse_2_2
+                            * (e13 - 0.4108668648057062f64 + e14 + e15
+                                + q_transverse_2_2
+                                    * (4.884487836581532f64 * q_transverse_2_2
+                                        - 3.287295724922403f64 * q_transverse_3_2)
+                                + 30.994581426567567f64 * e1)
+                            + q_transverse_3_2
+                                * (e16 - 0.02541118271422842f64 + e17
+                                    - 6.675960549038401f64 * e0 - 4.0055763294230395f64 * e1))
+                    + e0
+                        * (e18 - 1.2644639909895743f64 + e19 + 112.48059565448132f64 * e1
+                            + 18.746765942413553f64 * e0)
+                    + e1
+                        * (e18 - 1.2644639909895743f64 + e19 + 33.74417869634439f64 * e1)
+                    + q_stretch_x_1_1
+                        * (0.060792710185402714f64
+                            + 0.03750000000000003f64 * q_stretch_x_1_1)
+                    + q_stretch_x_2_1
+                        * (0.037500000000000026f64 * q_stretch_x_2_1
+                            - 0.006754745576155851f64)) + e22 + e25 + e26 + e27 + e28
+                + e29)
+            + q_transverse_1_2
+                * (u_transverse_1_2
+                    * (q_transverse_1_1
+                        * (1.3790317502733844f64 * u_transverse_1_1
+                            - 1.0787912540767648f64 * u_transverse_2_1
+                            - 0.7987286861370207f64 * u_transverse_3_1)
+                        + q_transverse_1_2
+                            * (9.579488873674167f64 * u_transverse_3_2
+                                - 29.900119077534615f64 * u_transverse_2_2
+                                + 34.441219623308406f64 * u_transverse_1_2)
+                        + q_transverse_2_1 * e33
+                        + q_transverse_2_2
+                            * (82.41197438523093f64 * u_transverse_2_2
+                                - 51.551611073862105f64 * u_transverse_3_2
+                                - 29.900119077534615f64 * u_transverse_1_2)
+                        + q_transverse_3_1 * (e34 + e35 + e36)
+                        + q_transverse_3_2
+                            * (83.890062650633f64 * u_transverse_3_2
+                                - 51.551611073862105f64 * u_transverse_2_2
+                                + 9.579488873674167f64 * u_transverse_1_2) + e37 + e38
+                        - 1.6686833180540972f64 * u_stretch_y_1_1)
+                    + u_transverse_2_2
+                        * (q_transverse_1_1
+                            * (e30 + 1.8352102733275428f64 * u_transverse_2_1
+                                - 0.17836750642537774f64 * u_transverse_3_1)
+                            + q_transverse_2_1 * e40
+                            + u_transverse_2_2
+                                * (20.681838060034103f64 * q_transverse_3_2
+                                    - 13.507538632450654f64 * q_transverse_2_2
+                                    + 19.316660234094385f64 * q_transverse_1_2)
+                            + q_transverse_3_1
+                                * (e41 + 3.747016848939263f64 * u_transverse_2_1 + e42)
+                            + u_transverse_3_2
+                                * (35.66982274107309f64 * q_transverse_2_2
+                                    - 26.807776082455685f64 * q_transverse_3_2
+                                    - 25.534354634173276f64 * q_transverse_1_2) + e43 + e44
+                            + e45)
+                    + u_transverse_3_2
+                        * (q_transverse_1_1
+                            * (e34 - 0.17836750642537774f64 * u_transverse_2_1
+                                + 2.065323956996918f64 * u_transverse_3_1)
+                            + q_transverse_2_1 * e47
+                            + q_transverse_3_1
+                                * (11.067198470501733f64 * u_transverse_1_1
+                                    - 8.774510520243318f64 * u_transverse_2_1
+                                    - 11.012112723936358f64 * u_transverse_3_1)
+                            + u_transverse_3_2
+                                * (16.921672131581087f64 * q_transverse_1_2
+                                    - 8.265696925967529f64 * q_transverse_2_2
+                                    - 2.832435526533601f64 * q_transverse_3_2) + e48 + e49
+                            + 0.03058875070600868f64 * u_stretch_y_1_1)
+                    + u_transverse_1_1
+                        * (u_transverse_1_1
+                            * (0.3447579375683461f64 * q_transverse_1_2
+                                - 0.5393956270383824f64 * q_transverse_2_2
+                                - 0.3993643430685104f64 * q_transverse_3_2)
+                            + u_transverse_2_1
+                                * (4.693728856023869f64 * q_transverse_2_2
+                                    - 0.4466462872673541f64 * q_transverse_3_2
+                                    - 0.5393956270383824f64 * q_transverse_1_2)
+                            + u_transverse_3_1
+                                * (11.067198470501733f64 * q_transverse_3_2
+                                    - 0.4466462872673541f64 * q_transverse_2_2
+                                    - 0.3993643430685104f64 * q_transverse_1_2))
+                    + u_transverse_2_1
+                        * (u_transverse_2_1
+                            * (1.8735084244696314f64 * q_transverse_3_2
+                                - 3.3286740756129425f64 * q_transverse_2_2
+                                + 0.4588025683318857f64 * q_transverse_1_2)
+                            + u_transverse_3_1
+                                * (0.5837649717197513f64 * q_transverse_2_2
+                                    - 8.774510520243318f64 * q_transverse_3_2
+                                    - 0.08918375321268887f64 * q_transverse_1_2))
+                    + (0.5163309892492295f64 * q_transverse_1_2
+                        - 1.532704640532595f64 * q_transverse_2_2
+                        - 5.506056361968179f64 * q_transverse_3_2) * e50
+                    - 1.5895115965425817f64 * q_transverse_2_2
+                    + 0.8489417972272688f64 * q_transverse_3_2
+                    + 0.5203414525377098f64 * q_transverse_1_2)
+            + q_transverse_2_2
+                * (u_transverse_1_2
+                    * (e43 + e44 + e45 + q_transverse_1_1 * e33
+                        + q_transverse_2_1
+                            * (e39 + 1.8352102733275428f64 * u_transverse_1_1
+                                + 3.747016848939263f64 * u_transverse_3_1)
+                        + q_transverse_2_2
+                            * (20.681838060034103f64 * u_transverse_3_2
+                                - 13.507538632450654f64 * u_transverse_2_2
+                                + 19.316660234094385f64 * u_transverse_1_2)
+                        + q_transverse_3_1
+                            * (e42 + e46 - 0.17836750642537774f64 * u_transverse_1_1)
+                        + q_transverse_3_2
+                            * (35.66982274107309f64 * u_transverse_2_2
+                                - 26.807776082455685f64 * u_transverse_3_2
+                                - 25.534354634173276f64 * u_transverse_1_2))
+                    + u_transverse_2_2
+                        * (q_transverse_1_1 * e40
+                            + q_transverse_2_1
+                                * (43.41766965850251f64 * u_transverse_2_1
+                                    - 6.657348151225885f64 * u_transverse_1_1
+                                    - 7.305101610938674f64 * u_transverse_3_1)
+                            + q_transverse_3_1
+                                * (0.5837649717197513f64 * u_transverse_1_1 + e51 + e52)
+                            + q_transverse_2_2
+                                * (45.17899075236673f64 * u_transverse_2_2
+                                    - 14.369230491809407f64 * u_transverse_3_2)
+                            + q_transverse_3_2
+                                * (181.4785606493949f64 * u_transverse_3_2
+                                    - 14.369230491809407f64 * u_transverse_2_2)
+                            - 1.1308044215887045f64 * u_stretch_x_1_1
+                            + 0.44634363824656215f64 * u_stretch_x_2_1
+                            - 1.336496210637576f64 * u_stretch_y_1_1)
+                    + u_transverse_3_2
+                        * (q_transverse_1_1 * e47
+                            + q_transverse_2_1
+                                * (e51 + 3.747016848939263f64 * u_transverse_1_1
+                                    + 13.42129808332534f64 * u_transverse_3_1)
+                            + q_transverse_3_1
+                                * (62.16619857293194f64 * u_transverse_2_1
+                                    - 8.774510520243318f64 * u_transverse_1_1
+                                    - 8.901280732051202f64 * u_transverse_3_1)
+                            + u_transverse_3_2
+                                * (23.434434942025756f64 * q_transverse_2_2
+                                    - 9.630750133508714f64 * q_transverse_3_2)
+                            - 0.10686834904087229f64 * u_stretch_x_1_1
+                            - 0.46910567315874174f64 * u_stretch_x_2_1
+                            + 0.31444198220165187f64 * u_stretch_y_1_1)
+                    + q_transverse_2_2 * (4.269179540373217f64 + e53 + e54 + e55)
+                    + q_transverse_3_2 * (e56 - 4.814372648591018f64 + e57 + e58))
+            + q_transverse_1_1
+                * (u_transverse_1_1
+                    * (e37 + e38
+                        + q_transverse_1_1
+                            * (0.3447579375683461f64 * u_transverse_1_1
+                                - 0.5393956270383824f64 * u_transverse_2_1
+                                - 0.3993643430685104f64 * u_transverse_3_1)
+                        + q_transverse_2_1
+                            * (e31 + e32 - 0.5393956270383824f64 * u_transverse_1_1)
+                        + q_transverse_3_1
+                            * (e35 + e36 - 0.3993643430685104f64 * u_transverse_1_1)
+                        + q_transverse_3_2
+                            * (e59 - 0.7987286861370207f64 * u_transverse_1_2 + e60))
+                    + u_transverse_1_2
+                        * (q_transverse_1_1
+                            * (0.3447579375683461f64 * u_transverse_1_2
+                                - 0.5393956270383824f64 * u_transverse_2_2
+                                - 0.3993643430685104f64 * u_transverse_3_2)
+                            + q_transverse_2_1
+                                * (4.693728856023869f64 * u_transverse_2_2
+                                    - 0.4466462872673541f64 * u_transverse_3_2
+                                    - 0.5393956270383824f64 * u_transverse_1_2)
+                            + q_transverse_3_1
+                                * (e59 + e60 - 0.3993643430685104f64 * u_transverse_1_2)
+                            + q_transverse_3_2 * (e35 + e36))
+                    + u_transverse_2_1
+                        * (e43 + e44 + u_transverse_2_1 * e62 + u_transverse_3_1 * e63
+                            + q_transverse_3_2
+                                * (3.747016848939263f64 * u_transverse_2_2 + e64))
+                    + u_transverse_2_2
+                        * (u_transverse_2_2 * e62 + u_transverse_3_2 * e63
+                            - 8.774510520243318f64 * u_transverse_3_1 * q_transverse_3_2)
+                    + u_transverse_3_1
+                        * (e48 + e49 + u_transverse_3_1 * e65
+                            - 11.012112723936358f64 * q_transverse_3_2
+                                * u_transverse_3_2) + e65 * e66
+                    + 0.01981147975693301f64 * q_transverse_1_1)
+            + q_transverse_2_1
+                * (q_transverse_2_1
+                    * (0.7780750296688649f64 + e53 + e54 + e55
+                        + u_transverse_1_2
+                            * (1.8735084244696314f64 * u_transverse_3_2
+                                - 3.3286740756129425f64 * u_transverse_2_2
+                                + 0.4588025683318857f64 * u_transverse_1_2)
+                        + u_transverse_2_2
+                            * (10.854417414625628f64 * u_transverse_2_2
+                                - 3.652550805469337f64 * u_transverse_3_2)
+                        + 3.355324520831335f64 * e66)
+                    + q_transverse_3_1
+                        * (e56 + e57 + e58
+                            + u_transverse_1_2
+                                * (e64 + e67 - 0.08918375321268887f64 * u_transverse_1_2)
+                            + u_transverse_2_2
+                                * (e68 - 3.652550805469337f64 * u_transverse_2_2)
+                            - 4.450640366025601f64 * e66)
+                    + q_transverse_3_2
+                        * (u_transverse_1_1
+                            * (e64 + e67 - 0.17836750642537774f64 * u_transverse_1_2)
+                            + u_transverse_2_1
+                                * (e68 + 0.5837649717197513f64 * u_transverse_1_2
+                                    - 7.305101610938674f64 * u_transverse_2_2)
+                            + u_transverse_3_1
+                                * (62.16619857293194f64 * u_transverse_2_2
+                                    - 8.774510520243318f64 * u_transverse_1_2 + e69))
+                    + u_stretch_x_1_1
+                        * (0.09790026707540617f64 * u_transverse_1_1
+                            - 1.1308044215887045f64 * u_transverse_2_1
+                            - 0.10686834904087229f64 * u_transverse_3_1)
+                    + u_stretch_x_2_1
+                        * (0.44634363824656215f64 * u_transverse_2_1
+                            - 0.2088318007557284f64 * u_transverse_1_1
+                            - 0.46910567315874174f64 * u_transverse_3_1))
+            + q_transverse_3_2
+                * (q_transverse_3_2
+                    * (14.424730333823337f64 + e70
+                        + u_transverse_1_2
+                            * (16.921672131581087f64 * u_transverse_1_2
+                                - 8.265696925967529f64 * u_transverse_2_2
+                                - 2.832435526533601f64 * u_transverse_3_2) + e71
+                        + u_transverse_2_2
+                            * (23.434434942025756f64 * u_transverse_2_2
+                                - 9.630750133508714f64 * u_transverse_3_2) + e72
+                        + 159.3537105971735f64 * e66)
+                    + q_transverse_3_1
+                        * (u_transverse_1_1
+                            * (2.065323956996918f64 * u_transverse_1_2
+                                - 3.06540928106519f64 * u_transverse_2_2
+                                - 11.012112723936358f64 * u_transverse_3_2)
+                            + u_transverse_2_1
+                                * (e69 - 3.06540928106519f64 * u_transverse_1_2
+                                    + 13.42129808332534f64 * u_transverse_2_2)
+                            + u_transverse_3_1
+                                * (299.94825507861685f64 * u_transverse_3_2
+                                    - 11.012112723936358f64 * u_transverse_1_2
+                                    - 8.901280732051202f64 * u_transverse_2_2))
+                    + u_stretch_x_1_1
+                        * (0.15480462320589197f64 * u_transverse_1_2
+                            - 0.10686834904087229f64 * u_transverse_2_2
+                            - 3.186170326110127f64 * u_transverse_3_2)
+                    + u_stretch_x_2_1
+                        * (0.8540304423052903f64 * u_transverse_3_2
+                            - 0.024021313276103837f64 * u_transverse_1_2
+                            - 0.46910567315874174f64 * u_transverse_2_2)
+                    + u_stretch_y_1_1
+                        * (0.03058875070600868f64 * u_transverse_1_2
+                            + 0.31444198220165187f64 * u_transverse_2_2
+                            - 1.2089277689415387f64 * u_transverse_3_2))
+            + q_transverse_3_1
+                * (q_transverse_3_1
+                    * (6.100234401268357f64 + e70 + e71 + e72
+                        + u_transverse_1_2
+                            * (0.5163309892492295f64 * u_transverse_1_2
+                                - 1.532704640532595f64 * u_transverse_2_2
+                                - 5.506056361968179f64 * u_transverse_3_2)
+                        + u_transverse_2_2
+                            * (3.355324520831335f64 * u_transverse_2_2
+                                - 4.450640366025601f64 * u_transverse_3_2)
+                        + 74.98706376965421f64 * e66)
+                    + u_stretch_x_1_1
+                        * (0.15480462320589197f64 * u_transverse_1_1
+                            - 0.10686834904087229f64 * u_transverse_2_1
+                            - 3.186170326110127f64 * u_transverse_3_1)
+                    + u_stretch_x_2_1
+                        * (0.8540304423052903f64 * u_transverse_3_1
+                            - 0.024021313276103837f64 * u_transverse_1_1
+                            - 0.46910567315874174f64 * u_transverse_2_1))
+            + 2372501.0579541745f64 * (q_stretch_x_1_1 * q_stretch_x_1_1)
+            + 0.03750000000000003f64 * (u_stretch_x_1_1 * u_stretch_x_1_1)
+            + 21352509.521587573f64 * (q_stretch_x_2_1 * q_stretch_x_2_1)
+            + 0.037500000000000026f64 * (u_stretch_x_2_1 * u_stretch_x_2_1)
+            + 830375.3702839612f64 * (q_stretch_y_1_1 * q_stretch_y_1_1)
+            + 0.03750000000000003f64 * (u_stretch_y_1_1 * u_stretch_y_1_1)
+            + 0.07500000000000007f64 * (u_transverse_1_1 * u_transverse_1_1)
+            + 0.07500000000000007f64 * (u_transverse_1_2 * u_transverse_1_2)
+            + 0.0750000000000001f64 * (u_transverse_2_1 * u_transverse_2_1)
+            + 0.0750000000000001f64 * (u_transverse_2_2 * u_transverse_2_2)
+            + 0.07500000000000005f64 * e50 + 0.07500000000000005f64 * e66;
+        out[2] = e22 + e25 + e26 + e27 + e28 + e29
+            + omega
+                * (0.050000000000000024f64
+                    + q_transverse_1_1
+                        * (q_transverse_1_1
+                            * (q_transverse_1_1
+                                * (0.17237896878417305f64 * q_transverse_1_1
+                                    - 0.5393956270383824f64 * q_transverse_2_1
+                                    - 0.3993643430685104f64 * q_transverse_3_1)
+                                - 0.029000456116238416f64
+                                + q_transverse_1_2
+                                    * (1.0342738127050384f64 * q_transverse_1_2
+                                        - 1.6181868811151472f64 * q_transverse_2_2
+                                        - 1.1980930292055312f64 * q_transverse_3_2) + e73
+                                + q_transverse_2_2
+                                    * (e6 + 2.80566699634382f64 * q_transverse_2_2) + e74 + e75
+                                + e76 + 6.0499302245000965f64 * e1)
+                            + q_transverse_2_1
+                                * (0.20575658503422836f64
+                                    + q_transverse_1_2
+                                        * (11.222667985375281f64 * q_transverse_2_2
+                                            - 1.071660080960086f64 * q_transverse_3_2
+                                            - 1.6181868811151472f64 * q_transverse_1_2)
+                                    + q_transverse_2_1 * (e12 + e61)
+                                    + q_transverse_2_2
+                                        * (4.914546792378765f64 * q_transverse_3_2
+                                            - 9.986022226838827f64 * q_transverse_2_2) + e77 + e78 + e79
+                                    - 10.307215160775913f64 * e1)
+                            + q_transverse_3_1
+                                * (0.23771376609287465f64
+                                    + q_transverse_1_2
+                                        * (24.199720898000383f64 * q_transverse_3_2
+                                            - 1.071660080960086f64 * q_transverse_2_2
+                                            - 1.1980930292055312f64 * q_transverse_1_2)
+                                    + q_transverse_2_2
+                                        * (2.4572733961893825f64 * q_transverse_2_2
+                                            - 20.614430321551826f64 * q_transverse_3_2) + e80 + e81
+                                    - 16.51816908590454f64 * e1 - 5.506056361968179f64 * e0))
+                    + q_transverse_1_2
+                        * (q_transverse_1_2
+                            * (e73 - 0.029000456116238416f64 + e74 + e75 + e76
+                                + q_transverse_1_2
+                                    * (0.3102821438115115f64 * q_transverse_1_2
+                                        - 0.970912128669088f64 * q_transverse_2_2
+                                        - 0.7188558175233185f64 * q_transverse_3_2)
+                                + q_transverse_2_2
+                                    * (5.050200593418875f64 * q_transverse_2_2
+                                        - 0.9644940728640774f64 * q_transverse_3_2)
+                                + 10.889874404100171f64 * e1)
+                            + q_transverse_2_2
+                                * (0.20575658503422836f64 + e77 + e78 + e79
+                                    + q_transverse_2_1
+                                        * (4.914546792378765f64 * q_transverse_3_1
+                                            - 9.986022226838827f64 * q_transverse_2_1)
+                                    + q_transverse_2_2
+                                        * (4.423092113140887f64 * q_transverse_3_2
+                                            - 5.991613336103295f64 * q_transverse_2_2)
+                                    - 18.55298728939664f64 * e1)
+                            + q_transverse_3_2
+                                * (0.23771376609287465f64 + e80 + e81
+                                    + q_transverse_2_1
+                                        * (2.4572733961893825f64 * q_transverse_2_1
+                                            - 20.614430321551826f64 * q_transverse_3_1)
+                                    - 16.51816908590454f64 * e0 - 9.91090145154272f64 * e1))
+                    + q_transverse_2_1
+                        * (q_transverse_2_1
+                            * (q_transverse_2_1
+                                * (5.427208707312814f64 * q_transverse_2_1
+                                    - 3.652550805469337f64 * q_transverse_3_1)
+                                - 0.8217337296114124f64
+                                + q_transverse_2_2
+                                    * (32.56325224387688f64 * q_transverse_2_2
+                                        - 10.957652416408012f64 * q_transverse_3_2) + e82 + e83
+                                + e84 + 34.438423807297305f64 * e1)
+                            + q_transverse_3_1
+                                * (q_transverse_2_2
+                                    * (137.75369522918922f64 * q_transverse_3_2
+                                        - 10.957652416408012f64 * q_transverse_2_2)
+                                    - 0.05082236542845684f64 + e85 + e86
+                                    - 13.351921098076803f64 * e1 - 4.450640366025601f64 * e0))
+                    + q_transverse_2_2
+                        * (q_transverse_2_2
+                            * (e82 - 0.8217337296114124f64 + e83 + e84
+                                + q_transverse_2_2
+                                    * (9.768975673163064f64 * q_transverse_2_2
+                                        - 6.574591449844806f64 * q_transverse_3_2)
+                                + 61.989162853135134f64 * e1)
+                            + q_transverse_3_2
+                                * (e85 - 0.05082236542845684f64 + e86
+                                    - 13.351921098076803f64 * e0 - 8.011152658846079f64 * e1))
+                    + e0
+                        * (e87 - 2.5289279819791486f64 + e88 + 224.96119130896264f64 * e1
+                            + 37.49353188482711f64 * e0)
+                    + e1
+                        * (e87 - 2.5289279819791486f64 + e88 + 67.48835739268878f64 * e1)
+                    + q_stretch_x_1_1
+                        * (0.12158542037080543f64
+                            + 0.07500000000000007f64 * q_stretch_x_1_1)
+                    + q_stretch_x_2_1
+                        * (0.07500000000000005f64 * q_stretch_x_2_1
+                            - 0.013509491152311702f64));
+        kanegen_runtime::Outputs {
+            omega,
+            theta: hub.theta,
+            tip: out[0],
+            energy: out[1],
+            momentum: out[2],
+        }
     }
-    fn outputs_and_torque_lanes(
+    fn capabilities(&self) -> kanegen_runtime::Capabilities<'_> {
+        kanegen_runtime::Capabilities {
+            spin_matrices: Some(&SPIN_MATRICES),
+            acceleration: Some(self),
+            row_lanes: Some(self),
+            required_torque: Some(self),
+            ..kanegen_runtime::Capabilities::default()
+        }
+    }
+}
+impl kanegen_runtime::Acceleration for Model {
+    fn acceleration(
         &self,
-        t: [f64; kanegen_runtime::LANES],
+        hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) {
+        let q = &q[..9];
+        let u = &u[..9];
+        let out = &mut out[..9];
+        let omega = hub.omega;
+        let omega_dot = hub.omega_dot;
+        let q_stretch_x_1_1 = q[0];
+        let u_stretch_x_1_1 = u[0];
+        let q_stretch_x_2_1 = q[1];
+        let u_stretch_x_2_1 = u[1];
+        let q_stretch_y_1_1 = q[2];
+        let q_transverse_1_1 = q[3];
+        let u_transverse_1_1 = u[3];
+        let q_transverse_1_2 = q[4];
+        let q_transverse_2_1 = q[5];
+        let u_transverse_2_1 = u[5];
+        let q_transverse_2_2 = q[6];
+        let q_transverse_3_1 = q[7];
+        let u_transverse_3_1 = u[7];
+        let q_transverse_3_2 = q[8];
+        let e0 = omega * omega;
+        out[0] = omega
+            * (omega * (0.8105694691387021f64 + q_stretch_x_1_1)
+                - 2.711447467147245f64 * u_transverse_1_1
+                - 0.7743816397383474f64 * u_transverse_2_1
+                - 0.16323916010378609f64 * u_transverse_3_1)
+            + omega_dot
+                * (-1.3557237335736225f64 * q_transverse_1_1
+                    - 0.3871908198691737f64 * q_transverse_2_1
+                    - 0.08161958005189304f64 * q_transverse_3_1)
+            - 63266694.87877793f64 * q_stretch_x_1_1;
+        out[1] = omega
+            * (omega * (q_stretch_x_2_1 - 0.09006327434874462f64)
+                + 0.7843457487542073f64 * u_transverse_1_1
+                - 2.447670390331321f64 * u_transverse_2_1
+                - 1.1227904871189303f64 * u_transverse_3_1)
+            + omega_dot
+                * (0.39217287437710363f64 * q_transverse_1_1
+                    - 1.2238351951656605f64 * q_transverse_2_1
+                    - 0.5613952435594651f64 * q_transverse_3_1)
+            - 569400253.9090015f64 * q_stretch_x_2_1;
+        out[2] = -22143343.207572278f64 * q_stretch_y_1_1;
+        out[3] = omega
+            * (omega
+                * (0.6858552834474273f64 * q_transverse_2_1
+                    - 0.19333637410825594f64 * q_transverse_1_1
+                    + 0.7923792203095814f64 * q_transverse_3_1)
+                + 1.3557237335736225f64 * u_stretch_x_1_1
+                - 0.3921728743771036f64 * u_stretch_x_2_1)
+            + omega_dot
+                * (0.5688257437099107f64 + 0.6778618667868113f64 * q_stretch_x_1_1
+                    - 0.1960864371885518f64 * q_stretch_x_2_1)
+            - 0.2641530634257732f64 * q_transverse_1_1;
+        out[4] = e0
+            * (0.6858552834474273f64 * q_transverse_2_2
+                - 0.19333637410825594f64 * q_transverse_1_2
+                + 0.7923792203095814f64 * q_transverse_3_2)
+            - 6.937886033836125f64 * q_transverse_1_2
+            + 10.596743976950535f64 * q_transverse_2_2
+            - 5.659611981515121f64 * q_transverse_3_2;
+        out[5] = omega
+            * (omega
+                * (0.685855283447427f64 * q_transverse_1_1
+                    - 5.478224864076076f64 * q_transverse_2_1
+                    - 0.16940788476152258f64 * q_transverse_3_1)
+                + 0.3871908198691736f64 * u_stretch_x_1_1
+                + 1.2238351951656599f64 * u_stretch_x_2_1)
+            + omega_dot
+                * (0.09076678688638674f64 + 0.1935954099345868f64 * q_stretch_x_1_1
+                    + 0.6119175975828299f64 * q_stretch_x_2_1)
+            - 10.374333728918185f64 * q_transverse_2_1;
+        out[6] = e0
+            * (0.685855283447427f64 * q_transverse_1_2
+                - 5.478224864076076f64 * q_transverse_2_2
+                - 0.16940788476152258f64 * q_transverse_3_2)
+            + 10.596743976950531f64 * q_transverse_1_2
+            - 56.92239387164282f64 * q_transverse_2_2
+            + 32.095817657273415f64 * q_transverse_3_2;
+        out[7] = omega
+            * (omega
+                * (0.7923792203095815f64 * q_transverse_1_1
+                    - 0.1694078847615227f64 * q_transverse_2_1
+                    - 16.85951987986098f64 * q_transverse_3_1)
+                + 0.08161958005189306f64 * u_stretch_x_1_1
+                + 0.5613952435594651f64 * u_stretch_x_2_1)
+            + omega_dot
+                * (0.032416374369744455f64 + 0.04080979002594653f64 * q_stretch_x_1_1
+                    + 0.28069762177973256f64 * q_stretch_x_2_1)
+            - 81.33645868357803f64 * q_transverse_3_1;
+        out[8] = e0
+            * (0.7923792203095815f64 * q_transverse_1_2
+                - 0.1694078847615227f64 * q_transverse_2_2
+                - 16.85951987986098f64 * q_transverse_3_2)
+            - 5.659611981515122f64 * q_transverse_1_2
+            + 32.09581765727343f64 * q_transverse_2_2
+            - 192.32973778431102f64 * q_transverse_3_2;
+    }
+}
+impl kanegen_runtime::RowLanes for Model {
+    fn rows(
+        &self,
+        hub: &[kanegen_runtime::HubState; kanegen_runtime::LANES],
         q: &[kanegen_runtime::Lanes],
         u: &[kanegen_runtime::Lanes],
         out: &mut [(kanegen_runtime::Outputs, f64); kanegen_runtime::LANES],
     ) {
-        kanegen_runtime::lanes::prescribed_rows(
+        kanegen_runtime::rows::prescribed(
             self,
-            t,
+            hub,
             q,
             u,
             out,
-            spin_law,
-            spin_angle,
             |spin, q, u, u_dot: &mut [kanegen_runtime::Lanes; 9]| {
                 lane_programs::acceleration_lanes(spin, q, u, &[], u_dot);
                 [true; kanegen_runtime::LANES]
@@ -2809,27 +2711,21 @@ impl kanegen_runtime::Model for Model {
             },
         );
     }
+}
+impl kanegen_runtime::RequiredTorque for Model {
     fn required_torque(
         &self,
-        t: f64,
+        hub: kanegen_runtime::HubState,
         q: &[f64],
         u: &[f64],
         u_dot: &[f64],
-    ) -> Option<f64> {
-        self.required_torque_at_spin(spin_law(t), q, u, u_dot)
-    }
-    fn required_torque_at_spin(
-        &self,
-        spin: (f64, f64),
-        q: &[f64],
-        u: &[f64],
-        u_dot: &[f64],
-    ) -> Option<f64> {
+    ) -> f64 {
         let q = &q[..9];
         let u = &u[..9];
         let u_dot = &u_dot[..9];
         let mut out = [0.0f64; 1];
-        let (omega, omega_dot) = spin;
+        let omega = hub.omega;
+        let omega_dot = hub.omega_dot;
         let q_stretch_x_1_1 = q[0];
         let u_stretch_x_1_1 = u[0];
         let q_stretch_x_2_1 = q[1];
@@ -3394,6 +3290,6 @@ impl kanegen_runtime::Model for Model {
             - 0.08532386155648668f64 * ud_transverse_1_1
             - 0.013615018032958028f64 * ud_transverse_2_1
             - 0.004862456155461672f64 * ud_transverse_3_1;
-        Some(out[0])
+        out[0]
     }
 }

@@ -24,10 +24,10 @@ fn folded_inverse_equals_the_solve() {
             let u: Vec<f64> = (0..n).map(|i| x(i + 3, 1e-2)).collect();
             let t = 0.7 * k as f64 + 0.3;
             let mut want = vec![0.0; n];
-            m.forcing(t, &q, &u, &mut want);
+            m.forcing(m.info().hub_at(t), &q, &u, &mut want);
             solver.solve(*m, t, &q, &mut want).unwrap();
             let mut got = vec![0.0; n];
-            m.acceleration(t, &q, &u, &mut got);
+            kanegen_runtime::acceleration(m, m.info().hub_at(t), &q, &u, &mut got);
             let scale = want.iter().fold(0.0f64, |a, v| a.max(v.abs()));
             for (g, w) in got.iter().zip(&want) {
                 assert!((g - w).abs() <= 1e-12 * scale, "{}: {g} vs {w}", info.name);
@@ -47,12 +47,12 @@ fn provided_acceleration_solves_state_dependent_mass() {
     let q = vec![0.3; n];
     let u = vec![-0.2; n];
     let mut want = vec![0.0; n];
-    m.forcing(0.0, &q, &u, &mut want);
+    m.forcing(m.info().hub_at(0.0), &q, &u, &mut want);
     MassSolver::new(m.info())
         .solve(&m, 0.0, &q, &mut want)
         .unwrap();
     let mut got = vec![0.0; n];
-    m.acceleration(0.0, &q, &u, &mut got);
+    kanegen_runtime::acceleration(&m, m.info().hub_at(0.0), &q, &u, &mut got);
     for (g, w) in got.iter().zip(&want) {
         assert!((g - w).abs() <= 1e-12 * w.abs().max(1.0), "{g} vs {w}");
     }
@@ -103,7 +103,7 @@ fn bordered_solve_is_detected_exactly_when_the_deformation_block_is_constant() {
         let states = random_states(info, 8);
         let block = |q: &[f64]| {
             let mut mm = vec![0.0; n * n];
-            m.mass(0.0, q, &mut mm);
+            m.mass(m.info().hub_at(0.0), q, &mut mm);
             (1..n)
                 .flat_map(|c| (1..n).map(move |r| r + c * n))
                 .map(|k| mm[k])
@@ -167,12 +167,18 @@ fn bordered_solve_equals_both_generic_solves_at_random_states() {
         let mut worst = 0.0f64;
         for (t, q, u) in random_states(info, 64) {
             let mut want = vec![0.0; n];
-            m.forcing(t, &q, &u, &mut want);
+            m.forcing(m.info().hub_at(t), &q, &u, &mut want);
             solver.solve(*m, t, &q, &mut want).unwrap();
             let mut generic = vec![0.0; n];
-            kanegen_runtime::model::solve_acceleration(*m, t, &q, &u, &mut generic);
+            kanegen_runtime::model::solve_acceleration(
+                *m,
+                m.info().hub_at(t),
+                &q,
+                &u,
+                &mut generic,
+            );
             let mut got = vec![0.0; n];
-            m.acceleration(t, &q, &u, &mut got);
+            kanegen_runtime::acceleration(m, m.info().hub_at(t), &q, &u, &mut got);
             for i in 0..n {
                 for (what, w) in [("MassSolver", want[i]), ("solve_acceleration", generic[i])] {
                     let err = (got[i] - w).abs() / w.abs().max(f64::MIN_POSITIVE);

@@ -589,8 +589,8 @@ impl Kane {
                 let n = m.info().dof();
                 let mut mm = vec![0.0; n * n];
                 let mut f = vec![0.0; n];
-                m.mass(t, q, &mut mm);
-                m.forcing(t, q, u, &mut f);
+                m.mass(m.info().hub_at(t), q, &mut mm);
+                m.forcing(m.info().hub_at(t), q, u, &mut f);
                 (mm, f)
             }
             Kane::Derived(eom) => {
@@ -704,7 +704,7 @@ fn measure_case(
                 } else {
                     rng.range(0.05, 1.2 * ramp)
                 };
-                let (w, wd) = m.spin(t).expect("prescribed model has a spin law");
+                let (w, wd) = kanegen_testkit::spin(m, t).expect("prescribed model has a spin law");
                 // The law of eq. 31, written here independently.
                 let (we, wde) = if t < ramp {
                     let k = 2.0 * std::f64::consts::PI / ramp;
@@ -741,7 +741,7 @@ fn measure_case(
         // Elastic part alone: u = 0, ω = ω̇ = 0 (t = 0 is at rest for the spin-up law).
         let zero = vec![0.0; n];
         if let Kane::Compiled(m) = kane
-            && let Some(s0) = m.spin(0.0)
+            && let Some(s0) = kanegen_testkit::spin(m, 0.0)
         {
             assert_eq!(s0, (0.0, 0.0), "{label}: spin(0) must be at rest");
         }
@@ -819,7 +819,7 @@ fn check_seed(name: &str, seed: u64) -> Worst {
     };
     assert_eq!(order, spec.order, "{name}: order");
     assert_eq!(
-        model.spin(0.0).is_none(),
+        kanegen_testkit::spin(model, 0.0).is_none(),
         matches!(spec.hub.motion, Motion::Free),
         "{name}: spin law presence"
     );

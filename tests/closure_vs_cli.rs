@@ -63,9 +63,7 @@ fn cli_rows(tag: &str, extra: &[&str]) -> (Vec<String>, Vec<Vec<f64>>) {
 
 /// The CLI's row layout, from a sample: t, ω, tip, energy, momentum, torque, θ, q[1..].
 fn row(w: &WithTorque<'_>, s: &Sample) -> Vec<f64> {
-    let torque = w
-        .applied_torque(s.t, &s.q, &s.u)
-        .expect("a free hub's torque");
+    let torque = kanegen_testkit::applied_torque(w, s.t, &s.q, &s.u).expect("a free hub's torque");
     let mut r = vec![s.t, s.omega, s.tip, s.energy, s.momentum, torque, s.theta];
     r.extend_from_slice(&s.q[1..]);
     r
@@ -105,7 +103,7 @@ fn compare(cli: &[Vec<f64>], ours: &[Vec<f64>], header: &[String]) {
 #[test]
 fn slew_pd_torque_law_is_the_one_restated_here() {
     assert_eq!(
-        model().torque_law(),
+        model().info().torque_law,
         Some(&TorqueLaw::Pd {
             target_angle: TARGET,
             stiffness: STIFFNESS,

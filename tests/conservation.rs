@@ -126,8 +126,8 @@ fn rates(d: &Derived, grads: &Gradients, q: &[f64], u: &[f64]) -> Rates {
     let n = d.eom.dof;
     let mut m = vec![0.0; n * n];
     let mut f = vec![0.0; n];
-    d.model.mass(0.0, q, &mut m);
-    d.model.forcing(0.0, q, u, &mut f);
+    d.model.mass(d.model.info().hub_at(0.0), q, &mut m);
+    d.model.forcing(d.model.info().hub_at(0.0), q, u, &mut f);
     let ud = solve(n, &m, &f);
     // Residual of the solve, as a guard on the linear algebra itself.
     for r in 0..n {
@@ -278,7 +278,7 @@ fn outputs_match_graph() {
     let mut rng = Lcg::new(3);
     for k in 0..20 {
         let (q, u) = random_state(&mut rng, n, 0.05, 0.3);
-        let o = d.model.outputs(0.0, &q, &u);
+        let o = d.model.outputs(d.model.info().hub_at(0.0), &q, &u);
         let g = d.eom.graph.eval(
             &[d.eom.energy, d.eom.momentum, d.eom.tip],
             &values(&d.eom, &q, &u),
@@ -327,12 +327,12 @@ fn rigid_energy_and_momentum_closed_form() {
                 unreachable!()
             };
             for t in [0.3 * ramp_time, 0.8 * ramp_time, 2.0 * ramp_time] {
-                let omega = model.spin(t).unwrap().0;
+                let omega = kanegen_testkit::spin(model, t).unwrap().0;
                 cases.push((t, vec![0.0; n], vec![0.0; n], omega));
             }
         }
         for (t, q, u, omega) in cases {
-            let o = model.outputs(t, &q, &u);
+            let o = model.outputs(model.info().hub_at(t), &q, &u);
             let e = 0.5 * inertia * omega * omega;
             let h = inertia * omega;
             assert!(
@@ -377,7 +377,7 @@ fn tip_closed_form() {
             expected += cm1 * fn_half * q[i];
             scale += (cm1 * q[i]).abs();
         }
-        let tip = d.model.outputs(0.0, &q, &u).tip;
+        let tip = d.model.outputs(d.model.info().hub_at(0.0), &q, &u).tip;
         assert!(
             (tip - expected).abs() <= 1e-9 * scale,
             "state {k}: tip {tip:e}, expected {expected:e}"
@@ -386,7 +386,10 @@ fn tip_closed_form() {
         for (i, c) in coords.iter().enumerate().skip(1) {
             let mut q1 = vec![0.0; n];
             q1[i] = 1.0;
-            let t = d.model.outputs(0.0, &q1, &vec![0.0; n]).tip;
+            let t = d
+                .model
+                .outputs(d.model.info().hub_at(0.0), &q1, &vec![0.0; n])
+                .tip;
             let want = match c.strip_prefix("q_transverse_") {
                 None => 0.0,
                 Some(rest) => {

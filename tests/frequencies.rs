@@ -37,7 +37,10 @@ fn generated_jacobians_agree_with_the_generated_spin_matrices() {
             Order::First => Truncation::First,
             Order::Full => continue,
         };
-        let view = m.spin_matrices().expect("generated models have them");
+        let view = m
+            .capabilities()
+            .spin_matrices
+            .expect("generated models have them");
         for omega in [0.0, 0.7, commands::default_spin(*m), 13.0] {
             let lin = frequencies::linearize(*m, omega).unwrap();
             let d = lin.discrepancy(view, truncation).unwrap();
@@ -98,7 +101,10 @@ fn seed_plate_first_mode_and_southwell_coefficient() {
 fn study_plate_is_the_seed_model() {
     // The validation study derives the Table 1 plate from its own description; with the
     // seed counts it must be exactly models/seed_spinup_omega10.toml.
-    let compiled = model("seed_spinup_omega10").spin_matrices().unwrap();
+    let compiled = model("seed_spinup_omega10")
+        .capabilities()
+        .spin_matrices
+        .unwrap();
     let derived = Derived::new(&TABLE1_PLATE, Counts::seed([3, 2])).unwrap();
     assert_eq!(derived.spin.nd, compiled.nd);
     for (a, b) in [

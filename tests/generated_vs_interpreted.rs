@@ -259,7 +259,7 @@ fn generated_equals_interpreted() {
             let ctx = format!("{} state {k} (t = {})", info.name, s.t);
             let mut buf = vec![0.0; n * n];
 
-            model.mass(s.t, &s.q, &mut buf);
+            model.mass(model.info().hub_at(s.t), &s.q, &mut buf);
             assert_close(
                 &format!("{ctx}: mass"),
                 n,
@@ -269,23 +269,23 @@ fn generated_equals_interpreted() {
             );
 
             let mut f = vec![0.0; n];
-            model.forcing(s.t, &s.q, &s.u, &mut f);
+            model.forcing(model.info().hub_at(s.t), &s.q, &s.u, &mut f);
             let fg = eom.graph.eval(&eom.forcing, &vals);
             assert_close(&format!("{ctx}: forcing"), n, &f, &fg, 1e-12);
 
-            model.forcing_dq(s.t, &s.q, &s.u, &mut buf);
+            kanegen_runtime::forcing_dq(model, model.info().hub_at(s.t), &s.q, &s.u, &mut buf);
             let g = eom.graph.eval(&eom.forcing_dq, &vals);
             assert_close(&format!("{ctx}: forcing_dq"), n, &buf, &g, 1e-12);
 
-            model.forcing_du(s.t, &s.q, &s.u, &mut buf);
+            kanegen_runtime::forcing_du(model, model.info().hub_at(s.t), &s.q, &s.u, &mut buf);
             let g = eom.graph.eval(&eom.forcing_du, &vals);
             assert_close(&format!("{ctx}: forcing_du"), n, &buf, &g, 1e-12);
 
-            model.mass_v_dq(s.t, &s.q, &s.v, &mut buf);
+            model.mass_v_dq(model.info().hub_at(s.t), &s.q, &s.v, &mut buf);
             let g = eom.graph.eval(&eom.mass_v_dq, &vals);
             assert_close(&format!("{ctx}: mass_v_dq"), n, &buf, &g, 1e-12);
 
-            let o = model.outputs(s.t, &s.q, &s.u);
+            let o = model.outputs(model.info().hub_at(s.t), &s.q, &s.u);
             let g = eom.graph.eval(&[eom.tip, eom.energy, eom.momentum], &vals);
             for (what, a, b) in [
                 ("tip", o.tip, g[0]),
@@ -341,20 +341,20 @@ fn jacobians_match_finite_differences() {
             let t = s.t;
             let forcing = |q: &[f64], u: &[f64]| {
                 let mut f = vec![0.0; n];
-                model.forcing(t, q, u, &mut f);
+                model.forcing(model.info().hub_at(t), q, u, &mut f);
                 f
             };
             let v = s.v.clone();
             let mass_v = |q: &[f64], _u: &[f64]| {
                 let mut m = vec![0.0; n * n];
-                model.mass(t, q, &mut m);
+                model.mass(model.info().hub_at(t), q, &mut m);
                 (0..n)
                     .map(|r| (0..n).map(|c| m[r + c * n] * v[c]).sum())
                     .collect::<Vec<f64>>()
             };
             let mut buf = vec![0.0; n * n];
 
-            model.forcing_dq(t, &s.q, &s.u, &mut buf);
+            kanegen_runtime::forcing_dq(model, model.info().hub_at(t), &s.q, &s.u, &mut buf);
             let (fd, round) = central_difference(&forcing, &s.q, &s.u, false, HQ);
             assert_close_fd(
                 &format!("{ctx}: forcing_dq vs FD"),
@@ -365,7 +365,7 @@ fn jacobians_match_finite_differences() {
                 round,
             );
 
-            model.forcing_du(t, &s.q, &s.u, &mut buf);
+            kanegen_runtime::forcing_du(model, model.info().hub_at(t), &s.q, &s.u, &mut buf);
             let (fd, round) = central_difference(&forcing, &s.q, &s.u, true, HU);
             assert_close_fd(
                 &format!("{ctx}: forcing_du vs FD"),
@@ -376,7 +376,7 @@ fn jacobians_match_finite_differences() {
                 round,
             );
 
-            model.mass_v_dq(t, &s.q, &s.v, &mut buf);
+            model.mass_v_dq(model.info().hub_at(t), &s.q, &s.v, &mut buf);
             let (fd, round) = central_difference(&mass_v, &s.q, &s.u, false, HQ);
             if max_abs(&fd) == 0.0 {
                 // Constant mass: the generated derivative must be exactly zero too.
@@ -406,7 +406,7 @@ fn spin_up_law() {
         } = spec.hub.motion
         else {
             assert!(
-                model.spin(1.0).is_none(),
+                kanegen_testkit::spin(model, 1.0).is_none(),
                 "{}: free hub has no spin law",
                 info.name
             );
@@ -426,7 +426,7 @@ fn spin_up_law() {
         let zeros = vec![0.0; n];
         for i in 0..=400 {
             let t = 2.0 * tr * f64::from(i) / 400.0;
-            let (w, wd) = model.spin(t).expect("prescribed hub has a spin law");
+            let (w, wd) = kanegen_testkit::spin(model, t).expect("prescribed hub has a spin law");
             let (ew, ewd) = if t < tr {
                 (
                     om / tr * (t - tr / (2.0 * PI) * (2.0 * PI * t / tr).sin()),
@@ -446,7 +446,7 @@ fn spin_up_law() {
                 "{} t = {t}: ω̇ {wd} vs {ewd}",
                 info.name
             );
-            let o = model.outputs(t, &zeros, &zeros);
+            let o = model.outputs(model.info().hub_at(t), &zeros, &zeros);
             assert!(
                 (o.omega - w).abs() <= tol,
                 "{} t = {t}: outputs ω",
@@ -463,9 +463,9 @@ fn spin_up_law() {
         // θ̇ = ω: the angle is the integral of the rate (central differences).
         for &t in &[0.3 * tr, 0.77 * tr, 1.5 * tr] {
             let h = 1e-5;
-            let th = |t| model.outputs(t, &zeros, &zeros).theta;
+            let th = |t| model.outputs(model.info().hub_at(t), &zeros, &zeros).theta;
             let d = (th(t + h) - th(t - h)) / (2.0 * h);
-            let w = model.spin(t).unwrap().0;
+            let w = kanegen_testkit::spin(model, t).unwrap().0;
             assert!(
                 (d - w).abs() <= 1e-6 * om,
                 "{} t = {t}: dθ/dt {d} vs ω {w}",
@@ -475,8 +475,10 @@ fn spin_up_law() {
         // ω̇ is the derivative of ω.
         for &t in &[0.1 * tr, 0.5 * tr, 0.9 * tr] {
             let h = 1e-6;
-            let d = (model.spin(t + h).unwrap().0 - model.spin(t - h).unwrap().0) / (2.0 * h);
-            let wd = model.spin(t).unwrap().1;
+            let d = (kanegen_testkit::spin(model, t + h).unwrap().0
+                - kanegen_testkit::spin(model, t - h).unwrap().0)
+                / (2.0 * h);
+            let wd = kanegen_testkit::spin(model, t).unwrap().1;
             assert!(
                 (d - wd).abs() <= 1e-6 * om / tr,
                 "{} t = {t}: dω/dt {d} vs ω̇ {wd}",
@@ -484,16 +486,26 @@ fn spin_up_law() {
             );
         }
         // Steady after the ramp, at rest before.
-        assert_eq!(model.spin(tr), Some((om, 0.0)), "{}: at t = T", info.name);
         assert_eq!(
-            model.spin(3.0 * tr),
+            kanegen_testkit::spin(model, tr),
+            Some((om, 0.0)),
+            "{}: at t = T",
+            info.name
+        );
+        assert_eq!(
+            kanegen_testkit::spin(model, 3.0 * tr),
             Some((om, 0.0)),
             "{}: after T",
             info.name
         );
-        assert_eq!(model.spin(0.0), Some((0.0, 0.0)), "{}: at t = 0", info.name);
         assert_eq!(
-            model.spin(-1.0),
+            kanegen_testkit::spin(model, 0.0),
+            Some((0.0, 0.0)),
+            "{}: at t = 0",
+            info.name
+        );
+        assert_eq!(
+            kanegen_testkit::spin(model, -1.0),
             Some((0.0, 0.0)),
             "{}: before 0",
             info.name
@@ -539,19 +551,19 @@ fn time_dependence_is_through_the_spin_law() {
             };
             let vals = values(&eom, &spec, &s);
             let mut f = vec![0.0; n];
-            model.forcing(t, &s.q, &s.u, &mut f);
+            model.forcing(model.info().hub_at(t), &s.q, &s.u, &mut f);
             let g = eom.graph.eval(&eom.forcing, &vals);
             assert_close(&format!("{} t = {t}: forcing", info.name), n, &f, &g, 1e-12);
             let mut m = vec![0.0; n * n];
-            model.mass(t, &s.q, &mut m);
+            model.mass(model.info().hub_at(t), &s.q, &mut m);
             let g = eom.graph.eval(&eom.mass, &vals);
             assert_close(&format!("{} t = {t}: mass", info.name), n, &m, &g, 1e-12);
         }
         // And the spin does matter: f at t = 0 (ω = 0) differs from f after the ramp.
         let mut f0 = vec![0.0; n];
         let mut f1 = vec![0.0; n];
-        model.forcing(0.0, &s0.q, &s0.u, &mut f0);
-        model.forcing(2.0 * ramp_time, &s0.q, &s0.u, &mut f1);
+        model.forcing(model.info().hub_at(0.0), &s0.q, &s0.u, &mut f0);
+        model.forcing(model.info().hub_at(2.0 * ramp_time), &s0.q, &s0.u, &mut f1);
         let diff: Vec<f64> = f0.iter().zip(&f1).map(|(a, b)| a - b).collect();
         // Exact inequality: in a very thin plate the spin terms are 1e-9 of the
         // elastic ones, and still there.

@@ -52,7 +52,7 @@ fn random_state(rng: &mut Lcg, spec: &ModelSpec, n: usize) -> (f64, Vec<f64>, Ve
 /// The generated u̇: forcing, then the model's mass solved with the runtime's solver.
 fn generated_rhs(m: &dyn Model, t: f64, q: &[f64], u: &[f64]) -> Vec<f64> {
     let mut f = vec![0.0; q.len()];
-    m.forcing(t, q, u, &mut f);
+    m.forcing(m.info().hub_at(t), q, u, &mut f);
     MassSolver::new(m.info())
         .solve(m, t, q, &mut f)
         .expect("generated mass matrix factors");
@@ -96,7 +96,7 @@ fn check_model_to(name: &str, fixed: Rhs<'_>, tol: f64) {
         // The mass matrices first (a mismatch there is the easiest to locate).
         let (mut mh, mut mg) = (vec![0.0; n * n], vec![0.0; n * n]);
         dense.mass(&q, &mut mh);
-        m.mass(t, &q, &mut mg);
+        m.mass(m.info().hub_at(t), &q, &mut mg);
         let scale = mg.iter().fold(0.0f64, |s, x| s.max(x.abs()));
         for (i, (x, y)) in mh.iter().zip(&mg).enumerate() {
             assert!(
@@ -161,7 +161,7 @@ fn large_table_driven_matches_generated() {
                 mag += (phi * q[k]).abs();
             }
         }
-        let got = m.outputs(t, &q, &u).tip;
+        let got = m.outputs(m.info().hub_at(t), &q, &u).tip;
         worst = worst.max((got - tip).abs() / mag);
     }
     eprintln!("{name}: tip output, measured {worst:.2e} of Σ|terms|; asserted ≤ 1e-13");

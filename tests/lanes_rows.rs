@@ -48,7 +48,7 @@ fn lane_rows_are_the_one_state_rows_bit_for_bit() {
                     .collect()
             };
             let mut out = [(Default::default(), 0.0); LANES];
-            model.outputs_and_torque_lanes(t, &pack(0), &pack(1), &mut out);
+            kanegen_runtime::rows::rows_at(model, t, &pack(0), &pack(1), &mut out);
             for l in 0..LANES {
                 let (o, torque) = outputs_and_torque(*model, t[l], &states[l].0, &states[l].1);
                 let (lo, lt) = out[l];

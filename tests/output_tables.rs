@@ -558,7 +558,7 @@ fn emitted_items_and_method_parse() {
             .unwrap_or_else(|e| panic!("{label}: items do not parse: {e}"));
         assert!(file.items.iter().any(|i| matches!(i,
             syn::Item::Static(s) if s.ident == "OUTPUT_TABLES")));
-        // `outputs`, and for a prescribed hub also `outputs_at_spin` (a run-time spin law).
+        // `outputs` at a hub state: a prescribed hub's ω and θ come from it.
         let block: syn::ItemImpl = syn::parse_str(&format!("impl M {{ {} }}", tok.method))
             .unwrap_or_else(|e| panic!("{label}: method does not parse: {e}"));
         let names: Vec<String> = block
@@ -569,18 +569,13 @@ fn emitted_items_and_method_parse() {
                 _ => None,
             })
             .collect();
-        let want: &[&str] = if eom.free_hub {
-            &["outputs"]
-        } else {
-            &["outputs", "outputs_at_spin"]
-        };
-        assert_eq!(names, want, "{label}");
+        assert_eq!(names, ["outputs"], "{label}");
         let text = tok.method.to_string();
         if eom.free_hub {
             assert!(text.contains("u [0]") && text.contains("q [0]"), "{text}");
         } else {
             assert!(
-                text.contains("spin_law") && text.contains("spin_angle"),
+                text.contains("hub . omega") && text.contains("hub . theta"),
                 "{text}"
             );
         }

@@ -42,7 +42,7 @@ fn rel_close(a: &[f64], b: &[f64], rel: f64) -> Result<(), String> {
 
 fn random_state(rng: &mut Lcg, m: &dyn Model) -> (f64, Vec<f64>, Vec<f64>) {
     let n = m.info().dof();
-    let free = m.spin(0.0).is_none();
+    let free = kanegen_testkit::spin(m, 0.0).is_none();
     let t = rng.range(0.0, 10.0);
     let q = (0..n)
         .map(|i| {
@@ -93,10 +93,13 @@ fn model_file_by_path_equals_compiled_model() {
             rel_close(&a, &b, 1e-12).unwrap_or_else(|e| panic!("{name} state {k}: rhs {e}"));
             let n = q.len();
             let (mut ma, mut mb) = (vec![0.0; n * n], vec![0.0; n * n]);
-            compiled.forcing_dq(t, &q, &u, &mut ma);
-            interp.forcing_dq(t, &q, &u, &mut mb);
+            kanegen_runtime::forcing_dq(compiled, compiled.info().hub_at(t), &q, &u, &mut ma);
+            kanegen_runtime::forcing_dq(interp, interp.info().hub_at(t), &q, &u, &mut mb);
             rel_close(&ma, &mb, 1e-12).unwrap_or_else(|e| panic!("{name} state {k}: ∂f/∂q {e}"));
-            let (oa, ob) = (compiled.outputs(t, &q, &u), interp.outputs(t, &q, &u));
+            let (oa, ob) = (
+                compiled.outputs(compiled.info().hub_at(t), &q, &u),
+                interp.outputs(interp.info().hub_at(t), &q, &u),
+            );
             rel_close(
                 &[oa.tip, oa.energy, oa.momentum, oa.omega, oa.theta],
                 &[ob.tip, ob.energy, ob.momentum, ob.omega, ob.theta],

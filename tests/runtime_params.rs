@@ -38,7 +38,7 @@ fn same_model(what: &str, a: &dyn Model, b: &dyn Model, seed: u64) {
     assert_eq!(n, b.info().dof(), "{what}");
     assert_eq!(a.info().hub_inertia, b.info().hub_inertia, "{what}: J");
     let mut rng = Lcg::new(seed);
-    let free = a.spin(0.0).is_none();
+    let free = kanegen_testkit::spin(a, 0.0).is_none();
     for k in 0..5 {
         let t = rng.range(0.0, 8.0);
         let q: Vec<f64> = (0..n)
@@ -65,15 +65,21 @@ fn same_model(what: &str, a: &dyn Model, b: &dyn Model, seed: u64) {
         rel_close(&format!("{w}: u̇"), &ra, &rb, 1e-12);
         let mut fa = vec![0.0; n];
         let mut fb = vec![0.0; n];
-        a.forcing(t, &q, &u, &mut fa);
-        b.forcing(t, &q, &u, &mut fb);
+        a.forcing(a.info().hub_at(t), &q, &u, &mut fa);
+        b.forcing(b.info().hub_at(t), &q, &u, &mut fb);
         rel_close(&format!("{w}: f"), &fa, &fb, 1e-12);
         type Mat = fn(&dyn Model, f64, &[f64], &[f64], &mut [f64]);
         let mats: [(&str, Mat); 4] = [
-            ("M", |m, t, q, _u, o| m.mass(t, q, o)),
-            ("∂f/∂q", |m, t, q, u, o| m.forcing_dq(t, q, u, o)),
-            ("∂f/∂u", |m, t, q, u, o| m.forcing_du(t, q, u, o)),
-            ("∂(Mv)/∂q", |m, t, q, u, o| m.mass_v_dq(t, q, u, o)),
+            ("M", |m, t, q, _u, o| m.mass(m.info().hub_at(t), q, o)),
+            ("∂f/∂q", |m, t, q, u, o| {
+                kanegen_runtime::forcing_dq(m, m.info().hub_at(t), q, u, o)
+            }),
+            ("∂f/∂u", |m, t, q, u, o| {
+                kanegen_runtime::forcing_du(m, m.info().hub_at(t), q, u, o)
+            }),
+            ("∂(Mv)/∂q", |m, t, q, u, o| {
+                m.mass_v_dq(m.info().hub_at(t), q, u, o)
+            }),
         ];
         for (name, f) in mats {
             let (mut ma, mut mb) = (vec![0.0; n * n], vec![0.0; n * n]);
@@ -81,7 +87,10 @@ fn same_model(what: &str, a: &dyn Model, b: &dyn Model, seed: u64) {
             f(b, t, &q, &u, &mut mb);
             rel_close(&format!("{w}: {name}"), &ma, &mb, 1e-12);
         }
-        let (oa, ob) = (a.outputs(t, &q, &u), b.outputs(t, &q, &u));
+        let (oa, ob) = (
+            a.outputs(a.info().hub_at(t), &q, &u),
+            b.outputs(b.info().hub_at(t), &q, &u),
+        );
         rel_close(
             &format!("{w}: outputs"),
             &[oa.tip, oa.energy, oa.momentum, oa.omega, oa.theta],
@@ -89,13 +98,16 @@ fn same_model(what: &str, a: &dyn Model, b: &dyn Model, seed: u64) {
             1e-12,
         );
         if let (Some(x), Some(y)) = (
-            a.required_torque(t, &q, &u, &ra),
-            b.required_torque(t, &q, &u, &ra),
+            kanegen_testkit::required_torque(a, t, &q, &u, &ra),
+            kanegen_testkit::required_torque(b, t, &q, &u, &ra),
         ) {
             rel_close(&format!("{w}: τ_req"), &[x], &[y], 1e-12);
         }
     }
-    let (sa, sb) = (a.spin_matrices().unwrap(), b.spin_matrices().unwrap());
+    let (sa, sb) = (
+        a.capabilities().spin_matrices.unwrap(),
+        b.capabilities().spin_matrices.unwrap(),
+    );
     for (name, x, y) in [
         ("mass", &sa.mass, &sb.mass),
         ("gyroscopic", &sa.gyroscopic, &sb.gyroscopic),
@@ -132,7 +144,10 @@ fn defaults_equal_the_folded_models() {
         ("param_spinup", "seed_spinup_omega10"),
     ] {
         let (pm, fm) = (reg.find(p).unwrap(), reg.find(f).unwrap());
-        assert!(!pm.runtime_parameters().is_empty() && fm.runtime_parameters().is_empty());
+        assert!(
+            !kanegen_runtime::runtime_parameters(pm).is_empty()
+                && kanegen_runtime::runtime_parameters(fm).is_empty()
+        );
         same_model(&format!("{p} vs {f}"), pm, fm, 0x5eed);
     }
 }
@@ -291,7 +306,7 @@ fn library_api_and_errors() {
     assert_eq!(param_free_fast::MODEL.values(), &param_free_fast::DEFAULTS);
     let m = param_free_fast::Model::with_parameters([6.0e10, 8.1, 900.0]).unwrap();
     assert_eq!(m.info().hub_inertia, 900.0);
-    assert_eq!(m.parameter_values(), &[6.0e10, 8.1, 900.0]);
+    assert_eq!(m.values(), &[6.0e10, 8.1, 900.0]);
     let e = param_free_fast::Model::with_parameters([6.0e10, -1.0, 900.0])
         .err()
         .unwrap();
@@ -320,13 +335,13 @@ fn library_api_and_errors() {
         "{e}"
     );
     let dynm: &dyn Model = &param_spinup::MODEL;
-    let e = dynm.with_parameters(&[1.0]).unwrap().err().unwrap();
+    let e = kanegen_runtime::with_parameters(dynm, &[1.0])
+        .unwrap()
+        .err()
+        .unwrap();
     assert!(e.message.contains("expected 5 values, got 1"), "{e}");
     assert!(
-        kanegen::find("seed_free_fast")
-            .unwrap()
-            .with_parameters(&[])
-            .is_none()
+        kanegen_runtime::with_parameters(kanegen::find("seed_free_fast").unwrap(), &[]).is_none()
     );
     // --set of a folded key of a parameterised model is still refused, naming the list.
     let (code, _, err) = kanegen(&["rhs", "param_free_fast", "--set", "plate.thickness=0.004"]);

@@ -48,20 +48,20 @@ fn random_qu(rng: &mut Lcg, n: usize, free: bool) -> (Vec<f64>, Vec<f64>) {
 fn mass(m: &dyn Model, t: f64, q: &[f64]) -> Vec<f64> {
     let n = q.len();
     let mut out = vec![0.0; n * n];
-    m.mass(t, q, &mut out);
+    m.mass(m.info().hub_at(t), q, &mut out);
     out
 }
 
 fn forcing(m: &dyn Model, t: f64, q: &[f64], u: &[f64]) -> Vec<f64> {
     let mut out = vec![0.0; q.len()];
-    m.forcing(t, q, u, &mut out);
+    m.forcing(m.info().hub_at(t), q, u, &mut out);
     out
 }
 
 fn forcing_dq(m: &dyn Model, t: f64, q: &[f64], u: &[f64]) -> Vec<f64> {
     let n = q.len();
     let mut out = vec![0.0; n * n];
-    m.forcing_dq(t, q, u, &mut out);
+    kanegen_runtime::forcing_dq(m, m.info().hub_at(t), q, u, &mut out);
     out
 }
 
@@ -363,8 +363,11 @@ fn transverse_blocks(d: &Derived) -> Blocks {
     let model = d.model;
     let n = d.eom.dof;
     let t_spin = 2.0 * ramp_time;
-    assert_eq!(model.spin(0.0), Some((0.0, 0.0)));
-    assert_eq!(model.spin(t_spin), Some((steady_rate, 0.0)));
+    assert_eq!(kanegen_testkit::spin(model, 0.0), Some((0.0, 0.0)));
+    assert_eq!(
+        kanegen_testkit::spin(model, t_spin),
+        Some((steady_rate, 0.0))
+    );
     let tr = transverse(model.info());
     assert!(!tr.is_empty());
     // Transverse-only deformation (the Jacobian is the same everywhere for a linear model,

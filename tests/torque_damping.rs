@@ -62,8 +62,8 @@ fn full_order_with_a_torque_law_has_de_dt_equal_tau_omega() {
     for _ in 0..20 {
         let (q, u) = random_state(&mut rng, n);
         let mut ud = vec![0.0; n];
-        driven.acceleration(0.0, &q, &u, &mut ud);
-        let tau = driven.applied_torque(0.0, &q, &u).unwrap();
+        kanegen_runtime::acceleration(&driven, driven.info().hub_at(0.0), &q, &u, &mut ud);
+        let tau = kanegen_testkit::applied_torque(&driven, 0.0, &q, &u).unwrap();
         let (de, de_scale) = rate(&mut eom, e, &q, &u, &ud);
         let (dh, dh_scale) = rate(&mut eom, h, &q, &u, &ud);
         let rel_e = (de - tau * u[0]).abs() / de_scale.max(tau.abs() * u[0].abs());
@@ -81,8 +81,8 @@ fn damping_matrix(m: &dyn Model, alpha: f64, beta: f64) -> Vec<f64> {
     let n = m.info().dof();
     let nd = n - 1;
     let (z, mut mass, mut dq) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n * n]);
-    m.mass(0.0, &z, &mut mass);
-    m.forcing_dq(0.0, &z, &z, &mut dq);
+    m.mass(m.info().hub_at(0.0), &z, &mut mass);
+    kanegen_runtime::forcing_dq(m, m.info().hub_at(0.0), &z, &z, &mut dq);
     let mut c = vec![0.0; nd * nd];
     for r in 0..nd {
         for s in 0..nd {
@@ -105,7 +105,7 @@ fn damping_keeps_momentum_and_dissipates_the_rayleigh_power() {
     // The damping term itself, brute force: at rest in rotation and shape (ω = 0, q = 0),
     // ∂f/∂u of the deformation rows is exactly −C.
     let (z, mut du) = (vec![0.0; n], vec![0.0; n * n]);
-    m.forcing_du(0.0, &z, &z, &mut du);
+    kanegen_runtime::forcing_du(m, m.info().hub_at(0.0), &z, &z, &mut du);
     for r in 0..nd {
         for s in 0..nd {
             let (got, want) = (du[(r + 1) + (s + 1) * n], -c[r + s * nd]);
@@ -121,7 +121,7 @@ fn damping_keeps_momentum_and_dissipates_the_rayleigh_power() {
     for _ in 0..20 {
         let (q, u) = random_state(&mut rng, n);
         let mut ud = vec![0.0; n];
-        m.acceleration(0.0, &q, &u, &mut ud);
+        kanegen_runtime::acceleration(m, m.info().hub_at(0.0), &q, &u, &mut ud);
         let power: f64 = (0..nd)
             .flat_map(|r| (0..nd).map(move |s| (r, s)))
             .map(|(r, s)| u[r + 1] * c[r + s * nd] * u[s + 1])
@@ -194,8 +194,8 @@ fn torque_terms_brute_force_at_random_states() {
                 _ => -7.0 * (q[0] - 0.3) - 2.0 * u[0] + 5.0 * q[4] * u[4],
             };
             let (mut f0, mut f1) = (vec![0.0; n], vec![0.0; n]);
-            inner.forcing(t, &q, &u, &mut f0);
-            w.forcing(t, &q, &u, &mut f1);
+            inner.forcing(inner.info().hub_at(t), &q, &u, &mut f0);
+            w.forcing(w.info().hub_at(t), &q, &u, &mut f1);
             assert!(
                 (f1[0] - f0[0] - tau).abs() <= 1e-12 * (1.0 + f0[0].abs()),
                 "law {k}"
@@ -205,8 +205,16 @@ fn torque_terms_brute_force_at_random_states() {
             let (mut j0, mut j1) = (vec![0.0; n * n], vec![0.0; n * n]);
             let (mut m, mut ff) = (vec![0.0; n * n], vec![0.0; n]);
             let mut ju = vec![0.0; n * n];
-            w.evaluate_all(t, &q, &u, &mut m, &mut ff, &mut j1, &mut ju);
-            inner.forcing_dq(t, &q, &u, &mut j0);
+            w.evaluate_all(
+                w.info().hub_at(t),
+                &q,
+                &u,
+                &mut m,
+                &mut ff,
+                &mut j1,
+                &mut ju,
+            );
+            kanegen_runtime::forcing_dq(inner, inner.info().hub_at(t), &q, &u, &mut j0);
             for c in 0..n {
                 for (which, jac, base) in [(0, &j1, &j0), (1, &ju, &j0)] {
                     let (mut qp, mut up) = (q.clone(), u.clone());
@@ -220,8 +228,8 @@ fn torque_terms_brute_force_at_random_states() {
                         um[c] -= h;
                     }
                     let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
-                    w.forcing(t, &qp, &up, &mut fp);
-                    w.forcing(t, &qm, &um, &mut fm);
+                    w.forcing(w.info().hub_at(t), &qp, &up, &mut fp);
+                    w.forcing(w.info().hub_at(t), &qm, &um, &mut fm);
                     let fd = (fp[0] - fm[0]) / (2.0 * h);
                     let _ = base;
                     let got = jac[c * n];
@@ -320,7 +328,7 @@ fn bang_bang_slew_ends_at_rest_turned_by_the_rigid_body_angle() {
     for (t, q, u) in &after {
         worst_angle = worst_angle.max((q[0] - expected).abs());
         worst_rate = worst_rate.max(u[0].abs());
-        let out = w.outputs(*t, q, u);
+        let out = w.outputs(w.info().hub_at(*t), q, u);
         residual_tip = residual_tip.max(out.tip.abs());
         worst_momentum = worst_momentum.max(out.momentum.abs());
         if let Some((t0, tip0)) = last {
@@ -366,7 +374,7 @@ fn required_torque_of_a_prescribed_hub_is_the_momentum_rate() {
         let q: Vec<f64> = (0..n).map(|_| rng.signed(0.001, 0.05)).collect();
         let u: Vec<f64> = (0..n).map(|_| rng.signed(0.01, 0.5)).collect();
         let ud: Vec<f64> = (0..n).map(|_| rng.signed(0.1, 5.0)).collect();
-        let (omega, omega_dot) = m.spin(t).unwrap();
+        let (omega, omega_dot) = kanegen_testkit::spin(m, t).unwrap();
         let mut vals = vec![f64::NAN; eom.graph.symbol_count()];
         for i in 0..n {
             vals[eom.q[i] as usize] = q[i];
@@ -382,14 +390,14 @@ fn required_torque_of_a_prescribed_hub_is_the_momentum_rate() {
             .collect();
         let dh: f64 = terms.iter().sum();
         let scale: f64 = terms.iter().map(|x| x.abs()).sum();
-        let tau = m.required_torque(t, &q, &u, &ud).unwrap();
+        let tau = kanegen_testkit::required_torque(m, t, &q, &u, &ud).unwrap();
         worst = worst.max((tau - dh).abs() / scale);
     }
     println!("seed_spinup_omega10: worst relative |τ_req − dH/dt| = {worst:.3e}");
     assert!(worst < 1e-10, "worst {worst:e}");
     let free = model("seed_free_slow");
     assert_eq!(
-        free.required_torque(0.0, &[0.0; 10], &[0.0; 10], &[0.0; 10]),
+        kanegen_testkit::required_torque(free, 0.0, &[0.0; 10], &[0.0; 10], &[0.0; 10]),
         None
     );
 }

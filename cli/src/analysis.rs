@@ -39,7 +39,7 @@ pub fn frequencies_command(
     let lin = &s.linearization;
     // The jacobian linearisation must match the generator's spin matrices (zero and first
     // order, about the undeformed state).
-    let check = match (info.order, model.spin_matrices()) {
+    let check = match (info.order, model.capabilities().spin_matrices) {
         (Order::Zero, Some(sm)) => Some(lin.discrepancy(sm, Truncation::Zero)?),
         (Order::First, Some(sm)) => Some(lin.discrepancy(sm, Truncation::First)?),
         _ => None,

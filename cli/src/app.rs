@@ -401,7 +401,7 @@ fn report_paths(paths: [(&str, Option<&PathBuf>); 2]) {
 fn cmd_list(models: &Registry<'_>, out: &mut impl Write) -> Result<(), String> {
     for m in models.all() {
         let i = m.info();
-        let params = m.runtime_parameters();
+        let params = kanegen_runtime::runtime_parameters(*m);
         let params = if params.is_empty() {
             String::new()
         } else {
@@ -708,7 +708,7 @@ pub fn rhs(m: &dyn Model, t: f64, q: &[f64], u: &[f64]) -> Result<Vec<f64>, Stri
         }
     }
     let mut f = vec![0.0; n];
-    m.forcing(t, q, u, &mut f);
+    m.forcing(info.hub_at(t), q, u, &mut f);
     kanegen_runtime::linalg::MassSolver::new(info)
         .solve(m, t, q, &mut f)
         .map_err(|e| format!("model `{}` at this state: {e}", info.name))?;
@@ -721,7 +721,8 @@ pub fn rhs(m: &dyn Model, t: f64, q: &[f64], u: &[f64]) -> Result<Vec<f64>, Stri
 /// When the model carries no source (hand-written models) or it no longer validates.
 pub fn inspect(m: &dyn Model) -> Result<kanegen_codegen::inspect::Report, String> {
     let (path, text) = m
-        .source()
+        .info()
+        .source
         .ok_or_else(|| format!("model `{}` carries no model file to inspect", m.info().name))?;
     let spec = kanegen_codegen::model::parse_model(path, text).map_err(|errs| {
         errs.iter()

@@ -12,13 +12,14 @@ use kanegen_codegen::kane::{self, DeriveOptions};
 use kanegen_codegen::model::ModelSpec;
 use kanegen_codegen::optimize::Program;
 use kanegen_runtime::fields::{GridOptions, OutputTables};
-use kanegen_runtime::inputs::SpinUp;
-use kanegen_runtime::{Model, ModelInfo, Outputs, SimulationDefaults, SpinMatrices};
+use kanegen_runtime::{
+    Acceleration, Capabilities, HubState, Model, ModelInfo, Outputs, RequiredTorque,
+    SimulationDefaults, SpinMatrices,
+};
 
 /// The equations of a model file, derived now and evaluated by interpretation.
 pub struct Interpreted {
     info: &'static ModelInfo,
-    law: Option<SpinUp>,
     free: bool,
     symbols: usize,
     q: Vec<Sym>,
@@ -32,7 +33,6 @@ pub struct Interpreted {
     required: Option<(Program, Vec<Sym>)>,
     tables: Option<OutputTables>,
     spin: &'static SpinMatrices,
-    source: (&'static str, &'static str),
     derivation: Duration,
 }
 
@@ -84,6 +84,11 @@ impl Interpreted {
                 rtol: sim.rtol,
                 atol: sim.atol,
             },
+            torque_law: None,
+            source: Some((
+                Box::leak(file.to_owned().into_boxed_str()),
+                Box::leak(text.to_owned().into_boxed_str()),
+            )),
         };
         let progs = Programs::new(&eom);
         let acceleration = eom
@@ -96,7 +101,6 @@ impl Interpreted {
         Interpreted {
             info: Box::leak(Box::new(info)),
             required,
-            law: SpinUp::of(spec.hub.motion),
             free: eom.free_hub,
             symbols: eom.graph.symbol_count(),
             q: eom.q.clone(),
@@ -108,10 +112,6 @@ impl Interpreted {
             acceleration,
             tables,
             spin: Box::leak(Box::new(spin)),
-            source: (
-                Box::leak(file.to_owned().into_boxed_str()),
-                Box::leak(text.to_owned().into_boxed_str()),
-            ),
             derivation: start.elapsed(),
         }
     }
@@ -121,19 +121,8 @@ impl Interpreted {
         self.derivation
     }
 
-    /// (ω, ω̇) of the file's law at t ((0, 0) for a free hub, whose ω is u\[0\]).
-    fn spin_at(&self, t: f64) -> (f64, f64) {
-        self.law.map_or((0.0, 0.0), |l| l.rate(t))
-    }
-
     /// Symbol values: q, u (or the direction v), and (ω, ω̇) of a prescribed hub.
-    fn values(
-        &self,
-        spin: (f64, f64),
-        q: &[f64],
-        u: Option<&[f64]>,
-        v: Option<&[f64]>,
-    ) -> Vec<f64> {
+    fn values(&self, hub: HubState, q: &[f64], u: Option<&[f64]>, v: Option<&[f64]>) -> Vec<f64> {
         let mut vals = vec![0.0; self.symbols];
         let n = self.q.len();
         for i in 0..n {
@@ -146,8 +135,8 @@ impl Interpreted {
             }
         }
         if !self.free {
-            vals[self.omega as usize] = spin.0;
-            vals[self.omega_dot as usize] = spin.1;
+            vals[self.omega as usize] = hub.omega;
+            vals[self.omega_dot as usize] = hub.omega_dot;
         }
         vals
     }
@@ -159,7 +148,7 @@ impl Interpreted {
             return kanegen_runtime::fields::outputs(t, omega, theta, &q[off..n], &u[off..n]);
         }
         let mut out = [0.0; 3];
-        let vals = self.values((omega, 0.0), q, Some(u), None);
+        let vals = self.values(HubState::spinning(omega), q, Some(u), None);
         self.progs.outputs.eval(&vals, &mut out);
         Outputs {
             omega,
@@ -175,100 +164,73 @@ impl Model for Interpreted {
     fn info(&self) -> &'static ModelInfo {
         self.info
     }
-    fn spin(&self, t: f64) -> Option<(f64, f64)> {
-        self.law.map(|l| l.rate(t))
-    }
-    fn mass(&self, t: f64, q: &[f64], m: &mut [f64]) {
-        let vals = self.values(self.spin_at(t), q, None, None);
+    fn mass(&self, hub: HubState, q: &[f64], m: &mut [f64]) {
+        let vals = self.values(hub, q, None, None);
         self.progs.mass.eval(&vals, m);
     }
-    fn forcing(&self, t: f64, q: &[f64], u: &[f64], f: &mut [f64]) {
-        self.forcing_at_spin(self.spin_at(t), q, u, f);
-    }
-    fn forcing_dq(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_dq_at_spin(self.spin_at(t), q, u, out);
-    }
-    fn forcing_du(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_du_at_spin(self.spin_at(t), q, u, out);
-    }
-    fn mass_v_dq(&self, t: f64, q: &[f64], v: &[f64], out: &mut [f64]) {
-        let vals = self.values(self.spin_at(t), q, None, Some(v));
-        self.progs.mass_v_dq.eval(&vals, out);
-    }
-    fn forcing_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], f: &mut [f64]) {
-        let vals = self.values(spin, q, Some(u), None);
+    fn forcing(&self, hub: HubState, q: &[f64], u: &[f64], f: &mut [f64]) {
+        let vals = self.values(hub, q, Some(u), None);
         self.progs.forcing.eval(&vals, f);
     }
-    fn forcing_dq_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
-        let vals = self.values(spin, q, Some(u), None);
-        self.progs.forcing_dq.eval(&vals, out);
-    }
-    fn forcing_du_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
-        let vals = self.values(spin, q, Some(u), None);
-        self.progs.forcing_du.eval(&vals, out);
-    }
-    fn acceleration(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        if self.acceleration.is_some() {
-            self.acceleration_at_spin(self.spin_at(t), q, u, out);
-        } else {
-            kanegen_runtime::model::solve_acceleration(self, t, q, u, out);
-        }
-    }
-    fn acceleration_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
-        match &self.acceleration {
-            Some(p) => p.eval(&self.values(spin, q, Some(u), None), out),
-            None => {
-                let n = self.q.len();
-                let mut m = vec![0.0; n * n];
-                self.mass(0.0, q, &mut m);
-                self.forcing_at_spin(spin, q, u, out);
-                let lu = nalgebra::DMatrix::from_column_slice(n, n, &m).lu();
-                let b = nalgebra::DVector::from_column_slice(out);
-                match lu.solve(&b) {
-                    Some(x) => out.copy_from_slice(x.as_slice()),
-                    None => out.iter_mut().for_each(|x| *x = f64::NAN),
-                }
-            }
-        }
-    }
-    fn required_torque(&self, t: f64, q: &[f64], u: &[f64], u_dot: &[f64]) -> Option<f64> {
-        self.required_torque_at_spin(self.spin_at(t), q, u, u_dot)
-    }
-    fn required_torque_at_spin(
+    fn evaluate_all(
         &self,
-        spin: (f64, f64),
+        hub: HubState,
         q: &[f64],
         u: &[f64],
-        u_dot: &[f64],
-    ) -> Option<f64> {
-        let (p, ud) = self.required.as_ref()?;
-        let mut vals = self.values(spin, q, Some(u), None);
+        m: &mut [f64],
+        f: &mut [f64],
+        dq: &mut [f64],
+        du: &mut [f64],
+    ) {
+        let vals = self.values(hub, q, Some(u), None);
+        self.progs.mass.eval(&vals, m);
+        self.progs.forcing.eval(&vals, f);
+        self.progs.forcing_dq.eval(&vals, dq);
+        self.progs.forcing_du.eval(&vals, du);
+    }
+    fn mass_v_dq(&self, hub: HubState, q: &[f64], v: &[f64], out: &mut [f64]) {
+        let vals = self.values(hub, q, None, Some(v));
+        self.progs.mass_v_dq.eval(&vals, out);
+    }
+    fn outputs(&self, hub: HubState, q: &[f64], u: &[f64]) -> Outputs {
+        if self.free {
+            self.outputs_with(u[0], q[0], q, u)
+        } else {
+            self.outputs_with(hub.omega, hub.theta, q, u)
+        }
+    }
+    fn capabilities(&self) -> Capabilities<'_> {
+        Capabilities {
+            acceleration: self
+                .acceleration
+                .as_ref()
+                .map(|_| self as &dyn Acceleration),
+            required_torque: self.required.as_ref().map(|_| self as &dyn RequiredTorque),
+            spin_matrices: Some(self.spin),
+            ..Capabilities::default()
+        }
+    }
+}
+
+impl Acceleration for Interpreted {
+    fn acceleration(&self, hub: HubState, q: &[f64], u: &[f64], out: &mut [f64]) {
+        if let Some(p) = &self.acceleration {
+            p.eval(&self.values(hub, q, Some(u), None), out);
+        }
+    }
+}
+
+impl RequiredTorque for Interpreted {
+    fn required_torque(&self, hub: HubState, q: &[f64], u: &[f64], u_dot: &[f64]) -> f64 {
+        let Some((p, ud)) = self.required.as_ref() else {
+            return f64::NAN;
+        };
+        let mut vals = self.values(hub, q, Some(u), None);
         for (&s, &a) in ud.iter().zip(u_dot) {
             vals[s as usize] = a;
         }
         let mut out = [0.0];
         p.eval(&vals, &mut out);
-        Some(out[0])
-    }
-    fn source(&self) -> Option<(&'static str, &'static str)> {
-        Some(self.source)
-    }
-    fn spin_matrices(&self) -> Option<&'static SpinMatrices> {
-        Some(self.spin)
-    }
-    fn outputs_at_spin(
-        &self,
-        spin: (f64, f64),
-        theta: f64,
-        q: &[f64],
-        u: &[f64],
-    ) -> Option<Outputs> {
-        (!self.free).then(|| self.outputs_with(spin.0, theta, q, u))
-    }
-    fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> Outputs {
-        match self.law {
-            Some(l) => self.outputs_with(l.rate(t).0, l.angle(t), q, u),
-            None => self.outputs_with(u[0], q[0], q, u),
-        }
+        out[0]
     }
 }

@@ -130,7 +130,7 @@ impl<'a> Loaded<'a> {
             let m = models.find(arg)?;
             return Ok(Loaded {
                 base: Base::Compiled(m),
-                source: m.source().map(|(p, t)| (p.to_owned(), t.to_owned())),
+                source: m.info().source.map(|(p, t)| (p.to_owned(), t.to_owned())),
             });
         }
         let text = std::fs::read_to_string(arg)
@@ -138,7 +138,7 @@ impl<'a> Loaded<'a> {
         let label = arg.replace('\\', "/");
         let spec = kanegen_codegen::model::parse_model(&label, &text).map_err(errors)?;
         if let Ok(m) = models.find(&spec.name)
-            && m.source().is_some_and(|(_, t)| t == text)
+            && m.info().source.is_some_and(|(_, t)| t == text)
         {
             return Ok(Loaded {
                 base: Base::Compiled(m),
@@ -255,15 +255,14 @@ impl<'a> Loaded<'a> {
             // (compiled), or derived with them folded in (interpreted).
             let owned: Box<dyn Model + Send> = match &self.base {
                 Base::Compiled(m) => {
-                    let values: Vec<f64> = m
-                        .runtime_parameters()
+                    let values: Vec<f64> = kanegen_runtime::runtime_parameters(*m)
                         .iter()
                         .map(|k| match k.parse::<Parameter>() {
                             Ok(p) => spec.parameter_value(p),
                             Err(_) => f64::NAN,
                         })
                         .collect();
-                    match m.with_parameters(&values) {
+                    match kanegen_runtime::with_parameters(*m, &values) {
                         Some(r) => r.map_err(|e| format!("--set: {e}"))?,
                         None => {
                             return Err(format!(
@@ -290,7 +289,7 @@ impl<'a> Loaded<'a> {
     /// The keys of `[parameters] runtime` of the model file (empty when none or unknown).
     pub fn runtime_keys(&self) -> Vec<&'static str> {
         match &self.base {
-            Base::Compiled(m) => m.runtime_parameters().to_vec(),
+            Base::Compiled(m) => kanegen_runtime::runtime_parameters(*m).to_vec(),
             Base::Interpreted(_) => self
                 .source
                 .as_ref()

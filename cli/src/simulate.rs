@@ -513,8 +513,7 @@ impl<'m> RowMaker<'m> {
             }
             let t = states.map(|s| s[0]);
             let mut out = [(Outputs::default(), 0.0); LANES];
-            self.model
-                .outputs_and_torque_lanes(t, &self.q, &self.u, &mut out);
+            kanegen_runtime::rows::rows_at(self.model, t, &self.q, &self.u, &mut out);
             for (s, (o, torque)) in states.iter().zip(out) {
                 rows.extend_from_slice(self.row_of(s[0], &s[1..1 + n], o, torque));
             }

@@ -232,7 +232,7 @@ pub fn run_one(model: &dyn Model, scene: &Scene, method: Method, quick: bool) ->
         &mut |t, q, u| {
             if t >= next_sample || t >= t_end {
                 next_sample = t + dt_sample;
-                let o = model.outputs(t, q, u);
+                let o = model.outputs(model.info().hub_at(t), q, u);
                 let (e, h) = (*e0.get_or_insert(o.energy), *h0.get_or_insert(o.momentum));
                 de = de.max((o.energy - e).abs() / e.abs().max(f64::MIN_POSITIVE));
                 dh = dh.max((o.momentum - h).abs() / h.abs().max(f64::MIN_POSITIVE));

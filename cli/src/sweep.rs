@@ -11,7 +11,6 @@ use crate::output::{Panel, Series};
 use crate::registry::Registry;
 use crate::scene::{Loaded, Setting};
 use crate::simulate::{SimOptions, SimResult};
-use kanegen_runtime::inputs::SpinUp;
 
 /// The result columns after the varied keys.
 pub const METRICS: &[&str] = &[
@@ -189,9 +188,10 @@ pub fn row_of(r: &SimResult, model: &dyn kanegen_runtime::Model, t_end: f64) -> 
     };
     let residual_tip = (!diverged).then(|| residual_tip(&t, &tip, t_end));
     let t_last = t.last().copied().unwrap_or(0.0);
-    let final_theta = match SpinUp::of(model.info().motion) {
-        Some(l) => l.angle(t_last),
-        None => r
+    let motion = model.info().motion;
+    let final_theta = match motion.is_free() {
+        false => motion.hub_state(t_last).theta,
+        true => r
             .table
             .column("theta")
             .and_then(|c| c.last().copied())

@@ -15,6 +15,7 @@ use kanegen_runtime::analysis::beam::{self, Plane};
 use kanegen_runtime::analysis::frequencies::{self, Mode};
 use kanegen_runtime::analysis::{AnalysisError, Truncation, spin_system};
 use kanegen_runtime::model::Order;
+use kanegen_runtime::{HubState, Method, Model, ModelInfo, Motion, Outputs, SimulationDefaults};
 
 /// Jiang & Li (2006), Table 2: the first five frequencies (Hz) of the Table 1 plate.
 pub mod paper {
@@ -1493,16 +1494,24 @@ fn leissa(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisError> {
     Ok(())
 }
 
-/// The generator's polynomials evaluated directly (the interpreter path).
+/// The generator's polynomials evaluated directly (the interpreter path), as a [`Model`]
+/// for the linearisation: M, f and both Jacobians at a hub state (∂(Mv)/∂q and the outputs
+/// are not needed there and are not evaluated).
 struct Interpreted<'a> {
     eom: &'a kanegen_codegen::kane::EquationsOfMotion,
+    info: ModelInfo,
     /// ∂f_r/∂q_c and ∂f_r/∂u_c, column-major.
     dq: Vec<kanegen_codegen::expr::Poly>,
     du: Vec<kanegen_codegen::expr::Poly>,
 }
 
 impl<'a> Interpreted<'a> {
-    fn new(eom: &'a kanegen_codegen::kane::EquationsOfMotion) -> Self {
+    fn new(
+        eom: &'a kanegen_codegen::kane::EquationsOfMotion,
+        name: &'static str,
+        order: Order,
+        coordinates: &'static [&'static str],
+    ) -> Self {
         let n = eom.dof;
         let mut dq = Vec::with_capacity(n * n);
         let mut du = Vec::with_capacity(n * n);
@@ -1512,7 +1521,36 @@ impl<'a> Interpreted<'a> {
                 du.push(eom.forcing_polys[r].diff(eom.u[c]));
             }
         }
-        Interpreted { eom, dq, du }
+        let motion = if eom.free_hub {
+            Motion::Free
+        } else {
+            Motion::SpinUp {
+                steady_rate: 0.0,
+                ramp_time: 1.0,
+            }
+        };
+        let info = ModelInfo {
+            name,
+            order,
+            motion,
+            coordinates,
+            hub_inertia: 0.0,
+            mass_constant: eom.mass_constant,
+            mass_symmetric: eom.mass_symmetric,
+            linear: eom.linear,
+            initial_q: &[],
+            initial_u: &[],
+            simulation: SimulationDefaults {
+                t_end: 0.0,
+                integrator: Method::Radau5,
+                step: 0.0,
+                rtol: 0.0,
+                atol: 0.0,
+            },
+            torque_law: None,
+            source: None,
+        };
+        Interpreted { eom, info, dq, du }
     }
 
     fn values(&self, omega: f64, q: &[f64], u: &[f64]) -> Vec<f64> {
@@ -1528,38 +1566,51 @@ impl<'a> Interpreted<'a> {
         }
         v
     }
+
+    fn eval(polys: &[kanegen_codegen::expr::Poly], v: &[f64], out: &mut [f64]) {
+        for (o, p) in out.iter_mut().zip(polys) {
+            *o = p.eval(v);
+        }
+    }
 }
 
-impl kanegen_runtime::analysis::frequencies::Equations for Interpreted<'_> {
-    fn dof(&self) -> usize {
-        self.eom.dof
+impl Model for Interpreted<'_> {
+    fn info(&self) -> &ModelInfo {
+        &self.info
     }
-    fn offset(&self) -> usize {
-        usize::from(self.eom.free_hub)
-    }
-    fn mass(&self, q: &[f64], out: &mut [f64]) {
+    fn mass(&self, hub: HubState, q: &[f64], out: &mut [f64]) {
         let u = vec![0.0; self.eom.dof];
-        let v = self.values(0.0, q, &u);
-        for (o, p) in out.iter_mut().zip(&self.eom.mass_polys) {
-            *o = p.eval(&v);
-        }
+        Self::eval(&self.eom.mass_polys, &self.values(hub.omega, q, &u), out);
     }
-    fn forcing(&self, omega: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        let v = self.values(omega, q, u);
-        for (o, p) in out.iter_mut().zip(&self.eom.forcing_polys) {
-            *o = p.eval(&v);
-        }
+    fn forcing(&self, hub: HubState, q: &[f64], u: &[f64], out: &mut [f64]) {
+        Self::eval(&self.eom.forcing_polys, &self.values(hub.omega, q, u), out);
     }
-    fn forcing_dq(&self, omega: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        let v = self.values(omega, q, u);
-        for (o, p) in out.iter_mut().zip(&self.dq) {
-            *o = p.eval(&v);
-        }
+    fn evaluate_all(
+        &self,
+        hub: HubState,
+        q: &[f64],
+        u: &[f64],
+        m: &mut [f64],
+        f: &mut [f64],
+        dq: &mut [f64],
+        du: &mut [f64],
+    ) {
+        self.mass(hub, q, m);
+        let v = self.values(hub.omega, q, u);
+        Self::eval(&self.eom.forcing_polys, &v, f);
+        Self::eval(&self.dq, &v, dq);
+        Self::eval(&self.du, &v, du);
     }
-    fn forcing_du(&self, omega: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        let v = self.values(omega, q, u);
-        for (o, p) in out.iter_mut().zip(&self.du) {
-            *o = p.eval(&v);
+    fn mass_v_dq(&self, _hub: HubState, _q: &[f64], _v: &[f64], out: &mut [f64]) {
+        out.fill(f64::NAN);
+    }
+    fn outputs(&self, _hub: HubState, _q: &[f64], _u: &[f64]) -> Outputs {
+        Outputs {
+            omega: f64::NAN,
+            theta: f64::NAN,
+            tip: f64::NAN,
+            energy: f64::NAN,
+            momentum: f64::NAN,
         }
     }
 }
@@ -1575,6 +1626,16 @@ pub fn linearize_derived(
     order: Order,
     omega: f64,
 ) -> Result<frequencies::Linearization, AnalysisError> {
-    let coordinates = eom.modes.iter().map(|m| m.coordinate_name()).collect();
-    frequencies::linearize_equations(&Interpreted::new(eom), name, order, coordinates, omega)
+    // A `ModelInfo` holds 'static names; a validation study linearises a few hundred
+    // derived variants, so the few bytes each leaks are the simpler price.
+    let mut names: Vec<&'static str> = Vec::new();
+    if eom.free_hub {
+        names.push("theta");
+    }
+    for m in &eom.modes {
+        names.push(Box::leak(m.coordinate_name().into_boxed_str()));
+    }
+    let name: &'static str = Box::leak(name.to_owned().into_boxed_str());
+    let coordinates: &'static [&'static str] = Box::leak(names.into_boxed_slice());
+    frequencies::linearize(&Interpreted::new(eom, name, order, coordinates), omega)
 }

@@ -142,18 +142,18 @@ pub struct WorkPrecision {
 fn tip_weights(model: &dyn Model) -> Result<Vec<f64>, String> {
     let n = model.info().dof();
     let zero = vec![0.0; n];
-    let base = model.outputs(0.0, &zero, &zero).tip;
+    let base = model.outputs(model.info().hub_at(0.0), &zero, &zero).tip;
     let mut e = zero.clone();
     let w: Vec<f64> = (0..n)
         .map(|i| {
             e[i] = 1e-3;
-            let t = (model.outputs(0.0, &e, &zero).tip - base) / 1e-3;
+            let t = (model.outputs(model.info().hub_at(0.0), &e, &zero).tip - base) / 1e-3;
             e[i] = 0.0;
             t
         })
         .collect();
     let probe: Vec<f64> = (0..n).map(|i| 1e-3 * ((i as f64) * 0.7).sin()).collect();
-    let direct = model.outputs(0.0, &probe, &zero).tip - base;
+    let direct = model.outputs(model.info().hub_at(0.0), &probe, &zero).tip - base;
     let linear: f64 = w.iter().zip(&probe).map(|(a, b)| a * b).sum();
     if (direct - linear).abs() > 1e-9 * direct.abs().max(1e-12) {
         return Err(format!(

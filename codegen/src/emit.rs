@@ -156,19 +156,23 @@ fn index(i: usize) -> proc_macro2::Literal {
 
 /// What an emitted method reads, so its prologue loads exactly that.
 struct Prologue {
-    uses_t: bool,
+    /// The program reads ω or ω̇.
+    uses_spin: bool,
     body: TokenStream,
 }
 
+/// Where a program's ω and ω̇ come from.
+#[derive(Clone, Copy, PartialEq)]
+enum Spin {
+    /// The `hub: kanegen_runtime::HubState` argument of a `Model` method.
+    Hub,
+    /// The `spin: (Lanes, Lanes)` argument of a lane function.
+    Tuple,
+}
+
 /// Load statements for the inputs a program reads.
-fn prologue(
-    eom: &EquationsOfMotion,
-    used: &[Sym],
-    names: &[syn::Ident],
-    spin_from_arg: bool,
-) -> Prologue {
+fn prologue(eom: &EquationsOfMotion, used: &[Sym], names: &[syn::Ident], from: Spin) -> Prologue {
     let mut body = TokenStream::new();
-    let mut uses_t = false;
     let mut spin = false;
     for &s in used {
         let n = &names[s as usize];
@@ -204,23 +208,44 @@ fn prologue(
         }
     }
     if spin {
-        uses_t = true;
         let w = &names[eom.omega as usize];
         let wd = &names[eom.omega_dot as usize];
         let uw = used.contains(&eom.omega);
         let uwd = used.contains(&eom.omega_dot);
-        let pw = if uw { quote!(#w) } else { quote!(_) };
-        let pwd = if uwd { quote!(#wd) } else { quote!(_) };
-        let load = if spin_from_arg {
-            quote!(let (#pw, #pwd) = spin;)
-        } else {
-            quote!(let (#pw, #pwd) = spin_law(t);)
+        let load = match from {
+            Spin::Tuple => {
+                let pw = if uw { quote!(#w) } else { quote!(_) };
+                let pwd = if uwd { quote!(#wd) } else { quote!(_) };
+                quote!(let (#pw, #pwd) = spin;)
+            }
+            Spin::Hub => {
+                let mut b = TokenStream::new();
+                if uw {
+                    b.extend(quote!(let #w = hub.omega;));
+                }
+                if uwd {
+                    b.extend(quote!(let #wd = hub.omega_dot;));
+                }
+                b
+            }
         };
         let mut b = load;
         b.extend(body);
         body = b;
     }
-    Prologue { uses_t, body }
+    Prologue {
+        uses_spin: spin,
+        body,
+    }
+}
+
+/// `hub`, or `_hub` when the program reads neither ω nor ω̇.
+fn hub_arg(pro: &Prologue) -> syn::Ident {
+    if pro.uses_spin {
+        ident("hub")
+    } else {
+        ident("_hub")
+    }
 }
 
 /// The position of a run-time coefficient's symbol in the model's `coef` array.
@@ -310,13 +335,13 @@ fn program_body_typed(
 /// subexpressions are computed once (what an implicit step needs at each iterate).
 fn evaluate_all_method(eom: &EquationsOfMotion, names: &[syn::Ident], p: &Program) -> TokenStream {
     let inputs = p.inputs();
-    let pro = prologue(eom, &inputs, names, false);
+    let pro = prologue(eom, &inputs, names, Spin::Hub);
     let n = eom.dof;
     let reads =
         |kind: fn(&SymbolKind) -> bool| inputs.iter().any(|&s| kind(&eom.symbols[s as usize]));
     let uses_q = reads(|k| matches!(k, SymbolKind::Coordinate(_)));
     let uses_u = reads(|k| matches!(k, SymbolKind::Speed(_)));
-    let t = if pro.uses_t { quote!(t) } else { quote!(_t) };
+    let hub = hub_arg(&pro);
     let q = if uses_q { quote!(q) } else { quote!(_q) };
     let u = if uses_u { quote!(u) } else { quote!(_u) };
     let ni = index(n);
@@ -342,7 +367,7 @@ fn evaluate_all_method(eom: &EquationsOfMotion, names: &[syn::Ident], p: &Progra
     quote! {
         fn evaluate_all(
             &self,
-            #t: f64,
+            #hub: kanegen_runtime::HubState,
             #q: &[f64],
             #u: &[f64],
             m: &mut [f64],
@@ -427,7 +452,7 @@ impl Programs {
     }
 }
 
-/// A method `fn name(&self, t, q, [u | v], out)` computing `p` into `out`.
+/// A method `fn name(&self, hub, q, [u | v], out)` computing `p` into `out`.
 fn method(
     eom: &EquationsOfMotion,
     names: &[syn::Ident],
@@ -436,13 +461,12 @@ fn method(
     p: &Program,
 ) -> TokenStream {
     let inputs = p.inputs();
-    let at_spin = second == Some("u");
-    let pro = prologue(eom, &inputs, names, at_spin);
+    let pro = prologue(eom, &inputs, names, Spin::Hub);
     let reads =
         |kind: fn(&SymbolKind) -> bool| inputs.iter().any(|&s| kind(&eom.symbols[s as usize]));
     let uses_q = reads(|k| matches!(k, SymbolKind::Coordinate(_)));
     let fname = ident(fn_name);
-    let t = if pro.uses_t { quote!(t) } else { quote!(_t) };
+    let hub = hub_arg(&pro);
     let q = if uses_q { quote!(q) } else { quote!(_q) };
     let out = ident("out");
     let n = index(eom.dof);
@@ -456,7 +480,7 @@ fn method(
     };
     let Some(second) = second else {
         return quote! {
-            fn #fname(&self, #t: f64, #q: &[f64], #out: &mut [f64]) {
+            fn #fname(&self, #hub: kanegen_runtime::HubState, #q: &[f64], #out: &mut [f64]) {
                 #qcheck
                 let #out = &mut #out[..#len];
                 #pro_body
@@ -479,35 +503,8 @@ fn method(
     } else {
         quote!()
     };
-    if !at_spin {
-        return quote! {
-            fn #fname(&self, #t: f64, #q: &[f64], #sname: &[f64], #out: &mut [f64]) {
-                #qcheck
-                #scheck
-                let #out = &mut #out[..#len];
-                #pro_body
-                #body
-            }
-        };
-    }
-    // Forcing-type methods: the body takes the hub motion as an argument, and the
-    // time-based method evaluates the spin law (if the program reads it) and delegates.
-    let at_name = ident(&format!("{fn_name}_at_spin"));
-    let spin = if pro.uses_t {
-        quote!(spin)
-    } else {
-        quote!(_spin)
-    };
-    let (tt, spin_val) = if pro.uses_t {
-        (quote!(t), quote!(spin_law(t)))
-    } else {
-        (quote!(_t), quote!((0.0, 0.0)))
-    };
     quote! {
-        fn #fname(&self, #tt: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-            self.#at_name(#spin_val, q, u, out);
-        }
-        fn #at_name(&self, #spin: (f64, f64), #q: &[f64], #sname: &[f64], #out: &mut [f64]) {
+        fn #fname(&self, #hub: kanegen_runtime::HubState, #q: &[f64], #sname: &[f64], #out: &mut [f64]) {
             #qcheck
             #scheck
             let #out = &mut #out[..#len];
@@ -549,7 +546,7 @@ fn lane_function(
     p: &Program,
 ) -> (TokenStream, bool) {
     let (rest, loads, reads_acc) = acceleration_loads(eom, names, p);
-    let pro = prologue(eom, &rest, names, true);
+    let pro = prologue(eom, &rest, names, Spin::Tuple);
     let reads =
         |kind: fn(&SymbolKind) -> bool| rest.iter().any(|&s| kind(&eom.symbols[s as usize]));
     let n = index(eom.dof);
@@ -565,7 +562,7 @@ fn lane_function(
     let (qn, cq) = arg(reads(|k| matches!(k, SymbolKind::Coordinate(_))), "q");
     let (un, cu) = arg(reads(|k| matches!(k, SymbolKind::Speed(_))), "u");
     let (an, ca) = arg(reads_acc, "u_dot");
-    let spin = if pro.uses_t {
+    let spin = if pro.uses_spin {
         quote!(spin)
     } else {
         quote!(_spin)
@@ -590,31 +587,17 @@ fn lane_function(
             #body
         }
     };
-    (tokens, pro.uses_t)
+    (tokens, pro.uses_spin)
 }
 
-/// What both outputs emitters share: the prologue binding the program's inputs (and ω),
-/// the program body writing `out`, the dof literal, and the `u` parameter name and slice
-/// (`_u` when the outputs do not read the speeds).
-struct OutputsParts {
-    pro_body: TokenStream,
-    body: TokenStream,
-    n: proc_macro2::Literal,
-    uname: TokenStream,
-    ucheck: TokenStream,
-}
-
-fn outputs_parts(
-    eom: &EquationsOfMotion,
-    names: &[syn::Ident],
-    p: &Program,
-    prescribed: bool,
-) -> OutputsParts {
+/// `Model::outputs`: the outputs program (tip, energy, momentum), with ω read for the
+/// `Outputs` value and θ from q\[0\] (free hub) or the hub state.
+fn outputs_method(eom: &EquationsOfMotion, names: &[syn::Ident], p: &Program) -> TokenStream {
     let mut all = p.inputs();
     all.push(eom.omega);
     all.sort_unstable();
     all.dedup();
-    let pro = prologue(eom, &all, names, prescribed);
+    let pro = prologue(eom, &all, names, Spin::Hub);
     let n = index(eom.dof);
     let uses_u = all
         .iter()
@@ -625,88 +608,17 @@ fn outputs_parts(
     } else {
         quote!()
     };
-    OutputsParts {
-        pro_body: pro.body,
-        body: program_body(p, names, &ident("out")),
-        n,
-        uname,
-        ucheck,
-    }
-}
-
-/// The outputs of a prescribed hub: a module-level `outputs_at(spin, theta, q, u)` (the
-/// program, with (ω, ω̇) and θ given) and the two trait methods calling it — `outputs`
-/// with the file's spin law, `outputs_at_spin` with a law set at run time.
-fn prescribed_outputs(
-    eom: &EquationsOfMotion,
-    names: &[syn::Ident],
-    p: &Program,
-) -> (TokenStream, TokenStream) {
-    let OutputsParts {
-        pro_body,
-        body,
-        n,
-        uname,
-        ucheck,
-    } = outputs_parts(eom, names, p, true);
-    // With run-time parameters the program reads `self.coef`: a method of `Model`.
-    let params = !eom.coefficients.is_empty();
-    let (this, call) = if params {
-        (quote!(&self,), quote!(self.outputs_at))
-    } else {
-        (quote!(), quote!(outputs_at))
-    };
-    let item = quote! {
-        /// Tip, energy and momentum with the hub motion given: (ω, ω̇) and θ.
-        fn outputs_at(#this spin: (f64, f64), theta: f64, q: &[f64], #uname: &[f64]) -> kanegen_runtime::Outputs {
-            let q = &q[..#n];
-            #ucheck
-            let mut out = [0.0f64; 3];
-            #pro_body
-            #body
-            kanegen_runtime::Outputs {
-                omega,
-                theta,
-                tip: out[0],
-                energy: out[1],
-                momentum: out[2],
-            }
-        }
-    };
-    let methods = quote! {
-        fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
-            #call(spin_law(t), spin_angle(t), q, u)
-        }
-        fn outputs_at_spin(&self, spin: (f64, f64), theta: f64, q: &[f64], u: &[f64]) -> Option<kanegen_runtime::Outputs> {
-            Some(#call(spin, theta, q, u))
-        }
-    };
-    let item = if params {
-        quote!(impl Model { #item })
-    } else {
-        item
-    };
-    (methods, item)
-}
-
-fn outputs_method(eom: &EquationsOfMotion, names: &[syn::Ident], p: &Program) -> TokenStream {
-    let OutputsParts {
-        pro_body,
-        body,
-        n,
-        uname,
-        ucheck,
-    } = outputs_parts(eom, names, p, false);
+    let body = program_body(p, names, &ident("out"));
+    let pro_body = pro.body;
     // The hub-rate symbol is named `omega` for both hub kinds (field shorthand below).
     debug_assert_eq!(names[eom.omega as usize], "omega");
-    let theta = if eom.free_hub {
-        quote!(q[0])
+    let (hub, theta) = if eom.free_hub {
+        (ident("_hub"), quote!(q[0]))
     } else {
-        quote!(spin_angle(t))
+        (ident("hub"), quote!(hub.theta))
     };
-    let t = if eom.free_hub { quote!(_t) } else { quote!(t) };
     quote! {
-        fn outputs(&self, #t: f64, q: &[f64], #uname: &[f64]) -> kanegen_runtime::Outputs {
+        fn outputs(&self, #hub: kanegen_runtime::HubState, q: &[f64], #uname: &[f64]) -> kanegen_runtime::Outputs {
             let q = &q[..#n];
             #ucheck
             let mut out = [0.0f64; 3];
@@ -752,9 +664,14 @@ struct ModelEmitter<'a> {
 
 /// The evaluation methods of `impl Model` and the static tables some of them read.
 struct Methods {
-    /// `mass`, `forcing*`, `mass_v_dq`, `acceleration*`, `evaluate_all`, `outputs`, in
-    /// the order of the impl block.
+    /// `mass`, `forcing`, `mass_v_dq`, `evaluate_all`, `outputs`, in the order of the
+    /// impl block.
     methods: TokenStream,
+    /// The capability impls (`Acceleration`, `RowLanes`, `StageLanes`) and inherent
+    /// methods the trait methods call.
+    impls: TokenStream,
+    /// The fields of `Capabilities` these provide (`acceleration: Some(self),` …).
+    caps: TokenStream,
     /// `OUTPUT_TABLES` items, when the outputs are table-driven.
     out_items: TokenStream,
     /// `FORCING_TABLE` / `ACCELERATION_TABLE`, when the equations are table-driven.
@@ -788,18 +705,13 @@ impl<'a> ModelEmitter<'a> {
     /// `syn::File` (a malformed emission is a generator bug and panics with the tokens).
     fn emit(&self) -> String {
         let info = self.info_statics();
-        let spin_fns = self.spin_law_fns();
         let spin_statics = self.spin_matrix_statics();
-        let Methods {
-            methods,
-            out_items,
-            table_items,
-        } = self.methods();
+        let methods = self.methods();
+        let (out_items, table_items) = (methods.out_items.clone(), methods.table_items.clone());
         let model_impl = self.model_impl(methods);
         let params = self.parameter_items();
         let tokens = quote! {
             #info
-            #spin_fns
             #spin_statics
             #params
             #out_items
@@ -916,6 +828,8 @@ impl<'a> ModelEmitter<'a> {
         );
         let j = float(spec.hub.inertia);
         let (mc, ms, lin) = (eom.mass_constant, eom.mass_symmetric, eom.linear);
+        let (torque_static, torque_law) = self.torque_law_items();
+        let (source_path, source_text) = (self.source_path, self.source_text);
         // A model with run-time parameters copies INFO into each instance: a constant.
         let kw = if eom.coefficients.is_empty() {
             quote!(static)
@@ -923,6 +837,10 @@ impl<'a> ModelEmitter<'a> {
             quote!(const)
         };
         quote! {
+            /// The model file this code was generated from (`kanegen inspect` re-derives it).
+            pub const SOURCE: (&str, &str) = (#source_path, #source_text);
+            #torque_static
+
             /// Degrees of freedom (length of q and of u).
             pub const DOF: usize = #n;
 
@@ -950,6 +868,8 @@ impl<'a> ModelEmitter<'a> {
                     rtol: #rtol,
                     atol: #atol,
                 },
+                torque_law: #torque_law,
+                source: Some(SOURCE),
             };
         }
     }
@@ -965,67 +885,6 @@ impl<'a> ModelEmitter<'a> {
                 quote!(kanegen_runtime::Motion::SpinUp { steady_rate: #w, ramp_time: #tt })
             }
             Motion::Free => quote!(kanegen_runtime::Motion::Free),
-        }
-    }
-
-    /// The prescribed spin-up law and its angle as free functions (nothing for a free
-    /// hub): the `*_at_spin` methods and the tables take (ω, ω̇) from `spin_law`.
-    fn spin_law_fns(&self) -> TokenStream {
-        let Motion::SpinUp {
-            steady_rate,
-            ramp_time,
-        } = self.spec.hub.motion
-        else {
-            return quote!();
-        };
-        let (w, tt) = (float(steady_rate), float(ramp_time));
-        quote! {
-            /// Ω, rad/s.
-            const STEADY_RATE: f64 = #w;
-            /// T, s.
-            const RAMP_TIME: f64 = #tt;
-
-            /// The spin-up law (paper eq. 31): (ω, ω̇) at time t.
-            #[inline]
-            fn spin_law(t: f64) -> (f64, f64) {
-                if t <= 0.0 {
-                    (0.0, 0.0)
-                } else if t < RAMP_TIME {
-                    let k = core::f64::consts::TAU / RAMP_TIME;
-                    let r = STEADY_RATE / RAMP_TIME;
-                    (r * (t - (k * t).sin() / k), r * (1.0 - (k * t).cos()))
-                } else {
-                    (STEADY_RATE, 0.0)
-                }
-            }
-
-            /// The hub angle, ∫₀ᵗ ω dt, of the spin-up law.
-            fn spin_angle(t: f64) -> f64 {
-                if t <= 0.0 {
-                    0.0
-                } else if t < RAMP_TIME {
-                    let k = core::f64::consts::TAU / RAMP_TIME;
-                    STEADY_RATE / RAMP_TIME * (0.5 * t * t + ((k * t).cos() - 1.0) / (k * k))
-                } else {
-                    STEADY_RATE * (t - 0.5 * RAMP_TIME)
-                }
-            }
-        }
-    }
-
-    /// `Model::spin`: the prescribed (ω, ω̇), or `None` for a free hub.
-    fn spin_method(&self) -> TokenStream {
-        match self.spec.hub.motion {
-            Motion::SpinUp { .. } => quote! {
-                fn spin(&self, t: f64) -> Option<(f64, f64)> {
-                    Some(spin_law(t))
-                }
-            },
-            Motion::Free => quote! {
-                fn spin(&self, _t: f64) -> Option<(f64, f64)> {
-                    None
-                }
-            },
         }
     }
 
@@ -1055,11 +914,11 @@ impl<'a> ModelEmitter<'a> {
         }
     }
 
-    /// `TORQUE_LAW` and `Model::torque_law` when the file has `[hub.torque]` (nothing
-    /// otherwise): the law as data, applied at run time by `WithTorque`.
+    /// `TORQUE_LAW` and the value of `INFO.torque_law` (`None` without `[hub.torque]`): the
+    /// law as data, applied at run time by `WithTorque`.
     fn torque_law_items(&self) -> (TokenStream, TokenStream) {
         let Some(law) = &self.spec.torque else {
-            return (TokenStream::new(), TokenStream::new());
+            return (TokenStream::new(), quote!(None));
         };
         let value = match law {
             TorqueLaw::BangBang {
@@ -1096,16 +955,12 @@ impl<'a> ModelEmitter<'a> {
                 /// `kanegen_runtime::torque::WithTorque` applies it).
                 pub static TORQUE_LAW: kanegen_runtime::TorqueLaw = #value;
             },
-            quote! {
-                fn torque_law(&self) -> Option<&'static kanegen_runtime::TorqueLaw> {
-                    Some(&TORQUE_LAW)
-                }
-            },
+            quote!(Some(&TORQUE_LAW)),
         )
     }
 
-    /// `Model::required_torque` of a prescribed hub with symbolic outputs (nothing
-    /// otherwise): τ_req = −F*_ω at (t, q, u, u̇).
+    /// `impl RequiredTorque` of a prescribed hub with symbolic outputs (nothing
+    /// otherwise): τ_req = −F*_ω at (hub, q, u, u̇).
     fn required_torque_method(&self) -> TokenStream {
         let (eom, names) = (self.eom, &self.names);
         let Some(id) = eom.required_torque else {
@@ -1113,7 +968,7 @@ impl<'a> ModelEmitter<'a> {
         };
         let p = Program::build(&eom.graph, &[id]);
         let (rest, loads, reads_acc) = acceleration_loads(eom, names, &p);
-        let pro = prologue(eom, &rest, names, true);
+        let pro = prologue(eom, &rest, names, Spin::Hub);
         let reads =
             |kind: fn(&SymbolKind) -> bool| rest.iter().any(|&s| kind(&eom.symbols[s as usize]));
         let n = index(eom.dof);
@@ -1140,100 +995,106 @@ impl<'a> ModelEmitter<'a> {
             check(reads_acc, &an),
         );
         let body = program_body(&p, names, &ident("out"));
+        let hub = hub_arg(&pro);
         let pro_body = pro.body;
-        let (spin_arg, spin_val) = if pro.uses_t {
-            (quote!(spin), quote!(spin_law(t)))
-        } else {
-            (quote!(_spin), quote!((0.0, 0.0)))
-        };
-        let tn = if pro.uses_t { quote!(t) } else { quote!(_t) };
         quote! {
-            fn required_torque(&self, #tn: f64, q: &[f64], u: &[f64], u_dot: &[f64]) -> Option<f64> {
-                self.required_torque_at_spin(#spin_val, q, u, u_dot)
-            }
-            fn required_torque_at_spin(&self, #spin_arg: (f64, f64), #qn: &[f64], #un: &[f64], #an: &[f64]) -> Option<f64> {
-                #cq
-                #cu
-                #ca
-                let mut out = [0.0f64; 1];
-                #pro_body
-                #loads
-                #body
-                Some(out[0])
+            impl kanegen_runtime::RequiredTorque for Model {
+                fn required_torque(&self, #hub: kanegen_runtime::HubState, #qn: &[f64], #un: &[f64], #an: &[f64]) -> f64 {
+                    #cq
+                    #cu
+                    #ca
+                    let mut out = [0.0f64; 1];
+                    #pro_body
+                    #loads
+                    #body
+                    out[0]
+                }
             }
         }
     }
 
-    /// `SOURCE`, the `Model` type and its `impl kanegen_runtime::Model`, with the
-    /// evaluation methods spliced in after the descriptive ones.
-    fn model_impl(&self, methods: TokenStream) -> TokenStream {
-        let (source_path, source_text) = (self.source_path, self.source_text);
-        let spin_method = self.spin_method();
-        let (torque_static, torque_method) = self.torque_law_items();
+    /// The `Model` type (folded models; a model with run-time parameters has its struct in
+    /// [`Self::parameter_items`]), its `impl kanegen_runtime::Model` with the evaluation
+    /// methods spliced in, `capabilities`, and the capability impls.
+    fn model_impl(&self, m: Methods) -> TokenStream {
+        let Methods {
+            methods,
+            impls,
+            caps,
+            ..
+        } = m;
         let required = self.required_torque_method();
-        if !self.eom.coefficients.is_empty() {
-            return quote! {
-                #torque_static
-                /// The model file this code was generated from (`kanegen inspect` re-derives it).
-                pub static SOURCE: (&str, &str) = (#source_path, #source_text);
-
-                impl kanegen_runtime::Model for Model {
+        let mut caps = caps;
+        if !required.is_empty() {
+            caps.extend(quote!(required_torque: Some(self),));
+        }
+        let params = !self.eom.coefficients.is_empty();
+        let (head, info, spin) = if params {
+            (
+                quote!(),
+                quote!(
                     fn info(&self) -> &kanegen_runtime::ModelInfo {
                         &self.info
                     }
-                    #spin_method
-                    fn source(&self) -> Option<(&'static str, &'static str)> {
-                        Some(SOURCE)
+                ),
+                quote!(&self.spin),
+            )
+        } else {
+            (
+                quote! {
+                    /// The generated equations of motion.
+                    pub struct Model;
+                },
+                quote!(
+                    fn info(&self) -> &'static kanegen_runtime::ModelInfo {
+                        &INFO
                     }
-                    fn spin_matrices(&self) -> Option<&kanegen_runtime::SpinMatrices> {
-                        Some(&self.spin)
-                    }
-                    fn runtime_parameters(&self) -> &'static [&'static str] {
+                ),
+                quote!(&SPIN_MATRICES),
+            )
+        };
+        let param_impl = if params {
+            caps.extend(quote!(parameters: Some(self),));
+            quote! {
+                impl kanegen_runtime::Parameters for Model {
+                    fn keys(&self) -> &'static [&'static str] {
                         &PARAMETERS
                     }
-                    fn parameter_values(&self) -> &[f64] {
+                    fn values(&self) -> &[f64] {
                         &self.values
                     }
-                    fn with_parameters(
+                    fn with_values(
                         &self,
                         values: &[f64],
-                    ) -> Option<Result<Box<dyn kanegen_runtime::Model + Send>, kanegen_runtime::ParameterError>> {
-                        Some(kanegen_runtime::check_parameters(&PARAMETERS, values).and_then(|()| {
+                    ) -> Result<Box<dyn kanegen_runtime::Model + Send>, kanegen_runtime::ParameterError> {
+                        kanegen_runtime::check_parameters(&PARAMETERS, values).and_then(|()| {
                             let mut v = DEFAULTS;
                             v.copy_from_slice(values);
                             Model::with_parameters(v)
                                 .map(|m| Box::new(m) as Box<dyn kanegen_runtime::Model + Send>)
-                        }))
+                        })
                     }
-                    #torque_method
-                    #methods
-                    #required
                 }
-            };
-        }
-        quote! {
-            #torque_static
-            /// The model file this code was generated from (`kanegen inspect` re-derives it).
-            pub static SOURCE: (&str, &str) = (#source_path, #source_text);
-
-            /// The generated equations of motion.
-            pub struct Model;
-
-            impl kanegen_runtime::Model for Model {
-                fn info(&self) -> &'static kanegen_runtime::ModelInfo {
-                    &INFO
-                }
-                #spin_method
-                fn source(&self) -> Option<(&'static str, &'static str)> {
-                    Some(SOURCE)
-                }
-                fn spin_matrices(&self) -> Option<&'static kanegen_runtime::SpinMatrices> {
-                    Some(&SPIN_MATRICES)
-                }
-                #torque_method
-                #methods
-                #required
             }
+        } else {
+            TokenStream::new()
+        };
+        quote! {
+            #head
+            impl kanegen_runtime::Model for Model {
+                #info
+                #methods
+                fn capabilities(&self) -> kanegen_runtime::Capabilities<'_> {
+                    kanegen_runtime::Capabilities {
+                        spin_matrices: Some(#spin),
+                        #caps
+                        ..kanegen_runtime::Capabilities::default()
+                    }
+                }
+            }
+            #param_impl
+            #impls
+            #required
         }
     }
 
@@ -1241,29 +1102,52 @@ impl<'a> ModelEmitter<'a> {
     fn methods(&self) -> Methods {
         let (eom, names, progs) = (self.eom, &self.names, &self.progs);
         let m_mass = method(eom, names, "mass", None, &progs.mass);
-        let (m_forcing, mut table_items) = self.forcing_methods();
+        let (m_forcing, jacobians, mut table_items) = self.forcing_methods();
         let m_mvdq = method(eom, names, "mass_v_dq", Some("v"), &progs.mass_v_dq);
         let (m_out, out_items) = self.outputs();
-        let m_acc = self.acceleration_method(&mut table_items);
+        let (mut impls, mut caps) = self.acceleration_impl(&mut table_items);
         // Sharing subexpressions across M, f and both Jacobians pays for small models; for
         // large ones the combined program only repeats the four methods' code (and doubles
-        // the compile time), so `evaluate_all` keeps the trait's default, which calls them.
-        let m_all = if eom.dof <= SHARED_EVALUATE_ALL_MAX_DOF {
+        // the compile time), so `evaluate_all` calls the separate ones.
+        let m_all = if eom.dof <= SHARED_EVALUATE_ALL_MAX_DOF && !self.table_driven {
             evaluate_all_method(eom, names, &progs.all)
         } else {
-            TokenStream::new()
+            let (dq, du, inherent) = jacobians;
+            impls.extend(inherent);
+            quote! {
+                fn evaluate_all(
+                    &self,
+                    hub: kanegen_runtime::HubState,
+                    q: &[f64],
+                    u: &[f64],
+                    m: &mut [f64],
+                    f: &mut [f64],
+                    dq: &mut [f64],
+                    du: &mut [f64],
+                ) {
+                    kanegen_runtime::Model::mass(self, hub, q, m);
+                    kanegen_runtime::Model::forcing(self, hub, q, u, f);
+                    #dq
+                    #du
+                }
+            }
         };
-        let (m_rows, row_items) = self.lane_rows().unwrap_or_default();
+        let mut row_items = TokenStream::new();
+        if let Some((row_impls, row_caps, items)) = self.lane_rows() {
+            impls.extend(row_impls);
+            caps.extend(row_caps);
+            row_items = items;
+        }
         Methods {
             methods: quote! {
                 #m_mass
                 #m_forcing
                 #m_mvdq
-                #m_acc
                 #m_all
                 #m_out
-                #m_rows
             },
+            impls,
+            caps,
             out_items: quote!(#out_items #row_items),
             table_items,
         }
@@ -1292,27 +1176,29 @@ impl<'a> ModelEmitter<'a> {
         }
     }
 
-    /// `outputs_and_torque_lanes` (the method) and the lane functions it calls (the
-    /// module-level items), for the models [`Self::lane_rows_kind`] names.
-    fn lane_rows(&self) -> Option<(TokenStream, TokenStream)> {
+    /// `impl RowLanes` (and for a state-dependent M `impl StageLanes`), the capability
+    /// fields they provide, and the lane functions they call (the module-level items), for
+    /// the models [`Self::lane_rows_kind`] names.
+    fn lane_rows(&self) -> Option<(TokenStream, TokenStream, TokenStream)> {
         let kind = self.lane_rows_kind()?;
         let (eom, names, progs) = (self.eom, &self.names, &self.progs);
         let torque = Program::build(&eom.graph, &[eom.required_torque?]);
         let n = index(eom.dof);
         let mut items = quote! {
-            /// Tip, energy and momentum, as `outputs_at` computes them.
+            /// Tip, energy and momentum, as `Model::outputs` computes them.
         };
         items.extend(lane_function(eom, names, "outputs_lanes", &progs.outputs).0);
         items.extend(quote! {
-            /// The required torque, as `required_torque_at_spin` computes it.
+            /// The required torque, as `RequiredTorque::required_torque` computes it.
         });
         items.extend(lane_function(eom, names, "required_torque_lanes", &torque).0);
-        let mut stage_methods = TokenStream::new();
+        let mut stage_impl = TokenStream::new();
+        let mut caps = quote!(row_lanes: Some(self),);
         let acceleration = match kind {
             LaneAcceleration::Program => {
                 let ids = eom.acceleration.as_ref()?;
                 items.extend(quote! {
-                    /// u̇, as `acceleration_at_spin` computes it.
+                    /// u̇, as `Acceleration::acceleration` computes it.
                 });
                 items.extend(
                     lane_function(
@@ -1333,49 +1219,34 @@ impl<'a> ModelEmitter<'a> {
             LaneAcceleration::Cholesky => {
                 let nn = index(eom.dof * eom.dof);
                 items.extend(quote! {
-                    /// M, as `mass` computes it.
+                    /// M, as `Model::mass` computes it.
                 });
-                let (mass, mass_spin) = lane_function(eom, names, "mass_lanes", &progs.mass);
-                items.extend(mass);
+                items.extend(lane_function(eom, names, "mass_lanes", &progs.mass).0);
                 items.extend(quote! {
-                    /// f, as `forcing_at_spin` computes it.
+                    /// f, as `Model::forcing` computes it.
                 });
-                let (forcing, forcing_spin) =
-                    lane_function(eom, names, "forcing_lanes", &progs.forcing);
-                items.extend(forcing);
+                items.extend(lane_function(eom, names, "forcing_lanes", &progs.forcing).0);
                 // The integrators' stages: the same programs at states of several times.
-                let spin_of = |reads: bool| {
-                    if reads {
-                        quote! {{
-                            let s = t.map(spin_law);
-                            (kanegen_runtime::Lanes(s.map(|s| s.0)), kanegen_runtime::Lanes(s.map(|s| s.1)))
-                        }}
-                    } else {
-                        quote!((kanegen_runtime::Lanes::ZERO, kanegen_runtime::Lanes::ZERO))
-                    }
-                };
-                let (ms, fs) = (spin_of(mass_spin), spin_of(forcing_spin));
-                let tm = if mass_spin { quote!(t) } else { quote!(_t) };
-                let tf = if forcing_spin { quote!(t) } else { quote!(_t) };
-                stage_methods = quote! {
-                    fn mass_lanes(
-                        &self,
-                        #tm: [f64; kanegen_runtime::LANES],
-                        q: &[kanegen_runtime::Lanes],
-                        out: &mut [kanegen_runtime::Lanes],
-                    ) -> bool {
-                        lane_programs::mass_lanes(#ms, q, &[], &[], out);
-                        true
-                    }
-                    fn forcing_lanes(
-                        &self,
-                        #tf: [f64; kanegen_runtime::LANES],
-                        q: &[kanegen_runtime::Lanes],
-                        u: &[kanegen_runtime::Lanes],
-                        out: &mut [kanegen_runtime::Lanes],
-                    ) -> bool {
-                        lane_programs::forcing_lanes(#fs, q, u, &[], out);
-                        true
+                caps.extend(quote!(stage_lanes: Some(self),));
+                stage_impl = quote! {
+                    impl kanegen_runtime::StageLanes for Model {
+                        fn mass(
+                            &self,
+                            hub: &[kanegen_runtime::HubState; kanegen_runtime::LANES],
+                            q: &[kanegen_runtime::Lanes],
+                            out: &mut [kanegen_runtime::Lanes],
+                        ) {
+                            lane_programs::mass_lanes(kanegen_runtime::rows::spin(hub), q, &[], &[], out);
+                        }
+                        fn forcing(
+                            &self,
+                            hub: &[kanegen_runtime::HubState; kanegen_runtime::LANES],
+                            q: &[kanegen_runtime::Lanes],
+                            u: &[kanegen_runtime::Lanes],
+                            out: &mut [kanegen_runtime::Lanes],
+                        ) {
+                            lane_programs::forcing_lanes(kanegen_runtime::rows::spin(hub), q, u, &[], out);
+                        }
                     }
                 };
                 quote! {
@@ -1399,90 +1270,98 @@ impl<'a> ModelEmitter<'a> {
                 #items
             }
         };
-        let method = quote! {
-            fn outputs_and_torque_lanes(
-                &self,
-                t: [f64; kanegen_runtime::LANES],
-                q: &[kanegen_runtime::Lanes],
-                u: &[kanegen_runtime::Lanes],
-                out: &mut [(kanegen_runtime::Outputs, f64); kanegen_runtime::LANES],
-            ) {
-                kanegen_runtime::lanes::prescribed_rows(
-                    self,
-                    t,
-                    q,
-                    u,
-                    out,
-                    spin_law,
-                    spin_angle,
-                    #acceleration,
-                    |spin, q, u| {
-                        let mut o = [kanegen_runtime::Lanes::ZERO; 3];
-                        lane_programs::outputs_lanes(spin, q, u, &[], &mut o);
-                        o
-                    },
-                    |spin, q, u, u_dot| {
-                        let mut o = [kanegen_runtime::Lanes::ZERO; 1];
-                        lane_programs::required_torque_lanes(spin, q, u, u_dot, &mut o);
-                        o[0]
-                    },
-                );
+        let impls = quote! {
+            impl kanegen_runtime::RowLanes for Model {
+                fn rows(
+                    &self,
+                    hub: &[kanegen_runtime::HubState; kanegen_runtime::LANES],
+                    q: &[kanegen_runtime::Lanes],
+                    u: &[kanegen_runtime::Lanes],
+                    out: &mut [(kanegen_runtime::Outputs, f64); kanegen_runtime::LANES],
+                ) {
+                    kanegen_runtime::rows::prescribed(
+                        self,
+                        hub,
+                        q,
+                        u,
+                        out,
+                        #acceleration,
+                        |spin, q, u| {
+                            let mut o = [kanegen_runtime::Lanes::ZERO; 3];
+                            lane_programs::outputs_lanes(spin, q, u, &[], &mut o);
+                            o
+                        },
+                        |spin, q, u, u_dot| {
+                            let mut o = [kanegen_runtime::Lanes::ZERO; 1];
+                            lane_programs::required_torque_lanes(spin, q, u, u_dot, &mut o);
+                            o[0]
+                        },
+                    );
+                }
             }
-            #stage_methods
+            #stage_impl
         };
-        Some((method, items))
+        Some((impls, caps, items))
     }
 
-    /// `forcing`, `forcing_dq` and `forcing_du`: unrolled programs, or for large linear
-    /// models calls into `FORCING_TABLE` (returned as the second value).
-    fn forcing_methods(&self) -> (TokenStream, TokenStream) {
+    /// `forcing` (a trait method); the code of `evaluate_all` that computes ∂f/∂q and
+    /// ∂f/∂u when it does not share one program (large models), with the inherent methods
+    /// it calls; and for large linear models `FORCING_TABLE`, which all of them read.
+    fn forcing_methods(
+        &self,
+    ) -> (
+        TokenStream,
+        (TokenStream, TokenStream, TokenStream),
+        TokenStream,
+    ) {
         let (eom, names, progs) = (self.eom, &self.names, &self.progs);
         if !self.table_driven {
             let f = method(eom, names, "forcing", Some("u"), &progs.forcing);
             let fdq = method(eom, names, "forcing_dq", Some("u"), &progs.forcing_dq);
             let fdu = method(eom, names, "forcing_du", Some("u"), &progs.forcing_du);
-            return (quote!(#f #fdq #fdu), TokenStream::new());
+            let inherent = quote! {
+                impl Model {
+                    #fdq
+                    #fdu
+                }
+            };
+            return (
+                f,
+                (
+                    quote!(self.forcing_dq(hub, q, u, dq);),
+                    quote!(self.forcing_du(hub, q, u, du);),
+                    inherent,
+                ),
+                TokenStream::new(),
+            );
         }
         let items = linear_table(eom, &eom.forcing_polys, "FORCING_TABLE");
-        let methods = quote! {
-            fn forcing(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-                self.forcing_at_spin(spin_law(t), q, u, out);
-            }
-            fn forcing_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
-                kanegen_runtime::linear_tables::eval(&FORCING_TABLE, spin, q, u, out);
-            }
-            fn forcing_dq(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-                self.forcing_dq_at_spin(spin_law(t), q, u, out);
-            }
-            fn forcing_dq_at_spin(&self, spin: (f64, f64), _q: &[f64], _u: &[f64], out: &mut [f64]) {
-                kanegen_runtime::linear_tables::jacobian(&FORCING_TABLE, spin, false, out);
-            }
-            fn forcing_du(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-                self.forcing_du_at_spin(spin_law(t), q, u, out);
-            }
-            fn forcing_du_at_spin(&self, spin: (f64, f64), _q: &[f64], _u: &[f64], out: &mut [f64]) {
-                kanegen_runtime::linear_tables::jacobian(&FORCING_TABLE, spin, true, out);
+        let method = quote! {
+            fn forcing(&self, hub: kanegen_runtime::HubState, q: &[f64], u: &[f64], out: &mut [f64]) {
+                kanegen_runtime::linear_tables::eval(&FORCING_TABLE, (hub.omega, hub.omega_dot), q, u, out);
             }
         };
-        (methods, items)
+        let jac = |du: bool| {
+            let out = if du { ident("du") } else { ident("dq") };
+            quote!(kanegen_runtime::linear_tables::jacobian(&FORCING_TABLE, (hub.omega, hub.omega_dot), #du, #out);)
+        };
+        (method, (jac(false), jac(true), TokenStream::new()), items)
     }
 
-    /// `acceleration` when M is constant (u̇ = M⁻¹ f folded at generation time) or a free
-    /// hub's deformation block is (the bordered solve, `EquationsOfMotion::bordered`): an
-    /// unrolled program, or a call into `ACCELERATION_TABLE`, appended to `table_items`.
-    fn acceleration_method(&self, table_items: &mut TokenStream) -> TokenStream {
+    /// `impl Acceleration` when M is constant (u̇ = M⁻¹ f folded at generation time) or a
+    /// free hub's deformation block is (the bordered solve, `EquationsOfMotion::bordered`):
+    /// an unrolled program, or a call into `ACCELERATION_TABLE`, appended to `table_items`;
+    /// and the capability field it provides.
+    fn acceleration_impl(&self, table_items: &mut TokenStream) -> (TokenStream, TokenStream) {
         let eom = self.eom;
-        match &eom.acceleration {
+        let body = match &eom.acceleration {
             Some(_) if self.table_driven => {
                 if let Some(ps) = &eom.acceleration_polys {
                     table_items.extend(linear_table(eom, ps, "ACCELERATION_TABLE"));
                 }
                 quote! {
-                    fn acceleration(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-                        self.acceleration_at_spin(spin_law(t), q, u, out);
-                    }
-                    fn acceleration_at_spin(&self, spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
-                        kanegen_runtime::linear_tables::eval(&ACCELERATION_TABLE, spin, q, u, out);
+                    fn acceleration(&self, hub: kanegen_runtime::HubState, q: &[f64], u: &[f64], out: &mut [f64]) {
+                        kanegen_runtime::linear_tables::eval(&ACCELERATION_TABLE, (hub.omega, hub.omega_dot), q, u, out);
                     }
                 }
             }
@@ -1490,8 +1369,16 @@ impl<'a> ModelEmitter<'a> {
                 let p = Program::build(&eom.graph, ids);
                 method(eom, &self.names, "acceleration", Some("u"), &p)
             }
-            None => TokenStream::new(),
-        }
+            None => return (TokenStream::new(), TokenStream::new()),
+        };
+        (
+            quote! {
+                impl kanegen_runtime::Acceleration for Model {
+                    #body
+                }
+            },
+            quote!(acceleration: Some(self),),
+        )
     }
 
     /// The items of a model with run-time parameters (nothing otherwise): `NP`,
@@ -1793,7 +1680,7 @@ impl<'a> ModelEmitter<'a> {
         };
         let compute = quote! {
             let mut m = [0.0f64; DOF * DOF];
-            kanegen_runtime::Model::mass(&model, 0.0, &[0.0f64; DOF], &mut m);
+            kanegen_runtime::Model::mass(&model, kanegen_runtime::HubState::default(), &[0.0f64; DOF], &mut m);
             let block = #take;
             let inverse = kanegen_runtime::linalg::inverse(#n, &block).ok_or_else(|| kanegen_runtime::ParameterError {
                 key: PARAMETERS.join(", "),
@@ -1807,9 +1694,7 @@ impl<'a> ModelEmitter<'a> {
     /// `outputs` and the items it needs: symbolic for few transverse modes, otherwise
     /// quadrature from static tables (see [`SYMBOLIC_OUTPUT_MAX_TRANSVERSE`]).
     fn outputs(&self) -> (TokenStream, TokenStream) {
-        if symbolic_outputs(self.spec) && !self.eom.free_hub {
-            prescribed_outputs(self.eom, &self.names, &self.progs.outputs)
-        } else if symbolic_outputs(self.spec) {
+        if symbolic_outputs(self.spec) {
             (
                 outputs_method(self.eom, &self.names, &self.progs.outputs),
                 TokenStream::new(),

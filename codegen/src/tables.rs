@@ -80,9 +80,8 @@ pub struct TableOutputTokens {
     /// Module-level items: the `static`s and `OUTPUT_TABLES`
     /// (a `kanegen_runtime::fields::OutputTables`).
     pub items: TokenStream,
-    /// The `fn outputs(&self, t, q, u) -> kanegen_runtime::Outputs` of the
-    /// `impl kanegen_runtime::Model`; a prescribed hub's method calls `spin_law(t)` and
-    /// `spin_angle(t)`, which the same file defines.
+    /// The `fn outputs(&self, hub, q, u) -> kanegen_runtime::Outputs` of the
+    /// `impl kanegen_runtime::Model`.
     pub method: TokenStream,
 }
 
@@ -260,25 +259,20 @@ pub fn emit_tables(data: &OutputTables) -> TokenStream {
     items
 }
 
-/// `fn outputs` calling `kanegen_runtime::fields::outputs(&OUTPUT_TABLES, …)`.
+/// `fn outputs` calling `kanegen_runtime::fields::outputs(&OUTPUT_TABLES, …)`: a free hub's
+/// ω and θ are in the state, a prescribed hub's in the hub state.
 fn outputs_method(eom: &EquationsOfMotion) -> TokenStream {
     let n = Literal::usize_unsuffixed(eom.dof);
     if eom.free_hub {
         quote! {
-            fn outputs(&self, _t: f64, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
+            fn outputs(&self, _hub: kanegen_runtime::HubState, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
                 kanegen_runtime::fields::outputs(&OUTPUT_TABLES, u[0], q[0], &q[1..#n], &u[1..#n])
             }
         }
     } else {
-        // The spin law enters only through (ω, θ): `outputs_at_spin` takes them as given
-        // (a run-time spin law), `outputs` evaluates the file's law.
         quote! {
-            fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
-                let (omega, _) = spin_law(t);
-                kanegen_runtime::fields::outputs(&OUTPUT_TABLES, omega, spin_angle(t), &q[..#n], &u[..#n])
-            }
-            fn outputs_at_spin(&self, spin: (f64, f64), theta: f64, q: &[f64], u: &[f64]) -> Option<kanegen_runtime::Outputs> {
-                Some(kanegen_runtime::fields::outputs(&OUTPUT_TABLES, spin.0, theta, &q[..#n], &u[..#n]))
+            fn outputs(&self, hub: kanegen_runtime::HubState, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
+                kanegen_runtime::fields::outputs(&OUTPUT_TABLES, hub.omega, hub.theta, &q[..#n], &u[..#n])
             }
         }
     }

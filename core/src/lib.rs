@@ -239,6 +239,98 @@ impl Motion {
     pub const fn is_free(&self) -> bool {
         matches!(self, Motion::Free)
     }
+
+    /// The hub state at time `t`: for a prescribed hub ω, ω̇ and θ = ∫₀ᵗ ω dt of its law
+    /// (the spin-up of paper eq. 31, the one definition of it: generated code, the runtime
+    /// and the tools all evaluate it here); for a free hub only `t`, its ω and θ being
+    /// part of the state.
+    #[inline]
+    pub fn hub_state(&self, t: f64) -> HubState {
+        match *self {
+            Motion::SpinUp {
+                steady_rate,
+                ramp_time,
+            } => {
+                let (omega, omega_dot) = spin_up_rate(steady_rate, ramp_time, t);
+                HubState {
+                    t,
+                    omega,
+                    omega_dot,
+                    theta: spin_up_angle(steady_rate, ramp_time, t),
+                }
+            }
+            Motion::Free => HubState::free(t),
+        }
+    }
+}
+
+/// (ω, ω̇) of the spin-up law (paper eq. 31) with steady rate Ω = `w` and ramp time T =
+/// `tt` at time t: ω = Ω/T (t − sin(2πt/T) T/(2π)) on the ramp, Ω after.
+#[inline]
+fn spin_up_rate(w: f64, tt: f64, t: f64) -> (f64, f64) {
+    if t <= 0.0 {
+        (0.0, 0.0)
+    } else if t < tt {
+        let k = core::f64::consts::TAU / tt;
+        let r = w / tt;
+        (r * (t - (k * t).sin() / k), r * (1.0 - (k * t).cos()))
+    } else {
+        (w, 0.0)
+    }
+}
+
+/// θ = ∫₀ᵗ ω dt of [`spin_up_rate`].
+#[inline]
+fn spin_up_angle(w: f64, tt: f64, t: f64) -> f64 {
+    if t <= 0.0 {
+        0.0
+    } else if t < tt {
+        let k = core::f64::consts::TAU / tt;
+        w / tt * (0.5 * t * t + ((k * t).cos() - 1.0) / (k * k))
+    } else {
+        w * (t - 0.5 * tt)
+    }
+}
+
+/// Where the equations of motion are evaluated besides (q, u): the time and the hub's
+/// rate, acceleration and angle. A prescribed hub's equations read `omega` and
+/// `omega_dot` (its outputs also `theta`); a free hub's ω and θ are generalized
+/// coordinates, so its equations read none of the three (a hub torque law may read `t`).
+/// [`Motion::hub_state`] maps a time to it through the model's law; an analysis at a
+/// constant spin uses [`HubState::spinning`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct HubState {
+    /// Time, s.
+    pub t: f64,
+    /// Hub rate ω, rad/s (prescribed hubs).
+    pub omega: f64,
+    /// Hub acceleration ω̇, rad/s² (prescribed hubs).
+    pub omega_dot: f64,
+    /// Hub angle θ, rad (prescribed hubs).
+    pub theta: f64,
+}
+
+impl HubState {
+    /// A free hub at time `t` (ω, ω̇ and θ zero: the state carries them).
+    pub const fn free(t: f64) -> HubState {
+        HubState {
+            t,
+            omega: 0.0,
+            omega_dot: 0.0,
+            theta: 0.0,
+        }
+    }
+
+    /// A hub spinning steadily at `omega` (ω̇ = 0, at t = 0 and θ = 0): where the
+    /// analyses at constant spin evaluate.
+    pub const fn spinning(omega: f64) -> HubState {
+        HubState {
+            t: 0.0,
+            omega,
+            omega_dot: 0.0,
+            theta: 0.0,
+        }
+    }
 }
 
 impl fmt::Display for Motion {

@@ -22,7 +22,7 @@ impl JacobianCheck {
     }
 }
 
-/// Compare `forcing_dq`, `forcing_du` and `mass_v_dq` (with vector `v`) at (t, q, u) with
+/// Compare ∂f/∂q, ∂f/∂u ([`Model::evaluate_all`]) and `mass_v_dq` (with vector `v`) at (t, q, u) with
 /// central differences of `forcing` and `mass` (step 1e-6 (1 + |x_j|), error ~1e-9 relative).
 ///
 /// # Panics
@@ -35,6 +35,7 @@ pub fn check_jacobians(
     v: &[f64],
 ) -> JacobianCheck {
     let n = model.info().dof();
+    let hub = model.info().hub_at(t);
     assert!(
         q.len() == n && u.len() == n && v.len() == n,
         "check_jacobians: wrong lengths"
@@ -45,7 +46,7 @@ pub fn check_jacobians(
     let mut minus = vec![0.0; n];
     let mut m = vec![0.0; n * n];
     let mass_times_v = |q: &[f64], m: &mut [f64], out: &mut [f64]| {
-        model.mass(t, q, m);
+        model.mass(hub, q, m);
         for (r, o) in out.iter_mut().enumerate() {
             *o = (0..n).map(|c| m[r + c * n] * v[c]).sum();
         }
@@ -74,15 +75,15 @@ pub fn check_jacobians(
         }
     };
 
-    model.forcing_dq(t, q, u, &mut analytic);
-    differentiate(q, &mut |x, f| model.forcing(t, x, u, f), &mut numeric);
+    crate::forcing_dq(model, hub, q, u, &mut analytic);
+    differentiate(q, &mut |x, f| model.forcing(hub, x, u, f), &mut numeric);
     let forcing_dq = compare(&analytic, &numeric);
 
-    model.forcing_du(t, q, u, &mut analytic);
-    differentiate(u, &mut |x, f| model.forcing(t, q, x, f), &mut numeric);
+    crate::forcing_du(model, hub, q, u, &mut analytic);
+    differentiate(u, &mut |x, f| model.forcing(hub, q, x, f), &mut numeric);
     let forcing_du = compare(&analytic, &numeric);
 
-    model.mass_v_dq(t, q, v, &mut analytic);
+    model.mass_v_dq(hub, q, v, &mut analytic);
     differentiate(q, &mut |x, out| mass_times_v(x, &mut m, out), &mut numeric);
     let mass_v_dq = compare(&analytic, &numeric);
 

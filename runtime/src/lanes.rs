@@ -4,12 +4,10 @@
 //! Each operation is the scalar IEEE operation applied to every lane, in the program's
 //! order: lane l of a result is bit for bit what the scalar program gives at state l (the
 //! compiler turns the lane loops into packed instructions, two or four values at a time).
-//! What uses it: the CSV rows of `kanegen simulate` ([`crate::Model::outputs_and_torque_lanes`]),
+//! What uses it: the CSV rows of `kanegen simulate` ([`crate::rows`], [`crate::RowLanes`]),
 //! whose polynomials were half the process's work on the Kane 1987 beam.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
-
-use crate::model::{Model, Outputs};
 
 /// How many states one pass evaluates: four (two packed instructions of two on the
 /// baseline x86-64, one of four with AVX).
@@ -164,56 +162,6 @@ pub fn cholesky_solve_n(m: &mut [Lanes], n: usize, b: &mut [Lanes]) -> [bool; LA
     fixed!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
 }
 
-/// [`Model::outputs_and_torque_lanes`] of a prescribed model from its lane programs (what
-/// generated models call): per lane the spin law ω(t), ω̇(t) and θ(t), then u̇
-/// (`acceleration` returns the lanes where it is valid), the outputs (tip, energy,
-/// momentum) and the required torque at that u̇, one pass of each program. A lane where u̇
-/// could not be computed so (M not positive definite) is computed by
-/// [`crate::model::outputs_and_torque`], as one state.
-#[allow(clippy::too_many_arguments)]
-pub fn prescribed_rows<const N: usize, M, A, O, T>(
-    model: &M,
-    t: [f64; LANES],
-    q: &[Lanes],
-    u: &[Lanes],
-    out: &mut [(Outputs, f64); LANES],
-    spin_law: fn(f64) -> (f64, f64),
-    spin_angle: fn(f64) -> f64,
-    acceleration: A,
-    outputs: O,
-    torque: T,
-) where
-    M: Model + ?Sized,
-    A: FnOnce((Lanes, Lanes), &[Lanes], &[Lanes], &mut [Lanes; N]) -> [bool; LANES],
-    O: FnOnce((Lanes, Lanes), &[Lanes], &[Lanes]) -> [Lanes; 3],
-    T: FnOnce((Lanes, Lanes), &[Lanes], &[Lanes], &[Lanes]) -> Lanes,
-{
-    let spins = t.map(spin_law);
-    let spin = (Lanes(spins.map(|s| s.0)), Lanes(spins.map(|s| s.1)));
-    let mut u_dot = [Lanes::ZERO; N];
-    let ok = acceleration(spin, q, u, &mut u_dot);
-    let [tip, energy, momentum] = outputs(spin, q, u);
-    let torque = torque(spin, q, u, &u_dot);
-    for l in 0..LANES {
-        out[l] = if ok[l] {
-            (
-                Outputs {
-                    omega: spins[l].0,
-                    theta: spin_angle(t[l]),
-                    tip: tip.0[l],
-                    energy: energy.0[l],
-                    momentum: momentum.0[l],
-                },
-                torque.0[l],
-            )
-        } else {
-            let ql: Vec<f64> = q.iter().map(|x| x.0[l]).collect();
-            let ul: Vec<f64> = u.iter().map(|x| x.0[l]).collect();
-            crate::model::outputs_and_torque(model, t[l], &ql, &ul)
-        };
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -303,42 +251,6 @@ mod tests {
         check::<13>();
         check::<16>();
         check::<20>();
-    }
-
-    #[test]
-    fn rows_whose_acceleration_failed_are_computed_one_by_one() {
-        let model = crate::problems::HarmonicOscillator::new(1.5);
-        let t = [0.0, 0.5, 1.0, 1.5];
-        let q = [Lanes([0.1, 0.2, 0.3, 0.4])];
-        let u = [Lanes([-1.0, -2.0, -3.0, -4.0])];
-        let mut out = [(Outputs::default(), 0.0); LANES];
-        prescribed_rows::<1, _, _, _, _>(
-            &model,
-            t,
-            &q,
-            &u,
-            &mut out,
-            |t| (t, 2.0 * t),
-            |t| 3.0 * t,
-            |_, _, _, u_dot| {
-                u_dot[0] = Lanes([7.0; LANES]);
-                [true, false, true, false]
-            },
-            |spin, _, _| [spin.0, spin.1, Lanes::splat(5.0)],
-            |_, _, _, u_dot| u_dot[0] + 1.0,
-        );
-        for l in [0, 2] {
-            let (o, torque) = out[l];
-            assert_eq!((o.omega, o.theta), (t[l], 3.0 * t[l]));
-            assert_eq!((o.tip, o.energy, o.momentum), (t[l], 2.0 * t[l], 5.0));
-            assert_eq!(torque, 8.0, "the torque sees the lanes' u̇");
-        }
-        for l in [1, 3] {
-            let want = crate::model::outputs_and_torque(&model, t[l], &[q[0].0[l]], &[u[0].0[l]]);
-            let (o, torque) = out[l];
-            assert_eq!(o, want.0, "lane {l} from the one-state path");
-            assert!(torque.to_bits() == want.1.to_bits() || (torque.is_nan() && want.1.is_nan()));
-        }
     }
 
     #[test]

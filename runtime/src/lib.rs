@@ -1,7 +1,8 @@
 //! kanegen-runtime: what generated models and library users link.
 //!
-//! - [`Model`]: the trait every generated model implements (M(t, q) u̇ = f(t, q, u),
-//!   Jacobians, outputs), with [`ModelInfo`] and the spin linearisation [`SpinMatrices`].
+//! - [`Model`]: the trait every generated model implements (M(q) u̇ = f(q, u) at a
+//!   [`HubState`], Jacobians, outputs, optional [`Capabilities`]), with [`ModelInfo`] and
+//!   the spin linearisation [`SpinMatrices`].
 //! - [`integrate`]: eight integrators behind one trait ([`integrate::Integrator`],
 //!   chosen by [`Method`]), the driver [`integrate::simulate`] with dense output and
 //!   divergence detection, one step-size controller.
@@ -78,6 +79,7 @@ pub mod linalg;
 pub mod linear_tables;
 pub mod model;
 pub mod problems;
+pub mod rows;
 pub mod simulation;
 pub mod torque;
 
@@ -115,9 +117,12 @@ macro_rules! include_models {
 }
 
 pub use kanegen_core::{
-    Method, ModeFamily, Motion, Order, Parameter, ParseError, TorqueLaw, TransverseFamily,
+    HubState, Method, ModeFamily, Motion, Order, Parameter, ParseError, TorqueLaw, TransverseFamily,
 };
 pub use lanes::{LANES, Lanes};
 pub use model::{
-    Model, ModelInfo, Outputs, ParameterError, SimulationDefaults, SpinMatrices, check_parameters,
+    Acceleration, AppliedTorque, Capabilities, Model, ModelInfo, Outputs, ParameterError,
+    Parameters, RequiredTorque, RowLanes, SimulationDefaults, SpinMatrices, StageLanes,
+    acceleration, check_parameters, forcing_dq, forcing_du, outputs_and_torque,
+    outputs_and_torque_at, runtime_parameters, with_parameters,
 };

@@ -424,7 +424,7 @@ impl MassSolver {
     /// M(t, q), column-major (evaluated unless the mass is constant and already known).
     pub fn evaluate(&mut self, model: &dyn Model, t: f64, q: &[f64]) -> &[f64] {
         if !(self.constant && self.evaluated) {
-            model.mass(t, q, &mut self.matrix);
+            model.mass(model.info().hub_at(t), q, &mut self.matrix);
             self.evaluations += 1;
             self.evaluated = true;
         }

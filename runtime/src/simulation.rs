@@ -387,7 +387,12 @@ impl<'m> Simulation<'m> {
             ..Run::new(self.t_end, output)
         };
         let mut observe = |t: f64, q: &[f64], u: &[f64]| {
-            observer(&SampleRef::new(t, model.outputs(t, q, u), q, u))
+            observer(&SampleRef::new(
+                t,
+                model.outputs(model.info().hub_at(t), q, u),
+                q,
+                u,
+            ))
         };
         match &self.sampling {
             Sampling::At(times) => integrate::simulate_at(

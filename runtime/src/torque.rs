@@ -37,7 +37,7 @@ use std::fmt;
 
 pub use kanegen_core::TorqueLaw;
 
-use crate::{Model, ModelInfo, Motion, Outputs, SpinMatrices};
+use crate::{AppliedTorque, Capabilities, HubState, Model, ModelInfo, Motion, Outputs};
 
 /// ∂τ/∂(θ, ω, q, u) at one state (q, u: the deformation coordinates and speeds).
 #[derive(Clone, Debug, PartialEq)]
@@ -300,10 +300,10 @@ impl<'a> WithTorque<'a> {
         })
     }
 
-    /// `model` driven by the torque law of its model file ([`Model::torque_law`]);
+    /// `model` driven by the torque law of its model file ([`ModelInfo::torque_law`]);
     /// `None` when the file has none.
     pub fn from_model_file(model: &'a dyn Model) -> Option<Self> {
-        let law: &'static TorqueLaw = model.torque_law()?;
+        let law: &'static TorqueLaw = model.info().torque_law?;
         WithTorque::new(model, law).ok()
     }
 
@@ -370,39 +370,16 @@ impl Model for WithTorque<'_> {
     fn info(&self) -> &ModelInfo {
         &self.info
     }
-    fn spin(&self, t: f64) -> Option<(f64, f64)> {
-        self.model.spin(t)
+    fn mass(&self, hub: HubState, q: &[f64], m: &mut [f64]) {
+        self.model.mass(hub, q, m);
     }
-    fn mass(&self, t: f64, q: &[f64], m: &mut [f64]) {
-        self.model.mass(t, q, m);
-    }
-    fn forcing(&self, t: f64, q: &[f64], u: &[f64], f: &mut [f64]) {
-        self.model.forcing(t, q, u, f);
-        f[0] += self.torque_at(t, q, u);
-    }
-    fn forcing_dq(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.model.forcing_dq(t, q, u, out);
-        Self::add_row(out, &self.gradient(t, q, u, true));
-    }
-    fn forcing_du(&self, t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.model.forcing_du(t, q, u, out);
-        Self::add_row(out, &self.gradient(t, q, u, false));
-    }
-    fn mass_v_dq(&self, t: f64, q: &[f64], v: &[f64], out: &mut [f64]) {
-        self.model.mass_v_dq(t, q, v, out);
-    }
-    fn forcing_at_spin(&self, _spin: (f64, f64), q: &[f64], u: &[f64], f: &mut [f64]) {
-        self.forcing(0.0, q, u, f);
-    }
-    fn forcing_dq_at_spin(&self, _spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_dq(0.0, q, u, out);
-    }
-    fn forcing_du_at_spin(&self, _spin: (f64, f64), q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.forcing_du(0.0, q, u, out);
+    fn forcing(&self, hub: HubState, q: &[f64], u: &[f64], f: &mut [f64]) {
+        self.model.forcing(hub, q, u, f);
+        f[0] += self.torque_at(hub.t, q, u);
     }
     fn evaluate_all(
         &self,
-        t: f64,
+        hub: HubState,
         q: &[f64],
         u: &[f64],
         m: &mut [f64],
@@ -410,40 +387,45 @@ impl Model for WithTorque<'_> {
         dq: &mut [f64],
         du: &mut [f64],
     ) {
-        self.model.evaluate_all(t, q, u, m, f, dq, du);
-        f[0] += self.torque_at(t, q, u);
-        Self::add_row(dq, &self.gradient(t, q, u, true));
-        Self::add_row(du, &self.gradient(t, q, u, false));
+        self.model.evaluate_all(hub, q, u, m, f, dq, du);
+        f[0] += self.torque_at(hub.t, q, u);
+        Self::add_row(dq, &self.gradient(hub.t, q, u, true));
+        Self::add_row(du, &self.gradient(hub.t, q, u, false));
     }
-    fn source(&self) -> Option<(&'static str, &'static str)> {
-        self.model.source()
+    fn mass_v_dq(&self, hub: HubState, q: &[f64], v: &[f64], out: &mut [f64]) {
+        self.model.mass_v_dq(hub, q, v, out);
     }
-    fn spin_matrices(&self) -> Option<&SpinMatrices> {
-        self.model.spin_matrices()
+    fn outputs(&self, hub: HubState, q: &[f64], u: &[f64]) -> Outputs {
+        self.model.outputs(hub, q, u)
     }
-    fn runtime_parameters(&self) -> &'static [&'static str] {
-        self.model.runtime_parameters()
+    fn capabilities(&self) -> Capabilities<'_> {
+        // The torque changes f: the wrapped model's u̇ and lane programs no longer hold,
+        // nor do its run-time parameters (an instance with other values has no torque).
+        Capabilities {
+            spin_matrices: self.model.capabilities().spin_matrices,
+            applied_torque: Some(self),
+            ..Capabilities::default()
+        }
     }
-    fn parameter_values(&self) -> &[f64] {
-        self.model.parameter_values()
-    }
-    fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> Outputs {
-        self.model.outputs(t, q, u)
-    }
-    fn applied_torque(&self, t: f64, q: &[f64], u: &[f64]) -> Option<f64> {
-        Some(self.torque_at(t, q, u))
+}
+
+impl AppliedTorque for WithTorque<'_> {
+    fn torque(&self, t: f64, q: &[f64], u: &[f64]) -> f64 {
+        self.torque_at(t, q, u)
     }
     fn breakpoints(&self) -> Vec<f64> {
         let mut b = self.torque.breakpoints();
-        b.extend(self.model.breakpoints());
+        if let Some(inner) = self.model.capabilities().applied_torque {
+            b.extend(inner.breakpoints());
+        }
         b
     }
-    fn piece(&self, lo: f64, hi: f64) -> Option<Box<dyn Model + '_>> {
-        Some(Box::new(WithTorque {
+    fn piece(&self, lo: f64, hi: f64) -> Box<dyn Model + '_> {
+        Box::new(WithTorque {
             model: self.model,
             torque: self.torque,
             info: self.info,
             piece: Some((lo, hi)),
-        }))
+        })
     }
 }

@@ -8,7 +8,7 @@ use kanegen_runtime::integrate::{
 };
 use kanegen_runtime::problems::HarmonicOscillator;
 use kanegen_runtime::problems::{fixed, run};
-use kanegen_runtime::{Model, ModelInfo, Motion, Order, Outputs, SimulationDefaults};
+use kanegen_runtime::{HubState, Model, ModelInfo, Motion, Order, Outputs, SimulationDefaults};
 
 #[test]
 fn every_name_constructs_and_unknown_names_list_the_valid_ones() {
@@ -221,31 +221,33 @@ static BLOWUP: ModelInfo = ModelInfo {
         rtol: 1e-6,
         atol: 1e-9,
     },
+    torque_law: None,
+    source: None,
 };
+
+impl Blowup {
+    fn jac_q(&self, _t: f64, q: &[f64], _u: &[f64], out: &mut [f64]) {
+        out[0] = 6.0 * q[0] * q[0];
+    }
+    fn jac_u(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+        out[0] = 0.0;
+    }
+}
 
 impl Model for Blowup {
     fn info(&self) -> &'static ModelInfo {
         &BLOWUP
     }
-    fn spin(&self, _t: f64) -> Option<(f64, f64)> {
-        Some((0.0, 0.0))
-    }
-    fn mass(&self, _t: f64, _q: &[f64], m: &mut [f64]) {
+    fn mass(&self, _hub: HubState, _q: &[f64], m: &mut [f64]) {
         m[0] = 1.0;
     }
-    fn forcing(&self, _t: f64, q: &[f64], _u: &[f64], f: &mut [f64]) {
+    fn forcing(&self, _hub: HubState, q: &[f64], _u: &[f64], f: &mut [f64]) {
         f[0] = 2.0 * q[0].powi(3);
     }
-    fn forcing_dq(&self, _t: f64, q: &[f64], _u: &[f64], out: &mut [f64]) {
-        out[0] = 6.0 * q[0] * q[0];
-    }
-    fn forcing_du(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+    fn mass_v_dq(&self, _hub: HubState, _q: &[f64], _v: &[f64], out: &mut [f64]) {
         out[0] = 0.0;
     }
-    fn mass_v_dq(&self, _t: f64, _q: &[f64], _v: &[f64], out: &mut [f64]) {
-        out[0] = 0.0;
-    }
-    fn outputs(&self, _t: f64, q: &[f64], _u: &[f64]) -> Outputs {
+    fn outputs(&self, _hub: HubState, q: &[f64], _u: &[f64]) -> Outputs {
         Outputs {
             omega: 0.0,
             theta: 0.0,
@@ -253,6 +255,21 @@ impl Model for Blowup {
             energy: 0.0,
             momentum: 0.0,
         }
+    }
+    fn evaluate_all(
+        &self,
+        hub: HubState,
+        q: &[f64],
+        u: &[f64],
+        m: &mut [f64],
+        f: &mut [f64],
+        dq: &mut [f64],
+        du: &mut [f64],
+    ) {
+        self.mass(hub, q, m);
+        self.forcing(hub, q, u, f);
+        self.jac_q(hub.t, q, u, dq);
+        self.jac_u(hub.t, q, u, du);
     }
 }
 

@@ -3,7 +3,7 @@
 
 use kanegen_runtime::integrate::{ExactLinear, OutputSpec, Settings, by_name};
 use kanegen_runtime::problems::run;
-use kanegen_runtime::{Model, ModelInfo, Motion, Order, Outputs, SimulationDefaults};
+use kanegen_runtime::{HubState, Model, ModelInfo, Motion, Order, Outputs, SimulationDefaults};
 
 const RAMP: f64 = 2.0;
 /// (ω, load g) per coordinate: q̈ + ω² q = g s(t), s the unit ramp reaching 1 at T.
@@ -30,6 +30,8 @@ static INFO: ModelInfo = ModelInfo {
         rtol: 1e-8,
         atol: 1e-10,
     },
+    torque_law: None,
+    source: None,
 };
 
 struct RampLoaded;
@@ -55,31 +57,31 @@ fn exact(omega: f64, g: f64, t: f64) -> (f64, f64) {
     (a.0 - b.0, a.1 - b.1)
 }
 
+impl RampLoaded {
+    fn jac_q(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+        out.copy_from_slice(&[-MODES[0].0.powi(2), 0.0, 0.0, -MODES[1].0.powi(2)]);
+    }
+    fn jac_u(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+    }
+}
+
 impl Model for RampLoaded {
     fn info(&self) -> &'static ModelInfo {
         &INFO
     }
-    fn spin(&self, t: f64) -> Option<(f64, f64)> {
-        Some((ramp(t), 0.0))
-    }
-    fn mass(&self, _t: f64, _q: &[f64], m: &mut [f64]) {
+    fn mass(&self, _hub: HubState, _q: &[f64], m: &mut [f64]) {
         m.copy_from_slice(&[1.0, 0.0, 0.0, 1.0]);
     }
-    fn forcing(&self, t: f64, q: &[f64], _u: &[f64], f: &mut [f64]) {
+    fn forcing(&self, hub: HubState, q: &[f64], _u: &[f64], f: &mut [f64]) {
         for (i, (w, g)) in MODES.iter().enumerate() {
-            f[i] = -w * w * q[i] + g * ramp(t);
+            f[i] = -w * w * q[i] + g * ramp(hub.t);
         }
     }
-    fn forcing_dq(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
-        out.copy_from_slice(&[-MODES[0].0.powi(2), 0.0, 0.0, -MODES[1].0.powi(2)]);
-    }
-    fn forcing_du(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+    fn mass_v_dq(&self, _hub: HubState, _q: &[f64], _v: &[f64], out: &mut [f64]) {
         out.fill(0.0);
     }
-    fn mass_v_dq(&self, _t: f64, _q: &[f64], _v: &[f64], out: &mut [f64]) {
-        out.fill(0.0);
-    }
-    fn outputs(&self, _t: f64, q: &[f64], _u: &[f64]) -> Outputs {
+    fn outputs(&self, _hub: HubState, q: &[f64], _u: &[f64]) -> Outputs {
         Outputs {
             omega: 0.0,
             theta: 0.0,
@@ -87,6 +89,21 @@ impl Model for RampLoaded {
             energy: 0.0,
             momentum: 0.0,
         }
+    }
+    fn evaluate_all(
+        &self,
+        hub: HubState,
+        q: &[f64],
+        u: &[f64],
+        m: &mut [f64],
+        f: &mut [f64],
+        dq: &mut [f64],
+        du: &mut [f64],
+    ) {
+        self.mass(hub, q, m);
+        self.forcing(hub, q, u, f);
+        self.jac_q(hub.t, q, u, dq);
+        self.jac_u(hub.t, q, u, du);
     }
 }
 

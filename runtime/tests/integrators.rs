@@ -430,10 +430,15 @@ fn implicit_methods_converge_on_nonlinear_problems() {
             let (report, samples) = run_named(model, name, &settings, t_end);
             assert_eq!(report.outcome, Outcome::Completed, "{name}");
             let s = report.stats;
-            let e0 = model.outputs(0.0, &samples[0].q, &samples[0].u).energy;
+            let e0 = model
+                .outputs(model.info().hub_at(0.0), &samples[0].q, &samples[0].u)
+                .energy;
             let drift = samples
                 .iter()
-                .map(|x| (model.outputs(x.t, &x.q, &x.u).energy - e0).abs() / e0.abs())
+                .map(|x| {
+                    (model.outputs(model.info().hub_at(x.t), &x.q, &x.u).energy - e0).abs()
+                        / e0.abs()
+                })
                 .fold(0.0, f64::max);
             eprintln!(
                 "{} {name}: energy drift {drift:.3e}, {s:?}",
@@ -509,10 +514,10 @@ fn radau9_conserves_energy_and_momentum_of_the_spinning_spring() {
         };
         let (report, samples) = run_named(&model, "radau9", &settings, 50.0);
         assert_eq!(report.outcome, Outcome::Completed);
-        let o0 = model.outputs(0.0, &samples[0].q, &samples[0].u);
+        let o0 = model.outputs(model.info().hub_at(0.0), &samples[0].q, &samples[0].u);
         let (mut de, mut dm) = (0.0f64, 0.0f64);
         for x in &samples {
-            let o = model.outputs(x.t, &x.q, &x.u);
+            let o = model.outputs(model.info().hub_at(x.t), &x.q, &x.u);
             de = de.max((o.energy - o0.energy).abs() / o0.energy.abs());
             dm = dm.max((o.momentum - o0.momentum).abs() / o0.momentum.abs());
         }

@@ -50,7 +50,7 @@ fn exact_solution_satisfies_the_equations() {
     for k in 0..50 {
         let t = 0.1 + 0.12 * f64::from(k);
         m.exact(t, &mut q, &mut u);
-        let o = m.outputs(t, &q, &u);
+        let o = m.outputs(m.info().hub_at(t), &q, &u);
         assert!((o.energy + 0.5).abs() < 1e-14, "energy {}", o.energy);
         assert!(
             (o.momentum - 0.75f64.sqrt()).abs() < 1e-14,
@@ -62,7 +62,7 @@ fn exact_solution_satisfies_the_equations() {
         m.exact(t + h, &mut qp, &mut up);
         m.exact(t - h, &mut qm, &mut up);
         let mut f = [0.0; 2];
-        m.forcing(t, &q, &u, &mut f);
+        m.forcing(m.info().hub_at(t), &q, &u, &mut f);
         for i in 0..2 {
             let acc = (qp[i] - 2.0 * q[i] + qm[i]) / (h * h);
             assert!((acc - f[i]).abs() < 1e-6, "t {t}: q̈ {acc} vs {}", f[i]);

@@ -9,10 +9,12 @@ use kanegen_runtime::problems::{DoublePendulum, SpinningSpring};
 use kanegen_runtime::problems::{fixed, run_named};
 
 fn energy_drift(model: &dyn Model, samples: &[problems::Sample]) -> f64 {
-    let e0 = model.outputs(0.0, &samples[0].q, &samples[0].u).energy;
+    let e0 = model
+        .outputs(model.info().hub_at(0.0), &samples[0].q, &samples[0].u)
+        .energy;
     samples
         .iter()
-        .map(|s| (model.outputs(s.t, &s.q, &s.u).energy - e0).abs() / e0.abs())
+        .map(|s| (model.outputs(model.info().hub_at(s.t), &s.q, &s.u).energy - e0).abs() / e0.abs())
         .fold(0.0, f64::max)
 }
 
@@ -77,10 +79,10 @@ fn free_hub_with_spring_conserves_energy_and_momentum() {
     ] {
         let (report, samples) = run_named(&model, name, &settings, 10.0);
         assert_eq!(report.outcome, Outcome::Completed);
-        let o0 = model.outputs(0.0, &samples[0].q, &samples[0].u);
+        let o0 = model.outputs(model.info().hub_at(0.0), &samples[0].q, &samples[0].u);
         let (mut de, mut dh): (f64, f64) = (0.0, 0.0);
         for s in &samples {
-            let o = model.outputs(s.t, &s.q, &s.u);
+            let o = model.outputs(model.info().hub_at(s.t), &s.q, &s.u);
             de = de.max((o.energy - o0.energy).abs() / o0.energy);
             dh = dh.max((o.momentum - o0.momentum).abs() / o0.momentum);
         }

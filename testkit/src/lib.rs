@@ -55,3 +55,41 @@ pub fn scratch(tag: &str, name: &str) -> PathBuf {
     std::fs::create_dir_all(&d).unwrap_or_else(|e| panic!("{}: {e}", d.display()));
     d
 }
+
+/// (ω, ω̇) of a prescribed model's law at t (`None` for a free hub): the hub state the
+/// runtime evaluates the model at.
+pub fn spin<M: kanegen_runtime::Model + ?Sized>(model: &M, t: f64) -> Option<(f64, f64)> {
+    let info = model.info();
+    (!info.motion.is_free()).then(|| {
+        let h = info.hub_at(t);
+        (h.omega, h.omega_dot)
+    })
+}
+
+/// The required torque of a prescribed model at time t (`None` when it has none).
+pub fn required_torque<M: kanegen_runtime::Model + ?Sized>(
+    model: &M,
+    t: f64,
+    q: &[f64],
+    u: &[f64],
+    u_dot: &[f64],
+) -> Option<f64> {
+    let hub = model.info().hub_at(t);
+    model
+        .capabilities()
+        .required_torque
+        .map(|r| r.required_torque(hub, q, u, u_dot))
+}
+
+/// The torque a wrapper applies at (t, q, u) (`None` when it applies none).
+pub fn applied_torque<M: kanegen_runtime::Model + ?Sized>(
+    model: &M,
+    t: f64,
+    q: &[f64],
+    u: &[f64],
+) -> Option<f64> {
+    model
+        .capabilities()
+        .applied_torque
+        .map(|a| a.torque(t, q, u))
+}

@@ -15,9 +15,9 @@
 
 use std::process::ExitCode;
 
-use kanegen_runtime::Model;
 use kanegen_runtime::simulation::{Sampling, Simulation, Trajectory};
 use kanegen_runtime::torque::{TorqueJacobian, TorqueLaw, WithTorque, from_fn};
+use kanegen_runtime::{HubState, Model};
 
 kanegen_runtime::include_models!(mod models);
 
@@ -40,8 +40,9 @@ fn modal_gain(model: &dyn Model, mode: usize, zeta: f64) -> f64 {
     let n = model.info().dof();
     let zero = vec![0.0; n];
     let (mut mass, mut dq) = (vec![0.0; n * n], vec![0.0; n * n]);
-    model.mass(0.0, &zero, &mut mass);
-    model.forcing_dq(0.0, &zero, &zero, &mut dq);
+    let hub = HubState::free(0.0);
+    model.mass(hub, &zero, &mut mass);
+    kanegen_runtime::forcing_dq(model, hub, &zero, &zero, &mut dq);
     let (j, c, m) = (mass[0], mass[mode * n], mass[mode + mode * n]);
     let k = -dq[mode + mode * n];
     2.0 * zeta * j * (k * (m - c * c / j)).sqrt() / c
@@ -105,7 +106,7 @@ fn run() -> Result<bool, String> {
             stiffness,
             damping,
         },
-    ) = panel.torque_law()
+    ) = panel.info().torque_law
     else {
         return Err("models/panel.toml must have a [hub.torque] law = \"pd\"".into());
     };

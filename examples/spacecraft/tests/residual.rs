@@ -9,9 +9,9 @@ use std::collections::BTreeMap;
 use std::ops::ControlFlow;
 use std::process::Command;
 
-use kanegen_runtime::Model;
 use kanegen_runtime::integrate::{self, Outcome, OutputSpec, Run, Settings};
 use kanegen_runtime::torque::{HubTorque, TorqueJacobian, TorqueLaw, WithTorque, from_fn};
+use kanegen_runtime::{HubState, Model};
 
 kanegen_runtime::include_models!(mod models);
 
@@ -59,7 +59,7 @@ fn run(model: &dyn Model) -> Vec<(f64, f64, f64, f64)> {
         integ.as_mut(),
         &Run::new(info.simulation.t_end, OutputSpec::Interval(0.01)),
         &mut |t, q, u| {
-            let o = model.outputs(t, q, u);
+            let o = model.outputs(model.info().hub_at(t), q, u);
             rows.push((t, o.tip, o.theta, o.omega));
             ControlFlow::Continue(())
         },
@@ -122,7 +122,7 @@ fn printed_slews_equal_the_scene_run_in_process() {
     let model: &dyn Model = &models::panel::Model;
     let info = model.info();
     assert_eq!(
-        model.torque_law(),
+        model.info().torque_law,
         Some(&TorqueLaw::Pd {
             target_angle: TARGET,
             stiffness: STIFFNESS,
@@ -142,8 +142,9 @@ fn printed_slews_equal_the_scene_run_in_process() {
         .unwrap();
     let zero = vec![0.0; n];
     let (mut mass, mut dq) = (vec![0.0; n * n], vec![0.0; n * n]);
-    model.mass(0.0, &zero, &mut mass);
-    model.forcing_dq(0.0, &zero, &zero, &mut dq);
+    let hub = HubState::free(0.0);
+    model.mass(hub, &zero, &mut mass);
+    kanegen_runtime::forcing_dq(model, hub, &zero, &zero, &mut dq);
     let (j, c, m, k) = (mass[0], mass[i * n], mass[i + i * n], -dq[i + i * n]);
     let gain = 2.0 * 0.1 * j * (k * (m - c * c / j)).sqrt() / c;
     assert_eq!(number(&printed, "modal_gain_n_m_s"), gain);

@@ -165,7 +165,7 @@ impl Campbell {
     /// A model without spin matrices, or a failed eigenproblem / steady state.
     pub fn of_model(model: &dyn Model, range: &SpinRange) -> Result<Campbell, AnalysisError> {
         let info = model.info();
-        let sm = model.spin_matrices().ok_or_else(|| {
+        let sm = model.capabilities().spin_matrices.ok_or_else(|| {
             AnalysisError::Unsupported(format!(
                 "`{}` provides no spin matrices (only generated models do)",
                 info.name

@@ -20,7 +20,7 @@ use nalgebra::{Cholesky, Complex, DMatrix, DVector, Schur, SymmetricEigen};
 
 use super::{AnalysisError, Truncation, spin_system};
 use crate::SpinMatrices;
-use crate::model::{Model, Motion, Order};
+use crate::model::{HubState, Model, Motion, Order};
 
 /// `M q̈ + C q̇ + K q = 0` over the deformation coordinates.
 #[derive(Clone, Debug, PartialEq)]
@@ -397,98 +397,31 @@ impl Linearization {
     }
 }
 
-/// Equations `M(q) u̇ = f(Ω, q, u)` that can be linearised: a compiled [`Model`] or the
-/// generator's polynomials.
-/// Equations of motion at a constant spin, as the linearisation needs them: a compiled
-/// [`Model`] or equations evaluated some other way (the generator's interpreter).
-/// Matrices are column-major `dof × dof`.
-pub trait Equations {
-    /// Number of generalized coordinates.
-    fn dof(&self) -> usize;
-    /// 1 for a free hub (θ and ω first), 0 for a prescribed one.
-    fn offset(&self) -> usize;
-    /// Mass matrix at q.
-    fn mass(&self, q: &[f64], out: &mut [f64]);
-    /// Forcing at spin ω (ω̇ = 0).
-    fn forcing(&self, omega: f64, q: &[f64], u: &[f64], out: &mut [f64]);
-    /// ∂f/∂q at spin ω.
-    fn forcing_dq(&self, omega: f64, q: &[f64], u: &[f64], out: &mut [f64]);
-    /// ∂f/∂u at spin ω.
-    fn forcing_du(&self, omega: f64, q: &[f64], u: &[f64], out: &mut [f64]);
-}
-
-struct Compiled<'a>(&'a dyn Model);
-
-impl Equations for Compiled<'_> {
-    fn dof(&self) -> usize {
-        self.0.info().dof()
-    }
-    fn offset(&self) -> usize {
-        usize::from(self.0.info().motion == Motion::Free)
-    }
-    fn mass(&self, q: &[f64], out: &mut [f64]) {
-        self.0.mass(0.0, q, out);
-    }
-    fn forcing(&self, omega: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.0.forcing_at_spin((omega, 0.0), q, u, out);
-    }
-    fn forcing_dq(&self, omega: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.0.forcing_dq_at_spin((omega, 0.0), q, u, out);
-    }
-    fn forcing_du(&self, omega: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        self.0.forcing_du_at_spin((omega, 0.0), q, u, out);
-    }
-}
-
-/// Linearise a compiled model's deformation equations at constant spin `omega` (rad/s):
-/// zero and first order about the undeformed state, full order about the steady deformed
-/// state (Newton on f(q*, 0) = 0 with the generated ∂f/∂q). A free hub is held at
-/// ω = `omega` (u\[0\]); its θ and ω rows and columns are left out.
+/// Linearise a model's deformation equations at constant spin `omega` (rad/s): zero and
+/// first order about the undeformed state, full order about the steady deformed state
+/// (Newton on f(q*, 0) = 0 with the generated ∂f/∂q). A free hub is held at ω = `omega`
+/// (u\[0\]); its θ and ω rows and columns are left out. A prescribed hub is evaluated at
+/// [`HubState::spinning`]`(omega)`.
 ///
 /// # Errors
 /// A non-finite spin, or no steady state (Newton fails: a singular stiffness, i.e. a
 /// buckling/divergence speed, or no convergence).
 pub fn linearize(model: &dyn Model, omega: f64) -> Result<Linearization, AnalysisError> {
     let info = model.info();
-    let off = usize::from(info.motion == Motion::Free);
-    let coordinates: Vec<String> = info.coordinates[off..]
-        .iter()
-        .map(|s| (*s).to_owned())
-        .collect();
-    linearize_with(&Compiled(model), info.name, info.order, coordinates, omega)
-}
-
-/// As [`linearize`], for any [`Equations`] (e.g. equations derived in-process and
-/// evaluated by the generator's interpreter), whose deformation coordinates are named
-/// `coordinates`.
-///
-/// # Errors
-/// As [`linearize`].
-pub fn linearize_equations(
-    eq: &dyn Equations,
-    name: &str,
-    order: Order,
-    coordinates: Vec<String>,
-    omega: f64,
-) -> Result<Linearization, AnalysisError> {
-    linearize_with(eq, name, order, coordinates, omega)
-}
-
-fn linearize_with(
-    eq: &dyn Equations,
-    name: &str,
-    order: Order,
-    coordinates: Vec<String>,
-    omega: f64,
-) -> Result<Linearization, AnalysisError> {
     if !omega.is_finite() {
         return Err(AnalysisError::InvalidInput(format!(
             "the spin rate {omega} is not finite"
         )));
     }
-    let n = eq.dof();
-    let off = eq.offset();
+    let (name, order) = (info.name, info.order);
+    let n = info.dof();
+    let off = usize::from(info.motion == Motion::Free);
     let nd = n - off;
+    let coordinates: Vec<String> = info.coordinates[off..]
+        .iter()
+        .map(|s| (*s).to_owned())
+        .collect();
+    let hub = HubState::spinning(omega);
     let mut q = vec![0.0; n];
     let mut u = vec![0.0; n];
     if off == 1 {
@@ -496,16 +429,19 @@ fn linearize_with(
     }
     let mut newton_iterations = 0;
     if order == Order::Full {
-        newton_iterations = steady_state(eq, omega, &mut q, &u, name)?;
+        newton_iterations = steady_state(model, hub, &mut q, &u)?;
     }
-    let mut full = vec![0.0; n * n];
+    let (mut m, mut f, mut dq, mut du) = (
+        vec![0.0; n * n],
+        vec![0.0; n],
+        vec![0.0; n * n],
+        vec![0.0; n * n],
+    );
+    model.evaluate_all(hub, &q, &u, &mut m, &mut f, &mut dq, &mut du);
     let block = |full: &[f64]| DMatrix::from_fn(nd, nd, |r, c| full[(r + off) + (c + off) * n]);
-    eq.mass(&q, &mut full);
-    let mass = block(&full);
-    eq.forcing_dq(omega, &q, &u, &mut full);
-    let stiffness = -block(&full);
-    eq.forcing_du(omega, &q, &u, &mut full);
-    let damping = -block(&full);
+    let mass = block(&m);
+    let stiffness = -block(&dq);
+    let damping = -block(&du);
     let transverse = coordinates
         .iter()
         .map(|c| c.starts_with("q_transverse"))
@@ -528,25 +464,25 @@ fn linearize_with(
 
 /// Newton on the deformation rows of f(Ω, q, u) = 0 (u̇ = 0, the steady deformed state).
 fn steady_state(
-    eq: &dyn Equations,
-    omega: f64,
+    model: &dyn Model,
+    hub: HubState,
     q: &mut [f64],
     u: &[f64],
-    name: &str,
 ) -> Result<usize, AnalysisError> {
-    let n = eq.dof();
-    let off = eq.offset();
+    let (name, omega) = (model.info().name, hub.omega);
+    let n = model.info().dof();
+    let off = usize::from(model.info().motion == Motion::Free);
     let nd = n - off;
     let mut f = vec![0.0; n];
     let mut jac = vec![0.0; n * n];
-    eq.forcing(omega, q, u, &mut f);
+    model.forcing(hub, q, u, &mut f);
     let r0 = f[off..].iter().map(|x| x * x).sum::<f64>().sqrt();
     if r0 == 0.0 {
         return Ok(0);
     }
     const MAX_ITER: usize = 50;
     for it in 1..=MAX_ITER {
-        eq.forcing_dq(omega, q, u, &mut jac);
+        crate::forcing_dq(model, hub, q, u, &mut jac);
         let j = DMatrix::from_fn(nd, nd, |r, c| jac[(r + off) + (c + off) * n]);
         let rhs = DVector::from_fn(nd, |r, _| -f[r + off]);
         let delta = j.lu().solve(&rhs).ok_or_else(|| {
@@ -557,7 +493,7 @@ fn steady_state(
         for (qi, d) in q[off..].iter_mut().zip(delta.iter()) {
             *qi += d;
         }
-        eq.forcing(omega, q, u, &mut f);
+        model.forcing(hub, q, u, &mut f);
         let r = f[off..].iter().map(|x| x * x).sum::<f64>().sqrt();
         let qn = q[off..].iter().map(|x| x * x).sum::<f64>().sqrt();
         if !(r.is_finite() && qn.is_finite()) {

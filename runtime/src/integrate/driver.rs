@@ -223,9 +223,10 @@ pub type Observer<'a> = dyn FnMut(f64, &[f64], &[f64]) -> ControlFlow<()> + 'a;
 /// Divergence (non-finite state, a component past the bound, a collapsed adaptive step, a
 /// Newton failure once ‖q‖ has grown tenfold and is still growing) is an
 /// [`Outcome::Diverged`], not an error; samples after the last healthy step are not emitted.
-/// Breakpoints of the model ([`Model::breakpoints`]) in (t0, t_end) are hit exactly: a
-/// step ends on each, and the method restarts there on the next smooth piece
-/// ([`Model::piece`]); the statistics add up over the pieces.
+/// Breakpoints of an applied torque ([`AppliedTorque::breakpoints`](crate::AppliedTorque))
+/// in (t0, t_end) are hit exactly: a step ends on each, and the method restarts there on
+/// the next smooth piece ([`AppliedTorque::piece`](crate::AppliedTorque)); the statistics
+/// add up over the pieces.
 /// A free hub's angle θ = q\[0\] grows in healthy runs and is left out of the bound, the
 /// growth measures and the initial scale.
 ///
@@ -357,8 +358,10 @@ fn drive(
 
     // Corners of the right-hand side in (t0, t_end): every step ends on them, and the
     // method restarts there on the next smooth piece (its history belongs to the last).
-    let mut corners: Vec<f64> = model
-        .breakpoints()
+    let torque = model.capabilities().applied_torque;
+    let mut corners: Vec<f64> = torque
+        .map(|a| a.breakpoints())
+        .unwrap_or_default()
         .into_iter()
         .filter(|&b| b.is_finite() && b > t0 && b < t_end)
         .collect();
@@ -367,7 +370,7 @@ fn drive(
     let mut corners = corners.into_iter().peekable();
     let mut piece_lo = f64::NEG_INFINITY;
     let mut piece_hi = corners.peek().copied().unwrap_or(f64::INFINITY);
-    let mut piece_model = model.piece(piece_lo, piece_hi);
+    let mut piece_model = torque.map(|a| a.piece(piece_lo, piece_hi));
     let mut done = Stats::default();
     if let Some(m) = piece_model.as_deref() {
         integrator.init(m, t0, &start.q, &start.u)?;
@@ -385,7 +388,7 @@ fn drive(
                 integrator.q().to_vec(),
                 integrator.u().to_vec(),
             );
-            piece_model = model.piece(piece_lo, piece_hi);
+            piece_model = torque.map(|a| a.piece(piece_lo, piece_hi));
             integrator.init(piece_model.as_deref().unwrap_or(model), t, &q, &u)?;
         }
         let model: &dyn Model = piece_model.as_deref().unwrap_or(model);

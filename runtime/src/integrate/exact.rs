@@ -250,7 +250,15 @@ fn matrices(model: &dyn Model, n: usize, t: f64) -> [Vec<f64>; 4] {
         vec![0.0; n * n],
         vec![0.0; n * n],
     );
-    model.evaluate_all(t, &z, &z, &mut m, &mut f, &mut k, &mut c);
+    model.evaluate_all(
+        model.info().hub_at(t),
+        &z,
+        &z,
+        &mut m,
+        &mut f,
+        &mut k,
+        &mut c,
+    );
     [m, f, k, c]
 }
 

@@ -584,13 +584,21 @@ impl FirstOrder {
         dy: [&mut [f64]; LANES],
     ) -> Result<(), IntegrateError> {
         let n = self.n;
-        if self.lanes {
+        let stages = if self.lanes {
+            model.capabilities().stage_lanes
+        } else {
+            None
+        };
+        self.lanes = stages.is_some();
+        if let Some(stages) = stages {
             for k in 0..n {
                 self.lane_q[k] = Lanes::gather(y, k);
                 self.lane_u[k] = Lanes::gather(y, n + k);
             }
-            self.lanes = model.forcing_lanes(t, &self.lane_q, &self.lane_u, &mut self.lane_f)
-                && model.mass_lanes(t, &self.lane_q, &mut self.lane_m);
+            let info = model.info();
+            let hub = t.map(|t| info.hub_at(t));
+            stages.forcing(&hub, &self.lane_q, &self.lane_u, &mut self.lane_f);
+            stages.mass(&hub, &self.lane_q, &mut self.lane_m);
         }
         if !self.lanes {
             for ((t, y), dy) in t.into_iter().zip(y).zip(dy) {
@@ -637,7 +645,7 @@ impl FirstOrder {
         let (q, u) = y.split_at(n);
         let (dq, du) = dy.split_at_mut(n);
         dq.copy_from_slice(u);
-        model.forcing(t, q, u, du);
+        model.forcing(model.info().hub_at(t), q, u, du);
         self.forcing_evals += 1;
         if self.constant && self.inverse.is_none() {
             let mut inv = vec![0.0; n * n];

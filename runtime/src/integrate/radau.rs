@@ -302,8 +302,9 @@ impl Jacobian {
     ) {
         let n = self.jf.len();
         let (q, u) = y.split_at(n);
+        let hub = model.info().hub_at(t);
         model.evaluate_all(
-            t,
+            hub,
             q,
             u,
             &mut self.m,
@@ -315,7 +316,7 @@ impl Jacobian {
         stats.mass_evals += 1;
         stats.jac_evals += 1;
         if !mass_constant {
-            model.mass_v_dq(t, q, accel, &mut self.jmvq);
+            model.mass_v_dq(hub, q, accel, &mut self.jmvq);
             for (fq, m) in self.jfq.iter_mut().zip(&self.jmvq) {
                 *fq -= m;
             }

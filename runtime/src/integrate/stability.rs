@@ -107,7 +107,8 @@ pub fn linearized_eigenvalues(
     let info = model.info();
     let n = info.dof();
     let mut m = vec![0.0; n * n];
-    model.mass(t, q, &mut m);
+    let hub = info.hub_at(t);
+    model.mass(hub, q, &mut m);
     let mut mass = LinearSolver::new(n, info.mass_symmetric);
     mass.factor(&m)
         .map_err(|e| linalg_error(t, "mass matrix", e))?;
@@ -116,13 +117,13 @@ pub fn linearized_eigenvalues(
             .map_err(|e| linalg_error(t, "mass matrix", e))
     };
     let mut accel = vec![0.0; n];
-    model.forcing(t, q, u, &mut accel);
+    model.forcing(hub, q, u, &mut accel);
     solve(&mut accel)?;
     let (mut fq, mut fu, mut mvq) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
-    model.forcing_dq(t, q, u, &mut fq);
-    model.forcing_du(t, q, u, &mut fu);
+    let (mut m_all, mut f_all) = (vec![0.0; n * n], vec![0.0; n]);
+    model.evaluate_all(hub, q, u, &mut m_all, &mut f_all, &mut fq, &mut fu);
     if !info.mass_constant {
-        model.mass_v_dq(t, q, &accel, &mut mvq);
+        model.mass_v_dq(hub, q, &accel, &mut mvq);
     }
     let mut a = DMatrix::<f64>::zeros(2 * n, 2 * n);
     for c in 0..n {

@@ -119,6 +119,7 @@ impl AccelerationNewton {
         stats: &mut Stats,
     ) -> Result<(), IntegrateError> {
         let n = x.len();
+        let hub = model.info().hub_at(t);
         for iteration in 1..=self.max_iter {
             for i in 0..n {
                 self.q[i] = q_pred[i] + cq * x[i];
@@ -126,7 +127,7 @@ impl AccelerationNewton {
             }
             // One fused evaluation of M, f, ∂f/∂q, ∂f/∂u (shared subexpressions).
             model.evaluate_all(
-                t,
+                hub,
                 &self.q,
                 &self.u,
                 &mut self.m,
@@ -135,7 +136,7 @@ impl AccelerationNewton {
                 &mut self.fu,
             );
             if !self.mass_constant {
-                model.mass_v_dq(t, &self.q, x, &mut self.mvq);
+                model.mass_v_dq(hub, &self.q, x, &mut self.mvq);
             }
             stats.rhs_evals += 1;
             stats.mass_evals += 1;
@@ -202,7 +203,7 @@ pub(crate) fn initial_acceleration(
 ) -> Result<Vec<f64>, IntegrateError> {
     let info = model.info();
     let mut a = vec![0.0; info.dof()];
-    model.forcing(t, q, u, &mut a);
+    model.forcing(info.hub_at(t), q, u, &mut a);
     stats.rhs_evals += 1;
     let mut mass = crate::linalg::MassSolver::new(info);
     mass.solve(model, t, q, &mut a)

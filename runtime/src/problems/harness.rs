@@ -4,8 +4,8 @@
 use std::ops::ControlFlow;
 
 use super::ExactSolution;
-use crate::Model;
 use crate::integrate::{Integrator, OutputSpec, Report, Run, Settings, by_name, simulate};
+use crate::{HubState, Model};
 
 /// One observer sample.
 #[derive(Clone, Debug)]
@@ -124,6 +124,8 @@ static MANY_INFO: crate::ModelInfo = crate::ModelInfo {
         rtol: 1e-6,
         atol: 1e-9,
     },
+    torque_law: None,
+    source: None,
 };
 
 impl ManyModes {
@@ -191,36 +193,36 @@ impl super::ExactSolution for ManyModes {
     }
 }
 
+impl ManyModes {
+    fn jac_q(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+        for (o, k) in out.iter_mut().zip(&self.k) {
+            *o = -k;
+        }
+    }
+    fn jac_u(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+    }
+}
+
 impl Model for ManyModes {
     fn info(&self) -> &'static crate::ModelInfo {
         &MANY_INFO
     }
-    fn spin(&self, _t: f64) -> Option<(f64, f64)> {
-        Some((0.0, 0.0))
-    }
-    fn mass(&self, _t: f64, _q: &[f64], m: &mut [f64]) {
+    fn mass(&self, _hub: HubState, _q: &[f64], m: &mut [f64]) {
         m.fill(0.0);
         for i in 0..MANY {
             m[i * (MANY + 1)] = 1.0;
         }
     }
-    fn forcing(&self, t: f64, q: &[f64], _u: &[f64], f: &mut [f64]) {
+    fn forcing(&self, hub: HubState, q: &[f64], _u: &[f64], f: &mut [f64]) {
         for (r, fr) in f.iter_mut().enumerate() {
-            *fr = self.load(t, r) - (0..MANY).map(|c| self.k[r + c * MANY] * q[c]).sum::<f64>();
+            *fr = self.load(hub.t, r) - (0..MANY).map(|c| self.k[r + c * MANY] * q[c]).sum::<f64>();
         }
     }
-    fn forcing_dq(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
-        for (o, k) in out.iter_mut().zip(&self.k) {
-            *o = -k;
-        }
-    }
-    fn forcing_du(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+    fn mass_v_dq(&self, _hub: HubState, _q: &[f64], _v: &[f64], out: &mut [f64]) {
         out.fill(0.0);
     }
-    fn mass_v_dq(&self, _t: f64, _q: &[f64], _v: &[f64], out: &mut [f64]) {
-        out.fill(0.0);
-    }
-    fn outputs(&self, _t: f64, q: &[f64], u: &[f64]) -> crate::Outputs {
+    fn outputs(&self, _hub: HubState, q: &[f64], u: &[f64]) -> crate::Outputs {
         let mut e = 0.5 * u.iter().map(|x| x * x).sum::<f64>();
         for r in 0..MANY {
             for c in 0..MANY {
@@ -234,5 +236,20 @@ impl Model for ManyModes {
             energy: e,
             momentum: 0.0,
         }
+    }
+    fn evaluate_all(
+        &self,
+        hub: HubState,
+        q: &[f64],
+        u: &[f64],
+        m: &mut [f64],
+        f: &mut [f64],
+        dq: &mut [f64],
+        du: &mut [f64],
+    ) {
+        self.mass(hub, q, m);
+        self.forcing(hub, q, u, f);
+        self.jac_q(hub.t, q, u, dq);
+        self.jac_u(hub.t, q, u, du);
     }
 }

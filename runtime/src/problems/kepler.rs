@@ -2,7 +2,7 @@
 //! equation), for the orders of the adaptive and implicit methods away from linearity.
 
 use super::{ExactSolution, info, outputs};
-use crate::{Model, ModelInfo, Outputs};
+use crate::{HubState, Model, ModelInfo, Outputs};
 
 /// Eccentricity of [`Kepler`]'s orbit.
 const ECCENTRICITY: f64 = 0.5;
@@ -46,23 +46,8 @@ impl Kepler {
     }
 }
 
-impl Model for Kepler {
-    fn info(&self) -> &'static ModelInfo {
-        &KEPLER
-    }
-    fn spin(&self, _t: f64) -> Option<(f64, f64)> {
-        Some((0.0, 0.0))
-    }
-    fn mass(&self, _t: f64, _q: &[f64], m: &mut [f64]) {
-        m.copy_from_slice(&[1.0, 0.0, 0.0, 1.0]);
-    }
-    fn forcing(&self, _t: f64, q: &[f64], _u: &[f64], f: &mut [f64]) {
-        let r2 = q[0] * q[0] + q[1] * q[1];
-        let r3 = r2 * r2.sqrt();
-        f[0] = -q[0] / r3;
-        f[1] = -q[1] / r3;
-    }
-    fn forcing_dq(&self, _t: f64, q: &[f64], _u: &[f64], out: &mut [f64]) {
+impl Kepler {
+    fn jac_q(&self, _t: f64, q: &[f64], _u: &[f64], out: &mut [f64]) {
         // ∂f_i/∂q_j = −δ_ij/r³ + 3 q_i q_j/r⁵ (column-major).
         let r2 = q[0] * q[0] + q[1] * q[1];
         let r3 = r2 * r2.sqrt();
@@ -75,16 +60,46 @@ impl Model for Kepler {
             -1.0 / r3 + 3.0 * y * y / r5,
         ]);
     }
-    fn forcing_du(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+    fn jac_u(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
         out.fill(0.0);
     }
-    fn mass_v_dq(&self, _t: f64, _q: &[f64], _v: &[f64], out: &mut [f64]) {
+}
+
+impl Model for Kepler {
+    fn info(&self) -> &'static ModelInfo {
+        &KEPLER
+    }
+    fn mass(&self, _hub: HubState, _q: &[f64], m: &mut [f64]) {
+        m.copy_from_slice(&[1.0, 0.0, 0.0, 1.0]);
+    }
+    fn forcing(&self, _hub: HubState, q: &[f64], _u: &[f64], f: &mut [f64]) {
+        let r2 = q[0] * q[0] + q[1] * q[1];
+        let r3 = r2 * r2.sqrt();
+        f[0] = -q[0] / r3;
+        f[1] = -q[1] / r3;
+    }
+    fn mass_v_dq(&self, _hub: HubState, _q: &[f64], _v: &[f64], out: &mut [f64]) {
         out.fill(0.0);
     }
-    fn outputs(&self, _t: f64, q: &[f64], u: &[f64]) -> Outputs {
+    fn outputs(&self, _hub: HubState, q: &[f64], u: &[f64]) -> Outputs {
         let r = (q[0] * q[0] + q[1] * q[1]).sqrt();
         let energy = 0.5 * (u[0] * u[0] + u[1] * u[1]) - 1.0 / r;
         outputs(q, energy, q[0] * u[1] - q[1] * u[0])
+    }
+    fn evaluate_all(
+        &self,
+        hub: HubState,
+        q: &[f64],
+        u: &[f64],
+        m: &mut [f64],
+        f: &mut [f64],
+        dq: &mut [f64],
+        du: &mut [f64],
+    ) {
+        self.mass(hub, q, m);
+        self.forcing(hub, q, u, f);
+        self.jac_q(hub.t, q, u, dq);
+        self.jac_u(hub.t, q, u, du);
     }
 }
 

@@ -21,7 +21,7 @@ pub use harness::*;
 pub use kepler::Kepler;
 pub use rng::Lcg;
 
-use crate::{Model, ModelInfo, Motion, Order, Outputs, SimulationDefaults};
+use crate::{HubState, Model, ModelInfo, Motion, Order, Outputs, SimulationDefaults};
 
 /// A model whose solution from its initial state is known in closed form.
 pub trait ExactSolution: Model {
@@ -61,6 +61,8 @@ const fn info(
             rtol: 1e-8,
             atol: 1e-10,
         },
+        torque_law: None,
+        source: None,
     }
 }
 
@@ -121,31 +123,46 @@ impl HarmonicOscillator {
     }
 }
 
+impl HarmonicOscillator {
+    fn jac_q(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+        out[0] = -self.stiffness();
+    }
+    fn jac_u(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+        out[0] = 0.0;
+    }
+}
+
 impl Model for HarmonicOscillator {
     fn info(&self) -> &'static ModelInfo {
         &HARMONIC
     }
-    fn spin(&self, _t: f64) -> Option<(f64, f64)> {
-        Some((0.0, 0.0))
-    }
-    fn mass(&self, _t: f64, _q: &[f64], m: &mut [f64]) {
+    fn mass(&self, _hub: HubState, _q: &[f64], m: &mut [f64]) {
         m[0] = Self::MASS;
     }
-    fn forcing(&self, _t: f64, q: &[f64], _u: &[f64], f: &mut [f64]) {
+    fn forcing(&self, _hub: HubState, q: &[f64], _u: &[f64], f: &mut [f64]) {
         f[0] = -self.stiffness() * q[0];
     }
-    fn forcing_dq(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
-        out[0] = -self.stiffness();
-    }
-    fn forcing_du(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+    fn mass_v_dq(&self, _hub: HubState, _q: &[f64], _v: &[f64], out: &mut [f64]) {
         out[0] = 0.0;
     }
-    fn mass_v_dq(&self, _t: f64, _q: &[f64], _v: &[f64], out: &mut [f64]) {
-        out[0] = 0.0;
-    }
-    fn outputs(&self, _t: f64, q: &[f64], u: &[f64]) -> Outputs {
+    fn outputs(&self, _hub: HubState, q: &[f64], u: &[f64]) -> Outputs {
         let e = 0.5 * Self::MASS * u[0] * u[0] + 0.5 * self.stiffness() * q[0] * q[0];
         outputs(q, e, 0.0)
+    }
+    fn evaluate_all(
+        &self,
+        hub: HubState,
+        q: &[f64],
+        u: &[f64],
+        m: &mut [f64],
+        f: &mut [f64],
+        dq: &mut [f64],
+        du: &mut [f64],
+    ) {
+        self.mass(hub, q, m);
+        self.forcing(hub, q, u, f);
+        self.jac_q(hub.t, q, u, dq);
+        self.jac_u(hub.t, q, u, du);
     }
 }
 
@@ -261,35 +278,50 @@ fn quadratic_2x2(a: &[f64; 4], x: &[f64]) -> f64 {
     0.5 * (a[0] * x[0] * x[0] + (a[1] + a[2]) * x[0] * x[1] + a[3] * x[1] * x[1])
 }
 
-impl Model for TwoDof {
-    fn info(&self) -> &'static ModelInfo {
-        &TWO_DOF
-    }
-    fn spin(&self, _t: f64) -> Option<(f64, f64)> {
-        Some((0.0, 0.0))
-    }
-    fn mass(&self, _t: f64, _q: &[f64], m: &mut [f64]) {
-        m.copy_from_slice(&self.mass_matrix());
-    }
-    fn forcing(&self, _t: f64, q: &[f64], u: &[f64], f: &mut [f64]) {
-        linear_2x2(&self.stiffness_matrix(), &self.damping_matrix(), q, u, f);
-    }
-    fn forcing_dq(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+impl TwoDof {
+    fn jac_q(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
         for (o, k) in out.iter_mut().zip(self.stiffness_matrix()) {
             *o = -k;
         }
     }
-    fn forcing_du(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+    fn jac_u(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
         for (o, c) in out.iter_mut().zip(self.damping_matrix()) {
             *o = -c;
         }
     }
-    fn mass_v_dq(&self, _t: f64, _q: &[f64], _v: &[f64], out: &mut [f64]) {
+}
+
+impl Model for TwoDof {
+    fn info(&self) -> &'static ModelInfo {
+        &TWO_DOF
+    }
+    fn mass(&self, _hub: HubState, _q: &[f64], m: &mut [f64]) {
+        m.copy_from_slice(&self.mass_matrix());
+    }
+    fn forcing(&self, _hub: HubState, q: &[f64], u: &[f64], f: &mut [f64]) {
+        linear_2x2(&self.stiffness_matrix(), &self.damping_matrix(), q, u, f);
+    }
+    fn mass_v_dq(&self, _hub: HubState, _q: &[f64], _v: &[f64], out: &mut [f64]) {
         out.fill(0.0);
     }
-    fn outputs(&self, _t: f64, q: &[f64], u: &[f64]) -> Outputs {
+    fn outputs(&self, _hub: HubState, q: &[f64], u: &[f64]) -> Outputs {
         let e = quadratic_2x2(&self.mass_matrix(), u) + quadratic_2x2(&self.stiffness_matrix(), q);
         outputs(q, e, 0.0)
+    }
+    fn evaluate_all(
+        &self,
+        hub: HubState,
+        q: &[f64],
+        u: &[f64],
+        m: &mut [f64],
+        f: &mut [f64],
+        dq: &mut [f64],
+        du: &mut [f64],
+    ) {
+        self.mass(hub, q, m);
+        self.forcing(hub, q, u, f);
+        self.jac_q(hub.t, q, u, dq);
+        self.jac_u(hub.t, q, u, du);
     }
 }
 
@@ -353,38 +385,53 @@ impl Default for StiffPair {
     }
 }
 
+impl StiffPair {
+    fn jac_q(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+        let w2 = self.omega2();
+        diagonal(&[-w2[0], -w2[1]], out);
+    }
+    fn jac_u(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+    }
+}
+
 impl Model for StiffPair {
     fn info(&self) -> &'static ModelInfo {
         &STIFF
     }
-    fn spin(&self, _t: f64) -> Option<(f64, f64)> {
-        Some((0.0, 0.0))
-    }
-    fn mass(&self, _t: f64, _q: &[f64], m: &mut [f64]) {
+    fn mass(&self, _hub: HubState, _q: &[f64], m: &mut [f64]) {
         diagonal(&[1.0, 1.0], m);
     }
-    fn forcing(&self, _t: f64, q: &[f64], _u: &[f64], f: &mut [f64]) {
+    fn forcing(&self, _hub: HubState, q: &[f64], _u: &[f64], f: &mut [f64]) {
         let w2 = self.omega2();
         for i in 0..2 {
             f[i] = -w2[i] * q[i];
         }
     }
-    fn forcing_dq(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
-        let w2 = self.omega2();
-        diagonal(&[-w2[0], -w2[1]], out);
-    }
-    fn forcing_du(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+    fn mass_v_dq(&self, _hub: HubState, _q: &[f64], _v: &[f64], out: &mut [f64]) {
         out.fill(0.0);
     }
-    fn mass_v_dq(&self, _t: f64, _q: &[f64], _v: &[f64], out: &mut [f64]) {
-        out.fill(0.0);
-    }
-    fn outputs(&self, _t: f64, q: &[f64], u: &[f64]) -> Outputs {
+    fn outputs(&self, _hub: HubState, q: &[f64], u: &[f64]) -> Outputs {
         let w2 = self.omega2();
         let e = (0..2)
             .map(|i| 0.5 * (u[i] * u[i] + w2[i] * q[i] * q[i]))
             .sum();
         outputs(q, e, 0.0)
+    }
+    fn evaluate_all(
+        &self,
+        hub: HubState,
+        q: &[f64],
+        u: &[f64],
+        m: &mut [f64],
+        f: &mut [f64],
+        dq: &mut [f64],
+        du: &mut [f64],
+    ) {
+        self.mass(hub, q, m);
+        self.forcing(hub, q, u, f);
+        self.jac_q(hub.t, q, u, dq);
+        self.jac_u(hub.t, q, u, du);
     }
 }
 
@@ -433,34 +480,49 @@ impl Default for Mathieu {
     }
 }
 
+impl Mathieu {
+    fn jac_q(&self, t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+        out[0] = -self.stiffness(t);
+    }
+    fn jac_u(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+        out[0] = 0.0;
+    }
+}
+
 impl Model for Mathieu {
     fn info(&self) -> &'static ModelInfo {
         &MATHIEU
     }
-    fn spin(&self, _t: f64) -> Option<(f64, f64)> {
-        Some((0.0, 0.0))
-    }
-    fn mass(&self, _t: f64, _q: &[f64], m: &mut [f64]) {
+    fn mass(&self, _hub: HubState, _q: &[f64], m: &mut [f64]) {
         m[0] = 1.0;
     }
-    fn forcing(&self, t: f64, q: &[f64], _u: &[f64], f: &mut [f64]) {
-        f[0] = -self.stiffness(t) * q[0];
+    fn forcing(&self, hub: HubState, q: &[f64], _u: &[f64], f: &mut [f64]) {
+        f[0] = -self.stiffness(hub.t) * q[0];
     }
-    fn forcing_dq(&self, t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
-        out[0] = -self.stiffness(t);
-    }
-    fn forcing_du(&self, _t: f64, _q: &[f64], _u: &[f64], out: &mut [f64]) {
+    fn mass_v_dq(&self, _hub: HubState, _q: &[f64], _v: &[f64], out: &mut [f64]) {
         out[0] = 0.0;
     }
-    fn mass_v_dq(&self, _t: f64, _q: &[f64], _v: &[f64], out: &mut [f64]) {
-        out[0] = 0.0;
-    }
-    fn outputs(&self, t: f64, q: &[f64], u: &[f64]) -> Outputs {
+    fn outputs(&self, hub: HubState, q: &[f64], u: &[f64]) -> Outputs {
         outputs(
             q,
-            0.5 * (u[0] * u[0] + self.stiffness(t) * q[0] * q[0]),
+            0.5 * (u[0] * u[0] + self.stiffness(hub.t) * q[0] * q[0]),
             0.0,
         )
+    }
+    fn evaluate_all(
+        &self,
+        hub: HubState,
+        q: &[f64],
+        u: &[f64],
+        m: &mut [f64],
+        f: &mut [f64],
+        dq: &mut [f64],
+        du: &mut [f64],
+    ) {
+        self.mass(hub, q, m);
+        self.forcing(hub, q, u, f);
+        self.jac_q(hub.t, q, u, dq);
+        self.jac_u(hub.t, q, u, du);
     }
 }
 
@@ -517,28 +579,8 @@ impl Default for DoublePendulum {
     }
 }
 
-impl Model for DoublePendulum {
-    fn info(&self) -> &'static ModelInfo {
-        &PENDULUM
-    }
-    fn spin(&self, _t: f64) -> Option<(f64, f64)> {
-        Some((0.0, 0.0))
-    }
-    fn mass(&self, _t: f64, q: &[f64], m: &mut [f64]) {
-        let (p, _, c) = self.coupling(q);
-        m.copy_from_slice(&[
-            (self.m1 + self.m2) * self.l1 * self.l1,
-            p * c,
-            p * c,
-            self.m2 * self.l2 * self.l2,
-        ]);
-    }
-    fn forcing(&self, _t: f64, q: &[f64], u: &[f64], f: &mut [f64]) {
-        let (p, s, _) = self.coupling(q);
-        f[0] = -p * s * u[1] * u[1] - (self.m1 + self.m2) * self.g * self.l1 * q[0].sin();
-        f[1] = p * s * u[0] * u[0] - self.m2 * self.g * self.l2 * q[1].sin();
-    }
-    fn forcing_dq(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
+impl DoublePendulum {
+    fn jac_q(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
         let (p, _, c) = self.coupling(q);
         let (a, b) = (p * c * u[1] * u[1], p * c * u[0] * u[0]);
         out.copy_from_slice(&[
@@ -548,15 +590,35 @@ impl Model for DoublePendulum {
             -b - self.m2 * self.g * self.l2 * q[1].cos(),
         ]);
     }
-    fn forcing_du(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
+    fn jac_u(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
         let (p, s, _) = self.coupling(q);
         out.copy_from_slice(&[0.0, 2.0 * p * s * u[0], -2.0 * p * s * u[1], 0.0]);
     }
-    fn mass_v_dq(&self, _t: f64, q: &[f64], v: &[f64], out: &mut [f64]) {
+}
+
+impl Model for DoublePendulum {
+    fn info(&self) -> &'static ModelInfo {
+        &PENDULUM
+    }
+    fn mass(&self, _hub: HubState, q: &[f64], m: &mut [f64]) {
+        let (p, _, c) = self.coupling(q);
+        m.copy_from_slice(&[
+            (self.m1 + self.m2) * self.l1 * self.l1,
+            p * c,
+            p * c,
+            self.m2 * self.l2 * self.l2,
+        ]);
+    }
+    fn forcing(&self, _hub: HubState, q: &[f64], u: &[f64], f: &mut [f64]) {
+        let (p, s, _) = self.coupling(q);
+        f[0] = -p * s * u[1] * u[1] - (self.m1 + self.m2) * self.g * self.l1 * q[0].sin();
+        f[1] = p * s * u[0] * u[0] - self.m2 * self.g * self.l2 * q[1].sin();
+    }
+    fn mass_v_dq(&self, _hub: HubState, q: &[f64], v: &[f64], out: &mut [f64]) {
         let (p, s, _) = self.coupling(q);
         out.copy_from_slice(&[-p * s * v[1], -p * s * v[0], p * s * v[1], p * s * v[0]]);
     }
-    fn outputs(&self, _t: f64, q: &[f64], u: &[f64]) -> Outputs {
+    fn outputs(&self, _hub: HubState, q: &[f64], u: &[f64]) -> Outputs {
         let (p, _, c) = self.coupling(q);
         let kinetic = 0.5 * (self.m1 + self.m2) * self.l1 * self.l1 * u[0] * u[0]
             + 0.5 * self.m2 * self.l2 * self.l2 * u[1] * u[1]
@@ -564,6 +626,21 @@ impl Model for DoublePendulum {
         let potential = -(self.m1 + self.m2) * self.g * self.l1 * q[0].cos()
             - self.m2 * self.g * self.l2 * q[1].cos();
         outputs(q, kinetic + potential, 0.0)
+    }
+    fn evaluate_all(
+        &self,
+        hub: HubState,
+        q: &[f64],
+        u: &[f64],
+        m: &mut [f64],
+        f: &mut [f64],
+        dq: &mut [f64],
+        du: &mut [f64],
+    ) {
+        self.mass(hub, q, m);
+        self.forcing(hub, q, u, f);
+        self.jac_q(hub.t, q, u, dq);
+        self.jac_u(hub.t, q, u, du);
     }
 }
 
@@ -619,33 +696,33 @@ impl Default for SpinningSpring {
     }
 }
 
+impl SpinningSpring {
+    fn jac_q(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
+        let (_, w, rd, m) = (q[1], u[0], u[1], self.mass);
+        out.copy_from_slice(&[0.0, 0.0, -2.0 * m * rd * w, m * w * w - self.stiffness]);
+    }
+    fn jac_u(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
+        let (r, w, rd, m) = (q[1], u[0], u[1], self.mass);
+        out.copy_from_slice(&[-2.0 * m * r * rd, 2.0 * m * r * w, -2.0 * m * r * w, 0.0]);
+    }
+}
+
 impl Model for SpinningSpring {
     fn info(&self) -> &'static ModelInfo {
         &SPINNING
     }
-    fn spin(&self, _t: f64) -> Option<(f64, f64)> {
-        None
-    }
-    fn mass(&self, _t: f64, q: &[f64], m: &mut [f64]) {
+    fn mass(&self, _hub: HubState, q: &[f64], m: &mut [f64]) {
         diagonal(&[self.hub_inertia + self.mass * q[1] * q[1], self.mass], m);
     }
-    fn forcing(&self, _t: f64, q: &[f64], u: &[f64], f: &mut [f64]) {
+    fn forcing(&self, _hub: HubState, q: &[f64], u: &[f64], f: &mut [f64]) {
         let (r, w, rd, m) = (q[1], u[0], u[1], self.mass);
         f[0] = -2.0 * m * r * rd * w;
         f[1] = m * r * w * w - self.stiffness * (r - self.rest_radius);
     }
-    fn forcing_dq(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        let (_, w, rd, m) = (q[1], u[0], u[1], self.mass);
-        out.copy_from_slice(&[0.0, 0.0, -2.0 * m * rd * w, m * w * w - self.stiffness]);
-    }
-    fn forcing_du(&self, _t: f64, q: &[f64], u: &[f64], out: &mut [f64]) {
-        let (r, w, rd, m) = (q[1], u[0], u[1], self.mass);
-        out.copy_from_slice(&[-2.0 * m * r * rd, 2.0 * m * r * w, -2.0 * m * r * w, 0.0]);
-    }
-    fn mass_v_dq(&self, _t: f64, q: &[f64], v: &[f64], out: &mut [f64]) {
+    fn mass_v_dq(&self, _hub: HubState, q: &[f64], v: &[f64], out: &mut [f64]) {
         out.copy_from_slice(&[0.0, 0.0, 2.0 * self.mass * q[1] * v[0], 0.0]);
     }
-    fn outputs(&self, _t: f64, q: &[f64], u: &[f64]) -> Outputs {
+    fn outputs(&self, _hub: HubState, q: &[f64], u: &[f64]) -> Outputs {
         let (r, w, rd, m) = (q[1], u[0], u[1], self.mass);
         let inertia = self.hub_inertia + m * r * r;
         let stretch = r - self.rest_radius;
@@ -658,5 +735,20 @@ impl Model for SpinningSpring {
                 + 0.5 * self.stiffness * stretch * stretch,
             momentum: inertia * w,
         }
+    }
+    fn evaluate_all(
+        &self,
+        hub: HubState,
+        q: &[f64],
+        u: &[f64],
+        m: &mut [f64],
+        f: &mut [f64],
+        dq: &mut [f64],
+        du: &mut [f64],
+    ) {
+        self.mass(hub, q, m);
+        self.forcing(hub, q, u, f);
+        self.jac_q(hub.t, q, u, dq);
+        self.jac_u(hub.t, q, u, du);
     }
 }
