@@ -224,6 +224,10 @@ pub enum Command {
         /// CI-sized: 1 s end times and a smaller step budget.
         #[arg(long)]
         quick: bool,
+        /// Print one Markdown table (scenes × methods: verdicts, steps, drifts, limits; no
+        /// wall times), a legend and the summary: the block of the documentation.
+        #[arg(long, conflicts_with = "json")]
+        markdown: bool,
     },
     /// The Rust the build would generate for a model file (byte-identical to the build's
     /// output for the same file); errors as `check`.
@@ -370,7 +374,11 @@ fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
             (t_end, &rtols),
             (csv_path.as_ref(), plot.as_ref()),
         ),
-        Command::Stability { json, quick } => cmd_stability(models, &mut out, json, quick),
+        Command::Stability {
+            json,
+            quick,
+            markdown,
+        } => cmd_stability(models, &mut out, (json, markdown), quick),
         Command::Check { files } => cmd_check(&mut out, &files),
         Command::Generate { file, out: rs } => cmd_generate(&mut out, &file, rs.as_deref()),
         Command::Sweep(args) => {
@@ -632,16 +640,23 @@ fn cmd_work_precision(
     Ok(())
 }
 
-/// `kanegen stability`: the numerical-stability campaign, as tables or JSON.
+/// `kanegen stability`: the numerical-stability campaign, as tables, JSON or Markdown.
 fn cmd_stability(
     models: &Registry<'_>,
     out: &mut impl Write,
-    json: bool,
+    (json, markdown): (bool, bool),
     quick: bool,
 ) -> Result<(), String> {
-    let cases = crate::stability::run(models, crate::stability::CampaignOptions { quick })?;
+    let options = crate::stability::CampaignOptions { quick };
+    let cases = crate::stability::run(models, options)?;
     if json {
         w(writeln!(out, "{}", crate::stability::json(&cases)))
+    } else if markdown {
+        w(write!(
+            out,
+            "{}",
+            crate::stability::markdown(&cases, options)
+        ))
     } else {
         w(write!(out, "{}", crate::stability::text(&cases)))
     }

@@ -548,3 +548,93 @@ pub fn summary(cases: &[Case]) -> String {
     }
     s
 }
+
+/// One cell of [`markdown`]: the outcome of a (scene, method) in a few deterministic
+/// words (no wall time).
+fn cell(c: &Case) -> String {
+    let drift = c.energy_drift.map(|d| format!("ΔE {d:.1e}"));
+    if c.verdict.starts_with("not run") || c.verdict.starts_with("FAILED") {
+        return format!("FAILED at t = {:.3} s", c.t_reached);
+    }
+    if c.bounded && c.completed {
+        let note = if c.verdict.starts_with("DID NOT DIVERGE") {
+            Some("did not diverge".to_string())
+        } else {
+            drift.or_else(|| c.method.is_adaptive().then(|| format!("{} steps", c.steps)))
+        };
+        return note.map_or_else(|| "✓".to_string(), |n| format!("✓ {n}"));
+    }
+    if c.bounded {
+        let mut s = format!("step budget at t = {:.1} s", c.t_reached);
+        if let Some(d) = drift {
+            let _ = write!(s, ", {d}");
+        }
+        return s;
+    }
+    if c.verdict.ends_with("as the physics does") {
+        return format!("↗ t = {:.3} s", c.t_reached);
+    }
+    // The limit the verdict names (the driver's estimate when it stopped the run, else the
+    // one at the start), as `run_one` wrote it.
+    match c
+        .verdict
+        .split_once("exceeds the explicit stability limit ≈ ")
+    {
+        Some((_, limit)) => format!("✗ limit {limit}"),
+        None => format!("✗ diverged at t = {:.3} s", c.t_reached),
+    }
+}
+
+/// The campaign as Markdown (`kanegen stability --markdown`): one row per scene, one
+/// column per method, a legend and the summary. Only deterministic quantities (verdicts,
+/// steps, drifts, limits, times reached), no wall time, so that the documentation's copy
+/// can be compared with a fresh run.
+pub fn markdown(cases: &[Case], o: CampaignOptions) -> String {
+    let mut methods: Vec<Method> = Vec::new();
+    for c in cases {
+        if !methods.contains(&c.method) {
+            methods.push(c.method);
+        }
+    }
+    let mut s = String::new();
+    let _ = write!(s, "| scene | what is extreme | fixed step |");
+    for m in &methods {
+        let _ = write!(s, " {m} |");
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(s, "|---|---|---|{}", "---|".repeat(methods.len()));
+    for scene in &SCENES {
+        let rows: Vec<&Case> = cases.iter().filter(|c| c.scene == scene.model).collect();
+        if rows.is_empty() {
+            continue;
+        }
+        let _ = write!(
+            s,
+            "| `{}` | {} (t_end = {} s) | {:e} s |",
+            scene.model, scene.what, rows[0].t_end, scene.step
+        );
+        for m in &methods {
+            let text = rows
+                .iter()
+                .find(|c| c.method == *m)
+                .map_or_else(|| "—".to_string(), |c| cell(c));
+            let _ = write!(s, " {text} |");
+        }
+        let _ = writeln!(s);
+    }
+    let _ = writeln!(
+        s,
+        "\nFixed-step methods at the scene's step, adaptive ones at rtol {:e}, atol {:e}; \
+         explicit runs capped at {} steps. ✓ bounded to the end (ΔE: max relative energy \
+         drift |E − E0|/E0 on the free full-order scenes, whose equations conserve energy; \
+         otherwise the adaptive methods' accepted steps); ✗ stopped by the driver because the \
+         step exceeds the explicit stability limit estimated from the linearization (the \
+         limit shown); ↗ diverged where the physics diverges, at the time shown; step budget: \
+         bounded, but stopped by the step budget at the time shown.\n",
+        TOLERANCE.0,
+        TOLERANCE.1,
+        STEP_BUDGET[usize::from(o.quick)]
+    );
+    let _ = writeln!(s, "```text\n{}```", summary(cases));
+    s
+}
