@@ -5,7 +5,7 @@
 #   benches/limits.sh ORDER FAMILY NX NY [STRETCH_X_NX STRETCH_Y_NX]
 #
 # Prints one line: order family counts seconds peak_MiB status. Each run is capped at
-# 120 s (timeout) and 6 GiB of address space; README "Limits" quotes the results.
+# 120 s (timeout) and 6 GiB of address space; docs/limits.md quotes the results.
 set -uo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 gen="$root/target/release/examples/generate"

@@ -1,4 +1,4 @@
-//! The README's slew figure: the bang-bang slew of `slew_bang_bang` (first order) and
+//! The slew figure of docs/guide.md: the bang-bang slew of `slew_bang_bang` (first order) and
 //! `slew_bang_bang_zero` (zero order), θ, ω, tip deflection and hub torque against time.
 //!
 //! `cargo run --release --example slew_figure` writes `docs/slew.svg`.

@@ -255,7 +255,7 @@ fn free_hub_fast_zero_order_diverges_first_order_bounded() {
 fn full_order_conserves_energy_and_momentum_to_the_integrators_accuracy() {
     // Wilson-θ is second order: the drift must fall about 4× per halving of the step,
     // i.e. it is the integrator's error, not the model's.
-    // Over the README's 100 s.
+    // Over the 100 s of the paper's scene 2.2 (docs/validation.md).
     let drift = |h: f64| {
         let mut o = opts("wilson-theta", Some(h), 0.05);
         o.t_end = Some(100.0);

@@ -161,7 +161,7 @@ pub fn campbell_command(
     Ok(text)
 }
 
-/// `kanegen validate-frequencies [--quick] [--out FILE.md]`: the README tables.
+/// `kanegen validate-frequencies [--quick] [--out FILE.md]`: the tables of docs/validation.md.
 ///
 /// # Errors
 /// A failed study or an unwritable file.

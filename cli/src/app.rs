@@ -579,7 +579,7 @@ fn cmd_campbell(
     w(write!(out, "{text}"))
 }
 
-/// `kanegen validate-frequencies`: the README's validation tables as Markdown.
+/// `kanegen validate-frequencies`: the validation tables of docs/validation.md as Markdown.
 fn cmd_validate_frequencies(
     out: &mut impl Write,
     quick: bool,

@@ -1,5 +1,5 @@
-//! The validation studies behind the README's frequency tables: the paper's Table 2
-//! (Jiang & Li 2006) with increasing mode counts, the rotating cantilever beam against
+//! The validation studies behind the frequency tables of docs/validation.md: the paper's
+//! Table 2 (Jiang & Li 2006) with increasing mode counts, the rotating cantilever beam against
 //! the published rotating-beam frequencies, and the non-rotating cantilever plate against
 //! Leissa's Ritz values. Every number is computed here, by the generator
 //! (`kanegen_codegen::kane::spin_matrices` / `derive`) and [`kanegen_runtime::analysis::frequencies`]; only the
@@ -357,7 +357,7 @@ pub struct StudyOptions {
 }
 
 impl StudyOptions {
-    /// The README tables.
+    /// The tables of docs/validation.md.
     pub fn full() -> Self {
         StudyOptions {
             table2_counts: vec![[3, 2], [4, 3], [5, 4], [6, 5], [8, 6], [10, 8]],
@@ -405,8 +405,8 @@ fn spin_coefficients(f0: &[f64], f: &[f64], omega: f64) -> Vec<f64> {
         .collect()
 }
 
-/// The README frequency section (Markdown): every table with the command that reproduces
-/// it, computed now.
+/// The frequency section of docs/validation.md (Markdown, between its markers): every
+/// table with the command that reproduces it, computed now.
 ///
 /// # Errors
 /// A failed derivation input or eigenproblem.

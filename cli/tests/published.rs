@@ -30,7 +30,7 @@ fn polynomial_family_inside_the_rigorous_bounds() {
     }
 }
 
-/// The convergence table of the README (printed; `--ignored`: it derives models up to
+/// The convergence table of docs/validation.md (printed; `--ignored`: it derives models up to
 /// 120 degrees of freedom).
 #[test]
 #[ignore]

@@ -1,4 +1,4 @@
-//! The largest models `kanegen check` accepts generate within the limits the README
+//! The largest models `kanegen check` accepts generate within the limits docs/limits.md
 //! promises (60 s, 4 GB on a 2-core machine). Ignored by default (minutes of work);
 //! `.ci/run` runs it in release:
 //!
