@@ -107,10 +107,9 @@ fn link_targets(line: &str) -> Vec<String> {
     if t.starts_with('[')
         && let Some(j) = t.find("]:")
         && !t[..j].contains("](")
+        && let Some(target) = t[j + 2..].split_whitespace().next()
     {
-        if let Some(target) = t[j + 2..].split_whitespace().next() {
-            targets.push(target.to_string());
-        }
+        targets.push(target.to_string());
     }
     targets
 }

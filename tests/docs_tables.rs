@@ -7,6 +7,10 @@
 //! <!-- end -->
 //! ```
 //!
+//! A command that prints plain text rather than Markdown may have its output inside a
+//! fence in the block (the block's first line ```` ```text ````, its last ```` ``` ````): then
+//! the text inside the fence must equal the output.
+//!
 //! Each distinct command runs once, all of them at the same time, as the binary this
 //! package builds, from the repository root. Only deterministic output goes between
 //! markers (no wall times: those stay measured text with their command and date).
@@ -147,6 +151,17 @@ fn run_all(commands: &[Vec<String>]) -> BTreeMap<Vec<String>, String> {
         .collect()
 }
 
+/// `output` as the block `docs` holds it: inside a ```` ```text ```` fence when the block
+/// is fenced, as it is otherwise.
+fn in_form_of(docs: &str, output: &str) -> String {
+    if docs.starts_with("```text\n") {
+        let newline = if output.ends_with('\n') { "" } else { "\n" };
+        format!("```text\n{output}{newline}```\n")
+    } else {
+        output.to_string()
+    }
+}
+
 fn first_difference(docs: &str, now: &str) -> String {
     for (i, (a, b)) in docs.lines().zip(now.lines()).enumerate() {
         if a != b {
@@ -201,8 +216,8 @@ fn docs_tables_equal_what_their_commands_print() {
         let mut new_text = text.clone();
         // From the last block to the first, so that earlier ranges stay valid.
         for b in found.iter().rev() {
-            let now = &outputs[&b.args];
             let docs = &text[b.content.clone()];
+            let now = &in_form_of(docs, &outputs[&b.args]);
             if docs != now {
                 stale.push(format!(
                     "{name}:{}: the block of `kanegen {}` differs from its output, {}",
@@ -221,6 +236,69 @@ fn docs_tables_equal_what_their_commands_print() {
         assert!(
             stale.is_empty(),
             "{}\n\nrefresh with `{BLESS}` and review the diff",
+            stale.join("\n")
+        );
+    }
+}
+
+/// The operation-count table of docs/performance.md is put together from
+/// `kanegen inspect <model> --json` of several models (fields `dof` and `rhs`), so it has no
+/// one command to stand between markers: each of its rows must equal those fields.
+#[test]
+fn operation_count_table_equals_inspect_json() {
+    const HEADER: &str = "| model | DOF | specialised | unspecialised | ratio |";
+    let path = root().join("docs/performance.md");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let start = text
+        .find(HEADER)
+        .expect("docs/performance.md: the operation-count table");
+    let rows: Vec<&str> = text[start..]
+        .lines()
+        .skip(2)
+        .take_while(|l| l.starts_with("| "))
+        .collect();
+    assert!(
+        rows.len() >= 3,
+        "the operation-count table has rows: {rows:?}"
+    );
+    let mut new_text = text.clone();
+    let mut stale = Vec::new();
+    for row in rows {
+        let model = row.split('|').nth(1).unwrap().trim();
+        let out = Command::new(env!("CARGO_BIN_EXE_kanegen"))
+            .args(["inspect", model, "--json"])
+            .current_dir(root())
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "kanegen inspect {model} --json failed"
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let rhs = &v["rhs"];
+        let now = format!(
+            "| {model} | {} | {} | {} | {:.2}× |",
+            v["dof"],
+            rhs["specialised"]["total"],
+            rhs["unspecialised"]["total"],
+            rhs["ratio"].as_f64().unwrap()
+        );
+        if row != now {
+            stale.push(format!(
+                "docs/performance.md:\n    docs: {row}\n    now:  {now}"
+            ));
+            new_text = new_text.replacen(row, &now, 1);
+        }
+    }
+    if std::env::var_os("KANEGEN_BLESS").is_some_and(|v| v == "1") {
+        if new_text != text {
+            std::fs::write(&path, new_text).unwrap();
+        }
+    } else {
+        assert!(
+            stale.is_empty(),
+            "the operation-count table differs from `kanegen inspect <model> --json`:\n{}\n\n\
+             refresh with `{BLESS}` and review the diff",
             stale.join("\n")
         );
     }
