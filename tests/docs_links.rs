@@ -5,30 +5,12 @@
 //!
 //! Also: the README's two commands are the ones CI runs (`.ci/run`).
 
+mod common;
+
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// README.md and every Markdown file under docs/, sorted.
-fn markdown_files() -> Vec<PathBuf> {
-    fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
-        for entry in std::fs::read_dir(dir).unwrap().flatten() {
-            let p = entry.path();
-            if p.is_dir() {
-                walk(&p, out);
-            } else if p.extension().is_some_and(|e| e == "md") {
-                out.push(p);
-            }
-        }
-    }
-    let mut files = vec![root().join("README.md")];
-    walk(&root().join("docs"), &mut files);
-    files.sort();
-    files
-}
+use common::{markdown_files, root};
 
 /// The lines of `text` outside fenced code blocks, with their line numbers (1-based).
 fn prose_lines(text: &str) -> Vec<(usize, &str)> {

@@ -18,35 +18,17 @@
 //! the diff. Debug builds skip the comparison (unoptimised, the campaigns take many
 //! minutes): the suite's command is `cargo test --workspace --release`.
 
+mod common;
+
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
+
+use common::{markdown_files, root};
 
 const BLESS: &str = "KANEGEN_BLESS=1 cargo test --release --test docs_tables";
 const BEGIN: &str = "<!-- begin: ";
 const END: &str = "<!-- end -->";
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// README.md and every Markdown file under docs/, sorted.
-fn markdown_files() -> Vec<PathBuf> {
-    fn walk(dir: &Path, out: &mut Vec<PathBuf>) {
-        for entry in std::fs::read_dir(dir).unwrap().flatten() {
-            let p = entry.path();
-            if p.is_dir() {
-                walk(&p, out);
-            } else if p.extension().is_some_and(|e| e == "md") {
-                out.push(p);
-            }
-        }
-    }
-    let mut files = vec![root().join("README.md")];
-    walk(&root().join("docs"), &mut files);
-    files.sort();
-    files
-}
 
 /// One generated block of a Markdown text.
 #[derive(Debug, PartialEq)]

@@ -420,11 +420,16 @@ pub fn is_implicit(method: Method) -> bool {
     !method.is_explicit()
 }
 
+/// The cases of one scene, in the order they were run.
+fn scene_cases<'a>(cases: &'a [Case], scene: &Scene) -> Vec<&'a Case> {
+    cases.iter().filter(|c| c.scene == scene.model).collect()
+}
+
 /// The campaign as text: one table per scene, then the summary.
 pub fn text(cases: &[Case]) -> String {
     let mut s = String::new();
     for scene in &SCENES {
-        let rows: Vec<&Case> = cases.iter().filter(|c| c.scene == scene.model).collect();
+        let rows = scene_cases(cases, scene);
         if rows.is_empty() {
             continue;
         }
@@ -502,7 +507,7 @@ pub fn summary(cases: &[Case]) -> String {
         );
     }
     for sc in SCENES.iter().filter(|sc| !sc.physics_bounded) {
-        let rows: Vec<&Case> = cases.iter().filter(|c| c.scene == sc.model).collect();
+        let rows = scene_cases(cases, sc);
         let physical = rows
             .iter()
             .filter(|c| c.verdict.ends_with("as the physics does"))
@@ -604,7 +609,7 @@ pub fn markdown(cases: &[Case], o: CampaignOptions) -> String {
     let _ = writeln!(s);
     let _ = writeln!(s, "|---|---|---|{}", "---|".repeat(methods.len()));
     for scene in &SCENES {
-        let rows: Vec<&Case> = cases.iter().filter(|c| c.scene == scene.model).collect();
+        let rows = scene_cases(cases, scene);
         if rows.is_empty() {
             continue;
         }
