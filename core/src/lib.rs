@@ -11,6 +11,10 @@
 //! - [`SpinMatrices`]: the spin linearisation the generator derives and the runtime
 //!   analyses.
 //! - [`TorqueLaw`]: the hub torque laws of `[hub.torque]` as data.
+//! - [`schema`]: every key of a model file, once — path, unit, rule, default, kind —
+//!   read by the validation, `--set`, [`Parameter`] and README's key table.
+//! - [`plate`]: the plate's stiffness coefficients (D = E h³/12(1−ν²), β1, β2), defined
+//!   once for the generator, its checks and the tests.
 //! - [`grid`]: the output tables (tensor grid, mode values at the nodes) from which the
 //!   runtime evaluates tip deflection, energy and momentum of large models.
 //!
@@ -31,7 +35,9 @@
 pub mod gains;
 pub mod grid;
 pub mod modes;
+pub mod plate;
 pub mod quadrature;
+pub mod schema;
 pub mod spin;
 pub mod torque;
 
@@ -283,6 +289,60 @@ mod tests {
     }
 
     #[test]
+    fn parameters_are_the_schemas_parameter_keys() {
+        // The spellings users type, pinned: renaming a schema key must be deliberate.
+        assert_eq!(
+            Parameter::NAMES,
+            [
+                "plate.length",
+                "plate.width",
+                "plate.thickness",
+                "plate.youngs_modulus",
+                "plate.poisson_ratio",
+                "plate.areal_density",
+                "hub.inertia",
+                "hub.radius",
+                "damping.mass_proportional",
+                "damping.stiffness_proportional"
+            ]
+        );
+        for (i, &p) in Parameter::ALL.iter().enumerate() {
+            assert_eq!(p as usize, i);
+            assert_eq!(p.as_str().parse::<Parameter>(), Ok(p));
+            assert_eq!(p.key().kind, schema::Kind::Parameter(p));
+        }
+        let in_schema = schema::KEYS
+            .iter()
+            .filter(|k| matches!(k.kind, schema::Kind::Parameter(_)))
+            .count();
+        assert_eq!(in_schema, Parameter::ALL.len());
+        assert_eq!(Parameter::YoungsModulus.range(), (1e3, 1e13));
+        assert_eq!(Parameter::PoissonRatio.range(), (0.0, 0.5));
+        assert_eq!(Parameter::MassProportional.range(), (0.0, f64::INFINITY));
+        assert_eq!(
+            Parameter::PoissonRatio.out_of_range(0.5).as_deref(),
+            Some("must satisfy 0 <= value < 0.5")
+        );
+        assert_eq!(
+            Parameter::YoungsModulus.out_of_range(1e20).as_deref(),
+            Some("must lie in [1e3, 1e13] Pa")
+        );
+        assert_eq!(
+            Parameter::HubInertia.out_of_range(-1.0).as_deref(),
+            Some("must be a finite number >= 0")
+        );
+        assert_eq!(
+            Parameter::ArealDensity.out_of_range(0.0).as_deref(),
+            Some("must be a finite number > 0")
+        );
+        assert_eq!(Parameter::StiffnessProportional.out_of_range(1e300), None);
+        assert_eq!(
+            "initial.omega".parse::<Parameter>().unwrap_err().what,
+            "run-time parameter"
+        );
+    }
+
+    #[test]
     fn method_classes_partition_the_methods() {
         for &m in Method::ALL {
             let implicit_adaptive =
@@ -294,83 +354,129 @@ mod tests {
     }
 }
 
-spelled_enum! {
-    /// A key of `[plate]`, `[hub]` or `[damping]` that enters the derived equations and can
-    /// be kept a symbol of the generated code by listing it under `[parameters] runtime`
-    /// (docs/physics.md §12). The spelling is the dotted key of `--set KEY=VALUE`.
-    Parameter, "run-time parameter" {
-        /// a, m (> 0).
-        PlateLength => "plate.length",
-        /// b, m (> 0).
-        PlateWidth => "plate.width",
-        /// h, m (> 0).
-        PlateThickness => "plate.thickness",
-        /// E, Pa (> 0).
-        YoungsModulus => "plate.youngs_modulus",
-        /// ν (0 ≤ ν < 0.5).
-        PoissonRatio => "plate.poisson_ratio",
-        /// ρ, kg/m² (> 0).
-        ArealDensity => "plate.areal_density",
-        /// J, kg m² (≥ 0).
-        HubInertia => "hub.inertia",
-        /// r0, m (≥ 0).
-        HubRadius => "hub.radius",
-        /// α, 1/s (≥ 0).
-        MassProportional => "damping.mass_proportional",
-        /// β, s (≥ 0).
-        StiffnessProportional => "damping.stiffness_proportional",
-    }
+/// A key of `[plate]`, `[hub]` or `[damping]` that enters the derived equations and can
+/// be kept a symbol of the generated code by listing it under `[parameters] runtime`
+/// (docs/physics.md §12): the keys of kind [`schema::Kind::Parameter`]. Its spelling (the
+/// dotted key of `--set KEY=VALUE`), unit and range are its [`schema::Key`]'s.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Parameter {
+    /// a (`plate.length`).
+    PlateLength,
+    /// b (`plate.width`).
+    PlateWidth,
+    /// h (`plate.thickness`).
+    PlateThickness,
+    /// E (`plate.youngs_modulus`).
+    YoungsModulus,
+    /// ν (`plate.poisson_ratio`).
+    PoissonRatio,
+    /// ρ (`plate.areal_density`).
+    ArealDensity,
+    /// J (`hub.inertia`).
+    HubInertia,
+    /// r0 (`hub.radius`).
+    HubRadius,
+    /// α (`damping.mass_proportional`).
+    MassProportional,
+    /// β (`damping.stiffness_proportional`).
+    StiffnessProportional,
 }
 
-impl Parameter {
-    /// The closed interval a value must also lie in, one definition for the model file's
-    /// validation (`kanegen_codegen::model::limits`) and for `with_parameters`: inside it
-    /// every derived quantity stays finite and representable. The Poisson ratio's upper
-    /// end 0.5 is excluded (see [`Parameter::out_of_range`]).
-    pub const fn range(self) -> (f64, f64) {
-        match self {
-            Parameter::PlateLength | Parameter::PlateWidth => (1e-3, 1e3),
-            Parameter::PlateThickness => (1e-6, 1.0),
-            Parameter::YoungsModulus => (1e3, 1e13),
-            Parameter::ArealDensity => (1e-6, 1e6),
-            Parameter::HubInertia => (0.0, 1e12),
-            Parameter::HubRadius => (0.0, 1e3),
-            Parameter::PoissonRatio => (0.0, 0.5),
-            Parameter::MassProportional | Parameter::StiffnessProportional => (0.0, f64::INFINITY),
+/// The schema key of each [`Parameter`], indexed by the variant; evaluated at compile
+/// time, so a variant without a key does not compile.
+const PARAMETER_KEYS: [&schema::Key; Parameter::ALL.len()] = {
+    let mut out = [&schema::KEYS[0]; Parameter::ALL.len()];
+    let mut i = 0;
+    while i < out.len() {
+        let p = Parameter::ALL[i];
+        let mut found = None;
+        let mut j = 0;
+        while j < schema::KEYS.len() {
+            if let schema::Kind::Parameter(q) = schema::KEYS[j].kind
+                && q as usize == p as usize
+            {
+                found = Some(&schema::KEYS[j]);
+            }
+            j += 1;
         }
+        out[p as usize] = match found {
+            Some(k) => k,
+            None => panic!("a Parameter without a key in schema::KEYS"),
+        };
+        i += 1;
+    }
+    out
+};
+
+const PARAMETER_NAMES: [&str; Parameter::ALL.len()] = {
+    let mut out = [""; Parameter::ALL.len()];
+    let mut i = 0;
+    while i < out.len() {
+        out[i] = Parameter::ALL[i].as_str();
+        i += 1;
+    }
+    out
+};
+
+impl Parameter {
+    /// Every value, in the order users see them listed.
+    pub const ALL: &'static [Parameter] = &[
+        Parameter::PlateLength,
+        Parameter::PlateWidth,
+        Parameter::PlateThickness,
+        Parameter::YoungsModulus,
+        Parameter::PoissonRatio,
+        Parameter::ArealDensity,
+        Parameter::HubInertia,
+        Parameter::HubRadius,
+        Parameter::MassProportional,
+        Parameter::StiffnessProportional,
+    ];
+    /// The spellings of [`Self::ALL`], in the same order.
+    pub const NAMES: &'static [&'static str] = &PARAMETER_NAMES;
+
+    /// Its key in the schema.
+    pub const fn key(self) -> &'static schema::Key {
+        PARAMETER_KEYS[self as usize]
+    }
+
+    /// The dotted key, as in model files and `--set`.
+    pub const fn as_str(self) -> &'static str {
+        self.key().path
+    }
+
+    const fn rule(self) -> schema::Rule {
+        match self.key().value {
+            schema::Value::Number(r) => r,
+            _ => panic!("a run-time parameter is a number"),
+        }
+    }
+
+    /// The closed interval a value must also lie in, one definition for the model file's
+    /// validation and for `with_parameters` (the schema's range): inside it every derived
+    /// quantity stays finite and representable. The Poisson ratio's upper end 0.5 is
+    /// excluded (see [`Parameter::out_of_range`]).
+    pub const fn range(self) -> (f64, f64) {
+        self.rule().interval()
     }
 
     /// The unit of a value (as the model file's messages spell it).
     pub const fn unit(self) -> &'static str {
-        match self {
-            Parameter::PlateLength
-            | Parameter::PlateWidth
-            | Parameter::PlateThickness
-            | Parameter::HubRadius => "m",
-            Parameter::YoungsModulus => "Pa",
-            Parameter::PoissonRatio => "",
-            Parameter::ArealDensity => "kg/m^2",
-            Parameter::HubInertia => "kg m^2",
-            Parameter::MassProportional => "1/s",
-            Parameter::StiffnessProportional => "s",
-        }
+        self.key().unit
     }
 
-    /// What is wrong with `value` for this key, as the model file's validation words it;
-    /// `None` when it is allowed (the sign rule, then [`Parameter::range`]).
+    /// What is wrong with `value` for this key, as `with_parameters` words it; `None`
+    /// when it is allowed (the sign rule, then [`Parameter::range`]).
     pub fn out_of_range(self, value: f64) -> Option<String> {
-        let positive = matches!(
-            self,
-            Parameter::PlateLength
-                | Parameter::PlateWidth
-                | Parameter::PlateThickness
-                | Parameter::YoungsModulus
-                | Parameter::ArealDensity
-        );
-        let (lo, hi) = self.range();
-        if self == Parameter::PoissonRatio {
-            return (!(lo..hi).contains(&value)).then(|| "must satisfy 0 <= value < 0.5".into());
-        }
+        let rule = self.rule();
+        let (lo, hi) = rule.interval();
+        let positive = match rule.bound {
+            schema::Bound::Poisson => {
+                return (!(lo..hi).contains(&value))
+                    .then(|| format!("must satisfy {lo} <= value < {hi}"));
+            }
+            b => b == schema::Bound::Positive,
+        };
         let sign_ok = value.is_finite() && if positive { value > 0.0 } else { value >= 0.0 };
         if !sign_ok {
             let rule = if positive { "> 0" } else { ">= 0" };
@@ -378,5 +484,26 @@ impl Parameter {
         }
         (!(lo..=hi).contains(&value))
             .then(|| format!("must lie in [{lo:e}, {hi:e}] {}", self.unit()))
+    }
+}
+
+impl fmt::Display for Parameter {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for Parameter {
+    type Err = ParseError;
+    fn from_str(s: &str) -> Result<Self, ParseError> {
+        Parameter::ALL
+            .iter()
+            .copied()
+            .find(|p| p.as_str() == s)
+            .ok_or_else(|| ParseError {
+                what: "run-time parameter",
+                given: s.to_owned(),
+                allowed: Parameter::NAMES,
+            })
     }
 }
