@@ -9,6 +9,8 @@ use toml::de::{DeTable, DeValue};
 
 pub use kanegen_core::{Method, Motion, Order, Parameter, TorqueLaw, TransverseFamily};
 
+use kanegen_core::schema::{self, Key, Omitted, Value, When};
+
 /// `[hub]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Hub {
@@ -283,9 +285,10 @@ fn unique_names(
 /// 2-core machine (measured with `benches/limits.sh`, README "Limits"), and value ranges
 /// in which every derived quantity (D = E h³/12(1−ν²), modal masses, stiffnesses, ω²,
 /// frequencies) stays finite and representable. [`parse_model`] (and so `kanegen check`)
-/// refuses anything outside them, naming the key and the limit.
+/// refuses anything outside them, naming the key and the limit. The value ranges are
+/// the key schema's ([`kanegen_core::schema`]), named here for the generator's callers.
 pub mod limits {
-    use super::Parameter;
+    use super::{Parameter, schema};
     /// Most transverse modes nx·ny of a zero- or first-order model.
     pub const MAX_TRANSVERSE: u32 = 100;
     /// Most transverse modes nx·ny of a full-order model.
@@ -295,7 +298,7 @@ pub mod limits {
     /// Most degrees of freedom in total (modes, plus the hub angle of a free hub).
     pub const MAX_DOF: u32 = 181;
     /// Smallest accepted value of a positive time, rate or tolerance.
-    pub const MIN_POSITIVE: f64 = 1e-12;
+    pub const MIN_POSITIVE: f64 = schema::key("simulation.rtol").interval().0;
     /// Range of the plate's length and width, m.
     pub const PLATE_SIDE: (f64, f64) = Parameter::PlateLength.range();
     /// Range of the plate's thickness, m.
@@ -309,15 +312,15 @@ pub mod limits {
     /// Largest hub radius, m.
     pub const MAX_HUB_RADIUS: f64 = Parameter::HubRadius.range().1;
     /// Largest hub rate (steady rate, initial ω), rad/s.
-    pub const MAX_RATE: f64 = 1e4;
+    pub const MAX_RATE: f64 = schema::key("hub.steady_rate").interval().1;
     /// Largest |initial θ|, rad.
-    pub const MAX_ANGLE: f64 = 1e6;
+    pub const MAX_ANGLE: f64 = schema::key("initial.theta").interval().1;
     /// Largest |initial modal coordinate or rate| (m, m/s).
-    pub const MAX_MODAL: f64 = 1e3;
+    pub const MAX_MODAL: f64 = schema::key("initial.transverse").interval().1;
     /// Largest time (t_end, step, ramp_time), s.
-    pub const MAX_TIME: f64 = 1e9;
+    pub const MAX_TIME: f64 = schema::key("simulation.t_end").interval().1;
     /// Largest tolerance (rtol, atol).
-    pub const MAX_TOLERANCE: f64 = 1.0;
+    pub const MAX_TOLERANCE: f64 = schema::key("simulation.rtol").interval().1;
 }
 
 // ---------------------------------------------------------------------------------------
@@ -328,68 +331,16 @@ type Span = Range<usize>;
 /// 1-based line and column.
 type Loc = (usize, usize);
 
-/// Longest accepted model name.
-const MAX_NAME_LEN: usize = 64;
-/// Largest accepted mode count per index.
-const MAX_COUNT: i128 = 200;
-/// Largest `ny` of the stretch families (G_1, G_2 only).
-const MAX_STRETCH_NY: i128 = 2;
+/// Longest accepted model name (the schema's).
+const MAX_NAME_LEN: usize = match schema::key("name").value {
+    Value::Name { max_len } => max_len,
+    _ => panic!("`name` is a name"),
+};
+
 /// At most this many TOML syntax errors are reported per file.
 const MAX_SYNTAX_ERRORS: usize = 10;
 /// Longest source excerpt quoted after "got".
 const MAX_EXCERPT: usize = 40;
-
-const ROOT_KEYS: &[&str] = &[
-    "name",
-    "order",
-    "hub",
-    "plate",
-    "modes",
-    "initial",
-    "simulation",
-    "damping",
-    "parameters",
-];
-const PARAMETERS_KEYS: &[&str] = &["runtime"];
-const HUB_KEYS: &[&str] = &[
-    "motion",
-    "inertia",
-    "radius",
-    "steady_rate",
-    "ramp_time",
-    "torque",
-];
-const TORQUE_KEYS: &[&str] = &[
-    "law",
-    "magnitude",
-    "switch_time",
-    "times",
-    "values",
-    "target_angle",
-    "stiffness",
-    "damping",
-];
-const DAMPING_KEYS: &[&str] = &["mass_proportional", "stiffness_proportional"];
-const PLATE_KEYS: &[&str] = &[
-    "length",
-    "width",
-    "thickness",
-    "youngs_modulus",
-    "poisson_ratio",
-    "areal_density",
-];
-const MODES_KEYS: &[&str] = &["transverse", "stretch_x", "stretch_y", "transverse_family"];
-const INITIAL_KEYS: &[&str] = &[
-    "omega",
-    "theta",
-    "stretch_x",
-    "stretch_x_rate",
-    "stretch_y",
-    "stretch_y_rate",
-    "transverse",
-    "transverse_rate",
-];
-const SIMULATION_KEYS: &[&str] = &["t_end", "integrator", "step", "rtol", "atol"];
 
 /// Rust strict and reserved keywords (edition 2024) of the `[a-z][a-z0-9_]*` shape.
 const RUST_KEYWORDS: &[&str] = &[
@@ -566,81 +517,47 @@ fn number_of(v: &DeValue<'_>) -> Option<f64> {
     }
 }
 
-/// The allowed range of a number.
-#[derive(Clone, Copy)]
-enum Bound {
-    Positive,
-    NonNegative,
-    Finite,
-    Poisson,
-}
-
+/// A number's rule (the schema's) and the unit its messages name.
 #[derive(Clone, Copy)]
 struct Rule {
-    bound: Bound,
+    rule: schema::Rule,
     unit: &'static str,
-    /// Inclusive range kanegen supports (README "Limits"), on top of `bound`.
-    range: Option<(f64, f64)>,
 }
 
 impl Rule {
-    const fn new(bound: Bound, unit: &'static str) -> Self {
-        Self {
-            bound,
-            unit,
-            range: None,
-        }
-    }
-
-    /// The same rule restricted to `lo..=hi`: the range in which every quantity derived
-    /// from the value stays finite and representable (README "Limits").
-    const fn within(self, lo: f64, hi: f64) -> Self {
-        Self {
-            range: Some((lo, hi)),
-            ..self
-        }
-    }
-
     fn describe(self) -> String {
-        let base = match self.bound {
-            Bound::Positive => "must be a finite number > 0",
-            Bound::NonNegative => "must be a finite number >= 0",
-            Bound::Finite => "must be a finite number",
-            Bound::Poisson => "must be a finite number >= 0 and < 0.5",
-        };
-        if self.unit.is_empty() {
-            base.to_owned()
-        } else {
-            format!("{base} ({})", self.unit)
-        }
+        self.rule.describe(self.unit)
     }
 
     fn accepts(self, x: f64) -> bool {
-        x.is_finite()
-            && match self.bound {
-                Bound::Positive => x > 0.0,
-                Bound::NonNegative => x >= 0.0,
-                Bound::Finite => true,
-                Bound::Poisson => (0.0..0.5).contains(&x),
-            }
+        self.rule.accepts(x)
     }
 
     /// For a value the bound accepts: why it is outside kanegen's range, if it is.
     fn out_of_range(self, x: f64) -> Option<String> {
-        let (lo, hi) = self.range?;
-        if (lo..=hi).contains(&x) {
-            return None;
-        }
-        let unit = if self.unit.is_empty() {
-            String::new()
-        } else {
-            format!(" {}", self.unit)
-        };
-        Some(format!(
-            "must be in {lo:e}..={hi:e}{unit}: kanegen's range, in which D = E h^3/12(1-nu^2), \
-             the modal masses, stiffnesses and frequencies stay finite and representable \
-             (see README \"Limits\")"
-        ))
+        self.rule.outside(x, self.unit)
+    }
+}
+
+/// A numeric key of the schema with its rule. Written `const { numeric("hub.inertia") }`,
+/// a path the schema lacks, or whose value is not numeric, does not compile.
+#[derive(Clone, Copy)]
+struct Numeric {
+    key: &'static Key,
+    rule: Rule,
+}
+
+const fn numeric(path: &str) -> Numeric {
+    let key = schema::key(path);
+    match key.rule() {
+        Some(rule) => Numeric {
+            key,
+            rule: Rule {
+                rule,
+                unit: key.unit,
+            },
+        },
+        None => panic!("not a numeric key of the schema"),
     }
 }
 
@@ -674,10 +591,11 @@ fn check_number(cx: &mut Cx<'_>, v: &Spanned<DeValue<'_>>, key: String, rule: Ru
     }
 }
 
-fn number(cx: &mut Cx<'_>, tab: &Tab<'_, '_>, key: &str, rule: Rule) -> Got<f64> {
+fn number(cx: &mut Cx<'_>, tab: &Tab<'_, '_>, n: Numeric) -> Got<f64> {
+    let key = n.key.name();
     match tab.get(key) {
         None => Got::Absent,
-        Some(v) => match check_number(cx, v, tab.key(key), rule) {
+        Some(v) => match check_number(cx, v, tab.key(key), n.rule) {
             Some(x) => Got::Ok(x),
             None => Got::Bad,
         },
@@ -690,32 +608,46 @@ fn missing(cx: &mut Cx<'_>, tab: &Tab<'_, '_>, key: &str, what: &str) {
     cx.push(span.as_ref(), Some(tab.key(key)), msg);
 }
 
-fn required_number(cx: &mut Cx<'_>, tab: &Tab<'_, '_>, key: &str, rule: Rule) -> Option<f64> {
-    match number(cx, tab, key, rule) {
+/// A number of `tab` (`None`: the table is absent): its value, or when omitted the
+/// schema's default, or for a key without one an error "missing required key". None
+/// when invalid or missing (the error recorded).
+fn read_number(cx: &mut Cx<'_>, tab: Option<&Tab<'_, '_>>, n: Numeric) -> Option<f64> {
+    let default = match n.key.omitted {
+        Omitted::Number(x) => Some(x),
+        _ => None,
+    };
+    let Some(tab) = tab else {
+        return default;
+    };
+    match number(cx, tab, n) {
         Got::Ok(x) => Some(x),
         Got::Bad => None,
+        Got::Absent if default.is_some() => default,
         Got::Absent => {
-            missing(cx, tab, key, &rule.describe());
+            missing(cx, tab, n.key.name(), &n.rule.describe());
             None
         }
     }
 }
 
-/// Optional number with a default; None only when present and invalid.
-fn default_number(
-    cx: &mut Cx<'_>,
-    tab: Option<&Tab<'_, '_>>,
-    key: &str,
-    rule: Rule,
-    default: f64,
-) -> Option<f64> {
-    let Some(tab) = tab else {
-        return Some(default);
-    };
-    match number(cx, tab, key, rule) {
-        Got::Ok(x) => Some(x),
-        Got::Absent => Some(default),
-        Got::Bad => None,
+/// What a choice's words mean, appended to its messages (the schema's).
+fn explain(k: &Key) -> &'static str {
+    match k.value {
+        Value::Word { explain, .. } => explain,
+        _ => "",
+    }
+}
+
+/// The choice `k` of `tab`: the index of its word in the schema's list.
+fn word(cx: &mut Cx<'_>, tab: &Tab<'_, '_>, k: &Key) -> Got<usize> {
+    choice(cx, tab, k.name(), k.words(), explain(k))
+}
+
+/// The index of the word an omitted choice stands for.
+fn default_word(k: &Key) -> Option<usize> {
+    match k.omitted {
+        Omitted::Word(w) => k.words().iter().position(|x| *x == w),
+        _ => None,
     }
 }
 
@@ -803,12 +735,8 @@ fn check_keys(cx: &mut Cx<'_>, tab: &Tab<'_, '_>, allowed: &[&str]) {
 }
 
 /// A sub-table of the root.
-fn sub_table<'a, 'i>(
-    cx: &mut Cx<'_>,
-    root: &Tab<'a, 'i>,
-    key: &'static str,
-    keys: &[&str],
-) -> Got<Tab<'a, 'i>> {
+fn sub_table<'a, 'i>(cx: &mut Cx<'_>, root: &Tab<'a, 'i>, key: &'static str) -> Got<Tab<'a, 'i>> {
+    let keys = schema::children(key);
     let Some(v) = root.get(key) else {
         return Got::Absent;
     };
@@ -820,7 +748,7 @@ fn sub_table<'a, 'i>(
                 table: t,
                 span: Some(span),
             };
-            check_keys(cx, &tab, keys);
+            check_keys(cx, &tab, &keys);
             Got::Ok(tab)
         }
         other => {
@@ -836,13 +764,15 @@ fn sub_table<'a, 'i>(
 }
 
 fn valid_name(name: &str) -> Result<(), String> {
-    let shape = "must match [a-z][a-z0-9_]* and be at most 64 characters (it becomes a Rust \
-                 module name)";
+    let shape = format!(
+        "must match [a-z][a-z0-9_]* and be at most {MAX_NAME_LEN} characters (it becomes a \
+         Rust module name)"
+    );
     let mut chars = name.chars();
     let first_ok = chars.next().is_some_and(|c| c.is_ascii_lowercase());
     let rest_ok = chars.all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
     if !first_ok || !rest_ok || name.len() > MAX_NAME_LEN {
-        return Err(shape.to_owned());
+        return Err(shape);
     }
     if RUST_KEYWORDS.contains(&name) {
         return Err(format!(
@@ -860,20 +790,19 @@ enum MotionKind {
 }
 
 /// `[nx, ny]` of a mode family.
-fn counts(
-    cx: &mut Cx<'_>,
-    tab: &Tab<'_, '_>,
-    key: &str,
-    ny_max: i128,
-    ny_why: &str,
-) -> Got<[u32; 2]> {
+fn counts(cx: &mut Cx<'_>, tab: &Tab<'_, '_>, k: &Key) -> Got<[u32; 2]> {
+    let key = k.name();
+    let ([nx_max, ny_max], ny_why) = match k.value {
+        Value::Counts { max, why } => (max.map(i128::from), why),
+        _ => ([0, 0], ""),
+    };
     let Some(v) = tab.get(key) else {
         return Got::Absent;
     };
     let span = v.span();
     let dk = tab.key(key);
     let shape = format!(
-        "must be [nx, ny], two non-negative integers (nx <= {MAX_COUNT}, ny <= {ny_max}{ny_why}); \
+        "must be [nx, ny], two non-negative integers (nx <= {nx_max}, ny <= {ny_max}{ny_why}); \
          [0, 0] or leaving it out means the family is absent"
     );
     let DeValue::Array(items) = v.get_ref() else {
@@ -893,7 +822,7 @@ fn counts(
     let mut out = [0u32; 2];
     let mut ok = true;
     for (i, (item, label)) in items.iter().zip(["nx", "ny"]).enumerate() {
-        let max = if i == 0 { MAX_COUNT } else { ny_max };
+        let max = if i == 0 { nx_max } else { ny_max };
         let why = if i == 0 { "" } else { ny_why };
         let ispan = item.span();
         let ikey = format!("{dk}[{i}]");
@@ -938,10 +867,10 @@ struct Expect {
 fn vector(
     cx: &mut Cx<'_>,
     tab: &Tab<'_, '_>,
-    key: &str,
+    n: Numeric,
     expect: Option<&Expect>,
-    unit: &'static str,
 ) -> Got<Vec<f64>> {
+    let (key, unit) = (n.key.name(), n.rule.unit);
     let Some(v) = tab.get(key) else {
         return Got::Absent;
     };
@@ -972,12 +901,7 @@ fn vector(
     }
     let mut out = Vec::with_capacity(items.len());
     for (i, item) in items.iter().enumerate() {
-        match check_number(
-            cx,
-            item,
-            format!("{dk}[{i}]"),
-            Rule::new(Bound::Finite, unit).within(-limits::MAX_MODAL, limits::MAX_MODAL),
-        ) {
+        match check_number(cx, item, format!("{dk}[{i}]"), n.rule) {
             Some(x) => out.push(x),
             None => ok = false,
         }
@@ -1098,7 +1022,7 @@ fn duplicate_key(text: &str, message: &str, span: &Span) -> Option<String> {
 /// Validate the whole document; returns the spec when every part could be read
 /// (the caller also checks that no error was recorded).
 fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
-    check_keys(cx, root, ROOT_KEYS);
+    check_keys(cx, root, &schema::children(""));
 
     // name
     let (name, name_location) = match root.get("name") {
@@ -1146,7 +1070,8 @@ fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
     };
 
     // order
-    let order = match choice(cx, root, "order", Order::NAMES, " (order of approximation)") {
+    let order_key = const { schema::key("order") };
+    let order = match word(cx, root, order_key) {
         Got::Ok(i) => Order::ALL.get(i).copied(),
         Got::Bad => None,
         Got::Absent => {
@@ -1154,14 +1079,14 @@ fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
                 cx,
                 root,
                 "order",
-                &format!("must be one of {}", quoted_list(Order::NAMES)),
+                &format!("must be one of {}", quoted_list(order_key.words())),
             );
             None
         }
     };
 
     // [hub]
-    let hub_tab = match sub_table(cx, root, "hub", HUB_KEYS) {
+    let hub_tab = match sub_table(cx, root, "hub") {
         Got::Ok(t) => Some(t),
         Got::Bad => None,
         Got::Absent => {
@@ -1170,7 +1095,7 @@ fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
                 Some("hub".to_owned()),
                 format!(
                     "missing required table [hub] (keys: {})",
-                    HUB_KEYS.join(", ")
+                    schema::children("hub").join(", ")
                 ),
             );
             None
@@ -1184,7 +1109,7 @@ fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
     };
 
     // [plate]
-    let plate = match sub_table(cx, root, "plate", PLATE_KEYS) {
+    let plate = match sub_table(cx, root, "plate") {
         Got::Ok(t) => validate_plate(cx, &t),
         Got::Bad => None,
         Got::Absent => {
@@ -1193,7 +1118,7 @@ fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
                 Some("plate".to_owned()),
                 format!(
                     "missing required table [plate] (keys: {})",
-                    PLATE_KEYS.join(", ")
+                    schema::children("plate").join(", ")
                 ),
             );
             None
@@ -1201,7 +1126,7 @@ fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
     };
 
     // [modes]
-    let modes_tab = sub_table(cx, root, "modes", MODES_KEYS);
+    let modes_tab = sub_table(cx, root, "modes");
     let (families, modes) = validate_modes(cx, &modes_tab);
     let modes = match (&modes_tab, modes) {
         (Got::Ok(t), Some(m)) => mode_limits(cx, t, m, order, motion_kind).then_some(m),
@@ -1209,14 +1134,14 @@ fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
     };
 
     // [initial]
-    let initial = match sub_table(cx, root, "initial", INITIAL_KEYS) {
+    let initial = match sub_table(cx, root, "initial") {
         Got::Ok(t) => validate_initial(cx, &t, families, motion_kind),
         Got::Absent => modes.map(zero_initial),
         Got::Bad => None,
     };
 
     // [simulation]
-    let simulation = match sub_table(cx, root, "simulation", SIMULATION_KEYS) {
+    let simulation = match sub_table(cx, root, "simulation") {
         Got::Ok(t) => validate_simulation(cx, Some(&t)),
         Got::Absent => validate_simulation(cx, None),
         Got::Bad => None,
@@ -1227,13 +1152,13 @@ fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
         Some(t) => validate_torque(cx, t, motion_kind),
         None => Some(None),
     };
-    let damping = match sub_table(cx, root, "damping", DAMPING_KEYS) {
-        Got::Ok(t) => validate_damping(cx, &t),
-        Got::Absent => Some(Damping::default()),
+    let damping = match sub_table(cx, root, "damping") {
+        Got::Ok(t) => validate_damping(cx, Some(&t)),
+        Got::Absent => validate_damping(cx, None),
         Got::Bad => None,
     };
 
-    let parameters = match sub_table(cx, root, "parameters", PARAMETERS_KEYS) {
+    let parameters = match sub_table(cx, root, "parameters") {
         Got::Ok(t) => validate_parameters(cx, &t, modes, motion_kind, order),
         Got::Absent => Some(Vec::new()),
         Got::Bad => None,
@@ -1261,6 +1186,12 @@ fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
         spec,
         name_location,
     })
+}
+
+/// The dotted path of a schema key: in a constant, a path the schema lacks does not
+/// compile.
+const fn path(p: &str) -> &'static str {
+    schema::key(p).path
 }
 
 /// A derived quantity of a spec that is not finite and representable.
@@ -1305,49 +1236,49 @@ pub fn check_derived(spec: &ModelSpec) -> Result<(), DerivedError> {
             + max_n(m.transverse, 1)
                 .max(max_n(m.stretch_x, 1))
                 .max(max_n(m.stretch_y, 1)));
-    let d = p.youngs_modulus * h.powi(3) / (12.0 * (1.0 - p.poisson_ratio * p.poisson_ratio));
+    let d = kanegen_core::plate::rigidity(p.youngs_modulus, h, p.poisson_ratio);
     let mass = p.areal_density * a * b;
     let arm = spec.hub.radius + a;
     let inertia = spec.hub.inertia + mass * arm * arm;
     let bend = d * ((lx / a).powi(2) + (ly / b).powi(2)).powi(2);
     let stretch = p.youngs_modulus * h * ((lx / a).powi(2) + (ly / b).powi(2));
     let (rate, rate_key) = match spec.hub.motion {
-        Motion::SpinUp { steady_rate, .. } => (steady_rate, "hub.steady_rate"),
-        Motion::Free => (spec.initial.omega.abs(), "initial.omega"),
+        Motion::SpinUp { steady_rate, .. } => (steady_rate, const { path("hub.steady_rate") }),
+        Motion::Free => (spec.initial.omega.abs(), const { path("initial.omega") }),
     };
     let checks: [(&str, &str, f64, bool); 7] = [
         (
-            "plate.thickness",
+            const { path("plate.thickness") },
             "the bending stiffness D = E h^3/12(1-nu^2) (plate.thickness, plate.youngs_modulus, plate.poisson_ratio)",
             d,
             true,
         ),
         (
-            "plate.areal_density",
+            const { path("plate.areal_density") },
             "the plate mass rho a b (plate.areal_density, plate.length, plate.width)",
             mass,
             true,
         ),
         (
-            "hub.inertia",
+            const { path("hub.inertia") },
             "the inertia J + rho a b (r0 + a)^2 (hub.inertia, hub.radius, plate.*)",
             inertia,
             false,
         ),
         (
-            "plate.length",
+            const { path("plate.length") },
             "the largest bending stiffness D k^4 a b (plate.length, plate.width, [modes])",
             bend * a * b,
             true,
         ),
         (
-            "plate.length",
+            const { path("plate.length") },
             "the largest omega^2 = D k^4 / rho of the bending modes (plate.*, [modes])",
             bend / p.areal_density,
             true,
         ),
         (
-            "plate.youngs_modulus",
+            const { path("plate.youngs_modulus") },
             "the largest omega^2 = E h k^2 / rho of the stretch modes (plate.*, [modes])",
             stretch / p.areal_density,
             true,
@@ -1374,8 +1305,6 @@ pub fn check_derived(spec: &ModelSpec) -> Result<(), DerivedError> {
     Ok(())
 }
 
-const MOTION_EXPLAIN: &str = " (\"spin_up\": prescribed spin-up law, eq. 31; \"free\": free hub)";
-
 /// The motion named in `[hub]`, without recording errors.
 fn motion_kind_of(tab: &Tab<'_, '_>) -> Option<MotionKind> {
     match tab.get("motion").map(|v| v.get_ref().as_str()) {
@@ -1386,7 +1315,8 @@ fn motion_kind_of(tab: &Tab<'_, '_>) -> Option<MotionKind> {
 }
 
 fn validate_hub(cx: &mut Cx<'_>, tab: &Tab<'_, '_>) -> Option<Hub> {
-    let kind = match choice(cx, tab, "motion", Motion::NAMES, MOTION_EXPLAIN) {
+    let motion_key = const { schema::key("hub.motion") };
+    let kind = match word(cx, tab, motion_key) {
         Got::Ok(0) => Some(MotionKind::SpinUp),
         Got::Ok(_) => Some(MotionKind::Free),
         Got::Bad => None,
@@ -1396,41 +1326,29 @@ fn validate_hub(cx: &mut Cx<'_>, tab: &Tab<'_, '_>) -> Option<Hub> {
                 tab,
                 "motion",
                 &format!(
-                    "must be one of {}{MOTION_EXPLAIN}",
-                    quoted_list(Motion::NAMES)
+                    "must be one of {}{}",
+                    quoted_list(motion_key.words()),
+                    explain(motion_key)
                 ),
             );
             None
         }
     };
-    let inertia = default_number(
-        cx,
-        Some(tab),
-        "inertia",
-        Rule::new(Bound::NonNegative, "kg m^2").within(0.0, limits::MAX_HUB_INERTIA),
-        0.0,
-    );
-    let radius = default_number(
-        cx,
-        Some(tab),
-        "radius",
-        Rule::new(Bound::NonNegative, "m").within(0.0, limits::MAX_HUB_RADIUS),
-        0.0,
-    );
-    let rate_rule =
-        Rule::new(Bound::Positive, "rad/s").within(limits::MIN_POSITIVE, limits::MAX_RATE);
-    let ramp_rule = Rule::new(Bound::Positive, "s").within(limits::MIN_POSITIVE, limits::MAX_TIME);
+    let inertia = read_number(cx, Some(tab), const { numeric("hub.inertia") });
+    let radius = read_number(cx, Some(tab), const { numeric("hub.radius") });
+    let rate = const { numeric("hub.steady_rate") };
+    let ramp = const { numeric("hub.ramp_time") };
     let motion = match kind {
         Some(MotionKind::SpinUp) => {
-            let steady_rate = required_number(cx, tab, "steady_rate", rate_rule);
-            let ramp_time = required_number(cx, tab, "ramp_time", ramp_rule);
+            let steady_rate = read_number(cx, Some(tab), rate);
+            let ramp_time = read_number(cx, Some(tab), ramp);
             Some(Motion::SpinUp {
                 steady_rate: steady_rate?,
                 ramp_time: ramp_time?,
             })
         }
         Some(MotionKind::Free) => {
-            for key in ["steady_rate", "ramp_time"] {
+            for key in [rate.key.name(), ramp.key.name()] {
                 if let Some(v) = tab.get(key) {
                     let span = v.span();
                     cx.push(
@@ -1446,8 +1364,8 @@ fn validate_hub(cx: &mut Cx<'_>, tab: &Tab<'_, '_>) -> Option<Hub> {
         }
         None => {
             // Motion unknown: still check what is there.
-            let _ = number(cx, tab, "steady_rate", rate_rule);
-            let _ = number(cx, tab, "ramp_time", ramp_rule);
+            let _ = number(cx, tab, rate);
+            let _ = number(cx, tab, ramp);
             None
         }
     };
@@ -1459,14 +1377,13 @@ fn validate_hub(cx: &mut Cx<'_>, tab: &Tab<'_, '_>) -> Option<Hub> {
 }
 
 fn validate_plate(cx: &mut Cx<'_>, tab: &Tab<'_, '_>) -> Option<Plate> {
-    let mut get = |key: &str, rule: Rule| required_number(cx, tab, key, rule);
-    let positive = |unit, (lo, hi)| Rule::new(Bound::Positive, unit).within(lo, hi);
-    let length = get("length", positive("m", limits::PLATE_SIDE));
-    let width = get("width", positive("m", limits::PLATE_SIDE));
-    let thickness = get("thickness", positive("m", limits::PLATE_THICKNESS));
-    let youngs_modulus = get("youngs_modulus", positive("Pa", limits::YOUNGS_MODULUS));
-    let poisson_ratio = get("poisson_ratio", Rule::new(Bound::Poisson, ""));
-    let areal_density = get("areal_density", positive("kg/m^2", limits::AREAL_DENSITY));
+    let mut get = |n: Numeric| read_number(cx, Some(tab), n);
+    let length = get(const { numeric("plate.length") });
+    let width = get(const { numeric("plate.width") });
+    let thickness = get(const { numeric("plate.thickness") });
+    let youngs_modulus = get(const { numeric("plate.youngs_modulus") });
+    let poisson_ratio = get(const { numeric("plate.poisson_ratio") });
+    let areal_density = get(const { numeric("plate.areal_density") });
     Some(Plate {
         length: length?,
         width: width?,
@@ -1499,18 +1416,16 @@ impl Families {
 
 /// `[modes] transverse_family`: one of [`TransverseFamily::NAMES`], default `"beam"`.
 fn transverse_family(cx: &mut Cx<'_>, tab: &Tab<'_, '_>) -> Option<TransverseFamily> {
-    const WHY: &str = " (the basis of the transverse family: beam functions, docs/physics.md \
-                       §3, or polynomials, §13)";
-    match choice(cx, tab, "transverse_family", TransverseFamily::NAMES, WHY) {
+    let k = const { schema::key("modes.transverse_family") };
+    match word(cx, tab, k) {
         Got::Ok(i) => TransverseFamily::ALL.get(i).copied(),
-        Got::Absent => Some(TransverseFamily::Beam),
+        Got::Absent => default_word(k).and_then(|i| TransverseFamily::ALL.get(i).copied()),
         Got::Bad => None,
     }
 }
 
 /// Validate `[modes]`; returns the per-family counts and the full [`Modes`] when valid.
 fn validate_modes(cx: &mut Cx<'_>, tab: &Got<Tab<'_, '_>>) -> (Families, Option<Modes>) {
-    const STRETCH_WHY: &str = " (the stretch families use G_1, G_2 only, docs/physics.md §3)";
     let tab = match tab {
         Got::Bad => {
             let unknown = Families {
@@ -1539,15 +1454,18 @@ fn validate_modes(cx: &mut Cx<'_>, tab: &Got<Tab<'_, '_>>) -> (Families, Option<
         }
         Got::Ok(t) => t,
     };
-    let mut get = |key: &str, ny_max: i128, why: &str| match counts(cx, tab, key, ny_max, why) {
+    let mut get = |k: &Key| match counts(cx, tab, k) {
         Got::Ok(c) => Some(c),
-        Got::Absent => Some([0, 0]),
+        Got::Absent => match k.omitted {
+            Omitted::Counts(c) => Some(c),
+            _ => None,
+        },
         Got::Bad => None,
     };
     let families = Families {
-        transverse: get("transverse", MAX_COUNT, ""),
-        stretch_x: get("stretch_x", MAX_STRETCH_NY, STRETCH_WHY),
-        stretch_y: get("stretch_y", MAX_STRETCH_NY, STRETCH_WHY),
+        transverse: get(const { schema::key("modes.transverse") }),
+        stretch_x: get(const { schema::key("modes.stretch_x") }),
+        stretch_y: get(const { schema::key("modes.stretch_y") }),
         transverse_family: transverse_family(cx, tab),
     };
     let Some(modes) = families.modes() else {
@@ -1629,11 +1547,12 @@ fn family_len(c: [u32; 2]) -> usize {
     }
 }
 
+/// No `[initial]`: every key's default (zeros, the schema's).
 fn zero_initial(m: Modes) -> Initial {
     let z = |c: [u32; 2]| vec![0.0; family_len(c)];
     Initial {
-        omega: 0.0,
-        theta: 0.0,
+        omega: const { schema::default_number("initial.omega") },
+        theta: const { schema::default_number("initial.theta") },
         stretch_x: z(m.stretch_x),
         stretch_x_rate: z(m.stretch_x),
         stretch_y: z(m.stretch_y),
@@ -1649,15 +1568,13 @@ fn validate_initial(
     families: Families,
     motion: Option<MotionKind>,
 ) -> Option<Initial> {
-    let mut hub_value = |key: &str, unit: &'static str| -> Option<f64> {
-        let max = if key == "omega" {
-            limits::MAX_RATE
-        } else {
-            limits::MAX_ANGLE
-        };
-        let rule = Rule::new(Bound::Finite, unit).within(-max, max);
-        match number(cx, tab, key, rule) {
-            Got::Absent => Some(0.0),
+    let mut hub_value = |n: Numeric| -> Option<f64> {
+        let key = n.key.name();
+        match number(cx, tab, n) {
+            Got::Absent => match n.key.omitted {
+                Omitted::Number(x) => Some(x),
+                _ => None,
+            },
             Got::Bad => None,
             Got::Ok(x) => {
                 if motion == Some(MotionKind::SpinUp) {
@@ -1678,16 +1595,43 @@ fn validate_initial(
             }
         }
     };
-    let omega = hub_value("omega", "rad/s");
-    let theta = hub_value("theta", "rad");
+    let omega = hub_value(const { numeric("initial.omega") });
+    let theta = hub_value(const { numeric("initial.theta") });
 
     let list = [
-        ("stretch_x", families.stretch_x),
-        ("stretch_y", families.stretch_y),
-        ("transverse", families.transverse),
+        (
+            "stretch_x",
+            families.stretch_x,
+            const {
+                [
+                    numeric("initial.stretch_x"),
+                    numeric("initial.stretch_x_rate"),
+                ]
+            },
+        ),
+        (
+            "stretch_y",
+            families.stretch_y,
+            const {
+                [
+                    numeric("initial.stretch_y"),
+                    numeric("initial.stretch_y_rate"),
+                ]
+            },
+        ),
+        (
+            "transverse",
+            families.transverse,
+            const {
+                [
+                    numeric("initial.transverse"),
+                    numeric("initial.transverse_rate"),
+                ]
+            },
+        ),
     ];
     let mut vectors: Vec<Option<Vec<f64>>> = Vec::with_capacity(6);
-    for (family, count) in list {
+    for (family, count, keys) in list {
         let expect = count.map(|c| {
             let len = family_len(c);
             let why = if len == 0 {
@@ -1703,8 +1647,8 @@ fn validate_initial(
             };
             Expect { len, why }
         });
-        for (key, unit) in [(family.to_owned(), "m"), (format!("{family}_rate"), "m/s")] {
-            let v = match vector(cx, tab, &key, expect.as_ref(), unit) {
+        for n in keys {
+            let v = match vector(cx, tab, n, expect.as_ref()) {
                 Got::Ok(v) => Some(v),
                 Got::Absent => expect.as_ref().map(|e| vec![0.0; e.len]),
                 Got::Bad => None,
@@ -1733,19 +1677,15 @@ fn validate_initial(
 }
 
 fn validate_simulation(cx: &mut Cx<'_>, tab: Option<&Tab<'_, '_>>) -> Option<Simulation> {
-    let time = Rule::new(Bound::Positive, "s").within(limits::MIN_POSITIVE, limits::MAX_TIME);
-    let tol = Rule::new(Bound::Positive, "").within(limits::MIN_POSITIVE, limits::MAX_TOLERANCE);
-    let t_end = default_number(cx, tab, "t_end", time, 10.0);
-    let step = default_number(cx, tab, "step", time, 1e-4);
-    let rtol = default_number(cx, tab, "rtol", tol, 1e-8);
-    let atol = default_number(cx, tab, "atol", tol, 1e-10);
-    let integrator = match tab {
-        None => Some(0),
-        Some(t) => match choice(cx, t, "integrator", Method::NAMES, "") {
-            Got::Ok(i) => Some(i),
-            Got::Absent => Some(0),
-            Got::Bad => None,
-        },
+    let t_end = read_number(cx, tab, const { numeric("simulation.t_end") });
+    let step = read_number(cx, tab, const { numeric("simulation.step") });
+    let rtol = read_number(cx, tab, const { numeric("simulation.rtol") });
+    let atol = read_number(cx, tab, const { numeric("simulation.atol") });
+    let method = const { schema::key("simulation.integrator") };
+    let integrator = match tab.map(|t| word(cx, t, method)) {
+        None | Some(Got::Absent) => default_word(method),
+        Some(Got::Ok(i)) => Some(i),
+        Some(Got::Bad) => None,
     };
     Some(Simulation {
         t_end: t_end?,
@@ -1766,10 +1706,11 @@ fn validate_torque(
         return Some(None);
     };
     let span = v.span();
+    let torque_keys = schema::children("hub.torque");
     let DeValue::Table(t) = v.get_ref() else {
         let msg = format!(
             "wrong type: expected a table [hub.torque] (keys: {}), got {}",
-            TORQUE_KEYS.join(", "),
+            torque_keys.join(", "),
             type_name(v.get_ref())
         );
         cx.push(Some(&span), Some("hub.torque".to_owned()), msg);
@@ -1780,7 +1721,7 @@ fn validate_torque(
         table: t,
         span: Some(span.clone()),
     };
-    check_keys(cx, &tab, TORQUE_KEYS);
+    check_keys(cx, &tab, &torque_keys);
     if motion == Some(MotionKind::SpinUp) {
         cx.push(
             Some(&span),
@@ -1791,10 +1732,8 @@ fn validate_torque(
         );
         return None;
     }
-    const EXPLAIN: &str = " (\"bang_bang\": +magnitude on [0, switch_time), -magnitude on \
-                           [switch_time, 2 switch_time); \"table\": piecewise linear through \
-                           times, values; \"pd\": -stiffness (theta - target_angle) - damping omega)";
-    let law = match choice(cx, &tab, "law", TorqueLaw::NAMES, EXPLAIN) {
+    let law_key = const { schema::key("hub.torque.law") };
+    let law = match word(cx, &tab, law_key) {
         Got::Ok(i) => i,
         Got::Bad => return None,
         Got::Absent => {
@@ -1802,40 +1741,44 @@ fn validate_torque(
                 cx,
                 &tab,
                 "law",
-                &format!("must be one of {}{EXPLAIN}", quoted_list(TorqueLaw::NAMES)),
+                &format!(
+                    "must be one of {}{}",
+                    quoted_list(law_key.words()),
+                    explain(law_key)
+                ),
             );
             return None;
         }
     };
-    let keys_of: [&[&str]; 3] = [
-        &["magnitude", "switch_time"],
-        &["times", "values"],
-        &["target_angle", "stiffness", "damping"],
-    ];
+    let law_name = law_key.words().get(law).copied().unwrap_or_default();
+    let keys_of_law: Vec<&str> = schema::KEYS
+        .iter()
+        .filter(|k| k.when == When::Law(law_name))
+        .map(|k| k.name())
+        .collect();
     for (k, _) in t.iter() {
         let name: &str = k.get_ref();
-        if name != "law" && TORQUE_KEYS.contains(&name) && !keys_of[law].contains(&name) {
+        if name != law_key.name() && torque_keys.contains(&name) && !keys_of_law.contains(&name) {
             let msg = format!(
-                "not a key of law = \"{}\" (its keys: {})",
-                TorqueLaw::NAMES[law],
-                keys_of[law].join(", ")
+                "not a key of law = \"{law_name}\" (its keys: {})",
+                keys_of_law.join(", ")
             );
             cx.push(Some(&k.span()), Some(tab.key(name)), msg);
         }
     }
     match law {
         0 => {
-            let magnitude = required_number(cx, &tab, "magnitude", Rule::new(Bound::Finite, "N m"));
+            let magnitude = read_number(cx, Some(&tab), const { numeric("hub.torque.magnitude") });
             let switch_time =
-                required_number(cx, &tab, "switch_time", Rule::new(Bound::Positive, "s"));
+                read_number(cx, Some(&tab), const { numeric("hub.torque.switch_time") });
             Some(Some(TorqueLaw::BangBang {
                 magnitude: magnitude?,
                 switch_time: switch_time?,
             }))
         }
         1 => {
-            let times = torque_list(cx, &tab, "times", "s");
-            let values = torque_list(cx, &tab, "values", "N m");
+            let times = torque_list(cx, &tab, const { numeric("hub.torque.times") });
+            let values = torque_list(cx, &tab, const { numeric("hub.torque.values") });
             let (times, values) = (times?, values?);
             let mut ok = true;
             if times.len() < 2 {
@@ -1883,19 +1826,9 @@ fn validate_torque(
         }
         _ => {
             let target_angle =
-                required_number(cx, &tab, "target_angle", Rule::new(Bound::Finite, "rad"));
-            let stiffness = required_number(
-                cx,
-                &tab,
-                "stiffness",
-                Rule::new(Bound::NonNegative, "N m/rad"),
-            );
-            let damping = required_number(
-                cx,
-                &tab,
-                "damping",
-                Rule::new(Bound::NonNegative, "N m s/rad"),
-            );
+                read_number(cx, Some(&tab), const { numeric("hub.torque.target_angle") });
+            let stiffness = read_number(cx, Some(&tab), const { numeric("hub.torque.stiffness") });
+            let damping = read_number(cx, Some(&tab), const { numeric("hub.torque.damping") });
             Some(Some(TorqueLaw::Pd {
                 target_angle: target_angle?,
                 stiffness: stiffness?,
@@ -1906,12 +1839,8 @@ fn validate_torque(
 }
 
 /// A required list of finite numbers of `[hub.torque]`.
-fn torque_list(
-    cx: &mut Cx<'_>,
-    tab: &Tab<'_, '_>,
-    key: &str,
-    unit: &'static str,
-) -> Option<Vec<f64>> {
+fn torque_list(cx: &mut Cx<'_>, tab: &Tab<'_, '_>, n: Numeric) -> Option<Vec<f64>> {
+    let (key, unit) = (n.key.name(), n.rule.unit);
     let Some(v) = tab.get(key) else {
         missing(cx, tab, key, &format!("an array of numbers ({unit})"));
         return None;
@@ -1929,12 +1858,7 @@ fn torque_list(
     let mut out = Vec::with_capacity(items.len());
     let mut ok = true;
     for (i, item) in items.iter().enumerate() {
-        match check_number(
-            cx,
-            item,
-            format!("{}[{i}]", tab.key(key)),
-            Rule::new(Bound::Finite, unit),
-        ) {
+        match check_number(cx, item, format!("{}[{i}]", tab.key(key)), n.rule) {
             Some(x) => out.push(x),
             None => ok = false,
         }
@@ -1942,21 +1866,9 @@ fn torque_list(
     ok.then_some(out)
 }
 
-fn validate_damping(cx: &mut Cx<'_>, tab: &Tab<'_, '_>) -> Option<Damping> {
-    let alpha = default_number(
-        cx,
-        Some(tab),
-        "mass_proportional",
-        Rule::new(Bound::NonNegative, "1/s"),
-        0.0,
-    );
-    let beta = default_number(
-        cx,
-        Some(tab),
-        "stiffness_proportional",
-        Rule::new(Bound::NonNegative, "s"),
-        0.0,
-    );
+fn validate_damping(cx: &mut Cx<'_>, tab: Option<&Tab<'_, '_>>) -> Option<Damping> {
+    let alpha = read_number(cx, tab, const { numeric("damping.mass_proportional") });
+    let beta = read_number(cx, tab, const { numeric("damping.stiffness_proportional") });
     Some(Damping {
         mass_proportional: alpha?,
         stiffness_proportional: beta?,
@@ -1973,9 +1885,10 @@ fn validate_parameters(
     motion: Option<MotionKind>,
     order: Option<Order>,
 ) -> Option<Vec<Parameter>> {
-    let key = tab.key("runtime");
+    let runtime = const { schema::key("parameters.runtime") }.name();
+    let key = tab.key(runtime);
     let allowed = quoted_list(Parameter::NAMES);
-    let Some(v) = tab.get("runtime") else {
+    let Some(v) = tab.get(runtime) else {
         return Some(Vec::new());
     };
     let span = v.span();
@@ -2011,11 +1924,7 @@ fn validate_parameters(
             }
             Ok(p) => out.push(p),
             Err(_) => {
-                let what = if s.starts_with("hub.steady_rate")
-                    || s.starts_with("hub.ramp_time")
-                    || s.starts_with("hub.torque.")
-                    || s.starts_with("initial.")
-                {
+                let what = if schema::kind_of(s) == Some(schema::Kind::Input) {
                     " (it is an input of the equations, always settable with --set: do not list it)"
                 } else {
                     ""
