@@ -62,7 +62,7 @@ fn seed_plate_first_mode_and_southwell_coefficient() {
         let dg = -beta.sin() * beta.cosh() + beta.cos() * beta.sinh();
         beta -= g / dg;
     }
-    let d = p.youngs_modulus * p.thickness.powi(3) / (12.0 * (1.0 - p.poisson_ratio.powi(2)));
+    let d = kanegen_core::plate::rigidity(p.youngs_modulus, p.thickness, p.poisson_ratio);
     let closed = (beta.powi(4) * d / (p.areal_density * p.length.powi(4))).sqrt() / (2.0 * PI);
     eprintln!(
         "f1 = {f0:.12} Hz, closed form {closed:.12} Hz: measured {:.1e}; asserted ≤ 1e-12",

@@ -36,7 +36,7 @@ fn one_mode_estimate(name: &str, first_order: bool, t_end: f64) -> (f64, Option<
         let dg = -beta.sin() * beta.cosh() + beta.cos() * beta.sinh();
         beta -= g / dg;
     }
-    let d = p.youngs_modulus * p.thickness.powi(3) / (12.0 * (1.0 - p.poisson_ratio.powi(2)));
+    let d = kanegen_core::plate::rigidity(p.youngs_modulus, p.thickness, p.poisson_ratio);
     let w0sq = beta.powi(4) * d / (p.areal_density * p.length.powi(4));
     let c = if first_order { SOUTHWELL_1 - 1.0 } else { -1.0 };
     let load = p.length * 2.0 / (beta * beta);

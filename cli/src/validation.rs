@@ -135,7 +135,7 @@ pub const TABLE1_PLATE: Plate = Plate {
 
 /// D = E h³ / (12 (1 − ν²)).
 pub fn flexural_rigidity(plate: &Plate) -> f64 {
-    plate.youngs_modulus * plate.thickness.powi(3) / (12.0 * (1.0 - plate.poisson_ratio.powi(2)))
+    kanegen_core::plate::rigidity(plate.youngs_modulus, plate.thickness, plate.poisson_ratio)
 }
 
 /// √(ρ a⁴ / D): multiplies a rate (rad/s) into the non-dimensional λ or γ. For a plate with

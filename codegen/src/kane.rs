@@ -671,9 +671,9 @@ impl<'a> Deriver<'a> {
     fn strain_energy(&mut self) -> Poly {
         let p = &self.spec.plate;
         let (e, nu, h) = (p.youngs_modulus, p.poisson_ratio, p.thickness);
-        let beta1 = e * h / (1.0 - nu * nu);
-        let beta2 = e / (2.0 * (1.0 + nu)) * h;
-        let beta3 = e * h.powi(3) / (12.0 * (1.0 - nu * nu));
+        let beta1 = kanegen_core::plate::membrane(e, h, nu);
+        let beta2 = kanegen_core::plate::shear(e, h, nu);
+        let beta3 = kanegen_core::plate::rigidity(e, h, nu);
         if self.coef.contains_key(&Coef::Beta1) {
             return self.strain_energy_symbolic();
         }

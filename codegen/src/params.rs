@@ -8,7 +8,7 @@
 //! when any key it is formed from is listed, a number otherwise; the generated code
 //! computes the symbolic ones once from the parameter values ([`Coef::tokens`]).
 
-use kanegen_core::Parameter;
+use kanegen_core::{Parameter, plate};
 use proc_macro2::TokenStream;
 use quote::quote;
 
@@ -130,12 +130,12 @@ impl Coef {
             Coef::Rho => value(Parameter::ArealDensity),
             Coef::J => value(Parameter::HubInertia),
             Coef::R0 => value(Parameter::HubRadius),
-            Coef::Beta1 => e * h / (1.0 - nu * nu),
-            Coef::Beta1Nu => 2.0 * nu * (e * h / (1.0 - nu * nu)),
-            Coef::Beta2 => e / (2.0 * (1.0 + nu)) * h,
-            Coef::Beta3 => e * h.powi(3) / (12.0 * (1.0 - nu * nu)),
-            Coef::Beta3Nu => 2.0 * nu * (e * h.powi(3) / (12.0 * (1.0 - nu * nu))),
-            Coef::Beta3Twist => 2.0 * (1.0 - nu) * (e * h.powi(3) / (12.0 * (1.0 - nu * nu))),
+            Coef::Beta1 => plate::membrane(e, h, nu),
+            Coef::Beta1Nu => 2.0 * nu * plate::membrane(e, h, nu),
+            Coef::Beta2 => plate::shear(e, h, nu),
+            Coef::Beta3 => plate::rigidity(e, h, nu),
+            Coef::Beta3Nu => 2.0 * nu * plate::rigidity(e, h, nu),
+            Coef::Beta3Twist => 2.0 * (1.0 - nu) * plate::rigidity(e, h, nu),
             Coef::Alpha => value(Parameter::MassProportional),
             Coef::BetaDamping => value(Parameter::StiffnessProportional),
         }
@@ -147,7 +147,10 @@ impl Coef {
     }
 
     /// The Rust expression of [`Coef::value_with`], reading each key from `key(p)`
-    /// (called only for the keys the coefficient is formed from).
+    /// (called only for the keys the coefficient is formed from). The stiffness
+    /// coefficients spell `kanegen_core::plate`'s operations in the same order, so that a
+    /// model's `with_parameters` at the file's values is bit for bit the folded model (the
+    /// generated code names only the runtime's API, and the snapshots pin this text).
     pub fn tokens(self, mut key: impl FnMut(Parameter) -> TokenStream) -> TokenStream {
         match self {
             Coef::A

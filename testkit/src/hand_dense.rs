@@ -285,9 +285,9 @@ fn setup(spec: &ModelSpec) -> (Vec<Shape>, Vec<Shape>, Vec<Shape>, Plate, Consts
     let consts = Consts {
         rho: p.areal_density,
         r0: spec.hub.radius,
-        beta1: e * h / (1.0 - nu * nu),
-        beta2: e / (2.0 * (1.0 + nu)) * h,
-        beta3: e * h.powi(3) / (12.0 * (1.0 - nu * nu)),
+        beta1: kanegen_core::plate::membrane(e, h, nu),
+        beta2: kanegen_core::plate::shear(e, h, nu),
+        beta3: kanegen_core::plate::rigidity(e, h, nu),
         nu,
     };
     (s1, s2, s3, plate, consts)
