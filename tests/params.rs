@@ -295,6 +295,83 @@ fn set_initial_state_and_refusals() {
 
 /// Sweep rows (run in parallel) equal single `--set` runs exactly, and the CSV has the
 /// documented columns.
+/// `--set` accepts exactly the schema's inputs in every model, its run-time parameters
+/// only where listed, and refuses every other key by its kind.
+#[test]
+fn set_accepts_exactly_the_schema_inputs() {
+    use kanegen_core::schema::{KEYS, Kind, When};
+    let reg = registry();
+    for k in KEYS {
+        let model = match k.when {
+            When::Motion("free") => "slew_bang_bang",
+            When::Law(law) => &format!("slew_{law}"),
+            _ => "seed_spinup_omega10",
+        };
+        let base = Loaded::open(&reg, model).unwrap();
+        let spec = base.spec_with(&[]).unwrap();
+        // A value the key accepts where it applies: 1 for a number, the model's own
+        // vector, the model's own word.
+        let value = match k.path {
+            "initial.stretch_x" | "initial.stretch_x_rate" => {
+                format!("{:?}", spec.initial.stretch_x)
+            }
+            "initial.stretch_y" | "initial.stretch_y_rate" => {
+                format!("{:?}", spec.initial.stretch_y)
+            }
+            "initial.transverse" | "initial.transverse_rate" => {
+                format!("{:?}", spec.initial.transverse)
+            }
+            "hub.torque.law" => "bang_bang".to_owned(),
+            "hub.torque.times" | "hub.torque.values" => "[0.0, 1.0, 2.0]".to_owned(),
+            _ => "1".to_owned(),
+        };
+        let set: Setting = format!("{}={value}", k.path).parse().unwrap();
+        let result = base.with_sets(std::slice::from_ref(&set)).map(|_| ());
+        match k.kind {
+            Kind::Input => {
+                let times = k.path == "hub.torque.times" || k.path == "hub.torque.values";
+                if times {
+                    // The table's times and values must stay paired: the file's rules say
+                    // so, not --set's.
+                    let e = result.unwrap_err();
+                    assert!(e.contains("must have as many entries as times"), "{e}");
+                    assert!(!e.contains("can be set per run"), "{e}");
+                } else {
+                    result.unwrap_or_else(|e| panic!("{}: {e}", k.path));
+                }
+            }
+            Kind::Parameter(_) => {
+                let e = result.unwrap_err();
+                assert!(e.contains("[parameters] runtime"), "{}: {e}", k.path);
+            }
+            Kind::Structural | Kind::Simulation => {
+                let e = result.unwrap_err();
+                assert!(
+                    e.contains("not a key that can be set per run"),
+                    "{}: {e}",
+                    k.path
+                );
+                if k.kind == Kind::Simulation {
+                    let flag = format!("--{}", k.name().replace('_', "-"));
+                    assert!(e.contains(&flag), "{}: {e}", k.path);
+                }
+            }
+        }
+    }
+    // A listed parameter is settable.
+    let p = Loaded::open(&reg, "param_free_fast").unwrap();
+    assert!(p.with_sets(&["hub.inertia=600".parse().unwrap()]).is_ok());
+    // The list of settable keys names every input.
+    let e = Loaded::open(&reg, "seed_spinup_omega10")
+        .unwrap()
+        .with_sets(&["order=\"zero\"".parse().unwrap()])
+        .err()
+        .unwrap();
+    for k in KEYS.iter().filter(|k| k.kind == Kind::Input) {
+        assert!(e.contains(k.path), "{}: {e}", k.path);
+    }
+}
+
 #[test]
 fn sweep_rows_equal_single_runs() {
     let reg = registry();

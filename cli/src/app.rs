@@ -55,7 +55,12 @@ pub enum Command {
         model: String,
         /// Set a run-time input, e.g. `hub.steady_rate=12` or `initial.transverse=[0.01]`
         /// (repeatable; validated like the model file).
-        #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+        #[arg(
+            long = "set",
+            value_name = "KEY=VALUE",
+            allow_hyphen_values = true,
+            long_help = crate::scene::set_help()
+        )]
         set: Vec<crate::scene::Setting>,
         /// Time, s.
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
@@ -75,7 +80,12 @@ pub enum Command {
         model: String,
         /// Set a run-time input, e.g. `hub.steady_rate=12` or `initial.transverse=[0.01]`
         /// (repeatable; validated like the model file).
-        #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+        #[arg(
+            long = "set",
+            value_name = "KEY=VALUE",
+            allow_hyphen_values = true,
+            long_help = crate::scene::set_help()
+        )]
         set: Vec<crate::scene::Setting>,
         /// End time, s.
         #[arg(long)]
@@ -141,7 +151,12 @@ pub enum Command {
         model: String,
         /// Set a run-time input, e.g. `hub.steady_rate=12` or `initial.transverse=[0.01]`
         /// (repeatable; validated like the model file).
-        #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+        #[arg(
+            long = "set",
+            value_name = "KEY=VALUE",
+            allow_hyphen_values = true,
+            long_help = crate::scene::set_help()
+        )]
         set: Vec<crate::scene::Setting>,
         /// Spin rate Ω, rad/s (default: the model's steady rate, or ω(0) of a free hub).
         #[arg(long, allow_negative_numbers = true)]
@@ -158,7 +173,12 @@ pub enum Command {
         model: String,
         /// Set a run-time input, e.g. `hub.steady_rate=12` or `initial.transverse=[0.01]`
         /// (repeatable; validated like the model file).
-        #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+        #[arg(
+            long = "set",
+            value_name = "KEY=VALUE",
+            allow_hyphen_values = true,
+            long_help = crate::scene::set_help()
+        )]
         set: Vec<crate::scene::Setting>,
         /// Spin range FROM:TO:STEP, rad/s.
         #[arg(long, allow_hyphen_values = true)]
@@ -195,7 +215,12 @@ pub enum Command {
         model: String,
         /// Set a run-time input, e.g. `hub.steady_rate=12` or `initial.transverse=[0.01]`
         /// (repeatable; validated like the model file).
-        #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+        #[arg(
+            long = "set",
+            value_name = "KEY=VALUE",
+            allow_hyphen_values = true,
+            long_help = crate::scene::set_help()
+        )]
         set: Vec<crate::scene::Setting>,
         /// Comma-separated integrators (default: all).
         #[arg(long, value_delimiter = ',')]

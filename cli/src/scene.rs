@@ -7,51 +7,21 @@
 //!   ([`crate::interpreted::Interpreted`]), with one line on stderr saying so.
 //! - [`Loaded::with_sets`]: `--set` values are validated by re-validating the model file
 //!   with the values applied (the build's own rules, `kanegen_codegen::model`), and
-//!   reach the equations through [`kanegen_runtime::inputs::Configured`]. Only keys that
-//!   are inputs of the equations ([`INPUT_KEYS`], [`INPUT_PREFIXES`]) can be set; keys
-//!   folded into the generated code ([`FOLDED_KEYS`], [`FOLDED_PREFIXES`]) are refused.
+//!   reach the equations through [`kanegen_runtime::inputs::Configured`]. Which keys can
+//!   be set is the key schema's ([`kanegen_core::schema`], [`key_kind`]): its inputs
+//!   always, its run-time parameters when the model lists them under
+//!   `[parameters] runtime`; the other parameters are folded into the generated code and
+//!   refused.
 
 use std::path::Path;
 
 use kanegen_codegen::model::{ModelError, ModelSpec};
+use kanegen_core::schema::{self, Kind};
 use kanegen_runtime::inputs::Configured;
 use kanegen_runtime::{Model, ModelInfo, Parameter};
 
 use crate::interpreted::Interpreted;
 use crate::registry::Registry;
-
-/// Keys always settable per run (docs/physics.md, run-time inputs): the spin law and the initial state.
-pub const INPUT_KEYS: &[&str] = &[
-    "hub.steady_rate",
-    "hub.ramp_time",
-    "initial.omega",
-    "initial.theta",
-    "initial.stretch_x",
-    "initial.stretch_x_rate",
-    "initial.stretch_y",
-    "initial.stretch_y_rate",
-    "initial.transverse",
-    "initial.transverse_rate",
-];
-
-/// Prefixes of further input keys: every key of the hub torque law (`[hub.torque]`,
-/// docs/physics.md §10), validated like the file's by re-validating the model text.
-pub const INPUT_PREFIXES: &[&str] = &["hub.torque."];
-
-/// Keys that enter the derived equations and are folded into the generated code.
-pub const FOLDED_KEYS: &[&str] = &[
-    "hub.inertia",
-    "hub.radius",
-    "plate.length",
-    "plate.width",
-    "plate.thickness",
-    "plate.youngs_modulus",
-    "plate.poisson_ratio",
-    "plate.areal_density",
-];
-
-/// Prefixes of folded keys.
-pub const FOLDED_PREFIXES: &[&str] = &["plate.", "damping."];
 
 /// True when a model argument names a file rather than a compiled model: it ends in
 /// `.toml` or contains a path separator.
@@ -96,15 +66,43 @@ pub enum KeyKind {
     Unknown,
 }
 
-/// The kind of a dotted key.
+/// The kind of a dotted key, from the schema ([`schema::kind_of`]): an input, a run-time
+/// parameter (folded unless the model lists it), or not settable. An unknown key of a
+/// table of inputs (`hub.torque.*`, `initial.*`) or of parameters (`plate.*`,
+/// `damping.*`) takes that table's kind, so that the re-validation names the typo.
 pub fn key_kind(key: &str) -> KeyKind {
-    if INPUT_KEYS.contains(&key) || INPUT_PREFIXES.iter().any(|p| key.starts_with(p)) {
-        KeyKind::Input
-    } else if FOLDED_KEYS.contains(&key) || FOLDED_PREFIXES.iter().any(|p| key.starts_with(p)) {
-        KeyKind::Folded
-    } else {
-        KeyKind::Unknown
+    match schema::kind_of(key) {
+        Some(Kind::Input) => KeyKind::Input,
+        Some(Kind::Parameter(_)) => KeyKind::Folded,
+        Some(Kind::Structural | Kind::Simulation) | None => KeyKind::Unknown,
     }
+}
+
+/// The keys `--set` accepts in every model (the schema's inputs), in the schema's order.
+pub fn input_keys() -> Vec<&'static str> {
+    schema::input_keys().map(|k| k.path).collect()
+}
+
+/// The long help of `--set`: the keys it accepts, from the schema.
+pub fn set_help() -> String {
+    let inputs: Vec<String> = schema::input_keys()
+        .map(|k| {
+            if k.unit.is_empty() {
+                k.path.to_owned()
+            } else {
+                format!("{} ({})", k.path, k.unit)
+            }
+        })
+        .collect();
+    format!(
+        "Set a run-time input, e.g. `hub.steady_rate=12` or `initial.transverse=[0.01]` \
+         (repeatable; validated like the model file; VALUE is a TOML value).\n\n\
+         Inputs, settable in every model: {}.\n\n\
+         Run-time parameters, settable when the model lists them under `[parameters] \
+         runtime` (else folded into the generated code): {}.",
+        inputs.join(", "),
+        Parameter::NAMES.join(", ")
+    )
 }
 
 /// The model a command runs on, before `--set`.
@@ -206,11 +204,19 @@ impl<'a> Loaded<'a> {
                 }
                 KeyKind::Unknown => {
                     let mut keys: Vec<String> =
-                        INPUT_KEYS.iter().map(|k| (*k).to_owned()).collect();
-                    keys.push("hub.torque.*".to_owned());
+                        input_keys().into_iter().map(str::to_owned).collect();
                     keys.extend(listed.iter().map(|k| format!("{k} (run-time parameter)")));
+                    // A `[simulation]` default has a flag of its own.
+                    let hint = match schema::find(&s.key) {
+                        Some(k) if k.kind == Kind::Simulation => format!(
+                            " (a default of `kanegen simulate`: its flag --{} sets it per run)",
+                            k.name().replace('_', "-")
+                        ),
+                        _ => String::new(),
+                    };
                     return Err(format!(
-                        "--set {}: not a key that can be set per run; the settable keys are: {}",
+                        "--set {}: not a key that can be set per run{hint}; the settable keys \
+                         are: {}",
                         s.key,
                         keys.join(", ")
                     ));

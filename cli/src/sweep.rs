@@ -43,7 +43,12 @@ pub struct SweepArgs {
     )]
     pub vary: Vec<String>,
     /// Set a run-time input for every point (repeatable).
-    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
+    #[arg(
+        long = "set",
+        value_name = "KEY=VALUE",
+        allow_hyphen_values = true,
+        long_help = crate::scene::set_help()
+    )]
     pub set: Vec<Setting>,
     /// Worker threads (default: all cores).
     #[arg(long)]
