@@ -287,7 +287,14 @@ fn every_method_stops_exactly_on_the_breakpoints() {
 #[test]
 fn pd_slew_settles_on_the_target_angle() {
     let w = WithTorque::from_model_file(model("slew_pd")).unwrap();
-    let rows = run(&w, Method::Radau5, &Settings::default(), 20.0);
+    // The tolerances this test was written at (Settings::default's before it took the
+    // model file's 1e-8 / 1e-10): the settling is physics, the loose run shows it.
+    let settings = Settings {
+        rtol: 1e-6,
+        atol: 1e-9,
+        ..Settings::default()
+    };
+    let rows = run(&w, Method::Radau5, &settings, 20.0);
     let (_, q, u) = rows.last().unwrap();
     println!(
         "slew_pd at t = 20 s: θ − target = {:.3e}, ω = {:.3e}",

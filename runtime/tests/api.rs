@@ -10,6 +10,22 @@ use kanegen_runtime::problems::HarmonicOscillator;
 use kanegen_runtime::problems::{fixed, run};
 use kanegen_runtime::{Model, ModelInfo, Motion, Order, Outputs, SimulationDefaults};
 
+/// One set of default step and tolerances: a model file that leaves them out, and
+/// `Settings::default()`, integrate alike.
+#[test]
+fn default_settings_are_the_model_files_defaults() {
+    let d = Settings::default();
+    assert_eq!((d.step, d.rtol, d.atol), (1e-4, 1e-8, 1e-10));
+    let file = SimulationDefaults {
+        t_end: kanegen_core::schema::default_number("simulation.t_end"),
+        integrator: kanegen_runtime::Method::WilsonTheta,
+        step: kanegen_core::schema::default_number("simulation.step"),
+        rtol: kanegen_core::schema::default_number("simulation.rtol"),
+        atol: kanegen_core::schema::default_number("simulation.atol"),
+    };
+    assert_eq!(Settings::from_defaults(&file), d);
+}
+
 #[test]
 fn every_name_constructs_and_unknown_names_list_the_valid_ones() {
     for &method in kanegen_runtime::Method::ALL {

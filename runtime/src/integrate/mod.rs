@@ -79,6 +79,7 @@ pub use wilson::WilsonTheta;
 use crate::lanes::{LANES, Lanes};
 use crate::linalg::{LinalgError, MassSolver};
 use crate::{Method, Model, ModelInfo, SimulationDefaults};
+use kanegen_core::schema;
 
 /// Work counters of an integrator since its last [`Integrator::init`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -131,12 +132,15 @@ pub struct Settings {
     pub min_step_rel: f64,
 }
 
+/// The step and tolerances are those of a model file that leaves them out
+/// (`[simulation] step`, `rtol`, `atol` in [`kanegen_core::schema`]): one set of defaults,
+/// whether a run starts from a model or from `Settings::default()`.
 impl Default for Settings {
     fn default() -> Self {
         Settings {
-            step: 1e-3,
-            rtol: 1e-6,
-            atol: 1e-9,
+            step: const { schema::default_number("simulation.step") },
+            rtol: const { schema::default_number("simulation.rtol") },
+            atol: const { schema::default_number("simulation.atol") },
             theta: 1.4,
             rho_inf: 0.9,
             hht_alpha: 0.05,
