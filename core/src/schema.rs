@@ -457,19 +457,19 @@ pub const KEYS: &[Key] = &[
     ),
     counts(
         "modes.transverse",
-        "[nx, ny] transverse modes (nx·ny ≤ 100, ≤ 20 at order full)",
+        "[nx, ny] transverse modes (their total: README \"Limits\")",
         MAX_COUNT,
         "",
     ),
     counts(
         "modes.stretch_x",
-        "[nx, ny] stretch modes along x (nx·ny ≤ 40)",
+        "[nx, ny] stretch modes along x (their total: README \"Limits\")",
         2,
         STRETCH_WHY,
     ),
     counts(
         "modes.stretch_y",
-        "[nx, ny] stretch modes along y (nx·ny ≤ 40)",
+        "[nx, ny] stretch modes along y (their total: README \"Limits\")",
         2,
         STRETCH_WHY,
     ),
