@@ -7,28 +7,18 @@ use kanegen_core::schema::{self, Bound, KEYS, Key, Kind, Omitted, Value, When};
 
 const FILE: &str = "models/schema_model.toml";
 
-/// A valid prescribed-spin model with every mode family present.
-const SPIN_UP: &str = r#"order = "first"
-[hub]
-motion = "spin_up"
-steady_rate = 10.0
-ramp_time = 5.0
-[plate]
-length = 1.0
-width = 0.5
-thickness = 0.0025
-youngs_modulus = 7.0e10
-poisson_ratio = 0.3
-areal_density = 7.5
-[modes]
-transverse = [3, 2]
-stretch_x = [2, 1]
-stretch_y = [1, 1]
-"#;
+/// A valid prescribed-spin model with every mode family present: a project's model.
+fn spin_up() -> toml::Table {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../models/seed_spinup_omega10.toml"
+    );
+    std::fs::read_to_string(path).unwrap().parse().unwrap()
+}
 
 /// The model a key applies to: spin-up, free hub, or a free hub with a torque law.
 fn base_for(k: &Key) -> toml::Table {
-    let mut t: toml::Table = SPIN_UP.parse().unwrap();
+    let mut t = spin_up();
     let free = match k.when {
         When::Always | When::Motion("spin_up") => false,
         When::Motion(_) | When::Law(_) => true,
@@ -304,6 +294,6 @@ fn every_schema_default_is_what_an_omitted_key_yields() {
         }
     }
     // The parameters' defaults through their own accessor too.
-    let spec = parse_model(FILE, SPIN_UP).unwrap();
+    let spec = parse_model(FILE, &toml::to_string(&spin_up()).unwrap()).unwrap();
     assert_eq!(spec.parameter_value(Parameter::MassProportional), 0.0);
 }

@@ -252,6 +252,25 @@ const fn parameter(
     number(path, doc, unit, rule, omitted, Kind::Parameter(p))
 }
 
+/// An `[initial]` vector: modal coordinates or rates, zeros when omitted.
+const fn modal(path: &'static str, doc: &'static str, unit: &'static str) -> Key {
+    numbers(path, doc, unit, MODAL, Omitted::Zeros, When::Always)
+}
+
+/// A required number of one torque law.
+const fn law_number(
+    path: &'static str,
+    doc: &'static str,
+    unit: &'static str,
+    rule: Rule,
+    law: When,
+) -> Key {
+    only(
+        number(path, doc, unit, rule, Omitted::Required, Kind::Input),
+        law,
+    )
+}
+
 const SPIN_UP: When = When::Motion("spin_up");
 const FREE: When = When::Motion("free");
 const BANG_BANG: When = When::Law("bang_bang");
@@ -336,26 +355,18 @@ pub const KEYS: &[Key] = &[
         ),
         FREE,
     ),
-    only(
-        number(
-            "hub.torque.magnitude",
-            "τ0 of a bang-bang law",
-            "N m",
-            FINITE,
-            Omitted::Required,
-            Kind::Input,
-        ),
+    law_number(
+        "hub.torque.magnitude",
+        "τ0 of a bang-bang law",
+        "N m",
+        FINITE,
         BANG_BANG,
     ),
-    only(
-        number(
-            "hub.torque.switch_time",
-            "s, when a bang-bang law reverses",
-            "s",
-            Rule::bound(Bound::Positive),
-            Omitted::Required,
-            Kind::Input,
-        ),
+    law_number(
+        "hub.torque.switch_time",
+        "s, when a bang-bang law reverses",
+        "s",
+        Rule::bound(Bound::Positive),
         BANG_BANG,
     ),
     numbers(
@@ -374,37 +385,25 @@ pub const KEYS: &[Key] = &[
         Omitted::Required,
         TABLE,
     ),
-    only(
-        number(
-            "hub.torque.target_angle",
-            "the angle a pd law holds",
-            "rad",
-            FINITE,
-            Omitted::Required,
-            Kind::Input,
-        ),
+    law_number(
+        "hub.torque.target_angle",
+        "the angle a pd law holds",
+        "rad",
+        FINITE,
         PD,
     ),
-    only(
-        number(
-            "hub.torque.stiffness",
-            "the stiffness of a pd law",
-            "N m/rad",
-            Rule::bound(Bound::NonNegative),
-            Omitted::Required,
-            Kind::Input,
-        ),
+    law_number(
+        "hub.torque.stiffness",
+        "the stiffness of a pd law",
+        "N m/rad",
+        Rule::bound(Bound::NonNegative),
         PD,
     ),
-    only(
-        number(
-            "hub.torque.damping",
-            "the damping of a pd law",
-            "N m s/rad",
-            Rule::bound(Bound::NonNegative),
-            Omitted::Required,
-            Kind::Input,
-        ),
+    law_number(
+        "hub.torque.damping",
+        "the damping of a pd law",
+        "N m s/rad",
+        Rule::bound(Bound::NonNegative),
         PD,
     ),
     parameter(
@@ -504,54 +503,24 @@ pub const KEYS: &[Key] = &[
         ),
         FREE,
     ),
-    numbers(
+    modal(
         "initial.stretch_x",
         "initial modal coordinates, one per stretch_x mode",
         "m",
-        MODAL,
-        Omitted::Zeros,
-        When::Always,
     ),
-    numbers(
-        "initial.stretch_x_rate",
-        "their initial rates",
-        "m/s",
-        MODAL,
-        Omitted::Zeros,
-        When::Always,
-    ),
-    numbers(
+    modal("initial.stretch_x_rate", "their initial rates", "m/s"),
+    modal(
         "initial.stretch_y",
         "initial modal coordinates, one per stretch_y mode",
         "m",
-        MODAL,
-        Omitted::Zeros,
-        When::Always,
     ),
-    numbers(
-        "initial.stretch_y_rate",
-        "their initial rates",
-        "m/s",
-        MODAL,
-        Omitted::Zeros,
-        When::Always,
-    ),
-    numbers(
+    modal("initial.stretch_y_rate", "their initial rates", "m/s"),
+    modal(
         "initial.transverse",
         "initial modal coordinates, one per transverse mode",
         "m",
-        MODAL,
-        Omitted::Zeros,
-        When::Always,
     ),
-    numbers(
-        "initial.transverse_rate",
-        "their initial rates",
-        "m/s",
-        MODAL,
-        Omitted::Zeros,
-        When::Always,
-    ),
+    modal("initial.transverse_rate", "their initial rates", "m/s"),
     number(
         "simulation.t_end",
         "end time of `kanegen simulate`",
