@@ -97,7 +97,7 @@ pub fn set_help() -> String {
     format!(
         "Set a run-time input, e.g. `hub.steady_rate=12` or `initial.transverse=[0.01]` \
          (repeatable; validated like the model file; VALUE is a TOML value).\n\n\
-         Inputs, settable in every model: {}.\n\n\
+         Inputs, settable per run in the models they apply to: {}.\n\n\
          Run-time parameters, settable when the model lists them under `[parameters] \
          runtime` (else folded into the generated code): {}.",
         inputs.join(", "),
