@@ -63,7 +63,7 @@ pub fn float(v: f64) -> TokenStream {
     }
 }
 
-fn expr_tokens(e: &PExpr, names: &[syn::Ident]) -> TokenStream {
+fn expr_tokens(e: &PExpr, names: &[TokenStream]) -> TokenStream {
     match e {
         PExpr::Input(s) => {
             let n = &names[*s as usize];
@@ -127,7 +127,7 @@ fn expr_tokens(e: &PExpr, names: &[syn::Ident]) -> TokenStream {
 }
 
 /// Tokens safe as an operand of `*` and `/` (parenthesised sums).
-fn atom(e: &PExpr, names: &[syn::Ident]) -> TokenStream {
+fn atom(e: &PExpr, names: &[TokenStream]) -> TokenStream {
     let t = expr_tokens(e, names);
     match e {
         PExpr::Add(ts) if ts.len() > 1 => quote!((#t)),
@@ -139,7 +139,7 @@ fn atom(e: &PExpr, names: &[syn::Ident]) -> TokenStream {
 }
 
 /// Tokens safe as a term of a sum (products need no parentheses).
-fn term(e: &PExpr, names: &[syn::Ident]) -> TokenStream {
+fn term(e: &PExpr, names: &[TokenStream]) -> TokenStream {
     let t = expr_tokens(e, names);
     match e {
         PExpr::Add(ts) if ts.len() > 1 => quote!((#t)),
@@ -171,7 +171,7 @@ enum Spin {
 }
 
 /// Load statements for the inputs a program reads.
-fn prologue(eom: &EquationsOfMotion, used: &[Sym], names: &[syn::Ident], from: Spin) -> Prologue {
+fn prologue(eom: &EquationsOfMotion, used: &[Sym], names: &[TokenStream], from: Spin) -> Prologue {
     let mut body = TokenStream::new();
     let mut spin = false;
     for &s in used {
@@ -190,18 +190,8 @@ fn prologue(eom: &EquationsOfMotion, used: &[Sym], names: &[syn::Ident], from: S
                 body.extend(quote!(let #n = v[#i];));
             }
             SymbolKind::HubRate | SymbolKind::HubAcceleration => spin = true,
-            SymbolKind::Parameter(_) => {
-                let k = index(coefficient_index(eom, s));
-                body.extend(quote!(let #n = self.coef[#k];));
-            }
-            SymbolKind::Compound(j) => {
-                let j = index(*j);
-                body.extend(quote!(let #n = self.k[#j];));
-            }
-            SymbolKind::Gain(j) => {
-                let j = index(*j);
-                body.extend(quote!(let #n = self.g[#j];));
-            }
+            // Read where they are used (`K[j]`, `self.k[j]`, …: see `symbol_reads`).
+            SymbolKind::Parameter(_) | SymbolKind::Compound(_) | SymbolKind::Gain(_) => {}
             SymbolKind::Acceleration(_) | SymbolKind::Spatial(_) => {
                 unreachable!("generated methods never read accelerations or spatial symbols")
             }
@@ -248,6 +238,39 @@ fn hub_arg(pro: &Prologue) -> syn::Ident {
     }
 }
 
+/// How generated code reads each symbol of the graph: a state symbol by its name (a local
+/// the prologue binds); a coefficient, compound or gain where it is used — `COEF[i]`,
+/// `K[j]`, `G[j]` (the model file's values, consts), `self.coef[i]`, `self.k[j]`,
+/// `self.g[j]` with run-time parameters (`instance`), `super::K[j]` … in a submodule
+/// (`nested`).
+fn symbol_reads(eom: &EquationsOfMotion, instance: bool, nested: bool) -> Vec<TokenStream> {
+    let table = |konst: &str, field: &str, i: usize| -> TokenStream {
+        let i = index(i);
+        if instance {
+            let f = ident(field);
+            quote!(self.#f[#i])
+        } else {
+            let c = format_ident!("{}", konst);
+            if nested {
+                quote!(super::#c[#i])
+            } else {
+                quote!(#c[#i])
+            }
+        }
+    };
+    (0..eom.graph.symbol_count())
+        .map(|s| match &eom.symbols[s] {
+            SymbolKind::Parameter(_) => table("COEF", "coef", coefficient_index(eom, s as Sym)),
+            SymbolKind::Compound(j) => table("K", "k", *j),
+            SymbolKind::Gain(j) => table("G", "g", *j),
+            _ => {
+                let n = ident(eom.graph.symbol_name(s as Sym));
+                quote!(#n)
+            }
+        })
+        .collect()
+}
+
 /// The position of a run-time coefficient's symbol in the model's `coef` array.
 fn coefficient_index(eom: &EquationsOfMotion, s: Sym) -> usize {
     eom.coefficients
@@ -256,7 +279,7 @@ fn coefficient_index(eom: &EquationsOfMotion, s: Sym) -> usize {
         .unwrap_or_else(|| unreachable!("symbol {s} is not a run-time coefficient"))
 }
 
-fn program_body(p: &Program, names: &[syn::Ident], out: &syn::Ident) -> TokenStream {
+fn program_body(p: &Program, names: &[TokenStream], out: &syn::Ident) -> TokenStream {
     program_body_split(p, names, &[(out.clone(), p.slots)])
 }
 
@@ -264,42 +287,95 @@ fn program_body(p: &Program, names: &[syn::Ident], out: &syn::Ident) -> TokenStr
 /// `segments[k] = (array, length)`.
 fn program_body_split(
     p: &Program,
-    names: &[syn::Ident],
+    names: &[TokenStream],
     segments: &[(syn::Ident, usize)],
 ) -> TokenStream {
-    program_body_typed(p, names, segments, false)
+    program_body_typed(p, names, segments, None)
 }
 
-/// True when `e` reads no input and no temporary (a number, however written).
-fn is_constant(e: &PExpr) -> bool {
+/// True when `e` reads no state input and no temporary (a number, however written: the
+/// inputs `constant[s]` are numbers too — coefficients, compounds, gains).
+fn is_constant(e: &PExpr, constant: &[bool]) -> bool {
+    let c = |x: &PExpr| is_constant(x, constant);
     match e {
         PExpr::Const(_) => true,
-        PExpr::Input(_) | PExpr::Temp(_) => false,
-        PExpr::Neg(x) | PExpr::Pow(x, _) | PExpr::Sin(x) | PExpr::Cos(x) => is_constant(x),
-        PExpr::Add(ts) => ts.iter().all(|(_, t)| is_constant(t)),
-        PExpr::Mul(fs) => fs.iter().all(is_constant),
-        PExpr::Div(a, b) => is_constant(a) && is_constant(b),
+        PExpr::Input(s) => constant.get(*s as usize).copied().unwrap_or(false),
+        PExpr::Temp(_) => false,
+        PExpr::Neg(x) | PExpr::Pow(x, _) | PExpr::Sin(x) | PExpr::Cos(x) => c(x),
+        PExpr::Add(ts) => ts.iter().all(|(_, t)| c(t)),
+        PExpr::Mul(fs) => fs.iter().all(c),
+        PExpr::Div(a, b) => c(a) && c(b),
     }
 }
 
-/// [`program_body_split`] over `f64` (`lanes` false) or `kanegen_runtime::Lanes` values
-/// (`lanes` true): the same text but for numbers standing alone, which become
-/// `Lanes::splat(…)` (an operation with a number and a `Lanes` value is a `Lanes` value).
+/// `p` with every integer power above 3 written as a product (what `const fn`s can
+/// evaluate: `powi` is not one), x·x·…·x in order as `kanegen_core::coef::power` does.
+fn const_program(mut p: Program) -> Program {
+    fn rewrite(e: &mut PExpr) {
+        match e {
+            PExpr::Pow(x, n) if *n > 3 => {
+                rewrite(x);
+                *e = PExpr::Mul(vec![(**x).clone(); *n as usize]);
+            }
+            PExpr::Neg(x) | PExpr::Pow(x, _) | PExpr::Sin(x) | PExpr::Cos(x) => rewrite(x),
+            PExpr::Add(ts) => ts.iter_mut().for_each(|(_, t)| rewrite(t)),
+            PExpr::Mul(fs) => fs.iter_mut().for_each(rewrite),
+            PExpr::Div(a, b) => {
+                rewrite(a);
+                rewrite(b);
+            }
+            PExpr::Input(_) | PExpr::Const(_) | PExpr::Temp(_) => {}
+        }
+    }
+    p.temps.iter_mut().for_each(rewrite);
+    p.outputs.iter_mut().for_each(|(_, e)| rewrite(e));
+    p
+}
+
+/// The body of a program in a `const fn`: its temporaries, then `array[i] = …;` for the
+/// slots it writes, over arrays declared zeroed by the caller (`segments[k] = (array,
+/// length)`, slots laid out over them in order).
+fn const_body(p: &Program, names: &[TokenStream], segments: &[(syn::Ident, usize)]) -> TokenStream {
+    let mut body = TokenStream::new();
+    for (i, e) in p.temps.iter().enumerate() {
+        let n = format_ident!("e{}", i);
+        let t = expr_tokens(e, names);
+        body.extend(quote!(let #n = #t;));
+    }
+    let mut start = 0;
+    for (arr, len) in segments {
+        let end = start + len;
+        for (slot, e) in p.outputs.iter().filter(|(s, _)| (start..end).contains(s)) {
+            let t = expr_tokens(e, names);
+            let i = index(slot - start);
+            body.extend(quote!(#arr[#i] = #t;));
+        }
+        start = end;
+    }
+    body
+}
+
+/// [`program_body_split`] over `f64` (`lanes` `None`) or `kanegen_runtime::Lanes` values
+/// (`lanes` the symbols that are numbers, [`is_constant`]): the same text but for numbers
+/// standing alone, which become `Lanes::splat(…)` (an operation with a number and a `Lanes`
+/// value is a `Lanes` value).
 fn program_body_typed(
     p: &Program,
-    names: &[syn::Ident],
+    names: &[TokenStream],
     segments: &[(syn::Ident, usize)],
-    lanes: bool,
+    lanes: Option<&[bool]>,
 ) -> TokenStream {
     let value = |e: &PExpr| -> TokenStream {
         let t = expr_tokens(e, names);
-        if lanes && is_constant(e) {
+        if let Some(constant) = lanes
+            && is_constant(e, constant)
+        {
             quote!(kanegen_runtime::Lanes::splat(#t))
         } else {
             t
         }
     };
-    let zero = if lanes {
+    let zero = if lanes.is_some() {
         quote!(kanegen_runtime::Lanes::ZERO)
     } else {
         quote!(0.0)
@@ -333,7 +409,7 @@ fn program_body_typed(
 
 /// `evaluate_all`: M, f, ∂f/∂q and ∂f/∂u in one program, so their common
 /// subexpressions are computed once (what an implicit step needs at each iterate).
-fn evaluate_all_method(eom: &EquationsOfMotion, names: &[syn::Ident], p: &Program) -> TokenStream {
+fn evaluate_all_method(eom: &EquationsOfMotion, names: &[TokenStream], p: &Program) -> TokenStream {
     let inputs = p.inputs();
     let pro = prologue(eom, &inputs, names, Spin::Hub);
     let n = eom.dof;
@@ -455,7 +531,7 @@ impl Programs {
 /// A method `fn name(&self, hub, q, [u | v], out)` computing `p` into `out`.
 fn method(
     eom: &EquationsOfMotion,
-    names: &[syn::Ident],
+    names: &[TokenStream],
     fn_name: &str,
     second: Option<&str>,
     p: &Program,
@@ -518,7 +594,7 @@ fn method(
 /// from `u_dot`, and whether it reads any (the required torque's programs).
 fn acceleration_loads(
     eom: &EquationsOfMotion,
-    names: &[syn::Ident],
+    names: &[TokenStream],
     p: &Program,
 ) -> (Vec<Sym>, TokenStream, bool) {
     let (acc, rest): (Vec<Sym>, Vec<Sym>) = p
@@ -541,7 +617,7 @@ fn acceleration_loads(
 /// method's results in every lane (see `kanegen_runtime::lanes`).
 fn lane_function(
     eom: &EquationsOfMotion,
-    names: &[syn::Ident],
+    names: &[TokenStream],
     name: &str,
     p: &Program,
 ) -> (TokenStream, bool) {
@@ -567,7 +643,17 @@ fn lane_function(
     } else {
         quote!(_spin)
     };
-    let body = program_body_typed(p, names, &[(ident("out"), p.slots)], true);
+    let constant: Vec<bool> = eom
+        .symbols
+        .iter()
+        .map(|k| {
+            matches!(
+                k,
+                SymbolKind::Parameter(_) | SymbolKind::Compound(_) | SymbolKind::Gain(_)
+            )
+        })
+        .collect();
+    let body = program_body_typed(p, names, &[(ident("out"), p.slots)], Some(&constant));
     let pro_body = pro.body;
     let fname = ident(name);
     let tokens = quote! {
@@ -592,7 +678,7 @@ fn lane_function(
 
 /// `Model::outputs`: the outputs program (tip, energy, momentum), with ω read for the
 /// `Outputs` value and θ from q\[0\] (free hub) or the hub state.
-fn outputs_method(eom: &EquationsOfMotion, names: &[syn::Ident], p: &Program) -> TokenStream {
+fn outputs_method(eom: &EquationsOfMotion, names: &[TokenStream], p: &Program) -> TokenStream {
     let mut all = p.inputs();
     all.push(eom.omega);
     all.sort_unstable();
@@ -611,7 +697,7 @@ fn outputs_method(eom: &EquationsOfMotion, names: &[syn::Ident], p: &Program) ->
     let body = program_body(p, names, &ident("out"));
     let pro_body = pro.body;
     // The hub-rate symbol is named `omega` for both hub kinds (field shorthand below).
-    debug_assert_eq!(names[eom.omega as usize], "omega");
+    debug_assert_eq!(names[eom.omega as usize].to_string(), "omega");
     let (hub, theta) = if eom.free_hub {
         (ident("_hub"), quote!(q[0]))
     } else {
@@ -655,8 +741,10 @@ struct ModelEmitter<'a> {
     spin: &'a SpinMatrices,
     source_path: &'a str,
     source_text: &'a str,
-    /// The identifier of every symbol of the graph.
-    names: Vec<syn::Ident>,
+    /// How the code reads every symbol of the graph ([`symbol_reads`]).
+    names: Vec<TokenStream>,
+    /// The same in the lane functions (a submodule).
+    lane_names: Vec<TokenStream>,
     progs: Programs,
     /// Forcing, acceleration and Jacobians are emitted as linear tables.
     table_driven: bool,
@@ -686,9 +774,7 @@ impl<'a> ModelEmitter<'a> {
         source_path: &'a str,
         source_text: &'a str,
     ) -> Self {
-        let names: Vec<syn::Ident> = (0..eom.graph.symbol_count())
-            .map(|s| ident(eom.graph.symbol_name(s as Sym)))
-            .collect();
+        let names = symbol_reads(eom, !spec.parameters.is_empty(), false);
         ModelEmitter {
             spec,
             eom,
@@ -696,6 +782,7 @@ impl<'a> ModelEmitter<'a> {
             source_path,
             source_text,
             names,
+            lane_names: symbol_reads(eom, false, true),
             progs: Programs::new(eom),
             table_driven: eom.linear && !eom.free_hub && eom.dof >= TABLE_DRIVEN_MIN_DOF,
         }
@@ -705,7 +792,12 @@ impl<'a> ModelEmitter<'a> {
     /// `syn::File` (a malformed emission is a generator bug and panics with the tokens).
     fn emit(&self) -> String {
         let info = self.info_statics();
-        let spin_statics = self.spin_matrix_statics();
+        // Named coefficients: the spin matrices are `const fn`s of them (`parameter_items`).
+        let spin_statics = if self.eom.coefficients.is_empty() {
+            self.spin_matrix_statics()
+        } else {
+            TokenStream::new()
+        };
         let methods = self.methods();
         let (out_items, table_items) = (methods.out_items.clone(), methods.table_items.clone());
         let model_impl = self.model_impl(methods);
@@ -726,7 +818,31 @@ impl<'a> ModelEmitter<'a> {
                 self.spec.name
             ),
         };
-        self.header() + &prettyplease::unparse(&file)
+        let text = prettyplease::unparse(&file);
+        self.header() + &self.annotate(text)
+    }
+
+    /// Comments for the lines of the tables a reviewer reads — the key and unit of each
+    /// value of `VALUES`, where each compound coefficient is first used — appended to the
+    /// formatted text (prettyplease keeps no comments; the tables' elements are one per
+    /// line, see [`annotate_array`]).
+    fn annotate(&self, text: String) -> String {
+        if self.eom.coefficients.is_empty() {
+            return text;
+        }
+        let keys: Vec<String> = kanegen_core::Parameter::ALL
+            .iter()
+            .map(|p| {
+                let unit = p.unit();
+                if unit.is_empty() {
+                    p.as_str().to_owned()
+                } else {
+                    format!("{} ({unit})", p.as_str())
+                }
+            })
+            .collect();
+        let text = annotate_array(text, "pub const VALUES: [f64; 10] = [", false, &keys);
+        annotate_array(text, "const fn compounds(", true, &self.eom.compound_uses)
     }
 
     /// The `@generated` comment: provenance, structure flags and operation counts, so a
@@ -739,7 +855,7 @@ impl<'a> ModelEmitter<'a> {
             kanegen_core::TransverseFamily::Beam => String::new(),
             f => format!("// transverse family: {f} (docs/physics.md §13)\n"),
         };
-        let runtime = if eom.coefficients.is_empty() {
+        let runtime = if spec.parameters.is_empty() {
             String::new()
         } else {
             let keys: Vec<&str> = spec.parameters.iter().map(|p| p.as_str()).collect();
@@ -756,6 +872,23 @@ impl<'a> ModelEmitter<'a> {
                 keys.join(", "),
                 coefs.join(", ")
             )
+        };
+        let values = match (eom.coefficients.is_empty(), spec.parameters.is_empty()) {
+            (true, _) => String::new(),
+            (false, true) => {
+                let inverse = match eom.runtime_inverse.as_ref().map(|r| r.kind) {
+                    Some(RuntimeInverseKind::Mass) => "; M inverted",
+                    Some(RuntimeInverseKind::DeformationBlock) => {
+                        "; the deformation block of M inverted (bordered solve)"
+                    }
+                    None => "",
+                };
+                format!(
+                    "// values: VALUES; the programs read compounds K computed from them at compile \
+                     time{inverse}\n"
+                )
+            }
+            (false, false) => String::new(),
         };
         let bordered = if eom.bordered {
             "// acceleration: bordered solve, the constant deformation block of M inverted at \
@@ -776,7 +909,7 @@ impl<'a> ModelEmitter<'a> {
         let mut header = format!(
             "// @generated by kanegen-codegen from {} — do not edit\n\
              // model {}: order {}, hub {}, {} degrees of freedom\n\
-             {family}{runtime}// mass constant: {mc}, symmetric: {ms}; linear in the state: {lin}\n\
+             {family}{runtime}{values}// mass constant: {mc}, symmetric: {ms}; linear in the state: {lin}\n\
              {bordered}{lanes}\
              // operation counts after CSE (adds/muls/divs/calls/negs):\n",
             self.source_path,
@@ -787,8 +920,10 @@ impl<'a> ModelEmitter<'a> {
         );
         let symbolic = symbolic_outputs(spec);
         let mut counts = self.progs.counts().to_vec();
-        // Only bordered models list `acceleration`, so other models' files are unchanged.
-        if let (true, Some(ids)) = (eom.bordered, &eom.acceleration) {
+        // Only bordered models list `acceleration`.
+        let bordered_inverse = eom.runtime_inverse.as_ref().map(|r| r.kind)
+            == Some(RuntimeInverseKind::DeformationBlock);
+        if let (true, Some(ids)) = (eom.bordered || bordered_inverse, &eom.acceleration) {
             counts.push(("acceleration", Program::build(&eom.graph, ids).op_count()));
         }
         for (m, c) in counts {
@@ -831,7 +966,7 @@ impl<'a> ModelEmitter<'a> {
         let (torque_static, torque_law) = self.torque_law_items();
         let (source_path, source_text) = (self.source_path, self.source_text);
         // A model with run-time parameters copies INFO into each instance: a constant.
-        let kw = if eom.coefficients.is_empty() {
+        let kw = if spec.parameters.is_empty() {
             quote!(static)
         } else {
             quote!(const)
@@ -1028,7 +1163,7 @@ impl<'a> ModelEmitter<'a> {
         if !required.is_empty() {
             caps.extend(quote!(required_torque: Some(self),));
         }
-        let params = !self.eom.coefficients.is_empty();
+        let params = !self.spec.parameters.is_empty();
         let (head, info, spin) = if params {
             (
                 quote!(),
@@ -1162,7 +1297,7 @@ impl<'a> ModelEmitter<'a> {
         let eom = self.eom;
         let eligible = !eom.free_hub
             && !self.table_driven
-            && eom.coefficients.is_empty()
+            && self.spec.parameters.is_empty()
             && eom.required_torque.is_some()
             && symbolic_outputs(self.spec);
         if !eligible {
@@ -1181,7 +1316,7 @@ impl<'a> ModelEmitter<'a> {
     /// the models [`Self::lane_rows_kind`] names.
     fn lane_rows(&self) -> Option<(TokenStream, TokenStream, TokenStream)> {
         let kind = self.lane_rows_kind()?;
-        let (eom, names, progs) = (self.eom, &self.names, &self.progs);
+        let (eom, names, progs) = (self.eom, &self.lane_names, &self.progs);
         let torque = Program::build(&eom.graph, &[eom.required_torque?]);
         let n = index(eom.dof);
         let mut items = quote! {
@@ -1381,127 +1516,179 @@ impl<'a> ModelEmitter<'a> {
         )
     }
 
-    /// The items of a model with run-time parameters (nothing otherwise): `NP`,
-    /// `PARAMETERS`, `DEFAULTS`, the coefficient function, the spin matrices as functions
-    /// of the coefficients, the `Model` struct, `MODEL` (the file's values, computed at
-    /// generation time) and `Model::with_parameters`.
+    /// The items of a model whose programs read named coefficients (nothing for a model
+    /// whose values are folded into its numbers): the table of the model file's values
+    /// (`VALUES`), the coefficients and compound coefficients as `const fn`s of them, the
+    /// gains of a constant matrix's inverse, the spin matrices, and their values at the
+    /// file's values (`COEF`, `K`, `G`, `SPIN`), which rustc computes at compile time and
+    /// folds into the programs. With run-time parameters also `NP`, `PARAMETERS`,
+    /// `DEFAULTS`, the `Model` struct, `MODEL` (the file's values) and
+    /// `Model::with_parameters`, which evaluates the same functions per parameter set.
     fn parameter_items(&self) -> TokenStream {
         let (spec, eom) = (self.spec, self.eom);
         if eom.coefficients.is_empty() {
             return TokenStream::new();
         }
-        let np = index(spec.parameters.len());
+        let params = !spec.parameters.is_empty();
+        let values: Vec<TokenStream> = crate::params::values(spec)
+            .iter()
+            .map(|&v| float(v))
+            .collect();
         let nc = index(eom.coefficients.len());
+        let nk = index(eom.compounds.len());
+        let coef_exprs = eom.coefficients.iter().map(|(c, _)| {
+            let v = variant(c);
+            quote!(kanegen_runtime::coef::Coef::#v.value(v))
+        });
+        let coef_doc = format!(
+            " The coefficients the compounds and the spin matrices read ({}), from the values.",
+            eom.coefficients
+                .iter()
+                .map(|(c, _)| format!("{} = {}", c.name(), c.symbol()))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        let coef_names: Vec<syn::Ident> = eom
+            .coefficients
+            .iter()
+            .map(|(c, _)| ident(c.name()))
+            .collect();
+        // compounds(c): number × product of coefficients, in the arithmetic of
+        // `kanegen_core::coef::compound` (each power a product of its own).
+        let mut used = vec![false; coef_names.len()];
+        let compound_exprs: Vec<TokenStream> = eom
+            .compounds
+            .iter()
+            .map(|(number, m)| {
+                let mut t = float(*number);
+                for &(s, e) in m {
+                    let i = coefficient_index(eom, s);
+                    used[i] = true;
+                    let name = &coef_names[i];
+                    let factor = if e == 1 {
+                        quote!(#name)
+                    } else {
+                        let mut p = quote!(#name);
+                        for _ in 1..e {
+                            p = quote!(#p * #name);
+                        }
+                        quote!((#p))
+                    };
+                    t = quote!(#t * #factor);
+                }
+                t
+            })
+            .collect();
+        let pattern: Vec<TokenStream> = coef_names
+            .iter()
+            .zip(&used)
+            .map(|(n, &u)| if u { quote!(#n) } else { quote!(_) })
+            .collect();
+        let c_arg = if used.iter().any(|&u| u) {
+            quote!(c)
+        } else {
+            quote!(_c)
+        };
+        let destructure = if used.iter().any(|&u| u) {
+            quote!(let [#(#pattern),*] = *c;)
+        } else {
+            quote!()
+        };
+        let (gain_items, has_gains) = self.gain_items();
+        let spin_fn = self.spin_matrices_fn();
+        let g_value = if has_gains {
+            quote! {
+                match gains(&K) {
+                    Some(g) => g,
+                    None => panic!("the matrix inverted for the gains is singular at the model file's values"),
+                }
+            }
+        } else {
+            quote!([])
+        };
+        let spin_borrowed = quote! {
+            kanegen_runtime::SpinMatrices {
+                nd: ND,
+                mass: std::borrow::Cow::Borrowed(&SPIN[0]),
+                gyroscopic: std::borrow::Cow::Borrowed(&SPIN[1]),
+                stiffness: std::borrow::Cow::Borrowed(&SPIN[2]),
+                spin_zero: std::borrow::Cow::Borrowed(&SPIN[3]),
+                spin_first: std::borrow::Cow::Borrowed(&SPIN[4]),
+            }
+        };
+        let shared = quote! {
+            /// The model file's values that enter the equations, in the order of
+            /// `kanegen_runtime::Parameter::ALL` (docs/physics.md §12): a change of one of them
+            /// changes this table, not a program.
+            pub const VALUES: [f64; 10] = [#(#values),*];
+            /// Number of coefficients.
+            const NC: usize = #nc;
+            #[doc = #coef_doc]
+            const fn coefficients(v: &[f64; 10]) -> [f64; NC] {
+                [#(#coef_exprs),*]
+            }
+            /// Number of compound coefficients.
+            const NK: usize = #nk;
+            /// The compound coefficients the programs read, one per distinct term: a number of the
+            /// mode set (its modal integrals, which no value of the model file changes) times a
+            /// product of coefficients.
+            const fn compounds(#c_arg: &[f64; NC]) -> [f64; NK] {
+                #destructure
+                [#(#compound_exprs),*]
+            }
+            #gain_items
+            #spin_fn
+            /// The coefficients at the model file's values.
+            const COEF: [f64; NC] = coefficients(&VALUES);
+            /// The compound coefficients at the model file's values (computed at compile time).
+            const K: [f64; NK] = compounds(&COEF);
+            /// The gains at the model file's values (computed at compile time).
+            const G: [f64; NG] = #g_value;
+            /// The spin matrices at the model file's values (computed at compile time).
+            static SPIN: [[f64; ND * ND]; 5] = spin_matrices(&COEF);
+        };
+        if !params {
+            return quote! {
+                #shared
+                /// Zero- and first-order linearisations at constant spin.
+                pub static SPIN_MATRICES: kanegen_runtime::SpinMatrices = #spin_borrowed;
+            };
+        }
+        let np = index(spec.parameters.len());
         let keys: Vec<&str> = spec.parameters.iter().map(|p| p.as_str()).collect();
         let defaults: Vec<TokenStream> = spec
             .parameters
             .iter()
             .map(|p| float(spec.parameter_value(*p)))
             .collect();
-        // coefficients(p): each raw key read from p or folded as a literal.
-        let mut raw_used = std::collections::BTreeSet::new();
-        let raw_ident = |p: kanegen_core::Parameter| ident(&p.as_str().replace('.', "_"));
-        let exprs: Vec<TokenStream> = eom
-            .coefficients
-            .iter()
-            .map(|(c, _)| {
-                c.tokens(|p| {
-                    raw_used.insert(p);
-                    let id = raw_ident(p);
-                    quote!(#id)
-                })
-            })
-            .collect();
-        let mut loads = TokenStream::new();
-        for p in &raw_used {
-            let id = raw_ident(*p);
-            match spec.parameters.iter().position(|x| x == p) {
-                Some(k) => {
-                    let k = index(k);
-                    loads.extend(quote!(let #id: f64 = p[#k];));
-                }
-                None => {
-                    let v = float(spec.parameter_value(*p));
-                    loads.extend(quote!(let #id: f64 = #v;));
-                }
-            }
-        }
-        let default_coef: Vec<TokenStream> = eom
-            .coefficients
-            .iter()
-            .map(|(c, _)| float(c.value(spec)))
-            .collect();
-        let spin_fn = self.spin_matrices_fn();
-        let spin_value = spin_matrices_value();
-        let (gain_items, default_g, inverse_compute) = self.gain_items();
-        let j_index = spec
-            .parameters
-            .iter()
-            .position(|p| *p == kanegen_core::Parameter::HubInertia);
-        let set_j = match j_index {
-            Some(k) => {
-                let k = index(k);
-                quote!(let mut info = INFO; info.hub_inertia = values[#k];)
-            }
-            None => quote!(let info = INFO;),
+        let positions: Vec<proc_macro2::Literal> =
+            spec.parameters.iter().map(|p| index(*p as usize)).collect();
+        let set_j = if spec.is_runtime(kanegen_core::Parameter::HubInertia) {
+            let k = index(kanegen_core::Parameter::HubInertia as usize);
+            quote!(let mut info = INFO; info.hub_inertia = v[#k];)
+        } else {
+            quote!(let info = INFO;)
         };
-        // Compound coefficients: (number, [(coefficient index, exponent)]) and their
-        // values at the file's parameters, multiplied in the order `with_parameters` does.
-        let nk = index(eom.compounds.len());
-        let compound_rows: Vec<TokenStream> = eom
-            .compounds
-            .iter()
-            .map(|(c, m)| {
-                let c = float(*c);
-                let fs: Vec<TokenStream> = m
-                    .iter()
-                    .map(|&(s, e)| {
-                        let (i, e) = (index(coefficient_index(eom, s)), index(e as usize));
-                        quote!((#i, #e))
-                    })
-                    .collect();
-                quote!((#c, &[#(#fs),*]))
-            })
-            .collect();
-        let default_k: Vec<TokenStream> = eom
-            .compounds
-            .iter()
-            .map(|(c, m)| {
-                float(crate::kane::compound_value(*c, m, |s| {
-                    eom.coefficients[coefficient_index(eom, s)].0.value(spec)
-                }))
-            })
-            .collect();
-        let coef_names: Vec<&str> = eom.coefficients.iter().map(|(c, _)| c.name()).collect();
-        let coef_doc = format!(" The run-time coefficients: {}.", coef_names.join(", "));
+        let g_compute = if has_gains {
+            quote! {
+                gains(&k).ok_or_else(|| kanegen_runtime::ParameterError {
+                    key: PARAMETERS.join(", "),
+                    message: format!("the mass matrix is singular at {:?}", values),
+                })?
+            }
+        } else {
+            quote!([])
+        };
         quote! {
+            #shared
             /// Number of run-time parameters.
             pub const NP: usize = #np;
             /// The run-time parameters (`[parameters] runtime`), in the order of `Model::with_parameters`.
             pub static PARAMETERS: [&str; NP] = [#(#keys),*];
             /// Their values in the model file: the defaults, what `MODEL` evaluates with.
             pub static DEFAULTS: [f64; NP] = [#(#defaults),*];
-            /// Number of run-time coefficients.
-            const NC: usize = #nc;
-            #[doc = #coef_doc]
-            fn coefficients(p: &[f64; NP]) -> [f64; NC] {
-                #loads
-                [#(#exprs),*]
-            }
-            #spin_fn
-            #gain_items
-            /// Number of compound coefficients.
-            const NK: usize = #nk;
-            /// The compound coefficients the equations read: a number times a product of
-            /// run-time coefficients `(index into coef, exponent)`, one per distinct term.
-            static COMPOUNDS: [(f64, &[(usize, i32)]); NK] = [#(#compound_rows),*];
-            /// The compound coefficients from the run-time coefficients.
-            fn compounds(c: &[f64; NC]) -> [f64; NK] {
-                core::array::from_fn(|j| {
-                    let (number, factors) = COMPOUNDS[j];
-                    factors.iter().fold(number, |acc, &(i, e)| acc * c[i].powi(e))
-                })
-            }
+            /// Where each run-time parameter is in `VALUES`.
+            const POSITIONS: [usize; NP] = [#(#positions),*];
             /// The generated equations of motion with run-time parameters (docs/physics.md §12).
             pub struct Model {
                 values: [f64; NP],
@@ -1511,14 +1698,14 @@ impl<'a> ModelEmitter<'a> {
                 info: kanegen_runtime::ModelInfo,
                 spin: kanegen_runtime::SpinMatrices,
             }
-            /// The model at the file's values (its coefficients, spin matrices and inverse computed at generation time).
+            /// The model at the file's values.
             pub static MODEL: Model = Model {
                 values: [#(#defaults),*],
-                coef: [#(#default_coef),*],
-                k: [#(#default_k),*],
-                g: [#(#default_g),*],
+                coef: COEF,
+                k: K,
+                g: G,
                 info: INFO,
-                spin: #spin_value,
+                spin: #spin_borrowed,
             };
             impl Model {
                 /// The equations with these run-time parameter values (in the order of `PARAMETERS`).
@@ -1528,18 +1715,30 @@ impl<'a> ModelEmitter<'a> {
                 /// values for which the constant part of the mass matrix is singular.
                 pub fn with_parameters(values: [f64; NP]) -> Result<Model, kanegen_runtime::ParameterError> {
                     kanegen_runtime::check_parameters(&PARAMETERS, &values)?;
-                    let coef = coefficients(&values);
+                    let mut v = VALUES;
+                    for (&i, &x) in POSITIONS.iter().zip(&values) {
+                        v[i] = x;
+                    }
                     #set_j
-                    let mut model = Model {
+                    let coef = coefficients(&v);
+                    let k = compounds(&coef);
+                    let g = #g_compute;
+                    let [mass, gyroscopic, stiffness, spin_zero, spin_first] = spin_matrices(&coef);
+                    Ok(Model {
                         values,
                         coef,
-                        k: compounds(&coef),
-                        g: [0.0; NG],
+                        k,
+                        g,
                         info,
-                        spin: spin_matrices_at(&coef),
-                    };
-                    #inverse_compute
-                    Ok(model)
+                        spin: kanegen_runtime::SpinMatrices {
+                            nd: ND,
+                            mass: std::borrow::Cow::Owned(mass.to_vec()),
+                            gyroscopic: std::borrow::Cow::Owned(gyroscopic.to_vec()),
+                            stiffness: std::borrow::Cow::Owned(stiffness.to_vec()),
+                            spin_zero: std::borrow::Cow::Owned(spin_zero.to_vec()),
+                            spin_first: std::borrow::Cow::Owned(spin_first.to_vec()),
+                        },
+                    })
                 }
                 /// The run-time parameter values of this instance (in the order of `PARAMETERS`).
                 pub fn values(&self) -> &[f64; NP] {
@@ -1549,13 +1748,15 @@ impl<'a> ModelEmitter<'a> {
         }
     }
 
-    /// `spin_matrices_at(c)`: the five spin matrices from the run-time coefficients.
+    /// `spin_matrices(c)`: the five spin matrices (zero- and first-order linearisations at
+    /// constant spin, docs/physics.md §7) as a `const fn` of the coefficients.
     fn spin_matrices_fn(&self) -> TokenStream {
         let (spec, eom) = (self.spec, self.eom);
         let polys = crate::kane::spin_matrix_polys(
             spec,
             crate::kane::DeriveOptions {
                 outputs: false,
+                named_coefficients: true,
                 ..Default::default()
             },
             Some(eom),
@@ -1568,7 +1769,8 @@ impl<'a> ModelEmitter<'a> {
                 "run-time coefficients are the first symbols"
             );
             g.new_symbol(c.name());
-            names.push(ident(c.name()));
+            let n = ident(c.name());
+            names.push(quote!(#n));
         }
         let ids: Vec<crate::expr::Id> = polys
             .matrices
@@ -1576,7 +1778,7 @@ impl<'a> ModelEmitter<'a> {
             .flatten()
             .map(|p| g.from_poly_horner(p))
             .collect();
-        let prog = Program::build(&g, &ids);
+        let prog = const_program(Program::build(&g, &ids));
         let mut loads = TokenStream::new();
         for s in prog.inputs() {
             let (n, k) = (&names[s as usize], index(s as usize));
@@ -1585,31 +1787,33 @@ impl<'a> ModelEmitter<'a> {
         let nn = polys.nd * polys.nd;
         let arrays = ["mass", "gyroscopic", "stiffness", "spin_zero", "spin_first"];
         let segs: Vec<(syn::Ident, usize)> = arrays.iter().map(|a| (ident(a), nn)).collect();
-        let body = program_body_split(&prog, &names, &segs);
+        let body = const_body(&prog, &names, &segs);
         let decls: Vec<syn::Ident> = arrays.iter().map(|a| ident(a)).collect();
         let c = if prog.inputs().is_empty() {
             quote!(_c)
         } else {
             quote!(c)
         };
+        let nd = index(polys.nd);
         quote! {
-            /// The spin matrices (zero- and first-order linearisations at constant spin) from the run-time coefficients.
-            fn spin_matrices_at(#c: &[f64; NC]) -> kanegen_runtime::SpinMatrices {
-                #(let mut #decls = vec![0.0f64; ND * ND];)*
+            /// Number of deformation coordinates.
+            const ND: usize = #nd;
+            /// The spin matrices (zero- and first-order linearisations at constant spin) from
+            /// the coefficients: mass, gyroscopic, stiffness, zero-order and first-order spin
+            /// stiffness (column-major ND × ND).
+            const fn spin_matrices(#c: &[f64; NC]) -> [[f64; ND * ND]; 5] {
+                #(let mut #decls = [0.0f64; ND * ND];)*
                 #loads
                 #body
-                kanegen_runtime::SpinMatrices {
-                    nd: ND,
-                    #(#decls: std::borrow::Cow::Owned(#decls),)*
-                }
+                [#(#decls),*]
             }
         }
     }
 
-    /// `NG` and the `GAIN_TERMS_<i>` tables, the gains at the file's values (literals for
-    /// `MODEL`), and the statements of `with_parameters` that take the run-time inverse
-    /// and compute the gains from it.
-    fn gain_items(&self) -> (TokenStream, Vec<TokenStream>, TokenStream) {
+    /// `NG`, the `GAIN_TERMS_<i>` tables and `gains(k)` (the gains from the compounds: the
+    /// inverse of the constant matrix the acceleration reads, times the compounded
+    /// coefficients), and whether the model has gains.
+    fn gain_items(&self) -> (TokenStream, bool) {
         let eom = self.eom;
         let ng: usize = eom.gains.iter().map(|b| b.rows * b.cols).sum();
         let ngl = index(ng);
@@ -1618,23 +1822,37 @@ impl<'a> ModelEmitter<'a> {
             const NG: usize = #ngl;
         };
         let Some(inv) = &eom.runtime_inverse else {
-            return (items, Vec::new(), TokenStream::new());
+            return (items, false);
         };
-        let default_k: Vec<f64> = eom
-            .compounds
+        let nb = (inv.block.len() as f64).sqrt() as usize;
+        let nbl = index(nb);
+        // The inverted matrix from the compounds: a program over compound symbols.
+        let mut g = crate::expr::Graph::new();
+        let mut names = Vec::new();
+        for j in 0..eom.compounds.len() {
+            g.new_symbol(&format!("k{j}"));
+            let j = index(j);
+            names.push(quote!(k[#j]));
+        }
+        let compound_of = |s: Sym| match eom.symbols[s as usize] {
+            SymbolKind::Compound(j) => j as Sym,
+            ref k => unreachable!("the inverted matrix reads compounds only, not {k:?}"),
+        };
+        let ids: Vec<crate::expr::Id> = inv
+            .block
             .iter()
-            .map(|(c, m)| {
-                crate::kane::compound_value(*c, m, |s| {
-                    eom.coefficients[coefficient_index(eom, s)]
-                        .0
-                        .value(self.spec)
-                })
+            .map(|p| {
+                let mut q = crate::expr::Poly::zero();
+                for (m, &v) in &p.terms {
+                    q.add_term(m.iter().map(|&(s, e)| (compound_of(s), e)).collect(), v);
+                }
+                g.from_poly_horner(&q)
             })
             .collect();
-        let mut default_g = Vec::with_capacity(ng);
+        let prog = const_program(Program::build(&g, &ids));
+        let body = const_body(&prog, &names, &[(ident("m"), nb * nb)]);
         let mut fill = TokenStream::new();
         for (b, block) in eom.gains.iter().enumerate() {
-            default_g.extend(block.product(&default_k, &inv.default));
             let name = format_ident!("GAIN_TERMS_{}", b);
             let len = index(block.terms.len());
             let rows: Vec<TokenStream> = block
@@ -1643,7 +1861,7 @@ impl<'a> ModelEmitter<'a> {
                 .map(|&(j, k, c, comp)| {
                     let (j, k, c) = (index(j), index(k), float(c));
                     let comp = if comp == kanegen_core::gains::NO_COMPOUND {
-                        quote!(kanegen_runtime::linalg::NO_COMPOUND)
+                        quote!(kanegen_runtime::gains::NO_COMPOUND)
                     } else {
                         let i = index(comp);
                         quote!(#i)
@@ -1658,37 +1876,36 @@ impl<'a> ModelEmitter<'a> {
             );
             items.extend(quote! {
                 #[doc = #doc]
-                static #name: [(usize, usize, f64, usize); #len] = [#(#rows),*];
+                const #name: [(usize, usize, f64, usize); #len] = [#(#rows),*];
             });
             let (r, c, first) = (index(block.rows), index(block.cols), index(block.first));
-            let end = index(block.first + block.rows * block.cols);
+            let pn = index(block.rows * block.cols);
             fill.extend(quote! {
-                kanegen_runtime::linalg::gains(#r, #c, &#name, &model.k, &inverse, &mut model.g[#first..#end]);
+                kanegen_runtime::gains::gains_into(#r, #c, &#name, k, &t, &mut [0.0f64; #pn], &mut g, #first);
             });
         }
-        let (n, take) = match inv.kind {
-            RuntimeInverseKind::Mass => (quote!(DOF), quote!(m.to_vec())),
-            RuntimeInverseKind::DeformationBlock => (
-                quote!(DOF - 1),
-                quote!(
-                    (1..DOF)
-                        .flat_map(|c| (1..DOF).map(move |r| (r, c)))
-                        .map(|(r, c)| m[r + c * DOF])
-                        .collect::<Vec<f64>>()
-                ),
-            ),
+        let what = match inv.kind {
+            RuntimeInverseKind::Mass => "M",
+            RuntimeInverseKind::DeformationBlock => "the deformation block of M (free hub)",
         };
-        let compute = quote! {
-            let mut m = [0.0f64; DOF * DOF];
-            kanegen_runtime::Model::mass(&model, kanegen_runtime::HubState::default(), &[0.0f64; DOF], &mut m);
-            let block = #take;
-            let inverse = kanegen_runtime::linalg::inverse(#n, &block).ok_or_else(|| kanegen_runtime::ParameterError {
-                key: PARAMETERS.join(", "),
-                message: format!("the mass matrix is singular at {:?}", values),
-            })?;
-            #fill
-        };
-        (items, default_g.into_iter().map(float).collect(), compute)
+        let doc = format!(
+            " The gains from the compounds: G = T P̂, T the inverse of {what} (constant, {nb} × {nb}); `None` when it is singular."
+        );
+        items.extend(quote! {
+            #[doc = #doc]
+            const fn gains(k: &[f64; NK]) -> Option<[f64; NG]> {
+                let mut m = [0.0f64; #nbl * #nbl];
+                #body
+                let (mut work, mut t) = ([0.0f64; #nbl * #nbl], [0.0f64; #nbl * #nbl]);
+                if !kanegen_runtime::coef::invert(&m, #nbl, &mut work, &mut t) {
+                    return None;
+                }
+                let mut g = [0.0f64; NG];
+                #fill
+                Some(g)
+            }
+        });
+        (items, true)
     }
 
     /// `outputs` and the items it needs: symbolic for few transverse modes, otherwise
@@ -1745,6 +1962,60 @@ fn matrix_literal(v: &[f64]) -> TokenStream {
             a
         })
     }
+}
+
+/// `text` with `// comments[k]` appended to the line that ends element k of the array that
+/// the line starting (after indentation) with `opener` opens — or, with `nested`, the first
+/// line `[` after it (the array a `const fn` returns). Elements are the lines at the array's
+/// indentation + 4 through the next line ending in `,`. When the count of elements is not
+/// the count of comments the text is returned as it is (a test checks that every table of
+/// the project's models is annotated).
+pub(crate) fn annotate_array(
+    text: String,
+    opener: &str,
+    nested: bool,
+    comments: &[String],
+) -> String {
+    let lines: Vec<&str> = text.lines().collect();
+    let indent = |l: &str| l.len() - l.trim_start().len();
+    let Some(mut open) = lines
+        .iter()
+        .position(|l| l.trim_start().starts_with(opener))
+    else {
+        return text;
+    };
+    if nested {
+        match lines[open..].iter().position(|l| l.trim() == "[") {
+            Some(k) => open += k,
+            None => return text,
+        }
+    }
+    let base = indent(lines[open]);
+    let mut ends = Vec::new();
+    let mut k = open + 1;
+    while k < lines.len() {
+        let l = lines[k];
+        if indent(l) == base && l.trim_start().starts_with(']') {
+            break;
+        }
+        if indent(l) > base && l.trim_end().ends_with(',') {
+            ends.push(k);
+        }
+        k += 1;
+    }
+    if ends.len() != comments.len() {
+        return text;
+    }
+    let mut out: Vec<String> = lines.iter().map(|l| (*l).to_owned()).collect();
+    for (&e, c) in ends.iter().zip(comments) {
+        out[e].push_str(" // ");
+        out[e].push_str(c);
+    }
+    let mut joined = out.join("\n");
+    if text.ends_with('\n') {
+        joined.push('\n');
+    }
+    joined
 }
 
 /// Smallest number of degrees of freedom for which a model that is linear in the state

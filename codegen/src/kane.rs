@@ -15,7 +15,7 @@ use std::collections::BTreeMap;
 
 use crate::expr::{Graph, Id, Monomial, Poly, Sym, Truncation};
 use crate::model::{Damping, ModelSpec, Motion, Order};
-use crate::params::{Coef, symbolic_coefficients};
+use crate::params::{self, Coef, symbolic_coefficients};
 use kanegen_core::{ModeFamily, TransverseFamily};
 
 use crate::modes::{self, Fn1, Integrator1D};
@@ -254,6 +254,11 @@ pub struct DeriveOptions {
     /// leaves the derivation untouched; the generator never sets it.
     #[doc(hidden)]
     pub mutation: Option<Mutation>,
+    /// Keep every coefficient whose value is not zero a symbol (the plan's
+    /// [`crate::plan::Coefficients::Named`], what the generator emits: programs read
+    /// compounds computed from the model file's values). Off (the default), only those of
+    /// `[parameters] runtime` are symbols and the other values are folded into numbers.
+    pub named_coefficients: bool,
 }
 
 /// A planted error of the derivation (see [`DeriveOptions::mutation`]): each one is a
@@ -277,6 +282,7 @@ impl Default for DeriveOptions {
             exploit_symmetry: true,
             outputs: true,
             mutation: None,
+            named_coefficients: false,
         }
     }
 }
@@ -366,6 +372,9 @@ pub struct EquationsOfMotion {
     /// The compound coefficients the lowered expressions read: `(number, monomial of
     /// run-time coefficient symbols)`, value = number × Π coefficient^exponent.
     pub compounds: Vec<(f64, Monomial)>,
+    /// Where each compound is first used (`M[q_a, q_b]`, `f[q_a]: omega^2 q_b`, …): the
+    /// comment of its line in the generated table.
+    pub compound_uses: Vec<String>,
     /// The run-time matrix products the acceleration reads (with run-time parameters and
     /// a run-time inverse): one block for M⁻¹ f, or two for a free hub's bordered solve
     /// (A⁻¹ f_d, then A⁻¹ c).
@@ -388,6 +397,9 @@ pub struct RuntimeInverse {
     pub kind: RuntimeInverseKind,
     /// Its value at the file's parameter values (column-major), for the default instance.
     pub default: Vec<f64>,
+    /// The inverted matrix (column-major) as polynomials in the compound coefficients
+    /// (constant terms only): what the generated code evaluates and inverts per value set.
+    pub block: Vec<Poly>,
 }
 
 /// A plate integral: its value and the powers of a and b kept symbolic.
@@ -711,7 +723,12 @@ impl<'a> Deriver<'a> {
     /// β1 (s_x² + r_y²) + 2νβ1 s_x r_y + β2 (s_y + r_x)² + β3 (w_xx² + w_yy²)
     /// + 2νβ3 w_xx w_yy + 2(1−ν)β3 w_xy², the density of [`Self::strain_energy`] regrouped.
     fn strain_energy_symbolic(&mut self) -> Poly {
-        let c = |d: &Self, k: Coef| d.coef[&k].1;
+        // A coefficient that is zero in a named derivation (2νβ1 and 2νβ3 with ν = 0) is
+        // a zero constant: its terms vanish.
+        let c = |d: &mut Self, k: Coef| {
+            let v = params::value(k, d.spec);
+            d.coef_node(k, v)
+        };
         let (b1, b1nu, b2) = (
             c(self, Coef::Beta1),
             c(self, Coef::Beta1Nu),
@@ -884,7 +901,7 @@ pub fn fold_parameters(p: &Poly, kinds: &[SymbolKind], spec: &ModelSpec) -> Poly
         let mut rest = Vec::with_capacity(m.len());
         for &(s, e) in m {
             match &kinds[s as usize] {
-                SymbolKind::Parameter(k) => f *= k.value(spec).powi(e as i32),
+                SymbolKind::Parameter(k) => f *= params::value(*k, spec).powi(e as i32),
                 _ => rest.push((s, e)),
             }
         }
@@ -1003,7 +1020,7 @@ impl<'a> Deriver<'a> {
         };
         // Run-time coefficients first, in `Coef::ALL` order: every derivation of the spec
         // (its own order and the spin matrices' zero/first) gives them the same symbols.
-        for c in symbolic_coefficients(spec) {
+        for c in symbolic_coefficients(spec, opts.named_coefficients) {
             let (s, id) = d.sym(c.name(), SymbolKind::Parameter(c));
             d.coef.insert(c, (s, id));
         }
@@ -1501,6 +1518,7 @@ fn runtime_inverse_at(
         return invert(&vals, n).map(|default| RuntimeInverse {
             kind: RuntimeInverseKind::Mass,
             default,
+            block: Vec::new(),
         });
     }
     let block_constant = (1..n).all(|c| (1..n).all(|r| !depends_on_state(kinds, &mass[r + c * n])));
@@ -1514,6 +1532,7 @@ fn runtime_inverse_at(
     invert(&block, n - 1).map(|default| RuntimeInverse {
         kind: RuntimeInverseKind::DeformationBlock,
         default,
+        block: Vec::new(),
     })
 }
 
@@ -1644,25 +1663,64 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
     let mut compounds = CompoundTable::default();
     let compounded;
     let compounded_outputs;
+    // Where each compound is first used, for the comment of its line in the generated table.
+    let mut names: Vec<String> = if free_hub {
+        vec!["theta".into()]
+    } else {
+        vec![]
+    };
+    names.extend(modes.iter().map(Mode::coordinate_name));
     let (to_lower, out_to_lower) = if has_parameters {
-        let mut c =
-            |ps: &[Poly]| -> Vec<Poly> { ps.iter().map(|p| compounds.apply(&mut d, p)).collect() };
+        let mut c = |what: &str, matrix: bool, ps: &[Poly]| -> Vec<Poly> {
+            ps.iter()
+                .enumerate()
+                .map(|(k, p)| {
+                    let label = if matrix {
+                        format!("{what}[{}, {}]", names[k % n], names[k / n])
+                    } else {
+                        format!("{what}[{}]", names[k])
+                    };
+                    compounds.apply(&mut d, p, &label)
+                })
+                .collect()
+        };
         compounded = Assembled {
-            mass: c(&assembled.mass),
-            forcing: c(&assembled.forcing),
-            forcing_dq: c(&assembled.forcing_dq),
-            forcing_du: c(&assembled.forcing_du),
-            mass_v_dq: c(&assembled.mass_v_dq),
+            mass: c("M", true, &assembled.mass),
+            forcing: c("f", false, &assembled.forcing),
+            forcing_dq: c("∂f/∂q", true, &assembled.forcing_dq),
+            forcing_du: c("∂f/∂u", true, &assembled.forcing_du),
+            mass_v_dq: c("∂(Mv)/∂q", true, &assembled.mass_v_dq),
         };
         compounded_outputs = OutputPolys {
-            tip: compounds.apply(&mut d, &outputs.tip),
-            energy: compounds.apply(&mut d, &outputs.energy),
-            momentum: compounds.apply(&mut d, &outputs.momentum),
+            tip: compounds.apply(&mut d, &outputs.tip, "tip"),
+            energy: compounds.apply(&mut d, &outputs.energy, "energy"),
+            momentum: compounds.apply(&mut d, &outputs.momentum, "momentum"),
         };
         (&compounded, &compounded_outputs)
     } else {
         (&assembled, &outputs)
     };
+    let mut runtime_inverse = runtime_inverse;
+    if let Some(inv) = runtime_inverse.as_mut() {
+        let first = usize::from(inv.kind == RuntimeInverseKind::DeformationBlock);
+        inv.block = (first..n)
+            .flat_map(|c| (first..n).map(move |r| (r, c)))
+            .map(|(r, c)| {
+                let mut constant = Poly::zero();
+                for (m, &v) in &to_lower.mass[r + c * n].terms {
+                    if m.iter().all(|&(s, _)| {
+                        matches!(
+                            d.kinds[s as usize],
+                            SymbolKind::Compound(_) | SymbolKind::Parameter(_)
+                        )
+                    }) {
+                        constant.add_term(m.clone(), v);
+                    }
+                }
+                constant
+            })
+            .collect();
+    }
     let mut lowered = lower(
         &mut d.g,
         to_lower,
@@ -1735,7 +1793,7 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
     let required_torque = (!free_hub && opts.outputs).then(|| {
         let mut p = d.required_torque(&syms);
         if has_parameters {
-            p = compounds.apply(&mut d, &p);
+            p = compounds.apply(&mut d, &p, "τ_req");
         }
         d.g.from_poly_horner(&p)
     });
@@ -1783,6 +1841,7 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
         coefficients: d.coef.iter().map(|(&c, &(s, _))| (c, s)).collect(),
         runtime_inverse,
         compounds: compounds.list,
+        compound_uses: compounds.uses,
         gains,
     }
 }
@@ -1857,17 +1916,19 @@ fn gain_polys(
     out
 }
 
-/// The compound coefficients of one derivation, deduplicated by (number, monomial).
+/// The compound coefficients of one derivation, deduplicated by (number, monomial), with
+/// where each is first used (a label and the term's other symbols).
 #[derive(Default)]
 struct CompoundTable {
     index: BTreeMap<(u64, Monomial), Sym>,
     list: Vec<(f64, Monomial)>,
+    uses: Vec<String>,
 }
 
 impl CompoundTable {
     /// `p` with every term that reads run-time coefficients rewritten as
-    /// K · (its other symbols), K a compound coefficient symbol.
-    fn apply(&mut self, d: &mut Deriver<'_>, p: &Poly) -> Poly {
+    /// K · (its other symbols), K a compound coefficient symbol; `label` says where `p` is.
+    fn apply(&mut self, d: &mut Deriver<'_>, p: &Poly, label: &str) -> Poly {
         let mut out = Poly::zero();
         for (m, &c) in &p.terms {
             let (par, rest): (Monomial, Monomial) =
@@ -1884,6 +1945,18 @@ impl CompoundTable {
                     let (s, _) = d.sym(&format!("k{j}"), SymbolKind::Compound(j));
                     self.index.insert(key, s);
                     self.list.push((c, par));
+                    let rest_text: Vec<String> = rest
+                        .iter()
+                        .map(|&(s, e)| {
+                            let name = d.g.symbol_name(s).to_owned();
+                            if e == 1 { name } else { format!("{name}^{e}") }
+                        })
+                        .collect();
+                    self.uses.push(if rest_text.is_empty() {
+                        label.to_owned()
+                    } else {
+                        format!("{label}: {}", rest_text.join(" "))
+                    });
                     s
                 }
             };
@@ -1896,48 +1969,16 @@ impl CompoundTable {
 /// The value of compound coefficient `(number, monomial)` with the run-time coefficients
 /// at `value(coef)`, multiplied in monomial order (the arithmetic the generated code does).
 pub fn compound_value(number: f64, monomial: &[(Sym, u32)], value: impl Fn(Sym) -> f64) -> f64 {
-    monomial
-        .iter()
-        .fold(number, |acc, &(s, e)| acc * value(s).powi(e as i32))
+    monomial.iter().fold(number, |acc, &(s, e)| {
+        acc * kanegen_core::coef::power(value(s), e)
+    })
 }
 
-/// The inverse of a column-major n × n matrix by Gauss–Jordan elimination with partial
-/// pivoting; exact zeros stay exact (a diagonal M gives its reciprocals and zeros).
-/// `None` when the matrix is singular.
+/// The inverse of a column-major n × n matrix ([`kanegen_core::coef::invert`], the
+/// arithmetic generated code does); `None` when the matrix is singular.
 fn invert(a: &[f64], n: usize) -> Option<Vec<f64>> {
-    let mut m = a.to_vec();
-    let mut inv: Vec<f64> = (0..n * n)
-        .map(|k| if k % (n + 1) == 0 { 1.0 } else { 0.0 })
-        .collect();
-    let at = |r: usize, c: usize| r + c * n;
-    for col in 0..n {
-        let piv = (col..n).max_by(|&i, &j| m[at(i, col)].abs().total_cmp(&m[at(j, col)].abs()))?;
-        if m[at(piv, col)] == 0.0 {
-            return None;
-        }
-        if piv != col {
-            for c in 0..n {
-                m.swap(at(piv, c), at(col, c));
-                inv.swap(at(piv, c), at(col, c));
-            }
-        }
-        let d = m[at(col, col)];
-        for c in 0..n {
-            m[at(col, c)] /= d;
-            inv[at(col, c)] /= d;
-        }
-        for r in 0..n {
-            let f = m[at(r, col)];
-            if r == col || f == 0.0 {
-                continue;
-            }
-            for c in 0..n {
-                m[at(r, c)] -= f * m[at(col, c)];
-                inv[at(r, c)] -= f * inv[at(col, c)];
-            }
-        }
-    }
-    Some(inv)
+    let (mut work, mut inv) = (vec![0.0; n * n], vec![0.0; n * n]);
+    kanegen_core::coef::invert(a, n, &mut work, &mut inv).then_some(inv)
 }
 
 fn mono(s: Sym) -> Poly {
@@ -1989,7 +2030,7 @@ pub fn spin_matrices_with(
             .symbols
             .iter()
             .map(|k| match k {
-                SymbolKind::Parameter(c) => c.value(spec),
+                SymbolKind::Parameter(c) => params::value(*c, spec),
                 _ => 0.0,
             })
             .collect();

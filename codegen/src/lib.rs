@@ -44,6 +44,7 @@ pub mod model;
 pub use kanegen_core::{grid, modes, quadrature};
 pub mod optimize;
 pub mod params;
+pub mod plan;
 pub mod tables;
 
 pub use builder::{Builder, Compiled, Snapshots};
@@ -201,13 +202,15 @@ pub fn generate_spec(
     text: &str,
     opts: kane::DeriveOptions,
 ) -> Generated {
-    // Outputs are symbolic for small models and table-driven above the threshold; the
-    // O(N⁴) exact-kinematics energy is then never expanded.
-    let symbolic = emit::symbolic_outputs(&spec);
+    // Outputs are symbolic for small models and table-driven above the threshold (the
+    // O(N⁴) exact-kinematics energy is then never expanded); values are named unless the
+    // model is table-driven.
+    let plan = spec.plan();
     let eom = kane::derive(
         &spec,
         kane::DeriveOptions {
-            outputs: opts.outputs && symbolic,
+            outputs: opts.outputs && plan.outputs == plan::Outputs::Symbolic,
+            named_coefficients: plan.coefficients == plan::Coefficients::Named,
             ..opts
         },
     );

@@ -135,6 +135,26 @@ impl ModelSpec {
     pub fn is_runtime(&self, p: Parameter) -> bool {
         self.parameters.contains(&p)
     }
+
+    /// What the generator's strategy decisions depend on.
+    pub fn shape(&self) -> crate::plan::Shape {
+        let m = &self.modes;
+        crate::plan::Shape {
+            dof: family_len(m.transverse)
+                + family_len(m.stretch_x)
+                + family_len(m.stretch_y)
+                + usize::from(self.hub.motion == Motion::Free),
+            transverse: m.transverse,
+            order: self.order,
+            free_hub: self.hub.motion == Motion::Free,
+            runtime_parameters: !self.parameters.is_empty(),
+        }
+    }
+
+    /// The generator's strategy decisions for this model ([`crate::plan`]).
+    pub fn plan(&self) -> crate::plan::Plan {
+        crate::plan::Plan::new(self.shape())
+    }
 }
 
 /// `[damping]`: the deformation rows gain −(α M0 + β K) q̇ (docs/physics.md §11).
@@ -1937,27 +1957,19 @@ fn validate_parameters(
         }
     }
     if !out.is_empty()
-        && let Some(m) = modes
+        && let (Some(m), Some(order)) = (modes, order)
     {
-        let [nx, ny] = m.transverse;
-        let dof = family_len(m.transverse)
-            + family_len(m.stretch_x)
-            + family_len(m.stretch_y)
-            + usize::from(motion == Some(MotionKind::Free));
-        let table_driven = motion == Some(MotionKind::SpinUp)
-            && order != Some(Order::Full)
-            && dof >= crate::emit::TABLE_DRIVEN_MIN_DOF;
-        if nx * ny > crate::emit::SYMBOLIC_OUTPUT_MAX_TRANSVERSE || table_driven {
-            let msg = format!(
-                "run-time parameters need a model whose equations and outputs are generated as \
-                 code: at most {} transverse modes (nx*ny, here {}) and, for a prescribed \
-                 zero/first-order hub, fewer than {} degrees of freedom (here {dof}); larger \
-                 models are table-driven with numeric tables, so fold the keys (remove them \
-                 from the list) or use fewer modes",
-                crate::emit::SYMBOLIC_OUTPUT_MAX_TRANSVERSE,
-                nx * ny,
-                crate::emit::TABLE_DRIVEN_MIN_DOF,
-            );
+        let plan = crate::plan::Plan::new(crate::plan::Shape {
+            dof: family_len(m.transverse)
+                + family_len(m.stretch_x)
+                + family_len(m.stretch_y)
+                + usize::from(motion == Some(MotionKind::Free)),
+            transverse: m.transverse,
+            order,
+            free_hub: motion == Some(MotionKind::Free),
+            runtime_parameters: true,
+        });
+        if let Some(msg) = plan.refuses_runtime_parameters() {
             cx.push(Some(&span), Some(key), msg);
             ok = false;
         }

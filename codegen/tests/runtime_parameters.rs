@@ -85,11 +85,11 @@ fn eval_nodes(
 ) -> Vec<f64> {
     let values: Vec<f64> = (0..e.graph.symbol_count())
         .map(|s| match &e.symbols[s] {
-            SymbolKind::Parameter(c) => c.value(spec),
+            SymbolKind::Parameter(c) => kanegen_codegen::params::value(*c, spec),
             SymbolKind::Compound(j) => {
                 let (number, m) = &e.compounds[*j];
                 kane::compound_value(*number, m, |c| match &e.symbols[c as usize] {
-                    SymbolKind::Parameter(k) => k.value(spec),
+                    SymbolKind::Parameter(k) => kanegen_codegen::params::value(*k, spec),
                     other => panic!("compound reads {other:?}"),
                 })
             }

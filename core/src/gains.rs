@@ -21,23 +21,53 @@ pub fn gains(
     out: &mut [f64],
 ) {
     let mut p = vec![0.0; rows * cols];
-    for &(j, c, number, compound) in terms {
+    gains_into(rows, cols, terms, k, t, &mut p, out, 0);
+}
+
+/// [`gains`] as a `const fn`, with P̂ in `p` (rows × cols, overwritten) and G written to
+/// `out[offset..offset + rows · cols]`: what generated code evaluates at compile time for a
+/// model whose values are all in its file, and per parameter set otherwise.
+#[allow(clippy::too_many_arguments)]
+pub const fn gains_into(
+    rows: usize,
+    cols: usize,
+    terms: &[(usize, usize, f64, usize)],
+    k: &[f64],
+    t: &[f64],
+    p: &mut [f64],
+    out: &mut [f64],
+    offset: usize,
+) {
+    let mut e = 0;
+    while e < rows * cols {
+        p[e] = 0.0;
+        out[offset + e] = 0.0;
+        e += 1;
+    }
+    let mut m = 0;
+    while m < terms.len() {
+        let (j, c, number, compound) = terms[m];
         p[j + c * rows] += if compound == NO_COMPOUND {
             number
         } else {
             number * k[compound]
         };
+        m += 1;
     }
-    let out = &mut out[..rows * cols];
-    out.fill(0.0);
-    for c in 0..cols {
-        for j in 0..rows {
+    let mut c = 0;
+    while c < cols {
+        let mut j = 0;
+        while j < rows {
             let pj = p[j + c * rows];
             if pj != 0.0 {
-                for i in 0..rows {
-                    out[i + c * rows] += t[i + j * rows] * pj;
+                let mut i = 0;
+                while i < rows {
+                    out[offset + i + c * rows] += t[i + j * rows] * pj;
+                    i += 1;
                 }
             }
+            j += 1;
         }
+        c += 1;
     }
 }

@@ -32,6 +32,7 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod coef;
 pub mod gains;
 pub mod grid;
 pub mod modes;

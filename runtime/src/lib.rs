@@ -119,6 +119,7 @@ macro_rules! include_models {
 pub use kanegen_core::{
     HubState, Method, ModeFamily, Motion, Order, Parameter, ParseError, TorqueLaw, TransverseFamily,
 };
+pub use kanegen_core::{coef, gains, plate};
 pub use lanes::{LANES, Lanes};
 pub use model::{
     Acceleration, AppliedTorque, Capabilities, Model, ModelInfo, Outputs, ParameterError,
