@@ -72,9 +72,8 @@
 use nalgebra::{Complex, ComplexField};
 
 use super::controller::{StepController, StepDecision};
-use super::radau::{
-    Contraction, DenseLu, Jacobian, NewtonOutcome, Stepping, THET, UROUND, reduced_solve,
-};
+use super::radau::{Contraction, NewtonOutcome, Stepping, THET, UROUND};
+use super::radau_linalg::{DenseLu, Jacobian, reduced_solve};
 use super::{
     FirstOrder, IntegrateError, Integrator, Settings, Stats, Track, check_dims, invalid,
     require_positive,
