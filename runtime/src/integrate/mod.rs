@@ -57,6 +57,7 @@ pub mod exact;
 pub mod newmark;
 pub mod radau;
 pub mod radau9;
+mod radau_iia;
 mod radau_linalg;
 pub mod rk;
 pub mod stability;

@@ -397,3 +397,19 @@ fn reduced_solve_fixed<T: ComplexField<RealField = f64> + Copy, const N: usize>(
         r1[i] = rhs[i];
     }
 }
+
+/// σ²M − σ f_u − K (column-major), the reduced Newton matrix for the shift σ.
+// Inlined into the factorization, as it was when radau9 had it: out of line it ran ~0.6 %
+// more of a radau9 run's instructions.
+#[inline(always)]
+pub(super) fn newton_matrix<F: ComplexField<RealField = f64> + Copy>(
+    sigma: F,
+    j: &Jacobian,
+) -> Vec<F> {
+    let s2 = sigma * sigma;
+    j.m.iter()
+        .zip(&j.fu)
+        .zip(&j.k)
+        .map(|((m, fu), k)| s2.scale(*m) - sigma.scale(*fu) - F::from_real(*k))
+        .collect()
+}
