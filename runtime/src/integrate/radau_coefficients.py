@@ -1,5 +1,6 @@
-"""The Radau IIA coefficients of `radau.rs` (s = 3) and `radau9.rs` (s = 5) from first
-principles, in 60-digit arithmetic (mpmath, sympy):
+"""The data of the Radau IIA engine's tableaus (`radau_iia.rs`'s `Tableau`) for `radau.rs`
+(s = 3) and `radau9.rs` (s = 5) from first principles, in 60-digit arithmetic (mpmath,
+sympy):
 
     python3 runtime/src/integrate/radau_coefficients.py 5
 
@@ -11,6 +12,8 @@ principles, in 60-digit arithmetic (mpmath, sympy):
   scaled to a last component of 1, so that T^-1 A^-1 T = blockdiag(gamma, [[a, -b], [b, a]]);
 - the error weights d = gamma e, e = (bhat - b)^T A^-1, of the embedded formula of order s
   with gamma_0 = 1/gamma: gamma_0 + sum bhat = 1, sum bhat_i c_i^(k-1) = 1/k (k = 2..s).
+- beside them the per-order constants as radau.f sets them: NIT = 7 + floor(2.5 (s - 3))
+  Newton iterations and the tolerance exponent EXPM = (s + 1)/(2s) (rtol' = 0.1 rtol^EXPM).
 
 The printed digits agree with those of Hairer's radau5.f (s = 3) and radau.f (s = 5).
 """
@@ -94,6 +97,8 @@ def main():
     print("ALPHA =", row([x for x, _ in ab]))
     print("BETA =", row([y for _, y in ab]))
     print("DD =", row(dd))
+    print("NIT =", 7 + (5 * (s - 3)) // 2)
+    print("EXPM =", f(mp.mpf(s + 1) / (2 * s)))
 
 
 if __name__ == "__main__":
