@@ -56,6 +56,8 @@ mod driver;
 pub mod exact;
 pub mod newmark;
 pub mod radau;
+#[cfg(test)]
+mod radau13;
 pub mod radau9;
 mod radau_iia;
 mod radau_linalg;

@@ -1,6 +1,6 @@
 """The data of the Radau IIA engine's tableaus (`radau_iia.rs`'s `Tableau`) for `radau.rs`
-(s = 3) and `radau9.rs` (s = 5) from first principles, in 60-digit arithmetic (mpmath,
-sympy):
+(s = 3), `radau9.rs` (s = 5) and the test-only `radau13.rs` (s = 7) from first
+principles, in 60-digit arithmetic (mpmath, sympy):
 
     python3 runtime/src/integrate/radau_coefficients.py 5
 
@@ -11,11 +11,12 @@ sympy):
   then for each pair the real and imaginary parts of the eigenvector of alpha - i beta
   scaled to a last component of 1, so that T^-1 A^-1 T = blockdiag(gamma, [[a, -b], [b, a]]);
 - the error weights d = gamma e, e = (bhat - b)^T A^-1, of the embedded formula of order s
-  with gamma_0 = 1/gamma: gamma_0 + sum bhat = 1, sum bhat_i c_i^(k-1) = 1/k (k = 2..s).
+  with gamma_0 = 1/gamma: gamma_0 + sum bhat = 1, sum bhat_i c_i^(k-1) = 1/k (k = 2..s);
 - beside them the per-order constants as radau.f sets them: NIT = 7 + floor(2.5 (s - 3))
   Newton iterations and the tolerance exponent EXPM = (s + 1)/(2s) (rtol' = 0.1 rtol^EXPM).
 
-The printed digits agree with those of Hairer's radau5.f (s = 3) and radau.f (s = 5).
+The printed digits agree with those of Hairer's radau5.f (s = 3) and radau.f (s = 5; for
+s = 7 gamma, alpha, beta and DD compared).
 """
 
 import sys
