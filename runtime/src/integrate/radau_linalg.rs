@@ -11,8 +11,7 @@ use crate::Model;
 /// (the `fixed!` lists below go up to it).
 const FIXED_MAX: usize = 16;
 
-/// Jacobian pieces at the point they were evaluated: M, f_u and K = ∂f/∂q − ∂(M a)/∂q
-/// (shared with [`super::Radau9`]).
+/// Jacobian pieces at the point they were evaluated: M, f_u and K = ∂f/∂q − ∂(M a)/∂q.
 #[derive(Default)]
 pub(super) struct Jacobian {
     pub(super) m: Vec<f64>,
@@ -122,7 +121,8 @@ impl Jacobian {
 
 /// LU with partial pivoting of a small dense column-major matrix, real or complex: at the
 /// sizes of the scenes (n ≤ 30) plain loops are several times faster than a general
-/// library factorization, and Radau5 factors two matrices whenever h or J changes.
+/// library factorization, and an s-stage method factors (s + 1)/2 matrices whenever h or J
+/// changes.
 pub(super) struct DenseLu<T> {
     n: usize,
     lu: Vec<T>,
