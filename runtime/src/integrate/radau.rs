@@ -129,7 +129,7 @@ use coefficients::{C1, C2, DD, T, TI};
 /// Radau5 as data for the engine: Hairer's `radau5` with NIT = 7, the tolerance exponent
 /// 2/3 and Newton's tolerance with √rtol', the collocation polynomial kept as its divided
 /// differences, the quintic Hermite dense output.
-fn tableau() -> Tableau<3, 1> {
+pub(super) fn tableau() -> Tableau<3, 1> {
     let (gamma, alpha, beta) = coefficients::eigenvalues();
     Tableau {
         name: "radau5",

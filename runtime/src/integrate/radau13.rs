@@ -1,14 +1,15 @@
 //! Radau IIA of order 13 (seven stages), **test-only**: the s = 7 member of Hairer's
 //! variable-order `radau.f`, given to the engine (`radau_iia`) as data, to show that a
 //! method is a [`Tableau`] and nothing else. It is no user-visible method (no `Method`, no
-//! `by_name`): on the scenes radau9 is already limited by the right-hand side's cost, and
-//! an order-13 method would want a dense output of its own order (the two-step Hermite
-//! used here is of order 9).
+//! `by_name`): it has not been validated on the scenes, and an order-13 method would want
+//! a dense output of its own order (the two-step Hermite used here is of order 9).
 //!
 //! The coefficients are `radau_coefficients.py 7`'s (60-digit arithmetic, printed to 21
-//! digits; γ, the α, β and DD agree with `radau.f`'s COERCV for NS = 7); the tests check them independently (C(7), B(13) but not B(14), T⁻¹ T = I,
-//! T⁻¹ A T = Λ⁻¹, the embedded formula of order 7) and run the engine on oscillators with
-//! exact solutions (order 13 at fixed steps, the error following the tolerance).
+//! digits; γ, the α, β and DD agree with `radau.f`'s COERCV for NS = 7). The tests check
+//! them with the engine's tableau check (C(7), B(13) but not B(14), T⁻¹ T = I,
+//! A T Λ T⁻¹ = I, the embedded formula of order 7, NIT and EXPM) and run the engine on
+//! oscillators with exact solutions (order 13 at fixed steps, the error following the
+//! tolerance in fewer steps than radau9).
 
 use super::radau_iia::{DenseOutput, Extrapolation, RadauIIA, Tableau};
 use super::{IntegrateError, Settings};
@@ -280,95 +281,14 @@ fn fixed(settings: &Settings) -> Result<RadauIIA<S, 3>, IntegrateError> {
 }
 
 mod tests {
-    use super::coefficients::*;
+    use super::coefficients::A;
+    use crate::integrate::radau_iia::tests::assert_radau_iia;
     use crate::integrate::{Integrator, Outcome, OutputSpec, Settings};
     use crate::problems::{ExactSolution, HarmonicOscillator, TwoDof, max_error, orders, run};
 
-    type M = [[f64; S]; S];
-
-    fn mul(a: &M, b: &M) -> M {
-        std::array::from_fn(|i| std::array::from_fn(|j| (0..S).map(|k| a[i][k] * b[k][j]).sum()))
-    }
-
-    fn assert_identity(m: &M, tol: f64, label: &str) {
-        for (i, row) in m.iter().enumerate() {
-            for (j, v) in row.iter().enumerate() {
-                let e = if i == j { 1.0 } else { 0.0 };
-                assert!((v - e).abs() < tol, "{label} [{i}][{j}] = {v}");
-            }
-        }
-    }
-
     #[test]
-    fn butcher_matrix_satisfies_b13_and_c7() {
-        assert!(C.windows(2).all(|w| w[0] < w[1]) && C[0] > 0.0 && C[S - 1] == 1.0);
-        // C(7): Σⱼ aᵢⱼ cⱼ^(k−1) = cᵢ^k / k, k = 1..7.
-        for i in 0..S {
-            for k in 1..=7 {
-                let lhs: f64 = (0..S).map(|j| A[i][j] * C[j].powi(k - 1)).sum();
-                let rhs = C[i].powi(k) / f64::from(k);
-                assert!((lhs - rhs).abs() < 1e-15, "C({k}) row {i}: {lhs} vs {rhs}");
-            }
-        }
-        // B(13) with b = the last row, and not B(14) (order exactly 13).
-        let b = A[S - 1];
-        for k in 1..=14 {
-            let lhs: f64 = (0..S).map(|j| b[j] * C[j].powi(k - 1)).sum();
-            let d = (lhs - 1.0 / f64::from(k)).abs();
-            if k <= 13 {
-                assert!(d < 1e-15, "B({k}): {lhs}");
-            } else {
-                assert!(d > 1e-9, "B(14) holds too: {lhs}");
-            }
-        }
-    }
-
-    #[test]
-    fn transformation_block_diagonalises_the_inverse_butcher_matrix() {
-        assert_identity(&mul(&TI, &T), 1e-12, "TI T");
-        // T⁻¹ A T = Λ⁻¹ = blockdiag(1/γ, [[α, β], [−β, α]] / (α² + β²), …), and A T Λ T⁻¹ = I.
-        let m = mul(&mul(&TI, &A), &T);
-        let (mut expect, mut lambda) = ([[0.0; S]; S], [[0.0; S]; S]);
-        expect[0][0] = 1.0 / GAMMA;
-        lambda[0][0] = GAMMA;
-        for k in 0..3 {
-            let (a, b) = (ALPHA[k], BETA[k]);
-            let d = a * a + b * b;
-            let o = 1 + 2 * k;
-            (expect[o][o], expect[o][o + 1]) = (a / d, b / d);
-            (expect[o + 1][o], expect[o + 1][o + 1]) = (-b / d, a / d);
-            (lambda[o][o], lambda[o][o + 1]) = (a, -b);
-            (lambda[o + 1][o], lambda[o + 1][o + 1]) = (b, a);
-        }
-        for i in 0..S {
-            for j in 0..S {
-                assert!(
-                    (m[i][j] - expect[i][j]).abs() < 1e-13,
-                    "TI A T [{i}][{j}] = {} vs {}",
-                    m[i][j],
-                    expect[i][j]
-                );
-            }
-        }
-        assert_identity(&mul(&A, &mul(&mul(&T, &lambda), &TI)), 1e-11, "A T Λ T⁻¹");
-    }
-
-    #[test]
-    fn error_weights_give_an_embedded_formula_of_order_seven() {
-        // b̂ = b + Aᵀ d/γ with γ₀ = 1/γ: γ₀ + Σ b̂ = 1, Σ b̂ c^(k−1) = 1/k for k = 2..7, not 8.
-        let b = A[S - 1];
-        let bhat: [f64; S] =
-            std::array::from_fn(|k| b[k] + (0..S).map(|j| A[j][k] * DD[j] / GAMMA).sum::<f64>());
-        assert!((1.0 / GAMMA + bhat.iter().sum::<f64>() - 1.0).abs() < 1e-13);
-        for k in 2..=8 {
-            let lhs: f64 = (0..S).map(|j| bhat[j] * C[j].powi(k - 1)).sum();
-            let d = (lhs - 1.0 / f64::from(k)).abs();
-            if k <= 7 {
-                assert!(d < 1e-13, "order condition {k}: {lhs}");
-            } else {
-                assert!(d > 1e-6, "the embedded formula is of order 8: {lhs}");
-            }
-        }
+    fn tableau_is_the_radau_iia_method_of_order_13() {
+        assert_radau_iia(&super::tableau(), &A, 1e-14);
     }
 
     /// Max error at the steps of `integrator` on `model` to `t_end`, and the steps taken.

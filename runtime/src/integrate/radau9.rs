@@ -218,7 +218,7 @@ use coefficients::{ALPHA, BETA, C, DD, GAMMA, S, T, TI};
 /// and the tolerance exponent (s + 1)/(2s) = 0.6, Newton's starting values from the
 /// Lagrange basis, the two-step Hermite dense output, and a step ending on the end of a
 /// spin-up ramp.
-fn tableau() -> Tableau<S, 2> {
+pub(super) fn tableau() -> Tableau<S, 2> {
     /// RADAU's tolerance exponent (s + 1)/(2s).
     const EXPM: f64 = 0.6;
     Tableau {

@@ -1390,11 +1390,101 @@ macro_rules! delegate_integrator {
 pub(super) use delegate_integrator;
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::{
-        Contraction, NewtonOutcome, difference_reciprocals, divided_differences,
+        Contraction, NewtonOutcome, Tableau, difference_reciprocals, divided_differences,
         extrapolate_differences, lagrange,
     };
+
+    fn mul<const S: usize>(a: &[[f64; S]; S], b: &[[f64; S]; S]) -> [[f64; S]; S] {
+        std::array::from_fn(|i| std::array::from_fn(|j| (0..S).map(|k| a[i][k] * b[k][j]).sum()))
+    }
+
+    /// Max |m − I|.
+    fn off_identity<const S: usize>(m: &[[f64; S]; S]) -> f64 {
+        let mut d: f64 = 0.0;
+        for (i, row) in m.iter().enumerate() {
+            for (j, v) in row.iter().enumerate() {
+                d = d.max((v - if i == j { 1.0 } else { 0.0 }).abs());
+            }
+        }
+        d
+    }
+
+    /// That `tab` is the s-stage Radau IIA method with Butcher matrix `a`, as the engine
+    /// reads it: nodes ascending to 1, C(s), B(2s − 1) but not B(2s), T⁻¹ T = I and
+    /// A T Λ T⁻¹ = I with Λ = blockdiag(γ, [[αₖ, −βₖ], [βₖ, αₖ]]) from `gamma` and `pairs`,
+    /// error weights of an embedded formula of order s (not s + 1), and `radau.f`'s NIT and
+    /// tolerance exponent. `tol` bounds the rounding of the sums (larger for larger s).
+    pub(in crate::integrate) fn assert_radau_iia<const S: usize, const P: usize>(
+        tab: &Tableau<S, P>,
+        a: &[[f64; S]; S],
+        tol: f64,
+    ) {
+        let (c, s) = (&tab.c, S as i32);
+        assert!(c.windows(2).all(|w| w[0] < w[1]) && c[0] > 0.0 && c[S - 1] == 1.0);
+        for (i, row) in a.iter().enumerate() {
+            for k in 1..=s {
+                let lhs: f64 = row.iter().zip(c).map(|(a, c)| a * c.powi(k - 1)).sum();
+                let d = lhs - c[i].powi(k) / f64::from(k);
+                assert!(d.abs() < tol, "{}: C({k}) row {i} off by {d:e}", tab.name);
+            }
+        }
+        let order = |w: &[f64; S], k: i32| {
+            w.iter().zip(c).map(|(w, c)| w * c.powi(k - 1)).sum::<f64>() - 1.0 / f64::from(k)
+        };
+        for k in 1..=2 * s {
+            let d = order(&a[S - 1], k).abs();
+            assert!(
+                (k < 2 * s) == (d < tol),
+                "{}: B({k}) off by {d:e}",
+                tab.name
+            );
+        }
+        let id = off_identity(&mul(&tab.ti, &tab.t));
+        assert!(id < tol * 100.0, "{}: T⁻¹ T off by {id:e}", tab.name);
+        let mut lambda = [[0.0; S]; S];
+        lambda[0][0] = tab.gamma;
+        for (k, (al, be)) in tab.pairs.iter().enumerate() {
+            let o = 1 + 2 * k;
+            (lambda[o][o], lambda[o][o + 1]) = (*al, -be);
+            (lambda[o + 1][o], lambda[o + 1][o + 1]) = (*be, *al);
+        }
+        let id = off_identity(&mul(a, &mul(&mul(&tab.t, &lambda), &tab.ti)));
+        assert!(id < tol * 1000.0, "{}: A T Λ T⁻¹ off by {id:e}", tab.name);
+        // b̂ = b + Aᵀ d/γ with γ₀ = 1/γ: γ₀ + Σ b̂ = 1 and Σ b̂ c^(k−1) = 1/k, k = 2..s.
+        let bhat: [f64; S] = std::array::from_fn(|k| {
+            a[S - 1][k] + (0..S).map(|j| a[j][k] * tab.dd[j] / tab.gamma).sum::<f64>()
+        });
+        let d = (1.0 / tab.gamma + bhat.iter().sum::<f64>() - 1.0).abs();
+        assert!(
+            d < tol * 100.0,
+            "{}: embedded weights sum off by {d:e}",
+            tab.name
+        );
+        for k in 2..=s + 1 {
+            let d = order(&bhat, k).abs();
+            assert!(
+                (k <= s) == (d < tol * 100.0),
+                "{}: embedded order condition {k} off by {d:e}",
+                tab.name
+            );
+        }
+        assert_eq!(tab.nit, 7 + (5 * (S - 3)) / 2, "{}: NIT", tab.name);
+        assert_eq!(
+            tab.expm,
+            (S + 1) as f64 / (2 * S) as f64,
+            "{}: EXPM",
+            tab.name
+        );
+    }
+
+    #[test]
+    fn radau5_and_radau9_tableaus_are_their_radau_iia_methods() {
+        use crate::integrate::{radau, radau9};
+        assert_radau_iia(&radau::tableau(), &radau::coefficients::A, 1e-15);
+        assert_radau_iia(&radau9::tableau(), &radau9::coefficients::A, 1e-15);
+    }
 
     /// A few values with the awkward cases: zeros of both signs, equal neighbours.
     fn samples() -> Vec<[f64; 3]> {
