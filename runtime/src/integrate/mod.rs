@@ -56,7 +56,11 @@ mod driver;
 pub mod exact;
 pub mod newmark;
 pub mod radau;
+#[cfg(test)]
+mod radau13;
 pub mod radau9;
+mod radau_iia;
+mod radau_linalg;
 pub mod rk;
 pub mod stability;
 pub mod structural;
