@@ -3,13 +3,13 @@
 // values: VALUES; the programs read compounds K computed from them at compile time
 // mass constant: false, symmetric: true; linear in the state: false
 // operation counts after CSE (adds/muls/divs/calls/negs):
-//   mass           33     43    0    0    0
-//   forcing        78    108    0    0    0
-//   forcing_dq     62     96    0    0    0
-//   forcing_du     94    122    0    0    0
-//   mass_v_dq      53     75    0    0    0
-//   outputs        66     87    0    0    0
-//   all           230    272    0    0    0
+//   mass           32     43    0    0    1
+//   forcing        74    108    0    0    6
+//   forcing_dq     62     96    0    0    1
+//   forcing_du     90    122    0    0    9
+//   mass_v_dq      53     75    0    0    4
+//   outputs        64     87    0    0    0
+//   all           223    272    0    0   32
 
 /// The model file this code was generated from (`kanegen inspect` re-derives it).
 pub const SOURCE: (&str, &str) = (
@@ -87,7 +87,7 @@ const fn coefficients(v: &[f64; 10]) -> [f64; NC] {
     ]
 }
 /// Number of compound coefficients.
-const NK: usize = 134;
+const NK: usize = 97;
 /// The compound coefficients the programs read, one per distinct term: a number of the
 /// mode set (its modal integrals, which no value of the model file changes) times a
 /// product of coefficients.
@@ -95,142 +95,110 @@ const fn compounds(c: &[f64; NC]) -> [f64; NK] {
     let [c_a, c_inv_a, c_b, _, c_rho, c_hub_inertia, c_beta1, _, c_beta2, c_beta3, _, _,
     c_alpha, c_beta_damping] = *c;
     [
+        0.3333333333333335f64 * (c_a * c_a * c_a) * c_b * c_rho + 1.0f64 * c_hub_inertia, // M[theta, theta]
+        0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1
+        1.3053368943387489f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
+        1.4038540040831353f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1^2
+        7.538696143924697f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_1^2
         0.5000000000000004f64 * c_a * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1^2
         1.3717105668948557f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1
-        -0.1933363741082561f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2
-        -5.478224864076083f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2
-        0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1
-        0.3333333333333335f64 * (c_a * c_a * c_a) * c_b * c_rho, // M[theta, theta]
-        -22.191160504086284f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1^3
+        22.191160504086284f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1^3
+        0.1933363741082561f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2
         18.704446642292133f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_2_1^2
-        -3.5959708469225493f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^3 q_transverse_2_1
+        3.5959708469225493f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^3 q_transverse_2_1
         1.1491931252278205f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^4
+        5.478224864076083f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2
         36.18139138208543f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^4
-        1.3053368943387489f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
-        -1.4038540040831353f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1^2
-        -7.538696143924697f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_1^2
-        1.0f64 * c_hub_inertia, // M[theta, theta]
         0.6778618667868118f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, theta]: q_transverse_1_1
         0.19359540993458704f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, theta]: q_transverse_2_1
-        -0.6778618667868118f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, theta]: q_stretch_x_1_1
-        -0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_1_1, theta]
+        0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_1_1, theta]
         0.21216880750601447f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1 q_transverse_2_1
-        -1.0666666666666675f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1^2
+        1.0666666666666675f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1^2
         3.8628147043003276f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_2_1^2
-        -0.19359540993458704f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, theta]: q_stretch_x_1_1
-        -0.09076678688638685f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_2_1, theta]
-        -11.613956902712856f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1 q_transverse_2_1
+        0.09076678688638685f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_2_1, theta]
+        11.613956902712856f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1 q_transverse_2_1
         1.3899254368947245f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1^2
         1.0666666666666706f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_2_1^2
         0.6526684471693744f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_1_1]: q_transverse_2_1
         1.0000000000000009f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]
-        -7.191941693845099f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_2_1
+        7.191941693845099f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_2_1
         4.596772500911282f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1^2
         6.117367577758476f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_2_1^2
         31.29152570682579f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_2_1
         1.0000000000000013f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]
-        -44.38232100817257f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_1_1 q_transverse_2_1
+        44.38232100817257f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_1_1 q_transverse_2_1
         144.72556552834172f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1^2
-        -1.0000000000000009f64 * c_a * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 u_stretch_x_1_1
+        2.8077080081662706f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
+        15.077392287849394f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
         0.3866727482165122f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1
-        -1.3717105668948557f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_2_1
-        10.956449728152165f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1
-        -0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1
-        -37.408893284584266f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1^2
+        37.408893284584266f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1^2
         66.57348151225885f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1^2 u_transverse_2_1
         10.787912540767648f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^2 u_transverse_1_1 q_transverse_2_1
-        -4.596772500911282f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^3 u_transverse_1_1
-        3.5959708469225493f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^3 u_transverse_2_1
-        22.191160504086284f64 * c_inv_a * c_b * c_rho, // f[theta]: omega u_transverse_1_1 q_transverse_2_1^3
-        -144.72556552834172f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1^3 u_transverse_2_1
-        2.8077080081662706f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
-        -1.3053368943387489f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_2_1
-        15.077392287849394f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
-        1.4038540040831353f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1 q_transverse_1_1^2
-        7.538696143924697f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1 q_transverse_2_1^2
-        -2.9920196812954636f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_1 u_transverse_2_1
+        10.956449728152165f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1
+        2.9920196812954636f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_1 u_transverse_2_1
         2.133333333333335f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_1^2
-        11.613956902712856f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_2_1^2
         3.8883274941122f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -0.21216880750601447f64 * c_b * c_rho, // f[theta]: u_transverse_1_1^2 q_transverse_2_1
-        -2.1333333333333413f64 * c_b * c_rho, // f[theta]: q_transverse_2_1 u_transverse_2_1^2
-        -0.5000000000000004f64 * c_a * c_b * c_rho * c_alpha, // f[q_stretch_x_1_1]: u_stretch_x_1_1
-        -1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
-        -0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
+        2.1333333333333413f64 * c_b * c_rho, // f[theta]: q_transverse_2_1 u_transverse_2_1^2
+        1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
+        0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
         0.40528473456935143f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2
-        -1.2337005501361709f64 * c_inv_a * c_b * c_beta1 * c_beta_damping, // f[q_stretch_x_1_1]: u_stretch_x_1_1
-        -1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
-        -0.7019270020415677f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_1_1^2
-        -3.7693480719623484f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_2_1^2
-        -1.2337005501361709f64 * c_inv_a * c_b * c_beta2 * c_beta_damping, // f[q_stretch_y_1_1]: u_stretch_y_1_1
-        -1.2337005501361709f64 * c_inv_a * c_b * c_beta2, // f[q_stretch_y_1_1]: q_stretch_y_1_1
-        -1.0000000000000009f64 * c_a * c_b * c_rho * c_alpha, // f[q_transverse_1_1]: u_transverse_1_1
-        1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega u_stretch_x_1_1
-        0.6858552834474279f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1
-        -5.393956270383824f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_2_1
-        2.298386250455641f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^3
-        -11.095580252043142f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^3
-        7.191941693845099f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1 u_transverse_2_1
-        -25.174158129067315f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1^2
-        -12.234735155516953f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3
-            * c_beta_damping, // f[q_transverse_1_1]: u_transverse_1_1
-        -12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
+        0.7019270020415677f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_1_1^2
+        3.7693480719623484f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_2_1^2
+        1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
+        0.5000000000000004f64 * c_a * c_b * c_rho * c_alpha
+            + 1.2337005501361709f64 * c_inv_a * c_b * c_beta1 * c_beta_damping, // f[q_stretch_x_1_1]: u_stretch_x_1_1
+        1.2337005501361709f64 * c_inv_a * c_b * c_beta2, // f[q_stretch_y_1_1]: q_stretch_y_1_1
+        0.5000000000000004f64 * c_a * c_b * c_rho * c_alpha
+            + 1.2337005501361709f64 * c_inv_a * c_b * c_beta2 * c_beta_damping, // f[q_stretch_y_1_1]: u_stretch_y_1_1
         2.5676820662834348f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_1_1 u_transverse_2_1
-        -19.33958631131351f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_1 u_transverse_2_1
-        -1.0000000000000013f64 * c_a * c_b * c_rho * c_alpha, // f[q_transverse_2_1]: u_transverse_2_1
-        0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega u_stretch_x_1_1
-        -33.286740756129426f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1^2
-        -1.7979854234612747f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^3
+        19.33958631131351f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_1 u_transverse_2_1
+        5.393956270383824f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_2_1
+        2.298386250455641f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^3
+        0.6858552834474279f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1
+        11.095580252043142f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^3
+        12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
+        25.174158129067315f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1^2
+        1.0000000000000009f64 * c_a * c_b * c_rho * c_alpha
+            + 12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3
+                * c_beta_damping, // f[q_transverse_1_1]: u_transverse_1_1
+        12.234735155516953f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        33.286740756129426f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1^2
+        1.7979854234612747f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^3
         72.36278276417086f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1^3
-        44.38232100817257f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3
-            * c_beta_damping, // f[q_transverse_2_1]: u_transverse_2_1
-        -485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
-        -2.5676820662834348f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_1 u_transverse_1_1
-        19.33958631131351f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_1_1 q_transverse_2_1
+        485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
+        1.0000000000000013f64 * c_a * c_b * c_rho * c_alpha
+            + 485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3
+                * c_beta_damping, // f[q_transverse_2_1]: u_transverse_2_1
         21.575825081535296f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1
-        -74.81778656916853f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -13.790317502733846f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1^2 u_transverse_1_1
-        -10.787912540767648f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_2_1
+        74.81778656916853f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        13.790317502733846f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1^2 u_transverse_1_1
         6.895158751366923f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega^2 q_transverse_1_1^2
-        37.408893284584266f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_2_1
         133.1469630245177f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -434.1766965850252f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_2_1^2 u_transverse_2_1
-        -66.57348151225885f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1
+        434.1766965850252f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_2_1^2 u_transverse_2_1
         217.0883482925126f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega^2 q_transverse_2_1^2
-        -0.3866727482165122f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_transverse_1_1
-        -2.8077080081662706f64 * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_stretch_x_1_1 q_transverse_1_1
-        -10.956449728152165f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_transverse_2_1
-        -15.077392287849394f64 * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_stretch_x_1_1 q_transverse_2_1
         4.26666666666667f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1
-        -0.42433761501202893f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1
-        -9.193545001822564f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1
-        -50.34831625813463f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1
+        0.42433761501202893f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1
+        9.193545001822564f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1
+        50.34831625813463f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1
         23.22791380542571f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_2_1]: q_transverse_1_1 u_transverse_2_1
-        -4.266666666666683f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1
-        -289.45113105668344f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1
-        -2.133333333333335f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_1_1]: q_transverse_1_1 v_transverse_1_1
+        4.266666666666683f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1
+        289.45113105668344f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1
         2.779850873789449f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_1_1]: q_transverse_1_1 v_transverse_2_1
-        9.193545001822564f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 v_transverse_1_1
-        12.234735155516953f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 v_transverse_2_1
         7.725629408600655f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_2_1]: v_transverse_1_1 q_transverse_2_1
-        2.1333333333333413f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_2_1]: q_transverse_2_1 v_transverse_2_1
-        289.45113105668344f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 v_transverse_2_1
+        0.16666666666666674f64 * (c_a * c_a * c_a) * c_b * c_rho
+            + 0.5f64 * c_hub_inertia, // energy: omega^2
         0.2500000000000002f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1^2
-        -0.09666818705412805f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2
-        -2.7391124320380413f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2
-        0.5000000000000007f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
-        0.16666666666666674f64 * (c_a * c_a * c_a) * c_b * c_rho, // energy: omega^2
+        0.09666818705412805f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2
         9.352223321146067f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1^2
         0.5745965626139102f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^4
+        2.7391124320380413f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2
         18.090695691042715f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^4
-        3.058683788879238f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1^2
         0.6168502750680854f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_1_1^2
         0.6168502750680854f64 * c_inv_a * c_b * c_beta2, // energy: q_stretch_y_1_1^2
         6.181181684163099f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_1^2
+        3.058683788879238f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1^2
         242.75940925668584f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_1^2
-        0.5f64 * c_hub_inertia, // energy: omega^2
+        0.5000000000000007f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
     ]
 }
 /// Number of gains (run-time matrix products the acceleration reads).
@@ -309,49 +277,46 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_1_1 = q[3];
         let q_transverse_2_1 = q[4];
         let e0 = q_transverse_2_1 * q_transverse_2_1;
-        let e1 = e0 * K[6];
-        let e2 = q_transverse_1_1 * K[15] + q_transverse_2_1 * K[16];
-        let e3 = K[18]
-            + q_transverse_1_1 * (q_transverse_2_1 * K[19] + q_transverse_1_1 * K[20])
-            + q_stretch_x_1_1 * K[17] + e0 * K[21];
-        let e4 = K[23]
-            + q_transverse_1_1 * (q_transverse_2_1 * K[24] + q_transverse_1_1 * K[25])
-            + q_stretch_x_1_1 * K[22] + e0 * K[26];
-        let e5 = q_transverse_1_1 * K[12] + q_transverse_2_1 * K[27];
-        let e6 = q_transverse_1_1 * K[27] + q_transverse_2_1 * K[13];
+        let e1 = -e0 * K[7];
+        let e2 = q_transverse_1_1 * K[14] + q_transverse_2_1 * K[15];
+        let e3 = q_transverse_1_1 * (q_transverse_2_1 * K[17] - q_transverse_1_1 * K[18])
+            - q_stretch_x_1_1 * K[14] + e0 * K[19] - K[16];
+        let e4 = q_transverse_1_1 * (q_transverse_1_1 * K[22] - q_transverse_2_1 * K[21])
+            - q_stretch_x_1_1 * K[15] + e0 * K[23] - K[20];
+        let e5 = q_transverse_2_1 * K[24] - q_transverse_1_1 * K[3];
+        let e6 = q_transverse_1_1 * K[24] - q_transverse_2_1 * K[4];
         let e7 = e1
-            + q_transverse_1_1 * (q_transverse_2_1 * K[32] + q_transverse_1_1 * K[8]);
+            + q_transverse_1_1 * (q_transverse_2_1 * K[29] - q_transverse_1_1 * K[10]);
         out.fill(0.0);
-        out[0] = K[5] + K[14]
+        out[0] = K[0]
             + q_transverse_1_1
                 * (q_transverse_1_1
-                    * (K[2]
-                        + q_transverse_1_1
-                            * (q_transverse_2_1 * K[8] + q_transverse_1_1 * K[9])
-                        + q_stretch_x_1_1 * K[12] + e0 * K[7])
-                    + q_transverse_2_1 * (K[1] + q_stretch_x_1_1 * K[11] + e1))
-            + q_stretch_x_1_1 * (K[4] + e0 * K[13] + q_stretch_x_1_1 * K[0])
-            + e0 * (K[3] + e0 * K[10]);
+                    * (q_transverse_1_1
+                        * (q_transverse_1_1 * K[11] - q_transverse_2_1 * K[10])
+                        - q_stretch_x_1_1 * K[3] + e0 * K[9] - K[8])
+                    + q_transverse_2_1 * (K[6] + q_stretch_x_1_1 * K[2] + e1))
+            + q_stretch_x_1_1 * (K[1] - e0 * K[4] + q_stretch_x_1_1 * K[5])
+            + e0 * (e0 * K[13] - K[12]);
         out[1] = e2;
         out[3] = e3;
         out[4] = e4;
         out[5] = e2;
-        out[6] = K[0];
+        out[6] = K[5];
         out[8] = e5;
         out[9] = e6;
-        out[12] = K[0];
+        out[12] = K[5];
         out[15] = e3;
         out[16] = e5;
-        out[18] = K[28]
-            + q_transverse_1_1 * (q_transverse_2_1 * K[29] + q_transverse_1_1 * K[30])
-            + e0 * K[31];
+        out[18] = K[25]
+            + q_transverse_1_1 * (q_transverse_1_1 * K[27] - q_transverse_2_1 * K[26])
+            + e0 * K[28];
         out[19] = e7;
         out[20] = e4;
         out[21] = e6;
         out[23] = e7;
-        out[24] = K[33]
-            + q_transverse_1_1 * (q_transverse_2_1 * K[34] + q_transverse_1_1 * K[31])
-            + e0 * K[35];
+        out[24] = K[30]
+            + q_transverse_1_1 * (q_transverse_1_1 * K[28] - q_transverse_2_1 * K[31])
+            + e0 * K[32];
     }
     fn forcing(
         &self,
@@ -373,76 +338,75 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_2_1 = q[4];
         let u_transverse_2_1 = u[4];
         let e0 = q_transverse_2_1 * q_transverse_2_1;
-        let e1 = u_transverse_1_1 * K[44];
-        let e2 = q_stretch_x_1_1 * K[49];
-        let e3 = u_transverse_2_1 * u_transverse_2_1;
-        let e4 = q_stretch_x_1_1 * K[27];
+        let e1 = -u_transverse_1_1 * K[27];
+        let e2 = -q_stretch_x_1_1 * K[2];
+        let e3 = -K[6];
+        let e4 = u_transverse_2_1 * u_transverse_2_1;
+        let e5 = q_stretch_x_1_1 * K[24];
         out[0] = omega
             * (q_transverse_1_1
                 * (q_transverse_1_1
-                    * (q_transverse_1_1 * (e1 + u_transverse_2_1 * K[45])
+                    * (q_transverse_1_1 * (e1 + u_transverse_2_1 * K[10])
                         + q_transverse_2_1
-                            * (u_transverse_1_1 * K[43] + u_transverse_2_1 * K[41])
-                        + u_stretch_x_1_1 * K[51])
-                    + u_transverse_1_1 * (K[37] + q_stretch_x_1_1 * K[48] + e0 * K[41])
-                    + u_transverse_2_1 * (K[38] + e2 + e0 * K[42])
-                    + u_stretch_x_1_1 * q_transverse_2_1 * K[49])
+                            * (u_transverse_1_1 * K[38] - u_transverse_2_1 * K[36])
+                        + u_stretch_x_1_1 * K[3])
+                    + u_transverse_1_1 * (K[35] + q_stretch_x_1_1 * K[33] - e0 * K[36])
+                    + u_transverse_2_1 * (e2 + e0 * K[37] + e3)
+                    - u_stretch_x_1_1 * q_transverse_2_1 * K[2])
                 + q_transverse_2_1
-                    * (u_transverse_1_1 * (K[38] + e2 + e0 * K[46])
+                    * (u_transverse_1_1 * (e0 * K[7] + e2 + e3)
                         + u_transverse_2_1
-                            * (K[39] + q_stretch_x_1_1 * K[50] + e0 * K[47])
-                        + u_stretch_x_1_1 * q_transverse_2_1 * K[52])
-                + u_stretch_x_1_1 * (K[40] + q_stretch_x_1_1 * K[36]))
+                            * (K[39] + q_stretch_x_1_1 * K[34] - e0 * K[32])
+                        + u_stretch_x_1_1 * q_transverse_2_1 * K[4])
+                + u_stretch_x_1_1 * (-q_stretch_x_1_1 * K[25] - K[1]))
             + u_transverse_1_1
                 * (q_transverse_1_1
-                    * (u_transverse_2_1 * K[53] + u_transverse_1_1 * K[54])
+                    * (u_transverse_1_1 * K[41] - u_transverse_2_1 * K[40])
                     + q_transverse_2_1
-                        * (u_transverse_2_1 * K[56] + u_transverse_1_1 * K[57]))
-            + (q_transverse_1_1 * K[55] + q_transverse_2_1 * K[58]) * e3;
+                        * (u_transverse_2_1 * K[42] - u_transverse_1_1 * K[17]))
+            + (q_transverse_1_1 * K[21] - q_transverse_2_1 * K[43]) * e4;
         out[1] = omega
             * (omega
-                * (K[62] + q_stretch_x_1_1 * K[0]
+                * (K[46] + q_stretch_x_1_1 * K[5]
                     + q_transverse_1_1
-                        * (q_transverse_2_1 * K[27] + q_transverse_1_1 * K[65])
-                    + e0 * K[66]) + u_transverse_1_1 * K[60] + u_transverse_2_1 * K[61])
-            + u_stretch_x_1_1 * (K[59] + K[63])
-            + u_transverse_1_1 * (u_transverse_2_1 * K[49] + u_transverse_1_1 * K[51])
-            + q_stretch_x_1_1 * K[64] + K[52] * e3;
-        out[2] = u_stretch_y_1_1 * (K[59] + K[67]) + q_stretch_y_1_1 * K[68];
+                        * (q_transverse_2_1 * K[24] - q_transverse_1_1 * K[47])
+                    - e0 * K[48]) - u_transverse_1_1 * K[44] - u_transverse_2_1 * K[45])
+            + u_transverse_1_1 * (u_transverse_1_1 * K[3] - u_transverse_2_1 * K[2])
+            - q_stretch_x_1_1 * K[49] - u_stretch_x_1_1 * K[50] + K[4] * e4;
+        out[2] = -q_stretch_y_1_1 * K[51] - u_stretch_y_1_1 * K[52];
         out[3] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[2] + q_stretch_x_1_1 * K[12] + e0 * K[7]
+                    * (e0 * K[9] - q_stretch_x_1_1 * K[3] - K[8]
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[72] + q_transverse_1_1 * K[73]))
-                    + q_transverse_2_1 * (K[71] + e4 + e0 * K[74]))
+                            * (q_transverse_1_1 * K[56] - q_transverse_2_1 * K[55]))
+                    + q_transverse_2_1 * (K[57] + e5 - e0 * K[58]))
                 + u_transverse_2_1
-                    * (q_transverse_1_1 * K[80] + q_transverse_2_1 * K[81])
-                + u_stretch_x_1_1 * K[70])
+                    * (q_transverse_1_1 * K[53] - q_transverse_2_1 * K[54])
+                + u_stretch_x_1_1 * K[44])
             + u_transverse_1_1
-                * (K[69] + K[78] + q_transverse_1_1 * (e1 + u_transverse_2_1 * K[75])
+                * (q_transverse_1_1 * (e1 + u_transverse_2_1 * K[26])
                     + q_transverse_2_1
-                        * (u_transverse_2_1 * K[77] + u_transverse_1_1 * K[45]))
-            + q_transverse_1_1 * (K[79] + K[76] * e3) + q_transverse_2_1 * K[46] * e3;
+                        * (u_transverse_1_1 * K[10] - u_transverse_2_1 * K[62]) - K[61])
+            + q_transverse_1_1 * (-K[60] * e4 - K[59]) + q_transverse_2_1 * K[7] * e4;
         out[4] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[71] + e4
+                    * (K[57] + e5
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[7] + q_transverse_1_1 * K[85])
-                        + e0 * K[84])
-                    + q_transverse_2_1 * (K[3] + q_stretch_x_1_1 * K[13] + e0 * K[86]))
+                            * (q_transverse_2_1 * K[9] - q_transverse_1_1 * K[64])
+                        - e0 * K[63])
+                    + q_transverse_2_1 * (e0 * K[65] - K[12] - q_stretch_x_1_1 * K[4]))
                 + u_transverse_1_1
-                    * (q_transverse_1_1 * K[90] + q_transverse_2_1 * K[91])
-                + u_stretch_x_1_1 * K[83])
+                    * (q_transverse_2_1 * K[54] - q_transverse_1_1 * K[53])
+                + u_stretch_x_1_1 * K[45])
             + u_transverse_2_1
-                * (K[82] + K[88]
-                    + q_transverse_1_1
-                        * (u_transverse_1_1 * K[77] + u_transverse_2_1 * K[46])
+                * (q_transverse_1_1
+                    * (u_transverse_2_1 * K[7] - u_transverse_1_1 * K[62])
                     + q_transverse_2_1
-                        * (u_transverse_1_1 * K[87] + u_transverse_2_1 * K[47]))
-            + (q_transverse_1_1 * K[45] + q_transverse_2_1 * K[76])
-                * (u_transverse_1_1 * u_transverse_1_1) + q_transverse_2_1 * K[89];
+                        * (u_transverse_1_1 * K[31] - u_transverse_2_1 * K[32]) - K[67])
+            + (q_transverse_1_1 * K[10] - q_transverse_2_1 * K[60])
+                * (u_transverse_1_1 * u_transverse_1_1) - q_transverse_2_1 * K[66];
     }
     fn mass_v_dq(
         &self,
@@ -462,54 +426,52 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_2_1 = q[4];
         let v_transverse_2_1 = v[4];
         let e0 = q_transverse_2_1 * q_transverse_2_1;
-        let e1 = q_stretch_x_1_1 * K[11];
-        let e2 = v_transverse_1_1 * K[19] + v_transverse_2_1 * K[24];
-        let e3 = v_transverse_1_1 * K[29];
-        let e4 = v_omega * K[19] + e3 + v_transverse_2_1 * K[32];
-        let e5 = v_transverse_2_1 * K[34];
-        let e6 = v_omega * K[24] + v_transverse_1_1 * K[32] + e5;
-        let e7 = v_stretch_x_1_1 * K[27];
+        let e1 = q_stretch_x_1_1 * K[2];
+        let e2 = v_transverse_1_1 * K[17] - v_transverse_2_1 * K[21];
+        let e3 = -v_transverse_1_1 * K[26];
+        let e4 = v_omega * K[17] + e3 + v_transverse_2_1 * K[29];
+        let e5 = -v_transverse_2_1 * K[31];
+        let e6 = v_transverse_1_1 * K[29] - v_omega * K[21] + e5;
+        let e7 = v_stretch_x_1_1 * K[24];
         out.fill(0.0);
         out[5] = v_omega
-            * (K[4] + e0 * K[13]
-                + q_transverse_1_1
-                    * (q_transverse_1_1 * K[12] + q_transverse_2_1 * K[11])
-                + q_stretch_x_1_1 * K[28]) + v_transverse_1_1 * K[17]
-            + v_transverse_2_1 * K[22];
-        out[8] = v_omega * K[17];
-        out[9] = v_omega * K[22];
+            * (K[1] - e0 * K[4] + q_stretch_x_1_1 * K[25]
+                + q_transverse_1_1 * (q_transverse_2_1 * K[2] - q_transverse_1_1 * K[3]))
+            - v_transverse_1_1 * K[14] - v_transverse_2_1 * K[15];
+        out[8] = -v_omega * K[14];
+        out[9] = -v_omega * K[15];
         out[15] = v_omega
-            * (q_transverse_2_1 * (K[1] + e1 + e0 * K[6])
+            * (q_transverse_2_1 * (K[6] + e1 - e0 * K[7])
                 + q_transverse_1_1
-                    * (K[102]
+                    * (e0 * K[36]
                         + q_transverse_1_1
-                            * (q_transverse_1_1 * K[30] + q_transverse_2_1 * K[95])
-                        + q_stretch_x_1_1 * K[103] + e0 * K[97]))
-            + q_transverse_1_1 * (v_transverse_1_1 * K[113] + v_transverse_2_1 * K[114])
-            + q_transverse_2_1 * e2 + v_stretch_x_1_1 * K[15];
-        out[16] = v_omega * K[15] + v_transverse_1_1 * K[12] + v_transverse_2_1 * K[27];
+                            * (q_transverse_1_1 * K[27] - q_transverse_2_1 * K[38])
+                        - q_stretch_x_1_1 * K[33] - K[35]))
+            + q_transverse_1_1 * (v_transverse_2_1 * K[82] - v_transverse_1_1 * K[41])
+            + q_transverse_2_1 * e2 + v_stretch_x_1_1 * K[14];
+        out[16] = v_omega * K[14] - v_transverse_1_1 * K[3] + v_transverse_2_1 * K[24];
         out[18] = q_transverse_1_1
-            * (v_omega * K[113] + v_transverse_1_1 * K[115] + v_transverse_2_1 * K[29])
-            + q_transverse_2_1 * e4 + v_stretch_x_1_1 * K[12];
-        out[19] = q_transverse_1_1 * (e3 + v_omega * K[114] + v_transverse_2_1 * K[116])
+            * (v_transverse_1_1 * K[77] - v_omega * K[41] - v_transverse_2_1 * K[26])
+            + q_transverse_2_1 * e4 - v_stretch_x_1_1 * K[3];
+        out[19] = q_transverse_1_1 * (e3 + v_omega * K[82] + v_transverse_2_1 * K[62])
             + q_transverse_2_1 * e6 + e7;
         out[20] = v_omega
             * (q_transverse_1_1
-                * (K[1] + e1
+                * (K[6] + e1
                     + q_transverse_1_1
-                        * (q_transverse_1_1 * K[8] + q_transverse_2_1 * K[97])
-                    + e0 * K[100])
-                + q_transverse_2_1 * (K[104] + e0 * K[35] + q_stretch_x_1_1 * K[105]))
+                        * (q_transverse_2_1 * K[36] - q_transverse_1_1 * K[10])
+                    - e0 * K[37])
+                + q_transverse_2_1 * (e0 * K[32] - q_stretch_x_1_1 * K[34] - K[39]))
             + q_transverse_1_1 * e2
-            + q_transverse_2_1 * (v_transverse_1_1 * K[117] + v_transverse_2_1 * K[118])
-            + v_stretch_x_1_1 * K[16];
-        out[21] = v_omega * K[16] + v_transverse_1_1 * K[27] + v_transverse_2_1 * K[13];
+            + q_transverse_2_1 * (v_transverse_1_1 * K[83] + v_transverse_2_1 * K[43])
+            + v_stretch_x_1_1 * K[15];
+        out[21] = v_omega * K[15] + v_transverse_1_1 * K[24] - v_transverse_2_1 * K[4];
         out[23] = e7 + q_transverse_1_1 * e4
-            + q_transverse_2_1 * (e5 + v_omega * K[117] + v_transverse_1_1 * K[116]);
+            + q_transverse_2_1 * (e5 + v_omega * K[83] + v_transverse_1_1 * K[62]);
         out[24] = q_transverse_1_1 * e6
             + q_transverse_2_1
-                * (v_omega * K[118] + v_transverse_1_1 * K[34]
-                    + v_transverse_2_1 * K[119]) + v_stretch_x_1_1 * K[13];
+                * (v_omega * K[43] - v_transverse_1_1 * K[31] + v_transverse_2_1 * K[81])
+            - v_stretch_x_1_1 * K[4];
     }
     fn evaluate_all(
         &self,
@@ -537,246 +499,245 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_2_1 = q[4];
         let u_transverse_2_1 = u[4];
         let e0 = q_transverse_2_1 * q_transverse_2_1;
-        let e1 = q_stretch_x_1_1 * K[12];
-        let e2 = e0 * K[7];
-        let e3 = q_stretch_x_1_1 * K[11];
-        let e4 = e0 * K[6];
-        let e5 = q_transverse_2_1 * (K[1] + e3 + e4);
-        let e6 = e0 * K[13];
-        let e7 = q_stretch_x_1_1 * K[0];
-        let e8 = q_transverse_1_1 * K[15] + q_transverse_2_1 * K[16];
-        let e9 = K[18]
-            + q_transverse_1_1 * (q_transverse_2_1 * K[19] + q_transverse_1_1 * K[20])
-            + q_stretch_x_1_1 * K[17] + e0 * K[21];
-        let e10 = K[23]
-            + q_transverse_1_1 * (q_transverse_2_1 * K[24] + q_transverse_1_1 * K[25])
-            + q_stretch_x_1_1 * K[22] + e0 * K[26];
-        let e11 = q_transverse_1_1 * K[12];
-        let e12 = q_transverse_2_1 * K[27];
-        let e13 = e11 + e12;
-        let e14 = q_transverse_1_1 * K[27] + q_transverse_2_1 * K[13];
-        let e15 = q_transverse_1_1 * K[30];
-        let e16 = q_transverse_1_1 * K[8];
-        let e17 = e4 + q_transverse_1_1 * (q_transverse_2_1 * K[32] + e16);
-        let e18 = e0 * K[35];
-        let e19 = u_transverse_1_1 * K[44];
-        let e20 = u_transverse_1_1 * K[43] + u_transverse_2_1 * K[41];
-        let e21 = q_stretch_x_1_1 * K[48];
-        let e22 = e0 * K[41];
-        let e23 = u_transverse_1_1 * (K[37] + e21 + e22);
-        let e24 = q_stretch_x_1_1 * K[49];
-        let e25 = e0 * K[42];
-        let e26 = K[38] + e24 + e25;
-        let e27 = u_transverse_2_1 * e26;
-        let e28 = u_stretch_x_1_1 * q_transverse_2_1 * K[49];
-        let e29 = K[38] + e24 + e0 * K[46];
-        let e30 = q_stretch_x_1_1 * K[50];
-        let e31 = K[39] + e30 + e0 * K[47];
-        let e32 = q_stretch_x_1_1 * K[36];
-        let e33 = q_transverse_1_1
+        let e1 = -q_stretch_x_1_1 * K[3];
+        let e2 = e0 * K[9];
+        let e3 = -K[8];
+        let e4 = q_stretch_x_1_1 * K[2];
+        let e5 = -e0 * K[7];
+        let e6 = q_transverse_2_1 * (K[6] + e4 + e5);
+        let e7 = -e0 * K[4];
+        let e8 = q_stretch_x_1_1 * K[5];
+        let e9 = -K[12];
+        let e10 = q_transverse_1_1 * K[14] + q_transverse_2_1 * K[15];
+        let e11 = q_transverse_1_1
+            * (q_transverse_2_1 * K[17] - q_transverse_1_1 * K[18])
+            - q_stretch_x_1_1 * K[14] + e0 * K[19] - K[16];
+        let e12 = q_transverse_1_1
+            * (q_transverse_1_1 * K[22] - q_transverse_2_1 * K[21])
+            - q_stretch_x_1_1 * K[15] + e0 * K[23] - K[20];
+        let e13 = -q_transverse_1_1 * K[3];
+        let e14 = q_transverse_2_1 * K[24];
+        let e15 = e13 + e14;
+        let e16 = q_transverse_1_1 * K[24] - q_transverse_2_1 * K[4];
+        let e17 = q_transverse_1_1 * K[27];
+        let e18 = -q_transverse_1_1 * K[10];
+        let e19 = q_transverse_1_1 * K[10];
+        let e20 = e5 + q_transverse_1_1 * (q_transverse_2_1 * K[29] + e18);
+        let e21 = e0 * K[32];
+        let e22 = -u_transverse_1_1 * K[27];
+        let e23 = u_transverse_1_1 * K[38] - u_transverse_2_1 * K[36];
+        let e24 = q_stretch_x_1_1 * K[33];
+        let e25 = -e0 * K[36];
+        let e26 = u_transverse_1_1 * (K[35] + e24 + e25);
+        let e27 = -q_stretch_x_1_1 * K[2];
+        let e28 = e0 * K[37];
+        let e29 = -K[6];
+        let e30 = e27 + e28 + e29;
+        let e31 = u_transverse_2_1 * e30;
+        let e32 = -u_stretch_x_1_1 * q_transverse_2_1 * K[2];
+        let e33 = e0 * K[7] + e27 + e29;
+        let e34 = q_stretch_x_1_1 * K[34];
+        let e35 = K[39] + e34 - e0 * K[32];
+        let e36 = -q_stretch_x_1_1 * K[25];
+        let e37 = -K[1];
+        let e38 = q_transverse_1_1
             * (q_transverse_1_1
-                * (q_transverse_1_1 * (e19 + u_transverse_2_1 * K[45])
-                    + q_transverse_2_1 * e20 + u_stretch_x_1_1 * K[51]) + e23 + e27
-                + e28)
+                * (q_transverse_1_1 * (e22 + u_transverse_2_1 * K[10])
+                    + q_transverse_2_1 * e23 + u_stretch_x_1_1 * K[3]) + e26 + e31 + e32)
             + q_transverse_2_1
-                * (u_transverse_1_1 * e29 + u_transverse_2_1 * e31
-                    + u_stretch_x_1_1 * q_transverse_2_1 * K[52])
-            + u_stretch_x_1_1 * (K[40] + e32);
-        let e34 = u_transverse_2_1 * K[53];
-        let e35 = e34 + u_transverse_1_1 * K[54];
-        let e36 = u_transverse_2_1 * K[56];
-        let e37 = e36 + u_transverse_1_1 * K[57];
-        let e38 = u_transverse_2_1 * u_transverse_2_1;
-        let e39 = u_transverse_1_1 * K[60];
-        let e40 = u_transverse_2_1 * K[61];
-        let e41 = K[59] + K[63];
-        let e42 = u_transverse_2_1 * K[49];
-        let e43 = K[59] + K[67];
-        let e44 = q_stretch_x_1_1 * K[27];
-        let e45 = u_transverse_2_1
-            * (q_transverse_1_1 * K[80] + q_transverse_2_1 * K[81]);
-        let e46 = u_stretch_x_1_1 * K[70];
-        let e47 = u_transverse_2_1 * K[75];
-        let e48 = e19 + e47;
-        let e49 = u_transverse_2_1 * K[77];
-        let e50 = e49 + u_transverse_1_1 * K[45];
-        let e51 = K[76] * e38;
-        let e52 = e0 * K[84];
-        let e53 = q_stretch_x_1_1 * K[13];
-        let e54 = u_transverse_1_1
-            * (q_transverse_1_1 * K[90] + q_transverse_2_1 * K[91]);
-        let e55 = u_stretch_x_1_1 * K[83];
-        let e56 = u_transverse_1_1 * K[77];
-        let e57 = u_transverse_1_1 * K[87];
-        let e58 = q_transverse_1_1 * K[45];
-        let e59 = u_transverse_1_1 * K[48];
-        let e60 = u_transverse_1_1 * K[49];
-        let e61 = u_transverse_2_1 * K[50];
-        let e62 = omega * omega;
-        let e63 = e13 * e62;
-        let e64 = e14 * e62;
-        let e65 = q_transverse_2_1 * K[95];
-        let e66 = q_transverse_2_1 * K[97];
-        let e67 = omega
-            * (K[71] + e44 + e52 + q_transverse_1_1 * (e66 + q_transverse_1_1 * K[72]));
-        let e68 = u_transverse_1_1 * e50;
-        let e69 = K[46] * e38;
-        let e70 = u_transverse_2_1 * K[87];
-        let e71 = u_transverse_1_1 * K[75];
+                * (u_transverse_1_1 * e33 + u_transverse_2_1 * e35
+                    + u_stretch_x_1_1 * q_transverse_2_1 * K[4])
+            + u_stretch_x_1_1 * (e36 + e37);
+        let e39 = -u_transverse_2_1 * K[40];
+        let e40 = e39 + u_transverse_1_1 * K[41];
+        let e41 = u_transverse_2_1 * K[42];
+        let e42 = e41 - u_transverse_1_1 * K[17];
+        let e43 = u_transverse_2_1 * u_transverse_2_1;
+        let e44 = -u_transverse_1_1 * K[44];
+        let e45 = -u_transverse_2_1 * K[45];
+        let e46 = -u_transverse_2_1 * K[2];
+        let e47 = q_stretch_x_1_1 * K[24];
+        let e48 = u_transverse_2_1
+            * (q_transverse_1_1 * K[53] - q_transverse_2_1 * K[54]);
+        let e49 = u_stretch_x_1_1 * K[44];
+        let e50 = u_transverse_2_1 * K[26];
+        let e51 = e22 + e50;
+        let e52 = -u_transverse_2_1 * K[62];
+        let e53 = e52 + u_transverse_1_1 * K[10];
+        let e54 = -K[61];
+        let e55 = -K[60] * e43;
+        let e56 = -K[59];
+        let e57 = -e0 * K[63];
+        let e58 = -q_stretch_x_1_1 * K[4];
+        let e59 = u_transverse_1_1
+            * (q_transverse_2_1 * K[54] - q_transverse_1_1 * K[53]);
+        let e60 = u_stretch_x_1_1 * K[45];
+        let e61 = -u_transverse_1_1 * K[62];
+        let e62 = u_transverse_1_1 * K[31];
+        let e63 = -K[67];
+        let e64 = u_transverse_1_1 * K[33];
+        let e65 = -u_transverse_1_1 * K[2];
+        let e66 = u_transverse_2_1 * K[34];
+        let e67 = omega * omega;
+        let e68 = e15 * e67;
+        let e69 = e16 * e67;
+        let e70 = -q_transverse_2_1 * K[38];
+        let e71 = q_transverse_2_1 * K[36];
+        let e72 = omega
+            * (K[57] + e47 + e57 + q_transverse_1_1 * (e71 - q_transverse_1_1 * K[55]));
+        let e73 = u_transverse_1_1 * e53;
+        let e74 = K[7] * e43;
+        let e75 = u_transverse_2_1 * K[31];
+        let e76 = u_transverse_1_1 * K[26];
         m.fill(0.0);
-        m[0] = K[5] + K[14]
+        m[0] = K[0]
             + q_transverse_1_1
                 * (q_transverse_1_1
-                    * (K[2]
-                        + q_transverse_1_1
-                            * (q_transverse_2_1 * K[8] + q_transverse_1_1 * K[9]) + e1
-                        + e2) + e5) + q_stretch_x_1_1 * (K[4] + e6 + e7)
-            + e0 * (K[3] + e0 * K[10]);
-        m[1] = e8;
-        m[3] = e9;
-        m[4] = e10;
-        m[5] = e8;
-        m[6] = K[0];
-        m[8] = e13;
-        m[9] = e14;
-        m[12] = K[0];
-        m[15] = e9;
-        m[16] = e13;
-        m[18] = K[28] + q_transverse_1_1 * (q_transverse_2_1 * K[29] + e15) + e0 * K[31];
-        m[19] = e17;
-        m[20] = e10;
-        m[21] = e14;
-        m[23] = e17;
-        m[24] = K[33]
-            + q_transverse_1_1 * (q_transverse_2_1 * K[34] + q_transverse_1_1 * K[31])
-            + e18;
-        f[0] = omega * e33
-            + u_transverse_1_1 * (q_transverse_1_1 * e35 + q_transverse_2_1 * e37)
-            + (q_transverse_1_1 * K[55] + q_transverse_2_1 * K[58]) * e38;
+                    * (q_transverse_1_1
+                        * (q_transverse_1_1 * K[11] - q_transverse_2_1 * K[10]) + e1 + e2
+                        + e3) + e6) + q_stretch_x_1_1 * (K[1] + e7 + e8)
+            + e0 * (e9 + e0 * K[13]);
+        m[1] = e10;
+        m[3] = e11;
+        m[4] = e12;
+        m[5] = e10;
+        m[6] = K[5];
+        m[8] = e15;
+        m[9] = e16;
+        m[12] = K[5];
+        m[15] = e11;
+        m[16] = e15;
+        m[18] = K[25] + q_transverse_1_1 * (e17 - q_transverse_2_1 * K[26]) + e0 * K[28];
+        m[19] = e20;
+        m[20] = e12;
+        m[21] = e16;
+        m[23] = e20;
+        m[24] = K[30]
+            + q_transverse_1_1 * (q_transverse_1_1 * K[28] - q_transverse_2_1 * K[31])
+            + e21;
+        f[0] = omega * e38
+            + u_transverse_1_1 * (q_transverse_1_1 * e40 + q_transverse_2_1 * e42)
+            + (q_transverse_1_1 * K[21] - q_transverse_2_1 * K[43]) * e43;
         f[1] = omega
             * (omega
-                * (K[62] + e7 + q_transverse_1_1 * (e12 + q_transverse_1_1 * K[65])
-                    + e0 * K[66]) + e39 + e40) + u_stretch_x_1_1 * e41
-            + u_transverse_1_1 * (e42 + u_transverse_1_1 * K[51])
-            + q_stretch_x_1_1 * K[64] + K[52] * e38;
-        f[2] = u_stretch_y_1_1 * e43 + q_stretch_y_1_1 * K[68];
+                * (K[46] + e8 + q_transverse_1_1 * (e14 - q_transverse_1_1 * K[47])
+                    - e0 * K[48]) + e44 + e45)
+            + u_transverse_1_1 * (e46 + u_transverse_1_1 * K[3])
+            - q_stretch_x_1_1 * K[49] - u_stretch_x_1_1 * K[50] + K[4] * e43;
+        f[2] = -q_stretch_y_1_1 * K[51] - u_stretch_y_1_1 * K[52];
         f[3] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[2] + e1 + e2
+                    * (e1 + e2 + e3
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[72] + q_transverse_1_1 * K[73]))
-                    + q_transverse_2_1 * (K[71] + e44 + e0 * K[74])) + e45 + e46)
-            + u_transverse_1_1
-                * (K[69] + K[78] + q_transverse_1_1 * e48 + q_transverse_2_1 * e50)
-            + q_transverse_1_1 * (K[79] + e51) + q_transverse_2_1 * K[46] * e38;
+                            * (q_transverse_1_1 * K[56] - q_transverse_2_1 * K[55]))
+                    + q_transverse_2_1 * (K[57] + e47 - e0 * K[58])) + e48 + e49)
+            + u_transverse_1_1 * (q_transverse_1_1 * e51 + q_transverse_2_1 * e53 + e54)
+            + q_transverse_1_1 * (e55 + e56) + q_transverse_2_1 * K[7] * e43;
         f[4] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[71] + e44
+                    * (K[57] + e47
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[7] + q_transverse_1_1 * K[85]) + e52)
-                    + q_transverse_2_1 * (K[3] + e53 + e0 * K[86])) + e54 + e55)
+                            * (q_transverse_2_1 * K[9] - q_transverse_1_1 * K[64]) + e57)
+                    + q_transverse_2_1 * (e9 + e58 + e0 * K[65])) + e59 + e60)
             + u_transverse_2_1
-                * (K[82] + K[88] + q_transverse_1_1 * (e56 + u_transverse_2_1 * K[46])
-                    + q_transverse_2_1 * (e57 + u_transverse_2_1 * K[47]))
-            + (e58 + q_transverse_2_1 * K[76]) * (u_transverse_1_1 * u_transverse_1_1)
-            + q_transverse_2_1 * K[89];
+                * (q_transverse_1_1 * (e61 + u_transverse_2_1 * K[7])
+                    + q_transverse_2_1 * (e62 - u_transverse_2_1 * K[32]) + e63)
+            + (e19 - q_transverse_2_1 * K[60]) * (u_transverse_1_1 * u_transverse_1_1)
+            - q_transverse_2_1 * K[66];
         dq.fill(0.0);
         dq[5] = omega
-            * (q_transverse_1_1 * (e42 + e59) + q_transverse_2_1 * (e60 + e61)
-                + u_stretch_x_1_1 * K[36]);
-        dq[6] = K[64] + K[0] * e62;
-        dq[8] = e63;
-        dq[9] = e64;
-        dq[12] = K[68];
+            * (q_transverse_1_1 * (e46 + e64) + q_transverse_2_1 * (e65 + e66)
+                - u_stretch_x_1_1 * K[25]);
+        dq[6] = K[5] * e67 - K[49];
+        dq[8] = e68;
+        dq[9] = e69;
+        dq[12] = -K[51];
         dq[15] = omega
-            * (e23 + e27 + e28
+            * (e26 + e31 + e32
                 + q_transverse_1_1
                     * (q_transverse_1_1
-                        * (u_transverse_1_1 * K[94] + u_transverse_2_1 * K[43])
+                        * (u_transverse_2_1 * K[38] - u_transverse_1_1 * K[70])
                         + q_transverse_2_1
-                            * (u_transverse_1_1 * K[92] + u_transverse_2_1 * K[93])
-                        + u_stretch_x_1_1 * K[48])) + u_transverse_1_1 * e35
-            + K[55] * e38;
-        dq[16] = e63;
-        dq[18] = K[79] + e51
+                            * (u_transverse_1_1 * K[68] - u_transverse_2_1 * K[69])
+                        + u_stretch_x_1_1 * K[33])) + u_transverse_1_1 * e40
+            + K[21] * e43;
+        dq[16] = e68;
+        dq[18] = e55 + e56
             + omega
                 * (omega
-                    * (K[2] + e1 + e2
-                        + q_transverse_1_1 * (e65 + q_transverse_1_1 * K[96]))
-                    + u_transverse_2_1 * K[80]) + u_transverse_1_1 * e48;
-        dq[19] = omega * (e67 + u_transverse_1_1 * K[90]) + e68 + e69;
+                    * (e1 + e2 + e3
+                        + q_transverse_1_1 * (e70 + q_transverse_1_1 * K[71]))
+                    + u_transverse_2_1 * K[53]) + u_transverse_1_1 * e51;
+        dq[19] = omega * (e72 - u_transverse_1_1 * K[53]) + e73 + e74;
         dq[20] = omega
             * (q_transverse_1_1
-                * (q_transverse_1_1 * e20
+                * (q_transverse_1_1 * e23
                     + q_transverse_2_1
-                        * (u_transverse_1_1 * K[93] + u_transverse_2_1 * K[98])
-                    + u_stretch_x_1_1 * K[49]) + u_transverse_1_1 * e26
-                + u_transverse_2_1 * (K[39] + e30 + e0 * K[99])
-                + u_stretch_x_1_1 * q_transverse_2_1 * K[50]) + u_transverse_1_1 * e37
-            + K[58] * e38;
-        dq[21] = e64;
-        dq[23] = e68 + e69 + omega * (e67 + u_transverse_2_1 * K[81]);
-        dq[24] = K[89]
-            + omega
-                * (omega
-                    * (K[3] + e53
-                        + q_transverse_1_1
-                            * (q_transverse_2_1 * K[100] + q_transverse_1_1 * K[7])
-                        + e0 * K[101]) + u_transverse_1_1 * K[91])
-            + u_transverse_1_1 * (e70 + u_transverse_1_1 * K[76]) + K[47] * e38;
-        du.fill(0.0);
-        du[0] = e33;
-        du[1] = e39 + e40
-            + omega
-                * (K[4] + e6 + q_transverse_1_1 * (e11 + q_transverse_2_1 * K[11])
-                    + q_stretch_x_1_1 * K[28]);
-        du[3] = e45 + e46
-            + omega
-                * (e5
+                        * (u_transverse_2_1 * K[72] - u_transverse_1_1 * K[69])
+                    - u_stretch_x_1_1 * K[2]) + u_transverse_1_1 * e30
+                + u_transverse_2_1 * (K[39] + e34 - e0 * K[73])
+                + u_stretch_x_1_1 * q_transverse_2_1 * K[34]) + u_transverse_1_1 * e42
+            - K[43] * e43;
+        dq[21] = e69;
+        dq[23] = e73 + e74 + omega * (e72 - u_transverse_2_1 * K[54]);
+        dq[24] = omega
+            * (omega
+                * (e9 + e58
                     + q_transverse_1_1
-                        * (K[102] + q_transverse_1_1 * (e15 + e65)
-                            + q_stretch_x_1_1 * K[103] + e0 * K[97]));
-        du[4] = e54 + e55
+                        * (q_transverse_1_1 * K[9] - q_transverse_2_1 * K[37])
+                    + e0 * K[74]) + u_transverse_1_1 * K[54])
+            + u_transverse_1_1 * (e75 - u_transverse_1_1 * K[60]) - K[32] * e43 - K[66];
+        du.fill(0.0);
+        du[0] = e38;
+        du[1] = e44 + e45
+            + omega
+                * (K[1] + e7 + q_stretch_x_1_1 * K[25]
+                    + q_transverse_1_1 * (e13 + q_transverse_2_1 * K[2]));
+        du[3] = e48 + e49
+            + omega
+                * (e6
+                    + q_transverse_1_1
+                        * (e0 * K[36] + q_transverse_1_1 * (e17 + e70)
+                            - q_stretch_x_1_1 * K[33] - K[35]));
+        du[4] = e59 + e60
             + omega
                 * (q_transverse_1_1
-                    * (K[1] + e3 + q_transverse_1_1 * (e16 + e66) + e0 * K[100])
-                    + q_transverse_2_1 * (K[104] + e18 + q_stretch_x_1_1 * K[105]));
+                    * (K[6] + e4 + q_transverse_1_1 * (e18 + e71) - e0 * K[37])
+                    + q_transverse_2_1 * (e21 - q_stretch_x_1_1 * K[34] - K[39]));
         du[5] = omega
-            * (K[40] + e32
+            * (e0 * K[4] + e36 + e37
                 + q_transverse_1_1
-                    * (q_transverse_2_1 * K[49] + q_transverse_1_1 * K[51])
-                + e0 * K[52]);
-        du[6] = e41;
-        du[8] = omega * K[70];
-        du[9] = omega * K[83];
-        du[12] = e43;
+                    * (q_transverse_1_1 * K[3] - q_transverse_2_1 * K[2]));
+        du[6] = -K[50];
+        du[8] = omega * K[44];
+        du[9] = omega * K[45];
+        du[12] = -K[52];
         du[15] = omega
             * (q_transverse_1_1
-                * (K[37] + e21 + e22
+                * (K[35] + e24 + e25
                     + q_transverse_1_1
-                        * (q_transverse_2_1 * K[43] + q_transverse_1_1 * K[44]))
-                + q_transverse_2_1 * e29)
-            + q_transverse_1_1 * (e34 + u_transverse_1_1 * K[106])
-            + q_transverse_2_1 * (e36 + u_transverse_1_1 * K[107]);
-        du[16] = e42 + e59 + omega * K[60];
-        du[18] = K[69] + K[78] + q_transverse_1_1 * (e47 + u_transverse_1_1 * K[108])
-            + q_transverse_2_1 * (e49 + e71);
-        du[19] = q_transverse_1_1 * (e49 + e71 + omega * K[90])
-            + q_transverse_2_1 * (e70 + omega * K[91] + u_transverse_1_1 * K[109]);
+                        * (q_transverse_2_1 * K[38] - q_transverse_1_1 * K[27]))
+                + q_transverse_2_1 * e33)
+            + q_transverse_1_1 * (e39 + u_transverse_1_1 * K[75])
+            + q_transverse_2_1 * (e41 - u_transverse_1_1 * K[76]);
+        du[16] = e46 + e64 - omega * K[44];
+        du[18] = e54 + q_transverse_1_1 * (e50 - u_transverse_1_1 * K[77])
+            + q_transverse_2_1 * (e52 + e76);
+        du[19] = q_transverse_1_1 * (e52 + e76 - omega * K[53])
+            + q_transverse_2_1 * (e75 + omega * K[54] - u_transverse_1_1 * K[78]);
         du[20] = omega
             * (q_transverse_1_1
-                * (K[38] + e24 + e25
-                    + q_transverse_1_1 * (e58 + q_transverse_2_1 * K[41]))
-                + q_transverse_2_1 * e31)
-            + q_transverse_1_1 * (u_transverse_1_1 * K[53] + u_transverse_2_1 * K[110])
-            + q_transverse_2_1 * (u_transverse_1_1 * K[56] + u_transverse_2_1 * K[111]);
-        du[21] = e60 + e61 + omega * K[61];
-        du[23] = q_transverse_1_1 * (e71 + omega * K[80] + u_transverse_2_1 * K[109])
-            + q_transverse_2_1 * (e56 + e70 + omega * K[81]);
-        du[24] = K[82] + K[88] + q_transverse_1_1 * (e56 + e70)
-            + q_transverse_2_1 * (e57 + u_transverse_2_1 * K[112]);
+                * (e27 + e28 + e29 + q_transverse_1_1 * (e19 - q_transverse_2_1 * K[36]))
+                + q_transverse_2_1 * e35)
+            + q_transverse_1_1 * (u_transverse_2_1 * K[79] - u_transverse_1_1 * K[40])
+            + q_transverse_2_1 * (u_transverse_1_1 * K[42] - u_transverse_2_1 * K[80]);
+        du[21] = e65 + e66 - omega * K[45];
+        du[23] = q_transverse_1_1 * (e76 + omega * K[53] - u_transverse_2_1 * K[78])
+            + q_transverse_2_1 * (e61 + e75 - omega * K[54]);
+        du[24] = e63 + q_transverse_1_1 * (e61 + e75)
+            + q_transverse_2_1 * (e62 - u_transverse_2_1 * K[81]);
     }
     fn outputs(
         &self,
@@ -799,64 +760,62 @@ impl kanegen_runtime::Model for Model {
         let e0 = q_transverse_2_1 * q_transverse_2_1;
         let e1 = u_transverse_2_1 * u_transverse_2_1;
         let e2 = q_transverse_1_1
-            * (q_transverse_1_1 * (u_transverse_1_1 * K[20] + u_transverse_2_1 * K[25])
+            * (q_transverse_1_1 * (u_transverse_2_1 * K[22] - u_transverse_1_1 * K[18])
                 + q_transverse_2_1
-                    * (u_transverse_1_1 * K[19] + u_transverse_2_1 * K[24])
-                + u_stretch_x_1_1 * K[15]);
-        let e3 = u_transverse_1_1 * (K[18] + q_stretch_x_1_1 * K[17] + e0 * K[21]);
-        let e4 = u_transverse_2_1 * (K[23] + q_stretch_x_1_1 * K[22] + e0 * K[26]);
-        let e5 = u_stretch_x_1_1 * q_transverse_2_1 * K[16];
+                    * (u_transverse_1_1 * K[17] - u_transverse_2_1 * K[21])
+                + u_stretch_x_1_1 * K[14]);
+        let e3 = u_transverse_1_1 * (e0 * K[19] - q_stretch_x_1_1 * K[14] - K[16]);
+        let e4 = u_transverse_2_1 * (e0 * K[23] - q_stretch_x_1_1 * K[15] - K[20]);
+        let e5 = u_stretch_x_1_1 * q_transverse_2_1 * K[15];
         out[0] = 2.0f64 * q_transverse_1_1 - 2.000000000000001f64 * q_transverse_2_1;
         out[1] = omega
             * (omega
-                * (K[124] + K[133]
+                * (K[84]
                     + q_transverse_1_1
                         * (q_transverse_2_1
-                            * (K[71] + q_stretch_x_1_1 * K[27] + e0 * K[74])
+                            * (K[57] + q_stretch_x_1_1 * K[24] - e0 * K[58])
                             + q_transverse_1_1
-                                * (K[121]
-                                    + q_transverse_1_1
-                                        * (q_transverse_2_1 * K[85] + q_transverse_1_1 * K[126])
-                                    + q_stretch_x_1_1 * K[65] + e0 * K[125]))
-                    + q_stretch_x_1_1 * (K[62] + e0 * K[66] + q_stretch_x_1_1 * K[120])
-                    + e0 * (K[122] + e0 * K[127])) + e2 + e3 + e4 + e5)
+                                * (q_transverse_1_1
+                                    * (q_transverse_1_1 * K[88] - q_transverse_2_1 * K[64])
+                                    - q_stretch_x_1_1 * K[47] + e0 * K[87] - K[86]))
+                    + q_stretch_x_1_1 * (K[46] - e0 * K[48] + q_stretch_x_1_1 * K[85])
+                    + e0 * (e0 * K[90] - K[89])) + e2 + e3 + e4 + e5)
             + q_transverse_1_1
                 * (u_transverse_1_1
                     * (q_transverse_1_1
-                        * (u_transverse_2_1 * K[8] + u_transverse_1_1 * K[73])
+                        * (u_transverse_1_1 * K[56] - u_transverse_2_1 * K[10])
                         + q_transverse_2_1
-                            * (u_transverse_2_1 * K[32] + u_transverse_1_1 * K[8])
-                        + u_stretch_x_1_1 * K[12])
+                            * (u_transverse_2_1 * K[29] - u_transverse_1_1 * K[10])
+                        - u_stretch_x_1_1 * K[3])
                     + u_transverse_2_1
                         * (u_transverse_2_1
-                            * (q_transverse_2_1 * K[6] + q_transverse_1_1 * K[128])
-                            + u_stretch_x_1_1 * K[27]) + q_transverse_1_1 * K[131])
+                            * (q_transverse_1_1 * K[94] - q_transverse_2_1 * K[7])
+                            + u_stretch_x_1_1 * K[24]) + q_transverse_1_1 * K[93])
             + q_transverse_2_1
                 * (q_transverse_2_1
-                    * (K[132]
+                    * (K[95]
                         + u_transverse_1_1
-                            * (u_transverse_2_1 * K[6] + u_transverse_1_1 * K[128])
-                        + K[86] * e1)
+                            * (u_transverse_1_1 * K[94] - u_transverse_2_1 * K[7])
+                        + K[65] * e1)
                     + u_stretch_x_1_1
-                        * (u_transverse_1_1 * K[27] + u_transverse_2_1 * K[13]))
-            + K[120]
+                        * (u_transverse_1_1 * K[24] - u_transverse_2_1 * K[4]))
+            + K[85]
                 * (u_stretch_y_1_1 * u_stretch_y_1_1 + u_stretch_x_1_1 * u_stretch_x_1_1)
-            + K[129] * (q_stretch_x_1_1 * q_stretch_x_1_1)
-            + K[130] * (q_stretch_y_1_1 * q_stretch_y_1_1)
-            + K[0] * (u_transverse_1_1 * u_transverse_1_1) + K[123] * e1;
+            + K[91] * (q_stretch_x_1_1 * q_stretch_x_1_1)
+            + K[92] * (q_stretch_y_1_1 * q_stretch_y_1_1)
+            + K[5] * (u_transverse_1_1 * u_transverse_1_1) + K[96] * e1;
         out[2] = e2 + e3 + e4 + e5
             + omega
-                * (K[5] + K[14]
+                * (K[0]
                     + q_transverse_1_1
                         * (q_transverse_1_1
-                            * (K[2]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * K[8] + q_transverse_1_1 * K[9])
-                                + q_stretch_x_1_1 * K[12] + e0 * K[7])
+                            * (q_transverse_1_1
+                                * (q_transverse_1_1 * K[11] - q_transverse_2_1 * K[10])
+                                - q_stretch_x_1_1 * K[3] + e0 * K[9] - K[8])
                             + q_transverse_2_1
-                                * (K[1] + q_stretch_x_1_1 * K[11] + e0 * K[6]))
-                    + q_stretch_x_1_1 * (K[4] + e0 * K[13] + q_stretch_x_1_1 * K[0])
-                    + e0 * (K[3] + e0 * K[10]));
+                                * (K[6] + q_stretch_x_1_1 * K[2] - e0 * K[7]))
+                    + q_stretch_x_1_1 * (K[1] - e0 * K[4] + q_stretch_x_1_1 * K[5])
+                    + e0 * (e0 * K[13] - K[12]));
         kanegen_runtime::Outputs {
             omega,
             theta: q[0],

@@ -4,13 +4,13 @@
 // mass constant: false, symmetric: true; linear in the state: false
 // mass, forcing, outputs and required torque also at 4 states at once (CSV rows; M and f: implicit stages)
 // operation counts after CSE (adds/muls/divs/calls/negs):
-//   mass          275    351    0    0    0
-//   forcing       941   1099    0    0    0
-//   forcing_dq    868    974    0    0    0
-//   forcing_du    775    655    0    0    0
-//   mass_v_dq     535    570    0    0    0
-//   outputs       713    846    0    0    0
-//   all          2694   2525    0    0    0
+//   mass          275    351    0    0   13
+//   forcing       941   1099    0    0   38
+//   forcing_dq    868    974    0    0   35
+//   forcing_du    775    655    0    0  105
+//   mass_v_dq     535    570    0    0   54
+//   outputs       713    846    0    0   20
+//   all          2694   2525    0    0  255
 
 /// The model file this code was generated from (`kanegen inspect` re-derives it).
 pub const SOURCE: (&str, &str) = (
@@ -107,7 +107,7 @@ const fn coefficients(v: &[f64; 10]) -> [f64; NC] {
     ]
 }
 /// Number of compound coefficients.
-const NK: usize = 1217;
+const NK: usize = 904;
 /// The compound coefficients the programs read, one per distinct term: a number of the
 /// mode set (its modal integrals, which no value of the model file changes) times a
 /// product of coefficients.
@@ -115,1222 +115,909 @@ const fn compounds(c: &[f64; NC]) -> [f64; NK] {
     let [c_a, c_inv_a, c_b, _, c_rho, c_beta1, _, c_beta3, _] = *c;
     [
         0.5000000000000004f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, q_stretch_x_1_1]
-        -1.4038540040831355f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_1_1]: q_transverse_1_1
+        1.4038540040831355f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_1_1]: q_transverse_1_1
         0.6526684471693746f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_1_1]: q_transverse_2_1
         1.0320308213726135f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_1_1]: q_transverse_3_1
         0.6898979552372186f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_1_1]: q_transverse_4_1
         0.5820096798501976f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_1_1]: q_transverse_5_1
-        -7.538696143924699f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_1_1]: q_transverse_2_1
-        -0.7124556602724842f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_1_1]: q_transverse_3_1
+        7.538696143924699f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_1_1]: q_transverse_2_1
+        0.7124556602724842f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_1_1]: q_transverse_3_1
         3.6411281158249746f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_1_1]: q_transverse_4_1
         2.4354801807078825f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_1_1]: q_transverse_5_1
-        -21.24113550740085f64 * c_b * c_rho, // M[q_transverse_3_1, q_stretch_x_1_1]: q_transverse_3_1
-        -4.9987180976369645f64 * c_b * c_rho, // M[q_transverse_3_1, q_stretch_x_1_1]: q_transverse_4_1
+        21.24113550740085f64 * c_b * c_rho, // M[q_transverse_3_1, q_stretch_x_1_1]: q_transverse_3_1
+        4.9987180976369645f64 * c_b * c_rho, // M[q_transverse_3_1, q_stretch_x_1_1]: q_transverse_4_1
         7.511795521689628f64 * c_b * c_rho, // M[q_transverse_3_1, q_stretch_x_1_1]: q_transverse_5_1
-        -43.2632460865784f64 * c_b * c_rho, // M[q_transverse_4_1, q_stretch_x_1_1]: q_transverse_4_1
-        -12.177613998293094f64 * c_b * c_rho, // M[q_transverse_4_1, q_stretch_x_1_1]: q_transverse_5_1
-        -73.2559306908121f64 * c_b * c_rho, // M[q_transverse_5_1, q_stretch_x_1_1]: q_transverse_5_1
+        43.2632460865784f64 * c_b * c_rho, // M[q_transverse_4_1, q_stretch_x_1_1]: q_transverse_4_1
+        12.177613998293094f64 * c_b * c_rho, // M[q_transverse_4_1, q_stretch_x_1_1]: q_transverse_5_1
+        73.2559306908121f64 * c_b * c_rho, // M[q_transverse_5_1, q_stretch_x_1_1]: q_transverse_5_1
         0.5554690255025515f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_2_1]: q_transverse_1_1
-        -1.3922120050381899f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_2_1]: q_transverse_2_1
-        -0.1601420885073597f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_2_1]: q_transverse_3_1
+        1.3922120050381899f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_2_1]: q_transverse_2_1
+        0.1601420885073597f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_2_1]: q_transverse_3_1
         0.38830293447563147f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_2_1]: q_transverse_4_1
         0.14988270893195055f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_2_1]: q_transverse_5_1
         2.9756242549770815f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_2_1]: q_transverse_2_1
-        -3.127371154391611f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_2_1]: q_transverse_3_1
-        -1.2489599071436472f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_2_1]: q_transverse_4_1
+        3.127371154391611f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_2_1]: q_transverse_3_1
+        1.2489599071436472f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_2_1]: q_transverse_4_1
         1.3689586008464758f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_2_1]: q_transverse_5_1
         5.693536282035269f64 * c_b * c_rho, // M[q_transverse_3_1, q_stretch_x_2_1]: q_transverse_3_1
-        -6.4090979180133605f64 * c_b * c_rho, // M[q_transverse_3_1, q_stretch_x_2_1]: q_transverse_4_1
-        -3.6450880890509714f64 * c_b * c_rho, // M[q_transverse_3_1, q_stretch_x_2_1]: q_transverse_5_1
+        6.4090979180133605f64 * c_b * c_rho, // M[q_transverse_3_1, q_stretch_x_2_1]: q_transverse_4_1
+        3.6450880890509714f64 * c_b * c_rho, // M[q_transverse_3_1, q_stretch_x_2_1]: q_transverse_5_1
         9.055954887000139f64 * c_b * c_rho, // M[q_transverse_4_1, q_stretch_x_2_1]: q_transverse_4_1
-        -11.312126651296927f64 * c_b * c_rho, // M[q_transverse_4_1, q_stretch_x_2_1]: q_transverse_5_1
+        11.312126651296927f64 * c_b * c_rho, // M[q_transverse_4_1, q_stretch_x_2_1]: q_transverse_5_1
         13.274744388167267f64 * c_b * c_rho, // M[q_transverse_5_1, q_stretch_x_2_1]: q_transverse_5_1
-        -0.1087769688942759f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_3_1]: q_transverse_1_1
+        0.1087769688942759f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_3_1]: q_transverse_1_1
         0.7887679033357109f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_3_1]: q_transverse_2_1
-        -1.2445790058058979f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_3_1]: q_transverse_3_1
-        -0.28572106822120835f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_3_1]: q_transverse_4_1
+        1.2445790058058979f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_3_1]: q_transverse_3_1
+        0.28572106822120835f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_3_1]: q_transverse_4_1
         0.31467411383800065f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_3_1]: q_transverse_5_1
-        -2.1150904972638207f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_3_1]: q_transverse_2_1
+        2.1150904972638207f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_3_1]: q_transverse_2_1
         2.0722343032931447f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_3_1]: q_transverse_3_1
-        -2.5850727809305147f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_3_1]: q_transverse_4_1
-        -1.3421071818509505f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_3_1]: q_transverse_5_1
-        -1.8650270264393702f64 * c_b * c_rho, // M[q_transverse_3_1, q_stretch_x_3_1]: q_transverse_3_1
+        2.5850727809305147f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_3_1]: q_transverse_4_1
+        1.3421071818509505f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_3_1]: q_transverse_5_1
+        1.8650270264393702f64 * c_b * c_rho, // M[q_transverse_3_1, q_stretch_x_3_1]: q_transverse_3_1
         3.8430181795463914f64 * c_b * c_rho, // M[q_transverse_3_1, q_stretch_x_3_1]: q_transverse_4_1
-        -4.979120764636902f64 * c_b * c_rho, // M[q_transverse_3_1, q_stretch_x_3_1]: q_transverse_5_1
-        -2.1544690138595737f64 * c_b * c_rho, // M[q_transverse_4_1, q_stretch_x_3_1]: q_transverse_4_1
+        4.979120764636902f64 * c_b * c_rho, // M[q_transverse_3_1, q_stretch_x_3_1]: q_transverse_5_1
+        2.1544690138595737f64 * c_b * c_rho, // M[q_transverse_4_1, q_stretch_x_3_1]: q_transverse_4_1
         5.717195237176421f64 * c_b * c_rho, // M[q_transverse_4_1, q_stretch_x_3_1]: q_transverse_5_1
-        -2.894075688741995f64 * c_b * c_rho, // M[q_transverse_5_1, q_stretch_x_3_1]: q_transverse_5_1
+        2.894075688741995f64 * c_b * c_rho, // M[q_transverse_5_1, q_stretch_x_3_1]: q_transverse_5_1
         1.0000000000000009f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]
-        -7.191941693845102f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_2_1
-        -5.324857907580142f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_3_1
-        -3.373506069645726f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_4_1
-        -2.8598097879450366f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_5_1
+        7.191941693845102f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_2_1
+        5.324857907580142f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_3_1
+        3.373506069645726f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_4_1
+        2.8598097879450366f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_5_1
         4.596772500911284f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1^2
-        -1.1891167095025137f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_3_1
+        1.1891167095025137f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_3_1
         0.2686117300694705f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_4_1
         0.8305104430380224f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_5_1
         6.117367577758479f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_2_1^2
-        -0.8744014537403207f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_3_1 q_transverse_4_1
+        0.8744014537403207f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_3_1 q_transverse_4_1
         1.2466633548041128f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_3_1 q_transverse_5_1
         6.884413189989727f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_3_1^2
-        -1.8679379335244333f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_4_1 q_transverse_5_1
+        1.8679379335244333f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_4_1 q_transverse_5_1
         5.914406991159494f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_4_1^2
         5.5233286543171545f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_5_1^2
         31.291525706825805f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_2_1
-        -2.9776419151156865f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_3_1
-        -10.390360107876598f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_4_1
-        -5.240974920796093f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_5_1
-        -3.595970846922551f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1^2
+        2.9776419151156865f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_3_1
+        10.390360107876598f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_4_1
+        5.240974920796093f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_5_1
+        3.595970846922551f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1^2
         3.8917664781316628f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_3_1
-        -8.551755379216411f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_4_1
-        -9.205080535352616f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_5_1
-        -22.191160504086294f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_2_1^2
+        8.551755379216411f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_4_1
+        9.205080535352616f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_5_1
+        22.191160504086294f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_2_1^2
         22.649975181660405f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_3_1 q_transverse_4_1
-        -1.3972712253877466f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_3_1 q_transverse_5_1
-        -10.218030936883965f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_3_1^2
+        1.3972712253877466f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_3_1 q_transverse_5_1
+        10.218030936883965f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_3_1^2
         24.674853857680837f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_4_1 q_transverse_5_1
-        -3.391808469526637f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_4_1^2
-        -4.602958174335946f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_5_1^2
+        3.391808469526637f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_4_1^2
+        4.602958174335946f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_5_1^2
         73.78132313667824f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_3_1
         5.059113887475845f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_4_1
-        -22.652498312632048f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_5_1
-        -2.662428953790071f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_1_1^2
-        -58.49673680162213f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_3_1
+        22.652498312632048f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_5_1
+        2.662428953790071f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_1_1^2
+        58.49673680162213f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_3_1
         23.03001153081713f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_4_1
         6.019594153109367f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_5_1
         12.490056163130875f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_2_1^2
-        -55.572588423856374f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_3_1 q_transverse_4_1
+        55.572588423856374f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_3_1 q_transverse_4_1
         20.812626527487595f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_3_1 q_transverse_5_1
-        -36.70704241312121f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_3_1^2
-        -14.697064524573115f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_4_1 q_transverse_5_1
-        -5.703658162353281f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_4_1^2
+        36.70704241312121f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_3_1^2
+        14.697064524573115f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_4_1 q_transverse_5_1
+        5.703658162353281f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_4_1^2
         10.35373479730568f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_5_1^2
         138.70059073774902f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_4_1
         18.707512500366345f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_5_1
-        -1.686753034822863f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_1_1^2
+        1.686753034822863f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_1_1^2
         38.15930996964751f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_3_1
-        -91.00714728256403f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_4_1
+        91.00714728256403f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_4_1
         36.752525891079905f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_5_1
         2.434636733112221f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_2_1^2
-        -85.37710591752747f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_3_1 q_transverse_4_1
-        -54.46898009350562f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_3_1 q_transverse_5_1
-        -22.866175547364996f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_3_1^2
-        -60.348593651024686f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_4_1 q_transverse_5_1
-        -63.85762574142723f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_4_1^2
-        -23.95395120532231f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_5_1^2
+        85.37710591752747f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_3_1 q_transverse_4_1
+        54.46898009350562f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_3_1 q_transverse_5_1
+        22.866175547364996f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_3_1^2
+        60.348593651024686f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_4_1 q_transverse_5_1
+        63.85762574142723f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_4_1^2
+        23.95395120532231f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_1_1]: q_transverse_5_1^2
         227.60649213800667f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_5_1
-        -1.4299048939725183f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_1_1^2
+        1.4299048939725183f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_1_1^2
         11.799128244498512f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_3_1
         42.06689215206867f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_4_1
-        -144.9990684302527f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_5_1
-        -0.7264293604381159f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_2_1^2
-        -43.651986515344134f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_3_1 q_transverse_4_1
-        -128.22660741850484f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_3_1 q_transverse_5_1
+        144.9990684302527f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_5_1
+        0.7264293604381159f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_2_1^2
+        43.651986515344134f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_3_1 q_transverse_4_1
+        128.22660741850484f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_3_1 q_transverse_5_1
         36.34206339868529f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_3_1^2
-        -128.82927493058332f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_4_1 q_transverse_5_1
-        -17.65973247601459f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_4_1^2
-        -75.37302653296098f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_5_1^2
+        128.82927493058332f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_4_1 q_transverse_5_1
+        17.65973247601459f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_4_1^2
+        75.37302653296098f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_1_1]: q_transverse_5_1^2
         1.000000000000001f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]
-        -44.38232100817259f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_1_1 q_transverse_2_1
+        44.38232100817259f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_1_1 q_transverse_2_1
         24.98011232626175f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_1_1 q_transverse_3_1
         4.869273466224442f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_1_1 q_transverse_4_1
-        -1.4528587208762318f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_1_1 q_transverse_5_1
-        -48.70067740625775f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_3_1
-        -86.90620559576547f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_4_1
-        -65.80807074041516f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_5_1
+        1.4528587208762318f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_1_1 q_transverse_5_1
+        48.70067740625775f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_3_1
+        86.90620559576547f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_4_1
+        65.80807074041516f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_5_1
         144.72556552834178f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1^2
-        -49.49391374567507f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_3_1 q_transverse_4_1
+        49.49391374567507f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_3_1 q_transverse_4_1
         2.2037982630599044f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_3_1 q_transverse_5_1
         44.737660277751125f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_3_1^2
-        -6.743960000530877f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_4_1 q_transverse_5_1
+        6.743960000530877f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_4_1 q_transverse_5_1
         65.84587307508599f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_4_1^2
         52.14927959404671f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_5_1^2
-        -0.5945583547512568f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_1_1^2
+        0.5945583547512568f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_1_1^2
         414.4413238195463f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_3_1
-        -12.731814575965245f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_4_1
-        -100.19336557212884f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_5_1
-        -24.350338703128877f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_2_1^2
-        -55.87098264080127f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_3_1 q_transverse_4_1
-        -140.6289787882301f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_3_1 q_transverse_5_1
-        -29.67093577350391f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_3_1^2
+        12.731814575965245f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_4_1
+        100.19336557212884f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_5_1
+        24.350338703128877f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_2_1^2
+        55.87098264080127f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_3_1 q_transverse_4_1
+        140.6289787882301f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_3_1 q_transverse_5_1
+        29.67093577350391f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_3_1^2
         97.14369149662444f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_4_1 q_transverse_5_1
-        -63.4115006913759f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_4_1^2
+        63.4115006913759f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_4_1^2
         3.5275638593580827f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_5_1^2
         0.13430586503473524f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_2_1]: q_transverse_1_1^2
         793.605893195421f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_4_1
         77.9746691883803f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_5_1
-        -43.453102797882735f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_2_1]: q_transverse_2_1^2
-        -91.29285688738459f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_2_1]: q_transverse_3_1 q_transverse_4_1
+        43.453102797882735f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_2_1]: q_transverse_2_1^2
+        91.29285688738459f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_2_1]: q_transverse_3_1 q_transverse_4_1
         114.27642757416581f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_2_1]: q_transverse_3_1 q_transverse_5_1
         79.33153215576142f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_2_1]: q_transverse_3_1^2
-        -336.70339563225934f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_2_1]: q_transverse_4_1 q_transverse_5_1
-        -299.44432056318124f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_2_1]: q_transverse_4_1^2
-        -72.1324275494022f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_2_1]: q_transverse_5_1^2
+        336.70339563225934f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_2_1]: q_transverse_4_1 q_transverse_5_1
+        299.44432056318124f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_2_1]: q_transverse_4_1^2
+        72.1324275494022f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_2_1]: q_transverse_5_1^2
         0.4152552215190112f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_2_1]: q_transverse_1_1^2
         1264.6382473474753f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_5_1
-        -32.90403537020758f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_2_1]: q_transverse_2_1^2
+        32.90403537020758f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_2_1]: q_transverse_2_1^2
         249.65932713853647f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_2_1]: q_transverse_3_1 q_transverse_4_1
-        -17.52463323239337f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_2_1]: q_transverse_3_1 q_transverse_5_1
-        -32.26098839643496f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_2_1]: q_transverse_3_1^2
-        -588.1673197010311f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_2_1]: q_transverse_4_1 q_transverse_5_1
-        -119.80114615501732f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_2_1]: q_transverse_4_1^2
-        -359.9571772624894f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_2_1]: q_transverse_5_1^2
-        -20.43606187376793f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_1_1 q_transverse_2_1
-        -73.41408482624242f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_1_1 q_transverse_3_1
-        -45.73235109472999f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_1_1 q_transverse_4_1
+        17.52463323239337f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_2_1]: q_transverse_3_1 q_transverse_5_1
+        32.26098839643496f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_2_1]: q_transverse_3_1^2
+        588.1673197010311f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_2_1]: q_transverse_4_1 q_transverse_5_1
+        119.80114615501732f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_2_1]: q_transverse_4_1^2
+        359.9571772624894f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_2_1]: q_transverse_5_1^2
+        20.43606187376793f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_1_1 q_transverse_2_1
+        73.41408482624242f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_1_1 q_transverse_3_1
+        45.73235109472999f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_1_1 q_transverse_4_1
         72.68412679737058f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_1_1 q_transverse_5_1
-        -59.34187154700782f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_2_1 q_transverse_3_1
+        59.34187154700782f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_2_1 q_transverse_3_1
         158.66306431152285f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_2_1 q_transverse_4_1
-        -64.52197679286992f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_2_1 q_transverse_5_1
+        64.52197679286992f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_2_1 q_transverse_5_1
         201.45384612265912f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_3_1 q_transverse_4_1
-        -629.9890084597234f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_3_1 q_transverse_5_1
+        629.9890084597234f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_3_1 q_transverse_5_1
         999.8275169287227f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_3_1^2
-        -204.3795441821912f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_4_1 q_transverse_5_1
+        204.3795441821912f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_4_1 q_transverse_5_1
         196.36679336421673f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_4_1^2
         243.92566494929176f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_5_1^2
-        -0.43720072687016037f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_3_1]: q_transverse_1_1^2
-        -24.746956872837536f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_3_1]: q_transverse_2_1^2
+        0.43720072687016037f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_3_1]: q_transverse_1_1^2
+        24.746956872837536f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_3_1]: q_transverse_2_1^2
         2173.0275311218716f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_3_1]: q_transverse_3_1 q_transverse_4_1
         233.2088067310611f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_3_1]: q_transverse_3_1 q_transverse_5_1
         100.72692306132956f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_3_1]: q_transverse_3_1^2
-        -294.4071151087556f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_3_1]: q_transverse_4_1 q_transverse_5_1
+        294.4071151087556f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_3_1]: q_transverse_4_1 q_transverse_5_1
         263.98120726717605f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_3_1]: q_transverse_4_1^2
-        -203.56751619453934f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_3_1]: q_transverse_5_1^2
+        203.56751619453934f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_3_1]: q_transverse_5_1^2
         0.6233316774020564f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_3_1]: q_transverse_1_1^2
         1.1018991315299522f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_3_1]: q_transverse_2_1^2
         3554.2016558235546f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_3_1]: q_transverse_3_1 q_transverse_5_1
-        -314.9945042298617f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_3_1]: q_transverse_3_1^2
+        314.9945042298617f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_3_1]: q_transverse_3_1^2
         289.8308367155714f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_3_1]: q_transverse_4_1 q_transverse_5_1
         343.6694356894432f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_3_1]: q_transverse_4_1^2
-        -1111.5301668097793f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_3_1]: q_transverse_5_1^2
-        -6.783616939053274f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_4_1]: q_transverse_1_1 q_transverse_2_1
-        -11.407316324706562f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_4_1]: q_transverse_1_1 q_transverse_3_1
-        -127.71525148285446f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_4_1]: q_transverse_1_1 q_transverse_4_1
-        -35.31946495202918f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_4_1]: q_transverse_1_1 q_transverse_5_1
-        -126.8230013827518f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_4_1]: q_transverse_2_1 q_transverse_3_1
-        -598.8886411263625f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_4_1]: q_transverse_2_1 q_transverse_4_1
-        -239.60229231003464f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_4_1]: q_transverse_2_1 q_transverse_5_1
+        1111.5301668097793f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_3_1]: q_transverse_5_1^2
+        6.783616939053274f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_4_1]: q_transverse_1_1 q_transverse_2_1
+        11.407316324706562f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_4_1]: q_transverse_1_1 q_transverse_3_1
+        127.71525148285446f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_4_1]: q_transverse_1_1 q_transverse_4_1
+        35.31946495202918f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_4_1]: q_transverse_1_1 q_transverse_5_1
+        126.8230013827518f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_4_1]: q_transverse_2_1 q_transverse_3_1
+        598.8886411263625f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_4_1]: q_transverse_2_1 q_transverse_4_1
+        239.60229231003464f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_4_1]: q_transverse_2_1 q_transverse_5_1
         527.9624145343521f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_4_1]: q_transverse_3_1 q_transverse_4_1
         687.3388713788864f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_4_1]: q_transverse_3_1 q_transverse_5_1
         1553.1537908081793f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_4_1]: q_transverse_4_1 q_transverse_5_1
         3974.9890614275123f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_4_1]: q_transverse_4_1^2
         683.073984421466f64 * c_inv_a * c_b * c_rho, // M[q_transverse_4_1, q_transverse_4_1]: q_transverse_5_1^2
-        -0.9339689667622166f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_4_1]: q_transverse_1_1^2
-        -3.3719800002654385f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_4_1]: q_transverse_2_1^2
-        -102.1897720910956f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_4_1]: q_transverse_3_1^2
+        0.9339689667622166f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_4_1]: q_transverse_1_1^2
+        3.3719800002654385f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_4_1]: q_transverse_2_1^2
+        102.1897720910956f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_4_1]: q_transverse_3_1^2
         7332.05001693973f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_4_1]: q_transverse_4_1 q_transverse_5_1
         776.5768954040897f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_4_1]: q_transverse_4_1^2
         1389.1727610176913f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_4_1]: q_transverse_5_1^2
         1.0000000000000007f64 * c_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_5_1]
-        -9.205916348671892f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_5_1]: q_transverse_1_1 q_transverse_2_1
+        9.205916348671892f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_5_1]: q_transverse_1_1 q_transverse_2_1
         20.70746959461136f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_5_1]: q_transverse_1_1 q_transverse_3_1
-        -47.90790241064462f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_5_1]: q_transverse_1_1 q_transverse_4_1
-        -150.74605306592196f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_5_1]: q_transverse_1_1 q_transverse_5_1
+        47.90790241064462f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_5_1]: q_transverse_1_1 q_transverse_4_1
+        150.74605306592196f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_5_1]: q_transverse_1_1 q_transverse_5_1
         7.055127718716165f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_5_1]: q_transverse_2_1 q_transverse_3_1
-        -144.2648550988044f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_5_1]: q_transverse_2_1 q_transverse_4_1
-        -719.9143545249788f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_5_1]: q_transverse_2_1 q_transverse_5_1
-        -407.1350323890787f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_5_1]: q_transverse_3_1 q_transverse_4_1
-        -2223.0603336195586f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_5_1]: q_transverse_3_1 q_transverse_5_1
+        144.2648550988044f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_5_1]: q_transverse_2_1 q_transverse_4_1
+        719.9143545249788f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_5_1]: q_transverse_2_1 q_transverse_5_1
+        407.1350323890787f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_5_1]: q_transverse_3_1 q_transverse_4_1
+        2223.0603336195586f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_5_1]: q_transverse_3_1 q_transverse_5_1
         2778.3455220353826f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_5_1]: q_transverse_4_1 q_transverse_5_1
         11204.750810367668f64 * c_inv_a * c_b * c_rho, // M[q_transverse_5_1, q_transverse_5_1]: q_transverse_5_1^2
-        -1.3557237335736234f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
-        -0.38719081986917403f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
-        -0.08161958005189308f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_3_1
-        -0.05941848022284508f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_4_1
-        -0.027949160427179858f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_5_1
-        -0.6778618667868117f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_1_1
-        -0.19359540993458701f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_2_1
-        -0.04080979002594654f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_3_1
-        -0.02970924011142254f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_4_1
-        -0.013974580213589929f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_5_1
+        1.3557237335736234f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
+        0.38719081986917403f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
+        0.08161958005189308f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_3_1
+        0.05941848022284508f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_4_1
+        0.027949160427179858f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_5_1
         0.40528473456935143f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2
-        -1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
-        -0.7019270020415678f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_1_1^2
-        -3.7693480719623493f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_2_1^2
-        -10.620567753700424f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_3_1^2
-        -21.6316230432892f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_4_1^2
-        -36.62796534540605f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_5_1^2
-        -1.305336894338749f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_1_1 u_transverse_2_1
-        -2.064061642745227f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_1_1 u_transverse_3_1
-        -1.3797959104744373f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_1_1 u_transverse_4_1
-        -1.1640193597003952f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_1_1 u_transverse_5_1
-        1.4038540040831355f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_1_1^2
+        0.7019270020415678f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_1_1^2
+        3.7693480719623493f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_2_1^2
+        10.620567753700424f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_3_1^2
+        21.6316230432892f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_4_1^2
+        36.62796534540605f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_5_1^2
+        0.6778618667868117f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_1_1
+        0.19359540993458701f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_2_1
+        0.04080979002594654f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_3_1
+        0.02970924011142254f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_4_1
+        0.013974580213589929f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_5_1
+        1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
+        1.305336894338749f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_1_1 u_transverse_2_1
+        2.064061642745227f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_1_1 u_transverse_3_1
+        1.3797959104744373f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_1_1 u_transverse_4_1
+        1.1640193597003952f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_1_1 u_transverse_5_1
         1.4249113205449684f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_2_1 u_transverse_3_1
-        -7.282256231649949f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_2_1 u_transverse_4_1
-        -4.870960361415765f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_2_1 u_transverse_5_1
-        7.538696143924699f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_2_1^2
+        7.282256231649949f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_2_1 u_transverse_4_1
+        4.870960361415765f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_2_1 u_transverse_5_1
         9.997436195273929f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_3_1 u_transverse_4_1
-        -15.023591043379255f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_3_1 u_transverse_5_1
-        21.24113550740085f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_3_1^2
+        15.023591043379255f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_3_1 u_transverse_5_1
         24.355227996586187f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_4_1 u_transverse_5_1
-        43.2632460865784f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_4_1^2
-        73.2559306908121f64 * c_b * c_rho, // f[q_stretch_x_1_1]: u_transverse_5_1^2
         0.392172874377104f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_1_1
-        -1.2238351951656614f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_2_1
-        -0.5613952435594658f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_3_1
-        -0.09219817570646306f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_4_1
-        -0.12732387828818786f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_5_1
-        0.196086437188552f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_1_1
-        -0.6119175975828307f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_2_1
-        -0.2806976217797329f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_3_1
-        -0.04609908785323153f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_4_1
-        -0.06366193914409393f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_5_1
-        -0.04503163717437235f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2
-        -11.103304951225539f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_2_1]: q_stretch_x_2_1
+        1.2238351951656614f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_2_1
+        0.5613952435594658f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_3_1
+        0.09219817570646306f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_4_1
+        0.12732387828818786f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_5_1
+        0.04503163717437235f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2
         0.27773451275127575f64 * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2 q_transverse_1_1^2
         1.4878121274885407f64 * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2 q_transverse_2_1^2
         2.8467681410176344f64 * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2 q_transverse_3_1^2
         4.5279774435000695f64 * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2 q_transverse_4_1^2
         6.637372194083634f64 * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2 q_transverse_5_1^2
+        0.196086437188552f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_1_1
+        0.6119175975828307f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_2_1
+        0.2806976217797329f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_3_1
+        0.04609908785323153f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_4_1
+        0.06366193914409393f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_5_1
+        11.103304951225539f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_2_1]: q_stretch_x_2_1
         2.7844240100763797f64 * c_b * c_rho, // f[q_stretch_x_2_1]: u_transverse_1_1 u_transverse_2_1
         0.3202841770147194f64 * c_b * c_rho, // f[q_stretch_x_2_1]: u_transverse_1_1 u_transverse_3_1
-        -0.7766058689512629f64 * c_b * c_rho, // f[q_stretch_x_2_1]: u_transverse_1_1 u_transverse_4_1
-        -0.2997654178639011f64 * c_b * c_rho, // f[q_stretch_x_2_1]: u_transverse_1_1 u_transverse_5_1
-        -0.5554690255025515f64 * c_b * c_rho, // f[q_stretch_x_2_1]: u_transverse_1_1^2
+        0.7766058689512629f64 * c_b * c_rho, // f[q_stretch_x_2_1]: u_transverse_1_1 u_transverse_4_1
+        0.2997654178639011f64 * c_b * c_rho, // f[q_stretch_x_2_1]: u_transverse_1_1 u_transverse_5_1
         6.254742308783222f64 * c_b * c_rho, // f[q_stretch_x_2_1]: u_transverse_2_1 u_transverse_3_1
         2.4979198142872945f64 * c_b * c_rho, // f[q_stretch_x_2_1]: u_transverse_2_1 u_transverse_4_1
-        -2.7379172016929516f64 * c_b * c_rho, // f[q_stretch_x_2_1]: u_transverse_2_1 u_transverse_5_1
-        -2.9756242549770815f64 * c_b * c_rho, // f[q_stretch_x_2_1]: u_transverse_2_1^2
+        2.7379172016929516f64 * c_b * c_rho, // f[q_stretch_x_2_1]: u_transverse_2_1 u_transverse_5_1
         12.818195836026721f64 * c_b * c_rho, // f[q_stretch_x_2_1]: u_transverse_3_1 u_transverse_4_1
         7.290176178101943f64 * c_b * c_rho, // f[q_stretch_x_2_1]: u_transverse_3_1 u_transverse_5_1
-        -5.693536282035269f64 * c_b * c_rho, // f[q_stretch_x_2_1]: u_transverse_3_1^2
         22.624253302593853f64 * c_b * c_rho, // f[q_stretch_x_2_1]: u_transverse_4_1 u_transverse_5_1
-        -9.055954887000139f64 * c_b * c_rho, // f[q_stretch_x_2_1]: u_transverse_4_1^2
-        -13.274744388167267f64 * c_b * c_rho, // f[q_stretch_x_2_1]: u_transverse_5_1^2
-        -0.060426986181040226f64 * c_a * c_b * c_rho, // f[q_stretch_x_3_1]: omega u_transverse_1_1
+        0.060426986181040226f64 * c_a * c_b * c_rho, // f[q_stretch_x_3_1]: omega u_transverse_1_1
         0.5638892419453518f64 * c_a * c_b * c_rho, // f[q_stretch_x_3_1]: omega u_transverse_2_1
-        -1.1268805916030031f64 * c_a * c_b * c_rho, // f[q_stretch_x_3_1]: omega u_transverse_3_1
-        -0.602223339804787f64 * c_a * c_b * c_rho, // f[q_stretch_x_3_1]: omega u_transverse_4_1
-        -0.07721816236106385f64 * c_a * c_b * c_rho, // f[q_stretch_x_3_1]: omega u_transverse_5_1
-        -0.030213493090520113f64 * c_a * c_b * c_rho, // f[q_stretch_x_3_1]: omega_dot q_transverse_1_1
-        0.2819446209726759f64 * c_a * c_b * c_rho, // f[q_stretch_x_3_1]: omega_dot q_transverse_2_1
-        -0.5634402958015016f64 * c_a * c_b * c_rho, // f[q_stretch_x_3_1]: omega_dot q_transverse_3_1
-        -0.3011116699023935f64 * c_a * c_b * c_rho, // f[q_stretch_x_3_1]: omega_dot q_transverse_4_1
-        -0.038609081180531926f64 * c_a * c_b * c_rho, // f[q_stretch_x_3_1]: omega_dot q_transverse_5_1
+        1.1268805916030031f64 * c_a * c_b * c_rho, // f[q_stretch_x_3_1]: omega u_transverse_3_1
+        0.602223339804787f64 * c_a * c_b * c_rho, // f[q_stretch_x_3_1]: omega u_transverse_4_1
+        0.07721816236106385f64 * c_a * c_b * c_rho, // f[q_stretch_x_3_1]: omega u_transverse_5_1
         0.016211389382774027f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_3_1]: omega^2
-        -30.842513753404273f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_3_1]: q_stretch_x_3_1
-        -0.05438848444713795f64 * c_b * c_rho, // f[q_stretch_x_3_1]: omega^2 q_transverse_1_1^2
-        -1.0575452486319104f64 * c_b * c_rho, // f[q_stretch_x_3_1]: omega^2 q_transverse_2_1^2
-        -0.9325135132196851f64 * c_b * c_rho, // f[q_stretch_x_3_1]: omega^2 q_transverse_3_1^2
-        -1.0772345069297868f64 * c_b * c_rho, // f[q_stretch_x_3_1]: omega^2 q_transverse_4_1^2
-        -1.4470378443709975f64 * c_b * c_rho, // f[q_stretch_x_3_1]: omega^2 q_transverse_5_1^2
-        -1.5775358066714218f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_1_1 u_transverse_2_1
+        0.05438848444713795f64 * c_b * c_rho, // f[q_stretch_x_3_1]: omega^2 q_transverse_1_1^2
+        1.0575452486319104f64 * c_b * c_rho, // f[q_stretch_x_3_1]: omega^2 q_transverse_2_1^2
+        0.9325135132196851f64 * c_b * c_rho, // f[q_stretch_x_3_1]: omega^2 q_transverse_3_1^2
+        1.0772345069297868f64 * c_b * c_rho, // f[q_stretch_x_3_1]: omega^2 q_transverse_4_1^2
+        1.4470378443709975f64 * c_b * c_rho, // f[q_stretch_x_3_1]: omega^2 q_transverse_5_1^2
+        0.030213493090520113f64 * c_a * c_b * c_rho, // f[q_stretch_x_3_1]: omega_dot q_transverse_1_1
+        0.2819446209726759f64 * c_a * c_b * c_rho, // f[q_stretch_x_3_1]: omega_dot q_transverse_2_1
+        0.5634402958015016f64 * c_a * c_b * c_rho, // f[q_stretch_x_3_1]: omega_dot q_transverse_3_1
+        0.3011116699023935f64 * c_a * c_b * c_rho, // f[q_stretch_x_3_1]: omega_dot q_transverse_4_1
+        0.038609081180531926f64 * c_a * c_b * c_rho, // f[q_stretch_x_3_1]: omega_dot q_transverse_5_1
+        30.842513753404273f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_3_1]: q_stretch_x_3_1
+        1.5775358066714218f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_1_1 u_transverse_2_1
         2.4891580116117957f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_1_1 u_transverse_3_1
         0.5714421364424167f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_1_1 u_transverse_4_1
-        -0.6293482276760013f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_1_1 u_transverse_5_1
-        0.1087769688942759f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_1_1^2
-        -4.1444686065862895f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_2_1 u_transverse_3_1
+        0.6293482276760013f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_1_1 u_transverse_5_1
+        4.1444686065862895f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_2_1 u_transverse_3_1
         5.1701455618610295f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_2_1 u_transverse_4_1
         2.684214363701901f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_2_1 u_transverse_5_1
-        2.1150904972638207f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_2_1^2
-        -7.686036359092783f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_3_1 u_transverse_4_1
+        7.686036359092783f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_3_1 u_transverse_4_1
         9.958241529273804f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_3_1 u_transverse_5_1
-        1.8650270264393702f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_3_1^2
-        -11.434390474352842f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_4_1 u_transverse_5_1
-        2.1544690138595737f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_4_1^2
-        2.894075688741995f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_5_1^2
-        1.3557237335736234f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega u_stretch_x_1_1
-        -0.392172874377104f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega u_stretch_x_2_1
-        0.060426986181040226f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega u_stretch_x_3_1
-        -0.19333637410825633f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1
-        0.6858552834474281f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1
-        0.7923792203095824f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1
-        0.5464132735038296f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_4_1
-        0.45407544270340566f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_5_1
-        0.6778618667868117f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_stretch_x_1_1
-        -0.196086437188552f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_stretch_x_2_1
-        0.030213493090520113f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_stretch_x_3_1
-        0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // f[q_transverse_1_1]: omega_dot
-        -3.5722002698669435f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_3_1
-        -10.256054242841863f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_4_1
-        -4.825719699277082f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_5_1
-        18.70444664229214f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_2_1^2
-        4.6219131606056845f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_3_1 q_transverse_4_1
-        -22.02916663522999f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_3_1 q_transverse_5_1
-        40.332868163333984f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_3_1^2
-        17.773543533604126f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_4_1 q_transverse_5_1
-        72.30749886445426f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_4_1^2
-        116.56491039616192f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_5_1^2
-        -5.393956270383827f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_2_1
-        -3.9936434306851067f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_3_1
-        -2.5301295522342944f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_4_1
-        -2.1448573409587777f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_5_1
-        2.298386250455642f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^3
-        41.919648341062526f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_4_1
-        8.210725586110065f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_5_1
-        -34.35738386925305f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_3_1^2
-        51.7471359504147f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_4_1 q_transverse_5_1
-        -47.199477876045336f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_4_1^2
-        -74.80101330229431f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_5_1^2
-        8.190911320631269f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^2 q_transverse_3_1
-        -3.058559323052095f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^2 q_transverse_4_1
-        -4.965754947895366f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^2 q_transverse_5_1
-        -11.095580252043147f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^3
-        -56.40901556671143f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1 q_transverse_4_1 q_transverse_5_1
-        -45.540382039940376f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1 q_transverse_4_1^2
-        -58.93643631059959f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1 q_transverse_5_1^2
-        -39.21938198561068f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1^2 q_transverse_4_1
-        28.577344963086443f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1^2 q_transverse_5_1
-        -18.353521206560604f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1^3
-        -76.39161306795282f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_4_1 q_transverse_5_1^2
-        -39.00416306351964f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_4_1^2 q_transverse_5_1
-        -31.928812870713614f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_4_1^3
-        -37.68651326648049f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_5_1^3
-        7.191941693845102f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1 u_transverse_2_1
-        5.324857907580142f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1 u_transverse_3_1
-        3.373506069645726f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1 u_transverse_4_1
-        2.8598097879450366f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1 u_transverse_5_1
-        -4.596772500911284f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1^2
-        4.766167120728859f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1 u_transverse_3_1
-        21.049331945822665f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1 u_transverse_4_1
-        11.312460284630209f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1 u_transverse_5_1
-        -25.174158129067326f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1^2
-        -10.99262922869201f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_3_1 u_transverse_4_1
-        46.55165998006821f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_3_1 u_transverse_5_1
-        -66.89690994668851f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_3_1^2
-        -39.28296293425712f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_4_1 u_transverse_5_1
-        -132.78618374658953f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_4_1^2
-        -222.08316348368953f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_5_1^2
-        -12.234735155516958f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        1.1891167095025137f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
-        -0.2686117300694705f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_4_1
-        -0.8305104430380224f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_5_1
-        -13.768826379979455f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        0.8744014537403207f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_3_1 u_transverse_4_1
-        -1.2466633548041128f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_3_1 u_transverse_5_1
-        -11.828813982318987f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_4_1 u_transverse_4_1
-        1.8679379335244333f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_4_1 u_transverse_5_1
-        -11.046657308634309f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_5_1 u_transverse_5_1
-        3.595970846922551f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1^2 q_transverse_2_1
-        2.662428953790071f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1^2 q_transverse_3_1
-        1.686753034822863f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1^2 q_transverse_4_1
-        1.4299048939725183f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1^2 q_transverse_5_1
-        -24.98011232626175f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
-        -4.869273466224442f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_2_1 u_transverse_4_1
-        1.4528587208762318f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_2_1 u_transverse_5_1
-        22.191160504086294f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_2_1^2
-        -38.539346318804235f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_3_1 u_transverse_4_1
-        -19.215993622995626f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_3_1 u_transverse_5_1
-        48.278705864738164f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_3_1^2
-        -54.144564185467736f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_4_1 u_transverse_5_1
-        87.6153388130374f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_4_1^2
-        140.39611025591674f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_5_1^2
-        20.43606187376793f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        -37.779273620490784f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_4_1
-        -4.382262866001399f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_5_1
-        -7.520676742830028f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 u_transverse_3_1 q_transverse_4_1
-        7.176805316776893f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 u_transverse_3_1 q_transverse_5_1
-        6.783616939053274f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 q_transverse_4_1 u_transverse_4_1
-        -29.989220118669603f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 q_transverse_4_1 u_transverse_5_1
-        -19.360487596692074f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 u_transverse_4_1 q_transverse_5_1
-        9.205916348671892f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 q_transverse_5_1 u_transverse_5_1
-        8.598289684999212f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1^2 q_transverse_3_1
-        10.986392112328632f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1^2 q_transverse_4_1
-        8.4786511749145f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1^2 q_transverse_5_1
-        45.73235109472999f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_3_1 u_transverse_3_1 u_transverse_4_1
-        -72.68412679737058f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_3_1 u_transverse_3_1 u_transverse_5_1
-        36.70704241312121f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_3_1 u_transverse_3_1^2
-        83.42390208427663f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_3_1 u_transverse_4_1 u_transverse_5_1
-        79.6734477551742f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_3_1 u_transverse_4_1^2
-        138.58034221581053f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_3_1 u_transverse_5_1^2
-        11.407316324706562f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_3_1 q_transverse_4_1 u_transverse_4_1
-        3.880070946411628f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_3_1 q_transverse_4_1 u_transverse_5_1
-        25.5140581027346f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_3_1 u_transverse_4_1 q_transverse_5_1
-        -20.70746959461136f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_3_1 q_transverse_5_1 u_transverse_5_1
-        32.70641287649138f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_3_1^2 q_transverse_4_1
-        15.529436871197698f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_3_1^2 q_transverse_5_1
-        35.31946495202918f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_4_1 u_transverse_4_1 u_transverse_5_1
-        63.85762574142723f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_4_1 u_transverse_4_1^2
-        104.87532372526103f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_4_1 u_transverse_5_1^2
-        47.90790241064462f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_4_1 q_transverse_5_1 u_transverse_5_1
-        42.688861175010096f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_4_1^2 q_transverse_5_1
-        75.37302653296098f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_5_1 u_transverse_5_1^2
-        -12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
+        11.434390474352842f64 * c_b * c_rho, // f[q_stretch_x_3_1]: u_transverse_4_1 u_transverse_5_1
         2.5676820662834348f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_1_1 u_transverse_2_1
         2.6062592472588006f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_1_1 u_transverse_3_1
         1.7127535397517468f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_1_1 u_transverse_4_1
         1.4304497354560544f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_1_1 u_transverse_5_1
-        -19.339586311313514f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_1 u_transverse_2_1
+        19.339586311313514f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_1 u_transverse_2_1
         0.5152758096510863f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_1 u_transverse_3_1
         10.00130705732254f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_1 u_transverse_4_1
         5.82354431015692f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_1 u_transverse_5_1
-        -0.9303961475354912f64 * c_b * c_rho, // f[q_transverse_1_1]: omega u_transverse_2_1 q_transverse_3_1
+        0.9303961475354912f64 * c_b * c_rho, // f[q_transverse_1_1]: omega u_transverse_2_1 q_transverse_3_1
         8.840676711517846f64 * c_b * c_rho, // f[q_transverse_1_1]: omega u_transverse_2_1 q_transverse_4_1
         5.032116671687586f64 * c_b * c_rho, // f[q_transverse_1_1]: omega u_transverse_2_1 q_transverse_5_1
-        -58.72780154830374f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_3_1 u_transverse_3_1
-        -8.360120051602768f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_3_1 u_transverse_4_1
+        58.72780154830374f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_3_1 u_transverse_3_1
+        8.360120051602768f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_3_1 u_transverse_4_1
         21.81306033187356f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_3_1 u_transverse_5_1
-        -9.182904848938241f64 * c_b * c_rho, // f[q_transverse_1_1]: omega u_transverse_3_1 q_transverse_4_1
+        9.182904848938241f64 * c_b * c_rho, // f[q_transverse_1_1]: omega u_transverse_3_1 q_transverse_4_1
         21.18113653970229f64 * c_b * c_rho, // f[q_transverse_1_1]: omega u_transverse_3_1 q_transverse_5_1
-        -121.30126586193165f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_4_1 u_transverse_4_1
-        -23.716388670266724f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_4_1 u_transverse_5_1
-        -24.296632210978142f64 * c_b * c_rho, // f[q_transverse_1_1]: omega u_transverse_4_1 q_transverse_5_1
-        -206.21107775660337f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_5_1 u_transverse_5_1
-        -0.2121688075060146f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_1_1 q_transverse_2_1
-        -0.024993419577571313f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_1_1 q_transverse_3_1
-        -0.004366038254976351f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_1_1 q_transverse_4_1
-        -0.0013248021472670015f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_1_1 q_transverse_5_1
+        121.30126586193165f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_4_1 u_transverse_4_1
+        23.716388670266724f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_4_1 u_transverse_5_1
+        24.296632210978142f64 * c_b * c_rho, // f[q_transverse_1_1]: omega u_transverse_4_1 q_transverse_5_1
+        206.21107775660337f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_5_1 u_transverse_5_1
+        0.19333637410825633f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1
+        3.5722002698669435f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_3_1
+        10.256054242841863f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_4_1
+        4.825719699277082f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_5_1
+        18.70444664229214f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_2_1^2
+        4.6219131606056845f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_3_1 q_transverse_4_1
+        22.02916663522999f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_3_1 q_transverse_5_1
+        40.332868163333984f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_3_1^2
+        17.773543533604126f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_4_1 q_transverse_5_1
+        72.30749886445426f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_4_1^2
+        116.56491039616192f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_5_1^2
+        5.393956270383827f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_2_1
+        3.9936434306851067f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_3_1
+        2.5301295522342944f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_4_1
+        2.1448573409587777f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_5_1
+        2.298386250455642f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^3
+        0.6858552834474281f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1
+        41.919648341062526f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_4_1
+        8.210725586110065f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_5_1
+        34.35738386925305f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_3_1^2
+        51.7471359504147f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_4_1 q_transverse_5_1
+        47.199477876045336f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_4_1^2
+        74.80101330229431f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_5_1^2
+        8.190911320631269f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^2 q_transverse_3_1
+        3.058559323052095f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^2 q_transverse_4_1
+        4.965754947895366f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^2 q_transverse_5_1
+        11.095580252043147f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^3
+        0.7923792203095824f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1
+        56.40901556671143f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1 q_transverse_4_1 q_transverse_5_1
+        45.540382039940376f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1 q_transverse_4_1^2
+        58.93643631059959f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1 q_transverse_5_1^2
+        39.21938198561068f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1^2 q_transverse_4_1
+        28.577344963086443f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1^2 q_transverse_5_1
+        18.353521206560604f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1^3
+        0.5464132735038296f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_4_1
+        76.39161306795282f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_4_1 q_transverse_5_1^2
+        39.00416306351964f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_4_1^2 q_transverse_5_1
+        31.928812870713614f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_4_1^3
+        0.45407544270340566f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_5_1
+        37.68651326648049f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_5_1^3
+        0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // f[q_transverse_1_1]: omega_dot
+        0.2121688075060146f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_1_1 q_transverse_2_1
+        0.024993419577571313f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_1_1 q_transverse_3_1
+        0.004366038254976351f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_1_1 q_transverse_4_1
+        0.0013248021472670015f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_1_1 q_transverse_5_1
         1.0666666666666678f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_1_1^2
-        -0.7723179013909068f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_2_1 q_transverse_3_1
+        0.7723179013909068f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_2_1 q_transverse_3_1
         4.350543639717006f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_2_1 q_transverse_4_1
         2.498780459344927f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_2_1 q_transverse_5_1
-        -3.8628147043003285f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_2_1^2
-        -4.965461734731264f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_3_1 q_transverse_4_1
+        3.8628147043003285f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_2_1^2
+        4.965461734731264f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_3_1 q_transverse_4_1
         10.488412683799067f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_3_1 q_transverse_5_1
-        -13.693479931496544f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_3_1^2
-        -12.557814175227362f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_4_1 q_transverse_5_1
-        -29.33162462307025f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_4_1^2
-        -50.556720033910494f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_5_1^2
-        0.38719081986917403f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega u_stretch_x_1_1
-        1.2238351951656614f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega u_stretch_x_2_1
-        -0.5638892419453518f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega u_stretch_x_3_1
-        -5.478224864076084f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1
-        -0.16940788476152463f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1
-        2.9118511116176764f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_4_1
-        1.8891667155708471f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_5_1
-        0.19359540993458701f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_stretch_x_1_1
-        0.6119175975828307f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_stretch_x_2_1
-        -0.2819446209726759f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_stretch_x_3_1
-        0.09076678688638684f64 * (c_a * c_a) * c_b * c_rho, // f[q_transverse_2_1]: omega_dot
+        13.693479931496544f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_3_1^2
+        12.557814175227362f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_4_1 q_transverse_5_1
+        29.33162462307025f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_4_1^2
+        50.556720033910494f64 * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_transverse_5_1^2
+        12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
+        4.766167120728859f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1 u_transverse_3_1
+        21.049331945822665f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1 u_transverse_4_1
+        11.312460284630209f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1 u_transverse_5_1
+        25.174158129067326f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1^2
+        10.99262922869201f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_3_1 u_transverse_4_1
+        46.55165998006821f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_3_1 u_transverse_5_1
+        66.89690994668851f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_3_1^2
+        39.28296293425712f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_4_1 u_transverse_5_1
+        132.78618374658953f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_4_1^2
+        222.08316348368953f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_5_1^2
+        12.234735155516958f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        13.768826379979455f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
+        11.828813982318987f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_4_1 u_transverse_4_1
+        11.046657308634309f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_5_1 u_transverse_5_1
+        38.539346318804235f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_3_1 u_transverse_4_1
+        19.215993622995626f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_3_1 u_transverse_5_1
+        48.278705864738164f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_3_1^2
+        54.144564185467736f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_4_1 u_transverse_5_1
+        87.6153388130374f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_4_1^2
+        140.39611025591674f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_5_1^2
+        37.779273620490784f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_4_1
+        4.382262866001399f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_5_1
+        7.520676742830028f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 u_transverse_3_1 q_transverse_4_1
+        7.176805316776893f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 u_transverse_3_1 q_transverse_5_1
+        29.989220118669603f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 q_transverse_4_1 u_transverse_5_1
+        19.360487596692074f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 u_transverse_4_1 q_transverse_5_1
+        8.598289684999212f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1^2 q_transverse_3_1
+        10.986392112328632f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1^2 q_transverse_4_1
+        8.4786511749145f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1^2 q_transverse_5_1
+        83.42390208427663f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_3_1 u_transverse_4_1 u_transverse_5_1
+        79.6734477551742f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_3_1 u_transverse_4_1^2
+        138.58034221581053f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_3_1 u_transverse_5_1^2
+        3.880070946411628f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_3_1 q_transverse_4_1 u_transverse_5_1
+        25.5140581027346f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_3_1 u_transverse_4_1 q_transverse_5_1
+        32.70641287649138f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_3_1^2 q_transverse_4_1
+        15.529436871197698f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_3_1^2 q_transverse_5_1
+        104.87532372526103f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_4_1 u_transverse_5_1^2
+        42.688861175010096f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_4_1^2 q_transverse_5_1
+        1.4456719571865775f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_1 u_transverse_3_1
+        1.160630345804696f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_1 u_transverse_4_1
+        0.7914276384693336f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_1 u_transverse_5_1
+        6.96365560660881f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_2_1 u_transverse_3_1
+        3.17482405377751f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_2_1 u_transverse_4_1
+        5.056153939163972f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_2_1 u_transverse_5_1
+        3.354056294723982f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_3_1 u_transverse_3_1
+        19.945952982141137f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_3_1 u_transverse_4_1
+        3.355040440980987f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_3_1 u_transverse_5_1
+        15.366434646776664f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_3_1 q_transverse_4_1
+        1.2140794723149413f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_3_1 q_transverse_5_1
+        11.318456231155393f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_4_1 u_transverse_4_1
+        39.63456082003514f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_4_1 u_transverse_5_1
+        36.15374060183838f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_4_1 q_transverse_5_1
+        22.935552522340576f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_5_1 u_transverse_5_1
         16.381822641262538f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_3_1
-        -6.11711864610419f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_4_1
-        -9.931509895790732f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_5_1
-        -33.28674075612944f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1^2
-        -1.7861001349334718f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^2 q_transverse_3_1
-        -5.128027121420931f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^2 q_transverse_4_1
-        -2.412859849638541f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^2 q_transverse_5_1
-        -1.7979854234612755f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^3
-        -37.47877144880278f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_4_1
-        -99.09146644059888f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_5_1
+        6.11711864610419f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_4_1
+        9.931509895790732f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_5_1
+        33.28674075612944f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1^2
+        1.7861001349334718f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^2 q_transverse_3_1
+        5.128027121420931f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^2 q_transverse_4_1
+        2.412859849638541f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^2 q_transverse_5_1
+        1.7979854234612755f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^3
+        5.478224864076084f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1
+        37.47877144880278f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_4_1
+        99.09146644059888f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_5_1
         229.58949204864874f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_3_1^2
         74.60268918811487f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_4_1 q_transverse_5_1
         429.72588313525347f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_4_1^2
         658.393763470761f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_5_1^2
-        -36.52550805469332f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1^2 q_transverse_3_1
-        -65.1796541968241f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1^2 q_transverse_4_1
-        -49.35605305531137f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1^2 q_transverse_5_1
+        36.52550805469332f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1^2 q_transverse_3_1
+        65.1796541968241f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1^2 q_transverse_4_1
+        49.35605305531137f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1^2 q_transverse_5_1
         72.36278276417089f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1^3
+        0.16940788476152463f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1
         230.53972310466335f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1 q_transverse_4_1 q_transverse_5_1
-        -77.35217878938025f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1 q_transverse_4_1^2
-        -6.998534686517644f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1 q_transverse_5_1^2
+        77.35217878938025f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1 q_transverse_4_1^2
+        6.998534686517644f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1 q_transverse_5_1^2
         11.730274757480075f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1^2 q_transverse_4_1
-        -86.44498359233253f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1^2 q_transverse_5_1
-        -14.835467886751955f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1^3
-        -330.1498736252166f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_4_1 q_transverse_5_1^2
-        -228.25227089363833f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_4_1^2 q_transverse_5_1
-        -149.72216028159062f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_4_1^3
-        -179.9785886312447f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_5_1^3
-        44.38232100817259f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        86.44498359233253f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1^2 q_transverse_5_1
+        14.835467886751955f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1^3
+        2.9118511116176764f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_4_1
+        330.1498736252166f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_4_1 q_transverse_5_1^2
+        228.25227089363833f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_4_1^2 q_transverse_5_1
+        149.72216028159062f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_4_1^3
+        1.8891667155708471f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_5_1
+        179.9785886312447f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_5_1^3
+        0.09076678688638684f64 * (c_a * c_a) * c_b * c_rho, // f[q_transverse_2_1]: omega_dot
+        11.613956902712857f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_1_1 q_transverse_2_1
+        0.15807824614458432f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_1_1 q_transverse_3_1
+        4.49013307180084f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_1_1 q_transverse_4_1
+        2.533336212342659f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_1_1 q_transverse_5_1
+        1.3899254368947247f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_1_1^2
+        2.267102584771368f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_2_1 q_transverse_3_1
+        0.3402387775815801f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_2_1 q_transverse_4_1
+        0.17756612450887296f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_2_1 q_transverse_5_1
+        1.0666666666666706f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_2_1^2
+        5.081535609069913f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_3_1 q_transverse_4_1
+        0.20409396106774214f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_3_1 q_transverse_5_1
+        1.881675462853122f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_3_1^2
+        15.261244526155828f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_4_1 q_transverse_5_1
+        3.8575027149096965f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_4_1^2
+        6.752903847867422f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_5_1^2
         17.196579369998425f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
         21.972784224657264f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_4_1
         16.957302349829f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_5_1
         2.3830835603644296f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_1^2 q_transverse_3_1
         10.524665972911333f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_1^2 q_transverse_4_1
         5.6562301423151045f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_1^2 q_transverse_5_1
-        48.70067740625775f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
-        86.90620559576547f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1 u_transverse_4_1
-        65.80807074041516f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1 u_transverse_5_1
-        -144.72556552834178f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1^2
-        -24.030284593744582f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_3_1 u_transverse_4_1
+        485.51881851337157f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
+        24.030284593744582f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_3_1 u_transverse_4_1
         202.59052940731758f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_3_1 u_transverse_5_1
-        -369.7036635417952f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_3_1^2
-        -162.69329837729148f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_4_1 u_transverse_5_1
-        -727.760020120335f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_4_1^2
-        -1212.4889677534286f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_5_1^2
-        -89.47532055550225f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        49.49391374567507f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_4_1
-        -2.2037982630599044f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_5_1
-        -131.69174615017198f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1 q_transverse_4_1 u_transverse_4_1
-        6.743960000530877f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1 q_transverse_4_1 u_transverse_5_1
-        -104.29855918809342f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1 q_transverse_5_1 u_transverse_5_1
-        24.350338703128877f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1^2 q_transverse_3_1
-        43.453102797882735f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1^2 q_transverse_4_1
-        32.90403537020758f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1^2 q_transverse_5_1
-        -158.66306431152285f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_3_1 u_transverse_3_1 u_transverse_4_1
-        64.52197679286992f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_3_1 u_transverse_3_1 u_transverse_5_1
-        29.67093577350391f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_3_1 u_transverse_3_1^2
-        -266.79206321607785f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_3_1 u_transverse_4_1 u_transverse_5_1
+        369.7036635417952f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_3_1^2
+        162.69329837729148f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_4_1 u_transverse_5_1
+        727.760020120335f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_4_1^2
+        1212.4889677534286f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_5_1^2
+        89.47532055550225f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
+        131.69174615017198f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1 q_transverse_4_1 u_transverse_4_1
+        104.29855918809342f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1 q_transverse_5_1 u_transverse_5_1
+        266.79206321607785f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_3_1 u_transverse_4_1 u_transverse_5_1
         27.881356196008692f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_3_1 u_transverse_4_1^2
         21.052197091751452f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_3_1 u_transverse_5_1^2
-        126.8230013827518f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_3_1 q_transverse_4_1 u_transverse_4_1
-        -232.52659106099512f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_3_1 q_transverse_4_1 u_transverse_5_1
+        232.52659106099512f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_3_1 q_transverse_4_1 u_transverse_5_1
         38.23920806774623f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_3_1 u_transverse_4_1 q_transverse_5_1
-        -7.055127718716165f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_3_1 q_transverse_5_1 u_transverse_5_1
         135.2025147965627f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_3_1^2 q_transverse_4_1
         108.36799039179516f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_3_1^2 q_transverse_5_1
-        239.60229231003464f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_4_1 u_transverse_4_1 u_transverse_5_1
-        299.44432056318124f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_4_1 u_transverse_4_1^2
         516.0348921516289f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_4_1 u_transverse_5_1^2
-        144.2648550988044f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_4_1 q_transverse_5_1 u_transverse_5_1
         216.902249477242f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_4_1^2 q_transverse_5_1
-        359.9571772624894f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_5_1 u_transverse_5_1^2
-        -485.51881851337157f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
-        -2.5676820662834348f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_1 u_transverse_1_1
-        1.4456719571865775f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_1 u_transverse_3_1
-        1.160630345804696f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_1 u_transverse_4_1
-        0.7914276384693336f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_1 u_transverse_5_1
-        19.339586311313514f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_1_1 q_transverse_2_1
-        0.9303961475354912f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_1_1 q_transverse_3_1
-        -8.840676711517846f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_1_1 q_transverse_4_1
-        -5.032116671687586f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_1_1 q_transverse_5_1
-        -6.96365560660881f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_2_1 u_transverse_3_1
-        3.17482405377751f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_2_1 u_transverse_4_1
-        5.056153939163972f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_2_1 u_transverse_5_1
-        -3.354056294723982f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_3_1 u_transverse_3_1
-        -19.945952982141137f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_3_1 u_transverse_4_1
-        3.355040440980987f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_3_1 u_transverse_5_1
-        -15.366434646776664f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_3_1 q_transverse_4_1
-        1.2140794723149413f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_3_1 q_transverse_5_1
-        -11.318456231155393f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_4_1 u_transverse_4_1
-        -39.63456082003514f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_4_1 u_transverse_5_1
-        -36.15374060183838f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_4_1 q_transverse_5_1
-        -22.935552522340576f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_5_1 u_transverse_5_1
-        11.613956902712857f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_1_1 q_transverse_2_1
-        0.15807824614458432f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_1_1 q_transverse_3_1
-        -4.49013307180084f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_1_1 q_transverse_4_1
-        -2.533336212342659f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_1_1 q_transverse_5_1
-        -1.3899254368947247f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_1_1^2
-        2.267102584771368f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_2_1 q_transverse_3_1
-        -0.3402387775815801f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_2_1 q_transverse_4_1
-        -0.17756612450887296f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_2_1 q_transverse_5_1
-        -1.0666666666666706f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_2_1^2
-        -5.081535609069913f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_3_1 q_transverse_4_1
-        0.20409396106774214f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_3_1 q_transverse_5_1
-        -1.881675462853122f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_3_1^2
-        -15.261244526155828f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_4_1 q_transverse_5_1
-        -3.8575027149096965f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_4_1^2
-        -6.752903847867422f64 * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_transverse_5_1^2
-        0.08161958005189308f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega u_stretch_x_1_1
-        0.5613952435594658f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega u_stretch_x_2_1
-        1.1268805916030031f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega u_stretch_x_3_1
-        -16.85951987986099f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_3_1
-        -3.2742720640213108f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_4_1
-        6.154416586244774f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_5_1
-        0.04080979002594654f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_stretch_x_1_1
-        0.2806976217797329f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_stretch_x_2_1
-        0.5634402958015016f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_stretch_x_3_1
-        0.032416374369744476f64 * (c_a * c_a) * c_b * c_rho, // f[q_transverse_3_1]: omega_dot
-        -68.7147677385061f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_3_1
-        -78.43876397122136f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_1_1 q_transverse_3_1 q_transverse_4_1
+        0.8227847973354728f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_1_1 u_transverse_4_1
+        0.6319237921712698f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_1_1 u_transverse_5_1
+        4.579518335364473f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_2_1 u_transverse_4_1
+        2.140960968666046f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_2_1 u_transverse_5_1
+        1.1156553365760176f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_3_1 u_transverse_4_1
+        12.817647032913051f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_3_1 u_transverse_5_1
+        2.7866042118246988f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_4_1 u_transverse_4_1
+        0.5454302464576086f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_4_1 u_transverse_5_1
+        2.1602884130456173f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_4_1 q_transverse_5_1
+        6.488015666098217f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_5_1 u_transverse_5_1
+        68.7147677385061f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_3_1
+        78.43876397122136f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_1_1 q_transverse_3_1 q_transverse_4_1
         57.154689926172885f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_1_1 q_transverse_3_1 q_transverse_5_1
-        -55.060563619681815f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_1_1 q_transverse_3_1^2
+        55.060563619681815f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_1_1 q_transverse_3_1^2
         2.3109565803028422f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_1_1^2 q_transverse_4_1
-        -11.014583317614996f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_1_1^2 q_transverse_5_1
-        -1.3312144768950356f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_1_1^3
+        11.014583317614996f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_1_1^2 q_transverse_5_1
+        1.3312144768950356f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_1_1^3
         23.46054951496015f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_4_1
-        -172.88996718466507f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_5_1
-        -44.50640366025586f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_2_1 q_transverse_3_1^2
-        -18.73938572440139f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_2_1^2 q_transverse_4_1
-        -49.54573322029944f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_2_1^2 q_transverse_5_1
-        -12.175169351564438f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_2_1^3
+        172.88996718466507f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_5_1
+        44.50640366025586f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_2_1 q_transverse_3_1^2
+        18.73938572440139f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_2_1^2 q_transverse_4_1
+        49.54573322029944f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_2_1^2 q_transverse_5_1
+        12.175169351564438f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_2_1^3
+        16.85951987986099f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_3_1
         131.0190346399655f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_3_1 q_transverse_4_1 q_transverse_5_1
         1184.6971622430442f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_3_1 q_transverse_4_1^2
         1899.0636603864232f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_3_1 q_transverse_5_1^2
         151.09038459199434f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_3_1^2 q_transverse_4_1
-        -472.4917563447926f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_3_1^2 q_transverse_5_1
+        472.4917563447926f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_3_1^2 q_transverse_5_1
         499.91375846436136f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_3_1^3
+        3.2742720640213108f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_4_1
         43.13166026051604f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_4_1 q_transverse_5_1^2
         24.631160290343814f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_4_1^2 q_transverse_5_1
         131.99060363358802f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_4_1^3
-        -555.7650834048897f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_5_1^3
-        96.55741172947633f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_1_1 u_transverse_2_1 q_transverse_3_1
-        73.41408482624242f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        65.41282575298276f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_1_1 q_transverse_3_1 u_transverse_4_1
-        31.058873742395395f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_1_1 q_transverse_3_1 u_transverse_5_1
-        -5.496314614346005f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_1_1^2 q_transverse_4_1
-        23.275829990034104f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_1_1^2 q_transverse_5_1
-        59.34187154700782f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        270.4050295931254f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_4_1
-        216.73598078359032f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_5_1
-        -12.015142296872291f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_2_1^2 q_transverse_4_1
-        101.29526470365879f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_2_1^2 q_transverse_5_1
-        -201.45384612265912f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: q_transverse_3_1 u_transverse_3_1 u_transverse_4_1
-        629.9890084597234f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: q_transverse_3_1 u_transverse_3_1 u_transverse_5_1
-        -999.8275169287227f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: q_transverse_3_1 u_transverse_3_1^2
-        -670.7971576443134f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: q_transverse_3_1 u_transverse_4_1 u_transverse_5_1
-        -1976.6607377576547f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: q_transverse_3_1 u_transverse_4_1^2
-        -3310.275990874263f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: q_transverse_3_1 u_transverse_5_1^2
-        -392.73358672843347f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_3_1 q_transverse_4_1 u_transverse_4_1
-        204.3795441821912f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_3_1 q_transverse_4_1 u_transverse_5_1
-        -487.8513298985835f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_3_1 q_transverse_5_1 u_transverse_5_1
-        -100.72692306132956f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_3_1^2 q_transverse_4_1
-        314.9945042298617f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_3_1^2 q_transverse_5_1
-        -687.3388713788864f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: q_transverse_4_1 u_transverse_4_1 u_transverse_5_1
-        -263.98120726717605f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: q_transverse_4_1 u_transverse_4_1^2
-        -493.39835291011076f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: q_transverse_4_1 u_transverse_5_1^2
-        407.1350323890787f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_4_1 q_transverse_5_1 u_transverse_5_1
-        638.0765507981988f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_4_1^2 q_transverse_5_1
-        1111.5301668097793f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: q_transverse_5_1 u_transverse_5_1^2
-        -3806.546266391455f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_1]: q_transverse_3_1
-        -2.6062592472588006f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_1_1 u_transverse_1_1
-        -1.4456719571865775f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_1_1 u_transverse_2_1
-        0.8227847973354728f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_1_1 u_transverse_4_1
-        0.6319237921712698f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_1_1 u_transverse_5_1
-        -0.5152758096510863f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_1_1 q_transverse_2_1
-        58.72780154830374f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_1_1 q_transverse_3_1
-        9.182904848938241f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_1_1 q_transverse_4_1
-        -21.18113653970229f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_1_1 q_transverse_5_1
-        6.96365560660881f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_2_1 u_transverse_2_1
-        -4.579518335364473f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_2_1 u_transverse_4_1
-        2.140960968666046f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_2_1 u_transverse_5_1
-        3.354056294723982f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_2_1 q_transverse_3_1
-        15.366434646776664f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_2_1 q_transverse_4_1
-        -1.2140794723149413f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_2_1 q_transverse_5_1
-        1.1156553365760176f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_3_1 u_transverse_4_1
-        -12.817647032913051f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_3_1 u_transverse_5_1
-        -2.7866042118246988f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_4_1 u_transverse_4_1
-        -0.5454302464576086f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_4_1 u_transverse_5_1
-        -2.1602884130456173f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_4_1 q_transverse_5_1
-        -6.488015666098217f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_5_1 u_transverse_5_1
-        -1.287593711041993f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_1_1 q_transverse_2_1
+        6.154416586244774f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_5_1
+        555.7650834048897f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_5_1^3
+        0.032416374369744476f64 * (c_a * c_a) * c_b * c_rho, // f[q_transverse_3_1]: omega_dot
+        1.287593711041993f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_1_1 q_transverse_2_1
         31.340841685310647f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_1_1 q_transverse_3_1
         4.2174431142069775f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_1_1 q_transverse_4_1
-        -10.692723855903223f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_1_1 q_transverse_5_1
-        -1.3156263334181861f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_1_1^2
-        -0.4092946309822621f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_2_1 q_transverse_3_1
+        10.692723855903223f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_1_1 q_transverse_5_1
+        1.3156263334181861f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_1_1^2
+        0.4092946309822621f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_2_1 q_transverse_3_1
         10.28489903770675f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_2_1 q_transverse_4_1
-        -1.0099855112471992f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_2_1 q_transverse_5_1
+        1.0099855112471992f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_2_1 q_transverse_5_1
         4.615379095690089f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_2_1^2
-        -1.5575970618406523f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_3_1 q_transverse_4_1
+        1.5575970618406523f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_3_1 q_transverse_4_1
         3.1672846251643243f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_3_1 q_transverse_5_1
-        -2.537394724479255f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_4_1 q_transverse_5_1
+        2.537394724479255f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_4_1 q_transverse_5_1
         0.2827724634905062f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_4_1^2
-        -0.6505470116149186f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_5_1^2
-        0.05941848022284508f64 * c_a * c_b * c_rho, // f[q_transverse_4_1]: omega u_stretch_x_1_1
-        0.09219817570646306f64 * c_a * c_b * c_rho, // f[q_transverse_4_1]: omega u_stretch_x_2_1
-        0.602223339804787f64 * c_a * c_b * c_rho, // f[q_transverse_4_1]: omega u_stretch_x_3_1
-        -35.05538832891047f64 * c_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_4_1
-        -8.570157371685717f64 * c_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_5_1
-        0.02970924011142254f64 * c_a * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_stretch_x_1_1
-        0.04609908785323153f64 * c_a * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_stretch_x_2_1
-        0.3011116699023935f64 * c_a * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_stretch_x_3_1
-        0.016542335020850594f64 * (c_a * c_a) * c_b * c_rho, // f[q_transverse_4_1]: omega_dot
-        -94.39895575209067f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_4_1
-        -91.08076407988075f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_1_1 q_transverse_3_1 q_transverse_4_1
-        -78.00832612703928f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_1_1 q_transverse_4_1 q_transverse_5_1
-        -95.78643861214084f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_1_1 q_transverse_4_1^2
+        0.6505470116149186f64 * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_transverse_5_1^2
+        96.55741172947633f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_1_1 u_transverse_2_1 q_transverse_3_1
+        65.41282575298276f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_1_1 q_transverse_3_1 u_transverse_4_1
+        31.058873742395395f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_1_1 q_transverse_3_1 u_transverse_5_1
+        5.496314614346005f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_1_1^2 q_transverse_4_1
+        23.275829990034104f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_1_1^2 q_transverse_5_1
+        270.4050295931254f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_4_1
+        216.73598078359032f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_5_1
+        12.015142296872291f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_2_1^2 q_transverse_4_1
+        101.29526470365879f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_2_1^2 q_transverse_5_1
+        3806.546266391455f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_1]: q_transverse_3_1
+        670.7971576443134f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: q_transverse_3_1 u_transverse_4_1 u_transverse_5_1
+        1976.6607377576547f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: q_transverse_3_1 u_transverse_4_1^2
+        3310.275990874263f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: q_transverse_3_1 u_transverse_5_1^2
+        392.73358672843347f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_3_1 q_transverse_4_1 u_transverse_4_1
+        487.8513298985835f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_3_1 q_transverse_5_1 u_transverse_5_1
+        493.39835291011076f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: q_transverse_4_1 u_transverse_5_1^2
+        638.0765507981988f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_4_1^2 q_transverse_5_1
+        0.5802435407114185f64 * c_b * c_rho, // f[q_transverse_4_1]: omega q_transverse_1_1 u_transverse_5_1
+        3.4808202181967633f64 * c_b * c_rho, // f[q_transverse_4_1]: omega q_transverse_2_1 u_transverse_5_1
+        1.6148581665880086f64 * c_b * c_rho, // f[q_transverse_4_1]: omega q_transverse_3_1 u_transverse_5_1
+        1.7987102408377553f64 * c_b * c_rho, // f[q_transverse_4_1]: omega q_transverse_4_1 u_transverse_5_1
+        0.731596945887707f64 * c_b * c_rho, // f[q_transverse_4_1]: omega q_transverse_5_1 u_transverse_5_1
+        94.39895575209067f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_4_1
+        91.08076407988075f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_1_1 q_transverse_3_1 q_transverse_4_1
+        78.00832612703928f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_1_1 q_transverse_4_1 q_transverse_5_1
+        95.78643861214084f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_1_1 q_transverse_4_1^2
         8.886771766802063f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_1_1^2 q_transverse_5_1
-        -0.8433765174114315f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_1_1^3
-        -154.7043575787605f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_4_1
-        -456.50454178727665f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_2_1 q_transverse_4_1 q_transverse_5_1
-        -449.16648084477185f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_2_1 q_transverse_4_1^2
+        0.8433765174114315f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_1_1^3
+        154.7043575787605f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_4_1
+        456.50454178727665f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_2_1 q_transverse_4_1 q_transverse_5_1
+        449.16648084477185f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_2_1 q_transverse_4_1^2
         37.30134459405743f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_2_1^2 q_transverse_5_1
-        -21.726551398941368f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_2_1^3
+        21.726551398941368f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_2_1^3
         49.26232058068763f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_3_1 q_transverse_4_1 q_transverse_5_1
         395.97181090076407f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_3_1 q_transverse_4_1^2
         65.50951731998275f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_3_1^2 q_transverse_5_1
         50.36346153066478f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_3_1^3
+        35.05538832891047f64 * c_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_4_1
         4007.562000680598f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_4_1 q_transverse_5_1^2
         1164.8653431061346f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_4_1^2 q_transverse_5_1
         1987.4945307137561f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_4_1^3
+        8.570157371685717f64 * c_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_5_1
         694.5863805088457f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: omega^2 q_transverse_5_1^3
-        175.2306776260748f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_1_1 u_transverse_2_1 q_transverse_4_1
-        159.3468955103484f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_1_1 u_transverse_3_1 q_transverse_4_1
-        127.71525148285446f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_1_1 q_transverse_4_1 u_transverse_4_1
-        85.37772235002019f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_1_1 q_transverse_4_1 u_transverse_5_1
-        -19.64148146712856f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_1_1^2 q_transverse_5_1
-        55.762712392017384f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_2_1 u_transverse_3_1 q_transverse_4_1
-        598.8886411263625f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_2_1 q_transverse_4_1 u_transverse_4_1
-        433.804498954484f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_2_1 q_transverse_4_1 u_transverse_5_1
-        -81.34664918864574f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_2_1^2 q_transverse_5_1
-        -527.9624145343521f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_3_1 q_transverse_4_1 u_transverse_4_1
-        1276.1531015963976f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_3_1 q_transverse_4_1 u_transverse_5_1
-        -335.3985788221567f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_3_1^2 q_transverse_5_1
-        -1553.1537908081793f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: q_transverse_4_1 u_transverse_4_1 u_transverse_5_1
-        -3974.9890614275123f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: q_transverse_4_1 u_transverse_4_1^2
-        -6648.976032518264f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: q_transverse_4_1 u_transverse_5_1^2
-        -1366.147968842932f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_4_1 q_transverse_5_1 u_transverse_5_1
-        -776.5768954040897f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_4_1^2 q_transverse_5_1
-        -1389.1727610176913f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: q_transverse_5_1 u_transverse_5_1^2
-        -14617.273305118799f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_4_1]: q_transverse_4_1
-        -1.7127535397517468f64 * c_b * c_rho, // f[q_transverse_4_1]: omega q_transverse_1_1 u_transverse_1_1
-        -1.160630345804696f64 * c_b * c_rho, // f[q_transverse_4_1]: omega q_transverse_1_1 u_transverse_2_1
-        -0.8227847973354728f64 * c_b * c_rho, // f[q_transverse_4_1]: omega q_transverse_1_1 u_transverse_3_1
-        0.5802435407114185f64 * c_b * c_rho, // f[q_transverse_4_1]: omega q_transverse_1_1 u_transverse_5_1
-        -10.00130705732254f64 * c_b * c_rho, // f[q_transverse_4_1]: omega u_transverse_1_1 q_transverse_2_1
-        8.360120051602768f64 * c_b * c_rho, // f[q_transverse_4_1]: omega u_transverse_1_1 q_transverse_3_1
-        121.30126586193165f64 * c_b * c_rho, // f[q_transverse_4_1]: omega u_transverse_1_1 q_transverse_4_1
-        24.296632210978142f64 * c_b * c_rho, // f[q_transverse_4_1]: omega u_transverse_1_1 q_transverse_5_1
-        -3.17482405377751f64 * c_b * c_rho, // f[q_transverse_4_1]: omega q_transverse_2_1 u_transverse_2_1
-        4.579518335364473f64 * c_b * c_rho, // f[q_transverse_4_1]: omega q_transverse_2_1 u_transverse_3_1
-        -3.4808202181967633f64 * c_b * c_rho, // f[q_transverse_4_1]: omega q_transverse_2_1 u_transverse_5_1
-        19.945952982141137f64 * c_b * c_rho, // f[q_transverse_4_1]: omega u_transverse_2_1 q_transverse_3_1
-        11.318456231155393f64 * c_b * c_rho, // f[q_transverse_4_1]: omega u_transverse_2_1 q_transverse_4_1
-        36.15374060183838f64 * c_b * c_rho, // f[q_transverse_4_1]: omega u_transverse_2_1 q_transverse_5_1
-        -1.1156553365760176f64 * c_b * c_rho, // f[q_transverse_4_1]: omega q_transverse_3_1 u_transverse_3_1
-        1.6148581665880086f64 * c_b * c_rho, // f[q_transverse_4_1]: omega q_transverse_3_1 u_transverse_5_1
-        2.7866042118246988f64 * c_b * c_rho, // f[q_transverse_4_1]: omega u_transverse_3_1 q_transverse_4_1
-        2.1602884130456173f64 * c_b * c_rho, // f[q_transverse_4_1]: omega u_transverse_3_1 q_transverse_5_1
-        -1.7987102408377553f64 * c_b * c_rho, // f[q_transverse_4_1]: omega q_transverse_4_1 u_transverse_5_1
-        -0.731596945887707f64 * c_b * c_rho, // f[q_transverse_4_1]: omega q_transverse_5_1 u_transverse_5_1
-        -5.650763417605535f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_1_1 q_transverse_2_1
+        0.016542335020850594f64 * (c_a * c_a) * c_b * c_rho, // f[q_transverse_4_1]: omega_dot
+        5.650763417605535f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_1_1 q_transverse_2_1
         3.3946583168715048f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_1_1 q_transverse_3_1
         62.638016615791145f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_1_1 q_transverse_4_1
         11.73881803575078f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_1_1 q_transverse_5_1
-        -0.8585597890033616f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_1_1^2
+        0.8585597890033616f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_1_1^2
         14.864417373071225f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_2_1 q_transverse_3_1
         3.603450801336f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_2_1 q_transverse_4_1
         20.89249607568255f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_2_1 q_transverse_5_1
-        -1.757531415679545f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_2_1^2
+        1.757531415679545f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_2_1^2
         3.352149138805711f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_3_1 q_transverse_4_1
-        -0.37710631143363793f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_3_1 q_transverse_5_1
-        -1.336626199208335f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_3_1^2
+        0.37710631143363793f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_3_1 q_transverse_5_1
+        1.336626199208335f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_3_1^2
         1.7973514873812346f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_4_1 q_transverse_5_1
-        -1.0666666666666713f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_4_1^2
-        -1.240696382018509f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_5_1^2
-        0.027949160427179858f64 * c_a * c_b * c_rho, // f[q_transverse_5_1]: omega u_stretch_x_1_1
-        0.12732387828818786f64 * c_a * c_b * c_rho, // f[q_transverse_5_1]: omega u_stretch_x_2_1
-        0.07721816236106385f64 * c_a * c_b * c_rho, // f[q_transverse_5_1]: omega u_stretch_x_3_1
-        -59.801076242494524f64 * c_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_5_1
-        0.013974580213589929f64 * c_a * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_stretch_x_1_1
-        0.06366193914409393f64 * c_a * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_stretch_x_2_1
-        0.038609081180531926f64 * c_a * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_stretch_x_3_1
-        0.010007028430573982f64 * (c_a * c_a) * c_b * c_rho, // f[q_transverse_5_1]: omega_dot
-        -149.60202660458862f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_5_1
-        -117.87287262119918f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_1_1 q_transverse_3_1 q_transverse_5_1
-        -152.78322613590564f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_1_1 q_transverse_4_1 q_transverse_5_1
-        -113.05953979944147f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_1_1 q_transverse_5_1^2
-        -0.7149524469862591f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_1_1^3
-        -13.997069373035288f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_5_1
-        -660.2997472504333f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_2_1 q_transverse_4_1 q_transverse_5_1
-        -539.935765893734f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_2_1 q_transverse_5_1^2
-        -16.45201768510379f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_2_1^3
+        1.0666666666666713f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_4_1^2
+        1.240696382018509f64 * c_b * c_rho, // f[q_transverse_4_1]: omega_dot q_transverse_5_1^2
+        175.2306776260748f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_1_1 u_transverse_2_1 q_transverse_4_1
+        159.3468955103484f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_1_1 u_transverse_3_1 q_transverse_4_1
+        85.37772235002019f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_1_1 q_transverse_4_1 u_transverse_5_1
+        19.64148146712856f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_1_1^2 q_transverse_5_1
+        55.762712392017384f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_2_1 u_transverse_3_1 q_transverse_4_1
+        433.804498954484f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_2_1 q_transverse_4_1 u_transverse_5_1
+        81.34664918864574f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_2_1^2 q_transverse_5_1
+        1276.1531015963976f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_3_1 q_transverse_4_1 u_transverse_5_1
+        335.3985788221567f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_3_1^2 q_transverse_5_1
+        14617.273305118799f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_4_1]: q_transverse_4_1
+        6648.976032518264f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: q_transverse_4_1 u_transverse_5_1^2
+        1366.147968842932f64 * c_inv_a * c_b * c_rho, // f[q_transverse_4_1]: u_transverse_4_1 q_transverse_5_1 u_transverse_5_1
+        149.60202660458862f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_5_1
+        117.87287262119918f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_1_1 q_transverse_3_1 q_transverse_5_1
+        152.78322613590564f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_1_1 q_transverse_4_1 q_transverse_5_1
+        113.05953979944147f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_1_1 q_transverse_5_1^2
+        0.7149524469862591f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_1_1^3
+        13.997069373035288f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_5_1
+        660.2997472504333f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_2_1 q_transverse_4_1 q_transverse_5_1
+        539.935765893734f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_2_1 q_transverse_5_1^2
+        16.45201768510379f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_2_1^3
         86.26332052103209f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_3_1 q_transverse_4_1 q_transverse_5_1
-        -1667.295250214669f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_3_1 q_transverse_5_1^2
-        -157.49725211493086f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_3_1^3
+        1667.295250214669f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_3_1 q_transverse_5_1^2
+        157.49725211493086f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_3_1^3
         2083.759141526537f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_4_1 q_transverse_5_1^2
         388.28844770204483f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_4_1^3
+        59.801076242494524f64 * c_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_5_1
         5602.375405183834f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: omega^2 q_transverse_5_1^3
+        0.010007028430573982f64 * (c_a * c_a) * c_b * c_rho, // f[q_transverse_5_1]: omega_dot
+        3.3247638508119928f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_1_1 q_transverse_2_1
+        11.324647648074494f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_1_1 q_transverse_3_1
+        11.158574495039362f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_1_1 q_transverse_4_1
+        105.09763768878238f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_1_1 q_transverse_5_1
+        0.7158872688016608f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_1_1^2
+        3.1509464799132454f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_2_1 q_transverse_3_1
+        24.373316293879313f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_2_1 q_transverse_4_1
+        9.42974482660573f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_2_1 q_transverse_5_1
+        2.6168600318364224f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_2_1^2
+        1.9919644780216468f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_3_1 q_transverse_4_1
+        5.186921642868381f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_3_1 q_transverse_5_1
+        7.992465829038688f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_3_1^2
+        1.749795818149311f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_4_1 q_transverse_5_1
+        1.7980308641094949f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_4_1^2
+        1.0666666666666704f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_5_1^2
         280.7922205118335f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: u_transverse_1_1 u_transverse_2_1 q_transverse_5_1
         277.16068443162106f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: u_transverse_1_1 u_transverse_3_1 q_transverse_5_1
         209.75064745052205f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: u_transverse_1_1 u_transverse_4_1 q_transverse_5_1
-        150.74605306592196f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: u_transverse_1_1 q_transverse_5_1 u_transverse_5_1
         42.104394183502905f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: u_transverse_2_1 u_transverse_3_1 q_transverse_5_1
         1032.0697843032578f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: u_transverse_2_1 u_transverse_4_1 q_transverse_5_1
-        719.9143545249788f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: u_transverse_2_1 q_transverse_5_1 u_transverse_5_1
-        -986.7967058202215f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: u_transverse_3_1 u_transverse_4_1 q_transverse_5_1
-        2223.0603336195586f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: u_transverse_3_1 q_transverse_5_1 u_transverse_5_1
-        -2778.3455220353826f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: u_transverse_4_1 q_transverse_5_1 u_transverse_5_1
-        -11204.750810367668f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: q_transverse_5_1 u_transverse_5_1^2
-        -39943.8317785095f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_5_1]: q_transverse_5_1
-        -1.4304497354560544f64 * c_b * c_rho, // f[q_transverse_5_1]: omega q_transverse_1_1 u_transverse_1_1
-        -0.7914276384693336f64 * c_b * c_rho, // f[q_transverse_5_1]: omega q_transverse_1_1 u_transverse_2_1
-        -0.6319237921712698f64 * c_b * c_rho, // f[q_transverse_5_1]: omega q_transverse_1_1 u_transverse_3_1
-        -0.5802435407114185f64 * c_b * c_rho, // f[q_transverse_5_1]: omega q_transverse_1_1 u_transverse_4_1
-        -5.82354431015692f64 * c_b * c_rho, // f[q_transverse_5_1]: omega u_transverse_1_1 q_transverse_2_1
-        -21.81306033187356f64 * c_b * c_rho, // f[q_transverse_5_1]: omega u_transverse_1_1 q_transverse_3_1
-        23.716388670266724f64 * c_b * c_rho, // f[q_transverse_5_1]: omega u_transverse_1_1 q_transverse_4_1
-        206.21107775660337f64 * c_b * c_rho, // f[q_transverse_5_1]: omega u_transverse_1_1 q_transverse_5_1
-        -5.056153939163972f64 * c_b * c_rho, // f[q_transverse_5_1]: omega q_transverse_2_1 u_transverse_2_1
-        -2.140960968666046f64 * c_b * c_rho, // f[q_transverse_5_1]: omega q_transverse_2_1 u_transverse_3_1
-        3.4808202181967633f64 * c_b * c_rho, // f[q_transverse_5_1]: omega q_transverse_2_1 u_transverse_4_1
-        -3.355040440980987f64 * c_b * c_rho, // f[q_transverse_5_1]: omega u_transverse_2_1 q_transverse_3_1
-        39.63456082003514f64 * c_b * c_rho, // f[q_transverse_5_1]: omega u_transverse_2_1 q_transverse_4_1
-        22.935552522340576f64 * c_b * c_rho, // f[q_transverse_5_1]: omega u_transverse_2_1 q_transverse_5_1
-        12.817647032913051f64 * c_b * c_rho, // f[q_transverse_5_1]: omega q_transverse_3_1 u_transverse_3_1
-        -1.6148581665880086f64 * c_b * c_rho, // f[q_transverse_5_1]: omega q_transverse_3_1 u_transverse_4_1
-        0.5454302464576086f64 * c_b * c_rho, // f[q_transverse_5_1]: omega u_transverse_3_1 q_transverse_4_1
-        6.488015666098217f64 * c_b * c_rho, // f[q_transverse_5_1]: omega u_transverse_3_1 q_transverse_5_1
-        1.7987102408377553f64 * c_b * c_rho, // f[q_transverse_5_1]: omega q_transverse_4_1 u_transverse_4_1
-        0.731596945887707f64 * c_b * c_rho, // f[q_transverse_5_1]: omega u_transverse_4_1 q_transverse_5_1
-        -3.3247638508119928f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_1_1 q_transverse_2_1
-        -11.324647648074494f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_1_1 q_transverse_3_1
-        11.158574495039362f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_1_1 q_transverse_4_1
-        105.09763768878238f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_1_1 q_transverse_5_1
-        -0.7158872688016608f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_1_1^2
-        -3.1509464799132454f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_2_1 q_transverse_3_1
-        24.373316293879313f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_2_1 q_transverse_4_1
-        9.42974482660573f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_2_1 q_transverse_5_1
-        -2.6168600318364224f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_2_1^2
-        -1.9919644780216468f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_3_1 q_transverse_4_1
-        5.186921642868381f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_3_1 q_transverse_5_1
-        7.992465829038688f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_3_1^2
-        -1.749795818149311f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_4_1 q_transverse_5_1
-        1.7980308641094949f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_4_1^2
-        1.0666666666666704f64 * c_b * c_rho, // f[q_transverse_5_1]: omega_dot q_transverse_5_1^2
-        -10.787912540767653f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_2_1
-        -7.9872868613702135f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_3_1
-        -5.060259104468589f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_4_1
-        -4.289714681917555f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_5_1
+        986.7967058202215f64 * c_inv_a * c_b * c_rho, // f[q_transverse_5_1]: u_transverse_3_1 u_transverse_4_1 q_transverse_5_1
+        39943.8317785095f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_5_1]: q_transverse_5_1
+        10.787912540767653f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_2_1
+        7.9872868613702135f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_3_1
+        5.060259104468589f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_4_1
+        4.289714681917555f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_5_1
         6.8951587513669255f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega^2 q_transverse_1_1^2
         2.1333333333333355f64 * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega_dot q_transverse_1_1
         37.40889328458428f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_2_1
-        -2.7798508737894494f64 * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_1_1]: omega_dot q_transverse_1_1
+        2.7798508737894494f64 * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_1_1]: omega_dot q_transverse_1_1
         80.66573632666797f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_3_1
-        -2.6312526668363723f64 * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_1_1]: omega_dot q_transverse_1_1
+        2.6312526668363723f64 * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_1_1]: omega_dot q_transverse_1_1
         144.61499772890852f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_4_1
-        -1.7171195780067232f64 * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_1_1]: omega_dot q_transverse_1_1
+        1.7171195780067232f64 * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_1_1]: omega_dot q_transverse_1_1
         233.12982079232384f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_5_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_5_1
-        -1.4317745376033215f64 * c_b * c_rho, // ∂f/∂q[q_transverse_5_1, q_transverse_1_1]: omega_dot q_transverse_1_1
-        -7.725629408600657f64 * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_2_1]: omega_dot q_transverse_2_1
-        -66.57348151225888f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1
-        -73.05101610938664f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_3_1
-        -130.3593083936482f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_4_1
-        -98.71210611062274f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_5_1
+        1.4317745376033215f64 * c_b * c_rho, // ∂f/∂q[q_transverse_5_1, q_transverse_1_1]: omega_dot q_transverse_1_1
+        7.725629408600657f64 * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_2_1]: omega_dot q_transverse_2_1
+        66.57348151225888f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1
+        73.05101610938664f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_3_1
+        130.3593083936482f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_4_1
+        98.71210611062274f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_5_1
         217.08834829251265f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega^2 q_transverse_2_1^2
-        -2.1333333333333413f64 * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega_dot q_transverse_2_1
+        2.1333333333333413f64 * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega_dot q_transverse_2_1
         459.1789840972975f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_3_1
         9.230758191380177f64 * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_2_1]: omega_dot q_transverse_2_1
         859.4517662705069f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_4_1
-        -3.51506283135909f64 * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_2_1]: omega_dot q_transverse_2_1
+        3.51506283135909f64 * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_2_1]: omega_dot q_transverse_2_1
         1316.787526941522f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_5_1, q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_5_1
-        -5.233720063672845f64 * c_b * c_rho, // ∂f/∂q[q_transverse_5_1, q_transverse_2_1]: omega_dot q_transverse_2_1
-        -27.386959862993088f64 * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_3_1]: omega_dot q_transverse_3_1
-        -3.763350925706244f64 * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_3_1]: omega_dot q_transverse_3_1
-        -110.12112723936363f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_3_1]: omega^2 q_transverse_1_1 q_transverse_3_1
-        -89.01280732051173f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_3_1]: omega^2 q_transverse_2_1 q_transverse_3_1
+        5.233720063672845f64 * c_b * c_rho, // ∂f/∂q[q_transverse_5_1, q_transverse_2_1]: omega_dot q_transverse_2_1
+        27.386959862993088f64 * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_3_1]: omega_dot q_transverse_3_1
+        3.763350925706244f64 * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_3_1]: omega_dot q_transverse_3_1
+        110.12112723936363f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_3_1]: omega^2 q_transverse_1_1 q_transverse_3_1
+        89.01280732051173f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_3_1]: omega^2 q_transverse_2_1 q_transverse_3_1
         302.1807691839887f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_3_1]: omega^2 q_transverse_3_1 q_transverse_4_1
-        -944.9835126895852f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_3_1]: omega^2 q_transverse_3_1 q_transverse_5_1
+        944.9835126895852f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_3_1]: omega^2 q_transverse_3_1 q_transverse_5_1
         1499.7412753930842f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_3_1]: omega^2 q_transverse_3_1^2
         2369.3943244860884f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_3_1]: omega^2 q_transverse_3_1 q_transverse_4_1
-        -2.67325239841667f64 * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_3_1]: omega_dot q_transverse_3_1
+        2.67325239841667f64 * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_3_1]: omega_dot q_transverse_3_1
         3798.1273207728464f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_5_1, q_transverse_3_1]: omega^2 q_transverse_3_1 q_transverse_5_1
         15.984931658077375f64 * c_b * c_rho, // ∂f/∂q[q_transverse_5_1, q_transverse_3_1]: omega_dot q_transverse_3_1
-        -58.6632492461405f64 * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_4_1]: omega_dot q_transverse_4_1
-        -7.715005429819393f64 * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_4_1]: omega_dot q_transverse_4_1
+        58.6632492461405f64 * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_4_1]: omega_dot q_transverse_4_1
+        7.715005429819393f64 * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_4_1]: omega_dot q_transverse_4_1
         0.5655449269810124f64 * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_4_1]: omega_dot q_transverse_4_1
-        -191.57287722428168f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_4_1]: omega^2 q_transverse_1_1 q_transverse_4_1
-        -898.3329616895437f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_4_1]: omega^2 q_transverse_2_1 q_transverse_4_1
+        191.57287722428168f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_4_1]: omega^2 q_transverse_1_1 q_transverse_4_1
+        898.3329616895437f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_4_1]: omega^2 q_transverse_2_1 q_transverse_4_1
         791.9436218015281f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_4_1]: omega^2 q_transverse_3_1 q_transverse_4_1
         2329.730686212269f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_4_1]: omega^2 q_transverse_4_1 q_transverse_5_1
         5962.483592141269f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_4_1]: omega^2 q_transverse_4_1^2
-        -2.1333333333333426f64 * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_4_1]: omega_dot q_transverse_4_1
+        2.1333333333333426f64 * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_4_1]: omega_dot q_transverse_4_1
         8015.124001361196f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_5_1, q_transverse_4_1]: omega^2 q_transverse_4_1 q_transverse_5_1
         3.5960617282189897f64 * c_b * c_rho, // ∂f/∂q[q_transverse_5_1, q_transverse_4_1]: omega_dot q_transverse_4_1
-        -101.11344006782099f64 * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_5_1]: omega_dot q_transverse_5_1
-        -13.505807695734845f64 * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_5_1]: omega_dot q_transverse_5_1
-        -1.3010940232298371f64 * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_5_1]: omega_dot q_transverse_5_1
-        -2.481392764037018f64 * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_5_1]: omega_dot q_transverse_5_1
-        -226.11907959888293f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_5_1, q_transverse_5_1]: omega^2 q_transverse_1_1 q_transverse_5_1
-        -1079.871531787468f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_5_1, q_transverse_5_1]: omega^2 q_transverse_2_1 q_transverse_5_1
-        -3334.590500429338f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_5_1, q_transverse_5_1]: omega^2 q_transverse_3_1 q_transverse_5_1
+        101.11344006782099f64 * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_5_1]: omega_dot q_transverse_5_1
+        13.505807695734845f64 * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_5_1]: omega_dot q_transverse_5_1
+        1.3010940232298371f64 * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_5_1]: omega_dot q_transverse_5_1
+        2.481392764037018f64 * c_b * c_rho, // ∂f/∂q[q_transverse_4_1, q_transverse_5_1]: omega_dot q_transverse_5_1
+        226.11907959888293f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_5_1, q_transverse_5_1]: omega^2 q_transverse_1_1 q_transverse_5_1
+        1079.871531787468f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_5_1, q_transverse_5_1]: omega^2 q_transverse_2_1 q_transverse_5_1
+        3334.590500429338f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_5_1, q_transverse_5_1]: omega^2 q_transverse_3_1 q_transverse_5_1
         4167.518283053074f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_5_1, q_transverse_5_1]: omega^2 q_transverse_4_1 q_transverse_5_1
         16807.126215551503f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_5_1, q_transverse_5_1]: omega^2 q_transverse_5_1^2
         2.133333333333341f64 * c_b * c_rho, // ∂f/∂q[q_transverse_5_1, q_transverse_5_1]: omega_dot q_transverse_5_1
         2.807708008166271f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_1_1, q_transverse_1_1]: u_transverse_1_1
-        -1.110938051005103f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_2_1, q_transverse_1_1]: u_transverse_1_1
+        1.110938051005103f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_2_1, q_transverse_1_1]: u_transverse_1_1
         0.2175539377885518f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_3_1, q_transverse_1_1]: u_transverse_1_1
-        -9.193545001822567f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1
-        -50.34831625813465f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1
-        -133.79381989337702f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_3_1
-        -265.57236749317906f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_4_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_4_1
-        -444.16632696737906f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_5_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_5_1
+        9.193545001822567f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1
+        50.34831625813465f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1
+        133.79381989337702f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_3_1
+        265.57236749317906f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_4_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_4_1
+        444.16632696737906f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_5_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_5_1
         15.077392287849397f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_1_1, q_transverse_2_1]: u_transverse_2_1
-        -5.951248509954163f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_2_1, q_transverse_2_1]: u_transverse_2_1
+        5.951248509954163f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_2_1, q_transverse_2_1]: u_transverse_2_1
         4.230180994527641f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_3_1, q_transverse_2_1]: u_transverse_2_1
-        -289.45113105668355f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1
-        -739.4073270835904f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, q_transverse_2_1]: u_transverse_2_1 q_transverse_3_1
-        -1455.52004024067f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_4_1, q_transverse_2_1]: u_transverse_2_1 q_transverse_4_1
-        -2424.977935506857f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_5_1, q_transverse_2_1]: u_transverse_2_1 q_transverse_5_1
+        289.45113105668355f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1
+        739.4073270835904f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, q_transverse_2_1]: u_transverse_2_1 q_transverse_3_1
+        1455.52004024067f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_4_1, q_transverse_2_1]: u_transverse_2_1 q_transverse_4_1
+        2424.977935506857f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_5_1, q_transverse_2_1]: u_transverse_2_1 q_transverse_5_1
         42.4822710148017f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_1_1, q_transverse_3_1]: u_transverse_3_1
-        -11.387072564070538f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_2_1, q_transverse_3_1]: u_transverse_3_1
+        11.387072564070538f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_2_1, q_transverse_3_1]: u_transverse_3_1
         3.7300540528787405f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_3_1, q_transverse_3_1]: u_transverse_3_1
-        -1999.6550338574455f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, q_transverse_3_1]: q_transverse_3_1 u_transverse_3_1
-        -3953.3214755153094f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_4_1, q_transverse_3_1]: u_transverse_3_1 q_transverse_4_1
-        -6620.551981748526f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_5_1, q_transverse_3_1]: u_transverse_3_1 q_transverse_5_1
+        1999.6550338574455f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, q_transverse_3_1]: q_transverse_3_1 u_transverse_3_1
+        3953.3214755153094f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_4_1, q_transverse_3_1]: u_transverse_3_1 q_transverse_4_1
+        6620.551981748526f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_5_1, q_transverse_3_1]: u_transverse_3_1 q_transverse_5_1
         86.5264921731568f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_1_1, q_transverse_4_1]: u_transverse_4_1
-        -18.111909774000278f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_2_1, q_transverse_4_1]: u_transverse_4_1
+        18.111909774000278f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_2_1, q_transverse_4_1]: u_transverse_4_1
         4.308938027719147f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_3_1, q_transverse_4_1]: u_transverse_4_1
-        -7949.978122855025f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_4_1, q_transverse_4_1]: q_transverse_4_1 u_transverse_4_1
-        -13297.952065036528f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_5_1, q_transverse_4_1]: u_transverse_4_1 q_transverse_5_1
+        7949.978122855025f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_4_1, q_transverse_4_1]: q_transverse_4_1 u_transverse_4_1
+        13297.952065036528f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_5_1, q_transverse_4_1]: u_transverse_4_1 q_transverse_5_1
         146.5118613816242f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_1_1, q_transverse_5_1]: u_transverse_5_1
-        -26.549488776334535f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_2_1, q_transverse_5_1]: u_transverse_5_1
+        26.549488776334535f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_2_1, q_transverse_5_1]: u_transverse_5_1
         5.78815137748399f64 * c_b * c_rho, // ∂f/∂u[q_stretch_x_3_1, q_transverse_5_1]: u_transverse_5_1
-        -22409.501620735336f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_5_1, q_transverse_5_1]: q_transverse_5_1 u_transverse_5_1
-        9.193545001822567f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 v_transverse_1_1
-        12.234735155516958f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 v_transverse_2_1
-        13.768826379979455f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_3_1, q_transverse_1_1]: q_transverse_1_1 v_transverse_3_1
-        11.828813982318987f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_4_1, q_transverse_1_1]: q_transverse_1_1 v_transverse_4_1
-        11.046657308634309f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_5_1, q_transverse_1_1]: q_transverse_1_1 v_transverse_5_1
-        289.45113105668355f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 v_transverse_2_1
-        89.47532055550225f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_3_1, q_transverse_2_1]: q_transverse_2_1 v_transverse_3_1
-        131.69174615017198f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_4_1, q_transverse_2_1]: q_transverse_2_1 v_transverse_4_1
-        104.29855918809342f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_5_1, q_transverse_2_1]: q_transverse_2_1 v_transverse_5_1
-        1999.6550338574455f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_3_1, q_transverse_3_1]: q_transverse_3_1 v_transverse_3_1
-        392.73358672843347f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_4_1, q_transverse_3_1]: q_transverse_3_1 v_transverse_4_1
-        487.8513298985835f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_5_1, q_transverse_3_1]: q_transverse_3_1 v_transverse_5_1
-        7949.978122855025f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_4_1, q_transverse_4_1]: q_transverse_4_1 v_transverse_4_1
-        1366.147968842932f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_5_1, q_transverse_4_1]: q_transverse_4_1 v_transverse_5_1
-        22409.501620735336f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_5_1, q_transverse_5_1]: q_transverse_5_1 v_transverse_5_1
-        0.2500000000000002f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1^2
-        -0.09666818705412816f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2
-        -2.739112432038042f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2
-        -8.429759939930495f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2
-        -17.527694164455234f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_4_1^2
-        -29.900538121247262f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_5_1^2
-        0.5000000000000006f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
-        0.5000000000000003f64 * c_a * c_b * c_rho, // energy: u_transverse_5_1^2
-        -0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // energy: omega u_transverse_1_1
-        -0.09076678688638684f64 * (c_a * c_a) * c_b * c_rho, // energy: omega u_transverse_2_1
-        -0.032416374369744476f64 * (c_a * c_a) * c_b * c_rho, // energy: omega u_transverse_3_1
-        -0.016542335020850594f64 * (c_a * c_a) * c_b * c_rho, // energy: omega u_transverse_4_1
-        -0.010007028430573982f64 * (c_a * c_a) * c_b * c_rho, // energy: omega u_transverse_5_1
+        22409.501620735336f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_5_1, q_transverse_5_1]: q_transverse_5_1 u_transverse_5_1
         0.16666666666666674f64 * (c_a * c_a * c_a) * c_b * c_rho, // energy: omega^2
+        0.2500000000000002f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1^2
+        0.09666818705412816f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2
         9.35222332114607f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1^2
         20.166434081666992f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_3_1^2
         36.15374943222713f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_4_1^2
         58.28245519808096f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_5_1^2
         0.5745965626139105f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^4
+        2.739112432038042f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2
         114.79474602432437f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_3_1^2
         214.86294156762673f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_4_1^2
         329.1968817353805f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_5_1^2
         18.090695691042722f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^4
+        8.429759939930495f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2
         592.3485811215221f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2 q_transverse_4_1^2
         949.5318301932116f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2 q_transverse_5_1^2
         124.97843961609034f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^4
+        17.527694164455234f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_4_1^2
         2003.781000340299f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_4_1^2 q_transverse_5_1^2
         496.87363267843904f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_4_1^4
+        29.900538121247262f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_5_1^2
         1400.5938512959585f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_5_1^4
-        3.0586837888792395f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1^2
-        3.4422065949948637f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_3_1^2
-        2.957203495579747f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_4_1^2
-        2.7616643271585772f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_5_1^2
-        22.368830138875563f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_3_1^2
-        32.922936537542995f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_4_1^2
-        26.074639797023355f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_5_1^2
-        98.18339668210837f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1^2 u_transverse_4_1^2
-        121.96283247464588f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1^2 u_transverse_5_1^2
-        341.536992210733f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_4_1^2 u_transverse_5_1^2
         0.6168502750680854f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_1_1^2
         5.551652475612769f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_2_1^2
         15.421256876702136f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_3_1^2
         6.181181684163099f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_1^2
+        3.0586837888792395f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1^2
+        3.4422065949948637f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_3_1^2
+        2.957203495579747f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_4_1^2
+        2.7616643271585772f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_5_1^2
         242.75940925668579f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_1^2
+        22.368830138875563f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_3_1^2
+        32.922936537542995f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_4_1^2
+        26.074639797023355f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_5_1^2
+        0.5000000000000006f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
         1903.2731331957275f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_3_1^2
+        98.18339668210837f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1^2 u_transverse_4_1^2
+        121.96283247464588f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1^2 u_transverse_5_1^2
         7308.636652559399f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_4_1^2
+        341.536992210733f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_4_1^2 u_transverse_5_1^2
         19971.91588925475f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_5_1^2
-        0.2121688075060146f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1
-        0.024993419577571313f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_1_1 q_transverse_3_1
-        0.004366038254976351f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_1_1 q_transverse_4_1
-        0.0013248021472670015f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_1_1 q_transverse_5_1
-        -11.613956902712857f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        1.287593711041993f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_2_1 u_transverse_3_1
-        5.650763417605535f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_2_1 u_transverse_4_1
-        3.3247638508119928f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_2_1 u_transverse_5_1
-        -0.15807824614458432f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_2_1 q_transverse_3_1
-        4.49013307180084f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_2_1 q_transverse_4_1
-        2.533336212342659f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_2_1 q_transverse_5_1
-        -31.340841685310647f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -3.3946583168715048f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_3_1 u_transverse_4_1
-        11.324647648074494f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_3_1 u_transverse_5_1
-        -4.2174431142069775f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_3_1 q_transverse_4_1
-        10.692723855903223f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_3_1 q_transverse_5_1
-        -62.638016615791145f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_4_1 u_transverse_4_1
-        -11.158574495039362f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_4_1 u_transverse_5_1
-        -11.73881803575078f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_4_1 q_transverse_5_1
-        -105.09763768878238f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_5_1 u_transverse_5_1
-        -1.0666666666666678f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_1_1
-        1.3899254368947247f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_2_1
-        1.3156263334181861f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_3_1
-        0.8585597890033616f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_4_1
-        0.7158872688016608f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_5_1
-        0.7723179013909068f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_2_1 q_transverse_3_1
-        -4.350543639717006f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_2_1 q_transverse_4_1
-        -2.498780459344927f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_2_1 q_transverse_5_1
-        3.8628147043003285f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_2_1^2
-        4.965461734731264f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_3_1 q_transverse_4_1
-        -10.488412683799067f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_3_1 q_transverse_5_1
-        13.693479931496544f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_3_1^2
-        12.557814175227362f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_4_1 q_transverse_5_1
-        29.33162462307025f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_4_1^2
-        50.556720033910494f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_5_1^2
-        -2.267102584771368f64 * c_b * c_rho, // energy: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1
-        0.3402387775815801f64 * c_b * c_rho, // energy: omega q_transverse_2_1 u_transverse_2_1 q_transverse_4_1
-        0.17756612450887296f64 * c_b * c_rho, // energy: omega q_transverse_2_1 u_transverse_2_1 q_transverse_5_1
-        0.4092946309822621f64 * c_b * c_rho, // energy: omega q_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        -14.864417373071225f64 * c_b * c_rho, // energy: omega q_transverse_2_1 q_transverse_3_1 u_transverse_4_1
-        3.1509464799132454f64 * c_b * c_rho, // energy: omega q_transverse_2_1 q_transverse_3_1 u_transverse_5_1
-        -10.28489903770675f64 * c_b * c_rho, // energy: omega q_transverse_2_1 u_transverse_3_1 q_transverse_4_1
-        1.0099855112471992f64 * c_b * c_rho, // energy: omega q_transverse_2_1 u_transverse_3_1 q_transverse_5_1
-        -3.603450801336f64 * c_b * c_rho, // energy: omega q_transverse_2_1 q_transverse_4_1 u_transverse_4_1
-        -24.373316293879313f64 * c_b * c_rho, // energy: omega q_transverse_2_1 q_transverse_4_1 u_transverse_5_1
-        -20.89249607568255f64 * c_b * c_rho, // energy: omega q_transverse_2_1 u_transverse_4_1 q_transverse_5_1
-        -9.42974482660573f64 * c_b * c_rho, // energy: omega q_transverse_2_1 q_transverse_5_1 u_transverse_5_1
-        1.0666666666666706f64 * c_b * c_rho, // energy: omega q_transverse_2_1^2 u_transverse_2_1
-        -4.615379095690089f64 * c_b * c_rho, // energy: omega q_transverse_2_1^2 u_transverse_3_1
-        1.757531415679545f64 * c_b * c_rho, // energy: omega q_transverse_2_1^2 u_transverse_4_1
-        2.6168600318364224f64 * c_b * c_rho, // energy: omega q_transverse_2_1^2 u_transverse_5_1
-        5.081535609069913f64 * c_b * c_rho, // energy: omega u_transverse_2_1 q_transverse_3_1 q_transverse_4_1
-        -0.20409396106774214f64 * c_b * c_rho, // energy: omega u_transverse_2_1 q_transverse_3_1 q_transverse_5_1
-        1.881675462853122f64 * c_b * c_rho, // energy: omega u_transverse_2_1 q_transverse_3_1^2
-        15.261244526155828f64 * c_b * c_rho, // energy: omega u_transverse_2_1 q_transverse_4_1 q_transverse_5_1
-        3.8575027149096965f64 * c_b * c_rho, // energy: omega u_transverse_2_1 q_transverse_4_1^2
-        6.752903847867422f64 * c_b * c_rho, // energy: omega u_transverse_2_1 q_transverse_5_1^2
-        1.5575970618406523f64 * c_b * c_rho, // energy: omega q_transverse_3_1 u_transverse_3_1 q_transverse_4_1
-        -3.1672846251643243f64 * c_b * c_rho, // energy: omega q_transverse_3_1 u_transverse_3_1 q_transverse_5_1
-        -3.352149138805711f64 * c_b * c_rho, // energy: omega q_transverse_3_1 q_transverse_4_1 u_transverse_4_1
-        1.9919644780216468f64 * c_b * c_rho, // energy: omega q_transverse_3_1 q_transverse_4_1 u_transverse_5_1
-        0.37710631143363793f64 * c_b * c_rho, // energy: omega q_transverse_3_1 u_transverse_4_1 q_transverse_5_1
-        -5.186921642868381f64 * c_b * c_rho, // energy: omega q_transverse_3_1 q_transverse_5_1 u_transverse_5_1
-        1.336626199208335f64 * c_b * c_rho, // energy: omega q_transverse_3_1^2 u_transverse_4_1
-        -7.992465829038688f64 * c_b * c_rho, // energy: omega q_transverse_3_1^2 u_transverse_5_1
-        2.537394724479255f64 * c_b * c_rho, // energy: omega u_transverse_3_1 q_transverse_4_1 q_transverse_5_1
-        -0.2827724634905062f64 * c_b * c_rho, // energy: omega u_transverse_3_1 q_transverse_4_1^2
-        0.6505470116149186f64 * c_b * c_rho, // energy: omega u_transverse_3_1 q_transverse_5_1^2
-        -1.7973514873812346f64 * c_b * c_rho, // energy: omega q_transverse_4_1 u_transverse_4_1 q_transverse_5_1
-        1.749795818149311f64 * c_b * c_rho, // energy: omega q_transverse_4_1 q_transverse_5_1 u_transverse_5_1
-        1.0666666666666713f64 * c_b * c_rho, // energy: omega q_transverse_4_1^2 u_transverse_4_1
-        -1.7980308641094949f64 * c_b * c_rho, // energy: omega q_transverse_4_1^2 u_transverse_5_1
-        1.240696382018509f64 * c_b * c_rho, // energy: omega u_transverse_4_1 q_transverse_5_1^2
-        -1.0666666666666704f64 * c_b * c_rho, // energy: omega q_transverse_5_1^2 u_transverse_5_1
-        1.3717105668948562f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1
-        1.5847584406191648f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_3_1
-        1.0928265470076592f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_4_1
-        0.9081508854068113f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_5_1
-        -0.33881576952304926f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_3_1
-        5.823702223235353f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_4_1
-        3.7783334311416943f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_5_1
-        -6.5485441280426215f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_3_1 q_transverse_4_1
-        12.308833172489548f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_3_1 q_transverse_5_1
-        -17.140314743371434f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_4_1 q_transverse_5_1
-        0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // momentum: omega q_stretch_x_1_1
-        -0.0900632743487447f64 * (c_a * c_a) * c_b * c_rho, // momentum: omega q_stretch_x_2_1
-        0.032422778765548055f64 * (c_a * c_a) * c_b * c_rho, // momentum: omega q_stretch_x_3_1
+        0.5000000000000003f64 * c_a * c_b * c_rho, // energy: u_transverse_5_1^2
         0.3333333333333335f64 * (c_a * c_a * c_a) * c_b * c_rho, // momentum: omega
+        0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // momentum: omega q_stretch_x_1_1
+        0.0900632743487447f64 * (c_a * c_a) * c_b * c_rho, // momentum: omega q_stretch_x_2_1
+        0.032422778765548055f64 * (c_a * c_a) * c_b * c_rho, // momentum: omega q_stretch_x_3_1
+        1.3717105668948562f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1
         83.83929668212505f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1 q_transverse_3_1 q_transverse_4_1
         16.42145117222013f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1 q_transverse_3_1 q_transverse_5_1
         103.4942719008294f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1 q_transverse_4_1 q_transverse_5_1
-        -112.81803113342286f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_3_1 q_transverse_4_1 q_transverse_5_1
+        1.5847584406191648f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_3_1
+        112.81803113342286f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_3_1 q_transverse_4_1 q_transverse_5_1
+        1.0928265470076592f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_4_1
+        0.9081508854068113f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_5_1
         1.149193125227821f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1^4
+        0.33881576952304926f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_3_1
         461.0794462093267f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_3_1 q_transverse_4_1 q_transverse_5_1
+        5.823702223235353f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_4_1
+        3.7783334311416943f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_5_1
         36.181391382085444f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1^4
+        6.5485441280426215f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_3_1 q_transverse_4_1
+        12.308833172489548f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_3_1 q_transverse_5_1
         249.95687923218068f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_3_1^4
+        17.140314743371434f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_4_1 q_transverse_5_1
         993.7472653568781f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_4_1^4
         2801.187702591917f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_5_1^4
-        1.305336894338749f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
-        2.064061642745227f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_3_1
-        1.3797959104744373f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_4_1
-        1.1640193597003952f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_5_1
-        -1.4249113205449684f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
-        7.282256231649949f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_2_1 q_transverse_4_1
-        4.870960361415765f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_2_1 q_transverse_5_1
-        -9.997436195273929f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_3_1 q_transverse_4_1
-        15.023591043379255f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_3_1 q_transverse_5_1
-        -24.355227996586187f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_4_1 q_transverse_5_1
-        -2.7844240100763797f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_1_1 q_transverse_2_1
-        -0.3202841770147194f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_1_1 q_transverse_3_1
-        0.7766058689512629f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_1_1 q_transverse_4_1
-        0.2997654178639011f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_1_1 q_transverse_5_1
-        -6.254742308783222f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_2_1 q_transverse_3_1
-        -2.4979198142872945f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_2_1 q_transverse_4_1
-        2.7379172016929516f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_2_1 q_transverse_5_1
-        -12.818195836026721f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_3_1 q_transverse_4_1
-        -7.290176178101943f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_3_1 q_transverse_5_1
-        -22.624253302593853f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_4_1 q_transverse_5_1
-        1.5775358066714218f64 * c_b * c_rho, // momentum: omega q_stretch_x_3_1 q_transverse_1_1 q_transverse_2_1
-        -2.4891580116117957f64 * c_b * c_rho, // momentum: omega q_stretch_x_3_1 q_transverse_1_1 q_transverse_3_1
-        -0.5714421364424167f64 * c_b * c_rho, // momentum: omega q_stretch_x_3_1 q_transverse_1_1 q_transverse_4_1
-        0.6293482276760013f64 * c_b * c_rho, // momentum: omega q_stretch_x_3_1 q_transverse_1_1 q_transverse_5_1
-        4.1444686065862895f64 * c_b * c_rho, // momentum: omega q_stretch_x_3_1 q_transverse_2_1 q_transverse_3_1
-        -5.1701455618610295f64 * c_b * c_rho, // momentum: omega q_stretch_x_3_1 q_transverse_2_1 q_transverse_4_1
-        -2.684214363701901f64 * c_b * c_rho, // momentum: omega q_stretch_x_3_1 q_transverse_2_1 q_transverse_5_1
-        7.686036359092783f64 * c_b * c_rho, // momentum: omega q_stretch_x_3_1 q_transverse_3_1 q_transverse_4_1
-        -9.958241529273804f64 * c_b * c_rho, // momentum: omega q_stretch_x_3_1 q_transverse_3_1 q_transverse_5_1
-        11.434390474352842f64 * c_b * c_rho, // momentum: omega q_stretch_x_3_1 q_transverse_4_1 q_transverse_5_1
-        -0.38667274821651265f64 * c_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1
-        -10.956449728152169f64 * c_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 u_transverse_2_1
-        -33.71903975972198f64 * c_a * c_b * c_rho, // τ_req: omega q_transverse_3_1 u_transverse_3_1
-        -70.11077665782094f64 * c_a * c_b * c_rho, // τ_req: omega q_transverse_4_1 u_transverse_4_1
-        -119.60215248498905f64 * c_a * c_b * c_rho, // τ_req: omega q_transverse_5_1 u_transverse_5_1
-        -7.144400539733887f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 q_transverse_3_1
-        -20.512108485683726f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 q_transverse_4_1
-        -9.651439398554164f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 q_transverse_5_1
+        0.38667274821651265f64 * c_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1
+        7.144400539733887f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 q_transverse_3_1
+        20.512108485683726f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 q_transverse_4_1
+        9.651439398554164f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 q_transverse_5_1
         9.243826321211369f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_3_1 q_transverse_4_1
-        -44.05833327045998f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_3_1 q_transverse_5_1
+        44.05833327045998f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_3_1 q_transverse_5_1
         35.54708706720825f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_4_1 q_transverse_5_1
         32.763645282525076f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1 q_transverse_3_1
-        -12.23423729220838f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1 q_transverse_4_1
-        -19.863019791581465f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1 q_transverse_5_1
-        -137.4295354770122f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        -188.79791150418134f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_2_1 q_transverse_4_1 u_transverse_4_1
-        -299.20405320917723f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_2_1 q_transverse_5_1 u_transverse_5_1
-        -156.87752794244273f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_3_1 u_transverse_3_1 q_transverse_4_1
+        12.23423729220838f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1 q_transverse_4_1
+        19.863019791581465f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1 q_transverse_5_1
+        137.4295354770122f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_2_1 q_transverse_3_1 u_transverse_3_1
+        188.79791150418134f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_2_1 q_transverse_4_1 u_transverse_4_1
+        299.20405320917723f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_2_1 q_transverse_5_1 u_transverse_5_1
+        156.87752794244273f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_3_1 u_transverse_3_1 q_transverse_4_1
         114.30937985234577f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_3_1 u_transverse_3_1 q_transverse_5_1
-        -182.1615281597615f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_3_1 q_transverse_4_1 u_transverse_4_1
-        -235.74574524239836f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_3_1 q_transverse_5_1 u_transverse_5_1
-        -156.01665225407856f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_4_1 u_transverse_4_1 q_transverse_5_1
-        -305.5664522718113f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_4_1 q_transverse_5_1 u_transverse_5_1
-        -74.95754289760556f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1 q_transverse_4_1
-        -198.18293288119776f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1 q_transverse_5_1
+        182.1615281597615f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_3_1 q_transverse_4_1 u_transverse_4_1
+        235.74574524239836f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_3_1 q_transverse_5_1 u_transverse_5_1
+        156.01665225407856f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_4_1 u_transverse_4_1 q_transverse_5_1
+        305.5664522718113f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_4_1 q_transverse_5_1 u_transverse_5_1
+        10.956449728152169f64 * c_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 u_transverse_2_1
+        74.95754289760556f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1 q_transverse_4_1
+        198.18293288119776f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1 q_transverse_5_1
         149.20537837622973f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 u_transverse_2_1 q_transverse_4_1 q_transverse_5_1
         46.9210990299203f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 q_transverse_3_1 u_transverse_3_1 q_transverse_4_1
-        -345.77993436933014f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 q_transverse_3_1 u_transverse_3_1 q_transverse_5_1
-        -309.408715157521f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 q_transverse_3_1 q_transverse_4_1 u_transverse_4_1
-        -27.994138746070576f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 q_transverse_3_1 q_transverse_5_1 u_transverse_5_1
-        -913.0090835745533f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 q_transverse_4_1 u_transverse_4_1 q_transverse_5_1
-        -1320.5994945008665f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 q_transverse_4_1 q_transverse_5_1 u_transverse_5_1
+        345.77993436933014f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 q_transverse_3_1 u_transverse_3_1 q_transverse_5_1
+        309.408715157521f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 q_transverse_3_1 q_transverse_4_1 u_transverse_4_1
+        27.994138746070576f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 q_transverse_3_1 q_transverse_5_1 u_transverse_5_1
+        913.0090835745533f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 q_transverse_4_1 u_transverse_4_1 q_transverse_5_1
+        1320.5994945008665f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 q_transverse_4_1 q_transverse_5_1 u_transverse_5_1
+        33.71903975972198f64 * c_a * c_b * c_rho, // τ_req: omega q_transverse_3_1 u_transverse_3_1
         262.038069279931f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_3_1 u_transverse_3_1 q_transverse_4_1 q_transverse_5_1
         98.52464116137526f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_3_1 q_transverse_4_1 u_transverse_4_1 q_transverse_5_1
         172.52664104206417f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_3_1 q_transverse_4_1 q_transverse_5_1 u_transverse_5_1
-        -2.807708008166271f64 * c_b * c_rho, // τ_req: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
-        -15.077392287849397f64 * c_b * c_rho, // τ_req: omega q_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
-        -42.4822710148017f64 * c_b * c_rho, // τ_req: omega q_stretch_x_1_1 q_transverse_3_1 u_transverse_3_1
-        -86.5264921731568f64 * c_b * c_rho, // τ_req: omega q_stretch_x_1_1 q_transverse_4_1 u_transverse_4_1
-        -146.5118613816242f64 * c_b * c_rho, // τ_req: omega q_stretch_x_1_1 q_transverse_5_1 u_transverse_5_1
-        1.110938051005103f64 * c_b * c_rho, // τ_req: omega q_stretch_x_2_1 q_transverse_1_1 u_transverse_1_1
-        5.951248509954163f64 * c_b * c_rho, // τ_req: omega q_stretch_x_2_1 q_transverse_2_1 u_transverse_2_1
-        11.387072564070538f64 * c_b * c_rho, // τ_req: omega q_stretch_x_2_1 q_transverse_3_1 u_transverse_3_1
-        18.111909774000278f64 * c_b * c_rho, // τ_req: omega q_stretch_x_2_1 q_transverse_4_1 u_transverse_4_1
-        26.549488776334535f64 * c_b * c_rho, // τ_req: omega q_stretch_x_2_1 q_transverse_5_1 u_transverse_5_1
-        -0.2175539377885518f64 * c_b * c_rho, // τ_req: omega q_stretch_x_3_1 q_transverse_1_1 u_transverse_1_1
-        -4.230180994527641f64 * c_b * c_rho, // τ_req: omega q_stretch_x_3_1 q_transverse_2_1 u_transverse_2_1
-        -3.7300540528787405f64 * c_b * c_rho, // τ_req: omega q_stretch_x_3_1 q_transverse_3_1 u_transverse_3_1
-        -4.308938027719147f64 * c_b * c_rho, // τ_req: omega q_stretch_x_3_1 q_transverse_4_1 u_transverse_4_1
-        -5.78815137748399f64 * c_b * c_rho, // τ_req: omega q_stretch_x_3_1 q_transverse_5_1 u_transverse_5_1
+        70.11077665782094f64 * c_a * c_b * c_rho, // τ_req: omega q_transverse_4_1 u_transverse_4_1
+        119.60215248498905f64 * c_a * c_b * c_rho, // τ_req: omega q_transverse_5_1 u_transverse_5_1
         2.992019681295464f64 * c_b * c_rho, // τ_req: q_transverse_1_1 u_transverse_1_1 u_transverse_2_1
         2.6562460864139434f64 * c_b * c_rho, // τ_req: q_transverse_1_1 u_transverse_1_1 u_transverse_3_1
         1.7214856162616996f64 * c_b * c_rho, // τ_req: q_transverse_1_1 u_transverse_1_1 u_transverse_4_1
         1.4330993397505885f64 * c_b * c_rho, // τ_req: q_transverse_1_1 u_transverse_1_1 u_transverse_5_1
-        -2.1333333333333355f64 * c_b * c_rho, // τ_req: q_transverse_1_1 u_transverse_1_1^2
         1.1295154648974088f64 * c_b * c_rho, // τ_req: q_transverse_1_1 u_transverse_2_1 u_transverse_3_1
         10.140896489406375f64 * c_b * c_rho, // τ_req: q_transverse_1_1 u_transverse_2_1 u_transverse_4_1
         5.858100063154652f64 * c_b * c_rho, // τ_req: q_transverse_1_1 u_transverse_2_1 u_transverse_5_1
-        -7.612101431078482f64 * c_b * c_rho, // τ_req: q_transverse_1_1 u_transverse_3_1 u_transverse_4_1
+        7.612101431078482f64 * c_b * c_rho, // τ_req: q_transverse_1_1 u_transverse_3_1 u_transverse_4_1
         22.017371503977717f64 * c_b * c_rho, // τ_req: q_transverse_1_1 u_transverse_3_1 u_transverse_5_1
-        -22.897392530790142f64 * c_b * c_rho, // τ_req: q_transverse_1_1 u_transverse_4_1 u_transverse_5_1
-        -3.8883274941122004f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        22.897392530790142f64 * c_b * c_rho, // τ_req: q_transverse_1_1 u_transverse_4_1 u_transverse_5_1
+        3.8883274941122004f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
         2.0599116124329f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
         1.3002197778885296f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_2_1 u_transverse_4_1
         0.8259833914670653f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_2_1 u_transverse_5_1
         0.6142396552463225f64 * c_b * c_rho, // τ_req: u_transverse_1_1 u_transverse_2_1 q_transverse_3_1
         0.13958943208383362f64 * c_b * c_rho, // τ_req: u_transverse_1_1 u_transverse_2_1 q_transverse_4_1
         0.034555752997731747f64 * c_b * c_rho, // τ_req: u_transverse_1_1 u_transverse_2_1 q_transverse_5_1
-        -3.953881822317557f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
+        3.953881822317557f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
         1.5708034178597594f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_3_1 u_transverse_4_1
         0.8362349642754267f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_3_1 u_transverse_5_1
         0.7480186205242866f64 * c_b * c_rho, // τ_req: u_transverse_1_1 u_transverse_3_1 q_transverse_4_1
         0.20431117210415684f64 * c_b * c_rho, // τ_req: u_transverse_1_1 u_transverse_3_1 q_transverse_5_1
-        -3.9747673696506407f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_4_1 u_transverse_4_1
+        3.9747673696506407f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_4_1 u_transverse_4_1
         1.3992396801879994f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_4_1 u_transverse_5_1
         0.8189961394765809f64 * c_b * c_rho, // τ_req: u_transverse_1_1 u_transverse_4_1 q_transverse_5_1
-        -3.9841976209613987f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_5_1 u_transverse_5_1
-        -11.497860776151546f64 * c_b * c_rho, // τ_req: q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
+        3.9841976209613987f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_5_1 u_transverse_5_1
+        11.497860776151546f64 * c_b * c_rho, // τ_req: q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
         3.85530160894067f64 * c_b * c_rho, // τ_req: q_transverse_2_1 u_transverse_2_1 u_transverse_4_1
         5.411286188181718f64 * c_b * c_rho, // τ_req: q_transverse_2_1 u_transverse_2_1 u_transverse_5_1
-        2.1333333333333413f64 * c_b * c_rho, // τ_req: q_transverse_2_1 u_transverse_2_1^2
-        -25.149316410777974f64 * c_b * c_rho, // τ_req: q_transverse_2_1 u_transverse_3_1 u_transverse_4_1
+        25.149316410777974f64 * c_b * c_rho, // τ_req: q_transverse_2_1 u_transverse_3_1 u_transverse_4_1
         4.160931991160444f64 * c_b * c_rho, // τ_req: q_transverse_2_1 u_transverse_3_1 u_transverse_5_1
-        -45.265812369561864f64 * c_b * c_rho, // τ_req: q_transverse_2_1 u_transverse_4_1 u_transverse_5_1
+        45.265812369561864f64 * c_b * c_rho, // τ_req: q_transverse_2_1 u_transverse_4_1 u_transverse_5_1
         4.172645556688506f64 * c_b * c_rho, // τ_req: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        -9.78288176400131f64 * c_b * c_rho, // τ_req: u_transverse_2_1 q_transverse_3_1 u_transverse_4_1
+        9.78288176400131f64 * c_b * c_rho, // τ_req: u_transverse_2_1 q_transverse_3_1 u_transverse_4_1
         2.946852518845503f64 * c_b * c_rho, // τ_req: u_transverse_2_1 q_transverse_3_1 u_transverse_5_1
-        -5.203363428636837f64 * c_b * c_rho, // τ_req: u_transverse_2_1 u_transverse_3_1 q_transverse_4_1
+        5.203363428636837f64 * c_b * c_rho, // τ_req: u_transverse_2_1 u_transverse_3_1 q_transverse_4_1
         0.805891550179457f64 * c_b * c_rho, // τ_req: u_transverse_2_1 u_transverse_3_1 q_transverse_5_1
         4.111554628483393f64 * c_b * c_rho, // τ_req: u_transverse_2_1 q_transverse_4_1 u_transverse_4_1
-        -9.112071767723487f64 * c_b * c_rho, // τ_req: u_transverse_2_1 q_transverse_4_1 u_transverse_5_1
-        -5.6312515495267235f64 * c_b * c_rho, // τ_req: u_transverse_2_1 u_transverse_4_1 q_transverse_5_1
+        9.112071767723487f64 * c_b * c_rho, // τ_req: u_transverse_2_1 q_transverse_4_1 u_transverse_5_1
+        5.6312515495267235f64 * c_b * c_rho, // τ_req: u_transverse_2_1 u_transverse_4_1 q_transverse_5_1
         4.076062869129114f64 * c_b * c_rho, // τ_req: u_transverse_2_1 q_transverse_5_1 u_transverse_5_1
         4.230849460257322f64 * c_b * c_rho, // τ_req: q_transverse_3_1 u_transverse_3_1 u_transverse_4_1
-        -19.1522162832417f64 * c_b * c_rho, // τ_req: q_transverse_3_1 u_transverse_3_1 u_transverse_5_1
+        19.1522162832417f64 * c_b * c_rho, // τ_req: q_transverse_3_1 u_transverse_3_1 u_transverse_5_1
         2.3690707894552845f64 * c_b * c_rho, // τ_req: q_transverse_3_1 u_transverse_4_1 u_transverse_5_1
-        -3.9176940657867236f64 * c_b * c_rho, // τ_req: u_transverse_3_1 q_transverse_4_1 u_transverse_4_1
+        3.9176940657867236f64 * c_b * c_rho, // τ_req: u_transverse_3_1 q_transverse_4_1 u_transverse_4_1
         4.529359202500902f64 * c_b * c_rho, // τ_req: u_transverse_3_1 q_transverse_4_1 u_transverse_5_1
         2.914501035912893f64 * c_b * c_rho, // τ_req: u_transverse_3_1 u_transverse_4_1 q_transverse_5_1
-        -3.8858276196385435f64 * c_b * c_rho, // τ_req: u_transverse_3_1 q_transverse_5_1 u_transverse_5_1
-        -5.393413215600225f64 * c_b * c_rho, // τ_req: q_transverse_4_1 u_transverse_4_1 u_transverse_5_1
-        2.1333333333333426f64 * c_b * c_rho, // τ_req: q_transverse_4_1 u_transverse_4_1^2
+        3.8858276196385435f64 * c_b * c_rho, // τ_req: u_transverse_3_1 q_transverse_5_1 u_transverse_5_1
+        5.393413215600225f64 * c_b * c_rho, // τ_req: q_transverse_4_1 u_transverse_4_1 u_transverse_5_1
         4.231188582186329f64 * c_b * c_rho, // τ_req: u_transverse_4_1 q_transverse_5_1 u_transverse_5_1
-        -2.133333333333341f64 * c_b * c_rho, // τ_req: q_transverse_5_1 u_transverse_5_1^2
     ]
 }
 /// Number of gains (run-time matrix products the acceleration reads).
@@ -1470,3047 +1157,3094 @@ pub static SPIN_MATRICES: kanegen_runtime::SpinMatrices = kanegen_runtime::SpinM
     spin_zero: std::borrow::Cow::Borrowed(&SPIN[3]),
     spin_first: std::borrow::Cow::Borrowed(&SPIN[4]),
 };
-/// The programs below evaluated at `LANES` states at once (`kanegen_runtime::lanes`):
-/// bit for bit the scalar methods' results in every lane. For the CSV rows, and
-/// where M and f are here, for the stages of the implicit integrators.
-mod lane_programs {
-    /// Tip, energy and momentum, as `Model::outputs` computes them.
-    pub(super) fn outputs_lanes(
-        spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
-        q: &[kanegen_runtime::Lanes],
-        u: &[kanegen_runtime::Lanes],
-        _u_dot: &[kanegen_runtime::Lanes],
-        out: &mut [kanegen_runtime::Lanes],
-    ) {
-        let q = &q[..8];
-        let u = &u[..8];
-        let out = &mut out[..3];
-        let (omega, _) = spin;
-        let q_stretch_x_1_1 = q[0];
-        let u_stretch_x_1_1 = u[0];
-        let q_stretch_x_2_1 = q[1];
-        let u_stretch_x_2_1 = u[1];
-        let q_stretch_x_3_1 = q[2];
-        let u_stretch_x_3_1 = u[2];
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_2_1 = q[4];
-        let u_transverse_2_1 = u[4];
-        let q_transverse_3_1 = q[5];
-        let u_transverse_3_1 = u[5];
-        let q_transverse_4_1 = q[6];
-        let u_transverse_4_1 = u[6];
-        let q_transverse_5_1 = q[7];
-        let u_transverse_5_1 = u[7];
-        let e0 = q_transverse_5_1 * q_transverse_5_1;
-        let e1 = q_transverse_2_1 * super::K[70];
-        let e2 = q_transverse_3_1 * super::K[87];
-        let e3 = q_transverse_4_1 * super::K[102];
-        let e4 = q_transverse_3_1 * super::K[138];
-        let e5 = q_transverse_4_1 * super::K[150];
-        let e6 = q_transverse_4_1 * super::K[180];
-        let e7 = u_transverse_5_1 * u_transverse_5_1;
-        let e8 = q_stretch_x_1_1 * q_stretch_x_1_1;
-        let e9 = q_stretch_x_2_1 * q_stretch_x_2_1;
-        let e10 = q_stretch_x_3_1 * q_stretch_x_3_1;
-        let e11 = e8 + e9 + e10;
-        let e12 = q_transverse_1_1
-            * (q_transverse_1_1
-                * (u_transverse_1_1 * super::K[1005] + u_transverse_2_1 * super::K[1006]
-                    + u_transverse_3_1 * super::K[1007]
-                    + u_transverse_4_1 * super::K[1008]
-                    + u_transverse_5_1 * super::K[1009])
-                + q_transverse_2_1
-                    * (u_transverse_1_1 * super::K[985]
-                        + u_transverse_2_1 * super::K[989]
-                        + u_transverse_3_1 * super::K[990]
-                        + u_transverse_4_1 * super::K[991]
-                        + u_transverse_5_1 * super::K[992])
-                + q_transverse_3_1
-                    * (u_transverse_1_1 * super::K[986]
-                        + u_transverse_2_1 * super::K[993]
-                        + u_transverse_3_1 * super::K[996]
-                        + u_transverse_4_1 * super::K[997]
-                        + u_transverse_5_1 * super::K[998])
-                + q_transverse_4_1
-                    * (u_transverse_1_1 * super::K[987]
-                        + u_transverse_2_1 * super::K[994]
-                        + u_transverse_3_1 * super::K[999]
-                        + u_transverse_4_1 * super::K[1001]
-                        + u_transverse_5_1 * super::K[1002])
-                + q_transverse_5_1
-                    * (u_transverse_1_1 * super::K[988]
-                        + u_transverse_2_1 * super::K[995]
-                        + u_transverse_3_1 * super::K[1000]
-                        + u_transverse_4_1 * super::K[1003]
-                        + u_transverse_5_1 * super::K[1004])
-                + u_stretch_x_1_1 * super::K[323] + u_stretch_x_2_1 * super::K[324]
-                + u_stretch_x_3_1 * super::K[325]);
-        let e13 = q_transverse_2_1
-            * (q_transverse_2_1
-                * (u_transverse_1_1 * super::K[1013] + u_transverse_2_1 * super::K[1032]
-                    + u_transverse_3_1 * super::K[1033]
-                    + u_transverse_4_1 * super::K[1034]
-                    + u_transverse_5_1 * super::K[1035])
-                + q_transverse_3_1
-                    * (u_transverse_1_1 * super::K[1010]
-                        + u_transverse_2_1 * super::K[1020]
-                        + u_transverse_3_1 * super::K[1023]
-                        + u_transverse_4_1 * super::K[1024]
-                        + u_transverse_5_1 * super::K[1025])
-                + q_transverse_4_1
-                    * (u_transverse_1_1 * super::K[1011]
-                        + u_transverse_2_1 * super::K[1021]
-                        + u_transverse_3_1 * super::K[1026]
-                        + u_transverse_4_1 * super::K[1028]
-                        + u_transverse_5_1 * super::K[1029])
-                + q_transverse_5_1
-                    * (u_transverse_1_1 * super::K[1012]
-                        + u_transverse_2_1 * super::K[1022]
-                        + u_transverse_3_1 * super::K[1027]
-                        + u_transverse_4_1 * super::K[1030]
-                        + u_transverse_5_1 * super::K[1031])
-                + u_stretch_x_1_1 * super::K[474] + u_stretch_x_2_1 * super::K[475]
-                + u_stretch_x_3_1 * super::K[476]);
-        let e14 = q_transverse_3_1
-            * (q_transverse_3_1
-                * (u_transverse_1_1 * super::K[1016] + u_transverse_2_1 * super::K[1038]
-                    + u_transverse_3_1 * super::K[1005]
-                    + u_transverse_4_1 * super::K[1048]
-                    + u_transverse_5_1 * super::K[1049])
-                + q_transverse_4_1
-                    * (u_transverse_1_1 * super::K[1014]
-                        + u_transverse_2_1 * super::K[1036]
-                        + u_transverse_3_1 * super::K[1042]
-                        + u_transverse_4_1 * super::K[1044]
-                        + u_transverse_5_1 * super::K[1045])
-                + q_transverse_5_1
-                    * (u_transverse_1_1 * super::K[1015]
-                        + u_transverse_2_1 * super::K[1037]
-                        + u_transverse_3_1 * super::K[1043]
-                        + u_transverse_4_1 * super::K[1046]
-                        + u_transverse_5_1 * super::K[1047])
-                + u_stretch_x_1_1 * super::K[592] + u_stretch_x_2_1 * super::K[593]
-                + u_stretch_x_3_1 * super::K[594]);
-        let e15 = q_transverse_4_1
-            * (q_transverse_4_1
-                * (u_transverse_1_1 * super::K[1018] + u_transverse_2_1 * super::K[1040]
-                    + u_transverse_3_1 * super::K[1051]
-                    + u_transverse_4_1 * super::K[1055]
-                    + u_transverse_5_1 * super::K[1056])
-                + q_transverse_5_1
-                    * (u_transverse_1_1 * super::K[1017]
-                        + u_transverse_2_1 * super::K[1039]
-                        + u_transverse_3_1 * super::K[1050]
-                        + u_transverse_4_1 * super::K[1053]
-                        + u_transverse_5_1 * super::K[1054])
-                + u_stretch_x_1_1 * super::K[687] + u_stretch_x_2_1 * super::K[688]
-                + u_stretch_x_3_1 * super::K[689]);
-        let e16 = q_transverse_5_1
-            * (q_transverse_5_1
-                * (u_transverse_1_1 * super::K[1019] + u_transverse_2_1 * super::K[1041]
-                    + u_transverse_3_1 * super::K[1052]
-                    + u_transverse_4_1 * super::K[1057]
-                    + u_transverse_5_1 * super::K[1058])
-                + u_stretch_x_1_1 * super::K[768] + u_stretch_x_2_1 * super::K[769]
-                + u_stretch_x_3_1 * super::K[770]);
-        let e17 = q_stretch_x_1_1
-            * (u_transverse_1_1 * super::K[224] + u_transverse_2_1 * super::K[225]
-                + u_transverse_3_1 * super::K[226] + u_transverse_4_1 * super::K[227]
-                + u_transverse_5_1 * super::K[228]);
-        let e18 = q_stretch_x_2_1
-            * (u_transverse_1_1 * super::K[256] + u_transverse_2_1 * super::K[257]
-                + u_transverse_3_1 * super::K[258] + u_transverse_4_1 * super::K[259]
-                + u_transverse_5_1 * super::K[260]);
-        let e19 = q_stretch_x_3_1
-            * (u_transverse_1_1 * super::K[288] + u_transverse_2_1 * super::K[289]
-                + u_transverse_3_1 * super::K[290] + u_transverse_4_1 * super::K[291]
-                + u_transverse_5_1 * super::K[292]);
-        let e20 = u_transverse_1_1 * super::K[946];
-        let e21 = u_transverse_2_1 * super::K[947];
-        let e22 = u_transverse_3_1 * super::K[948];
-        let e23 = u_transverse_4_1 * super::K[949];
-        let e24 = u_transverse_5_1 * super::K[950];
-        let e25 = u_stretch_x_1_1 * super::K[2];
-        let e26 = u_stretch_x_2_1 * super::K[17];
-        let e27 = u_stretch_x_3_1 * super::K[32];
-        let e28 = u_stretch_x_1_1 * super::K[3];
-        let e29 = u_stretch_x_2_1 * super::K[18];
-        let e30 = u_stretch_x_3_1 * super::K[33];
-        let e31 = u_stretch_x_1_1 * super::K[7];
-        let e32 = u_stretch_x_2_1 * super::K[22];
-        let e33 = u_stretch_x_3_1 * super::K[37];
-        out[0] = 2.0f64 * q_transverse_1_1 + 2.0f64 * q_transverse_3_1
-            - 2.000000000000001f64 * q_transverse_2_1
-            - 2.0000000000000004f64 * q_transverse_4_1
-            + 2.0000000000000004f64 * q_transverse_5_1;
-        out[1] = omega
-            * (omega
-                * (super::K[951]
-                    + q_transverse_1_1
-                        * (q_transverse_2_1
-                            * (super::K[319]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * super::K[348]
-                                        + q_transverse_4_1 * super::K[349]
-                                        + q_transverse_5_1 * super::K[350]
-                                        + q_transverse_2_1 * super::K[351])
-                                + q_transverse_3_1
-                                    * (q_transverse_4_1 * super::K[342]
-                                        + q_transverse_5_1 * super::K[343]
-                                        + q_transverse_3_1 * super::K[344])
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * super::K[345]
-                                        + q_transverse_4_1 * super::K[346])
-                                + q_stretch_x_1_1 * super::K[2]
-                                + q_stretch_x_2_1 * super::K[17]
-                                + q_stretch_x_3_1 * super::K[32] + e0 * super::K[347])
-                            + q_transverse_3_1
-                                * (super::K[320]
-                                    + q_transverse_3_1
-                                        * (q_transverse_4_1 * super::K[355]
-                                            + q_transverse_5_1 * super::K[356]
-                                            + q_transverse_3_1 * super::K[357])
-                                    + q_transverse_4_1
-                                        * (q_transverse_5_1 * super::K[352]
-                                            + q_transverse_4_1 * super::K[353])
-                                    + q_stretch_x_1_1 * super::K[3]
-                                    + q_stretch_x_2_1 * super::K[18]
-                                    + q_stretch_x_3_1 * super::K[33] + e0 * super::K[354])
-                            + q_transverse_4_1
-                                * (super::K[321]
-                                    + q_transverse_4_1
-                                        * (q_transverse_5_1 * super::K[359]
-                                            + q_transverse_4_1 * super::K[360])
-                                    + q_stretch_x_1_1 * super::K[4]
-                                    + q_stretch_x_2_1 * super::K[19]
-                                    + q_stretch_x_3_1 * super::K[34] + e0 * super::K[358])
-                            + q_transverse_5_1
-                                * (super::K[322] + q_stretch_x_1_1 * super::K[5]
-                                    + q_stretch_x_2_1 * super::K[20]
-                                    + q_stretch_x_3_1 * super::K[35] + e0 * super::K[361])
-                            + q_transverse_1_1
-                                * (super::K[939]
-                                    + q_transverse_1_1
-                                        * (q_transverse_2_1 * super::K[485]
-                                            + q_transverse_3_1 * super::K[602]
-                                            + q_transverse_4_1 * super::K[696]
-                                            + q_transverse_5_1 * super::K[776]
-                                            + q_transverse_1_1 * super::K[956])
-                                    + q_transverse_2_1
-                                        * (q_transverse_3_1 * super::K[482]
-                                            + q_transverse_4_1 * super::K[483]
-                                            + q_transverse_5_1 * super::K[484]
-                                            + q_transverse_2_1 * super::K[952])
-                                    + q_transverse_3_1
-                                        * (q_transverse_4_1 * super::K[600]
-                                            + q_transverse_5_1 * super::K[601]
-                                            + q_transverse_3_1 * super::K[953])
-                                    + q_transverse_4_1
-                                        * (q_transverse_5_1 * super::K[695]
-                                            + q_transverse_4_1 * super::K[954])
-                                    + q_stretch_x_1_1 * super::K[231]
-                                    + q_stretch_x_2_1 * super::K[263]
-                                    + q_stretch_x_3_1 * super::K[295] + e0 * super::K[955]))
-                    + q_transverse_2_1
-                        * (q_transverse_3_1
-                            * (super::K[471]
-                                + q_transverse_3_1
-                                    * (q_transverse_4_1 * super::K[499]
-                                        + q_transverse_5_1 * super::K[500]
-                                        + q_transverse_3_1 * super::K[501])
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * super::K[496]
-                                        + q_transverse_4_1 * super::K[497])
-                                + q_stretch_x_1_1 * super::K[7]
-                                + q_stretch_x_2_1 * super::K[22]
-                                + q_stretch_x_3_1 * super::K[37] + e0 * super::K[498])
-                            + q_transverse_4_1
-                                * (super::K[472]
-                                    + q_transverse_4_1
-                                        * (q_transverse_5_1 * super::K[503]
-                                            + q_transverse_4_1 * super::K[504])
-                                    + q_stretch_x_1_1 * super::K[8]
-                                    + q_stretch_x_2_1 * super::K[23]
-                                    + q_stretch_x_3_1 * super::K[38] + e0 * super::K[502])
-                            + q_transverse_5_1
-                                * (super::K[473] + q_stretch_x_1_1 * super::K[9]
-                                    + q_stretch_x_2_1 * super::K[24]
-                                    + q_stretch_x_3_1 * super::K[39] + e0 * super::K[505])
-                            + q_transverse_2_1
-                                * (super::K[940]
-                                    + q_transverse_2_1
-                                        * (q_transverse_3_1 * super::K[608]
-                                            + q_transverse_4_1 * super::K[701]
-                                            + q_transverse_5_1 * super::K[780]
-                                            + q_transverse_2_1 * super::K[960])
-                                    + q_transverse_3_1
-                                        * (q_transverse_4_1 * super::K[606]
-                                            + q_transverse_5_1 * super::K[607]
-                                            + q_transverse_3_1 * super::K[957])
-                                    + q_transverse_4_1
-                                        * (q_transverse_5_1 * super::K[700]
-                                            + q_transverse_4_1 * super::K[958])
-                                    + q_stretch_x_1_1 * super::K[232]
-                                    + q_stretch_x_2_1 * super::K[264]
-                                    + q_stretch_x_3_1 * super::K[296] + e0 * super::K[959]))
-                    + q_transverse_3_1
-                        * (q_transverse_4_1
-                            * (super::K[590]
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * super::K[616]
-                                        + q_transverse_4_1 * super::K[617])
-                                + q_stretch_x_1_1 * super::K[11]
-                                + q_stretch_x_2_1 * super::K[26]
-                                + q_stretch_x_3_1 * super::K[41] + e0 * super::K[615])
-                            + q_transverse_5_1
-                                * (super::K[591] + q_stretch_x_1_1 * super::K[12]
-                                    + q_stretch_x_2_1 * super::K[27]
-                                    + q_stretch_x_3_1 * super::K[42] + e0 * super::K[618])
-                            + q_transverse_3_1
-                                * (super::K[941]
-                                    + q_transverse_3_1
-                                        * (q_transverse_4_1 * super::K[705]
-                                            + q_transverse_5_1 * super::K[783]
-                                            + q_transverse_3_1 * super::K[963])
-                                    + q_transverse_4_1
-                                        * (q_transverse_5_1 * super::K[704]
-                                            + q_transverse_4_1 * super::K[961])
-                                    + q_stretch_x_1_1 * super::K[233]
-                                    + q_stretch_x_2_1 * super::K[265]
-                                    + q_stretch_x_3_1 * super::K[297] + e0 * super::K[962]))
-                    + q_transverse_4_1
-                        * (q_transverse_5_1
-                            * (super::K[686] + q_stretch_x_1_1 * super::K[14]
-                                + q_stretch_x_2_1 * super::K[29]
-                                + q_stretch_x_3_1 * super::K[44] + e0 * super::K[709])
-                            + q_transverse_4_1
-                                * (super::K[942]
-                                    + q_transverse_4_1
-                                        * (q_transverse_5_1 * super::K[785]
-                                            + q_transverse_4_1 * super::K[965])
-                                    + q_stretch_x_1_1 * super::K[234]
-                                    + q_stretch_x_2_1 * super::K[266]
-                                    + q_stretch_x_3_1 * super::K[298] + e0 * super::K[964]))
-                    + e0
-                        * (super::K[943] + q_stretch_x_1_1 * super::K[235]
-                            + q_stretch_x_2_1 * super::K[267]
-                            + q_stretch_x_3_1 * super::K[299] + e0 * super::K[966])
-                    + super::K[938] * e11 + q_stretch_x_1_1 * super::K[229]
-                    + q_stretch_x_2_1 * super::K[261] + q_stretch_x_3_1 * super::K[293])
-                + e12 + e13 + e14 + e15 + e16 + e17 + e18 + e19 + e20 + e21 + e22 + e23
-                + e24)
-            + q_transverse_1_1
-                * (u_transverse_1_1
-                    * (q_transverse_1_1
-                        * (u_transverse_2_1 * super::K[66]
-                            + u_transverse_3_1 * super::K[80]
-                            + u_transverse_4_1 * super::K[93]
-                            + u_transverse_5_1 * super::K[105]
-                            + u_transverse_1_1 * super::K[341])
-                        + q_transverse_2_1
-                            * (u_transverse_2_1 * super::K[62]
-                                + u_transverse_3_1 * super::K[63]
-                                + u_transverse_4_1 * super::K[64]
-                                + u_transverse_5_1 * super::K[65]
-                                + u_transverse_1_1 * super::K[66])
-                        + q_transverse_3_1
-                            * (u_transverse_2_1 * super::K[63]
-                                + u_transverse_3_1 * super::K[77]
-                                + u_transverse_4_1 * super::K[78]
-                                + u_transverse_5_1 * super::K[79]
-                                + u_transverse_1_1 * super::K[80])
-                        + q_transverse_4_1
-                            * (u_transverse_2_1 * super::K[64]
-                                + u_transverse_3_1 * super::K[78]
-                                + u_transverse_4_1 * super::K[91]
-                                + u_transverse_5_1 * super::K[92]
-                                + u_transverse_1_1 * super::K[93])
-                        + q_transverse_5_1
-                            * (u_transverse_2_1 * super::K[65]
-                                + u_transverse_3_1 * super::K[79]
-                                + u_transverse_4_1 * super::K[92]
-                                + u_transverse_5_1 * super::K[104]
-                                + u_transverse_1_1 * super::K[105])
-                        + u_stretch_x_1_1 * super::K[1] + u_stretch_x_2_1 * super::K[16]
-                        + u_stretch_x_3_1 * super::K[31])
-                    + u_transverse_2_1
-                        * (u_transverse_2_1
-                            * (e1 + q_transverse_3_1 * super::K[84]
-                                + q_transverse_4_1 * super::K[97]
-                                + q_transverse_5_1 * super::K[109]
-                                + q_transverse_1_1 * super::K[967])
-                            + u_transverse_3_1
-                                * (q_transverse_3_1 * super::K[81]
-                                    + q_transverse_2_1 * super::K[67]
-                                    + q_transverse_4_1 * super::K[94]
-                                    + q_transverse_5_1 * super::K[106]
-                                    + q_transverse_1_1 * super::K[131])
-                            + u_transverse_4_1
-                                * (q_transverse_4_1 * super::K[95]
-                                    + q_transverse_2_1 * super::K[68]
-                                    + q_transverse_3_1 * super::K[82]
-                                    + q_transverse_5_1 * super::K[107]
-                                    + q_transverse_1_1 * super::K[142])
-                            + u_transverse_5_1
-                                * (q_transverse_5_1 * super::K[108]
-                                    + q_transverse_2_1 * super::K[69]
-                                    + q_transverse_3_1 * super::K[83]
-                                    + q_transverse_4_1 * super::K[96]
-                                    + q_transverse_1_1 * super::K[152]) + e25 + e26 + e27)
-                    + u_transverse_3_1
-                        * (u_transverse_3_1
-                            * (e2 + q_transverse_2_1 * super::K[73]
-                                + q_transverse_4_1 * super::K[100]
-                                + q_transverse_5_1 * super::K[112]
-                                + q_transverse_1_1 * super::K[968])
-                            + u_transverse_4_1
-                                * (q_transverse_4_1 * super::K[98]
-                                    + q_transverse_2_1 * super::K[71]
-                                    + q_transverse_3_1 * super::K[85]
-                                    + q_transverse_5_1 * super::K[110]
-                                    + q_transverse_1_1 * super::K[174])
-                            + u_transverse_5_1
-                                * (q_transverse_5_1 * super::K[111]
-                                    + q_transverse_2_1 * super::K[72]
-                                    + q_transverse_3_1 * super::K[86]
-                                    + q_transverse_4_1 * super::K[99]
-                                    + q_transverse_1_1 * super::K[182]) + e28 + e29 + e30)
-                    + u_transverse_4_1
-                        * (u_transverse_4_1
-                            * (e3 + q_transverse_2_1 * super::K[75]
-                                + q_transverse_3_1 * super::K[89]
-                                + q_transverse_5_1 * super::K[114]
-                                + q_transverse_1_1 * super::K[969])
-                            + u_transverse_5_1
-                                * (q_transverse_5_1 * super::K[113]
-                                    + q_transverse_2_1 * super::K[74]
-                                    + q_transverse_3_1 * super::K[88]
-                                    + q_transverse_4_1 * super::K[101]
-                                    + q_transverse_1_1 * super::K[201])
-                            + u_stretch_x_1_1 * super::K[4]
-                            + u_stretch_x_2_1 * super::K[19]
-                            + u_stretch_x_3_1 * super::K[34])
-                    + u_transverse_5_1
-                        * (u_transverse_5_1
-                            * (q_transverse_2_1 * super::K[76]
-                                + q_transverse_3_1 * super::K[90]
-                                + q_transverse_4_1 * super::K[103]
-                                + q_transverse_5_1 * super::K[115]
-                                + q_transverse_1_1 * super::K[970])
-                            + u_stretch_x_1_1 * super::K[5]
-                            + u_stretch_x_2_1 * super::K[20]
-                            + u_stretch_x_3_1 * super::K[35])
-                    + q_transverse_1_1 * super::K[980])
+/// Tip, energy and momentum (`Model::outputs`, and `RowLanes::rows` at four states).
+#[inline(always)]
+fn outputs_program<T: kanegen_runtime::Value>(
+    spin: (T, T),
+    q: &[T],
+    u: &[T],
+    _u_dot: &[T],
+    out: &mut [T],
+) {
+    let q = &q[..8];
+    let u = &u[..8];
+    let out = &mut out[..3];
+    let (omega, _) = spin;
+    let q_stretch_x_1_1 = q[0];
+    let u_stretch_x_1_1 = u[0];
+    let q_stretch_x_2_1 = q[1];
+    let u_stretch_x_2_1 = u[1];
+    let q_stretch_x_3_1 = q[2];
+    let u_stretch_x_3_1 = u[2];
+    let q_transverse_1_1 = q[3];
+    let u_transverse_1_1 = u[3];
+    let q_transverse_2_1 = q[4];
+    let u_transverse_2_1 = u[4];
+    let q_transverse_3_1 = q[5];
+    let u_transverse_3_1 = u[5];
+    let q_transverse_4_1 = q[6];
+    let u_transverse_4_1 = u[6];
+    let q_transverse_5_1 = q[7];
+    let u_transverse_5_1 = u[7];
+    let e0 = q_transverse_5_1 * q_transverse_5_1;
+    let e1 = -q_transverse_2_1 * T::from(K[70]);
+    let e2 = -q_transverse_3_1 * T::from(K[87]);
+    let e3 = -q_transverse_4_1 * T::from(K[102]);
+    let e4 = -q_transverse_3_1 * T::from(K[138]);
+    let e5 = -q_transverse_4_1 * T::from(K[150]);
+    let e6 = q_transverse_4_1 * T::from(K[180]);
+    let e7 = u_transverse_5_1 * u_transverse_5_1;
+    let e8 = q_stretch_x_1_1 * q_stretch_x_1_1;
+    let e9 = q_stretch_x_2_1 * q_stretch_x_2_1;
+    let e10 = q_stretch_x_3_1 * q_stretch_x_3_1;
+    let e11 = e8 + e9 + e10;
+    let e12 = q_transverse_1_1
+        * (q_transverse_1_1
+            * (u_transverse_2_1 * T::from(K[467]) - u_transverse_1_1 * T::from(K[365])
+                + u_transverse_3_1 * T::from(K[544]) + u_transverse_4_1 * T::from(K[602])
+                + u_transverse_5_1 * T::from(K[646]))
             + q_transverse_2_1
-                * (u_transverse_1_1
-                    * (e25 + e26 + e27
-                        + q_transverse_2_1
-                            * (u_transverse_2_1 * super::K[70]
-                                + u_transverse_3_1 * super::K[84]
-                                + u_transverse_4_1 * super::K[97]
-                                + u_transverse_5_1 * super::K[109]
-                                + u_transverse_1_1 * super::K[967])
-                        + q_transverse_3_1
-                            * (u_transverse_2_1 * super::K[67]
-                                + u_transverse_3_1 * super::K[81]
-                                + u_transverse_4_1 * super::K[94]
-                                + u_transverse_5_1 * super::K[106]
-                                + u_transverse_1_1 * super::K[131])
-                        + q_transverse_4_1
-                            * (u_transverse_2_1 * super::K[68]
-                                + u_transverse_3_1 * super::K[82]
-                                + u_transverse_4_1 * super::K[95]
-                                + u_transverse_5_1 * super::K[107]
-                                + u_transverse_1_1 * super::K[142])
-                        + q_transverse_5_1
-                            * (u_transverse_2_1 * super::K[69]
-                                + u_transverse_3_1 * super::K[83]
-                                + u_transverse_4_1 * super::K[96]
-                                + u_transverse_5_1 * super::K[108]
-                                + u_transverse_1_1 * super::K[152]))
-                    + u_transverse_2_1
-                        * (q_transverse_2_1
-                            * (u_transverse_3_1 * super::K[135]
-                                + u_transverse_4_1 * super::K[145]
-                                + u_transverse_5_1 * super::K[154]
-                                + u_transverse_2_1 * super::K[495])
-                            + q_transverse_3_1
-                                * (u_transverse_3_1 * super::K[132]
-                                    + u_transverse_4_1 * super::K[133]
-                                    + u_transverse_5_1 * super::K[134]
-                                    + u_transverse_2_1 * super::K[135])
-                            + q_transverse_4_1
-                                * (u_transverse_3_1 * super::K[133]
-                                    + u_transverse_4_1 * super::K[143]
-                                    + u_transverse_5_1 * super::K[144]
-                                    + u_transverse_2_1 * super::K[145])
-                            + q_transverse_5_1
-                                * (u_transverse_3_1 * super::K[134]
-                                    + u_transverse_4_1 * super::K[144]
-                                    + u_transverse_5_1 * super::K[153]
-                                    + u_transverse_2_1 * super::K[154])
-                            + u_stretch_x_1_1 * super::K[6]
-                            + u_stretch_x_2_1 * super::K[21]
-                            + u_stretch_x_3_1 * super::K[36])
-                    + u_transverse_3_1
-                        * (u_transverse_3_1
-                            * (e4 + q_transverse_4_1 * super::K[148]
-                                + q_transverse_5_1 * super::K[157]
-                                + q_transverse_2_1 * super::K[971])
-                            + u_transverse_4_1
-                                * (q_transverse_4_1 * super::K[146]
-                                    + q_transverse_3_1 * super::K[136]
-                                    + q_transverse_5_1 * super::K[155]
-                                    + q_transverse_2_1 * super::K[175])
-                            + u_transverse_5_1
-                                * (q_transverse_5_1 * super::K[156]
-                                    + q_transverse_3_1 * super::K[137]
-                                    + q_transverse_4_1 * super::K[147]
-                                    + q_transverse_2_1 * super::K[183]) + e31 + e32 + e33)
-                    + u_transverse_4_1
-                        * (u_transverse_4_1
-                            * (e5 + q_transverse_3_1 * super::K[140]
-                                + q_transverse_5_1 * super::K[159]
-                                + q_transverse_2_1 * super::K[972])
-                            + u_transverse_5_1
-                                * (q_transverse_5_1 * super::K[158]
-                                    + q_transverse_3_1 * super::K[139]
-                                    + q_transverse_4_1 * super::K[149]
-                                    + q_transverse_2_1 * super::K[202])
-                            + u_stretch_x_1_1 * super::K[8]
-                            + u_stretch_x_2_1 * super::K[23]
-                            + u_stretch_x_3_1 * super::K[38])
-                    + u_transverse_5_1
-                        * (u_transverse_5_1
-                            * (q_transverse_3_1 * super::K[141]
-                                + q_transverse_4_1 * super::K[151]
-                                + q_transverse_5_1 * super::K[160]
-                                + q_transverse_2_1 * super::K[973])
-                            + u_stretch_x_1_1 * super::K[9]
-                            + u_stretch_x_2_1 * super::K[24]
-                            + u_stretch_x_3_1 * super::K[39])
-                    + q_transverse_2_1 * super::K[981])
+                * (u_transverse_1_1 * T::from(K[361])
+                    - u_transverse_2_1 * T::from(K[463])
+                    + u_transverse_3_1 * T::from(K[540])
+                    + u_transverse_4_1 * T::from(K[598])
+                    + u_transverse_5_1 * T::from(K[642]))
             + q_transverse_3_1
-                * (u_transverse_1_1
-                    * (e28 + e29 + e30
-                        + q_transverse_3_1
-                            * (u_transverse_2_1 * super::K[73]
-                                + u_transverse_3_1 * super::K[87]
-                                + u_transverse_4_1 * super::K[100]
-                                + u_transverse_5_1 * super::K[112]
-                                + u_transverse_1_1 * super::K[968])
-                        + q_transverse_4_1
-                            * (u_transverse_2_1 * super::K[71]
-                                + u_transverse_3_1 * super::K[85]
-                                + u_transverse_4_1 * super::K[98]
-                                + u_transverse_5_1 * super::K[110]
-                                + u_transverse_1_1 * super::K[174])
-                        + q_transverse_5_1
-                            * (u_transverse_2_1 * super::K[72]
-                                + u_transverse_3_1 * super::K[86]
-                                + u_transverse_4_1 * super::K[99]
-                                + u_transverse_5_1 * super::K[111]
-                                + u_transverse_1_1 * super::K[182]))
-                    + u_transverse_2_1
-                        * (e31 + e32 + e33
-                            + q_transverse_3_1
-                                * (u_transverse_3_1 * super::K[138]
-                                    + u_transverse_4_1 * super::K[148]
-                                    + u_transverse_5_1 * super::K[157]
-                                    + u_transverse_2_1 * super::K[971])
-                            + q_transverse_4_1
-                                * (u_transverse_3_1 * super::K[136]
-                                    + u_transverse_4_1 * super::K[146]
-                                    + u_transverse_5_1 * super::K[155]
-                                    + u_transverse_2_1 * super::K[175])
-                            + q_transverse_5_1
-                                * (u_transverse_3_1 * super::K[137]
-                                    + u_transverse_4_1 * super::K[147]
-                                    + u_transverse_5_1 * super::K[156]
-                                    + u_transverse_2_1 * super::K[183]))
-                    + u_transverse_3_1
-                        * (q_transverse_3_1
-                            * (u_transverse_4_1 * super::K[178]
-                                + u_transverse_5_1 * super::K[185]
-                                + u_transverse_3_1 * super::K[614])
-                            + q_transverse_4_1
-                                * (u_transverse_4_1 * super::K[176]
-                                    + u_transverse_5_1 * super::K[177]
-                                    + u_transverse_3_1 * super::K[178])
-                            + q_transverse_5_1
-                                * (u_transverse_4_1 * super::K[177]
-                                    + u_transverse_5_1 * super::K[184]
-                                    + u_transverse_3_1 * super::K[185])
-                            + u_stretch_x_1_1 * super::K[10]
-                            + u_stretch_x_2_1 * super::K[25]
-                            + u_stretch_x_3_1 * super::K[40])
-                    + u_transverse_4_1
-                        * (u_transverse_4_1
-                            * (e6 + q_transverse_5_1 * super::K[187]
-                                + q_transverse_3_1 * super::K[974])
-                            + u_transverse_5_1
-                                * (q_transverse_5_1 * super::K[186]
-                                    + q_transverse_4_1 * super::K[179]
-                                    + q_transverse_3_1 * super::K[203])
-                            + u_stretch_x_1_1 * super::K[11]
-                            + u_stretch_x_2_1 * super::K[26]
-                            + u_stretch_x_3_1 * super::K[41])
-                    + u_transverse_5_1
-                        * (u_transverse_5_1
-                            * (q_transverse_4_1 * super::K[181]
-                                + q_transverse_5_1 * super::K[188]
-                                + q_transverse_3_1 * super::K[975])
-                            + u_stretch_x_1_1 * super::K[12]
-                            + u_stretch_x_2_1 * super::K[27]
-                            + u_stretch_x_3_1 * super::K[42])
-                    + q_transverse_3_1 * super::K[982])
+                * (u_transverse_1_1 * T::from(K[362])
+                    - u_transverse_2_1 * T::from(K[464])
+                    - u_transverse_3_1 * T::from(K[541])
+                    - u_transverse_4_1 * T::from(K[599])
+                    + u_transverse_5_1 * T::from(K[643]))
             + q_transverse_4_1
-                * (q_transverse_4_1
-                    * (super::K[983]
-                        + u_transverse_1_1
-                            * (u_transverse_2_1 * super::K[75]
-                                + u_transverse_3_1 * super::K[89]
-                                + u_transverse_4_1 * super::K[102]
-                                + u_transverse_5_1 * super::K[114]
-                                + u_transverse_1_1 * super::K[969])
-                        + u_transverse_2_1
-                            * (u_transverse_3_1 * super::K[140]
-                                + u_transverse_4_1 * super::K[150]
-                                + u_transverse_5_1 * super::K[159]
-                                + u_transverse_2_1 * super::K[972])
-                        + u_transverse_3_1
-                            * (u_transverse_4_1 * super::K[180]
-                                + u_transverse_5_1 * super::K[187]
-                                + u_transverse_3_1 * super::K[974])
-                        + u_transverse_4_1
-                            * (u_transverse_5_1 * super::K[205]
-                                + u_transverse_4_1 * super::K[708]) + super::K[976] * e7)
-                    + q_transverse_5_1
-                        * (u_transverse_1_1
-                            * (u_transverse_2_1 * super::K[74]
-                                + u_transverse_3_1 * super::K[88]
-                                + u_transverse_4_1 * super::K[101]
-                                + u_transverse_5_1 * super::K[113]
-                                + u_transverse_1_1 * super::K[201])
-                            + u_transverse_2_1
-                                * (u_transverse_3_1 * super::K[139]
-                                    + u_transverse_4_1 * super::K[149]
-                                    + u_transverse_5_1 * super::K[158]
-                                    + u_transverse_2_1 * super::K[202])
-                            + u_transverse_3_1
-                                * (u_transverse_4_1 * super::K[179]
-                                    + u_transverse_5_1 * super::K[186]
-                                    + u_transverse_3_1 * super::K[203])
-                            + u_transverse_4_1
-                                * (u_transverse_5_1 * super::K[204]
-                                    + u_transverse_4_1 * super::K[205]) + super::K[206] * e7)
-                    + u_stretch_x_1_1
-                        * (u_transverse_1_1 * super::K[4]
-                            + u_transverse_2_1 * super::K[8]
-                            + u_transverse_3_1 * super::K[11]
-                            + u_transverse_4_1 * super::K[13]
-                            + u_transverse_5_1 * super::K[14])
-                    + u_stretch_x_2_1
-                        * (u_transverse_1_1 * super::K[19]
-                            + u_transverse_2_1 * super::K[23]
-                            + u_transverse_3_1 * super::K[26]
-                            + u_transverse_4_1 * super::K[28]
-                            + u_transverse_5_1 * super::K[29])
-                    + u_stretch_x_3_1
-                        * (u_transverse_1_1 * super::K[34]
-                            + u_transverse_2_1 * super::K[38]
-                            + u_transverse_3_1 * super::K[41]
-                            + u_transverse_4_1 * super::K[43]
-                            + u_transverse_5_1 * super::K[44]))
+                * (u_transverse_1_1 * T::from(K[363])
+                    + u_transverse_2_1 * T::from(K[465])
+                    - u_transverse_3_1 * T::from(K[542])
+                    - u_transverse_4_1 * T::from(K[600])
+                    - u_transverse_5_1 * T::from(K[644]))
             + q_transverse_5_1
-                * (q_transverse_5_1
-                    * (super::K[984]
-                        + u_transverse_1_1
-                            * (u_transverse_2_1 * super::K[76]
-                                + u_transverse_3_1 * super::K[90]
-                                + u_transverse_4_1 * super::K[103]
-                                + u_transverse_5_1 * super::K[115]
-                                + u_transverse_1_1 * super::K[970])
-                        + u_transverse_2_1
-                            * (u_transverse_3_1 * super::K[141]
-                                + u_transverse_4_1 * super::K[151]
-                                + u_transverse_5_1 * super::K[160]
-                                + u_transverse_2_1 * super::K[973])
-                        + u_transverse_3_1
-                            * (u_transverse_4_1 * super::K[181]
-                                + u_transverse_5_1 * super::K[188]
-                                + u_transverse_3_1 * super::K[975])
-                        + u_transverse_4_1
-                            * (u_transverse_5_1 * super::K[206]
-                                + u_transverse_4_1 * super::K[976]) + super::K[786] * e7)
-                    + u_stretch_x_1_1
-                        * (u_transverse_1_1 * super::K[5]
-                            + u_transverse_2_1 * super::K[9]
-                            + u_transverse_3_1 * super::K[12]
-                            + u_transverse_4_1 * super::K[14]
-                            + u_transverse_5_1 * super::K[15])
-                    + u_stretch_x_2_1
-                        * (u_transverse_1_1 * super::K[20]
-                            + u_transverse_2_1 * super::K[24]
-                            + u_transverse_3_1 * super::K[27]
-                            + u_transverse_4_1 * super::K[29]
-                            + u_transverse_5_1 * super::K[30])
-                    + u_stretch_x_3_1
-                        * (u_transverse_1_1 * super::K[35]
-                            + u_transverse_2_1 * super::K[39]
-                            + u_transverse_3_1 * super::K[42]
-                            + u_transverse_4_1 * super::K[44]
-                            + u_transverse_5_1 * super::K[45]))
-            + super::K[938]
-                * (u_stretch_x_1_1 * u_stretch_x_1_1 + u_stretch_x_2_1 * u_stretch_x_2_1
-                    + u_stretch_x_3_1 * u_stretch_x_3_1)
-            + super::K[0]
-                * (u_transverse_1_1 * u_transverse_1_1
-                    + u_transverse_3_1 * u_transverse_3_1)
-            + super::K[944]
-                * (u_transverse_2_1 * u_transverse_2_1
-                    + u_transverse_4_1 * u_transverse_4_1) + super::K[977] * e8
-            + super::K[978] * e9 + super::K[979] * e10 + super::K[945] * e7;
-        out[2] = e12 + e13 + e14 + e15 + e16 + e17 + e18 + e19 + e20 + e21 + e22 + e23
-            + e24
-            + omega
-                * (super::K[1072]
-                    + q_transverse_1_1
-                        * (q_transverse_1_1
-                            * (super::K[318]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * super::K[327]
-                                        + q_transverse_4_1 * super::K[328]
-                                        + q_transverse_5_1 * super::K[329]
-                                        + q_transverse_2_1 * super::K[330])
-                                + q_transverse_3_1
-                                    * (q_transverse_4_1 * super::K[331]
-                                        + q_transverse_5_1 * super::K[332]
-                                        + q_transverse_3_1 * super::K[333])
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * super::K[334]
-                                        + q_transverse_4_1 * super::K[335])
-                                + q_stretch_x_1_1 * super::K[1]
-                                + q_stretch_x_2_1 * super::K[16]
-                                + q_stretch_x_3_1 * super::K[31] + e0 * super::K[336]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * super::K[66]
-                                        + q_transverse_3_1 * super::K[80]
-                                        + q_transverse_4_1 * super::K[93]
-                                        + q_transverse_5_1 * super::K[105]
-                                        + q_transverse_1_1 * super::K[1077]))
-                            + q_transverse_2_1
-                                * (super::K[1059]
-                                    + q_transverse_2_1
-                                        * (e1 + q_transverse_3_1 * super::K[478]
-                                            + q_transverse_4_1 * super::K[479]
-                                            + q_transverse_5_1 * super::K[480])
-                                    + q_transverse_3_1
-                                        * (q_transverse_3_1 * super::K[596]
-                                            + q_transverse_4_1 * super::K[1073]
-                                            + q_transverse_5_1 * super::K[1074])
-                                    + q_transverse_4_1
-                                        * (q_transverse_4_1 * super::K[691]
-                                            + q_transverse_5_1 * super::K[1075])
-                                    + q_stretch_x_1_1 * super::K[1083]
-                                    + q_stretch_x_2_1 * super::K[1093]
-                                    + q_stretch_x_3_1 * super::K[1103] + e0 * super::K[772])
-                            + q_transverse_3_1
-                                * (super::K[1060]
-                                    + q_transverse_3_1
-                                        * (e2 + q_transverse_4_1 * super::K[597]
-                                            + q_transverse_5_1 * super::K[598])
-                                    + q_transverse_4_1
-                                        * (q_transverse_4_1 * super::K[692]
-                                            + q_transverse_5_1 * super::K[1076])
-                                    + q_stretch_x_1_1 * super::K[1084]
-                                    + q_stretch_x_2_1 * super::K[1094]
-                                    + q_stretch_x_3_1 * super::K[1104] + e0 * super::K[773])
-                            + q_transverse_4_1
-                                * (super::K[1061]
-                                    + q_transverse_4_1 * (e3 + q_transverse_5_1 * super::K[693])
-                                    + q_stretch_x_1_1 * super::K[1085]
-                                    + q_stretch_x_2_1 * super::K[1095]
-                                    + q_stretch_x_3_1 * super::K[1105] + e0 * super::K[774])
-                            + q_transverse_5_1
-                                * (super::K[1062] + e0 * super::K[115]
-                                    + q_stretch_x_1_1 * super::K[1086]
-                                    + q_stretch_x_2_1 * super::K[1096]
-                                    + q_stretch_x_3_1 * super::K[1106]))
-                    + q_transverse_2_1
-                        * (q_transverse_2_1
-                            * (super::K[470]
-                                + q_transverse_3_1
-                                    * (q_transverse_4_1 * super::K[486]
-                                        + q_transverse_5_1 * super::K[487]
-                                        + q_transverse_3_1 * super::K[488])
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * super::K[489]
-                                        + q_transverse_4_1 * super::K[490])
-                                + q_stretch_x_1_1 * super::K[6]
-                                + q_stretch_x_2_1 * super::K[21]
-                                + q_stretch_x_3_1 * super::K[36] + e0 * super::K[491]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * super::K[135]
-                                        + q_transverse_4_1 * super::K[145]
-                                        + q_transverse_5_1 * super::K[154]
-                                        + q_transverse_2_1 * super::K[1079]))
-                            + q_transverse_3_1
-                                * (super::K[1063]
-                                    + q_transverse_3_1
-                                        * (e4 + q_transverse_4_1 * super::K[603]
-                                            + q_transverse_5_1 * super::K[604])
-                                    + q_transverse_4_1
-                                        * (q_transverse_4_1 * super::K[697]
-                                            + q_transverse_5_1 * super::K[1078])
-                                    + q_stretch_x_1_1 * super::K[1087]
-                                    + q_stretch_x_2_1 * super::K[1097]
-                                    + q_stretch_x_3_1 * super::K[1107] + e0 * super::K[777])
-                            + q_transverse_4_1
-                                * (super::K[1064]
-                                    + q_transverse_4_1 * (e5 + q_transverse_5_1 * super::K[698])
-                                    + q_stretch_x_1_1 * super::K[1088]
-                                    + q_stretch_x_2_1 * super::K[1098]
-                                    + q_stretch_x_3_1 * super::K[1108] + e0 * super::K[778])
-                            + q_transverse_5_1
-                                * (super::K[1065] + e0 * super::K[160]
-                                    + q_stretch_x_1_1 * super::K[1089]
-                                    + q_stretch_x_2_1 * super::K[1099]
-                                    + q_stretch_x_3_1 * super::K[1109]))
-                    + q_transverse_3_1
-                        * (q_transverse_3_1
-                            * (super::K[589]
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * super::K[609]
-                                        + q_transverse_4_1 * super::K[610])
-                                + q_stretch_x_1_1 * super::K[10]
-                                + q_stretch_x_2_1 * super::K[25]
-                                + q_stretch_x_3_1 * super::K[40] + e0 * super::K[611]
-                                + q_transverse_3_1
-                                    * (q_transverse_4_1 * super::K[178]
-                                        + q_transverse_5_1 * super::K[185]
-                                        + q_transverse_3_1 * super::K[1080]))
-                            + q_transverse_4_1
-                                * (super::K[1066]
-                                    + q_transverse_4_1 * (e6 + q_transverse_5_1 * super::K[702])
-                                    + q_stretch_x_1_1 * super::K[1090]
-                                    + q_stretch_x_2_1 * super::K[1100]
-                                    + q_stretch_x_3_1 * super::K[1110] + e0 * super::K[781])
-                            + q_transverse_5_1
-                                * (super::K[1067] + e0 * super::K[188]
-                                    + q_stretch_x_1_1 * super::K[1091]
-                                    + q_stretch_x_2_1 * super::K[1101]
-                                    + q_stretch_x_3_1 * super::K[1111]))
-                    + q_transverse_4_1
-                        * (q_transverse_4_1
-                            * (super::K[685] + q_stretch_x_1_1 * super::K[13]
-                                + q_stretch_x_2_1 * super::K[28]
-                                + q_stretch_x_3_1 * super::K[43] + e0 * super::K[706]
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * super::K[205]
-                                        + q_transverse_4_1 * super::K[1081]))
-                            + q_transverse_5_1
-                                * (super::K[1068] + e0 * super::K[206]
-                                    + q_stretch_x_1_1 * super::K[1092]
-                                    + q_stretch_x_2_1 * super::K[1102]
-                                    + q_stretch_x_3_1 * super::K[1112]))
-                    + e0
-                        * (super::K[767] + q_stretch_x_1_1 * super::K[15]
-                            + q_stretch_x_2_1 * super::K[30]
-                            + q_stretch_x_3_1 * super::K[45] + e0 * super::K[1082])
-                    + super::K[0] * e11 + q_stretch_x_1_1 * super::K[1069]
-                    + q_stretch_x_2_1 * super::K[1070]
-                    + q_stretch_x_3_1 * super::K[1071]);
-    }
-    /// The required torque, as `RequiredTorque::required_torque` computes it.
-    pub(super) fn required_torque_lanes(
-        spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
-        q: &[kanegen_runtime::Lanes],
-        u: &[kanegen_runtime::Lanes],
-        u_dot: &[kanegen_runtime::Lanes],
-        out: &mut [kanegen_runtime::Lanes],
-    ) {
-        let q = &q[..8];
-        let u = &u[..8];
-        let u_dot = &u_dot[..8];
-        let out = &mut out[..1];
-        let (omega, omega_dot) = spin;
-        let q_stretch_x_1_1 = q[0];
-        let u_stretch_x_1_1 = u[0];
-        let q_stretch_x_2_1 = q[1];
-        let u_stretch_x_2_1 = u[1];
-        let q_stretch_x_3_1 = q[2];
-        let u_stretch_x_3_1 = u[2];
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_2_1 = q[4];
-        let u_transverse_2_1 = u[4];
-        let q_transverse_3_1 = q[5];
-        let u_transverse_3_1 = u[5];
-        let q_transverse_4_1 = q[6];
-        let u_transverse_4_1 = u[6];
-        let q_transverse_5_1 = q[7];
-        let u_transverse_5_1 = u[7];
-        let ud_stretch_x_1_1 = u_dot[0];
-        let ud_stretch_x_2_1 = u_dot[1];
-        let ud_stretch_x_3_1 = u_dot[2];
-        let ud_transverse_1_1 = u_dot[3];
-        let ud_transverse_2_1 = u_dot[4];
-        let ud_transverse_3_1 = u_dot[5];
-        let ud_transverse_4_1 = u_dot[6];
-        let ud_transverse_5_1 = u_dot[7];
-        let e0 = q_transverse_5_1 * q_transverse_5_1;
-        let e1 = u_transverse_5_1 * u_transverse_5_1;
-        out[0] = omega
-            * (q_transverse_1_1
-                * (q_transverse_1_1
-                    * (u_stretch_x_1_1 * super::K[1] + u_stretch_x_2_1 * super::K[16]
-                        + u_stretch_x_3_1 * super::K[31]
-                        + q_transverse_1_1
-                            * (u_transverse_2_1 * super::K[66]
-                                + u_transverse_3_1 * super::K[80]
-                                + u_transverse_4_1 * super::K[93]
-                                + u_transverse_5_1 * super::K[105]
-                                + u_transverse_1_1 * super::K[51])
-                        + q_transverse_2_1
-                            * (u_transverse_1_1 * super::K[834]
-                                + u_transverse_2_1 * super::K[840]
-                                + u_transverse_3_1 * super::K[327]
-                                + u_transverse_4_1 * super::K[328]
-                                + u_transverse_5_1 * super::K[329])
-                        + q_transverse_3_1
-                            * (u_transverse_1_1 * super::K[835]
-                                + u_transverse_2_1 * super::K[327]
-                                + u_transverse_3_1 * super::K[842]
-                                + u_transverse_4_1 * super::K[331]
-                                + u_transverse_5_1 * super::K[332])
-                        + q_transverse_4_1
-                            * (u_transverse_1_1 * super::K[836]
-                                + u_transverse_2_1 * super::K[328]
-                                + u_transverse_3_1 * super::K[331]
-                                + u_transverse_4_1 * super::K[844]
-                                + u_transverse_5_1 * super::K[334])
-                        + q_transverse_5_1
-                            * (u_transverse_1_1 * super::K[837]
-                                + u_transverse_2_1 * super::K[329]
-                                + u_transverse_3_1 * super::K[332]
-                                + u_transverse_4_1 * super::K[334]
-                                + u_transverse_5_1 * super::K[846]))
-                    + q_transverse_2_1
-                        * (q_transverse_2_1
-                            * (u_transverse_1_1 * super::K[840]
-                                + u_transverse_2_1 * super::K[849]
-                                + u_transverse_3_1 * super::K[478]
-                                + u_transverse_4_1 * super::K[479]
-                                + u_transverse_5_1 * super::K[480])
-                            + q_transverse_3_1
-                                * (u_transverse_1_1 * super::K[1118]
-                                    + u_transverse_2_1 * super::K[1124]
-                                    + u_transverse_3_1 * super::K[1127]
-                                    + u_transverse_4_1 * super::K[1073]
-                                    + u_transverse_5_1 * super::K[1074])
-                            + q_transverse_4_1
-                                * (u_transverse_1_1 * super::K[1119]
-                                    + u_transverse_2_1 * super::K[1125]
-                                    + u_transverse_3_1 * super::K[1073]
-                                    + u_transverse_4_1 * super::K[1128]
-                                    + u_transverse_5_1 * super::K[1075])
-                            + q_transverse_5_1
-                                * (u_transverse_1_1 * super::K[1120]
-                                    + u_transverse_2_1 * super::K[1126]
-                                    + u_transverse_3_1 * super::K[1074]
-                                    + u_transverse_4_1 * super::K[1075]
-                                    + u_transverse_5_1 * super::K[1129])
-                            + u_stretch_x_1_1 * super::K[1083]
-                            + u_stretch_x_2_1 * super::K[1093]
-                            + u_stretch_x_3_1 * super::K[1103])
-                    + q_transverse_3_1
-                        * (q_transverse_3_1
-                            * (u_transverse_1_1 * super::K[842]
-                                + u_transverse_2_1 * super::K[596]
-                                + u_transverse_3_1 * super::K[863]
-                                + u_transverse_4_1 * super::K[597]
-                                + u_transverse_5_1 * super::K[598])
-                            + q_transverse_4_1
-                                * (u_transverse_1_1 * super::K[1121]
-                                    + u_transverse_2_1 * super::K[1073]
-                                    + u_transverse_3_1 * super::K[1130]
-                                    + u_transverse_4_1 * super::K[1132]
-                                    + u_transverse_5_1 * super::K[1076])
-                            + q_transverse_5_1
-                                * (u_transverse_1_1 * super::K[1122]
-                                    + u_transverse_2_1 * super::K[1074]
-                                    + u_transverse_3_1 * super::K[1131]
-                                    + u_transverse_4_1 * super::K[1076]
-                                    + u_transverse_5_1 * super::K[1133])
-                            + u_stretch_x_1_1 * super::K[1084]
-                            + u_stretch_x_2_1 * super::K[1094]
-                            + u_stretch_x_3_1 * super::K[1104])
-                    + q_transverse_4_1
-                        * (q_transverse_4_1
-                            * (u_transverse_1_1 * super::K[844]
-                                + u_transverse_2_1 * super::K[691]
-                                + u_transverse_3_1 * super::K[692]
-                                + u_transverse_4_1 * super::K[875]
-                                + u_transverse_5_1 * super::K[693])
-                            + q_transverse_5_1
-                                * (u_transverse_1_1 * super::K[1123]
-                                    + u_transverse_2_1 * super::K[1075]
-                                    + u_transverse_3_1 * super::K[1076]
-                                    + u_transverse_4_1 * super::K[1134]
-                                    + u_transverse_5_1 * super::K[1135])
-                            + u_stretch_x_1_1 * super::K[1085]
-                            + u_stretch_x_2_1 * super::K[1095]
-                            + u_stretch_x_3_1 * super::K[1105])
-                    + q_transverse_5_1
-                        * (q_transverse_5_1
-                            * (u_transverse_1_1 * super::K[846]
-                                + u_transverse_2_1 * super::K[772]
-                                + u_transverse_3_1 * super::K[773]
-                                + u_transverse_4_1 * super::K[774]
-                                + u_transverse_5_1 * super::K[887])
-                            + u_stretch_x_1_1 * super::K[1086]
-                            + u_stretch_x_2_1 * super::K[1096]
-                            + u_stretch_x_3_1 * super::K[1106])
-                    + q_stretch_x_1_1
-                        * (u_transverse_1_1 * super::K[1148]
-                            + u_transverse_2_1 * super::K[1083]
-                            + u_transverse_3_1 * super::K[1084]
-                            + u_transverse_4_1 * super::K[1085]
-                            + u_transverse_5_1 * super::K[1086])
-                    + q_stretch_x_2_1
-                        * (u_transverse_1_1 * super::K[1153]
-                            + u_transverse_2_1 * super::K[1093]
-                            + u_transverse_3_1 * super::K[1094]
-                            + u_transverse_4_1 * super::K[1095]
-                            + u_transverse_5_1 * super::K[1096])
-                    + q_stretch_x_3_1
-                        * (u_transverse_1_1 * super::K[1158]
-                            + u_transverse_2_1 * super::K[1103]
-                            + u_transverse_3_1 * super::K[1104]
-                            + u_transverse_4_1 * super::K[1105]
-                            + u_transverse_5_1 * super::K[1106])
-                    + u_transverse_1_1 * super::K[1113]
-                    + u_transverse_2_1 * super::K[1059]
-                    + u_transverse_3_1 * super::K[1060]
-                    + u_transverse_4_1 * super::K[1061]
-                    + u_transverse_5_1 * super::K[1062])
-                + q_transverse_2_1
+                * (u_transverse_1_1 * T::from(K[364])
+                    + u_transverse_2_1 * T::from(K[466])
+                    + u_transverse_3_1 * T::from(K[543])
+                    - u_transverse_4_1 * T::from(K[601])
+                    - u_transverse_5_1 * T::from(K[645]))
+            + u_stretch_x_1_1 * T::from(K[230]) - u_stretch_x_2_1 * T::from(K[257])
+            + u_stretch_x_3_1 * T::from(K[284]));
+    let e13 = q_transverse_2_1
+        * (q_transverse_2_1
+            * (u_transverse_1_1 * T::from(K[369]) + u_transverse_2_1 * T::from(K[471])
+                - u_transverse_3_1 * T::from(K[548]) + u_transverse_4_1 * T::from(K[606])
+                + u_transverse_5_1 * T::from(K[650]))
+            + q_transverse_3_1
+                * (u_transverse_1_1 * T::from(K[366])
+                    - u_transverse_2_1 * T::from(K[468])
+                    + u_transverse_3_1 * T::from(K[545])
+                    - u_transverse_4_1 * T::from(K[603])
+                    + u_transverse_5_1 * T::from(K[647]))
+            + q_transverse_4_1
+                * (u_transverse_2_1 * T::from(K[469])
+                    - u_transverse_1_1 * T::from(K[367])
+                    - u_transverse_3_1 * T::from(K[546])
+                    - u_transverse_4_1 * T::from(K[604])
+                    - u_transverse_5_1 * T::from(K[648]))
+            + q_transverse_5_1
+                * (u_transverse_2_1 * T::from(K[470])
+                    - u_transverse_1_1 * T::from(K[368])
+                    + u_transverse_3_1 * T::from(K[547])
+                    - u_transverse_4_1 * T::from(K[605])
+                    - u_transverse_5_1 * T::from(K[649]))
+            + u_stretch_x_1_1 * T::from(K[231]) + u_stretch_x_2_1 * T::from(K[258])
+            - u_stretch_x_3_1 * T::from(K[285]));
+    let e14 = q_transverse_3_1
+        * (q_transverse_3_1
+            * (u_transverse_1_1 * T::from(K[372]) + u_transverse_2_1 * T::from(K[474])
+                - u_transverse_3_1 * T::from(K[365]) + u_transverse_4_1 * T::from(K[609])
+                - u_transverse_5_1 * T::from(K[653]))
+            + q_transverse_4_1
+                * (u_transverse_1_1 * T::from(K[370])
+                    + u_transverse_2_1 * T::from(K[472])
+                    + u_transverse_3_1 * T::from(K[549])
+                    - u_transverse_4_1 * T::from(K[607])
+                    + u_transverse_5_1 * T::from(K[651]))
+            + q_transverse_5_1
+                * (u_transverse_4_1 * T::from(K[608])
+                    - u_transverse_1_1 * T::from(K[371])
+                    - u_transverse_2_1 * T::from(K[473])
+                    - u_transverse_3_1 * T::from(K[550])
+                    - u_transverse_5_1 * T::from(K[652]))
+            + u_stretch_x_1_1 * T::from(K[232]) + u_stretch_x_2_1 * T::from(K[259])
+            + u_stretch_x_3_1 * T::from(K[286]));
+    let e15 = q_transverse_4_1
+        * (q_transverse_4_1
+            * (u_transverse_1_1 * T::from(K[374]) + u_transverse_2_1 * T::from(K[476])
+                - u_transverse_3_1 * T::from(K[552]) + u_transverse_4_1 * T::from(K[611])
+                - u_transverse_5_1 * T::from(K[655]))
+            + q_transverse_5_1
+                * (u_transverse_1_1 * T::from(K[373])
+                    + u_transverse_2_1 * T::from(K[475])
+                    + u_transverse_3_1 * T::from(K[551])
+                    - u_transverse_4_1 * T::from(K[610])
+                    + u_transverse_5_1 * T::from(K[654]))
+            + u_stretch_x_1_1 * T::from(K[233]) + u_stretch_x_2_1 * T::from(K[260])
+            + u_stretch_x_3_1 * T::from(K[287]));
+    let e16 = q_transverse_5_1
+        * (q_transverse_5_1
+            * (u_transverse_1_1 * T::from(K[375]) + u_transverse_2_1 * T::from(K[477])
+                + u_transverse_3_1 * T::from(K[553]) + u_transverse_4_1 * T::from(K[612])
+                - u_transverse_5_1 * T::from(K[656])) + u_stretch_x_1_1 * T::from(K[234])
+            + u_stretch_x_2_1 * T::from(K[261]) + u_stretch_x_3_1 * T::from(K[288]));
+    let e17 = q_stretch_x_1_1
+        * (-u_transverse_1_1 * T::from(K[230]) - u_transverse_2_1 * T::from(K[231])
+            - u_transverse_3_1 * T::from(K[232]) - u_transverse_4_1 * T::from(K[233])
+            - u_transverse_5_1 * T::from(K[234]));
+    let e18 = q_stretch_x_2_1
+        * (u_transverse_1_1 * T::from(K[257]) - u_transverse_2_1 * T::from(K[258])
+            - u_transverse_3_1 * T::from(K[259]) - u_transverse_4_1 * T::from(K[260])
+            - u_transverse_5_1 * T::from(K[261]));
+    let e19 = q_stretch_x_3_1
+        * (u_transverse_2_1 * T::from(K[285]) - u_transverse_1_1 * T::from(K[284])
+            - u_transverse_3_1 * T::from(K[286]) - u_transverse_4_1 * T::from(K[287])
+            - u_transverse_5_1 * T::from(K[288]));
+    let e20 = -u_transverse_1_1 * T::from(K[360]);
+    let e21 = -u_transverse_2_1 * T::from(K[462]);
+    let e22 = -u_transverse_3_1 * T::from(K[539]);
+    let e23 = -u_transverse_4_1 * T::from(K[597]);
+    let e24 = -u_transverse_5_1 * T::from(K[641]);
+    let e25 = u_stretch_x_1_1 * T::from(K[2]);
+    let e26 = -u_stretch_x_2_1 * T::from(K[17]);
+    let e27 = u_stretch_x_3_1 * T::from(K[32]);
+    let e28 = u_stretch_x_1_1 * T::from(K[3]);
+    let e29 = -u_stretch_x_2_1 * T::from(K[18]);
+    let e30 = -u_stretch_x_3_1 * T::from(K[33]);
+    let e31 = -u_stretch_x_1_1 * T::from(K[7]);
+    let e32 = -u_stretch_x_2_1 * T::from(K[22]);
+    let e33 = u_stretch_x_3_1 * T::from(K[37]);
+    out[0] = T::from(2.0f64) * q_transverse_1_1 + T::from(2.0f64) * q_transverse_3_1
+        - T::from(2.000000000000001f64) * q_transverse_2_1
+        - T::from(2.0000000000000004f64) * q_transverse_4_1
+        + T::from(2.0000000000000004f64) * q_transverse_5_1;
+    out[1] = omega
+        * (omega
+            * (T::from(K[753])
+                + q_transverse_1_1
                     * (q_transverse_2_1
-                        * (u_stretch_x_1_1 * super::K[6] + u_stretch_x_2_1 * super::K[21]
-                            + u_stretch_x_3_1 * super::K[36]
+                        * (T::from(K[336])
                             + q_transverse_2_1
-                                * (u_transverse_3_1 * super::K[135]
-                                    + u_transverse_4_1 * super::K[145]
-                                    + u_transverse_5_1 * super::K[154]
-                                    + u_transverse_1_1 * super::K[70]
-                                    + u_transverse_2_1 * super::K[124])
+                                * (q_transverse_3_1 * T::from(K[343])
+                                    - q_transverse_4_1 * T::from(K[344])
+                                    - q_transverse_5_1 * T::from(K[345])
+                                    - q_transverse_2_1 * T::from(K[346]))
                             + q_transverse_3_1
-                                * (u_transverse_1_1 * super::K[478]
-                                    + u_transverse_2_1 * super::K[850]
-                                    + u_transverse_3_1 * super::K[855]
-                                    + u_transverse_4_1 * super::K[486]
-                                    + u_transverse_5_1 * super::K[487])
+                                * (q_transverse_4_1 * T::from(K[337])
+                                    + q_transverse_5_1 * T::from(K[338])
+                                    - q_transverse_3_1 * T::from(K[339]))
                             + q_transverse_4_1
-                                * (u_transverse_1_1 * super::K[479]
-                                    + u_transverse_2_1 * super::K[851]
-                                    + u_transverse_3_1 * super::K[486]
-                                    + u_transverse_4_1 * super::K[857]
-                                    + u_transverse_5_1 * super::K[489])
-                            + q_transverse_5_1
-                                * (u_transverse_1_1 * super::K[480]
-                                    + u_transverse_2_1 * super::K[852]
-                                    + u_transverse_3_1 * super::K[487]
-                                    + u_transverse_4_1 * super::K[489]
-                                    + u_transverse_5_1 * super::K[859]))
+                                * (q_transverse_5_1 * T::from(K[340])
+                                    - q_transverse_4_1 * T::from(K[341]))
+                            + q_stretch_x_1_1 * T::from(K[2])
+                            - q_stretch_x_2_1 * T::from(K[17])
+                            + q_stretch_x_3_1 * T::from(K[32]) - e0 * T::from(K[342]))
                         + q_transverse_3_1
-                            * (q_transverse_3_1
-                                * (u_transverse_1_1 * super::K[596]
-                                    + u_transverse_2_1 * super::K[855]
-                                    + u_transverse_3_1 * super::K[864]
-                                    + u_transverse_4_1 * super::K[603]
-                                    + u_transverse_5_1 * super::K[604])
+                            * (T::from(K[347])
+                                + q_transverse_3_1
+                                    * (q_transverse_5_1 * T::from(K[352])
+                                        - q_transverse_4_1 * T::from(K[351])
+                                        - q_transverse_3_1 * T::from(K[353]))
                                 + q_transverse_4_1
-                                    * (u_transverse_1_1 * super::K[1073]
-                                        + u_transverse_2_1 * super::K[1136]
-                                        + u_transverse_3_1 * super::K[1139]
-                                        + u_transverse_4_1 * super::K[1141]
-                                        + u_transverse_5_1 * super::K[1078])
-                                + q_transverse_5_1
-                                    * (u_transverse_1_1 * super::K[1074]
-                                        + u_transverse_2_1 * super::K[1137]
-                                        + u_transverse_3_1 * super::K[1140]
-                                        + u_transverse_4_1 * super::K[1078]
-                                        + u_transverse_5_1 * super::K[1142])
-                                + u_stretch_x_1_1 * super::K[1087]
-                                + u_stretch_x_2_1 * super::K[1097]
-                                + u_stretch_x_3_1 * super::K[1107])
+                                    * (-q_transverse_5_1 * T::from(K[348])
+                                        - q_transverse_4_1 * T::from(K[349]))
+                                + q_stretch_x_1_1 * T::from(K[3])
+                                - q_stretch_x_2_1 * T::from(K[18])
+                                - q_stretch_x_3_1 * T::from(K[33]) - e0 * T::from(K[350]))
                         + q_transverse_4_1
-                            * (q_transverse_4_1
-                                * (u_transverse_1_1 * super::K[691]
-                                    + u_transverse_2_1 * super::K[857]
-                                    + u_transverse_3_1 * super::K[697]
-                                    + u_transverse_4_1 * super::K[876]
-                                    + u_transverse_5_1 * super::K[698])
-                                + q_transverse_5_1
-                                    * (u_transverse_1_1 * super::K[1075]
-                                        + u_transverse_2_1 * super::K[1138]
-                                        + u_transverse_3_1 * super::K[1078]
-                                        + u_transverse_4_1 * super::K[1143]
-                                        + u_transverse_5_1 * super::K[1144])
-                                + u_stretch_x_1_1 * super::K[1088]
-                                + u_stretch_x_2_1 * super::K[1098]
-                                + u_stretch_x_3_1 * super::K[1108])
+                            * (T::from(K[354])
+                                + q_transverse_4_1
+                                    * (-q_transverse_5_1 * T::from(K[356])
+                                        - q_transverse_4_1 * T::from(K[357]))
+                                + q_stretch_x_1_1 * T::from(K[4])
+                                + q_stretch_x_2_1 * T::from(K[19])
+                                - q_stretch_x_3_1 * T::from(K[34]) - e0 * T::from(K[355]))
                         + q_transverse_5_1
-                            * (q_transverse_5_1
-                                * (u_transverse_1_1 * super::K[772]
-                                    + u_transverse_2_1 * super::K[859]
-                                    + u_transverse_3_1 * super::K[777]
-                                    + u_transverse_4_1 * super::K[778]
-                                    + u_transverse_5_1 * super::K[888])
-                                + u_stretch_x_1_1 * super::K[1089]
-                                + u_stretch_x_2_1 * super::K[1099]
-                                + u_stretch_x_3_1 * super::K[1109])
-                        + q_stretch_x_1_1
-                            * (u_transverse_1_1 * super::K[1083]
-                                + u_transverse_2_1 * super::K[1149]
-                                + u_transverse_3_1 * super::K[1087]
-                                + u_transverse_4_1 * super::K[1088]
-                                + u_transverse_5_1 * super::K[1089])
-                        + q_stretch_x_2_1
-                            * (u_transverse_1_1 * super::K[1093]
-                                + u_transverse_2_1 * super::K[1154]
-                                + u_transverse_3_1 * super::K[1097]
-                                + u_transverse_4_1 * super::K[1098]
-                                + u_transverse_5_1 * super::K[1099])
-                        + q_stretch_x_3_1
-                            * (u_transverse_1_1 * super::K[1103]
-                                + u_transverse_2_1 * super::K[1159]
-                                + u_transverse_3_1 * super::K[1107]
-                                + u_transverse_4_1 * super::K[1108]
-                                + u_transverse_5_1 * super::K[1109])
-                        + u_transverse_1_1 * super::K[1059]
-                        + u_transverse_2_1 * super::K[1114]
-                        + u_transverse_3_1 * super::K[1063]
-                        + u_transverse_4_1 * super::K[1064]
-                        + u_transverse_5_1 * super::K[1065])
-                + q_transverse_3_1
+                            * (T::from(K[358]) + q_stretch_x_1_1 * T::from(K[5])
+                                + q_stretch_x_2_1 * T::from(K[20])
+                                + q_stretch_x_3_1 * T::from(K[35]) - e0 * T::from(K[359]))
+                        + q_transverse_1_1
+                            * (q_transverse_1_1
+                                * (q_transverse_1_1 * T::from(K[760])
+                                    - q_transverse_2_1 * T::from(K[437])
+                                    - q_transverse_3_1 * T::from(K[519])
+                                    - q_transverse_4_1 * T::from(K[581])
+                                    - q_transverse_5_1 * T::from(K[629]))
+                                + q_transverse_2_1
+                                    * (q_transverse_2_1 * T::from(K[756])
+                                        - q_transverse_3_1 * T::from(K[434])
+                                        - q_transverse_4_1 * T::from(K[435])
+                                        - q_transverse_5_1 * T::from(K[436]))
+                                + q_transverse_3_1
+                                    * (q_transverse_4_1 * T::from(K[517])
+                                        - q_transverse_5_1 * T::from(K[518])
+                                        + q_transverse_3_1 * T::from(K[757]))
+                                + q_transverse_4_1
+                                    * (q_transverse_5_1 * T::from(K[580])
+                                        + q_transverse_4_1 * T::from(K[758]))
+                                - q_stretch_x_1_1 * T::from(K[225])
+                                + q_stretch_x_2_1 * T::from(K[252])
+                                - q_stretch_x_3_1 * T::from(K[279]) + e0 * T::from(K[759])
+                                - T::from(K[755])))
+                + q_transverse_2_1
                     * (q_transverse_3_1
-                        * (u_stretch_x_1_1 * super::K[10]
-                            + u_stretch_x_2_1 * super::K[25]
-                            + u_stretch_x_3_1 * super::K[40]
-                            + q_transverse_3_1
-                                * (u_transverse_4_1 * super::K[178]
-                                    + u_transverse_5_1 * super::K[185]
-                                    + u_transverse_1_1 * super::K[87]
-                                    + u_transverse_2_1 * super::K[138]
-                                    + u_transverse_3_1 * super::K[170])
+                        * (q_transverse_3_1
+                            * (q_transverse_4_1 * T::from(K[453])
+                                - q_transverse_5_1 * T::from(K[454])
+                                - q_transverse_3_1 * T::from(K[455]))
                             + q_transverse_4_1
-                                * (u_transverse_1_1 * super::K[597]
-                                    + u_transverse_2_1 * super::K[603]
-                                    + u_transverse_3_1 * super::K[865]
-                                    + u_transverse_4_1 * super::K[868]
-                                    + u_transverse_5_1 * super::K[609])
-                            + q_transverse_5_1
-                                * (u_transverse_1_1 * super::K[598]
-                                    + u_transverse_2_1 * super::K[604]
-                                    + u_transverse_3_1 * super::K[866]
-                                    + u_transverse_4_1 * super::K[609]
-                                    + u_transverse_5_1 * super::K[870]))
+                                * (q_transverse_5_1 * T::from(K[450])
+                                    - q_transverse_4_1 * T::from(K[451]))
+                            - q_stretch_x_1_1 * T::from(K[7])
+                            - q_stretch_x_2_1 * T::from(K[22])
+                            + q_stretch_x_3_1 * T::from(K[37]) - e0 * T::from(K[452])
+                            - T::from(K[449]))
                         + q_transverse_4_1
-                            * (q_transverse_4_1
-                                * (u_transverse_1_1 * super::K[692]
-                                    + u_transverse_2_1 * super::K[697]
-                                    + u_transverse_3_1 * super::K[868]
-                                    + u_transverse_4_1 * super::K[877]
-                                    + u_transverse_5_1 * super::K[702])
-                                + q_transverse_5_1
-                                    * (u_transverse_1_1 * super::K[1076]
-                                        + u_transverse_2_1 * super::K[1078]
-                                        + u_transverse_3_1 * super::K[1145]
-                                        + u_transverse_4_1 * super::K[1146]
-                                        + u_transverse_5_1 * super::K[1147])
-                                + u_stretch_x_1_1 * super::K[1090]
-                                + u_stretch_x_2_1 * super::K[1100]
-                                + u_stretch_x_3_1 * super::K[1110])
+                            * (T::from(K[456])
+                                + q_transverse_4_1
+                                    * (-q_transverse_5_1 * T::from(K[458])
+                                        - q_transverse_4_1 * T::from(K[459]))
+                                + q_stretch_x_1_1 * T::from(K[8])
+                                - q_stretch_x_2_1 * T::from(K[23])
+                                - q_stretch_x_3_1 * T::from(K[38]) - e0 * T::from(K[457]))
                         + q_transverse_5_1
-                            * (q_transverse_5_1
-                                * (u_transverse_1_1 * super::K[773]
-                                    + u_transverse_2_1 * super::K[777]
-                                    + u_transverse_3_1 * super::K[870]
-                                    + u_transverse_4_1 * super::K[781]
-                                    + u_transverse_5_1 * super::K[889])
-                                + u_stretch_x_1_1 * super::K[1091]
-                                + u_stretch_x_2_1 * super::K[1101]
-                                + u_stretch_x_3_1 * super::K[1111])
-                        + q_stretch_x_1_1
-                            * (u_transverse_1_1 * super::K[1084]
-                                + u_transverse_2_1 * super::K[1087]
-                                + u_transverse_3_1 * super::K[1150]
-                                + u_transverse_4_1 * super::K[1090]
-                                + u_transverse_5_1 * super::K[1091])
-                        + q_stretch_x_2_1
-                            * (u_transverse_1_1 * super::K[1094]
-                                + u_transverse_2_1 * super::K[1097]
-                                + u_transverse_3_1 * super::K[1155]
-                                + u_transverse_4_1 * super::K[1100]
-                                + u_transverse_5_1 * super::K[1101])
-                        + q_stretch_x_3_1
-                            * (u_transverse_1_1 * super::K[1104]
-                                + u_transverse_2_1 * super::K[1107]
-                                + u_transverse_3_1 * super::K[1160]
-                                + u_transverse_4_1 * super::K[1110]
-                                + u_transverse_5_1 * super::K[1111])
-                        + u_transverse_1_1 * super::K[1060]
-                        + u_transverse_2_1 * super::K[1063]
-                        + u_transverse_3_1 * super::K[1115]
-                        + u_transverse_4_1 * super::K[1066]
-                        + u_transverse_5_1 * super::K[1067])
-                + q_transverse_4_1
+                            * (T::from(K[460]) + q_stretch_x_1_1 * T::from(K[9])
+                                + q_stretch_x_2_1 * T::from(K[24])
+                                - q_stretch_x_3_1 * T::from(K[39]) - e0 * T::from(K[461]))
+                        + q_transverse_2_1
+                            * (q_transverse_2_1
+                                * (q_transverse_2_1 * T::from(K[765])
+                                    - q_transverse_3_1 * T::from(K[525])
+                                    - q_transverse_4_1 * T::from(K[586])
+                                    - q_transverse_5_1 * T::from(K[633]))
+                                + q_transverse_3_1
+                                    * (q_transverse_3_1 * T::from(K[762])
+                                        - q_transverse_4_1 * T::from(K[523])
+                                        - q_transverse_5_1 * T::from(K[524]))
+                                + q_transverse_4_1
+                                    * (q_transverse_5_1 * T::from(K[585])
+                                        + q_transverse_4_1 * T::from(K[763]))
+                                - q_stretch_x_1_1 * T::from(K[226])
+                                + q_stretch_x_2_1 * T::from(K[253])
+                                - q_stretch_x_3_1 * T::from(K[280]) + e0 * T::from(K[764])
+                                - T::from(K[761])))
+                + q_transverse_3_1
                     * (q_transverse_4_1
                         * (q_transverse_4_1
-                            * (u_transverse_5_1 * super::K[205]
-                                + u_transverse_1_1 * super::K[102]
-                                + u_transverse_2_1 * super::K[150]
-                                + u_transverse_3_1 * super::K[180]
-                                + u_transverse_4_1 * super::K[199])
-                            + q_transverse_5_1
-                                * (u_transverse_1_1 * super::K[693]
-                                    + u_transverse_2_1 * super::K[698]
-                                    + u_transverse_3_1 * super::K[702]
-                                    + u_transverse_4_1 * super::K[878]
-                                    + u_transverse_5_1 * super::K[881])
-                            + u_stretch_x_1_1 * super::K[13]
-                            + u_stretch_x_2_1 * super::K[28]
-                            + u_stretch_x_3_1 * super::K[43])
+                            * (q_transverse_5_1 * T::from(K[535])
+                                + q_transverse_4_1 * T::from(K[536]))
+                            - q_stretch_x_1_1 * T::from(K[11])
+                            - q_stretch_x_2_1 * T::from(K[26])
+                            + q_stretch_x_3_1 * T::from(K[41]) + e0 * T::from(K[534])
+                            - T::from(K[533]))
                         + q_transverse_5_1
-                            * (q_transverse_5_1
-                                * (u_transverse_1_1 * super::K[774]
-                                    + u_transverse_2_1 * super::K[778]
-                                    + u_transverse_3_1 * super::K[781]
-                                    + u_transverse_4_1 * super::K[881]
-                                    + u_transverse_5_1 * super::K[890])
-                                + u_stretch_x_1_1 * super::K[1092]
-                                + u_stretch_x_2_1 * super::K[1102]
-                                + u_stretch_x_3_1 * super::K[1112])
-                        + q_stretch_x_1_1
-                            * (u_transverse_1_1 * super::K[1085]
-                                + u_transverse_2_1 * super::K[1088]
-                                + u_transverse_3_1 * super::K[1090]
-                                + u_transverse_4_1 * super::K[1151]
-                                + u_transverse_5_1 * super::K[1092])
-                        + q_stretch_x_2_1
-                            * (u_transverse_1_1 * super::K[1095]
-                                + u_transverse_2_1 * super::K[1098]
-                                + u_transverse_3_1 * super::K[1100]
-                                + u_transverse_4_1 * super::K[1156]
-                                + u_transverse_5_1 * super::K[1102])
-                        + q_stretch_x_3_1
-                            * (u_transverse_1_1 * super::K[1105]
-                                + u_transverse_2_1 * super::K[1108]
-                                + u_transverse_3_1 * super::K[1110]
-                                + u_transverse_4_1 * super::K[1161]
-                                + u_transverse_5_1 * super::K[1112])
-                        + u_transverse_1_1 * super::K[1061]
-                        + u_transverse_2_1 * super::K[1064]
-                        + u_transverse_3_1 * super::K[1066]
-                        + u_transverse_4_1 * super::K[1116]
-                        + u_transverse_5_1 * super::K[1068])
+                            * (T::from(K[537]) + q_stretch_x_1_1 * T::from(K[12])
+                                - q_stretch_x_2_1 * T::from(K[27])
+                                - q_stretch_x_3_1 * T::from(K[42]) - e0 * T::from(K[538]))
+                        + q_transverse_3_1
+                            * (q_transverse_3_1
+                                * (q_transverse_4_1 * T::from(K[590])
+                                    - q_transverse_5_1 * T::from(K[636])
+                                    + q_transverse_3_1 * T::from(K[769]))
+                                + q_transverse_4_1
+                                    * (q_transverse_5_1 * T::from(K[589])
+                                        + q_transverse_4_1 * T::from(K[767]))
+                                - q_stretch_x_1_1 * T::from(K[227])
+                                + q_stretch_x_2_1 * T::from(K[254])
+                                - q_stretch_x_3_1 * T::from(K[281]) + e0 * T::from(K[768])
+                                - T::from(K[766])))
+                + q_transverse_4_1
+                    * (q_transverse_5_1
+                        * (q_stretch_x_3_1 * T::from(K[44])
+                            - q_stretch_x_1_1 * T::from(K[14])
+                            - q_stretch_x_2_1 * T::from(K[29]) - T::from(K[595])
+                            + e0 * T::from(K[596]))
+                        + q_transverse_4_1
+                            * (q_transverse_4_1
+                                * (q_transverse_5_1 * T::from(K[638])
+                                    + q_transverse_4_1 * T::from(K[772]))
+                                - q_stretch_x_1_1 * T::from(K[228])
+                                + q_stretch_x_2_1 * T::from(K[255])
+                                - q_stretch_x_3_1 * T::from(K[282]) + e0 * T::from(K[771])
+                                - T::from(K[770])))
+                + e0
+                    * (q_stretch_x_2_1 * T::from(K[256])
+                        - q_stretch_x_1_1 * T::from(K[229])
+                        - q_stretch_x_3_1 * T::from(K[283]) - T::from(K[773])
+                        + e0 * T::from(K[774])) + T::from(K[754]) * e11
+                + q_stretch_x_1_1 * T::from(K[224]) - q_stretch_x_2_1 * T::from(K[251])
+                + q_stretch_x_3_1 * T::from(K[278])) + e12 + e13 + e14 + e15 + e16 + e17
+            + e18 + e19 + e20 + e21 + e22 + e23 + e24)
+        + q_transverse_1_1
+            * (u_transverse_1_1
+                * (q_transverse_1_1
+                    * (u_transverse_1_1 * T::from(K[335])
+                        - u_transverse_2_1 * T::from(K[66])
+                        - u_transverse_3_1 * T::from(K[80])
+                        - u_transverse_4_1 * T::from(K[93])
+                        - u_transverse_5_1 * T::from(K[105]))
+                    + q_transverse_2_1
+                        * (u_transverse_2_1 * T::from(K[62])
+                            - u_transverse_3_1 * T::from(K[63])
+                            - u_transverse_4_1 * T::from(K[64])
+                            - u_transverse_5_1 * T::from(K[65])
+                            - u_transverse_1_1 * T::from(K[66]))
+                    + q_transverse_3_1
+                        * (u_transverse_3_1 * T::from(K[77])
+                            - u_transverse_2_1 * T::from(K[63])
+                            + u_transverse_4_1 * T::from(K[78])
+                            - u_transverse_5_1 * T::from(K[79])
+                            - u_transverse_1_1 * T::from(K[80]))
+                    + q_transverse_4_1
+                        * (u_transverse_3_1 * T::from(K[78])
+                            - u_transverse_2_1 * T::from(K[64])
+                            + u_transverse_4_1 * T::from(K[91])
+                            + u_transverse_5_1 * T::from(K[92])
+                            - u_transverse_1_1 * T::from(K[93]))
+                    + q_transverse_5_1
+                        * (u_transverse_4_1 * T::from(K[92])
+                            - u_transverse_2_1 * T::from(K[65])
+                            - u_transverse_3_1 * T::from(K[79])
+                            + u_transverse_5_1 * T::from(K[104])
+                            - u_transverse_1_1 * T::from(K[105]))
+                    - u_stretch_x_1_1 * T::from(K[1]) + u_stretch_x_2_1 * T::from(K[16])
+                    - u_stretch_x_3_1 * T::from(K[31]))
+                + u_transverse_2_1
+                    * (u_transverse_2_1
+                        * (e1 + q_transverse_3_1 * T::from(K[84])
+                            + q_transverse_4_1 * T::from(K[97])
+                            - q_transverse_5_1 * T::from(K[109])
+                            + q_transverse_1_1 * T::from(K[779]))
+                        + u_transverse_3_1
+                            * (q_transverse_2_1 * T::from(K[67])
+                                - q_transverse_3_1 * T::from(K[81])
+                                + q_transverse_4_1 * T::from(K[94])
+                                + q_transverse_5_1 * T::from(K[106])
+                                - q_transverse_1_1 * T::from(K[131]))
+                        + u_transverse_4_1
+                            * (q_transverse_3_1 * T::from(K[82])
+                                - q_transverse_4_1 * T::from(K[95])
+                                - q_transverse_2_1 * T::from(K[68])
+                                + q_transverse_5_1 * T::from(K[107])
+                                + q_transverse_1_1 * T::from(K[142]))
+                        + u_transverse_5_1
+                            * (q_transverse_3_1 * T::from(K[83])
+                                - q_transverse_5_1 * T::from(K[108])
+                                - q_transverse_2_1 * T::from(K[69])
+                                + q_transverse_4_1 * T::from(K[96])
+                                + q_transverse_1_1 * T::from(K[152])) + e25 + e26 + e27)
+                + u_transverse_3_1
+                    * (u_transverse_3_1
+                        * (e2 - q_transverse_2_1 * T::from(K[73])
+                            - q_transverse_4_1 * T::from(K[100])
+                            + q_transverse_5_1 * T::from(K[112])
+                            + q_transverse_1_1 * T::from(K[780]))
+                        + u_transverse_4_1
+                            * (q_transverse_2_1 * T::from(K[71])
+                                - q_transverse_4_1 * T::from(K[98])
+                                - q_transverse_3_1 * T::from(K[85])
+                                - q_transverse_5_1 * T::from(K[110])
+                                - q_transverse_1_1 * T::from(K[174]))
+                        + u_transverse_5_1
+                            * (q_transverse_3_1 * T::from(K[86])
+                                - q_transverse_5_1 * T::from(K[111])
+                                - q_transverse_2_1 * T::from(K[72])
+                                - q_transverse_4_1 * T::from(K[99])
+                                + q_transverse_1_1 * T::from(K[182])) + e28 + e29 + e30)
+                + u_transverse_4_1
+                    * (u_transverse_4_1
+                        * (e3 - q_transverse_2_1 * T::from(K[75])
+                            - q_transverse_3_1 * T::from(K[89])
+                            - q_transverse_5_1 * T::from(K[114])
+                            + q_transverse_1_1 * T::from(K[781]))
+                        + u_transverse_5_1
+                            * (q_transverse_2_1 * T::from(K[74])
+                                - q_transverse_5_1 * T::from(K[113])
+                                - q_transverse_3_1 * T::from(K[88])
+                                - q_transverse_4_1 * T::from(K[101])
+                                - q_transverse_1_1 * T::from(K[201]))
+                        + u_stretch_x_1_1 * T::from(K[4])
+                        + u_stretch_x_2_1 * T::from(K[19])
+                        - u_stretch_x_3_1 * T::from(K[34]))
+                + u_transverse_5_1
+                    * (u_transverse_5_1
+                        * (q_transverse_3_1 * T::from(K[90])
+                            - q_transverse_2_1 * T::from(K[76])
+                            - q_transverse_4_1 * T::from(K[103])
+                            - q_transverse_5_1 * T::from(K[115])
+                            + q_transverse_1_1 * T::from(K[782]))
+                        + u_stretch_x_1_1 * T::from(K[5])
+                        + u_stretch_x_2_1 * T::from(K[20])
+                        + u_stretch_x_3_1 * T::from(K[35]))
+                + q_transverse_1_1 * T::from(K[778]))
+        + q_transverse_2_1
+            * (u_transverse_1_1
+                * (e25 + e26 + e27
+                    + q_transverse_2_1
+                        * (u_transverse_3_1 * T::from(K[84])
+                            - u_transverse_2_1 * T::from(K[70])
+                            + u_transverse_4_1 * T::from(K[97])
+                            - u_transverse_5_1 * T::from(K[109])
+                            + u_transverse_1_1 * T::from(K[779]))
+                    + q_transverse_3_1
+                        * (u_transverse_2_1 * T::from(K[67])
+                            - u_transverse_3_1 * T::from(K[81])
+                            + u_transverse_4_1 * T::from(K[94])
+                            + u_transverse_5_1 * T::from(K[106])
+                            - u_transverse_1_1 * T::from(K[131]))
+                    + q_transverse_4_1
+                        * (u_transverse_3_1 * T::from(K[82])
+                            - u_transverse_2_1 * T::from(K[68])
+                            - u_transverse_4_1 * T::from(K[95])
+                            + u_transverse_5_1 * T::from(K[107])
+                            + u_transverse_1_1 * T::from(K[142]))
+                    + q_transverse_5_1
+                        * (u_transverse_3_1 * T::from(K[83])
+                            - u_transverse_2_1 * T::from(K[69])
+                            + u_transverse_4_1 * T::from(K[96])
+                            - u_transverse_5_1 * T::from(K[108])
+                            + u_transverse_1_1 * T::from(K[152])))
+                + u_transverse_2_1
+                    * (q_transverse_2_1
+                        * (u_transverse_2_1 * T::from(K[448])
+                            - u_transverse_3_1 * T::from(K[135])
+                            - u_transverse_4_1 * T::from(K[145])
+                            - u_transverse_5_1 * T::from(K[154]))
+                        + q_transverse_3_1
+                            * (u_transverse_3_1 * T::from(K[132])
+                                - u_transverse_4_1 * T::from(K[133])
+                                - u_transverse_5_1 * T::from(K[134])
+                                - u_transverse_2_1 * T::from(K[135]))
+                        + q_transverse_4_1
+                            * (u_transverse_4_1 * T::from(K[143])
+                                - u_transverse_3_1 * T::from(K[133])
+                                + u_transverse_5_1 * T::from(K[144])
+                                - u_transverse_2_1 * T::from(K[145]))
+                        + q_transverse_5_1
+                            * (u_transverse_4_1 * T::from(K[144])
+                                - u_transverse_3_1 * T::from(K[134])
+                                + u_transverse_5_1 * T::from(K[153])
+                                - u_transverse_2_1 * T::from(K[154]))
+                        - u_stretch_x_1_1 * T::from(K[6])
+                        + u_stretch_x_2_1 * T::from(K[21])
+                        - u_stretch_x_3_1 * T::from(K[36]))
+                + u_transverse_3_1
+                    * (u_transverse_3_1
+                        * (e4 + q_transverse_4_1 * T::from(K[148])
+                            - q_transverse_5_1 * T::from(K[157])
+                            + q_transverse_2_1 * T::from(K[784]))
+                        + u_transverse_4_1
+                            * (q_transverse_5_1 * T::from(K[155])
+                                - q_transverse_4_1 * T::from(K[146])
+                                - q_transverse_3_1 * T::from(K[136])
+                                - q_transverse_2_1 * T::from(K[175]))
+                        + u_transverse_5_1
+                            * (q_transverse_4_1 * T::from(K[147])
+                                - q_transverse_5_1 * T::from(K[156])
+                                - q_transverse_3_1 * T::from(K[137])
+                                + q_transverse_2_1 * T::from(K[183])) + e31 + e32 + e33)
+                + u_transverse_4_1
+                    * (u_transverse_4_1
+                        * (e5 - q_transverse_3_1 * T::from(K[140])
+                            - q_transverse_5_1 * T::from(K[159])
+                            + q_transverse_2_1 * T::from(K[785]))
+                        + u_transverse_5_1
+                            * (q_transverse_3_1 * T::from(K[139])
+                                - q_transverse_5_1 * T::from(K[158])
+                                - q_transverse_4_1 * T::from(K[149])
+                                - q_transverse_2_1 * T::from(K[202]))
+                        + u_stretch_x_1_1 * T::from(K[8])
+                        - u_stretch_x_2_1 * T::from(K[23])
+                        - u_stretch_x_3_1 * T::from(K[38]))
+                + u_transverse_5_1
+                    * (u_transverse_5_1
+                        * (q_transverse_3_1 * T::from(K[141])
+                            - q_transverse_4_1 * T::from(K[151])
+                            - q_transverse_5_1 * T::from(K[160])
+                            + q_transverse_2_1 * T::from(K[786]))
+                        + u_stretch_x_1_1 * T::from(K[9])
+                        + u_stretch_x_2_1 * T::from(K[24])
+                        - u_stretch_x_3_1 * T::from(K[39]))
+                + q_transverse_2_1 * T::from(K[783]))
+        + q_transverse_3_1
+            * (u_transverse_1_1
+                * (e28 + e29 + e30
+                    + q_transverse_3_1
+                        * (u_transverse_5_1 * T::from(K[112])
+                            - u_transverse_2_1 * T::from(K[73])
+                            - u_transverse_3_1 * T::from(K[87])
+                            - u_transverse_4_1 * T::from(K[100])
+                            + u_transverse_1_1 * T::from(K[780]))
+                    + q_transverse_4_1
+                        * (u_transverse_2_1 * T::from(K[71])
+                            - u_transverse_3_1 * T::from(K[85])
+                            - u_transverse_4_1 * T::from(K[98])
+                            - u_transverse_5_1 * T::from(K[110])
+                            - u_transverse_1_1 * T::from(K[174]))
+                    + q_transverse_5_1
+                        * (u_transverse_3_1 * T::from(K[86])
+                            - u_transverse_2_1 * T::from(K[72])
+                            - u_transverse_4_1 * T::from(K[99])
+                            - u_transverse_5_1 * T::from(K[111])
+                            + u_transverse_1_1 * T::from(K[182])))
+                + u_transverse_2_1
+                    * (e31 + e32 + e33
+                        + q_transverse_3_1
+                            * (u_transverse_4_1 * T::from(K[148])
+                                - u_transverse_3_1 * T::from(K[138])
+                                - u_transverse_5_1 * T::from(K[157])
+                                + u_transverse_2_1 * T::from(K[784]))
+                        + q_transverse_4_1
+                            * (u_transverse_5_1 * T::from(K[155])
+                                - u_transverse_3_1 * T::from(K[136])
+                                - u_transverse_4_1 * T::from(K[146])
+                                - u_transverse_2_1 * T::from(K[175]))
+                        + q_transverse_5_1
+                            * (u_transverse_4_1 * T::from(K[147])
+                                - u_transverse_3_1 * T::from(K[137])
+                                - u_transverse_5_1 * T::from(K[156])
+                                + u_transverse_2_1 * T::from(K[183])))
+                + u_transverse_3_1
+                    * (q_transverse_3_1
+                        * (u_transverse_4_1 * T::from(K[178])
+                            - u_transverse_5_1 * T::from(K[185])
+                            + u_transverse_3_1 * T::from(K[532]))
+                        + q_transverse_4_1
+                            * (u_transverse_3_1 * T::from(K[178])
+                                + u_transverse_4_1 * T::from(K[176])
+                                + u_transverse_5_1 * T::from(K[177]))
+                        + q_transverse_5_1
+                            * (u_transverse_4_1 * T::from(K[177])
+                                + u_transverse_5_1 * T::from(K[184])
+                                - u_transverse_3_1 * T::from(K[185]))
+                        - u_stretch_x_1_1 * T::from(K[10])
+                        + u_stretch_x_2_1 * T::from(K[25])
+                        - u_stretch_x_3_1 * T::from(K[40]))
+                + u_transverse_4_1
+                    * (u_transverse_4_1
+                        * (e6 + q_transverse_5_1 * T::from(K[187])
+                            + q_transverse_3_1 * T::from(K[789]))
+                        + u_transverse_5_1
+                            * (q_transverse_5_1 * T::from(K[186])
+                                - q_transverse_4_1 * T::from(K[179])
+                                - q_transverse_3_1 * T::from(K[203]))
+                        - u_stretch_x_1_1 * T::from(K[11])
+                        - u_stretch_x_2_1 * T::from(K[26])
+                        + u_stretch_x_3_1 * T::from(K[41]))
+                + u_transverse_5_1
+                    * (u_transverse_5_1
+                        * (q_transverse_3_1 * T::from(K[790])
+                            - q_transverse_4_1 * T::from(K[181])
+                            - q_transverse_5_1 * T::from(K[188]))
+                        + u_stretch_x_1_1 * T::from(K[12])
+                        - u_stretch_x_2_1 * T::from(K[27])
+                        - u_stretch_x_3_1 * T::from(K[42]))
+                + q_transverse_3_1 * T::from(K[788]))
+        + q_transverse_4_1
+            * (q_transverse_4_1
+                * (T::from(K[791])
+                    + u_transverse_1_1
+                        * (u_transverse_1_1 * T::from(K[781])
+                            - u_transverse_2_1 * T::from(K[75])
+                            - u_transverse_3_1 * T::from(K[89])
+                            - u_transverse_4_1 * T::from(K[102])
+                            - u_transverse_5_1 * T::from(K[114]))
+                    + u_transverse_2_1
+                        * (u_transverse_2_1 * T::from(K[785])
+                            - u_transverse_3_1 * T::from(K[140])
+                            - u_transverse_4_1 * T::from(K[150])
+                            - u_transverse_5_1 * T::from(K[159]))
+                    + u_transverse_3_1
+                        * (u_transverse_4_1 * T::from(K[180])
+                            + u_transverse_5_1 * T::from(K[187])
+                            + u_transverse_3_1 * T::from(K[789]))
+                    + u_transverse_4_1
+                        * (u_transverse_5_1 * T::from(K[205])
+                            + u_transverse_4_1 * T::from(K[594])) + T::from(K[792]) * e7)
+                + q_transverse_5_1
+                    * (T::from(K[206]) * e7
+                        + u_transverse_1_1
+                            * (u_transverse_2_1 * T::from(K[74])
+                                - u_transverse_3_1 * T::from(K[88])
+                                - u_transverse_4_1 * T::from(K[101])
+                                - u_transverse_5_1 * T::from(K[113])
+                                - u_transverse_1_1 * T::from(K[201]))
+                        + u_transverse_2_1
+                            * (u_transverse_3_1 * T::from(K[139])
+                                - u_transverse_4_1 * T::from(K[149])
+                                - u_transverse_5_1 * T::from(K[158])
+                                - u_transverse_2_1 * T::from(K[202]))
+                        + u_transverse_3_1
+                            * (u_transverse_5_1 * T::from(K[186])
+                                - u_transverse_4_1 * T::from(K[179])
+                                - u_transverse_3_1 * T::from(K[203]))
+                        + u_transverse_4_1
+                            * (u_transverse_4_1 * T::from(K[205])
+                                + u_transverse_5_1 * T::from(K[204])))
+                + u_stretch_x_1_1
+                    * (u_transverse_1_1 * T::from(K[4])
+                        + u_transverse_2_1 * T::from(K[8])
+                        - u_transverse_3_1 * T::from(K[11])
+                        - u_transverse_4_1 * T::from(K[13])
+                        - u_transverse_5_1 * T::from(K[14]))
+                + u_stretch_x_2_1
+                    * (u_transverse_4_1 * T::from(K[28])
+                        + u_transverse_1_1 * T::from(K[19])
+                        - u_transverse_2_1 * T::from(K[23])
+                        - u_transverse_3_1 * T::from(K[26])
+                        - u_transverse_5_1 * T::from(K[29]))
+                + u_stretch_x_3_1
+                    * (u_transverse_3_1 * T::from(K[41])
+                        - u_transverse_1_1 * T::from(K[34])
+                        - u_transverse_2_1 * T::from(K[38])
+                        - u_transverse_4_1 * T::from(K[43])
+                        + u_transverse_5_1 * T::from(K[44])))
+        + q_transverse_5_1
+            * (q_transverse_5_1
+                * (T::from(K[793])
+                    + u_transverse_1_1
+                        * (u_transverse_3_1 * T::from(K[90])
+                            - u_transverse_2_1 * T::from(K[76])
+                            - u_transverse_4_1 * T::from(K[103])
+                            - u_transverse_5_1 * T::from(K[115])
+                            + u_transverse_1_1 * T::from(K[782]))
+                    + u_transverse_2_1
+                        * (u_transverse_3_1 * T::from(K[141])
+                            - u_transverse_4_1 * T::from(K[151])
+                            - u_transverse_5_1 * T::from(K[160])
+                            + u_transverse_2_1 * T::from(K[786]))
+                    + u_transverse_3_1
+                        * (u_transverse_3_1 * T::from(K[790])
+                            - u_transverse_4_1 * T::from(K[181])
+                            - u_transverse_5_1 * T::from(K[188]))
+                    + u_transverse_4_1
+                        * (u_transverse_5_1 * T::from(K[206])
+                            + u_transverse_4_1 * T::from(K[792])) + T::from(K[640]) * e7)
+                + u_stretch_x_1_1
+                    * (u_transverse_1_1 * T::from(K[5])
+                        + u_transverse_2_1 * T::from(K[9])
+                        + u_transverse_3_1 * T::from(K[12])
+                        - u_transverse_4_1 * T::from(K[14])
+                        - u_transverse_5_1 * T::from(K[15]))
+                + u_stretch_x_2_1
+                    * (u_transverse_1_1 * T::from(K[20])
+                        + u_transverse_2_1 * T::from(K[24])
+                        - u_transverse_3_1 * T::from(K[27])
+                        - u_transverse_4_1 * T::from(K[29])
+                        + u_transverse_5_1 * T::from(K[30]))
+                + u_stretch_x_3_1
+                    * (u_transverse_1_1 * T::from(K[35])
+                        - u_transverse_2_1 * T::from(K[39])
+                        - u_transverse_3_1 * T::from(K[42])
+                        + u_transverse_4_1 * T::from(K[44])
+                        - u_transverse_5_1 * T::from(K[45])))
+        + T::from(K[754])
+            * (u_stretch_x_1_1 * u_stretch_x_1_1 + u_stretch_x_2_1 * u_stretch_x_2_1
+                + u_stretch_x_3_1 * u_stretch_x_3_1)
+        + T::from(K[0])
+            * (u_transverse_1_1 * u_transverse_1_1 + u_transverse_3_1 * u_transverse_3_1)
+        + T::from(K[787])
+            * (u_transverse_2_1 * u_transverse_2_1 + u_transverse_4_1 * u_transverse_4_1)
+        + T::from(K[775]) * e8 + T::from(K[776]) * e9 + T::from(K[777]) * e10
+        + T::from(K[794]) * e7;
+    out[2] = e12 + e13 + e14 + e15 + e16 + e17 + e18 + e19 + e20 + e21 + e22 + e23 + e24
+        + omega
+            * (T::from(K[795])
+                + q_transverse_1_1
+                    * (q_transverse_1_1
+                        * (q_transverse_2_1
+                            * (q_transverse_2_1 * T::from(K[324])
+                                - q_transverse_3_1 * T::from(K[321])
+                                - q_transverse_4_1 * T::from(K[322])
+                                - q_transverse_5_1 * T::from(K[323]))
+                            + q_transverse_3_1
+                                * (q_transverse_4_1 * T::from(K[325])
+                                    - q_transverse_5_1 * T::from(K[326])
+                                    + q_transverse_3_1 * T::from(K[327]))
+                            + q_transverse_4_1
+                                * (q_transverse_5_1 * T::from(K[328])
+                                    + q_transverse_4_1 * T::from(K[329]))
+                            - q_stretch_x_1_1 * T::from(K[1])
+                            + q_stretch_x_2_1 * T::from(K[16])
+                            - q_stretch_x_3_1 * T::from(K[31]) + e0 * T::from(K[330])
+                            - T::from(K[320])
+                            + q_transverse_1_1
+                                * (q_transverse_1_1 * T::from(K[807])
+                                    - q_transverse_2_1 * T::from(K[66])
+                                    - q_transverse_3_1 * T::from(K[80])
+                                    - q_transverse_4_1 * T::from(K[93])
+                                    - q_transverse_5_1 * T::from(K[105])))
+                        + q_transverse_2_1
+                            * (T::from(K[799])
+                                + q_transverse_2_1
+                                    * (e1 + q_transverse_3_1 * T::from(K[430])
+                                        - q_transverse_4_1 * T::from(K[431])
+                                        - q_transverse_5_1 * T::from(K[432]))
+                                + q_transverse_3_1
+                                    * (q_transverse_4_1 * T::from(K[800])
+                                        - q_transverse_3_1 * T::from(K[513])
+                                        + q_transverse_5_1 * T::from(K[801]))
+                                + q_transverse_4_1
+                                    * (q_transverse_5_1 * T::from(K[802])
+                                        - q_transverse_4_1 * T::from(K[576]))
+                                + q_stretch_x_1_1 * T::from(K[236])
+                                - q_stretch_x_2_1 * T::from(K[263])
+                                + q_stretch_x_3_1 * T::from(K[290]) - e0 * T::from(K[625]))
+                        + q_transverse_3_1
+                            * (T::from(K[803])
+                                + q_transverse_3_1
+                                    * (e2 - q_transverse_4_1 * T::from(K[514])
+                                        + q_transverse_5_1 * T::from(K[515]))
+                                + q_transverse_4_1
+                                    * (-q_transverse_4_1 * T::from(K[577])
+                                        - q_transverse_5_1 * T::from(K[804]))
+                                + q_stretch_x_1_1 * T::from(K[237])
+                                - q_stretch_x_2_1 * T::from(K[264])
+                                - q_stretch_x_3_1 * T::from(K[291]) - e0 * T::from(K[626]))
+                        + q_transverse_4_1
+                            * (T::from(K[805])
+                                + q_transverse_4_1
+                                    * (e3 - q_transverse_5_1 * T::from(K[578]))
+                                + q_stretch_x_1_1 * T::from(K[238])
+                                + q_stretch_x_2_1 * T::from(K[265])
+                                - q_stretch_x_3_1 * T::from(K[292]) - e0 * T::from(K[627]))
+                        + q_transverse_5_1
+                            * (T::from(K[806]) - e0 * T::from(K[115])
+                                + q_stretch_x_1_1 * T::from(K[239])
+                                + q_stretch_x_2_1 * T::from(K[266])
+                                + q_stretch_x_3_1 * T::from(K[293])))
+                + q_transverse_2_1
+                    * (q_transverse_2_1
+                        * (q_transverse_3_1
+                            * (q_transverse_3_1 * T::from(K[441])
+                                - q_transverse_4_1 * T::from(K[439])
+                                - q_transverse_5_1 * T::from(K[440]))
+                            + q_transverse_4_1
+                                * (q_transverse_5_1 * T::from(K[442])
+                                    + q_transverse_4_1 * T::from(K[443]))
+                            - q_stretch_x_1_1 * T::from(K[6])
+                            + q_stretch_x_2_1 * T::from(K[21])
+                            - q_stretch_x_3_1 * T::from(K[36]) + e0 * T::from(K[444])
+                            - T::from(K[438])
+                            + q_transverse_2_1
+                                * (q_transverse_2_1 * T::from(K[812])
+                                    - q_transverse_3_1 * T::from(K[135])
+                                    - q_transverse_4_1 * T::from(K[145])
+                                    - q_transverse_5_1 * T::from(K[154])))
+                        + q_transverse_3_1
+                            * (q_transverse_3_1
+                                * (e4 + q_transverse_4_1 * T::from(K[520])
+                                    - q_transverse_5_1 * T::from(K[521]))
+                                + q_transverse_4_1
+                                    * (q_transverse_5_1 * T::from(K[809])
+                                        - q_transverse_4_1 * T::from(K[582]))
+                                - q_stretch_x_1_1 * T::from(K[240])
+                                - q_stretch_x_2_1 * T::from(K[267])
+                                + q_stretch_x_3_1 * T::from(K[294]) - e0 * T::from(K[630])
+                                - T::from(K[808]))
+                        + q_transverse_4_1
+                            * (T::from(K[810])
+                                + q_transverse_4_1
+                                    * (e5 - q_transverse_5_1 * T::from(K[583]))
+                                + q_stretch_x_1_1 * T::from(K[241])
+                                - q_stretch_x_2_1 * T::from(K[268])
+                                - q_stretch_x_3_1 * T::from(K[295]) - e0 * T::from(K[631]))
+                        + q_transverse_5_1
+                            * (T::from(K[811]) - e0 * T::from(K[160])
+                                + q_stretch_x_1_1 * T::from(K[242])
+                                + q_stretch_x_2_1 * T::from(K[269])
+                                - q_stretch_x_3_1 * T::from(K[296])))
+                + q_transverse_3_1
+                    * (q_transverse_3_1
+                        * (q_transverse_4_1
+                            * (q_transverse_5_1 * T::from(K[527])
+                                + q_transverse_4_1 * T::from(K[528]))
+                            - q_stretch_x_1_1 * T::from(K[10])
+                            + q_stretch_x_2_1 * T::from(K[25])
+                            - q_stretch_x_3_1 * T::from(K[40]) + e0 * T::from(K[529])
+                            - T::from(K[526])
+                            + q_transverse_3_1
+                                * (q_transverse_4_1 * T::from(K[178])
+                                    - q_transverse_5_1 * T::from(K[185])
+                                    + q_transverse_3_1 * T::from(K[815])))
+                        + q_transverse_4_1
+                            * (q_transverse_4_1
+                                * (e6 + q_transverse_5_1 * T::from(K[587]))
+                                - q_stretch_x_1_1 * T::from(K[243])
+                                - q_stretch_x_2_1 * T::from(K[270])
+                                + q_stretch_x_3_1 * T::from(K[297]) + e0 * T::from(K[634])
+                                - T::from(K[813]))
+                        + q_transverse_5_1
+                            * (T::from(K[814]) - e0 * T::from(K[188])
+                                + q_stretch_x_1_1 * T::from(K[244])
+                                - q_stretch_x_2_1 * T::from(K[271])
+                                - q_stretch_x_3_1 * T::from(K[298])))
+                + q_transverse_4_1
+                    * (q_transverse_4_1
+                        * (q_stretch_x_2_1 * T::from(K[28])
+                            - q_stretch_x_1_1 * T::from(K[13])
+                            - q_stretch_x_3_1 * T::from(K[43]) + e0 * T::from(K[592])
+                            - T::from(K[591])
+                            + q_transverse_4_1
+                                * (q_transverse_5_1 * T::from(K[205])
+                                    + q_transverse_4_1 * T::from(K[817])))
+                        + q_transverse_5_1
+                            * (e0 * T::from(K[206]) - q_stretch_x_1_1 * T::from(K[245])
+                                - q_stretch_x_2_1 * T::from(K[272])
+                                + q_stretch_x_3_1 * T::from(K[299]) - T::from(K[816])))
+                + e0
+                    * (q_stretch_x_2_1 * T::from(K[30])
+                        - q_stretch_x_1_1 * T::from(K[15])
+                        - q_stretch_x_3_1 * T::from(K[45]) - T::from(K[639])
+                        + e0 * T::from(K[818])) + T::from(K[0]) * e11
+                + q_stretch_x_1_1 * T::from(K[796]) - q_stretch_x_2_1 * T::from(K[797])
+                + q_stretch_x_3_1 * T::from(K[798]));
+}
+/// The required torque τ_req = −F*_ω at (q, u, u̇) (`RequiredTorque`, and the CSV rows).
+#[inline(always)]
+fn required_torque_program<T: kanegen_runtime::Value>(
+    spin: (T, T),
+    q: &[T],
+    u: &[T],
+    u_dot: &[T],
+    out: &mut [T],
+) {
+    let q = &q[..8];
+    let u = &u[..8];
+    let u_dot = &u_dot[..8];
+    let out = &mut out[..1];
+    let (omega, omega_dot) = spin;
+    let q_stretch_x_1_1 = q[0];
+    let u_stretch_x_1_1 = u[0];
+    let q_stretch_x_2_1 = q[1];
+    let u_stretch_x_2_1 = u[1];
+    let q_stretch_x_3_1 = q[2];
+    let u_stretch_x_3_1 = u[2];
+    let q_transverse_1_1 = q[3];
+    let u_transverse_1_1 = u[3];
+    let q_transverse_2_1 = q[4];
+    let u_transverse_2_1 = u[4];
+    let q_transverse_3_1 = q[5];
+    let u_transverse_3_1 = u[5];
+    let q_transverse_4_1 = q[6];
+    let u_transverse_4_1 = u[6];
+    let q_transverse_5_1 = q[7];
+    let u_transverse_5_1 = u[7];
+    let ud_stretch_x_1_1 = u_dot[0];
+    let ud_stretch_x_2_1 = u_dot[1];
+    let ud_stretch_x_3_1 = u_dot[2];
+    let ud_transverse_1_1 = u_dot[3];
+    let ud_transverse_2_1 = u_dot[4];
+    let ud_transverse_3_1 = u_dot[5];
+    let ud_transverse_4_1 = u_dot[6];
+    let ud_transverse_5_1 = u_dot[7];
+    let e0 = q_transverse_5_1 * q_transverse_5_1;
+    let e1 = u_transverse_5_1 * u_transverse_5_1;
+    out[0] = omega
+        * (q_transverse_1_1
+            * (q_transverse_1_1
+                * (u_stretch_x_2_1 * T::from(K[16]) - u_stretch_x_1_1 * T::from(K[1])
+                    - u_stretch_x_3_1 * T::from(K[31])
+                    + q_transverse_1_1
+                        * (u_transverse_1_1 * T::from(K[51])
+                            - u_transverse_2_1 * T::from(K[66])
+                            - u_transverse_3_1 * T::from(K[80])
+                            - u_transverse_4_1 * T::from(K[93])
+                            - u_transverse_5_1 * T::from(K[105]))
+                    + q_transverse_2_1
+                        * (u_transverse_2_1 * T::from(K[670])
+                            - u_transverse_1_1 * T::from(K[664])
+                            - u_transverse_3_1 * T::from(K[321])
+                            - u_transverse_4_1 * T::from(K[322])
+                            - u_transverse_5_1 * T::from(K[323]))
+                    + q_transverse_3_1
+                        * (u_transverse_3_1 * T::from(K[672])
+                            - u_transverse_1_1 * T::from(K[665])
+                            - u_transverse_2_1 * T::from(K[321])
+                            + u_transverse_4_1 * T::from(K[325])
+                            - u_transverse_5_1 * T::from(K[326]))
+                    + q_transverse_4_1
+                        * (u_transverse_3_1 * T::from(K[325])
+                            - u_transverse_1_1 * T::from(K[666])
+                            - u_transverse_2_1 * T::from(K[322])
+                            + u_transverse_4_1 * T::from(K[674])
+                            + u_transverse_5_1 * T::from(K[328]))
+                    + q_transverse_5_1
+                        * (u_transverse_4_1 * T::from(K[328])
+                            - u_transverse_1_1 * T::from(K[667])
+                            - u_transverse_2_1 * T::from(K[323])
+                            - u_transverse_3_1 * T::from(K[326])
+                            + u_transverse_5_1 * T::from(K[676])))
+                + q_transverse_2_1
+                    * (q_transverse_2_1
+                        * (u_transverse_1_1 * T::from(K[670])
+                            - u_transverse_2_1 * T::from(K[679])
+                            + u_transverse_3_1 * T::from(K[430])
+                            - u_transverse_4_1 * T::from(K[431])
+                            - u_transverse_5_1 * T::from(K[432]))
+                        + q_transverse_3_1
+                            * (u_transverse_2_1 * T::from(K[826])
+                                - u_transverse_1_1 * T::from(K[820])
+                                - u_transverse_3_1 * T::from(K[829])
+                                + u_transverse_4_1 * T::from(K[800])
+                                + u_transverse_5_1 * T::from(K[801]))
+                        + q_transverse_4_1
+                            * (u_transverse_3_1 * T::from(K[800])
+                                - u_transverse_1_1 * T::from(K[821])
+                                - u_transverse_2_1 * T::from(K[827])
+                                - u_transverse_4_1 * T::from(K[830])
+                                + u_transverse_5_1 * T::from(K[802]))
+                        + q_transverse_5_1
+                            * (u_transverse_3_1 * T::from(K[801])
+                                - u_transverse_1_1 * T::from(K[822])
+                                - u_transverse_2_1 * T::from(K[828])
+                                + u_transverse_4_1 * T::from(K[802])
+                                - u_transverse_5_1 * T::from(K[831]))
+                        + u_stretch_x_1_1 * T::from(K[236])
+                        - u_stretch_x_2_1 * T::from(K[263])
+                        + u_stretch_x_3_1 * T::from(K[290]))
+                + q_transverse_3_1
+                    * (q_transverse_3_1
+                        * (u_transverse_1_1 * T::from(K[672])
+                            - u_transverse_2_1 * T::from(K[513])
+                            - u_transverse_3_1 * T::from(K[693])
+                            - u_transverse_4_1 * T::from(K[514])
+                            + u_transverse_5_1 * T::from(K[515]))
+                        + q_transverse_4_1
+                            * (u_transverse_1_1 * T::from(K[823])
+                                + u_transverse_2_1 * T::from(K[800])
+                                - u_transverse_3_1 * T::from(K[832])
+                                - u_transverse_4_1 * T::from(K[834])
+                                - u_transverse_5_1 * T::from(K[804]))
+                        + q_transverse_5_1
+                            * (u_transverse_2_1 * T::from(K[801])
+                                - u_transverse_1_1 * T::from(K[824])
+                                + u_transverse_3_1 * T::from(K[833])
+                                - u_transverse_4_1 * T::from(K[804])
+                                - u_transverse_5_1 * T::from(K[835]))
+                        + u_stretch_x_1_1 * T::from(K[237])
+                        - u_stretch_x_2_1 * T::from(K[264])
+                        - u_stretch_x_3_1 * T::from(K[291]))
+                + q_transverse_4_1
+                    * (q_transverse_4_1
+                        * (u_transverse_1_1 * T::from(K[674])
+                            - u_transverse_2_1 * T::from(K[576])
+                            - u_transverse_3_1 * T::from(K[577])
+                            - u_transverse_4_1 * T::from(K[705])
+                            - u_transverse_5_1 * T::from(K[578]))
+                        + q_transverse_5_1
+                            * (u_transverse_1_1 * T::from(K[825])
+                                + u_transverse_2_1 * T::from(K[802])
+                                - u_transverse_3_1 * T::from(K[804])
+                                - u_transverse_4_1 * T::from(K[836])
+                                - u_transverse_5_1 * T::from(K[837]))
+                        + u_stretch_x_1_1 * T::from(K[238])
+                        + u_stretch_x_2_1 * T::from(K[265])
+                        - u_stretch_x_3_1 * T::from(K[292]))
                 + q_transverse_5_1
                     * (q_transverse_5_1
-                        * (q_transverse_5_1
-                            * (u_transverse_1_1 * super::K[115]
-                                + u_transverse_2_1 * super::K[160]
-                                + u_transverse_3_1 * super::K[188]
-                                + u_transverse_4_1 * super::K[206]
-                                + u_transverse_5_1 * super::K[218])
-                            + u_stretch_x_1_1 * super::K[15]
-                            + u_stretch_x_2_1 * super::K[30]
-                            + u_stretch_x_3_1 * super::K[45])
-                        + q_stretch_x_1_1
-                            * (u_transverse_1_1 * super::K[1086]
-                                + u_transverse_2_1 * super::K[1089]
-                                + u_transverse_3_1 * super::K[1091]
-                                + u_transverse_4_1 * super::K[1092]
-                                + u_transverse_5_1 * super::K[1152])
-                        + q_stretch_x_2_1
-                            * (u_transverse_1_1 * super::K[1096]
-                                + u_transverse_2_1 * super::K[1099]
-                                + u_transverse_3_1 * super::K[1101]
-                                + u_transverse_4_1 * super::K[1102]
-                                + u_transverse_5_1 * super::K[1157])
-                        + q_stretch_x_3_1
-                            * (u_transverse_1_1 * super::K[1106]
-                                + u_transverse_2_1 * super::K[1109]
-                                + u_transverse_3_1 * super::K[1111]
-                                + u_transverse_4_1 * super::K[1112]
-                                + u_transverse_5_1 * super::K[1162])
-                        + u_transverse_1_1 * super::K[1062]
-                        + u_transverse_2_1 * super::K[1065]
-                        + u_transverse_3_1 * super::K[1067]
-                        + u_transverse_4_1 * super::K[1068]
-                        + u_transverse_5_1 * super::K[1117])
-                + super::K[46]
-                    * (q_stretch_x_1_1 * u_stretch_x_1_1
-                        + q_stretch_x_2_1 * u_stretch_x_2_1
-                        + q_stretch_x_3_1 * u_stretch_x_3_1)
-                + u_stretch_x_1_1 * super::K[1069] + u_stretch_x_2_1 * super::K[1070]
-                + u_stretch_x_3_1 * super::K[1071])
-            + omega_dot
-                * (super::K[1072]
-                    + q_transverse_1_1
-                        * (q_transverse_1_1
-                            * (super::K[318]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * super::K[327]
-                                        + q_transverse_4_1 * super::K[328]
-                                        + q_transverse_5_1 * super::K[329]
-                                        + q_transverse_2_1 * super::K[330])
-                                + q_transverse_3_1
-                                    * (q_transverse_4_1 * super::K[331]
-                                        + q_transverse_5_1 * super::K[332]
-                                        + q_transverse_3_1 * super::K[333])
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * super::K[334]
-                                        + q_transverse_4_1 * super::K[335])
-                                + q_stretch_x_1_1 * super::K[1]
-                                + q_stretch_x_2_1 * super::K[16]
-                                + q_stretch_x_3_1 * super::K[31] + e0 * super::K[336]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * super::K[66]
-                                        + q_transverse_3_1 * super::K[80]
-                                        + q_transverse_4_1 * super::K[93]
-                                        + q_transverse_5_1 * super::K[105]
-                                        + q_transverse_1_1 * super::K[1077]))
-                            + q_transverse_2_1
-                                * (super::K[1059]
-                                    + q_transverse_2_1
-                                        * (q_transverse_2_1 * super::K[70]
-                                            + q_transverse_3_1 * super::K[478]
-                                            + q_transverse_4_1 * super::K[479]
-                                            + q_transverse_5_1 * super::K[480])
-                                    + q_transverse_3_1
-                                        * (q_transverse_3_1 * super::K[596]
-                                            + q_transverse_4_1 * super::K[1073]
-                                            + q_transverse_5_1 * super::K[1074])
-                                    + q_transverse_4_1
-                                        * (q_transverse_4_1 * super::K[691]
-                                            + q_transverse_5_1 * super::K[1075])
-                                    + q_stretch_x_1_1 * super::K[1083]
-                                    + q_stretch_x_2_1 * super::K[1093]
-                                    + q_stretch_x_3_1 * super::K[1103] + e0 * super::K[772])
-                            + q_transverse_3_1
-                                * (super::K[1060]
-                                    + q_transverse_3_1
-                                        * (q_transverse_3_1 * super::K[87]
-                                            + q_transverse_4_1 * super::K[597]
-                                            + q_transverse_5_1 * super::K[598])
-                                    + q_transverse_4_1
-                                        * (q_transverse_4_1 * super::K[692]
-                                            + q_transverse_5_1 * super::K[1076])
-                                    + q_stretch_x_1_1 * super::K[1084]
-                                    + q_stretch_x_2_1 * super::K[1094]
-                                    + q_stretch_x_3_1 * super::K[1104] + e0 * super::K[773])
-                            + q_transverse_4_1
-                                * (super::K[1061]
-                                    + q_transverse_4_1
-                                        * (q_transverse_4_1 * super::K[102]
-                                            + q_transverse_5_1 * super::K[693])
-                                    + q_stretch_x_1_1 * super::K[1085]
-                                    + q_stretch_x_2_1 * super::K[1095]
-                                    + q_stretch_x_3_1 * super::K[1105] + e0 * super::K[774])
-                            + q_transverse_5_1
-                                * (super::K[1062] + e0 * super::K[115]
-                                    + q_stretch_x_1_1 * super::K[1086]
-                                    + q_stretch_x_2_1 * super::K[1096]
-                                    + q_stretch_x_3_1 * super::K[1106]))
-                    + q_transverse_2_1
-                        * (q_transverse_2_1
-                            * (super::K[470]
-                                + q_transverse_3_1
-                                    * (q_transverse_4_1 * super::K[486]
-                                        + q_transverse_5_1 * super::K[487]
-                                        + q_transverse_3_1 * super::K[488])
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * super::K[489]
-                                        + q_transverse_4_1 * super::K[490])
-                                + q_stretch_x_1_1 * super::K[6]
-                                + q_stretch_x_2_1 * super::K[21]
-                                + q_stretch_x_3_1 * super::K[36] + e0 * super::K[491]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * super::K[135]
-                                        + q_transverse_4_1 * super::K[145]
-                                        + q_transverse_5_1 * super::K[154]
-                                        + q_transverse_2_1 * super::K[1079]))
-                            + q_transverse_3_1
-                                * (super::K[1063]
-                                    + q_transverse_3_1
-                                        * (q_transverse_3_1 * super::K[138]
-                                            + q_transverse_4_1 * super::K[603]
-                                            + q_transverse_5_1 * super::K[604])
-                                    + q_transverse_4_1
-                                        * (q_transverse_4_1 * super::K[697]
-                                            + q_transverse_5_1 * super::K[1078])
-                                    + q_stretch_x_1_1 * super::K[1087]
-                                    + q_stretch_x_2_1 * super::K[1097]
-                                    + q_stretch_x_3_1 * super::K[1107] + e0 * super::K[777])
-                            + q_transverse_4_1
-                                * (super::K[1064]
-                                    + q_transverse_4_1
-                                        * (q_transverse_4_1 * super::K[150]
-                                            + q_transverse_5_1 * super::K[698])
-                                    + q_stretch_x_1_1 * super::K[1088]
-                                    + q_stretch_x_2_1 * super::K[1098]
-                                    + q_stretch_x_3_1 * super::K[1108] + e0 * super::K[778])
-                            + q_transverse_5_1
-                                * (super::K[1065] + e0 * super::K[160]
-                                    + q_stretch_x_1_1 * super::K[1089]
-                                    + q_stretch_x_2_1 * super::K[1099]
-                                    + q_stretch_x_3_1 * super::K[1109]))
+                        * (u_transverse_1_1 * T::from(K[676])
+                            - u_transverse_2_1 * T::from(K[625])
+                            - u_transverse_3_1 * T::from(K[626])
+                            - u_transverse_4_1 * T::from(K[627])
+                            - u_transverse_5_1 * T::from(K[717]))
+                        + u_stretch_x_1_1 * T::from(K[239])
+                        + u_stretch_x_2_1 * T::from(K[266])
+                        + u_stretch_x_3_1 * T::from(K[293]))
+                + q_stretch_x_1_1
+                    * (u_transverse_2_1 * T::from(K[236])
+                        + u_transverse_3_1 * T::from(K[237])
+                        + u_transverse_4_1 * T::from(K[238])
+                        + u_transverse_5_1 * T::from(K[239])
+                        - u_transverse_1_1 * T::from(K[723]))
+                + q_stretch_x_2_1
+                    * (u_transverse_4_1 * T::from(K[265])
+                        + u_transverse_5_1 * T::from(K[266])
+                        + u_transverse_1_1 * T::from(K[724])
+                        - u_transverse_2_1 * T::from(K[263])
+                        - u_transverse_3_1 * T::from(K[264]))
+                + q_stretch_x_3_1
+                    * (u_transverse_2_1 * T::from(K[290])
+                        + u_transverse_5_1 * T::from(K[293])
+                        - u_transverse_1_1 * T::from(K[725])
+                        - u_transverse_3_1 * T::from(K[291])
+                        - u_transverse_4_1 * T::from(K[292]))
+                - u_transverse_1_1 * T::from(K[819]) + u_transverse_2_1 * T::from(K[799])
+                + u_transverse_3_1 * T::from(K[803]) + u_transverse_4_1 * T::from(K[805])
+                + u_transverse_5_1 * T::from(K[806]))
+            + q_transverse_2_1
+                * (q_transverse_2_1
+                    * (u_stretch_x_2_1 * T::from(K[21]) - u_stretch_x_1_1 * T::from(K[6])
+                        - u_stretch_x_3_1 * T::from(K[36])
+                        + q_transverse_2_1
+                            * (u_transverse_2_1 * T::from(K[124])
+                                - u_transverse_3_1 * T::from(K[135])
+                                - u_transverse_4_1 * T::from(K[145])
+                                - u_transverse_5_1 * T::from(K[154])
+                                - u_transverse_1_1 * T::from(K[70]))
+                        + q_transverse_3_1
+                            * (u_transverse_1_1 * T::from(K[430])
+                                - u_transverse_2_1 * T::from(K[680])
+                                + u_transverse_3_1 * T::from(K[685])
+                                - u_transverse_4_1 * T::from(K[439])
+                                - u_transverse_5_1 * T::from(K[440]))
+                        + q_transverse_4_1
+                            * (u_transverse_4_1 * T::from(K[687])
+                                - u_transverse_1_1 * T::from(K[431])
+                                - u_transverse_2_1 * T::from(K[681])
+                                - u_transverse_3_1 * T::from(K[439])
+                                + u_transverse_5_1 * T::from(K[442]))
+                        + q_transverse_5_1
+                            * (u_transverse_4_1 * T::from(K[442])
+                                - u_transverse_1_1 * T::from(K[432])
+                                - u_transverse_2_1 * T::from(K[682])
+                                - u_transverse_3_1 * T::from(K[440])
+                                + u_transverse_5_1 * T::from(K[689])))
                     + q_transverse_3_1
                         * (q_transverse_3_1
-                            * (super::K[589]
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * super::K[609]
-                                        + q_transverse_4_1 * super::K[610])
-                                + q_stretch_x_1_1 * super::K[10]
-                                + q_stretch_x_2_1 * super::K[25]
-                                + q_stretch_x_3_1 * super::K[40] + e0 * super::K[611]
-                                + q_transverse_3_1
-                                    * (q_transverse_4_1 * super::K[178]
-                                        + q_transverse_5_1 * super::K[185]
-                                        + q_transverse_3_1 * super::K[1080]))
+                            * (u_transverse_2_1 * T::from(K[685])
+                                - u_transverse_1_1 * T::from(K[513])
+                                - u_transverse_3_1 * T::from(K[694])
+                                + u_transverse_4_1 * T::from(K[520])
+                                - u_transverse_5_1 * T::from(K[521]))
                             + q_transverse_4_1
-                                * (super::K[1066]
-                                    + q_transverse_4_1
-                                        * (q_transverse_4_1 * super::K[180]
-                                            + q_transverse_5_1 * super::K[702])
-                                    + q_stretch_x_1_1 * super::K[1090]
-                                    + q_stretch_x_2_1 * super::K[1100]
-                                    + q_stretch_x_3_1 * super::K[1110] + e0 * super::K[781])
+                                * (u_transverse_1_1 * T::from(K[800])
+                                    - u_transverse_2_1 * T::from(K[839])
+                                    + u_transverse_3_1 * T::from(K[842])
+                                    - u_transverse_4_1 * T::from(K[844])
+                                    + u_transverse_5_1 * T::from(K[809]))
                             + q_transverse_5_1
-                                * (super::K[1067] + e0 * super::K[188]
-                                    + q_stretch_x_1_1 * super::K[1091]
-                                    + q_stretch_x_2_1 * super::K[1101]
-                                    + q_stretch_x_3_1 * super::K[1111]))
+                                * (u_transverse_1_1 * T::from(K[801])
+                                    - u_transverse_2_1 * T::from(K[840])
+                                    - u_transverse_3_1 * T::from(K[843])
+                                    + u_transverse_4_1 * T::from(K[809])
+                                    - u_transverse_5_1 * T::from(K[845]))
+                            - u_stretch_x_1_1 * T::from(K[240])
+                            - u_stretch_x_2_1 * T::from(K[267])
+                            + u_stretch_x_3_1 * T::from(K[294]))
                     + q_transverse_4_1
                         * (q_transverse_4_1
-                            * (super::K[685] + q_stretch_x_1_1 * super::K[13]
-                                + q_stretch_x_2_1 * super::K[28]
-                                + q_stretch_x_3_1 * super::K[43] + e0 * super::K[706]
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * super::K[205]
-                                        + q_transverse_4_1 * super::K[1081]))
+                            * (u_transverse_2_1 * T::from(K[687])
+                                - u_transverse_1_1 * T::from(K[576])
+                                - u_transverse_3_1 * T::from(K[582])
+                                - u_transverse_4_1 * T::from(K[706])
+                                - u_transverse_5_1 * T::from(K[583]))
                             + q_transverse_5_1
-                                * (super::K[1068] + e0 * super::K[206]
-                                    + q_stretch_x_1_1 * super::K[1092]
-                                    + q_stretch_x_2_1 * super::K[1102]
-                                    + q_stretch_x_3_1 * super::K[1112]))
-                    + e0
-                        * (super::K[767] + q_stretch_x_1_1 * super::K[15]
-                            + q_stretch_x_2_1 * super::K[30]
-                            + q_stretch_x_3_1 * super::K[45] + e0 * super::K[1082])
-                    + super::K[0]
-                        * (q_stretch_x_1_1 * q_stretch_x_1_1
-                            + q_stretch_x_2_1 * q_stretch_x_2_1
-                            + q_stretch_x_3_1 * q_stretch_x_3_1)
-                    + q_stretch_x_1_1 * super::K[1069] + q_stretch_x_2_1 * super::K[1070]
-                    + q_stretch_x_3_1 * super::K[1071])
-            + q_transverse_1_1
-                * (q_transverse_1_1
-                    * (ud_transverse_1_1 * super::K[1005]
-                        + ud_transverse_2_1 * super::K[1006]
-                        + ud_transverse_3_1 * super::K[1007]
-                        + ud_transverse_4_1 * super::K[1008]
-                        + ud_transverse_5_1 * super::K[1009])
-                    + u_transverse_1_1
-                        * (u_transverse_2_1 * super::K[1163]
-                            + u_transverse_3_1 * super::K[1164]
-                            + u_transverse_4_1 * super::K[1165]
-                            + u_transverse_5_1 * super::K[1166]
-                            + u_transverse_1_1 * super::K[1167])
-                    + q_transverse_2_1
-                        * (ud_transverse_1_1 * super::K[985]
-                            + ud_transverse_2_1 * super::K[989]
-                            + ud_transverse_3_1 * super::K[990]
-                            + ud_transverse_4_1 * super::K[991]
-                            + ud_transverse_5_1 * super::K[992])
-                    + q_transverse_3_1
-                        * (ud_transverse_1_1 * super::K[986]
-                            + ud_transverse_2_1 * super::K[993]
-                            + ud_transverse_3_1 * super::K[996]
-                            + ud_transverse_4_1 * super::K[997]
-                            + ud_transverse_5_1 * super::K[998])
-                    + q_transverse_4_1
-                        * (ud_transverse_1_1 * super::K[987]
-                            + ud_transverse_2_1 * super::K[994]
-                            + ud_transverse_3_1 * super::K[999]
-                            + ud_transverse_4_1 * super::K[1001]
-                            + ud_transverse_5_1 * super::K[1002])
+                                * (u_transverse_1_1 * T::from(K[802])
+                                    + u_transverse_2_1 * T::from(K[841])
+                                    + u_transverse_3_1 * T::from(K[809])
+                                    - u_transverse_4_1 * T::from(K[846])
+                                    - u_transverse_5_1 * T::from(K[847]))
+                            + u_stretch_x_1_1 * T::from(K[241])
+                            - u_stretch_x_2_1 * T::from(K[268])
+                            - u_stretch_x_3_1 * T::from(K[295]))
                     + q_transverse_5_1
-                        * (ud_transverse_1_1 * super::K[988]
-                            + ud_transverse_2_1 * super::K[995]
-                            + ud_transverse_3_1 * super::K[1000]
-                            + ud_transverse_4_1 * super::K[1003]
-                            + ud_transverse_5_1 * super::K[1004])
-                    + u_transverse_2_1
-                        * (u_transverse_2_1 * super::K[989]
-                            + u_transverse_3_1 * super::K[1168]
-                            + u_transverse_4_1 * super::K[1169]
-                            + u_transverse_5_1 * super::K[1170])
-                    + u_transverse_3_1
-                        * (u_transverse_3_1 * super::K[996]
-                            + u_transverse_4_1 * super::K[1171]
-                            + u_transverse_5_1 * super::K[1172])
-                    + u_transverse_4_1
-                        * (u_transverse_4_1 * super::K[1001]
-                            + u_transverse_5_1 * super::K[1173])
-                    + ud_stretch_x_1_1 * super::K[323] + ud_stretch_x_2_1 * super::K[324]
-                    + ud_stretch_x_3_1 * super::K[325] + super::K[1004] * e1)
-            + q_transverse_2_1
-                * (u_transverse_1_1
-                    * (u_transverse_1_1 * super::K[985]
-                        + u_transverse_2_1 * super::K[1174]
-                        + u_transverse_3_1 * super::K[1175]
-                        + u_transverse_4_1 * super::K[1176]
-                        + u_transverse_5_1 * super::K[1177])
-                    + q_transverse_2_1
-                        * (ud_transverse_1_1 * super::K[1013]
-                            + ud_transverse_2_1 * super::K[1032]
-                            + ud_transverse_3_1 * super::K[1033]
-                            + ud_transverse_4_1 * super::K[1034]
-                            + ud_transverse_5_1 * super::K[1035])
-                    + q_transverse_3_1
-                        * (ud_transverse_1_1 * super::K[1010]
-                            + ud_transverse_2_1 * super::K[1020]
-                            + ud_transverse_3_1 * super::K[1023]
-                            + ud_transverse_4_1 * super::K[1024]
-                            + ud_transverse_5_1 * super::K[1025])
-                    + q_transverse_4_1
-                        * (ud_transverse_1_1 * super::K[1011]
-                            + ud_transverse_2_1 * super::K[1021]
-                            + ud_transverse_3_1 * super::K[1026]
-                            + ud_transverse_4_1 * super::K[1028]
-                            + ud_transverse_5_1 * super::K[1029])
-                    + q_transverse_5_1
-                        * (ud_transverse_1_1 * super::K[1012]
-                            + ud_transverse_2_1 * super::K[1022]
-                            + ud_transverse_3_1 * super::K[1027]
-                            + ud_transverse_4_1 * super::K[1030]
-                            + ud_transverse_5_1 * super::K[1031])
-                    + u_transverse_2_1
-                        * (u_transverse_3_1 * super::K[1190]
-                            + u_transverse_4_1 * super::K[1191]
-                            + u_transverse_5_1 * super::K[1192]
-                            + u_transverse_2_1 * super::K[1193])
-                    + u_transverse_3_1
-                        * (u_transverse_3_1 * super::K[1023]
-                            + u_transverse_4_1 * super::K[1194]
-                            + u_transverse_5_1 * super::K[1195])
-                    + u_transverse_4_1
-                        * (u_transverse_4_1 * super::K[1028]
-                            + u_transverse_5_1 * super::K[1196])
-                    + ud_stretch_x_1_1 * super::K[474] + ud_stretch_x_2_1 * super::K[475]
-                    + ud_stretch_x_3_1 * super::K[476] + super::K[1031] * e1)
+                        * (q_transverse_5_1
+                            * (u_transverse_2_1 * T::from(K[689])
+                                - u_transverse_1_1 * T::from(K[625])
+                                - u_transverse_3_1 * T::from(K[630])
+                                - u_transverse_4_1 * T::from(K[631])
+                                - u_transverse_5_1 * T::from(K[718]))
+                            + u_stretch_x_1_1 * T::from(K[242])
+                            + u_stretch_x_2_1 * T::from(K[269])
+                            - u_stretch_x_3_1 * T::from(K[296]))
+                    + q_stretch_x_1_1
+                        * (u_transverse_4_1 * T::from(K[241])
+                            + u_transverse_5_1 * T::from(K[242])
+                            + u_transverse_1_1 * T::from(K[236])
+                            - u_transverse_2_1 * T::from(K[731])
+                            - u_transverse_3_1 * T::from(K[240]))
+                    + q_stretch_x_2_1
+                        * (u_transverse_5_1 * T::from(K[269])
+                            + u_transverse_2_1 * T::from(K[732])
+                            - u_transverse_1_1 * T::from(K[263])
+                            - u_transverse_3_1 * T::from(K[267])
+                            - u_transverse_4_1 * T::from(K[268]))
+                    + q_stretch_x_3_1
+                        * (u_transverse_3_1 * T::from(K[294])
+                            + u_transverse_1_1 * T::from(K[290])
+                            - u_transverse_2_1 * T::from(K[733])
+                            - u_transverse_4_1 * T::from(K[295])
+                            - u_transverse_5_1 * T::from(K[296]))
+                    + u_transverse_1_1 * T::from(K[799])
+                    - u_transverse_2_1 * T::from(K[838])
+                    - u_transverse_3_1 * T::from(K[808])
+                    + u_transverse_4_1 * T::from(K[810])
+                    + u_transverse_5_1 * T::from(K[811]))
             + q_transverse_3_1
-                * (u_transverse_1_1
-                    * (u_transverse_1_1 * super::K[986]
-                        + u_transverse_2_1 * super::K[1178]
-                        + u_transverse_3_1 * super::K[1181]
-                        + u_transverse_4_1 * super::K[1182]
-                        + u_transverse_5_1 * super::K[1183])
-                    + q_transverse_3_1
-                        * (ud_transverse_1_1 * super::K[1016]
-                            + ud_transverse_2_1 * super::K[1038]
-                            + ud_transverse_3_1 * super::K[1005]
-                            + ud_transverse_4_1 * super::K[1048]
-                            + ud_transverse_5_1 * super::K[1049])
+                * (q_transverse_3_1
+                    * (u_stretch_x_2_1 * T::from(K[25])
+                        - u_stretch_x_1_1 * T::from(K[10])
+                        - u_stretch_x_3_1 * T::from(K[40])
+                        + q_transverse_3_1
+                            * (u_transverse_3_1 * T::from(K[170])
+                                + u_transverse_4_1 * T::from(K[178])
+                                - u_transverse_5_1 * T::from(K[185])
+                                - u_transverse_1_1 * T::from(K[87])
+                                - u_transverse_2_1 * T::from(K[138]))
+                        + q_transverse_4_1
+                            * (u_transverse_2_1 * T::from(K[520])
+                                - u_transverse_1_1 * T::from(K[514])
+                                + u_transverse_3_1 * T::from(K[695])
+                                + u_transverse_4_1 * T::from(K[698])
+                                + u_transverse_5_1 * T::from(K[527]))
+                        + q_transverse_5_1
+                            * (u_transverse_1_1 * T::from(K[515])
+                                - u_transverse_2_1 * T::from(K[521])
+                                - u_transverse_3_1 * T::from(K[696])
+                                + u_transverse_4_1 * T::from(K[527])
+                                + u_transverse_5_1 * T::from(K[700])))
                     + q_transverse_4_1
-                        * (ud_transverse_1_1 * super::K[1014]
-                            + ud_transverse_2_1 * super::K[1036]
-                            + ud_transverse_3_1 * super::K[1042]
-                            + ud_transverse_4_1 * super::K[1044]
-                            + ud_transverse_5_1 * super::K[1045])
+                        * (q_transverse_4_1
+                            * (u_transverse_3_1 * T::from(K[698])
+                                - u_transverse_1_1 * T::from(K[577])
+                                - u_transverse_2_1 * T::from(K[582])
+                                + u_transverse_4_1 * T::from(K[707])
+                                + u_transverse_5_1 * T::from(K[587]))
+                            + q_transverse_5_1
+                                * (u_transverse_2_1 * T::from(K[809])
+                                    - u_transverse_1_1 * T::from(K[804])
+                                    + u_transverse_3_1 * T::from(K[849])
+                                    + u_transverse_4_1 * T::from(K[850])
+                                    + u_transverse_5_1 * T::from(K[851]))
+                            - u_stretch_x_1_1 * T::from(K[243])
+                            - u_stretch_x_2_1 * T::from(K[270])
+                            + u_stretch_x_3_1 * T::from(K[297]))
                     + q_transverse_5_1
-                        * (ud_transverse_1_1 * super::K[1015]
-                            + ud_transverse_2_1 * super::K[1037]
-                            + ud_transverse_3_1 * super::K[1043]
-                            + ud_transverse_4_1 * super::K[1046]
-                            + ud_transverse_5_1 * super::K[1047])
-                    + u_transverse_2_1
-                        * (u_transverse_2_1 * super::K[1020]
-                            + u_transverse_3_1 * super::K[1197]
-                            + u_transverse_4_1 * super::K[1198]
-                            + u_transverse_5_1 * super::K[1199])
-                    + u_transverse_3_1
-                        * (u_transverse_4_1 * super::K[1206]
-                            + u_transverse_5_1 * super::K[1207]
-                            + u_transverse_3_1 * super::K[1167])
-                    + u_transverse_4_1
-                        * (u_transverse_4_1 * super::K[1044]
-                            + u_transverse_5_1 * super::K[1208])
-                    + ud_stretch_x_1_1 * super::K[592] + ud_stretch_x_2_1 * super::K[593]
-                    + ud_stretch_x_3_1 * super::K[594] + super::K[1047] * e1)
+                        * (q_transverse_5_1
+                            * (u_transverse_3_1 * T::from(K[700])
+                                - u_transverse_1_1 * T::from(K[626])
+                                - u_transverse_2_1 * T::from(K[630])
+                                + u_transverse_4_1 * T::from(K[634])
+                                - u_transverse_5_1 * T::from(K[719]))
+                            + u_stretch_x_1_1 * T::from(K[244])
+                            - u_stretch_x_2_1 * T::from(K[271])
+                            - u_stretch_x_3_1 * T::from(K[298]))
+                    + q_stretch_x_1_1
+                        * (u_transverse_5_1 * T::from(K[244])
+                            + u_transverse_1_1 * T::from(K[237])
+                            - u_transverse_2_1 * T::from(K[240])
+                            - u_transverse_3_1 * T::from(K[738])
+                            - u_transverse_4_1 * T::from(K[243]))
+                    + q_stretch_x_2_1
+                        * (u_transverse_3_1 * T::from(K[739])
+                            - u_transverse_1_1 * T::from(K[264])
+                            - u_transverse_2_1 * T::from(K[267])
+                            - u_transverse_4_1 * T::from(K[270])
+                            - u_transverse_5_1 * T::from(K[271]))
+                    + q_stretch_x_3_1
+                        * (u_transverse_4_1 * T::from(K[297])
+                            + u_transverse_2_1 * T::from(K[294])
+                            - u_transverse_1_1 * T::from(K[291])
+                            - u_transverse_3_1 * T::from(K[740])
+                            - u_transverse_5_1 * T::from(K[298]))
+                    + u_transverse_1_1 * T::from(K[803])
+                    - u_transverse_2_1 * T::from(K[808])
+                    - u_transverse_3_1 * T::from(K[848])
+                    - u_transverse_4_1 * T::from(K[813])
+                    + u_transverse_5_1 * T::from(K[814]))
             + q_transverse_4_1
-                * (u_transverse_1_1
-                    * (u_transverse_1_1 * super::K[987]
-                        + u_transverse_2_1 * super::K[1179]
-                        + u_transverse_3_1 * super::K[1184]
-                        + u_transverse_4_1 * super::K[1186]
-                        + u_transverse_5_1 * super::K[1187])
-                    + q_transverse_4_1
-                        * (ud_transverse_1_1 * super::K[1018]
-                            + ud_transverse_2_1 * super::K[1040]
-                            + ud_transverse_3_1 * super::K[1051]
-                            + ud_transverse_4_1 * super::K[1055]
-                            + ud_transverse_5_1 * super::K[1056])
+                * (q_transverse_4_1
+                    * (q_transverse_4_1
+                        * (u_transverse_4_1 * T::from(K[199])
+                            + u_transverse_5_1 * T::from(K[205])
+                            - u_transverse_1_1 * T::from(K[102])
+                            - u_transverse_2_1 * T::from(K[150])
+                            + u_transverse_3_1 * T::from(K[180]))
+                        + q_transverse_5_1
+                            * (u_transverse_3_1 * T::from(K[587])
+                                - u_transverse_1_1 * T::from(K[578])
+                                - u_transverse_2_1 * T::from(K[583])
+                                + u_transverse_4_1 * T::from(K[708])
+                                + u_transverse_5_1 * T::from(K[711]))
+                        - u_stretch_x_1_1 * T::from(K[13])
+                        + u_stretch_x_2_1 * T::from(K[28])
+                        - u_stretch_x_3_1 * T::from(K[43]))
                     + q_transverse_5_1
-                        * (ud_transverse_1_1 * super::K[1017]
-                            + ud_transverse_2_1 * super::K[1039]
-                            + ud_transverse_3_1 * super::K[1050]
-                            + ud_transverse_4_1 * super::K[1053]
-                            + ud_transverse_5_1 * super::K[1054])
-                    + u_transverse_2_1
-                        * (u_transverse_2_1 * super::K[1021]
-                            + u_transverse_3_1 * super::K[1200]
-                            + u_transverse_4_1 * super::K[1202]
-                            + u_transverse_5_1 * super::K[1203])
-                    + u_transverse_3_1
-                        * (u_transverse_3_1 * super::K[1042]
-                            + u_transverse_4_1 * super::K[1209]
-                            + u_transverse_5_1 * super::K[1210])
-                    + u_transverse_4_1
-                        * (u_transverse_5_1 * super::K[1213]
-                            + u_transverse_4_1 * super::K[1214])
-                    + ud_stretch_x_1_1 * super::K[687] + ud_stretch_x_2_1 * super::K[688]
-                    + ud_stretch_x_3_1 * super::K[689] + super::K[1054] * e1)
+                        * (q_transverse_5_1
+                            * (u_transverse_3_1 * T::from(K[634])
+                                - u_transverse_1_1 * T::from(K[627])
+                                - u_transverse_2_1 * T::from(K[631])
+                                + u_transverse_4_1 * T::from(K[711])
+                                + u_transverse_5_1 * T::from(K[720]))
+                            - u_stretch_x_1_1 * T::from(K[245])
+                            - u_stretch_x_2_1 * T::from(K[272])
+                            + u_stretch_x_3_1 * T::from(K[299]))
+                    + q_stretch_x_1_1
+                        * (u_transverse_1_1 * T::from(K[238])
+                            + u_transverse_2_1 * T::from(K[241])
+                            - u_transverse_3_1 * T::from(K[243])
+                            - u_transverse_4_1 * T::from(K[744])
+                            - u_transverse_5_1 * T::from(K[245]))
+                    + q_stretch_x_2_1
+                        * (u_transverse_1_1 * T::from(K[265])
+                            + u_transverse_4_1 * T::from(K[745])
+                            - u_transverse_2_1 * T::from(K[268])
+                            - u_transverse_3_1 * T::from(K[270])
+                            - u_transverse_5_1 * T::from(K[272]))
+                    + q_stretch_x_3_1
+                        * (u_transverse_5_1 * T::from(K[299])
+                            + u_transverse_3_1 * T::from(K[297])
+                            - u_transverse_1_1 * T::from(K[292])
+                            - u_transverse_2_1 * T::from(K[295])
+                            - u_transverse_4_1 * T::from(K[746]))
+                    + u_transverse_1_1 * T::from(K[805])
+                    + u_transverse_2_1 * T::from(K[810])
+                    - u_transverse_3_1 * T::from(K[813])
+                    - u_transverse_4_1 * T::from(K[852])
+                    - u_transverse_5_1 * T::from(K[816]))
             + q_transverse_5_1
-                * (u_transverse_1_1
-                    * (u_transverse_1_1 * super::K[988]
-                        + u_transverse_2_1 * super::K[1180]
-                        + u_transverse_3_1 * super::K[1185]
-                        + u_transverse_4_1 * super::K[1188]
-                        + u_transverse_5_1 * super::K[1189])
-                    + q_transverse_5_1
-                        * (ud_transverse_1_1 * super::K[1019]
-                            + ud_transverse_2_1 * super::K[1041]
-                            + ud_transverse_3_1 * super::K[1052]
-                            + ud_transverse_4_1 * super::K[1057]
-                            + ud_transverse_5_1 * super::K[1058])
-                    + u_transverse_2_1
-                        * (u_transverse_2_1 * super::K[1022]
-                            + u_transverse_3_1 * super::K[1201]
-                            + u_transverse_4_1 * super::K[1204]
-                            + u_transverse_5_1 * super::K[1205])
-                    + u_transverse_3_1
-                        * (u_transverse_3_1 * super::K[1043]
-                            + u_transverse_4_1 * super::K[1211]
-                            + u_transverse_5_1 * super::K[1212])
-                    + u_transverse_4_1
-                        * (u_transverse_4_1 * super::K[1053]
-                            + u_transverse_5_1 * super::K[1215])
-                    + ud_stretch_x_1_1 * super::K[768] + ud_stretch_x_2_1 * super::K[769]
-                    + ud_stretch_x_3_1 * super::K[770] + e1 * super::K[1216])
-            + q_stretch_x_1_1
-                * (ud_transverse_1_1 * super::K[224] + ud_transverse_2_1 * super::K[225]
-                    + ud_transverse_3_1 * super::K[226]
-                    + ud_transverse_4_1 * super::K[227]
-                    + ud_transverse_5_1 * super::K[228])
-            + q_stretch_x_2_1
-                * (ud_transverse_1_1 * super::K[256] + ud_transverse_2_1 * super::K[257]
-                    + ud_transverse_3_1 * super::K[258]
-                    + ud_transverse_4_1 * super::K[259]
-                    + ud_transverse_5_1 * super::K[260])
-            + q_stretch_x_3_1
-                * (ud_transverse_1_1 * super::K[288] + ud_transverse_2_1 * super::K[289]
-                    + ud_transverse_3_1 * super::K[290]
-                    + ud_transverse_4_1 * super::K[291]
-                    + ud_transverse_5_1 * super::K[292])
-            + ud_transverse_1_1 * super::K[946] + ud_transverse_2_1 * super::K[947]
-            + ud_transverse_3_1 * super::K[948] + ud_transverse_4_1 * super::K[949]
-            + ud_transverse_5_1 * super::K[950];
-    }
-    /// M, as `Model::mass` computes it.
-    pub(super) fn mass_lanes(
-        _spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
-        q: &[kanegen_runtime::Lanes],
-        _u: &[kanegen_runtime::Lanes],
-        _u_dot: &[kanegen_runtime::Lanes],
-        out: &mut [kanegen_runtime::Lanes],
-    ) {
-        let q = &q[..8];
-        let out = &mut out[..64];
-        let q_transverse_1_1 = q[3];
-        let q_transverse_2_1 = q[4];
-        let q_transverse_3_1 = q[5];
-        let q_transverse_4_1 = q[6];
-        let q_transverse_5_1 = q[7];
-        let e0 = q_transverse_5_1 * q_transverse_5_1;
-        let e1 = q_transverse_1_1 * super::K[1] + q_transverse_2_1 * super::K[2]
-            + q_transverse_3_1 * super::K[3] + q_transverse_4_1 * super::K[4]
-            + q_transverse_5_1 * super::K[5];
-        let e2 = q_transverse_1_1 * super::K[2] + q_transverse_2_1 * super::K[6]
-            + q_transverse_3_1 * super::K[7] + q_transverse_4_1 * super::K[8]
-            + q_transverse_5_1 * super::K[9];
-        let e3 = q_transverse_1_1 * super::K[3] + q_transverse_2_1 * super::K[7]
-            + q_transverse_3_1 * super::K[10] + q_transverse_4_1 * super::K[11]
-            + q_transverse_5_1 * super::K[12];
-        let e4 = q_transverse_1_1 * super::K[4] + q_transverse_2_1 * super::K[8]
-            + q_transverse_3_1 * super::K[11] + q_transverse_4_1 * super::K[13]
-            + q_transverse_5_1 * super::K[14];
-        let e5 = q_transverse_1_1 * super::K[5] + q_transverse_2_1 * super::K[9]
-            + q_transverse_3_1 * super::K[12] + q_transverse_4_1 * super::K[14]
-            + q_transverse_5_1 * super::K[15];
-        let e6 = q_transverse_1_1 * super::K[16] + q_transverse_2_1 * super::K[17]
-            + q_transverse_3_1 * super::K[18] + q_transverse_4_1 * super::K[19]
-            + q_transverse_5_1 * super::K[20];
-        let e7 = q_transverse_1_1 * super::K[17] + q_transverse_2_1 * super::K[21]
-            + q_transverse_3_1 * super::K[22] + q_transverse_4_1 * super::K[23]
-            + q_transverse_5_1 * super::K[24];
-        let e8 = q_transverse_1_1 * super::K[18] + q_transverse_2_1 * super::K[22]
-            + q_transverse_3_1 * super::K[25] + q_transverse_4_1 * super::K[26]
-            + q_transverse_5_1 * super::K[27];
-        let e9 = q_transverse_1_1 * super::K[19] + q_transverse_2_1 * super::K[23]
-            + q_transverse_3_1 * super::K[26] + q_transverse_4_1 * super::K[28]
-            + q_transverse_5_1 * super::K[29];
-        let e10 = q_transverse_1_1 * super::K[20] + q_transverse_2_1 * super::K[24]
-            + q_transverse_3_1 * super::K[27] + q_transverse_4_1 * super::K[29]
-            + q_transverse_5_1 * super::K[30];
-        let e11 = q_transverse_1_1 * super::K[31] + q_transverse_2_1 * super::K[32]
-            + q_transverse_3_1 * super::K[33] + q_transverse_4_1 * super::K[34]
-            + q_transverse_5_1 * super::K[35];
-        let e12 = q_transverse_1_1 * super::K[32] + q_transverse_2_1 * super::K[36]
-            + q_transverse_3_1 * super::K[37] + q_transverse_4_1 * super::K[38]
-            + q_transverse_5_1 * super::K[39];
-        let e13 = q_transverse_1_1 * super::K[33] + q_transverse_2_1 * super::K[37]
-            + q_transverse_3_1 * super::K[40] + q_transverse_4_1 * super::K[41]
-            + q_transverse_5_1 * super::K[42];
-        let e14 = q_transverse_1_1 * super::K[34] + q_transverse_2_1 * super::K[38]
-            + q_transverse_3_1 * super::K[41] + q_transverse_4_1 * super::K[43]
-            + q_transverse_5_1 * super::K[44];
-        let e15 = q_transverse_1_1 * super::K[35] + q_transverse_2_1 * super::K[39]
-            + q_transverse_3_1 * super::K[42] + q_transverse_4_1 * super::K[44]
-            + q_transverse_5_1 * super::K[45];
-        let e16 = q_transverse_1_1
-            * (q_transverse_2_1 * super::K[62] + q_transverse_3_1 * super::K[63]
-                + q_transverse_4_1 * super::K[64] + q_transverse_5_1 * super::K[65]
-                + q_transverse_1_1 * super::K[66])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * super::K[67] + q_transverse_4_1 * super::K[68]
-                    + q_transverse_5_1 * super::K[69] + q_transverse_2_1 * super::K[70])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * super::K[71] + q_transverse_5_1 * super::K[72]
-                    + q_transverse_3_1 * super::K[73])
-            + q_transverse_4_1
-                * (q_transverse_5_1 * super::K[74] + q_transverse_4_1 * super::K[75])
-            + e0 * super::K[76];
-        let e17 = q_transverse_3_1 * super::K[81];
-        let e18 = q_transverse_1_1
-            * (q_transverse_2_1 * super::K[63] + q_transverse_3_1 * super::K[77]
-                + q_transverse_4_1 * super::K[78] + q_transverse_5_1 * super::K[79]
-                + q_transverse_1_1 * super::K[80])
-            + q_transverse_2_1
-                * (e17 + q_transverse_4_1 * super::K[82]
-                    + q_transverse_5_1 * super::K[83] + q_transverse_2_1 * super::K[84])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * super::K[85] + q_transverse_5_1 * super::K[86]
-                    + q_transverse_3_1 * super::K[87])
-            + q_transverse_4_1
-                * (q_transverse_5_1 * super::K[88] + q_transverse_4_1 * super::K[89])
-            + e0 * super::K[90];
-        let e19 = q_transverse_4_1 * super::K[95];
-        let e20 = q_transverse_4_1 * super::K[98];
-        let e21 = q_transverse_1_1
-            * (q_transverse_2_1 * super::K[64] + q_transverse_3_1 * super::K[78]
-                + q_transverse_4_1 * super::K[91] + q_transverse_5_1 * super::K[92]
-                + q_transverse_1_1 * super::K[93])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * super::K[94] + e19
-                    + q_transverse_5_1 * super::K[96] + q_transverse_2_1 * super::K[97])
-            + q_transverse_3_1
-                * (e20 + q_transverse_5_1 * super::K[99]
-                    + q_transverse_3_1 * super::K[100])
-            + q_transverse_4_1
-                * (q_transverse_5_1 * super::K[101] + q_transverse_4_1 * super::K[102])
-            + e0 * super::K[103];
-        let e22 = q_transverse_5_1 * super::K[108];
-        let e23 = q_transverse_5_1 * super::K[111];
-        let e24 = q_transverse_5_1 * super::K[113];
-        let e25 = q_transverse_1_1
-            * (q_transverse_2_1 * super::K[65] + q_transverse_3_1 * super::K[79]
-                + q_transverse_4_1 * super::K[92] + q_transverse_5_1 * super::K[104]
-                + q_transverse_1_1 * super::K[105])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * super::K[106] + q_transverse_4_1 * super::K[107]
-                    + e22 + q_transverse_2_1 * super::K[109])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * super::K[110] + e23
-                    + q_transverse_3_1 * super::K[112])
-            + q_transverse_4_1 * (e24 + q_transverse_4_1 * super::K[114])
-            + e0 * super::K[115];
-        let e26 = q_transverse_1_1
-            * (e17 + q_transverse_2_1 * super::K[67] + q_transverse_4_1 * super::K[94]
-                + q_transverse_5_1 * super::K[106] + q_transverse_1_1 * super::K[131])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * super::K[132] + q_transverse_4_1 * super::K[133]
-                    + q_transverse_5_1 * super::K[134]
-                    + q_transverse_2_1 * super::K[135])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * super::K[136] + q_transverse_5_1 * super::K[137]
-                    + q_transverse_3_1 * super::K[138])
-            + q_transverse_4_1
-                * (q_transverse_5_1 * super::K[139] + q_transverse_4_1 * super::K[140])
-            + e0 * super::K[141];
-        let e27 = q_transverse_4_1 * super::K[146];
-        let e28 = q_transverse_1_1
-            * (e19 + q_transverse_2_1 * super::K[68] + q_transverse_3_1 * super::K[82]
-                + q_transverse_5_1 * super::K[107] + q_transverse_1_1 * super::K[142])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * super::K[133] + q_transverse_4_1 * super::K[143]
-                    + q_transverse_5_1 * super::K[144]
-                    + q_transverse_2_1 * super::K[145])
-            + q_transverse_3_1
-                * (e27 + q_transverse_5_1 * super::K[147]
-                    + q_transverse_3_1 * super::K[148])
-            + q_transverse_4_1
-                * (q_transverse_5_1 * super::K[149] + q_transverse_4_1 * super::K[150])
-            + e0 * super::K[151];
-        let e29 = q_transverse_5_1 * super::K[156];
-        let e30 = q_transverse_5_1 * super::K[158];
-        let e31 = q_transverse_1_1
-            * (e22 + q_transverse_2_1 * super::K[69] + q_transverse_3_1 * super::K[83]
-                + q_transverse_4_1 * super::K[96] + q_transverse_1_1 * super::K[152])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * super::K[134] + q_transverse_4_1 * super::K[144]
-                    + q_transverse_5_1 * super::K[153]
-                    + q_transverse_2_1 * super::K[154])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * super::K[155] + e29
-                    + q_transverse_3_1 * super::K[157])
-            + q_transverse_4_1 * (e30 + q_transverse_4_1 * super::K[159])
-            + e0 * super::K[160];
-        let e32 = q_transverse_1_1
-            * (e20 + q_transverse_2_1 * super::K[71] + q_transverse_3_1 * super::K[85]
-                + q_transverse_5_1 * super::K[110] + q_transverse_1_1 * super::K[174])
-            + q_transverse_2_1
-                * (e27 + q_transverse_3_1 * super::K[136]
-                    + q_transverse_5_1 * super::K[155]
-                    + q_transverse_2_1 * super::K[175])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * super::K[176] + q_transverse_5_1 * super::K[177]
-                    + q_transverse_3_1 * super::K[178])
-            + q_transverse_4_1
-                * (q_transverse_5_1 * super::K[179] + q_transverse_4_1 * super::K[180])
-            + e0 * super::K[181];
-        let e33 = q_transverse_5_1 * super::K[186];
-        let e34 = q_transverse_1_1
-            * (e23 + q_transverse_2_1 * super::K[72] + q_transverse_3_1 * super::K[86]
-                + q_transverse_4_1 * super::K[99] + q_transverse_1_1 * super::K[182])
-            + q_transverse_2_1
-                * (e29 + q_transverse_3_1 * super::K[137]
-                    + q_transverse_4_1 * super::K[147]
-                    + q_transverse_2_1 * super::K[183])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * super::K[177] + q_transverse_5_1 * super::K[184]
-                    + q_transverse_3_1 * super::K[185])
-            + q_transverse_4_1 * (e33 + q_transverse_4_1 * super::K[187])
-            + e0 * super::K[188];
-        let e35 = q_transverse_1_1
-            * (e24 + q_transverse_2_1 * super::K[74] + q_transverse_3_1 * super::K[88]
-                + q_transverse_4_1 * super::K[101] + q_transverse_1_1 * super::K[201])
-            + q_transverse_2_1
-                * (e30 + q_transverse_3_1 * super::K[139]
-                    + q_transverse_4_1 * super::K[149]
-                    + q_transverse_2_1 * super::K[202])
-            + q_transverse_3_1
-                * (e33 + q_transverse_4_1 * super::K[179]
-                    + q_transverse_3_1 * super::K[203])
-            + q_transverse_4_1
-                * (q_transverse_5_1 * super::K[204] + q_transverse_4_1 * super::K[205])
-            + e0 * super::K[206];
-        out.fill(kanegen_runtime::Lanes::ZERO);
-        out[0] = kanegen_runtime::Lanes::splat(super::K[0]);
-        out[3] = e1;
-        out[4] = e2;
-        out[5] = e3;
-        out[6] = e4;
-        out[7] = e5;
-        out[9] = kanegen_runtime::Lanes::splat(super::K[0]);
-        out[11] = e6;
-        out[12] = e7;
-        out[13] = e8;
-        out[14] = e9;
-        out[15] = e10;
-        out[18] = kanegen_runtime::Lanes::splat(super::K[0]);
-        out[19] = e11;
-        out[20] = e12;
-        out[21] = e13;
-        out[22] = e14;
-        out[23] = e15;
-        out[24] = e1;
-        out[25] = e6;
-        out[26] = e11;
-        out[27] = super::K[46]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * super::K[47] + q_transverse_3_1 * super::K[48]
-                    + q_transverse_4_1 * super::K[49] + q_transverse_5_1 * super::K[50]
-                    + q_transverse_1_1 * super::K[51])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * super::K[52] + q_transverse_4_1 * super::K[53]
-                    + q_transverse_5_1 * super::K[54] + q_transverse_2_1 * super::K[55])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * super::K[56] + q_transverse_5_1 * super::K[57]
-                    + q_transverse_3_1 * super::K[58])
-            + q_transverse_4_1
-                * (q_transverse_5_1 * super::K[59] + q_transverse_4_1 * super::K[60])
-            + e0 * super::K[61];
-        out[28] = e16;
-        out[29] = e18;
-        out[30] = e21;
-        out[31] = e25;
-        out[32] = e2;
-        out[33] = e7;
-        out[34] = e12;
-        out[35] = e16;
-        out[36] = super::K[116]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * super::K[117] + q_transverse_3_1 * super::K[118]
-                    + q_transverse_4_1 * super::K[119] + q_transverse_5_1 * super::K[120]
-                    + q_transverse_1_1 * super::K[55])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * super::K[121] + q_transverse_4_1 * super::K[122]
-                    + q_transverse_5_1 * super::K[123]
-                    + q_transverse_2_1 * super::K[124])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * super::K[125] + q_transverse_5_1 * super::K[126]
-                    + q_transverse_3_1 * super::K[127])
-            + q_transverse_4_1
-                * (q_transverse_5_1 * super::K[128] + q_transverse_4_1 * super::K[129])
-            + e0 * super::K[130];
-        out[37] = e26;
-        out[38] = e28;
-        out[39] = e31;
-        out[40] = e3;
-        out[41] = e8;
-        out[42] = e13;
-        out[43] = e18;
-        out[44] = e26;
-        out[45] = super::K[46]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * super::K[161] + q_transverse_3_1 * super::K[162]
-                    + q_transverse_4_1 * super::K[163] + q_transverse_5_1 * super::K[164]
-                    + q_transverse_1_1 * super::K[58])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * super::K[165] + q_transverse_4_1 * super::K[166]
-                    + q_transverse_5_1 * super::K[167]
-                    + q_transverse_2_1 * super::K[127])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * super::K[168] + q_transverse_5_1 * super::K[169]
-                    + q_transverse_3_1 * super::K[170])
-            + q_transverse_4_1
-                * (q_transverse_5_1 * super::K[171] + q_transverse_4_1 * super::K[172])
-            + e0 * super::K[173];
-        out[46] = e32;
-        out[47] = e34;
-        out[48] = e4;
-        out[49] = e9;
-        out[50] = e14;
-        out[51] = e21;
-        out[52] = e28;
-        out[53] = e32;
-        out[54] = super::K[116]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * super::K[189] + q_transverse_3_1 * super::K[190]
-                    + q_transverse_4_1 * super::K[191] + q_transverse_5_1 * super::K[192]
-                    + q_transverse_1_1 * super::K[60])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * super::K[193] + q_transverse_4_1 * super::K[194]
-                    + q_transverse_5_1 * super::K[195]
-                    + q_transverse_2_1 * super::K[129])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * super::K[196] + q_transverse_5_1 * super::K[197]
-                    + q_transverse_3_1 * super::K[172])
-            + q_transverse_4_1
-                * (q_transverse_5_1 * super::K[198] + q_transverse_4_1 * super::K[199])
-            + e0 * super::K[200];
-        out[55] = e35;
-        out[56] = e5;
-        out[57] = e10;
-        out[58] = e15;
-        out[59] = e25;
-        out[60] = e31;
-        out[61] = e34;
-        out[62] = e35;
-        out[63] = super::K[207]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * super::K[208] + q_transverse_3_1 * super::K[209]
-                    + q_transverse_4_1 * super::K[210] + q_transverse_5_1 * super::K[211]
-                    + q_transverse_1_1 * super::K[61])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * super::K[212] + q_transverse_4_1 * super::K[213]
-                    + q_transverse_5_1 * super::K[214]
-                    + q_transverse_2_1 * super::K[130])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * super::K[215] + q_transverse_5_1 * super::K[216]
-                    + q_transverse_3_1 * super::K[173])
-            + q_transverse_4_1
-                * (q_transverse_5_1 * super::K[217] + q_transverse_4_1 * super::K[200])
-            + e0 * super::K[218];
-    }
-    /// f, as `Model::forcing` computes it.
-    pub(super) fn forcing_lanes(
-        spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
-        q: &[kanegen_runtime::Lanes],
-        u: &[kanegen_runtime::Lanes],
-        _u_dot: &[kanegen_runtime::Lanes],
-        out: &mut [kanegen_runtime::Lanes],
-    ) {
-        let q = &q[..8];
-        let u = &u[..8];
-        let out = &mut out[..8];
-        let (omega, omega_dot) = spin;
-        let q_stretch_x_1_1 = q[0];
-        let u_stretch_x_1_1 = u[0];
-        let q_stretch_x_2_1 = q[1];
-        let u_stretch_x_2_1 = u[1];
-        let q_stretch_x_3_1 = q[2];
-        let u_stretch_x_3_1 = u[2];
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_2_1 = q[4];
-        let u_transverse_2_1 = u[4];
-        let q_transverse_3_1 = q[5];
-        let u_transverse_3_1 = u[5];
-        let q_transverse_4_1 = q[6];
-        let u_transverse_4_1 = u[6];
-        let q_transverse_5_1 = q[7];
-        let u_transverse_5_1 = u[7];
-        let e0 = q_transverse_5_1 * q_transverse_5_1;
-        let e1 = u_transverse_5_1 * u_transverse_5_1;
-        let e2 = q_transverse_2_1 * super::K[330];
-        let e3 = q_transverse_3_1 * super::K[333];
-        let e4 = q_transverse_4_1 * super::K[335];
-        let e5 = q_transverse_4_1 * super::K[342];
-        let e6 = q_transverse_5_1 * super::K[343];
-        let e7 = q_transverse_3_1 * (e5 + e6 + q_transverse_3_1 * super::K[344]);
-        let e8 = q_transverse_5_1 * super::K[345];
-        let e9 = q_transverse_4_1 * (e8 + q_transverse_4_1 * super::K[346]);
-        let e10 = q_stretch_x_1_1 * super::K[2];
-        let e11 = q_stretch_x_2_1 * super::K[17];
-        let e12 = q_stretch_x_3_1 * super::K[32];
-        let e13 = e0 * super::K[347];
-        let e14 = q_transverse_5_1 * super::K[352];
-        let e15 = q_transverse_4_1 * (e14 + q_transverse_4_1 * super::K[353]);
-        let e16 = q_stretch_x_1_1 * super::K[3];
-        let e17 = q_stretch_x_2_1 * super::K[18];
-        let e18 = q_stretch_x_3_1 * super::K[33];
-        let e19 = e0 * super::K[354];
-        let e20 = q_stretch_x_1_1 * super::K[4];
-        let e21 = q_stretch_x_2_1 * super::K[19];
-        let e22 = q_stretch_x_3_1 * super::K[34];
-        let e23 = e0 * super::K[358];
-        let e24 = q_stretch_x_1_1 * super::K[5];
-        let e25 = q_stretch_x_2_1 * super::K[20];
-        let e26 = q_stretch_x_3_1 * super::K[35];
-        let e27 = u_transverse_2_1 * super::K[377] + u_transverse_3_1 * super::K[378]
-            + u_transverse_4_1 * super::K[379] + u_transverse_5_1 * super::K[380]
-            + u_transverse_1_1 * super::K[387];
-        let e28 = u_transverse_2_1 * super::K[378] + u_transverse_3_1 * super::K[381]
-            + u_transverse_4_1 * super::K[382] + u_transverse_5_1 * super::K[383]
-            + u_transverse_1_1 * super::K[388];
-        let e29 = u_transverse_2_1 * super::K[379] + u_transverse_3_1 * super::K[382]
-            + u_transverse_4_1 * super::K[384] + u_transverse_5_1 * super::K[385]
-            + u_transverse_1_1 * super::K[389];
-        let e30 = u_transverse_2_1 * super::K[380] + u_transverse_3_1 * super::K[383]
-            + u_transverse_4_1 * super::K[385] + u_transverse_5_1 * super::K[386]
-            + u_transverse_1_1 * super::K[390];
-        let e31 = q_transverse_3_1 * super::K[488];
-        let e32 = q_transverse_4_1 * super::K[490];
-        let e33 = q_transverse_5_1 * super::K[496];
-        let e34 = q_transverse_4_1 * (e33 + q_transverse_4_1 * super::K[497]);
-        let e35 = q_stretch_x_1_1 * super::K[7];
-        let e36 = q_stretch_x_2_1 * super::K[22];
-        let e37 = q_stretch_x_3_1 * super::K[37];
-        let e38 = e0 * super::K[498];
-        let e39 = q_stretch_x_1_1 * super::K[8];
-        let e40 = q_stretch_x_2_1 * super::K[23];
-        let e41 = q_stretch_x_3_1 * super::K[38];
-        let e42 = e0 * super::K[502];
-        let e43 = q_stretch_x_1_1 * super::K[9];
-        let e44 = q_stretch_x_2_1 * super::K[24];
-        let e45 = q_stretch_x_3_1 * super::K[39];
-        let e46 = u_transverse_2_1 * super::K[391] + u_transverse_3_1 * super::K[401]
-            + u_transverse_4_1 * super::K[404] + u_transverse_5_1 * super::K[405]
-            + u_transverse_1_1 * super::K[510];
-        let e47 = u_transverse_2_1 * super::K[392] + u_transverse_3_1 * super::K[402]
-            + u_transverse_4_1 * super::K[406] + u_transverse_5_1 * super::K[408]
-            + u_transverse_1_1 * super::K[511];
-        let e48 = u_transverse_2_1 * super::K[393] + u_transverse_3_1 * super::K[403]
-            + u_transverse_4_1 * super::K[407] + u_transverse_5_1 * super::K[409]
-            + u_transverse_1_1 * super::K[512];
-        let e49 = q_transverse_3_1 * super::K[532];
-        let e50 = q_transverse_4_1 * super::K[538];
-        let e51 = q_transverse_3_1 * super::K[533];
-        let e52 = q_transverse_5_1 * super::K[541];
-        let e53 = q_transverse_4_1 * super::K[544];
-        let e54 = q_transverse_5_1 * super::K[547];
-        let e55 = q_transverse_4_1 * super::K[610];
-        let e56 = q_stretch_x_1_1 * super::K[11];
-        let e57 = q_stretch_x_2_1 * super::K[26];
-        let e58 = q_stretch_x_3_1 * super::K[41];
-        let e59 = e0 * super::K[615];
-        let e60 = q_stretch_x_1_1 * super::K[12];
-        let e61 = q_stretch_x_2_1 * super::K[27];
-        let e62 = q_stretch_x_3_1 * super::K[42];
-        let e63 = u_transverse_2_1 * super::K[395] + u_transverse_3_1 * super::K[413]
-            + u_transverse_4_1 * super::K[419] + u_transverse_5_1 * super::K[421]
-            + u_transverse_1_1 * super::K[623];
-        let e64 = u_transverse_2_1 * super::K[396] + u_transverse_3_1 * super::K[414]
-            + u_transverse_4_1 * super::K[420] + u_transverse_5_1 * super::K[422]
-            + u_transverse_1_1 * super::K[624];
-        let e65 = q_transverse_2_1 * super::K[524];
-        let e66 = q_transverse_2_1 * super::K[525];
-        let e67 = q_transverse_4_1 * super::K[641];
-        let e68 = q_transverse_5_1 * super::K[644];
-        let e69 = q_stretch_x_1_1 * super::K[14];
-        let e70 = q_stretch_x_2_1 * super::K[29];
-        let e71 = q_stretch_x_3_1 * super::K[44];
-        let e72 = u_transverse_2_1 * super::K[398] + u_transverse_3_1 * super::K[416]
-            + u_transverse_4_1 * super::K[425] + u_transverse_5_1 * super::K[428]
-            + u_transverse_1_1 * super::K[714];
-        let e73 = q_transverse_2_1 * super::K[527];
-        let e74 = q_transverse_3_1 * super::K[637];
-        out[0] = omega
-            * (omega
-                * (super::K[229]
-                    + q_transverse_1_1
-                        * (q_transverse_2_1 * super::K[2]
-                            + q_transverse_3_1 * super::K[3]
-                            + q_transverse_4_1 * super::K[4]
-                            + q_transverse_5_1 * super::K[5]
-                            + q_transverse_1_1 * super::K[231])
-                    + q_transverse_2_1
-                        * (q_transverse_3_1 * super::K[7]
-                            + q_transverse_4_1 * super::K[8]
-                            + q_transverse_5_1 * super::K[9]
-                            + q_transverse_2_1 * super::K[232])
-                    + q_transverse_3_1
-                        * (q_transverse_4_1 * super::K[11]
-                            + q_transverse_5_1 * super::K[12]
-                            + q_transverse_3_1 * super::K[233])
-                    + q_transverse_4_1
-                        * (q_transverse_5_1 * super::K[14]
-                            + q_transverse_4_1 * super::K[234])
-                    + q_stretch_x_1_1 * super::K[0] + e0 * super::K[235])
-                + u_transverse_1_1 * super::K[219] + u_transverse_2_1 * super::K[220]
-                + u_transverse_3_1 * super::K[221] + u_transverse_4_1 * super::K[222]
-                + u_transverse_5_1 * super::K[223])
-            + omega_dot
-                * (q_transverse_1_1 * super::K[224] + q_transverse_2_1 * super::K[225]
-                    + q_transverse_3_1 * super::K[226] + q_transverse_4_1 * super::K[227]
-                    + q_transverse_5_1 * super::K[228])
-            + u_transverse_1_1
-                * (u_transverse_2_1 * super::K[236] + u_transverse_3_1 * super::K[237]
-                    + u_transverse_4_1 * super::K[238] + u_transverse_5_1 * super::K[239]
-                    + u_transverse_1_1 * super::K[240])
-            + u_transverse_2_1
-                * (u_transverse_3_1 * super::K[241] + u_transverse_4_1 * super::K[242]
-                    + u_transverse_5_1 * super::K[243]
-                    + u_transverse_2_1 * super::K[244])
-            + u_transverse_3_1
-                * (u_transverse_4_1 * super::K[245] + u_transverse_5_1 * super::K[246]
-                    + u_transverse_3_1 * super::K[247])
-            + u_transverse_4_1
-                * (u_transverse_5_1 * super::K[248] + u_transverse_4_1 * super::K[249])
-            + q_stretch_x_1_1 * super::K[230] + super::K[250] * e1;
-        out[1] = omega
-            * (omega
-                * (super::K[261]
-                    + q_transverse_1_1
-                        * (q_transverse_2_1 * super::K[17]
-                            + q_transverse_3_1 * super::K[18]
-                            + q_transverse_4_1 * super::K[19]
-                            + q_transverse_5_1 * super::K[20]
-                            + q_transverse_1_1 * super::K[263])
-                    + q_transverse_2_1
-                        * (q_transverse_3_1 * super::K[22]
-                            + q_transverse_4_1 * super::K[23]
-                            + q_transverse_5_1 * super::K[24]
-                            + q_transverse_2_1 * super::K[264])
-                    + q_transverse_3_1
-                        * (q_transverse_4_1 * super::K[26]
-                            + q_transverse_5_1 * super::K[27]
-                            + q_transverse_3_1 * super::K[265])
-                    + q_transverse_4_1
-                        * (q_transverse_5_1 * super::K[29]
-                            + q_transverse_4_1 * super::K[266])
-                    + q_stretch_x_2_1 * super::K[0] + e0 * super::K[267])
-                + u_transverse_1_1 * super::K[251] + u_transverse_2_1 * super::K[252]
-                + u_transverse_3_1 * super::K[253] + u_transverse_4_1 * super::K[254]
-                + u_transverse_5_1 * super::K[255])
-            + omega_dot
-                * (q_transverse_1_1 * super::K[256] + q_transverse_2_1 * super::K[257]
-                    + q_transverse_3_1 * super::K[258] + q_transverse_4_1 * super::K[259]
-                    + q_transverse_5_1 * super::K[260])
-            + u_transverse_1_1
-                * (u_transverse_2_1 * super::K[268] + u_transverse_3_1 * super::K[269]
-                    + u_transverse_4_1 * super::K[270] + u_transverse_5_1 * super::K[271]
-                    + u_transverse_1_1 * super::K[272])
-            + u_transverse_2_1
-                * (u_transverse_3_1 * super::K[273] + u_transverse_4_1 * super::K[274]
-                    + u_transverse_5_1 * super::K[275]
-                    + u_transverse_2_1 * super::K[276])
-            + u_transverse_3_1
-                * (u_transverse_4_1 * super::K[277] + u_transverse_5_1 * super::K[278]
-                    + u_transverse_3_1 * super::K[279])
-            + u_transverse_4_1
-                * (u_transverse_5_1 * super::K[280] + u_transverse_4_1 * super::K[281])
-            + q_stretch_x_2_1 * super::K[262] + super::K[282] * e1;
-        out[2] = omega
-            * (omega
-                * (super::K[293]
-                    + q_transverse_1_1
-                        * (q_transverse_2_1 * super::K[32]
-                            + q_transverse_3_1 * super::K[33]
-                            + q_transverse_4_1 * super::K[34]
-                            + q_transverse_5_1 * super::K[35]
-                            + q_transverse_1_1 * super::K[295])
-                    + q_transverse_2_1
-                        * (q_transverse_3_1 * super::K[37]
-                            + q_transverse_4_1 * super::K[38]
-                            + q_transverse_5_1 * super::K[39]
-                            + q_transverse_2_1 * super::K[296])
-                    + q_transverse_3_1
-                        * (q_transverse_4_1 * super::K[41]
-                            + q_transverse_5_1 * super::K[42]
-                            + q_transverse_3_1 * super::K[297])
-                    + q_transverse_4_1
-                        * (q_transverse_5_1 * super::K[44]
-                            + q_transverse_4_1 * super::K[298])
-                    + q_stretch_x_3_1 * super::K[0] + e0 * super::K[299])
-                + u_transverse_1_1 * super::K[283] + u_transverse_2_1 * super::K[284]
-                + u_transverse_3_1 * super::K[285] + u_transverse_4_1 * super::K[286]
-                + u_transverse_5_1 * super::K[287])
-            + omega_dot
-                * (q_transverse_1_1 * super::K[288] + q_transverse_2_1 * super::K[289]
-                    + q_transverse_3_1 * super::K[290] + q_transverse_4_1 * super::K[291]
-                    + q_transverse_5_1 * super::K[292])
-            + u_transverse_1_1
-                * (u_transverse_2_1 * super::K[300] + u_transverse_3_1 * super::K[301]
-                    + u_transverse_4_1 * super::K[302] + u_transverse_5_1 * super::K[303]
-                    + u_transverse_1_1 * super::K[304])
-            + u_transverse_2_1
-                * (u_transverse_3_1 * super::K[305] + u_transverse_4_1 * super::K[306]
-                    + u_transverse_5_1 * super::K[307]
-                    + u_transverse_2_1 * super::K[308])
-            + u_transverse_3_1
-                * (u_transverse_4_1 * super::K[309] + u_transverse_5_1 * super::K[310]
-                    + u_transverse_3_1 * super::K[311])
-            + u_transverse_4_1
-                * (u_transverse_5_1 * super::K[312] + u_transverse_4_1 * super::K[313])
-            + q_stretch_x_3_1 * super::K[294] + super::K[314] * e1;
-        out[3] = omega
-            * (omega
-                * (q_transverse_1_1
-                    * (super::K[318]
-                        + q_transverse_1_1
-                            * (q_transverse_2_1 * super::K[337]
-                                + q_transverse_3_1 * super::K[338]
-                                + q_transverse_4_1 * super::K[339]
-                                + q_transverse_5_1 * super::K[340]
-                                + q_transverse_1_1 * super::K[341])
-                        + q_transverse_2_1
-                            * (q_transverse_3_1 * super::K[327]
-                                + q_transverse_4_1 * super::K[328]
-                                + q_transverse_5_1 * super::K[329] + e2)
-                        + q_transverse_3_1
-                            * (q_transverse_4_1 * super::K[331]
-                                + q_transverse_5_1 * super::K[332] + e3)
-                        + q_transverse_4_1 * (q_transverse_5_1 * super::K[334] + e4)
-                        + q_stretch_x_1_1 * super::K[1] + q_stretch_x_2_1 * super::K[16]
-                        + q_stretch_x_3_1 * super::K[31] + e0 * super::K[336])
-                    + q_transverse_2_1
-                        * (super::K[319]
-                            + q_transverse_2_1
-                                * (q_transverse_3_1 * super::K[348]
-                                    + q_transverse_4_1 * super::K[349]
-                                    + q_transverse_5_1 * super::K[350]
-                                    + q_transverse_2_1 * super::K[351]) + e7 + e9 + e10 + e11
-                            + e12 + e13)
-                    + q_transverse_3_1
-                        * (super::K[320]
+                * (q_transverse_5_1
+                    * (q_transverse_5_1
+                        * (u_transverse_4_1 * T::from(K[206])
+                            - u_transverse_1_1 * T::from(K[115])
+                            - u_transverse_2_1 * T::from(K[160])
+                            - u_transverse_3_1 * T::from(K[188])
+                            + u_transverse_5_1 * T::from(K[218]))
+                        - u_stretch_x_1_1 * T::from(K[15])
+                        + u_stretch_x_2_1 * T::from(K[30])
+                        - u_stretch_x_3_1 * T::from(K[45]))
+                    + q_stretch_x_1_1
+                        * (u_transverse_1_1 * T::from(K[239])
+                            + u_transverse_2_1 * T::from(K[242])
+                            + u_transverse_3_1 * T::from(K[244])
+                            - u_transverse_4_1 * T::from(K[245])
+                            - u_transverse_5_1 * T::from(K[749]))
+                    + q_stretch_x_2_1
+                        * (u_transverse_1_1 * T::from(K[266])
+                            + u_transverse_2_1 * T::from(K[269])
+                            + u_transverse_5_1 * T::from(K[750])
+                            - u_transverse_3_1 * T::from(K[271])
+                            - u_transverse_4_1 * T::from(K[272]))
+                    + q_stretch_x_3_1
+                        * (u_transverse_1_1 * T::from(K[293])
+                            + u_transverse_4_1 * T::from(K[299])
+                            - u_transverse_2_1 * T::from(K[296])
+                            - u_transverse_3_1 * T::from(K[298])
+                            - u_transverse_5_1 * T::from(K[751]))
+                    + u_transverse_1_1 * T::from(K[806])
+                    + u_transverse_2_1 * T::from(K[811])
+                    + u_transverse_3_1 * T::from(K[814])
+                    - u_transverse_4_1 * T::from(K[816])
+                    - u_transverse_5_1 * T::from(K[853]))
+            + T::from(K[46])
+                * (q_stretch_x_1_1 * u_stretch_x_1_1 + q_stretch_x_2_1 * u_stretch_x_2_1
+                    + q_stretch_x_3_1 * u_stretch_x_3_1)
+            + u_stretch_x_1_1 * T::from(K[796]) - u_stretch_x_2_1 * T::from(K[797])
+            + u_stretch_x_3_1 * T::from(K[798]))
+        + omega_dot
+            * (T::from(K[795])
+                + q_transverse_1_1
+                    * (q_transverse_1_1
+                        * (q_transverse_2_1
+                            * (q_transverse_2_1 * T::from(K[324])
+                                - q_transverse_3_1 * T::from(K[321])
+                                - q_transverse_4_1 * T::from(K[322])
+                                - q_transverse_5_1 * T::from(K[323]))
                             + q_transverse_3_1
-                                * (q_transverse_4_1 * super::K[355]
-                                    + q_transverse_5_1 * super::K[356]
-                                    + q_transverse_3_1 * super::K[357]) + e15 + e16 + e17 + e18
-                            + e19)
-                    + q_transverse_4_1
-                        * (super::K[321]
+                                * (q_transverse_4_1 * T::from(K[325])
+                                    - q_transverse_5_1 * T::from(K[326])
+                                    + q_transverse_3_1 * T::from(K[327]))
                             + q_transverse_4_1
-                                * (q_transverse_5_1 * super::K[359]
-                                    + q_transverse_4_1 * super::K[360]) + e20 + e21 + e22 + e23)
-                    + q_transverse_5_1
-                        * (super::K[322] + e24 + e25 + e26 + e0 * super::K[361]))
-                + u_transverse_2_1
-                    * (q_transverse_1_1 * super::K[432]
-                        + q_transverse_2_1 * super::K[436]
-                        + q_transverse_3_1 * super::K[440]
-                        + q_transverse_4_1 * super::K[441]
-                        + q_transverse_5_1 * super::K[442])
-                + u_transverse_3_1
-                    * (q_transverse_1_1 * super::K[433]
-                        + q_transverse_2_1 * super::K[437]
-                        + q_transverse_3_1 * super::K[443]
-                        + q_transverse_4_1 * super::K[446]
-                        + q_transverse_5_1 * super::K[447])
-                + u_transverse_4_1
-                    * (q_transverse_1_1 * super::K[434]
-                        + q_transverse_2_1 * super::K[438]
-                        + q_transverse_3_1 * super::K[444]
-                        + q_transverse_4_1 * super::K[448]
-                        + q_transverse_5_1 * super::K[450])
-                + u_transverse_5_1
-                    * (q_transverse_1_1 * super::K[435]
-                        + q_transverse_2_1 * super::K[439]
-                        + q_transverse_3_1 * super::K[445]
-                        + q_transverse_4_1 * super::K[449]
-                        + q_transverse_5_1 * super::K[451])
-                + u_stretch_x_1_1 * super::K[315] + u_stretch_x_2_1 * super::K[316]
-                + u_stretch_x_3_1 * super::K[317])
-            + u_transverse_1_1
-                * (q_transverse_1_1
-                    * (u_transverse_2_1 * super::K[362]
-                        + u_transverse_3_1 * super::K[363]
-                        + u_transverse_4_1 * super::K[364]
-                        + u_transverse_5_1 * super::K[365]
-                        + u_transverse_1_1 * super::K[366]) + q_transverse_2_1 * e27
-                    + q_transverse_3_1 * e28 + q_transverse_4_1 * e29
-                    + q_transverse_5_1 * e30)
-            + u_transverse_2_1
-                * (u_transverse_2_1
-                    * (q_transverse_1_1 * super::K[370]
-                        + q_transverse_2_1 * super::K[394]
-                        + q_transverse_3_1 * super::K[410]
-                        + q_transverse_4_1 * super::K[411]
-                        + q_transverse_5_1 * super::K[412])
-                    + u_transverse_3_1
-                        * (q_transverse_1_1 * super::K[367]
-                            + q_transverse_2_1 * super::K[391]
-                            + q_transverse_3_1 * super::K[401]
-                            + q_transverse_4_1 * super::K[404]
-                            + q_transverse_5_1 * super::K[405])
-                    + u_transverse_4_1
-                        * (q_transverse_1_1 * super::K[368]
-                            + q_transverse_2_1 * super::K[392]
-                            + q_transverse_3_1 * super::K[402]
-                            + q_transverse_4_1 * super::K[406]
-                            + q_transverse_5_1 * super::K[408])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * super::K[369]
-                            + q_transverse_2_1 * super::K[393]
-                            + q_transverse_3_1 * super::K[403]
-                            + q_transverse_4_1 * super::K[407]
-                            + q_transverse_5_1 * super::K[409]))
-            + omega_dot
-                * (super::K[326]
-                    + q_transverse_1_1
-                        * (q_transverse_2_1 * super::K[452]
-                            + q_transverse_3_1 * super::K[453]
-                            + q_transverse_4_1 * super::K[454]
-                            + q_transverse_5_1 * super::K[455]
-                            + q_transverse_1_1 * super::K[456])
-                    + q_transverse_2_1
-                        * (q_transverse_3_1 * super::K[457]
-                            + q_transverse_4_1 * super::K[458]
-                            + q_transverse_5_1 * super::K[459]
-                            + q_transverse_2_1 * super::K[460])
-                    + q_transverse_3_1
-                        * (q_transverse_4_1 * super::K[461]
-                            + q_transverse_5_1 * super::K[462]
-                            + q_transverse_3_1 * super::K[463])
-                    + q_transverse_4_1
-                        * (q_transverse_5_1 * super::K[464]
-                            + q_transverse_4_1 * super::K[465])
-                    + q_stretch_x_1_1 * super::K[323] + q_stretch_x_2_1 * super::K[324]
-                    + q_stretch_x_3_1 * super::K[325] + e0 * super::K[466])
-            + u_transverse_3_1
-                * (u_transverse_3_1
-                    * (q_transverse_1_1 * super::K[373]
-                        + q_transverse_2_1 * super::K[397]
-                        + q_transverse_3_1 * super::K[415]
-                        + q_transverse_4_1 * super::K[423]
-                        + q_transverse_5_1 * super::K[424])
-                    + u_transverse_4_1
-                        * (q_transverse_1_1 * super::K[371]
-                            + q_transverse_2_1 * super::K[395]
-                            + q_transverse_3_1 * super::K[413]
-                            + q_transverse_4_1 * super::K[419]
-                            + q_transverse_5_1 * super::K[421])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * super::K[372]
-                            + q_transverse_2_1 * super::K[396]
-                            + q_transverse_3_1 * super::K[414]
-                            + q_transverse_4_1 * super::K[420]
-                            + q_transverse_5_1 * super::K[422]))
-            + u_transverse_4_1
-                * (u_transverse_4_1
-                    * (q_transverse_1_1 * super::K[375]
-                        + q_transverse_2_1 * super::K[399]
-                        + q_transverse_3_1 * super::K[417]
-                        + q_transverse_4_1 * super::K[426]
-                        + q_transverse_5_1 * super::K[429])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * super::K[374]
-                            + q_transverse_2_1 * super::K[398]
-                            + q_transverse_3_1 * super::K[416]
-                            + q_transverse_4_1 * super::K[425]
-                            + q_transverse_5_1 * super::K[428]))
-            + e1
-                * (q_transverse_1_1 * super::K[376] + q_transverse_2_1 * super::K[400]
-                    + q_transverse_3_1 * super::K[418] + q_transverse_4_1 * super::K[427]
-                    + q_transverse_5_1 * super::K[430])
-            + q_transverse_1_1 * super::K[431];
-        out[4] = omega
-            * (omega
-                * (q_transverse_1_1
-                    * (super::K[319] + e7 + e9 + e10 + e11 + e12 + e13
-                        + q_transverse_1_1
-                            * (e2 + q_transverse_3_1 * super::K[482]
-                                + q_transverse_4_1 * super::K[483]
-                                + q_transverse_5_1 * super::K[484]
-                                + q_transverse_1_1 * super::K[485])
+                                * (q_transverse_5_1 * T::from(K[328])
+                                    + q_transverse_4_1 * T::from(K[329]))
+                            - q_stretch_x_1_1 * T::from(K[1])
+                            + q_stretch_x_2_1 * T::from(K[16])
+                            - q_stretch_x_3_1 * T::from(K[31]) + e0 * T::from(K[330])
+                            - T::from(K[320])
+                            + q_transverse_1_1
+                                * (q_transverse_1_1 * T::from(K[807])
+                                    - q_transverse_2_1 * T::from(K[66])
+                                    - q_transverse_3_1 * T::from(K[80])
+                                    - q_transverse_4_1 * T::from(K[93])
+                                    - q_transverse_5_1 * T::from(K[105])))
                         + q_transverse_2_1
-                            * (q_transverse_3_1 * super::K[478]
-                                + q_transverse_4_1 * super::K[479]
-                                + q_transverse_5_1 * super::K[480]
-                                + q_transverse_2_1 * super::K[481]))
-                    + q_transverse_2_1
-                        * (super::K[470]
-                            + q_transverse_2_1
-                                * (q_transverse_3_1 * super::K[492]
-                                    + q_transverse_4_1 * super::K[493]
-                                    + q_transverse_5_1 * super::K[494]
-                                    + q_transverse_2_1 * super::K[495])
-                            + q_transverse_3_1
-                                * (q_transverse_4_1 * super::K[486]
-                                    + q_transverse_5_1 * super::K[487] + e31)
-                            + q_transverse_4_1 * (q_transverse_5_1 * super::K[489] + e32)
-                            + q_stretch_x_1_1 * super::K[6]
-                            + q_stretch_x_2_1 * super::K[21]
-                            + q_stretch_x_3_1 * super::K[36] + e0 * super::K[491])
-                    + q_transverse_3_1
-                        * (super::K[471]
-                            + q_transverse_3_1
-                                * (q_transverse_4_1 * super::K[499]
-                                    + q_transverse_5_1 * super::K[500]
-                                    + q_transverse_3_1 * super::K[501]) + e34 + e35 + e36 + e37
-                            + e38)
-                    + q_transverse_4_1
-                        * (super::K[472]
-                            + q_transverse_4_1
-                                * (q_transverse_5_1 * super::K[503]
-                                    + q_transverse_4_1 * super::K[504]) + e39 + e40 + e41 + e42)
-                    + q_transverse_5_1
-                        * (super::K[473] + e43 + e44 + e45 + e0 * super::K[505]))
-                + u_transverse_1_1
-                    * (q_transverse_1_1 * super::K[551]
-                        + q_transverse_2_1 * super::K[555]
-                        + q_transverse_3_1 * super::K[556]
-                        + q_transverse_4_1 * super::K[557]
-                        + q_transverse_5_1 * super::K[558])
-                + u_transverse_3_1
-                    * (q_transverse_1_1 * super::K[552]
-                        + q_transverse_2_1 * super::K[559]
-                        + q_transverse_3_1 * super::K[562]
-                        + q_transverse_4_1 * super::K[565]
-                        + q_transverse_5_1 * super::K[566])
-                + u_transverse_4_1
-                    * (q_transverse_1_1 * super::K[553]
-                        + q_transverse_2_1 * super::K[560]
-                        + q_transverse_3_1 * super::K[563]
-                        + q_transverse_4_1 * super::K[567]
-                        + q_transverse_5_1 * super::K[569])
-                + u_transverse_5_1
-                    * (q_transverse_1_1 * super::K[554]
-                        + q_transverse_2_1 * super::K[561]
-                        + q_transverse_3_1 * super::K[564]
-                        + q_transverse_4_1 * super::K[568]
-                        + q_transverse_5_1 * super::K[570])
-                + u_stretch_x_1_1 * super::K[467] + u_stretch_x_2_1 * super::K[468]
-                + u_stretch_x_3_1 * super::K[469])
-            + u_transverse_1_1
-                * (q_transverse_1_1 * e27
-                    + q_transverse_2_1
-                        * (u_transverse_2_1 * super::K[506]
-                            + u_transverse_3_1 * super::K[507]
-                            + u_transverse_4_1 * super::K[508]
-                            + u_transverse_5_1 * super::K[509]
-                            + u_transverse_1_1 * super::K[370]) + q_transverse_3_1 * e46
-                    + q_transverse_4_1 * e47 + q_transverse_5_1 * e48)
-            + u_transverse_2_1
-                * (u_transverse_2_1
-                    * (q_transverse_1_1 * super::K[394]
-                        + q_transverse_2_1 * super::K[516]
-                        + q_transverse_3_1 * super::K[529]
-                        + q_transverse_4_1 * super::K[530]
-                        + q_transverse_5_1 * super::K[531])
-                    + u_transverse_3_1
-                        * (q_transverse_1_1 * super::K[391]
-                            + q_transverse_2_1 * super::K[513]
-                            + q_transverse_3_1 * super::K[523]
-                            + q_transverse_4_1 * super::K[524]
-                            + q_transverse_5_1 * super::K[525])
-                    + u_transverse_4_1
-                        * (q_transverse_1_1 * super::K[392]
-                            + q_transverse_2_1 * super::K[514]
-                            + q_transverse_3_1 * super::K[524]
-                            + q_transverse_4_1 * super::K[526]
-                            + q_transverse_5_1 * super::K[527])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * super::K[393]
-                            + q_transverse_2_1 * super::K[515]
-                            + q_transverse_3_1 * super::K[525]
-                            + q_transverse_4_1 * super::K[527]
-                            + q_transverse_5_1 * super::K[528]))
-            + omega_dot
-                * (super::K[477]
-                    + q_transverse_1_1
-                        * (q_transverse_2_1 * super::K[571]
-                            + q_transverse_3_1 * super::K[572]
-                            + q_transverse_4_1 * super::K[573]
-                            + q_transverse_5_1 * super::K[574]
-                            + q_transverse_1_1 * super::K[575])
-                    + q_transverse_2_1
-                        * (q_transverse_3_1 * super::K[576]
-                            + q_transverse_4_1 * super::K[577]
-                            + q_transverse_5_1 * super::K[578]
-                            + q_transverse_2_1 * super::K[579])
-                    + q_transverse_3_1
-                        * (q_transverse_4_1 * super::K[580]
-                            + q_transverse_5_1 * super::K[581]
-                            + q_transverse_3_1 * super::K[582])
-                    + q_transverse_4_1
-                        * (q_transverse_5_1 * super::K[583]
-                            + q_transverse_4_1 * super::K[584])
-                    + q_stretch_x_1_1 * super::K[474] + q_stretch_x_2_1 * super::K[475]
-                    + q_stretch_x_3_1 * super::K[476] + e0 * super::K[585])
-            + u_transverse_3_1
-                * (u_transverse_3_1
-                    * (q_transverse_1_1 * super::K[397]
-                        + q_transverse_2_1 * super::K[519]
-                        + q_transverse_3_1 * super::K[534]
-                        + q_transverse_4_1 * super::K[542]
-                        + q_transverse_5_1 * super::K[543])
-                    + u_transverse_4_1
-                        * (q_transverse_1_1 * super::K[395]
-                            + q_transverse_2_1 * super::K[517] + e49 + e50
-                            + q_transverse_5_1 * super::K[540])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * super::K[396]
-                            + q_transverse_2_1 * super::K[518] + e51
-                            + q_transverse_4_1 * super::K[539] + e52))
-            + u_transverse_4_1
-                * (u_transverse_4_1
-                    * (q_transverse_1_1 * super::K[399]
-                        + q_transverse_2_1 * super::K[521]
-                        + q_transverse_3_1 * super::K[536]
-                        + q_transverse_4_1 * super::K[545]
-                        + q_transverse_5_1 * super::K[548])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * super::K[398]
-                            + q_transverse_2_1 * super::K[520]
-                            + q_transverse_3_1 * super::K[535] + e53 + e54))
-            + e1
-                * (q_transverse_1_1 * super::K[400] + q_transverse_2_1 * super::K[522]
-                    + q_transverse_3_1 * super::K[537] + q_transverse_4_1 * super::K[546]
-                    + q_transverse_5_1 * super::K[549])
-            + q_transverse_2_1 * super::K[550];
-        out[5] = omega
-            * (omega
-                * (q_transverse_1_1
-                    * (super::K[320] + e15 + e16 + e17 + e18 + e19
-                        + q_transverse_1_1
-                            * (e3 + q_transverse_2_1 * super::K[482]
-                                + q_transverse_4_1 * super::K[600]
-                                + q_transverse_5_1 * super::K[601]
-                                + q_transverse_1_1 * super::K[602])
-                        + q_transverse_2_1
-                            * (e5 + e6 + q_transverse_3_1 * super::K[596]
-                                + q_transverse_2_1 * super::K[348])
+                            * (T::from(K[799])
+                                + q_transverse_2_1
+                                    * (q_transverse_3_1 * T::from(K[430])
+                                        - q_transverse_2_1 * T::from(K[70])
+                                        - q_transverse_4_1 * T::from(K[431])
+                                        - q_transverse_5_1 * T::from(K[432]))
+                                + q_transverse_3_1
+                                    * (q_transverse_4_1 * T::from(K[800])
+                                        - q_transverse_3_1 * T::from(K[513])
+                                        + q_transverse_5_1 * T::from(K[801]))
+                                + q_transverse_4_1
+                                    * (q_transverse_5_1 * T::from(K[802])
+                                        - q_transverse_4_1 * T::from(K[576]))
+                                + q_stretch_x_1_1 * T::from(K[236])
+                                - q_stretch_x_2_1 * T::from(K[263])
+                                + q_stretch_x_3_1 * T::from(K[290]) - e0 * T::from(K[625]))
                         + q_transverse_3_1
-                            * (q_transverse_4_1 * super::K[597]
-                                + q_transverse_5_1 * super::K[598]
-                                + q_transverse_3_1 * super::K[599]))
-                    + q_transverse_2_1
-                        * (super::K[471] + e34 + e35 + e36 + e37 + e38
-                            + q_transverse_2_1
-                                * (e31 + q_transverse_4_1 * super::K[606]
-                                    + q_transverse_5_1 * super::K[607]
-                                    + q_transverse_2_1 * super::K[608])
-                            + q_transverse_3_1
-                                * (q_transverse_4_1 * super::K[603]
-                                    + q_transverse_5_1 * super::K[604]
-                                    + q_transverse_3_1 * super::K[605]))
-                    + q_transverse_3_1
-                        * (super::K[589]
-                            + q_transverse_3_1
-                                * (q_transverse_4_1 * super::K[612]
-                                    + q_transverse_5_1 * super::K[613]
-                                    + q_transverse_3_1 * super::K[614])
-                            + q_transverse_4_1 * (q_transverse_5_1 * super::K[609] + e55)
-                            + q_stretch_x_1_1 * super::K[10]
-                            + q_stretch_x_2_1 * super::K[25]
-                            + q_stretch_x_3_1 * super::K[40] + e0 * super::K[611])
-                    + q_transverse_4_1
-                        * (super::K[590]
-                            + q_transverse_4_1
-                                * (q_transverse_5_1 * super::K[616]
-                                    + q_transverse_4_1 * super::K[617]) + e56 + e57 + e58 + e59)
-                    + q_transverse_5_1
-                        * (super::K[591] + e60 + e61 + e62 + e0 * super::K[618]))
-                + u_transverse_1_1
-                    * (q_transverse_1_1 * super::K[648]
-                        + q_transverse_2_1 * super::K[652]
-                        + q_transverse_3_1 * super::K[653]
-                        + q_transverse_4_1 * super::K[654]
-                        + q_transverse_5_1 * super::K[655])
-                + u_transverse_2_1
-                    * (q_transverse_1_1 * super::K[649]
-                        + q_transverse_2_1 * super::K[656]
-                        + q_transverse_3_1 * super::K[659]
-                        + q_transverse_4_1 * super::K[660]
-                        + q_transverse_5_1 * super::K[661])
-                + u_transverse_4_1
-                    * (q_transverse_1_1 * super::K[650]
-                        + q_transverse_2_1 * super::K[657]
-                        + q_transverse_3_1 * super::K[662]
-                        + q_transverse_4_1 * super::K[664]
-                        + q_transverse_5_1 * super::K[666])
-                + u_transverse_5_1
-                    * (q_transverse_1_1 * super::K[651]
-                        + q_transverse_2_1 * super::K[658]
-                        + q_transverse_3_1 * super::K[663]
-                        + q_transverse_4_1 * super::K[665]
-                        + q_transverse_5_1 * super::K[667])
-                + u_stretch_x_1_1 * super::K[586] + u_stretch_x_2_1 * super::K[587]
-                + u_stretch_x_3_1 * super::K[588])
-            + u_transverse_1_1
-                * (q_transverse_1_1 * e28 + q_transverse_2_1 * e46
-                    + q_transverse_3_1
-                        * (u_transverse_2_1 * super::K[619]
-                            + u_transverse_3_1 * super::K[620]
-                            + u_transverse_4_1 * super::K[621]
-                            + u_transverse_5_1 * super::K[622]
-                            + u_transverse_1_1 * super::K[373]) + q_transverse_4_1 * e63
-                    + q_transverse_5_1 * e64)
-            + u_transverse_2_1
-                * (u_transverse_2_1
-                    * (q_transverse_1_1 * super::K[410]
-                        + q_transverse_2_1 * super::K[529]
-                        + q_transverse_3_1 * super::K[519]
-                        + q_transverse_4_1 * super::K[628]
-                        + q_transverse_5_1 * super::K[629])
-                    + u_transverse_3_1
-                        * (q_transverse_1_1 * super::K[401]
-                            + q_transverse_2_1 * super::K[523]
-                            + q_transverse_3_1 * super::K[625]
-                            + q_transverse_4_1 * super::K[532]
-                            + q_transverse_5_1 * super::K[533])
-                    + u_transverse_4_1
-                        * (e50 + q_transverse_1_1 * super::K[402] + e65
-                            + q_transverse_3_1 * super::K[626]
-                            + q_transverse_5_1 * super::K[539])
-                    + u_transverse_5_1
-                        * (e52 + q_transverse_1_1 * super::K[403] + e66
-                            + q_transverse_3_1 * super::K[627]
-                            + q_transverse_4_1 * super::K[540]))
-            + omega_dot
-                * (super::K[595]
-                    + q_transverse_1_1
-                        * (q_transverse_2_1 * super::K[668]
-                            + q_transverse_3_1 * super::K[669]
-                            + q_transverse_4_1 * super::K[670]
-                            + q_transverse_5_1 * super::K[671]
-                            + q_transverse_1_1 * super::K[672])
-                    + q_transverse_2_1
-                        * (q_transverse_3_1 * super::K[673]
-                            + q_transverse_4_1 * super::K[674]
-                            + q_transverse_5_1 * super::K[675]
-                            + q_transverse_2_1 * super::K[676])
-                    + q_transverse_3_1
-                        * (q_transverse_4_1 * super::K[677]
-                            + q_transverse_5_1 * super::K[678]
-                            + q_transverse_3_1 * super::K[456])
-                    + q_transverse_4_1
-                        * (q_transverse_5_1 * super::K[679]
-                            + q_transverse_4_1 * super::K[680])
-                    + q_stretch_x_1_1 * super::K[592] + q_stretch_x_2_1 * super::K[593]
-                    + q_stretch_x_3_1 * super::K[594] + e0 * super::K[681])
-            + u_transverse_3_1
-                * (u_transverse_3_1
-                    * (q_transverse_1_1 * super::K[415]
-                        + q_transverse_2_1 * super::K[534]
-                        + q_transverse_3_1 * super::K[632]
-                        + q_transverse_4_1 * super::K[639]
-                        + q_transverse_5_1 * super::K[640])
-                    + u_transverse_4_1
-                        * (q_transverse_1_1 * super::K[413]
-                            + q_transverse_2_1 * super::K[532]
-                            + q_transverse_3_1 * super::K[630]
-                            + q_transverse_4_1 * super::K[636]
-                            + q_transverse_5_1 * super::K[637])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * super::K[414]
-                            + q_transverse_2_1 * super::K[533]
-                            + q_transverse_3_1 * super::K[631]
-                            + q_transverse_4_1 * super::K[637]
-                            + q_transverse_5_1 * super::K[638]))
-            + u_transverse_4_1
-                * (u_transverse_4_1
-                    * (q_transverse_1_1 * super::K[417]
-                        + q_transverse_2_1 * super::K[536]
-                        + q_transverse_3_1 * super::K[634]
-                        + q_transverse_4_1 * super::K[642]
-                        + q_transverse_5_1 * super::K[645])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * super::K[416]
-                            + q_transverse_2_1 * super::K[535]
-                            + q_transverse_3_1 * super::K[633] + e67 + e68))
-            + e1
-                * (q_transverse_1_1 * super::K[418] + q_transverse_2_1 * super::K[537]
-                    + q_transverse_3_1 * super::K[635] + q_transverse_4_1 * super::K[643]
-                    + q_transverse_5_1 * super::K[646])
-            + q_transverse_3_1 * super::K[647];
-        out[6] = omega
-            * (omega
-                * (q_transverse_1_1
-                    * (super::K[321] + e20 + e21 + e22 + e23
-                        + q_transverse_1_1
-                            * (e4 + q_transverse_2_1 * super::K[483]
-                                + q_transverse_3_1 * super::K[600]
-                                + q_transverse_5_1 * super::K[695]
-                                + q_transverse_1_1 * super::K[696])
-                        + q_transverse_2_1
-                            * (e8 + q_transverse_3_1 * super::K[342]
-                                + q_transverse_4_1 * super::K[691]
-                                + q_transverse_2_1 * super::K[349])
-                        + q_transverse_3_1
-                            * (e14 + q_transverse_4_1 * super::K[692]
-                                + q_transverse_3_1 * super::K[355])
+                            * (T::from(K[803])
+                                + q_transverse_3_1
+                                    * (q_transverse_5_1 * T::from(K[515])
+                                        - q_transverse_3_1 * T::from(K[87])
+                                        - q_transverse_4_1 * T::from(K[514]))
+                                + q_transverse_4_1
+                                    * (-q_transverse_4_1 * T::from(K[577])
+                                        - q_transverse_5_1 * T::from(K[804]))
+                                + q_stretch_x_1_1 * T::from(K[237])
+                                - q_stretch_x_2_1 * T::from(K[264])
+                                - q_stretch_x_3_1 * T::from(K[291]) - e0 * T::from(K[626]))
                         + q_transverse_4_1
-                            * (q_transverse_5_1 * super::K[693]
-                                + q_transverse_4_1 * super::K[694]))
-                    + q_transverse_2_1
-                        * (super::K[472] + e39 + e40 + e41 + e42
+                            * (T::from(K[805])
+                                + q_transverse_4_1
+                                    * (-q_transverse_4_1 * T::from(K[102])
+                                        - q_transverse_5_1 * T::from(K[578]))
+                                + q_stretch_x_1_1 * T::from(K[238])
+                                + q_stretch_x_2_1 * T::from(K[265])
+                                - q_stretch_x_3_1 * T::from(K[292]) - e0 * T::from(K[627]))
+                        + q_transverse_5_1
+                            * (T::from(K[806]) - e0 * T::from(K[115])
+                                + q_stretch_x_1_1 * T::from(K[239])
+                                + q_stretch_x_2_1 * T::from(K[266])
+                                + q_stretch_x_3_1 * T::from(K[293])))
+                + q_transverse_2_1
+                    * (q_transverse_2_1
+                        * (q_transverse_3_1
+                            * (q_transverse_3_1 * T::from(K[441])
+                                - q_transverse_4_1 * T::from(K[439])
+                                - q_transverse_5_1 * T::from(K[440]))
+                            + q_transverse_4_1
+                                * (q_transverse_5_1 * T::from(K[442])
+                                    + q_transverse_4_1 * T::from(K[443]))
+                            - q_stretch_x_1_1 * T::from(K[6])
+                            + q_stretch_x_2_1 * T::from(K[21])
+                            - q_stretch_x_3_1 * T::from(K[36]) + e0 * T::from(K[444])
+                            - T::from(K[438])
                             + q_transverse_2_1
-                                * (e32 + q_transverse_3_1 * super::K[606]
-                                    + q_transverse_5_1 * super::K[700]
-                                    + q_transverse_2_1 * super::K[701])
-                            + q_transverse_3_1
-                                * (e33 + q_transverse_4_1 * super::K[697]
-                                    + q_transverse_3_1 * super::K[499])
-                            + q_transverse_4_1
-                                * (q_transverse_5_1 * super::K[698]
-                                    + q_transverse_4_1 * super::K[699]))
-                    + q_transverse_3_1
-                        * (super::K[590] + e56 + e57 + e58 + e59
-                            + q_transverse_3_1
-                                * (e55 + q_transverse_5_1 * super::K[704]
-                                    + q_transverse_3_1 * super::K[705])
-                            + q_transverse_4_1
-                                * (q_transverse_5_1 * super::K[702]
-                                    + q_transverse_4_1 * super::K[703]))
-                    + q_transverse_4_1
-                        * (super::K[685]
-                            + q_transverse_4_1
-                                * (q_transverse_5_1 * super::K[707]
-                                    + q_transverse_4_1 * super::K[708])
-                            + q_stretch_x_1_1 * super::K[13]
-                            + q_stretch_x_2_1 * super::K[28]
-                            + q_stretch_x_3_1 * super::K[43] + e0 * super::K[706])
-                    + q_transverse_5_1
-                        * (super::K[686] + e69 + e70 + e71 + e0 * super::K[709]))
-                + u_transverse_1_1
-                    * (q_transverse_1_1 * super::K[729]
-                        + q_transverse_2_1 * super::K[733]
-                        + q_transverse_3_1 * super::K[734]
-                        + q_transverse_4_1 * super::K[735]
-                        + q_transverse_5_1 * super::K[736])
-                + u_transverse_2_1
-                    * (q_transverse_1_1 * super::K[730]
-                        + q_transverse_2_1 * super::K[737]
-                        + q_transverse_3_1 * super::K[740]
-                        + q_transverse_4_1 * super::K[741]
-                        + q_transverse_5_1 * super::K[742])
-                + u_transverse_3_1
-                    * (q_transverse_1_1 * super::K[731]
-                        + q_transverse_2_1 * super::K[738]
-                        + q_transverse_3_1 * super::K[743]
-                        + q_transverse_4_1 * super::K[745]
-                        + q_transverse_5_1 * super::K[746])
-                + u_transverse_5_1
-                    * (q_transverse_1_1 * super::K[732]
-                        + q_transverse_2_1 * super::K[739]
-                        + q_transverse_3_1 * super::K[744]
-                        + q_transverse_4_1 * super::K[747]
-                        + q_transverse_5_1 * super::K[748])
-                + u_stretch_x_1_1 * super::K[682] + u_stretch_x_2_1 * super::K[683]
-                + u_stretch_x_3_1 * super::K[684])
-            + u_transverse_1_1
-                * (q_transverse_1_1 * e29 + q_transverse_2_1 * e47
-                    + q_transverse_3_1 * e63
-                    + q_transverse_4_1
-                        * (u_transverse_2_1 * super::K[710]
-                            + u_transverse_3_1 * super::K[711]
-                            + u_transverse_4_1 * super::K[712]
-                            + u_transverse_5_1 * super::K[713]
-                            + u_transverse_1_1 * super::K[375]) + q_transverse_5_1 * e72)
-            + u_transverse_2_1
-                * (u_transverse_2_1
-                    * (q_transverse_1_1 * super::K[411]
-                        + q_transverse_2_1 * super::K[530]
-                        + q_transverse_3_1 * super::K[628]
-                        + q_transverse_4_1 * super::K[521]
-                        + q_transverse_5_1 * super::K[718])
-                    + u_transverse_3_1
-                        * (e49 + e65 + q_transverse_1_1 * super::K[404]
-                            + q_transverse_4_1 * super::K[715]
-                            + q_transverse_5_1 * super::K[535])
-                    + u_transverse_4_1
-                        * (q_transverse_1_1 * super::K[406]
-                            + q_transverse_2_1 * super::K[526]
-                            + q_transverse_3_1 * super::K[538]
-                            + q_transverse_4_1 * super::K[716]
-                            + q_transverse_5_1 * super::K[544])
-                    + u_transverse_5_1
-                        * (e54 + q_transverse_1_1 * super::K[407] + e73
-                            + q_transverse_3_1 * super::K[540]
-                            + q_transverse_4_1 * super::K[717]))
-            + omega_dot
-                * (super::K[690]
-                    + q_transverse_1_1
-                        * (q_transverse_2_1 * super::K[749]
-                            + q_transverse_3_1 * super::K[750]
-                            + q_transverse_4_1 * super::K[751]
-                            + q_transverse_5_1 * super::K[752]
-                            + q_transverse_1_1 * super::K[753])
-                    + q_transverse_2_1
-                        * (q_transverse_3_1 * super::K[754]
-                            + q_transverse_4_1 * super::K[755]
-                            + q_transverse_5_1 * super::K[756]
-                            + q_transverse_2_1 * super::K[757])
-                    + q_transverse_3_1
-                        * (q_transverse_4_1 * super::K[758]
-                            + q_transverse_5_1 * super::K[759]
-                            + q_transverse_3_1 * super::K[760])
-                    + q_transverse_4_1
-                        * (q_transverse_5_1 * super::K[761]
-                            + q_transverse_4_1 * super::K[762])
-                    + q_stretch_x_1_1 * super::K[687] + q_stretch_x_2_1 * super::K[688]
-                    + q_stretch_x_3_1 * super::K[689] + e0 * super::K[763])
-            + u_transverse_3_1
-                * (u_transverse_3_1
-                    * (q_transverse_1_1 * super::K[423]
-                        + q_transverse_2_1 * super::K[542]
-                        + q_transverse_3_1 * super::K[639]
-                        + q_transverse_4_1 * super::K[634]
-                        + q_transverse_5_1 * super::K[721])
-                    + u_transverse_4_1
-                        * (q_transverse_1_1 * super::K[419]
-                            + q_transverse_2_1 * super::K[538]
-                            + q_transverse_3_1 * super::K[636]
-                            + q_transverse_4_1 * super::K[719]
-                            + q_transverse_5_1 * super::K[641])
-                    + u_transverse_5_1
-                        * (e68 + q_transverse_1_1 * super::K[420]
-                            + q_transverse_2_1 * super::K[539] + e74
-                            + q_transverse_4_1 * super::K[720]))
-            + u_transverse_4_1
-                * (u_transverse_4_1
-                    * (q_transverse_1_1 * super::K[426]
-                        + q_transverse_2_1 * super::K[545]
-                        + q_transverse_3_1 * super::K[642]
-                        + q_transverse_4_1 * super::K[723]
-                        + q_transverse_5_1 * super::K[726])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * super::K[425]
-                            + q_transverse_2_1 * super::K[544]
-                            + q_transverse_3_1 * super::K[641]
-                            + q_transverse_4_1 * super::K[722]
-                            + q_transverse_5_1 * super::K[725]))
-            + e1
-                * (q_transverse_1_1 * super::K[427] + q_transverse_2_1 * super::K[546]
-                    + q_transverse_3_1 * super::K[643] + q_transverse_4_1 * super::K[724]
-                    + q_transverse_5_1 * super::K[727])
-            + q_transverse_4_1 * super::K[728];
-        out[7] = omega
-            * (omega
-                * (q_transverse_1_1
-                    * (super::K[322] + e24 + e25 + e26
-                        + q_transverse_1_1
-                            * (q_transverse_2_1 * super::K[484]
-                                + q_transverse_3_1 * super::K[601]
-                                + q_transverse_4_1 * super::K[695]
-                                + q_transverse_5_1 * super::K[336]
-                                + q_transverse_1_1 * super::K[776])
-                        + q_transverse_2_1
-                            * (q_transverse_3_1 * super::K[343]
-                                + q_transverse_4_1 * super::K[345]
-                                + q_transverse_5_1 * super::K[772]
-                                + q_transverse_2_1 * super::K[350])
+                                * (q_transverse_2_1 * T::from(K[812])
+                                    - q_transverse_3_1 * T::from(K[135])
+                                    - q_transverse_4_1 * T::from(K[145])
+                                    - q_transverse_5_1 * T::from(K[154])))
                         + q_transverse_3_1
-                            * (q_transverse_4_1 * super::K[352]
-                                + q_transverse_5_1 * super::K[773]
-                                + q_transverse_3_1 * super::K[356])
+                            * (q_transverse_3_1
+                                * (q_transverse_4_1 * T::from(K[520])
+                                    - q_transverse_3_1 * T::from(K[138])
+                                    - q_transverse_5_1 * T::from(K[521]))
+                                + q_transverse_4_1
+                                    * (q_transverse_5_1 * T::from(K[809])
+                                        - q_transverse_4_1 * T::from(K[582]))
+                                - q_stretch_x_1_1 * T::from(K[240])
+                                - q_stretch_x_2_1 * T::from(K[267])
+                                + q_stretch_x_3_1 * T::from(K[294]) - e0 * T::from(K[630])
+                                - T::from(K[808]))
                         + q_transverse_4_1
-                            * (q_transverse_5_1 * super::K[774]
-                                + q_transverse_4_1 * super::K[359]) + e0 * super::K[775])
-                    + q_transverse_2_1
-                        * (super::K[473] + e43 + e44 + e45
-                            + q_transverse_2_1
-                                * (q_transverse_3_1 * super::K[607]
-                                    + q_transverse_4_1 * super::K[700]
-                                    + q_transverse_5_1 * super::K[491]
-                                    + q_transverse_2_1 * super::K[780])
+                            * (T::from(K[810])
+                                + q_transverse_4_1
+                                    * (-q_transverse_4_1 * T::from(K[150])
+                                        - q_transverse_5_1 * T::from(K[583]))
+                                + q_stretch_x_1_1 * T::from(K[241])
+                                - q_stretch_x_2_1 * T::from(K[268])
+                                - q_stretch_x_3_1 * T::from(K[295]) - e0 * T::from(K[631]))
+                        + q_transverse_5_1
+                            * (T::from(K[811]) - e0 * T::from(K[160])
+                                + q_stretch_x_1_1 * T::from(K[242])
+                                + q_stretch_x_2_1 * T::from(K[269])
+                                - q_stretch_x_3_1 * T::from(K[296])))
+                + q_transverse_3_1
+                    * (q_transverse_3_1
+                        * (q_transverse_4_1
+                            * (q_transverse_5_1 * T::from(K[527])
+                                + q_transverse_4_1 * T::from(K[528]))
+                            - q_stretch_x_1_1 * T::from(K[10])
+                            + q_stretch_x_2_1 * T::from(K[25])
+                            - q_stretch_x_3_1 * T::from(K[40]) + e0 * T::from(K[529])
+                            - T::from(K[526])
                             + q_transverse_3_1
-                                * (q_transverse_4_1 * super::K[496]
-                                    + q_transverse_5_1 * super::K[777]
-                                    + q_transverse_3_1 * super::K[500])
+                                * (q_transverse_4_1 * T::from(K[178])
+                                    - q_transverse_5_1 * T::from(K[185])
+                                    + q_transverse_3_1 * T::from(K[815])))
+                        + q_transverse_4_1
+                            * (q_transverse_4_1
+                                * (q_transverse_4_1 * T::from(K[180])
+                                    + q_transverse_5_1 * T::from(K[587]))
+                                - q_stretch_x_1_1 * T::from(K[243])
+                                - q_stretch_x_2_1 * T::from(K[270])
+                                + q_stretch_x_3_1 * T::from(K[297]) + e0 * T::from(K[634])
+                                - T::from(K[813]))
+                        + q_transverse_5_1
+                            * (T::from(K[814]) - e0 * T::from(K[188])
+                                + q_stretch_x_1_1 * T::from(K[244])
+                                - q_stretch_x_2_1 * T::from(K[271])
+                                - q_stretch_x_3_1 * T::from(K[298])))
+                + q_transverse_4_1
+                    * (q_transverse_4_1
+                        * (q_stretch_x_2_1 * T::from(K[28])
+                            - q_stretch_x_1_1 * T::from(K[13])
+                            - q_stretch_x_3_1 * T::from(K[43]) + e0 * T::from(K[592])
+                            - T::from(K[591])
                             + q_transverse_4_1
-                                * (q_transverse_5_1 * super::K[778]
-                                    + q_transverse_4_1 * super::K[503]) + e0 * super::K[779])
-                    + q_transverse_3_1
-                        * (super::K[591] + e60 + e61 + e62
-                            + q_transverse_3_1
-                                * (q_transverse_4_1 * super::K[704]
-                                    + q_transverse_5_1 * super::K[611]
-                                    + q_transverse_3_1 * super::K[783])
-                            + q_transverse_4_1
-                                * (q_transverse_5_1 * super::K[781]
-                                    + q_transverse_4_1 * super::K[616]) + e0 * super::K[782])
-                    + q_transverse_4_1
-                        * (super::K[686] + e69 + e70 + e71
-                            + q_transverse_4_1
-                                * (q_transverse_5_1 * super::K[706]
-                                    + q_transverse_4_1 * super::K[785]) + e0 * super::K[784])
-                    + q_transverse_5_1
-                        * (super::K[767] + q_stretch_x_1_1 * super::K[15]
-                            + q_stretch_x_2_1 * super::K[30]
-                            + q_stretch_x_3_1 * super::K[45] + e0 * super::K[786]))
+                                * (q_transverse_5_1 * T::from(K[205])
+                                    + q_transverse_4_1 * T::from(K[817])))
+                        + q_transverse_5_1
+                            * (e0 * T::from(K[206]) - q_stretch_x_1_1 * T::from(K[245])
+                                - q_stretch_x_2_1 * T::from(K[272])
+                                + q_stretch_x_3_1 * T::from(K[299]) - T::from(K[816])))
+                + e0
+                    * (q_stretch_x_2_1 * T::from(K[30])
+                        - q_stretch_x_1_1 * T::from(K[15])
+                        - q_stretch_x_3_1 * T::from(K[45]) - T::from(K[639])
+                        + e0 * T::from(K[818]))
+                + T::from(K[0])
+                    * (q_stretch_x_1_1 * q_stretch_x_1_1
+                        + q_stretch_x_2_1 * q_stretch_x_2_1
+                        + q_stretch_x_3_1 * q_stretch_x_3_1)
+                + q_stretch_x_1_1 * T::from(K[796]) - q_stretch_x_2_1 * T::from(K[797])
+                + q_stretch_x_3_1 * T::from(K[798]))
+        + q_transverse_1_1
+            * (q_transverse_1_1
+                * (ud_transverse_2_1 * T::from(K[467])
+                    - ud_transverse_1_1 * T::from(K[365])
+                    + ud_transverse_3_1 * T::from(K[544])
+                    + ud_transverse_4_1 * T::from(K[602])
+                    + ud_transverse_5_1 * T::from(K[646]))
                 + u_transverse_1_1
-                    * (q_transverse_1_1 * super::K[799]
-                        + q_transverse_2_1 * super::K[803]
-                        + q_transverse_3_1 * super::K[804]
-                        + q_transverse_4_1 * super::K[805]
-                        + q_transverse_5_1 * super::K[806])
+                    * (u_transverse_2_1 * T::from(K[854])
+                        + u_transverse_3_1 * T::from(K[855])
+                        + u_transverse_4_1 * T::from(K[856])
+                        + u_transverse_5_1 * T::from(K[857])
+                        - u_transverse_1_1 * T::from(K[669]))
+                + q_transverse_2_1
+                    * (ud_transverse_1_1 * T::from(K[361])
+                        - ud_transverse_2_1 * T::from(K[463])
+                        + ud_transverse_3_1 * T::from(K[540])
+                        + ud_transverse_4_1 * T::from(K[598])
+                        + ud_transverse_5_1 * T::from(K[642]))
+                + q_transverse_3_1
+                    * (ud_transverse_1_1 * T::from(K[362])
+                        - ud_transverse_2_1 * T::from(K[464])
+                        - ud_transverse_3_1 * T::from(K[541])
+                        - ud_transverse_4_1 * T::from(K[599])
+                        + ud_transverse_5_1 * T::from(K[643]))
+                + q_transverse_4_1
+                    * (ud_transverse_1_1 * T::from(K[363])
+                        + ud_transverse_2_1 * T::from(K[465])
+                        - ud_transverse_3_1 * T::from(K[542])
+                        - ud_transverse_4_1 * T::from(K[600])
+                        - ud_transverse_5_1 * T::from(K[644]))
+                + q_transverse_5_1
+                    * (ud_transverse_1_1 * T::from(K[364])
+                        + ud_transverse_2_1 * T::from(K[466])
+                        + ud_transverse_3_1 * T::from(K[543])
+                        - ud_transverse_4_1 * T::from(K[601])
+                        - ud_transverse_5_1 * T::from(K[645]))
                 + u_transverse_2_1
-                    * (q_transverse_1_1 * super::K[800]
-                        + q_transverse_2_1 * super::K[807]
-                        + q_transverse_3_1 * super::K[810]
-                        + q_transverse_4_1 * super::K[811]
-                        + q_transverse_5_1 * super::K[812])
+                    * (u_transverse_3_1 * T::from(K[858])
+                        - u_transverse_2_1 * T::from(K[463])
+                        + u_transverse_4_1 * T::from(K[859])
+                        + u_transverse_5_1 * T::from(K[860]))
                 + u_transverse_3_1
-                    * (q_transverse_1_1 * super::K[801]
-                        + q_transverse_2_1 * super::K[808]
-                        + q_transverse_3_1 * super::K[813]
-                        + q_transverse_4_1 * super::K[815]
-                        + q_transverse_5_1 * super::K[816])
+                    * (u_transverse_5_1 * T::from(K[862])
+                        - u_transverse_3_1 * T::from(K[541])
+                        - u_transverse_4_1 * T::from(K[861]))
                 + u_transverse_4_1
-                    * (q_transverse_1_1 * super::K[802]
-                        + q_transverse_2_1 * super::K[809]
-                        + q_transverse_3_1 * super::K[814]
-                        + q_transverse_4_1 * super::K[817]
-                        + q_transverse_5_1 * super::K[818])
-                + u_stretch_x_1_1 * super::K[764] + u_stretch_x_2_1 * super::K[765]
-                + u_stretch_x_3_1 * super::K[766])
-            + u_transverse_1_1
-                * (q_transverse_1_1 * e30 + q_transverse_2_1 * e48
-                    + q_transverse_3_1 * e64 + q_transverse_4_1 * e72
-                    + q_transverse_5_1
-                        * (u_transverse_2_1 * super::K[787]
-                            + u_transverse_3_1 * super::K[788]
-                            + u_transverse_4_1 * super::K[789]
-                            + u_transverse_5_1 * super::K[790]
-                            + u_transverse_1_1 * super::K[376]))
-            + u_transverse_2_1
-                * (u_transverse_2_1
-                    * (q_transverse_1_1 * super::K[412]
-                        + q_transverse_2_1 * super::K[531]
-                        + q_transverse_3_1 * super::K[629]
-                        + q_transverse_4_1 * super::K[718]
-                        + q_transverse_5_1 * super::K[522])
-                    + u_transverse_3_1
-                        * (e51 + e66 + q_transverse_1_1 * super::K[405]
-                            + q_transverse_4_1 * super::K[535]
-                            + q_transverse_5_1 * super::K[791])
-                    + u_transverse_4_1
-                        * (e53 + e73 + q_transverse_1_1 * super::K[408]
-                            + q_transverse_3_1 * super::K[539]
-                            + q_transverse_5_1 * super::K[792])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * super::K[409]
-                            + q_transverse_2_1 * super::K[528]
-                            + q_transverse_3_1 * super::K[541]
-                            + q_transverse_4_1 * super::K[547]
-                            + q_transverse_5_1 * super::K[793]))
-            + omega_dot
-                * (super::K[771]
-                    + q_transverse_1_1
-                        * (q_transverse_2_1 * super::K[819]
-                            + q_transverse_3_1 * super::K[820]
-                            + q_transverse_4_1 * super::K[821]
-                            + q_transverse_5_1 * super::K[822]
-                            + q_transverse_1_1 * super::K[823])
+                    * (-u_transverse_4_1 * T::from(K[600])
+                        - u_transverse_5_1 * T::from(K[863]))
+                + ud_stretch_x_1_1 * T::from(K[230]) - ud_stretch_x_2_1 * T::from(K[257])
+                + ud_stretch_x_3_1 * T::from(K[284]) - T::from(K[645]) * e1)
+        + q_transverse_2_1
+            * (u_transverse_1_1
+                * (u_transverse_1_1 * T::from(K[361])
+                    - u_transverse_2_1 * T::from(K[864])
+                    + u_transverse_3_1 * T::from(K[865])
+                    + u_transverse_4_1 * T::from(K[866])
+                    + u_transverse_5_1 * T::from(K[867]))
+                + q_transverse_2_1
+                    * (ud_transverse_1_1 * T::from(K[369])
+                        + ud_transverse_2_1 * T::from(K[471])
+                        - ud_transverse_3_1 * T::from(K[548])
+                        + ud_transverse_4_1 * T::from(K[606])
+                        + ud_transverse_5_1 * T::from(K[650]))
+                + q_transverse_3_1
+                    * (ud_transverse_1_1 * T::from(K[366])
+                        - ud_transverse_2_1 * T::from(K[468])
+                        + ud_transverse_3_1 * T::from(K[545])
+                        - ud_transverse_4_1 * T::from(K[603])
+                        + ud_transverse_5_1 * T::from(K[647]))
+                + q_transverse_4_1
+                    * (ud_transverse_2_1 * T::from(K[469])
+                        - ud_transverse_1_1 * T::from(K[367])
+                        - ud_transverse_3_1 * T::from(K[546])
+                        - ud_transverse_4_1 * T::from(K[604])
+                        - ud_transverse_5_1 * T::from(K[648]))
+                + q_transverse_5_1
+                    * (ud_transverse_2_1 * T::from(K[470])
+                        - ud_transverse_1_1 * T::from(K[368])
+                        + ud_transverse_3_1 * T::from(K[547])
+                        - ud_transverse_4_1 * T::from(K[605])
+                        - ud_transverse_5_1 * T::from(K[649]))
+                + u_transverse_2_1
+                    * (u_transverse_4_1 * T::from(K[881])
+                        - u_transverse_3_1 * T::from(K[880])
+                        + u_transverse_5_1 * T::from(K[882])
+                        + u_transverse_2_1 * T::from(K[684]))
+                + u_transverse_3_1
+                    * (u_transverse_3_1 * T::from(K[545])
+                        - u_transverse_4_1 * T::from(K[883])
+                        + u_transverse_5_1 * T::from(K[884]))
+                + u_transverse_4_1
+                    * (-u_transverse_4_1 * T::from(K[604])
+                        - u_transverse_5_1 * T::from(K[885]))
+                + ud_stretch_x_1_1 * T::from(K[231]) + ud_stretch_x_2_1 * T::from(K[258])
+                - ud_stretch_x_3_1 * T::from(K[285]) - T::from(K[649]) * e1)
+        + q_transverse_3_1
+            * (u_transverse_1_1
+                * (u_transverse_1_1 * T::from(K[362])
+                    + u_transverse_2_1 * T::from(K[868])
+                    - u_transverse_3_1 * T::from(K[871])
+                    + u_transverse_4_1 * T::from(K[872])
+                    + u_transverse_5_1 * T::from(K[873]))
+                + q_transverse_3_1
+                    * (ud_transverse_1_1 * T::from(K[372])
+                        + ud_transverse_2_1 * T::from(K[474])
+                        - ud_transverse_3_1 * T::from(K[365])
+                        + ud_transverse_4_1 * T::from(K[609])
+                        - ud_transverse_5_1 * T::from(K[653]))
+                + q_transverse_4_1
+                    * (ud_transverse_1_1 * T::from(K[370])
+                        + ud_transverse_2_1 * T::from(K[472])
+                        + ud_transverse_3_1 * T::from(K[549])
+                        - ud_transverse_4_1 * T::from(K[607])
+                        + ud_transverse_5_1 * T::from(K[651]))
+                + q_transverse_5_1
+                    * (ud_transverse_4_1 * T::from(K[608])
+                        - ud_transverse_1_1 * T::from(K[371])
+                        - ud_transverse_2_1 * T::from(K[473])
+                        - ud_transverse_3_1 * T::from(K[550])
+                        - ud_transverse_5_1 * T::from(K[652]))
+                + u_transverse_2_1
+                    * (u_transverse_3_1 * T::from(K[886])
+                        - u_transverse_2_1 * T::from(K[468])
+                        - u_transverse_4_1 * T::from(K[887])
+                        + u_transverse_5_1 * T::from(K[888]))
+                + u_transverse_3_1
+                    * (u_transverse_4_1 * T::from(K[895])
+                        - u_transverse_5_1 * T::from(K[896])
+                        - u_transverse_3_1 * T::from(K[669]))
+                + u_transverse_4_1
+                    * (u_transverse_5_1 * T::from(K[897])
+                        - u_transverse_4_1 * T::from(K[607]))
+                + ud_stretch_x_1_1 * T::from(K[232]) + ud_stretch_x_2_1 * T::from(K[259])
+                + ud_stretch_x_3_1 * T::from(K[286]) - T::from(K[652]) * e1)
+        + q_transverse_4_1
+            * (u_transverse_1_1
+                * (u_transverse_1_1 * T::from(K[363])
+                    + u_transverse_2_1 * T::from(K[869])
+                    + u_transverse_3_1 * T::from(K[874])
+                    - u_transverse_4_1 * T::from(K[876])
+                    + u_transverse_5_1 * T::from(K[877]))
+                + q_transverse_4_1
+                    * (ud_transverse_1_1 * T::from(K[374])
+                        + ud_transverse_2_1 * T::from(K[476])
+                        - ud_transverse_3_1 * T::from(K[552])
+                        + ud_transverse_4_1 * T::from(K[611])
+                        - ud_transverse_5_1 * T::from(K[655]))
+                + q_transverse_5_1
+                    * (ud_transverse_1_1 * T::from(K[373])
+                        + ud_transverse_2_1 * T::from(K[475])
+                        + ud_transverse_3_1 * T::from(K[551])
+                        - ud_transverse_4_1 * T::from(K[610])
+                        + ud_transverse_5_1 * T::from(K[654]))
+                + u_transverse_2_1
+                    * (u_transverse_2_1 * T::from(K[469])
+                        - u_transverse_3_1 * T::from(K[889])
+                        + u_transverse_4_1 * T::from(K[891])
+                        - u_transverse_5_1 * T::from(K[892]))
+                + u_transverse_3_1
+                    * (u_transverse_3_1 * T::from(K[549])
+                        - u_transverse_4_1 * T::from(K[898])
+                        + u_transverse_5_1 * T::from(K[899]))
+                + u_transverse_4_1
+                    * (u_transverse_4_1 * T::from(K[710])
+                        - u_transverse_5_1 * T::from(K[902]))
+                + ud_stretch_x_1_1 * T::from(K[233]) + ud_stretch_x_2_1 * T::from(K[260])
+                + ud_stretch_x_3_1 * T::from(K[287]) + T::from(K[654]) * e1)
+        + q_transverse_5_1
+            * (u_transverse_1_1
+                * (u_transverse_1_1 * T::from(K[364])
+                    + u_transverse_2_1 * T::from(K[870])
+                    + u_transverse_3_1 * T::from(K[875])
+                    + u_transverse_4_1 * T::from(K[878])
+                    - u_transverse_5_1 * T::from(K[879]))
+                + q_transverse_5_1
+                    * (ud_transverse_1_1 * T::from(K[375])
+                        + ud_transverse_2_1 * T::from(K[477])
+                        + ud_transverse_3_1 * T::from(K[553])
+                        + ud_transverse_4_1 * T::from(K[612])
+                        - ud_transverse_5_1 * T::from(K[656]))
+                + u_transverse_2_1
+                    * (u_transverse_2_1 * T::from(K[470])
+                        + u_transverse_3_1 * T::from(K[890])
+                        - u_transverse_4_1 * T::from(K[893])
+                        + u_transverse_5_1 * T::from(K[894]))
+                + u_transverse_3_1
+                    * (u_transverse_4_1 * T::from(K[900])
+                        - u_transverse_3_1 * T::from(K[550])
+                        - u_transverse_5_1 * T::from(K[901]))
+                + u_transverse_4_1
+                    * (u_transverse_5_1 * T::from(K[903])
+                        - u_transverse_4_1 * T::from(K[610]))
+                + ud_stretch_x_1_1 * T::from(K[234]) + ud_stretch_x_2_1 * T::from(K[261])
+                + ud_stretch_x_3_1 * T::from(K[288]) - T::from(K[722]) * e1)
+        + q_stretch_x_1_1
+            * (-ud_transverse_1_1 * T::from(K[230]) - ud_transverse_2_1 * T::from(K[231])
+                - ud_transverse_3_1 * T::from(K[232])
+                - ud_transverse_4_1 * T::from(K[233])
+                - ud_transverse_5_1 * T::from(K[234]))
+        + q_stretch_x_2_1
+            * (ud_transverse_1_1 * T::from(K[257]) - ud_transverse_2_1 * T::from(K[258])
+                - ud_transverse_3_1 * T::from(K[259])
+                - ud_transverse_4_1 * T::from(K[260])
+                - ud_transverse_5_1 * T::from(K[261]))
+        + q_stretch_x_3_1
+            * (ud_transverse_2_1 * T::from(K[285]) - ud_transverse_1_1 * T::from(K[284])
+                - ud_transverse_3_1 * T::from(K[286])
+                - ud_transverse_4_1 * T::from(K[287])
+                - ud_transverse_5_1 * T::from(K[288]))
+        - ud_transverse_1_1 * T::from(K[360]) - ud_transverse_2_1 * T::from(K[462])
+        - ud_transverse_3_1 * T::from(K[539]) - ud_transverse_4_1 * T::from(K[597])
+        - ud_transverse_5_1 * T::from(K[641]);
+}
+/// M (`Model::mass`, and at four states).
+#[inline(always)]
+fn mass_program<T: kanegen_runtime::Value>(
+    _spin: (T, T),
+    q: &[T],
+    _u: &[T],
+    _u_dot: &[T],
+    out: &mut [T],
+) {
+    let q = &q[..8];
+    let out = &mut out[..64];
+    let q_transverse_1_1 = q[3];
+    let q_transverse_2_1 = q[4];
+    let q_transverse_3_1 = q[5];
+    let q_transverse_4_1 = q[6];
+    let q_transverse_5_1 = q[7];
+    let e0 = q_transverse_5_1 * q_transverse_5_1;
+    let e1 = q_transverse_2_1 * T::from(K[2]) - q_transverse_1_1 * T::from(K[1])
+        + q_transverse_3_1 * T::from(K[3]) + q_transverse_4_1 * T::from(K[4])
+        + q_transverse_5_1 * T::from(K[5]);
+    let e2 = q_transverse_1_1 * T::from(K[2]) - q_transverse_2_1 * T::from(K[6])
+        - q_transverse_3_1 * T::from(K[7]) + q_transverse_4_1 * T::from(K[8])
+        + q_transverse_5_1 * T::from(K[9]);
+    let e3 = q_transverse_1_1 * T::from(K[3]) - q_transverse_2_1 * T::from(K[7])
+        - q_transverse_3_1 * T::from(K[10]) - q_transverse_4_1 * T::from(K[11])
+        + q_transverse_5_1 * T::from(K[12]);
+    let e4 = q_transverse_1_1 * T::from(K[4]) + q_transverse_2_1 * T::from(K[8])
+        - q_transverse_3_1 * T::from(K[11]) - q_transverse_4_1 * T::from(K[13])
+        - q_transverse_5_1 * T::from(K[14]);
+    let e5 = q_transverse_1_1 * T::from(K[5]) + q_transverse_2_1 * T::from(K[9])
+        + q_transverse_3_1 * T::from(K[12]) - q_transverse_4_1 * T::from(K[14])
+        - q_transverse_5_1 * T::from(K[15]);
+    let e6 = q_transverse_1_1 * T::from(K[16]) - q_transverse_2_1 * T::from(K[17])
+        - q_transverse_3_1 * T::from(K[18]) + q_transverse_4_1 * T::from(K[19])
+        + q_transverse_5_1 * T::from(K[20]);
+    let e7 = q_transverse_2_1 * T::from(K[21]) - q_transverse_1_1 * T::from(K[17])
+        - q_transverse_3_1 * T::from(K[22]) - q_transverse_4_1 * T::from(K[23])
+        + q_transverse_5_1 * T::from(K[24]);
+    let e8 = q_transverse_3_1 * T::from(K[25]) - q_transverse_1_1 * T::from(K[18])
+        - q_transverse_2_1 * T::from(K[22]) - q_transverse_4_1 * T::from(K[26])
+        - q_transverse_5_1 * T::from(K[27]);
+    let e9 = q_transverse_1_1 * T::from(K[19]) - q_transverse_2_1 * T::from(K[23])
+        - q_transverse_3_1 * T::from(K[26]) + q_transverse_4_1 * T::from(K[28])
+        - q_transverse_5_1 * T::from(K[29]);
+    let e10 = q_transverse_1_1 * T::from(K[20]) + q_transverse_2_1 * T::from(K[24])
+        - q_transverse_3_1 * T::from(K[27]) - q_transverse_4_1 * T::from(K[29])
+        + q_transverse_5_1 * T::from(K[30]);
+    let e11 = q_transverse_2_1 * T::from(K[32]) - q_transverse_1_1 * T::from(K[31])
+        - q_transverse_3_1 * T::from(K[33]) - q_transverse_4_1 * T::from(K[34])
+        + q_transverse_5_1 * T::from(K[35]);
+    let e12 = q_transverse_1_1 * T::from(K[32]) - q_transverse_2_1 * T::from(K[36])
+        + q_transverse_3_1 * T::from(K[37]) - q_transverse_4_1 * T::from(K[38])
+        - q_transverse_5_1 * T::from(K[39]);
+    let e13 = q_transverse_2_1 * T::from(K[37]) - q_transverse_1_1 * T::from(K[33])
+        - q_transverse_3_1 * T::from(K[40]) + q_transverse_4_1 * T::from(K[41])
+        - q_transverse_5_1 * T::from(K[42]);
+    let e14 = q_transverse_3_1 * T::from(K[41]) - q_transverse_1_1 * T::from(K[34])
+        - q_transverse_2_1 * T::from(K[38]) - q_transverse_4_1 * T::from(K[43])
+        + q_transverse_5_1 * T::from(K[44]);
+    let e15 = q_transverse_1_1 * T::from(K[35]) - q_transverse_2_1 * T::from(K[39])
+        - q_transverse_3_1 * T::from(K[42]) + q_transverse_4_1 * T::from(K[44])
+        - q_transverse_5_1 * T::from(K[45]);
+    let e16 = q_transverse_1_1
+        * (q_transverse_2_1 * T::from(K[62]) - q_transverse_3_1 * T::from(K[63])
+            - q_transverse_4_1 * T::from(K[64]) - q_transverse_5_1 * T::from(K[65])
+            - q_transverse_1_1 * T::from(K[66]))
+        + q_transverse_2_1
+            * (q_transverse_3_1 * T::from(K[67]) - q_transverse_4_1 * T::from(K[68])
+                - q_transverse_5_1 * T::from(K[69]) - q_transverse_2_1 * T::from(K[70]))
+        + q_transverse_3_1
+            * (q_transverse_4_1 * T::from(K[71]) - q_transverse_5_1 * T::from(K[72])
+                - q_transverse_3_1 * T::from(K[73]))
+        + q_transverse_4_1
+            * (q_transverse_5_1 * T::from(K[74]) - q_transverse_4_1 * T::from(K[75]))
+        - e0 * T::from(K[76]);
+    let e17 = -q_transverse_3_1 * T::from(K[81]);
+    let e18 = q_transverse_1_1
+        * (q_transverse_3_1 * T::from(K[77]) - q_transverse_2_1 * T::from(K[63])
+            + q_transverse_4_1 * T::from(K[78]) - q_transverse_5_1 * T::from(K[79])
+            - q_transverse_1_1 * T::from(K[80]))
+        + q_transverse_2_1
+            * (e17 + q_transverse_4_1 * T::from(K[82])
+                + q_transverse_5_1 * T::from(K[83]) + q_transverse_2_1 * T::from(K[84]))
+        + q_transverse_3_1
+            * (q_transverse_5_1 * T::from(K[86]) - q_transverse_4_1 * T::from(K[85])
+                - q_transverse_3_1 * T::from(K[87]))
+        + q_transverse_4_1
+            * (-q_transverse_5_1 * T::from(K[88]) - q_transverse_4_1 * T::from(K[89]))
+        + e0 * T::from(K[90]);
+    let e19 = -q_transverse_4_1 * T::from(K[95]);
+    let e20 = -q_transverse_4_1 * T::from(K[98]);
+    let e21 = q_transverse_1_1
+        * (q_transverse_3_1 * T::from(K[78]) - q_transverse_2_1 * T::from(K[64])
+            + q_transverse_4_1 * T::from(K[91]) + q_transverse_5_1 * T::from(K[92])
+            - q_transverse_1_1 * T::from(K[93]))
+        + q_transverse_2_1
+            * (q_transverse_3_1 * T::from(K[94]) + e19
+                + q_transverse_5_1 * T::from(K[96]) + q_transverse_2_1 * T::from(K[97]))
+        + q_transverse_3_1
+            * (e20 - q_transverse_5_1 * T::from(K[99])
+                - q_transverse_3_1 * T::from(K[100]))
+        + q_transverse_4_1
+            * (-q_transverse_5_1 * T::from(K[101]) - q_transverse_4_1 * T::from(K[102]))
+        - e0 * T::from(K[103]);
+    let e22 = -q_transverse_5_1 * T::from(K[108]);
+    let e23 = -q_transverse_5_1 * T::from(K[111]);
+    let e24 = -q_transverse_5_1 * T::from(K[113]);
+    let e25 = q_transverse_1_1
+        * (q_transverse_4_1 * T::from(K[92]) - q_transverse_2_1 * T::from(K[65])
+            - q_transverse_3_1 * T::from(K[79]) + q_transverse_5_1 * T::from(K[104])
+            - q_transverse_1_1 * T::from(K[105]))
+        + q_transverse_2_1
+            * (q_transverse_3_1 * T::from(K[106]) + q_transverse_4_1 * T::from(K[107])
+                + e22 - q_transverse_2_1 * T::from(K[109]))
+        + q_transverse_3_1
+            * (e23 - q_transverse_4_1 * T::from(K[110])
+                + q_transverse_3_1 * T::from(K[112]))
+        + q_transverse_4_1 * (e24 - q_transverse_4_1 * T::from(K[114]))
+        - e0 * T::from(K[115]);
+    let e26 = q_transverse_1_1
+        * (e17 + q_transverse_2_1 * T::from(K[67]) + q_transverse_4_1 * T::from(K[94])
+            + q_transverse_5_1 * T::from(K[106]) - q_transverse_1_1 * T::from(K[131]))
+        + q_transverse_2_1
+            * (q_transverse_3_1 * T::from(K[132]) - q_transverse_4_1 * T::from(K[133])
+                - q_transverse_5_1 * T::from(K[134])
+                - q_transverse_2_1 * T::from(K[135]))
+        + q_transverse_3_1
+            * (-q_transverse_4_1 * T::from(K[136]) - q_transverse_5_1 * T::from(K[137])
+                - q_transverse_3_1 * T::from(K[138]))
+        + q_transverse_4_1
+            * (q_transverse_5_1 * T::from(K[139]) - q_transverse_4_1 * T::from(K[140]))
+        + e0 * T::from(K[141]);
+    let e27 = -q_transverse_4_1 * T::from(K[146]);
+    let e28 = q_transverse_1_1
+        * (e19 - q_transverse_2_1 * T::from(K[68]) + q_transverse_3_1 * T::from(K[82])
+            + q_transverse_5_1 * T::from(K[107]) + q_transverse_1_1 * T::from(K[142]))
+        + q_transverse_2_1
+            * (q_transverse_4_1 * T::from(K[143]) - q_transverse_3_1 * T::from(K[133])
+                + q_transverse_5_1 * T::from(K[144])
+                - q_transverse_2_1 * T::from(K[145]))
+        + q_transverse_3_1
+            * (e27 + q_transverse_5_1 * T::from(K[147])
+                + q_transverse_3_1 * T::from(K[148]))
+        + q_transverse_4_1
+            * (-q_transverse_5_1 * T::from(K[149]) - q_transverse_4_1 * T::from(K[150]))
+        - e0 * T::from(K[151]);
+    let e29 = -q_transverse_5_1 * T::from(K[156]);
+    let e30 = -q_transverse_5_1 * T::from(K[158]);
+    let e31 = q_transverse_1_1
+        * (e22 - q_transverse_2_1 * T::from(K[69]) + q_transverse_3_1 * T::from(K[83])
+            + q_transverse_4_1 * T::from(K[96]) + q_transverse_1_1 * T::from(K[152]))
+        + q_transverse_2_1
+            * (q_transverse_4_1 * T::from(K[144]) - q_transverse_3_1 * T::from(K[134])
+                + q_transverse_5_1 * T::from(K[153])
+                - q_transverse_2_1 * T::from(K[154]))
+        + q_transverse_3_1
+            * (q_transverse_4_1 * T::from(K[155]) + e29
+                - q_transverse_3_1 * T::from(K[157]))
+        + q_transverse_4_1 * (e30 - q_transverse_4_1 * T::from(K[159]))
+        - e0 * T::from(K[160]);
+    let e32 = q_transverse_1_1
+        * (e20 + q_transverse_2_1 * T::from(K[71]) - q_transverse_3_1 * T::from(K[85])
+            - q_transverse_5_1 * T::from(K[110]) - q_transverse_1_1 * T::from(K[174]))
+        + q_transverse_2_1
+            * (e27 - q_transverse_3_1 * T::from(K[136])
+                + q_transverse_5_1 * T::from(K[155])
+                - q_transverse_2_1 * T::from(K[175]))
+        + q_transverse_3_1
+            * (q_transverse_4_1 * T::from(K[176]) + q_transverse_5_1 * T::from(K[177])
+                + q_transverse_3_1 * T::from(K[178]))
+        + q_transverse_4_1
+            * (q_transverse_4_1 * T::from(K[180]) - q_transverse_5_1 * T::from(K[179]))
+        - e0 * T::from(K[181]);
+    let e33 = q_transverse_5_1 * T::from(K[186]);
+    let e34 = q_transverse_1_1
+        * (e23 - q_transverse_2_1 * T::from(K[72]) + q_transverse_3_1 * T::from(K[86])
+            - q_transverse_4_1 * T::from(K[99]) + q_transverse_1_1 * T::from(K[182]))
+        + q_transverse_2_1
+            * (e29 - q_transverse_3_1 * T::from(K[137])
+                + q_transverse_4_1 * T::from(K[147])
+                + q_transverse_2_1 * T::from(K[183]))
+        + q_transverse_3_1
+            * (q_transverse_4_1 * T::from(K[177]) + q_transverse_5_1 * T::from(K[184])
+                - q_transverse_3_1 * T::from(K[185]))
+        + q_transverse_4_1 * (e33 + q_transverse_4_1 * T::from(K[187]))
+        - e0 * T::from(K[188]);
+    let e35 = q_transverse_1_1
+        * (e24 + q_transverse_2_1 * T::from(K[74]) - q_transverse_3_1 * T::from(K[88])
+            - q_transverse_4_1 * T::from(K[101]) - q_transverse_1_1 * T::from(K[201]))
+        + q_transverse_2_1
+            * (e30 + q_transverse_3_1 * T::from(K[139])
+                - q_transverse_4_1 * T::from(K[149])
+                - q_transverse_2_1 * T::from(K[202]))
+        + q_transverse_3_1
+            * (e33 - q_transverse_4_1 * T::from(K[179])
+                - q_transverse_3_1 * T::from(K[203]))
+        + q_transverse_4_1
+            * (q_transverse_5_1 * T::from(K[204]) + q_transverse_4_1 * T::from(K[205]))
+        + e0 * T::from(K[206]);
+    out.fill(T::from(0.0));
+    out[0] = T::from(K[0]);
+    out[3] = e1;
+    out[4] = e2;
+    out[5] = e3;
+    out[6] = e4;
+    out[7] = e5;
+    out[9] = T::from(K[0]);
+    out[11] = e6;
+    out[12] = e7;
+    out[13] = e8;
+    out[14] = e9;
+    out[15] = e10;
+    out[18] = T::from(K[0]);
+    out[19] = e11;
+    out[20] = e12;
+    out[21] = e13;
+    out[22] = e14;
+    out[23] = e15;
+    out[24] = e1;
+    out[25] = e6;
+    out[26] = e11;
+    out[27] = T::from(K[46])
+        + q_transverse_1_1
+            * (q_transverse_1_1 * T::from(K[51]) - q_transverse_2_1 * T::from(K[47])
+                - q_transverse_3_1 * T::from(K[48]) - q_transverse_4_1 * T::from(K[49])
+                - q_transverse_5_1 * T::from(K[50]))
+        + q_transverse_2_1
+            * (q_transverse_4_1 * T::from(K[53]) - q_transverse_3_1 * T::from(K[52])
+                + q_transverse_5_1 * T::from(K[54]) + q_transverse_2_1 * T::from(K[55]))
+        + q_transverse_3_1
+            * (q_transverse_5_1 * T::from(K[57]) - q_transverse_4_1 * T::from(K[56])
+                + q_transverse_3_1 * T::from(K[58]))
+        + q_transverse_4_1
+            * (q_transverse_4_1 * T::from(K[60]) - q_transverse_5_1 * T::from(K[59]))
+        + e0 * T::from(K[61]);
+    out[28] = e16;
+    out[29] = e18;
+    out[30] = e21;
+    out[31] = e25;
+    out[32] = e2;
+    out[33] = e7;
+    out[34] = e12;
+    out[35] = e16;
+    out[36] = T::from(K[116])
+        + q_transverse_1_1
+            * (q_transverse_3_1 * T::from(K[118]) - q_transverse_2_1 * T::from(K[117])
+                + q_transverse_4_1 * T::from(K[119]) - q_transverse_5_1 * T::from(K[120])
+                + q_transverse_1_1 * T::from(K[55]))
+        + q_transverse_2_1
+            * (q_transverse_2_1 * T::from(K[124]) - q_transverse_3_1 * T::from(K[121])
+                - q_transverse_4_1 * T::from(K[122])
+                - q_transverse_5_1 * T::from(K[123]))
+        + q_transverse_3_1
+            * (q_transverse_5_1 * T::from(K[126]) - q_transverse_4_1 * T::from(K[125])
+                + q_transverse_3_1 * T::from(K[127]))
+        + q_transverse_4_1
+            * (q_transverse_4_1 * T::from(K[129]) - q_transverse_5_1 * T::from(K[128]))
+        + e0 * T::from(K[130]);
+    out[37] = e26;
+    out[38] = e28;
+    out[39] = e31;
+    out[40] = e3;
+    out[41] = e8;
+    out[42] = e13;
+    out[43] = e18;
+    out[44] = e26;
+    out[45] = T::from(K[46])
+        + q_transverse_1_1
+            * (q_transverse_5_1 * T::from(K[164]) - q_transverse_2_1 * T::from(K[161])
+                - q_transverse_3_1 * T::from(K[162]) - q_transverse_4_1 * T::from(K[163])
+                + q_transverse_1_1 * T::from(K[58]))
+        + q_transverse_2_1
+            * (q_transverse_4_1 * T::from(K[166]) - q_transverse_3_1 * T::from(K[165])
+                - q_transverse_5_1 * T::from(K[167])
+                + q_transverse_2_1 * T::from(K[127]))
+        + q_transverse_3_1
+            * (q_transverse_4_1 * T::from(K[168]) - q_transverse_5_1 * T::from(K[169])
+                + q_transverse_3_1 * T::from(K[170]))
+        + q_transverse_4_1
+            * (q_transverse_4_1 * T::from(K[172]) - q_transverse_5_1 * T::from(K[171]))
+        + e0 * T::from(K[173]);
+    out[46] = e32;
+    out[47] = e34;
+    out[48] = e4;
+    out[49] = e9;
+    out[50] = e14;
+    out[51] = e21;
+    out[52] = e28;
+    out[53] = e32;
+    out[54] = T::from(K[116])
+        + q_transverse_1_1
+            * (q_transverse_1_1 * T::from(K[60]) - q_transverse_2_1 * T::from(K[189])
+                - q_transverse_3_1 * T::from(K[190]) - q_transverse_4_1 * T::from(K[191])
+                - q_transverse_5_1 * T::from(K[192]))
+        + q_transverse_2_1
+            * (q_transverse_2_1 * T::from(K[129]) - q_transverse_3_1 * T::from(K[193])
+                - q_transverse_4_1 * T::from(K[194])
+                - q_transverse_5_1 * T::from(K[195]))
+        + q_transverse_3_1
+            * (q_transverse_4_1 * T::from(K[196]) + q_transverse_5_1 * T::from(K[197])
+                + q_transverse_3_1 * T::from(K[172]))
+        + q_transverse_4_1
+            * (q_transverse_5_1 * T::from(K[198]) + q_transverse_4_1 * T::from(K[199]))
+        + e0 * T::from(K[200]);
+    out[55] = e35;
+    out[56] = e5;
+    out[57] = e10;
+    out[58] = e15;
+    out[59] = e25;
+    out[60] = e31;
+    out[61] = e34;
+    out[62] = e35;
+    out[63] = T::from(K[207])
+        + q_transverse_1_1
+            * (q_transverse_3_1 * T::from(K[209]) - q_transverse_2_1 * T::from(K[208])
+                - q_transverse_4_1 * T::from(K[210]) - q_transverse_5_1 * T::from(K[211])
+                + q_transverse_1_1 * T::from(K[61]))
+        + q_transverse_2_1
+            * (q_transverse_3_1 * T::from(K[212]) - q_transverse_4_1 * T::from(K[213])
+                - q_transverse_5_1 * T::from(K[214])
+                + q_transverse_2_1 * T::from(K[130]))
+        + q_transverse_3_1
+            * (q_transverse_3_1 * T::from(K[173]) - q_transverse_4_1 * T::from(K[215])
+                - q_transverse_5_1 * T::from(K[216]))
+        + q_transverse_4_1
+            * (q_transverse_5_1 * T::from(K[217]) + q_transverse_4_1 * T::from(K[200]))
+        + e0 * T::from(K[218]);
+}
+/// f (`Model::forcing`, and at four states).
+#[inline(always)]
+fn forcing_program<T: kanegen_runtime::Value>(
+    spin: (T, T),
+    q: &[T],
+    u: &[T],
+    _u_dot: &[T],
+    out: &mut [T],
+) {
+    let q = &q[..8];
+    let u = &u[..8];
+    let out = &mut out[..8];
+    let (omega, omega_dot) = spin;
+    let q_stretch_x_1_1 = q[0];
+    let u_stretch_x_1_1 = u[0];
+    let q_stretch_x_2_1 = q[1];
+    let u_stretch_x_2_1 = u[1];
+    let q_stretch_x_3_1 = q[2];
+    let u_stretch_x_3_1 = u[2];
+    let q_transverse_1_1 = q[3];
+    let u_transverse_1_1 = u[3];
+    let q_transverse_2_1 = q[4];
+    let u_transverse_2_1 = u[4];
+    let q_transverse_3_1 = q[5];
+    let u_transverse_3_1 = u[5];
+    let q_transverse_4_1 = q[6];
+    let u_transverse_4_1 = u[6];
+    let q_transverse_5_1 = q[7];
+    let u_transverse_5_1 = u[7];
+    let e0 = q_transverse_5_1 * q_transverse_5_1;
+    let e1 = u_transverse_5_1 * u_transverse_5_1;
+    let e2 = q_transverse_2_1 * T::from(K[324]);
+    let e3 = q_transverse_3_1 * T::from(K[327]);
+    let e4 = q_transverse_4_1 * T::from(K[329]);
+    let e5 = q_transverse_4_1 * T::from(K[337]);
+    let e6 = q_transverse_5_1 * T::from(K[338]);
+    let e7 = q_transverse_3_1 * (e5 + e6 - q_transverse_3_1 * T::from(K[339]));
+    let e8 = q_transverse_5_1 * T::from(K[340]);
+    let e9 = q_transverse_4_1 * (e8 - q_transverse_4_1 * T::from(K[341]));
+    let e10 = q_stretch_x_1_1 * T::from(K[2]);
+    let e11 = -q_stretch_x_2_1 * T::from(K[17]);
+    let e12 = q_stretch_x_3_1 * T::from(K[32]);
+    let e13 = -e0 * T::from(K[342]);
+    let e14 = -q_transverse_5_1 * T::from(K[348]);
+    let e15 = q_transverse_4_1 * (e14 - q_transverse_4_1 * T::from(K[349]));
+    let e16 = q_stretch_x_1_1 * T::from(K[3]);
+    let e17 = -q_stretch_x_2_1 * T::from(K[18]);
+    let e18 = -q_stretch_x_3_1 * T::from(K[33]);
+    let e19 = -e0 * T::from(K[350]);
+    let e20 = q_stretch_x_1_1 * T::from(K[4]);
+    let e21 = q_stretch_x_2_1 * T::from(K[19]);
+    let e22 = -q_stretch_x_3_1 * T::from(K[34]);
+    let e23 = -e0 * T::from(K[355]);
+    let e24 = q_stretch_x_1_1 * T::from(K[5]);
+    let e25 = q_stretch_x_2_1 * T::from(K[20]);
+    let e26 = q_stretch_x_3_1 * T::from(K[35]);
+    let e27 = u_transverse_3_1 * T::from(K[52]) - u_transverse_2_1 * T::from(K[387])
+        - u_transverse_4_1 * T::from(K[53]) - u_transverse_5_1 * T::from(K[54])
+        + u_transverse_1_1 * T::from(K[66]);
+    let e28 = u_transverse_2_1 * T::from(K[52]) - u_transverse_3_1 * T::from(K[388])
+        + u_transverse_4_1 * T::from(K[56]) - u_transverse_5_1 * T::from(K[57])
+        + u_transverse_1_1 * T::from(K[80]);
+    let e29 = u_transverse_3_1 * T::from(K[56]) - u_transverse_2_1 * T::from(K[53])
+        - u_transverse_4_1 * T::from(K[389]) + u_transverse_5_1 * T::from(K[59])
+        + u_transverse_1_1 * T::from(K[93]);
+    let e30 = u_transverse_4_1 * T::from(K[59]) - u_transverse_2_1 * T::from(K[54])
+        - u_transverse_3_1 * T::from(K[57]) - u_transverse_5_1 * T::from(K[390])
+        + u_transverse_1_1 * T::from(K[105]);
+    let e31 = q_transverse_3_1 * T::from(K[441]);
+    let e32 = q_transverse_4_1 * T::from(K[443]);
+    let e33 = q_transverse_5_1 * T::from(K[450]);
+    let e34 = q_transverse_4_1 * (e33 - q_transverse_4_1 * T::from(K[451]));
+    let e35 = -q_stretch_x_1_1 * T::from(K[7]);
+    let e36 = -q_stretch_x_2_1 * T::from(K[22]);
+    let e37 = q_stretch_x_3_1 * T::from(K[37]);
+    let e38 = -e0 * T::from(K[452]);
+    let e39 = T::from(-K[449]);
+    let e40 = q_stretch_x_1_1 * T::from(K[8]);
+    let e41 = -q_stretch_x_2_1 * T::from(K[23]);
+    let e42 = -q_stretch_x_3_1 * T::from(K[38]);
+    let e43 = -e0 * T::from(K[457]);
+    let e44 = q_stretch_x_1_1 * T::from(K[9]);
+    let e45 = q_stretch_x_2_1 * T::from(K[24]);
+    let e46 = -q_stretch_x_3_1 * T::from(K[39]);
+    let e47 = u_transverse_3_1 * T::from(K[161]) - u_transverse_2_1 * T::from(K[118])
+        - u_transverse_4_1 * T::from(K[399]) + u_transverse_5_1 * T::from(K[400])
+        + u_transverse_1_1 * T::from(K[481]);
+    let e48 = u_transverse_4_1 * T::from(K[189]) - u_transverse_2_1 * T::from(K[119])
+        - u_transverse_3_1 * T::from(K[397]) - u_transverse_5_1 * T::from(K[402])
+        + u_transverse_1_1 * T::from(K[482]);
+    let e49 = u_transverse_2_1 * T::from(K[120]) - u_transverse_3_1 * T::from(K[398])
+        - u_transverse_4_1 * T::from(K[401]) + u_transverse_5_1 * T::from(K[208])
+        + u_transverse_1_1 * T::from(K[483]);
+    let e50 = -q_transverse_3_1 * T::from(K[166]);
+    let e51 = q_transverse_4_1 * T::from(K[193]);
+    let e52 = q_transverse_3_1 * T::from(K[167]);
+    let e53 = -q_transverse_5_1 * T::from(K[212]);
+    let e54 = q_transverse_4_1 * T::from(K[195]);
+    let e55 = q_transverse_5_1 * T::from(K[213]);
+    let e56 = q_transverse_4_1 * T::from(K[528]);
+    let e57 = -q_stretch_x_1_1 * T::from(K[11]);
+    let e58 = -q_stretch_x_2_1 * T::from(K[26]);
+    let e59 = q_stretch_x_3_1 * T::from(K[41]);
+    let e60 = e0 * T::from(K[534]);
+    let e61 = T::from(-K[533]);
+    let e62 = q_stretch_x_1_1 * T::from(K[12]);
+    let e63 = -q_stretch_x_2_1 * T::from(K[27]);
+    let e64 = -q_stretch_x_3_1 * T::from(K[42]);
+    let e65 = u_transverse_3_1 * T::from(K[163]) - u_transverse_2_1 * T::from(K[391])
+        + u_transverse_4_1 * T::from(K[190]) + u_transverse_5_1 * T::from(K[410])
+        - u_transverse_1_1 * T::from(K[557]);
+    let e66 = u_transverse_4_1 * T::from(K[409]) - u_transverse_2_1 * T::from(K[392])
+        - u_transverse_3_1 * T::from(K[164]) - u_transverse_5_1 * T::from(K[209])
+        + u_transverse_1_1 * T::from(K[558]);
+    let e67 = q_transverse_2_1 * T::from(K[125]);
+    let e68 = -q_transverse_2_1 * T::from(K[126]);
+    let e69 = -q_transverse_4_1 * T::from(K[197]);
+    let e70 = q_transverse_5_1 * T::from(K[215]);
+    let e71 = -q_stretch_x_1_1 * T::from(K[14]);
+    let e72 = -q_stretch_x_2_1 * T::from(K[29]);
+    let e73 = q_stretch_x_3_1 * T::from(K[44]);
+    let e74 = T::from(-K[595]);
+    let e75 = u_transverse_3_1 * T::from(K[406]) - u_transverse_2_1 * T::from(K[394])
+        + u_transverse_4_1 * T::from(K[192]) + u_transverse_5_1 * T::from(K[210])
+        - u_transverse_1_1 * T::from(K[616]);
+    let e76 = q_transverse_2_1 * T::from(K[128]);
+    let e77 = q_transverse_3_1 * T::from(K[171]);
+    out[0] = omega
+        * (omega
+            * (T::from(K[224])
+                + q_transverse_1_1
+                    * (q_transverse_2_1 * T::from(K[2])
+                        + q_transverse_3_1 * T::from(K[3])
+                        + q_transverse_4_1 * T::from(K[4])
+                        + q_transverse_5_1 * T::from(K[5])
+                        - q_transverse_1_1 * T::from(K[225]))
+                + q_transverse_2_1
+                    * (q_transverse_4_1 * T::from(K[8])
+                        - q_transverse_3_1 * T::from(K[7])
+                        + q_transverse_5_1 * T::from(K[9])
+                        - q_transverse_2_1 * T::from(K[226]))
+                + q_transverse_3_1
+                    * (q_transverse_5_1 * T::from(K[12])
+                        - q_transverse_4_1 * T::from(K[11])
+                        - q_transverse_3_1 * T::from(K[227]))
+                + q_transverse_4_1
+                    * (-q_transverse_5_1 * T::from(K[14])
+                        - q_transverse_4_1 * T::from(K[228]))
+                + q_stretch_x_1_1 * T::from(K[0]) - e0 * T::from(K[229]))
+            - u_transverse_1_1 * T::from(K[219]) - u_transverse_2_1 * T::from(K[220])
+            - u_transverse_3_1 * T::from(K[221]) - u_transverse_4_1 * T::from(K[222])
+            - u_transverse_5_1 * T::from(K[223]))
+        + omega_dot
+            * (-q_transverse_1_1 * T::from(K[230]) - q_transverse_2_1 * T::from(K[231])
+                - q_transverse_3_1 * T::from(K[232]) - q_transverse_4_1 * T::from(K[233])
+                - q_transverse_5_1 * T::from(K[234]))
+        + u_transverse_1_1
+            * (u_transverse_1_1 * T::from(K[1]) - u_transverse_2_1 * T::from(K[236])
+                - u_transverse_3_1 * T::from(K[237]) - u_transverse_4_1 * T::from(K[238])
+                - u_transverse_5_1 * T::from(K[239]))
+        + u_transverse_2_1
+            * (u_transverse_3_1 * T::from(K[240]) - u_transverse_4_1 * T::from(K[241])
+                - u_transverse_5_1 * T::from(K[242]) + u_transverse_2_1 * T::from(K[6]))
+        + u_transverse_3_1
+            * (u_transverse_4_1 * T::from(K[243]) - u_transverse_5_1 * T::from(K[244])
+                + u_transverse_3_1 * T::from(K[10]))
+        + u_transverse_4_1
+            * (u_transverse_5_1 * T::from(K[245]) + u_transverse_4_1 * T::from(K[13]))
+        - q_stretch_x_1_1 * T::from(K[235]) + T::from(K[15]) * e1;
+    out[1] = omega
+        * (omega
+            * (q_transverse_1_1
+                * (q_transverse_4_1 * T::from(K[19]) - q_transverse_2_1 * T::from(K[17])
+                    - q_transverse_3_1 * T::from(K[18])
+                    + q_transverse_5_1 * T::from(K[20])
+                    + q_transverse_1_1 * T::from(K[252]))
+                + q_transverse_2_1
+                    * (q_transverse_5_1 * T::from(K[24])
+                        - q_transverse_3_1 * T::from(K[22])
+                        - q_transverse_4_1 * T::from(K[23])
+                        + q_transverse_2_1 * T::from(K[253]))
+                + q_transverse_3_1
+                    * (q_transverse_3_1 * T::from(K[254])
+                        - q_transverse_4_1 * T::from(K[26])
+                        - q_transverse_5_1 * T::from(K[27]))
+                + q_transverse_4_1
+                    * (q_transverse_4_1 * T::from(K[255])
+                        - q_transverse_5_1 * T::from(K[29]))
+                + q_stretch_x_2_1 * T::from(K[0]) + e0 * T::from(K[256])
+                - T::from(K[251])) + u_transverse_1_1 * T::from(K[246])
+            - u_transverse_2_1 * T::from(K[247]) - u_transverse_3_1 * T::from(K[248])
+            - u_transverse_4_1 * T::from(K[249]) - u_transverse_5_1 * T::from(K[250]))
+        + omega_dot
+            * (q_transverse_1_1 * T::from(K[257]) - q_transverse_2_1 * T::from(K[258])
+                - q_transverse_3_1 * T::from(K[259]) - q_transverse_4_1 * T::from(K[260])
+                - q_transverse_5_1 * T::from(K[261]))
+        + u_transverse_1_1
+            * (u_transverse_2_1 * T::from(K[263]) + u_transverse_3_1 * T::from(K[264])
+                - u_transverse_4_1 * T::from(K[265]) - u_transverse_5_1 * T::from(K[266])
+                - u_transverse_1_1 * T::from(K[16]))
+        + u_transverse_2_1
+            * (u_transverse_3_1 * T::from(K[267]) + u_transverse_4_1 * T::from(K[268])
+                - u_transverse_5_1 * T::from(K[269]) - u_transverse_2_1 * T::from(K[21]))
+        + u_transverse_3_1
+            * (u_transverse_4_1 * T::from(K[270]) + u_transverse_5_1 * T::from(K[271])
+                - u_transverse_3_1 * T::from(K[25]))
+        + u_transverse_4_1
+            * (u_transverse_5_1 * T::from(K[272]) - u_transverse_4_1 * T::from(K[28]))
+        - q_stretch_x_2_1 * T::from(K[262]) - T::from(K[30]) * e1;
+    out[2] = omega
+        * (omega
+            * (T::from(K[278])
+                + q_transverse_1_1
+                    * (q_transverse_2_1 * T::from(K[32])
+                        - q_transverse_3_1 * T::from(K[33])
+                        - q_transverse_4_1 * T::from(K[34])
+                        + q_transverse_5_1 * T::from(K[35])
+                        - q_transverse_1_1 * T::from(K[279]))
+                + q_transverse_2_1
+                    * (q_transverse_3_1 * T::from(K[37])
+                        - q_transverse_4_1 * T::from(K[38])
+                        - q_transverse_5_1 * T::from(K[39])
+                        - q_transverse_2_1 * T::from(K[280]))
+                + q_transverse_3_1
+                    * (q_transverse_4_1 * T::from(K[41])
+                        - q_transverse_5_1 * T::from(K[42])
+                        - q_transverse_3_1 * T::from(K[281]))
+                + q_transverse_4_1
+                    * (q_transverse_5_1 * T::from(K[44])
+                        - q_transverse_4_1 * T::from(K[282]))
+                + q_stretch_x_3_1 * T::from(K[0]) - e0 * T::from(K[283]))
+            - u_transverse_1_1 * T::from(K[273]) + u_transverse_2_1 * T::from(K[274])
+            - u_transverse_3_1 * T::from(K[275]) - u_transverse_4_1 * T::from(K[276])
+            - u_transverse_5_1 * T::from(K[277]))
+        + omega_dot
+            * (q_transverse_2_1 * T::from(K[285]) - q_transverse_1_1 * T::from(K[284])
+                - q_transverse_3_1 * T::from(K[286]) - q_transverse_4_1 * T::from(K[287])
+                - q_transverse_5_1 * T::from(K[288]))
+        + u_transverse_1_1
+            * (u_transverse_3_1 * T::from(K[291]) - u_transverse_2_1 * T::from(K[290])
+                + u_transverse_4_1 * T::from(K[292]) - u_transverse_5_1 * T::from(K[293])
+                + u_transverse_1_1 * T::from(K[31]))
+        + u_transverse_2_1
+            * (u_transverse_4_1 * T::from(K[295]) - u_transverse_3_1 * T::from(K[294])
+                + u_transverse_5_1 * T::from(K[296]) + u_transverse_2_1 * T::from(K[36]))
+        + u_transverse_3_1
+            * (u_transverse_5_1 * T::from(K[298]) - u_transverse_4_1 * T::from(K[297])
+                + u_transverse_3_1 * T::from(K[40]))
+        + u_transverse_4_1
+            * (u_transverse_4_1 * T::from(K[43]) - u_transverse_5_1 * T::from(K[299]))
+        - q_stretch_x_3_1 * T::from(K[289]) + T::from(K[45]) * e1;
+    out[3] = omega
+        * (omega
+            * (q_transverse_1_1
+                * (q_transverse_1_1
+                    * (q_transverse_1_1 * T::from(K[335])
+                        - q_transverse_2_1 * T::from(K[331])
+                        - q_transverse_3_1 * T::from(K[332])
+                        - q_transverse_4_1 * T::from(K[333])
+                        - q_transverse_5_1 * T::from(K[334]))
                     + q_transverse_2_1
-                        * (q_transverse_3_1 * super::K[824]
-                            + q_transverse_4_1 * super::K[825]
-                            + q_transverse_5_1 * super::K[826]
-                            + q_transverse_2_1 * super::K[827])
+                        * (e2 - q_transverse_3_1 * T::from(K[321])
+                            - q_transverse_4_1 * T::from(K[322])
+                            - q_transverse_5_1 * T::from(K[323]))
                     + q_transverse_3_1
-                        * (q_transverse_4_1 * super::K[828]
-                            + q_transverse_5_1 * super::K[829]
-                            + q_transverse_3_1 * super::K[830])
-                    + q_transverse_4_1
-                        * (q_transverse_5_1 * super::K[831]
-                            + q_transverse_4_1 * super::K[832])
-                    + q_stretch_x_1_1 * super::K[768] + q_stretch_x_2_1 * super::K[769]
-                    + q_stretch_x_3_1 * super::K[770] + e0 * super::K[833])
+                        * (q_transverse_4_1 * T::from(K[325])
+                            - q_transverse_5_1 * T::from(K[326]) + e3)
+                    + q_transverse_4_1 * (q_transverse_5_1 * T::from(K[328]) + e4)
+                    - q_stretch_x_1_1 * T::from(K[1]) + q_stretch_x_2_1 * T::from(K[16])
+                    - q_stretch_x_3_1 * T::from(K[31]) + e0 * T::from(K[330])
+                    - T::from(K[320]))
+                + q_transverse_2_1
+                    * (T::from(K[336])
+                        + q_transverse_2_1
+                            * (q_transverse_3_1 * T::from(K[343])
+                                - q_transverse_4_1 * T::from(K[344])
+                                - q_transverse_5_1 * T::from(K[345])
+                                - q_transverse_2_1 * T::from(K[346])) + e7 + e9 + e10 + e11
+                        + e12 + e13)
+                + q_transverse_3_1
+                    * (T::from(K[347])
+                        + q_transverse_3_1
+                            * (q_transverse_5_1 * T::from(K[352])
+                                - q_transverse_4_1 * T::from(K[351])
+                                - q_transverse_3_1 * T::from(K[353])) + e15 + e16 + e17
+                        + e18 + e19)
+                + q_transverse_4_1
+                    * (T::from(K[354])
+                        + q_transverse_4_1
+                            * (-q_transverse_5_1 * T::from(K[356])
+                                - q_transverse_4_1 * T::from(K[357])) + e20 + e21 + e22
+                        + e23)
+                + q_transverse_5_1
+                    * (T::from(K[358]) + e24 + e25 + e26 - e0 * T::from(K[359])))
+            + u_transverse_2_1
+                * (q_transverse_1_1 * T::from(K[300])
+                    - q_transverse_2_1 * T::from(K[304])
+                    - q_transverse_3_1 * T::from(K[308])
+                    + q_transverse_4_1 * T::from(K[309])
+                    + q_transverse_5_1 * T::from(K[310]))
             + u_transverse_3_1
-                * (u_transverse_3_1
-                    * (q_transverse_1_1 * super::K[424]
-                        + q_transverse_2_1 * super::K[543]
-                        + q_transverse_3_1 * super::K[640]
-                        + q_transverse_4_1 * super::K[721]
-                        + q_transverse_5_1 * super::K[635])
-                    + u_transverse_4_1
-                        * (e67 + e74 + q_transverse_1_1 * super::K[421]
-                            + q_transverse_2_1 * super::K[540]
-                            + q_transverse_5_1 * super::K[794])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * super::K[422]
-                            + q_transverse_2_1 * super::K[541]
-                            + q_transverse_3_1 * super::K[638]
-                            + q_transverse_4_1 * super::K[644]
-                            + q_transverse_5_1 * super::K[795]))
+                * (q_transverse_1_1 * T::from(K[301])
+                    + q_transverse_2_1 * T::from(K[305])
+                    - q_transverse_3_1 * T::from(K[311])
+                    - q_transverse_4_1 * T::from(K[314])
+                    + q_transverse_5_1 * T::from(K[315]))
             + u_transverse_4_1
-                * (u_transverse_4_1
-                    * (q_transverse_1_1 * super::K[429]
-                        + q_transverse_2_1 * super::K[548]
-                        + q_transverse_3_1 * super::K[645]
-                        + q_transverse_4_1 * super::K[726]
-                        + q_transverse_5_1 * super::K[724])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * super::K[428]
-                            + q_transverse_2_1 * super::K[547]
-                            + q_transverse_3_1 * super::K[644]
-                            + q_transverse_4_1 * super::K[725]
-                            + q_transverse_5_1 * super::K[796]))
-            + e1
-                * (q_transverse_1_1 * super::K[430] + q_transverse_2_1 * super::K[549]
-                    + q_transverse_3_1 * super::K[646] + q_transverse_4_1 * super::K[727]
-                    + q_transverse_5_1 * super::K[797])
-            + q_transverse_5_1 * super::K[798];
+                * (q_transverse_1_1 * T::from(K[302])
+                    + q_transverse_2_1 * T::from(K[306])
+                    - q_transverse_3_1 * T::from(K[312])
+                    - q_transverse_4_1 * T::from(K[316])
+                    - q_transverse_5_1 * T::from(K[318]))
+            + u_transverse_5_1
+                * (q_transverse_1_1 * T::from(K[303])
+                    + q_transverse_2_1 * T::from(K[307])
+                    + q_transverse_3_1 * T::from(K[313])
+                    - q_transverse_4_1 * T::from(K[317])
+                    - q_transverse_5_1 * T::from(K[319]))
+            + u_stretch_x_1_1 * T::from(K[219]) - u_stretch_x_2_1 * T::from(K[246])
+            + u_stretch_x_3_1 * T::from(K[273]))
+        + u_transverse_1_1
+            * (q_transverse_1_1
+                * (u_transverse_2_1 * T::from(K[47]) + u_transverse_3_1 * T::from(K[48])
+                    + u_transverse_4_1 * T::from(K[49])
+                    + u_transverse_5_1 * T::from(K[50])
+                    - u_transverse_1_1 * T::from(K[51])) + q_transverse_2_1 * e27
+                + q_transverse_3_1 * e28 + q_transverse_4_1 * e29
+                + q_transverse_5_1 * e30)
+        + u_transverse_2_1
+            * (u_transverse_2_1
+                * (q_transverse_2_1 * T::from(K[70]) - q_transverse_1_1 * T::from(K[380])
+                    + q_transverse_3_1 * T::from(K[403])
+                    + q_transverse_4_1 * T::from(K[404])
+                    + q_transverse_5_1 * T::from(K[405]))
+                + u_transverse_3_1
+                    * (q_transverse_1_1 * T::from(K[377])
+                        - q_transverse_2_1 * T::from(K[118])
+                        + q_transverse_3_1 * T::from(K[161])
+                        - q_transverse_4_1 * T::from(K[399])
+                        + q_transverse_5_1 * T::from(K[400]))
+                + u_transverse_4_1
+                    * (q_transverse_1_1 * T::from(K[378])
+                        - q_transverse_2_1 * T::from(K[119])
+                        - q_transverse_3_1 * T::from(K[397])
+                        + q_transverse_4_1 * T::from(K[189])
+                        - q_transverse_5_1 * T::from(K[402]))
+                + u_transverse_5_1
+                    * (q_transverse_1_1 * T::from(K[379])
+                        + q_transverse_2_1 * T::from(K[120])
+                        - q_transverse_3_1 * T::from(K[398])
+                        - q_transverse_4_1 * T::from(K[401])
+                        + q_transverse_5_1 * T::from(K[208])))
+        + omega_dot
+            * (T::from(K[360])
+                + q_transverse_1_1
+                    * (q_transverse_1_1 * T::from(K[365])
+                        - q_transverse_2_1 * T::from(K[361])
+                        - q_transverse_3_1 * T::from(K[362])
+                        - q_transverse_4_1 * T::from(K[363])
+                        - q_transverse_5_1 * T::from(K[364]))
+                + q_transverse_2_1
+                    * (q_transverse_4_1 * T::from(K[367])
+                        - q_transverse_3_1 * T::from(K[366])
+                        + q_transverse_5_1 * T::from(K[368])
+                        - q_transverse_2_1 * T::from(K[369]))
+                + q_transverse_3_1
+                    * (q_transverse_5_1 * T::from(K[371])
+                        - q_transverse_4_1 * T::from(K[370])
+                        - q_transverse_3_1 * T::from(K[372]))
+                + q_transverse_4_1
+                    * (-q_transverse_5_1 * T::from(K[373])
+                        - q_transverse_4_1 * T::from(K[374]))
+                + q_stretch_x_1_1 * T::from(K[230]) - q_stretch_x_2_1 * T::from(K[257])
+                + q_stretch_x_3_1 * T::from(K[284]) - e0 * T::from(K[375]))
+        + u_transverse_3_1
+            * (u_transverse_3_1
+                * (q_transverse_3_1 * T::from(K[87]) - q_transverse_1_1 * T::from(K[383])
+                    + q_transverse_2_1 * T::from(K[393])
+                    + q_transverse_4_1 * T::from(K[411])
+                    + q_transverse_5_1 * T::from(K[412]))
+                + u_transverse_4_1
+                    * (q_transverse_3_1 * T::from(K[163])
+                        - q_transverse_1_1 * T::from(K[381])
+                        - q_transverse_2_1 * T::from(K[391])
+                        + q_transverse_4_1 * T::from(K[190])
+                        + q_transverse_5_1 * T::from(K[410]))
+                + u_transverse_5_1
+                    * (q_transverse_1_1 * T::from(K[382])
+                        - q_transverse_2_1 * T::from(K[392])
+                        - q_transverse_3_1 * T::from(K[164])
+                        + q_transverse_4_1 * T::from(K[409])
+                        - q_transverse_5_1 * T::from(K[209])))
+        + u_transverse_4_1
+            * (u_transverse_4_1
+                * (q_transverse_4_1 * T::from(K[102])
+                    - q_transverse_1_1 * T::from(K[385])
+                    + q_transverse_2_1 * T::from(K[395])
+                    + q_transverse_3_1 * T::from(K[407])
+                    + q_transverse_5_1 * T::from(K[414]))
+                + u_transverse_5_1
+                    * (q_transverse_3_1 * T::from(K[406])
+                        - q_transverse_1_1 * T::from(K[384])
+                        - q_transverse_2_1 * T::from(K[394])
+                        + q_transverse_4_1 * T::from(K[192])
+                        + q_transverse_5_1 * T::from(K[210])))
+        + e1
+            * (q_transverse_2_1 * T::from(K[396]) - q_transverse_1_1 * T::from(K[386])
+                + q_transverse_3_1 * T::from(K[408]) + q_transverse_4_1 * T::from(K[413])
+                + q_transverse_5_1 * T::from(K[115]))
+        - q_transverse_1_1 * T::from(K[376]);
+    out[4] = omega
+        * (omega
+            * (q_transverse_1_1
+                * (T::from(K[336]) + e7 + e9 + e10 + e11 + e12 + e13
+                    + q_transverse_1_1
+                        * (e2 - q_transverse_3_1 * T::from(K[434])
+                            - q_transverse_4_1 * T::from(K[435])
+                            - q_transverse_5_1 * T::from(K[436])
+                            - q_transverse_1_1 * T::from(K[437]))
+                    + q_transverse_2_1
+                        * (q_transverse_3_1 * T::from(K[430])
+                            - q_transverse_4_1 * T::from(K[431])
+                            - q_transverse_5_1 * T::from(K[432])
+                            - q_transverse_2_1 * T::from(K[433])))
+                + q_transverse_2_1
+                    * (q_transverse_2_1
+                        * (q_transverse_2_1 * T::from(K[448])
+                            - q_transverse_3_1 * T::from(K[445])
+                            - q_transverse_4_1 * T::from(K[446])
+                            - q_transverse_5_1 * T::from(K[447]))
+                        + q_transverse_3_1
+                            * (e31 - q_transverse_4_1 * T::from(K[439])
+                                - q_transverse_5_1 * T::from(K[440]))
+                        + q_transverse_4_1 * (q_transverse_5_1 * T::from(K[442]) + e32)
+                        - q_stretch_x_1_1 * T::from(K[6])
+                        + q_stretch_x_2_1 * T::from(K[21])
+                        - q_stretch_x_3_1 * T::from(K[36]) + e0 * T::from(K[444])
+                        - T::from(K[438]))
+                + q_transverse_3_1
+                    * (q_transverse_3_1
+                        * (q_transverse_4_1 * T::from(K[453])
+                            - q_transverse_5_1 * T::from(K[454])
+                            - q_transverse_3_1 * T::from(K[455])) + e34 + e35 + e36 + e37
+                        + e38 + e39)
+                + q_transverse_4_1
+                    * (T::from(K[456])
+                        + q_transverse_4_1
+                            * (-q_transverse_5_1 * T::from(K[458])
+                                - q_transverse_4_1 * T::from(K[459])) + e40 + e41 + e42
+                        + e43)
+                + q_transverse_5_1
+                    * (T::from(K[460]) + e44 + e45 + e46 - e0 * T::from(K[461])))
+            + u_transverse_1_1
+                * (q_transverse_2_1 * T::from(K[304])
+                    + q_transverse_3_1 * T::from(K[308])
+                    - q_transverse_1_1 * T::from(K[300])
+                    - q_transverse_4_1 * T::from(K[309])
+                    - q_transverse_5_1 * T::from(K[310]))
+            + u_transverse_3_1
+                * (q_transverse_1_1 * T::from(K[415])
+                    - q_transverse_2_1 * T::from(K[418])
+                    - q_transverse_3_1 * T::from(K[421])
+                    - q_transverse_4_1 * T::from(K[424])
+                    + q_transverse_5_1 * T::from(K[425]))
+            + u_transverse_4_1
+                * (q_transverse_1_1 * T::from(K[416])
+                    + q_transverse_2_1 * T::from(K[419])
+                    - q_transverse_3_1 * T::from(K[422])
+                    - q_transverse_4_1 * T::from(K[426])
+                    - q_transverse_5_1 * T::from(K[428]))
+            + u_transverse_5_1
+                * (q_transverse_1_1 * T::from(K[417])
+                    + q_transverse_2_1 * T::from(K[420])
+                    + q_transverse_3_1 * T::from(K[423])
+                    - q_transverse_4_1 * T::from(K[427])
+                    - q_transverse_5_1 * T::from(K[429]))
+            + u_stretch_x_1_1 * T::from(K[220]) + u_stretch_x_2_1 * T::from(K[247])
+            - u_stretch_x_3_1 * T::from(K[274]))
+        + u_transverse_1_1
+            * (q_transverse_1_1 * e27
+                + q_transverse_2_1
+                    * (u_transverse_2_1 * T::from(K[117])
+                        + u_transverse_3_1 * T::from(K[478])
+                        + u_transverse_4_1 * T::from(K[479])
+                        + u_transverse_5_1 * T::from(K[480])
+                        - u_transverse_1_1 * T::from(K[380])) + q_transverse_3_1 * e47
+                + q_transverse_4_1 * e48 + q_transverse_5_1 * e49)
+        + u_transverse_2_1
+            * (u_transverse_2_1
+                * (q_transverse_1_1 * T::from(K[70]) - q_transverse_2_1 * T::from(K[124])
+                    + q_transverse_3_1 * T::from(K[135])
+                    + q_transverse_4_1 * T::from(K[145])
+                    + q_transverse_5_1 * T::from(K[154]))
+                + u_transverse_3_1
+                    * (q_transverse_4_1 * T::from(K[125])
+                        - q_transverse_1_1 * T::from(K[118])
+                        + q_transverse_2_1 * T::from(K[121])
+                        - q_transverse_3_1 * T::from(K[491])
+                        - q_transverse_5_1 * T::from(K[126]))
+                + u_transverse_4_1
+                    * (q_transverse_5_1 * T::from(K[128])
+                        - q_transverse_1_1 * T::from(K[119])
+                        + q_transverse_2_1 * T::from(K[122])
+                        + q_transverse_3_1 * T::from(K[125])
+                        - q_transverse_4_1 * T::from(K[492]))
+                + u_transverse_5_1
+                    * (q_transverse_1_1 * T::from(K[120])
+                        + q_transverse_2_1 * T::from(K[123])
+                        - q_transverse_3_1 * T::from(K[126])
+                        + q_transverse_4_1 * T::from(K[128])
+                        - q_transverse_5_1 * T::from(K[493])))
+        + omega_dot
+            * (T::from(K[462])
+                + q_transverse_1_1
+                    * (q_transverse_2_1 * T::from(K[463])
+                        + q_transverse_3_1 * T::from(K[464])
+                        - q_transverse_4_1 * T::from(K[465])
+                        - q_transverse_5_1 * T::from(K[466])
+                        - q_transverse_1_1 * T::from(K[467]))
+                + q_transverse_2_1
+                    * (q_transverse_3_1 * T::from(K[468])
+                        - q_transverse_4_1 * T::from(K[469])
+                        - q_transverse_5_1 * T::from(K[470])
+                        - q_transverse_2_1 * T::from(K[471]))
+                + q_transverse_3_1
+                    * (q_transverse_5_1 * T::from(K[473])
+                        - q_transverse_4_1 * T::from(K[472])
+                        - q_transverse_3_1 * T::from(K[474]))
+                + q_transverse_4_1
+                    * (-q_transverse_5_1 * T::from(K[475])
+                        - q_transverse_4_1 * T::from(K[476]))
+                + q_stretch_x_1_1 * T::from(K[231]) + q_stretch_x_2_1 * T::from(K[258])
+                - q_stretch_x_3_1 * T::from(K[285]) - e0 * T::from(K[477]))
+        + u_transverse_3_1
+            * (u_transverse_3_1
+                * (q_transverse_3_1 * T::from(K[138])
+                    + q_transverse_1_1 * T::from(K[393])
+                    - q_transverse_2_1 * T::from(K[487])
+                    + q_transverse_4_1 * T::from(K[499])
+                    + q_transverse_5_1 * T::from(K[500]))
+                + u_transverse_4_1
+                    * (e50 - q_transverse_1_1 * T::from(K[391])
+                        - q_transverse_2_1 * T::from(K[485]) + e51
+                        + q_transverse_5_1 * T::from(K[498]))
+                + u_transverse_5_1
+                    * (q_transverse_2_1 * T::from(K[486])
+                        - q_transverse_1_1 * T::from(K[392]) + e52
+                        - q_transverse_4_1 * T::from(K[497]) + e53))
+        + u_transverse_4_1
+            * (u_transverse_4_1
+                * (q_transverse_4_1 * T::from(K[150])
+                    + q_transverse_1_1 * T::from(K[395])
+                    - q_transverse_2_1 * T::from(K[489])
+                    + q_transverse_3_1 * T::from(K[495])
+                    + q_transverse_5_1 * T::from(K[502]))
+                + u_transverse_5_1
+                    * (e54 - q_transverse_1_1 * T::from(K[394])
+                        - q_transverse_2_1 * T::from(K[488])
+                        - q_transverse_3_1 * T::from(K[494]) + e55))
+        + e1
+            * (q_transverse_1_1 * T::from(K[396]) - q_transverse_2_1 * T::from(K[490])
+                + q_transverse_3_1 * T::from(K[496]) + q_transverse_4_1 * T::from(K[501])
+                + q_transverse_5_1 * T::from(K[160]))
+        - q_transverse_2_1 * T::from(K[484]);
+    out[5] = omega
+        * (omega
+            * (q_transverse_1_1
+                * (T::from(K[347]) + e15 + e16 + e17 + e18 + e19
+                    + q_transverse_1_1
+                        * (e3 - q_transverse_2_1 * T::from(K[434])
+                            + q_transverse_4_1 * T::from(K[517])
+                            - q_transverse_5_1 * T::from(K[518])
+                            - q_transverse_1_1 * T::from(K[519]))
+                    + q_transverse_2_1
+                        * (e5 + e6 - q_transverse_3_1 * T::from(K[513])
+                            + q_transverse_2_1 * T::from(K[343]))
+                    + q_transverse_3_1
+                        * (q_transverse_5_1 * T::from(K[515])
+                            - q_transverse_4_1 * T::from(K[514])
+                            - q_transverse_3_1 * T::from(K[516])))
+                + q_transverse_2_1
+                    * (e34 + e35 + e36 + e37 + e38 + e39
+                        + q_transverse_2_1
+                            * (e31 - q_transverse_4_1 * T::from(K[523])
+                                - q_transverse_5_1 * T::from(K[524])
+                                - q_transverse_2_1 * T::from(K[525]))
+                        + q_transverse_3_1
+                            * (q_transverse_4_1 * T::from(K[520])
+                                - q_transverse_5_1 * T::from(K[521])
+                                - q_transverse_3_1 * T::from(K[522])))
+                + q_transverse_3_1
+                    * (q_transverse_3_1
+                        * (q_transverse_4_1 * T::from(K[530])
+                            - q_transverse_5_1 * T::from(K[531])
+                            + q_transverse_3_1 * T::from(K[532]))
+                        + q_transverse_4_1 * (q_transverse_5_1 * T::from(K[527]) + e56)
+                        - q_stretch_x_1_1 * T::from(K[10])
+                        + q_stretch_x_2_1 * T::from(K[25])
+                        - q_stretch_x_3_1 * T::from(K[40]) + e0 * T::from(K[529])
+                        - T::from(K[526]))
+                + q_transverse_4_1
+                    * (q_transverse_4_1
+                        * (q_transverse_5_1 * T::from(K[535])
+                            + q_transverse_4_1 * T::from(K[536])) + e57 + e58 + e59 + e60
+                        + e61)
+                + q_transverse_5_1
+                    * (T::from(K[537]) + e62 + e63 + e64 - e0 * T::from(K[538])))
+            + u_transverse_1_1
+                * (q_transverse_3_1 * T::from(K[311])
+                    + q_transverse_4_1 * T::from(K[314])
+                    - q_transverse_1_1 * T::from(K[301])
+                    - q_transverse_2_1 * T::from(K[305])
+                    - q_transverse_5_1 * T::from(K[315]))
+            + u_transverse_2_1
+                * (q_transverse_2_1 * T::from(K[418])
+                    + q_transverse_3_1 * T::from(K[421])
+                    + q_transverse_4_1 * T::from(K[424])
+                    - q_transverse_1_1 * T::from(K[415])
+                    - q_transverse_5_1 * T::from(K[425]))
+            + u_transverse_4_1
+                * (q_transverse_1_1 * T::from(K[503])
+                    - q_transverse_2_1 * T::from(K[505])
+                    + q_transverse_3_1 * T::from(K[507])
+                    - q_transverse_4_1 * T::from(K[509])
+                    - q_transverse_5_1 * T::from(K[511]))
+            + u_transverse_5_1
+                * (q_transverse_1_1 * T::from(K[504])
+                    + q_transverse_2_1 * T::from(K[506])
+                    - q_transverse_3_1 * T::from(K[508])
+                    - q_transverse_4_1 * T::from(K[510])
+                    - q_transverse_5_1 * T::from(K[512]))
+            + u_stretch_x_1_1 * T::from(K[221]) + u_stretch_x_2_1 * T::from(K[248])
+            + u_stretch_x_3_1 * T::from(K[275]))
+        + u_transverse_1_1
+            * (q_transverse_1_1 * e28 + q_transverse_2_1 * e47
+                + q_transverse_3_1
+                    * (u_transverse_2_1 * T::from(K[554])
+                        + u_transverse_3_1 * T::from(K[162])
+                        + u_transverse_4_1 * T::from(K[555])
+                        + u_transverse_5_1 * T::from(K[556])
+                        - u_transverse_1_1 * T::from(K[383])) + q_transverse_4_1 * e65
+                + q_transverse_5_1 * e66)
+        + u_transverse_2_1
+            * (u_transverse_2_1
+                * (q_transverse_2_1 * T::from(K[135])
+                    + q_transverse_1_1 * T::from(K[403])
+                    - q_transverse_3_1 * T::from(K[487])
+                    - q_transverse_4_1 * T::from(K[561])
+                    + q_transverse_5_1 * T::from(K[562]))
+                + u_transverse_3_1
+                    * (q_transverse_3_1 * T::from(K[165])
+                        + q_transverse_5_1 * T::from(K[167])
+                        + q_transverse_1_1 * T::from(K[161])
+                        - q_transverse_2_1 * T::from(K[491])
+                        - q_transverse_4_1 * T::from(K[166]))
+                + u_transverse_4_1
+                    * (e51 - q_transverse_1_1 * T::from(K[397]) + e67
+                        + q_transverse_3_1 * T::from(K[559])
+                        - q_transverse_5_1 * T::from(K[497]))
+                + u_transverse_5_1
+                    * (e53 - q_transverse_1_1 * T::from(K[398]) + e68
+                        + q_transverse_3_1 * T::from(K[560])
+                        + q_transverse_4_1 * T::from(K[498])))
+        + omega_dot
+            * (T::from(K[539])
+                + q_transverse_1_1
+                    * (q_transverse_3_1 * T::from(K[541])
+                        - q_transverse_2_1 * T::from(K[540])
+                        + q_transverse_4_1 * T::from(K[542])
+                        - q_transverse_5_1 * T::from(K[543])
+                        - q_transverse_1_1 * T::from(K[544]))
+                + q_transverse_2_1
+                    * (q_transverse_4_1 * T::from(K[546])
+                        - q_transverse_3_1 * T::from(K[545])
+                        - q_transverse_5_1 * T::from(K[547])
+                        + q_transverse_2_1 * T::from(K[548]))
+                + q_transverse_3_1
+                    * (q_transverse_5_1 * T::from(K[550])
+                        - q_transverse_4_1 * T::from(K[549])
+                        + q_transverse_3_1 * T::from(K[365]))
+                + q_transverse_4_1
+                    * (q_transverse_4_1 * T::from(K[552])
+                        - q_transverse_5_1 * T::from(K[551]))
+                + q_stretch_x_1_1 * T::from(K[232]) + q_stretch_x_2_1 * T::from(K[259])
+                + q_stretch_x_3_1 * T::from(K[286]) - e0 * T::from(K[553]))
+        + u_transverse_3_1
+            * (u_transverse_3_1
+                * (q_transverse_1_1 * T::from(K[87]) + q_transverse_2_1 * T::from(K[138])
+                    - q_transverse_3_1 * T::from(K[170])
+                    - q_transverse_4_1 * T::from(K[178])
+                    + q_transverse_5_1 * T::from(K[185]))
+                + u_transverse_4_1
+                    * (q_transverse_5_1 * T::from(K[171])
+                        + q_transverse_1_1 * T::from(K[163])
+                        - q_transverse_2_1 * T::from(K[166])
+                        - q_transverse_3_1 * T::from(K[168])
+                        - q_transverse_4_1 * T::from(K[567]))
+                + u_transverse_5_1
+                    * (q_transverse_2_1 * T::from(K[167])
+                        - q_transverse_1_1 * T::from(K[164])
+                        + q_transverse_3_1 * T::from(K[169])
+                        + q_transverse_4_1 * T::from(K[171])
+                        - q_transverse_5_1 * T::from(K[568])))
+        + u_transverse_4_1
+            * (u_transverse_4_1
+                * (q_transverse_1_1 * T::from(K[407])
+                    + q_transverse_2_1 * T::from(K[495])
+                    - q_transverse_3_1 * T::from(K[565])
+                    - q_transverse_4_1 * T::from(K[180])
+                    + q_transverse_5_1 * T::from(K[570]))
+                + u_transverse_5_1
+                    * (q_transverse_1_1 * T::from(K[406])
+                        - q_transverse_2_1 * T::from(K[494])
+                        - q_transverse_3_1 * T::from(K[564]) + e69 + e70))
+        + e1
+            * (q_transverse_1_1 * T::from(K[408]) + q_transverse_2_1 * T::from(K[496])
+                - q_transverse_3_1 * T::from(K[566]) - q_transverse_4_1 * T::from(K[569])
+                + q_transverse_5_1 * T::from(K[188]))
+        - q_transverse_3_1 * T::from(K[563]);
+    out[6] = omega
+        * (omega
+            * (q_transverse_1_1
+                * (T::from(K[354]) + e20 + e21 + e22 + e23
+                    + q_transverse_1_1
+                        * (e4 - q_transverse_2_1 * T::from(K[435])
+                            + q_transverse_3_1 * T::from(K[517])
+                            + q_transverse_5_1 * T::from(K[580])
+                            - q_transverse_1_1 * T::from(K[581]))
+                    + q_transverse_2_1
+                        * (e8 + q_transverse_3_1 * T::from(K[337])
+                            - q_transverse_4_1 * T::from(K[576])
+                            - q_transverse_2_1 * T::from(K[344]))
+                    + q_transverse_3_1
+                        * (e14 - q_transverse_4_1 * T::from(K[577])
+                            - q_transverse_3_1 * T::from(K[351]))
+                    + q_transverse_4_1
+                        * (-q_transverse_5_1 * T::from(K[578])
+                            - q_transverse_4_1 * T::from(K[579])))
+                + q_transverse_2_1
+                    * (T::from(K[456]) + e40 + e41 + e42 + e43
+                        + q_transverse_2_1
+                            * (e32 - q_transverse_3_1 * T::from(K[523])
+                                + q_transverse_5_1 * T::from(K[585])
+                                - q_transverse_2_1 * T::from(K[586]))
+                        + q_transverse_3_1
+                            * (e33 - q_transverse_4_1 * T::from(K[582])
+                                + q_transverse_3_1 * T::from(K[453]))
+                        + q_transverse_4_1
+                            * (-q_transverse_5_1 * T::from(K[583])
+                                - q_transverse_4_1 * T::from(K[584])))
+                + q_transverse_3_1
+                    * (e57 + e58 + e59 + e60 + e61
+                        + q_transverse_3_1
+                            * (e56 + q_transverse_5_1 * T::from(K[589])
+                                + q_transverse_3_1 * T::from(K[590]))
+                        + q_transverse_4_1
+                            * (q_transverse_5_1 * T::from(K[587])
+                                + q_transverse_4_1 * T::from(K[588])))
+                + q_transverse_4_1
+                    * (q_transverse_4_1
+                        * (q_transverse_5_1 * T::from(K[593])
+                            + q_transverse_4_1 * T::from(K[594]))
+                        - q_stretch_x_1_1 * T::from(K[13])
+                        + q_stretch_x_2_1 * T::from(K[28])
+                        - q_stretch_x_3_1 * T::from(K[43]) + e0 * T::from(K[592])
+                        - T::from(K[591]))
+                + q_transverse_5_1 * (e71 + e72 + e73 + e74 + e0 * T::from(K[596])))
+            + u_transverse_1_1
+                * (q_transverse_3_1 * T::from(K[312])
+                    + q_transverse_4_1 * T::from(K[316])
+                    + q_transverse_5_1 * T::from(K[318])
+                    - q_transverse_1_1 * T::from(K[302])
+                    - q_transverse_2_1 * T::from(K[306]))
+            + u_transverse_2_1
+                * (q_transverse_3_1 * T::from(K[422])
+                    + q_transverse_4_1 * T::from(K[426])
+                    + q_transverse_5_1 * T::from(K[428])
+                    - q_transverse_1_1 * T::from(K[416])
+                    - q_transverse_2_1 * T::from(K[419]))
+            + u_transverse_3_1
+                * (q_transverse_2_1 * T::from(K[505])
+                    + q_transverse_4_1 * T::from(K[509])
+                    + q_transverse_5_1 * T::from(K[511])
+                    - q_transverse_1_1 * T::from(K[503])
+                    - q_transverse_3_1 * T::from(K[507]))
+            + u_transverse_5_1
+                * (q_transverse_1_1 * T::from(K[571])
+                    - q_transverse_2_1 * T::from(K[572])
+                    + q_transverse_3_1 * T::from(K[573])
+                    - q_transverse_4_1 * T::from(K[574])
+                    - q_transverse_5_1 * T::from(K[575]))
+            + u_stretch_x_1_1 * T::from(K[222]) + u_stretch_x_2_1 * T::from(K[249])
+            + u_stretch_x_3_1 * T::from(K[276]))
+        + u_transverse_1_1
+            * (q_transverse_1_1 * e29 + q_transverse_2_1 * e48 + q_transverse_3_1 * e65
+                + q_transverse_4_1
+                    * (u_transverse_2_1 * T::from(K[613])
+                        + u_transverse_3_1 * T::from(K[614])
+                        + u_transverse_4_1 * T::from(K[191])
+                        + u_transverse_5_1 * T::from(K[615])
+                        - u_transverse_1_1 * T::from(K[385])) + q_transverse_5_1 * e75)
+        + u_transverse_2_1
+            * (u_transverse_2_1
+                * (q_transverse_2_1 * T::from(K[145])
+                    + q_transverse_1_1 * T::from(K[404])
+                    - q_transverse_3_1 * T::from(K[561])
+                    - q_transverse_4_1 * T::from(K[489])
+                    - q_transverse_5_1 * T::from(K[619]))
+                + u_transverse_3_1
+                    * (e50 + e67 - q_transverse_1_1 * T::from(K[399])
+                        + q_transverse_4_1 * T::from(K[617])
+                        - q_transverse_5_1 * T::from(K[494]))
+                + u_transverse_4_1
+                    * (q_transverse_3_1 * T::from(K[193])
+                        + q_transverse_4_1 * T::from(K[194])
+                        + q_transverse_5_1 * T::from(K[195])
+                        + q_transverse_1_1 * T::from(K[189])
+                        - q_transverse_2_1 * T::from(K[492]))
+                + u_transverse_5_1
+                    * (e55 - q_transverse_1_1 * T::from(K[401]) + e76
+                        + q_transverse_3_1 * T::from(K[498])
+                        + q_transverse_4_1 * T::from(K[618])))
+        + omega_dot
+            * (T::from(K[597])
+                + q_transverse_1_1
+                    * (q_transverse_3_1 * T::from(K[599])
+                        - q_transverse_2_1 * T::from(K[598])
+                        + q_transverse_4_1 * T::from(K[600])
+                        + q_transverse_5_1 * T::from(K[601])
+                        - q_transverse_1_1 * T::from(K[602]))
+                + q_transverse_2_1
+                    * (q_transverse_3_1 * T::from(K[603])
+                        + q_transverse_4_1 * T::from(K[604])
+                        + q_transverse_5_1 * T::from(K[605])
+                        - q_transverse_2_1 * T::from(K[606]))
+                + q_transverse_3_1
+                    * (q_transverse_4_1 * T::from(K[607])
+                        - q_transverse_5_1 * T::from(K[608])
+                        - q_transverse_3_1 * T::from(K[609]))
+                + q_transverse_4_1
+                    * (q_transverse_5_1 * T::from(K[610])
+                        - q_transverse_4_1 * T::from(K[611]))
+                + q_stretch_x_1_1 * T::from(K[233]) + q_stretch_x_2_1 * T::from(K[260])
+                + q_stretch_x_3_1 * T::from(K[287]) - e0 * T::from(K[612]))
+        + u_transverse_3_1
+            * (u_transverse_3_1
+                * (q_transverse_1_1 * T::from(K[411])
+                    + q_transverse_2_1 * T::from(K[499])
+                    - q_transverse_3_1 * T::from(K[178])
+                    - q_transverse_4_1 * T::from(K[565])
+                    - q_transverse_5_1 * T::from(K[621]))
+                + u_transverse_4_1
+                    * (q_transverse_1_1 * T::from(K[190])
+                        + q_transverse_2_1 * T::from(K[193])
+                        - q_transverse_3_1 * T::from(K[567])
+                        - q_transverse_4_1 * T::from(K[196])
+                        - q_transverse_5_1 * T::from(K[197]))
+                + u_transverse_5_1
+                    * (e70 + q_transverse_1_1 * T::from(K[409])
+                        - q_transverse_2_1 * T::from(K[497]) + e77
+                        + q_transverse_4_1 * T::from(K[620])))
+        + u_transverse_4_1
+            * (u_transverse_4_1
+                * (q_transverse_1_1 * T::from(K[102])
+                    + q_transverse_2_1 * T::from(K[150])
+                    - q_transverse_3_1 * T::from(K[180])
+                    - q_transverse_4_1 * T::from(K[199])
+                    - q_transverse_5_1 * T::from(K[205]))
+                + u_transverse_5_1
+                    * (q_transverse_1_1 * T::from(K[192])
+                        + q_transverse_2_1 * T::from(K[195])
+                        - q_transverse_3_1 * T::from(K[197])
+                        - q_transverse_4_1 * T::from(K[198])
+                        - q_transverse_5_1 * T::from(K[624])))
+        + e1
+            * (q_transverse_1_1 * T::from(K[413]) + q_transverse_2_1 * T::from(K[501])
+                - q_transverse_3_1 * T::from(K[569]) - q_transverse_4_1 * T::from(K[623])
+                - q_transverse_5_1 * T::from(K[206]))
+        - q_transverse_4_1 * T::from(K[622]);
+    out[7] = omega
+        * (omega
+            * (q_transverse_1_1
+                * (T::from(K[358]) + e24 + e25 + e26
+                    + q_transverse_1_1
+                        * (q_transverse_4_1 * T::from(K[580])
+                            - q_transverse_2_1 * T::from(K[436])
+                            - q_transverse_3_1 * T::from(K[518])
+                            + q_transverse_5_1 * T::from(K[330])
+                            - q_transverse_1_1 * T::from(K[629]))
+                    + q_transverse_2_1
+                        * (q_transverse_3_1 * T::from(K[338])
+                            + q_transverse_4_1 * T::from(K[340])
+                            - q_transverse_5_1 * T::from(K[625])
+                            - q_transverse_2_1 * T::from(K[345]))
+                    + q_transverse_3_1
+                        * (q_transverse_3_1 * T::from(K[352])
+                            - q_transverse_4_1 * T::from(K[348])
+                            - q_transverse_5_1 * T::from(K[626]))
+                    + q_transverse_4_1
+                        * (-q_transverse_5_1 * T::from(K[627])
+                            - q_transverse_4_1 * T::from(K[356])) - e0 * T::from(K[628]))
+                + q_transverse_2_1
+                    * (T::from(K[460]) + e44 + e45 + e46
+                        + q_transverse_2_1
+                            * (q_transverse_4_1 * T::from(K[585])
+                                - q_transverse_3_1 * T::from(K[524])
+                                + q_transverse_5_1 * T::from(K[444])
+                                - q_transverse_2_1 * T::from(K[633]))
+                        + q_transverse_3_1
+                            * (q_transverse_4_1 * T::from(K[450])
+                                - q_transverse_5_1 * T::from(K[630])
+                                - q_transverse_3_1 * T::from(K[454]))
+                        + q_transverse_4_1
+                            * (-q_transverse_5_1 * T::from(K[631])
+                                - q_transverse_4_1 * T::from(K[458]))
+                        - e0 * T::from(K[632]))
+                + q_transverse_3_1
+                    * (T::from(K[537]) + e62 + e63 + e64
+                        + q_transverse_3_1
+                            * (q_transverse_4_1 * T::from(K[589])
+                                + q_transverse_5_1 * T::from(K[529])
+                                - q_transverse_3_1 * T::from(K[636]))
+                        + q_transverse_4_1
+                            * (q_transverse_5_1 * T::from(K[634])
+                                + q_transverse_4_1 * T::from(K[535]))
+                        - e0 * T::from(K[635]))
+                + q_transverse_4_1
+                    * (e71 + e72 + e73 + e74
+                        + q_transverse_4_1
+                            * (q_transverse_5_1 * T::from(K[592])
+                                + q_transverse_4_1 * T::from(K[638]))
+                        + e0 * T::from(K[637]))
+                + q_transverse_5_1
+                    * (q_stretch_x_2_1 * T::from(K[30])
+                        - q_stretch_x_1_1 * T::from(K[15])
+                        - q_stretch_x_3_1 * T::from(K[45]) - T::from(K[639])
+                        + e0 * T::from(K[640])))
+            + u_transverse_1_1
+                * (q_transverse_4_1 * T::from(K[317])
+                    + q_transverse_5_1 * T::from(K[319])
+                    - q_transverse_1_1 * T::from(K[303])
+                    - q_transverse_2_1 * T::from(K[307])
+                    - q_transverse_3_1 * T::from(K[313]))
+            + u_transverse_2_1
+                * (q_transverse_4_1 * T::from(K[427])
+                    + q_transverse_5_1 * T::from(K[429])
+                    - q_transverse_1_1 * T::from(K[417])
+                    - q_transverse_2_1 * T::from(K[420])
+                    - q_transverse_3_1 * T::from(K[423]))
+            + u_transverse_3_1
+                * (q_transverse_3_1 * T::from(K[508])
+                    + q_transverse_4_1 * T::from(K[510])
+                    + q_transverse_5_1 * T::from(K[512])
+                    - q_transverse_1_1 * T::from(K[504])
+                    - q_transverse_2_1 * T::from(K[506]))
+            + u_transverse_4_1
+                * (q_transverse_2_1 * T::from(K[572])
+                    + q_transverse_4_1 * T::from(K[574])
+                    + q_transverse_5_1 * T::from(K[575])
+                    - q_transverse_1_1 * T::from(K[571])
+                    - q_transverse_3_1 * T::from(K[573]))
+            + u_stretch_x_1_1 * T::from(K[223]) + u_stretch_x_2_1 * T::from(K[250])
+            + u_stretch_x_3_1 * T::from(K[277]))
+        + u_transverse_1_1
+            * (q_transverse_1_1 * e30 + q_transverse_2_1 * e49 + q_transverse_3_1 * e66
+                + q_transverse_4_1 * e75
+                + q_transverse_5_1
+                    * (u_transverse_2_1 * T::from(K[657])
+                        + u_transverse_3_1 * T::from(K[658])
+                        + u_transverse_4_1 * T::from(K[659])
+                        + u_transverse_5_1 * T::from(K[211])
+                        - u_transverse_1_1 * T::from(K[386])))
+        + u_transverse_2_1
+            * (u_transverse_2_1
+                * (q_transverse_2_1 * T::from(K[154])
+                    + q_transverse_1_1 * T::from(K[405])
+                    + q_transverse_3_1 * T::from(K[562])
+                    - q_transverse_4_1 * T::from(K[619])
+                    - q_transverse_5_1 * T::from(K[490]))
+                + u_transverse_3_1
+                    * (e52 + e68 + q_transverse_1_1 * T::from(K[400])
+                        - q_transverse_4_1 * T::from(K[494])
+                        + q_transverse_5_1 * T::from(K[660]))
+                + u_transverse_4_1
+                    * (e54 + e76 - q_transverse_1_1 * T::from(K[402])
+                        - q_transverse_3_1 * T::from(K[497])
+                        + q_transverse_5_1 * T::from(K[661]))
+                + u_transverse_5_1
+                    * (q_transverse_4_1 * T::from(K[213])
+                        + q_transverse_5_1 * T::from(K[214])
+                        + q_transverse_1_1 * T::from(K[208])
+                        - q_transverse_2_1 * T::from(K[493])
+                        - q_transverse_3_1 * T::from(K[212])))
+        + omega_dot
+            * (T::from(K[641])
+                + q_transverse_1_1
+                    * (q_transverse_4_1 * T::from(K[644])
+                        - q_transverse_2_1 * T::from(K[642])
+                        - q_transverse_3_1 * T::from(K[643])
+                        + q_transverse_5_1 * T::from(K[645])
+                        - q_transverse_1_1 * T::from(K[646]))
+                + q_transverse_2_1
+                    * (q_transverse_4_1 * T::from(K[648])
+                        - q_transverse_3_1 * T::from(K[647])
+                        + q_transverse_5_1 * T::from(K[649])
+                        - q_transverse_2_1 * T::from(K[650]))
+                + q_transverse_3_1
+                    * (q_transverse_5_1 * T::from(K[652])
+                        - q_transverse_4_1 * T::from(K[651])
+                        + q_transverse_3_1 * T::from(K[653]))
+                + q_transverse_4_1
+                    * (q_transverse_4_1 * T::from(K[655])
+                        - q_transverse_5_1 * T::from(K[654]))
+                + q_stretch_x_1_1 * T::from(K[234]) + q_stretch_x_2_1 * T::from(K[261])
+                + q_stretch_x_3_1 * T::from(K[288]) + e0 * T::from(K[656]))
+        + u_transverse_3_1
+            * (u_transverse_3_1
+                * (q_transverse_3_1 * T::from(K[185])
+                    + q_transverse_1_1 * T::from(K[412])
+                    + q_transverse_2_1 * T::from(K[500])
+                    - q_transverse_4_1 * T::from(K[621])
+                    - q_transverse_5_1 * T::from(K[566]))
+                + u_transverse_4_1
+                    * (e69 + e77 + q_transverse_1_1 * T::from(K[410])
+                        + q_transverse_2_1 * T::from(K[498])
+                        - q_transverse_5_1 * T::from(K[662]))
+                + u_transverse_5_1
+                    * (q_transverse_4_1 * T::from(K[215])
+                        + q_transverse_5_1 * T::from(K[216])
+                        - q_transverse_1_1 * T::from(K[209])
+                        - q_transverse_2_1 * T::from(K[212])
+                        - q_transverse_3_1 * T::from(K[568])))
+        + u_transverse_4_1
+            * (u_transverse_4_1
+                * (q_transverse_1_1 * T::from(K[414])
+                    + q_transverse_2_1 * T::from(K[502])
+                    + q_transverse_3_1 * T::from(K[570])
+                    - q_transverse_4_1 * T::from(K[205])
+                    - q_transverse_5_1 * T::from(K[623]))
+                + u_transverse_5_1
+                    * (q_transverse_1_1 * T::from(K[210])
+                        + q_transverse_2_1 * T::from(K[213])
+                        + q_transverse_3_1 * T::from(K[215])
+                        - q_transverse_4_1 * T::from(K[624])
+                        - q_transverse_5_1 * T::from(K[217])))
+        + e1
+            * (q_transverse_1_1 * T::from(K[115]) + q_transverse_2_1 * T::from(K[160])
+                + q_transverse_3_1 * T::from(K[188]) - q_transverse_4_1 * T::from(K[206])
+                - q_transverse_5_1 * T::from(K[218]))
+        - q_transverse_5_1 * T::from(K[663]);
+}
+/// The programs above at `LANES` states at once (`kanegen_runtime::lanes`): bit for
+/// bit the one-state results in every lane. For the CSV rows, and where M and f
+/// are here, for the stages of the implicit integrators.
+mod lanes {
+    impl kanegen_runtime::RowLanes for super::Model {
+        fn rows(
+            &self,
+            hub: &[kanegen_runtime::HubState; kanegen_runtime::LANES],
+            q: &[kanegen_runtime::Lanes],
+            u: &[kanegen_runtime::Lanes],
+            out: &mut [(kanegen_runtime::Outputs, f64); kanegen_runtime::LANES],
+        ) {
+            kanegen_runtime::rows::prescribed(
+                self,
+                hub,
+                q,
+                u,
+                out,
+                |spin, q, u, u_dot: &mut [kanegen_runtime::Lanes; 8]| {
+                    super::forcing_program(spin, q, u, &[], u_dot);
+                    let mut m = [kanegen_runtime::Lanes::ZERO; 64];
+                    super::mass_program(spin, q, u, &[], &mut m);
+                    kanegen_runtime::lanes::cholesky_solve::<8>(&mut m, u_dot)
+                },
+                |spin, q, u| {
+                    let mut o = [kanegen_runtime::Lanes::ZERO; 3];
+                    super::outputs_program(spin, q, u, &[], &mut o);
+                    o
+                },
+                |spin, q, u, u_dot| {
+                    let mut o = [kanegen_runtime::Lanes::ZERO; 1];
+                    super::required_torque_program(spin, q, u, u_dot, &mut o);
+                    o[0]
+                },
+            );
+        }
+    }
+    impl kanegen_runtime::StageLanes for super::Model {
+        fn mass(
+            &self,
+            hub: &[kanegen_runtime::HubState; kanegen_runtime::LANES],
+            q: &[kanegen_runtime::Lanes],
+            out: &mut [kanegen_runtime::Lanes],
+        ) {
+            super::mass_program(kanegen_runtime::rows::spin(hub), q, &[], &[], out);
+        }
+        fn forcing(
+            &self,
+            hub: &[kanegen_runtime::HubState; kanegen_runtime::LANES],
+            q: &[kanegen_runtime::Lanes],
+            u: &[kanegen_runtime::Lanes],
+            out: &mut [kanegen_runtime::Lanes],
+        ) {
+            super::forcing_program(kanegen_runtime::rows::spin(hub), q, u, &[], out);
+        }
     }
 }
 /// The generated equations of motion.
@@ -4520,294 +4254,7 @@ impl kanegen_runtime::Model for Model {
         &INFO
     }
     fn mass(&self, _hub: kanegen_runtime::HubState, q: &[f64], out: &mut [f64]) {
-        let q = &q[..8];
-        let out = &mut out[..64];
-        let q_transverse_1_1 = q[3];
-        let q_transverse_2_1 = q[4];
-        let q_transverse_3_1 = q[5];
-        let q_transverse_4_1 = q[6];
-        let q_transverse_5_1 = q[7];
-        let e0 = q_transverse_5_1 * q_transverse_5_1;
-        let e1 = q_transverse_1_1 * K[1] + q_transverse_2_1 * K[2]
-            + q_transverse_3_1 * K[3] + q_transverse_4_1 * K[4]
-            + q_transverse_5_1 * K[5];
-        let e2 = q_transverse_1_1 * K[2] + q_transverse_2_1 * K[6]
-            + q_transverse_3_1 * K[7] + q_transverse_4_1 * K[8]
-            + q_transverse_5_1 * K[9];
-        let e3 = q_transverse_1_1 * K[3] + q_transverse_2_1 * K[7]
-            + q_transverse_3_1 * K[10] + q_transverse_4_1 * K[11]
-            + q_transverse_5_1 * K[12];
-        let e4 = q_transverse_1_1 * K[4] + q_transverse_2_1 * K[8]
-            + q_transverse_3_1 * K[11] + q_transverse_4_1 * K[13]
-            + q_transverse_5_1 * K[14];
-        let e5 = q_transverse_1_1 * K[5] + q_transverse_2_1 * K[9]
-            + q_transverse_3_1 * K[12] + q_transverse_4_1 * K[14]
-            + q_transverse_5_1 * K[15];
-        let e6 = q_transverse_1_1 * K[16] + q_transverse_2_1 * K[17]
-            + q_transverse_3_1 * K[18] + q_transverse_4_1 * K[19]
-            + q_transverse_5_1 * K[20];
-        let e7 = q_transverse_1_1 * K[17] + q_transverse_2_1 * K[21]
-            + q_transverse_3_1 * K[22] + q_transverse_4_1 * K[23]
-            + q_transverse_5_1 * K[24];
-        let e8 = q_transverse_1_1 * K[18] + q_transverse_2_1 * K[22]
-            + q_transverse_3_1 * K[25] + q_transverse_4_1 * K[26]
-            + q_transverse_5_1 * K[27];
-        let e9 = q_transverse_1_1 * K[19] + q_transverse_2_1 * K[23]
-            + q_transverse_3_1 * K[26] + q_transverse_4_1 * K[28]
-            + q_transverse_5_1 * K[29];
-        let e10 = q_transverse_1_1 * K[20] + q_transverse_2_1 * K[24]
-            + q_transverse_3_1 * K[27] + q_transverse_4_1 * K[29]
-            + q_transverse_5_1 * K[30];
-        let e11 = q_transverse_1_1 * K[31] + q_transverse_2_1 * K[32]
-            + q_transverse_3_1 * K[33] + q_transverse_4_1 * K[34]
-            + q_transverse_5_1 * K[35];
-        let e12 = q_transverse_1_1 * K[32] + q_transverse_2_1 * K[36]
-            + q_transverse_3_1 * K[37] + q_transverse_4_1 * K[38]
-            + q_transverse_5_1 * K[39];
-        let e13 = q_transverse_1_1 * K[33] + q_transverse_2_1 * K[37]
-            + q_transverse_3_1 * K[40] + q_transverse_4_1 * K[41]
-            + q_transverse_5_1 * K[42];
-        let e14 = q_transverse_1_1 * K[34] + q_transverse_2_1 * K[38]
-            + q_transverse_3_1 * K[41] + q_transverse_4_1 * K[43]
-            + q_transverse_5_1 * K[44];
-        let e15 = q_transverse_1_1 * K[35] + q_transverse_2_1 * K[39]
-            + q_transverse_3_1 * K[42] + q_transverse_4_1 * K[44]
-            + q_transverse_5_1 * K[45];
-        let e16 = q_transverse_1_1
-            * (q_transverse_2_1 * K[62] + q_transverse_3_1 * K[63]
-                + q_transverse_4_1 * K[64] + q_transverse_5_1 * K[65]
-                + q_transverse_1_1 * K[66])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * K[67] + q_transverse_4_1 * K[68]
-                    + q_transverse_5_1 * K[69] + q_transverse_2_1 * K[70])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * K[71] + q_transverse_5_1 * K[72]
-                    + q_transverse_3_1 * K[73])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[74] + q_transverse_4_1 * K[75])
-            + e0 * K[76];
-        let e17 = q_transverse_3_1 * K[81];
-        let e18 = q_transverse_1_1
-            * (q_transverse_2_1 * K[63] + q_transverse_3_1 * K[77]
-                + q_transverse_4_1 * K[78] + q_transverse_5_1 * K[79]
-                + q_transverse_1_1 * K[80])
-            + q_transverse_2_1
-                * (e17 + q_transverse_4_1 * K[82] + q_transverse_5_1 * K[83]
-                    + q_transverse_2_1 * K[84])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * K[85] + q_transverse_5_1 * K[86]
-                    + q_transverse_3_1 * K[87])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[88] + q_transverse_4_1 * K[89])
-            + e0 * K[90];
-        let e19 = q_transverse_4_1 * K[95];
-        let e20 = q_transverse_4_1 * K[98];
-        let e21 = q_transverse_1_1
-            * (q_transverse_2_1 * K[64] + q_transverse_3_1 * K[78]
-                + q_transverse_4_1 * K[91] + q_transverse_5_1 * K[92]
-                + q_transverse_1_1 * K[93])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * K[94] + e19 + q_transverse_5_1 * K[96]
-                    + q_transverse_2_1 * K[97])
-            + q_transverse_3_1
-                * (e20 + q_transverse_5_1 * K[99] + q_transverse_3_1 * K[100])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[101] + q_transverse_4_1 * K[102])
-            + e0 * K[103];
-        let e22 = q_transverse_5_1 * K[108];
-        let e23 = q_transverse_5_1 * K[111];
-        let e24 = q_transverse_5_1 * K[113];
-        let e25 = q_transverse_1_1
-            * (q_transverse_2_1 * K[65] + q_transverse_3_1 * K[79]
-                + q_transverse_4_1 * K[92] + q_transverse_5_1 * K[104]
-                + q_transverse_1_1 * K[105])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * K[106] + q_transverse_4_1 * K[107] + e22
-                    + q_transverse_2_1 * K[109])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * K[110] + e23 + q_transverse_3_1 * K[112])
-            + q_transverse_4_1 * (e24 + q_transverse_4_1 * K[114]) + e0 * K[115];
-        let e26 = q_transverse_1_1
-            * (e17 + q_transverse_2_1 * K[67] + q_transverse_4_1 * K[94]
-                + q_transverse_5_1 * K[106] + q_transverse_1_1 * K[131])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * K[132] + q_transverse_4_1 * K[133]
-                    + q_transverse_5_1 * K[134] + q_transverse_2_1 * K[135])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * K[136] + q_transverse_5_1 * K[137]
-                    + q_transverse_3_1 * K[138])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[139] + q_transverse_4_1 * K[140])
-            + e0 * K[141];
-        let e27 = q_transverse_4_1 * K[146];
-        let e28 = q_transverse_1_1
-            * (e19 + q_transverse_2_1 * K[68] + q_transverse_3_1 * K[82]
-                + q_transverse_5_1 * K[107] + q_transverse_1_1 * K[142])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * K[133] + q_transverse_4_1 * K[143]
-                    + q_transverse_5_1 * K[144] + q_transverse_2_1 * K[145])
-            + q_transverse_3_1
-                * (e27 + q_transverse_5_1 * K[147] + q_transverse_3_1 * K[148])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[149] + q_transverse_4_1 * K[150])
-            + e0 * K[151];
-        let e29 = q_transverse_5_1 * K[156];
-        let e30 = q_transverse_5_1 * K[158];
-        let e31 = q_transverse_1_1
-            * (e22 + q_transverse_2_1 * K[69] + q_transverse_3_1 * K[83]
-                + q_transverse_4_1 * K[96] + q_transverse_1_1 * K[152])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * K[134] + q_transverse_4_1 * K[144]
-                    + q_transverse_5_1 * K[153] + q_transverse_2_1 * K[154])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * K[155] + e29 + q_transverse_3_1 * K[157])
-            + q_transverse_4_1 * (e30 + q_transverse_4_1 * K[159]) + e0 * K[160];
-        let e32 = q_transverse_1_1
-            * (e20 + q_transverse_2_1 * K[71] + q_transverse_3_1 * K[85]
-                + q_transverse_5_1 * K[110] + q_transverse_1_1 * K[174])
-            + q_transverse_2_1
-                * (e27 + q_transverse_3_1 * K[136] + q_transverse_5_1 * K[155]
-                    + q_transverse_2_1 * K[175])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * K[176] + q_transverse_5_1 * K[177]
-                    + q_transverse_3_1 * K[178])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[179] + q_transverse_4_1 * K[180])
-            + e0 * K[181];
-        let e33 = q_transverse_5_1 * K[186];
-        let e34 = q_transverse_1_1
-            * (e23 + q_transverse_2_1 * K[72] + q_transverse_3_1 * K[86]
-                + q_transverse_4_1 * K[99] + q_transverse_1_1 * K[182])
-            + q_transverse_2_1
-                * (e29 + q_transverse_3_1 * K[137] + q_transverse_4_1 * K[147]
-                    + q_transverse_2_1 * K[183])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * K[177] + q_transverse_5_1 * K[184]
-                    + q_transverse_3_1 * K[185])
-            + q_transverse_4_1 * (e33 + q_transverse_4_1 * K[187]) + e0 * K[188];
-        let e35 = q_transverse_1_1
-            * (e24 + q_transverse_2_1 * K[74] + q_transverse_3_1 * K[88]
-                + q_transverse_4_1 * K[101] + q_transverse_1_1 * K[201])
-            + q_transverse_2_1
-                * (e30 + q_transverse_3_1 * K[139] + q_transverse_4_1 * K[149]
-                    + q_transverse_2_1 * K[202])
-            + q_transverse_3_1
-                * (e33 + q_transverse_4_1 * K[179] + q_transverse_3_1 * K[203])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[204] + q_transverse_4_1 * K[205])
-            + e0 * K[206];
-        out.fill(0.0);
-        out[0] = K[0];
-        out[3] = e1;
-        out[4] = e2;
-        out[5] = e3;
-        out[6] = e4;
-        out[7] = e5;
-        out[9] = K[0];
-        out[11] = e6;
-        out[12] = e7;
-        out[13] = e8;
-        out[14] = e9;
-        out[15] = e10;
-        out[18] = K[0];
-        out[19] = e11;
-        out[20] = e12;
-        out[21] = e13;
-        out[22] = e14;
-        out[23] = e15;
-        out[24] = e1;
-        out[25] = e6;
-        out[26] = e11;
-        out[27] = K[46]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[47] + q_transverse_3_1 * K[48]
-                    + q_transverse_4_1 * K[49] + q_transverse_5_1 * K[50]
-                    + q_transverse_1_1 * K[51])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * K[52] + q_transverse_4_1 * K[53]
-                    + q_transverse_5_1 * K[54] + q_transverse_2_1 * K[55])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * K[56] + q_transverse_5_1 * K[57]
-                    + q_transverse_3_1 * K[58])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[59] + q_transverse_4_1 * K[60])
-            + e0 * K[61];
-        out[28] = e16;
-        out[29] = e18;
-        out[30] = e21;
-        out[31] = e25;
-        out[32] = e2;
-        out[33] = e7;
-        out[34] = e12;
-        out[35] = e16;
-        out[36] = K[116]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[117] + q_transverse_3_1 * K[118]
-                    + q_transverse_4_1 * K[119] + q_transverse_5_1 * K[120]
-                    + q_transverse_1_1 * K[55])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * K[121] + q_transverse_4_1 * K[122]
-                    + q_transverse_5_1 * K[123] + q_transverse_2_1 * K[124])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * K[125] + q_transverse_5_1 * K[126]
-                    + q_transverse_3_1 * K[127])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[128] + q_transverse_4_1 * K[129])
-            + e0 * K[130];
-        out[37] = e26;
-        out[38] = e28;
-        out[39] = e31;
-        out[40] = e3;
-        out[41] = e8;
-        out[42] = e13;
-        out[43] = e18;
-        out[44] = e26;
-        out[45] = K[46]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[161] + q_transverse_3_1 * K[162]
-                    + q_transverse_4_1 * K[163] + q_transverse_5_1 * K[164]
-                    + q_transverse_1_1 * K[58])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * K[165] + q_transverse_4_1 * K[166]
-                    + q_transverse_5_1 * K[167] + q_transverse_2_1 * K[127])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * K[168] + q_transverse_5_1 * K[169]
-                    + q_transverse_3_1 * K[170])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[171] + q_transverse_4_1 * K[172])
-            + e0 * K[173];
-        out[46] = e32;
-        out[47] = e34;
-        out[48] = e4;
-        out[49] = e9;
-        out[50] = e14;
-        out[51] = e21;
-        out[52] = e28;
-        out[53] = e32;
-        out[54] = K[116]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[189] + q_transverse_3_1 * K[190]
-                    + q_transverse_4_1 * K[191] + q_transverse_5_1 * K[192]
-                    + q_transverse_1_1 * K[60])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * K[193] + q_transverse_4_1 * K[194]
-                    + q_transverse_5_1 * K[195] + q_transverse_2_1 * K[129])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * K[196] + q_transverse_5_1 * K[197]
-                    + q_transverse_3_1 * K[172])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[198] + q_transverse_4_1 * K[199])
-            + e0 * K[200];
-        out[55] = e35;
-        out[56] = e5;
-        out[57] = e10;
-        out[58] = e15;
-        out[59] = e25;
-        out[60] = e31;
-        out[61] = e34;
-        out[62] = e35;
-        out[63] = K[207]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[208] + q_transverse_3_1 * K[209]
-                    + q_transverse_4_1 * K[210] + q_transverse_5_1 * K[211]
-                    + q_transverse_1_1 * K[61])
-            + q_transverse_2_1
-                * (q_transverse_3_1 * K[212] + q_transverse_4_1 * K[213]
-                    + q_transverse_5_1 * K[214] + q_transverse_2_1 * K[130])
-            + q_transverse_3_1
-                * (q_transverse_4_1 * K[215] + q_transverse_5_1 * K[216]
-                    + q_transverse_3_1 * K[173])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[217] + q_transverse_4_1 * K[200])
-            + e0 * K[218];
+        mass_program((0.0, 0.0), q, &[], &[], out);
     }
     fn forcing(
         &self,
@@ -4816,810 +4263,7 @@ impl kanegen_runtime::Model for Model {
         u: &[f64],
         out: &mut [f64],
     ) {
-        let q = &q[..8];
-        let u = &u[..8];
-        let out = &mut out[..8];
-        let omega = hub.omega;
-        let omega_dot = hub.omega_dot;
-        let q_stretch_x_1_1 = q[0];
-        let u_stretch_x_1_1 = u[0];
-        let q_stretch_x_2_1 = q[1];
-        let u_stretch_x_2_1 = u[1];
-        let q_stretch_x_3_1 = q[2];
-        let u_stretch_x_3_1 = u[2];
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_2_1 = q[4];
-        let u_transverse_2_1 = u[4];
-        let q_transverse_3_1 = q[5];
-        let u_transverse_3_1 = u[5];
-        let q_transverse_4_1 = q[6];
-        let u_transverse_4_1 = u[6];
-        let q_transverse_5_1 = q[7];
-        let u_transverse_5_1 = u[7];
-        let e0 = q_transverse_5_1 * q_transverse_5_1;
-        let e1 = u_transverse_5_1 * u_transverse_5_1;
-        let e2 = q_transverse_2_1 * K[330];
-        let e3 = q_transverse_3_1 * K[333];
-        let e4 = q_transverse_4_1 * K[335];
-        let e5 = q_transverse_4_1 * K[342];
-        let e6 = q_transverse_5_1 * K[343];
-        let e7 = q_transverse_3_1 * (e5 + e6 + q_transverse_3_1 * K[344]);
-        let e8 = q_transverse_5_1 * K[345];
-        let e9 = q_transverse_4_1 * (e8 + q_transverse_4_1 * K[346]);
-        let e10 = q_stretch_x_1_1 * K[2];
-        let e11 = q_stretch_x_2_1 * K[17];
-        let e12 = q_stretch_x_3_1 * K[32];
-        let e13 = e0 * K[347];
-        let e14 = q_transverse_5_1 * K[352];
-        let e15 = q_transverse_4_1 * (e14 + q_transverse_4_1 * K[353]);
-        let e16 = q_stretch_x_1_1 * K[3];
-        let e17 = q_stretch_x_2_1 * K[18];
-        let e18 = q_stretch_x_3_1 * K[33];
-        let e19 = e0 * K[354];
-        let e20 = q_stretch_x_1_1 * K[4];
-        let e21 = q_stretch_x_2_1 * K[19];
-        let e22 = q_stretch_x_3_1 * K[34];
-        let e23 = e0 * K[358];
-        let e24 = q_stretch_x_1_1 * K[5];
-        let e25 = q_stretch_x_2_1 * K[20];
-        let e26 = q_stretch_x_3_1 * K[35];
-        let e27 = u_transverse_2_1 * K[377] + u_transverse_3_1 * K[378]
-            + u_transverse_4_1 * K[379] + u_transverse_5_1 * K[380]
-            + u_transverse_1_1 * K[387];
-        let e28 = u_transverse_2_1 * K[378] + u_transverse_3_1 * K[381]
-            + u_transverse_4_1 * K[382] + u_transverse_5_1 * K[383]
-            + u_transverse_1_1 * K[388];
-        let e29 = u_transverse_2_1 * K[379] + u_transverse_3_1 * K[382]
-            + u_transverse_4_1 * K[384] + u_transverse_5_1 * K[385]
-            + u_transverse_1_1 * K[389];
-        let e30 = u_transverse_2_1 * K[380] + u_transverse_3_1 * K[383]
-            + u_transverse_4_1 * K[385] + u_transverse_5_1 * K[386]
-            + u_transverse_1_1 * K[390];
-        let e31 = q_transverse_3_1 * K[488];
-        let e32 = q_transverse_4_1 * K[490];
-        let e33 = q_transverse_5_1 * K[496];
-        let e34 = q_transverse_4_1 * (e33 + q_transverse_4_1 * K[497]);
-        let e35 = q_stretch_x_1_1 * K[7];
-        let e36 = q_stretch_x_2_1 * K[22];
-        let e37 = q_stretch_x_3_1 * K[37];
-        let e38 = e0 * K[498];
-        let e39 = q_stretch_x_1_1 * K[8];
-        let e40 = q_stretch_x_2_1 * K[23];
-        let e41 = q_stretch_x_3_1 * K[38];
-        let e42 = e0 * K[502];
-        let e43 = q_stretch_x_1_1 * K[9];
-        let e44 = q_stretch_x_2_1 * K[24];
-        let e45 = q_stretch_x_3_1 * K[39];
-        let e46 = u_transverse_2_1 * K[391] + u_transverse_3_1 * K[401]
-            + u_transverse_4_1 * K[404] + u_transverse_5_1 * K[405]
-            + u_transverse_1_1 * K[510];
-        let e47 = u_transverse_2_1 * K[392] + u_transverse_3_1 * K[402]
-            + u_transverse_4_1 * K[406] + u_transverse_5_1 * K[408]
-            + u_transverse_1_1 * K[511];
-        let e48 = u_transverse_2_1 * K[393] + u_transverse_3_1 * K[403]
-            + u_transverse_4_1 * K[407] + u_transverse_5_1 * K[409]
-            + u_transverse_1_1 * K[512];
-        let e49 = q_transverse_3_1 * K[532];
-        let e50 = q_transverse_4_1 * K[538];
-        let e51 = q_transverse_3_1 * K[533];
-        let e52 = q_transverse_5_1 * K[541];
-        let e53 = q_transverse_4_1 * K[544];
-        let e54 = q_transverse_5_1 * K[547];
-        let e55 = q_transverse_4_1 * K[610];
-        let e56 = q_stretch_x_1_1 * K[11];
-        let e57 = q_stretch_x_2_1 * K[26];
-        let e58 = q_stretch_x_3_1 * K[41];
-        let e59 = e0 * K[615];
-        let e60 = q_stretch_x_1_1 * K[12];
-        let e61 = q_stretch_x_2_1 * K[27];
-        let e62 = q_stretch_x_3_1 * K[42];
-        let e63 = u_transverse_2_1 * K[395] + u_transverse_3_1 * K[413]
-            + u_transverse_4_1 * K[419] + u_transverse_5_1 * K[421]
-            + u_transverse_1_1 * K[623];
-        let e64 = u_transverse_2_1 * K[396] + u_transverse_3_1 * K[414]
-            + u_transverse_4_1 * K[420] + u_transverse_5_1 * K[422]
-            + u_transverse_1_1 * K[624];
-        let e65 = q_transverse_2_1 * K[524];
-        let e66 = q_transverse_2_1 * K[525];
-        let e67 = q_transverse_4_1 * K[641];
-        let e68 = q_transverse_5_1 * K[644];
-        let e69 = q_stretch_x_1_1 * K[14];
-        let e70 = q_stretch_x_2_1 * K[29];
-        let e71 = q_stretch_x_3_1 * K[44];
-        let e72 = u_transverse_2_1 * K[398] + u_transverse_3_1 * K[416]
-            + u_transverse_4_1 * K[425] + u_transverse_5_1 * K[428]
-            + u_transverse_1_1 * K[714];
-        let e73 = q_transverse_2_1 * K[527];
-        let e74 = q_transverse_3_1 * K[637];
-        out[0] = omega
-            * (omega
-                * (K[229]
-                    + q_transverse_1_1
-                        * (q_transverse_2_1 * K[2] + q_transverse_3_1 * K[3]
-                            + q_transverse_4_1 * K[4] + q_transverse_5_1 * K[5]
-                            + q_transverse_1_1 * K[231])
-                    + q_transverse_2_1
-                        * (q_transverse_3_1 * K[7] + q_transverse_4_1 * K[8]
-                            + q_transverse_5_1 * K[9] + q_transverse_2_1 * K[232])
-                    + q_transverse_3_1
-                        * (q_transverse_4_1 * K[11] + q_transverse_5_1 * K[12]
-                            + q_transverse_3_1 * K[233])
-                    + q_transverse_4_1
-                        * (q_transverse_5_1 * K[14] + q_transverse_4_1 * K[234])
-                    + q_stretch_x_1_1 * K[0] + e0 * K[235]) + u_transverse_1_1 * K[219]
-                + u_transverse_2_1 * K[220] + u_transverse_3_1 * K[221]
-                + u_transverse_4_1 * K[222] + u_transverse_5_1 * K[223])
-            + omega_dot
-                * (q_transverse_1_1 * K[224] + q_transverse_2_1 * K[225]
-                    + q_transverse_3_1 * K[226] + q_transverse_4_1 * K[227]
-                    + q_transverse_5_1 * K[228])
-            + u_transverse_1_1
-                * (u_transverse_2_1 * K[236] + u_transverse_3_1 * K[237]
-                    + u_transverse_4_1 * K[238] + u_transverse_5_1 * K[239]
-                    + u_transverse_1_1 * K[240])
-            + u_transverse_2_1
-                * (u_transverse_3_1 * K[241] + u_transverse_4_1 * K[242]
-                    + u_transverse_5_1 * K[243] + u_transverse_2_1 * K[244])
-            + u_transverse_3_1
-                * (u_transverse_4_1 * K[245] + u_transverse_5_1 * K[246]
-                    + u_transverse_3_1 * K[247])
-            + u_transverse_4_1 * (u_transverse_5_1 * K[248] + u_transverse_4_1 * K[249])
-            + q_stretch_x_1_1 * K[230] + K[250] * e1;
-        out[1] = omega
-            * (omega
-                * (K[261]
-                    + q_transverse_1_1
-                        * (q_transverse_2_1 * K[17] + q_transverse_3_1 * K[18]
-                            + q_transverse_4_1 * K[19] + q_transverse_5_1 * K[20]
-                            + q_transverse_1_1 * K[263])
-                    + q_transverse_2_1
-                        * (q_transverse_3_1 * K[22] + q_transverse_4_1 * K[23]
-                            + q_transverse_5_1 * K[24] + q_transverse_2_1 * K[264])
-                    + q_transverse_3_1
-                        * (q_transverse_4_1 * K[26] + q_transverse_5_1 * K[27]
-                            + q_transverse_3_1 * K[265])
-                    + q_transverse_4_1
-                        * (q_transverse_5_1 * K[29] + q_transverse_4_1 * K[266])
-                    + q_stretch_x_2_1 * K[0] + e0 * K[267]) + u_transverse_1_1 * K[251]
-                + u_transverse_2_1 * K[252] + u_transverse_3_1 * K[253]
-                + u_transverse_4_1 * K[254] + u_transverse_5_1 * K[255])
-            + omega_dot
-                * (q_transverse_1_1 * K[256] + q_transverse_2_1 * K[257]
-                    + q_transverse_3_1 * K[258] + q_transverse_4_1 * K[259]
-                    + q_transverse_5_1 * K[260])
-            + u_transverse_1_1
-                * (u_transverse_2_1 * K[268] + u_transverse_3_1 * K[269]
-                    + u_transverse_4_1 * K[270] + u_transverse_5_1 * K[271]
-                    + u_transverse_1_1 * K[272])
-            + u_transverse_2_1
-                * (u_transverse_3_1 * K[273] + u_transverse_4_1 * K[274]
-                    + u_transverse_5_1 * K[275] + u_transverse_2_1 * K[276])
-            + u_transverse_3_1
-                * (u_transverse_4_1 * K[277] + u_transverse_5_1 * K[278]
-                    + u_transverse_3_1 * K[279])
-            + u_transverse_4_1 * (u_transverse_5_1 * K[280] + u_transverse_4_1 * K[281])
-            + q_stretch_x_2_1 * K[262] + K[282] * e1;
-        out[2] = omega
-            * (omega
-                * (K[293]
-                    + q_transverse_1_1
-                        * (q_transverse_2_1 * K[32] + q_transverse_3_1 * K[33]
-                            + q_transverse_4_1 * K[34] + q_transverse_5_1 * K[35]
-                            + q_transverse_1_1 * K[295])
-                    + q_transverse_2_1
-                        * (q_transverse_3_1 * K[37] + q_transverse_4_1 * K[38]
-                            + q_transverse_5_1 * K[39] + q_transverse_2_1 * K[296])
-                    + q_transverse_3_1
-                        * (q_transverse_4_1 * K[41] + q_transverse_5_1 * K[42]
-                            + q_transverse_3_1 * K[297])
-                    + q_transverse_4_1
-                        * (q_transverse_5_1 * K[44] + q_transverse_4_1 * K[298])
-                    + q_stretch_x_3_1 * K[0] + e0 * K[299]) + u_transverse_1_1 * K[283]
-                + u_transverse_2_1 * K[284] + u_transverse_3_1 * K[285]
-                + u_transverse_4_1 * K[286] + u_transverse_5_1 * K[287])
-            + omega_dot
-                * (q_transverse_1_1 * K[288] + q_transverse_2_1 * K[289]
-                    + q_transverse_3_1 * K[290] + q_transverse_4_1 * K[291]
-                    + q_transverse_5_1 * K[292])
-            + u_transverse_1_1
-                * (u_transverse_2_1 * K[300] + u_transverse_3_1 * K[301]
-                    + u_transverse_4_1 * K[302] + u_transverse_5_1 * K[303]
-                    + u_transverse_1_1 * K[304])
-            + u_transverse_2_1
-                * (u_transverse_3_1 * K[305] + u_transverse_4_1 * K[306]
-                    + u_transverse_5_1 * K[307] + u_transverse_2_1 * K[308])
-            + u_transverse_3_1
-                * (u_transverse_4_1 * K[309] + u_transverse_5_1 * K[310]
-                    + u_transverse_3_1 * K[311])
-            + u_transverse_4_1 * (u_transverse_5_1 * K[312] + u_transverse_4_1 * K[313])
-            + q_stretch_x_3_1 * K[294] + K[314] * e1;
-        out[3] = omega
-            * (omega
-                * (q_transverse_1_1
-                    * (K[318]
-                        + q_transverse_1_1
-                            * (q_transverse_2_1 * K[337] + q_transverse_3_1 * K[338]
-                                + q_transverse_4_1 * K[339] + q_transverse_5_1 * K[340]
-                                + q_transverse_1_1 * K[341])
-                        + q_transverse_2_1
-                            * (q_transverse_3_1 * K[327] + q_transverse_4_1 * K[328]
-                                + q_transverse_5_1 * K[329] + e2)
-                        + q_transverse_3_1
-                            * (q_transverse_4_1 * K[331] + q_transverse_5_1 * K[332]
-                                + e3) + q_transverse_4_1 * (q_transverse_5_1 * K[334] + e4)
-                        + q_stretch_x_1_1 * K[1] + q_stretch_x_2_1 * K[16]
-                        + q_stretch_x_3_1 * K[31] + e0 * K[336])
-                    + q_transverse_2_1
-                        * (K[319]
-                            + q_transverse_2_1
-                                * (q_transverse_3_1 * K[348] + q_transverse_4_1 * K[349]
-                                    + q_transverse_5_1 * K[350] + q_transverse_2_1 * K[351])
-                            + e7 + e9 + e10 + e11 + e12 + e13)
-                    + q_transverse_3_1
-                        * (K[320]
-                            + q_transverse_3_1
-                                * (q_transverse_4_1 * K[355] + q_transverse_5_1 * K[356]
-                                    + q_transverse_3_1 * K[357]) + e15 + e16 + e17 + e18 + e19)
-                    + q_transverse_4_1
-                        * (K[321]
-                            + q_transverse_4_1
-                                * (q_transverse_5_1 * K[359] + q_transverse_4_1 * K[360])
-                            + e20 + e21 + e22 + e23)
-                    + q_transverse_5_1 * (K[322] + e24 + e25 + e26 + e0 * K[361]))
-                + u_transverse_2_1
-                    * (q_transverse_1_1 * K[432] + q_transverse_2_1 * K[436]
-                        + q_transverse_3_1 * K[440] + q_transverse_4_1 * K[441]
-                        + q_transverse_5_1 * K[442])
-                + u_transverse_3_1
-                    * (q_transverse_1_1 * K[433] + q_transverse_2_1 * K[437]
-                        + q_transverse_3_1 * K[443] + q_transverse_4_1 * K[446]
-                        + q_transverse_5_1 * K[447])
-                + u_transverse_4_1
-                    * (q_transverse_1_1 * K[434] + q_transverse_2_1 * K[438]
-                        + q_transverse_3_1 * K[444] + q_transverse_4_1 * K[448]
-                        + q_transverse_5_1 * K[450])
-                + u_transverse_5_1
-                    * (q_transverse_1_1 * K[435] + q_transverse_2_1 * K[439]
-                        + q_transverse_3_1 * K[445] + q_transverse_4_1 * K[449]
-                        + q_transverse_5_1 * K[451]) + u_stretch_x_1_1 * K[315]
-                + u_stretch_x_2_1 * K[316] + u_stretch_x_3_1 * K[317])
-            + u_transverse_1_1
-                * (q_transverse_1_1
-                    * (u_transverse_2_1 * K[362] + u_transverse_3_1 * K[363]
-                        + u_transverse_4_1 * K[364] + u_transverse_5_1 * K[365]
-                        + u_transverse_1_1 * K[366]) + q_transverse_2_1 * e27
-                    + q_transverse_3_1 * e28 + q_transverse_4_1 * e29
-                    + q_transverse_5_1 * e30)
-            + u_transverse_2_1
-                * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[370] + q_transverse_2_1 * K[394]
-                        + q_transverse_3_1 * K[410] + q_transverse_4_1 * K[411]
-                        + q_transverse_5_1 * K[412])
-                    + u_transverse_3_1
-                        * (q_transverse_1_1 * K[367] + q_transverse_2_1 * K[391]
-                            + q_transverse_3_1 * K[401] + q_transverse_4_1 * K[404]
-                            + q_transverse_5_1 * K[405])
-                    + u_transverse_4_1
-                        * (q_transverse_1_1 * K[368] + q_transverse_2_1 * K[392]
-                            + q_transverse_3_1 * K[402] + q_transverse_4_1 * K[406]
-                            + q_transverse_5_1 * K[408])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * K[369] + q_transverse_2_1 * K[393]
-                            + q_transverse_3_1 * K[403] + q_transverse_4_1 * K[407]
-                            + q_transverse_5_1 * K[409]))
-            + omega_dot
-                * (K[326]
-                    + q_transverse_1_1
-                        * (q_transverse_2_1 * K[452] + q_transverse_3_1 * K[453]
-                            + q_transverse_4_1 * K[454] + q_transverse_5_1 * K[455]
-                            + q_transverse_1_1 * K[456])
-                    + q_transverse_2_1
-                        * (q_transverse_3_1 * K[457] + q_transverse_4_1 * K[458]
-                            + q_transverse_5_1 * K[459] + q_transverse_2_1 * K[460])
-                    + q_transverse_3_1
-                        * (q_transverse_4_1 * K[461] + q_transverse_5_1 * K[462]
-                            + q_transverse_3_1 * K[463])
-                    + q_transverse_4_1
-                        * (q_transverse_5_1 * K[464] + q_transverse_4_1 * K[465])
-                    + q_stretch_x_1_1 * K[323] + q_stretch_x_2_1 * K[324]
-                    + q_stretch_x_3_1 * K[325] + e0 * K[466])
-            + u_transverse_3_1
-                * (u_transverse_3_1
-                    * (q_transverse_1_1 * K[373] + q_transverse_2_1 * K[397]
-                        + q_transverse_3_1 * K[415] + q_transverse_4_1 * K[423]
-                        + q_transverse_5_1 * K[424])
-                    + u_transverse_4_1
-                        * (q_transverse_1_1 * K[371] + q_transverse_2_1 * K[395]
-                            + q_transverse_3_1 * K[413] + q_transverse_4_1 * K[419]
-                            + q_transverse_5_1 * K[421])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * K[372] + q_transverse_2_1 * K[396]
-                            + q_transverse_3_1 * K[414] + q_transverse_4_1 * K[420]
-                            + q_transverse_5_1 * K[422]))
-            + u_transverse_4_1
-                * (u_transverse_4_1
-                    * (q_transverse_1_1 * K[375] + q_transverse_2_1 * K[399]
-                        + q_transverse_3_1 * K[417] + q_transverse_4_1 * K[426]
-                        + q_transverse_5_1 * K[429])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * K[374] + q_transverse_2_1 * K[398]
-                            + q_transverse_3_1 * K[416] + q_transverse_4_1 * K[425]
-                            + q_transverse_5_1 * K[428]))
-            + e1
-                * (q_transverse_1_1 * K[376] + q_transverse_2_1 * K[400]
-                    + q_transverse_3_1 * K[418] + q_transverse_4_1 * K[427]
-                    + q_transverse_5_1 * K[430]) + q_transverse_1_1 * K[431];
-        out[4] = omega
-            * (omega
-                * (q_transverse_1_1
-                    * (K[319] + e7 + e9 + e10 + e11 + e12 + e13
-                        + q_transverse_1_1
-                            * (e2 + q_transverse_3_1 * K[482] + q_transverse_4_1 * K[483]
-                                + q_transverse_5_1 * K[484] + q_transverse_1_1 * K[485])
-                        + q_transverse_2_1
-                            * (q_transverse_3_1 * K[478] + q_transverse_4_1 * K[479]
-                                + q_transverse_5_1 * K[480] + q_transverse_2_1 * K[481]))
-                    + q_transverse_2_1
-                        * (K[470]
-                            + q_transverse_2_1
-                                * (q_transverse_3_1 * K[492] + q_transverse_4_1 * K[493]
-                                    + q_transverse_5_1 * K[494] + q_transverse_2_1 * K[495])
-                            + q_transverse_3_1
-                                * (q_transverse_4_1 * K[486] + q_transverse_5_1 * K[487]
-                                    + e31)
-                            + q_transverse_4_1 * (q_transverse_5_1 * K[489] + e32)
-                            + q_stretch_x_1_1 * K[6] + q_stretch_x_2_1 * K[21]
-                            + q_stretch_x_3_1 * K[36] + e0 * K[491])
-                    + q_transverse_3_1
-                        * (K[471]
-                            + q_transverse_3_1
-                                * (q_transverse_4_1 * K[499] + q_transverse_5_1 * K[500]
-                                    + q_transverse_3_1 * K[501]) + e34 + e35 + e36 + e37 + e38)
-                    + q_transverse_4_1
-                        * (K[472]
-                            + q_transverse_4_1
-                                * (q_transverse_5_1 * K[503] + q_transverse_4_1 * K[504])
-                            + e39 + e40 + e41 + e42)
-                    + q_transverse_5_1 * (K[473] + e43 + e44 + e45 + e0 * K[505]))
-                + u_transverse_1_1
-                    * (q_transverse_1_1 * K[551] + q_transverse_2_1 * K[555]
-                        + q_transverse_3_1 * K[556] + q_transverse_4_1 * K[557]
-                        + q_transverse_5_1 * K[558])
-                + u_transverse_3_1
-                    * (q_transverse_1_1 * K[552] + q_transverse_2_1 * K[559]
-                        + q_transverse_3_1 * K[562] + q_transverse_4_1 * K[565]
-                        + q_transverse_5_1 * K[566])
-                + u_transverse_4_1
-                    * (q_transverse_1_1 * K[553] + q_transverse_2_1 * K[560]
-                        + q_transverse_3_1 * K[563] + q_transverse_4_1 * K[567]
-                        + q_transverse_5_1 * K[569])
-                + u_transverse_5_1
-                    * (q_transverse_1_1 * K[554] + q_transverse_2_1 * K[561]
-                        + q_transverse_3_1 * K[564] + q_transverse_4_1 * K[568]
-                        + q_transverse_5_1 * K[570]) + u_stretch_x_1_1 * K[467]
-                + u_stretch_x_2_1 * K[468] + u_stretch_x_3_1 * K[469])
-            + u_transverse_1_1
-                * (q_transverse_1_1 * e27
-                    + q_transverse_2_1
-                        * (u_transverse_2_1 * K[506] + u_transverse_3_1 * K[507]
-                            + u_transverse_4_1 * K[508] + u_transverse_5_1 * K[509]
-                            + u_transverse_1_1 * K[370]) + q_transverse_3_1 * e46
-                    + q_transverse_4_1 * e47 + q_transverse_5_1 * e48)
-            + u_transverse_2_1
-                * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[394] + q_transverse_2_1 * K[516]
-                        + q_transverse_3_1 * K[529] + q_transverse_4_1 * K[530]
-                        + q_transverse_5_1 * K[531])
-                    + u_transverse_3_1
-                        * (q_transverse_1_1 * K[391] + q_transverse_2_1 * K[513]
-                            + q_transverse_3_1 * K[523] + q_transverse_4_1 * K[524]
-                            + q_transverse_5_1 * K[525])
-                    + u_transverse_4_1
-                        * (q_transverse_1_1 * K[392] + q_transverse_2_1 * K[514]
-                            + q_transverse_3_1 * K[524] + q_transverse_4_1 * K[526]
-                            + q_transverse_5_1 * K[527])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * K[393] + q_transverse_2_1 * K[515]
-                            + q_transverse_3_1 * K[525] + q_transverse_4_1 * K[527]
-                            + q_transverse_5_1 * K[528]))
-            + omega_dot
-                * (K[477]
-                    + q_transverse_1_1
-                        * (q_transverse_2_1 * K[571] + q_transverse_3_1 * K[572]
-                            + q_transverse_4_1 * K[573] + q_transverse_5_1 * K[574]
-                            + q_transverse_1_1 * K[575])
-                    + q_transverse_2_1
-                        * (q_transverse_3_1 * K[576] + q_transverse_4_1 * K[577]
-                            + q_transverse_5_1 * K[578] + q_transverse_2_1 * K[579])
-                    + q_transverse_3_1
-                        * (q_transverse_4_1 * K[580] + q_transverse_5_1 * K[581]
-                            + q_transverse_3_1 * K[582])
-                    + q_transverse_4_1
-                        * (q_transverse_5_1 * K[583] + q_transverse_4_1 * K[584])
-                    + q_stretch_x_1_1 * K[474] + q_stretch_x_2_1 * K[475]
-                    + q_stretch_x_3_1 * K[476] + e0 * K[585])
-            + u_transverse_3_1
-                * (u_transverse_3_1
-                    * (q_transverse_1_1 * K[397] + q_transverse_2_1 * K[519]
-                        + q_transverse_3_1 * K[534] + q_transverse_4_1 * K[542]
-                        + q_transverse_5_1 * K[543])
-                    + u_transverse_4_1
-                        * (q_transverse_1_1 * K[395] + q_transverse_2_1 * K[517] + e49
-                            + e50 + q_transverse_5_1 * K[540])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * K[396] + q_transverse_2_1 * K[518] + e51
-                            + q_transverse_4_1 * K[539] + e52))
-            + u_transverse_4_1
-                * (u_transverse_4_1
-                    * (q_transverse_1_1 * K[399] + q_transverse_2_1 * K[521]
-                        + q_transverse_3_1 * K[536] + q_transverse_4_1 * K[545]
-                        + q_transverse_5_1 * K[548])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * K[398] + q_transverse_2_1 * K[520]
-                            + q_transverse_3_1 * K[535] + e53 + e54))
-            + e1
-                * (q_transverse_1_1 * K[400] + q_transverse_2_1 * K[522]
-                    + q_transverse_3_1 * K[537] + q_transverse_4_1 * K[546]
-                    + q_transverse_5_1 * K[549]) + q_transverse_2_1 * K[550];
-        out[5] = omega
-            * (omega
-                * (q_transverse_1_1
-                    * (K[320] + e15 + e16 + e17 + e18 + e19
-                        + q_transverse_1_1
-                            * (e3 + q_transverse_2_1 * K[482] + q_transverse_4_1 * K[600]
-                                + q_transverse_5_1 * K[601] + q_transverse_1_1 * K[602])
-                        + q_transverse_2_1
-                            * (e5 + e6 + q_transverse_3_1 * K[596]
-                                + q_transverse_2_1 * K[348])
-                        + q_transverse_3_1
-                            * (q_transverse_4_1 * K[597] + q_transverse_5_1 * K[598]
-                                + q_transverse_3_1 * K[599]))
-                    + q_transverse_2_1
-                        * (K[471] + e34 + e35 + e36 + e37 + e38
-                            + q_transverse_2_1
-                                * (e31 + q_transverse_4_1 * K[606]
-                                    + q_transverse_5_1 * K[607] + q_transverse_2_1 * K[608])
-                            + q_transverse_3_1
-                                * (q_transverse_4_1 * K[603] + q_transverse_5_1 * K[604]
-                                    + q_transverse_3_1 * K[605]))
-                    + q_transverse_3_1
-                        * (K[589]
-                            + q_transverse_3_1
-                                * (q_transverse_4_1 * K[612] + q_transverse_5_1 * K[613]
-                                    + q_transverse_3_1 * K[614])
-                            + q_transverse_4_1 * (q_transverse_5_1 * K[609] + e55)
-                            + q_stretch_x_1_1 * K[10] + q_stretch_x_2_1 * K[25]
-                            + q_stretch_x_3_1 * K[40] + e0 * K[611])
-                    + q_transverse_4_1
-                        * (K[590]
-                            + q_transverse_4_1
-                                * (q_transverse_5_1 * K[616] + q_transverse_4_1 * K[617])
-                            + e56 + e57 + e58 + e59)
-                    + q_transverse_5_1 * (K[591] + e60 + e61 + e62 + e0 * K[618]))
-                + u_transverse_1_1
-                    * (q_transverse_1_1 * K[648] + q_transverse_2_1 * K[652]
-                        + q_transverse_3_1 * K[653] + q_transverse_4_1 * K[654]
-                        + q_transverse_5_1 * K[655])
-                + u_transverse_2_1
-                    * (q_transverse_1_1 * K[649] + q_transverse_2_1 * K[656]
-                        + q_transverse_3_1 * K[659] + q_transverse_4_1 * K[660]
-                        + q_transverse_5_1 * K[661])
-                + u_transverse_4_1
-                    * (q_transverse_1_1 * K[650] + q_transverse_2_1 * K[657]
-                        + q_transverse_3_1 * K[662] + q_transverse_4_1 * K[664]
-                        + q_transverse_5_1 * K[666])
-                + u_transverse_5_1
-                    * (q_transverse_1_1 * K[651] + q_transverse_2_1 * K[658]
-                        + q_transverse_3_1 * K[663] + q_transverse_4_1 * K[665]
-                        + q_transverse_5_1 * K[667]) + u_stretch_x_1_1 * K[586]
-                + u_stretch_x_2_1 * K[587] + u_stretch_x_3_1 * K[588])
-            + u_transverse_1_1
-                * (q_transverse_1_1 * e28 + q_transverse_2_1 * e46
-                    + q_transverse_3_1
-                        * (u_transverse_2_1 * K[619] + u_transverse_3_1 * K[620]
-                            + u_transverse_4_1 * K[621] + u_transverse_5_1 * K[622]
-                            + u_transverse_1_1 * K[373]) + q_transverse_4_1 * e63
-                    + q_transverse_5_1 * e64)
-            + u_transverse_2_1
-                * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[410] + q_transverse_2_1 * K[529]
-                        + q_transverse_3_1 * K[519] + q_transverse_4_1 * K[628]
-                        + q_transverse_5_1 * K[629])
-                    + u_transverse_3_1
-                        * (q_transverse_1_1 * K[401] + q_transverse_2_1 * K[523]
-                            + q_transverse_3_1 * K[625] + q_transverse_4_1 * K[532]
-                            + q_transverse_5_1 * K[533])
-                    + u_transverse_4_1
-                        * (e50 + q_transverse_1_1 * K[402] + e65
-                            + q_transverse_3_1 * K[626] + q_transverse_5_1 * K[539])
-                    + u_transverse_5_1
-                        * (e52 + q_transverse_1_1 * K[403] + e66
-                            + q_transverse_3_1 * K[627] + q_transverse_4_1 * K[540]))
-            + omega_dot
-                * (K[595]
-                    + q_transverse_1_1
-                        * (q_transverse_2_1 * K[668] + q_transverse_3_1 * K[669]
-                            + q_transverse_4_1 * K[670] + q_transverse_5_1 * K[671]
-                            + q_transverse_1_1 * K[672])
-                    + q_transverse_2_1
-                        * (q_transverse_3_1 * K[673] + q_transverse_4_1 * K[674]
-                            + q_transverse_5_1 * K[675] + q_transverse_2_1 * K[676])
-                    + q_transverse_3_1
-                        * (q_transverse_4_1 * K[677] + q_transverse_5_1 * K[678]
-                            + q_transverse_3_1 * K[456])
-                    + q_transverse_4_1
-                        * (q_transverse_5_1 * K[679] + q_transverse_4_1 * K[680])
-                    + q_stretch_x_1_1 * K[592] + q_stretch_x_2_1 * K[593]
-                    + q_stretch_x_3_1 * K[594] + e0 * K[681])
-            + u_transverse_3_1
-                * (u_transverse_3_1
-                    * (q_transverse_1_1 * K[415] + q_transverse_2_1 * K[534]
-                        + q_transverse_3_1 * K[632] + q_transverse_4_1 * K[639]
-                        + q_transverse_5_1 * K[640])
-                    + u_transverse_4_1
-                        * (q_transverse_1_1 * K[413] + q_transverse_2_1 * K[532]
-                            + q_transverse_3_1 * K[630] + q_transverse_4_1 * K[636]
-                            + q_transverse_5_1 * K[637])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * K[414] + q_transverse_2_1 * K[533]
-                            + q_transverse_3_1 * K[631] + q_transverse_4_1 * K[637]
-                            + q_transverse_5_1 * K[638]))
-            + u_transverse_4_1
-                * (u_transverse_4_1
-                    * (q_transverse_1_1 * K[417] + q_transverse_2_1 * K[536]
-                        + q_transverse_3_1 * K[634] + q_transverse_4_1 * K[642]
-                        + q_transverse_5_1 * K[645])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * K[416] + q_transverse_2_1 * K[535]
-                            + q_transverse_3_1 * K[633] + e67 + e68))
-            + e1
-                * (q_transverse_1_1 * K[418] + q_transverse_2_1 * K[537]
-                    + q_transverse_3_1 * K[635] + q_transverse_4_1 * K[643]
-                    + q_transverse_5_1 * K[646]) + q_transverse_3_1 * K[647];
-        out[6] = omega
-            * (omega
-                * (q_transverse_1_1
-                    * (K[321] + e20 + e21 + e22 + e23
-                        + q_transverse_1_1
-                            * (e4 + q_transverse_2_1 * K[483] + q_transverse_3_1 * K[600]
-                                + q_transverse_5_1 * K[695] + q_transverse_1_1 * K[696])
-                        + q_transverse_2_1
-                            * (e8 + q_transverse_3_1 * K[342] + q_transverse_4_1 * K[691]
-                                + q_transverse_2_1 * K[349])
-                        + q_transverse_3_1
-                            * (e14 + q_transverse_4_1 * K[692]
-                                + q_transverse_3_1 * K[355])
-                        + q_transverse_4_1
-                            * (q_transverse_5_1 * K[693] + q_transverse_4_1 * K[694]))
-                    + q_transverse_2_1
-                        * (K[472] + e39 + e40 + e41 + e42
-                            + q_transverse_2_1
-                                * (e32 + q_transverse_3_1 * K[606]
-                                    + q_transverse_5_1 * K[700] + q_transverse_2_1 * K[701])
-                            + q_transverse_3_1
-                                * (e33 + q_transverse_4_1 * K[697]
-                                    + q_transverse_3_1 * K[499])
-                            + q_transverse_4_1
-                                * (q_transverse_5_1 * K[698] + q_transverse_4_1 * K[699]))
-                    + q_transverse_3_1
-                        * (K[590] + e56 + e57 + e58 + e59
-                            + q_transverse_3_1
-                                * (e55 + q_transverse_5_1 * K[704]
-                                    + q_transverse_3_1 * K[705])
-                            + q_transverse_4_1
-                                * (q_transverse_5_1 * K[702] + q_transverse_4_1 * K[703]))
-                    + q_transverse_4_1
-                        * (K[685]
-                            + q_transverse_4_1
-                                * (q_transverse_5_1 * K[707] + q_transverse_4_1 * K[708])
-                            + q_stretch_x_1_1 * K[13] + q_stretch_x_2_1 * K[28]
-                            + q_stretch_x_3_1 * K[43] + e0 * K[706])
-                    + q_transverse_5_1 * (K[686] + e69 + e70 + e71 + e0 * K[709]))
-                + u_transverse_1_1
-                    * (q_transverse_1_1 * K[729] + q_transverse_2_1 * K[733]
-                        + q_transverse_3_1 * K[734] + q_transverse_4_1 * K[735]
-                        + q_transverse_5_1 * K[736])
-                + u_transverse_2_1
-                    * (q_transverse_1_1 * K[730] + q_transverse_2_1 * K[737]
-                        + q_transverse_3_1 * K[740] + q_transverse_4_1 * K[741]
-                        + q_transverse_5_1 * K[742])
-                + u_transverse_3_1
-                    * (q_transverse_1_1 * K[731] + q_transverse_2_1 * K[738]
-                        + q_transverse_3_1 * K[743] + q_transverse_4_1 * K[745]
-                        + q_transverse_5_1 * K[746])
-                + u_transverse_5_1
-                    * (q_transverse_1_1 * K[732] + q_transverse_2_1 * K[739]
-                        + q_transverse_3_1 * K[744] + q_transverse_4_1 * K[747]
-                        + q_transverse_5_1 * K[748]) + u_stretch_x_1_1 * K[682]
-                + u_stretch_x_2_1 * K[683] + u_stretch_x_3_1 * K[684])
-            + u_transverse_1_1
-                * (q_transverse_1_1 * e29 + q_transverse_2_1 * e47
-                    + q_transverse_3_1 * e63
-                    + q_transverse_4_1
-                        * (u_transverse_2_1 * K[710] + u_transverse_3_1 * K[711]
-                            + u_transverse_4_1 * K[712] + u_transverse_5_1 * K[713]
-                            + u_transverse_1_1 * K[375]) + q_transverse_5_1 * e72)
-            + u_transverse_2_1
-                * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[411] + q_transverse_2_1 * K[530]
-                        + q_transverse_3_1 * K[628] + q_transverse_4_1 * K[521]
-                        + q_transverse_5_1 * K[718])
-                    + u_transverse_3_1
-                        * (e49 + e65 + q_transverse_1_1 * K[404]
-                            + q_transverse_4_1 * K[715] + q_transverse_5_1 * K[535])
-                    + u_transverse_4_1
-                        * (q_transverse_1_1 * K[406] + q_transverse_2_1 * K[526]
-                            + q_transverse_3_1 * K[538] + q_transverse_4_1 * K[716]
-                            + q_transverse_5_1 * K[544])
-                    + u_transverse_5_1
-                        * (e54 + q_transverse_1_1 * K[407] + e73
-                            + q_transverse_3_1 * K[540] + q_transverse_4_1 * K[717]))
-            + omega_dot
-                * (K[690]
-                    + q_transverse_1_1
-                        * (q_transverse_2_1 * K[749] + q_transverse_3_1 * K[750]
-                            + q_transverse_4_1 * K[751] + q_transverse_5_1 * K[752]
-                            + q_transverse_1_1 * K[753])
-                    + q_transverse_2_1
-                        * (q_transverse_3_1 * K[754] + q_transverse_4_1 * K[755]
-                            + q_transverse_5_1 * K[756] + q_transverse_2_1 * K[757])
-                    + q_transverse_3_1
-                        * (q_transverse_4_1 * K[758] + q_transverse_5_1 * K[759]
-                            + q_transverse_3_1 * K[760])
-                    + q_transverse_4_1
-                        * (q_transverse_5_1 * K[761] + q_transverse_4_1 * K[762])
-                    + q_stretch_x_1_1 * K[687] + q_stretch_x_2_1 * K[688]
-                    + q_stretch_x_3_1 * K[689] + e0 * K[763])
-            + u_transverse_3_1
-                * (u_transverse_3_1
-                    * (q_transverse_1_1 * K[423] + q_transverse_2_1 * K[542]
-                        + q_transverse_3_1 * K[639] + q_transverse_4_1 * K[634]
-                        + q_transverse_5_1 * K[721])
-                    + u_transverse_4_1
-                        * (q_transverse_1_1 * K[419] + q_transverse_2_1 * K[538]
-                            + q_transverse_3_1 * K[636] + q_transverse_4_1 * K[719]
-                            + q_transverse_5_1 * K[641])
-                    + u_transverse_5_1
-                        * (e68 + q_transverse_1_1 * K[420] + q_transverse_2_1 * K[539]
-                            + e74 + q_transverse_4_1 * K[720]))
-            + u_transverse_4_1
-                * (u_transverse_4_1
-                    * (q_transverse_1_1 * K[426] + q_transverse_2_1 * K[545]
-                        + q_transverse_3_1 * K[642] + q_transverse_4_1 * K[723]
-                        + q_transverse_5_1 * K[726])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * K[425] + q_transverse_2_1 * K[544]
-                            + q_transverse_3_1 * K[641] + q_transverse_4_1 * K[722]
-                            + q_transverse_5_1 * K[725]))
-            + e1
-                * (q_transverse_1_1 * K[427] + q_transverse_2_1 * K[546]
-                    + q_transverse_3_1 * K[643] + q_transverse_4_1 * K[724]
-                    + q_transverse_5_1 * K[727]) + q_transverse_4_1 * K[728];
-        out[7] = omega
-            * (omega
-                * (q_transverse_1_1
-                    * (K[322] + e24 + e25 + e26
-                        + q_transverse_1_1
-                            * (q_transverse_2_1 * K[484] + q_transverse_3_1 * K[601]
-                                + q_transverse_4_1 * K[695] + q_transverse_5_1 * K[336]
-                                + q_transverse_1_1 * K[776])
-                        + q_transverse_2_1
-                            * (q_transverse_3_1 * K[343] + q_transverse_4_1 * K[345]
-                                + q_transverse_5_1 * K[772] + q_transverse_2_1 * K[350])
-                        + q_transverse_3_1
-                            * (q_transverse_4_1 * K[352] + q_transverse_5_1 * K[773]
-                                + q_transverse_3_1 * K[356])
-                        + q_transverse_4_1
-                            * (q_transverse_5_1 * K[774] + q_transverse_4_1 * K[359])
-                        + e0 * K[775])
-                    + q_transverse_2_1
-                        * (K[473] + e43 + e44 + e45
-                            + q_transverse_2_1
-                                * (q_transverse_3_1 * K[607] + q_transverse_4_1 * K[700]
-                                    + q_transverse_5_1 * K[491] + q_transverse_2_1 * K[780])
-                            + q_transverse_3_1
-                                * (q_transverse_4_1 * K[496] + q_transverse_5_1 * K[777]
-                                    + q_transverse_3_1 * K[500])
-                            + q_transverse_4_1
-                                * (q_transverse_5_1 * K[778] + q_transverse_4_1 * K[503])
-                            + e0 * K[779])
-                    + q_transverse_3_1
-                        * (K[591] + e60 + e61 + e62
-                            + q_transverse_3_1
-                                * (q_transverse_4_1 * K[704] + q_transverse_5_1 * K[611]
-                                    + q_transverse_3_1 * K[783])
-                            + q_transverse_4_1
-                                * (q_transverse_5_1 * K[781] + q_transverse_4_1 * K[616])
-                            + e0 * K[782])
-                    + q_transverse_4_1
-                        * (K[686] + e69 + e70 + e71
-                            + q_transverse_4_1
-                                * (q_transverse_5_1 * K[706] + q_transverse_4_1 * K[785])
-                            + e0 * K[784])
-                    + q_transverse_5_1
-                        * (K[767] + q_stretch_x_1_1 * K[15] + q_stretch_x_2_1 * K[30]
-                            + q_stretch_x_3_1 * K[45] + e0 * K[786]))
-                + u_transverse_1_1
-                    * (q_transverse_1_1 * K[799] + q_transverse_2_1 * K[803]
-                        + q_transverse_3_1 * K[804] + q_transverse_4_1 * K[805]
-                        + q_transverse_5_1 * K[806])
-                + u_transverse_2_1
-                    * (q_transverse_1_1 * K[800] + q_transverse_2_1 * K[807]
-                        + q_transverse_3_1 * K[810] + q_transverse_4_1 * K[811]
-                        + q_transverse_5_1 * K[812])
-                + u_transverse_3_1
-                    * (q_transverse_1_1 * K[801] + q_transverse_2_1 * K[808]
-                        + q_transverse_3_1 * K[813] + q_transverse_4_1 * K[815]
-                        + q_transverse_5_1 * K[816])
-                + u_transverse_4_1
-                    * (q_transverse_1_1 * K[802] + q_transverse_2_1 * K[809]
-                        + q_transverse_3_1 * K[814] + q_transverse_4_1 * K[817]
-                        + q_transverse_5_1 * K[818]) + u_stretch_x_1_1 * K[764]
-                + u_stretch_x_2_1 * K[765] + u_stretch_x_3_1 * K[766])
-            + u_transverse_1_1
-                * (q_transverse_1_1 * e30 + q_transverse_2_1 * e48
-                    + q_transverse_3_1 * e64 + q_transverse_4_1 * e72
-                    + q_transverse_5_1
-                        * (u_transverse_2_1 * K[787] + u_transverse_3_1 * K[788]
-                            + u_transverse_4_1 * K[789] + u_transverse_5_1 * K[790]
-                            + u_transverse_1_1 * K[376]))
-            + u_transverse_2_1
-                * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[412] + q_transverse_2_1 * K[531]
-                        + q_transverse_3_1 * K[629] + q_transverse_4_1 * K[718]
-                        + q_transverse_5_1 * K[522])
-                    + u_transverse_3_1
-                        * (e51 + e66 + q_transverse_1_1 * K[405]
-                            + q_transverse_4_1 * K[535] + q_transverse_5_1 * K[791])
-                    + u_transverse_4_1
-                        * (e53 + e73 + q_transverse_1_1 * K[408]
-                            + q_transverse_3_1 * K[539] + q_transverse_5_1 * K[792])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * K[409] + q_transverse_2_1 * K[528]
-                            + q_transverse_3_1 * K[541] + q_transverse_4_1 * K[547]
-                            + q_transverse_5_1 * K[793]))
-            + omega_dot
-                * (K[771]
-                    + q_transverse_1_1
-                        * (q_transverse_2_1 * K[819] + q_transverse_3_1 * K[820]
-                            + q_transverse_4_1 * K[821] + q_transverse_5_1 * K[822]
-                            + q_transverse_1_1 * K[823])
-                    + q_transverse_2_1
-                        * (q_transverse_3_1 * K[824] + q_transverse_4_1 * K[825]
-                            + q_transverse_5_1 * K[826] + q_transverse_2_1 * K[827])
-                    + q_transverse_3_1
-                        * (q_transverse_4_1 * K[828] + q_transverse_5_1 * K[829]
-                            + q_transverse_3_1 * K[830])
-                    + q_transverse_4_1
-                        * (q_transverse_5_1 * K[831] + q_transverse_4_1 * K[832])
-                    + q_stretch_x_1_1 * K[768] + q_stretch_x_2_1 * K[769]
-                    + q_stretch_x_3_1 * K[770] + e0 * K[833])
-            + u_transverse_3_1
-                * (u_transverse_3_1
-                    * (q_transverse_1_1 * K[424] + q_transverse_2_1 * K[543]
-                        + q_transverse_3_1 * K[640] + q_transverse_4_1 * K[721]
-                        + q_transverse_5_1 * K[635])
-                    + u_transverse_4_1
-                        * (e67 + e74 + q_transverse_1_1 * K[421]
-                            + q_transverse_2_1 * K[540] + q_transverse_5_1 * K[794])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * K[422] + q_transverse_2_1 * K[541]
-                            + q_transverse_3_1 * K[638] + q_transverse_4_1 * K[644]
-                            + q_transverse_5_1 * K[795]))
-            + u_transverse_4_1
-                * (u_transverse_4_1
-                    * (q_transverse_1_1 * K[429] + q_transverse_2_1 * K[548]
-                        + q_transverse_3_1 * K[645] + q_transverse_4_1 * K[726]
-                        + q_transverse_5_1 * K[724])
-                    + u_transverse_5_1
-                        * (q_transverse_1_1 * K[428] + q_transverse_2_1 * K[547]
-                            + q_transverse_3_1 * K[644] + q_transverse_4_1 * K[725]
-                            + q_transverse_5_1 * K[796]))
-            + e1
-                * (q_transverse_1_1 * K[430] + q_transverse_2_1 * K[549]
-                    + q_transverse_3_1 * K[646] + q_transverse_4_1 * K[727]
-                    + q_transverse_5_1 * K[797]) + q_transverse_5_1 * K[798];
+        forcing_program((hub.omega, hub.omega_dot), q, u, &[], out);
     }
     fn mass_v_dq(
         &self,
@@ -5644,374 +4288,374 @@ impl kanegen_runtime::Model for Model {
         let v_transverse_4_1 = v[6];
         let q_transverse_5_1 = q[7];
         let v_transverse_5_1 = v[7];
-        let e0 = v_transverse_1_1 * K[47];
-        let e1 = e0 + v_transverse_2_1 * K[62] + v_transverse_3_1 * K[63]
-            + v_transverse_4_1 * K[64] + v_transverse_5_1 * K[65];
-        let e2 = v_transverse_1_1 * K[48];
-        let e3 = e2 + v_transverse_2_1 * K[63] + v_transverse_3_1 * K[77]
-            + v_transverse_4_1 * K[78] + v_transverse_5_1 * K[79];
-        let e4 = v_transverse_1_1 * K[49];
-        let e5 = e4 + v_transverse_2_1 * K[64] + v_transverse_3_1 * K[78]
+        let e0 = -v_transverse_1_1 * K[47];
+        let e1 = e0 + v_transverse_2_1 * K[62] - v_transverse_3_1 * K[63]
+            - v_transverse_4_1 * K[64] - v_transverse_5_1 * K[65];
+        let e2 = -v_transverse_1_1 * K[48];
+        let e3 = e2 - v_transverse_2_1 * K[63] + v_transverse_3_1 * K[77]
+            + v_transverse_4_1 * K[78] - v_transverse_5_1 * K[79];
+        let e4 = -v_transverse_1_1 * K[49];
+        let e5 = e4 - v_transverse_2_1 * K[64] + v_transverse_3_1 * K[78]
             + v_transverse_4_1 * K[91] + v_transverse_5_1 * K[92];
-        let e6 = v_transverse_1_1 * K[50];
-        let e7 = e6 + v_transverse_2_1 * K[65] + v_transverse_3_1 * K[79]
+        let e6 = -v_transverse_1_1 * K[50];
+        let e7 = e6 - v_transverse_2_1 * K[65] - v_transverse_3_1 * K[79]
             + v_transverse_4_1 * K[92] + v_transverse_5_1 * K[104];
-        let e8 = v_transverse_2_1 * K[117];
+        let e8 = -v_transverse_2_1 * K[117];
         let e9 = v_transverse_1_1 * K[62] + e8 + v_transverse_3_1 * K[67]
-            + v_transverse_4_1 * K[68] + v_transverse_5_1 * K[69];
-        let e10 = v_transverse_1_1 * K[63];
-        let e11 = v_transverse_3_1 * K[81];
+            - v_transverse_4_1 * K[68] - v_transverse_5_1 * K[69];
+        let e10 = -v_transverse_1_1 * K[63];
+        let e11 = -v_transverse_3_1 * K[81];
         let e12 = e10 + v_transverse_2_1 * K[118] + e11 + v_transverse_4_1 * K[82]
             + v_transverse_5_1 * K[83];
-        let e13 = v_transverse_1_1 * K[64];
-        let e14 = v_transverse_4_1 * K[95];
+        let e13 = -v_transverse_1_1 * K[64];
+        let e14 = -v_transverse_4_1 * K[95];
         let e15 = e13 + v_transverse_2_1 * K[119] + v_transverse_3_1 * K[94] + e14
             + v_transverse_5_1 * K[96];
-        let e16 = v_transverse_1_1 * K[65];
-        let e17 = v_transverse_5_1 * K[108];
-        let e18 = e16 + v_transverse_2_1 * K[120] + v_transverse_3_1 * K[106]
+        let e16 = -v_transverse_1_1 * K[65];
+        let e17 = -v_transverse_5_1 * K[108];
+        let e18 = e16 - v_transverse_2_1 * K[120] + v_transverse_3_1 * K[106]
             + v_transverse_4_1 * K[107] + e17;
         let e19 = v_stretch_x_1_1 * K[2];
-        let e20 = v_stretch_x_2_1 * K[17];
+        let e20 = -v_stretch_x_2_1 * K[17];
         let e21 = v_stretch_x_3_1 * K[32];
         let e22 = v_transverse_2_1 * K[67];
-        let e23 = e10 + e22 + v_transverse_3_1 * K[161] + v_transverse_4_1 * K[71]
-            + v_transverse_5_1 * K[72];
-        let e24 = v_transverse_3_1 * K[162];
-        let e25 = v_transverse_1_1 * K[77] + v_transverse_2_1 * K[81] + e24
-            + v_transverse_4_1 * K[85] + v_transverse_5_1 * K[86];
+        let e23 = e10 + e22 - v_transverse_3_1 * K[161] + v_transverse_4_1 * K[71]
+            - v_transverse_5_1 * K[72];
+        let e24 = -v_transverse_3_1 * K[162];
+        let e25 = v_transverse_1_1 * K[77] - v_transverse_2_1 * K[81] + e24
+            - v_transverse_4_1 * K[85] + v_transverse_5_1 * K[86];
         let e26 = v_transverse_1_1 * K[78];
-        let e27 = v_transverse_4_1 * K[98];
-        let e28 = e26 + v_transverse_2_1 * K[94] + v_transverse_3_1 * K[163] + e27
-            + v_transverse_5_1 * K[99];
-        let e29 = v_transverse_1_1 * K[79];
-        let e30 = v_transverse_5_1 * K[111];
+        let e27 = -v_transverse_4_1 * K[98];
+        let e28 = e26 + v_transverse_2_1 * K[94] - v_transverse_3_1 * K[163] + e27
+            - v_transverse_5_1 * K[99];
+        let e29 = -v_transverse_1_1 * K[79];
+        let e30 = -v_transverse_5_1 * K[111];
         let e31 = e29 + v_transverse_2_1 * K[106] + v_transverse_3_1 * K[164]
-            + v_transverse_4_1 * K[110] + e30;
+            - v_transverse_4_1 * K[110] + e30;
         let e32 = v_stretch_x_1_1 * K[3];
-        let e33 = v_stretch_x_2_1 * K[18];
-        let e34 = v_stretch_x_3_1 * K[33];
-        let e35 = v_transverse_2_1 * K[68];
-        let e36 = e13 + e35 + v_transverse_3_1 * K[71] + v_transverse_4_1 * K[189]
+        let e33 = -v_stretch_x_2_1 * K[18];
+        let e34 = -v_stretch_x_3_1 * K[33];
+        let e35 = -v_transverse_2_1 * K[68];
+        let e36 = e13 + e35 + v_transverse_3_1 * K[71] - v_transverse_4_1 * K[189]
             + v_transverse_5_1 * K[74];
-        let e37 = v_transverse_3_1 * K[85];
-        let e38 = e26 + v_transverse_2_1 * K[82] + e37 + v_transverse_4_1 * K[190]
-            + v_transverse_5_1 * K[88];
-        let e39 = v_transverse_4_1 * K[191];
-        let e40 = v_transverse_1_1 * K[91] + v_transverse_2_1 * K[95]
-            + v_transverse_3_1 * K[98] + e39 + v_transverse_5_1 * K[101];
+        let e37 = -v_transverse_3_1 * K[85];
+        let e38 = e26 + v_transverse_2_1 * K[82] + e37 - v_transverse_4_1 * K[190]
+            - v_transverse_5_1 * K[88];
+        let e39 = -v_transverse_4_1 * K[191];
+        let e40 = v_transverse_1_1 * K[91] - v_transverse_2_1 * K[95]
+            - v_transverse_3_1 * K[98] + e39 - v_transverse_5_1 * K[101];
         let e41 = v_transverse_1_1 * K[92];
-        let e42 = v_transverse_5_1 * K[113];
-        let e43 = e41 + v_transverse_2_1 * K[107] + v_transverse_3_1 * K[110]
-            + v_transverse_4_1 * K[192] + e42;
+        let e42 = -v_transverse_5_1 * K[113];
+        let e43 = e41 + v_transverse_2_1 * K[107] - v_transverse_3_1 * K[110]
+            - v_transverse_4_1 * K[192] + e42;
         let e44 = v_stretch_x_1_1 * K[4];
         let e45 = v_stretch_x_2_1 * K[19];
-        let e46 = v_stretch_x_3_1 * K[34];
-        let e47 = v_transverse_2_1 * K[69];
-        let e48 = e16 + e47 + v_transverse_3_1 * K[72] + v_transverse_4_1 * K[74]
-            + v_transverse_5_1 * K[208];
+        let e46 = -v_stretch_x_3_1 * K[34];
+        let e47 = -v_transverse_2_1 * K[69];
+        let e48 = e16 + e47 - v_transverse_3_1 * K[72] + v_transverse_4_1 * K[74]
+            - v_transverse_5_1 * K[208];
         let e49 = v_transverse_3_1 * K[86];
-        let e50 = e29 + v_transverse_2_1 * K[83] + e49 + v_transverse_4_1 * K[88]
+        let e50 = e29 + v_transverse_2_1 * K[83] + e49 - v_transverse_4_1 * K[88]
             + v_transverse_5_1 * K[209];
-        let e51 = v_transverse_4_1 * K[101];
-        let e52 = e41 + v_transverse_2_1 * K[96] + v_transverse_3_1 * K[99] + e51
-            + v_transverse_5_1 * K[210];
-        let e53 = v_transverse_5_1 * K[211];
-        let e54 = v_transverse_1_1 * K[104] + v_transverse_2_1 * K[108]
-            + v_transverse_3_1 * K[111] + v_transverse_4_1 * K[113] + e53;
+        let e51 = -v_transverse_4_1 * K[101];
+        let e52 = e41 + v_transverse_2_1 * K[96] - v_transverse_3_1 * K[99] + e51
+            - v_transverse_5_1 * K[210];
+        let e53 = -v_transverse_5_1 * K[211];
+        let e54 = v_transverse_1_1 * K[104] - v_transverse_2_1 * K[108]
+            - v_transverse_3_1 * K[111] - v_transverse_4_1 * K[113] + e53;
         let e55 = v_stretch_x_1_1 * K[5];
         let e56 = v_stretch_x_2_1 * K[20];
         let e57 = v_stretch_x_3_1 * K[35];
-        let e58 = e11 + e22 + v_transverse_1_1 * K[52] + v_transverse_4_1 * K[94]
+        let e58 = e11 + e22 - v_transverse_1_1 * K[52] + v_transverse_4_1 * K[94]
             + v_transverse_5_1 * K[106];
         let e59 = e14 + e35 + v_transverse_1_1 * K[53] + v_transverse_3_1 * K[82]
             + v_transverse_5_1 * K[107];
         let e60 = e17 + e47 + v_transverse_1_1 * K[54] + v_transverse_3_1 * K[83]
             + v_transverse_4_1 * K[96];
-        let e61 = v_transverse_2_1 * K[121];
+        let e61 = -v_transverse_2_1 * K[121];
         let e62 = v_transverse_1_1 * K[67] + e61 + v_transverse_3_1 * K[132]
-            + v_transverse_4_1 * K[133] + v_transverse_5_1 * K[134];
-        let e63 = v_transverse_2_1 * K[122];
-        let e64 = v_transverse_1_1 * K[68] + e63 + v_transverse_3_1 * K[133]
+            - v_transverse_4_1 * K[133] - v_transverse_5_1 * K[134];
+        let e63 = -v_transverse_2_1 * K[122];
+        let e64 = e63 - v_transverse_1_1 * K[68] - v_transverse_3_1 * K[133]
             + v_transverse_4_1 * K[143] + v_transverse_5_1 * K[144];
-        let e65 = v_transverse_2_1 * K[123];
-        let e66 = v_transverse_1_1 * K[69] + e65 + v_transverse_3_1 * K[134]
+        let e65 = -v_transverse_2_1 * K[123];
+        let e66 = e65 - v_transverse_1_1 * K[69] - v_transverse_3_1 * K[134]
             + v_transverse_4_1 * K[144] + v_transverse_5_1 * K[153];
-        let e67 = v_transverse_3_1 * K[165];
-        let e68 = v_transverse_1_1 * K[81] + v_transverse_2_1 * K[132] + e67
-            + v_transverse_4_1 * K[136] + v_transverse_5_1 * K[137];
-        let e69 = v_transverse_2_1 * K[133];
-        let e70 = v_transverse_4_1 * K[146];
+        let e67 = -v_transverse_3_1 * K[165];
+        let e68 = v_transverse_2_1 * K[132] - v_transverse_1_1 * K[81] + e67
+            - v_transverse_4_1 * K[136] - v_transverse_5_1 * K[137];
+        let e69 = -v_transverse_2_1 * K[133];
+        let e70 = -v_transverse_4_1 * K[146];
         let e71 = v_transverse_1_1 * K[82] + e69 + v_transverse_3_1 * K[166] + e70
             + v_transverse_5_1 * K[147];
-        let e72 = v_transverse_2_1 * K[134];
-        let e73 = v_transverse_5_1 * K[156];
-        let e74 = v_transverse_1_1 * K[83] + e72 + v_transverse_3_1 * K[167]
+        let e72 = -v_transverse_2_1 * K[134];
+        let e73 = -v_transverse_5_1 * K[156];
+        let e74 = v_transverse_1_1 * K[83] + e72 - v_transverse_3_1 * K[167]
             + v_transverse_4_1 * K[155] + e73;
-        let e75 = v_stretch_x_1_1 * K[7];
-        let e76 = v_stretch_x_2_1 * K[22];
+        let e75 = -v_stretch_x_1_1 * K[7];
+        let e76 = -v_stretch_x_2_1 * K[22];
         let e77 = v_stretch_x_3_1 * K[37];
-        let e78 = v_transverse_3_1 * K[136];
-        let e79 = e69 + v_transverse_1_1 * K[94] + e78 + v_transverse_4_1 * K[193]
+        let e78 = -v_transverse_3_1 * K[136];
+        let e79 = e69 + v_transverse_1_1 * K[94] + e78 - v_transverse_4_1 * K[193]
             + v_transverse_5_1 * K[139];
-        let e80 = v_transverse_4_1 * K[194];
-        let e81 = v_transverse_1_1 * K[95] + v_transverse_2_1 * K[143]
-            + v_transverse_3_1 * K[146] + e80 + v_transverse_5_1 * K[149];
+        let e80 = -v_transverse_4_1 * K[194];
+        let e81 = v_transverse_2_1 * K[143] - v_transverse_1_1 * K[95]
+            - v_transverse_3_1 * K[146] + e80 - v_transverse_5_1 * K[149];
         let e82 = v_transverse_2_1 * K[144];
-        let e83 = v_transverse_5_1 * K[158];
+        let e83 = -v_transverse_5_1 * K[158];
         let e84 = v_transverse_1_1 * K[96] + e82 + v_transverse_3_1 * K[155]
-            + v_transverse_4_1 * K[195] + e83;
+            - v_transverse_4_1 * K[195] + e83;
         let e85 = v_stretch_x_1_1 * K[8];
-        let e86 = v_stretch_x_2_1 * K[23];
-        let e87 = v_stretch_x_3_1 * K[38];
-        let e88 = v_transverse_3_1 * K[137];
+        let e86 = -v_stretch_x_2_1 * K[23];
+        let e87 = -v_stretch_x_3_1 * K[38];
+        let e88 = -v_transverse_3_1 * K[137];
         let e89 = e72 + v_transverse_1_1 * K[106] + e88 + v_transverse_4_1 * K[139]
             + v_transverse_5_1 * K[212];
-        let e90 = v_transverse_4_1 * K[149];
+        let e90 = -v_transverse_4_1 * K[149];
         let e91 = e82 + v_transverse_1_1 * K[107] + v_transverse_3_1 * K[147] + e90
-            + v_transverse_5_1 * K[213];
-        let e92 = v_transverse_5_1 * K[214];
-        let e93 = v_transverse_1_1 * K[108] + v_transverse_2_1 * K[153]
-            + v_transverse_3_1 * K[156] + v_transverse_4_1 * K[158] + e92;
+            - v_transverse_5_1 * K[213];
+        let e92 = -v_transverse_5_1 * K[214];
+        let e93 = v_transverse_2_1 * K[153] - v_transverse_1_1 * K[108]
+            - v_transverse_3_1 * K[156] - v_transverse_4_1 * K[158] + e92;
         let e94 = v_stretch_x_1_1 * K[9];
         let e95 = v_stretch_x_2_1 * K[24];
-        let e96 = v_stretch_x_3_1 * K[39];
-        let e97 = e27 + e37 + v_transverse_1_1 * K[56] + v_transverse_2_1 * K[71]
-            + v_transverse_5_1 * K[110];
-        let e98 = e30 + e49 + v_transverse_1_1 * K[57] + v_transverse_2_1 * K[72]
-            + v_transverse_4_1 * K[99];
-        let e99 = e70 + e78 + v_transverse_1_1 * K[71] + v_transverse_2_1 * K[125]
+        let e96 = -v_stretch_x_3_1 * K[39];
+        let e97 = e27 + e37 - v_transverse_1_1 * K[56] + v_transverse_2_1 * K[71]
+            - v_transverse_5_1 * K[110];
+        let e98 = e30 + e49 + v_transverse_1_1 * K[57] - v_transverse_2_1 * K[72]
+            - v_transverse_4_1 * K[99];
+        let e99 = e70 + e78 + v_transverse_1_1 * K[71] - v_transverse_2_1 * K[125]
             + v_transverse_5_1 * K[155];
-        let e100 = e73 + e88 + v_transverse_1_1 * K[72] + v_transverse_2_1 * K[126]
+        let e100 = e73 + e88 - v_transverse_1_1 * K[72] + v_transverse_2_1 * K[126]
             + v_transverse_4_1 * K[147];
         let e101 = v_transverse_3_1 * K[168];
-        let e102 = v_transverse_1_1 * K[85] + v_transverse_2_1 * K[136] + e101
+        let e102 = e101 - v_transverse_1_1 * K[85] - v_transverse_2_1 * K[136]
             + v_transverse_4_1 * K[176] + v_transverse_5_1 * K[177];
-        let e103 = v_transverse_3_1 * K[169];
-        let e104 = v_transverse_1_1 * K[86] + v_transverse_2_1 * K[137] + e103
+        let e103 = -v_transverse_3_1 * K[169];
+        let e104 = v_transverse_1_1 * K[86] - v_transverse_2_1 * K[137] + e103
             + v_transverse_4_1 * K[177] + v_transverse_5_1 * K[184];
         let e105 = v_transverse_4_1 * K[196];
-        let e106 = v_transverse_1_1 * K[98] + v_transverse_2_1 * K[146]
-            + v_transverse_3_1 * K[176] + e105 + v_transverse_5_1 * K[179];
+        let e106 = v_transverse_3_1 * K[176] - v_transverse_1_1 * K[98]
+            - v_transverse_2_1 * K[146] + e105 - v_transverse_5_1 * K[179];
         let e107 = v_transverse_3_1 * K[177];
         let e108 = v_transverse_5_1 * K[186];
-        let e109 = v_transverse_1_1 * K[99] + v_transverse_2_1 * K[147] + e107
+        let e109 = v_transverse_2_1 * K[147] - v_transverse_1_1 * K[99] + e107
             + v_transverse_4_1 * K[197] + e108;
-        let e110 = v_stretch_x_1_1 * K[11];
-        let e111 = v_stretch_x_2_1 * K[26];
+        let e110 = -v_stretch_x_1_1 * K[11];
+        let e111 = -v_stretch_x_2_1 * K[26];
         let e112 = v_stretch_x_3_1 * K[41];
-        let e113 = v_transverse_4_1 * K[179];
-        let e114 = e107 + v_transverse_1_1 * K[110] + v_transverse_2_1 * K[155] + e113
-            + v_transverse_5_1 * K[215];
-        let e115 = v_transverse_5_1 * K[216];
-        let e116 = v_transverse_1_1 * K[111] + v_transverse_2_1 * K[156]
-            + v_transverse_3_1 * K[184] + v_transverse_4_1 * K[186] + e115;
+        let e113 = -v_transverse_4_1 * K[179];
+        let e114 = e107 - v_transverse_1_1 * K[110] + v_transverse_2_1 * K[155] + e113
+            - v_transverse_5_1 * K[215];
+        let e115 = -v_transverse_5_1 * K[216];
+        let e116 = v_transverse_3_1 * K[184] - v_transverse_1_1 * K[111]
+            - v_transverse_2_1 * K[156] + v_transverse_4_1 * K[186] + e115;
         let e117 = v_stretch_x_1_1 * K[12];
-        let e118 = v_stretch_x_2_1 * K[27];
-        let e119 = v_stretch_x_3_1 * K[42];
-        let e120 = e42 + e51 + v_transverse_1_1 * K[59] + v_transverse_2_1 * K[74]
-            + v_transverse_3_1 * K[88];
-        let e121 = e83 + e90 + v_transverse_1_1 * K[74] + v_transverse_2_1 * K[128]
+        let e118 = -v_stretch_x_2_1 * K[27];
+        let e119 = -v_stretch_x_3_1 * K[42];
+        let e120 = e42 + e51 - v_transverse_1_1 * K[59] + v_transverse_2_1 * K[74]
+            - v_transverse_3_1 * K[88];
+        let e121 = e83 + e90 + v_transverse_1_1 * K[74] - v_transverse_2_1 * K[128]
             + v_transverse_3_1 * K[139];
-        let e122 = e108 + e113 + v_transverse_1_1 * K[88] + v_transverse_2_1 * K[139]
-            + v_transverse_3_1 * K[171];
+        let e122 = e108 + e113 - v_transverse_1_1 * K[88] + v_transverse_2_1 * K[139]
+            - v_transverse_3_1 * K[171];
         let e123 = v_transverse_4_1 * K[198];
-        let e124 = v_transverse_1_1 * K[101] + v_transverse_2_1 * K[149]
-            + v_transverse_3_1 * K[179] + e123 + v_transverse_5_1 * K[204];
+        let e124 = e123 - v_transverse_1_1 * K[101] - v_transverse_2_1 * K[149]
+            - v_transverse_3_1 * K[179] + v_transverse_5_1 * K[204];
         let e125 = v_transverse_5_1 * K[217];
-        let e126 = v_transverse_1_1 * K[113] + v_transverse_2_1 * K[158]
-            + v_transverse_3_1 * K[186] + v_transverse_4_1 * K[204] + e125;
-        let e127 = v_stretch_x_1_1 * K[14];
-        let e128 = v_stretch_x_2_1 * K[29];
+        let e126 = v_transverse_3_1 * K[186] - v_transverse_1_1 * K[113]
+            - v_transverse_2_1 * K[158] + v_transverse_4_1 * K[204] + e125;
+        let e127 = -v_stretch_x_1_1 * K[14];
+        let e128 = -v_stretch_x_2_1 * K[29];
         let e129 = v_stretch_x_3_1 * K[44];
         out.fill(0.0);
-        out[24] = v_transverse_1_1 * K[1] + v_transverse_2_1 * K[2]
+        out[24] = v_transverse_2_1 * K[2] - v_transverse_1_1 * K[1]
             + v_transverse_3_1 * K[3] + v_transverse_4_1 * K[4]
             + v_transverse_5_1 * K[5];
-        out[25] = v_transverse_1_1 * K[16] + v_transverse_2_1 * K[17]
-            + v_transverse_3_1 * K[18] + v_transverse_4_1 * K[19]
+        out[25] = v_transverse_1_1 * K[16] - v_transverse_2_1 * K[17]
+            - v_transverse_3_1 * K[18] + v_transverse_4_1 * K[19]
             + v_transverse_5_1 * K[20];
-        out[26] = v_transverse_1_1 * K[31] + v_transverse_2_1 * K[32]
-            + v_transverse_3_1 * K[33] + v_transverse_4_1 * K[34]
+        out[26] = v_transverse_2_1 * K[32] - v_transverse_1_1 * K[31]
+            - v_transverse_3_1 * K[33] - v_transverse_4_1 * K[34]
             + v_transverse_5_1 * K[35];
         out[27] = q_transverse_1_1
-            * (v_transverse_1_1 * K[923] + v_transverse_2_1 * K[47]
-                + v_transverse_3_1 * K[48] + v_transverse_4_1 * K[49]
-                + v_transverse_5_1 * K[50]) + q_transverse_2_1 * e1
+            * (v_transverse_1_1 * K[726] - v_transverse_2_1 * K[47]
+                - v_transverse_3_1 * K[48] - v_transverse_4_1 * K[49]
+                - v_transverse_5_1 * K[50]) + q_transverse_2_1 * e1
             + q_transverse_3_1 * e3 + q_transverse_4_1 * e5 + q_transverse_5_1 * e7
-            + v_stretch_x_1_1 * K[1] + v_stretch_x_2_1 * K[16] + v_stretch_x_3_1 * K[31];
+            - v_stretch_x_1_1 * K[1] + v_stretch_x_2_1 * K[16] - v_stretch_x_3_1 * K[31];
         out[28] = q_transverse_1_1
-            * (e0 + v_transverse_2_1 * K[924] + v_transverse_3_1 * K[52]
+            * (e0 + v_transverse_2_1 * K[387] - v_transverse_3_1 * K[52]
                 + v_transverse_4_1 * K[53] + v_transverse_5_1 * K[54])
             + q_transverse_2_1 * e9 + q_transverse_3_1 * e12 + q_transverse_4_1 * e15
             + q_transverse_5_1 * e18 + e19 + e20 + e21;
         out[29] = q_transverse_1_1
-            * (e2 + v_transverse_2_1 * K[52] + v_transverse_3_1 * K[925]
-                + v_transverse_4_1 * K[56] + v_transverse_5_1 * K[57])
+            * (e2 - v_transverse_2_1 * K[52] + v_transverse_3_1 * K[388]
+                - v_transverse_4_1 * K[56] + v_transverse_5_1 * K[57])
             + q_transverse_2_1 * e23 + q_transverse_3_1 * e25 + q_transverse_4_1 * e28
             + q_transverse_5_1 * e31 + e32 + e33 + e34;
         out[30] = q_transverse_1_1
-            * (e4 + v_transverse_2_1 * K[53] + v_transverse_3_1 * K[56]
-                + v_transverse_4_1 * K[926] + v_transverse_5_1 * K[59])
+            * (e4 + v_transverse_2_1 * K[53] - v_transverse_3_1 * K[56]
+                + v_transverse_4_1 * K[389] - v_transverse_5_1 * K[59])
             + q_transverse_2_1 * e36 + q_transverse_3_1 * e38 + q_transverse_4_1 * e40
             + q_transverse_5_1 * e43 + e44 + e45 + e46;
         out[31] = q_transverse_1_1
             * (e6 + v_transverse_2_1 * K[54] + v_transverse_3_1 * K[57]
-                + v_transverse_4_1 * K[59] + v_transverse_5_1 * K[927])
+                - v_transverse_4_1 * K[59] + v_transverse_5_1 * K[390])
             + q_transverse_2_1 * e48 + q_transverse_3_1 * e50 + q_transverse_4_1 * e52
             + q_transverse_5_1 * e54 + e55 + e56 + e57;
-        out[32] = v_transverse_1_1 * K[2] + v_transverse_2_1 * K[6]
-            + v_transverse_3_1 * K[7] + v_transverse_4_1 * K[8]
+        out[32] = v_transverse_1_1 * K[2] - v_transverse_2_1 * K[6]
+            - v_transverse_3_1 * K[7] + v_transverse_4_1 * K[8]
             + v_transverse_5_1 * K[9];
-        out[33] = v_transverse_1_1 * K[17] + v_transverse_2_1 * K[21]
-            + v_transverse_3_1 * K[22] + v_transverse_4_1 * K[23]
+        out[33] = v_transverse_2_1 * K[21] - v_transverse_1_1 * K[17]
+            - v_transverse_3_1 * K[22] - v_transverse_4_1 * K[23]
             + v_transverse_5_1 * K[24];
-        out[34] = v_transverse_1_1 * K[32] + v_transverse_2_1 * K[36]
-            + v_transverse_3_1 * K[37] + v_transverse_4_1 * K[38]
-            + v_transverse_5_1 * K[39];
+        out[34] = v_transverse_1_1 * K[32] - v_transverse_2_1 * K[36]
+            + v_transverse_3_1 * K[37] - v_transverse_4_1 * K[38]
+            - v_transverse_5_1 * K[39];
         out[35] = e19 + e20 + e21 + q_transverse_1_1 * e1
             + q_transverse_2_1
-                * (e8 + v_transverse_1_1 * K[924] + v_transverse_3_1 * K[118]
-                    + v_transverse_4_1 * K[119] + v_transverse_5_1 * K[120])
+                * (e8 + v_transverse_1_1 * K[387] + v_transverse_3_1 * K[118]
+                    + v_transverse_4_1 * K[119] - v_transverse_5_1 * K[120])
             + q_transverse_3_1 * e58 + q_transverse_4_1 * e59 + q_transverse_5_1 * e60;
         out[36] = q_transverse_1_1 * e9
             + q_transverse_2_1
-                * (v_transverse_1_1 * K[117] + v_transverse_2_1 * K[928]
-                    + v_transverse_3_1 * K[121] + v_transverse_4_1 * K[122]
-                    + v_transverse_5_1 * K[123]) + q_transverse_3_1 * e62
-            + q_transverse_4_1 * e64 + q_transverse_5_1 * e66 + v_stretch_x_1_1 * K[6]
-            + v_stretch_x_2_1 * K[21] + v_stretch_x_3_1 * K[36];
+                * (v_transverse_2_1 * K[734] - v_transverse_1_1 * K[117]
+                    - v_transverse_3_1 * K[121] - v_transverse_4_1 * K[122]
+                    - v_transverse_5_1 * K[123]) + q_transverse_3_1 * e62
+            + q_transverse_4_1 * e64 + q_transverse_5_1 * e66 - v_stretch_x_1_1 * K[6]
+            + v_stretch_x_2_1 * K[21] - v_stretch_x_3_1 * K[36];
         out[37] = q_transverse_1_1 * e23
             + q_transverse_2_1
-                * (e61 + v_transverse_1_1 * K[118] + v_transverse_3_1 * K[929]
-                    + v_transverse_4_1 * K[125] + v_transverse_5_1 * K[126])
+                * (e61 + v_transverse_1_1 * K[118] + v_transverse_3_1 * K[491]
+                    - v_transverse_4_1 * K[125] + v_transverse_5_1 * K[126])
             + q_transverse_3_1 * e68 + q_transverse_4_1 * e71 + q_transverse_5_1 * e74
             + e75 + e76 + e77;
         out[38] = q_transverse_1_1 * e36
             + q_transverse_2_1
-                * (e63 + v_transverse_1_1 * K[119] + v_transverse_3_1 * K[125]
-                    + v_transverse_4_1 * K[930] + v_transverse_5_1 * K[128])
+                * (e63 + v_transverse_1_1 * K[119] - v_transverse_3_1 * K[125]
+                    + v_transverse_4_1 * K[492] - v_transverse_5_1 * K[128])
             + q_transverse_3_1 * e79 + q_transverse_4_1 * e81 + q_transverse_5_1 * e84
             + e85 + e86 + e87;
         out[39] = q_transverse_1_1 * e48
             + q_transverse_2_1
-                * (e65 + v_transverse_1_1 * K[120] + v_transverse_3_1 * K[126]
-                    + v_transverse_4_1 * K[128] + v_transverse_5_1 * K[931])
+                * (e65 - v_transverse_1_1 * K[120] + v_transverse_3_1 * K[126]
+                    - v_transverse_4_1 * K[128] + v_transverse_5_1 * K[493])
             + q_transverse_3_1 * e89 + q_transverse_4_1 * e91 + q_transverse_5_1 * e93
             + e94 + e95 + e96;
-        out[40] = v_transverse_1_1 * K[3] + v_transverse_2_1 * K[7]
-            + v_transverse_3_1 * K[10] + v_transverse_4_1 * K[11]
+        out[40] = v_transverse_1_1 * K[3] - v_transverse_2_1 * K[7]
+            - v_transverse_3_1 * K[10] - v_transverse_4_1 * K[11]
             + v_transverse_5_1 * K[12];
-        out[41] = v_transverse_1_1 * K[18] + v_transverse_2_1 * K[22]
-            + v_transverse_3_1 * K[25] + v_transverse_4_1 * K[26]
-            + v_transverse_5_1 * K[27];
-        out[42] = v_transverse_1_1 * K[33] + v_transverse_2_1 * K[37]
-            + v_transverse_3_1 * K[40] + v_transverse_4_1 * K[41]
-            + v_transverse_5_1 * K[42];
+        out[41] = v_transverse_3_1 * K[25] - v_transverse_1_1 * K[18]
+            - v_transverse_2_1 * K[22] - v_transverse_4_1 * K[26]
+            - v_transverse_5_1 * K[27];
+        out[42] = v_transverse_2_1 * K[37] - v_transverse_1_1 * K[33]
+            - v_transverse_3_1 * K[40] + v_transverse_4_1 * K[41]
+            - v_transverse_5_1 * K[42];
         out[43] = e32 + e33 + e34 + q_transverse_1_1 * e3 + q_transverse_2_1 * e58
             + q_transverse_3_1
-                * (e24 + v_transverse_1_1 * K[925] + v_transverse_2_1 * K[161]
-                    + v_transverse_4_1 * K[163] + v_transverse_5_1 * K[164])
+                * (e24 + v_transverse_1_1 * K[388] - v_transverse_2_1 * K[161]
+                    - v_transverse_4_1 * K[163] + v_transverse_5_1 * K[164])
             + q_transverse_4_1 * e97 + q_transverse_5_1 * e98;
         out[44] = e75 + e76 + e77 + q_transverse_1_1 * e12 + q_transverse_2_1 * e62
             + q_transverse_3_1
-                * (e67 + v_transverse_1_1 * K[161] + v_transverse_2_1 * K[929]
-                    + v_transverse_4_1 * K[166] + v_transverse_5_1 * K[167])
+                * (e67 - v_transverse_1_1 * K[161] + v_transverse_2_1 * K[491]
+                    + v_transverse_4_1 * K[166] - v_transverse_5_1 * K[167])
             + q_transverse_4_1 * e99 + q_transverse_5_1 * e100;
         out[45] = q_transverse_1_1 * e25 + q_transverse_2_1 * e68
             + q_transverse_3_1
-                * (v_transverse_1_1 * K[162] + v_transverse_2_1 * K[165]
-                    + v_transverse_3_1 * K[932] + v_transverse_4_1 * K[168]
-                    + v_transverse_5_1 * K[169]) + q_transverse_4_1 * e102
-            + q_transverse_5_1 * e104 + v_stretch_x_1_1 * K[10] + v_stretch_x_2_1 * K[25]
-            + v_stretch_x_3_1 * K[40];
+                * (v_transverse_3_1 * K[741] - v_transverse_1_1 * K[162]
+                    - v_transverse_2_1 * K[165] + v_transverse_4_1 * K[168]
+                    - v_transverse_5_1 * K[169]) + q_transverse_4_1 * e102
+            + q_transverse_5_1 * e104 - v_stretch_x_1_1 * K[10] + v_stretch_x_2_1 * K[25]
+            - v_stretch_x_3_1 * K[40];
         out[46] = q_transverse_1_1 * e38 + q_transverse_2_1 * e79
             + q_transverse_3_1
-                * (e101 + v_transverse_1_1 * K[163] + v_transverse_2_1 * K[166]
-                    + v_transverse_4_1 * K[933] + v_transverse_5_1 * K[171])
+                * (e101 - v_transverse_1_1 * K[163] + v_transverse_2_1 * K[166]
+                    + v_transverse_4_1 * K[567] - v_transverse_5_1 * K[171])
             + q_transverse_4_1 * e106 + q_transverse_5_1 * e109 + e110 + e111 + e112;
         out[47] = q_transverse_1_1 * e50 + q_transverse_2_1 * e89
             + q_transverse_3_1
-                * (e103 + v_transverse_1_1 * K[164] + v_transverse_2_1 * K[167]
-                    + v_transverse_4_1 * K[171] + v_transverse_5_1 * K[934])
+                * (e103 + v_transverse_1_1 * K[164] - v_transverse_2_1 * K[167]
+                    - v_transverse_4_1 * K[171] + v_transverse_5_1 * K[568])
             + q_transverse_4_1 * e114 + q_transverse_5_1 * e116 + e117 + e118 + e119;
         out[48] = v_transverse_1_1 * K[4] + v_transverse_2_1 * K[8]
-            + v_transverse_3_1 * K[11] + v_transverse_4_1 * K[13]
-            + v_transverse_5_1 * K[14];
-        out[49] = v_transverse_1_1 * K[19] + v_transverse_2_1 * K[23]
-            + v_transverse_3_1 * K[26] + v_transverse_4_1 * K[28]
-            + v_transverse_5_1 * K[29];
-        out[50] = v_transverse_1_1 * K[34] + v_transverse_2_1 * K[38]
-            + v_transverse_3_1 * K[41] + v_transverse_4_1 * K[43]
+            - v_transverse_3_1 * K[11] - v_transverse_4_1 * K[13]
+            - v_transverse_5_1 * K[14];
+        out[49] = v_transverse_1_1 * K[19] - v_transverse_2_1 * K[23]
+            - v_transverse_3_1 * K[26] + v_transverse_4_1 * K[28]
+            - v_transverse_5_1 * K[29];
+        out[50] = v_transverse_3_1 * K[41] - v_transverse_1_1 * K[34]
+            - v_transverse_2_1 * K[38] - v_transverse_4_1 * K[43]
             + v_transverse_5_1 * K[44];
         out[51] = e44 + e45 + e46 + q_transverse_1_1 * e5 + q_transverse_2_1 * e59
             + q_transverse_3_1 * e97
             + q_transverse_4_1
-                * (e39 + v_transverse_1_1 * K[926] + v_transverse_2_1 * K[189]
-                    + v_transverse_3_1 * K[190] + v_transverse_5_1 * K[192])
+                * (e39 + v_transverse_1_1 * K[389] - v_transverse_2_1 * K[189]
+                    - v_transverse_3_1 * K[190] - v_transverse_5_1 * K[192])
             + q_transverse_5_1 * e120;
         out[52] = e85 + e86 + e87 + q_transverse_1_1 * e15 + q_transverse_2_1 * e64
             + q_transverse_3_1 * e99
             + q_transverse_4_1
-                * (e80 + v_transverse_1_1 * K[189] + v_transverse_2_1 * K[930]
-                    + v_transverse_3_1 * K[193] + v_transverse_5_1 * K[195])
+                * (e80 - v_transverse_1_1 * K[189] + v_transverse_2_1 * K[492]
+                    - v_transverse_3_1 * K[193] - v_transverse_5_1 * K[195])
             + q_transverse_5_1 * e121;
         out[53] = e110 + e111 + e112 + q_transverse_1_1 * e28 + q_transverse_2_1 * e71
             + q_transverse_3_1 * e102
             + q_transverse_4_1
-                * (e105 + v_transverse_1_1 * K[190] + v_transverse_2_1 * K[193]
-                    + v_transverse_3_1 * K[933] + v_transverse_5_1 * K[197])
+                * (e105 - v_transverse_1_1 * K[190] - v_transverse_2_1 * K[193]
+                    + v_transverse_3_1 * K[567] + v_transverse_5_1 * K[197])
             + q_transverse_5_1 * e122;
         out[54] = q_transverse_1_1 * e40 + q_transverse_2_1 * e81
             + q_transverse_3_1 * e106
             + q_transverse_4_1
-                * (v_transverse_1_1 * K[191] + v_transverse_2_1 * K[194]
-                    + v_transverse_3_1 * K[196] + v_transverse_4_1 * K[935]
+                * (v_transverse_3_1 * K[196] - v_transverse_1_1 * K[191]
+                    - v_transverse_2_1 * K[194] + v_transverse_4_1 * K[747]
                     + v_transverse_5_1 * K[198]) + q_transverse_5_1 * e124
-            + v_stretch_x_1_1 * K[13] + v_stretch_x_2_1 * K[28]
-            + v_stretch_x_3_1 * K[43];
+            - v_stretch_x_1_1 * K[13] + v_stretch_x_2_1 * K[28]
+            - v_stretch_x_3_1 * K[43];
         out[55] = q_transverse_1_1 * e52 + q_transverse_2_1 * e91
             + q_transverse_3_1 * e114
             + q_transverse_4_1
-                * (e123 + v_transverse_1_1 * K[192] + v_transverse_2_1 * K[195]
-                    + v_transverse_3_1 * K[197] + v_transverse_5_1 * K[936])
+                * (e123 - v_transverse_1_1 * K[192] - v_transverse_2_1 * K[195]
+                    + v_transverse_3_1 * K[197] + v_transverse_5_1 * K[624])
             + q_transverse_5_1 * e126 + e127 + e128 + e129;
         out[56] = v_transverse_1_1 * K[5] + v_transverse_2_1 * K[9]
-            + v_transverse_3_1 * K[12] + v_transverse_4_1 * K[14]
-            + v_transverse_5_1 * K[15];
+            + v_transverse_3_1 * K[12] - v_transverse_4_1 * K[14]
+            - v_transverse_5_1 * K[15];
         out[57] = v_transverse_1_1 * K[20] + v_transverse_2_1 * K[24]
-            + v_transverse_3_1 * K[27] + v_transverse_4_1 * K[29]
+            - v_transverse_3_1 * K[27] - v_transverse_4_1 * K[29]
             + v_transverse_5_1 * K[30];
-        out[58] = v_transverse_1_1 * K[35] + v_transverse_2_1 * K[39]
-            + v_transverse_3_1 * K[42] + v_transverse_4_1 * K[44]
-            + v_transverse_5_1 * K[45];
+        out[58] = v_transverse_1_1 * K[35] - v_transverse_2_1 * K[39]
+            - v_transverse_3_1 * K[42] + v_transverse_4_1 * K[44]
+            - v_transverse_5_1 * K[45];
         out[59] = e55 + e56 + e57 + q_transverse_1_1 * e7 + q_transverse_2_1 * e60
             + q_transverse_3_1 * e98 + q_transverse_4_1 * e120
             + q_transverse_5_1
-                * (e53 + v_transverse_1_1 * K[927] + v_transverse_2_1 * K[208]
-                    + v_transverse_3_1 * K[209] + v_transverse_4_1 * K[210]);
+                * (e53 + v_transverse_1_1 * K[390] - v_transverse_2_1 * K[208]
+                    + v_transverse_3_1 * K[209] - v_transverse_4_1 * K[210]);
         out[60] = e94 + e95 + e96 + q_transverse_1_1 * e18 + q_transverse_2_1 * e66
             + q_transverse_3_1 * e100 + q_transverse_4_1 * e121
             + q_transverse_5_1
-                * (e92 + v_transverse_1_1 * K[208] + v_transverse_2_1 * K[931]
-                    + v_transverse_3_1 * K[212] + v_transverse_4_1 * K[213]);
+                * (e92 - v_transverse_1_1 * K[208] + v_transverse_2_1 * K[493]
+                    + v_transverse_3_1 * K[212] - v_transverse_4_1 * K[213]);
         out[61] = e117 + e118 + e119 + q_transverse_1_1 * e31 + q_transverse_2_1 * e74
             + q_transverse_3_1 * e104 + q_transverse_4_1 * e122
             + q_transverse_5_1
                 * (e115 + v_transverse_1_1 * K[209] + v_transverse_2_1 * K[212]
-                    + v_transverse_3_1 * K[934] + v_transverse_4_1 * K[215]);
+                    + v_transverse_3_1 * K[568] - v_transverse_4_1 * K[215]);
         out[62] = e127 + e128 + e129 + q_transverse_1_1 * e43 + q_transverse_2_1 * e84
             + q_transverse_3_1 * e109 + q_transverse_4_1 * e124
             + q_transverse_5_1
-                * (e125 + v_transverse_1_1 * K[210] + v_transverse_2_1 * K[213]
-                    + v_transverse_3_1 * K[215] + v_transverse_4_1 * K[936]);
+                * (e125 - v_transverse_1_1 * K[210] - v_transverse_2_1 * K[213]
+                    - v_transverse_3_1 * K[215] + v_transverse_4_1 * K[624]);
         out[63] = q_transverse_1_1 * e54 + q_transverse_2_1 * e93
             + q_transverse_3_1 * e116 + q_transverse_4_1 * e126
             + q_transverse_5_1
-                * (v_transverse_1_1 * K[211] + v_transverse_2_1 * K[214]
-                    + v_transverse_3_1 * K[216] + v_transverse_4_1 * K[217]
-                    + v_transverse_5_1 * K[937]) + v_stretch_x_1_1 * K[15]
-            + v_stretch_x_2_1 * K[30] + v_stretch_x_3_1 * K[45];
+                * (v_transverse_4_1 * K[217] - v_transverse_1_1 * K[211]
+                    - v_transverse_2_1 * K[214] - v_transverse_3_1 * K[216]
+                    + v_transverse_5_1 * K[752]) - v_stretch_x_1_1 * K[15]
+            + v_stretch_x_2_1 * K[30] - v_stretch_x_3_1 * K[45];
     }
     fn evaluate_all(
         &self,
@@ -6052,819 +4696,827 @@ impl kanegen_runtime::Model for Model {
         let e2 = q_transverse_3_1 * K[3];
         let e3 = q_transverse_4_1 * K[4];
         let e4 = q_transverse_5_1 * K[5];
-        let e5 = q_transverse_1_1 * K[1] + e1 + e2 + e3 + e4;
-        let e6 = q_transverse_3_1 * K[7];
+        let e5 = e1 - q_transverse_1_1 * K[1] + e2 + e3 + e4;
+        let e6 = -q_transverse_3_1 * K[7];
         let e7 = q_transverse_4_1 * K[8];
         let e8 = q_transverse_5_1 * K[9];
-        let e9 = q_transverse_1_1 * K[2] + q_transverse_2_1 * K[6] + e6 + e7 + e8;
-        let e10 = q_transverse_4_1 * K[11];
+        let e9 = q_transverse_1_1 * K[2] - q_transverse_2_1 * K[6] + e6 + e7 + e8;
+        let e10 = -q_transverse_4_1 * K[11];
         let e11 = q_transverse_5_1 * K[12];
-        let e12 = q_transverse_1_1 * K[3] + q_transverse_2_1 * K[7]
-            + q_transverse_3_1 * K[10] + e10 + e11;
-        let e13 = q_transverse_5_1 * K[14];
+        let e12 = q_transverse_1_1 * K[3] - q_transverse_2_1 * K[7]
+            - q_transverse_3_1 * K[10] + e10 + e11;
+        let e13 = -q_transverse_5_1 * K[14];
         let e14 = q_transverse_1_1 * K[4] + q_transverse_2_1 * K[8]
-            + q_transverse_3_1 * K[11] + q_transverse_4_1 * K[13] + e13;
+            - q_transverse_3_1 * K[11] - q_transverse_4_1 * K[13] + e13;
         let e15 = q_transverse_1_1 * K[5] + q_transverse_2_1 * K[9]
-            + q_transverse_3_1 * K[12] + q_transverse_4_1 * K[14]
-            + q_transverse_5_1 * K[15];
-        let e16 = q_transverse_2_1 * K[17];
-        let e17 = q_transverse_3_1 * K[18];
+            + q_transverse_3_1 * K[12] - q_transverse_4_1 * K[14]
+            - q_transverse_5_1 * K[15];
+        let e16 = -q_transverse_2_1 * K[17];
+        let e17 = -q_transverse_3_1 * K[18];
         let e18 = q_transverse_4_1 * K[19];
         let e19 = q_transverse_5_1 * K[20];
         let e20 = q_transverse_1_1 * K[16] + e16 + e17 + e18 + e19;
-        let e21 = q_transverse_3_1 * K[22];
-        let e22 = q_transverse_4_1 * K[23];
+        let e21 = -q_transverse_3_1 * K[22];
+        let e22 = -q_transverse_4_1 * K[23];
         let e23 = q_transverse_5_1 * K[24];
-        let e24 = q_transverse_1_1 * K[17] + q_transverse_2_1 * K[21] + e21 + e22 + e23;
-        let e25 = q_transverse_4_1 * K[26];
-        let e26 = q_transverse_5_1 * K[27];
-        let e27 = q_transverse_1_1 * K[18] + q_transverse_2_1 * K[22]
-            + q_transverse_3_1 * K[25] + e25 + e26;
-        let e28 = q_transverse_5_1 * K[29];
-        let e29 = q_transverse_1_1 * K[19] + q_transverse_2_1 * K[23]
-            + q_transverse_3_1 * K[26] + q_transverse_4_1 * K[28] + e28;
+        let e24 = q_transverse_2_1 * K[21] - q_transverse_1_1 * K[17] + e21 + e22 + e23;
+        let e25 = -q_transverse_4_1 * K[26];
+        let e26 = -q_transverse_5_1 * K[27];
+        let e27 = q_transverse_3_1 * K[25] - q_transverse_1_1 * K[18]
+            - q_transverse_2_1 * K[22] + e25 + e26;
+        let e28 = -q_transverse_5_1 * K[29];
+        let e29 = q_transverse_1_1 * K[19] - q_transverse_2_1 * K[23]
+            - q_transverse_3_1 * K[26] + q_transverse_4_1 * K[28] + e28;
         let e30 = q_transverse_1_1 * K[20] + q_transverse_2_1 * K[24]
-            + q_transverse_3_1 * K[27] + q_transverse_4_1 * K[29]
+            - q_transverse_3_1 * K[27] - q_transverse_4_1 * K[29]
             + q_transverse_5_1 * K[30];
         let e31 = q_transverse_2_1 * K[32];
-        let e32 = q_transverse_3_1 * K[33];
-        let e33 = q_transverse_4_1 * K[34];
+        let e32 = -q_transverse_3_1 * K[33];
+        let e33 = -q_transverse_4_1 * K[34];
         let e34 = q_transverse_5_1 * K[35];
-        let e35 = q_transverse_1_1 * K[31] + e31 + e32 + e33 + e34;
+        let e35 = e31 - q_transverse_1_1 * K[31] + e32 + e33 + e34;
         let e36 = q_transverse_3_1 * K[37];
-        let e37 = q_transverse_4_1 * K[38];
-        let e38 = q_transverse_5_1 * K[39];
-        let e39 = q_transverse_1_1 * K[32] + q_transverse_2_1 * K[36] + e36 + e37 + e38;
+        let e37 = -q_transverse_4_1 * K[38];
+        let e38 = -q_transverse_5_1 * K[39];
+        let e39 = q_transverse_1_1 * K[32] - q_transverse_2_1 * K[36] + e36 + e37 + e38;
         let e40 = q_transverse_4_1 * K[41];
-        let e41 = q_transverse_5_1 * K[42];
-        let e42 = q_transverse_1_1 * K[33] + q_transverse_2_1 * K[37]
-            + q_transverse_3_1 * K[40] + e40 + e41;
+        let e41 = -q_transverse_5_1 * K[42];
+        let e42 = q_transverse_2_1 * K[37] - q_transverse_1_1 * K[33]
+            - q_transverse_3_1 * K[40] + e40 + e41;
         let e43 = q_transverse_5_1 * K[44];
-        let e44 = q_transverse_1_1 * K[34] + q_transverse_2_1 * K[38]
-            + q_transverse_3_1 * K[41] + q_transverse_4_1 * K[43] + e43;
-        let e45 = q_transverse_1_1 * K[35] + q_transverse_2_1 * K[39]
-            + q_transverse_3_1 * K[42] + q_transverse_4_1 * K[44]
-            + q_transverse_5_1 * K[45];
+        let e44 = q_transverse_3_1 * K[41] - q_transverse_1_1 * K[34]
+            - q_transverse_2_1 * K[38] - q_transverse_4_1 * K[43] + e43;
+        let e45 = q_transverse_1_1 * K[35] - q_transverse_2_1 * K[39]
+            - q_transverse_3_1 * K[42] + q_transverse_4_1 * K[44]
+            - q_transverse_5_1 * K[45];
         let e46 = q_transverse_1_1
-            * (q_transverse_2_1 * K[62] + q_transverse_3_1 * K[63]
-                + q_transverse_4_1 * K[64] + q_transverse_5_1 * K[65]
-                + q_transverse_1_1 * K[66])
+            * (q_transverse_2_1 * K[62] - q_transverse_3_1 * K[63]
+                - q_transverse_4_1 * K[64] - q_transverse_5_1 * K[65]
+                - q_transverse_1_1 * K[66])
             + q_transverse_2_1
-                * (q_transverse_3_1 * K[67] + q_transverse_4_1 * K[68]
-                    + q_transverse_5_1 * K[69] + q_transverse_2_1 * K[70])
+                * (q_transverse_3_1 * K[67] - q_transverse_4_1 * K[68]
+                    - q_transverse_5_1 * K[69] - q_transverse_2_1 * K[70])
             + q_transverse_3_1
-                * (q_transverse_4_1 * K[71] + q_transverse_5_1 * K[72]
-                    + q_transverse_3_1 * K[73])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[74] + q_transverse_4_1 * K[75])
-            + e0 * K[76];
-        let e47 = q_transverse_3_1 * K[81];
+                * (q_transverse_4_1 * K[71] - q_transverse_5_1 * K[72]
+                    - q_transverse_3_1 * K[73])
+            + q_transverse_4_1 * (q_transverse_5_1 * K[74] - q_transverse_4_1 * K[75])
+            - e0 * K[76];
+        let e47 = -q_transverse_3_1 * K[81];
         let e48 = q_transverse_1_1
-            * (q_transverse_2_1 * K[63] + q_transverse_3_1 * K[77]
-                + q_transverse_4_1 * K[78] + q_transverse_5_1 * K[79]
-                + q_transverse_1_1 * K[80])
+            * (q_transverse_3_1 * K[77] - q_transverse_2_1 * K[63]
+                + q_transverse_4_1 * K[78] - q_transverse_5_1 * K[79]
+                - q_transverse_1_1 * K[80])
             + q_transverse_2_1
                 * (e47 + q_transverse_4_1 * K[82] + q_transverse_5_1 * K[83]
                     + q_transverse_2_1 * K[84])
             + q_transverse_3_1
-                * (q_transverse_4_1 * K[85] + q_transverse_5_1 * K[86]
-                    + q_transverse_3_1 * K[87])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[88] + q_transverse_4_1 * K[89])
+                * (q_transverse_5_1 * K[86] - q_transverse_4_1 * K[85]
+                    - q_transverse_3_1 * K[87])
+            + q_transverse_4_1 * (-q_transverse_5_1 * K[88] - q_transverse_4_1 * K[89])
             + e0 * K[90];
-        let e49 = q_transverse_4_1 * K[95];
-        let e50 = q_transverse_4_1 * K[98];
+        let e49 = -q_transverse_4_1 * K[95];
+        let e50 = -q_transverse_4_1 * K[98];
         let e51 = q_transverse_1_1
-            * (q_transverse_2_1 * K[64] + q_transverse_3_1 * K[78]
+            * (q_transverse_3_1 * K[78] - q_transverse_2_1 * K[64]
                 + q_transverse_4_1 * K[91] + q_transverse_5_1 * K[92]
-                + q_transverse_1_1 * K[93])
+                - q_transverse_1_1 * K[93])
             + q_transverse_2_1
                 * (q_transverse_3_1 * K[94] + e49 + q_transverse_5_1 * K[96]
                     + q_transverse_2_1 * K[97])
             + q_transverse_3_1
-                * (e50 + q_transverse_5_1 * K[99] + q_transverse_3_1 * K[100])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[101] + q_transverse_4_1 * K[102])
-            + e0 * K[103];
-        let e52 = q_transverse_5_1 * K[108];
-        let e53 = q_transverse_5_1 * K[111];
-        let e54 = q_transverse_5_1 * K[113];
+                * (e50 - q_transverse_5_1 * K[99] - q_transverse_3_1 * K[100])
+            + q_transverse_4_1 * (-q_transverse_5_1 * K[101] - q_transverse_4_1 * K[102])
+            - e0 * K[103];
+        let e52 = -q_transverse_5_1 * K[108];
+        let e53 = -q_transverse_5_1 * K[111];
+        let e54 = -q_transverse_5_1 * K[113];
         let e55 = q_transverse_1_1
-            * (q_transverse_2_1 * K[65] + q_transverse_3_1 * K[79]
-                + q_transverse_4_1 * K[92] + q_transverse_5_1 * K[104]
-                + q_transverse_1_1 * K[105])
+            * (q_transverse_4_1 * K[92] - q_transverse_2_1 * K[65]
+                - q_transverse_3_1 * K[79] + q_transverse_5_1 * K[104]
+                - q_transverse_1_1 * K[105])
             + q_transverse_2_1
                 * (q_transverse_3_1 * K[106] + q_transverse_4_1 * K[107] + e52
-                    + q_transverse_2_1 * K[109])
+                    - q_transverse_2_1 * K[109])
             + q_transverse_3_1
-                * (q_transverse_4_1 * K[110] + e53 + q_transverse_3_1 * K[112])
-            + q_transverse_4_1 * (e54 + q_transverse_4_1 * K[114]) + e0 * K[115];
+                * (e53 - q_transverse_4_1 * K[110] + q_transverse_3_1 * K[112])
+            + q_transverse_4_1 * (e54 - q_transverse_4_1 * K[114]) - e0 * K[115];
         let e56 = q_transverse_1_1
             * (e47 + q_transverse_2_1 * K[67] + q_transverse_4_1 * K[94]
-                + q_transverse_5_1 * K[106] + q_transverse_1_1 * K[131])
+                + q_transverse_5_1 * K[106] - q_transverse_1_1 * K[131])
             + q_transverse_2_1
-                * (q_transverse_3_1 * K[132] + q_transverse_4_1 * K[133]
-                    + q_transverse_5_1 * K[134] + q_transverse_2_1 * K[135])
+                * (q_transverse_3_1 * K[132] - q_transverse_4_1 * K[133]
+                    - q_transverse_5_1 * K[134] - q_transverse_2_1 * K[135])
             + q_transverse_3_1
-                * (q_transverse_4_1 * K[136] + q_transverse_5_1 * K[137]
-                    + q_transverse_3_1 * K[138])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[139] + q_transverse_4_1 * K[140])
+                * (-q_transverse_4_1 * K[136] - q_transverse_5_1 * K[137]
+                    - q_transverse_3_1 * K[138])
+            + q_transverse_4_1 * (q_transverse_5_1 * K[139] - q_transverse_4_1 * K[140])
             + e0 * K[141];
-        let e57 = q_transverse_4_1 * K[146];
+        let e57 = -q_transverse_4_1 * K[146];
         let e58 = q_transverse_1_1
-            * (e49 + q_transverse_2_1 * K[68] + q_transverse_3_1 * K[82]
+            * (e49 - q_transverse_2_1 * K[68] + q_transverse_3_1 * K[82]
                 + q_transverse_5_1 * K[107] + q_transverse_1_1 * K[142])
             + q_transverse_2_1
-                * (q_transverse_3_1 * K[133] + q_transverse_4_1 * K[143]
-                    + q_transverse_5_1 * K[144] + q_transverse_2_1 * K[145])
+                * (q_transverse_4_1 * K[143] - q_transverse_3_1 * K[133]
+                    + q_transverse_5_1 * K[144] - q_transverse_2_1 * K[145])
             + q_transverse_3_1
                 * (e57 + q_transverse_5_1 * K[147] + q_transverse_3_1 * K[148])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[149] + q_transverse_4_1 * K[150])
-            + e0 * K[151];
-        let e59 = q_transverse_5_1 * K[156];
-        let e60 = q_transverse_5_1 * K[158];
+            + q_transverse_4_1 * (-q_transverse_5_1 * K[149] - q_transverse_4_1 * K[150])
+            - e0 * K[151];
+        let e59 = -q_transverse_5_1 * K[156];
+        let e60 = -q_transverse_5_1 * K[158];
         let e61 = q_transverse_1_1
-            * (e52 + q_transverse_2_1 * K[69] + q_transverse_3_1 * K[83]
+            * (e52 - q_transverse_2_1 * K[69] + q_transverse_3_1 * K[83]
                 + q_transverse_4_1 * K[96] + q_transverse_1_1 * K[152])
             + q_transverse_2_1
-                * (q_transverse_3_1 * K[134] + q_transverse_4_1 * K[144]
-                    + q_transverse_5_1 * K[153] + q_transverse_2_1 * K[154])
+                * (q_transverse_4_1 * K[144] - q_transverse_3_1 * K[134]
+                    + q_transverse_5_1 * K[153] - q_transverse_2_1 * K[154])
             + q_transverse_3_1
-                * (q_transverse_4_1 * K[155] + e59 + q_transverse_3_1 * K[157])
-            + q_transverse_4_1 * (e60 + q_transverse_4_1 * K[159]) + e0 * K[160];
+                * (q_transverse_4_1 * K[155] + e59 - q_transverse_3_1 * K[157])
+            + q_transverse_4_1 * (e60 - q_transverse_4_1 * K[159]) - e0 * K[160];
         let e62 = q_transverse_1_1
-            * (e50 + q_transverse_2_1 * K[71] + q_transverse_3_1 * K[85]
-                + q_transverse_5_1 * K[110] + q_transverse_1_1 * K[174])
+            * (e50 + q_transverse_2_1 * K[71] - q_transverse_3_1 * K[85]
+                - q_transverse_5_1 * K[110] - q_transverse_1_1 * K[174])
             + q_transverse_2_1
-                * (e57 + q_transverse_3_1 * K[136] + q_transverse_5_1 * K[155]
-                    + q_transverse_2_1 * K[175])
+                * (e57 - q_transverse_3_1 * K[136] + q_transverse_5_1 * K[155]
+                    - q_transverse_2_1 * K[175])
             + q_transverse_3_1
                 * (q_transverse_4_1 * K[176] + q_transverse_5_1 * K[177]
                     + q_transverse_3_1 * K[178])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[179] + q_transverse_4_1 * K[180])
-            + e0 * K[181];
+            + q_transverse_4_1 * (q_transverse_4_1 * K[180] - q_transverse_5_1 * K[179])
+            - e0 * K[181];
         let e63 = q_transverse_5_1 * K[186];
         let e64 = q_transverse_1_1
-            * (e53 + q_transverse_2_1 * K[72] + q_transverse_3_1 * K[86]
-                + q_transverse_4_1 * K[99] + q_transverse_1_1 * K[182])
+            * (e53 - q_transverse_2_1 * K[72] + q_transverse_3_1 * K[86]
+                - q_transverse_4_1 * K[99] + q_transverse_1_1 * K[182])
             + q_transverse_2_1
-                * (e59 + q_transverse_3_1 * K[137] + q_transverse_4_1 * K[147]
+                * (e59 - q_transverse_3_1 * K[137] + q_transverse_4_1 * K[147]
                     + q_transverse_2_1 * K[183])
             + q_transverse_3_1
                 * (q_transverse_4_1 * K[177] + q_transverse_5_1 * K[184]
-                    + q_transverse_3_1 * K[185])
-            + q_transverse_4_1 * (e63 + q_transverse_4_1 * K[187]) + e0 * K[188];
+                    - q_transverse_3_1 * K[185])
+            + q_transverse_4_1 * (e63 + q_transverse_4_1 * K[187]) - e0 * K[188];
         let e65 = q_transverse_1_1
-            * (e54 + q_transverse_2_1 * K[74] + q_transverse_3_1 * K[88]
-                + q_transverse_4_1 * K[101] + q_transverse_1_1 * K[201])
+            * (e54 + q_transverse_2_1 * K[74] - q_transverse_3_1 * K[88]
+                - q_transverse_4_1 * K[101] - q_transverse_1_1 * K[201])
             + q_transverse_2_1
-                * (e60 + q_transverse_3_1 * K[139] + q_transverse_4_1 * K[149]
-                    + q_transverse_2_1 * K[202])
+                * (e60 + q_transverse_3_1 * K[139] - q_transverse_4_1 * K[149]
+                    - q_transverse_2_1 * K[202])
             + q_transverse_3_1
-                * (e63 + q_transverse_4_1 * K[179] + q_transverse_3_1 * K[203])
+                * (e63 - q_transverse_4_1 * K[179] - q_transverse_3_1 * K[203])
             + q_transverse_4_1 * (q_transverse_5_1 * K[204] + q_transverse_4_1 * K[205])
             + e0 * K[206];
-        let e66 = u_transverse_2_1 * K[236];
-        let e67 = u_transverse_3_1 * K[237];
-        let e68 = u_transverse_4_1 * K[238];
-        let e69 = u_transverse_5_1 * K[239];
-        let e70 = u_transverse_3_1 * K[241];
-        let e71 = u_transverse_4_1 * K[242];
-        let e72 = u_transverse_5_1 * K[243];
-        let e73 = u_transverse_4_1 * K[245];
-        let e74 = u_transverse_5_1 * K[246];
-        let e75 = u_transverse_5_1 * K[248];
+        let e66 = -u_transverse_2_1 * K[236];
+        let e67 = -u_transverse_3_1 * K[237];
+        let e68 = -u_transverse_4_1 * K[238];
+        let e69 = -u_transverse_5_1 * K[239];
+        let e70 = u_transverse_3_1 * K[240];
+        let e71 = -u_transverse_4_1 * K[241];
+        let e72 = -u_transverse_5_1 * K[242];
+        let e73 = u_transverse_4_1 * K[243];
+        let e74 = -u_transverse_5_1 * K[244];
+        let e75 = u_transverse_5_1 * K[245];
         let e76 = u_transverse_5_1 * u_transverse_5_1;
-        let e77 = u_transverse_2_1 * K[268];
-        let e78 = u_transverse_3_1 * K[269];
-        let e79 = u_transverse_4_1 * K[270];
-        let e80 = u_transverse_5_1 * K[271];
-        let e81 = u_transverse_3_1 * K[273];
-        let e82 = u_transverse_4_1 * K[274];
-        let e83 = u_transverse_5_1 * K[275];
-        let e84 = u_transverse_4_1 * K[277];
-        let e85 = u_transverse_5_1 * K[278];
-        let e86 = u_transverse_5_1 * K[280];
-        let e87 = u_transverse_2_1 * K[300];
-        let e88 = u_transverse_3_1 * K[301];
-        let e89 = u_transverse_4_1 * K[302];
-        let e90 = u_transverse_5_1 * K[303];
-        let e91 = u_transverse_3_1 * K[305];
-        let e92 = u_transverse_4_1 * K[306];
-        let e93 = u_transverse_5_1 * K[307];
-        let e94 = u_transverse_4_1 * K[309];
-        let e95 = u_transverse_5_1 * K[310];
-        let e96 = u_transverse_5_1 * K[312];
-        let e97 = q_transverse_3_1 * K[327];
-        let e98 = q_transverse_4_1 * K[328];
-        let e99 = q_transverse_5_1 * K[329];
-        let e100 = q_transverse_2_1 * K[330];
+        let e77 = u_transverse_2_1 * K[263];
+        let e78 = u_transverse_3_1 * K[264];
+        let e79 = -u_transverse_4_1 * K[265];
+        let e80 = -u_transverse_5_1 * K[266];
+        let e81 = u_transverse_3_1 * K[267];
+        let e82 = u_transverse_4_1 * K[268];
+        let e83 = -u_transverse_5_1 * K[269];
+        let e84 = u_transverse_4_1 * K[270];
+        let e85 = u_transverse_5_1 * K[271];
+        let e86 = u_transverse_5_1 * K[272];
+        let e87 = -u_transverse_2_1 * K[290];
+        let e88 = u_transverse_3_1 * K[291];
+        let e89 = u_transverse_4_1 * K[292];
+        let e90 = -u_transverse_5_1 * K[293];
+        let e91 = -u_transverse_3_1 * K[294];
+        let e92 = u_transverse_4_1 * K[295];
+        let e93 = u_transverse_5_1 * K[296];
+        let e94 = -u_transverse_4_1 * K[297];
+        let e95 = u_transverse_5_1 * K[298];
+        let e96 = -u_transverse_5_1 * K[299];
+        let e97 = -q_transverse_3_1 * K[321];
+        let e98 = -q_transverse_4_1 * K[322];
+        let e99 = -q_transverse_5_1 * K[323];
+        let e100 = q_transverse_2_1 * K[324];
         let e101 = q_transverse_2_1 * (e97 + e98 + e99 + e100);
-        let e102 = q_transverse_4_1 * K[331];
-        let e103 = q_transverse_5_1 * K[332];
-        let e104 = q_transverse_3_1 * K[333];
+        let e102 = q_transverse_4_1 * K[325];
+        let e103 = -q_transverse_5_1 * K[326];
+        let e104 = q_transverse_3_1 * K[327];
         let e105 = q_transverse_3_1 * (e102 + e103 + e104);
-        let e106 = q_transverse_5_1 * K[334];
-        let e107 = q_transverse_4_1 * K[335];
+        let e106 = q_transverse_5_1 * K[328];
+        let e107 = q_transverse_4_1 * K[329];
         let e108 = q_transverse_4_1 * (e106 + e107);
-        let e109 = q_stretch_x_1_1 * K[1];
+        let e109 = -q_stretch_x_1_1 * K[1];
         let e110 = q_stretch_x_2_1 * K[16];
-        let e111 = q_stretch_x_3_1 * K[31];
-        let e112 = e0 * K[336];
-        let e113 = q_transverse_4_1 * K[342];
-        let e114 = q_transverse_5_1 * K[343];
-        let e115 = q_transverse_3_1 * (e113 + e114 + q_transverse_3_1 * K[344]);
-        let e116 = q_transverse_5_1 * K[345];
-        let e117 = q_transverse_4_1 * (e116 + q_transverse_4_1 * K[346]);
-        let e118 = q_stretch_x_1_1 * K[2];
-        let e119 = q_stretch_x_2_1 * K[17];
-        let e120 = q_stretch_x_3_1 * K[32];
-        let e121 = e0 * K[347];
-        let e122 = q_transverse_5_1 * K[352];
-        let e123 = q_transverse_4_1 * (e122 + q_transverse_4_1 * K[353]);
-        let e124 = q_stretch_x_1_1 * K[3];
-        let e125 = q_stretch_x_2_1 * K[18];
-        let e126 = q_stretch_x_3_1 * K[33];
-        let e127 = e0 * K[354];
-        let e128 = q_stretch_x_1_1 * K[4];
-        let e129 = q_stretch_x_2_1 * K[19];
-        let e130 = q_stretch_x_3_1 * K[34];
-        let e131 = e0 * K[358];
-        let e132 = q_stretch_x_1_1 * K[5];
-        let e133 = q_stretch_x_2_1 * K[20];
-        let e134 = q_stretch_x_3_1 * K[35];
-        let e135 = u_transverse_2_1 * K[362];
-        let e136 = u_transverse_3_1 * K[363];
-        let e137 = u_transverse_4_1 * K[364];
-        let e138 = u_transverse_5_1 * K[365];
-        let e139 = e135 + e136 + e137 + e138 + u_transverse_1_1 * K[366];
-        let e140 = u_transverse_2_1 * K[377];
-        let e141 = u_transverse_3_1 * K[378];
-        let e142 = u_transverse_4_1 * K[379];
-        let e143 = u_transverse_5_1 * K[380];
-        let e144 = e140 + e141 + e142 + e143 + u_transverse_1_1 * K[387];
-        let e145 = u_transverse_2_1 * K[378];
-        let e146 = u_transverse_3_1 * K[381];
-        let e147 = u_transverse_4_1 * K[382];
-        let e148 = u_transverse_5_1 * K[383];
-        let e149 = e145 + e146 + e147 + e148 + u_transverse_1_1 * K[388];
-        let e150 = u_transverse_2_1 * K[379];
-        let e151 = u_transverse_3_1 * K[382];
-        let e152 = u_transverse_4_1 * K[384];
-        let e153 = u_transverse_5_1 * K[385];
-        let e154 = e150 + e151 + e152 + e153 + u_transverse_1_1 * K[389];
-        let e155 = u_transverse_2_1 * K[380];
-        let e156 = u_transverse_3_1 * K[383];
-        let e157 = u_transverse_4_1 * K[385];
-        let e158 = u_transverse_5_1 * K[386];
-        let e159 = e155 + e156 + e157 + e158 + u_transverse_1_1 * K[390];
-        let e160 = q_transverse_2_1 * K[452];
-        let e161 = q_transverse_3_1 * K[453];
-        let e162 = q_transverse_4_1 * K[454];
-        let e163 = q_transverse_5_1 * K[455];
-        let e164 = q_transverse_3_1 * K[457];
-        let e165 = q_transverse_4_1 * K[458];
-        let e166 = q_transverse_5_1 * K[459];
-        let e167 = q_transverse_4_1 * K[461];
-        let e168 = q_transverse_5_1 * K[462];
-        let e169 = q_transverse_5_1 * K[464];
-        let e170 = q_transverse_3_1 * K[478];
-        let e171 = q_transverse_4_1 * K[479];
-        let e172 = q_transverse_5_1 * K[480];
-        let e173 = q_transverse_2_1 * (e170 + e171 + e172 + q_transverse_2_1 * K[481]);
-        let e174 = q_transverse_4_1 * K[486];
-        let e175 = q_transverse_5_1 * K[487];
-        let e176 = q_transverse_3_1 * K[488];
-        let e177 = q_transverse_3_1 * (e174 + e175 + e176);
-        let e178 = q_transverse_5_1 * K[489];
-        let e179 = q_transverse_4_1 * K[490];
-        let e180 = q_transverse_4_1 * (e178 + e179);
-        let e181 = q_stretch_x_1_1 * K[6];
-        let e182 = q_stretch_x_2_1 * K[21];
-        let e183 = q_stretch_x_3_1 * K[36];
-        let e184 = e0 * K[491];
-        let e185 = q_transverse_5_1 * K[496];
-        let e186 = q_transverse_4_1 * (e185 + q_transverse_4_1 * K[497]);
-        let e187 = q_stretch_x_1_1 * K[7];
-        let e188 = q_stretch_x_2_1 * K[22];
-        let e189 = q_stretch_x_3_1 * K[37];
-        let e190 = e0 * K[498];
-        let e191 = q_stretch_x_1_1 * K[8];
-        let e192 = q_stretch_x_2_1 * K[23];
-        let e193 = q_stretch_x_3_1 * K[38];
-        let e194 = e0 * K[502];
-        let e195 = q_stretch_x_1_1 * K[9];
-        let e196 = q_stretch_x_2_1 * K[24];
-        let e197 = q_stretch_x_3_1 * K[39];
-        let e198 = u_transverse_2_1 * K[506];
-        let e199 = u_transverse_3_1 * K[507];
-        let e200 = u_transverse_4_1 * K[508];
-        let e201 = u_transverse_5_1 * K[509];
-        let e202 = e198 + e199 + e200 + e201 + u_transverse_1_1 * K[370];
-        let e203 = u_transverse_2_1 * K[391];
-        let e204 = u_transverse_3_1 * K[401];
-        let e205 = u_transverse_4_1 * K[404];
-        let e206 = u_transverse_5_1 * K[405];
-        let e207 = e203 + e204 + e205 + e206 + u_transverse_1_1 * K[510];
-        let e208 = u_transverse_2_1 * K[392];
-        let e209 = u_transverse_3_1 * K[402];
-        let e210 = u_transverse_4_1 * K[406];
-        let e211 = u_transverse_5_1 * K[408];
-        let e212 = e208 + e209 + e210 + e211 + u_transverse_1_1 * K[511];
-        let e213 = u_transverse_2_1 * K[393];
-        let e214 = u_transverse_3_1 * K[403];
-        let e215 = u_transverse_4_1 * K[407];
-        let e216 = u_transverse_5_1 * K[409];
-        let e217 = e213 + e214 + e215 + e216 + u_transverse_1_1 * K[512];
-        let e218 = q_transverse_2_1 * K[571];
-        let e219 = q_transverse_3_1 * K[572];
-        let e220 = q_transverse_4_1 * K[573];
-        let e221 = q_transverse_5_1 * K[574];
-        let e222 = q_transverse_3_1 * K[576];
-        let e223 = q_transverse_4_1 * K[577];
-        let e224 = q_transverse_5_1 * K[578];
-        let e225 = q_transverse_4_1 * K[580];
-        let e226 = q_transverse_5_1 * K[581];
-        let e227 = q_transverse_5_1 * K[583];
-        let e228 = q_transverse_3_1 * K[532];
-        let e229 = q_transverse_4_1 * K[538];
-        let e230 = q_transverse_3_1 * K[533];
-        let e231 = q_transverse_5_1 * K[541];
-        let e232 = q_transverse_4_1 * K[544];
-        let e233 = q_transverse_5_1 * K[547];
-        let e234 = q_transverse_3_1 * K[596];
-        let e235 = q_transverse_2_1 * (e113 + e114 + e234 + q_transverse_2_1 * K[348]);
-        let e236 = q_transverse_4_1 * K[597];
-        let e237 = q_transverse_5_1 * K[598];
-        let e238 = q_transverse_3_1 * (e236 + e237 + q_transverse_3_1 * K[599]);
-        let e239 = q_transverse_4_1 * K[603];
-        let e240 = q_transverse_5_1 * K[604];
-        let e241 = q_transverse_3_1 * (e239 + e240 + q_transverse_3_1 * K[605]);
-        let e242 = q_transverse_5_1 * K[609];
-        let e243 = q_transverse_4_1 * K[610];
-        let e244 = q_transverse_4_1 * (e242 + e243);
-        let e245 = q_stretch_x_1_1 * K[10];
-        let e246 = q_stretch_x_2_1 * K[25];
-        let e247 = q_stretch_x_3_1 * K[40];
-        let e248 = e0 * K[611];
-        let e249 = q_stretch_x_1_1 * K[11];
-        let e250 = q_stretch_x_2_1 * K[26];
-        let e251 = q_stretch_x_3_1 * K[41];
-        let e252 = e0 * K[615];
-        let e253 = q_stretch_x_1_1 * K[12];
-        let e254 = q_stretch_x_2_1 * K[27];
-        let e255 = q_stretch_x_3_1 * K[42];
-        let e256 = u_transverse_2_1 * K[619];
-        let e257 = u_transverse_3_1 * K[620];
-        let e258 = u_transverse_4_1 * K[621];
-        let e259 = u_transverse_5_1 * K[622];
-        let e260 = e256 + e257 + e258 + e259 + u_transverse_1_1 * K[373];
-        let e261 = u_transverse_2_1 * K[395];
-        let e262 = u_transverse_3_1 * K[413];
-        let e263 = u_transverse_4_1 * K[419];
-        let e264 = u_transverse_5_1 * K[421];
-        let e265 = e261 + e262 + e263 + e264 + u_transverse_1_1 * K[623];
-        let e266 = u_transverse_2_1 * K[396];
-        let e267 = u_transverse_3_1 * K[414];
-        let e268 = u_transverse_4_1 * K[420];
-        let e269 = u_transverse_5_1 * K[422];
-        let e270 = e266 + e267 + e268 + e269 + u_transverse_1_1 * K[624];
-        let e271 = q_transverse_2_1 * K[524];
-        let e272 = q_transverse_2_1 * K[525];
-        let e273 = q_transverse_2_1 * K[668];
-        let e274 = q_transverse_3_1 * K[669];
-        let e275 = q_transverse_4_1 * K[670];
-        let e276 = q_transverse_5_1 * K[671];
-        let e277 = q_transverse_3_1 * K[673];
-        let e278 = q_transverse_4_1 * K[674];
-        let e279 = q_transverse_5_1 * K[675];
-        let e280 = q_transverse_4_1 * K[677];
-        let e281 = q_transverse_5_1 * K[678];
-        let e282 = q_transverse_5_1 * K[679];
-        let e283 = q_transverse_4_1 * K[641];
-        let e284 = q_transverse_5_1 * K[644];
-        let e285 = q_transverse_3_1 * K[342];
-        let e286 = q_transverse_4_1 * K[691];
-        let e287 = q_transverse_2_1 * (e116 + e285 + e286 + q_transverse_2_1 * K[349]);
-        let e288 = q_transverse_4_1 * K[692];
-        let e289 = q_transverse_3_1 * (e122 + e288 + q_transverse_3_1 * K[355]);
-        let e290 = q_transverse_5_1 * K[693];
-        let e291 = q_transverse_4_1 * (e290 + q_transverse_4_1 * K[694]);
-        let e292 = q_transverse_4_1 * K[697];
-        let e293 = q_transverse_3_1 * (e185 + e292 + q_transverse_3_1 * K[499]);
-        let e294 = q_transverse_5_1 * K[698];
-        let e295 = q_transverse_4_1 * (e294 + q_transverse_4_1 * K[699]);
-        let e296 = q_transverse_5_1 * K[702];
-        let e297 = q_transverse_4_1 * (e296 + q_transverse_4_1 * K[703]);
-        let e298 = q_stretch_x_1_1 * K[13];
-        let e299 = q_stretch_x_2_1 * K[28];
-        let e300 = q_stretch_x_3_1 * K[43];
-        let e301 = e0 * K[706];
-        let e302 = q_stretch_x_1_1 * K[14];
-        let e303 = q_stretch_x_2_1 * K[29];
-        let e304 = q_stretch_x_3_1 * K[44];
-        let e305 = u_transverse_2_1 * K[710];
-        let e306 = u_transverse_3_1 * K[711];
-        let e307 = u_transverse_4_1 * K[712];
-        let e308 = u_transverse_5_1 * K[713];
-        let e309 = e305 + e306 + e307 + e308 + u_transverse_1_1 * K[375];
-        let e310 = u_transverse_2_1 * K[398];
-        let e311 = u_transverse_3_1 * K[416];
-        let e312 = u_transverse_4_1 * K[425];
-        let e313 = u_transverse_5_1 * K[428];
-        let e314 = e310 + e311 + e312 + e313 + u_transverse_1_1 * K[714];
-        let e315 = q_transverse_2_1 * K[527];
-        let e316 = q_transverse_2_1 * K[749];
-        let e317 = q_transverse_3_1 * K[750];
-        let e318 = q_transverse_4_1 * K[751];
-        let e319 = q_transverse_5_1 * K[752];
-        let e320 = q_transverse_3_1 * K[754];
-        let e321 = q_transverse_4_1 * K[755];
-        let e322 = q_transverse_5_1 * K[756];
-        let e323 = q_transverse_4_1 * K[758];
-        let e324 = q_transverse_5_1 * K[759];
-        let e325 = q_transverse_5_1 * K[761];
-        let e326 = q_transverse_3_1 * K[637];
-        let e327 = q_transverse_3_1 * K[343];
-        let e328 = q_transverse_4_1 * K[345];
-        let e329 = q_transverse_5_1 * K[772];
-        let e330 = q_transverse_2_1 * (e327 + e328 + e329 + q_transverse_2_1 * K[350]);
-        let e331 = q_transverse_4_1 * K[352];
-        let e332 = q_transverse_5_1 * K[773];
-        let e333 = q_transverse_3_1 * (e331 + e332 + q_transverse_3_1 * K[356]);
-        let e334 = q_transverse_5_1 * K[774];
-        let e335 = q_transverse_4_1 * (e334 + q_transverse_4_1 * K[359]);
-        let e336 = e0 * K[775];
-        let e337 = q_transverse_4_1 * K[496];
-        let e338 = q_transverse_5_1 * K[777];
-        let e339 = q_transverse_3_1 * (e337 + e338 + q_transverse_3_1 * K[500]);
-        let e340 = q_transverse_5_1 * K[778];
-        let e341 = q_transverse_4_1 * (e340 + q_transverse_4_1 * K[503]);
-        let e342 = e0 * K[779];
-        let e343 = q_transverse_5_1 * K[781];
-        let e344 = q_transverse_4_1 * (e343 + q_transverse_4_1 * K[616]);
-        let e345 = e0 * K[782];
-        let e346 = e0 * K[784];
-        let e347 = q_stretch_x_1_1 * K[15];
-        let e348 = q_stretch_x_2_1 * K[30];
-        let e349 = q_stretch_x_3_1 * K[45];
-        let e350 = u_transverse_2_1 * K[787];
-        let e351 = u_transverse_3_1 * K[788];
-        let e352 = u_transverse_4_1 * K[789];
-        let e353 = u_transverse_5_1 * K[790];
-        let e354 = e350 + e351 + e352 + e353 + u_transverse_1_1 * K[376];
-        let e355 = q_transverse_2_1 * K[819];
-        let e356 = q_transverse_3_1 * K[820];
-        let e357 = q_transverse_4_1 * K[821];
-        let e358 = q_transverse_5_1 * K[822];
-        let e359 = q_transverse_3_1 * K[824];
-        let e360 = q_transverse_4_1 * K[825];
-        let e361 = q_transverse_5_1 * K[826];
-        let e362 = q_transverse_4_1 * K[828];
-        let e363 = q_transverse_5_1 * K[829];
-        let e364 = q_transverse_5_1 * K[831];
-        let e365 = omega * omega;
-        let e366 = K[0] * e365;
-        let e367 = e5 * e365;
-        let e368 = e9 * e365;
-        let e369 = e12 * e365;
-        let e370 = e14 * e365;
-        let e371 = e15 * e365;
-        let e372 = e20 * e365;
-        let e373 = e24 * e365;
-        let e374 = e27 * e365;
-        let e375 = e29 * e365;
-        let e376 = e30 * e365;
-        let e377 = e35 * e365;
-        let e378 = e39 * e365;
-        let e379 = e42 * e365;
-        let e380 = e44 * e365;
-        let e381 = e45 * e365;
-        let e382 = u_transverse_3_1 * K[367];
-        let e383 = u_transverse_4_1 * K[368];
-        let e384 = u_transverse_5_1 * K[369];
-        let e385 = u_transverse_4_1 * K[371];
-        let e386 = u_transverse_5_1 * K[372];
-        let e387 = u_transverse_5_1 * K[374];
-        let e388 = omega
-            * (K[319] + e115 + e117 + e118 + e119 + e120 + e121 + e173
+        let e111 = -q_stretch_x_3_1 * K[31];
+        let e112 = e0 * K[330];
+        let e113 = -K[320];
+        let e114 = q_transverse_4_1 * K[337];
+        let e115 = q_transverse_5_1 * K[338];
+        let e116 = q_transverse_3_1 * (e114 + e115 - q_transverse_3_1 * K[339]);
+        let e117 = q_transverse_5_1 * K[340];
+        let e118 = q_transverse_4_1 * (e117 - q_transverse_4_1 * K[341]);
+        let e119 = q_stretch_x_1_1 * K[2];
+        let e120 = -q_stretch_x_2_1 * K[17];
+        let e121 = q_stretch_x_3_1 * K[32];
+        let e122 = -e0 * K[342];
+        let e123 = -q_transverse_5_1 * K[348];
+        let e124 = q_transverse_4_1 * (e123 - q_transverse_4_1 * K[349]);
+        let e125 = q_stretch_x_1_1 * K[3];
+        let e126 = -q_stretch_x_2_1 * K[18];
+        let e127 = -q_stretch_x_3_1 * K[33];
+        let e128 = -e0 * K[350];
+        let e129 = q_stretch_x_1_1 * K[4];
+        let e130 = q_stretch_x_2_1 * K[19];
+        let e131 = -q_stretch_x_3_1 * K[34];
+        let e132 = -e0 * K[355];
+        let e133 = q_stretch_x_1_1 * K[5];
+        let e134 = q_stretch_x_2_1 * K[20];
+        let e135 = q_stretch_x_3_1 * K[35];
+        let e136 = u_transverse_2_1 * K[47];
+        let e137 = u_transverse_3_1 * K[48];
+        let e138 = u_transverse_4_1 * K[49];
+        let e139 = u_transverse_5_1 * K[50];
+        let e140 = e136 + e137 + e138 + e139 - u_transverse_1_1 * K[51];
+        let e141 = -u_transverse_2_1 * K[387];
+        let e142 = u_transverse_3_1 * K[52];
+        let e143 = -u_transverse_4_1 * K[53];
+        let e144 = -u_transverse_5_1 * K[54];
+        let e145 = e141 + e142 + e143 + e144 + u_transverse_1_1 * K[66];
+        let e146 = u_transverse_2_1 * K[52];
+        let e147 = -u_transverse_3_1 * K[388];
+        let e148 = u_transverse_4_1 * K[56];
+        let e149 = -u_transverse_5_1 * K[57];
+        let e150 = e146 + e147 + e148 + e149 + u_transverse_1_1 * K[80];
+        let e151 = -u_transverse_2_1 * K[53];
+        let e152 = u_transverse_3_1 * K[56];
+        let e153 = -u_transverse_4_1 * K[389];
+        let e154 = u_transverse_5_1 * K[59];
+        let e155 = e151 + e152 + e153 + e154 + u_transverse_1_1 * K[93];
+        let e156 = -u_transverse_2_1 * K[54];
+        let e157 = -u_transverse_3_1 * K[57];
+        let e158 = u_transverse_4_1 * K[59];
+        let e159 = -u_transverse_5_1 * K[390];
+        let e160 = e156 + e157 + e158 + e159 + u_transverse_1_1 * K[105];
+        let e161 = -q_transverse_2_1 * K[361];
+        let e162 = -q_transverse_3_1 * K[362];
+        let e163 = -q_transverse_4_1 * K[363];
+        let e164 = -q_transverse_5_1 * K[364];
+        let e165 = -q_transverse_3_1 * K[366];
+        let e166 = q_transverse_4_1 * K[367];
+        let e167 = q_transverse_5_1 * K[368];
+        let e168 = -q_transverse_4_1 * K[370];
+        let e169 = q_transverse_5_1 * K[371];
+        let e170 = -q_transverse_5_1 * K[373];
+        let e171 = q_transverse_3_1 * K[430];
+        let e172 = -q_transverse_4_1 * K[431];
+        let e173 = -q_transverse_5_1 * K[432];
+        let e174 = q_transverse_2_1 * (e171 + e172 + e173 - q_transverse_2_1 * K[433]);
+        let e175 = -q_transverse_4_1 * K[439];
+        let e176 = -q_transverse_5_1 * K[440];
+        let e177 = q_transverse_3_1 * K[441];
+        let e178 = q_transverse_3_1 * (e175 + e176 + e177);
+        let e179 = q_transverse_5_1 * K[442];
+        let e180 = q_transverse_4_1 * K[443];
+        let e181 = q_transverse_4_1 * (e179 + e180);
+        let e182 = -q_stretch_x_1_1 * K[6];
+        let e183 = q_stretch_x_2_1 * K[21];
+        let e184 = -q_stretch_x_3_1 * K[36];
+        let e185 = e0 * K[444];
+        let e186 = -K[438];
+        let e187 = q_transverse_5_1 * K[450];
+        let e188 = q_transverse_4_1 * (e187 - q_transverse_4_1 * K[451]);
+        let e189 = -q_stretch_x_1_1 * K[7];
+        let e190 = -q_stretch_x_2_1 * K[22];
+        let e191 = q_stretch_x_3_1 * K[37];
+        let e192 = -e0 * K[452];
+        let e193 = -K[449];
+        let e194 = q_stretch_x_1_1 * K[8];
+        let e195 = -q_stretch_x_2_1 * K[23];
+        let e196 = -q_stretch_x_3_1 * K[38];
+        let e197 = -e0 * K[457];
+        let e198 = q_stretch_x_1_1 * K[9];
+        let e199 = q_stretch_x_2_1 * K[24];
+        let e200 = -q_stretch_x_3_1 * K[39];
+        let e201 = u_transverse_2_1 * K[117];
+        let e202 = u_transverse_3_1 * K[478];
+        let e203 = u_transverse_4_1 * K[479];
+        let e204 = u_transverse_5_1 * K[480];
+        let e205 = e201 + e202 + e203 + e204 - u_transverse_1_1 * K[380];
+        let e206 = -u_transverse_2_1 * K[118];
+        let e207 = u_transverse_3_1 * K[161];
+        let e208 = -u_transverse_4_1 * K[399];
+        let e209 = u_transverse_5_1 * K[400];
+        let e210 = e206 + e207 + e208 + e209 + u_transverse_1_1 * K[481];
+        let e211 = -u_transverse_2_1 * K[119];
+        let e212 = -u_transverse_3_1 * K[397];
+        let e213 = u_transverse_4_1 * K[189];
+        let e214 = -u_transverse_5_1 * K[402];
+        let e215 = e211 + e212 + e213 + e214 + u_transverse_1_1 * K[482];
+        let e216 = u_transverse_2_1 * K[120];
+        let e217 = -u_transverse_3_1 * K[398];
+        let e218 = -u_transverse_4_1 * K[401];
+        let e219 = u_transverse_5_1 * K[208];
+        let e220 = e216 + e217 + e218 + e219 + u_transverse_1_1 * K[483];
+        let e221 = q_transverse_2_1 * K[463];
+        let e222 = q_transverse_3_1 * K[464];
+        let e223 = -q_transverse_4_1 * K[465];
+        let e224 = -q_transverse_5_1 * K[466];
+        let e225 = q_transverse_3_1 * K[468];
+        let e226 = -q_transverse_4_1 * K[469];
+        let e227 = -q_transverse_5_1 * K[470];
+        let e228 = -q_transverse_4_1 * K[472];
+        let e229 = q_transverse_5_1 * K[473];
+        let e230 = -q_transverse_5_1 * K[475];
+        let e231 = -q_transverse_3_1 * K[166];
+        let e232 = q_transverse_4_1 * K[193];
+        let e233 = q_transverse_3_1 * K[167];
+        let e234 = -q_transverse_5_1 * K[212];
+        let e235 = q_transverse_4_1 * K[195];
+        let e236 = q_transverse_5_1 * K[213];
+        let e237 = -q_transverse_3_1 * K[513];
+        let e238 = q_transverse_2_1 * (e114 + e115 + e237 + q_transverse_2_1 * K[343]);
+        let e239 = -q_transverse_4_1 * K[514];
+        let e240 = q_transverse_5_1 * K[515];
+        let e241 = q_transverse_3_1 * (e239 + e240 - q_transverse_3_1 * K[516]);
+        let e242 = q_transverse_4_1 * K[520];
+        let e243 = -q_transverse_5_1 * K[521];
+        let e244 = q_transverse_3_1 * (e242 + e243 - q_transverse_3_1 * K[522]);
+        let e245 = q_transverse_5_1 * K[527];
+        let e246 = q_transverse_4_1 * K[528];
+        let e247 = q_transverse_4_1 * (e245 + e246);
+        let e248 = -q_stretch_x_1_1 * K[10];
+        let e249 = q_stretch_x_2_1 * K[25];
+        let e250 = -q_stretch_x_3_1 * K[40];
+        let e251 = e0 * K[529];
+        let e252 = -K[526];
+        let e253 = -q_stretch_x_1_1 * K[11];
+        let e254 = -q_stretch_x_2_1 * K[26];
+        let e255 = q_stretch_x_3_1 * K[41];
+        let e256 = e0 * K[534];
+        let e257 = -K[533];
+        let e258 = q_stretch_x_1_1 * K[12];
+        let e259 = -q_stretch_x_2_1 * K[27];
+        let e260 = -q_stretch_x_3_1 * K[42];
+        let e261 = u_transverse_2_1 * K[554];
+        let e262 = u_transverse_3_1 * K[162];
+        let e263 = u_transverse_4_1 * K[555];
+        let e264 = u_transverse_5_1 * K[556];
+        let e265 = e261 + e262 + e263 + e264 - u_transverse_1_1 * K[383];
+        let e266 = -u_transverse_2_1 * K[391];
+        let e267 = u_transverse_3_1 * K[163];
+        let e268 = u_transverse_4_1 * K[190];
+        let e269 = u_transverse_5_1 * K[410];
+        let e270 = e266 + e267 + e268 + e269 - u_transverse_1_1 * K[557];
+        let e271 = -u_transverse_2_1 * K[392];
+        let e272 = -u_transverse_3_1 * K[164];
+        let e273 = u_transverse_4_1 * K[409];
+        let e274 = -u_transverse_5_1 * K[209];
+        let e275 = e271 + e272 + e273 + e274 + u_transverse_1_1 * K[558];
+        let e276 = q_transverse_2_1 * K[125];
+        let e277 = -q_transverse_2_1 * K[126];
+        let e278 = -q_transverse_2_1 * K[540];
+        let e279 = q_transverse_3_1 * K[541];
+        let e280 = q_transverse_4_1 * K[542];
+        let e281 = -q_transverse_5_1 * K[543];
+        let e282 = -q_transverse_3_1 * K[545];
+        let e283 = q_transverse_4_1 * K[546];
+        let e284 = -q_transverse_5_1 * K[547];
+        let e285 = -q_transverse_4_1 * K[549];
+        let e286 = q_transverse_5_1 * K[550];
+        let e287 = -q_transverse_5_1 * K[551];
+        let e288 = -q_transverse_4_1 * K[197];
+        let e289 = q_transverse_5_1 * K[215];
+        let e290 = q_transverse_3_1 * K[337];
+        let e291 = -q_transverse_4_1 * K[576];
+        let e292 = q_transverse_2_1 * (e117 + e290 + e291 - q_transverse_2_1 * K[344]);
+        let e293 = -q_transverse_4_1 * K[577];
+        let e294 = q_transverse_3_1 * (e123 + e293 - q_transverse_3_1 * K[351]);
+        let e295 = -q_transverse_5_1 * K[578];
+        let e296 = q_transverse_4_1 * (e295 - q_transverse_4_1 * K[579]);
+        let e297 = -q_transverse_4_1 * K[582];
+        let e298 = q_transverse_3_1 * (e187 + e297 + q_transverse_3_1 * K[453]);
+        let e299 = -q_transverse_5_1 * K[583];
+        let e300 = q_transverse_4_1 * (e299 - q_transverse_4_1 * K[584]);
+        let e301 = q_transverse_5_1 * K[587];
+        let e302 = q_transverse_4_1 * (e301 + q_transverse_4_1 * K[588]);
+        let e303 = -q_stretch_x_1_1 * K[13];
+        let e304 = q_stretch_x_2_1 * K[28];
+        let e305 = -q_stretch_x_3_1 * K[43];
+        let e306 = e0 * K[592];
+        let e307 = -K[591];
+        let e308 = -q_stretch_x_1_1 * K[14];
+        let e309 = -q_stretch_x_2_1 * K[29];
+        let e310 = q_stretch_x_3_1 * K[44];
+        let e311 = -K[595];
+        let e312 = u_transverse_2_1 * K[613];
+        let e313 = u_transverse_3_1 * K[614];
+        let e314 = u_transverse_4_1 * K[191];
+        let e315 = u_transverse_5_1 * K[615];
+        let e316 = e312 + e313 + e314 + e315 - u_transverse_1_1 * K[385];
+        let e317 = -u_transverse_2_1 * K[394];
+        let e318 = u_transverse_3_1 * K[406];
+        let e319 = u_transverse_4_1 * K[192];
+        let e320 = u_transverse_5_1 * K[210];
+        let e321 = e317 + e318 + e319 + e320 - u_transverse_1_1 * K[616];
+        let e322 = q_transverse_2_1 * K[128];
+        let e323 = -q_transverse_2_1 * K[598];
+        let e324 = q_transverse_3_1 * K[599];
+        let e325 = q_transverse_4_1 * K[600];
+        let e326 = q_transverse_5_1 * K[601];
+        let e327 = q_transverse_3_1 * K[603];
+        let e328 = q_transverse_4_1 * K[604];
+        let e329 = q_transverse_5_1 * K[605];
+        let e330 = q_transverse_4_1 * K[607];
+        let e331 = -q_transverse_5_1 * K[608];
+        let e332 = q_transverse_5_1 * K[610];
+        let e333 = q_transverse_3_1 * K[171];
+        let e334 = q_transverse_3_1 * K[338];
+        let e335 = q_transverse_4_1 * K[340];
+        let e336 = -q_transverse_5_1 * K[625];
+        let e337 = q_transverse_2_1 * (e334 + e335 + e336 - q_transverse_2_1 * K[345]);
+        let e338 = -q_transverse_4_1 * K[348];
+        let e339 = -q_transverse_5_1 * K[626];
+        let e340 = q_transverse_3_1 * (e338 + e339 + q_transverse_3_1 * K[352]);
+        let e341 = -q_transverse_5_1 * K[627];
+        let e342 = q_transverse_4_1 * (e341 - q_transverse_4_1 * K[356]);
+        let e343 = -e0 * K[628];
+        let e344 = q_transverse_4_1 * K[450];
+        let e345 = -q_transverse_5_1 * K[630];
+        let e346 = q_transverse_3_1 * (e344 + e345 - q_transverse_3_1 * K[454]);
+        let e347 = -q_transverse_5_1 * K[631];
+        let e348 = q_transverse_4_1 * (e347 - q_transverse_4_1 * K[458]);
+        let e349 = -e0 * K[632];
+        let e350 = q_transverse_5_1 * K[634];
+        let e351 = q_transverse_4_1 * (e350 + q_transverse_4_1 * K[535]);
+        let e352 = -e0 * K[635];
+        let e353 = e0 * K[637];
+        let e354 = -q_stretch_x_1_1 * K[15];
+        let e355 = q_stretch_x_2_1 * K[30];
+        let e356 = -q_stretch_x_3_1 * K[45];
+        let e357 = -K[639];
+        let e358 = u_transverse_2_1 * K[657];
+        let e359 = u_transverse_3_1 * K[658];
+        let e360 = u_transverse_4_1 * K[659];
+        let e361 = u_transverse_5_1 * K[211];
+        let e362 = e358 + e359 + e360 + e361 - u_transverse_1_1 * K[386];
+        let e363 = -q_transverse_2_1 * K[642];
+        let e364 = -q_transverse_3_1 * K[643];
+        let e365 = q_transverse_4_1 * K[644];
+        let e366 = q_transverse_5_1 * K[645];
+        let e367 = -q_transverse_3_1 * K[647];
+        let e368 = q_transverse_4_1 * K[648];
+        let e369 = q_transverse_5_1 * K[649];
+        let e370 = -q_transverse_4_1 * K[651];
+        let e371 = q_transverse_5_1 * K[652];
+        let e372 = -q_transverse_5_1 * K[654];
+        let e373 = omega * omega;
+        let e374 = K[0] * e373;
+        let e375 = e5 * e373;
+        let e376 = e9 * e373;
+        let e377 = e12 * e373;
+        let e378 = e14 * e373;
+        let e379 = e15 * e373;
+        let e380 = e20 * e373;
+        let e381 = e24 * e373;
+        let e382 = e27 * e373;
+        let e383 = e29 * e373;
+        let e384 = e30 * e373;
+        let e385 = e35 * e373;
+        let e386 = e39 * e373;
+        let e387 = e42 * e373;
+        let e388 = e44 * e373;
+        let e389 = e45 * e373;
+        let e390 = u_transverse_3_1 * K[377];
+        let e391 = u_transverse_4_1 * K[378];
+        let e392 = u_transverse_5_1 * K[379];
+        let e393 = -u_transverse_4_1 * K[381];
+        let e394 = u_transverse_5_1 * K[382];
+        let e395 = -u_transverse_5_1 * K[384];
+        let e396 = omega
+            * (K[336] + e116 + e118 + e119 + e120 + e121 + e122 + e174
                 + q_transverse_1_1
-                    * (e97 + e98 + e99 + q_transverse_2_1 * K[840]
-                        + q_transverse_1_1 * K[337]));
-        let e389 = u_transverse_1_1 * e144;
-        let e390 = u_transverse_3_1 * K[391];
-        let e391 = u_transverse_4_1 * K[392];
-        let e392 = u_transverse_5_1 * K[393];
-        let e393 = u_transverse_2_1 * (e390 + e391 + e392 + u_transverse_2_1 * K[394]);
-        let e394 = u_transverse_4_1 * K[395];
-        let e395 = u_transverse_5_1 * K[396];
-        let e396 = u_transverse_3_1 * (e394 + e395 + u_transverse_3_1 * K[397]);
-        let e397 = u_transverse_5_1 * K[398];
-        let e398 = u_transverse_4_1 * (e397 + u_transverse_4_1 * K[399]);
-        let e399 = K[400] * e76;
-        let e400 = omega
-            * (K[320] + e123 + e124 + e125 + e126 + e127 + e235 + e238
+                    * (e97 + e98 + e99 + q_transverse_2_1 * K[670]
+                        - q_transverse_1_1 * K[331]));
+        let e397 = u_transverse_1_1 * e145;
+        let e398 = -u_transverse_3_1 * K[118];
+        let e399 = -u_transverse_4_1 * K[119];
+        let e400 = u_transverse_5_1 * K[120];
+        let e401 = u_transverse_2_1 * (e398 + e399 + e400 + u_transverse_2_1 * K[70]);
+        let e402 = -u_transverse_4_1 * K[391];
+        let e403 = -u_transverse_5_1 * K[392];
+        let e404 = u_transverse_3_1 * (e402 + e403 + u_transverse_3_1 * K[393]);
+        let e405 = -u_transverse_5_1 * K[394];
+        let e406 = u_transverse_4_1 * (e405 + u_transverse_4_1 * K[395]);
+        let e407 = K[396] * e76;
+        let e408 = omega
+            * (K[347] + e124 + e125 + e126 + e127 + e128 + e238 + e241
                 + q_transverse_1_1
-                    * (e102 + e103 + q_transverse_2_1 * K[327]
-                        + q_transverse_3_1 * K[842] + q_transverse_1_1 * K[338]));
-        let e401 = u_transverse_1_1 * e149;
-        let e402 = u_transverse_4_1 * K[402];
-        let e403 = u_transverse_5_1 * K[403];
-        let e404 = u_transverse_2_1 * (e204 + e402 + e403 + u_transverse_2_1 * K[410]);
-        let e405 = u_transverse_4_1 * K[413];
-        let e406 = u_transverse_5_1 * K[414];
-        let e407 = u_transverse_3_1 * (e405 + e406 + u_transverse_3_1 * K[415]);
-        let e408 = u_transverse_5_1 * K[416];
-        let e409 = u_transverse_4_1 * (e408 + u_transverse_4_1 * K[417]);
-        let e410 = K[418] * e76;
-        let e411 = omega
-            * (K[321] + e128 + e129 + e130 + e131 + e287 + e289 + e291
+                    * (e102 + e103 - q_transverse_2_1 * K[321]
+                        + q_transverse_3_1 * K[672] - q_transverse_1_1 * K[332]));
+        let e409 = u_transverse_1_1 * e150;
+        let e410 = -u_transverse_4_1 * K[397];
+        let e411 = -u_transverse_5_1 * K[398];
+        let e412 = u_transverse_2_1 * (e207 + e410 + e411 + u_transverse_2_1 * K[403]);
+        let e413 = u_transverse_4_1 * K[163];
+        let e414 = -u_transverse_5_1 * K[164];
+        let e415 = u_transverse_3_1 * (e413 + e414 + u_transverse_3_1 * K[87]);
+        let e416 = u_transverse_5_1 * K[406];
+        let e417 = u_transverse_4_1 * (e416 + u_transverse_4_1 * K[407]);
+        let e418 = K[408] * e76;
+        let e419 = omega
+            * (K[354] + e129 + e130 + e131 + e132 + e292 + e294 + e296
                 + q_transverse_1_1
-                    * (e106 + q_transverse_2_1 * K[328] + q_transverse_3_1 * K[331]
-                        + q_transverse_4_1 * K[844] + q_transverse_1_1 * K[339]));
-        let e412 = u_transverse_1_1 * e154;
-        let e413 = u_transverse_3_1 * K[404];
-        let e414 = u_transverse_5_1 * K[407];
-        let e415 = u_transverse_2_1 * (e210 + e413 + e414 + u_transverse_2_1 * K[411]);
-        let e416 = u_transverse_5_1 * K[420];
-        let e417 = u_transverse_3_1 * (e263 + e416 + u_transverse_3_1 * K[423]);
-        let e418 = u_transverse_5_1 * K[425];
-        let e419 = u_transverse_4_1 * (e418 + u_transverse_4_1 * K[426]);
-        let e420 = K[427] * e76;
-        let e421 = omega
-            * (K[322] + e132 + e133 + e134 + e330 + e333 + e335 + e336
+                    * (e106 - q_transverse_2_1 * K[322] + q_transverse_3_1 * K[325]
+                        + q_transverse_4_1 * K[674] - q_transverse_1_1 * K[333]));
+        let e420 = u_transverse_1_1 * e155;
+        let e421 = -u_transverse_3_1 * K[399];
+        let e422 = -u_transverse_5_1 * K[401];
+        let e423 = u_transverse_2_1 * (e213 + e421 + e422 + u_transverse_2_1 * K[404]);
+        let e424 = u_transverse_5_1 * K[409];
+        let e425 = u_transverse_3_1 * (e268 + e424 + u_transverse_3_1 * K[411]);
+        let e426 = u_transverse_5_1 * K[192];
+        let e427 = u_transverse_4_1 * (e426 + u_transverse_4_1 * K[102]);
+        let e428 = K[413] * e76;
+        let e429 = omega
+            * (K[358] + e133 + e134 + e135 + e337 + e340 + e342 + e343
                 + q_transverse_1_1
-                    * (q_transverse_2_1 * K[329] + q_transverse_3_1 * K[332]
-                        + q_transverse_4_1 * K[334] + q_transverse_5_1 * K[846]
-                        + q_transverse_1_1 * K[340]));
-        let e422 = u_transverse_1_1 * e159;
-        let e423 = u_transverse_3_1 * K[405];
-        let e424 = u_transverse_4_1 * K[408];
-        let e425 = u_transverse_2_1 * (e216 + e423 + e424 + u_transverse_2_1 * K[412]);
-        let e426 = u_transverse_4_1 * K[421];
-        let e427 = u_transverse_3_1 * (e269 + e426 + u_transverse_3_1 * K[424]);
-        let e428 = u_transverse_4_1 * (e313 + u_transverse_4_1 * K[429]);
-        let e429 = K[430] * e76;
-        let e430 = u_transverse_3_1 * K[513];
-        let e431 = u_transverse_4_1 * K[514];
-        let e432 = u_transverse_5_1 * K[515];
-        let e433 = u_transverse_4_1 * K[517];
-        let e434 = u_transverse_5_1 * K[518];
-        let e435 = u_transverse_5_1 * K[520];
-        let e436 = omega
-            * (K[471] + e186 + e187 + e188 + e189 + e190 + e241
+                    * (q_transverse_4_1 * K[328] - q_transverse_2_1 * K[323]
+                        - q_transverse_3_1 * K[326] + q_transverse_5_1 * K[676]
+                        - q_transverse_1_1 * K[334]));
+        let e430 = u_transverse_1_1 * e160;
+        let e431 = u_transverse_3_1 * K[400];
+        let e432 = -u_transverse_4_1 * K[402];
+        let e433 = u_transverse_2_1 * (e219 + e431 + e432 + u_transverse_2_1 * K[405]);
+        let e434 = u_transverse_4_1 * K[410];
+        let e435 = u_transverse_3_1 * (e274 + e434 + u_transverse_3_1 * K[412]);
+        let e436 = u_transverse_4_1 * (e320 + u_transverse_4_1 * K[414]);
+        let e437 = K[115] * e76;
+        let e438 = u_transverse_3_1 * K[121];
+        let e439 = u_transverse_4_1 * K[122];
+        let e440 = u_transverse_5_1 * K[123];
+        let e441 = -u_transverse_4_1 * K[485];
+        let e442 = u_transverse_5_1 * K[486];
+        let e443 = -u_transverse_5_1 * K[488];
+        let e444 = omega
+            * (e188 + e189 + e190 + e191 + e192 + e193 + e244
                 + q_transverse_1_1
-                    * (e113 + e114 + e234 + q_transverse_2_1 * K[478]
-                        + q_transverse_1_1 * K[482])
+                    * (e114 + e115 + e237 + q_transverse_2_1 * K[430]
+                        - q_transverse_1_1 * K[434])
                 + q_transverse_2_1
-                    * (e174 + e175 + q_transverse_3_1 * K[855]
-                        + q_transverse_2_1 * K[492]));
-        let e437 = u_transverse_1_1 * e207;
-        let e438 = u_transverse_3_1 * K[523];
-        let e439 = u_transverse_4_1 * K[524];
-        let e440 = u_transverse_5_1 * K[525];
-        let e441 = u_transverse_2_1 * (e438 + e439 + e440 + u_transverse_2_1 * K[529]);
-        let e442 = u_transverse_4_1 * K[532];
-        let e443 = u_transverse_5_1 * K[533];
-        let e444 = u_transverse_3_1 * (e442 + e443 + u_transverse_3_1 * K[534]);
-        let e445 = u_transverse_5_1 * K[535];
-        let e446 = u_transverse_4_1 * (e445 + u_transverse_4_1 * K[536]);
-        let e447 = K[537] * e76;
-        let e448 = omega
-            * (K[472] + e191 + e192 + e193 + e194 + e293 + e295
+                    * (e175 + e176 + q_transverse_3_1 * K[685]
+                        - q_transverse_2_1 * K[445]));
+        let e445 = u_transverse_1_1 * e210;
+        let e446 = -u_transverse_3_1 * K[491];
+        let e447 = u_transverse_4_1 * K[125];
+        let e448 = -u_transverse_5_1 * K[126];
+        let e449 = u_transverse_2_1 * (e446 + e447 + e448 + u_transverse_2_1 * K[135]);
+        let e450 = -u_transverse_4_1 * K[166];
+        let e451 = u_transverse_5_1 * K[167];
+        let e452 = u_transverse_3_1 * (e450 + e451 + u_transverse_3_1 * K[138]);
+        let e453 = -u_transverse_5_1 * K[494];
+        let e454 = u_transverse_4_1 * (e453 + u_transverse_4_1 * K[495]);
+        let e455 = K[496] * e76;
+        let e456 = omega
+            * (K[456] + e194 + e195 + e196 + e197 + e298 + e300
                 + q_transverse_1_1
-                    * (e116 + e285 + e286 + q_transverse_2_1 * K[479]
-                        + q_transverse_1_1 * K[483])
+                    * (e117 + e290 + e291 - q_transverse_2_1 * K[431]
+                        - q_transverse_1_1 * K[435])
                 + q_transverse_2_1
-                    * (e178 + q_transverse_3_1 * K[486] + q_transverse_4_1 * K[857]
-                        + q_transverse_2_1 * K[493]));
-        let e449 = u_transverse_1_1 * e212;
-        let e450 = u_transverse_3_1 * K[524];
-        let e451 = u_transverse_4_1 * K[526];
-        let e452 = u_transverse_5_1 * K[527];
-        let e453 = u_transverse_2_1 * (e450 + e451 + e452 + u_transverse_2_1 * K[530]);
-        let e454 = u_transverse_4_1 * K[538];
-        let e455 = u_transverse_5_1 * K[539];
-        let e456 = u_transverse_3_1 * (e454 + e455 + u_transverse_3_1 * K[542]);
-        let e457 = u_transverse_5_1 * K[544];
-        let e458 = u_transverse_4_1 * (e457 + u_transverse_4_1 * K[545]);
-        let e459 = K[546] * e76;
-        let e460 = omega
-            * (K[473] + e195 + e196 + e197 + e339 + e341 + e342
+                    * (e179 - q_transverse_3_1 * K[439] + q_transverse_4_1 * K[687]
+                        - q_transverse_2_1 * K[446]));
+        let e457 = u_transverse_1_1 * e215;
+        let e458 = u_transverse_3_1 * K[125];
+        let e459 = -u_transverse_4_1 * K[492];
+        let e460 = u_transverse_5_1 * K[128];
+        let e461 = u_transverse_2_1 * (e458 + e459 + e460 + u_transverse_2_1 * K[145]);
+        let e462 = u_transverse_4_1 * K[193];
+        let e463 = -u_transverse_5_1 * K[497];
+        let e464 = u_transverse_3_1 * (e462 + e463 + u_transverse_3_1 * K[499]);
+        let e465 = u_transverse_5_1 * K[195];
+        let e466 = u_transverse_4_1 * (e465 + u_transverse_4_1 * K[150]);
+        let e467 = K[501] * e76;
+        let e468 = omega
+            * (K[460] + e198 + e199 + e200 + e346 + e348 + e349
                 + q_transverse_1_1
-                    * (e327 + e328 + e329 + q_transverse_2_1 * K[480]
-                        + q_transverse_1_1 * K[484])
+                    * (e334 + e335 + e336 - q_transverse_2_1 * K[432]
+                        - q_transverse_1_1 * K[436])
                 + q_transverse_2_1
-                    * (q_transverse_3_1 * K[487] + q_transverse_4_1 * K[489]
-                        + q_transverse_5_1 * K[859] + q_transverse_2_1 * K[494]));
-        let e461 = u_transverse_1_1 * e217;
-        let e462 = u_transverse_3_1 * K[525];
-        let e463 = u_transverse_4_1 * K[527];
-        let e464 = u_transverse_5_1 * K[528];
-        let e465 = u_transverse_2_1 * (e462 + e463 + e464 + u_transverse_2_1 * K[531]);
-        let e466 = u_transverse_4_1 * K[540];
-        let e467 = u_transverse_5_1 * K[541];
-        let e468 = u_transverse_3_1 * (e466 + e467 + u_transverse_3_1 * K[543]);
-        let e469 = u_transverse_5_1 * K[547];
-        let e470 = u_transverse_4_1 * (e469 + u_transverse_4_1 * K[548]);
-        let e471 = K[549] * e76;
-        let e472 = u_transverse_3_1 * K[625];
-        let e473 = u_transverse_4_1 * K[626];
-        let e474 = u_transverse_5_1 * K[627];
-        let e475 = u_transverse_4_1 * K[630];
-        let e476 = u_transverse_5_1 * K[631];
-        let e477 = u_transverse_5_1 * K[633];
-        let e478 = omega
-            * (K[590] + e249 + e250 + e251 + e252 + e297
+                    * (q_transverse_4_1 * K[442] - q_transverse_3_1 * K[440]
+                        + q_transverse_5_1 * K[689] - q_transverse_2_1 * K[447]));
+        let e469 = u_transverse_1_1 * e220;
+        let e470 = -u_transverse_3_1 * K[126];
+        let e471 = u_transverse_4_1 * K[128];
+        let e472 = -u_transverse_5_1 * K[493];
+        let e473 = u_transverse_2_1 * (e470 + e471 + e472 + u_transverse_2_1 * K[154]);
+        let e474 = u_transverse_4_1 * K[498];
+        let e475 = -u_transverse_5_1 * K[212];
+        let e476 = u_transverse_3_1 * (e474 + e475 + u_transverse_3_1 * K[500]);
+        let e477 = u_transverse_5_1 * K[213];
+        let e478 = u_transverse_4_1 * (e477 + u_transverse_4_1 * K[502]);
+        let e479 = K[160] * e76;
+        let e480 = u_transverse_3_1 * K[165];
+        let e481 = u_transverse_4_1 * K[559];
+        let e482 = u_transverse_5_1 * K[560];
+        let e483 = -u_transverse_4_1 * K[168];
+        let e484 = u_transverse_5_1 * K[169];
+        let e485 = -u_transverse_5_1 * K[564];
+        let e486 = omega
+            * (e253 + e254 + e255 + e256 + e257 + e302
                 + q_transverse_1_1
-                    * (e122 + e288 + q_transverse_2_1 * K[342]
-                        + q_transverse_3_1 * K[597] + q_transverse_1_1 * K[600])
+                    * (e123 + e293 + q_transverse_2_1 * K[337]
+                        - q_transverse_3_1 * K[514] + q_transverse_1_1 * K[517])
                 + q_transverse_2_1
-                    * (e185 + e292 + q_transverse_3_1 * K[603]
-                        + q_transverse_2_1 * K[606])
+                    * (e187 + e297 + q_transverse_3_1 * K[520]
+                        - q_transverse_2_1 * K[523])
                 + q_transverse_3_1
-                    * (e242 + q_transverse_4_1 * K[868] + q_transverse_3_1 * K[612]));
-        let e479 = u_transverse_1_1 * e265;
-        let e480 = u_transverse_3_1 * K[532];
-        let e481 = u_transverse_5_1 * K[540];
-        let e482 = u_transverse_2_1 * (e454 + e480 + e481 + u_transverse_2_1 * K[628]);
-        let e483 = u_transverse_4_1 * K[636];
-        let e484 = u_transverse_5_1 * K[637];
-        let e485 = u_transverse_3_1 * (e483 + e484 + u_transverse_3_1 * K[639]);
-        let e486 = u_transverse_5_1 * K[641];
-        let e487 = u_transverse_4_1 * (e486 + u_transverse_4_1 * K[642]);
-        let e488 = K[643] * e76;
-        let e489 = omega
-            * (K[591] + e253 + e254 + e255 + e344 + e345
+                    * (e245 + q_transverse_4_1 * K[698] + q_transverse_3_1 * K[530]));
+        let e487 = u_transverse_1_1 * e270;
+        let e488 = -u_transverse_3_1 * K[166];
+        let e489 = u_transverse_5_1 * K[498];
+        let e490 = u_transverse_2_1 * (e462 + e488 + e489 - u_transverse_2_1 * K[561]);
+        let e491 = -u_transverse_4_1 * K[567];
+        let e492 = u_transverse_5_1 * K[171];
+        let e493 = u_transverse_3_1 * (e491 + e492 - u_transverse_3_1 * K[178]);
+        let e494 = -u_transverse_5_1 * K[197];
+        let e495 = u_transverse_4_1 * (e494 - u_transverse_4_1 * K[180]);
+        let e496 = -K[569] * e76;
+        let e497 = omega
+            * (K[537] + e258 + e259 + e260 + e351 + e352
                 + q_transverse_1_1
-                    * (e331 + e332 + q_transverse_2_1 * K[343]
-                        + q_transverse_3_1 * K[598] + q_transverse_1_1 * K[601])
+                    * (e338 + e339 + q_transverse_2_1 * K[338]
+                        + q_transverse_3_1 * K[515] - q_transverse_1_1 * K[518])
                 + q_transverse_2_1
-                    * (e337 + e338 + q_transverse_3_1 * K[604]
-                        + q_transverse_2_1 * K[607])
+                    * (e344 + e345 - q_transverse_3_1 * K[521]
+                        - q_transverse_2_1 * K[524])
                 + q_transverse_3_1
-                    * (q_transverse_4_1 * K[609] + q_transverse_5_1 * K[870]
-                        + q_transverse_3_1 * K[613]));
-        let e490 = u_transverse_1_1 * e270;
-        let e491 = u_transverse_3_1 * K[533];
-        let e492 = u_transverse_4_1 * K[539];
-        let e493 = u_transverse_2_1 * (e467 + e491 + e492 + u_transverse_2_1 * K[629]);
-        let e494 = u_transverse_4_1 * K[637];
-        let e495 = u_transverse_5_1 * K[638];
-        let e496 = u_transverse_3_1 * (e494 + e495 + u_transverse_3_1 * K[640]);
-        let e497 = u_transverse_5_1 * K[644];
-        let e498 = u_transverse_4_1 * (e497 + u_transverse_4_1 * K[645]);
-        let e499 = K[646] * e76;
-        let e500 = u_transverse_3_1 * K[715];
-        let e501 = u_transverse_4_1 * K[716];
-        let e502 = u_transverse_5_1 * K[717];
-        let e503 = u_transverse_4_1 * K[719];
-        let e504 = u_transverse_5_1 * K[720];
-        let e505 = u_transverse_5_1 * K[722];
-        let e506 = omega
-            * (K[686] + e302 + e303 + e304 + e346
+                    * (q_transverse_4_1 * K[527] + q_transverse_5_1 * K[700]
+                        - q_transverse_3_1 * K[531]));
+        let e498 = u_transverse_1_1 * e275;
+        let e499 = u_transverse_3_1 * K[167];
+        let e500 = -u_transverse_4_1 * K[497];
+        let e501 = u_transverse_2_1 * (e475 + e499 + e500 + u_transverse_2_1 * K[562]);
+        let e502 = u_transverse_4_1 * K[171];
+        let e503 = -u_transverse_5_1 * K[568];
+        let e504 = u_transverse_3_1 * (e502 + e503 + u_transverse_3_1 * K[185]);
+        let e505 = u_transverse_5_1 * K[215];
+        let e506 = u_transverse_4_1 * (e505 + u_transverse_4_1 * K[570]);
+        let e507 = K[188] * e76;
+        let e508 = u_transverse_3_1 * K[617];
+        let e509 = u_transverse_4_1 * K[194];
+        let e510 = u_transverse_5_1 * K[618];
+        let e511 = -u_transverse_4_1 * K[196];
+        let e512 = u_transverse_5_1 * K[620];
+        let e513 = -u_transverse_5_1 * K[198];
+        let e514 = omega
+            * (e308 + e309 + e310 + e311 + e353
                 + q_transverse_1_1
-                    * (e334 + q_transverse_2_1 * K[345] + q_transverse_3_1 * K[352]
-                        + q_transverse_4_1 * K[693] + q_transverse_1_1 * K[695])
+                    * (e341 + q_transverse_2_1 * K[340] - q_transverse_3_1 * K[348]
+                        - q_transverse_4_1 * K[578] + q_transverse_1_1 * K[580])
                 + q_transverse_2_1
-                    * (e340 + q_transverse_3_1 * K[496] + q_transverse_4_1 * K[698]
-                        + q_transverse_2_1 * K[700])
+                    * (e347 + q_transverse_3_1 * K[450] - q_transverse_4_1 * K[583]
+                        + q_transverse_2_1 * K[585])
                 + q_transverse_3_1
-                    * (e343 + q_transverse_4_1 * K[702] + q_transverse_3_1 * K[704])
+                    * (e350 + q_transverse_4_1 * K[587] + q_transverse_3_1 * K[589])
                 + q_transverse_4_1
-                    * (q_transverse_5_1 * K[881] + q_transverse_4_1 * K[707]));
-        let e507 = u_transverse_1_1 * e314;
-        let e508 = u_transverse_3_1 * K[535];
-        let e509 = u_transverse_4_1 * K[544];
-        let e510 = u_transverse_2_1 * (e469 + e508 + e509 + u_transverse_2_1 * K[718]);
-        let e511 = u_transverse_4_1 * K[641];
-        let e512 = u_transverse_3_1 * (e497 + e511 + u_transverse_3_1 * K[721]);
-        let e513 = u_transverse_5_1 * K[725];
-        let e514 = u_transverse_4_1 * (e513 + u_transverse_4_1 * K[726]);
-        let e515 = K[727] * e76;
-        let e516 = u_transverse_3_1 * K[791];
-        let e517 = u_transverse_4_1 * K[792];
-        let e518 = u_transverse_5_1 * K[793];
-        let e519 = u_transverse_4_1 * K[794];
-        let e520 = u_transverse_5_1 * K[795];
-        let e521 = u_transverse_5_1 * K[796];
-        let e522 = u_transverse_1_1 * K[362];
-        let e523 = u_transverse_1_1 * K[363];
-        let e524 = u_transverse_1_1 * K[364];
-        let e525 = u_transverse_1_1 * K[365];
-        let e526 = u_transverse_1_1 * K[367];
-        let e527 = u_transverse_1_1 * K[368];
-        let e528 = u_transverse_1_1 * K[369];
-        let e529 = u_transverse_1_1 * K[371];
-        let e530 = u_transverse_1_1 * K[372];
-        let e531 = u_transverse_1_1 * K[374];
-        let e532 = u_transverse_1_1 * K[377];
-        let e533 = u_transverse_1_1 * K[378];
-        let e534 = u_transverse_2_1 * K[507];
-        let e535 = u_transverse_1_1 * K[379];
-        let e536 = u_transverse_2_1 * K[508];
-        let e537 = u_transverse_1_1 * K[380];
-        let e538 = u_transverse_2_1 * K[509];
-        let e539 = u_transverse_1_1 * K[391];
-        let e540 = u_transverse_2_1 * K[513];
-        let e541 = u_transverse_1_1 * K[392];
-        let e542 = u_transverse_2_1 * K[514];
-        let e543 = u_transverse_1_1 * K[393];
-        let e544 = u_transverse_2_1 * K[515];
-        let e545 = u_transverse_1_1 * K[395];
-        let e546 = u_transverse_2_1 * K[517];
-        let e547 = u_transverse_1_1 * K[396];
-        let e548 = u_transverse_2_1 * K[518];
-        let e549 = u_transverse_1_1 * K[398];
-        let e550 = u_transverse_2_1 * K[520];
-        let e551 = u_transverse_3_1 * K[619];
-        let e552 = u_transverse_1_1 * K[381];
-        let e553 = u_transverse_2_1 * K[401];
-        let e554 = u_transverse_1_1 * K[382];
-        let e555 = u_transverse_2_1 * K[404];
-        let e556 = u_transverse_3_1 * K[621];
-        let e557 = u_transverse_1_1 * K[383];
-        let e558 = u_transverse_2_1 * K[405];
-        let e559 = u_transverse_3_1 * K[622];
-        let e560 = u_transverse_1_1 * K[401];
-        let e561 = u_transverse_2_1 * K[523];
-        let e562 = u_transverse_1_1 * K[402];
-        let e563 = u_transverse_2_1 * K[524];
-        let e564 = u_transverse_3_1 * K[626];
-        let e565 = u_transverse_1_1 * K[403];
-        let e566 = u_transverse_2_1 * K[525];
-        let e567 = u_transverse_3_1 * K[627];
-        let e568 = u_transverse_1_1 * K[413];
-        let e569 = u_transverse_2_1 * K[532];
-        let e570 = u_transverse_3_1 * K[630];
-        let e571 = u_transverse_1_1 * K[414];
-        let e572 = u_transverse_2_1 * K[533];
-        let e573 = u_transverse_3_1 * K[631];
-        let e574 = u_transverse_1_1 * K[416];
-        let e575 = u_transverse_2_1 * K[535];
-        let e576 = u_transverse_3_1 * K[633];
-        let e577 = u_transverse_3_1 * K[395];
-        let e578 = u_transverse_4_1 * K[710];
-        let e579 = u_transverse_2_1 * K[402];
-        let e580 = u_transverse_4_1 * K[711];
-        let e581 = u_transverse_1_1 * K[384];
-        let e582 = u_transverse_2_1 * K[406];
-        let e583 = u_transverse_3_1 * K[419];
-        let e584 = u_transverse_1_1 * K[385];
-        let e585 = u_transverse_2_1 * K[408];
-        let e586 = u_transverse_3_1 * K[421];
-        let e587 = u_transverse_4_1 * K[713];
-        let e588 = u_transverse_1_1 * K[404];
-        let e589 = u_transverse_4_1 * K[715];
-        let e590 = u_transverse_1_1 * K[406];
-        let e591 = u_transverse_2_1 * K[526];
-        let e592 = u_transverse_3_1 * K[538];
-        let e593 = u_transverse_1_1 * K[407];
-        let e594 = u_transverse_2_1 * K[527];
-        let e595 = u_transverse_3_1 * K[540];
-        let e596 = u_transverse_4_1 * K[717];
-        let e597 = u_transverse_1_1 * K[419];
-        let e598 = u_transverse_2_1 * K[538];
-        let e599 = u_transverse_3_1 * K[636];
-        let e600 = u_transverse_1_1 * K[420];
-        let e601 = u_transverse_2_1 * K[539];
-        let e602 = u_transverse_3_1 * K[637];
-        let e603 = u_transverse_4_1 * K[720];
-        let e604 = u_transverse_1_1 * K[425];
-        let e605 = u_transverse_2_1 * K[544];
-        let e606 = u_transverse_3_1 * K[641];
-        let e607 = u_transverse_4_1 * K[722];
-        let e608 = u_transverse_3_1 * K[396];
-        let e609 = u_transverse_4_1 * K[398];
-        let e610 = u_transverse_5_1 * K[787];
-        let e611 = u_transverse_2_1 * K[403];
-        let e612 = u_transverse_4_1 * K[416];
-        let e613 = u_transverse_5_1 * K[788];
-        let e614 = u_transverse_2_1 * K[407];
-        let e615 = u_transverse_3_1 * K[420];
-        let e616 = u_transverse_5_1 * K[789];
-        let e617 = u_transverse_1_1 * K[386];
-        let e618 = u_transverse_2_1 * K[409];
-        let e619 = u_transverse_3_1 * K[422];
-        let e620 = u_transverse_4_1 * K[428];
-        let e621 = u_transverse_1_1 * K[405];
-        let e622 = u_transverse_4_1 * K[535];
-        let e623 = u_transverse_5_1 * K[791];
-        let e624 = u_transverse_1_1 * K[408];
-        let e625 = u_transverse_3_1 * K[539];
-        let e626 = u_transverse_5_1 * K[792];
-        let e627 = u_transverse_1_1 * K[409];
-        let e628 = u_transverse_2_1 * K[528];
-        let e629 = u_transverse_3_1 * K[541];
-        let e630 = u_transverse_4_1 * K[547];
-        let e631 = u_transverse_1_1 * K[421];
-        let e632 = u_transverse_2_1 * K[540];
-        let e633 = u_transverse_5_1 * K[794];
-        let e634 = u_transverse_1_1 * K[422];
-        let e635 = u_transverse_2_1 * K[541];
-        let e636 = u_transverse_3_1 * K[638];
-        let e637 = u_transverse_4_1 * K[644];
-        let e638 = u_transverse_1_1 * K[428];
-        let e639 = u_transverse_2_1 * K[547];
-        let e640 = u_transverse_3_1 * K[644];
-        let e641 = u_transverse_4_1 * K[725];
+                    * (q_transverse_5_1 * K[711] + q_transverse_4_1 * K[593]));
+        let e515 = u_transverse_1_1 * e321;
+        let e516 = -u_transverse_3_1 * K[494];
+        let e517 = u_transverse_4_1 * K[195];
+        let e518 = u_transverse_2_1 * (e477 + e516 + e517 - u_transverse_2_1 * K[619]);
+        let e519 = -u_transverse_4_1 * K[197];
+        let e520 = u_transverse_3_1 * (e505 + e519 - u_transverse_3_1 * K[621]);
+        let e521 = -u_transverse_5_1 * K[624];
+        let e522 = u_transverse_4_1 * (e521 - u_transverse_4_1 * K[205]);
+        let e523 = -K[206] * e76;
+        let e524 = u_transverse_3_1 * K[660];
+        let e525 = u_transverse_4_1 * K[661];
+        let e526 = u_transverse_5_1 * K[214];
+        let e527 = -u_transverse_4_1 * K[662];
+        let e528 = u_transverse_5_1 * K[216];
+        let e529 = -u_transverse_5_1 * K[217];
+        let e530 = u_transverse_1_1 * K[47];
+        let e531 = u_transverse_1_1 * K[48];
+        let e532 = u_transverse_1_1 * K[49];
+        let e533 = u_transverse_1_1 * K[50];
+        let e534 = u_transverse_1_1 * K[377];
+        let e535 = u_transverse_1_1 * K[378];
+        let e536 = u_transverse_1_1 * K[379];
+        let e537 = -u_transverse_1_1 * K[381];
+        let e538 = u_transverse_1_1 * K[382];
+        let e539 = -u_transverse_1_1 * K[384];
+        let e540 = -u_transverse_1_1 * K[387];
+        let e541 = u_transverse_1_1 * K[52];
+        let e542 = u_transverse_2_1 * K[478];
+        let e543 = -u_transverse_1_1 * K[53];
+        let e544 = u_transverse_2_1 * K[479];
+        let e545 = -u_transverse_1_1 * K[54];
+        let e546 = u_transverse_2_1 * K[480];
+        let e547 = -u_transverse_1_1 * K[118];
+        let e548 = u_transverse_2_1 * K[121];
+        let e549 = -u_transverse_1_1 * K[119];
+        let e550 = u_transverse_2_1 * K[122];
+        let e551 = u_transverse_1_1 * K[120];
+        let e552 = u_transverse_2_1 * K[123];
+        let e553 = -u_transverse_1_1 * K[391];
+        let e554 = -u_transverse_2_1 * K[485];
+        let e555 = -u_transverse_1_1 * K[392];
+        let e556 = u_transverse_2_1 * K[486];
+        let e557 = -u_transverse_1_1 * K[394];
+        let e558 = -u_transverse_2_1 * K[488];
+        let e559 = u_transverse_3_1 * K[554];
+        let e560 = -u_transverse_1_1 * K[388];
+        let e561 = u_transverse_2_1 * K[161];
+        let e562 = u_transverse_1_1 * K[56];
+        let e563 = -u_transverse_2_1 * K[399];
+        let e564 = u_transverse_3_1 * K[555];
+        let e565 = -u_transverse_1_1 * K[57];
+        let e566 = u_transverse_2_1 * K[400];
+        let e567 = u_transverse_3_1 * K[556];
+        let e568 = u_transverse_1_1 * K[161];
+        let e569 = -u_transverse_2_1 * K[491];
+        let e570 = -u_transverse_1_1 * K[397];
+        let e571 = u_transverse_2_1 * K[125];
+        let e572 = u_transverse_3_1 * K[559];
+        let e573 = -u_transverse_1_1 * K[398];
+        let e574 = -u_transverse_2_1 * K[126];
+        let e575 = u_transverse_3_1 * K[560];
+        let e576 = u_transverse_1_1 * K[163];
+        let e577 = -u_transverse_2_1 * K[166];
+        let e578 = -u_transverse_3_1 * K[168];
+        let e579 = -u_transverse_1_1 * K[164];
+        let e580 = u_transverse_2_1 * K[167];
+        let e581 = u_transverse_3_1 * K[169];
+        let e582 = u_transverse_1_1 * K[406];
+        let e583 = -u_transverse_2_1 * K[494];
+        let e584 = -u_transverse_3_1 * K[564];
+        let e585 = -u_transverse_3_1 * K[391];
+        let e586 = u_transverse_4_1 * K[613];
+        let e587 = -u_transverse_2_1 * K[397];
+        let e588 = u_transverse_4_1 * K[614];
+        let e589 = -u_transverse_1_1 * K[389];
+        let e590 = u_transverse_2_1 * K[189];
+        let e591 = u_transverse_3_1 * K[190];
+        let e592 = u_transverse_1_1 * K[59];
+        let e593 = -u_transverse_2_1 * K[402];
+        let e594 = u_transverse_3_1 * K[410];
+        let e595 = u_transverse_4_1 * K[615];
+        let e596 = -u_transverse_1_1 * K[399];
+        let e597 = u_transverse_4_1 * K[617];
+        let e598 = u_transverse_1_1 * K[189];
+        let e599 = -u_transverse_2_1 * K[492];
+        let e600 = u_transverse_3_1 * K[193];
+        let e601 = -u_transverse_1_1 * K[401];
+        let e602 = u_transverse_2_1 * K[128];
+        let e603 = u_transverse_3_1 * K[498];
+        let e604 = u_transverse_4_1 * K[618];
+        let e605 = u_transverse_1_1 * K[190];
+        let e606 = u_transverse_2_1 * K[193];
+        let e607 = -u_transverse_3_1 * K[567];
+        let e608 = u_transverse_1_1 * K[409];
+        let e609 = -u_transverse_2_1 * K[497];
+        let e610 = u_transverse_3_1 * K[171];
+        let e611 = u_transverse_4_1 * K[620];
+        let e612 = u_transverse_1_1 * K[192];
+        let e613 = u_transverse_2_1 * K[195];
+        let e614 = -u_transverse_3_1 * K[197];
+        let e615 = -u_transverse_4_1 * K[198];
+        let e616 = -u_transverse_3_1 * K[392];
+        let e617 = -u_transverse_4_1 * K[394];
+        let e618 = u_transverse_5_1 * K[657];
+        let e619 = -u_transverse_2_1 * K[398];
+        let e620 = u_transverse_4_1 * K[406];
+        let e621 = u_transverse_5_1 * K[658];
+        let e622 = -u_transverse_2_1 * K[401];
+        let e623 = u_transverse_3_1 * K[409];
+        let e624 = u_transverse_5_1 * K[659];
+        let e625 = -u_transverse_1_1 * K[390];
+        let e626 = u_transverse_2_1 * K[208];
+        let e627 = -u_transverse_3_1 * K[209];
+        let e628 = u_transverse_4_1 * K[210];
+        let e629 = u_transverse_1_1 * K[400];
+        let e630 = -u_transverse_4_1 * K[494];
+        let e631 = u_transverse_5_1 * K[660];
+        let e632 = -u_transverse_1_1 * K[402];
+        let e633 = -u_transverse_3_1 * K[497];
+        let e634 = u_transverse_5_1 * K[661];
+        let e635 = u_transverse_1_1 * K[208];
+        let e636 = -u_transverse_2_1 * K[493];
+        let e637 = -u_transverse_3_1 * K[212];
+        let e638 = u_transverse_4_1 * K[213];
+        let e639 = u_transverse_1_1 * K[410];
+        let e640 = u_transverse_2_1 * K[498];
+        let e641 = -u_transverse_5_1 * K[662];
+        let e642 = -u_transverse_1_1 * K[209];
+        let e643 = -u_transverse_2_1 * K[212];
+        let e644 = -u_transverse_3_1 * K[568];
+        let e645 = u_transverse_4_1 * K[215];
+        let e646 = u_transverse_1_1 * K[210];
+        let e647 = u_transverse_2_1 * K[213];
+        let e648 = u_transverse_3_1 * K[215];
+        let e649 = -u_transverse_4_1 * K[624];
         m.fill(0.0);
         m[0] = K[0];
         m[3] = e5;
@@ -6889,16 +5541,16 @@ impl kanegen_runtime::Model for Model {
         m[26] = e35;
         m[27] = K[46]
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[47] + q_transverse_3_1 * K[48]
-                    + q_transverse_4_1 * K[49] + q_transverse_5_1 * K[50]
-                    + q_transverse_1_1 * K[51])
+                * (q_transverse_1_1 * K[51] - q_transverse_2_1 * K[47]
+                    - q_transverse_3_1 * K[48] - q_transverse_4_1 * K[49]
+                    - q_transverse_5_1 * K[50])
             + q_transverse_2_1
-                * (q_transverse_3_1 * K[52] + q_transverse_4_1 * K[53]
+                * (q_transverse_4_1 * K[53] - q_transverse_3_1 * K[52]
                     + q_transverse_5_1 * K[54] + q_transverse_2_1 * K[55])
             + q_transverse_3_1
-                * (q_transverse_4_1 * K[56] + q_transverse_5_1 * K[57]
+                * (q_transverse_5_1 * K[57] - q_transverse_4_1 * K[56]
                     + q_transverse_3_1 * K[58])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[59] + q_transverse_4_1 * K[60])
+            + q_transverse_4_1 * (q_transverse_4_1 * K[60] - q_transverse_5_1 * K[59])
             + e0 * K[61];
         m[28] = e46;
         m[29] = e48;
@@ -6910,16 +5562,16 @@ impl kanegen_runtime::Model for Model {
         m[35] = e46;
         m[36] = K[116]
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[117] + q_transverse_3_1 * K[118]
-                    + q_transverse_4_1 * K[119] + q_transverse_5_1 * K[120]
+                * (q_transverse_3_1 * K[118] - q_transverse_2_1 * K[117]
+                    + q_transverse_4_1 * K[119] - q_transverse_5_1 * K[120]
                     + q_transverse_1_1 * K[55])
             + q_transverse_2_1
-                * (q_transverse_3_1 * K[121] + q_transverse_4_1 * K[122]
-                    + q_transverse_5_1 * K[123] + q_transverse_2_1 * K[124])
+                * (q_transverse_2_1 * K[124] - q_transverse_3_1 * K[121]
+                    - q_transverse_4_1 * K[122] - q_transverse_5_1 * K[123])
             + q_transverse_3_1
-                * (q_transverse_4_1 * K[125] + q_transverse_5_1 * K[126]
+                * (q_transverse_5_1 * K[126] - q_transverse_4_1 * K[125]
                     + q_transverse_3_1 * K[127])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[128] + q_transverse_4_1 * K[129])
+            + q_transverse_4_1 * (q_transverse_4_1 * K[129] - q_transverse_5_1 * K[128])
             + e0 * K[130];
         m[37] = e56;
         m[38] = e58;
@@ -6931,16 +5583,16 @@ impl kanegen_runtime::Model for Model {
         m[44] = e56;
         m[45] = K[46]
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[161] + q_transverse_3_1 * K[162]
-                    + q_transverse_4_1 * K[163] + q_transverse_5_1 * K[164]
+                * (q_transverse_5_1 * K[164] - q_transverse_2_1 * K[161]
+                    - q_transverse_3_1 * K[162] - q_transverse_4_1 * K[163]
                     + q_transverse_1_1 * K[58])
             + q_transverse_2_1
-                * (q_transverse_3_1 * K[165] + q_transverse_4_1 * K[166]
-                    + q_transverse_5_1 * K[167] + q_transverse_2_1 * K[127])
+                * (q_transverse_4_1 * K[166] - q_transverse_3_1 * K[165]
+                    - q_transverse_5_1 * K[167] + q_transverse_2_1 * K[127])
             + q_transverse_3_1
-                * (q_transverse_4_1 * K[168] + q_transverse_5_1 * K[169]
+                * (q_transverse_4_1 * K[168] - q_transverse_5_1 * K[169]
                     + q_transverse_3_1 * K[170])
-            + q_transverse_4_1 * (q_transverse_5_1 * K[171] + q_transverse_4_1 * K[172])
+            + q_transverse_4_1 * (q_transverse_4_1 * K[172] - q_transverse_5_1 * K[171])
             + e0 * K[173];
         m[46] = e62;
         m[47] = e64;
@@ -6952,12 +5604,12 @@ impl kanegen_runtime::Model for Model {
         m[53] = e62;
         m[54] = K[116]
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[189] + q_transverse_3_1 * K[190]
-                    + q_transverse_4_1 * K[191] + q_transverse_5_1 * K[192]
-                    + q_transverse_1_1 * K[60])
+                * (q_transverse_1_1 * K[60] - q_transverse_2_1 * K[189]
+                    - q_transverse_3_1 * K[190] - q_transverse_4_1 * K[191]
+                    - q_transverse_5_1 * K[192])
             + q_transverse_2_1
-                * (q_transverse_3_1 * K[193] + q_transverse_4_1 * K[194]
-                    + q_transverse_5_1 * K[195] + q_transverse_2_1 * K[129])
+                * (q_transverse_2_1 * K[129] - q_transverse_3_1 * K[193]
+                    - q_transverse_4_1 * K[194] - q_transverse_5_1 * K[195])
             + q_transverse_3_1
                 * (q_transverse_4_1 * K[196] + q_transverse_5_1 * K[197]
                     + q_transverse_3_1 * K[172])
@@ -6973,1056 +5625,1047 @@ impl kanegen_runtime::Model for Model {
         m[62] = e65;
         m[63] = K[207]
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[208] + q_transverse_3_1 * K[209]
-                    + q_transverse_4_1 * K[210] + q_transverse_5_1 * K[211]
+                * (q_transverse_3_1 * K[209] - q_transverse_2_1 * K[208]
+                    - q_transverse_4_1 * K[210] - q_transverse_5_1 * K[211]
                     + q_transverse_1_1 * K[61])
             + q_transverse_2_1
-                * (q_transverse_3_1 * K[212] + q_transverse_4_1 * K[213]
-                    + q_transverse_5_1 * K[214] + q_transverse_2_1 * K[130])
+                * (q_transverse_3_1 * K[212] - q_transverse_4_1 * K[213]
+                    - q_transverse_5_1 * K[214] + q_transverse_2_1 * K[130])
             + q_transverse_3_1
-                * (q_transverse_4_1 * K[215] + q_transverse_5_1 * K[216]
-                    + q_transverse_3_1 * K[173])
+                * (q_transverse_3_1 * K[173] - q_transverse_4_1 * K[215]
+                    - q_transverse_5_1 * K[216])
             + q_transverse_4_1 * (q_transverse_5_1 * K[217] + q_transverse_4_1 * K[200])
             + e0 * K[218];
         f[0] = omega
             * (omega
-                * (K[229]
-                    + q_transverse_1_1 * (e1 + e2 + e3 + e4 + q_transverse_1_1 * K[231])
-                    + q_transverse_2_1 * (e6 + e7 + e8 + q_transverse_2_1 * K[232])
-                    + q_transverse_3_1 * (e10 + e11 + q_transverse_3_1 * K[233])
-                    + q_transverse_4_1 * (e13 + q_transverse_4_1 * K[234])
-                    + q_stretch_x_1_1 * K[0] + e0 * K[235]) + u_transverse_1_1 * K[219]
-                + u_transverse_2_1 * K[220] + u_transverse_3_1 * K[221]
-                + u_transverse_4_1 * K[222] + u_transverse_5_1 * K[223])
+                * (K[224]
+                    + q_transverse_1_1 * (e1 + e2 + e3 + e4 - q_transverse_1_1 * K[225])
+                    + q_transverse_2_1 * (e6 + e7 + e8 - q_transverse_2_1 * K[226])
+                    + q_transverse_3_1 * (e10 + e11 - q_transverse_3_1 * K[227])
+                    + q_transverse_4_1 * (e13 - q_transverse_4_1 * K[228])
+                    + q_stretch_x_1_1 * K[0] - e0 * K[229]) - u_transverse_1_1 * K[219]
+                - u_transverse_2_1 * K[220] - u_transverse_3_1 * K[221]
+                - u_transverse_4_1 * K[222] - u_transverse_5_1 * K[223])
             + omega_dot
-                * (q_transverse_1_1 * K[224] + q_transverse_2_1 * K[225]
-                    + q_transverse_3_1 * K[226] + q_transverse_4_1 * K[227]
-                    + q_transverse_5_1 * K[228])
-            + u_transverse_1_1 * (e66 + e67 + e68 + e69 + u_transverse_1_1 * K[240])
-            + u_transverse_2_1 * (e70 + e71 + e72 + u_transverse_2_1 * K[244])
-            + u_transverse_3_1 * (e73 + e74 + u_transverse_3_1 * K[247])
-            + u_transverse_4_1 * (e75 + u_transverse_4_1 * K[249])
-            + q_stretch_x_1_1 * K[230] + K[250] * e76;
+                * (-q_transverse_1_1 * K[230] - q_transverse_2_1 * K[231]
+                    - q_transverse_3_1 * K[232] - q_transverse_4_1 * K[233]
+                    - q_transverse_5_1 * K[234])
+            + u_transverse_1_1 * (e66 + e67 + e68 + e69 + u_transverse_1_1 * K[1])
+            + u_transverse_2_1 * (e70 + e71 + e72 + u_transverse_2_1 * K[6])
+            + u_transverse_3_1 * (e73 + e74 + u_transverse_3_1 * K[10])
+            + u_transverse_4_1 * (e75 + u_transverse_4_1 * K[13])
+            - q_stretch_x_1_1 * K[235] + K[15] * e76;
         f[1] = omega
             * (omega
-                * (K[261]
-                    + q_transverse_1_1
-                        * (e16 + e17 + e18 + e19 + q_transverse_1_1 * K[263])
-                    + q_transverse_2_1 * (e21 + e22 + e23 + q_transverse_2_1 * K[264])
-                    + q_transverse_3_1 * (e25 + e26 + q_transverse_3_1 * K[265])
-                    + q_transverse_4_1 * (e28 + q_transverse_4_1 * K[266])
-                    + q_stretch_x_2_1 * K[0] + e0 * K[267]) + u_transverse_1_1 * K[251]
-                + u_transverse_2_1 * K[252] + u_transverse_3_1 * K[253]
-                + u_transverse_4_1 * K[254] + u_transverse_5_1 * K[255])
+                * (q_transverse_1_1 * (e16 + e17 + e18 + e19 + q_transverse_1_1 * K[252])
+                    + q_transverse_2_1 * (e21 + e22 + e23 + q_transverse_2_1 * K[253])
+                    + q_transverse_3_1 * (e25 + e26 + q_transverse_3_1 * K[254])
+                    + q_transverse_4_1 * (e28 + q_transverse_4_1 * K[255])
+                    + q_stretch_x_2_1 * K[0] + e0 * K[256] - K[251])
+                + u_transverse_1_1 * K[246] - u_transverse_2_1 * K[247]
+                - u_transverse_3_1 * K[248] - u_transverse_4_1 * K[249]
+                - u_transverse_5_1 * K[250])
             + omega_dot
-                * (q_transverse_1_1 * K[256] + q_transverse_2_1 * K[257]
-                    + q_transverse_3_1 * K[258] + q_transverse_4_1 * K[259]
-                    + q_transverse_5_1 * K[260])
-            + u_transverse_1_1 * (e77 + e78 + e79 + e80 + u_transverse_1_1 * K[272])
-            + u_transverse_2_1 * (e81 + e82 + e83 + u_transverse_2_1 * K[276])
-            + u_transverse_3_1 * (e84 + e85 + u_transverse_3_1 * K[279])
-            + u_transverse_4_1 * (e86 + u_transverse_4_1 * K[281])
-            + q_stretch_x_2_1 * K[262] + K[282] * e76;
+                * (q_transverse_1_1 * K[257] - q_transverse_2_1 * K[258]
+                    - q_transverse_3_1 * K[259] - q_transverse_4_1 * K[260]
+                    - q_transverse_5_1 * K[261])
+            + u_transverse_1_1 * (e77 + e78 + e79 + e80 - u_transverse_1_1 * K[16])
+            + u_transverse_2_1 * (e81 + e82 + e83 - u_transverse_2_1 * K[21])
+            + u_transverse_3_1 * (e84 + e85 - u_transverse_3_1 * K[25])
+            + u_transverse_4_1 * (e86 - u_transverse_4_1 * K[28])
+            - q_stretch_x_2_1 * K[262] - K[30] * e76;
         f[2] = omega
             * (omega
-                * (K[293]
+                * (K[278]
                     + q_transverse_1_1
-                        * (e31 + e32 + e33 + e34 + q_transverse_1_1 * K[295])
-                    + q_transverse_2_1 * (e36 + e37 + e38 + q_transverse_2_1 * K[296])
-                    + q_transverse_3_1 * (e40 + e41 + q_transverse_3_1 * K[297])
-                    + q_transverse_4_1 * (e43 + q_transverse_4_1 * K[298])
-                    + q_stretch_x_3_1 * K[0] + e0 * K[299]) + u_transverse_1_1 * K[283]
-                + u_transverse_2_1 * K[284] + u_transverse_3_1 * K[285]
-                + u_transverse_4_1 * K[286] + u_transverse_5_1 * K[287])
+                        * (e31 + e32 + e33 + e34 - q_transverse_1_1 * K[279])
+                    + q_transverse_2_1 * (e36 + e37 + e38 - q_transverse_2_1 * K[280])
+                    + q_transverse_3_1 * (e40 + e41 - q_transverse_3_1 * K[281])
+                    + q_transverse_4_1 * (e43 - q_transverse_4_1 * K[282])
+                    + q_stretch_x_3_1 * K[0] - e0 * K[283]) - u_transverse_1_1 * K[273]
+                + u_transverse_2_1 * K[274] - u_transverse_3_1 * K[275]
+                - u_transverse_4_1 * K[276] - u_transverse_5_1 * K[277])
             + omega_dot
-                * (q_transverse_1_1 * K[288] + q_transverse_2_1 * K[289]
-                    + q_transverse_3_1 * K[290] + q_transverse_4_1 * K[291]
-                    + q_transverse_5_1 * K[292])
-            + u_transverse_1_1 * (e87 + e88 + e89 + e90 + u_transverse_1_1 * K[304])
-            + u_transverse_2_1 * (e91 + e92 + e93 + u_transverse_2_1 * K[308])
-            + u_transverse_3_1 * (e94 + e95 + u_transverse_3_1 * K[311])
-            + u_transverse_4_1 * (e96 + u_transverse_4_1 * K[313])
-            + q_stretch_x_3_1 * K[294] + K[314] * e76;
+                * (q_transverse_2_1 * K[285] - q_transverse_1_1 * K[284]
+                    - q_transverse_3_1 * K[286] - q_transverse_4_1 * K[287]
+                    - q_transverse_5_1 * K[288])
+            + u_transverse_1_1 * (e87 + e88 + e89 + e90 + u_transverse_1_1 * K[31])
+            + u_transverse_2_1 * (e91 + e92 + e93 + u_transverse_2_1 * K[36])
+            + u_transverse_3_1 * (e94 + e95 + u_transverse_3_1 * K[40])
+            + u_transverse_4_1 * (e96 + u_transverse_4_1 * K[43])
+            - q_stretch_x_3_1 * K[289] + K[45] * e76;
         f[3] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[318]
-                        + q_transverse_1_1
-                            * (q_transverse_2_1 * K[337] + q_transverse_3_1 * K[338]
-                                + q_transverse_4_1 * K[339] + q_transverse_5_1 * K[340]
-                                + q_transverse_1_1 * K[341]) + e101 + e105 + e108 + e109
-                        + e110 + e111 + e112)
+                    * (q_transverse_1_1
+                        * (q_transverse_1_1 * K[335] - q_transverse_2_1 * K[331]
+                            - q_transverse_3_1 * K[332] - q_transverse_4_1 * K[333]
+                            - q_transverse_5_1 * K[334]) + e101 + e105 + e108 + e109
+                        + e110 + e111 + e112 + e113)
                     + q_transverse_2_1
-                        * (K[319]
+                        * (K[336]
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[348] + q_transverse_4_1 * K[349]
-                                    + q_transverse_5_1 * K[350] + q_transverse_2_1 * K[351])
-                            + e115 + e117 + e118 + e119 + e120 + e121)
+                                * (q_transverse_3_1 * K[343] - q_transverse_4_1 * K[344]
+                                    - q_transverse_5_1 * K[345] - q_transverse_2_1 * K[346])
+                            + e116 + e118 + e119 + e120 + e121 + e122)
                     + q_transverse_3_1
-                        * (K[320]
+                        * (K[347]
                             + q_transverse_3_1
-                                * (q_transverse_4_1 * K[355] + q_transverse_5_1 * K[356]
-                                    + q_transverse_3_1 * K[357]) + e123 + e124 + e125 + e126
-                            + e127)
+                                * (q_transverse_5_1 * K[352] - q_transverse_4_1 * K[351]
+                                    - q_transverse_3_1 * K[353]) + e124 + e125 + e126 + e127
+                            + e128)
                     + q_transverse_4_1
-                        * (K[321]
+                        * (K[354]
                             + q_transverse_4_1
-                                * (q_transverse_5_1 * K[359] + q_transverse_4_1 * K[360])
-                            + e128 + e129 + e130 + e131)
-                    + q_transverse_5_1 * (K[322] + e132 + e133 + e134 + e0 * K[361]))
+                                * (-q_transverse_5_1 * K[356] - q_transverse_4_1 * K[357])
+                            + e129 + e130 + e131 + e132)
+                    + q_transverse_5_1 * (K[358] + e133 + e134 + e135 - e0 * K[359]))
                 + u_transverse_2_1
-                    * (q_transverse_1_1 * K[432] + q_transverse_2_1 * K[436]
-                        + q_transverse_3_1 * K[440] + q_transverse_4_1 * K[441]
-                        + q_transverse_5_1 * K[442])
+                    * (q_transverse_1_1 * K[300] - q_transverse_2_1 * K[304]
+                        - q_transverse_3_1 * K[308] + q_transverse_4_1 * K[309]
+                        + q_transverse_5_1 * K[310])
                 + u_transverse_3_1
-                    * (q_transverse_1_1 * K[433] + q_transverse_2_1 * K[437]
-                        + q_transverse_3_1 * K[443] + q_transverse_4_1 * K[446]
-                        + q_transverse_5_1 * K[447])
+                    * (q_transverse_1_1 * K[301] + q_transverse_2_1 * K[305]
+                        - q_transverse_3_1 * K[311] - q_transverse_4_1 * K[314]
+                        + q_transverse_5_1 * K[315])
                 + u_transverse_4_1
-                    * (q_transverse_1_1 * K[434] + q_transverse_2_1 * K[438]
-                        + q_transverse_3_1 * K[444] + q_transverse_4_1 * K[448]
-                        + q_transverse_5_1 * K[450])
+                    * (q_transverse_1_1 * K[302] + q_transverse_2_1 * K[306]
+                        - q_transverse_3_1 * K[312] - q_transverse_4_1 * K[316]
+                        - q_transverse_5_1 * K[318])
                 + u_transverse_5_1
-                    * (q_transverse_1_1 * K[435] + q_transverse_2_1 * K[439]
-                        + q_transverse_3_1 * K[445] + q_transverse_4_1 * K[449]
-                        + q_transverse_5_1 * K[451]) + u_stretch_x_1_1 * K[315]
-                + u_stretch_x_2_1 * K[316] + u_stretch_x_3_1 * K[317])
+                    * (q_transverse_1_1 * K[303] + q_transverse_2_1 * K[307]
+                        + q_transverse_3_1 * K[313] - q_transverse_4_1 * K[317]
+                        - q_transverse_5_1 * K[319]) + u_stretch_x_1_1 * K[219]
+                - u_stretch_x_2_1 * K[246] + u_stretch_x_3_1 * K[273])
             + u_transverse_1_1
-                * (q_transverse_1_1 * e139 + q_transverse_2_1 * e144
-                    + q_transverse_3_1 * e149 + q_transverse_4_1 * e154
-                    + q_transverse_5_1 * e159)
+                * (q_transverse_1_1 * e140 + q_transverse_2_1 * e145
+                    + q_transverse_3_1 * e150 + q_transverse_4_1 * e155
+                    + q_transverse_5_1 * e160)
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[370] + q_transverse_2_1 * K[394]
-                        + q_transverse_3_1 * K[410] + q_transverse_4_1 * K[411]
-                        + q_transverse_5_1 * K[412])
+                    * (q_transverse_2_1 * K[70] - q_transverse_1_1 * K[380]
+                        + q_transverse_3_1 * K[403] + q_transverse_4_1 * K[404]
+                        + q_transverse_5_1 * K[405])
                     + u_transverse_3_1
-                        * (q_transverse_1_1 * K[367] + q_transverse_2_1 * K[391]
-                            + q_transverse_3_1 * K[401] + q_transverse_4_1 * K[404]
-                            + q_transverse_5_1 * K[405])
+                        * (q_transverse_1_1 * K[377] - q_transverse_2_1 * K[118]
+                            + q_transverse_3_1 * K[161] - q_transverse_4_1 * K[399]
+                            + q_transverse_5_1 * K[400])
                     + u_transverse_4_1
-                        * (q_transverse_1_1 * K[368] + q_transverse_2_1 * K[392]
-                            + q_transverse_3_1 * K[402] + q_transverse_4_1 * K[406]
-                            + q_transverse_5_1 * K[408])
+                        * (q_transverse_1_1 * K[378] - q_transverse_2_1 * K[119]
+                            - q_transverse_3_1 * K[397] + q_transverse_4_1 * K[189]
+                            - q_transverse_5_1 * K[402])
                     + u_transverse_5_1
-                        * (q_transverse_1_1 * K[369] + q_transverse_2_1 * K[393]
-                            + q_transverse_3_1 * K[403] + q_transverse_4_1 * K[407]
-                            + q_transverse_5_1 * K[409]))
+                        * (q_transverse_1_1 * K[379] + q_transverse_2_1 * K[120]
+                            - q_transverse_3_1 * K[398] - q_transverse_4_1 * K[401]
+                            + q_transverse_5_1 * K[208]))
             + omega_dot
-                * (K[326]
+                * (K[360]
                     + q_transverse_1_1
-                        * (e160 + e161 + e162 + e163 + q_transverse_1_1 * K[456])
-                    + q_transverse_2_1 * (e164 + e165 + e166 + q_transverse_2_1 * K[460])
-                    + q_transverse_3_1 * (e167 + e168 + q_transverse_3_1 * K[463])
-                    + q_transverse_4_1 * (e169 + q_transverse_4_1 * K[465])
-                    + q_stretch_x_1_1 * K[323] + q_stretch_x_2_1 * K[324]
-                    + q_stretch_x_3_1 * K[325] + e0 * K[466])
+                        * (e161 + e162 + e163 + e164 + q_transverse_1_1 * K[365])
+                    + q_transverse_2_1 * (e165 + e166 + e167 - q_transverse_2_1 * K[369])
+                    + q_transverse_3_1 * (e168 + e169 - q_transverse_3_1 * K[372])
+                    + q_transverse_4_1 * (e170 - q_transverse_4_1 * K[374])
+                    + q_stretch_x_1_1 * K[230] - q_stretch_x_2_1 * K[257]
+                    + q_stretch_x_3_1 * K[284] - e0 * K[375])
             + u_transverse_3_1
                 * (u_transverse_3_1
-                    * (q_transverse_1_1 * K[373] + q_transverse_2_1 * K[397]
-                        + q_transverse_3_1 * K[415] + q_transverse_4_1 * K[423]
-                        + q_transverse_5_1 * K[424])
+                    * (q_transverse_3_1 * K[87] - q_transverse_1_1 * K[383]
+                        + q_transverse_2_1 * K[393] + q_transverse_4_1 * K[411]
+                        + q_transverse_5_1 * K[412])
                     + u_transverse_4_1
-                        * (q_transverse_1_1 * K[371] + q_transverse_2_1 * K[395]
-                            + q_transverse_3_1 * K[413] + q_transverse_4_1 * K[419]
-                            + q_transverse_5_1 * K[421])
+                        * (q_transverse_3_1 * K[163] - q_transverse_1_1 * K[381]
+                            - q_transverse_2_1 * K[391] + q_transverse_4_1 * K[190]
+                            + q_transverse_5_1 * K[410])
                     + u_transverse_5_1
-                        * (q_transverse_1_1 * K[372] + q_transverse_2_1 * K[396]
-                            + q_transverse_3_1 * K[414] + q_transverse_4_1 * K[420]
-                            + q_transverse_5_1 * K[422]))
+                        * (q_transverse_1_1 * K[382] - q_transverse_2_1 * K[392]
+                            - q_transverse_3_1 * K[164] + q_transverse_4_1 * K[409]
+                            - q_transverse_5_1 * K[209]))
             + u_transverse_4_1
                 * (u_transverse_4_1
-                    * (q_transverse_1_1 * K[375] + q_transverse_2_1 * K[399]
-                        + q_transverse_3_1 * K[417] + q_transverse_4_1 * K[426]
-                        + q_transverse_5_1 * K[429])
+                    * (q_transverse_4_1 * K[102] - q_transverse_1_1 * K[385]
+                        + q_transverse_2_1 * K[395] + q_transverse_3_1 * K[407]
+                        + q_transverse_5_1 * K[414])
                     + u_transverse_5_1
-                        * (q_transverse_1_1 * K[374] + q_transverse_2_1 * K[398]
-                            + q_transverse_3_1 * K[416] + q_transverse_4_1 * K[425]
-                            + q_transverse_5_1 * K[428]))
+                        * (q_transverse_3_1 * K[406] - q_transverse_1_1 * K[384]
+                            - q_transverse_2_1 * K[394] + q_transverse_4_1 * K[192]
+                            + q_transverse_5_1 * K[210]))
             + e76
-                * (q_transverse_1_1 * K[376] + q_transverse_2_1 * K[400]
-                    + q_transverse_3_1 * K[418] + q_transverse_4_1 * K[427]
-                    + q_transverse_5_1 * K[430]) + q_transverse_1_1 * K[431];
+                * (q_transverse_2_1 * K[396] - q_transverse_1_1 * K[386]
+                    + q_transverse_3_1 * K[408] + q_transverse_4_1 * K[413]
+                    + q_transverse_5_1 * K[115]) - q_transverse_1_1 * K[376];
         f[4] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[319] + e115 + e117 + e118 + e119 + e120 + e121
+                    * (K[336] + e116 + e118 + e119 + e120 + e121 + e122
                         + q_transverse_1_1
-                            * (e100 + q_transverse_3_1 * K[482]
-                                + q_transverse_4_1 * K[483] + q_transverse_5_1 * K[484]
-                                + q_transverse_1_1 * K[485]) + e173)
+                            * (e100 - q_transverse_3_1 * K[434]
+                                - q_transverse_4_1 * K[435] - q_transverse_5_1 * K[436]
+                                - q_transverse_1_1 * K[437]) + e174)
                     + q_transverse_2_1
-                        * (K[470]
-                            + q_transverse_2_1
-                                * (q_transverse_3_1 * K[492] + q_transverse_4_1 * K[493]
-                                    + q_transverse_5_1 * K[494] + q_transverse_2_1 * K[495])
-                            + e177 + e180 + e181 + e182 + e183 + e184)
+                        * (q_transverse_2_1
+                            * (q_transverse_2_1 * K[448] - q_transverse_3_1 * K[445]
+                                - q_transverse_4_1 * K[446] - q_transverse_5_1 * K[447])
+                            + e178 + e181 + e182 + e183 + e184 + e185 + e186)
                     + q_transverse_3_1
-                        * (K[471]
-                            + q_transverse_3_1
-                                * (q_transverse_4_1 * K[499] + q_transverse_5_1 * K[500]
-                                    + q_transverse_3_1 * K[501]) + e186 + e187 + e188 + e189
-                            + e190)
+                        * (q_transverse_3_1
+                            * (q_transverse_4_1 * K[453] - q_transverse_5_1 * K[454]
+                                - q_transverse_3_1 * K[455]) + e188 + e189 + e190 + e191
+                            + e192 + e193)
                     + q_transverse_4_1
-                        * (K[472]
+                        * (K[456]
                             + q_transverse_4_1
-                                * (q_transverse_5_1 * K[503] + q_transverse_4_1 * K[504])
-                            + e191 + e192 + e193 + e194)
-                    + q_transverse_5_1 * (K[473] + e195 + e196 + e197 + e0 * K[505]))
+                                * (-q_transverse_5_1 * K[458] - q_transverse_4_1 * K[459])
+                            + e194 + e195 + e196 + e197)
+                    + q_transverse_5_1 * (K[460] + e198 + e199 + e200 - e0 * K[461]))
                 + u_transverse_1_1
-                    * (q_transverse_1_1 * K[551] + q_transverse_2_1 * K[555]
-                        + q_transverse_3_1 * K[556] + q_transverse_4_1 * K[557]
-                        + q_transverse_5_1 * K[558])
+                    * (q_transverse_2_1 * K[304] + q_transverse_3_1 * K[308]
+                        - q_transverse_1_1 * K[300] - q_transverse_4_1 * K[309]
+                        - q_transverse_5_1 * K[310])
                 + u_transverse_3_1
-                    * (q_transverse_1_1 * K[552] + q_transverse_2_1 * K[559]
-                        + q_transverse_3_1 * K[562] + q_transverse_4_1 * K[565]
-                        + q_transverse_5_1 * K[566])
+                    * (q_transverse_1_1 * K[415] - q_transverse_2_1 * K[418]
+                        - q_transverse_3_1 * K[421] - q_transverse_4_1 * K[424]
+                        + q_transverse_5_1 * K[425])
                 + u_transverse_4_1
-                    * (q_transverse_1_1 * K[553] + q_transverse_2_1 * K[560]
-                        + q_transverse_3_1 * K[563] + q_transverse_4_1 * K[567]
-                        + q_transverse_5_1 * K[569])
+                    * (q_transverse_1_1 * K[416] + q_transverse_2_1 * K[419]
+                        - q_transverse_3_1 * K[422] - q_transverse_4_1 * K[426]
+                        - q_transverse_5_1 * K[428])
                 + u_transverse_5_1
-                    * (q_transverse_1_1 * K[554] + q_transverse_2_1 * K[561]
-                        + q_transverse_3_1 * K[564] + q_transverse_4_1 * K[568]
-                        + q_transverse_5_1 * K[570]) + u_stretch_x_1_1 * K[467]
-                + u_stretch_x_2_1 * K[468] + u_stretch_x_3_1 * K[469])
+                    * (q_transverse_1_1 * K[417] + q_transverse_2_1 * K[420]
+                        + q_transverse_3_1 * K[423] - q_transverse_4_1 * K[427]
+                        - q_transverse_5_1 * K[429]) + u_stretch_x_1_1 * K[220]
+                + u_stretch_x_2_1 * K[247] - u_stretch_x_3_1 * K[274])
             + u_transverse_1_1
-                * (q_transverse_1_1 * e144 + q_transverse_2_1 * e202
-                    + q_transverse_3_1 * e207 + q_transverse_4_1 * e212
-                    + q_transverse_5_1 * e217)
+                * (q_transverse_1_1 * e145 + q_transverse_2_1 * e205
+                    + q_transverse_3_1 * e210 + q_transverse_4_1 * e215
+                    + q_transverse_5_1 * e220)
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[394] + q_transverse_2_1 * K[516]
-                        + q_transverse_3_1 * K[529] + q_transverse_4_1 * K[530]
-                        + q_transverse_5_1 * K[531])
+                    * (q_transverse_1_1 * K[70] - q_transverse_2_1 * K[124]
+                        + q_transverse_3_1 * K[135] + q_transverse_4_1 * K[145]
+                        + q_transverse_5_1 * K[154])
                     + u_transverse_3_1
-                        * (q_transverse_1_1 * K[391] + q_transverse_2_1 * K[513]
-                            + q_transverse_3_1 * K[523] + q_transverse_4_1 * K[524]
-                            + q_transverse_5_1 * K[525])
+                        * (q_transverse_4_1 * K[125] - q_transverse_1_1 * K[118]
+                            + q_transverse_2_1 * K[121] - q_transverse_3_1 * K[491]
+                            - q_transverse_5_1 * K[126])
                     + u_transverse_4_1
-                        * (q_transverse_1_1 * K[392] + q_transverse_2_1 * K[514]
-                            + q_transverse_3_1 * K[524] + q_transverse_4_1 * K[526]
-                            + q_transverse_5_1 * K[527])
+                        * (q_transverse_5_1 * K[128] - q_transverse_1_1 * K[119]
+                            + q_transverse_2_1 * K[122] + q_transverse_3_1 * K[125]
+                            - q_transverse_4_1 * K[492])
                     + u_transverse_5_1
-                        * (q_transverse_1_1 * K[393] + q_transverse_2_1 * K[515]
-                            + q_transverse_3_1 * K[525] + q_transverse_4_1 * K[527]
-                            + q_transverse_5_1 * K[528]))
+                        * (q_transverse_1_1 * K[120] + q_transverse_2_1 * K[123]
+                            - q_transverse_3_1 * K[126] + q_transverse_4_1 * K[128]
+                            - q_transverse_5_1 * K[493]))
             + omega_dot
-                * (K[477]
+                * (K[462]
                     + q_transverse_1_1
-                        * (e218 + e219 + e220 + e221 + q_transverse_1_1 * K[575])
-                    + q_transverse_2_1 * (e222 + e223 + e224 + q_transverse_2_1 * K[579])
-                    + q_transverse_3_1 * (e225 + e226 + q_transverse_3_1 * K[582])
-                    + q_transverse_4_1 * (e227 + q_transverse_4_1 * K[584])
-                    + q_stretch_x_1_1 * K[474] + q_stretch_x_2_1 * K[475]
-                    + q_stretch_x_3_1 * K[476] + e0 * K[585])
+                        * (e221 + e222 + e223 + e224 - q_transverse_1_1 * K[467])
+                    + q_transverse_2_1 * (e225 + e226 + e227 - q_transverse_2_1 * K[471])
+                    + q_transverse_3_1 * (e228 + e229 - q_transverse_3_1 * K[474])
+                    + q_transverse_4_1 * (e230 - q_transverse_4_1 * K[476])
+                    + q_stretch_x_1_1 * K[231] + q_stretch_x_2_1 * K[258]
+                    - q_stretch_x_3_1 * K[285] - e0 * K[477])
             + u_transverse_3_1
                 * (u_transverse_3_1
-                    * (q_transverse_1_1 * K[397] + q_transverse_2_1 * K[519]
-                        + q_transverse_3_1 * K[534] + q_transverse_4_1 * K[542]
-                        + q_transverse_5_1 * K[543])
+                    * (q_transverse_3_1 * K[138] + q_transverse_1_1 * K[393]
+                        - q_transverse_2_1 * K[487] + q_transverse_4_1 * K[499]
+                        + q_transverse_5_1 * K[500])
                     + u_transverse_4_1
-                        * (q_transverse_1_1 * K[395] + q_transverse_2_1 * K[517] + e228
-                            + e229 + q_transverse_5_1 * K[540])
+                        * (e231 - q_transverse_1_1 * K[391] - q_transverse_2_1 * K[485]
+                            + e232 + q_transverse_5_1 * K[498])
                     + u_transverse_5_1
-                        * (q_transverse_1_1 * K[396] + q_transverse_2_1 * K[518] + e230
-                            + q_transverse_4_1 * K[539] + e231))
+                        * (q_transverse_2_1 * K[486] - q_transverse_1_1 * K[392] + e233
+                            - q_transverse_4_1 * K[497] + e234))
             + u_transverse_4_1
                 * (u_transverse_4_1
-                    * (q_transverse_1_1 * K[399] + q_transverse_2_1 * K[521]
-                        + q_transverse_3_1 * K[536] + q_transverse_4_1 * K[545]
-                        + q_transverse_5_1 * K[548])
+                    * (q_transverse_4_1 * K[150] + q_transverse_1_1 * K[395]
+                        - q_transverse_2_1 * K[489] + q_transverse_3_1 * K[495]
+                        + q_transverse_5_1 * K[502])
                     + u_transverse_5_1
-                        * (q_transverse_1_1 * K[398] + q_transverse_2_1 * K[520]
-                            + q_transverse_3_1 * K[535] + e232 + e233))
+                        * (e235 - q_transverse_1_1 * K[394] - q_transverse_2_1 * K[488]
+                            - q_transverse_3_1 * K[494] + e236))
             + e76
-                * (q_transverse_1_1 * K[400] + q_transverse_2_1 * K[522]
-                    + q_transverse_3_1 * K[537] + q_transverse_4_1 * K[546]
-                    + q_transverse_5_1 * K[549]) + q_transverse_2_1 * K[550];
+                * (q_transverse_1_1 * K[396] - q_transverse_2_1 * K[490]
+                    + q_transverse_3_1 * K[496] + q_transverse_4_1 * K[501]
+                    + q_transverse_5_1 * K[160]) - q_transverse_2_1 * K[484];
         f[5] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[320] + e123 + e124 + e125 + e126 + e127
+                    * (K[347] + e124 + e125 + e126 + e127 + e128
                         + q_transverse_1_1
-                            * (e104 + q_transverse_2_1 * K[482]
-                                + q_transverse_4_1 * K[600] + q_transverse_5_1 * K[601]
-                                + q_transverse_1_1 * K[602]) + e235 + e238)
+                            * (e104 - q_transverse_2_1 * K[434]
+                                + q_transverse_4_1 * K[517] - q_transverse_5_1 * K[518]
+                                - q_transverse_1_1 * K[519]) + e238 + e241)
                     + q_transverse_2_1
-                        * (K[471] + e186 + e187 + e188 + e189 + e190
+                        * (e188 + e189 + e190 + e191 + e192 + e193
                             + q_transverse_2_1
-                                * (e176 + q_transverse_4_1 * K[606]
-                                    + q_transverse_5_1 * K[607] + q_transverse_2_1 * K[608])
-                            + e241)
+                                * (e177 - q_transverse_4_1 * K[523]
+                                    - q_transverse_5_1 * K[524] - q_transverse_2_1 * K[525])
+                            + e244)
                     + q_transverse_3_1
-                        * (K[589]
-                            + q_transverse_3_1
-                                * (q_transverse_4_1 * K[612] + q_transverse_5_1 * K[613]
-                                    + q_transverse_3_1 * K[614]) + e244 + e245 + e246 + e247
-                            + e248)
+                        * (q_transverse_3_1
+                            * (q_transverse_4_1 * K[530] - q_transverse_5_1 * K[531]
+                                + q_transverse_3_1 * K[532]) + e247 + e248 + e249 + e250
+                            + e251 + e252)
                     + q_transverse_4_1
-                        * (K[590]
-                            + q_transverse_4_1
-                                * (q_transverse_5_1 * K[616] + q_transverse_4_1 * K[617])
-                            + e249 + e250 + e251 + e252)
-                    + q_transverse_5_1 * (K[591] + e253 + e254 + e255 + e0 * K[618]))
+                        * (q_transverse_4_1
+                            * (q_transverse_5_1 * K[535] + q_transverse_4_1 * K[536])
+                            + e253 + e254 + e255 + e256 + e257)
+                    + q_transverse_5_1 * (K[537] + e258 + e259 + e260 - e0 * K[538]))
                 + u_transverse_1_1
-                    * (q_transverse_1_1 * K[648] + q_transverse_2_1 * K[652]
-                        + q_transverse_3_1 * K[653] + q_transverse_4_1 * K[654]
-                        + q_transverse_5_1 * K[655])
+                    * (q_transverse_3_1 * K[311] + q_transverse_4_1 * K[314]
+                        - q_transverse_1_1 * K[301] - q_transverse_2_1 * K[305]
+                        - q_transverse_5_1 * K[315])
                 + u_transverse_2_1
-                    * (q_transverse_1_1 * K[649] + q_transverse_2_1 * K[656]
-                        + q_transverse_3_1 * K[659] + q_transverse_4_1 * K[660]
-                        + q_transverse_5_1 * K[661])
+                    * (q_transverse_2_1 * K[418] + q_transverse_3_1 * K[421]
+                        + q_transverse_4_1 * K[424] - q_transverse_1_1 * K[415]
+                        - q_transverse_5_1 * K[425])
                 + u_transverse_4_1
-                    * (q_transverse_1_1 * K[650] + q_transverse_2_1 * K[657]
-                        + q_transverse_3_1 * K[662] + q_transverse_4_1 * K[664]
-                        + q_transverse_5_1 * K[666])
+                    * (q_transverse_1_1 * K[503] - q_transverse_2_1 * K[505]
+                        + q_transverse_3_1 * K[507] - q_transverse_4_1 * K[509]
+                        - q_transverse_5_1 * K[511])
                 + u_transverse_5_1
-                    * (q_transverse_1_1 * K[651] + q_transverse_2_1 * K[658]
-                        + q_transverse_3_1 * K[663] + q_transverse_4_1 * K[665]
-                        + q_transverse_5_1 * K[667]) + u_stretch_x_1_1 * K[586]
-                + u_stretch_x_2_1 * K[587] + u_stretch_x_3_1 * K[588])
+                    * (q_transverse_1_1 * K[504] + q_transverse_2_1 * K[506]
+                        - q_transverse_3_1 * K[508] - q_transverse_4_1 * K[510]
+                        - q_transverse_5_1 * K[512]) + u_stretch_x_1_1 * K[221]
+                + u_stretch_x_2_1 * K[248] + u_stretch_x_3_1 * K[275])
             + u_transverse_1_1
-                * (q_transverse_1_1 * e149 + q_transverse_2_1 * e207
-                    + q_transverse_3_1 * e260 + q_transverse_4_1 * e265
-                    + q_transverse_5_1 * e270)
+                * (q_transverse_1_1 * e150 + q_transverse_2_1 * e210
+                    + q_transverse_3_1 * e265 + q_transverse_4_1 * e270
+                    + q_transverse_5_1 * e275)
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[410] + q_transverse_2_1 * K[529]
-                        + q_transverse_3_1 * K[519] + q_transverse_4_1 * K[628]
-                        + q_transverse_5_1 * K[629])
+                    * (q_transverse_2_1 * K[135] + q_transverse_1_1 * K[403]
+                        - q_transverse_3_1 * K[487] - q_transverse_4_1 * K[561]
+                        + q_transverse_5_1 * K[562])
                     + u_transverse_3_1
-                        * (q_transverse_1_1 * K[401] + q_transverse_2_1 * K[523]
-                            + q_transverse_3_1 * K[625] + q_transverse_4_1 * K[532]
-                            + q_transverse_5_1 * K[533])
+                        * (q_transverse_3_1 * K[165] + q_transverse_5_1 * K[167]
+                            + q_transverse_1_1 * K[161] - q_transverse_2_1 * K[491]
+                            - q_transverse_4_1 * K[166])
                     + u_transverse_4_1
-                        * (e229 + q_transverse_1_1 * K[402] + e271
-                            + q_transverse_3_1 * K[626] + q_transverse_5_1 * K[539])
+                        * (e232 - q_transverse_1_1 * K[397] + e276
+                            + q_transverse_3_1 * K[559] - q_transverse_5_1 * K[497])
                     + u_transverse_5_1
-                        * (e231 + q_transverse_1_1 * K[403] + e272
-                            + q_transverse_3_1 * K[627] + q_transverse_4_1 * K[540]))
+                        * (e234 - q_transverse_1_1 * K[398] + e277
+                            + q_transverse_3_1 * K[560] + q_transverse_4_1 * K[498]))
             + omega_dot
-                * (K[595]
+                * (K[539]
                     + q_transverse_1_1
-                        * (e273 + e274 + e275 + e276 + q_transverse_1_1 * K[672])
-                    + q_transverse_2_1 * (e277 + e278 + e279 + q_transverse_2_1 * K[676])
-                    + q_transverse_3_1 * (e280 + e281 + q_transverse_3_1 * K[456])
-                    + q_transverse_4_1 * (e282 + q_transverse_4_1 * K[680])
-                    + q_stretch_x_1_1 * K[592] + q_stretch_x_2_1 * K[593]
-                    + q_stretch_x_3_1 * K[594] + e0 * K[681])
+                        * (e278 + e279 + e280 + e281 - q_transverse_1_1 * K[544])
+                    + q_transverse_2_1 * (e282 + e283 + e284 + q_transverse_2_1 * K[548])
+                    + q_transverse_3_1 * (e285 + e286 + q_transverse_3_1 * K[365])
+                    + q_transverse_4_1 * (e287 + q_transverse_4_1 * K[552])
+                    + q_stretch_x_1_1 * K[232] + q_stretch_x_2_1 * K[259]
+                    + q_stretch_x_3_1 * K[286] - e0 * K[553])
             + u_transverse_3_1
                 * (u_transverse_3_1
-                    * (q_transverse_1_1 * K[415] + q_transverse_2_1 * K[534]
-                        + q_transverse_3_1 * K[632] + q_transverse_4_1 * K[639]
-                        + q_transverse_5_1 * K[640])
+                    * (q_transverse_1_1 * K[87] + q_transverse_2_1 * K[138]
+                        - q_transverse_3_1 * K[170] - q_transverse_4_1 * K[178]
+                        + q_transverse_5_1 * K[185])
                     + u_transverse_4_1
-                        * (q_transverse_1_1 * K[413] + q_transverse_2_1 * K[532]
-                            + q_transverse_3_1 * K[630] + q_transverse_4_1 * K[636]
-                            + q_transverse_5_1 * K[637])
+                        * (q_transverse_5_1 * K[171] + q_transverse_1_1 * K[163]
+                            - q_transverse_2_1 * K[166] - q_transverse_3_1 * K[168]
+                            - q_transverse_4_1 * K[567])
                     + u_transverse_5_1
-                        * (q_transverse_1_1 * K[414] + q_transverse_2_1 * K[533]
-                            + q_transverse_3_1 * K[631] + q_transverse_4_1 * K[637]
-                            + q_transverse_5_1 * K[638]))
+                        * (q_transverse_2_1 * K[167] - q_transverse_1_1 * K[164]
+                            + q_transverse_3_1 * K[169] + q_transverse_4_1 * K[171]
+                            - q_transverse_5_1 * K[568]))
             + u_transverse_4_1
                 * (u_transverse_4_1
-                    * (q_transverse_1_1 * K[417] + q_transverse_2_1 * K[536]
-                        + q_transverse_3_1 * K[634] + q_transverse_4_1 * K[642]
-                        + q_transverse_5_1 * K[645])
+                    * (q_transverse_1_1 * K[407] + q_transverse_2_1 * K[495]
+                        - q_transverse_3_1 * K[565] - q_transverse_4_1 * K[180]
+                        + q_transverse_5_1 * K[570])
                     + u_transverse_5_1
-                        * (q_transverse_1_1 * K[416] + q_transverse_2_1 * K[535]
-                            + q_transverse_3_1 * K[633] + e283 + e284))
+                        * (q_transverse_1_1 * K[406] - q_transverse_2_1 * K[494]
+                            - q_transverse_3_1 * K[564] + e288 + e289))
             + e76
-                * (q_transverse_1_1 * K[418] + q_transverse_2_1 * K[537]
-                    + q_transverse_3_1 * K[635] + q_transverse_4_1 * K[643]
-                    + q_transverse_5_1 * K[646]) + q_transverse_3_1 * K[647];
+                * (q_transverse_1_1 * K[408] + q_transverse_2_1 * K[496]
+                    - q_transverse_3_1 * K[566] - q_transverse_4_1 * K[569]
+                    + q_transverse_5_1 * K[188]) - q_transverse_3_1 * K[563];
         f[6] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[321] + e128 + e129 + e130 + e131
+                    * (K[354] + e129 + e130 + e131 + e132
                         + q_transverse_1_1
-                            * (e107 + q_transverse_2_1 * K[483]
-                                + q_transverse_3_1 * K[600] + q_transverse_5_1 * K[695]
-                                + q_transverse_1_1 * K[696]) + e287 + e289 + e291)
+                            * (e107 - q_transverse_2_1 * K[435]
+                                + q_transverse_3_1 * K[517] + q_transverse_5_1 * K[580]
+                                - q_transverse_1_1 * K[581]) + e292 + e294 + e296)
                     + q_transverse_2_1
-                        * (K[472] + e191 + e192 + e193 + e194
+                        * (K[456] + e194 + e195 + e196 + e197
                             + q_transverse_2_1
-                                * (e179 + q_transverse_3_1 * K[606]
-                                    + q_transverse_5_1 * K[700] + q_transverse_2_1 * K[701])
-                            + e293 + e295)
+                                * (e180 - q_transverse_3_1 * K[523]
+                                    + q_transverse_5_1 * K[585] - q_transverse_2_1 * K[586])
+                            + e298 + e300)
                     + q_transverse_3_1
-                        * (K[590] + e249 + e250 + e251 + e252
+                        * (e253 + e254 + e255 + e256 + e257
                             + q_transverse_3_1
-                                * (e243 + q_transverse_5_1 * K[704]
-                                    + q_transverse_3_1 * K[705]) + e297)
+                                * (e246 + q_transverse_5_1 * K[589]
+                                    + q_transverse_3_1 * K[590]) + e302)
                     + q_transverse_4_1
-                        * (K[685]
-                            + q_transverse_4_1
-                                * (q_transverse_5_1 * K[707] + q_transverse_4_1 * K[708])
-                            + e298 + e299 + e300 + e301)
-                    + q_transverse_5_1 * (K[686] + e302 + e303 + e304 + e0 * K[709]))
+                        * (q_transverse_4_1
+                            * (q_transverse_5_1 * K[593] + q_transverse_4_1 * K[594])
+                            + e303 + e304 + e305 + e306 + e307)
+                    + q_transverse_5_1 * (e308 + e309 + e310 + e311 + e0 * K[596]))
                 + u_transverse_1_1
-                    * (q_transverse_1_1 * K[729] + q_transverse_2_1 * K[733]
-                        + q_transverse_3_1 * K[734] + q_transverse_4_1 * K[735]
-                        + q_transverse_5_1 * K[736])
+                    * (q_transverse_3_1 * K[312] + q_transverse_4_1 * K[316]
+                        + q_transverse_5_1 * K[318] - q_transverse_1_1 * K[302]
+                        - q_transverse_2_1 * K[306])
                 + u_transverse_2_1
-                    * (q_transverse_1_1 * K[730] + q_transverse_2_1 * K[737]
-                        + q_transverse_3_1 * K[740] + q_transverse_4_1 * K[741]
-                        + q_transverse_5_1 * K[742])
+                    * (q_transverse_3_1 * K[422] + q_transverse_4_1 * K[426]
+                        + q_transverse_5_1 * K[428] - q_transverse_1_1 * K[416]
+                        - q_transverse_2_1 * K[419])
                 + u_transverse_3_1
-                    * (q_transverse_1_1 * K[731] + q_transverse_2_1 * K[738]
-                        + q_transverse_3_1 * K[743] + q_transverse_4_1 * K[745]
-                        + q_transverse_5_1 * K[746])
+                    * (q_transverse_2_1 * K[505] + q_transverse_4_1 * K[509]
+                        + q_transverse_5_1 * K[511] - q_transverse_1_1 * K[503]
+                        - q_transverse_3_1 * K[507])
                 + u_transverse_5_1
-                    * (q_transverse_1_1 * K[732] + q_transverse_2_1 * K[739]
-                        + q_transverse_3_1 * K[744] + q_transverse_4_1 * K[747]
-                        + q_transverse_5_1 * K[748]) + u_stretch_x_1_1 * K[682]
-                + u_stretch_x_2_1 * K[683] + u_stretch_x_3_1 * K[684])
+                    * (q_transverse_1_1 * K[571] - q_transverse_2_1 * K[572]
+                        + q_transverse_3_1 * K[573] - q_transverse_4_1 * K[574]
+                        - q_transverse_5_1 * K[575]) + u_stretch_x_1_1 * K[222]
+                + u_stretch_x_2_1 * K[249] + u_stretch_x_3_1 * K[276])
             + u_transverse_1_1
-                * (q_transverse_1_1 * e154 + q_transverse_2_1 * e212
-                    + q_transverse_3_1 * e265 + q_transverse_4_1 * e309
-                    + q_transverse_5_1 * e314)
+                * (q_transverse_1_1 * e155 + q_transverse_2_1 * e215
+                    + q_transverse_3_1 * e270 + q_transverse_4_1 * e316
+                    + q_transverse_5_1 * e321)
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[411] + q_transverse_2_1 * K[530]
-                        + q_transverse_3_1 * K[628] + q_transverse_4_1 * K[521]
-                        + q_transverse_5_1 * K[718])
+                    * (q_transverse_2_1 * K[145] + q_transverse_1_1 * K[404]
+                        - q_transverse_3_1 * K[561] - q_transverse_4_1 * K[489]
+                        - q_transverse_5_1 * K[619])
                     + u_transverse_3_1
-                        * (e228 + e271 + q_transverse_1_1 * K[404]
-                            + q_transverse_4_1 * K[715] + q_transverse_5_1 * K[535])
+                        * (e231 + e276 - q_transverse_1_1 * K[399]
+                            + q_transverse_4_1 * K[617] - q_transverse_5_1 * K[494])
                     + u_transverse_4_1
-                        * (q_transverse_1_1 * K[406] + q_transverse_2_1 * K[526]
-                            + q_transverse_3_1 * K[538] + q_transverse_4_1 * K[716]
-                            + q_transverse_5_1 * K[544])
+                        * (q_transverse_3_1 * K[193] + q_transverse_4_1 * K[194]
+                            + q_transverse_5_1 * K[195] + q_transverse_1_1 * K[189]
+                            - q_transverse_2_1 * K[492])
                     + u_transverse_5_1
-                        * (e233 + q_transverse_1_1 * K[407] + e315
-                            + q_transverse_3_1 * K[540] + q_transverse_4_1 * K[717]))
+                        * (e236 - q_transverse_1_1 * K[401] + e322
+                            + q_transverse_3_1 * K[498] + q_transverse_4_1 * K[618]))
             + omega_dot
-                * (K[690]
+                * (K[597]
                     + q_transverse_1_1
-                        * (e316 + e317 + e318 + e319 + q_transverse_1_1 * K[753])
-                    + q_transverse_2_1 * (e320 + e321 + e322 + q_transverse_2_1 * K[757])
-                    + q_transverse_3_1 * (e323 + e324 + q_transverse_3_1 * K[760])
-                    + q_transverse_4_1 * (e325 + q_transverse_4_1 * K[762])
-                    + q_stretch_x_1_1 * K[687] + q_stretch_x_2_1 * K[688]
-                    + q_stretch_x_3_1 * K[689] + e0 * K[763])
+                        * (e323 + e324 + e325 + e326 - q_transverse_1_1 * K[602])
+                    + q_transverse_2_1 * (e327 + e328 + e329 - q_transverse_2_1 * K[606])
+                    + q_transverse_3_1 * (e330 + e331 - q_transverse_3_1 * K[609])
+                    + q_transverse_4_1 * (e332 - q_transverse_4_1 * K[611])
+                    + q_stretch_x_1_1 * K[233] + q_stretch_x_2_1 * K[260]
+                    + q_stretch_x_3_1 * K[287] - e0 * K[612])
             + u_transverse_3_1
                 * (u_transverse_3_1
-                    * (q_transverse_1_1 * K[423] + q_transverse_2_1 * K[542]
-                        + q_transverse_3_1 * K[639] + q_transverse_4_1 * K[634]
-                        + q_transverse_5_1 * K[721])
+                    * (q_transverse_1_1 * K[411] + q_transverse_2_1 * K[499]
+                        - q_transverse_3_1 * K[178] - q_transverse_4_1 * K[565]
+                        - q_transverse_5_1 * K[621])
                     + u_transverse_4_1
-                        * (q_transverse_1_1 * K[419] + q_transverse_2_1 * K[538]
-                            + q_transverse_3_1 * K[636] + q_transverse_4_1 * K[719]
-                            + q_transverse_5_1 * K[641])
+                        * (q_transverse_1_1 * K[190] + q_transverse_2_1 * K[193]
+                            - q_transverse_3_1 * K[567] - q_transverse_4_1 * K[196]
+                            - q_transverse_5_1 * K[197])
                     + u_transverse_5_1
-                        * (e284 + q_transverse_1_1 * K[420] + q_transverse_2_1 * K[539]
-                            + e326 + q_transverse_4_1 * K[720]))
+                        * (e289 + q_transverse_1_1 * K[409] - q_transverse_2_1 * K[497]
+                            + e333 + q_transverse_4_1 * K[620]))
             + u_transverse_4_1
                 * (u_transverse_4_1
-                    * (q_transverse_1_1 * K[426] + q_transverse_2_1 * K[545]
-                        + q_transverse_3_1 * K[642] + q_transverse_4_1 * K[723]
-                        + q_transverse_5_1 * K[726])
+                    * (q_transverse_1_1 * K[102] + q_transverse_2_1 * K[150]
+                        - q_transverse_3_1 * K[180] - q_transverse_4_1 * K[199]
+                        - q_transverse_5_1 * K[205])
                     + u_transverse_5_1
-                        * (q_transverse_1_1 * K[425] + q_transverse_2_1 * K[544]
-                            + q_transverse_3_1 * K[641] + q_transverse_4_1 * K[722]
-                            + q_transverse_5_1 * K[725]))
+                        * (q_transverse_1_1 * K[192] + q_transverse_2_1 * K[195]
+                            - q_transverse_3_1 * K[197] - q_transverse_4_1 * K[198]
+                            - q_transverse_5_1 * K[624]))
             + e76
-                * (q_transverse_1_1 * K[427] + q_transverse_2_1 * K[546]
-                    + q_transverse_3_1 * K[643] + q_transverse_4_1 * K[724]
-                    + q_transverse_5_1 * K[727]) + q_transverse_4_1 * K[728];
+                * (q_transverse_1_1 * K[413] + q_transverse_2_1 * K[501]
+                    - q_transverse_3_1 * K[569] - q_transverse_4_1 * K[623]
+                    - q_transverse_5_1 * K[206]) - q_transverse_4_1 * K[622];
         f[7] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[322] + e132 + e133 + e134
+                    * (K[358] + e133 + e134 + e135
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[484] + q_transverse_3_1 * K[601]
-                                + q_transverse_4_1 * K[695] + q_transverse_5_1 * K[336]
-                                + q_transverse_1_1 * K[776]) + e330 + e333 + e335 + e336)
+                            * (q_transverse_4_1 * K[580] - q_transverse_2_1 * K[436]
+                                - q_transverse_3_1 * K[518] + q_transverse_5_1 * K[330]
+                                - q_transverse_1_1 * K[629]) + e337 + e340 + e342 + e343)
                     + q_transverse_2_1
-                        * (K[473] + e195 + e196 + e197
+                        * (K[460] + e198 + e199 + e200
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[607] + q_transverse_4_1 * K[700]
-                                    + q_transverse_5_1 * K[491] + q_transverse_2_1 * K[780])
-                            + e339 + e341 + e342)
+                                * (q_transverse_4_1 * K[585] - q_transverse_3_1 * K[524]
+                                    + q_transverse_5_1 * K[444] - q_transverse_2_1 * K[633])
+                            + e346 + e348 + e349)
                     + q_transverse_3_1
-                        * (K[591] + e253 + e254 + e255
+                        * (K[537] + e258 + e259 + e260
                             + q_transverse_3_1
-                                * (q_transverse_4_1 * K[704] + q_transverse_5_1 * K[611]
-                                    + q_transverse_3_1 * K[783]) + e344 + e345)
+                                * (q_transverse_4_1 * K[589] + q_transverse_5_1 * K[529]
+                                    - q_transverse_3_1 * K[636]) + e351 + e352)
                     + q_transverse_4_1
-                        * (K[686] + e302 + e303 + e304
+                        * (e308 + e309 + e310 + e311
                             + q_transverse_4_1
-                                * (q_transverse_5_1 * K[706] + q_transverse_4_1 * K[785])
-                            + e346)
-                    + q_transverse_5_1 * (K[767] + e347 + e348 + e349 + e0 * K[786]))
+                                * (q_transverse_5_1 * K[592] + q_transverse_4_1 * K[638])
+                            + e353)
+                    + q_transverse_5_1 * (e354 + e355 + e356 + e357 + e0 * K[640]))
                 + u_transverse_1_1
-                    * (q_transverse_1_1 * K[799] + q_transverse_2_1 * K[803]
-                        + q_transverse_3_1 * K[804] + q_transverse_4_1 * K[805]
-                        + q_transverse_5_1 * K[806])
+                    * (q_transverse_4_1 * K[317] + q_transverse_5_1 * K[319]
+                        - q_transverse_1_1 * K[303] - q_transverse_2_1 * K[307]
+                        - q_transverse_3_1 * K[313])
                 + u_transverse_2_1
-                    * (q_transverse_1_1 * K[800] + q_transverse_2_1 * K[807]
-                        + q_transverse_3_1 * K[810] + q_transverse_4_1 * K[811]
-                        + q_transverse_5_1 * K[812])
+                    * (q_transverse_4_1 * K[427] + q_transverse_5_1 * K[429]
+                        - q_transverse_1_1 * K[417] - q_transverse_2_1 * K[420]
+                        - q_transverse_3_1 * K[423])
                 + u_transverse_3_1
-                    * (q_transverse_1_1 * K[801] + q_transverse_2_1 * K[808]
-                        + q_transverse_3_1 * K[813] + q_transverse_4_1 * K[815]
-                        + q_transverse_5_1 * K[816])
+                    * (q_transverse_3_1 * K[508] + q_transverse_4_1 * K[510]
+                        + q_transverse_5_1 * K[512] - q_transverse_1_1 * K[504]
+                        - q_transverse_2_1 * K[506])
                 + u_transverse_4_1
-                    * (q_transverse_1_1 * K[802] + q_transverse_2_1 * K[809]
-                        + q_transverse_3_1 * K[814] + q_transverse_4_1 * K[817]
-                        + q_transverse_5_1 * K[818]) + u_stretch_x_1_1 * K[764]
-                + u_stretch_x_2_1 * K[765] + u_stretch_x_3_1 * K[766])
+                    * (q_transverse_2_1 * K[572] + q_transverse_4_1 * K[574]
+                        + q_transverse_5_1 * K[575] - q_transverse_1_1 * K[571]
+                        - q_transverse_3_1 * K[573]) + u_stretch_x_1_1 * K[223]
+                + u_stretch_x_2_1 * K[250] + u_stretch_x_3_1 * K[277])
             + u_transverse_1_1
-                * (q_transverse_1_1 * e159 + q_transverse_2_1 * e217
-                    + q_transverse_3_1 * e270 + q_transverse_4_1 * e314
-                    + q_transverse_5_1 * e354)
+                * (q_transverse_1_1 * e160 + q_transverse_2_1 * e220
+                    + q_transverse_3_1 * e275 + q_transverse_4_1 * e321
+                    + q_transverse_5_1 * e362)
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[412] + q_transverse_2_1 * K[531]
-                        + q_transverse_3_1 * K[629] + q_transverse_4_1 * K[718]
-                        + q_transverse_5_1 * K[522])
+                    * (q_transverse_2_1 * K[154] + q_transverse_1_1 * K[405]
+                        + q_transverse_3_1 * K[562] - q_transverse_4_1 * K[619]
+                        - q_transverse_5_1 * K[490])
                     + u_transverse_3_1
-                        * (e230 + e272 + q_transverse_1_1 * K[405]
-                            + q_transverse_4_1 * K[535] + q_transverse_5_1 * K[791])
+                        * (e233 + e277 + q_transverse_1_1 * K[400]
+                            - q_transverse_4_1 * K[494] + q_transverse_5_1 * K[660])
                     + u_transverse_4_1
-                        * (e232 + e315 + q_transverse_1_1 * K[408]
-                            + q_transverse_3_1 * K[539] + q_transverse_5_1 * K[792])
+                        * (e235 + e322 - q_transverse_1_1 * K[402]
+                            - q_transverse_3_1 * K[497] + q_transverse_5_1 * K[661])
                     + u_transverse_5_1
-                        * (q_transverse_1_1 * K[409] + q_transverse_2_1 * K[528]
-                            + q_transverse_3_1 * K[541] + q_transverse_4_1 * K[547]
-                            + q_transverse_5_1 * K[793]))
+                        * (q_transverse_4_1 * K[213] + q_transverse_5_1 * K[214]
+                            + q_transverse_1_1 * K[208] - q_transverse_2_1 * K[493]
+                            - q_transverse_3_1 * K[212]))
             + omega_dot
-                * (K[771]
+                * (K[641]
                     + q_transverse_1_1
-                        * (e355 + e356 + e357 + e358 + q_transverse_1_1 * K[823])
-                    + q_transverse_2_1 * (e359 + e360 + e361 + q_transverse_2_1 * K[827])
-                    + q_transverse_3_1 * (e362 + e363 + q_transverse_3_1 * K[830])
-                    + q_transverse_4_1 * (e364 + q_transverse_4_1 * K[832])
-                    + q_stretch_x_1_1 * K[768] + q_stretch_x_2_1 * K[769]
-                    + q_stretch_x_3_1 * K[770] + e0 * K[833])
+                        * (e363 + e364 + e365 + e366 - q_transverse_1_1 * K[646])
+                    + q_transverse_2_1 * (e367 + e368 + e369 - q_transverse_2_1 * K[650])
+                    + q_transverse_3_1 * (e370 + e371 + q_transverse_3_1 * K[653])
+                    + q_transverse_4_1 * (e372 + q_transverse_4_1 * K[655])
+                    + q_stretch_x_1_1 * K[234] + q_stretch_x_2_1 * K[261]
+                    + q_stretch_x_3_1 * K[288] + e0 * K[656])
             + u_transverse_3_1
                 * (u_transverse_3_1
-                    * (q_transverse_1_1 * K[424] + q_transverse_2_1 * K[543]
-                        + q_transverse_3_1 * K[640] + q_transverse_4_1 * K[721]
-                        + q_transverse_5_1 * K[635])
+                    * (q_transverse_3_1 * K[185] + q_transverse_1_1 * K[412]
+                        + q_transverse_2_1 * K[500] - q_transverse_4_1 * K[621]
+                        - q_transverse_5_1 * K[566])
                     + u_transverse_4_1
-                        * (e283 + e326 + q_transverse_1_1 * K[421]
-                            + q_transverse_2_1 * K[540] + q_transverse_5_1 * K[794])
+                        * (e288 + e333 + q_transverse_1_1 * K[410]
+                            + q_transverse_2_1 * K[498] - q_transverse_5_1 * K[662])
                     + u_transverse_5_1
-                        * (q_transverse_1_1 * K[422] + q_transverse_2_1 * K[541]
-                            + q_transverse_3_1 * K[638] + q_transverse_4_1 * K[644]
-                            + q_transverse_5_1 * K[795]))
+                        * (q_transverse_4_1 * K[215] + q_transverse_5_1 * K[216]
+                            - q_transverse_1_1 * K[209] - q_transverse_2_1 * K[212]
+                            - q_transverse_3_1 * K[568]))
             + u_transverse_4_1
                 * (u_transverse_4_1
-                    * (q_transverse_1_1 * K[429] + q_transverse_2_1 * K[548]
-                        + q_transverse_3_1 * K[645] + q_transverse_4_1 * K[726]
-                        + q_transverse_5_1 * K[724])
+                    * (q_transverse_1_1 * K[414] + q_transverse_2_1 * K[502]
+                        + q_transverse_3_1 * K[570] - q_transverse_4_1 * K[205]
+                        - q_transverse_5_1 * K[623])
                     + u_transverse_5_1
-                        * (q_transverse_1_1 * K[428] + q_transverse_2_1 * K[547]
-                            + q_transverse_3_1 * K[644] + q_transverse_4_1 * K[725]
-                            + q_transverse_5_1 * K[796]))
+                        * (q_transverse_1_1 * K[210] + q_transverse_2_1 * K[213]
+                            + q_transverse_3_1 * K[215] - q_transverse_4_1 * K[624]
+                            - q_transverse_5_1 * K[217]))
             + e76
-                * (q_transverse_1_1 * K[430] + q_transverse_2_1 * K[549]
-                    + q_transverse_3_1 * K[646] + q_transverse_4_1 * K[727]
-                    + q_transverse_5_1 * K[797]) + q_transverse_5_1 * K[798];
+                * (q_transverse_1_1 * K[115] + q_transverse_2_1 * K[160]
+                    + q_transverse_3_1 * K[188] - q_transverse_4_1 * K[206]
+                    - q_transverse_5_1 * K[218]) - q_transverse_5_1 * K[663];
         dq.fill(0.0);
-        dq[0] = K[230] + e366;
-        dq[3] = e367 + omega_dot * K[323];
-        dq[4] = e368 + omega_dot * K[474];
-        dq[5] = e369 + omega_dot * K[592];
-        dq[6] = e370 + omega_dot * K[687];
-        dq[7] = e371 + omega_dot * K[768];
-        dq[9] = K[262] + e366;
-        dq[11] = e372 + omega_dot * K[324];
-        dq[12] = e373 + omega_dot * K[475];
-        dq[13] = e374 + omega_dot * K[593];
-        dq[14] = e375 + omega_dot * K[688];
-        dq[15] = e376 + omega_dot * K[769];
-        dq[18] = K[294] + e366;
-        dq[19] = e377 + omega_dot * K[325];
-        dq[20] = e378 + omega_dot * K[476];
-        dq[21] = e379 + omega_dot * K[594];
-        dq[22] = e380 + omega_dot * K[689];
-        dq[23] = e381 + omega_dot * K[770];
-        dq[24] = e367 + omega_dot * K[224];
-        dq[25] = e372 + omega_dot * K[256];
-        dq[26] = e377 + omega_dot * K[288];
-        dq[27] = K[431]
-            + omega
-                * (omega
-                    * (K[318] + e101 + e105 + e108 + e109 + e110 + e111 + e112
-                        + q_transverse_1_1
-                            * (q_transverse_2_1 * K[834] + q_transverse_3_1 * K[835]
-                                + q_transverse_4_1 * K[836] + q_transverse_5_1 * K[837]
-                                + q_transverse_1_1 * K[838])) + u_transverse_2_1 * K[432]
-                    + u_transverse_3_1 * K[433] + u_transverse_4_1 * K[434]
-                    + u_transverse_5_1 * K[435])
-            + omega_dot * (e160 + e161 + e162 + e163 + q_transverse_1_1 * K[839])
-            + u_transverse_1_1 * e139
-            + u_transverse_2_1 * (e382 + e383 + e384 + u_transverse_2_1 * K[370])
-            + u_transverse_3_1 * (e385 + e386 + u_transverse_3_1 * K[373])
-            + u_transverse_4_1 * (e387 + u_transverse_4_1 * K[375]) + K[376] * e76;
+        dq[0] = e374 - K[235];
+        dq[3] = e375 + omega_dot * K[230];
+        dq[4] = e376 + omega_dot * K[231];
+        dq[5] = e377 + omega_dot * K[232];
+        dq[6] = e378 + omega_dot * K[233];
+        dq[7] = e379 + omega_dot * K[234];
+        dq[9] = e374 - K[262];
+        dq[11] = e380 - omega_dot * K[257];
+        dq[12] = e381 + omega_dot * K[258];
+        dq[13] = e382 + omega_dot * K[259];
+        dq[14] = e383 + omega_dot * K[260];
+        dq[15] = e384 + omega_dot * K[261];
+        dq[18] = e374 - K[289];
+        dq[19] = e385 + omega_dot * K[284];
+        dq[20] = e386 - omega_dot * K[285];
+        dq[21] = e387 + omega_dot * K[286];
+        dq[22] = e388 + omega_dot * K[287];
+        dq[23] = e389 + omega_dot * K[288];
+        dq[24] = e375 - omega_dot * K[230];
+        dq[25] = e380 + omega_dot * K[257];
+        dq[26] = e385 - omega_dot * K[284];
+        dq[27] = omega
+            * (omega
+                * (e101 + e105 + e108 + e109 + e110 + e111 + e112 + e113
+                    + q_transverse_1_1
+                        * (q_transverse_1_1 * K[668] - q_transverse_2_1 * K[664]
+                            - q_transverse_3_1 * K[665] - q_transverse_4_1 * K[666]
+                            - q_transverse_5_1 * K[667])) + u_transverse_2_1 * K[300]
+                + u_transverse_3_1 * K[301] + u_transverse_4_1 * K[302]
+                + u_transverse_5_1 * K[303])
+            + omega_dot * (e161 + e162 + e163 + e164 + q_transverse_1_1 * K[669])
+            + u_transverse_1_1 * e140
+            + u_transverse_2_1 * (e390 + e391 + e392 - u_transverse_2_1 * K[380])
+            + u_transverse_3_1 * (e393 + e394 - u_transverse_3_1 * K[383])
+            + u_transverse_4_1 * (e395 - u_transverse_4_1 * K[385]) - K[386] * e76
+            - K[376];
         dq[28] = omega
-            * (e388 + u_transverse_1_1 * K[551] + u_transverse_3_1 * K[552]
-                + u_transverse_4_1 * K[553] + u_transverse_5_1 * K[554])
-            + omega_dot * (e218 + e219 + e220 + e221 + q_transverse_1_1 * K[841]) + e389
-            + e393 + e396 + e398 + e399;
+            * (e396 - u_transverse_1_1 * K[300] + u_transverse_3_1 * K[415]
+                + u_transverse_4_1 * K[416] + u_transverse_5_1 * K[417])
+            + omega_dot * (e221 + e222 + e223 + e224 - q_transverse_1_1 * K[671]) + e397
+            + e401 + e404 + e406 + e407;
         dq[29] = omega
-            * (e400 + u_transverse_1_1 * K[648] + u_transverse_2_1 * K[649]
-                + u_transverse_4_1 * K[650] + u_transverse_5_1 * K[651])
-            + omega_dot * (e273 + e274 + e275 + e276 + q_transverse_1_1 * K[843]) + e401
-            + e404 + e407 + e409 + e410;
+            * (e408 - u_transverse_1_1 * K[301] - u_transverse_2_1 * K[415]
+                + u_transverse_4_1 * K[503] + u_transverse_5_1 * K[504])
+            + omega_dot * (e278 + e279 + e280 + e281 - q_transverse_1_1 * K[673]) + e409
+            + e412 + e415 + e417 + e418;
         dq[30] = omega
-            * (e411 + u_transverse_1_1 * K[729] + u_transverse_2_1 * K[730]
-                + u_transverse_3_1 * K[731] + u_transverse_5_1 * K[732])
-            + omega_dot * (e316 + e317 + e318 + e319 + q_transverse_1_1 * K[845]) + e412
-            + e415 + e417 + e419 + e420;
+            * (e419 - u_transverse_1_1 * K[302] - u_transverse_2_1 * K[416]
+                - u_transverse_3_1 * K[503] + u_transverse_5_1 * K[571])
+            + omega_dot * (e323 + e324 + e325 + e326 - q_transverse_1_1 * K[675]) + e420
+            + e423 + e425 + e427 + e428;
         dq[31] = omega
-            * (e421 + u_transverse_1_1 * K[799] + u_transverse_2_1 * K[800]
-                + u_transverse_3_1 * K[801] + u_transverse_4_1 * K[802])
-            + omega_dot * (e355 + e356 + e357 + e358 + q_transverse_1_1 * K[847]) + e422
-            + e425 + e427 + e428 + e429;
-        dq[32] = e368 + omega_dot * K[225];
-        dq[33] = e373 + omega_dot * K[257];
-        dq[34] = e378 + omega_dot * K[289];
-        dq[35] = e389 + e393 + e396 + e398 + e399
+            * (e429 - u_transverse_1_1 * K[303] - u_transverse_2_1 * K[417]
+                - u_transverse_3_1 * K[504] - u_transverse_4_1 * K[571])
+            + omega_dot * (e363 + e364 + e365 + e366 - q_transverse_1_1 * K[677]) + e430
+            + e433 + e435 + e436 + e437;
+        dq[32] = e376 - omega_dot * K[231];
+        dq[33] = e381 - omega_dot * K[258];
+        dq[34] = e386 + omega_dot * K[285];
+        dq[35] = e397 + e401 + e404 + e406 + e407
             + omega
-                * (e388 + u_transverse_2_1 * K[436] + u_transverse_3_1 * K[437]
-                    + u_transverse_4_1 * K[438] + u_transverse_5_1 * K[439])
+                * (e396 - u_transverse_2_1 * K[304] + u_transverse_3_1 * K[305]
+                    + u_transverse_4_1 * K[306] + u_transverse_5_1 * K[307])
             + omega_dot
-                * (e164 + e165 + e166 + q_transverse_1_1 * K[452]
-                    + q_transverse_2_1 * K[848]);
-        dq[36] = K[550]
-            + omega
-                * (omega
-                    * (K[470] + e177 + e180 + e181 + e182 + e183 + e184
-                        + q_transverse_1_1
-                            * (e170 + e171 + e172 + q_transverse_2_1 * K[849]
-                                + q_transverse_1_1 * K[330])
-                        + q_transverse_2_1
-                            * (q_transverse_3_1 * K[850] + q_transverse_4_1 * K[851]
-                                + q_transverse_5_1 * K[852] + q_transverse_2_1 * K[853]))
-                    + u_transverse_1_1 * K[555] + u_transverse_3_1 * K[559]
-                    + u_transverse_4_1 * K[560] + u_transverse_5_1 * K[561])
+                * (e165 + e166 + e167 - q_transverse_1_1 * K[361]
+                    - q_transverse_2_1 * K[678]);
+        dq[36] = omega
+            * (omega
+                * (e178 + e181 + e182 + e183 + e184 + e185 + e186
+                    + q_transverse_1_1
+                        * (e171 + e172 + e173 - q_transverse_2_1 * K[679]
+                            + q_transverse_1_1 * K[324])
+                    + q_transverse_2_1
+                        * (q_transverse_2_1 * K[683] - q_transverse_3_1 * K[680]
+                            - q_transverse_4_1 * K[681] - q_transverse_5_1 * K[682]))
+                + u_transverse_1_1 * K[304] - u_transverse_3_1 * K[418]
+                + u_transverse_4_1 * K[419] + u_transverse_5_1 * K[420])
             + omega_dot
-                * (e222 + e223 + e224 + q_transverse_1_1 * K[571]
-                    + q_transverse_2_1 * K[854]) + u_transverse_1_1 * e202
-            + u_transverse_2_1 * (e430 + e431 + e432 + u_transverse_2_1 * K[516])
-            + u_transverse_3_1 * (e433 + e434 + u_transverse_3_1 * K[519])
-            + u_transverse_4_1 * (e435 + u_transverse_4_1 * K[521]) + K[522] * e76;
+                * (e225 + e226 + e227 + q_transverse_1_1 * K[463]
+                    - q_transverse_2_1 * K[684]) + u_transverse_1_1 * e205
+            + u_transverse_2_1 * (e438 + e439 + e440 - u_transverse_2_1 * K[124])
+            + u_transverse_3_1 * (e441 + e442 - u_transverse_3_1 * K[487])
+            + u_transverse_4_1 * (e443 - u_transverse_4_1 * K[489]) - K[490] * e76
+            - K[484];
         dq[37] = omega
-            * (e436 + u_transverse_1_1 * K[652] + u_transverse_2_1 * K[656]
-                + u_transverse_4_1 * K[657] + u_transverse_5_1 * K[658])
+            * (e444 - u_transverse_1_1 * K[305] + u_transverse_2_1 * K[418]
+                - u_transverse_4_1 * K[505] + u_transverse_5_1 * K[506])
             + omega_dot
-                * (e277 + e278 + e279 + q_transverse_1_1 * K[668]
-                    + q_transverse_2_1 * K[856]) + e437 + e441 + e444 + e446 + e447;
+                * (e282 + e283 + e284 - q_transverse_1_1 * K[540]
+                    + q_transverse_2_1 * K[686]) + e445 + e449 + e452 + e454 + e455;
         dq[38] = omega
-            * (e448 + u_transverse_1_1 * K[733] + u_transverse_2_1 * K[737]
-                + u_transverse_3_1 * K[738] + u_transverse_5_1 * K[739])
+            * (e456 - u_transverse_1_1 * K[306] - u_transverse_2_1 * K[419]
+                + u_transverse_3_1 * K[505] - u_transverse_5_1 * K[572])
             + omega_dot
-                * (e320 + e321 + e322 + q_transverse_1_1 * K[749]
-                    + q_transverse_2_1 * K[858]) + e449 + e453 + e456 + e458 + e459;
+                * (e327 + e328 + e329 - q_transverse_1_1 * K[598]
+                    - q_transverse_2_1 * K[688]) + e457 + e461 + e464 + e466 + e467;
         dq[39] = omega
-            * (e460 + u_transverse_1_1 * K[803] + u_transverse_2_1 * K[807]
-                + u_transverse_3_1 * K[808] + u_transverse_4_1 * K[809])
+            * (e468 - u_transverse_1_1 * K[307] - u_transverse_2_1 * K[420]
+                - u_transverse_3_1 * K[506] + u_transverse_4_1 * K[572])
             + omega_dot
-                * (e359 + e360 + e361 + q_transverse_1_1 * K[819]
-                    + q_transverse_2_1 * K[860]) + e461 + e465 + e468 + e470 + e471;
-        dq[40] = e369 + omega_dot * K[226];
-        dq[41] = e374 + omega_dot * K[258];
-        dq[42] = e379 + omega_dot * K[290];
-        dq[43] = e401 + e404 + e407 + e409 + e410
+                * (e367 + e368 + e369 - q_transverse_1_1 * K[642]
+                    - q_transverse_2_1 * K[690]) + e469 + e473 + e476 + e478 + e479;
+        dq[40] = e377 - omega_dot * K[232];
+        dq[41] = e382 - omega_dot * K[259];
+        dq[42] = e387 - omega_dot * K[286];
+        dq[43] = e409 + e412 + e415 + e417 + e418
             + omega
-                * (e400 + u_transverse_2_1 * K[440] + u_transverse_3_1 * K[443]
-                    + u_transverse_4_1 * K[444] + u_transverse_5_1 * K[445])
+                * (e408 - u_transverse_2_1 * K[308] - u_transverse_3_1 * K[311]
+                    - u_transverse_4_1 * K[312] + u_transverse_5_1 * K[313])
             + omega_dot
-                * (e167 + e168 + q_transverse_1_1 * K[453] + q_transverse_2_1 * K[457]
-                    + q_transverse_3_1 * K[861]);
-        dq[44] = e437 + e441 + e444 + e446 + e447
+                * (e168 + e169 - q_transverse_1_1 * K[362] - q_transverse_2_1 * K[366]
+                    - q_transverse_3_1 * K[691]);
+        dq[44] = e445 + e449 + e452 + e454 + e455
             + omega
-                * (e436 + u_transverse_1_1 * K[556] + u_transverse_3_1 * K[562]
-                    + u_transverse_4_1 * K[563] + u_transverse_5_1 * K[564])
+                * (e444 + u_transverse_1_1 * K[308] - u_transverse_3_1 * K[421]
+                    - u_transverse_4_1 * K[422] + u_transverse_5_1 * K[423])
             + omega_dot
-                * (e225 + e226 + q_transverse_1_1 * K[572] + q_transverse_2_1 * K[576]
-                    + q_transverse_3_1 * K[862]);
-        dq[45] = K[647]
-            + omega
-                * (omega
-                    * (K[589] + e244 + e245 + e246 + e247 + e248
-                        + q_transverse_1_1
-                            * (e236 + e237 + q_transverse_2_1 * K[596]
-                                + q_transverse_3_1 * K[863] + q_transverse_1_1 * K[333])
-                        + q_transverse_2_1
-                            * (e239 + e240 + q_transverse_3_1 * K[864]
-                                + q_transverse_2_1 * K[488])
-                        + q_transverse_3_1
-                            * (q_transverse_4_1 * K[865] + q_transverse_5_1 * K[866]
-                                + q_transverse_3_1 * K[867])) + u_transverse_1_1 * K[653]
-                    + u_transverse_2_1 * K[659] + u_transverse_4_1 * K[662]
-                    + u_transverse_5_1 * K[663])
+                * (e228 + e229 + q_transverse_1_1 * K[464] + q_transverse_2_1 * K[468]
+                    - q_transverse_3_1 * K[692]);
+        dq[45] = omega
+            * (omega
+                * (e247 + e248 + e249 + e250 + e251 + e252
+                    + q_transverse_1_1
+                        * (e239 + e240 - q_transverse_2_1 * K[513]
+                            - q_transverse_3_1 * K[693] + q_transverse_1_1 * K[327])
+                    + q_transverse_2_1
+                        * (e242 + e243 - q_transverse_3_1 * K[694]
+                            + q_transverse_2_1 * K[441])
+                    + q_transverse_3_1
+                        * (q_transverse_4_1 * K[695] - q_transverse_5_1 * K[696]
+                            + q_transverse_3_1 * K[697])) + u_transverse_1_1 * K[311]
+                + u_transverse_2_1 * K[421] + u_transverse_4_1 * K[507]
+                - u_transverse_5_1 * K[508])
             + omega_dot
-                * (e280 + e281 + q_transverse_1_1 * K[669] + q_transverse_2_1 * K[673]
-                    + q_transverse_3_1 * K[839]) + u_transverse_1_1 * e260
-            + u_transverse_2_1 * (e472 + e473 + e474 + u_transverse_2_1 * K[519])
-            + u_transverse_3_1 * (e475 + e476 + u_transverse_3_1 * K[632])
-            + u_transverse_4_1 * (e477 + u_transverse_4_1 * K[634]) + K[635] * e76;
+                * (e285 + e286 + q_transverse_1_1 * K[541] - q_transverse_2_1 * K[545]
+                    + q_transverse_3_1 * K[669]) + u_transverse_1_1 * e265
+            + u_transverse_2_1 * (e480 + e481 + e482 - u_transverse_2_1 * K[487])
+            + u_transverse_3_1 * (e483 + e484 - u_transverse_3_1 * K[170])
+            + u_transverse_4_1 * (e485 - u_transverse_4_1 * K[565]) - K[566] * e76
+            - K[563];
         dq[46] = omega
-            * (e478 + u_transverse_1_1 * K[734] + u_transverse_2_1 * K[740]
-                + u_transverse_3_1 * K[743] + u_transverse_5_1 * K[744])
+            * (e486 + u_transverse_1_1 * K[312] + u_transverse_2_1 * K[422]
+                - u_transverse_3_1 * K[507] + u_transverse_5_1 * K[573])
             + omega_dot
-                * (e323 + e324 + q_transverse_1_1 * K[750] + q_transverse_2_1 * K[754]
-                    + q_transverse_3_1 * K[869]) + e479 + e482 + e485 + e487 + e488;
+                * (e330 + e331 + q_transverse_1_1 * K[599] + q_transverse_2_1 * K[603]
+                    - q_transverse_3_1 * K[699]) + e487 + e490 + e493 + e495 + e496;
         dq[47] = omega
-            * (e489 + u_transverse_1_1 * K[804] + u_transverse_2_1 * K[810]
-                + u_transverse_3_1 * K[813] + u_transverse_4_1 * K[814])
+            * (e497 - u_transverse_1_1 * K[313] - u_transverse_2_1 * K[423]
+                + u_transverse_3_1 * K[508] - u_transverse_4_1 * K[573])
             + omega_dot
-                * (e362 + e363 + q_transverse_1_1 * K[820] + q_transverse_2_1 * K[824]
-                    + q_transverse_3_1 * K[871]) + e490 + e493 + e496 + e498 + e499;
-        dq[48] = e370 + omega_dot * K[227];
-        dq[49] = e375 + omega_dot * K[259];
-        dq[50] = e380 + omega_dot * K[291];
-        dq[51] = e412 + e415 + e417 + e419 + e420
+                * (e370 + e371 - q_transverse_1_1 * K[643] - q_transverse_2_1 * K[647]
+                    + q_transverse_3_1 * K[701]) + e498 + e501 + e504 + e506 + e507;
+        dq[48] = e378 - omega_dot * K[233];
+        dq[49] = e383 - omega_dot * K[260];
+        dq[50] = e388 - omega_dot * K[287];
+        dq[51] = e420 + e423 + e425 + e427 + e428
             + omega
-                * (e411 + u_transverse_2_1 * K[441] + u_transverse_3_1 * K[446]
-                    + u_transverse_4_1 * K[448] + u_transverse_5_1 * K[449])
+                * (e419 + u_transverse_2_1 * K[309] - u_transverse_3_1 * K[314]
+                    - u_transverse_4_1 * K[316] - u_transverse_5_1 * K[317])
             + omega_dot
-                * (e169 + q_transverse_1_1 * K[454] + q_transverse_2_1 * K[458]
-                    + q_transverse_3_1 * K[461] + q_transverse_4_1 * K[872]);
-        dq[52] = e449 + e453 + e456 + e458 + e459
+                * (e170 - q_transverse_1_1 * K[363] + q_transverse_2_1 * K[367]
+                    - q_transverse_3_1 * K[370] - q_transverse_4_1 * K[702]);
+        dq[52] = e457 + e461 + e464 + e466 + e467
             + omega
-                * (e448 + u_transverse_1_1 * K[557] + u_transverse_3_1 * K[565]
-                    + u_transverse_4_1 * K[567] + u_transverse_5_1 * K[568])
+                * (e456 - u_transverse_1_1 * K[309] - u_transverse_3_1 * K[424]
+                    - u_transverse_4_1 * K[426] - u_transverse_5_1 * K[427])
             + omega_dot
-                * (e227 + q_transverse_1_1 * K[573] + q_transverse_2_1 * K[577]
-                    + q_transverse_3_1 * K[580] + q_transverse_4_1 * K[873]);
-        dq[53] = e479 + e482 + e485 + e487 + e488
+                * (e230 - q_transverse_1_1 * K[465] - q_transverse_2_1 * K[469]
+                    - q_transverse_3_1 * K[472] - q_transverse_4_1 * K[703]);
+        dq[53] = e487 + e490 + e493 + e495 + e496
             + omega
-                * (e478 + u_transverse_1_1 * K[654] + u_transverse_2_1 * K[660]
-                    + u_transverse_4_1 * K[664] + u_transverse_5_1 * K[665])
+                * (e486 + u_transverse_1_1 * K[314] + u_transverse_2_1 * K[424]
+                    - u_transverse_4_1 * K[509] - u_transverse_5_1 * K[510])
             + omega_dot
-                * (e282 + q_transverse_1_1 * K[670] + q_transverse_2_1 * K[674]
-                    + q_transverse_3_1 * K[677] + q_transverse_4_1 * K[874]);
-        dq[54] = K[728]
-            + omega
-                * (omega
-                    * (K[685] + e298 + e299 + e300 + e301
-                        + q_transverse_1_1
-                            * (e290 + q_transverse_2_1 * K[691]
-                                + q_transverse_3_1 * K[692] + q_transverse_4_1 * K[875]
-                                + q_transverse_1_1 * K[335])
-                        + q_transverse_2_1
-                            * (e294 + q_transverse_3_1 * K[697]
-                                + q_transverse_4_1 * K[876] + q_transverse_2_1 * K[490])
-                        + q_transverse_3_1
-                            * (e296 + q_transverse_4_1 * K[877]
-                                + q_transverse_3_1 * K[610])
-                        + q_transverse_4_1
-                            * (q_transverse_5_1 * K[878] + q_transverse_4_1 * K[879]))
-                    + u_transverse_1_1 * K[735] + u_transverse_2_1 * K[741]
-                    + u_transverse_3_1 * K[745] + u_transverse_5_1 * K[747])
+                * (e287 + q_transverse_1_1 * K[542] + q_transverse_2_1 * K[546]
+                    - q_transverse_3_1 * K[549] + q_transverse_4_1 * K[704]);
+        dq[54] = omega
+            * (omega
+                * (e303 + e304 + e305 + e306 + e307
+                    + q_transverse_1_1
+                        * (e295 - q_transverse_2_1 * K[576] - q_transverse_3_1 * K[577]
+                            - q_transverse_4_1 * K[705] + q_transverse_1_1 * K[329])
+                    + q_transverse_2_1
+                        * (e299 - q_transverse_3_1 * K[582] - q_transverse_4_1 * K[706]
+                            + q_transverse_2_1 * K[443])
+                    + q_transverse_3_1
+                        * (e301 + q_transverse_4_1 * K[707] + q_transverse_3_1 * K[528])
+                    + q_transverse_4_1
+                        * (q_transverse_5_1 * K[708] + q_transverse_4_1 * K[709]))
+                + u_transverse_1_1 * K[316] + u_transverse_2_1 * K[426]
+                + u_transverse_3_1 * K[509] - u_transverse_5_1 * K[574])
             + omega_dot
-                * (e325 + q_transverse_1_1 * K[751] + q_transverse_2_1 * K[755]
-                    + q_transverse_3_1 * K[758] + q_transverse_4_1 * K[880])
-            + u_transverse_1_1 * e309
-            + u_transverse_2_1 * (e500 + e501 + e502 + u_transverse_2_1 * K[521])
-            + u_transverse_3_1 * (e503 + e504 + u_transverse_3_1 * K[634])
-            + u_transverse_4_1 * (e505 + u_transverse_4_1 * K[723]) + K[724] * e76;
+                * (e332 + q_transverse_1_1 * K[600] + q_transverse_2_1 * K[604]
+                    + q_transverse_3_1 * K[607] - q_transverse_4_1 * K[710])
+            + u_transverse_1_1 * e316
+            + u_transverse_2_1 * (e508 + e509 + e510 - u_transverse_2_1 * K[489])
+            + u_transverse_3_1 * (e511 + e512 - u_transverse_3_1 * K[565])
+            + u_transverse_4_1 * (e513 - u_transverse_4_1 * K[199]) - K[623] * e76
+            - K[622];
         dq[55] = omega
-            * (e506 + u_transverse_1_1 * K[805] + u_transverse_2_1 * K[811]
-                + u_transverse_3_1 * K[815] + u_transverse_4_1 * K[817])
+            * (e514 + u_transverse_1_1 * K[317] + u_transverse_2_1 * K[427]
+                + u_transverse_3_1 * K[510] + u_transverse_4_1 * K[574])
             + omega_dot
-                * (e364 + q_transverse_1_1 * K[821] + q_transverse_2_1 * K[825]
-                    + q_transverse_3_1 * K[828] + q_transverse_4_1 * K[882]) + e507
-            + e510 + e512 + e514 + e515;
-        dq[56] = e371 + omega_dot * K[228];
-        dq[57] = e376 + omega_dot * K[260];
-        dq[58] = e381 + omega_dot * K[292];
-        dq[59] = e422 + e425 + e427 + e428 + e429
+                * (e372 + q_transverse_1_1 * K[644] + q_transverse_2_1 * K[648]
+                    - q_transverse_3_1 * K[651] + q_transverse_4_1 * K[712]) + e515
+            + e518 + e520 + e522 + e523;
+        dq[56] = e379 - omega_dot * K[234];
+        dq[57] = e384 - omega_dot * K[261];
+        dq[58] = e389 - omega_dot * K[288];
+        dq[59] = e430 + e433 + e435 + e436 + e437
             + omega
-                * (e421 + u_transverse_2_1 * K[442] + u_transverse_3_1 * K[447]
-                    + u_transverse_4_1 * K[450] + u_transverse_5_1 * K[451])
+                * (e429 + u_transverse_2_1 * K[310] + u_transverse_3_1 * K[315]
+                    - u_transverse_4_1 * K[318] - u_transverse_5_1 * K[319])
             + omega_dot
-                * (q_transverse_1_1 * K[455] + q_transverse_2_1 * K[459]
-                    + q_transverse_3_1 * K[462] + q_transverse_4_1 * K[464]
-                    + q_transverse_5_1 * K[883]);
-        dq[60] = e461 + e465 + e468 + e470 + e471
+                * (q_transverse_2_1 * K[368] - q_transverse_1_1 * K[364]
+                    + q_transverse_3_1 * K[371] - q_transverse_4_1 * K[373]
+                    - q_transverse_5_1 * K[713]);
+        dq[60] = e469 + e473 + e476 + e478 + e479
             + omega
-                * (e460 + u_transverse_1_1 * K[558] + u_transverse_3_1 * K[566]
-                    + u_transverse_4_1 * K[569] + u_transverse_5_1 * K[570])
+                * (e468 - u_transverse_1_1 * K[310] + u_transverse_3_1 * K[425]
+                    - u_transverse_4_1 * K[428] - u_transverse_5_1 * K[429])
             + omega_dot
-                * (q_transverse_1_1 * K[574] + q_transverse_2_1 * K[578]
-                    + q_transverse_3_1 * K[581] + q_transverse_4_1 * K[583]
-                    + q_transverse_5_1 * K[884]);
-        dq[61] = e490 + e493 + e496 + e498 + e499
+                * (q_transverse_3_1 * K[473] - q_transverse_1_1 * K[466]
+                    - q_transverse_2_1 * K[470] - q_transverse_4_1 * K[475]
+                    - q_transverse_5_1 * K[714]);
+        dq[61] = e498 + e501 + e504 + e506 + e507
             + omega
-                * (e489 + u_transverse_1_1 * K[655] + u_transverse_2_1 * K[661]
-                    + u_transverse_4_1 * K[666] + u_transverse_5_1 * K[667])
+                * (e497 - u_transverse_1_1 * K[315] - u_transverse_2_1 * K[425]
+                    - u_transverse_4_1 * K[511] - u_transverse_5_1 * K[512])
             + omega_dot
-                * (q_transverse_1_1 * K[671] + q_transverse_2_1 * K[675]
-                    + q_transverse_3_1 * K[678] + q_transverse_4_1 * K[679]
-                    + q_transverse_5_1 * K[885]);
-        dq[62] = e507 + e510 + e512 + e514 + e515
+                * (q_transverse_3_1 * K[550] - q_transverse_1_1 * K[543]
+                    - q_transverse_2_1 * K[547] - q_transverse_4_1 * K[551]
+                    - q_transverse_5_1 * K[715]);
+        dq[62] = e515 + e518 + e520 + e522 + e523
             + omega
-                * (e506 + u_transverse_1_1 * K[736] + u_transverse_2_1 * K[742]
-                    + u_transverse_3_1 * K[746] + u_transverse_5_1 * K[748])
+                * (e514 + u_transverse_1_1 * K[318] + u_transverse_2_1 * K[428]
+                    + u_transverse_3_1 * K[511] - u_transverse_5_1 * K[575])
             + omega_dot
-                * (q_transverse_1_1 * K[752] + q_transverse_2_1 * K[756]
-                    + q_transverse_3_1 * K[759] + q_transverse_4_1 * K[761]
-                    + q_transverse_5_1 * K[886]);
-        dq[63] = K[798]
-            + omega
-                * (omega
-                    * (K[767] + e347 + e348 + e349
-                        + q_transverse_1_1
-                            * (q_transverse_2_1 * K[772] + q_transverse_3_1 * K[773]
-                                + q_transverse_4_1 * K[774] + q_transverse_5_1 * K[887]
-                                + q_transverse_1_1 * K[336])
-                        + q_transverse_2_1
-                            * (q_transverse_3_1 * K[777] + q_transverse_4_1 * K[778]
-                                + q_transverse_5_1 * K[888] + q_transverse_2_1 * K[491])
-                        + q_transverse_3_1
-                            * (q_transverse_4_1 * K[781] + q_transverse_5_1 * K[889]
-                                + q_transverse_3_1 * K[611])
-                        + q_transverse_4_1
-                            * (q_transverse_5_1 * K[890] + q_transverse_4_1 * K[706])
-                        + e0 * K[891]) + u_transverse_1_1 * K[806]
-                    + u_transverse_2_1 * K[812] + u_transverse_3_1 * K[816]
-                    + u_transverse_4_1 * K[818])
+                * (q_transverse_1_1 * K[601] + q_transverse_2_1 * K[605]
+                    - q_transverse_3_1 * K[608] + q_transverse_4_1 * K[610]
+                    - q_transverse_5_1 * K[716]);
+        dq[63] = omega
+            * (omega
+                * (e354 + e355 + e356 + e357
+                    + q_transverse_1_1
+                        * (q_transverse_1_1 * K[330] - q_transverse_2_1 * K[625]
+                            - q_transverse_3_1 * K[626] - q_transverse_4_1 * K[627]
+                            - q_transverse_5_1 * K[717])
+                    + q_transverse_2_1
+                        * (q_transverse_2_1 * K[444] - q_transverse_3_1 * K[630]
+                            - q_transverse_4_1 * K[631] - q_transverse_5_1 * K[718])
+                    + q_transverse_3_1
+                        * (q_transverse_4_1 * K[634] - q_transverse_5_1 * K[719]
+                            + q_transverse_3_1 * K[529])
+                    + q_transverse_4_1
+                        * (q_transverse_5_1 * K[720] + q_transverse_4_1 * K[592])
+                    + e0 * K[721]) + u_transverse_1_1 * K[319]
+                + u_transverse_2_1 * K[429] + u_transverse_3_1 * K[512]
+                + u_transverse_4_1 * K[575])
             + omega_dot
-                * (q_transverse_1_1 * K[822] + q_transverse_2_1 * K[826]
-                    + q_transverse_3_1 * K[829] + q_transverse_4_1 * K[831]
-                    + q_transverse_5_1 * K[892]) + u_transverse_1_1 * e354
-            + u_transverse_2_1 * (e516 + e517 + e518 + u_transverse_2_1 * K[522])
-            + u_transverse_3_1 * (e519 + e520 + u_transverse_3_1 * K[635])
-            + u_transverse_4_1 * (e521 + u_transverse_4_1 * K[724]) + K[797] * e76;
+                * (q_transverse_1_1 * K[645] + q_transverse_2_1 * K[649]
+                    + q_transverse_3_1 * K[652] - q_transverse_4_1 * K[654]
+                    + q_transverse_5_1 * K[722]) + u_transverse_1_1 * e362
+            + u_transverse_2_1 * (e524 + e525 + e526 - u_transverse_2_1 * K[490])
+            + u_transverse_3_1 * (e527 + e528 - u_transverse_3_1 * K[566])
+            + u_transverse_4_1 * (e529 - u_transverse_4_1 * K[623]) - K[218] * e76
+            - K[663];
         du.fill(0.0);
-        du[3] = omega * K[315];
-        du[4] = omega * K[467];
-        du[5] = omega * K[586];
-        du[6] = omega * K[682];
-        du[7] = omega * K[764];
-        du[11] = omega * K[316];
-        du[12] = omega * K[468];
-        du[13] = omega * K[587];
-        du[14] = omega * K[683];
-        du[15] = omega * K[765];
-        du[19] = omega * K[317];
-        du[20] = omega * K[469];
-        du[21] = omega * K[588];
-        du[22] = omega * K[684];
-        du[23] = omega * K[766];
-        du[24] = e66 + e67 + e68 + e69 + omega * K[219] + u_transverse_1_1 * K[893];
-        du[25] = e77 + e78 + e79 + e80 + omega * K[251] + u_transverse_1_1 * K[894];
-        du[26] = e87 + e88 + e89 + e90 + omega * K[283] + u_transverse_1_1 * K[895];
+        du[3] = omega * K[219];
+        du[4] = omega * K[220];
+        du[5] = omega * K[221];
+        du[6] = omega * K[222];
+        du[7] = omega * K[223];
+        du[11] = -omega * K[246];
+        du[12] = omega * K[247];
+        du[13] = omega * K[248];
+        du[14] = omega * K[249];
+        du[15] = omega * K[250];
+        du[19] = omega * K[273];
+        du[20] = -omega * K[274];
+        du[21] = omega * K[275];
+        du[22] = omega * K[276];
+        du[23] = omega * K[277];
+        du[24] = e66 + e67 + e68 + e69 - omega * K[219] + u_transverse_1_1 * K[723];
+        du[25] = e77 + e78 + e79 + e80 + omega * K[246] - u_transverse_1_1 * K[724];
+        du[26] = e87 + e88 + e89 + e90 - omega * K[273] + u_transverse_1_1 * K[725];
         du[27] = q_transverse_1_1
-            * (e135 + e136 + e137 + e138 + u_transverse_1_1 * K[896])
-            + q_transverse_2_1 * (e140 + e141 + e142 + e143 + e522)
-            + q_transverse_3_1 * (e145 + e146 + e147 + e148 + e523)
-            + q_transverse_4_1 * (e150 + e151 + e152 + e153 + e524)
-            + q_transverse_5_1 * (e155 + e156 + e157 + e158 + e525);
-        du[28] = q_transverse_1_1 * (e140 + e141 + e142 + e143 + e522 + omega * K[551])
+            * (e136 + e137 + e138 + e139 - u_transverse_1_1 * K[726])
+            + q_transverse_2_1 * (e141 + e142 + e143 + e144 + e530)
+            + q_transverse_3_1 * (e146 + e147 + e148 + e149 + e531)
+            + q_transverse_4_1 * (e151 + e152 + e153 + e154 + e532)
+            + q_transverse_5_1 * (e156 + e157 + e158 + e159 + e533);
+        du[28] = q_transverse_1_1 * (e141 + e142 + e143 + e144 + e530 - omega * K[300])
             + q_transverse_2_1
-                * (e198 + e199 + e200 + e201 + omega * K[555]
-                    + u_transverse_1_1 * K[897])
-            + q_transverse_3_1 * (e203 + e204 + e205 + e206 + omega * K[556] + e526)
-            + q_transverse_4_1 * (e208 + e209 + e210 + e211 + omega * K[557] + e527)
-            + q_transverse_5_1 * (e213 + e214 + e215 + e216 + omega * K[558] + e528);
-        du[29] = q_transverse_1_1 * (e145 + e146 + e147 + e148 + e523 + omega * K[648])
-            + q_transverse_2_1 * (e203 + e204 + e205 + e206 + e526 + omega * K[652])
+                * (e201 + e202 + e203 + e204 + omega * K[304]
+                    - u_transverse_1_1 * K[727])
+            + q_transverse_3_1 * (e206 + e207 + e208 + e209 + omega * K[308] + e534)
+            + q_transverse_4_1 * (e211 + e212 + e213 + e214 - omega * K[309] + e535)
+            + q_transverse_5_1 * (e216 + e217 + e218 + e219 - omega * K[310] + e536);
+        du[29] = q_transverse_1_1 * (e146 + e147 + e148 + e149 + e531 - omega * K[301])
+            + q_transverse_2_1 * (e206 + e207 + e208 + e209 + e534 - omega * K[305])
             + q_transverse_3_1
-                * (e256 + e257 + e258 + e259 + omega * K[653]
-                    + u_transverse_1_1 * K[898])
-            + q_transverse_4_1 * (e261 + e262 + e263 + e264 + omega * K[654] + e529)
-            + q_transverse_5_1 * (e266 + e267 + e268 + e269 + omega * K[655] + e530);
-        du[30] = q_transverse_1_1 * (e150 + e151 + e152 + e153 + e524 + omega * K[729])
-            + q_transverse_2_1 * (e208 + e209 + e210 + e211 + e527 + omega * K[733])
-            + q_transverse_3_1 * (e261 + e262 + e263 + e264 + e529 + omega * K[734])
+                * (e261 + e262 + e263 + e264 + omega * K[311]
+                    - u_transverse_1_1 * K[728])
+            + q_transverse_4_1 * (e266 + e267 + e268 + e269 + omega * K[314] + e537)
+            + q_transverse_5_1 * (e271 + e272 + e273 + e274 - omega * K[315] + e538);
+        du[30] = q_transverse_1_1 * (e151 + e152 + e153 + e154 + e532 - omega * K[302])
+            + q_transverse_2_1 * (e211 + e212 + e213 + e214 + e535 - omega * K[306])
+            + q_transverse_3_1 * (e266 + e267 + e268 + e269 + e537 + omega * K[312])
             + q_transverse_4_1
-                * (e305 + e306 + e307 + e308 + omega * K[735]
-                    + u_transverse_1_1 * K[899])
-            + q_transverse_5_1 * (e310 + e311 + e312 + e313 + omega * K[736] + e531);
-        du[31] = q_transverse_1_1 * (e155 + e156 + e157 + e158 + e525 + omega * K[799])
-            + q_transverse_2_1 * (e213 + e214 + e215 + e216 + e528 + omega * K[803])
-            + q_transverse_3_1 * (e266 + e267 + e268 + e269 + e530 + omega * K[804])
-            + q_transverse_4_1 * (e310 + e311 + e312 + e313 + e531 + omega * K[805])
+                * (e312 + e313 + e314 + e315 + omega * K[316]
+                    - u_transverse_1_1 * K[729])
+            + q_transverse_5_1 * (e317 + e318 + e319 + e320 + omega * K[318] + e539);
+        du[31] = q_transverse_1_1 * (e156 + e157 + e158 + e159 + e533 - omega * K[303])
+            + q_transverse_2_1 * (e216 + e217 + e218 + e219 + e536 - omega * K[307])
+            + q_transverse_3_1 * (e271 + e272 + e273 + e274 + e538 - omega * K[313])
+            + q_transverse_4_1 * (e317 + e318 + e319 + e320 + e539 + omega * K[317])
             + q_transverse_5_1
-                * (e350 + e351 + e352 + e353 + omega * K[806]
-                    + u_transverse_1_1 * K[900]);
-        du[32] = e70 + e71 + e72 + omega * K[220] + u_transverse_1_1 * K[236]
-            + u_transverse_2_1 * K[901];
-        du[33] = e81 + e82 + e83 + omega * K[252] + u_transverse_1_1 * K[268]
-            + u_transverse_2_1 * K[902];
-        du[34] = e91 + e92 + e93 + omega * K[284] + u_transverse_1_1 * K[300]
-            + u_transverse_2_1 * K[903];
+                * (e358 + e359 + e360 + e361 + omega * K[319]
+                    - u_transverse_1_1 * K[730]);
+        du[32] = e70 + e71 + e72 - omega * K[220] - u_transverse_1_1 * K[236]
+            + u_transverse_2_1 * K[731];
+        du[33] = e81 + e82 + e83 - omega * K[247] + u_transverse_1_1 * K[263]
+            - u_transverse_2_1 * K[732];
+        du[34] = e91 + e92 + e93 + omega * K[274] - u_transverse_1_1 * K[290]
+            + u_transverse_2_1 * K[733];
         du[35] = q_transverse_1_1
-            * (e382 + e383 + e384 + e522 + omega * K[432] + u_transverse_2_1 * K[897])
-            + q_transverse_2_1 * (e198 + e390 + e391 + e392 + omega * K[436] + e532)
-            + q_transverse_3_1 * (e204 + e402 + e403 + omega * K[440] + e533 + e534)
-            + q_transverse_4_1 * (e210 + e413 + e414 + omega * K[441] + e535 + e536)
-            + q_transverse_5_1 * (e216 + e423 + e424 + omega * K[442] + e537 + e538);
-        du[36] = q_transverse_1_1 * (e198 + e390 + e391 + e392 + e532)
+            * (e390 + e391 + e392 + e530 + omega * K[300] - u_transverse_2_1 * K[727])
+            + q_transverse_2_1 * (e201 + e398 + e399 + e400 - omega * K[304] + e540)
+            + q_transverse_3_1 * (e207 + e410 + e411 - omega * K[308] + e541 + e542)
+            + q_transverse_4_1 * (e213 + e421 + e422 + omega * K[309] + e543 + e544)
+            + q_transverse_5_1 * (e219 + e431 + e432 + omega * K[310] + e545 + e546);
+        du[36] = q_transverse_1_1 * (e201 + e398 + e399 + e400 + e540)
             + q_transverse_2_1
-                * (e430 + e431 + e432 + u_transverse_1_1 * K[506]
-                    + u_transverse_2_1 * K[904])
-            + q_transverse_3_1 * (e438 + e439 + e440 + e539 + e540)
-            + q_transverse_4_1 * (e450 + e451 + e452 + e541 + e542)
-            + q_transverse_5_1 * (e462 + e463 + e464 + e543 + e544);
-        du[37] = q_transverse_1_1 * (e204 + e402 + e403 + e533 + e534 + omega * K[649])
-            + q_transverse_2_1 * (e438 + e439 + e440 + e539 + e540 + omega * K[656])
+                * (e438 + e439 + e440 + u_transverse_1_1 * K[117]
+                    - u_transverse_2_1 * K[734])
+            + q_transverse_3_1 * (e446 + e447 + e448 + e547 + e548)
+            + q_transverse_4_1 * (e458 + e459 + e460 + e549 + e550)
+            + q_transverse_5_1 * (e470 + e471 + e472 + e551 + e552);
+        du[37] = q_transverse_1_1 * (e207 + e410 + e411 + e541 + e542 - omega * K[415])
+            + q_transverse_2_1 * (e446 + e447 + e448 + e547 + e548 + omega * K[418])
             + q_transverse_3_1
-                * (e472 + e473 + e474 + omega * K[659] + u_transverse_1_1 * K[619]
-                    + u_transverse_2_1 * K[905])
-            + q_transverse_4_1 * (e454 + e480 + e481 + omega * K[660] + e545 + e546)
-            + q_transverse_5_1 * (e467 + e491 + e492 + omega * K[661] + e547 + e548);
-        du[38] = q_transverse_1_1 * (e210 + e413 + e414 + e535 + e536 + omega * K[730])
-            + q_transverse_2_1 * (e450 + e451 + e452 + e541 + e542 + omega * K[737])
-            + q_transverse_3_1 * (e454 + e480 + e481 + e545 + e546 + omega * K[740])
+                * (e480 + e481 + e482 + omega * K[421] + u_transverse_1_1 * K[554]
+                    - u_transverse_2_1 * K[735])
+            + q_transverse_4_1 * (e462 + e488 + e489 + omega * K[424] + e553 + e554)
+            + q_transverse_5_1 * (e475 + e499 + e500 - omega * K[425] + e555 + e556);
+        du[38] = q_transverse_1_1 * (e213 + e421 + e422 + e543 + e544 - omega * K[416])
+            + q_transverse_2_1 * (e458 + e459 + e460 + e549 + e550 - omega * K[419])
+            + q_transverse_3_1 * (e462 + e488 + e489 + e553 + e554 + omega * K[422])
             + q_transverse_4_1
-                * (e500 + e501 + e502 + omega * K[741] + u_transverse_1_1 * K[710]
-                    + u_transverse_2_1 * K[906])
-            + q_transverse_5_1 * (e469 + e508 + e509 + omega * K[742] + e549 + e550);
-        du[39] = q_transverse_1_1 * (e216 + e423 + e424 + e537 + e538 + omega * K[800])
-            + q_transverse_2_1 * (e462 + e463 + e464 + e543 + e544 + omega * K[807])
-            + q_transverse_3_1 * (e467 + e491 + e492 + e547 + e548 + omega * K[810])
-            + q_transverse_4_1 * (e469 + e508 + e509 + e549 + e550 + omega * K[811])
+                * (e508 + e509 + e510 + omega * K[426] + u_transverse_1_1 * K[613]
+                    - u_transverse_2_1 * K[736])
+            + q_transverse_5_1 * (e477 + e516 + e517 + omega * K[428] + e557 + e558);
+        du[39] = q_transverse_1_1 * (e219 + e431 + e432 + e545 + e546 - omega * K[417])
+            + q_transverse_2_1 * (e470 + e471 + e472 + e551 + e552 - omega * K[420])
+            + q_transverse_3_1 * (e475 + e499 + e500 + e555 + e556 - omega * K[423])
+            + q_transverse_4_1 * (e477 + e516 + e517 + e557 + e558 + omega * K[427])
             + q_transverse_5_1
-                * (e516 + e517 + e518 + omega * K[812] + u_transverse_1_1 * K[787]
-                    + u_transverse_2_1 * K[907]);
-        du[40] = e73 + e74 + omega * K[221] + u_transverse_1_1 * K[237]
-            + u_transverse_2_1 * K[241] + u_transverse_3_1 * K[908];
-        du[41] = e84 + e85 + omega * K[253] + u_transverse_1_1 * K[269]
-            + u_transverse_2_1 * K[273] + u_transverse_3_1 * K[909];
-        du[42] = e94 + e95 + omega * K[285] + u_transverse_1_1 * K[301]
-            + u_transverse_2_1 * K[305] + u_transverse_3_1 * K[910];
+                * (e524 + e525 + e526 + omega * K[429] + u_transverse_1_1 * K[657]
+                    - u_transverse_2_1 * K[737]);
+        du[40] = e73 + e74 - omega * K[221] - u_transverse_1_1 * K[237]
+            + u_transverse_2_1 * K[240] + u_transverse_3_1 * K[738];
+        du[41] = e84 + e85 - omega * K[248] + u_transverse_1_1 * K[264]
+            + u_transverse_2_1 * K[267] - u_transverse_3_1 * K[739];
+        du[42] = e94 + e95 - omega * K[275] + u_transverse_1_1 * K[291]
+            - u_transverse_2_1 * K[294] + u_transverse_3_1 * K[740];
         du[43] = q_transverse_1_1
-            * (e385 + e386 + e523 + omega * K[433] + u_transverse_2_1 * K[367]
-                + u_transverse_3_1 * K[898])
-            + q_transverse_2_1 * (e203 + e394 + e395 + e533 + omega * K[437] + e551)
-            + q_transverse_3_1 * (e257 + e405 + e406 + omega * K[443] + e552 + e553)
-            + q_transverse_4_1 * (e263 + e416 + omega * K[446] + e554 + e555 + e556)
-            + q_transverse_5_1 * (e269 + e426 + omega * K[447] + e557 + e558 + e559);
-        du[44] = q_transverse_1_1 * (e203 + e394 + e395 + e533 + e551 + omega * K[552])
+            * (e393 + e394 + e531 + omega * K[301] + u_transverse_2_1 * K[377]
+                - u_transverse_3_1 * K[728])
+            + q_transverse_2_1 * (e206 + e402 + e403 + omega * K[305] + e541 + e559)
+            + q_transverse_3_1 * (e262 + e413 + e414 - omega * K[311] + e560 + e561)
+            + q_transverse_4_1 * (e268 + e424 - omega * K[314] + e562 + e563 + e564)
+            + q_transverse_5_1 * (e274 + e434 + omega * K[315] + e565 + e566 + e567);
+        du[44] = q_transverse_1_1 * (e206 + e402 + e403 + e541 + omega * K[415] + e559)
             + q_transverse_2_1
-                * (e433 + e434 + e540 + omega * K[559] + u_transverse_1_1 * K[507]
-                    + u_transverse_3_1 * K[905])
-            + q_transverse_3_1 * (e442 + e443 + e472 + omega * K[562] + e560 + e561)
-            + q_transverse_4_1 * (e454 + e455 + omega * K[565] + e562 + e563 + e564)
-            + q_transverse_5_1 * (e466 + e467 + omega * K[566] + e565 + e566 + e567);
-        du[45] = q_transverse_1_1 * (e257 + e405 + e406 + e552 + e553)
-            + q_transverse_2_1 * (e442 + e443 + e472 + e560 + e561)
+                * (e441 + e442 + e548 - omega * K[418] + u_transverse_1_1 * K[478]
+                    - u_transverse_3_1 * K[735])
+            + q_transverse_3_1 * (e450 + e451 + e480 - omega * K[421] + e568 + e569)
+            + q_transverse_4_1 * (e462 + e463 - omega * K[424] + e570 + e571 + e572)
+            + q_transverse_5_1 * (e474 + e475 + omega * K[425] + e573 + e574 + e575);
+        du[45] = q_transverse_1_1 * (e262 + e413 + e414 + e560 + e561)
+            + q_transverse_2_1 * (e450 + e451 + e480 + e568 + e569)
             + q_transverse_3_1
-                * (e475 + e476 + u_transverse_1_1 * K[620] + u_transverse_2_1 * K[625]
-                    + u_transverse_3_1 * K[911])
-            + q_transverse_4_1 * (e483 + e484 + e568 + e569 + e570)
-            + q_transverse_5_1 * (e494 + e495 + e571 + e572 + e573);
-        du[46] = q_transverse_1_1 * (e263 + e416 + e554 + e555 + e556 + omega * K[731])
-            + q_transverse_2_1 * (e454 + e455 + e562 + e563 + e564 + omega * K[738])
-            + q_transverse_3_1 * (e483 + e484 + e568 + e569 + e570 + omega * K[743])
+                * (e483 + e484 + u_transverse_1_1 * K[162] + u_transverse_2_1 * K[165]
+                    - u_transverse_3_1 * K[741])
+            + q_transverse_4_1 * (e491 + e492 + e576 + e577 + e578)
+            + q_transverse_5_1 * (e502 + e503 + e579 + e580 + e581);
+        du[46] = q_transverse_1_1 * (e268 + e424 + e562 + e563 + e564 - omega * K[503])
+            + q_transverse_2_1 * (e462 + e463 + e570 + e571 + e572 + omega * K[505])
+            + q_transverse_3_1 * (e491 + e492 + e576 + e577 + e578 - omega * K[507])
             + q_transverse_4_1
-                * (e503 + e504 + omega * K[745] + u_transverse_1_1 * K[711]
-                    + u_transverse_2_1 * K[715] + u_transverse_3_1 * K[912])
-            + q_transverse_5_1 * (e497 + e511 + omega * K[746] + e574 + e575 + e576);
-        du[47] = q_transverse_1_1 * (e269 + e426 + e557 + e558 + e559 + omega * K[801])
-            + q_transverse_2_1 * (e466 + e467 + e565 + e566 + e567 + omega * K[808])
-            + q_transverse_3_1 * (e494 + e495 + e571 + e572 + e573 + omega * K[813])
-            + q_transverse_4_1 * (e497 + e511 + e574 + e575 + e576 + omega * K[815])
+                * (e511 + e512 + omega * K[509] + u_transverse_1_1 * K[614]
+                    + u_transverse_2_1 * K[617] - u_transverse_3_1 * K[742])
+            + q_transverse_5_1 * (e505 + e519 + omega * K[511] + e582 + e583 + e584);
+        du[47] = q_transverse_1_1 * (e274 + e434 + e565 + e566 + e567 - omega * K[504])
+            + q_transverse_2_1 * (e474 + e475 + e573 + e574 + e575 - omega * K[506])
+            + q_transverse_3_1 * (e502 + e503 + e579 + e580 + e581 + omega * K[508])
+            + q_transverse_4_1 * (e505 + e519 + e582 + e583 + e584 + omega * K[510])
             + q_transverse_5_1
-                * (e519 + e520 + omega * K[816] + u_transverse_1_1 * K[788]
-                    + u_transverse_2_1 * K[791] + u_transverse_3_1 * K[913]);
-        du[48] = e75 + omega * K[222] + u_transverse_1_1 * K[238]
-            + u_transverse_2_1 * K[242] + u_transverse_3_1 * K[245]
-            + u_transverse_4_1 * K[914];
-        du[49] = e86 + omega * K[254] + u_transverse_1_1 * K[270]
-            + u_transverse_2_1 * K[274] + u_transverse_3_1 * K[277]
-            + u_transverse_4_1 * K[915];
-        du[50] = e96 + omega * K[286] + u_transverse_1_1 * K[302]
-            + u_transverse_2_1 * K[306] + u_transverse_3_1 * K[309]
-            + u_transverse_4_1 * K[916];
+                * (e527 + e528 + omega * K[512] + u_transverse_1_1 * K[658]
+                    + u_transverse_2_1 * K[660] - u_transverse_3_1 * K[743]);
+        du[48] = e75 - omega * K[222] - u_transverse_1_1 * K[238]
+            - u_transverse_2_1 * K[241] + u_transverse_3_1 * K[243]
+            + u_transverse_4_1 * K[744];
+        du[49] = e86 - omega * K[249] - u_transverse_1_1 * K[265]
+            + u_transverse_2_1 * K[268] + u_transverse_3_1 * K[270]
+            - u_transverse_4_1 * K[745];
+        du[50] = e96 - omega * K[276] + u_transverse_1_1 * K[292]
+            + u_transverse_2_1 * K[295] - u_transverse_3_1 * K[297]
+            + u_transverse_4_1 * K[746];
         du[51] = q_transverse_1_1
-            * (e387 + e524 + omega * K[434] + u_transverse_2_1 * K[368]
-                + u_transverse_3_1 * K[371] + u_transverse_4_1 * K[899])
-            + q_transverse_2_1 * (e208 + e397 + e535 + omega * K[438] + e577 + e578)
-            + q_transverse_3_1 * (e262 + e408 + e554 + omega * K[444] + e579 + e580)
-            + q_transverse_4_1 * (e307 + e418 + omega * K[448] + e581 + e582 + e583)
-            + q_transverse_5_1 * (e313 + omega * K[450] + e584 + e585 + e586 + e587);
-        du[52] = q_transverse_1_1 * (e208 + e397 + e535 + e577 + e578 + omega * K[553])
+            * (e395 + e532 + omega * K[302] + u_transverse_2_1 * K[378]
+                - u_transverse_3_1 * K[381] - u_transverse_4_1 * K[729])
+            + q_transverse_2_1 * (e211 + e405 + omega * K[306] + e543 + e585 + e586)
+            + q_transverse_3_1 * (e267 + e416 + e562 - omega * K[312] + e587 + e588)
+            + q_transverse_4_1 * (e314 + e426 - omega * K[316] + e589 + e590 + e591)
+            + q_transverse_5_1 * (e320 - omega * K[318] + e592 + e593 + e594 + e595);
+        du[52] = q_transverse_1_1 * (e211 + e405 + e543 + omega * K[416] + e585 + e586)
             + q_transverse_2_1
-                * (e435 + e542 + omega * K[560] + u_transverse_1_1 * K[508]
-                    + u_transverse_3_1 * K[517] + u_transverse_4_1 * K[906])
-            + q_transverse_3_1 * (e445 + e480 + e563 + omega * K[563] + e588 + e589)
-            + q_transverse_4_1 * (e457 + e501 + omega * K[567] + e590 + e591 + e592)
-            + q_transverse_5_1 * (e469 + omega * K[569] + e593 + e594 + e595 + e596);
-        du[53] = q_transverse_1_1 * (e262 + e408 + e554 + e579 + e580 + omega * K[650])
-            + q_transverse_2_1 * (e445 + e480 + e563 + e588 + e589 + omega * K[657])
+                * (e443 + e550 + omega * K[419] + u_transverse_1_1 * K[479]
+                    - u_transverse_3_1 * K[485] - u_transverse_4_1 * K[736])
+            + q_transverse_3_1 * (e453 + e488 + e571 - omega * K[422] + e596 + e597)
+            + q_transverse_4_1 * (e465 + e509 - omega * K[426] + e598 + e599 + e600)
+            + q_transverse_5_1 * (e477 - omega * K[428] + e601 + e602 + e603 + e604);
+        du[53] = q_transverse_1_1 * (e267 + e416 + e562 + omega * K[503] + e587 + e588)
+            + q_transverse_2_1 * (e453 + e488 + e571 + e596 + e597 - omega * K[505])
             + q_transverse_3_1
-                * (e477 + e570 + omega * K[662] + u_transverse_1_1 * K[621]
-                    + u_transverse_2_1 * K[626] + u_transverse_4_1 * K[912])
-            + q_transverse_4_1 * (e486 + e503 + omega * K[664] + e597 + e598 + e599)
-            + q_transverse_5_1 * (e497 + omega * K[666] + e600 + e601 + e602 + e603);
-        du[54] = q_transverse_1_1 * (e307 + e418 + e581 + e582 + e583)
-            + q_transverse_2_1 * (e457 + e501 + e590 + e591 + e592)
-            + q_transverse_3_1 * (e486 + e503 + e597 + e598 + e599)
+                * (e485 + e578 + omega * K[507] + u_transverse_1_1 * K[555]
+                    + u_transverse_2_1 * K[559] - u_transverse_4_1 * K[742])
+            + q_transverse_4_1 * (e494 + e511 - omega * K[509] + e605 + e606 + e607)
+            + q_transverse_5_1 * (e505 - omega * K[511] + e608 + e609 + e610 + e611);
+        du[54] = q_transverse_1_1 * (e314 + e426 + e589 + e590 + e591)
+            + q_transverse_2_1 * (e465 + e509 + e598 + e599 + e600)
+            + q_transverse_3_1 * (e494 + e511 + e605 + e606 + e607)
             + q_transverse_4_1
-                * (e505 + u_transverse_1_1 * K[712] + u_transverse_2_1 * K[716]
-                    + u_transverse_3_1 * K[719] + u_transverse_4_1 * K[917])
-            + q_transverse_5_1 * (e513 + e604 + e605 + e606 + e607);
-        du[55] = q_transverse_1_1 * (e313 + e584 + e585 + e586 + e587 + omega * K[802])
-            + q_transverse_2_1 * (e469 + e593 + e594 + e595 + e596 + omega * K[809])
-            + q_transverse_3_1 * (e497 + e600 + e601 + e602 + e603 + omega * K[814])
-            + q_transverse_4_1 * (e513 + e604 + e605 + e606 + e607 + omega * K[817])
+                * (e513 + u_transverse_1_1 * K[191] + u_transverse_2_1 * K[194]
+                    - u_transverse_3_1 * K[196] - u_transverse_4_1 * K[747])
+            + q_transverse_5_1 * (e521 + e612 + e613 + e614 + e615);
+        du[55] = q_transverse_1_1 * (e320 + e592 + e593 + e594 + e595 - omega * K[571])
+            + q_transverse_2_1 * (e477 + e601 + e602 + e603 + e604 + omega * K[572])
+            + q_transverse_3_1 * (e505 + e608 + e609 + e610 + e611 - omega * K[573])
+            + q_transverse_4_1 * (e521 + e612 + e613 + e614 + e615 + omega * K[574])
             + q_transverse_5_1
-                * (e521 + omega * K[818] + u_transverse_1_1 * K[789]
-                    + u_transverse_2_1 * K[792] + u_transverse_3_1 * K[794]
-                    + u_transverse_4_1 * K[918]);
-        du[56] = omega * K[223] + u_transverse_1_1 * K[239] + u_transverse_2_1 * K[243]
-            + u_transverse_3_1 * K[246] + u_transverse_4_1 * K[248]
-            + u_transverse_5_1 * K[919];
-        du[57] = omega * K[255] + u_transverse_1_1 * K[271] + u_transverse_2_1 * K[275]
-            + u_transverse_3_1 * K[278] + u_transverse_4_1 * K[280]
-            + u_transverse_5_1 * K[920];
-        du[58] = omega * K[287] + u_transverse_1_1 * K[303] + u_transverse_2_1 * K[307]
-            + u_transverse_3_1 * K[310] + u_transverse_4_1 * K[312]
-            + u_transverse_5_1 * K[921];
+                * (e529 + omega * K[575] + u_transverse_1_1 * K[659]
+                    + u_transverse_2_1 * K[661] - u_transverse_3_1 * K[662]
+                    - u_transverse_4_1 * K[748]);
+        du[56] = u_transverse_4_1 * K[245] - omega * K[223] - u_transverse_1_1 * K[239]
+            - u_transverse_2_1 * K[242] - u_transverse_3_1 * K[244]
+            + u_transverse_5_1 * K[749];
+        du[57] = u_transverse_3_1 * K[271] - omega * K[250] - u_transverse_1_1 * K[266]
+            - u_transverse_2_1 * K[269] + u_transverse_4_1 * K[272]
+            - u_transverse_5_1 * K[750];
+        du[58] = u_transverse_2_1 * K[296] - omega * K[277] - u_transverse_1_1 * K[293]
+            + u_transverse_3_1 * K[298] - u_transverse_4_1 * K[299]
+            + u_transverse_5_1 * K[751];
         du[59] = q_transverse_1_1
-            * (e525 + omega * K[435] + u_transverse_2_1 * K[369]
-                + u_transverse_3_1 * K[372] + u_transverse_4_1 * K[374]
-                + u_transverse_5_1 * K[900])
-            + q_transverse_2_1 * (e213 + e537 + omega * K[439] + e608 + e609 + e610)
-            + q_transverse_3_1 * (e267 + e557 + omega * K[445] + e611 + e612 + e613)
-            + q_transverse_4_1 * (e312 + e584 + omega * K[449] + e614 + e615 + e616)
-            + q_transverse_5_1 * (e353 + omega * K[451] + e617 + e618 + e619 + e620);
-        du[60] = q_transverse_1_1 * (e213 + e537 + e608 + e609 + e610 + omega * K[554])
+            * (e533 + omega * K[303] + u_transverse_2_1 * K[379]
+                + u_transverse_3_1 * K[382] - u_transverse_4_1 * K[384]
+                - u_transverse_5_1 * K[730])
+            + q_transverse_2_1 * (e216 + omega * K[307] + e545 + e616 + e617 + e618)
+            + q_transverse_3_1 * (e272 + omega * K[313] + e565 + e619 + e620 + e621)
+            + q_transverse_4_1 * (e319 + e592 - omega * K[317] + e622 + e623 + e624)
+            + q_transverse_5_1 * (e361 - omega * K[319] + e625 + e626 + e627 + e628);
+        du[60] = q_transverse_1_1 * (e216 + e545 + omega * K[417] + e616 + e617 + e618)
             + q_transverse_2_1
-                * (e544 + omega * K[561] + u_transverse_1_1 * K[509]
-                    + u_transverse_3_1 * K[518] + u_transverse_4_1 * K[520]
-                    + u_transverse_5_1 * K[907])
-            + q_transverse_3_1 * (e491 + e566 + omega * K[564] + e621 + e622 + e623)
-            + q_transverse_4_1 * (e509 + e594 + omega * K[568] + e624 + e625 + e626)
-            + q_transverse_5_1 * (e518 + omega * K[570] + e627 + e628 + e629 + e630);
-        du[61] = q_transverse_1_1 * (e267 + e557 + e611 + e612 + e613 + omega * K[651])
-            + q_transverse_2_1 * (e491 + e566 + e621 + e622 + e623 + omega * K[658])
+                * (e552 + omega * K[420] + u_transverse_1_1 * K[480]
+                    + u_transverse_3_1 * K[486] - u_transverse_4_1 * K[488]
+                    - u_transverse_5_1 * K[737])
+            + q_transverse_3_1 * (e499 + omega * K[423] + e574 + e629 + e630 + e631)
+            + q_transverse_4_1 * (e517 + e602 - omega * K[427] + e632 + e633 + e634)
+            + q_transverse_5_1 * (e526 - omega * K[429] + e635 + e636 + e637 + e638);
+        du[61] = q_transverse_1_1 * (e272 + e565 + omega * K[504] + e619 + e620 + e621)
+            + q_transverse_2_1 * (e499 + e574 + omega * K[506] + e629 + e630 + e631)
             + q_transverse_3_1
-                * (e573 + omega * K[663] + u_transverse_1_1 * K[622]
-                    + u_transverse_2_1 * K[627] + u_transverse_4_1 * K[633]
-                    + u_transverse_5_1 * K[913])
-            + q_transverse_4_1 * (e511 + e602 + omega * K[665] + e631 + e632 + e633)
-            + q_transverse_5_1 * (e520 + omega * K[667] + e634 + e635 + e636 + e637);
-        du[62] = q_transverse_1_1 * (e312 + e584 + e614 + e615 + e616 + omega * K[732])
-            + q_transverse_2_1 * (e509 + e594 + e624 + e625 + e626 + omega * K[739])
-            + q_transverse_3_1 * (e511 + e602 + e631 + e632 + e633 + omega * K[744])
+                * (e581 - omega * K[508] + u_transverse_1_1 * K[556]
+                    + u_transverse_2_1 * K[560] - u_transverse_4_1 * K[564]
+                    - u_transverse_5_1 * K[743])
+            + q_transverse_4_1 * (e519 + e610 - omega * K[510] + e639 + e640 + e641)
+            + q_transverse_5_1 * (e528 - omega * K[512] + e642 + e643 + e644 + e645);
+        du[62] = q_transverse_1_1 * (e319 + e592 + omega * K[571] + e622 + e623 + e624)
+            + q_transverse_2_1 * (e517 + e602 + e632 + e633 + e634 - omega * K[572])
+            + q_transverse_3_1 * (e519 + e610 + omega * K[573] + e639 + e640 + e641)
             + q_transverse_4_1
-                * (e607 + omega * K[747] + u_transverse_1_1 * K[713]
-                    + u_transverse_2_1 * K[717] + u_transverse_3_1 * K[720]
-                    + u_transverse_5_1 * K[918])
-            + q_transverse_5_1 * (e521 + omega * K[748] + e638 + e639 + e640 + e641);
-        du[63] = q_transverse_1_1 * (e353 + e617 + e618 + e619 + e620)
-            + q_transverse_2_1 * (e518 + e627 + e628 + e629 + e630)
-            + q_transverse_3_1 * (e520 + e634 + e635 + e636 + e637)
-            + q_transverse_4_1 * (e521 + e638 + e639 + e640 + e641)
+                * (e615 - omega * K[574] + u_transverse_1_1 * K[615]
+                    + u_transverse_2_1 * K[618] + u_transverse_3_1 * K[620]
+                    - u_transverse_5_1 * K[748])
+            + q_transverse_5_1 * (e529 - omega * K[575] + e646 + e647 + e648 + e649);
+        du[63] = q_transverse_1_1 * (e361 + e625 + e626 + e627 + e628)
+            + q_transverse_2_1 * (e526 + e635 + e636 + e637 + e638)
+            + q_transverse_3_1 * (e528 + e642 + e643 + e644 + e645)
+            + q_transverse_4_1 * (e529 + e646 + e647 + e648 + e649)
             + q_transverse_5_1
-                * (u_transverse_1_1 * K[790] + u_transverse_2_1 * K[793]
-                    + u_transverse_3_1 * K[795] + u_transverse_4_1 * K[796]
-                    + u_transverse_5_1 * K[922]);
+                * (u_transverse_1_1 * K[211] + u_transverse_2_1 * K[214]
+                    + u_transverse_3_1 * K[216] - u_transverse_4_1 * K[217]
+                    - u_transverse_5_1 * K[752]);
     }
     fn outputs(
         &self,
@@ -8030,627 +6673,10 @@ impl kanegen_runtime::Model for Model {
         q: &[f64],
         u: &[f64],
     ) -> kanegen_runtime::Outputs {
-        let q = &q[..8];
-        let u = &u[..8];
         let mut out = [0.0f64; 3];
-        let omega = hub.omega;
-        let q_stretch_x_1_1 = q[0];
-        let u_stretch_x_1_1 = u[0];
-        let q_stretch_x_2_1 = q[1];
-        let u_stretch_x_2_1 = u[1];
-        let q_stretch_x_3_1 = q[2];
-        let u_stretch_x_3_1 = u[2];
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_2_1 = q[4];
-        let u_transverse_2_1 = u[4];
-        let q_transverse_3_1 = q[5];
-        let u_transverse_3_1 = u[5];
-        let q_transverse_4_1 = q[6];
-        let u_transverse_4_1 = u[6];
-        let q_transverse_5_1 = q[7];
-        let u_transverse_5_1 = u[7];
-        let e0 = q_transverse_5_1 * q_transverse_5_1;
-        let e1 = q_transverse_2_1 * K[70];
-        let e2 = q_transverse_3_1 * K[87];
-        let e3 = q_transverse_4_1 * K[102];
-        let e4 = q_transverse_3_1 * K[138];
-        let e5 = q_transverse_4_1 * K[150];
-        let e6 = q_transverse_4_1 * K[180];
-        let e7 = u_transverse_5_1 * u_transverse_5_1;
-        let e8 = q_stretch_x_1_1 * q_stretch_x_1_1;
-        let e9 = q_stretch_x_2_1 * q_stretch_x_2_1;
-        let e10 = q_stretch_x_3_1 * q_stretch_x_3_1;
-        let e11 = e8 + e9 + e10;
-        let e12 = q_transverse_1_1
-            * (q_transverse_1_1
-                * (u_transverse_1_1 * K[1005] + u_transverse_2_1 * K[1006]
-                    + u_transverse_3_1 * K[1007] + u_transverse_4_1 * K[1008]
-                    + u_transverse_5_1 * K[1009])
-                + q_transverse_2_1
-                    * (u_transverse_1_1 * K[985] + u_transverse_2_1 * K[989]
-                        + u_transverse_3_1 * K[990] + u_transverse_4_1 * K[991]
-                        + u_transverse_5_1 * K[992])
-                + q_transverse_3_1
-                    * (u_transverse_1_1 * K[986] + u_transverse_2_1 * K[993]
-                        + u_transverse_3_1 * K[996] + u_transverse_4_1 * K[997]
-                        + u_transverse_5_1 * K[998])
-                + q_transverse_4_1
-                    * (u_transverse_1_1 * K[987] + u_transverse_2_1 * K[994]
-                        + u_transverse_3_1 * K[999] + u_transverse_4_1 * K[1001]
-                        + u_transverse_5_1 * K[1002])
-                + q_transverse_5_1
-                    * (u_transverse_1_1 * K[988] + u_transverse_2_1 * K[995]
-                        + u_transverse_3_1 * K[1000] + u_transverse_4_1 * K[1003]
-                        + u_transverse_5_1 * K[1004]) + u_stretch_x_1_1 * K[323]
-                + u_stretch_x_2_1 * K[324] + u_stretch_x_3_1 * K[325]);
-        let e13 = q_transverse_2_1
-            * (q_transverse_2_1
-                * (u_transverse_1_1 * K[1013] + u_transverse_2_1 * K[1032]
-                    + u_transverse_3_1 * K[1033] + u_transverse_4_1 * K[1034]
-                    + u_transverse_5_1 * K[1035])
-                + q_transverse_3_1
-                    * (u_transverse_1_1 * K[1010] + u_transverse_2_1 * K[1020]
-                        + u_transverse_3_1 * K[1023] + u_transverse_4_1 * K[1024]
-                        + u_transverse_5_1 * K[1025])
-                + q_transverse_4_1
-                    * (u_transverse_1_1 * K[1011] + u_transverse_2_1 * K[1021]
-                        + u_transverse_3_1 * K[1026] + u_transverse_4_1 * K[1028]
-                        + u_transverse_5_1 * K[1029])
-                + q_transverse_5_1
-                    * (u_transverse_1_1 * K[1012] + u_transverse_2_1 * K[1022]
-                        + u_transverse_3_1 * K[1027] + u_transverse_4_1 * K[1030]
-                        + u_transverse_5_1 * K[1031]) + u_stretch_x_1_1 * K[474]
-                + u_stretch_x_2_1 * K[475] + u_stretch_x_3_1 * K[476]);
-        let e14 = q_transverse_3_1
-            * (q_transverse_3_1
-                * (u_transverse_1_1 * K[1016] + u_transverse_2_1 * K[1038]
-                    + u_transverse_3_1 * K[1005] + u_transverse_4_1 * K[1048]
-                    + u_transverse_5_1 * K[1049])
-                + q_transverse_4_1
-                    * (u_transverse_1_1 * K[1014] + u_transverse_2_1 * K[1036]
-                        + u_transverse_3_1 * K[1042] + u_transverse_4_1 * K[1044]
-                        + u_transverse_5_1 * K[1045])
-                + q_transverse_5_1
-                    * (u_transverse_1_1 * K[1015] + u_transverse_2_1 * K[1037]
-                        + u_transverse_3_1 * K[1043] + u_transverse_4_1 * K[1046]
-                        + u_transverse_5_1 * K[1047]) + u_stretch_x_1_1 * K[592]
-                + u_stretch_x_2_1 * K[593] + u_stretch_x_3_1 * K[594]);
-        let e15 = q_transverse_4_1
-            * (q_transverse_4_1
-                * (u_transverse_1_1 * K[1018] + u_transverse_2_1 * K[1040]
-                    + u_transverse_3_1 * K[1051] + u_transverse_4_1 * K[1055]
-                    + u_transverse_5_1 * K[1056])
-                + q_transverse_5_1
-                    * (u_transverse_1_1 * K[1017] + u_transverse_2_1 * K[1039]
-                        + u_transverse_3_1 * K[1050] + u_transverse_4_1 * K[1053]
-                        + u_transverse_5_1 * K[1054]) + u_stretch_x_1_1 * K[687]
-                + u_stretch_x_2_1 * K[688] + u_stretch_x_3_1 * K[689]);
-        let e16 = q_transverse_5_1
-            * (q_transverse_5_1
-                * (u_transverse_1_1 * K[1019] + u_transverse_2_1 * K[1041]
-                    + u_transverse_3_1 * K[1052] + u_transverse_4_1 * K[1057]
-                    + u_transverse_5_1 * K[1058]) + u_stretch_x_1_1 * K[768]
-                + u_stretch_x_2_1 * K[769] + u_stretch_x_3_1 * K[770]);
-        let e17 = q_stretch_x_1_1
-            * (u_transverse_1_1 * K[224] + u_transverse_2_1 * K[225]
-                + u_transverse_3_1 * K[226] + u_transverse_4_1 * K[227]
-                + u_transverse_5_1 * K[228]);
-        let e18 = q_stretch_x_2_1
-            * (u_transverse_1_1 * K[256] + u_transverse_2_1 * K[257]
-                + u_transverse_3_1 * K[258] + u_transverse_4_1 * K[259]
-                + u_transverse_5_1 * K[260]);
-        let e19 = q_stretch_x_3_1
-            * (u_transverse_1_1 * K[288] + u_transverse_2_1 * K[289]
-                + u_transverse_3_1 * K[290] + u_transverse_4_1 * K[291]
-                + u_transverse_5_1 * K[292]);
-        let e20 = u_transverse_1_1 * K[946];
-        let e21 = u_transverse_2_1 * K[947];
-        let e22 = u_transverse_3_1 * K[948];
-        let e23 = u_transverse_4_1 * K[949];
-        let e24 = u_transverse_5_1 * K[950];
-        let e25 = u_stretch_x_1_1 * K[2];
-        let e26 = u_stretch_x_2_1 * K[17];
-        let e27 = u_stretch_x_3_1 * K[32];
-        let e28 = u_stretch_x_1_1 * K[3];
-        let e29 = u_stretch_x_2_1 * K[18];
-        let e30 = u_stretch_x_3_1 * K[33];
-        let e31 = u_stretch_x_1_1 * K[7];
-        let e32 = u_stretch_x_2_1 * K[22];
-        let e33 = u_stretch_x_3_1 * K[37];
-        out[0] = 2.0f64 * q_transverse_1_1 + 2.0f64 * q_transverse_3_1
-            - 2.000000000000001f64 * q_transverse_2_1
-            - 2.0000000000000004f64 * q_transverse_4_1
-            + 2.0000000000000004f64 * q_transverse_5_1;
-        out[1] = omega
-            * (omega
-                * (K[951]
-                    + q_transverse_1_1
-                        * (q_transverse_2_1
-                            * (K[319]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[348] + q_transverse_4_1 * K[349]
-                                        + q_transverse_5_1 * K[350] + q_transverse_2_1 * K[351])
-                                + q_transverse_3_1
-                                    * (q_transverse_4_1 * K[342] + q_transverse_5_1 * K[343]
-                                        + q_transverse_3_1 * K[344])
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * K[345] + q_transverse_4_1 * K[346])
-                                + q_stretch_x_1_1 * K[2] + q_stretch_x_2_1 * K[17]
-                                + q_stretch_x_3_1 * K[32] + e0 * K[347])
-                            + q_transverse_3_1
-                                * (K[320]
-                                    + q_transverse_3_1
-                                        * (q_transverse_4_1 * K[355] + q_transverse_5_1 * K[356]
-                                            + q_transverse_3_1 * K[357])
-                                    + q_transverse_4_1
-                                        * (q_transverse_5_1 * K[352] + q_transverse_4_1 * K[353])
-                                    + q_stretch_x_1_1 * K[3] + q_stretch_x_2_1 * K[18]
-                                    + q_stretch_x_3_1 * K[33] + e0 * K[354])
-                            + q_transverse_4_1
-                                * (K[321]
-                                    + q_transverse_4_1
-                                        * (q_transverse_5_1 * K[359] + q_transverse_4_1 * K[360])
-                                    + q_stretch_x_1_1 * K[4] + q_stretch_x_2_1 * K[19]
-                                    + q_stretch_x_3_1 * K[34] + e0 * K[358])
-                            + q_transverse_5_1
-                                * (K[322] + q_stretch_x_1_1 * K[5] + q_stretch_x_2_1 * K[20]
-                                    + q_stretch_x_3_1 * K[35] + e0 * K[361])
-                            + q_transverse_1_1
-                                * (K[939]
-                                    + q_transverse_1_1
-                                        * (q_transverse_2_1 * K[485] + q_transverse_3_1 * K[602]
-                                            + q_transverse_4_1 * K[696] + q_transverse_5_1 * K[776]
-                                            + q_transverse_1_1 * K[956])
-                                    + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[482] + q_transverse_4_1 * K[483]
-                                            + q_transverse_5_1 * K[484] + q_transverse_2_1 * K[952])
-                                    + q_transverse_3_1
-                                        * (q_transverse_4_1 * K[600] + q_transverse_5_1 * K[601]
-                                            + q_transverse_3_1 * K[953])
-                                    + q_transverse_4_1
-                                        * (q_transverse_5_1 * K[695] + q_transverse_4_1 * K[954])
-                                    + q_stretch_x_1_1 * K[231] + q_stretch_x_2_1 * K[263]
-                                    + q_stretch_x_3_1 * K[295] + e0 * K[955]))
-                    + q_transverse_2_1
-                        * (q_transverse_3_1
-                            * (K[471]
-                                + q_transverse_3_1
-                                    * (q_transverse_4_1 * K[499] + q_transverse_5_1 * K[500]
-                                        + q_transverse_3_1 * K[501])
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * K[496] + q_transverse_4_1 * K[497])
-                                + q_stretch_x_1_1 * K[7] + q_stretch_x_2_1 * K[22]
-                                + q_stretch_x_3_1 * K[37] + e0 * K[498])
-                            + q_transverse_4_1
-                                * (K[472]
-                                    + q_transverse_4_1
-                                        * (q_transverse_5_1 * K[503] + q_transverse_4_1 * K[504])
-                                    + q_stretch_x_1_1 * K[8] + q_stretch_x_2_1 * K[23]
-                                    + q_stretch_x_3_1 * K[38] + e0 * K[502])
-                            + q_transverse_5_1
-                                * (K[473] + q_stretch_x_1_1 * K[9] + q_stretch_x_2_1 * K[24]
-                                    + q_stretch_x_3_1 * K[39] + e0 * K[505])
-                            + q_transverse_2_1
-                                * (K[940]
-                                    + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[608] + q_transverse_4_1 * K[701]
-                                            + q_transverse_5_1 * K[780] + q_transverse_2_1 * K[960])
-                                    + q_transverse_3_1
-                                        * (q_transverse_4_1 * K[606] + q_transverse_5_1 * K[607]
-                                            + q_transverse_3_1 * K[957])
-                                    + q_transverse_4_1
-                                        * (q_transverse_5_1 * K[700] + q_transverse_4_1 * K[958])
-                                    + q_stretch_x_1_1 * K[232] + q_stretch_x_2_1 * K[264]
-                                    + q_stretch_x_3_1 * K[296] + e0 * K[959]))
-                    + q_transverse_3_1
-                        * (q_transverse_4_1
-                            * (K[590]
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * K[616] + q_transverse_4_1 * K[617])
-                                + q_stretch_x_1_1 * K[11] + q_stretch_x_2_1 * K[26]
-                                + q_stretch_x_3_1 * K[41] + e0 * K[615])
-                            + q_transverse_5_1
-                                * (K[591] + q_stretch_x_1_1 * K[12]
-                                    + q_stretch_x_2_1 * K[27] + q_stretch_x_3_1 * K[42]
-                                    + e0 * K[618])
-                            + q_transverse_3_1
-                                * (K[941]
-                                    + q_transverse_3_1
-                                        * (q_transverse_4_1 * K[705] + q_transverse_5_1 * K[783]
-                                            + q_transverse_3_1 * K[963])
-                                    + q_transverse_4_1
-                                        * (q_transverse_5_1 * K[704] + q_transverse_4_1 * K[961])
-                                    + q_stretch_x_1_1 * K[233] + q_stretch_x_2_1 * K[265]
-                                    + q_stretch_x_3_1 * K[297] + e0 * K[962]))
-                    + q_transverse_4_1
-                        * (q_transverse_5_1
-                            * (K[686] + q_stretch_x_1_1 * K[14] + q_stretch_x_2_1 * K[29]
-                                + q_stretch_x_3_1 * K[44] + e0 * K[709])
-                            + q_transverse_4_1
-                                * (K[942]
-                                    + q_transverse_4_1
-                                        * (q_transverse_5_1 * K[785] + q_transverse_4_1 * K[965])
-                                    + q_stretch_x_1_1 * K[234] + q_stretch_x_2_1 * K[266]
-                                    + q_stretch_x_3_1 * K[298] + e0 * K[964]))
-                    + e0
-                        * (K[943] + q_stretch_x_1_1 * K[235] + q_stretch_x_2_1 * K[267]
-                            + q_stretch_x_3_1 * K[299] + e0 * K[966]) + K[938] * e11
-                    + q_stretch_x_1_1 * K[229] + q_stretch_x_2_1 * K[261]
-                    + q_stretch_x_3_1 * K[293]) + e12 + e13 + e14 + e15 + e16 + e17 + e18
-                + e19 + e20 + e21 + e22 + e23 + e24)
-            + q_transverse_1_1
-                * (u_transverse_1_1
-                    * (q_transverse_1_1
-                        * (u_transverse_2_1 * K[66] + u_transverse_3_1 * K[80]
-                            + u_transverse_4_1 * K[93] + u_transverse_5_1 * K[105]
-                            + u_transverse_1_1 * K[341])
-                        + q_transverse_2_1
-                            * (u_transverse_2_1 * K[62] + u_transverse_3_1 * K[63]
-                                + u_transverse_4_1 * K[64] + u_transverse_5_1 * K[65]
-                                + u_transverse_1_1 * K[66])
-                        + q_transverse_3_1
-                            * (u_transverse_2_1 * K[63] + u_transverse_3_1 * K[77]
-                                + u_transverse_4_1 * K[78] + u_transverse_5_1 * K[79]
-                                + u_transverse_1_1 * K[80])
-                        + q_transverse_4_1
-                            * (u_transverse_2_1 * K[64] + u_transverse_3_1 * K[78]
-                                + u_transverse_4_1 * K[91] + u_transverse_5_1 * K[92]
-                                + u_transverse_1_1 * K[93])
-                        + q_transverse_5_1
-                            * (u_transverse_2_1 * K[65] + u_transverse_3_1 * K[79]
-                                + u_transverse_4_1 * K[92] + u_transverse_5_1 * K[104]
-                                + u_transverse_1_1 * K[105]) + u_stretch_x_1_1 * K[1]
-                        + u_stretch_x_2_1 * K[16] + u_stretch_x_3_1 * K[31])
-                    + u_transverse_2_1
-                        * (u_transverse_2_1
-                            * (e1 + q_transverse_3_1 * K[84] + q_transverse_4_1 * K[97]
-                                + q_transverse_5_1 * K[109] + q_transverse_1_1 * K[967])
-                            + u_transverse_3_1
-                                * (q_transverse_3_1 * K[81] + q_transverse_2_1 * K[67]
-                                    + q_transverse_4_1 * K[94] + q_transverse_5_1 * K[106]
-                                    + q_transverse_1_1 * K[131])
-                            + u_transverse_4_1
-                                * (q_transverse_4_1 * K[95] + q_transverse_2_1 * K[68]
-                                    + q_transverse_3_1 * K[82] + q_transverse_5_1 * K[107]
-                                    + q_transverse_1_1 * K[142])
-                            + u_transverse_5_1
-                                * (q_transverse_5_1 * K[108] + q_transverse_2_1 * K[69]
-                                    + q_transverse_3_1 * K[83] + q_transverse_4_1 * K[96]
-                                    + q_transverse_1_1 * K[152]) + e25 + e26 + e27)
-                    + u_transverse_3_1
-                        * (u_transverse_3_1
-                            * (e2 + q_transverse_2_1 * K[73] + q_transverse_4_1 * K[100]
-                                + q_transverse_5_1 * K[112] + q_transverse_1_1 * K[968])
-                            + u_transverse_4_1
-                                * (q_transverse_4_1 * K[98] + q_transverse_2_1 * K[71]
-                                    + q_transverse_3_1 * K[85] + q_transverse_5_1 * K[110]
-                                    + q_transverse_1_1 * K[174])
-                            + u_transverse_5_1
-                                * (q_transverse_5_1 * K[111] + q_transverse_2_1 * K[72]
-                                    + q_transverse_3_1 * K[86] + q_transverse_4_1 * K[99]
-                                    + q_transverse_1_1 * K[182]) + e28 + e29 + e30)
-                    + u_transverse_4_1
-                        * (u_transverse_4_1
-                            * (e3 + q_transverse_2_1 * K[75] + q_transverse_3_1 * K[89]
-                                + q_transverse_5_1 * K[114] + q_transverse_1_1 * K[969])
-                            + u_transverse_5_1
-                                * (q_transverse_5_1 * K[113] + q_transverse_2_1 * K[74]
-                                    + q_transverse_3_1 * K[88] + q_transverse_4_1 * K[101]
-                                    + q_transverse_1_1 * K[201]) + u_stretch_x_1_1 * K[4]
-                            + u_stretch_x_2_1 * K[19] + u_stretch_x_3_1 * K[34])
-                    + u_transverse_5_1
-                        * (u_transverse_5_1
-                            * (q_transverse_2_1 * K[76] + q_transverse_3_1 * K[90]
-                                + q_transverse_4_1 * K[103] + q_transverse_5_1 * K[115]
-                                + q_transverse_1_1 * K[970]) + u_stretch_x_1_1 * K[5]
-                            + u_stretch_x_2_1 * K[20] + u_stretch_x_3_1 * K[35])
-                    + q_transverse_1_1 * K[980])
-            + q_transverse_2_1
-                * (u_transverse_1_1
-                    * (e25 + e26 + e27
-                        + q_transverse_2_1
-                            * (u_transverse_2_1 * K[70] + u_transverse_3_1 * K[84]
-                                + u_transverse_4_1 * K[97] + u_transverse_5_1 * K[109]
-                                + u_transverse_1_1 * K[967])
-                        + q_transverse_3_1
-                            * (u_transverse_2_1 * K[67] + u_transverse_3_1 * K[81]
-                                + u_transverse_4_1 * K[94] + u_transverse_5_1 * K[106]
-                                + u_transverse_1_1 * K[131])
-                        + q_transverse_4_1
-                            * (u_transverse_2_1 * K[68] + u_transverse_3_1 * K[82]
-                                + u_transverse_4_1 * K[95] + u_transverse_5_1 * K[107]
-                                + u_transverse_1_1 * K[142])
-                        + q_transverse_5_1
-                            * (u_transverse_2_1 * K[69] + u_transverse_3_1 * K[83]
-                                + u_transverse_4_1 * K[96] + u_transverse_5_1 * K[108]
-                                + u_transverse_1_1 * K[152]))
-                    + u_transverse_2_1
-                        * (q_transverse_2_1
-                            * (u_transverse_3_1 * K[135] + u_transverse_4_1 * K[145]
-                                + u_transverse_5_1 * K[154] + u_transverse_2_1 * K[495])
-                            + q_transverse_3_1
-                                * (u_transverse_3_1 * K[132] + u_transverse_4_1 * K[133]
-                                    + u_transverse_5_1 * K[134] + u_transverse_2_1 * K[135])
-                            + q_transverse_4_1
-                                * (u_transverse_3_1 * K[133] + u_transverse_4_1 * K[143]
-                                    + u_transverse_5_1 * K[144] + u_transverse_2_1 * K[145])
-                            + q_transverse_5_1
-                                * (u_transverse_3_1 * K[134] + u_transverse_4_1 * K[144]
-                                    + u_transverse_5_1 * K[153] + u_transverse_2_1 * K[154])
-                            + u_stretch_x_1_1 * K[6] + u_stretch_x_2_1 * K[21]
-                            + u_stretch_x_3_1 * K[36])
-                    + u_transverse_3_1
-                        * (u_transverse_3_1
-                            * (e4 + q_transverse_4_1 * K[148] + q_transverse_5_1 * K[157]
-                                + q_transverse_2_1 * K[971])
-                            + u_transverse_4_1
-                                * (q_transverse_4_1 * K[146] + q_transverse_3_1 * K[136]
-                                    + q_transverse_5_1 * K[155] + q_transverse_2_1 * K[175])
-                            + u_transverse_5_1
-                                * (q_transverse_5_1 * K[156] + q_transverse_3_1 * K[137]
-                                    + q_transverse_4_1 * K[147] + q_transverse_2_1 * K[183])
-                            + e31 + e32 + e33)
-                    + u_transverse_4_1
-                        * (u_transverse_4_1
-                            * (e5 + q_transverse_3_1 * K[140] + q_transverse_5_1 * K[159]
-                                + q_transverse_2_1 * K[972])
-                            + u_transverse_5_1
-                                * (q_transverse_5_1 * K[158] + q_transverse_3_1 * K[139]
-                                    + q_transverse_4_1 * K[149] + q_transverse_2_1 * K[202])
-                            + u_stretch_x_1_1 * K[8] + u_stretch_x_2_1 * K[23]
-                            + u_stretch_x_3_1 * K[38])
-                    + u_transverse_5_1
-                        * (u_transverse_5_1
-                            * (q_transverse_3_1 * K[141] + q_transverse_4_1 * K[151]
-                                + q_transverse_5_1 * K[160] + q_transverse_2_1 * K[973])
-                            + u_stretch_x_1_1 * K[9] + u_stretch_x_2_1 * K[24]
-                            + u_stretch_x_3_1 * K[39]) + q_transverse_2_1 * K[981])
-            + q_transverse_3_1
-                * (u_transverse_1_1
-                    * (e28 + e29 + e30
-                        + q_transverse_3_1
-                            * (u_transverse_2_1 * K[73] + u_transverse_3_1 * K[87]
-                                + u_transverse_4_1 * K[100] + u_transverse_5_1 * K[112]
-                                + u_transverse_1_1 * K[968])
-                        + q_transverse_4_1
-                            * (u_transverse_2_1 * K[71] + u_transverse_3_1 * K[85]
-                                + u_transverse_4_1 * K[98] + u_transverse_5_1 * K[110]
-                                + u_transverse_1_1 * K[174])
-                        + q_transverse_5_1
-                            * (u_transverse_2_1 * K[72] + u_transverse_3_1 * K[86]
-                                + u_transverse_4_1 * K[99] + u_transverse_5_1 * K[111]
-                                + u_transverse_1_1 * K[182]))
-                    + u_transverse_2_1
-                        * (e31 + e32 + e33
-                            + q_transverse_3_1
-                                * (u_transverse_3_1 * K[138] + u_transverse_4_1 * K[148]
-                                    + u_transverse_5_1 * K[157] + u_transverse_2_1 * K[971])
-                            + q_transverse_4_1
-                                * (u_transverse_3_1 * K[136] + u_transverse_4_1 * K[146]
-                                    + u_transverse_5_1 * K[155] + u_transverse_2_1 * K[175])
-                            + q_transverse_5_1
-                                * (u_transverse_3_1 * K[137] + u_transverse_4_1 * K[147]
-                                    + u_transverse_5_1 * K[156] + u_transverse_2_1 * K[183]))
-                    + u_transverse_3_1
-                        * (q_transverse_3_1
-                            * (u_transverse_4_1 * K[178] + u_transverse_5_1 * K[185]
-                                + u_transverse_3_1 * K[614])
-                            + q_transverse_4_1
-                                * (u_transverse_4_1 * K[176] + u_transverse_5_1 * K[177]
-                                    + u_transverse_3_1 * K[178])
-                            + q_transverse_5_1
-                                * (u_transverse_4_1 * K[177] + u_transverse_5_1 * K[184]
-                                    + u_transverse_3_1 * K[185]) + u_stretch_x_1_1 * K[10]
-                            + u_stretch_x_2_1 * K[25] + u_stretch_x_3_1 * K[40])
-                    + u_transverse_4_1
-                        * (u_transverse_4_1
-                            * (e6 + q_transverse_5_1 * K[187]
-                                + q_transverse_3_1 * K[974])
-                            + u_transverse_5_1
-                                * (q_transverse_5_1 * K[186] + q_transverse_4_1 * K[179]
-                                    + q_transverse_3_1 * K[203]) + u_stretch_x_1_1 * K[11]
-                            + u_stretch_x_2_1 * K[26] + u_stretch_x_3_1 * K[41])
-                    + u_transverse_5_1
-                        * (u_transverse_5_1
-                            * (q_transverse_4_1 * K[181] + q_transverse_5_1 * K[188]
-                                + q_transverse_3_1 * K[975]) + u_stretch_x_1_1 * K[12]
-                            + u_stretch_x_2_1 * K[27] + u_stretch_x_3_1 * K[42])
-                    + q_transverse_3_1 * K[982])
-            + q_transverse_4_1
-                * (q_transverse_4_1
-                    * (K[983]
-                        + u_transverse_1_1
-                            * (u_transverse_2_1 * K[75] + u_transverse_3_1 * K[89]
-                                + u_transverse_4_1 * K[102] + u_transverse_5_1 * K[114]
-                                + u_transverse_1_1 * K[969])
-                        + u_transverse_2_1
-                            * (u_transverse_3_1 * K[140] + u_transverse_4_1 * K[150]
-                                + u_transverse_5_1 * K[159] + u_transverse_2_1 * K[972])
-                        + u_transverse_3_1
-                            * (u_transverse_4_1 * K[180] + u_transverse_5_1 * K[187]
-                                + u_transverse_3_1 * K[974])
-                        + u_transverse_4_1
-                            * (u_transverse_5_1 * K[205] + u_transverse_4_1 * K[708])
-                        + K[976] * e7)
-                    + q_transverse_5_1
-                        * (u_transverse_1_1
-                            * (u_transverse_2_1 * K[74] + u_transverse_3_1 * K[88]
-                                + u_transverse_4_1 * K[101] + u_transverse_5_1 * K[113]
-                                + u_transverse_1_1 * K[201])
-                            + u_transverse_2_1
-                                * (u_transverse_3_1 * K[139] + u_transverse_4_1 * K[149]
-                                    + u_transverse_5_1 * K[158] + u_transverse_2_1 * K[202])
-                            + u_transverse_3_1
-                                * (u_transverse_4_1 * K[179] + u_transverse_5_1 * K[186]
-                                    + u_transverse_3_1 * K[203])
-                            + u_transverse_4_1
-                                * (u_transverse_5_1 * K[204] + u_transverse_4_1 * K[205])
-                            + K[206] * e7)
-                    + u_stretch_x_1_1
-                        * (u_transverse_1_1 * K[4] + u_transverse_2_1 * K[8]
-                            + u_transverse_3_1 * K[11] + u_transverse_4_1 * K[13]
-                            + u_transverse_5_1 * K[14])
-                    + u_stretch_x_2_1
-                        * (u_transverse_1_1 * K[19] + u_transverse_2_1 * K[23]
-                            + u_transverse_3_1 * K[26] + u_transverse_4_1 * K[28]
-                            + u_transverse_5_1 * K[29])
-                    + u_stretch_x_3_1
-                        * (u_transverse_1_1 * K[34] + u_transverse_2_1 * K[38]
-                            + u_transverse_3_1 * K[41] + u_transverse_4_1 * K[43]
-                            + u_transverse_5_1 * K[44]))
-            + q_transverse_5_1
-                * (q_transverse_5_1
-                    * (K[984]
-                        + u_transverse_1_1
-                            * (u_transverse_2_1 * K[76] + u_transverse_3_1 * K[90]
-                                + u_transverse_4_1 * K[103] + u_transverse_5_1 * K[115]
-                                + u_transverse_1_1 * K[970])
-                        + u_transverse_2_1
-                            * (u_transverse_3_1 * K[141] + u_transverse_4_1 * K[151]
-                                + u_transverse_5_1 * K[160] + u_transverse_2_1 * K[973])
-                        + u_transverse_3_1
-                            * (u_transverse_4_1 * K[181] + u_transverse_5_1 * K[188]
-                                + u_transverse_3_1 * K[975])
-                        + u_transverse_4_1
-                            * (u_transverse_5_1 * K[206] + u_transverse_4_1 * K[976])
-                        + K[786] * e7)
-                    + u_stretch_x_1_1
-                        * (u_transverse_1_1 * K[5] + u_transverse_2_1 * K[9]
-                            + u_transverse_3_1 * K[12] + u_transverse_4_1 * K[14]
-                            + u_transverse_5_1 * K[15])
-                    + u_stretch_x_2_1
-                        * (u_transverse_1_1 * K[20] + u_transverse_2_1 * K[24]
-                            + u_transverse_3_1 * K[27] + u_transverse_4_1 * K[29]
-                            + u_transverse_5_1 * K[30])
-                    + u_stretch_x_3_1
-                        * (u_transverse_1_1 * K[35] + u_transverse_2_1 * K[39]
-                            + u_transverse_3_1 * K[42] + u_transverse_4_1 * K[44]
-                            + u_transverse_5_1 * K[45]))
-            + K[938]
-                * (u_stretch_x_1_1 * u_stretch_x_1_1 + u_stretch_x_2_1 * u_stretch_x_2_1
-                    + u_stretch_x_3_1 * u_stretch_x_3_1)
-            + K[0]
-                * (u_transverse_1_1 * u_transverse_1_1
-                    + u_transverse_3_1 * u_transverse_3_1)
-            + K[944]
-                * (u_transverse_2_1 * u_transverse_2_1
-                    + u_transverse_4_1 * u_transverse_4_1) + K[977] * e8 + K[978] * e9
-            + K[979] * e10 + K[945] * e7;
-        out[2] = e12 + e13 + e14 + e15 + e16 + e17 + e18 + e19 + e20 + e21 + e22 + e23
-            + e24
-            + omega
-                * (K[1072]
-                    + q_transverse_1_1
-                        * (q_transverse_1_1
-                            * (K[318]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[327] + q_transverse_4_1 * K[328]
-                                        + q_transverse_5_1 * K[329] + q_transverse_2_1 * K[330])
-                                + q_transverse_3_1
-                                    * (q_transverse_4_1 * K[331] + q_transverse_5_1 * K[332]
-                                        + q_transverse_3_1 * K[333])
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * K[334] + q_transverse_4_1 * K[335])
-                                + q_stretch_x_1_1 * K[1] + q_stretch_x_2_1 * K[16]
-                                + q_stretch_x_3_1 * K[31] + e0 * K[336]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * K[66] + q_transverse_3_1 * K[80]
-                                        + q_transverse_4_1 * K[93] + q_transverse_5_1 * K[105]
-                                        + q_transverse_1_1 * K[1077]))
-                            + q_transverse_2_1
-                                * (K[1059]
-                                    + q_transverse_2_1
-                                        * (e1 + q_transverse_3_1 * K[478]
-                                            + q_transverse_4_1 * K[479] + q_transverse_5_1 * K[480])
-                                    + q_transverse_3_1
-                                        * (q_transverse_3_1 * K[596] + q_transverse_4_1 * K[1073]
-                                            + q_transverse_5_1 * K[1074])
-                                    + q_transverse_4_1
-                                        * (q_transverse_4_1 * K[691] + q_transverse_5_1 * K[1075])
-                                    + q_stretch_x_1_1 * K[1083] + q_stretch_x_2_1 * K[1093]
-                                    + q_stretch_x_3_1 * K[1103] + e0 * K[772])
-                            + q_transverse_3_1
-                                * (K[1060]
-                                    + q_transverse_3_1
-                                        * (e2 + q_transverse_4_1 * K[597]
-                                            + q_transverse_5_1 * K[598])
-                                    + q_transverse_4_1
-                                        * (q_transverse_4_1 * K[692] + q_transverse_5_1 * K[1076])
-                                    + q_stretch_x_1_1 * K[1084] + q_stretch_x_2_1 * K[1094]
-                                    + q_stretch_x_3_1 * K[1104] + e0 * K[773])
-                            + q_transverse_4_1
-                                * (K[1061]
-                                    + q_transverse_4_1 * (e3 + q_transverse_5_1 * K[693])
-                                    + q_stretch_x_1_1 * K[1085] + q_stretch_x_2_1 * K[1095]
-                                    + q_stretch_x_3_1 * K[1105] + e0 * K[774])
-                            + q_transverse_5_1
-                                * (K[1062] + e0 * K[115] + q_stretch_x_1_1 * K[1086]
-                                    + q_stretch_x_2_1 * K[1096] + q_stretch_x_3_1 * K[1106]))
-                    + q_transverse_2_1
-                        * (q_transverse_2_1
-                            * (K[470]
-                                + q_transverse_3_1
-                                    * (q_transverse_4_1 * K[486] + q_transverse_5_1 * K[487]
-                                        + q_transverse_3_1 * K[488])
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * K[489] + q_transverse_4_1 * K[490])
-                                + q_stretch_x_1_1 * K[6] + q_stretch_x_2_1 * K[21]
-                                + q_stretch_x_3_1 * K[36] + e0 * K[491]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[135] + q_transverse_4_1 * K[145]
-                                        + q_transverse_5_1 * K[154] + q_transverse_2_1 * K[1079]))
-                            + q_transverse_3_1
-                                * (K[1063]
-                                    + q_transverse_3_1
-                                        * (e4 + q_transverse_4_1 * K[603]
-                                            + q_transverse_5_1 * K[604])
-                                    + q_transverse_4_1
-                                        * (q_transverse_4_1 * K[697] + q_transverse_5_1 * K[1078])
-                                    + q_stretch_x_1_1 * K[1087] + q_stretch_x_2_1 * K[1097]
-                                    + q_stretch_x_3_1 * K[1107] + e0 * K[777])
-                            + q_transverse_4_1
-                                * (K[1064]
-                                    + q_transverse_4_1 * (e5 + q_transverse_5_1 * K[698])
-                                    + q_stretch_x_1_1 * K[1088] + q_stretch_x_2_1 * K[1098]
-                                    + q_stretch_x_3_1 * K[1108] + e0 * K[778])
-                            + q_transverse_5_1
-                                * (K[1065] + e0 * K[160] + q_stretch_x_1_1 * K[1089]
-                                    + q_stretch_x_2_1 * K[1099] + q_stretch_x_3_1 * K[1109]))
-                    + q_transverse_3_1
-                        * (q_transverse_3_1
-                            * (K[589]
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * K[609] + q_transverse_4_1 * K[610])
-                                + q_stretch_x_1_1 * K[10] + q_stretch_x_2_1 * K[25]
-                                + q_stretch_x_3_1 * K[40] + e0 * K[611]
-                                + q_transverse_3_1
-                                    * (q_transverse_4_1 * K[178] + q_transverse_5_1 * K[185]
-                                        + q_transverse_3_1 * K[1080]))
-                            + q_transverse_4_1
-                                * (K[1066]
-                                    + q_transverse_4_1 * (e6 + q_transverse_5_1 * K[702])
-                                    + q_stretch_x_1_1 * K[1090] + q_stretch_x_2_1 * K[1100]
-                                    + q_stretch_x_3_1 * K[1110] + e0 * K[781])
-                            + q_transverse_5_1
-                                * (K[1067] + e0 * K[188] + q_stretch_x_1_1 * K[1091]
-                                    + q_stretch_x_2_1 * K[1101] + q_stretch_x_3_1 * K[1111]))
-                    + q_transverse_4_1
-                        * (q_transverse_4_1
-                            * (K[685] + q_stretch_x_1_1 * K[13] + q_stretch_x_2_1 * K[28]
-                                + q_stretch_x_3_1 * K[43] + e0 * K[706]
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * K[205] + q_transverse_4_1 * K[1081]))
-                            + q_transverse_5_1
-                                * (K[1068] + e0 * K[206] + q_stretch_x_1_1 * K[1092]
-                                    + q_stretch_x_2_1 * K[1102] + q_stretch_x_3_1 * K[1112]))
-                    + e0
-                        * (K[767] + q_stretch_x_1_1 * K[15] + q_stretch_x_2_1 * K[30]
-                            + q_stretch_x_3_1 * K[45] + e0 * K[1082]) + K[0] * e11
-                    + q_stretch_x_1_1 * K[1069] + q_stretch_x_2_1 * K[1070]
-                    + q_stretch_x_3_1 * K[1071]);
+        outputs_program((hub.omega, hub.omega_dot), q, u, &[], &mut out);
         kanegen_runtime::Outputs {
-            omega,
+            omega: hub.omega,
             theta: hub.theta,
             tip: out[0],
             energy: out[1],
@@ -8660,63 +6686,11 @@ impl kanegen_runtime::Model for Model {
     fn capabilities(&self) -> kanegen_runtime::Capabilities<'_> {
         kanegen_runtime::Capabilities {
             spin_matrices: Some(&SPIN_MATRICES),
+            required_torque: Some(self),
             row_lanes: Some(self),
             stage_lanes: Some(self),
-            required_torque: Some(self),
             ..kanegen_runtime::Capabilities::default()
         }
-    }
-}
-impl kanegen_runtime::RowLanes for Model {
-    fn rows(
-        &self,
-        hub: &[kanegen_runtime::HubState; kanegen_runtime::LANES],
-        q: &[kanegen_runtime::Lanes],
-        u: &[kanegen_runtime::Lanes],
-        out: &mut [(kanegen_runtime::Outputs, f64); kanegen_runtime::LANES],
-    ) {
-        kanegen_runtime::rows::prescribed(
-            self,
-            hub,
-            q,
-            u,
-            out,
-            |spin, q, u, u_dot: &mut [kanegen_runtime::Lanes; 8]| {
-                lane_programs::forcing_lanes(spin, q, u, &[], u_dot);
-                let mut m = [kanegen_runtime::Lanes::ZERO; 64];
-                lane_programs::mass_lanes(spin, q, u, &[], &mut m);
-                kanegen_runtime::lanes::cholesky_solve::<8>(&mut m, u_dot)
-            },
-            |spin, q, u| {
-                let mut o = [kanegen_runtime::Lanes::ZERO; 3];
-                lane_programs::outputs_lanes(spin, q, u, &[], &mut o);
-                o
-            },
-            |spin, q, u, u_dot| {
-                let mut o = [kanegen_runtime::Lanes::ZERO; 1];
-                lane_programs::required_torque_lanes(spin, q, u, u_dot, &mut o);
-                o[0]
-            },
-        );
-    }
-}
-impl kanegen_runtime::StageLanes for Model {
-    fn mass(
-        &self,
-        hub: &[kanegen_runtime::HubState; kanegen_runtime::LANES],
-        q: &[kanegen_runtime::Lanes],
-        out: &mut [kanegen_runtime::Lanes],
-    ) {
-        lane_programs::mass_lanes(kanegen_runtime::rows::spin(hub), q, &[], &[], out);
-    }
-    fn forcing(
-        &self,
-        hub: &[kanegen_runtime::HubState; kanegen_runtime::LANES],
-        q: &[kanegen_runtime::Lanes],
-        u: &[kanegen_runtime::Lanes],
-        out: &mut [kanegen_runtime::Lanes],
-    ) {
-        lane_programs::forcing_lanes(kanegen_runtime::rows::spin(hub), q, u, &[], out);
     }
 }
 impl kanegen_runtime::RequiredTorque for Model {
@@ -8727,558 +6701,8 @@ impl kanegen_runtime::RequiredTorque for Model {
         u: &[f64],
         u_dot: &[f64],
     ) -> f64 {
-        let q = &q[..8];
-        let u = &u[..8];
-        let u_dot = &u_dot[..8];
         let mut out = [0.0f64; 1];
-        let omega = hub.omega;
-        let omega_dot = hub.omega_dot;
-        let q_stretch_x_1_1 = q[0];
-        let u_stretch_x_1_1 = u[0];
-        let q_stretch_x_2_1 = q[1];
-        let u_stretch_x_2_1 = u[1];
-        let q_stretch_x_3_1 = q[2];
-        let u_stretch_x_3_1 = u[2];
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_2_1 = q[4];
-        let u_transverse_2_1 = u[4];
-        let q_transverse_3_1 = q[5];
-        let u_transverse_3_1 = u[5];
-        let q_transverse_4_1 = q[6];
-        let u_transverse_4_1 = u[6];
-        let q_transverse_5_1 = q[7];
-        let u_transverse_5_1 = u[7];
-        let ud_stretch_x_1_1 = u_dot[0];
-        let ud_stretch_x_2_1 = u_dot[1];
-        let ud_stretch_x_3_1 = u_dot[2];
-        let ud_transverse_1_1 = u_dot[3];
-        let ud_transverse_2_1 = u_dot[4];
-        let ud_transverse_3_1 = u_dot[5];
-        let ud_transverse_4_1 = u_dot[6];
-        let ud_transverse_5_1 = u_dot[7];
-        let e0 = q_transverse_5_1 * q_transverse_5_1;
-        let e1 = u_transverse_5_1 * u_transverse_5_1;
-        out[0] = omega
-            * (q_transverse_1_1
-                * (q_transverse_1_1
-                    * (u_stretch_x_1_1 * K[1] + u_stretch_x_2_1 * K[16]
-                        + u_stretch_x_3_1 * K[31]
-                        + q_transverse_1_1
-                            * (u_transverse_2_1 * K[66] + u_transverse_3_1 * K[80]
-                                + u_transverse_4_1 * K[93] + u_transverse_5_1 * K[105]
-                                + u_transverse_1_1 * K[51])
-                        + q_transverse_2_1
-                            * (u_transverse_1_1 * K[834] + u_transverse_2_1 * K[840]
-                                + u_transverse_3_1 * K[327] + u_transverse_4_1 * K[328]
-                                + u_transverse_5_1 * K[329])
-                        + q_transverse_3_1
-                            * (u_transverse_1_1 * K[835] + u_transverse_2_1 * K[327]
-                                + u_transverse_3_1 * K[842] + u_transverse_4_1 * K[331]
-                                + u_transverse_5_1 * K[332])
-                        + q_transverse_4_1
-                            * (u_transverse_1_1 * K[836] + u_transverse_2_1 * K[328]
-                                + u_transverse_3_1 * K[331] + u_transverse_4_1 * K[844]
-                                + u_transverse_5_1 * K[334])
-                        + q_transverse_5_1
-                            * (u_transverse_1_1 * K[837] + u_transverse_2_1 * K[329]
-                                + u_transverse_3_1 * K[332] + u_transverse_4_1 * K[334]
-                                + u_transverse_5_1 * K[846]))
-                    + q_transverse_2_1
-                        * (q_transverse_2_1
-                            * (u_transverse_1_1 * K[840] + u_transverse_2_1 * K[849]
-                                + u_transverse_3_1 * K[478] + u_transverse_4_1 * K[479]
-                                + u_transverse_5_1 * K[480])
-                            + q_transverse_3_1
-                                * (u_transverse_1_1 * K[1118] + u_transverse_2_1 * K[1124]
-                                    + u_transverse_3_1 * K[1127] + u_transverse_4_1 * K[1073]
-                                    + u_transverse_5_1 * K[1074])
-                            + q_transverse_4_1
-                                * (u_transverse_1_1 * K[1119] + u_transverse_2_1 * K[1125]
-                                    + u_transverse_3_1 * K[1073] + u_transverse_4_1 * K[1128]
-                                    + u_transverse_5_1 * K[1075])
-                            + q_transverse_5_1
-                                * (u_transverse_1_1 * K[1120] + u_transverse_2_1 * K[1126]
-                                    + u_transverse_3_1 * K[1074] + u_transverse_4_1 * K[1075]
-                                    + u_transverse_5_1 * K[1129]) + u_stretch_x_1_1 * K[1083]
-                            + u_stretch_x_2_1 * K[1093] + u_stretch_x_3_1 * K[1103])
-                    + q_transverse_3_1
-                        * (q_transverse_3_1
-                            * (u_transverse_1_1 * K[842] + u_transverse_2_1 * K[596]
-                                + u_transverse_3_1 * K[863] + u_transverse_4_1 * K[597]
-                                + u_transverse_5_1 * K[598])
-                            + q_transverse_4_1
-                                * (u_transverse_1_1 * K[1121] + u_transverse_2_1 * K[1073]
-                                    + u_transverse_3_1 * K[1130] + u_transverse_4_1 * K[1132]
-                                    + u_transverse_5_1 * K[1076])
-                            + q_transverse_5_1
-                                * (u_transverse_1_1 * K[1122] + u_transverse_2_1 * K[1074]
-                                    + u_transverse_3_1 * K[1131] + u_transverse_4_1 * K[1076]
-                                    + u_transverse_5_1 * K[1133]) + u_stretch_x_1_1 * K[1084]
-                            + u_stretch_x_2_1 * K[1094] + u_stretch_x_3_1 * K[1104])
-                    + q_transverse_4_1
-                        * (q_transverse_4_1
-                            * (u_transverse_1_1 * K[844] + u_transverse_2_1 * K[691]
-                                + u_transverse_3_1 * K[692] + u_transverse_4_1 * K[875]
-                                + u_transverse_5_1 * K[693])
-                            + q_transverse_5_1
-                                * (u_transverse_1_1 * K[1123] + u_transverse_2_1 * K[1075]
-                                    + u_transverse_3_1 * K[1076] + u_transverse_4_1 * K[1134]
-                                    + u_transverse_5_1 * K[1135]) + u_stretch_x_1_1 * K[1085]
-                            + u_stretch_x_2_1 * K[1095] + u_stretch_x_3_1 * K[1105])
-                    + q_transverse_5_1
-                        * (q_transverse_5_1
-                            * (u_transverse_1_1 * K[846] + u_transverse_2_1 * K[772]
-                                + u_transverse_3_1 * K[773] + u_transverse_4_1 * K[774]
-                                + u_transverse_5_1 * K[887]) + u_stretch_x_1_1 * K[1086]
-                            + u_stretch_x_2_1 * K[1096] + u_stretch_x_3_1 * K[1106])
-                    + q_stretch_x_1_1
-                        * (u_transverse_1_1 * K[1148] + u_transverse_2_1 * K[1083]
-                            + u_transverse_3_1 * K[1084] + u_transverse_4_1 * K[1085]
-                            + u_transverse_5_1 * K[1086])
-                    + q_stretch_x_2_1
-                        * (u_transverse_1_1 * K[1153] + u_transverse_2_1 * K[1093]
-                            + u_transverse_3_1 * K[1094] + u_transverse_4_1 * K[1095]
-                            + u_transverse_5_1 * K[1096])
-                    + q_stretch_x_3_1
-                        * (u_transverse_1_1 * K[1158] + u_transverse_2_1 * K[1103]
-                            + u_transverse_3_1 * K[1104] + u_transverse_4_1 * K[1105]
-                            + u_transverse_5_1 * K[1106]) + u_transverse_1_1 * K[1113]
-                    + u_transverse_2_1 * K[1059] + u_transverse_3_1 * K[1060]
-                    + u_transverse_4_1 * K[1061] + u_transverse_5_1 * K[1062])
-                + q_transverse_2_1
-                    * (q_transverse_2_1
-                        * (u_stretch_x_1_1 * K[6] + u_stretch_x_2_1 * K[21]
-                            + u_stretch_x_3_1 * K[36]
-                            + q_transverse_2_1
-                                * (u_transverse_3_1 * K[135] + u_transverse_4_1 * K[145]
-                                    + u_transverse_5_1 * K[154] + u_transverse_1_1 * K[70]
-                                    + u_transverse_2_1 * K[124])
-                            + q_transverse_3_1
-                                * (u_transverse_1_1 * K[478] + u_transverse_2_1 * K[850]
-                                    + u_transverse_3_1 * K[855] + u_transverse_4_1 * K[486]
-                                    + u_transverse_5_1 * K[487])
-                            + q_transverse_4_1
-                                * (u_transverse_1_1 * K[479] + u_transverse_2_1 * K[851]
-                                    + u_transverse_3_1 * K[486] + u_transverse_4_1 * K[857]
-                                    + u_transverse_5_1 * K[489])
-                            + q_transverse_5_1
-                                * (u_transverse_1_1 * K[480] + u_transverse_2_1 * K[852]
-                                    + u_transverse_3_1 * K[487] + u_transverse_4_1 * K[489]
-                                    + u_transverse_5_1 * K[859]))
-                        + q_transverse_3_1
-                            * (q_transverse_3_1
-                                * (u_transverse_1_1 * K[596] + u_transverse_2_1 * K[855]
-                                    + u_transverse_3_1 * K[864] + u_transverse_4_1 * K[603]
-                                    + u_transverse_5_1 * K[604])
-                                + q_transverse_4_1
-                                    * (u_transverse_1_1 * K[1073] + u_transverse_2_1 * K[1136]
-                                        + u_transverse_3_1 * K[1139] + u_transverse_4_1 * K[1141]
-                                        + u_transverse_5_1 * K[1078])
-                                + q_transverse_5_1
-                                    * (u_transverse_1_1 * K[1074] + u_transverse_2_1 * K[1137]
-                                        + u_transverse_3_1 * K[1140] + u_transverse_4_1 * K[1078]
-                                        + u_transverse_5_1 * K[1142]) + u_stretch_x_1_1 * K[1087]
-                                + u_stretch_x_2_1 * K[1097] + u_stretch_x_3_1 * K[1107])
-                        + q_transverse_4_1
-                            * (q_transverse_4_1
-                                * (u_transverse_1_1 * K[691] + u_transverse_2_1 * K[857]
-                                    + u_transverse_3_1 * K[697] + u_transverse_4_1 * K[876]
-                                    + u_transverse_5_1 * K[698])
-                                + q_transverse_5_1
-                                    * (u_transverse_1_1 * K[1075] + u_transverse_2_1 * K[1138]
-                                        + u_transverse_3_1 * K[1078] + u_transverse_4_1 * K[1143]
-                                        + u_transverse_5_1 * K[1144]) + u_stretch_x_1_1 * K[1088]
-                                + u_stretch_x_2_1 * K[1098] + u_stretch_x_3_1 * K[1108])
-                        + q_transverse_5_1
-                            * (q_transverse_5_1
-                                * (u_transverse_1_1 * K[772] + u_transverse_2_1 * K[859]
-                                    + u_transverse_3_1 * K[777] + u_transverse_4_1 * K[778]
-                                    + u_transverse_5_1 * K[888]) + u_stretch_x_1_1 * K[1089]
-                                + u_stretch_x_2_1 * K[1099] + u_stretch_x_3_1 * K[1109])
-                        + q_stretch_x_1_1
-                            * (u_transverse_1_1 * K[1083] + u_transverse_2_1 * K[1149]
-                                + u_transverse_3_1 * K[1087] + u_transverse_4_1 * K[1088]
-                                + u_transverse_5_1 * K[1089])
-                        + q_stretch_x_2_1
-                            * (u_transverse_1_1 * K[1093] + u_transverse_2_1 * K[1154]
-                                + u_transverse_3_1 * K[1097] + u_transverse_4_1 * K[1098]
-                                + u_transverse_5_1 * K[1099])
-                        + q_stretch_x_3_1
-                            * (u_transverse_1_1 * K[1103] + u_transverse_2_1 * K[1159]
-                                + u_transverse_3_1 * K[1107] + u_transverse_4_1 * K[1108]
-                                + u_transverse_5_1 * K[1109]) + u_transverse_1_1 * K[1059]
-                        + u_transverse_2_1 * K[1114] + u_transverse_3_1 * K[1063]
-                        + u_transverse_4_1 * K[1064] + u_transverse_5_1 * K[1065])
-                + q_transverse_3_1
-                    * (q_transverse_3_1
-                        * (u_stretch_x_1_1 * K[10] + u_stretch_x_2_1 * K[25]
-                            + u_stretch_x_3_1 * K[40]
-                            + q_transverse_3_1
-                                * (u_transverse_4_1 * K[178] + u_transverse_5_1 * K[185]
-                                    + u_transverse_1_1 * K[87] + u_transverse_2_1 * K[138]
-                                    + u_transverse_3_1 * K[170])
-                            + q_transverse_4_1
-                                * (u_transverse_1_1 * K[597] + u_transverse_2_1 * K[603]
-                                    + u_transverse_3_1 * K[865] + u_transverse_4_1 * K[868]
-                                    + u_transverse_5_1 * K[609])
-                            + q_transverse_5_1
-                                * (u_transverse_1_1 * K[598] + u_transverse_2_1 * K[604]
-                                    + u_transverse_3_1 * K[866] + u_transverse_4_1 * K[609]
-                                    + u_transverse_5_1 * K[870]))
-                        + q_transverse_4_1
-                            * (q_transverse_4_1
-                                * (u_transverse_1_1 * K[692] + u_transverse_2_1 * K[697]
-                                    + u_transverse_3_1 * K[868] + u_transverse_4_1 * K[877]
-                                    + u_transverse_5_1 * K[702])
-                                + q_transverse_5_1
-                                    * (u_transverse_1_1 * K[1076] + u_transverse_2_1 * K[1078]
-                                        + u_transverse_3_1 * K[1145] + u_transverse_4_1 * K[1146]
-                                        + u_transverse_5_1 * K[1147]) + u_stretch_x_1_1 * K[1090]
-                                + u_stretch_x_2_1 * K[1100] + u_stretch_x_3_1 * K[1110])
-                        + q_transverse_5_1
-                            * (q_transverse_5_1
-                                * (u_transverse_1_1 * K[773] + u_transverse_2_1 * K[777]
-                                    + u_transverse_3_1 * K[870] + u_transverse_4_1 * K[781]
-                                    + u_transverse_5_1 * K[889]) + u_stretch_x_1_1 * K[1091]
-                                + u_stretch_x_2_1 * K[1101] + u_stretch_x_3_1 * K[1111])
-                        + q_stretch_x_1_1
-                            * (u_transverse_1_1 * K[1084] + u_transverse_2_1 * K[1087]
-                                + u_transverse_3_1 * K[1150] + u_transverse_4_1 * K[1090]
-                                + u_transverse_5_1 * K[1091])
-                        + q_stretch_x_2_1
-                            * (u_transverse_1_1 * K[1094] + u_transverse_2_1 * K[1097]
-                                + u_transverse_3_1 * K[1155] + u_transverse_4_1 * K[1100]
-                                + u_transverse_5_1 * K[1101])
-                        + q_stretch_x_3_1
-                            * (u_transverse_1_1 * K[1104] + u_transverse_2_1 * K[1107]
-                                + u_transverse_3_1 * K[1160] + u_transverse_4_1 * K[1110]
-                                + u_transverse_5_1 * K[1111]) + u_transverse_1_1 * K[1060]
-                        + u_transverse_2_1 * K[1063] + u_transverse_3_1 * K[1115]
-                        + u_transverse_4_1 * K[1066] + u_transverse_5_1 * K[1067])
-                + q_transverse_4_1
-                    * (q_transverse_4_1
-                        * (q_transverse_4_1
-                            * (u_transverse_5_1 * K[205] + u_transverse_1_1 * K[102]
-                                + u_transverse_2_1 * K[150] + u_transverse_3_1 * K[180]
-                                + u_transverse_4_1 * K[199])
-                            + q_transverse_5_1
-                                * (u_transverse_1_1 * K[693] + u_transverse_2_1 * K[698]
-                                    + u_transverse_3_1 * K[702] + u_transverse_4_1 * K[878]
-                                    + u_transverse_5_1 * K[881]) + u_stretch_x_1_1 * K[13]
-                            + u_stretch_x_2_1 * K[28] + u_stretch_x_3_1 * K[43])
-                        + q_transverse_5_1
-                            * (q_transverse_5_1
-                                * (u_transverse_1_1 * K[774] + u_transverse_2_1 * K[778]
-                                    + u_transverse_3_1 * K[781] + u_transverse_4_1 * K[881]
-                                    + u_transverse_5_1 * K[890]) + u_stretch_x_1_1 * K[1092]
-                                + u_stretch_x_2_1 * K[1102] + u_stretch_x_3_1 * K[1112])
-                        + q_stretch_x_1_1
-                            * (u_transverse_1_1 * K[1085] + u_transverse_2_1 * K[1088]
-                                + u_transverse_3_1 * K[1090] + u_transverse_4_1 * K[1151]
-                                + u_transverse_5_1 * K[1092])
-                        + q_stretch_x_2_1
-                            * (u_transverse_1_1 * K[1095] + u_transverse_2_1 * K[1098]
-                                + u_transverse_3_1 * K[1100] + u_transverse_4_1 * K[1156]
-                                + u_transverse_5_1 * K[1102])
-                        + q_stretch_x_3_1
-                            * (u_transverse_1_1 * K[1105] + u_transverse_2_1 * K[1108]
-                                + u_transverse_3_1 * K[1110] + u_transverse_4_1 * K[1161]
-                                + u_transverse_5_1 * K[1112]) + u_transverse_1_1 * K[1061]
-                        + u_transverse_2_1 * K[1064] + u_transverse_3_1 * K[1066]
-                        + u_transverse_4_1 * K[1116] + u_transverse_5_1 * K[1068])
-                + q_transverse_5_1
-                    * (q_transverse_5_1
-                        * (q_transverse_5_1
-                            * (u_transverse_1_1 * K[115] + u_transverse_2_1 * K[160]
-                                + u_transverse_3_1 * K[188] + u_transverse_4_1 * K[206]
-                                + u_transverse_5_1 * K[218]) + u_stretch_x_1_1 * K[15]
-                            + u_stretch_x_2_1 * K[30] + u_stretch_x_3_1 * K[45])
-                        + q_stretch_x_1_1
-                            * (u_transverse_1_1 * K[1086] + u_transverse_2_1 * K[1089]
-                                + u_transverse_3_1 * K[1091] + u_transverse_4_1 * K[1092]
-                                + u_transverse_5_1 * K[1152])
-                        + q_stretch_x_2_1
-                            * (u_transverse_1_1 * K[1096] + u_transverse_2_1 * K[1099]
-                                + u_transverse_3_1 * K[1101] + u_transverse_4_1 * K[1102]
-                                + u_transverse_5_1 * K[1157])
-                        + q_stretch_x_3_1
-                            * (u_transverse_1_1 * K[1106] + u_transverse_2_1 * K[1109]
-                                + u_transverse_3_1 * K[1111] + u_transverse_4_1 * K[1112]
-                                + u_transverse_5_1 * K[1162]) + u_transverse_1_1 * K[1062]
-                        + u_transverse_2_1 * K[1065] + u_transverse_3_1 * K[1067]
-                        + u_transverse_4_1 * K[1068] + u_transverse_5_1 * K[1117])
-                + K[46]
-                    * (q_stretch_x_1_1 * u_stretch_x_1_1
-                        + q_stretch_x_2_1 * u_stretch_x_2_1
-                        + q_stretch_x_3_1 * u_stretch_x_3_1) + u_stretch_x_1_1 * K[1069]
-                + u_stretch_x_2_1 * K[1070] + u_stretch_x_3_1 * K[1071])
-            + omega_dot
-                * (K[1072]
-                    + q_transverse_1_1
-                        * (q_transverse_1_1
-                            * (K[318]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[327] + q_transverse_4_1 * K[328]
-                                        + q_transverse_5_1 * K[329] + q_transverse_2_1 * K[330])
-                                + q_transverse_3_1
-                                    * (q_transverse_4_1 * K[331] + q_transverse_5_1 * K[332]
-                                        + q_transverse_3_1 * K[333])
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * K[334] + q_transverse_4_1 * K[335])
-                                + q_stretch_x_1_1 * K[1] + q_stretch_x_2_1 * K[16]
-                                + q_stretch_x_3_1 * K[31] + e0 * K[336]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * K[66] + q_transverse_3_1 * K[80]
-                                        + q_transverse_4_1 * K[93] + q_transverse_5_1 * K[105]
-                                        + q_transverse_1_1 * K[1077]))
-                            + q_transverse_2_1
-                                * (K[1059]
-                                    + q_transverse_2_1
-                                        * (q_transverse_2_1 * K[70] + q_transverse_3_1 * K[478]
-                                            + q_transverse_4_1 * K[479] + q_transverse_5_1 * K[480])
-                                    + q_transverse_3_1
-                                        * (q_transverse_3_1 * K[596] + q_transverse_4_1 * K[1073]
-                                            + q_transverse_5_1 * K[1074])
-                                    + q_transverse_4_1
-                                        * (q_transverse_4_1 * K[691] + q_transverse_5_1 * K[1075])
-                                    + q_stretch_x_1_1 * K[1083] + q_stretch_x_2_1 * K[1093]
-                                    + q_stretch_x_3_1 * K[1103] + e0 * K[772])
-                            + q_transverse_3_1
-                                * (K[1060]
-                                    + q_transverse_3_1
-                                        * (q_transverse_3_1 * K[87] + q_transverse_4_1 * K[597]
-                                            + q_transverse_5_1 * K[598])
-                                    + q_transverse_4_1
-                                        * (q_transverse_4_1 * K[692] + q_transverse_5_1 * K[1076])
-                                    + q_stretch_x_1_1 * K[1084] + q_stretch_x_2_1 * K[1094]
-                                    + q_stretch_x_3_1 * K[1104] + e0 * K[773])
-                            + q_transverse_4_1
-                                * (K[1061]
-                                    + q_transverse_4_1
-                                        * (q_transverse_4_1 * K[102] + q_transverse_5_1 * K[693])
-                                    + q_stretch_x_1_1 * K[1085] + q_stretch_x_2_1 * K[1095]
-                                    + q_stretch_x_3_1 * K[1105] + e0 * K[774])
-                            + q_transverse_5_1
-                                * (K[1062] + e0 * K[115] + q_stretch_x_1_1 * K[1086]
-                                    + q_stretch_x_2_1 * K[1096] + q_stretch_x_3_1 * K[1106]))
-                    + q_transverse_2_1
-                        * (q_transverse_2_1
-                            * (K[470]
-                                + q_transverse_3_1
-                                    * (q_transverse_4_1 * K[486] + q_transverse_5_1 * K[487]
-                                        + q_transverse_3_1 * K[488])
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * K[489] + q_transverse_4_1 * K[490])
-                                + q_stretch_x_1_1 * K[6] + q_stretch_x_2_1 * K[21]
-                                + q_stretch_x_3_1 * K[36] + e0 * K[491]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[135] + q_transverse_4_1 * K[145]
-                                        + q_transverse_5_1 * K[154] + q_transverse_2_1 * K[1079]))
-                            + q_transverse_3_1
-                                * (K[1063]
-                                    + q_transverse_3_1
-                                        * (q_transverse_3_1 * K[138] + q_transverse_4_1 * K[603]
-                                            + q_transverse_5_1 * K[604])
-                                    + q_transverse_4_1
-                                        * (q_transverse_4_1 * K[697] + q_transverse_5_1 * K[1078])
-                                    + q_stretch_x_1_1 * K[1087] + q_stretch_x_2_1 * K[1097]
-                                    + q_stretch_x_3_1 * K[1107] + e0 * K[777])
-                            + q_transverse_4_1
-                                * (K[1064]
-                                    + q_transverse_4_1
-                                        * (q_transverse_4_1 * K[150] + q_transverse_5_1 * K[698])
-                                    + q_stretch_x_1_1 * K[1088] + q_stretch_x_2_1 * K[1098]
-                                    + q_stretch_x_3_1 * K[1108] + e0 * K[778])
-                            + q_transverse_5_1
-                                * (K[1065] + e0 * K[160] + q_stretch_x_1_1 * K[1089]
-                                    + q_stretch_x_2_1 * K[1099] + q_stretch_x_3_1 * K[1109]))
-                    + q_transverse_3_1
-                        * (q_transverse_3_1
-                            * (K[589]
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * K[609] + q_transverse_4_1 * K[610])
-                                + q_stretch_x_1_1 * K[10] + q_stretch_x_2_1 * K[25]
-                                + q_stretch_x_3_1 * K[40] + e0 * K[611]
-                                + q_transverse_3_1
-                                    * (q_transverse_4_1 * K[178] + q_transverse_5_1 * K[185]
-                                        + q_transverse_3_1 * K[1080]))
-                            + q_transverse_4_1
-                                * (K[1066]
-                                    + q_transverse_4_1
-                                        * (q_transverse_4_1 * K[180] + q_transverse_5_1 * K[702])
-                                    + q_stretch_x_1_1 * K[1090] + q_stretch_x_2_1 * K[1100]
-                                    + q_stretch_x_3_1 * K[1110] + e0 * K[781])
-                            + q_transverse_5_1
-                                * (K[1067] + e0 * K[188] + q_stretch_x_1_1 * K[1091]
-                                    + q_stretch_x_2_1 * K[1101] + q_stretch_x_3_1 * K[1111]))
-                    + q_transverse_4_1
-                        * (q_transverse_4_1
-                            * (K[685] + q_stretch_x_1_1 * K[13] + q_stretch_x_2_1 * K[28]
-                                + q_stretch_x_3_1 * K[43] + e0 * K[706]
-                                + q_transverse_4_1
-                                    * (q_transverse_5_1 * K[205] + q_transverse_4_1 * K[1081]))
-                            + q_transverse_5_1
-                                * (K[1068] + e0 * K[206] + q_stretch_x_1_1 * K[1092]
-                                    + q_stretch_x_2_1 * K[1102] + q_stretch_x_3_1 * K[1112]))
-                    + e0
-                        * (K[767] + q_stretch_x_1_1 * K[15] + q_stretch_x_2_1 * K[30]
-                            + q_stretch_x_3_1 * K[45] + e0 * K[1082])
-                    + K[0]
-                        * (q_stretch_x_1_1 * q_stretch_x_1_1
-                            + q_stretch_x_2_1 * q_stretch_x_2_1
-                            + q_stretch_x_3_1 * q_stretch_x_3_1)
-                    + q_stretch_x_1_1 * K[1069] + q_stretch_x_2_1 * K[1070]
-                    + q_stretch_x_3_1 * K[1071])
-            + q_transverse_1_1
-                * (q_transverse_1_1
-                    * (ud_transverse_1_1 * K[1005] + ud_transverse_2_1 * K[1006]
-                        + ud_transverse_3_1 * K[1007] + ud_transverse_4_1 * K[1008]
-                        + ud_transverse_5_1 * K[1009])
-                    + u_transverse_1_1
-                        * (u_transverse_2_1 * K[1163] + u_transverse_3_1 * K[1164]
-                            + u_transverse_4_1 * K[1165] + u_transverse_5_1 * K[1166]
-                            + u_transverse_1_1 * K[1167])
-                    + q_transverse_2_1
-                        * (ud_transverse_1_1 * K[985] + ud_transverse_2_1 * K[989]
-                            + ud_transverse_3_1 * K[990] + ud_transverse_4_1 * K[991]
-                            + ud_transverse_5_1 * K[992])
-                    + q_transverse_3_1
-                        * (ud_transverse_1_1 * K[986] + ud_transverse_2_1 * K[993]
-                            + ud_transverse_3_1 * K[996] + ud_transverse_4_1 * K[997]
-                            + ud_transverse_5_1 * K[998])
-                    + q_transverse_4_1
-                        * (ud_transverse_1_1 * K[987] + ud_transverse_2_1 * K[994]
-                            + ud_transverse_3_1 * K[999] + ud_transverse_4_1 * K[1001]
-                            + ud_transverse_5_1 * K[1002])
-                    + q_transverse_5_1
-                        * (ud_transverse_1_1 * K[988] + ud_transverse_2_1 * K[995]
-                            + ud_transverse_3_1 * K[1000] + ud_transverse_4_1 * K[1003]
-                            + ud_transverse_5_1 * K[1004])
-                    + u_transverse_2_1
-                        * (u_transverse_2_1 * K[989] + u_transverse_3_1 * K[1168]
-                            + u_transverse_4_1 * K[1169] + u_transverse_5_1 * K[1170])
-                    + u_transverse_3_1
-                        * (u_transverse_3_1 * K[996] + u_transverse_4_1 * K[1171]
-                            + u_transverse_5_1 * K[1172])
-                    + u_transverse_4_1
-                        * (u_transverse_4_1 * K[1001] + u_transverse_5_1 * K[1173])
-                    + ud_stretch_x_1_1 * K[323] + ud_stretch_x_2_1 * K[324]
-                    + ud_stretch_x_3_1 * K[325] + K[1004] * e1)
-            + q_transverse_2_1
-                * (u_transverse_1_1
-                    * (u_transverse_1_1 * K[985] + u_transverse_2_1 * K[1174]
-                        + u_transverse_3_1 * K[1175] + u_transverse_4_1 * K[1176]
-                        + u_transverse_5_1 * K[1177])
-                    + q_transverse_2_1
-                        * (ud_transverse_1_1 * K[1013] + ud_transverse_2_1 * K[1032]
-                            + ud_transverse_3_1 * K[1033] + ud_transverse_4_1 * K[1034]
-                            + ud_transverse_5_1 * K[1035])
-                    + q_transverse_3_1
-                        * (ud_transverse_1_1 * K[1010] + ud_transverse_2_1 * K[1020]
-                            + ud_transverse_3_1 * K[1023] + ud_transverse_4_1 * K[1024]
-                            + ud_transverse_5_1 * K[1025])
-                    + q_transverse_4_1
-                        * (ud_transverse_1_1 * K[1011] + ud_transverse_2_1 * K[1021]
-                            + ud_transverse_3_1 * K[1026] + ud_transverse_4_1 * K[1028]
-                            + ud_transverse_5_1 * K[1029])
-                    + q_transverse_5_1
-                        * (ud_transverse_1_1 * K[1012] + ud_transverse_2_1 * K[1022]
-                            + ud_transverse_3_1 * K[1027] + ud_transverse_4_1 * K[1030]
-                            + ud_transverse_5_1 * K[1031])
-                    + u_transverse_2_1
-                        * (u_transverse_3_1 * K[1190] + u_transverse_4_1 * K[1191]
-                            + u_transverse_5_1 * K[1192] + u_transverse_2_1 * K[1193])
-                    + u_transverse_3_1
-                        * (u_transverse_3_1 * K[1023] + u_transverse_4_1 * K[1194]
-                            + u_transverse_5_1 * K[1195])
-                    + u_transverse_4_1
-                        * (u_transverse_4_1 * K[1028] + u_transverse_5_1 * K[1196])
-                    + ud_stretch_x_1_1 * K[474] + ud_stretch_x_2_1 * K[475]
-                    + ud_stretch_x_3_1 * K[476] + K[1031] * e1)
-            + q_transverse_3_1
-                * (u_transverse_1_1
-                    * (u_transverse_1_1 * K[986] + u_transverse_2_1 * K[1178]
-                        + u_transverse_3_1 * K[1181] + u_transverse_4_1 * K[1182]
-                        + u_transverse_5_1 * K[1183])
-                    + q_transverse_3_1
-                        * (ud_transverse_1_1 * K[1016] + ud_transverse_2_1 * K[1038]
-                            + ud_transverse_3_1 * K[1005] + ud_transverse_4_1 * K[1048]
-                            + ud_transverse_5_1 * K[1049])
-                    + q_transverse_4_1
-                        * (ud_transverse_1_1 * K[1014] + ud_transverse_2_1 * K[1036]
-                            + ud_transverse_3_1 * K[1042] + ud_transverse_4_1 * K[1044]
-                            + ud_transverse_5_1 * K[1045])
-                    + q_transverse_5_1
-                        * (ud_transverse_1_1 * K[1015] + ud_transverse_2_1 * K[1037]
-                            + ud_transverse_3_1 * K[1043] + ud_transverse_4_1 * K[1046]
-                            + ud_transverse_5_1 * K[1047])
-                    + u_transverse_2_1
-                        * (u_transverse_2_1 * K[1020] + u_transverse_3_1 * K[1197]
-                            + u_transverse_4_1 * K[1198] + u_transverse_5_1 * K[1199])
-                    + u_transverse_3_1
-                        * (u_transverse_4_1 * K[1206] + u_transverse_5_1 * K[1207]
-                            + u_transverse_3_1 * K[1167])
-                    + u_transverse_4_1
-                        * (u_transverse_4_1 * K[1044] + u_transverse_5_1 * K[1208])
-                    + ud_stretch_x_1_1 * K[592] + ud_stretch_x_2_1 * K[593]
-                    + ud_stretch_x_3_1 * K[594] + K[1047] * e1)
-            + q_transverse_4_1
-                * (u_transverse_1_1
-                    * (u_transverse_1_1 * K[987] + u_transverse_2_1 * K[1179]
-                        + u_transverse_3_1 * K[1184] + u_transverse_4_1 * K[1186]
-                        + u_transverse_5_1 * K[1187])
-                    + q_transverse_4_1
-                        * (ud_transverse_1_1 * K[1018] + ud_transverse_2_1 * K[1040]
-                            + ud_transverse_3_1 * K[1051] + ud_transverse_4_1 * K[1055]
-                            + ud_transverse_5_1 * K[1056])
-                    + q_transverse_5_1
-                        * (ud_transverse_1_1 * K[1017] + ud_transverse_2_1 * K[1039]
-                            + ud_transverse_3_1 * K[1050] + ud_transverse_4_1 * K[1053]
-                            + ud_transverse_5_1 * K[1054])
-                    + u_transverse_2_1
-                        * (u_transverse_2_1 * K[1021] + u_transverse_3_1 * K[1200]
-                            + u_transverse_4_1 * K[1202] + u_transverse_5_1 * K[1203])
-                    + u_transverse_3_1
-                        * (u_transverse_3_1 * K[1042] + u_transverse_4_1 * K[1209]
-                            + u_transverse_5_1 * K[1210])
-                    + u_transverse_4_1
-                        * (u_transverse_5_1 * K[1213] + u_transverse_4_1 * K[1214])
-                    + ud_stretch_x_1_1 * K[687] + ud_stretch_x_2_1 * K[688]
-                    + ud_stretch_x_3_1 * K[689] + K[1054] * e1)
-            + q_transverse_5_1
-                * (u_transverse_1_1
-                    * (u_transverse_1_1 * K[988] + u_transverse_2_1 * K[1180]
-                        + u_transverse_3_1 * K[1185] + u_transverse_4_1 * K[1188]
-                        + u_transverse_5_1 * K[1189])
-                    + q_transverse_5_1
-                        * (ud_transverse_1_1 * K[1019] + ud_transverse_2_1 * K[1041]
-                            + ud_transverse_3_1 * K[1052] + ud_transverse_4_1 * K[1057]
-                            + ud_transverse_5_1 * K[1058])
-                    + u_transverse_2_1
-                        * (u_transverse_2_1 * K[1022] + u_transverse_3_1 * K[1201]
-                            + u_transverse_4_1 * K[1204] + u_transverse_5_1 * K[1205])
-                    + u_transverse_3_1
-                        * (u_transverse_3_1 * K[1043] + u_transverse_4_1 * K[1211]
-                            + u_transverse_5_1 * K[1212])
-                    + u_transverse_4_1
-                        * (u_transverse_4_1 * K[1053] + u_transverse_5_1 * K[1215])
-                    + ud_stretch_x_1_1 * K[768] + ud_stretch_x_2_1 * K[769]
-                    + ud_stretch_x_3_1 * K[770] + e1 * K[1216])
-            + q_stretch_x_1_1
-                * (ud_transverse_1_1 * K[224] + ud_transverse_2_1 * K[225]
-                    + ud_transverse_3_1 * K[226] + ud_transverse_4_1 * K[227]
-                    + ud_transverse_5_1 * K[228])
-            + q_stretch_x_2_1
-                * (ud_transverse_1_1 * K[256] + ud_transverse_2_1 * K[257]
-                    + ud_transverse_3_1 * K[258] + ud_transverse_4_1 * K[259]
-                    + ud_transverse_5_1 * K[260])
-            + q_stretch_x_3_1
-                * (ud_transverse_1_1 * K[288] + ud_transverse_2_1 * K[289]
-                    + ud_transverse_3_1 * K[290] + ud_transverse_4_1 * K[291]
-                    + ud_transverse_5_1 * K[292]) + ud_transverse_1_1 * K[946]
-            + ud_transverse_2_1 * K[947] + ud_transverse_3_1 * K[948]
-            + ud_transverse_4_1 * K[949] + ud_transverse_5_1 * K[950];
+        required_torque_program((hub.omega, hub.omega_dot), q, u, u_dot, &mut out);
         out[0]
     }
 }

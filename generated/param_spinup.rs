@@ -4,12 +4,12 @@
 // mass constant: true, symmetric: true; linear in the state: true
 // operation counts after CSE (adds/muls/divs/calls/negs):
 //   mass            0      0    0    0    0
-//   forcing        69     78    0    0    0
-//   forcing_dq     20     21    0    0    0
-//   forcing_du      0     12    0    0    0
+//   forcing        55     78    0    0    2
+//   forcing_dq     11     21    0    0   11
+//   forcing_du      0     12    0    0    6
 //   mass_v_dq       0      0    0    0    0
-//   outputs       606    639    0    0    0
-//   all            83    110    0    0    0
+//   outputs       558    654    0    0   42
+//   all            66    110    0    0   19
 
 /// The model file this code was generated from (`kanegen inspect` re-derives it).
 pub const SOURCE: (&str, &str) = (
@@ -112,7 +112,7 @@ const fn coefficients(v: &[f64; 10]) -> [f64; NC] {
     ]
 }
 /// Number of compound coefficients.
-const NK: usize = 375;
+const NK: usize = 313;
 /// The compound coefficients the programs read, one per distinct term: a number of the
 /// mode set (its modal integrals, which no value of the model file changes) times a
 /// product of coefficients.
@@ -125,472 +125,437 @@ const fn compounds(c: &[f64; NC]) -> [f64; NK] {
         1.0000000000000009f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]
         1.0000000000000013f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]
         1.0000000000000007f64 * c_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]
-        0.6366197723675819f64 * c_a * c_b * c_rho * c_hub_radius, // f[q_stretch_x_1_1]: omega^2
-        -1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
-        -0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
-        -0.08161958005189311f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_3_1
-        -0.6778618667868118f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_1_1
-        -0.19359540993458704f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_2_1
-        -0.040809790025946556f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_3_1
-        0.40528473456935143f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2
-        -1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
-        0.212206590789194f64 * c_a * c_b * c_rho * c_hub_radius, // f[q_stretch_x_2_1]: omega^2
+        1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
+        0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
+        0.08161958005189311f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_3_1
+        0.6366197723675819f64 * c_a * c_b * c_rho * c_hub_radius
+            + 0.40528473456935143f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2
+        0.6778618667868118f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_1_1
+        0.19359540993458704f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_2_1
+        0.040809790025946556f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_3_1
+        1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
         0.39217287437710396f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_1_1
-        -1.2238351951656614f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_2_1
-        -0.5613952435594656f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_3_1
+        1.2238351951656614f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_2_1
+        0.5613952435594656f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_3_1
+        0.212206590789194f64 * c_a * c_b * c_rho * c_hub_radius
+            + -0.04503163717437234f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2
         0.19608643718855198f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_1_1
-        -0.6119175975828307f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_2_1
-        -0.2806976217797328f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_3_1
-        -0.04503163717437234f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2
-        -11.103304951225539f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_2_1]: q_stretch_x_2_1
-        -1.2337005501361709f64 * c_inv_a * c_b * c_beta2, // f[q_stretch_y_1_1]: q_stretch_y_1_1
-        0.7829917560396263f64 * c_a * c_b * c_rho * c_hub_radius, // f[q_transverse_1_1]: omega_dot
-        1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega u_stretch_x_1_1
-        -0.39217287437710396f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega u_stretch_x_2_1
-        -0.1933363741082561f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1
-        0.6858552834474279f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1
-        0.7923792203095822f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1
-        0.6778618667868118f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_stretch_x_1_1
-        -0.19608643718855198f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_stretch_x_2_1
-        0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // f[q_transverse_1_1]: omega_dot
-        -12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
-        -1.5708781899942517f64 * c_b * c_rho * c_hub_radius, // f[q_transverse_1_1]: omega^2 q_transverse_1_1
-        0.4223203891091172f64 * c_b * c_rho * c_hub_radius, // f[q_transverse_1_1]: omega^2 q_transverse_2_1
-        1.0720848341059328f64 * c_b * c_rho * c_hub_radius, // f[q_transverse_1_1]: omega^2 q_transverse_3_1
-        -55.77333982414371f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_1_2]: q_transverse_1_2
+        0.6119175975828307f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_2_1
+        0.2806976217797328f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_3_1
+        11.103304951225539f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_2_1]: q_stretch_x_2_1
+        1.2337005501361709f64 * c_inv_a * c_b * c_beta2, // f[q_stretch_y_1_1]: q_stretch_y_1_1
+        0.1933363741082561f64 * c_a * c_b * c_rho
+            + 1.5708781899942517f64 * c_b * c_rho * c_hub_radius, // f[q_transverse_1_1]: omega^2 q_transverse_1_1
+        0.6858552834474279f64 * c_a * c_b * c_rho
+            + 0.4223203891091172f64 * c_b * c_rho * c_hub_radius, // f[q_transverse_1_1]: omega^2 q_transverse_2_1
+        0.7923792203095822f64 * c_a * c_b * c_rho
+            + 1.0720848341059328f64 * c_b * c_rho * c_hub_radius, // f[q_transverse_1_1]: omega^2 q_transverse_3_1
+        0.7829917560396263f64 * c_a * c_b * c_rho * c_hub_radius
+            + 0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // f[q_transverse_1_1]: omega_dot
+        12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
+        55.77333982414371f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_2]: q_transverse_1_2
         88.55850323594385f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_1_2]: q_transverse_2_2
-        -47.298185845519264f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_1_2]: q_transverse_3_2
-        0.4339358951107194f64 * c_a * c_b * c_rho * c_hub_radius, // f[q_transverse_2_1]: omega_dot
-        0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega u_stretch_x_1_1
-        1.2238351951656614f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega u_stretch_x_2_1
-        -5.478224864076083f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1
-        -0.1694078847615228f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1
-        0.19359540993458704f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_stretch_x_1_1
-        0.6119175975828307f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_stretch_x_2_1
-        0.09076678688638685f64 * (c_a * c_a) * c_b * c_rho, // f[q_transverse_2_1]: omega_dot
-        -485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
-        -8.647142693561216f64 * c_b * c_rho * c_hub_radius, // f[q_transverse_2_1]: omega^2 q_transverse_2_1
-        -1.8900547080321608f64 * c_b * c_rho * c_hub_radius, // f[q_transverse_2_1]: omega^2 q_transverse_3_1
-        -389.00878833562786f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_2_2]: q_transverse_2_2
+        47.298185845519264f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_1_2]: q_transverse_3_2
+        5.478224864076083f64 * c_a * c_b * c_rho
+            + 8.647142693561216f64 * c_b * c_rho * c_hub_radius, // f[q_transverse_2_1]: omega^2 q_transverse_2_1
+        0.1694078847615228f64 * c_a * c_b * c_rho
+            + 1.8900547080321608f64 * c_b * c_rho * c_hub_radius, // f[q_transverse_2_1]: omega^2 q_transverse_3_1
+        0.4339358951107194f64 * c_a * c_b * c_rho * c_hub_radius
+            + 0.09076678688638685f64 * (c_a * c_a) * c_b * c_rho, // f[q_transverse_2_1]: omega_dot
+        485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
+        389.00878833562786f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_2]: q_transverse_2_2
         268.22933327864246f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_2_2]: q_transverse_3_2
-        0.2544252968661059f64 * c_a * c_b * c_rho * c_hub_radius, // f[q_transverse_3_1]: omega_dot
-        0.08161958005189311f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega u_stretch_x_1_1
-        0.5613952435594656f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega u_stretch_x_2_1
-        -16.85951987986099f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_3_1
-        0.040809790025946556f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_stretch_x_1_1
-        0.2806976217797328f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_stretch_x_2_1
-        0.03241637436974448f64 * (c_a * c_a) * c_b * c_rho, // f[q_transverse_3_1]: omega_dot
-        -3806.5462663914545f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_1]: q_transverse_3_1
-        -24.952113308169107f64 * c_b * c_rho * c_hub_radius, // f[q_transverse_3_1]: omega^2 q_transverse_3_1
-        -927.5866896275548f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_3_2]: q_transverse_3_2
-        -0.7829917560396263f64 * c_a * c_b * c_rho * c_hub_radius, // energy: omega u_transverse_1_1
-        -0.4339358951107194f64 * c_a * c_b * c_rho * c_hub_radius, // energy: omega u_transverse_2_1
-        -0.2544252968661059f64 * c_a * c_b * c_rho * c_hub_radius, // energy: omega u_transverse_3_1
-        0.5f64 * c_a * c_b * c_rho * (c_hub_radius * c_hub_radius), // energy: omega^2
-        0.2500000000000002f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1^2
-        0.25000000000000017f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1^2
-        -0.09666818705412805f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2
-        -2.7391124320380413f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2
-        -8.429759939930495f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2
-        0.5000000000000007f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
-        123.27210407397995f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 u_transverse_2_2
-        -84.57941292796812f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 u_transverse_3_2
-        106.61517567288315f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_3_2 u_transverse_3_2
-        -48.21534491477588f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2^2 q_transverse_2_2
-        17.163907818662477f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2^2 q_transverse_3_2
-        57.6984096532959f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_2_2 u_transverse_3_2
-        -12.526542160578932f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_2_2^2
-        -9.17804762168143f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_3_2^2
-        -18.35609524336286f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        28.84920482664795f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_2_2^2 q_transverse_3_2
-        11.797443208348533f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 q_transverse_3_2 u_transverse_3_2^2
-        56.367758892808965f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_1_2^2
-        -42.28970646398406f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2 u_transverse_3_2
-        30.818026018494987f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2^2
-        26.65379391822079f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_3_2^2
-        115.9656720301957f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_2_2 u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -12.991065069941005f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_2_2 u_transverse_2_2^2 q_transverse_3_2
-        -2.6993291244377255f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_2_2 q_transverse_3_2 u_transverse_3_2^2
-        42.735065676734344f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_2_2^2
-        28.991418007548926f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_3_2^2
-        40.62832635299321f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_3_2^2 u_transverse_3_2^2
-        -5.5622777268469905f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_1_2 u_transverse_1_2
-        0.6090264745876968f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_1_2 u_transverse_2_2
-        0.10196250235336227f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_1_2 u_transverse_3_2
-        -4.45498736879192f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_2_2 u_transverse_2_2
-        1.048139940672173f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_2_2 u_transverse_3_2
-        -4.029759229805129f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_3_2 u_transverse_3_2
-        0.5000000000000002f64 * (c_a * c_a) * c_b * c_rho * c_hub_radius, // energy: omega^2
-        -0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // energy: omega u_transverse_1_1
-        -0.09076678688638685f64 * (c_a * c_a) * c_b * c_rho, // energy: omega u_transverse_2_1
-        -0.03241637436974448f64 * (c_a * c_a) * c_b * c_rho, // energy: omega u_transverse_3_1
-        0.16666666666666674f64 * (c_a * c_a * c_a) * c_b * c_rho, // energy: omega^2
-        37.408893284584266f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_2_2
-        -3.5722002698669537f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_3_2
-        80.66573632666795f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2 q_transverse_3_1 q_transverse_3_2
-        -5.393956270383824f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2^2 q_transverse_2_1
-        -3.993643430685104f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2^2 q_transverse_3_1
-        16.381822641262552f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_2_2 q_transverse_3_2
-        -33.286740756129426f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_2_2^2
-        -34.35738386925304f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_3_1^2
-        8.190911320631276f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1^2 q_transverse_3_1
-        -11.095580252043142f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1^3
-        -68.71476773850608f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        -55.06056361968179f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_3_1 q_transverse_3_2^2
-        -18.353521206560597f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_3_1^3
-        3.4475793756834614f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_1_2^2
-        -1.7861001349334769f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1 q_transverse_3_1
-        9.352223321146067f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1^2
-        20.16643408166699f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_3_1^2
-        -1.7979854234612747f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^3 q_transverse_2_1
-        -1.3312144768950347f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^3 q_transverse_3_1
-        0.5745965626139102f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^4
-        -61.843290964655466f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_2_2 q_transverse_3_2^2
-        14.743640377136295f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_2_2^2 q_transverse_3_2
-        -19.97204445367765f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_2_2^3
-        -33.03633817180907f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_3_2^3
-        -3.214980242880258f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_2_2 q_transverse_3_2
-        16.83400197806292f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_2_2^2
-        36.29958134700057f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_3_2^2
-        -3.2363737622302935f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^3 q_transverse_2_2
-        -2.396186058411062f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^3 q_transverse_3_2
-        1.0342738127050384f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^4
-        459.1789840972974f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        -36.525508054693375f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_2_2^2 q_transverse_3_1
-        -44.50640366025601f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_3_2^2
-        -14.835467886752003f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_3_1^3
-        108.5441741462563f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_2_2^2
-        114.79474602432435f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_3_1^2
-        -12.175169351564458f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^3 q_transverse_3_1
-        18.090695691042715f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^4
-        -26.703842196153598f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2 q_transverse_3_2^3
-        206.6305428437838f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^2 q_transverse_3_2^2
-        -21.91530483281602f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^3 q_transverse_3_2
-        32.56325224387688f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^4
-        749.8706376965422f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2 q_transverse_3_2^2
-        124.97843961609036f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^4
-        224.9611913089626f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_2^4
-        9.193545001822564f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 u_transverse_1_2
-        -7.191941693845099f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 u_transverse_2_2
-        -5.324857907580139f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 u_transverse_3_2
-        31.29152570682579f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -2.9776419151156945f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
-        73.78132313667822f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -3.5959708469225493f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1^2 q_transverse_2_1
-        -2.6624289537900694f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1^2 q_transverse_3_1
-        12.234735155516953f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_1_2 u_transverse_2_1 u_transverse_2_2
-        -1.1891167095025184f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_1_2 u_transverse_2_1 u_transverse_3_2
-        13.768826379979453f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_1_2 u_transverse_3_1 u_transverse_3_2
-        3.891766478131675f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
-        -22.191160504086284f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_2_1^2
-        -10.218030936883967f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_3_1^2
-        -44.38232100817257f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        24.980112326261754f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 u_transverse_2_2 q_transverse_3_2
-        -58.49673680162212f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        12.490056163130877f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1^2 q_transverse_3_1
-        -20.436061873767933f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
-        -36.707042413121194f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_3_1 u_transverse_3_1^2
-        -73.41408482624239f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        2.298386250455641f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_1_1^2
-        -0.5945583547512592f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1 u_transverse_3_1
-        3.058683788879238f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1^2
-        3.4422065949948633f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_3_1^2
-        56.32474627228642f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 u_transverse_2_2
-        -5.359755447208249f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 u_transverse_3_2
-        132.80638164602078f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_3_2 u_transverse_3_2
-        -6.472747524460587f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2^2 q_transverse_2_2
-        -4.792372116822124f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2^2 q_transverse_3_2
-        7.005179660637014f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_2_2 u_transverse_3_2
-        -39.9440889073553f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_2_2^2
-        -18.392455686391134f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_3_2^2
-        -105.29412624291979f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        22.482101093635574f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_2_2^2 q_transverse_3_2
-        -66.07267634361814f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_3_2 u_transverse_3_2^2
-        4.1370952508201535f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_1_2^2
-        -1.0702050385522663f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2 u_transverse_3_2
-        5.505630819982628f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2^2
-        6.195971870990753f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_3_2^2
-        289.45113105668344f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        -48.70067740625783f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_2_2 u_transverse_3_2
-        414.44132381954626f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        -24.350338703128916f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1^2 q_transverse_3_1
-        89.47532055550226f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
-        -29.670935773504006f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 q_transverse_3_1 u_transverse_3_1^2
-        -59.34187154700801f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        72.36278276417086f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_2_1^2
-        22.368830138875566f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_3_1^2
-        745.9943828751832f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2 u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -43.83060966563204f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2 u_transverse_2_2^2 q_transverse_3_2
-        -53.407684392307196f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2 q_transverse_3_2 u_transverse_3_2^2
-        130.25300897550753f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_2_2^2
-        40.26389424997601f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_3_2^2
-        1999.6550338574457f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1 u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        499.9137584643614f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1^2 u_transverse_3_1^2
-        899.8447652358504f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_2^2 u_transverse_3_2^2
-        0.6168502750680854f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_1_1^2
-        5.551652475612769f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_2_1^2
-        0.6168502750680854f64 * c_inv_a * c_b * c_beta2, // energy: q_stretch_y_1_1^2
-        -88.55850323594385f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_1_2 q_transverse_2_2
-        47.298185845519264f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_1_2 q_transverse_3_2
-        27.886669912071856f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_1_2^2
-        -268.22933327864246f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_2_2 q_transverse_3_2
-        194.50439416781393f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_2_2^2
-        463.7933448137774f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_3_2^2
-        6.181181684163099f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_1^2
-        242.75940925668584f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_1^2
-        1903.2731331957273f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_3_1^2
-        -0.7854390949971258f64 * c_b * c_rho * c_hub_radius, // energy: omega^2 q_transverse_1_1^2
-        -4.323571346780608f64 * c_b * c_rho * c_hub_radius, // energy: omega^2 q_transverse_2_1^2
-        -12.476056654084553f64 * c_b * c_rho * c_hub_radius, // energy: omega^2 q_transverse_3_1^2
+        16.85951987986099f64 * c_a * c_b * c_rho
+            + 24.952113308169107f64 * c_b * c_rho * c_hub_radius, // f[q_transverse_3_1]: omega^2 q_transverse_3_1
+        0.2544252968661059f64 * c_a * c_b * c_rho * c_hub_radius
+            + 0.03241637436974448f64 * (c_a * c_a) * c_b * c_rho, // f[q_transverse_3_1]: omega_dot
+        3806.5462663914545f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_1]: q_transverse_3_1
+        927.5866896275548f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 3806.5462663914545f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_2]: q_transverse_3_2
         0.21216880750601447f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1
         0.02499341957757128f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_1_1 q_transverse_3_1
-        -2.133333333333335f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_1_2 u_transverse_1_2
+        2.133333333333335f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_1_2 u_transverse_1_2
         2.779850873789449f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_1_2 u_transverse_2_2
         2.6312526668363714f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_1_2 u_transverse_3_2
-        -11.613956902712856f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        11.613956902712856f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
         1.287593711041997f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_2_1 u_transverse_3_1
-        -0.15807824614458188f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_2_1 q_transverse_3_1
-        -31.340841685310647f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -1.0666666666666675f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_1_1
+        0.15807824614458188f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_2_1 q_transverse_3_1
+        31.340841685310647f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_3_1 u_transverse_3_1
+        1.0666666666666675f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_1_1
         1.3899254368947245f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_2_1
         1.3156263334181857f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_3_1
         0.7723179013909046f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_2_1 q_transverse_3_1
         3.8628147043003276f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_2_1^2
         13.693479931496546f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_3_1^2
-        -31.34084168531065f64 * c_b * c_rho, // energy: omega q_transverse_1_2 q_transverse_3_1 u_transverse_3_2
+        31.34084168531065f64 * c_b * c_rho, // energy: omega q_transverse_1_2 q_transverse_3_1 u_transverse_3_2
         7.725629408600655f64 * c_b * c_rho, // energy: omega u_transverse_1_2 q_transverse_2_1 q_transverse_2_2
         27.38695986299309f64 * c_b * c_rho, // energy: omega u_transverse_1_2 q_transverse_3_1 q_transverse_3_2
-        -2.2671025847713686f64 * c_b * c_rho, // energy: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1
+        2.2671025847713686f64 * c_b * c_rho, // energy: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1
         2.1333333333333413f64 * c_b * c_rho, // energy: omega q_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        -9.230758191380177f64 * c_b * c_rho, // energy: omega q_transverse_2_1 q_transverse_2_2 u_transverse_3_2
+        9.230758191380177f64 * c_b * c_rho, // energy: omega q_transverse_2_1 q_transverse_2_2 u_transverse_3_2
         0.409294630982262f64 * c_b * c_rho, // energy: omega q_transverse_2_1 q_transverse_3_1 u_transverse_3_1
         1.0666666666666706f64 * c_b * c_rho, // energy: omega q_transverse_2_1^2 u_transverse_2_1
-        -4.615379095690089f64 * c_b * c_rho, // energy: omega q_transverse_2_1^2 u_transverse_3_1
+        4.615379095690089f64 * c_b * c_rho, // energy: omega q_transverse_2_1^2 u_transverse_3_1
         1.8816754628531234f64 * c_b * c_rho, // energy: omega u_transverse_2_1 q_transverse_3_1^2
         0.40929463098226204f64 * c_b * c_rho, // energy: omega q_transverse_2_2 q_transverse_3_1 u_transverse_3_2
         3.7633509257062467f64 * c_b * c_rho, // energy: omega u_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        -2.133333333333334f64 * c_b * c_rho, // energy: omega q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        -1.066666666666667f64 * c_b * c_rho, // energy: omega q_transverse_3_1^2 u_transverse_3_1
+        2.133333333333334f64 * c_b * c_rho, // energy: omega q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        1.066666666666667f64 * c_b * c_rho, // energy: omega q_transverse_3_1^2 u_transverse_3_1
+        0.5f64 * c_a * c_b * c_rho * (c_hub_radius * c_hub_radius)
+            + 0.5000000000000002f64 * (c_a * c_a) * c_b * c_rho * c_hub_radius
+            + 0.16666666666666674f64 * (c_a * c_a * c_a) * c_b * c_rho, // energy: omega^2
         0.6526684471693744f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
         1.0320308213726133f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_1_1 q_transverse_3_1
-        -0.7019270020415677f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_1_1^2
-        -0.712455660272482f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
-        -3.7693480719623484f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_2_1^2
-        -10.620567753700424f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_3_1^2
-        -1.3922120050381894f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_1_1 q_transverse_2_1
-        -0.16014208850735892f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_1_1 q_transverse_3_1
+        0.7019270020415677f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_1_1^2
+        0.712455660272482f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
+        3.7693480719623484f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_2_1^2
+        10.620567753700424f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_3_1^2
+        0.2500000000000002f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1^2
+        1.3922120050381894f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_1_1 q_transverse_2_1
+        0.16014208850735892f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_1_1 q_transverse_3_1
         0.27773451275127564f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_1_1^2
-        -3.1273711543916116f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_2_1 q_transverse_3_1
+        3.1273711543916116f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_2_1 q_transverse_3_1
         1.4878121274885405f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_2_1^2
         2.8467681410176344f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_3_1^2
-        -1.4038540040831353f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
-        -7.538696143924697f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
-        -21.24113550740085f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_3_1 u_transverse_3_1
+        0.25000000000000017f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1^2
+        37.408893284584266f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_2_2
+        3.5722002698669537f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_3_2
+        80.66573632666795f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2 q_transverse_3_1 q_transverse_3_2
+        5.393956270383824f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2^2 q_transverse_2_1
+        3.993643430685104f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2^2 q_transverse_3_1
+        16.381822641262552f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_2_2 q_transverse_3_2
+        33.286740756129426f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_2_2^2
+        34.35738386925304f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_3_1^2
+        8.190911320631276f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1^2 q_transverse_3_1
+        11.095580252043142f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1^3
+        68.71476773850608f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
+        55.06056361968179f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_3_1 q_transverse_3_2^2
+        18.353521206560597f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_3_1^3
+        0.09666818705412805f64 * c_a * c_b * c_rho
+            + 0.7854390949971258f64 * c_b * c_rho * c_hub_radius, // energy: omega^2 q_transverse_1_1^2
+        3.4475793756834614f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_1_2^2
+        1.7861001349334769f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1 q_transverse_3_1
+        9.352223321146067f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1^2
+        20.16643408166699f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_3_1^2
+        1.7979854234612747f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^3 q_transverse_2_1
+        1.3312144768950347f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^3 q_transverse_3_1
+        0.5745965626139102f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^4
+        61.843290964655466f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_2_2 q_transverse_3_2^2
+        14.743640377136295f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_2_2^2 q_transverse_3_2
+        19.97204445367765f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_2_2^3
+        33.03633817180907f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_3_2^3
+        3.214980242880258f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_2_2 q_transverse_3_2
+        16.83400197806292f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_2_2^2
+        36.29958134700057f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_3_2^2
+        3.2363737622302935f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^3 q_transverse_2_2
+        2.396186058411062f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^3 q_transverse_3_2
+        1.0342738127050384f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^4
+        459.1789840972974f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
+        36.525508054693375f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_2_2^2 q_transverse_3_1
+        44.50640366025601f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_3_2^2
+        14.835467886752003f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_3_1^3
+        2.7391124320380413f64 * c_a * c_b * c_rho
+            + 4.323571346780608f64 * c_b * c_rho * c_hub_radius, // energy: omega^2 q_transverse_2_1^2
+        108.5441741462563f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_2_2^2
+        114.79474602432435f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_3_1^2
+        12.175169351564458f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^3 q_transverse_3_1
+        18.090695691042715f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^4
+        26.703842196153598f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2 q_transverse_3_2^3
+        206.6305428437838f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^2 q_transverse_3_2^2
+        21.91530483281602f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^3 q_transverse_3_2
+        32.56325224387688f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^4
+        8.429759939930495f64 * c_a * c_b * c_rho
+            + 12.476056654084553f64 * c_b * c_rho * c_hub_radius, // energy: omega^2 q_transverse_3_1^2
+        749.8706376965422f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2 q_transverse_3_2^2
+        124.97843961609036f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^4
+        224.9611913089626f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_2^4
+        0.6168502750680854f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_1_1^2
+        1.4038540040831353f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
+        7.538696143924697f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
+        21.24113550740085f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_3_1 u_transverse_3_1
+        5.551652475612769f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_2_1^2
         0.5554690255025513f64 * c_b * c_rho, // energy: u_stretch_x_2_1 q_transverse_1_1 u_transverse_1_1
         2.975624254977081f64 * c_b * c_rho, // energy: u_stretch_x_2_1 q_transverse_2_1 u_transverse_2_1
         5.693536282035269f64 * c_b * c_rho, // energy: u_stretch_x_2_1 q_transverse_3_1 u_transverse_3_1
-        1.2732395447351639f64 * c_a * c_b * c_rho * c_hub_radius, // momentum: omega q_stretch_x_1_1
-        0.424413181578388f64 * c_a * c_b * c_rho * c_hub_radius, // momentum: omega q_stretch_x_2_1
-        1.0f64 * c_a * c_b * c_rho * (c_hub_radius * c_hub_radius), // momentum: omega
-        1.3717105668948557f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1
-        1.5847584406191644f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_3_1
-        -0.3388157695230456f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_3_1
-        1.0000000000000004f64 * (c_a * c_a) * c_b * c_rho * c_hub_radius, // momentum: omega
-        0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // momentum: omega q_stretch_x_1_1
-        -0.09006327434874468f64 * (c_a * c_a) * c_b * c_rho, // momentum: omega q_stretch_x_2_1
-        0.3333333333333335f64 * (c_a * c_a * c_a) * c_b * c_rho, // momentum: omega
+        0.6168502750680854f64 * c_inv_a * c_b * c_beta2, // energy: q_stretch_y_1_1^2
+        5.5622777268469905f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_1_2 u_transverse_1_2
+        0.6090264745876968f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_1_2 u_transverse_2_2
+        0.10196250235336227f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_1_2 u_transverse_3_2
+        4.45498736879192f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_2_2 u_transverse_2_2
+        1.048139940672173f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_2_2 u_transverse_3_2
+        4.029759229805129f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_3_2 u_transverse_3_2
+        9.193545001822564f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 u_transverse_1_2
+        7.191941693845099f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 u_transverse_2_2
+        5.324857907580139f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 u_transverse_3_2
+        31.29152570682579f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        2.9776419151156945f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
+        73.78132313667822f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
+        3.5959708469225493f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1^2 q_transverse_2_1
+        2.6624289537900694f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1^2 q_transverse_3_1
+        12.234735155516953f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_1_2 u_transverse_2_1 u_transverse_2_2
+        1.1891167095025184f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_1_2 u_transverse_2_1 u_transverse_3_2
+        13.768826379979453f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_1_2 u_transverse_3_1 u_transverse_3_2
+        3.891766478131675f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
+        22.191160504086284f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_2_1^2
+        10.218030936883967f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_3_1^2
+        44.38232100817257f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
+        24.980112326261754f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 u_transverse_2_2 q_transverse_3_2
+        58.49673680162212f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
+        12.490056163130877f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1^2 q_transverse_3_1
+        20.436061873767933f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
+        36.707042413121194f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_3_1 u_transverse_3_1^2
+        73.41408482624239f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        6.181181684163099f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_1^2
+        2.298386250455641f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_1_1^2
+        0.5945583547512592f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1 u_transverse_3_1
+        3.058683788879238f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1^2
+        3.4422065949948633f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_3_1^2
+        123.27210407397995f64 * c_a * c_inv_b * c_rho
+            + 56.32474627228642f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 u_transverse_2_2
+        84.57941292796812f64 * c_a * c_inv_b * c_rho
+            + 5.359755447208249f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 u_transverse_3_2
+        106.61517567288315f64 * c_a * c_inv_b * c_rho
+            + 132.80638164602078f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_3_2 u_transverse_3_2
+        48.21534491477588f64 * c_a * c_inv_b * c_rho
+            + 6.472747524460587f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2^2 q_transverse_2_2
+        17.163907818662477f64 * c_a * c_inv_b * c_rho
+            + -4.792372116822124f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2^2 q_transverse_3_2
+        57.6984096532959f64 * c_a * c_inv_b * c_rho
+            + 7.005179660637014f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_2_2 u_transverse_3_2
+        12.526542160578932f64 * c_a * c_inv_b * c_rho
+            + 39.9440889073553f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_2_2^2
+        9.17804762168143f64 * c_a * c_inv_b * c_rho
+            + 18.392455686391134f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_3_2^2
+        18.35609524336286f64 * c_a * c_inv_b * c_rho
+            + 105.29412624291979f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
+        28.84920482664795f64 * c_a * c_inv_b * c_rho
+            + 22.482101093635574f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_2_2^2 q_transverse_3_2
+        11.797443208348533f64 * c_a * c_inv_b * c_rho
+            + -66.07267634361814f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_3_2 u_transverse_3_2^2
+        27.886669912071856f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 6.181181684163099f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_2^2
+        56.367758892808965f64 * c_a * c_inv_b * c_rho
+            + 4.1370952508201535f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_1_2^2
+        42.28970646398406f64 * c_a * c_inv_b * c_rho
+            + 1.0702050385522663f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2 u_transverse_3_2
+        30.818026018494987f64 * c_a * c_inv_b * c_rho
+            + 5.505630819982628f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2^2
+        26.65379391822079f64 * c_a * c_inv_b * c_rho
+            + 6.195971870990753f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_3_2^2
+        289.45113105668344f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
+        48.70067740625783f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_2_2 u_transverse_3_2
+        414.44132381954626f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
+        24.350338703128916f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1^2 q_transverse_3_1
+        89.47532055550226f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
+        29.670935773504006f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 q_transverse_3_1 u_transverse_3_1^2
+        59.34187154700801f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        242.75940925668584f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_1^2
+        72.36278276417086f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_2_1^2
+        22.368830138875566f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_3_1^2
+        0.5000000000000007f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
+        115.9656720301957f64 * c_a * c_inv_b * c_rho
+            + 745.9943828751832f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2 u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
+        12.991065069941005f64 * c_a * c_inv_b * c_rho
+            + 43.83060966563204f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2 u_transverse_2_2^2 q_transverse_3_2
+        2.6993291244377255f64 * c_a * c_inv_b * c_rho
+            + 53.407684392307196f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2 q_transverse_3_2 u_transverse_3_2^2
+        194.50439416781393f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 242.75940925668584f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_2^2
+        42.735065676734344f64 * c_a * c_inv_b * c_rho
+            + 130.25300897550753f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_2_2^2
+        28.991418007548926f64 * c_a * c_inv_b * c_rho
+            + 40.26389424997601f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_3_2^2
+        1999.6550338574457f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1 u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        1903.2731331957273f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_3_1^2
+        499.9137584643614f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1^2 u_transverse_3_1^2
+        463.7933448137774f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 1903.2731331957273f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_3_2^2
+        40.62832635299321f64 * c_a * c_inv_b * c_rho
+            + 899.8447652358504f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_2^2 u_transverse_3_2^2
+        1.0f64 * c_a * c_b * c_rho * (c_hub_radius * c_hub_radius)
+            + 1.0000000000000004f64 * (c_a * c_a) * c_b * c_rho * c_hub_radius
+            + 0.3333333333333335f64 * (c_a * c_a * c_a) * c_b * c_rho, // momentum: omega
+        1.2732395447351639f64 * c_a * c_b * c_rho * c_hub_radius
+            + 0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // momentum: omega q_stretch_x_1_1
+        1.3053368943387489f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
+        2.0640616427452265f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_3_1
+        1.424911320544964f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
+        0.424413181578388f64 * c_a * c_b * c_rho * c_hub_radius
+            + -0.09006327434874468f64 * (c_a * c_a) * c_b * c_rho, // momentum: omega q_stretch_x_2_1
+        2.784424010076379f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_1_1 q_transverse_2_1
+        0.32028417701471784f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_1_1 q_transverse_3_1
+        6.254742308783223f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_2_1 q_transverse_3_1
         74.81778656916853f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_2_2
-        -7.144400539733907f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_3_2
+        7.144400539733907f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_3_2
         161.3314726533359f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2 q_transverse_3_1 q_transverse_3_2
-        -10.787912540767648f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2^2 q_transverse_2_1
-        -7.987286861370208f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2^2 q_transverse_3_1
+        10.787912540767648f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2^2 q_transverse_2_1
+        7.987286861370208f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2^2 q_transverse_3_1
+        1.3717105668948557f64 * c_a * c_b * c_rho
+            + 0.8446407782182344f64 * c_b * c_rho * c_hub_radius, // momentum: omega q_transverse_1_1 q_transverse_2_1
         32.763645282525104f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1 q_transverse_2_2 q_transverse_3_2
-        -66.57348151225885f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1 q_transverse_2_2^2
-        -137.42953547701217f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        -110.12112723936357f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_3_1 q_transverse_3_2^2
+        66.57348151225885f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1 q_transverse_2_2^2
+        137.42953547701217f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
+        1.5847584406191644f64 * c_a * c_b * c_rho
+            + 2.1441696682118656f64 * c_b * c_rho * c_hub_radius, // momentum: omega q_transverse_1_1 q_transverse_3_1
+        110.12112723936357f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_3_1 q_transverse_3_2^2
         6.895158751366923f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1^2 q_transverse_1_2^2
         18.704446642292133f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1^2 q_transverse_2_1^2
         40.33286816333398f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1^2 q_transverse_3_1^2
         1.1491931252278205f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1^4
-        -123.68658192931093f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_2^2
+        123.68658192931093f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_2^2
         29.48728075427259f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2 q_transverse_2_2^2 q_transverse_3_2
-        -6.429960485760516f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^2 q_transverse_2_2 q_transverse_3_2
+        39.9440889073553f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2 q_transverse_2_2^3
+        66.07267634361814f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2 q_transverse_3_2^3
+        6.429960485760516f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^2 q_transverse_2_2 q_transverse_3_2
         33.66800395612584f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^2 q_transverse_2_2^2
         72.59916269400114f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^2 q_transverse_3_2^2
+        6.472747524460587f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^3 q_transverse_2_2
+        4.792372116822124f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^3 q_transverse_3_2
         2.0685476254100768f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^4
         918.3579681945948f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        -73.05101610938675f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_2_2^2 q_transverse_3_1
-        -89.01280732051202f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_3_1 q_transverse_3_2^2
+        73.05101610938675f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_2_2^2 q_transverse_3_1
+        0.3388157695230456f64 * c_a * c_b * c_rho
+            + 3.7801094160643216f64 * c_b * c_rho * c_hub_radius, // momentum: omega q_transverse_2_1 q_transverse_3_1
+        89.01280732051202f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_3_1 q_transverse_3_2^2
         217.0883482925126f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1^2 q_transverse_2_2^2
         229.5894920486487f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1^2 q_transverse_3_1^2
         36.18139138208543f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1^4
+        53.407684392307196f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_2 q_transverse_3_2^3
         413.2610856875676f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_2^2 q_transverse_3_2^2
+        43.83060966563204f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_2^3 q_transverse_3_2
         65.12650448775376f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_2^4
         1499.7412753930844f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_3_1^2 q_transverse_3_2^2
         249.9568792321807f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_3_1^4
         449.9223826179252f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_3_2^4
-        0.8446407782182344f64 * c_b * c_rho * c_hub_radius, // momentum: omega q_transverse_1_1 q_transverse_2_1
-        2.1441696682118656f64 * c_b * c_rho * c_hub_radius, // momentum: omega q_transverse_1_1 q_transverse_3_1
-        -3.7801094160643216f64 * c_b * c_rho * c_hub_radius, // momentum: omega q_transverse_2_1 q_transverse_3_1
-        1.3053368943387489f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
-        2.0640616427452265f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_3_1
-        -1.424911320544964f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
-        -2.784424010076379f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_1_1 q_transverse_2_1
-        -0.32028417701471784f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_1_1 q_transverse_3_1
-        -6.254742308783223f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_2_1 q_transverse_3_1
-        -0.3866727482165122f64 * c_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1
-        -10.956449728152165f64 * c_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 u_transverse_2_1
-        -33.71903975972198f64 * c_a * c_b * c_rho, // τ_req: omega q_transverse_3_1 u_transverse_3_1
-        -21.575825081535296f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 q_transverse_2_2
-        -15.974573722740416f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 q_transverse_3_2
-        13.790317502733846f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_1_2^2
-        -133.1469630245177f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        -220.24225447872715f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        4.596772500911282f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1^3 u_transverse_1_1
-        -12.859920971521031f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 q_transverse_3_2
-        67.33600791225167f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 u_transverse_1_2 q_transverse_2_2^2
-        145.19832538800227f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 u_transverse_1_2 q_transverse_3_2^2
-        58.97456150854518f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 q_transverse_2_2 u_transverse_2_2 q_transverse_3_2
-        -247.37316385862187f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -119.8322667220659f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 q_transverse_2_2^2 u_transverse_2_2
-        -198.21802903085444f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 q_transverse_3_2^2 u_transverse_3_2
-        -19.41824257338176f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2^2 u_transverse_1_2 q_transverse_2_2
-        -14.377116350466371f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2^2 u_transverse_1_2 q_transverse_3_2
-        8.274190501640307f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2^3 u_transverse_1_2
-        -146.1020322187735f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 u_transverse_2_1 q_transverse_2_2 q_transverse_3_2
-        434.1766965850252f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 u_transverse_2_1 q_transverse_2_2^2
-        -178.02561464102405f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        144.72556552834172f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1^3 u_transverse_2_1
-        826.5221713751351f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_2 u_transverse_2_2 q_transverse_3_2^2
-        -160.22305317692158f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_2 q_transverse_3_2^2 u_transverse_3_2
-        -131.49182899689612f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_2^2 u_transverse_2_2 q_transverse_3_2
-        260.50601795101505f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_2^3 u_transverse_2_2
-        2999.4825507861688f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_3_1 u_transverse_3_1 q_transverse_3_2^2
-        999.8275169287228f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_3_1^3 u_transverse_3_1
-        1799.689530471701f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_3_2^3 u_transverse_3_2
-        -3.1417563799885033f64 * c_b * c_rho * c_hub_radius, // τ_req: omega q_transverse_1_1 u_transverse_1_1
-        -17.294285387122432f64 * c_b * c_rho * c_hub_radius, // τ_req: omega q_transverse_2_1 u_transverse_2_1
-        -49.904226616338214f64 * c_b * c_rho * c_hub_radius, // τ_req: omega q_transverse_3_1 u_transverse_3_1
-        -2.8077080081662706f64 * c_b * c_rho, // τ_req: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
-        -15.077392287849394f64 * c_b * c_rho, // τ_req: omega q_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
-        -42.4822710148017f64 * c_b * c_rho, // τ_req: omega q_stretch_x_1_1 q_transverse_3_1 u_transverse_3_1
+        2.8077080081662706f64 * c_b * c_rho, // τ_req: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
+        15.077392287849394f64 * c_b * c_rho, // τ_req: omega q_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
+        42.4822710148017f64 * c_b * c_rho, // τ_req: omega q_stretch_x_1_1 q_transverse_3_1 u_transverse_3_1
         1.1109380510051026f64 * c_b * c_rho, // τ_req: omega q_stretch_x_2_1 q_transverse_1_1 u_transverse_1_1
         5.951248509954162f64 * c_b * c_rho, // τ_req: omega q_stretch_x_2_1 q_transverse_2_1 u_transverse_2_1
         11.387072564070538f64 * c_b * c_rho, // τ_req: omega q_stretch_x_2_1 q_transverse_3_1 u_transverse_3_1
+        0.3866727482165122f64 * c_a * c_b * c_rho
+            + 3.1417563799885033f64 * c_b * c_rho * c_hub_radius, // τ_req: omega q_transverse_1_1 u_transverse_1_1
+        21.575825081535296f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 q_transverse_2_2
+        15.974573722740416f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 q_transverse_3_2
+        13.790317502733846f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_1_2^2
+        133.1469630245177f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_2_1 q_transverse_2_2 u_transverse_2_2
+        220.24225447872715f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        4.596772500911282f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1^3 u_transverse_1_1
+        12.859920971521031f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 q_transverse_3_2
+        67.33600791225167f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 u_transverse_1_2 q_transverse_2_2^2
+        145.19832538800227f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 u_transverse_1_2 q_transverse_3_2^2
+        58.97456150854518f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 q_transverse_2_2 u_transverse_2_2 q_transverse_3_2
+        247.37316385862187f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_2 u_transverse_3_2
+        119.8322667220659f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 q_transverse_2_2^2 u_transverse_2_2
+        198.21802903085444f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 q_transverse_3_2^2 u_transverse_3_2
+        19.41824257338176f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2^2 u_transverse_1_2 q_transverse_2_2
+        14.377116350466371f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2^2 u_transverse_1_2 q_transverse_3_2
+        8.274190501640307f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2^3 u_transverse_1_2
+        10.956449728152165f64 * c_a * c_b * c_rho
+            + 17.294285387122432f64 * c_b * c_rho * c_hub_radius, // τ_req: omega q_transverse_2_1 u_transverse_2_1
+        146.1020322187735f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 u_transverse_2_1 q_transverse_2_2 q_transverse_3_2
+        434.1766965850252f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 u_transverse_2_1 q_transverse_2_2^2
+        178.02561464102405f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        144.72556552834172f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1^3 u_transverse_2_1
+        826.5221713751351f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_2 u_transverse_2_2 q_transverse_3_2^2
+        160.22305317692158f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_2 q_transverse_3_2^2 u_transverse_3_2
+        131.49182899689612f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_2^2 u_transverse_2_2 q_transverse_3_2
+        260.50601795101505f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_2^3 u_transverse_2_2
+        33.71903975972198f64 * c_a * c_b * c_rho
+            + 49.904226616338214f64 * c_b * c_rho * c_hub_radius, // τ_req: omega q_transverse_3_1 u_transverse_3_1
+        2999.4825507861688f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_3_1 u_transverse_3_1 q_transverse_3_2^2
+        999.8275169287228f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_3_1^3 u_transverse_3_1
+        1799.689530471701f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_3_2^3 u_transverse_3_2
         2.9920196812954636f64 * c_b * c_rho, // τ_req: q_transverse_1_1 u_transverse_1_1 u_transverse_2_1
         2.6562460864139426f64 * c_b * c_rho, // τ_req: q_transverse_1_1 u_transverse_1_1 u_transverse_3_1
         1.1295154648974153f64 * c_b * c_rho, // τ_req: q_transverse_1_1 u_transverse_2_1 u_transverse_3_1
-        -4.26666666666667f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_1_2 u_transverse_1_2
+        4.26666666666667f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_1_2 u_transverse_1_2
         0.42433761501202893f64 * c_b * c_rho, // τ_req: u_transverse_1_1 u_transverse_1_2 q_transverse_2_2
         0.04998683915514256f64 * c_b * c_rho, // τ_req: u_transverse_1_1 u_transverse_1_2 q_transverse_3_2
-        -3.8883274941122f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        3.8883274941122f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
         2.0599116124329018f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
         0.6142396552463227f64 * c_b * c_rho, // τ_req: u_transverse_1_1 u_transverse_2_1 q_transverse_3_1
-        -3.9538818223175567f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -23.22791380542571f64 * c_b * c_rho, // τ_req: q_transverse_1_2 u_transverse_2_1 u_transverse_2_2
-        -62.68168337062129f64 * c_b * c_rho, // τ_req: q_transverse_1_2 u_transverse_3_1 u_transverse_3_2
-        -11.497860776151546f64 * c_b * c_rho, // τ_req: q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
+        3.9538818223175567f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
+        23.22791380542571f64 * c_b * c_rho, // τ_req: q_transverse_1_2 u_transverse_2_1 u_transverse_2_2
+        62.68168337062129f64 * c_b * c_rho, // τ_req: q_transverse_1_2 u_transverse_3_1 u_transverse_3_2
+        11.497860776151546f64 * c_b * c_rho, // τ_req: q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
         4.266666666666683f64 * c_b * c_rho, // τ_req: u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        -4.534205169542737f64 * c_b * c_rho, // τ_req: u_transverse_2_1 u_transverse_2_2 q_transverse_3_2
+        4.534205169542737f64 * c_b * c_rho, // τ_req: u_transverse_2_1 u_transverse_2_2 q_transverse_3_2
         4.172645556688509f64 * c_b * c_rho, // τ_req: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
         0.818589261964524f64 * c_b * c_rho, // τ_req: q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
-        -4.266666666666668f64 * c_b * c_rho, // τ_req: u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        4.266666666666668f64 * c_b * c_rho, // τ_req: u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
     ]
 }
 /// Number of gains (run-time matrix products the acceleration reads).
 const NG: usize = 261;
 /// Block 0 of the gains: (9 rows) × (29 basis monomials), terms (row, monomial, number, compound).
-const GAIN_TERMS_0: [(usize, usize, f64, usize); 90] = [
-    (0, 0, 1.0f64, 6),
-    (0, 1, 1.0f64, 7),
-    (0, 2, 1.0f64, 8),
+const GAIN_TERMS_0: [(usize, usize, f64, usize); 64] = [
+    (0, 0, -1.0f64, 5),
+    (0, 1, -1.0f64, 6),
+    (0, 2, -1.0f64, 7),
     (0, 3, 1.0f64, 0),
-    (0, 4, 1.0f64, 5),
-    (0, 4, 1.0f64, 12),
-    (0, 5, 1.0f64, 9),
-    (0, 6, 1.0f64, 10),
-    (0, 7, 1.0f64, 11),
-    (0, 8, 1.0f64, 13),
-    (1, 0, 1.0f64, 15),
-    (1, 1, 1.0f64, 16),
-    (1, 2, 1.0f64, 17),
+    (0, 4, 1.0f64, 8),
+    (0, 5, -1.0f64, 9),
+    (0, 6, -1.0f64, 10),
+    (0, 7, -1.0f64, 11),
+    (0, 8, -1.0f64, 12),
+    (1, 0, 1.0f64, 13),
+    (1, 1, -1.0f64, 14),
+    (1, 2, -1.0f64, 15),
     (1, 9, 1.0f64, 1),
-    (1, 4, 1.0f64, 14),
-    (1, 4, 1.0f64, 21),
-    (1, 5, 1.0f64, 18),
-    (1, 6, 1.0f64, 19),
-    (1, 7, 1.0f64, 20),
-    (1, 10, 1.0f64, 22),
-    (2, 11, 1.0f64, 23),
-    (3, 12, 1.0f64, 25),
-    (3, 13, 1.0f64, 26),
-    (3, 14, 1.0f64, 27),
-    (3, 14, 1.0f64, 34),
-    (3, 15, 1.0f64, 28),
-    (3, 15, 1.0f64, 35),
-    (3, 16, 1.0f64, 29),
-    (3, 16, 1.0f64, 36),
-    (3, 17, 1.0f64, 30),
-    (3, 18, 1.0f64, 31),
-    (3, 19, 1.0f64, 24),
-    (3, 19, 1.0f64, 32),
-    (3, 20, 1.0f64, 33),
-    (4, 21, 1.0f64, 27),
-    (4, 21, 1.0f64, 34),
-    (4, 22, 1.0f64, 28),
-    (4, 22, 1.0f64, 35),
-    (4, 23, 1.0f64, 29),
-    (4, 23, 1.0f64, 36),
-    (4, 24, 1.0f64, 33),
-    (4, 24, 1.0f64, 37),
-    (4, 25, 1.0f64, 38),
-    (4, 26, 1.0f64, 39),
-    (5, 12, 1.0f64, 41),
-    (5, 13, 1.0f64, 42),
-    (5, 14, 1.0f64, 28),
-    (5, 14, 1.0f64, 35),
-    (5, 15, 1.0f64, 43),
-    (5, 15, 1.0f64, 49),
-    (5, 16, 1.0f64, 44),
-    (5, 16, 1.0f64, 50),
-    (5, 17, 1.0f64, 45),
-    (5, 18, 1.0f64, 46),
-    (5, 19, 1.0f64, 40),
-    (5, 19, 1.0f64, 47),
-    (5, 27, 1.0f64, 48),
-    (6, 21, 1.0f64, 28),
-    (6, 21, 1.0f64, 35),
-    (6, 22, 1.0f64, 43),
-    (6, 22, 1.0f64, 49),
-    (6, 23, 1.0f64, 44),
-    (6, 23, 1.0f64, 50),
-    (6, 24, 1.0f64, 38),
-    (6, 25, 1.0f64, 48),
-    (6, 25, 1.0f64, 51),
-    (6, 26, 1.0f64, 52),
-    (7, 12, 1.0f64, 54),
-    (7, 13, 1.0f64, 55),
-    (7, 14, 1.0f64, 29),
-    (7, 14, 1.0f64, 36),
-    (7, 15, 1.0f64, 44),
-    (7, 15, 1.0f64, 50),
-    (7, 16, 1.0f64, 56),
-    (7, 16, 1.0f64, 61),
-    (7, 17, 1.0f64, 57),
-    (7, 18, 1.0f64, 58),
-    (7, 19, 1.0f64, 53),
-    (7, 19, 1.0f64, 59),
-    (7, 28, 1.0f64, 60),
-    (8, 21, 1.0f64, 29),
-    (8, 21, 1.0f64, 36),
-    (8, 22, 1.0f64, 44),
-    (8, 22, 1.0f64, 50),
-    (8, 23, 1.0f64, 56),
-    (8, 23, 1.0f64, 61),
-    (8, 24, 1.0f64, 39),
-    (8, 25, 1.0f64, 52),
-    (8, 26, 1.0f64, 60),
-    (8, 26, 1.0f64, 62),
+    (1, 4, 1.0f64, 16),
+    (1, 5, 1.0f64, 17),
+    (1, 6, -1.0f64, 18),
+    (1, 7, -1.0f64, 19),
+    (1, 10, -1.0f64, 20),
+    (2, 11, -1.0f64, 21),
+    (3, 12, 1.0f64, 5),
+    (3, 13, -1.0f64, 13),
+    (3, 14, -1.0f64, 22),
+    (3, 15, 1.0f64, 23),
+    (3, 16, 1.0f64, 24),
+    (3, 17, 1.0f64, 9),
+    (3, 18, -1.0f64, 17),
+    (3, 19, 1.0f64, 25),
+    (3, 20, -1.0f64, 26),
+    (4, 21, -1.0f64, 22),
+    (4, 22, 1.0f64, 23),
+    (4, 23, 1.0f64, 24),
+    (4, 24, -1.0f64, 27),
+    (4, 25, 1.0f64, 28),
+    (4, 26, -1.0f64, 29),
+    (5, 12, 1.0f64, 6),
+    (5, 13, 1.0f64, 14),
+    (5, 14, 1.0f64, 23),
+    (5, 15, -1.0f64, 30),
+    (5, 16, -1.0f64, 31),
+    (5, 17, 1.0f64, 10),
+    (5, 18, 1.0f64, 18),
+    (5, 19, 1.0f64, 32),
+    (5, 27, -1.0f64, 33),
+    (6, 21, 1.0f64, 23),
+    (6, 22, -1.0f64, 30),
+    (6, 23, -1.0f64, 31),
+    (6, 24, 1.0f64, 28),
+    (6, 25, -1.0f64, 34),
+    (6, 26, 1.0f64, 35),
+    (7, 12, 1.0f64, 7),
+    (7, 13, 1.0f64, 15),
+    (7, 14, 1.0f64, 24),
+    (7, 15, -1.0f64, 31),
+    (7, 16, -1.0f64, 36),
+    (7, 17, 1.0f64, 11),
+    (7, 18, 1.0f64, 19),
+    (7, 19, 1.0f64, 37),
+    (7, 28, -1.0f64, 38),
+    (8, 21, 1.0f64, 24),
+    (8, 22, -1.0f64, 31),
+    (8, 23, -1.0f64, 36),
+    (8, 24, -1.0f64, 29),
+    (8, 25, 1.0f64, 35),
+    (8, 26, -1.0f64, 39),
 ];
 /// The gains from the compounds: G = T P̂, T the inverse of M (constant, 9 × 9); `None` when it is singular.
 const fn gains(k: &[f64; NK]) -> Option<[f64; NG]> {
@@ -881,60 +846,57 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_3_1 = q[7];
         let u_transverse_3_1 = u[7];
         let q_transverse_3_2 = q[8];
-        let e0 = self.k[27] + self.k[34];
-        let e1 = self.k[28] + self.k[35];
-        let e2 = self.k[29] + self.k[36];
-        let e3 = omega * omega;
-        let e4 = self.k[43] + self.k[49];
-        let e5 = self.k[44] + self.k[50];
-        let e6 = self.k[56] + self.k[61];
+        let e0 = omega * omega;
         out[0] = omega
-            * (omega * (self.k[5] + self.k[12] + q_stretch_x_1_1 * self.k[0])
-                + u_transverse_1_1 * self.k[6] + u_transverse_2_1 * self.k[7]
-                + u_transverse_3_1 * self.k[8])
+            * (omega * (self.k[8] + q_stretch_x_1_1 * self.k[0])
+                - u_transverse_1_1 * self.k[5] - u_transverse_2_1 * self.k[6]
+                - u_transverse_3_1 * self.k[7])
             + omega_dot
-                * (q_transverse_1_1 * self.k[9] + q_transverse_2_1 * self.k[10]
-                    + q_transverse_3_1 * self.k[11]) + q_stretch_x_1_1 * self.k[13];
+                * (-q_transverse_1_1 * self.k[9] - q_transverse_2_1 * self.k[10]
+                    - q_transverse_3_1 * self.k[11]) - q_stretch_x_1_1 * self.k[12];
         out[1] = omega
-            * (omega * (self.k[14] + self.k[21] + q_stretch_x_2_1 * self.k[1])
-                + u_transverse_1_1 * self.k[15] + u_transverse_2_1 * self.k[16]
-                + u_transverse_3_1 * self.k[17])
+            * (omega * (self.k[16] + q_stretch_x_2_1 * self.k[1])
+                + u_transverse_1_1 * self.k[13] - u_transverse_2_1 * self.k[14]
+                - u_transverse_3_1 * self.k[15])
             + omega_dot
-                * (q_transverse_1_1 * self.k[18] + q_transverse_2_1 * self.k[19]
-                    + q_transverse_3_1 * self.k[20]) + q_stretch_x_2_1 * self.k[22];
-        out[2] = q_stretch_y_1_1 * self.k[23];
+                * (q_transverse_1_1 * self.k[17] - q_transverse_2_1 * self.k[18]
+                    - q_transverse_3_1 * self.k[19]) - q_stretch_x_2_1 * self.k[20];
+        out[2] = -q_stretch_y_1_1 * self.k[21];
         out[3] = omega
             * (omega
-                * (q_transverse_1_1 * e0 + q_transverse_2_1 * e1 + q_transverse_3_1 * e2)
-                + u_stretch_x_1_1 * self.k[25] + u_stretch_x_2_1 * self.k[26])
+                * (q_transverse_2_1 * self.k[23] - q_transverse_1_1 * self.k[22]
+                    + q_transverse_3_1 * self.k[24]) + u_stretch_x_1_1 * self.k[5]
+                - u_stretch_x_2_1 * self.k[13])
             + omega_dot
-                * (self.k[24] + self.k[32] + q_stretch_x_1_1 * self.k[30]
-                    + q_stretch_x_2_1 * self.k[31]) + q_transverse_1_1 * self.k[33];
-        out[4] = (q_transverse_1_2 * e0 + q_transverse_2_2 * e1 + q_transverse_3_2 * e2)
-            * e3 + q_transverse_1_2 * (self.k[33] + self.k[37])
-            + q_transverse_2_2 * self.k[38] + q_transverse_3_2 * self.k[39];
+                * (self.k[25] + q_stretch_x_1_1 * self.k[9]
+                    - q_stretch_x_2_1 * self.k[17]) - q_transverse_1_1 * self.k[26];
+        out[4] = (q_transverse_2_2 * self.k[23] - q_transverse_1_2 * self.k[22]
+            + q_transverse_3_2 * self.k[24]) * e0 - q_transverse_1_2 * self.k[27]
+            + q_transverse_2_2 * self.k[28] - q_transverse_3_2 * self.k[29];
         out[5] = omega
             * (omega
-                * (q_transverse_1_1 * e1 + q_transverse_2_1 * e4 + q_transverse_3_1 * e5)
-                + u_stretch_x_1_1 * self.k[41] + u_stretch_x_2_1 * self.k[42])
+                * (q_transverse_1_1 * self.k[23] - q_transverse_2_1 * self.k[30]
+                    - q_transverse_3_1 * self.k[31]) + u_stretch_x_1_1 * self.k[6]
+                + u_stretch_x_2_1 * self.k[14])
             + omega_dot
-                * (self.k[40] + self.k[47] + q_stretch_x_1_1 * self.k[45]
-                    + q_stretch_x_2_1 * self.k[46]) + q_transverse_2_1 * self.k[48];
-        out[6] = e3
-            * (q_transverse_1_2 * e1 + q_transverse_2_2 * e4 + q_transverse_3_2 * e5)
-            + q_transverse_2_2 * (self.k[48] + self.k[51])
-            + q_transverse_1_2 * self.k[38] + q_transverse_3_2 * self.k[52];
+                * (self.k[32] + q_stretch_x_1_1 * self.k[10]
+                    + q_stretch_x_2_1 * self.k[18]) - q_transverse_2_1 * self.k[33];
+        out[6] = e0
+            * (q_transverse_1_2 * self.k[23] - q_transverse_2_2 * self.k[30]
+                - q_transverse_3_2 * self.k[31]) + q_transverse_1_2 * self.k[28]
+            - q_transverse_2_2 * self.k[34] + q_transverse_3_2 * self.k[35];
         out[7] = omega
             * (omega
-                * (q_transverse_1_1 * e2 + q_transverse_2_1 * e5 + q_transverse_3_1 * e6)
-                + u_stretch_x_1_1 * self.k[54] + u_stretch_x_2_1 * self.k[55])
+                * (q_transverse_1_1 * self.k[24] - q_transverse_2_1 * self.k[31]
+                    - q_transverse_3_1 * self.k[36]) + u_stretch_x_1_1 * self.k[7]
+                + u_stretch_x_2_1 * self.k[15])
             + omega_dot
-                * (self.k[53] + self.k[59] + q_stretch_x_1_1 * self.k[57]
-                    + q_stretch_x_2_1 * self.k[58]) + q_transverse_3_1 * self.k[60];
-        out[8] = e3
-            * (q_transverse_1_2 * e2 + q_transverse_2_2 * e5 + q_transverse_3_2 * e6)
-            + q_transverse_3_2 * (self.k[60] + self.k[62])
-            + q_transverse_1_2 * self.k[39] + q_transverse_2_2 * self.k[52];
+                * (self.k[37] + q_stretch_x_1_1 * self.k[11]
+                    + q_stretch_x_2_1 * self.k[19]) - q_transverse_3_1 * self.k[38];
+        out[8] = e0
+            * (q_transverse_1_2 * self.k[24] - q_transverse_2_2 * self.k[31]
+                - q_transverse_3_2 * self.k[36]) - q_transverse_1_2 * self.k[29]
+            + q_transverse_2_2 * self.k[35] - q_transverse_3_2 * self.k[39];
     }
     fn mass_v_dq(
         &self,
@@ -978,22 +940,16 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_3_1 = q[7];
         let u_transverse_3_1 = u[7];
         let q_transverse_3_2 = q[8];
-        let e0 = self.k[27] + self.k[34];
-        let e1 = self.k[28] + self.k[35];
-        let e2 = self.k[29] + self.k[36];
-        let e3 = omega * omega;
-        let e4 = self.k[43] + self.k[49];
-        let e5 = self.k[44] + self.k[50];
-        let e6 = self.k[56] + self.k[61];
-        let e7 = e0 * e3;
-        let e8 = e1 * e3;
-        let e9 = e2 * e3;
-        let e10 = self.k[38] + e8;
-        let e11 = self.k[39] + e9;
-        let e12 = e3 * e4;
-        let e13 = e3 * e5;
-        let e14 = self.k[52] + e13;
-        let e15 = e3 * e6;
+        let e0 = omega * omega;
+        let e1 = -self.k[22] * e0;
+        let e2 = self.k[23] * e0;
+        let e3 = self.k[24] * e0;
+        let e4 = self.k[28] + e2;
+        let e5 = e3 - self.k[29];
+        let e6 = -self.k[30] * e0;
+        let e7 = -self.k[31] * e0;
+        let e8 = self.k[35] + e7;
+        let e9 = -self.k[36] * e0;
         m.fill(0.0);
         m[0] = self.k[0];
         m[10] = self.k[1];
@@ -1005,99 +961,102 @@ impl kanegen_runtime::Model for Model {
         m[70] = self.k[4];
         m[80] = self.k[4];
         f[0] = omega
-            * (omega * (self.k[5] + self.k[12] + q_stretch_x_1_1 * self.k[0])
-                + u_transverse_1_1 * self.k[6] + u_transverse_2_1 * self.k[7]
-                + u_transverse_3_1 * self.k[8])
+            * (omega * (self.k[8] + q_stretch_x_1_1 * self.k[0])
+                - u_transverse_1_1 * self.k[5] - u_transverse_2_1 * self.k[6]
+                - u_transverse_3_1 * self.k[7])
             + omega_dot
-                * (q_transverse_1_1 * self.k[9] + q_transverse_2_1 * self.k[10]
-                    + q_transverse_3_1 * self.k[11]) + q_stretch_x_1_1 * self.k[13];
+                * (-q_transverse_1_1 * self.k[9] - q_transverse_2_1 * self.k[10]
+                    - q_transverse_3_1 * self.k[11]) - q_stretch_x_1_1 * self.k[12];
         f[1] = omega
-            * (omega * (self.k[14] + self.k[21] + q_stretch_x_2_1 * self.k[1])
-                + u_transverse_1_1 * self.k[15] + u_transverse_2_1 * self.k[16]
-                + u_transverse_3_1 * self.k[17])
+            * (omega * (self.k[16] + q_stretch_x_2_1 * self.k[1])
+                + u_transverse_1_1 * self.k[13] - u_transverse_2_1 * self.k[14]
+                - u_transverse_3_1 * self.k[15])
             + omega_dot
-                * (q_transverse_1_1 * self.k[18] + q_transverse_2_1 * self.k[19]
-                    + q_transverse_3_1 * self.k[20]) + q_stretch_x_2_1 * self.k[22];
-        f[2] = q_stretch_y_1_1 * self.k[23];
+                * (q_transverse_1_1 * self.k[17] - q_transverse_2_1 * self.k[18]
+                    - q_transverse_3_1 * self.k[19]) - q_stretch_x_2_1 * self.k[20];
+        f[2] = -q_stretch_y_1_1 * self.k[21];
         f[3] = omega
             * (omega
-                * (q_transverse_1_1 * e0 + q_transverse_2_1 * e1 + q_transverse_3_1 * e2)
-                + u_stretch_x_1_1 * self.k[25] + u_stretch_x_2_1 * self.k[26])
+                * (q_transverse_2_1 * self.k[23] - q_transverse_1_1 * self.k[22]
+                    + q_transverse_3_1 * self.k[24]) + u_stretch_x_1_1 * self.k[5]
+                - u_stretch_x_2_1 * self.k[13])
             + omega_dot
-                * (self.k[24] + self.k[32] + q_stretch_x_1_1 * self.k[30]
-                    + q_stretch_x_2_1 * self.k[31]) + q_transverse_1_1 * self.k[33];
-        f[4] = (q_transverse_1_2 * e0 + q_transverse_2_2 * e1 + q_transverse_3_2 * e2)
-            * e3 + q_transverse_1_2 * (self.k[33] + self.k[37])
-            + q_transverse_2_2 * self.k[38] + q_transverse_3_2 * self.k[39];
+                * (self.k[25] + q_stretch_x_1_1 * self.k[9]
+                    - q_stretch_x_2_1 * self.k[17]) - q_transverse_1_1 * self.k[26];
+        f[4] = (q_transverse_2_2 * self.k[23] - q_transverse_1_2 * self.k[22]
+            + q_transverse_3_2 * self.k[24]) * e0 - q_transverse_1_2 * self.k[27]
+            + q_transverse_2_2 * self.k[28] - q_transverse_3_2 * self.k[29];
         f[5] = omega
             * (omega
-                * (q_transverse_1_1 * e1 + q_transverse_2_1 * e4 + q_transverse_3_1 * e5)
-                + u_stretch_x_1_1 * self.k[41] + u_stretch_x_2_1 * self.k[42])
+                * (q_transverse_1_1 * self.k[23] - q_transverse_2_1 * self.k[30]
+                    - q_transverse_3_1 * self.k[31]) + u_stretch_x_1_1 * self.k[6]
+                + u_stretch_x_2_1 * self.k[14])
             + omega_dot
-                * (self.k[40] + self.k[47] + q_stretch_x_1_1 * self.k[45]
-                    + q_stretch_x_2_1 * self.k[46]) + q_transverse_2_1 * self.k[48];
-        f[6] = e3
-            * (q_transverse_1_2 * e1 + q_transverse_2_2 * e4 + q_transverse_3_2 * e5)
-            + q_transverse_2_2 * (self.k[48] + self.k[51])
-            + q_transverse_1_2 * self.k[38] + q_transverse_3_2 * self.k[52];
+                * (self.k[32] + q_stretch_x_1_1 * self.k[10]
+                    + q_stretch_x_2_1 * self.k[18]) - q_transverse_2_1 * self.k[33];
+        f[6] = e0
+            * (q_transverse_1_2 * self.k[23] - q_transverse_2_2 * self.k[30]
+                - q_transverse_3_2 * self.k[31]) + q_transverse_1_2 * self.k[28]
+            - q_transverse_2_2 * self.k[34] + q_transverse_3_2 * self.k[35];
         f[7] = omega
             * (omega
-                * (q_transverse_1_1 * e2 + q_transverse_2_1 * e5 + q_transverse_3_1 * e6)
-                + u_stretch_x_1_1 * self.k[54] + u_stretch_x_2_1 * self.k[55])
+                * (q_transverse_1_1 * self.k[24] - q_transverse_2_1 * self.k[31]
+                    - q_transverse_3_1 * self.k[36]) + u_stretch_x_1_1 * self.k[7]
+                + u_stretch_x_2_1 * self.k[15])
             + omega_dot
-                * (self.k[53] + self.k[59] + q_stretch_x_1_1 * self.k[57]
-                    + q_stretch_x_2_1 * self.k[58]) + q_transverse_3_1 * self.k[60];
-        f[8] = e3
-            * (q_transverse_1_2 * e2 + q_transverse_2_2 * e5 + q_transverse_3_2 * e6)
-            + q_transverse_3_2 * (self.k[60] + self.k[62])
-            + q_transverse_1_2 * self.k[39] + q_transverse_2_2 * self.k[52];
+                * (self.k[37] + q_stretch_x_1_1 * self.k[11]
+                    + q_stretch_x_2_1 * self.k[19]) - q_transverse_3_1 * self.k[38];
+        f[8] = e0
+            * (q_transverse_1_2 * self.k[24] - q_transverse_2_2 * self.k[31]
+                - q_transverse_3_2 * self.k[36]) - q_transverse_1_2 * self.k[29]
+            + q_transverse_2_2 * self.k[35] - q_transverse_3_2 * self.k[39];
         dq.fill(0.0);
-        dq[0] = self.k[13] + self.k[0] * e3;
-        dq[3] = omega_dot * self.k[30];
-        dq[5] = omega_dot * self.k[45];
-        dq[7] = omega_dot * self.k[57];
-        dq[10] = self.k[22] + self.k[1] * e3;
-        dq[12] = omega_dot * self.k[31];
-        dq[14] = omega_dot * self.k[46];
-        dq[16] = omega_dot * self.k[58];
-        dq[20] = self.k[23];
-        dq[27] = omega_dot * self.k[9];
-        dq[28] = omega_dot * self.k[18];
-        dq[30] = self.k[33] + e7;
-        dq[32] = e8;
-        dq[34] = e9;
-        dq[40] = self.k[33] + self.k[37] + e7;
-        dq[42] = e10;
-        dq[44] = e11;
-        dq[45] = omega_dot * self.k[10];
-        dq[46] = omega_dot * self.k[19];
-        dq[48] = e8;
-        dq[50] = self.k[48] + e12;
-        dq[52] = e13;
-        dq[58] = e10;
-        dq[60] = self.k[48] + self.k[51] + e12;
-        dq[62] = e14;
-        dq[63] = omega_dot * self.k[11];
-        dq[64] = omega_dot * self.k[20];
-        dq[66] = e9;
-        dq[68] = e13;
-        dq[70] = self.k[60] + e15;
-        dq[76] = e11;
-        dq[78] = e14;
-        dq[80] = self.k[60] + self.k[62] + e15;
+        dq[0] = self.k[0] * e0 - self.k[12];
+        dq[3] = omega_dot * self.k[9];
+        dq[5] = omega_dot * self.k[10];
+        dq[7] = omega_dot * self.k[11];
+        dq[10] = self.k[1] * e0 - self.k[20];
+        dq[12] = -omega_dot * self.k[17];
+        dq[14] = omega_dot * self.k[18];
+        dq[16] = omega_dot * self.k[19];
+        dq[20] = -self.k[21];
+        dq[27] = -omega_dot * self.k[9];
+        dq[28] = omega_dot * self.k[17];
+        dq[30] = e1 - self.k[26];
+        dq[32] = e2;
+        dq[34] = e3;
+        dq[40] = e1 - self.k[27];
+        dq[42] = e4;
+        dq[44] = e5;
+        dq[45] = -omega_dot * self.k[10];
+        dq[46] = -omega_dot * self.k[18];
+        dq[48] = e2;
+        dq[50] = e6 - self.k[33];
+        dq[52] = e7;
+        dq[58] = e4;
+        dq[60] = e6 - self.k[34];
+        dq[62] = e8;
+        dq[63] = -omega_dot * self.k[11];
+        dq[64] = -omega_dot * self.k[19];
+        dq[66] = e3;
+        dq[68] = e7;
+        dq[70] = e9 - self.k[38];
+        dq[76] = e5;
+        dq[78] = e8;
+        dq[80] = e9 - self.k[39];
         du.fill(0.0);
-        du[3] = omega * self.k[25];
-        du[5] = omega * self.k[41];
-        du[7] = omega * self.k[54];
-        du[12] = omega * self.k[26];
-        du[14] = omega * self.k[42];
-        du[16] = omega * self.k[55];
-        du[27] = omega * self.k[6];
-        du[28] = omega * self.k[15];
-        du[45] = omega * self.k[7];
-        du[46] = omega * self.k[16];
-        du[63] = omega * self.k[8];
-        du[64] = omega * self.k[17];
+        du[3] = omega * self.k[5];
+        du[5] = omega * self.k[6];
+        du[7] = omega * self.k[7];
+        du[12] = -omega * self.k[13];
+        du[14] = omega * self.k[14];
+        du[16] = omega * self.k[15];
+        du[27] = -omega * self.k[5];
+        du[28] = omega * self.k[13];
+        du[45] = -omega * self.k[6];
+        du[46] = -omega * self.k[14];
+        du[63] = -omega * self.k[7];
+        du[64] = -omega * self.k[15];
     }
     fn outputs(
         &self,
@@ -1130,600 +1089,590 @@ impl kanegen_runtime::Model for Model {
         let e0 = q_transverse_3_1 * q_transverse_3_1;
         let e1 = q_transverse_3_2 * q_transverse_3_2;
         let e2 = q_transverse_2_1
-            * (q_transverse_3_1 * self.k[119] + q_transverse_2_1 * self.k[120]);
+            * (q_transverse_2_1 * self.k[100] - q_transverse_3_1 * self.k[99]);
         let e3 = e0 + e1;
-        let e4 = q_stretch_x_1_1 * self.k[253];
-        let e5 = q_stretch_x_2_1 * self.k[259];
-        let e6 = q_transverse_3_2 * self.k[106];
-        let e7 = q_stretch_x_1_1 * self.k[251];
-        let e8 = q_stretch_x_2_1 * self.k[257];
-        let e9 = q_stretch_x_1_1 * self.k[252];
-        let e10 = q_stretch_x_2_1 * self.k[258];
-        let e11 = q_transverse_3_1 * self.k[110];
-        let e12 = q_stretch_x_1_1 * self.k[255];
-        let e13 = q_stretch_x_2_1 * self.k[261];
-        let e14 = q_stretch_x_1_1 * self.k[254];
-        let e15 = q_stretch_x_2_1 * self.k[260];
-        let e16 = q_stretch_x_1_1 * self.k[256];
-        let e17 = q_stretch_x_2_1 * self.k[262];
-        let e18 = u_transverse_1_2 * self.k[222] + u_transverse_2_2 * self.k[227]
-            + u_transverse_3_2 * self.k[228];
-        let e19 = u_transverse_1_2 * self.k[223];
-        let e20 = u_transverse_2_2 * self.k[229];
-        let e21 = q_transverse_1_1
+        let e4 = -q_stretch_x_1_1 * self.k[72];
+        let e5 = q_stretch_x_2_1 * self.k[79];
+        let e6 = -self.k[97];
+        let e7 = -q_transverse_3_2 * self.k[85];
+        let e8 = -e0 - e1;
+        let e9 = q_stretch_x_1_1 * self.k[70];
+        let e10 = -q_stretch_x_2_1 * self.k[77];
+        let e11 = q_stretch_x_1_1 * self.k[71];
+        let e12 = -q_stretch_x_2_1 * self.k[78];
+        let e13 = q_transverse_3_1 * self.k[89];
+        let e14 = -q_stretch_x_1_1 * self.k[74];
+        let e15 = q_stretch_x_2_1 * self.k[81];
+        let e16 = -self.k[119];
+        let e17 = -q_stretch_x_1_1 * self.k[73];
+        let e18 = -q_stretch_x_2_1 * self.k[80];
+        let e19 = -self.k[31];
+        let e20 = -q_stretch_x_1_1 * self.k[75];
+        let e21 = q_stretch_x_2_1 * self.k[82];
+        let e22 = -self.k[128];
+        let e23 = u_transverse_1_2 * self.k[40] - u_transverse_2_2 * self.k[45]
+            + u_transverse_3_2 * self.k[46];
+        let e24 = u_transverse_1_2 * self.k[41];
+        let e25 = -u_transverse_2_2 * self.k[47];
+        let e26 = q_transverse_1_1
             * (q_transverse_1_1
-                * (u_transverse_1_1 * self.k[231] + u_transverse_2_1 * self.k[232]
-                    + u_transverse_3_1 * self.k[233])
+                * (u_transverse_2_1 * self.k[50] - u_transverse_1_1 * self.k[49]
+                    + u_transverse_3_1 * self.k[51])
                 + q_transverse_1_2
-                    * (u_transverse_1_2 * self.k[224] + u_transverse_2_2 * self.k[225]
-                        + u_transverse_3_2 * self.k[226])
+                    * (u_transverse_2_2 * self.k[43] - u_transverse_1_2 * self.k[42]
+                        + u_transverse_3_2 * self.k[44])
                 + q_transverse_2_1
-                    * (u_transverse_1_1 * self.k[222] + u_transverse_2_1 * self.k[227]
-                        + u_transverse_3_1 * self.k[228]) + q_transverse_2_2 * e18
+                    * (u_transverse_1_1 * self.k[40] - u_transverse_2_1 * self.k[45]
+                        + u_transverse_3_1 * self.k[46]) + q_transverse_2_2 * e23
                 + q_transverse_3_1
-                    * (u_transverse_1_1 * self.k[223] + u_transverse_2_1 * self.k[229]
-                        + u_transverse_3_1 * self.k[230])
-                + q_transverse_3_2 * (e19 + e20 + u_transverse_3_2 * self.k[230])
-                + u_stretch_x_1_1 * self.k[30] + u_stretch_x_2_1 * self.k[31]);
-        let e22 = u_transverse_1_2 * self.k[234];
-        let e23 = u_transverse_2_2 * self.k[240];
-        let e24 = q_transverse_2_1
-            * (q_transverse_1_2 * e18
+                    * (u_transverse_1_1 * self.k[41] - u_transverse_2_1 * self.k[47]
+                        - u_transverse_3_1 * self.k[48])
+                + q_transverse_3_2 * (e24 + e25 - u_transverse_3_2 * self.k[48])
+                + u_stretch_x_1_1 * self.k[9] - u_stretch_x_2_1 * self.k[17]);
+        let e27 = u_transverse_1_2 * self.k[52];
+        let e28 = -u_transverse_2_2 * self.k[58];
+        let e29 = q_transverse_2_1
+            * (q_transverse_1_2 * e23
                 + q_transverse_2_1
-                    * (u_transverse_1_1 * self.k[235] + u_transverse_2_1 * self.k[244]
-                        + u_transverse_3_1 * self.k[245])
+                    * (u_transverse_1_1 * self.k[53] + u_transverse_2_1 * self.k[62]
+                        - u_transverse_3_1 * self.k[63])
                 + q_transverse_2_2
-                    * (u_transverse_1_2 * self.k[238] + u_transverse_2_2 * self.k[241]
-                        + u_transverse_3_2 * self.k[242])
+                    * (u_transverse_1_2 * self.k[56] + u_transverse_2_2 * self.k[59]
+                        - u_transverse_3_2 * self.k[60])
                 + q_transverse_3_1
-                    * (u_transverse_1_1 * self.k[234] + u_transverse_2_1 * self.k[240]
-                        + u_transverse_3_1 * self.k[243])
-                + q_transverse_3_2 * (e22 + e23 + u_transverse_3_2 * self.k[243])
-                + u_stretch_x_1_1 * self.k[45] + u_stretch_x_2_1 * self.k[46]);
-        let e25 = q_transverse_3_1
-            * (q_transverse_1_2 * (e19 + e20 + u_transverse_3_2 * self.k[237])
-                + q_transverse_2_2 * (e22 + e23 + u_transverse_3_2 * self.k[247])
+                    * (u_transverse_1_1 * self.k[52] - u_transverse_2_1 * self.k[58]
+                        + u_transverse_3_1 * self.k[61])
+                + q_transverse_3_2 * (e27 + e28 + u_transverse_3_2 * self.k[61])
+                + u_stretch_x_1_1 * self.k[10] + u_stretch_x_2_1 * self.k[18]);
+        let e30 = q_transverse_3_1
+            * (q_transverse_1_2 * (e24 + e25 - u_transverse_3_2 * self.k[55])
+                + q_transverse_2_2 * (e27 + e28 + u_transverse_3_2 * self.k[65])
                 + q_transverse_3_1
-                    * (u_transverse_1_1 * self.k[236] + u_transverse_2_1 * self.k[246]
-                        + u_transverse_3_1 * self.k[250])
+                    * (u_transverse_1_1 * self.k[54] + u_transverse_2_1 * self.k[64]
+                        - u_transverse_3_1 * self.k[68])
                 + q_transverse_3_2
-                    * (u_transverse_1_2 * self.k[239] + u_transverse_2_2 * self.k[248]
-                        + u_transverse_3_2 * self.k[249]) + u_stretch_x_1_1 * self.k[57]
-                + u_stretch_x_2_1 * self.k[58]);
-        let e26 = u_transverse_1_1
-            * (self.k[63] + self.k[101]
+                    * (u_transverse_1_2 * self.k[57] + u_transverse_2_2 * self.k[66]
+                        - u_transverse_3_2 * self.k[67]) + u_stretch_x_1_1 * self.k[11]
+                + u_stretch_x_2_1 * self.k[19]);
+        let e31 = u_transverse_1_1
+            * (q_stretch_x_2_1 * self.k[17]
                 + q_transverse_1_2
-                    * (q_transverse_2_2 * self.k[222] + q_transverse_3_2 * self.k[223]
-                        + q_transverse_1_2 * self.k[231])
+                    * (q_transverse_2_2 * self.k[40] + q_transverse_3_2 * self.k[41]
+                        - q_transverse_1_2 * self.k[49])
                 + q_transverse_2_2
-                    * (q_transverse_3_2 * self.k[234] + q_transverse_2_2 * self.k[235])
-                + q_stretch_x_1_1 * self.k[9] + q_stretch_x_2_1 * self.k[18]
-                + e1 * self.k[236]);
-        let e27 = u_transverse_2_1
-            * (self.k[64] + self.k[102]
-                + q_transverse_1_2
-                    * (q_transverse_2_2 * self.k[227] + q_transverse_3_2 * self.k[229]
-                        + q_transverse_1_2 * self.k[232])
+                    * (q_transverse_3_2 * self.k[52] + q_transverse_2_2 * self.k[53])
+                - q_stretch_x_1_1 * self.k[9] + e1 * self.k[54] - self.k[25]);
+        let e32 = u_transverse_2_1
+            * (q_transverse_1_2
+                * (q_transverse_1_2 * self.k[50] - q_transverse_2_2 * self.k[45]
+                    - q_transverse_3_2 * self.k[47])
                 + q_transverse_2_2
-                    * (q_transverse_3_2 * self.k[240] + q_transverse_2_2 * self.k[244])
-                + q_stretch_x_1_1 * self.k[10] + q_stretch_x_2_1 * self.k[19]
-                + e1 * self.k[246]);
-        let e28 = u_transverse_3_1
-            * (self.k[65] + self.k[103]
-                + q_transverse_1_2
-                    * (q_transverse_2_2 * self.k[228] + q_transverse_3_2 * self.k[230]
-                        + q_transverse_1_2 * self.k[233])
+                    * (q_transverse_2_2 * self.k[62] - q_transverse_3_2 * self.k[58])
+                - q_stretch_x_1_1 * self.k[10] - q_stretch_x_2_1 * self.k[18]
+                + e1 * self.k[64] - self.k[32]);
+        let e33 = u_transverse_3_1
+            * (q_transverse_1_2
+                * (q_transverse_2_2 * self.k[46] - q_transverse_3_2 * self.k[48]
+                    + q_transverse_1_2 * self.k[51])
                 + q_transverse_2_2
-                    * (q_transverse_3_2 * self.k[247] + q_transverse_2_2 * self.k[245])
-                + q_stretch_x_1_1 * self.k[11] + q_stretch_x_2_1 * self.k[20]
-                + e1 * self.k[250]);
-        let e29 = self.k[76] + self.k[178];
-        let e30 = self.k[77] + self.k[179];
-        let e31 = self.k[74] + self.k[176];
-        let e32 = u_transverse_1_1 * self.k[151];
-        let e33 = u_transverse_2_1 * self.k[153];
-        let e34 = u_transverse_3_1 * self.k[154];
-        let e35 = e32 + e33 + e34;
-        let e36 = u_transverse_1_1 * self.k[152];
-        let e37 = u_transverse_2_1 * self.k[154];
-        let e38 = u_transverse_3_1 * self.k[155];
-        let e39 = e36 + e37 + e38;
-        let e40 = self.k[86] + self.k[188];
-        let e41 = self.k[79] + self.k[181];
-        let e42 = self.k[82] + self.k[184];
-        let e43 = self.k[85] + self.k[187];
-        let e44 = self.k[78] + self.k[180];
-        let e45 = self.k[81] + self.k[183];
-        let e46 = u_transverse_2_1 * self.k[164];
-        let e47 = u_transverse_3_1 * self.k[161];
-        let e48 = u_transverse_1_1 * self.k[153] + e46 + e47;
-        let e49 = u_transverse_1_1 * self.k[154];
-        let e50 = u_transverse_3_1 * self.k[166];
-        let e51 = e49 + u_transverse_2_1 * self.k[165] + e50;
-        let e52 = u_stretch_x_1_1 * self.k[251];
-        let e53 = u_stretch_x_2_1 * self.k[257];
-        let e54 = u_stretch_y_1_1 * self.k[95];
-        let e55 = self.k[87] + self.k[189];
-        let e56 = self.k[80] + self.k[182];
-        let e57 = self.k[83] + self.k[185];
-        let e58 = u_transverse_2_1 * self.k[161];
-        let e59 = e49 + e58 + u_transverse_3_1 * self.k[168];
-        let e60 = u_transverse_3_1 * self.k[170];
-        let e61 = u_transverse_1_1 * self.k[155] + u_transverse_2_1 * self.k[166] + e60;
-        let e62 = u_stretch_x_1_1 * self.k[252];
-        let e63 = u_stretch_x_2_1 * self.k[258];
-        let e64 = u_stretch_y_1_1 * self.k[96];
-        let e65 = u_transverse_3_1 * u_transverse_3_1;
-        let e66 = e50 + e58 + u_transverse_1_1 * self.k[159];
-        let e67 = self.k[89] + self.k[200];
-        let e68 = u_transverse_2_1 * self.k[191];
-        let e69 = u_transverse_3_1 * self.k[192];
-        let e70 = u_transverse_1_1 * self.k[161] + e68 + e69;
-        let e71 = self.k[92] + self.k[203];
-        let e72 = self.k[90] + self.k[201];
-        let e73 = u_transverse_3_1 * self.k[196];
-        let e74 = u_transverse_1_1 * self.k[166] + u_transverse_2_1 * self.k[192] + e73;
-        let e75 = u_stretch_x_1_1 * self.k[254];
-        let e76 = u_stretch_x_2_1 * self.k[260];
-        let e77 = u_stretch_y_1_1 * self.k[98];
-        let e78 = u_transverse_2_1 * self.k[162];
-        let e79 = u_transverse_1_1
-            * (e78 + u_transverse_3_1 * self.k[167] + u_transverse_1_1 * self.k[173]);
-        let e80 = u_transverse_2_1
-            * (u_transverse_3_1 * self.k[193] + u_transverse_2_1 * self.k[197]);
-        let e81 = u_transverse_1_1 * (e50 + e58 + u_transverse_1_1 * self.k[172]);
-        let e82 = u_transverse_2_1 * (e69 + u_transverse_2_1 * self.k[193]);
-        let e83 = u_transverse_1_1
-            * (u_transverse_2_1 * self.k[163] + u_transverse_3_1 * self.k[169]
-                + u_transverse_1_1 * self.k[174]);
-        let e84 = u_transverse_2_1
-            * (u_transverse_3_1 * self.k[195] + u_transverse_2_1 * self.k[198]);
-        let e85 = u_transverse_3_2 * u_transverse_3_2;
-        let e86 = e65 + e85;
-        let e87 = u_transverse_2_2 * self.k[162];
-        let e88 = u_transverse_3_2 * self.k[166];
-        let e89 = q_transverse_2_1
-            * (q_transverse_3_1 * self.k[106] + q_transverse_2_1 * self.k[289]);
-        let e90 = q_stretch_x_1_1 * self.k[263];
-        let e91 = q_stretch_x_2_1 * self.k[266];
-        let e92 = q_stretch_x_1_1 * self.k[312];
-        let e93 = q_stretch_x_2_1 * self.k[315];
-        let e94 = q_stretch_x_1_1 * self.k[313];
-        let e95 = q_stretch_x_2_1 * self.k[316];
-        let e96 = q_stretch_x_1_1 * self.k[264];
-        let e97 = q_stretch_x_2_1 * self.k[267];
-        let e98 = q_stretch_x_1_1 * self.k[314];
-        let e99 = q_stretch_x_2_1 * self.k[317];
-        let e100 = q_stretch_x_1_1 * self.k[265];
-        let e101 = q_stretch_x_2_1 * self.k[268];
+                    * (q_transverse_3_2 * self.k[65] - q_transverse_2_2 * self.k[63])
+                - q_stretch_x_1_1 * self.k[11] - q_stretch_x_2_1 * self.k[19]
+                - e1 * self.k[68] - self.k[37]);
+        let e34 = -u_transverse_1_1 * self.k[148];
+        let e35 = u_transverse_2_1 * self.k[150];
+        let e36 = -u_transverse_3_1 * self.k[151];
+        let e37 = e34 + e35 + e36;
+        let e38 = -u_transverse_1_1 * self.k[149];
+        let e39 = -u_transverse_2_1 * self.k[151];
+        let e40 = u_transverse_3_1 * self.k[152];
+        let e41 = -u_stretch_x_1_1 * self.k[133];
+        let e42 = u_stretch_x_2_1 * self.k[137];
+        let e43 = -u_transverse_2_1 * self.k[161];
+        let e44 = u_transverse_1_1 * self.k[150] + e43 + u_transverse_3_1 * self.k[158];
+        let e45 = -u_transverse_1_1 * self.k[151];
+        let e46 = -u_transverse_3_1 * self.k[163];
+        let e47 = u_stretch_x_1_1 * self.k[70];
+        let e48 = -u_stretch_x_2_1 * self.k[77];
+        let e49 = u_stretch_y_1_1 * self.k[142];
+        let e50 = u_transverse_2_1 * self.k[158];
+        let e51 = e45 + e50 - u_transverse_3_1 * self.k[165];
+        let e52 = u_stretch_x_1_1 * self.k[71];
+        let e53 = -u_stretch_x_2_1 * self.k[78];
+        let e54 = u_transverse_3_1 * u_transverse_3_1;
+        let e55 = -u_transverse_2_1 * self.k[190];
+        let e56 = u_transverse_3_1 * self.k[191];
+        let e57 = u_transverse_1_1
+            * (u_transverse_3_1 * self.k[164] - u_transverse_2_1 * self.k[159]
+                + u_transverse_1_1 * self.k[171]);
+        let e58 = u_transverse_2_1
+            * (u_transverse_2_1 * self.k[197] - u_transverse_3_1 * self.k[192]);
+        let e59 = u_transverse_1_1 * (e46 + e50 - u_transverse_1_1 * self.k[170]);
+        let e60 = u_transverse_2_1 * (e56 - u_transverse_2_1 * self.k[192]);
+        let e61 = -u_transverse_2_2 * self.k[151];
+        let e62 = u_transverse_3_2 * self.k[152];
+        let e63 = -q_transverse_2_1 * self.k[159];
+        let e64 = e63 + q_transverse_3_1 * self.k[164] + q_transverse_1_1 * self.k[171];
+        let e65 = q_transverse_2_1 * self.k[158] - q_transverse_3_1 * self.k[163]
+            - q_transverse_1_1 * self.k[170];
+        let e66 = -u_transverse_3_2 * self.k[163];
+        let e67 = q_transverse_1_1 * self.k[172] - q_transverse_2_1 * self.k[160]
+            - q_transverse_3_1 * self.k[166];
+        let e68 = u_transverse_3_2 * u_transverse_3_2;
+        let e69 = e54 + e68;
+        let e70 = u_transverse_2_2 * self.k[158];
+        let e71 = u_transverse_3_2 * self.k[191];
+        let e72 = -u_transverse_3_2 * self.k[195];
+        let e73 = u_transverse_1_1
+            * (u_transverse_1_1 * self.k[172] - u_transverse_2_1 * self.k[160]
+                - u_transverse_3_1 * self.k[166]);
+        let e74 = u_transverse_2_1
+            * (u_transverse_2_1 * self.k[198] - u_transverse_3_1 * self.k[194]);
+        let e75 = q_transverse_2_1
+            * (q_transverse_2_1 * self.k[232] - q_transverse_3_1 * self.k[85]);
+        let e76 = -q_stretch_x_1_1 * self.k[133];
+        let e77 = q_stretch_x_2_1 * self.k[137];
+        let e78 = -self.k[22];
+        let e79 = q_stretch_x_1_1 * self.k[213];
+        let e80 = -q_stretch_x_2_1 * self.k[217];
+        let e81 = q_stretch_x_1_1 * self.k[214];
+        let e82 = -q_stretch_x_2_1 * self.k[218];
+        let e83 = -q_stretch_x_1_1 * self.k[134];
+        let e84 = q_stretch_x_2_1 * self.k[138];
+        let e85 = -self.k[30];
+        let e86 = -q_stretch_x_1_1 * self.k[215];
+        let e87 = -q_stretch_x_2_1 * self.k[219];
+        let e88 = -self.k[247];
+        let e89 = -q_stretch_x_1_1 * self.k[135];
+        let e90 = q_stretch_x_2_1 * self.k[139];
+        let e91 = -self.k[36];
         out[0] = 2.0f64 * q_transverse_1_1 + 2.0f64 * q_transverse_3_1
             - 2.000000000000001f64 * q_transverse_2_1;
         out[1] = omega
             * (omega
-                * (self.k[66] + self.k[100] + self.k[104]
+                * (self.k[69]
                     + q_transverse_1_1
                         * (q_transverse_1_1
-                            * (self.k[69] + self.k[219]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * self.k[122]
-                                        + q_transverse_3_1 * self.k[123]
-                                        + q_transverse_1_1 * self.k[124])
+                            * (q_transverse_1_1
+                                * (q_transverse_1_1 * self.k[104]
+                                    - q_transverse_2_1 * self.k[102]
+                                    - q_transverse_3_1 * self.k[103])
                                 + q_transverse_1_2
-                                    * (q_transverse_2_2 * self.k[108]
-                                        + q_transverse_3_2 * self.k[109]
-                                        + q_transverse_1_2 * self.k[118]) + e2
+                                    * (q_transverse_1_2 * self.k[98]
+                                        - q_transverse_2_2 * self.k[87]
+                                        - q_transverse_3_2 * self.k[88]) + e2
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * self.k[119]
-                                        + q_transverse_2_2 * self.k[120]) + self.k[121] * e3 + e4
-                                + e5)
+                                    * (q_transverse_2_2 * self.k[100]
+                                        - q_transverse_3_2 * self.k[99]) + self.k[101] * e3 + e4
+                                + e5 + e6)
                             + q_transverse_2_1
-                                * (self.k[28] + self.k[35]
+                                * (self.k[23]
                                     + q_transverse_1_2
-                                        * (q_transverse_2_2 * self.k[105] + e6
-                                            + q_transverse_1_2 * self.k[108])
+                                        * (q_transverse_2_2 * self.k[84] + e7
+                                            - q_transverse_1_2 * self.k[87])
                                     + q_transverse_2_1
-                                        * (q_transverse_3_1 * self.k[113]
-                                            + q_transverse_2_1 * self.k[114])
+                                        * (q_transverse_3_1 * self.k[92]
+                                            - q_transverse_2_1 * self.k[93])
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * self.k[110]
-                                            + q_transverse_2_2 * self.k[111]) + self.k[112] * e3 + e7
-                                    + e8)
+                                        * (q_transverse_3_2 * self.k[89]
+                                            - q_transverse_2_2 * self.k[90]) + self.k[91] * e8 + e9
+                                    + e10)
                             + q_transverse_3_1
-                                * (self.k[29] + self.k[36]
+                                * (self.k[24]
                                     + q_transverse_1_2
-                                        * (q_transverse_2_2 * self.k[106]
-                                            + q_transverse_3_2 * self.k[107]
-                                            + q_transverse_1_2 * self.k[109])
+                                        * (q_transverse_3_2 * self.k[86]
+                                            - q_transverse_2_2 * self.k[85]
+                                            - q_transverse_1_2 * self.k[88])
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * self.k[115]
-                                            + q_transverse_2_2 * self.k[113]) + e9 + e10
-                                    + e1 * self.k[116] + e0 * self.k[117]))
+                                        * (q_transverse_2_2 * self.k[92]
+                                            - q_transverse_3_2 * self.k[94]) + e11 + e12
+                                    - e1 * self.k[95] - e0 * self.k[96]))
                     + q_transverse_1_2
                         * (q_transverse_1_2
-                            * (self.k[69] + self.k[219] + e2 + e4 + e5
+                            * (e2 + e4 + e5 + e6
                                 + q_transverse_1_2
-                                    * (q_transverse_2_2 * self.k[132]
-                                        + q_transverse_3_2 * self.k[133]
-                                        + q_transverse_1_2 * self.k[134])
+                                    * (q_transverse_1_2 * self.k[114]
+                                        - q_transverse_2_2 * self.k[112]
+                                        - q_transverse_3_2 * self.k[113])
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * self.k[129]
-                                        + q_transverse_2_2 * self.k[130]) + e0 * self.k[121]
-                                + e1 * self.k[131])
+                                    * (q_transverse_2_2 * self.k[110]
+                                        - q_transverse_3_2 * self.k[109]) + e0 * self.k[101]
+                                + e1 * self.k[111])
                             + q_transverse_2_2
-                                * (self.k[28] + self.k[35] + e7 + e8
-                                    + q_transverse_2_1 * (e11 + q_transverse_2_1 * self.k[111])
+                                * (self.k[23] + e9 + e10
+                                    + q_transverse_2_1 * (e13 - q_transverse_2_1 * self.k[90])
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * self.k[126]
-                                            + q_transverse_2_2 * self.k[127]) + e0 * self.k[112]
-                                    + e1 * self.k[125])
+                                        * (q_transverse_3_2 * self.k[106]
+                                            - q_transverse_2_2 * self.k[107]) - e0 * self.k[91]
+                                    - e1 * self.k[105])
                             + q_transverse_3_2
-                                * (self.k[29] + self.k[36] + e9 + e10
+                                * (self.k[24] + e11 + e12
                                     + q_transverse_2_1
-                                        * (q_transverse_3_1 * self.k[115]
-                                            + q_transverse_2_1 * self.k[113]) + e0 * self.k[116]
-                                    + e1 * self.k[128]))
+                                        * (q_transverse_2_1 * self.k[92]
+                                            - q_transverse_3_1 * self.k[94]) - e0 * self.k[95]
+                                    - e1 * self.k[108]))
                     + q_transverse_2_1
                         * (q_transverse_2_1
-                            * (self.k[70] + self.k[220]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * self.k[141]
-                                        + q_transverse_2_1 * self.k[142])
+                            * (q_transverse_2_1
+                                * (q_transverse_2_1 * self.k[123]
+                                    - q_transverse_3_1 * self.k[122])
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * self.k[136]
-                                        + q_transverse_2_2 * self.k[139]) + self.k[140] * e3 + e12
-                                + e13)
+                                    * (q_transverse_2_2 * self.k[120]
+                                        - q_transverse_3_2 * self.k[116]) + self.k[121] * e3 + e14
+                                + e15 + e16)
                             + q_transverse_3_1
-                                * (self.k[44] + self.k[50]
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * self.k[135]
-                                            + q_transverse_2_2 * self.k[136]) + e14 + e15
-                                    + e1 * self.k[137] + e0 * self.k[138]))
+                                * (q_transverse_2_2
+                                    * (q_transverse_3_2 * self.k[115]
+                                        - q_transverse_2_2 * self.k[116]) + e17 + e18
+                                    - e1 * self.k[117] + e19 - e0 * self.k[118]))
                     + q_transverse_2_2
                         * (q_transverse_2_2
-                            * (self.k[70] + self.k[220] + e12 + e13
+                            * (e14 + e15 + e16
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * self.k[145]
-                                        + q_transverse_2_2 * self.k[146]) + e0 * self.k[140]
-                                + e1 * self.k[144])
+                                    * (q_transverse_2_2 * self.k[127]
+                                        - q_transverse_3_2 * self.k[126]) + e0 * self.k[121]
+                                + e1 * self.k[125])
                             + q_transverse_3_2
-                                * (self.k[44] + self.k[50] + e14 + e15 + e0 * self.k[137]
-                                    + e1 * self.k[143]))
-                    + e0
-                        * (self.k[71] + self.k[221] + e16 + e17 + e1 * self.k[147]
-                            + e0 * self.k[148])
-                    + e1 * (self.k[71] + self.k[221] + e16 + e17 + e1 * self.k[149])
-                    + q_stretch_x_1_1
-                        * (self.k[5] + self.k[12] + q_stretch_x_1_1 * self.k[67])
-                    + q_stretch_x_2_1
-                        * (self.k[14] + self.k[21] + q_stretch_x_2_1 * self.k[68])) + e21
-                + e24 + e25 + e26 + e27 + e28)
+                                * (e17 + e18 + e19 - e0 * self.k[117] - e1 * self.k[124]))
+                    + e0 * (e20 + e21 + e1 * self.k[129] + e22 + e0 * self.k[130])
+                    + e1 * (e20 + e21 + e22 + e1 * self.k[131])
+                    + q_stretch_x_1_1 * (self.k[8] + q_stretch_x_1_1 * self.k[76])
+                    + q_stretch_x_2_1 * (self.k[16] + q_stretch_x_2_1 * self.k[83]))
+                + e26 + e29 + e30 + e31 + e32 + e33)
             + q_transverse_1_2
-                * (u_transverse_1_2
-                    * (q_transverse_1_2
-                        * (u_transverse_1_2 * (self.k[84] + self.k[186])
-                            + u_transverse_2_2 * e29 + u_transverse_3_2 * e30)
-                        + q_transverse_2_2
-                            * (u_transverse_1_2 * e29
-                                + u_transverse_2_2 * (self.k[73] + self.k[175])
-                                + u_transverse_3_2 * e31)
-                        + q_transverse_3_2
-                            * (u_transverse_1_2 * e30 + u_transverse_2_2 * e31
-                                + u_transverse_3_2 * (self.k[75] + self.k[177]))
-                        + q_transverse_1_1
-                            * (u_transverse_1_1 * self.k[150]
-                                + u_transverse_2_1 * self.k[151]
-                                + u_transverse_3_1 * self.k[152]) + q_transverse_2_1 * e35
-                        + q_transverse_3_1 * e39 + u_stretch_x_1_1 * self.k[263]
-                        + u_stretch_x_2_1 * self.k[266] + u_stretch_y_1_1 * self.k[94])
+                * (q_transverse_3_2 * self.k[29]
+                    + u_transverse_1_2
+                        * (q_transverse_1_1
+                            * (u_transverse_1_1 * self.k[147]
+                                - u_transverse_2_1 * self.k[148]
+                                - u_transverse_3_1 * self.k[149])
+                            + q_transverse_1_2
+                                * (u_transverse_3_2 * self.k[177]
+                                    - u_transverse_2_2 * self.k[176]
+                                    + u_transverse_1_2 * self.k[185]) + q_transverse_2_1 * e37
+                            + q_transverse_2_2
+                                * (u_transverse_2_2 * self.k[173]
+                                    - u_transverse_3_2 * self.k[174]
+                                    - u_transverse_1_2 * self.k[176])
+                            + q_transverse_3_1 * (e38 + e39 + e40)
+                            + q_transverse_3_2
+                                * (u_transverse_3_2 * self.k[175]
+                                    - u_transverse_2_2 * self.k[174]
+                                    + u_transverse_1_2 * self.k[177]) + e41 + e42
+                            - u_stretch_y_1_1 * self.k[141])
                     + u_transverse_2_2
-                        * (u_transverse_2_2
-                            * (q_transverse_1_2 * e40 + q_transverse_2_2 * e41
-                                + q_transverse_3_2 * e42)
+                        * (q_transverse_1_1
+                            * (e34 + u_transverse_2_1 * self.k[155]
+                                - u_transverse_3_1 * self.k[156]) + q_transverse_2_1 * e44
+                            + u_transverse_2_2
+                                * (q_transverse_3_2 * self.k[182]
+                                    - q_transverse_2_2 * self.k[179]
+                                    + q_transverse_1_2 * self.k[187])
+                            + q_transverse_3_1
+                                * (e45 + u_transverse_2_1 * self.k[162] + e46)
                             + u_transverse_3_2
-                                * (q_transverse_1_2 * e43 + q_transverse_2_2 * e44
-                                    + q_transverse_3_2 * e45)
-                            + q_transverse_1_1
-                                * (e32 + u_transverse_2_1 * self.k[158]
-                                    + u_transverse_3_1 * self.k[159]) + q_transverse_2_1 * e48
-                            + q_transverse_3_1 * e51 + e52 + e53 + e54)
+                                * (q_transverse_2_2 * self.k[178]
+                                    - q_transverse_3_2 * self.k[181]
+                                    - q_transverse_1_2 * self.k[186]) + e47 + e48 + e49)
                     + u_transverse_3_2
-                        * (u_transverse_3_2
-                            * (q_transverse_1_2 * e55 + q_transverse_2_2 * e56
-                                + q_transverse_3_2 * e57)
-                            + q_transverse_1_1
-                                * (e36 + u_transverse_2_1 * self.k[159]
-                                    + u_transverse_3_1 * self.k[160]) + q_transverse_2_1 * e59
-                            + q_transverse_3_1 * e61 + e62 + e63 + e64)
+                        * (q_transverse_1_1
+                            * (e38 - u_transverse_2_1 * self.k[156]
+                                + u_transverse_3_1 * self.k[157]) + q_transverse_2_1 * e51
+                            + q_transverse_3_1
+                                * (u_transverse_1_1 * self.k[152]
+                                    - u_transverse_2_1 * self.k[163]
+                                    - u_transverse_3_1 * self.k[167])
+                            + u_transverse_3_2
+                                * (q_transverse_3_2 * self.k[183]
+                                    - q_transverse_2_2 * self.k[180]
+                                    + q_transverse_1_2 * self.k[188]) + e52 + e53
+                            + u_stretch_y_1_1 * self.k[143])
                     + u_transverse_1_1
                         * (u_transverse_1_1
-                            * (q_transverse_2_2 * self.k[156]
-                                + q_transverse_3_2 * self.k[157]
-                                + q_transverse_1_2 * self.k[171])
+                            * (q_transverse_1_2 * self.k[169]
+                                - q_transverse_2_2 * self.k[153]
+                                - q_transverse_3_2 * self.k[154])
                             + u_transverse_2_1
-                                * (q_transverse_2_2 * self.k[153]
-                                    + q_transverse_3_2 * self.k[154]
-                                    + q_transverse_1_2 * self.k[156])
+                                * (q_transverse_2_2 * self.k[150]
+                                    - q_transverse_3_2 * self.k[151]
+                                    - q_transverse_1_2 * self.k[153])
                             + u_transverse_3_1
-                                * (q_transverse_2_2 * self.k[154]
-                                    + q_transverse_3_2 * self.k[155]
-                                    + q_transverse_1_2 * self.k[157]))
+                                * (q_transverse_3_2 * self.k[152]
+                                    - q_transverse_2_2 * self.k[151]
+                                    - q_transverse_1_2 * self.k[154]))
                     + u_transverse_2_1
                         * (u_transverse_2_1
-                            * (q_transverse_2_2 * self.k[162]
-                                + q_transverse_3_2 * self.k[167]
-                                + q_transverse_1_2 * self.k[173])
+                            * (q_transverse_3_2 * self.k[164]
+                                - q_transverse_2_2 * self.k[159]
+                                + q_transverse_1_2 * self.k[171])
                             + u_transverse_3_1
-                                * (q_transverse_2_2 * self.k[161]
-                                    + q_transverse_3_2 * self.k[166]
-                                    + q_transverse_1_2 * self.k[172]))
-                    + q_transverse_1_2 * (self.k[212] + self.k[216] + self.k[174] * e65)
-                    + q_transverse_2_2 * (self.k[210] + self.k[163] * e65)
-                    + q_transverse_3_2 * (self.k[211] + self.k[169] * e65))
+                                * (q_transverse_2_2 * self.k[158]
+                                    - q_transverse_3_2 * self.k[163]
+                                    - q_transverse_1_2 * self.k[170]))
+                    + (q_transverse_1_2 * self.k[172] - q_transverse_2_2 * self.k[160]
+                        - q_transverse_3_2 * self.k[166]) * e54
+                    - q_transverse_2_2 * self.k[28] + q_transverse_1_2 * self.k[184])
             + q_transverse_2_2
                 * (u_transverse_1_2
-                    * (e52 + e53 + e54
-                        + q_transverse_2_2
-                            * (u_transverse_1_2 * e40 + u_transverse_2_2 * e41
-                                + u_transverse_3_2 * e42)
-                        + q_transverse_3_2
-                            * (u_transverse_1_2 * e43 + u_transverse_2_2 * e44
-                                + u_transverse_3_2 * e45) + q_transverse_1_1 * e35
+                    * (e47 + e48 + e49 + q_transverse_1_1 * e37
                         + q_transverse_2_1
-                            * (e46 + u_transverse_1_1 * self.k[158]
-                                + u_transverse_3_1 * self.k[165]) + q_transverse_3_1 * e66)
+                            * (e43 + u_transverse_1_1 * self.k[155]
+                                + u_transverse_3_1 * self.k[162])
+                        + q_transverse_2_2
+                            * (u_transverse_3_2 * self.k[182]
+                                - u_transverse_2_2 * self.k[179]
+                                + u_transverse_1_2 * self.k[187])
+                        + q_transverse_3_1 * (e46 + e50 - u_transverse_1_1 * self.k[156])
+                        + q_transverse_3_2
+                            * (u_transverse_2_2 * self.k[178]
+                                - u_transverse_3_2 * self.k[181]
+                                - u_transverse_1_2 * self.k[186]))
                     + u_transverse_2_2
-                        * (q_transverse_2_2
-                            * (u_transverse_2_2 * (self.k[91] + self.k[202])
-                                + u_transverse_3_2 * e67)
+                        * (q_transverse_1_1 * e44
+                            + q_transverse_2_1
+                                * (u_transverse_2_1 * self.k[189]
+                                    - u_transverse_1_1 * self.k[161]
+                                    - u_transverse_3_1 * self.k[190])
+                            + q_transverse_3_1
+                                * (u_transverse_1_1 * self.k[158] + e55 + e56)
+                            + q_transverse_2_2
+                                * (u_transverse_2_2 * self.k[204]
+                                    - u_transverse_3_2 * self.k[201])
                             + q_transverse_3_2
-                                * (u_transverse_2_2 * e67
-                                    + u_transverse_3_2 * (self.k[88] + self.k[199]))
-                            + q_transverse_1_1 * e48
-                            + q_transverse_2_1
-                                * (u_transverse_1_1 * self.k[164]
-                                    + u_transverse_2_1 * self.k[190]
-                                    + u_transverse_3_1 * self.k[191]) + q_transverse_3_1 * e70
-                            + u_stretch_x_1_1 * self.k[264]
-                            + u_stretch_x_2_1 * self.k[267]
-                            + u_stretch_y_1_1 * self.k[97])
+                                * (u_transverse_3_2 * self.k[200]
+                                    - u_transverse_2_2 * self.k[201])
+                            - u_stretch_x_1_1 * self.k[134]
+                            + u_stretch_x_2_1 * self.k[138]
+                            - u_stretch_y_1_1 * self.k[144])
                     + u_transverse_3_2
-                        * (u_transverse_3_2
-                            * (q_transverse_2_2 * e71 + q_transverse_3_2 * e72)
-                            + q_transverse_1_1 * e59
+                        * (q_transverse_1_1 * e51
                             + q_transverse_2_1
-                                * (e68 + u_transverse_1_1 * self.k[165]
-                                    + u_transverse_3_1 * self.k[194]) + q_transverse_3_1 * e74
-                            + e75 + e76 + e77)
-                    + q_transverse_2_2
-                        * (self.k[214] + self.k[217] + e79 + e80 + self.k[198] * e65)
-                    + q_transverse_3_2 * (self.k[213] + e81 + e82 + self.k[195] * e65))
-            + q_transverse_3_2
-                * (q_transverse_3_2
-                    * (self.k[215] + self.k[218]
-                        + u_transverse_1_2
-                            * (u_transverse_1_2 * e55 + u_transverse_2_2 * e56
-                                + u_transverse_3_2 * e57)
-                        + u_transverse_2_2
-                            * (u_transverse_2_2 * e71 + u_transverse_3_2 * e72) + e83
-                        + e84 + (self.k[93] + self.k[206]) * e85 + self.k[205] * e65)
-                    + u_transverse_1_2
-                        * (e62 + e63 + e64 + q_transverse_1_1 * e39
-                            + q_transverse_2_1 * e66
+                                * (e55 + u_transverse_1_1 * self.k[162]
+                                    + u_transverse_3_1 * self.k[193])
                             + q_transverse_3_1
-                                * (e60 + u_transverse_1_1 * self.k[160]
-                                    + u_transverse_2_1 * self.k[168]))
-                    + u_transverse_2_2
-                        * (e75 + e76 + e77 + q_transverse_1_1 * e51
-                            + q_transverse_2_1 * e70
-                            + q_transverse_3_1
-                                * (e73 + u_transverse_1_1 * self.k[168]
-                                    + u_transverse_2_1 * self.k[194]))
-                    + u_transverse_3_2
-                        * (q_transverse_1_1 * e61 + q_transverse_2_1 * e74
-                            + q_transverse_3_1
-                                * (u_transverse_1_1 * self.k[170]
-                                    + u_transverse_2_1 * self.k[196]
-                                    + u_transverse_3_1 * self.k[204])
-                            + u_stretch_x_1_1 * self.k[265]
-                            + u_stretch_x_2_1 * self.k[268]
-                            + u_stretch_y_1_1 * self.k[99]))
+                                * (u_transverse_2_1 * self.k[191]
+                                    - u_transverse_1_1 * self.k[163]
+                                    - u_transverse_3_1 * self.k[195])
+                            + u_transverse_3_2
+                                * (q_transverse_2_2 * self.k[205]
+                                    - q_transverse_3_2 * self.k[202])
+                            - u_stretch_x_1_1 * self.k[73] - u_stretch_x_2_1 * self.k[80]
+                            + u_stretch_y_1_1 * self.k[145])
+                    + q_transverse_2_2 * (self.k[203] + e57 + e58 + self.k[198] * e54)
+                    + q_transverse_3_2 * (e59 + e60 - self.k[194] * e54 - self.k[35]))
             + q_transverse_1_1
-                * (q_transverse_1_1
-                    * (self.k[216]
-                        + u_transverse_1_1
-                            * (u_transverse_2_1 * self.k[156]
-                                + u_transverse_3_1 * self.k[157]
-                                + u_transverse_1_1 * self.k[171])
-                        + u_transverse_1_2
-                            * (u_transverse_2_2 * self.k[156]
-                                + u_transverse_3_2 * self.k[157]
-                                + u_transverse_1_2 * self.k[171])
-                        + u_transverse_2_1
-                            * (u_transverse_3_1 * self.k[172]
-                                + u_transverse_2_1 * self.k[173])
-                        + u_transverse_2_2
-                            * (u_transverse_3_2 * self.k[172]
-                                + u_transverse_2_2 * self.k[173]) + self.k[174] * e86)
-                    + q_transverse_2_1
-                        * (u_transverse_1_1
-                            * (e33 + e34 + u_transverse_1_1 * self.k[156])
-                            + u_transverse_1_2
-                                * (u_transverse_2_2 * self.k[153]
-                                    + u_transverse_3_2 * self.k[154]
-                                    + u_transverse_1_2 * self.k[156])
-                            + u_transverse_2_1 * (e47 + e78)
-                            + u_transverse_2_2 * (u_transverse_3_2 * self.k[161] + e87)
-                            + self.k[163] * e86)
-                    + q_transverse_3_1
-                        * (u_transverse_1_1
-                            * (e37 + e38 + u_transverse_1_1 * self.k[157])
-                            + u_transverse_1_2
-                                * (u_transverse_2_2 * self.k[154]
-                                    + u_transverse_3_2 * self.k[155]
-                                    + u_transverse_1_2 * self.k[157])
-                            + u_transverse_2_1 * (e50 + u_transverse_2_1 * self.k[167])
-                            + u_transverse_2_2 * (e88 + u_transverse_2_2 * self.k[167])
-                            + self.k[169] * e86)
-                    + u_stretch_x_1_1
-                        * (u_transverse_1_1 * self.k[263]
-                            + u_transverse_2_1 * self.k[251]
-                            + u_transverse_3_1 * self.k[252])
-                    + u_stretch_x_2_1
-                        * (u_transverse_1_1 * self.k[266]
-                            + u_transverse_2_1 * self.k[257]
-                            + u_transverse_3_1 * self.k[258]))
+                * (u_transverse_1_1
+                    * (e41 + e42
+                        + q_transverse_1_1
+                            * (u_transverse_1_1 * self.k[169]
+                                - u_transverse_2_1 * self.k[153]
+                                - u_transverse_3_1 * self.k[154])
+                        + q_transverse_2_1 * (e35 + e36 - u_transverse_1_1 * self.k[153])
+                        + q_transverse_3_1 * (e39 + e40 - u_transverse_1_1 * self.k[154])
+                        + q_transverse_3_2
+                            * (e61 - u_transverse_1_2 * self.k[149] + e62))
+                    + u_transverse_1_2
+                        * (q_transverse_1_1
+                            * (u_transverse_1_2 * self.k[169]
+                                - u_transverse_2_2 * self.k[153]
+                                - u_transverse_3_2 * self.k[154])
+                            + q_transverse_2_1
+                                * (u_transverse_2_2 * self.k[150]
+                                    - u_transverse_3_2 * self.k[151]
+                                    - u_transverse_1_2 * self.k[153])
+                            + q_transverse_3_1
+                                * (e61 + e62 - u_transverse_1_2 * self.k[154])
+                            + q_transverse_3_2 * (e39 + e40))
+                    + u_transverse_2_1
+                        * (e47 + e48 + u_transverse_2_1 * e64 + u_transverse_3_1 * e65
+                            + q_transverse_3_2 * (u_transverse_2_2 * self.k[162] + e66))
+                    + u_transverse_2_2
+                        * (u_transverse_2_2 * e64 + u_transverse_3_2 * e65
+                            - u_transverse_3_1 * q_transverse_3_2 * self.k[163])
+                    + u_transverse_3_1
+                        * (e52 + e53 + u_transverse_3_1 * e67
+                            - q_transverse_3_2 * u_transverse_3_2 * self.k[167])
+                    + e67 * e68 + q_transverse_1_1 * self.k[168])
             + q_transverse_2_1
                 * (q_transverse_2_1
-                    * (self.k[217] + e79 + e80
+                    * (self.k[196] + e57 + e58
                         + u_transverse_1_2
-                            * (e87 + u_transverse_3_2 * self.k[167]
-                                + u_transverse_1_2 * self.k[173])
+                            * (u_transverse_3_2 * self.k[164]
+                                - u_transverse_2_2 * self.k[159]
+                                + u_transverse_1_2 * self.k[171])
                         + u_transverse_2_2
-                            * (u_transverse_3_2 * self.k[193]
-                                + u_transverse_2_2 * self.k[197]) + self.k[198] * e86)
+                            * (u_transverse_2_2 * self.k[197]
+                                - u_transverse_3_2 * self.k[192]) + self.k[198] * e69)
                     + q_transverse_3_1
-                        * (e81 + e82
+                        * (e59 + e60
                             + u_transverse_1_2
-                                * (e88 + u_transverse_2_2 * self.k[161]
-                                    + u_transverse_1_2 * self.k[172])
-                            + u_transverse_2_2
-                                * (u_transverse_3_2 * self.k[192]
-                                    + u_transverse_2_2 * self.k[193]) + self.k[195] * e86)
+                                * (e66 + e70 - u_transverse_1_2 * self.k[170])
+                            + u_transverse_2_2 * (e71 - u_transverse_2_2 * self.k[192])
+                            + self.k[194] * (-e54 - e68))
+                    + q_transverse_3_2
+                        * (u_transverse_1_1
+                            * (e66 + e70 - u_transverse_1_2 * self.k[156])
+                            + u_transverse_2_1
+                                * (e71 + u_transverse_1_2 * self.k[158]
+                                    - u_transverse_2_2 * self.k[190])
+                            + u_transverse_3_1
+                                * (u_transverse_2_2 * self.k[191]
+                                    - u_transverse_1_2 * self.k[163] + e72))
                     + u_stretch_x_1_1
-                        * (u_transverse_1_1 * self.k[251]
-                            + u_transverse_2_1 * self.k[264]
-                            + u_transverse_3_1 * self.k[254])
+                        * (u_transverse_1_1 * self.k[70] - u_transverse_2_1 * self.k[134]
+                            - u_transverse_3_1 * self.k[73])
                     + u_stretch_x_2_1
-                        * (u_transverse_1_1 * self.k[257]
-                            + u_transverse_2_1 * self.k[267]
-                            + u_transverse_3_1 * self.k[260]))
+                        * (u_transverse_2_1 * self.k[138] - u_transverse_1_1 * self.k[77]
+                            - u_transverse_3_1 * self.k[80]))
+            + q_transverse_3_2
+                * (q_transverse_3_2
+                    * (self.k[209] + e73
+                        + u_transverse_1_2
+                            * (u_transverse_3_2 * self.k[183]
+                                - u_transverse_2_2 * self.k[180]
+                                + u_transverse_1_2 * self.k[188]) + e74
+                        + u_transverse_2_2
+                            * (u_transverse_2_2 * self.k[205]
+                                - u_transverse_3_2 * self.k[202]) + self.k[208] * e54
+                        + self.k[210] * e68)
+                    + q_transverse_3_1
+                        * (u_transverse_1_1
+                            * (u_transverse_1_2 * self.k[157]
+                                - u_transverse_2_2 * self.k[165]
+                                - u_transverse_3_2 * self.k[167])
+                            + u_transverse_2_1
+                                * (e72 - u_transverse_1_2 * self.k[165]
+                                    + u_transverse_2_2 * self.k[193])
+                            + u_transverse_3_1
+                                * (u_transverse_3_2 * self.k[206]
+                                    - u_transverse_1_2 * self.k[167]
+                                    - u_transverse_2_2 * self.k[195]))
+                    + u_stretch_x_1_1
+                        * (u_transverse_1_2 * self.k[71] - u_transverse_2_2 * self.k[73]
+                            - u_transverse_3_2 * self.k[135])
+                    + u_stretch_x_2_1
+                        * (u_transverse_3_2 * self.k[139] - u_transverse_1_2 * self.k[78]
+                            - u_transverse_2_2 * self.k[80])
+                    + u_stretch_y_1_1
+                        * (u_transverse_1_2 * self.k[143]
+                            + u_transverse_2_2 * self.k[145]
+                            - u_transverse_3_2 * self.k[146]))
             + q_transverse_3_1
                 * (q_transverse_3_1
-                    * (self.k[218] + e83 + e84
+                    * (self.k[207] + e73 + e74
                         + u_transverse_1_2
-                            * (u_transverse_2_2 * self.k[163]
-                                + u_transverse_3_2 * self.k[169]
-                                + u_transverse_1_2 * self.k[174])
+                            * (u_transverse_1_2 * self.k[172]
+                                - u_transverse_2_2 * self.k[160]
+                                - u_transverse_3_2 * self.k[166])
                         + u_transverse_2_2
-                            * (u_transverse_3_2 * self.k[195]
-                                + u_transverse_2_2 * self.k[198]) + self.k[205] * e86)
+                            * (u_transverse_2_2 * self.k[198]
+                                - u_transverse_3_2 * self.k[194]) + self.k[208] * e69)
                     + u_stretch_x_1_1
-                        * (u_transverse_1_1 * self.k[252]
-                            + u_transverse_2_1 * self.k[254]
-                            + u_transverse_3_1 * self.k[265])
+                        * (u_transverse_1_1 * self.k[71] - u_transverse_2_1 * self.k[73]
+                            - u_transverse_3_1 * self.k[135])
                     + u_stretch_x_2_1
-                        * (u_transverse_1_1 * self.k[258]
-                            + u_transverse_2_1 * self.k[260]
-                            + u_transverse_3_1 * self.k[268]))
+                        * (u_transverse_3_1 * self.k[139] - u_transverse_1_1 * self.k[78]
+                            - u_transverse_2_1 * self.k[80]))
             + self.k[0]
                 * (u_transverse_1_1 * u_transverse_1_1
-                    + u_transverse_1_2 * u_transverse_1_2) + self.k[1] * e86
-            + self.k[67]
+                    + u_transverse_1_2 * u_transverse_1_2) + self.k[1] * e69
+            + self.k[76]
                 * (u_stretch_x_1_1 * u_stretch_x_1_1 + u_stretch_y_1_1 * u_stretch_y_1_1)
-            + self.k[72]
+            + self.k[199]
                 * (u_transverse_2_1 * u_transverse_2_1
                     + u_transverse_2_2 * u_transverse_2_2)
-            + self.k[207] * (q_stretch_x_1_1 * q_stretch_x_1_1)
-            + self.k[208] * (q_stretch_x_2_1 * q_stretch_x_2_1)
-            + self.k[68] * (u_stretch_x_2_1 * u_stretch_x_2_1)
-            + self.k[209] * (q_stretch_y_1_1 * q_stretch_y_1_1);
-        out[2] = e21 + e24 + e25 + e26 + e27 + e28
+            + self.k[132] * (q_stretch_x_1_1 * q_stretch_x_1_1)
+            + self.k[136] * (q_stretch_x_2_1 * q_stretch_x_2_1)
+            + self.k[83] * (u_stretch_x_2_1 * u_stretch_x_2_1)
+            + self.k[140] * (q_stretch_y_1_1 * q_stretch_y_1_1);
+        out[2] = e26 + e29 + e30 + e31 + e32 + e33
             + omega
-                * (self.k[271] + self.k[275] + self.k[278]
+                * (self.k[211]
                     + q_transverse_1_1
                         * (q_transverse_1_1
-                            * (self.k[27] + self.k[34]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * self.k[156]
-                                        + q_transverse_3_1 * self.k[157]
-                                        + q_transverse_1_1 * self.k[291])
+                            * (q_transverse_1_1
+                                * (q_transverse_1_1 * self.k[234]
+                                    - q_transverse_2_1 * self.k[153]
+                                    - q_transverse_3_1 * self.k[154])
                                 + q_transverse_1_2
-                                    * (q_transverse_2_2 * self.k[282]
-                                        + q_transverse_3_2 * self.k[283]
-                                        + q_transverse_1_2 * self.k[288]) + e89
-                                + q_transverse_2_2 * (e6 + q_transverse_2_2 * self.k[289])
-                                + self.k[290] * e3 + e90 + e91)
+                                    * (q_transverse_1_2 * self.k[231]
+                                        - q_transverse_2_2 * self.k[223]
+                                        - q_transverse_3_2 * self.k[224]) + e75
+                                + q_transverse_2_2 * (e7 + q_transverse_2_2 * self.k[232])
+                                + self.k[233] * e3 + e76 + e77 + e78)
                             + q_transverse_2_1
-                                * (self.k[272] + self.k[309]
+                                * (self.k[225]
                                     + q_transverse_1_2
-                                        * (q_transverse_2_2 * self.k[279]
-                                            + q_transverse_3_2 * self.k[280]
-                                            + q_transverse_1_2 * self.k[282])
-                                    + q_transverse_2_1 * (e11 + q_transverse_2_1 * self.k[162])
+                                        * (q_transverse_2_2 * self.k[220]
+                                            - q_transverse_3_2 * self.k[221]
+                                            - q_transverse_1_2 * self.k[223])
+                                    + q_transverse_2_1 * (e13 + e63)
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * self.k[284]
-                                            + q_transverse_2_2 * self.k[285]) + self.k[115] * e3 + e92
-                                    + e93)
+                                        * (q_transverse_3_2 * self.k[226]
+                                            - q_transverse_2_2 * self.k[227]) + self.k[94] * e8 + e79
+                                    + e80)
                             + q_transverse_3_1
-                                * (self.k[273] + self.k[310]
+                                * (self.k[229]
                                     + q_transverse_1_2
-                                        * (q_transverse_2_2 * self.k[280]
-                                            + q_transverse_3_2 * self.k[281]
-                                            + q_transverse_1_2 * self.k[283])
+                                        * (q_transverse_3_2 * self.k[222]
+                                            - q_transverse_2_2 * self.k[221]
+                                            - q_transverse_1_2 * self.k[224])
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * self.k[286]
-                                            + q_transverse_2_2 * self.k[110]) + e94 + e95
-                                    + e1 * self.k[287] + e0 * self.k[169]))
+                                        * (q_transverse_2_2 * self.k[89]
+                                            - q_transverse_3_2 * self.k[228]) + e81 + e82
+                                    - e1 * self.k[230] - e0 * self.k[166]))
                     + q_transverse_1_2
                         * (q_transverse_1_2
-                            * (self.k[27] + self.k[34] + e89 + e90 + e91
+                            * (e75 + e76 + e77 + e78
                                 + q_transverse_1_2
-                                    * (q_transverse_2_2 * self.k[178]
-                                        + q_transverse_3_2 * self.k[179]
-                                        + q_transverse_1_2 * self.k[297])
+                                    * (q_transverse_1_2 * self.k[244]
+                                        - q_transverse_2_2 * self.k[242]
+                                        - q_transverse_3_2 * self.k[243])
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * self.k[294]
-                                        + q_transverse_2_2 * self.k[295]) + e0 * self.k[290]
-                                + e1 * self.k[296])
+                                    * (q_transverse_2_2 * self.k[240]
+                                        - q_transverse_3_2 * self.k[239]) + e0 * self.k[233]
+                                + e1 * self.k[241])
                             + q_transverse_2_2
-                                * (self.k[272] + self.k[309] + e92 + e93
+                                * (self.k[225] + e79 + e80
                                     + q_transverse_2_1
-                                        * (q_transverse_3_1 * self.k[284]
-                                            + q_transverse_2_1 * self.k[285])
+                                        * (q_transverse_3_1 * self.k[226]
+                                            - q_transverse_2_1 * self.k[227])
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * self.k[293]
-                                            + q_transverse_2_2 * self.k[181]) + e0 * self.k[115]
-                                    + e1 * self.k[292])
+                                        * (q_transverse_3_2 * self.k[236]
+                                            - q_transverse_2_2 * self.k[237]) - e0 * self.k[94]
+                                    - e1 * self.k[235])
                             + q_transverse_3_2
-                                * (self.k[273] + self.k[310] + e94 + e95
+                                * (self.k[229] + e81 + e82
                                     + q_transverse_2_1
-                                        * (q_transverse_3_1 * self.k[286]
-                                            + q_transverse_2_1 * self.k[110]) + e0 * self.k[287]
-                                    + e1 * self.k[185]))
+                                        * (q_transverse_2_1 * self.k[89]
+                                            - q_transverse_3_1 * self.k[228]) - e0 * self.k[230]
+                                    - e1 * self.k[238]))
                     + q_transverse_2_1
                         * (q_transverse_2_1
-                            * (self.k[43] + self.k[49]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * self.k[193]
-                                        + q_transverse_2_1 * self.k[303])
+                            * (q_transverse_2_1
+                                * (q_transverse_2_1 * self.k[251]
+                                    - q_transverse_3_1 * self.k[192])
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * self.k[299]
-                                        + q_transverse_2_2 * self.k[301]) + self.k[302] * e3 + e96
-                                + e97)
+                                    * (q_transverse_2_2 * self.k[249]
+                                        - q_transverse_3_2 * self.k[246]) + self.k[250] * e3 + e83
+                                + e84 + e85)
                             + q_transverse_3_1
-                                * (self.k[274] + self.k[311]
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * self.k[298]
-                                            + q_transverse_2_2 * self.k[299]) + e98 + e99
-                                    + e1 * self.k[300] + e0 * self.k[195]))
+                                * (q_transverse_2_2
+                                    * (q_transverse_3_2 * self.k[245]
+                                        - q_transverse_2_2 * self.k[246]) + e86 + e87
+                                    - e1 * self.k[248] + e88 - e0 * self.k[194]))
                     + q_transverse_2_2
                         * (q_transverse_2_2
-                            * (self.k[43] + self.k[49] + e96 + e97
+                            * (e83 + e84 + e85
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * self.k[200]
-                                        + q_transverse_2_2 * self.k[305]) + e0 * self.k[302]
-                                + e1 * self.k[304])
+                                    * (q_transverse_2_2 * self.k[255]
+                                        - q_transverse_3_2 * self.k[254]) + e0 * self.k[250]
+                                + e1 * self.k[253])
                             + q_transverse_3_2
-                                * (self.k[274] + self.k[311] + e98 + e99 + e0 * self.k[300]
-                                    + e1 * self.k[201]))
-                    + e0
-                        * (self.k[56] + self.k[61] + e100 + e101 + e1 * self.k[306]
-                            + e0 * self.k[307])
-                    + e1 * (self.k[56] + self.k[61] + e100 + e101 + e1 * self.k[308])
-                    + q_stretch_x_1_1
-                        * (self.k[269] + self.k[276] + q_stretch_x_1_1 * self.k[0])
-                    + q_stretch_x_2_1
-                        * (self.k[270] + self.k[277] + q_stretch_x_2_1 * self.k[1]));
+                                * (e86 + e87 + e88 - e0 * self.k[248] - e1 * self.k[252]))
+                    + e0 * (e89 + e90 + e1 * self.k[256] + e91 + e0 * self.k[257])
+                    + e1 * (e89 + e90 + e91 + e1 * self.k[258])
+                    + q_stretch_x_1_1 * (self.k[212] + q_stretch_x_1_1 * self.k[0])
+                    + q_stretch_x_2_1 * (self.k[216] + q_stretch_x_2_1 * self.k[1]));
         kanegen_runtime::Outputs {
             omega,
             theta: hub.theta,
@@ -1887,504 +1836,494 @@ impl kanegen_runtime::RequiredTorque for Model {
         let e0 = q_transverse_3_1 * q_transverse_3_1;
         let e1 = q_transverse_3_2 * q_transverse_3_2;
         let e2 = e0 + e1;
-        let e3 = q_transverse_2_2 * self.k[222];
-        let e4 = q_transverse_3_2 * self.k[223];
-        let e5 = u_stretch_x_1_1 * self.k[263];
-        let e6 = u_stretch_x_2_1 * self.k[266];
+        let e3 = q_transverse_2_2 * self.k[40];
+        let e4 = q_transverse_3_2 * self.k[41];
+        let e5 = -u_stretch_x_1_1 * self.k[133];
+        let e6 = u_stretch_x_2_1 * self.k[137];
         let e7 = u_transverse_3_1 * u_transverse_3_1;
-        let e8 = u_stretch_x_1_1 * self.k[264];
-        let e9 = u_stretch_x_2_1 * self.k[267];
+        let e8 = -u_stretch_x_1_1 * self.k[134];
+        let e9 = u_stretch_x_2_1 * self.k[138];
         let e10 = u_transverse_3_2 * u_transverse_3_2;
-        let e11 = u_stretch_x_1_1 * self.k[265];
-        let e12 = u_stretch_x_2_1 * self.k[268];
-        let e13 = q_transverse_2_2 * self.k[282];
-        let e14 = q_transverse_3_2 * self.k[283];
+        let e11 = -e7;
+        let e12 = -e10;
+        let e13 = -q_transverse_2_2 * self.k[223];
+        let e14 = -q_transverse_3_2 * self.k[224];
         let e15 = q_transverse_2_1
-            * (q_transverse_3_1 * self.k[106] + q_transverse_2_1 * self.k[289]);
-        let e16 = q_stretch_x_1_1 * self.k[263];
-        let e17 = q_stretch_x_2_1 * self.k[266];
-        let e18 = q_transverse_3_2 * self.k[280];
-        let e19 = q_transverse_1_2
-            * (q_transverse_2_2 * self.k[279] + e18 + q_transverse_1_2 * self.k[282]);
-        let e20 = q_transverse_2_2
-            * (q_transverse_3_2 * self.k[284] + q_transverse_2_2 * self.k[285]);
-        let e21 = q_stretch_x_1_1 * self.k[312];
-        let e22 = q_stretch_x_2_1 * self.k[315];
-        let e23 = q_transverse_1_2
-            * (q_transverse_2_2 * self.k[280] + q_transverse_3_2 * self.k[281]
-                + q_transverse_1_2 * self.k[283]);
-        let e24 = q_transverse_2_2
-            * (q_transverse_3_2 * self.k[286] + q_transverse_2_2 * self.k[110]);
-        let e25 = q_stretch_x_1_1 * self.k[313];
-        let e26 = q_stretch_x_2_1 * self.k[316];
-        let e27 = e1 * self.k[287];
-        let e28 = q_transverse_2_1
-            * (q_transverse_3_1 * self.k[284] + q_transverse_2_1 * self.k[285]);
-        let e29 = e0 * self.k[115];
-        let e30 = q_transverse_2_1
-            * (q_transverse_3_1 * self.k[286] + q_transverse_2_1 * self.k[110]);
-        let e31 = e0 * self.k[287];
-        let e32 = e1 * self.k[185];
-        let e33 = q_stretch_x_1_1 * self.k[264];
-        let e34 = q_stretch_x_2_1 * self.k[267];
-        let e35 = q_transverse_2_2
-            * (q_transverse_3_2 * self.k[298] + q_transverse_2_2 * self.k[299]);
-        let e36 = q_stretch_x_1_1 * self.k[314];
-        let e37 = q_stretch_x_2_1 * self.k[317];
-        let e38 = e1 * self.k[300];
-        let e39 = e0 * self.k[300];
-        let e40 = e1 * self.k[201];
-        let e41 = q_stretch_x_1_1 * self.k[265];
-        let e42 = q_stretch_x_2_1 * self.k[268];
-        let e43 = u_transverse_1_1 * self.k[280] + u_transverse_2_1 * self.k[284]
-            + u_transverse_3_1 * self.k[286];
-        let e44 = q_transverse_3_1 * e43;
-        let e45 = u_transverse_1_2 * self.k[280] + u_transverse_2_2 * self.k[284]
-            + u_transverse_3_2 * self.k[286];
-        let e46 = u_stretch_x_1_1 * self.k[312];
-        let e47 = u_stretch_x_2_1 * self.k[315];
-        let e48 = u_stretch_x_1_1 * self.k[313];
-        let e49 = u_stretch_x_2_1 * self.k[316];
-        let e50 = q_stretch_x_1_1 * self.k[351];
-        let e51 = q_stretch_x_2_1 * self.k[354];
-        let e52 = e1 * self.k[115];
-        let e53 = q_transverse_3_1
-            * (u_transverse_1_1 * self.k[110] + u_transverse_2_1 * self.k[299]
-                + u_transverse_3_1 * self.k[135]);
-        let e54 = u_stretch_x_1_1 * self.k[314];
-        let e55 = u_stretch_x_2_1 * self.k[317];
-        let e56 = q_stretch_x_1_1 * self.k[352];
-        let e57 = q_stretch_x_2_1 * self.k[355];
-        let e58 = q_stretch_x_1_1 * self.k[353];
-        let e59 = q_stretch_x_2_1 * self.k[356];
-        let e60 = e7 + e10 + q_transverse_3_1 * ud_transverse_3_1
-            + q_transverse_3_2 * ud_transverse_3_2;
-        let e61 = u_transverse_2_2 * self.k[357];
-        let e62 = u_transverse_3_2 * self.k[358];
-        let e63 = u_transverse_2_2 * self.k[363];
-        let e64 = u_transverse_3_2 * self.k[364];
-        let e65 = ud_transverse_1_1 * self.k[235] + ud_transverse_2_1 * self.k[244]
-            + ud_transverse_3_1 * self.k[245];
-        let e66 = u_transverse_3_2 * self.k[369];
-        let e67 = ud_transverse_1_1 * self.k[234];
-        let e68 = ud_transverse_2_1 * self.k[240];
-        let e69 = ud_transverse_1_2 * self.k[234];
-        let e70 = ud_transverse_2_2 * self.k[240];
-        let e71 = u_transverse_2_2 * self.k[365];
-        let e72 = u_transverse_3_2 * self.k[366];
-        let e73 = ud_transverse_1_1 * self.k[236] + ud_transverse_2_1 * self.k[246]
-            + ud_transverse_3_1 * self.k[250];
-        let e74 = u_transverse_3_2 * self.k[372];
+            * (q_transverse_2_1 * self.k[232] - q_transverse_3_1 * self.k[85]);
+        let e16 = -q_stretch_x_1_1 * self.k[133];
+        let e17 = q_stretch_x_2_1 * self.k[137];
+        let e18 = -self.k[22];
+        let e19 = -q_transverse_3_2 * self.k[221];
+        let e20 = q_transverse_1_2
+            * (q_transverse_2_2 * self.k[220] + e19 - q_transverse_1_2 * self.k[223]);
+        let e21 = q_transverse_2_2
+            * (q_transverse_3_2 * self.k[226] - q_transverse_2_2 * self.k[227]);
+        let e22 = q_stretch_x_1_1 * self.k[213];
+        let e23 = -q_stretch_x_2_1 * self.k[217];
+        let e24 = q_transverse_1_2
+            * (q_transverse_3_2 * self.k[222] - q_transverse_2_2 * self.k[221]
+                - q_transverse_1_2 * self.k[224]);
+        let e25 = q_transverse_2_2
+            * (q_transverse_2_2 * self.k[89] - q_transverse_3_2 * self.k[228]);
+        let e26 = q_stretch_x_1_1 * self.k[214];
+        let e27 = -q_stretch_x_2_1 * self.k[218];
+        let e28 = -e1 * self.k[230];
+        let e29 = q_transverse_2_1
+            * (q_transverse_3_1 * self.k[226] - q_transverse_2_1 * self.k[227]);
+        let e30 = -e0 * self.k[94];
+        let e31 = q_transverse_2_1
+            * (q_transverse_2_1 * self.k[89] - q_transverse_3_1 * self.k[228]);
+        let e32 = -e0 * self.k[230];
+        let e33 = -q_stretch_x_1_1 * self.k[134];
+        let e34 = q_stretch_x_2_1 * self.k[138];
+        let e35 = -self.k[30];
+        let e36 = q_transverse_2_2
+            * (q_transverse_3_2 * self.k[245] - q_transverse_2_2 * self.k[246]);
+        let e37 = -q_stretch_x_1_1 * self.k[215];
+        let e38 = -q_stretch_x_2_1 * self.k[219];
+        let e39 = -e1 * self.k[248];
+        let e40 = -self.k[247];
+        let e41 = -e0 * self.k[248];
+        let e42 = -q_stretch_x_1_1 * self.k[135];
+        let e43 = q_stretch_x_2_1 * self.k[139];
+        let e44 = -self.k[36];
+        let e45 = u_transverse_2_1 * self.k[226] - u_transverse_1_1 * self.k[221]
+            - u_transverse_3_1 * self.k[228];
+        let e46 = q_transverse_3_1 * e45;
+        let e47 = u_transverse_2_2 * self.k[226] - u_transverse_1_2 * self.k[221]
+            - u_transverse_3_2 * self.k[228];
+        let e48 = u_stretch_x_1_1 * self.k[213];
+        let e49 = -u_stretch_x_2_1 * self.k[217];
+        let e50 = u_stretch_x_1_1 * self.k[214];
+        let e51 = -u_stretch_x_2_1 * self.k[218];
+        let e52 = -q_stretch_x_1_1 * self.k[259];
+        let e53 = q_stretch_x_2_1 * self.k[262];
+        let e54 = -self.k[265];
+        let e55 = -e1 * self.k[94];
+        let e56 = q_transverse_3_1
+            * (u_transverse_1_1 * self.k[89] - u_transverse_2_1 * self.k[246]
+                + u_transverse_3_1 * self.k[115]);
+        let e57 = -u_stretch_x_1_1 * self.k[215];
+        let e58 = -u_stretch_x_2_1 * self.k[219];
+        let e59 = -q_stretch_x_1_1 * self.k[260];
+        let e60 = q_stretch_x_2_1 * self.k[263];
+        let e61 = -self.k[282];
+        let e62 = -u_stretch_x_1_1 * self.k[135];
+        let e63 = u_stretch_x_2_1 * self.k[139];
+        let e64 = u_transverse_2_2 * self.k[295];
+        let e65 = u_transverse_3_2 * self.k[296];
+        let e66 = -u_transverse_2_2 * self.k[301];
+        let e67 = u_transverse_3_2 * self.k[302];
+        let e68 = ud_transverse_1_1 * self.k[53] + ud_transverse_2_1 * self.k[62]
+            - ud_transverse_3_1 * self.k[63];
+        let e69 = -u_transverse_3_2 * self.k[307];
+        let e70 = ud_transverse_1_1 * self.k[52];
+        let e71 = -ud_transverse_2_1 * self.k[58];
+        let e72 = ud_transverse_1_2 * self.k[52];
+        let e73 = -ud_transverse_2_2 * self.k[58];
+        let e74 = u_transverse_2_2 * self.k[303];
+        let e75 = -u_transverse_3_2 * self.k[304];
+        let e76 = ud_transverse_1_1 * self.k[54] + ud_transverse_2_1 * self.k[64]
+            - ud_transverse_3_1 * self.k[68];
+        let e77 = u_transverse_3_2 * self.k[310];
         out[0] = omega
             * (q_transverse_1_1
                 * (q_transverse_1_1
                     * (e5 + e6
-                        + self.k[106]
-                            * (q_transverse_2_1 * u_transverse_3_1
-                                + u_transverse_2_1 * q_transverse_3_1
-                                + q_transverse_2_2 * u_transverse_3_2
-                                + u_transverse_2_2 * q_transverse_3_2)
+                        + self.k[85]
+                            * (-q_transverse_2_1 * u_transverse_3_1
+                                - u_transverse_2_1 * q_transverse_3_1
+                                - q_transverse_2_2 * u_transverse_3_2
+                                - u_transverse_2_2 * q_transverse_3_2)
                         + q_transverse_1_1
-                            * (u_transverse_2_1 * self.k[156]
-                                + u_transverse_3_1 * self.k[157]
-                                + u_transverse_1_1 * self.k[326])
+                            * (u_transverse_1_1 * self.k[271]
+                                - u_transverse_2_1 * self.k[153]
+                                - u_transverse_3_1 * self.k[154])
                         + q_transverse_1_2
-                            * (u_transverse_1_2 * self.k[323]
-                                + u_transverse_2_2 * self.k[282]
-                                + u_transverse_3_2 * self.k[283])
+                            * (u_transverse_1_2 * self.k[268]
+                                - u_transverse_2_2 * self.k[223]
+                                - u_transverse_3_2 * self.k[224])
                         + u_transverse_1_1
-                            * (q_transverse_2_1 * self.k[282]
-                                + q_transverse_3_1 * self.k[283])
+                            * (-q_transverse_2_1 * self.k[223]
+                                - q_transverse_3_1 * self.k[224])
                         + u_transverse_1_2 * (e13 + e14)
-                        + self.k[105]
+                        + self.k[84]
                             * (q_transverse_2_1 * u_transverse_2_1
                                 + q_transverse_2_2 * u_transverse_2_2)
-                        + self.k[107]
+                        + self.k[86]
                             * (q_transverse_3_1 * u_transverse_3_1
                                 + q_transverse_3_2 * u_transverse_3_2))
                     + q_transverse_2_1
                         * (q_transverse_1_2
-                            * (u_transverse_1_2 * self.k[321]
-                                + u_transverse_2_2 * self.k[279]
-                                + u_transverse_3_2 * self.k[280])
+                            * (u_transverse_2_2 * self.k[220]
+                                - u_transverse_1_2 * self.k[266]
+                                - u_transverse_3_2 * self.k[221])
                             + q_transverse_2_1
-                                * (u_transverse_1_1 * self.k[105]
-                                    + u_transverse_2_1 * self.k[285]
-                                    + u_transverse_3_1 * self.k[110])
+                                * (u_transverse_1_1 * self.k[84]
+                                    - u_transverse_2_1 * self.k[227]
+                                    + u_transverse_3_1 * self.k[89])
                             + q_transverse_2_2
-                                * (u_transverse_1_2 * self.k[279]
-                                    + u_transverse_2_2 * self.k[324]
-                                    + u_transverse_3_2 * self.k[284]) + e44
-                            + q_transverse_3_2 * e45 + e46 + e47)
+                                * (u_transverse_1_2 * self.k[220]
+                                    - u_transverse_2_2 * self.k[269]
+                                    + u_transverse_3_2 * self.k[226]) + e46
+                            + q_transverse_3_2 * e47 + e48 + e49)
                     + q_transverse_3_1
                         * (q_transverse_1_2
-                            * (u_transverse_1_2 * self.k[322]
-                                + u_transverse_2_2 * self.k[280]
-                                + u_transverse_3_2 * self.k[281]) + q_transverse_2_2 * e45
+                            * (u_transverse_3_2 * self.k[222]
+                                - u_transverse_1_2 * self.k[267]
+                                - u_transverse_2_2 * self.k[221]) + q_transverse_2_2 * e47
                             + q_transverse_3_1
-                                * (u_transverse_1_1 * self.k[107]
-                                    + u_transverse_2_1 * self.k[115]
-                                    + u_transverse_3_1 * self.k[287])
+                                * (u_transverse_1_1 * self.k[86]
+                                    - u_transverse_2_1 * self.k[94]
+                                    - u_transverse_3_1 * self.k[230])
                             + q_transverse_3_2
-                                * (u_transverse_1_2 * self.k[281]
-                                    + u_transverse_2_2 * self.k[286]
-                                    + u_transverse_3_2 * self.k[325]) + e48 + e49)
+                                * (u_transverse_1_2 * self.k[222]
+                                    - u_transverse_2_2 * self.k[228]
+                                    - u_transverse_3_2 * self.k[270]) + e50 + e51)
                     + u_transverse_1_1
-                        * (self.k[318] + self.k[348]
-                            + q_transverse_1_2
-                                * (q_transverse_2_2 * self.k[321]
-                                    + q_transverse_3_2 * self.k[322]
-                                    + q_transverse_1_2 * self.k[323])
-                            + q_transverse_2_2 * (q_transverse_2_2 * self.k[105] + e18)
-                            + e50 + e51 + e1 * self.k[107])
-                    + u_transverse_2_1
-                        * (self.k[272] + self.k[309] + e19 + e20 + e21 + e22 + e52)
-                    + u_transverse_3_1
-                        * (self.k[273] + self.k[310] + e23 + e24 + e25 + e26 + e27))
+                        * (q_transverse_1_2
+                            * (q_transverse_1_2 * self.k[268]
+                                - q_transverse_2_2 * self.k[266]
+                                - q_transverse_3_2 * self.k[267])
+                            + q_transverse_2_2 * (q_transverse_2_2 * self.k[84] + e19)
+                            + e52 + e53 + e1 * self.k[86] + e54)
+                    + u_transverse_2_1 * (self.k[225] + e20 + e21 + e22 + e23 + e55)
+                    + u_transverse_3_1 * (self.k[229] + e24 + e25 + e26 + e27 + e28))
                 + q_transverse_1_2
                     * (q_transverse_1_2
                         * (e5 + e6
                             + q_transverse_1_2
-                                * (u_transverse_1_2 * self.k[336]
-                                    + u_transverse_2_2 * self.k[178]
-                                    + u_transverse_3_2 * self.k[179])
+                                * (u_transverse_1_2 * self.k[281]
+                                    - u_transverse_2_2 * self.k[242]
+                                    - u_transverse_3_2 * self.k[243])
                             + q_transverse_2_1
-                                * (u_transverse_1_1 * self.k[282]
-                                    + u_transverse_2_1 * self.k[105]
-                                    + u_transverse_3_1 * self.k[106])
+                                * (u_transverse_2_1 * self.k[84]
+                                    - u_transverse_1_1 * self.k[223]
+                                    - u_transverse_3_1 * self.k[85])
                             + q_transverse_2_2
-                                * (u_transverse_1_2 * self.k[334]
-                                    + u_transverse_2_2 * self.k[328]
-                                    + u_transverse_3_2 * self.k[294])
+                                * (u_transverse_2_2 * self.k[273]
+                                    - u_transverse_1_2 * self.k[279]
+                                    - u_transverse_3_2 * self.k[239])
                             + q_transverse_3_1
-                                * (u_transverse_1_1 * self.k[283]
-                                    + u_transverse_2_1 * self.k[106]
-                                    + u_transverse_3_1 * self.k[107])
+                                * (u_transverse_3_1 * self.k[86]
+                                    - u_transverse_1_1 * self.k[224]
+                                    - u_transverse_2_1 * self.k[85])
                             + q_transverse_3_2
-                                * (u_transverse_1_2 * self.k[335]
-                                    + u_transverse_2_2 * self.k[294]
-                                    + u_transverse_3_2 * self.k[329]))
+                                * (u_transverse_3_2 * self.k[274]
+                                    - u_transverse_1_2 * self.k[280]
+                                    - u_transverse_2_2 * self.k[239]))
                         + q_transverse_2_2
-                            * (e44 + e46 + e47
+                            * (e46 + e48 + e49
                                 + q_transverse_2_1
-                                    * (u_transverse_1_1 * self.k[279]
-                                        + u_transverse_2_1 * self.k[324]
-                                        + u_transverse_3_1 * self.k[284])
+                                    * (u_transverse_1_1 * self.k[220]
+                                        - u_transverse_2_1 * self.k[269]
+                                        + u_transverse_3_1 * self.k[226])
                                 + q_transverse_2_2
-                                    * (u_transverse_1_2 * self.k[328]
-                                        + u_transverse_2_2 * self.k[332]
-                                        + u_transverse_3_2 * self.k[293])
+                                    * (u_transverse_1_2 * self.k[273]
+                                        - u_transverse_2_2 * self.k[277]
+                                        + u_transverse_3_2 * self.k[236])
                                 + q_transverse_3_2
-                                    * (u_transverse_1_2 * self.k[327]
-                                        + u_transverse_2_2 * self.k[330]
-                                        + u_transverse_3_2 * self.k[331]))
+                                    * (u_transverse_2_2 * self.k[275]
+                                        - u_transverse_1_2 * self.k[272]
+                                        - u_transverse_3_2 * self.k[276]))
                         + q_transverse_3_2
-                            * (e48 + e49 + q_transverse_2_1 * e43
+                            * (e50 + e51 + q_transverse_2_1 * e45
                                 + q_transverse_3_1
-                                    * (u_transverse_1_1 * self.k[281]
-                                        + u_transverse_2_1 * self.k[286]
-                                        + u_transverse_3_1 * self.k[325])
+                                    * (u_transverse_1_1 * self.k[222]
+                                        - u_transverse_2_1 * self.k[228]
+                                        - u_transverse_3_1 * self.k[270])
                                 + q_transverse_3_2
-                                    * (u_transverse_1_2 * self.k[329]
-                                        + u_transverse_2_2 * self.k[292]
-                                        + u_transverse_3_2 * self.k[333]))
+                                    * (u_transverse_1_2 * self.k[274]
+                                        - u_transverse_2_2 * self.k[235]
+                                        - u_transverse_3_2 * self.k[278]))
                         + u_transverse_1_2
-                            * (self.k[318] + self.k[348] + e50 + e51
+                            * (e52 + e53 + e54
                                 + q_transverse_2_1
-                                    * (q_transverse_3_1 * self.k[280]
-                                        + q_transverse_2_1 * self.k[105]) + e0 * self.k[107])
-                        + u_transverse_2_2
-                            * (self.k[272] + self.k[309] + e21 + e22 + e28 + e29)
-                        + u_transverse_3_2
-                            * (self.k[273] + self.k[310] + e25 + e26 + e30 + e31))
+                                    * (q_transverse_2_1 * self.k[84]
+                                        - q_transverse_3_1 * self.k[221]) + e0 * self.k[86])
+                        + u_transverse_2_2 * (self.k[225] + e22 + e23 + e29 + e30)
+                        + u_transverse_3_2 * (self.k[229] + e26 + e27 + e31 + e32))
                 + q_transverse_2_1
                     * (q_transverse_2_1
                         * (e8 + e9
                             + q_transverse_2_1
-                                * (u_transverse_3_1 * self.k[193]
-                                    + u_transverse_1_1 * self.k[162]
-                                    + u_transverse_2_1 * self.k[340])
+                                * (u_transverse_2_1 * self.k[286]
+                                    - u_transverse_3_1 * self.k[192]
+                                    - u_transverse_1_1 * self.k[159])
                             + q_transverse_2_2
-                                * (u_transverse_1_2 * self.k[285]
-                                    + u_transverse_2_2 * self.k[338]
-                                    + u_transverse_3_2 * self.k[299]) + e53
+                                * (u_transverse_2_2 * self.k[284]
+                                    - u_transverse_1_2 * self.k[227]
+                                    - u_transverse_3_2 * self.k[246]) + e56
                             + q_transverse_3_2
-                                * (u_transverse_1_2 * self.k[110]
-                                    + u_transverse_2_2 * self.k[299]
-                                    + u_transverse_3_2 * self.k[135]))
+                                * (u_transverse_1_2 * self.k[89]
+                                    - u_transverse_2_2 * self.k[246]
+                                    + u_transverse_3_2 * self.k[115]))
                         + q_transverse_3_1
                             * (q_transverse_2_2
-                                * (u_transverse_1_2 * self.k[284]
-                                    + u_transverse_2_2 * self.k[337]
-                                    + u_transverse_3_2 * self.k[298])
+                                * (u_transverse_1_2 * self.k[226]
+                                    - u_transverse_2_2 * self.k[283]
+                                    + u_transverse_3_2 * self.k[245])
                                 + q_transverse_3_1
-                                    * (u_transverse_1_1 * self.k[115]
-                                        + u_transverse_2_1 * self.k[135]
-                                        + u_transverse_3_1 * self.k[300])
+                                    * (u_transverse_2_1 * self.k[115]
+                                        - u_transverse_1_1 * self.k[94]
+                                        - u_transverse_3_1 * self.k[248])
                                 + q_transverse_3_2
-                                    * (u_transverse_1_2 * self.k[286]
-                                        + u_transverse_2_2 * self.k[298]
-                                        + u_transverse_3_2 * self.k[339]) + e54 + e55)
-                        + u_transverse_1_1
-                            * (self.k[272] + self.k[309] + e20 + e21 + e22 + e52)
+                                    * (u_transverse_2_2 * self.k[245]
+                                        - u_transverse_1_2 * self.k[228]
+                                        - u_transverse_3_2 * self.k[285]) + e57 + e58)
+                        + u_transverse_1_1 * (self.k[225] + e21 + e22 + e23 + e55)
                         + u_transverse_2_1
-                            * (self.k[319] + self.k[349]
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * self.k[337]
-                                        + q_transverse_2_2 * self.k[338]) + e56 + e57
-                                + e1 * self.k[135])
-                        + u_transverse_3_1
-                            * (self.k[274] + self.k[311] + e35 + e36 + e37 + e38))
+                            * (q_transverse_2_2
+                                * (q_transverse_2_2 * self.k[284]
+                                    - q_transverse_3_2 * self.k[283]) + e59 + e60
+                                + e1 * self.k[115] + e61)
+                        + u_transverse_3_1 * (e36 + e37 + e38 + e39 + e40))
                 + q_transverse_2_2
                     * (q_transverse_2_2
-                        * (e8 + e9 + e53
+                        * (e8 + e9 + e56
                             + q_transverse_2_2
-                                * (u_transverse_1_2 * self.k[181]
-                                    + u_transverse_2_2 * self.k[344]
-                                    + u_transverse_3_2 * self.k[200])
+                                * (u_transverse_2_2 * self.k[290]
+                                    - u_transverse_1_2 * self.k[237]
+                                    - u_transverse_3_2 * self.k[254])
                             + q_transverse_3_2
-                                * (u_transverse_1_2 * self.k[293]
-                                    + u_transverse_2_2 * self.k[343]
-                                    + u_transverse_3_2 * self.k[341]))
+                                * (u_transverse_1_2 * self.k[236]
+                                    - u_transverse_2_2 * self.k[289]
+                                    + u_transverse_3_2 * self.k[287]))
                         + q_transverse_3_2
-                            * (e54 + e55
+                            * (e57 + e58
                                 + q_transverse_3_1
-                                    * (u_transverse_1_1 * self.k[286]
-                                        + u_transverse_2_1 * self.k[298]
-                                        + u_transverse_3_1 * self.k[339])
+                                    * (u_transverse_2_1 * self.k[245]
+                                        - u_transverse_1_1 * self.k[228]
+                                        - u_transverse_3_1 * self.k[285])
                                 + q_transverse_3_2
-                                    * (u_transverse_1_2 * self.k[292]
-                                        + u_transverse_2_2 * self.k[341]
-                                        + u_transverse_3_2 * self.k[342]))
-                        + u_transverse_1_2
-                            * (self.k[272] + self.k[309] + e21 + e22 + e29)
-                        + u_transverse_2_2
-                            * (self.k[319] + self.k[349] + e56 + e57 + e0 * self.k[135])
-                        + u_transverse_3_2
-                            * (self.k[274] + self.k[311] + e36 + e37 + e39))
+                                    * (u_transverse_2_2 * self.k[287]
+                                        - u_transverse_1_2 * self.k[235]
+                                        - u_transverse_3_2 * self.k[288]))
+                        + u_transverse_1_2 * (self.k[225] + e22 + e23 + e30)
+                        + u_transverse_2_2 * (e59 + e60 + e61 + e0 * self.k[115])
+                        + u_transverse_3_2 * (e37 + e38 + e40 + e41))
                 + q_transverse_3_1
                     * (q_transverse_3_1
-                        * (e11 + e12
-                            + q_transverse_3_1
-                                * (u_transverse_1_1 * self.k[169]
-                                    + u_transverse_2_1 * self.k[195]
-                                    + u_transverse_3_1 * self.k[346])
+                        * (q_transverse_3_1
+                            * (u_transverse_3_1 * self.k[293]
+                                - u_transverse_1_1 * self.k[166]
+                                - u_transverse_2_1 * self.k[194])
                             + q_transverse_3_2
-                                * (u_transverse_1_2 * self.k[287]
-                                    + u_transverse_2_2 * self.k[300]
-                                    + u_transverse_3_2 * self.k[345]))
-                        + u_transverse_1_1
-                            * (self.k[273] + self.k[310] + e25 + e26 + e27)
-                        + u_transverse_2_1
-                            * (self.k[274] + self.k[311] + e36 + e37 + e38)
+                                * (u_transverse_3_2 * self.k[292]
+                                    - u_transverse_1_2 * self.k[230]
+                                    - u_transverse_2_2 * self.k[248]) + e62 + e63)
+                        + u_transverse_1_1 * (self.k[229] + e26 + e27 + e28)
+                        + u_transverse_2_1 * (e37 + e38 + e39 + e40)
                         + u_transverse_3_1
-                            * (self.k[320] + self.k[350] + e58 + e59 + e1 * self.k[345]))
+                            * (q_stretch_x_2_1 * self.k[264]
+                                - q_stretch_x_1_1 * self.k[261] + e1 * self.k[292]
+                                - self.k[291]))
                 + q_transverse_3_2
-                    * (u_transverse_1_2 * (self.k[273] + self.k[310] + e25 + e26 + e32)
-                        + u_transverse_2_2
-                            * (self.k[274] + self.k[311] + e36 + e37 + e40)
-                        + u_transverse_3_2
-                            * (self.k[320] + self.k[350] + e58 + e59 + e1 * self.k[347])
-                        + q_transverse_3_2 * (e11 + e12))
-                + u_stretch_x_1_1
-                    * (self.k[269] + self.k[276] + q_stretch_x_1_1 * self.k[2])
-                + u_stretch_x_2_1
-                    * (self.k[270] + self.k[277] + q_stretch_x_2_1 * self.k[4]))
+                    * (q_transverse_3_2
+                        * (e62 + e63
+                            + q_transverse_3_2
+                                * (u_transverse_3_2 * self.k[294]
+                                    - u_transverse_1_2 * self.k[238]
+                                    - u_transverse_2_2 * self.k[252]))
+                        + q_stretch_x_1_1
+                            * (u_transverse_1_2 * self.k[214]
+                                - u_transverse_2_2 * self.k[215]
+                                - u_transverse_3_2 * self.k[261])
+                        + q_stretch_x_2_1
+                            * (u_transverse_3_2 * self.k[264]
+                                - u_transverse_1_2 * self.k[218]
+                                - u_transverse_2_2 * self.k[219])
+                        + u_transverse_1_2 * self.k[229] - u_transverse_2_2 * self.k[247]
+                        - u_transverse_3_2 * self.k[291])
+                + u_stretch_x_1_1 * (self.k[212] + q_stretch_x_1_1 * self.k[2])
+                + u_stretch_x_2_1 * (self.k[216] + q_stretch_x_2_1 * self.k[4]))
             + omega_dot
-                * (self.k[271] + self.k[275] + self.k[278]
+                * (self.k[211]
                     + q_transverse_1_1
                         * (q_transverse_1_1
-                            * (self.k[27] + self.k[34]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * self.k[156]
-                                        + q_transverse_3_1 * self.k[157]
-                                        + q_transverse_1_1 * self.k[291])
+                            * (q_transverse_1_1
+                                * (q_transverse_1_1 * self.k[234]
+                                    - q_transverse_2_1 * self.k[153]
+                                    - q_transverse_3_1 * self.k[154])
                                 + q_transverse_1_2
-                                    * (e13 + e14 + q_transverse_1_2 * self.k[288]) + e15
+                                    * (e13 + e14 + q_transverse_1_2 * self.k[231]) + e15
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * self.k[106]
-                                        + q_transverse_2_2 * self.k[289]) + self.k[290] * e2 + e16
-                                + e17)
+                                    * (q_transverse_2_2 * self.k[232]
+                                        - q_transverse_3_2 * self.k[85]) + self.k[233] * e2 + e16
+                                + e17 + e18)
                             + q_transverse_2_1
-                                * (self.k[272] + self.k[309] + e19
+                                * (self.k[225] + e20
                                     + q_transverse_2_1
-                                        * (q_transverse_3_1 * self.k[110]
-                                            + q_transverse_2_1 * self.k[162]) + e20 + self.k[115] * e2
-                                    + e21 + e22)
+                                        * (q_transverse_3_1 * self.k[89]
+                                            - q_transverse_2_1 * self.k[159]) + e21
+                                    + self.k[94] * (-e0 - e1) + e22 + e23)
                             + q_transverse_3_1
-                                * (self.k[273] + self.k[310] + e23 + e24 + e25 + e26 + e27
-                                    + e0 * self.k[169]))
+                                * (self.k[229] + e24 + e25 + e26 + e27 + e28
+                                    - e0 * self.k[166]))
                     + q_transverse_1_2
                         * (q_transverse_1_2
-                            * (self.k[27] + self.k[34] + e15 + e16 + e17
+                            * (e15 + e16 + e17 + e18
                                 + q_transverse_1_2
-                                    * (q_transverse_2_2 * self.k[178]
-                                        + q_transverse_3_2 * self.k[179]
-                                        + q_transverse_1_2 * self.k[297])
+                                    * (q_transverse_1_2 * self.k[244]
+                                        - q_transverse_2_2 * self.k[242]
+                                        - q_transverse_3_2 * self.k[243])
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * self.k[294]
-                                        + q_transverse_2_2 * self.k[295]) + e0 * self.k[290]
-                                + e1 * self.k[296])
+                                    * (q_transverse_2_2 * self.k[240]
+                                        - q_transverse_3_2 * self.k[239]) + e0 * self.k[233]
+                                + e1 * self.k[241])
                             + q_transverse_2_2
-                                * (self.k[272] + self.k[309] + e21 + e22 + e28
+                                * (self.k[225] + e22 + e23 + e29
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * self.k[293]
-                                            + q_transverse_2_2 * self.k[181]) + e29 + e1 * self.k[292])
+                                        * (q_transverse_3_2 * self.k[236]
+                                            - q_transverse_2_2 * self.k[237]) + e30 - e1 * self.k[235])
                             + q_transverse_3_2
-                                * (self.k[273] + self.k[310] + e25 + e26 + e30 + e31 + e32))
+                                * (self.k[229] + e26 + e27 + e31 + e32 - e1 * self.k[238]))
                     + q_transverse_2_1
                         * (q_transverse_2_1
-                            * (self.k[43] + self.k[49]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * self.k[193]
-                                        + q_transverse_2_1 * self.k[303])
+                            * (q_transverse_2_1
+                                * (q_transverse_2_1 * self.k[251]
+                                    - q_transverse_3_1 * self.k[192])
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * self.k[299]
-                                        + q_transverse_2_2 * self.k[301]) + self.k[302] * e2 + e33
-                                + e34)
+                                    * (q_transverse_2_2 * self.k[249]
+                                        - q_transverse_3_2 * self.k[246]) + self.k[250] * e2 + e33
+                                + e34 + e35)
                             + q_transverse_3_1
-                                * (self.k[274] + self.k[311] + e35 + e36 + e37 + e38
-                                    + e0 * self.k[195]))
+                                * (e36 + e37 + e38 + e39 + e40 - e0 * self.k[194]))
                     + q_transverse_2_2
                         * (q_transverse_2_2
-                            * (self.k[43] + self.k[49] + e33 + e34
+                            * (e33 + e34 + e35
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * self.k[200]
-                                        + q_transverse_2_2 * self.k[305]) + e0 * self.k[302]
-                                + e1 * self.k[304])
+                                    * (q_transverse_2_2 * self.k[255]
+                                        - q_transverse_3_2 * self.k[254]) + e0 * self.k[250]
+                                + e1 * self.k[253])
                             + q_transverse_3_2
-                                * (self.k[274] + self.k[311] + e36 + e37 + e39 + e40))
-                    + e0
-                        * (self.k[56] + self.k[61] + e41 + e42 + e1 * self.k[306]
-                            + e0 * self.k[307])
-                    + e1 * (self.k[56] + self.k[61] + e41 + e42 + e1 * self.k[308])
-                    + q_stretch_x_1_1
-                        * (self.k[269] + self.k[276] + q_stretch_x_1_1 * self.k[0])
-                    + q_stretch_x_2_1
-                        * (self.k[270] + self.k[277] + q_stretch_x_2_1 * self.k[1]))
+                                * (e37 + e38 + e40 + e41 - e1 * self.k[252]))
+                    + e0 * (e42 + e43 + e1 * self.k[256] + e44 + e0 * self.k[257])
+                    + e1 * (e42 + e43 + e44 + e1 * self.k[258])
+                    + q_stretch_x_1_1 * (self.k[212] + q_stretch_x_1_1 * self.k[0])
+                    + q_stretch_x_2_1 * (self.k[216] + q_stretch_x_2_1 * self.k[1]))
             + q_transverse_1_1
-                * (self.k[227]
-                    * (u_transverse_2_1 * u_transverse_2_1
-                        + u_transverse_2_2 * u_transverse_2_2
-                        + q_transverse_2_1 * ud_transverse_2_1
-                        + q_transverse_2_2 * ud_transverse_2_2) + self.k[230] * e60
+                * (self.k[45]
+                    * (-q_transverse_2_1 * ud_transverse_2_1
+                        - u_transverse_2_1 * u_transverse_2_1
+                        - q_transverse_2_2 * ud_transverse_2_2
+                        - u_transverse_2_2 * u_transverse_2_2)
+                    + self.k[48]
+                        * (e11 + e12 - q_transverse_3_1 * ud_transverse_3_1
+                            - q_transverse_3_2 * ud_transverse_3_2)
                     + q_transverse_1_1
-                        * (ud_transverse_1_1 * self.k[231]
-                            + ud_transverse_2_1 * self.k[232]
-                            + ud_transverse_3_1 * self.k[233])
+                        * (ud_transverse_2_1 * self.k[50]
+                            - ud_transverse_1_1 * self.k[49]
+                            + ud_transverse_3_1 * self.k[51])
                     + u_transverse_1_1
-                        * (u_transverse_2_1 * self.k[357]
-                            + u_transverse_3_1 * self.k[358]
-                            + u_transverse_1_1 * self.k[224])
+                        * (u_transverse_2_1 * self.k[295]
+                            + u_transverse_3_1 * self.k[296]
+                            - u_transverse_1_1 * self.k[42])
                     + q_transverse_1_2
-                        * (ud_transverse_1_2 * self.k[224]
-                            + ud_transverse_2_2 * self.k[225]
-                            + ud_transverse_3_2 * self.k[226])
-                    + u_transverse_1_2 * (u_transverse_1_2 * self.k[224] + e61 + e62)
+                        * (ud_transverse_2_2 * self.k[43]
+                            - ud_transverse_1_2 * self.k[42]
+                            + ud_transverse_3_2 * self.k[44])
+                    + u_transverse_1_2 * (e64 - u_transverse_1_2 * self.k[42] + e65)
                     + ud_transverse_1_1
-                        * (q_transverse_2_1 * self.k[222]
-                            + q_transverse_3_1 * self.k[223])
+                        * (q_transverse_2_1 * self.k[40] + q_transverse_3_1 * self.k[41])
                     + ud_transverse_1_2 * (e3 + e4)
-                    + self.k[228]
+                    + self.k[46]
                         * (q_transverse_2_1 * ud_transverse_3_1
                             + q_transverse_2_2 * ud_transverse_3_2)
-                    + self.k[229]
-                        * (ud_transverse_2_1 * q_transverse_3_1
-                            + ud_transverse_2_2 * q_transverse_3_2)
-                    + self.k[359]
+                    + self.k[47]
+                        * (-ud_transverse_2_1 * q_transverse_3_1
+                            - ud_transverse_2_2 * q_transverse_3_2)
+                    + self.k[297]
                         * (u_transverse_2_1 * u_transverse_3_1
                             + u_transverse_2_2 * u_transverse_3_2)
-                    + ud_stretch_x_1_1 * self.k[30] + ud_stretch_x_2_1 * self.k[31])
+                    + ud_stretch_x_1_1 * self.k[9] - ud_stretch_x_2_1 * self.k[17])
             + q_transverse_2_1
-                * (self.k[243] * e60
+                * (self.k[61]
+                    * (e7 + e10 + q_transverse_3_1 * ud_transverse_3_1
+                        + q_transverse_3_2 * ud_transverse_3_2)
                     + u_transverse_1_1
-                        * (u_transverse_1_1 * self.k[222]
-                            + u_transverse_2_1 * self.k[363]
-                            + u_transverse_3_1 * self.k[364])
+                        * (u_transverse_1_1 * self.k[40] - u_transverse_2_1 * self.k[301]
+                            + u_transverse_3_1 * self.k[302])
                     + q_transverse_1_2
-                        * (ud_transverse_1_2 * self.k[222]
-                            + ud_transverse_2_2 * self.k[227]
-                            + ud_transverse_3_2 * self.k[228])
-                    + u_transverse_1_2 * (u_transverse_1_2 * self.k[222] + e63 + e64)
-                    + q_transverse_2_1 * e65
+                        * (ud_transverse_1_2 * self.k[40]
+                            - ud_transverse_2_2 * self.k[45]
+                            + ud_transverse_3_2 * self.k[46])
+                    + u_transverse_1_2 * (u_transverse_1_2 * self.k[40] + e66 + e67)
+                    + q_transverse_2_1 * e68
                     + q_transverse_2_2
-                        * (ud_transverse_1_2 * self.k[238]
-                            + ud_transverse_2_2 * self.k[241]
-                            + ud_transverse_3_2 * self.k[242])
+                        * (ud_transverse_1_2 * self.k[56]
+                            + ud_transverse_2_2 * self.k[59]
+                            - ud_transverse_3_2 * self.k[60])
                     + u_transverse_2_1
-                        * (u_transverse_3_1 * self.k[369]
-                            + u_transverse_2_1 * self.k[241])
-                    + u_transverse_2_2 * (u_transverse_2_2 * self.k[241] + e66)
-                    + q_transverse_3_1 * (e67 + e68) + q_transverse_3_2 * (e69 + e70)
-                    + ud_stretch_x_1_1 * self.k[45] + ud_stretch_x_2_1 * self.k[46])
+                        * (u_transverse_2_1 * self.k[59]
+                            - u_transverse_3_1 * self.k[307])
+                    + u_transverse_2_2 * (u_transverse_2_2 * self.k[59] + e69)
+                    + q_transverse_3_1 * (e70 + e71) + q_transverse_3_2 * (e72 + e73)
+                    + ud_stretch_x_1_1 * self.k[10] + ud_stretch_x_2_1 * self.k[18])
             + q_transverse_3_1
                 * (u_transverse_1_1
-                    * (u_transverse_1_1 * self.k[223] + u_transverse_2_1 * self.k[365]
-                        + u_transverse_3_1 * self.k[366])
+                    * (u_transverse_1_1 * self.k[41] + u_transverse_2_1 * self.k[303]
+                        - u_transverse_3_1 * self.k[304])
                     + q_transverse_1_2
-                        * (ud_transverse_1_2 * self.k[223]
-                            + ud_transverse_2_2 * self.k[229]
-                            + ud_transverse_3_2 * self.k[237])
-                    + u_transverse_1_2 * (u_transverse_1_2 * self.k[223] + e71 + e72)
-                    + q_transverse_2_2 * (e69 + e70 + ud_transverse_3_2 * self.k[247])
-                    + q_transverse_3_1 * e73
+                        * (ud_transverse_1_2 * self.k[41]
+                            - ud_transverse_2_2 * self.k[47]
+                            - ud_transverse_3_2 * self.k[55])
+                    + u_transverse_1_2 * (u_transverse_1_2 * self.k[41] + e74 + e75)
+                    + q_transverse_2_2 * (e72 + e73 + ud_transverse_3_2 * self.k[65])
+                    + q_transverse_3_1 * e76
                     + q_transverse_3_2
-                        * (ud_transverse_1_2 * self.k[239]
-                            + ud_transverse_2_2 * self.k[248]
-                            + ud_transverse_3_2 * self.k[249])
+                        * (ud_transverse_1_2 * self.k[57]
+                            + ud_transverse_2_2 * self.k[66]
+                            - ud_transverse_3_2 * self.k[67])
                     + u_transverse_2_1
-                        * (u_transverse_2_1 * self.k[240]
-                            + u_transverse_3_1 * self.k[372])
-                    + u_transverse_2_2 * (u_transverse_2_2 * self.k[240] + e74)
-                    + self.k[249] * (e7 + e10) + ud_stretch_x_1_1 * self.k[57]
-                    + ud_stretch_x_2_1 * self.k[58])
+                        * (u_transverse_3_1 * self.k[310]
+                            - u_transverse_2_1 * self.k[58])
+                    + u_transverse_2_2 * (e77 - u_transverse_2_2 * self.k[58])
+                    + self.k[67] * (e11 + e12) + ud_stretch_x_1_1 * self.k[11]
+                    + ud_stretch_x_2_1 * self.k[19])
             + q_transverse_1_2
-                * (u_transverse_1_1 * (e61 + e62 + u_transverse_1_2 * self.k[360])
-                    + ud_transverse_1_1 * (e3 + e4 + q_transverse_1_2 * self.k[231])
+                * (u_transverse_1_1 * (e64 + e65 - u_transverse_1_2 * self.k[298])
+                    + ud_transverse_1_1 * (e3 + e4 - q_transverse_1_2 * self.k[49])
                     + u_transverse_2_1
-                        * (u_transverse_1_2 * self.k[357]
-                            + u_transverse_2_2 * self.k[367]
-                            + u_transverse_3_2 * self.k[359])
+                        * (u_transverse_1_2 * self.k[295]
+                            - u_transverse_2_2 * self.k[305]
+                            + u_transverse_3_2 * self.k[297])
                     + ud_transverse_2_1
-                        * (q_transverse_2_2 * self.k[227]
-                            + q_transverse_3_2 * self.k[229]
-                            + q_transverse_1_2 * self.k[232])
+                        * (q_transverse_1_2 * self.k[50] - q_transverse_2_2 * self.k[45]
+                            - q_transverse_3_2 * self.k[47])
                     + u_transverse_3_1
-                        * (u_transverse_1_2 * self.k[358]
-                            + u_transverse_2_2 * self.k[359]
-                            + u_transverse_3_2 * self.k[368])
+                        * (u_transverse_1_2 * self.k[296]
+                            + u_transverse_2_2 * self.k[297]
+                            - u_transverse_3_2 * self.k[306])
                     + ud_transverse_3_1
-                        * (q_transverse_2_2 * self.k[228]
-                            + q_transverse_3_2 * self.k[230]
-                            + q_transverse_1_2 * self.k[233]))
+                        * (q_transverse_2_2 * self.k[46] - q_transverse_3_2 * self.k[48]
+                            + q_transverse_1_2 * self.k[51]))
             + q_transverse_2_2
-                * (u_transverse_1_1 * (e63 + e64 + u_transverse_1_2 * self.k[361])
+                * (u_transverse_1_1 * (e66 + e67 + u_transverse_1_2 * self.k[299])
                     + u_transverse_2_1
-                        * (e66 + u_transverse_1_2 * self.k[363]
-                            + u_transverse_2_2 * self.k[370]) + q_transverse_2_2 * e65
+                        * (e69 - u_transverse_1_2 * self.k[301]
+                            + u_transverse_2_2 * self.k[308]) + q_transverse_2_2 * e68
                     + u_transverse_3_1
-                        * (u_transverse_1_2 * self.k[364]
-                            + u_transverse_2_2 * self.k[369]
-                            + u_transverse_3_2 * self.k[373])
-                    + q_transverse_3_2 * (e67 + e68 + ud_transverse_3_1 * self.k[247]))
+                        * (u_transverse_1_2 * self.k[302]
+                            - u_transverse_2_2 * self.k[307]
+                            + u_transverse_3_2 * self.k[311])
+                    + q_transverse_3_2 * (e70 + e71 + ud_transverse_3_1 * self.k[65]))
             + q_transverse_3_2
-                * (u_transverse_1_1 * (e71 + e72 + u_transverse_1_2 * self.k[362])
+                * (u_transverse_1_1 * (e74 + e75 + u_transverse_1_2 * self.k[300])
                     + u_transverse_2_1
-                        * (e74 + u_transverse_1_2 * self.k[365]
-                            + u_transverse_2_2 * self.k[371])
+                        * (e77 + u_transverse_1_2 * self.k[303]
+                            - u_transverse_2_2 * self.k[309])
                     + u_transverse_3_1
-                        * (u_transverse_1_2 * self.k[366]
-                            + u_transverse_2_2 * self.k[372]
-                            + u_transverse_3_2 * self.k[374]) + q_transverse_3_2 * e73)
-            + ud_transverse_1_1
-                * (self.k[63] + self.k[101] + q_stretch_x_1_1 * self.k[9]
-                    + q_stretch_x_2_1 * self.k[18])
-            + ud_transverse_2_1
-                * (self.k[64] + self.k[102] + q_stretch_x_1_1 * self.k[10]
-                    + q_stretch_x_2_1 * self.k[19])
-            + ud_transverse_3_1
-                * (self.k[65] + self.k[103] + q_stretch_x_1_1 * self.k[11]
-                    + q_stretch_x_2_1 * self.k[20]);
+                        * (u_transverse_2_2 * self.k[310]
+                            - u_transverse_1_2 * self.k[304]
+                            - u_transverse_3_2 * self.k[312]) + q_transverse_3_2 * e76)
+            + q_stretch_x_1_1
+                * (-ud_transverse_1_1 * self.k[9] - ud_transverse_2_1 * self.k[10]
+                    - ud_transverse_3_1 * self.k[11])
+            + q_stretch_x_2_1
+                * (ud_transverse_1_1 * self.k[17] - ud_transverse_2_1 * self.k[18]
+                    - ud_transverse_3_1 * self.k[19]) - ud_transverse_1_1 * self.k[25]
+            - ud_transverse_2_1 * self.k[32] - ud_transverse_3_1 * self.k[37];
         out[0]
     }
 }

@@ -4,13 +4,13 @@
 // values: VALUES; the programs read compounds K computed from them at compile time
 // mass constant: false, symmetric: true; linear in the state: false
 // operation counts after CSE (adds/muls/divs/calls/negs):
-//   mass          429    492    0    0    0
-//   forcing      1007   1189    0    0    0
-//   forcing_dq   1056   1172    0    0    0
-//   forcing_du   1251   1362    0    0    0
-//   mass_v_dq     740    822    0    0    0
-//   outputs       604    709    0    0    0
-//   all          3021   2871    0    0    0
+//   mass          398    492    0    0   26
+//   forcing       960   1171    0    0  169
+//   forcing_dq   1017   1172    0    0  168
+//   forcing_du   1231   1362    0    0  217
+//   mass_v_dq     719    822    0    0   50
+//   outputs       593    741    0    0   22
+//   all          2947   2905    0    0  420
 
 /// The model file this code was generated from (`kanegen inspect` re-derives it).
 pub const SOURCE: (&str, &str) = (
@@ -113,7 +113,7 @@ const fn coefficients(v: &[f64; 10]) -> [f64; NC] {
     ]
 }
 /// Number of compound coefficients.
-const NK: usize = 882;
+const NK: usize = 587;
 /// The compound coefficients the programs read, one per distinct term: a number of the
 /// mode set (its modal integrals, which no value of the model file changes) times a
 /// product of coefficients.
@@ -121,80 +121,22 @@ const fn compounds(c: &[f64; NC]) -> [f64; NK] {
     let [c_a, c_inv_a, c_b, c_inv_b, c_rho, c_hub_inertia, c_beta1, _, c_beta2, c_beta3,
     _, c_beta3_twist] = *c;
     [
-        0.5000000000000004f64 * c_a * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1^2
-        0.5000000000000003f64 * c_a * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1^2
-        -0.20000000000000018f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1
-        -0.16190476190476197f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_3_1
-        -0.06666666666666671f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2
-        -0.05396825396825399f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2 q_transverse_3_2
-        -0.02222222222222224f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^2
-        -0.42857142857142894f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_3_1
-        -0.19047619047619063f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2
-        -0.142857142857143f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_2 q_transverse_3_2
-        -0.06349206349206354f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_2^2
-        -0.35238095238095274f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_3_1^2
-        -0.1174603174603176f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_3_2^2
+        0.3333333333333335f64 * (c_a * c_a * c_a) * c_b * c_rho + 1.0f64 * c_hub_inertia, // M[theta, theta]
         0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1
-        -0.09006327434874468f64 * (c_a * c_a) * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1
-        0.3333333333333335f64 * (c_a * c_a * c_a) * c_b * c_rho, // M[theta, theta]
-        0.5523809523809527f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_2_2
-        0.487619047619048f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_3_2
-        0.5770851370851375f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_1_2 q_transverse_3_1 q_transverse_3_2
-        0.2460317460317462f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_1_2^2 q_transverse_2_1
-        0.17619047619047634f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_1_2^2 q_transverse_3_1
-        0.6731890331890338f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1 q_transverse_2_2 q_transverse_3_2
-        0.3393650793650796f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1 q_transverse_2_2^2
-        1.1985281385281397f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1 q_transverse_3_1^2
-        0.39950937950937987f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1 q_transverse_3_2^2
-        1.0097835497835508f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1^2 q_transverse_3_1
-        0.7990187590187598f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        0.3365945165945169f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_2^2 q_transverse_3_1
-        0.492483072483073f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_3_1 q_transverse_3_2^2
-        0.49248307248307294f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_3_1^3
-        0.1269841269841271f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_1_2^2
-        0.731428571428572f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_2_1 q_transverse_3_1
-        0.4142857142857146f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_2_1^2
-        0.243809523809524f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_2_2 q_transverse_3_2
-        0.1380952380952382f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_2_2^2
-        0.4328138528138532f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_3_1^2
-        0.14427128427128438f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_3_2^2
-        0.06349206349206354f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^4
-        0.23970562770562792f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2 q_transverse_2_2 q_transverse_3_2^2
-        0.20195670995671014f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2 q_transverse_2_2^2 q_transverse_3_2
-        0.06787301587301592f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2 q_transverse_2_2^3
-        0.09849661449661459f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2 q_transverse_3_2^3
-        0.1462857142857144f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^2 q_transverse_2_2 q_transverse_3_2
-        0.08285714285714291f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^2 q_transverse_2_2^2
-        0.08656277056277065f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^2 q_transverse_3_2^2
-        0.04920634920634925f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^3 q_transverse_2_2
-        0.03523809523809527f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^3 q_transverse_3_2
-        0.012698412698412709f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^4
-        1.2704806304806318f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        0.5044155844155849f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_2_2^2 q_transverse_3_1
-        0.8622279307993603f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_3_1 q_transverse_3_2^2
-        0.23001443001443017f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2 q_transverse_2_2^2
-        0.9528604728604738f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2 q_transverse_3_1^2
-        0.31762015762015794f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2 q_transverse_3_2^2
-        0.11500721500721509f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^4
-        0.17244558615987207f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_2 q_transverse_3_2^3
-        0.19057209457209479f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_2^2 q_transverse_3_2^2
-        0.10088311688311698f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_2^3 q_transverse_3_2
-        0.023001443001443016f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_2^4
-        0.6419009561866713f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_3_1^2 q_transverse_3_2^2
-        0.32095047809333566f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_3_1^4
-        0.06419009561866713f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_3_2^4
-        -0.5176789627060996f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
-        -0.28139007979969916f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1 q_transverse_3_1
-        -0.3070932096778097f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1^2
-        -0.17255965423536654f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_2 q_transverse_2_2
-        -0.0937966932665664f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_2 q_transverse_3_2
-        -0.10236440322593657f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_2^2
-        -0.5865166684104229f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
-        -0.3237777551020545f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_1^2
-        -0.19550555613680765f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_2 q_transverse_3_2
-        -0.10792591836735148f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_2^2
-        -0.4381493358672175f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_3_1^2
-        -0.1460497786224058f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_3_2^2
+        0.5176789627060996f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
+        0.28139007979969916f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1 q_transverse_3_1
+        0.3070932096778097f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1^2
+        0.17255965423536654f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_2 q_transverse_2_2
+        0.0937966932665664f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_2 q_transverse_3_2
+        0.10236440322593657f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_2^2
+        0.5865166684104229f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
+        0.3237777551020545f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_1^2
+        0.19550555613680765f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_2 q_transverse_3_2
+        0.10792591836735148f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_2^2
+        0.4381493358672175f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_3_1^2
+        0.1460497786224058f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_3_2^2
+        0.5000000000000004f64 * c_a * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1^2
+        0.09006327434874468f64 * (c_a * c_a) * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1
         0.3989751254896674f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1 q_transverse_1_1 q_transverse_2_1
         0.34481057988246483f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1 q_transverse_1_1 q_transverse_3_1
         0.16390376192465497f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1 q_transverse_1_1^2
@@ -207,87 +149,137 @@ const fn compounds(c: &[f64; NC]) -> [f64; NK] {
         0.08704257970148672f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1 q_transverse_2_2^2
         0.3811116319214548f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1 q_transverse_3_1^2
         0.12703721064048493f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1 q_transverse_3_2^2
-        1.0f64 * c_hub_inertia, // M[theta, theta]
+        0.5000000000000003f64 * c_a * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1^2
+        0.5523809523809527f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_2_2
+        0.487619047619048f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_3_2
+        0.5770851370851375f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_1_2 q_transverse_3_1 q_transverse_3_2
+        0.2460317460317462f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_1_2^2 q_transverse_2_1
+        0.17619047619047634f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_1_2^2 q_transverse_3_1
+        0.20000000000000018f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1
+        0.6731890331890338f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1 q_transverse_2_2 q_transverse_3_2
+        0.3393650793650796f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1 q_transverse_2_2^2
+        1.1985281385281397f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1 q_transverse_3_1^2
+        0.39950937950937987f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1 q_transverse_3_2^2
+        1.0097835497835508f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1^2 q_transverse_3_1
+        0.7990187590187598f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
+        0.3365945165945169f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_2^2 q_transverse_3_1
+        0.16190476190476197f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_3_1
+        0.492483072483073f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_3_1 q_transverse_3_2^2
+        0.49248307248307294f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_3_1^3
+        0.06666666666666671f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2
+        0.1269841269841271f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_1_2^2
+        0.731428571428572f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_2_1 q_transverse_3_1
+        0.4142857142857146f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_2_1^2
+        0.243809523809524f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_2_2 q_transverse_3_2
+        0.1380952380952382f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_2_2^2
+        0.4328138528138532f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_3_1^2
+        0.14427128427128438f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_3_2^2
+        0.06349206349206354f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^4
+        0.23970562770562792f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2 q_transverse_2_2 q_transverse_3_2^2
+        0.20195670995671014f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2 q_transverse_2_2^2 q_transverse_3_2
+        0.06787301587301592f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2 q_transverse_2_2^3
+        0.05396825396825399f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2 q_transverse_3_2
+        0.09849661449661459f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2 q_transverse_3_2^3
+        0.02222222222222224f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^2
+        0.1462857142857144f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^2 q_transverse_2_2 q_transverse_3_2
+        0.08285714285714291f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^2 q_transverse_2_2^2
+        0.08656277056277065f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^2 q_transverse_3_2^2
+        0.04920634920634925f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^3 q_transverse_2_2
+        0.03523809523809527f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^3 q_transverse_3_2
+        0.012698412698412709f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^4
+        1.2704806304806318f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
+        0.5044155844155849f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_2_2^2 q_transverse_3_1
+        0.42857142857142894f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_3_1
+        0.8622279307993603f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_3_1 q_transverse_3_2^2
+        0.19047619047619063f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2
+        0.23001443001443017f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2 q_transverse_2_2^2
+        0.9528604728604738f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2 q_transverse_3_1^2
+        0.31762015762015794f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2 q_transverse_3_2^2
+        0.11500721500721509f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^4
+        0.142857142857143f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_2 q_transverse_3_2
+        0.17244558615987207f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_2 q_transverse_3_2^3
+        0.06349206349206354f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_2^2
+        0.19057209457209479f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_2^2 q_transverse_3_2^2
+        0.10088311688311698f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_2^3 q_transverse_3_2
+        0.023001443001443016f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_2^4
+        0.35238095238095274f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_3_1^2
+        0.6419009561866713f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_3_1^2 q_transverse_3_2^2
+        0.32095047809333566f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_3_1^4
+        0.1174603174603176f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_3_2^2
+        0.06419009561866713f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_3_2^4
         0.2945449182075106f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, theta]: q_transverse_1_1
         0.16609489630920396f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, theta]: q_transverse_2_1
         0.04449085671908595f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, theta]: q_transverse_3_1
-        -0.1091752947536037f64 * c_a * c_b * c_rho, // M[q_stretch_x_2_1, theta]: q_transverse_1_1
-        -0.13668034813337876f64 * c_a * c_b * c_rho, // M[q_stretch_x_2_1, theta]: q_transverse_2_1
-        -0.09839101543163371f64 * c_a * c_b * c_rho, // M[q_stretch_x_2_1, theta]: q_transverse_3_1
-        -0.2945449182075106f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, theta]: q_stretch_x_1_1
-        0.1091752947536037f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, theta]: q_stretch_x_2_1
-        -0.2500000000000002f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_1_1, theta]
-        -0.15873015873015886f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1 q_transverse_2_1
-        -0.07936507936507944f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1 q_transverse_3_1
-        -0.11111111111111122f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1^2
-        -0.05291005291005295f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_2 q_transverse_2_2
-        -0.026455026455026478f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_2 q_transverse_3_2
-        -0.03703703703703707f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_2^2
+        0.1091752947536037f64 * c_a * c_b * c_rho, // M[q_stretch_x_2_1, theta]: q_transverse_1_1
+        0.13668034813337876f64 * c_a * c_b * c_rho, // M[q_stretch_x_2_1, theta]: q_transverse_2_1
+        0.09839101543163371f64 * c_a * c_b * c_rho, // M[q_stretch_x_2_1, theta]: q_transverse_3_1
+        0.2500000000000002f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_1_1, theta]
+        0.15873015873015886f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1 q_transverse_2_1
+        0.07936507936507944f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1 q_transverse_3_1
+        0.11111111111111122f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1^2
+        0.05291005291005295f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_2 q_transverse_2_2
+        0.026455026455026478f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_2 q_transverse_3_2
+        0.03703703703703707f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_2^2
         0.031746031746031814f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_2_1 q_transverse_3_1
-        -0.03015873015873019f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_2_1^2
+        0.03015873015873019f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_2_1^2
         0.01058201058201061f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_2_2 q_transverse_3_2
-        -0.010052910052910063f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_2_2^2
+        0.010052910052910063f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_2_2^2
         0.08603174603174615f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_3_1^2
         0.028677248677248718f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_3_2^2
-        -0.07407407407407414f64 * c_b * c_rho, // M[q_transverse_1_2, theta]: q_transverse_1_1 q_transverse_1_2
-        -0.020105820105820127f64 * c_b * c_rho, // M[q_transverse_1_2, theta]: q_transverse_2_1 q_transverse_2_2
+        0.07407407407407414f64 * c_b * c_rho, // M[q_transverse_1_2, theta]: q_transverse_1_1 q_transverse_1_2
+        0.020105820105820127f64 * c_b * c_rho, // M[q_transverse_1_2, theta]: q_transverse_2_1 q_transverse_2_2
         0.057354497354497436f64 * c_b * c_rho, // M[q_transverse_1_2, theta]: q_transverse_3_1 q_transverse_3_2
-        -0.16609489630920396f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, theta]: q_stretch_x_1_1
-        0.13668034813337876f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, theta]: q_stretch_x_2_1
-        -0.15000000000000013f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_2_1, theta]
-        -0.2650793650793653f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1 q_transverse_2_1
-        -0.2301587301587304f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1 q_transverse_3_1
-        -0.1269841269841271f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1^2
-        -0.08835978835978843f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_2 q_transverse_2_2
-        -0.0767195767195768f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_2 q_transverse_3_2
-        -0.04232804232804236f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_2^2
-        -0.14222222222222233f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_2_1 q_transverse_3_1
-        -0.10793650793650801f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_2_1^2
-        -0.04740740740740745f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_2_2 q_transverse_3_2
-        -0.035978835978836006f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_2_2^2
-        -0.007849927849927857f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_3_1^2
-        -0.0026166426166426213f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_3_2^2
-        -0.08465608465608472f64 * c_b * c_rho, // M[q_transverse_2_2, theta]: q_transverse_1_1 q_transverse_1_2
-        -0.08835978835978844f64 * c_b * c_rho, // M[q_transverse_2_2, theta]: q_transverse_1_2 q_transverse_2_1
-        -0.07195767195767201f64 * c_b * c_rho, // M[q_transverse_2_2, theta]: q_transverse_2_1 q_transverse_2_2
-        -0.0052332852332852425f64 * c_b * c_rho, // M[q_transverse_2_2, theta]: q_transverse_3_1 q_transverse_3_2
-        -0.04449085671908595f64 * c_a * c_b * c_rho, // M[q_transverse_3_1, theta]: q_stretch_x_1_1
-        0.09839101543163371f64 * c_a * c_b * c_rho, // M[q_transverse_3_1, theta]: q_stretch_x_2_1
-        -0.050000000000000044f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_3_1, theta]
-        -0.28730158730158756f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_1 q_transverse_2_1
-        -0.3793650793650798f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_1 q_transverse_3_1
-        -0.09682539682539688f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_1^2
-        -0.09576719576719588f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_2 q_transverse_2_2
-        -0.1264550264550266f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_2 q_transverse_3_2
-        -0.0322751322751323f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_2^2
-        -0.32929292929292964f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_2_1 q_transverse_3_1
-        -0.15587301587301605f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_2_1^2
-        -0.10976430976430987f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_2_2 q_transverse_3_2
-        -0.05195767195767201f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_2_2^2
-        -0.12539682539682553f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_3_1^2
-        -0.04179894179894184f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_3_2^2
-        -0.0645502645502646f64 * c_b * c_rho, // M[q_transverse_3_2, theta]: q_transverse_1_1 q_transverse_1_2
-        -0.10391534391534402f64 * c_b * c_rho, // M[q_transverse_3_2, theta]: q_transverse_2_1 q_transverse_2_2
-        -0.08359788359788368f64 * c_b * c_rho, // M[q_transverse_3_2, theta]: q_transverse_3_1 q_transverse_3_2
-        -0.2588394813530498f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_1_1]: q_transverse_2_1
-        -0.14069503989984958f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_1_1]: q_transverse_3_1
-        -0.08627982711768327f64 * c_b * c_rho, // M[q_transverse_1_2, q_stretch_x_1_1]: q_transverse_2_2
-        -0.0468983466332832f64 * c_b * c_rho, // M[q_transverse_1_2, q_stretch_x_1_1]: q_transverse_3_2
-        -0.29325833420521147f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_1_1]: q_transverse_3_1
-        -0.09775277806840382f64 * c_b * c_rho, // M[q_transverse_2_2, q_stretch_x_1_1]: q_transverse_3_2
+        0.15000000000000013f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_2_1, theta]
+        0.2650793650793653f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1 q_transverse_2_1
+        0.2301587301587304f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1 q_transverse_3_1
+        0.1269841269841271f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1^2
+        0.08835978835978843f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_2 q_transverse_2_2
+        0.0767195767195768f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_2 q_transverse_3_2
+        0.04232804232804236f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_2^2
+        0.14222222222222233f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_2_1 q_transverse_3_1
+        0.10793650793650801f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_2_1^2
+        0.04740740740740745f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_2_2 q_transverse_3_2
+        0.035978835978836006f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_2_2^2
+        0.007849927849927857f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_3_1^2
+        0.0026166426166426213f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_3_2^2
+        0.08465608465608472f64 * c_b * c_rho, // M[q_transverse_2_2, theta]: q_transverse_1_1 q_transverse_1_2
+        0.08835978835978844f64 * c_b * c_rho, // M[q_transverse_2_2, theta]: q_transverse_1_2 q_transverse_2_1
+        0.07195767195767201f64 * c_b * c_rho, // M[q_transverse_2_2, theta]: q_transverse_2_1 q_transverse_2_2
+        0.0052332852332852425f64 * c_b * c_rho, // M[q_transverse_2_2, theta]: q_transverse_3_1 q_transverse_3_2
+        0.050000000000000044f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_3_1, theta]
+        0.28730158730158756f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_1 q_transverse_2_1
+        0.3793650793650798f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_1 q_transverse_3_1
+        0.09682539682539688f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_1^2
+        0.09576719576719588f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_2 q_transverse_2_2
+        0.1264550264550266f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_2 q_transverse_3_2
+        0.0322751322751323f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_2^2
+        0.32929292929292964f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_2_1 q_transverse_3_1
+        0.15587301587301605f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_2_1^2
+        0.10976430976430987f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_2_2 q_transverse_3_2
+        0.05195767195767201f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_2_2^2
+        0.12539682539682553f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_3_1^2
+        0.04179894179894184f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_3_2^2
+        0.0645502645502646f64 * c_b * c_rho, // M[q_transverse_3_2, theta]: q_transverse_1_1 q_transverse_1_2
+        0.10391534391534402f64 * c_b * c_rho, // M[q_transverse_3_2, theta]: q_transverse_2_1 q_transverse_2_2
+        0.08359788359788368f64 * c_b * c_rho, // M[q_transverse_3_2, theta]: q_transverse_3_1 q_transverse_3_2
+        0.2588394813530498f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_1_1]: q_transverse_2_1
+        0.14069503989984958f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_1_1]: q_transverse_3_1
+        0.08627982711768327f64 * c_b * c_rho, // M[q_transverse_1_2, q_stretch_x_1_1]: q_transverse_2_2
+        0.0468983466332832f64 * c_b * c_rho, // M[q_transverse_1_2, q_stretch_x_1_1]: q_transverse_3_2
+        0.29325833420521147f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_1_1]: q_transverse_3_1
+        0.09775277806840382f64 * c_b * c_rho, // M[q_transverse_2_2, q_stretch_x_1_1]: q_transverse_3_2
         0.1994875627448337f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_2_1]: q_transverse_2_1
         0.17240528994123241f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_2_1]: q_transverse_3_1
         0.0664958542482779f64 * c_b * c_rho, // M[q_transverse_1_2, q_stretch_x_2_1]: q_transverse_2_2
         0.0574684299804108f64 * c_b * c_rho, // M[q_transverse_1_2, q_stretch_x_2_1]: q_transverse_3_2
         0.276136399922101f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_2_1]: q_transverse_3_1
         0.09204546664070033f64 * c_b * c_rho, // M[q_transverse_2_2, q_stretch_x_2_1]: q_transverse_3_2
-        -0.3772884606872398f64 * c_a * c_rho, // M[q_transverse_1_2, q_stretch_y_1_1]: q_transverse_1_2
-        -0.26079483236051804f64 * c_a * c_rho, // M[q_transverse_1_2, q_stretch_y_1_1]: q_transverse_2_2
-        -0.11987381431001318f64 * c_a * c_rho, // M[q_transverse_1_2, q_stretch_y_1_1]: q_transverse_3_2
-        -0.20567869643575537f64 * c_a * c_rho, // M[q_transverse_2_2, q_stretch_y_1_1]: q_transverse_2_2
-        -0.12380907074521326f64 * c_a * c_rho, // M[q_transverse_2_2, q_stretch_y_1_1]: q_transverse_3_2
-        -0.11120807889476786f64 * c_a * c_rho, // M[q_transverse_3_2, q_stretch_y_1_1]: q_transverse_3_2
-        0.20000000000000018f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]
+        0.3772884606872398f64 * c_a * c_rho, // M[q_transverse_1_2, q_stretch_y_1_1]: q_transverse_1_2
+        0.26079483236051804f64 * c_a * c_rho, // M[q_transverse_1_2, q_stretch_y_1_1]: q_transverse_2_2
+        0.11987381431001318f64 * c_a * c_rho, // M[q_transverse_1_2, q_stretch_y_1_1]: q_transverse_3_2
+        0.20567869643575537f64 * c_a * c_rho, // M[q_transverse_2_2, q_stretch_y_1_1]: q_transverse_2_2
+        0.12380907074521326f64 * c_a * c_rho, // M[q_transverse_2_2, q_stretch_y_1_1]: q_transverse_3_2
+        0.11120807889476786f64 * c_a * c_rho, // M[q_transverse_3_2, q_stretch_y_1_1]: q_transverse_3_2
         0.4920634920634924f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_2_1
         0.3523809523809527f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_3_1
         0.2539682539682542f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1^2
@@ -328,37 +320,42 @@ const fn compounds(c: &[f64; NC]) -> [f64; NK] {
         0.24109668109668134f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_1]: q_transverse_2_1 q_transverse_2_2
         0.32832204832204864f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_1]: q_transverse_3_1 q_transverse_3_2
         0.06666666666666672f64 * c_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]
-        0.9481481481481494f64 * c_a * c_inv_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_2_2
-        0.6033670033670042f64 * c_a * c_inv_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_3_2
-        0.5925925925925933f64 * c_a * c_inv_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2^2
-        0.560269360269361f64 * c_a * c_inv_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_2_2 q_transverse_3_2
-        0.39865319865319915f64 * c_a * c_inv_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_2_2^2
-        0.23455063455063485f64 * c_a * c_inv_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_3_2^2
-        0.0984126984126985f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_2_2
-        0.07047619047619054f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_3_2
-        0.050793650793650835f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2^2
-        0.0815238095238096f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_2_2 q_transverse_3_2
-        0.05079365079365083f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_2_2^2
-        0.03931890331890335f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_3_2^2
+        0.9481481481481494f64 * c_a * c_inv_b * c_rho
+            + 0.0984126984126985f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_2_2
+        0.6033670033670042f64 * c_a * c_inv_b * c_rho
+            + 0.07047619047619054f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_3_2
+        0.5925925925925933f64 * c_a * c_inv_b * c_rho
+            + 0.050793650793650835f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2^2
+        0.560269360269361f64 * c_a * c_inv_b * c_rho
+            + 0.0815238095238096f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_2_2 q_transverse_3_2
+        0.39865319865319915f64 * c_a * c_inv_b * c_rho
+            + 0.05079365079365083f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_2_2^2
+        0.23455063455063485f64 * c_a * c_inv_b * c_rho
+            + 0.03931890331890335f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_3_2^2
         0.04444444444444448f64 * c_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]
-        0.7973063973063983f64 * c_a * c_inv_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_2_2
-        0.4740740740740747f64 * c_a * c_inv_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_1_2^2
-        0.5138565138565145f64 * c_a * c_inv_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_2_2 q_transverse_3_2
-        0.3447811447811452f64 * c_a * c_inv_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_2_2^2
-        0.21406741406741434f64 * c_a * c_inv_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_3_2^2
-        0.114920634920635f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_2_2
-        0.1055238095238096f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_3_2
-        0.12962770562770573f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_2_2 q_transverse_3_2
-        0.06722655122655129f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_3_2^2
+        0.7973063973063983f64 * c_a * c_inv_b * c_rho
+            + 0.114920634920635f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_2_2
+        0.560269360269361f64 * c_a * c_inv_b * c_rho
+            + 0.1055238095238096f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_3_2
+        0.4740740740740747f64 * c_a * c_inv_b * c_rho
+            + 0.04920634920634925f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_1_2^2
+        0.5138565138565145f64 * c_a * c_inv_b * c_rho
+            + 0.12962770562770573f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_2_2 q_transverse_3_2
+        0.3447811447811452f64 * c_a * c_inv_b * c_rho
+            + 0.06787301587301592f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_2_2^2
+        0.21406741406741434f64 * c_a * c_inv_b * c_rho
+            + 0.06722655122655129f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_3_2^2
         0.019047619047619067f64 * c_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]
-        0.4691012691012697f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_3_2
-        0.3016835016835021f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_1_2^2
-        0.42813482813482867f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_2_2 q_transverse_3_2
-        0.25692825692825727f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_2_2^2
-        0.18020498020498044f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_3_2^2
-        0.13380663780663793f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_3_2
-        0.17247907647907665f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_2_2 q_transverse_3_2
-        0.0723290043290044f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_2_2^2
+        0.4691012691012697f64 * c_a * c_inv_b * c_rho
+            + 0.13380663780663793f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_3_2
+        0.3016835016835021f64 * c_a * c_inv_b * c_rho
+            + 0.03523809523809527f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_1_2^2
+        0.42813482813482867f64 * c_a * c_inv_b * c_rho
+            + 0.17247907647907665f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_2_2 q_transverse_3_2
+        0.25692825692825727f64 * c_a * c_inv_b * c_rho
+            + 0.0723290043290044f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_2_2^2
+        0.18020498020498044f64 * c_a * c_inv_b * c_rho
+            + 0.09849661449661459f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_3_2^2
         0.10476190476190485f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]
         0.6787301587301592f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_1_1 q_transverse_2_1
         0.723290043290044f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_1_1 q_transverse_3_1
@@ -379,165 +376,97 @@ const fn compounds(c: &[f64; NC]) -> [f64; NK] {
         0.28740931026645344f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_3_2^2
         0.5748186205329069f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_2_1]: q_transverse_3_1 q_transverse_3_2
         0.03492063492063495f64 * c_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]
-        0.6895622895622904f64 * c_a * c_inv_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_1_2 q_transverse_2_2
-        0.47217967217967277f64 * c_a * c_inv_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2 q_transverse_3_2
-        0.3041699041699045f64 * c_a * c_inv_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2^2
-        0.1983201983201986f64 * c_a * c_inv_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_3_2^2
-        0.13574603174603184f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_1_2 q_transverse_2_2
-        0.1446580086580088f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_1_2 q_transverse_3_2
-        0.20176623376623395f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2 q_transverse_3_2
-        0.09200577200577206f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2^2
-        0.11685736485736499f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_3_2^2
+        0.6895622895622904f64 * c_a * c_inv_b * c_rho
+            + 0.13574603174603184f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_1_2 q_transverse_2_2
+        0.5138565138565145f64 * c_a * c_inv_b * c_rho
+            + 0.1446580086580088f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_1_2 q_transverse_3_2
+        0.47217967217967277f64 * c_a * c_inv_b * c_rho
+            + 0.20176623376623395f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2 q_transverse_3_2
+        0.3041699041699045f64 * c_a * c_inv_b * c_rho
+            + 0.09200577200577206f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2^2
+        0.1983201983201986f64 * c_a * c_inv_b * c_rho
+            + 0.11685736485736499f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_3_2^2
         0.020634920634920655f64 * c_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]
-        0.2801346801346805f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_1_2^2
-        0.3966403966403972f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_2_2 q_transverse_3_2
-        0.23608983608983639f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_2_2^2
-        0.1703777703777706f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_3_2^2
-        0.0407619047619048f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_1_2^2
-        0.2642868242868246f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_2_2 q_transverse_3_2
+        0.2801346801346805f64 * c_a * c_inv_b * c_rho
+            + 0.0407619047619048f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_1_2^2
+        0.3966403966403972f64 * c_a * c_inv_b * c_rho
+            + 0.2642868242868246f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_2_2 q_transverse_3_2
+        0.23608983608983639f64 * c_a * c_inv_b * c_rho
+            + 0.10088311688311698f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_2_2^2
+        0.1703777703777706f64 * c_a * c_inv_b * c_rho
+            + 0.17244558615987207f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_3_2^2
         0.6722655122655129f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_1_1 q_transverse_2_1
         0.9849661449661459f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_1_1 q_transverse_3_1
         1.7244558615987207f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_2_1 q_transverse_3_1
         1.2838019123733426f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_3_1^2
         0.42793397079111417f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_3_2^2
         0.8558679415822283f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_3_1]: q_transverse_3_1 q_transverse_3_2
-        0.36040996040996087f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_1_2 q_transverse_3_2
-        0.3407555407555412f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_2_2 q_transverse_3_2
-        0.15105765694001008f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_3_2^2
-        0.13445310245310257f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_1_2 q_transverse_2_2
-        0.19699322899322919f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_1_2 q_transverse_3_2
-        0.34489117231974414f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_2_2 q_transverse_3_2
-        0.25676038247466854f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_3_2^2
-        -1.0000000000000009f64 * c_a * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 u_stretch_x_1_1
-        -1.0000000000000007f64 * c_a * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 u_stretch_x_2_1
-        0.13333333333333341f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1
-        0.16190476190476197f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_3_1
-        0.06666666666666671f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 u_transverse_2_2
-        0.05396825396825399f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 u_transverse_3_2
-        0.38095238095238126f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1
-        0.42857142857142894f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_3_1
-        0.1269841269841271f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_2_2 u_transverse_2_2
-        0.142857142857143f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_2_2 u_transverse_3_2
-        0.7047619047619055f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_3_1 u_transverse_3_1
-        0.2349206349206352f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_3_2 u_transverse_3_2
-        -0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1
-        0.09006327434874468f64 * (c_a * c_a) * c_b * c_rho, // f[theta]: omega u_stretch_x_2_1
-        -0.4920634920634924f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 q_transverse_2_2
-        -0.3523809523809527f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 q_transverse_3_2
-        -0.2539682539682542f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_1_2^2
-        -1.462857142857144f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 q_transverse_3_1
-        -0.8285714285714292f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1^2
-        -0.487619047619048f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_2 q_transverse_3_2
-        -0.2761904761904764f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_2^2
-        -0.8656277056277064f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_3_1^2
-        -0.28854256854256877f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_3_2^2
-        -0.5523809523809527f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 u_transverse_2_2
-        -0.5770851370851375f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_1_2 q_transverse_3_1 u_transverse_3_2
-        -0.2460317460317462f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_1_2^2 u_transverse_2_1
-        -0.17619047619047634f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_1_2^2 u_transverse_3_1
-        -2.0195670995671016f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1 q_transverse_3_1
-        -0.6787301587301592f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        -0.6731890331890338f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1 q_transverse_2_2 u_transverse_3_2
-        -2.3970562770562793f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        -0.7990187590187597f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1 q_transverse_3_2 u_transverse_3_2
-        -1.0180952380952388f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1^2 u_transverse_2_1
-        -1.0097835497835508f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1^2 u_transverse_3_1
-        -0.3393650793650796f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_2_1 q_transverse_2_2^2
-        -1.1985281385281397f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_2_1 q_transverse_3_1^2
-        -0.39950937950937987f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_2_1 q_transverse_3_2^2
-        -0.7990187590187598f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_2 q_transverse_3_1 u_transverse_3_2
-        -0.3365945165945169f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_2^2 u_transverse_3_1
-        -0.984966144966146f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        -1.4774492174492189f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_3_1^2 u_transverse_3_1
-        -0.492483072483073f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_3_1 q_transverse_3_2^2
-        -0.7380952380952386f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^2 u_transverse_1_1 q_transverse_2_1
-        -0.528571428571429f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^2 u_transverse_1_1 q_transverse_3_1
-        -0.731428571428572f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^2 q_transverse_2_1 u_transverse_3_1
-        -0.243809523809524f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^2 q_transverse_2_2 u_transverse_3_2
-        -0.49248307248307294f64 * c_inv_a * c_b * c_rho, // f[theta]: omega u_transverse_1_1 q_transverse_3_1^3
-        -0.2925714285714288f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 q_transverse_3_2
-        -0.16571428571428581f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 u_transverse_1_2 q_transverse_2_2^2
-        -0.1731255411255413f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 u_transverse_1_2 q_transverse_3_2^2
-        -0.4039134199134203f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 q_transverse_2_2 u_transverse_2_2 q_transverse_3_2
-        -0.47941125541125584f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -0.20361904761904775f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 q_transverse_2_2^2 u_transverse_2_2
-        -0.20195670995671014f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 q_transverse_2_2^2 u_transverse_3_2
-        -0.23970562770562792f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 u_transverse_2_2 q_transverse_3_2^2
-        -0.29548984348984375f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 q_transverse_3_2^2 u_transverse_3_2
-        -0.14761904761904773f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2^2 u_transverse_1_2 q_transverse_2_2
-        -0.10571428571428582f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2^2 u_transverse_1_2 q_transverse_3_2
-        -0.1462857142857144f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2^2 q_transverse_2_2 u_transverse_3_2
-        -0.050793650793650835f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2^3 u_transverse_1_2
-        -0.04920634920634925f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2^3 u_transverse_2_2
-        -0.03523809523809527f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2^3 u_transverse_3_2
-        -0.06787301587301592f64 * c_inv_a * c_b * c_rho, // f[theta]: omega u_transverse_1_2 q_transverse_2_2^3
-        -0.09849661449661459f64 * c_inv_a * c_b * c_rho, // f[theta]: omega u_transverse_1_2 q_transverse_3_2^3
-        -1.0088311688311697f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1 q_transverse_2_2 q_transverse_3_2
-        -0.46002886002886034f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1 q_transverse_2_2^2
-        -1.9057209457209476f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1^2
-        -0.6352403152403159f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_2^2
-        -1.2704806304806318f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 q_transverse_2_2 q_transverse_3_1 u_transverse_3_2
-        -0.5044155844155849f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 q_transverse_2_2^2 u_transverse_3_1
-        -1.7244558615987207f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        -2.586683792398081f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 q_transverse_3_1^2 u_transverse_3_1
-        -0.8622279307993603f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_3_1 q_transverse_3_2^2
-        -1.5132467532467546f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1^2 u_transverse_2_1 q_transverse_3_1
-        -0.38114418914418957f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_2 u_transverse_2_2 q_transverse_3_2^2
-        -0.5173367584796162f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_2 q_transverse_3_2^2 u_transverse_3_2
-        -0.30264935064935095f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_2^2 u_transverse_2_2 q_transverse_3_2
-        -0.09200577200577206f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_2^3 u_transverse_2_2
-        -0.10088311688311698f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_2^3 u_transverse_3_2
-        -0.17244558615987207f64 * c_inv_a * c_b * c_rho, // f[theta]: omega u_transverse_2_2 q_transverse_3_2^3
-        -1.2838019123733426f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_3_1 u_transverse_3_1 q_transverse_3_2^2
-        -0.25676038247466854f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_3_2^3 u_transverse_3_2
+        0.42813482813482867f64 * c_a * c_inv_b * c_rho
+            + 0.13445310245310257f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_1_2 q_transverse_2_2
+        0.36040996040996087f64 * c_a * c_inv_b * c_rho
+            + 0.19699322899322919f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_1_2 q_transverse_3_2
+        0.3407555407555412f64 * c_a * c_inv_b * c_rho
+            + 0.34489117231974414f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_2_2 q_transverse_3_2
+        0.15105765694001008f64 * c_a * c_inv_b * c_rho
+            + 0.25676038247466854f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_3_2^2
+        1.0000000000000009f64 * c_a * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 u_stretch_x_1_1
         0.6141864193556194f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
-        0.5176789627060996f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_2_1
-        0.28139007979969916f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_3_1
         0.20472880645187314f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_2 u_transverse_1_2
-        0.17255965423536654f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_2 u_transverse_2_2
-        0.0937966932665664f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_2 u_transverse_3_2
         0.647555510204109f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
-        0.5865166684104229f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_2_1 u_transverse_3_1
         0.21585183673470296f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_2_2 u_transverse_2_2
-        0.19550555613680765f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_2_2 u_transverse_3_2
         0.876298671734435f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_3_1 u_transverse_3_1
         0.2920995572448116f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_3_2 u_transverse_3_2
-        0.3070932096778097f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1 q_transverse_1_1^2
-        0.10236440322593657f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1 q_transverse_1_2^2
-        0.3237777551020545f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1 q_transverse_2_1^2
-        0.10792591836735148f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1 q_transverse_2_2^2
-        0.4381493358672175f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1 q_transverse_3_1^2
-        0.1460497786224058f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1 q_transverse_3_2^2
-        -0.32780752384930995f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_1_1 u_transverse_1_1
-        -0.3989751254896674f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_1_1 u_transverse_2_1
-        -0.34481057988246483f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_1_1 u_transverse_3_1
-        -0.10926917461643663f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_1_2 u_transverse_1_2
-        -0.1329917084965558f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_1_2 u_transverse_2_2
-        -0.1149368599608216f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_1_2 u_transverse_3_2
-        -0.5222554782089204f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_2_1 u_transverse_2_1
-        -0.552272799844202f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_2_1 u_transverse_3_1
-        -0.17408515940297345f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_2_2 u_transverse_2_2
-        -0.18409093328140066f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_2_2 u_transverse_3_2
-        -0.7622232638429096f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_3_1 u_transverse_3_1
-        -0.25407442128096985f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_3_2 u_transverse_3_2
-        -0.16390376192465497f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_2_1 q_transverse_1_1^2
-        -0.05463458730821832f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_2_1 q_transverse_1_2^2
-        -0.2611277391044602f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_2_1 q_transverse_2_1^2
-        -0.08704257970148672f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_2_1 q_transverse_2_2^2
-        -0.3811116319214548f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_2_1 q_transverse_3_1^2
-        -0.12703721064048493f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_2_1 q_transverse_3_2^2
+        1.0000000000000007f64 * c_a * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 u_stretch_x_2_1
+        0.32780752384930995f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_1_1 u_transverse_1_1
+        0.10926917461643663f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_1_2 u_transverse_1_2
+        0.5222554782089204f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_2_1 u_transverse_2_1
+        0.17408515940297345f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_2_2 u_transverse_2_2
+        0.7622232638429096f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_3_1 u_transverse_3_1
+        0.25407442128096985f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_3_2 u_transverse_3_2
+        0.13333333333333341f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1
+        1.462857142857144f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 q_transverse_3_1
+        0.8285714285714292f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1^2
+        0.2761904761904764f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_2^2
+        0.8656277056277064f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_3_1^2
+        0.28854256854256877f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_3_2^2
+        2.0195670995671016f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1 q_transverse_3_1
+        2.3970562770562793f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1 q_transverse_3_1 u_transverse_3_1
+        0.7990187590187597f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1 q_transverse_3_2 u_transverse_3_2
+        1.0180952380952388f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1^2 u_transverse_2_1
+        0.984966144966146f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        1.4774492174492189f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_3_1^2 u_transverse_3_1
+        0.7380952380952386f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^2 u_transverse_1_1 q_transverse_2_1
+        0.528571428571429f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^2 u_transverse_1_1 q_transverse_3_1
+        0.2925714285714288f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 q_transverse_3_2
+        0.16571428571428581f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 u_transverse_1_2 q_transverse_2_2^2
+        0.1731255411255413f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 u_transverse_1_2 q_transverse_3_2^2
+        0.4039134199134203f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 q_transverse_2_2 u_transverse_2_2 q_transverse_3_2
+        0.47941125541125584f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_2 u_transverse_3_2
+        0.20361904761904775f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 q_transverse_2_2^2 u_transverse_2_2
+        0.29548984348984375f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 q_transverse_3_2^2 u_transverse_3_2
+        0.14761904761904773f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2^2 u_transverse_1_2 q_transverse_2_2
+        0.10571428571428582f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2^2 u_transverse_1_2 q_transverse_3_2
+        0.050793650793650835f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2^3 u_transverse_1_2
+        0.38095238095238126f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1
+        1.9057209457209476f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1^2
+        0.6352403152403159f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_2^2
+        2.586683792398081f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 q_transverse_3_1^2 u_transverse_3_1
+        1.5132467532467546f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1^2 u_transverse_2_1 q_transverse_3_1
+        0.1269841269841271f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_2_2 u_transverse_2_2
+        0.38114418914418957f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_2 u_transverse_2_2 q_transverse_3_2^2
+        0.5173367584796162f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_2 q_transverse_3_2^2 u_transverse_3_2
+        0.30264935064935095f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_2^2 u_transverse_2_2 q_transverse_3_2
+        0.09200577200577206f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_2^3 u_transverse_2_2
+        0.7047619047619055f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_3_1 u_transverse_3_1
+        0.2349206349206352f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_3_2 u_transverse_3_2
+        0.25676038247466854f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_3_2^3 u_transverse_3_2
         0.412698412698413f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_1 u_transverse_2_1
         0.2730158730158732f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_1 u_transverse_3_1
         0.22222222222222243f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_1^2
         0.13756613756613767f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_2 u_transverse_2_2
         0.09100529100529108f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_2 u_transverse_3_2
-        0.07407407407407414f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_2^2
         0.517460317460318f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_2_1 u_transverse_3_1
-        0.2650793650793653f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_2_1^2
         0.17248677248677266f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_2_2 u_transverse_3_2
-        0.08835978835978843f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_2_2^2
-        0.3793650793650798f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_3_1^2
-        0.1264550264550266f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_3_2^2
         0.14814814814814828f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 q_transverse_1_2 u_transverse_1_2
         0.1058201058201059f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 u_transverse_1_2 q_transverse_2_2
         0.052910052910052956f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 u_transverse_1_2 q_transverse_3_2
@@ -549,460 +478,300 @@ const fn compounds(c: &[f64; NC]) -> [f64; NK] {
         0.06613756613756619f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 u_transverse_2_2 q_transverse_3_2
         0.2073015873015875f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
         0.06910052910052916f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 q_transverse_3_2 u_transverse_3_2
-        0.15873015873015886f64 * c_b * c_rho, // f[theta]: u_transverse_1_1^2 q_transverse_2_1
-        0.07936507936507944f64 * c_b * c_rho, // f[theta]: u_transverse_1_1^2 q_transverse_3_1
         0.17671957671957686f64 * c_b * c_rho, // f[theta]: q_transverse_1_2 u_transverse_2_1 u_transverse_2_2
         0.2529100529100532f64 * c_b * c_rho, // f[theta]: q_transverse_1_2 u_transverse_3_1 u_transverse_3_2
-        0.05291005291005295f64 * c_b * c_rho, // f[theta]: u_transverse_1_2^2 q_transverse_2_1
-        0.026455026455026478f64 * c_b * c_rho, // f[theta]: u_transverse_1_2^2 q_transverse_3_1
         0.4539682539682544f64 * c_b * c_rho, // f[theta]: q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
         0.21587301587301602f64 * c_b * c_rho, // f[theta]: q_transverse_2_1 u_transverse_2_1^2
         0.15132275132275147f64 * c_b * c_rho, // f[theta]: q_transverse_2_1 u_transverse_2_2 u_transverse_3_2
-        0.07195767195767201f64 * c_b * c_rho, // f[theta]: q_transverse_2_1 u_transverse_2_2^2
-        0.32929292929292964f64 * c_b * c_rho, // f[theta]: q_transverse_2_1 u_transverse_3_1^2
-        0.10976430976430987f64 * c_b * c_rho, // f[theta]: q_transverse_2_1 u_transverse_3_2^2
         0.14391534391534402f64 * c_b * c_rho, // f[theta]: u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
         0.0948148148148149f64 * c_b * c_rho, // f[theta]: u_transverse_2_1 u_transverse_2_2 q_transverse_3_2
         0.34499278499278535f64 * c_b * c_rho, // f[theta]: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
         0.11499759499759511f64 * c_b * c_rho, // f[theta]: u_transverse_2_1 q_transverse_3_2 u_transverse_3_2
-        0.14222222222222233f64 * c_b * c_rho, // f[theta]: u_transverse_2_1^2 q_transverse_3_1
         0.21952861952861974f64 * c_b * c_rho, // f[theta]: q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
-        0.04740740740740745f64 * c_b * c_rho, // f[theta]: u_transverse_2_2^2 q_transverse_3_1
         0.25079365079365107f64 * c_b * c_rho, // f[theta]: q_transverse_3_1 u_transverse_3_1^2
-        0.08359788359788368f64 * c_b * c_rho, // f[theta]: q_transverse_3_1 u_transverse_3_2^2
         0.16719576719576737f64 * c_b * c_rho, // f[theta]: u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        -0.5890898364150212f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
-        -0.3321897926184079f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
-        -0.0889817134381719f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_3_1
+        0.5890898364150212f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
+        0.3321897926184079f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
+        0.0889817134381719f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_3_1
         0.40528473456935143f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2
-        -1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
-        -0.15354660483890484f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_1_1^2
-        -0.051182201612968284f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_1_2^2
-        -0.16188887755102724f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_2_1^2
-        -0.05396295918367574f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_2_2^2
-        -0.21907466793360875f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_3_1^2
-        -0.0730248893112029f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_3_2^2
+        0.15354660483890484f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_1_1^2
+        0.051182201612968284f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_1_2^2
+        0.16188887755102724f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_2_1^2
+        0.05396295918367574f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_2_2^2
+        0.21907466793360875f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_3_1^2
+        0.0730248893112029f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_3_2^2
+        1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
         0.2183505895072074f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_1_1
         0.2733606962667575f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_2_1
         0.19678203086326743f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_3_1
-        -0.04503163717437234f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2
-        -11.103304951225539f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_2_1]: q_stretch_x_2_1
+        0.04503163717437234f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2
         0.08195188096232749f64 * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2 q_transverse_1_1^2
         0.02731729365410916f64 * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2 q_transverse_1_2^2
         0.1305638695522301f64 * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2 q_transverse_2_1^2
         0.04352128985074336f64 * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2 q_transverse_2_2^2
         0.1905558159607274f64 * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2 q_transverse_3_1^2
         0.06351860532024246f64 * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2 q_transverse_3_2^2
+        11.103304951225539f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_2_1]: q_stretch_x_2_1
+        1.2337005501361709f64 * c_inv_a * c_b * c_beta2, // f[q_stretch_y_1_1]: q_stretch_y_1_1
         0.5215896647210361f64 * c_a * c_rho, // f[q_stretch_y_1_1]: u_transverse_1_2 u_transverse_2_2
         0.23974762862002635f64 * c_a * c_rho, // f[q_stretch_y_1_1]: u_transverse_1_2 u_transverse_3_2
-        0.3772884606872398f64 * c_a * c_rho, // f[q_stretch_y_1_1]: u_transverse_1_2^2
         0.24761814149042652f64 * c_a * c_rho, // f[q_stretch_y_1_1]: u_transverse_2_2 u_transverse_3_2
-        0.20567869643575537f64 * c_a * c_rho, // f[q_stretch_y_1_1]: u_transverse_2_2^2
-        0.11120807889476786f64 * c_a * c_rho, // f[q_stretch_y_1_1]: u_transverse_3_2^2
-        -1.2337005501361709f64 * c_inv_a * c_b * c_beta2, // f[q_stretch_y_1_1]: q_stretch_y_1_1
-        0.5890898364150212f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega u_stretch_x_1_1
-        -0.2183505895072074f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega u_stretch_x_2_1
-        -0.10000000000000009f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1
-        -0.08095238095238098f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1
+        0.09523809523809529f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_1_1 u_transverse_2_1
+        0.11428571428571432f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_1_1 u_transverse_3_1
+        0.03174603174603177f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_1_2 u_transverse_2_2
+        0.03809523809523812f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_1_2 u_transverse_3_2
+        0.20476190476190492f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_1 u_transverse_2_1
+        0.31904761904761936f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_1 u_transverse_3_1
+        0.2619047619047622f64 * c_b * c_rho, // f[q_transverse_1_1]: omega u_transverse_2_1 q_transverse_3_1
+        0.0682539682539683f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_2 u_transverse_2_2
+        0.10634920634920647f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_2 u_transverse_3_2
+        0.08730158730158741f64 * c_b * c_rho, // f[q_transverse_1_1]: omega u_transverse_2_2 q_transverse_3_2
+        0.551428571428572f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_3_1 u_transverse_3_1
+        0.18380952380952403f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_3_2 u_transverse_3_2
         0.3690476190476193f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_2_1
         0.2642857142857145f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_3_1
-        0.2761904761904764f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_2 q_transverse_2_1 q_transverse_2_2
-        0.28854256854256877f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_2 q_transverse_3_1 q_transverse_3_2
         0.1230158730158731f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_2^2 q_transverse_2_1
         0.08809523809523817f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_2^2 q_transverse_3_1
+        0.10000000000000009f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1
         0.1696825396825398f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_2_2^2
         0.5992640692640698f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_3_1^2
         0.19975468975468993f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_3_2^2
         0.5048917748917754f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^2 q_transverse_3_1
         0.3995093795093799f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
         0.16829725829725845f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_2^2 q_transverse_3_1
+        0.08095238095238098f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1
         0.2462415362415365f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1 q_transverse_3_2^2
         0.24624153624153647f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1^3
-        -0.16402116402116415f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_1_2 u_transverse_2_2
-        -0.11746031746031756f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_1_2 u_transverse_3_2
-        -0.08465608465608472f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_1_2^2
-        -0.6476190476190482f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1 u_transverse_3_1
-        -0.3206349206349209f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1^2
-        -0.21587301587301605f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_2 u_transverse_3_2
-        -0.10687830687830695f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_2^2
-        -0.47243867243867294f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_3_1^2
-        -0.15747955747955764f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_3_2^2
-        -0.16931216931216944f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_1_2 u_transverse_1_2
-        -0.5079365079365082f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -0.40761904761904794f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
-        -0.1693121693121694f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_2_2 u_transverse_2_2
-        -0.13587301587301598f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_2_2 u_transverse_3_2
-        -0.3931890331890335f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -0.13106301106301116f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_3_2 u_transverse_3_2
-        -0.2137566137566139f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_2 u_transverse_2_1 u_transverse_2_2
-        -0.31495911495911527f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_2 u_transverse_3_1 u_transverse_3_2
-        -0.08201058201058208f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_2^2 q_transverse_2_1
-        -0.05873015873015878f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_2^2 q_transverse_3_1
-        -0.723290043290044f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
-        -0.24109668109668134f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_2_2 u_transverse_3_2
-        -0.11312169312169319f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_2_2^2
-        -0.5262626262626268f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_3_1^2
-        -0.1754208754208756f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_3_2^2
-        -0.22624338624338639f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        -0.19099567099567114f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 u_transverse_2_2 q_transverse_3_2
-        -0.6722655122655129f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        -0.22408850408850428f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 q_transverse_3_2 u_transverse_3_2
-        -0.2864935064935067f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1^2 q_transverse_3_1
-        -0.3508417508417512f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
-        -0.09549783549783557f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_2^2 q_transverse_3_1
-        -0.16416102416102432f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_3_1 u_transverse_3_2^2
-        -0.32832204832204864f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        -4.0000000000000036f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
-        -8.000000000000007f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_2_1
-        -16.000000000000014f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_3_1
-        -0.09523809523809529f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_1_1 u_transverse_2_1
-        -0.11428571428571432f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_1_1 u_transverse_3_1
-        -0.03174603174603177f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_1_2 u_transverse_2_2
-        -0.03809523809523812f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_1_2 u_transverse_3_2
-        -0.20476190476190492f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_1 u_transverse_2_1
-        -0.31904761904761936f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_1 u_transverse_3_1
-        -0.2619047619047622f64 * c_b * c_rho, // f[q_transverse_1_1]: omega u_transverse_2_1 q_transverse_3_1
-        -0.0682539682539683f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_2 u_transverse_2_2
-        -0.10634920634920647f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_2 u_transverse_3_2
-        -0.08730158730158741f64 * c_b * c_rho, // f[q_transverse_1_1]: omega u_transverse_2_2 q_transverse_3_2
-        -0.551428571428572f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_3_1 u_transverse_3_1
-        -0.18380952380952403f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_3_2 u_transverse_3_2
-        -0.033333333333333354f64 * c_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_2_2
-        -0.026984126984126996f64 * c_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_3_2
-        -0.9481481481481494f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_1_2 u_transverse_2_2
-        -0.6033670033670042f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_1_2 u_transverse_3_2
-        -0.5925925925925933f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_1_2^2
-        -0.560269360269361f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_2_2 u_transverse_3_2
-        -0.39865319865319915f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_2_2^2
-        -0.23455063455063485f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_3_2^2
-        -0.7973063973063983f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: u_transverse_1_2 q_transverse_2_2 u_transverse_2_2
-        -0.4691012691012697f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: u_transverse_1_2 q_transverse_3_2 u_transverse_3_2
-        -0.4740740740740747f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: u_transverse_1_2^2 q_transverse_2_2
-        -0.3016835016835021f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: u_transverse_1_2^2 q_transverse_3_2
-        -0.5138565138565145f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_2_2 u_transverse_2_2 u_transverse_3_2
-        -0.3447811447811452f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_2_2 u_transverse_2_2^2
-        -0.21406741406741434f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_2_2 u_transverse_3_2^2
-        -0.42813482813482867f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -0.25692825692825727f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: u_transverse_2_2^2 q_transverse_3_2
-        -0.18020498020498044f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_3_2 u_transverse_3_2^2
+        4.0000000000000036f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
+        0.6476190476190482f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1 u_transverse_3_1
+        0.3206349206349209f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1^2
+        0.21587301587301605f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_2 u_transverse_3_2
+        0.10687830687830695f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_2^2
+        0.47243867243867294f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_3_1^2
+        0.15747955747955764f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_3_2^2
+        0.5079365079365082f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        0.3931890331890335f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
+        0.2137566137566139f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_2 u_transverse_2_1 u_transverse_2_2
+        0.31495911495911527f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_2 u_transverse_3_1 u_transverse_3_2
+        8.000000000000007f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_2_1
+        0.5262626262626268f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_3_1^2
+        0.1754208754208756f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_3_2^2
+        0.19099567099567114f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 u_transverse_2_2 q_transverse_3_2
+        0.2864935064935067f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1^2 q_transverse_3_1
+        0.3508417508417512f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
+        0.09549783549783557f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_2^2 q_transverse_3_1
+        16.000000000000014f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_3_1
         0.07380952380952387f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_1_2^2 q_transverse_2_2
         0.05285714285714291f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_1_2^2 q_transverse_3_2
         0.025396825396825418f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_1_2^3
+        0.033333333333333354f64 * c_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_2_2
         0.11985281385281396f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_2_2 q_transverse_3_2^2
         0.10097835497835507f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_2_2^2 q_transverse_3_2
         0.03393650793650796f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_2_2^3
+        0.026984126984126996f64 * c_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_3_2
         0.049248307248307296f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_3_2^3
-        -0.0984126984126985f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_1_2 u_transverse_2_2
-        -0.07047619047619054f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_1_2 u_transverse_3_2
-        -0.12952380952380962f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_2_2 u_transverse_3_2
-        -0.06412698412698417f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_2_2^2
-        -0.09448773448773459f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_3_2^2
-        -0.10158730158730166f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: u_transverse_1_2 q_transverse_2_2 u_transverse_2_2
-        -0.0815238095238096f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: u_transverse_1_2 q_transverse_2_2 u_transverse_3_2
-        -0.0786378066378067f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: u_transverse_1_2 q_transverse_3_2 u_transverse_3_2
-        -0.1446580086580088f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_2_2 u_transverse_2_2 u_transverse_3_2
-        -0.10525252525252536f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_2_2 u_transverse_3_2^2
-        -0.13445310245310257f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -0.05729870129870134f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: u_transverse_2_2^2 q_transverse_3_2
-        -5.333333333333338f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_1_2]: q_transverse_1_2
-        -6.666666666666672f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_1_2]: q_transverse_2_2
-        -7.7333333333333405f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_1_2]: q_transverse_3_2
-        -1.3333333333333346f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_2]: q_transverse_1_2
-        -2.666666666666669f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_2]: q_transverse_2_2
-        -5.333333333333338f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_2]: q_transverse_3_2
-        0.3321897926184079f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega u_stretch_x_1_1
-        -0.2733606962667575f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega u_stretch_x_2_1
-        -0.21428571428571447f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1
+        5.333333333333338f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 1.3333333333333346f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_2]: q_transverse_1_2
+        0.560269360269361f64 * c_a * c_inv_b * c_rho
+            + 0.12952380952380962f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_2_2 u_transverse_3_2
+        0.39865319865319915f64 * c_a * c_inv_b * c_rho
+            + 0.06412698412698417f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_2_2^2
+        0.23455063455063485f64 * c_a * c_inv_b * c_rho
+            + 0.09448773448773459f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_3_2^2
+        0.7973063973063983f64 * c_a * c_inv_b * c_rho
+            + 0.10158730158730166f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: u_transverse_1_2 q_transverse_2_2 u_transverse_2_2
+        0.4691012691012697f64 * c_a * c_inv_b * c_rho
+            + 0.0786378066378067f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: u_transverse_1_2 q_transverse_3_2 u_transverse_3_2
+        6.666666666666672f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 2.666666666666669f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_2]: q_transverse_2_2
+        0.21406741406741434f64 * c_a * c_inv_b * c_rho
+            + 0.10525252525252536f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_2_2 u_transverse_3_2^2
+        0.25692825692825727f64 * c_a * c_inv_b * c_rho
+            + 0.05729870129870134f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: u_transverse_2_2^2 q_transverse_3_2
+        7.7333333333333405f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 5.333333333333338f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_2]: q_transverse_3_2
+        0.05714285714285719f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_1 u_transverse_3_1
+        0.019047619047619063f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_2 u_transverse_3_2
+        0.16952380952380974f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_2_1 u_transverse_3_1
+        0.056507936507936576f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_2_2 u_transverse_3_2
+        0.3135930735930739f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_3_1 u_transverse_3_1
+        0.10453102453102463f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_3_2 u_transverse_3_2
         0.5090476190476194f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1^2
         0.365714285714286f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^2 q_transverse_3_1
         0.121904761904762f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_2^2 q_transverse_3_1
         0.7566233766233773f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1^2 q_transverse_3_1
-        0.6352403152403159f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
         0.25220779220779244f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_2^2 q_transverse_3_1
+        0.21428571428571447f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1
         0.43111396539968017f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1 q_transverse_3_2^2
-        -0.5729870129870134f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
-        -0.3238095238095241f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_1^2 q_transverse_3_1
-        -0.10793650793650802f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_2^2 q_transverse_3_1
-        -0.33627705627705656f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_2_2 u_transverse_3_2
-        -0.15334295334295345f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_2_2^2
-        -0.7371472971472979f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_3_1^2
-        -0.24571576571576595f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_3_2^2
-        -0.3066859066859069f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        -1.1685736485736498f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        -0.38952454952454996f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1 q_transverse_3_2 u_transverse_3_2
-        -0.4914315314315319f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
-        -0.16813852813852828f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_2^2 q_transverse_3_1
-        -0.28740931026645344f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_3_1 u_transverse_3_2^2
-        -0.5748186205329069f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        -28.000000000000025f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
-        -68.00000000000006f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_3_1
-        0.09523809523809529f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_1 u_transverse_1_1
-        -0.05714285714285719f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_1 u_transverse_3_1
-        0.20476190476190492f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_1_1 q_transverse_2_1
-        0.2619047619047622f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_1_1 q_transverse_3_1
-        0.03174603174603177f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_2 u_transverse_1_2
-        -0.019047619047619063f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_2 u_transverse_3_2
-        0.0682539682539683f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_1_2 q_transverse_2_2
-        0.08730158730158741f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_1_2 q_transverse_3_2
-        -0.16952380952380974f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_2_1 u_transverse_3_1
-        -0.056507936507936576f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_2_2 u_transverse_3_2
-        -0.3135930735930739f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_3_1 u_transverse_3_1
-        -0.10453102453102463f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_3_2 u_transverse_3_2
-        -0.0714285714285715f64 * c_a * c_b * c_rho, // f[q_transverse_2_2]: omega^2 q_transverse_3_2
-        -0.6895622895622904f64 * c_a * c_inv_b * c_rho, // f[q_transverse_2_2]: u_transverse_1_2 q_transverse_2_2 u_transverse_2_2
-        -0.2801346801346805f64 * c_a * c_inv_b * c_rho, // f[q_transverse_2_2]: u_transverse_1_2^2 q_transverse_3_2
-        -0.47217967217967277f64 * c_a * c_inv_b * c_rho, // f[q_transverse_2_2]: q_transverse_2_2 u_transverse_2_2 u_transverse_3_2
-        -0.3041699041699045f64 * c_a * c_inv_b * c_rho, // f[q_transverse_2_2]: q_transverse_2_2 u_transverse_2_2^2
-        -0.1983201983201986f64 * c_a * c_inv_b * c_rho, // f[q_transverse_2_2]: q_transverse_2_2 u_transverse_3_2^2
-        -0.3966403966403972f64 * c_a * c_inv_b * c_rho, // f[q_transverse_2_2]: u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -0.23608983608983639f64 * c_a * c_inv_b * c_rho, // f[q_transverse_2_2]: u_transverse_2_2^2 q_transverse_3_2
-        -0.1703777703777706f64 * c_a * c_inv_b * c_rho, // f[q_transverse_2_2]: q_transverse_3_2 u_transverse_3_2^2
+        0.5729870129870134f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
+        0.3238095238095241f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_1^2 q_transverse_3_1
+        0.10793650793650802f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_2^2 q_transverse_3_1
+        28.000000000000025f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
+        0.7371472971472979f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_3_1^2
+        0.24571576571576595f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_3_2^2
+        1.1685736485736498f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
+        0.4914315314315319f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
+        68.00000000000006f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_3_1
         0.10180952380952388f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: omega^2 q_transverse_1_2 q_transverse_2_2^2
         0.0731428571428572f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: omega^2 q_transverse_1_2^2 q_transverse_3_2
         0.024603174603174623f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: omega^2 q_transverse_1_2^3
         0.15132467532467547f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: omega^2 q_transverse_2_2^2 q_transverse_3_2
         0.04600288600288603f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: omega^2 q_transverse_2_2^3
+        0.0714285714285715f64 * c_a * c_b * c_rho, // f[q_transverse_2_2]: omega^2 q_transverse_3_2
         0.08622279307993604f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: omega^2 q_transverse_3_2^3
-        -0.13574603174603184f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: u_transverse_1_2 q_transverse_2_2 u_transverse_2_2
-        -0.11459740259740268f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: u_transverse_1_2 q_transverse_2_2 u_transverse_3_2
-        -0.06476190476190481f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: u_transverse_1_2^2 q_transverse_3_2
-        -0.20176623376623395f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: q_transverse_2_2 u_transverse_2_2 u_transverse_3_2
-        -0.1474294594294596f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: q_transverse_2_2 u_transverse_3_2^2
-        -0.23371472971472998f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -10.133333333333344f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_2_2]: q_transverse_2_2
-        -13.86666666666668f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_2_2]: q_transverse_3_2
-        -9.333333333333341f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_2]: q_transverse_2_2
-        -22.666666666666686f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_2]: q_transverse_3_2
-        0.0889817134381719f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega u_stretch_x_1_1
-        -0.19678203086326743f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega u_stretch_x_2_1
+        0.5138565138565145f64 * c_a * c_inv_b * c_rho
+            + 0.11459740259740268f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: u_transverse_1_2 q_transverse_2_2 u_transverse_3_2
+        0.2801346801346805f64 * c_a * c_inv_b * c_rho
+            + 0.06476190476190481f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: u_transverse_1_2^2 q_transverse_3_2
+        10.133333333333344f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 9.333333333333341f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_2]: q_transverse_2_2
+        0.1983201983201986f64 * c_a * c_inv_b * c_rho
+            + 0.1474294594294596f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: q_transverse_2_2 u_transverse_3_2^2
+        0.3966403966403972f64 * c_a * c_inv_b * c_rho
+            + 0.23371472971472998f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
+        13.86666666666668f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 22.666666666666686f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_2]: q_transverse_3_2
         0.7387246087246094f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_1_1 q_transverse_3_1^2
         1.2933418961990406f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_2_1 q_transverse_3_1^2
-        -1.0525252525252535f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_1_1 u_transverse_2_1 q_transverse_3_1
-        -0.9849661449661459f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -0.42793397079111417f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: q_transverse_3_1 u_transverse_3_2^2
-        -0.8558679415822283f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        -200.80000000000018f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_1]: q_transverse_3_1
-        0.11428571428571432f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_1_1 u_transverse_1_1
-        0.05714285714285719f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_1_1 u_transverse_2_1
-        0.31904761904761936f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_1_1 q_transverse_2_1
-        0.551428571428572f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_1_1 q_transverse_3_1
-        0.03809523809523812f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_1_2 u_transverse_1_2
-        0.019047619047619063f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_1_2 u_transverse_2_2
-        0.10634920634920647f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_1_2 q_transverse_2_2
-        0.18380952380952403f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_1_2 q_transverse_3_2
-        0.16952380952380974f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_2_1 u_transverse_2_1
-        0.3135930735930739f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_2_1 q_transverse_3_1
-        0.056507936507936576f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_2_2 u_transverse_2_2
-        0.10453102453102463f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_2_2 q_transverse_3_2
-        -0.36040996040996087f64 * c_a * c_inv_b * c_rho, // f[q_transverse_3_2]: u_transverse_1_2 q_transverse_3_2 u_transverse_3_2
-        -0.3407555407555412f64 * c_a * c_inv_b * c_rho, // f[q_transverse_3_2]: u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -0.15105765694001008f64 * c_a * c_inv_b * c_rho, // f[q_transverse_3_2]: q_transverse_3_2 u_transverse_3_2^2
+        1.0525252525252535f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_1_1 u_transverse_2_1 q_transverse_3_1
+        200.80000000000018f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_1]: q_transverse_3_1
         0.14774492174492188f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: omega^2 q_transverse_1_2 q_transverse_3_2^2
         0.017619047619047635f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: omega^2 q_transverse_1_2^3
         0.2586683792398081f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: omega^2 q_transverse_2_2 q_transverse_3_2^2
         0.05044155844155849f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: omega^2 q_transverse_2_2^3
         0.12838019123733427f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: omega^2 q_transverse_3_2^3
-        -0.21050505050505072f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: u_transverse_1_2 u_transverse_2_2 q_transverse_3_2
-        -0.19699322899322919f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: u_transverse_1_2 q_transverse_3_2 u_transverse_3_2
-        -0.34489117231974414f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -22.4761904761905f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_3_2]: q_transverse_3_2
-        -66.9333333333334f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_2]: q_transverse_3_2
-        -1.4761904761904772f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1
-        -1.057142857142858f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_3_1
-        -0.5079365079365084f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 q_transverse_1_2 u_transverse_1_2
-        -1.6571428571428584f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -1.7312554112554128f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -0.7619047619047625f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1^2 u_transverse_1_1
-        0.7380952380952386f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_2_1
-        0.528571428571429f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_3_1
+        0.42813482813482867f64 * c_a * c_inv_b * c_rho
+            + 0.21050505050505072f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: u_transverse_1_2 u_transverse_2_2 q_transverse_3_2
+        22.4761904761905f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 66.9333333333334f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_2]: q_transverse_3_2
+        1.4761904761904772f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1
+        1.057142857142858f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_3_1
+        0.5079365079365084f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 q_transverse_1_2 u_transverse_1_2
+        1.6571428571428584f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        1.7312554112554128f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 q_transverse_3_1 u_transverse_3_1
+        0.7619047619047625f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1^2 u_transverse_1_1
         0.38095238095238126f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega^2 q_transverse_1_1^2
-        0.8285714285714292f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_2_1
-        0.8656277056277064f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_3_1
-        -0.29523809523809547f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_2]: omega q_transverse_1_2 u_transverse_1_2 q_transverse_2_2
-        -0.21142857142857163f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_2]: omega q_transverse_1_2 u_transverse_1_2 q_transverse_3_2
-        -0.33142857142857163f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_2]: omega q_transverse_1_2 q_transverse_2_2 u_transverse_2_2
-        -0.3462510822510826f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_2]: omega q_transverse_1_2 q_transverse_3_2 u_transverse_3_2
-        -0.1523809523809525f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_2]: omega q_transverse_1_2^2 u_transverse_1_2
-        0.14761904761904773f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_2, q_transverse_1_2]: omega^2 q_transverse_1_2 q_transverse_2_2
-        0.10571428571428582f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_2, q_transverse_1_2]: omega^2 q_transverse_1_2 q_transverse_3_2
+        0.29523809523809547f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_2]: omega q_transverse_1_2 u_transverse_1_2 q_transverse_2_2
+        0.21142857142857163f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_2]: omega q_transverse_1_2 u_transverse_1_2 q_transverse_3_2
+        0.33142857142857163f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_2]: omega q_transverse_1_2 q_transverse_2_2 u_transverse_2_2
+        0.3462510822510826f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_2]: omega q_transverse_1_2 q_transverse_3_2 u_transverse_3_2
+        0.1523809523809525f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_2]: omega q_transverse_1_2^2 u_transverse_1_2
         0.07619047619047625f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_2, q_transverse_1_2]: omega^2 q_transverse_1_2^2
-        0.16571428571428581f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_2, q_transverse_1_2]: omega^2 q_transverse_1_2 q_transverse_2_2
-        0.1731255411255413f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_2, q_transverse_1_2]: omega^2 q_transverse_1_2 q_transverse_3_2
-        -2.0361904761904777f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -3.0264935064935092f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1
-        -0.9200577200577207f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        -3.8114418914418953f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        -1.380086580086581f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_2_1^2 u_transverse_2_1
-        1.0180952380952388f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1
-        1.5132467532467546f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_3_1
+        2.0361904761904777f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        3.0264935064935092f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1
+        0.9200577200577207f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_2_1 q_transverse_2_2 u_transverse_2_2
+        3.8114418914418953f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_2_1 q_transverse_3_1 u_transverse_3_1
+        1.380086580086581f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_2_1^2 u_transverse_2_1
         0.6900432900432905f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega^2 q_transverse_2_1^2
-        1.9057209457209476f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_3_1
-        -0.4072380952380955f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_2]: omega q_transverse_1_2 q_transverse_2_2 u_transverse_2_2
-        -0.6052987012987019f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_2]: omega q_transverse_2_2 u_transverse_2_2 q_transverse_3_2
-        -0.7622883782883791f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_2]: omega q_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -0.27601731601731616f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_2]: omega q_transverse_2_2^2 u_transverse_2_2
-        0.20361904761904775f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_2, q_transverse_2_2]: omega^2 q_transverse_1_2 q_transverse_2_2
-        0.30264935064935095f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_2, q_transverse_2_2]: omega^2 q_transverse_2_2 q_transverse_3_2
+        0.4072380952380955f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_2]: omega q_transverse_1_2 q_transverse_2_2 u_transverse_2_2
+        0.6052987012987019f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_2]: omega q_transverse_2_2 u_transverse_2_2 q_transverse_3_2
+        0.7622883782883791f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_2]: omega q_transverse_2_2 q_transverse_3_2 u_transverse_3_2
+        0.27601731601731616f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_2]: omega q_transverse_2_2^2 u_transverse_2_2
         0.13800865800865808f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_2, q_transverse_2_2]: omega^2 q_transverse_2_2^2
-        0.38114418914418957f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_2, q_transverse_2_2]: omega^2 q_transverse_2_2 q_transverse_3_2
-        -2.9548984348984377f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_1]: omega q_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -5.173367584796162f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_1]: omega q_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        -2.5676038247466852f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_1]: omega q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        -3.851405737120028f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_1]: omega q_transverse_3_1^2 u_transverse_3_1
-        1.4774492174492189f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_3_1]: omega^2 q_transverse_1_1 q_transverse_3_1
-        2.586683792398081f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_3_1]: omega^2 q_transverse_2_1 q_transverse_3_1
+        2.9548984348984377f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_1]: omega q_transverse_1_1 q_transverse_3_1 u_transverse_3_1
+        5.173367584796162f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_1]: omega q_transverse_2_1 q_transverse_3_1 u_transverse_3_1
+        2.5676038247466852f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_1]: omega q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        3.851405737120028f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_1]: omega q_transverse_3_1^2 u_transverse_3_1
         1.925702868560014f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_3_1]: omega^2 q_transverse_3_1^2
-        -0.5909796869796875f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_2]: omega q_transverse_1_2 q_transverse_3_2 u_transverse_3_2
-        -1.0346735169592325f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_2]: omega q_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -0.7702811474240057f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_2]: omega q_transverse_3_2^2 u_transverse_3_2
-        0.29548984348984375f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_2, q_transverse_3_2]: omega^2 q_transverse_1_2 q_transverse_3_2
-        0.5173367584796162f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_2, q_transverse_3_2]: omega^2 q_transverse_2_2 q_transverse_3_2
+        0.5909796869796875f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_2]: omega q_transverse_1_2 q_transverse_3_2 u_transverse_3_2
+        1.0346735169592325f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_2]: omega q_transverse_2_2 q_transverse_3_2 u_transverse_3_2
+        0.7702811474240057f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_2]: omega q_transverse_3_2^2 u_transverse_3_2
         0.38514057371200283f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_2, q_transverse_3_2]: omega^2 q_transverse_3_2^2
-        1.0000000000000009f64 * c_a * c_b * c_rho, // ∂f/∂u[q_stretch_x_1_1, theta]: omega q_stretch_x_1_1
-        1.0000000000000007f64 * c_a * c_b * c_rho, // ∂f/∂u[q_stretch_x_2_1, theta]: omega q_stretch_x_2_1
-        -0.13333333333333341f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_transverse_1_1
-        1.462857142857144f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_transverse_1_1 q_transverse_2_1 q_transverse_3_1
-        -0.6141864193556194f64 * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_stretch_x_1_1 q_transverse_1_1
-        0.32780752384930995f64 * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_stretch_x_2_1 q_transverse_1_1
-        -0.04444444444444448f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_2, theta]: omega q_transverse_1_2
-        0.2925714285714288f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_2, theta]: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_2
-        -0.20472880645187314f64 * c_b * c_rho, // ∂f/∂u[q_transverse_1_2, theta]: omega q_stretch_x_1_1 q_transverse_1_2
-        0.10926917461643663f64 * c_b * c_rho, // ∂f/∂u[q_transverse_1_2, theta]: omega q_stretch_x_2_1 q_transverse_1_2
-        -0.38095238095238126f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_transverse_2_1
-        2.0195670995671016f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_transverse_1_1 q_transverse_2_1 q_transverse_3_1
-        -0.647555510204109f64 * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_stretch_x_1_1 q_transverse_2_1
-        0.5222554782089204f64 * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_stretch_x_2_1 q_transverse_2_1
-        -0.1269841269841271f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_2, theta]: omega q_transverse_2_2
-        0.4039134199134203f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_2, theta]: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_2
-        -0.21585183673470296f64 * c_b * c_rho, // ∂f/∂u[q_transverse_2_2, theta]: omega q_stretch_x_1_1 q_transverse_2_2
-        0.17408515940297345f64 * c_b * c_rho, // ∂f/∂u[q_transverse_2_2, theta]: omega q_stretch_x_2_1 q_transverse_2_2
-        -0.7047619047619055f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, theta]: omega q_transverse_3_1
-        2.3970562770562793f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, theta]: omega q_transverse_1_1 q_transverse_2_1 q_transverse_3_1
-        0.7990187590187597f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, theta]: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_1
-        0.984966144966146f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, theta]: omega q_transverse_1_2 q_transverse_3_1 q_transverse_3_2
-        -0.876298671734435f64 * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, theta]: omega q_stretch_x_1_1 q_transverse_3_1
-        0.7622232638429096f64 * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, theta]: omega q_stretch_x_2_1 q_transverse_3_1
-        -0.2349206349206352f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_2, theta]: omega q_transverse_3_2
-        0.47941125541125584f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_2, theta]: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_2
-        -0.2920995572448116f64 * c_b * c_rho, // ∂f/∂u[q_transverse_3_2, theta]: omega q_stretch_x_1_1 q_transverse_3_2
-        0.25407442128096985f64 * c_b * c_rho, // ∂f/∂u[q_transverse_3_2, theta]: omega q_stretch_x_2_1 q_transverse_3_2
         0.44444444444444486f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1
         0.3174603174603177f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1
         0.1587301587301589f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_1_1]: u_transverse_1_1 q_transverse_3_1
-        -0.6412698412698418f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1
-        -0.9448773448773459f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_3_1
+        0.6412698412698418f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1
+        0.9448773448773459f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_3_1
         0.7545769213744796f64 * c_a * c_rho, // ∂f/∂u[q_stretch_y_1_1, q_transverse_1_2]: u_transverse_1_2
-        -1.1851851851851867f64 * c_a * c_inv_b * c_rho, // ∂f/∂u[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 u_transverse_1_2
-        -0.10158730158730167f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 u_transverse_1_2
-        -0.12825396825396834f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_2, q_transverse_1_2]: u_transverse_1_2 q_transverse_2_2
-        -0.18897546897546919f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_2, q_transverse_1_2]: u_transverse_1_2 q_transverse_3_2
+        1.1851851851851867f64 * c_a * c_inv_b * c_rho
+            + 0.10158730158730167f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 u_transverse_1_2
+        0.7973063973063983f64 * c_a * c_inv_b * c_rho
+            + 0.12825396825396834f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_2, q_transverse_1_2]: u_transverse_1_2 q_transverse_2_2
+        0.4691012691012697f64 * c_a * c_inv_b * c_rho
+            + 0.18897546897546919f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_2, q_transverse_1_2]: u_transverse_1_2 q_transverse_3_2
         0.5301587301587306f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_2_1]: q_transverse_1_1 u_transverse_2_1
         0.43174603174603204f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1
         0.28444444444444467f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_2_1]: u_transverse_2_1 q_transverse_3_1
-        -1.4742945942945958f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, q_transverse_2_1]: u_transverse_2_1 q_transverse_3_1
+        1.4742945942945958f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, q_transverse_2_1]: u_transverse_2_1 q_transverse_3_1
         0.41135739287151074f64 * c_a * c_rho, // ∂f/∂u[q_stretch_y_1_1, q_transverse_2_2]: u_transverse_2_2
-        -0.608339808339809f64 * c_a * c_inv_b * c_rho, // ∂f/∂u[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2 u_transverse_2_2
-        -0.18401154401154413f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2 u_transverse_2_2
-        -0.2948589188589192f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_2, q_transverse_2_2]: u_transverse_2_2 q_transverse_3_2
+        0.608339808339809f64 * c_a * c_inv_b * c_rho
+            + 0.18401154401154413f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2 u_transverse_2_2
+        0.3966403966403972f64 * c_a * c_inv_b * c_rho
+            + 0.2948589188589192f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_2, q_transverse_2_2]: u_transverse_2_2 q_transverse_3_2
         0.7587301587301596f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_3_1]: q_transverse_1_1 u_transverse_3_1
         0.6585858585858593f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_3_1]: q_transverse_2_1 u_transverse_3_1
         0.5015873015873021f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_3_1]: q_transverse_3_1 u_transverse_3_1
         0.22241615778953572f64 * c_a * c_rho, // ∂f/∂u[q_stretch_y_1_1, q_transverse_3_2]: u_transverse_3_2
-        -0.30211531388002016f64 * c_a * c_inv_b * c_rho, // ∂f/∂u[q_transverse_3_2, q_transverse_3_2]: q_transverse_3_2 u_transverse_3_2
-        -0.5135207649493371f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_2, q_transverse_3_2]: q_transverse_3_2 u_transverse_3_2
-        -0.22222222222222243f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_1_1]: q_transverse_1_1 v_transverse_1_1
-        -0.2539682539682542f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_1_1]: q_transverse_1_1 v_transverse_2_1
-        -0.19365079365079377f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_1_1]: q_transverse_1_1 v_transverse_3_1
-        0.5079365079365084f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 v_transverse_1_1
-        0.5079365079365082f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 v_transverse_2_1
-        0.3931890331890335f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_3_1, q_transverse_1_1]: q_transverse_1_1 v_transverse_3_1
-        1.1851851851851867f64 * c_a * c_inv_b * c_rho, // ∂(Mv)/∂q[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 v_transverse_1_2
-        0.10158730158730167f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 v_transverse_1_2
-        0.10158730158730166f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_2_2, q_transverse_1_2]: q_transverse_1_2 v_transverse_2_2
-        0.0786378066378067f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_3_2, q_transverse_1_2]: q_transverse_1_2 v_transverse_3_2
-        -0.06031746031746038f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_2_1]: v_transverse_1_1 q_transverse_2_1
-        -0.21587301587301602f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_2_1]: q_transverse_2_1 v_transverse_2_1
-        -0.3117460317460321f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_2_1]: q_transverse_2_1 v_transverse_3_1
-        0.9200577200577207f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 v_transverse_2_1
-        1.1685736485736498f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_3_1, q_transverse_2_1]: q_transverse_2_1 v_transverse_3_1
-        0.608339808339809f64 * c_a * c_inv_b * c_rho, // ∂(Mv)/∂q[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2 v_transverse_2_2
-        0.18401154401154413f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2 v_transverse_2_2
-        0.23371472971472998f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_3_2, q_transverse_2_2]: q_transverse_2_2 v_transverse_3_2
+        0.30211531388002016f64 * c_a * c_inv_b * c_rho
+            + 0.5135207649493371f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_2, q_transverse_3_2]: q_transverse_3_2 u_transverse_3_2
+        0.2539682539682542f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_1_1]: q_transverse_1_1 v_transverse_2_1
+        0.19365079365079377f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_1_1]: q_transverse_1_1 v_transverse_3_1
+        0.06031746031746038f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_2_1]: v_transverse_1_1 q_transverse_2_1
+        0.3117460317460321f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_2_1]: q_transverse_2_1 v_transverse_3_1
         0.1720634920634923f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_3_1]: v_transverse_1_1 q_transverse_3_1
-        -0.015699855699855714f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_3_1]: v_transverse_2_1 q_transverse_3_1
-        -0.25079365079365107f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_3_1]: q_transverse_3_1 v_transverse_3_1
-        2.5676038247466852f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_3_1, q_transverse_3_1]: q_transverse_3_1 v_transverse_3_1
-        0.30211531388002016f64 * c_a * c_inv_b * c_rho, // ∂(Mv)/∂q[q_transverse_3_2, q_transverse_3_2]: q_transverse_3_2 v_transverse_3_2
-        0.5135207649493371f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_3_2, q_transverse_3_2]: q_transverse_3_2 v_transverse_3_2
+        0.015699855699855714f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_3_1]: v_transverse_2_1 q_transverse_3_1
+        0.16666666666666674f64 * (c_a * c_a * c_a) * c_b * c_rho
+            + 0.5f64 * c_hub_inertia, // energy: omega^2
         0.2500000000000002f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1^2
         0.25000000000000017f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1^2
-        -0.01111111111111112f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2
-        -0.09523809523809532f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2
-        -0.03174603174603177f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^2
-        -0.17619047619047637f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2
-        -0.0587301587301588f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_3_2^2
-        0.10000000000000009f64 * c_a * c_b * c_rho, // energy: u_transverse_1_1^2
-        0.03333333333333336f64 * c_a * c_b * c_rho, // energy: u_transverse_1_2^2
-        0.052380952380952424f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
-        0.017460317460317475f64 * c_a * c_b * c_rho, // energy: u_transverse_2_2^2
-        0.028571428571428602f64 * c_a * c_b * c_rho, // energy: u_transverse_3_1^2
-        0.009523809523809533f64 * c_a * c_b * c_rho, // energy: u_transverse_3_2^2
-        0.29629629629629667f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_1_2^2
-        0.19932659932659957f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2^2
-        0.11727531727531743f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_3_2^2
-        0.15208495208495226f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_2_2^2
-        0.0991600991600993f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_3_2^2
-        0.07552882847000504f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_3_2^2 u_transverse_3_2^2
-        0.16666666666666674f64 * (c_a * c_a * c_a) * c_b * c_rho, // energy: omega^2
         0.2071428571428573f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1^2
         0.0690476190476191f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_2^2
         0.2164069264069266f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_3_1^2
         0.07213564213564219f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_3_2^2
         0.03174603174603177f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^4
+        0.01111111111111112f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2
         0.041428571428571453f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_2_2^2
         0.04328138528138532f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_3_2^2
         0.006349206349206354f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^4
+        0.09523809523809532f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2
         0.4764302364302369f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_3_1^2
         0.15881007881007897f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_3_2^2
         0.05750360750360754f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^4
+        0.03174603174603177f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^2
         0.09528604728604739f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^2 q_transverse_3_2^2
         0.011500721500721508f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^4
+        0.17619047619047637f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2
         0.16047523904666783f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^4
+        0.0587301587301588f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_3_2^2
         0.03209504780933357f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_2^4
+        0.6168502750680854f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_1_1^2
+        5.551652475612769f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_2_1^2
+        0.6168502750680854f64 * c_inv_a * c_b * c_beta2, // energy: q_stretch_y_1_1^2
+        2.0000000000000018f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_1^2
         0.04232804232804236f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_1_2^2
         0.12698412698412706f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1^2
         0.04232804232804235f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_2^2
         0.09829725829725837f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_3_1^2
         0.03276575276575279f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_3_2^2
-        0.025396825396825414f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2^2
-        0.019659451659451675f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_3_2^2
+        2.666666666666669f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 0.6666666666666673f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_2^2
+        0.29629629629629667f64 * c_a * c_inv_b * c_rho
+            + 0.025396825396825418f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_1_2^2
+        0.19932659932659957f64 * c_a * c_inv_b * c_rho
+            + 0.025396825396825414f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2^2
+        0.11727531727531743f64 * c_a * c_inv_b * c_rho
+            + 0.019659451659451675f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_3_2^2
+        0.03333333333333336f64 * c_a * c_b * c_rho, // energy: u_transverse_1_2^2
+        14.000000000000012f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_1^2
         0.07667147667147672f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_2_2^2
         0.29214341214341244f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_3_1^2
         0.09738113738113749f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_3_2^2
-        0.058428682428682495f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_3_2^2
-        0.21396698539555709f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1^2 u_transverse_3_2^2
-        0.6168502750680854f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_1_1^2
-        5.551652475612769f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_2_1^2
-        0.6168502750680854f64 * c_inv_a * c_b * c_beta2, // energy: q_stretch_y_1_1^2
-        6.666666666666672f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_1_2 q_transverse_2_2
-        7.7333333333333405f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_1_2 q_transverse_3_2
-        2.666666666666669f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_1_2^2
-        13.86666666666668f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_2_2 q_transverse_3_2
-        5.066666666666672f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_2_2^2
-        11.23809523809525f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_3_2^2
-        8.000000000000007f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_1 q_transverse_2_1
-        16.000000000000014f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_1 q_transverse_3_1
-        2.0000000000000018f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_1^2
-        2.666666666666669f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_2 q_transverse_2_2
-        5.333333333333338f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_2 q_transverse_3_2
-        0.6666666666666673f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_2^2
-        68.00000000000006f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_1 q_transverse_3_1
-        14.000000000000012f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_1^2
-        22.666666666666686f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_2 q_transverse_3_2
-        4.6666666666666705f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_2^2
+        0.052380952380952424f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
+        5.066666666666672f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 4.6666666666666705f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_2^2
+        0.15208495208495226f64 * c_a * c_inv_b * c_rho
+            + 0.04600288600288603f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_2_2^2
+        0.0991600991600993f64 * c_a * c_inv_b * c_rho
+            + 0.058428682428682495f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_3_2^2
+        0.017460317460317475f64 * c_a * c_b * c_rho, // energy: u_transverse_2_2^2
         100.40000000000009f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_3_1^2
-        33.4666666666667f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_3_2^2
-        0.5f64 * c_hub_inertia, // energy: omega^2
+        0.21396698539555709f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1^2 u_transverse_3_2^2
+        0.028571428571428602f64 * c_a * c_b * c_rho, // energy: u_transverse_3_1^2
+        11.23809523809525f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 33.4666666666667f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_3_2^2
+        0.07552882847000504f64 * c_a * c_inv_b * c_rho
+            + 0.12838019123733427f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_2^2 u_transverse_3_2^2
+        0.009523809523809533f64 * c_a * c_b * c_rho, // energy: u_transverse_3_2^2
     ]
 }
 /// Number of gains (run-time matrix products the acceleration reads).
@@ -1200,434 +969,411 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_3_2 = q[9];
         let e0 = q_transverse_3_1 * q_transverse_3_1;
         let e1 = q_transverse_3_2 * q_transverse_3_2;
-        let e2 = q_transverse_2_1 * K[22];
-        let e3 = e0 * K[29];
-        let e4 = e0 * K[50];
-        let e5 = q_transverse_1_1 * K[87] + q_transverse_2_1 * K[88]
-            + q_transverse_3_1 * K[89];
-        let e6 = q_transverse_1_1 * K[90] + q_transverse_2_1 * K[91]
-            + q_transverse_3_1 * K[92];
-        let e7 = q_transverse_2_2 * K[99];
-        let e8 = q_transverse_3_2 * K[100];
-        let e9 = q_transverse_3_2 * K[104];
-        let e10 = K[95]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[96] + q_transverse_3_1 * K[97]
-                    + q_transverse_1_1 * K[98])
-            + q_transverse_1_2 * (e7 + e8 + q_transverse_1_2 * K[101])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[102] + q_transverse_2_1 * K[103])
-            + q_transverse_2_2 * (e9 + q_transverse_2_2 * K[105])
-            + q_stretch_x_1_1 * K[93] + q_stretch_x_2_1 * K[94] + e0 * K[106]
-            + e1 * K[107];
-        let e11 = q_transverse_1_1 * (e7 + e8 + q_transverse_1_2 * K[108])
+        let e2 = -K[45];
+        let e3 = q_transverse_2_1 * K[36];
+        let e4 = e0 * K[44];
+        let e5 = e0 * K[69];
+        let e6 = q_transverse_1_1 * K[86] + q_transverse_2_1 * K[87]
+            + q_transverse_3_1 * K[88];
+        let e7 = -q_transverse_1_1 * K[89] - q_transverse_2_1 * K[90]
+            - q_transverse_3_1 * K[91];
+        let e8 = -q_transverse_2_2 * K[96];
+        let e9 = -q_transverse_3_2 * K[97];
+        let e10 = q_transverse_3_2 * K[101];
+        let e11 = q_transverse_1_1
+            * (-q_transverse_2_1 * K[93] - q_transverse_3_1 * K[94]
+                - q_transverse_1_1 * K[95])
+            + q_transverse_1_2 * (e8 + e9 - q_transverse_1_2 * K[98])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[99] - q_transverse_2_1 * K[100])
+            + q_transverse_2_2 * (e10 - q_transverse_2_2 * K[102])
+            - q_stretch_x_1_1 * K[86] + q_stretch_x_2_1 * K[89] + e0 * K[103]
+            + e1 * K[104] - K[92];
+        let e12 = q_transverse_1_1 * (e8 + e9 - q_transverse_1_2 * K[105])
             + q_transverse_2_1
-                * (e9 + q_transverse_1_2 * K[99] + q_transverse_2_2 * K[109])
+                * (e10 - q_transverse_1_2 * K[96] - q_transverse_2_2 * K[106])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[100] + q_transverse_2_2 * K[104]
-                    + q_transverse_3_2 * K[110]);
-        let e12 = q_transverse_2_2 * K[117];
-        let e13 = q_transverse_3_2 * K[118];
-        let e14 = q_transverse_3_2 * K[122];
-        let e15 = K[113]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[114] + q_transverse_3_1 * K[115]
-                    + q_transverse_1_1 * K[116])
-            + q_transverse_1_2 * (e12 + e13 + q_transverse_1_2 * K[119])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[120] + q_transverse_2_1 * K[121])
-            + q_transverse_2_2 * (e14 + q_transverse_2_2 * K[123])
-            + q_stretch_x_1_1 * K[111] + q_stretch_x_2_1 * K[112] + e0 * K[124]
-            + e1 * K[125];
-        let e16 = q_transverse_1_1 * (e12 + e13 + q_transverse_1_2 * K[126])
+                * (q_transverse_2_2 * K[101] - q_transverse_1_2 * K[97]
+                    + q_transverse_3_2 * K[107]);
+        let e13 = -q_transverse_2_2 * K[112];
+        let e14 = -q_transverse_3_2 * K[113];
+        let e15 = -q_transverse_3_2 * K[117];
+        let e16 = q_transverse_1_1
+            * (-q_transverse_2_1 * K[109] - q_transverse_3_1 * K[110]
+                - q_transverse_1_1 * K[111])
+            + q_transverse_1_2 * (e13 + e14 - q_transverse_1_2 * K[114])
+            + q_transverse_2_1 * (-q_transverse_3_1 * K[115] - q_transverse_2_1 * K[116])
+            + q_transverse_2_2 * (e15 - q_transverse_2_2 * K[118])
+            - q_stretch_x_1_1 * K[87] + q_stretch_x_2_1 * K[90] - e0 * K[119]
+            - e1 * K[120] - K[108];
+        let e17 = q_transverse_1_1 * (e13 + e14 - q_transverse_1_2 * K[121])
             + q_transverse_2_1
-                * (e14 + q_transverse_1_2 * K[127] + q_transverse_2_2 * K[128])
+                * (e15 - q_transverse_1_2 * K[122] - q_transverse_2_2 * K[123])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[118] + q_transverse_2_2 * K[122]
-                    + q_transverse_3_2 * K[129]);
-        let e17 = q_transverse_2_2 * K[136];
-        let e18 = q_transverse_3_2 * K[137];
-        let e19 = q_transverse_3_2 * K[141];
-        let e20 = K[132]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[133] + q_transverse_3_1 * K[134]
-                    + q_transverse_1_1 * K[135])
-            + q_transverse_1_2 * (e17 + e18 + q_transverse_1_2 * K[138])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[139] + q_transverse_2_1 * K[140])
-            + q_transverse_2_2 * (e19 + q_transverse_2_2 * K[142])
-            + q_stretch_x_1_1 * K[130] + q_stretch_x_2_1 * K[131] + e0 * K[143]
-            + e1 * K[144];
-        let e21 = q_transverse_1_1 * (e17 + e18 + q_transverse_1_2 * K[145])
+                * (-q_transverse_1_2 * K[113] - q_transverse_2_2 * K[117]
+                    - q_transverse_3_2 * K[124]);
+        let e18 = -q_transverse_2_2 * K[129];
+        let e19 = -q_transverse_3_2 * K[130];
+        let e20 = -q_transverse_3_2 * K[134];
+        let e21 = q_transverse_1_1
+            * (-q_transverse_2_1 * K[126] - q_transverse_3_1 * K[127]
+                - q_transverse_1_1 * K[128])
+            + q_transverse_1_2 * (e18 + e19 - q_transverse_1_2 * K[131])
+            + q_transverse_2_1 * (-q_transverse_3_1 * K[132] - q_transverse_2_1 * K[133])
+            + q_transverse_2_2 * (e20 - q_transverse_2_2 * K[135])
+            - q_stretch_x_1_1 * K[88] + q_stretch_x_2_1 * K[91] - e0 * K[136]
+            - e1 * K[137] - K[125];
+        let e22 = q_transverse_1_1 * (e18 + e19 - q_transverse_1_2 * K[138])
             + q_transverse_2_1
-                * (e19 + q_transverse_1_2 * K[136] + q_transverse_2_2 * K[146])
+                * (e20 - q_transverse_1_2 * K[129] - q_transverse_2_2 * K[139])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[137] + q_transverse_2_2 * K[141]
-                    + q_transverse_3_2 * K[147]);
-        let e22 = q_transverse_1_1 * K[64] + q_transverse_2_1 * K[148]
-            + q_transverse_3_1 * K[149];
-        let e23 = q_transverse_1_2 * K[67] + q_transverse_2_2 * K[150]
-            + q_transverse_3_2 * K[151];
-        let e24 = q_transverse_1_1 * K[148] + q_transverse_2_1 * K[69]
-            + q_transverse_3_1 * K[152];
-        let e25 = q_transverse_1_2 * K[150] + q_transverse_2_2 * K[71]
-            + q_transverse_3_2 * K[153];
-        let e26 = q_transverse_1_1 * K[149] + q_transverse_2_1 * K[152]
-            + q_transverse_3_1 * K[72];
-        let e27 = q_transverse_1_2 * K[151] + q_transverse_2_2 * K[153]
-            + q_transverse_3_2 * K[73];
-        let e28 = q_transverse_1_1 * K[76] + q_transverse_2_1 * K[154]
-            + q_transverse_3_1 * K[155];
-        let e29 = q_transverse_1_2 * K[79] + q_transverse_2_2 * K[156]
-            + q_transverse_3_2 * K[157];
-        let e30 = q_transverse_1_1 * K[154] + q_transverse_2_1 * K[81]
-            + q_transverse_3_1 * K[158];
-        let e31 = q_transverse_1_2 * K[156] + q_transverse_2_2 * K[83]
-            + q_transverse_3_2 * K[159];
-        let e32 = q_transverse_1_1 * K[155] + q_transverse_2_1 * K[158]
-            + q_transverse_3_1 * K[84];
-        let e33 = q_transverse_1_2 * K[157] + q_transverse_2_2 * K[159]
-            + q_transverse_3_2 * K[85];
-        let e34 = q_transverse_1_2 * K[160] + q_transverse_2_2 * K[161]
-            + q_transverse_3_2 * K[162];
-        let e35 = q_transverse_1_2 * K[161] + q_transverse_2_2 * K[163]
-            + q_transverse_3_2 * K[164];
-        let e36 = q_transverse_1_2 * K[162] + q_transverse_2_2 * K[164]
-            + q_transverse_3_2 * K[165];
-        let e37 = q_transverse_2_2 * K[170];
-        let e38 = q_transverse_3_2 * K[171];
-        let e39 = q_transverse_3_2 * K[175];
-        let e40 = q_transverse_1_2 * K[170];
-        let e41 = q_transverse_1_2 * K[171];
-        let e42 = q_transverse_1_1 * (e37 + e38 + q_transverse_1_2 * K[179])
-            + q_transverse_2_1 * (e39 + e40 + q_transverse_2_2 * K[180])
+                * (-q_transverse_1_2 * K[130] - q_transverse_2_2 * K[134]
+                    - q_transverse_3_2 * K[140]);
+        let e23 = -q_transverse_1_1 * K[4] - q_transverse_2_1 * K[141]
+            - q_transverse_3_1 * K[142];
+        let e24 = -q_transverse_1_2 * K[7] - q_transverse_2_2 * K[143]
+            - q_transverse_3_2 * K[144];
+        let e25 = -q_transverse_1_1 * K[141] - q_transverse_2_1 * K[9]
+            - q_transverse_3_1 * K[145];
+        let e26 = -q_transverse_1_2 * K[143] - q_transverse_2_2 * K[11]
+            - q_transverse_3_2 * K[146];
+        let e27 = -q_transverse_1_1 * K[142] - q_transverse_2_1 * K[145]
+            - q_transverse_3_1 * K[12];
+        let e28 = -q_transverse_1_2 * K[144] - q_transverse_2_2 * K[146]
+            - q_transverse_3_2 * K[13];
+        let e29 = q_transverse_1_1 * K[18] + q_transverse_2_1 * K[147]
+            + q_transverse_3_1 * K[148];
+        let e30 = q_transverse_1_2 * K[21] + q_transverse_2_2 * K[149]
+            + q_transverse_3_2 * K[150];
+        let e31 = q_transverse_1_1 * K[147] + q_transverse_2_1 * K[23]
+            + q_transverse_3_1 * K[151];
+        let e32 = q_transverse_1_2 * K[149] + q_transverse_2_2 * K[25]
+            + q_transverse_3_2 * K[152];
+        let e33 = q_transverse_1_1 * K[148] + q_transverse_2_1 * K[151]
+            + q_transverse_3_1 * K[26];
+        let e34 = q_transverse_1_2 * K[150] + q_transverse_2_2 * K[152]
+            + q_transverse_3_2 * K[27];
+        let e35 = -q_transverse_1_2 * K[153] - q_transverse_2_2 * K[154]
+            - q_transverse_3_2 * K[155];
+        let e36 = -q_transverse_1_2 * K[154] - q_transverse_2_2 * K[156]
+            - q_transverse_3_2 * K[157];
+        let e37 = -q_transverse_1_2 * K[155] - q_transverse_2_2 * K[157]
+            - q_transverse_3_2 * K[158];
+        let e38 = q_transverse_2_2 * K[162];
+        let e39 = q_transverse_3_2 * K[163];
+        let e40 = q_transverse_3_2 * K[167];
+        let e41 = q_transverse_1_2 * K[162];
+        let e42 = q_transverse_1_2 * K[163];
+        let e43 = q_transverse_1_1 * (e38 + e39 + q_transverse_1_2 * K[171])
+            + q_transverse_2_1 * (e40 + e41 + q_transverse_2_2 * K[172])
             + q_transverse_3_1
-                * (e41 + q_transverse_2_2 * K[175] + q_transverse_3_2 * K[181]);
-        let e43 = q_transverse_2_2 * K[185];
-        let e44 = q_transverse_3_2 * K[186];
-        let e45 = q_transverse_3_2 * K[189];
-        let e46 = K[182]
+                * (e42 + q_transverse_2_2 * K[167] + q_transverse_3_2 * K[173]);
+        let e44 = q_transverse_2_2 * K[177];
+        let e45 = q_transverse_3_2 * K[178];
+        let e46 = q_transverse_3_2 * K[181];
+        let e47 = K[174]
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[183] + q_transverse_3_1 * K[184]
-                    + q_transverse_1_1 * K[19])
-            + q_transverse_1_2 * (e43 + e44 + q_transverse_1_2 * K[187])
-            + q_transverse_2_1 * (e2 + q_transverse_3_1 * K[188])
-            + q_transverse_2_2 * (e45 + q_transverse_2_2 * K[190]) + e0 * K[191]
-            + e1 * K[192];
-        let e47 = q_transverse_2_2 * K[193];
-        let e48 = q_transverse_1_2 * K[186];
-        let e49 = q_transverse_2_2 * K[189];
-        let e50 = q_transverse_1_1 * (e40 + e43 + e44)
-            + q_transverse_2_1 * (e45 + q_transverse_1_2 * K[185] + e47)
-            + q_transverse_3_1 * (e48 + e49 + q_transverse_3_2 * K[194]);
-        let e51 = q_transverse_2_2 * K[186];
-        let e52 = q_transverse_3_2 * K[197];
-        let e53 = q_transverse_3_1 * K[199];
-        let e54 = q_transverse_3_2 * K[201];
-        let e55 = K[195] + e3
+                * (q_transverse_2_1 * K[175] + q_transverse_3_1 * K[176]
+                    + q_transverse_1_1 * K[32])
+            + q_transverse_1_2 * (e44 + e45 + q_transverse_1_2 * K[179])
+            + q_transverse_2_1 * (e3 + q_transverse_3_1 * K[180])
+            + q_transverse_2_2 * (e46 + q_transverse_2_2 * K[182]) + e0 * K[183]
+            + e1 * K[184];
+        let e48 = q_transverse_2_2 * K[185];
+        let e49 = q_transverse_1_2 * K[178];
+        let e50 = q_transverse_2_2 * K[181];
+        let e51 = q_transverse_1_1 * (e41 + e44 + e45)
+            + q_transverse_2_1 * (e46 + q_transverse_1_2 * K[177] + e48)
+            + q_transverse_3_1 * (e49 + e50 + q_transverse_3_2 * K[186]);
+        let e52 = q_transverse_2_2 * K[178];
+        let e53 = q_transverse_3_2 * K[189];
+        let e54 = q_transverse_3_1 * K[191];
+        let e55 = q_transverse_3_2 * K[193];
+        let e56 = K[187] + e4
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[184] + q_transverse_3_1 * K[196]
-                    + q_transverse_1_1 * K[20])
-            + q_transverse_1_2 * (e51 + e52 + q_transverse_1_2 * K[198])
-            + q_transverse_2_1 * (e53 + q_transverse_2_1 * K[200])
-            + q_transverse_2_2 * (e54 + q_transverse_2_2 * K[202]) + e1 * K[203];
-        let e56 = q_transverse_3_2 * K[205];
-        let e57 = q_transverse_1_1 * (e41 + e51 + e52)
-            + q_transverse_2_1 * (e48 + e54 + q_transverse_2_2 * K[204])
+                * (q_transverse_2_1 * K[176] + q_transverse_3_1 * K[188]
+                    + q_transverse_1_1 * K[33])
+            + q_transverse_1_2 * (e52 + e53 + q_transverse_1_2 * K[190])
+            + q_transverse_2_1 * (e54 + q_transverse_2_1 * K[192])
+            + q_transverse_2_2 * (e55 + q_transverse_2_2 * K[194]) + e1 * K[195];
+        let e57 = q_transverse_3_2 * K[197];
+        let e58 = q_transverse_1_1 * (e42 + e52 + e53)
+            + q_transverse_2_1 * (e49 + e55 + q_transverse_2_2 * K[196])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[197] + q_transverse_2_2 * K[201] + e56);
-        let e58 = K[211] + K[217];
-        let e59 = K[212] + K[218];
-        let e60 = K[210] + K[226];
-        let e61 = K[222] + K[227];
-        let e62 = K[219]
+                * (q_transverse_1_2 * K[189] + q_transverse_2_2 * K[193] + e57);
+        let e59 = K[205]
+            + q_transverse_1_1
+                * (q_transverse_2_1 * K[177] + q_transverse_3_1 * K[178]
+                    + q_transverse_1_1 * K[179])
             + q_transverse_1_2
-                * (q_transverse_1_2 * (K[45] + K[221])
-                    + q_transverse_2_2 * (K[220] + K[225]) + q_transverse_3_2 * e60)
-            + q_transverse_2_2
-                * (q_transverse_2_2 * (K[40] + K[223]) + q_transverse_3_2 * e61)
+                * (q_transverse_2_2 * K[206] + q_transverse_3_2 * K[207]
+                    + q_transverse_1_2 * K[208])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[181] + q_transverse_2_1 * K[182])
+            + q_transverse_2_2 * (q_transverse_3_2 * K[209] + q_transverse_2_2 * K[210])
+            + e0 * K[184] + e1 * K[211];
+        let e60 = q_transverse_3_1 * K[193];
+        let e61 = q_transverse_3_2 * K[215];
+        let e62 = K[212]
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[185] + q_transverse_3_1 * K[186]
-                    + q_transverse_1_1 * K[187])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[189] + q_transverse_2_1 * K[190])
-            + e1 * (K[224] + K[228]) + e0 * K[192];
-        let e63 = q_transverse_3_2 * (K[232] + K[236]);
-        let e64 = q_transverse_3_1 * K[201];
-        let e65 = K[229]
+                * (q_transverse_2_1 * K[178] + q_transverse_3_1 * K[189]
+                    + q_transverse_1_1 * K[190])
             + q_transverse_1_2
-                * (q_transverse_1_2 * (K[46] + K[231]) + q_transverse_2_2 * e60
-                    + q_transverse_3_2 * (K[230] + K[235]))
-            + q_transverse_2_2 * (q_transverse_2_2 * (K[233] + K[237]) + e63)
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[186] + q_transverse_3_1 * K[197]
-                    + q_transverse_1_1 * K[198])
-            + q_transverse_2_1 * (e64 + q_transverse_2_1 * K[202])
-            + e1 * (K[41] + K[234]) + e0 * K[203];
-        let e66 = q_transverse_3_2 * K[204];
-        let e67 = q_transverse_3_2 * K[243];
-        let e68 = q_transverse_2_2 * K[243];
-        let e69 = q_transverse_1_1 * (e47 + e66 + q_transverse_1_2 * K[180])
+                * (q_transverse_2_2 * K[207] + q_transverse_3_2 * K[213]
+                    + q_transverse_1_2 * K[214])
+            + q_transverse_2_1 * (e60 + q_transverse_2_1 * K[194])
+            + q_transverse_2_2 * (e61 + q_transverse_2_2 * K[216]) + e0 * K[195]
+            + e1 * K[217];
+        let e63 = q_transverse_3_2 * K[196];
+        let e64 = q_transverse_3_2 * K[223];
+        let e65 = q_transverse_2_2 * K[223];
+        let e66 = q_transverse_1_1 * (e48 + e63 + q_transverse_1_2 * K[172])
             + q_transverse_2_1
-                * (e67 + q_transverse_1_2 * K[193] + q_transverse_2_2 * K[247])
+                * (e64 + q_transverse_1_2 * K[185] + q_transverse_2_2 * K[227])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[204] + e68 + q_transverse_3_2 * K[248]);
-        let e70 = q_transverse_3_2 * K[253];
-        let e71 = K[249] + e4
+                * (q_transverse_1_2 * K[196] + e65 + q_transverse_3_2 * K[228]);
+        let e67 = q_transverse_3_2 * K[233];
+        let e68 = K[229] + e5
             + q_transverse_1_1
-                * (e53 + q_transverse_2_1 * K[188] + q_transverse_1_1 * K[250])
-            + q_transverse_1_2 * (e49 + e54 + q_transverse_1_2 * K[251])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[252] + q_transverse_2_1 * K[49])
-            + q_transverse_2_2 * (e70 + q_transverse_2_2 * K[254]) + e1 * K[255];
-        let e72 = q_transverse_3_2 * K[256];
-        let e73 = q_transverse_1_1 * (e49 + e54 + q_transverse_1_2 * K[175])
-            + q_transverse_2_1 * (e68 + e70 + q_transverse_1_2 * K[189])
+                * (e54 + q_transverse_2_1 * K[180] + q_transverse_1_1 * K[230])
+            + q_transverse_1_2 * (e50 + e55 + q_transverse_1_2 * K[231])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[232] + q_transverse_2_1 * K[67])
+            + q_transverse_2_2 * (e67 + q_transverse_2_2 * K[234]) + e1 * K[235];
+        let e69 = q_transverse_3_2 * K[236];
+        let e70 = q_transverse_1_1 * (e50 + e55 + q_transverse_1_2 * K[167])
+            + q_transverse_2_1 * (e65 + e67 + q_transverse_1_2 * K[181])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[201] + q_transverse_2_2 * K[253] + e72);
-        let e74 = K[261] + K[266];
-        let e75 = K[267]
+                * (q_transverse_1_2 * K[193] + q_transverse_2_2 * K[233] + e69);
+        let e71 = K[243]
+            + q_transverse_1_1
+                * (e60 + q_transverse_2_1 * K[181] + q_transverse_1_1 * K[231])
             + q_transverse_1_2
-                * (e63 + q_transverse_1_2 * (K[268] + K[272]) + q_transverse_2_2 * e61)
-            + q_transverse_2_2
-                * (q_transverse_2_2 * (K[57] + K[270])
-                    + q_transverse_3_2 * (K[269] + K[273]))
-            + q_transverse_1_1
-                * (e64 + q_transverse_2_1 * K[189] + q_transverse_1_1 * K[251])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[253] + q_transverse_2_1 * K[254])
-            + e1 * (K[55] + K[271]) + e0 * K[255];
-        let e76 = q_transverse_2_2 * K[194];
-        let e77 = q_transverse_1_1 * (e56 + e76 + q_transverse_1_2 * K[181])
+                * (e61 + q_transverse_2_2 * K[209] + q_transverse_1_2 * K[244])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[233] + q_transverse_2_1 * K[234])
+            + q_transverse_2_2 * (q_transverse_3_2 * K[245] + q_transverse_2_2 * K[246])
+            + e0 * K[235] + e1 * K[247];
+        let e72 = q_transverse_2_2 * K[186];
+        let e73 = q_transverse_1_1 * (e57 + e72 + q_transverse_1_2 * K[173])
             + q_transverse_2_1
-                * (e72 + q_transverse_1_2 * K[194] + q_transverse_2_2 * K[248])
+                * (e69 + q_transverse_1_2 * K[186] + q_transverse_2_2 * K[228])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[205] + q_transverse_2_2 * K[256]
-                    + q_transverse_3_2 * K[279]);
+                * (q_transverse_1_2 * K[197] + q_transverse_2_2 * K[236]
+                    + q_transverse_3_2 * K[253]);
         out.fill(0.0);
-        out[0] = K[15] + K[86]
+        out[0] = K[0]
             + q_transverse_1_1
                 * (q_transverse_1_1
-                    * (K[4]
-                        + q_transverse_1_1
-                            * (q_transverse_2_1 * K[19] + q_transverse_3_1 * K[20]
-                                + q_transverse_1_1 * K[37])
+                    * (q_transverse_1_1
+                        * (q_transverse_2_1 * K[32] + q_transverse_3_1 * K[33]
+                            + q_transverse_1_1 * K[53])
                         + q_transverse_1_2
-                            * (q_transverse_2_2 * K[19] + q_transverse_3_2 * K[20]
-                                + q_transverse_1_2 * K[30])
+                            * (q_transverse_2_2 * K[32] + q_transverse_3_2 * K[33]
+                                + q_transverse_1_2 * K[46])
                         + q_transverse_2_1
-                            * (q_transverse_3_1 * K[31] + q_transverse_2_1 * K[32])
+                            * (q_transverse_3_1 * K[47] + q_transverse_2_1 * K[48])
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[33] + q_transverse_2_2 * K[34])
-                        + q_stretch_x_1_1 * K[64] + q_stretch_x_2_1 * K[76] + e0 * K[35]
-                        + e1 * K[36])
+                            * (q_transverse_3_2 * K[49] + q_transverse_2_2 * K[50])
+                        - q_stretch_x_1_1 * K[4] + q_stretch_x_2_1 * K[18] + e0 * K[51]
+                        + e1 * K[52] + e2)
                     + q_transverse_2_1
-                        * (K[2]
-                            + q_transverse_1_2
-                                * (q_transverse_2_2 * K[16] + q_transverse_3_2 * K[17]
-                                    + q_transverse_1_2 * K[19])
-                            + q_transverse_2_1 * (q_transverse_3_1 * K[25] + e2)
+                        * (q_transverse_1_2
+                            * (q_transverse_2_2 * K[29] + q_transverse_3_2 * K[30]
+                                + q_transverse_1_2 * K[32])
+                            + q_transverse_2_1 * (q_transverse_3_1 * K[39] + e3)
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[21] + q_transverse_2_2 * K[22])
-                            + q_stretch_x_1_1 * K[62] + q_stretch_x_2_1 * K[74]
-                            + e0 * K[23] + e1 * K[24])
+                                * (q_transverse_3_2 * K[35] + q_transverse_2_2 * K[36])
+                            - q_stretch_x_1_1 * K[2] + q_stretch_x_2_1 * K[16]
+                            + e0 * K[37] + e1 * K[38] - K[34])
                     + q_transverse_3_1
-                        * (K[3]
-                            + q_transverse_1_2
-                                * (q_transverse_2_2 * K[17] + q_transverse_3_2 * K[18]
-                                    + q_transverse_1_2 * K[20])
+                        * (q_transverse_1_2
+                            * (q_transverse_2_2 * K[30] + q_transverse_3_2 * K[31]
+                                + q_transverse_1_2 * K[33])
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[26] + q_transverse_2_2 * K[27])
-                            + q_stretch_x_1_1 * K[63] + q_stretch_x_2_1 * K[75]
-                            + e1 * K[28] + e3))
+                                * (q_transverse_3_2 * K[40] + q_transverse_2_2 * K[41])
+                            - q_stretch_x_1_1 * K[3] + q_stretch_x_2_1 * K[17]
+                            + e1 * K[43] - K[42] + e4))
             + q_transverse_1_2
                 * (q_transverse_1_2
-                    * (K[6]
-                        + q_transverse_1_2
-                            * (q_transverse_2_2 * K[45] + q_transverse_3_2 * K[46]
-                                + q_transverse_1_2 * K[47])
+                    * (q_transverse_1_2
+                        * (q_transverse_2_2 * K[63] + q_transverse_3_2 * K[64]
+                            + q_transverse_1_2 * K[65])
                         + q_transverse_2_1
-                            * (q_transverse_3_1 * K[33] + q_transverse_2_1 * K[34])
+                            * (q_transverse_3_1 * K[49] + q_transverse_2_1 * K[50])
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[42] + q_transverse_2_2 * K[43])
-                        + q_stretch_x_1_1 * K[67] + q_stretch_x_2_1 * K[79] + e0 * K[36]
-                        + e1 * K[44])
+                            * (q_transverse_3_2 * K[60] + q_transverse_2_2 * K[61])
+                        - q_stretch_x_1_1 * K[7] + q_stretch_x_2_1 * K[21] + e0 * K[52]
+                        + e1 * K[62] - K[59])
                     + q_transverse_2_2
-                        * (K[4] + q_transverse_2_1 * (e2 + q_transverse_3_1 * K[21])
+                        * (e2 + q_transverse_2_1 * (e3 + q_transverse_3_1 * K[35])
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[39] + q_transverse_2_2 * K[40])
-                            + q_stretch_x_1_1 * K[65] + q_stretch_x_2_1 * K[77]
-                            + e0 * K[24] + e1 * K[38])
+                                * (q_transverse_3_2 * K[55] + q_transverse_2_2 * K[56])
+                            - q_stretch_x_1_1 * K[5] + q_stretch_x_2_1 * K[19]
+                            + e0 * K[38] + e1 * K[54])
                     + q_transverse_3_2
-                        * (K[5]
-                            + q_transverse_2_1
-                                * (q_transverse_3_1 * K[26] + q_transverse_2_1 * K[27])
-                            + q_stretch_x_1_1 * K[66] + q_stretch_x_2_1 * K[78]
-                            + e0 * K[28] + e1 * K[41]))
+                        * (q_transverse_2_1
+                            * (q_transverse_3_1 * K[40] + q_transverse_2_1 * K[41])
+                            - q_stretch_x_1_1 * K[6] + q_stretch_x_2_1 * K[20]
+                            + e0 * K[43] - K[57] + e1 * K[58]))
             + q_transverse_2_1
                 * (q_transverse_2_1
-                    * (K[8]
-                        + q_transverse_2_1
-                            * (q_transverse_3_1 * K[49] + q_transverse_2_1 * K[54])
+                    * (q_transverse_2_1
+                        * (q_transverse_3_1 * K[67] + q_transverse_2_1 * K[74])
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[49] + q_transverse_2_2 * K[51])
-                        + q_stretch_x_1_1 * K[69] + q_stretch_x_2_1 * K[81] + e0 * K[52]
-                        + e1 * K[53])
+                            * (q_transverse_3_2 * K[67] + q_transverse_2_2 * K[71])
+                        - q_stretch_x_1_1 * K[9] + q_stretch_x_2_1 * K[23] + e0 * K[72]
+                        + e1 * K[73] - K[70])
                     + q_transverse_3_1
-                        * (K[7]
-                            + q_transverse_2_2
-                                * (q_transverse_3_2 * K[48] + q_transverse_2_2 * K[49])
-                            + K[50] * (e0 + e1) + q_stretch_x_1_1 * K[68]
-                            + q_stretch_x_2_1 * K[80]))
+                        * (q_transverse_2_2
+                            * (q_transverse_3_2 * K[66] + q_transverse_2_2 * K[67])
+                            + K[69] * (e0 + e1) - q_stretch_x_1_1 * K[8]
+                            + q_stretch_x_2_1 * K[22] - K[68]))
             + q_transverse_2_2
                 * (q_transverse_2_2
-                    * (K[10]
-                        + q_transverse_2_2
-                            * (q_transverse_3_2 * K[57] + q_transverse_2_2 * K[58])
-                        + q_stretch_x_1_1 * K[71] + q_stretch_x_2_1 * K[83] + e0 * K[53]
-                        + e1 * K[56])
+                    * (q_transverse_2_2
+                        * (q_transverse_3_2 * K[79] + q_transverse_2_2 * K[80])
+                        - q_stretch_x_1_1 * K[11] + q_stretch_x_2_1 * K[25] + e0 * K[73]
+                        + e1 * K[78] - K[77])
                     + q_transverse_3_2
-                        * (K[9] + q_stretch_x_1_1 * K[70] + q_stretch_x_2_1 * K[82] + e4
-                            + e1 * K[55]))
+                        * (q_stretch_x_2_1 * K[24] - q_stretch_x_1_1 * K[10] + e5 - K[75]
+                            + e1 * K[76]))
             + e0
-                * (K[11] + q_stretch_x_1_1 * K[72] + q_stretch_x_2_1 * K[84] + e1 * K[59]
-                    + e0 * K[60])
+                * (q_stretch_x_2_1 * K[26] - q_stretch_x_1_1 * K[12] + e1 * K[82] - K[81]
+                    + e0 * K[83])
             + e1
-                * (K[12] + q_stretch_x_1_1 * K[73] + q_stretch_x_2_1 * K[85]
-                    + e1 * K[61]) + q_stretch_x_1_1 * (K[13] + q_stretch_x_1_1 * K[0])
-            + q_stretch_x_2_1 * (K[14] + q_stretch_x_2_1 * K[1]);
-        out[1] = e5;
-        out[2] = e6;
-        out[4] = e10;
-        out[5] = e11;
-        out[6] = e15;
-        out[7] = e16;
-        out[8] = e20;
-        out[9] = e21;
-        out[10] = e5;
-        out[11] = K[0];
-        out[14] = e22;
-        out[15] = e23;
-        out[16] = e24;
-        out[17] = e25;
-        out[18] = e26;
-        out[19] = e27;
-        out[20] = e6;
-        out[22] = K[1];
-        out[24] = e28;
-        out[25] = e29;
-        out[26] = e30;
-        out[27] = e31;
-        out[28] = e32;
-        out[29] = e33;
-        out[33] = K[0];
-        out[35] = e34;
-        out[37] = e35;
-        out[39] = e36;
-        out[40] = e10;
-        out[41] = e22;
-        out[42] = e28;
-        out[44] = K[166]
+                * (q_stretch_x_2_1 * K[27] - q_stretch_x_1_1 * K[13] - K[84]
+                    + e1 * K[85]) + q_stretch_x_1_1 * (K[1] + q_stretch_x_1_1 * K[14])
+            + q_stretch_x_2_1 * (q_stretch_x_2_1 * K[28] - K[15]);
+        out[1] = e6;
+        out[2] = e7;
+        out[4] = e11;
+        out[5] = e12;
+        out[6] = e16;
+        out[7] = e17;
+        out[8] = e21;
+        out[9] = e22;
+        out[10] = e6;
+        out[11] = K[14];
+        out[14] = e23;
+        out[15] = e24;
+        out[16] = e25;
+        out[17] = e26;
+        out[18] = e27;
+        out[19] = e28;
+        out[20] = e7;
+        out[22] = K[28];
+        out[24] = e29;
+        out[25] = e30;
+        out[26] = e31;
+        out[27] = e32;
+        out[28] = e33;
+        out[29] = e34;
+        out[33] = K[14];
+        out[35] = e35;
+        out[37] = e36;
+        out[39] = e37;
+        out[40] = e11;
+        out[41] = e23;
+        out[42] = e29;
+        out[44] = K[34]
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[167] + q_transverse_3_1 * K[168]
+                * (q_transverse_2_1 * K[159] + q_transverse_3_1 * K[160]
+                    + q_transverse_1_1 * K[161])
+            + q_transverse_1_2 * (e38 + e39 + q_transverse_1_2 * K[164])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[165] + q_transverse_2_1 * K[166])
+            + q_transverse_2_2 * (e40 + q_transverse_2_2 * K[168]) + e0 * K[169]
+            + e1 * K[170];
+        out[45] = e43;
+        out[46] = e47;
+        out[47] = e51;
+        out[48] = e56;
+        out[49] = e58;
+        out[50] = e12;
+        out[51] = e24;
+        out[52] = e30;
+        out[53] = e35;
+        out[54] = e43;
+        out[55] = K[198]
+            + q_transverse_1_1
+                * (q_transverse_2_1 * K[162] + q_transverse_3_1 * K[163]
+                    + q_transverse_1_1 * K[164])
+            + q_transverse_1_2
+                * (q_transverse_2_2 * K[199] + q_transverse_3_2 * K[200]
+                    + q_transverse_1_2 * K[201])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[167] + q_transverse_2_1 * K[168])
+            + q_transverse_2_2 * (q_transverse_3_2 * K[202] + q_transverse_2_2 * K[203])
+            + e0 * K[170] + e1 * K[204];
+        out[56] = e51;
+        out[57] = e59;
+        out[58] = e58;
+        out[59] = e62;
+        out[60] = e16;
+        out[61] = e25;
+        out[62] = e31;
+        out[64] = e47;
+        out[65] = e51;
+        out[66] = K[218]
+            + q_transverse_1_1
+                * (q_transverse_2_1 * K[219] + q_transverse_3_1 * K[220]
+                    + q_transverse_1_1 * K[166])
+            + q_transverse_1_2 * (e48 + e63 + q_transverse_1_2 * K[168])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[221] + q_transverse_2_1 * K[222])
+            + q_transverse_2_2 * (e64 + q_transverse_2_2 * K[224]) + e0 * K[225]
+            + e1 * K[226];
+        out[67] = e66;
+        out[68] = e68;
+        out[69] = e70;
+        out[70] = e17;
+        out[71] = e26;
+        out[72] = e32;
+        out[73] = e36;
+        out[74] = e51;
+        out[75] = e59;
+        out[76] = e66;
+        out[77] = K[237]
+            + q_transverse_1_1
+                * (q_transverse_2_1 * K[185] + q_transverse_3_1 * K[196]
+                    + q_transverse_1_1 * K[168])
+            + q_transverse_1_2
+                * (q_transverse_2_2 * K[238] + q_transverse_3_2 * K[239]
+                    + q_transverse_1_2 * K[203])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[223] + q_transverse_2_1 * K[224])
+            + q_transverse_2_2 * (q_transverse_3_2 * K[240] + q_transverse_2_2 * K[241])
+            + e0 * K[226] + e1 * K[242];
+        out[78] = e70;
+        out[79] = e71;
+        out[80] = e21;
+        out[81] = e27;
+        out[82] = e33;
+        out[84] = e56;
+        out[85] = e58;
+        out[86] = e68;
+        out[87] = e70;
+        out[88] = K[187]
+            + q_transverse_1_1
+                * (q_transverse_2_1 * K[248] + q_transverse_3_1 * K[249]
                     + q_transverse_1_1 * K[169])
-            + q_transverse_1_2 * (e37 + e38 + q_transverse_1_2 * K[172])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[173] + q_transverse_2_1 * K[174])
-            + q_transverse_2_2 * (e39 + q_transverse_2_2 * K[176]) + e0 * K[177]
-            + e1 * K[178];
-        out[45] = e42;
-        out[46] = e46;
-        out[47] = e50;
-        out[48] = e55;
-        out[49] = e57;
-        out[50] = e11;
-        out[51] = e23;
-        out[52] = e29;
-        out[53] = e34;
-        out[54] = e42;
-        out[55] = K[206]
+            + q_transverse_1_2 * (e57 + e72 + q_transverse_1_2 * K[170])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[250] + q_transverse_2_1 * K[225])
+            + q_transverse_2_2 * (e69 + q_transverse_2_2 * K[226]) + e0 * K[251]
+            + e1 * K[252];
+        out[89] = e73;
+        out[90] = e22;
+        out[91] = e28;
+        out[92] = e34;
+        out[93] = e37;
+        out[94] = e58;
+        out[95] = e62;
+        out[96] = e70;
+        out[97] = e71;
+        out[98] = e73;
+        out[99] = K[212]
+            + q_transverse_1_1
+                * (q_transverse_2_1 * K[186] + q_transverse_3_1 * K[197]
+                    + q_transverse_1_1 * K[170])
             + q_transverse_1_2
-                * (q_transverse_1_2 * (K[209] + K[215])
-                    + q_transverse_2_2 * (K[207] + K[213])
-                    + q_transverse_3_2 * (K[208] + K[214]))
-            + q_transverse_2_2
-                * (q_transverse_2_2 * e58 + q_transverse_3_2 * (K[210] + K[216]))
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[170] + q_transverse_3_1 * K[171]
-                    + q_transverse_1_1 * K[172])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[175] + q_transverse_2_1 * K[176])
-            + e1 * e59 + e0 * K[178];
-        out[56] = e50;
-        out[57] = e62;
-        out[58] = e57;
-        out[59] = e65;
-        out[60] = e15;
-        out[61] = e24;
-        out[62] = e30;
-        out[64] = e46;
-        out[65] = e50;
-        out[66] = K[238]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[239] + q_transverse_3_1 * K[240]
-                    + q_transverse_1_1 * K[174])
-            + q_transverse_1_2 * (e47 + e66 + q_transverse_1_2 * K[176])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[241] + q_transverse_2_1 * K[242])
-            + q_transverse_2_2 * (e67 + q_transverse_2_2 * K[244]) + e0 * K[245]
-            + e1 * K[246];
-        out[67] = e69;
-        out[68] = e71;
-        out[69] = e73;
-        out[70] = e16;
-        out[71] = e25;
-        out[72] = e31;
-        out[73] = e35;
-        out[74] = e50;
-        out[75] = e62;
-        out[76] = e69;
-        out[77] = K[257]
-            + q_transverse_1_2
-                * (q_transverse_1_2 * e58 + q_transverse_2_2 * (K[258] + K[262])
-                    + q_transverse_3_2 * (K[222] + K[263]))
-            + q_transverse_2_2
-                * (q_transverse_2_2 * (K[260] + K[265])
-                    + q_transverse_3_2 * (K[259] + K[264]))
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[193] + q_transverse_3_1 * K[204]
-                    + q_transverse_1_1 * K[176])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[243] + q_transverse_2_1 * K[244])
-            + e1 * e74 + e0 * K[246];
-        out[78] = e73;
-        out[79] = e75;
-        out[80] = e20;
-        out[81] = e26;
-        out[82] = e32;
-        out[84] = e55;
-        out[85] = e57;
-        out[86] = e71;
-        out[87] = e73;
-        out[88] = K[195]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[274] + q_transverse_3_1 * K[275]
-                    + q_transverse_1_1 * K[177])
-            + q_transverse_1_2 * (e56 + e76 + q_transverse_1_2 * K[178])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[276] + q_transverse_2_1 * K[245])
-            + q_transverse_2_2 * (e72 + q_transverse_2_2 * K[246]) + e0 * K[277]
-            + e1 * K[278];
-        out[89] = e77;
-        out[90] = e21;
-        out[91] = e27;
-        out[92] = e33;
-        out[93] = e36;
-        out[94] = e57;
-        out[95] = e65;
-        out[96] = e73;
-        out[97] = e75;
-        out[98] = e77;
-        out[99] = K[229]
-            + q_transverse_1_2
-                * (q_transverse_1_2 * e59 + q_transverse_2_2 * (K[232] + K[283])
-                    + q_transverse_3_2 * (K[280] + K[284]))
-            + q_transverse_2_2
-                * (q_transverse_2_2 * e74 + q_transverse_3_2 * (K[281] + K[285]))
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[194] + q_transverse_3_1 * K[205]
-                    + q_transverse_1_1 * K[178])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[256] + q_transverse_2_1 * K[246])
-            + e1 * (K[282] + K[286]) + e0 * K[278];
+                * (q_transverse_2_2 * K[254] + q_transverse_3_2 * K[255]
+                    + q_transverse_1_2 * K[204])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[236] + q_transverse_2_1 * K[226])
+            + q_transverse_2_2 * (q_transverse_3_2 * K[256] + q_transverse_2_2 * K[242])
+            + e0 * K[252] + e1 * K[257];
     }
     fn forcing(
         &self,
@@ -1659,911 +1405,887 @@ impl kanegen_runtime::Model for Model {
         let u_transverse_3_2 = u[9];
         let e0 = q_transverse_3_1 * q_transverse_3_1;
         let e1 = q_transverse_3_2 * q_transverse_3_2;
-        let e2 = q_transverse_2_1 * K[32];
-        let e3 = q_transverse_3_2 * K[33];
-        let e4 = q_transverse_3_1 * K[33];
-        let e5 = q_transverse_2_2 * K[43];
-        let e6 = e0 + e1;
-        let e7 = u_transverse_1_1 * K[303];
-        let e8 = u_transverse_1_2 * K[306];
-        let e9 = u_transverse_2_2 * K[316];
-        let e10 = q_transverse_3_2 * K[306];
-        let e11 = q_transverse_2_2
-            * (q_transverse_3_2 * K[316] + q_transverse_2_2 * K[321]);
-        let e12 = q_stretch_x_1_1 * K[370];
-        let e13 = q_stretch_x_2_1 * K[388];
-        let e14 = e1 * K[323];
-        let e15 = q_stretch_x_1_1 * K[371];
-        let e16 = q_stretch_x_2_1 * K[389];
-        let e17 = e1 * K[328];
-        let e18 = u_transverse_1_1 * K[312];
-        let e19 = u_transverse_1_1 * K[313];
-        let e20 = u_transverse_2_1 * K[315];
-        let e21 = u_transverse_1_1 * K[306];
-        let e22 = u_transverse_2_1 * K[316];
-        let e23 = q_transverse_2_1 * K[321];
-        let e24 = q_stretch_x_1_1 * K[373];
-        let e25 = q_stretch_x_2_1 * K[391];
-        let e26 = e0 * K[323];
-        let e27 = q_stretch_x_1_1 * K[376];
-        let e28 = q_stretch_x_2_1 * K[394];
-        let e29 = e1 * K[359];
-        let e30 = u_transverse_2_2 * K[408];
-        let e31 = u_transverse_3_2 * K[409];
-        let e32 = u_transverse_2_2 * K[423];
-        let e33 = u_transverse_3_2 * K[424];
-        let e34 = u_transverse_2_2 * K[425];
-        let e35 = u_transverse_3_2 * K[427];
-        let e36 = q_transverse_1_2 * K[413] + q_transverse_2_2 * K[436]
-            + q_transverse_3_2 * K[443];
+        let e2 = q_transverse_2_1 * K[48];
+        let e3 = q_transverse_3_2 * K[49];
+        let e4 = q_stretch_x_1_1 * K[2];
+        let e5 = q_stretch_x_1_1 * K[3];
+        let e6 = q_transverse_3_1 * K[49];
+        let e7 = q_transverse_2_2 * K[61];
+        let e8 = q_stretch_x_1_1 * K[5];
+        let e9 = e0 + e1;
+        let e10 = q_stretch_x_1_1 * K[8];
+        let e11 = -u_transverse_1_1 * K[161];
+        let e12 = -u_transverse_1_2 * K[30];
+        let e13 = -u_transverse_2_2 * K[35];
+        let e14 = -q_transverse_3_2 * K[30];
+        let e15 = q_transverse_2_2
+            * (-q_transverse_3_2 * K[35] - q_transverse_2_2 * K[36]);
+        let e16 = -q_stretch_x_2_1 * K[16];
+        let e17 = -e1 * K[38];
+        let e18 = -q_stretch_x_2_1 * K[17];
+        let e19 = -e1 * K[43];
+        let e20 = -u_transverse_1_1 * K[32];
+        let e21 = -u_transverse_1_1 * K[33];
+        let e22 = -u_transverse_2_1 * K[219];
+        let e23 = -u_transverse_1_1 * K[30];
+        let e24 = -u_transverse_2_1 * K[35];
+        let e25 = -q_transverse_2_1 * K[36];
+        let e26 = -q_stretch_x_2_1 * K[19];
+        let e27 = -e0 * K[38];
+        let e28 = -q_stretch_x_2_1 * K[22];
+        let e29 = -e1 * K[69];
+        let e30 = u_transverse_2_2 * K[312];
+        let e31 = u_transverse_3_2 * K[313];
+        let e32 = u_transverse_2_2 * K[322];
+        let e33 = u_transverse_3_2 * K[323];
+        let e34 = u_transverse_2_2 * K[324];
+        let e35 = u_transverse_3_2 * K[326];
+        let e36 = q_transverse_1_2 * K[315] + q_transverse_2_2 * K[331]
+            + q_transverse_3_2 * K[335];
         let e37 = u_transverse_3_2 * u_transverse_3_2;
         let e38 = u_transverse_3_1 * u_transverse_3_1;
-        let e39 = q_transverse_1_1 * K[30];
+        let e39 = q_transverse_1_1 * K[46];
         let e40 = q_transverse_1_2
-            * (e3 + q_transverse_2_2 * K[485] + q_transverse_1_2 * K[487]);
-        let e41 = q_transverse_2_1 * K[489];
-        let e42 = q_transverse_3_2 * K[27];
-        let e43 = q_transverse_2_2 * (e42 + q_transverse_2_2 * K[489]);
-        let e44 = q_stretch_x_1_1 * K[148];
-        let e45 = q_stretch_x_2_1 * K[154];
-        let e46 = e0 * K[490];
-        let e47 = e1 * K[491];
-        let e48 = q_transverse_1_2
-            * (q_transverse_2_2 * K[33] + q_transverse_3_2 * K[486]
-                + q_transverse_1_2 * K[488]);
-        let e49 = q_transverse_3_2 * K[493];
-        let e50 = q_transverse_2_2 * (e49 + q_transverse_2_2 * K[494]);
-        let e51 = q_stretch_x_1_1 * K[149];
-        let e52 = q_stretch_x_2_1 * K[155];
-        let e53 = e1 * K[495];
-        let e54 = q_transverse_1_2 * K[536] + q_transverse_2_2 * K[541]
-            + q_transverse_3_2 * K[543];
-        let e55 = q_transverse_1_2 * K[537] + q_transverse_2_2 * K[542]
-            + q_transverse_3_2 * K[545];
-        let e56 = u_transverse_2_2 * K[497];
-        let e57 = u_transverse_3_2 * K[498];
-        let e58 = e18 + u_transverse_2_1 * K[507] + u_transverse_3_1 * K[508];
-        let e59 = u_transverse_2_2 * K[509];
-        let e60 = u_transverse_3_2 * K[510];
-        let e61 = u_transverse_1_2 * K[497] + e59 + e60;
-        let e62 = e19 + u_transverse_2_1 * K[508] + u_transverse_3_1 * K[511];
-        let e63 = u_transverse_2_2 * K[510];
-        let e64 = u_transverse_3_2 * K[512];
-        let e65 = u_transverse_1_2 * K[498] + e63 + e64;
-        let e66 = u_transverse_2_1 * K[497];
-        let e67 = u_transverse_3_1 * K[498];
-        let e68 = q_transverse_2_2 * K[522];
-        let e69 = q_transverse_2_2 * K[518];
-        let e70 = q_transverse_3_2 * K[525];
-        let e71 = q_transverse_1_2 * K[502] + e69 + e70;
-        let e72 = u_transverse_3_1 * e71;
-        let e73 = q_transverse_3_2 * K[530];
-        let e74 = q_transverse_1_1 * K[487];
-        let e75 = q_transverse_1_1 * (e4 + q_transverse_2_1 * K[485] + e74);
-        let e76 = q_transverse_3_1 * K[27];
-        let e77 = q_transverse_2_1 * (e41 + e76);
-        let e78 = q_stretch_x_1_1 * K[150];
-        let e79 = q_stretch_x_2_1 * K[156];
-        let e80 = e0 * K[491];
-        let e81 = e1 * K[567];
-        let e82 = q_transverse_1_1 * K[488];
-        let e83 = q_transverse_1_1
-            * (q_transverse_2_1 * K[33] + q_transverse_3_1 * K[486] + e82);
-        let e84 = q_transverse_3_1 * K[493];
-        let e85 = q_transverse_2_1 * (e84 + q_transverse_2_1 * K[494]);
-        let e86 = q_stretch_x_1_1 * K[151];
-        let e87 = q_stretch_x_2_1 * K[157];
-        let e88 = e0 * K[495];
-        let e89 = K[551] + K[577];
-        let e90 = u_transverse_1_2 * (K[347] + K[556])
-            + u_transverse_2_2 * (K[554] + K[576]) + u_transverse_3_2 * e89;
-        let e91 = u_transverse_1_2 * (K[348] + K[557]) + u_transverse_2_2 * e89
-            + u_transverse_3_2 * (K[555] + K[578]);
-        let e92 = u_transverse_1_1 * K[497];
-        let e93 = e92 + u_transverse_2_1 * K[509] + u_transverse_3_1 * K[510];
-        let e94 = u_transverse_1_1 * K[498];
-        let e95 = e94 + u_transverse_2_1 * K[510] + u_transverse_3_1 * K[512];
-        let e96 = K[552] + K[574];
-        let e97 = K[349] + K[559];
-        let e98 = K[562] + K[582];
-        let e99 = K[558] + K[579];
-        let e100 = K[561] + K[581];
-        let e101 = u_transverse_2_1 * K[522];
-        let e102 = u_transverse_1_1 * K[509] + e101 + u_transverse_3_1 * K[518];
-        let e103 = u_transverse_1_1 * K[510];
-        let e104 = u_transverse_3_1 * K[525];
-        let e105 = e103 + u_transverse_2_1 * K[523] + e104;
-        let e106 = K[553] + K[575];
-        let e107 = K[560] + K[580];
-        let e108 = K[350] + K[563];
-        let e109 = u_transverse_2_1 * K[518];
-        let e110 = e103 + e109 + u_transverse_3_1 * K[527];
-        let e111 = u_transverse_3_1 * K[530];
-        let e112 = u_transverse_1_1 * K[512] + u_transverse_2_1 * K[525] + e111;
-        let e113 = K[584] + K[587] + K[521] * e38;
-        let e114 = K[585] + K[588] + K[529] * e38;
-        let e115 = q_transverse_2_1 * K[51];
-        let e116 = q_transverse_1_2
-            * (q_transverse_2_2 * K[27] + e49 + q_transverse_1_2 * K[594]);
-        let e117 = q_transverse_2_2
-            * (q_transverse_3_2 * K[596] + q_transverse_2_2 * K[597]);
-        let e118 = q_stretch_x_1_1 * K[152];
-        let e119 = q_stretch_x_2_1 * K[158];
-        let e120 = q_transverse_1_2 * K[619] + q_transverse_2_2 * K[621]
-            + q_transverse_3_2 * K[622];
-        let e121 = q_transverse_1_2 * K[620] + q_transverse_2_2 * K[624]
-            + q_transverse_3_2 * K[626];
-        let e122 = u_transverse_2_2 * K[522];
-        let e123 = u_transverse_3_2 * K[523];
-        let e124 = u_transverse_2_1 * K[517] + u_transverse_3_1 * K[524]
-            + u_transverse_1_1 * K[600];
-        let e125 = u_transverse_2_2 * K[518];
-        let e126 = u_transverse_3_2 * K[525];
-        let e127 = u_transverse_1_2 * K[502] + e125 + e126;
-        let e128 = u_transverse_2_1
-            * (e68 + q_transverse_1_2 * K[509] + q_transverse_3_2 * K[518]);
-        let e129 = e125 + e126 + u_transverse_1_2 * K[601];
-        let e130 = q_transverse_1_2 * K[510];
-        let e131 = u_transverse_3_1 * (e70 + e130 + q_transverse_2_2 * K[523]);
-        let e132 = q_transverse_2_2 * K[602];
-        let e133 = q_transverse_1_2 * K[518] + e132 + q_transverse_3_2 * K[608];
-        let e134 = u_transverse_3_1 * e133;
-        let e135 = q_transverse_3_2 * K[612];
-        let e136 = q_transverse_1_1
-            * (q_transverse_2_1 * K[27] + e84 + q_transverse_1_1 * K[594]);
-        let e137 = q_transverse_2_1 * K[597];
-        let e138 = q_transverse_2_1 * (q_transverse_3_1 * K[596] + e137);
-        let e139 = q_stretch_x_1_1 * K[153];
-        let e140 = q_stretch_x_2_1 * K[159];
-        let e141 = e0 * K[598];
-        let e142 = u_transverse_1_2 * (K[629] + K[644]) + u_transverse_2_2 * e99
-            + u_transverse_3_2 * e100;
-        let e143 = e104 + e109 + u_transverse_1_1 * K[502];
-        let e144 = K[365] + K[634];
-        let e145 = K[633] + K[647];
-        let e146 = u_transverse_2_1 * K[602];
-        let e147 = u_transverse_1_1 * K[518] + e146 + u_transverse_3_1 * K[608];
-        let e148 = K[632] + K[646];
-        let e149 = K[366] + K[635];
-        let e150 = u_transverse_3_1 * K[612];
-        let e151 = u_transverse_1_1 * K[525] + u_transverse_2_1 * K[608] + e150;
-        let e152 = K[649] + K[651] + K[611] * e38;
-        let e153 = q_transverse_1_2 * K[665] + q_transverse_2_2 * K[667]
-            + q_transverse_3_2 * K[668];
-        let e154 = q_transverse_1_2 * K[666] + q_transverse_2_2 * K[671]
-            + q_transverse_3_2 * K[672];
-        let e155 = u_transverse_2_2 * K[527];
-        let e156 = u_transverse_3_2 * K[530];
-        let e157 = u_transverse_2_1 * (e69 + e130 + q_transverse_3_2 * K[527]);
-        let e158 = u_transverse_3_1
-            * (e73 + q_transverse_1_2 * K[512] + q_transverse_2_2 * K[525]);
-        let e159 = e135 + q_transverse_1_2 * K[525] + q_transverse_2_2 * K[608];
-        let e160 = u_transverse_3_1 * e159;
+            * (e3 + q_transverse_2_2 * K[275] + q_transverse_1_2 * K[379]);
+        let e41 = q_transverse_2_1 * K[382];
+        let e42 = q_transverse_3_2 * K[41];
+        let e43 = q_transverse_2_2 * (e42 + q_transverse_2_2 * K[382]);
+        let e44 = -q_stretch_x_1_1 * K[141];
+        let e45 = q_stretch_x_2_1 * K[147];
+        let e46 = e0 * K[383];
+        let e47 = e1 * K[384];
+        let e48 = -K[381];
+        let e49 = q_transverse_1_2
+            * (q_transverse_2_2 * K[49] + q_transverse_3_2 * K[277]
+                + q_transverse_1_2 * K[380]);
+        let e50 = q_transverse_3_2 * K[386];
+        let e51 = q_transverse_2_2 * (e50 + q_transverse_2_2 * K[387]);
+        let e52 = -q_stretch_x_1_1 * K[142];
+        let e53 = q_stretch_x_2_1 * K[148];
+        let e54 = e1 * K[389];
+        let e55 = -K[388];
+        let e56 = -q_transverse_1_2 * K[367] - q_transverse_2_2 * K[372]
+            - q_transverse_3_2 * K[374];
+        let e57 = -q_transverse_1_2 * K[368] - q_transverse_2_2 * K[373]
+            - q_transverse_3_2 * K[376];
+        let e58 = -u_transverse_2_2 * K[162];
+        let e59 = -u_transverse_3_2 * K[163];
+        let e60 = e58 - u_transverse_1_2 * K[171] + e59;
+        let e61 = e20 - u_transverse_2_1 * K[398] - u_transverse_3_1 * K[165];
+        let e62 = -u_transverse_2_2 * K[172];
+        let e63 = -u_transverse_3_2 * K[167];
+        let e64 = e62 - u_transverse_1_2 * K[162] + e63;
+        let e65 = e21 - u_transverse_2_1 * K[165] - u_transverse_3_1 * K[399];
+        let e66 = -u_transverse_2_2 * K[167];
+        let e67 = -u_transverse_3_2 * K[173];
+        let e68 = e66 - u_transverse_1_2 * K[163] + e67;
+        let e69 = K[167]
+            * (-q_transverse_2_1 * u_transverse_3_2 - u_transverse_2_1 * q_transverse_3_2
+                - q_transverse_2_2 * u_transverse_3_1
+                - u_transverse_2_2 * q_transverse_3_1);
+        let e70 = q_transverse_1_2
+            * (-u_transverse_2_1 * K[162] - u_transverse_3_1 * K[163]);
+        let e71 = K[172]
+            * (-q_transverse_2_1 * u_transverse_2_2
+                - u_transverse_2_1 * q_transverse_2_2);
+        let e72 = K[173]
+            * (-q_transverse_3_1 * u_transverse_3_2
+                - u_transverse_3_1 * q_transverse_3_2);
+        let e73 = -q_transverse_2_2 * K[185];
+        let e74 = -q_transverse_2_2 * K[196];
+        let e75 = -q_transverse_3_2 * K[186];
+        let e76 = e74 - q_transverse_1_2 * K[394] + e75;
+        let e77 = u_transverse_3_1 * e76;
+        let e78 = -q_transverse_2_1 * K[196];
+        let e79 = -q_transverse_3_1 * K[186];
+        let e80 = e78 - q_transverse_1_1 * K[394] + e79;
+        let e81 = u_transverse_3_2 * e80;
+        let e82 = -q_transverse_3_2 * K[197];
+        let e83 = q_transverse_1_1 * K[379];
+        let e84 = q_transverse_1_1 * (e6 + q_transverse_2_1 * K[275] + e83);
+        let e85 = q_transverse_3_1 * K[41];
+        let e86 = q_transverse_2_1 * (e41 + e85);
+        let e87 = -q_stretch_x_1_1 * K[143];
+        let e88 = q_stretch_x_2_1 * K[149];
+        let e89 = e0 * K[384];
+        let e90 = e1 * K[414];
+        let e91 = -K[413];
+        let e92 = q_transverse_1_1 * K[380];
+        let e93 = q_transverse_1_1
+            * (q_transverse_2_1 * K[49] + q_transverse_3_1 * K[277] + e92);
+        let e94 = q_transverse_3_1 * K[386];
+        let e95 = q_transverse_2_1 * (e94 + q_transverse_2_1 * K[387]);
+        let e96 = -q_stretch_x_1_1 * K[144];
+        let e97 = q_stretch_x_2_1 * K[150];
+        let e98 = e0 * K[389];
+        let e99 = -K[417];
+        let e100 = -u_transverse_2_2 * K[423] - u_transverse_3_2 * K[202]
+            - u_transverse_1_2 * K[208];
+        let e101 = -u_transverse_2_2 * K[202] - u_transverse_3_2 * K[424]
+            - u_transverse_1_2 * K[214];
+        let e102 = -q_transverse_2_1 * K[185];
+        let e103 = -q_transverse_3_1 * K[197];
+        let e104 = q_transverse_2_1 * K[71];
+        let e105 = q_transverse_1_2
+            * (q_transverse_2_2 * K[41] + e50 + q_transverse_1_2 * K[437]);
+        let e106 = q_transverse_2_2
+            * (q_transverse_3_2 * K[298] + q_transverse_2_2 * K[439]);
+        let e107 = -q_stretch_x_1_1 * K[145];
+        let e108 = q_stretch_x_2_1 * K[151];
+        let e109 = -K[440];
+        let e110 = q_transverse_1_2 * K[367] + q_transverse_2_2 * K[372]
+            + q_transverse_3_2 * K[374];
+        let e111 = -q_transverse_1_2 * K[430] - q_transverse_2_2 * K[432]
+            - q_transverse_3_2 * K[434];
+        let e112 = -u_transverse_2_2 * K[185];
+        let e113 = -u_transverse_3_2 * K[405];
+        let e114 = e112 - u_transverse_1_2 * K[400] + e113;
+        let e115 = -u_transverse_2_1 * K[220] - u_transverse_3_1 * K[248]
+            - u_transverse_1_1 * K[443];
+        let e116 = -u_transverse_2_2 * K[196];
+        let e117 = -u_transverse_3_2 * K[186];
+        let e118 = e116 - u_transverse_1_2 * K[394] + e117;
+        let e119 = u_transverse_2_1
+            * (e73 - q_transverse_1_2 * K[172] - q_transverse_3_2 * K[196]);
+        let e120 = e116 + e117 - u_transverse_1_2 * K[444];
+        let e121 = -q_transverse_1_2 * K[167];
+        let e122 = u_transverse_3_1 * (e75 + e121 - q_transverse_2_2 * K[405]);
+        let e123 = -q_transverse_2_2 * K[223];
+        let e124 = e123 - q_transverse_1_2 * K[196] - q_transverse_3_2 * K[228];
+        let e125 = u_transverse_3_1 * e124;
+        let e126 = -q_transverse_2_1 * K[223];
+        let e127 = e126 - q_transverse_1_1 * K[196] - q_transverse_3_1 * K[228];
+        let e128 = u_transverse_3_2 * e127;
+        let e129 = -q_transverse_3_2 * K[236];
+        let e130 = q_transverse_1_1
+            * (q_transverse_2_1 * K[41] + e94 + q_transverse_1_1 * K[437]);
+        let e131 = q_transverse_2_1 * K[439];
+        let e132 = q_transverse_2_1 * (q_transverse_3_1 * K[298] + e131);
+        let e133 = -q_stretch_x_1_1 * K[146];
+        let e134 = q_stretch_x_2_1 * K[152];
+        let e135 = e0 * K[441];
+        let e136 = -K[456];
+        let e137 = -q_transverse_1_1 * K[167];
+        let e138 = -u_transverse_2_2 * K[239] - u_transverse_3_2 * K[254]
+            - u_transverse_1_2 * K[459];
+        let e139 = -q_transverse_3_1 * K[236];
+        let e140 = q_transverse_1_2 * K[368] + q_transverse_2_2 * K[373]
+            + q_transverse_3_2 * K[376];
+        let e141 = q_transverse_1_2 * K[430] + q_transverse_2_2 * K[432]
+            + q_transverse_3_2 * K[434];
+        let e142 = -u_transverse_2_2 * K[407];
+        let e143 = -u_transverse_3_2 * K[197];
+        let e144 = e142 - u_transverse_1_2 * K[401] + e143;
+        let e145 = u_transverse_2_1 * (e74 + e121 - q_transverse_3_2 * K[407]);
+        let e146 = u_transverse_3_1
+            * (e82 - q_transverse_1_2 * K[173] - q_transverse_2_2 * K[186]);
+        let e147 = e129 - q_transverse_1_2 * K[186] - q_transverse_2_2 * K[228];
+        let e148 = u_transverse_3_1 * e147;
+        let e149 = e139 - q_transverse_1_1 * K[186] - q_transverse_2_1 * K[228];
+        let e150 = u_transverse_3_2 * e149;
         out[0] = omega
             * (q_transverse_1_1
                 * (q_transverse_1_1
                     * (q_transverse_1_1
-                        * (e7 + u_transverse_2_1 * K[312] + u_transverse_3_1 * K[313])
+                        * (e11 - u_transverse_2_1 * K[32] - u_transverse_3_1 * K[33])
                         + q_transverse_1_2
-                            * (u_transverse_1_2 * K[303] + u_transverse_2_2 * K[312]
-                                + u_transverse_3_2 * K[313])
+                            * (-u_transverse_1_2 * K[161] - u_transverse_2_2 * K[32]
+                                - u_transverse_3_2 * K[33])
                         + q_transverse_2_1
-                            * (u_transverse_1_1 * K[329] + u_transverse_2_1 * K[305]
-                                + u_transverse_3_1 * K[331])
+                            * (-u_transverse_1_1 * K[284] - u_transverse_2_1 * K[274]
+                                - u_transverse_3_1 * K[47])
                         + q_transverse_2_2
-                            * (u_transverse_1_2 * K[312] + u_transverse_2_2 * K[307]
-                                + u_transverse_3_2 * K[332])
+                            * (-u_transverse_1_2 * K[32] - u_transverse_2_2 * K[275]
+                                - u_transverse_3_2 * K[49])
                         + q_transverse_3_1
-                            * (u_transverse_1_1 * K[330] + u_transverse_2_1 * K[331]
-                                + u_transverse_3_1 * K[308])
+                            * (-u_transverse_1_1 * K[285] - u_transverse_2_1 * K[47]
+                                - u_transverse_3_1 * K[276])
                         + q_transverse_3_2
-                            * (u_transverse_1_2 * K[313] + u_transverse_2_2 * K[332]
-                                + u_transverse_3_2 * K[309]) + u_stretch_x_1_1 * K[381]
-                        + u_stretch_x_2_1 * K[399])
+                            * (-u_transverse_1_2 * K[33] - u_transverse_2_2 * K[49]
+                                - u_transverse_3_2 * K[277]) + u_stretch_x_1_1 * K[4]
+                        - u_stretch_x_2_1 * K[18])
                     + q_transverse_2_1
                         * (q_transverse_1_2
-                            * (u_transverse_1_2 * K[301] + u_transverse_2_2 * K[310]
-                                + u_transverse_3_2 * K[306])
+                            * (-u_transverse_1_2 * K[159] - u_transverse_2_2 * K[29]
+                                - u_transverse_3_2 * K[30])
                             + q_transverse_2_1
-                                * (u_transverse_1_1 * K[305] + u_transverse_2_1 * K[319]
-                                    + u_transverse_3_1 * K[320])
+                                * (-u_transverse_1_1 * K[274] - u_transverse_2_1 * K[281]
+                                    - u_transverse_3_1 * K[39])
                             + q_transverse_2_2
-                                * (u_transverse_1_2 * K[310] + u_transverse_2_2 * K[315]
-                                    + u_transverse_3_2 * K[316])
+                                * (-u_transverse_1_2 * K[29] - u_transverse_2_2 * K[219]
+                                    - u_transverse_3_2 * K[35])
                             + q_transverse_3_1
-                                * (u_transverse_1_1 * K[304] + u_transverse_2_1 * K[314]
-                                    + u_transverse_3_1 * K[317])
-                            + q_transverse_3_2 * (e8 + e9 + u_transverse_3_2 * K[318])
-                            + u_stretch_x_1_1 * K[370] + u_stretch_x_2_1 * K[388])
+                                * (-u_transverse_1_1 * K[273] - u_transverse_2_1 * K[278]
+                                    - u_transverse_3_1 * K[279])
+                            + q_transverse_3_2 * (e12 + e13 - u_transverse_3_2 * K[280])
+                            + u_stretch_x_1_1 * K[2] - u_stretch_x_2_1 * K[16])
                     + q_transverse_3_1
                         * (q_transverse_1_2
-                            * (u_transverse_1_2 * K[302] + u_transverse_2_2 * K[306]
-                                + u_transverse_3_2 * K[311])
-                            + q_transverse_2_2 * (e8 + e9 + u_transverse_3_2 * K[324])
+                            * (-u_transverse_1_2 * K[160] - u_transverse_2_2 * K[30]
+                                - u_transverse_3_2 * K[31])
+                            + q_transverse_2_2 * (e12 + e13 - u_transverse_3_2 * K[40])
                             + q_transverse_3_1
-                                * (u_transverse_1_1 * K[308] + u_transverse_2_1 * K[322]
-                                    + u_transverse_3_1 * K[327])
+                                * (-u_transverse_1_1 * K[276] - u_transverse_2_1 * K[37]
+                                    - u_transverse_3_1 * K[283])
                             + q_transverse_3_2
-                                * (u_transverse_1_2 * K[311] + u_transverse_2_2 * K[324]
-                                    + u_transverse_3_2 * K[326]) + u_stretch_x_1_1 * K[371]
-                            + u_stretch_x_2_1 * K[389])
+                                * (-u_transverse_1_2 * K[31] - u_transverse_2_2 * K[40]
+                                    - u_transverse_3_2 * K[282]) + u_stretch_x_1_1 * K[3]
+                            - u_stretch_x_2_1 * K[17])
                     + u_transverse_1_1
-                        * (K[289]
+                        * (K[272]
                             + q_transverse_1_2
-                                * (q_transverse_2_2 * K[301] + q_transverse_3_2 * K[302]
-                                    + q_transverse_1_2 * K[303])
-                            + q_transverse_2_2 * (e10 + q_transverse_2_2 * K[307])
-                            + q_stretch_x_1_1 * K[369] + q_stretch_x_2_1 * K[387]
-                            + e1 * K[309])
+                                * (-q_transverse_2_2 * K[159] - q_transverse_3_2 * K[160]
+                                    - q_transverse_1_2 * K[161])
+                            + q_transverse_2_2 * (e14 - q_transverse_2_2 * K[275])
+                            + q_stretch_x_1_1 * K[259] - q_stretch_x_2_1 * K[266]
+                            - e1 * K[277])
                     + u_transverse_2_1
-                        * (K[166]
+                        * (K[34] + e4
                             + q_transverse_1_2
-                                * (e10 + q_transverse_2_2 * K[310]
-                                    + q_transverse_1_2 * K[312]) + e11 + e12 + e13 + e14)
+                                * (e14 - q_transverse_2_2 * K[29]
+                                    - q_transverse_1_2 * K[32]) + e15 + e16 + e17)
                     + u_transverse_3_1
-                        * (K[290]
+                        * (K[42] + e5
                             + q_transverse_1_2
-                                * (q_transverse_2_2 * K[306] + q_transverse_3_2 * K[311]
-                                    + q_transverse_1_2 * K[313])
+                                * (-q_transverse_2_2 * K[30] - q_transverse_3_2 * K[31]
+                                    - q_transverse_1_2 * K[33])
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[324] + q_transverse_2_2 * K[325])
-                            + e15 + e16 + e17))
+                                * (-q_transverse_3_2 * K[40] - q_transverse_2_2 * K[41])
+                            + e18 + e19))
                 + q_transverse_1_2
                     * (q_transverse_1_2
                         * (q_transverse_1_2
-                            * (u_transverse_1_2 * K[346] + u_transverse_2_2 * K[347]
-                                + u_transverse_3_2 * K[348])
+                            * (-u_transverse_1_2 * K[295] - u_transverse_2_2 * K[63]
+                                - u_transverse_3_2 * K[64])
                             + q_transverse_2_1
-                                * (e18 + u_transverse_2_1 * K[307]
-                                    + u_transverse_3_1 * K[332])
+                                * (e20 - u_transverse_2_1 * K[275]
+                                    - u_transverse_3_1 * K[49])
                             + q_transverse_2_2
-                                * (u_transverse_1_2 * K[343] + u_transverse_2_2 * K[335]
-                                    + u_transverse_3_2 * K[345])
+                                * (-u_transverse_1_2 * K[293] - u_transverse_2_2 * K[287]
+                                    - u_transverse_3_2 * K[60])
                             + q_transverse_3_1
-                                * (e19 + u_transverse_2_1 * K[332]
-                                    + u_transverse_3_1 * K[309])
+                                * (e21 - u_transverse_2_1 * K[49]
+                                    - u_transverse_3_1 * K[277])
                             + q_transverse_3_2
-                                * (u_transverse_1_2 * K[344] + u_transverse_2_2 * K[345]
-                                    + u_transverse_3_2 * K[336]) + u_stretch_x_1_1 * K[382]
-                            + u_stretch_x_2_1 * K[400])
+                                * (-u_transverse_1_2 * K[294] - u_transverse_2_2 * K[60]
+                                    - u_transverse_3_2 * K[288]) + u_stretch_x_1_1 * K[7]
+                            - u_stretch_x_2_1 * K[21])
                         + q_transverse_2_2
                             * (q_transverse_2_1
-                                * (u_transverse_1_1 * K[310] + e20
-                                    + u_transverse_3_1 * K[316])
+                                * (e22 - u_transverse_1_1 * K[29]
+                                    - u_transverse_3_1 * K[35])
                                 + q_transverse_2_2
-                                    * (u_transverse_1_2 * K[335] + u_transverse_2_2 * K[339]
-                                        + u_transverse_3_2 * K[340])
-                                + q_transverse_3_1 * (e21 + e22 + u_transverse_3_1 * K[318])
+                                    * (-u_transverse_1_2 * K[287] - u_transverse_2_2 * K[291]
+                                        - u_transverse_3_2 * K[55])
+                                + q_transverse_3_1 * (e23 + e24 - u_transverse_3_1 * K[280])
                                 + q_transverse_3_2
-                                    * (u_transverse_1_2 * K[334] + u_transverse_2_2 * K[337]
-                                        + u_transverse_3_2 * K[338]) + u_stretch_x_1_1 * K[373]
-                                + u_stretch_x_2_1 * K[391])
+                                    * (-u_transverse_1_2 * K[286] - u_transverse_2_2 * K[289]
+                                        - u_transverse_3_2 * K[290]) + u_stretch_x_1_1 * K[5]
+                                - u_stretch_x_2_1 * K[19])
                         + q_transverse_3_2
-                            * (q_transverse_2_1 * (e21 + e22 + u_transverse_3_1 * K[324])
+                            * (q_transverse_2_1 * (e23 + e24 - u_transverse_3_1 * K[40])
                                 + q_transverse_3_1
-                                    * (u_transverse_1_1 * K[311] + u_transverse_2_1 * K[324]
-                                        + u_transverse_3_1 * K[326])
+                                    * (-u_transverse_1_1 * K[31] - u_transverse_2_1 * K[40]
+                                        - u_transverse_3_1 * K[282])
                                 + q_transverse_3_2
-                                    * (u_transverse_1_2 * K[336] + u_transverse_2_2 * K[341]
-                                        + u_transverse_3_2 * K[342]) + u_stretch_x_1_1 * K[374]
-                                + u_stretch_x_2_1 * K[392])
+                                    * (-u_transverse_1_2 * K[288] - u_transverse_2_2 * K[54]
+                                        - u_transverse_3_2 * K[292]) + u_stretch_x_1_1 * K[6]
+                                - u_stretch_x_2_1 * K[20])
                         + u_transverse_1_2
-                            * (K[219]
+                            * (K[205]
                                 + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[306] + q_transverse_2_1 * K[307])
-                                + q_stretch_x_1_1 * K[372] + q_stretch_x_2_1 * K[390]
-                                + e0 * K[309])
+                                    * (-q_transverse_3_1 * K[30] - q_transverse_2_1 * K[275])
+                                + q_stretch_x_1_1 * K[260] - q_stretch_x_2_1 * K[267]
+                                - e0 * K[277])
                         + u_transverse_2_2
-                            * (K[291]
-                                + q_transverse_2_1 * (q_transverse_3_1 * K[316] + e23) + e24
-                                + e25 + e26)
+                            * (K[45] + e8
+                                + q_transverse_2_1 * (e25 - q_transverse_3_1 * K[35]) + e26
+                                + e27)
                         + u_transverse_3_2
-                            * (K[292]
+                            * (K[57] + q_stretch_x_1_1 * K[6]
                                 + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[324] + q_transverse_2_1 * K[325])
-                                + q_stretch_x_1_1 * K[374] + q_stretch_x_2_1 * K[392]
-                                + e0 * K[328]))
+                                    * (-q_transverse_3_1 * K[40] - q_transverse_2_1 * K[41])
+                                - q_stretch_x_2_1 * K[20] - e0 * K[43]))
                 + q_transverse_2_1
                     * (q_transverse_2_1
                         * (q_transverse_2_1
-                            * (u_transverse_1_1 * K[321] + u_transverse_2_1 * K[352]
-                                + u_transverse_3_1 * K[356])
+                            * (-u_transverse_1_1 * K[36] - u_transverse_2_1 * K[222]
+                                - u_transverse_3_1 * K[67])
                             + q_transverse_2_2
-                                * (u_transverse_1_2 * K[321] + u_transverse_2_2 * K[352]
-                                    + u_transverse_3_2 * K[356])
+                                * (-u_transverse_1_2 * K[36] - u_transverse_2_2 * K[222]
+                                    - u_transverse_3_2 * K[67])
                             + q_transverse_3_1
-                                * (u_transverse_1_1 * K[320] + u_transverse_2_1 * K[360]
-                                    + u_transverse_3_1 * K[353])
+                                * (-u_transverse_1_1 * K[39] - u_transverse_2_1 * K[300]
+                                    - u_transverse_3_1 * K[297])
                             + q_transverse_3_2
-                                * (u_transverse_1_2 * K[325] + u_transverse_2_2 * K[356]
-                                    + u_transverse_3_2 * K[354]) + u_stretch_x_1_1 * K[383]
-                            + u_stretch_x_2_1 * K[401])
+                                * (-u_transverse_1_2 * K[41] - u_transverse_2_2 * K[67]
+                                    - u_transverse_3_2 * K[298]) + u_stretch_x_1_1 * K[9]
+                            - u_stretch_x_2_1 * K[23])
                         + q_transverse_3_1
                             * (q_transverse_2_2
-                                * (u_transverse_1_2 * K[316] + u_transverse_2_2 * K[351]
-                                    + u_transverse_3_2 * K[355])
+                                * (-u_transverse_1_2 * K[35] - u_transverse_2_2 * K[221]
+                                    - u_transverse_3_2 * K[66])
                                 + q_transverse_3_1
-                                    * (u_transverse_1_1 * K[322] + u_transverse_2_1 * K[353]
-                                        + u_transverse_3_1 * K[358])
+                                    * (-u_transverse_1_1 * K[37] - u_transverse_2_1 * K[297]
+                                        - u_transverse_3_1 * K[299])
                                 + q_transverse_3_2
-                                    * (u_transverse_1_2 * K[324] + u_transverse_2_2 * K[355]
-                                        + u_transverse_3_2 * K[357]) + u_stretch_x_1_1 * K[376]
-                                + u_stretch_x_2_1 * K[394])
-                        + u_transverse_1_1 * (K[166] + e11 + e12 + e13 + e14)
+                                    * (-u_transverse_1_2 * K[40] - u_transverse_2_2 * K[66]
+                                        - u_transverse_3_2 * K[250]) + u_stretch_x_1_1 * K[8]
+                                - u_stretch_x_2_1 * K[22])
+                        + u_transverse_1_1 * (K[34] + e4 + e15 + e16 + e17)
                         + u_transverse_2_1
-                            * (K[293]
+                            * (K[296]
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[351] + q_transverse_2_2 * K[352])
-                                + q_stretch_x_1_1 * K[375] + q_stretch_x_2_1 * K[393]
-                                + e1 * K[354])
+                                    * (-q_transverse_3_2 * K[221] - q_transverse_2_2 * K[222])
+                                + q_stretch_x_1_1 * K[261] - q_stretch_x_2_1 * K[268]
+                                - e1 * K[298])
                         + u_transverse_3_1
-                            * (K[294]
+                            * (K[68] + e10
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[355] + q_transverse_2_2 * K[356])
-                                + e27 + e28 + e29))
+                                    * (-q_transverse_3_2 * K[66] - q_transverse_2_2 * K[67])
+                                + e28 + e29))
                 + q_transverse_2_2
                     * (q_transverse_2_2
                         * (q_transverse_2_2
-                            * (u_transverse_1_2 * K[349] + u_transverse_2_2 * K[364]
-                                + u_transverse_3_2 * K[365])
+                            * (-u_transverse_1_2 * K[56] - u_transverse_2_2 * K[305]
+                                - u_transverse_3_2 * K[79])
                             + q_transverse_3_1
-                                * (u_transverse_1_1 * K[325] + u_transverse_2_1 * K[356]
-                                    + u_transverse_3_1 * K[354])
+                                * (-u_transverse_1_1 * K[41] - u_transverse_2_1 * K[67]
+                                    - u_transverse_3_1 * K[298])
                             + q_transverse_3_2
-                                * (u_transverse_1_2 * K[340] + u_transverse_2_2 * K[363]
-                                    + u_transverse_3_2 * K[361]) + u_stretch_x_1_1 * K[384]
-                            + u_stretch_x_2_1 * K[402])
+                                * (-u_transverse_1_2 * K[55] - u_transverse_2_2 * K[304]
+                                    - u_transverse_3_2 * K[302]) + u_stretch_x_1_1 * K[11]
+                            - u_stretch_x_2_1 * K[25])
                         + q_transverse_3_2
                             * (q_transverse_3_1
-                                * (u_transverse_1_1 * K[324] + u_transverse_2_1 * K[355]
-                                    + u_transverse_3_1 * K[357])
+                                * (-u_transverse_1_1 * K[40] - u_transverse_2_1 * K[66]
+                                    - u_transverse_3_1 * K[250])
                                 + q_transverse_3_2
-                                    * (u_transverse_1_2 * K[341] + u_transverse_2_2 * K[361]
-                                        + u_transverse_3_2 * K[362]) + u_stretch_x_1_1 * K[378]
-                                + u_stretch_x_2_1 * K[396])
-                        + u_transverse_1_2 * (K[291] + e24 + e25 + e26)
+                                    * (-u_transverse_1_2 * K[54] - u_transverse_2_2 * K[302]
+                                        - u_transverse_3_2 * K[303]) + u_stretch_x_1_1 * K[10]
+                                - u_stretch_x_2_1 * K[24])
+                        + u_transverse_1_2 * (K[45] + e8 + e26 + e27)
                         + u_transverse_2_2
-                            * (K[295] + q_stretch_x_1_1 * K[377]
-                                + q_stretch_x_2_1 * K[395] + e0 * K[354])
+                            * (K[301] + q_stretch_x_1_1 * K[262]
+                                - q_stretch_x_2_1 * K[269] - e0 * K[298])
                         + u_transverse_3_2
-                            * (K[296] + q_stretch_x_1_1 * K[378]
-                                + q_stretch_x_2_1 * K[396] + e0 * K[359]))
+                            * (K[75] + q_stretch_x_1_1 * K[10] - q_stretch_x_2_1 * K[24]
+                                - e0 * K[69]))
                 + q_transverse_3_1
                     * (q_transverse_3_1
                         * (q_transverse_3_1
-                            * (u_transverse_1_1 * K[333] + u_transverse_2_1 * K[359]
-                                + u_transverse_3_1 * K[367])
+                            * (-u_transverse_1_1 * K[44] - u_transverse_2_1 * K[69]
+                                - u_transverse_3_1 * K[251])
                             + q_transverse_3_2
-                                * (u_transverse_1_2 * K[328] + u_transverse_2_2 * K[359]
-                                    + u_transverse_3_2 * K[367]) + u_stretch_x_1_1 * K[385]
-                            + u_stretch_x_2_1 * K[403])
-                        + u_transverse_1_1 * (K[290] + e15 + e16 + e17)
-                        + u_transverse_2_1 * (K[294] + e27 + e28 + e29)
+                                * (-u_transverse_1_2 * K[43] - u_transverse_2_2 * K[69]
+                                    - u_transverse_3_2 * K[251]) + u_stretch_x_1_1 * K[12]
+                            - u_stretch_x_2_1 * K[26])
+                        + u_transverse_1_1 * (K[42] + e5 + e18 + e19)
+                        + u_transverse_2_1 * (K[68] + e10 + e28 + e29)
                         + u_transverse_3_1
-                            * (K[297] + q_stretch_x_1_1 * K[379]
-                                + q_stretch_x_2_1 * K[397] + e1 * K[367]))
+                            * (K[306] + q_stretch_x_1_1 * K[263]
+                                - q_stretch_x_2_1 * K[270] - e1 * K[251]))
                 + q_transverse_3_2
                     * (q_transverse_3_2
                         * (q_transverse_3_2
-                            * (u_transverse_1_2 * K[350] + u_transverse_2_2 * K[366]
-                                + u_transverse_3_2 * K[368]) + u_stretch_x_1_1 * K[386]
-                            + u_stretch_x_2_1 * K[404])
+                            * (-u_transverse_1_2 * K[58] - u_transverse_2_2 * K[76]
+                                - u_transverse_3_2 * K[308]) + u_stretch_x_1_1 * K[13]
+                            - u_stretch_x_2_1 * K[27])
                         + q_stretch_x_1_1
-                            * (u_transverse_1_2 * K[374] + u_transverse_2_2 * K[378]
-                                + u_transverse_3_2 * K[380])
+                            * (u_transverse_1_2 * K[6] + u_transverse_2_2 * K[10]
+                                + u_transverse_3_2 * K[264])
                         + q_stretch_x_2_1
-                            * (u_transverse_1_2 * K[392] + u_transverse_2_2 * K[396]
-                                + u_transverse_3_2 * K[398]) + u_transverse_1_2 * K[292]
-                        + u_transverse_2_2 * K[296] + u_transverse_3_2 * K[298])
-                + u_stretch_x_1_1 * (K[299] + q_stretch_x_1_1 * K[287])
-                + u_stretch_x_2_1 * (K[300] + q_stretch_x_2_1 * K[288]))
+                            * (-u_transverse_1_2 * K[20] - u_transverse_2_2 * K[24]
+                                - u_transverse_3_2 * K[271]) + u_transverse_1_2 * K[57]
+                        + u_transverse_2_2 * K[75] + u_transverse_3_2 * K[307])
+                + u_stretch_x_1_1 * (-q_stretch_x_1_1 * K[258] - K[1])
+                + u_stretch_x_2_1 * (K[15] - q_stretch_x_2_1 * K[265]))
             + u_transverse_1_1
                 * (q_transverse_1_1
-                    * (u_transverse_2_1 * K[405] + u_transverse_3_1 * K[406]
-                        + u_transverse_1_1 * K[407])
-                    + q_transverse_1_2 * (u_transverse_1_2 * K[417] + e30 + e31)
+                    * (u_transverse_2_1 * K[309] + u_transverse_3_1 * K[310]
+                        + u_transverse_1_1 * K[311])
+                    + q_transverse_1_2 * (u_transverse_1_2 * K[316] + e30 + e31)
                     + q_transverse_2_1
-                        * (u_transverse_2_1 * K[420] + u_transverse_3_1 * K[421]
-                            + u_transverse_1_1 * K[428])
-                    + q_transverse_2_2 * (u_transverse_1_2 * K[418] + e32 + e33)
+                        * (u_transverse_2_1 * K[319] + u_transverse_3_1 * K[320]
+                            + u_transverse_1_1 * K[93])
+                    + q_transverse_2_2 * (u_transverse_1_2 * K[317] + e32 + e33)
                     + q_transverse_3_1
-                        * (u_transverse_2_1 * K[422] + u_transverse_3_1 * K[426]
-                            + u_transverse_1_1 * K[429])
-                    + q_transverse_3_2 * (u_transverse_1_2 * K[419] + e34 + e35))
+                        * (u_transverse_2_1 * K[321] + u_transverse_3_1 * K[325]
+                            + u_transverse_1_1 * K[94])
+                    + q_transverse_3_2 * (u_transverse_1_2 * K[318] + e34 + e35))
             + u_transverse_1_2
-                * (q_transverse_1_1 * (e30 + e31 + u_transverse_1_2 * K[410])
-                    + q_transverse_2_1 * (e32 + e33 + u_transverse_1_2 * K[432])
+                * (q_transverse_1_1 * (e30 + e31 + u_transverse_1_2 * K[105])
+                    + q_transverse_2_1 * (e32 + e33 + u_transverse_1_2 * K[96])
                     + u_transverse_2_1
-                        * (q_transverse_1_2 * K[408] + q_transverse_2_2 * K[423]
-                            + q_transverse_3_2 * K[425])
-                    + q_transverse_3_1 * (e34 + e35 + u_transverse_1_2 * K[433])
+                        * (q_transverse_1_2 * K[312] + q_transverse_2_2 * K[322]
+                            + q_transverse_3_2 * K[324])
+                    + q_transverse_3_1 * (e34 + e35 + u_transverse_1_2 * K[97])
                     + u_transverse_3_1
-                        * (q_transverse_1_2 * K[409] + q_transverse_2_2 * K[424]
-                            + q_transverse_3_2 * K[427]))
+                        * (q_transverse_1_2 * K[313] + q_transverse_2_2 * K[323]
+                            + q_transverse_3_2 * K[326]))
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[412] + q_transverse_2_1 * K[435]
-                        + q_transverse_3_1 * K[444])
+                    * (q_transverse_3_1 * K[115] + q_transverse_1_1 * K[109]
+                        + q_transverse_2_1 * K[330])
                     + u_transverse_2_2
-                        * (q_transverse_1_2 * K[430] + q_transverse_2_2 * K[440]
-                            + q_transverse_3_2 * K[441])
+                        * (q_transverse_1_2 * K[327] + q_transverse_2_2 * K[332]
+                            + q_transverse_3_2 * K[333])
                     + u_transverse_3_1
-                        * (q_transverse_1_1 * K[411] + q_transverse_2_1 * K[434]
-                            + q_transverse_3_1 * K[442]) + u_transverse_3_2 * e36)
+                        * (q_transverse_1_1 * K[314] + q_transverse_2_1 * K[329]
+                            + q_transverse_3_1 * K[334]) + u_transverse_3_2 * e36)
             + u_transverse_2_2
                 * (u_transverse_2_2
-                    * (q_transverse_1_1 * K[414] + q_transverse_2_1 * K[437]
-                        + q_transverse_3_1 * K[446]) + u_transverse_3_1 * e36
+                    * (q_transverse_1_1 * K[112] + q_transverse_2_1 * K[123]
+                        + q_transverse_3_1 * K[117]) + u_transverse_3_1 * e36
                     + u_transverse_3_2
-                        * (q_transverse_1_1 * K[413] + q_transverse_2_1 * K[436]
-                            + q_transverse_3_1 * K[443]))
+                        * (q_transverse_1_1 * K[315] + q_transverse_2_1 * K[331]
+                            + q_transverse_3_1 * K[335]))
             + u_transverse_3_1
                 * (u_transverse_3_1
-                    * (q_transverse_1_1 * K[415] + q_transverse_2_1 * K[438]
-                        + q_transverse_3_1 * K[447])
+                    * (q_transverse_1_1 * K[127] + q_transverse_2_1 * K[132]
+                        + q_transverse_3_1 * K[337])
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * K[431] + q_transverse_2_2 * K[445]
-                            + q_transverse_3_2 * K[449]))
-            + (q_transverse_1_1 * K[416] + q_transverse_2_1 * K[439]
-                + q_transverse_3_1 * K[448]) * e37;
+                        * (q_transverse_1_2 * K[328] + q_transverse_2_2 * K[336]
+                            + q_transverse_3_2 * K[338]))
+            + (q_transverse_1_1 * K[130] + q_transverse_2_1 * K[134]
+                + q_transverse_3_1 * K[140]) * e37;
         out[1] = omega
             * (omega
-                * (K[453] + q_stretch_x_1_1 * K[0]
+                * (K[342] + q_stretch_x_1_1 * K[14]
                     + q_transverse_1_1
-                        * (q_transverse_2_1 * K[148] + q_transverse_3_1 * K[149]
-                            + q_transverse_1_1 * K[455])
+                        * (-q_transverse_2_1 * K[141] - q_transverse_3_1 * K[142]
+                            - q_transverse_1_1 * K[343])
                     + q_transverse_1_2
-                        * (q_transverse_2_2 * K[150] + q_transverse_3_2 * K[151]
-                            + q_transverse_1_2 * K[456])
+                        * (-q_transverse_2_2 * K[143] - q_transverse_3_2 * K[144]
+                            - q_transverse_1_2 * K[344])
                     + q_transverse_2_1
-                        * (q_transverse_3_1 * K[152] + q_transverse_2_1 * K[457])
+                        * (-q_transverse_3_1 * K[145] - q_transverse_2_1 * K[345])
                     + q_transverse_2_2
-                        * (q_transverse_3_2 * K[153] + q_transverse_2_2 * K[458])
-                    + e0 * K[459] + e1 * K[460]) + u_transverse_1_1 * K[450]
-                + u_transverse_2_1 * K[451] + u_transverse_3_1 * K[452])
+                        * (-q_transverse_3_2 * K[146] - q_transverse_2_2 * K[346])
+                    - e0 * K[347] - e1 * K[348]) - u_transverse_1_1 * K[339]
+                - u_transverse_2_1 * K[340] - u_transverse_3_1 * K[341])
             + u_transverse_1_1
-                * (u_transverse_2_1 * K[370] + u_transverse_3_1 * K[371]
-                    + u_transverse_1_1 * K[381])
+                * (u_transverse_2_1 * K[2] + u_transverse_3_1 * K[3]
+                    + u_transverse_1_1 * K[4])
             + u_transverse_1_2
-                * (u_transverse_2_2 * K[373] + u_transverse_3_2 * K[374]
-                    + u_transverse_1_2 * K[382])
-            + u_transverse_2_1 * (u_transverse_3_1 * K[376] + u_transverse_2_1 * K[383])
-            + u_transverse_2_2 * (u_transverse_3_2 * K[378] + u_transverse_2_2 * K[384])
-            + q_stretch_x_1_1 * K[454] + K[385] * e38 + K[386] * e37;
+                * (u_transverse_2_2 * K[5] + u_transverse_3_2 * K[6]
+                    + u_transverse_1_2 * K[7])
+            + u_transverse_2_1 * (u_transverse_3_1 * K[8] + u_transverse_2_1 * K[9])
+            + u_transverse_2_2 * (u_transverse_3_2 * K[10] + u_transverse_2_2 * K[11])
+            - q_stretch_x_1_1 * K[349] + K[12] * e38 + K[13] * e37;
         out[2] = omega
             * (omega
-                * (K[464] + q_stretch_x_2_1 * K[1]
+                * (q_stretch_x_2_1 * K[28]
                     + q_transverse_1_1
-                        * (q_transverse_2_1 * K[154] + q_transverse_3_1 * K[155]
-                            + q_transverse_1_1 * K[466])
+                        * (q_transverse_2_1 * K[147] + q_transverse_3_1 * K[148]
+                            + q_transverse_1_1 * K[354])
                     + q_transverse_1_2
-                        * (q_transverse_2_2 * K[156] + q_transverse_3_2 * K[157]
-                            + q_transverse_1_2 * K[467])
+                        * (q_transverse_2_2 * K[149] + q_transverse_3_2 * K[150]
+                            + q_transverse_1_2 * K[355])
                     + q_transverse_2_1
-                        * (q_transverse_3_1 * K[158] + q_transverse_2_1 * K[468])
+                        * (q_transverse_3_1 * K[151] + q_transverse_2_1 * K[356])
                     + q_transverse_2_2
-                        * (q_transverse_3_2 * K[159] + q_transverse_2_2 * K[469])
-                    + e0 * K[470] + e1 * K[471]) + u_transverse_1_1 * K[461]
-                + u_transverse_2_1 * K[462] + u_transverse_3_1 * K[463])
+                        * (q_transverse_3_2 * K[152] + q_transverse_2_2 * K[357])
+                    + e0 * K[358] + e1 * K[359] - K[353]) + u_transverse_1_1 * K[350]
+                + u_transverse_2_1 * K[351] + u_transverse_3_1 * K[352])
             + u_transverse_1_1
-                * (u_transverse_2_1 * K[388] + u_transverse_3_1 * K[389]
-                    + u_transverse_1_1 * K[399])
+                * (-u_transverse_2_1 * K[16] - u_transverse_3_1 * K[17]
+                    - u_transverse_1_1 * K[18])
             + u_transverse_1_2
-                * (u_transverse_2_2 * K[391] + u_transverse_3_2 * K[392]
-                    + u_transverse_1_2 * K[400])
-            + u_transverse_2_1 * (u_transverse_3_1 * K[394] + u_transverse_2_1 * K[401])
-            + u_transverse_2_2 * (u_transverse_3_2 * K[396] + u_transverse_2_2 * K[402])
-            + q_stretch_x_2_1 * K[465] + K[403] * e38 + K[404] * e37;
+                * (-u_transverse_2_2 * K[19] - u_transverse_3_2 * K[20]
+                    - u_transverse_1_2 * K[21])
+            + u_transverse_2_1 * (-u_transverse_3_1 * K[22] - u_transverse_2_1 * K[23])
+            + u_transverse_2_2 * (-u_transverse_3_2 * K[24] - u_transverse_2_2 * K[25])
+            - q_stretch_x_2_1 * K[360] - K[26] * e38 - K[27] * e37;
         out[3] = u_transverse_1_2
-            * (u_transverse_2_2 * K[472] + u_transverse_3_2 * K[473]
-                + u_transverse_1_2 * K[474])
-            + u_transverse_2_2 * (u_transverse_3_2 * K[475] + u_transverse_2_2 * K[476])
-            + q_stretch_y_1_1 * K[478] + K[477] * e37;
+            * (u_transverse_2_2 * K[362] + u_transverse_3_2 * K[363]
+                + u_transverse_1_2 * K[153])
+            + u_transverse_2_2 * (u_transverse_3_2 * K[364] + u_transverse_2_2 * K[156])
+            - q_stretch_y_1_1 * K[361] + K[158] * e37;
         out[4] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[4]
-                        + q_transverse_1_2
-                            * (q_transverse_2_2 * K[19] + q_transverse_3_2 * K[20]
-                                + q_transverse_1_2 * K[30])
-                        + q_transverse_2_1 * (q_transverse_3_1 * K[31] + e2)
-                        + q_transverse_2_2 * (e3 + q_transverse_2_2 * K[34])
-                        + q_stretch_x_1_1 * K[64] + q_stretch_x_2_1 * K[76] + e0 * K[35]
-                        + e1 * K[36]
+                    * (q_transverse_1_2
+                        * (q_transverse_2_2 * K[32] + q_transverse_3_2 * K[33]
+                            + q_transverse_1_2 * K[46])
+                        + q_transverse_2_1 * (q_transverse_3_1 * K[47] + e2)
+                        + q_transverse_2_2 * (e3 + q_transverse_2_2 * K[50])
+                        - q_stretch_x_1_1 * K[4] + q_stretch_x_2_1 * K[18] + e0 * K[51]
+                        + e1 * K[52] - K[45]
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[483] + q_transverse_3_1 * K[484]
+                            * (q_transverse_2_1 * K[377] + q_transverse_3_1 * K[378]
                                 + e39))
                     + q_transverse_2_1
-                        * (K[481] + e40
-                            + q_transverse_2_1 * (q_transverse_3_1 * K[492] + e41) + e43
-                            + e44 + e45 + e46 + e47)
+                        * (e40 + q_transverse_2_1 * (q_transverse_3_1 * K[385] + e41)
+                            + e43 + e44 + e45 + e46 + e47 + e48)
                     + q_transverse_3_1
-                        * (K[482] + e48 + e50 + e51 + e52 + e53 + e0 * K[496]))
+                        * (e49 + e51 + e52 + e53 + e54 + e55 + e0 * K[390]))
                 + u_transverse_2_1
-                    * (q_transverse_1_1 * K[534] + q_transverse_2_1 * K[538]
-                        + q_transverse_3_1 * K[540]) + u_transverse_2_2 * e54
+                    * (-q_transverse_1_1 * K[365] - q_transverse_2_1 * K[369]
+                        - q_transverse_3_1 * K[371]) + u_transverse_2_2 * e56
                 + u_transverse_3_1
-                    * (q_transverse_1_1 * K[535] + q_transverse_2_1 * K[539]
-                        + q_transverse_3_1 * K[544]) + u_transverse_3_2 * e55
-                + u_stretch_x_1_1 * K[479] + u_stretch_x_2_1 * K[480])
+                    * (-q_transverse_1_1 * K[366] - q_transverse_2_1 * K[370]
+                        - q_transverse_3_1 * K[375]) + u_transverse_3_2 * e57
+                + u_stretch_x_1_1 * K[339] - u_stretch_x_2_1 * K[350])
             + u_transverse_1_1
                 * (q_transverse_1_1
-                    * (e7 + u_transverse_2_1 * K[301] + u_transverse_3_1 * K[302])
-                    + q_transverse_1_2 * (u_transverse_1_2 * K[506] + e56 + e57)
-                    + q_transverse_2_1 * e58 + q_transverse_2_2 * e61
-                    + q_transverse_3_1 * e62 + q_transverse_3_2 * e65)
+                    * (e11 - u_transverse_2_1 * K[159] - u_transverse_3_1 * K[160])
+                    + q_transverse_1_2 * e60 + q_transverse_2_1 * e61
+                    + q_transverse_2_2 * e64 + q_transverse_3_1 * e65
+                    + q_transverse_3_2 * e68)
             + u_transverse_1_2
-                * (K[510]
-                    * (q_transverse_2_1 * u_transverse_3_2
-                        + u_transverse_2_1 * q_transverse_3_2
-                        + q_transverse_2_2 * u_transverse_3_1
-                        + u_transverse_2_2 * q_transverse_3_1)
-                    + q_transverse_1_1 * (e56 + e57 + u_transverse_1_2 * K[499])
-                    + q_transverse_1_2 * (e66 + e67)
+                * (e69 + q_transverse_1_1 * (e58 + e59 - u_transverse_1_2 * K[164]) + e70
                     + u_transverse_1_2
-                        * (q_transverse_2_1 * K[515] + q_transverse_3_1 * K[516])
-                    + K[509]
-                        * (q_transverse_2_1 * u_transverse_2_2
-                            + u_transverse_2_1 * q_transverse_2_2)
-                    + K[512]
-                        * (q_transverse_3_1 * u_transverse_3_2
-                            + u_transverse_3_1 * q_transverse_3_2))
+                        * (-q_transverse_2_1 * K[179] - q_transverse_3_1 * K[190]) + e71
+                    + e72)
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (e23 + q_transverse_1_1 * K[501] + q_transverse_3_1 * K[526])
+                    * (e25 - q_transverse_1_1 * K[393] - q_transverse_3_1 * K[406])
                     + u_transverse_2_2
-                        * (q_transverse_1_2 * K[513] + e68 + q_transverse_3_2 * K[523])
+                        * (e73 - q_transverse_1_2 * K[400] - q_transverse_3_2 * K[405])
                     + u_transverse_3_1
-                        * (q_transverse_1_1 * K[500] + q_transverse_2_1 * K[517]
-                            + q_transverse_3_1 * K[524]) + u_transverse_3_2 * e71)
+                        * (-q_transverse_1_1 * K[392] - q_transverse_2_1 * K[220]
+                            - q_transverse_3_1 * K[248]) + u_transverse_3_2 * e76)
             + u_transverse_2_2
                 * (u_transverse_2_2
-                    * (q_transverse_1_1 * K[503] + q_transverse_2_1 * K[519]
-                        + q_transverse_3_1 * K[528]) + e72
-                    + u_transverse_3_2
-                        * (q_transverse_1_1 * K[502] + q_transverse_2_1 * K[518]
-                            + q_transverse_3_1 * K[525]))
+                    * (-q_transverse_1_1 * K[395] - q_transverse_2_1 * K[182]
+                        - q_transverse_3_1 * K[408]) + e77 + e81)
             + u_transverse_3_1
                 * (u_transverse_3_1
-                    * (q_transverse_1_1 * K[504] + q_transverse_2_1 * K[520]
-                        + q_transverse_3_1 * K[333])
+                    * (-q_transverse_1_1 * K[396] - q_transverse_2_1 * K[403]
+                        - q_transverse_3_1 * K[44])
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * K[514] + q_transverse_2_2 * K[527] + e73))
+                        * (e82 - q_transverse_1_2 * K[401] - q_transverse_2_2 * K[407]))
             + e37
-                * (q_transverse_1_1 * K[505] + q_transverse_2_1 * K[521]
-                    + q_transverse_3_1 * K[529]) + q_transverse_1_1 * K[531]
-            + q_transverse_2_1 * K[532] + q_transverse_3_1 * K[533];
+                * (-q_transverse_1_1 * K[397] - q_transverse_2_1 * K[404]
+                    - q_transverse_3_1 * K[195]) - q_transverse_1_1 * K[391]
+            - q_transverse_2_1 * K[402] - q_transverse_3_1 * K[409];
         out[5] = omega
             * (omega
                 * (q_transverse_1_2
-                    * (K[6] + q_transverse_2_1 * (e4 + q_transverse_2_1 * K[34])
-                        + q_transverse_2_2 * (q_transverse_3_2 * K[42] + e5)
-                        + q_stretch_x_1_1 * K[67] + q_stretch_x_2_1 * K[79] + e0 * K[36]
-                        + e1 * K[44]
+                    * (q_transverse_2_1 * (e6 + q_transverse_2_1 * K[50])
+                        + q_transverse_2_2 * (q_transverse_3_2 * K[60] + e7)
+                        - q_stretch_x_1_1 * K[7] + q_stretch_x_2_1 * K[21] + e0 * K[52]
+                        + e1 * K[62] - K[59]
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[19] + q_transverse_3_1 * K[20] + e39)
+                            * (q_transverse_2_1 * K[32] + q_transverse_3_1 * K[33] + e39)
                         + q_transverse_1_2
-                            * (q_transverse_2_2 * K[564] + q_transverse_3_2 * K[565]
-                                + q_transverse_1_2 * K[566]))
+                            * (q_transverse_2_2 * K[410] + q_transverse_3_2 * K[411]
+                                + q_transverse_1_2 * K[412]))
                     + q_transverse_2_2
-                        * (K[546] + e75 + e77
+                        * (e84 + e86
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[568] + q_transverse_2_2 * K[569])
-                            + e78 + e79 + e80 + e81)
+                                * (q_transverse_3_2 * K[415] + q_transverse_2_2 * K[416])
+                            + e87 + e88 + e89 + e90 + e91)
                     + q_transverse_3_2
-                        * (K[547] + e83 + e85 + e86 + e87 + e88 + e1 * K[570]))
-                + u_transverse_2_1 * e54
+                        * (e93 + e95 + e96 + e97 + e98 + e99 + e1 * K[418]))
+                + u_transverse_2_1 * e56
                 + u_transverse_2_2
-                    * (q_transverse_1_1 * K[536] + q_transverse_2_1 * K[541]
-                        + q_transverse_3_1 * K[543]) + u_transverse_3_1 * e55
+                    * (-q_transverse_1_1 * K[367] - q_transverse_2_1 * K[372]
+                        - q_transverse_3_1 * K[374]) + u_transverse_3_1 * e57
                 + u_transverse_3_2
-                    * (q_transverse_1_1 * K[537] + q_transverse_2_1 * K[542]
-                        + q_transverse_3_1 * K[545]))
+                    * (-q_transverse_1_1 * K[368] - q_transverse_2_1 * K[373]
+                        - q_transverse_3_1 * K[376]))
+            + u_transverse_1_1
+                * (e69 + e70 + e71 + e72 + q_transverse_1_1 * e60
+                    + u_transverse_1_1
+                        * (-q_transverse_1_2 * K[164] - q_transverse_2_2 * K[179]
+                            - q_transverse_3_2 * K[190])
+                    + u_transverse_1_2
+                        * (-q_transverse_2_1 * K[162] - q_transverse_3_1 * K[163]))
             + u_transverse_1_2
                 * (q_transverse_1_2
-                    * (u_transverse_1_2 * (K[346] + K[550])
-                        + u_transverse_2_2 * (K[548] + K[571])
-                        + u_transverse_3_2 * (K[549] + K[572])) + q_transverse_2_2 * e90
-                    + q_transverse_3_2 * e91
-                    + q_transverse_1_1 * (e66 + e67 + u_transverse_1_1 * K[506])
-                    + q_transverse_2_1 * e93 + q_transverse_3_1 * e95)
+                    * (-u_transverse_2_2 * K[199] - u_transverse_3_2 * K[200]
+                        - u_transverse_1_2 * K[201])
+                    + u_transverse_2_1
+                        * (-q_transverse_1_1 * K[162] - q_transverse_2_1 * K[172]
+                            - q_transverse_3_1 * K[167]) + q_transverse_2_2 * e100
+                    + u_transverse_3_1
+                        * (-q_transverse_1_1 * K[163] - q_transverse_2_1 * K[167]
+                            - q_transverse_3_1 * K[173]) + q_transverse_3_2 * e101)
+            + u_transverse_2_1
+                * (e77 + e81
+                    + u_transverse_2_1
+                        * (-q_transverse_1_2 * K[395] - q_transverse_2_2 * K[182]
+                            - q_transverse_3_2 * K[408])
+                    + u_transverse_2_2
+                        * (e102 - q_transverse_1_1 * K[400] - q_transverse_3_1 * K[405]))
             + u_transverse_2_2
                 * (u_transverse_2_2
-                    * (q_transverse_1_2 * e96 + q_transverse_2_2 * e97
-                        + q_transverse_3_2 * e98)
+                    * (-q_transverse_1_2 * K[421] - q_transverse_2_2 * K[210]
+                        - q_transverse_3_2 * K[427]) + u_transverse_3_1 * e80
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * (K[551] + K[573]) + q_transverse_2_2 * e99
-                            + q_transverse_3_2 * e100)
-                    + q_transverse_1_1
-                        * (e92 + u_transverse_2_1 * K[513] + u_transverse_3_1 * K[502])
-                    + q_transverse_2_1 * e102 + q_transverse_3_1 * e105)
-            + u_transverse_3_2
-                * (u_transverse_3_2
-                    * (q_transverse_1_2 * e106 + q_transverse_2_2 * e107
-                        + q_transverse_3_2 * e108)
-                    + q_transverse_1_1
-                        * (e94 + u_transverse_2_1 * K[502] + u_transverse_3_1 * K[514])
-                    + q_transverse_2_1 * e110 + q_transverse_3_1 * e112)
-            + u_transverse_1_1
-                * (u_transverse_1_1
-                    * (q_transverse_1_2 * K[499] + q_transverse_2_2 * K[515]
-                        + q_transverse_3_2 * K[516])
-                    + u_transverse_2_1
-                        * (q_transverse_1_2 * K[497] + q_transverse_2_2 * K[509]
-                            + q_transverse_3_2 * K[510])
-                    + u_transverse_3_1
-                        * (q_transverse_1_2 * K[498] + q_transverse_2_2 * K[510]
-                            + q_transverse_3_2 * K[512]))
-            + u_transverse_2_1
-                * (e72
-                    + u_transverse_2_1
-                        * (q_transverse_1_2 * K[503] + q_transverse_2_2 * K[519]
-                            + q_transverse_3_2 * K[528]))
-            + q_transverse_1_2 * (K[583] + K[586] + K[505] * e38)
-            + q_transverse_2_2 * e113 + q_transverse_3_2 * e114;
+                        * (-q_transverse_1_2 * K[420] - q_transverse_2_2 * K[239]
+                            - q_transverse_3_2 * K[254]))
+            + u_transverse_3_1
+                * (u_transverse_3_1
+                    * (-q_transverse_1_2 * K[397] - q_transverse_2_2 * K[404]
+                        - q_transverse_3_2 * K[195])
+                    + u_transverse_3_2
+                        * (e103 - q_transverse_1_1 * K[401] - q_transverse_2_1 * K[407]))
+            + e37
+                * (-q_transverse_1_2 * K[422] - q_transverse_2_2 * K[426]
+                    - q_transverse_3_2 * K[217]) - q_transverse_1_2 * K[419]
+            - q_transverse_2_2 * K[425] - q_transverse_3_2 * K[428];
         out[6] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[481] + e40 + e43 + e44 + e45 + e46 + e47
-                        + q_transverse_1_1 * (e2 + e74 + q_transverse_3_1 * K[593])
+                    * (e40 + e43 + e44 + e45 + e46 + e47 + e48
+                        + q_transverse_1_1 * (e2 + e83 + q_transverse_3_1 * K[436])
                         + q_transverse_2_1
-                            * (q_transverse_3_1 * K[25] + q_transverse_2_1 * K[592]))
+                            * (q_transverse_3_1 * K[39] + q_transverse_2_1 * K[435]))
                     + q_transverse_2_1
-                        * (K[8]
-                            + q_transverse_2_2
-                                * (q_transverse_3_2 * K[49] + q_transverse_2_2 * K[51])
-                            + q_stretch_x_1_1 * K[69] + q_stretch_x_2_1 * K[81]
-                            + e0 * K[52] + e1 * K[53]
+                        * (q_transverse_2_2
+                            * (q_transverse_3_2 * K[67] + q_transverse_2_2 * K[71])
+                            - q_stretch_x_1_1 * K[9] + q_stretch_x_2_1 * K[23]
+                            + e0 * K[72] + e1 * K[73] - K[70]
                             + q_transverse_1_2
-                                * (q_transverse_2_2 * K[22] + e42
-                                    + q_transverse_1_2 * K[34])
-                            + q_transverse_2_1 * (q_transverse_3_1 * K[595] + e115))
+                                * (q_transverse_2_2 * K[36] + e42
+                                    + q_transverse_1_2 * K[50])
+                            + q_transverse_2_1 * (q_transverse_3_1 * K[438] + e104))
                     + q_transverse_3_1
-                        * (K[591] + e116 + e117 + K[598] * e6 + e118 + e119))
+                        * (e105 + e106 + K[441] * e9 + e107 + e108 + e109))
                 + u_transverse_1_1
-                    * (q_transverse_1_1 * K[615] + q_transverse_2_1 * K[617]
-                        + q_transverse_3_1 * K[618]) + u_transverse_1_2 * e120
+                    * (q_transverse_1_1 * K[365] + q_transverse_2_1 * K[369]
+                        + q_transverse_3_1 * K[371]) + u_transverse_1_2 * e110
                 + u_transverse_3_1
-                    * (q_transverse_1_1 * K[616] + q_transverse_2_1 * K[623]
-                        + q_transverse_3_1 * K[625]) + u_transverse_3_2 * e121
-                + u_stretch_x_1_1 * K[589] + u_stretch_x_2_1 * K[590])
+                    * (-q_transverse_1_1 * K[429] - q_transverse_2_1 * K[431]
+                        - q_transverse_3_1 * K[433]) + u_transverse_3_2 * e111
+                + u_stretch_x_1_1 * K[340] - u_stretch_x_2_1 * K[351])
             + u_transverse_1_1
-                * (q_transverse_1_1 * e58 + q_transverse_1_2 * e61
+                * (q_transverse_1_1 * e61 + q_transverse_1_2 * e64
                     + q_transverse_2_1
-                        * (e20 + u_transverse_3_1 * K[599] + u_transverse_1_1 * K[501])
-                    + q_transverse_2_2 * (u_transverse_1_2 * K[513] + e122 + e123)
-                    + q_transverse_3_1 * e124 + q_transverse_3_2 * e127)
+                        * (e22 - u_transverse_3_1 * K[442] - u_transverse_1_1 * K[393])
+                    + q_transverse_2_2 * e114 + q_transverse_3_1 * e115
+                    + q_transverse_3_2 * e118)
             + u_transverse_1_2
-                * (q_transverse_1_1 * (e59 + e60 + u_transverse_1_2 * K[515])
-                    + q_transverse_2_1 * (e122 + e123 + u_transverse_1_2 * K[503]) + e128
-                    + q_transverse_3_1 * e129 + e131)
+                * (q_transverse_1_1 * (e62 + e63 - u_transverse_1_2 * K[179])
+                    + q_transverse_2_1 * (e112 + e113 - u_transverse_1_2 * K[395]) + e119
+                    + q_transverse_3_1 * e120 + e122)
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[321] + q_transverse_2_1 * K[352]
-                        + q_transverse_3_1 * K[356])
+                    * (-q_transverse_1_1 * K[36] - q_transverse_2_1 * K[222]
+                        - q_transverse_3_1 * K[67])
                     + u_transverse_2_2
-                        * (q_transverse_1_2 * K[522] + q_transverse_2_2 * K[606]
-                            + q_transverse_3_2 * K[602])
+                        * (-q_transverse_1_2 * K[185] - q_transverse_2_2 * K[227]
+                            - q_transverse_3_2 * K[223])
                     + u_transverse_3_1
-                        * (q_transverse_1_1 * K[517] + q_transverse_2_1 * K[351]
-                            + q_transverse_3_1 * K[607]) + u_transverse_3_2 * e133)
+                        * (-q_transverse_1_1 * K[220] - q_transverse_2_1 * K[221]
+                            - q_transverse_3_1 * K[448]) + u_transverse_3_2 * e124)
             + u_transverse_2_2
                 * (u_transverse_2_2
-                    * (q_transverse_1_1 * K[519] + q_transverse_2_1 * K[603]
-                        + q_transverse_3_1 * K[610]) + e134
-                    + u_transverse_3_2
-                        * (q_transverse_1_1 * K[518] + q_transverse_2_1 * K[602]
-                            + q_transverse_3_1 * K[608]))
+                    * (-q_transverse_1_1 * K[182] - q_transverse_2_1 * K[224]
+                        - q_transverse_3_1 * K[234]) + e125 + e128)
             + u_transverse_3_1
                 * (u_transverse_3_1
-                    * (q_transverse_1_1 * K[520] + q_transverse_2_1 * K[604]
-                        + q_transverse_3_1 * K[359])
+                    * (-q_transverse_1_1 * K[403] - q_transverse_2_1 * K[446]
+                        - q_transverse_3_1 * K[69])
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * K[527] + q_transverse_2_2 * K[609] + e135))
+                        * (e129 - q_transverse_1_2 * K[407] - q_transverse_2_2 * K[449]))
             + e37
-                * (q_transverse_1_1 * K[521] + q_transverse_2_1 * K[605]
-                    + q_transverse_3_1 * K[611]) + q_transverse_1_1 * K[532]
-            + q_transverse_2_1 * K[613] + q_transverse_3_1 * K[614];
+                * (-q_transverse_1_1 * K[404] - q_transverse_2_1 * K[447]
+                    - q_transverse_3_1 * K[235]) - q_transverse_1_1 * K[402]
+            - q_transverse_2_1 * K[445] - q_transverse_3_1 * K[450];
         out[7] = omega
             * (omega
                 * (q_transverse_1_2
-                    * (K[546] + e75 + e77 + e78 + e79 + e80 + e81
+                    * (e84 + e86 + e87 + e88 + e89 + e90 + e91
                         + q_transverse_1_2
-                            * (e5 + q_transverse_3_2 * K[637]
-                                + q_transverse_1_2 * K[638])
+                            * (e7 + q_transverse_3_2 * K[452]
+                                + q_transverse_1_2 * K[453])
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[39] + q_transverse_2_2 * K[636]))
+                            * (q_transverse_3_2 * K[55] + q_transverse_2_2 * K[451]))
                     + q_transverse_2_2
-                        * (K[10] + q_stretch_x_1_1 * K[71] + q_stretch_x_2_1 * K[83]
-                            + e0 * K[53] + e1 * K[56]
+                        * (q_stretch_x_2_1 * K[25] - q_stretch_x_1_1 * K[11] + e0 * K[73]
+                            + e1 * K[78] - K[77]
                             + q_transverse_1_1
-                                * (q_transverse_2_1 * K[22] + e76
-                                    + q_transverse_1_1 * K[34])
-                            + q_transverse_2_1 * (q_transverse_3_1 * K[49] + e115)
+                                * (q_transverse_2_1 * K[36] + e85
+                                    + q_transverse_1_1 * K[50])
+                            + q_transverse_2_1 * (q_transverse_3_1 * K[67] + e104)
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[639] + q_transverse_2_2 * K[640]))
+                                * (q_transverse_3_2 * K[454] + q_transverse_2_2 * K[455]))
                     + q_transverse_3_2
-                        * (K[627] + e136 + e138 + e139 + e140 + e141 + e1 * K[641]))
-                + u_transverse_1_1 * e120
+                        * (e130 + e132 + e133 + e134 + e135 + e136 + e1 * K[457]))
+                + u_transverse_1_1 * e110
                 + u_transverse_1_2
-                    * (q_transverse_1_1 * K[619] + q_transverse_2_1 * K[621]
-                        + q_transverse_3_1 * K[622]) + u_transverse_3_1 * e121
+                    * (q_transverse_1_1 * K[367] + q_transverse_2_1 * K[372]
+                        + q_transverse_3_1 * K[374]) + u_transverse_3_1 * e111
                 + u_transverse_3_2
-                    * (q_transverse_1_1 * K[620] + q_transverse_2_1 * K[624]
-                        + q_transverse_3_1 * K[626]))
+                    * (-q_transverse_1_1 * K[430] - q_transverse_2_1 * K[432]
+                        - q_transverse_3_1 * K[434]))
+            + u_transverse_1_1
+                * (e119 + e122 + q_transverse_1_1 * e64
+                    + u_transverse_1_1
+                        * (-q_transverse_1_2 * K[179] - q_transverse_2_2 * K[395]
+                            - q_transverse_3_2 * K[444]) + q_transverse_2_1 * e114
+                    + q_transverse_3_1 * e118)
             + u_transverse_1_2
-                * (q_transverse_1_2 * e90
+                * (q_transverse_1_2 * e100
+                    + u_transverse_2_1
+                        * (e102 - q_transverse_1_1 * K[172] - q_transverse_3_1 * K[196])
                     + q_transverse_2_2
-                        * (u_transverse_1_2 * e96 + u_transverse_2_2 * (K[628] + K[642])
-                            + u_transverse_3_2 * (K[558] + K[643]))
-                    + q_transverse_3_2 * e142 + q_transverse_1_1 * e93
-                    + q_transverse_2_1
-                        * (e101 + u_transverse_1_1 * K[513] + u_transverse_3_1 * K[523])
-                    + q_transverse_3_1 * e143)
+                        * (-u_transverse_2_2 * K[238] - u_transverse_3_2 * K[458]
+                            - u_transverse_1_2 * K[421])
+                    + u_transverse_3_1 * (e79 + e137 - q_transverse_2_1 * K[405])
+                    + q_transverse_3_2 * e138)
+            + u_transverse_2_1
+                * (e125 + e128
+                    + u_transverse_2_1
+                        * (-q_transverse_1_2 * K[182] - q_transverse_2_2 * K[224]
+                            - q_transverse_3_2 * K[234])
+                    + u_transverse_2_2
+                        * (-q_transverse_1_1 * K[185] - q_transverse_2_1 * K[227]
+                            - q_transverse_3_1 * K[223]))
             + u_transverse_2_2
                 * (u_transverse_2_2
-                    * (q_transverse_1_2 * e97 + q_transverse_2_2 * (K[364] + K[631])
-                        + q_transverse_3_2 * e144)
+                    * (-q_transverse_1_2 * K[210] - q_transverse_2_2 * K[241]
+                        - q_transverse_3_2 * K[246]) + u_transverse_3_1 * e127
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * e99 + q_transverse_2_2 * (K[630] + K[645])
-                            + q_transverse_3_2 * e145) + q_transverse_1_1 * e102
-                    + q_transverse_2_1
-                        * (u_transverse_1_1 * K[522] + u_transverse_2_1 * K[606]
-                            + u_transverse_3_1 * K[602]) + q_transverse_3_1 * e147)
-            + u_transverse_3_2
-                * (u_transverse_3_2
-                    * (q_transverse_1_2 * e107 + q_transverse_2_2 * e148
-                        + q_transverse_3_2 * e149) + q_transverse_1_1 * e110
-                    + q_transverse_2_1
-                        * (e146 + u_transverse_1_1 * K[523] + u_transverse_3_1 * K[609])
-                    + q_transverse_3_1 * e151)
-            + u_transverse_1_1
-                * (e128 + e131
-                    + u_transverse_1_1
-                        * (q_transverse_1_2 * K[515] + q_transverse_2_2 * K[503]
-                            + q_transverse_3_2 * K[601]))
-            + u_transverse_2_1
-                * (e134
-                    + u_transverse_2_1
-                        * (q_transverse_1_2 * K[519] + q_transverse_2_2 * K[603]
-                            + q_transverse_3_2 * K[610])) + q_transverse_1_2 * e113
-            + q_transverse_2_2 * (K[648] + K[650] + K[605] * e38)
-            + q_transverse_3_2 * e152;
+                        * (-q_transverse_1_2 * K[239] - q_transverse_2_2 * K[240]
+                            - q_transverse_3_2 * K[462]))
+            + u_transverse_3_1
+                * (u_transverse_3_1
+                    * (-q_transverse_1_2 * K[404] - q_transverse_2_2 * K[447]
+                        - q_transverse_3_2 * K[235])
+                    + u_transverse_3_2
+                        * (e139 - q_transverse_1_1 * K[407] - q_transverse_2_1 * K[449]))
+            + e37
+                * (-q_transverse_1_2 * K[426] - q_transverse_2_2 * K[461]
+                    - q_transverse_3_2 * K[247]) - q_transverse_1_2 * K[425]
+            - q_transverse_2_2 * K[460] - q_transverse_3_2 * K[463];
         out[8] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[482] + e48 + e50 + e51 + e52 + e53
+                    * (e49 + e51 + e52 + e53 + e54 + e55
                         + q_transverse_1_1
-                            * (e82 + q_transverse_2_1 * K[593]
-                                + q_transverse_3_1 * K[35])
+                            * (e92 + q_transverse_2_1 * K[436]
+                                + q_transverse_3_1 * K[51])
                         + q_transverse_2_1
-                            * (q_transverse_3_1 * K[23] + q_transverse_2_1 * K[492])
-                        + e0 * K[654])
+                            * (q_transverse_3_1 * K[37] + q_transverse_2_1 * K[385])
+                        + e0 * K[464])
                     + q_transverse_2_1
-                        * (K[591] + e116 + e117 + e118 + e119
-                            + q_transverse_2_1 * (e137 + q_transverse_3_1 * K[52])
-                            + e0 * K[655] + e1 * K[598])
+                        * (e105 + e106 + e107 + e108 + e109
+                            + q_transverse_2_1 * (e131 + q_transverse_3_1 * K[72])
+                            + e0 * K[465] + e1 * K[441])
                     + q_transverse_3_1
-                        * (K[11] + q_stretch_x_1_1 * K[72] + q_stretch_x_2_1 * K[84]
+                        * (q_stretch_x_2_1 * K[26] - q_stretch_x_1_1 * K[12] - K[81]
                             + q_transverse_1_2
-                                * (q_transverse_2_2 * K[24] + q_transverse_3_2 * K[28]
-                                    + q_transverse_1_2 * K[36])
+                                * (q_transverse_2_2 * K[38] + q_transverse_3_2 * K[43]
+                                    + q_transverse_1_2 * K[52])
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[50] + q_transverse_2_2 * K[53])
-                            + K[59] * e6))
+                                * (q_transverse_3_2 * K[69] + q_transverse_2_2 * K[73])
+                            + K[82] * e9))
                 + u_transverse_1_1
-                    * (q_transverse_1_1 * K[661] + q_transverse_2_1 * K[663]
-                        + q_transverse_3_1 * K[664]) + u_transverse_1_2 * e153
+                    * (q_transverse_1_1 * K[366] + q_transverse_2_1 * K[370]
+                        + q_transverse_3_1 * K[375]) + u_transverse_1_2 * e140
                 + u_transverse_2_1
-                    * (q_transverse_1_1 * K[662] + q_transverse_2_1 * K[669]
-                        + q_transverse_3_1 * K[670]) + u_transverse_2_2 * e154
-                + u_stretch_x_1_1 * K[652] + u_stretch_x_2_1 * K[653])
+                    * (q_transverse_1_1 * K[429] + q_transverse_2_1 * K[431]
+                        + q_transverse_3_1 * K[433]) + u_transverse_2_2 * e141
+                + u_stretch_x_1_1 * K[341] - u_stretch_x_2_1 * K[352])
             + u_transverse_1_1
-                * (q_transverse_1_1 * e62 + q_transverse_1_2 * e65
-                    + q_transverse_2_1 * e124 + q_transverse_2_2 * e127
+                * (q_transverse_1_1 * e65 + q_transverse_1_2 * e68
+                    + q_transverse_2_1 * e115 + q_transverse_2_2 * e118
                     + q_transverse_3_1
-                        * (u_transverse_2_1 * K[656] + u_transverse_3_1 * K[657]
-                            + u_transverse_1_1 * K[504])
-                    + q_transverse_3_2 * (u_transverse_1_2 * K[514] + e155 + e156))
+                        * (-u_transverse_2_1 * K[466] - u_transverse_3_1 * K[249]
+                            - u_transverse_1_1 * K[396]) + q_transverse_3_2 * e144)
             + u_transverse_1_2
-                * (q_transverse_1_1 * (e63 + e64 + u_transverse_1_2 * K[516])
-                    + q_transverse_2_1 * e129 + e157
-                    + q_transverse_3_1 * (e155 + e156 + u_transverse_1_2 * K[505])
-                    + e158)
+                * (q_transverse_1_1 * (e66 + e67 - u_transverse_1_2 * K[190])
+                    + q_transverse_2_1 * e120 + e145
+                    + q_transverse_3_1 * (e142 + e143 - u_transverse_1_2 * K[397])
+                    + e146)
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[526] + q_transverse_2_1 * K[356]
-                        + q_transverse_3_1 * K[604])
+                    * (-q_transverse_1_1 * K[406] - q_transverse_2_1 * K[67]
+                        - q_transverse_3_1 * K[446])
                     + u_transverse_2_2
-                        * (e132 + q_transverse_1_2 * K[523] + q_transverse_3_2 * K[609])
+                        * (e123 - q_transverse_1_2 * K[405] - q_transverse_3_2 * K[449])
                     + u_transverse_3_1
-                        * (q_transverse_1_1 * K[524] + q_transverse_2_1 * K[607]
-                            + q_transverse_3_1 * K[357]) + u_transverse_3_2 * e159)
+                        * (-q_transverse_1_1 * K[248] - q_transverse_2_1 * K[448]
+                            - q_transverse_3_1 * K[250]) + u_transverse_3_2 * e147)
             + u_transverse_2_2
                 * (u_transverse_2_2
-                    * (q_transverse_1_1 * K[528] + q_transverse_2_1 * K[610]
-                        + q_transverse_3_1 * K[605]) + e160
-                    + u_transverse_3_2
-                        * (q_transverse_1_1 * K[525] + q_transverse_2_1 * K[608]
-                            + q_transverse_3_1 * K[612]))
+                    * (-q_transverse_1_1 * K[408] - q_transverse_2_1 * K[234]
+                        - q_transverse_3_1 * K[447]) + e148 + e150)
             + u_transverse_3_1
                 * (u_transverse_3_1
-                    * (q_transverse_1_1 * K[333] + q_transverse_2_1 * K[359]
-                        + q_transverse_3_1 * K[367])
+                    * (-q_transverse_1_1 * K[44] - q_transverse_2_1 * K[69]
+                        - q_transverse_3_1 * K[251])
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * K[530] + q_transverse_2_2 * K[612]
-                            + q_transverse_3_2 * K[659]))
+                        * (-q_transverse_1_2 * K[197] - q_transverse_2_2 * K[236]
+                            - q_transverse_3_2 * K[253]))
             + e37
-                * (q_transverse_1_1 * K[529] + q_transverse_2_1 * K[611]
-                    + q_transverse_3_1 * K[658]) + q_transverse_1_1 * K[533]
-            + q_transverse_2_1 * K[614] + q_transverse_3_1 * K[660];
+                * (-q_transverse_1_1 * K[195] - q_transverse_2_1 * K[235]
+                    - q_transverse_3_1 * K[252]) - q_transverse_1_1 * K[409]
+            - q_transverse_2_1 * K[450] - q_transverse_3_1 * K[467];
         out[9] = omega
             * (omega
                 * (q_transverse_1_2
-                    * (K[547] + e83 + e85 + e86 + e87 + e88
+                    * (e93 + e95 + e96 + e97 + e98 + e99
                         + q_transverse_1_2
-                            * (q_transverse_2_2 * K[637] + q_transverse_3_2 * K[44]
-                                + q_transverse_1_2 * K[677])
+                            * (q_transverse_2_2 * K[452] + q_transverse_3_2 * K[62]
+                                + q_transverse_1_2 * K[469])
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[38] + q_transverse_2_2 * K[568])
-                        + e1 * K[676])
+                            * (q_transverse_3_2 * K[54] + q_transverse_2_2 * K[415])
+                        + e1 * K[468])
                     + q_transverse_2_2
-                        * (K[627] + e136 + e138 + e139 + e140 + e141
+                        * (e130 + e132 + e133 + e134 + e135 + e136
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[56] + q_transverse_2_2 * K[679])
-                            + e1 * K[678])
+                                * (q_transverse_3_2 * K[78] + q_transverse_2_2 * K[471])
+                            + e1 * K[470])
                     + q_transverse_3_2
-                        * (K[12] + q_stretch_x_1_1 * K[73] + q_stretch_x_2_1 * K[85]
+                        * (q_stretch_x_2_1 * K[27] - q_stretch_x_1_1 * K[13] - K[84]
                             + q_transverse_1_1
-                                * (q_transverse_2_1 * K[24] + q_transverse_3_1 * K[28]
-                                    + q_transverse_1_1 * K[36])
+                                * (q_transverse_2_1 * K[38] + q_transverse_3_1 * K[43]
+                                    + q_transverse_1_1 * K[52])
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[50] + q_transverse_2_1 * K[53])
-                            + e0 * K[59] + e1 * K[680])) + u_transverse_1_1 * e153
+                                * (q_transverse_3_1 * K[69] + q_transverse_2_1 * K[73])
+                            + e0 * K[82] + e1 * K[472])) + u_transverse_1_1 * e140
                 + u_transverse_1_2
-                    * (q_transverse_1_1 * K[665] + q_transverse_2_1 * K[667]
-                        + q_transverse_3_1 * K[668]) + u_transverse_2_1 * e154
+                    * (q_transverse_1_1 * K[368] + q_transverse_2_1 * K[373]
+                        + q_transverse_3_1 * K[376]) + u_transverse_2_1 * e141
                 + u_transverse_2_2
-                    * (q_transverse_1_1 * K[666] + q_transverse_2_1 * K[671]
-                        + q_transverse_3_1 * K[672]))
+                    * (q_transverse_1_1 * K[430] + q_transverse_2_1 * K[432]
+                        + q_transverse_3_1 * K[434]))
+            + u_transverse_1_1
+                * (e145 + e146 + q_transverse_1_1 * e68
+                    + u_transverse_1_1
+                        * (-q_transverse_1_2 * K[190] - q_transverse_2_2 * K[444]
+                            - q_transverse_3_2 * K[397]) + q_transverse_2_1 * e118
+                    + q_transverse_3_1 * e144)
             + u_transverse_1_2
-                * (q_transverse_1_2 * e91 + q_transverse_2_2 * e142
+                * (q_transverse_1_2 * e101
+                    + u_transverse_2_1 * (e78 + e137 - q_transverse_3_1 * K[407])
+                    + q_transverse_2_2 * e138
+                    + u_transverse_3_1
+                        * (e103 - q_transverse_1_1 * K[173] - q_transverse_2_1 * K[186])
                     + q_transverse_3_2
-                        * (u_transverse_1_2 * e106 + u_transverse_2_2 * (K[561] + K[681])
-                            + u_transverse_3_2 * (K[673] + K[682]))
-                    + q_transverse_1_1 * e95 + q_transverse_2_1 * e143
-                    + q_transverse_3_1
-                        * (e111 + u_transverse_1_1 * K[514] + u_transverse_2_1 * K[527]))
+                        * (-u_transverse_2_2 * K[473] - u_transverse_3_2 * K[255]
+                            - u_transverse_1_2 * K[422]))
+            + u_transverse_2_1
+                * (e148 + e150
+                    + u_transverse_2_1
+                        * (-q_transverse_1_2 * K[408] - q_transverse_2_2 * K[234]
+                            - q_transverse_3_2 * K[447])
+                    + u_transverse_2_2
+                        * (e126 - q_transverse_1_1 * K[405] - q_transverse_3_1 * K[449]))
             + u_transverse_2_2
                 * (u_transverse_2_2
-                    * (q_transverse_1_2 * e98 + q_transverse_2_2 * e144
-                        + q_transverse_3_2 * e148)
+                    * (-q_transverse_1_2 * K[427] - q_transverse_2_2 * K[246]
+                        - q_transverse_3_2 * K[461]) + u_transverse_3_1 * e149
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * e100 + q_transverse_2_2 * e145
-                            + q_transverse_3_2 * (K[674] + K[683]))
-                    + q_transverse_1_1 * e105 + q_transverse_2_1 * e147
-                    + q_transverse_3_1
-                        * (e150 + u_transverse_1_1 * K[527] + u_transverse_2_1 * K[609]))
-            + u_transverse_3_2
-                * (u_transverse_3_2
-                    * (q_transverse_1_2 * e108 + q_transverse_2_2 * e149
-                        + q_transverse_3_2 * (K[368] + K[675])) + q_transverse_1_1 * e112
-                    + q_transverse_2_1 * e151
-                    + q_transverse_3_1
-                        * (u_transverse_1_1 * K[530] + u_transverse_2_1 * K[612]
-                            + u_transverse_3_1 * K[659]))
-            + u_transverse_1_1
-                * (e157 + e158
-                    + u_transverse_1_1
-                        * (q_transverse_1_2 * K[516] + q_transverse_2_2 * K[601]
-                            + q_transverse_3_2 * K[505]))
-            + u_transverse_2_1
-                * (e160
-                    + u_transverse_2_1
-                        * (q_transverse_1_2 * K[528] + q_transverse_2_2 * K[610]
-                            + q_transverse_3_2 * K[605])) + q_transverse_1_2 * e114
-            + q_transverse_2_2 * e152
-            + q_transverse_3_2 * (K[684] + K[685] + K[658] * e38);
+                        * (-q_transverse_1_2 * K[254] - q_transverse_2_2 * K[462]
+                            - q_transverse_3_2 * K[256]))
+            + u_transverse_3_1
+                * (u_transverse_3_1
+                    * (-q_transverse_1_2 * K[195] - q_transverse_2_2 * K[235]
+                        - q_transverse_3_2 * K[252])
+                    + u_transverse_3_2
+                        * (-q_transverse_1_1 * K[197] - q_transverse_2_1 * K[236]
+                            - q_transverse_3_1 * K[253]))
+            + e37
+                * (-q_transverse_1_2 * K[217] - q_transverse_2_2 * K[247]
+                    - q_transverse_3_2 * K[257]) - q_transverse_1_2 * K[428]
+            - q_transverse_2_2 * K[463] - q_transverse_3_2 * K[474];
     }
     fn mass_v_dq(
         &self,
@@ -2595,595 +2317,578 @@ impl kanegen_runtime::Model for Model {
         let v_transverse_3_2 = v[9];
         let e0 = q_transverse_3_1 * q_transverse_3_1;
         let e1 = q_transverse_3_2 * q_transverse_3_2;
-        let e2 = q_transverse_3_2 * K[17];
-        let e3 = q_transverse_1_2
-            * (q_transverse_2_2 * K[16] + e2 + q_transverse_1_2 * K[19]);
-        let e4 = q_transverse_2_1 * K[22];
-        let e5 = q_transverse_3_2 * K[21];
-        let e6 = q_transverse_2_2 * (e5 + q_transverse_2_2 * K[22]);
-        let e7 = q_stretch_x_1_1 * K[62];
-        let e8 = q_stretch_x_2_1 * K[74];
-        let e9 = e0 * K[23];
-        let e10 = e1 * K[24];
-        let e11 = q_transverse_1_2
-            * (q_transverse_2_2 * K[17] + q_transverse_3_2 * K[18]
-                + q_transverse_1_2 * K[20]);
-        let e12 = q_transverse_3_2 * K[26];
-        let e13 = q_transverse_2_2 * (e12 + q_transverse_2_2 * K[27]);
-        let e14 = q_stretch_x_1_1 * K[63];
-        let e15 = q_stretch_x_2_1 * K[75];
-        let e16 = e1 * K[28];
-        let e17 = q_transverse_3_1 * K[21];
-        let e18 = q_transverse_2_1 * (e4 + e17);
-        let e19 = q_stretch_x_1_1 * K[65];
-        let e20 = q_stretch_x_2_1 * K[77];
-        let e21 = e0 * K[24];
-        let e22 = e1 * K[38];
-        let e23 = q_transverse_3_1 * K[26];
-        let e24 = q_transverse_2_1 * (e23 + q_transverse_2_1 * K[27]);
-        let e25 = q_stretch_x_1_1 * K[66];
-        let e26 = q_stretch_x_2_1 * K[78];
-        let e27 = e0 * K[28];
-        let e28 = q_transverse_2_2
-            * (q_transverse_3_2 * K[48] + q_transverse_2_2 * K[49]);
-        let e29 = e0 + e1;
-        let e30 = q_stretch_x_1_1 * K[68];
-        let e31 = q_stretch_x_2_1 * K[80];
-        let e32 = q_stretch_x_1_1 * K[70];
-        let e33 = q_stretch_x_2_1 * K[82];
-        let e34 = e0 * K[50];
-        let e35 = q_transverse_1_1 * K[169];
-        let e36 = q_transverse_1_1 * K[19];
-        let e37 = q_transverse_1_1 * K[20];
-        let e38 = K[207] + K[213];
-        let e39 = K[208] + K[214];
-        let e40 = K[210] + K[216];
-        let e41 = K[220] + K[225];
-        let e42 = K[210] + K[226];
-        let e43 = K[222] + K[227];
-        let e44 = K[230] + K[235];
-        let e45 = K[232] + K[236];
-        let e46 = q_transverse_2_1 * K[242];
-        let e47 = q_transverse_2_1 * K[49];
-        let e48 = K[258] + K[262];
-        let e49 = K[222] + K[263];
-        let e50 = K[259] + K[264];
-        let e51 = K[269] + K[273];
-        let e52 = K[232] + K[283];
-        let e53 = K[280] + K[284];
-        let e54 = K[281] + K[285];
-        let e55 = q_transverse_2_1 * K[695];
-        let e56 = q_transverse_2_2 * K[705];
-        let e57 = q_transverse_3_1 * K[17];
-        let e58 = q_transverse_1_1 * (e36 + e57 + q_transverse_2_1 * K[16]);
-        let e59 = q_transverse_1_1
-            * (e37 + q_transverse_2_1 * K[17] + q_transverse_3_1 * K[18]);
-        let e60 = q_transverse_1_2
-            * (e12 + q_transverse_1_2 * K[33] + q_transverse_2_2 * K[21]);
-        let e61 = q_transverse_1_1
-            * (e23 + q_transverse_2_1 * K[21] + q_transverse_1_1 * K[33]);
-        let e62 = q_transverse_2_1 * (e47 + q_transverse_3_1 * K[48]);
-        let e63 = v_transverse_1_2 * K[108] + v_transverse_2_2 * K[126]
-            + v_transverse_3_2 * K[145];
-        let e64 = v_transverse_1_1 * K[96] + v_transverse_2_1 * K[114]
-            + v_transverse_3_1 * K[133];
-        let e65 = v_transverse_1_2 * K[99];
-        let e66 = v_transverse_3_2 * K[136];
-        let e67 = e65 + v_transverse_2_2 * K[117] + e66;
-        let e68 = v_transverse_1_1 * K[97] + v_transverse_2_1 * K[115]
-            + v_transverse_3_1 * K[134];
-        let e69 = v_transverse_1_2 * K[100] + v_transverse_2_2 * K[118]
-            + v_transverse_3_2 * K[137];
-        let e70 = v_transverse_1_1 * K[167];
-        let e71 = v_omega * K[96] + e70 + v_transverse_2_1 * K[183]
-            + v_transverse_3_1 * K[184];
-        let e72 = v_transverse_1_1 * K[168];
-        let e73 = v_omega * K[97] + e72 + v_transverse_2_1 * K[184]
-            + v_transverse_3_1 * K[196];
-        let e74 = v_transverse_1_2 * K[179] + v_transverse_2_2 * K[170]
-            + v_transverse_3_2 * K[171];
-        let e75 = v_transverse_1_2 * K[170];
-        let e76 = e75 + v_transverse_2_2 * K[185] + v_transverse_3_2 * K[186];
-        let e77 = v_transverse_1_2 * K[171];
-        let e78 = e77 + v_transverse_2_2 * K[186] + v_transverse_3_2 * K[197];
-        let e79 = v_omega * K[108] + v_transverse_1_1 * K[179]
-            + v_transverse_2_1 * K[170] + v_transverse_3_1 * K[171];
-        let e80 = v_transverse_1_1 * K[170];
-        let e81 = v_omega * K[99] + e80 + v_transverse_2_1 * K[185]
-            + v_transverse_3_1 * K[186];
-        let e82 = v_transverse_1_1 * K[171];
-        let e83 = v_omega * K[100] + e82 + v_transverse_2_1 * K[186]
-            + v_transverse_3_1 * K[197];
-        let e84 = q_transverse_1_2 * e79 + q_transverse_2_2 * e81
-            + q_transverse_3_2 * e83 + q_transverse_1_1 * e74 + q_transverse_2_1 * e76
-            + q_transverse_3_1 * e78;
-        let e85 = v_transverse_2_1 * K[239];
-        let e86 = v_omega * K[114] + v_transverse_1_1 * K[183] + e85
+        let e2 = -K[45];
+        let e3 = q_transverse_3_2 * K[30];
+        let e4 = q_transverse_1_2
+            * (q_transverse_2_2 * K[29] + e3 + q_transverse_1_2 * K[32]);
+        let e5 = q_transverse_2_1 * K[36];
+        let e6 = q_transverse_3_2 * K[35];
+        let e7 = q_transverse_2_2 * (e6 + q_transverse_2_2 * K[36]);
+        let e8 = -q_stretch_x_1_1 * K[2];
+        let e9 = q_stretch_x_2_1 * K[16];
+        let e10 = e0 * K[37];
+        let e11 = e1 * K[38];
+        let e12 = -K[34];
+        let e13 = q_transverse_1_2
+            * (q_transverse_2_2 * K[30] + q_transverse_3_2 * K[31]
+                + q_transverse_1_2 * K[33]);
+        let e14 = q_transverse_3_2 * K[40];
+        let e15 = q_transverse_2_2 * (e14 + q_transverse_2_2 * K[41]);
+        let e16 = -q_stretch_x_1_1 * K[3];
+        let e17 = q_stretch_x_2_1 * K[17];
+        let e18 = e1 * K[43];
+        let e19 = -K[42];
+        let e20 = q_transverse_3_1 * K[35];
+        let e21 = q_transverse_2_1 * (e5 + e20);
+        let e22 = -q_stretch_x_1_1 * K[5];
+        let e23 = q_stretch_x_2_1 * K[19];
+        let e24 = e0 * K[38];
+        let e25 = e1 * K[54];
+        let e26 = q_transverse_3_1 * K[40];
+        let e27 = q_transverse_2_1 * (e26 + q_transverse_2_1 * K[41]);
+        let e28 = -q_stretch_x_1_1 * K[6];
+        let e29 = q_stretch_x_2_1 * K[20];
+        let e30 = e0 * K[43];
+        let e31 = -K[57];
+        let e32 = q_transverse_2_2
+            * (q_transverse_3_2 * K[66] + q_transverse_2_2 * K[67]);
+        let e33 = e0 + e1;
+        let e34 = -q_stretch_x_1_1 * K[8];
+        let e35 = q_stretch_x_2_1 * K[22];
+        let e36 = -K[68];
+        let e37 = -q_stretch_x_1_1 * K[10];
+        let e38 = q_stretch_x_2_1 * K[24];
+        let e39 = e0 * K[69];
+        let e40 = -K[75];
+        let e41 = q_transverse_1_1 * K[161];
+        let e42 = q_transverse_1_1 * K[32];
+        let e43 = q_transverse_1_1 * K[33];
+        let e44 = q_transverse_2_1 * K[222];
+        let e45 = q_transverse_2_1 * K[67];
+        let e46 = q_transverse_3_1 * K[30];
+        let e47 = q_transverse_2_1 * K[274];
+        let e48 = q_transverse_2_2 * K[287];
+        let e49 = q_transverse_1_1 * (e42 + e46 + q_transverse_2_1 * K[29]);
+        let e50 = q_transverse_1_1
+            * (e43 + q_transverse_2_1 * K[30] + q_transverse_3_1 * K[31]);
+        let e51 = q_transverse_1_2
+            * (e14 + q_transverse_1_2 * K[49] + q_transverse_2_2 * K[35]);
+        let e52 = q_transverse_1_1
+            * (e26 + q_transverse_2_1 * K[35] + q_transverse_1_1 * K[49]);
+        let e53 = q_transverse_2_1 * (e45 + q_transverse_3_1 * K[66]);
+        let e54 = -v_transverse_1_2 * K[105] - v_transverse_2_2 * K[121]
+            - v_transverse_3_2 * K[138];
+        let e55 = -v_transverse_1_1 * K[93] - v_transverse_2_1 * K[109]
+            - v_transverse_3_1 * K[126];
+        let e56 = -v_transverse_1_2 * K[96];
+        let e57 = -v_transverse_3_2 * K[129];
+        let e58 = e56 - v_transverse_2_2 * K[112] + e57;
+        let e59 = -v_transverse_1_1 * K[94] - v_transverse_2_1 * K[110]
+            - v_transverse_3_1 * K[127];
+        let e60 = -v_transverse_1_2 * K[97] - v_transverse_2_2 * K[113]
+            - v_transverse_3_2 * K[130];
+        let e61 = v_transverse_1_1 * K[159];
+        let e62 = e61 - v_omega * K[93] + v_transverse_2_1 * K[175]
+            + v_transverse_3_1 * K[176];
+        let e63 = v_transverse_1_1 * K[160];
+        let e64 = e63 - v_omega * K[94] + v_transverse_2_1 * K[176]
             + v_transverse_3_1 * K[188];
-        let e87 = v_transverse_1_1 * K[184];
-        let e88 = v_transverse_3_1 * K[199];
-        let e89 = v_omega * K[115] + e87 + v_transverse_2_1 * K[240] + e88;
-        let e90 = e75 + v_transverse_2_2 * K[180] + v_transverse_3_2 * K[175];
-        let e91 = v_transverse_2_2 * K[193];
-        let e92 = v_transverse_1_2 * K[185] + e91 + v_transverse_3_2 * K[189];
-        let e93 = v_transverse_1_2 * K[186];
-        let e94 = v_transverse_3_2 * K[201];
-        let e95 = e93 + v_transverse_2_2 * K[204] + e94;
-        let e96 = v_stretch_x_1_1 * K[148];
-        let e97 = v_stretch_x_2_1 * K[154];
-        let e98 = e80 + v_omega * K[126] + v_transverse_2_1 * K[180]
-            + v_transverse_3_1 * K[175];
-        let e99 = v_transverse_1_1 * K[185];
-        let e100 = v_transverse_2_1 * K[193];
-        let e101 = v_transverse_3_1 * K[189];
-        let e102 = v_omega * K[117] + e99 + e100 + e101;
-        let e103 = v_transverse_1_1 * K[186];
-        let e104 = v_transverse_3_1 * K[201];
-        let e105 = v_omega * K[118] + e103 + v_transverse_2_1 * K[204] + e104;
-        let e106 = q_transverse_1_2 * e98 + q_transverse_2_2 * e102
-            + q_transverse_3_2 * e105 + q_transverse_1_1 * e90 + q_transverse_2_1 * e92
-            + q_transverse_3_1 * e95;
-        let e107 = v_transverse_2_1 * K[188];
-        let e108 = e87 + v_omega * K[133] + e107 + v_transverse_3_1 * K[274];
-        let e109 = v_transverse_3_1 * K[275];
-        let e110 = v_omega * K[134] + v_transverse_1_1 * K[196]
-            + v_transverse_2_1 * K[199] + e109;
-        let e111 = e77 + v_transverse_2_2 * K[175] + v_transverse_3_2 * K[181];
-        let e112 = v_transverse_2_2 * K[189];
-        let e113 = e93 + e112 + v_transverse_3_2 * K[194];
-        let e114 = v_transverse_3_2 * K[205];
-        let e115 = v_transverse_1_2 * K[197] + v_transverse_2_2 * K[201] + e114;
-        let e116 = v_stretch_x_1_1 * K[149];
-        let e117 = v_stretch_x_2_1 * K[155];
-        let e118 = e82 + v_omega * K[145] + v_transverse_2_1 * K[175]
-            + v_transverse_3_1 * K[181];
-        let e119 = v_transverse_2_1 * K[189];
-        let e120 = e103 + v_omega * K[136] + e119 + v_transverse_3_1 * K[194];
-        let e121 = v_transverse_3_1 * K[205];
-        let e122 = v_omega * K[137] + v_transverse_1_1 * K[197]
-            + v_transverse_2_1 * K[201] + e121;
-        let e123 = q_transverse_1_2 * e118 + q_transverse_2_2 * e120
-            + q_transverse_3_2 * e122 + q_transverse_1_1 * e111 + q_transverse_2_1 * e113
-            + q_transverse_3_1 * e115;
-        let e124 = e65 + e66 + v_transverse_2_2 * K[127];
-        let e125 = v_transverse_1_2 * e38;
-        let e126 = e125 + v_transverse_2_2 * e41 + v_transverse_3_2 * e42;
-        let e127 = v_transverse_1_2 * e39;
-        let e128 = e127 + v_transverse_2_2 * e42 + v_transverse_3_2 * e44;
-        let e129 = K[220] + K[797];
-        let e130 = v_transverse_2_2 * e48;
-        let e131 = v_transverse_1_2 * e41 + e130 + v_transverse_3_2 * e43;
-        let e132 = v_transverse_1_2 * e42;
-        let e133 = v_transverse_3_2 * e45;
-        let e134 = e132 + v_transverse_2_2 * e49 + e133;
-        let e135 = e99 + e100 + e101 + v_omega * K[127];
-        let e136 = v_stretch_x_1_1 * K[150];
-        let e137 = v_stretch_x_2_1 * K[156];
-        let e138 = v_stretch_y_1_1 * K[161];
-        let e139 = K[230] + K[798];
-        let e140 = v_transverse_2_2 * e43;
-        let e141 = e132 + e140 + v_transverse_3_2 * e52;
-        let e142 = v_transverse_3_2 * e53;
-        let e143 = v_transverse_1_2 * e44 + v_transverse_2_2 * e45 + e142;
-        let e144 = v_stretch_x_1_1 * K[151];
-        let e145 = v_stretch_x_2_1 * K[157];
-        let e146 = v_stretch_y_1_1 * K[162];
-        let e147 = v_transverse_1_2 * K[109] + v_transverse_2_2 * K[128]
-            + v_transverse_3_2 * K[146];
-        let e148 = v_transverse_1_1 * K[102] + v_transverse_2_1 * K[120]
-            + v_transverse_3_1 * K[139];
-        let e149 = v_transverse_1_2 * K[104] + v_transverse_2_2 * K[122]
-            + v_transverse_3_2 * K[141];
-        let e150 = e88 + e107 + v_omega * K[102] + v_transverse_1_1 * K[173];
-        let e151 = e91 + v_transverse_1_2 * K[180] + v_transverse_3_2 * K[204];
-        let e152 = e94 + e112 + v_transverse_1_2 * K[175];
-        let e153 = e100 + v_omega * K[109] + v_transverse_1_1 * K[180]
-            + v_transverse_3_1 * K[204];
-        let e154 = e104 + e119 + v_omega * K[104] + v_transverse_1_1 * K[175];
-        let e155 = q_transverse_1_2 * e81 + q_transverse_2_2 * e153
-            + q_transverse_3_2 * e154 + q_transverse_1_1 * e76 + q_transverse_2_1 * e151
-            + q_transverse_3_1 * e152;
-        let e156 = v_transverse_2_1 * K[241];
-        let e157 = v_omega * K[120] + v_transverse_1_1 * K[188] + e156
-            + v_transverse_3_1 * K[252];
-        let e158 = v_transverse_1_2 * K[193] + v_transverse_2_2 * K[247]
-            + v_transverse_3_2 * K[243];
-        let e159 = v_transverse_2_2 * K[243];
-        let e160 = v_transverse_1_2 * K[189] + e159 + v_transverse_3_2 * K[253];
-        let e161 = v_omega * K[128] + v_transverse_1_1 * K[193]
-            + v_transverse_2_1 * K[247] + v_transverse_3_1 * K[243];
-        let e162 = q_transverse_2_2 * e161;
-        let e163 = v_transverse_2_1 * K[243];
-        let e164 = v_omega * K[122] + v_transverse_1_1 * K[189] + e163
-            + v_transverse_3_1 * K[253];
-        let e165 = q_transverse_3_2 * e164;
-        let e166 = q_transverse_1_1 * e92;
-        let e167 = q_transverse_2_1 * e158;
-        let e168 = q_transverse_3_1 * e160;
-        let e169 = v_transverse_3_1 * K[276];
-        let e170 = v_omega * K[139] + v_transverse_1_1 * K[199]
-            + v_transverse_2_1 * K[252] + e169;
-        let e171 = e159 + v_transverse_1_2 * K[204] + v_transverse_3_2 * K[248];
+        let e65 = v_transverse_1_2 * K[171] + v_transverse_2_2 * K[162]
+            + v_transverse_3_2 * K[163];
+        let e66 = v_transverse_1_2 * K[162];
+        let e67 = e66 + v_transverse_2_2 * K[177] + v_transverse_3_2 * K[178];
+        let e68 = v_transverse_1_2 * K[163];
+        let e69 = e68 + v_transverse_2_2 * K[178] + v_transverse_3_2 * K[189];
+        let e70 = v_transverse_1_1 * K[171] - v_omega * K[105]
+            + v_transverse_2_1 * K[162] + v_transverse_3_1 * K[163];
+        let e71 = v_transverse_1_1 * K[162];
+        let e72 = e71 - v_omega * K[96] + v_transverse_2_1 * K[177]
+            + v_transverse_3_1 * K[178];
+        let e73 = v_transverse_1_1 * K[163];
+        let e74 = e73 - v_omega * K[97] + v_transverse_2_1 * K[178]
+            + v_transverse_3_1 * K[189];
+        let e75 = q_transverse_1_2 * e70 + q_transverse_2_2 * e72
+            + q_transverse_3_2 * e74 + q_transverse_1_1 * e65 + q_transverse_2_1 * e67
+            + q_transverse_3_1 * e69;
+        let e76 = v_transverse_2_1 * K[219];
+        let e77 = v_transverse_1_1 * K[175] - v_omega * K[109] + e76
+            + v_transverse_3_1 * K[180];
+        let e78 = v_transverse_1_1 * K[176];
+        let e79 = v_transverse_3_1 * K[191];
+        let e80 = e78 - v_omega * K[110] + v_transverse_2_1 * K[220] + e79;
+        let e81 = e66 + v_transverse_2_2 * K[172] + v_transverse_3_2 * K[167];
+        let e82 = v_transverse_2_2 * K[185];
+        let e83 = v_transverse_1_2 * K[177] + e82 + v_transverse_3_2 * K[181];
+        let e84 = v_transverse_1_2 * K[178];
+        let e85 = v_transverse_3_2 * K[193];
+        let e86 = e84 + v_transverse_2_2 * K[196] + e85;
+        let e87 = -v_stretch_x_1_1 * K[141];
+        let e88 = v_stretch_x_2_1 * K[147];
+        let e89 = e71 - v_omega * K[121] + v_transverse_2_1 * K[172]
+            + v_transverse_3_1 * K[167];
+        let e90 = v_transverse_1_1 * K[177];
+        let e91 = v_transverse_2_1 * K[185];
+        let e92 = v_transverse_3_1 * K[181];
+        let e93 = e90 - v_omega * K[112] + e91 + e92;
+        let e94 = v_transverse_1_1 * K[178];
+        let e95 = v_transverse_3_1 * K[193];
+        let e96 = e94 - v_omega * K[113] + v_transverse_2_1 * K[196] + e95;
+        let e97 = q_transverse_1_2 * e89 + q_transverse_2_2 * e93
+            + q_transverse_3_2 * e96 + q_transverse_1_1 * e81 + q_transverse_2_1 * e83
+            + q_transverse_3_1 * e86;
+        let e98 = v_transverse_2_1 * K[180];
+        let e99 = e78 - v_omega * K[126] + e98 + v_transverse_3_1 * K[248];
+        let e100 = v_transverse_3_1 * K[249];
+        let e101 = v_transverse_1_1 * K[188] - v_omega * K[127]
+            + v_transverse_2_1 * K[191] + e100;
+        let e102 = e68 + v_transverse_2_2 * K[167] + v_transverse_3_2 * K[173];
+        let e103 = v_transverse_2_2 * K[181];
+        let e104 = e84 + e103 + v_transverse_3_2 * K[186];
+        let e105 = v_transverse_3_2 * K[197];
+        let e106 = v_transverse_1_2 * K[189] + v_transverse_2_2 * K[193] + e105;
+        let e107 = -v_stretch_x_1_1 * K[142];
+        let e108 = v_stretch_x_2_1 * K[148];
+        let e109 = e73 - v_omega * K[138] + v_transverse_2_1 * K[167]
+            + v_transverse_3_1 * K[173];
+        let e110 = v_transverse_2_1 * K[181];
+        let e111 = e94 - v_omega * K[129] + e110 + v_transverse_3_1 * K[186];
+        let e112 = v_transverse_3_1 * K[197];
+        let e113 = v_transverse_1_1 * K[189] - v_omega * K[130]
+            + v_transverse_2_1 * K[193] + e112;
+        let e114 = q_transverse_1_2 * e109 + q_transverse_2_2 * e111
+            + q_transverse_3_2 * e113 + q_transverse_1_1 * e102 + q_transverse_2_1 * e104
+            + q_transverse_3_1 * e106;
+        let e115 = e56 + e57 - v_transverse_2_2 * K[122];
+        let e116 = v_transverse_1_2 * K[199];
+        let e117 = e116 + v_transverse_2_2 * K[206] + v_transverse_3_2 * K[207];
+        let e118 = v_transverse_1_2 * K[200];
+        let e119 = e118 + v_transverse_2_2 * K[207] + v_transverse_3_2 * K[213];
+        let e120 = e90 + e91 + e92 - v_omega * K[122];
+        let e121 = v_transverse_2_2 * K[238];
+        let e122 = v_transverse_1_2 * K[206] + e121 + v_transverse_3_2 * K[209];
+        let e123 = v_transverse_1_2 * K[207];
+        let e124 = v_transverse_3_2 * K[215];
+        let e125 = e123 + v_transverse_2_2 * K[239] + e124;
+        let e126 = -v_stretch_x_1_1 * K[143];
+        let e127 = v_stretch_x_2_1 * K[149];
+        let e128 = -v_stretch_y_1_1 * K[154];
+        let e129 = v_transverse_2_2 * K[209];
+        let e130 = e123 + e129 + v_transverse_3_2 * K[254];
+        let e131 = v_transverse_3_2 * K[255];
+        let e132 = v_transverse_1_2 * K[213] + v_transverse_2_2 * K[215] + e131;
+        let e133 = -v_stretch_x_1_1 * K[144];
+        let e134 = v_stretch_x_2_1 * K[150];
+        let e135 = -v_stretch_y_1_1 * K[155];
+        let e136 = -v_transverse_1_2 * K[106] - v_transverse_2_2 * K[123]
+            - v_transverse_3_2 * K[139];
+        let e137 = v_transverse_1_1 * K[99] - v_transverse_2_1 * K[115]
+            - v_transverse_3_1 * K[132];
+        let e138 = v_transverse_1_2 * K[101] - v_transverse_2_2 * K[117]
+            - v_transverse_3_2 * K[134];
+        let e139 = e79 + e98 + v_omega * K[99] + v_transverse_1_1 * K[165];
+        let e140 = e82 + v_transverse_1_2 * K[172] + v_transverse_3_2 * K[196];
+        let e141 = e85 + e103 + v_transverse_1_2 * K[167];
+        let e142 = e91 - v_omega * K[106] + v_transverse_1_1 * K[172]
+            + v_transverse_3_1 * K[196];
+        let e143 = e95 + e110 + v_omega * K[101] + v_transverse_1_1 * K[167];
+        let e144 = q_transverse_1_2 * e72 + q_transverse_2_2 * e142
+            + q_transverse_3_2 * e143 + q_transverse_1_1 * e67 + q_transverse_2_1 * e140
+            + q_transverse_3_1 * e141;
+        let e145 = v_transverse_2_1 * K[221];
+        let e146 = v_transverse_1_1 * K[180] - v_omega * K[115] + e145
+            + v_transverse_3_1 * K[232];
+        let e147 = v_transverse_1_2 * K[185] + v_transverse_2_2 * K[227]
+            + v_transverse_3_2 * K[223];
+        let e148 = v_transverse_2_2 * K[223];
+        let e149 = v_transverse_1_2 * K[181] + e148 + v_transverse_3_2 * K[233];
+        let e150 = v_transverse_1_1 * K[185] - v_omega * K[123]
+            + v_transverse_2_1 * K[227] + v_transverse_3_1 * K[223];
+        let e151 = q_transverse_2_2 * e150;
+        let e152 = v_transverse_2_1 * K[223];
+        let e153 = v_transverse_1_1 * K[181] - v_omega * K[117] + e152
+            + v_transverse_3_1 * K[233];
+        let e154 = q_transverse_3_2 * e153;
+        let e155 = q_transverse_1_1 * e83;
+        let e156 = q_transverse_2_1 * e147;
+        let e157 = q_transverse_3_1 * e149;
+        let e158 = v_transverse_3_1 * K[250];
+        let e159 = v_transverse_1_1 * K[191] - v_omega * K[132]
+            + v_transverse_2_1 * K[232] + e158;
+        let e160 = e148 + v_transverse_1_2 * K[196] + v_transverse_3_2 * K[228];
+        let e161 = v_transverse_3_2 * K[236];
+        let e162 = v_transverse_1_2 * K[193] + v_transverse_2_2 * K[233] + e161;
+        let e163 = -v_stretch_x_1_1 * K[145];
+        let e164 = v_stretch_x_2_1 * K[151];
+        let e165 = e152 - v_omega * K[139] + v_transverse_1_1 * K[196]
+            + v_transverse_3_1 * K[228];
+        let e166 = v_transverse_3_1 * K[236];
+        let e167 = v_transverse_1_1 * K[193] - v_omega * K[134]
+            + v_transverse_2_1 * K[233] + e166;
+        let e168 = q_transverse_1_2 * e111 + q_transverse_2_2 * e165
+            + q_transverse_3_2 * e167 + q_transverse_1_1 * e104 + q_transverse_2_1 * e160
+            + q_transverse_3_1 * e162;
+        let e169 = e124 + e129 + v_transverse_1_2 * K[202];
+        let e170 = v_transverse_2_2 * K[240];
+        let e171 = v_transverse_1_2 * K[209] + e170 + v_transverse_3_2 * K[245];
         let e172 = v_transverse_3_2 * K[256];
-        let e173 = v_transverse_1_2 * K[201] + v_transverse_2_2 * K[253] + e172;
-        let e174 = v_stretch_x_1_1 * K[152];
-        let e175 = v_stretch_x_2_1 * K[158];
-        let e176 = e163 + v_omega * K[146] + v_transverse_1_1 * K[204]
-            + v_transverse_3_1 * K[248];
-        let e177 = v_transverse_3_1 * K[256];
-        let e178 = v_omega * K[141] + v_transverse_1_1 * K[201]
-            + v_transverse_2_1 * K[253] + e177;
-        let e179 = q_transverse_1_2 * e120 + q_transverse_2_2 * e176
-            + q_transverse_3_2 * e178 + q_transverse_1_1 * e113 + q_transverse_2_1 * e171
-            + q_transverse_3_1 * e173;
-        let e180 = e133 + e140 + v_transverse_1_2 * e40;
-        let e181 = v_transverse_2_2 * e50;
-        let e182 = v_transverse_1_2 * e43 + e181 + v_transverse_3_2 * e51;
-        let e183 = K[269] + K[806];
-        let e184 = v_transverse_3_2 * e54;
-        let e185 = v_transverse_1_2 * e45 + v_transverse_2_2 * e51 + e184;
-        let e186 = v_stretch_x_1_1 * K[153];
-        let e187 = v_stretch_x_2_1 * K[159];
-        let e188 = v_stretch_y_1_1 * K[164];
-        let e189 = v_transverse_1_2 * K[110] + v_transverse_2_2 * K[129]
-            + v_transverse_3_2 * K[147];
-        let e190 = e114 + v_transverse_1_2 * K[181] + v_transverse_2_2 * K[194];
-        let e191 = e121 + v_omega * K[110] + v_transverse_1_1 * K[181]
-            + v_transverse_2_1 * K[194];
-        let e192 = q_transverse_1_2 * e83 + q_transverse_2_2 * e154
-            + q_transverse_3_2 * e191 + q_transverse_1_1 * e78 + q_transverse_2_1 * e152
-            + q_transverse_3_1 * e190;
-        let e193 = e172 + v_transverse_1_2 * K[194] + v_transverse_2_2 * K[248];
-        let e194 = e177 + v_omega * K[129] + v_transverse_1_1 * K[194]
-            + v_transverse_2_1 * K[248];
-        let e195 = q_transverse_1_2 * e105 + q_transverse_2_2 * e164
-            + q_transverse_3_2 * e194 + q_transverse_1_1 * e95 + q_transverse_2_1 * e160
-            + q_transverse_3_1 * e193;
-        let e196 = v_transverse_1_2 * K[205] + v_transverse_2_2 * K[256]
-            + v_transverse_3_2 * K[279];
-        let e197 = v_omega * K[147] + v_transverse_1_1 * K[205]
-            + v_transverse_2_1 * K[256] + v_transverse_3_1 * K[279];
-        let e198 = q_transverse_1_2 * e122 + q_transverse_2_2 * e178
-            + q_transverse_3_2 * e197 + q_transverse_1_1 * e115 + q_transverse_2_1 * e173
-            + q_transverse_3_1 * e196;
+        let e173 = v_transverse_1_2 * K[215] + v_transverse_2_2 * K[245] + e172;
+        let e174 = -v_stretch_x_1_1 * K[146];
+        let e175 = v_stretch_x_2_1 * K[152];
+        let e176 = -v_stretch_y_1_1 * K[157];
+        let e177 = v_transverse_1_2 * K[107] - v_transverse_2_2 * K[124]
+            - v_transverse_3_2 * K[140];
+        let e178 = e105 + v_transverse_1_2 * K[173] + v_transverse_2_2 * K[186];
+        let e179 = e112 + v_omega * K[107] + v_transverse_1_1 * K[173]
+            + v_transverse_2_1 * K[186];
+        let e180 = q_transverse_1_2 * e74 + q_transverse_2_2 * e143
+            + q_transverse_3_2 * e179 + q_transverse_1_1 * e69 + q_transverse_2_1 * e141
+            + q_transverse_3_1 * e178;
+        let e181 = e161 + v_transverse_1_2 * K[186] + v_transverse_2_2 * K[228];
+        let e182 = e166 - v_omega * K[124] + v_transverse_1_1 * K[186]
+            + v_transverse_2_1 * K[228];
+        let e183 = q_transverse_1_2 * e96 + q_transverse_2_2 * e153
+            + q_transverse_3_2 * e182 + q_transverse_1_1 * e86 + q_transverse_2_1 * e149
+            + q_transverse_3_1 * e181;
+        let e184 = v_transverse_1_2 * K[197] + v_transverse_2_2 * K[236]
+            + v_transverse_3_2 * K[253];
+        let e185 = v_transverse_1_1 * K[197] - v_omega * K[140]
+            + v_transverse_2_1 * K[236] + v_transverse_3_1 * K[253];
+        let e186 = q_transverse_1_2 * e113 + q_transverse_2_2 * e167
+            + q_transverse_3_2 * e185 + q_transverse_1_1 * e106 + q_transverse_2_1 * e162
+            + q_transverse_3_1 * e184;
         out.fill(0.0);
         out[10] = v_omega
-            * (K[13]
+            * (K[1] + q_stretch_x_1_1 * K[258]
                 + q_transverse_1_1
-                    * (q_transverse_1_1 * K[64] + q_transverse_2_1 * K[62]
-                        + q_transverse_3_1 * K[63])
+                    * (-q_transverse_1_1 * K[4] - q_transverse_2_1 * K[2]
+                        - q_transverse_3_1 * K[3])
                 + q_transverse_1_2
-                    * (q_transverse_1_2 * K[67] + q_transverse_2_2 * K[65]
-                        + q_transverse_3_2 * K[66])
-                + q_transverse_2_1
-                    * (q_transverse_2_1 * K[69] + q_transverse_3_1 * K[68])
+                    * (-q_transverse_1_2 * K[7] - q_transverse_2_2 * K[5]
+                        - q_transverse_3_2 * K[6])
+                + q_transverse_2_1 * (-q_transverse_2_1 * K[9] - q_transverse_3_1 * K[8])
                 + q_transverse_2_2
-                    * (q_transverse_2_2 * K[71] + q_transverse_3_2 * K[70])
-                + q_stretch_x_1_1 * K[737] + e0 * K[72] + e1 * K[73])
-            + v_transverse_1_1 * K[93] + v_transverse_2_1 * K[111]
-            + v_transverse_3_1 * K[130];
-        out[14] = v_omega * K[93];
-        out[16] = v_omega * K[111];
-        out[18] = v_omega * K[130];
+                    * (-q_transverse_2_2 * K[11] - q_transverse_3_2 * K[10]) - e0 * K[12]
+                - e1 * K[13]) - v_transverse_1_1 * K[86] - v_transverse_2_1 * K[87]
+            - v_transverse_3_1 * K[88];
+        out[14] = -v_omega * K[86];
+        out[16] = -v_omega * K[87];
+        out[18] = -v_omega * K[88];
         out[20] = v_omega
-            * (K[14]
+            * (q_stretch_x_2_1 * K[265] - K[15]
                 + q_transverse_1_1
-                    * (q_transverse_1_1 * K[76] + q_transverse_2_1 * K[74]
-                        + q_transverse_3_1 * K[75])
+                    * (q_transverse_1_1 * K[18] + q_transverse_2_1 * K[16]
+                        + q_transverse_3_1 * K[17])
                 + q_transverse_1_2
-                    * (q_transverse_1_2 * K[79] + q_transverse_2_2 * K[77]
-                        + q_transverse_3_2 * K[78])
+                    * (q_transverse_1_2 * K[21] + q_transverse_2_2 * K[19]
+                        + q_transverse_3_2 * K[20])
                 + q_transverse_2_1
-                    * (q_transverse_2_1 * K[81] + q_transverse_3_1 * K[80])
+                    * (q_transverse_2_1 * K[23] + q_transverse_3_1 * K[22])
                 + q_transverse_2_2
-                    * (q_transverse_2_2 * K[83] + q_transverse_3_2 * K[82])
-                + q_stretch_x_2_1 * K[738] + e0 * K[84] + e1 * K[85])
-            + v_transverse_1_1 * K[94] + v_transverse_2_1 * K[112]
-            + v_transverse_3_1 * K[131];
-        out[24] = v_omega * K[94];
-        out[26] = v_omega * K[112];
-        out[28] = v_omega * K[131];
+                    * (q_transverse_2_2 * K[25] + q_transverse_3_2 * K[24]) + e0 * K[26]
+                + e1 * K[27]) + v_transverse_1_1 * K[89] + v_transverse_2_1 * K[90]
+            + v_transverse_3_1 * K[91];
+        out[24] = v_omega * K[89];
+        out[26] = v_omega * K[90];
+        out[28] = v_omega * K[91];
         out[40] = v_omega
             * (q_transverse_2_1
-                * (K[2] + e3 + q_transverse_2_1 * (q_transverse_3_1 * K[25] + e4) + e6
-                    + e7 + e8 + e9 + e10)
-                + q_transverse_3_1 * (K[3] + e11 + e13 + e14 + e15 + e16 + e0 * K[29])
+                * (e4 + q_transverse_2_1 * (q_transverse_3_1 * K[39] + e5) + e7 + e8 + e9
+                    + e10 + e11 + e12)
+                + q_transverse_3_1 * (e13 + e15 + e16 + e17 + e18 + e19 + e0 * K[44])
                 + q_transverse_1_1
-                    * (K[739]
+                    * (q_stretch_x_2_1 * K[266] + e1 * K[277]
                         + q_transverse_1_1
-                            * (e35 + q_transverse_2_1 * K[692]
-                                + q_transverse_3_1 * K[693])
+                            * (e41 + q_transverse_2_1 * K[284]
+                                + q_transverse_3_1 * K[285])
                         + q_transverse_1_2
-                            * (q_transverse_1_2 * K[169] + q_transverse_2_2 * K[167]
-                                + q_transverse_3_2 * K[168])
-                        + q_transverse_2_1 * (e55 + q_transverse_3_1 * K[740])
-                        + q_transverse_2_2 * (e2 + q_transverse_2_2 * K[485])
-                        + q_stretch_x_1_1 * K[741] + q_stretch_x_2_1 * K[742]
-                        + e0 * K[696] + e1 * K[486]))
+                            * (q_transverse_2_2 * K[159] + q_transverse_3_2 * K[160]
+                                + q_transverse_1_2 * K[161])
+                        + q_transverse_2_1 * (e47 + q_transverse_3_1 * K[273])
+                        + q_transverse_2_2 * (e3 + q_transverse_2_2 * K[275])
+                        - q_stretch_x_1_1 * K[259] + e0 * K[276] - K[272]))
             + q_transverse_1_1
-                * (v_transverse_1_1 * K[789] + v_transverse_2_1 * K[790]
-                    + v_transverse_3_1 * K[791]) + q_transverse_1_2 * e63
-            + q_transverse_2_1 * e64 + q_transverse_2_2 * e67 + q_transverse_3_1 * e68
-            + q_transverse_3_2 * e69 + v_stretch_x_1_1 * K[87] + v_stretch_x_2_1 * K[90];
-        out[41] = v_omega * K[87] + v_transverse_1_1 * K[64] + v_transverse_2_1 * K[148]
-            + v_transverse_3_1 * K[149];
-        out[42] = v_omega * K[90] + v_transverse_1_1 * K[76] + v_transverse_2_1 * K[154]
-            + v_transverse_3_1 * K[155];
+                * (-v_transverse_1_1 * K[311] - v_transverse_2_1 * K[529]
+                    - v_transverse_3_1 * K[530]) + q_transverse_1_2 * e54
+            + q_transverse_2_1 * e55 + q_transverse_2_2 * e58 + q_transverse_3_1 * e59
+            + q_transverse_3_2 * e60 + v_stretch_x_1_1 * K[86] - v_stretch_x_2_1 * K[89];
+        out[41] = v_omega * K[86] - v_transverse_1_1 * K[4] - v_transverse_2_1 * K[141]
+            - v_transverse_3_1 * K[142];
+        out[42] = v_transverse_1_1 * K[18] - v_omega * K[89] + v_transverse_2_1 * K[147]
+            + v_transverse_3_1 * K[148];
         out[44] = q_transverse_1_1
-            * (v_omega * K[789] + v_transverse_1_1 * K[792] + v_transverse_2_1 * K[167]
-                + v_transverse_3_1 * K[168]) + q_transverse_2_1 * e71
-            + q_transverse_3_1 * e73 + q_transverse_1_2 * e74 + q_transverse_2_2 * e76
-            + q_transverse_3_2 * e78 + v_stretch_x_1_1 * K[64] + v_stretch_x_2_1 * K[76];
-        out[45] = e84;
+            * (v_transverse_1_1 * K[477] - v_omega * K[311] + v_transverse_2_1 * K[159]
+                + v_transverse_3_1 * K[160]) + q_transverse_2_1 * e62
+            + q_transverse_3_1 * e64 + q_transverse_1_2 * e65 + q_transverse_2_2 * e67
+            + q_transverse_3_2 * e69 - v_stretch_x_1_1 * K[4] + v_stretch_x_2_1 * K[18];
+        out[45] = e75;
         out[46] = q_transverse_1_1
-            * (e70 + v_omega * K[790] + v_transverse_2_1 * K[793]
-                + v_transverse_3_1 * K[173]) + q_transverse_2_1 * e86
-            + q_transverse_3_1 * e89 + q_transverse_1_2 * e90 + q_transverse_2_2 * e92
-            + q_transverse_3_2 * e95 + e96 + e97;
-        out[47] = e106;
+            * (e61 - v_omega * K[529] + v_transverse_2_1 * K[398]
+                + v_transverse_3_1 * K[165]) + q_transverse_2_1 * e77
+            + q_transverse_3_1 * e80 + q_transverse_1_2 * e81 + q_transverse_2_2 * e83
+            + q_transverse_3_2 * e86 + e87 + e88;
+        out[47] = e97;
         out[48] = q_transverse_1_1
-            * (e72 + v_omega * K[791] + v_transverse_2_1 * K[173]
-                + v_transverse_3_1 * K[794]) + q_transverse_2_1 * e108
-            + q_transverse_3_1 * e110 + q_transverse_1_2 * e111 + q_transverse_2_2 * e113
-            + q_transverse_3_2 * e115 + e116 + e117;
-        out[49] = e123;
+            * (e63 - v_omega * K[530] + v_transverse_2_1 * K[165]
+                + v_transverse_3_1 * K[399]) + q_transverse_2_1 * e99
+            + q_transverse_3_1 * e101 + q_transverse_1_2 * e102 + q_transverse_2_2 * e104
+            + q_transverse_3_2 * e106 + e107 + e108;
+        out[49] = e114;
         out[50] = v_omega
             * (q_transverse_1_2
-                * (K[743]
-                    + q_transverse_1_1
-                        * (q_transverse_2_1 * K[167] + q_transverse_3_1 * K[168] + e35)
+                * (q_transverse_1_1
+                    * (q_transverse_2_1 * K[159] + q_transverse_3_1 * K[160] + e41)
+                    + q_stretch_x_2_1 * K[267] + e0 * K[277]
                     + q_transverse_1_2
-                        * (q_transverse_2_2 * K[702] + q_transverse_3_2 * K[703]
-                            + q_transverse_1_2 * K[215])
-                    + q_transverse_2_1 * (q_transverse_2_1 * K[485] + e57)
-                    + q_transverse_2_2 * (e56 + q_transverse_3_2 * K[744])
-                    + q_stretch_x_1_1 * K[745] + q_stretch_x_2_1 * K[746] + e0 * K[486]
-                    + e1 * K[706])
+                        * (q_transverse_2_2 * K[293] + q_transverse_3_2 * K[294]
+                            + q_transverse_1_2 * K[295])
+                    + q_transverse_2_1 * (e46 + q_transverse_2_1 * K[275])
+                    + q_transverse_2_2 * (e48 + q_transverse_3_2 * K[286])
+                    - q_stretch_x_1_1 * K[260] + e1 * K[288] - K[205])
                 + q_transverse_2_2
-                    * (K[4] + e18
+                    * (e2 + e21
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[39] + q_transverse_2_2 * K[40]) + e19
-                        + e20 + e21 + e22 + e58)
-                + q_transverse_3_2 * (K[5] + e24 + e25 + e26 + e27 + e1 * K[41] + e59))
-            + q_transverse_1_1 * e63
+                            * (q_transverse_3_2 * K[55] + q_transverse_2_2 * K[56]) + e22
+                        + e23 + e24 + e25 + e49)
+                + q_transverse_3_2 * (e27 + e28 + e29 + e30 + e31 + e1 * K[58] + e50))
+            + q_transverse_1_1 * e54
             + v_transverse_1_1
-                * (q_transverse_2_2 * K[99] + q_transverse_3_2 * K[100]
-                    + q_transverse_1_2 * K[108]) + q_transverse_2_1 * e124
+                * (-q_transverse_2_2 * K[96] - q_transverse_3_2 * K[97]
+                    - q_transverse_1_2 * K[105]) + q_transverse_2_1 * e115
             + v_transverse_2_1
-                * (q_transverse_2_2 * K[117] + q_transverse_3_2 * K[118]
-                    + q_transverse_1_2 * K[126]) + q_transverse_3_1 * e69
+                * (-q_transverse_2_2 * K[112] - q_transverse_3_2 * K[113]
+                    - q_transverse_1_2 * K[121]) + q_transverse_3_1 * e60
             + v_transverse_3_1
-                * (q_transverse_2_2 * K[136] + q_transverse_3_2 * K[137]
-                    + q_transverse_1_2 * K[145]);
-        out[51] = v_transverse_1_2 * K[67] + v_transverse_2_2 * K[150]
-            + v_transverse_3_2 * K[151];
-        out[52] = v_transverse_1_2 * K[79] + v_transverse_2_2 * K[156]
-            + v_transverse_3_2 * K[157];
-        out[53] = v_transverse_1_2 * K[160] + v_transverse_2_2 * K[161]
-            + v_transverse_3_2 * K[162];
-        out[54] = e84;
-        out[55] = q_transverse_1_2
-            * (v_transverse_1_2 * (K[795] + K[796]) + v_transverse_2_2 * e38
-                + v_transverse_3_2 * e39) + q_transverse_2_2 * e126
-            + q_transverse_3_2 * e128 + q_transverse_1_1 * e79 + q_transverse_2_1 * e81
-            + q_transverse_3_1 * e83 + v_stretch_x_1_1 * K[67] + v_stretch_x_2_1 * K[79]
-            + v_stretch_y_1_1 * K[160];
-        out[56] = e106;
-        out[57] = q_transverse_1_2
-            * (e125 + v_transverse_2_2 * e129 + v_transverse_3_2 * e40)
-            + q_transverse_2_2 * e131 + q_transverse_3_2 * e134 + q_transverse_1_1 * e98
-            + q_transverse_2_1 * e135 + q_transverse_3_1 * e105 + e136 + e137 + e138;
-        out[58] = e123;
-        out[59] = q_transverse_1_2
-            * (e127 + v_transverse_2_2 * e40 + v_transverse_3_2 * e139)
-            + q_transverse_2_2 * e141 + q_transverse_3_2 * e143 + q_transverse_1_1 * e118
-            + q_transverse_2_1 * e120 + q_transverse_3_1 * e122 + e144 + e145 + e146;
+                * (-q_transverse_2_2 * K[129] - q_transverse_3_2 * K[130]
+                    - q_transverse_1_2 * K[138]);
+        out[51] = -v_transverse_1_2 * K[7] - v_transverse_2_2 * K[143]
+            - v_transverse_3_2 * K[144];
+        out[52] = v_transverse_1_2 * K[21] + v_transverse_2_2 * K[149]
+            + v_transverse_3_2 * K[150];
+        out[53] = -v_transverse_1_2 * K[153] - v_transverse_2_2 * K[154]
+            - v_transverse_3_2 * K[155];
+        out[54] = e75;
+        out[55] = q_transverse_1_1 * e70 + q_transverse_2_1 * e72
+            + q_transverse_3_1 * e74
+            + q_transverse_1_2
+                * (v_transverse_1_2 * K[514] + v_transverse_2_2 * K[199]
+                    + v_transverse_3_2 * K[200]) + q_transverse_2_2 * e117
+            + q_transverse_3_2 * e119 - v_stretch_x_1_1 * K[7] + v_stretch_x_2_1 * K[21]
+            - v_stretch_y_1_1 * K[153];
+        out[56] = e97;
+        out[57] = q_transverse_1_1 * e89 + q_transverse_2_1 * e120
+            + q_transverse_3_1 * e96
+            + q_transverse_1_2
+                * (e116 + v_transverse_2_2 * K[423] + v_transverse_3_2 * K[202])
+            + q_transverse_2_2 * e122 + q_transverse_3_2 * e125 + e126 + e127 + e128;
+        out[58] = e114;
+        out[59] = q_transverse_1_1 * e109 + q_transverse_2_1 * e111
+            + q_transverse_3_1 * e113
+            + q_transverse_1_2
+                * (e118 + v_transverse_2_2 * K[202] + v_transverse_3_2 * K[424])
+            + q_transverse_2_2 * e130 + q_transverse_3_2 * e132 + e133 + e134 + e135;
         out[60] = v_omega
             * (q_transverse_1_1
-                * (K[2] + e3 + e6 + e7 + e8 + e9 + e10
-                    + q_transverse_1_1 * (q_transverse_3_1 * K[31] + e36 + e55)
+                * (e4 + e7 + e8 + e9 + e10 + e11 + e12
+                    + q_transverse_1_1 * (q_transverse_3_1 * K[47] + e42 + e47)
                     + q_transverse_2_1
-                        * (q_transverse_2_1 * K[712] + q_transverse_3_1 * K[748]))
+                        * (q_transverse_2_1 * K[281] + q_transverse_3_1 * K[278]))
                 + q_transverse_2_1
-                    * (K[747]
+                    * (q_stretch_x_2_1 * K[268] + e1 * K[298]
                         + q_transverse_1_2
-                            * (e5 + q_transverse_1_2 * K[485]
-                                + q_transverse_2_2 * K[239])
-                        + q_transverse_2_1 * (e46 + q_transverse_3_1 * K[713])
+                            * (e6 + q_transverse_1_2 * K[275]
+                                + q_transverse_2_2 * K[219])
+                        + q_transverse_2_1 * (e44 + q_transverse_3_1 * K[300])
                         + q_transverse_2_2
-                            * (q_transverse_2_2 * K[242] + q_transverse_3_2 * K[241])
-                        + q_stretch_x_1_1 * K[749] + q_stretch_x_2_1 * K[750]
-                        + e0 * K[715] + e1 * K[596])
-                + q_transverse_3_1 * (K[7] + e28 + K[50] * e29 + e30 + e31 + e60))
-            + q_transverse_1_1 * e64 + q_transverse_1_2 * e124
+                            * (q_transverse_3_2 * K[221] + q_transverse_2_2 * K[222])
+                        - q_stretch_x_1_1 * K[261] + e0 * K[297] - K[296])
+                + q_transverse_3_1 * (e32 + K[69] * e33 + e34 + e35 + e36 + e51))
+            + q_transverse_1_1 * e55 + q_transverse_1_2 * e115
             + q_transverse_2_1
-                * (v_transverse_1_1 * K[799] + v_transverse_2_1 * K[800]
-                    + v_transverse_3_1 * K[801]) + q_transverse_2_2 * e147
-            + q_transverse_3_1 * e148 + q_transverse_3_2 * e149 + v_stretch_x_1_1 * K[88]
-            + v_stretch_x_2_1 * K[91];
-        out[61] = v_omega * K[88] + v_transverse_1_1 * K[148] + v_transverse_2_1 * K[69]
-            + v_transverse_3_1 * K[152];
-        out[62] = v_omega * K[91] + v_transverse_1_1 * K[154] + v_transverse_2_1 * K[81]
-            + v_transverse_3_1 * K[158];
-        out[64] = e96 + e97 + q_transverse_1_1 * e71
+                * (-v_transverse_1_1 * K[531] - v_transverse_2_1 * K[330]
+                    - v_transverse_3_1 * K[532]) + q_transverse_2_2 * e136
+            + q_transverse_3_1 * e137 + q_transverse_3_2 * e138 + v_stretch_x_1_1 * K[87]
+            - v_stretch_x_2_1 * K[90];
+        out[61] = v_omega * K[87] - v_transverse_1_1 * K[141] - v_transverse_2_1 * K[9]
+            - v_transverse_3_1 * K[145];
+        out[62] = v_transverse_1_1 * K[147] - v_omega * K[90] + v_transverse_2_1 * K[23]
+            + v_transverse_3_1 * K[151];
+        out[64] = e87 + e88 + q_transverse_1_1 * e62
             + q_transverse_2_1
-                * (e85 + v_omega * K[799] + v_transverse_1_1 * K[793]
-                    + v_transverse_3_1 * K[240]) + q_transverse_3_1 * e150
-            + q_transverse_1_2 * e76 + q_transverse_2_2 * e151 + q_transverse_3_2 * e152;
-        out[65] = e155;
-        out[66] = q_transverse_1_1 * e86
+                * (e76 - v_omega * K[531] + v_transverse_1_1 * K[398]
+                    + v_transverse_3_1 * K[220]) + q_transverse_3_1 * e139
+            + q_transverse_1_2 * e67 + q_transverse_2_2 * e140 + q_transverse_3_2 * e141;
+        out[65] = e144;
+        out[66] = q_transverse_1_1 * e77
             + q_transverse_2_1
-                * (v_omega * K[800] + v_transverse_1_1 * K[239]
-                    + v_transverse_2_1 * K[802] + v_transverse_3_1 * K[241])
-            + q_transverse_3_1 * e157 + q_transverse_1_2 * e92 + q_transverse_2_2 * e158
-            + q_transverse_3_2 * e160 + v_stretch_x_1_1 * K[69]
-            + v_stretch_x_2_1 * K[81];
-        out[67] = q_transverse_1_2 * e135 + e162 + e165 + e166 + e167 + e168;
-        out[68] = q_transverse_1_1 * e108
+                * (v_transverse_1_1 * K[219] - v_omega * K[330]
+                    + v_transverse_2_1 * K[490] + v_transverse_3_1 * K[221])
+            + q_transverse_3_1 * e146 + q_transverse_1_2 * e83 + q_transverse_2_2 * e147
+            + q_transverse_3_2 * e149 - v_stretch_x_1_1 * K[9] + v_stretch_x_2_1 * K[23];
+        out[67] = q_transverse_1_2 * e120 + e151 + e154 + e155 + e156 + e157;
+        out[68] = q_transverse_1_1 * e99
             + q_transverse_2_1
-                * (e156 + v_omega * K[801] + v_transverse_1_1 * K[240]
-                    + v_transverse_3_1 * K[803]) + q_transverse_3_1 * e170
-            + q_transverse_1_2 * e113 + q_transverse_2_2 * e171 + q_transverse_3_2 * e173
-            + e174 + e175;
-        out[69] = e179;
+                * (e145 - v_omega * K[532] + v_transverse_1_1 * K[220]
+                    + v_transverse_3_1 * K[448]) + q_transverse_3_1 * e159
+            + q_transverse_1_2 * e104 + q_transverse_2_2 * e160 + q_transverse_3_2 * e162
+            + e163 + e164;
+        out[69] = e168;
         out[70] = v_omega
             * (q_transverse_1_2
-                * (K[4] + e18 + e19 + e20 + e21 + e22 + e58
+                * (e2 + e21 + e22 + e23 + e24 + e25 + e49
                     + q_transverse_1_2
-                        * (q_transverse_3_2 * K[42] + e56 + q_transverse_1_2 * K[45])
+                        * (q_transverse_3_2 * K[60] + e48 + q_transverse_1_2 * K[63])
                     + q_transverse_2_2
-                        * (q_transverse_2_2 * K[720] + q_transverse_3_2 * K[752]))
+                        * (q_transverse_2_2 * K[291] + q_transverse_3_2 * K[289]))
                 + q_transverse_2_2
-                    * (K[751] + q_transverse_2_1 * (q_transverse_3_1 * K[241] + e46)
+                    * (q_transverse_2_1 * (q_transverse_3_1 * K[221] + e44)
+                        + q_stretch_x_2_1 * K[269] + e0 * K[298]
                         + q_transverse_1_1
-                            * (e17 + q_transverse_2_1 * K[239]
-                                + q_transverse_1_1 * K[485])
+                            * (e20 + q_transverse_2_1 * K[219]
+                                + q_transverse_1_1 * K[275])
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[721] + q_transverse_2_2 * K[265])
-                        + q_stretch_x_1_1 * K[753] + q_stretch_x_2_1 * K[754]
-                        + e0 * K[596] + e1 * K[723])
-                + q_transverse_3_2 * (K[9] + e32 + e33 + e34 + e1 * K[55] + e61 + e62))
-            + q_transverse_1_1 * e67
+                            * (q_transverse_3_2 * K[304] + q_transverse_2_2 * K[305])
+                        - q_stretch_x_1_1 * K[262] + e1 * K[302] - K[301])
+                + q_transverse_3_2 * (e37 + e38 + e39 + e40 + e1 * K[76] + e52 + e53))
+            + q_transverse_1_1 * e58
             + v_transverse_1_1
-                * (q_transverse_3_2 * K[104] + q_transverse_1_2 * K[99]
-                    + q_transverse_2_2 * K[109]) + q_transverse_2_1 * e147
+                * (q_transverse_3_2 * K[101] - q_transverse_1_2 * K[96]
+                    - q_transverse_2_2 * K[106]) + q_transverse_2_1 * e136
             + v_transverse_2_1
-                * (q_transverse_3_2 * K[122] + q_transverse_2_2 * K[128]
-                    + q_transverse_1_2 * K[117]) + q_transverse_3_1 * e149
+                * (-q_transverse_3_2 * K[117] - q_transverse_2_2 * K[123]
+                    - q_transverse_1_2 * K[112]) + q_transverse_3_1 * e138
             + v_transverse_3_1
-                * (q_transverse_3_2 * K[141] + q_transverse_1_2 * K[136]
-                    + q_transverse_2_2 * K[146]);
-        out[71] = v_transverse_1_2 * K[150] + v_transverse_2_2 * K[71]
-            + v_transverse_3_2 * K[153];
-        out[72] = v_transverse_1_2 * K[156] + v_transverse_2_2 * K[83]
-            + v_transverse_3_2 * K[159];
-        out[73] = v_transverse_1_2 * K[161] + v_transverse_2_2 * K[163]
-            + v_transverse_3_2 * K[164];
-        out[74] = e155;
-        out[75] = e136 + e137 + e138 + q_transverse_1_2 * e126
+                * (-q_transverse_3_2 * K[134] - q_transverse_1_2 * K[129]
+                    - q_transverse_2_2 * K[139]);
+        out[71] = -v_transverse_1_2 * K[143] - v_transverse_2_2 * K[11]
+            - v_transverse_3_2 * K[146];
+        out[72] = v_transverse_1_2 * K[149] + v_transverse_2_2 * K[25]
+            + v_transverse_3_2 * K[152];
+        out[73] = -v_transverse_1_2 * K[154] - v_transverse_2_2 * K[156]
+            - v_transverse_3_2 * K[157];
+        out[74] = e144;
+        out[75] = e126 + e127 + e128 + q_transverse_1_1 * e72 + q_transverse_2_1 * e142
+            + q_transverse_3_1 * e143 + q_transverse_1_2 * e117
             + q_transverse_2_2
-                * (e130 + v_transverse_1_2 * e129 + v_transverse_3_2 * e49)
-            + q_transverse_3_2 * e180 + q_transverse_1_1 * e81 + q_transverse_2_1 * e153
-            + q_transverse_3_1 * e154;
-        out[76] = e162 + e165 + e166 + e167 + e168 + q_transverse_1_2 * e102;
-        out[77] = q_transverse_1_2 * e131
+                * (e121 + v_transverse_1_2 * K[423] + v_transverse_3_2 * K[239])
+            + q_transverse_3_2 * e169;
+        out[76] = e151 + e154 + e155 + e156 + e157 + q_transverse_1_2 * e93;
+        out[77] = q_transverse_1_1 * e93 + q_transverse_2_1 * e150
+            + q_transverse_3_1 * e153 + q_transverse_1_2 * e122
             + q_transverse_2_2
-                * (v_transverse_1_2 * e48 + v_transverse_2_2 * (K[804] + K[805])
-                    + v_transverse_3_2 * e50) + q_transverse_3_2 * e182
-            + q_transverse_1_1 * e102 + q_transverse_2_1 * e161 + q_transverse_3_1 * e164
-            + v_stretch_x_1_1 * K[71] + v_stretch_x_2_1 * K[83]
-            + v_stretch_y_1_1 * K[163];
-        out[78] = e179;
-        out[79] = q_transverse_1_2 * e141
+                * (v_transverse_1_2 * K[238] + v_transverse_2_2 * K[522]
+                    + v_transverse_3_2 * K[240]) + q_transverse_3_2 * e171
+            - v_stretch_x_1_1 * K[11] + v_stretch_x_2_1 * K[25]
+            - v_stretch_y_1_1 * K[156];
+        out[78] = e168;
+        out[79] = q_transverse_1_1 * e111 + q_transverse_2_1 * e165
+            + q_transverse_3_1 * e167 + q_transverse_1_2 * e130
             + q_transverse_2_2
-                * (e181 + v_transverse_1_2 * e49 + v_transverse_3_2 * e183)
-            + q_transverse_3_2 * e185 + q_transverse_1_1 * e120 + q_transverse_2_1 * e176
-            + q_transverse_3_1 * e178 + e186 + e187 + e188;
+                * (e170 + v_transverse_1_2 * K[239] + v_transverse_3_2 * K[462])
+            + q_transverse_3_2 * e173 + e174 + e175 + e176;
         out[80] = v_omega
             * (q_transverse_1_1
-                * (K[3] + e11 + e13 + e14 + e15 + e16
+                * (e13 + e15 + e16 + e17 + e18 + e19
                     + q_transverse_1_1
-                        * (e37 + q_transverse_2_1 * K[31] + q_transverse_3_1 * K[696])
+                        * (e43 + q_transverse_2_1 * K[47] + q_transverse_3_1 * K[276])
                     + q_transverse_2_1
-                        * (q_transverse_2_1 * K[25] + q_transverse_3_1 * K[756])
-                    + e0 * K[728])
+                        * (q_transverse_2_1 * K[39] + q_transverse_3_1 * K[279])
+                    + e0 * K[283])
                 + q_transverse_2_1
-                    * (K[7] + e28 + e30 + e31 + e60
-                        + q_transverse_2_1 * (e47 + q_transverse_3_1 * K[715])
-                        + e0 * K[729] + e1 * K[50])
+                    * (e32 + e34 + e35 + e36 + e1 * K[69] + e51
+                        + q_transverse_2_1 * (e45 + q_transverse_3_1 * K[297])
+                        + e0 * K[299])
                 + q_transverse_3_1
-                    * (K[755]
+                    * (q_stretch_x_2_1 * K[270]
                         + q_transverse_1_2
-                            * (q_transverse_1_2 * K[486] + q_transverse_2_2 * K[757]
-                                + q_transverse_3_2 * K[758])
+                            * (q_transverse_1_2 * K[277] + q_transverse_2_2 * K[280]
+                                + q_transverse_3_2 * K[282])
                         + q_transverse_2_2
-                            * (q_transverse_2_2 * K[596] + q_transverse_3_2 * K[276])
-                        + K[277] * e29 + q_stretch_x_1_1 * K[759]
-                        + q_stretch_x_2_1 * K[760])) + q_transverse_1_1 * e68
-            + q_transverse_1_2 * e69 + q_transverse_2_1 * e148 + q_transverse_2_2 * e149
+                            * (q_transverse_2_2 * K[298] + q_transverse_3_2 * K[250])
+                        + K[251] * e33 - q_stretch_x_1_1 * K[263] - K[306]))
+            + q_transverse_1_1 * e59 + q_transverse_1_2 * e60 + q_transverse_2_1 * e137
+            + q_transverse_2_2 * e138
             + q_transverse_3_1
-                * (v_transverse_1_1 * K[807] + v_transverse_2_1 * K[808]
-                    + v_transverse_3_1 * K[809]) + q_transverse_3_2 * e189
-            + v_stretch_x_1_1 * K[89] + v_stretch_x_2_1 * K[92];
-        out[81] = v_omega * K[89] + v_transverse_1_1 * K[149] + v_transverse_2_1 * K[152]
-            + v_transverse_3_1 * K[72];
-        out[82] = v_omega * K[92] + v_transverse_1_1 * K[155] + v_transverse_2_1 * K[158]
-            + v_transverse_3_1 * K[84];
-        out[84] = e116 + e117 + q_transverse_1_1 * e73 + q_transverse_2_1 * e150
+                * (v_transverse_1_1 * K[533] - v_transverse_2_1 * K[534]
+                    - v_transverse_3_1 * K[337]) + q_transverse_3_2 * e177
+            + v_stretch_x_1_1 * K[88] - v_stretch_x_2_1 * K[91];
+        out[81] = v_omega * K[88] - v_transverse_1_1 * K[142] - v_transverse_2_1 * K[145]
+            - v_transverse_3_1 * K[12];
+        out[82] = v_transverse_1_1 * K[148] - v_omega * K[91] + v_transverse_2_1 * K[151]
+            + v_transverse_3_1 * K[26];
+        out[84] = e107 + e108 + q_transverse_1_1 * e64 + q_transverse_2_1 * e139
             + q_transverse_3_1
-                * (e109 + v_omega * K[807] + v_transverse_1_1 * K[794]
-                    + v_transverse_2_1 * K[274]) + q_transverse_1_2 * e78
-            + q_transverse_2_2 * e152 + q_transverse_3_2 * e190;
-        out[85] = e192;
-        out[86] = e174 + e175 + q_transverse_1_1 * e89 + q_transverse_2_1 * e157
+                * (e100 + v_omega * K[533] + v_transverse_1_1 * K[399]
+                    + v_transverse_2_1 * K[248]) + q_transverse_1_2 * e69
+            + q_transverse_2_2 * e141 + q_transverse_3_2 * e178;
+        out[85] = e180;
+        out[86] = e163 + e164 + q_transverse_1_1 * e80 + q_transverse_2_1 * e146
             + q_transverse_3_1
-                * (e169 + v_omega * K[808] + v_transverse_1_1 * K[274]
-                    + v_transverse_2_1 * K[803]) + q_transverse_1_2 * e95
-            + q_transverse_2_2 * e160 + q_transverse_3_2 * e193;
-        out[87] = e195;
-        out[88] = q_transverse_1_1 * e110 + q_transverse_2_1 * e170
+                * (e158 - v_omega * K[534] + v_transverse_1_1 * K[248]
+                    + v_transverse_2_1 * K[448]) + q_transverse_1_2 * e86
+            + q_transverse_2_2 * e149 + q_transverse_3_2 * e181;
+        out[87] = e183;
+        out[88] = q_transverse_1_1 * e101 + q_transverse_2_1 * e159
             + q_transverse_3_1
-                * (v_omega * K[809] + v_transverse_1_1 * K[275]
-                    + v_transverse_2_1 * K[276] + v_transverse_3_1 * K[810])
-            + q_transverse_1_2 * e115 + q_transverse_2_2 * e173 + q_transverse_3_2 * e196
-            + v_stretch_x_1_1 * K[72] + v_stretch_x_2_1 * K[84];
-        out[89] = e198;
+                * (v_transverse_1_1 * K[249] - v_omega * K[337]
+                    + v_transverse_2_1 * K[250] + v_transverse_3_1 * K[501])
+            + q_transverse_1_2 * e106 + q_transverse_2_2 * e162 + q_transverse_3_2 * e184
+            - v_stretch_x_1_1 * K[12] + v_stretch_x_2_1 * K[26];
+        out[89] = e186;
         out[90] = v_omega
             * (q_transverse_1_2
-                * (K[5] + e24 + e25 + e26 + e27 + e59
+                * (e27 + e28 + e29 + e30 + e31 + e50
                     + q_transverse_1_2
-                        * (q_transverse_2_2 * K[42] + q_transverse_3_2 * K[706]
-                            + q_transverse_1_2 * K[46])
+                        * (q_transverse_2_2 * K[60] + q_transverse_3_2 * K[288]
+                            + q_transverse_1_2 * K[64])
                     + q_transverse_2_2
-                        * (q_transverse_2_2 * K[39] + q_transverse_3_2 * K[762])
-                    + e1 * K[734])
+                        * (q_transverse_2_2 * K[55] + q_transverse_3_2 * K[290])
+                    + e1 * K[292])
                 + q_transverse_2_2
-                    * (K[9] + e32 + e33 + e34 + e61 + e62
+                    * (e37 + e38 + e39 + e40 + e52 + e53
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[723] + q_transverse_2_2 * K[57])
-                        + e1 * K[735])
+                            * (q_transverse_3_2 * K[302] + q_transverse_2_2 * K[79])
+                        + e1 * K[303])
                 + q_transverse_3_2
-                    * (K[761] + e0 * K[277]
+                    * (e0 * K[251] + q_stretch_x_2_1 * K[271]
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[757] + q_transverse_3_1 * K[758]
-                                + q_transverse_1_1 * K[486])
+                            * (q_transverse_2_1 * K[280] + q_transverse_3_1 * K[282]
+                                + q_transverse_1_1 * K[277])
                         + q_transverse_2_1
-                            * (q_transverse_3_1 * K[276] + q_transverse_2_1 * K[596])
-                        + q_stretch_x_1_1 * K[763] + q_stretch_x_2_1 * K[764]
-                        + e1 * K[286])) + q_transverse_1_1 * e69
+                            * (q_transverse_3_1 * K[250] + q_transverse_2_1 * K[298])
+                        - q_stretch_x_1_1 * K[264] - K[307] + e1 * K[308]))
+            + q_transverse_1_1 * e60
             + v_transverse_1_1
-                * (q_transverse_1_2 * K[100] + q_transverse_2_2 * K[104]
-                    + q_transverse_3_2 * K[110]) + q_transverse_2_1 * e149
+                * (q_transverse_2_2 * K[101] - q_transverse_1_2 * K[97]
+                    + q_transverse_3_2 * K[107]) + q_transverse_2_1 * e138
             + v_transverse_2_1
-                * (q_transverse_1_2 * K[118] + q_transverse_2_2 * K[122]
-                    + q_transverse_3_2 * K[129]) + q_transverse_3_1 * e189
+                * (-q_transverse_1_2 * K[113] - q_transverse_2_2 * K[117]
+                    - q_transverse_3_2 * K[124]) + q_transverse_3_1 * e177
             + v_transverse_3_1
-                * (q_transverse_1_2 * K[137] + q_transverse_2_2 * K[141]
-                    + q_transverse_3_2 * K[147]);
-        out[91] = v_transverse_1_2 * K[151] + v_transverse_2_2 * K[153]
-            + v_transverse_3_2 * K[73];
-        out[92] = v_transverse_1_2 * K[157] + v_transverse_2_2 * K[159]
-            + v_transverse_3_2 * K[85];
-        out[93] = v_transverse_1_2 * K[162] + v_transverse_2_2 * K[164]
-            + v_transverse_3_2 * K[165];
-        out[94] = e192;
-        out[95] = e144 + e145 + e146 + q_transverse_1_2 * e128 + q_transverse_2_2 * e180
+                * (-q_transverse_1_2 * K[130] - q_transverse_2_2 * K[134]
+                    - q_transverse_3_2 * K[140]);
+        out[91] = -v_transverse_1_2 * K[144] - v_transverse_2_2 * K[146]
+            - v_transverse_3_2 * K[13];
+        out[92] = v_transverse_1_2 * K[150] + v_transverse_2_2 * K[152]
+            + v_transverse_3_2 * K[27];
+        out[93] = -v_transverse_1_2 * K[155] - v_transverse_2_2 * K[157]
+            - v_transverse_3_2 * K[158];
+        out[94] = e180;
+        out[95] = e133 + e134 + e135 + q_transverse_1_1 * e74 + q_transverse_2_1 * e143
+            + q_transverse_3_1 * e179 + q_transverse_1_2 * e119 + q_transverse_2_2 * e169
             + q_transverse_3_2
-                * (e142 + v_transverse_1_2 * e139 + v_transverse_2_2 * e52)
-            + q_transverse_1_1 * e83 + q_transverse_2_1 * e154 + q_transverse_3_1 * e191;
-        out[96] = e195;
-        out[97] = e186 + e187 + e188 + q_transverse_1_2 * e134 + q_transverse_2_2 * e182
+                * (e131 + v_transverse_1_2 * K[424] + v_transverse_2_2 * K[254]);
+        out[96] = e183;
+        out[97] = e174 + e175 + e176 + q_transverse_1_1 * e96 + q_transverse_2_1 * e153
+            + q_transverse_3_1 * e182 + q_transverse_1_2 * e125 + q_transverse_2_2 * e171
             + q_transverse_3_2
-                * (e184 + v_transverse_1_2 * e52 + v_transverse_2_2 * e183)
-            + q_transverse_1_1 * e105 + q_transverse_2_1 * e164
-            + q_transverse_3_1 * e194;
-        out[98] = e198;
-        out[99] = q_transverse_1_2 * e143 + q_transverse_2_2 * e185
+                * (e172 + v_transverse_1_2 * K[254] + v_transverse_2_2 * K[462]);
+        out[98] = e186;
+        out[99] = q_transverse_1_1 * e113 + q_transverse_2_1 * e167
+            + q_transverse_3_1 * e185 + q_transverse_1_2 * e132 + q_transverse_2_2 * e173
             + q_transverse_3_2
-                * (v_transverse_1_2 * e53 + v_transverse_2_2 * e54
-                    + v_transverse_3_2 * (K[811] + K[812])) + q_transverse_1_1 * e122
-            + q_transverse_2_1 * e178 + q_transverse_3_1 * e197 + v_stretch_x_1_1 * K[73]
-            + v_stretch_x_2_1 * K[85] + v_stretch_y_1_1 * K[165];
+                * (v_transverse_1_2 * K[255] + v_transverse_2_2 * K[256]
+                    + v_transverse_3_2 * K[528]) - v_stretch_x_1_1 * K[13]
+            + v_stretch_x_2_1 * K[27] - v_stretch_y_1_1 * K[158];
     }
     fn evaluate_all(
         &self,
@@ -3221,2469 +2926,2437 @@ impl kanegen_runtime::Model for Model {
         let u_transverse_3_2 = u[9];
         let e0 = q_transverse_3_1 * q_transverse_3_1;
         let e1 = q_transverse_3_2 * q_transverse_3_2;
-        let e2 = q_transverse_2_1 * K[19];
-        let e3 = q_transverse_3_1 * K[20];
-        let e4 = q_transverse_2_2 * K[19];
-        let e5 = q_transverse_3_2 * K[20];
-        let e6 = q_transverse_1_2 * (e4 + e5 + q_transverse_1_2 * K[30]);
-        let e7 = q_transverse_3_1 * K[31];
-        let e8 = q_transverse_2_1 * K[32];
+        let e2 = q_transverse_2_1 * K[32];
+        let e3 = q_transverse_3_1 * K[33];
+        let e4 = q_transverse_2_2 * K[32];
+        let e5 = q_transverse_3_2 * K[33];
+        let e6 = q_transverse_1_2 * (e4 + e5 + q_transverse_1_2 * K[46]);
+        let e7 = q_transverse_3_1 * K[47];
+        let e8 = q_transverse_2_1 * K[48];
         let e9 = q_transverse_2_1 * (e7 + e8);
-        let e10 = q_transverse_3_2 * K[33];
-        let e11 = q_transverse_2_2 * (e10 + q_transverse_2_2 * K[34]);
-        let e12 = q_stretch_x_1_1 * K[64];
-        let e13 = q_stretch_x_2_1 * K[76];
-        let e14 = e0 * K[35];
-        let e15 = e1 * K[36];
-        let e16 = q_transverse_3_2 * K[17];
-        let e17 = q_transverse_1_2 * K[19];
-        let e18 = q_transverse_1_2 * (q_transverse_2_2 * K[16] + e16 + e17);
-        let e19 = q_transverse_3_1 * K[25];
-        let e20 = q_transverse_2_1 * K[22];
-        let e21 = q_transverse_3_2 * K[21];
-        let e22 = q_transverse_2_2 * K[22];
-        let e23 = q_transverse_2_2 * (e21 + e22);
-        let e24 = q_stretch_x_1_1 * K[62];
-        let e25 = q_stretch_x_2_1 * K[74];
-        let e26 = e0 * K[23];
-        let e27 = e1 * K[24];
-        let e28 = q_transverse_2_1
-            * (K[2] + e18 + q_transverse_2_1 * (e19 + e20) + e23 + e24 + e25 + e26
-                + e27);
-        let e29 = q_transverse_1_2 * K[20];
-        let e30 = q_transverse_1_2
-            * (q_transverse_2_2 * K[17] + q_transverse_3_2 * K[18] + e29);
-        let e31 = q_transverse_3_2 * K[26];
-        let e32 = q_transverse_2_2 * K[27];
-        let e33 = q_transverse_2_2 * (e31 + e32);
-        let e34 = q_stretch_x_1_1 * K[63];
-        let e35 = q_stretch_x_2_1 * K[75];
-        let e36 = e1 * K[28];
-        let e37 = e0 * K[29];
-        let e38 = q_transverse_3_1 * (K[3] + e30 + e33 + e34 + e35 + e36 + e37);
-        let e39 = q_transverse_3_1 * K[33];
-        let e40 = q_transverse_2_1 * (e39 + q_transverse_2_1 * K[34]);
-        let e41 = q_transverse_3_2 * K[42];
-        let e42 = q_transverse_2_2 * K[43];
-        let e43 = q_transverse_2_2 * (e41 + e42);
-        let e44 = q_stretch_x_1_1 * K[67];
-        let e45 = q_stretch_x_2_1 * K[79];
-        let e46 = e0 * K[36];
-        let e47 = e1 * K[44];
-        let e48 = q_transverse_3_1 * K[21];
-        let e49 = q_transverse_2_1 * (e20 + e48);
-        let e50 = q_transverse_3_2 * K[39];
-        let e51 = q_transverse_2_2 * (e50 + q_transverse_2_2 * K[40]);
-        let e52 = q_stretch_x_1_1 * K[65];
-        let e53 = q_stretch_x_2_1 * K[77];
-        let e54 = e0 * K[24];
-        let e55 = e1 * K[38];
-        let e56 = q_transverse_3_1 * K[26];
-        let e57 = q_transverse_2_1 * K[27];
-        let e58 = q_transverse_2_1 * (e56 + e57);
-        let e59 = q_stretch_x_1_1 * K[66];
-        let e60 = q_stretch_x_2_1 * K[78];
-        let e61 = e0 * K[28];
-        let e62 = e1 * K[41];
-        let e63 = q_transverse_3_1 * K[49];
-        let e64 = q_transverse_3_2 * K[49];
-        let e65 = q_transverse_2_2 * (e64 + q_transverse_2_2 * K[51]);
-        let e66 = q_stretch_x_1_1 * K[69];
-        let e67 = q_stretch_x_2_1 * K[81];
-        let e68 = e0 * K[52];
-        let e69 = e1 * K[53];
-        let e70 = q_transverse_2_2 * K[49];
-        let e71 = q_transverse_2_2 * (q_transverse_3_2 * K[48] + e70);
-        let e72 = e0 + e1;
-        let e73 = K[50] * e72;
-        let e74 = q_stretch_x_1_1 * K[68];
-        let e75 = q_stretch_x_2_1 * K[80];
-        let e76 = q_stretch_x_1_1 * K[71];
-        let e77 = q_stretch_x_2_1 * K[83];
-        let e78 = e0 * K[53];
-        let e79 = e1 * K[56];
-        let e80 = q_stretch_x_1_1 * K[70];
-        let e81 = q_stretch_x_2_1 * K[82];
-        let e82 = e0 * K[50];
-        let e83 = e1 * K[55];
-        let e84 = q_stretch_x_1_1 * K[72];
-        let e85 = q_stretch_x_2_1 * K[84];
-        let e86 = e1 * K[59];
-        let e87 = q_stretch_x_1_1 * K[73];
-        let e88 = q_stretch_x_2_1 * K[85];
-        let e89 = q_stretch_x_1_1 * K[0];
-        let e90 = q_stretch_x_2_1 * K[1];
-        let e91 = q_transverse_1_1 * K[87] + q_transverse_2_1 * K[88]
-            + q_transverse_3_1 * K[89];
-        let e92 = q_transverse_1_1 * K[90] + q_transverse_2_1 * K[91]
-            + q_transverse_3_1 * K[92];
-        let e93 = q_transverse_2_2 * K[99];
-        let e94 = q_transverse_3_2 * K[100];
-        let e95 = q_transverse_3_2 * K[104];
-        let e96 = K[95]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[96] + q_transverse_3_1 * K[97]
-                    + q_transverse_1_1 * K[98])
-            + q_transverse_1_2 * (e93 + e94 + q_transverse_1_2 * K[101])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[102] + q_transverse_2_1 * K[103])
-            + q_transverse_2_2 * (e95 + q_transverse_2_2 * K[105])
-            + q_stretch_x_1_1 * K[93] + q_stretch_x_2_1 * K[94] + e0 * K[106]
-            + e1 * K[107];
-        let e97 = q_transverse_1_1 * (e93 + e94 + q_transverse_1_2 * K[108])
+        let e10 = q_transverse_3_2 * K[49];
+        let e11 = q_transverse_2_2 * (e10 + q_transverse_2_2 * K[50]);
+        let e12 = -q_stretch_x_1_1 * K[4];
+        let e13 = q_stretch_x_2_1 * K[18];
+        let e14 = e0 * K[51];
+        let e15 = e1 * K[52];
+        let e16 = -K[45];
+        let e17 = q_transverse_3_2 * K[30];
+        let e18 = q_transverse_1_2 * K[32];
+        let e19 = q_transverse_1_2 * (q_transverse_2_2 * K[29] + e17 + e18);
+        let e20 = q_transverse_3_1 * K[39];
+        let e21 = q_transverse_2_1 * K[36];
+        let e22 = q_transverse_3_2 * K[35];
+        let e23 = q_transverse_2_2 * K[36];
+        let e24 = q_transverse_2_2 * (e22 + e23);
+        let e25 = -q_stretch_x_1_1 * K[2];
+        let e26 = q_stretch_x_2_1 * K[16];
+        let e27 = e0 * K[37];
+        let e28 = e1 * K[38];
+        let e29 = -K[34];
+        let e30 = q_stretch_x_1_1 * K[2];
+        let e31 = q_transverse_2_1
+            * (e19 + q_transverse_2_1 * (e20 + e21) + e24 + e25 + e26 + e27 + e28 + e29);
+        let e32 = q_transverse_1_2 * K[33];
+        let e33 = q_transverse_1_2
+            * (q_transverse_2_2 * K[30] + q_transverse_3_2 * K[31] + e32);
+        let e34 = q_transverse_3_2 * K[40];
+        let e35 = q_transverse_2_2 * K[41];
+        let e36 = q_transverse_2_2 * (e34 + e35);
+        let e37 = -q_stretch_x_1_1 * K[3];
+        let e38 = q_stretch_x_2_1 * K[17];
+        let e39 = e1 * K[43];
+        let e40 = -K[42];
+        let e41 = e0 * K[44];
+        let e42 = q_stretch_x_1_1 * K[3];
+        let e43 = q_transverse_3_1 * (e33 + e36 + e37 + e38 + e39 + e40 + e41);
+        let e44 = q_transverse_3_1 * K[49];
+        let e45 = q_transverse_2_1 * (e44 + q_transverse_2_1 * K[50]);
+        let e46 = q_transverse_3_2 * K[60];
+        let e47 = q_transverse_2_2 * K[61];
+        let e48 = q_transverse_2_2 * (e46 + e47);
+        let e49 = -q_stretch_x_1_1 * K[7];
+        let e50 = q_stretch_x_2_1 * K[21];
+        let e51 = e0 * K[52];
+        let e52 = e1 * K[62];
+        let e53 = -K[59];
+        let e54 = q_transverse_3_1 * K[35];
+        let e55 = q_transverse_2_1 * (e21 + e54);
+        let e56 = q_transverse_3_2 * K[55];
+        let e57 = q_transverse_2_2 * (e56 + q_transverse_2_2 * K[56]);
+        let e58 = -q_stretch_x_1_1 * K[5];
+        let e59 = q_stretch_x_2_1 * K[19];
+        let e60 = e0 * K[38];
+        let e61 = e1 * K[54];
+        let e62 = q_stretch_x_1_1 * K[5];
+        let e63 = q_transverse_3_1 * K[40];
+        let e64 = q_transverse_2_1 * K[41];
+        let e65 = q_transverse_2_1 * (e63 + e64);
+        let e66 = -q_stretch_x_1_1 * K[6];
+        let e67 = q_stretch_x_2_1 * K[20];
+        let e68 = e0 * K[43];
+        let e69 = -K[57];
+        let e70 = e1 * K[58];
+        let e71 = q_stretch_x_1_1 * K[6];
+        let e72 = q_transverse_3_1 * K[67];
+        let e73 = q_transverse_3_2 * K[67];
+        let e74 = q_transverse_2_2 * (e73 + q_transverse_2_2 * K[71]);
+        let e75 = -q_stretch_x_1_1 * K[9];
+        let e76 = q_stretch_x_2_1 * K[23];
+        let e77 = e0 * K[72];
+        let e78 = e1 * K[73];
+        let e79 = -K[70];
+        let e80 = q_transverse_2_2 * K[67];
+        let e81 = q_transverse_2_2 * (q_transverse_3_2 * K[66] + e80);
+        let e82 = e0 + e1;
+        let e83 = K[69] * e82;
+        let e84 = -q_stretch_x_1_1 * K[8];
+        let e85 = q_stretch_x_2_1 * K[22];
+        let e86 = -K[68];
+        let e87 = q_stretch_x_1_1 * K[8];
+        let e88 = -q_stretch_x_1_1 * K[11];
+        let e89 = q_stretch_x_2_1 * K[25];
+        let e90 = e0 * K[73];
+        let e91 = e1 * K[78];
+        let e92 = -K[77];
+        let e93 = -q_stretch_x_1_1 * K[10];
+        let e94 = q_stretch_x_2_1 * K[24];
+        let e95 = e0 * K[69];
+        let e96 = -K[75];
+        let e97 = e1 * K[76];
+        let e98 = q_stretch_x_1_1 * K[10];
+        let e99 = -q_stretch_x_1_1 * K[12];
+        let e100 = q_stretch_x_2_1 * K[26];
+        let e101 = e1 * K[82];
+        let e102 = -K[81];
+        let e103 = -q_stretch_x_1_1 * K[13];
+        let e104 = q_stretch_x_2_1 * K[27];
+        let e105 = -K[84];
+        let e106 = q_stretch_x_1_1 * K[14];
+        let e107 = -K[15];
+        let e108 = q_stretch_x_2_1 * K[28];
+        let e109 = q_transverse_1_1 * K[86] + q_transverse_2_1 * K[87]
+            + q_transverse_3_1 * K[88];
+        let e110 = -q_transverse_1_1 * K[89] - q_transverse_2_1 * K[90]
+            - q_transverse_3_1 * K[91];
+        let e111 = -q_transverse_2_2 * K[96];
+        let e112 = -q_transverse_3_2 * K[97];
+        let e113 = q_transverse_3_2 * K[101];
+        let e114 = q_transverse_1_1
+            * (-q_transverse_2_1 * K[93] - q_transverse_3_1 * K[94]
+                - q_transverse_1_1 * K[95])
+            + q_transverse_1_2 * (e111 + e112 - q_transverse_1_2 * K[98])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[99] - q_transverse_2_1 * K[100])
+            + q_transverse_2_2 * (e113 - q_transverse_2_2 * K[102])
+            - q_stretch_x_1_1 * K[86] + q_stretch_x_2_1 * K[89] + e0 * K[103]
+            + e1 * K[104] - K[92];
+        let e115 = q_transverse_1_1 * (e111 + e112 - q_transverse_1_2 * K[105])
             + q_transverse_2_1
-                * (e95 + q_transverse_1_2 * K[99] + q_transverse_2_2 * K[109])
+                * (e113 - q_transverse_1_2 * K[96] - q_transverse_2_2 * K[106])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[100] + q_transverse_2_2 * K[104]
-                    + q_transverse_3_2 * K[110]);
-        let e98 = q_transverse_2_2 * K[117];
-        let e99 = q_transverse_3_2 * K[118];
-        let e100 = q_transverse_3_2 * K[122];
-        let e101 = K[113]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[114] + q_transverse_3_1 * K[115]
-                    + q_transverse_1_1 * K[116])
-            + q_transverse_1_2 * (e98 + e99 + q_transverse_1_2 * K[119])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[120] + q_transverse_2_1 * K[121])
-            + q_transverse_2_2 * (e100 + q_transverse_2_2 * K[123])
-            + q_stretch_x_1_1 * K[111] + q_stretch_x_2_1 * K[112] + e0 * K[124]
-            + e1 * K[125];
-        let e102 = q_transverse_1_1 * (e98 + e99 + q_transverse_1_2 * K[126])
+                * (q_transverse_2_2 * K[101] - q_transverse_1_2 * K[97]
+                    + q_transverse_3_2 * K[107]);
+        let e116 = -q_transverse_2_2 * K[112];
+        let e117 = -q_transverse_3_2 * K[113];
+        let e118 = -q_transverse_3_2 * K[117];
+        let e119 = q_transverse_1_1
+            * (-q_transverse_2_1 * K[109] - q_transverse_3_1 * K[110]
+                - q_transverse_1_1 * K[111])
+            + q_transverse_1_2 * (e116 + e117 - q_transverse_1_2 * K[114])
+            + q_transverse_2_1 * (-q_transverse_3_1 * K[115] - q_transverse_2_1 * K[116])
+            + q_transverse_2_2 * (e118 - q_transverse_2_2 * K[118])
+            - q_stretch_x_1_1 * K[87] + q_stretch_x_2_1 * K[90] - e0 * K[119]
+            - e1 * K[120] - K[108];
+        let e120 = q_transverse_1_1 * (e116 + e117 - q_transverse_1_2 * K[121])
             + q_transverse_2_1
-                * (e100 + q_transverse_1_2 * K[127] + q_transverse_2_2 * K[128])
+                * (e118 - q_transverse_1_2 * K[122] - q_transverse_2_2 * K[123])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[118] + q_transverse_2_2 * K[122]
-                    + q_transverse_3_2 * K[129]);
-        let e103 = q_transverse_2_2 * K[136];
-        let e104 = q_transverse_3_2 * K[137];
-        let e105 = q_transverse_3_2 * K[141];
-        let e106 = K[132]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[133] + q_transverse_3_1 * K[134]
-                    + q_transverse_1_1 * K[135])
-            + q_transverse_1_2 * (e103 + e104 + q_transverse_1_2 * K[138])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[139] + q_transverse_2_1 * K[140])
-            + q_transverse_2_2 * (e105 + q_transverse_2_2 * K[142])
-            + q_stretch_x_1_1 * K[130] + q_stretch_x_2_1 * K[131] + e0 * K[143]
-            + e1 * K[144];
-        let e107 = q_transverse_1_1 * (e103 + e104 + q_transverse_1_2 * K[145])
+                * (-q_transverse_1_2 * K[113] - q_transverse_2_2 * K[117]
+                    - q_transverse_3_2 * K[124]);
+        let e121 = -q_transverse_2_2 * K[129];
+        let e122 = -q_transverse_3_2 * K[130];
+        let e123 = -q_transverse_3_2 * K[134];
+        let e124 = q_transverse_1_1
+            * (-q_transverse_2_1 * K[126] - q_transverse_3_1 * K[127]
+                - q_transverse_1_1 * K[128])
+            + q_transverse_1_2 * (e121 + e122 - q_transverse_1_2 * K[131])
+            + q_transverse_2_1 * (-q_transverse_3_1 * K[132] - q_transverse_2_1 * K[133])
+            + q_transverse_2_2 * (e123 - q_transverse_2_2 * K[135])
+            - q_stretch_x_1_1 * K[88] + q_stretch_x_2_1 * K[91] - e0 * K[136]
+            - e1 * K[137] - K[125];
+        let e125 = q_transverse_1_1 * (e121 + e122 - q_transverse_1_2 * K[138])
             + q_transverse_2_1
-                * (e105 + q_transverse_1_2 * K[136] + q_transverse_2_2 * K[146])
+                * (e123 - q_transverse_1_2 * K[129] - q_transverse_2_2 * K[139])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[137] + q_transverse_2_2 * K[141]
-                    + q_transverse_3_2 * K[147]);
-        let e108 = q_transverse_1_1 * K[64];
-        let e109 = q_transverse_2_1 * K[148];
-        let e110 = q_transverse_3_1 * K[149];
-        let e111 = e108 + e109 + e110;
-        let e112 = q_transverse_1_2 * K[67];
-        let e113 = q_transverse_2_2 * K[150];
-        let e114 = q_transverse_3_2 * K[151];
-        let e115 = e112 + e113 + e114;
-        let e116 = q_transverse_2_1 * K[69];
-        let e117 = q_transverse_3_1 * K[152];
-        let e118 = q_transverse_1_1 * K[148] + e116 + e117;
-        let e119 = q_transverse_2_2 * K[71];
-        let e120 = q_transverse_3_2 * K[153];
-        let e121 = q_transverse_1_2 * K[150] + e119 + e120;
-        let e122 = q_transverse_1_1 * K[149] + q_transverse_2_1 * K[152]
-            + q_transverse_3_1 * K[72];
-        let e123 = q_transverse_1_2 * K[151] + q_transverse_2_2 * K[153]
-            + q_transverse_3_2 * K[73];
-        let e124 = q_transverse_1_1 * K[76];
-        let e125 = q_transverse_2_1 * K[154];
-        let e126 = q_transverse_3_1 * K[155];
-        let e127 = e124 + e125 + e126;
-        let e128 = q_transverse_1_2 * K[79];
-        let e129 = q_transverse_2_2 * K[156];
-        let e130 = q_transverse_3_2 * K[157];
-        let e131 = e128 + e129 + e130;
-        let e132 = q_transverse_2_1 * K[81];
-        let e133 = q_transverse_3_1 * K[158];
-        let e134 = q_transverse_1_1 * K[154] + e132 + e133;
-        let e135 = q_transverse_2_2 * K[83];
-        let e136 = q_transverse_3_2 * K[159];
-        let e137 = q_transverse_1_2 * K[156] + e135 + e136;
-        let e138 = q_transverse_1_1 * K[155] + q_transverse_2_1 * K[158]
-            + q_transverse_3_1 * K[84];
-        let e139 = q_transverse_1_2 * K[157] + q_transverse_2_2 * K[159]
-            + q_transverse_3_2 * K[85];
-        let e140 = q_transverse_1_2 * K[160] + q_transverse_2_2 * K[161]
-            + q_transverse_3_2 * K[162];
-        let e141 = q_transverse_1_2 * K[161] + q_transverse_2_2 * K[163]
-            + q_transverse_3_2 * K[164];
-        let e142 = q_transverse_1_2 * K[162] + q_transverse_2_2 * K[164]
-            + q_transverse_3_2 * K[165];
-        let e143 = q_transverse_1_1 * K[169];
-        let e144 = q_transverse_1_1
-            * (q_transverse_2_1 * K[167] + q_transverse_3_1 * K[168] + e143);
-        let e145 = q_transverse_2_2 * K[170];
-        let e146 = q_transverse_3_2 * K[171];
-        let e147 = q_transverse_3_2 * K[175];
-        let e148 = q_transverse_1_2 * K[170];
-        let e149 = q_transverse_1_2 * K[171];
-        let e150 = q_transverse_1_1 * (e145 + e146 + q_transverse_1_2 * K[179])
-            + q_transverse_2_1 * (e147 + e148 + q_transverse_2_2 * K[180])
+                * (-q_transverse_1_2 * K[130] - q_transverse_2_2 * K[134]
+                    - q_transverse_3_2 * K[140]);
+        let e126 = -q_transverse_1_1 * K[4];
+        let e127 = -q_transverse_2_1 * K[141];
+        let e128 = -q_transverse_3_1 * K[142];
+        let e129 = e126 + e127 + e128;
+        let e130 = -q_transverse_1_2 * K[7];
+        let e131 = -q_transverse_2_2 * K[143];
+        let e132 = -q_transverse_3_2 * K[144];
+        let e133 = e130 + e131 + e132;
+        let e134 = -q_transverse_2_1 * K[9];
+        let e135 = -q_transverse_3_1 * K[145];
+        let e136 = e134 - q_transverse_1_1 * K[141] + e135;
+        let e137 = -q_transverse_2_2 * K[11];
+        let e138 = -q_transverse_3_2 * K[146];
+        let e139 = e137 - q_transverse_1_2 * K[143] + e138;
+        let e140 = -q_transverse_1_1 * K[142] - q_transverse_2_1 * K[145]
+            - q_transverse_3_1 * K[12];
+        let e141 = -q_transverse_1_2 * K[144] - q_transverse_2_2 * K[146]
+            - q_transverse_3_2 * K[13];
+        let e142 = q_transverse_1_1 * K[18];
+        let e143 = q_transverse_2_1 * K[147];
+        let e144 = q_transverse_3_1 * K[148];
+        let e145 = e142 + e143 + e144;
+        let e146 = q_transverse_1_2 * K[21];
+        let e147 = q_transverse_2_2 * K[149];
+        let e148 = q_transverse_3_2 * K[150];
+        let e149 = e146 + e147 + e148;
+        let e150 = q_transverse_2_1 * K[23];
+        let e151 = q_transverse_3_1 * K[151];
+        let e152 = q_transverse_1_1 * K[147] + e150 + e151;
+        let e153 = q_transverse_2_2 * K[25];
+        let e154 = q_transverse_3_2 * K[152];
+        let e155 = q_transverse_1_2 * K[149] + e153 + e154;
+        let e156 = q_transverse_1_1 * K[148] + q_transverse_2_1 * K[151]
+            + q_transverse_3_1 * K[26];
+        let e157 = q_transverse_1_2 * K[150] + q_transverse_2_2 * K[152]
+            + q_transverse_3_2 * K[27];
+        let e158 = -q_transverse_1_2 * K[153] - q_transverse_2_2 * K[154]
+            - q_transverse_3_2 * K[155];
+        let e159 = -q_transverse_1_2 * K[154] - q_transverse_2_2 * K[156]
+            - q_transverse_3_2 * K[157];
+        let e160 = -q_transverse_1_2 * K[155] - q_transverse_2_2 * K[157]
+            - q_transverse_3_2 * K[158];
+        let e161 = q_transverse_1_1 * K[161];
+        let e162 = q_transverse_1_1
+            * (q_transverse_2_1 * K[159] + q_transverse_3_1 * K[160] + e161);
+        let e163 = q_transverse_2_2 * K[162];
+        let e164 = q_transverse_3_2 * K[163];
+        let e165 = q_transverse_3_2 * K[167];
+        let e166 = q_transverse_1_2 * K[162];
+        let e167 = q_transverse_1_2 * K[163];
+        let e168 = q_transverse_1_1 * (e163 + e164 + q_transverse_1_2 * K[171])
+            + q_transverse_2_1 * (e165 + e166 + q_transverse_2_2 * K[172])
             + q_transverse_3_1
-                * (e149 + q_transverse_2_2 * K[175] + q_transverse_3_2 * K[181]);
-        let e151 = q_transverse_1_1 * K[19];
-        let e152 = q_transverse_2_2 * K[185];
-        let e153 = q_transverse_3_2 * K[186];
-        let e154 = q_transverse_3_2 * K[189];
-        let e155 = K[182]
+                * (e167 + q_transverse_2_2 * K[167] + q_transverse_3_2 * K[173]);
+        let e169 = q_transverse_1_1 * K[32];
+        let e170 = q_transverse_2_2 * K[177];
+        let e171 = q_transverse_3_2 * K[178];
+        let e172 = q_transverse_3_2 * K[181];
+        let e173 = K[174]
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[183] + q_transverse_3_1 * K[184] + e151)
-            + q_transverse_1_2 * (e152 + e153 + q_transverse_1_2 * K[187])
-            + q_transverse_2_1 * (e20 + q_transverse_3_1 * K[188])
-            + q_transverse_2_2 * (e154 + q_transverse_2_2 * K[190]) + e0 * K[191]
-            + e1 * K[192];
-        let e156 = q_transverse_2_2 * K[193];
-        let e157 = q_transverse_1_2 * K[186];
-        let e158 = q_transverse_2_2 * K[189];
-        let e159 = q_transverse_1_1 * (e148 + e152 + e153)
-            + q_transverse_2_1 * (e154 + q_transverse_1_2 * K[185] + e156)
-            + q_transverse_3_1 * (e157 + e158 + q_transverse_3_2 * K[194]);
-        let e160 = q_transverse_1_1 * K[20];
-        let e161 = q_transverse_2_2 * K[186];
-        let e162 = q_transverse_3_2 * K[197];
-        let e163 = q_transverse_3_1 * K[199];
-        let e164 = q_transverse_3_2 * K[201];
-        let e165 = K[195] + e37
+                * (q_transverse_2_1 * K[175] + q_transverse_3_1 * K[176] + e169)
+            + q_transverse_1_2 * (e170 + e171 + q_transverse_1_2 * K[179])
+            + q_transverse_2_1 * (e21 + q_transverse_3_1 * K[180])
+            + q_transverse_2_2 * (e172 + q_transverse_2_2 * K[182]) + e0 * K[183]
+            + e1 * K[184];
+        let e174 = q_transverse_2_2 * K[185];
+        let e175 = q_transverse_1_2 * K[178];
+        let e176 = q_transverse_2_2 * K[181];
+        let e177 = q_transverse_1_1 * (e166 + e170 + e171)
+            + q_transverse_2_1 * (e172 + q_transverse_1_2 * K[177] + e174)
+            + q_transverse_3_1 * (e175 + e176 + q_transverse_3_2 * K[186]);
+        let e178 = q_transverse_1_1 * K[33];
+        let e179 = q_transverse_2_2 * K[178];
+        let e180 = q_transverse_3_2 * K[189];
+        let e181 = q_transverse_3_1 * K[191];
+        let e182 = q_transverse_3_2 * K[193];
+        let e183 = K[187] + e41
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[184] + q_transverse_3_1 * K[196] + e160)
-            + q_transverse_1_2 * (e161 + e162 + q_transverse_1_2 * K[198])
-            + q_transverse_2_1 * (e163 + q_transverse_2_1 * K[200])
-            + q_transverse_2_2 * (e164 + q_transverse_2_2 * K[202]) + e1 * K[203];
-        let e166 = q_transverse_3_2 * K[205];
-        let e167 = q_transverse_1_1 * (e149 + e161 + e162)
-            + q_transverse_2_1 * (e157 + e164 + q_transverse_2_2 * K[204])
+                * (q_transverse_2_1 * K[176] + q_transverse_3_1 * K[188] + e178)
+            + q_transverse_1_2 * (e179 + e180 + q_transverse_1_2 * K[190])
+            + q_transverse_2_1 * (e181 + q_transverse_2_1 * K[192])
+            + q_transverse_2_2 * (e182 + q_transverse_2_2 * K[194]) + e1 * K[195];
+        let e184 = q_transverse_3_2 * K[197];
+        let e185 = q_transverse_1_1 * (e167 + e179 + e180)
+            + q_transverse_2_1 * (e175 + e182 + q_transverse_2_2 * K[196])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[197] + q_transverse_2_2 * K[201] + e166);
-        let e168 = K[211] + K[217];
-        let e169 = K[212] + K[218];
-        let e170 = K[210] + K[226];
-        let e171 = K[222] + K[227];
-        let e172 = K[219]
+                * (q_transverse_1_2 * K[189] + q_transverse_2_2 * K[193] + e184);
+        let e186 = K[205]
+            + q_transverse_1_1
+                * (q_transverse_2_1 * K[177] + q_transverse_3_1 * K[178]
+                    + q_transverse_1_1 * K[179])
             + q_transverse_1_2
-                * (q_transverse_1_2 * (K[45] + K[221])
-                    + q_transverse_2_2 * (K[220] + K[225]) + q_transverse_3_2 * e170)
-            + q_transverse_2_2
-                * (q_transverse_2_2 * (K[40] + K[223]) + q_transverse_3_2 * e171)
+                * (q_transverse_2_2 * K[206] + q_transverse_3_2 * K[207]
+                    + q_transverse_1_2 * K[208])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[181] + q_transverse_2_1 * K[182])
+            + q_transverse_2_2 * (q_transverse_3_2 * K[209] + q_transverse_2_2 * K[210])
+            + e0 * K[184] + e1 * K[211];
+        let e187 = q_transverse_3_1 * K[193];
+        let e188 = q_transverse_3_2 * K[215];
+        let e189 = K[212]
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[185] + q_transverse_3_1 * K[186]
-                    + q_transverse_1_1 * K[187])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[189] + q_transverse_2_1 * K[190])
-            + e1 * (K[224] + K[228]) + e0 * K[192];
-        let e173 = q_transverse_3_2 * (K[232] + K[236]);
-        let e174 = q_transverse_3_1 * K[201];
-        let e175 = K[229]
+                * (q_transverse_2_1 * K[178] + q_transverse_3_1 * K[189]
+                    + q_transverse_1_1 * K[190])
             + q_transverse_1_2
-                * (q_transverse_1_2 * (K[46] + K[231]) + q_transverse_2_2 * e170
-                    + q_transverse_3_2 * (K[230] + K[235]))
-            + q_transverse_2_2 * (q_transverse_2_2 * (K[233] + K[237]) + e173)
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[186] + q_transverse_3_1 * K[197]
-                    + q_transverse_1_1 * K[198])
-            + q_transverse_2_1 * (e174 + q_transverse_2_1 * K[202])
-            + e1 * (K[41] + K[234]) + e0 * K[203];
-        let e176 = q_transverse_2_1 * K[239];
-        let e177 = q_transverse_3_2 * K[204];
-        let e178 = q_transverse_2_1 * K[242];
-        let e179 = q_transverse_2_1 * (q_transverse_3_1 * K[241] + e178);
-        let e180 = q_transverse_3_2 * K[243];
-        let e181 = q_transverse_2_2 * K[243];
-        let e182 = q_transverse_1_1 * (e156 + e177 + q_transverse_1_2 * K[180])
+                * (q_transverse_2_2 * K[207] + q_transverse_3_2 * K[213]
+                    + q_transverse_1_2 * K[214])
+            + q_transverse_2_1 * (e187 + q_transverse_2_1 * K[194])
+            + q_transverse_2_2 * (e188 + q_transverse_2_2 * K[216]) + e0 * K[195]
+            + e1 * K[217];
+        let e190 = q_transverse_2_1 * K[219];
+        let e191 = q_transverse_3_2 * K[196];
+        let e192 = q_transverse_2_1 * K[222];
+        let e193 = q_transverse_2_1 * (q_transverse_3_1 * K[221] + e192);
+        let e194 = q_transverse_3_2 * K[223];
+        let e195 = q_transverse_2_2 * K[223];
+        let e196 = q_transverse_1_1 * (e174 + e191 + q_transverse_1_2 * K[172])
             + q_transverse_2_1
-                * (e180 + q_transverse_1_2 * K[193] + q_transverse_2_2 * K[247])
+                * (e194 + q_transverse_1_2 * K[185] + q_transverse_2_2 * K[227])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[204] + e181 + q_transverse_3_2 * K[248]);
-        let e183 = q_transverse_2_1 * K[49];
-        let e184 = q_transverse_3_2 * K[253];
-        let e185 = K[249] + e82
+                * (q_transverse_1_2 * K[196] + e195 + q_transverse_3_2 * K[228]);
+        let e197 = q_transverse_2_1 * K[67];
+        let e198 = q_transverse_3_2 * K[233];
+        let e199 = K[229] + e95
             + q_transverse_1_1
-                * (e163 + q_transverse_2_1 * K[188] + q_transverse_1_1 * K[250])
-            + q_transverse_1_2 * (e158 + e164 + q_transverse_1_2 * K[251])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[252] + e183)
-            + q_transverse_2_2 * (e184 + q_transverse_2_2 * K[254]) + e1 * K[255];
-        let e186 = q_transverse_3_2 * K[256];
-        let e187 = q_transverse_1_1 * (e158 + e164 + q_transverse_1_2 * K[175])
-            + q_transverse_2_1 * (e181 + e184 + q_transverse_1_2 * K[189])
+                * (e181 + q_transverse_2_1 * K[180] + q_transverse_1_1 * K[230])
+            + q_transverse_1_2 * (e176 + e182 + q_transverse_1_2 * K[231])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[232] + e197)
+            + q_transverse_2_2 * (e198 + q_transverse_2_2 * K[234]) + e1 * K[235];
+        let e200 = q_transverse_3_2 * K[236];
+        let e201 = q_transverse_1_1 * (e176 + e182 + q_transverse_1_2 * K[167])
+            + q_transverse_2_1 * (e195 + e198 + q_transverse_1_2 * K[181])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[201] + q_transverse_2_2 * K[253] + e186);
-        let e188 = K[261] + K[266];
-        let e189 = K[267]
+                * (q_transverse_1_2 * K[193] + q_transverse_2_2 * K[233] + e200);
+        let e202 = K[243]
+            + q_transverse_1_1
+                * (e187 + q_transverse_2_1 * K[181] + q_transverse_1_1 * K[231])
             + q_transverse_1_2
-                * (e173 + q_transverse_1_2 * (K[268] + K[272]) + q_transverse_2_2 * e171)
-            + q_transverse_2_2
-                * (q_transverse_2_2 * (K[57] + K[270])
-                    + q_transverse_3_2 * (K[269] + K[273]))
-            + q_transverse_1_1
-                * (e174 + q_transverse_2_1 * K[189] + q_transverse_1_1 * K[251])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[253] + q_transverse_2_1 * K[254])
-            + e1 * (K[55] + K[271]) + e0 * K[255];
-        let e190 = q_transverse_2_2 * K[194];
-        let e191 = q_transverse_3_1 * K[276];
-        let e192 = e0 * K[277];
-        let e193 = q_transverse_1_1 * (e166 + e190 + q_transverse_1_2 * K[181])
+                * (e188 + q_transverse_2_2 * K[209] + q_transverse_1_2 * K[244])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[233] + q_transverse_2_1 * K[234])
+            + q_transverse_2_2 * (q_transverse_3_2 * K[245] + q_transverse_2_2 * K[246])
+            + e0 * K[235] + e1 * K[247];
+        let e203 = q_transverse_2_2 * K[186];
+        let e204 = q_transverse_3_1 * K[250];
+        let e205 = e0 * K[251];
+        let e206 = q_transverse_1_1 * (e184 + e203 + q_transverse_1_2 * K[173])
             + q_transverse_2_1
-                * (e186 + q_transverse_1_2 * K[194] + q_transverse_2_2 * K[248])
+                * (e200 + q_transverse_1_2 * K[186] + q_transverse_2_2 * K[228])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[205] + q_transverse_2_2 * K[256]
-                    + q_transverse_3_2 * K[279]);
-        let e194 = u_transverse_1_1 * K[303];
-        let e195 = u_transverse_1_2 * K[303] + u_transverse_2_2 * K[312]
-            + u_transverse_3_2 * K[313];
-        let e196 = u_transverse_1_1 * K[329] + u_transverse_2_1 * K[305]
-            + u_transverse_3_1 * K[331];
-        let e197 = u_transverse_1_2 * K[312] + u_transverse_2_2 * K[307]
-            + u_transverse_3_2 * K[332];
-        let e198 = u_transverse_1_1 * K[330] + u_transverse_2_1 * K[331]
-            + u_transverse_3_1 * K[308];
-        let e199 = u_transverse_1_2 * K[313] + u_transverse_2_2 * K[332]
-            + u_transverse_3_2 * K[309];
-        let e200 = u_transverse_1_2 * K[301] + u_transverse_2_2 * K[310]
-            + u_transverse_3_2 * K[306];
-        let e201 = q_transverse_1_2 * e200;
-        let e202 = u_transverse_1_2 * K[310] + u_transverse_2_2 * K[315]
-            + u_transverse_3_2 * K[316];
-        let e203 = q_transverse_2_2 * e202;
-        let e204 = u_transverse_1_1 * K[304] + u_transverse_2_1 * K[314]
-            + u_transverse_3_1 * K[317];
-        let e205 = q_transverse_3_1 * e204;
-        let e206 = u_transverse_1_2 * K[306];
-        let e207 = u_transverse_2_2 * K[316];
-        let e208 = e206 + e207 + u_transverse_3_2 * K[318];
-        let e209 = q_transverse_3_2 * e208;
-        let e210 = u_stretch_x_1_1 * K[370];
-        let e211 = u_stretch_x_2_1 * K[388];
-        let e212 = q_transverse_2_1
-            * (e201
-                + q_transverse_2_1
-                    * (u_transverse_1_1 * K[305] + u_transverse_2_1 * K[319]
-                        + u_transverse_3_1 * K[320]) + e203 + e205 + e209 + e210 + e211);
-        let e213 = u_transverse_1_2 * K[302] + u_transverse_2_2 * K[306]
-            + u_transverse_3_2 * K[311];
+                * (q_transverse_1_2 * K[197] + q_transverse_2_2 * K[236]
+                    + q_transverse_3_2 * K[253]);
+        let e207 = -u_transverse_1_1 * K[161];
+        let e208 = -u_transverse_1_2 * K[161] - u_transverse_2_2 * K[32]
+            - u_transverse_3_2 * K[33];
+        let e209 = -u_transverse_1_1 * K[284] - u_transverse_2_1 * K[274]
+            - u_transverse_3_1 * K[47];
+        let e210 = -u_transverse_1_2 * K[32] - u_transverse_2_2 * K[275]
+            - u_transverse_3_2 * K[49];
+        let e211 = -u_transverse_1_1 * K[285] - u_transverse_2_1 * K[47]
+            - u_transverse_3_1 * K[276];
+        let e212 = -u_transverse_1_2 * K[33] - u_transverse_2_2 * K[49]
+            - u_transverse_3_2 * K[277];
+        let e213 = -u_transverse_1_2 * K[159] - u_transverse_2_2 * K[29]
+            - u_transverse_3_2 * K[30];
         let e214 = q_transverse_1_2 * e213;
-        let e215 = e206 + e207 + u_transverse_3_2 * K[324];
+        let e215 = -u_transverse_1_2 * K[29] - u_transverse_2_2 * K[219]
+            - u_transverse_3_2 * K[35];
         let e216 = q_transverse_2_2 * e215;
-        let e217 = u_transverse_1_2 * K[311];
-        let e218 = u_transverse_3_2 * K[326];
-        let e219 = e217 + u_transverse_2_2 * K[324] + e218;
-        let e220 = q_transverse_3_2 * e219;
-        let e221 = u_stretch_x_1_1 * K[371];
-        let e222 = u_stretch_x_2_1 * K[389];
-        let e223 = q_transverse_3_1
-            * (e214 + e216
+        let e217 = -u_transverse_1_1 * K[273] - u_transverse_2_1 * K[278]
+            - u_transverse_3_1 * K[279];
+        let e218 = q_transverse_3_1 * e217;
+        let e219 = -u_transverse_1_2 * K[30];
+        let e220 = -u_transverse_2_2 * K[35];
+        let e221 = e219 + e220 - u_transverse_3_2 * K[280];
+        let e222 = q_transverse_3_2 * e221;
+        let e223 = u_stretch_x_1_1 * K[2];
+        let e224 = -u_stretch_x_2_1 * K[16];
+        let e225 = q_transverse_2_1
+            * (e214
+                + q_transverse_2_1
+                    * (-u_transverse_1_1 * K[274] - u_transverse_2_1 * K[281]
+                        - u_transverse_3_1 * K[39]) + e216 + e218 + e222 + e223 + e224);
+        let e226 = -u_transverse_1_2 * K[160] - u_transverse_2_2 * K[30]
+            - u_transverse_3_2 * K[31];
+        let e227 = q_transverse_1_2 * e226;
+        let e228 = e219 + e220 - u_transverse_3_2 * K[40];
+        let e229 = q_transverse_2_2 * e228;
+        let e230 = -u_transverse_1_2 * K[31];
+        let e231 = -u_transverse_3_2 * K[282];
+        let e232 = e230 - u_transverse_2_2 * K[40] + e231;
+        let e233 = q_transverse_3_2 * e232;
+        let e234 = u_stretch_x_1_1 * K[3];
+        let e235 = -u_stretch_x_2_1 * K[17];
+        let e236 = q_transverse_3_1
+            * (e227 + e229
                 + q_transverse_3_1
-                    * (u_transverse_1_1 * K[308] + u_transverse_2_1 * K[322]
-                        + u_transverse_3_1 * K[327]) + e220 + e221 + e222);
-        let e224 = q_transverse_1_2
-            * (q_transverse_2_2 * K[301] + q_transverse_3_2 * K[302]
-                + q_transverse_1_2 * K[303]);
-        let e225 = q_transverse_3_2 * K[306];
-        let e226 = q_transverse_2_2 * (e225 + q_transverse_2_2 * K[307]);
-        let e227 = q_stretch_x_1_1 * K[369];
-        let e228 = q_stretch_x_2_1 * K[387];
-        let e229 = e1 * K[309];
-        let e230 = u_transverse_1_1 * (K[289] + e224 + e226 + e227 + e228 + e229);
-        let e231 = q_transverse_1_2
-            * (e225 + q_transverse_2_2 * K[310] + q_transverse_1_2 * K[312]);
-        let e232 = q_transverse_3_2 * K[316];
-        let e233 = q_transverse_2_2 * (e232 + q_transverse_2_2 * K[321]);
-        let e234 = q_stretch_x_1_1 * K[370];
-        let e235 = q_stretch_x_2_1 * K[388];
-        let e236 = e1 * K[323];
-        let e237 = K[166] + e231 + e233 + e234 + e235 + e236;
-        let e238 = u_transverse_2_1 * e237;
-        let e239 = q_transverse_1_2
-            * (q_transverse_2_2 * K[306] + q_transverse_3_2 * K[311]
-                + q_transverse_1_2 * K[313]);
-        let e240 = q_transverse_3_2 * K[324];
-        let e241 = q_transverse_2_2 * (e240 + q_transverse_2_2 * K[325]);
-        let e242 = q_stretch_x_1_1 * K[371];
-        let e243 = q_stretch_x_2_1 * K[389];
-        let e244 = e1 * K[328];
-        let e245 = K[290] + e239 + e241 + e242 + e243 + e244;
-        let e246 = u_transverse_3_1 * e245;
-        let e247 = u_transverse_1_1 * K[312];
-        let e248 = u_transverse_1_2 * K[343] + u_transverse_2_2 * K[335]
-            + u_transverse_3_2 * K[345];
-        let e249 = u_transverse_1_1 * K[313];
-        let e250 = u_transverse_1_2 * K[344] + u_transverse_2_2 * K[345]
-            + u_transverse_3_2 * K[336];
-        let e251 = u_transverse_2_1 * K[315];
-        let e252 = u_transverse_1_1 * K[310] + e251 + u_transverse_3_1 * K[316];
-        let e253 = q_transverse_2_1 * e252;
-        let e254 = q_transverse_2_2
-            * (u_transverse_1_2 * K[335] + u_transverse_2_2 * K[339]
-                + u_transverse_3_2 * K[340]);
-        let e255 = u_transverse_1_1 * K[306];
-        let e256 = u_transverse_2_1 * K[316];
-        let e257 = q_transverse_3_1 * (e255 + e256 + u_transverse_3_1 * K[318]);
-        let e258 = u_transverse_1_2 * K[334] + u_transverse_2_2 * K[337]
-            + u_transverse_3_2 * K[338];
-        let e259 = q_transverse_3_2 * e258;
-        let e260 = u_stretch_x_1_1 * K[373];
-        let e261 = u_stretch_x_2_1 * K[391];
-        let e262 = e255 + e256 + u_transverse_3_1 * K[324];
-        let e263 = q_transverse_2_1 * e262;
-        let e264 = u_transverse_1_1 * K[311];
-        let e265 = u_transverse_3_1 * K[326];
-        let e266 = q_transverse_3_1 * (e264 + u_transverse_2_1 * K[324] + e265);
-        let e267 = q_transverse_3_2
-            * (u_transverse_1_2 * K[336] + u_transverse_2_2 * K[341]
-                + u_transverse_3_2 * K[342]);
-        let e268 = u_stretch_x_1_1 * K[374];
-        let e269 = u_stretch_x_2_1 * K[392];
-        let e270 = q_transverse_3_1 * K[306];
-        let e271 = q_transverse_2_1 * (e270 + q_transverse_2_1 * K[307]);
-        let e272 = q_stretch_x_1_1 * K[372];
-        let e273 = q_stretch_x_2_1 * K[390];
-        let e274 = e0 * K[309];
-        let e275 = u_transverse_1_2 * (K[219] + e271 + e272 + e273 + e274);
-        let e276 = q_transverse_3_1 * K[316];
-        let e277 = q_transverse_2_1 * K[321];
-        let e278 = q_transverse_2_1 * (e276 + e277);
-        let e279 = q_stretch_x_1_1 * K[373];
-        let e280 = q_stretch_x_2_1 * K[391];
-        let e281 = e0 * K[323];
-        let e282 = K[291] + e278 + e279 + e280 + e281;
-        let e283 = u_transverse_2_2 * e282;
-        let e284 = q_transverse_3_1 * K[324];
-        let e285 = q_transverse_2_1 * (e284 + q_transverse_2_1 * K[325]);
-        let e286 = q_stretch_x_1_1 * K[374];
-        let e287 = q_stretch_x_2_1 * K[392];
-        let e288 = e0 * K[328];
-        let e289 = K[292] + e285 + e286 + e287 + e288;
-        let e290 = u_transverse_3_2 * e289;
-        let e291 = u_transverse_2_1 * K[352];
-        let e292 = u_transverse_1_1 * K[320] + u_transverse_2_1 * K[360]
-            + u_transverse_3_1 * K[353];
-        let e293 = u_transverse_1_2 * K[316] + u_transverse_2_2 * K[351]
-            + u_transverse_3_2 * K[355];
-        let e294 = q_transverse_2_2 * e293;
-        let e295 = q_transverse_3_1
-            * (u_transverse_1_1 * K[322] + u_transverse_2_1 * K[353]
-                + u_transverse_3_1 * K[358]);
-        let e296 = u_transverse_2_2 * K[355];
-        let e297 = u_transverse_3_2 * K[357];
-        let e298 = q_transverse_3_2 * (u_transverse_1_2 * K[324] + e296 + e297);
-        let e299 = u_stretch_x_1_1 * K[376];
-        let e300 = u_stretch_x_2_1 * K[394];
-        let e301 = q_transverse_2_2
-            * (q_transverse_3_2 * K[351] + q_transverse_2_2 * K[352]);
-        let e302 = q_stretch_x_1_1 * K[375];
-        let e303 = q_stretch_x_2_1 * K[393];
-        let e304 = e1 * K[354];
-        let e305 = q_transverse_2_2
-            * (q_transverse_3_2 * K[355] + q_transverse_2_2 * K[356]);
-        let e306 = q_stretch_x_1_1 * K[376];
-        let e307 = q_stretch_x_2_1 * K[394];
-        let e308 = e1 * K[359];
-        let e309 = u_transverse_2_1 * K[356];
-        let e310 = u_transverse_1_2 * K[340] + u_transverse_2_2 * K[363]
-            + u_transverse_3_2 * K[361];
-        let e311 = u_transverse_2_1 * K[355];
-        let e312 = u_transverse_3_1 * K[357];
-        let e313 = q_transverse_3_1 * (u_transverse_1_1 * K[324] + e311 + e312);
-        let e314 = q_transverse_3_2
-            * (u_transverse_1_2 * K[341] + u_transverse_2_2 * K[361]
-                + u_transverse_3_2 * K[362]);
-        let e315 = u_stretch_x_1_1 * K[378];
-        let e316 = u_stretch_x_2_1 * K[396];
-        let e317 = q_stretch_x_1_1 * K[377];
-        let e318 = q_stretch_x_2_1 * K[395];
-        let e319 = e0 * K[354];
-        let e320 = q_stretch_x_1_1 * K[378];
-        let e321 = q_stretch_x_2_1 * K[396];
-        let e322 = e0 * K[359];
-        let e323 = q_stretch_x_1_1 * K[379];
-        let e324 = q_stretch_x_2_1 * K[397];
-        let e325 = e1 * K[367];
-        let e326 = u_transverse_1_2 * K[374] + u_transverse_2_2 * K[378]
-            + u_transverse_3_2 * K[380];
-        let e327 = u_transverse_1_2 * K[392] + u_transverse_2_2 * K[396]
-            + u_transverse_3_2 * K[398];
-        let e328 = q_stretch_x_1_1 * K[287];
-        let e329 = q_stretch_x_2_1 * K[288];
-        let e330 = q_transverse_1_1
+                    * (-u_transverse_1_1 * K[276] - u_transverse_2_1 * K[37]
+                        - u_transverse_3_1 * K[283]) + e233 + e234 + e235);
+        let e237 = q_transverse_1_2 * K[161];
+        let e238 = q_transverse_1_2
+            * (-q_transverse_2_2 * K[159] - q_transverse_3_2 * K[160]
+                - q_transverse_1_2 * K[161]);
+        let e239 = -q_transverse_3_2 * K[30];
+        let e240 = q_transverse_2_2 * K[275];
+        let e241 = q_transverse_2_2 * (e239 - q_transverse_2_2 * K[275]);
+        let e242 = q_stretch_x_1_1 * K[259];
+        let e243 = -q_stretch_x_2_1 * K[266];
+        let e244 = -e1 * K[277];
+        let e245 = u_transverse_1_1 * (K[272] + e238 + e241 + e242 + e243 + e244);
+        let e246 = q_transverse_1_2
+            * (e239 - q_transverse_2_2 * K[29] - q_transverse_1_2 * K[32]);
+        let e247 = -q_transverse_3_2 * K[35];
+        let e248 = q_transverse_2_2 * (e247 - q_transverse_2_2 * K[36]);
+        let e249 = -q_stretch_x_2_1 * K[16];
+        let e250 = -e1 * K[38];
+        let e251 = K[34] + e30 + e246 + e248 + e249 + e250;
+        let e252 = u_transverse_2_1 * e251;
+        let e253 = q_transverse_1_2
+            * (-q_transverse_2_2 * K[30] - q_transverse_3_2 * K[31]
+                - q_transverse_1_2 * K[33]);
+        let e254 = -q_transverse_3_2 * K[40];
+        let e255 = q_transverse_2_2 * (e254 - q_transverse_2_2 * K[41]);
+        let e256 = -q_stretch_x_2_1 * K[17];
+        let e257 = -e1 * K[43];
+        let e258 = K[42] + e42 + e253 + e255 + e256 + e257;
+        let e259 = u_transverse_3_1 * e258;
+        let e260 = -u_transverse_1_1 * K[32];
+        let e261 = -u_transverse_1_2 * K[293] - u_transverse_2_2 * K[287]
+            - u_transverse_3_2 * K[60];
+        let e262 = -u_transverse_1_1 * K[33];
+        let e263 = -u_transverse_1_2 * K[294] - u_transverse_2_2 * K[60]
+            - u_transverse_3_2 * K[288];
+        let e264 = -u_transverse_2_1 * K[219];
+        let e265 = e264 - u_transverse_1_1 * K[29] - u_transverse_3_1 * K[35];
+        let e266 = q_transverse_2_1 * e265;
+        let e267 = q_transverse_2_2
+            * (-u_transverse_1_2 * K[287] - u_transverse_2_2 * K[291]
+                - u_transverse_3_2 * K[55]);
+        let e268 = -u_transverse_1_1 * K[30];
+        let e269 = -u_transverse_2_1 * K[35];
+        let e270 = q_transverse_3_1 * (e268 + e269 - u_transverse_3_1 * K[280]);
+        let e271 = -u_transverse_1_2 * K[286] - u_transverse_2_2 * K[289]
+            - u_transverse_3_2 * K[290];
+        let e272 = q_transverse_3_2 * e271;
+        let e273 = u_stretch_x_1_1 * K[5];
+        let e274 = -u_stretch_x_2_1 * K[19];
+        let e275 = e268 + e269 - u_transverse_3_1 * K[40];
+        let e276 = q_transverse_2_1 * e275;
+        let e277 = -u_transverse_1_1 * K[31];
+        let e278 = -u_transverse_3_1 * K[282];
+        let e279 = q_transverse_3_1 * (e277 - u_transverse_2_1 * K[40] + e278);
+        let e280 = q_transverse_3_2
+            * (-u_transverse_1_2 * K[288] - u_transverse_2_2 * K[54]
+                - u_transverse_3_2 * K[292]);
+        let e281 = u_stretch_x_1_1 * K[6];
+        let e282 = -u_stretch_x_2_1 * K[20];
+        let e283 = -q_transverse_3_1 * K[30];
+        let e284 = q_transverse_3_1 * K[30];
+        let e285 = q_transverse_2_1 * K[275];
+        let e286 = q_transverse_2_1 * (e283 - q_transverse_2_1 * K[275]);
+        let e287 = q_stretch_x_1_1 * K[260];
+        let e288 = -q_stretch_x_2_1 * K[267];
+        let e289 = -e0 * K[277];
+        let e290 = u_transverse_1_2 * (K[205] + e286 + e287 + e288 + e289);
+        let e291 = -q_transverse_3_1 * K[35];
+        let e292 = -q_transverse_2_1 * K[36];
+        let e293 = q_transverse_2_1 * (e291 + e292);
+        let e294 = -q_stretch_x_2_1 * K[19];
+        let e295 = -e0 * K[38];
+        let e296 = K[45] + e62 + e293 + e294 + e295;
+        let e297 = u_transverse_2_2 * e296;
+        let e298 = -q_transverse_3_1 * K[40];
+        let e299 = q_transverse_2_1 * (e298 - q_transverse_2_1 * K[41]);
+        let e300 = -q_stretch_x_2_1 * K[20];
+        let e301 = -e0 * K[43];
+        let e302 = K[57] + e71 + e299 + e300 + e301;
+        let e303 = u_transverse_3_2 * e302;
+        let e304 = -u_transverse_2_1 * K[222];
+        let e305 = -u_transverse_1_1 * K[39] - u_transverse_2_1 * K[300]
+            - u_transverse_3_1 * K[297];
+        let e306 = -u_transverse_1_2 * K[35] - u_transverse_2_2 * K[221]
+            - u_transverse_3_2 * K[66];
+        let e307 = q_transverse_2_2 * e306;
+        let e308 = q_transverse_3_1
+            * (-u_transverse_1_1 * K[37] - u_transverse_2_1 * K[297]
+                - u_transverse_3_1 * K[299]);
+        let e309 = -u_transverse_2_2 * K[66];
+        let e310 = -u_transverse_3_2 * K[250];
+        let e311 = q_transverse_3_2 * (e309 - u_transverse_1_2 * K[40] + e310);
+        let e312 = u_stretch_x_1_1 * K[8];
+        let e313 = -u_stretch_x_2_1 * K[22];
+        let e314 = q_transverse_2_2 * K[222];
+        let e315 = q_transverse_2_2
+            * (-q_transverse_3_2 * K[221] - q_transverse_2_2 * K[222]);
+        let e316 = q_stretch_x_1_1 * K[261];
+        let e317 = -q_stretch_x_2_1 * K[268];
+        let e318 = -e1 * K[298];
+        let e319 = q_transverse_2_2
+            * (-q_transverse_3_2 * K[66] - q_transverse_2_2 * K[67]);
+        let e320 = -q_stretch_x_2_1 * K[22];
+        let e321 = -e1 * K[69];
+        let e322 = -u_transverse_2_1 * K[67];
+        let e323 = -u_transverse_1_2 * K[55] - u_transverse_2_2 * K[304]
+            - u_transverse_3_2 * K[302];
+        let e324 = -u_transverse_2_1 * K[66];
+        let e325 = -u_transverse_3_1 * K[250];
+        let e326 = q_transverse_3_1 * (e324 - u_transverse_1_1 * K[40] + e325);
+        let e327 = q_transverse_3_2
+            * (-u_transverse_1_2 * K[54] - u_transverse_2_2 * K[302]
+                - u_transverse_3_2 * K[303]);
+        let e328 = u_stretch_x_1_1 * K[10];
+        let e329 = -u_stretch_x_2_1 * K[24];
+        let e330 = q_stretch_x_1_1 * K[262];
+        let e331 = -q_stretch_x_2_1 * K[269];
+        let e332 = -e0 * K[298];
+        let e333 = -q_stretch_x_2_1 * K[24];
+        let e334 = -e0 * K[69];
+        let e335 = q_stretch_x_1_1 * K[263];
+        let e336 = -q_stretch_x_2_1 * K[270];
+        let e337 = -e1 * K[251];
+        let e338 = u_transverse_1_2 * K[6] + u_transverse_2_2 * K[10]
+            + u_transverse_3_2 * K[264];
+        let e339 = -u_transverse_1_2 * K[20] - u_transverse_2_2 * K[24]
+            - u_transverse_3_2 * K[271];
+        let e340 = -q_stretch_x_1_1 * K[258];
+        let e341 = -K[1];
+        let e342 = -q_stretch_x_2_1 * K[265];
+        let e343 = q_transverse_1_1
             * (q_transverse_1_1
                 * (q_transverse_1_1
-                    * (e194 + u_transverse_2_1 * K[312] + u_transverse_3_1 * K[313])
-                    + q_transverse_1_2 * e195 + q_transverse_2_1 * e196
-                    + q_transverse_2_2 * e197 + q_transverse_3_1 * e198
-                    + q_transverse_3_2 * e199 + u_stretch_x_1_1 * K[381]
-                    + u_stretch_x_2_1 * K[399]) + e212 + e223 + e230 + e238 + e246)
+                    * (e207 - u_transverse_2_1 * K[32] - u_transverse_3_1 * K[33])
+                    + q_transverse_1_2 * e208 + q_transverse_2_1 * e209
+                    + q_transverse_2_2 * e210 + q_transverse_3_1 * e211
+                    + q_transverse_3_2 * e212 + u_stretch_x_1_1 * K[4]
+                    - u_stretch_x_2_1 * K[18]) + e225 + e236 + e245 + e252 + e259)
             + q_transverse_1_2
                 * (q_transverse_1_2
                     * (q_transverse_1_2
-                        * (u_transverse_1_2 * K[346] + u_transverse_2_2 * K[347]
-                            + u_transverse_3_2 * K[348])
+                        * (-u_transverse_1_2 * K[295] - u_transverse_2_2 * K[63]
+                            - u_transverse_3_2 * K[64])
                         + q_transverse_2_1
-                            * (e247 + u_transverse_2_1 * K[307]
-                                + u_transverse_3_1 * K[332]) + q_transverse_2_2 * e248
+                            * (e260 - u_transverse_2_1 * K[275]
+                                - u_transverse_3_1 * K[49]) + q_transverse_2_2 * e261
                         + q_transverse_3_1
-                            * (e249 + u_transverse_2_1 * K[332]
-                                + u_transverse_3_1 * K[309]) + q_transverse_3_2 * e250
-                        + u_stretch_x_1_1 * K[382] + u_stretch_x_2_1 * K[400])
-                    + q_transverse_2_2 * (e253 + e254 + e257 + e259 + e260 + e261)
-                    + q_transverse_3_2 * (e263 + e266 + e267 + e268 + e269) + e275 + e283
-                    + e290)
+                            * (e262 - u_transverse_2_1 * K[49]
+                                - u_transverse_3_1 * K[277]) + q_transverse_3_2 * e263
+                        + u_stretch_x_1_1 * K[7] - u_stretch_x_2_1 * K[21])
+                    + q_transverse_2_2 * (e266 + e267 + e270 + e272 + e273 + e274)
+                    + q_transverse_3_2 * (e276 + e279 + e280 + e281 + e282) + e290 + e297
+                    + e303)
             + q_transverse_2_1
                 * (q_transverse_2_1
                     * (q_transverse_2_1
-                        * (u_transverse_1_1 * K[321] + e291 + u_transverse_3_1 * K[356])
+                        * (e304 - u_transverse_1_1 * K[36] - u_transverse_3_1 * K[67])
                         + q_transverse_2_2
-                            * (u_transverse_1_2 * K[321] + u_transverse_2_2 * K[352]
-                                + u_transverse_3_2 * K[356]) + q_transverse_3_1 * e292
+                            * (-u_transverse_1_2 * K[36] - u_transverse_2_2 * K[222]
+                                - u_transverse_3_2 * K[67]) + q_transverse_3_1 * e305
                         + q_transverse_3_2
-                            * (u_transverse_1_2 * K[325] + u_transverse_2_2 * K[356]
-                                + u_transverse_3_2 * K[354]) + u_stretch_x_1_1 * K[383]
-                        + u_stretch_x_2_1 * K[401])
-                    + q_transverse_3_1 * (e294 + e295 + e298 + e299 + e300)
-                    + u_transverse_1_1 * (K[166] + e233 + e234 + e235 + e236)
-                    + u_transverse_2_1 * (K[293] + e301 + e302 + e303 + e304)
-                    + u_transverse_3_1 * (K[294] + e305 + e306 + e307 + e308))
+                            * (-u_transverse_1_2 * K[41] - u_transverse_2_2 * K[67]
+                                - u_transverse_3_2 * K[298]) + u_stretch_x_1_1 * K[9]
+                        - u_stretch_x_2_1 * K[23])
+                    + q_transverse_3_1 * (e307 + e308 + e311 + e312 + e313)
+                    + u_transverse_1_1 * (K[34] + e30 + e248 + e249 + e250)
+                    + u_transverse_2_1 * (K[296] + e315 + e316 + e317 + e318)
+                    + u_transverse_3_1 * (K[68] + e87 + e319 + e320 + e321))
             + q_transverse_2_2
                 * (q_transverse_2_2
                     * (q_transverse_2_2
-                        * (u_transverse_1_2 * K[349] + u_transverse_2_2 * K[364]
-                            + u_transverse_3_2 * K[365])
+                        * (-u_transverse_1_2 * K[56] - u_transverse_2_2 * K[305]
+                            - u_transverse_3_2 * K[79])
                         + q_transverse_3_1
-                            * (u_transverse_1_1 * K[325] + e309
-                                + u_transverse_3_1 * K[354]) + q_transverse_3_2 * e310
-                        + u_stretch_x_1_1 * K[384] + u_stretch_x_2_1 * K[402])
-                    + q_transverse_3_2 * (e313 + e314 + e315 + e316)
-                    + u_transverse_1_2 * (K[291] + e279 + e280 + e281)
-                    + u_transverse_2_2 * (K[295] + e317 + e318 + e319)
-                    + u_transverse_3_2 * (K[296] + e320 + e321 + e322))
+                            * (e322 - u_transverse_1_1 * K[41]
+                                - u_transverse_3_1 * K[298]) + q_transverse_3_2 * e323
+                        + u_stretch_x_1_1 * K[11] - u_stretch_x_2_1 * K[25])
+                    + q_transverse_3_2 * (e326 + e327 + e328 + e329)
+                    + u_transverse_1_2 * (K[45] + e62 + e294 + e295)
+                    + u_transverse_2_2 * (K[301] + e330 + e331 + e332)
+                    + u_transverse_3_2 * (K[75] + e98 + e333 + e334))
             + q_transverse_3_1
                 * (q_transverse_3_1
                     * (q_transverse_3_1
-                        * (u_transverse_1_1 * K[333] + u_transverse_2_1 * K[359]
-                            + u_transverse_3_1 * K[367])
+                        * (-u_transverse_1_1 * K[44] - u_transverse_2_1 * K[69]
+                            - u_transverse_3_1 * K[251])
                         + q_transverse_3_2
-                            * (u_transverse_1_2 * K[328] + u_transverse_2_2 * K[359]
-                                + u_transverse_3_2 * K[367]) + u_stretch_x_1_1 * K[385]
-                        + u_stretch_x_2_1 * K[403])
-                    + u_transverse_1_1 * (K[290] + e242 + e243 + e244)
-                    + u_transverse_2_1 * (K[294] + e306 + e307 + e308)
-                    + u_transverse_3_1 * (K[297] + e323 + e324 + e325))
+                            * (-u_transverse_1_2 * K[43] - u_transverse_2_2 * K[69]
+                                - u_transverse_3_2 * K[251]) + u_stretch_x_1_1 * K[12]
+                        - u_stretch_x_2_1 * K[26])
+                    + u_transverse_1_1 * (K[42] + e42 + e256 + e257)
+                    + u_transverse_2_1 * (K[68] + e87 + e320 + e321)
+                    + u_transverse_3_1 * (K[306] + e335 + e336 + e337))
             + q_transverse_3_2
                 * (q_transverse_3_2
                     * (q_transverse_3_2
-                        * (u_transverse_1_2 * K[350] + u_transverse_2_2 * K[366]
-                            + u_transverse_3_2 * K[368]) + u_stretch_x_1_1 * K[386]
-                        + u_stretch_x_2_1 * K[404]) + q_stretch_x_1_1 * e326
-                    + q_stretch_x_2_1 * e327 + u_transverse_1_2 * K[292]
-                    + u_transverse_2_2 * K[296] + u_transverse_3_2 * K[298])
-            + u_stretch_x_1_1 * (K[299] + e328) + u_stretch_x_2_1 * (K[300] + e329);
-        let e331 = u_transverse_2_1 * K[405];
-        let e332 = u_transverse_3_1 * K[406];
-        let e333 = e331 + e332 + u_transverse_1_1 * K[407];
-        let e334 = u_transverse_2_2 * K[408];
-        let e335 = u_transverse_3_2 * K[409];
-        let e336 = u_transverse_1_2 * K[417] + e334 + e335;
-        let e337 = q_transverse_1_2 * e336;
-        let e338 = u_transverse_2_1 * K[420];
-        let e339 = u_transverse_3_1 * K[421];
-        let e340 = e338 + e339 + u_transverse_1_1 * K[428];
-        let e341 = u_transverse_2_2 * K[423];
-        let e342 = u_transverse_3_2 * K[424];
-        let e343 = u_transverse_1_2 * K[418] + e341 + e342;
-        let e344 = q_transverse_2_2 * e343;
-        let e345 = u_transverse_2_1 * K[422];
-        let e346 = u_transverse_3_1 * K[426];
-        let e347 = e345 + e346 + u_transverse_1_1 * K[429];
-        let e348 = u_transverse_2_2 * K[425];
-        let e349 = u_transverse_3_2 * K[427];
-        let e350 = u_transverse_1_2 * K[419] + e348 + e349;
-        let e351 = q_transverse_3_2 * e350;
-        let e352 = e334 + e335 + u_transverse_1_2 * K[410];
-        let e353 = e341 + e342 + u_transverse_1_2 * K[432];
-        let e354 = q_transverse_1_2 * K[408] + q_transverse_2_2 * K[423]
-            + q_transverse_3_2 * K[425];
-        let e355 = u_transverse_2_1 * e354;
-        let e356 = e348 + e349 + u_transverse_1_2 * K[433];
-        let e357 = q_transverse_1_2 * K[409] + q_transverse_2_2 * K[424]
-            + q_transverse_3_2 * K[427];
-        let e358 = u_transverse_3_1 * e357;
-        let e359 = q_transverse_1_2 * K[430] + q_transverse_2_2 * K[440]
-            + q_transverse_3_2 * K[441];
-        let e360 = q_transverse_1_2 * K[413] + q_transverse_2_2 * K[436]
-            + q_transverse_3_2 * K[443];
-        let e361 = u_transverse_3_1 * e360;
-        let e362 = q_transverse_1_2 * K[431] + q_transverse_2_2 * K[445]
-            + q_transverse_3_2 * K[449];
-        let e363 = u_transverse_3_2 * u_transverse_3_2;
-        let e364 = u_transverse_1_1 * K[450];
-        let e365 = u_transverse_2_1 * K[451];
-        let e366 = u_transverse_3_1 * K[452];
-        let e367 = u_transverse_2_1 * K[370];
-        let e368 = u_transverse_3_1 * K[371];
-        let e369 = u_transverse_2_2 * K[373];
-        let e370 = u_transverse_3_2 * K[374];
-        let e371 = u_transverse_3_1 * K[376];
-        let e372 = u_transverse_3_2 * K[378];
-        let e373 = u_transverse_3_1 * u_transverse_3_1;
-        let e374 = u_transverse_1_1 * K[461];
-        let e375 = u_transverse_2_1 * K[462];
-        let e376 = u_transverse_3_1 * K[463];
-        let e377 = u_transverse_2_1 * K[388];
-        let e378 = u_transverse_3_1 * K[389];
-        let e379 = u_transverse_2_2 * K[391];
-        let e380 = u_transverse_3_2 * K[392];
-        let e381 = u_transverse_3_1 * K[394];
-        let e382 = u_transverse_3_2 * K[396];
-        let e383 = u_transverse_2_2 * K[472];
-        let e384 = u_transverse_3_2 * K[473];
-        let e385 = u_transverse_3_2 * K[475];
-        let e386 = q_transverse_1_1 * K[30];
-        let e387 = q_transverse_2_2 * K[485];
-        let e388 = q_transverse_1_2 * (e10 + e387 + q_transverse_1_2 * K[487]);
-        let e389 = q_transverse_2_1 * K[489];
-        let e390 = q_transverse_3_2 * K[27];
-        let e391 = q_transverse_2_2 * (e390 + q_transverse_2_2 * K[489]);
-        let e392 = q_stretch_x_1_1 * K[148];
-        let e393 = q_stretch_x_2_1 * K[154];
-        let e394 = e0 * K[490];
-        let e395 = e1 * K[491];
-        let e396 = q_transverse_2_2 * K[33];
-        let e397 = q_transverse_3_2 * K[486];
-        let e398 = q_transverse_1_2 * (e396 + e397 + q_transverse_1_2 * K[488]);
-        let e399 = q_transverse_3_2 * K[493];
-        let e400 = q_transverse_2_2 * (e399 + q_transverse_2_2 * K[494]);
-        let e401 = q_stretch_x_1_1 * K[149];
-        let e402 = q_stretch_x_2_1 * K[155];
-        let e403 = e1 * K[495];
-        let e404 = u_transverse_2_1
-            * (q_transverse_1_1 * K[534] + q_transverse_2_1 * K[538]
-                + q_transverse_3_1 * K[540]);
-        let e405 = q_transverse_1_2 * K[536] + q_transverse_2_2 * K[541]
-            + q_transverse_3_2 * K[543];
-        let e406 = u_transverse_2_2 * e405;
-        let e407 = u_transverse_3_1
-            * (q_transverse_1_1 * K[535] + q_transverse_2_1 * K[539]
-                + q_transverse_3_1 * K[544]);
-        let e408 = q_transverse_1_2 * K[537] + q_transverse_2_2 * K[542]
-            + q_transverse_3_2 * K[545];
-        let e409 = u_transverse_3_2 * e408;
-        let e410 = u_stretch_x_1_1 * K[479];
-        let e411 = u_stretch_x_2_1 * K[480];
-        let e412 = u_transverse_2_1 * K[301];
-        let e413 = u_transverse_3_1 * K[302];
-        let e414 = e194 + e412 + e413;
-        let e415 = u_transverse_2_2 * K[497];
-        let e416 = u_transverse_3_2 * K[498];
-        let e417 = u_transverse_1_2 * K[506] + e415 + e416;
-        let e418 = q_transverse_1_2 * e417;
-        let e419 = u_transverse_2_1 * K[507];
-        let e420 = u_transverse_3_1 * K[508];
-        let e421 = e247 + e419 + e420;
-        let e422 = u_transverse_1_2 * K[497];
-        let e423 = u_transverse_2_2 * K[509];
-        let e424 = u_transverse_3_2 * K[510];
-        let e425 = e422 + e423 + e424;
-        let e426 = q_transverse_2_2 * e425;
-        let e427 = u_transverse_2_1 * K[508];
-        let e428 = u_transverse_3_1 * K[511];
-        let e429 = e249 + e427 + e428;
-        let e430 = u_transverse_1_2 * K[498];
-        let e431 = u_transverse_2_2 * K[510];
-        let e432 = u_transverse_3_2 * K[512];
-        let e433 = e430 + e431 + e432;
-        let e434 = q_transverse_3_2 * e433;
-        let e435 = q_transverse_2_1 * u_transverse_3_2
-            + u_transverse_2_1 * q_transverse_3_2 + q_transverse_2_2 * u_transverse_3_1
-            + u_transverse_2_2 * q_transverse_3_1;
-        let e436 = K[510] * e435;
-        let e437 = e415 + e416 + u_transverse_1_2 * K[499];
-        let e438 = u_transverse_2_1 * K[497];
-        let e439 = u_transverse_3_1 * K[498];
-        let e440 = q_transverse_2_1 * u_transverse_2_2
-            + u_transverse_2_1 * q_transverse_2_2;
-        let e441 = K[509] * e440;
-        let e442 = q_transverse_3_1 * u_transverse_3_2
-            + u_transverse_3_1 * q_transverse_3_2;
-        let e443 = K[512] * e442;
-        let e444 = q_transverse_2_2 * K[522];
-        let e445 = q_transverse_2_2 * K[518];
-        let e446 = q_transverse_3_2 * K[525];
-        let e447 = q_transverse_1_2 * K[502] + e445 + e446;
-        let e448 = u_transverse_3_1 * e447;
-        let e449 = q_transverse_3_2 * K[530];
-        let e450 = q_transverse_1_1 * (e2 + e3 + e386);
-        let e451 = q_transverse_2_1 * K[485];
-        let e452 = q_transverse_1_1 * K[487];
-        let e453 = q_transverse_1_1 * (e39 + e451 + e452);
-        let e454 = q_transverse_3_1 * K[27];
-        let e455 = q_transverse_2_1 * (e389 + e454);
-        let e456 = q_stretch_x_1_1 * K[150];
-        let e457 = q_stretch_x_2_1 * K[156];
-        let e458 = e0 * K[491];
-        let e459 = e1 * K[567];
-        let e460 = q_transverse_1_1 * K[488];
-        let e461 = q_transverse_1_1
-            * (q_transverse_2_1 * K[33] + q_transverse_3_1 * K[486] + e460);
-        let e462 = q_transverse_3_1 * K[493];
-        let e463 = q_transverse_2_1 * (e462 + q_transverse_2_1 * K[494]);
-        let e464 = q_stretch_x_1_1 * K[151];
-        let e465 = q_stretch_x_2_1 * K[157];
-        let e466 = e0 * K[495];
-        let e467 = u_transverse_2_1 * e405;
-        let e468 = u_transverse_2_2
-            * (q_transverse_1_1 * K[536] + q_transverse_2_1 * K[541]
-                + q_transverse_3_1 * K[543]);
-        let e469 = u_transverse_3_1 * e408;
-        let e470 = u_transverse_3_2
-            * (q_transverse_1_1 * K[537] + q_transverse_2_1 * K[542]
-                + q_transverse_3_1 * K[545]);
-        let e471 = K[548] + K[571];
-        let e472 = u_transverse_2_2 * e471;
-        let e473 = K[549] + K[572];
-        let e474 = u_transverse_3_2 * e473;
-        let e475 = u_transverse_1_2 * (K[346] + K[550]) + e472 + e474;
-        let e476 = K[554] + K[576];
-        let e477 = u_transverse_2_2 * e476;
-        let e478 = K[551] + K[577];
-        let e479 = u_transverse_3_2 * e478;
-        let e480 = u_transverse_1_2 * (K[347] + K[556]) + e477 + e479;
-        let e481 = u_transverse_2_2 * e478;
-        let e482 = K[555] + K[578];
-        let e483 = u_transverse_3_2 * e482;
-        let e484 = u_transverse_1_2 * (K[348] + K[557]) + e481 + e483;
-        let e485 = q_transverse_1_1 * (e438 + e439 + u_transverse_1_1 * K[506]);
-        let e486 = u_transverse_1_1 * K[497];
-        let e487 = u_transverse_2_1 * K[509];
-        let e488 = u_transverse_3_1 * K[510];
-        let e489 = e486 + e487 + e488;
-        let e490 = q_transverse_2_1 * e489;
-        let e491 = u_transverse_1_1 * K[498];
-        let e492 = u_transverse_2_1 * K[510];
-        let e493 = u_transverse_3_1 * K[512];
-        let e494 = e491 + e492 + e493;
-        let e495 = q_transverse_3_1 * e494;
-        let e496 = K[552] + K[574];
-        let e497 = K[349] + K[559];
-        let e498 = K[562] + K[582];
-        let e499 = K[551] + K[573];
-        let e500 = K[558] + K[579];
-        let e501 = K[561] + K[581];
-        let e502 = u_transverse_2_1 * K[513];
-        let e503 = u_transverse_3_1 * K[502];
-        let e504 = u_transverse_1_1 * K[509];
-        let e505 = u_transverse_2_1 * K[522];
-        let e506 = u_transverse_3_1 * K[518];
-        let e507 = e504 + e505 + e506;
-        let e508 = u_transverse_1_1 * K[510];
-        let e509 = u_transverse_2_1 * K[523];
-        let e510 = u_transverse_3_1 * K[525];
-        let e511 = e508 + e509 + e510;
-        let e512 = K[553] + K[575];
-        let e513 = K[560] + K[580];
-        let e514 = K[350] + K[563];
-        let e515 = u_transverse_2_1 * K[502];
-        let e516 = u_transverse_3_1 * K[514];
-        let e517 = u_transverse_2_1 * K[518];
-        let e518 = u_transverse_3_1 * K[527];
-        let e519 = e508 + e517 + e518;
-        let e520 = u_transverse_1_1 * K[512];
-        let e521 = u_transverse_2_1 * K[525];
-        let e522 = u_transverse_3_1 * K[530];
-        let e523 = e520 + e521 + e522;
-        let e524 = K[505] * e373;
-        let e525 = K[521] * e373;
-        let e526 = K[584] + K[587] + e525;
-        let e527 = K[529] * e373;
-        let e528 = K[585] + K[588] + e527;
-        let e529 = q_transverse_2_1 * (e19 + q_transverse_2_1 * K[592]);
-        let e530 = q_transverse_1_2 * (e22 + e390 + q_transverse_1_2 * K[34]);
-        let e531 = q_transverse_2_1 * K[51];
-        let e532 = q_transverse_1_2 * (e32 + e399 + q_transverse_1_2 * K[594]);
-        let e533 = q_transverse_3_2 * K[596];
-        let e534 = q_transverse_2_2 * (e533 + q_transverse_2_2 * K[597]);
-        let e535 = q_stretch_x_1_1 * K[152];
-        let e536 = q_stretch_x_2_1 * K[158];
-        let e537 = u_transverse_1_1
-            * (q_transverse_1_1 * K[615] + q_transverse_2_1 * K[617]
-                + q_transverse_3_1 * K[618]);
-        let e538 = q_transverse_1_2 * K[619] + q_transverse_2_2 * K[621]
-            + q_transverse_3_2 * K[622];
-        let e539 = u_transverse_1_2 * e538;
-        let e540 = u_transverse_3_1
-            * (q_transverse_1_1 * K[616] + q_transverse_2_1 * K[623]
-                + q_transverse_3_1 * K[625]);
-        let e541 = q_transverse_1_2 * K[620] + q_transverse_2_2 * K[624]
-            + q_transverse_3_2 * K[626];
-        let e542 = u_transverse_3_2 * e541;
-        let e543 = u_stretch_x_1_1 * K[589];
-        let e544 = u_stretch_x_2_1 * K[590];
-        let e545 = q_transverse_1_2 * e425;
-        let e546 = u_transverse_3_1 * K[599];
-        let e547 = e251 + e546 + u_transverse_1_1 * K[501];
-        let e548 = u_transverse_2_2 * K[522];
-        let e549 = u_transverse_3_2 * K[523];
-        let e550 = u_transverse_1_2 * K[513] + e548 + e549;
-        let e551 = q_transverse_2_2 * e550;
-        let e552 = u_transverse_2_1 * K[517];
-        let e553 = u_transverse_3_1 * K[524];
-        let e554 = e552 + e553 + u_transverse_1_1 * K[600];
-        let e555 = u_transverse_2_2 * K[518];
-        let e556 = u_transverse_3_2 * K[525];
-        let e557 = u_transverse_1_2 * K[502] + e555 + e556;
-        let e558 = q_transverse_3_2 * e557;
-        let e559 = e423 + e424 + u_transverse_1_2 * K[515];
-        let e560 = e548 + e549 + u_transverse_1_2 * K[503];
-        let e561 = u_transverse_2_1
-            * (e444 + q_transverse_1_2 * K[509] + q_transverse_3_2 * K[518]);
-        let e562 = e555 + e556 + u_transverse_1_2 * K[601];
-        let e563 = q_transverse_1_2 * K[510];
-        let e564 = u_transverse_3_1 * (e446 + e563 + q_transverse_2_2 * K[523]);
-        let e565 = q_transverse_2_1 * K[352];
-        let e566 = q_transverse_2_2 * K[602];
-        let e567 = q_transverse_1_2 * K[518] + e566 + q_transverse_3_2 * K[608];
-        let e568 = u_transverse_3_1 * e567;
-        let e569 = q_transverse_3_2 * K[612];
-        let e570 = q_transverse_2_2 * (e50 + q_transverse_2_2 * K[636]);
-        let e571 = q_transverse_1_1 * (e20 + e454 + q_transverse_1_1 * K[34]);
-        let e572 = q_transverse_2_1 * (e63 + e531);
-        let e573 = q_transverse_1_1 * (e57 + e462 + q_transverse_1_1 * K[594]);
-        let e574 = q_transverse_2_1 * K[597];
-        let e575 = q_transverse_2_1 * (q_transverse_3_1 * K[596] + e574);
-        let e576 = q_stretch_x_1_1 * K[153];
-        let e577 = q_stretch_x_2_1 * K[159];
-        let e578 = e0 * K[598];
-        let e579 = u_transverse_1_1 * e538;
-        let e580 = u_transverse_1_2
-            * (q_transverse_1_1 * K[619] + q_transverse_2_1 * K[621]
-                + q_transverse_3_1 * K[622]);
-        let e581 = u_transverse_3_1 * e541;
-        let e582 = u_transverse_3_2
-            * (q_transverse_1_1 * K[620] + q_transverse_2_1 * K[624]
-                + q_transverse_3_1 * K[626]);
-        let e583 = K[628] + K[642];
-        let e584 = u_transverse_2_2 * e583;
-        let e585 = K[558] + K[643];
-        let e586 = u_transverse_3_2 * e585;
-        let e587 = u_transverse_1_2 * e496 + e584 + e586;
-        let e588 = u_transverse_2_2 * e500;
-        let e589 = u_transverse_3_2 * e501;
-        let e590 = u_transverse_1_2 * (K[629] + K[644]) + e588 + e589;
-        let e591 = u_transverse_1_1 * K[513];
-        let e592 = u_transverse_3_1 * K[523];
-        let e593 = u_transverse_1_1 * K[502];
-        let e594 = e510 + e517 + e593;
-        let e595 = K[364] + K[631];
-        let e596 = K[365] + K[634];
-        let e597 = K[630] + K[645];
-        let e598 = K[633] + K[647];
-        let e599 = q_transverse_1_1 * e507;
-        let e600 = u_transverse_3_1 * K[602];
-        let e601 = q_transverse_2_1
-            * (u_transverse_1_1 * K[522] + u_transverse_2_1 * K[606] + e600);
-        let e602 = u_transverse_1_1 * K[518];
-        let e603 = u_transverse_2_1 * K[602];
-        let e604 = u_transverse_3_1 * K[608];
-        let e605 = e602 + e603 + e604;
-        let e606 = q_transverse_3_1 * e605;
-        let e607 = K[632] + K[646];
-        let e608 = K[366] + K[635];
-        let e609 = u_transverse_1_1 * K[523];
-        let e610 = u_transverse_3_1 * K[609];
-        let e611 = u_transverse_1_1 * K[525];
-        let e612 = u_transverse_2_1 * K[608];
-        let e613 = u_transverse_3_1 * K[612];
-        let e614 = e611 + e612 + e613;
-        let e615 = K[605] * e373;
-        let e616 = K[611] * e373;
-        let e617 = K[649] + K[651] + e616;
-        let e618 = q_transverse_3_1 * K[23];
-        let e619 = q_transverse_2_1 * (e618 + q_transverse_2_1 * K[492]);
-        let e620 = e0 * K[654];
-        let e621 = e0 * K[655];
-        let e622 = e1 * K[598];
-        let e623 = q_transverse_2_2 * K[24];
-        let e624 = q_transverse_3_2 * K[28];
-        let e625 = q_transverse_1_2 * (e623 + e624 + q_transverse_1_2 * K[36]);
-        let e626 = q_transverse_3_2 * K[50];
-        let e627 = q_transverse_2_2 * (e626 + q_transverse_2_2 * K[53]);
-        let e628 = u_transverse_1_1
-            * (q_transverse_1_1 * K[661] + q_transverse_2_1 * K[663]
-                + q_transverse_3_1 * K[664]);
-        let e629 = q_transverse_1_2 * K[665] + q_transverse_2_2 * K[667]
-            + q_transverse_3_2 * K[668];
-        let e630 = u_transverse_1_2 * e629;
-        let e631 = u_transverse_2_1
-            * (q_transverse_1_1 * K[662] + q_transverse_2_1 * K[669]
-                + q_transverse_3_1 * K[670]);
-        let e632 = q_transverse_1_2 * K[666] + q_transverse_2_2 * K[671]
-            + q_transverse_3_2 * K[672];
-        let e633 = u_transverse_2_2 * e632;
-        let e634 = u_stretch_x_1_1 * K[652];
-        let e635 = u_stretch_x_2_1 * K[653];
-        let e636 = q_transverse_1_2 * e433;
-        let e637 = q_transverse_2_2 * e557;
-        let e638 = u_transverse_2_1 * K[656];
-        let e639 = u_transverse_3_1 * K[657];
-        let e640 = e638 + e639 + u_transverse_1_1 * K[504];
-        let e641 = u_transverse_2_2 * K[527];
-        let e642 = u_transverse_3_2 * K[530];
-        let e643 = u_transverse_1_2 * K[514] + e641 + e642;
-        let e644 = q_transverse_3_2 * e643;
-        let e645 = e431 + e432 + u_transverse_1_2 * K[516];
-        let e646 = u_transverse_2_1 * (e445 + e563 + q_transverse_3_2 * K[527]);
-        let e647 = e641 + e642 + u_transverse_1_2 * K[505];
-        let e648 = u_transverse_3_1
-            * (e449 + q_transverse_1_2 * K[512] + q_transverse_2_2 * K[525]);
-        let e649 = q_transverse_2_1 * K[356];
-        let e650 = q_transverse_3_1 * K[357];
-        let e651 = e569 + q_transverse_1_2 * K[525] + q_transverse_2_2 * K[608];
-        let e652 = u_transverse_3_1 * e651;
-        let e653 = q_transverse_3_2 * K[38];
-        let e654 = q_transverse_2_2 * (e653 + q_transverse_2_2 * K[568]);
-        let e655 = e1 * K[676];
-        let e656 = e1 * K[678];
-        let e657 = q_transverse_1_1
-            * (q_transverse_2_1 * K[24] + q_transverse_3_1 * K[28]
-                + q_transverse_1_1 * K[36]);
-        let e658 = q_transverse_2_1
-            * (q_transverse_3_1 * K[50] + q_transverse_2_1 * K[53]);
-        let e659 = e0 * K[59];
-        let e660 = u_transverse_1_1 * e629;
-        let e661 = u_transverse_1_2
-            * (q_transverse_1_1 * K[665] + q_transverse_2_1 * K[667]
-                + q_transverse_3_1 * K[668]);
-        let e662 = u_transverse_2_1 * e632;
-        let e663 = u_transverse_2_2
-            * (q_transverse_1_1 * K[666] + q_transverse_2_1 * K[671]
-                + q_transverse_3_1 * K[672]);
-        let e664 = K[561] + K[681];
-        let e665 = u_transverse_2_2 * e664;
-        let e666 = K[673] + K[682];
-        let e667 = u_transverse_3_2 * e666;
-        let e668 = u_transverse_1_2 * e512 + e665 + e667;
-        let e669 = u_transverse_1_1 * K[514];
-        let e670 = u_transverse_2_1 * K[527];
-        let e671 = K[674] + K[683];
-        let e672 = u_transverse_1_1 * K[527];
-        let e673 = u_transverse_2_1 * K[609];
-        let e674 = K[368] + K[675];
-        let e675 = q_transverse_1_1 * e523;
-        let e676 = q_transverse_2_1 * e614;
-        let e677 = q_transverse_3_1
-            * (u_transverse_1_1 * K[530] + u_transverse_2_1 * K[612]
-                + u_transverse_3_1 * K[659]);
-        let e678 = K[658] * e373;
-        let e679 = u_transverse_1_1 * K[369];
-        let e680 = e369 + e370 + u_transverse_1_2 * K[372];
-        let e681 = u_transverse_1_1 * K[370];
-        let e682 = u_transverse_2_1 * K[375];
-        let e683 = e372 + u_transverse_1_2 * K[373] + u_transverse_2_2 * K[377];
-        let e684 = u_transverse_1_1 * K[371];
-        let e685 = u_transverse_2_1 * K[376];
-        let e686 = u_transverse_3_1 * K[379];
-        let e687 = omega * omega;
-        let e688 = e111 * e687;
-        let e689 = e115 * e687;
-        let e690 = e118 * e687;
-        let e691 = e121 * e687;
-        let e692 = e122 * e687;
-        let e693 = e123 * e687;
-        let e694 = u_transverse_1_1 * K[387];
-        let e695 = e379 + e380 + u_transverse_1_2 * K[390];
-        let e696 = u_transverse_1_1 * K[388];
-        let e697 = u_transverse_2_1 * K[393];
-        let e698 = e382 + u_transverse_1_2 * K[391] + u_transverse_2_2 * K[395];
-        let e699 = u_transverse_1_1 * K[389];
-        let e700 = u_transverse_2_1 * K[394];
-        let e701 = u_transverse_3_1 * K[397];
-        let e702 = e127 * e687;
-        let e703 = e131 * e687;
-        let e704 = e134 * e687;
-        let e705 = e137 * e687;
-        let e706 = e138 * e687;
-        let e707 = e139 * e687;
-        let e708 = u_transverse_3_1 * K[411];
-        let e709 = u_transverse_3_2 * K[413];
-        let e710 = q_transverse_2_1 * K[692];
-        let e711 = q_transverse_3_1 * K[693];
-        let e712 = u_transverse_3_1 * K[500];
-        let e713 = u_transverse_3_2 * K[502];
-        let e714 = q_transverse_1_2 * K[169];
-        let e715 = e10 + e17 + e387;
-        let e716 = e29 + e396 + e397;
-        let e717 = e422 + e713 + u_transverse_2_2 * K[513];
-        let e718 = e430 + u_transverse_2_2 * K[502] + u_transverse_3_2 * K[514];
-        let e719 = omega
+                        * (-u_transverse_1_2 * K[58] - u_transverse_2_2 * K[76]
+                            - u_transverse_3_2 * K[308]) + u_stretch_x_1_1 * K[13]
+                        - u_stretch_x_2_1 * K[27]) + q_stretch_x_1_1 * e338
+                    + q_stretch_x_2_1 * e339 + u_transverse_1_2 * K[57]
+                    + u_transverse_2_2 * K[75] + u_transverse_3_2 * K[307])
+            + u_stretch_x_1_1 * (e340 + e341) + u_stretch_x_2_1 * (K[15] + e342);
+        let e344 = u_transverse_2_1 * K[309];
+        let e345 = u_transverse_3_1 * K[310];
+        let e346 = e344 + e345 + u_transverse_1_1 * K[311];
+        let e347 = u_transverse_2_2 * K[312];
+        let e348 = u_transverse_3_2 * K[313];
+        let e349 = u_transverse_1_2 * K[316] + e347 + e348;
+        let e350 = q_transverse_1_2 * e349;
+        let e351 = u_transverse_2_1 * K[319];
+        let e352 = u_transverse_3_1 * K[320];
+        let e353 = e351 + e352 + u_transverse_1_1 * K[93];
+        let e354 = u_transverse_2_2 * K[322];
+        let e355 = u_transverse_3_2 * K[323];
+        let e356 = u_transverse_1_2 * K[317] + e354 + e355;
+        let e357 = q_transverse_2_2 * e356;
+        let e358 = u_transverse_2_1 * K[321];
+        let e359 = u_transverse_3_1 * K[325];
+        let e360 = e358 + e359 + u_transverse_1_1 * K[94];
+        let e361 = u_transverse_2_2 * K[324];
+        let e362 = u_transverse_3_2 * K[326];
+        let e363 = u_transverse_1_2 * K[318] + e361 + e362;
+        let e364 = q_transverse_3_2 * e363;
+        let e365 = e347 + e348 + u_transverse_1_2 * K[105];
+        let e366 = e354 + e355 + u_transverse_1_2 * K[96];
+        let e367 = q_transverse_1_2 * K[312] + q_transverse_2_2 * K[322]
+            + q_transverse_3_2 * K[324];
+        let e368 = u_transverse_2_1 * e367;
+        let e369 = e361 + e362 + u_transverse_1_2 * K[97];
+        let e370 = q_transverse_1_2 * K[313] + q_transverse_2_2 * K[323]
+            + q_transverse_3_2 * K[326];
+        let e371 = u_transverse_3_1 * e370;
+        let e372 = q_transverse_1_2 * K[327] + q_transverse_2_2 * K[332]
+            + q_transverse_3_2 * K[333];
+        let e373 = q_transverse_1_2 * K[315] + q_transverse_2_2 * K[331]
+            + q_transverse_3_2 * K[335];
+        let e374 = u_transverse_3_1 * e373;
+        let e375 = q_transverse_1_2 * K[328] + q_transverse_2_2 * K[336]
+            + q_transverse_3_2 * K[338];
+        let e376 = u_transverse_3_2 * u_transverse_3_2;
+        let e377 = -u_transverse_1_1 * K[339];
+        let e378 = -u_transverse_2_1 * K[340];
+        let e379 = -u_transverse_3_1 * K[341];
+        let e380 = u_transverse_2_1 * K[2];
+        let e381 = u_transverse_3_1 * K[3];
+        let e382 = u_transverse_2_2 * K[5];
+        let e383 = u_transverse_3_2 * K[6];
+        let e384 = u_transverse_3_1 * K[8];
+        let e385 = u_transverse_3_2 * K[10];
+        let e386 = u_transverse_3_1 * u_transverse_3_1;
+        let e387 = u_transverse_1_1 * K[350];
+        let e388 = u_transverse_2_1 * K[351];
+        let e389 = u_transverse_3_1 * K[352];
+        let e390 = -u_transverse_2_1 * K[16];
+        let e391 = -u_transverse_3_1 * K[17];
+        let e392 = -u_transverse_2_2 * K[19];
+        let e393 = -u_transverse_3_2 * K[20];
+        let e394 = -u_transverse_3_1 * K[22];
+        let e395 = -u_transverse_3_2 * K[24];
+        let e396 = u_transverse_2_2 * K[362];
+        let e397 = u_transverse_3_2 * K[363];
+        let e398 = u_transverse_3_2 * K[364];
+        let e399 = q_transverse_1_1 * K[46];
+        let e400 = q_transverse_1_2 * (e10 + e240 + q_transverse_1_2 * K[379]);
+        let e401 = q_transverse_2_1 * K[382];
+        let e402 = q_transverse_3_2 * K[41];
+        let e403 = q_transverse_2_2 * (e402 + q_transverse_2_2 * K[382]);
+        let e404 = -q_stretch_x_1_1 * K[141];
+        let e405 = q_stretch_x_2_1 * K[147];
+        let e406 = e0 * K[383];
+        let e407 = e1 * K[384];
+        let e408 = -K[381];
+        let e409 = q_transverse_2_2 * K[49];
+        let e410 = q_transverse_3_2 * K[277];
+        let e411 = q_transverse_1_2 * (e409 + e410 + q_transverse_1_2 * K[380]);
+        let e412 = q_transverse_3_2 * K[386];
+        let e413 = q_transverse_2_2 * (e412 + q_transverse_2_2 * K[387]);
+        let e414 = -q_stretch_x_1_1 * K[142];
+        let e415 = q_stretch_x_2_1 * K[148];
+        let e416 = e1 * K[389];
+        let e417 = -K[388];
+        let e418 = u_transverse_2_1
+            * (-q_transverse_1_1 * K[365] - q_transverse_2_1 * K[369]
+                - q_transverse_3_1 * K[371]);
+        let e419 = -q_transverse_1_2 * K[367] - q_transverse_2_2 * K[372]
+            - q_transverse_3_2 * K[374];
+        let e420 = u_transverse_2_2 * e419;
+        let e421 = u_transverse_3_1
+            * (-q_transverse_1_1 * K[366] - q_transverse_2_1 * K[370]
+                - q_transverse_3_1 * K[375]);
+        let e422 = -q_transverse_1_2 * K[368] - q_transverse_2_2 * K[373]
+            - q_transverse_3_2 * K[376];
+        let e423 = u_transverse_3_2 * e422;
+        let e424 = u_stretch_x_1_1 * K[339];
+        let e425 = -u_stretch_x_2_1 * K[350];
+        let e426 = -u_transverse_2_1 * K[159];
+        let e427 = -u_transverse_3_1 * K[160];
+        let e428 = e207 + e426 + e427;
+        let e429 = -u_transverse_2_2 * K[162];
+        let e430 = -u_transverse_3_2 * K[163];
+        let e431 = e429 - u_transverse_1_2 * K[171] + e430;
+        let e432 = q_transverse_1_2 * e431;
+        let e433 = -u_transverse_2_1 * K[398];
+        let e434 = -u_transverse_3_1 * K[165];
+        let e435 = e260 + e433 + e434;
+        let e436 = -u_transverse_1_2 * K[162];
+        let e437 = -u_transverse_2_2 * K[172];
+        let e438 = -u_transverse_3_2 * K[167];
+        let e439 = e436 + e437 + e438;
+        let e440 = q_transverse_2_2 * e439;
+        let e441 = -u_transverse_2_1 * K[165];
+        let e442 = -u_transverse_3_1 * K[399];
+        let e443 = e262 + e441 + e442;
+        let e444 = -u_transverse_1_2 * K[163];
+        let e445 = -u_transverse_2_2 * K[167];
+        let e446 = -u_transverse_3_2 * K[173];
+        let e447 = e444 + e445 + e446;
+        let e448 = q_transverse_3_2 * e447;
+        let e449 = -q_transverse_2_1 * u_transverse_3_2
+            - u_transverse_2_1 * q_transverse_3_2 - q_transverse_2_2 * u_transverse_3_1
+            - u_transverse_2_2 * q_transverse_3_1;
+        let e450 = K[167] * e449;
+        let e451 = e429 + e430 - u_transverse_1_2 * K[164];
+        let e452 = -u_transverse_2_1 * K[162];
+        let e453 = -u_transverse_3_1 * K[163];
+        let e454 = q_transverse_1_2 * (e452 + e453);
+        let e455 = -q_transverse_2_1 * u_transverse_2_2
+            - u_transverse_2_1 * q_transverse_2_2;
+        let e456 = K[172] * e455;
+        let e457 = -q_transverse_3_1 * u_transverse_3_2
+            - u_transverse_3_1 * q_transverse_3_2;
+        let e458 = K[173] * e457;
+        let e459 = -q_transverse_2_2 * K[185];
+        let e460 = -q_transverse_2_2 * K[196];
+        let e461 = -q_transverse_3_2 * K[186];
+        let e462 = e460 - q_transverse_1_2 * K[394] + e461;
+        let e463 = u_transverse_3_1 * e462;
+        let e464 = -q_transverse_2_1 * K[196];
+        let e465 = -q_transverse_3_1 * K[186];
+        let e466 = e464 - q_transverse_1_1 * K[394] + e465;
+        let e467 = u_transverse_3_2 * e466;
+        let e468 = -q_transverse_3_2 * K[197];
+        let e469 = q_transverse_1_1 * (e2 + e3 + e399);
+        let e470 = q_transverse_1_1 * K[379];
+        let e471 = q_transverse_1_1 * (e44 + e285 + e470);
+        let e472 = q_transverse_3_1 * K[41];
+        let e473 = q_transverse_2_1 * (e401 + e472);
+        let e474 = -q_stretch_x_1_1 * K[143];
+        let e475 = q_stretch_x_2_1 * K[149];
+        let e476 = e0 * K[384];
+        let e477 = e1 * K[414];
+        let e478 = -K[413];
+        let e479 = q_transverse_1_1 * K[380];
+        let e480 = q_transverse_1_1
+            * (q_transverse_2_1 * K[49] + q_transverse_3_1 * K[277] + e479);
+        let e481 = q_transverse_3_1 * K[386];
+        let e482 = q_transverse_2_1 * (e481 + q_transverse_2_1 * K[387]);
+        let e483 = -q_stretch_x_1_1 * K[144];
+        let e484 = q_stretch_x_2_1 * K[150];
+        let e485 = e0 * K[389];
+        let e486 = -K[417];
+        let e487 = u_transverse_2_1 * e419;
+        let e488 = u_transverse_2_2
+            * (-q_transverse_1_1 * K[367] - q_transverse_2_1 * K[372]
+                - q_transverse_3_1 * K[374]);
+        let e489 = u_transverse_3_1 * e422;
+        let e490 = u_transverse_3_2
+            * (-q_transverse_1_1 * K[368] - q_transverse_2_1 * K[373]
+                - q_transverse_3_1 * K[376]);
+        let e491 = -u_transverse_2_2 * K[199];
+        let e492 = -u_transverse_3_2 * K[200];
+        let e493 = e491 + e492 - u_transverse_1_2 * K[201];
+        let e494 = -u_transverse_2_2 * K[423];
+        let e495 = -u_transverse_3_2 * K[202];
+        let e496 = e494 + e495 - u_transverse_1_2 * K[208];
+        let e497 = -u_transverse_2_2 * K[202];
+        let e498 = -u_transverse_3_2 * K[424];
+        let e499 = e497 + e498 - u_transverse_1_2 * K[214];
+        let e500 = -q_transverse_2_1 * K[185];
+        let e501 = -q_transverse_3_1 * K[197];
+        let e502 = q_transverse_2_1 * (e20 + q_transverse_2_1 * K[435]);
+        let e503 = q_transverse_1_2 * (e23 + e402 + q_transverse_1_2 * K[50]);
+        let e504 = q_transverse_2_1 * K[71];
+        let e505 = q_transverse_1_2 * (e35 + e412 + q_transverse_1_2 * K[437]);
+        let e506 = q_transverse_3_2 * K[298];
+        let e507 = q_transverse_2_2 * (e506 + q_transverse_2_2 * K[439]);
+        let e508 = -q_stretch_x_1_1 * K[145];
+        let e509 = q_stretch_x_2_1 * K[151];
+        let e510 = -K[440];
+        let e511 = u_transverse_1_1
+            * (q_transverse_1_1 * K[365] + q_transverse_2_1 * K[369]
+                + q_transverse_3_1 * K[371]);
+        let e512 = q_transverse_1_2 * K[367] + q_transverse_2_2 * K[372]
+            + q_transverse_3_2 * K[374];
+        let e513 = u_transverse_1_2 * e512;
+        let e514 = u_transverse_3_1
+            * (-q_transverse_1_1 * K[429] - q_transverse_2_1 * K[431]
+                - q_transverse_3_1 * K[433]);
+        let e515 = -q_transverse_1_2 * K[430] - q_transverse_2_2 * K[432]
+            - q_transverse_3_2 * K[434];
+        let e516 = u_transverse_3_2 * e515;
+        let e517 = u_stretch_x_1_1 * K[340];
+        let e518 = -u_stretch_x_2_1 * K[351];
+        let e519 = q_transverse_1_2 * e439;
+        let e520 = -u_transverse_3_1 * K[442];
+        let e521 = e264 + e520 - u_transverse_1_1 * K[393];
+        let e522 = -u_transverse_2_2 * K[185];
+        let e523 = -u_transverse_3_2 * K[405];
+        let e524 = e522 - u_transverse_1_2 * K[400] + e523;
+        let e525 = q_transverse_2_2 * e524;
+        let e526 = -u_transverse_2_1 * K[220];
+        let e527 = -u_transverse_3_1 * K[248];
+        let e528 = e526 + e527 - u_transverse_1_1 * K[443];
+        let e529 = -u_transverse_2_2 * K[196];
+        let e530 = -u_transverse_3_2 * K[186];
+        let e531 = e529 - u_transverse_1_2 * K[394] + e530;
+        let e532 = q_transverse_3_2 * e531;
+        let e533 = e437 + e438 - u_transverse_1_2 * K[179];
+        let e534 = e522 + e523 - u_transverse_1_2 * K[395];
+        let e535 = u_transverse_2_1
+            * (e459 - q_transverse_1_2 * K[172] - q_transverse_3_2 * K[196]);
+        let e536 = e529 + e530 - u_transverse_1_2 * K[444];
+        let e537 = -q_transverse_1_2 * K[167];
+        let e538 = u_transverse_3_1 * (e461 + e537 - q_transverse_2_2 * K[405]);
+        let e539 = -q_transverse_2_1 * K[222];
+        let e540 = -q_transverse_2_2 * K[223];
+        let e541 = e540 - q_transverse_1_2 * K[196] - q_transverse_3_2 * K[228];
+        let e542 = u_transverse_3_1 * e541;
+        let e543 = -q_transverse_2_1 * K[223];
+        let e544 = e543 - q_transverse_1_1 * K[196] - q_transverse_3_1 * K[228];
+        let e545 = u_transverse_3_2 * e544;
+        let e546 = -q_transverse_3_2 * K[236];
+        let e547 = q_transverse_2_2 * (e56 + q_transverse_2_2 * K[451]);
+        let e548 = q_transverse_1_1 * (e21 + e472 + q_transverse_1_1 * K[50]);
+        let e549 = q_transverse_2_1 * (e72 + e504);
+        let e550 = q_transverse_1_1 * (e64 + e481 + q_transverse_1_1 * K[437]);
+        let e551 = q_transverse_2_1 * K[439];
+        let e552 = q_transverse_2_1 * (q_transverse_3_1 * K[298] + e551);
+        let e553 = -q_stretch_x_1_1 * K[146];
+        let e554 = q_stretch_x_2_1 * K[152];
+        let e555 = e0 * K[441];
+        let e556 = -K[456];
+        let e557 = u_transverse_1_1 * e512;
+        let e558 = u_transverse_1_2
+            * (q_transverse_1_1 * K[367] + q_transverse_2_1 * K[372]
+                + q_transverse_3_1 * K[374]);
+        let e559 = u_transverse_3_1 * e515;
+        let e560 = u_transverse_3_2
+            * (-q_transverse_1_1 * K[430] - q_transverse_2_1 * K[432]
+                - q_transverse_3_1 * K[434]);
+        let e561 = q_transverse_1_1 * e439;
+        let e562 = q_transverse_2_1 * e524;
+        let e563 = q_transverse_3_1 * e531;
+        let e564 = -u_transverse_2_2 * K[238];
+        let e565 = -u_transverse_3_2 * K[458];
+        let e566 = e564 + e565 - u_transverse_1_2 * K[421];
+        let e567 = -q_transverse_1_1 * K[167];
+        let e568 = -u_transverse_2_2 * K[239];
+        let e569 = -u_transverse_3_2 * K[254];
+        let e570 = e568 + e569 - u_transverse_1_2 * K[459];
+        let e571 = -q_transverse_3_1 * K[236];
+        let e572 = q_transverse_3_1 * K[37];
+        let e573 = q_transverse_2_1 * (e572 + q_transverse_2_1 * K[385]);
+        let e574 = e0 * K[464];
+        let e575 = e0 * K[465];
+        let e576 = e1 * K[441];
+        let e577 = q_transverse_2_2 * K[38];
+        let e578 = q_transverse_3_2 * K[43];
+        let e579 = q_transverse_1_2 * (e577 + e578 + q_transverse_1_2 * K[52]);
+        let e580 = q_transverse_3_2 * K[69];
+        let e581 = q_transverse_2_2 * (e580 + q_transverse_2_2 * K[73]);
+        let e582 = u_transverse_1_1
+            * (q_transverse_1_1 * K[366] + q_transverse_2_1 * K[370]
+                + q_transverse_3_1 * K[375]);
+        let e583 = q_transverse_1_2 * K[368] + q_transverse_2_2 * K[373]
+            + q_transverse_3_2 * K[376];
+        let e584 = u_transverse_1_2 * e583;
+        let e585 = u_transverse_2_1
+            * (q_transverse_1_1 * K[429] + q_transverse_2_1 * K[431]
+                + q_transverse_3_1 * K[433]);
+        let e586 = q_transverse_1_2 * K[430] + q_transverse_2_2 * K[432]
+            + q_transverse_3_2 * K[434];
+        let e587 = u_transverse_2_2 * e586;
+        let e588 = u_stretch_x_1_1 * K[341];
+        let e589 = -u_stretch_x_2_1 * K[352];
+        let e590 = q_transverse_1_2 * e447;
+        let e591 = q_transverse_2_2 * e531;
+        let e592 = -u_transverse_2_1 * K[466];
+        let e593 = -u_transverse_3_1 * K[249];
+        let e594 = e592 + e593 - u_transverse_1_1 * K[396];
+        let e595 = -u_transverse_2_2 * K[407];
+        let e596 = -u_transverse_3_2 * K[197];
+        let e597 = e595 - u_transverse_1_2 * K[401] + e596;
+        let e598 = q_transverse_3_2 * e597;
+        let e599 = e445 + e446 - u_transverse_1_2 * K[190];
+        let e600 = u_transverse_2_1 * (e460 + e537 - q_transverse_3_2 * K[407]);
+        let e601 = e595 + e596 - u_transverse_1_2 * K[397];
+        let e602 = u_transverse_3_1
+            * (e468 - q_transverse_1_2 * K[173] - q_transverse_2_2 * K[186]);
+        let e603 = -q_transverse_2_1 * K[67];
+        let e604 = -q_transverse_3_1 * K[250];
+        let e605 = e546 - q_transverse_1_2 * K[186] - q_transverse_2_2 * K[228];
+        let e606 = u_transverse_3_1 * e605;
+        let e607 = e571 - q_transverse_1_1 * K[186] - q_transverse_2_1 * K[228];
+        let e608 = u_transverse_3_2 * e607;
+        let e609 = q_transverse_3_2 * K[54];
+        let e610 = q_transverse_2_2 * (e609 + q_transverse_2_2 * K[415]);
+        let e611 = e1 * K[468];
+        let e612 = e1 * K[470];
+        let e613 = q_transverse_1_1
+            * (q_transverse_2_1 * K[38] + q_transverse_3_1 * K[43]
+                + q_transverse_1_1 * K[52]);
+        let e614 = q_transverse_2_1
+            * (q_transverse_3_1 * K[69] + q_transverse_2_1 * K[73]);
+        let e615 = e0 * K[82];
+        let e616 = u_transverse_1_1 * e583;
+        let e617 = u_transverse_1_2
+            * (q_transverse_1_1 * K[368] + q_transverse_2_1 * K[373]
+                + q_transverse_3_1 * K[376]);
+        let e618 = u_transverse_2_1 * e586;
+        let e619 = u_transverse_2_2
+            * (q_transverse_1_1 * K[430] + q_transverse_2_1 * K[432]
+                + q_transverse_3_1 * K[434]);
+        let e620 = q_transverse_1_1 * e447;
+        let e621 = q_transverse_2_1 * e531;
+        let e622 = q_transverse_3_1 * e597;
+        let e623 = -u_transverse_2_2 * K[473];
+        let e624 = -u_transverse_3_2 * K[255];
+        let e625 = e623 + e624 - u_transverse_1_2 * K[422];
+        let e626 = u_transverse_1_1 * K[259];
+        let e627 = e382 + e383 + u_transverse_1_2 * K[260];
+        let e628 = u_transverse_1_1 * K[2];
+        let e629 = u_transverse_2_1 * K[261];
+        let e630 = e385 + u_transverse_1_2 * K[5] + u_transverse_2_2 * K[262];
+        let e631 = u_transverse_1_1 * K[3];
+        let e632 = u_transverse_2_1 * K[8];
+        let e633 = u_transverse_3_1 * K[263];
+        let e634 = omega * omega;
+        let e635 = e129 * e634;
+        let e636 = e133 * e634;
+        let e637 = e136 * e634;
+        let e638 = e139 * e634;
+        let e639 = e140 * e634;
+        let e640 = e141 * e634;
+        let e641 = -u_transverse_1_1 * K[266];
+        let e642 = e392 + e393 - u_transverse_1_2 * K[267];
+        let e643 = -u_transverse_1_1 * K[16];
+        let e644 = -u_transverse_2_1 * K[268];
+        let e645 = e395 - u_transverse_1_2 * K[19] - u_transverse_2_2 * K[269];
+        let e646 = -u_transverse_1_1 * K[17];
+        let e647 = -u_transverse_2_1 * K[22];
+        let e648 = -u_transverse_3_1 * K[270];
+        let e649 = e145 * e634;
+        let e650 = e149 * e634;
+        let e651 = e152 * e634;
+        let e652 = e155 * e634;
+        let e653 = e156 * e634;
+        let e654 = e157 * e634;
+        let e655 = u_transverse_3_1 * K[314];
+        let e656 = u_transverse_3_2 * K[315];
+        let e657 = q_transverse_2_1 * K[284];
+        let e658 = q_transverse_3_1 * K[285];
+        let e659 = -u_transverse_3_1 * K[392];
+        let e660 = -u_transverse_3_2 * K[394];
+        let e661 = e10 + e18 + e240;
+        let e662 = e32 + e409 + e410;
+        let e663 = e436 + e660 - u_transverse_2_2 * K[400];
+        let e664 = e444 - u_transverse_2_2 * K[394] - u_transverse_3_2 * K[401];
+        let e665 = omega
             * (omega
-                * (q_transverse_1_1 * (e4 + e5 + e714) + q_transverse_2_1 * e715
-                    + q_transverse_3_1 * e716) + u_transverse_2_2 * K[536]
-                + u_transverse_3_2 * K[537]) + u_transverse_1_1 * e417
-            + u_transverse_2_1 * e717 + u_transverse_3_1 * e718;
-        let e720 = q_transverse_2_1 * K[695];
-        let e721 = omega
-            * (K[481] + e388 + e391 + e392 + e393 + e394 + e395 + e529
-                + q_transverse_1_1 * (e7 + e720 + q_transverse_1_1 * K[483]));
-        let e722 = u_transverse_1_1 * e421;
-        let e723 = u_transverse_1_2 * e559;
-        let e724 = u_transverse_3_1 * K[517];
-        let e725 = u_transverse_2_1 * (e724 + u_transverse_2_1 * K[321]);
-        let e726 = u_transverse_3_2 * K[518];
-        let e727 = u_transverse_2_2 * (e726 + u_transverse_2_2 * K[519]);
-        let e728 = K[520] * e373;
-        let e729 = K[521] * e363;
-        let e730 = q_transverse_1_2 * K[485];
-        let e731 = e22 + e390 + e730;
-        let e732 = q_transverse_1_2 * K[33];
-        let e733 = e32 + e399 + e732;
-        let e734 = omega
-            * (q_transverse_1_1 * e715 + q_transverse_2_1 * e731
-                + q_transverse_3_1 * e733);
-        let e735 = u_transverse_1_1 * e425;
-        let e736 = e548 + e726 + u_transverse_1_2 * K[509];
-        let e737 = u_transverse_2_1 * e736;
-        let e738 = u_transverse_1_2 * K[510];
-        let e739 = e555 + e738 + u_transverse_3_2 * K[527];
-        let e740 = u_transverse_3_1 * e739;
-        let e741 = omega * (e734 + u_transverse_1_2 * K[619] + u_transverse_3_2 * K[620])
-            + e735 + e737 + e740;
-        let e742 = q_transverse_2_1 * K[31];
-        let e743 = q_transverse_3_1 * K[696];
-        let e744 = omega
-            * (K[482] + e398 + e400 + e401 + e402 + e403 + e619 + e620
-                + q_transverse_1_1 * (e742 + e743 + q_transverse_1_1 * K[484]));
-        let e745 = u_transverse_1_1 * e429;
-        let e746 = u_transverse_1_2 * e645;
-        let e747 = u_transverse_2_1 * (e553 + u_transverse_2_1 * K[526]);
-        let e748 = u_transverse_2_2 * (e556 + u_transverse_2_2 * K[528]);
-        let e749 = K[333] * e373;
-        let e750 = K[529] * e363;
-        let e751 = q_transverse_1_1 * e716;
-        let e752 = e32 + e732 + q_transverse_3_2 * K[24];
-        let e753 = q_transverse_1_2 * K[486];
-        let e754 = e624 + e753 + q_transverse_2_2 * K[493];
-        let e755 = omega * (e751 + q_transverse_2_1 * e752 + q_transverse_3_1 * e754);
-        let e756 = u_transverse_1_2 * K[665];
-        let e757 = u_transverse_2_2 * K[666];
-        let e758 = u_transverse_1_1 * e433;
-        let e759 = e556 + e738 + u_transverse_2_2 * K[523];
-        let e760 = u_transverse_2_1 * e759;
-        let e761 = e642 + u_transverse_1_2 * K[512] + u_transverse_2_2 * K[525];
-        let e762 = u_transverse_3_1 * e761;
-        let e763 = q_transverse_1_1 * (e412 + e413 + u_transverse_1_1 * K[688]);
-        let e764 = u_transverse_1_1 * K[301];
-        let e765 = e764 + u_transverse_2_1 * K[310] + u_transverse_3_1 * K[306];
-        let e766 = u_transverse_1_1 * K[302];
-        let e767 = e766 + u_transverse_2_1 * K[306] + u_transverse_3_1 * K[311];
-        let e768 = q_transverse_1_1 * e765;
-        let e769 = q_transverse_1_1 * e767;
-        let e770 = e709 + u_transverse_1_2 * K[408] + u_transverse_2_2 * K[430];
-        let e771 = u_transverse_1_2 * K[409] + u_transverse_2_2 * K[413]
-            + u_transverse_3_2 * K[431];
-        let e772 = q_transverse_2_2 * K[702];
-        let e773 = q_transverse_3_2 * K[703];
-        let e774 = u_transverse_3_2 * e499;
-        let e775 = q_transverse_2_2 * K[705];
-        let e776 = omega
-            * (K[546] + e453 + e455 + e456 + e457 + e458 + e459 + e570
-                + q_transverse_1_2 * (e41 + e775 + q_transverse_1_2 * K[564]));
-        let e777 = u_transverse_1_2 * e480;
-        let e778 = u_transverse_3_2 * e500;
-        let e779 = u_transverse_2_2 * (u_transverse_2_2 * e497 + e778);
-        let e780 = u_transverse_1_1 * (e487 + e488 + u_transverse_1_1 * K[515]);
-        let e781 = u_transverse_2_1 * (e506 + u_transverse_2_1 * K[519]);
-        let e782 = e363 * e513;
-        let e783 = omega
-            * (e751 + q_transverse_2_1 * e733 + q_transverse_3_1 * (e623 + e624 + e753));
-        let e784 = q_transverse_2_2 * K[42];
-        let e785 = q_transverse_3_2 * K[706];
-        let e786 = omega
-            * (K[547] + e461 + e463 + e464 + e465 + e466 + e654 + e655
-                + q_transverse_1_2 * (e784 + e785 + q_transverse_1_2 * K[565]));
-        let e787 = u_transverse_1_2 * e484;
-        let e788 = u_transverse_2_2 * (e589 + u_transverse_2_2 * e498);
-        let e789 = u_transverse_1_1 * (e492 + e493 + u_transverse_1_1 * K[516]);
-        let e790 = u_transverse_2_1 * (e510 + u_transverse_2_1 * K[528]);
-        let e791 = e363 * e514;
-        let e792 = q_transverse_1_2 * e215;
-        let e793 = q_transverse_1_2
-            * (e232 + q_transverse_2_2 * K[315] + q_transverse_1_2 * K[307]);
-        let e794 = q_transverse_1_2
-            * (e240 + q_transverse_2_2 * K[316] + q_transverse_1_2 * K[332]);
-        let e795 = K[294] + e305 + e306 + e307 + e308 + e794;
-        let e796 = u_transverse_3_1 * K[434];
-        let e797 = u_transverse_3_2 * K[436];
-        let e798 = e735 + e737 + e740
-            + omega * (e734 + u_transverse_2_2 * K[541] + u_transverse_3_2 * K[542]);
-        let e799 = q_transverse_2_1 * K[712];
-        let e800 = q_transverse_3_1 * K[713];
-        let e801 = u_transverse_3_1 * K[351];
-        let e802 = u_transverse_3_2 * K[602];
-        let e803 = q_transverse_2_2 * K[242];
-        let e804 = e70 + e533 + q_transverse_1_2 * K[27];
-        let e805 = e802 + u_transverse_1_2 * K[522] + u_transverse_2_2 * K[606];
-        let e806 = u_transverse_2_2 * K[602];
-        let e807 = u_transverse_1_2 * K[523] + e806 + u_transverse_3_2 * K[609];
-        let e808 = omega
+                * (q_transverse_1_1 * (e4 + e5 + e237) + q_transverse_2_1 * e661
+                    + q_transverse_3_1 * e662) - u_transverse_2_2 * K[367]
+                - u_transverse_3_2 * K[368]) + u_transverse_1_1 * e431
+            + u_transverse_2_1 * e663 + u_transverse_3_1 * e664;
+        let e666 = q_transverse_2_1 * K[274];
+        let e667 = omega
+            * (e400 + e403 + e404 + e405 + e406 + e407 + e408 + e502
+                + q_transverse_1_1 * (e7 + e666 + q_transverse_1_1 * K[377]));
+        let e668 = u_transverse_1_1 * e435;
+        let e669 = u_transverse_1_2 * e533;
+        let e670 = -u_transverse_3_1 * K[220];
+        let e671 = u_transverse_2_1 * (e670 - u_transverse_2_1 * K[36]);
+        let e672 = -u_transverse_3_2 * K[196];
+        let e673 = u_transverse_2_2 * (e672 - u_transverse_2_2 * K[182]);
+        let e674 = -K[403] * e386;
+        let e675 = -K[404] * e376;
+        let e676 = -K[402];
+        let e677 = q_transverse_1_2 * K[275];
+        let e678 = e23 + e402 + e677;
+        let e679 = q_transverse_1_2 * K[49];
+        let e680 = e35 + e412 + e679;
+        let e681 = omega
+            * (q_transverse_1_1 * e661 + q_transverse_2_1 * e678
+                + q_transverse_3_1 * e680);
+        let e682 = u_transverse_1_1 * e439;
+        let e683 = e522 + e672 - u_transverse_1_2 * K[172];
+        let e684 = u_transverse_2_1 * e683;
+        let e685 = -u_transverse_1_2 * K[167];
+        let e686 = e529 + e685 - u_transverse_3_2 * K[407];
+        let e687 = u_transverse_3_1 * e686;
+        let e688 = omega * (e681 + u_transverse_1_2 * K[367] - u_transverse_3_2 * K[430])
+            + e682 + e684 + e687;
+        let e689 = q_transverse_2_1 * K[47];
+        let e690 = q_transverse_3_1 * K[276];
+        let e691 = omega
+            * (e411 + e413 + e414 + e415 + e416 + e417 + e573 + e574
+                + q_transverse_1_1 * (e689 + e690 + q_transverse_1_1 * K[378]));
+        let e692 = u_transverse_1_1 * e443;
+        let e693 = u_transverse_1_2 * e599;
+        let e694 = u_transverse_2_1 * (e527 - u_transverse_2_1 * K[406]);
+        let e695 = u_transverse_2_2 * (e530 - u_transverse_2_2 * K[408]);
+        let e696 = -K[44] * e386;
+        let e697 = -K[195] * e376;
+        let e698 = -K[409];
+        let e699 = q_transverse_1_1 * e662;
+        let e700 = e35 + e679 + q_transverse_3_2 * K[38];
+        let e701 = q_transverse_1_2 * K[277];
+        let e702 = e578 + e701 + q_transverse_2_2 * K[386];
+        let e703 = omega * (e699 + q_transverse_2_1 * e700 + q_transverse_3_1 * e702);
+        let e704 = u_transverse_1_2 * K[368];
+        let e705 = u_transverse_2_2 * K[430];
+        let e706 = u_transverse_1_1 * e447;
+        let e707 = e530 + e685 - u_transverse_2_2 * K[405];
+        let e708 = u_transverse_2_1 * e707;
+        let e709 = e596 - u_transverse_1_2 * K[173] - u_transverse_2_2 * K[186];
+        let e710 = u_transverse_3_1 * e709;
+        let e711 = q_transverse_1_1 * (e426 + e427 - u_transverse_1_1 * K[477]);
+        let e712 = -u_transverse_1_1 * K[159];
+        let e713 = e712 - u_transverse_2_1 * K[29] - u_transverse_3_1 * K[30];
+        let e714 = -u_transverse_1_1 * K[160];
+        let e715 = e714 - u_transverse_2_1 * K[30] - u_transverse_3_1 * K[31];
+        let e716 = q_transverse_1_1 * e713;
+        let e717 = q_transverse_1_1 * e715;
+        let e718 = e656 + u_transverse_1_2 * K[312] + u_transverse_2_2 * K[327];
+        let e719 = u_transverse_1_2 * K[313] + u_transverse_2_2 * K[315]
+            + u_transverse_3_2 * K[328];
+        let e720 = q_transverse_2_2 * K[293];
+        let e721 = q_transverse_3_2 * K[294];
+        let e722 = -u_transverse_3_1 * K[394];
+        let e723 = -u_transverse_3_2 * K[420];
+        let e724 = q_transverse_2_2 * K[287];
+        let e725 = omega
+            * (e471 + e473 + e474 + e475 + e476 + e477 + e478 + e547
+                + q_transverse_1_2 * (e46 + e724 + q_transverse_1_2 * K[410]));
+        let e726 = -u_transverse_2_1 * K[172];
+        let e727 = -u_transverse_3_1 * K[167];
+        let e728 = u_transverse_1_1 * (e726 + e727 - u_transverse_1_1 * K[179]);
+        let e729 = u_transverse_1_2 * e496;
+        let e730 = -u_transverse_3_1 * K[196];
+        let e731 = u_transverse_2_1 * (e730 - u_transverse_2_1 * K[182]);
+        let e732 = -u_transverse_3_2 * K[239];
+        let e733 = u_transverse_2_2 * (e732 - u_transverse_2_2 * K[210]);
+        let e734 = -K[404] * e386;
+        let e735 = -K[426] * e376;
+        let e736 = -K[425];
+        let e737 = omega
+            * (e699 + q_transverse_2_1 * e680 + q_transverse_3_1 * (e577 + e578 + e701));
+        let e738 = q_transverse_2_2 * K[60];
+        let e739 = q_transverse_3_2 * K[288];
+        let e740 = omega
+            * (e480 + e482 + e483 + e484 + e485 + e486 + e610 + e611
+                + q_transverse_1_2 * (e738 + e739 + q_transverse_1_2 * K[411]));
+        let e741 = -u_transverse_2_1 * K[167];
+        let e742 = -u_transverse_3_1 * K[173];
+        let e743 = u_transverse_1_1 * (e741 + e742 - u_transverse_1_1 * K[190]);
+        let e744 = u_transverse_1_2 * e499;
+        let e745 = -u_transverse_3_1 * K[186];
+        let e746 = u_transverse_2_1 * (e745 - u_transverse_2_1 * K[408]);
+        let e747 = u_transverse_2_2 * (e569 - u_transverse_2_2 * K[427]);
+        let e748 = -K[195] * e386;
+        let e749 = -K[217] * e376;
+        let e750 = -K[428];
+        let e751 = q_transverse_1_2 * e228;
+        let e752 = q_transverse_1_2
+            * (e247 - q_transverse_2_2 * K[219] - q_transverse_1_2 * K[275]);
+        let e753 = q_transverse_1_2
+            * (e254 - q_transverse_2_2 * K[35] - q_transverse_1_2 * K[49]);
+        let e754 = K[68] + e87 + e319 + e320 + e321 + e753;
+        let e755 = u_transverse_3_1 * K[329];
+        let e756 = u_transverse_3_2 * K[331];
+        let e757 = e682 + e684 + e687
+            + omega * (e681 - u_transverse_2_2 * K[372] - u_transverse_3_2 * K[373]);
+        let e758 = q_transverse_2_1 * K[281];
+        let e759 = q_transverse_3_1 * K[300];
+        let e760 = -u_transverse_3_1 * K[221];
+        let e761 = -u_transverse_3_2 * K[223];
+        let e762 = e80 + e506 + q_transverse_1_2 * K[41];
+        let e763 = e761 - u_transverse_1_2 * K[185] - u_transverse_2_2 * K[227];
+        let e764 = -u_transverse_2_2 * K[223];
+        let e765 = e764 - u_transverse_1_2 * K[405] - u_transverse_3_2 * K[449];
+        let e766 = omega
             * (omega
-                * (q_transverse_1_1 * e731
-                    + q_transverse_2_1 * (e64 + q_transverse_1_2 * K[22] + e803)
-                    + q_transverse_3_1 * e804) + u_transverse_1_2 * K[621]
-                + u_transverse_3_2 * K[624]) + u_transverse_1_1 * e550
-            + u_transverse_2_1 * e805 + u_transverse_3_1 * e807;
-        let e809 = q_transverse_2_1 * K[25];
-        let e810 = q_transverse_3_1 * K[715];
-        let e811 = omega
-            * (K[591] + e532 + e534 + e535 + e536 + e621 + e622
-                + q_transverse_1_1 * (e618 + e809 + q_transverse_1_1 * K[593])
-                + q_transverse_2_1 * (e810 + q_transverse_2_1 * K[595]));
-        let e812 = u_transverse_1_1 * e554;
-        let e813 = u_transverse_1_2 * e562;
-        let e814 = u_transverse_3_1 * K[607];
-        let e815 = u_transverse_2_1 * (e309 + e814);
-        let e816 = u_transverse_3_2 * K[608];
-        let e817 = u_transverse_2_2 * (e816 + u_transverse_2_2 * K[610]);
-        let e818 = K[359] * e373;
-        let e819 = K[611] * e363;
-        let e820 = q_transverse_2_1 * e804;
-        let e821 = q_transverse_2_2 * K[596];
-        let e822 = e626 + q_transverse_1_2 * K[493] + e821;
-        let e823 = omega * (q_transverse_1_1 * e752 + e820 + q_transverse_3_1 * e822);
-        let e824 = u_transverse_1_2 * K[667];
-        let e825 = u_transverse_2_2 * K[671];
-        let e826 = u_transverse_1_1 * e557;
-        let e827 = e806 + e816 + u_transverse_1_2 * K[518];
-        let e828 = u_transverse_2_1 * e827;
-        let e829 = u_transverse_3_2 * K[612];
-        let e830 = u_transverse_1_2 * K[525] + u_transverse_2_2 * K[608] + e829;
-        let e831 = u_transverse_3_1 * e830;
-        let e832 = q_transverse_2_1
-            * (e801 + u_transverse_1_1 * K[315] + u_transverse_2_1 * K[709]);
-        let e833 = u_transverse_2_1 * K[351];
-        let e834 = u_transverse_1_1 * K[316] + e833 + u_transverse_3_1 * K[355];
-        let e835 = q_transverse_1_1 * e262;
-        let e836 = q_transverse_2_1 * e834;
-        let e837 = q_transverse_2_1 * (e565 + q_transverse_3_1 * K[351]);
-        let e838 = q_transverse_2_1 * (e649 + q_transverse_3_1 * K[355]);
-        let e839 = K[296] + e320 + e321 + e322 + e838;
-        let e840 = e797 + u_transverse_1_2 * K[423] + u_transverse_2_2 * K[440];
-        let e841 = u_transverse_1_2 * K[424] + u_transverse_2_2 * K[436]
-            + u_transverse_3_2 * K[445];
-        let e842 = q_transverse_2_2 * K[720];
-        let e843 = q_transverse_3_2 * K[721];
-        let e844 = u_transverse_3_2 * e597;
-        let e845 = omega
-            * (e820 + q_transverse_1_1 * e733
-                + q_transverse_3_1 * (e626 + e821 + q_transverse_1_2 * K[24]));
-        let e846 = q_transverse_2_2 * K[39];
-        let e847 = q_transverse_3_2 * K[723];
-        let e848 = omega
-            * (K[627] + e573 + e575 + e576 + e577 + e578 + e656
-                + q_transverse_1_2 * (e653 + e846 + q_transverse_1_2 * K[637])
-                + q_transverse_2_2 * (e847 + q_transverse_2_2 * K[639]));
-        let e849 = u_transverse_1_2 * e590;
-        let e850 = u_transverse_3_2 * e598;
-        let e851 = u_transverse_2_2 * (u_transverse_2_2 * e596 + e850);
-        let e852 = u_transverse_1_1 * (e510 + e517 + u_transverse_1_1 * K[601]);
-        let e853 = u_transverse_2_1 * (e604 + u_transverse_2_1 * K[610]);
-        let e854 = e363 * e608;
-        let e855 = q_transverse_1_2
-            * (q_transverse_2_2 * K[318] + q_transverse_3_2 * K[326]
-                + q_transverse_1_2 * K[309]);
-        let e856 = q_transverse_2_2
-            * (q_transverse_3_2 * K[357] + q_transverse_2_2 * K[354]);
-        let e857 = u_transverse_3_1 * K[442];
-        let e858 = u_transverse_3_2 * K[443];
-        let e859 = u_transverse_2_2 * K[543];
-        let e860 = u_transverse_3_2 * K[545];
-        let e861 = u_transverse_1_2 * K[622];
-        let e862 = u_transverse_3_2 * K[626];
-        let e863 = e829 + u_transverse_1_2 * K[527] + u_transverse_2_2 * K[609];
-        let e864 = u_transverse_1_2 * K[530] + u_transverse_2_2 * K[612]
-            + u_transverse_3_2 * K[659];
-        let e865 = omega
+                * (q_transverse_1_1 * e678
+                    + q_transverse_2_1 * (e73 + e314 + q_transverse_1_2 * K[36])
+                    + q_transverse_3_1 * e762) + u_transverse_1_2 * K[372]
+                - u_transverse_3_2 * K[432]) + u_transverse_1_1 * e524
+            + u_transverse_2_1 * e763 + u_transverse_3_1 * e765;
+        let e767 = q_transverse_2_1 * K[39];
+        let e768 = q_transverse_3_1 * K[297];
+        let e769 = omega
+            * (e505 + e507 + e508 + e509 + e510 + e575 + e576
+                + q_transverse_1_1 * (e572 + e767 + q_transverse_1_1 * K[436])
+                + q_transverse_2_1 * (e768 + q_transverse_2_1 * K[438]));
+        let e770 = u_transverse_1_1 * e528;
+        let e771 = u_transverse_1_2 * e536;
+        let e772 = -u_transverse_3_1 * K[448];
+        let e773 = u_transverse_2_1 * (e322 + e772);
+        let e774 = -u_transverse_3_2 * K[228];
+        let e775 = u_transverse_2_2 * (e774 - u_transverse_2_2 * K[234]);
+        let e776 = -K[69] * e386;
+        let e777 = -K[235] * e376;
+        let e778 = -K[450];
+        let e779 = q_transverse_2_1 * e762;
+        let e780 = q_transverse_2_2 * K[298];
+        let e781 = e580 + q_transverse_1_2 * K[386] + e780;
+        let e782 = omega * (q_transverse_1_1 * e700 + e779 + q_transverse_3_1 * e781);
+        let e783 = u_transverse_1_2 * K[373];
+        let e784 = u_transverse_2_2 * K[432];
+        let e785 = u_transverse_1_1 * e531;
+        let e786 = e764 + e774 - u_transverse_1_2 * K[196];
+        let e787 = u_transverse_2_1 * e786;
+        let e788 = -u_transverse_3_2 * K[236];
+        let e789 = e788 - u_transverse_1_2 * K[186] - u_transverse_2_2 * K[228];
+        let e790 = u_transverse_3_1 * e789;
+        let e791 = q_transverse_2_1
+            * (e760 - u_transverse_1_1 * K[219] - u_transverse_2_1 * K[490]);
+        let e792 = -u_transverse_2_1 * K[221];
+        let e793 = e792 - u_transverse_1_1 * K[35] - u_transverse_3_1 * K[66];
+        let e794 = q_transverse_1_1 * e275;
+        let e795 = q_transverse_2_1 * e793;
+        let e796 = q_transverse_2_1 * (e539 - q_transverse_3_1 * K[221]);
+        let e797 = q_transverse_2_1 * (e603 - q_transverse_3_1 * K[66]);
+        let e798 = K[75] + e98 + e333 + e334 + e797;
+        let e799 = e756 + u_transverse_1_2 * K[322] + u_transverse_2_2 * K[332];
+        let e800 = u_transverse_1_2 * K[323] + u_transverse_2_2 * K[331]
+            + u_transverse_3_2 * K[336];
+        let e801 = q_transverse_2_2 * K[291];
+        let e802 = q_transverse_3_2 * K[304];
+        let e803 = -u_transverse_2_1 * K[185];
+        let e804 = -u_transverse_3_1 * K[405];
+        let e805 = -u_transverse_3_1 * K[223];
+        let e806 = -u_transverse_3_2 * K[240];
+        let e807 = omega
+            * (e779 + q_transverse_1_1 * e680
+                + q_transverse_3_1 * (e580 + e780 + q_transverse_1_2 * K[38]));
+        let e808 = q_transverse_2_2 * K[55];
+        let e809 = q_transverse_3_2 * K[302];
+        let e810 = omega
+            * (e550 + e552 + e553 + e554 + e555 + e556 + e612
+                + q_transverse_1_2 * (e609 + e808 + q_transverse_1_2 * K[452])
+                + q_transverse_2_2 * (e809 + q_transverse_2_2 * K[454]));
+        let e811 = -u_transverse_2_1 * K[196];
+        let e812 = u_transverse_1_1 * (e745 + e811 - u_transverse_1_1 * K[444]);
+        let e813 = u_transverse_1_2 * e570;
+        let e814 = -u_transverse_3_1 * K[228];
+        let e815 = u_transverse_2_1 * (e814 - u_transverse_2_1 * K[234]);
+        let e816 = -u_transverse_3_2 * K[462];
+        let e817 = u_transverse_2_2 * (e816 - u_transverse_2_2 * K[246]);
+        let e818 = -K[235] * e386;
+        let e819 = -K[247] * e376;
+        let e820 = -K[463];
+        let e821 = q_transverse_1_2
+            * (-q_transverse_2_2 * K[280] - q_transverse_3_2 * K[282]
+                - q_transverse_1_2 * K[277]);
+        let e822 = q_transverse_2_2
+            * (-q_transverse_3_2 * K[250] - q_transverse_2_2 * K[298]);
+        let e823 = u_transverse_3_1 * K[334];
+        let e824 = u_transverse_3_2 * K[335];
+        let e825 = -u_transverse_2_2 * K[374];
+        let e826 = -u_transverse_3_2 * K[376];
+        let e827 = u_transverse_1_2 * K[374];
+        let e828 = -u_transverse_3_2 * K[434];
+        let e829 = e788 - u_transverse_1_2 * K[407] - u_transverse_2_2 * K[449];
+        let e830 = -u_transverse_1_2 * K[197] - u_transverse_2_2 * K[236]
+            - u_transverse_3_2 * K[253];
+        let e831 = omega
             * (omega
-                * (q_transverse_1_1 * e754 + q_transverse_2_1 * e822
+                * (q_transverse_1_1 * e702 + q_transverse_2_1 * e781
                     + q_transverse_3_1
-                        * (q_transverse_1_2 * K[28] + q_transverse_2_2 * K[50]
-                            + q_transverse_3_2 * K[277])) + u_transverse_1_2 * K[668]
-                + u_transverse_2_2 * K[672]) + u_transverse_1_1 * e643
-            + u_transverse_2_1 * e863 + u_transverse_3_1 * e864;
-        let e866 = u_transverse_2_1 * K[357];
-        let e867 = u_transverse_3_1 * K[726];
-        let e868 = q_transverse_2_1 * (e650 + q_transverse_2_1 * K[354]);
-        let e869 = q_stretch_x_1_1 * K[380];
-        let e870 = q_stretch_x_2_1 * K[398];
-        let e871 = e0 * K[367];
-        let e872 = e858 + u_transverse_1_2 * K[425] + u_transverse_2_2 * K[441];
-        let e873 = u_transverse_1_2 * K[427] + u_transverse_2_2 * K[443]
-            + u_transverse_3_2 * K[449];
-        let e874 = u_transverse_3_2 * e671;
-        let e875 = q_transverse_3_1 * K[17];
-        let e876 = q_transverse_1_1 * (e151 + e875 + q_transverse_2_1 * K[16]);
-        let e877 = q_transverse_1_1
-            * (e160 + q_transverse_2_1 * K[17] + q_transverse_3_1 * K[18]);
-        let e878 = q_transverse_1_2 * (e31 + e732 + q_transverse_2_2 * K[21]);
-        let e879 = q_transverse_1_1
-            * (e56 + q_transverse_2_1 * K[21] + q_transverse_1_1 * K[33]);
-        let e880 = q_transverse_2_1 * (e183 + q_transverse_3_1 * K[48]);
-        let e881 = q_transverse_1_1 * K[303];
-        let e882 = q_transverse_2_1 * K[305];
-        let e883 = e0 * K[322];
-        let e884 = q_transverse_1_1 * u_transverse_2_2
-            + u_transverse_1_1 * q_transverse_2_2 + q_transverse_1_2 * u_transverse_2_1
-            + u_transverse_1_2 * q_transverse_2_1;
-        let e885 = q_transverse_1_1 * u_transverse_3_2
-            + u_transverse_1_1 * q_transverse_3_2 + q_transverse_1_2 * u_transverse_3_1
-            + u_transverse_1_2 * q_transverse_3_1;
-        let e886 = q_transverse_1_1 * u_transverse_1_2
-            + u_transverse_1_1 * q_transverse_1_2;
-        let e887 = e436 + e441 + e443 + K[497] * e884 + K[498] * e885 + K[506] * e886;
-        let e888 = u_transverse_1_1 * K[500];
-        let e889 = e486 + e487 + e488 + omega * K[619];
-        let e890 = e505 + e591 + e592 + omega * K[621];
-        let e891 = e510 + e517 + e593 + omega * K[622];
-        let e892 = q_transverse_1_2 * e889 + q_transverse_2_2 * e890
-            + q_transverse_3_2 * e891 + q_transverse_1_1 * e425 + q_transverse_2_1 * e550
-            + q_transverse_3_1 * e557;
-        let e893 = e491 + e492 + e493 + omega * K[665];
-        let e894 = e510 + e517 + e593 + omega * K[667];
-        let e895 = e522 + e669 + e670 + omega * K[668];
-        let e896 = q_transverse_1_2 * e893 + q_transverse_2_2 * e894
-            + q_transverse_3_2 * e895 + q_transverse_1_1 * e433 + q_transverse_2_1 * e557
-            + q_transverse_3_1 * e643;
-        let e897 = q_transverse_2_2 * K[335];
-        let e898 = q_transverse_1_1 * K[312];
-        let e899 = q_transverse_1_1 * (e270 + q_transverse_2_1 * K[310] + e898);
-        let e900 = e1 * K[341];
-        let e901 = q_transverse_1_1 * K[313];
-        let e902 = q_transverse_1_1
-            * (q_transverse_2_1 * K[306] + q_transverse_3_1 * K[311] + e901);
-        let e903 = u_transverse_1_2 * e471;
-        let e904 = e477 + e479 + e903;
-        let e905 = u_transverse_1_2 * e473;
-        let e906 = e481 + e483 + e905;
-        let e907 = K[554] + K[773];
-        let e908 = e588 + e589 + u_transverse_1_2 * e499;
-        let e909 = K[555] + K[774];
-        let e910 = u_transverse_1_1 * K[507];
-        let e911 = u_transverse_1_1 * K[508];
-        let e912 = u_transverse_2_1 * K[599];
-        let e913 = e486 + e502 + e503 + omega * K[536];
-        let e914 = e504 + e505 + e506 + omega * K[541];
-        let e915 = e508 + e509 + e510 + omega * K[543];
-        let e916 = q_transverse_1_2 * e913 + q_transverse_2_2 * e914
-            + q_transverse_3_2 * e915 + q_transverse_1_1 * e717 + q_transverse_2_1 * e736
-            + q_transverse_3_1 * e759;
-        let e917 = u_transverse_1_1 * K[517];
-        let e918 = K[518] * e885 + K[522] * e884 + K[602] * e435 + K[509] * e886
-            + K[606] * e440 + K[608] * e442;
-        let e919 = e508 + e509 + e510 + omega * K[666];
-        let e920 = e602 + e603 + e604 + omega * K[671];
-        let e921 = e613 + e672 + e673 + omega * K[672];
-        let e922 = q_transverse_1_2 * e919 + q_transverse_2_2 * e920
-            + q_transverse_3_2 * e921 + q_transverse_1_1 * e759 + q_transverse_2_1 * e827
-            + q_transverse_3_1 * e863;
-        let e923 = q_transverse_1_1
-            * (e284 + q_transverse_2_1 * K[316] + q_transverse_1_1 * K[332]);
-        let e924 = e584 + e778 + u_transverse_1_2 * e476;
-        let e925 = u_transverse_1_2 * e478;
-        let e926 = e589 + e925 + u_transverse_2_2 * e585;
-        let e927 = u_transverse_2_2 * e597;
-        let e928 = e850 + u_transverse_1_2 * e500 + e927;
-        let e929 = K[633] + K[782];
-        let e930 = u_transverse_3_1 * K[656];
-        let e931 = u_transverse_1_1 * K[511];
-        let e932 = u_transverse_2_1 * K[524];
-        let e933 = e491 + e515 + e516 + omega * K[537];
-        let e934 = e508 + e517 + e518 + omega * K[542];
-        let e935 = e520 + e521 + e522 + omega * K[545];
-        let e936 = q_transverse_1_2 * e933 + q_transverse_2_2 * e934
-            + q_transverse_3_2 * e935 + q_transverse_1_1 * e718 + q_transverse_2_1 * e739
-            + q_transverse_3_1 * e761;
-        let e937 = u_transverse_1_1 * K[524];
-        let e938 = u_transverse_2_1 * K[607];
-        let e939 = e508 + e517 + e518 + omega * K[620];
-        let e940 = e603 + e609 + e610 + omega * K[624];
-        let e941 = e611 + e612 + e613 + omega * K[626];
-        let e942 = q_transverse_1_2 * e939 + q_transverse_2_2 * e940
-            + q_transverse_3_2 * e941 + q_transverse_1_1 * e739 + q_transverse_2_1 * e807
-            + q_transverse_3_1 * e830;
-        let e943 = K[525] * e884 + K[530] * e885 + K[612] * e435 + K[512] * e886
-            + K[608] * e440 + K[659] * e442;
-        let e944 = e588 + e925 + u_transverse_3_2 * e664;
-        let e945 = e667 + u_transverse_1_2 * e482 + u_transverse_2_2 * e501;
-        let e946 = e874 + u_transverse_1_2 * e501 + u_transverse_2_2 * e598;
+                        * (q_transverse_1_2 * K[43] + q_transverse_2_2 * K[69]
+                            + q_transverse_3_2 * K[251])) + u_transverse_1_2 * K[376]
+                + u_transverse_2_2 * K[434]) + u_transverse_1_1 * e597
+            + u_transverse_2_1 * e829 + u_transverse_3_1 * e830;
+        let e832 = -u_transverse_2_1 * K[250];
+        let e833 = -u_transverse_3_1 * K[501];
+        let e834 = q_transverse_2_1 * (e604 - q_transverse_2_1 * K[298]);
+        let e835 = q_stretch_x_1_1 * K[264];
+        let e836 = -q_stretch_x_2_1 * K[271];
+        let e837 = -e0 * K[251];
+        let e838 = e824 + u_transverse_1_2 * K[324] + u_transverse_2_2 * K[333];
+        let e839 = u_transverse_1_2 * K[326] + u_transverse_2_2 * K[335]
+            + u_transverse_3_2 * K[338];
+        let e840 = -u_transverse_2_1 * K[407];
+        let e841 = -u_transverse_3_1 * K[197];
+        let e842 = -u_transverse_3_1 * K[236];
+        let e843 = -u_transverse_3_2 * K[256];
+        let e844 = q_transverse_1_1 * (e169 + e284 + q_transverse_2_1 * K[29]);
+        let e845 = q_transverse_1_1
+            * (e178 + q_transverse_2_1 * K[30] + q_transverse_3_1 * K[31]);
+        let e846 = q_transverse_1_2 * (e34 + e679 + q_transverse_2_2 * K[35]);
+        let e847 = q_transverse_1_1
+            * (e63 + q_transverse_2_1 * K[35] + q_transverse_1_1 * K[49]);
+        let e848 = q_transverse_2_1 * (e197 + q_transverse_3_1 * K[66]);
+        let e849 = -q_transverse_1_1 * K[161];
+        let e850 = -q_transverse_2_1 * K[274];
+        let e851 = -e0 * K[37];
+        let e852 = -q_transverse_1_1 * u_transverse_2_2
+            - u_transverse_1_1 * q_transverse_2_2 - q_transverse_1_2 * u_transverse_2_1
+            - u_transverse_1_2 * q_transverse_2_1;
+        let e853 = -q_transverse_1_1 * u_transverse_3_2
+            - u_transverse_1_1 * q_transverse_3_2 - q_transverse_1_2 * u_transverse_3_1
+            - u_transverse_1_2 * q_transverse_3_1;
+        let e854 = -q_transverse_1_1 * u_transverse_1_2
+            - u_transverse_1_1 * q_transverse_1_2;
+        let e855 = e450 + e456 + e458 + K[162] * e852 + K[163] * e853 + K[171] * e854;
+        let e856 = -u_transverse_1_1 * K[392];
+        let e857 = -u_transverse_1_1 * K[162];
+        let e858 = e726 + e727 + omega * K[367] + e857;
+        let e859 = e803 + e804 + omega * K[372] - u_transverse_1_1 * K[400];
+        let e860 = -u_transverse_1_1 * K[394];
+        let e861 = e745 + e811 + omega * K[374] + e860;
+        let e862 = e561 + e562 + e563 + q_transverse_1_2 * e858 + q_transverse_2_2 * e859
+            + q_transverse_3_2 * e861;
+        let e863 = -u_transverse_1_1 * K[163];
+        let e864 = e741 + e742 + omega * K[368] + e863;
+        let e865 = e745 + e811 + e860 + omega * K[373];
+        let e866 = e840 + e841 + omega * K[376] - u_transverse_1_1 * K[401];
+        let e867 = e620 + e621 + e622 + q_transverse_1_2 * e864 + q_transverse_2_2 * e865
+            + q_transverse_3_2 * e866;
+        let e868 = -q_transverse_2_2 * K[287];
+        let e869 = -q_transverse_1_1 * K[32];
+        let e870 = q_transverse_1_1 * (e283 - q_transverse_2_1 * K[29] + e869);
+        let e871 = -e1 * K[54];
+        let e872 = -q_transverse_1_1 * K[33];
+        let e873 = q_transverse_1_1
+            * (e872 - q_transverse_2_1 * K[30] - q_transverse_3_1 * K[31]);
+        let e874 = -u_transverse_1_2 * K[199];
+        let e875 = e494 + e495 + e874;
+        let e876 = -u_transverse_1_2 * K[200];
+        let e877 = e497 + e498 + e876;
+        let e878 = e568 + e569 - u_transverse_1_2 * K[420];
+        let e879 = -e1 - e0;
+        let e880 = -u_transverse_1_1 * K[398];
+        let e881 = -u_transverse_1_1 * K[165];
+        let e882 = -u_transverse_2_1 * K[442];
+        let e883 = e722 + e857 - omega * K[367] - u_transverse_2_1 * K[400];
+        let e884 = -u_transverse_1_1 * K[172];
+        let e885 = e730 + e803 - omega * K[372] + e884;
+        let e886 = -u_transverse_1_1 * K[167];
+        let e887 = -u_transverse_2_1 * K[405];
+        let e888 = e745 - omega * K[374] + e886 + e887;
+        let e889 = q_transverse_1_2 * e883 + q_transverse_2_2 * e885
+            + q_transverse_3_2 * e888 + q_transverse_1_1 * e663 + q_transverse_2_1 * e683
+            + q_transverse_3_1 * e707;
+        let e890 = -u_transverse_1_1 * K[220];
+        let e891 = K[185] * e852 + K[196] * e853 + K[223] * e449 + K[172] * e854
+            + K[227] * e455 + K[228] * e457;
+        let e892 = e745 + e886 + e887 + omega * K[430];
+        let e893 = -u_transverse_1_1 * K[196];
+        let e894 = -u_transverse_2_1 * K[223];
+        let e895 = e814 + omega * K[432] + e893 + e894;
+        let e896 = e842 + omega * K[434] - u_transverse_1_1 * K[407]
+            - u_transverse_2_1 * K[449];
+        let e897 = q_transverse_1_2 * e892 + q_transverse_2_2 * e895
+            + q_transverse_3_2 * e896 + q_transverse_1_1 * e707 + q_transverse_2_1 * e786
+            + q_transverse_3_1 * e829;
+        let e898 = q_transverse_1_1
+            * (e298 - q_transverse_2_1 * K[35] - q_transverse_1_1 * K[49]);
+        let e899 = e564 + e732 - u_transverse_1_2 * K[423];
+        let e900 = -u_transverse_1_2 * K[202];
+        let e901 = e569 + e900 - u_transverse_2_2 * K[458];
+        let e902 = -u_transverse_2_2 * K[240];
+        let e903 = e816 - u_transverse_1_2 * K[239] + e902;
+        let e904 = -u_transverse_3_1 * K[466];
+        let e905 = -u_transverse_1_1 * K[399];
+        let e906 = -u_transverse_2_1 * K[248];
+        let e907 = e863 - omega * K[368] - u_transverse_2_1 * K[394]
+            - u_transverse_3_1 * K[401];
+        let e908 = -u_transverse_3_1 * K[407];
+        let e909 = e811 + e886 - omega * K[373] + e908;
+        let e910 = -u_transverse_1_1 * K[173];
+        let e911 = -u_transverse_2_1 * K[186];
+        let e912 = e841 - omega * K[376] + e910 + e911;
+        let e913 = q_transverse_1_2 * e907 + q_transverse_2_2 * e909
+            + q_transverse_3_2 * e912 + q_transverse_1_1 * e664 + q_transverse_2_1 * e686
+            + q_transverse_3_1 * e709;
+        let e914 = -u_transverse_1_1 * K[248];
+        let e915 = -u_transverse_2_1 * K[448];
+        let e916 = e811 + e886 + e908 - omega * K[430];
+        let e917 = e894 - omega * K[432] - u_transverse_1_1 * K[405]
+            - u_transverse_3_1 * K[449];
+        let e918 = -u_transverse_1_1 * K[186];
+        let e919 = -u_transverse_2_1 * K[228];
+        let e920 = e842 - omega * K[434] + e918 + e919;
+        let e921 = q_transverse_1_2 * e916 + q_transverse_2_2 * e917
+            + q_transverse_3_2 * e920 + q_transverse_1_1 * e686 + q_transverse_2_1 * e765
+            + q_transverse_3_1 * e789;
+        let e922 = K[186] * e852 + K[197] * e853 + K[236] * e449 + K[173] * e854
+            + K[228] * e455 + K[253] * e457;
+        let e923 = e568 + e900 - u_transverse_3_2 * K[473];
+        let e924 = e624 - u_transverse_1_2 * K[424] - u_transverse_2_2 * K[254];
+        let e925 = e843 - u_transverse_1_2 * K[254] - u_transverse_2_2 * K[462];
         m.fill(0.0);
-        m[0] = K[15] + K[86]
+        m[0] = K[0]
             + q_transverse_1_1
                 * (q_transverse_1_1
-                    * (K[4] + q_transverse_1_1 * (e2 + e3 + q_transverse_1_1 * K[37])
-                        + e6 + e9 + e11 + e12 + e13 + e14 + e15) + e28 + e38)
+                    * (q_transverse_1_1 * (e2 + e3 + q_transverse_1_1 * K[53]) + e6 + e9
+                        + e11 + e12 + e13 + e14 + e15 + e16) + e31 + e43)
             + q_transverse_1_2
                 * (q_transverse_1_2
-                    * (K[6]
-                        + q_transverse_1_2
-                            * (q_transverse_2_2 * K[45] + q_transverse_3_2 * K[46]
-                                + q_transverse_1_2 * K[47]) + e40 + e43 + e44 + e45 + e46
-                        + e47)
-                    + q_transverse_2_2 * (K[4] + e49 + e51 + e52 + e53 + e54 + e55)
-                    + q_transverse_3_2 * (K[5] + e58 + e59 + e60 + e61 + e62))
+                    * (q_transverse_1_2
+                        * (q_transverse_2_2 * K[63] + q_transverse_3_2 * K[64]
+                            + q_transverse_1_2 * K[65]) + e45 + e48 + e49 + e50 + e51
+                        + e52 + e53)
+                    + q_transverse_2_2 * (e16 + e55 + e57 + e58 + e59 + e60 + e61)
+                    + q_transverse_3_2 * (e65 + e66 + e67 + e68 + e69 + e70))
             + q_transverse_2_1
                 * (q_transverse_2_1
-                    * (K[8] + q_transverse_2_1 * (e63 + q_transverse_2_1 * K[54]) + e65
-                        + e66 + e67 + e68 + e69)
-                    + q_transverse_3_1 * (K[7] + e71 + e73 + e74 + e75))
+                    * (q_transverse_2_1 * (e72 + q_transverse_2_1 * K[74]) + e74 + e75
+                        + e76 + e77 + e78 + e79)
+                    + q_transverse_3_1 * (e81 + e83 + e84 + e85 + e86))
             + q_transverse_2_2
                 * (q_transverse_2_2
-                    * (K[10]
-                        + q_transverse_2_2
-                            * (q_transverse_3_2 * K[57] + q_transverse_2_2 * K[58]) + e76
-                        + e77 + e78 + e79)
-                    + q_transverse_3_2 * (K[9] + e80 + e81 + e82 + e83))
-            + e0 * (K[11] + e84 + e85 + e86 + e0 * K[60])
-            + e1 * (K[12] + e87 + e88 + e1 * K[61]) + q_stretch_x_1_1 * (K[13] + e89)
-            + q_stretch_x_2_1 * (K[14] + e90);
-        m[1] = e91;
-        m[2] = e92;
-        m[4] = e96;
-        m[5] = e97;
-        m[6] = e101;
-        m[7] = e102;
-        m[8] = e106;
-        m[9] = e107;
-        m[10] = e91;
-        m[11] = K[0];
-        m[14] = e111;
-        m[15] = e115;
-        m[16] = e118;
-        m[17] = e121;
-        m[18] = e122;
-        m[19] = e123;
-        m[20] = e92;
-        m[22] = K[1];
-        m[24] = e127;
-        m[25] = e131;
-        m[26] = e134;
-        m[27] = e137;
-        m[28] = e138;
-        m[29] = e139;
-        m[33] = K[0];
-        m[35] = e140;
-        m[37] = e141;
-        m[39] = e142;
-        m[40] = e96;
-        m[41] = e111;
-        m[42] = e127;
-        m[44] = K[166] + e144
-            + q_transverse_1_2 * (e145 + e146 + q_transverse_1_2 * K[172])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[173] + q_transverse_2_1 * K[174])
-            + q_transverse_2_2 * (e147 + q_transverse_2_2 * K[176]) + e0 * K[177]
-            + e1 * K[178];
-        m[45] = e150;
-        m[46] = e155;
-        m[47] = e159;
-        m[48] = e165;
-        m[49] = e167;
-        m[50] = e97;
-        m[51] = e115;
-        m[52] = e131;
-        m[53] = e140;
-        m[54] = e150;
-        m[55] = K[206]
+                    * (q_transverse_2_2
+                        * (q_transverse_3_2 * K[79] + q_transverse_2_2 * K[80]) + e88
+                        + e89 + e90 + e91 + e92)
+                    + q_transverse_3_2 * (e93 + e94 + e95 + e96 + e97))
+            + e0 * (e99 + e100 + e101 + e102 + e0 * K[83])
+            + e1 * (e103 + e104 + e105 + e1 * K[85]) + q_stretch_x_1_1 * (K[1] + e106)
+            + q_stretch_x_2_1 * (e107 + e108);
+        m[1] = e109;
+        m[2] = e110;
+        m[4] = e114;
+        m[5] = e115;
+        m[6] = e119;
+        m[7] = e120;
+        m[8] = e124;
+        m[9] = e125;
+        m[10] = e109;
+        m[11] = K[14];
+        m[14] = e129;
+        m[15] = e133;
+        m[16] = e136;
+        m[17] = e139;
+        m[18] = e140;
+        m[19] = e141;
+        m[20] = e110;
+        m[22] = K[28];
+        m[24] = e145;
+        m[25] = e149;
+        m[26] = e152;
+        m[27] = e155;
+        m[28] = e156;
+        m[29] = e157;
+        m[33] = K[14];
+        m[35] = e158;
+        m[37] = e159;
+        m[39] = e160;
+        m[40] = e114;
+        m[41] = e129;
+        m[42] = e145;
+        m[44] = K[34] + e162
+            + q_transverse_1_2 * (e163 + e164 + q_transverse_1_2 * K[164])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[165] + q_transverse_2_1 * K[166])
+            + q_transverse_2_2 * (e165 + q_transverse_2_2 * K[168]) + e0 * K[169]
+            + e1 * K[170];
+        m[45] = e168;
+        m[46] = e173;
+        m[47] = e177;
+        m[48] = e183;
+        m[49] = e185;
+        m[50] = e115;
+        m[51] = e133;
+        m[52] = e149;
+        m[53] = e158;
+        m[54] = e168;
+        m[55] = K[198]
+            + q_transverse_1_1
+                * (q_transverse_2_1 * K[162] + q_transverse_3_1 * K[163]
+                    + q_transverse_1_1 * K[164])
             + q_transverse_1_2
-                * (q_transverse_1_2 * (K[209] + K[215])
-                    + q_transverse_2_2 * (K[207] + K[213])
-                    + q_transverse_3_2 * (K[208] + K[214]))
-            + q_transverse_2_2
-                * (q_transverse_2_2 * e168 + q_transverse_3_2 * (K[210] + K[216]))
+                * (q_transverse_2_2 * K[199] + q_transverse_3_2 * K[200]
+                    + q_transverse_1_2 * K[201])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[167] + q_transverse_2_1 * K[168])
+            + q_transverse_2_2 * (q_transverse_3_2 * K[202] + q_transverse_2_2 * K[203])
+            + e0 * K[170] + e1 * K[204];
+        m[56] = e177;
+        m[57] = e186;
+        m[58] = e185;
+        m[59] = e189;
+        m[60] = e119;
+        m[61] = e136;
+        m[62] = e152;
+        m[64] = e173;
+        m[65] = e177;
+        m[66] = K[218]
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[170] + q_transverse_3_1 * K[171]
-                    + q_transverse_1_1 * K[172])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[175] + q_transverse_2_1 * K[176])
-            + e1 * e169 + e0 * K[178];
-        m[56] = e159;
-        m[57] = e172;
-        m[58] = e167;
-        m[59] = e175;
-        m[60] = e101;
-        m[61] = e118;
-        m[62] = e134;
-        m[64] = e155;
-        m[65] = e159;
-        m[66] = K[238]
+                * (e190 + q_transverse_3_1 * K[220] + q_transverse_1_1 * K[166])
+            + q_transverse_1_2 * (e174 + e191 + q_transverse_1_2 * K[168]) + e193
+            + q_transverse_2_2 * (e194 + q_transverse_2_2 * K[224]) + e0 * K[225]
+            + e1 * K[226];
+        m[67] = e196;
+        m[68] = e199;
+        m[69] = e201;
+        m[70] = e120;
+        m[71] = e139;
+        m[72] = e155;
+        m[73] = e159;
+        m[74] = e177;
+        m[75] = e186;
+        m[76] = e196;
+        m[77] = K[237]
             + q_transverse_1_1
-                * (e176 + q_transverse_3_1 * K[240] + q_transverse_1_1 * K[174])
-            + q_transverse_1_2 * (e156 + e177 + q_transverse_1_2 * K[176]) + e179
-            + q_transverse_2_2 * (e180 + q_transverse_2_2 * K[244]) + e0 * K[245]
-            + e1 * K[246];
-        m[67] = e182;
-        m[68] = e185;
-        m[69] = e187;
-        m[70] = e102;
-        m[71] = e121;
-        m[72] = e137;
-        m[73] = e141;
-        m[74] = e159;
-        m[75] = e172;
-        m[76] = e182;
-        m[77] = K[257]
+                * (q_transverse_2_1 * K[185] + q_transverse_3_1 * K[196]
+                    + q_transverse_1_1 * K[168])
             + q_transverse_1_2
-                * (q_transverse_1_2 * e168 + q_transverse_2_2 * (K[258] + K[262])
-                    + q_transverse_3_2 * (K[222] + K[263]))
-            + q_transverse_2_2
-                * (q_transverse_2_2 * (K[260] + K[265])
-                    + q_transverse_3_2 * (K[259] + K[264]))
+                * (q_transverse_2_2 * K[238] + q_transverse_3_2 * K[239]
+                    + q_transverse_1_2 * K[203])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[223] + q_transverse_2_1 * K[224])
+            + q_transverse_2_2 * (q_transverse_3_2 * K[240] + q_transverse_2_2 * K[241])
+            + e0 * K[226] + e1 * K[242];
+        m[78] = e201;
+        m[79] = e202;
+        m[80] = e124;
+        m[81] = e140;
+        m[82] = e156;
+        m[84] = e183;
+        m[85] = e185;
+        m[86] = e199;
+        m[87] = e201;
+        m[88] = K[187]
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[193] + q_transverse_3_1 * K[204]
-                    + q_transverse_1_1 * K[176])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[243] + q_transverse_2_1 * K[244])
-            + e1 * e188 + e0 * K[246];
-        m[78] = e187;
-        m[79] = e189;
-        m[80] = e106;
-        m[81] = e122;
-        m[82] = e138;
-        m[84] = e165;
-        m[85] = e167;
-        m[86] = e185;
-        m[87] = e187;
-        m[88] = K[195]
+                * (q_transverse_2_1 * K[248] + q_transverse_3_1 * K[249]
+                    + q_transverse_1_1 * K[169])
+            + q_transverse_1_2 * (e184 + e203 + q_transverse_1_2 * K[170])
+            + q_transverse_2_1 * (e204 + q_transverse_2_1 * K[225])
+            + q_transverse_2_2 * (e200 + q_transverse_2_2 * K[226]) + e205 + e1 * K[252];
+        m[89] = e206;
+        m[90] = e125;
+        m[91] = e141;
+        m[92] = e157;
+        m[93] = e160;
+        m[94] = e185;
+        m[95] = e189;
+        m[96] = e201;
+        m[97] = e202;
+        m[98] = e206;
+        m[99] = K[212]
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[274] + q_transverse_3_1 * K[275]
-                    + q_transverse_1_1 * K[177])
-            + q_transverse_1_2 * (e166 + e190 + q_transverse_1_2 * K[178])
-            + q_transverse_2_1 * (e191 + q_transverse_2_1 * K[245])
-            + q_transverse_2_2 * (e186 + q_transverse_2_2 * K[246]) + e192 + e1 * K[278];
-        m[89] = e193;
-        m[90] = e107;
-        m[91] = e123;
-        m[92] = e139;
-        m[93] = e142;
-        m[94] = e167;
-        m[95] = e175;
-        m[96] = e187;
-        m[97] = e189;
-        m[98] = e193;
-        m[99] = K[229]
+                * (q_transverse_2_1 * K[186] + q_transverse_3_1 * K[197]
+                    + q_transverse_1_1 * K[170])
             + q_transverse_1_2
-                * (q_transverse_1_2 * e169 + q_transverse_2_2 * (K[232] + K[283])
-                    + q_transverse_3_2 * (K[280] + K[284]))
-            + q_transverse_2_2
-                * (q_transverse_2_2 * e188 + q_transverse_3_2 * (K[281] + K[285]))
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[194] + q_transverse_3_1 * K[205]
-                    + q_transverse_1_1 * K[178])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[256] + q_transverse_2_1 * K[246])
-            + e1 * (K[282] + K[286]) + e0 * K[278];
-        f[0] = omega * e330
+                * (q_transverse_2_2 * K[254] + q_transverse_3_2 * K[255]
+                    + q_transverse_1_2 * K[204])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[236] + q_transverse_2_1 * K[226])
+            + q_transverse_2_2 * (q_transverse_3_2 * K[256] + q_transverse_2_2 * K[242])
+            + e0 * K[252] + e1 * K[257];
+        f[0] = omega * e343
             + u_transverse_1_1
-                * (q_transverse_1_1 * e333 + e337 + q_transverse_2_1 * e340 + e344
-                    + q_transverse_3_1 * e347 + e351)
+                * (q_transverse_1_1 * e346 + e350 + q_transverse_2_1 * e353 + e357
+                    + q_transverse_3_1 * e360 + e364)
             + u_transverse_1_2
-                * (q_transverse_1_1 * e352 + q_transverse_2_1 * e353 + e355
-                    + q_transverse_3_1 * e356 + e358)
+                * (q_transverse_1_1 * e365 + q_transverse_2_1 * e366 + e368
+                    + q_transverse_3_1 * e369 + e371)
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[412] + q_transverse_2_1 * K[435]
-                        + q_transverse_3_1 * K[444]) + u_transverse_2_2 * e359
+                    * (q_transverse_3_1 * K[115] + q_transverse_1_1 * K[109]
+                        + q_transverse_2_1 * K[330]) + u_transverse_2_2 * e372
                     + u_transverse_3_1
-                        * (q_transverse_1_1 * K[411] + q_transverse_2_1 * K[434]
-                            + q_transverse_3_1 * K[442]) + u_transverse_3_2 * e360)
+                        * (q_transverse_1_1 * K[314] + q_transverse_2_1 * K[329]
+                            + q_transverse_3_1 * K[334]) + u_transverse_3_2 * e373)
             + u_transverse_2_2
                 * (u_transverse_2_2
-                    * (q_transverse_1_1 * K[414] + q_transverse_2_1 * K[437]
-                        + q_transverse_3_1 * K[446]) + e361
+                    * (q_transverse_1_1 * K[112] + q_transverse_2_1 * K[123]
+                        + q_transverse_3_1 * K[117]) + e374
                     + u_transverse_3_2
-                        * (q_transverse_1_1 * K[413] + q_transverse_2_1 * K[436]
-                            + q_transverse_3_1 * K[443]))
+                        * (q_transverse_1_1 * K[315] + q_transverse_2_1 * K[331]
+                            + q_transverse_3_1 * K[335]))
             + u_transverse_3_1
                 * (u_transverse_3_1
-                    * (q_transverse_1_1 * K[415] + q_transverse_2_1 * K[438]
-                        + q_transverse_3_1 * K[447]) + u_transverse_3_2 * e362)
-            + (q_transverse_1_1 * K[416] + q_transverse_2_1 * K[439]
-                + q_transverse_3_1 * K[448]) * e363;
+                    * (q_transverse_1_1 * K[127] + q_transverse_2_1 * K[132]
+                        + q_transverse_3_1 * K[337]) + u_transverse_3_2 * e375)
+            + (q_transverse_1_1 * K[130] + q_transverse_2_1 * K[134]
+                + q_transverse_3_1 * K[140]) * e376;
         f[1] = omega
             * (omega
-                * (K[453] + e89
-                    + q_transverse_1_1 * (e109 + e110 + q_transverse_1_1 * K[455])
-                    + q_transverse_1_2 * (e113 + e114 + q_transverse_1_2 * K[456])
-                    + q_transverse_2_1 * (e117 + q_transverse_2_1 * K[457])
-                    + q_transverse_2_2 * (e120 + q_transverse_2_2 * K[458]) + e0 * K[459]
-                    + e1 * K[460]) + e364 + e365 + e366)
-            + u_transverse_1_1 * (e367 + e368 + u_transverse_1_1 * K[381])
-            + u_transverse_1_2 * (e369 + e370 + u_transverse_1_2 * K[382])
-            + u_transverse_2_1 * (e371 + u_transverse_2_1 * K[383])
-            + u_transverse_2_2 * (e372 + u_transverse_2_2 * K[384])
-            + q_stretch_x_1_1 * K[454] + K[385] * e373 + K[386] * e363;
+                * (K[342] + e106
+                    + q_transverse_1_1 * (e127 + e128 - q_transverse_1_1 * K[343])
+                    + q_transverse_1_2 * (e131 + e132 - q_transverse_1_2 * K[344])
+                    + q_transverse_2_1 * (e135 - q_transverse_2_1 * K[345])
+                    + q_transverse_2_2 * (e138 - q_transverse_2_2 * K[346]) - e0 * K[347]
+                    - e1 * K[348]) + e377 + e378 + e379)
+            + u_transverse_1_1 * (e380 + e381 + u_transverse_1_1 * K[4])
+            + u_transverse_1_2 * (e382 + e383 + u_transverse_1_2 * K[7])
+            + u_transverse_2_1 * (e384 + u_transverse_2_1 * K[9])
+            + u_transverse_2_2 * (e385 + u_transverse_2_2 * K[11])
+            - q_stretch_x_1_1 * K[349] + K[12] * e386 + K[13] * e376;
         f[2] = omega
             * (omega
-                * (K[464] + e90
-                    + q_transverse_1_1 * (e125 + e126 + q_transverse_1_1 * K[466])
-                    + q_transverse_1_2 * (e129 + e130 + q_transverse_1_2 * K[467])
-                    + q_transverse_2_1 * (e133 + q_transverse_2_1 * K[468])
-                    + q_transverse_2_2 * (e136 + q_transverse_2_2 * K[469]) + e0 * K[470]
-                    + e1 * K[471]) + e374 + e375 + e376)
-            + u_transverse_1_1 * (e377 + e378 + u_transverse_1_1 * K[399])
-            + u_transverse_1_2 * (e379 + e380 + u_transverse_1_2 * K[400])
-            + u_transverse_2_1 * (e381 + u_transverse_2_1 * K[401])
-            + u_transverse_2_2 * (e382 + u_transverse_2_2 * K[402])
-            + q_stretch_x_2_1 * K[465] + K[403] * e373 + K[404] * e363;
-        f[3] = u_transverse_1_2 * (e383 + e384 + u_transverse_1_2 * K[474])
-            + u_transverse_2_2 * (e385 + u_transverse_2_2 * K[476])
-            + q_stretch_y_1_1 * K[478] + K[477] * e363;
+                * (e108 + q_transverse_1_1 * (e143 + e144 + q_transverse_1_1 * K[354])
+                    + q_transverse_1_2 * (e147 + e148 + q_transverse_1_2 * K[355])
+                    + q_transverse_2_1 * (e151 + q_transverse_2_1 * K[356])
+                    + q_transverse_2_2 * (e154 + q_transverse_2_2 * K[357]) + e0 * K[358]
+                    + e1 * K[359] - K[353]) + e387 + e388 + e389)
+            + u_transverse_1_1 * (e390 + e391 - u_transverse_1_1 * K[18])
+            + u_transverse_1_2 * (e392 + e393 - u_transverse_1_2 * K[21])
+            + u_transverse_2_1 * (e394 - u_transverse_2_1 * K[23])
+            + u_transverse_2_2 * (e395 - u_transverse_2_2 * K[25])
+            - q_stretch_x_2_1 * K[360] - K[26] * e386 - K[27] * e376;
+        f[3] = u_transverse_1_2 * (e396 + e397 + u_transverse_1_2 * K[153])
+            + u_transverse_2_2 * (e398 + u_transverse_2_2 * K[156])
+            - q_stretch_y_1_1 * K[361] + K[158] * e376;
         f[4] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[4] + e6 + e9 + e11 + e12 + e13 + e14 + e15
+                    * (e6 + e9 + e11 + e12 + e13 + e14 + e15 + e16
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[483] + q_transverse_3_1 * K[484]
-                                + e386))
+                            * (q_transverse_2_1 * K[377] + q_transverse_3_1 * K[378]
+                                + e399))
                     + q_transverse_2_1
-                        * (K[481] + e388
-                            + q_transverse_2_1 * (q_transverse_3_1 * K[492] + e389)
-                            + e391 + e392 + e393 + e394 + e395)
+                        * (e400 + q_transverse_2_1 * (q_transverse_3_1 * K[385] + e401)
+                            + e403 + e404 + e405 + e406 + e407 + e408)
                     + q_transverse_3_1
-                        * (K[482] + e398 + e400 + e401 + e402 + e403 + e0 * K[496]))
-                + e404 + e406 + e407 + e409 + e410 + e411)
+                        * (e411 + e413 + e414 + e415 + e416 + e417 + e0 * K[390])) + e418
+                + e420 + e421 + e423 + e424 + e425)
             + u_transverse_1_1
-                * (q_transverse_1_1 * e414 + e418 + q_transverse_2_1 * e421 + e426
-                    + q_transverse_3_1 * e429 + e434)
+                * (q_transverse_1_1 * e428 + e432 + q_transverse_2_1 * e435 + e440
+                    + q_transverse_3_1 * e443 + e448)
             + u_transverse_1_2
-                * (e436 + q_transverse_1_1 * e437 + q_transverse_1_2 * (e438 + e439)
+                * (e450 + q_transverse_1_1 * e451 + e454
                     + u_transverse_1_2
-                        * (q_transverse_2_1 * K[515] + q_transverse_3_1 * K[516]) + e441
-                    + e443)
+                        * (-q_transverse_2_1 * K[179] - q_transverse_3_1 * K[190]) + e456
+                    + e458)
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (e277 + q_transverse_1_1 * K[501] + q_transverse_3_1 * K[526])
+                    * (e292 - q_transverse_1_1 * K[393] - q_transverse_3_1 * K[406])
                     + u_transverse_2_2
-                        * (q_transverse_1_2 * K[513] + e444 + q_transverse_3_2 * K[523])
+                        * (e459 - q_transverse_1_2 * K[400] - q_transverse_3_2 * K[405])
                     + u_transverse_3_1
-                        * (q_transverse_1_1 * K[500] + q_transverse_2_1 * K[517]
-                            + q_transverse_3_1 * K[524]) + u_transverse_3_2 * e447)
+                        * (-q_transverse_1_1 * K[392] - q_transverse_2_1 * K[220]
+                            - q_transverse_3_1 * K[248]) + u_transverse_3_2 * e462)
             + u_transverse_2_2
                 * (u_transverse_2_2
-                    * (q_transverse_1_1 * K[503] + q_transverse_2_1 * K[519]
-                        + q_transverse_3_1 * K[528]) + e448
-                    + u_transverse_3_2
-                        * (q_transverse_1_1 * K[502] + q_transverse_2_1 * K[518]
-                            + q_transverse_3_1 * K[525]))
+                    * (-q_transverse_1_1 * K[395] - q_transverse_2_1 * K[182]
+                        - q_transverse_3_1 * K[408]) + e463 + e467)
             + u_transverse_3_1
                 * (u_transverse_3_1
-                    * (q_transverse_1_1 * K[504] + q_transverse_2_1 * K[520]
-                        + q_transverse_3_1 * K[333])
+                    * (-q_transverse_1_1 * K[396] - q_transverse_2_1 * K[403]
+                        - q_transverse_3_1 * K[44])
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * K[514] + q_transverse_2_2 * K[527] + e449))
-            + e363
-                * (q_transverse_1_1 * K[505] + q_transverse_2_1 * K[521]
-                    + q_transverse_3_1 * K[529]) + q_transverse_1_1 * K[531]
-            + q_transverse_2_1 * K[532] + q_transverse_3_1 * K[533];
+                        * (e468 - q_transverse_1_2 * K[401] - q_transverse_2_2 * K[407]))
+            + e376
+                * (-q_transverse_1_1 * K[397] - q_transverse_2_1 * K[404]
+                    - q_transverse_3_1 * K[195]) - q_transverse_1_1 * K[391]
+            - q_transverse_2_1 * K[402] - q_transverse_3_1 * K[409];
         f[5] = omega
             * (omega
                 * (q_transverse_1_2
-                    * (K[6] + e40 + e43 + e44 + e45 + e46 + e47 + e450
+                    * (e45 + e48 + e49 + e50 + e51 + e52 + e53 + e469
                         + q_transverse_1_2
-                            * (q_transverse_2_2 * K[564] + q_transverse_3_2 * K[565]
-                                + q_transverse_1_2 * K[566]))
+                            * (q_transverse_2_2 * K[410] + q_transverse_3_2 * K[411]
+                                + q_transverse_1_2 * K[412]))
                     + q_transverse_2_2
-                        * (K[546] + e453 + e455
+                        * (e471 + e473
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[568] + q_transverse_2_2 * K[569])
-                            + e456 + e457 + e458 + e459)
+                                * (q_transverse_3_2 * K[415] + q_transverse_2_2 * K[416])
+                            + e474 + e475 + e476 + e477 + e478)
                     + q_transverse_3_2
-                        * (K[547] + e461 + e463 + e464 + e465 + e466 + e1 * K[570]))
-                + e467 + e468 + e469 + e470)
+                        * (e480 + e482 + e483 + e484 + e485 + e486 + e1 * K[418])) + e487
+                + e488 + e489 + e490)
+            + u_transverse_1_1
+                * (e450 + e454 + e456 + e458 + q_transverse_1_1 * e431
+                    + u_transverse_1_1
+                        * (-q_transverse_1_2 * K[164] - q_transverse_2_2 * K[179]
+                            - q_transverse_3_2 * K[190])
+                    + u_transverse_1_2
+                        * (-q_transverse_2_1 * K[162] - q_transverse_3_1 * K[163]))
             + u_transverse_1_2
-                * (q_transverse_1_2 * e475 + q_transverse_2_2 * e480
-                    + q_transverse_3_2 * e484 + e485 + e490 + e495)
+                * (q_transverse_1_2 * e493
+                    + u_transverse_2_1
+                        * (-q_transverse_1_1 * K[162] - q_transverse_2_1 * K[172]
+                            - q_transverse_3_1 * K[167]) + q_transverse_2_2 * e496
+                    + u_transverse_3_1
+                        * (-q_transverse_1_1 * K[163] - q_transverse_2_1 * K[167]
+                            - q_transverse_3_1 * K[173]) + q_transverse_3_2 * e499)
+            + u_transverse_2_1
+                * (e463 + e467
+                    + u_transverse_2_1
+                        * (-q_transverse_1_2 * K[395] - q_transverse_2_2 * K[182]
+                            - q_transverse_3_2 * K[408])
+                    + u_transverse_2_2
+                        * (e500 - q_transverse_1_1 * K[400] - q_transverse_3_1 * K[405]))
             + u_transverse_2_2
                 * (u_transverse_2_2
-                    * (q_transverse_1_2 * e496 + q_transverse_2_2 * e497
-                        + q_transverse_3_2 * e498)
+                    * (-q_transverse_1_2 * K[421] - q_transverse_2_2 * K[210]
+                        - q_transverse_3_2 * K[427]) + u_transverse_3_1 * e466
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * e499 + q_transverse_2_2 * e500
-                            + q_transverse_3_2 * e501)
-                    + q_transverse_1_1 * (e486 + e502 + e503) + q_transverse_2_1 * e507
-                    + q_transverse_3_1 * e511)
-            + u_transverse_3_2
-                * (u_transverse_3_2
-                    * (q_transverse_1_2 * e512 + q_transverse_2_2 * e513
-                        + q_transverse_3_2 * e514)
-                    + q_transverse_1_1 * (e491 + e515 + e516) + q_transverse_2_1 * e519
-                    + q_transverse_3_1 * e523)
-            + u_transverse_1_1
-                * (u_transverse_1_1
-                    * (q_transverse_1_2 * K[499] + q_transverse_2_2 * K[515]
-                        + q_transverse_3_2 * K[516])
-                    + u_transverse_2_1
-                        * (q_transverse_1_2 * K[497] + q_transverse_2_2 * K[509]
-                            + q_transverse_3_2 * K[510])
-                    + u_transverse_3_1
-                        * (q_transverse_1_2 * K[498] + q_transverse_2_2 * K[510]
-                            + q_transverse_3_2 * K[512]))
-            + u_transverse_2_1
-                * (e448
-                    + u_transverse_2_1
-                        * (q_transverse_1_2 * K[503] + q_transverse_2_2 * K[519]
-                            + q_transverse_3_2 * K[528]))
-            + q_transverse_1_2 * (K[583] + K[586] + e524) + q_transverse_2_2 * e526
-            + q_transverse_3_2 * e528;
+                        * (-q_transverse_1_2 * K[420] - q_transverse_2_2 * K[239]
+                            - q_transverse_3_2 * K[254]))
+            + u_transverse_3_1
+                * (u_transverse_3_1
+                    * (-q_transverse_1_2 * K[397] - q_transverse_2_2 * K[404]
+                        - q_transverse_3_2 * K[195])
+                    + u_transverse_3_2
+                        * (e501 - q_transverse_1_1 * K[401] - q_transverse_2_1 * K[407]))
+            + e376
+                * (-q_transverse_1_2 * K[422] - q_transverse_2_2 * K[426]
+                    - q_transverse_3_2 * K[217]) - q_transverse_1_2 * K[419]
+            - q_transverse_2_2 * K[425] - q_transverse_3_2 * K[428];
         f[6] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[481] + e388 + e391 + e392 + e393 + e394 + e395
-                        + q_transverse_1_1 * (e8 + e452 + q_transverse_3_1 * K[593])
-                        + e529)
+                    * (e400 + e403 + e404 + e405 + e406 + e407 + e408
+                        + q_transverse_1_1 * (e8 + e470 + q_transverse_3_1 * K[436])
+                        + e502)
                     + q_transverse_2_1
-                        * (K[8] + e65 + e66 + e67 + e68 + e69 + e530
-                            + q_transverse_2_1 * (q_transverse_3_1 * K[595] + e531))
+                        * (e74 + e75 + e76 + e77 + e78 + e79 + e503
+                            + q_transverse_2_1 * (q_transverse_3_1 * K[438] + e504))
                     + q_transverse_3_1
-                        * (K[591] + e532 + e534 + K[598] * e72 + e535 + e536)) + e537
-                + e539 + e540 + e542 + e543 + e544)
+                        * (e505 + e507 + K[441] * e82 + e508 + e509 + e510)) + e511
+                + e513 + e514 + e516 + e517 + e518)
             + u_transverse_1_1
-                * (q_transverse_1_1 * e421 + e545 + q_transverse_2_1 * e547 + e551
-                    + q_transverse_3_1 * e554 + e558)
+                * (q_transverse_1_1 * e435 + e519 + q_transverse_2_1 * e521 + e525
+                    + q_transverse_3_1 * e528 + e532)
             + u_transverse_1_2
-                * (q_transverse_1_1 * e559 + q_transverse_2_1 * e560 + e561
-                    + q_transverse_3_1 * e562 + e564)
+                * (q_transverse_1_1 * e533 + q_transverse_2_1 * e534 + e535
+                    + q_transverse_3_1 * e536 + e538)
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[321] + e565 + q_transverse_3_1 * K[356])
+                    * (e539 - q_transverse_1_1 * K[36] - q_transverse_3_1 * K[67])
                     + u_transverse_2_2
-                        * (q_transverse_1_2 * K[522] + q_transverse_2_2 * K[606]
-                            + q_transverse_3_2 * K[602])
+                        * (-q_transverse_1_2 * K[185] - q_transverse_2_2 * K[227]
+                            - q_transverse_3_2 * K[223])
                     + u_transverse_3_1
-                        * (q_transverse_1_1 * K[517] + q_transverse_2_1 * K[351]
-                            + q_transverse_3_1 * K[607]) + u_transverse_3_2 * e567)
+                        * (-q_transverse_1_1 * K[220] - q_transverse_2_1 * K[221]
+                            - q_transverse_3_1 * K[448]) + u_transverse_3_2 * e541)
             + u_transverse_2_2
                 * (u_transverse_2_2
-                    * (q_transverse_1_1 * K[519] + q_transverse_2_1 * K[603]
-                        + q_transverse_3_1 * K[610]) + e568
-                    + u_transverse_3_2
-                        * (q_transverse_1_1 * K[518] + q_transverse_2_1 * K[602]
-                            + q_transverse_3_1 * K[608]))
+                    * (-q_transverse_1_1 * K[182] - q_transverse_2_1 * K[224]
+                        - q_transverse_3_1 * K[234]) + e542 + e545)
             + u_transverse_3_1
                 * (u_transverse_3_1
-                    * (q_transverse_1_1 * K[520] + q_transverse_2_1 * K[604]
-                        + q_transverse_3_1 * K[359])
+                    * (-q_transverse_1_1 * K[403] - q_transverse_2_1 * K[446]
+                        - q_transverse_3_1 * K[69])
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * K[527] + q_transverse_2_2 * K[609] + e569))
-            + e363
-                * (q_transverse_1_1 * K[521] + q_transverse_2_1 * K[605]
-                    + q_transverse_3_1 * K[611]) + q_transverse_1_1 * K[532]
-            + q_transverse_2_1 * K[613] + q_transverse_3_1 * K[614];
+                        * (e546 - q_transverse_1_2 * K[407] - q_transverse_2_2 * K[449]))
+            + e376
+                * (-q_transverse_1_1 * K[404] - q_transverse_2_1 * K[447]
+                    - q_transverse_3_1 * K[235]) - q_transverse_1_1 * K[402]
+            - q_transverse_2_1 * K[445] - q_transverse_3_1 * K[450];
         f[7] = omega
             * (omega
                 * (q_transverse_1_2
-                    * (K[546] + e453 + e455 + e456 + e457 + e458 + e459
+                    * (e471 + e473 + e474 + e475 + e476 + e477 + e478
                         + q_transverse_1_2
-                            * (e42 + q_transverse_3_2 * K[637]
-                                + q_transverse_1_2 * K[638]) + e570)
+                            * (e47 + q_transverse_3_2 * K[452]
+                                + q_transverse_1_2 * K[453]) + e547)
                     + q_transverse_2_2
-                        * (K[10] + e76 + e77 + e78 + e79 + e571 + e572
+                        * (e88 + e89 + e90 + e91 + e92 + e548 + e549
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[639] + q_transverse_2_2 * K[640]))
+                                * (q_transverse_3_2 * K[454] + q_transverse_2_2 * K[455]))
                     + q_transverse_3_2
-                        * (K[627] + e573 + e575 + e576 + e577 + e578 + e1 * K[641]))
-                + e579 + e580 + e581 + e582)
+                        * (e550 + e552 + e553 + e554 + e555 + e556 + e1 * K[457])) + e557
+                + e558 + e559 + e560)
+            + u_transverse_1_1
+                * (e535 + e538 + e561
+                    + u_transverse_1_1
+                        * (-q_transverse_1_2 * K[179] - q_transverse_2_2 * K[395]
+                            - q_transverse_3_2 * K[444]) + e562 + e563)
             + u_transverse_1_2
-                * (q_transverse_1_2 * e480 + q_transverse_2_2 * e587
-                    + q_transverse_3_2 * e590 + q_transverse_1_1 * e489
-                    + q_transverse_2_1 * (e505 + e591 + e592) + q_transverse_3_1 * e594)
+                * (q_transverse_1_2 * e496
+                    + u_transverse_2_1
+                        * (e500 - q_transverse_1_1 * K[172] - q_transverse_3_1 * K[196])
+                    + q_transverse_2_2 * e566
+                    + u_transverse_3_1 * (e465 + e567 - q_transverse_2_1 * K[405])
+                    + q_transverse_3_2 * e570)
+            + u_transverse_2_1
+                * (e542 + e545
+                    + u_transverse_2_1
+                        * (-q_transverse_1_2 * K[182] - q_transverse_2_2 * K[224]
+                            - q_transverse_3_2 * K[234])
+                    + u_transverse_2_2
+                        * (-q_transverse_1_1 * K[185] - q_transverse_2_1 * K[227]
+                            - q_transverse_3_1 * K[223]))
             + u_transverse_2_2
                 * (u_transverse_2_2
-                    * (q_transverse_1_2 * e497 + q_transverse_2_2 * e595
-                        + q_transverse_3_2 * e596)
+                    * (-q_transverse_1_2 * K[210] - q_transverse_2_2 * K[241]
+                        - q_transverse_3_2 * K[246]) + u_transverse_3_1 * e544
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * e500 + q_transverse_2_2 * e597
-                            + q_transverse_3_2 * e598) + e599 + e601 + e606)
-            + u_transverse_3_2
-                * (u_transverse_3_2
-                    * (q_transverse_1_2 * e513 + q_transverse_2_2 * e607
-                        + q_transverse_3_2 * e608) + q_transverse_1_1 * e519
-                    + q_transverse_2_1 * (e603 + e609 + e610) + q_transverse_3_1 * e614)
-            + u_transverse_1_1
-                * (e561 + e564
-                    + u_transverse_1_1
-                        * (q_transverse_1_2 * K[515] + q_transverse_2_2 * K[503]
-                            + q_transverse_3_2 * K[601]))
-            + u_transverse_2_1
-                * (e568
-                    + u_transverse_2_1
-                        * (q_transverse_1_2 * K[519] + q_transverse_2_2 * K[603]
-                            + q_transverse_3_2 * K[610])) + q_transverse_1_2 * e526
-            + q_transverse_2_2 * (K[648] + K[650] + e615) + q_transverse_3_2 * e617;
+                        * (-q_transverse_1_2 * K[239] - q_transverse_2_2 * K[240]
+                            - q_transverse_3_2 * K[462]))
+            + u_transverse_3_1
+                * (u_transverse_3_1
+                    * (-q_transverse_1_2 * K[404] - q_transverse_2_2 * K[447]
+                        - q_transverse_3_2 * K[235])
+                    + u_transverse_3_2
+                        * (e571 - q_transverse_1_1 * K[407] - q_transverse_2_1 * K[449]))
+            + e376
+                * (-q_transverse_1_2 * K[426] - q_transverse_2_2 * K[461]
+                    - q_transverse_3_2 * K[247]) - q_transverse_1_2 * K[425]
+            - q_transverse_2_2 * K[460] - q_transverse_3_2 * K[463];
         f[8] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[482] + e398 + e400 + e401 + e402 + e403
+                    * (e411 + e413 + e414 + e415 + e416 + e417
                         + q_transverse_1_1
-                            * (e460 + q_transverse_2_1 * K[593]
-                                + q_transverse_3_1 * K[35]) + e619 + e620)
+                            * (e479 + q_transverse_2_1 * K[436]
+                                + q_transverse_3_1 * K[51]) + e573 + e574)
                     + q_transverse_2_1
-                        * (K[591] + e532 + e534 + e535 + e536
-                            + q_transverse_2_1 * (e574 + q_transverse_3_1 * K[52]) + e621
-                            + e622)
-                    + q_transverse_3_1 * (K[11] + e84 + e85 + e625 + e627 + K[59] * e72))
-                + e628 + e630 + e631 + e633 + e634 + e635)
+                        * (e505 + e507 + e508 + e509 + e510
+                            + q_transverse_2_1 * (e551 + q_transverse_3_1 * K[72]) + e575
+                            + e576)
+                    + q_transverse_3_1 * (e99 + e100 + e102 + e579 + e581 + K[82] * e82))
+                + e582 + e584 + e585 + e587 + e588 + e589)
             + u_transverse_1_1
-                * (q_transverse_1_1 * e429 + e636 + q_transverse_2_1 * e554 + e637
-                    + q_transverse_3_1 * e640 + e644)
+                * (q_transverse_1_1 * e443 + e590 + q_transverse_2_1 * e528 + e591
+                    + q_transverse_3_1 * e594 + e598)
             + u_transverse_1_2
-                * (q_transverse_1_1 * e645 + q_transverse_2_1 * e562 + e646
-                    + q_transverse_3_1 * e647 + e648)
+                * (q_transverse_1_1 * e599 + q_transverse_2_1 * e536 + e600
+                    + q_transverse_3_1 * e601 + e602)
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[526] + e649 + q_transverse_3_1 * K[604])
+                    * (e603 - q_transverse_1_1 * K[406] - q_transverse_3_1 * K[446])
                     + u_transverse_2_2
-                        * (e566 + q_transverse_1_2 * K[523] + q_transverse_3_2 * K[609])
+                        * (e540 - q_transverse_1_2 * K[405] - q_transverse_3_2 * K[449])
                     + u_transverse_3_1
-                        * (q_transverse_1_1 * K[524] + q_transverse_2_1 * K[607] + e650)
-                    + u_transverse_3_2 * e651)
+                        * (e604 - q_transverse_1_1 * K[248] - q_transverse_2_1 * K[448])
+                    + u_transverse_3_2 * e605)
             + u_transverse_2_2
                 * (u_transverse_2_2
-                    * (q_transverse_1_1 * K[528] + q_transverse_2_1 * K[610]
-                        + q_transverse_3_1 * K[605]) + e652
-                    + u_transverse_3_2
-                        * (q_transverse_1_1 * K[525] + q_transverse_2_1 * K[608]
-                            + q_transverse_3_1 * K[612]))
+                    * (-q_transverse_1_1 * K[408] - q_transverse_2_1 * K[234]
+                        - q_transverse_3_1 * K[447]) + e606 + e608)
             + u_transverse_3_1
                 * (u_transverse_3_1
-                    * (q_transverse_1_1 * K[333] + q_transverse_2_1 * K[359]
-                        + q_transverse_3_1 * K[367])
+                    * (-q_transverse_1_1 * K[44] - q_transverse_2_1 * K[69]
+                        - q_transverse_3_1 * K[251])
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * K[530] + q_transverse_2_2 * K[612]
-                            + q_transverse_3_2 * K[659]))
-            + e363
-                * (q_transverse_1_1 * K[529] + q_transverse_2_1 * K[611]
-                    + q_transverse_3_1 * K[658]) + q_transverse_1_1 * K[533]
-            + q_transverse_2_1 * K[614] + q_transverse_3_1 * K[660];
+                        * (-q_transverse_1_2 * K[197] - q_transverse_2_2 * K[236]
+                            - q_transverse_3_2 * K[253]))
+            + e376
+                * (-q_transverse_1_1 * K[195] - q_transverse_2_1 * K[235]
+                    - q_transverse_3_1 * K[252]) - q_transverse_1_1 * K[409]
+            - q_transverse_2_1 * K[450] - q_transverse_3_1 * K[467];
         f[9] = omega
             * (omega
                 * (q_transverse_1_2
-                    * (K[547] + e461 + e463 + e464 + e465 + e466
+                    * (e480 + e482 + e483 + e484 + e485 + e486
                         + q_transverse_1_2
-                            * (q_transverse_2_2 * K[637] + q_transverse_3_2 * K[44]
-                                + q_transverse_1_2 * K[677]) + e654 + e655)
+                            * (q_transverse_2_2 * K[452] + q_transverse_3_2 * K[62]
+                                + q_transverse_1_2 * K[469]) + e610 + e611)
                     + q_transverse_2_2
-                        * (K[627] + e573 + e575 + e576 + e577 + e578
+                        * (e550 + e552 + e553 + e554 + e555 + e556
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[56] + q_transverse_2_2 * K[679])
-                            + e656)
+                                * (q_transverse_3_2 * K[78] + q_transverse_2_2 * K[471])
+                            + e612)
                     + q_transverse_3_2
-                        * (K[12] + e87 + e88 + e657 + e658 + e659 + e1 * K[680])) + e660
-                + e661 + e662 + e663)
+                        * (e103 + e104 + e105 + e613 + e614 + e615 + e1 * K[472])) + e616
+                + e617 + e618 + e619)
+            + u_transverse_1_1
+                * (e600 + e602 + e620
+                    + u_transverse_1_1
+                        * (-q_transverse_1_2 * K[190] - q_transverse_2_2 * K[444]
+                            - q_transverse_3_2 * K[397]) + e621 + e622)
             + u_transverse_1_2
-                * (q_transverse_1_2 * e484 + q_transverse_2_2 * e590
-                    + q_transverse_3_2 * e668 + q_transverse_1_1 * e494
-                    + q_transverse_2_1 * e594 + q_transverse_3_1 * (e522 + e669 + e670))
+                * (q_transverse_1_2 * e499
+                    + u_transverse_2_1 * (e464 + e567 - q_transverse_3_1 * K[407])
+                    + q_transverse_2_2 * e570
+                    + u_transverse_3_1
+                        * (e501 - q_transverse_1_1 * K[173] - q_transverse_2_1 * K[186])
+                    + q_transverse_3_2 * e625)
+            + u_transverse_2_1
+                * (e606 + e608
+                    + u_transverse_2_1
+                        * (-q_transverse_1_2 * K[408] - q_transverse_2_2 * K[234]
+                            - q_transverse_3_2 * K[447])
+                    + u_transverse_2_2
+                        * (e543 - q_transverse_1_1 * K[405] - q_transverse_3_1 * K[449]))
             + u_transverse_2_2
                 * (u_transverse_2_2
-                    * (q_transverse_1_2 * e498 + q_transverse_2_2 * e596
-                        + q_transverse_3_2 * e607)
+                    * (-q_transverse_1_2 * K[427] - q_transverse_2_2 * K[246]
+                        - q_transverse_3_2 * K[461]) + u_transverse_3_1 * e607
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * e501 + q_transverse_2_2 * e598
-                            + q_transverse_3_2 * e671) + q_transverse_1_1 * e511
-                    + q_transverse_2_1 * e605 + q_transverse_3_1 * (e613 + e672 + e673))
-            + u_transverse_3_2
-                * (u_transverse_3_2
-                    * (q_transverse_1_2 * e514 + q_transverse_2_2 * e608
-                        + q_transverse_3_2 * e674) + e675 + e676 + e677)
-            + u_transverse_1_1
-                * (e646 + e648
-                    + u_transverse_1_1
-                        * (q_transverse_1_2 * K[516] + q_transverse_2_2 * K[601]
-                            + q_transverse_3_2 * K[505]))
-            + u_transverse_2_1
-                * (e652
-                    + u_transverse_2_1
-                        * (q_transverse_1_2 * K[528] + q_transverse_2_2 * K[610]
-                            + q_transverse_3_2 * K[605])) + q_transverse_1_2 * e528
-            + q_transverse_2_2 * e617 + q_transverse_3_2 * (K[684] + K[685] + e678);
+                        * (-q_transverse_1_2 * K[254] - q_transverse_2_2 * K[462]
+                            - q_transverse_3_2 * K[256]))
+            + u_transverse_3_1
+                * (u_transverse_3_1
+                    * (-q_transverse_1_2 * K[195] - q_transverse_2_2 * K[235]
+                        - q_transverse_3_2 * K[252])
+                    + u_transverse_3_2
+                        * (-q_transverse_1_1 * K[197] - q_transverse_2_1 * K[236]
+                            - q_transverse_3_1 * K[253]))
+            + e376
+                * (-q_transverse_1_2 * K[217] - q_transverse_2_2 * K[247]
+                    - q_transverse_3_2 * K[257]) - q_transverse_1_2 * K[428]
+            - q_transverse_2_2 * K[463] - q_transverse_3_2 * K[474];
         dq.fill(0.0);
         dq[10] = omega
-            * (q_transverse_1_1 * (e367 + e368 + e679) + q_transverse_1_2 * e680
-                + q_transverse_2_1 * (e371 + e681 + e682) + q_transverse_2_2 * e683
-                + q_transverse_3_1 * (e684 + e685 + e686) + q_transverse_3_2 * e326
-                + u_stretch_x_1_1 * K[287]);
-        dq[11] = K[454] + K[0] * e687;
-        dq[14] = e688;
-        dq[15] = e689;
-        dq[16] = e690;
-        dq[17] = e691;
-        dq[18] = e692;
-        dq[19] = e693;
+            * (q_transverse_1_1 * (e380 + e381 + e626) + q_transverse_1_2 * e627
+                + q_transverse_2_1 * (e384 + e628 + e629) + q_transverse_2_2 * e630
+                + q_transverse_3_1 * (e631 + e632 + e633) + q_transverse_3_2 * e338
+                - u_stretch_x_1_1 * K[258]);
+        dq[11] = K[14] * e634 - K[349];
+        dq[14] = e635;
+        dq[15] = e636;
+        dq[16] = e637;
+        dq[17] = e638;
+        dq[18] = e639;
+        dq[19] = e640;
         dq[20] = omega
-            * (q_transverse_1_1 * (e377 + e378 + e694) + q_transverse_1_2 * e695
-                + q_transverse_2_1 * (e381 + e696 + e697) + q_transverse_2_2 * e698
-                + q_transverse_3_1 * (e699 + e700 + e701) + q_transverse_3_2 * e327
-                + u_stretch_x_2_1 * K[288]);
-        dq[22] = K[465] + K[1] * e687;
-        dq[24] = e702;
-        dq[25] = e703;
-        dq[26] = e704;
-        dq[27] = e705;
-        dq[28] = e706;
-        dq[29] = e707;
-        dq[33] = K[478];
+            * (q_transverse_1_1 * (e390 + e391 + e641) + q_transverse_1_2 * e642
+                + q_transverse_2_1 * (e394 + e643 + e644) + q_transverse_2_2 * e645
+                + q_transverse_3_1 * (e646 + e647 + e648) + q_transverse_3_2 * e339
+                - u_stretch_x_2_1 * K[265]);
+        dq[22] = K[28] * e634 - K[360];
+        dq[24] = e649;
+        dq[25] = e650;
+        dq[26] = e651;
+        dq[27] = e652;
+        dq[28] = e653;
+        dq[29] = e654;
+        dq[33] = -K[361];
         dq[40] = omega
-            * (e212 + e223 + e230 + e238 + e246
+            * (e225 + e236 + e245 + e252 + e259
                 + q_transverse_1_1
                     * (q_transverse_1_1
-                        * (u_transverse_1_1 * K[691] + u_transverse_2_1 * K[329]
-                            + u_transverse_3_1 * K[330])
+                        * (-u_transverse_1_1 * K[480] - u_transverse_2_1 * K[284]
+                            - u_transverse_3_1 * K[285])
                         + q_transverse_1_2
-                            * (u_transverse_1_2 * K[688] + u_transverse_2_2 * K[301]
-                                + u_transverse_3_2 * K[302])
+                            * (-u_transverse_1_2 * K[477] - u_transverse_2_2 * K[159]
+                                - u_transverse_3_2 * K[160])
                         + q_transverse_2_1
-                            * (u_transverse_1_1 * K[686] + u_transverse_2_1 * K[689]
-                                + u_transverse_3_1 * K[304]) + q_transverse_2_2 * e200
+                            * (-u_transverse_1_1 * K[475] - u_transverse_2_1 * K[478]
+                                - u_transverse_3_1 * K[273]) + q_transverse_2_2 * e213
                         + q_transverse_3_1
-                            * (u_transverse_1_1 * K[687] + u_transverse_2_1 * K[304]
-                                + u_transverse_3_1 * K[690]) + q_transverse_3_2 * e213
-                        + u_stretch_x_1_1 * K[369] + u_stretch_x_2_1 * K[387]))
-            + u_transverse_1_1 * e333 + u_transverse_1_2 * e352
-            + u_transverse_2_1 * (e708 + u_transverse_2_1 * K[412])
-            + u_transverse_2_2 * (e709 + u_transverse_2_2 * K[414]) + K[415] * e373
-            + K[416] * e363;
-        dq[41] = e688;
-        dq[42] = e702;
-        dq[44] = K[531]
-            + omega
-                * (omega
-                    * (K[4] + e6 + e9 + e11 + e12 + e13 + e14 + e15
-                        + q_transverse_1_1 * (e710 + e711 + q_transverse_1_1 * K[694]))
-                    + u_transverse_2_1 * K[534] + u_transverse_3_1 * K[535])
-            + u_transverse_1_1 * e414 + u_transverse_1_2 * e437
-            + u_transverse_2_1 * (e712 + u_transverse_2_1 * K[501])
-            + u_transverse_2_2 * (e713 + u_transverse_2_2 * K[503]) + K[504] * e373
-            + K[505] * e363;
-        dq[45] = e719;
-        dq[46] = K[532]
-            + omega * (e721 + u_transverse_1_1 * K[615] + u_transverse_3_1 * K[616])
-            + e722 + e723 + e725 + e727 + e728 + e729;
-        dq[47] = e741;
-        dq[48] = K[533]
-            + omega * (e744 + u_transverse_1_1 * K[661] + u_transverse_2_1 * K[662])
-            + e745 + e746 + e747 + e748 + e749 + e750;
-        dq[49] = omega * (e755 + e756 + e757) + e758 + e760 + e762;
+                            * (-u_transverse_1_1 * K[476] - u_transverse_2_1 * K[273]
+                                - u_transverse_3_1 * K[479]) + q_transverse_3_2 * e226
+                        + u_stretch_x_1_1 * K[259] - u_stretch_x_2_1 * K[266]))
+            + u_transverse_1_1 * e346 + u_transverse_1_2 * e365
+            + u_transverse_2_1 * (e655 + u_transverse_2_1 * K[109])
+            + u_transverse_2_2 * (e656 + u_transverse_2_2 * K[112]) + K[127] * e386
+            + K[130] * e376;
+        dq[41] = e635;
+        dq[42] = e649;
+        dq[44] = omega
+            * (omega
+                * (e6 + e9 + e11 + e12 + e13 + e14 + e15 + e16
+                    + q_transverse_1_1 * (e657 + e658 + q_transverse_1_1 * K[481]))
+                - u_transverse_2_1 * K[365] - u_transverse_3_1 * K[366])
+            + u_transverse_1_1 * e428 + u_transverse_1_2 * e451
+            + u_transverse_2_1 * (e659 - u_transverse_2_1 * K[393])
+            + u_transverse_2_2 * (e660 - u_transverse_2_2 * K[395]) - K[396] * e386
+            - K[397] * e376 - K[391];
+        dq[45] = e665;
+        dq[46] = omega * (e667 + u_transverse_1_1 * K[365] - u_transverse_3_1 * K[429])
+            + e668 + e669 + e671 + e673 + e674 + e675 + e676;
+        dq[47] = e688;
+        dq[48] = omega * (e691 + u_transverse_1_1 * K[366] + u_transverse_2_1 * K[429])
+            + e692 + e693 + e694 + e695 + e696 + e697 + e698;
+        dq[49] = omega * (e703 + e704 + e705) + e706 + e708 + e710;
         dq[50] = omega
-            * (e275 + e283 + e290
+            * (e290 + e297 + e303
                 + q_transverse_1_2
-                    * (e763
+                    * (e711
                         + q_transverse_1_2
-                            * (u_transverse_1_2 * K[701] + u_transverse_2_2 * K[343]
-                                + u_transverse_3_2 * K[344]) + q_transverse_2_1 * e765
+                            * (-u_transverse_1_2 * K[486] - u_transverse_2_2 * K[293]
+                                - u_transverse_3_2 * K[294]) + q_transverse_2_1 * e713
                         + q_transverse_2_2
-                            * (u_transverse_1_2 * K[697] + u_transverse_2_2 * K[699]
-                                + u_transverse_3_2 * K[334]) + q_transverse_3_1 * e767
+                            * (-u_transverse_1_2 * K[482] - u_transverse_2_2 * K[484]
+                                - u_transverse_3_2 * K[286]) + q_transverse_3_1 * e715
                         + q_transverse_3_2
-                            * (u_transverse_1_2 * K[698] + u_transverse_2_2 * K[334]
-                                + u_transverse_3_2 * K[700]) + u_stretch_x_1_1 * K[372]
-                        + u_stretch_x_2_1 * K[390])
-                + q_transverse_2_2 * (e253 + e254 + e257 + e259 + e260 + e261 + e768)
-                + q_transverse_3_2 * (e263 + e266 + e267 + e268 + e269 + e769)
+                            * (-u_transverse_1_2 * K[483] - u_transverse_2_2 * K[286]
+                                - u_transverse_3_2 * K[485]) + u_stretch_x_1_1 * K[260]
+                        - u_stretch_x_2_1 * K[267])
+                + q_transverse_2_2 * (e266 + e267 + e270 + e272 + e273 + e274 + e716)
+                + q_transverse_3_2 * (e276 + e279 + e280 + e281 + e282 + e717)
                 + q_transverse_1_1
-                    * (q_transverse_1_1 * e195 + q_transverse_2_1 * e200
-                        + q_transverse_3_1 * e213)) + u_transverse_1_1 * e336
-            + u_transverse_2_1 * e770 + u_transverse_3_1 * e771;
-        dq[51] = e689;
-        dq[52] = e703;
-        dq[54] = e719;
-        dq[55] = K[583] + K[586] + e524
-            + omega
-                * (omega
-                    * (K[6] + e40 + e43 + e44 + e45 + e46 + e47 + e450
-                        + q_transverse_1_2 * (e772 + e773 + q_transverse_1_2 * K[704]))
-                    + u_transverse_2_1 * K[536] + u_transverse_3_1 * K[537])
-            + u_transverse_1_2 * e475
-            + u_transverse_2_2 * (u_transverse_2_2 * e496 + e774)
-            + u_transverse_1_1 * (e438 + e439 + u_transverse_1_1 * K[499])
-            + u_transverse_2_1 * (e503 + u_transverse_2_1 * K[503]) + e363 * e512;
-        dq[56] = e741;
-        dq[57] = K[584] + K[587] + e525
-            + omega * (e776 + u_transverse_1_1 * K[619] + u_transverse_3_1 * K[620])
-            + e777 + e779 + e780 + e781 + e782;
-        dq[58] = e758 + e760 + e762 + omega * (e756 + e757 + e783);
-        dq[59] = K[585] + K[588] + e527
-            + omega * (e786 + u_transverse_1_1 * K[665] + u_transverse_2_1 * K[666])
-            + e787 + e788 + e789 + e790 + e791;
+                    * (q_transverse_1_1 * e208 + q_transverse_2_1 * e213
+                        + q_transverse_3_1 * e226)) + u_transverse_1_1 * e349
+            + u_transverse_2_1 * e718 + u_transverse_3_1 * e719;
+        dq[51] = e636;
+        dq[52] = e650;
+        dq[54] = e665;
+        dq[55] = omega
+            * (omega
+                * (e45 + e48 + e49 + e50 + e51 + e52 + e53 + e469
+                    + q_transverse_1_2 * (e720 + e721 + q_transverse_1_2 * K[487]))
+                - u_transverse_2_1 * K[367] - u_transverse_3_1 * K[368])
+            + u_transverse_1_1 * (e452 + e453 - u_transverse_1_1 * K[164])
+            + u_transverse_1_2 * e493
+            + u_transverse_2_1 * (e722 - u_transverse_2_1 * K[395])
+            + u_transverse_2_2 * (e723 - u_transverse_2_2 * K[421]) - K[397] * e386
+            - K[422] * e376 - K[419];
+        dq[56] = e688;
+        dq[57] = omega * (e725 + u_transverse_1_1 * K[367] - u_transverse_3_1 * K[430])
+            + e728 + e729 + e731 + e733 + e734 + e735 + e736;
+        dq[58] = e706 + e708 + e710 + omega * (e704 + e705 + e737);
+        dq[59] = omega * (e740 + u_transverse_1_1 * K[368] + u_transverse_2_1 * K[430])
+            + e743 + e744 + e746 + e747 + e748 + e749 + e750;
         dq[60] = omega
             * (q_transverse_1_1
-                * (e201 + e203 + e205 + e209 + e210 + e211 + q_transverse_1_1 * e196
+                * (e214 + e216 + e218 + e222 + e223 + e224 + q_transverse_1_1 * e209
                     + q_transverse_2_1
-                        * (u_transverse_1_1 * K[689] + u_transverse_2_1 * K[707]
-                            + u_transverse_3_1 * K[314]))
+                        * (-u_transverse_1_1 * K[478] - u_transverse_2_1 * K[488]
+                            - u_transverse_3_1 * K[278]))
                 + q_transverse_2_1
-                    * (q_transverse_1_2 * e202
+                    * (q_transverse_1_2 * e215
                         + q_transverse_2_1
-                            * (u_transverse_1_1 * K[319] + u_transverse_2_1 * K[711]
-                                + u_transverse_3_1 * K[360])
+                            * (-u_transverse_1_1 * K[281] - u_transverse_2_1 * K[492]
+                                - u_transverse_3_1 * K[300])
                         + q_transverse_2_2
-                            * (u_transverse_1_2 * K[315] + u_transverse_2_2 * K[709]
-                                + u_transverse_3_2 * K[351])
+                            * (-u_transverse_1_2 * K[219] - u_transverse_2_2 * K[490]
+                                - u_transverse_3_2 * K[221])
                         + q_transverse_3_1
-                            * (u_transverse_1_1 * K[314] + u_transverse_2_1 * K[708]
-                                + u_transverse_3_1 * K[710]) + q_transverse_3_2 * e293
-                        + u_stretch_x_1_1 * K[375] + u_stretch_x_2_1 * K[393])
-                + q_transverse_3_1 * (e294 + e295 + e298 + e299 + e300 + e792)
-                + u_transverse_1_1 * e237
-                + u_transverse_2_1 * (K[293] + e301 + e302 + e303 + e304 + e793)
-                + u_transverse_3_1 * e795) + u_transverse_1_1 * e340
-            + u_transverse_1_2 * e353
-            + u_transverse_2_1 * (e796 + u_transverse_2_1 * K[435])
-            + u_transverse_2_2 * (e797 + u_transverse_2_2 * K[437]) + K[438] * e373
-            + K[439] * e363;
-        dq[61] = e690;
-        dq[62] = e704;
-        dq[64] = K[532] + e722 + e723 + e725 + e727 + e728 + e729
-            + omega * (e721 + u_transverse_2_1 * K[538] + u_transverse_3_1 * K[539]);
-        dq[65] = e798;
-        dq[66] = K[613]
-            + omega
-                * (omega
-                    * (K[8] + e65 + e66 + e67 + e68 + e69 + e530
-                        + q_transverse_1_1 * (e19 + e799 + q_transverse_1_1 * K[32])
-                        + q_transverse_2_1 * (e800 + q_transverse_2_1 * K[714]))
-                    + u_transverse_1_1 * K[617] + u_transverse_3_1 * K[623])
-            + u_transverse_1_1 * e547 + u_transverse_1_2 * e560
-            + u_transverse_2_1 * (e291 + e801)
-            + u_transverse_2_2 * (e802 + u_transverse_2_2 * K[603]) + K[604] * e373
-            + K[605] * e363;
-        dq[67] = e808;
-        dq[68] = K[614]
-            + omega * (e811 + u_transverse_1_1 * K[663] + u_transverse_2_1 * K[669])
-            + e812 + e813 + e815 + e817 + e818 + e819;
-        dq[69] = omega * (e823 + e824 + e825) + e826 + e828 + e831;
+                            * (-u_transverse_1_1 * K[278] - u_transverse_2_1 * K[489]
+                                - u_transverse_3_1 * K[491]) + q_transverse_3_2 * e306
+                        + u_stretch_x_1_1 * K[261] - u_stretch_x_2_1 * K[268])
+                + q_transverse_3_1 * (e307 + e308 + e311 + e312 + e313 + e751)
+                + u_transverse_1_1 * e251
+                + u_transverse_2_1 * (K[296] + e315 + e316 + e317 + e318 + e752)
+                + u_transverse_3_1 * e754) + u_transverse_1_1 * e353
+            + u_transverse_1_2 * e366
+            + u_transverse_2_1 * (e755 + u_transverse_2_1 * K[330])
+            + u_transverse_2_2 * (e756 + u_transverse_2_2 * K[123]) + K[132] * e386
+            + K[134] * e376;
+        dq[61] = e637;
+        dq[62] = e651;
+        dq[64] = e668 + e669 + e671 + e673 + e674 + e675 + e676
+            + omega * (e667 - u_transverse_2_1 * K[369] - u_transverse_3_1 * K[370]);
+        dq[65] = e757;
+        dq[66] = omega
+            * (omega
+                * (e74 + e75 + e76 + e77 + e78 + e79 + e503
+                    + q_transverse_1_1 * (e20 + e758 + q_transverse_1_1 * K[48])
+                    + q_transverse_2_1 * (e759 + q_transverse_2_1 * K[493]))
+                + u_transverse_1_1 * K[369] - u_transverse_3_1 * K[431])
+            + u_transverse_1_1 * e521 + u_transverse_1_2 * e534
+            + u_transverse_2_1 * (e304 + e760)
+            + u_transverse_2_2 * (e761 - u_transverse_2_2 * K[224]) - K[446] * e386
+            - K[447] * e376 - K[445];
+        dq[67] = e766;
+        dq[68] = omega * (e769 + u_transverse_1_1 * K[370] + u_transverse_2_1 * K[431])
+            + e770 + e771 + e773 + e775 + e776 + e777 + e778;
+        dq[69] = omega * (e782 + e783 + e784) + e785 + e787 + e790;
         dq[70] = omega
             * (q_transverse_1_2
-                * (e253 + e257 + e259 + e260 + e261 + e768 + q_transverse_1_2 * e248
+                * (e266 + e270 + e272 + e273 + e274 + e716 + q_transverse_1_2 * e261
                     + q_transverse_2_2
-                        * (u_transverse_1_2 * K[699] + u_transverse_2_2 * K[716]
-                            + u_transverse_3_2 * K[337]))
+                        * (-u_transverse_1_2 * K[484] - u_transverse_2_2 * K[494]
+                            - u_transverse_3_2 * K[289]))
                 + q_transverse_2_2
-                    * (q_transverse_1_1 * e252 + e832
+                    * (q_transverse_1_1 * e265 + e791
                         + q_transverse_2_2
-                            * (u_transverse_1_2 * K[339] + u_transverse_2_2 * K[719]
-                                + u_transverse_3_2 * K[363]) + q_transverse_3_1 * e834
+                            * (-u_transverse_1_2 * K[291] - u_transverse_2_2 * K[497]
+                                - u_transverse_3_2 * K[304]) + q_transverse_3_1 * e793
                         + q_transverse_3_2
-                            * (u_transverse_1_2 * K[337] + u_transverse_2_2 * K[717]
-                                + u_transverse_3_2 * K[718]) + u_stretch_x_1_1 * K[377]
-                        + u_stretch_x_2_1 * K[395])
-                + q_transverse_3_2 * (e313 + e314 + e315 + e316 + e835 + e836)
+                            * (-u_transverse_1_2 * K[289] - u_transverse_2_2 * K[495]
+                                - u_transverse_3_2 * K[496]) + u_stretch_x_1_1 * K[262]
+                        - u_stretch_x_2_1 * K[269])
+                + q_transverse_3_2 * (e326 + e327 + e328 + e329 + e794 + e795)
                 + q_transverse_1_1
-                    * (q_transverse_1_1 * e197 + q_transverse_2_1 * e202
-                        + q_transverse_3_1 * e215) + u_transverse_1_2 * e282
-                + u_transverse_2_2 * (K[295] + e317 + e318 + e319 + e837)
-                + u_transverse_3_2 * e839) + u_transverse_1_1 * e343
-            + u_transverse_2_1 * e840 + u_transverse_3_1 * e841;
-        dq[71] = e691;
-        dq[72] = e705;
-        dq[74] = e798;
-        dq[75] = K[584] + K[587] + e525 + e777 + e779 + e780 + e781 + e782
-            + omega * (e776 + u_transverse_2_1 * K[541] + u_transverse_3_1 * K[542]);
-        dq[76] = e808;
-        dq[77] = K[648] + K[650] + e615
-            + omega
-                * (omega
-                    * (K[10] + e76 + e77 + e78 + e79 + e571 + e572
-                        + q_transverse_1_2 * (e50 + e842 + q_transverse_1_2 * K[43])
-                        + q_transverse_2_2 * (e843 + q_transverse_2_2 * K[722]))
-                    + u_transverse_1_1 * K[621] + u_transverse_3_1 * K[624])
-            + u_transverse_1_2 * e587
-            + u_transverse_2_2 * (u_transverse_2_2 * e595 + e844)
-            + u_transverse_1_1 * (e505 + e592 + u_transverse_1_1 * K[503])
-            + u_transverse_2_1 * (e600 + u_transverse_2_1 * K[603]) + e363 * e607;
-        dq[78] = e826 + e828 + e831 + omega * (e824 + e825 + e845);
-        dq[79] = K[649] + K[651] + e616
-            + omega * (e848 + u_transverse_1_1 * K[667] + u_transverse_2_1 * K[671])
-            + e849 + e851 + e852 + e853 + e854;
+                    * (q_transverse_1_1 * e210 + q_transverse_2_1 * e215
+                        + q_transverse_3_1 * e228) + u_transverse_1_2 * e296
+                + u_transverse_2_2 * (K[301] + e330 + e331 + e332 + e796)
+                + u_transverse_3_2 * e798) + u_transverse_1_1 * e356
+            + u_transverse_2_1 * e799 + u_transverse_3_1 * e800;
+        dq[71] = e638;
+        dq[72] = e652;
+        dq[74] = e757;
+        dq[75] = e728 + e729 + e731 + e733 + e734 + e735 + e736
+            + omega * (e725 - u_transverse_2_1 * K[372] - u_transverse_3_1 * K[373]);
+        dq[76] = e766;
+        dq[77] = omega
+            * (omega
+                * (e88 + e89 + e90 + e91 + e92 + e548 + e549
+                    + q_transverse_1_2 * (e56 + e801 + q_transverse_1_2 * K[61])
+                    + q_transverse_2_2 * (e802 + q_transverse_2_2 * K[498]))
+                + u_transverse_1_1 * K[372] - u_transverse_3_1 * K[432])
+            + u_transverse_1_1 * (e803 + e804 - u_transverse_1_1 * K[395])
+            + u_transverse_1_2 * e566
+            + u_transverse_2_1 * (e805 - u_transverse_2_1 * K[224])
+            + u_transverse_2_2 * (e806 - u_transverse_2_2 * K[241]) - K[447] * e386
+            - K[461] * e376 - K[460];
+        dq[78] = e785 + e787 + e790 + omega * (e783 + e784 + e807);
+        dq[79] = omega * (e810 + u_transverse_1_1 * K[373] + u_transverse_2_1 * K[432])
+            + e812 + e813 + e815 + e817 + e818 + e819 + e820;
         dq[80] = omega
             * (q_transverse_1_1
-                * (e214 + e216 + e220 + e221 + e222 + q_transverse_1_1 * e198
-                    + q_transverse_2_1 * e204
+                * (e227 + e229 + e233 + e234 + e235 + q_transverse_1_1 * e211
+                    + q_transverse_2_1 * e217
                     + q_transverse_3_1
-                        * (u_transverse_1_1 * K[690] + u_transverse_2_1 * K[317]
-                            + u_transverse_3_1 * K[724]))
+                        * (-u_transverse_1_1 * K[479] - u_transverse_2_1 * K[279]
+                            - u_transverse_3_1 * K[499]))
                 + q_transverse_2_1
-                    * (e294 + e298 + e299 + e300 + e792 + q_transverse_2_1 * e292
+                    * (e307 + e311 + e312 + e313 + e751 + q_transverse_2_1 * e305
                         + q_transverse_3_1
-                            * (u_transverse_1_1 * K[317] + u_transverse_2_1 * K[710]
-                                + u_transverse_3_1 * K[725]))
+                            * (-u_transverse_1_1 * K[279] - u_transverse_2_1 * K[491]
+                                - u_transverse_3_1 * K[500]))
                 + q_transverse_3_1
-                    * (q_transverse_1_2 * (e217 + e218 + u_transverse_2_2 * K[318])
-                        + q_transverse_2_2 * (e296 + e297 + u_transverse_1_2 * K[318])
+                    * (q_transverse_1_2 * (e230 + e231 - u_transverse_2_2 * K[280])
+                        + q_transverse_2_2 * (e309 + e310 - u_transverse_1_2 * K[280])
                         + q_transverse_3_1
-                            * (u_transverse_1_1 * K[327] + u_transverse_2_1 * K[358]
-                                + u_transverse_3_1 * K[727])
+                            * (-u_transverse_1_1 * K[283] - u_transverse_2_1 * K[299]
+                                - u_transverse_3_1 * K[502])
                         + q_transverse_3_2
-                            * (u_transverse_1_2 * K[326] + u_transverse_2_2 * K[357]
-                                + u_transverse_3_2 * K[726]) + u_stretch_x_1_1 * K[379]
-                        + u_stretch_x_2_1 * K[397]) + u_transverse_1_1 * e245
-                + u_transverse_2_1 * e795
-                + u_transverse_3_1 * (K[297] + e323 + e324 + e325 + e855 + e856))
-            + u_transverse_1_1 * e347 + u_transverse_1_2 * e356
-            + u_transverse_2_1 * (e857 + u_transverse_2_1 * K[444])
-            + u_transverse_2_2 * (e858 + u_transverse_2_2 * K[446]) + K[447] * e373
-            + K[448] * e363;
-        dq[81] = e692;
-        dq[82] = e706;
-        dq[84] = K[533] + e745 + e746 + e747 + e748 + e749 + e750
-            + omega * (e744 + u_transverse_2_1 * K[540] + u_transverse_3_1 * K[544]);
-        dq[85] = e758 + e760 + e762 + omega * (e783 + e859 + e860);
-        dq[86] = K[614] + e812 + e813 + e815 + e817 + e818 + e819
-            + omega * (e811 + u_transverse_1_1 * K[618] + u_transverse_3_1 * K[625]);
-        dq[87] = e826 + e828 + e831 + omega * (e845 + e861 + e862);
-        dq[88] = K[660]
-            + omega
-                * (omega
-                    * (K[11] + e84 + e85 + e86 + e625 + e627
-                        + q_transverse_1_1
-                            * (q_transverse_2_1 * K[23] + q_transverse_3_1 * K[728]
-                                + q_transverse_1_1 * K[35])
-                        + q_transverse_2_1
-                            * (q_transverse_3_1 * K[729] + q_transverse_2_1 * K[52])
-                        + e0 * K[730]) + u_transverse_1_1 * K[664]
-                    + u_transverse_2_1 * K[670]) + u_transverse_1_1 * e640
-            + u_transverse_1_2 * e647
-            + u_transverse_2_1 * (e312 + u_transverse_2_1 * K[604])
-            + u_transverse_2_2 * (e829 + u_transverse_2_2 * K[605]) + K[367] * e373
-            + K[658] * e363;
-        dq[89] = e865;
+                            * (-u_transverse_1_2 * K[282] - u_transverse_2_2 * K[250]
+                                - u_transverse_3_2 * K[501]) + u_stretch_x_1_1 * K[263]
+                        - u_stretch_x_2_1 * K[270]) + u_transverse_1_1 * e258
+                + u_transverse_2_1 * e754
+                + u_transverse_3_1 * (K[306] + e335 + e336 + e337 + e821 + e822))
+            + u_transverse_1_1 * e360 + u_transverse_1_2 * e369
+            + u_transverse_2_1 * (e823 + u_transverse_2_1 * K[115])
+            + u_transverse_2_2 * (e824 + u_transverse_2_2 * K[117]) + K[337] * e386
+            + K[140] * e376;
+        dq[81] = e639;
+        dq[82] = e653;
+        dq[84] = e692 + e693 + e694 + e695 + e696 + e697 + e698
+            + omega * (e691 - u_transverse_2_1 * K[371] - u_transverse_3_1 * K[375]);
+        dq[85] = e706 + e708 + e710 + omega * (e737 + e825 + e826);
+        dq[86] = e770 + e771 + e773 + e775 + e776 + e777 + e778
+            + omega * (e769 + u_transverse_1_1 * K[371] - u_transverse_3_1 * K[433]);
+        dq[87] = e785 + e787 + e790 + omega * (e807 + e827 + e828);
+        dq[88] = omega
+            * (omega
+                * (e99 + e100 + e101 + e102 + e579 + e581
+                    + q_transverse_1_1
+                        * (q_transverse_2_1 * K[37] + q_transverse_3_1 * K[283]
+                            + q_transverse_1_1 * K[51])
+                    + q_transverse_2_1
+                        * (q_transverse_3_1 * K[299] + q_transverse_2_1 * K[72])
+                    + e0 * K[503]) + u_transverse_1_1 * K[375]
+                + u_transverse_2_1 * K[433]) + u_transverse_1_1 * e594
+            + u_transverse_1_2 * e601
+            + u_transverse_2_1 * (e325 - u_transverse_2_1 * K[446])
+            + u_transverse_2_2 * (e788 - u_transverse_2_2 * K[447]) - K[251] * e386
+            - K[252] * e376 - K[467];
+        dq[89] = e831;
         dq[90] = omega
             * (q_transverse_1_2
-                * (e263 + e266 + e268 + e269 + e769 + q_transverse_1_2 * e250
-                    + q_transverse_2_2 * e258
+                * (e276 + e279 + e281 + e282 + e717 + q_transverse_1_2 * e263
+                    + q_transverse_2_2 * e271
                     + q_transverse_3_2
-                        * (u_transverse_1_2 * K[700] + u_transverse_2_2 * K[338]
-                            + u_transverse_3_2 * K[731]))
+                        * (-u_transverse_1_2 * K[485] - u_transverse_2_2 * K[290]
+                            - u_transverse_3_2 * K[504]))
                 + q_transverse_2_2
-                    * (e313 + e315 + e316 + e835 + e836 + q_transverse_2_2 * e310
+                    * (e326 + e328 + e329 + e794 + e795 + q_transverse_2_2 * e323
                         + q_transverse_3_2
-                            * (u_transverse_1_2 * K[338] + u_transverse_2_2 * K[718]
-                                + u_transverse_3_2 * K[732]))
+                            * (-u_transverse_1_2 * K[290] - u_transverse_2_2 * K[496]
+                                - u_transverse_3_2 * K[505]))
                 + q_transverse_3_2
-                    * (q_transverse_1_1 * (e264 + e265 + u_transverse_2_1 * K[318])
-                        + q_transverse_2_1 * (e311 + e312 + u_transverse_1_1 * K[318])
-                        + q_transverse_3_1 * (u_transverse_1_1 * K[326] + e866 + e867)
+                    * (q_transverse_1_1 * (e277 + e278 - u_transverse_2_1 * K[280])
+                        + q_transverse_2_1 * (e324 + e325 - u_transverse_1_1 * K[280])
+                        + q_transverse_3_1 * (e832 - u_transverse_1_1 * K[282] + e833)
                         + q_transverse_3_2
-                            * (u_transverse_1_2 * K[342] + u_transverse_2_2 * K[362]
-                                + u_transverse_3_2 * K[733]) + u_stretch_x_1_1 * K[380]
-                        + u_stretch_x_2_1 * K[398])
+                            * (-u_transverse_1_2 * K[292] - u_transverse_2_2 * K[303]
+                                - u_transverse_3_2 * K[506]) + u_stretch_x_1_1 * K[264]
+                        - u_stretch_x_2_1 * K[271])
                 + q_transverse_1_1
-                    * (q_transverse_1_1 * e199 + q_transverse_2_1 * e208
-                        + q_transverse_3_1 * e219) + u_transverse_1_2 * e289
-                + u_transverse_2_2 * e839
-                + u_transverse_3_2 * (K[298] + e868 + e869 + e870 + e871))
-            + u_transverse_1_1 * e350 + u_transverse_2_1 * e872
-            + u_transverse_3_1 * e873;
-        dq[91] = e693;
-        dq[92] = e707;
-        dq[94] = e758 + e760 + e762 + omega * (e755 + e859 + e860);
-        dq[95] = K[585] + K[588] + e527 + e787 + e788 + e789 + e790 + e791
-            + omega * (e786 + u_transverse_2_1 * K[543] + u_transverse_3_1 * K[545]);
-        dq[96] = e826 + e828 + e831 + omega * (e823 + e861 + e862);
-        dq[97] = K[649] + K[651] + e616 + e849 + e851 + e852 + e853 + e854
-            + omega * (e848 + u_transverse_1_1 * K[622] + u_transverse_3_1 * K[626]);
-        dq[98] = e865;
-        dq[99] = K[684] + K[685] + e678
-            + omega
-                * (omega
-                    * (K[12] + e87 + e88 + e657 + e658 + e659
-                        + q_transverse_1_2
-                            * (q_transverse_2_2 * K[38] + q_transverse_3_2 * K[734]
-                                + q_transverse_1_2 * K[44])
-                        + q_transverse_2_2
-                            * (q_transverse_3_2 * K[735] + q_transverse_2_2 * K[56])
-                        + e1 * K[736]) + u_transverse_1_1 * K[668]
-                    + u_transverse_2_1 * K[672]) + u_transverse_1_2 * e668
-            + u_transverse_2_2 * (u_transverse_2_2 * e607 + e874)
-            + u_transverse_1_1 * (e522 + e670 + u_transverse_1_1 * K[505])
-            + u_transverse_2_1 * (e613 + u_transverse_2_1 * K[605]) + e363 * e674;
+                    * (q_transverse_1_1 * e212 + q_transverse_2_1 * e221
+                        + q_transverse_3_1 * e232) + u_transverse_1_2 * e302
+                + u_transverse_2_2 * e798
+                + u_transverse_3_2 * (K[307] + e834 + e835 + e836 + e837))
+            + u_transverse_1_1 * e363 + u_transverse_2_1 * e838
+            + u_transverse_3_1 * e839;
+        dq[91] = e640;
+        dq[92] = e654;
+        dq[94] = e706 + e708 + e710 + omega * (e703 + e825 + e826);
+        dq[95] = e743 + e744 + e746 + e747 + e748 + e749 + e750
+            + omega * (e740 - u_transverse_2_1 * K[374] - u_transverse_3_1 * K[376]);
+        dq[96] = e785 + e787 + e790 + omega * (e782 + e827 + e828);
+        dq[97] = e812 + e813 + e815 + e817 + e818 + e819 + e820
+            + omega * (e810 + u_transverse_1_1 * K[374] - u_transverse_3_1 * K[434]);
+        dq[98] = e831;
+        dq[99] = omega
+            * (omega
+                * (e103 + e104 + e105 + e613 + e614 + e615
+                    + q_transverse_1_2
+                        * (q_transverse_2_2 * K[54] + q_transverse_3_2 * K[292]
+                            + q_transverse_1_2 * K[62])
+                    + q_transverse_2_2
+                        * (q_transverse_3_2 * K[303] + q_transverse_2_2 * K[78])
+                    + e1 * K[507]) + u_transverse_1_1 * K[376]
+                + u_transverse_2_1 * K[434])
+            + u_transverse_1_1 * (e840 + e841 - u_transverse_1_1 * K[397])
+            + u_transverse_1_2 * e625
+            + u_transverse_2_1 * (e842 - u_transverse_2_1 * K[447])
+            + u_transverse_2_2 * (e843 - u_transverse_2_2 * K[461]) - K[252] * e386
+            - K[257] * e376 - K[474];
         du.fill(0.0);
-        du[0] = e330;
-        du[1] = e364 + e365 + e366
+        du[0] = e343;
+        du[1] = e377 + e378 + e379
             + omega
-                * (K[13]
+                * (K[1] + q_stretch_x_1_1 * K[258]
                     + q_transverse_1_1
-                        * (e108 + q_transverse_2_1 * K[62] + q_transverse_3_1 * K[63])
+                        * (e126 - q_transverse_2_1 * K[2] - q_transverse_3_1 * K[3])
                     + q_transverse_1_2
-                        * (e112 + q_transverse_2_2 * K[65] + q_transverse_3_2 * K[66])
-                    + q_transverse_2_1 * (e116 + q_transverse_3_1 * K[68])
-                    + q_transverse_2_2 * (e119 + q_transverse_3_2 * K[70])
-                    + q_stretch_x_1_1 * K[737] + e0 * K[72] + e1 * K[73]);
-        du[2] = e374 + e375 + e376
+                        * (e130 - q_transverse_2_2 * K[5] - q_transverse_3_2 * K[6])
+                    + q_transverse_2_1 * (e134 - q_transverse_3_1 * K[8])
+                    + q_transverse_2_2 * (e137 - q_transverse_3_2 * K[10]) - e0 * K[12]
+                    - e1 * K[13]);
+        du[2] = e387 + e388 + e389
             + omega
-                * (K[14]
+                * (e107 + q_stretch_x_2_1 * K[265]
                     + q_transverse_1_1
-                        * (e124 + q_transverse_2_1 * K[74] + q_transverse_3_1 * K[75])
+                        * (e142 + q_transverse_2_1 * K[16] + q_transverse_3_1 * K[17])
                     + q_transverse_1_2
-                        * (e128 + q_transverse_2_2 * K[77] + q_transverse_3_2 * K[78])
-                    + q_transverse_2_1 * (e132 + q_transverse_3_1 * K[80])
-                    + q_transverse_2_2 * (e135 + q_transverse_3_2 * K[82])
-                    + q_stretch_x_2_1 * K[738] + e0 * K[84] + e1 * K[85]);
-        du[4] = e404 + e406 + e407 + e409 + e410 + e411
+                        * (e146 + q_transverse_2_2 * K[19] + q_transverse_3_2 * K[20])
+                    + q_transverse_2_1 * (e150 + q_transverse_3_1 * K[22])
+                    + q_transverse_2_2 * (e153 + q_transverse_3_2 * K[24]) + e0 * K[26]
+                    + e1 * K[27]);
+        du[4] = e418 + e420 + e421 + e423 + e424 + e425
             + omega
-                * (e28 + e38
+                * (e31 + e43
                     + q_transverse_1_1
-                        * (K[739] + q_transverse_1_1 * (e143 + e710 + e711)
+                        * (q_stretch_x_2_1 * K[266] + e1 * K[277]
+                            + q_transverse_1_1 * (e161 + e657 + e658)
                             + q_transverse_1_2
-                                * (e714 + q_transverse_2_2 * K[167]
-                                    + q_transverse_3_2 * K[168])
-                            + q_transverse_2_1 * (e720 + q_transverse_3_1 * K[740])
-                            + q_transverse_2_2 * (e16 + e387) + q_stretch_x_1_1 * K[741]
-                            + q_stretch_x_2_1 * K[742] + e0 * K[696] + e1 * K[486]));
-        du[5] = e467 + e468 + e469 + e470
+                                * (q_transverse_2_2 * K[159] + q_transverse_3_2 * K[160]
+                                    + e237)
+                            + q_transverse_2_1 * (e666 + q_transverse_3_1 * K[273])
+                            + q_transverse_2_2 * (e17 + e240) - q_stretch_x_1_1 * K[259]
+                            + e0 * K[276] - K[272]));
+        du[5] = e487 + e488 + e489 + e490
             + omega
                 * (q_transverse_1_2
-                    * (K[743] + e144
-                        + q_transverse_1_2 * (e772 + e773 + q_transverse_1_2 * K[215])
-                        + q_transverse_2_1 * (e451 + e875)
-                        + q_transverse_2_2 * (e775 + q_transverse_3_2 * K[744])
-                        + q_stretch_x_1_1 * K[745] + q_stretch_x_2_1 * K[746]
-                        + e0 * K[486] + e1 * K[706])
-                    + q_transverse_2_2
-                        * (K[4] + e49 + e51 + e52 + e53 + e54 + e55 + e876)
-                    + q_transverse_3_2 * (K[5] + e58 + e59 + e60 + e61 + e62 + e877));
-        du[6] = e537 + e539 + e540 + e542 + e543 + e544
+                    * (e162 + q_stretch_x_2_1 * K[267] + e0 * K[277]
+                        + q_transverse_1_2 * (e720 + e721 + q_transverse_1_2 * K[295])
+                        + q_transverse_2_1 * (e284 + e285)
+                        + q_transverse_2_2 * (e724 + q_transverse_3_2 * K[286])
+                        - q_stretch_x_1_1 * K[260] + e1 * K[288] - K[205])
+                    + q_transverse_2_2 * (e16 + e55 + e57 + e58 + e59 + e60 + e61 + e844)
+                    + q_transverse_3_2 * (e65 + e66 + e67 + e68 + e69 + e70 + e845));
+        du[6] = e511 + e513 + e514 + e516 + e517 + e518
             + omega
                 * (q_transverse_1_1
-                    * (K[2] + e18 + e23 + e24 + e25 + e26 + e27
-                        + q_transverse_1_1 * (e7 + e151 + e720)
-                        + q_transverse_2_1 * (e799 + q_transverse_3_1 * K[748]))
+                    * (e19 + e24 + e25 + e26 + e27 + e28 + e29
+                        + q_transverse_1_1 * (e7 + e169 + e666)
+                        + q_transverse_2_1 * (e758 + q_transverse_3_1 * K[278]))
                     + q_transverse_2_1
-                        * (K[747]
-                            + q_transverse_1_2 * (e21 + e730 + q_transverse_2_2 * K[239])
-                            + q_transverse_2_1 * (e178 + e800)
-                            + q_transverse_2_2 * (e803 + q_transverse_3_2 * K[241])
-                            + q_stretch_x_1_1 * K[749] + q_stretch_x_2_1 * K[750]
-                            + e0 * K[715] + e1 * K[596])
-                    + q_transverse_3_1 * (K[7] + e71 + e73 + e74 + e75 + e878));
-        du[7] = e579 + e580 + e581 + e582
+                        * (q_stretch_x_2_1 * K[268] + e1 * K[298]
+                            + q_transverse_1_2 * (e22 + e677 + q_transverse_2_2 * K[219])
+                            + q_transverse_2_1 * (e192 + e759)
+                            + q_transverse_2_2 * (q_transverse_3_2 * K[221] + e314)
+                            - q_stretch_x_1_1 * K[261] + e0 * K[297] - K[296])
+                    + q_transverse_3_1 * (e81 + e83 + e84 + e85 + e86 + e846));
+        du[7] = e557 + e558 + e559 + e560
             + omega
                 * (q_transverse_1_2
-                    * (K[4] + e49 + e52 + e53 + e54 + e55 + e876
-                        + q_transverse_1_2 * (e41 + e775 + q_transverse_1_2 * K[45])
-                        + q_transverse_2_2 * (e842 + q_transverse_3_2 * K[752]))
+                    * (e16 + e55 + e58 + e59 + e60 + e61 + e844
+                        + q_transverse_1_2 * (e46 + e724 + q_transverse_1_2 * K[63])
+                        + q_transverse_2_2 * (e801 + q_transverse_3_2 * K[289]))
                     + q_transverse_2_2
-                        * (K[751] + e179
-                            + q_transverse_1_1 * (e48 + e176 + q_transverse_1_1 * K[485])
-                            + q_transverse_2_2 * (e843 + q_transverse_2_2 * K[265])
-                            + q_stretch_x_1_1 * K[753] + q_stretch_x_2_1 * K[754]
-                            + e0 * K[596] + e1 * K[723])
-                    + q_transverse_3_2 * (K[9] + e80 + e81 + e82 + e83 + e879 + e880));
-        du[8] = e628 + e630 + e631 + e633 + e634 + e635
+                        * (e193 + q_stretch_x_2_1 * K[269] + e0 * K[298]
+                            + q_transverse_1_1 * (e54 + e190 + q_transverse_1_1 * K[275])
+                            + q_transverse_2_2 * (e802 + q_transverse_2_2 * K[305])
+                            - q_stretch_x_1_1 * K[262] + e1 * K[302] - K[301])
+                    + q_transverse_3_2 * (e93 + e94 + e95 + e96 + e97 + e847 + e848));
+        du[8] = e582 + e584 + e585 + e587 + e588 + e589
             + omega
                 * (q_transverse_1_1
-                    * (K[3] + e30 + e33 + e34 + e35 + e36
-                        + q_transverse_1_1 * (e160 + e742 + e743)
-                        + q_transverse_2_1 * (e809 + q_transverse_3_1 * K[756])
-                        + e0 * K[728])
+                    * (e33 + e36 + e37 + e38 + e39 + e40
+                        + q_transverse_1_1 * (e178 + e689 + e690)
+                        + q_transverse_2_1 * (e767 + q_transverse_3_1 * K[279])
+                        + e0 * K[283])
                     + q_transverse_2_1
-                        * (K[7] + e71 + e74 + e75 + e878
-                            + q_transverse_2_1 * (e183 + e810) + e0 * K[729]
-                            + e1 * K[50])
+                        * (e81 + e84 + e85 + e86 + e1 * K[69] + e846
+                            + q_transverse_2_1 * (e197 + e768) + e0 * K[299])
                     + q_transverse_3_1
-                        * (K[755]
+                        * (q_stretch_x_2_1 * K[270]
                             + q_transverse_1_2
-                                * (e753 + q_transverse_2_2 * K[757]
-                                    + q_transverse_3_2 * K[758])
-                            + q_transverse_2_2 * (e821 + q_transverse_3_2 * K[276])
-                            + K[277] * e72 + q_stretch_x_1_1 * K[759]
-                            + q_stretch_x_2_1 * K[760]));
-        du[9] = e660 + e661 + e662 + e663
+                                * (e701 + q_transverse_2_2 * K[280]
+                                    + q_transverse_3_2 * K[282])
+                            + q_transverse_2_2 * (e780 + q_transverse_3_2 * K[250])
+                            + K[251] * e82 - q_stretch_x_1_1 * K[263] - K[306]));
+        du[9] = e616 + e617 + e618 + e619
             + omega
                 * (q_transverse_1_2
-                    * (K[5] + e58 + e59 + e60 + e61 + e877
-                        + q_transverse_1_2 * (e784 + e785 + q_transverse_1_2 * K[46])
-                        + q_transverse_2_2 * (e846 + q_transverse_3_2 * K[762])
-                        + e1 * K[734])
+                    * (e65 + e66 + e67 + e68 + e69 + e845
+                        + q_transverse_1_2 * (e738 + e739 + q_transverse_1_2 * K[64])
+                        + q_transverse_2_2 * (e808 + q_transverse_3_2 * K[290])
+                        + e1 * K[292])
                     + q_transverse_2_2
-                        * (K[9] + e80 + e81 + e82 + e879 + e880
-                            + q_transverse_2_2 * (e847 + q_transverse_2_2 * K[57])
-                            + e1 * K[735])
+                        * (e93 + e94 + e95 + e96 + e847 + e848
+                            + q_transverse_2_2 * (e809 + q_transverse_2_2 * K[79])
+                            + e1 * K[303])
                     + q_transverse_3_2
-                        * (K[761] + e192
+                        * (e205 + q_stretch_x_2_1 * K[271]
                             + q_transverse_1_1
-                                * (q_transverse_2_1 * K[757] + q_transverse_3_1 * K[758]
-                                    + q_transverse_1_1 * K[486])
-                            + q_transverse_2_1 * (e191 + q_transverse_2_1 * K[596])
-                            + q_stretch_x_1_1 * K[763] + q_stretch_x_2_1 * K[764]
-                            + e1 * K[286]));
+                                * (q_transverse_2_1 * K[280] + q_transverse_3_1 * K[282]
+                                    + q_transverse_1_1 * K[277])
+                            + q_transverse_2_1 * (e204 + q_transverse_2_1 * K[298])
+                            - q_stretch_x_1_1 * K[264] - K[307] + e1 * K[308]));
         du[10] = omega
-            * (K[299] + e328
+            * (e340 + e341 + e0 * K[12] + e1 * K[13]
                 + q_transverse_1_1
-                    * (q_transverse_2_1 * K[370] + q_transverse_3_1 * K[371]
-                        + q_transverse_1_1 * K[381])
+                    * (q_transverse_1_1 * K[4] + q_transverse_2_1 * K[2]
+                        + q_transverse_3_1 * K[3])
                 + q_transverse_1_2
-                    * (q_transverse_2_2 * K[373] + q_transverse_3_2 * K[374]
-                        + q_transverse_1_2 * K[382])
-                + q_transverse_2_1
-                    * (q_transverse_3_1 * K[376] + q_transverse_2_1 * K[383])
+                    * (q_transverse_1_2 * K[7] + q_transverse_2_2 * K[5]
+                        + q_transverse_3_2 * K[6])
+                + q_transverse_2_1 * (q_transverse_2_1 * K[9] + q_transverse_3_1 * K[8])
                 + q_transverse_2_2
-                    * (q_transverse_3_2 * K[378] + q_transverse_2_2 * K[384])
-                + e0 * K[385] + e1 * K[386]);
-        du[14] = omega * K[479];
-        du[16] = omega * K[589];
-        du[18] = omega * K[652];
+                    * (q_transverse_2_2 * K[11] + q_transverse_3_2 * K[10]));
+        du[14] = omega * K[339];
+        du[16] = omega * K[340];
+        du[18] = omega * K[341];
         du[20] = omega
-            * (K[300] + e329
+            * (K[15] + e342
                 + q_transverse_1_1
-                    * (q_transverse_2_1 * K[388] + q_transverse_3_1 * K[389]
-                        + q_transverse_1_1 * K[399])
+                    * (-q_transverse_2_1 * K[16] - q_transverse_3_1 * K[17]
+                        - q_transverse_1_1 * K[18])
                 + q_transverse_1_2
-                    * (q_transverse_2_2 * K[391] + q_transverse_3_2 * K[392]
-                        + q_transverse_1_2 * K[400])
+                    * (-q_transverse_2_2 * K[19] - q_transverse_3_2 * K[20]
+                        - q_transverse_1_2 * K[21])
                 + q_transverse_2_1
-                    * (q_transverse_3_1 * K[394] + q_transverse_2_1 * K[401])
+                    * (-q_transverse_3_1 * K[22] - q_transverse_2_1 * K[23])
                 + q_transverse_2_2
-                    * (q_transverse_3_2 * K[396] + q_transverse_2_2 * K[402])
-                + e0 * K[403] + e1 * K[404]);
-        du[24] = omega * K[480];
-        du[26] = omega * K[590];
-        du[28] = omega * K[653];
-        du[40] = e337 + e344 + e351
+                    * (-q_transverse_3_2 * K[24] - q_transverse_2_2 * K[25]) - e0 * K[26]
+                - e1 * K[27]);
+        du[24] = -omega * K[350];
+        du[26] = -omega * K[351];
+        du[28] = -omega * K[352];
+        du[40] = e350 + e357 + e364
             + omega
                 * (q_transverse_1_1
-                    * (K[289] + e224 + e226 + e227 + e228 + e229
+                    * (K[272] + e238 + e241 + e242 + e243 + e244
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[329] + q_transverse_3_1 * K[330]
-                                + e881)
-                        + q_transverse_2_1 * (q_transverse_3_1 * K[304] + e882)
-                        + e0 * K[308])
+                            * (e849 - q_transverse_2_1 * K[284]
+                                - q_transverse_3_1 * K[285])
+                        + q_transverse_2_1 * (e850 - q_transverse_3_1 * K[273])
+                        - e0 * K[276])
                     + q_transverse_2_1
-                        * (K[166] + e231 + e233 + e234 + e235 + e236
-                            + q_transverse_2_1 * (e277 + q_transverse_3_1 * K[320])
-                            + e883)
+                        * (K[34] + e30 + e246 + e248 + e249 + e250
+                            + q_transverse_2_1 * (e292 - q_transverse_3_1 * K[39])
+                            + e851)
                     + q_transverse_3_1
-                        * (K[290] + e239 + e241 + e242 + e243 + e244 + e0 * K[333]))
-            + q_transverse_1_1 * (e331 + e332 + u_transverse_1_1 * K[765])
-            + q_transverse_2_1 * (e338 + e339 + u_transverse_1_1 * K[766])
-            + q_transverse_3_1 * (e345 + e346 + u_transverse_1_1 * K[767]);
-        du[41] = e367 + e368 + e679 + omega * K[450];
-        du[42] = e377 + e378 + e694 + omega * K[461];
-        du[44] = e418 + e426 + e434 + e763 + q_transverse_2_1 * (e419 + e420 + e764)
-            + q_transverse_3_1 * (e427 + e428 + e766);
-        du[45] = e887;
-        du[46] = e545 + e551 + e558
-            + q_transverse_1_1 * (e419 + e420 + e764 + omega * K[615])
+                        * (K[42] + e42 + e253 + e255 + e256 + e257 - e0 * K[44]))
+            + q_transverse_1_1 * (e344 + e345 + u_transverse_1_1 * K[508])
+            + q_transverse_2_1 * (e351 + e352 + u_transverse_1_1 * K[509])
+            + q_transverse_3_1 * (e358 + e359 + u_transverse_1_1 * K[510]);
+        du[41] = e380 + e381 + e626 - omega * K[339];
+        du[42] = e390 + e391 + e641 + omega * K[350];
+        du[44] = e432 + e440 + e448 + e711 + q_transverse_2_1 * (e433 + e434 + e712)
+            + q_transverse_3_1 * (e441 + e442 + e714);
+        du[45] = e855;
+        du[46] = e519 + e525 + e532
+            + q_transverse_1_1 * (e433 + e434 + e712 + omega * K[365])
             + q_transverse_2_1
-                * (e251 + e546 + omega * K[617] + u_transverse_1_1 * K[768])
-            + q_transverse_3_1 * (e552 + e553 + omega * K[618] + e888);
-        du[47] = e892;
-        du[48] = e636 + e637 + e644
-            + q_transverse_1_1 * (e427 + e428 + e766 + omega * K[661])
-            + q_transverse_2_1 * (e552 + e553 + e888 + omega * K[663])
+                * (e264 + e520 + omega * K[369] - u_transverse_1_1 * K[511])
+            + q_transverse_3_1 * (e526 + e527 + omega * K[371] + e856);
+        du[47] = e862;
+        du[48] = e590 + e591 + e598
+            + q_transverse_1_1 * (e441 + e442 + e714 + omega * K[366])
+            + q_transverse_2_1 * (e526 + e527 + e856 + omega * K[370])
             + q_transverse_3_1
-                * (e638 + e639 + omega * K[664] + u_transverse_1_1 * K[769]);
-        du[49] = e896;
-        du[50] = e355 + e358
+                * (e592 + e593 + omega * K[375] - u_transverse_1_1 * K[512]);
+        du[49] = e867;
+        du[50] = e368 + e371
             + omega
                 * (q_transverse_1_2
-                    * (K[219] + e271 + e272 + e273 + e274
+                    * (K[205] + e286 + e287 + e288 + e289
                         + q_transverse_1_1
-                            * (e881 + q_transverse_2_1 * K[301]
-                                + q_transverse_3_1 * K[302])
+                            * (e849 - q_transverse_2_1 * K[159]
+                                - q_transverse_3_1 * K[160])
                         + q_transverse_1_2
-                            * (q_transverse_2_2 * K[343] + q_transverse_3_2 * K[344]
-                                + q_transverse_1_2 * K[346])
-                        + q_transverse_2_2 * (q_transverse_3_2 * K[334] + e897)
-                        + e1 * K[336])
+                            * (-q_transverse_2_2 * K[293] - q_transverse_3_2 * K[294]
+                                - q_transverse_1_2 * K[295])
+                        + q_transverse_2_2 * (e868 - q_transverse_3_2 * K[286])
+                        - e1 * K[288])
                     + q_transverse_2_2
-                        * (K[291] + e278 + e279 + e280 + e281 + e899
+                        * (K[45] + e62 + e293 + e294 + e295 + e870
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[340] + q_transverse_2_2 * K[349])
-                            + e900)
+                                * (-q_transverse_3_2 * K[55] - q_transverse_2_2 * K[56])
+                            + e871)
                     + q_transverse_3_2
-                        * (K[292] + e285 + e286 + e287 + e288 + e902 + e1 * K[350]))
-            + q_transverse_1_1 * e336
+                        * (K[57] + e71 + e299 + e300 + e301 + e873 - e1 * K[58]))
+            + q_transverse_1_1 * e349
             + u_transverse_1_1
-                * (q_transverse_1_2 * K[417] + q_transverse_2_2 * K[418]
-                    + q_transverse_3_2 * K[419]) + q_transverse_2_1 * e343
-            + q_transverse_3_1 * e350;
-        du[51] = e680;
-        du[52] = e695;
-        du[53] = e383 + e384 + u_transverse_1_2 * K[770];
-        du[54] = e887;
-        du[55] = e485 + e490 + e495
-            + q_transverse_1_2 * (e472 + e474 + u_transverse_1_2 * (K[771] + K[772]))
-            + q_transverse_2_2 * e904 + q_transverse_3_2 * e906;
-        du[56] = e892;
-        du[57] = q_transverse_1_2 * e904
-            + q_transverse_2_2 * (e584 + e586 + u_transverse_1_2 * e907)
-            + q_transverse_3_2 * e908 + q_transverse_1_1 * e889 + q_transverse_2_1 * e890
-            + q_transverse_3_1 * e891;
-        du[58] = e896;
-        du[59] = q_transverse_1_2 * e906 + q_transverse_2_2 * e908
-            + q_transverse_3_2 * (e665 + e667 + u_transverse_1_2 * e909)
-            + q_transverse_1_1 * e893 + q_transverse_2_1 * e894
-            + q_transverse_3_1 * e895;
+                * (q_transverse_1_2 * K[316] + q_transverse_2_2 * K[317]
+                    + q_transverse_3_2 * K[318]) + q_transverse_2_1 * e356
+            + q_transverse_3_1 * e363;
+        du[51] = e627;
+        du[52] = e642;
+        du[53] = e396 + e397 + u_transverse_1_2 * K[513];
+        du[54] = e855;
+        du[55] = q_transverse_1_1 * (e452 + e453 - u_transverse_1_1 * K[171])
+            + q_transverse_1_2 * (e491 + e492 - u_transverse_1_2 * K[514])
+            + q_transverse_2_1 * (e726 + e727 + e857) + q_transverse_2_2 * e875
+            + q_transverse_3_1 * (e741 + e742 + e863) + q_transverse_3_2 * e877;
+        du[56] = e862;
+        du[57] = q_transverse_1_1 * e858 + q_transverse_2_1 * e859
+            + q_transverse_3_1 * e861 + q_transverse_1_2 * e875
+            + q_transverse_2_2 * (e564 + e565 - u_transverse_1_2 * K[515])
+            + q_transverse_3_2 * e878;
+        du[58] = e867;
+        du[59] = q_transverse_1_1 * e864 + q_transverse_2_1 * e865
+            + q_transverse_3_1 * e866 + q_transverse_1_2 * e877 + q_transverse_2_2 * e878
+            + q_transverse_3_2 * (e623 + e624 - u_transverse_1_2 * K[516]);
         du[60] = omega
             * (q_transverse_1_1
-                * (K[166] + e231 + e233 + e234 + e235 + e236 + e883
-                    + q_transverse_1_1 * (e882 + e898 + q_transverse_3_1 * K[331])
+                * (K[34] + e30 + e246 + e248 + e249 + e250 + e851
+                    + q_transverse_1_1 * (e850 + e869 - q_transverse_3_1 * K[47])
                     + q_transverse_2_1
-                        * (q_transverse_3_1 * K[314] + q_transverse_2_1 * K[319]))
+                        * (-q_transverse_3_1 * K[278] - q_transverse_2_1 * K[281]))
                 + q_transverse_2_1
-                    * (K[293] + e301 + e302 + e303 + e304 + e793
-                        + q_transverse_2_1 * (e565 + q_transverse_3_1 * K[360])
-                        + e0 * K[353])
-                + q_transverse_3_1 * (K[294] + e305 + e306 + e307 + e794 + K[359] * e72))
+                    * (K[296] + e315 + e316 + e317 + e318 + e752
+                        + q_transverse_2_1 * (e539 - q_transverse_3_1 * K[300])
+                        - e0 * K[297])
+                + q_transverse_3_1 * (K[68] + e87 + e319 + e320 + e753 + K[69] * e879))
             + q_transverse_1_1
-                * (e708 + u_transverse_1_1 * K[405] + u_transverse_2_1 * K[775])
-            + q_transverse_1_2 * e770
+                * (e655 + u_transverse_1_1 * K[309] + u_transverse_2_1 * K[517])
+            + q_transverse_1_2 * e718
             + q_transverse_2_1
-                * (e796 + u_transverse_1_1 * K[420] + u_transverse_2_1 * K[776])
-            + q_transverse_2_2 * e840
+                * (e755 + u_transverse_1_1 * K[319] + u_transverse_2_1 * K[518])
+            + q_transverse_2_2 * e799
             + q_transverse_3_1
-                * (e857 + u_transverse_1_1 * K[422] + u_transverse_2_1 * K[777])
-            + q_transverse_3_2 * e872;
-        du[61] = e371 + e681 + e682 + omega * K[451];
-        du[62] = e381 + e696 + e697 + omega * K[462];
+                * (e823 + u_transverse_1_1 * K[321] + u_transverse_2_1 * K[519])
+            + q_transverse_3_2 * e838;
+        du[61] = e384 + e628 + e629 - omega * K[340];
+        du[62] = e394 + e643 + e644 + omega * K[351];
         du[64] = q_transverse_1_1
-            * (e712 + e764 + omega * K[534] + u_transverse_2_1 * K[768])
-            + q_transverse_2_1 * (e251 + e724 + omega * K[538] + e910)
-            + q_transverse_3_1 * (e553 + omega * K[540] + e911 + e912)
-            + q_transverse_1_2 * e717 + q_transverse_2_2 * e736
-            + q_transverse_3_2 * e759;
-        du[65] = e916;
-        du[66] = e832 + q_transverse_1_1 * (e251 + e724 + e910) + q_transverse_1_2 * e736
-            + q_transverse_2_2 * e805 + q_transverse_3_1 * (e814 + e833 + e917)
-            + q_transverse_3_2 * e827;
-        du[67] = e918;
-        du[68] = q_transverse_1_1 * (e553 + e911 + e912 + omega * K[662])
-            + q_transverse_2_1 * (e814 + e833 + e917 + omega * K[669])
+            * (e659 + e712 - omega * K[365] - u_transverse_2_1 * K[511])
+            + q_transverse_2_1 * (e264 + e670 - omega * K[369] + e880)
+            + q_transverse_3_1 * (e527 - omega * K[371] + e881 + e882)
+            + q_transverse_1_2 * e663 + q_transverse_2_2 * e683
+            + q_transverse_3_2 * e707;
+        du[65] = e889;
+        du[66] = e791 + q_transverse_1_1 * (e264 + e670 + e880) + q_transverse_1_2 * e683
+            + q_transverse_2_2 * e763 + q_transverse_3_1 * (e772 + e792 + e890)
+            + q_transverse_3_2 * e786;
+        du[67] = e891;
+        du[68] = q_transverse_1_1 * (e527 + e881 + e882 + omega * K[429])
+            + q_transverse_2_1 * (e772 + e792 + e890 + omega * K[431])
             + q_transverse_3_1
-                * (e312 + omega * K[670] + u_transverse_1_1 * K[656]
-                    + u_transverse_2_1 * K[778]) + q_transverse_1_2 * e759
-            + q_transverse_2_2 * e827 + q_transverse_3_2 * e863;
-        du[69] = e922;
-        du[70] = e361
+                * (e325 + omega * K[433] - u_transverse_1_1 * K[466]
+                    - u_transverse_2_1 * K[520]) + q_transverse_1_2 * e707
+            + q_transverse_2_2 * e786 + q_transverse_3_2 * e829;
+        du[69] = e897;
+        du[70] = e374
             + omega
                 * (q_transverse_1_2
-                    * (K[291] + e278 + e279 + e280 + e281 + e899 + e900
+                    * (K[45] + e62 + e293 + e294 + e295 + e870 + e871
                         + q_transverse_1_2
-                            * (e897 + q_transverse_3_2 * K[345]
-                                + q_transverse_1_2 * K[347])
+                            * (e868 - q_transverse_3_2 * K[60]
+                                - q_transverse_1_2 * K[63])
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[337] + q_transverse_2_2 * K[339]))
+                            * (-q_transverse_3_2 * K[289] - q_transverse_2_2 * K[291]))
                     + q_transverse_2_2
-                        * (K[295] + e317 + e318 + e319 + e837
+                        * (K[301] + e330 + e331 + e332 + e796
                             + q_transverse_1_1
-                                * (e276 + q_transverse_2_1 * K[315]
-                                    + q_transverse_1_1 * K[307])
+                                * (e291 - q_transverse_2_1 * K[219]
+                                    - q_transverse_1_1 * K[275])
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[363] + q_transverse_2_2 * K[364])
-                            + e1 * K[361])
+                                * (-q_transverse_3_2 * K[304] - q_transverse_2_2 * K[305])
+                            - e1 * K[302])
                     + q_transverse_3_2
-                        * (K[296] + e320 + e321 + e322 + e838 + e923 + e1 * K[366]))
-            + q_transverse_1_1 * e770 + u_transverse_1_1 * e354 + q_transverse_2_1 * e840
-            + u_transverse_2_1 * e359 + q_transverse_3_1 * e872;
-        du[71] = e683;
-        du[72] = e698;
-        du[73] = e385 + u_transverse_1_2 * K[472] + u_transverse_2_2 * K[779];
-        du[74] = e916;
-        du[75] = q_transverse_1_2 * (e774 + e903 + u_transverse_2_2 * e907)
-            + q_transverse_2_2 * e924 + q_transverse_3_2 * e926 + q_transverse_1_1 * e913
-            + q_transverse_2_1 * e914 + q_transverse_3_1 * e915;
-        du[76] = e918;
-        du[77] = e599 + e601 + e606 + q_transverse_1_2 * e924
+                        * (K[75] + e98 + e333 + e334 + e797 + e898 - e1 * K[76]))
+            + q_transverse_1_1 * e718 + u_transverse_1_1 * e367 + q_transverse_2_1 * e799
+            + u_transverse_2_1 * e372 + q_transverse_3_1 * e838;
+        du[71] = e630;
+        du[72] = e645;
+        du[73] = e398 + u_transverse_1_2 * K[362] + u_transverse_2_2 * K[521];
+        du[74] = e889;
+        du[75] = q_transverse_1_1 * e883 + q_transverse_2_1 * e885
+            + q_transverse_3_1 * e888
+            + q_transverse_1_2 * (e723 + e874 - u_transverse_2_2 * K[515])
+            + q_transverse_2_2 * e899 + q_transverse_3_2 * e901;
+        du[76] = e891;
+        du[77] = q_transverse_1_1 * (e730 + e803 + e884) + q_transverse_1_2 * e899
+            + q_transverse_2_1
+                * (e805 - u_transverse_1_1 * K[185] - u_transverse_2_1 * K[227])
             + q_transverse_2_2
-                * (e844 + u_transverse_1_2 * e583 + u_transverse_2_2 * (K[780] + K[781]))
-            + q_transverse_3_2 * e928;
-        du[78] = e922;
-        du[79] = q_transverse_1_2 * e926 + q_transverse_2_2 * e928
+                * (e806 - u_transverse_1_2 * K[238] - u_transverse_2_2 * K[522])
+            + q_transverse_3_1 * (e814 + e893 + e894) + q_transverse_3_2 * e903;
+        du[78] = e897;
+        du[79] = q_transverse_1_1 * e892 + q_transverse_2_1 * e895
+            + q_transverse_3_1 * e896 + q_transverse_1_2 * e901 + q_transverse_2_2 * e903
             + q_transverse_3_2
-                * (e874 + u_transverse_1_2 * e664 + u_transverse_2_2 * e929)
-            + q_transverse_1_1 * e919 + q_transverse_2_1 * e920
-            + q_transverse_3_1 * e921;
+                * (e843 - u_transverse_1_2 * K[473] - u_transverse_2_2 * K[523]);
         du[80] = omega
             * (q_transverse_1_1
-                * (K[290] + e239 + e241 + e242 + e243 + e244
+                * (K[42] + e42 + e253 + e255 + e256 + e257
                     + q_transverse_1_1
-                        * (e901 + q_transverse_2_1 * K[331] + q_transverse_3_1 * K[308])
+                        * (e872 - q_transverse_2_1 * K[47] - q_transverse_3_1 * K[276])
                     + q_transverse_2_1
-                        * (q_transverse_3_1 * K[317] + q_transverse_2_1 * K[320])
-                    + e0 * K[327])
+                        * (-q_transverse_3_1 * K[279] - q_transverse_2_1 * K[39])
+                    - e0 * K[283])
                 + q_transverse_2_1
-                    * (K[294] + e305 + e306 + e307 + e308 + e794
-                        + q_transverse_2_1 * (e649 + q_transverse_3_1 * K[353])
-                        + e0 * K[358])
-                + q_transverse_3_1 * (K[297] + e323 + e324 + e855 + e856 + K[367] * e72))
+                    * (K[68] + e87 + e319 + e320 + e321 + e753
+                        + q_transverse_2_1 * (e603 - q_transverse_3_1 * K[297])
+                        - e0 * K[299])
+                + q_transverse_3_1
+                    * (K[306] + e335 + e336 + e821 + e822 + K[251] * e879))
             + q_transverse_1_1
-                * (u_transverse_1_1 * K[406] + u_transverse_2_1 * K[411]
-                    + u_transverse_3_1 * K[783]) + q_transverse_1_2 * e771
+                * (u_transverse_1_1 * K[310] + u_transverse_2_1 * K[314]
+                    + u_transverse_3_1 * K[524]) + q_transverse_1_2 * e719
             + q_transverse_2_1
-                * (u_transverse_1_1 * K[421] + u_transverse_2_1 * K[434]
-                    + u_transverse_3_1 * K[784]) + q_transverse_2_2 * e841
+                * (u_transverse_1_1 * K[320] + u_transverse_2_1 * K[329]
+                    + u_transverse_3_1 * K[525]) + q_transverse_2_2 * e800
             + q_transverse_3_1
-                * (u_transverse_1_1 * K[426] + u_transverse_2_1 * K[442]
-                    + u_transverse_3_1 * K[785]) + q_transverse_3_2 * e873;
-        du[81] = e684 + e685 + e686 + omega * K[452];
-        du[82] = e699 + e700 + e701 + omega * K[463];
+                * (u_transverse_1_1 * K[325] + u_transverse_2_1 * K[334]
+                    + u_transverse_3_1 * K[526]) + q_transverse_3_2 * e839;
+        du[81] = e631 + e632 + e633 - omega * K[341];
+        du[82] = e646 + e647 + e648 + omega * K[352];
         du[84] = q_transverse_1_1
-            * (e766 + omega * K[535] + u_transverse_2_1 * K[500]
-                + u_transverse_3_1 * K[769])
-            + q_transverse_2_1 * (e552 + e911 + omega * K[539] + e930)
-            + q_transverse_3_1 * (e639 + omega * K[544] + e931 + e932)
-            + q_transverse_1_2 * e718 + q_transverse_2_2 * e739
-            + q_transverse_3_2 * e761;
-        du[85] = e936;
-        du[86] = q_transverse_1_1 * (e552 + e911 + e930 + omega * K[616])
+            * (e714 - omega * K[366] - u_transverse_2_1 * K[392]
+                - u_transverse_3_1 * K[512])
+            + q_transverse_2_1 * (e526 + e881 - omega * K[370] + e904)
+            + q_transverse_3_1 * (e593 - omega * K[375] + e905 + e906)
+            + q_transverse_1_2 * e664 + q_transverse_2_2 * e686
+            + q_transverse_3_2 * e709;
+        du[85] = e913;
+        du[86] = q_transverse_1_1 * (e526 + e881 + e904 - omega * K[429])
             + q_transverse_2_1
-                * (e833 + omega * K[623] + u_transverse_1_1 * K[599]
-                    + u_transverse_3_1 * K[778])
-            + q_transverse_3_1 * (e312 + omega * K[625] + e937 + e938)
-            + q_transverse_1_2 * e739 + q_transverse_2_2 * e807
+                * (e792 - omega * K[431] - u_transverse_1_1 * K[442]
+                    - u_transverse_3_1 * K[520])
+            + q_transverse_3_1 * (e325 - omega * K[433] + e914 + e915)
+            + q_transverse_1_2 * e686 + q_transverse_2_2 * e765
+            + q_transverse_3_2 * e789;
+        du[87] = e921;
+        du[88] = q_transverse_1_1 * (e593 + e905 + e906) + q_transverse_1_2 * e709
+            + q_transverse_2_1 * (e325 + e914 + e915) + q_transverse_2_2 * e789
+            + q_transverse_3_1 * (e832 + e833 - u_transverse_1_1 * K[249])
             + q_transverse_3_2 * e830;
-        du[87] = e942;
-        du[88] = q_transverse_1_1 * (e639 + e931 + e932) + q_transverse_1_2 * e761
-            + q_transverse_2_1 * (e312 + e937 + e938) + q_transverse_2_2 * e830
-            + q_transverse_3_1 * (e866 + e867 + u_transverse_1_1 * K[657])
-            + q_transverse_3_2 * e864;
-        du[89] = e943;
+        du[89] = e922;
         du[90] = omega
             * (q_transverse_1_2
-                * (K[292] + e285 + e286 + e287 + e288 + e902
+                * (K[57] + e71 + e299 + e300 + e301 + e873
                     + q_transverse_1_2
-                        * (q_transverse_2_2 * K[345] + q_transverse_3_2 * K[336]
-                            + q_transverse_1_2 * K[348])
+                        * (-q_transverse_2_2 * K[60] - q_transverse_3_2 * K[288]
+                            - q_transverse_1_2 * K[64])
                     + q_transverse_2_2
-                        * (q_transverse_3_2 * K[338] + q_transverse_2_2 * K[340])
-                    + e1 * K[342])
+                        * (-q_transverse_3_2 * K[290] - q_transverse_2_2 * K[55])
+                    - e1 * K[292])
                 + q_transverse_2_2
-                    * (K[296] + e320 + e321 + e322 + e838 + e923
+                    * (K[75] + e98 + e333 + e334 + e797 + e898
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[361] + q_transverse_2_2 * K[365])
-                        + e1 * K[362])
+                            * (-q_transverse_3_2 * K[302] - q_transverse_2_2 * K[79])
+                        - e1 * K[303])
                 + q_transverse_3_2
-                    * (K[298] + e868 + e869 + e870 + e871
+                    * (K[307] + e834 + e835 + e836 + e837
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[318] + q_transverse_3_1 * K[326]
-                                + q_transverse_1_1 * K[309]) + e1 * K[368]))
-            + q_transverse_1_1 * e771 + u_transverse_1_1 * e357 + q_transverse_2_1 * e841
-            + u_transverse_2_1 * e360 + q_transverse_3_1 * e873
-            + u_transverse_3_1 * e362;
-        du[91] = e326;
-        du[92] = e327;
-        du[93] = u_transverse_1_2 * K[473] + u_transverse_2_2 * K[475]
-            + u_transverse_3_2 * K[786];
-        du[94] = e936;
-        du[95] = q_transverse_1_2
-            * (e905 + u_transverse_2_2 * e499 + u_transverse_3_2 * e909)
-            + q_transverse_2_2 * e944 + q_transverse_3_2 * e945 + q_transverse_1_1 * e933
-            + q_transverse_2_1 * e934 + q_transverse_3_1 * e935;
-        du[96] = e942;
-        du[97] = q_transverse_1_2 * e944
+                            * (-q_transverse_2_1 * K[280] - q_transverse_3_1 * K[282]
+                                - q_transverse_1_1 * K[277]) - e1 * K[308]))
+            + q_transverse_1_1 * e719 + u_transverse_1_1 * e370 + q_transverse_2_1 * e800
+            + u_transverse_2_1 * e373 + q_transverse_3_1 * e839
+            + u_transverse_3_1 * e375;
+        du[91] = e338;
+        du[92] = e339;
+        du[93] = u_transverse_1_2 * K[363] + u_transverse_2_2 * K[364]
+            + u_transverse_3_2 * K[527];
+        du[94] = e913;
+        du[95] = q_transverse_1_1 * e907 + q_transverse_2_1 * e909
+            + q_transverse_3_1 * e912
+            + q_transverse_1_2
+                * (e876 - u_transverse_2_2 * K[420] - u_transverse_3_2 * K[516])
+            + q_transverse_2_2 * e923 + q_transverse_3_2 * e924;
+        du[96] = e921;
+        du[97] = q_transverse_1_1 * e916 + q_transverse_2_1 * e917
+            + q_transverse_3_1 * e920 + q_transverse_1_2 * e923
             + q_transverse_2_2
-                * (e927 + u_transverse_1_2 * e585 + u_transverse_3_2 * e929)
-            + q_transverse_3_2 * e946 + q_transverse_1_1 * e939 + q_transverse_2_1 * e940
-            + q_transverse_3_1 * e941;
-        du[98] = e943;
-        du[99] = e675 + e676 + e677 + q_transverse_1_2 * e945 + q_transverse_2_2 * e946
+                * (e902 - u_transverse_1_2 * K[458] - u_transverse_3_2 * K[523])
+            + q_transverse_3_2 * e925;
+        du[98] = e922;
+        du[99] = q_transverse_1_1 * (e841 + e910 + e911) + q_transverse_1_2 * e924
+            + q_transverse_2_1 * (e842 + e918 + e919) + q_transverse_2_2 * e925
+            + q_transverse_3_1
+                * (-u_transverse_1_1 * K[197] - u_transverse_2_1 * K[236]
+                    - u_transverse_3_1 * K[253])
             + q_transverse_3_2
-                * (u_transverse_1_2 * e666 + u_transverse_2_2 * e671
-                    + u_transverse_3_2 * (K[787] + K[788]));
+                * (-u_transverse_1_2 * K[255] - u_transverse_2_2 * K[256]
+                    - u_transverse_3_2 * K[528]);
     }
     fn outputs(
         &self,
@@ -5715,558 +5388,548 @@ impl kanegen_runtime::Model for Model {
         let u_transverse_3_2 = u[9];
         let e0 = q_transverse_3_1 * q_transverse_3_1;
         let e1 = q_transverse_3_2 * q_transverse_3_2;
-        let e2 = q_transverse_3_2 * K[33];
-        let e3 = q_transverse_2_1 * K[22];
-        let e4 = e0 + e1;
-        let e5 = K[45] + K[221];
-        let e6 = K[210] + K[226];
-        let e7 = K[40] + K[223];
-        let e8 = K[222] + K[227];
-        let e9 = K[224] + K[228];
-        let e10 = K[46] + K[231];
-        let e11 = K[233] + K[237];
-        let e12 = K[232] + K[236];
-        let e13 = K[41] + K[234];
-        let e14 = K[268] + K[272];
-        let e15 = K[57] + K[270];
-        let e16 = K[55] + K[271];
-        let e17 = u_transverse_3_2 * u_transverse_3_2;
-        let e18 = u_transverse_3_1 * u_transverse_3_1;
-        let e19 = q_transverse_2_1 * K[489];
-        let e20 = u_transverse_1_2 * K[99];
-        let e21 = u_transverse_3_2 * K[136];
-        let e22 = u_transverse_1_2 * K[100] + u_transverse_2_2 * K[118]
-            + u_transverse_3_2 * K[137];
-        let e23 = q_transverse_1_1
+        let e2 = q_transverse_3_2 * K[49];
+        let e3 = -K[45];
+        let e4 = q_transverse_2_1 * K[36];
+        let e5 = e0 + e1;
+        let e6 = q_transverse_2_2 * K[178];
+        let e7 = q_transverse_3_2 * K[189];
+        let e8 = u_transverse_3_2 * u_transverse_3_2;
+        let e9 = u_transverse_3_1 * u_transverse_3_1;
+        let e10 = q_transverse_2_1 * K[382];
+        let e11 = -K[413];
+        let e12 = u_transverse_3_2 * K[197];
+        let e13 = u_transverse_3_2 * K[236];
+        let e14 = u_transverse_2_1 * K[185];
+        let e15 = u_transverse_1_1 * K[162];
+        let e16 = u_transverse_1_1 * K[163];
+        let e17 = u_transverse_2_1 * K[223];
+        let e18 = -u_transverse_1_2 * K[96];
+        let e19 = -u_transverse_3_2 * K[129];
+        let e20 = -u_transverse_1_2 * K[97] - u_transverse_2_2 * K[113]
+            - u_transverse_3_2 * K[130];
+        let e21 = q_transverse_1_1
             * (q_transverse_1_1
-                * (u_transverse_1_1 * K[98] + u_transverse_2_1 * K[116]
-                    + u_transverse_3_1 * K[135])
+                * (-u_transverse_1_1 * K[95] - u_transverse_2_1 * K[111]
+                    - u_transverse_3_1 * K[128])
                 + q_transverse_1_2
-                    * (u_transverse_1_2 * K[108] + u_transverse_2_2 * K[126]
-                        + u_transverse_3_2 * K[145])
+                    * (-u_transverse_1_2 * K[105] - u_transverse_2_2 * K[121]
+                        - u_transverse_3_2 * K[138])
                 + q_transverse_2_1
-                    * (u_transverse_1_1 * K[96] + u_transverse_2_1 * K[114]
-                        + u_transverse_3_1 * K[133])
-                + q_transverse_2_2 * (e20 + u_transverse_2_2 * K[117] + e21)
+                    * (-u_transverse_1_1 * K[93] - u_transverse_2_1 * K[109]
+                        - u_transverse_3_1 * K[126])
+                + q_transverse_2_2 * (e18 - u_transverse_2_2 * K[112] + e19)
                 + q_transverse_3_1
-                    * (u_transverse_1_1 * K[97] + u_transverse_2_1 * K[115]
-                        + u_transverse_3_1 * K[134]) + q_transverse_3_2 * e22
-                + u_stretch_x_1_1 * K[87] + u_stretch_x_2_1 * K[90]);
-        let e24 = u_transverse_1_2 * K[104] + u_transverse_2_2 * K[122]
-            + u_transverse_3_2 * K[141];
-        let e25 = q_transverse_2_1
-            * (q_transverse_1_2 * (e20 + e21 + u_transverse_2_2 * K[127])
+                    * (-u_transverse_1_1 * K[94] - u_transverse_2_1 * K[110]
+                        - u_transverse_3_1 * K[127]) + q_transverse_3_2 * e20
+                + u_stretch_x_1_1 * K[86] - u_stretch_x_2_1 * K[89]);
+        let e22 = u_transverse_1_2 * K[101] - u_transverse_2_2 * K[117]
+            - u_transverse_3_2 * K[134];
+        let e23 = q_transverse_2_1
+            * (q_transverse_1_2 * (e18 + e19 - u_transverse_2_2 * K[122])
                 + q_transverse_2_1
-                    * (u_transverse_1_1 * K[103] + u_transverse_2_1 * K[121]
-                        + u_transverse_3_1 * K[140])
+                    * (-u_transverse_1_1 * K[100] - u_transverse_2_1 * K[116]
+                        - u_transverse_3_1 * K[133])
                 + q_transverse_2_2
-                    * (u_transverse_1_2 * K[109] + u_transverse_2_2 * K[128]
-                        + u_transverse_3_2 * K[146])
+                    * (-u_transverse_1_2 * K[106] - u_transverse_2_2 * K[123]
+                        - u_transverse_3_2 * K[139])
                 + q_transverse_3_1
-                    * (u_transverse_1_1 * K[102] + u_transverse_2_1 * K[120]
-                        + u_transverse_3_1 * K[139]) + q_transverse_3_2 * e24
-                + u_stretch_x_1_1 * K[88] + u_stretch_x_2_1 * K[91]);
-        let e26 = q_transverse_3_1
-            * (q_transverse_1_2 * e22 + q_transverse_2_2 * e24
+                    * (u_transverse_1_1 * K[99] - u_transverse_2_1 * K[115]
+                        - u_transverse_3_1 * K[132]) + q_transverse_3_2 * e22
+                + u_stretch_x_1_1 * K[87] - u_stretch_x_2_1 * K[90]);
+        let e24 = q_transverse_3_1
+            * (q_transverse_1_2 * e20 + q_transverse_2_2 * e22
                 + q_transverse_3_1
-                    * (u_transverse_1_1 * K[106] + u_transverse_2_1 * K[124]
-                        + u_transverse_3_1 * K[143])
+                    * (u_transverse_1_1 * K[103] - u_transverse_2_1 * K[119]
+                        - u_transverse_3_1 * K[136])
                 + q_transverse_3_2
-                    * (u_transverse_1_2 * K[110] + u_transverse_2_2 * K[129]
-                        + u_transverse_3_2 * K[147]) + u_stretch_x_1_1 * K[89]
-                + u_stretch_x_2_1 * K[92]);
-        let e27 = u_transverse_1_1
-            * (K[95]
-                + q_transverse_1_2
-                    * (q_transverse_2_2 * K[99] + q_transverse_3_2 * K[100]
-                        + q_transverse_1_2 * K[101])
+                    * (u_transverse_1_2 * K[107] - u_transverse_2_2 * K[124]
+                        - u_transverse_3_2 * K[140]) + u_stretch_x_1_1 * K[88]
+                - u_stretch_x_2_1 * K[91]);
+        let e25 = u_transverse_1_1
+            * (q_transverse_1_2
+                * (-q_transverse_2_2 * K[96] - q_transverse_3_2 * K[97]
+                    - q_transverse_1_2 * K[98])
                 + q_transverse_2_2
-                    * (q_transverse_3_2 * K[104] + q_transverse_2_2 * K[105])
-                + q_stretch_x_1_1 * K[93] + q_stretch_x_2_1 * K[94] + e1 * K[107]);
-        let e28 = u_transverse_2_1
-            * (K[113]
-                + q_transverse_1_2
-                    * (q_transverse_2_2 * K[117] + q_transverse_3_2 * K[118]
-                        + q_transverse_1_2 * K[119])
+                    * (q_transverse_3_2 * K[101] - q_transverse_2_2 * K[102])
+                - q_stretch_x_1_1 * K[86] + q_stretch_x_2_1 * K[89] + e1 * K[104]
+                - K[92]);
+        let e26 = u_transverse_2_1
+            * (q_transverse_1_2
+                * (-q_transverse_2_2 * K[112] - q_transverse_3_2 * K[113]
+                    - q_transverse_1_2 * K[114])
                 + q_transverse_2_2
-                    * (q_transverse_3_2 * K[122] + q_transverse_2_2 * K[123])
-                + q_stretch_x_1_1 * K[111] + q_stretch_x_2_1 * K[112] + e1 * K[125]);
-        let e29 = u_transverse_3_1
-            * (K[132]
-                + q_transverse_1_2
-                    * (q_transverse_2_2 * K[136] + q_transverse_3_2 * K[137]
-                        + q_transverse_1_2 * K[138])
+                    * (-q_transverse_3_2 * K[117] - q_transverse_2_2 * K[118])
+                - q_stretch_x_1_1 * K[87] + q_stretch_x_2_1 * K[90] - e1 * K[120]
+                - K[108]);
+        let e27 = u_transverse_3_1
+            * (q_transverse_1_2
+                * (-q_transverse_2_2 * K[129] - q_transverse_3_2 * K[130]
+                    - q_transverse_1_2 * K[131])
                 + q_transverse_2_2
-                    * (q_transverse_3_2 * K[141] + q_transverse_2_2 * K[142])
-                + q_stretch_x_1_1 * K[130] + q_stretch_x_2_1 * K[131] + e1 * K[144]);
-        let e30 = u_transverse_1_1 * K[170];
-        let e31 = e30 + u_transverse_2_1 * K[185] + u_transverse_3_1 * K[186];
-        let e32 = u_transverse_1_1 * K[171];
-        let e33 = e32 + u_transverse_2_1 * K[186] + u_transverse_3_1 * K[197];
-        let e34 = K[827] + K[853];
-        let e35 = u_transverse_2_1 * K[193];
-        let e36 = u_transverse_1_1 * K[185] + e35 + u_transverse_3_1 * K[189];
-        let e37 = u_transverse_1_1 * K[186];
-        let e38 = u_transverse_3_1 * K[201];
-        let e39 = e37 + u_transverse_2_1 * K[204] + e38;
-        let e40 = u_stretch_x_1_1 * K[150];
-        let e41 = u_stretch_x_2_1 * K[156];
-        let e42 = u_stretch_y_1_1 * K[161];
-        let e43 = K[828] + K[854];
-        let e44 = u_transverse_2_1 * K[189];
-        let e45 = e37 + e44 + u_transverse_3_1 * K[194];
-        let e46 = u_transverse_3_1 * K[205];
-        let e47 = u_transverse_1_1 * K[197] + u_transverse_2_1 * K[201] + e46;
-        let e48 = u_stretch_x_1_1 * K[151];
-        let e49 = u_stretch_x_2_1 * K[157];
-        let e50 = u_stretch_y_1_1 * K[162];
-        let e51 = e38 + e44 + u_transverse_1_1 * K[175];
-        let e52 = u_transverse_2_1 * K[243];
-        let e53 = u_transverse_3_1 * K[253];
-        let e54 = u_transverse_1_1 * K[189] + e52 + e53;
-        let e55 = K[830] + K[858];
-        let e56 = u_transverse_3_1 * K[256];
-        let e57 = u_transverse_1_1 * K[201] + u_transverse_2_1 * K[253] + e56;
-        let e58 = u_stretch_x_1_1 * K[153];
-        let e59 = u_stretch_x_2_1 * K[159];
-        let e60 = u_stretch_y_1_1 * K[164];
-        let e61 = u_transverse_2_1 * K[22];
-        let e62 = u_transverse_2_2 * K[190];
-        let e63 = u_transverse_3_1 * K[199];
-        let e64 = u_transverse_3_2 * K[201];
+                    * (-q_transverse_3_2 * K[134] - q_transverse_2_2 * K[135])
+                - q_stretch_x_1_1 * K[88] + q_stretch_x_2_1 * K[91] - e1 * K[137]
+                - K[125]);
+        let e28 = u_transverse_1_1 * K[178];
+        let e29 = u_transverse_3_1 * K[193];
+        let e30 = -u_stretch_x_1_1 * K[143];
+        let e31 = u_stretch_x_2_1 * K[149];
+        let e32 = -u_stretch_y_1_1 * K[154];
+        let e33 = u_transverse_2_1 * K[181];
+        let e34 = u_transverse_2_2 * K[177];
+        let e35 = u_transverse_3_2 * K[178];
+        let e36 = u_transverse_2_2 * K[178];
+        let e37 = u_transverse_3_2 * K[189];
+        let e38 = u_transverse_3_2 * K[193];
+        let e39 = u_transverse_2_2 * K[181];
+        let e40 = u_transverse_3_1 * K[233];
+        let e41 = u_transverse_3_2 * K[233];
         out[0] = q_transverse_1_1 + q_transverse_2_1 + q_transverse_3_1;
         out[1] = omega
             * (omega
-                * (K[832] + K[881]
+                * (K[535]
                     + q_transverse_1_1
                         * (q_transverse_2_1
-                            * (K[481]
-                                + q_transverse_1_2
-                                    * (e2 + q_transverse_2_2 * K[485]
-                                        + q_transverse_1_2 * K[487])
-                                + q_transverse_2_1 * (q_transverse_3_1 * K[492] + e19)
+                            * (q_transverse_1_2
+                                * (e2 + q_transverse_2_2 * K[275]
+                                    + q_transverse_1_2 * K[379])
+                                + q_transverse_2_1 * (q_transverse_3_1 * K[385] + e10)
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[27] + q_transverse_2_2 * K[489])
-                                + q_stretch_x_1_1 * K[148] + q_stretch_x_2_1 * K[154]
-                                + e0 * K[490] + e1 * K[491])
+                                    * (q_transverse_3_2 * K[41] + q_transverse_2_2 * K[382])
+                                - q_stretch_x_1_1 * K[141] + q_stretch_x_2_1 * K[147]
+                                + e0 * K[383] + e1 * K[384] - K[381])
                             + q_transverse_3_1
-                                * (K[482]
-                                    + q_transverse_1_2
-                                        * (q_transverse_2_2 * K[33] + q_transverse_3_2 * K[486]
-                                            + q_transverse_1_2 * K[488])
+                                * (q_transverse_1_2
+                                    * (q_transverse_2_2 * K[49] + q_transverse_3_2 * K[277]
+                                        + q_transverse_1_2 * K[380])
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[493] + q_transverse_2_2 * K[494])
-                                    + q_stretch_x_1_1 * K[149] + q_stretch_x_2_1 * K[155]
-                                    + e1 * K[495] + e0 * K[496])
+                                        * (q_transverse_3_2 * K[386] + q_transverse_2_2 * K[387])
+                                    - q_stretch_x_1_1 * K[142] + q_stretch_x_2_1 * K[148]
+                                    + e1 * K[389] - K[388] + e0 * K[390])
                             + q_transverse_1_1
-                                * (K[546]
+                                * (e11
                                     + q_transverse_1_1
-                                        * (q_transverse_2_1 * K[487] + q_transverse_3_1 * K[488]
-                                            + q_transverse_1_1 * K[837])
+                                        * (q_transverse_2_1 * K[379] + q_transverse_3_1 * K[380]
+                                            + q_transverse_1_1 * K[542])
                                     + q_transverse_1_2
-                                        * (q_transverse_2_2 * K[487] + q_transverse_3_2 * K[488]
-                                            + q_transverse_1_2 * K[37])
+                                        * (q_transverse_2_2 * K[379] + q_transverse_3_2 * K[380]
+                                            + q_transverse_1_2 * K[53])
                                     + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[593] + q_transverse_2_1 * K[833])
+                                        * (q_transverse_3_1 * K[436] + q_transverse_2_1 * K[538])
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[594] + q_transverse_2_2 * K[834])
-                                    + q_stretch_x_1_1 * K[455] + q_stretch_x_2_1 * K[466]
-                                    + e0 * K[835] + e1 * K[836]))
+                                        * (q_transverse_3_2 * K[437] + q_transverse_2_2 * K[539])
+                                    - q_stretch_x_1_1 * K[343] + q_stretch_x_2_1 * K[354]
+                                    + e0 * K[540] + e1 * K[541]))
                     + q_transverse_1_2
                         * (q_transverse_1_2
-                            * (K[815]
-                                + q_transverse_1_2
-                                    * (q_transverse_2_2 * K[638] + q_transverse_3_2 * K[677]
-                                        + q_transverse_1_2 * K[840])
+                            * (q_transverse_1_2
+                                * (q_transverse_2_2 * K[453] + q_transverse_3_2 * K[469]
+                                    + q_transverse_1_2 * K[546])
                                 + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[594] + q_transverse_2_1 * K[834])
+                                    * (q_transverse_3_1 * K[437] + q_transverse_2_1 * K[539])
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[637] + q_transverse_2_2 * K[838])
-                                + q_stretch_x_1_1 * K[456] + q_stretch_x_2_1 * K[467]
-                                + e0 * K[836] + e1 * K[839])
+                                    * (q_transverse_3_2 * K[452] + q_transverse_2_2 * K[544])
+                                - q_stretch_x_1_1 * K[344] + q_stretch_x_2_1 * K[355]
+                                + e0 * K[541] + e1 * K[545] - K[543])
                             + q_transverse_2_2
-                                * (K[546]
-                                    + q_transverse_2_1 * (e19 + q_transverse_3_1 * K[27])
+                                * (q_transverse_2_1 * (e10 + q_transverse_3_1 * K[41])
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[568] + q_transverse_2_2 * K[569])
-                                    + q_stretch_x_1_1 * K[150] + q_stretch_x_2_1 * K[156]
-                                    + e0 * K[491] + e1 * K[567])
+                                        * (q_transverse_3_2 * K[415] + q_transverse_2_2 * K[416])
+                                    - q_stretch_x_1_1 * K[143] + q_stretch_x_2_1 * K[149]
+                                    + e0 * K[384] + e1 * K[414] + e11)
                             + q_transverse_3_2
-                                * (K[547]
-                                    + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[493] + q_transverse_2_1 * K[494])
-                                    + q_stretch_x_1_1 * K[151] + q_stretch_x_2_1 * K[157]
-                                    + e0 * K[495] + e1 * K[570]))
+                                * (q_transverse_2_1
+                                    * (q_transverse_3_1 * K[386] + q_transverse_2_1 * K[387])
+                                    - q_stretch_x_1_1 * K[144] + q_stretch_x_2_1 * K[150]
+                                    + e0 * K[389] - K[417] + e1 * K[418]))
                     + q_transverse_2_1
                         * (q_transverse_2_1
-                            * (K[816]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[597] + q_transverse_2_1 * K[843])
+                            * (q_transverse_2_1
+                                * (q_transverse_3_1 * K[439] + q_transverse_2_1 * K[550])
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[597] + q_transverse_2_2 * K[54])
-                                + q_stretch_x_1_1 * K[457] + q_stretch_x_2_1 * K[468]
-                                + e0 * K[841] + e1 * K[842])
+                                    * (q_transverse_3_2 * K[439] + q_transverse_2_2 * K[74])
+                                - q_stretch_x_1_1 * K[345] + q_stretch_x_2_1 * K[356]
+                                + e0 * K[548] + e1 * K[549] - K[547])
                             + q_transverse_3_1
-                                * (K[591]
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[596] + q_transverse_2_2 * K[597])
-                                    + K[598] * e4 + q_stretch_x_1_1 * K[152]
-                                    + q_stretch_x_2_1 * K[158]))
+                                * (q_transverse_2_2
+                                    * (q_transverse_3_2 * K[298] + q_transverse_2_2 * K[439])
+                                    + K[441] * e5 - q_stretch_x_1_1 * K[145]
+                                    + q_stretch_x_2_1 * K[151] - K[440]))
                     + q_transverse_2_2
                         * (q_transverse_2_2
-                            * (K[817]
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[679] + q_transverse_2_2 * K[845])
-                                + q_stretch_x_1_1 * K[458] + q_stretch_x_2_1 * K[469]
-                                + e0 * K[842] + e1 * K[844])
+                            * (q_transverse_2_2
+                                * (q_transverse_3_2 * K[471] + q_transverse_2_2 * K[553])
+                                - q_stretch_x_1_1 * K[346] + q_stretch_x_2_1 * K[357]
+                                + e0 * K[549] + e1 * K[552] - K[551])
                             + q_transverse_3_2
-                                * (K[627] + q_stretch_x_1_1 * K[153]
-                                    + q_stretch_x_2_1 * K[159] + e0 * K[598] + e1 * K[641]))
+                                * (q_stretch_x_2_1 * K[152] - q_stretch_x_1_1 * K[146]
+                                    + e0 * K[441] - K[456] + e1 * K[457]))
                     + e0
-                        * (K[818] + q_stretch_x_1_1 * K[459] + q_stretch_x_2_1 * K[470]
-                            + e1 * K[60] + e0 * K[846])
+                        * (q_stretch_x_2_1 * K[358] - q_stretch_x_1_1 * K[347]
+                            + e1 * K[83] - K[554] + e0 * K[555])
                     + e1
-                        * (K[819] + q_stretch_x_1_1 * K[460] + q_stretch_x_2_1 * K[471]
-                            + e1 * K[847])
-                    + q_stretch_x_1_1 * (K[453] + q_stretch_x_1_1 * K[813])
-                    + q_stretch_x_2_1 * (K[464] + q_stretch_x_2_1 * K[814])) + e23 + e25
-                + e26 + e27 + e28 + e29)
+                        * (q_stretch_x_2_1 * K[359] - q_stretch_x_1_1 * K[348] - K[556]
+                            + e1 * K[557])
+                    + q_stretch_x_1_1 * (K[342] + q_stretch_x_1_1 * K[536])
+                    + q_stretch_x_2_1 * (q_stretch_x_2_1 * K[537] - K[353])) + e21 + e23
+                + e24 + e25 + e26 + e27)
             + q_transverse_1_2
-                * (u_transverse_1_2
-                    * (q_transverse_1_2
-                        * (u_transverse_1_2 * (K[566] + K[826]) + u_transverse_2_2 * e5
-                            + u_transverse_3_2 * e10)
-                        + q_transverse_2_2
-                            * (u_transverse_1_2 * e5
-                                + u_transverse_2_2 * (K[220] + K[225])
-                                + u_transverse_3_2 * e6)
-                        + q_transverse_3_2
-                            * (u_transverse_1_2 * e10 + u_transverse_2_2 * e6
-                                + u_transverse_3_2 * (K[230] + K[235]))
-                        + q_transverse_1_1
-                            * (u_transverse_1_1 * K[179] + u_transverse_2_1 * K[170]
-                                + u_transverse_3_1 * K[171]) + q_transverse_2_1 * e31
-                        + q_transverse_3_1 * e33 + u_stretch_x_1_1 * K[67]
-                        + u_stretch_x_2_1 * K[79] + u_stretch_y_1_1 * K[160])
+                * (q_transverse_2_2 * K[425] + q_transverse_3_2 * K[428]
+                    + u_transverse_1_2
+                        * (u_stretch_x_2_1 * K[21]
+                            + q_transverse_1_1
+                                * (u_transverse_2_1 * K[162] + u_transverse_3_1 * K[163]
+                                    + u_transverse_1_1 * K[171])
+                            + q_transverse_1_2
+                                * (u_transverse_2_2 * K[208] + u_transverse_3_2 * K[214]
+                                    + u_transverse_1_2 * K[568])
+                            + q_transverse_2_1
+                                * (e15 + u_transverse_2_1 * K[177]
+                                    + u_transverse_3_1 * K[178])
+                            + q_transverse_2_2
+                                * (u_transverse_1_2 * K[208] + u_transverse_2_2 * K[206]
+                                    + u_transverse_3_2 * K[207])
+                            + q_transverse_3_1
+                                * (e16 + u_transverse_2_1 * K[178]
+                                    + u_transverse_3_1 * K[189])
+                            + q_transverse_3_2
+                                * (u_transverse_1_2 * K[214] + u_transverse_2_2 * K[207]
+                                    + u_transverse_3_2 * K[213]) - u_stretch_x_1_1 * K[7]
+                            - u_stretch_y_1_1 * K[153])
                     + u_transverse_2_2
-                        * (u_transverse_2_2
-                            * (q_transverse_2_2 * e7 + q_transverse_1_2 * e34
-                                + q_transverse_3_2 * e11)
+                        * (q_transverse_1_1
+                            * (u_transverse_2_1 * K[172] + u_transverse_3_1 * K[167]
+                                + e15)
+                            + q_transverse_2_1
+                                * (e14 + u_transverse_1_1 * K[177]
+                                    + u_transverse_3_1 * K[181])
+                            + u_transverse_2_2
+                                * (q_transverse_2_2 * K[210] + q_transverse_3_2 * K[216]
+                                    + q_transverse_1_2 * K[569])
+                            + q_transverse_3_1 * (u_transverse_2_1 * K[196] + e28 + e29)
                             + u_transverse_3_2
-                                * (q_transverse_3_2 * e12 + q_transverse_1_2 * e14
-                                    + q_transverse_2_2 * e8)
-                            + q_transverse_1_1
-                                * (e30 + u_transverse_2_1 * K[180]
-                                    + u_transverse_3_1 * K[175]) + q_transverse_2_1 * e36
-                            + q_transverse_3_1 * e39 + e40 + e41 + e42)
+                                * (q_transverse_3_2 * K[215] + q_transverse_2_2 * K[209]
+                                    + q_transverse_1_2 * K[244]) + e30 + e31 + e32)
                     + u_transverse_3_2
-                        * (u_transverse_3_2
-                            * (q_transverse_3_2 * e13 + q_transverse_1_2 * e43
-                                + q_transverse_2_2 * e9)
-                            + q_transverse_1_1
-                                * (e32 + u_transverse_2_1 * K[175]
-                                    + u_transverse_3_1 * K[181]) + q_transverse_2_1 * e45
-                            + q_transverse_3_1 * e47 + e48 + e49 + e50)
+                        * (q_transverse_1_1
+                            * (u_transverse_2_1 * K[167] + u_transverse_3_1 * K[173]
+                                + e16)
+                            + q_transverse_2_1 * (u_transverse_3_1 * K[186] + e28 + e33)
+                            + q_transverse_3_1
+                                * (u_transverse_3_1 * K[197] + u_transverse_1_1 * K[189]
+                                    + u_transverse_2_1 * K[193])
+                            + u_transverse_3_2
+                                * (q_transverse_3_2 * K[217] + q_transverse_2_2 * K[211]
+                                    + q_transverse_1_2 * K[570]) - u_stretch_x_1_1 * K[144]
+                            + u_stretch_x_2_1 * K[150] - u_stretch_y_1_1 * K[155])
                     + u_transverse_1_1
                         * (u_transverse_1_1
-                            * (q_transverse_2_2 * K[187] + q_transverse_3_2 * K[198]
-                                + q_transverse_1_2 * K[848])
+                            * (q_transverse_2_2 * K[179] + q_transverse_3_2 * K[190]
+                                + q_transverse_1_2 * K[562])
                             + u_transverse_2_1
-                                * (q_transverse_2_2 * K[185] + q_transverse_3_2 * K[186]
-                                    + q_transverse_1_2 * K[187])
-                            + u_transverse_3_1
-                                * (q_transverse_2_2 * K[186] + q_transverse_3_2 * K[197]
-                                    + q_transverse_1_2 * K[198]))
+                                * (q_transverse_2_2 * K[177] + q_transverse_3_2 * K[178]
+                                    + q_transverse_1_2 * K[179])
+                            + u_transverse_3_1 * (e6 + e7 + q_transverse_1_2 * K[190]))
                     + u_transverse_2_1
                         * (u_transverse_2_1
-                            * (q_transverse_2_2 * K[190] + q_transverse_3_2 * K[202]
-                                + q_transverse_1_2 * K[850])
+                            * (q_transverse_2_2 * K[182] + q_transverse_3_2 * K[194]
+                                + q_transverse_1_2 * K[564])
                             + u_transverse_3_1
-                                * (q_transverse_2_2 * K[189] + q_transverse_3_2 * K[201]
-                                    + q_transverse_1_2 * K[251]))
-                    + q_transverse_1_2 * (K[865] + K[874] + K[852] * e18)
-                    + q_transverse_2_2 * (K[863] + K[872] + K[192] * e18)
-                    + q_transverse_3_2 * (K[864] + K[873] + K[203] * e18))
+                                * (q_transverse_2_2 * K[181] + q_transverse_3_2 * K[193]
+                                    + q_transverse_1_2 * K[231]))
+                    + e9
+                        * (q_transverse_3_2 * K[195] + q_transverse_2_2 * K[184]
+                            + q_transverse_1_2 * K[566]) + q_transverse_1_2 * K[567])
+            + q_transverse_1_1
+                * (q_transverse_2_1 * K[402] + q_transverse_3_1 * K[409]
+                    + u_transverse_1_1
+                        * (u_stretch_x_2_1 * K[18]
+                            + q_transverse_1_1
+                                * (u_transverse_2_1 * K[32] + u_transverse_3_1 * K[33]
+                                    + u_transverse_1_1 * K[46])
+                            + q_transverse_2_1
+                                * (u_transverse_1_1 * K[32] + u_transverse_2_1 * K[175]
+                                    + u_transverse_3_1 * K[176])
+                            + q_transverse_2_2 * (u_transverse_1_2 * K[162] + e34 + e35)
+                            + q_transverse_3_1
+                                * (u_transverse_1_1 * K[33] + u_transverse_2_1 * K[176]
+                                    + u_transverse_3_1 * K[188])
+                            + q_transverse_3_2 * (u_transverse_1_2 * K[163] + e36 + e37)
+                            - u_stretch_x_1_1 * K[4])
+                    + u_transverse_2_1
+                        * (u_transverse_2_1
+                            * (e4 + q_transverse_3_1 * K[192]
+                                + q_transverse_1_1 * K[563])
+                            + q_transverse_2_2
+                                * (u_transverse_2_2 * K[185] + u_transverse_1_2 * K[177]
+                                    + u_transverse_3_2 * K[181])
+                            + u_transverse_3_1
+                                * (q_transverse_3_1 * K[191] + q_transverse_2_1 * K[180]
+                                    + q_transverse_1_1 * K[230])
+                            + q_transverse_3_2
+                                * (u_transverse_2_2 * K[196] + u_transverse_1_2 * K[178]
+                                    + e38) - u_stretch_x_1_1 * K[141]
+                            + u_stretch_x_2_1 * K[147])
+                    + u_transverse_1_2
+                        * (q_transverse_1_1
+                            * (u_transverse_2_2 * K[179] + u_transverse_3_2 * K[190]
+                                + u_transverse_1_2 * K[562])
+                            + q_transverse_2_1 * (u_transverse_1_2 * K[179] + e34 + e35)
+                            + q_transverse_3_1 * (u_transverse_1_2 * K[190] + e36 + e37)
+                            + u_transverse_3_1 * (e6 + e7))
+                    + u_transverse_3_1
+                        * (u_transverse_3_1
+                            * (q_transverse_3_1 * K[44] + q_transverse_2_1 * K[183]
+                                + q_transverse_1_1 * K[565])
+                            + q_transverse_2_2 * (u_transverse_3_2 * K[186] + e39)
+                            + q_transverse_3_2 * (e12 + u_transverse_2_2 * K[193])
+                            - u_stretch_x_1_1 * K[142] + u_stretch_x_2_1 * K[148])
+                    + u_transverse_2_2
+                        * (u_transverse_2_2
+                            * (q_transverse_2_1 * K[182] + q_transverse_3_1 * K[194]
+                                + q_transverse_1_1 * K[564])
+                            + u_transverse_3_2
+                                * (q_transverse_3_1 * K[193] + q_transverse_2_1 * K[181]
+                                    + q_transverse_1_1 * K[231]))
+                    + e8
+                        * (q_transverse_3_1 * K[195] + q_transverse_2_1 * K[184]
+                            + q_transverse_1_1 * K[566]) + q_transverse_1_1 * K[561])
             + q_transverse_2_2
                 * (u_transverse_1_2
-                    * (e40 + e41 + e42
-                        + q_transverse_2_2
-                            * (u_transverse_1_2 * e34 + u_transverse_2_2 * e7
-                                + u_transverse_3_2 * e11)
-                        + q_transverse_3_2
-                            * (u_transverse_1_2 * e14 + u_transverse_2_2 * e8
-                                + u_transverse_3_2 * e12) + q_transverse_1_1 * e31
+                    * (e30 + e31 + e32
                         + q_transverse_2_1
-                            * (e35 + u_transverse_1_1 * K[180]
-                                + u_transverse_3_1 * K[204]) + q_transverse_3_1 * e51)
+                            * (u_transverse_3_1 * K[196] + e14
+                                + u_transverse_1_1 * K[172])
+                        + q_transverse_2_2
+                            * (u_transverse_2_2 * K[210] + u_transverse_3_2 * K[216]
+                                + u_transverse_1_2 * K[569])
+                        + q_transverse_3_1 * (u_transverse_1_1 * K[167] + e29 + e33)
+                        + q_transverse_3_2
+                            * (u_transverse_2_2 * K[209] + u_transverse_3_2 * K[215]
+                                + u_transverse_1_2 * K[244]))
                     + u_transverse_2_2
-                        * (q_transverse_2_2
-                            * (u_transverse_2_2 * (K[640] + K[829])
-                                + u_transverse_3_2 * e15)
+                        * (u_stretch_x_2_1 * K[25]
+                            + q_transverse_2_1
+                                * (u_transverse_3_1 * K[223] + u_transverse_1_1 * K[185]
+                                    + u_transverse_2_1 * K[227])
+                            + q_transverse_3_1 * (e17 + u_transverse_1_1 * K[181] + e40)
+                            + q_transverse_2_2
+                                * (u_transverse_3_2 * K[246] + u_transverse_2_2 * K[578])
                             + q_transverse_3_2
-                                * (u_transverse_2_2 * e15
-                                    + u_transverse_3_2 * (K[269] + K[273]))
-                            + q_transverse_1_1 * e36
-                            + q_transverse_2_1
-                                * (u_transverse_1_1 * K[193] + u_transverse_2_1 * K[247]
-                                    + u_transverse_3_1 * K[243]) + q_transverse_3_1 * e54
-                            + u_stretch_x_1_1 * K[71] + u_stretch_x_2_1 * K[83]
-                            + u_stretch_y_1_1 * K[163])
+                                * (u_transverse_2_2 * K[246] + u_transverse_3_2 * K[245])
+                            - u_stretch_x_1_1 * K[11] - u_stretch_y_1_1 * K[156])
                     + u_transverse_3_2
-                        * (u_transverse_3_2
-                            * (q_transverse_3_2 * e16 + q_transverse_2_2 * e55)
-                            + q_transverse_1_1 * e45
-                            + q_transverse_2_1
-                                * (e52 + u_transverse_1_1 * K[204]
-                                    + u_transverse_3_1 * K[248]) + q_transverse_3_1 * e57 + e58
-                            + e59 + e60)
+                        * (q_transverse_2_1
+                            * (u_transverse_3_1 * K[228] + u_transverse_1_1 * K[196]
+                                + e17)
+                            + q_transverse_3_1
+                                * (u_transverse_3_1 * K[236] + u_transverse_1_1 * K[193]
+                                    + u_transverse_2_1 * K[233])
+                            + u_transverse_3_2
+                                * (q_transverse_3_2 * K[247] + q_transverse_2_2 * K[579])
+                            - u_stretch_x_1_1 * K[146] + u_stretch_x_2_1 * K[152]
+                            - u_stretch_y_1_1 * K[157])
                     + q_transverse_2_2
-                        * (K[867] + K[878]
+                        * (K[577]
                             + u_transverse_1_1
-                                * (u_transverse_2_1 * K[190] + u_transverse_3_1 * K[202]
-                                    + u_transverse_1_1 * K[850])
+                                * (u_transverse_2_1 * K[182] + u_transverse_3_1 * K[194]
+                                    + u_transverse_1_1 * K[564])
                             + u_transverse_2_1
-                                * (u_transverse_3_1 * K[254] + u_transverse_2_1 * K[855])
-                            + K[857] * e18)
+                                * (u_transverse_3_1 * K[234] + u_transverse_2_1 * K[573])
+                            + K[575] * e9)
                     + q_transverse_3_2
-                        * (K[866] + K[877]
-                            + u_transverse_1_1 * (e38 + e44 + u_transverse_1_1 * K[251])
-                            + u_transverse_2_1 * (e53 + u_transverse_2_1 * K[254])
-                            + K[255] * e18))
-            + q_transverse_3_2
-                * (q_transverse_3_2
-                    * (K[868] + K[880]
-                        + u_transverse_1_2
-                            * (u_transverse_1_2 * e43 + u_transverse_2_2 * e9
-                                + u_transverse_3_2 * e13)
-                        + u_transverse_2_2
-                            * (u_transverse_2_2 * e55 + u_transverse_3_2 * e16)
-                        + u_transverse_1_1
-                            * (u_transverse_2_1 * K[192] + u_transverse_3_1 * K[203]
-                                + u_transverse_1_1 * K[852])
-                        + u_transverse_2_1
-                            * (u_transverse_3_1 * K[255] + u_transverse_2_1 * K[857])
-                        + e17 * (K[680] + K[831]) + K[859] * e18)
-                    + u_transverse_1_2
-                        * (e48 + e49 + e50 + q_transverse_1_1 * e33
-                            + q_transverse_2_1 * e51
-                            + q_transverse_3_1
-                                * (e46 + u_transverse_1_1 * K[181]
-                                    + u_transverse_2_1 * K[194]))
-                    + u_transverse_2_2
-                        * (e58 + e59 + e60 + q_transverse_1_1 * e39
-                            + q_transverse_2_1 * e54
-                            + q_transverse_3_1
-                                * (e56 + u_transverse_1_1 * K[194]
-                                    + u_transverse_2_1 * K[248]))
-                    + u_transverse_3_2
-                        * (q_transverse_1_1 * e47 + q_transverse_2_1 * e57
-                            + q_transverse_3_1
-                                * (u_transverse_1_1 * K[205] + u_transverse_2_1 * K[256]
-                                    + u_transverse_3_1 * K[279]) + u_stretch_x_1_1 * K[73]
-                            + u_stretch_x_2_1 * K[85] + u_stretch_y_1_1 * K[165]))
-            + q_transverse_1_1
-                * (q_transverse_1_1
-                    * (K[871]
-                        + u_transverse_1_1
-                            * (u_transverse_2_1 * K[19] + u_transverse_3_1 * K[20]
-                                + u_transverse_1_1 * K[30])
-                        + u_transverse_1_2
-                            * (u_transverse_2_2 * K[187] + u_transverse_3_2 * K[198]
-                                + u_transverse_1_2 * K[848])
-                        + u_transverse_2_1
-                            * (u_transverse_3_1 * K[250] + u_transverse_2_1 * K[849])
-                        + u_transverse_2_2
-                            * (u_transverse_3_2 * K[251] + u_transverse_2_2 * K[850])
-                        + K[851] * e18 + K[852] * e17)
-                    + q_transverse_2_1
-                        * (K[869]
-                            + u_transverse_1_1
-                                * (u_transverse_2_1 * K[183] + u_transverse_3_1 * K[184]
-                                    + u_transverse_1_1 * K[19])
-                            + u_transverse_1_2
-                                * (u_transverse_2_2 * K[185] + u_transverse_3_2 * K[186]
-                                    + u_transverse_1_2 * K[187])
-                            + u_transverse_2_1 * (u_transverse_3_1 * K[188] + e61)
-                            + u_transverse_2_2 * (u_transverse_3_2 * K[189] + e62)
-                            + K[191] * e18 + K[192] * e17)
-                    + q_transverse_3_1
-                        * (K[870]
-                            + u_transverse_1_1
-                                * (u_transverse_2_1 * K[184] + u_transverse_3_1 * K[196]
-                                    + u_transverse_1_1 * K[20])
-                            + u_transverse_1_2
-                                * (u_transverse_2_2 * K[186] + u_transverse_3_2 * K[197]
-                                    + u_transverse_1_2 * K[198])
-                            + u_transverse_2_1 * (e63 + u_transverse_2_1 * K[200])
-                            + u_transverse_2_2 * (e64 + u_transverse_2_2 * K[202])
-                            + K[29] * e18 + K[203] * e17)
-                    + u_stretch_x_1_1
-                        * (u_transverse_1_1 * K[64] + u_transverse_2_1 * K[148]
-                            + u_transverse_3_1 * K[149])
-                    + u_stretch_x_2_1
-                        * (u_transverse_1_1 * K[76] + u_transverse_2_1 * K[154]
-                            + u_transverse_3_1 * K[155]))
+                        * (K[463] + K[235] * e9
+                            + u_transverse_1_1 * (e29 + e33 + u_transverse_1_1 * K[231])
+                            + u_transverse_2_1 * (u_transverse_2_1 * K[234] + e40)))
             + q_transverse_2_1
                 * (q_transverse_2_1
-                    * (K[876]
+                    * (K[572]
                         + u_transverse_1_1
-                            * (e61 + u_transverse_3_1 * K[200]
-                                + u_transverse_1_1 * K[849])
+                            * (u_transverse_2_1 * K[36] + u_transverse_3_1 * K[192]
+                                + u_transverse_1_1 * K[563])
                         + u_transverse_1_2
-                            * (e62 + u_transverse_3_2 * K[202]
-                                + u_transverse_1_2 * K[850])
+                            * (u_transverse_2_2 * K[182] + u_transverse_3_2 * K[194]
+                                + u_transverse_1_2 * K[564])
                         + u_transverse_2_1
-                            * (u_transverse_3_1 * K[49] + u_transverse_2_1 * K[51])
+                            * (u_transverse_3_1 * K[67] + u_transverse_2_1 * K[71])
                         + u_transverse_2_2
-                            * (u_transverse_3_2 * K[254] + u_transverse_2_2 * K[855])
-                        + K[856] * e18 + K[857] * e17)
+                            * (u_transverse_3_2 * K[234] + u_transverse_2_2 * K[573])
+                        + K[574] * e9 + K[575] * e8)
                     + q_transverse_3_1
-                        * (K[875]
+                        * (K[450] + K[69] * e9 + K[235] * e8
                             + u_transverse_1_1
-                                * (e63 + u_transverse_2_1 * K[188]
-                                    + u_transverse_1_1 * K[250])
-                            + u_transverse_1_2
-                                * (e64 + u_transverse_2_2 * K[189]
-                                    + u_transverse_1_2 * K[251])
+                                * (u_transverse_2_1 * K[180] + u_transverse_3_1 * K[191]
+                                    + u_transverse_1_1 * K[230])
+                            + u_transverse_1_2 * (e38 + e39 + u_transverse_1_2 * K[231])
                             + u_transverse_2_1
-                                * (u_transverse_3_1 * K[252] + u_transverse_2_1 * K[49])
-                            + u_transverse_2_2
-                                * (u_transverse_3_2 * K[253] + u_transverse_2_2 * K[254])
-                            + K[50] * e18 + K[255] * e17)
+                                * (u_transverse_2_1 * K[67] + u_transverse_3_1 * K[232])
+                            + u_transverse_2_2 * (u_transverse_2_2 * K[234] + e41))
+                    + q_transverse_3_2
+                        * (u_transverse_1_1 * (u_transverse_1_2 * K[167] + e38 + e39)
+                            + u_transverse_2_1
+                                * (u_transverse_2_2 * K[223] + e41
+                                    + u_transverse_1_2 * K[181])
+                            + u_transverse_3_1
+                                * (e13 + u_transverse_1_2 * K[193]
+                                    + u_transverse_2_2 * K[233]))
                     + u_stretch_x_1_1
-                        * (u_transverse_1_1 * K[148] + u_transverse_2_1 * K[69]
-                            + u_transverse_3_1 * K[152])
+                        * (-u_transverse_1_1 * K[141] - u_transverse_2_1 * K[9]
+                            - u_transverse_3_1 * K[145])
                     + u_stretch_x_2_1
-                        * (u_transverse_1_1 * K[154] + u_transverse_2_1 * K[81]
-                            + u_transverse_3_1 * K[158]))
+                        * (u_transverse_2_1 * K[23] + u_transverse_1_1 * K[147]
+                            + u_transverse_3_1 * K[151]))
+            + q_transverse_3_2
+                * (q_transverse_3_2
+                    * (K[584]
+                        + u_transverse_1_1
+                            * (u_transverse_2_1 * K[184] + u_transverse_3_1 * K[195]
+                                + u_transverse_1_1 * K[566])
+                        + u_transverse_1_2
+                            * (u_transverse_2_2 * K[211] + u_transverse_3_2 * K[217]
+                                + u_transverse_1_2 * K[570])
+                        + u_transverse_2_1
+                            * (u_transverse_3_1 * K[235] + u_transverse_2_1 * K[575])
+                        + u_transverse_2_2
+                            * (u_transverse_3_2 * K[247] + u_transverse_2_2 * K[579])
+                        + K[582] * e9 + K[585] * e8)
+                    + q_transverse_3_1
+                        * (u_transverse_1_1
+                            * (e12 + u_transverse_1_2 * K[173]
+                                + u_transverse_2_2 * K[186])
+                            + u_transverse_2_1
+                                * (u_transverse_1_2 * K[186] + u_transverse_2_2 * K[228]
+                                    + e13)
+                            + u_transverse_3_1
+                                * (u_transverse_1_2 * K[197] + u_transverse_2_2 * K[236]
+                                    + u_transverse_3_2 * K[253]))
+                    + u_stretch_x_1_1
+                        * (-u_transverse_1_2 * K[144] - u_transverse_2_2 * K[146]
+                            - u_transverse_3_2 * K[13])
+                    + u_stretch_x_2_1
+                        * (u_transverse_1_2 * K[150] + u_transverse_2_2 * K[152]
+                            + u_transverse_3_2 * K[27])
+                    + u_stretch_y_1_1
+                        * (-u_transverse_1_2 * K[155] - u_transverse_2_2 * K[157]
+                            - u_transverse_3_2 * K[158]))
             + q_transverse_3_1
                 * (q_transverse_3_1
-                    * (K[879]
+                    * (K[581]
                         + u_transverse_1_1
-                            * (u_transverse_2_1 * K[191] + u_transverse_3_1 * K[29]
-                                + u_transverse_1_1 * K[851])
+                            * (u_transverse_2_1 * K[183] + u_transverse_3_1 * K[44]
+                                + u_transverse_1_1 * K[565])
                         + u_transverse_1_2
-                            * (u_transverse_2_2 * K[192] + u_transverse_3_2 * K[203]
-                                + u_transverse_1_2 * K[852])
+                            * (u_transverse_2_2 * K[184] + u_transverse_3_2 * K[195]
+                                + u_transverse_1_2 * K[566])
                         + u_transverse_2_1
-                            * (u_transverse_3_1 * K[50] + u_transverse_2_1 * K[856])
+                            * (u_transverse_3_1 * K[69] + u_transverse_2_1 * K[574])
                         + u_transverse_2_2
-                            * (u_transverse_3_2 * K[255] + u_transverse_2_2 * K[857])
-                        + K[59] * e18 + K[859] * e17)
+                            * (u_transverse_3_2 * K[235] + u_transverse_2_2 * K[575])
+                        + K[82] * e9 + K[582] * e8)
                     + u_stretch_x_1_1
-                        * (u_transverse_1_1 * K[149] + u_transverse_2_1 * K[152]
-                            + u_transverse_3_1 * K[72])
+                        * (-u_transverse_1_1 * K[142] - u_transverse_2_1 * K[145]
+                            - u_transverse_3_1 * K[12])
                     + u_stretch_x_2_1
-                        * (u_transverse_1_1 * K[155] + u_transverse_2_1 * K[158]
-                            + u_transverse_3_1 * K[84]))
+                        * (u_transverse_1_1 * K[148] + u_transverse_2_1 * K[151]
+                            + u_transverse_3_1 * K[26]))
             + u_transverse_1_1
-                * (u_transverse_2_1 * K[182] + u_transverse_3_1 * K[195]
-                    + u_transverse_1_1 * K[820])
+                * (u_transverse_2_1 * K[174] + u_transverse_3_1 * K[187]
+                    + u_transverse_1_1 * K[381])
             + u_transverse_1_2
-                * (u_transverse_2_2 * K[219] + u_transverse_3_2 * K[229]
-                    + u_transverse_1_2 * K[821])
-            + u_transverse_2_1 * (u_transverse_3_1 * K[249] + u_transverse_2_1 * K[822])
-            + u_transverse_2_2 * (u_transverse_3_2 * K[267] + u_transverse_2_2 * K[823])
-            + K[813]
+                * (u_transverse_2_2 * K[205] + u_transverse_3_2 * K[212]
+                    + u_transverse_1_2 * K[571])
+            + u_transverse_2_1 * (u_transverse_3_1 * K[229] + u_transverse_2_1 * K[576])
+            + u_transverse_2_2 * (u_transverse_3_2 * K[243] + u_transverse_2_2 * K[580])
+            + K[536]
                 * (u_stretch_x_1_1 * u_stretch_x_1_1 + u_stretch_y_1_1 * u_stretch_y_1_1)
-            + K[860] * (q_stretch_x_1_1 * q_stretch_x_1_1)
-            + K[861] * (q_stretch_x_2_1 * q_stretch_x_2_1)
-            + K[814] * (u_stretch_x_2_1 * u_stretch_x_2_1)
-            + K[862] * (q_stretch_y_1_1 * q_stretch_y_1_1) + K[824] * e18 + K[825] * e17;
-        out[2] = e23 + e25 + e26 + e27 + e28 + e29
+            + K[558] * (q_stretch_x_1_1 * q_stretch_x_1_1)
+            + K[559] * (q_stretch_x_2_1 * q_stretch_x_2_1)
+            + K[537] * (u_stretch_x_2_1 * u_stretch_x_2_1)
+            + K[560] * (q_stretch_y_1_1 * q_stretch_y_1_1) + K[583] * e9 + K[586] * e8;
+        out[2] = e21 + e23 + e24 + e25 + e26 + e27
             + omega
-                * (K[15] + K[86]
+                * (K[0]
                     + q_transverse_1_1
                         * (q_transverse_1_1
-                            * (K[4]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * K[19] + q_transverse_3_1 * K[20]
-                                        + q_transverse_1_1 * K[37])
+                            * (q_transverse_1_1
+                                * (q_transverse_2_1 * K[32] + q_transverse_3_1 * K[33]
+                                    + q_transverse_1_1 * K[53])
                                 + q_transverse_1_2
-                                    * (q_transverse_2_2 * K[19] + q_transverse_3_2 * K[20]
-                                        + q_transverse_1_2 * K[30])
+                                    * (q_transverse_2_2 * K[32] + q_transverse_3_2 * K[33]
+                                        + q_transverse_1_2 * K[46])
                                 + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[31] + q_transverse_2_1 * K[32])
-                                + q_transverse_2_2 * (e2 + q_transverse_2_2 * K[34])
-                                + q_stretch_x_1_1 * K[64] + q_stretch_x_2_1 * K[76]
-                                + e0 * K[35] + e1 * K[36])
+                                    * (q_transverse_3_1 * K[47] + q_transverse_2_1 * K[48])
+                                + q_transverse_2_2 * (e2 + q_transverse_2_2 * K[50])
+                                - q_stretch_x_1_1 * K[4] + q_stretch_x_2_1 * K[18]
+                                + e0 * K[51] + e1 * K[52] + e3)
                             + q_transverse_2_1
-                                * (K[2]
-                                    + q_transverse_1_2
-                                        * (q_transverse_2_2 * K[16] + q_transverse_3_2 * K[17]
-                                            + q_transverse_1_2 * K[19])
-                                    + q_transverse_2_1 * (q_transverse_3_1 * K[25] + e3)
+                                * (q_transverse_1_2
+                                    * (q_transverse_2_2 * K[29] + q_transverse_3_2 * K[30]
+                                        + q_transverse_1_2 * K[32])
+                                    + q_transverse_2_1 * (q_transverse_3_1 * K[39] + e4)
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[21] + q_transverse_2_2 * K[22])
-                                    + q_stretch_x_1_1 * K[62] + q_stretch_x_2_1 * K[74]
-                                    + e0 * K[23] + e1 * K[24])
+                                        * (q_transverse_3_2 * K[35] + q_transverse_2_2 * K[36])
+                                    - q_stretch_x_1_1 * K[2] + q_stretch_x_2_1 * K[16]
+                                    + e0 * K[37] + e1 * K[38] - K[34])
                             + q_transverse_3_1
-                                * (K[3]
-                                    + q_transverse_1_2
-                                        * (q_transverse_2_2 * K[17] + q_transverse_3_2 * K[18]
-                                            + q_transverse_1_2 * K[20])
+                                * (q_transverse_1_2
+                                    * (q_transverse_2_2 * K[30] + q_transverse_3_2 * K[31]
+                                        + q_transverse_1_2 * K[33])
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[26] + q_transverse_2_2 * K[27])
-                                    + q_stretch_x_1_1 * K[63] + q_stretch_x_2_1 * K[75]
-                                    + e1 * K[28] + e0 * K[29]))
+                                        * (q_transverse_3_2 * K[40] + q_transverse_2_2 * K[41])
+                                    - q_stretch_x_1_1 * K[3] + q_stretch_x_2_1 * K[17]
+                                    + e1 * K[43] - K[42] + e0 * K[44]))
                     + q_transverse_1_2
                         * (q_transverse_1_2
-                            * (K[6]
-                                + q_transverse_1_2
-                                    * (q_transverse_2_2 * K[45] + q_transverse_3_2 * K[46]
-                                        + q_transverse_1_2 * K[47])
+                            * (q_transverse_1_2
+                                * (q_transverse_2_2 * K[63] + q_transverse_3_2 * K[64]
+                                    + q_transverse_1_2 * K[65])
                                 + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[33] + q_transverse_2_1 * K[34])
+                                    * (q_transverse_3_1 * K[49] + q_transverse_2_1 * K[50])
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[42] + q_transverse_2_2 * K[43])
-                                + q_stretch_x_1_1 * K[67] + q_stretch_x_2_1 * K[79]
-                                + e0 * K[36] + e1 * K[44])
+                                    * (q_transverse_3_2 * K[60] + q_transverse_2_2 * K[61])
+                                - q_stretch_x_1_1 * K[7] + q_stretch_x_2_1 * K[21]
+                                + e0 * K[52] + e1 * K[62] - K[59])
                             + q_transverse_2_2
-                                * (K[4] + q_transverse_2_1 * (e3 + q_transverse_3_1 * K[21])
+                                * (e3 + q_transverse_2_1 * (e4 + q_transverse_3_1 * K[35])
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[39] + q_transverse_2_2 * K[40])
-                                    + q_stretch_x_1_1 * K[65] + q_stretch_x_2_1 * K[77]
-                                    + e0 * K[24] + e1 * K[38])
+                                        * (q_transverse_3_2 * K[55] + q_transverse_2_2 * K[56])
+                                    - q_stretch_x_1_1 * K[5] + q_stretch_x_2_1 * K[19]
+                                    + e0 * K[38] + e1 * K[54])
                             + q_transverse_3_2
-                                * (K[5]
-                                    + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[26] + q_transverse_2_1 * K[27])
-                                    + q_stretch_x_1_1 * K[66] + q_stretch_x_2_1 * K[78]
-                                    + e0 * K[28] + e1 * K[41]))
+                                * (q_transverse_2_1
+                                    * (q_transverse_3_1 * K[40] + q_transverse_2_1 * K[41])
+                                    - q_stretch_x_1_1 * K[6] + q_stretch_x_2_1 * K[20]
+                                    + e0 * K[43] - K[57] + e1 * K[58]))
                     + q_transverse_2_1
                         * (q_transverse_2_1
-                            * (K[8]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[49] + q_transverse_2_1 * K[54])
+                            * (q_transverse_2_1
+                                * (q_transverse_3_1 * K[67] + q_transverse_2_1 * K[74])
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[49] + q_transverse_2_2 * K[51])
-                                + q_stretch_x_1_1 * K[69] + q_stretch_x_2_1 * K[81]
-                                + e0 * K[52] + e1 * K[53])
+                                    * (q_transverse_3_2 * K[67] + q_transverse_2_2 * K[71])
+                                - q_stretch_x_1_1 * K[9] + q_stretch_x_2_1 * K[23]
+                                + e0 * K[72] + e1 * K[73] - K[70])
                             + q_transverse_3_1
-                                * (K[7]
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[48] + q_transverse_2_2 * K[49])
-                                    + K[50] * e4 + q_stretch_x_1_1 * K[68]
-                                    + q_stretch_x_2_1 * K[80]))
+                                * (q_transverse_2_2
+                                    * (q_transverse_3_2 * K[66] + q_transverse_2_2 * K[67])
+                                    + K[69] * e5 - q_stretch_x_1_1 * K[8]
+                                    + q_stretch_x_2_1 * K[22] - K[68]))
                     + q_transverse_2_2
                         * (q_transverse_2_2
-                            * (K[10]
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[57] + q_transverse_2_2 * K[58])
-                                + q_stretch_x_1_1 * K[71] + q_stretch_x_2_1 * K[83]
-                                + e0 * K[53] + e1 * K[56])
+                            * (q_transverse_2_2
+                                * (q_transverse_3_2 * K[79] + q_transverse_2_2 * K[80])
+                                - q_stretch_x_1_1 * K[11] + q_stretch_x_2_1 * K[25]
+                                + e0 * K[73] + e1 * K[78] - K[77])
                             + q_transverse_3_2
-                                * (K[9] + q_stretch_x_1_1 * K[70] + q_stretch_x_2_1 * K[82]
-                                    + e0 * K[50] + e1 * K[55]))
+                                * (q_stretch_x_2_1 * K[24] - q_stretch_x_1_1 * K[10]
+                                    + e0 * K[69] - K[75] + e1 * K[76]))
                     + e0
-                        * (K[11] + q_stretch_x_1_1 * K[72] + q_stretch_x_2_1 * K[84]
-                            + e1 * K[59] + e0 * K[60])
+                        * (q_stretch_x_2_1 * K[26] - q_stretch_x_1_1 * K[12] + e1 * K[82]
+                            - K[81] + e0 * K[83])
                     + e1
-                        * (K[12] + q_stretch_x_1_1 * K[73] + q_stretch_x_2_1 * K[85]
-                            + e1 * K[61])
-                    + q_stretch_x_1_1 * (K[13] + q_stretch_x_1_1 * K[0])
-                    + q_stretch_x_2_1 * (K[14] + q_stretch_x_2_1 * K[1]));
+                        * (q_stretch_x_2_1 * K[27] - q_stretch_x_1_1 * K[13] - K[84]
+                            + e1 * K[85])
+                    + q_stretch_x_1_1 * (K[1] + q_stretch_x_1_1 * K[14])
+                    + q_stretch_x_2_1 * (q_stretch_x_2_1 * K[28] - K[15]));
         kanegen_runtime::Outputs {
             omega,
             theta: q[0],

@@ -3,13 +3,13 @@
 // values: VALUES; the programs read compounds K computed from them at compile time
 // mass constant: false, symmetric: true; linear in the state: false
 // operation counts after CSE (adds/muls/divs/calls/negs):
-//   mass          393    427    0    0    0
-//   forcing       948   1075    0    0    0
-//   forcing_dq    933    980    0    0    0
-//   forcing_du   1142   1207    0    0    0
-//   mass_v_dq     687    706    0    0    0
-//   outputs       573    639    0    0    0
-//   all          2740   2539    0    0    0
+//   mass          363    427    0    0   36
+//   forcing       904   1061    0    0   49
+//   forcing_dq    914    998    0    0   71
+//   forcing_du   1128   1215    0    0   66
+//   mass_v_dq     667    706    0    0   60
+//   outputs       558    654    0    0   42
+//   all          2689   2588    0    0  216
 
 /// The model file this code was generated from (`kanegen inspect` re-derives it).
 pub const SOURCE: (&str, &str) = (
@@ -112,7 +112,7 @@ const fn coefficients(v: &[f64; 10]) -> [f64; NC] {
     ]
 }
 /// Number of compound coefficients.
-const NK: usize = 613;
+const NK: usize = 403;
 /// The compound coefficients the programs read, one per distinct term: a number of the
 /// mode set (its modal integrals, which no value of the model file changes) times a
 /// product of coefficients.
@@ -120,585 +120,425 @@ const fn compounds(c: &[f64; NC]) -> [f64; NK] {
     let [c_a, c_inv_a, c_b, c_inv_b, c_rho, c_hub_inertia, c_beta1, _, c_beta2, c_beta3,
     _, c_beta3_twist] = *c;
     [
-        0.5000000000000004f64 * c_a * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1^2
-        0.5000000000000003f64 * c_a * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1^2
-        1.3717105668948557f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1
-        1.5847584406191644f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_3_1
-        -0.1933363741082561f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2
-        -0.3388157695230456f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_3_1
-        -5.478224864076083f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2
-        -16.85951987986099f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_3_1^2
+        0.3333333333333335f64 * (c_a * c_a * c_a) * c_b * c_rho + 1.0f64 * c_hub_inertia, // M[theta, theta]
         0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1
-        -0.09006327434874468f64 * (c_a * c_a) * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1
-        0.3333333333333335f64 * (c_a * c_a * c_a) * c_b * c_rho, // M[theta, theta]
+        1.3053368943387489f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
+        2.0640616427452265f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1 q_transverse_3_1
+        1.4038540040831353f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1^2
+        1.424911320544964f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
+        7.538696143924697f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_1^2
+        21.24113550740085f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_3_1^2
+        0.5000000000000004f64 * c_a * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1^2
+        0.09006327434874468f64 * (c_a * c_a) * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1
+        2.784424010076379f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1 q_transverse_1_1 q_transverse_2_1
+        0.32028417701471784f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1 q_transverse_1_1 q_transverse_3_1
+        0.5554690255025513f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1 q_transverse_1_1^2
+        6.254742308783223f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1 q_transverse_2_1 q_transverse_3_1
+        2.975624254977081f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1 q_transverse_2_1^2
+        5.693536282035269f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1 q_transverse_3_1^2
+        0.5000000000000003f64 * c_a * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1^2
         74.81778656916853f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_2_2
-        -7.144400539733907f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_3_2
+        7.144400539733907f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_3_2
         161.3314726533359f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_1_2 q_transverse_3_1 q_transverse_3_2
-        -10.787912540767648f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_1_2^2 q_transverse_2_1
-        -7.987286861370208f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_1_2^2 q_transverse_3_1
+        10.787912540767648f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_1_2^2 q_transverse_2_1
+        7.987286861370208f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_1_2^2 q_transverse_3_1
+        1.3717105668948557f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1
         32.763645282525104f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1 q_transverse_2_2 q_transverse_3_2
-        -66.57348151225885f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1 q_transverse_2_2^2
-        -68.71476773850608f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1 q_transverse_3_1^2
+        66.57348151225885f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1 q_transverse_2_2^2
+        68.71476773850608f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1 q_transverse_3_1^2
         16.381822641262552f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1^2 q_transverse_3_1
-        -22.191160504086284f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1^3
-        -137.42953547701217f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        -110.12112723936357f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_3_1 q_transverse_3_2^2
-        -36.707042413121194f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_3_1^3
+        22.191160504086284f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1^3
+        137.42953547701217f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
+        1.5847584406191644f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_3_1
+        110.12112723936357f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_3_1 q_transverse_3_2^2
+        36.707042413121194f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_3_1^3
+        0.1933363741082561f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2
         6.895158751366923f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_1_2^2
-        -3.5722002698669537f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_2_1 q_transverse_3_1
+        3.5722002698669537f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_2_1 q_transverse_3_1
         18.704446642292133f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_2_1^2
         40.33286816333398f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_3_1^2
-        -3.5959708469225493f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^3 q_transverse_2_1
-        -2.6624289537900694f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^3 q_transverse_3_1
+        3.5959708469225493f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^3 q_transverse_2_1
+        2.6624289537900694f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^3 q_transverse_3_1
         1.1491931252278205f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^4
-        -123.68658192931093f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2 q_transverse_2_2 q_transverse_3_2^2
+        123.68658192931093f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2 q_transverse_2_2 q_transverse_3_2^2
         29.48728075427259f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2 q_transverse_2_2^2 q_transverse_3_2
-        -39.9440889073553f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2 q_transverse_2_2^3
-        -66.07267634361814f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2 q_transverse_3_2^3
-        -6.429960485760516f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^2 q_transverse_2_2 q_transverse_3_2
+        39.9440889073553f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2 q_transverse_2_2^3
+        66.07267634361814f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2 q_transverse_3_2^3
+        6.429960485760516f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^2 q_transverse_2_2 q_transverse_3_2
         33.66800395612584f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^2 q_transverse_2_2^2
         72.59916269400114f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^2 q_transverse_3_2^2
-        -6.472747524460587f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^3 q_transverse_2_2
-        -4.792372116822124f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^3 q_transverse_3_2
+        6.472747524460587f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^3 q_transverse_2_2
+        4.792372116822124f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^3 q_transverse_3_2
         2.0685476254100768f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_2^4
         918.3579681945948f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        -73.05101610938675f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_2_2^2 q_transverse_3_1
-        -89.01280732051202f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_3_1 q_transverse_3_2^2
-        -29.670935773504006f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_3_1^3
+        73.05101610938675f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_2_2^2 q_transverse_3_1
+        0.3388157695230456f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_3_1
+        89.01280732051202f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_3_1 q_transverse_3_2^2
+        29.670935773504006f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_3_1^3
+        5.478224864076083f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2
         217.0883482925126f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2 q_transverse_2_2^2
         229.5894920486487f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2 q_transverse_3_1^2
-        -24.350338703128916f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^3 q_transverse_3_1
+        24.350338703128916f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^3 q_transverse_3_1
         36.18139138208543f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^4
-        -53.407684392307196f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_2 q_transverse_3_2^3
+        53.407684392307196f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_2 q_transverse_3_2^3
         413.2610856875676f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_2^2 q_transverse_3_2^2
-        -43.83060966563204f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_2^3 q_transverse_3_2
+        43.83060966563204f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_2^3 q_transverse_3_2
         65.12650448775376f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_2^4
+        16.85951987986099f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_3_1^2
         1499.7412753930844f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_3_1^2 q_transverse_3_2^2
         249.9568792321807f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_3_1^4
         449.9223826179252f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_3_2^4
-        1.3053368943387489f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
-        2.0640616427452265f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1 q_transverse_3_1
-        -1.4038540040831353f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1^2
-        -1.424911320544964f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
-        -7.538696143924697f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_1^2
-        -21.24113550740085f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_3_1^2
-        -2.784424010076379f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1 q_transverse_1_1 q_transverse_2_1
-        -0.32028417701471784f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1 q_transverse_1_1 q_transverse_3_1
-        0.5554690255025513f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1 q_transverse_1_1^2
-        -6.254742308783223f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1 q_transverse_2_1 q_transverse_3_1
-        2.975624254977081f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1 q_transverse_2_1^2
-        5.693536282035269f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1 q_transverse_3_1^2
-        1.0f64 * c_hub_inertia, // M[theta, theta]
         0.6778618667868118f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, theta]: q_transverse_1_1
         0.19359540993458704f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, theta]: q_transverse_2_1
         0.040809790025946556f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, theta]: q_transverse_3_1
-        -0.19608643718855198f64 * c_a * c_b * c_rho, // M[q_stretch_x_2_1, theta]: q_transverse_1_1
+        0.19608643718855198f64 * c_a * c_b * c_rho, // M[q_stretch_x_2_1, theta]: q_transverse_1_1
         0.6119175975828307f64 * c_a * c_b * c_rho, // M[q_stretch_x_2_1, theta]: q_transverse_2_1
         0.2806976217797328f64 * c_a * c_b * c_rho, // M[q_stretch_x_2_1, theta]: q_transverse_3_1
-        -0.6778618667868118f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, theta]: q_stretch_x_1_1
-        0.19608643718855198f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, theta]: q_stretch_x_2_1
-        -0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_1_1, theta]
+        0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_1_1, theta]
         0.21216880750601447f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1 q_transverse_2_1
         0.02499341957757128f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1 q_transverse_3_1
-        -1.0666666666666675f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1^2
+        1.0666666666666675f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1^2
         0.7723179013909046f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_2_1 q_transverse_3_1
         3.8628147043003276f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_2_1^2
         13.693479931496546f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_3_1^2
-        -2.133333333333335f64 * c_b * c_rho, // M[q_transverse_1_2, theta]: q_transverse_1_1 q_transverse_1_2
+        2.133333333333335f64 * c_b * c_rho, // M[q_transverse_1_2, theta]: q_transverse_1_1 q_transverse_1_2
         7.725629408600655f64 * c_b * c_rho, // M[q_transverse_1_2, theta]: q_transverse_2_1 q_transverse_2_2
         27.38695986299309f64 * c_b * c_rho, // M[q_transverse_1_2, theta]: q_transverse_3_1 q_transverse_3_2
-        -0.19359540993458704f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, theta]: q_stretch_x_1_1
-        -0.6119175975828307f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, theta]: q_stretch_x_2_1
-        -0.09076678688638685f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_2_1, theta]
-        -11.613956902712856f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1 q_transverse_2_1
-        -0.15807824614458188f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1 q_transverse_3_1
+        0.09076678688638685f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_2_1, theta]
+        11.613956902712856f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1 q_transverse_2_1
+        0.15807824614458188f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1 q_transverse_3_1
         1.3899254368947245f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1^2
-        -2.2671025847713686f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_2_1 q_transverse_3_1
+        2.2671025847713686f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_2_1 q_transverse_3_1
         1.0666666666666706f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_2_1^2
         1.8816754628531234f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_3_1^2
         2.779850873789449f64 * c_b * c_rho, // M[q_transverse_2_2, theta]: q_transverse_1_1 q_transverse_1_2
         2.1333333333333413f64 * c_b * c_rho, // M[q_transverse_2_2, theta]: q_transverse_2_1 q_transverse_2_2
         3.7633509257062467f64 * c_b * c_rho, // M[q_transverse_2_2, theta]: q_transverse_3_1 q_transverse_3_2
-        -0.040809790025946556f64 * c_a * c_b * c_rho, // M[q_transverse_3_1, theta]: q_stretch_x_1_1
-        -0.2806976217797328f64 * c_a * c_b * c_rho, // M[q_transverse_3_1, theta]: q_stretch_x_2_1
-        -0.03241637436974448f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_3_1, theta]
+        0.03241637436974448f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_3_1, theta]
         1.287593711041997f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_1 q_transverse_2_1
-        -31.340841685310647f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_1 q_transverse_3_1
+        31.340841685310647f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_1 q_transverse_3_1
         1.3156263334181857f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_1^2
         0.409294630982262f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_2_1 q_transverse_3_1
-        -4.615379095690089f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_2_1^2
+        4.615379095690089f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_2_1^2
         0.40929463098226204f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_2_2 q_transverse_3_2
-        -1.066666666666667f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_3_1^2
+        1.066666666666667f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_3_1^2
         2.6312526668363714f64 * c_b * c_rho, // M[q_transverse_3_2, theta]: q_transverse_1_1 q_transverse_1_2
-        -31.34084168531065f64 * c_b * c_rho, // M[q_transverse_3_2, theta]: q_transverse_1_2 q_transverse_3_1
-        -9.230758191380177f64 * c_b * c_rho, // M[q_transverse_3_2, theta]: q_transverse_2_1 q_transverse_2_2
-        -2.133333333333334f64 * c_b * c_rho, // M[q_transverse_3_2, theta]: q_transverse_3_1 q_transverse_3_2
+        31.34084168531065f64 * c_b * c_rho, // M[q_transverse_3_2, theta]: q_transverse_1_2 q_transverse_3_1
+        9.230758191380177f64 * c_b * c_rho, // M[q_transverse_3_2, theta]: q_transverse_2_1 q_transverse_2_2
+        2.133333333333334f64 * c_b * c_rho, // M[q_transverse_3_2, theta]: q_transverse_3_1 q_transverse_3_2
         0.6526684471693744f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_1_1]: q_transverse_2_1
         1.0320308213726133f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_1_1]: q_transverse_3_1
-        -0.712455660272482f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_1_1]: q_transverse_3_1
-        -1.3922120050381894f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_2_1]: q_transverse_2_1
-        -0.16014208850735892f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_2_1]: q_transverse_3_1
-        -3.1273711543916116f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_2_1]: q_transverse_3_1
-        -5.5622777268469905f64 * c_a * c_rho, // M[q_transverse_1_2, q_stretch_y_1_1]: q_transverse_1_2
+        0.712455660272482f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_1_1]: q_transverse_3_1
+        1.3922120050381894f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_2_1]: q_transverse_2_1
+        0.16014208850735892f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_2_1]: q_transverse_3_1
+        3.1273711543916116f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_2_1]: q_transverse_3_1
+        5.5622777268469905f64 * c_a * c_rho, // M[q_transverse_1_2, q_stretch_y_1_1]: q_transverse_1_2
         0.6090264745876968f64 * c_a * c_rho, // M[q_transverse_1_2, q_stretch_y_1_1]: q_transverse_2_2
         0.10196250235336227f64 * c_a * c_rho, // M[q_transverse_1_2, q_stretch_y_1_1]: q_transverse_3_2
-        -4.45498736879192f64 * c_a * c_rho, // M[q_transverse_2_2, q_stretch_y_1_1]: q_transverse_2_2
+        4.45498736879192f64 * c_a * c_rho, // M[q_transverse_2_2, q_stretch_y_1_1]: q_transverse_2_2
         1.048139940672173f64 * c_a * c_rho, // M[q_transverse_2_2, q_stretch_y_1_1]: q_transverse_3_2
-        -4.029759229805129f64 * c_a * c_rho, // M[q_transverse_3_2, q_stretch_y_1_1]: q_transverse_3_2
+        4.029759229805129f64 * c_a * c_rho, // M[q_transverse_3_2, q_stretch_y_1_1]: q_transverse_3_2
         1.0000000000000009f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]
-        -7.191941693845099f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_2_1
-        -5.324857907580139f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_3_1
+        7.191941693845099f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_2_1
+        5.324857907580139f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_3_1
         4.596772500911282f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1^2
-        -1.1891167095025184f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_3_1
+        1.1891167095025184f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_3_1
         6.117367577758476f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_2_1^2
         6.8844131899897265f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_3_1^2
         9.193545001822564f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_1]: q_transverse_1_1 q_transverse_1_2
         12.234735155516953f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_1]: q_transverse_2_1 q_transverse_2_2
         13.768826379979453f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_1]: q_transverse_3_1 q_transverse_3_2
         31.29152570682579f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_2_1
-        -2.9776419151156945f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_3_1
+        2.9776419151156945f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_3_1
         3.891766478131675f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_3_1
-        -10.218030936883967f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_3_1^2
-        -44.38232100817257f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_1]: q_transverse_2_1 q_transverse_2_2
-        -20.436061873767933f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_1]: q_transverse_3_1 q_transverse_3_2
+        10.218030936883967f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_3_1^2
+        44.38232100817257f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_1]: q_transverse_2_1 q_transverse_2_2
+        20.436061873767933f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_1]: q_transverse_3_1 q_transverse_3_2
         73.78132313667822f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_3_1
-        -58.49673680162212f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_3_1
+        58.49673680162212f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_3_1
         12.490056163130877f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_2_1^2
         24.980112326261754f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_1]: q_transverse_2_1 q_transverse_2_2
-        -73.41408482624239f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_1]: q_transverse_3_1 q_transverse_3_2
-        -96.43068982955177f64 * c_a * c_inv_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_2_2
-        34.32781563732495f64 * c_a * c_inv_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_3_2
-        112.73551778561793f64 * c_a * c_inv_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2^2
-        -84.57941292796812f64 * c_a * c_inv_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_2_2 q_transverse_3_2
-        61.63605203698997f64 * c_a * c_inv_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_2_2^2
-        53.30758783644158f64 * c_a * c_inv_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_3_2^2
-        -12.945495048921174f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_2_2
-        -9.584744233644248f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_3_2
-        8.274190501640307f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2^2
-        -2.1404100771045327f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_2_2 q_transverse_3_2
-        11.011261639965255f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_2_2^2
-        12.391943741981507f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_3_2^2
-        123.27210407397995f64 * c_a * c_inv_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_2_2
-        -48.21534491477588f64 * c_a * c_inv_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_1_2^2
-        57.6984096532959f64 * c_a * c_inv_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_2_2 q_transverse_3_2
-        -12.526542160578932f64 * c_a * c_inv_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_2_2^2
-        -9.17804762168143f64 * c_a * c_inv_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_3_2^2
-        56.32474627228642f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_2_2
-        -5.359755447208249f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_3_2
-        7.005179660637014f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_2_2 q_transverse_3_2
-        -18.392455686391134f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_3_2^2
-        106.61517567288315f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_3_2
-        17.163907818662477f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_1_2^2
-        -18.35609524336286f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_2_2 q_transverse_3_2
-        28.84920482664795f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_2_2^2
-        11.797443208348533f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_3_2^2
-        132.80638164602078f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_3_2
-        -105.29412624291979f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_2_2 q_transverse_3_2
-        22.482101093635574f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_2_2^2
+        73.41408482624239f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_1]: q_transverse_3_1 q_transverse_3_2
+        96.43068982955177f64 * c_a * c_inv_b * c_rho
+            + 12.945495048921174f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_2_2
+        34.32781563732495f64 * c_a * c_inv_b * c_rho
+            + -9.584744233644248f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_3_2
+        112.73551778561793f64 * c_a * c_inv_b * c_rho
+            + 8.274190501640307f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2^2
+        84.57941292796812f64 * c_a * c_inv_b * c_rho
+            + 2.1404100771045327f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_2_2 q_transverse_3_2
+        61.63605203698997f64 * c_a * c_inv_b * c_rho
+            + 11.011261639965255f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_2_2^2
+        53.30758783644158f64 * c_a * c_inv_b * c_rho
+            + 12.391943741981507f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_2, q_transverse_1_2]: q_transverse_3_2^2
+        123.27210407397995f64 * c_a * c_inv_b * c_rho
+            + 56.32474627228642f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_2_2
+        84.57941292796812f64 * c_a * c_inv_b * c_rho
+            + 5.359755447208249f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_3_2
+        48.21534491477588f64 * c_a * c_inv_b * c_rho
+            + 6.472747524460587f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_1_2^2
+        57.6984096532959f64 * c_a * c_inv_b * c_rho
+            + 7.005179660637014f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_2_2 q_transverse_3_2
+        12.526542160578932f64 * c_a * c_inv_b * c_rho
+            + 39.9440889073553f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_2_2^2
+        9.17804762168143f64 * c_a * c_inv_b * c_rho
+            + 18.392455686391134f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_1_2]: q_transverse_3_2^2
+        106.61517567288315f64 * c_a * c_inv_b * c_rho
+            + 132.80638164602078f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_1_2 q_transverse_3_2
+        17.163907818662477f64 * c_a * c_inv_b * c_rho
+            + -4.792372116822124f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_1_2^2
+        18.35609524336286f64 * c_a * c_inv_b * c_rho
+            + 105.29412624291979f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_2_2 q_transverse_3_2
+        28.84920482664795f64 * c_a * c_inv_b * c_rho
+            + 22.482101093635574f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_2_2^2
+        11.797443208348533f64 * c_a * c_inv_b * c_rho
+            + -66.07267634361814f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_1_2]: q_transverse_3_2^2
         1.0000000000000013f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]
-        -48.70067740625783f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_3_1
+        48.70067740625783f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_3_1
         144.72556552834172f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1^2
         44.73766027775113f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_3_1^2
         289.45113105668344f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_1]: q_transverse_2_1 q_transverse_2_2
         89.47532055550226f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_1]: q_transverse_3_1 q_transverse_3_2
-        -0.5945583547512592f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_1_1^2
+        0.5945583547512592f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_1_1^2
         414.44132381954626f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_3_1
-        -59.34187154700801f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_2_1]: q_transverse_3_1 q_transverse_3_2
-        -25.053084321157865f64 * c_a * c_inv_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_1_2 q_transverse_2_2
-        -25.98213013988201f64 * c_a * c_inv_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2 q_transverse_3_2
-        85.47013135346869f64 * c_a * c_inv_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2^2
-        57.98283601509785f64 * c_a * c_inv_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_3_2^2
-        -79.8881778147106f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_1_2 q_transverse_2_2
-        44.96420218727115f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_1_2 q_transverse_3_2
-        -87.66121933126408f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2 q_transverse_3_2
-        260.50601795101505f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2^2
-        80.52778849995202f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_3_2^2
-        -42.28970646398406f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_1_2^2
-        115.9656720301957f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_2_2 q_transverse_3_2
-        -12.991065069941005f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_2_2^2
-        -2.6993291244377255f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_3_2^2
-        -1.0702050385522663f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_1_2^2
-        745.9943828751832f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_2_2 q_transverse_3_2
+        59.34187154700801f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_2_1]: q_transverse_3_1 q_transverse_3_2
+        25.053084321157865f64 * c_a * c_inv_b * c_rho
+            + 79.8881778147106f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_1_2 q_transverse_2_2
+        57.6984096532959f64 * c_a * c_inv_b * c_rho
+            + 44.96420218727115f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_1_2 q_transverse_3_2
+        25.98213013988201f64 * c_a * c_inv_b * c_rho
+            + 87.66121933126408f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2 q_transverse_3_2
+        85.47013135346869f64 * c_a * c_inv_b * c_rho
+            + 260.50601795101505f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2^2
+        57.98283601509785f64 * c_a * c_inv_b * c_rho
+            + 80.52778849995202f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_2, q_transverse_2_2]: q_transverse_3_2^2
+        42.28970646398406f64 * c_a * c_inv_b * c_rho
+            + 1.0702050385522663f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_1_2^2
+        115.9656720301957f64 * c_a * c_inv_b * c_rho
+            + 745.9943828751832f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_2_2 q_transverse_3_2
+        12.991065069941005f64 * c_a * c_inv_b * c_rho
+            + 43.83060966563204f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_2_2^2
+        2.6993291244377255f64 * c_a * c_inv_b * c_rho
+            + 53.407684392307196f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_2_2]: q_transverse_3_2^2
         1.0000000000000007f64 * c_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]
         999.8275169287228f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_3_1^2
         1999.6550338574457f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_3_1]: q_transverse_3_1 q_transverse_3_2
-        23.594886416697065f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_1_2 q_transverse_3_2
-        -5.398658248875451f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_2_2 q_transverse_3_2
-        81.25665270598643f64 * c_a * c_inv_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_3_2^2
-        -36.78491137278227f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_1_2 q_transverse_2_2
-        -132.14535268723628f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_1_2 q_transverse_3_2
-        -106.81536878461439f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_2_2 q_transverse_3_2
-        1799.689530471701f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_3_2^2
-        -1.0000000000000009f64 * c_a * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 u_stretch_x_1_1
-        -1.0000000000000007f64 * c_a * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 u_stretch_x_2_1
+        18.35609524336286f64 * c_a * c_inv_b * c_rho
+            + 36.78491137278227f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_1_2 q_transverse_2_2
+        23.594886416697065f64 * c_a * c_inv_b * c_rho
+            + -132.14535268723628f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_1_2 q_transverse_3_2
+        5.398658248875451f64 * c_a * c_inv_b * c_rho
+            + 106.81536878461439f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_2_2 q_transverse_3_2
+        81.25665270598643f64 * c_a * c_inv_b * c_rho
+            + 1799.689530471701f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_2, q_transverse_3_2]: q_transverse_3_2^2
+        2.8077080081662706f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
+        15.077392287849394f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
+        42.4822710148017f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_3_1 u_transverse_3_1
+        1.1109380510051026f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_1_1 u_transverse_1_1
+        5.951248509954162f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_2_1 u_transverse_2_1
+        11.387072564070538f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_3_1 u_transverse_3_1
         0.3866727482165122f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1
-        -1.3717105668948557f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_2_1
-        -1.5847584406191644f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_3_1
-        10.956449728152165f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1
-        0.3388157695230456f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_3_1
-        33.71903975972198f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_3_1 u_transverse_3_1
-        -0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1
-        0.09006327434874468f64 * (c_a * c_a) * c_b * c_rho, // f[theta]: omega u_stretch_x_2_1
         21.575825081535296f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 q_transverse_2_2
         15.974573722740416f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 q_transverse_3_2
-        -13.790317502733846f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_1_2^2
-        7.144400539733907f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 q_transverse_3_1
-        -37.408893284584266f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1^2
-        -80.66573632666795f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_3_1^2
-        -74.81778656916853f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 u_transverse_2_2
-        -161.3314726533359f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_1_2 q_transverse_3_1 u_transverse_3_2
-        10.787912540767648f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_1_2^2 u_transverse_2_1
-        7.987286861370208f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_1_2^2 u_transverse_3_1
-        -32.763645282525104f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1 q_transverse_3_1
+        13.790317502733846f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_1_2^2
+        37.408893284584266f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1^2
+        80.66573632666795f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_3_1^2
         133.1469630245177f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        137.42953547701217f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        66.57348151225885f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1^2 u_transverse_2_1
-        -16.381822641262552f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1^2 u_transverse_3_1
-        68.71476773850608f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_2_1 q_transverse_3_1^2
         220.24225447872715f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        110.12112723936357f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_3_1^2 u_transverse_3_1
-        3.5722002698669537f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^2 q_transverse_2_1 u_transverse_3_1
-        -4.596772500911282f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^3 u_transverse_1_1
-        3.5959708469225493f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^3 u_transverse_2_1
-        2.6624289537900694f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^3 u_transverse_3_1
-        22.191160504086284f64 * c_inv_a * c_b * c_rho, // f[theta]: omega u_transverse_1_1 q_transverse_2_1^3
-        36.707042413121194f64 * c_inv_a * c_b * c_rho, // f[theta]: omega u_transverse_1_1 q_transverse_3_1^3
         12.859920971521031f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 q_transverse_3_2
-        -67.33600791225167f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 u_transverse_1_2 q_transverse_2_2^2
-        -145.19832538800227f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 u_transverse_1_2 q_transverse_3_2^2
-        -58.97456150854518f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 q_transverse_2_2 u_transverse_2_2 q_transverse_3_2
+        67.33600791225167f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 u_transverse_1_2 q_transverse_2_2^2
+        145.19832538800227f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 u_transverse_1_2 q_transverse_3_2^2
+        58.97456150854518f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 q_transverse_2_2 u_transverse_2_2 q_transverse_3_2
         247.37316385862187f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_2 u_transverse_3_2
         119.8322667220659f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 q_transverse_2_2^2 u_transverse_2_2
-        -29.48728075427259f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 q_transverse_2_2^2 u_transverse_3_2
-        123.68658192931093f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 u_transverse_2_2 q_transverse_3_2^2
         198.21802903085444f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2 q_transverse_3_2^2 u_transverse_3_2
         19.41824257338176f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2^2 u_transverse_1_2 q_transverse_2_2
         14.377116350466371f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2^2 u_transverse_1_2 q_transverse_3_2
-        6.429960485760516f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2^2 q_transverse_2_2 u_transverse_3_2
-        -8.274190501640307f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2^3 u_transverse_1_2
-        6.472747524460587f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2^3 u_transverse_2_2
-        4.792372116822124f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2^3 u_transverse_3_2
-        39.9440889073553f64 * c_inv_a * c_b * c_rho, // f[theta]: omega u_transverse_1_2 q_transverse_2_2^3
-        66.07267634361814f64 * c_inv_a * c_b * c_rho, // f[theta]: omega u_transverse_1_2 q_transverse_3_2^3
+        8.274190501640307f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_2^3 u_transverse_1_2
+        10.956449728152165f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1
         146.1020322187735f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1 q_transverse_2_2 q_transverse_3_2
-        -434.1766965850252f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1 q_transverse_2_2^2
-        -459.1789840972974f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1^2
-        -918.3579681945948f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 q_transverse_2_2 q_transverse_3_1 u_transverse_3_2
-        73.05101610938675f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 q_transverse_2_2^2 u_transverse_3_1
+        434.1766965850252f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1 q_transverse_2_2^2
+        459.1789840972974f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1^2
         178.02561464102405f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        89.01280732051202f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 q_transverse_3_1^2 u_transverse_3_1
-        -144.72556552834172f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1^3 u_transverse_2_1
-        24.350338703128916f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1^3 u_transverse_3_1
-        29.670935773504006f64 * c_inv_a * c_b * c_rho, // f[theta]: omega u_transverse_2_1 q_transverse_3_1^3
-        -826.5221713751351f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_2 u_transverse_2_2 q_transverse_3_2^2
+        826.5221713751351f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_2 u_transverse_2_2 q_transverse_3_2^2
         160.22305317692158f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_2 q_transverse_3_2^2 u_transverse_3_2
         131.49182899689612f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_2^2 u_transverse_2_2 q_transverse_3_2
-        -260.50601795101505f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_2^3 u_transverse_2_2
-        43.83060966563204f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_2^3 u_transverse_3_2
-        53.407684392307196f64 * c_inv_a * c_b * c_rho, // f[theta]: omega u_transverse_2_2 q_transverse_3_2^3
-        -2999.4825507861688f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_3_1 u_transverse_3_1 q_transverse_3_2^2
-        -999.8275169287228f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_3_1^3 u_transverse_3_1
-        -1799.689530471701f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_3_2^3 u_transverse_3_2
-        2.8077080081662706f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
-        -1.3053368943387489f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_2_1
-        -2.0640616427452265f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_3_1
-        15.077392287849394f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
-        1.424911320544964f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_2_1 u_transverse_3_1
-        42.4822710148017f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_3_1 u_transverse_3_1
-        1.4038540040831353f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1 q_transverse_1_1^2
-        7.538696143924697f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1 q_transverse_2_1^2
-        21.24113550740085f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1 q_transverse_3_1^2
-        -1.1109380510051026f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_1_1 u_transverse_1_1
-        2.784424010076379f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_1_1 u_transverse_2_1
-        0.32028417701471784f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_1_1 u_transverse_3_1
-        -5.951248509954162f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_2_1 u_transverse_2_1
-        6.254742308783223f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_2_1 u_transverse_3_1
-        -11.387072564070538f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_2_1 q_transverse_3_1 u_transverse_3_1
-        -0.5554690255025513f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_2_1 q_transverse_1_1^2
-        -2.975624254977081f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_2_1 q_transverse_2_1^2
-        -5.693536282035269f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_2_1 q_transverse_3_1^2
-        -2.9920196812954636f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_1 u_transverse_2_1
-        -2.6562460864139426f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_1 u_transverse_3_1
-        2.133333333333335f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_1^2
-        -1.1295154648974153f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_2_1 u_transverse_3_1
-        11.613956902712856f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_2_1^2
-        31.340841685310647f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_3_1^2
+        260.50601795101505f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_2^3 u_transverse_2_2
+        33.71903975972198f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_3_1 u_transverse_3_1
+        2999.4825507861688f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_3_1 u_transverse_3_1 q_transverse_3_2^2
+        1799.689530471701f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_3_2^3 u_transverse_3_2
+        2.9920196812954636f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_1 u_transverse_2_1
+        2.6562460864139426f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_1 u_transverse_3_1
+        1.1295154648974153f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_2_1 u_transverse_3_1
         4.26666666666667f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 q_transverse_1_2 u_transverse_1_2
-        -0.42433761501202893f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 u_transverse_1_2 q_transverse_2_2
-        -0.04998683915514256f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 u_transverse_1_2 q_transverse_3_2
+        0.42433761501202893f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 u_transverse_1_2 q_transverse_2_2
+        0.04998683915514256f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 u_transverse_1_2 q_transverse_3_2
         3.8883274941122f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -2.0599116124329018f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
-        -0.6142396552463227f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 u_transverse_2_1 q_transverse_3_1
+        2.0599116124329018f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
+        0.6142396552463227f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 u_transverse_2_1 q_transverse_3_1
         3.9538818223175567f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -0.21216880750601447f64 * c_b * c_rho, // f[theta]: u_transverse_1_1^2 q_transverse_2_1
-        -0.02499341957757128f64 * c_b * c_rho, // f[theta]: u_transverse_1_1^2 q_transverse_3_1
         23.22791380542571f64 * c_b * c_rho, // f[theta]: q_transverse_1_2 u_transverse_2_1 u_transverse_2_2
         62.68168337062129f64 * c_b * c_rho, // f[theta]: q_transverse_1_2 u_transverse_3_1 u_transverse_3_2
         11.497860776151546f64 * c_b * c_rho, // f[theta]: q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
-        -2.1333333333333413f64 * c_b * c_rho, // f[theta]: q_transverse_2_1 u_transverse_2_1^2
-        -0.409294630982262f64 * c_b * c_rho, // f[theta]: q_transverse_2_1 u_transverse_3_1^2
-        -4.266666666666683f64 * c_b * c_rho, // f[theta]: u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
+        4.266666666666683f64 * c_b * c_rho, // f[theta]: u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
         4.534205169542737f64 * c_b * c_rho, // f[theta]: u_transverse_2_1 u_transverse_2_2 q_transverse_3_2
-        -4.172645556688509f64 * c_b * c_rho, // f[theta]: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        2.2671025847713686f64 * c_b * c_rho, // f[theta]: u_transverse_2_1^2 q_transverse_3_1
-        -0.818589261964524f64 * c_b * c_rho, // f[theta]: q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
-        2.133333333333334f64 * c_b * c_rho, // f[theta]: q_transverse_3_1 u_transverse_3_1^2
+        4.172645556688509f64 * c_b * c_rho, // f[theta]: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
+        0.818589261964524f64 * c_b * c_rho, // f[theta]: q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
         4.266666666666668f64 * c_b * c_rho, // f[theta]: u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        -1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
-        -0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
-        -0.08161958005189311f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_3_1
+        1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
+        0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
+        0.08161958005189311f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_3_1
         0.40528473456935143f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2
-        -1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
-        -0.7019270020415677f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_1_1^2
-        -3.7693480719623484f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_2_1^2
-        -10.620567753700424f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_3_1^2
+        0.7019270020415677f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_1_1^2
+        3.7693480719623484f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_2_1^2
+        10.620567753700424f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_3_1^2
+        1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
         0.39217287437710396f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_1_1
-        -1.2238351951656614f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_2_1
-        -0.5613952435594656f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_3_1
-        -0.04503163717437234f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2
-        -11.103304951225539f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_2_1]: q_stretch_x_2_1
+        1.2238351951656614f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_2_1
+        0.5613952435594656f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_3_1
+        0.04503163717437234f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2
         0.27773451275127564f64 * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2 q_transverse_1_1^2
         1.4878121274885405f64 * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2 q_transverse_2_1^2
         2.8467681410176344f64 * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2 q_transverse_3_1^2
-        -1.2180529491753935f64 * c_a * c_rho, // f[q_stretch_y_1_1]: u_transverse_1_2 u_transverse_2_2
-        -0.20392500470672453f64 * c_a * c_rho, // f[q_stretch_y_1_1]: u_transverse_1_2 u_transverse_3_2
-        5.5622777268469905f64 * c_a * c_rho, // f[q_stretch_y_1_1]: u_transverse_1_2^2
-        -2.096279881344346f64 * c_a * c_rho, // f[q_stretch_y_1_1]: u_transverse_2_2 u_transverse_3_2
-        4.45498736879192f64 * c_a * c_rho, // f[q_stretch_y_1_1]: u_transverse_2_2^2
-        4.029759229805129f64 * c_a * c_rho, // f[q_stretch_y_1_1]: u_transverse_3_2^2
-        -1.2337005501361709f64 * c_inv_a * c_b * c_beta2, // f[q_stretch_y_1_1]: q_stretch_y_1_1
-        1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega u_stretch_x_1_1
-        -0.39217287437710396f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega u_stretch_x_2_1
-        0.6858552834474279f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1
-        0.7923792203095822f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1
-        -5.393956270383824f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_2_1
-        -3.993643430685104f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_3_1
-        2.298386250455641f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^3
-        37.408893284584266f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_2 q_transverse_2_1 q_transverse_2_2
-        80.66573632666795f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_2 q_transverse_3_1 q_transverse_3_2
-        -33.286740756129426f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_2_2^2
-        -34.35738386925304f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_3_1^2
-        8.190911320631276f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^2 q_transverse_3_1
-        -11.095580252043142f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^3
-        -55.06056361968179f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1 q_transverse_3_2^2
-        -18.353521206560597f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1^3
-        7.191941693845099f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1 u_transverse_2_1
-        5.324857907580139f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1 u_transverse_3_1
-        4.766167120728871f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1 u_transverse_3_1
-        -25.174158129067315f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1^2
-        -66.8969099466885f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_3_1^2
-        -9.193545001822564f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_1_2 u_transverse_1_2
-        -12.234735155516953f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        1.1891167095025184f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
-        -13.768826379979453f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -50.34831625813463f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_2 u_transverse_2_1 u_transverse_2_2
-        -133.793819893377f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_2 u_transverse_3_1 u_transverse_3_2
-        -24.980112326261754f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
-        48.27870586473815f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_3_1^2
-        44.38232100817257f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        17.196579369998403f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 u_transverse_2_2 q_transverse_3_2
-        20.436061873767933f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        8.598289684999202f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1^2 q_transverse_3_1
-        96.5574117294763f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
-        73.41408482624239f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        -12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
+        11.103304951225539f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_2_1]: q_stretch_x_2_1
+        1.2337005501361709f64 * c_inv_a * c_b * c_beta2, // f[q_stretch_y_1_1]: q_stretch_y_1_1
+        1.2180529491753935f64 * c_a * c_rho, // f[q_stretch_y_1_1]: u_transverse_1_2 u_transverse_2_2
+        0.20392500470672453f64 * c_a * c_rho, // f[q_stretch_y_1_1]: u_transverse_1_2 u_transverse_3_2
+        2.096279881344346f64 * c_a * c_rho, // f[q_stretch_y_1_1]: u_transverse_2_2 u_transverse_3_2
         2.5676820662834348f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_1_1 u_transverse_2_1
         2.6062592472588f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_1_1 u_transverse_3_1
-        -19.33958631131351f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_1 u_transverse_2_1
+        19.33958631131351f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_1 u_transverse_2_1
         0.5152758096510925f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_1 u_transverse_3_1
-        -0.9303961475354865f64 * c_b * c_rho, // f[q_transverse_1_1]: omega u_transverse_2_1 q_transverse_3_1
-        -58.72780154830374f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_3_1 u_transverse_3_1
-        96.43068982955177f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_1_2 u_transverse_2_2
-        -34.32781563732495f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_1_2 u_transverse_3_2
-        -112.73551778561793f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_1_2^2
-        84.57941292796812f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_2_2 u_transverse_3_2
-        -61.63605203698997f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_2_2^2
-        -53.30758783644158f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_3_2^2
-        -123.27210407397995f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: u_transverse_1_2 q_transverse_2_2 u_transverse_2_2
-        -106.61517567288315f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: u_transverse_1_2 q_transverse_3_2 u_transverse_3_2
-        48.21534491477588f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: u_transverse_1_2^2 q_transverse_2_2
-        -17.163907818662477f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: u_transverse_1_2^2 q_transverse_3_2
-        -57.6984096532959f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_2_2 u_transverse_2_2 u_transverse_3_2
-        12.526542160578932f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_2_2 u_transverse_2_2^2
-        9.17804762168143f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_2_2 u_transverse_3_2^2
-        18.35609524336286f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -28.84920482664795f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: u_transverse_2_2^2 q_transverse_3_2
-        -11.797443208348533f64 * c_a * c_inv_b * c_rho, // f[q_transverse_1_2]: q_transverse_3_2 u_transverse_3_2^2
-        -9.70912128669088f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_1_2^2 q_transverse_2_2
-        -7.188558175233186f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_1_2^2 q_transverse_3_2
+        0.9303961475354865f64 * c_b * c_rho, // f[q_transverse_1_1]: omega u_transverse_2_1 q_transverse_3_1
+        58.72780154830374f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_3_1 u_transverse_3_1
+        5.393956270383824f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_2_1
+        3.993643430685104f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_3_1
+        2.298386250455641f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^3
+        0.6858552834474279f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1
+        33.286740756129426f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_2_2^2
+        34.35738386925304f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_3_1^2
+        8.190911320631276f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^2 q_transverse_3_1
+        11.095580252043142f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^3
+        0.7923792203095822f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1
+        55.06056361968179f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1 q_transverse_3_2^2
+        18.353521206560597f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1^3
+        12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
+        4.766167120728871f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1 u_transverse_3_1
+        25.174158129067315f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1^2
+        66.8969099466885f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_3_1^2
+        50.34831625813463f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_2 u_transverse_2_1 u_transverse_2_2
+        133.793819893377f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_2 u_transverse_3_1 u_transverse_3_2
+        48.27870586473815f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_3_1^2
+        17.196579369998403f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 u_transverse_2_2 q_transverse_3_2
+        8.598289684999202f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1^2 q_transverse_3_1
+        96.5574117294763f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
+        9.70912128669088f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_1_2^2 q_transverse_2_2
+        7.188558175233186f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_1_2^2 q_transverse_3_2
         4.1370952508201535f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_1_2^3
-        -61.843290964655466f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_2_2 q_transverse_3_2^2
+        61.843290964655466f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_2_2 q_transverse_3_2^2
         14.743640377136295f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_2_2^2 q_transverse_3_2
-        -19.97204445367765f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_2_2^3
-        -33.03633817180907f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_3_2^3
-        12.945495048921174f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_1_2 u_transverse_2_2
-        9.584744233644248f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_1_2 u_transverse_3_2
-        8.579100817311966f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_2_2 u_transverse_3_2
-        -45.31348463232116f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_2_2^2
-        -120.41443790403927f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_3_2^2
-        -22.02252327993051f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: u_transverse_1_2 q_transverse_2_2 u_transverse_2_2
-        2.1404100771045327f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: u_transverse_1_2 q_transverse_2_2 u_transverse_3_2
-        -24.783887483963014f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: u_transverse_1_2 q_transverse_3_2 u_transverse_3_2
-        -44.96420218727115f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_2_2 u_transverse_2_2 u_transverse_3_2
-        86.90167055652866f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_2_2 u_transverse_3_2^2
-        36.78491137278227f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        15.47692143299856f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: u_transverse_2_2^2 q_transverse_3_2
-        -55.77333982414371f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_1_2]: q_transverse_1_2
+        19.97204445367765f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_2_2^3
+        33.03633817180907f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: omega^2 q_transverse_3_2^3
+        55.77333982414371f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_2]: q_transverse_1_2
+        84.57941292796812f64 * c_a * c_inv_b * c_rho
+            + 8.579100817311966f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_2_2 u_transverse_3_2
+        61.63605203698997f64 * c_a * c_inv_b * c_rho
+            + 45.31348463232116f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_2_2^2
+        53.30758783644158f64 * c_a * c_inv_b * c_rho
+            + 120.41443790403927f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_1_2 u_transverse_3_2^2
+        123.27210407397995f64 * c_a * c_inv_b * c_rho
+            + 22.02252327993051f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: u_transverse_1_2 q_transverse_2_2 u_transverse_2_2
+        106.61517567288315f64 * c_a * c_inv_b * c_rho
+            + 24.783887483963014f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: u_transverse_1_2 q_transverse_3_2 u_transverse_3_2
         88.55850323594385f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_1_2]: q_transverse_2_2
-        -47.298185845519264f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_1_2]: q_transverse_3_2
-        0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega u_stretch_x_1_1
-        1.2238351951656614f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega u_stretch_x_2_1
-        -0.1694078847615228f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1
-        -1.7861001349334769f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^2 q_transverse_3_1
-        -1.7979854234612747f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^3
-        -36.525508054693375f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1^2 q_transverse_3_1
-        72.36278276417086f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1^3
-        459.1789840972974f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        -44.50640366025601f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1 q_transverse_3_2^2
-        -14.835467886752003f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1^3
-        2.3830835603644354f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_1^2 q_transverse_3_1
-        48.70067740625783f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
-        -369.70366354179515f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_3_1^2
-        -289.45113105668344f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        -89.47532055550226f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        -739.4073270835903f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
-        59.34187154700801f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        -485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
-        -2.5676820662834348f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_1 u_transverse_1_1
+        9.17804762168143f64 * c_a * c_inv_b * c_rho
+            + 86.90167055652866f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: q_transverse_2_2 u_transverse_3_2^2
+        28.84920482664795f64 * c_a * c_inv_b * c_rho
+            + -15.47692143299856f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_2]: u_transverse_2_2^2 q_transverse_3_2
+        47.298185845519264f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_1_2]: q_transverse_3_2
         1.445671957186579f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_1 u_transverse_3_1
-        19.33958631131351f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_1_1 q_transverse_2_1
-        0.9303961475354865f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_1_1 q_transverse_3_1
-        -6.963655606608809f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_2_1 u_transverse_3_1
-        -3.3540562947239847f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_3_1 u_transverse_3_1
-        25.053084321157865f64 * c_a * c_inv_b * c_rho, // f[q_transverse_2_2]: u_transverse_1_2 q_transverse_2_2 u_transverse_2_2
-        42.28970646398406f64 * c_a * c_inv_b * c_rho, // f[q_transverse_2_2]: u_transverse_1_2^2 q_transverse_3_2
-        25.98213013988201f64 * c_a * c_inv_b * c_rho, // f[q_transverse_2_2]: q_transverse_2_2 u_transverse_2_2 u_transverse_3_2
-        -85.47013135346869f64 * c_a * c_inv_b * c_rho, // f[q_transverse_2_2]: q_transverse_2_2 u_transverse_2_2^2
-        -57.98283601509785f64 * c_a * c_inv_b * c_rho, // f[q_transverse_2_2]: q_transverse_2_2 u_transverse_3_2^2
-        -115.9656720301957f64 * c_a * c_inv_b * c_rho, // f[q_transverse_2_2]: u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        12.991065069941005f64 * c_a * c_inv_b * c_rho, // f[q_transverse_2_2]: u_transverse_2_2^2 q_transverse_3_2
-        2.6993291244377255f64 * c_a * c_inv_b * c_rho, // f[q_transverse_2_2]: q_transverse_3_2 u_transverse_3_2^2
-        -59.91613336103295f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: omega^2 q_transverse_1_2 q_transverse_2_2^2
-        -3.214980242880258f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: omega^2 q_transverse_1_2^2 q_transverse_3_2
-        -3.2363737622302935f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: omega^2 q_transverse_1_2^3
-        -65.74591449844806f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: omega^2 q_transverse_2_2^2 q_transverse_3_2
+        6.963655606608809f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_2_1 u_transverse_3_1
+        3.3540562947239847f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_3_1 u_transverse_3_1
+        1.7861001349334769f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^2 q_transverse_3_1
+        1.7979854234612747f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^3
+        36.525508054693375f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1^2 q_transverse_3_1
+        72.36278276417086f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1^3
+        0.1694078847615228f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1
+        44.50640366025601f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1 q_transverse_3_2^2
+        14.835467886752003f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1^3
+        2.3830835603644354f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_1^2 q_transverse_3_1
+        485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
+        369.70366354179515f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_3_1^2
+        739.4073270835903f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
+        59.91613336103295f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: omega^2 q_transverse_1_2 q_transverse_2_2^2
+        3.214980242880258f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: omega^2 q_transverse_1_2^2 q_transverse_3_2
+        3.2363737622302935f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: omega^2 q_transverse_1_2^3
+        65.74591449844806f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: omega^2 q_transverse_2_2^2 q_transverse_3_2
         130.25300897550753f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: omega^2 q_transverse_2_2^3
-        -26.703842196153598f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: omega^2 q_transverse_3_2^3
-        79.8881778147106f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: u_transverse_1_2 q_transverse_2_2 u_transverse_2_2
-        30.95384286599712f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: u_transverse_1_2 q_transverse_2_2 u_transverse_3_2
-        4.289550408655983f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: u_transverse_1_2^2 q_transverse_3_2
-        87.66121933126408f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: q_transverse_2_2 u_transverse_2_2 u_transverse_3_2
-        -665.4665943752311f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: q_transverse_2_2 u_transverse_3_2^2
-        -161.05557699990405f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -389.00878833562786f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_2_2]: q_transverse_2_2
+        26.703842196153598f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: omega^2 q_transverse_3_2^3
+        57.6984096532959f64 * c_a * c_inv_b * c_rho
+            + -30.95384286599712f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: u_transverse_1_2 q_transverse_2_2 u_transverse_3_2
+        42.28970646398406f64 * c_a * c_inv_b * c_rho
+            + 4.289550408655983f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: u_transverse_1_2^2 q_transverse_3_2
+        389.00878833562786f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_2]: q_transverse_2_2
+        57.98283601509785f64 * c_a * c_inv_b * c_rho
+            + 665.4665943752311f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: q_transverse_2_2 u_transverse_3_2^2
+        115.9656720301957f64 * c_a * c_inv_b * c_rho
+            + 161.05557699990405f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_2]: u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
         268.22933327864246f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_2_2]: q_transverse_3_2
-        0.08161958005189311f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega u_stretch_x_1_1
-        0.5613952435594656f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega u_stretch_x_2_1
-        -1.3312144768950347f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_1_1^3
-        -12.175169351564458f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_2_1^3
+        1.3312144768950347f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_1_1^3
+        12.175169351564458f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_2_1^3
         499.9137584643614f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_3_1^3
-        -1999.6550338574457f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        -3806.5462663914545f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_1]: q_transverse_3_1
-        -2.6062592472588f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_1_1 u_transverse_1_1
-        -1.445671957186579f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_1_1 u_transverse_2_1
-        -0.5152758096510925f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_1_1 q_transverse_2_1
-        58.72780154830374f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_1_1 q_transverse_3_1
-        6.963655606608809f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_2_1 u_transverse_2_1
-        3.3540562947239847f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_2_1 q_transverse_3_1
-        -23.594886416697065f64 * c_a * c_inv_b * c_rho, // f[q_transverse_3_2]: u_transverse_1_2 q_transverse_3_2 u_transverse_3_2
-        5.398658248875451f64 * c_a * c_inv_b * c_rho, // f[q_transverse_3_2]: u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -81.25665270598643f64 * c_a * c_inv_b * c_rho, // f[q_transverse_3_2]: q_transverse_3_2 u_transverse_3_2^2
-        -99.10901451542722f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: omega^2 q_transverse_1_2 q_transverse_3_2^2
-        -2.396186058411062f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: omega^2 q_transverse_1_2^3
-        -80.11152658846079f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: omega^2 q_transverse_2_2 q_transverse_3_2^2
-        -21.91530483281602f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: omega^2 q_transverse_2_2^3
+        3806.5462663914545f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_1]: q_transverse_3_1
+        99.10901451542722f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: omega^2 q_transverse_1_2 q_transverse_3_2^2
+        2.396186058411062f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: omega^2 q_transverse_1_2^3
+        80.11152658846079f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: omega^2 q_transverse_2_2 q_transverse_3_2^2
+        21.91530483281602f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: omega^2 q_transverse_2_2^3
         899.8447652358504f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: omega^2 q_transverse_3_2^3
-        173.80334111305731f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: u_transverse_1_2 u_transverse_2_2 q_transverse_3_2
-        132.14535268723628f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: u_transverse_1_2 q_transverse_3_2 u_transverse_3_2
-        106.81536878461439f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -927.5866896275548f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_3_2]: q_transverse_3_2
-        -27.58063500546769f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 q_transverse_1_2 u_transverse_1_2
-        13.790317502733846f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_2, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_1_2
+        18.35609524336286f64 * c_a * c_inv_b * c_rho
+            + 173.80334111305731f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_2]: u_transverse_1_2 u_transverse_2_2 q_transverse_3_2
+        927.5866896275548f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 3806.5462663914545f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_2]: q_transverse_3_2
+        27.58063500546769f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 q_transverse_1_2 u_transverse_1_2
         38.83648514676352f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_2]: omega q_transverse_1_2 u_transverse_1_2 q_transverse_2_2
         28.754232700932743f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_2]: omega q_transverse_1_2 u_transverse_1_2 q_transverse_3_2
-        -134.67201582450335f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_2]: omega q_transverse_1_2 q_transverse_2_2 u_transverse_2_2
-        -290.39665077600455f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_2]: omega q_transverse_1_2 q_transverse_3_2 u_transverse_3_2
-        -24.822571504920923f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_2]: omega q_transverse_1_2^2 u_transverse_1_2
-        -19.41824257338176f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_2, q_transverse_1_2]: omega^2 q_transverse_1_2 q_transverse_2_2
-        -14.377116350466371f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_2, q_transverse_1_2]: omega^2 q_transverse_1_2 q_transverse_3_2
+        134.67201582450335f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_2]: omega q_transverse_1_2 q_transverse_2_2 u_transverse_2_2
+        290.39665077600455f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_2]: omega q_transverse_1_2 q_transverse_3_2 u_transverse_3_2
+        24.822571504920923f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_2]: omega q_transverse_1_2^2 u_transverse_1_2
         12.411285752460461f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_2, q_transverse_1_2]: omega^2 q_transverse_1_2^2
-        67.33600791225167f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_2, q_transverse_1_2]: omega^2 q_transverse_1_2 q_transverse_2_2
-        145.19832538800227f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_2, q_transverse_1_2]: omega^2 q_transverse_1_2 q_transverse_3_2
-        -868.3533931700504f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        434.1766965850252f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_2, q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_2_2
+        868.3533931700504f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_2_1 q_transverse_2_2 u_transverse_2_2
         239.6645334441318f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_2]: omega q_transverse_1_2 q_transverse_2_2 u_transverse_2_2
         262.98365799379224f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_2]: omega q_transverse_2_2 u_transverse_2_2 q_transverse_3_2
-        -1653.0443427502703f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_2]: omega q_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -781.5180538530451f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_2]: omega q_transverse_2_2^2 u_transverse_2_2
-        -119.8322667220659f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_2, q_transverse_2_2]: omega^2 q_transverse_1_2 q_transverse_2_2
-        -131.49182899689612f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_2, q_transverse_2_2]: omega^2 q_transverse_2_2 q_transverse_3_2
+        1653.0443427502703f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_2]: omega q_transverse_2_2 q_transverse_3_2 u_transverse_3_2
+        781.5180538530451f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_2]: omega q_transverse_2_2^2 u_transverse_2_2
         390.75902692652255f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_2, q_transverse_2_2]: omega^2 q_transverse_2_2^2
-        826.5221713751351f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_2, q_transverse_2_2]: omega^2 q_transverse_2_2 q_transverse_3_2
-        -5998.9651015723375f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_1]: omega q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        2999.4825507861688f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_2, q_transverse_3_1]: omega^2 q_transverse_3_1 q_transverse_3_2
+        5998.9651015723375f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_1]: omega q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
         396.4360580617089f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_2]: omega q_transverse_1_2 q_transverse_3_2 u_transverse_3_2
         320.44610635384316f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_2]: omega q_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -5399.068591415103f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_2]: omega q_transverse_3_2^2 u_transverse_3_2
-        -198.21802903085444f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_2, q_transverse_3_2]: omega^2 q_transverse_1_2 q_transverse_3_2
-        -160.22305317692158f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_2, q_transverse_3_2]: omega^2 q_transverse_2_2 q_transverse_3_2
+        5399.068591415103f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_2]: omega q_transverse_3_2^2 u_transverse_3_2
         2699.5342957075513f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_2, q_transverse_3_2]: omega^2 q_transverse_3_2^2
-        -0.3866727482165122f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_transverse_1_1
-        -21.575825081535296f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_transverse_1_1 q_transverse_1_2 q_transverse_2_2
-        -15.974573722740416f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_transverse_1_1 q_transverse_1_2 q_transverse_3_2
-        -2.8077080081662706f64 * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_stretch_x_1_1 q_transverse_1_1
-        1.1109380510051026f64 * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_stretch_x_2_1 q_transverse_1_1
-        -12.859920971521031f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_2, theta]: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_2
-        -10.956449728152165f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_transverse_2_1
-        -133.1469630245177f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_transverse_1_2 q_transverse_2_1 q_transverse_2_2
-        -146.1020322187735f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_transverse_2_1 q_transverse_2_2 q_transverse_3_2
-        -15.077392287849394f64 * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_stretch_x_1_1 q_transverse_2_1
-        5.951248509954162f64 * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_stretch_x_2_1 q_transverse_2_1
-        58.97456150854518f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_2, theta]: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_2
-        -33.71903975972198f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, theta]: omega q_transverse_3_1
-        -220.24225447872715f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, theta]: omega q_transverse_1_2 q_transverse_3_1 q_transverse_3_2
-        -178.02561464102405f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, theta]: omega q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        -42.4822710148017f64 * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, theta]: omega q_stretch_x_1_1 q_transverse_3_1
-        11.387072564070538f64 * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, theta]: omega q_stretch_x_2_1 q_transverse_3_1
-        -247.37316385862187f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_2, theta]: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_2
         11.124555453693981f64 * c_a * c_rho, // ∂f/∂u[q_stretch_y_1_1, q_transverse_1_2]: u_transverse_1_2
-        -225.47103557123586f64 * c_a * c_inv_b * c_rho, // ∂f/∂u[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 u_transverse_1_2
-        -16.548381003280614f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 u_transverse_1_2
-        -90.62696926464233f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_2, q_transverse_1_2]: u_transverse_1_2 q_transverse_2_2
-        -240.82887580807855f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_2, q_transverse_1_2]: u_transverse_1_2 q_transverse_3_2
+        225.47103557123586f64 * c_a * c_inv_b * c_rho
+            + 16.548381003280614f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 u_transverse_1_2
+        123.27210407397995f64 * c_a * c_inv_b * c_rho
+            + 90.62696926464233f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_2, q_transverse_1_2]: u_transverse_1_2 q_transverse_2_2
+        106.61517567288315f64 * c_a * c_inv_b * c_rho
+            + 240.82887580807855f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_2, q_transverse_1_2]: u_transverse_1_2 q_transverse_3_2
         8.90997473758384f64 * c_a * c_rho, // ∂f/∂u[q_stretch_y_1_1, q_transverse_2_2]: u_transverse_2_2
-        -170.94026270693738f64 * c_a * c_inv_b * c_rho, // ∂f/∂u[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2 u_transverse_2_2
-        -521.0120359020301f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2 u_transverse_2_2
-        -1330.9331887504623f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_2, q_transverse_2_2]: u_transverse_2_2 q_transverse_3_2
+        170.94026270693738f64 * c_a * c_inv_b * c_rho
+            + 521.0120359020301f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2 u_transverse_2_2
+        115.9656720301957f64 * c_a * c_inv_b * c_rho
+            + 1330.9331887504623f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_2, q_transverse_2_2]: u_transverse_2_2 q_transverse_3_2
         8.059518459610258f64 * c_a * c_rho, // ∂f/∂u[q_stretch_y_1_1, q_transverse_3_2]: u_transverse_3_2
-        -162.51330541197285f64 * c_a * c_inv_b * c_rho, // ∂f/∂u[q_transverse_3_2, q_transverse_3_2]: q_transverse_3_2 u_transverse_3_2
-        -3599.379060943402f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_2, q_transverse_3_2]: q_transverse_3_2 u_transverse_3_2
-        225.47103557123586f64 * c_a * c_inv_b * c_rho, // ∂(Mv)/∂q[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 v_transverse_1_2
-        16.548381003280614f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_1_2, q_transverse_1_2]: q_transverse_1_2 v_transverse_1_2
-        22.02252327993051f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_2_2, q_transverse_1_2]: q_transverse_1_2 v_transverse_2_2
-        24.783887483963014f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_3_2, q_transverse_1_2]: q_transverse_1_2 v_transverse_3_2
-        170.94026270693738f64 * c_a * c_inv_b * c_rho, // ∂(Mv)/∂q[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2 v_transverse_2_2
-        521.0120359020301f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_2_2, q_transverse_2_2]: q_transverse_2_2 v_transverse_2_2
-        161.05557699990405f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_3_2, q_transverse_2_2]: q_transverse_2_2 v_transverse_3_2
-        162.51330541197285f64 * c_a * c_inv_b * c_rho, // ∂(Mv)/∂q[q_transverse_3_2, q_transverse_3_2]: q_transverse_3_2 v_transverse_3_2
-        3599.379060943402f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_3_2, q_transverse_3_2]: q_transverse_3_2 v_transverse_3_2
+        162.51330541197285f64 * c_a * c_inv_b * c_rho
+            + 3599.379060943402f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_2, q_transverse_3_2]: q_transverse_3_2 u_transverse_3_2
+        0.16666666666666674f64 * (c_a * c_a * c_a) * c_b * c_rho
+            + 0.5f64 * c_hub_inertia, // energy: omega^2
         0.2500000000000002f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1^2
         0.25000000000000017f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1^2
-        -0.09666818705412805f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2
-        -2.7391124320380413f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2
-        -8.429759939930495f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2
-        0.5000000000000007f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
-        56.367758892808965f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_1_2^2
-        30.818026018494987f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2^2
-        26.65379391822079f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_3_2^2
-        42.735065676734344f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_2_2^2
-        28.991418007548926f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_3_2^2
-        40.62832635299321f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_3_2^2 u_transverse_3_2^2
-        0.16666666666666674f64 * (c_a * c_a * c_a) * c_b * c_rho, // energy: omega^2
+        0.09666818705412805f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2
         3.4475793756834614f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_1_2^2
         9.352223321146067f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1^2
         20.16643408166699f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_3_1^2
@@ -706,33 +546,44 @@ const fn compounds(c: &[f64; NC]) -> [f64; NK] {
         16.83400197806292f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_2_2^2
         36.29958134700057f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_3_2^2
         1.0342738127050384f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^4
+        2.7391124320380413f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2
         108.5441741462563f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_2_2^2
         114.79474602432435f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_3_1^2
         18.090695691042715f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^4
         206.6305428437838f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^2 q_transverse_3_2^2
         32.56325224387688f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^4
+        8.429759939930495f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2
         749.8706376965422f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2 q_transverse_3_2^2
         124.97843961609036f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^4
         224.9611913089626f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_2^4
-        3.058683788879238f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1^2
-        3.4422065949948633f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_3_1^2
-        5.505630819982628f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2^2
-        6.195971870990753f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_3_2^2
-        22.368830138875566f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_3_1^2
-        40.26389424997601f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_3_2^2
         0.6168502750680854f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_1_1^2
         5.551652475612769f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_2_1^2
         0.6168502750680854f64 * c_inv_a * c_b * c_beta2, // energy: q_stretch_y_1_1^2
-        -88.55850323594385f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_1_2 q_transverse_2_2
-        47.298185845519264f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_1_2 q_transverse_3_2
-        27.886669912071856f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_1_2^2
-        -268.22933327864246f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_2_2 q_transverse_3_2
-        194.50439416781393f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_2_2^2
-        463.7933448137774f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_3_2^2
         6.181181684163099f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_1^2
+        3.058683788879238f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1^2
+        3.4422065949948633f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_3_1^2
+        27.886669912071856f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 6.181181684163099f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_2^2
+        56.367758892808965f64 * c_a * c_inv_b * c_rho
+            + 4.1370952508201535f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_1_2^2
+        30.818026018494987f64 * c_a * c_inv_b * c_rho
+            + 5.505630819982628f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2^2
+        26.65379391822079f64 * c_a * c_inv_b * c_rho
+            + 6.195971870990753f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_3_2^2
         242.75940925668584f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_1^2
+        22.368830138875566f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_3_1^2
+        0.5000000000000007f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
+        194.50439416781393f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 242.75940925668584f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_2^2
+        42.735065676734344f64 * c_a * c_inv_b * c_rho
+            + 130.25300897550753f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_2_2^2
+        28.991418007548926f64 * c_a * c_inv_b * c_rho
+            + 40.26389424997601f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_3_2^2
         1903.2731331957273f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_3_1^2
-        0.5f64 * c_hub_inertia, // energy: omega^2
+        463.7933448137774f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 1903.2731331957273f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_3_2^2
+        40.62832635299321f64 * c_a * c_inv_b * c_rho
+            + 899.8447652358504f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_2^2 u_transverse_3_2^2
     ]
 }
 /// Number of gains (run-time matrix products the acceleration reads).
@@ -886,400 +737,387 @@ impl kanegen_runtime::Model for Model {
         let e0 = q_transverse_3_1 * q_transverse_3_1;
         let e1 = q_transverse_3_2 * q_transverse_3_2;
         let e2 = q_transverse_2_1
-            * (q_transverse_3_1 * K[25] + q_transverse_2_1 * K[26]);
+            * (q_transverse_2_1 * K[35] - q_transverse_3_1 * K[34]);
         let e3 = e0 + e1;
-        let e4 = q_stretch_x_1_1 * K[58];
-        let e5 = q_stretch_x_2_1 * K[64];
-        let e6 = q_transverse_2_1 * K[20];
-        let e7 = q_stretch_x_1_1 * K[56];
-        let e8 = q_stretch_x_2_1 * K[62];
-        let e9 = q_stretch_x_1_1 * K[57];
-        let e10 = q_stretch_x_2_1 * K[63];
-        let e11 = e0 * K[23];
-        let e12 = q_stretch_x_1_1 * K[60];
-        let e13 = q_stretch_x_2_1 * K[66];
-        let e14 = q_stretch_x_1_1 * K[59];
-        let e15 = q_stretch_x_2_1 * K[65];
-        let e16 = e0 * K[44];
-        let e17 = q_stretch_x_1_1 * K[61];
-        let e18 = q_stretch_x_2_1 * K[67];
-        let e19 = q_transverse_1_1 * K[69] + q_transverse_2_1 * K[70]
-            + q_transverse_3_1 * K[71];
-        let e20 = q_transverse_1_1 * K[72] + q_transverse_2_1 * K[73]
-            + q_transverse_3_1 * K[74];
-        let e21 = q_transverse_2_2 * K[78];
-        let e22 = q_transverse_3_2 * K[79];
-        let e23 = q_transverse_3_2 * K[81];
-        let e24 = K[77]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[78] + q_transverse_3_1 * K[79]
-                    + q_transverse_1_1 * K[80])
-            + q_transverse_1_2 * (e21 + e22 + q_transverse_1_2 * K[80])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[81] + q_transverse_2_1 * K[82])
-            + q_transverse_2_2 * (e23 + q_transverse_2_2 * K[82]) + K[83] * e3
-            + q_stretch_x_1_1 * K[75] + q_stretch_x_2_1 * K[76];
-        let e25 = q_transverse_1_1 * (e21 + e22 + q_transverse_1_2 * K[84])
+        let e4 = -q_stretch_x_1_1 * K[4];
+        let e5 = q_stretch_x_2_1 * K[12];
+        let e6 = -K[32];
+        let e7 = -q_transverse_2_1 * K[27];
+        let e8 = -e0 - e1;
+        let e9 = q_stretch_x_1_1 * K[2];
+        let e10 = -q_stretch_x_2_1 * K[10];
+        let e11 = q_stretch_x_1_1 * K[3];
+        let e12 = -q_stretch_x_2_1 * K[11];
+        let e13 = -e0 * K[31];
+        let e14 = -q_stretch_x_1_1 * K[6];
+        let e15 = q_stretch_x_2_1 * K[14];
+        let e16 = -K[55];
+        let e17 = -q_stretch_x_1_1 * K[5];
+        let e18 = -q_stretch_x_2_1 * K[13];
+        let e19 = -K[52];
+        let e20 = -e0 * K[54];
+        let e21 = -q_stretch_x_1_1 * K[7];
+        let e22 = q_stretch_x_2_1 * K[15];
+        let e23 = -K[64];
+        let e24 = q_transverse_1_1 * K[68] + q_transverse_2_1 * K[69]
+            + q_transverse_3_1 * K[70];
+        let e25 = q_transverse_2_1 * K[72] - q_transverse_1_1 * K[71]
+            + q_transverse_3_1 * K[73];
+        let e26 = q_transverse_2_2 * K[75];
+        let e27 = q_transverse_3_2 * K[76];
+        let e28 = q_transverse_3_2 * K[78];
+        let e29 = q_transverse_1_1
+            * (q_transverse_2_1 * K[75] + q_transverse_3_1 * K[76]
+                - q_transverse_1_1 * K[77])
+            + q_transverse_1_2 * (e26 + e27 - q_transverse_1_2 * K[77])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[78] + q_transverse_2_1 * K[79])
+            + q_transverse_2_2 * (e28 + q_transverse_2_2 * K[79]) + K[80] * e3
+            - q_stretch_x_1_1 * K[68] + q_stretch_x_2_1 * K[71] - K[74];
+        let e30 = q_transverse_1_1 * (e26 + e27 - q_transverse_1_2 * K[81])
             + q_transverse_2_1
-                * (e23 + q_transverse_1_2 * K[78] + q_transverse_2_2 * K[85])
+                * (e28 + q_transverse_1_2 * K[75] + q_transverse_2_2 * K[82])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[79] + q_transverse_2_2 * K[81]
-                    + q_transverse_3_2 * K[86]);
-        let e26 = q_transverse_2_2 * K[90];
-        let e27 = q_transverse_3_2 * K[91];
-        let e28 = q_transverse_3_2 * K[93];
-        let e29 = K[89]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[90] + q_transverse_3_1 * K[91]
-                    + q_transverse_1_1 * K[92])
-            + q_transverse_1_2 * (e26 + e27 + q_transverse_1_2 * K[92])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[93] + q_transverse_2_1 * K[94])
-            + q_transverse_2_2 * (e28 + q_transverse_2_2 * K[94]) + K[95] * e3
-            + q_stretch_x_1_1 * K[87] + q_stretch_x_2_1 * K[88];
-        let e30 = q_transverse_1_1 * (e26 + e27 + q_transverse_1_2 * K[96])
+                * (q_transverse_1_2 * K[76] + q_transverse_2_2 * K[78]
+                    + q_transverse_3_2 * K[83]);
+        let e31 = -q_transverse_2_2 * K[85];
+        let e32 = -q_transverse_3_2 * K[86];
+        let e33 = -q_transverse_3_2 * K[88];
+        let e34 = q_transverse_1_1
+            * (q_transverse_1_1 * K[87] - q_transverse_2_1 * K[85]
+                - q_transverse_3_1 * K[86])
+            + q_transverse_1_2 * (e31 + e32 + q_transverse_1_2 * K[87])
+            + q_transverse_2_1 * (q_transverse_2_1 * K[89] - q_transverse_3_1 * K[88])
+            + q_transverse_2_2 * (e33 + q_transverse_2_2 * K[89]) + K[90] * e3
+            - q_stretch_x_1_1 * K[69] - q_stretch_x_2_1 * K[72] - K[84];
+        let e35 = q_transverse_1_1 * (e31 + e32 + q_transverse_1_2 * K[91])
             + q_transverse_2_1
-                * (e28 + q_transverse_1_2 * K[90] + q_transverse_2_2 * K[97])
+                * (e33 - q_transverse_1_2 * K[85] + q_transverse_2_2 * K[92])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[91] + q_transverse_2_2 * K[93]
-                    + q_transverse_3_2 * K[98]);
-        let e31 = q_transverse_2_2 * K[102];
-        let e32 = q_transverse_3_2 * K[103];
-        let e33 = K[101]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[102] + q_transverse_3_1 * K[103]
-                    + q_transverse_1_1 * K[104])
-            + q_transverse_1_2 * (e31 + e32 + q_transverse_1_2 * K[104])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[105] + q_transverse_2_1 * K[106])
-            + q_transverse_2_2 * (q_transverse_3_2 * K[107] + q_transverse_2_2 * K[106])
-            + K[108] * e3 + q_stretch_x_1_1 * K[99] + q_stretch_x_2_1 * K[100];
-        let e34 = q_transverse_1_1 * (e31 + e32 + q_transverse_1_2 * K[109])
+                * (q_transverse_3_2 * K[93] - q_transverse_1_2 * K[86]
+                    - q_transverse_2_2 * K[88]);
+        let e36 = q_transverse_2_2 * K[95];
+        let e37 = -q_transverse_3_2 * K[96];
+        let e38 = q_transverse_1_1
+            * (q_transverse_2_1 * K[95] - q_transverse_3_1 * K[96]
+                + q_transverse_1_1 * K[97])
+            + q_transverse_1_2 * (e36 + e37 + q_transverse_1_2 * K[97])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[98] - q_transverse_2_1 * K[99])
+            + q_transverse_2_2 * (q_transverse_3_2 * K[100] - q_transverse_2_2 * K[99])
+            + K[101] * e8 - q_stretch_x_1_1 * K[70] - q_stretch_x_2_1 * K[73] - K[94];
+        let e39 = q_transverse_1_1 * (e36 + e37 + q_transverse_1_2 * K[102])
             + q_transverse_2_1
-                * (q_transverse_1_2 * K[102] + q_transverse_2_2 * K[111]
-                    + q_transverse_3_2 * K[105])
+                * (q_transverse_1_2 * K[95] - q_transverse_2_2 * K[104]
+                    + q_transverse_3_2 * K[98])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[110] + q_transverse_2_2 * K[107]
-                    + q_transverse_3_2 * K[112]);
-        let e35 = q_transverse_1_1 * K[58] + q_transverse_2_1 * K[113]
-            + q_transverse_3_1 * K[114];
-        let e36 = q_transverse_1_2 * K[58] + q_transverse_2_2 * K[113]
+                * (q_transverse_2_2 * K[100] - q_transverse_1_2 * K[103]
+                    - q_transverse_3_2 * K[105]);
+        let e40 = q_transverse_2_1 * K[106] - q_transverse_1_1 * K[4]
+            + q_transverse_3_1 * K[107];
+        let e41 = q_transverse_2_2 * K[106] - q_transverse_1_2 * K[4]
+            + q_transverse_3_2 * K[107];
+        let e42 = q_transverse_1_1 * K[106] - q_transverse_2_1 * K[6]
+            - q_transverse_3_1 * K[108];
+        let e43 = q_transverse_1_2 * K[106] - q_transverse_2_2 * K[6]
+            - q_transverse_3_2 * K[108];
+        let e44 = q_transverse_1_1 * K[107] - q_transverse_2_1 * K[108]
+            - q_transverse_3_1 * K[7];
+        let e45 = q_transverse_1_2 * K[107] - q_transverse_2_2 * K[108]
+            - q_transverse_3_2 * K[7];
+        let e46 = q_transverse_1_1 * K[12] - q_transverse_2_1 * K[109]
+            - q_transverse_3_1 * K[110];
+        let e47 = q_transverse_1_2 * K[12] - q_transverse_2_2 * K[109]
+            - q_transverse_3_2 * K[110];
+        let e48 = q_transverse_2_1 * K[14] - q_transverse_1_1 * K[109]
+            - q_transverse_3_1 * K[111];
+        let e49 = q_transverse_2_2 * K[14] - q_transverse_1_2 * K[109]
+            - q_transverse_3_2 * K[111];
+        let e50 = q_transverse_3_1 * K[15] - q_transverse_1_1 * K[110]
+            - q_transverse_2_1 * K[111];
+        let e51 = q_transverse_3_2 * K[15] - q_transverse_1_2 * K[110]
+            - q_transverse_2_2 * K[111];
+        let e52 = q_transverse_2_2 * K[113] - q_transverse_1_2 * K[112]
             + q_transverse_3_2 * K[114];
-        let e37 = q_transverse_1_1 * K[113] + q_transverse_2_1 * K[60]
-            + q_transverse_3_1 * K[115];
-        let e38 = q_transverse_1_2 * K[113] + q_transverse_2_2 * K[60]
-            + q_transverse_3_2 * K[115];
-        let e39 = q_transverse_1_1 * K[114] + q_transverse_2_1 * K[115]
-            + q_transverse_3_1 * K[61];
-        let e40 = q_transverse_1_2 * K[114] + q_transverse_2_2 * K[115]
-            + q_transverse_3_2 * K[61];
-        let e41 = q_transverse_1_1 * K[64] + q_transverse_2_1 * K[116]
-            + q_transverse_3_1 * K[117];
-        let e42 = q_transverse_1_2 * K[64] + q_transverse_2_2 * K[116]
-            + q_transverse_3_2 * K[117];
-        let e43 = q_transverse_1_1 * K[116] + q_transverse_2_1 * K[66]
-            + q_transverse_3_1 * K[118];
-        let e44 = q_transverse_1_2 * K[116] + q_transverse_2_2 * K[66]
-            + q_transverse_3_2 * K[118];
-        let e45 = q_transverse_1_1 * K[117] + q_transverse_2_1 * K[118]
-            + q_transverse_3_1 * K[67];
-        let e46 = q_transverse_1_2 * K[117] + q_transverse_2_2 * K[118]
-            + q_transverse_3_2 * K[67];
-        let e47 = q_transverse_1_2 * K[119] + q_transverse_2_2 * K[120]
-            + q_transverse_3_2 * K[121];
-        let e48 = q_transverse_1_2 * K[120] + q_transverse_2_2 * K[122]
-            + q_transverse_3_2 * K[123];
-        let e49 = q_transverse_1_2 * K[121] + q_transverse_2_2 * K[123]
-            + q_transverse_3_2 * K[124];
-        let e50 = q_transverse_1_1
-            * (q_transverse_2_1 * K[126] + q_transverse_3_1 * K[127]
-                + q_transverse_1_1 * K[128]);
-        let e51 = q_transverse_2_2 * K[126];
-        let e52 = q_transverse_3_2 * K[127];
-        let e53 = q_transverse_2_1
-            * (q_transverse_3_1 * K[129] + q_transverse_2_1 * K[130]);
-        let e54 = q_transverse_3_2 * K[129];
-        let e55 = q_transverse_1_2 * K[126];
-        let e56 = q_transverse_1_2 * K[127];
-        let e57 = q_transverse_1_1 * (e51 + e52 + q_transverse_1_2 * K[132])
-            + q_transverse_2_1 * (e54 + e55 + q_transverse_2_2 * K[133])
+        let e53 = q_transverse_1_2 * K[113] - q_transverse_2_2 * K[115]
+            + q_transverse_3_2 * K[116];
+        let e54 = q_transverse_1_2 * K[114] + q_transverse_2_2 * K[116]
+            - q_transverse_3_2 * K[117];
+        let e55 = q_transverse_1_1
+            * (q_transverse_1_1 * K[121] - q_transverse_2_1 * K[119]
+                - q_transverse_3_1 * K[120]);
+        let e56 = -q_transverse_2_2 * K[119];
+        let e57 = -q_transverse_3_2 * K[120];
+        let e58 = q_transverse_2_1
+            * (q_transverse_2_1 * K[123] - q_transverse_3_1 * K[122]);
+        let e59 = -q_transverse_3_2 * K[122];
+        let e60 = -q_transverse_1_2 * K[119];
+        let e61 = -q_transverse_1_2 * K[120];
+        let e62 = q_transverse_1_1 * (e56 + e57 + q_transverse_1_2 * K[125])
+            + q_transverse_2_1 * (e59 + e60 + q_transverse_2_2 * K[126])
             + q_transverse_3_1
-                * (e56 + q_transverse_2_2 * K[129] + q_transverse_3_2 * K[134]);
-        let e58 = q_transverse_1_1
-            * (q_transverse_2_1 * K[135] + q_transverse_3_1 * K[136]
-                + q_transverse_1_1 * K[28]);
-        let e59 = q_transverse_2_2 * K[135];
-        let e60 = q_transverse_3_2 * K[136];
-        let e61 = q_transverse_2_1 * (e6 + q_transverse_3_1 * K[137]);
-        let e62 = q_transverse_3_2 * K[137];
-        let e63 = e58 + q_transverse_1_2 * (e59 + e60 + q_transverse_1_2 * K[28]) + e61
-            + q_transverse_2_2 * (e62 + q_transverse_2_2 * K[20]) + K[138] * e3;
-        let e64 = q_transverse_2_2 * K[139];
-        let e65 = q_transverse_1_2 * K[136];
-        let e66 = q_transverse_2_2 * K[137];
-        let e67 = q_transverse_1_1 * (e55 + e59 + e60)
-            + q_transverse_2_1 * (e62 + q_transverse_1_2 * K[135] + e64)
-            + q_transverse_3_1 * (e65 + e66 + q_transverse_3_2 * K[140]);
-        let e68 = q_transverse_1_1
-            * (q_transverse_2_1 * K[136] + q_transverse_3_1 * K[141]
-                + q_transverse_1_1 * K[29]);
-        let e69 = q_transverse_2_2 * K[136];
-        let e70 = q_transverse_3_2 * K[141];
-        let e71 = q_transverse_3_1 * K[142];
-        let e72 = q_transverse_2_1 * (e71 + q_transverse_2_1 * K[143]);
-        let e73 = q_transverse_3_2 * K[142];
-        let e74 = e68 + q_transverse_1_2 * (e69 + e70 + q_transverse_1_2 * K[29]) + e72
-            + q_transverse_2_2 * (e73 + q_transverse_2_2 * K[143]) + K[23] * e3;
-        let e75 = q_transverse_3_2 * K[145];
-        let e76 = q_transverse_1_1 * (e56 + e69 + e70)
-            + q_transverse_2_1 * (e65 + e73 + q_transverse_2_2 * K[144])
+                * (e61 - q_transverse_2_2 * K[122] + q_transverse_3_2 * K[127]);
+        let e63 = q_transverse_1_1
+            * (q_transverse_2_1 * K[128] - q_transverse_3_1 * K[129]
+                - q_transverse_1_1 * K[37]);
+        let e64 = q_transverse_2_2 * K[128];
+        let e65 = -q_transverse_3_2 * K[129];
+        let e66 = q_transverse_2_1 * (e7 + q_transverse_3_1 * K[130]);
+        let e67 = q_transverse_3_2 * K[130];
+        let e68 = e63 + q_transverse_1_2 * (e64 + e65 - q_transverse_1_2 * K[37]) + e66
+            + q_transverse_2_2 * (e67 - q_transverse_2_2 * K[27]) + K[131] * e8;
+        let e69 = -q_transverse_2_2 * K[132];
+        let e70 = -q_transverse_1_2 * K[129];
+        let e71 = q_transverse_2_2 * K[130];
+        let e72 = q_transverse_1_1 * (e60 + e64 + e65)
+            + q_transverse_2_1 * (e67 + q_transverse_1_2 * K[128] + e69)
+            + q_transverse_3_1 * (e70 + e71 - q_transverse_3_2 * K[133]);
+        let e73 = q_transverse_1_1
+            * (q_transverse_3_1 * K[134] - q_transverse_2_1 * K[129]
+                - q_transverse_1_1 * K[38]);
+        let e74 = -q_transverse_2_2 * K[129];
+        let e75 = q_transverse_3_2 * K[134];
+        let e76 = -q_transverse_3_1 * K[135];
+        let e77 = q_transverse_2_1 * (e76 + q_transverse_2_1 * K[136]);
+        let e78 = -q_transverse_3_2 * K[135];
+        let e79 = e73 + q_transverse_1_2 * (e74 + e75 - q_transverse_1_2 * K[38]) + e77
+            + q_transverse_2_2 * (e78 + q_transverse_2_2 * K[136]) + K[31] * e8;
+        let e80 = -q_transverse_3_2 * K[138];
+        let e81 = q_transverse_1_1 * (e61 + e74 + e75)
+            + q_transverse_2_1 * (e70 + e78 + q_transverse_2_2 * K[137])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[141] + q_transverse_2_2 * K[142] + e75);
-        let e77 = K[150] + K[156];
-        let e78 = K[151] + K[157];
-        let e79 = K[149] + K[164];
-        let e80 = K[160] + K[165];
-        let e81 = e58 + e61
+                * (q_transverse_1_2 * K[134] - q_transverse_2_2 * K[135] + e80);
+        let e82 = e63 + e66
             + q_transverse_1_2
-                * (q_transverse_1_2 * (K[38] + K[159])
-                    + q_transverse_2_2 * (K[158] + K[163]) + q_transverse_3_2 * e79)
-            + q_transverse_2_2
-                * (q_transverse_2_2 * (K[33] + K[161]) + q_transverse_3_2 * e80)
-            + e1 * (K[162] + K[166]) + e0 * K[138];
-        let e82 = q_transverse_3_2 * (K[169] + K[173]);
-        let e83 = e11 + e68 + e72
+                * (q_transverse_2_2 * K[145] - q_transverse_3_2 * K[146]
+                    - q_transverse_1_2 * K[147])
+            + q_transverse_2_2 * (q_transverse_3_2 * K[148] - q_transverse_2_2 * K[149])
+            - e0 * K[131] - e1 * K[150];
+        let e83 = -q_transverse_3_2 * K[153];
+        let e84 = e13 + e73 + e77
             + q_transverse_1_2
-                * (q_transverse_1_2 * (K[39] + K[168]) + q_transverse_2_2 * e79
-                    + q_transverse_3_2 * (K[167] + K[172]))
-            + q_transverse_2_2 * (q_transverse_2_2 * (K[170] + K[174]) + e82)
-            + e1 * (K[34] + K[171]);
-        let e84 = q_transverse_1_1
-            * (q_transverse_2_1 * K[139] + q_transverse_3_1 * K[144]
-                + q_transverse_1_1 * K[130]);
-        let e85 = q_transverse_3_2 * K[144];
-        let e86 = q_transverse_2_1
-            * (q_transverse_3_1 * K[176] + q_transverse_2_1 * K[177]);
-        let e87 = q_transverse_3_2 * K[176];
-        let e88 = q_transverse_2_2 * K[176];
-        let e89 = q_transverse_1_1 * (e64 + e85 + q_transverse_1_2 * K[133])
+                * (q_transverse_3_2 * K[151] - q_transverse_2_2 * K[146]
+                    + q_transverse_1_2 * K[152])
+            + q_transverse_2_2 * (e83 + q_transverse_2_2 * K[154]) + e1 * K[155];
+        let e85 = q_transverse_1_1
+            * (q_transverse_3_1 * K[137] - q_transverse_2_1 * K[132]
+                + q_transverse_1_1 * K[123]);
+        let e86 = q_transverse_3_2 * K[137];
+        let e87 = q_transverse_2_1
+            * (q_transverse_2_1 * K[158] - q_transverse_3_1 * K[157]);
+        let e88 = -q_transverse_3_2 * K[157];
+        let e89 = -q_transverse_2_2 * K[157];
+        let e90 = q_transverse_1_1 * (e69 + e86 + q_transverse_1_2 * K[126])
             + q_transverse_2_1
-                * (e87 + q_transverse_1_2 * K[139] + q_transverse_2_2 * K[179])
+                * (e88 - q_transverse_1_2 * K[132] + q_transverse_2_2 * K[160])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[144] + e88 + q_transverse_3_2 * K[180]);
-        let e90 = q_transverse_1_1
-            * (e71 + q_transverse_2_1 * K[137] + q_transverse_1_1 * K[181]);
-        let e91 = q_transverse_2_1
-            * (q_transverse_3_1 * K[182] + q_transverse_2_1 * K[47]);
-        let e92 = q_transverse_3_2 * K[182];
-        let e93 = e90 + q_transverse_1_2 * (e66 + e73 + q_transverse_1_2 * K[181]) + e91
-            + q_transverse_2_2 * (e92 + q_transverse_2_2 * K[47]) + K[44] * e3;
-        let e94 = q_transverse_3_2 * K[183];
-        let e95 = q_transverse_1_1 * (e66 + e73 + q_transverse_1_2 * K[129])
-            + q_transverse_2_1 * (e88 + e92 + q_transverse_1_2 * K[137])
+                * (q_transverse_1_2 * K[137] + e89 + q_transverse_3_2 * K[161]);
+        let e91 = q_transverse_1_1
+            * (e76 + q_transverse_2_1 * K[130] - q_transverse_1_1 * K[162]);
+        let e92 = q_transverse_2_1
+            * (q_transverse_3_1 * K[163] - q_transverse_2_1 * K[58]);
+        let e93 = q_transverse_3_2 * K[163];
+        let e94 = e91 + q_transverse_1_2 * (e71 + e78 - q_transverse_1_2 * K[162]) + e92
+            + q_transverse_2_2 * (e93 - q_transverse_2_2 * K[58]) + K[54] * e8;
+        let e95 = -q_transverse_3_2 * K[164];
+        let e96 = q_transverse_1_1 * (e71 + e78 - q_transverse_1_2 * K[122])
+            + q_transverse_2_1 * (e89 + e93 + q_transverse_1_2 * K[130])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[142] + q_transverse_2_2 * K[182] + e94);
-        let e96 = K[187] + K[192];
-        let e97 = e16 + e90 + e91
+                * (q_transverse_2_2 * K[163] - q_transverse_1_2 * K[135] + e95);
+        let e97 = e20 + e91 + e92
             + q_transverse_1_2
-                * (e82 + q_transverse_1_2 * (K[193] + K[197]) + q_transverse_2_2 * e80)
-            + q_transverse_2_2
-                * (q_transverse_2_2 * (K[51] + K[195])
-                    + q_transverse_3_2 * (K[194] + K[198])) + e1 * (K[49] + K[196]);
+                * (e83 + q_transverse_2_2 * K[148] - q_transverse_1_2 * K[170])
+            + q_transverse_2_2 * (q_transverse_3_2 * K[171] - q_transverse_2_2 * K[172])
+            - e1 * K[173];
         let e98 = q_transverse_1_1
-            * (q_transverse_2_1 * K[140] + q_transverse_3_1 * K[145]
-                + q_transverse_1_1 * K[131]);
-        let e99 = q_transverse_2_2 * K[140];
+            * (q_transverse_1_1 * K[124] - q_transverse_2_1 * K[133]
+                - q_transverse_3_1 * K[138]);
+        let e99 = -q_transverse_2_2 * K[133];
         let e100 = q_transverse_2_1
-            * (q_transverse_3_1 * K[183] + q_transverse_2_1 * K[178]);
-        let e101 = q_transverse_1_1 * (e75 + e99 + q_transverse_1_2 * K[134])
+            * (q_transverse_2_1 * K[159] - q_transverse_3_1 * K[164]);
+        let e101 = q_transverse_1_1 * (e80 + e99 + q_transverse_1_2 * K[127])
             + q_transverse_2_1
-                * (e94 + q_transverse_1_2 * K[140] + q_transverse_2_2 * K[180])
+                * (e95 - q_transverse_1_2 * K[133] + q_transverse_2_2 * K[161])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[145] + q_transverse_2_2 * K[183]
-                    + q_transverse_3_2 * K[201]);
+                * (q_transverse_3_2 * K[176] - q_transverse_1_2 * K[138]
+                    - q_transverse_2_2 * K[164]);
         out.fill(0.0);
-        out[0] = K[10] + K[68]
+        out[0] = K[0]
             + q_transverse_1_1
                 * (q_transverse_1_1
-                    * (K[4]
-                        + q_transverse_1_1
-                            * (q_transverse_2_1 * K[28] + q_transverse_3_1 * K[29]
-                                + q_transverse_1_1 * K[30])
+                    * (q_transverse_1_1
+                        * (q_transverse_1_1 * K[39] - q_transverse_2_1 * K[37]
+                            - q_transverse_3_1 * K[38])
                         + q_transverse_1_2
-                            * (q_transverse_2_2 * K[14] + q_transverse_3_2 * K[15]
-                                + q_transverse_1_2 * K[24]) + e2
+                            * (q_transverse_1_2 * K[33] - q_transverse_2_2 * K[20]
+                                - q_transverse_3_2 * K[21]) + e2
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[25] + q_transverse_2_2 * K[26])
-                        + K[27] * e3 + e4 + e5)
+                            * (q_transverse_2_2 * K[35] - q_transverse_3_2 * K[34])
+                        + K[36] * e3 + e4 + e5 + e6)
                     + q_transverse_2_1
-                        * (K[2]
+                        * (K[22]
                             + q_transverse_1_2
-                                * (q_transverse_2_2 * K[11] + q_transverse_3_2 * K[12]
-                                    + q_transverse_1_2 * K[14])
-                            + q_transverse_2_1 * (q_transverse_3_1 * K[19] + e6)
+                                * (q_transverse_2_2 * K[17] - q_transverse_3_2 * K[18]
+                                    - q_transverse_1_2 * K[20])
+                            + q_transverse_2_1 * (q_transverse_3_1 * K[26] + e7)
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[16] + q_transverse_2_2 * K[17])
-                            + K[18] * e3 + e7 + e8)
+                                * (q_transverse_3_2 * K[23] - q_transverse_2_2 * K[24])
+                            + K[25] * e8 + e9 + e10)
                     + q_transverse_3_1
-                        * (K[3]
+                        * (K[29]
                             + q_transverse_1_2
-                                * (q_transverse_2_2 * K[12] + q_transverse_3_2 * K[13]
-                                    + q_transverse_1_2 * K[15])
+                                * (q_transverse_3_2 * K[19] - q_transverse_2_2 * K[18]
+                                    - q_transverse_1_2 * K[21])
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[21] + q_transverse_2_2 * K[19]) + e9
-                            + e10 + e1 * K[22] + e11))
+                                * (q_transverse_2_2 * K[26] - q_transverse_3_2 * K[28])
+                            + e11 + e12 - e1 * K[30] + e13))
             + q_transverse_1_2
                 * (q_transverse_1_2
-                    * (K[4] + e2 + e4 + e5
+                    * (e2 + e4 + e5 + e6
                         + q_transverse_1_2
-                            * (q_transverse_2_2 * K[38] + q_transverse_3_2 * K[39]
-                                + q_transverse_1_2 * K[40])
+                            * (q_transverse_1_2 * K[49] - q_transverse_2_2 * K[47]
+                                - q_transverse_3_2 * K[48])
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[35] + q_transverse_2_2 * K[36])
-                        + e0 * K[27] + e1 * K[37])
+                            * (q_transverse_2_2 * K[45] - q_transverse_3_2 * K[44])
+                        + e0 * K[36] + e1 * K[46])
                     + q_transverse_2_2
-                        * (K[2] + e7 + e8
+                        * (K[22] + e9 + e10
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[16] + q_transverse_2_1 * K[17])
+                                * (q_transverse_3_1 * K[23] - q_transverse_2_1 * K[24])
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[32] + q_transverse_2_2 * K[33])
-                            + e0 * K[18] + e1 * K[31])
+                                * (q_transverse_3_2 * K[41] - q_transverse_2_2 * K[42])
+                            - e0 * K[25] - e1 * K[40])
                     + q_transverse_3_2
-                        * (K[3] + e9 + e10
+                        * (K[29] + e11 + e12
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[21] + q_transverse_2_1 * K[19])
-                            + e0 * K[22] + e1 * K[34]))
+                                * (q_transverse_2_1 * K[26] - q_transverse_3_1 * K[28])
+                            - e0 * K[30] - e1 * K[43]))
             + q_transverse_2_1
                 * (q_transverse_2_1
-                    * (K[6]
-                        + q_transverse_2_1
-                            * (q_transverse_3_1 * K[47] + q_transverse_2_1 * K[48])
+                    * (q_transverse_2_1
+                        * (q_transverse_2_1 * K[59] - q_transverse_3_1 * K[58])
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[42] + q_transverse_2_2 * K[45])
-                        + K[46] * e3 + e12 + e13)
+                            * (q_transverse_2_2 * K[56] - q_transverse_3_2 * K[51])
+                        + K[57] * e3 + e14 + e15 + e16)
                     + q_transverse_3_1
-                        * (K[5]
-                            + q_transverse_2_2
-                                * (q_transverse_3_2 * K[41] + q_transverse_2_2 * K[42])
-                            + e14 + e15 + e1 * K[43] + e16))
+                        * (q_transverse_2_2
+                            * (q_transverse_3_2 * K[50] - q_transverse_2_2 * K[51]) + e17
+                            + e18 - e1 * K[53] + e19 + e20))
             + q_transverse_2_2
                 * (q_transverse_2_2
-                    * (K[6] + e12 + e13
+                    * (e14 + e15 + e16
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[51] + q_transverse_2_2 * K[52])
-                        + e0 * K[46] + e1 * K[50])
-                    + q_transverse_3_2 * (K[5] + e14 + e15 + e0 * K[43] + e1 * K[49]))
-            + e0 * (K[7] + e17 + e18 + e1 * K[53] + e0 * K[54])
-            + e1 * (K[7] + e17 + e18 + e1 * K[55])
-            + q_stretch_x_1_1 * (K[8] + q_stretch_x_1_1 * K[0])
-            + q_stretch_x_2_1 * (K[9] + q_stretch_x_2_1 * K[1]);
-        out[1] = e19;
-        out[2] = e20;
-        out[4] = e24;
-        out[5] = e25;
-        out[6] = e29;
-        out[7] = e30;
-        out[8] = e33;
-        out[9] = e34;
-        out[10] = e19;
-        out[11] = K[0];
-        out[14] = e35;
-        out[15] = e36;
-        out[16] = e37;
-        out[17] = e38;
-        out[18] = e39;
-        out[19] = e40;
-        out[20] = e20;
-        out[22] = K[1];
-        out[24] = e41;
-        out[25] = e42;
-        out[26] = e43;
-        out[27] = e44;
-        out[28] = e45;
-        out[29] = e46;
-        out[33] = K[0];
-        out[35] = e47;
-        out[37] = e48;
-        out[39] = e49;
-        out[40] = e24;
-        out[41] = e35;
-        out[42] = e41;
-        out[44] = K[125] + e50
-            + q_transverse_1_2 * (e51 + e52 + q_transverse_1_2 * K[128]) + e53
-            + q_transverse_2_2 * (e54 + q_transverse_2_2 * K[130]) + K[131] * e3;
-        out[45] = e57;
-        out[46] = e63;
-        out[47] = e67;
-        out[48] = e74;
-        out[49] = e76;
-        out[50] = e25;
-        out[51] = e36;
-        out[52] = e42;
-        out[53] = e47;
-        out[54] = e57;
-        out[55] = K[125] + e50 + e53
+                            * (q_transverse_2_2 * K[63] - q_transverse_3_2 * K[62])
+                        + e0 * K[57] + e1 * K[61])
+                    + q_transverse_3_2 * (e17 + e18 + e19 - e0 * K[53] - e1 * K[60]))
+            + e0 * (e21 + e22 + e1 * K[65] + e23 + e0 * K[66])
+            + e1 * (e21 + e22 + e23 + e1 * K[67])
+            + q_stretch_x_1_1 * (K[1] + q_stretch_x_1_1 * K[8])
+            + q_stretch_x_2_1 * (q_stretch_x_2_1 * K[16] - K[9]);
+        out[1] = e24;
+        out[2] = e25;
+        out[4] = e29;
+        out[5] = e30;
+        out[6] = e34;
+        out[7] = e35;
+        out[8] = e38;
+        out[9] = e39;
+        out[10] = e24;
+        out[11] = K[8];
+        out[14] = e40;
+        out[15] = e41;
+        out[16] = e42;
+        out[17] = e43;
+        out[18] = e44;
+        out[19] = e45;
+        out[20] = e25;
+        out[22] = K[16];
+        out[24] = e46;
+        out[25] = e47;
+        out[26] = e48;
+        out[27] = e49;
+        out[28] = e50;
+        out[29] = e51;
+        out[33] = K[8];
+        out[35] = e52;
+        out[37] = e53;
+        out[39] = e54;
+        out[40] = e29;
+        out[41] = e40;
+        out[42] = e46;
+        out[44] = K[118] + e55
+            + q_transverse_1_2 * (e56 + e57 + q_transverse_1_2 * K[121]) + e58
+            + q_transverse_2_2 * (e59 + q_transverse_2_2 * K[123]) + K[124] * e3;
+        out[45] = e62;
+        out[46] = e68;
+        out[47] = e72;
+        out[48] = e79;
+        out[49] = e81;
+        out[50] = e30;
+        out[51] = e41;
+        out[52] = e47;
+        out[53] = e52;
+        out[54] = e62;
+        out[55] = K[118] + e55 + e58
             + q_transverse_1_2
-                * (q_transverse_1_2 * (K[148] + K[154])
-                    + q_transverse_2_2 * (K[146] + K[152])
-                    + q_transverse_3_2 * (K[147] + K[153]))
-            + q_transverse_2_2
-                * (q_transverse_2_2 * e77 + q_transverse_3_2 * (K[149] + K[155]))
-            + e1 * e78 + e0 * K[131];
-        out[56] = e67;
-        out[57] = e81;
-        out[58] = e76;
-        out[59] = e83;
-        out[60] = e29;
-        out[61] = e37;
-        out[62] = e43;
-        out[64] = e63;
-        out[65] = e67;
-        out[66] = K[175] + e84
-            + q_transverse_1_2 * (e64 + e85 + q_transverse_1_2 * K[130]) + e86
-            + q_transverse_2_2 * (e87 + q_transverse_2_2 * K[177]) + K[178] * e3;
-        out[67] = e89;
-        out[68] = e93;
-        out[69] = e95;
-        out[70] = e30;
-        out[71] = e38;
-        out[72] = e44;
-        out[73] = e48;
-        out[74] = e67;
-        out[75] = e81;
-        out[76] = e89;
-        out[77] = K[175] + e84 + e86
+                * (q_transverse_3_2 * K[140] - q_transverse_2_2 * K[139]
+                    + q_transverse_1_2 * K[141])
+            + q_transverse_2_2 * (q_transverse_2_2 * K[143] - q_transverse_3_2 * K[142])
+            + e0 * K[124] + e1 * K[144];
+        out[56] = e72;
+        out[57] = e82;
+        out[58] = e81;
+        out[59] = e84;
+        out[60] = e34;
+        out[61] = e42;
+        out[62] = e48;
+        out[64] = e68;
+        out[65] = e72;
+        out[66] = K[156] + e85
+            + q_transverse_1_2 * (e69 + e86 + q_transverse_1_2 * K[123]) + e87
+            + q_transverse_2_2 * (e88 + q_transverse_2_2 * K[158]) + K[159] * e3;
+        out[67] = e90;
+        out[68] = e94;
+        out[69] = e96;
+        out[70] = e35;
+        out[71] = e43;
+        out[72] = e49;
+        out[73] = e53;
+        out[74] = e72;
+        out[75] = e82;
+        out[76] = e90;
+        out[77] = K[156] + e85 + e87
             + q_transverse_1_2
-                * (q_transverse_1_2 * e77 + q_transverse_2_2 * (K[184] + K[188])
-                    + q_transverse_3_2 * (K[160] + K[189]))
-            + q_transverse_2_2
-                * (q_transverse_2_2 * (K[186] + K[191])
-                    + q_transverse_3_2 * (K[185] + K[190])) + e1 * e96 + e0 * K[178];
-        out[78] = e95;
+                * (q_transverse_3_2 * K[166] - q_transverse_2_2 * K[165]
+                    + q_transverse_1_2 * K[143])
+            + q_transverse_2_2 * (q_transverse_2_2 * K[168] - q_transverse_3_2 * K[167])
+            + e0 * K[159] + e1 * K[169];
+        out[78] = e96;
         out[79] = e97;
-        out[80] = e33;
-        out[81] = e39;
-        out[82] = e45;
-        out[84] = e74;
-        out[85] = e76;
-        out[86] = e93;
-        out[87] = e95;
-        out[88] = K[199] + e98
-            + q_transverse_1_2 * (e75 + e99 + q_transverse_1_2 * K[131]) + e100
-            + q_transverse_2_2 * (e94 + q_transverse_2_2 * K[178]) + K[200] * e3;
+        out[80] = e38;
+        out[81] = e44;
+        out[82] = e50;
+        out[84] = e79;
+        out[85] = e81;
+        out[86] = e94;
+        out[87] = e96;
+        out[88] = K[174] + e98
+            + q_transverse_1_2 * (e80 + e99 + q_transverse_1_2 * K[124]) + e100
+            + q_transverse_2_2 * (e95 + q_transverse_2_2 * K[159]) + K[175] * e3;
         out[89] = e101;
-        out[90] = e34;
-        out[91] = e40;
-        out[92] = e46;
-        out[93] = e49;
-        out[94] = e76;
-        out[95] = e83;
-        out[96] = e95;
+        out[90] = e39;
+        out[91] = e45;
+        out[92] = e51;
+        out[93] = e54;
+        out[94] = e81;
+        out[95] = e84;
+        out[96] = e96;
         out[97] = e97;
         out[98] = e101;
-        out[99] = K[199] + e98 + e100
+        out[99] = K[174] + e98 + e100
             + q_transverse_1_2
-                * (q_transverse_1_2 * e78 + q_transverse_2_2 * (K[169] + K[205])
-                    + q_transverse_3_2 * (K[202] + K[206]))
-            + q_transverse_2_2
-                * (q_transverse_2_2 * e96 + q_transverse_3_2 * (K[203] + K[207]))
-            + e1 * (K[204] + K[208]) + e0 * K[200];
+                * (q_transverse_3_2 * K[178] - q_transverse_2_2 * K[177]
+                    + q_transverse_1_2 * K[144])
+            + q_transverse_2_2 * (q_transverse_2_2 * K[169] - q_transverse_3_2 * K[179])
+            + e0 * K[175] + e1 * K[180];
     }
     fn forcing(
         &self,
@@ -1311,850 +1149,835 @@ impl kanegen_runtime::Model for Model {
         let u_transverse_3_2 = u[9];
         let e0 = q_transverse_3_1 * q_transverse_3_1;
         let e1 = q_transverse_3_2 * q_transverse_3_2;
-        let e2 = q_transverse_3_1 * K[25];
-        let e3 = q_transverse_2_1 * K[26];
+        let e2 = -q_transverse_3_1 * K[34];
+        let e3 = q_transverse_2_1 * K[35];
         let e4 = q_transverse_2_1 * (e2 + e3);
-        let e5 = q_transverse_3_2 * K[25];
+        let e5 = -q_transverse_3_2 * K[34];
         let e6 = e0 + e1;
-        let e7 = q_stretch_x_1_1 * K[58];
-        let e8 = q_stretch_x_2_1 * K[64];
-        let e9 = q_transverse_3_1 * K[19];
-        let e10 = q_transverse_2_2 * K[36];
-        let e11 = q_stretch_x_1_1 * K[60];
-        let e12 = q_stretch_x_2_1 * K[66];
-        let e13 = q_stretch_x_1_1 * K[61];
-        let e14 = q_stretch_x_2_1 * K[67];
-        let e15 = q_transverse_2_1 * u_transverse_3_1
+        let e7 = -q_stretch_x_1_1 * K[4];
+        let e8 = q_stretch_x_2_1 * K[12];
+        let e9 = -K[32];
+        let e10 = q_transverse_3_2 * K[18];
+        let e11 = q_transverse_3_1 * K[26];
+        let e12 = -e0 - e1;
+        let e13 = q_stretch_x_2_1 * K[10];
+        let e14 = q_stretch_x_2_1 * K[11];
+        let e15 = e1 * K[30];
+        let e16 = q_transverse_2_2 * K[45];
+        let e17 = e0 * K[25];
+        let e18 = -q_stretch_x_1_1 * K[6];
+        let e19 = q_stretch_x_2_1 * K[14];
+        let e20 = -K[55];
+        let e21 = q_stretch_x_1_1 * K[5];
+        let e22 = q_stretch_x_2_1 * K[13];
+        let e23 = e1 * K[53];
+        let e24 = -q_stretch_x_1_1 * K[7];
+        let e25 = q_stretch_x_2_1 * K[15];
+        let e26 = -K[64];
+        let e27 = q_transverse_2_2 * K[132];
+        let e28 = q_transverse_3_2 * K[133];
+        let e29 = q_transverse_3_2 * K[138];
+        let e30 = q_transverse_2_1 * K[132];
+        let e31 = q_transverse_2_2 * K[157];
+        let e32 = q_transverse_1_2 * K[122];
+        let e33 = q_transverse_3_2 * K[164];
+        let e34 = q_transverse_3_1 * K[138];
+        let e35 = q_transverse_3_1 * K[164];
+        let e36 = q_transverse_2_1 * u_transverse_3_1
             + u_transverse_2_1 * q_transverse_3_1 + q_transverse_2_2 * u_transverse_3_2
             + u_transverse_2_2 * q_transverse_3_2;
-        let e16 = u_transverse_1_1 * K[238];
-        let e17 = q_transverse_2_1 * u_transverse_2_1
-            + q_transverse_2_2 * u_transverse_2_2;
-        let e18 = q_transverse_3_1 * u_transverse_3_1
-            + q_transverse_3_2 * u_transverse_3_2;
-        let e19 = u_stretch_x_1_1 * K[285];
-        let e20 = u_stretch_x_2_1 * K[294];
-        let e21 = u_transverse_1_1 * K[222] + u_transverse_2_1 * K[229]
-            + u_transverse_3_1 * K[231];
-        let e22 = q_transverse_3_1 * e21;
-        let e23 = u_transverse_1_2 * K[222] + u_transverse_2_2 * K[229]
-            + u_transverse_3_2 * K[231];
-        let e24 = u_stretch_x_1_1 * K[280];
-        let e25 = u_stretch_x_2_1 * K[289];
-        let e26 = u_stretch_x_1_1 * K[281];
-        let e27 = u_stretch_x_2_1 * K[290];
-        let e28 = q_transverse_3_2 * K[222];
-        let e29 = q_stretch_x_1_1 * K[279];
-        let e30 = q_stretch_x_2_1 * K[288];
-        let e31 = q_transverse_2_2
-            * (q_transverse_3_2 * K[229] + q_transverse_2_2 * K[232]);
-        let e32 = q_stretch_x_1_1 * K[280];
-        let e33 = q_stretch_x_2_1 * K[289];
-        let e34 = e1 * K[234];
-        let e35 = q_stretch_x_1_1 * K[281];
-        let e36 = q_stretch_x_2_1 * K[290];
-        let e37 = e1 * K[236];
-        let e38 = e0 * K[234];
-        let e39 = q_transverse_3_1
-            * (u_transverse_1_1 * K[233] + u_transverse_2_1 * K[264]
-                + u_transverse_3_1 * K[262]);
-        let e40 = u_stretch_x_1_1 * K[286];
-        let e41 = u_stretch_x_2_1 * K[295];
-        let e42 = u_stretch_x_1_1 * K[283];
-        let e43 = u_stretch_x_2_1 * K[292];
-        let e44 = q_stretch_x_1_1 * K[282];
-        let e45 = q_stretch_x_2_1 * K[291];
-        let e46 = q_stretch_x_1_1 * K[283];
-        let e47 = q_stretch_x_2_1 * K[292];
-        let e48 = e1 * K[266];
-        let e49 = u_stretch_x_1_1 * K[287];
-        let e50 = u_stretch_x_2_1 * K[296];
-        let e51 = u_transverse_2_2 * K[297];
-        let e52 = u_transverse_3_2 * K[298];
-        let e53 = u_transverse_2_2 * K[306];
-        let e54 = u_transverse_3_2 * K[307];
-        let e55 = u_transverse_2_2 * K[308];
-        let e56 = u_transverse_3_2 * K[309];
-        let e57 = q_transverse_1_1 * K[301] + q_transverse_2_1 * K[315]
-            + q_transverse_3_1 * K[320];
-        let e58 = q_transverse_1_1 * K[300] + q_transverse_2_1 * K[314]
-            + q_transverse_3_1 * K[319];
-        let e59 = q_transverse_1_2 * K[300] + q_transverse_2_2 * K[314]
-            + q_transverse_3_2 * K[319];
-        let e60 = q_transverse_1_1 * K[302] + q_transverse_2_1 * K[316]
-            + q_transverse_3_1 * K[322];
-        let e61 = u_transverse_3_2 * u_transverse_3_2;
-        let e62 = u_transverse_3_1 * u_transverse_3_1;
-        let e63 = e61 + e62;
-        let e64 = q_transverse_1_2
-            * (e5 + q_transverse_2_2 * K[354] + q_transverse_1_2 * K[351]);
-        let e65 = q_transverse_3_2 * K[19];
-        let e66 = q_transverse_2_2 * (e65 + q_transverse_2_2 * K[356]);
-        let e67 = K[357] * e6;
-        let e68 = q_stretch_x_1_1 * K[113];
-        let e69 = q_stretch_x_2_1 * K[116];
-        let e70 = q_transverse_1_2
-            * (q_transverse_2_2 * K[25] + q_transverse_3_2 * K[355]
-                + q_transverse_1_2 * K[352]);
-        let e71 = q_transverse_3_2 * K[18];
-        let e72 = q_transverse_2_2 * (e71 + q_transverse_2_2 * K[358]);
-        let e73 = q_stretch_x_1_1 * K[114];
-        let e74 = q_stretch_x_2_1 * K[117];
-        let e75 = q_transverse_1_1 * K[382] + q_transverse_2_1 * K[384]
-            + q_transverse_3_1 * K[386];
-        let e76 = q_transverse_1_2 * K[382] + q_transverse_2_2 * K[384]
-            + q_transverse_3_2 * K[386];
-        let e77 = q_transverse_1_1 * K[383] + q_transverse_2_1 * K[385]
-            + q_transverse_3_1 * K[387];
-        let e78 = q_transverse_1_2 * K[383] + q_transverse_2_2 * K[385]
-            + q_transverse_3_2 * K[387];
-        let e79 = u_transverse_2_1 * K[362];
-        let e80 = u_transverse_3_1 * K[363];
-        let e81 = u_transverse_2_2 * K[362];
-        let e82 = u_transverse_3_2 * K[363];
-        let e83 = q_transverse_2_1 * K[239] + q_transverse_3_1 * K[240];
-        let e84 = q_transverse_1_1 * K[365] + q_transverse_2_1 * K[241]
-            + q_transverse_3_1 * K[378];
-        let e85 = q_transverse_2_2 * K[375];
-        let e86 = q_transverse_1_1 * K[364] + q_transverse_2_1 * K[373]
-            + q_transverse_3_1 * K[377];
-        let e87 = q_transverse_2_2 * K[373];
-        let e88 = q_transverse_3_2 * K[377];
-        let e89 = q_transverse_1_2 * K[364] + e87 + e88;
-        let e90 = u_transverse_3_1 * e89;
-        let e91 = q_transverse_1_1 * K[366] + q_transverse_2_1 * K[374]
-            + q_transverse_3_1 * K[242];
-        let e92 = q_transverse_3_2 * K[380];
-        let e93 = q_transverse_1_1
-            * (e2 + q_transverse_2_1 * K[354] + q_transverse_1_1 * K[351]);
-        let e94 = q_transverse_2_1 * (e9 + q_transverse_2_1 * K[356]);
-        let e95 = e0 * K[357];
-        let e96 = e1 * K[407];
-        let e97 = q_transverse_1_1
-            * (q_transverse_2_1 * K[25] + q_transverse_3_1 * K[355]
-                + q_transverse_1_1 * K[352]);
-        let e98 = q_transverse_3_1 * K[18];
-        let e99 = q_transverse_2_1 * (e98 + q_transverse_2_1 * K[358]);
-        let e100 = e0 * K[360];
-        let e101 = K[391] + K[417];
-        let e102 = u_transverse_1_2 * (K[256] + K[396])
-            + u_transverse_2_2 * (K[394] + K[416]) + u_transverse_3_2 * e101;
-        let e103 = u_transverse_1_2 * (K[257] + K[397]) + u_transverse_2_2 * e101
-            + u_transverse_3_2 * (K[395] + K[418]);
-        let e104 = u_transverse_1_1 * K[362];
-        let e105 = u_transverse_2_1 * K[368];
-        let e106 = u_transverse_3_1 * K[369];
-        let e107 = e104 + e105 + e106;
-        let e108 = u_transverse_1_1 * K[363];
-        let e109 = u_transverse_2_1 * K[369];
-        let e110 = u_transverse_3_1 * K[370];
-        let e111 = e108 + e109 + e110;
-        let e112 = K[392] + K[414];
-        let e113 = K[258] + K[399];
-        let e114 = K[402] + K[422];
-        let e115 = K[398] + K[419];
-        let e116 = K[401] + K[421];
-        let e117 = u_transverse_2_1 * K[375];
-        let e118 = u_transverse_1_1 * K[368] + e117 + u_transverse_3_1 * K[373];
-        let e119 = u_transverse_1_1 * K[369];
-        let e120 = u_transverse_3_1 * K[377];
-        let e121 = e119 + u_transverse_2_1 * K[376] + e120;
-        let e122 = K[393] + K[415];
-        let e123 = K[400] + K[420];
-        let e124 = K[259] + K[403];
-        let e125 = u_transverse_2_1 * K[373];
-        let e126 = e119 + e125 + u_transverse_3_1 * K[379];
-        let e127 = u_transverse_3_1 * K[380];
-        let e128 = u_transverse_1_1 * K[370] + u_transverse_2_1 * K[377] + e127;
-        let e129 = K[424] + K[374] * e62;
-        let e130 = q_transverse_1_2
-            * (q_transverse_2_2 * K[19] + e71 + q_transverse_1_2 * K[429]);
-        let e131 = q_transverse_2_2
-            * (q_transverse_3_2 * K[433] + q_transverse_2_2 * K[431]);
-        let e132 = q_stretch_x_1_1 * K[115];
-        let e133 = q_stretch_x_2_1 * K[118];
-        let e134 = q_transverse_1_1 * K[444] + q_transverse_2_1 * K[446]
-            + q_transverse_3_1 * K[447];
-        let e135 = q_transverse_1_2 * K[444] + q_transverse_2_2 * K[446]
-            + q_transverse_3_2 * K[447];
-        let e136 = q_transverse_1_1 * K[445] + q_transverse_2_1 * K[448]
-            + q_transverse_3_1 * K[449];
-        let e137 = q_transverse_1_2 * K[445] + q_transverse_2_2 * K[448]
-            + q_transverse_3_2 * K[449];
-        let e138 = u_transverse_2_2 * K[368];
-        let e139 = u_transverse_3_2 * K[369];
-        let e140 = u_transverse_3_1 * K[376];
-        let e141 = u_transverse_2_2 * K[375];
-        let e142 = u_transverse_3_2 * K[376];
-        let e143 = e120 + e125 + u_transverse_1_1 * K[436];
-        let e144 = u_transverse_2_2 * K[373];
-        let e145 = u_transverse_3_2 * K[377];
-        let e146 = u_transverse_1_2 * K[364] + e144 + e145;
-        let e147 = u_transverse_2_1
-            * (e85 + q_transverse_1_2 * K[368] + q_transverse_3_2 * K[373]);
-        let e148 = e144 + e145 + u_transverse_1_2 * K[436];
-        let e149 = q_transverse_1_2 * K[369];
-        let e150 = u_transverse_3_1 * (e88 + e149 + q_transverse_2_2 * K[376]);
-        let e151 = q_transverse_1_1 * K[241] + q_transverse_2_1 * K[267]
-            + q_transverse_3_1 * K[268];
-        let e152 = q_transverse_1_1 * K[373] + q_transverse_2_1 * K[437]
-            + q_transverse_3_1 * K[440];
-        let e153 = q_transverse_2_2 * K[437];
-        let e154 = q_transverse_1_2 * K[373] + e153 + q_transverse_3_2 * K[440];
-        let e155 = u_transverse_3_1 * e154;
-        let e156 = q_transverse_1_1 * K[374] + q_transverse_2_1 * K[438]
-            + q_transverse_3_1 * K[269];
-        let e157 = q_transverse_3_2 * K[442];
-        let e158 = q_transverse_1_1
-            * (q_transverse_2_1 * K[19] + e98 + q_transverse_1_1 * K[429]);
-        let e159 = q_transverse_2_1
-            * (q_transverse_3_1 * K[433] + q_transverse_2_1 * K[431]);
-        let e160 = e0 * K[434];
-        let e161 = u_transverse_1_2 * (K[451] + K[466]) + u_transverse_2_2 * e115
-            + u_transverse_3_2 * e116;
-        let e162 = e120 + e125 + u_transverse_1_1 * K[364];
-        let e163 = K[274] + K[456];
-        let e164 = K[455] + K[469];
-        let e165 = u_transverse_2_1 * K[437];
-        let e166 = u_transverse_1_1 * K[373] + e165 + u_transverse_3_1 * K[440];
-        let e167 = K[454] + K[468];
-        let e168 = K[275] + K[457];
-        let e169 = u_transverse_3_1 * K[442];
-        let e170 = u_transverse_1_1 * K[377] + u_transverse_2_1 * K[440] + e169;
-        let e171 = q_transverse_1_1 * K[479] + q_transverse_2_1 * K[481]
-            + q_transverse_3_1 * K[482];
-        let e172 = q_transverse_1_2 * K[479] + q_transverse_2_2 * K[481]
-            + q_transverse_3_2 * K[482];
-        let e173 = q_transverse_1_1 * K[480] + q_transverse_2_1 * K[483]
-            + q_transverse_3_1 * K[484];
-        let e174 = q_transverse_1_2 * K[480] + q_transverse_2_2 * K[483]
-            + q_transverse_3_2 * K[484];
-        let e175 = u_transverse_2_2 * K[369];
-        let e176 = u_transverse_3_2 * K[370];
-        let e177 = u_transverse_2_1 * K[379];
-        let e178 = u_transverse_2_2 * K[379];
-        let e179 = u_transverse_3_2 * K[380];
-        let e180 = u_transverse_2_1 * (e87 + e149 + q_transverse_3_2 * K[379]);
-        let e181 = u_transverse_3_1
-            * (e92 + q_transverse_1_2 * K[370] + q_transverse_2_2 * K[377]);
-        let e182 = q_transverse_1_1 * K[378] + q_transverse_2_1 * K[268]
-            + q_transverse_3_1 * K[438];
-        let e183 = q_transverse_1_1 * K[377] + q_transverse_2_1 * K[440]
-            + q_transverse_3_1 * K[442];
-        let e184 = e157 + q_transverse_1_2 * K[377] + q_transverse_2_2 * K[440];
-        let e185 = u_transverse_3_1 * e184;
-        let e186 = q_transverse_1_1 * K[242] + q_transverse_2_1 * K[269]
-            + q_transverse_3_1 * K[277];
+        let e37 = -u_transverse_1_1 * K[121];
+        let e38 = -q_transverse_2_1 * u_transverse_2_1
+            - q_transverse_2_2 * u_transverse_2_2;
+        let e39 = -q_transverse_3_1 * u_transverse_3_1
+            - q_transverse_3_2 * u_transverse_3_2;
+        let e40 = u_stretch_x_1_1 * K[4];
+        let e41 = -u_stretch_x_2_1 * K[12];
+        let e42 = u_transverse_1_1 * K[18] - u_transverse_2_1 * K[23]
+            + u_transverse_3_1 * K[28];
+        let e43 = q_transverse_3_1 * e42;
+        let e44 = u_transverse_1_2 * K[18] - u_transverse_2_2 * K[23]
+            + u_transverse_3_2 * K[28];
+        let e45 = -u_stretch_x_1_1 * K[2];
+        let e46 = u_stretch_x_2_1 * K[10];
+        let e47 = -u_stretch_x_1_1 * K[3];
+        let e48 = u_stretch_x_2_1 * K[11];
+        let e49 = q_stretch_x_1_1 * K[181];
+        let e50 = -q_stretch_x_2_1 * K[184];
+        let e51 = q_transverse_2_2
+            * (q_transverse_2_2 * K[24] - q_transverse_3_2 * K[23]);
+        let e52 = -q_stretch_x_1_1 * K[2];
+        let e53 = e1 * K[25];
+        let e54 = -K[22];
+        let e55 = -q_stretch_x_1_1 * K[3];
+        let e56 = -K[29];
+        let e57 = q_transverse_3_1
+            * (u_transverse_2_1 * K[51] - u_transverse_1_1 * K[26]
+                - u_transverse_3_1 * K[208]);
+        let e58 = u_stretch_x_1_1 * K[6];
+        let e59 = -u_stretch_x_2_1 * K[14];
+        let e60 = u_stretch_x_1_1 * K[5];
+        let e61 = u_stretch_x_2_1 * K[13];
+        let e62 = q_stretch_x_1_1 * K[182];
+        let e63 = -q_stretch_x_2_1 * K[185];
+        let e64 = u_stretch_x_1_1 * K[7];
+        let e65 = -u_stretch_x_2_1 * K[15];
+        let e66 = -u_transverse_2_2 * K[217];
+        let e67 = -u_transverse_3_2 * K[218];
+        let e68 = u_transverse_2_2 * K[223];
+        let e69 = -u_transverse_3_2 * K[224];
+        let e70 = -u_transverse_2_2 * K[225];
+        let e71 = u_transverse_3_2 * K[226];
+        let e72 = q_transverse_3_1 * K[88] + q_transverse_1_1 * K[85]
+            - q_transverse_2_1 * K[92];
+        let e73 = q_transverse_2_1 * K[229] - q_transverse_1_1 * K[219]
+            - q_transverse_3_1 * K[232];
+        let e74 = q_transverse_2_2 * K[229] - q_transverse_1_2 * K[219]
+            - q_transverse_3_2 * K[232];
+        let e75 = q_transverse_1_1 * K[96] - q_transverse_2_1 * K[98]
+            + q_transverse_3_1 * K[105];
+        let e76 = u_transverse_3_2 * u_transverse_3_2;
+        let e77 = u_transverse_3_1 * u_transverse_3_1;
+        let e78 = q_transverse_1_2
+            * (e5 + q_transverse_2_2 * K[191] - q_transverse_1_2 * K[261]);
+        let e79 = q_transverse_3_2 * K[26];
+        let e80 = q_transverse_2_2 * (e79 - q_transverse_2_2 * K[265]);
+        let e81 = K[266] * e12;
+        let e82 = q_stretch_x_1_1 * K[106];
+        let e83 = -q_stretch_x_2_1 * K[109];
+        let e84 = q_transverse_1_2
+            * (q_transverse_3_2 * K[192] - q_transverse_2_2 * K[34]
+                - q_transverse_1_2 * K[262]);
+        let e85 = -q_transverse_3_2 * K[25];
+        let e86 = q_transverse_2_2 * (e85 + q_transverse_2_2 * K[267]);
+        let e87 = q_stretch_x_1_1 * K[107];
+        let e88 = -q_stretch_x_2_1 * K[110];
+        let e89 = q_transverse_1_1 * K[255] - q_transverse_2_1 * K[257]
+            - q_transverse_3_1 * K[259];
+        let e90 = q_transverse_1_2 * K[255] - q_transverse_2_2 * K[257]
+            - q_transverse_3_2 * K[259];
+        let e91 = q_transverse_1_1 * K[256] + q_transverse_2_1 * K[258]
+            - q_transverse_3_1 * K[260];
+        let e92 = q_transverse_1_2 * K[256] + q_transverse_2_2 * K[258]
+            - q_transverse_3_2 * K[260];
+        let e93 = u_transverse_2_1 * K[119];
+        let e94 = u_transverse_3_1 * K[120];
+        let e95 = u_transverse_2_2 * K[119];
+        let e96 = u_transverse_3_2 * K[120];
+        let e97 = e95 - u_transverse_1_2 * K[125] + e96;
+        let e98 = q_transverse_2_1 * K[37] + q_transverse_3_1 * K[38];
+        let e99 = K[122]
+            * (q_transverse_2_1 * u_transverse_3_2 + u_transverse_2_1 * q_transverse_3_2
+                + q_transverse_2_2 * u_transverse_3_1
+                + u_transverse_2_2 * q_transverse_3_1);
+        let e100 = q_transverse_1_2 * (e93 + e94);
+        let e101 = K[126]
+            * (-q_transverse_2_1 * u_transverse_2_2
+                - u_transverse_2_1 * q_transverse_2_2);
+        let e102 = K[127]
+            * (-q_transverse_3_1 * u_transverse_3_2
+                - u_transverse_3_1 * q_transverse_3_2);
+        let e103 = q_transverse_2_1 * K[27] - q_transverse_1_1 * K[274]
+            + q_transverse_3_1 * K[280];
+        let e104 = -q_transverse_2_1 * K[137];
+        let e105 = q_transverse_3_1 * K[133];
+        let e106 = q_transverse_1_1 * K[273] + e104 + e105;
+        let e107 = u_transverse_3_1 * e106;
+        let e108 = -q_transverse_2_2 * K[137];
+        let e109 = e28 + q_transverse_1_2 * K[273] + e108;
+        let e110 = u_transverse_3_1 * e109;
+        let e111 = u_transverse_3_2 * e106;
+        let e112 = q_transverse_2_1 * K[278] - q_transverse_1_1 * K[275]
+            + q_transverse_3_1 * K[31];
+        let e113 = q_transverse_1_1
+            * (e2 + q_transverse_2_1 * K[191] - q_transverse_1_1 * K[261]);
+        let e114 = q_transverse_2_1 * (e11 - q_transverse_2_1 * K[265]);
+        let e115 = -e0 * K[266];
+        let e116 = -e1 * K[285];
+        let e117 = q_transverse_1_1
+            * (q_transverse_3_1 * K[192] - q_transverse_2_1 * K[34]
+                - q_transverse_1_1 * K[262]);
+        let e118 = -q_transverse_3_1 * K[25];
+        let e119 = q_transverse_2_1 * (e118 + q_transverse_2_1 * K[267]);
+        let e120 = -e0 * K[270];
+        let e121 = u_transverse_3_2 * K[142] - u_transverse_2_2 * K[293]
+            + u_transverse_1_2 * K[147];
+        let e122 = u_transverse_2_2 * K[142] - u_transverse_3_2 * K[294]
+            - u_transverse_1_2 * K[152];
+        let e123 = q_transverse_1_2
+            * (q_transverse_2_2 * K[26] + e85 - q_transverse_1_2 * K[302]);
+        let e124 = q_transverse_2_2
+            * (q_transverse_3_2 * K[208] - q_transverse_2_2 * K[304]);
+        let e125 = -q_stretch_x_1_1 * K[108];
+        let e126 = -q_stretch_x_2_1 * K[111];
+        let e127 = -K[306];
+        let e128 = q_transverse_2_1 * K[257] + q_transverse_3_1 * K[259]
+            - q_transverse_1_1 * K[255];
+        let e129 = q_transverse_2_2 * K[257] + q_transverse_3_2 * K[259]
+            - q_transverse_1_2 * K[255];
+        let e130 = q_transverse_1_1 * K[299] - q_transverse_2_1 * K[300]
+            - q_transverse_3_1 * K[301];
+        let e131 = q_transverse_1_2 * K[299] - q_transverse_2_2 * K[300]
+            - q_transverse_3_2 * K[301];
+        let e132 = -u_transverse_2_2 * K[126];
+        let e133 = u_transverse_3_2 * K[122];
+        let e134 = u_transverse_1_2 * K[119] + e132 + e133;
+        let e135 = u_transverse_2_2 * K[132];
+        let e136 = u_transverse_3_2 * K[279];
+        let e137 = e135 - u_transverse_1_2 * K[276] + e136;
+        let e138 = u_transverse_3_1 * K[133] - u_transverse_2_1 * K[137]
+            + u_transverse_1_1 * K[309];
+        let e139 = -u_transverse_2_2 * K[137];
+        let e140 = u_transverse_3_2 * K[133];
+        let e141 = u_transverse_1_2 * K[273] + e139 + e140;
+        let e142 = u_transverse_2_1
+            * (e27 - q_transverse_1_2 * K[126] - q_transverse_3_2 * K[137]);
+        let e143 = e139 + e140 + u_transverse_1_2 * K[309];
+        let e144 = u_transverse_3_1 * (e28 + e32 + q_transverse_2_2 * K[279]);
+        let e145 = q_transverse_3_1 * K[58] + q_transverse_1_1 * K[27]
+            - q_transverse_2_1 * K[158];
+        let e146 = q_transverse_2_1 * K[157];
+        let e147 = e146 - q_transverse_1_1 * K[137] - q_transverse_3_1 * K[161];
+        let e148 = u_transverse_3_1 * e147;
+        let e149 = e31 - q_transverse_1_2 * K[137] - q_transverse_3_2 * K[161];
+        let e150 = u_transverse_3_1 * e149;
+        let e151 = u_transverse_3_2 * e147;
+        let e152 = q_transverse_1_1 * K[278] - q_transverse_2_1 * K[311]
+            + q_transverse_3_1 * K[54];
+        let e153 = q_transverse_1_1
+            * (q_transverse_2_1 * K[26] + e118 - q_transverse_1_1 * K[302]);
+        let e154 = q_transverse_2_1
+            * (q_transverse_3_1 * K[208] - q_transverse_2_1 * K[304]);
+        let e155 = -e0 * K[307];
+        let e156 = q_transverse_1_1 * K[122];
+        let e157 = u_transverse_3_2 * K[177] - u_transverse_2_2 * K[166]
+            + u_transverse_1_2 * K[320];
+        let e158 = q_transverse_3_1 * K[260] - q_transverse_1_1 * K[256]
+            - q_transverse_2_1 * K[258];
+        let e159 = q_transverse_3_2 * K[260] - q_transverse_1_2 * K[256]
+            - q_transverse_2_2 * K[258];
+        let e160 = q_transverse_2_1 * K[300] + q_transverse_3_1 * K[301]
+            - q_transverse_1_1 * K[299];
+        let e161 = q_transverse_2_2 * K[300] + q_transverse_3_2 * K[301]
+            - q_transverse_1_2 * K[299];
+        let e162 = u_transverse_2_2 * K[122];
+        let e163 = -u_transverse_3_2 * K[127];
+        let e164 = u_transverse_1_2 * K[120] + e162 + e163;
+        let e165 = u_transverse_2_2 * K[281];
+        let e166 = u_transverse_3_2 * K[138];
+        let e167 = e165 - u_transverse_1_2 * K[277] + e166;
+        let e168 = u_transverse_2_1 * (e32 + e108 + q_transverse_3_2 * K[281]);
+        let e169 = u_transverse_3_1
+            * (e29 + q_transverse_2_2 * K[133] - q_transverse_1_2 * K[127]);
+        let e170 = q_transverse_2_1 * K[58] + q_transverse_1_1 * K[280]
+            - q_transverse_3_1 * K[311];
+        let e171 = e35 + q_transverse_1_1 * K[133] - q_transverse_2_1 * K[161];
+        let e172 = u_transverse_3_1 * e171;
+        let e173 = e33 + q_transverse_1_2 * K[133] - q_transverse_2_2 * K[161];
+        let e174 = u_transverse_3_1 * e173;
+        let e175 = u_transverse_3_2 * e171;
+        let e176 = q_transverse_1_1 * K[31] + q_transverse_2_1 * K[54]
+            - q_transverse_3_1 * K[175];
         out[0] = omega
             * (q_transverse_1_1
                 * (q_transverse_1_1
-                    * (K[237] * e15
+                    * (K[34] * e36
                         + q_transverse_1_1
-                            * (e16 + u_transverse_2_1 * K[239]
-                                + u_transverse_3_1 * K[240])
+                            * (e37 + u_transverse_2_1 * K[37] + u_transverse_3_1 * K[38])
                         + q_transverse_1_2
-                            * (u_transverse_1_2 * K[221] + u_transverse_2_2 * K[227]
-                                + u_transverse_3_2 * K[228])
+                            * (u_transverse_2_2 * K[20] - u_transverse_1_2 * K[190]
+                                + u_transverse_3_2 * K[21])
                         + u_transverse_1_1
-                            * (q_transverse_2_1 * K[227] + q_transverse_3_1 * K[228])
+                            * (q_transverse_2_1 * K[20] + q_transverse_3_1 * K[21])
                         + u_transverse_1_2
-                            * (q_transverse_2_2 * K[227] + q_transverse_3_2 * K[228])
-                        + K[223] * e17 + K[224] * e18 + e19 + e20)
+                            * (q_transverse_2_2 * K[20] + q_transverse_3_2 * K[21])
+                        + K[191] * e38 + K[192] * e39 + e40 + e41)
                     + q_transverse_2_1
                         * (q_transverse_1_2
-                            * (u_transverse_1_2 * K[219] + u_transverse_2_2 * K[225]
-                                + u_transverse_3_2 * K[222])
+                            * (u_transverse_1_2 * K[188] - u_transverse_2_2 * K[17]
+                                + u_transverse_3_2 * K[18])
                             + q_transverse_2_1
-                                * (u_transverse_1_1 * K[223] + u_transverse_2_1 * K[232]
-                                    + u_transverse_3_1 * K[233])
+                                * (u_transverse_2_1 * K[24] - u_transverse_1_1 * K[191]
+                                    - u_transverse_3_1 * K[26])
                             + q_transverse_2_2
-                                * (u_transverse_1_2 * K[225] + u_transverse_2_2 * K[230]
-                                    + u_transverse_3_2 * K[229]) + e22 + q_transverse_3_2 * e23
-                            + e24 + e25)
+                                * (u_transverse_2_2 * K[193] - u_transverse_1_2 * K[17]
+                                    - u_transverse_3_2 * K[23]) + e43 + q_transverse_3_2 * e44
+                            + e45 + e46)
                     + q_transverse_3_1
                         * (q_transverse_1_2
-                            * (u_transverse_1_2 * K[220] + u_transverse_2_2 * K[222]
-                                + u_transverse_3_2 * K[226]) + q_transverse_2_2 * e23
+                            * (u_transverse_1_2 * K[189] + u_transverse_2_2 * K[18]
+                                - u_transverse_3_2 * K[19]) + q_transverse_2_2 * e44
                             + q_transverse_3_1
-                                * (u_transverse_1_1 * K[224] + u_transverse_2_1 * K[234]
-                                    + u_transverse_3_1 * K[236])
+                                * (u_transverse_2_1 * K[25] - u_transverse_1_1 * K[192]
+                                    + u_transverse_3_1 * K[30])
                             + q_transverse_3_2
-                                * (u_transverse_1_2 * K[226] + u_transverse_2_2 * K[231]
-                                    + u_transverse_3_2 * K[235]) + e26 + e27)
+                                * (u_transverse_2_2 * K[28] - u_transverse_1_2 * K[19]
+                                    + u_transverse_3_2 * K[194]) + e47 + e48)
                     + u_transverse_1_1
-                        * (K[211]
+                        * (K[187]
                             + q_transverse_1_2
-                                * (q_transverse_2_2 * K[219] + q_transverse_3_2 * K[220]
-                                    + q_transverse_1_2 * K[221])
-                            + q_transverse_2_2 * (e28 + q_transverse_2_2 * K[223]) + e29
-                            + e30 + e1 * K[224])
+                                * (q_transverse_2_2 * K[188] + q_transverse_3_2 * K[189]
+                                    - q_transverse_1_2 * K[190])
+                            + q_transverse_2_2 * (e10 - q_transverse_2_2 * K[191]) + e49
+                            + e50 - e1 * K[192])
                     + u_transverse_2_1
-                        * (K[212]
+                        * (e13
                             + q_transverse_1_2
-                                * (e28 + q_transverse_2_2 * K[225]
-                                    + q_transverse_1_2 * K[227]) + e31 + e32 + e33 + e34)
+                                * (e10 + q_transverse_1_2 * K[20]
+                                    - q_transverse_2_2 * K[17]) + e51 + e52 + e53 + e54)
                     + u_transverse_3_1
-                        * (K[213]
+                        * (e14 + e15
                             + q_transverse_1_2
-                                * (q_transverse_2_2 * K[222] + q_transverse_3_2 * K[226]
-                                    + q_transverse_1_2 * K[228])
+                                * (q_transverse_2_2 * K[18] + q_transverse_1_2 * K[21]
+                                    - q_transverse_3_2 * K[19])
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[231] + q_transverse_2_2 * K[233])
-                            + e35 + e36 + e37))
+                                * (q_transverse_3_2 * K[28] - q_transverse_2_2 * K[26])
+                            + e55 + e56))
                 + q_transverse_1_2
                     * (q_transverse_1_2
-                        * (e19 + e20
+                        * (e40 + e41
                             + q_transverse_1_2
-                                * (u_transverse_1_2 * K[255] + u_transverse_2_2 * K[256]
-                                    + u_transverse_3_2 * K[257])
+                                * (u_transverse_2_2 * K[47] - u_transverse_1_2 * K[204]
+                                    + u_transverse_3_2 * K[48])
                             + q_transverse_2_1
-                                * (u_transverse_1_1 * K[227] + u_transverse_2_1 * K[223]
-                                    + u_transverse_3_1 * K[237])
+                                * (u_transverse_1_1 * K[20] - u_transverse_2_1 * K[191]
+                                    + u_transverse_3_1 * K[34])
                             + q_transverse_2_2
-                                * (u_transverse_1_2 * K[252] + u_transverse_2_2 * K[244]
-                                    + u_transverse_3_2 * K[254])
+                                * (u_transverse_1_2 * K[202] - u_transverse_2_2 * K[196]
+                                    + u_transverse_3_2 * K[44])
                             + q_transverse_3_1
-                                * (u_transverse_1_1 * K[228] + u_transverse_2_1 * K[237]
-                                    + u_transverse_3_1 * K[224])
+                                * (u_transverse_1_1 * K[21] + u_transverse_2_1 * K[34]
+                                    - u_transverse_3_1 * K[192])
                             + q_transverse_3_2
-                                * (u_transverse_1_2 * K[253] + u_transverse_2_2 * K[254]
-                                    + u_transverse_3_2 * K[245]))
+                                * (u_transverse_1_2 * K[203] + u_transverse_2_2 * K[44]
+                                    - u_transverse_3_2 * K[197]))
                         + q_transverse_2_2
-                            * (e22 + e24 + e25
+                            * (e43 + e45 + e46
                                 + q_transverse_2_1
-                                    * (u_transverse_1_1 * K[225] + u_transverse_2_1 * K[230]
-                                        + u_transverse_3_1 * K[229])
+                                    * (u_transverse_2_1 * K[193] - u_transverse_1_1 * K[17]
+                                        - u_transverse_3_1 * K[23])
                                 + q_transverse_2_2
-                                    * (u_transverse_1_2 * K[244] + u_transverse_2_2 * K[248]
-                                        + u_transverse_3_2 * K[249])
+                                    * (u_transverse_2_2 * K[200] - u_transverse_1_2 * K[196]
+                                        - u_transverse_3_2 * K[41])
                                 + q_transverse_3_2
-                                    * (u_transverse_1_2 * K[243] + u_transverse_2_2 * K[246]
-                                        + u_transverse_3_2 * K[247]))
+                                    * (u_transverse_1_2 * K[195] - u_transverse_2_2 * K[198]
+                                        + u_transverse_3_2 * K[199]))
                         + q_transverse_3_2
-                            * (e26 + e27 + q_transverse_2_1 * e21
+                            * (e47 + e48 + q_transverse_2_1 * e42
                                 + q_transverse_3_1
-                                    * (u_transverse_1_1 * K[226] + u_transverse_2_1 * K[231]
-                                        + u_transverse_3_1 * K[235])
+                                    * (u_transverse_2_1 * K[28] - u_transverse_1_1 * K[19]
+                                        + u_transverse_3_1 * K[194])
                                 + q_transverse_3_2
-                                    * (u_transverse_1_2 * K[245] + u_transverse_2_2 * K[250]
-                                        + u_transverse_3_2 * K[251]))
+                                    * (u_transverse_2_2 * K[40] - u_transverse_1_2 * K[197]
+                                        + u_transverse_3_2 * K[201]))
                         + u_transverse_1_2
-                            * (K[211] + e29 + e30
+                            * (K[187] + e49 + e50
                                 + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[222] + q_transverse_2_1 * K[223])
-                                + e0 * K[224])
+                                    * (q_transverse_3_1 * K[18] - q_transverse_2_1 * K[191])
+                                - e0 * K[192])
                         + u_transverse_2_2
-                            * (K[212] + e32 + e33
+                            * (e13 + e17 + e52 + e54
                                 + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[229] + q_transverse_2_1 * K[232])
-                                + e38)
+                                    * (q_transverse_2_1 * K[24] - q_transverse_3_1 * K[23]))
                         + u_transverse_3_2
-                            * (K[213] + e35 + e36
+                            * (e14 + e0 * K[30] + e55 + e56
                                 + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[231] + q_transverse_2_1 * K[233])
-                                + e0 * K[236]))
+                                    * (q_transverse_3_1 * K[28] - q_transverse_2_1 * K[26])))
                 + q_transverse_2_1
                     * (q_transverse_2_1
                         * (q_transverse_2_1
-                            * (u_transverse_1_1 * K[241] + u_transverse_2_1 * K[267]
-                                + u_transverse_3_1 * K[268])
+                            * (u_transverse_1_1 * K[27] - u_transverse_2_1 * K[158]
+                                + u_transverse_3_1 * K[58])
                             + q_transverse_2_2
-                                * (u_transverse_1_2 * K[232] + u_transverse_2_2 * K[261]
-                                    + u_transverse_3_2 * K[264]) + e39
+                                * (u_transverse_1_2 * K[24] - u_transverse_2_2 * K[207]
+                                    + u_transverse_3_2 * K[51]) + e57
                             + q_transverse_3_2
-                                * (u_transverse_1_2 * K[233] + u_transverse_2_2 * K[264]
-                                    + u_transverse_3_2 * K[262]) + e40 + e41)
+                                * (u_transverse_2_2 * K[51] - u_transverse_1_2 * K[26]
+                                    - u_transverse_3_2 * K[208]) + e58 + e59)
                         + q_transverse_3_1
                             * (q_transverse_2_2
-                                * (u_transverse_1_2 * K[229] + u_transverse_2_2 * K[260]
-                                    + u_transverse_3_2 * K[263])
+                                * (u_transverse_2_2 * K[206] - u_transverse_1_2 * K[23]
+                                    - u_transverse_3_2 * K[50])
                                 + q_transverse_3_1
-                                    * (u_transverse_1_1 * K[234] + u_transverse_2_1 * K[262]
-                                        + u_transverse_3_1 * K[266])
+                                    * (u_transverse_1_1 * K[25] - u_transverse_2_1 * K[208]
+                                        + u_transverse_3_1 * K[53])
                                 + q_transverse_3_2
-                                    * (u_transverse_1_2 * K[231] + u_transverse_2_2 * K[263]
-                                        + u_transverse_3_2 * K[265]) + e42 + e43)
-                        + u_transverse_1_1 * (K[212] + e31 + e32 + e33 + e34)
+                                    * (u_transverse_1_2 * K[28] - u_transverse_2_2 * K[50]
+                                        + u_transverse_3_2 * K[209]) + e60 + e61)
+                        + u_transverse_1_1 * (e13 + e51 + e52 + e53 + e54)
                         + u_transverse_2_1
-                            * (K[214]
+                            * (K[205]
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[260] + q_transverse_2_2 * K[261])
-                                + e44 + e45 + e1 * K[262])
+                                    * (q_transverse_3_2 * K[206] - q_transverse_2_2 * K[207])
+                                + e62 + e63 - e1 * K[208])
                         + u_transverse_3_1
-                            * (K[215]
+                            * (K[52] + e21 + e22 + e23
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[263] + q_transverse_2_2 * K[264])
-                                + e46 + e47 + e48))
+                                    * (q_transverse_2_2 * K[51] - q_transverse_3_2 * K[50])))
                 + q_transverse_2_2
                     * (q_transverse_2_2
-                        * (e39 + e40 + e41
+                        * (e57 + e58 + e59
                             + q_transverse_2_2
-                                * (u_transverse_1_2 * K[258] + u_transverse_2_2 * K[273]
-                                    + u_transverse_3_2 * K[274])
+                                * (u_transverse_1_2 * K[42] - u_transverse_2_2 * K[213]
+                                    + u_transverse_3_2 * K[62])
                             + q_transverse_3_2
-                                * (u_transverse_1_2 * K[249] + u_transverse_2_2 * K[272]
-                                    + u_transverse_3_2 * K[270]))
+                                * (u_transverse_2_2 * K[212] - u_transverse_1_2 * K[41]
+                                    - u_transverse_3_2 * K[210]))
                         + q_transverse_3_2
-                            * (e42 + e43
+                            * (e60 + e61
                                 + q_transverse_3_1
-                                    * (u_transverse_1_1 * K[231] + u_transverse_2_1 * K[263]
-                                        + u_transverse_3_1 * K[265])
+                                    * (u_transverse_1_1 * K[28] - u_transverse_2_1 * K[50]
+                                        + u_transverse_3_1 * K[209])
                                 + q_transverse_3_2
-                                    * (u_transverse_1_2 * K[250] + u_transverse_2_2 * K[270]
-                                        + u_transverse_3_2 * K[271]))
-                        + u_transverse_1_2 * (K[212] + e32 + e33 + e38)
-                        + u_transverse_2_2 * (K[214] + e44 + e45 + e0 * K[262])
-                        + u_transverse_3_2 * (K[215] + e46 + e47 + e0 * K[266]))
+                                    * (u_transverse_1_2 * K[40] - u_transverse_2_2 * K[210]
+                                        + u_transverse_3_2 * K[211]))
+                        + u_transverse_1_2 * (e13 + e17 + e52 + e54)
+                        + u_transverse_2_2 * (K[205] + e62 + e63 - e0 * K[208])
+                        + u_transverse_3_2 * (K[52] + e21 + e22 + e0 * K[53]))
                 + q_transverse_3_1
                     * (q_transverse_3_1
                         * (q_transverse_3_1
-                            * (u_transverse_1_1 * K[242] + u_transverse_2_1 * K[269]
-                                + u_transverse_3_1 * K[277])
+                            * (u_transverse_1_1 * K[31] + u_transverse_2_1 * K[54]
+                                - u_transverse_3_1 * K[175])
                             + q_transverse_3_2
-                                * (u_transverse_1_2 * K[236] + u_transverse_2_2 * K[266]
-                                    + u_transverse_3_2 * K[276]) + e49 + e50)
-                        + u_transverse_1_1 * (K[213] + e35 + e36 + e37)
-                        + u_transverse_2_1 * (K[215] + e46 + e47 + e48)
+                                * (u_transverse_1_2 * K[30] + u_transverse_2_2 * K[53]
+                                    - u_transverse_3_2 * K[215]) + e64 + e65)
+                        + u_transverse_1_1 * (e14 + e15 + e55 + e56)
+                        + u_transverse_2_1 * (K[52] + e21 + e22 + e23)
                         + u_transverse_3_1
-                            * (K[216] + q_stretch_x_1_1 * K[284]
-                                + q_stretch_x_2_1 * K[293] + e1 * K[276]))
+                            * (K[214] + q_stretch_x_1_1 * K[183]
+                                - q_stretch_x_2_1 * K[186] - e1 * K[215]))
                 + q_transverse_3_2
                     * (q_transverse_3_2
-                        * (e49 + e50
+                        * (e64 + e65
                             + q_transverse_3_2
-                                * (u_transverse_1_2 * K[259] + u_transverse_2_2 * K[275]
-                                    + u_transverse_3_2 * K[278]))
+                                * (u_transverse_1_2 * K[43] + u_transverse_2_2 * K[60]
+                                    - u_transverse_3_2 * K[216]))
                         + q_stretch_x_1_1
-                            * (u_transverse_1_2 * K[281] + u_transverse_2_2 * K[283]
-                                + u_transverse_3_2 * K[284])
+                            * (u_transverse_2_2 * K[5] - u_transverse_1_2 * K[3]
+                                + u_transverse_3_2 * K[183])
                         + q_stretch_x_2_1
-                            * (u_transverse_1_2 * K[290] + u_transverse_2_2 * K[292]
-                                + u_transverse_3_2 * K[293]) + u_transverse_1_2 * K[213]
-                        + u_transverse_2_2 * K[215] + u_transverse_3_2 * K[216])
-                + u_stretch_x_1_1 * (K[217] + q_stretch_x_1_1 * K[209])
-                + u_stretch_x_2_1 * (K[218] + q_stretch_x_2_1 * K[210]))
+                            * (u_transverse_1_2 * K[11] + u_transverse_2_2 * K[13]
+                                - u_transverse_3_2 * K[186]) - u_transverse_1_2 * K[29]
+                        + u_transverse_2_2 * K[52] + u_transverse_3_2 * K[214])
+                + u_stretch_x_1_1 * (-q_stretch_x_1_1 * K[118] - K[1])
+                + u_stretch_x_2_1 * (K[9] - q_stretch_x_2_1 * K[174]))
             + u_transverse_1_1
                 * (q_transverse_1_1
-                    * (u_transverse_2_1 * K[297] + u_transverse_3_1 * K[298]
-                        + u_transverse_1_1 * K[299])
-                    + q_transverse_1_2 * (u_transverse_1_2 * K[303] + e51 + e52)
+                    * (u_transverse_1_1 * K[81] - u_transverse_2_1 * K[217]
+                        - u_transverse_3_1 * K[218])
+                    + q_transverse_1_2 * (u_transverse_1_2 * K[220] + e66 + e67)
                     + q_transverse_2_1
-                        * (u_transverse_2_1 * K[306] + u_transverse_3_1 * K[307]
-                            + u_transverse_1_1 * K[310])
-                    + q_transverse_2_2 * (u_transverse_1_2 * K[304] + e53 + e54)
+                        * (u_transverse_2_1 * K[223] - u_transverse_3_1 * K[224]
+                            - u_transverse_1_1 * K[75])
+                    + q_transverse_2_2 * (e68 - u_transverse_1_2 * K[221] + e69)
                     + q_transverse_3_1
-                        * (u_transverse_2_1 * K[308] + u_transverse_3_1 * K[309]
-                            + u_transverse_1_1 * K[311])
-                    + q_transverse_3_2 * (u_transverse_1_2 * K[305] + e55 + e56))
+                        * (u_transverse_3_1 * K[226] - u_transverse_2_1 * K[225]
+                            - u_transverse_1_1 * K[76])
+                    + q_transverse_3_2 * (e70 - u_transverse_1_2 * K[222] + e71))
             + u_transverse_1_2
-                * (q_transverse_1_1 * (e51 + e52 + u_transverse_1_2 * K[299])
-                    + q_transverse_2_1 * (e53 + e54 + u_transverse_1_2 * K[310])
+                * (q_transverse_1_1 * (e66 + e67 + u_transverse_1_2 * K[81])
+                    + q_transverse_2_1 * (e68 + e69 - u_transverse_1_2 * K[75])
                     + u_transverse_2_1
-                        * (q_transverse_1_2 * K[297] + q_transverse_2_2 * K[306]
-                            + q_transverse_3_2 * K[308])
-                    + q_transverse_3_1 * (e55 + e56 + u_transverse_1_2 * K[311])
+                        * (q_transverse_2_2 * K[223] - q_transverse_1_2 * K[217]
+                            - q_transverse_3_2 * K[225])
+                    + q_transverse_3_1 * (e70 + e71 - u_transverse_1_2 * K[76])
                     + u_transverse_3_1
-                        * (q_transverse_1_2 * K[298] + q_transverse_2_2 * K[307]
-                            + q_transverse_3_2 * K[309]))
+                        * (q_transverse_3_2 * K[226] - q_transverse_1_2 * K[218]
+                            - q_transverse_2_2 * K[224]))
             + u_transverse_2_1
-                * (u_transverse_2_1 * e57
+                * (u_transverse_2_1 * e72
                     + u_transverse_2_2
-                        * (q_transverse_1_2 * K[312] + q_transverse_2_2 * K[317]
-                            + q_transverse_3_2 * K[318]) + u_transverse_3_1 * e58
-                    + u_transverse_3_2 * e59)
+                        * (q_transverse_1_2 * K[227] - q_transverse_2_2 * K[230]
+                            + q_transverse_3_2 * K[231]) + u_transverse_3_1 * e73
+                    + u_transverse_3_2 * e74)
             + u_transverse_2_2
-                * (u_transverse_2_2 * e57 + u_transverse_3_1 * e59
-                    + u_transverse_3_2 * e58)
+                * (u_transverse_2_2 * e72 + u_transverse_3_1 * e74
+                    + u_transverse_3_2 * e73)
             + u_transverse_3_1
-                * (u_transverse_3_1 * e60
+                * (u_transverse_3_1 * e75
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * K[313] + q_transverse_2_2 * K[321]
-                            + q_transverse_3_2 * K[323])) + e60 * e61;
+                        * (q_transverse_1_2 * K[228] - q_transverse_2_2 * K[233]
+                            + q_transverse_3_2 * K[234])) + e75 * e76;
         out[1] = omega
             * (omega
-                * (K[327] + q_stretch_x_1_1 * K[0]
+                * (K[238] + q_stretch_x_1_1 * K[8]
                     + q_transverse_1_1
-                        * (q_transverse_2_1 * K[113] + q_transverse_3_1 * K[114]
-                            + q_transverse_1_1 * K[329])
+                        * (q_transverse_2_1 * K[106] + q_transverse_3_1 * K[107]
+                            - q_transverse_1_1 * K[239])
                     + q_transverse_1_2
-                        * (q_transverse_2_2 * K[113] + q_transverse_3_2 * K[114]
-                            + q_transverse_1_2 * K[329])
+                        * (q_transverse_2_2 * K[106] + q_transverse_3_2 * K[107]
+                            - q_transverse_1_2 * K[239])
                     + q_transverse_2_1
-                        * (q_transverse_3_1 * K[115] + q_transverse_2_1 * K[330])
+                        * (-q_transverse_3_1 * K[108] - q_transverse_2_1 * K[240])
                     + q_transverse_2_2
-                        * (q_transverse_3_2 * K[115] + q_transverse_2_2 * K[330])
-                    + K[331] * e6) + u_transverse_1_1 * K[324]
-                + u_transverse_2_1 * K[325] + u_transverse_3_1 * K[326])
+                        * (-q_transverse_3_2 * K[108] - q_transverse_2_2 * K[240])
+                    + K[241] * e12) - u_transverse_1_1 * K[235]
+                - u_transverse_2_1 * K[236] - u_transverse_3_1 * K[237])
             + u_transverse_1_1
-                * (u_transverse_2_1 * K[280] + u_transverse_3_1 * K[281]
-                    + u_transverse_1_1 * K[285])
+                * (u_transverse_1_1 * K[4] - u_transverse_2_1 * K[2]
+                    - u_transverse_3_1 * K[3])
             + u_transverse_1_2
-                * (u_transverse_2_2 * K[280] + u_transverse_3_2 * K[281]
-                    + u_transverse_1_2 * K[285])
-            + u_transverse_2_1 * (u_transverse_3_1 * K[283] + u_transverse_2_1 * K[286])
-            + u_transverse_2_2 * (u_transverse_3_2 * K[283] + u_transverse_2_2 * K[286])
-            + K[287] * e63 + q_stretch_x_1_1 * K[328];
+                * (u_transverse_1_2 * K[4] - u_transverse_2_2 * K[2]
+                    - u_transverse_3_2 * K[3])
+            + u_transverse_2_1 * (u_transverse_3_1 * K[5] + u_transverse_2_1 * K[6])
+            + u_transverse_2_2 * (u_transverse_3_2 * K[5] + u_transverse_2_2 * K[6])
+            + K[7] * (e76 + e77) - q_stretch_x_1_1 * K[242];
         out[2] = omega
             * (omega
-                * (K[335] + q_stretch_x_2_1 * K[1]
+                * (q_stretch_x_2_1 * K[16]
                     + q_transverse_1_1
-                        * (q_transverse_2_1 * K[116] + q_transverse_3_1 * K[117]
-                            + q_transverse_1_1 * K[337])
+                        * (q_transverse_1_1 * K[247] - q_transverse_2_1 * K[109]
+                            - q_transverse_3_1 * K[110])
                     + q_transverse_1_2
-                        * (q_transverse_2_2 * K[116] + q_transverse_3_2 * K[117]
-                            + q_transverse_1_2 * K[337])
+                        * (q_transverse_1_2 * K[247] - q_transverse_2_2 * K[109]
+                            - q_transverse_3_2 * K[110])
                     + q_transverse_2_1
-                        * (q_transverse_3_1 * K[118] + q_transverse_2_1 * K[338])
+                        * (q_transverse_2_1 * K[248] - q_transverse_3_1 * K[111])
                     + q_transverse_2_2
-                        * (q_transverse_3_2 * K[118] + q_transverse_2_2 * K[338])
-                    + K[339] * e6) + u_transverse_1_1 * K[332]
-                + u_transverse_2_1 * K[333] + u_transverse_3_1 * K[334])
+                        * (q_transverse_2_2 * K[248] - q_transverse_3_2 * K[111])
+                    + K[249] * e6 - K[246]) + u_transverse_1_1 * K[243]
+                - u_transverse_2_1 * K[244] - u_transverse_3_1 * K[245])
             + u_transverse_1_1
-                * (u_transverse_2_1 * K[289] + u_transverse_3_1 * K[290]
-                    + u_transverse_1_1 * K[294])
+                * (u_transverse_2_1 * K[10] + u_transverse_3_1 * K[11]
+                    - u_transverse_1_1 * K[12])
             + u_transverse_1_2
-                * (u_transverse_2_2 * K[289] + u_transverse_3_2 * K[290]
-                    + u_transverse_1_2 * K[294])
-            + u_transverse_2_1 * (u_transverse_3_1 * K[292] + u_transverse_2_1 * K[295])
-            + u_transverse_2_2 * (u_transverse_3_2 * K[292] + u_transverse_2_2 * K[295])
-            + K[296] * e63 + q_stretch_x_2_1 * K[336];
+                * (u_transverse_2_2 * K[10] + u_transverse_3_2 * K[11]
+                    - u_transverse_1_2 * K[12])
+            + u_transverse_2_1 * (u_transverse_3_1 * K[13] - u_transverse_2_1 * K[14])
+            + u_transverse_2_2 * (u_transverse_3_2 * K[13] - u_transverse_2_2 * K[14])
+            + K[15] * (-e77 - e76) - q_stretch_x_2_1 * K[250];
         out[3] = u_transverse_1_2
-            * (u_transverse_2_2 * K[340] + u_transverse_3_2 * K[341]
-                + u_transverse_1_2 * K[342])
-            + u_transverse_2_2 * (u_transverse_3_2 * K[343] + u_transverse_2_2 * K[344])
-            + q_stretch_y_1_1 * K[346] + K[345] * e61;
+            * (u_transverse_1_2 * K[112] - u_transverse_2_2 * K[252]
+                - u_transverse_3_2 * K[253])
+            + u_transverse_2_2 * (u_transverse_2_2 * K[115] - u_transverse_3_2 * K[254])
+            - q_stretch_y_1_1 * K[251] + K[117] * e76;
         out[4] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[4]
-                        + q_transverse_1_2
-                            * (q_transverse_2_2 * K[14] + q_transverse_3_2 * K[15]
-                                + q_transverse_1_2 * K[24]) + e4
-                        + q_transverse_2_2 * (e5 + q_transverse_2_2 * K[26]) + K[27] * e6
-                        + e7 + e8
+                    * (q_transverse_1_2
+                        * (q_transverse_1_2 * K[33] - q_transverse_2_2 * K[20]
+                            - q_transverse_3_2 * K[21]) + e4
+                        + q_transverse_2_2 * (e5 + q_transverse_2_2 * K[35]) + K[36] * e6
+                        + e7 + e8 + e9
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[351] + q_transverse_3_1 * K[352]
-                                + q_transverse_1_1 * K[353]))
+                            * (q_transverse_1_1 * K[263] - q_transverse_2_1 * K[261]
+                                - q_transverse_3_1 * K[262]))
                     + q_transverse_2_1
-                        * (K[349] + e64
+                        * (K[264] + e78
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[358] + q_transverse_2_1 * K[359])
-                            + e66 + e67 + e68 + e69)
+                                * (q_transverse_3_1 * K[267] - q_transverse_2_1 * K[268])
+                            + e80 + e81 + e82 + e83)
                     + q_transverse_3_1
-                        * (K[350] + e70 + e72 + e73 + e74 + e1 * K[360] + e0 * K[361]))
-                + u_transverse_2_1 * e75 + u_transverse_2_2 * e76
-                + u_transverse_3_1 * e77 + u_transverse_3_2 * e78
-                + u_stretch_x_1_1 * K[347] + u_stretch_x_2_1 * K[348])
+                        * (K[269] + e84 + e86 + e87 + e88 - e1 * K[270] - e0 * K[271]))
+                + u_transverse_2_1 * e89 + u_transverse_2_2 * e90
+                + u_transverse_3_1 * e91 + u_transverse_3_2 * e92
+                + u_stretch_x_1_1 * K[235] - u_stretch_x_2_1 * K[243])
             + u_transverse_1_1
-                * (K[369] * e15 + q_transverse_1_1 * (e16 + e79 + e80)
-                    + q_transverse_1_2 * (u_transverse_1_2 * K[367] + e81 + e82)
-                    + u_transverse_1_1 * e83
+                * (K[122] * e36 + q_transverse_1_1 * (e37 + e93 + e94)
+                    + q_transverse_1_2 * e97 + u_transverse_1_1 * e98
                     + u_transverse_1_2
-                        * (q_transverse_2_2 * K[362] + q_transverse_3_2 * K[363])
-                    + K[368] * e17 + K[370] * e18)
+                        * (q_transverse_2_2 * K[119] + q_transverse_3_2 * K[120])
+                    + K[126] * e38 + K[127] * e39)
             + u_transverse_1_2
-                * (K[369]
-                    * (q_transverse_2_1 * u_transverse_3_2
-                        + u_transverse_2_1 * q_transverse_3_2
-                        + q_transverse_2_2 * u_transverse_3_1
-                        + u_transverse_2_2 * q_transverse_3_1)
-                    + q_transverse_1_1 * (e81 + e82 + u_transverse_1_2 * K[238])
-                    + q_transverse_1_2 * (e79 + e80) + u_transverse_1_2 * e83
-                    + K[368]
-                        * (q_transverse_2_1 * u_transverse_2_2
-                            + u_transverse_2_1 * q_transverse_2_2)
-                    + K[370]
-                        * (q_transverse_3_1 * u_transverse_3_2
-                            + u_transverse_3_1 * q_transverse_3_2))
+                * (e99 + q_transverse_1_1 * (e95 + e96 - u_transverse_1_2 * K[121])
+                    + e100 + u_transverse_1_2 * e98 + e101 + e102)
             + u_transverse_2_1
-                * (u_transverse_2_1 * e84
+                * (u_transverse_2_1 * e103
                     + u_transverse_2_2
-                        * (q_transverse_1_2 * K[371] + e85 + q_transverse_3_2 * K[376])
-                    + u_transverse_3_1 * e86 + u_transverse_3_2 * e89)
-            + u_transverse_2_2 * (u_transverse_2_2 * e84 + e90 + u_transverse_3_2 * e86)
+                        * (e27 - q_transverse_1_2 * K[276] + q_transverse_3_2 * K[279])
+                    + e107 + u_transverse_3_2 * e109)
+            + u_transverse_2_2 * (u_transverse_2_2 * e103 + e110 + e111)
             + u_transverse_3_1
-                * (u_transverse_3_1 * e91
+                * (u_transverse_3_1 * e112
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * K[372] + q_transverse_2_2 * K[379] + e92))
-            + e61 * e91 + q_transverse_1_1 * K[381];
+                        * (e29 - q_transverse_1_2 * K[277] + q_transverse_2_2 * K[281]))
+            + e76 * e112 - q_transverse_1_1 * K[272];
         out[5] = omega
             * (omega
                 * (q_transverse_1_2
-                    * (K[4] + e4 + e7 + e8
-                        + q_transverse_2_2 * (q_transverse_3_2 * K[35] + e10)
-                        + e0 * K[27] + e1 * K[37]
+                    * (e4 + e7 + e8 + e9
+                        + q_transverse_2_2 * (e16 - q_transverse_3_2 * K[44])
+                        + e0 * K[36] + e1 * K[46]
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[14] + q_transverse_3_1 * K[15]
-                                + q_transverse_1_1 * K[24])
+                            * (q_transverse_1_1 * K[33] - q_transverse_2_1 * K[20]
+                                - q_transverse_3_1 * K[21])
                         + q_transverse_1_2
-                            * (q_transverse_2_2 * K[404] + q_transverse_3_2 * K[405]
-                                + q_transverse_1_2 * K[406]))
+                            * (q_transverse_1_2 * K[284] - q_transverse_2_2 * K[282]
+                                - q_transverse_3_2 * K[283]))
                     + q_transverse_2_2
-                        * (K[349] + e68 + e69 + e93 + e94
+                        * (K[264] + e82 + e83 + e113 + e114
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[408] + q_transverse_2_2 * K[409])
-                            + e95 + e96)
+                                * (q_transverse_3_2 * K[286] - q_transverse_2_2 * K[287])
+                            + e115 + e116)
                     + q_transverse_3_2
-                        * (K[350] + e73 + e74 + e97 + e99 + e100 + e1 * K[410]))
-                + u_transverse_2_1 * e76 + u_transverse_2_2 * e75
-                + u_transverse_3_1 * e78 + u_transverse_3_2 * e77)
+                        * (K[269] + e87 + e88 + e117 + e119 + e120 - e1 * K[288]))
+                + u_transverse_2_1 * e90 + u_transverse_2_2 * e89
+                + u_transverse_3_1 * e92 + u_transverse_3_2 * e91)
+            + u_transverse_1_1
+                * (e99 + e100 + e101 + e102 + q_transverse_1_1 * e97
+                    + u_transverse_1_1
+                        * (q_transverse_2_2 * K[37] - q_transverse_1_2 * K[121]
+                            + q_transverse_3_2 * K[38])
+                    + u_transverse_1_2
+                        * (q_transverse_2_1 * K[119] + q_transverse_3_1 * K[120]))
             + u_transverse_1_2
                 * (q_transverse_1_2
-                    * (u_transverse_1_2 * (K[255] + K[390])
-                        + u_transverse_2_2 * (K[388] + K[411])
-                        + u_transverse_3_2 * (K[389] + K[412])) + q_transverse_2_2 * e102
-                    + q_transverse_3_2 * e103
-                    + q_transverse_1_1 * (e79 + e80 + u_transverse_1_1 * K[367])
-                    + q_transverse_2_1 * e107 + q_transverse_3_1 * e111)
-            + u_transverse_2_2
-                * (u_transverse_2_2
-                    * (q_transverse_1_2 * e112 + q_transverse_2_2 * e113
-                        + q_transverse_3_2 * e114)
-                    + u_transverse_3_2
-                        * (q_transverse_1_2 * (K[391] + K[413]) + q_transverse_2_2 * e115
-                            + q_transverse_3_2 * e116)
-                    + q_transverse_1_1
-                        * (e104 + u_transverse_2_1 * K[371] + u_transverse_3_1 * K[364])
-                    + q_transverse_2_1 * e118 + q_transverse_3_1 * e121)
-            + u_transverse_3_2
-                * (u_transverse_3_2
-                    * (q_transverse_1_2 * e122 + q_transverse_2_2 * e123
-                        + q_transverse_3_2 * e124)
-                    + q_transverse_1_1
-                        * (e108 + u_transverse_2_1 * K[364] + u_transverse_3_1 * K[372])
-                    + q_transverse_2_1 * e126 + q_transverse_3_1 * e128)
-            + u_transverse_1_1
-                * (u_transverse_1_1
-                    * (q_transverse_1_2 * K[238] + q_transverse_2_2 * K[239]
-                        + q_transverse_3_2 * K[240])
+                    * (u_transverse_2_2 * K[139] - u_transverse_3_2 * K[140]
+                        - u_transverse_1_2 * K[141])
                     + u_transverse_2_1
-                        * (q_transverse_1_2 * K[362] + q_transverse_2_2 * K[368]
-                            + q_transverse_3_2 * K[369])
+                        * (q_transverse_3_1 * K[122] + q_transverse_1_1 * K[119]
+                            - q_transverse_2_1 * K[126]) + q_transverse_2_2 * e121
                     + u_transverse_3_1
-                        * (q_transverse_1_2 * K[363] + q_transverse_2_2 * K[369]
-                            + q_transverse_3_2 * K[370]))
+                        * (q_transverse_1_1 * K[120] + q_transverse_2_1 * K[122]
+                            - q_transverse_3_1 * K[127]) + q_transverse_3_2 * e122)
             + u_transverse_2_1
-                * (e90
+                * (e110 + e111
                     + u_transverse_2_1
-                        * (q_transverse_1_2 * K[365] + q_transverse_2_2 * K[241]
-                            + q_transverse_3_2 * K[378]))
-            + q_transverse_1_2 * (K[381] + K[423] + K[366] * e62)
-            + q_transverse_2_2 * e129 + q_transverse_3_2 * (K[425] + K[242] * e62);
+                        * (q_transverse_2_2 * K[27] - q_transverse_1_2 * K[274]
+                            + q_transverse_3_2 * K[280])
+                    + u_transverse_2_2
+                        * (e30 - q_transverse_1_1 * K[276] + q_transverse_3_1 * K[279]))
+            + u_transverse_2_2
+                * (e107
+                    + u_transverse_2_2
+                        * (q_transverse_2_2 * K[149] - q_transverse_1_2 * K[291]
+                            - q_transverse_3_2 * K[297])
+                    + u_transverse_3_2
+                        * (q_transverse_1_2 * K[290] - q_transverse_2_2 * K[166]
+                            + q_transverse_3_2 * K[177]))
+            + u_transverse_3_1
+                * (u_transverse_3_1
+                    * (q_transverse_2_2 * K[278] - q_transverse_1_2 * K[275]
+                        + q_transverse_3_2 * K[31])
+                    + u_transverse_3_2
+                        * (e34 - q_transverse_1_1 * K[277] + q_transverse_2_1 * K[281]))
+            + e76
+                * (q_transverse_2_2 * K[296] - q_transverse_1_2 * K[292]
+                    - q_transverse_3_2 * K[155]) - q_transverse_1_2 * K[289]
+            + q_transverse_2_2 * K[295] - q_transverse_3_2 * K[298];
         out[6] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[349] + e64 + e66 + e67 + e68 + e69 + e94
+                    * (K[264] + e78 + e80 + e81 + e82 + e83 + e114
                         + q_transverse_1_1
-                            * (e3 + q_transverse_3_1 * K[429]
-                                + q_transverse_1_1 * K[430]))
+                            * (e3 - q_transverse_3_1 * K[302]
+                                - q_transverse_1_1 * K[303]))
                     + q_transverse_2_1
-                        * (K[6]
-                            + q_transverse_2_2
-                                * (q_transverse_3_2 * K[42] + q_transverse_2_2 * K[45])
-                            + K[46] * e6 + e11 + e12
+                        * (q_transverse_2_2
+                            * (q_transverse_2_2 * K[56] - q_transverse_3_2 * K[51])
+                            + K[57] * e6 + e18 + e19 + e20
                             + q_transverse_1_2
-                                * (q_transverse_2_2 * K[17] + e65
-                                    + q_transverse_1_2 * K[26])
+                                * (e79 - q_transverse_2_2 * K[24]
+                                    + q_transverse_1_2 * K[35])
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[431] + q_transverse_2_1 * K[432]))
+                                * (q_transverse_2_1 * K[305] - q_transverse_3_1 * K[304]))
                     + q_transverse_3_1
-                        * (K[428] + e130 + e131 + e132 + e133 + e1 * K[434]
-                            + e0 * K[435])) + u_transverse_1_1 * e134
-                + u_transverse_1_2 * e135 + u_transverse_3_1 * e136
-                + u_transverse_3_2 * e137 + u_stretch_x_1_1 * K[426]
-                + u_stretch_x_2_1 * K[427])
+                        * (e123 + e124 + e125 + e126 - e1 * K[307] + e127 - e0 * K[308]))
+                + u_transverse_1_1 * e128 + u_transverse_1_2 * e129
+                + u_transverse_3_1 * e130 + u_transverse_3_2 * e131
+                + u_stretch_x_1_1 * K[236] + u_stretch_x_2_1 * K[244])
             + u_transverse_1_1
-                * (q_transverse_1_1 * (e105 + e106 + u_transverse_1_1 * K[239])
-                    + q_transverse_1_2 * (u_transverse_1_2 * K[362] + e138 + e139)
-                    + q_transverse_2_1 * (e117 + e140 + u_transverse_1_1 * K[365])
-                    + q_transverse_2_2 * (u_transverse_1_2 * K[371] + e141 + e142)
-                    + q_transverse_3_1 * e143 + q_transverse_3_2 * e146)
+                * (q_transverse_1_1
+                    * (u_transverse_3_1 * K[122] - u_transverse_2_1 * K[126]
+                        + u_transverse_1_1 * K[37]) + q_transverse_1_2 * e134
+                    + q_transverse_2_1
+                        * (u_transverse_2_1 * K[132] + u_transverse_3_1 * K[279]
+                            - u_transverse_1_1 * K[274]) + q_transverse_2_2 * e137
+                    + q_transverse_3_1 * e138 + q_transverse_3_2 * e141)
             + u_transverse_1_2
-                * (q_transverse_1_1 * (e138 + e139 + u_transverse_1_2 * K[239])
-                    + q_transverse_2_1 * (e141 + e142 + u_transverse_1_2 * K[365]) + e147
-                    + q_transverse_3_1 * e148 + e150)
+                * (q_transverse_1_1 * (e132 + e133 + u_transverse_1_2 * K[37])
+                    + q_transverse_2_1 * (e135 + e136 - u_transverse_1_2 * K[274]) + e142
+                    + q_transverse_3_1 * e143 + e144)
             + u_transverse_2_1
-                * (u_transverse_2_1 * e151
+                * (u_transverse_2_1 * e145
                     + u_transverse_2_2
-                        * (q_transverse_1_2 * K[375] + q_transverse_2_2 * K[439]
-                            + q_transverse_3_2 * K[437]) + u_transverse_3_1 * e152
-                    + u_transverse_3_2 * e154)
-            + u_transverse_2_2
-                * (u_transverse_2_2 * e151 + e155 + u_transverse_3_2 * e152)
+                        * (q_transverse_3_2 * K[157] + q_transverse_1_2 * K[132]
+                            - q_transverse_2_2 * K[160]) + e148
+                    + u_transverse_3_2 * e149)
+            + u_transverse_2_2 * (u_transverse_2_2 * e145 + e150 + e151)
             + u_transverse_3_1
-                * (u_transverse_3_1 * e156
+                * (u_transverse_3_1 * e152
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * K[379] + q_transverse_2_2 * K[441] + e157))
-            + e61 * e156 + q_transverse_2_1 * K[443];
+                        * (e33 + q_transverse_1_2 * K[281] - q_transverse_2_2 * K[312]))
+            + e76 * e152 - q_transverse_2_1 * K[310];
         out[7] = omega
             * (omega
                 * (q_transverse_1_2
-                    * (K[349] + e68 + e69 + e93 + e94 + e95 + e96
+                    * (K[264] + e82 + e83 + e113 + e114 + e115 + e116
                         + q_transverse_1_2
-                            * (e10 + q_transverse_3_2 * K[459]
-                                + q_transverse_1_2 * K[460])
+                            * (e16 - q_transverse_3_2 * K[314]
+                                - q_transverse_1_2 * K[315])
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[32] + q_transverse_2_2 * K[458]))
+                            * (q_transverse_3_2 * K[41] - q_transverse_2_2 * K[313]))
                     + q_transverse_2_2
-                        * (K[6] + e11 + e12 + e0 * K[46] + e1 * K[50]
+                        * (e18 + e19 + e20 + e0 * K[57] + e1 * K[61]
                             + q_transverse_1_1
-                                * (e9 + q_transverse_2_1 * K[17] + q_transverse_1_1 * K[26])
+                                * (e11 - q_transverse_2_1 * K[24]
+                                    + q_transverse_1_1 * K[35])
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[42] + q_transverse_2_1 * K[45])
+                                * (q_transverse_2_1 * K[56] - q_transverse_3_1 * K[51])
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[461] + q_transverse_2_2 * K[462]))
+                                * (q_transverse_2_2 * K[317] - q_transverse_3_2 * K[316]))
                     + q_transverse_3_2
-                        * (K[428] + e132 + e133 + e158 + e159 + e160 + e1 * K[463]))
-                + u_transverse_1_1 * e135 + u_transverse_1_2 * e134
-                + u_transverse_3_1 * e137 + u_transverse_3_2 * e136)
-            + u_transverse_1_2
-                * (q_transverse_1_2 * e102
-                    + q_transverse_2_2
-                        * (u_transverse_1_2 * e112 + u_transverse_2_2 * (K[450] + K[464])
-                            + u_transverse_3_2 * (K[398] + K[465]))
-                    + q_transverse_3_2 * e161 + q_transverse_1_1 * e107
-                    + q_transverse_2_1 * (e117 + e140 + u_transverse_1_1 * K[371])
-                    + q_transverse_3_1 * e162)
-            + u_transverse_2_2
-                * (u_transverse_2_2
-                    * (q_transverse_1_2 * e113 + q_transverse_2_2 * (K[273] + K[453])
-                        + q_transverse_3_2 * e163)
-                    + u_transverse_3_2
-                        * (q_transverse_1_2 * e115 + q_transverse_2_2 * (K[452] + K[467])
-                            + q_transverse_3_2 * e164) + q_transverse_1_1 * e118
-                    + q_transverse_2_1
-                        * (u_transverse_1_1 * K[375] + u_transverse_2_1 * K[439]
-                            + u_transverse_3_1 * K[437]) + q_transverse_3_1 * e166)
-            + u_transverse_3_2
-                * (u_transverse_3_2
-                    * (q_transverse_1_2 * e123 + q_transverse_2_2 * e167
-                        + q_transverse_3_2 * e168) + q_transverse_1_1 * e126
-                    + q_transverse_2_1
-                        * (e165 + u_transverse_1_1 * K[376] + u_transverse_3_1 * K[441])
-                    + q_transverse_3_1 * e170)
+                        * (e125 + e126 + e127 + e153 + e154 + e155 - e1 * K[318]))
+                + u_transverse_1_1 * e129 + u_transverse_1_2 * e128
+                + u_transverse_3_1 * e131 + u_transverse_3_2 * e130)
             + u_transverse_1_1
-                * (e147 + e150
+                * (e142 + e144 + q_transverse_1_1 * e134
                     + u_transverse_1_1
-                        * (q_transverse_1_2 * K[239] + q_transverse_2_2 * K[365]
-                            + q_transverse_3_2 * K[436]))
-            + u_transverse_2_1
-                * (e155
+                        * (q_transverse_1_2 * K[37] - q_transverse_2_2 * K[274]
+                            + q_transverse_3_2 * K[309]) + q_transverse_2_1 * e137
+                    + q_transverse_3_1 * e141)
+            + u_transverse_1_2
+                * (q_transverse_1_2 * e121
                     + u_transverse_2_1
-                        * (q_transverse_1_2 * K[241] + q_transverse_2_2 * K[267]
-                            + q_transverse_3_2 * K[268]))
-            + q_transverse_2_2 * (K[443] + K[470] + K[438] * e62)
-            + q_transverse_1_2 * e129 + q_transverse_3_2 * (K[471] + K[269] * e62);
+                        * (e30 - q_transverse_1_1 * K[126] - q_transverse_3_1 * K[137])
+                    + q_transverse_2_2
+                        * (u_transverse_2_2 * K[165] - u_transverse_3_2 * K[319]
+                            - u_transverse_1_2 * K[291])
+                    + u_transverse_3_1 * (e105 + e156 + q_transverse_2_1 * K[279])
+                    + q_transverse_3_2 * e157)
+            + u_transverse_2_1
+                * (e150 + e151
+                    + u_transverse_2_1
+                        * (q_transverse_1_2 * K[27] - q_transverse_2_2 * K[158]
+                            + q_transverse_3_2 * K[58])
+                    + u_transverse_2_2
+                        * (q_transverse_3_1 * K[157] + q_transverse_1_1 * K[132]
+                            - q_transverse_2_1 * K[160]))
+            + u_transverse_2_2
+                * (e148
+                    + u_transverse_2_2
+                        * (q_transverse_1_2 * K[149] - q_transverse_2_2 * K[168]
+                            + q_transverse_3_2 * K[172])
+                    + u_transverse_3_2
+                        * (q_transverse_2_2 * K[167] - q_transverse_1_2 * K[166]
+                            - q_transverse_3_2 * K[323]))
+            + u_transverse_3_1
+                * (u_transverse_3_1
+                    * (q_transverse_1_2 * K[278] - q_transverse_2_2 * K[311]
+                        + q_transverse_3_2 * K[54])
+                    + u_transverse_3_2
+                        * (e35 + q_transverse_1_1 * K[281] - q_transverse_2_1 * K[312]))
+            + e76
+                * (q_transverse_1_2 * K[296] - q_transverse_2_2 * K[322]
+                    + q_transverse_3_2 * K[173]) + q_transverse_1_2 * K[295]
+            - q_transverse_2_2 * K[321] + q_transverse_3_2 * K[324];
         out[8] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[350] + e70 + e72 + e73 + e74 + e99
+                    * (K[269] + e84 + e86 + e87 + e88 + e119
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[429] + q_transverse_3_1 * K[27]
-                                + q_transverse_1_1 * K[474]) + K[360] * e6)
+                            * (q_transverse_3_1 * K[36] - q_transverse_2_1 * K[302]
+                                - q_transverse_1_1 * K[325]) + K[270] * e12)
                     + q_transverse_2_1
-                        * (K[428] + e130 + e131 + e132 + e133
+                        * (e123 + e124 + e125 + e126 + e127
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[46] + q_transverse_2_1 * K[475])
-                            + K[434] * e6)
+                                * (q_transverse_3_1 * K[57] - q_transverse_2_1 * K[326])
+                            + K[307] * e12)
                     + q_transverse_3_1
-                        * (K[7] + e13 + e14 + e1 * K[53]
+                        * (e24 + e25 + e1 * K[65] + e26
                             + q_transverse_1_2
-                                * (q_transverse_2_2 * K[18] + q_transverse_3_2 * K[22]
-                                    + q_transverse_1_2 * K[27])
+                                * (q_transverse_1_2 * K[36] - q_transverse_2_2 * K[25]
+                                    - q_transverse_3_2 * K[30])
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[43] + q_transverse_2_2 * K[46])
-                            + e0 * K[476])) + u_transverse_1_1 * e171
-                + u_transverse_1_2 * e172 + u_transverse_2_1 * e173
-                + u_transverse_2_2 * e174 + u_stretch_x_1_1 * K[472]
-                + u_stretch_x_2_1 * K[473])
+                                * (q_transverse_2_2 * K[57] - q_transverse_3_2 * K[53])
+                            + e0 * K[327])) + u_transverse_1_1 * e158
+                + u_transverse_1_2 * e159 + u_transverse_2_1 * e160
+                + u_transverse_2_2 * e161 + u_stretch_x_1_1 * K[237]
+                + u_stretch_x_2_1 * K[245])
             + u_transverse_1_1
-                * (q_transverse_1_1 * (e109 + e110 + u_transverse_1_1 * K[240])
-                    + q_transverse_1_2 * (u_transverse_1_2 * K[363] + e175 + e176)
-                    + q_transverse_2_1 * e143 + q_transverse_2_2 * e146
-                    + q_transverse_3_1 * (e127 + e177 + u_transverse_1_1 * K[366])
-                    + q_transverse_3_2 * (u_transverse_1_2 * K[372] + e178 + e179))
+                * (q_transverse_1_1
+                    * (u_transverse_2_1 * K[122] - u_transverse_3_1 * K[127]
+                        + u_transverse_1_1 * K[38]) + q_transverse_1_2 * e164
+                    + q_transverse_2_1 * e138 + q_transverse_2_2 * e141
+                    + q_transverse_3_1
+                        * (u_transverse_2_1 * K[281] + u_transverse_3_1 * K[138]
+                            - u_transverse_1_1 * K[275]) + q_transverse_3_2 * e167)
             + u_transverse_1_2
-                * (q_transverse_1_1 * (e175 + e176 + u_transverse_1_2 * K[240])
-                    + q_transverse_2_1 * e148 + e180
-                    + q_transverse_3_1 * (e178 + e179 + u_transverse_1_2 * K[366])
-                    + e181)
+                * (q_transverse_1_1 * (e162 + e163 + u_transverse_1_2 * K[38])
+                    + q_transverse_2_1 * e143 + e168
+                    + q_transverse_3_1 * (e165 + e166 - u_transverse_1_2 * K[275])
+                    + e169)
             + u_transverse_2_1
-                * (u_transverse_2_1 * e182
+                * (u_transverse_2_1 * e170
                     + u_transverse_2_2
-                        * (e153 + q_transverse_1_2 * K[376] + q_transverse_3_2 * K[441])
-                    + u_transverse_3_1 * e183 + u_transverse_3_2 * e184)
-            + u_transverse_2_2
-                * (u_transverse_2_2 * e182 + e185 + u_transverse_3_2 * e183)
+                        * (e31 + q_transverse_1_2 * K[279] - q_transverse_3_2 * K[312])
+                    + e172 + u_transverse_3_2 * e173)
+            + u_transverse_2_2 * (u_transverse_2_2 * e170 + e174 + e175)
             + u_transverse_3_1
-                * (u_transverse_3_1 * e186
+                * (u_transverse_3_1 * e176
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * K[380] + q_transverse_2_2 * K[442]
-                            + q_transverse_3_2 * K[477])) + e61 * e186
-            + q_transverse_3_1 * K[478];
+                        * (q_transverse_1_2 * K[138] + q_transverse_2_2 * K[164]
+                            - q_transverse_3_2 * K[176])) + e76 * e176
+            - q_transverse_3_1 * K[328];
         out[9] = omega
             * (omega
                 * (q_transverse_1_2
-                    * (K[350] + e73 + e74 + e97 + e99 + e100
+                    * (K[269] + e87 + e88 + e117 + e119 + e120
                         + q_transverse_1_2
-                            * (q_transverse_2_2 * K[459] + q_transverse_3_2 * K[37]
-                                + q_transverse_1_2 * K[489])
+                            * (q_transverse_3_2 * K[46] - q_transverse_2_2 * K[314]
+                                - q_transverse_1_2 * K[330])
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[31] + q_transverse_2_2 * K[408])
-                        + e1 * K[488])
+                            * (q_transverse_2_2 * K[286] - q_transverse_3_2 * K[40])
+                        - e1 * K[329])
                     + q_transverse_2_2
-                        * (K[428] + e132 + e133 + e158 + e159 + e160
+                        * (e125 + e126 + e127 + e153 + e154 + e155
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[50] + q_transverse_2_2 * K[491])
-                            + e1 * K[490])
+                                * (q_transverse_3_2 * K[61] - q_transverse_2_2 * K[332])
+                            - e1 * K[331])
                     + q_transverse_3_2
-                        * (K[7] + e13 + e14
+                        * (e24 + e25 + e26
                             + q_transverse_1_1
-                                * (q_transverse_2_1 * K[18] + q_transverse_3_1 * K[22]
-                                    + q_transverse_1_1 * K[27])
+                                * (q_transverse_1_1 * K[36] - q_transverse_2_1 * K[25]
+                                    - q_transverse_3_1 * K[30])
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[43] + q_transverse_2_1 * K[46])
-                            + e0 * K[53] + e1 * K[492])) + u_transverse_1_1 * e172
-                + u_transverse_1_2 * e171 + u_transverse_2_1 * e174
-                + u_transverse_2_2 * e173)
-            + u_transverse_1_2
-                * (q_transverse_1_2 * e103 + q_transverse_2_2 * e161
-                    + q_transverse_3_2
-                        * (u_transverse_1_2 * e122 + u_transverse_2_2 * (K[401] + K[493])
-                            + u_transverse_3_2 * (K[485] + K[494]))
-                    + q_transverse_1_1 * e111 + q_transverse_2_1 * e162
-                    + q_transverse_3_1 * (e127 + e177 + u_transverse_1_1 * K[372]))
-            + u_transverse_2_2
-                * (u_transverse_2_2
-                    * (q_transverse_1_2 * e114 + q_transverse_2_2 * e163
-                        + q_transverse_3_2 * e167)
-                    + u_transverse_3_2
-                        * (q_transverse_1_2 * e116 + q_transverse_2_2 * e164
-                            + q_transverse_3_2 * (K[486] + K[495]))
-                    + q_transverse_1_1 * e121 + q_transverse_2_1 * e166
-                    + q_transverse_3_1
-                        * (e169 + u_transverse_1_1 * K[379] + u_transverse_2_1 * K[441]))
-            + u_transverse_3_2
-                * (u_transverse_3_2
-                    * (q_transverse_1_2 * e124 + q_transverse_2_2 * e168
-                        + q_transverse_3_2 * (K[278] + K[487])) + q_transverse_1_1 * e128
-                    + q_transverse_2_1 * e170
-                    + q_transverse_3_1
-                        * (u_transverse_1_1 * K[380] + u_transverse_2_1 * K[442]
-                            + u_transverse_3_1 * K[477]))
+                                * (q_transverse_2_1 * K[57] - q_transverse_3_1 * K[53])
+                            + e0 * K[65] + e1 * K[333])) + u_transverse_1_1 * e159
+                + u_transverse_1_2 * e158 + u_transverse_2_1 * e161
+                + u_transverse_2_2 * e160)
             + u_transverse_1_1
-                * (e180 + e181
+                * (e168 + e169 + q_transverse_1_1 * e164
                     + u_transverse_1_1
-                        * (q_transverse_1_2 * K[240] + q_transverse_2_2 * K[436]
-                            + q_transverse_3_2 * K[366]))
+                        * (q_transverse_1_2 * K[38] + q_transverse_2_2 * K[309]
+                            - q_transverse_3_2 * K[275]) + q_transverse_2_1 * e141
+                    + q_transverse_3_1 * e167)
+            + u_transverse_1_2
+                * (q_transverse_1_2 * e122
+                    + u_transverse_2_1 * (e104 + e156 + q_transverse_3_1 * K[281])
+                    + q_transverse_2_2 * e157
+                    + u_transverse_3_1
+                        * (q_transverse_2_1 * K[133] + e34 - q_transverse_1_1 * K[127])
+                    + q_transverse_3_2
+                        * (u_transverse_2_2 * K[334] - u_transverse_3_2 * K[178]
+                            - u_transverse_1_2 * K[292]))
             + u_transverse_2_1
-                * (e185
+                * (e174 + e175
                     + u_transverse_2_1
-                        * (q_transverse_1_2 * K[378] + q_transverse_2_2 * K[268]
-                            + q_transverse_3_2 * K[438]))
-            + e62
-                * (q_transverse_1_2 * K[242] + q_transverse_2_2 * K[269]
-                    + q_transverse_3_2 * K[277]) + q_transverse_3_2 * (K[478] + K[496])
-            + q_transverse_1_2 * K[425] + q_transverse_2_2 * K[471];
+                        * (q_transverse_2_2 * K[58] + q_transverse_1_2 * K[280]
+                            - q_transverse_3_2 * K[311])
+                    + u_transverse_2_2
+                        * (e146 + q_transverse_1_1 * K[279] - q_transverse_3_1 * K[312]))
+            + u_transverse_2_2
+                * (e172
+                    + u_transverse_2_2
+                        * (q_transverse_2_2 * K[172] - q_transverse_1_2 * K[297]
+                            - q_transverse_3_2 * K[322])
+                    + u_transverse_3_2
+                        * (q_transverse_3_2 * K[179] + q_transverse_1_2 * K[177]
+                            - q_transverse_2_2 * K[323]))
+            + u_transverse_3_1
+                * (u_transverse_3_1
+                    * (q_transverse_1_2 * K[31] + q_transverse_2_2 * K[54]
+                        - q_transverse_3_2 * K[175])
+                    + u_transverse_3_2
+                        * (q_transverse_1_1 * K[138] + q_transverse_2_1 * K[164]
+                            - q_transverse_3_1 * K[176]))
+            + e76
+                * (q_transverse_2_2 * K[173] - q_transverse_1_2 * K[155]
+                    - q_transverse_3_2 * K[180]) - q_transverse_1_2 * K[298]
+            + q_transverse_2_2 * K[324] - q_transverse_3_2 * K[335];
     }
     fn mass_v_dq(
         &self,
@@ -2187,556 +2010,540 @@ impl kanegen_runtime::Model for Model {
         let e0 = q_transverse_3_1 * q_transverse_3_1;
         let e1 = q_transverse_3_2 * q_transverse_3_2;
         let e2 = e0 + e1;
-        let e3 = q_transverse_3_2 * K[12];
+        let e3 = -q_transverse_3_2 * K[18];
         let e4 = q_transverse_1_2
-            * (q_transverse_2_2 * K[11] + e3 + q_transverse_1_2 * K[14]);
-        let e5 = q_transverse_3_2 * K[16];
-        let e6 = q_transverse_2_2 * (e5 + q_transverse_2_2 * K[17]);
-        let e7 = K[18] * e2;
-        let e8 = q_stretch_x_1_1 * K[56];
-        let e9 = q_stretch_x_2_1 * K[62];
-        let e10 = q_transverse_1_2
-            * (q_transverse_2_2 * K[12] + q_transverse_3_2 * K[13]
-                + q_transverse_1_2 * K[15]);
-        let e11 = q_transverse_3_2 * K[21];
-        let e12 = q_transverse_2_2 * (e11 + q_transverse_2_2 * K[19]);
-        let e13 = q_stretch_x_1_1 * K[57];
-        let e14 = q_stretch_x_2_1 * K[63];
-        let e15 = q_transverse_3_1 * K[16];
-        let e16 = q_transverse_2_1 * (e15 + q_transverse_2_1 * K[17]);
-        let e17 = e0 * K[18];
-        let e18 = e1 * K[31];
-        let e19 = q_transverse_3_1 * K[21];
-        let e20 = q_transverse_2_1 * (e19 + q_transverse_2_1 * K[19]);
-        let e21 = e0 * K[22];
-        let e22 = q_transverse_2_2
-            * (q_transverse_3_2 * K[41] + q_transverse_2_2 * K[42]);
-        let e23 = q_stretch_x_1_1 * K[59];
-        let e24 = q_stretch_x_2_1 * K[65];
-        let e25 = e0 * K[43];
-        let e26 = K[146] + K[152];
-        let e27 = K[147] + K[153];
-        let e28 = K[149] + K[155];
-        let e29 = K[158] + K[163];
-        let e30 = K[149] + K[164];
-        let e31 = K[160] + K[165];
-        let e32 = K[167] + K[172];
-        let e33 = K[169] + K[173];
-        let e34 = K[184] + K[188];
-        let e35 = K[160] + K[189];
-        let e36 = K[185] + K[190];
-        let e37 = K[194] + K[198];
-        let e38 = K[169] + K[205];
-        let e39 = K[202] + K[206];
-        let e40 = K[203] + K[207];
-        let e41 = q_transverse_2_1 * K[354];
-        let e42 = q_transverse_2_2 * K[507];
-        let e43 = q_transverse_3_1 * K[12];
-        let e44 = q_transverse_2_1 * (e41 + e43);
-        let e45 = q_stretch_x_1_1 * K[530];
-        let e46 = q_stretch_x_2_1 * K[531];
-        let e47 = q_transverse_1_1
-            * (e43 + q_transverse_2_1 * K[11] + q_transverse_1_1 * K[14]);
-        let e48 = q_transverse_1_1
-            * (q_transverse_2_1 * K[12] + q_transverse_3_1 * K[13]
-                + q_transverse_1_1 * K[15]);
-        let e49 = q_stretch_x_1_1 * K[536];
-        let e50 = q_stretch_x_2_1 * K[537];
-        let e51 = q_transverse_1_2
-            * (e11 + q_transverse_1_2 * K[25] + q_transverse_2_2 * K[16]);
-        let e52 = q_transverse_1_1
-            * (e19 + q_transverse_2_1 * K[16] + q_transverse_1_1 * K[25]);
-        let e53 = q_transverse_2_1
-            * (q_transverse_3_1 * K[41] + q_transverse_2_1 * K[42]);
-        let e54 = q_stretch_x_1_1 * K[542];
-        let e55 = q_stretch_x_2_1 * K[543];
-        let e56 = v_transverse_1_2 * K[84] + v_transverse_2_2 * K[96]
-            + v_transverse_3_2 * K[109];
-        let e57 = v_transverse_1_1 * K[78] + v_transverse_2_1 * K[90]
-            + v_transverse_3_1 * K[102];
-        let e58 = v_transverse_1_2 * K[78] + v_transverse_2_2 * K[90]
+            * (q_transverse_2_2 * K[17] + e3 - q_transverse_1_2 * K[20]);
+        let e5 = q_transverse_3_2 * K[23];
+        let e6 = q_transverse_2_2 * (e5 - q_transverse_2_2 * K[24]);
+        let e7 = -e0 - e1;
+        let e8 = K[25] * e7;
+        let e9 = q_stretch_x_1_1 * K[2];
+        let e10 = -q_stretch_x_2_1 * K[10];
+        let e11 = q_transverse_1_2
+            * (q_transverse_3_2 * K[19] - q_transverse_2_2 * K[18]
+                - q_transverse_1_2 * K[21]);
+        let e12 = -q_transverse_3_2 * K[28];
+        let e13 = q_transverse_2_2 * (e12 + q_transverse_2_2 * K[26]);
+        let e14 = q_stretch_x_1_1 * K[3];
+        let e15 = -q_stretch_x_2_1 * K[11];
+        let e16 = q_transverse_3_1 * K[23];
+        let e17 = q_transverse_2_1 * (e16 - q_transverse_2_1 * K[24]);
+        let e18 = -e0 * K[25];
+        let e19 = -e1 * K[40];
+        let e20 = -q_transverse_3_1 * K[28];
+        let e21 = q_transverse_2_1 * (e20 + q_transverse_2_1 * K[26]);
+        let e22 = -e0 * K[30];
+        let e23 = q_transverse_2_2
+            * (q_transverse_3_2 * K[50] - q_transverse_2_2 * K[51]);
+        let e24 = -q_stretch_x_1_1 * K[5];
+        let e25 = -q_stretch_x_2_1 * K[13];
+        let e26 = -K[52];
+        let e27 = -e0 * K[53];
+        let e28 = q_stretch_x_2_1 * K[184];
+        let e29 = q_transverse_2_1 * K[191];
+        let e30 = q_stretch_x_2_1 * K[185];
+        let e31 = q_stretch_x_2_1 * K[186];
+        let e32 = q_transverse_2_2 * K[196];
+        let e33 = -q_transverse_3_1 * K[18];
+        let e34 = q_transverse_2_1 * (e29 + e33);
+        let e35 = -q_stretch_x_1_1 * K[181];
+        let e36 = -K[187];
+        let e37 = q_transverse_1_1
+            * (q_transverse_2_1 * K[17] + e33 - q_transverse_1_1 * K[20]);
+        let e38 = q_transverse_1_1
+            * (q_transverse_3_1 * K[19] - q_transverse_2_1 * K[18]
+                - q_transverse_1_1 * K[21]);
+        let e39 = -q_stretch_x_1_1 * K[182];
+        let e40 = -K[205];
+        let e41 = q_transverse_1_2
+            * (e12 - q_transverse_1_2 * K[34] + q_transverse_2_2 * K[23]);
+        let e42 = q_transverse_1_1
+            * (e20 + q_transverse_2_1 * K[23] - q_transverse_1_1 * K[34]);
+        let e43 = q_transverse_2_1
+            * (q_transverse_3_1 * K[50] - q_transverse_2_1 * K[51]);
+        let e44 = -q_stretch_x_1_1 * K[183];
+        let e45 = -K[214];
+        let e46 = v_transverse_2_2 * K[91] - v_transverse_1_2 * K[81]
             + v_transverse_3_2 * K[102];
-        let e59 = v_transverse_1_1 * K[79] + v_transverse_2_1 * K[91]
-            + v_transverse_3_1 * K[103];
-        let e60 = v_transverse_1_2 * K[79];
-        let e61 = v_transverse_2_2 * K[91];
-        let e62 = e60 + e61 + v_transverse_3_2 * K[103];
-        let e63 = v_omega * K[84] + v_transverse_1_1 * K[132] + v_transverse_2_1 * K[126]
-            + v_transverse_3_1 * K[127];
-        let e64 = q_transverse_1_1 * e63;
-        let e65 = v_transverse_1_1 * K[126];
-        let e66 = v_omega * K[78] + e65 + v_transverse_2_1 * K[135]
-            + v_transverse_3_1 * K[136];
-        let e67 = q_transverse_2_1 * e66;
-        let e68 = v_transverse_1_1 * K[127];
-        let e69 = v_omega * K[79] + e68 + v_transverse_2_1 * K[136]
-            + v_transverse_3_1 * K[141];
-        let e70 = q_transverse_3_1 * e69;
-        let e71 = v_transverse_1_2 * K[132] + v_transverse_2_2 * K[126]
-            + v_transverse_3_2 * K[127];
-        let e72 = v_transverse_1_2 * K[126];
-        let e73 = e72 + v_transverse_2_2 * K[135] + v_transverse_3_2 * K[136];
-        let e74 = v_transverse_1_2 * K[127];
-        let e75 = e74 + v_transverse_2_2 * K[136] + v_transverse_3_2 * K[141];
-        let e76 = v_stretch_x_1_1 * K[58];
-        let e77 = v_stretch_x_2_1 * K[64];
-        let e78 = q_transverse_1_2 * e63 + q_transverse_2_2 * e66
-            + q_transverse_3_2 * e69 + q_transverse_1_1 * e71 + q_transverse_2_1 * e73
-            + q_transverse_3_1 * e75;
-        let e79 = e65 + v_omega * K[96] + v_transverse_2_1 * K[133]
-            + v_transverse_3_1 * K[129];
-        let e80 = q_transverse_1_1 * e79;
-        let e81 = v_transverse_2_1 * K[139];
-        let e82 = v_omega * K[90] + v_transverse_1_1 * K[135] + e81
-            + v_transverse_3_1 * K[137];
-        let e83 = q_transverse_2_1 * e82;
-        let e84 = v_transverse_1_1 * K[136];
-        let e85 = v_transverse_3_1 * K[142];
-        let e86 = v_omega * K[91] + e84 + v_transverse_2_1 * K[144] + e85;
-        let e87 = q_transverse_3_1 * e86;
-        let e88 = e72 + v_transverse_2_2 * K[133] + v_transverse_3_2 * K[129];
-        let e89 = v_transverse_2_2 * K[139];
-        let e90 = v_transverse_1_2 * K[135] + e89 + v_transverse_3_2 * K[137];
-        let e91 = v_transverse_1_2 * K[136];
-        let e92 = v_transverse_3_2 * K[142];
-        let e93 = e91 + v_transverse_2_2 * K[144] + e92;
-        let e94 = v_stretch_x_1_1 * K[113];
-        let e95 = v_stretch_x_2_1 * K[116];
-        let e96 = q_transverse_1_2 * e79 + q_transverse_2_2 * e82
-            + q_transverse_3_2 * e86 + q_transverse_1_1 * e88 + q_transverse_2_1 * e90
-            + q_transverse_3_1 * e93;
-        let e97 = e68 + v_omega * K[109] + v_transverse_2_1 * K[129]
+        let e47 = v_transverse_1_1 * K[75] - v_transverse_2_1 * K[85]
+            + v_transverse_3_1 * K[95];
+        let e48 = v_transverse_1_2 * K[75] - v_transverse_2_2 * K[85]
+            + v_transverse_3_2 * K[95];
+        let e49 = v_transverse_1_1 * K[76] - v_transverse_2_1 * K[86]
+            - v_transverse_3_1 * K[96];
+        let e50 = v_transverse_1_2 * K[76];
+        let e51 = -v_transverse_2_2 * K[86];
+        let e52 = e50 + e51 - v_transverse_3_2 * K[96];
+        let e53 = v_transverse_1_1 * K[125] - v_omega * K[81] - v_transverse_2_1 * K[119]
+            - v_transverse_3_1 * K[120];
+        let e54 = q_transverse_1_1 * e53;
+        let e55 = -v_transverse_1_1 * K[119];
+        let e56 = v_omega * K[75] + e55 + v_transverse_2_1 * K[128]
+            - v_transverse_3_1 * K[129];
+        let e57 = q_transverse_2_1 * e56;
+        let e58 = -v_transverse_1_1 * K[120];
+        let e59 = v_omega * K[76] + e58 - v_transverse_2_1 * K[129]
             + v_transverse_3_1 * K[134];
-        let e98 = q_transverse_1_1 * e97;
-        let e99 = v_transverse_2_1 * K[137];
-        let e100 = e84 + v_omega * K[102] + e99 + v_transverse_3_1 * K[140];
-        let e101 = q_transverse_2_1 * e100;
-        let e102 = v_transverse_1_1 * K[141];
-        let e103 = v_transverse_2_1 * K[142];
-        let e104 = v_transverse_3_1 * K[145];
-        let e105 = v_omega * K[103] + e102 + e103 + e104;
-        let e106 = e74 + v_transverse_2_2 * K[129] + v_transverse_3_2 * K[134];
-        let e107 = v_transverse_2_2 * K[137];
-        let e108 = e91 + e107 + v_transverse_3_2 * K[140];
-        let e109 = v_transverse_3_2 * K[145];
-        let e110 = v_transverse_1_2 * K[141] + v_transverse_2_2 * K[142] + e109;
-        let e111 = v_stretch_x_1_1 * K[114];
-        let e112 = v_stretch_x_2_1 * K[117];
-        let e113 = q_transverse_1_2 * e97 + q_transverse_2_2 * e100
-            + q_transverse_3_2 * e105 + q_transverse_1_1 * e106 + q_transverse_2_1 * e108
-            + q_transverse_3_1 * e110;
-        let e114 = e60 + e61 + v_transverse_3_2 * K[110];
-        let e115 = v_transverse_1_2 * e26;
-        let e116 = e115 + v_transverse_2_2 * e29 + v_transverse_3_2 * e30;
-        let e117 = v_transverse_1_2 * e27;
-        let e118 = e117 + v_transverse_2_2 * e30 + v_transverse_3_2 * e32;
-        let e119 = K[158] + K[559];
-        let e120 = v_transverse_2_2 * e34;
-        let e121 = v_transverse_1_2 * e29 + e120 + v_transverse_3_2 * e31;
-        let e122 = v_transverse_1_2 * e30;
-        let e123 = v_transverse_3_2 * e33;
-        let e124 = e122 + v_transverse_2_2 * e35 + e123;
-        let e125 = v_stretch_y_1_1 * K[120];
-        let e126 = K[167] + K[560];
-        let e127 = v_transverse_2_2 * e31;
-        let e128 = e122 + e127 + v_transverse_3_2 * e38;
-        let e129 = v_transverse_3_2 * e39;
-        let e130 = v_transverse_1_2 * e32 + v_transverse_2_2 * e33 + e129;
-        let e131 = e102 + e103 + e104 + v_omega * K[110];
-        let e132 = v_stretch_y_1_1 * K[121];
-        let e133 = v_transverse_1_2 * K[85] + v_transverse_2_2 * K[97]
-            + v_transverse_3_2 * K[111];
-        let e134 = v_transverse_1_1 * K[81] + v_transverse_2_1 * K[93]
-            + v_transverse_3_1 * K[105];
-        let e135 = v_transverse_1_2 * K[81];
-        let e136 = v_transverse_2_2 * K[93];
-        let e137 = e135 + e136 + v_transverse_3_2 * K[105];
-        let e138 = q_transverse_1_1 * e66;
-        let e139 = e81 + v_omega * K[85] + v_transverse_1_1 * K[133]
-            + v_transverse_3_1 * K[144];
-        let e140 = q_transverse_2_1 * e139;
-        let e141 = e85 + e99 + v_omega * K[81] + v_transverse_1_1 * K[129];
-        let e142 = q_transverse_3_1 * e141;
-        let e143 = e89 + v_transverse_1_2 * K[133] + v_transverse_3_2 * K[144];
-        let e144 = e92 + e107 + v_transverse_1_2 * K[129];
-        let e145 = q_transverse_1_2 * e66 + q_transverse_2_2 * e139
-            + q_transverse_3_2 * e141 + q_transverse_1_1 * e73 + q_transverse_2_1 * e143
-            + q_transverse_3_1 * e144;
-        let e146 = q_transverse_1_1 * e82;
-        let e147 = v_omega * K[97] + v_transverse_1_1 * K[139]
-            + v_transverse_2_1 * K[179] + v_transverse_3_1 * K[176];
+        let e60 = q_transverse_3_1 * e59;
+        let e61 = v_transverse_1_2 * K[125] - v_transverse_2_2 * K[119]
+            - v_transverse_3_2 * K[120];
+        let e62 = -v_transverse_1_2 * K[119];
+        let e63 = e62 + v_transverse_2_2 * K[128] - v_transverse_3_2 * K[129];
+        let e64 = -v_transverse_1_2 * K[120];
+        let e65 = e64 - v_transverse_2_2 * K[129] + v_transverse_3_2 * K[134];
+        let e66 = -v_stretch_x_1_1 * K[4];
+        let e67 = v_stretch_x_2_1 * K[12];
+        let e68 = q_transverse_1_2 * e53 + q_transverse_2_2 * e56
+            + q_transverse_3_2 * e59 + q_transverse_1_1 * e61 + q_transverse_2_1 * e63
+            + q_transverse_3_1 * e65;
+        let e69 = e55 + v_omega * K[91] + v_transverse_2_1 * K[126]
+            - v_transverse_3_1 * K[122];
+        let e70 = q_transverse_1_1 * e69;
+        let e71 = -v_transverse_2_1 * K[132];
+        let e72 = v_transverse_1_1 * K[128] - v_omega * K[85] + e71
+            + v_transverse_3_1 * K[130];
+        let e73 = q_transverse_2_1 * e72;
+        let e74 = -v_transverse_1_1 * K[129];
+        let e75 = -v_transverse_3_1 * K[135];
+        let e76 = e74 - v_omega * K[86] + v_transverse_2_1 * K[137] + e75;
+        let e77 = q_transverse_3_1 * e76;
+        let e78 = e62 + v_transverse_2_2 * K[126] - v_transverse_3_2 * K[122];
+        let e79 = -v_transverse_2_2 * K[132];
+        let e80 = v_transverse_1_2 * K[128] + e79 + v_transverse_3_2 * K[130];
+        let e81 = -v_transverse_1_2 * K[129];
+        let e82 = -v_transverse_3_2 * K[135];
+        let e83 = e81 + v_transverse_2_2 * K[137] + e82;
+        let e84 = v_stretch_x_1_1 * K[106];
+        let e85 = -v_stretch_x_2_1 * K[109];
+        let e86 = q_transverse_1_2 * e69 + q_transverse_2_2 * e72
+            + q_transverse_3_2 * e76 + q_transverse_1_1 * e78 + q_transverse_2_1 * e80
+            + q_transverse_3_1 * e83;
+        let e87 = e58 + v_omega * K[102] - v_transverse_2_1 * K[122]
+            + v_transverse_3_1 * K[127];
+        let e88 = q_transverse_1_1 * e87;
+        let e89 = v_transverse_2_1 * K[130];
+        let e90 = e74 + v_omega * K[95] + e89 - v_transverse_3_1 * K[133];
+        let e91 = q_transverse_2_1 * e90;
+        let e92 = v_transverse_1_1 * K[134];
+        let e93 = -v_transverse_2_1 * K[135];
+        let e94 = -v_transverse_3_1 * K[138];
+        let e95 = e92 - v_omega * K[96] + e93 + e94;
+        let e96 = e64 - v_transverse_2_2 * K[122] + v_transverse_3_2 * K[127];
+        let e97 = v_transverse_2_2 * K[130];
+        let e98 = e81 + e97 - v_transverse_3_2 * K[133];
+        let e99 = -v_transverse_3_2 * K[138];
+        let e100 = v_transverse_1_2 * K[134] - v_transverse_2_2 * K[135] + e99;
+        let e101 = v_stretch_x_1_1 * K[107];
+        let e102 = -v_stretch_x_2_1 * K[110];
+        let e103 = q_transverse_1_2 * e87 + q_transverse_2_2 * e90
+            + q_transverse_3_2 * e95 + q_transverse_1_1 * e96 + q_transverse_2_1 * e98
+            + q_transverse_3_1 * e100;
+        let e104 = e50 + e51 - v_transverse_3_2 * K[103];
+        let e105 = -v_transverse_1_2 * K[139];
+        let e106 = e105 + v_transverse_2_2 * K[145] - v_transverse_3_2 * K[146];
+        let e107 = v_transverse_1_2 * K[140];
+        let e108 = e107 - v_transverse_2_2 * K[146] + v_transverse_3_2 * K[151];
+        let e109 = -v_transverse_2_2 * K[165];
+        let e110 = v_transverse_1_2 * K[145] + e109 + v_transverse_3_2 * K[148];
+        let e111 = -v_transverse_1_2 * K[146];
+        let e112 = -v_transverse_3_2 * K[153];
+        let e113 = e111 + v_transverse_2_2 * K[166] + e112;
+        let e114 = v_stretch_y_1_1 * K[113];
+        let e115 = e92 + e93 + e94 - v_omega * K[103];
+        let e116 = v_transverse_2_2 * K[148];
+        let e117 = e111 + e116 - v_transverse_3_2 * K[177];
+        let e118 = v_transverse_3_2 * K[178];
+        let e119 = v_transverse_1_2 * K[151] - v_transverse_2_2 * K[153] + e118;
+        let e120 = v_stretch_y_1_1 * K[114];
+        let e121 = v_transverse_1_2 * K[82] + v_transverse_2_2 * K[92]
+            - v_transverse_3_2 * K[104];
+        let e122 = v_transverse_1_1 * K[78] - v_transverse_2_1 * K[88]
+            + v_transverse_3_1 * K[98];
+        let e123 = v_transverse_1_2 * K[78];
+        let e124 = -v_transverse_2_2 * K[88];
+        let e125 = e123 + e124 + v_transverse_3_2 * K[98];
+        let e126 = q_transverse_1_1 * e56;
+        let e127 = e71 + v_omega * K[82] + v_transverse_1_1 * K[126]
+            + v_transverse_3_1 * K[137];
+        let e128 = q_transverse_2_1 * e127;
+        let e129 = e75 + e89 + v_omega * K[78] - v_transverse_1_1 * K[122];
+        let e130 = q_transverse_3_1 * e129;
+        let e131 = e79 + v_transverse_1_2 * K[126] + v_transverse_3_2 * K[137];
+        let e132 = e82 + e97 - v_transverse_1_2 * K[122];
+        let e133 = q_transverse_1_2 * e56 + q_transverse_2_2 * e127
+            + q_transverse_3_2 * e129 + q_transverse_1_1 * e63 + q_transverse_2_1 * e131
+            + q_transverse_3_1 * e132;
+        let e134 = q_transverse_1_1 * e72;
+        let e135 = v_omega * K[92] - v_transverse_1_1 * K[132]
+            + v_transverse_2_1 * K[160] - v_transverse_3_1 * K[157];
+        let e136 = q_transverse_2_1 * e135;
+        let e137 = -v_transverse_2_1 * K[157];
+        let e138 = v_transverse_1_1 * K[130] - v_omega * K[88] + e137
+            + v_transverse_3_1 * K[163];
+        let e139 = q_transverse_3_1 * e138;
+        let e140 = v_transverse_2_2 * K[160] - v_transverse_1_2 * K[132]
+            - v_transverse_3_2 * K[157];
+        let e141 = -v_transverse_2_2 * K[157];
+        let e142 = v_transverse_1_2 * K[130] + e141 + v_transverse_3_2 * K[163];
+        let e143 = -v_stretch_x_1_1 * K[6];
+        let e144 = v_stretch_x_2_1 * K[14];
+        let e145 = q_transverse_1_2 * e72 + q_transverse_2_2 * e135
+            + q_transverse_3_2 * e138 + q_transverse_1_1 * e80 + q_transverse_2_1 * e140
+            + q_transverse_3_1 * e142;
+        let e146 = q_transverse_1_1 * e90;
+        let e147 = e137 - v_omega * K[104] + v_transverse_1_1 * K[137]
+            + v_transverse_3_1 * K[161];
         let e148 = q_transverse_2_1 * e147;
-        let e149 = v_transverse_2_1 * K[176];
-        let e150 = v_omega * K[93] + v_transverse_1_1 * K[137] + e149
-            + v_transverse_3_1 * K[182];
-        let e151 = q_transverse_3_1 * e150;
-        let e152 = v_transverse_1_2 * K[139] + v_transverse_2_2 * K[179]
-            + v_transverse_3_2 * K[176];
-        let e153 = v_transverse_2_2 * K[176];
-        let e154 = v_transverse_1_2 * K[137] + e153 + v_transverse_3_2 * K[182];
-        let e155 = v_stretch_x_1_1 * K[60];
-        let e156 = v_stretch_x_2_1 * K[66];
-        let e157 = q_transverse_1_2 * e82 + q_transverse_2_2 * e147
-            + q_transverse_3_2 * e150 + q_transverse_1_1 * e90 + q_transverse_2_1 * e152
-            + q_transverse_3_1 * e154;
-        let e158 = q_transverse_1_1 * e100;
-        let e159 = e149 + v_omega * K[111] + v_transverse_1_1 * K[144]
-            + v_transverse_3_1 * K[180];
-        let e160 = q_transverse_2_1 * e159;
-        let e161 = v_transverse_1_1 * K[142];
-        let e162 = v_transverse_2_1 * K[182];
-        let e163 = v_transverse_3_1 * K[183];
-        let e164 = v_omega * K[105] + e161 + e162 + e163;
-        let e165 = e153 + v_transverse_1_2 * K[144] + v_transverse_3_2 * K[180];
-        let e166 = v_transverse_3_2 * K[183];
-        let e167 = v_transverse_1_2 * K[142] + v_transverse_2_2 * K[182] + e166;
-        let e168 = v_stretch_x_1_1 * K[115];
-        let e169 = v_stretch_x_2_1 * K[118];
-        let e170 = q_transverse_1_2 * e100;
-        let e171 = q_transverse_2_2 * e159;
-        let e172 = q_transverse_1_1 * e108;
-        let e173 = q_transverse_2_1 * e165;
-        let e174 = q_transverse_3_1 * e167;
-        let e175 = e135 + e136 + v_transverse_3_2 * K[107];
-        let e176 = e123 + e127 + v_transverse_1_2 * e28;
-        let e177 = v_transverse_2_2 * e36;
-        let e178 = v_transverse_1_2 * e31 + e177 + v_transverse_3_2 * e37;
-        let e179 = e161 + e162 + e163 + v_omega * K[107];
-        let e180 = K[194] + K[563];
-        let e181 = v_transverse_3_2 * e40;
-        let e182 = v_transverse_1_2 * e33 + v_transverse_2_2 * e37 + e181;
-        let e183 = v_stretch_y_1_1 * K[123];
-        let e184 = v_transverse_1_2 * K[86] + v_transverse_2_2 * K[98]
-            + v_transverse_3_2 * K[112];
-        let e185 = q_transverse_1_1 * e69;
-        let e186 = q_transverse_2_1 * e141;
-        let e187 = e104 + v_omega * K[86] + v_transverse_1_1 * K[134]
-            + v_transverse_2_1 * K[140];
-        let e188 = q_transverse_3_1 * e187;
-        let e189 = e109 + v_transverse_1_2 * K[134] + v_transverse_2_2 * K[140];
-        let e190 = q_transverse_1_2 * e69 + q_transverse_2_2 * e141
-            + q_transverse_3_2 * e187 + q_transverse_1_1 * e75 + q_transverse_2_1 * e144
-            + q_transverse_3_1 * e189;
-        let e191 = q_transverse_1_1 * e86;
-        let e192 = q_transverse_2_1 * e150;
-        let e193 = e163 + v_omega * K[98] + v_transverse_1_1 * K[140]
-            + v_transverse_2_1 * K[180];
-        let e194 = q_transverse_3_1 * e193;
-        let e195 = e166 + v_transverse_1_2 * K[140] + v_transverse_2_2 * K[180];
-        let e196 = q_transverse_1_2 * e86 + q_transverse_2_2 * e150
-            + q_transverse_3_2 * e193 + q_transverse_1_1 * e93 + q_transverse_2_1 * e154
-            + q_transverse_3_1 * e195;
-        let e197 = q_transverse_1_1 * e105;
-        let e198 = q_transverse_2_1 * e164;
-        let e199 = v_omega * K[112] + v_transverse_1_1 * K[145]
-            + v_transverse_2_1 * K[183] + v_transverse_3_1 * K[201];
-        let e200 = q_transverse_3_1 * e199;
-        let e201 = v_transverse_1_2 * K[145] + v_transverse_2_2 * K[183]
-            + v_transverse_3_2 * K[201];
-        let e202 = v_stretch_x_1_1 * K[61];
-        let e203 = v_stretch_x_2_1 * K[67];
-        let e204 = q_transverse_2_2 * e179;
-        let e205 = q_transverse_3_2 * e199;
-        let e206 = q_transverse_1_1 * e110;
-        let e207 = q_transverse_2_1 * e167;
-        let e208 = q_transverse_3_1 * e201;
+        let e149 = -v_transverse_1_1 * K[135];
+        let e150 = v_transverse_2_1 * K[163];
+        let e151 = -v_transverse_3_1 * K[164];
+        let e152 = v_omega * K[98] + e149 + e150 + e151;
+        let e153 = e141 + v_transverse_1_2 * K[137] + v_transverse_3_2 * K[161];
+        let e154 = -v_transverse_3_2 * K[164];
+        let e155 = v_transverse_2_2 * K[163] - v_transverse_1_2 * K[135] + e154;
+        let e156 = -v_stretch_x_1_1 * K[108];
+        let e157 = -v_stretch_x_2_1 * K[111];
+        let e158 = q_transverse_1_2 * e90;
+        let e159 = q_transverse_2_2 * e147;
+        let e160 = q_transverse_1_1 * e98;
+        let e161 = q_transverse_2_1 * e153;
+        let e162 = q_transverse_3_1 * e155;
+        let e163 = e123 + e124 + v_transverse_3_2 * K[100];
+        let e164 = e112 + e116 - v_transverse_1_2 * K[142];
+        let e165 = -v_transverse_2_2 * K[167];
+        let e166 = v_transverse_1_2 * K[148] + e165 + v_transverse_3_2 * K[171];
+        let e167 = e149 + e150 + e151 + v_omega * K[100];
+        let e168 = -v_transverse_3_2 * K[179];
+        let e169 = v_transverse_2_2 * K[171] - v_transverse_1_2 * K[153] + e168;
+        let e170 = v_stretch_y_1_1 * K[116];
+        let e171 = v_transverse_1_2 * K[83] + v_transverse_2_2 * K[93]
+            - v_transverse_3_2 * K[105];
+        let e172 = q_transverse_1_1 * e59;
+        let e173 = q_transverse_2_1 * e129;
+        let e174 = e94 + v_omega * K[83] + v_transverse_1_1 * K[127]
+            - v_transverse_2_1 * K[133];
+        let e175 = q_transverse_3_1 * e174;
+        let e176 = e99 + v_transverse_1_2 * K[127] - v_transverse_2_2 * K[133];
+        let e177 = q_transverse_1_2 * e59 + q_transverse_2_2 * e129
+            + q_transverse_3_2 * e174 + q_transverse_1_1 * e65 + q_transverse_2_1 * e132
+            + q_transverse_3_1 * e176;
+        let e178 = q_transverse_1_1 * e76;
+        let e179 = q_transverse_2_1 * e138;
+        let e180 = e151 + v_omega * K[93] - v_transverse_1_1 * K[133]
+            + v_transverse_2_1 * K[161];
+        let e181 = q_transverse_3_1 * e180;
+        let e182 = e154 - v_transverse_1_2 * K[133] + v_transverse_2_2 * K[161];
+        let e183 = q_transverse_1_2 * e76 + q_transverse_2_2 * e138
+            + q_transverse_3_2 * e180 + q_transverse_1_1 * e83 + q_transverse_2_1 * e142
+            + q_transverse_3_1 * e182;
+        let e184 = q_transverse_1_1 * e95;
+        let e185 = q_transverse_2_1 * e152;
+        let e186 = v_transverse_3_1 * K[176] - v_omega * K[105]
+            - v_transverse_1_1 * K[138] - v_transverse_2_1 * K[164];
+        let e187 = q_transverse_3_1 * e186;
+        let e188 = v_transverse_3_2 * K[176] - v_transverse_1_2 * K[138]
+            - v_transverse_2_2 * K[164];
+        let e189 = -v_stretch_x_1_1 * K[7];
+        let e190 = v_stretch_x_2_1 * K[15];
+        let e191 = q_transverse_2_2 * e167;
+        let e192 = q_transverse_3_2 * e186;
+        let e193 = q_transverse_1_1 * e100;
+        let e194 = q_transverse_2_1 * e155;
+        let e195 = q_transverse_3_1 * e188;
         out.fill(0.0);
         out[10] = v_omega
-            * (K[8]
+            * (K[1] + q_stretch_x_1_1 * K[118]
                 + q_transverse_1_1
-                    * (q_transverse_1_1 * K[58] + q_transverse_2_1 * K[56]
-                        + q_transverse_3_1 * K[57])
+                    * (q_transverse_2_1 * K[2] - q_transverse_1_1 * K[4]
+                        + q_transverse_3_1 * K[3])
                 + q_transverse_1_2
-                    * (q_transverse_1_2 * K[58] + q_transverse_2_2 * K[56]
-                        + q_transverse_3_2 * K[57])
-                + q_transverse_2_1
-                    * (q_transverse_2_1 * K[60] + q_transverse_3_1 * K[59])
-                + q_transverse_2_2
-                    * (q_transverse_2_2 * K[60] + q_transverse_3_2 * K[59]) + K[61] * e2
-                + q_stretch_x_1_1 * K[125]) + v_transverse_1_1 * K[75]
-            + v_transverse_2_1 * K[87] + v_transverse_3_1 * K[99];
-        out[14] = v_omega * K[75];
-        out[16] = v_omega * K[87];
-        out[18] = v_omega * K[99];
+                    * (q_transverse_2_2 * K[2] - q_transverse_1_2 * K[4]
+                        + q_transverse_3_2 * K[3])
+                + q_transverse_2_1 * (-q_transverse_2_1 * K[6] - q_transverse_3_1 * K[5])
+                + q_transverse_2_2 * (-q_transverse_2_2 * K[6] - q_transverse_3_2 * K[5])
+                + K[7] * e7) - v_transverse_1_1 * K[68] - v_transverse_2_1 * K[69]
+            - v_transverse_3_1 * K[70];
+        out[14] = -v_omega * K[68];
+        out[16] = -v_omega * K[69];
+        out[18] = -v_omega * K[70];
         out[20] = v_omega
-            * (K[9]
+            * (q_stretch_x_2_1 * K[174] - K[9]
                 + q_transverse_1_1
-                    * (q_transverse_1_1 * K[64] + q_transverse_2_1 * K[62]
-                        + q_transverse_3_1 * K[63])
+                    * (q_transverse_1_1 * K[12] - q_transverse_2_1 * K[10]
+                        - q_transverse_3_1 * K[11])
                 + q_transverse_1_2
-                    * (q_transverse_1_2 * K[64] + q_transverse_2_2 * K[62]
-                        + q_transverse_3_2 * K[63])
+                    * (q_transverse_1_2 * K[12] - q_transverse_2_2 * K[10]
+                        - q_transverse_3_2 * K[11])
                 + q_transverse_2_1
-                    * (q_transverse_2_1 * K[66] + q_transverse_3_1 * K[65])
+                    * (q_transverse_2_1 * K[14] - q_transverse_3_1 * K[13])
                 + q_transverse_2_2
-                    * (q_transverse_2_2 * K[66] + q_transverse_3_2 * K[65]) + K[67] * e2
-                + q_stretch_x_2_1 * K[199]) + v_transverse_1_1 * K[76]
-            + v_transverse_2_1 * K[88] + v_transverse_3_1 * K[100];
-        out[24] = v_omega * K[76];
-        out[26] = v_omega * K[88];
-        out[28] = v_omega * K[100];
+                    * (q_transverse_2_2 * K[14] - q_transverse_3_2 * K[13]) + K[15] * e2)
+            + v_transverse_1_1 * K[71] - v_transverse_2_1 * K[72]
+            - v_transverse_3_1 * K[73];
+        out[24] = v_omega * K[71];
+        out[26] = -v_omega * K[72];
+        out[28] = -v_omega * K[73];
         out[40] = v_omega
             * (q_transverse_2_1
-                * (K[2] + e4
+                * (K[22] + e4
                     + q_transverse_2_1
-                        * (q_transverse_3_1 * K[19] + q_transverse_2_1 * K[20]) + e6 + e7
-                    + e8 + e9)
+                        * (q_transverse_3_1 * K[26] - q_transverse_2_1 * K[27]) + e6 + e8
+                    + e9 + e10)
                 + q_transverse_3_1
-                    * (K[3] + e10 + e12 + e13 + e14 + e1 * K[22] + e0 * K[23])
+                    * (K[29] + e11 + e13 + e14 + e15 - e1 * K[30] - e0 * K[31])
                 + q_transverse_1_1
-                    * (K[527]
+                    * (e28
                         + q_transverse_1_1
-                            * (q_transverse_1_1 * K[128] + q_transverse_2_1 * K[14]
-                                + q_transverse_3_1 * K[15])
+                            * (q_transverse_1_1 * K[121] - q_transverse_2_1 * K[20]
+                                - q_transverse_3_1 * K[21])
                         + q_transverse_1_2
-                            * (q_transverse_1_2 * K[498] + q_transverse_2_2 * K[528]
-                                + q_transverse_3_2 * K[529]) + e44
-                        + q_transverse_2_2 * (e3 + q_transverse_2_2 * K[354])
-                        + K[355] * e2 + e45 + e46))
+                            * (q_transverse_1_2 * K[190] - q_transverse_2_2 * K[188]
+                                - q_transverse_3_2 * K[189]) + e34
+                        + q_transverse_2_2 * (e3 + q_transverse_2_2 * K[191])
+                        + K[192] * e2 + e35 + e36))
             + q_transverse_1_1
-                * (v_transverse_1_1 * K[84] + v_transverse_2_1 * K[96]
-                    + v_transverse_3_1 * K[109]) + q_transverse_1_2 * e56
-            + q_transverse_2_1 * e57 + q_transverse_2_2 * e58 + q_transverse_3_1 * e59
-            + q_transverse_3_2 * e62 + v_stretch_x_1_1 * K[69] + v_stretch_x_2_1 * K[72];
-        out[41] = v_omega * K[69] + v_transverse_1_1 * K[58] + v_transverse_2_1 * K[113]
-            + v_transverse_3_1 * K[114];
-        out[42] = v_omega * K[72] + v_transverse_1_1 * K[64] + v_transverse_2_1 * K[116]
-            + v_transverse_3_1 * K[117];
-        out[44] = e64 + e67 + e70 + q_transverse_1_2 * e71 + q_transverse_2_2 * e73
-            + q_transverse_3_2 * e75 + e76 + e77;
-        out[45] = e78;
-        out[46] = e80 + e83 + e87 + q_transverse_1_2 * e88 + q_transverse_2_2 * e90
-            + q_transverse_3_2 * e93 + e94 + e95;
-        out[47] = e96;
-        out[48] = e98 + e101 + q_transverse_3_1 * e105 + q_transverse_1_2 * e106
-            + q_transverse_2_2 * e108 + q_transverse_3_2 * e110 + e111 + e112;
-        out[49] = e113;
+                * (v_transverse_2_1 * K[91] - v_transverse_1_1 * K[81]
+                    + v_transverse_3_1 * K[102]) + q_transverse_1_2 * e46
+            + q_transverse_2_1 * e47 + q_transverse_2_2 * e48 + q_transverse_3_1 * e49
+            + q_transverse_3_2 * e52 + v_stretch_x_1_1 * K[68] - v_stretch_x_2_1 * K[71];
+        out[41] = v_omega * K[68] - v_transverse_1_1 * K[4] + v_transverse_2_1 * K[106]
+            + v_transverse_3_1 * K[107];
+        out[42] = v_transverse_1_1 * K[12] - v_omega * K[71] - v_transverse_2_1 * K[109]
+            - v_transverse_3_1 * K[110];
+        out[44] = e54 + e57 + e60 + q_transverse_1_2 * e61 + q_transverse_2_2 * e63
+            + q_transverse_3_2 * e65 + e66 + e67;
+        out[45] = e68;
+        out[46] = e70 + e73 + e77 + q_transverse_1_2 * e78 + q_transverse_2_2 * e80
+            + q_transverse_3_2 * e83 + e84 + e85;
+        out[47] = e86;
+        out[48] = e88 + e91 + q_transverse_3_1 * e95 + q_transverse_1_2 * e96
+            + q_transverse_2_2 * e98 + q_transverse_3_2 * e100 + e101 + e102;
+        out[49] = e103;
         out[50] = v_omega
             * (q_transverse_1_2
-                * (K[527] + e44 + e45 + e46
+                * (e28 + e0 * K[192] + e34 + e35 + e36
                     + q_transverse_1_1
-                        * (q_transverse_2_1 * K[528] + q_transverse_3_1 * K[529]
-                            + q_transverse_1_1 * K[498])
+                        * (q_transverse_1_1 * K[190] - q_transverse_2_1 * K[188]
+                            - q_transverse_3_1 * K[189])
                     + q_transverse_1_2
-                        * (q_transverse_2_2 * K[504] + q_transverse_3_2 * K[505]
-                            + q_transverse_1_2 * K[154])
-                    + q_transverse_2_2 * (e42 + q_transverse_3_2 * K[532]) + e0 * K[355]
-                    + e1 * K[508])
+                        * (q_transverse_1_2 * K[204] - q_transverse_2_2 * K[202]
+                            - q_transverse_3_2 * K[203])
+                    + q_transverse_2_2 * (e32 - q_transverse_3_2 * K[195]) + e1 * K[197])
                 + q_transverse_2_2
-                    * (K[2] + e8 + e9 + e16
+                    * (K[22] + e9 + e10 + e17
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[32] + q_transverse_2_2 * K[33]) + e17
-                        + e18 + e47)
-                + q_transverse_3_2 * (K[3] + e13 + e14 + e20 + e21 + e1 * K[34] + e48))
-            + q_transverse_1_1 * e56
+                            * (q_transverse_3_2 * K[41] - q_transverse_2_2 * K[42]) + e18
+                        + e19 + e37)
+                + q_transverse_3_2 * (K[29] + e14 + e15 + e21 + e22 - e1 * K[43] + e38))
+            + q_transverse_1_1 * e46
             + v_transverse_1_1
-                * (q_transverse_2_2 * K[78] + q_transverse_3_2 * K[79]
-                    + q_transverse_1_2 * K[84]) + q_transverse_2_1 * e58
+                * (q_transverse_2_2 * K[75] + q_transverse_3_2 * K[76]
+                    - q_transverse_1_2 * K[81]) + q_transverse_2_1 * e48
             + v_transverse_2_1
-                * (q_transverse_2_2 * K[90] + q_transverse_3_2 * K[91]
-                    + q_transverse_1_2 * K[96]) + q_transverse_3_1 * e114
+                * (q_transverse_1_2 * K[91] - q_transverse_2_2 * K[85]
+                    - q_transverse_3_2 * K[86]) + q_transverse_3_1 * e104
             + v_transverse_3_1
-                * (q_transverse_2_2 * K[102] + q_transverse_3_2 * K[103]
-                    + q_transverse_1_2 * K[109]);
-        out[51] = v_transverse_1_2 * K[58] + v_transverse_2_2 * K[113]
+                * (q_transverse_2_2 * K[95] - q_transverse_3_2 * K[96]
+                    + q_transverse_1_2 * K[102]);
+        out[51] = v_transverse_2_2 * K[106] - v_transverse_1_2 * K[4]
+            + v_transverse_3_2 * K[107];
+        out[52] = v_transverse_1_2 * K[12] - v_transverse_2_2 * K[109]
+            - v_transverse_3_2 * K[110];
+        out[53] = v_transverse_2_2 * K[113] - v_transverse_1_2 * K[112]
             + v_transverse_3_2 * K[114];
-        out[52] = v_transverse_1_2 * K[64] + v_transverse_2_2 * K[116]
-            + v_transverse_3_2 * K[117];
-        out[53] = v_transverse_1_2 * K[119] + v_transverse_2_2 * K[120]
-            + v_transverse_3_2 * K[121];
-        out[54] = e78;
-        out[55] = e64 + e67 + e70 + e76 + e77
+        out[54] = e68;
+        out[55] = e54 + e57 + e60 + e66 + e67
             + q_transverse_1_2
-                * (v_transverse_1_2 * (K[557] + K[558]) + v_transverse_2_2 * e26
-                    + v_transverse_3_2 * e27) + q_transverse_2_2 * e116
-            + q_transverse_3_2 * e118 + v_stretch_y_1_1 * K[119];
-        out[56] = e96;
-        out[57] = e80 + e83 + e87 + e94 + e95
+                * (v_transverse_1_2 * K[355] - v_transverse_2_2 * K[139]
+                    + v_transverse_3_2 * K[140]) + q_transverse_2_2 * e106
+            + q_transverse_3_2 * e108 - v_stretch_y_1_1 * K[112];
+        out[56] = e86;
+        out[57] = e70 + e73 + e77 + e84 + e85
             + q_transverse_1_2
-                * (e115 + v_transverse_2_2 * e119 + v_transverse_3_2 * e28)
-            + q_transverse_2_2 * e121 + q_transverse_3_2 * e124 + e125;
-        out[58] = e113;
-        out[59] = e98 + e101 + e111 + e112
+                * (e105 + v_transverse_2_2 * K[293] - v_transverse_3_2 * K[142])
+            + q_transverse_2_2 * e110 + q_transverse_3_2 * e113 + e114;
+        out[58] = e103;
+        out[59] = e88 + e91 + e101 + e102 + q_transverse_3_1 * e115
             + q_transverse_1_2
-                * (e117 + v_transverse_2_2 * e28 + v_transverse_3_2 * e126)
-            + q_transverse_2_2 * e128 + q_transverse_3_2 * e130 + q_transverse_3_1 * e131
-            + e132;
+                * (e107 - v_transverse_2_2 * K[142] + v_transverse_3_2 * K[294])
+            + q_transverse_2_2 * e117 + q_transverse_3_2 * e119 + e120;
         out[60] = v_omega
             * (q_transverse_1_1
-                * (K[2] + e4 + e6 + e7 + e8 + e9 + e16
+                * (K[22] + e4 + e6 + e8 + e9 + e10 + e17
                     + q_transverse_1_1
-                        * (q_transverse_3_1 * K[25] + q_transverse_1_1 * K[28] + e41))
+                        * (e29 - q_transverse_3_1 * K[34] - q_transverse_1_1 * K[37]))
                 + q_transverse_2_1
-                    * (K[533]
+                    * (e30
                         + q_transverse_1_2
-                            * (e5 + q_transverse_1_2 * K[354]
-                                + q_transverse_2_2 * K[534])
+                            * (e5 + q_transverse_1_2 * K[191]
+                                - q_transverse_2_2 * K[193])
                         + q_transverse_2_1
-                            * (q_transverse_2_1 * K[177] + q_transverse_3_1 * K[42])
+                            * (q_transverse_2_1 * K[158] - q_transverse_3_1 * K[51])
                         + q_transverse_2_2
-                            * (q_transverse_2_2 * K[510] + q_transverse_3_2 * K[535])
-                        + K[433] * e2 + e49 + e50)
+                            * (q_transverse_2_2 * K[207] - q_transverse_3_2 * K[206])
+                        + K[208] * e2 + e39 + e40)
                 + q_transverse_3_1
-                    * (K[5] + e22 + e23 + e24 + e1 * K[43] + e0 * K[44] + e51))
-            + q_transverse_1_1 * e57 + q_transverse_1_2 * e58
+                    * (e23 + e24 + e25 - e1 * K[53] + e26 - e0 * K[54] + e41))
+            + q_transverse_1_1 * e47 + q_transverse_1_2 * e48
             + q_transverse_2_1
-                * (v_transverse_1_1 * K[85] + v_transverse_2_1 * K[97]
-                    + v_transverse_3_1 * K[111]) + q_transverse_2_2 * e133
-            + q_transverse_3_1 * e134 + q_transverse_3_2 * e137 + v_stretch_x_1_1 * K[70]
-            + v_stretch_x_2_1 * K[73];
-        out[61] = v_omega * K[70] + v_transverse_1_1 * K[113] + v_transverse_2_1 * K[60]
-            + v_transverse_3_1 * K[115];
-        out[62] = v_omega * K[73] + v_transverse_1_1 * K[116] + v_transverse_2_1 * K[66]
-            + v_transverse_3_1 * K[118];
-        out[64] = e94 + e95 + e138 + e140 + e142 + q_transverse_1_2 * e73
-            + q_transverse_2_2 * e143 + q_transverse_3_2 * e144;
-        out[65] = e145;
-        out[66] = e146 + e148 + e151 + q_transverse_1_2 * e90 + q_transverse_2_2 * e152
-            + q_transverse_3_2 * e154 + e155 + e156;
-        out[67] = e157;
-        out[68] = e158 + e160 + q_transverse_3_1 * e164 + q_transverse_1_2 * e108
-            + q_transverse_2_2 * e165 + q_transverse_3_2 * e167 + e168 + e169;
-        out[69] = e170 + e171 + q_transverse_3_2 * e164 + e172 + e173 + e174;
+                * (v_transverse_1_1 * K[82] + v_transverse_2_1 * K[92]
+                    - v_transverse_3_1 * K[104]) + q_transverse_2_2 * e121
+            + q_transverse_3_1 * e122 + q_transverse_3_2 * e125 + v_stretch_x_1_1 * K[69]
+            + v_stretch_x_2_1 * K[72];
+        out[61] = v_omega * K[69] + v_transverse_1_1 * K[106] - v_transverse_2_1 * K[6]
+            - v_transverse_3_1 * K[108];
+        out[62] = v_omega * K[72] - v_transverse_1_1 * K[109] + v_transverse_2_1 * K[14]
+            - v_transverse_3_1 * K[111];
+        out[64] = e84 + e85 + e126 + e128 + e130 + q_transverse_1_2 * e63
+            + q_transverse_2_2 * e131 + q_transverse_3_2 * e132;
+        out[65] = e133;
+        out[66] = e134 + e136 + e139 + q_transverse_1_2 * e80 + q_transverse_2_2 * e140
+            + q_transverse_3_2 * e142 + e143 + e144;
+        out[67] = e145;
+        out[68] = e146 + e148 + q_transverse_3_1 * e152 + q_transverse_1_2 * e98
+            + q_transverse_2_2 * e153 + q_transverse_3_2 * e155 + e156 + e157;
+        out[69] = e158 + e159 + q_transverse_3_2 * e152 + e160 + e161 + e162;
         out[70] = v_omega
             * (q_transverse_1_2
-                * (K[2] + e8 + e9 + e16 + e17 + e18 + e47
+                * (K[22] + e9 + e10 + e17 + e18 + e19 + e37
                     + q_transverse_1_2
-                        * (q_transverse_3_2 * K[35] + e42 + q_transverse_1_2 * K[38])
+                        * (e32 - q_transverse_3_2 * K[44] - q_transverse_1_2 * K[47])
                     + q_transverse_2_2
-                        * (q_transverse_2_2 * K[515] + q_transverse_3_2 * K[538]))
+                        * (q_transverse_3_2 * K[198] - q_transverse_2_2 * K[200]))
                 + q_transverse_2_2
-                    * (K[533] + e49 + e50
+                    * (e30 + e0 * K[208] + e39 + e40
                         + q_transverse_1_1
-                            * (e15 + q_transverse_2_1 * K[534]
-                                + q_transverse_1_1 * K[354])
+                            * (e16 - q_transverse_2_1 * K[193]
+                                + q_transverse_1_1 * K[191])
                         + q_transverse_2_1
-                            * (q_transverse_3_1 * K[535] + q_transverse_2_1 * K[510])
+                            * (q_transverse_2_1 * K[207] - q_transverse_3_1 * K[206])
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[516] + q_transverse_2_2 * K[191])
-                        + e0 * K[433] + e1 * K[518])
-                + q_transverse_3_2 * (K[5] + e23 + e24 + e25 + e1 * K[49] + e52 + e53))
-            + q_transverse_1_1 * e58
+                            * (q_transverse_2_2 * K[213] - q_transverse_3_2 * K[212])
+                        + e1 * K[210])
+                + q_transverse_3_2 * (e24 + e25 + e26 + e27 - e1 * K[60] + e42 + e43))
+            + q_transverse_1_1 * e48
             + v_transverse_1_1
-                * (q_transverse_3_2 * K[81] + q_transverse_1_2 * K[78]
-                    + q_transverse_2_2 * K[85]) + q_transverse_2_1 * e133
+                * (q_transverse_3_2 * K[78] + q_transverse_1_2 * K[75]
+                    + q_transverse_2_2 * K[82]) + q_transverse_2_1 * e121
             + v_transverse_2_1
-                * (q_transverse_3_2 * K[93] + q_transverse_1_2 * K[90]
-                    + q_transverse_2_2 * K[97]) + q_transverse_3_1 * e175
+                * (q_transverse_2_2 * K[92] - q_transverse_3_2 * K[88]
+                    - q_transverse_1_2 * K[85]) + q_transverse_3_1 * e163
             + v_transverse_3_1
-                * (q_transverse_3_2 * K[107] + q_transverse_1_2 * K[102]
-                    + q_transverse_2_2 * K[111]);
-        out[71] = v_transverse_1_2 * K[113] + v_transverse_2_2 * K[60]
-            + v_transverse_3_2 * K[115];
-        out[72] = v_transverse_1_2 * K[116] + v_transverse_2_2 * K[66]
-            + v_transverse_3_2 * K[118];
-        out[73] = v_transverse_1_2 * K[120] + v_transverse_2_2 * K[122]
-            + v_transverse_3_2 * K[123];
-        out[74] = e145;
-        out[75] = e94 + e95 + e125 + e138 + e140 + e142 + q_transverse_1_2 * e116
+                * (q_transverse_3_2 * K[100] + q_transverse_1_2 * K[95]
+                    - q_transverse_2_2 * K[104]);
+        out[71] = v_transverse_1_2 * K[106] - v_transverse_2_2 * K[6]
+            - v_transverse_3_2 * K[108];
+        out[72] = v_transverse_2_2 * K[14] - v_transverse_1_2 * K[109]
+            - v_transverse_3_2 * K[111];
+        out[73] = v_transverse_1_2 * K[113] - v_transverse_2_2 * K[115]
+            + v_transverse_3_2 * K[116];
+        out[74] = e133;
+        out[75] = e84 + e85 + e114 + e126 + e128 + e130 + q_transverse_1_2 * e106
             + q_transverse_2_2
-                * (e120 + v_transverse_1_2 * e119 + v_transverse_3_2 * e35)
-            + q_transverse_3_2 * e176;
-        out[76] = e157;
-        out[77] = e146 + e148 + e151 + e155 + e156 + q_transverse_1_2 * e121
+                * (e109 + v_transverse_1_2 * K[293] + v_transverse_3_2 * K[166])
+            + q_transverse_3_2 * e164;
+        out[76] = e145;
+        out[77] = e134 + e136 + e139 + e143 + e144 + q_transverse_1_2 * e110
             + q_transverse_2_2
-                * (v_transverse_1_2 * e34 + v_transverse_2_2 * (K[561] + K[562])
-                    + v_transverse_3_2 * e36) + q_transverse_3_2 * e178
-            + v_stretch_y_1_1 * K[122];
-        out[78] = e170 + e171 + e172 + e173 + e174 + q_transverse_3_2 * e179;
-        out[79] = e158 + e160 + e168 + e169 + q_transverse_1_2 * e128
+                * (v_transverse_2_2 * K[359] - v_transverse_1_2 * K[165]
+                    - v_transverse_3_2 * K[167]) + q_transverse_3_2 * e166
+            - v_stretch_y_1_1 * K[115];
+        out[78] = e158 + e159 + e160 + e161 + e162 + q_transverse_3_2 * e167;
+        out[79] = e146 + e148 + e156 + e157 + q_transverse_3_1 * e167
+            + q_transverse_1_2 * e117
             + q_transverse_2_2
-                * (e177 + v_transverse_1_2 * e35 + v_transverse_3_2 * e180)
-            + q_transverse_3_2 * e182 + q_transverse_3_1 * e179 + e183;
+                * (e165 + v_transverse_1_2 * K[166] + v_transverse_3_2 * K[323])
+            + q_transverse_3_2 * e169 + e170;
         out[80] = v_omega
             * (q_transverse_1_1
-                * (K[3] + e10 + e12 + e13 + e14 + e20
+                * (K[29] + e11 + e13 + e14 + e15 + e21
                     + q_transverse_1_1
-                        * (q_transverse_1_1 * K[29] + q_transverse_2_1 * K[25]
-                            + q_transverse_3_1 * K[355]) + K[22] * e2)
+                        * (q_transverse_3_1 * K[192] - q_transverse_1_1 * K[38]
+                            - q_transverse_2_1 * K[34]) + K[30] * e7)
                 + q_transverse_2_1
-                    * (K[5] + e22 + e23 + e24 + e51
+                    * (e23 + e24 + e25 + e26 + e41
                         + q_transverse_2_1
-                            * (q_transverse_2_1 * K[47] + q_transverse_3_1 * K[433])
-                        + K[43] * e2)
+                            * (q_transverse_3_1 * K[208] - q_transverse_2_1 * K[58])
+                        + K[53] * e7)
                 + q_transverse_3_1
-                    * (K[539] + e0 * K[200]
+                    * (e0 * K[175] + e31 + e1 * K[215]
                         + q_transverse_1_2
-                            * (q_transverse_1_2 * K[355] + q_transverse_2_2 * K[21]
-                                + q_transverse_3_2 * K[540])
+                            * (q_transverse_1_2 * K[192] - q_transverse_2_2 * K[28]
+                                - q_transverse_3_2 * K[194])
                         + q_transverse_2_2
-                            * (q_transverse_2_2 * K[433] + q_transverse_3_2 * K[541])
-                        + e54 + e55 + e1 * K[520])) + q_transverse_1_1 * e59
-            + q_transverse_1_2 * e114 + q_transverse_2_1 * e134 + q_transverse_2_2 * e175
+                            * (q_transverse_2_2 * K[208] - q_transverse_3_2 * K[209])
+                        + e44 + e45)) + q_transverse_1_1 * e49 + q_transverse_1_2 * e104
+            + q_transverse_2_1 * e122 + q_transverse_2_2 * e163
             + q_transverse_3_1
-                * (v_transverse_1_1 * K[86] + v_transverse_2_1 * K[98]
-                    + v_transverse_3_1 * K[112]) + q_transverse_3_2 * e184
-            + v_stretch_x_1_1 * K[71] + v_stretch_x_2_1 * K[74];
-        out[81] = v_omega * K[71] + v_transverse_1_1 * K[114] + v_transverse_2_1 * K[115]
-            + v_transverse_3_1 * K[61];
-        out[82] = v_omega * K[74] + v_transverse_1_1 * K[117] + v_transverse_2_1 * K[118]
-            + v_transverse_3_1 * K[67];
-        out[84] = e111 + e112 + e185 + e186 + e188 + q_transverse_1_2 * e75
-            + q_transverse_2_2 * e144 + q_transverse_3_2 * e189;
-        out[85] = e190;
-        out[86] = e168 + e169 + e191 + e192 + e194 + q_transverse_1_2 * e93
-            + q_transverse_2_2 * e154 + q_transverse_3_2 * e195;
-        out[87] = e196;
-        out[88] = e197 + e198 + e200 + q_transverse_1_2 * e110 + q_transverse_2_2 * e167
-            + q_transverse_3_2 * e201 + e202 + e203;
-        out[89] = q_transverse_1_2 * e131 + e204 + e205 + e206 + e207 + e208;
+                * (v_transverse_1_1 * K[83] + v_transverse_2_1 * K[93]
+                    - v_transverse_3_1 * K[105]) + q_transverse_3_2 * e171
+            + v_stretch_x_1_1 * K[70] + v_stretch_x_2_1 * K[73];
+        out[81] = v_omega * K[70] + v_transverse_1_1 * K[107] - v_transverse_2_1 * K[108]
+            - v_transverse_3_1 * K[7];
+        out[82] = v_omega * K[73] - v_transverse_1_1 * K[110] - v_transverse_2_1 * K[111]
+            + v_transverse_3_1 * K[15];
+        out[84] = e101 + e102 + e172 + e173 + e175 + q_transverse_1_2 * e65
+            + q_transverse_2_2 * e132 + q_transverse_3_2 * e176;
+        out[85] = e177;
+        out[86] = e156 + e157 + e178 + e179 + e181 + q_transverse_1_2 * e83
+            + q_transverse_2_2 * e142 + q_transverse_3_2 * e182;
+        out[87] = e183;
+        out[88] = e184 + e185 + e187 + q_transverse_1_2 * e100 + q_transverse_2_2 * e155
+            + q_transverse_3_2 * e188 + e189 + e190;
+        out[89] = q_transverse_1_2 * e115 + e191 + e192 + e193 + e194 + e195;
         out[90] = v_omega
             * (q_transverse_1_2
-                * (K[3] + e13 + e14 + e20 + e21 + e48
+                * (K[29] + e14 + e15 + e21 + e22 + e38
                     + q_transverse_1_2
-                        * (q_transverse_2_2 * K[35] + q_transverse_3_2 * K[508]
-                            + q_transverse_1_2 * K[39])
+                        * (q_transverse_3_2 * K[197] - q_transverse_2_2 * K[44]
+                            - q_transverse_1_2 * K[48])
                     + q_transverse_2_2
-                        * (q_transverse_2_2 * K[32] + q_transverse_3_2 * K[544])
-                    + e1 * K[524])
+                        * (q_transverse_2_2 * K[41] - q_transverse_3_2 * K[199])
+                    - e1 * K[201])
                 + q_transverse_2_2
-                    * (K[5] + e23 + e24 + e25 + e52 + e53
+                    * (e24 + e25 + e26 + e27 + e42 + e43
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[518] + q_transverse_2_2 * K[51])
-                        + e1 * K[525])
+                            * (q_transverse_3_2 * K[210] - q_transverse_2_2 * K[62])
+                        - e1 * K[211])
                 + q_transverse_3_2
-                    * (K[539] + e54 + e55
+                    * (e31 + e0 * K[215] + e44 + e45
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[21] + q_transverse_3_1 * K[540]
-                                + q_transverse_1_1 * K[355])
+                            * (q_transverse_1_1 * K[192] - q_transverse_2_1 * K[28]
+                                - q_transverse_3_1 * K[194])
                         + q_transverse_2_1
-                            * (q_transverse_3_1 * K[541] + q_transverse_2_1 * K[433])
-                        + e0 * K[520] + e1 * K[208])) + q_transverse_1_1 * e62
+                            * (q_transverse_2_1 * K[208] - q_transverse_3_1 * K[209])
+                        + e1 * K[216])) + q_transverse_1_1 * e52
             + v_transverse_1_1
-                * (q_transverse_1_2 * K[79] + q_transverse_2_2 * K[81]
-                    + q_transverse_3_2 * K[86]) + q_transverse_2_1 * e137
+                * (q_transverse_1_2 * K[76] + q_transverse_2_2 * K[78]
+                    + q_transverse_3_2 * K[83]) + q_transverse_2_1 * e125
             + v_transverse_2_1
-                * (q_transverse_1_2 * K[91] + q_transverse_2_2 * K[93]
-                    + q_transverse_3_2 * K[98]) + q_transverse_3_1 * e184
+                * (q_transverse_3_2 * K[93] - q_transverse_1_2 * K[86]
+                    - q_transverse_2_2 * K[88]) + q_transverse_3_1 * e171
             + v_transverse_3_1
-                * (q_transverse_2_2 * K[107] + q_transverse_3_2 * K[112]
-                    + q_transverse_1_2 * K[103]);
-        out[91] = v_transverse_1_2 * K[114] + v_transverse_2_2 * K[115]
-            + v_transverse_3_2 * K[61];
-        out[92] = v_transverse_1_2 * K[117] + v_transverse_2_2 * K[118]
-            + v_transverse_3_2 * K[67];
-        out[93] = v_transverse_1_2 * K[121] + v_transverse_2_2 * K[123]
-            + v_transverse_3_2 * K[124];
-        out[94] = e190;
-        out[95] = e111 + e112 + e132 + e185 + e186 + e188 + q_transverse_1_2 * e118
-            + q_transverse_2_2 * e176
+                * (q_transverse_2_2 * K[100] - q_transverse_3_2 * K[105]
+                    - q_transverse_1_2 * K[96]);
+        out[91] = v_transverse_1_2 * K[107] - v_transverse_2_2 * K[108]
+            - v_transverse_3_2 * K[7];
+        out[92] = v_transverse_3_2 * K[15] - v_transverse_1_2 * K[110]
+            - v_transverse_2_2 * K[111];
+        out[93] = v_transverse_1_2 * K[114] + v_transverse_2_2 * K[116]
+            - v_transverse_3_2 * K[117];
+        out[94] = e177;
+        out[95] = e101 + e102 + e120 + e172 + e173 + e175 + q_transverse_1_2 * e108
+            + q_transverse_2_2 * e164
             + q_transverse_3_2
-                * (e129 + v_transverse_1_2 * e126 + v_transverse_2_2 * e38);
-        out[96] = e196;
-        out[97] = e168 + e169 + e183 + e191 + e192 + e194 + q_transverse_1_2 * e124
-            + q_transverse_2_2 * e178
+                * (e118 + v_transverse_1_2 * K[294] - v_transverse_2_2 * K[177]);
+        out[96] = e183;
+        out[97] = e156 + e157 + e170 + e178 + e179 + e181 + q_transverse_1_2 * e113
+            + q_transverse_2_2 * e166
             + q_transverse_3_2
-                * (e181 + v_transverse_1_2 * e38 + v_transverse_2_2 * e180);
-        out[98] = e204 + e205 + e206 + e207 + e208 + q_transverse_1_2 * e105;
-        out[99] = e197 + e198 + e200 + e202 + e203 + q_transverse_1_2 * e130
-            + q_transverse_2_2 * e182
+                * (e168 - v_transverse_1_2 * K[177] + v_transverse_2_2 * K[323]);
+        out[98] = e191 + e192 + e193 + e194 + e195 + q_transverse_1_2 * e95;
+        out[99] = e184 + e185 + e187 + e189 + e190 + q_transverse_1_2 * e119
+            + q_transverse_2_2 * e169
             + q_transverse_3_2
-                * (v_transverse_1_2 * e39 + v_transverse_2_2 * e40
-                    + v_transverse_3_2 * (K[564] + K[565])) + v_stretch_y_1_1 * K[124];
+                * (v_transverse_1_2 * K[178] - v_transverse_2_2 * K[179]
+                    + v_transverse_3_2 * K[362]) - v_stretch_y_1_1 * K[117];
     }
     fn evaluate_all(
         &self,
@@ -2774,2250 +2581,2249 @@ impl kanegen_runtime::Model for Model {
         let u_transverse_3_2 = u[9];
         let e0 = q_transverse_3_1 * q_transverse_3_1;
         let e1 = q_transverse_3_2 * q_transverse_3_2;
-        let e2 = q_transverse_2_2 * K[14];
-        let e3 = q_transverse_3_2 * K[15];
-        let e4 = q_transverse_1_2 * (e2 + e3 + q_transverse_1_2 * K[24]);
-        let e5 = q_transverse_3_1 * K[25];
-        let e6 = q_transverse_2_1 * K[26];
+        let e2 = -q_transverse_2_2 * K[20];
+        let e3 = -q_transverse_3_2 * K[21];
+        let e4 = q_transverse_1_2 * (e2 + e3 + q_transverse_1_2 * K[33]);
+        let e5 = -q_transverse_3_1 * K[34];
+        let e6 = q_transverse_2_1 * K[35];
         let e7 = q_transverse_2_1 * (e5 + e6);
-        let e8 = q_transverse_3_2 * K[25];
-        let e9 = q_transverse_2_2 * (e8 + q_transverse_2_2 * K[26]);
+        let e8 = -q_transverse_3_2 * K[34];
+        let e9 = q_transverse_2_2 * (e8 + q_transverse_2_2 * K[35]);
         let e10 = e0 + e1;
-        let e11 = K[27] * e10;
-        let e12 = q_stretch_x_1_1 * K[58];
-        let e13 = q_stretch_x_2_1 * K[64];
-        let e14 = q_transverse_3_2 * K[12];
-        let e15 = q_transverse_1_2 * K[14];
-        let e16 = q_transverse_1_2 * (q_transverse_2_2 * K[11] + e14 + e15);
-        let e17 = q_transverse_3_1 * K[19];
-        let e18 = q_transverse_2_1 * K[20];
-        let e19 = q_transverse_3_2 * K[16];
-        let e20 = q_transverse_2_2 * K[17];
-        let e21 = q_transverse_2_2 * (e19 + e20);
-        let e22 = K[18] * e10;
-        let e23 = q_stretch_x_1_1 * K[56];
-        let e24 = q_stretch_x_2_1 * K[62];
-        let e25 = q_transverse_2_1
-            * (K[2] + e16 + q_transverse_2_1 * (e17 + e18) + e21 + e22 + e23 + e24);
-        let e26 = q_transverse_1_2 * K[15];
-        let e27 = q_transverse_1_2
-            * (q_transverse_2_2 * K[12] + q_transverse_3_2 * K[13] + e26);
-        let e28 = q_transverse_3_2 * K[21];
-        let e29 = q_transverse_2_2 * K[19];
-        let e30 = q_transverse_2_2 * (e28 + e29);
-        let e31 = q_stretch_x_1_1 * K[57];
-        let e32 = q_stretch_x_2_1 * K[63];
-        let e33 = e0 * K[23];
-        let e34 = q_transverse_3_1 * (K[3] + e27 + e30 + e31 + e32 + e1 * K[22] + e33);
-        let e35 = q_transverse_3_2 * K[35];
-        let e36 = q_transverse_2_2 * K[36];
-        let e37 = q_transverse_2_2 * (e35 + e36);
-        let e38 = e0 * K[27];
-        let e39 = e1 * K[37];
-        let e40 = q_transverse_3_1 * K[16];
-        let e41 = q_transverse_2_1 * K[17];
-        let e42 = q_transverse_2_1 * (e40 + e41);
-        let e43 = q_transverse_3_2 * K[32];
-        let e44 = q_transverse_2_2 * (e43 + q_transverse_2_2 * K[33]);
-        let e45 = e0 * K[18];
-        let e46 = e1 * K[31];
-        let e47 = q_transverse_3_1 * K[21];
-        let e48 = q_transverse_2_1 * K[19];
-        let e49 = q_transverse_2_1 * (e47 + e48);
-        let e50 = e0 * K[22];
-        let e51 = e1 * K[34];
-        let e52 = q_transverse_3_2 * K[42];
-        let e53 = q_transverse_2_2 * (e52 + q_transverse_2_2 * K[45]);
-        let e54 = K[46] * e10;
-        let e55 = q_stretch_x_1_1 * K[60];
-        let e56 = q_stretch_x_2_1 * K[66];
-        let e57 = q_transverse_2_2 * K[42];
-        let e58 = q_transverse_2_2 * (q_transverse_3_2 * K[41] + e57);
-        let e59 = q_stretch_x_1_1 * K[59];
-        let e60 = q_stretch_x_2_1 * K[65];
-        let e61 = e1 * K[43];
-        let e62 = e0 * K[44];
-        let e63 = e0 * K[46];
-        let e64 = e1 * K[50];
-        let e65 = e0 * K[43];
-        let e66 = e1 * K[49];
-        let e67 = q_stretch_x_1_1 * K[61];
-        let e68 = q_stretch_x_2_1 * K[67];
-        let e69 = e1 * K[53];
-        let e70 = q_stretch_x_1_1 * K[0];
-        let e71 = q_stretch_x_2_1 * K[1];
-        let e72 = q_transverse_1_1 * K[69] + q_transverse_2_1 * K[70]
-            + q_transverse_3_1 * K[71];
-        let e73 = q_transverse_1_1 * K[72] + q_transverse_2_1 * K[73]
-            + q_transverse_3_1 * K[74];
-        let e74 = q_transverse_2_2 * K[78];
-        let e75 = q_transverse_3_2 * K[79];
-        let e76 = q_transverse_3_2 * K[81];
-        let e77 = K[77]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[78] + q_transverse_3_1 * K[79]
-                    + q_transverse_1_1 * K[80])
-            + q_transverse_1_2 * (e74 + e75 + q_transverse_1_2 * K[80])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[81] + q_transverse_2_1 * K[82])
-            + q_transverse_2_2 * (e76 + q_transverse_2_2 * K[82]) + K[83] * e10
-            + q_stretch_x_1_1 * K[75] + q_stretch_x_2_1 * K[76];
-        let e78 = q_transverse_1_1 * (e74 + e75 + q_transverse_1_2 * K[84])
+        let e11 = K[36] * e10;
+        let e12 = -q_stretch_x_1_1 * K[4];
+        let e13 = q_stretch_x_2_1 * K[12];
+        let e14 = -K[32];
+        let e15 = -q_transverse_3_2 * K[18];
+        let e16 = -q_transverse_1_2 * K[20];
+        let e17 = q_transverse_3_2 * K[18];
+        let e18 = q_transverse_1_2 * (q_transverse_2_2 * K[17] + e15 + e16);
+        let e19 = q_transverse_3_1 * K[26];
+        let e20 = -q_transverse_2_1 * K[27];
+        let e21 = q_transverse_2_1 * K[27];
+        let e22 = q_transverse_3_2 * K[23];
+        let e23 = -q_transverse_2_2 * K[24];
+        let e24 = q_transverse_2_2 * (e22 + e23);
+        let e25 = -e0 - e1;
+        let e26 = K[25] * e25;
+        let e27 = q_stretch_x_1_1 * K[2];
+        let e28 = -q_stretch_x_2_1 * K[10];
+        let e29 = q_stretch_x_2_1 * K[10];
+        let e30 = q_transverse_2_1
+            * (K[22] + e18 + q_transverse_2_1 * (e19 + e20) + e24 + e26 + e27 + e28);
+        let e31 = -q_transverse_1_2 * K[21];
+        let e32 = q_transverse_2_2 * K[18];
+        let e33 = q_transverse_1_2
+            * (q_transverse_3_2 * K[19] - q_transverse_2_2 * K[18] + e31);
+        let e34 = -q_transverse_3_2 * K[28];
+        let e35 = q_transverse_2_2 * K[26];
+        let e36 = q_transverse_3_2 * K[28];
+        let e37 = q_transverse_2_2 * (e34 + e35);
+        let e38 = q_stretch_x_1_1 * K[3];
+        let e39 = -q_stretch_x_2_1 * K[11];
+        let e40 = -e0 * K[31];
+        let e41 = q_stretch_x_2_1 * K[11];
+        let e42 = e1 * K[30];
+        let e43 = q_transverse_3_1 * (K[29] + e33 + e37 + e38 + e39 - e1 * K[30] + e40);
+        let e44 = -q_transverse_3_2 * K[44];
+        let e45 = q_transverse_2_2 * K[45];
+        let e46 = q_transverse_2_2 * (e44 + e45);
+        let e47 = e0 * K[36];
+        let e48 = e1 * K[46];
+        let e49 = q_transverse_3_1 * K[23];
+        let e50 = -q_transverse_2_1 * K[24];
+        let e51 = q_transverse_2_1 * (e49 + e50);
+        let e52 = q_transverse_3_2 * K[41];
+        let e53 = q_transverse_2_2 * (e52 - q_transverse_2_2 * K[42]);
+        let e54 = -e0 * K[25];
+        let e55 = -e1 * K[40];
+        let e56 = e0 * K[25];
+        let e57 = e1 * K[40];
+        let e58 = -q_transverse_3_1 * K[28];
+        let e59 = q_transverse_2_1 * K[26];
+        let e60 = q_transverse_3_1 * K[28];
+        let e61 = q_transverse_2_1 * (e58 + e59);
+        let e62 = -e0 * K[30];
+        let e63 = -e1 * K[43];
+        let e64 = e0 * K[30];
+        let e65 = -q_transverse_3_2 * K[51];
+        let e66 = q_transverse_2_2 * (e65 + q_transverse_2_2 * K[56]);
+        let e67 = K[57] * e10;
+        let e68 = -q_stretch_x_1_1 * K[6];
+        let e69 = q_stretch_x_2_1 * K[14];
+        let e70 = -K[55];
+        let e71 = -q_transverse_2_2 * K[51];
+        let e72 = q_transverse_2_2 * (q_transverse_3_2 * K[50] + e71);
+        let e73 = -q_stretch_x_1_1 * K[5];
+        let e74 = -q_stretch_x_2_1 * K[13];
+        let e75 = -e1 * K[53];
+        let e76 = -K[52];
+        let e77 = -e0 * K[54];
+        let e78 = q_stretch_x_1_1 * K[5];
+        let e79 = q_stretch_x_2_1 * K[13];
+        let e80 = e1 * K[53];
+        let e81 = e0 * K[57];
+        let e82 = e1 * K[61];
+        let e83 = -e0 * K[53];
+        let e84 = -e1 * K[60];
+        let e85 = e0 * K[53];
+        let e86 = -q_stretch_x_1_1 * K[7];
+        let e87 = q_stretch_x_2_1 * K[15];
+        let e88 = e1 * K[65];
+        let e89 = -K[64];
+        let e90 = q_stretch_x_1_1 * K[8];
+        let e91 = -K[9];
+        let e92 = q_stretch_x_2_1 * K[16];
+        let e93 = q_transverse_1_1 * K[68] + q_transverse_2_1 * K[69]
+            + q_transverse_3_1 * K[70];
+        let e94 = q_transverse_2_1 * K[72] - q_transverse_1_1 * K[71]
+            + q_transverse_3_1 * K[73];
+        let e95 = q_transverse_2_2 * K[75];
+        let e96 = q_transverse_3_2 * K[76];
+        let e97 = q_transverse_3_2 * K[78];
+        let e98 = q_transverse_1_1
+            * (q_transverse_2_1 * K[75] + q_transverse_3_1 * K[76]
+                - q_transverse_1_1 * K[77])
+            + q_transverse_1_2 * (e95 + e96 - q_transverse_1_2 * K[77])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[78] + q_transverse_2_1 * K[79])
+            + q_transverse_2_2 * (e97 + q_transverse_2_2 * K[79]) + K[80] * e10
+            - q_stretch_x_1_1 * K[68] + q_stretch_x_2_1 * K[71] - K[74];
+        let e99 = q_transverse_1_1 * (e95 + e96 - q_transverse_1_2 * K[81])
             + q_transverse_2_1
-                * (e76 + q_transverse_1_2 * K[78] + q_transverse_2_2 * K[85])
+                * (e97 + q_transverse_1_2 * K[75] + q_transverse_2_2 * K[82])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[79] + q_transverse_2_2 * K[81]
-                    + q_transverse_3_2 * K[86]);
-        let e79 = q_transverse_2_2 * K[90];
-        let e80 = q_transverse_3_2 * K[91];
-        let e81 = q_transverse_3_2 * K[93];
-        let e82 = K[89]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[90] + q_transverse_3_1 * K[91]
-                    + q_transverse_1_1 * K[92])
-            + q_transverse_1_2 * (e79 + e80 + q_transverse_1_2 * K[92])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[93] + q_transverse_2_1 * K[94])
-            + q_transverse_2_2 * (e81 + q_transverse_2_2 * K[94]) + K[95] * e10
-            + q_stretch_x_1_1 * K[87] + q_stretch_x_2_1 * K[88];
-        let e83 = q_transverse_1_1 * (e79 + e80 + q_transverse_1_2 * K[96])
+                * (q_transverse_1_2 * K[76] + q_transverse_2_2 * K[78]
+                    + q_transverse_3_2 * K[83]);
+        let e100 = -q_transverse_2_2 * K[85];
+        let e101 = -q_transverse_3_2 * K[86];
+        let e102 = -q_transverse_3_2 * K[88];
+        let e103 = q_transverse_1_1
+            * (q_transverse_1_1 * K[87] - q_transverse_2_1 * K[85]
+                - q_transverse_3_1 * K[86])
+            + q_transverse_1_2 * (e100 + e101 + q_transverse_1_2 * K[87])
+            + q_transverse_2_1 * (q_transverse_2_1 * K[89] - q_transverse_3_1 * K[88])
+            + q_transverse_2_2 * (e102 + q_transverse_2_2 * K[89]) + K[90] * e10
+            - q_stretch_x_1_1 * K[69] - q_stretch_x_2_1 * K[72] - K[84];
+        let e104 = q_transverse_1_1 * (e100 + e101 + q_transverse_1_2 * K[91])
             + q_transverse_2_1
-                * (e81 + q_transverse_1_2 * K[90] + q_transverse_2_2 * K[97])
+                * (e102 - q_transverse_1_2 * K[85] + q_transverse_2_2 * K[92])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[91] + q_transverse_2_2 * K[93]
-                    + q_transverse_3_2 * K[98]);
-        let e84 = q_transverse_2_2 * K[102];
-        let e85 = q_transverse_3_2 * K[103];
-        let e86 = K[101]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[102] + q_transverse_3_1 * K[103]
-                    + q_transverse_1_1 * K[104])
-            + q_transverse_1_2 * (e84 + e85 + q_transverse_1_2 * K[104])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[105] + q_transverse_2_1 * K[106])
-            + q_transverse_2_2 * (q_transverse_3_2 * K[107] + q_transverse_2_2 * K[106])
-            + K[108] * e10 + q_stretch_x_1_1 * K[99] + q_stretch_x_2_1 * K[100];
-        let e87 = q_transverse_1_1 * (e84 + e85 + q_transverse_1_2 * K[109])
+                * (q_transverse_3_2 * K[93] - q_transverse_1_2 * K[86]
+                    - q_transverse_2_2 * K[88]);
+        let e105 = q_transverse_2_2 * K[95];
+        let e106 = -q_transverse_3_2 * K[96];
+        let e107 = q_transverse_1_1
+            * (q_transverse_2_1 * K[95] - q_transverse_3_1 * K[96]
+                + q_transverse_1_1 * K[97])
+            + q_transverse_1_2 * (e105 + e106 + q_transverse_1_2 * K[97])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[98] - q_transverse_2_1 * K[99])
+            + q_transverse_2_2 * (q_transverse_3_2 * K[100] - q_transverse_2_2 * K[99])
+            + K[101] * e25 - q_stretch_x_1_1 * K[70] - q_stretch_x_2_1 * K[73] - K[94];
+        let e108 = q_transverse_1_1 * (e105 + e106 + q_transverse_1_2 * K[102])
             + q_transverse_2_1
-                * (q_transverse_1_2 * K[102] + q_transverse_2_2 * K[111]
-                    + q_transverse_3_2 * K[105])
+                * (q_transverse_1_2 * K[95] - q_transverse_2_2 * K[104]
+                    + q_transverse_3_2 * K[98])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[110] + q_transverse_2_2 * K[107]
-                    + q_transverse_3_2 * K[112]);
-        let e88 = q_transverse_1_1 * K[58];
-        let e89 = q_transverse_2_1 * K[113];
-        let e90 = q_transverse_3_1 * K[114];
-        let e91 = e88 + e89 + e90;
-        let e92 = q_transverse_1_2 * K[58];
-        let e93 = q_transverse_2_2 * K[113];
-        let e94 = q_transverse_3_2 * K[114];
-        let e95 = e92 + e93 + e94;
-        let e96 = q_transverse_2_1 * K[60];
-        let e97 = q_transverse_3_1 * K[115];
-        let e98 = q_transverse_1_1 * K[113] + e96 + e97;
-        let e99 = q_transverse_2_2 * K[60];
-        let e100 = q_transverse_3_2 * K[115];
-        let e101 = q_transverse_1_2 * K[113] + e99 + e100;
-        let e102 = q_transverse_1_1 * K[114] + q_transverse_2_1 * K[115]
-            + q_transverse_3_1 * K[61];
-        let e103 = q_transverse_1_2 * K[114] + q_transverse_2_2 * K[115]
-            + q_transverse_3_2 * K[61];
-        let e104 = q_transverse_1_1 * K[64];
-        let e105 = q_transverse_2_1 * K[116];
-        let e106 = q_transverse_3_1 * K[117];
-        let e107 = e104 + e105 + e106;
-        let e108 = q_transverse_1_2 * K[64];
-        let e109 = q_transverse_2_2 * K[116];
-        let e110 = q_transverse_3_2 * K[117];
-        let e111 = e108 + e109 + e110;
-        let e112 = q_transverse_2_1 * K[66];
-        let e113 = q_transverse_3_1 * K[118];
-        let e114 = q_transverse_1_1 * K[116] + e112 + e113;
-        let e115 = q_transverse_2_2 * K[66];
-        let e116 = q_transverse_3_2 * K[118];
-        let e117 = q_transverse_1_2 * K[116] + e115 + e116;
-        let e118 = q_transverse_1_1 * K[117] + q_transverse_2_1 * K[118]
-            + q_transverse_3_1 * K[67];
-        let e119 = q_transverse_1_2 * K[117] + q_transverse_2_2 * K[118]
-            + q_transverse_3_2 * K[67];
-        let e120 = q_transverse_1_2 * K[119] + q_transverse_2_2 * K[120]
-            + q_transverse_3_2 * K[121];
-        let e121 = q_transverse_1_2 * K[120] + q_transverse_2_2 * K[122]
-            + q_transverse_3_2 * K[123];
-        let e122 = q_transverse_1_2 * K[121] + q_transverse_2_2 * K[123]
-            + q_transverse_3_2 * K[124];
-        let e123 = q_transverse_1_1 * K[128];
-        let e124 = q_transverse_1_1
-            * (q_transverse_2_1 * K[126] + q_transverse_3_1 * K[127] + e123);
-        let e125 = q_transverse_2_2 * K[126];
-        let e126 = q_transverse_3_2 * K[127];
-        let e127 = q_transverse_2_1
-            * (q_transverse_3_1 * K[129] + q_transverse_2_1 * K[130]);
-        let e128 = q_transverse_3_2 * K[129];
-        let e129 = q_transverse_1_2 * K[126];
-        let e130 = q_transverse_1_2 * K[127];
-        let e131 = q_transverse_1_1 * (e125 + e126 + q_transverse_1_2 * K[132])
-            + q_transverse_2_1 * (e128 + e129 + q_transverse_2_2 * K[133])
+                * (q_transverse_2_2 * K[100] - q_transverse_1_2 * K[103]
+                    - q_transverse_3_2 * K[105]);
+        let e109 = -q_transverse_1_1 * K[4];
+        let e110 = q_transverse_2_1 * K[106];
+        let e111 = q_transverse_3_1 * K[107];
+        let e112 = e109 + e110 + e111;
+        let e113 = -q_transverse_1_2 * K[4];
+        let e114 = q_transverse_2_2 * K[106];
+        let e115 = q_transverse_3_2 * K[107];
+        let e116 = e113 + e114 + e115;
+        let e117 = -q_transverse_2_1 * K[6];
+        let e118 = -q_transverse_3_1 * K[108];
+        let e119 = q_transverse_1_1 * K[106] + e117 + e118;
+        let e120 = -q_transverse_2_2 * K[6];
+        let e121 = -q_transverse_3_2 * K[108];
+        let e122 = q_transverse_1_2 * K[106] + e120 + e121;
+        let e123 = q_transverse_1_1 * K[107] - q_transverse_2_1 * K[108]
+            - q_transverse_3_1 * K[7];
+        let e124 = q_transverse_1_2 * K[107] - q_transverse_2_2 * K[108]
+            - q_transverse_3_2 * K[7];
+        let e125 = q_transverse_1_1 * K[12];
+        let e126 = -q_transverse_2_1 * K[109];
+        let e127 = -q_transverse_3_1 * K[110];
+        let e128 = e125 + e126 + e127;
+        let e129 = q_transverse_1_2 * K[12];
+        let e130 = -q_transverse_2_2 * K[109];
+        let e131 = -q_transverse_3_2 * K[110];
+        let e132 = e129 + e130 + e131;
+        let e133 = q_transverse_2_1 * K[14];
+        let e134 = -q_transverse_3_1 * K[111];
+        let e135 = e133 - q_transverse_1_1 * K[109] + e134;
+        let e136 = q_transverse_2_2 * K[14];
+        let e137 = -q_transverse_3_2 * K[111];
+        let e138 = e136 - q_transverse_1_2 * K[109] + e137;
+        let e139 = q_transverse_3_1 * K[15] - q_transverse_1_1 * K[110]
+            - q_transverse_2_1 * K[111];
+        let e140 = q_transverse_3_2 * K[15] - q_transverse_1_2 * K[110]
+            - q_transverse_2_2 * K[111];
+        let e141 = q_transverse_2_2 * K[113] - q_transverse_1_2 * K[112]
+            + q_transverse_3_2 * K[114];
+        let e142 = q_transverse_1_2 * K[113] - q_transverse_2_2 * K[115]
+            + q_transverse_3_2 * K[116];
+        let e143 = q_transverse_1_2 * K[114] + q_transverse_2_2 * K[116]
+            - q_transverse_3_2 * K[117];
+        let e144 = q_transverse_1_1 * K[121];
+        let e145 = q_transverse_1_1
+            * (e144 - q_transverse_2_1 * K[119] - q_transverse_3_1 * K[120]);
+        let e146 = -q_transverse_2_2 * K[119];
+        let e147 = -q_transverse_3_2 * K[120];
+        let e148 = q_transverse_2_1
+            * (q_transverse_2_1 * K[123] - q_transverse_3_1 * K[122]);
+        let e149 = -q_transverse_3_2 * K[122];
+        let e150 = -q_transverse_1_2 * K[119];
+        let e151 = -q_transverse_1_2 * K[120];
+        let e152 = q_transverse_1_1 * (e146 + e147 + q_transverse_1_2 * K[125])
+            + q_transverse_2_1 * (e149 + e150 + q_transverse_2_2 * K[126])
             + q_transverse_3_1
-                * (e130 + q_transverse_2_2 * K[129] + q_transverse_3_2 * K[134]);
-        let e132 = q_transverse_1_1 * K[28];
-        let e133 = q_transverse_1_1
-            * (q_transverse_2_1 * K[135] + q_transverse_3_1 * K[136] + e132);
-        let e134 = q_transverse_2_2 * K[135];
-        let e135 = q_transverse_3_2 * K[136];
-        let e136 = q_transverse_2_1 * (e18 + q_transverse_3_1 * K[137]);
-        let e137 = q_transverse_3_2 * K[137];
-        let e138 = e133 + q_transverse_1_2 * (e134 + e135 + q_transverse_1_2 * K[28])
-            + e136 + q_transverse_2_2 * (e137 + q_transverse_2_2 * K[20]) + K[138] * e10;
-        let e139 = q_transverse_2_2 * K[139];
-        let e140 = q_transverse_1_2 * K[136];
-        let e141 = q_transverse_2_2 * K[137];
-        let e142 = q_transverse_1_1 * (e129 + e134 + e135)
-            + q_transverse_2_1 * (e137 + q_transverse_1_2 * K[135] + e139)
-            + q_transverse_3_1 * (e140 + e141 + q_transverse_3_2 * K[140]);
-        let e143 = q_transverse_1_1 * K[29];
-        let e144 = q_transverse_1_1
-            * (q_transverse_2_1 * K[136] + q_transverse_3_1 * K[141] + e143);
-        let e145 = q_transverse_2_2 * K[136];
-        let e146 = q_transverse_3_2 * K[141];
-        let e147 = q_transverse_3_1 * K[142];
-        let e148 = q_transverse_2_1 * (e147 + q_transverse_2_1 * K[143]);
-        let e149 = q_transverse_3_2 * K[142];
-        let e150 = e144 + q_transverse_1_2 * (e145 + e146 + q_transverse_1_2 * K[29])
-            + e148 + q_transverse_2_2 * (e149 + q_transverse_2_2 * K[143]) + K[23] * e10;
-        let e151 = q_transverse_3_2 * K[145];
-        let e152 = q_transverse_1_1 * (e130 + e145 + e146)
-            + q_transverse_2_1 * (e140 + e149 + q_transverse_2_2 * K[144])
-            + q_transverse_3_1
-                * (q_transverse_1_2 * K[141] + q_transverse_2_2 * K[142] + e151);
-        let e153 = K[150] + K[156];
-        let e154 = K[151] + K[157];
-        let e155 = K[149] + K[164];
-        let e156 = K[160] + K[165];
-        let e157 = e133 + e136
-            + q_transverse_1_2
-                * (q_transverse_1_2 * (K[38] + K[159])
-                    + q_transverse_2_2 * (K[158] + K[163]) + q_transverse_3_2 * e155)
-            + q_transverse_2_2
-                * (q_transverse_2_2 * (K[33] + K[161]) + q_transverse_3_2 * e156)
-            + e1 * (K[162] + K[166]) + e0 * K[138];
-        let e158 = q_transverse_3_2 * (K[169] + K[173]);
-        let e159 = e33 + e144 + e148
-            + q_transverse_1_2
-                * (q_transverse_1_2 * (K[39] + K[168]) + q_transverse_2_2 * e155
-                    + q_transverse_3_2 * (K[167] + K[172]))
-            + q_transverse_2_2 * (q_transverse_2_2 * (K[170] + K[174]) + e158)
-            + e1 * (K[34] + K[171]);
-        let e160 = q_transverse_1_1
-            * (q_transverse_2_1 * K[139] + q_transverse_3_1 * K[144]
-                + q_transverse_1_1 * K[130]);
-        let e161 = q_transverse_3_2 * K[144];
-        let e162 = q_transverse_2_1 * K[177];
-        let e163 = q_transverse_2_1 * (q_transverse_3_1 * K[176] + e162);
-        let e164 = q_transverse_3_2 * K[176];
-        let e165 = q_transverse_2_2 * K[176];
-        let e166 = q_transverse_1_1 * (e139 + e161 + q_transverse_1_2 * K[133])
-            + q_transverse_2_1
-                * (e164 + q_transverse_1_2 * K[139] + q_transverse_2_2 * K[179])
-            + q_transverse_3_1
-                * (q_transverse_1_2 * K[144] + e165 + q_transverse_3_2 * K[180]);
+                * (e151 - q_transverse_2_2 * K[122] + q_transverse_3_2 * K[127]);
+        let e153 = -q_transverse_1_1 * K[37];
+        let e154 = q_transverse_1_1
+            * (q_transverse_2_1 * K[128] - q_transverse_3_1 * K[129] + e153);
+        let e155 = q_transverse_2_2 * K[128];
+        let e156 = -q_transverse_3_2 * K[129];
+        let e157 = q_transverse_2_1 * (e20 + q_transverse_3_1 * K[130]);
+        let e158 = q_transverse_3_2 * K[130];
+        let e159 = e154 + q_transverse_1_2 * (e155 + e156 - q_transverse_1_2 * K[37])
+            + e157 + q_transverse_2_2 * (e158 - q_transverse_2_2 * K[27]) + K[131] * e25;
+        let e160 = -q_transverse_2_2 * K[132];
+        let e161 = q_transverse_2_2 * K[132];
+        let e162 = -q_transverse_1_2 * K[129];
+        let e163 = q_transverse_2_2 * K[130];
+        let e164 = q_transverse_3_2 * K[133];
+        let e165 = q_transverse_1_1 * (e150 + e155 + e156)
+            + q_transverse_2_1 * (e158 + q_transverse_1_2 * K[128] + e160)
+            + q_transverse_3_1 * (e162 + e163 - q_transverse_3_2 * K[133]);
+        let e166 = -q_transverse_1_1 * K[38];
         let e167 = q_transverse_1_1
-            * (e147 + q_transverse_2_1 * K[137] + q_transverse_1_1 * K[181]);
-        let e168 = q_transverse_2_1 * K[47];
-        let e169 = q_transverse_2_1 * (q_transverse_3_1 * K[182] + e168);
-        let e170 = q_transverse_3_2 * K[182];
-        let e171 = e167 + q_transverse_1_2 * (e141 + e149 + q_transverse_1_2 * K[181])
-            + e169 + q_transverse_2_2 * (e170 + q_transverse_2_2 * K[47]) + K[44] * e10;
-        let e172 = q_transverse_3_2 * K[183];
-        let e173 = q_transverse_1_1 * (e141 + e149 + q_transverse_1_2 * K[129])
-            + q_transverse_2_1 * (e165 + e170 + q_transverse_1_2 * K[137])
+            * (q_transverse_3_1 * K[134] - q_transverse_2_1 * K[129] + e166);
+        let e168 = -q_transverse_2_2 * K[129];
+        let e169 = q_transverse_3_2 * K[134];
+        let e170 = -q_transverse_3_1 * K[135];
+        let e171 = q_transverse_2_1 * (e170 + q_transverse_2_1 * K[136]);
+        let e172 = -q_transverse_3_2 * K[135];
+        let e173 = e167 + q_transverse_1_2 * (e168 + e169 - q_transverse_1_2 * K[38])
+            + e171 + q_transverse_2_2 * (e172 + q_transverse_2_2 * K[136]) + K[31] * e25;
+        let e174 = -q_transverse_3_2 * K[138];
+        let e175 = q_transverse_3_2 * K[138];
+        let e176 = q_transverse_1_1 * (e151 + e168 + e169)
+            + q_transverse_2_1 * (e162 + e172 + q_transverse_2_2 * K[137])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[142] + q_transverse_2_2 * K[182] + e172);
-        let e174 = K[187] + K[192];
-        let e175 = e62 + e167 + e169
+                * (q_transverse_1_2 * K[134] - q_transverse_2_2 * K[135] + e174);
+        let e177 = e154 + e157
             + q_transverse_1_2
-                * (e158 + q_transverse_1_2 * (K[193] + K[197]) + q_transverse_2_2 * e156)
-            + q_transverse_2_2
-                * (q_transverse_2_2 * (K[51] + K[195])
-                    + q_transverse_3_2 * (K[194] + K[198])) + e1 * (K[49] + K[196]);
-        let e176 = q_transverse_1_1
-            * (q_transverse_2_1 * K[140] + q_transverse_3_1 * K[145]
-                + q_transverse_1_1 * K[131]);
-        let e177 = q_transverse_2_2 * K[140];
-        let e178 = q_transverse_2_1
-            * (q_transverse_3_1 * K[183] + q_transverse_2_1 * K[178]);
-        let e179 = q_transverse_1_1 * (e151 + e177 + q_transverse_1_2 * K[134])
+                * (q_transverse_2_2 * K[145] - q_transverse_3_2 * K[146]
+                    - q_transverse_1_2 * K[147])
+            + q_transverse_2_2 * (q_transverse_3_2 * K[148] - q_transverse_2_2 * K[149])
+            - e0 * K[131] - e1 * K[150];
+        let e178 = -q_transverse_3_2 * K[153];
+        let e179 = e40 + e167 + e171
+            + q_transverse_1_2
+                * (q_transverse_3_2 * K[151] - q_transverse_2_2 * K[146]
+                    + q_transverse_1_2 * K[152])
+            + q_transverse_2_2 * (e178 + q_transverse_2_2 * K[154]) + e1 * K[155];
+        let e180 = q_transverse_2_1 * K[132];
+        let e181 = q_transverse_1_1
+            * (q_transverse_3_1 * K[137] - q_transverse_2_1 * K[132]
+                + q_transverse_1_1 * K[123]);
+        let e182 = q_transverse_3_2 * K[137];
+        let e183 = q_transverse_2_1 * K[158];
+        let e184 = q_transverse_2_1 * (e183 - q_transverse_3_1 * K[157]);
+        let e185 = -q_transverse_3_2 * K[157];
+        let e186 = -q_transverse_2_2 * K[157];
+        let e187 = q_transverse_2_2 * K[157];
+        let e188 = q_transverse_1_1 * (e160 + e182 + q_transverse_1_2 * K[126])
             + q_transverse_2_1
-                * (e172 + q_transverse_1_2 * K[140] + q_transverse_2_2 * K[180])
+                * (e185 - q_transverse_1_2 * K[132] + q_transverse_2_2 * K[160])
             + q_transverse_3_1
-                * (q_transverse_1_2 * K[145] + q_transverse_2_2 * K[183]
-                    + q_transverse_3_2 * K[201]);
-        let e180 = e0 * K[200];
-        let e181 = q_transverse_2_1 * u_transverse_3_1
+                * (q_transverse_1_2 * K[137] + e186 + q_transverse_3_2 * K[161]);
+        let e189 = q_transverse_1_1
+            * (e170 + q_transverse_2_1 * K[130] - q_transverse_1_1 * K[162]);
+        let e190 = -q_transverse_2_1 * K[58];
+        let e191 = q_transverse_2_1 * K[58];
+        let e192 = q_transverse_2_1 * (q_transverse_3_1 * K[163] + e190);
+        let e193 = q_transverse_3_2 * K[163];
+        let e194 = e189 + q_transverse_1_2 * (e163 + e172 - q_transverse_1_2 * K[162])
+            + e192 + q_transverse_2_2 * (e193 - q_transverse_2_2 * K[58]) + K[54] * e25;
+        let e195 = q_transverse_1_2 * K[122];
+        let e196 = -q_transverse_3_2 * K[164];
+        let e197 = q_transverse_3_2 * K[164];
+        let e198 = q_transverse_1_1 * (e163 + e172 - q_transverse_1_2 * K[122])
+            + q_transverse_2_1 * (e186 + e193 + q_transverse_1_2 * K[130])
+            + q_transverse_3_1
+                * (q_transverse_2_2 * K[163] - q_transverse_1_2 * K[135] + e196);
+        let e199 = e77 + e189 + e192
+            + q_transverse_1_2
+                * (e178 + q_transverse_2_2 * K[148] - q_transverse_1_2 * K[170])
+            + q_transverse_2_2 * (q_transverse_3_2 * K[171] - q_transverse_2_2 * K[172])
+            - e1 * K[173];
+        let e200 = q_transverse_3_1 * K[138];
+        let e201 = q_transverse_1_1
+            * (q_transverse_1_1 * K[124] - q_transverse_2_1 * K[133]
+                - q_transverse_3_1 * K[138]);
+        let e202 = -q_transverse_2_2 * K[133];
+        let e203 = q_transverse_3_1 * K[164];
+        let e204 = q_transverse_2_1
+            * (q_transverse_2_1 * K[159] - q_transverse_3_1 * K[164]);
+        let e205 = q_transverse_1_1 * (e174 + e202 + q_transverse_1_2 * K[127])
+            + q_transverse_2_1
+                * (e196 - q_transverse_1_2 * K[133] + q_transverse_2_2 * K[161])
+            + q_transverse_3_1
+                * (q_transverse_3_2 * K[176] - q_transverse_1_2 * K[138]
+                    - q_transverse_2_2 * K[164]);
+        let e206 = e0 * K[175];
+        let e207 = q_transverse_2_1 * u_transverse_3_1
             + u_transverse_2_1 * q_transverse_3_1 + q_transverse_2_2 * u_transverse_3_2
             + u_transverse_2_2 * q_transverse_3_2;
-        let e182 = u_transverse_1_1 * K[238];
-        let e183 = u_transverse_1_2 * K[221] + u_transverse_2_2 * K[227]
-            + u_transverse_3_2 * K[228];
-        let e184 = q_transverse_2_1 * K[227];
-        let e185 = q_transverse_3_1 * K[228];
-        let e186 = q_transverse_2_1 * u_transverse_2_1
-            + q_transverse_2_2 * u_transverse_2_2;
-        let e187 = q_transverse_3_1 * u_transverse_3_1
-            + q_transverse_3_2 * u_transverse_3_2;
-        let e188 = u_stretch_x_1_1 * K[285];
-        let e189 = u_stretch_x_2_1 * K[294];
-        let e190 = u_transverse_1_2 * K[219] + u_transverse_2_2 * K[225]
-            + u_transverse_3_2 * K[222];
-        let e191 = q_transverse_1_2 * e190;
-        let e192 = u_transverse_1_2 * K[225] + u_transverse_2_2 * K[230]
-            + u_transverse_3_2 * K[229];
-        let e193 = u_transverse_1_1 * K[222] + u_transverse_2_1 * K[229]
-            + u_transverse_3_1 * K[231];
-        let e194 = q_transverse_3_1 * e193;
-        let e195 = u_transverse_1_2 * K[222] + u_transverse_2_2 * K[229]
-            + u_transverse_3_2 * K[231];
-        let e196 = u_stretch_x_1_1 * K[280];
-        let e197 = u_stretch_x_2_1 * K[289];
-        let e198 = q_transverse_2_1
-            * (e191
+        let e208 = -u_transverse_1_1 * K[121];
+        let e209 = u_transverse_2_2 * K[20] - u_transverse_1_2 * K[190]
+            + u_transverse_3_2 * K[21];
+        let e210 = q_transverse_2_1 * K[20];
+        let e211 = q_transverse_3_1 * K[21];
+        let e212 = -q_transverse_2_1 * u_transverse_2_1
+            - q_transverse_2_2 * u_transverse_2_2;
+        let e213 = -q_transverse_3_1 * u_transverse_3_1
+            - q_transverse_3_2 * u_transverse_3_2;
+        let e214 = u_stretch_x_1_1 * K[4];
+        let e215 = -u_stretch_x_2_1 * K[12];
+        let e216 = u_transverse_1_2 * K[188] - u_transverse_2_2 * K[17]
+            + u_transverse_3_2 * K[18];
+        let e217 = q_transverse_1_2 * e216;
+        let e218 = u_transverse_2_2 * K[193] - u_transverse_1_2 * K[17]
+            - u_transverse_3_2 * K[23];
+        let e219 = u_transverse_1_1 * K[18] - u_transverse_2_1 * K[23]
+            + u_transverse_3_1 * K[28];
+        let e220 = q_transverse_3_1 * e219;
+        let e221 = u_transverse_1_2 * K[18] - u_transverse_2_2 * K[23]
+            + u_transverse_3_2 * K[28];
+        let e222 = -u_stretch_x_1_1 * K[2];
+        let e223 = u_stretch_x_2_1 * K[10];
+        let e224 = q_transverse_2_1
+            * (e217
                 + q_transverse_2_1
-                    * (u_transverse_1_1 * K[223] + u_transverse_2_1 * K[232]
-                        + u_transverse_3_1 * K[233]) + q_transverse_2_2 * e192 + e194
-                + q_transverse_3_2 * e195 + e196 + e197);
-        let e199 = u_transverse_1_2 * K[220] + u_transverse_2_2 * K[222]
-            + u_transverse_3_2 * K[226];
-        let e200 = q_transverse_1_2 * e199;
-        let e201 = u_transverse_1_2 * K[226] + u_transverse_2_2 * K[231]
-            + u_transverse_3_2 * K[235];
-        let e202 = u_stretch_x_1_1 * K[281];
-        let e203 = u_stretch_x_2_1 * K[290];
-        let e204 = q_transverse_3_1
-            * (e200 + q_transverse_2_2 * e195
+                    * (u_transverse_2_1 * K[24] - u_transverse_1_1 * K[191]
+                        - u_transverse_3_1 * K[26]) + q_transverse_2_2 * e218 + e220
+                + q_transverse_3_2 * e221 + e222 + e223);
+        let e225 = u_transverse_1_2 * K[189] + u_transverse_2_2 * K[18]
+            - u_transverse_3_2 * K[19];
+        let e226 = q_transverse_1_2 * e225;
+        let e227 = u_transverse_2_2 * K[28] - u_transverse_1_2 * K[19]
+            + u_transverse_3_2 * K[194];
+        let e228 = -u_stretch_x_1_1 * K[3];
+        let e229 = u_stretch_x_2_1 * K[11];
+        let e230 = q_transverse_3_1
+            * (e226 + q_transverse_2_2 * e221
                 + q_transverse_3_1
-                    * (u_transverse_1_1 * K[224] + u_transverse_2_1 * K[234]
-                        + u_transverse_3_1 * K[236]) + q_transverse_3_2 * e201 + e202
-                + e203);
-        let e205 = q_transverse_2_2 * K[219];
-        let e206 = q_transverse_3_2 * K[220];
-        let e207 = q_transverse_1_2 * (e205 + e206 + q_transverse_1_2 * K[221]);
-        let e208 = q_transverse_3_2 * K[222];
-        let e209 = q_transverse_2_2 * (e208 + q_transverse_2_2 * K[223]);
-        let e210 = q_stretch_x_1_1 * K[279];
-        let e211 = q_stretch_x_2_1 * K[288];
-        let e212 = u_transverse_1_1 * (K[211] + e207 + e209 + e210 + e211 + e1 * K[224]);
-        let e213 = q_transverse_2_2 * K[225];
-        let e214 = q_transverse_1_2 * (e208 + e213 + q_transverse_1_2 * K[227]);
-        let e215 = q_transverse_3_2 * K[229];
-        let e216 = q_transverse_2_2 * (e215 + q_transverse_2_2 * K[232]);
-        let e217 = q_stretch_x_1_1 * K[280];
-        let e218 = q_stretch_x_2_1 * K[289];
-        let e219 = e1 * K[234];
-        let e220 = K[212] + e214 + e216 + e217 + e218 + e219;
-        let e221 = u_transverse_2_1 * e220;
-        let e222 = q_transverse_2_2 * K[222];
-        let e223 = q_transverse_3_2 * K[226];
-        let e224 = q_transverse_1_2 * (e222 + e223 + q_transverse_1_2 * K[228]);
-        let e225 = q_transverse_3_2 * K[231];
-        let e226 = q_transverse_2_2 * (e225 + q_transverse_2_2 * K[233]);
-        let e227 = q_stretch_x_1_1 * K[281];
-        let e228 = q_stretch_x_2_1 * K[290];
-        let e229 = e1 * K[236];
-        let e230 = K[213] + e224 + e226 + e227 + e228 + e229;
-        let e231 = u_transverse_3_1 * e230;
-        let e232 = u_transverse_1_1 * K[227] + u_transverse_2_1 * K[223]
-            + u_transverse_3_1 * K[237];
-        let e233 = u_transverse_1_2 * K[252] + u_transverse_2_2 * K[244]
-            + u_transverse_3_2 * K[254];
-        let e234 = u_transverse_1_1 * K[228] + u_transverse_2_1 * K[237]
-            + u_transverse_3_1 * K[224];
-        let e235 = u_transverse_1_2 * K[253] + u_transverse_2_2 * K[254]
-            + u_transverse_3_2 * K[245];
-        let e236 = u_transverse_1_1 * K[225] + u_transverse_2_1 * K[230]
-            + u_transverse_3_1 * K[229];
-        let e237 = q_transverse_2_1 * e236;
-        let e238 = q_transverse_2_2
-            * (u_transverse_1_2 * K[244] + u_transverse_2_2 * K[248]
-                + u_transverse_3_2 * K[249]);
-        let e239 = u_transverse_1_2 * K[243] + u_transverse_2_2 * K[246]
-            + u_transverse_3_2 * K[247];
-        let e240 = q_transverse_3_2 * e239;
-        let e241 = q_transverse_2_1 * e193;
-        let e242 = u_transverse_1_1 * K[226] + u_transverse_2_1 * K[231]
-            + u_transverse_3_1 * K[235];
-        let e243 = q_transverse_3_1 * e242;
-        let e244 = q_transverse_3_2
-            * (u_transverse_1_2 * K[245] + u_transverse_2_2 * K[250]
-                + u_transverse_3_2 * K[251]);
-        let e245 = q_transverse_3_1 * K[222];
-        let e246 = q_transverse_2_1 * K[223];
-        let e247 = q_transverse_2_1 * (e245 + e246);
-        let e248 = e0 * K[224];
-        let e249 = u_transverse_1_2 * (K[211] + e210 + e211 + e247 + e248);
-        let e250 = q_transverse_3_1 * K[229];
-        let e251 = q_transverse_2_1 * (e250 + q_transverse_2_1 * K[232]);
-        let e252 = e0 * K[234];
-        let e253 = K[212] + e217 + e218 + e251 + e252;
-        let e254 = u_transverse_2_2 * e253;
-        let e255 = q_transverse_3_1 * K[231];
-        let e256 = q_transverse_2_1 * (e255 + q_transverse_2_1 * K[233]);
-        let e257 = e0 * K[236];
-        let e258 = K[213] + e227 + e228 + e256 + e257;
-        let e259 = u_transverse_3_2 * e258;
-        let e260 = u_transverse_2_1 * K[267];
-        let e261 = u_transverse_1_1 * K[233] + u_transverse_2_1 * K[264]
-            + u_transverse_3_1 * K[262];
-        let e262 = q_transverse_3_1 * e261;
-        let e263 = u_stretch_x_1_1 * K[286];
-        let e264 = u_stretch_x_2_1 * K[295];
-        let e265 = u_transverse_1_2 * K[229] + u_transverse_2_2 * K[260]
-            + u_transverse_3_2 * K[263];
-        let e266 = q_transverse_2_2 * e265;
-        let e267 = q_transverse_3_1
-            * (u_transverse_1_1 * K[234] + u_transverse_2_1 * K[262]
-                + u_transverse_3_1 * K[266]);
-        let e268 = u_transverse_1_2 * K[231] + u_transverse_2_2 * K[263]
-            + u_transverse_3_2 * K[265];
-        let e269 = q_transverse_3_2 * e268;
-        let e270 = u_stretch_x_1_1 * K[283];
-        let e271 = u_stretch_x_2_1 * K[292];
-        let e272 = q_transverse_2_2
-            * (q_transverse_3_2 * K[260] + q_transverse_2_2 * K[261]);
-        let e273 = q_stretch_x_1_1 * K[282];
-        let e274 = q_stretch_x_2_1 * K[291];
-        let e275 = e1 * K[262];
-        let e276 = q_transverse_2_2
-            * (q_transverse_3_2 * K[263] + q_transverse_2_2 * K[264]);
-        let e277 = q_stretch_x_1_1 * K[283];
-        let e278 = q_stretch_x_2_1 * K[292];
-        let e279 = e1 * K[266];
-        let e280 = u_transverse_1_2 * K[249] + u_transverse_2_2 * K[272]
-            + u_transverse_3_2 * K[270];
-        let e281 = u_transverse_1_1 * K[231] + u_transverse_2_1 * K[263]
-            + u_transverse_3_1 * K[265];
-        let e282 = q_transverse_3_1 * e281;
-        let e283 = q_transverse_3_2
-            * (u_transverse_1_2 * K[250] + u_transverse_2_2 * K[270]
-                + u_transverse_3_2 * K[271]);
-        let e284 = e0 * K[262];
-        let e285 = e0 * K[266];
-        let e286 = u_stretch_x_1_1 * K[287];
-        let e287 = u_stretch_x_2_1 * K[296];
-        let e288 = q_stretch_x_1_1 * K[284];
-        let e289 = q_stretch_x_2_1 * K[293];
-        let e290 = e1 * K[276];
-        let e291 = u_transverse_1_2 * K[281] + u_transverse_2_2 * K[283]
-            + u_transverse_3_2 * K[284];
-        let e292 = u_transverse_1_2 * K[290] + u_transverse_2_2 * K[292]
-            + u_transverse_3_2 * K[293];
-        let e293 = q_stretch_x_1_1 * K[209];
-        let e294 = q_stretch_x_2_1 * K[210];
-        let e295 = q_transverse_1_1
+                    * (u_transverse_2_1 * K[25] - u_transverse_1_1 * K[192]
+                        + u_transverse_3_1 * K[30]) + q_transverse_3_2 * e227 + e228
+                + e229);
+        let e231 = q_transverse_2_2 * K[188];
+        let e232 = q_transverse_3_2 * K[189];
+        let e233 = q_transverse_1_2 * K[190];
+        let e234 = q_transverse_1_2 * (e231 + e232 - q_transverse_1_2 * K[190]);
+        let e235 = q_transverse_2_2 * K[191];
+        let e236 = q_transverse_2_2 * (e17 - q_transverse_2_2 * K[191]);
+        let e237 = q_stretch_x_1_1 * K[181];
+        let e238 = -q_stretch_x_2_1 * K[184];
+        let e239 = q_stretch_x_2_1 * K[184];
+        let e240 = u_transverse_1_1 * (K[187] + e234 + e236 + e237 + e238 - e1 * K[192]);
+        let e241 = -q_transverse_2_2 * K[17];
+        let e242 = q_transverse_1_2 * (e17 + q_transverse_1_2 * K[20] + e241);
+        let e243 = -q_transverse_3_2 * K[23];
+        let e244 = q_transverse_2_2 * (q_transverse_2_2 * K[24] + e243);
+        let e245 = -q_stretch_x_1_1 * K[2];
+        let e246 = e1 * K[25];
+        let e247 = -K[22];
+        let e248 = e29 + e242 + e244 + e245 + e246 + e247;
+        let e249 = u_transverse_2_1 * e248;
+        let e250 = -q_transverse_3_2 * K[19];
+        let e251 = q_transverse_1_2 * (e32 + q_transverse_1_2 * K[21] + e250);
+        let e252 = q_transverse_2_2 * (e36 - q_transverse_2_2 * K[26]);
+        let e253 = -q_stretch_x_1_1 * K[3];
+        let e254 = -K[29];
+        let e255 = e41 + e42 + e251 + e252 + e253 + e254;
+        let e256 = u_transverse_3_1 * e255;
+        let e257 = u_transverse_1_1 * K[20] - u_transverse_2_1 * K[191]
+            + u_transverse_3_1 * K[34];
+        let e258 = u_transverse_1_2 * K[202] - u_transverse_2_2 * K[196]
+            + u_transverse_3_2 * K[44];
+        let e259 = u_transverse_1_1 * K[21] + u_transverse_2_1 * K[34]
+            - u_transverse_3_1 * K[192];
+        let e260 = u_transverse_1_2 * K[203] + u_transverse_2_2 * K[44]
+            - u_transverse_3_2 * K[197];
+        let e261 = u_transverse_2_1 * K[193] - u_transverse_1_1 * K[17]
+            - u_transverse_3_1 * K[23];
+        let e262 = q_transverse_2_1 * e261;
+        let e263 = q_transverse_2_2
+            * (u_transverse_2_2 * K[200] - u_transverse_1_2 * K[196]
+                - u_transverse_3_2 * K[41]);
+        let e264 = u_transverse_1_2 * K[195] - u_transverse_2_2 * K[198]
+            + u_transverse_3_2 * K[199];
+        let e265 = q_transverse_3_2 * e264;
+        let e266 = q_transverse_2_1 * e219;
+        let e267 = u_transverse_2_1 * K[28] - u_transverse_1_1 * K[19]
+            + u_transverse_3_1 * K[194];
+        let e268 = q_transverse_3_1 * e267;
+        let e269 = q_transverse_3_2
+            * (u_transverse_2_2 * K[40] - u_transverse_1_2 * K[197]
+                + u_transverse_3_2 * K[201]);
+        let e270 = q_transverse_3_1 * K[18];
+        let e271 = -q_transverse_2_1 * K[191];
+        let e272 = q_transverse_2_1 * K[191];
+        let e273 = q_transverse_2_1 * (e270 + e271);
+        let e274 = -e0 * K[192];
+        let e275 = u_transverse_1_2 * (K[187] + e237 + e238 + e273 + e274);
+        let e276 = -q_transverse_3_1 * K[23];
+        let e277 = q_transverse_2_1 * (q_transverse_2_1 * K[24] + e276);
+        let e278 = e29 + e56 + e245 + e247 + e277;
+        let e279 = u_transverse_2_2 * e278;
+        let e280 = q_transverse_2_1 * (e60 - q_transverse_2_1 * K[26]);
+        let e281 = e41 + e64 + e253 + e254 + e280;
+        let e282 = u_transverse_3_2 * e281;
+        let e283 = -u_transverse_2_1 * K[158];
+        let e284 = u_transverse_2_1 * K[51] - u_transverse_1_1 * K[26]
+            - u_transverse_3_1 * K[208];
+        let e285 = q_transverse_3_1 * e284;
+        let e286 = u_stretch_x_1_1 * K[6];
+        let e287 = -u_stretch_x_2_1 * K[14];
+        let e288 = u_transverse_2_2 * K[206] - u_transverse_1_2 * K[23]
+            - u_transverse_3_2 * K[50];
+        let e289 = q_transverse_2_2 * e288;
+        let e290 = q_transverse_3_1
+            * (u_transverse_1_1 * K[25] - u_transverse_2_1 * K[208]
+                + u_transverse_3_1 * K[53]);
+        let e291 = u_transverse_1_2 * K[28] - u_transverse_2_2 * K[50]
+            + u_transverse_3_2 * K[209];
+        let e292 = q_transverse_3_2 * e291;
+        let e293 = u_stretch_x_1_1 * K[5];
+        let e294 = u_stretch_x_2_1 * K[13];
+        let e295 = q_transverse_2_2 * K[207];
+        let e296 = q_transverse_2_2
+            * (q_transverse_3_2 * K[206] - q_transverse_2_2 * K[207]);
+        let e297 = q_stretch_x_1_1 * K[182];
+        let e298 = -q_stretch_x_2_1 * K[185];
+        let e299 = -e1 * K[208];
+        let e300 = q_stretch_x_2_1 * K[185];
+        let e301 = q_transverse_2_2
+            * (q_transverse_2_2 * K[51] - q_transverse_3_2 * K[50]);
+        let e302 = u_transverse_2_2 * K[212] - u_transverse_1_2 * K[41]
+            - u_transverse_3_2 * K[210];
+        let e303 = u_transverse_1_1 * K[28] - u_transverse_2_1 * K[50]
+            + u_transverse_3_1 * K[209];
+        let e304 = q_transverse_3_1 * e303;
+        let e305 = q_transverse_3_2
+            * (u_transverse_1_2 * K[40] - u_transverse_2_2 * K[210]
+                + u_transverse_3_2 * K[211]);
+        let e306 = -e0 * K[208];
+        let e307 = u_stretch_x_1_1 * K[7];
+        let e308 = -u_stretch_x_2_1 * K[15];
+        let e309 = q_stretch_x_1_1 * K[183];
+        let e310 = -q_stretch_x_2_1 * K[186];
+        let e311 = -e1 * K[215];
+        let e312 = q_stretch_x_2_1 * K[186];
+        let e313 = u_transverse_2_2 * K[5] - u_transverse_1_2 * K[3]
+            + u_transverse_3_2 * K[183];
+        let e314 = u_transverse_1_2 * K[11] + u_transverse_2_2 * K[13]
+            - u_transverse_3_2 * K[186];
+        let e315 = -q_stretch_x_1_1 * K[118];
+        let e316 = -K[1];
+        let e317 = -q_stretch_x_2_1 * K[174];
+        let e318 = q_transverse_1_1
             * (q_transverse_1_1
-                * (K[237] * e181
+                * (K[34] * e207
                     + q_transverse_1_1
-                        * (e182 + u_transverse_2_1 * K[239] + u_transverse_3_1 * K[240])
-                    + q_transverse_1_2 * e183 + u_transverse_1_1 * (e184 + e185)
+                        * (e208 + u_transverse_2_1 * K[37] + u_transverse_3_1 * K[38])
+                    + q_transverse_1_2 * e209 + u_transverse_1_1 * (e210 + e211)
                     + u_transverse_1_2
-                        * (q_transverse_2_2 * K[227] + q_transverse_3_2 * K[228])
-                    + K[223] * e186 + K[224] * e187 + e188 + e189) + e198 + e204 + e212
-                + e221 + e231)
+                        * (q_transverse_2_2 * K[20] + q_transverse_3_2 * K[21])
+                    + K[191] * e212 + K[192] * e213 + e214 + e215) + e224 + e230 + e240
+                + e249 + e256)
             + q_transverse_1_2
                 * (q_transverse_1_2
-                    * (e188 + e189
+                    * (e214 + e215
                         + q_transverse_1_2
-                            * (u_transverse_1_2 * K[255] + u_transverse_2_2 * K[256]
-                                + u_transverse_3_2 * K[257]) + q_transverse_2_1 * e232
-                        + q_transverse_2_2 * e233 + q_transverse_3_1 * e234
-                        + q_transverse_3_2 * e235)
-                    + q_transverse_2_2 * (e194 + e196 + e197 + e237 + e238 + e240)
-                    + q_transverse_3_2 * (e202 + e203 + e241 + e243 + e244) + e249 + e254
-                    + e259)
+                            * (u_transverse_2_2 * K[47] - u_transverse_1_2 * K[204]
+                                + u_transverse_3_2 * K[48]) + q_transverse_2_1 * e257
+                        + q_transverse_2_2 * e258 + q_transverse_3_1 * e259
+                        + q_transverse_3_2 * e260)
+                    + q_transverse_2_2 * (e220 + e222 + e223 + e262 + e263 + e265)
+                    + q_transverse_3_2 * (e228 + e229 + e266 + e268 + e269) + e275 + e279
+                    + e282)
             + q_transverse_2_1
                 * (q_transverse_2_1
                     * (q_transverse_2_1
-                        * (u_transverse_1_1 * K[241] + e260 + u_transverse_3_1 * K[268])
+                        * (u_transverse_1_1 * K[27] + e283 + u_transverse_3_1 * K[58])
                         + q_transverse_2_2
-                            * (u_transverse_1_2 * K[232] + u_transverse_2_2 * K[261]
-                                + u_transverse_3_2 * K[264]) + e262
+                            * (u_transverse_1_2 * K[24] - u_transverse_2_2 * K[207]
+                                + u_transverse_3_2 * K[51]) + e285
                         + q_transverse_3_2
-                            * (u_transverse_1_2 * K[233] + u_transverse_2_2 * K[264]
-                                + u_transverse_3_2 * K[262]) + e263 + e264)
-                    + q_transverse_3_1 * (e266 + e267 + e269 + e270 + e271)
-                    + u_transverse_1_1 * (K[212] + e216 + e217 + e218 + e219)
-                    + u_transverse_2_1 * (K[214] + e272 + e273 + e274 + e275)
-                    + u_transverse_3_1 * (K[215] + e276 + e277 + e278 + e279))
+                            * (u_transverse_2_2 * K[51] - u_transverse_1_2 * K[26]
+                                - u_transverse_3_2 * K[208]) + e286 + e287)
+                    + q_transverse_3_1 * (e289 + e290 + e292 + e293 + e294)
+                    + u_transverse_1_1 * (e29 + e244 + e245 + e246 + e247)
+                    + u_transverse_2_1 * (K[205] + e296 + e297 + e298 + e299)
+                    + u_transverse_3_1 * (K[52] + e78 + e79 + e80 + e301))
             + q_transverse_2_2
                 * (q_transverse_2_2
-                    * (e262 + e263 + e264
+                    * (e285 + e286 + e287
                         + q_transverse_2_2
-                            * (u_transverse_1_2 * K[258] + u_transverse_2_2 * K[273]
-                                + u_transverse_3_2 * K[274]) + q_transverse_3_2 * e280)
-                    + q_transverse_3_2 * (e270 + e271 + e282 + e283)
-                    + u_transverse_1_2 * (K[212] + e217 + e218 + e252)
-                    + u_transverse_2_2 * (K[214] + e273 + e274 + e284)
-                    + u_transverse_3_2 * (K[215] + e277 + e278 + e285))
+                            * (u_transverse_1_2 * K[42] - u_transverse_2_2 * K[213]
+                                + u_transverse_3_2 * K[62]) + q_transverse_3_2 * e302)
+                    + q_transverse_3_2 * (e293 + e294 + e304 + e305)
+                    + u_transverse_1_2 * (e29 + e56 + e245 + e247)
+                    + u_transverse_2_2 * (K[205] + e297 + e298 + e306)
+                    + u_transverse_3_2 * (K[52] + e78 + e79 + e85))
             + q_transverse_3_1
                 * (q_transverse_3_1
                     * (q_transverse_3_1
-                        * (u_transverse_1_1 * K[242] + u_transverse_2_1 * K[269]
-                            + u_transverse_3_1 * K[277])
+                        * (u_transverse_1_1 * K[31] + u_transverse_2_1 * K[54]
+                            - u_transverse_3_1 * K[175])
                         + q_transverse_3_2
-                            * (u_transverse_1_2 * K[236] + u_transverse_2_2 * K[266]
-                                + u_transverse_3_2 * K[276]) + e286 + e287)
-                    + u_transverse_1_1 * (K[213] + e227 + e228 + e229)
-                    + u_transverse_2_1 * (K[215] + e277 + e278 + e279)
-                    + u_transverse_3_1 * (K[216] + e288 + e289 + e290))
+                            * (u_transverse_1_2 * K[30] + u_transverse_2_2 * K[53]
+                                - u_transverse_3_2 * K[215]) + e307 + e308)
+                    + u_transverse_1_1 * (e41 + e42 + e253 + e254)
+                    + u_transverse_2_1 * (K[52] + e78 + e79 + e80)
+                    + u_transverse_3_1 * (K[214] + e309 + e310 + e311))
             + q_transverse_3_2
                 * (q_transverse_3_2
-                    * (e286 + e287
+                    * (e307 + e308
                         + q_transverse_3_2
-                            * (u_transverse_1_2 * K[259] + u_transverse_2_2 * K[275]
-                                + u_transverse_3_2 * K[278])) + q_stretch_x_1_1 * e291
-                    + q_stretch_x_2_1 * e292 + u_transverse_1_2 * K[213]
-                    + u_transverse_2_2 * K[215] + u_transverse_3_2 * K[216])
-            + u_stretch_x_1_1 * (K[217] + e293) + u_stretch_x_2_1 * (K[218] + e294);
-        let e296 = u_transverse_2_1 * K[297];
-        let e297 = u_transverse_3_1 * K[298];
-        let e298 = e296 + e297 + u_transverse_1_1 * K[299];
-        let e299 = u_transverse_2_2 * K[297];
-        let e300 = u_transverse_3_2 * K[298];
-        let e301 = u_transverse_1_2 * K[303] + e299 + e300;
-        let e302 = q_transverse_1_2 * e301;
-        let e303 = u_transverse_2_1 * K[306];
-        let e304 = u_transverse_3_1 * K[307];
-        let e305 = e303 + e304 + u_transverse_1_1 * K[310];
-        let e306 = u_transverse_2_2 * K[306];
-        let e307 = u_transverse_3_2 * K[307];
-        let e308 = u_transverse_1_2 * K[304] + e306 + e307;
-        let e309 = q_transverse_2_2 * e308;
-        let e310 = u_transverse_2_1 * K[308];
-        let e311 = u_transverse_3_1 * K[309];
-        let e312 = e310 + e311 + u_transverse_1_1 * K[311];
-        let e313 = u_transverse_2_2 * K[308];
-        let e314 = u_transverse_3_2 * K[309];
-        let e315 = u_transverse_1_2 * K[305] + e313 + e314;
-        let e316 = q_transverse_3_2 * e315;
-        let e317 = e299 + e300 + u_transverse_1_2 * K[299];
-        let e318 = e306 + e307 + u_transverse_1_2 * K[310];
-        let e319 = q_transverse_1_2 * K[297] + q_transverse_2_2 * K[306]
-            + q_transverse_3_2 * K[308];
-        let e320 = u_transverse_2_1 * e319;
-        let e321 = e313 + e314 + u_transverse_1_2 * K[311];
-        let e322 = q_transverse_1_2 * K[298] + q_transverse_2_2 * K[307]
-            + q_transverse_3_2 * K[309];
-        let e323 = u_transverse_3_1 * e322;
-        let e324 = q_transverse_1_1 * K[301] + q_transverse_2_1 * K[315]
-            + q_transverse_3_1 * K[320];
-        let e325 = q_transverse_1_2 * K[312] + q_transverse_2_2 * K[317]
-            + q_transverse_3_2 * K[318];
-        let e326 = q_transverse_1_1 * K[300] + q_transverse_2_1 * K[314]
-            + q_transverse_3_1 * K[319];
-        let e327 = q_transverse_1_2 * K[300] + q_transverse_2_2 * K[314]
-            + q_transverse_3_2 * K[319];
-        let e328 = u_transverse_3_1 * e327;
-        let e329 = q_transverse_1_1 * K[302] + q_transverse_2_1 * K[316]
-            + q_transverse_3_1 * K[322];
-        let e330 = q_transverse_1_2 * K[313] + q_transverse_2_2 * K[321]
-            + q_transverse_3_2 * K[323];
-        let e331 = u_transverse_3_2 * u_transverse_3_2;
-        let e332 = u_transverse_1_1 * K[324];
-        let e333 = u_transverse_2_1 * K[325];
-        let e334 = u_transverse_3_1 * K[326];
-        let e335 = u_transverse_2_1 * K[280];
-        let e336 = u_transverse_3_1 * K[281];
-        let e337 = u_transverse_2_2 * K[280];
-        let e338 = u_transverse_3_2 * K[281];
-        let e339 = u_transverse_3_1 * K[283];
-        let e340 = u_transverse_3_2 * K[283];
-        let e341 = u_transverse_3_1 * u_transverse_3_1;
-        let e342 = e331 + e341;
-        let e343 = u_transverse_1_1 * K[332];
-        let e344 = u_transverse_2_1 * K[333];
-        let e345 = u_transverse_3_1 * K[334];
-        let e346 = u_transverse_2_1 * K[289];
-        let e347 = u_transverse_3_1 * K[290];
-        let e348 = u_transverse_2_2 * K[289];
-        let e349 = u_transverse_3_2 * K[290];
-        let e350 = u_transverse_3_1 * K[292];
-        let e351 = u_transverse_3_2 * K[292];
-        let e352 = u_transverse_2_2 * K[340];
-        let e353 = u_transverse_3_2 * K[341];
-        let e354 = u_transverse_3_2 * K[343];
-        let e355 = q_transverse_2_2 * K[354];
-        let e356 = q_transverse_1_2 * (e8 + e355 + q_transverse_1_2 * K[351]);
-        let e357 = q_transverse_3_2 * K[19];
-        let e358 = q_transverse_2_2 * (e357 + q_transverse_2_2 * K[356]);
-        let e359 = K[357] * e10;
-        let e360 = q_stretch_x_1_1 * K[113];
-        let e361 = q_stretch_x_2_1 * K[116];
-        let e362 = q_transverse_2_2 * K[25];
-        let e363 = q_transverse_3_2 * K[355];
-        let e364 = q_transverse_1_2 * (e362 + e363 + q_transverse_1_2 * K[352]);
-        let e365 = q_transverse_3_2 * K[18];
-        let e366 = q_transverse_2_2 * (e365 + q_transverse_2_2 * K[358]);
-        let e367 = q_stretch_x_1_1 * K[114];
-        let e368 = q_stretch_x_2_1 * K[117];
-        let e369 = q_transverse_1_1 * K[382] + q_transverse_2_1 * K[384]
-            + q_transverse_3_1 * K[386];
-        let e370 = u_transverse_2_1 * e369;
-        let e371 = q_transverse_1_2 * K[382] + q_transverse_2_2 * K[384]
-            + q_transverse_3_2 * K[386];
-        let e372 = u_transverse_2_2 * e371;
-        let e373 = q_transverse_1_1 * K[383] + q_transverse_2_1 * K[385]
-            + q_transverse_3_1 * K[387];
-        let e374 = u_transverse_3_1 * e373;
-        let e375 = q_transverse_1_2 * K[383] + q_transverse_2_2 * K[385]
-            + q_transverse_3_2 * K[387];
-        let e376 = u_transverse_3_2 * e375;
-        let e377 = u_stretch_x_1_1 * K[347];
-        let e378 = u_stretch_x_2_1 * K[348];
-        let e379 = K[369] * e181;
-        let e380 = u_transverse_2_1 * K[362];
-        let e381 = u_transverse_3_1 * K[363];
-        let e382 = e182 + e380 + e381;
-        let e383 = u_transverse_2_2 * K[362];
-        let e384 = u_transverse_3_2 * K[363];
-        let e385 = u_transverse_1_2 * K[367] + e383 + e384;
-        let e386 = q_transverse_2_1 * K[239] + q_transverse_3_1 * K[240];
-        let e387 = K[368] * e186;
-        let e388 = K[370] * e187;
-        let e389 = q_transverse_2_1 * u_transverse_3_2
+                            * (u_transverse_1_2 * K[43] + u_transverse_2_2 * K[60]
+                                - u_transverse_3_2 * K[216])) + q_stretch_x_1_1 * e313
+                    + q_stretch_x_2_1 * e314 - u_transverse_1_2 * K[29]
+                    + u_transverse_2_2 * K[52] + u_transverse_3_2 * K[214])
+            + u_stretch_x_1_1 * (e315 + e316) + u_stretch_x_2_1 * (K[9] + e317);
+        let e319 = -u_transverse_2_1 * K[217];
+        let e320 = -u_transverse_3_1 * K[218];
+        let e321 = e319 + e320 + u_transverse_1_1 * K[81];
+        let e322 = -u_transverse_2_2 * K[217];
+        let e323 = -u_transverse_3_2 * K[218];
+        let e324 = u_transverse_1_2 * K[220] + e322 + e323;
+        let e325 = q_transverse_1_2 * e324;
+        let e326 = u_transverse_2_1 * K[223];
+        let e327 = -u_transverse_3_1 * K[224];
+        let e328 = e326 + e327 - u_transverse_1_1 * K[75];
+        let e329 = u_transverse_2_2 * K[223];
+        let e330 = -u_transverse_3_2 * K[224];
+        let e331 = e329 - u_transverse_1_2 * K[221] + e330;
+        let e332 = q_transverse_2_2 * e331;
+        let e333 = -u_transverse_2_1 * K[225];
+        let e334 = u_transverse_3_1 * K[226];
+        let e335 = e333 + e334 - u_transverse_1_1 * K[76];
+        let e336 = -u_transverse_2_2 * K[225];
+        let e337 = u_transverse_3_2 * K[226];
+        let e338 = e336 - u_transverse_1_2 * K[222] + e337;
+        let e339 = q_transverse_3_2 * e338;
+        let e340 = e322 + e323 + u_transverse_1_2 * K[81];
+        let e341 = e329 + e330 - u_transverse_1_2 * K[75];
+        let e342 = q_transverse_2_2 * K[223] - q_transverse_1_2 * K[217]
+            - q_transverse_3_2 * K[225];
+        let e343 = u_transverse_2_1 * e342;
+        let e344 = e336 + e337 - u_transverse_1_2 * K[76];
+        let e345 = q_transverse_3_2 * K[226] - q_transverse_1_2 * K[218]
+            - q_transverse_2_2 * K[224];
+        let e346 = u_transverse_3_1 * e345;
+        let e347 = q_transverse_3_1 * K[88] + q_transverse_1_1 * K[85]
+            - q_transverse_2_1 * K[92];
+        let e348 = q_transverse_1_2 * K[227] - q_transverse_2_2 * K[230]
+            + q_transverse_3_2 * K[231];
+        let e349 = q_transverse_2_1 * K[229] - q_transverse_1_1 * K[219]
+            - q_transverse_3_1 * K[232];
+        let e350 = q_transverse_2_2 * K[229] - q_transverse_1_2 * K[219]
+            - q_transverse_3_2 * K[232];
+        let e351 = u_transverse_3_1 * e350;
+        let e352 = q_transverse_1_1 * K[96] - q_transverse_2_1 * K[98]
+            + q_transverse_3_1 * K[105];
+        let e353 = q_transverse_1_2 * K[228] - q_transverse_2_2 * K[233]
+            + q_transverse_3_2 * K[234];
+        let e354 = u_transverse_3_2 * u_transverse_3_2;
+        let e355 = -u_transverse_1_1 * K[235];
+        let e356 = -u_transverse_2_1 * K[236];
+        let e357 = -u_transverse_3_1 * K[237];
+        let e358 = -u_transverse_2_1 * K[2];
+        let e359 = -u_transverse_3_1 * K[3];
+        let e360 = -u_transverse_2_2 * K[2];
+        let e361 = -u_transverse_3_2 * K[3];
+        let e362 = u_transverse_3_1 * K[5];
+        let e363 = u_transverse_3_2 * K[5];
+        let e364 = u_transverse_3_1 * u_transverse_3_1;
+        let e365 = e354 + e364;
+        let e366 = u_transverse_1_1 * K[243];
+        let e367 = -u_transverse_2_1 * K[244];
+        let e368 = -u_transverse_3_1 * K[245];
+        let e369 = u_transverse_2_1 * K[10];
+        let e370 = u_transverse_3_1 * K[11];
+        let e371 = u_transverse_2_2 * K[10];
+        let e372 = u_transverse_3_2 * K[11];
+        let e373 = u_transverse_3_1 * K[13];
+        let e374 = u_transverse_3_2 * K[13];
+        let e375 = -e364 - e354;
+        let e376 = -u_transverse_2_2 * K[252];
+        let e377 = -u_transverse_3_2 * K[253];
+        let e378 = -u_transverse_3_2 * K[254];
+        let e379 = q_transverse_1_2 * (e8 + e235 - q_transverse_1_2 * K[261]);
+        let e380 = q_transverse_3_2 * K[26];
+        let e381 = q_transverse_2_2 * (e380 - q_transverse_2_2 * K[265]);
+        let e382 = K[266] * e25;
+        let e383 = q_stretch_x_1_1 * K[106];
+        let e384 = -q_stretch_x_2_1 * K[109];
+        let e385 = -q_transverse_2_2 * K[34];
+        let e386 = q_transverse_3_2 * K[192];
+        let e387 = q_transverse_1_2 * (e385 + e386 - q_transverse_1_2 * K[262]);
+        let e388 = -q_transverse_3_2 * K[25];
+        let e389 = q_transverse_2_2 * (e388 + q_transverse_2_2 * K[267]);
+        let e390 = q_stretch_x_1_1 * K[107];
+        let e391 = -q_stretch_x_2_1 * K[110];
+        let e392 = q_transverse_1_1 * K[255] - q_transverse_2_1 * K[257]
+            - q_transverse_3_1 * K[259];
+        let e393 = u_transverse_2_1 * e392;
+        let e394 = q_transverse_1_2 * K[255] - q_transverse_2_2 * K[257]
+            - q_transverse_3_2 * K[259];
+        let e395 = u_transverse_2_2 * e394;
+        let e396 = q_transverse_1_1 * K[256] + q_transverse_2_1 * K[258]
+            - q_transverse_3_1 * K[260];
+        let e397 = u_transverse_3_1 * e396;
+        let e398 = q_transverse_1_2 * K[256] + q_transverse_2_2 * K[258]
+            - q_transverse_3_2 * K[260];
+        let e399 = u_transverse_3_2 * e398;
+        let e400 = u_stretch_x_1_1 * K[235];
+        let e401 = -u_stretch_x_2_1 * K[243];
+        let e402 = K[122] * e207;
+        let e403 = u_transverse_2_1 * K[119];
+        let e404 = u_transverse_3_1 * K[120];
+        let e405 = e208 + e403 + e404;
+        let e406 = u_transverse_2_2 * K[119];
+        let e407 = u_transverse_3_2 * K[120];
+        let e408 = e406 - u_transverse_1_2 * K[125] + e407;
+        let e409 = q_transverse_2_1 * K[37] + q_transverse_3_1 * K[38];
+        let e410 = K[126] * e212;
+        let e411 = K[127] * e213;
+        let e412 = q_transverse_2_1 * u_transverse_3_2
             + u_transverse_2_1 * q_transverse_3_2 + q_transverse_2_2 * u_transverse_3_1
             + u_transverse_2_2 * q_transverse_3_1;
-        let e390 = K[369] * e389;
-        let e391 = e383 + e384 + u_transverse_1_2 * K[238];
-        let e392 = q_transverse_2_1 * u_transverse_2_2
-            + u_transverse_2_1 * q_transverse_2_2;
-        let e393 = K[368] * e392;
-        let e394 = q_transverse_3_1 * u_transverse_3_2
-            + u_transverse_3_1 * q_transverse_3_2;
-        let e395 = K[370] * e394;
-        let e396 = q_transverse_2_1 * K[241];
-        let e397 = q_transverse_1_1 * K[365] + e396 + q_transverse_3_1 * K[378];
-        let e398 = q_transverse_2_2 * K[375];
-        let e399 = q_transverse_1_1 * K[364] + q_transverse_2_1 * K[373]
-            + q_transverse_3_1 * K[377];
-        let e400 = q_transverse_2_2 * K[373];
-        let e401 = q_transverse_3_2 * K[377];
-        let e402 = q_transverse_1_2 * K[364] + e400 + e401;
-        let e403 = u_transverse_3_1 * e402;
-        let e404 = q_transverse_1_1 * K[366] + q_transverse_2_1 * K[374]
-            + q_transverse_3_1 * K[242];
-        let e405 = q_transverse_3_2 * K[380];
-        let e406 = q_transverse_2_1 * K[14];
-        let e407 = q_transverse_3_1 * K[15];
-        let e408 = q_transverse_1_1 * (e406 + e407 + q_transverse_1_1 * K[24]);
-        let e409 = q_transverse_2_1 * K[354];
-        let e410 = q_transverse_1_1 * (e5 + e409 + q_transverse_1_1 * K[351]);
-        let e411 = q_transverse_2_1 * (e17 + q_transverse_2_1 * K[356]);
-        let e412 = e0 * K[357];
-        let e413 = e1 * K[407];
-        let e414 = q_transverse_2_1 * K[25];
-        let e415 = q_transverse_3_1 * K[355];
-        let e416 = q_transverse_1_1 * (e414 + e415 + q_transverse_1_1 * K[352]);
-        let e417 = q_transverse_3_1 * K[18];
-        let e418 = q_transverse_2_1 * (e417 + q_transverse_2_1 * K[358]);
-        let e419 = e0 * K[360];
-        let e420 = u_transverse_2_1 * e371;
-        let e421 = u_transverse_2_2 * e369;
-        let e422 = u_transverse_3_1 * e375;
-        let e423 = u_transverse_3_2 * e373;
-        let e424 = K[388] + K[411];
-        let e425 = u_transverse_2_2 * e424;
-        let e426 = K[389] + K[412];
-        let e427 = u_transverse_3_2 * e426;
-        let e428 = u_transverse_1_2 * (K[255] + K[390]) + e425 + e427;
-        let e429 = K[394] + K[416];
-        let e430 = u_transverse_2_2 * e429;
-        let e431 = K[391] + K[417];
-        let e432 = u_transverse_3_2 * e431;
-        let e433 = u_transverse_1_2 * (K[256] + K[396]) + e430 + e432;
-        let e434 = u_transverse_2_2 * e431;
-        let e435 = K[395] + K[418];
-        let e436 = u_transverse_3_2 * e435;
-        let e437 = u_transverse_1_2 * (K[257] + K[397]) + e434 + e436;
-        let e438 = q_transverse_1_1 * (e380 + e381 + u_transverse_1_1 * K[367]);
-        let e439 = u_transverse_1_1 * K[362];
-        let e440 = u_transverse_2_1 * K[368];
-        let e441 = u_transverse_3_1 * K[369];
-        let e442 = e439 + e440 + e441;
-        let e443 = q_transverse_2_1 * e442;
-        let e444 = u_transverse_1_1 * K[363];
-        let e445 = u_transverse_2_1 * K[369];
-        let e446 = u_transverse_3_1 * K[370];
-        let e447 = e444 + e445 + e446;
-        let e448 = q_transverse_3_1 * e447;
-        let e449 = K[392] + K[414];
-        let e450 = K[258] + K[399];
-        let e451 = K[402] + K[422];
-        let e452 = K[391] + K[413];
-        let e453 = K[398] + K[419];
-        let e454 = K[401] + K[421];
-        let e455 = u_transverse_2_1 * K[371];
-        let e456 = u_transverse_3_1 * K[364];
-        let e457 = u_transverse_1_1 * K[368];
-        let e458 = u_transverse_2_1 * K[375];
-        let e459 = u_transverse_3_1 * K[373];
-        let e460 = e457 + e458 + e459;
-        let e461 = u_transverse_1_1 * K[369];
-        let e462 = u_transverse_2_1 * K[376];
-        let e463 = u_transverse_3_1 * K[377];
-        let e464 = e461 + e462 + e463;
-        let e465 = K[393] + K[415];
-        let e466 = K[400] + K[420];
-        let e467 = K[259] + K[403];
-        let e468 = u_transverse_2_1 * K[364];
-        let e469 = u_transverse_3_1 * K[372];
-        let e470 = u_transverse_2_1 * K[373];
-        let e471 = u_transverse_3_1 * K[379];
-        let e472 = e461 + e470 + e471;
-        let e473 = u_transverse_1_1 * K[370];
-        let e474 = u_transverse_2_1 * K[377];
-        let e475 = u_transverse_3_1 * K[380];
-        let e476 = e473 + e474 + e475;
-        let e477 = K[366] * e341;
-        let e478 = K[374] * e341;
-        let e479 = K[424] + e478;
-        let e480 = K[242] * e341;
-        let e481 = q_transverse_1_2 * (e20 + e357 + q_transverse_1_2 * K[26]);
-        let e482 = q_transverse_1_2 * (e29 + e365 + q_transverse_1_2 * K[429]);
-        let e483 = q_transverse_3_2 * K[433];
-        let e484 = q_transverse_2_2 * (e483 + q_transverse_2_2 * K[431]);
-        let e485 = q_stretch_x_1_1 * K[115];
-        let e486 = q_stretch_x_2_1 * K[118];
-        let e487 = q_transverse_1_1 * K[444] + q_transverse_2_1 * K[446]
-            + q_transverse_3_1 * K[447];
-        let e488 = u_transverse_1_1 * e487;
-        let e489 = q_transverse_1_2 * K[444] + q_transverse_2_2 * K[446]
-            + q_transverse_3_2 * K[447];
-        let e490 = u_transverse_1_2 * e489;
-        let e491 = q_transverse_1_1 * K[445] + q_transverse_2_1 * K[448]
-            + q_transverse_3_1 * K[449];
-        let e492 = u_transverse_3_1 * e491;
-        let e493 = q_transverse_1_2 * K[445] + q_transverse_2_2 * K[448]
-            + q_transverse_3_2 * K[449];
-        let e494 = u_transverse_3_2 * e493;
-        let e495 = u_stretch_x_1_1 * K[426];
-        let e496 = u_stretch_x_2_1 * K[427];
-        let e497 = e440 + e441 + u_transverse_1_1 * K[239];
-        let e498 = u_transverse_1_2 * K[362];
-        let e499 = u_transverse_2_2 * K[368];
-        let e500 = u_transverse_3_2 * K[369];
-        let e501 = e498 + e499 + e500;
-        let e502 = q_transverse_1_2 * e501;
-        let e503 = u_transverse_3_1 * K[376];
-        let e504 = e458 + e503 + u_transverse_1_1 * K[365];
-        let e505 = u_transverse_2_2 * K[375];
-        let e506 = u_transverse_3_2 * K[376];
-        let e507 = u_transverse_1_2 * K[371] + e505 + e506;
-        let e508 = q_transverse_2_2 * e507;
-        let e509 = e463 + e470 + u_transverse_1_1 * K[436];
-        let e510 = u_transverse_2_2 * K[373];
-        let e511 = u_transverse_3_2 * K[377];
-        let e512 = u_transverse_1_2 * K[364] + e510 + e511;
-        let e513 = q_transverse_3_2 * e512;
-        let e514 = e499 + e500 + u_transverse_1_2 * K[239];
-        let e515 = e505 + e506 + u_transverse_1_2 * K[365];
-        let e516 = u_transverse_2_1
-            * (e398 + q_transverse_1_2 * K[368] + q_transverse_3_2 * K[373]);
-        let e517 = e510 + e511 + u_transverse_1_2 * K[436];
-        let e518 = q_transverse_1_2 * K[369];
-        let e519 = u_transverse_3_1 * (e401 + e518 + q_transverse_2_2 * K[376]);
-        let e520 = q_transverse_2_1 * K[267];
-        let e521 = q_transverse_1_1 * K[241] + e520 + q_transverse_3_1 * K[268];
-        let e522 = q_transverse_1_1 * K[373] + q_transverse_2_1 * K[437]
-            + q_transverse_3_1 * K[440];
-        let e523 = q_transverse_2_2 * K[437];
-        let e524 = q_transverse_1_2 * K[373] + e523 + q_transverse_3_2 * K[440];
-        let e525 = u_transverse_3_1 * e524;
-        let e526 = q_transverse_1_1 * K[374] + q_transverse_2_1 * K[438]
-            + q_transverse_3_1 * K[269];
-        let e527 = q_transverse_3_2 * K[442];
-        let e528 = q_transverse_2_2 * (e43 + q_transverse_2_2 * K[458]);
-        let e529 = q_transverse_1_1 * (e17 + e41 + q_transverse_1_1 * K[26]);
-        let e530 = q_transverse_3_1 * K[42];
-        let e531 = q_transverse_2_1 * (e530 + q_transverse_2_1 * K[45]);
-        let e532 = q_transverse_1_1 * (e48 + e417 + q_transverse_1_1 * K[429]);
-        let e533 = q_transverse_3_1 * K[433];
-        let e534 = q_transverse_2_1 * (e533 + q_transverse_2_1 * K[431]);
-        let e535 = e0 * K[434];
-        let e536 = u_transverse_1_1 * e489;
-        let e537 = u_transverse_1_2 * e487;
-        let e538 = u_transverse_3_1 * e493;
-        let e539 = u_transverse_3_2 * e491;
-        let e540 = K[450] + K[464];
-        let e541 = u_transverse_2_2 * e540;
-        let e542 = K[398] + K[465];
-        let e543 = u_transverse_3_2 * e542;
-        let e544 = u_transverse_1_2 * e449 + e541 + e543;
-        let e545 = u_transverse_2_2 * e453;
-        let e546 = u_transverse_3_2 * e454;
-        let e547 = u_transverse_1_2 * (K[451] + K[466]) + e545 + e546;
-        let e548 = u_transverse_1_1 * K[371];
-        let e549 = u_transverse_1_1 * K[364];
-        let e550 = e463 + e470 + e549;
-        let e551 = K[273] + K[453];
-        let e552 = K[274] + K[456];
-        let e553 = K[452] + K[467];
-        let e554 = K[455] + K[469];
-        let e555 = q_transverse_1_1 * e460;
-        let e556 = u_transverse_3_1 * K[437];
-        let e557 = q_transverse_2_1
-            * (u_transverse_1_1 * K[375] + u_transverse_2_1 * K[439] + e556);
-        let e558 = u_transverse_1_1 * K[373];
-        let e559 = u_transverse_2_1 * K[437];
-        let e560 = u_transverse_3_1 * K[440];
-        let e561 = e558 + e559 + e560;
-        let e562 = q_transverse_3_1 * e561;
-        let e563 = K[454] + K[468];
-        let e564 = K[275] + K[457];
-        let e565 = u_transverse_1_1 * K[376];
-        let e566 = u_transverse_3_1 * K[441];
-        let e567 = u_transverse_1_1 * K[377];
-        let e568 = u_transverse_2_1 * K[440];
-        let e569 = u_transverse_3_1 * K[442];
-        let e570 = e567 + e568 + e569;
-        let e571 = K[438] * e341;
-        let e572 = K[269] * e341;
-        let e573 = K[360] * e10;
-        let e574 = K[434] * e10;
-        let e575 = q_transverse_2_2 * K[18];
-        let e576 = q_transverse_3_2 * K[22];
-        let e577 = q_transverse_1_2 * (e575 + e576 + q_transverse_1_2 * K[27]);
-        let e578 = q_transverse_3_2 * K[43];
-        let e579 = q_transverse_2_2 * (e578 + q_transverse_2_2 * K[46]);
-        let e580 = q_transverse_1_1 * K[479] + q_transverse_2_1 * K[481]
-            + q_transverse_3_1 * K[482];
-        let e581 = u_transverse_1_1 * e580;
-        let e582 = q_transverse_1_2 * K[479] + q_transverse_2_2 * K[481]
-            + q_transverse_3_2 * K[482];
-        let e583 = u_transverse_1_2 * e582;
-        let e584 = q_transverse_1_1 * K[480] + q_transverse_2_1 * K[483]
-            + q_transverse_3_1 * K[484];
-        let e585 = u_transverse_2_1 * e584;
-        let e586 = q_transverse_1_2 * K[480] + q_transverse_2_2 * K[483]
-            + q_transverse_3_2 * K[484];
-        let e587 = u_transverse_2_2 * e586;
-        let e588 = u_stretch_x_1_1 * K[472];
-        let e589 = u_stretch_x_2_1 * K[473];
-        let e590 = e445 + e446 + u_transverse_1_1 * K[240];
-        let e591 = u_transverse_1_2 * K[363];
-        let e592 = u_transverse_2_2 * K[369];
-        let e593 = u_transverse_3_2 * K[370];
-        let e594 = e591 + e592 + e593;
-        let e595 = q_transverse_1_2 * e594;
-        let e596 = q_transverse_2_2 * e512;
-        let e597 = u_transverse_2_1 * K[379];
-        let e598 = e475 + e597 + u_transverse_1_1 * K[366];
-        let e599 = u_transverse_2_2 * K[379];
-        let e600 = u_transverse_3_2 * K[380];
-        let e601 = u_transverse_1_2 * K[372] + e599 + e600;
-        let e602 = q_transverse_3_2 * e601;
-        let e603 = e592 + e593 + u_transverse_1_2 * K[240];
-        let e604 = u_transverse_2_1 * (e400 + e518 + q_transverse_3_2 * K[379]);
-        let e605 = e599 + e600 + u_transverse_1_2 * K[366];
-        let e606 = u_transverse_3_1
-            * (e405 + q_transverse_1_2 * K[370] + q_transverse_2_2 * K[377]);
-        let e607 = q_transverse_2_1 * K[268];
-        let e608 = q_transverse_1_1 * K[378] + e607 + q_transverse_3_1 * K[438];
-        let e609 = q_transverse_1_1 * K[377] + q_transverse_2_1 * K[440]
-            + q_transverse_3_1 * K[442];
-        let e610 = e527 + q_transverse_1_2 * K[377] + q_transverse_2_2 * K[440];
-        let e611 = u_transverse_3_1 * e610;
-        let e612 = q_transverse_1_1 * K[242] + q_transverse_2_1 * K[269]
-            + q_transverse_3_1 * K[277];
-        let e613 = q_transverse_3_2 * K[31];
-        let e614 = q_transverse_2_2 * (e613 + q_transverse_2_2 * K[408]);
-        let e615 = e1 * K[488];
-        let e616 = e1 * K[490];
-        let e617 = q_transverse_1_1
-            * (q_transverse_2_1 * K[18] + q_transverse_3_1 * K[22]
-                + q_transverse_1_1 * K[27]);
-        let e618 = q_transverse_2_1
-            * (q_transverse_3_1 * K[43] + q_transverse_2_1 * K[46]);
-        let e619 = e0 * K[53];
-        let e620 = u_transverse_1_1 * e582;
-        let e621 = u_transverse_1_2 * e580;
-        let e622 = u_transverse_2_1 * e586;
-        let e623 = u_transverse_2_2 * e584;
-        let e624 = K[401] + K[493];
-        let e625 = u_transverse_2_2 * e624;
-        let e626 = K[485] + K[494];
-        let e627 = u_transverse_3_2 * e626;
-        let e628 = u_transverse_1_2 * e465 + e625 + e627;
-        let e629 = u_transverse_1_1 * K[372];
-        let e630 = K[486] + K[495];
-        let e631 = u_transverse_1_1 * K[379];
-        let e632 = u_transverse_2_1 * K[441];
-        let e633 = K[278] + K[487];
-        let e634 = q_transverse_1_1 * e476;
-        let e635 = q_transverse_2_1 * e570;
-        let e636 = q_transverse_3_1
-            * (u_transverse_1_1 * K[380] + u_transverse_2_1 * K[442]
-                + u_transverse_3_1 * K[477]);
-        let e637 = q_transverse_1_1 * u_transverse_2_1
+        let e413 = K[122] * e412;
+        let e414 = e406 + e407 - u_transverse_1_2 * K[121];
+        let e415 = q_transverse_1_2 * (e403 + e404);
+        let e416 = -q_transverse_2_1 * u_transverse_2_2
+            - u_transverse_2_1 * q_transverse_2_2;
+        let e417 = K[126] * e416;
+        let e418 = -q_transverse_3_1 * u_transverse_3_2
+            - u_transverse_3_1 * q_transverse_3_2;
+        let e419 = K[127] * e418;
+        let e420 = e21 - q_transverse_1_1 * K[274] + q_transverse_3_1 * K[280];
+        let e421 = -q_transverse_2_1 * K[137];
+        let e422 = q_transverse_3_1 * K[133];
+        let e423 = q_transverse_1_1 * K[273] + e421 + e422;
+        let e424 = u_transverse_3_1 * e423;
+        let e425 = -q_transverse_2_2 * K[137];
+        let e426 = e164 + q_transverse_1_2 * K[273] + e425;
+        let e427 = u_transverse_3_1 * e426;
+        let e428 = u_transverse_3_2 * e423;
+        let e429 = q_transverse_2_1 * K[278] - q_transverse_1_1 * K[275]
+            + q_transverse_3_1 * K[31];
+        let e430 = -q_transverse_2_1 * K[20];
+        let e431 = -q_transverse_3_1 * K[21];
+        let e432 = q_transverse_1_1 * (e430 + e431 + q_transverse_1_1 * K[33]);
+        let e433 = q_transverse_1_1 * (e5 + e272 - q_transverse_1_1 * K[261]);
+        let e434 = q_transverse_2_1 * (e19 - q_transverse_2_1 * K[265]);
+        let e435 = -e0 * K[266];
+        let e436 = -e1 * K[285];
+        let e437 = -q_transverse_2_1 * K[34];
+        let e438 = q_transverse_3_1 * K[192];
+        let e439 = q_transverse_1_1 * (e437 + e438 - q_transverse_1_1 * K[262]);
+        let e440 = -q_transverse_3_1 * K[25];
+        let e441 = q_transverse_2_1 * (e440 + q_transverse_2_1 * K[267]);
+        let e442 = -e0 * K[270];
+        let e443 = u_transverse_2_1 * e394;
+        let e444 = u_transverse_2_2 * e392;
+        let e445 = u_transverse_3_1 * e398;
+        let e446 = u_transverse_3_2 * e396;
+        let e447 = u_transverse_2_2 * K[139];
+        let e448 = -u_transverse_3_2 * K[140];
+        let e449 = e447 + e448 - u_transverse_1_2 * K[141];
+        let e450 = -u_transverse_2_2 * K[293];
+        let e451 = u_transverse_3_2 * K[142];
+        let e452 = e450 + e451 + u_transverse_1_2 * K[147];
+        let e453 = u_transverse_2_2 * K[142];
+        let e454 = -u_transverse_3_2 * K[294];
+        let e455 = e453 + e454 - u_transverse_1_2 * K[152];
+        let e456 = q_transverse_1_2 * (e23 + e380 + q_transverse_1_2 * K[35]);
+        let e457 = q_transverse_1_2 * (e35 + e388 - q_transverse_1_2 * K[302]);
+        let e458 = q_transverse_3_2 * K[208];
+        let e459 = q_transverse_2_2 * (e458 - q_transverse_2_2 * K[304]);
+        let e460 = -q_stretch_x_1_1 * K[108];
+        let e461 = -q_stretch_x_2_1 * K[111];
+        let e462 = -K[306];
+        let e463 = q_transverse_2_1 * K[257] + q_transverse_3_1 * K[259]
+            - q_transverse_1_1 * K[255];
+        let e464 = u_transverse_1_1 * e463;
+        let e465 = q_transverse_2_2 * K[257] + q_transverse_3_2 * K[259]
+            - q_transverse_1_2 * K[255];
+        let e466 = u_transverse_1_2 * e465;
+        let e467 = q_transverse_1_1 * K[299] - q_transverse_2_1 * K[300]
+            - q_transverse_3_1 * K[301];
+        let e468 = u_transverse_3_1 * e467;
+        let e469 = q_transverse_1_2 * K[299] - q_transverse_2_2 * K[300]
+            - q_transverse_3_2 * K[301];
+        let e470 = u_transverse_3_2 * e469;
+        let e471 = u_stretch_x_1_1 * K[236];
+        let e472 = u_stretch_x_2_1 * K[244];
+        let e473 = -u_transverse_2_1 * K[126];
+        let e474 = u_transverse_3_1 * K[122];
+        let e475 = e473 + e474 + u_transverse_1_1 * K[37];
+        let e476 = u_transverse_1_2 * K[119];
+        let e477 = -u_transverse_2_2 * K[126];
+        let e478 = u_transverse_3_2 * K[122];
+        let e479 = e476 + e477 + e478;
+        let e480 = q_transverse_1_2 * e479;
+        let e481 = u_transverse_2_1 * K[132];
+        let e482 = u_transverse_3_1 * K[279];
+        let e483 = e481 + e482 - u_transverse_1_1 * K[274];
+        let e484 = u_transverse_2_2 * K[132];
+        let e485 = u_transverse_3_2 * K[279];
+        let e486 = e484 - u_transverse_1_2 * K[276] + e485;
+        let e487 = q_transverse_2_2 * e486;
+        let e488 = -u_transverse_2_1 * K[137];
+        let e489 = u_transverse_3_1 * K[133];
+        let e490 = e488 + e489 + u_transverse_1_1 * K[309];
+        let e491 = -u_transverse_2_2 * K[137];
+        let e492 = u_transverse_3_2 * K[133];
+        let e493 = u_transverse_1_2 * K[273] + e491 + e492;
+        let e494 = q_transverse_3_2 * e493;
+        let e495 = e477 + e478 + u_transverse_1_2 * K[37];
+        let e496 = e484 + e485 - u_transverse_1_2 * K[274];
+        let e497 = u_transverse_2_1
+            * (e161 - q_transverse_1_2 * K[126] - q_transverse_3_2 * K[137]);
+        let e498 = e491 + e492 + u_transverse_1_2 * K[309];
+        let e499 = u_transverse_3_1 * (e164 + e195 + q_transverse_2_2 * K[279]);
+        let e500 = -q_transverse_2_1 * K[158];
+        let e501 = q_transverse_3_1 * K[58] + q_transverse_1_1 * K[27] + e500;
+        let e502 = q_transverse_2_1 * K[157];
+        let e503 = e502 - q_transverse_1_1 * K[137] - q_transverse_3_1 * K[161];
+        let e504 = u_transverse_3_1 * e503;
+        let e505 = e187 - q_transverse_1_2 * K[137] - q_transverse_3_2 * K[161];
+        let e506 = u_transverse_3_1 * e505;
+        let e507 = u_transverse_3_2 * e503;
+        let e508 = q_transverse_1_1 * K[278] - q_transverse_2_1 * K[311]
+            + q_transverse_3_1 * K[54];
+        let e509 = q_transverse_2_2 * (e52 - q_transverse_2_2 * K[313]);
+        let e510 = q_transverse_1_1 * (e19 + e50 + q_transverse_1_1 * K[35]);
+        let e511 = -q_transverse_3_1 * K[51];
+        let e512 = q_transverse_2_1 * (e511 + q_transverse_2_1 * K[56]);
+        let e513 = q_transverse_1_1 * (e59 + e440 - q_transverse_1_1 * K[302]);
+        let e514 = q_transverse_3_1 * K[208];
+        let e515 = q_transverse_2_1 * (e514 - q_transverse_2_1 * K[304]);
+        let e516 = -e0 * K[307];
+        let e517 = u_transverse_1_1 * e465;
+        let e518 = u_transverse_1_2 * e463;
+        let e519 = u_transverse_3_1 * e469;
+        let e520 = u_transverse_3_2 * e467;
+        let e521 = q_transverse_1_1 * e479;
+        let e522 = q_transverse_2_1 * e486;
+        let e523 = q_transverse_3_1 * e493;
+        let e524 = u_transverse_2_2 * K[165];
+        let e525 = -u_transverse_3_2 * K[319];
+        let e526 = e524 + e525 - u_transverse_1_2 * K[291];
+        let e527 = q_transverse_1_1 * K[122];
+        let e528 = -u_transverse_2_2 * K[166];
+        let e529 = u_transverse_3_2 * K[177];
+        let e530 = e528 + e529 + u_transverse_1_2 * K[320];
+        let e531 = K[270] * e25;
+        let e532 = K[307] * e25;
+        let e533 = -q_transverse_2_2 * K[25];
+        let e534 = -q_transverse_3_2 * K[30];
+        let e535 = q_transverse_1_2 * (e533 + e534 + q_transverse_1_2 * K[36]);
+        let e536 = -q_transverse_3_2 * K[53];
+        let e537 = q_transverse_2_2 * (e536 + q_transverse_2_2 * K[57]);
+        let e538 = q_transverse_3_1 * K[260] - q_transverse_1_1 * K[256]
+            - q_transverse_2_1 * K[258];
+        let e539 = u_transverse_1_1 * e538;
+        let e540 = q_transverse_3_2 * K[260] - q_transverse_1_2 * K[256]
+            - q_transverse_2_2 * K[258];
+        let e541 = u_transverse_1_2 * e540;
+        let e542 = q_transverse_2_1 * K[300] + q_transverse_3_1 * K[301]
+            - q_transverse_1_1 * K[299];
+        let e543 = u_transverse_2_1 * e542;
+        let e544 = q_transverse_2_2 * K[300] + q_transverse_3_2 * K[301]
+            - q_transverse_1_2 * K[299];
+        let e545 = u_transverse_2_2 * e544;
+        let e546 = u_stretch_x_1_1 * K[237];
+        let e547 = u_stretch_x_2_1 * K[245];
+        let e548 = u_transverse_2_1 * K[122];
+        let e549 = -u_transverse_3_1 * K[127];
+        let e550 = e548 + e549 + u_transverse_1_1 * K[38];
+        let e551 = u_transverse_1_2 * K[120];
+        let e552 = u_transverse_2_2 * K[122];
+        let e553 = -u_transverse_3_2 * K[127];
+        let e554 = e551 + e552 + e553;
+        let e555 = q_transverse_1_2 * e554;
+        let e556 = q_transverse_2_2 * e493;
+        let e557 = u_transverse_2_1 * K[281];
+        let e558 = u_transverse_3_1 * K[138];
+        let e559 = e557 + e558 - u_transverse_1_1 * K[275];
+        let e560 = u_transverse_2_2 * K[281];
+        let e561 = u_transverse_3_2 * K[138];
+        let e562 = e560 - u_transverse_1_2 * K[277] + e561;
+        let e563 = q_transverse_3_2 * e562;
+        let e564 = e552 + e553 + u_transverse_1_2 * K[38];
+        let e565 = u_transverse_2_1 * (e195 + e425 + q_transverse_3_2 * K[281]);
+        let e566 = e560 + e561 - u_transverse_1_2 * K[275];
+        let e567 = u_transverse_3_1
+            * (e175 + q_transverse_2_2 * K[133] - q_transverse_1_2 * K[127]);
+        let e568 = e191 + q_transverse_1_1 * K[280] - q_transverse_3_1 * K[311];
+        let e569 = e203 + q_transverse_1_1 * K[133] - q_transverse_2_1 * K[161];
+        let e570 = u_transverse_3_1 * e569;
+        let e571 = e197 + q_transverse_1_2 * K[133] - q_transverse_2_2 * K[161];
+        let e572 = u_transverse_3_1 * e571;
+        let e573 = u_transverse_3_2 * e569;
+        let e574 = q_transverse_1_1 * K[31] + q_transverse_2_1 * K[54]
+            - q_transverse_3_1 * K[175];
+        let e575 = -q_transverse_3_2 * K[40];
+        let e576 = q_transverse_2_2 * (e575 + q_transverse_2_2 * K[286]);
+        let e577 = -e1 * K[329];
+        let e578 = -e1 * K[331];
+        let e579 = q_transverse_1_1
+            * (q_transverse_1_1 * K[36] - q_transverse_2_1 * K[25]
+                - q_transverse_3_1 * K[30]);
+        let e580 = q_transverse_2_1
+            * (q_transverse_2_1 * K[57] - q_transverse_3_1 * K[53]);
+        let e581 = e0 * K[65];
+        let e582 = u_transverse_1_1 * e540;
+        let e583 = u_transverse_1_2 * e538;
+        let e584 = u_transverse_2_1 * e544;
+        let e585 = u_transverse_2_2 * e542;
+        let e586 = q_transverse_1_1 * e554;
+        let e587 = q_transverse_2_1 * e493;
+        let e588 = q_transverse_3_1 * e562;
+        let e589 = u_transverse_2_2 * K[334];
+        let e590 = -u_transverse_3_2 * K[178];
+        let e591 = e589 + e590 - u_transverse_1_2 * K[292];
+        let e592 = -q_transverse_1_1 * u_transverse_3_1
+            - u_transverse_1_1 * q_transverse_3_1 - q_transverse_1_2 * u_transverse_3_2
+            - u_transverse_1_2 * q_transverse_3_2;
+        let e593 = q_transverse_2_1 * u_transverse_2_1
+            + q_transverse_2_2 * u_transverse_2_2;
+        let e594 = q_transverse_3_1 * u_transverse_3_1
+            + q_transverse_3_2 * u_transverse_3_2;
+        let e595 = omega * omega;
+        let e596 = e112 * e595;
+        let e597 = e116 * e595;
+        let e598 = e119 * e595;
+        let e599 = e122 * e595;
+        let e600 = e123 * e595;
+        let e601 = e124 * e595;
+        let e602 = q_transverse_1_1 * u_transverse_2_1
             + u_transverse_1_1 * q_transverse_2_1 + q_transverse_1_2 * u_transverse_2_2
             + u_transverse_1_2 * q_transverse_2_2;
-        let e638 = q_transverse_1_1 * u_transverse_3_1
+        let e603 = q_transverse_1_1 * u_transverse_3_1
             + u_transverse_1_1 * q_transverse_3_1 + q_transverse_1_2 * u_transverse_3_2
             + u_transverse_1_2 * q_transverse_3_2;
-        let e639 = q_transverse_1_1 * u_transverse_1_1
-            + q_transverse_1_2 * u_transverse_1_2;
-        let e640 = omega * omega;
-        let e641 = e91 * e640;
-        let e642 = e95 * e640;
-        let e643 = e98 * e640;
-        let e644 = e101 * e640;
-        let e645 = e102 * e640;
-        let e646 = e103 * e640;
-        let e647 = e107 * e640;
-        let e648 = e111 * e640;
-        let e649 = e114 * e640;
-        let e650 = e117 * e640;
-        let e651 = e118 * e640;
-        let e652 = e119 * e640;
-        let e653 = q_transverse_2_1 * K[219];
-        let e654 = q_transverse_3_1 * K[220];
-        let e655 = u_stretch_x_1_1 * K[279];
-        let e656 = u_stretch_x_2_1 * K[288];
-        let e657 = u_transverse_3_1 * K[300];
-        let e658 = u_transverse_3_2 * K[300];
-        let e659 = u_transverse_2_1 * K[382];
-        let e660 = u_transverse_3_1 * K[383];
-        let e661 = u_transverse_1_1 * e382;
-        let e662 = u_transverse_2_1 * (e456 + u_transverse_2_1 * K[365]);
-        let e663 = u_transverse_3_2 * K[364];
-        let e664 = q_transverse_1_2 * K[498];
-        let e665 = e8 + e15 + e355;
-        let e666 = e26 + e362 + e363;
-        let e667 = e498 + e663 + u_transverse_2_2 * K[371];
-        let e668 = e591 + u_transverse_2_2 * K[364] + u_transverse_3_2 * K[372];
-        let e669 = omega
+        let e604 = -q_transverse_1_1 * u_transverse_1_1
+            - q_transverse_1_2 * u_transverse_1_2;
+        let e605 = e128 * e595;
+        let e606 = e132 * e595;
+        let e607 = e135 * e595;
+        let e608 = e138 * e595;
+        let e609 = e139 * e595;
+        let e610 = e140 * e595;
+        let e611 = q_transverse_2_1 * K[188];
+        let e612 = q_transverse_3_1 * K[189];
+        let e613 = u_stretch_x_1_1 * K[181];
+        let e614 = -u_stretch_x_2_1 * K[184];
+        let e615 = -u_transverse_3_1 * K[219];
+        let e616 = -u_transverse_3_2 * K[219];
+        let e617 = u_transverse_2_1 * K[255];
+        let e618 = u_transverse_3_1 * K[256];
+        let e619 = u_transverse_1_1 * e405;
+        let e620 = u_transverse_3_1 * K[273];
+        let e621 = u_transverse_2_1 * (e620 - u_transverse_2_1 * K[274]);
+        let e622 = u_transverse_3_2 * K[273];
+        let e623 = e8 + e16 + e235;
+        let e624 = e31 + e385 + e386;
+        let e625 = e476 + e622 - u_transverse_2_2 * K[276];
+        let e626 = e551 + u_transverse_2_2 * K[273] - u_transverse_3_2 * K[277];
+        let e627 = omega
             * (omega
-                * (q_transverse_1_1 * (e2 + e3 + e664) + q_transverse_2_1 * e665
-                    + q_transverse_3_1 * e666) + u_transverse_2_2 * K[382]
-                + u_transverse_3_2 * K[383]) + u_transverse_1_1 * e385
-            + u_transverse_2_1 * e667 + u_transverse_3_1 * e668;
-        let e670 = omega * (K[349] + e356 + e358 + e359 + e360 + e361 + e410 + e411);
-        let e671 = u_transverse_1_1 * K[444];
-        let e672 = u_transverse_3_1 * K[445];
-        let e673 = u_transverse_1_1 * e497;
-        let e674 = u_transverse_1_2 * e514;
-        let e675 = u_transverse_2_1 * (e459 + u_transverse_2_1 * K[241]);
-        let e676 = u_transverse_3_2 * K[373];
-        let e677 = u_transverse_2_2 * (e676 + u_transverse_2_2 * K[241]);
-        let e678 = K[374] * e342;
-        let e679 = q_transverse_1_2 * K[354];
-        let e680 = e20 + e357 + e679;
-        let e681 = q_transverse_1_2 * K[25];
-        let e682 = e29 + e365 + e681;
-        let e683 = omega
-            * (q_transverse_1_1 * e665 + q_transverse_2_1 * e680
-                + q_transverse_3_1 * e682);
-        let e684 = u_transverse_1_1 * e501;
-        let e685 = e505 + e676 + u_transverse_1_2 * K[368];
-        let e686 = u_transverse_2_1 * e685;
-        let e687 = u_transverse_1_2 * K[369];
-        let e688 = e510 + e687 + u_transverse_3_2 * K[379];
-        let e689 = u_transverse_3_1 * e688;
-        let e690 = omega * (e683 + u_transverse_1_2 * K[444] + u_transverse_3_2 * K[445])
-            + e684 + e686 + e689;
-        let e691 = omega * (K[350] + e364 + e366 + e367 + e368 + e416 + e418 + e573);
-        let e692 = u_transverse_1_1 * K[479];
-        let e693 = u_transverse_2_1 * K[480];
-        let e694 = u_transverse_1_1 * e590;
-        let e695 = u_transverse_1_2 * e603;
-        let e696 = u_transverse_2_1 * (e463 + u_transverse_2_1 * K[378]);
-        let e697 = u_transverse_2_2 * (e511 + u_transverse_2_2 * K[378]);
-        let e698 = K[242] * e342;
-        let e699 = q_transverse_1_2 * K[355];
-        let e700 = e575 + e576 + e699;
-        let e701 = omega
-            * (q_transverse_1_1 * e666 + q_transverse_2_1 * e682
-                + q_transverse_3_1 * e700);
-        let e702 = u_transverse_1_1 * e594;
-        let e703 = e511 + e687 + u_transverse_2_2 * K[376];
-        let e704 = u_transverse_2_1 * e703;
-        let e705 = e600 + u_transverse_1_2 * K[370] + u_transverse_2_2 * K[377];
-        let e706 = u_transverse_3_1 * e705;
-        let e707 = omega * (e701 + u_transverse_1_2 * K[479] + u_transverse_2_2 * K[480])
-            + e702 + e704 + e706;
-        let e708 = u_transverse_1_1 * K[219] + u_transverse_2_1 * K[225]
-            + u_transverse_3_1 * K[222];
-        let e709 = u_transverse_1_1 * K[220] + u_transverse_2_1 * K[222]
-            + u_transverse_3_1 * K[226];
-        let e710 = q_transverse_1_1 * e708;
-        let e711 = q_transverse_1_1 * e709;
-        let e712 = e658 + u_transverse_1_2 * K[297] + u_transverse_2_2 * K[312];
-        let e713 = u_transverse_1_2 * K[298] + u_transverse_2_2 * K[300]
-            + u_transverse_3_2 * K[313];
-        let e714 = q_transverse_2_2 * K[504];
-        let e715 = q_transverse_3_2 * K[505];
-        let e716 = u_transverse_3_2 * e452;
-        let e717 = q_transverse_2_2 * K[507];
-        let e718 = omega
-            * (K[349] + e360 + e361 + e410 + e411 + e412 + e413 + e528
-                + q_transverse_1_2 * (e35 + e717 + q_transverse_1_2 * K[404]));
-        let e719 = u_transverse_1_2 * e433;
-        let e720 = u_transverse_3_2 * e453;
-        let e721 = u_transverse_2_2 * (u_transverse_2_2 * e450 + e720);
-        let e722 = e331 * e466;
-        let e723 = q_transverse_2_2 * K[35];
-        let e724 = q_transverse_3_2 * K[508];
-        let e725 = omega
-            * (K[350] + e367 + e368 + e416 + e418 + e419 + e614 + e615
-                + q_transverse_1_2 * (e723 + e724 + q_transverse_1_2 * K[405]));
-        let e726 = u_transverse_1_2 * e437;
-        let e727 = u_transverse_2_2 * (e546 + u_transverse_2_2 * e451);
-        let e728 = e331 * e467;
-        let e729 = q_transverse_2_1 * K[225];
-        let e730 = u_transverse_1_1 * K[229] + u_transverse_2_1 * K[260]
-            + u_transverse_3_1 * K[263];
-        let e731 = q_transverse_3_1 * e730;
-        let e732 = u_stretch_x_1_1 * K[282];
-        let e733 = u_stretch_x_2_1 * K[291];
-        let e734 = q_transverse_1_2 * e195;
-        let e735 = q_transverse_1_2
-            * (e215 + q_transverse_2_2 * K[230] + q_transverse_1_2 * K[223]);
-        let e736 = q_transverse_1_2
-            * (e225 + q_transverse_2_2 * K[229] + q_transverse_1_2 * K[237]);
-        let e737 = K[215] + e276 + e277 + e278 + e279 + e736;
-        let e738 = u_transverse_3_1 * K[314];
-        let e739 = u_transverse_3_2 * K[314];
-        let e740 = u_transverse_2_1 * K[384];
-        let e741 = u_transverse_3_1 * K[385];
-        let e742 = e684 + e686 + e689
-            + omega * (e683 + u_transverse_2_2 * K[384] + u_transverse_3_2 * K[385]);
-        let e743 = u_transverse_1_1 * K[446];
-        let e744 = u_transverse_3_1 * K[448];
-        let e745 = u_transverse_1_1 * e504;
-        let e746 = u_transverse_2_1 * (e260 + e556);
-        let e747 = u_transverse_3_2 * K[437];
-        let e748 = q_transverse_2_2 * K[510];
-        let e749 = e57 + e483 + q_transverse_1_2 * K[19];
-        let e750 = u_transverse_2_2 * K[437];
-        let e751 = u_transverse_1_2 * K[376] + e750 + u_transverse_3_2 * K[441];
-        let e752 = omega
+                * (q_transverse_1_1 * (e2 + e3 + e233) + q_transverse_2_1 * e623
+                    + q_transverse_3_1 * e624) + u_transverse_2_2 * K[255]
+                + u_transverse_3_2 * K[256]) + u_transverse_1_1 * e408
+            + u_transverse_2_1 * e625 + u_transverse_3_1 * e626;
+        let e628 = omega * (K[264] + e379 + e381 + e382 + e383 + e384 + e433 + e434);
+        let e629 = -u_transverse_1_1 * K[255];
+        let e630 = u_transverse_3_1 * K[299];
+        let e631 = u_transverse_1_1 * e475;
+        let e632 = u_transverse_1_2 * e495;
+        let e633 = -u_transverse_3_1 * K[137];
+        let e634 = u_transverse_2_1 * (e633 + u_transverse_2_1 * K[27]);
+        let e635 = -u_transverse_3_2 * K[137];
+        let e636 = u_transverse_2_2 * (e635 + u_transverse_2_2 * K[27]);
+        let e637 = K[278] * e365;
+        let e638 = q_transverse_1_2 * K[191];
+        let e639 = e23 + e380 + e638;
+        let e640 = -q_transverse_1_2 * K[34];
+        let e641 = e35 + e388 + e640;
+        let e642 = omega
+            * (q_transverse_1_1 * e623 + q_transverse_2_1 * e639
+                + q_transverse_3_1 * e641);
+        let e643 = u_transverse_1_1 * e479;
+        let e644 = e484 + e635 - u_transverse_1_2 * K[126];
+        let e645 = u_transverse_2_1 * e644;
+        let e646 = u_transverse_1_2 * K[122];
+        let e647 = e491 + e646 + u_transverse_3_2 * K[281];
+        let e648 = u_transverse_3_1 * e647;
+        let e649 = omega * (e642 - u_transverse_1_2 * K[255] + u_transverse_3_2 * K[299])
+            + e643 + e645 + e648;
+        let e650 = omega * (K[269] + e387 + e389 + e390 + e391 + e439 + e441 + e531);
+        let e651 = -u_transverse_1_1 * K[256];
+        let e652 = -u_transverse_2_1 * K[299];
+        let e653 = u_transverse_1_1 * e550;
+        let e654 = u_transverse_1_2 * e564;
+        let e655 = u_transverse_2_1 * (e489 + u_transverse_2_1 * K[280]);
+        let e656 = u_transverse_2_2 * (e492 + u_transverse_2_2 * K[280]);
+        let e657 = K[31] * e365;
+        let e658 = q_transverse_1_2 * K[192];
+        let e659 = e533 + e534 + e658;
+        let e660 = omega
+            * (q_transverse_1_1 * e624 + q_transverse_2_1 * e641
+                + q_transverse_3_1 * e659);
+        let e661 = u_transverse_1_1 * e554;
+        let e662 = e492 + e646 + u_transverse_2_2 * K[279];
+        let e663 = u_transverse_2_1 * e662;
+        let e664 = e561 - u_transverse_1_2 * K[127] + u_transverse_2_2 * K[133];
+        let e665 = u_transverse_3_1 * e664;
+        let e666 = omega * (e660 - u_transverse_1_2 * K[256] - u_transverse_2_2 * K[299])
+            + e661 + e663 + e665;
+        let e667 = u_transverse_1_1 * K[188] - u_transverse_2_1 * K[17]
+            + u_transverse_3_1 * K[18];
+        let e668 = u_transverse_1_1 * K[189] + u_transverse_2_1 * K[18]
+            - u_transverse_3_1 * K[19];
+        let e669 = q_transverse_1_1 * e667;
+        let e670 = q_transverse_1_1 * e668;
+        let e671 = e616 - u_transverse_1_2 * K[217] + u_transverse_2_2 * K[227];
+        let e672 = u_transverse_3_2 * K[228] - u_transverse_1_2 * K[218]
+            - u_transverse_2_2 * K[219];
+        let e673 = -q_transverse_2_2 * K[202];
+        let e674 = -q_transverse_3_2 * K[203];
+        let e675 = u_transverse_3_2 * K[290];
+        let e676 = q_transverse_2_2 * K[196];
+        let e677 = omega
+            * (K[264] + e383 + e384 + e433 + e434 + e435 + e436 + e509
+                + q_transverse_1_2 * (e44 + e676 - q_transverse_1_2 * K[282]));
+        let e678 = u_transverse_1_2 * e452;
+        let e679 = -u_transverse_3_2 * K[166];
+        let e680 = u_transverse_2_2 * (e679 + u_transverse_2_2 * K[149]);
+        let e681 = K[278] * e364;
+        let e682 = K[296] * e354;
+        let e683 = -q_transverse_2_2 * K[44];
+        let e684 = q_transverse_3_2 * K[197];
+        let e685 = omega
+            * (K[269] + e390 + e391 + e439 + e441 + e442 + e576 + e577
+                + q_transverse_1_2 * (e683 + e684 - q_transverse_1_2 * K[283]));
+        let e686 = u_transverse_1_2 * e455;
+        let e687 = u_transverse_2_2 * (e529 - u_transverse_2_2 * K[297]);
+        let e688 = K[31] * e364;
+        let e689 = -K[155] * e354;
+        let e690 = -K[298];
+        let e691 = -q_transverse_2_1 * K[17];
+        let e692 = u_transverse_2_1 * K[206] - u_transverse_1_1 * K[23]
+            - u_transverse_3_1 * K[50];
+        let e693 = q_transverse_3_1 * e692;
+        let e694 = u_stretch_x_1_1 * K[182];
+        let e695 = -u_stretch_x_2_1 * K[185];
+        let e696 = q_transverse_1_2 * e221;
+        let e697 = q_transverse_1_2
+            * (e243 + q_transverse_2_2 * K[193] - q_transverse_1_2 * K[191]);
+        let e698 = q_transverse_1_2
+            * (e36 + q_transverse_1_2 * K[34] - q_transverse_2_2 * K[23]);
+        let e699 = K[52] + e78 + e79 + e80 + e301 + e698;
+        let e700 = u_transverse_3_1 * K[229];
+        let e701 = u_transverse_3_2 * K[229];
+        let e702 = -u_transverse_2_1 * K[257];
+        let e703 = u_transverse_3_1 * K[258];
+        let e704 = e643 + e645 + e648
+            + omega * (e642 - u_transverse_2_2 * K[257] + u_transverse_3_2 * K[258]);
+        let e705 = u_transverse_1_1 * K[257];
+        let e706 = -u_transverse_3_1 * K[300];
+        let e707 = u_transverse_1_1 * e483;
+        let e708 = u_transverse_3_1 * K[157];
+        let e709 = u_transverse_2_1 * (e283 + e708);
+        let e710 = u_transverse_3_2 * K[157];
+        let e711 = e71 + e458 + q_transverse_1_2 * K[26];
+        let e712 = u_transverse_2_2 * K[157];
+        let e713 = u_transverse_1_2 * K[279] + e712 - u_transverse_3_2 * K[312];
+        let e714 = omega
             * (omega
-                * (q_transverse_1_1 * e680
-                    + q_transverse_2_1 * (e52 + q_transverse_1_2 * K[17] + e748)
-                    + q_transverse_3_1 * e749) + u_transverse_1_2 * K[446]
-                + u_transverse_3_2 * K[448]) + u_transverse_1_1 * e507
+                * (q_transverse_1_1 * e639
+                    + q_transverse_2_1 * (e65 + e295 - q_transverse_1_2 * K[24])
+                    + q_transverse_3_1 * e711) + u_transverse_1_2 * K[257]
+                - u_transverse_3_2 * K[300]) + u_transverse_1_1 * e486
             + u_transverse_2_1
-                * (e747 + u_transverse_1_2 * K[375] + u_transverse_2_2 * K[439])
-            + u_transverse_3_1 * e751;
-        let e753 = omega * (K[428] + e482 + e484 + e485 + e486 + e532 + e534 + e574);
-        let e754 = u_transverse_1_1 * K[481];
-        let e755 = u_transverse_2_1 * K[483];
-        let e756 = u_transverse_1_1 * e509;
-        let e757 = u_transverse_1_2 * e517;
-        let e758 = u_transverse_2_1 * (e560 + u_transverse_2_1 * K[268]);
-        let e759 = u_transverse_3_2 * K[440];
-        let e760 = u_transverse_2_2 * (e759 + u_transverse_2_2 * K[268]);
-        let e761 = K[269] * e342;
-        let e762 = q_transverse_2_2 * K[433];
-        let e763 = e578 + q_transverse_1_2 * K[18] + e762;
-        let e764 = omega
-            * (q_transverse_1_1 * e682 + q_transverse_2_1 * e749
-                + q_transverse_3_1 * e763);
-        let e765 = u_transverse_1_1 * e512;
-        let e766 = e750 + e759 + u_transverse_1_2 * K[373];
-        let e767 = u_transverse_2_1 * e766;
-        let e768 = u_transverse_3_2 * K[442];
-        let e769 = u_transverse_1_2 * K[377] + u_transverse_2_2 * K[440] + e768;
-        let e770 = u_transverse_3_1 * e769;
-        let e771 = omega * (e764 + u_transverse_1_2 * K[481] + u_transverse_2_2 * K[483])
-            + e765 + e767 + e770;
-        let e772 = q_transverse_1_1 * e193;
-        let e773 = q_transverse_2_1 * e730;
-        let e774 = q_transverse_2_1
-            * (q_transverse_3_1 * K[260] + q_transverse_2_1 * K[261]);
-        let e775 = q_transverse_2_1
-            * (q_transverse_3_1 * K[263] + q_transverse_2_1 * K[264]);
-        let e776 = K[215] + e277 + e278 + e285 + e775;
-        let e777 = e739 + u_transverse_1_2 * K[306] + u_transverse_2_2 * K[317];
-        let e778 = u_transverse_1_2 * K[307] + u_transverse_2_2 * K[314]
-            + u_transverse_3_2 * K[321];
-        let e779 = q_transverse_2_2 * K[515];
-        let e780 = q_transverse_3_2 * K[516];
-        let e781 = u_transverse_3_2 * e553;
-        let e782 = q_transverse_2_2 * K[32];
-        let e783 = q_transverse_3_2 * K[518];
-        let e784 = omega
-            * (K[428] + e485 + e486 + e532 + e534 + e535 + e616
-                + q_transverse_1_2 * (e613 + e782 + q_transverse_1_2 * K[459])
-                + q_transverse_2_2 * (e783 + q_transverse_2_2 * K[461]));
-        let e785 = u_transverse_1_2 * e547;
-        let e786 = u_transverse_3_2 * e554;
-        let e787 = u_transverse_2_2 * (u_transverse_2_2 * e552 + e786);
-        let e788 = e331 * e564;
-        let e789 = q_transverse_2_1 * K[222];
-        let e790 = q_transverse_3_1 * K[226];
-        let e791 = u_stretch_x_1_1 * K[284];
-        let e792 = u_stretch_x_2_1 * K[293];
-        let e793 = q_transverse_1_2
-            * (q_transverse_2_2 * K[231] + q_transverse_3_2 * K[235]
-                + q_transverse_1_2 * K[224]);
-        let e794 = q_transverse_2_2
-            * (q_transverse_3_2 * K[265] + q_transverse_2_2 * K[262]);
-        let e795 = u_transverse_3_1 * K[319];
-        let e796 = u_transverse_3_2 * K[319];
-        let e797 = u_transverse_2_1 * K[386];
-        let e798 = u_transverse_3_1 * K[387];
-        let e799 = e702 + e704 + e706
-            + omega * (e701 + u_transverse_2_2 * K[386] + u_transverse_3_2 * K[387]);
-        let e800 = u_transverse_1_1 * K[447];
-        let e801 = u_transverse_3_1 * K[449];
-        let e802 = e765 + e767 + e770
-            + omega * (e764 + u_transverse_1_2 * K[447] + u_transverse_3_2 * K[449]);
-        let e803 = u_transverse_1_1 * K[482];
-        let e804 = u_transverse_2_1 * K[484];
-        let e805 = u_transverse_1_1 * e598;
-        let e806 = u_transverse_2_1 * (e569 + u_transverse_2_1 * K[438]);
-        let e807 = e768 + u_transverse_1_2 * K[379] + u_transverse_2_2 * K[441];
-        let e808 = omega
+                * (e710 + u_transverse_1_2 * K[132] - u_transverse_2_2 * K[160])
+            + u_transverse_3_1 * e713;
+        let e715 = omega * (e457 + e459 + e460 + e461 + e462 + e513 + e515 + e532);
+        let e716 = -u_transverse_1_1 * K[258];
+        let e717 = u_transverse_2_1 * K[300];
+        let e718 = u_transverse_1_1 * e490;
+        let e719 = u_transverse_1_2 * e498;
+        let e720 = -u_transverse_3_1 * K[161];
+        let e721 = u_transverse_2_1 * (e720 + u_transverse_2_1 * K[58]);
+        let e722 = -u_transverse_3_2 * K[161];
+        let e723 = u_transverse_2_2 * (e722 + u_transverse_2_2 * K[58]);
+        let e724 = K[54] * e365;
+        let e725 = q_transverse_2_2 * K[208];
+        let e726 = e536 - q_transverse_1_2 * K[25] + e725;
+        let e727 = omega
+            * (q_transverse_1_1 * e641 + q_transverse_2_1 * e711
+                + q_transverse_3_1 * e726);
+        let e728 = u_transverse_1_1 * e493;
+        let e729 = e712 + e722 - u_transverse_1_2 * K[137];
+        let e730 = u_transverse_2_1 * e729;
+        let e731 = u_transverse_3_2 * K[164];
+        let e732 = u_transverse_1_2 * K[133] - u_transverse_2_2 * K[161] + e731;
+        let e733 = u_transverse_3_1 * e732;
+        let e734 = omega * (e727 - u_transverse_1_2 * K[258] + u_transverse_2_2 * K[300])
+            + e728 + e730 + e733;
+        let e735 = q_transverse_1_1 * e219;
+        let e736 = q_transverse_2_1 * e692;
+        let e737 = q_transverse_2_1
+            * (q_transverse_3_1 * K[206] - q_transverse_2_1 * K[207]);
+        let e738 = q_transverse_2_1
+            * (q_transverse_2_1 * K[51] - q_transverse_3_1 * K[50]);
+        let e739 = K[52] + e78 + e79 + e85 + e738;
+        let e740 = e701 + u_transverse_1_2 * K[223] - u_transverse_2_2 * K[230];
+        let e741 = u_transverse_2_2 * K[229] - u_transverse_1_2 * K[224]
+            - u_transverse_3_2 * K[233];
+        let e742 = -q_transverse_2_2 * K[200];
+        let e743 = -q_transverse_3_2 * K[212];
+        let e744 = u_transverse_3_2 * K[167];
+        let e745 = q_transverse_2_2 * K[41];
+        let e746 = q_transverse_3_2 * K[210];
+        let e747 = omega
+            * (e460 + e461 + e462 + e513 + e515 + e516 + e578
+                + q_transverse_1_2 * (e575 + e745 - q_transverse_1_2 * K[314])
+                + q_transverse_2_2 * (e746 - q_transverse_2_2 * K[316]));
+        let e748 = u_transverse_1_2 * e530;
+        let e749 = -u_transverse_3_2 * K[323];
+        let e750 = u_transverse_2_2 * (e749 + u_transverse_2_2 * K[172]);
+        let e751 = K[54] * e364;
+        let e752 = K[173] * e354;
+        let e753 = q_transverse_2_1 * K[18];
+        let e754 = -q_transverse_3_1 * K[19];
+        let e755 = u_stretch_x_1_1 * K[183];
+        let e756 = -u_stretch_x_2_1 * K[186];
+        let e757 = q_transverse_1_2
+            * (q_transverse_2_2 * K[28] + q_transverse_3_2 * K[194]
+                - q_transverse_1_2 * K[192]);
+        let e758 = q_transverse_2_2
+            * (q_transverse_3_2 * K[209] - q_transverse_2_2 * K[208]);
+        let e759 = -u_transverse_3_1 * K[232];
+        let e760 = -u_transverse_3_2 * K[232];
+        let e761 = -u_transverse_2_1 * K[259];
+        let e762 = -u_transverse_3_1 * K[260];
+        let e763 = e661 + e663 + e665
+            + omega * (e660 - u_transverse_2_2 * K[259] - u_transverse_3_2 * K[260]);
+        let e764 = u_transverse_1_1 * K[259];
+        let e765 = -u_transverse_3_1 * K[301];
+        let e766 = e728 + e730 + e733
+            + omega * (e727 + u_transverse_1_2 * K[259] - u_transverse_3_2 * K[301]);
+        let e767 = u_transverse_1_1 * K[260];
+        let e768 = u_transverse_2_1 * K[301];
+        let e769 = u_transverse_1_1 * e559;
+        let e770 = u_transverse_3_1 * K[164];
+        let e771 = u_transverse_2_1 * (e770 - u_transverse_2_1 * K[311]);
+        let e772 = e731 + u_transverse_1_2 * K[281] - u_transverse_2_2 * K[312];
+        let e773 = omega
             * (omega
-                * (q_transverse_1_1 * e700 + q_transverse_2_1 * e763
+                * (q_transverse_1_1 * e659 + q_transverse_2_1 * e726
                     + q_transverse_3_1
-                        * (q_transverse_1_2 * K[22] + q_transverse_2_2 * K[43]
-                            + q_transverse_3_2 * K[520])) + u_transverse_1_2 * K[482]
-                + u_transverse_2_2 * K[484]) + u_transverse_1_1 * e601
-            + u_transverse_2_1 * e807
+                        * (q_transverse_3_2 * K[215] - q_transverse_1_2 * K[30]
+                            - q_transverse_2_2 * K[53])) + u_transverse_1_2 * K[260]
+                + u_transverse_2_2 * K[301]) + u_transverse_1_1 * e562
+            + u_transverse_2_1 * e772
             + u_transverse_3_1
-                * (u_transverse_1_2 * K[380] + u_transverse_2_2 * K[442]
-                    + u_transverse_3_2 * K[477]);
-        let e809 = q_transverse_2_1
-            * (q_transverse_3_1 * K[265] + q_transverse_2_1 * K[262]);
-        let e810 = e0 * K[276];
-        let e811 = e796 + u_transverse_1_2 * K[308] + u_transverse_2_2 * K[318];
-        let e812 = u_transverse_1_2 * K[309] + u_transverse_2_2 * K[319]
-            + u_transverse_3_2 * K[323];
-        let e813 = u_transverse_3_2 * e630;
-        let e814 = q_transverse_3_1 * K[12];
-        let e815 = q_transverse_2_1 * (e409 + e814);
-        let e816 = q_stretch_x_1_1 * K[530];
-        let e817 = q_stretch_x_2_1 * K[531];
-        let e818 = q_transverse_1_1
-            * (e814 + q_transverse_2_1 * K[11] + q_transverse_1_1 * K[14]);
-        let e819 = q_transverse_1_1
-            * (q_transverse_2_1 * K[12] + q_transverse_3_1 * K[13]
-                + q_transverse_1_1 * K[15]);
-        let e820 = q_stretch_x_1_1 * K[536];
-        let e821 = q_stretch_x_2_1 * K[537];
-        let e822 = q_transverse_1_2 * (e28 + e681 + q_transverse_2_2 * K[16]);
-        let e823 = q_transverse_1_1
-            * (e47 + q_transverse_2_1 * K[16] + q_transverse_1_1 * K[25]);
-        let e824 = q_transverse_2_1
-            * (q_transverse_3_1 * K[41] + q_transverse_2_1 * K[42]);
-        let e825 = q_stretch_x_1_1 * K[542];
-        let e826 = q_stretch_x_2_1 * K[543];
-        let e827 = K[234] * e10;
-        let e828 = q_transverse_1_1 * u_transverse_2_2
+                * (u_transverse_1_2 * K[138] + u_transverse_2_2 * K[164]
+                    - u_transverse_3_2 * K[176]);
+        let e774 = q_transverse_2_1
+            * (q_transverse_3_1 * K[209] - q_transverse_2_1 * K[208]);
+        let e775 = -e0 * K[215];
+        let e776 = e760 - u_transverse_1_2 * K[225] + u_transverse_2_2 * K[231];
+        let e777 = u_transverse_1_2 * K[226] - u_transverse_2_2 * K[232]
+            + u_transverse_3_2 * K[234];
+        let e778 = u_transverse_3_2 * K[179];
+        let e779 = -q_transverse_3_1 * K[18];
+        let e780 = q_transverse_2_1 * (e272 + e779);
+        let e781 = -q_stretch_x_1_1 * K[181];
+        let e782 = -K[187];
+        let e783 = q_transverse_1_1
+            * (q_transverse_2_1 * K[17] + e779 - q_transverse_1_1 * K[20]);
+        let e784 = q_transverse_1_1
+            * (q_transverse_3_1 * K[19] - q_transverse_2_1 * K[18]
+                - q_transverse_1_1 * K[21]);
+        let e785 = -q_stretch_x_1_1 * K[182];
+        let e786 = -K[205];
+        let e787 = q_transverse_1_2 * (e34 + e640 + q_transverse_2_2 * K[23]);
+        let e788 = q_transverse_1_1
+            * (e58 + q_transverse_2_1 * K[23] - q_transverse_1_1 * K[34]);
+        let e789 = q_transverse_2_1
+            * (q_transverse_3_1 * K[50] - q_transverse_2_1 * K[51]);
+        let e790 = -q_stretch_x_1_1 * K[183];
+        let e791 = -K[214];
+        let e792 = K[25] * e10;
+        let e793 = q_transverse_1_1 * u_transverse_2_2
             + u_transverse_1_1 * q_transverse_2_2 + q_transverse_1_2 * u_transverse_2_1
             + u_transverse_1_2 * q_transverse_2_1;
-        let e829 = q_transverse_1_1 * u_transverse_3_2
+        let e794 = q_transverse_1_1 * u_transverse_3_2
             + u_transverse_1_1 * q_transverse_3_2 + q_transverse_1_2 * u_transverse_3_1
             + u_transverse_1_2 * q_transverse_3_1;
-        let e830 = q_transverse_1_1 * u_transverse_1_2
-            + u_transverse_1_1 * q_transverse_1_2;
-        let e831 = e390 + e393 + e395 + K[362] * e828 + K[363] * e829 + K[367] * e830;
-        let e832 = e439 + e440 + e441 + omega * K[444];
-        let e833 = q_transverse_1_1 * e832;
-        let e834 = e458 + e503 + e548 + omega * K[446];
-        let e835 = q_transverse_2_1 * e834;
-        let e836 = e463 + e470 + e549 + omega * K[447];
-        let e837 = q_transverse_3_1 * e836;
-        let e838 = q_transverse_1_2 * e832 + q_transverse_2_2 * e834
-            + q_transverse_3_2 * e836 + q_transverse_1_1 * e501 + q_transverse_2_1 * e507
-            + q_transverse_3_1 * e512;
-        let e839 = e444 + e445 + e446 + omega * K[479];
-        let e840 = q_transverse_1_1 * e839;
-        let e841 = e463 + e470 + e549 + omega * K[481];
-        let e842 = q_transverse_2_1 * e841;
-        let e843 = e475 + e597 + e629 + omega * K[482];
-        let e844 = q_transverse_3_1 * e843;
-        let e845 = q_transverse_1_2 * e839 + q_transverse_2_2 * e841
-            + q_transverse_3_2 * e843 + q_transverse_1_1 * e594 + q_transverse_2_1 * e512
-            + q_transverse_3_1 * e601;
-        let e846 = q_transverse_2_2 * K[244];
-        let e847 = q_transverse_1_1 * (e245 + e729 + q_transverse_1_1 * K[227]);
-        let e848 = e1 * K[250];
-        let e849 = q_transverse_1_1 * (e789 + e790 + q_transverse_1_1 * K[228]);
-        let e850 = u_transverse_1_2 * e424;
-        let e851 = e430 + e432 + e850;
-        let e852 = u_transverse_1_2 * e426;
-        let e853 = e434 + e436 + e852;
-        let e854 = K[394] + K[548];
-        let e855 = e545 + e546 + u_transverse_1_2 * e452;
-        let e856 = K[395] + K[549];
-        let e857 = e439 + e455 + e456 + omega * K[382];
-        let e858 = q_transverse_1_1 * e857;
-        let e859 = e457 + e458 + e459 + omega * K[384];
-        let e860 = q_transverse_2_1 * e859;
-        let e861 = e461 + e462 + e463 + omega * K[386];
-        let e862 = q_transverse_3_1 * e861;
-        let e863 = q_transverse_1_2 * e857 + q_transverse_2_2 * e859
-            + q_transverse_3_2 * e861 + q_transverse_1_1 * e667 + q_transverse_2_1 * e685
-            + q_transverse_3_1 * e703;
-        let e864 = K[373] * e829 + K[375] * e828 + K[437] * e389 + K[368] * e830
-            + K[439] * e392 + K[440] * e394;
-        let e865 = e461 + e462 + e463 + omega * K[480];
-        let e866 = q_transverse_1_1 * e865;
-        let e867 = e558 + e559 + e560 + omega * K[483];
-        let e868 = q_transverse_2_1 * e867;
-        let e869 = e569 + e631 + e632 + omega * K[484];
-        let e870 = q_transverse_3_1 * e869;
-        let e871 = q_transverse_1_2 * e865 + q_transverse_2_2 * e867
-            + q_transverse_3_2 * e869 + q_transverse_1_1 * e703 + q_transverse_2_1 * e766
-            + q_transverse_3_1 * e807;
-        let e872 = q_transverse_1_1
-            * (e255 + q_transverse_2_1 * K[229] + q_transverse_1_1 * K[237]);
-        let e873 = e541 + e720 + u_transverse_1_2 * e429;
-        let e874 = u_transverse_1_2 * e431;
-        let e875 = e546 + e874 + u_transverse_2_2 * e542;
-        let e876 = u_transverse_2_2 * e553;
-        let e877 = e786 + u_transverse_1_2 * e453 + e876;
-        let e878 = K[455] + K[553];
-        let e879 = e444 + e468 + e469 + omega * K[383];
-        let e880 = q_transverse_1_1 * e879;
-        let e881 = e461 + e470 + e471 + omega * K[385];
-        let e882 = q_transverse_2_1 * e881;
-        let e883 = e473 + e474 + e475 + omega * K[387];
-        let e884 = q_transverse_3_1 * e883;
-        let e885 = q_transverse_1_2 * e879 + q_transverse_2_2 * e881
-            + q_transverse_3_2 * e883 + q_transverse_1_1 * e668 + q_transverse_2_1 * e688
-            + q_transverse_3_1 * e705;
-        let e886 = e461 + e470 + e471 + omega * K[445];
-        let e887 = q_transverse_1_1 * e886;
-        let e888 = e559 + e565 + e566 + omega * K[448];
-        let e889 = q_transverse_2_1 * e888;
-        let e890 = e567 + e568 + e569 + omega * K[449];
-        let e891 = q_transverse_3_1 * e890;
-        let e892 = q_transverse_1_2 * e886 + q_transverse_2_2 * e888
-            + q_transverse_3_2 * e890 + q_transverse_1_1 * e688 + q_transverse_2_1 * e751
-            + q_transverse_3_1 * e769;
-        let e893 = K[377] * e828 + K[380] * e829 + K[442] * e389 + K[370] * e830
-            + K[440] * e392 + K[477] * e394;
-        let e894 = e545 + e874 + u_transverse_3_2 * e624;
-        let e895 = e627 + u_transverse_1_2 * e435 + u_transverse_2_2 * e454;
-        let e896 = e813 + u_transverse_1_2 * e454 + u_transverse_2_2 * e554;
+        let e795 = -q_transverse_1_1 * u_transverse_1_2
+            - u_transverse_1_1 * q_transverse_1_2;
+        let e796 = e413 + e417 + e419 + K[119] * e793 + K[120] * e794 + K[125] * e795;
+        let e797 = u_transverse_1_1 * K[119];
+        let e798 = e473 + e474 - omega * K[255] + e797;
+        let e799 = q_transverse_1_1 * e798;
+        let e800 = e481 + e482 + omega * K[257] - u_transverse_1_1 * K[276];
+        let e801 = q_transverse_2_1 * e800;
+        let e802 = u_transverse_1_1 * K[273];
+        let e803 = e488 + e489 + omega * K[259] + e802;
+        let e804 = q_transverse_3_1 * e803;
+        let e805 = e521 + e522 + e523 + q_transverse_1_2 * e798 + q_transverse_2_2 * e800
+            + q_transverse_3_2 * e803;
+        let e806 = u_transverse_1_1 * K[120];
+        let e807 = e548 + e549 - omega * K[256] + e806;
+        let e808 = q_transverse_1_1 * e807;
+        let e809 = e488 + e489 + e802 - omega * K[258];
+        let e810 = q_transverse_2_1 * e809;
+        let e811 = e557 + e558 + omega * K[260] - u_transverse_1_1 * K[277];
+        let e812 = q_transverse_3_1 * e811;
+        let e813 = e586 + e587 + e588 + q_transverse_1_2 * e807 + q_transverse_2_2 * e809
+            + q_transverse_3_2 * e811;
+        let e814 = -q_transverse_2_2 * K[196];
+        let e815 = q_transverse_1_1 * (e270 + e691 + q_transverse_1_1 * K[20]);
+        let e816 = q_transverse_1_1 * (e753 + e754 + q_transverse_1_1 * K[21]);
+        let e817 = u_transverse_1_2 * K[139];
+        let e818 = e450 + e451 + e817;
+        let e819 = -u_transverse_1_2 * K[140];
+        let e820 = e453 + e454 + e819;
+        let e821 = e528 + e529 + u_transverse_1_2 * K[290];
+        let e822 = e620 + e797 + omega * K[255] - u_transverse_2_1 * K[276];
+        let e823 = q_transverse_1_1 * e822;
+        let e824 = -u_transverse_1_1 * K[126];
+        let e825 = e481 + e633 - omega * K[257] + e824;
+        let e826 = q_transverse_2_1 * e825;
+        let e827 = u_transverse_1_1 * K[122];
+        let e828 = u_transverse_2_1 * K[279];
+        let e829 = e489 - omega * K[259] + e827 + e828;
+        let e830 = q_transverse_3_1 * e829;
+        let e831 = q_transverse_1_2 * e822 + q_transverse_2_2 * e825
+            + q_transverse_3_2 * e829 + q_transverse_1_1 * e625 + q_transverse_2_1 * e644
+            + q_transverse_3_1 * e662;
+        let e832 = K[132] * e793
+            + K[137]
+                * (-q_transverse_1_1 * u_transverse_3_2
+                    - u_transverse_1_1 * q_transverse_3_2
+                    - q_transverse_1_2 * u_transverse_3_1
+                    - u_transverse_1_2 * q_transverse_3_1) + K[157] * e412
+            + K[126] * e795 + K[160] * e416 + K[161] * e418;
+        let e833 = e489 + e827 + e828 - omega * K[299];
+        let e834 = q_transverse_1_1 * e833;
+        let e835 = -u_transverse_1_1 * K[137];
+        let e836 = u_transverse_2_1 * K[157];
+        let e837 = e720 + omega * K[300] + e835 + e836;
+        let e838 = q_transverse_2_1 * e837;
+        let e839 = e770 + omega * K[301] + u_transverse_1_1 * K[281]
+            - u_transverse_2_1 * K[312];
+        let e840 = q_transverse_3_1 * e839;
+        let e841 = q_transverse_1_2 * e833 + q_transverse_2_2 * e837
+            + q_transverse_3_2 * e839 + q_transverse_1_1 * e662 + q_transverse_2_1 * e729
+            + q_transverse_3_1 * e772;
+        let e842 = q_transverse_1_1
+            * (e60 + q_transverse_1_1 * K[34] - q_transverse_2_1 * K[23]);
+        let e843 = e524 + e679 - u_transverse_1_2 * K[293];
+        let e844 = u_transverse_1_2 * K[142];
+        let e845 = e529 + e844 - u_transverse_2_2 * K[319];
+        let e846 = u_transverse_2_2 * K[167];
+        let e847 = e749 - u_transverse_1_2 * K[166] + e846;
+        let e848 = e806 + omega * K[256] + u_transverse_2_1 * K[273]
+            - u_transverse_3_1 * K[277];
+        let e849 = q_transverse_1_1 * e848;
+        let e850 = u_transverse_3_1 * K[281];
+        let e851 = e488 + omega * K[258] + e827 + e850;
+        let e852 = q_transverse_2_1 * e851;
+        let e853 = -u_transverse_1_1 * K[127];
+        let e854 = u_transverse_2_1 * K[133];
+        let e855 = e558 - omega * K[260] + e853 + e854;
+        let e856 = q_transverse_3_1 * e855;
+        let e857 = q_transverse_1_2 * e848 + q_transverse_2_2 * e851
+            + q_transverse_3_2 * e855 + q_transverse_1_1 * e626 + q_transverse_2_1 * e647
+            + q_transverse_3_1 * e664;
+        let e858 = e488 + e827 + omega * K[299] + e850;
+        let e859 = q_transverse_1_1 * e858;
+        let e860 = e836 - omega * K[300] + u_transverse_1_1 * K[279]
+            - u_transverse_3_1 * K[312];
+        let e861 = q_transverse_2_1 * e860;
+        let e862 = u_transverse_1_1 * K[133];
+        let e863 = -u_transverse_2_1 * K[161];
+        let e864 = e770 - omega * K[301] + e862 + e863;
+        let e865 = q_transverse_3_1 * e864;
+        let e866 = q_transverse_1_2 * e858 + q_transverse_2_2 * e860
+            + q_transverse_3_2 * e864 + q_transverse_1_1 * e647 + q_transverse_2_1 * e713
+            + q_transverse_3_1 * e732;
+        let e867 = K[133] * e793 + K[138] * e794 + K[164] * e412 + K[127] * e795
+            + K[161] * e416 + K[176] * e418;
+        let e868 = e528 + e844 + u_transverse_3_2 * K[334];
+        let e869 = e590 - u_transverse_1_2 * K[294] + u_transverse_2_2 * K[177];
+        let e870 = e778 + u_transverse_1_2 * K[177] - u_transverse_2_2 * K[323];
         m.fill(0.0);
-        m[0] = K[10] + K[68]
+        m[0] = K[0]
             + q_transverse_1_1
                 * (q_transverse_1_1
-                    * (K[4]
-                        + q_transverse_1_1
-                            * (q_transverse_2_1 * K[28] + q_transverse_3_1 * K[29]
-                                + q_transverse_1_1 * K[30]) + e4 + e7 + e9 + e11 + e12
-                        + e13) + e25 + e34)
+                    * (q_transverse_1_1
+                        * (q_transverse_1_1 * K[39] - q_transverse_2_1 * K[37]
+                            - q_transverse_3_1 * K[38]) + e4 + e7 + e9 + e11 + e12 + e13
+                        + e14) + e30 + e43)
             + q_transverse_1_2
                 * (q_transverse_1_2
-                    * (K[4] + e7 + e12 + e13
+                    * (e7 + e12 + e13 + e14
                         + q_transverse_1_2
-                            * (q_transverse_2_2 * K[38] + q_transverse_3_2 * K[39]
-                                + q_transverse_1_2 * K[40]) + e37 + e38 + e39)
-                    + q_transverse_2_2 * (K[2] + e23 + e24 + e42 + e44 + e45 + e46)
-                    + q_transverse_3_2 * (K[3] + e31 + e32 + e49 + e50 + e51))
+                            * (q_transverse_1_2 * K[49] - q_transverse_2_2 * K[47]
+                                - q_transverse_3_2 * K[48]) + e46 + e47 + e48)
+                    + q_transverse_2_2 * (K[22] + e27 + e28 + e51 + e53 + e54 + e55)
+                    + q_transverse_3_2 * (K[29] + e38 + e39 + e61 + e62 + e63))
             + q_transverse_2_1
                 * (q_transverse_2_1
-                    * (K[6]
-                        + q_transverse_2_1
-                            * (q_transverse_3_1 * K[47] + q_transverse_2_1 * K[48]) + e53
-                        + e54 + e55 + e56)
-                    + q_transverse_3_1 * (K[5] + e58 + e59 + e60 + e61 + e62))
+                    * (q_transverse_2_1
+                        * (q_transverse_2_1 * K[59] - q_transverse_3_1 * K[58]) + e66
+                        + e67 + e68 + e69 + e70)
+                    + q_transverse_3_1 * (e72 + e73 + e74 + e75 + e76 + e77))
             + q_transverse_2_2
                 * (q_transverse_2_2
-                    * (K[6] + e55 + e56
+                    * (e68 + e69 + e70
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[51] + q_transverse_2_2 * K[52]) + e63
-                        + e64) + q_transverse_3_2 * (K[5] + e59 + e60 + e65 + e66))
-            + e0 * (K[7] + e67 + e68 + e69 + e0 * K[54])
-            + e1 * (K[7] + e67 + e68 + e1 * K[55]) + q_stretch_x_1_1 * (K[8] + e70)
-            + q_stretch_x_2_1 * (K[9] + e71);
-        m[1] = e72;
-        m[2] = e73;
-        m[4] = e77;
-        m[5] = e78;
-        m[6] = e82;
-        m[7] = e83;
-        m[8] = e86;
-        m[9] = e87;
-        m[10] = e72;
-        m[11] = K[0];
-        m[14] = e91;
-        m[15] = e95;
-        m[16] = e98;
-        m[17] = e101;
-        m[18] = e102;
-        m[19] = e103;
-        m[20] = e73;
-        m[22] = K[1];
-        m[24] = e107;
-        m[25] = e111;
-        m[26] = e114;
-        m[27] = e117;
-        m[28] = e118;
-        m[29] = e119;
-        m[33] = K[0];
-        m[35] = e120;
-        m[37] = e121;
-        m[39] = e122;
-        m[40] = e77;
-        m[41] = e91;
-        m[42] = e107;
-        m[44] = K[125] + e124
-            + q_transverse_1_2 * (e125 + e126 + q_transverse_1_2 * K[128]) + e127
-            + q_transverse_2_2 * (e128 + q_transverse_2_2 * K[130]) + K[131] * e10;
-        m[45] = e131;
-        m[46] = e138;
-        m[47] = e142;
-        m[48] = e150;
-        m[49] = e152;
-        m[50] = e78;
-        m[51] = e95;
-        m[52] = e111;
-        m[53] = e120;
-        m[54] = e131;
-        m[55] = K[125] + e124 + e127
+                            * (q_transverse_2_2 * K[63] - q_transverse_3_2 * K[62]) + e81
+                        + e82) + q_transverse_3_2 * (e73 + e74 + e76 + e83 + e84))
+            + e0 * (e86 + e87 + e88 + e89 + e0 * K[66])
+            + e1 * (e86 + e87 + e89 + e1 * K[67]) + q_stretch_x_1_1 * (K[1] + e90)
+            + q_stretch_x_2_1 * (e91 + e92);
+        m[1] = e93;
+        m[2] = e94;
+        m[4] = e98;
+        m[5] = e99;
+        m[6] = e103;
+        m[7] = e104;
+        m[8] = e107;
+        m[9] = e108;
+        m[10] = e93;
+        m[11] = K[8];
+        m[14] = e112;
+        m[15] = e116;
+        m[16] = e119;
+        m[17] = e122;
+        m[18] = e123;
+        m[19] = e124;
+        m[20] = e94;
+        m[22] = K[16];
+        m[24] = e128;
+        m[25] = e132;
+        m[26] = e135;
+        m[27] = e138;
+        m[28] = e139;
+        m[29] = e140;
+        m[33] = K[8];
+        m[35] = e141;
+        m[37] = e142;
+        m[39] = e143;
+        m[40] = e98;
+        m[41] = e112;
+        m[42] = e128;
+        m[44] = K[118] + e145
+            + q_transverse_1_2 * (e146 + e147 + q_transverse_1_2 * K[121]) + e148
+            + q_transverse_2_2 * (e149 + q_transverse_2_2 * K[123]) + K[124] * e10;
+        m[45] = e152;
+        m[46] = e159;
+        m[47] = e165;
+        m[48] = e173;
+        m[49] = e176;
+        m[50] = e99;
+        m[51] = e116;
+        m[52] = e132;
+        m[53] = e141;
+        m[54] = e152;
+        m[55] = K[118] + e145 + e148
             + q_transverse_1_2
-                * (q_transverse_1_2 * (K[148] + K[154])
-                    + q_transverse_2_2 * (K[146] + K[152])
-                    + q_transverse_3_2 * (K[147] + K[153]))
-            + q_transverse_2_2
-                * (q_transverse_2_2 * e153 + q_transverse_3_2 * (K[149] + K[155]))
-            + e1 * e154 + e0 * K[131];
-        m[56] = e142;
-        m[57] = e157;
-        m[58] = e152;
-        m[59] = e159;
-        m[60] = e82;
-        m[61] = e98;
-        m[62] = e114;
-        m[64] = e138;
-        m[65] = e142;
-        m[66] = K[175] + e160
-            + q_transverse_1_2 * (e139 + e161 + q_transverse_1_2 * K[130]) + e163
-            + q_transverse_2_2 * (e164 + q_transverse_2_2 * K[177]) + K[178] * e10;
-        m[67] = e166;
-        m[68] = e171;
-        m[69] = e173;
-        m[70] = e83;
-        m[71] = e101;
-        m[72] = e117;
-        m[73] = e121;
-        m[74] = e142;
-        m[75] = e157;
-        m[76] = e166;
-        m[77] = K[175] + e160 + e163
+                * (q_transverse_3_2 * K[140] - q_transverse_2_2 * K[139]
+                    + q_transverse_1_2 * K[141])
+            + q_transverse_2_2 * (q_transverse_2_2 * K[143] - q_transverse_3_2 * K[142])
+            + e0 * K[124] + e1 * K[144];
+        m[56] = e165;
+        m[57] = e177;
+        m[58] = e176;
+        m[59] = e179;
+        m[60] = e103;
+        m[61] = e119;
+        m[62] = e135;
+        m[64] = e159;
+        m[65] = e165;
+        m[66] = K[156] + e181
+            + q_transverse_1_2 * (e160 + e182 + q_transverse_1_2 * K[123]) + e184
+            + q_transverse_2_2 * (e185 + q_transverse_2_2 * K[158]) + K[159] * e10;
+        m[67] = e188;
+        m[68] = e194;
+        m[69] = e198;
+        m[70] = e104;
+        m[71] = e122;
+        m[72] = e138;
+        m[73] = e142;
+        m[74] = e165;
+        m[75] = e177;
+        m[76] = e188;
+        m[77] = K[156] + e181 + e184
             + q_transverse_1_2
-                * (q_transverse_1_2 * e153 + q_transverse_2_2 * (K[184] + K[188])
-                    + q_transverse_3_2 * (K[160] + K[189]))
-            + q_transverse_2_2
-                * (q_transverse_2_2 * (K[186] + K[191])
-                    + q_transverse_3_2 * (K[185] + K[190])) + e1 * e174 + e0 * K[178];
-        m[78] = e173;
-        m[79] = e175;
-        m[80] = e86;
-        m[81] = e102;
-        m[82] = e118;
-        m[84] = e150;
-        m[85] = e152;
-        m[86] = e171;
-        m[87] = e173;
-        m[88] = K[199] + e176
-            + q_transverse_1_2 * (e151 + e177 + q_transverse_1_2 * K[131]) + e178
-            + q_transverse_2_2 * (e172 + q_transverse_2_2 * K[178]) + K[200] * e10;
-        m[89] = e179;
-        m[90] = e87;
-        m[91] = e103;
-        m[92] = e119;
-        m[93] = e122;
-        m[94] = e152;
-        m[95] = e159;
-        m[96] = e173;
-        m[97] = e175;
-        m[98] = e179;
-        m[99] = K[199] + e176 + e178
+                * (q_transverse_3_2 * K[166] - q_transverse_2_2 * K[165]
+                    + q_transverse_1_2 * K[143])
+            + q_transverse_2_2 * (q_transverse_2_2 * K[168] - q_transverse_3_2 * K[167])
+            + e0 * K[159] + e1 * K[169];
+        m[78] = e198;
+        m[79] = e199;
+        m[80] = e107;
+        m[81] = e123;
+        m[82] = e139;
+        m[84] = e173;
+        m[85] = e176;
+        m[86] = e194;
+        m[87] = e198;
+        m[88] = K[174] + e201
+            + q_transverse_1_2 * (e174 + e202 + q_transverse_1_2 * K[124]) + e204
+            + q_transverse_2_2 * (e196 + q_transverse_2_2 * K[159]) + K[175] * e10;
+        m[89] = e205;
+        m[90] = e108;
+        m[91] = e124;
+        m[92] = e140;
+        m[93] = e143;
+        m[94] = e176;
+        m[95] = e179;
+        m[96] = e198;
+        m[97] = e199;
+        m[98] = e205;
+        m[99] = K[174] + e201 + e204
             + q_transverse_1_2
-                * (q_transverse_1_2 * e154 + q_transverse_2_2 * (K[169] + K[205])
-                    + q_transverse_3_2 * (K[202] + K[206]))
-            + q_transverse_2_2
-                * (q_transverse_2_2 * e174 + q_transverse_3_2 * (K[203] + K[207]))
-            + e1 * (K[204] + K[208]) + e180;
-        f[0] = omega * e295
+                * (q_transverse_3_2 * K[178] - q_transverse_2_2 * K[177]
+                    + q_transverse_1_2 * K[144])
+            + q_transverse_2_2 * (q_transverse_2_2 * K[169] - q_transverse_3_2 * K[179])
+            + e206 + e1 * K[180];
+        f[0] = omega * e318
             + u_transverse_1_1
-                * (q_transverse_1_1 * e298 + e302 + q_transverse_2_1 * e305 + e309
-                    + q_transverse_3_1 * e312 + e316)
+                * (q_transverse_1_1 * e321 + e325 + q_transverse_2_1 * e328 + e332
+                    + q_transverse_3_1 * e335 + e339)
             + u_transverse_1_2
-                * (q_transverse_1_1 * e317 + q_transverse_2_1 * e318 + e320
-                    + q_transverse_3_1 * e321 + e323)
+                * (q_transverse_1_1 * e340 + q_transverse_2_1 * e341 + e343
+                    + q_transverse_3_1 * e344 + e346)
             + u_transverse_2_1
-                * (u_transverse_2_1 * e324 + u_transverse_2_2 * e325
-                    + u_transverse_3_1 * e326 + u_transverse_3_2 * e327)
+                * (u_transverse_2_1 * e347 + u_transverse_2_2 * e348
+                    + u_transverse_3_1 * e349 + u_transverse_3_2 * e350)
             + u_transverse_2_2
-                * (u_transverse_2_2 * e324 + e328 + u_transverse_3_2 * e326)
-            + u_transverse_3_1 * (u_transverse_3_1 * e329 + u_transverse_3_2 * e330)
-            + e329 * e331;
+                * (u_transverse_2_2 * e347 + e351 + u_transverse_3_2 * e349)
+            + u_transverse_3_1 * (u_transverse_3_1 * e352 + u_transverse_3_2 * e353)
+            + e352 * e354;
         f[1] = omega
             * (omega
-                * (K[327] + e70
-                    + q_transverse_1_1 * (e89 + e90 + q_transverse_1_1 * K[329])
-                    + q_transverse_1_2 * (e93 + e94 + q_transverse_1_2 * K[329])
-                    + q_transverse_2_1 * (e97 + q_transverse_2_1 * K[330])
-                    + q_transverse_2_2 * (e100 + q_transverse_2_2 * K[330])
-                    + K[331] * e10) + e332 + e333 + e334)
-            + u_transverse_1_1 * (e335 + e336 + u_transverse_1_1 * K[285])
-            + u_transverse_1_2 * (e337 + e338 + u_transverse_1_2 * K[285])
-            + u_transverse_2_1 * (e339 + u_transverse_2_1 * K[286])
-            + u_transverse_2_2 * (e340 + u_transverse_2_2 * K[286]) + K[287] * e342
-            + q_stretch_x_1_1 * K[328];
+                * (K[238] + e90
+                    + q_transverse_1_1 * (e110 + e111 - q_transverse_1_1 * K[239])
+                    + q_transverse_1_2 * (e114 + e115 - q_transverse_1_2 * K[239])
+                    + q_transverse_2_1 * (e118 - q_transverse_2_1 * K[240])
+                    + q_transverse_2_2 * (e121 - q_transverse_2_2 * K[240])
+                    + K[241] * e25) + e355 + e356 + e357)
+            + u_transverse_1_1 * (e358 + e359 + u_transverse_1_1 * K[4])
+            + u_transverse_1_2 * (e360 + e361 + u_transverse_1_2 * K[4])
+            + u_transverse_2_1 * (e362 + u_transverse_2_1 * K[6])
+            + u_transverse_2_2 * (e363 + u_transverse_2_2 * K[6]) + K[7] * e365
+            - q_stretch_x_1_1 * K[242];
         f[2] = omega
             * (omega
-                * (K[335] + e71
-                    + q_transverse_1_1 * (e105 + e106 + q_transverse_1_1 * K[337])
-                    + q_transverse_1_2 * (e109 + e110 + q_transverse_1_2 * K[337])
-                    + q_transverse_2_1 * (e113 + q_transverse_2_1 * K[338])
-                    + q_transverse_2_2 * (e116 + q_transverse_2_2 * K[338])
-                    + K[339] * e10) + e343 + e344 + e345)
-            + u_transverse_1_1 * (e346 + e347 + u_transverse_1_1 * K[294])
-            + u_transverse_1_2 * (e348 + e349 + u_transverse_1_2 * K[294])
-            + u_transverse_2_1 * (e350 + u_transverse_2_1 * K[295])
-            + u_transverse_2_2 * (e351 + u_transverse_2_2 * K[295]) + K[296] * e342
-            + q_stretch_x_2_1 * K[336];
-        f[3] = u_transverse_1_2 * (e352 + e353 + u_transverse_1_2 * K[342])
-            + u_transverse_2_2 * (e354 + u_transverse_2_2 * K[344])
-            + q_stretch_y_1_1 * K[346] + K[345] * e331;
+                * (e92 + q_transverse_1_1 * (e126 + e127 + q_transverse_1_1 * K[247])
+                    + q_transverse_1_2 * (e130 + e131 + q_transverse_1_2 * K[247])
+                    + q_transverse_2_1 * (e134 + q_transverse_2_1 * K[248])
+                    + q_transverse_2_2 * (e137 + q_transverse_2_2 * K[248])
+                    + K[249] * e10 - K[246]) + e366 + e367 + e368)
+            + u_transverse_1_1 * (e369 + e370 - u_transverse_1_1 * K[12])
+            + u_transverse_1_2 * (e371 + e372 - u_transverse_1_2 * K[12])
+            + u_transverse_2_1 * (e373 - u_transverse_2_1 * K[14])
+            + u_transverse_2_2 * (e374 - u_transverse_2_2 * K[14]) + K[15] * e375
+            - q_stretch_x_2_1 * K[250];
+        f[3] = u_transverse_1_2 * (e376 + e377 + u_transverse_1_2 * K[112])
+            + u_transverse_2_2 * (e378 + u_transverse_2_2 * K[115])
+            - q_stretch_y_1_1 * K[251] + K[117] * e354;
         f[4] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[4] + e4 + e7 + e9 + e11 + e12 + e13
+                    * (e4 + e7 + e9 + e11 + e12 + e13 + e14
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[351] + q_transverse_3_1 * K[352]
-                                + q_transverse_1_1 * K[353]))
+                            * (q_transverse_1_1 * K[263] - q_transverse_2_1 * K[261]
+                                - q_transverse_3_1 * K[262]))
                     + q_transverse_2_1
-                        * (K[349] + e356
+                        * (K[264] + e379
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[358] + q_transverse_2_1 * K[359])
-                            + e358 + e359 + e360 + e361)
+                                * (q_transverse_3_1 * K[267] - q_transverse_2_1 * K[268])
+                            + e381 + e382 + e383 + e384)
                     + q_transverse_3_1
-                        * (K[350] + e364 + e366 + e367 + e368 + e1 * K[360]
-                            + e0 * K[361])) + e370 + e372 + e374 + e376 + e377 + e378)
+                        * (K[269] + e387 + e389 + e390 + e391 - e1 * K[270]
+                            - e0 * K[271])) + e393 + e395 + e397 + e399 + e400 + e401)
             + u_transverse_1_1
-                * (e379 + q_transverse_1_1 * e382 + q_transverse_1_2 * e385
-                    + u_transverse_1_1 * e386
+                * (e402 + q_transverse_1_1 * e405 + q_transverse_1_2 * e408
+                    + u_transverse_1_1 * e409
                     + u_transverse_1_2
-                        * (q_transverse_2_2 * K[362] + q_transverse_3_2 * K[363]) + e387
-                    + e388)
+                        * (q_transverse_2_2 * K[119] + q_transverse_3_2 * K[120]) + e410
+                    + e411)
             + u_transverse_1_2
-                * (e390 + q_transverse_1_1 * e391 + q_transverse_1_2 * (e380 + e381)
-                    + u_transverse_1_2 * e386 + e393 + e395)
+                * (e413 + q_transverse_1_1 * e414 + e415 + u_transverse_1_2 * e409 + e417
+                    + e419)
             + u_transverse_2_1
-                * (u_transverse_2_1 * e397
+                * (u_transverse_2_1 * e420
                     + u_transverse_2_2
-                        * (q_transverse_1_2 * K[371] + e398 + q_transverse_3_2 * K[376])
-                    + u_transverse_3_1 * e399 + u_transverse_3_2 * e402)
-            + u_transverse_2_2
-                * (u_transverse_2_2 * e397 + e403 + u_transverse_3_2 * e399)
+                        * (e161 - q_transverse_1_2 * K[276] + q_transverse_3_2 * K[279])
+                    + e424 + u_transverse_3_2 * e426)
+            + u_transverse_2_2 * (u_transverse_2_2 * e420 + e427 + e428)
             + u_transverse_3_1
-                * (u_transverse_3_1 * e404
+                * (u_transverse_3_1 * e429
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * K[372] + q_transverse_2_2 * K[379] + e405))
-            + e331 * e404 + q_transverse_1_1 * K[381];
+                        * (e175 - q_transverse_1_2 * K[277] + q_transverse_2_2 * K[281]))
+            + e354 * e429 - q_transverse_1_1 * K[272];
         f[5] = omega
             * (omega
                 * (q_transverse_1_2
-                    * (K[4] + e7 + e12 + e13 + e37 + e38 + e39 + e408
+                    * (e7 + e12 + e13 + e14 + e46 + e47 + e48 + e432
                         + q_transverse_1_2
-                            * (q_transverse_2_2 * K[404] + q_transverse_3_2 * K[405]
-                                + q_transverse_1_2 * K[406]))
+                            * (q_transverse_1_2 * K[284] - q_transverse_2_2 * K[282]
+                                - q_transverse_3_2 * K[283]))
                     + q_transverse_2_2
-                        * (K[349] + e360 + e361 + e410 + e411
+                        * (K[264] + e383 + e384 + e433 + e434
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[408] + q_transverse_2_2 * K[409])
-                            + e412 + e413)
+                                * (q_transverse_3_2 * K[286] - q_transverse_2_2 * K[287])
+                            + e435 + e436)
                     + q_transverse_3_2
-                        * (K[350] + e367 + e368 + e416 + e418 + e419 + e1 * K[410]))
-                + e420 + e421 + e422 + e423)
-            + u_transverse_1_2
-                * (q_transverse_1_2 * e428 + q_transverse_2_2 * e433
-                    + q_transverse_3_2 * e437 + e438 + e443 + e448)
-            + u_transverse_2_2
-                * (u_transverse_2_2
-                    * (q_transverse_1_2 * e449 + q_transverse_2_2 * e450
-                        + q_transverse_3_2 * e451)
-                    + u_transverse_3_2
-                        * (q_transverse_1_2 * e452 + q_transverse_2_2 * e453
-                            + q_transverse_3_2 * e454)
-                    + q_transverse_1_1 * (e439 + e455 + e456) + q_transverse_2_1 * e460
-                    + q_transverse_3_1 * e464)
-            + u_transverse_3_2
-                * (u_transverse_3_2
-                    * (q_transverse_1_2 * e465 + q_transverse_2_2 * e466
-                        + q_transverse_3_2 * e467)
-                    + q_transverse_1_1 * (e444 + e468 + e469) + q_transverse_2_1 * e472
-                    + q_transverse_3_1 * e476)
+                        * (K[269] + e390 + e391 + e439 + e441 + e442 - e1 * K[288]))
+                + e443 + e444 + e445 + e446)
             + u_transverse_1_1
-                * (u_transverse_1_1
-                    * (q_transverse_1_2 * K[238] + q_transverse_2_2 * K[239]
-                        + q_transverse_3_2 * K[240])
+                * (e413 + e415 + e417 + e419 + q_transverse_1_1 * e408
+                    + u_transverse_1_1
+                        * (q_transverse_2_2 * K[37] - q_transverse_1_2 * K[121]
+                            + q_transverse_3_2 * K[38])
+                    + u_transverse_1_2
+                        * (q_transverse_2_1 * K[119] + q_transverse_3_1 * K[120]))
+            + u_transverse_1_2
+                * (q_transverse_1_2 * e449
                     + u_transverse_2_1
-                        * (q_transverse_1_2 * K[362] + q_transverse_2_2 * K[368]
-                            + q_transverse_3_2 * K[369])
+                        * (q_transverse_3_1 * K[122] + q_transverse_1_1 * K[119]
+                            - q_transverse_2_1 * K[126]) + q_transverse_2_2 * e452
                     + u_transverse_3_1
-                        * (q_transverse_1_2 * K[363] + q_transverse_2_2 * K[369]
-                            + q_transverse_3_2 * K[370]))
+                        * (q_transverse_1_1 * K[120] + q_transverse_2_1 * K[122]
+                            - q_transverse_3_1 * K[127]) + q_transverse_3_2 * e455)
             + u_transverse_2_1
-                * (e403
+                * (e427 + e428
                     + u_transverse_2_1
-                        * (q_transverse_1_2 * K[365] + q_transverse_2_2 * K[241]
-                            + q_transverse_3_2 * K[378]))
-            + q_transverse_1_2 * (K[381] + K[423] + e477) + q_transverse_2_2 * e479
-            + q_transverse_3_2 * (K[425] + e480);
+                        * (q_transverse_2_2 * K[27] - q_transverse_1_2 * K[274]
+                            + q_transverse_3_2 * K[280])
+                    + u_transverse_2_2
+                        * (e180 - q_transverse_1_1 * K[276] + q_transverse_3_1 * K[279]))
+            + u_transverse_2_2
+                * (e424
+                    + u_transverse_2_2
+                        * (q_transverse_2_2 * K[149] - q_transverse_1_2 * K[291]
+                            - q_transverse_3_2 * K[297])
+                    + u_transverse_3_2
+                        * (q_transverse_1_2 * K[290] - q_transverse_2_2 * K[166]
+                            + q_transverse_3_2 * K[177]))
+            + u_transverse_3_1
+                * (u_transverse_3_1
+                    * (q_transverse_2_2 * K[278] - q_transverse_1_2 * K[275]
+                        + q_transverse_3_2 * K[31])
+                    + u_transverse_3_2
+                        * (e200 - q_transverse_1_1 * K[277] + q_transverse_2_1 * K[281]))
+            + e354
+                * (q_transverse_2_2 * K[296] - q_transverse_1_2 * K[292]
+                    - q_transverse_3_2 * K[155]) - q_transverse_1_2 * K[289]
+            + q_transverse_2_2 * K[295] - q_transverse_3_2 * K[298];
         f[6] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[349] + e356 + e358 + e359 + e360 + e361 + e411
+                    * (K[264] + e379 + e381 + e382 + e383 + e384 + e434
                         + q_transverse_1_1
-                            * (e6 + q_transverse_3_1 * K[429]
-                                + q_transverse_1_1 * K[430]))
+                            * (e6 - q_transverse_3_1 * K[302]
+                                - q_transverse_1_1 * K[303]))
                     + q_transverse_2_1
-                        * (K[6] + e53 + e54 + e55 + e56 + e481
+                        * (e66 + e67 + e68 + e69 + e70 + e456
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[431] + q_transverse_2_1 * K[432]))
+                                * (q_transverse_2_1 * K[305] - q_transverse_3_1 * K[304]))
                     + q_transverse_3_1
-                        * (K[428] + e482 + e484 + e485 + e486 + e1 * K[434]
-                            + e0 * K[435])) + e488 + e490 + e492 + e494 + e495 + e496)
+                        * (e457 + e459 + e460 + e461 - e1 * K[307] + e462 - e0 * K[308]))
+                + e464 + e466 + e468 + e470 + e471 + e472)
             + u_transverse_1_1
-                * (q_transverse_1_1 * e497 + e502 + q_transverse_2_1 * e504 + e508
-                    + q_transverse_3_1 * e509 + e513)
+                * (q_transverse_1_1 * e475 + e480 + q_transverse_2_1 * e483 + e487
+                    + q_transverse_3_1 * e490 + e494)
             + u_transverse_1_2
-                * (q_transverse_1_1 * e514 + q_transverse_2_1 * e515 + e516
-                    + q_transverse_3_1 * e517 + e519)
+                * (q_transverse_1_1 * e495 + q_transverse_2_1 * e496 + e497
+                    + q_transverse_3_1 * e498 + e499)
             + u_transverse_2_1
-                * (u_transverse_2_1 * e521
+                * (u_transverse_2_1 * e501
                     + u_transverse_2_2
-                        * (q_transverse_1_2 * K[375] + q_transverse_2_2 * K[439]
-                            + q_transverse_3_2 * K[437]) + u_transverse_3_1 * e522
-                    + u_transverse_3_2 * e524)
-            + u_transverse_2_2
-                * (u_transverse_2_2 * e521 + e525 + u_transverse_3_2 * e522)
+                        * (q_transverse_3_2 * K[157] + q_transverse_1_2 * K[132]
+                            - q_transverse_2_2 * K[160]) + e504
+                    + u_transverse_3_2 * e505)
+            + u_transverse_2_2 * (u_transverse_2_2 * e501 + e506 + e507)
             + u_transverse_3_1
-                * (u_transverse_3_1 * e526
+                * (u_transverse_3_1 * e508
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * K[379] + q_transverse_2_2 * K[441] + e527))
-            + e331 * e526 + q_transverse_2_1 * K[443];
+                        * (e197 + q_transverse_1_2 * K[281] - q_transverse_2_2 * K[312]))
+            + e354 * e508 - q_transverse_2_1 * K[310];
         f[7] = omega
             * (omega
                 * (q_transverse_1_2
-                    * (K[349] + e360 + e361 + e410 + e411 + e412 + e413
+                    * (K[264] + e383 + e384 + e433 + e434 + e435 + e436
                         + q_transverse_1_2
-                            * (e36 + q_transverse_3_2 * K[459]
-                                + q_transverse_1_2 * K[460]) + e528)
+                            * (e45 - q_transverse_3_2 * K[314]
+                                - q_transverse_1_2 * K[315]) + e509)
                     + q_transverse_2_2
-                        * (K[6] + e55 + e56 + e63 + e64 + e529 + e531
+                        * (e68 + e69 + e70 + e81 + e82 + e510 + e512
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[461] + q_transverse_2_2 * K[462]))
+                                * (q_transverse_2_2 * K[317] - q_transverse_3_2 * K[316]))
                     + q_transverse_3_2
-                        * (K[428] + e485 + e486 + e532 + e534 + e535 + e1 * K[463]))
-                + e536 + e537 + e538 + e539)
-            + u_transverse_1_2
-                * (q_transverse_1_2 * e433 + q_transverse_2_2 * e544
-                    + q_transverse_3_2 * e547 + q_transverse_1_1 * e442
-                    + q_transverse_2_1 * (e458 + e503 + e548) + q_transverse_3_1 * e550)
-            + u_transverse_2_2
-                * (u_transverse_2_2
-                    * (q_transverse_1_2 * e450 + q_transverse_2_2 * e551
-                        + q_transverse_3_2 * e552)
-                    + u_transverse_3_2
-                        * (q_transverse_1_2 * e453 + q_transverse_2_2 * e553
-                            + q_transverse_3_2 * e554) + e555 + e557 + e562)
-            + u_transverse_3_2
-                * (u_transverse_3_2
-                    * (q_transverse_1_2 * e466 + q_transverse_2_2 * e563
-                        + q_transverse_3_2 * e564) + q_transverse_1_1 * e472
-                    + q_transverse_2_1 * (e559 + e565 + e566) + q_transverse_3_1 * e570)
+                        * (e460 + e461 + e462 + e513 + e515 + e516 - e1 * K[318])) + e517
+                + e518 + e519 + e520)
             + u_transverse_1_1
-                * (e516 + e519
+                * (e497 + e499 + e521
                     + u_transverse_1_1
-                        * (q_transverse_1_2 * K[239] + q_transverse_2_2 * K[365]
-                            + q_transverse_3_2 * K[436]))
-            + u_transverse_2_1
-                * (e525
+                        * (q_transverse_1_2 * K[37] - q_transverse_2_2 * K[274]
+                            + q_transverse_3_2 * K[309]) + e522 + e523)
+            + u_transverse_1_2
+                * (q_transverse_1_2 * e452
                     + u_transverse_2_1
-                        * (q_transverse_1_2 * K[241] + q_transverse_2_2 * K[267]
-                            + q_transverse_3_2 * K[268]))
-            + q_transverse_2_2 * (K[443] + K[470] + e571) + q_transverse_1_2 * e479
-            + q_transverse_3_2 * (K[471] + e572);
+                        * (e180 - q_transverse_1_1 * K[126] - q_transverse_3_1 * K[137])
+                    + q_transverse_2_2 * e526
+                    + u_transverse_3_1 * (e422 + e527 + q_transverse_2_1 * K[279])
+                    + q_transverse_3_2 * e530)
+            + u_transverse_2_1
+                * (e506 + e507
+                    + u_transverse_2_1
+                        * (q_transverse_1_2 * K[27] - q_transverse_2_2 * K[158]
+                            + q_transverse_3_2 * K[58])
+                    + u_transverse_2_2
+                        * (q_transverse_3_1 * K[157] + q_transverse_1_1 * K[132]
+                            - q_transverse_2_1 * K[160]))
+            + u_transverse_2_2
+                * (e504
+                    + u_transverse_2_2
+                        * (q_transverse_1_2 * K[149] - q_transverse_2_2 * K[168]
+                            + q_transverse_3_2 * K[172])
+                    + u_transverse_3_2
+                        * (q_transverse_2_2 * K[167] - q_transverse_1_2 * K[166]
+                            - q_transverse_3_2 * K[323]))
+            + u_transverse_3_1
+                * (u_transverse_3_1
+                    * (q_transverse_1_2 * K[278] - q_transverse_2_2 * K[311]
+                        + q_transverse_3_2 * K[54])
+                    + u_transverse_3_2
+                        * (e203 + q_transverse_1_1 * K[281] - q_transverse_2_1 * K[312]))
+            + e354
+                * (q_transverse_1_2 * K[296] - q_transverse_2_2 * K[322]
+                    + q_transverse_3_2 * K[173]) + q_transverse_1_2 * K[295]
+            - q_transverse_2_2 * K[321] + q_transverse_3_2 * K[324];
         f[8] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[350] + e364 + e366 + e367 + e368 + e418
+                    * (K[269] + e387 + e389 + e390 + e391 + e441
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[429] + q_transverse_3_1 * K[27]
-                                + q_transverse_1_1 * K[474]) + e573)
+                            * (q_transverse_3_1 * K[36] - q_transverse_2_1 * K[302]
+                                - q_transverse_1_1 * K[325]) + e531)
                     + q_transverse_2_1
-                        * (K[428] + e482 + e484 + e485 + e486
+                        * (e457 + e459 + e460 + e461 + e462
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[46] + q_transverse_2_1 * K[475])
-                            + e574)
+                                * (q_transverse_3_1 * K[57] - q_transverse_2_1 * K[326])
+                            + e532)
                     + q_transverse_3_1
-                        * (K[7] + e67 + e68 + e69 + e577 + e579 + e0 * K[476])) + e581
-                + e583 + e585 + e587 + e588 + e589)
+                        * (e86 + e87 + e88 + e89 + e535 + e537 + e0 * K[327])) + e539
+                + e541 + e543 + e545 + e546 + e547)
             + u_transverse_1_1
-                * (q_transverse_1_1 * e590 + e595 + q_transverse_2_1 * e509 + e596
-                    + q_transverse_3_1 * e598 + e602)
+                * (q_transverse_1_1 * e550 + e555 + q_transverse_2_1 * e490 + e556
+                    + q_transverse_3_1 * e559 + e563)
             + u_transverse_1_2
-                * (q_transverse_1_1 * e603 + q_transverse_2_1 * e517 + e604
-                    + q_transverse_3_1 * e605 + e606)
+                * (q_transverse_1_1 * e564 + q_transverse_2_1 * e498 + e565
+                    + q_transverse_3_1 * e566 + e567)
             + u_transverse_2_1
-                * (u_transverse_2_1 * e608
+                * (u_transverse_2_1 * e568
                     + u_transverse_2_2
-                        * (e523 + q_transverse_1_2 * K[376] + q_transverse_3_2 * K[441])
-                    + u_transverse_3_1 * e609 + u_transverse_3_2 * e610)
-            + u_transverse_2_2
-                * (u_transverse_2_2 * e608 + e611 + u_transverse_3_2 * e609)
+                        * (e187 + q_transverse_1_2 * K[279] - q_transverse_3_2 * K[312])
+                    + e570 + u_transverse_3_2 * e571)
+            + u_transverse_2_2 * (u_transverse_2_2 * e568 + e572 + e573)
             + u_transverse_3_1
-                * (u_transverse_3_1 * e612
+                * (u_transverse_3_1 * e574
                     + u_transverse_3_2
-                        * (q_transverse_1_2 * K[380] + q_transverse_2_2 * K[442]
-                            + q_transverse_3_2 * K[477])) + e331 * e612
-            + q_transverse_3_1 * K[478];
+                        * (q_transverse_1_2 * K[138] + q_transverse_2_2 * K[164]
+                            - q_transverse_3_2 * K[176])) + e354 * e574
+            - q_transverse_3_1 * K[328];
         f[9] = omega
             * (omega
                 * (q_transverse_1_2
-                    * (K[350] + e367 + e368 + e416 + e418 + e419
+                    * (K[269] + e390 + e391 + e439 + e441 + e442
                         + q_transverse_1_2
-                            * (q_transverse_2_2 * K[459] + q_transverse_3_2 * K[37]
-                                + q_transverse_1_2 * K[489]) + e614 + e615)
+                            * (q_transverse_3_2 * K[46] - q_transverse_2_2 * K[314]
+                                - q_transverse_1_2 * K[330]) + e576 + e577)
                     + q_transverse_2_2
-                        * (K[428] + e485 + e486 + e532 + e534 + e535
+                        * (e460 + e461 + e462 + e513 + e515 + e516
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[50] + q_transverse_2_2 * K[491])
-                            + e616)
+                                * (q_transverse_3_2 * K[61] - q_transverse_2_2 * K[332])
+                            + e578)
                     + q_transverse_3_2
-                        * (K[7] + e67 + e68 + e617 + e618 + e619 + e1 * K[492])) + e620
-                + e621 + e622 + e623)
-            + u_transverse_1_2
-                * (q_transverse_1_2 * e437 + q_transverse_2_2 * e547
-                    + q_transverse_3_2 * e628 + q_transverse_1_1 * e447
-                    + q_transverse_2_1 * e550 + q_transverse_3_1 * (e475 + e597 + e629))
-            + u_transverse_2_2
-                * (u_transverse_2_2
-                    * (q_transverse_1_2 * e451 + q_transverse_2_2 * e552
-                        + q_transverse_3_2 * e563)
-                    + u_transverse_3_2
-                        * (q_transverse_1_2 * e454 + q_transverse_2_2 * e554
-                            + q_transverse_3_2 * e630) + q_transverse_1_1 * e464
-                    + q_transverse_2_1 * e561 + q_transverse_3_1 * (e569 + e631 + e632))
-            + u_transverse_3_2
-                * (u_transverse_3_2
-                    * (q_transverse_1_2 * e467 + q_transverse_2_2 * e564
-                        + q_transverse_3_2 * e633) + e634 + e635 + e636)
+                        * (e86 + e87 + e89 + e579 + e580 + e581 + e1 * K[333])) + e582
+                + e583 + e584 + e585)
             + u_transverse_1_1
-                * (e604 + e606
+                * (e565 + e567 + e586
                     + u_transverse_1_1
-                        * (q_transverse_1_2 * K[240] + q_transverse_2_2 * K[436]
-                            + q_transverse_3_2 * K[366]))
+                        * (q_transverse_1_2 * K[38] + q_transverse_2_2 * K[309]
+                            - q_transverse_3_2 * K[275]) + e587 + e588)
+            + u_transverse_1_2
+                * (q_transverse_1_2 * e455
+                    + u_transverse_2_1 * (e421 + e527 + q_transverse_3_1 * K[281])
+                    + q_transverse_2_2 * e530
+                    + u_transverse_3_1
+                        * (q_transverse_2_1 * K[133] + e200 - q_transverse_1_1 * K[127])
+                    + q_transverse_3_2 * e591)
             + u_transverse_2_1
-                * (e611
+                * (e572 + e573
                     + u_transverse_2_1
-                        * (q_transverse_1_2 * K[378] + q_transverse_2_2 * K[268]
-                            + q_transverse_3_2 * K[438]))
-            + e341
-                * (q_transverse_1_2 * K[242] + q_transverse_2_2 * K[269]
-                    + q_transverse_3_2 * K[277]) + q_transverse_3_2 * (K[478] + K[496])
-            + q_transverse_1_2 * K[425] + q_transverse_2_2 * K[471];
+                        * (q_transverse_2_2 * K[58] + q_transverse_1_2 * K[280]
+                            - q_transverse_3_2 * K[311])
+                    + u_transverse_2_2
+                        * (e502 + q_transverse_1_1 * K[279] - q_transverse_3_1 * K[312]))
+            + u_transverse_2_2
+                * (e570
+                    + u_transverse_2_2
+                        * (q_transverse_2_2 * K[172] - q_transverse_1_2 * K[297]
+                            - q_transverse_3_2 * K[322])
+                    + u_transverse_3_2
+                        * (q_transverse_3_2 * K[179] + q_transverse_1_2 * K[177]
+                            - q_transverse_2_2 * K[323]))
+            + u_transverse_3_1
+                * (u_transverse_3_1
+                    * (q_transverse_1_2 * K[31] + q_transverse_2_2 * K[54]
+                        - q_transverse_3_2 * K[175])
+                    + u_transverse_3_2
+                        * (q_transverse_1_1 * K[138] + q_transverse_2_1 * K[164]
+                            - q_transverse_3_1 * K[176]))
+            + e354
+                * (q_transverse_2_2 * K[173] - q_transverse_1_2 * K[155]
+                    - q_transverse_3_2 * K[180]) - q_transverse_1_2 * K[298]
+            + q_transverse_2_2 * K[324] - q_transverse_3_2 * K[335];
         dq.fill(0.0);
         dq[10] = omega
-            * (K[280] * e637 + K[281] * e638 + K[283] * e181 + K[279] * e639
-                + K[282] * e186 + K[284] * e187 + u_stretch_x_1_1 * K[209]);
-        dq[11] = K[328] + K[0] * e640;
-        dq[14] = e641;
-        dq[15] = e642;
-        dq[16] = e643;
-        dq[17] = e644;
-        dq[18] = e645;
-        dq[19] = e646;
+            * (K[2]
+                * (-q_transverse_1_1 * u_transverse_2_1
+                    - u_transverse_1_1 * q_transverse_2_1
+                    - q_transverse_1_2 * u_transverse_2_2
+                    - u_transverse_1_2 * q_transverse_2_2) + K[3] * e592 + K[5] * e207
+                + K[181]
+                    * (q_transverse_1_1 * u_transverse_1_1
+                        + q_transverse_1_2 * u_transverse_1_2) + K[182] * e593
+                + K[183] * e594 - u_stretch_x_1_1 * K[118]);
+        dq[11] = K[8] * e595 - K[242];
+        dq[14] = e596;
+        dq[15] = e597;
+        dq[16] = e598;
+        dq[17] = e599;
+        dq[18] = e600;
+        dq[19] = e601;
         dq[20] = omega
-            * (K[289] * e637 + K[290] * e638 + K[292] * e181 + K[288] * e639
-                + K[291] * e186 + K[293] * e187 + u_stretch_x_2_1 * K[210]);
-        dq[22] = K[336] + K[1] * e640;
-        dq[24] = e647;
-        dq[25] = e648;
-        dq[26] = e649;
-        dq[27] = e650;
-        dq[28] = e651;
-        dq[29] = e652;
-        dq[33] = K[346];
+            * (K[10] * e602 + K[11] * e603 + K[13] * e207 + K[184] * e604 + K[185] * e212
+                + K[186] * e213 - u_stretch_x_2_1 * K[174]);
+        dq[22] = K[16] * e595 - K[250];
+        dq[24] = e605;
+        dq[25] = e606;
+        dq[26] = e607;
+        dq[27] = e608;
+        dq[28] = e609;
+        dq[29] = e610;
+        dq[33] = -K[251];
         dq[40] = omega
-            * (e198 + e204 + e212 + e221 + e231
+            * (e224 + e230 + e240 + e249 + e256
                 + q_transverse_1_1
-                    * (K[222] * e181
+                    * (K[18] * e207
                         + q_transverse_1_1
-                            * (u_transverse_1_1 * K[221] + u_transverse_2_1 * K[227]
-                                + u_transverse_3_1 * K[228])
+                            * (u_transverse_2_1 * K[20] - u_transverse_1_1 * K[190]
+                                + u_transverse_3_1 * K[21])
                         + q_transverse_1_2
-                            * (u_transverse_1_2 * K[497] + u_transverse_2_2 * K[219]
-                                + u_transverse_3_2 * K[220])
-                        + u_transverse_1_1 * (e653 + e654)
-                        + u_transverse_1_2 * (e205 + e206) + K[225] * e186
-                        + K[226] * e187 + e655 + e656)) + u_transverse_1_1 * e298
-            + u_transverse_1_2 * e317
-            + u_transverse_2_1 * (e657 + u_transverse_2_1 * K[301])
-            + u_transverse_2_2 * (e658 + u_transverse_2_2 * K[301]) + K[302] * e342;
-        dq[41] = e641;
-        dq[42] = e647;
-        dq[44] = K[381]
-            + omega
-                * (omega * (K[4] + e4 + e7 + e9 + e11 + e12 + e13 + e408) + e659 + e660)
-            + e661 + u_transverse_1_2 * e391 + e662
-            + u_transverse_2_2 * (e663 + u_transverse_2_2 * K[365]) + K[366] * e342;
-        dq[45] = e669;
-        dq[46] = omega * (e670 + e671 + e672) + e673 + e674 + e675 + e677 + e678;
-        dq[47] = e690;
-        dq[48] = omega * (e691 + e692 + e693) + e694 + e695 + e696 + e697 + e698;
-        dq[49] = e707;
+                            * (u_transverse_2_2 * K[188] - u_transverse_1_2 * K[336]
+                                + u_transverse_3_2 * K[189])
+                        + u_transverse_1_1 * (e611 + e612)
+                        + u_transverse_1_2 * (e231 + e232) + K[17] * e212 + K[19] * e213
+                        + e613 + e614)) + u_transverse_1_1 * e321
+            + u_transverse_1_2 * e340
+            + u_transverse_2_1 * (e615 + u_transverse_2_1 * K[85])
+            + u_transverse_2_2 * (e616 + u_transverse_2_2 * K[85]) + K[96] * e365;
+        dq[41] = e596;
+        dq[42] = e605;
+        dq[44] = omega
+            * (omega * (e4 + e7 + e9 + e11 + e12 + e13 + e14 + e432) + e617 + e618)
+            + e619 + u_transverse_1_2 * e414 + e621
+            + u_transverse_2_2 * (e622 - u_transverse_2_2 * K[274]) + K[275] * e375
+            - K[272];
+        dq[45] = e627;
+        dq[46] = omega * (e628 + e629 + e630) + e631 + e632 + e634 + e636 + e637;
+        dq[47] = e649;
+        dq[48] = omega * (e650 + e651 + e652) + e653 + e654 + e655 + e656 + e657;
+        dq[49] = e666;
         dq[50] = omega
-            * (e249 + e254 + e259
+            * (e275 + e279 + e282
                 + q_transverse_1_2
-                    * (e655 + e656
+                    * (e613 + e614
                         + q_transverse_1_1
-                            * (u_transverse_1_1 * K[497] + u_transverse_2_1 * K[219]
-                                + u_transverse_3_1 * K[220])
+                            * (u_transverse_2_1 * K[188] - u_transverse_1_1 * K[336]
+                                + u_transverse_3_1 * K[189])
                         + q_transverse_1_2
-                            * (u_transverse_1_2 * K[503] + u_transverse_2_2 * K[252]
-                                + u_transverse_3_2 * K[253]) + q_transverse_2_1 * e708
+                            * (u_transverse_2_2 * K[202] - u_transverse_1_2 * K[341]
+                                + u_transverse_3_2 * K[203]) + q_transverse_2_1 * e667
                         + q_transverse_2_2
-                            * (u_transverse_1_2 * K[499] + u_transverse_2_2 * K[501]
-                                + u_transverse_3_2 * K[243]) + q_transverse_3_1 * e709
+                            * (u_transverse_1_2 * K[337] - u_transverse_2_2 * K[339]
+                                + u_transverse_3_2 * K[195]) + q_transverse_3_1 * e668
                         + q_transverse_3_2
-                            * (u_transverse_1_2 * K[500] + u_transverse_2_2 * K[243]
-                                + u_transverse_3_2 * K[502]))
-                + q_transverse_2_2 * (e194 + e196 + e197 + e237 + e238 + e240 + e710)
-                + q_transverse_3_2 * (e202 + e203 + e241 + e243 + e244 + e711)
+                            * (u_transverse_1_2 * K[338] + u_transverse_2_2 * K[195]
+                                - u_transverse_3_2 * K[340]))
+                + q_transverse_2_2 * (e220 + e222 + e223 + e262 + e263 + e265 + e669)
+                + q_transverse_3_2 * (e228 + e229 + e266 + e268 + e269 + e670)
                 + q_transverse_1_1
-                    * (q_transverse_1_1 * e183 + q_transverse_2_1 * e190
-                        + q_transverse_3_1 * e199)) + u_transverse_1_1 * e301
-            + u_transverse_2_1 * e712 + u_transverse_3_1 * e713;
-        dq[51] = e642;
-        dq[52] = e648;
-        dq[54] = e669;
-        dq[55] = K[381] + K[423] + e477 + e661 + e662
+                    * (q_transverse_1_1 * e209 + q_transverse_2_1 * e216
+                        + q_transverse_3_1 * e225)) + u_transverse_1_1 * e324
+            + u_transverse_2_1 * e671 + u_transverse_3_1 * e672;
+        dq[51] = e597;
+        dq[52] = e606;
+        dq[54] = e627;
+        dq[55] = e619 + e621
             + omega
-                * (e659 + e660
+                * (e617 + e618
                     + omega
-                        * (K[4] + e7 + e12 + e13 + e37 + e38 + e39 + e408
+                        * (e7 + e12 + e13 + e14 + e46 + e47 + e48 + e432
                             + q_transverse_1_2
-                                * (e714 + e715 + q_transverse_1_2 * K[506])))
-            + u_transverse_1_2 * e428
-            + u_transverse_2_2 * (u_transverse_2_2 * e449 + e716) + e331 * e465;
-        dq[56] = e690;
-        dq[57] = K[424] + e478 + e673 + e675 + omega * (e671 + e672 + e718) + e719 + e721
-            + e722;
-        dq[58] = e707;
-        dq[59] = K[425] + e480 + e694 + e696 + omega * (e692 + e693 + e725) + e726 + e727
-            + e728;
+                                * (e673 + e674 + q_transverse_1_2 * K[342])))
+            + u_transverse_1_2 * e449
+            + u_transverse_2_2 * (e675 - u_transverse_2_2 * K[291]) - K[275] * e364
+            - K[292] * e354 - K[289];
+        dq[56] = e649;
+        dq[57] = K[295] + e631 + e634 + omega * (e629 + e630 + e677) + e678 + e680 + e681
+            + e682;
+        dq[58] = e666;
+        dq[59] = e653 + e655 + omega * (e651 + e652 + e685) + e686 + e687 + e688 + e689
+            + e690;
         dq[60] = omega
             * (q_transverse_1_1
-                * (e191 + e196 + e197 + K[229] * e181 + q_transverse_1_1 * e232
-                    + u_transverse_1_1 * (e245 + e729) + u_transverse_1_2 * (e208 + e213)
-                    + K[230] * e186 + K[231] * e187)
+                * (e217 + e222 + e223
+                    + K[23]
+                        * (-q_transverse_2_1 * u_transverse_3_1
+                            - u_transverse_2_1 * q_transverse_3_1
+                            - q_transverse_2_2 * u_transverse_3_2
+                            - u_transverse_2_2 * q_transverse_3_2)
+                    + q_transverse_1_1 * e257 + u_transverse_1_1 * (e270 + e691)
+                    + u_transverse_1_2 * (e17 + e241) + K[28] * e594 + K[193] * e593)
                 + q_transverse_2_1
-                    * (q_transverse_1_2 * e192
+                    * (q_transverse_1_2 * e218
                         + q_transverse_2_1
-                            * (u_transverse_1_1 * K[232] + u_transverse_2_1 * K[261]
-                                + u_transverse_3_1 * K[264])
+                            * (u_transverse_1_1 * K[24] - u_transverse_2_1 * K[207]
+                                + u_transverse_3_1 * K[51])
                         + q_transverse_2_2
-                            * (u_transverse_1_2 * K[230] + u_transverse_2_2 * K[509]
-                                + u_transverse_3_2 * K[260]) + e731
-                        + q_transverse_3_2 * e265 + e732 + e733)
-                + q_transverse_3_1 * (e266 + e267 + e269 + e270 + e271 + e734)
-                + u_transverse_1_1 * e220
-                + u_transverse_2_1 * (K[214] + e272 + e273 + e274 + e275 + e735)
-                + u_transverse_3_1 * e737) + u_transverse_1_1 * e305
-            + u_transverse_1_2 * e318
-            + u_transverse_2_1 * (e738 + u_transverse_2_1 * K[315])
-            + u_transverse_2_2 * (e739 + u_transverse_2_2 * K[315]) + K[316] * e342;
-        dq[61] = e643;
-        dq[62] = e649;
-        dq[64] = e673 + e674 + e675 + e677 + e678 + omega * (e670 + e740 + e741);
-        dq[65] = e742;
-        dq[66] = K[443]
-            + omega
-                * (omega * (K[6] + e53 + e54 + e55 + e56 + e481 + e529 + e531) + e743
-                    + e744) + e745 + u_transverse_1_2 * e515 + e746
-            + u_transverse_2_2 * (e747 + u_transverse_2_2 * K[267]) + K[438] * e342;
-        dq[67] = e752;
-        dq[68] = omega * (e753 + e754 + e755) + e756 + e757 + e758 + e760 + e761;
-        dq[69] = e771;
+                            * (u_transverse_1_2 * K[193] - u_transverse_2_2 * K[343]
+                                + u_transverse_3_2 * K[206]) + e693
+                        + q_transverse_3_2 * e288 + e694 + e695)
+                + q_transverse_3_1 * (e289 + e290 + e292 + e293 + e294 + e696)
+                + u_transverse_1_1 * e248
+                + u_transverse_2_1 * (K[205] + e296 + e297 + e298 + e299 + e697)
+                + u_transverse_3_1 * e699) + u_transverse_1_1 * e328
+            + u_transverse_1_2 * e341
+            + u_transverse_2_1 * (e700 - u_transverse_2_1 * K[92])
+            + u_transverse_2_2 * (e701 - u_transverse_2_2 * K[92]) + K[98] * e375;
+        dq[61] = e598;
+        dq[62] = e607;
+        dq[64] = e631 + e632 + e634 + e636 + e637 + omega * (e628 + e702 + e703);
+        dq[65] = e704;
+        dq[66] = omega
+            * (omega * (e66 + e67 + e68 + e69 + e70 + e456 + e510 + e512) + e705 + e706)
+            + e707 + u_transverse_1_2 * e496 + e709
+            + u_transverse_2_2 * (e710 - u_transverse_2_2 * K[158]) + K[311] * e375
+            - K[310];
+        dq[67] = e714;
+        dq[68] = omega * (e715 + e716 + e717) + e718 + e719 + e721 + e723 + e724;
+        dq[69] = e734;
         dq[70] = omega
             * (q_transverse_1_2
-                * (e194 + e196 + e197 + e237 + e240 + e710 + q_transverse_1_2 * e233
+                * (e220 + e222 + e223 + e262 + e265 + e669 + q_transverse_1_2 * e258
                     + q_transverse_2_2
-                        * (u_transverse_1_2 * K[501] + u_transverse_2_2 * K[511]
-                            + u_transverse_3_2 * K[246]))
+                        * (u_transverse_2_2 * K[344] - u_transverse_1_2 * K[339]
+                            - u_transverse_3_2 * K[198]))
                 + q_transverse_2_2
-                    * (e731 + e732 + e733 + q_transverse_1_1 * e236
+                    * (e693 + e694 + e695 + q_transverse_1_1 * e261
                         + q_transverse_2_1
-                            * (u_transverse_1_1 * K[230] + u_transverse_2_1 * K[509]
-                                + u_transverse_3_1 * K[260])
+                            * (u_transverse_1_1 * K[193] - u_transverse_2_1 * K[343]
+                                + u_transverse_3_1 * K[206])
                         + q_transverse_2_2
-                            * (u_transverse_1_2 * K[248] + u_transverse_2_2 * K[514]
-                                + u_transverse_3_2 * K[272])
+                            * (u_transverse_1_2 * K[200] - u_transverse_2_2 * K[347]
+                                + u_transverse_3_2 * K[212])
                         + q_transverse_3_2
-                            * (u_transverse_1_2 * K[246] + u_transverse_2_2 * K[512]
-                                + u_transverse_3_2 * K[513]))
-                + q_transverse_3_2 * (e270 + e271 + e282 + e283 + e772 + e773)
+                            * (u_transverse_2_2 * K[345] - u_transverse_1_2 * K[198]
+                                - u_transverse_3_2 * K[346]))
+                + q_transverse_3_2 * (e293 + e294 + e304 + e305 + e735 + e736)
                 + q_transverse_1_1
                     * (q_transverse_1_1
-                        * (u_transverse_1_2 * K[227] + u_transverse_2_2 * K[223]
-                            + u_transverse_3_2 * K[237]) + q_transverse_2_1 * e192
-                        + q_transverse_3_1 * e195) + u_transverse_1_2 * e253
-                + u_transverse_2_2 * (K[214] + e273 + e274 + e284 + e774)
-                + u_transverse_3_2 * e776) + u_transverse_1_1 * e308
-            + u_transverse_2_1 * e777 + u_transverse_3_1 * e778;
-        dq[71] = e644;
-        dq[72] = e650;
-        dq[74] = e742;
-        dq[75] = K[424] + e478 + e673 + e675 + e719 + e721 + e722
-            + omega * (e718 + e740 + e741);
-        dq[76] = e752;
-        dq[77] = K[443] + K[470] + e571 + e745 + e746
+                        * (u_transverse_1_2 * K[20] - u_transverse_2_2 * K[191]
+                            + u_transverse_3_2 * K[34]) + q_transverse_2_1 * e218
+                        + q_transverse_3_1 * e221) + u_transverse_1_2 * e278
+                + u_transverse_2_2 * (K[205] + e297 + e298 + e306 + e737)
+                + u_transverse_3_2 * e739) + u_transverse_1_1 * e331
+            + u_transverse_2_1 * e740 + u_transverse_3_1 * e741;
+        dq[71] = e599;
+        dq[72] = e608;
+        dq[74] = e704;
+        dq[75] = K[295] + e631 + e634 + e678 + e680 + e681 + e682
+            + omega * (e677 + e702 + e703);
+        dq[76] = e714;
+        dq[77] = e707 + e709
             + omega
-                * (e743 + e744
+                * (e705 + e706
                     + omega
-                        * (K[6] + e55 + e56 + e63 + e64 + e529 + e531
-                            + q_transverse_1_2 * (e43 + e779 + q_transverse_1_2 * K[36])
-                            + q_transverse_2_2 * (e780 + q_transverse_2_2 * K[517])))
-            + u_transverse_1_2 * e544
-            + u_transverse_2_2 * (u_transverse_2_2 * e551 + e781) + e331 * e563;
-        dq[78] = e771;
-        dq[79] = K[471] + e572 + e756 + e758 + omega * (e754 + e755 + e784) + e785 + e787
-            + e788;
+                        * (e68 + e69 + e70 + e81 + e82 + e510 + e512
+                            + q_transverse_1_2 * (e52 + e742 + q_transverse_1_2 * K[45])
+                            + q_transverse_2_2 * (e743 + q_transverse_2_2 * K[348])))
+            + u_transverse_1_2 * e526
+            + u_transverse_2_2 * (e744 - u_transverse_2_2 * K[168]) - K[311] * e364
+            - K[322] * e354 - K[321];
+        dq[78] = e734;
+        dq[79] = K[324] + e718 + e721 + omega * (e716 + e717 + e747) + e748 + e750 + e751
+            + e752;
         dq[80] = omega
             * (q_transverse_1_1
-                * (e200 + e202 + e203 + K[231] * e181 + q_transverse_1_1 * e234
-                    + u_transverse_1_1 * (e789 + e790) + u_transverse_1_2 * (e222 + e223)
-                    + K[229] * e186 + K[235] * e187)
+                * (e226 + e228 + e229 + K[28] * e207 + q_transverse_1_1 * e259
+                    + u_transverse_1_1 * (e753 + e754) + u_transverse_1_2 * (e32 + e250)
+                    + K[23] * e212 + K[194] * e594)
                 + q_transverse_2_1
-                    * (e266 + e269 + e270 + e271 + e282 + e734 + q_transverse_2_1 * e261)
+                    * (e289 + e292 + e293 + e294 + e304 + e696 + q_transverse_2_1 * e284)
                 + q_transverse_3_1
-                    * (q_transverse_1_2 * e201 + q_transverse_2_2 * e268
+                    * (q_transverse_1_2 * e227 + q_transverse_2_2 * e291
                         + q_transverse_3_1
-                            * (u_transverse_1_1 * K[236] + u_transverse_2_1 * K[266]
-                                + u_transverse_3_1 * K[276])
+                            * (u_transverse_1_1 * K[30] + u_transverse_2_1 * K[53]
+                                - u_transverse_3_1 * K[215])
                         + q_transverse_3_2
-                            * (u_transverse_1_2 * K[235] + u_transverse_2_2 * K[265]
-                                + u_transverse_3_2 * K[519]) + e791 + e792)
-                + u_transverse_1_1 * e230 + u_transverse_2_1 * e737
-                + u_transverse_3_1 * (K[216] + e288 + e289 + e290 + e793 + e794))
-            + u_transverse_1_1 * e312 + u_transverse_1_2 * e321
-            + u_transverse_2_1 * (e795 + u_transverse_2_1 * K[320])
-            + u_transverse_2_2 * (e796 + u_transverse_2_2 * K[320]) + K[322] * e342;
-        dq[81] = e645;
-        dq[82] = e651;
-        dq[84] = e694 + e695 + e696 + e697 + e698 + omega * (e691 + e797 + e798);
-        dq[85] = e799;
-        dq[86] = e756 + e757 + e758 + e760 + e761 + omega * (e753 + e800 + e801);
-        dq[87] = e802;
-        dq[88] = K[478]
-            + omega
-                * (omega * (K[7] + e67 + e68 + e577 + e579 + e617 + e618 + K[53] * e10)
-                    + e803 + e804) + e805 + u_transverse_1_2 * e605 + e806
-            + u_transverse_2_2 * (e768 + u_transverse_2_2 * K[438]) + K[277] * e342;
-        dq[89] = e808;
+                            * (u_transverse_1_2 * K[194] + u_transverse_2_2 * K[209]
+                                - u_transverse_3_2 * K[349]) + e755 + e756)
+                + u_transverse_1_1 * e255 + u_transverse_2_1 * e699
+                + u_transverse_3_1 * (K[214] + e309 + e310 + e311 + e757 + e758))
+            + u_transverse_1_1 * e335 + u_transverse_1_2 * e344
+            + u_transverse_2_1 * (e759 + u_transverse_2_1 * K[88])
+            + u_transverse_2_2 * (e760 + u_transverse_2_2 * K[88]) + K[105] * e365;
+        dq[81] = e600;
+        dq[82] = e609;
+        dq[84] = e653 + e654 + e655 + e656 + e657 + omega * (e650 + e761 + e762);
+        dq[85] = e763;
+        dq[86] = e718 + e719 + e721 + e723 + e724 + omega * (e715 + e764 + e765);
+        dq[87] = e766;
+        dq[88] = omega
+            * (omega * (e86 + e87 + e89 + e535 + e537 + e579 + e580 + K[65] * e10) + e767
+                + e768) + e769 + u_transverse_1_2 * e566 + e771
+            + u_transverse_2_2 * (e731 - u_transverse_2_2 * K[311]) + K[175] * e375
+            - K[328];
+        dq[89] = e773;
         dq[90] = omega
             * (q_transverse_1_2
-                * (e202 + e203 + e241 + e243 + e711 + q_transverse_1_2 * e235
-                    + q_transverse_2_2 * e239
+                * (e228 + e229 + e266 + e268 + e670 + q_transverse_1_2 * e260
+                    + q_transverse_2_2 * e264
                     + q_transverse_3_2
-                        * (u_transverse_1_2 * K[502] + u_transverse_2_2 * K[247]
-                            + u_transverse_3_2 * K[521]))
+                        * (u_transverse_2_2 * K[199] - u_transverse_1_2 * K[340]
+                            + u_transverse_3_2 * K[350]))
                 + q_transverse_2_2
-                    * (e270 + e271 + e282 + e772 + e773 + q_transverse_2_2 * e280
+                    * (e293 + e294 + e304 + e735 + e736 + q_transverse_2_2 * e302
                         + q_transverse_3_2
-                            * (u_transverse_1_2 * K[247] + u_transverse_2_2 * K[513]
-                                + u_transverse_3_2 * K[522]))
+                            * (u_transverse_1_2 * K[199] - u_transverse_2_2 * K[346]
+                                + u_transverse_3_2 * K[351]))
                 + q_transverse_3_2
-                    * (e791 + e792 + q_transverse_1_1 * e242 + q_transverse_2_1 * e281
+                    * (e755 + e756 + q_transverse_1_1 * e267 + q_transverse_2_1 * e303
                         + q_transverse_3_1
-                            * (u_transverse_1_1 * K[235] + u_transverse_2_1 * K[265]
-                                + u_transverse_3_1 * K[519])
+                            * (u_transverse_1_1 * K[194] + u_transverse_2_1 * K[209]
+                                - u_transverse_3_1 * K[349])
                         + q_transverse_3_2
-                            * (u_transverse_1_2 * K[251] + u_transverse_2_2 * K[271]
-                                + u_transverse_3_2 * K[523]))
+                            * (u_transverse_1_2 * K[201] + u_transverse_2_2 * K[211]
+                                - u_transverse_3_2 * K[352]))
                 + q_transverse_1_1
                     * (q_transverse_1_1
-                        * (u_transverse_1_2 * K[228] + u_transverse_2_2 * K[237]
-                            + u_transverse_3_2 * K[224]) + q_transverse_2_1 * e195
-                        + q_transverse_3_1 * e201) + u_transverse_1_2 * e258
-                + u_transverse_2_2 * e776
-                + u_transverse_3_2 * (K[216] + e288 + e289 + e809 + e810))
-            + u_transverse_1_1 * e315 + u_transverse_2_1 * e811
-            + u_transverse_3_1 * e812;
-        dq[91] = e646;
-        dq[92] = e652;
-        dq[94] = e799;
-        dq[95] = K[425] + e480 + e694 + e696 + e726 + e727 + e728
-            + omega * (e725 + e797 + e798);
-        dq[96] = e802;
-        dq[97] = K[471] + e572 + e756 + e758 + e785 + e787 + e788
-            + omega * (e784 + e800 + e801);
-        dq[98] = e808;
-        dq[99] = K[478] + K[496] + e805 + e806
+                        * (u_transverse_1_2 * K[21] + u_transverse_2_2 * K[34]
+                            - u_transverse_3_2 * K[192]) + q_transverse_2_1 * e221
+                        + q_transverse_3_1 * e227) + u_transverse_1_2 * e281
+                + u_transverse_2_2 * e739
+                + u_transverse_3_2 * (K[214] + e309 + e310 + e774 + e775))
+            + u_transverse_1_1 * e338 + u_transverse_2_1 * e776
+            + u_transverse_3_1 * e777;
+        dq[91] = e601;
+        dq[92] = e610;
+        dq[94] = e763;
+        dq[95] = e653 + e655 + e686 + e687 + e688 + e689 + e690
+            + omega * (e685 + e761 + e762);
+        dq[96] = e766;
+        dq[97] = K[324] + e718 + e721 + e748 + e750 + e751 + e752
+            + omega * (e747 + e764 + e765);
+        dq[98] = e773;
+        dq[99] = e769 + e771
             + omega
-                * (e803 + e804
+                * (e767 + e768
                     + omega
-                        * (K[7] + e67 + e68 + e617 + e618 + e619
+                        * (e86 + e87 + e89 + e579 + e580 + e581
                             + q_transverse_1_2
-                                * (q_transverse_2_2 * K[31] + q_transverse_3_2 * K[524]
-                                    + q_transverse_1_2 * K[37])
+                                * (q_transverse_1_2 * K[46] - q_transverse_2_2 * K[40]
+                                    - q_transverse_3_2 * K[201])
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[525] + q_transverse_2_2 * K[50])
-                            + e1 * K[526])) + u_transverse_1_2 * e628
-            + u_transverse_2_2 * (u_transverse_2_2 * e563 + e813) + e331 * e633
-            + K[277] * e341;
+                                * (q_transverse_2_2 * K[61] - q_transverse_3_2 * K[211])
+                            + e1 * K[353])) + u_transverse_1_2 * e591
+            + u_transverse_2_2 * (e778 - u_transverse_2_2 * K[322]) - K[175] * e364
+            - K[180] * e354 - K[335];
         du.fill(0.0);
-        du[0] = e295;
-        du[1] = e332 + e333 + e334
+        du[0] = e318;
+        du[1] = e355 + e356 + e357
             + omega
-                * (K[8]
+                * (K[1] + q_stretch_x_1_1 * K[118]
                     + q_transverse_1_1
-                        * (e88 + q_transverse_2_1 * K[56] + q_transverse_3_1 * K[57])
+                        * (e109 + q_transverse_2_1 * K[2] + q_transverse_3_1 * K[3])
                     + q_transverse_1_2
-                        * (e92 + q_transverse_2_2 * K[56] + q_transverse_3_2 * K[57])
-                    + q_transverse_2_1 * (e96 + q_transverse_3_1 * K[59])
-                    + q_transverse_2_2 * (e99 + q_transverse_3_2 * K[59]) + K[61] * e10
-                    + q_stretch_x_1_1 * K[125]);
-        du[2] = e343 + e344 + e345
+                        * (e113 + q_transverse_2_2 * K[2] + q_transverse_3_2 * K[3])
+                    + q_transverse_2_1 * (e117 - q_transverse_3_1 * K[5])
+                    + q_transverse_2_2 * (e120 - q_transverse_3_2 * K[5]) + K[7] * e25);
+        du[2] = e366 + e367 + e368
             + omega
-                * (K[9]
+                * (e91 + q_stretch_x_2_1 * K[174]
                     + q_transverse_1_1
-                        * (e104 + q_transverse_2_1 * K[62] + q_transverse_3_1 * K[63])
+                        * (e125 - q_transverse_2_1 * K[10] - q_transverse_3_1 * K[11])
                     + q_transverse_1_2
-                        * (e108 + q_transverse_2_2 * K[62] + q_transverse_3_2 * K[63])
-                    + q_transverse_2_1 * (e112 + q_transverse_3_1 * K[65])
-                    + q_transverse_2_2 * (e115 + q_transverse_3_2 * K[65]) + K[67] * e10
-                    + q_stretch_x_2_1 * K[199]);
-        du[4] = e370 + e372 + e374 + e376 + e377 + e378
+                        * (e129 - q_transverse_2_2 * K[10] - q_transverse_3_2 * K[11])
+                    + q_transverse_2_1 * (e133 - q_transverse_3_1 * K[13])
+                    + q_transverse_2_2 * (e136 - q_transverse_3_2 * K[13])
+                    + K[15] * e10);
+        du[4] = e393 + e395 + e397 + e399 + e400 + e401
             + omega
-                * (e25 + e34
+                * (e30 + e43
                     + q_transverse_1_1
-                        * (K[527] + q_transverse_1_1 * (e123 + e406 + e407)
+                        * (e239 + q_transverse_1_1 * (e144 + e430 + e431)
                             + q_transverse_1_2
-                                * (e664 + q_transverse_2_2 * K[528]
-                                    + q_transverse_3_2 * K[529]) + e815
-                            + q_transverse_2_2 * (e14 + e355) + K[355] * e10 + e816
-                            + e817));
-        du[5] = e420 + e421 + e422 + e423
+                                * (e233 - q_transverse_2_2 * K[188]
+                                    - q_transverse_3_2 * K[189]) + e780
+                            + q_transverse_2_2 * (e15 + e235) + K[192] * e10 + e781
+                            + e782));
+        du[5] = e443 + e444 + e445 + e446
             + omega
                 * (q_transverse_1_2
-                    * (K[527] + e815 + e816 + e817
+                    * (e239 + e0 * K[192] + e780 + e781 + e782
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[528] + q_transverse_3_1 * K[529]
-                                + q_transverse_1_1 * K[498])
-                        + q_transverse_1_2 * (e714 + e715 + q_transverse_1_2 * K[154])
-                        + q_transverse_2_2 * (e717 + q_transverse_3_2 * K[532])
-                        + e0 * K[355] + e1 * K[508])
+                            * (q_transverse_1_1 * K[190] - q_transverse_2_1 * K[188]
+                                - q_transverse_3_1 * K[189])
+                        + q_transverse_1_2 * (e673 + e674 + q_transverse_1_2 * K[204])
+                        + q_transverse_2_2 * (e676 - q_transverse_3_2 * K[195])
+                        + e1 * K[197])
                     + q_transverse_2_2
-                        * (K[2] + e23 + e24 + e42 + e44 + e45 + e46 + e818)
-                    + q_transverse_3_2 * (K[3] + e31 + e32 + e49 + e50 + e51 + e819));
-        du[6] = e488 + e490 + e492 + e494 + e495 + e496
+                        * (K[22] + e27 + e28 + e51 + e53 + e54 + e55 + e783)
+                    + q_transverse_3_2 * (K[29] + e38 + e39 + e61 + e62 + e63 + e784));
+        du[6] = e464 + e466 + e468 + e470 + e471 + e472
             + omega
                 * (q_transverse_1_1
-                    * (K[2] + e16 + e21 + e22 + e23 + e24 + e42
-                        + q_transverse_1_1 * (e5 + e132 + e409))
+                    * (K[22] + e18 + e24 + e26 + e27 + e28 + e51
+                        + q_transverse_1_1 * (e5 + e153 + e272))
                     + q_transverse_2_1
-                        * (K[533]
-                            + q_transverse_1_2 * (e19 + e679 + q_transverse_2_2 * K[534])
-                            + q_transverse_2_1 * (e162 + e530)
-                            + q_transverse_2_2 * (e748 + q_transverse_3_2 * K[535])
-                            + K[433] * e10 + e820 + e821)
-                    + q_transverse_3_1 * (K[5] + e58 + e59 + e60 + e61 + e62 + e822));
-        du[7] = e536 + e537 + e538 + e539
+                        * (e300
+                            + q_transverse_1_2 * (e22 + e638 - q_transverse_2_2 * K[193])
+                            + q_transverse_2_1 * (e183 + e511)
+                            + q_transverse_2_2 * (e295 - q_transverse_3_2 * K[206])
+                            + K[208] * e10 + e785 + e786)
+                    + q_transverse_3_1 * (e72 + e73 + e74 + e75 + e76 + e77 + e787));
+        du[7] = e517 + e518 + e519 + e520
             + omega
                 * (q_transverse_1_2
-                    * (K[2] + e23 + e24 + e42 + e45 + e46 + e818
-                        + q_transverse_1_2 * (e35 + e717 + q_transverse_1_2 * K[38])
-                        + q_transverse_2_2 * (e779 + q_transverse_3_2 * K[538]))
+                    * (K[22] + e27 + e28 + e51 + e54 + e55 + e783
+                        + q_transverse_1_2 * (e44 + e676 - q_transverse_1_2 * K[47])
+                        + q_transverse_2_2 * (e742 + q_transverse_3_2 * K[198]))
                     + q_transverse_2_2
-                        * (K[533] + e820 + e821
+                        * (e300 + e0 * K[208] + e785 + e786
                             + q_transverse_1_1
-                                * (e40 + q_transverse_2_1 * K[534]
-                                    + q_transverse_1_1 * K[354])
+                                * (e49 - q_transverse_2_1 * K[193]
+                                    + q_transverse_1_1 * K[191])
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[535] + q_transverse_2_1 * K[510])
-                            + q_transverse_2_2 * (e780 + q_transverse_2_2 * K[191])
-                            + e0 * K[433] + e1 * K[518])
-                    + q_transverse_3_2 * (K[5] + e59 + e60 + e65 + e66 + e823 + e824));
-        du[8] = e581 + e583 + e585 + e587 + e588 + e589
+                                * (q_transverse_2_1 * K[207] - q_transverse_3_1 * K[206])
+                            + q_transverse_2_2 * (e743 + q_transverse_2_2 * K[213])
+                            + e1 * K[210])
+                    + q_transverse_3_2 * (e73 + e74 + e76 + e83 + e84 + e788 + e789));
+        du[8] = e539 + e541 + e543 + e545 + e546 + e547
             + omega
                 * (q_transverse_1_1
-                    * (K[3] + e27 + e30 + e31 + e32 + e49
-                        + q_transverse_1_1 * (e143 + e414 + e415) + K[22] * e10)
+                    * (K[29] + e33 + e37 + e38 + e39 + e61
+                        + q_transverse_1_1 * (e166 + e437 + e438) + K[30] * e25)
                     + q_transverse_2_1
-                        * (K[5] + e58 + e59 + e60 + e822
-                            + q_transverse_2_1 * (e168 + e533) + K[43] * e10)
+                        * (e72 + e73 + e74 + e76 + e787
+                            + q_transverse_2_1 * (e190 + e514) + K[53] * e25)
                     + q_transverse_3_1
-                        * (K[539] + e180
+                        * (e206 + e312 + e1 * K[215]
                             + q_transverse_1_2
-                                * (e699 + q_transverse_2_2 * K[21]
-                                    + q_transverse_3_2 * K[540])
-                            + q_transverse_2_2 * (e762 + q_transverse_3_2 * K[541])
-                            + e825 + e826 + e1 * K[520]));
-        du[9] = e620 + e621 + e622 + e623
+                                * (e658 - q_transverse_2_2 * K[28]
+                                    - q_transverse_3_2 * K[194])
+                            + q_transverse_2_2 * (e725 - q_transverse_3_2 * K[209])
+                            + e790 + e791));
+        du[9] = e582 + e583 + e584 + e585
             + omega
                 * (q_transverse_1_2
-                    * (K[3] + e31 + e32 + e49 + e50 + e819
-                        + q_transverse_1_2 * (e723 + e724 + q_transverse_1_2 * K[39])
-                        + q_transverse_2_2 * (e782 + q_transverse_3_2 * K[544])
-                        + e1 * K[524])
+                    * (K[29] + e38 + e39 + e61 + e62 + e784
+                        + q_transverse_1_2 * (e683 + e684 - q_transverse_1_2 * K[48])
+                        + q_transverse_2_2 * (e745 - q_transverse_3_2 * K[199])
+                        - e1 * K[201])
                     + q_transverse_2_2
-                        * (K[5] + e59 + e60 + e65 + e823 + e824
-                            + q_transverse_2_2 * (e783 + q_transverse_2_2 * K[51])
-                            + e1 * K[525])
+                        * (e73 + e74 + e76 + e83 + e788 + e789
+                            + q_transverse_2_2 * (e746 - q_transverse_2_2 * K[62])
+                            - e1 * K[211])
                     + q_transverse_3_2
-                        * (K[539] + e825 + e826
+                        * (e312 + e0 * K[215] + e790 + e791
                             + q_transverse_1_1
-                                * (q_transverse_2_1 * K[21] + q_transverse_3_1 * K[540]
-                                    + q_transverse_1_1 * K[355])
+                                * (q_transverse_1_1 * K[192] - q_transverse_2_1 * K[28]
+                                    - q_transverse_3_1 * K[194])
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[541] + q_transverse_2_1 * K[433])
-                            + e0 * K[520] + e1 * K[208]));
+                                * (q_transverse_2_1 * K[208] - q_transverse_3_1 * K[209])
+                            + e1 * K[216]));
         du[10] = omega
-            * (K[217] + e293
+            * (e315 + e316
                 + q_transverse_1_1
-                    * (q_transverse_2_1 * K[280] + q_transverse_3_1 * K[281]
-                        + q_transverse_1_1 * K[285])
+                    * (q_transverse_1_1 * K[4] - q_transverse_2_1 * K[2]
+                        - q_transverse_3_1 * K[3])
                 + q_transverse_1_2
-                    * (q_transverse_2_2 * K[280] + q_transverse_3_2 * K[281]
-                        + q_transverse_1_2 * K[285])
-                + q_transverse_2_1
-                    * (q_transverse_3_1 * K[283] + q_transverse_2_1 * K[286])
-                + q_transverse_2_2
-                    * (q_transverse_3_2 * K[283] + q_transverse_2_2 * K[286])
-                + K[287] * e10);
-        du[14] = omega * K[347];
-        du[16] = omega * K[426];
-        du[18] = omega * K[472];
+                    * (q_transverse_1_2 * K[4] - q_transverse_2_2 * K[2]
+                        - q_transverse_3_2 * K[3])
+                + q_transverse_2_1 * (q_transverse_2_1 * K[6] + q_transverse_3_1 * K[5])
+                + q_transverse_2_2 * (q_transverse_2_2 * K[6] + q_transverse_3_2 * K[5])
+                + K[7] * e10);
+        du[14] = omega * K[235];
+        du[16] = omega * K[236];
+        du[18] = omega * K[237];
         du[20] = omega
-            * (K[218] + e294
+            * (K[9] + e317
                 + q_transverse_1_1
-                    * (q_transverse_2_1 * K[289] + q_transverse_3_1 * K[290]
-                        + q_transverse_1_1 * K[294])
+                    * (q_transverse_2_1 * K[10] + q_transverse_3_1 * K[11]
+                        - q_transverse_1_1 * K[12])
                 + q_transverse_1_2
-                    * (q_transverse_2_2 * K[289] + q_transverse_3_2 * K[290]
-                        + q_transverse_1_2 * K[294])
+                    * (q_transverse_2_2 * K[10] + q_transverse_3_2 * K[11]
+                        - q_transverse_1_2 * K[12])
                 + q_transverse_2_1
-                    * (q_transverse_3_1 * K[292] + q_transverse_2_1 * K[295])
+                    * (q_transverse_3_1 * K[13] - q_transverse_2_1 * K[14])
                 + q_transverse_2_2
-                    * (q_transverse_3_2 * K[292] + q_transverse_2_2 * K[295])
-                + K[296] * e10);
-        du[24] = omega * K[348];
-        du[26] = omega * K[427];
-        du[28] = omega * K[473];
-        du[40] = e302 + e309 + e316
+                    * (q_transverse_3_2 * K[13] - q_transverse_2_2 * K[14])
+                + K[15] * e25);
+        du[24] = -omega * K[243];
+        du[26] = omega * K[244];
+        du[28] = omega * K[245];
+        du[40] = e325 + e332 + e339
             + omega
                 * (q_transverse_1_1
-                    * (K[211] + e207 + e209 + e210 + e211 + e247
-                        + q_transverse_1_1 * (e184 + e185 + q_transverse_1_1 * K[238])
-                        + K[224] * e10)
+                    * (K[187] + e234 + e236 + e237 + e238 + e273
+                        + q_transverse_1_1 * (e210 + e211 - q_transverse_1_1 * K[121])
+                        + K[192] * e25)
                     + q_transverse_2_1
-                        * (K[212] + e214 + e216 + e217 + e218
-                            + q_transverse_2_1 * (e396 + q_transverse_3_1 * K[233])
-                            + e827)
+                        * (e29 + e242 + e244 + e245 + e247
+                            + q_transverse_2_1 * (e21 - q_transverse_3_1 * K[26]) + e792)
                     + q_transverse_3_1
-                        * (K[213] + e224 + e226 + e227 + e228 + e229 + e0 * K[242]))
-            + q_transverse_1_1 * (e296 + e297 + u_transverse_1_1 * K[303])
-            + q_transverse_2_1 * (e303 + e304 + u_transverse_1_1 * K[304])
-            + q_transverse_3_1 * (e310 + e311 + u_transverse_1_1 * K[305]);
-        du[41] = e335 + e336 + omega * K[324] + u_transverse_1_1 * K[279];
-        du[42] = e346 + e347 + omega * K[332] + u_transverse_1_1 * K[288];
-        du[44] = e379 + e387 + e388 + K[362] * e637 + K[363] * e638 + K[367] * e639;
-        du[45] = e831;
-        du[46] = e502 + e508 + e513 + e833 + e835 + e837;
-        du[47] = e838;
-        du[48] = e595 + e596 + e602 + e840 + e842 + e844;
-        du[49] = e845;
-        du[50] = e320 + e323
+                        * (e41 + e42 + e0 * K[31] + e251 + e252 + e253 + e254))
+            + q_transverse_1_1 * (e319 + e320 + u_transverse_1_1 * K[220])
+            + q_transverse_2_1 * (e326 + e327 - u_transverse_1_1 * K[221])
+            + q_transverse_3_1 * (e333 + e334 - u_transverse_1_1 * K[222]);
+        du[41] = e358 + e359 - omega * K[235] + u_transverse_1_1 * K[181];
+        du[42] = e369 + e370 + omega * K[243] - u_transverse_1_1 * K[184];
+        du[44] = e402 + e410 + e411 + K[119] * e602 + K[120] * e603 + K[125] * e604;
+        du[45] = e796;
+        du[46] = e480 + e487 + e494 + e799 + e801 + e804;
+        du[47] = e805;
+        du[48] = e555 + e556 + e563 + e808 + e810 + e812;
+        du[49] = e813;
+        du[50] = e343 + e346
             + omega
                 * (q_transverse_1_2
-                    * (K[211] + e210 + e211 + e247 + e248
-                        + q_transverse_1_1 * (e653 + e654 + q_transverse_1_1 * K[221])
+                    * (K[187] + e237 + e238 + e273 + e274
+                        + q_transverse_1_1 * (e611 + e612 - q_transverse_1_1 * K[190])
                         + q_transverse_1_2
-                            * (q_transverse_2_2 * K[252] + q_transverse_3_2 * K[253]
-                                + q_transverse_1_2 * K[255])
-                        + q_transverse_2_2 * (q_transverse_3_2 * K[243] + e846)
-                        + e1 * K[245])
+                            * (q_transverse_2_2 * K[202] + q_transverse_3_2 * K[203]
+                                - q_transverse_1_2 * K[204])
+                        + q_transverse_2_2 * (q_transverse_3_2 * K[195] + e814)
+                        - e1 * K[197])
                     + q_transverse_2_2
-                        * (K[212] + e217 + e218 + e251 + e252 + e847
+                        * (e29 + e56 + e57 + e245 + e247 + e277 + e815
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[249] + q_transverse_2_2 * K[258])
-                            + e848)
+                                * (q_transverse_2_2 * K[42] - q_transverse_3_2 * K[41]))
                     + q_transverse_3_2
-                        * (K[213] + e227 + e228 + e256 + e257 + e849 + e1 * K[259]))
-            + q_transverse_1_1 * e301
+                        * (e41 + e64 + e1 * K[43] + e253 + e254 + e280 + e816))
+            + q_transverse_1_1 * e324
             + u_transverse_1_1
-                * (q_transverse_1_2 * K[303] + q_transverse_2_2 * K[304]
-                    + q_transverse_3_2 * K[305]) + q_transverse_2_1 * e308
-            + q_transverse_3_1 * e315;
-        du[51] = e337 + e338 + u_transverse_1_2 * K[279];
-        du[52] = e348 + e349 + u_transverse_1_2 * K[288];
-        du[53] = e352 + e353 + u_transverse_1_2 * K[545];
-        du[54] = e831;
-        du[55] = e438 + e443 + e448
-            + q_transverse_1_2 * (e425 + e427 + u_transverse_1_2 * (K[546] + K[547]))
-            + q_transverse_2_2 * e851 + q_transverse_3_2 * e853;
-        du[56] = e838;
-        du[57] = e833 + e835 + e837 + q_transverse_1_2 * e851
-            + q_transverse_2_2 * (e541 + e543 + u_transverse_1_2 * e854)
-            + q_transverse_3_2 * e855;
-        du[58] = e845;
-        du[59] = e840 + e842 + e844 + q_transverse_1_2 * e853 + q_transverse_2_2 * e855
-            + q_transverse_3_2 * (e625 + e627 + u_transverse_1_2 * e856);
+                * (q_transverse_1_2 * K[220] - q_transverse_2_2 * K[221]
+                    - q_transverse_3_2 * K[222]) + q_transverse_2_1 * e331
+            + q_transverse_3_1 * e338;
+        du[51] = e360 + e361 + u_transverse_1_2 * K[181];
+        du[52] = e371 + e372 - u_transverse_1_2 * K[184];
+        du[53] = e376 + e377 + u_transverse_1_2 * K[354];
+        du[54] = e796;
+        du[55] = q_transverse_1_1 * (e403 + e404 - u_transverse_1_1 * K[125])
+            + q_transverse_1_2 * (e447 + e448 - u_transverse_1_2 * K[355])
+            + q_transverse_2_1 * (e473 + e474 + e797) + q_transverse_2_2 * e818
+            + q_transverse_3_1 * (e548 + e549 + e806) + q_transverse_3_2 * e820;
+        du[56] = e805;
+        du[57] = e799 + e801 + e804 + q_transverse_1_2 * e818
+            + q_transverse_2_2 * (e524 + e525 - u_transverse_1_2 * K[356])
+            + q_transverse_3_2 * e821;
+        du[58] = e813;
+        du[59] = e808 + e810 + e812 + q_transverse_1_2 * e820 + q_transverse_2_2 * e821
+            + q_transverse_3_2 * (e589 + e590 - u_transverse_1_2 * K[357]);
         du[60] = omega
             * (q_transverse_1_1
-                * (K[212] + e214 + e216 + e217 + e218 + e251 + e827
+                * (e29 + e242 + e244 + e245 + e247 + e277 + e792
                     + q_transverse_1_1
-                        * (e246 + q_transverse_3_1 * K[237] + q_transverse_1_1 * K[239]))
+                        * (q_transverse_3_1 * K[34] + q_transverse_1_1 * K[37] + e271))
                 + q_transverse_2_1
-                    * (K[214] + e272 + e273 + e274 + e735
-                        + q_transverse_2_1 * (e520 + q_transverse_3_1 * K[264])
-                        + K[262] * e10)
+                    * (K[205] + e296 + e297 + e298 + e697
+                        + q_transverse_2_1 * (e500 + q_transverse_3_1 * K[51])
+                        + K[208] * e25)
                 + q_transverse_3_1
-                    * (K[215] + e276 + e277 + e278 + e279 + e736 + e0 * K[269]))
+                    * (K[52] + e78 + e79 + e80 + e0 * K[54] + e301 + e698))
             + q_transverse_1_1
-                * (e657 + u_transverse_1_1 * K[297] + u_transverse_2_1 * K[312])
-            + q_transverse_1_2 * e712
+                * (e615 - u_transverse_1_1 * K[217] + u_transverse_2_1 * K[227])
+            + q_transverse_1_2 * e671
             + q_transverse_2_1
-                * (e738 + u_transverse_1_1 * K[306] + u_transverse_2_1 * K[317])
-            + q_transverse_2_2 * e777
+                * (e700 + u_transverse_1_1 * K[223] - u_transverse_2_1 * K[230])
+            + q_transverse_2_2 * e740
             + q_transverse_3_1
-                * (e795 + u_transverse_1_1 * K[308] + u_transverse_2_1 * K[318])
-            + q_transverse_3_2 * e811;
-        du[61] = e339 + omega * K[325] + u_transverse_1_1 * K[280]
-            + u_transverse_2_1 * K[282];
-        du[62] = e350 + omega * K[333] + u_transverse_1_1 * K[289]
-            + u_transverse_2_1 * K[291];
-        du[64] = e858 + e860 + e862 + q_transverse_1_2 * e667 + q_transverse_2_2 * e685
-            + q_transverse_3_2 * e703;
-        du[65] = e863;
-        du[66] = K[373] * e638 + K[375] * e637 + K[437] * e181 + K[368] * e639
-            + K[439] * e186 + K[440] * e187;
-        du[67] = e864;
-        du[68] = e866 + e868 + e870 + q_transverse_1_2 * e703 + q_transverse_2_2 * e766
-            + q_transverse_3_2 * e807;
-        du[69] = e871;
-        du[70] = e328
+                * (e759 - u_transverse_1_1 * K[225] + u_transverse_2_1 * K[231])
+            + q_transverse_3_2 * e776;
+        du[61] = e362 - omega * K[236] - u_transverse_1_1 * K[2]
+            + u_transverse_2_1 * K[182];
+        du[62] = e373 - omega * K[244] + u_transverse_1_1 * K[10]
+            - u_transverse_2_1 * K[185];
+        du[64] = e823 + e826 + e830 + q_transverse_1_2 * e625 + q_transverse_2_2 * e644
+            + q_transverse_3_2 * e662;
+        du[65] = e831;
+        du[66] = K[132] * e602 + K[137] * e592 + K[157] * e207 + K[126] * e604
+            + K[160] * e212 + K[161] * e213;
+        du[67] = e832;
+        du[68] = e834 + e838 + e840 + q_transverse_1_2 * e662 + q_transverse_2_2 * e729
+            + q_transverse_3_2 * e772;
+        du[69] = e841;
+        du[70] = e351
             + omega
                 * (q_transverse_1_2
-                    * (K[212] + e217 + e218 + e251 + e252 + e847 + e848
+                    * (e29 + e56 + e57 + e245 + e247 + e277 + e815
                         + q_transverse_1_2
-                            * (e846 + q_transverse_3_2 * K[254]
-                                + q_transverse_1_2 * K[256])
+                            * (q_transverse_3_2 * K[44] + q_transverse_1_2 * K[47]
+                                + e814)
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[246] + q_transverse_2_2 * K[248]))
+                            * (q_transverse_2_2 * K[200] - q_transverse_3_2 * K[198]))
                     + q_transverse_2_2
-                        * (K[214] + e273 + e274 + e284 + e774
+                        * (K[205] + e297 + e298 + e306 + e737
                             + q_transverse_1_1
-                                * (e250 + q_transverse_2_1 * K[230]
-                                    + q_transverse_1_1 * K[223])
+                                * (e276 + q_transverse_2_1 * K[193]
+                                    - q_transverse_1_1 * K[191])
                             + q_transverse_2_2
-                                * (q_transverse_3_2 * K[272] + q_transverse_2_2 * K[273])
-                            + e1 * K[270])
+                                * (q_transverse_3_2 * K[212] - q_transverse_2_2 * K[213])
+                            - e1 * K[210])
                     + q_transverse_3_2
-                        * (K[215] + e277 + e278 + e285 + e775 + e872 + e1 * K[275]))
-            + q_transverse_1_1 * e712 + u_transverse_1_1 * e319 + q_transverse_2_1 * e777
-            + u_transverse_2_1 * e325 + q_transverse_3_1 * e811;
-        du[71] = e340 + u_transverse_1_2 * K[280] + u_transverse_2_2 * K[282];
-        du[72] = e351 + u_transverse_1_2 * K[289] + u_transverse_2_2 * K[291];
-        du[73] = e354 + u_transverse_1_2 * K[340] + u_transverse_2_2 * K[550];
-        du[74] = e863;
-        du[75] = e858 + e860 + e862
-            + q_transverse_1_2 * (e716 + e850 + u_transverse_2_2 * e854)
-            + q_transverse_2_2 * e873 + q_transverse_3_2 * e875;
-        du[76] = e864;
-        du[77] = e555 + e557 + e562 + q_transverse_1_2 * e873
+                        * (K[52] + e78 + e79 + e85 + e1 * K[60] + e738 + e842))
+            + q_transverse_1_1 * e671 + u_transverse_1_1 * e342 + q_transverse_2_1 * e740
+            + u_transverse_2_1 * e348 + q_transverse_3_1 * e776;
+        du[71] = e363 - u_transverse_1_2 * K[2] + u_transverse_2_2 * K[182];
+        du[72] = e374 + u_transverse_1_2 * K[10] - u_transverse_2_2 * K[185];
+        du[73] = e378 - u_transverse_1_2 * K[252] + u_transverse_2_2 * K[358];
+        du[74] = e831;
+        du[75] = e823 + e826 + e830
+            + q_transverse_1_2 * (e675 + e817 - u_transverse_2_2 * K[356])
+            + q_transverse_2_2 * e843 + q_transverse_3_2 * e845;
+        du[76] = e832;
+        du[77] = q_transverse_1_1 * (e481 + e633 + e824) + q_transverse_1_2 * e843
+            + q_transverse_2_1
+                * (e708 + u_transverse_1_1 * K[132] - u_transverse_2_1 * K[160])
             + q_transverse_2_2
-                * (e781 + u_transverse_1_2 * e540 + u_transverse_2_2 * (K[551] + K[552]))
-            + q_transverse_3_2 * e877;
-        du[78] = e871;
-        du[79] = e866 + e868 + e870 + q_transverse_1_2 * e875 + q_transverse_2_2 * e877
+                * (e744 + u_transverse_1_2 * K[165] - u_transverse_2_2 * K[359])
+            + q_transverse_3_1 * (e720 + e835 + e836) + q_transverse_3_2 * e847;
+        du[78] = e841;
+        du[79] = e834 + e838 + e840 + q_transverse_1_2 * e845 + q_transverse_2_2 * e847
             + q_transverse_3_2
-                * (e813 + u_transverse_1_2 * e624 + u_transverse_2_2 * e878);
+                * (e778 + u_transverse_1_2 * K[334] - u_transverse_2_2 * K[360]);
         du[80] = omega
             * (q_transverse_1_1
-                * (K[213] + e224 + e226 + e227 + e228 + e256
+                * (e41 + e251 + e252 + e253 + e254 + e280
                     + q_transverse_1_1
-                        * (q_transverse_2_1 * K[237] + q_transverse_3_1 * K[224]
-                            + q_transverse_1_1 * K[240]) + K[236] * e10)
+                        * (q_transverse_1_1 * K[38] + q_transverse_2_1 * K[34]
+                            - q_transverse_3_1 * K[192]) + K[30] * e10)
                 + q_transverse_2_1
-                    * (K[215] + e276 + e277 + e278 + e736
-                        + q_transverse_2_1 * (e607 + q_transverse_3_1 * K[262])
-                        + K[266] * e10)
+                    * (K[52] + e78 + e79 + e301 + e698
+                        + q_transverse_2_1 * (e191 - q_transverse_3_1 * K[208])
+                        + K[53] * e10)
                 + q_transverse_3_1
-                    * (K[216] + e288 + e289 + e290 + e793 + e794 + e0 * K[277]))
+                    * (K[214] + e309 + e310 + e311 + e757 + e758 - e0 * K[175]))
             + q_transverse_1_1
-                * (u_transverse_1_1 * K[298] + u_transverse_2_1 * K[300]
-                    + u_transverse_3_1 * K[313]) + q_transverse_1_2 * e713
+                * (u_transverse_3_1 * K[228] - u_transverse_1_1 * K[218]
+                    - u_transverse_2_1 * K[219]) + q_transverse_1_2 * e672
             + q_transverse_2_1
-                * (u_transverse_1_1 * K[307] + u_transverse_2_1 * K[314]
-                    + u_transverse_3_1 * K[321]) + q_transverse_2_2 * e778
+                * (u_transverse_2_1 * K[229] - u_transverse_1_1 * K[224]
+                    - u_transverse_3_1 * K[233]) + q_transverse_2_2 * e741
             + q_transverse_3_1
-                * (u_transverse_1_1 * K[309] + u_transverse_2_1 * K[319]
-                    + u_transverse_3_1 * K[323]) + q_transverse_3_2 * e812;
-        du[81] = omega * K[326] + u_transverse_1_1 * K[281] + u_transverse_2_1 * K[283]
-            + u_transverse_3_1 * K[284];
-        du[82] = omega * K[334] + u_transverse_1_1 * K[290] + u_transverse_2_1 * K[292]
-            + u_transverse_3_1 * K[293];
-        du[84] = e880 + e882 + e884 + q_transverse_1_2 * e668 + q_transverse_2_2 * e688
-            + q_transverse_3_2 * e705;
-        du[85] = e885;
-        du[86] = e887 + e889 + e891 + q_transverse_1_2 * e688 + q_transverse_2_2 * e751
-            + q_transverse_3_2 * e769;
-        du[87] = e892;
-        du[88] = K[377] * e637 + K[380] * e638 + K[442] * e181 + K[370] * e639
-            + K[440] * e186 + K[477] * e187;
-        du[89] = e893;
+                * (u_transverse_1_1 * K[226] - u_transverse_2_1 * K[232]
+                    + u_transverse_3_1 * K[234]) + q_transverse_3_2 * e777;
+        du[81] = u_transverse_2_1 * K[5] - omega * K[237] - u_transverse_1_1 * K[3]
+            + u_transverse_3_1 * K[183];
+        du[82] = u_transverse_1_1 * K[11] - omega * K[245] + u_transverse_2_1 * K[13]
+            - u_transverse_3_1 * K[186];
+        du[84] = e849 + e852 + e856 + q_transverse_1_2 * e626 + q_transverse_2_2 * e647
+            + q_transverse_3_2 * e664;
+        du[85] = e857;
+        du[86] = e859 + e861 + e865 + q_transverse_1_2 * e647 + q_transverse_2_2 * e713
+            + q_transverse_3_2 * e732;
+        du[87] = e866;
+        du[88] = K[133] * e602 + K[138] * e603 + K[164] * e207 + K[127] * e604
+            + K[161] * e212 + K[176] * e213;
+        du[89] = e867;
         du[90] = omega
             * (q_transverse_1_2
-                * (K[213] + e227 + e228 + e256 + e257 + e849
+                * (e41 + e64 + e253 + e254 + e280 + e1 * K[201] + e816
                     + q_transverse_1_2
-                        * (q_transverse_2_2 * K[254] + q_transverse_3_2 * K[245]
-                            + q_transverse_1_2 * K[257])
+                        * (q_transverse_2_2 * K[44] + q_transverse_1_2 * K[48]
+                            - q_transverse_3_2 * K[197])
                     + q_transverse_2_2
-                        * (q_transverse_3_2 * K[247] + q_transverse_2_2 * K[249])
-                    + e1 * K[251])
+                        * (q_transverse_3_2 * K[199] - q_transverse_2_2 * K[41]))
                 + q_transverse_2_2
-                    * (K[215] + e277 + e278 + e285 + e775 + e872
+                    * (K[52] + e78 + e79 + e85 + e738 + e1 * K[211] + e842
                         + q_transverse_2_2
-                            * (q_transverse_3_2 * K[270] + q_transverse_2_2 * K[274])
-                        + e1 * K[271])
+                            * (q_transverse_2_2 * K[62] - q_transverse_3_2 * K[210]))
                 + q_transverse_3_2
-                    * (K[216] + e288 + e289 + e809 + e810
+                    * (K[214] + e309 + e310 + e774 + e775
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[231] + q_transverse_3_1 * K[235]
-                                + q_transverse_1_1 * K[224]) + e1 * K[278]))
-            + q_transverse_1_1 * e713 + u_transverse_1_1 * e322 + q_transverse_2_1 * e778
-            + u_transverse_2_1 * e327 + q_transverse_3_1 * e812
-            + u_transverse_3_1 * e330;
-        du[91] = e291;
-        du[92] = e292;
-        du[93] = u_transverse_1_2 * K[341] + u_transverse_2_2 * K[343]
-            + u_transverse_3_2 * K[554];
-        du[94] = e885;
-        du[95] = e880 + e882 + e884
+                            * (q_transverse_2_1 * K[28] + q_transverse_3_1 * K[194]
+                                - q_transverse_1_1 * K[192]) - e1 * K[216]))
+            + q_transverse_1_1 * e672 + u_transverse_1_1 * e345 + q_transverse_2_1 * e741
+            + u_transverse_2_1 * e350 + q_transverse_3_1 * e777
+            + u_transverse_3_1 * e353;
+        du[91] = e313;
+        du[92] = e314;
+        du[93] = u_transverse_3_2 * K[361] - u_transverse_1_2 * K[253]
+            - u_transverse_2_2 * K[254];
+        du[94] = e857;
+        du[95] = e849 + e852 + e856
             + q_transverse_1_2
-                * (e852 + u_transverse_2_2 * e452 + u_transverse_3_2 * e856)
-            + q_transverse_2_2 * e894 + q_transverse_3_2 * e895;
-        du[96] = e892;
-        du[97] = e887 + e889 + e891 + q_transverse_1_2 * e894
+                * (e819 + u_transverse_2_2 * K[290] - u_transverse_3_2 * K[357])
+            + q_transverse_2_2 * e868 + q_transverse_3_2 * e869;
+        du[96] = e866;
+        du[97] = e859 + e861 + e865 + q_transverse_1_2 * e868
             + q_transverse_2_2
-                * (e876 + u_transverse_1_2 * e542 + u_transverse_3_2 * e878)
-            + q_transverse_3_2 * e896;
-        du[98] = e893;
-        du[99] = e634 + e635 + e636 + q_transverse_1_2 * e895 + q_transverse_2_2 * e896
+                * (e846 - u_transverse_1_2 * K[319] - u_transverse_3_2 * K[360])
+            + q_transverse_3_2 * e870;
+        du[98] = e867;
+        du[99] = q_transverse_1_1 * (e558 + e853 + e854) + q_transverse_1_2 * e869
+            + q_transverse_2_1 * (e770 + e862 + e863) + q_transverse_2_2 * e870
+            + q_transverse_3_1
+                * (u_transverse_1_1 * K[138] + u_transverse_2_1 * K[164]
+                    - u_transverse_3_1 * K[176])
             + q_transverse_3_2
-                * (u_transverse_1_2 * e626 + u_transverse_2_2 * e630
-                    + u_transverse_3_2 * (K[555] + K[556]));
+                * (u_transverse_2_2 * K[179] - u_transverse_1_2 * K[178]
+                    - u_transverse_3_2 * K[362]);
     }
     fn outputs(
         &self,
@@ -5050,530 +4856,523 @@ impl kanegen_runtime::Model for Model {
         let e0 = q_transverse_3_1 * q_transverse_3_1;
         let e1 = q_transverse_3_2 * q_transverse_3_2;
         let e2 = q_transverse_2_1
-            * (q_transverse_3_1 * K[25] + q_transverse_2_1 * K[26]);
-        let e3 = q_transverse_3_2 * K[25];
+            * (q_transverse_2_1 * K[35] - q_transverse_3_1 * K[34]);
+        let e3 = -q_transverse_3_2 * K[34];
         let e4 = e0 + e1;
-        let e5 = q_stretch_x_1_1 * K[58];
-        let e6 = q_stretch_x_2_1 * K[64];
-        let e7 = q_transverse_3_1 * K[19];
-        let e8 = q_stretch_x_1_1 * K[56];
-        let e9 = q_stretch_x_2_1 * K[62];
-        let e10 = q_stretch_x_1_1 * K[57];
-        let e11 = q_stretch_x_2_1 * K[63];
-        let e12 = q_stretch_x_1_1 * K[60];
-        let e13 = q_stretch_x_2_1 * K[66];
-        let e14 = q_stretch_x_1_1 * K[59];
-        let e15 = q_stretch_x_2_1 * K[65];
-        let e16 = q_stretch_x_1_1 * K[61];
-        let e17 = q_stretch_x_2_1 * K[67];
-        let e18 = K[38] + K[159];
-        let e19 = K[149] + K[164];
-        let e20 = K[33] + K[161];
-        let e21 = K[160] + K[165];
-        let e22 = K[162] + K[166];
-        let e23 = K[39] + K[168];
-        let e24 = K[170] + K[174];
-        let e25 = K[169] + K[173];
-        let e26 = K[34] + K[171];
-        let e27 = K[193] + K[197];
-        let e28 = K[51] + K[195];
-        let e29 = K[49] + K[196];
-        let e30 = u_transverse_3_2 * u_transverse_3_2;
-        let e31 = u_transverse_3_1 * u_transverse_3_1;
-        let e32 = e30 + e31;
-        let e33 = q_stretch_x_1_1 * K[113];
-        let e34 = q_stretch_x_2_1 * K[116];
-        let e35 = q_stretch_x_1_1 * K[114];
-        let e36 = q_stretch_x_2_1 * K[117];
-        let e37 = q_stretch_x_1_1 * K[115];
-        let e38 = q_stretch_x_2_1 * K[118];
-        let e39 = q_transverse_2_1
-            * (q_transverse_3_1 * K[429] + q_transverse_2_1 * K[580]);
-        let e40 = q_stretch_x_1_1 * K[329];
-        let e41 = q_stretch_x_2_1 * K[337];
-        let e42 = q_stretch_x_1_1 * K[330];
-        let e43 = q_stretch_x_2_1 * K[338];
-        let e44 = q_stretch_x_1_1 * K[331];
-        let e45 = q_stretch_x_2_1 * K[339];
-        let e46 = u_transverse_1_2 * K[78] + u_transverse_2_2 * K[90]
-            + u_transverse_3_2 * K[102];
-        let e47 = u_transverse_1_2 * K[79];
-        let e48 = u_transverse_2_2 * K[91];
+        let e5 = -q_stretch_x_1_1 * K[4];
+        let e6 = q_stretch_x_2_1 * K[12];
+        let e7 = -K[32];
+        let e8 = q_transverse_3_1 * K[26];
+        let e9 = -q_transverse_2_1 * K[27];
+        let e10 = -e0 - e1;
+        let e11 = q_stretch_x_1_1 * K[2];
+        let e12 = -q_stretch_x_2_1 * K[10];
+        let e13 = q_stretch_x_1_1 * K[3];
+        let e14 = -q_stretch_x_2_1 * K[11];
+        let e15 = -q_stretch_x_1_1 * K[6];
+        let e16 = q_stretch_x_2_1 * K[14];
+        let e17 = -K[55];
+        let e18 = -q_stretch_x_1_1 * K[5];
+        let e19 = -q_stretch_x_2_1 * K[13];
+        let e20 = -K[52];
+        let e21 = -q_stretch_x_1_1 * K[7];
+        let e22 = q_stretch_x_2_1 * K[15];
+        let e23 = -K[64];
+        let e24 = q_transverse_2_1 * K[130] - q_transverse_3_1 * K[135]
+            - q_transverse_1_1 * K[162];
+        let e25 = u_stretch_x_2_1 * K[12];
+        let e26 = u_transverse_1_2 * K[76];
+        let e27 = u_transverse_3_2 * u_transverse_3_2;
+        let e28 = u_transverse_3_1 * u_transverse_3_1;
+        let e29 = e27 + e28;
+        let e30 = q_stretch_x_1_1 * K[106];
+        let e31 = -q_stretch_x_2_1 * K[109];
+        let e32 = q_stretch_x_1_1 * K[107];
+        let e33 = -q_stretch_x_2_1 * K[110];
+        let e34 = -q_stretch_x_1_1 * K[108];
+        let e35 = -q_stretch_x_2_1 * K[111];
+        let e36 = -K[306];
+        let e37 = q_transverse_2_1
+            * (q_transverse_2_1 * K[368] - q_transverse_3_1 * K[302]);
+        let e38 = -q_stretch_x_1_1 * K[239];
+        let e39 = q_stretch_x_2_1 * K[247];
+        let e40 = -K[366];
+        let e41 = -q_stretch_x_1_1 * K[240];
+        let e42 = q_stretch_x_2_1 * K[248];
+        let e43 = -K[374];
+        let e44 = -q_stretch_x_1_1 * K[241];
+        let e45 = q_stretch_x_2_1 * K[249];
+        let e46 = -K[380];
+        let e47 = u_transverse_1_2 * K[75] - u_transverse_2_2 * K[85]
+            + u_transverse_3_2 * K[95];
+        let e48 = -u_transverse_2_2 * K[86];
         let e49 = q_transverse_1_1
             * (q_transverse_1_1
-                * (u_transverse_1_1 * K[80] + u_transverse_2_1 * K[92]
-                    + u_transverse_3_1 * K[104])
+                * (u_transverse_2_1 * K[87] - u_transverse_1_1 * K[77]
+                    + u_transverse_3_1 * K[97])
                 + q_transverse_1_2
-                    * (u_transverse_1_2 * K[84] + u_transverse_2_2 * K[96]
-                        + u_transverse_3_2 * K[109])
+                    * (u_transverse_2_2 * K[91] - u_transverse_1_2 * K[81]
+                        + u_transverse_3_2 * K[102])
                 + q_transverse_2_1
-                    * (u_transverse_1_1 * K[78] + u_transverse_2_1 * K[90]
-                        + u_transverse_3_1 * K[102]) + q_transverse_2_2 * e46
+                    * (u_transverse_1_1 * K[75] - u_transverse_2_1 * K[85]
+                        + u_transverse_3_1 * K[95]) + q_transverse_2_2 * e47
                 + q_transverse_3_1
-                    * (u_transverse_1_1 * K[79] + u_transverse_2_1 * K[91]
-                        + u_transverse_3_1 * K[103])
-                + q_transverse_3_2 * (e47 + e48 + u_transverse_3_2 * K[103])
-                + u_stretch_x_1_1 * K[69] + u_stretch_x_2_1 * K[72]);
-        let e50 = u_transverse_1_2 * K[81];
-        let e51 = u_transverse_2_2 * K[93];
+                    * (u_transverse_1_1 * K[76] - u_transverse_2_1 * K[86]
+                        - u_transverse_3_1 * K[96])
+                + q_transverse_3_2 * (e26 + e48 - u_transverse_3_2 * K[96])
+                + u_stretch_x_1_1 * K[68] - u_stretch_x_2_1 * K[71]);
+        let e50 = u_transverse_1_2 * K[78];
+        let e51 = -u_transverse_2_2 * K[88];
         let e52 = q_transverse_2_1
-            * (q_transverse_1_2 * e46
+            * (q_transverse_1_2 * e47
                 + q_transverse_2_1
-                    * (u_transverse_1_1 * K[82] + u_transverse_2_1 * K[94]
-                        + u_transverse_3_1 * K[106])
+                    * (u_transverse_1_1 * K[79] + u_transverse_2_1 * K[89]
+                        - u_transverse_3_1 * K[99])
                 + q_transverse_2_2
-                    * (u_transverse_1_2 * K[85] + u_transverse_2_2 * K[97]
-                        + u_transverse_3_2 * K[111])
+                    * (u_transverse_2_2 * K[92] + u_transverse_1_2 * K[82]
+                        - u_transverse_3_2 * K[104])
                 + q_transverse_3_1
-                    * (u_transverse_1_1 * K[81] + u_transverse_2_1 * K[93]
-                        + u_transverse_3_1 * K[105])
-                + q_transverse_3_2 * (e50 + e51 + u_transverse_3_2 * K[105])
-                + u_stretch_x_1_1 * K[70] + u_stretch_x_2_1 * K[73]);
+                    * (u_transverse_1_1 * K[78] - u_transverse_2_1 * K[88]
+                        + u_transverse_3_1 * K[98])
+                + q_transverse_3_2 * (e50 + e51 + u_transverse_3_2 * K[98])
+                + u_stretch_x_1_1 * K[69] + u_stretch_x_2_1 * K[72]);
         let e53 = q_transverse_3_1
-            * (q_transverse_1_2 * (e47 + e48 + u_transverse_3_2 * K[110])
-                + q_transverse_2_2 * (e50 + e51 + u_transverse_3_2 * K[107])
+            * (q_transverse_1_2 * (e26 + e48 - u_transverse_3_2 * K[103])
+                + q_transverse_2_2 * (e50 + e51 + u_transverse_3_2 * K[100])
                 + q_transverse_3_1
-                    * (u_transverse_1_1 * K[83] + u_transverse_2_1 * K[95]
-                        + u_transverse_3_1 * K[108])
+                    * (u_transverse_1_1 * K[80] + u_transverse_2_1 * K[90]
+                        - u_transverse_3_1 * K[101])
                 + q_transverse_3_2
-                    * (u_transverse_1_2 * K[86] + u_transverse_2_2 * K[98]
-                        + u_transverse_3_2 * K[112]) + u_stretch_x_1_1 * K[71]
-                + u_stretch_x_2_1 * K[74]);
+                    * (u_transverse_1_2 * K[83] + u_transverse_2_2 * K[93]
+                        - u_transverse_3_2 * K[105]) + u_stretch_x_1_1 * K[70]
+                + u_stretch_x_2_1 * K[73]);
         let e54 = u_transverse_1_1
-            * (K[77]
-                + q_transverse_1_2
-                    * (q_transverse_2_2 * K[78] + q_transverse_3_2 * K[79]
-                        + q_transverse_1_2 * K[80])
+            * (q_transverse_1_2
+                * (q_transverse_2_2 * K[75] + q_transverse_3_2 * K[76]
+                    - q_transverse_1_2 * K[77])
                 + q_transverse_2_2
-                    * (q_transverse_3_2 * K[81] + q_transverse_2_2 * K[82])
-                + q_stretch_x_1_1 * K[75] + q_stretch_x_2_1 * K[76] + e1 * K[83]);
+                    * (q_transverse_3_2 * K[78] + q_transverse_2_2 * K[79])
+                - q_stretch_x_1_1 * K[68] + q_stretch_x_2_1 * K[71] - K[74]
+                + e1 * K[80]);
         let e55 = u_transverse_2_1
-            * (K[89]
-                + q_transverse_1_2
-                    * (q_transverse_2_2 * K[90] + q_transverse_3_2 * K[91]
-                        + q_transverse_1_2 * K[92])
+            * (q_transverse_1_2
+                * (q_transverse_1_2 * K[87] - q_transverse_2_2 * K[85]
+                    - q_transverse_3_2 * K[86])
                 + q_transverse_2_2
-                    * (q_transverse_3_2 * K[93] + q_transverse_2_2 * K[94])
-                + q_stretch_x_1_1 * K[87] + q_stretch_x_2_1 * K[88] + e1 * K[95]);
+                    * (q_transverse_2_2 * K[89] - q_transverse_3_2 * K[88])
+                - q_stretch_x_1_1 * K[69] - q_stretch_x_2_1 * K[72] - K[84]
+                + e1 * K[90]);
         let e56 = u_transverse_3_1
-            * (K[101]
-                + q_transverse_1_2
-                    * (q_transverse_2_2 * K[102] + q_transverse_3_2 * K[103]
-                        + q_transverse_1_2 * K[104])
+            * (q_transverse_1_2
+                * (q_transverse_2_2 * K[95] - q_transverse_3_2 * K[96]
+                    + q_transverse_1_2 * K[97])
                 + q_transverse_2_2
-                    * (q_transverse_3_2 * K[107] + q_transverse_2_2 * K[106])
-                + q_stretch_x_1_1 * K[99] + q_stretch_x_2_1 * K[100] + e1 * K[108]);
-        let e57 = u_transverse_1_1 * K[126];
-        let e58 = u_transverse_2_1 * K[135];
-        let e59 = u_transverse_3_1 * K[136];
+                    * (q_transverse_3_2 * K[100] - q_transverse_2_2 * K[99])
+                - q_stretch_x_1_1 * K[70] - q_stretch_x_2_1 * K[73] - K[94]
+                - e1 * K[101]);
+        let e57 = -u_transverse_1_1 * K[119];
+        let e58 = u_transverse_2_1 * K[128];
+        let e59 = -u_transverse_3_1 * K[129];
         let e60 = e57 + e58 + e59;
-        let e61 = u_transverse_1_1 * K[127];
-        let e62 = u_transverse_2_1 * K[136];
-        let e63 = u_transverse_3_1 * K[141];
-        let e64 = e61 + e62 + e63;
-        let e65 = K[573] + K[596];
-        let e66 = u_transverse_2_1 * K[139];
-        let e67 = u_transverse_3_1 * K[137];
-        let e68 = u_transverse_1_1 * K[135] + e66 + e67;
-        let e69 = u_transverse_1_1 * K[136];
-        let e70 = u_transverse_3_1 * K[142];
-        let e71 = e69 + u_transverse_2_1 * K[144] + e70;
-        let e72 = u_stretch_x_1_1 * K[113];
-        let e73 = u_stretch_x_2_1 * K[116];
-        let e74 = u_stretch_y_1_1 * K[120];
-        let e75 = K[574] + K[597];
-        let e76 = u_transverse_2_1 * K[137];
-        let e77 = e69 + e76 + u_transverse_3_1 * K[140];
-        let e78 = u_transverse_3_1 * K[145];
-        let e79 = u_transverse_1_1 * K[141] + u_transverse_2_1 * K[142] + e78;
-        let e80 = u_stretch_x_1_1 * K[114];
-        let e81 = u_stretch_x_2_1 * K[117];
-        let e82 = u_stretch_y_1_1 * K[121];
-        let e83 = e70 + e76 + u_transverse_1_1 * K[129];
-        let e84 = u_transverse_2_1 * K[176];
-        let e85 = u_transverse_3_1 * K[182];
-        let e86 = u_transverse_1_1 * K[137] + e84 + e85;
-        let e87 = K[576] + K[599];
-        let e88 = u_transverse_3_1 * K[183];
-        let e89 = u_transverse_1_1 * K[142] + u_transverse_2_1 * K[182] + e88;
-        let e90 = u_stretch_x_1_1 * K[115];
-        let e91 = u_stretch_x_2_1 * K[118];
-        let e92 = u_stretch_y_1_1 * K[123];
-        let e93 = u_transverse_2_1 * K[20];
-        let e94 = u_transverse_1_1
-            * (e93 + u_transverse_3_1 * K[143] + u_transverse_1_1 * K[594]);
-        let e95 = u_transverse_2_1
-            * (u_transverse_3_1 * K[47] + u_transverse_2_1 * K[432]);
-        let e96 = u_transverse_1_1 * (e70 + e76 + u_transverse_1_1 * K[181]);
-        let e97 = u_transverse_2_1 * (e85 + u_transverse_2_1 * K[47]);
-        let e98 = u_transverse_1_1
-            * (u_transverse_2_1 * K[138] + u_transverse_3_1 * K[23]
-                + u_transverse_1_1 * K[595]);
-        let e99 = u_transverse_2_1
-            * (u_transverse_3_1 * K[44] + u_transverse_2_1 * K[598]);
-        let e100 = u_transverse_2_2 * K[20];
-        let e101 = u_transverse_3_2 * K[142];
+        let e61 = -u_transverse_1_1 * K[120];
+        let e62 = -u_transverse_2_1 * K[129];
+        let e63 = u_transverse_3_1 * K[134];
+        let e64 = -u_stretch_x_1_1 * K[4];
+        let e65 = -u_transverse_2_1 * K[132];
+        let e66 = u_transverse_1_1 * K[128] + e65 + u_transverse_3_1 * K[130];
+        let e67 = -u_transverse_1_1 * K[129];
+        let e68 = -u_transverse_3_1 * K[135];
+        let e69 = u_stretch_x_1_1 * K[106];
+        let e70 = -u_stretch_x_2_1 * K[109];
+        let e71 = u_stretch_y_1_1 * K[113];
+        let e72 = u_transverse_2_1 * K[130];
+        let e73 = e67 + e72 - u_transverse_3_1 * K[133];
+        let e74 = u_stretch_x_1_1 * K[107];
+        let e75 = -u_stretch_x_2_1 * K[110];
+        let e76 = -u_transverse_2_1 * K[157];
+        let e77 = u_transverse_3_1 * K[163];
+        let e78 = u_transverse_1_1
+            * (u_transverse_3_1 * K[136] - u_transverse_2_1 * K[27]
+                + u_transverse_1_1 * K[388]);
+        let e79 = u_transverse_2_1
+            * (u_transverse_2_1 * K[305] - u_transverse_3_1 * K[58]);
+        let e80 = u_transverse_1_1 * (e68 + e72 - u_transverse_1_1 * K[162]);
+        let e81 = u_transverse_2_1 * (e77 - u_transverse_2_1 * K[58]);
+        let e82 = -u_transverse_2_2 * K[129];
+        let e83 = u_transverse_3_2 * K[134];
+        let e84 = e9 + q_transverse_3_1 * K[136] + q_transverse_1_1 * K[388];
+        let e85 = -u_transverse_3_2 * K[135];
+        let e86 = q_transverse_1_1 * K[389] - q_transverse_2_1 * K[131]
+            - q_transverse_3_1 * K[31];
+        let e87 = u_transverse_2_2 * K[130];
+        let e88 = u_transverse_3_2 * K[163];
+        let e89 = -u_transverse_3_2 * K[164];
+        let e90 = u_transverse_1_1
+            * (u_transverse_1_1 * K[389] - u_transverse_2_1 * K[131]
+                - u_transverse_3_1 * K[31]);
+        let e91 = u_transverse_2_1
+            * (u_transverse_2_1 * K[395] - u_transverse_3_1 * K[54]);
         out[0] = 2.0f64 * q_transverse_1_1 + 2.0f64 * q_transverse_3_1
             - 2.000000000000001f64 * q_transverse_2_1;
         out[1] = omega
             * (omega
-                * (K[578] + K[612]
+                * (K[363]
                     + q_transverse_1_1
                         * (q_transverse_2_1
-                            * (K[349]
+                            * (K[264]
                                 + q_transverse_1_2
-                                    * (e3 + q_transverse_2_2 * K[354]
-                                        + q_transverse_1_2 * K[351])
+                                    * (e3 + q_transverse_2_2 * K[191]
+                                        - q_transverse_1_2 * K[261])
                                 + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[358] + q_transverse_2_1 * K[359])
+                                    * (q_transverse_3_1 * K[267] - q_transverse_2_1 * K[268])
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[19] + q_transverse_2_2 * K[356])
-                                + K[357] * e4 + e33 + e34)
+                                    * (q_transverse_3_2 * K[26] - q_transverse_2_2 * K[265])
+                                + K[266] * e10 + e30 + e31)
                             + q_transverse_3_1
-                                * (K[350]
+                                * (K[269]
                                     + q_transverse_1_2
-                                        * (q_transverse_2_2 * K[25] + q_transverse_3_2 * K[355]
-                                            + q_transverse_1_2 * K[352])
+                                        * (q_transverse_3_2 * K[192] - q_transverse_2_2 * K[34]
+                                            - q_transverse_1_2 * K[262])
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[18] + q_transverse_2_2 * K[358])
-                                    + e35 + e36 + e1 * K[360] + e0 * K[361])
+                                        * (q_transverse_2_2 * K[267] - q_transverse_3_2 * K[25])
+                                    + e32 + e33 - e1 * K[270] - e0 * K[271])
                             + q_transverse_1_1
-                                * (K[568]
-                                    + q_transverse_1_1
-                                        * (q_transverse_2_1 * K[430] + q_transverse_3_1 * K[474]
-                                            + q_transverse_1_1 * K[582])
+                                * (q_transverse_1_1
+                                    * (q_transverse_1_1 * K[370] - q_transverse_2_1 * K[303]
+                                        - q_transverse_3_1 * K[325])
                                     + q_transverse_1_2
-                                        * (q_transverse_2_2 * K[351] + q_transverse_3_2 * K[352]
-                                            + q_transverse_1_2 * K[579]) + e39
+                                        * (q_transverse_1_2 * K[367] - q_transverse_2_2 * K[261]
+                                            - q_transverse_3_2 * K[262]) + e37
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[429] + q_transverse_2_2 * K[580])
-                                    + K[581] * e4 + e40 + e41))
+                                        * (q_transverse_2_2 * K[368] - q_transverse_3_2 * K[302])
+                                    + K[369] * e4 + e38 + e39 + e40))
                     + q_transverse_1_2
                         * (q_transverse_1_2
-                            * (K[568] + e39 + e40 + e41
+                            * (e37 + e38 + e39 + e40
                                 + q_transverse_1_2
-                                    * (q_transverse_2_2 * K[460] + q_transverse_3_2 * K[489]
-                                        + q_transverse_1_2 * K[585])
+                                    * (q_transverse_1_2 * K[373] - q_transverse_2_2 * K[315]
+                                        - q_transverse_3_2 * K[330])
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[459] + q_transverse_2_2 * K[583])
-                                + e0 * K[581] + e1 * K[584])
+                                    * (q_transverse_2_2 * K[371] - q_transverse_3_2 * K[314])
+                                + e0 * K[369] + e1 * K[372])
                             + q_transverse_2_2
-                                * (K[349] + e33 + e34
-                                    + q_transverse_2_1 * (e7 + q_transverse_2_1 * K[356])
+                                * (K[264] + e30 + e31
+                                    + q_transverse_2_1 * (e8 - q_transverse_2_1 * K[265])
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[408] + q_transverse_2_2 * K[409])
-                                    + e0 * K[357] + e1 * K[407])
+                                        * (q_transverse_3_2 * K[286] - q_transverse_2_2 * K[287])
+                                    - e0 * K[266] - e1 * K[285])
                             + q_transverse_3_2
-                                * (K[350] + e35 + e36
+                                * (K[269] + e32 + e33
                                     + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[18] + q_transverse_2_1 * K[358])
-                                    + e0 * K[360] + e1 * K[410]))
+                                        * (q_transverse_2_1 * K[267] - q_transverse_3_1 * K[25])
+                                    - e0 * K[270] - e1 * K[288]))
                     + q_transverse_2_1
                         * (q_transverse_2_1
-                            * (K[569]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[475] + q_transverse_2_1 * K[588])
+                            * (q_transverse_2_1
+                                * (q_transverse_2_1 * K[377] - q_transverse_3_1 * K[326])
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[431] + q_transverse_2_2 * K[586])
-                                + K[587] * e4 + e42 + e43)
+                                    * (q_transverse_2_2 * K[375] - q_transverse_3_2 * K[304])
+                                + K[376] * e4 + e41 + e42 + e43)
                             + q_transverse_3_1
-                                * (K[428]
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[433] + q_transverse_2_2 * K[431])
-                                    + e37 + e38 + e1 * K[434] + e0 * K[435]))
+                                * (q_transverse_2_2
+                                    * (q_transverse_3_2 * K[208] - q_transverse_2_2 * K[304])
+                                    + e34 + e35 - e1 * K[307] + e36 - e0 * K[308]))
                     + q_transverse_2_2
                         * (q_transverse_2_2
-                            * (K[569] + e42 + e43
+                            * (e41 + e42 + e43
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[491] + q_transverse_2_2 * K[590])
-                                + e0 * K[587] + e1 * K[589])
+                                    * (q_transverse_2_2 * K[379] - q_transverse_3_2 * K[332])
+                                + e0 * K[376] + e1 * K[378])
                             + q_transverse_3_2
-                                * (K[428] + e37 + e38 + e0 * K[434] + e1 * K[463]))
-                    + e0 * (K[570] + e44 + e45 + e1 * K[591] + e0 * K[592])
-                    + e1 * (K[570] + e44 + e45 + e1 * K[593])
-                    + q_stretch_x_1_1 * (K[327] + q_stretch_x_1_1 * K[566])
-                    + q_stretch_x_2_1 * (K[335] + q_stretch_x_2_1 * K[567])) + e49 + e52
+                                * (e34 + e35 + e36 - e0 * K[307] - e1 * K[318]))
+                    + e0 * (e44 + e45 + e1 * K[381] + e46 + e0 * K[382])
+                    + e1 * (e44 + e45 + e46 + e1 * K[383])
+                    + q_stretch_x_1_1 * (K[238] + q_stretch_x_1_1 * K[364])
+                    + q_stretch_x_2_1 * (q_stretch_x_2_1 * K[365] - K[246])) + e49 + e52
                 + e53 + e54 + e55 + e56)
             + q_transverse_1_2
-                * (u_transverse_1_2
-                    * (q_transverse_1_2
-                        * (u_transverse_1_2 * (K[406] + K[572]) + u_transverse_2_2 * e18
-                            + u_transverse_3_2 * e23)
-                        + q_transverse_2_2
-                            * (u_transverse_1_2 * e18
-                                + u_transverse_2_2 * (K[158] + K[163])
-                                + u_transverse_3_2 * e19)
-                        + q_transverse_3_2
-                            * (u_transverse_1_2 * e23 + u_transverse_2_2 * e19
-                                + u_transverse_3_2 * (K[167] + K[172]))
-                        + q_transverse_1_1
-                            * (u_transverse_1_1 * K[132] + u_transverse_2_1 * K[126]
-                                + u_transverse_3_1 * K[127]) + q_transverse_2_1 * e60
-                        + q_transverse_3_1 * e64 + u_stretch_x_1_1 * K[58]
-                        + u_stretch_x_2_1 * K[64] + u_stretch_y_1_1 * K[119])
+                * (q_transverse_3_2 * K[298]
+                    + u_transverse_1_2
+                        * (e25
+                            + q_transverse_1_1
+                                * (u_transverse_1_1 * K[125] - u_transverse_2_1 * K[119]
+                                    - u_transverse_3_1 * K[120])
+                            + q_transverse_1_2
+                                * (u_transverse_3_2 * K[152] - u_transverse_2_2 * K[147]
+                                    + u_transverse_1_2 * K[391]) + q_transverse_2_1 * e60
+                            + q_transverse_2_2
+                                * (u_transverse_2_2 * K[145] - u_transverse_3_2 * K[146]
+                                    - u_transverse_1_2 * K[147])
+                            + q_transverse_3_1 * (e61 + e62 + e63)
+                            + q_transverse_3_2
+                                * (u_transverse_1_2 * K[152] - u_transverse_2_2 * K[146]
+                                    + u_transverse_3_2 * K[151]) + e64
+                            - u_stretch_y_1_1 * K[112])
                     + u_transverse_2_2
-                        * (u_transverse_2_2
-                            * (q_transverse_2_2 * e20 + q_transverse_1_2 * e65
-                                + q_transverse_3_2 * e24)
+                        * (q_transverse_1_1
+                            * (u_transverse_2_1 * K[126] + e57
+                                - u_transverse_3_1 * K[122]) + q_transverse_2_1 * e66
+                            + u_transverse_2_2
+                                * (q_transverse_3_2 * K[154] - q_transverse_2_2 * K[149]
+                                    + q_transverse_1_2 * K[392])
+                            + q_transverse_3_1 * (u_transverse_2_1 * K[137] + e67 + e68)
                             + u_transverse_3_2
-                                * (q_transverse_3_2 * e25 + q_transverse_1_2 * e27
-                                    + q_transverse_2_2 * e21)
-                            + q_transverse_1_1
-                                * (e57 + u_transverse_2_1 * K[133]
-                                    + u_transverse_3_1 * K[129]) + q_transverse_2_1 * e68
-                            + q_transverse_3_1 * e71 + e72 + e73 + e74)
+                                * (q_transverse_2_2 * K[148] - q_transverse_3_2 * K[153]
+                                    - q_transverse_1_2 * K[170]) + e69 + e70 + e71)
                     + u_transverse_3_2
-                        * (u_transverse_3_2
-                            * (q_transverse_3_2 * e26 + q_transverse_1_2 * e75
-                                + q_transverse_2_2 * e22)
-                            + q_transverse_1_1
-                                * (e61 + u_transverse_2_1 * K[129]
-                                    + u_transverse_3_1 * K[134]) + q_transverse_2_1 * e77
-                            + q_transverse_3_1 * e79 + e80 + e81 + e82)
+                        * (q_transverse_1_1
+                            * (u_transverse_3_1 * K[127] + e61
+                                - u_transverse_2_1 * K[122]) + q_transverse_2_1 * e73
+                            + q_transverse_3_1
+                                * (u_transverse_1_1 * K[134] - u_transverse_2_1 * K[135]
+                                    - u_transverse_3_1 * K[138])
+                            + u_transverse_3_2
+                                * (q_transverse_3_2 * K[155] - q_transverse_2_2 * K[150]
+                                    + q_transverse_1_2 * K[393]) + e74 + e75
+                            + u_stretch_y_1_1 * K[114])
                     + u_transverse_1_1
                         * (u_transverse_1_1
-                            * (q_transverse_2_2 * K[28] + q_transverse_3_2 * K[29]
-                                + q_transverse_1_2 * K[353])
+                            * (q_transverse_1_2 * K[263] - q_transverse_2_2 * K[37]
+                                - q_transverse_3_2 * K[38])
                             + u_transverse_2_1
-                                * (q_transverse_2_2 * K[135] + q_transverse_3_2 * K[136]
-                                    + q_transverse_1_2 * K[28])
+                                * (q_transverse_2_2 * K[128] - q_transverse_3_2 * K[129]
+                                    - q_transverse_1_2 * K[37])
                             + u_transverse_3_1
-                                * (q_transverse_2_2 * K[136] + q_transverse_3_2 * K[141]
-                                    + q_transverse_1_2 * K[29]))
+                                * (q_transverse_3_2 * K[134] - q_transverse_2_2 * K[129]
+                                    - q_transverse_1_2 * K[38]))
                     + u_transverse_2_1
                         * (u_transverse_2_1
-                            * (q_transverse_2_2 * K[20] + q_transverse_3_2 * K[143]
-                                + q_transverse_1_2 * K[594])
+                            * (q_transverse_3_2 * K[136] - q_transverse_2_2 * K[27]
+                                + q_transverse_1_2 * K[388])
                             + u_transverse_3_1
-                                * (q_transverse_2_2 * K[137] + q_transverse_3_2 * K[142]
-                                    + q_transverse_1_2 * K[181]))
-                    + q_transverse_1_2 * (K[605] + K[609] + K[595] * e31)
-                    + q_transverse_2_2 * (K[603] + K[138] * e31)
-                    + q_transverse_3_2 * (K[604] + K[23] * e31))
+                                * (q_transverse_2_2 * K[130] - q_transverse_3_2 * K[135]
+                                    - q_transverse_1_2 * K[162]))
+                    + e28
+                        * (q_transverse_1_2 * K[389] - q_transverse_2_2 * K[131]
+                            - q_transverse_3_2 * K[31]) - q_transverse_2_2 * K[295]
+                    + q_transverse_1_2 * K[390])
             + q_transverse_2_2
                 * (u_transverse_1_2
-                    * (e72 + e73 + e74
-                        + q_transverse_2_2
-                            * (u_transverse_1_2 * e65 + u_transverse_2_2 * e20
-                                + u_transverse_3_2 * e24)
-                        + q_transverse_3_2
-                            * (u_transverse_1_2 * e27 + u_transverse_2_2 * e21
-                                + u_transverse_3_2 * e25) + q_transverse_1_1 * e60
+                    * (e69 + e70 + e71 + q_transverse_1_1 * e60
                         + q_transverse_2_1
-                            * (e66 + u_transverse_1_1 * K[133]
-                                + u_transverse_3_1 * K[144]) + q_transverse_3_1 * e83)
+                            * (u_transverse_3_1 * K[137] + u_transverse_1_1 * K[126]
+                                + e65)
+                        + q_transverse_2_2
+                            * (u_transverse_3_2 * K[154] - u_transverse_2_2 * K[149]
+                                + u_transverse_1_2 * K[392])
+                        + q_transverse_3_1 * (e68 + e72 - u_transverse_1_1 * K[122])
+                        + q_transverse_3_2
+                            * (u_transverse_2_2 * K[148] - u_transverse_3_2 * K[153]
+                                - u_transverse_1_2 * K[170]))
                     + u_transverse_2_2
-                        * (q_transverse_2_2
-                            * (u_transverse_2_2 * (K[462] + K[575])
-                                + u_transverse_3_2 * e28)
+                        * (u_stretch_x_2_1 * K[14] + q_transverse_1_1 * e66
+                            + q_transverse_2_1
+                                * (u_transverse_2_1 * K[160] - u_transverse_1_1 * K[132]
+                                    - u_transverse_3_1 * K[157])
+                            + q_transverse_3_1 * (u_transverse_1_1 * K[130] + e76 + e77)
+                            + q_transverse_2_2
+                                * (u_transverse_2_2 * K[398] - u_transverse_3_2 * K[172])
                             + q_transverse_3_2
-                                * (u_transverse_2_2 * e28
-                                    + u_transverse_3_2 * (K[194] + K[198]))
-                            + q_transverse_1_1 * e68
-                            + q_transverse_2_1
-                                * (u_transverse_1_1 * K[139] + u_transverse_2_1 * K[179]
-                                    + u_transverse_3_1 * K[176]) + q_transverse_3_1 * e86
-                            + u_stretch_x_1_1 * K[60] + u_stretch_x_2_1 * K[66]
-                            + u_stretch_y_1_1 * K[122])
+                                * (u_transverse_3_2 * K[171] - u_transverse_2_2 * K[172])
+                            - u_stretch_x_1_1 * K[6] - u_stretch_y_1_1 * K[115])
                     + u_transverse_3_2
-                        * (u_transverse_3_2
-                            * (q_transverse_3_2 * e29 + q_transverse_2_2 * e87)
-                            + q_transverse_1_1 * e77
+                        * (q_transverse_1_1 * e73
                             + q_transverse_2_1
-                                * (e84 + u_transverse_1_1 * K[144]
-                                    + u_transverse_3_1 * K[180]) + q_transverse_3_1 * e89 + e90
-                            + e91 + e92)
-                    + q_transverse_2_2 * (K[607] + K[610] + e94 + e95 + K[598] * e31)
-                    + q_transverse_3_2 * (K[606] + e96 + e97 + K[44] * e31))
-            + q_transverse_3_2
-                * (q_transverse_3_2
-                    * (K[608] + K[611]
-                        + u_transverse_1_2
-                            * (u_transverse_1_2 * e75 + u_transverse_2_2 * e22
-                                + u_transverse_3_2 * e26)
-                        + u_transverse_2_2
-                            * (u_transverse_2_2 * e87 + u_transverse_3_2 * e29) + e98
-                        + e99 + e30 * (K[492] + K[577]) + K[476] * e31)
-                    + u_transverse_1_2
-                        * (e80 + e81 + e82 + q_transverse_1_1 * e64
-                            + q_transverse_2_1 * e83
+                                * (u_transverse_3_1 * K[161] + u_transverse_1_1 * K[137]
+                                    + e76)
                             + q_transverse_3_1
-                                * (e78 + u_transverse_1_1 * K[134]
-                                    + u_transverse_2_1 * K[140]))
-                    + u_transverse_2_2
-                        * (e90 + e91 + e92 + q_transverse_1_1 * e71
-                            + q_transverse_2_1 * e86
-                            + q_transverse_3_1
-                                * (e88 + u_transverse_1_1 * K[140]
-                                    + u_transverse_2_1 * K[180]))
-                    + u_transverse_3_2
-                        * (q_transverse_1_1 * e79 + q_transverse_2_1 * e89
-                            + q_transverse_3_1
-                                * (u_transverse_1_1 * K[145] + u_transverse_2_1 * K[183]
-                                    + u_transverse_3_1 * K[201]) + u_stretch_x_1_1 * K[61]
-                            + u_stretch_x_2_1 * K[67] + u_stretch_y_1_1 * K[124]))
+                                * (u_transverse_2_1 * K[163] - u_transverse_1_1 * K[135]
+                                    - u_transverse_3_1 * K[164])
+                            + u_transverse_3_2
+                                * (q_transverse_2_2 * K[399] - q_transverse_3_2 * K[173])
+                            - u_stretch_x_1_1 * K[108] - u_stretch_x_2_1 * K[111]
+                            + u_stretch_y_1_1 * K[116])
+                    + q_transverse_2_2 * (K[397] + e78 + e79 + K[395] * e28)
+                    + q_transverse_3_2 * (e80 + e81 - K[54] * e28 - K[324]))
             + q_transverse_1_1
-                * (q_transverse_1_1
-                    * (K[609]
-                        + u_transverse_1_1
-                            * (u_transverse_2_1 * K[28] + u_transverse_3_1 * K[29]
-                                + u_transverse_1_1 * K[353])
-                        + u_transverse_1_2
-                            * (u_transverse_2_2 * K[28] + u_transverse_3_2 * K[29]
-                                + u_transverse_1_2 * K[353])
-                        + u_transverse_2_1
-                            * (u_transverse_3_1 * K[181] + u_transverse_2_1 * K[594])
-                        + u_transverse_2_2
-                            * (u_transverse_3_2 * K[181] + u_transverse_2_2 * K[594])
-                        + K[595] * e32)
-                    + q_transverse_2_1
-                        * (u_transverse_1_1 * (e58 + e59 + u_transverse_1_1 * K[28])
-                            + u_transverse_1_2
-                                * (u_transverse_2_2 * K[135] + u_transverse_3_2 * K[136]
-                                    + u_transverse_1_2 * K[28]) + u_transverse_2_1 * (e67 + e93)
-                            + u_transverse_2_2 * (u_transverse_3_2 * K[137] + e100)
-                            + K[138] * e32)
-                    + q_transverse_3_1
-                        * (u_transverse_1_1 * (e62 + e63 + u_transverse_1_1 * K[29])
-                            + u_transverse_1_2
-                                * (u_transverse_2_2 * K[136] + u_transverse_3_2 * K[141]
-                                    + u_transverse_1_2 * K[29])
-                            + u_transverse_2_1 * (e70 + u_transverse_2_1 * K[143])
-                            + u_transverse_2_2 * (e101 + u_transverse_2_2 * K[143])
-                            + K[23] * e32)
-                    + u_stretch_x_1_1
-                        * (u_transverse_1_1 * K[58] + u_transverse_2_1 * K[113]
-                            + u_transverse_3_1 * K[114])
-                    + u_stretch_x_2_1
-                        * (u_transverse_1_1 * K[64] + u_transverse_2_1 * K[116]
-                            + u_transverse_3_1 * K[117]))
+                * (u_transverse_1_1
+                    * (e25 + e64
+                        + q_transverse_1_1
+                            * (u_transverse_1_1 * K[263] - u_transverse_2_1 * K[37]
+                                - u_transverse_3_1 * K[38])
+                        + q_transverse_2_1 * (e58 + e59 - u_transverse_1_1 * K[37])
+                        + q_transverse_3_1 * (e62 + e63 - u_transverse_1_1 * K[38])
+                        + q_transverse_3_2 * (e82 - u_transverse_1_2 * K[120] + e83))
+                    + u_transverse_1_2
+                        * (q_transverse_1_1
+                            * (u_transverse_1_2 * K[263] - u_transverse_2_2 * K[37]
+                                - u_transverse_3_2 * K[38])
+                            + q_transverse_2_1
+                                * (u_transverse_2_2 * K[128] - u_transverse_3_2 * K[129]
+                                    - u_transverse_1_2 * K[37])
+                            + q_transverse_3_1 * (e82 + e83 - u_transverse_1_2 * K[38])
+                            + q_transverse_3_2 * (e62 + e63))
+                    + u_transverse_2_1
+                        * (e69 + e70 + u_transverse_2_1 * e84 + u_transverse_3_1 * e24
+                            + q_transverse_3_2 * (u_transverse_2_2 * K[137] + e85))
+                    + u_transverse_2_2
+                        * (u_transverse_2_2 * e84 + u_transverse_3_2 * e24
+                            - u_transverse_3_1 * q_transverse_3_2 * K[135])
+                    + u_transverse_3_1
+                        * (e74 + e75 + u_transverse_3_1 * e86
+                            - q_transverse_3_2 * u_transverse_3_2 * K[138]) + e27 * e86
+                    + q_transverse_1_1 * K[387])
             + q_transverse_2_1
                 * (q_transverse_2_1
-                    * (K[610] + e94 + e95
+                    * (K[394] + e78 + e79
                         + u_transverse_1_2
-                            * (e100 + u_transverse_3_2 * K[143]
-                                + u_transverse_1_2 * K[594])
+                            * (u_transverse_3_2 * K[136] - u_transverse_2_2 * K[27]
+                                + u_transverse_1_2 * K[388])
                         + u_transverse_2_2
-                            * (u_transverse_3_2 * K[47] + u_transverse_2_2 * K[432])
-                        + K[598] * e32)
+                            * (u_transverse_2_2 * K[305] - u_transverse_3_2 * K[58])
+                        + K[395] * e29)
                     + q_transverse_3_1
-                        * (e96 + e97
-                            + u_transverse_1_2
-                                * (e101 + u_transverse_2_2 * K[137]
-                                    + u_transverse_1_2 * K[181])
-                            + u_transverse_2_2
-                                * (u_transverse_3_2 * K[182] + u_transverse_2_2 * K[47])
-                            + K[44] * e32)
+                        * (e80 + e81
+                            + u_transverse_1_2 * (e85 + e87 - u_transverse_1_2 * K[162])
+                            + u_transverse_2_2 * (e88 - u_transverse_2_2 * K[58])
+                            + K[54] * (-e28 - e27))
+                    + q_transverse_3_2
+                        * (u_transverse_1_1 * (e85 + e87 - u_transverse_1_2 * K[122])
+                            + u_transverse_2_1
+                                * (e88 + u_transverse_1_2 * K[130]
+                                    - u_transverse_2_2 * K[157])
+                            + u_transverse_3_1
+                                * (u_transverse_2_2 * K[163] - u_transverse_1_2 * K[135]
+                                    + e89))
                     + u_stretch_x_1_1
-                        * (u_transverse_1_1 * K[113] + u_transverse_2_1 * K[60]
-                            + u_transverse_3_1 * K[115])
+                        * (u_transverse_1_1 * K[106] - u_transverse_2_1 * K[6]
+                            - u_transverse_3_1 * K[108])
                     + u_stretch_x_2_1
-                        * (u_transverse_1_1 * K[116] + u_transverse_2_1 * K[66]
-                            + u_transverse_3_1 * K[118]))
+                        * (u_transverse_2_1 * K[14] - u_transverse_1_1 * K[109]
+                            - u_transverse_3_1 * K[111]))
+            + q_transverse_3_2
+                * (q_transverse_3_2
+                    * (K[401] + e90
+                        + u_transverse_1_2
+                            * (u_transverse_3_2 * K[155] - u_transverse_2_2 * K[150]
+                                + u_transverse_1_2 * K[393]) + e91
+                        + u_transverse_2_2
+                            * (u_transverse_2_2 * K[399] - u_transverse_3_2 * K[173])
+                        + K[327] * e28 + K[402] * e27)
+                    + q_transverse_3_1
+                        * (u_transverse_1_1
+                            * (u_transverse_1_2 * K[127] - u_transverse_2_2 * K[133]
+                                - u_transverse_3_2 * K[138])
+                            + u_transverse_2_1
+                                * (u_transverse_2_2 * K[161] + e89
+                                    - u_transverse_1_2 * K[133])
+                            + u_transverse_3_1
+                                * (u_transverse_3_2 * K[176] - u_transverse_1_2 * K[138]
+                                    - u_transverse_2_2 * K[164]))
+                    + u_stretch_x_1_1
+                        * (u_transverse_1_2 * K[107] - u_transverse_2_2 * K[108]
+                            - u_transverse_3_2 * K[7])
+                    + u_stretch_x_2_1
+                        * (u_transverse_3_2 * K[15] - u_transverse_1_2 * K[110]
+                            - u_transverse_2_2 * K[111])
+                    + u_stretch_y_1_1
+                        * (u_transverse_1_2 * K[114] + u_transverse_2_2 * K[116]
+                            - u_transverse_3_2 * K[117]))
             + q_transverse_3_1
                 * (q_transverse_3_1
-                    * (K[611] + e98 + e99
+                    * (K[400] + e90 + e91
                         + u_transverse_1_2
-                            * (u_transverse_2_2 * K[138] + u_transverse_3_2 * K[23]
-                                + u_transverse_1_2 * K[595])
+                            * (u_transverse_1_2 * K[389] - u_transverse_2_2 * K[131]
+                                - u_transverse_3_2 * K[31])
                         + u_transverse_2_2
-                            * (u_transverse_3_2 * K[44] + u_transverse_2_2 * K[598])
-                        + K[476] * e32)
+                            * (u_transverse_2_2 * K[395] - u_transverse_3_2 * K[54])
+                        + K[327] * e29)
                     + u_stretch_x_1_1
-                        * (u_transverse_1_1 * K[114] + u_transverse_2_1 * K[115]
-                            + u_transverse_3_1 * K[61])
+                        * (u_transverse_1_1 * K[107] - u_transverse_2_1 * K[108]
+                            - u_transverse_3_1 * K[7])
                     + u_stretch_x_2_1
-                        * (u_transverse_1_1 * K[117] + u_transverse_2_1 * K[118]
-                            + u_transverse_3_1 * K[67]))
-            + K[0]
+                        * (u_transverse_3_1 * K[15] - u_transverse_1_1 * K[110]
+                            - u_transverse_2_1 * K[111]))
+            + K[8]
                 * (u_transverse_1_1 * u_transverse_1_1
-                    + u_transverse_1_2 * u_transverse_1_2) + K[1] * e32
-            + K[566]
+                    + u_transverse_1_2 * u_transverse_1_2) + K[16] * e29
+            + K[364]
                 * (u_stretch_x_1_1 * u_stretch_x_1_1 + u_stretch_y_1_1 * u_stretch_y_1_1)
-            + K[571]
+            + K[396]
                 * (u_transverse_2_1 * u_transverse_2_1
                     + u_transverse_2_2 * u_transverse_2_2)
-            + K[600] * (q_stretch_x_1_1 * q_stretch_x_1_1)
-            + K[601] * (q_stretch_x_2_1 * q_stretch_x_2_1)
-            + K[567] * (u_stretch_x_2_1 * u_stretch_x_2_1)
-            + K[602] * (q_stretch_y_1_1 * q_stretch_y_1_1);
+            + K[384] * (q_stretch_x_1_1 * q_stretch_x_1_1)
+            + K[385] * (q_stretch_x_2_1 * q_stretch_x_2_1)
+            + K[365] * (u_stretch_x_2_1 * u_stretch_x_2_1)
+            + K[386] * (q_stretch_y_1_1 * q_stretch_y_1_1);
         out[2] = e49 + e52 + e53 + e54 + e55 + e56
             + omega
-                * (K[10] + K[68]
+                * (K[0]
                     + q_transverse_1_1
                         * (q_transverse_1_1
-                            * (K[4]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * K[28] + q_transverse_3_1 * K[29]
-                                        + q_transverse_1_1 * K[30])
+                            * (q_transverse_1_1
+                                * (q_transverse_1_1 * K[39] - q_transverse_2_1 * K[37]
+                                    - q_transverse_3_1 * K[38])
                                 + q_transverse_1_2
-                                    * (q_transverse_2_2 * K[14] + q_transverse_3_2 * K[15]
-                                        + q_transverse_1_2 * K[24]) + e2
-                                + q_transverse_2_2 * (e3 + q_transverse_2_2 * K[26])
-                                + K[27] * e4 + e5 + e6)
+                                    * (q_transverse_1_2 * K[33] - q_transverse_2_2 * K[20]
+                                        - q_transverse_3_2 * K[21]) + e2
+                                + q_transverse_2_2 * (e3 + q_transverse_2_2 * K[35])
+                                + K[36] * e4 + e5 + e6 + e7)
                             + q_transverse_2_1
-                                * (K[2]
+                                * (K[22]
                                     + q_transverse_1_2
-                                        * (q_transverse_2_2 * K[11] + q_transverse_3_2 * K[12]
-                                            + q_transverse_1_2 * K[14])
-                                    + q_transverse_2_1 * (e7 + q_transverse_2_1 * K[20])
+                                        * (q_transverse_2_2 * K[17] - q_transverse_3_2 * K[18]
+                                            - q_transverse_1_2 * K[20]) + q_transverse_2_1 * (e8 + e9)
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[16] + q_transverse_2_2 * K[17])
-                                    + K[18] * e4 + e8 + e9)
+                                        * (q_transverse_3_2 * K[23] - q_transverse_2_2 * K[24])
+                                    + K[25] * e10 + e11 + e12)
                             + q_transverse_3_1
-                                * (K[3]
+                                * (K[29]
                                     + q_transverse_1_2
-                                        * (q_transverse_2_2 * K[12] + q_transverse_3_2 * K[13]
-                                            + q_transverse_1_2 * K[15])
+                                        * (q_transverse_3_2 * K[19] - q_transverse_2_2 * K[18]
+                                            - q_transverse_1_2 * K[21])
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[21] + q_transverse_2_2 * K[19])
-                                    + e10 + e11 + e1 * K[22] + e0 * K[23]))
+                                        * (q_transverse_2_2 * K[26] - q_transverse_3_2 * K[28])
+                                    + e13 + e14 - e1 * K[30] - e0 * K[31]))
                     + q_transverse_1_2
                         * (q_transverse_1_2
-                            * (K[4] + e2 + e5 + e6
+                            * (e2 + e5 + e6 + e7
                                 + q_transverse_1_2
-                                    * (q_transverse_2_2 * K[38] + q_transverse_3_2 * K[39]
-                                        + q_transverse_1_2 * K[40])
+                                    * (q_transverse_1_2 * K[49] - q_transverse_2_2 * K[47]
+                                        - q_transverse_3_2 * K[48])
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[35] + q_transverse_2_2 * K[36])
-                                + e0 * K[27] + e1 * K[37])
+                                    * (q_transverse_2_2 * K[45] - q_transverse_3_2 * K[44])
+                                + e0 * K[36] + e1 * K[46])
                             + q_transverse_2_2
-                                * (K[2] + e8 + e9
+                                * (K[22] + e11 + e12
                                     + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[16] + q_transverse_2_1 * K[17])
+                                        * (q_transverse_3_1 * K[23] - q_transverse_2_1 * K[24])
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[32] + q_transverse_2_2 * K[33])
-                                    + e0 * K[18] + e1 * K[31])
+                                        * (q_transverse_3_2 * K[41] - q_transverse_2_2 * K[42])
+                                    - e0 * K[25] - e1 * K[40])
                             + q_transverse_3_2
-                                * (K[3] + e10 + e11
+                                * (K[29] + e13 + e14
                                     + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[21] + q_transverse_2_1 * K[19])
-                                    + e0 * K[22] + e1 * K[34]))
+                                        * (q_transverse_2_1 * K[26] - q_transverse_3_1 * K[28])
+                                    - e0 * K[30] - e1 * K[43]))
                     + q_transverse_2_1
                         * (q_transverse_2_1
-                            * (K[6]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[47] + q_transverse_2_1 * K[48])
+                            * (q_transverse_2_1
+                                * (q_transverse_2_1 * K[59] - q_transverse_3_1 * K[58])
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[42] + q_transverse_2_2 * K[45])
-                                + K[46] * e4 + e12 + e13)
+                                    * (q_transverse_2_2 * K[56] - q_transverse_3_2 * K[51])
+                                + K[57] * e4 + e15 + e16 + e17)
                             + q_transverse_3_1
-                                * (K[5]
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[41] + q_transverse_2_2 * K[42])
-                                    + e14 + e15 + e1 * K[43] + e0 * K[44]))
+                                * (q_transverse_2_2
+                                    * (q_transverse_3_2 * K[50] - q_transverse_2_2 * K[51])
+                                    + e18 + e19 - e1 * K[53] + e20 - e0 * K[54]))
                     + q_transverse_2_2
                         * (q_transverse_2_2
-                            * (K[6] + e12 + e13
+                            * (e15 + e16 + e17
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[51] + q_transverse_2_2 * K[52])
-                                + e0 * K[46] + e1 * K[50])
+                                    * (q_transverse_2_2 * K[63] - q_transverse_3_2 * K[62])
+                                + e0 * K[57] + e1 * K[61])
                             + q_transverse_3_2
-                                * (K[5] + e14 + e15 + e0 * K[43] + e1 * K[49]))
-                    + e0 * (K[7] + e16 + e17 + e1 * K[53] + e0 * K[54])
-                    + e1 * (K[7] + e16 + e17 + e1 * K[55])
-                    + q_stretch_x_1_1 * (K[8] + q_stretch_x_1_1 * K[0])
-                    + q_stretch_x_2_1 * (K[9] + q_stretch_x_2_1 * K[1]));
+                                * (e18 + e19 + e20 - e0 * K[53] - e1 * K[60]))
+                    + e0 * (e21 + e22 + e1 * K[65] + e23 + e0 * K[66])
+                    + e1 * (e21 + e22 + e23 + e1 * K[67])
+                    + q_stretch_x_1_1 * (K[1] + q_stretch_x_1_1 * K[8])
+                    + q_stretch_x_2_1 * (q_stretch_x_2_1 * K[16] - K[9]));
         kanegen_runtime::Outputs {
             omega,
             theta: q[0],

@@ -3,14 +3,14 @@
 // values: VALUES; the programs read compounds K computed from them at compile time; the deformation block of M inverted (bordered solve)
 // mass constant: false, symmetric: false; linear in the state: false
 // operation counts after CSE (adds/muls/divs/calls/negs):
-//   mass           13     14    0    0    0
-//   forcing        44     64    0    0    0
-//   forcing_dq     14      9    0    0    0
-//   forcing_du     27     56    0    0    0
-//   mass_v_dq       0     14    0    0    0
-//   outputs       573    639    0    0    0
-//   all            97    128    0    0    0
-//   acceleration     68     95    1    0    0
+//   mass           12     14    0    0    3
+//   forcing        41     64    0    0    1
+//   forcing_dq     11      9    0    0    5
+//   forcing_du     27     56    0    0    7
+//   mass_v_dq       0     14    0    0    7
+//   outputs       558    654    0    0   42
+//   all            90    128    0    0   22
+//   acceleration     67     95    1    0    2
 
 /// The model file this code was generated from (`kanegen inspect` re-derives it).
 pub const SOURCE: (&str, &str) = (
@@ -113,7 +113,7 @@ const fn coefficients(v: &[f64; 10]) -> [f64; NC] {
     ]
 }
 /// Number of compound coefficients.
-const NK: usize = 296;
+const NK: usize = 262;
 /// The compound coefficients the programs read, one per distinct term: a number of the
 /// mode set (its modal integrals, which no value of the model file changes) times a
 /// product of coefficients.
@@ -121,391 +121,382 @@ const fn compounds(c: &[f64; NC]) -> [f64; NK] {
     let [c_a, c_inv_a, c_b, c_inv_b, c_rho, c_hub_inertia, c_beta1, _, c_beta2, c_beta3,
     _, c_beta3_twist] = *c;
     [
+        0.3333333333333335f64 * (c_a * c_a * c_a) * c_b * c_rho + 1.0f64 * c_hub_inertia, // M[theta, theta]
         0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1
-        -0.09006327434874468f64 * (c_a * c_a) * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1
-        0.3333333333333335f64 * (c_a * c_a * c_a) * c_b * c_rho, // M[theta, theta]
-        1.0f64 * c_hub_inertia, // M[theta, theta]
+        0.09006327434874468f64 * (c_a * c_a) * c_b * c_rho, // M[theta, theta]: q_stretch_x_2_1
         0.6778618667868118f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, theta]: q_transverse_1_1
         0.19359540993458704f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, theta]: q_transverse_2_1
         0.040809790025946556f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, theta]: q_transverse_3_1
-        -0.19608643718855198f64 * c_a * c_b * c_rho, // M[q_stretch_x_2_1, theta]: q_transverse_1_1
+        0.19608643718855198f64 * c_a * c_b * c_rho, // M[q_stretch_x_2_1, theta]: q_transverse_1_1
         0.6119175975828307f64 * c_a * c_b * c_rho, // M[q_stretch_x_2_1, theta]: q_transverse_2_1
         0.2806976217797328f64 * c_a * c_b * c_rho, // M[q_stretch_x_2_1, theta]: q_transverse_3_1
-        -0.6778618667868118f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, theta]: q_stretch_x_1_1
-        0.19608643718855198f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, theta]: q_stretch_x_2_1
-        -0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_1_1, theta]
-        -0.19359540993458704f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, theta]: q_stretch_x_1_1
-        -0.6119175975828307f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, theta]: q_stretch_x_2_1
-        -0.09076678688638685f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_2_1, theta]
-        -0.040809790025946556f64 * c_a * c_b * c_rho, // M[q_transverse_3_1, theta]: q_stretch_x_1_1
-        -0.2806976217797328f64 * c_a * c_b * c_rho, // M[q_transverse_3_1, theta]: q_stretch_x_2_1
-        -0.03241637436974448f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_3_1, theta]
+        0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_1_1, theta]
+        0.09076678688638685f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_2_1, theta]
+        0.03241637436974448f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_3_1, theta]
         0.5000000000000004f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, q_stretch_x_1_1]
         0.5000000000000003f64 * c_a * c_b * c_rho, // M[q_stretch_x_2_1, q_stretch_x_2_1]
         1.0000000000000009f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]
         1.0000000000000013f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]
         1.0000000000000007f64 * c_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]
-        -0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1
-        0.09006327434874468f64 * (c_a * c_a) * c_b * c_rho, // f[theta]: omega u_stretch_x_2_1
-        -1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
-        -0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
-        -0.08161958005189311f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_3_1
+        1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
+        0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
+        0.08161958005189311f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_3_1
         0.40528473456935143f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2
-        -1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
+        1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
         0.39217287437710396f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_1_1
-        -1.2238351951656614f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_2_1
-        -0.5613952435594656f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_3_1
-        -0.04503163717437234f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2
-        -11.103304951225539f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_2_1]: q_stretch_x_2_1
-        -1.2337005501361709f64 * c_inv_a * c_b * c_beta2, // f[q_stretch_y_1_1]: q_stretch_y_1_1
-        1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega u_stretch_x_1_1
-        -0.39217287437710396f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega u_stretch_x_2_1
-        -0.1933363741082561f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1
+        1.2238351951656614f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_2_1
+        0.5613952435594656f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_3_1
+        0.04503163717437234f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2
+        11.103304951225539f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_2_1]: q_stretch_x_2_1
+        1.2337005501361709f64 * c_inv_a * c_b * c_beta2, // f[q_stretch_y_1_1]: q_stretch_y_1_1
+        0.1933363741082561f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1
         0.6858552834474279f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1
         0.7923792203095822f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1
-        -12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
-        -55.77333982414371f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_1_2]: q_transverse_1_2
+        12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
+        55.77333982414371f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_2]: q_transverse_1_2
         88.55850323594385f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_1_2]: q_transverse_2_2
-        -47.298185845519264f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_1_2]: q_transverse_3_2
-        0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega u_stretch_x_1_1
-        1.2238351951656614f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega u_stretch_x_2_1
-        -5.478224864076083f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1
-        -0.1694078847615228f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1
-        -485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
-        -389.00878833562786f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_2_2]: q_transverse_2_2
+        47.298185845519264f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_1_2]: q_transverse_3_2
+        5.478224864076083f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1
+        0.1694078847615228f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1
+        485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
+        389.00878833562786f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_2]: q_transverse_2_2
         268.22933327864246f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_2_2]: q_transverse_3_2
-        0.08161958005189311f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega u_stretch_x_1_1
-        0.5613952435594656f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega u_stretch_x_2_1
-        -16.85951987986099f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_3_1
-        -3806.5462663914545f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_1]: q_transverse_3_1
-        -927.5866896275548f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_3_2]: q_transverse_3_2
-        -0.3866727482165122f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_transverse_1_1
+        16.85951987986099f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_3_1
+        3806.5462663914545f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_1]: q_transverse_3_1
+        927.5866896275548f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 3806.5462663914545f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_2]: q_transverse_3_2
+        0.3866727482165122f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_transverse_1_1
         1.3717105668948557f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_transverse_2_1
         1.5847584406191644f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_transverse_3_1
-        -10.956449728152165f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_transverse_2_1
-        -0.3388157695230456f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_transverse_3_1
-        -33.71903975972198f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, theta]: omega q_transverse_3_1
-        0.2500000000000002f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1^2
-        0.25000000000000017f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1^2
-        -0.09666818705412805f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2
-        -2.7391124320380413f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2
-        -8.429759939930495f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2
-        0.5000000000000007f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
-        123.27210407397995f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 u_transverse_2_2
-        -84.57941292796812f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 u_transverse_3_2
-        106.61517567288315f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_3_2 u_transverse_3_2
-        -48.21534491477588f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2^2 q_transverse_2_2
-        17.163907818662477f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2^2 q_transverse_3_2
-        57.6984096532959f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_2_2 u_transverse_3_2
-        -12.526542160578932f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_2_2^2
-        -9.17804762168143f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_3_2^2
-        -18.35609524336286f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        28.84920482664795f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_2_2^2 q_transverse_3_2
-        11.797443208348533f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 q_transverse_3_2 u_transverse_3_2^2
-        56.367758892808965f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_1_2^2
-        -42.28970646398406f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2 u_transverse_3_2
-        30.818026018494987f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2^2
-        26.65379391822079f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_3_2^2
-        115.9656720301957f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_2_2 u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -12.991065069941005f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_2_2 u_transverse_2_2^2 q_transverse_3_2
-        -2.6993291244377255f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_2_2 q_transverse_3_2 u_transverse_3_2^2
-        42.735065676734344f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_2_2^2
-        28.991418007548926f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_3_2^2
-        40.62832635299321f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_3_2^2 u_transverse_3_2^2
-        -5.5622777268469905f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_1_2 u_transverse_1_2
-        0.6090264745876968f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_1_2 u_transverse_2_2
-        0.10196250235336227f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_1_2 u_transverse_3_2
-        -4.45498736879192f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_2_2 u_transverse_2_2
-        1.048139940672173f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_2_2 u_transverse_3_2
-        -4.029759229805129f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_3_2 u_transverse_3_2
-        0.16666666666666674f64 * (c_a * c_a * c_a) * c_b * c_rho, // energy: omega^2
-        37.408893284584266f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_2_2
-        -3.5722002698669537f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_3_2
-        80.66573632666795f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2 q_transverse_3_1 q_transverse_3_2
-        -5.393956270383824f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2^2 q_transverse_2_1
-        -3.993643430685104f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2^2 q_transverse_3_1
-        16.381822641262552f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_2_2 q_transverse_3_2
-        -33.286740756129426f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_2_2^2
-        -34.35738386925304f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_3_1^2
-        8.190911320631276f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1^2 q_transverse_3_1
-        -11.095580252043142f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1^3
-        -68.71476773850608f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        -55.06056361968179f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_3_1 q_transverse_3_2^2
-        -18.353521206560597f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_3_1^3
-        3.4475793756834614f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_1_2^2
-        -1.7861001349334769f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1 q_transverse_3_1
-        9.352223321146067f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1^2
-        20.16643408166699f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_3_1^2
-        -1.7979854234612747f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^3 q_transverse_2_1
-        -1.3312144768950347f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^3 q_transverse_3_1
-        0.5745965626139102f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^4
-        -61.843290964655466f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_2_2 q_transverse_3_2^2
-        14.743640377136295f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_2_2^2 q_transverse_3_2
-        -19.97204445367765f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_2_2^3
-        -33.03633817180907f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_3_2^3
-        -3.214980242880258f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_2_2 q_transverse_3_2
-        16.83400197806292f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_2_2^2
-        36.29958134700057f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_3_2^2
-        -3.2363737622302935f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^3 q_transverse_2_2
-        -2.396186058411062f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^3 q_transverse_3_2
-        1.0342738127050384f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^4
-        459.1789840972974f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        -36.525508054693375f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_2_2^2 q_transverse_3_1
-        -44.50640366025601f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_3_2^2
-        -14.835467886752003f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_3_1^3
-        108.5441741462563f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_2_2^2
-        114.79474602432435f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_3_1^2
-        -12.175169351564458f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^3 q_transverse_3_1
-        18.090695691042715f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^4
-        -26.703842196153598f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2 q_transverse_3_2^3
-        206.6305428437838f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^2 q_transverse_3_2^2
-        -21.91530483281602f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^3 q_transverse_3_2
-        32.56325224387688f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^4
-        749.8706376965422f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2 q_transverse_3_2^2
-        124.97843961609036f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^4
-        224.9611913089626f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_2^4
-        9.193545001822564f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 u_transverse_1_2
-        -7.191941693845099f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 u_transverse_2_2
-        -5.324857907580139f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 u_transverse_3_2
-        31.29152570682579f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -2.9776419151156945f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
-        73.78132313667822f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -3.5959708469225493f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1^2 q_transverse_2_1
-        -2.6624289537900694f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1^2 q_transverse_3_1
-        12.234735155516953f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_1_2 u_transverse_2_1 u_transverse_2_2
-        -1.1891167095025184f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_1_2 u_transverse_2_1 u_transverse_3_2
-        13.768826379979453f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_1_2 u_transverse_3_1 u_transverse_3_2
-        3.891766478131675f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
-        -22.191160504086284f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_2_1^2
-        -10.218030936883967f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_3_1^2
-        -44.38232100817257f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        24.980112326261754f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 u_transverse_2_2 q_transverse_3_2
-        -58.49673680162212f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        12.490056163130877f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1^2 q_transverse_3_1
-        -20.436061873767933f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
-        -36.707042413121194f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_3_1 u_transverse_3_1^2
-        -73.41408482624239f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        2.298386250455641f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_1_1^2
-        -0.5945583547512592f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1 u_transverse_3_1
-        3.058683788879238f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1^2
-        3.4422065949948633f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_3_1^2
-        56.32474627228642f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 u_transverse_2_2
-        -5.359755447208249f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 u_transverse_3_2
-        132.80638164602078f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_3_2 u_transverse_3_2
-        -6.472747524460587f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2^2 q_transverse_2_2
-        -4.792372116822124f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2^2 q_transverse_3_2
-        7.005179660637014f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_2_2 u_transverse_3_2
-        -39.9440889073553f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_2_2^2
-        -18.392455686391134f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_3_2^2
-        -105.29412624291979f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        22.482101093635574f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_2_2^2 q_transverse_3_2
-        -66.07267634361814f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_3_2 u_transverse_3_2^2
-        4.1370952508201535f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_1_2^2
-        -1.0702050385522663f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2 u_transverse_3_2
-        5.505630819982628f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2^2
-        6.195971870990753f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_3_2^2
-        289.45113105668344f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        -48.70067740625783f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_2_2 u_transverse_3_2
-        414.44132381954626f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        -24.350338703128916f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1^2 q_transverse_3_1
-        89.47532055550226f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
-        -29.670935773504006f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 q_transverse_3_1 u_transverse_3_1^2
-        -59.34187154700801f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        72.36278276417086f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_2_1^2
-        22.368830138875566f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_3_1^2
-        745.9943828751832f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2 u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -43.83060966563204f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2 u_transverse_2_2^2 q_transverse_3_2
-        -53.407684392307196f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2 q_transverse_3_2 u_transverse_3_2^2
-        130.25300897550753f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_2_2^2
-        40.26389424997601f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_3_2^2
-        1999.6550338574457f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1 u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        499.9137584643614f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1^2 u_transverse_3_1^2
-        899.8447652358504f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_2^2 u_transverse_3_2^2
-        0.6168502750680854f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_1_1^2
-        5.551652475612769f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_2_1^2
-        0.6168502750680854f64 * c_inv_a * c_b * c_beta2, // energy: q_stretch_y_1_1^2
-        -88.55850323594385f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_1_2 q_transverse_2_2
-        47.298185845519264f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_1_2 q_transverse_3_2
-        27.886669912071856f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_1_2^2
-        -268.22933327864246f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_2_2 q_transverse_3_2
-        194.50439416781393f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_2_2^2
-        463.7933448137774f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_3_2^2
-        6.181181684163099f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_1^2
-        242.75940925668584f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_1^2
-        1903.2731331957273f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_3_1^2
+        10.956449728152165f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_transverse_2_1
+        0.3388157695230456f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_transverse_3_1
+        33.71903975972198f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, theta]: omega q_transverse_3_1
         0.21216880750601447f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1
         0.02499341957757128f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_1_1 q_transverse_3_1
-        -2.133333333333335f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_1_2 u_transverse_1_2
+        2.133333333333335f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_1_2 u_transverse_1_2
         2.779850873789449f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_1_2 u_transverse_2_2
         2.6312526668363714f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_1_2 u_transverse_3_2
-        -11.613956902712856f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        11.613956902712856f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
         1.287593711041997f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_2_1 u_transverse_3_1
-        -0.15807824614458188f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_2_1 q_transverse_3_1
-        -31.340841685310647f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -1.0666666666666675f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_1_1
+        0.15807824614458188f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_2_1 q_transverse_3_1
+        31.340841685310647f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_3_1 u_transverse_3_1
+        1.0666666666666675f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_1_1
         1.3899254368947245f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_2_1
         1.3156263334181857f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_3_1
         0.7723179013909046f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_2_1 q_transverse_3_1
         3.8628147043003276f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_2_1^2
         13.693479931496546f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_3_1^2
-        -31.34084168531065f64 * c_b * c_rho, // energy: omega q_transverse_1_2 q_transverse_3_1 u_transverse_3_2
+        31.34084168531065f64 * c_b * c_rho, // energy: omega q_transverse_1_2 q_transverse_3_1 u_transverse_3_2
         7.725629408600655f64 * c_b * c_rho, // energy: omega u_transverse_1_2 q_transverse_2_1 q_transverse_2_2
         27.38695986299309f64 * c_b * c_rho, // energy: omega u_transverse_1_2 q_transverse_3_1 q_transverse_3_2
-        -2.2671025847713686f64 * c_b * c_rho, // energy: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1
+        2.2671025847713686f64 * c_b * c_rho, // energy: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1
         2.1333333333333413f64 * c_b * c_rho, // energy: omega q_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        -9.230758191380177f64 * c_b * c_rho, // energy: omega q_transverse_2_1 q_transverse_2_2 u_transverse_3_2
+        9.230758191380177f64 * c_b * c_rho, // energy: omega q_transverse_2_1 q_transverse_2_2 u_transverse_3_2
         0.409294630982262f64 * c_b * c_rho, // energy: omega q_transverse_2_1 q_transverse_3_1 u_transverse_3_1
         1.0666666666666706f64 * c_b * c_rho, // energy: omega q_transverse_2_1^2 u_transverse_2_1
-        -4.615379095690089f64 * c_b * c_rho, // energy: omega q_transverse_2_1^2 u_transverse_3_1
+        4.615379095690089f64 * c_b * c_rho, // energy: omega q_transverse_2_1^2 u_transverse_3_1
         1.8816754628531234f64 * c_b * c_rho, // energy: omega u_transverse_2_1 q_transverse_3_1^2
         0.40929463098226204f64 * c_b * c_rho, // energy: omega q_transverse_2_2 q_transverse_3_1 u_transverse_3_2
         3.7633509257062467f64 * c_b * c_rho, // energy: omega u_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        -2.133333333333334f64 * c_b * c_rho, // energy: omega q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        -1.066666666666667f64 * c_b * c_rho, // energy: omega q_transverse_3_1^2 u_transverse_3_1
+        2.133333333333334f64 * c_b * c_rho, // energy: omega q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        1.066666666666667f64 * c_b * c_rho, // energy: omega q_transverse_3_1^2 u_transverse_3_1
+        0.16666666666666674f64 * (c_a * c_a * c_a) * c_b * c_rho
+            + 0.5f64 * c_hub_inertia, // energy: omega^2
         0.6526684471693744f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
         1.0320308213726133f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_1_1 q_transverse_3_1
-        -0.7019270020415677f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_1_1^2
-        -0.712455660272482f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
-        -3.7693480719623484f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_2_1^2
-        -10.620567753700424f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_3_1^2
-        -1.3922120050381894f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_1_1 q_transverse_2_1
-        -0.16014208850735892f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_1_1 q_transverse_3_1
+        0.7019270020415677f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_1_1^2
+        0.712455660272482f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
+        3.7693480719623484f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_2_1^2
+        10.620567753700424f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_3_1^2
+        0.2500000000000002f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1^2
+        1.3922120050381894f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_1_1 q_transverse_2_1
+        0.16014208850735892f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_1_1 q_transverse_3_1
         0.27773451275127564f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_1_1^2
-        -3.1273711543916116f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_2_1 q_transverse_3_1
+        3.1273711543916116f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_2_1 q_transverse_3_1
         1.4878121274885405f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_2_1^2
         2.8467681410176344f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_3_1^2
-        -1.4038540040831353f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
-        -7.538696143924697f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
-        -21.24113550740085f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_3_1 u_transverse_3_1
+        0.25000000000000017f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1^2
+        37.408893284584266f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_2_2
+        3.5722002698669537f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_3_2
+        80.66573632666795f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2 q_transverse_3_1 q_transverse_3_2
+        5.393956270383824f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2^2 q_transverse_2_1
+        3.993643430685104f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2^2 q_transverse_3_1
+        16.381822641262552f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_2_2 q_transverse_3_2
+        33.286740756129426f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_2_2^2
+        34.35738386925304f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_3_1^2
+        8.190911320631276f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1^2 q_transverse_3_1
+        11.095580252043142f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1^3
+        68.71476773850608f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
+        55.06056361968179f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_3_1 q_transverse_3_2^2
+        18.353521206560597f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_3_1^3
+        0.09666818705412805f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2
+        3.4475793756834614f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_1_2^2
+        1.7861001349334769f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1 q_transverse_3_1
+        9.352223321146067f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1^2
+        20.16643408166699f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_3_1^2
+        1.7979854234612747f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^3 q_transverse_2_1
+        1.3312144768950347f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^3 q_transverse_3_1
+        0.5745965626139102f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^4
+        61.843290964655466f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_2_2 q_transverse_3_2^2
+        14.743640377136295f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_2_2^2 q_transverse_3_2
+        19.97204445367765f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_2_2^3
+        33.03633817180907f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_3_2^3
+        3.214980242880258f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_2_2 q_transverse_3_2
+        16.83400197806292f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_2_2^2
+        36.29958134700057f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_3_2^2
+        3.2363737622302935f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^3 q_transverse_2_2
+        2.396186058411062f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^3 q_transverse_3_2
+        1.0342738127050384f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^4
+        459.1789840972974f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
+        36.525508054693375f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_2_2^2 q_transverse_3_1
+        44.50640366025601f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_3_2^2
+        14.835467886752003f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_3_1^3
+        2.7391124320380413f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2
+        108.5441741462563f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_2_2^2
+        114.79474602432435f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_3_1^2
+        12.175169351564458f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^3 q_transverse_3_1
+        18.090695691042715f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^4
+        26.703842196153598f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2 q_transverse_3_2^3
+        206.6305428437838f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^2 q_transverse_3_2^2
+        21.91530483281602f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^3 q_transverse_3_2
+        32.56325224387688f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^4
+        8.429759939930495f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2
+        749.8706376965422f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2 q_transverse_3_2^2
+        124.97843961609036f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^4
+        224.9611913089626f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_2^4
+        0.6168502750680854f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_1_1^2
+        1.4038540040831353f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
+        7.538696143924697f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
+        21.24113550740085f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_3_1 u_transverse_3_1
+        5.551652475612769f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_2_1^2
         0.5554690255025513f64 * c_b * c_rho, // energy: u_stretch_x_2_1 q_transverse_1_1 u_transverse_1_1
         2.975624254977081f64 * c_b * c_rho, // energy: u_stretch_x_2_1 q_transverse_2_1 u_transverse_2_1
         5.693536282035269f64 * c_b * c_rho, // energy: u_stretch_x_2_1 q_transverse_3_1 u_transverse_3_1
-        0.5f64 * c_hub_inertia, // energy: omega^2
+        0.6168502750680854f64 * c_inv_a * c_b * c_beta2, // energy: q_stretch_y_1_1^2
+        5.5622777268469905f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_1_2 u_transverse_1_2
+        0.6090264745876968f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_1_2 u_transverse_2_2
+        0.10196250235336227f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_1_2 u_transverse_3_2
+        4.45498736879192f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_2_2 u_transverse_2_2
+        1.048139940672173f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_2_2 u_transverse_3_2
+        4.029759229805129f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_3_2 u_transverse_3_2
+        9.193545001822564f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 u_transverse_1_2
+        7.191941693845099f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 u_transverse_2_2
+        5.324857907580139f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 u_transverse_3_2
+        31.29152570682579f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        2.9776419151156945f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
+        73.78132313667822f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
+        3.5959708469225493f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1^2 q_transverse_2_1
+        2.6624289537900694f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1^2 q_transverse_3_1
+        12.234735155516953f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_1_2 u_transverse_2_1 u_transverse_2_2
+        1.1891167095025184f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_1_2 u_transverse_2_1 u_transverse_3_2
+        13.768826379979453f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_1_2 u_transverse_3_1 u_transverse_3_2
+        3.891766478131675f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
+        22.191160504086284f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_2_1^2
+        10.218030936883967f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_3_1^2
+        44.38232100817257f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
+        24.980112326261754f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 u_transverse_2_2 q_transverse_3_2
+        58.49673680162212f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
+        12.490056163130877f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1^2 q_transverse_3_1
+        20.436061873767933f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
+        36.707042413121194f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_3_1 u_transverse_3_1^2
+        73.41408482624239f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        6.181181684163099f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_1^2
+        2.298386250455641f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_1_1^2
+        0.5945583547512592f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1 u_transverse_3_1
+        3.058683788879238f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1^2
+        3.4422065949948633f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_3_1^2
+        123.27210407397995f64 * c_a * c_inv_b * c_rho
+            + 56.32474627228642f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 u_transverse_2_2
+        84.57941292796812f64 * c_a * c_inv_b * c_rho
+            + 5.359755447208249f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 u_transverse_3_2
+        106.61517567288315f64 * c_a * c_inv_b * c_rho
+            + 132.80638164602078f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_3_2 u_transverse_3_2
+        48.21534491477588f64 * c_a * c_inv_b * c_rho
+            + 6.472747524460587f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2^2 q_transverse_2_2
+        17.163907818662477f64 * c_a * c_inv_b * c_rho
+            + -4.792372116822124f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2^2 q_transverse_3_2
+        57.6984096532959f64 * c_a * c_inv_b * c_rho
+            + 7.005179660637014f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_2_2 u_transverse_3_2
+        12.526542160578932f64 * c_a * c_inv_b * c_rho
+            + 39.9440889073553f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_2_2^2
+        9.17804762168143f64 * c_a * c_inv_b * c_rho
+            + 18.392455686391134f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_3_2^2
+        18.35609524336286f64 * c_a * c_inv_b * c_rho
+            + 105.29412624291979f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
+        28.84920482664795f64 * c_a * c_inv_b * c_rho
+            + 22.482101093635574f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_2_2^2 q_transverse_3_2
+        11.797443208348533f64 * c_a * c_inv_b * c_rho
+            + -66.07267634361814f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_3_2 u_transverse_3_2^2
+        27.886669912071856f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 6.181181684163099f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_2^2
+        56.367758892808965f64 * c_a * c_inv_b * c_rho
+            + 4.1370952508201535f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_1_2^2
+        42.28970646398406f64 * c_a * c_inv_b * c_rho
+            + 1.0702050385522663f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2 u_transverse_3_2
+        30.818026018494987f64 * c_a * c_inv_b * c_rho
+            + 5.505630819982628f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2^2
+        26.65379391822079f64 * c_a * c_inv_b * c_rho
+            + 6.195971870990753f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_3_2^2
+        289.45113105668344f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
+        48.70067740625783f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_2_2 u_transverse_3_2
+        414.44132381954626f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
+        24.350338703128916f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1^2 q_transverse_3_1
+        89.47532055550226f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
+        29.670935773504006f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 q_transverse_3_1 u_transverse_3_1^2
+        59.34187154700801f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        242.75940925668584f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_1^2
+        72.36278276417086f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_2_1^2
+        22.368830138875566f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_3_1^2
+        0.5000000000000007f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
+        115.9656720301957f64 * c_a * c_inv_b * c_rho
+            + 745.9943828751832f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2 u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
+        12.991065069941005f64 * c_a * c_inv_b * c_rho
+            + 43.83060966563204f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2 u_transverse_2_2^2 q_transverse_3_2
+        2.6993291244377255f64 * c_a * c_inv_b * c_rho
+            + 53.407684392307196f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2 q_transverse_3_2 u_transverse_3_2^2
+        194.50439416781393f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 242.75940925668584f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_2^2
+        42.735065676734344f64 * c_a * c_inv_b * c_rho
+            + 130.25300897550753f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_2_2^2
+        28.991418007548926f64 * c_a * c_inv_b * c_rho
+            + 40.26389424997601f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_3_2^2
+        1999.6550338574457f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1 u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        1903.2731331957273f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_3_1^2
+        499.9137584643614f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1^2 u_transverse_3_1^2
+        463.7933448137774f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 1903.2731331957273f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_3_2^2
+        40.62832635299321f64 * c_a * c_inv_b * c_rho
+            + 899.8447652358504f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_2^2 u_transverse_3_2^2
+        1.3053368943387489f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
+        2.0640616427452265f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_3_1
+        1.424911320544964f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
+        2.784424010076379f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_1_1 q_transverse_2_1
+        0.32028417701471784f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_1_1 q_transverse_3_1
+        6.254742308783223f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_2_1 q_transverse_3_1
         74.81778656916853f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_2_2
-        -7.144400539733907f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_3_2
+        7.144400539733907f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_3_2
         161.3314726533359f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2 q_transverse_3_1 q_transverse_3_2
-        -10.787912540767648f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2^2 q_transverse_2_1
-        -7.987286861370208f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2^2 q_transverse_3_1
+        10.787912540767648f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2^2 q_transverse_2_1
+        7.987286861370208f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2^2 q_transverse_3_1
         32.763645282525104f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1 q_transverse_2_2 q_transverse_3_2
-        -66.57348151225885f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1 q_transverse_2_2^2
-        -137.42953547701217f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        -110.12112723936357f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_3_1 q_transverse_3_2^2
+        66.57348151225885f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1 q_transverse_2_2^2
+        137.42953547701217f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
+        110.12112723936357f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_3_1 q_transverse_3_2^2
         6.895158751366923f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1^2 q_transverse_1_2^2
         18.704446642292133f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1^2 q_transverse_2_1^2
         40.33286816333398f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1^2 q_transverse_3_1^2
         1.1491931252278205f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1^4
-        -123.68658192931093f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_2^2
+        123.68658192931093f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_2^2
         29.48728075427259f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2 q_transverse_2_2^2 q_transverse_3_2
-        -6.429960485760516f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^2 q_transverse_2_2 q_transverse_3_2
+        39.9440889073553f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2 q_transverse_2_2^3
+        66.07267634361814f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2 q_transverse_3_2^3
+        6.429960485760516f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^2 q_transverse_2_2 q_transverse_3_2
         33.66800395612584f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^2 q_transverse_2_2^2
         72.59916269400114f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^2 q_transverse_3_2^2
+        6.472747524460587f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^3 q_transverse_2_2
+        4.792372116822124f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^3 q_transverse_3_2
         2.0685476254100768f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^4
         918.3579681945948f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        -73.05101610938675f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_2_2^2 q_transverse_3_1
-        -89.01280732051202f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_3_1 q_transverse_3_2^2
+        73.05101610938675f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_2_2^2 q_transverse_3_1
+        89.01280732051202f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_3_1 q_transverse_3_2^2
         217.0883482925126f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1^2 q_transverse_2_2^2
         229.5894920486487f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1^2 q_transverse_3_1^2
         36.18139138208543f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1^4
+        53.407684392307196f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_2 q_transverse_3_2^3
         413.2610856875676f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_2^2 q_transverse_3_2^2
+        43.83060966563204f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_2^3 q_transverse_3_2
         65.12650448775376f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_2^4
         1499.7412753930844f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_3_1^2 q_transverse_3_2^2
         249.9568792321807f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_3_1^4
         449.9223826179252f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_3_2^4
-        1.3053368943387489f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
-        2.0640616427452265f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_3_1
-        -1.424911320544964f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
-        -2.784424010076379f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_1_1 q_transverse_2_1
-        -0.32028417701471784f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_1_1 q_transverse_3_1
-        -6.254742308783223f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_2_1 q_transverse_3_1
     ]
 }
 /// Number of gains (run-time matrix products the acceleration reads).
 const NG: usize = 261;
 /// Block 0 of the gains: (9 rows) × (23 basis monomials), terms (row, monomial, number, compound).
-const GAIN_TERMS_0: [(usize, usize, f64, usize); 52] = [
-    (0, 0, 1.0f64, 26),
-    (0, 1, 1.0f64, 27),
-    (0, 2, 1.0f64, 28),
-    (0, 3, 1.0f64, 19),
-    (0, 4, 1.0f64, 29),
-    (0, 5, 1.0f64, 30),
-    (1, 0, 1.0f64, 31),
-    (1, 1, 1.0f64, 32),
-    (1, 2, 1.0f64, 33),
-    (1, 6, 1.0f64, 20),
-    (1, 4, 1.0f64, 34),
-    (1, 7, 1.0f64, 35),
-    (2, 8, 1.0f64, 36),
-    (3, 9, 1.0f64, 37),
-    (3, 10, 1.0f64, 38),
-    (3, 11, 1.0f64, 39),
-    (3, 12, 1.0f64, 40),
-    (3, 13, 1.0f64, 41),
-    (3, 14, 1.0f64, 42),
-    (4, 15, 1.0f64, 39),
-    (4, 16, 1.0f64, 40),
-    (4, 17, 1.0f64, 41),
-    (4, 18, 1.0f64, 42),
-    (4, 18, 1.0f64, 43),
-    (4, 19, 1.0f64, 44),
-    (4, 20, 1.0f64, 45),
-    (5, 9, 1.0f64, 46),
-    (5, 10, 1.0f64, 47),
-    (5, 11, 1.0f64, 40),
-    (5, 12, 1.0f64, 48),
-    (5, 13, 1.0f64, 49),
-    (5, 21, 1.0f64, 50),
-    (6, 15, 1.0f64, 40),
-    (6, 16, 1.0f64, 48),
-    (6, 17, 1.0f64, 49),
-    (6, 18, 1.0f64, 44),
-    (6, 19, 1.0f64, 50),
-    (6, 19, 1.0f64, 51),
-    (6, 20, 1.0f64, 52),
-    (7, 9, 1.0f64, 53),
-    (7, 10, 1.0f64, 54),
-    (7, 11, 1.0f64, 41),
-    (7, 12, 1.0f64, 49),
-    (7, 13, 1.0f64, 55),
-    (7, 22, 1.0f64, 56),
-    (8, 15, 1.0f64, 41),
-    (8, 16, 1.0f64, 49),
-    (8, 17, 1.0f64, 55),
-    (8, 18, 1.0f64, 45),
-    (8, 19, 1.0f64, 52),
-    (8, 20, 1.0f64, 56),
-    (8, 20, 1.0f64, 57),
+const GAIN_TERMS_0: [(usize, usize, f64, usize); 49] = [
+    (0, 0, -1.0f64, 17),
+    (0, 1, -1.0f64, 18),
+    (0, 2, -1.0f64, 19),
+    (0, 3, 1.0f64, 12),
+    (0, 4, 1.0f64, 20),
+    (0, 5, -1.0f64, 21),
+    (1, 0, 1.0f64, 22),
+    (1, 1, -1.0f64, 23),
+    (1, 2, -1.0f64, 24),
+    (1, 6, 1.0f64, 13),
+    (1, 4, -1.0f64, 25),
+    (1, 7, -1.0f64, 26),
+    (2, 8, -1.0f64, 27),
+    (3, 9, 1.0f64, 17),
+    (3, 10, -1.0f64, 22),
+    (3, 11, -1.0f64, 28),
+    (3, 12, 1.0f64, 29),
+    (3, 13, 1.0f64, 30),
+    (3, 14, -1.0f64, 31),
+    (4, 15, -1.0f64, 28),
+    (4, 16, 1.0f64, 29),
+    (4, 17, 1.0f64, 30),
+    (4, 18, -1.0f64, 32),
+    (4, 19, 1.0f64, 33),
+    (4, 20, -1.0f64, 34),
+    (5, 9, 1.0f64, 18),
+    (5, 10, 1.0f64, 23),
+    (5, 11, 1.0f64, 29),
+    (5, 12, -1.0f64, 35),
+    (5, 13, -1.0f64, 36),
+    (5, 21, -1.0f64, 37),
+    (6, 15, 1.0f64, 29),
+    (6, 16, -1.0f64, 35),
+    (6, 17, -1.0f64, 36),
+    (6, 18, 1.0f64, 33),
+    (6, 19, -1.0f64, 38),
+    (6, 20, 1.0f64, 39),
+    (7, 9, 1.0f64, 19),
+    (7, 10, 1.0f64, 24),
+    (7, 11, 1.0f64, 30),
+    (7, 12, -1.0f64, 36),
+    (7, 13, -1.0f64, 40),
+    (7, 22, -1.0f64, 41),
+    (8, 15, 1.0f64, 30),
+    (8, 16, -1.0f64, 36),
+    (8, 17, -1.0f64, 40),
+    (8, 18, -1.0f64, 34),
+    (8, 19, 1.0f64, 39),
+    (8, 20, -1.0f64, 42),
 ];
 /// Block 1 of the gains: (9 rows) × (6 basis monomials), terms (row, monomial, number, compound).
 const GAIN_TERMS_1: [(usize, usize, f64, usize); 15] = [
-    (0, 0, 1.0f64, 4),
-    (0, 1, 1.0f64, 5),
-    (0, 2, 1.0f64, 6),
-    (1, 0, 1.0f64, 7),
-    (1, 1, 1.0f64, 8),
-    (1, 2, 1.0f64, 9),
-    (3, 3, 1.0f64, 10),
-    (3, 4, 1.0f64, 11),
-    (3, 5, 1.0f64, 12),
-    (5, 3, 1.0f64, 13),
-    (5, 4, 1.0f64, 14),
-    (5, 5, 1.0f64, 15),
-    (7, 3, 1.0f64, 16),
-    (7, 4, 1.0f64, 17),
-    (7, 5, 1.0f64, 18),
+    (0, 0, 1.0f64, 3),
+    (0, 1, 1.0f64, 4),
+    (0, 2, 1.0f64, 5),
+    (1, 0, -1.0f64, 6),
+    (1, 1, 1.0f64, 7),
+    (1, 2, 1.0f64, 8),
+    (3, 3, -1.0f64, 3),
+    (3, 4, 1.0f64, 6),
+    (3, 5, -1.0f64, 9),
+    (5, 3, -1.0f64, 4),
+    (5, 4, -1.0f64, 7),
+    (5, 5, -1.0f64, 10),
+    (7, 3, -1.0f64, 5),
+    (7, 4, -1.0f64, 8),
+    (7, 5, -1.0f64, 11),
 ];
 /// The gains from the compounds: G = T P̂, T the inverse of the deformation block of M (free hub) (constant, 9 × 9); `None` when it is singular.
 const fn gains(k: &[f64; NK]) -> Option<[f64; NG]> {
     let mut m = [0.0f64; 9 * 9];
-    m[0] = k[19];
-    m[10] = k[20];
-    m[20] = k[19];
-    m[30] = k[21];
-    m[40] = k[21];
-    m[50] = k[22];
-    m[60] = k[22];
-    m[70] = k[23];
-    m[80] = k[23];
+    m[0] = k[12];
+    m[10] = k[13];
+    m[20] = k[12];
+    m[30] = k[14];
+    m[40] = k[14];
+    m[50] = k[15];
+    m[60] = k[15];
+    m[70] = k[16];
+    m[80] = k[16];
     let (mut work, mut t) = ([0.0f64; 9 * 9], [0.0f64; 9 * 9]);
     if !kanegen_runtime::coef::invert(&m, 9, &mut work, &mut t) {
         return None;
@@ -683,27 +674,30 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_1_1 = q[4];
         let q_transverse_2_1 = q[6];
         let q_transverse_3_1 = q[8];
+        let e0 = -K[9];
+        let e1 = -K[10];
+        let e2 = -K[11];
         out.fill(0.0);
-        out[0] = K[2] + K[3] + q_stretch_x_1_1 * K[0] + q_stretch_x_2_1 * K[1];
-        out[1] = q_transverse_1_1 * K[4] + q_transverse_2_1 * K[5]
-            + q_transverse_3_1 * K[6];
-        out[2] = q_transverse_1_1 * K[7] + q_transverse_2_1 * K[8]
-            + q_transverse_3_1 * K[9];
-        out[4] = K[12] + q_stretch_x_1_1 * K[10] + q_stretch_x_2_1 * K[11];
-        out[6] = K[15] + q_stretch_x_1_1 * K[13] + q_stretch_x_2_1 * K[14];
-        out[8] = K[18] + q_stretch_x_1_1 * K[16] + q_stretch_x_2_1 * K[17];
-        out[11] = K[19];
-        out[22] = K[20];
-        out[33] = K[19];
-        out[40] = K[12];
-        out[44] = K[21];
-        out[55] = K[21];
-        out[60] = K[15];
-        out[66] = K[22];
-        out[77] = K[22];
-        out[80] = K[18];
-        out[88] = K[23];
-        out[99] = K[23];
+        out[0] = K[0] + q_stretch_x_1_1 * K[1] - q_stretch_x_2_1 * K[2];
+        out[1] = q_transverse_1_1 * K[3] + q_transverse_2_1 * K[4]
+            + q_transverse_3_1 * K[5];
+        out[2] = q_transverse_2_1 * K[7] - q_transverse_1_1 * K[6]
+            + q_transverse_3_1 * K[8];
+        out[4] = q_stretch_x_2_1 * K[6] - q_stretch_x_1_1 * K[3] + e0;
+        out[6] = e1 - q_stretch_x_1_1 * K[4] - q_stretch_x_2_1 * K[7];
+        out[8] = e2 - q_stretch_x_1_1 * K[5] - q_stretch_x_2_1 * K[8];
+        out[11] = K[12];
+        out[22] = K[13];
+        out[33] = K[12];
+        out[40] = e0;
+        out[44] = K[14];
+        out[55] = K[14];
+        out[60] = e1;
+        out[66] = K[15];
+        out[77] = K[15];
+        out[80] = e2;
+        out[88] = K[16];
+        out[99] = K[16];
     }
     fn forcing(
         &self,
@@ -731,42 +725,42 @@ impl kanegen_runtime::Model for Model {
         let u_transverse_3_1 = u[8];
         let q_transverse_3_2 = q[9];
         let e0 = omega * omega;
-        out[0] = omega * (u_stretch_x_1_1 * K[24] + u_stretch_x_2_1 * K[25]);
+        out[0] = omega * (u_stretch_x_2_1 * K[2] - u_stretch_x_1_1 * K[1]);
         out[1] = omega
-            * (omega * (K[29] + q_stretch_x_1_1 * K[19]) + u_transverse_1_1 * K[26]
-                + u_transverse_2_1 * K[27] + u_transverse_3_1 * K[28])
-            + q_stretch_x_1_1 * K[30];
+            * (omega * (K[20] + q_stretch_x_1_1 * K[12]) - u_transverse_1_1 * K[17]
+                - u_transverse_2_1 * K[18] - u_transverse_3_1 * K[19])
+            - q_stretch_x_1_1 * K[21];
         out[2] = omega
-            * (omega * (K[34] + q_stretch_x_2_1 * K[20]) + u_transverse_1_1 * K[31]
-                + u_transverse_2_1 * K[32] + u_transverse_3_1 * K[33])
-            + q_stretch_x_2_1 * K[35];
-        out[3] = q_stretch_y_1_1 * K[36];
+            * (omega * (q_stretch_x_2_1 * K[13] - K[25]) + u_transverse_1_1 * K[22]
+                - u_transverse_2_1 * K[23] - u_transverse_3_1 * K[24])
+            - q_stretch_x_2_1 * K[26];
+        out[3] = -q_stretch_y_1_1 * K[27];
         out[4] = omega
             * (omega
-                * (q_transverse_1_1 * K[39] + q_transverse_2_1 * K[40]
-                    + q_transverse_3_1 * K[41]) + u_stretch_x_1_1 * K[37]
-                + u_stretch_x_2_1 * K[38]) + q_transverse_1_1 * K[42];
-        out[5] = (q_transverse_1_2 * K[39] + q_transverse_2_2 * K[40]
-            + q_transverse_3_2 * K[41]) * e0 + q_transverse_1_2 * (K[42] + K[43])
-            + q_transverse_2_2 * K[44] + q_transverse_3_2 * K[45];
+                * (q_transverse_2_1 * K[29] - q_transverse_1_1 * K[28]
+                    + q_transverse_3_1 * K[30]) + u_stretch_x_1_1 * K[17]
+                - u_stretch_x_2_1 * K[22]) - q_transverse_1_1 * K[31];
+        out[5] = (q_transverse_2_2 * K[29] - q_transverse_1_2 * K[28]
+            + q_transverse_3_2 * K[30]) * e0 - q_transverse_1_2 * K[32]
+            + q_transverse_2_2 * K[33] - q_transverse_3_2 * K[34];
         out[6] = omega
             * (omega
-                * (q_transverse_1_1 * K[40] + q_transverse_2_1 * K[48]
-                    + q_transverse_3_1 * K[49]) + u_stretch_x_1_1 * K[46]
-                + u_stretch_x_2_1 * K[47]) + q_transverse_2_1 * K[50];
+                * (q_transverse_1_1 * K[29] - q_transverse_2_1 * K[35]
+                    - q_transverse_3_1 * K[36]) + u_stretch_x_1_1 * K[18]
+                + u_stretch_x_2_1 * K[23]) - q_transverse_2_1 * K[37];
         out[7] = e0
-            * (q_transverse_1_2 * K[40] + q_transverse_2_2 * K[48]
-                + q_transverse_3_2 * K[49]) + q_transverse_2_2 * (K[50] + K[51])
-            + q_transverse_1_2 * K[44] + q_transverse_3_2 * K[52];
+            * (q_transverse_1_2 * K[29] - q_transverse_2_2 * K[35]
+                - q_transverse_3_2 * K[36]) + q_transverse_1_2 * K[33]
+            - q_transverse_2_2 * K[38] + q_transverse_3_2 * K[39];
         out[8] = omega
             * (omega
-                * (q_transverse_1_1 * K[41] + q_transverse_2_1 * K[49]
-                    + q_transverse_3_1 * K[55]) + u_stretch_x_1_1 * K[53]
-                + u_stretch_x_2_1 * K[54]) + q_transverse_3_1 * K[56];
+                * (q_transverse_1_1 * K[30] - q_transverse_2_1 * K[36]
+                    - q_transverse_3_1 * K[40]) + u_stretch_x_1_1 * K[19]
+                + u_stretch_x_2_1 * K[24]) - q_transverse_3_1 * K[41];
         out[9] = e0
-            * (q_transverse_1_2 * K[41] + q_transverse_2_2 * K[49]
-                + q_transverse_3_2 * K[55]) + q_transverse_3_2 * (K[56] + K[57])
-            + q_transverse_1_2 * K[45] + q_transverse_2_2 * K[52];
+            * (q_transverse_1_2 * K[30] - q_transverse_2_2 * K[36]
+                - q_transverse_3_2 * K[40]) - q_transverse_1_2 * K[34]
+            + q_transverse_2_2 * K[39] - q_transverse_3_2 * K[42];
     }
     fn mass_v_dq(
         &self,
@@ -779,20 +773,20 @@ impl kanegen_runtime::Model for Model {
         let out = &mut out[..100];
         let v_omega = v[0];
         out.fill(0.0);
-        out[10] = v_omega * K[0];
-        out[14] = v_omega * K[10];
-        out[16] = v_omega * K[13];
-        out[18] = v_omega * K[16];
-        out[20] = v_omega * K[1];
-        out[24] = v_omega * K[11];
-        out[26] = v_omega * K[14];
-        out[28] = v_omega * K[17];
-        out[41] = v_omega * K[4];
-        out[42] = v_omega * K[7];
-        out[61] = v_omega * K[5];
-        out[62] = v_omega * K[8];
-        out[81] = v_omega * K[6];
-        out[82] = v_omega * K[9];
+        out[10] = v_omega * K[1];
+        out[14] = -v_omega * K[3];
+        out[16] = -v_omega * K[4];
+        out[18] = -v_omega * K[5];
+        out[20] = -v_omega * K[2];
+        out[24] = v_omega * K[6];
+        out[26] = -v_omega * K[7];
+        out[28] = -v_omega * K[8];
+        out[41] = v_omega * K[3];
+        out[42] = -v_omega * K[6];
+        out[61] = v_omega * K[4];
+        out[62] = v_omega * K[7];
+        out[81] = v_omega * K[5];
+        out[82] = v_omega * K[8];
     }
     fn evaluate_all(
         &self,
@@ -825,140 +819,143 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_3_1 = q[8];
         let u_transverse_3_1 = u[8];
         let q_transverse_3_2 = q[9];
-        let e0 = u_stretch_x_1_1 * K[24] + u_stretch_x_2_1 * K[25];
-        let e1 = u_transverse_1_1 * K[26];
-        let e2 = u_transverse_2_1 * K[27];
-        let e3 = u_transverse_3_1 * K[28];
-        let e4 = u_transverse_1_1 * K[31];
-        let e5 = u_transverse_2_1 * K[32];
-        let e6 = u_transverse_3_1 * K[33];
-        let e7 = u_stretch_x_1_1 * K[37];
-        let e8 = u_stretch_x_2_1 * K[38];
-        let e9 = omega * omega;
-        let e10 = u_stretch_x_1_1 * K[46];
-        let e11 = u_stretch_x_2_1 * K[47];
-        let e12 = u_stretch_x_1_1 * K[53];
-        let e13 = u_stretch_x_2_1 * K[54];
-        let e14 = K[39] * e9;
-        let e15 = K[40] * e9;
-        let e16 = K[41] * e9;
-        let e17 = K[44] + e15;
-        let e18 = K[45] + e16;
-        let e19 = K[48] * e9;
-        let e20 = K[49] * e9;
-        let e21 = K[52] + e20;
-        let e22 = K[55] * e9;
+        let e0 = -K[9];
+        let e1 = -K[10];
+        let e2 = -K[11];
+        let e3 = u_stretch_x_2_1 * K[2] - u_stretch_x_1_1 * K[1];
+        let e4 = -u_transverse_1_1 * K[17];
+        let e5 = -u_transverse_2_1 * K[18];
+        let e6 = -u_transverse_3_1 * K[19];
+        let e7 = u_transverse_1_1 * K[22];
+        let e8 = -u_transverse_2_1 * K[23];
+        let e9 = -u_transverse_3_1 * K[24];
+        let e10 = u_stretch_x_1_1 * K[17];
+        let e11 = -u_stretch_x_2_1 * K[22];
+        let e12 = omega * omega;
+        let e13 = u_stretch_x_1_1 * K[18];
+        let e14 = u_stretch_x_2_1 * K[23];
+        let e15 = u_stretch_x_1_1 * K[19];
+        let e16 = u_stretch_x_2_1 * K[24];
+        let e17 = -K[28] * e12;
+        let e18 = K[29] * e12;
+        let e19 = K[30] * e12;
+        let e20 = K[33] + e18;
+        let e21 = e19 - K[34];
+        let e22 = -K[35] * e12;
+        let e23 = -K[36] * e12;
+        let e24 = K[39] + e23;
+        let e25 = -K[40] * e12;
         m.fill(0.0);
-        m[0] = K[2] + K[3] + q_stretch_x_1_1 * K[0] + q_stretch_x_2_1 * K[1];
-        m[1] = q_transverse_1_1 * K[4] + q_transverse_2_1 * K[5]
-            + q_transverse_3_1 * K[6];
-        m[2] = q_transverse_1_1 * K[7] + q_transverse_2_1 * K[8]
-            + q_transverse_3_1 * K[9];
-        m[4] = K[12] + q_stretch_x_1_1 * K[10] + q_stretch_x_2_1 * K[11];
-        m[6] = K[15] + q_stretch_x_1_1 * K[13] + q_stretch_x_2_1 * K[14];
-        m[8] = K[18] + q_stretch_x_1_1 * K[16] + q_stretch_x_2_1 * K[17];
-        m[11] = K[19];
-        m[22] = K[20];
-        m[33] = K[19];
-        m[40] = K[12];
-        m[44] = K[21];
-        m[55] = K[21];
-        m[60] = K[15];
-        m[66] = K[22];
-        m[77] = K[22];
-        m[80] = K[18];
-        m[88] = K[23];
-        m[99] = K[23];
-        f[0] = omega * e0;
-        f[1] = omega * (omega * (K[29] + q_stretch_x_1_1 * K[19]) + e1 + e2 + e3)
-            + q_stretch_x_1_1 * K[30];
-        f[2] = omega * (omega * (K[34] + q_stretch_x_2_1 * K[20]) + e4 + e5 + e6)
-            + q_stretch_x_2_1 * K[35];
-        f[3] = q_stretch_y_1_1 * K[36];
+        m[0] = K[0] + q_stretch_x_1_1 * K[1] - q_stretch_x_2_1 * K[2];
+        m[1] = q_transverse_1_1 * K[3] + q_transverse_2_1 * K[4]
+            + q_transverse_3_1 * K[5];
+        m[2] = q_transverse_2_1 * K[7] - q_transverse_1_1 * K[6]
+            + q_transverse_3_1 * K[8];
+        m[4] = q_stretch_x_2_1 * K[6] - q_stretch_x_1_1 * K[3] + e0;
+        m[6] = e1 - q_stretch_x_1_1 * K[4] - q_stretch_x_2_1 * K[7];
+        m[8] = e2 - q_stretch_x_1_1 * K[5] - q_stretch_x_2_1 * K[8];
+        m[11] = K[12];
+        m[22] = K[13];
+        m[33] = K[12];
+        m[40] = e0;
+        m[44] = K[14];
+        m[55] = K[14];
+        m[60] = e1;
+        m[66] = K[15];
+        m[77] = K[15];
+        m[80] = e2;
+        m[88] = K[16];
+        m[99] = K[16];
+        f[0] = omega * e3;
+        f[1] = omega * (omega * (K[20] + q_stretch_x_1_1 * K[12]) + e4 + e5 + e6)
+            - q_stretch_x_1_1 * K[21];
+        f[2] = omega * (omega * (q_stretch_x_2_1 * K[13] - K[25]) + e7 + e8 + e9)
+            - q_stretch_x_2_1 * K[26];
+        f[3] = -q_stretch_y_1_1 * K[27];
         f[4] = omega
             * (omega
-                * (q_transverse_1_1 * K[39] + q_transverse_2_1 * K[40]
-                    + q_transverse_3_1 * K[41]) + e7 + e8) + q_transverse_1_1 * K[42];
-        f[5] = (q_transverse_1_2 * K[39] + q_transverse_2_2 * K[40]
-            + q_transverse_3_2 * K[41]) * e9 + q_transverse_1_2 * (K[42] + K[43])
-            + q_transverse_2_2 * K[44] + q_transverse_3_2 * K[45];
+                * (q_transverse_2_1 * K[29] - q_transverse_1_1 * K[28]
+                    + q_transverse_3_1 * K[30]) + e10 + e11) - q_transverse_1_1 * K[31];
+        f[5] = (q_transverse_2_2 * K[29] - q_transverse_1_2 * K[28]
+            + q_transverse_3_2 * K[30]) * e12 - q_transverse_1_2 * K[32]
+            + q_transverse_2_2 * K[33] - q_transverse_3_2 * K[34];
         f[6] = omega
             * (omega
-                * (q_transverse_1_1 * K[40] + q_transverse_2_1 * K[48]
-                    + q_transverse_3_1 * K[49]) + e10 + e11) + q_transverse_2_1 * K[50];
-        f[7] = e9
-            * (q_transverse_1_2 * K[40] + q_transverse_2_2 * K[48]
-                + q_transverse_3_2 * K[49]) + q_transverse_2_2 * (K[50] + K[51])
-            + q_transverse_1_2 * K[44] + q_transverse_3_2 * K[52];
+                * (q_transverse_1_1 * K[29] - q_transverse_2_1 * K[35]
+                    - q_transverse_3_1 * K[36]) + e13 + e14) - q_transverse_2_1 * K[37];
+        f[7] = e12
+            * (q_transverse_1_2 * K[29] - q_transverse_2_2 * K[35]
+                - q_transverse_3_2 * K[36]) + q_transverse_1_2 * K[33]
+            - q_transverse_2_2 * K[38] + q_transverse_3_2 * K[39];
         f[8] = omega
             * (omega
-                * (q_transverse_1_1 * K[41] + q_transverse_2_1 * K[49]
-                    + q_transverse_3_1 * K[55]) + e12 + e13) + q_transverse_3_1 * K[56];
-        f[9] = e9
-            * (q_transverse_1_2 * K[41] + q_transverse_2_2 * K[49]
-                + q_transverse_3_2 * K[55]) + q_transverse_3_2 * (K[56] + K[57])
-            + q_transverse_1_2 * K[45] + q_transverse_2_2 * K[52];
+                * (q_transverse_1_1 * K[30] - q_transverse_2_1 * K[36]
+                    - q_transverse_3_1 * K[40]) + e15 + e16) - q_transverse_3_1 * K[41];
+        f[9] = e12
+            * (q_transverse_1_2 * K[30] - q_transverse_2_2 * K[36]
+                - q_transverse_3_2 * K[40]) - q_transverse_1_2 * K[34]
+            + q_transverse_2_2 * K[39] - q_transverse_3_2 * K[42];
         dq.fill(0.0);
-        dq[11] = K[30] + K[19] * e9;
-        dq[22] = K[35] + K[20] * e9;
-        dq[33] = K[36];
-        dq[44] = K[42] + e14;
-        dq[46] = e15;
-        dq[48] = e16;
-        dq[55] = K[42] + K[43] + e14;
-        dq[57] = e17;
-        dq[59] = e18;
-        dq[64] = e15;
-        dq[66] = K[50] + e19;
-        dq[68] = e20;
-        dq[75] = e17;
-        dq[77] = K[50] + K[51] + e19;
-        dq[79] = e21;
-        dq[84] = e16;
-        dq[86] = e20;
-        dq[88] = K[56] + e22;
-        dq[95] = e18;
-        dq[97] = e21;
-        dq[99] = K[56] + K[57] + e22;
+        dq[11] = K[12] * e12 - K[21];
+        dq[22] = K[13] * e12 - K[26];
+        dq[33] = -K[27];
+        dq[44] = e17 - K[31];
+        dq[46] = e18;
+        dq[48] = e19;
+        dq[55] = e17 - K[32];
+        dq[57] = e20;
+        dq[59] = e21;
+        dq[64] = e18;
+        dq[66] = e22 - K[37];
+        dq[68] = e23;
+        dq[75] = e20;
+        dq[77] = e22 - K[38];
+        dq[79] = e24;
+        dq[84] = e19;
+        dq[86] = e23;
+        dq[88] = e25 - K[41];
+        dq[95] = e21;
+        dq[97] = e24;
+        dq[99] = e25 - K[42];
         du.fill(0.0);
-        du[0] = e0;
-        du[1] = e1 + e2 + e3 + omega * (K[0] + q_stretch_x_1_1 * K[21]);
-        du[2] = e4 + e5 + e6 + omega * (K[1] + q_stretch_x_2_1 * K[23]);
-        du[4] = e7 + e8
+        du[0] = e3;
+        du[1] = e4 + e5 + e6 + omega * (K[1] + q_stretch_x_1_1 * K[14]);
+        du[2] = e7 + e8 + e9 + omega * (q_stretch_x_2_1 * K[16] - K[2]);
+        du[4] = e10 + e11
             + omega
-                * (q_transverse_1_1 * K[58] + q_transverse_2_1 * K[59]
-                    + q_transverse_3_1 * K[60]);
+                * (q_transverse_2_1 * K[44] - q_transverse_1_1 * K[43]
+                    + q_transverse_3_1 * K[45]);
         du[5] = omega
-            * (q_transverse_1_2 * K[58] + q_transverse_2_2 * K[59]
-                + q_transverse_3_2 * K[60]);
-        du[6] = e10 + e11
+            * (q_transverse_2_2 * K[44] - q_transverse_1_2 * K[43]
+                + q_transverse_3_2 * K[45]);
+        du[6] = e13 + e14
             + omega
-                * (q_transverse_1_1 * K[59] + q_transverse_2_1 * K[61]
-                    + q_transverse_3_1 * K[62]);
+                * (q_transverse_1_1 * K[44] - q_transverse_2_1 * K[46]
+                    - q_transverse_3_1 * K[47]);
         du[7] = omega
-            * (q_transverse_1_2 * K[59] + q_transverse_2_2 * K[61]
-                + q_transverse_3_2 * K[62]);
-        du[8] = e12 + e13
+            * (q_transverse_1_2 * K[44] - q_transverse_2_2 * K[46]
+                - q_transverse_3_2 * K[47]);
+        du[8] = e15 + e16
             + omega
-                * (q_transverse_1_1 * K[60] + q_transverse_2_1 * K[62]
-                    + q_transverse_3_1 * K[63]);
+                * (q_transverse_1_1 * K[45] - q_transverse_2_1 * K[47]
+                    - q_transverse_3_1 * K[48]);
         du[9] = omega
-            * (q_transverse_1_2 * K[60] + q_transverse_2_2 * K[62]
-                + q_transverse_3_2 * K[63]);
-        du[10] = omega * K[24];
-        du[14] = omega * K[37];
-        du[16] = omega * K[46];
-        du[18] = omega * K[53];
-        du[20] = omega * K[25];
-        du[24] = omega * K[38];
-        du[26] = omega * K[47];
-        du[28] = omega * K[54];
-        du[41] = omega * K[26];
-        du[42] = omega * K[31];
-        du[61] = omega * K[27];
-        du[62] = omega * K[32];
-        du[81] = omega * K[28];
-        du[82] = omega * K[33];
+            * (q_transverse_1_2 * K[45] - q_transverse_2_2 * K[47]
+                - q_transverse_3_2 * K[48]);
+        du[10] = -omega * K[1];
+        du[14] = omega * K[17];
+        du[16] = omega * K[18];
+        du[18] = omega * K[19];
+        du[20] = omega * K[2];
+        du[24] = -omega * K[22];
+        du[26] = omega * K[23];
+        du[28] = omega * K[24];
+        du[41] = -omega * K[17];
+        du[42] = omega * K[22];
+        du[61] = -omega * K[18];
+        du[62] = -omega * K[23];
+        du[81] = -omega * K[19];
+        du[82] = -omega * K[24];
     }
     fn outputs(
         &self,
@@ -991,531 +988,522 @@ impl kanegen_runtime::Model for Model {
         let e0 = q_transverse_3_1 * q_transverse_3_1;
         let e1 = q_transverse_3_2 * q_transverse_3_2;
         let e2 = q_transverse_2_1
-            * (q_transverse_3_1 * K[112] + q_transverse_2_1 * K[113]);
+            * (q_transverse_2_1 * K[109] - q_transverse_3_1 * K[108]);
         let e3 = e0 + e1;
-        let e4 = q_stretch_x_1_1 * K[243];
-        let e5 = q_stretch_x_2_1 * K[249];
-        let e6 = q_transverse_3_2 * K[99];
-        let e7 = q_stretch_x_1_1 * K[241];
-        let e8 = q_stretch_x_2_1 * K[247];
-        let e9 = q_stretch_x_1_1 * K[242];
-        let e10 = q_stretch_x_2_1 * K[248];
-        let e11 = q_transverse_3_1 * K[103];
-        let e12 = q_stretch_x_1_1 * K[245];
-        let e13 = q_stretch_x_2_1 * K[251];
-        let e14 = q_stretch_x_1_1 * K[244];
-        let e15 = q_stretch_x_2_1 * K[250];
-        let e16 = q_stretch_x_1_1 * K[246];
-        let e17 = q_stretch_x_2_1 * K[252];
-        let e18 = u_transverse_1_2 * K[212] + u_transverse_2_2 * K[217]
-            + u_transverse_3_2 * K[218];
-        let e19 = u_transverse_1_2 * K[213];
-        let e20 = u_transverse_2_2 * K[219];
-        let e21 = q_transverse_1_1
+        let e4 = -q_stretch_x_1_1 * K[81];
+        let e5 = q_stretch_x_2_1 * K[88];
+        let e6 = -K[106];
+        let e7 = -q_transverse_3_2 * K[94];
+        let e8 = -e0 - e1;
+        let e9 = q_stretch_x_1_1 * K[79];
+        let e10 = -q_stretch_x_2_1 * K[86];
+        let e11 = q_stretch_x_1_1 * K[80];
+        let e12 = -q_stretch_x_2_1 * K[87];
+        let e13 = q_transverse_3_1 * K[98];
+        let e14 = -q_stretch_x_1_1 * K[83];
+        let e15 = q_stretch_x_2_1 * K[90];
+        let e16 = -K[128];
+        let e17 = -q_stretch_x_1_1 * K[82];
+        let e18 = -q_stretch_x_2_1 * K[89];
+        let e19 = -K[36];
+        let e20 = -q_stretch_x_1_1 * K[84];
+        let e21 = q_stretch_x_2_1 * K[91];
+        let e22 = -K[137];
+        let e23 = u_transverse_1_2 * K[49] - u_transverse_2_2 * K[54]
+            + u_transverse_3_2 * K[55];
+        let e24 = u_transverse_1_2 * K[50];
+        let e25 = -u_transverse_2_2 * K[56];
+        let e26 = q_transverse_1_1
             * (q_transverse_1_1
-                * (u_transverse_1_1 * K[221] + u_transverse_2_1 * K[222]
-                    + u_transverse_3_1 * K[223])
+                * (u_transverse_2_1 * K[59] - u_transverse_1_1 * K[58]
+                    + u_transverse_3_1 * K[60])
                 + q_transverse_1_2
-                    * (u_transverse_1_2 * K[214] + u_transverse_2_2 * K[215]
-                        + u_transverse_3_2 * K[216])
+                    * (u_transverse_2_2 * K[52] - u_transverse_1_2 * K[51]
+                        + u_transverse_3_2 * K[53])
                 + q_transverse_2_1
-                    * (u_transverse_1_1 * K[212] + u_transverse_2_1 * K[217]
-                        + u_transverse_3_1 * K[218]) + q_transverse_2_2 * e18
+                    * (u_transverse_1_1 * K[49] - u_transverse_2_1 * K[54]
+                        + u_transverse_3_1 * K[55]) + q_transverse_2_2 * e23
                 + q_transverse_3_1
-                    * (u_transverse_1_1 * K[213] + u_transverse_2_1 * K[219]
-                        + u_transverse_3_1 * K[220])
-                + q_transverse_3_2 * (e19 + e20 + u_transverse_3_2 * K[220])
+                    * (u_transverse_1_1 * K[50] - u_transverse_2_1 * K[56]
+                        - u_transverse_3_1 * K[57])
+                + q_transverse_3_2 * (e24 + e25 - u_transverse_3_2 * K[57])
+                + u_stretch_x_1_1 * K[3] - u_stretch_x_2_1 * K[6]);
+        let e27 = u_transverse_1_2 * K[61];
+        let e28 = -u_transverse_2_2 * K[67];
+        let e29 = q_transverse_2_1
+            * (q_transverse_1_2 * e23
+                + q_transverse_2_1
+                    * (u_transverse_1_1 * K[62] + u_transverse_2_1 * K[71]
+                        - u_transverse_3_1 * K[72])
+                + q_transverse_2_2
+                    * (u_transverse_1_2 * K[65] + u_transverse_2_2 * K[68]
+                        - u_transverse_3_2 * K[69])
+                + q_transverse_3_1
+                    * (u_transverse_1_1 * K[61] - u_transverse_2_1 * K[67]
+                        + u_transverse_3_1 * K[70])
+                + q_transverse_3_2 * (e27 + e28 + u_transverse_3_2 * K[70])
                 + u_stretch_x_1_1 * K[4] + u_stretch_x_2_1 * K[7]);
-        let e22 = u_transverse_1_2 * K[224];
-        let e23 = u_transverse_2_2 * K[230];
-        let e24 = q_transverse_2_1
-            * (q_transverse_1_2 * e18
-                + q_transverse_2_1
-                    * (u_transverse_1_1 * K[225] + u_transverse_2_1 * K[234]
-                        + u_transverse_3_1 * K[235])
-                + q_transverse_2_2
-                    * (u_transverse_1_2 * K[228] + u_transverse_2_2 * K[231]
-                        + u_transverse_3_2 * K[232])
+        let e30 = q_transverse_3_1
+            * (q_transverse_1_2 * (e24 + e25 - u_transverse_3_2 * K[64])
+                + q_transverse_2_2 * (e27 + e28 + u_transverse_3_2 * K[74])
                 + q_transverse_3_1
-                    * (u_transverse_1_1 * K[224] + u_transverse_2_1 * K[230]
-                        + u_transverse_3_1 * K[233])
-                + q_transverse_3_2 * (e22 + e23 + u_transverse_3_2 * K[233])
-                + u_stretch_x_1_1 * K[5] + u_stretch_x_2_1 * K[8]);
-        let e25 = q_transverse_3_1
-            * (q_transverse_1_2 * (e19 + e20 + u_transverse_3_2 * K[227])
-                + q_transverse_2_2 * (e22 + e23 + u_transverse_3_2 * K[237])
-                + q_transverse_3_1
-                    * (u_transverse_1_1 * K[226] + u_transverse_2_1 * K[236]
-                        + u_transverse_3_1 * K[240])
+                    * (u_transverse_1_1 * K[63] + u_transverse_2_1 * K[73]
+                        - u_transverse_3_1 * K[77])
                 + q_transverse_3_2
-                    * (u_transverse_1_2 * K[229] + u_transverse_2_2 * K[238]
-                        + u_transverse_3_2 * K[239]) + u_stretch_x_1_1 * K[6]
-                + u_stretch_x_2_1 * K[9]);
-        let e26 = u_transverse_1_1
-            * (K[12] + q_stretch_x_1_1 * K[10] + q_stretch_x_2_1 * K[11]
+                    * (u_transverse_1_2 * K[66] + u_transverse_2_2 * K[75]
+                        - u_transverse_3_2 * K[76]) + u_stretch_x_1_1 * K[5]
+                + u_stretch_x_2_1 * K[8]);
+        let e31 = u_transverse_1_1
+            * (q_stretch_x_2_1 * K[6] - q_stretch_x_1_1 * K[3] - K[9]
                 + q_transverse_1_2
-                    * (q_transverse_2_2 * K[212] + q_transverse_3_2 * K[213]
-                        + q_transverse_1_2 * K[221])
+                    * (q_transverse_2_2 * K[49] + q_transverse_3_2 * K[50]
+                        - q_transverse_1_2 * K[58])
                 + q_transverse_2_2
-                    * (q_transverse_3_2 * K[224] + q_transverse_2_2 * K[225])
-                + e1 * K[226]);
-        let e27 = u_transverse_2_1
-            * (K[15] + q_stretch_x_1_1 * K[13] + q_stretch_x_2_1 * K[14]
-                + q_transverse_1_2
-                    * (q_transverse_2_2 * K[217] + q_transverse_3_2 * K[219]
-                        + q_transverse_1_2 * K[222])
+                    * (q_transverse_3_2 * K[61] + q_transverse_2_2 * K[62])
+                + e1 * K[63]);
+        let e32 = u_transverse_2_1
+            * (q_transverse_1_2
+                * (q_transverse_1_2 * K[59] - q_transverse_2_2 * K[54]
+                    - q_transverse_3_2 * K[56]) - q_stretch_x_1_1 * K[4]
+                - q_stretch_x_2_1 * K[7] - K[10]
                 + q_transverse_2_2
-                    * (q_transverse_3_2 * K[230] + q_transverse_2_2 * K[234])
-                + e1 * K[236]);
-        let e28 = u_transverse_3_1
-            * (K[18] + q_stretch_x_1_1 * K[16] + q_stretch_x_2_1 * K[17]
-                + q_transverse_1_2
-                    * (q_transverse_2_2 * K[218] + q_transverse_3_2 * K[220]
-                        + q_transverse_1_2 * K[223])
+                    * (q_transverse_2_2 * K[71] - q_transverse_3_2 * K[67])
+                + e1 * K[73]);
+        let e33 = u_transverse_3_1
+            * (q_transverse_1_2
+                * (q_transverse_2_2 * K[55] - q_transverse_3_2 * K[57]
+                    + q_transverse_1_2 * K[60]) - q_stretch_x_1_1 * K[5]
+                - q_stretch_x_2_1 * K[8] - K[11]
                 + q_transverse_2_2
-                    * (q_transverse_3_2 * K[237] + q_transverse_2_2 * K[235])
-                + e1 * K[240]);
-        let e29 = K[73] + K[171];
-        let e30 = K[74] + K[172];
-        let e31 = K[71] + K[169];
-        let e32 = u_transverse_1_1 * K[144];
-        let e33 = u_transverse_2_1 * K[146];
-        let e34 = u_transverse_3_1 * K[147];
-        let e35 = e32 + e33 + e34;
-        let e36 = u_transverse_1_1 * K[145];
-        let e37 = u_transverse_2_1 * K[147];
-        let e38 = u_transverse_3_1 * K[148];
-        let e39 = e36 + e37 + e38;
-        let e40 = K[83] + K[181];
-        let e41 = K[76] + K[174];
-        let e42 = K[79] + K[177];
-        let e43 = K[82] + K[180];
-        let e44 = K[75] + K[173];
-        let e45 = K[78] + K[176];
-        let e46 = u_transverse_2_1 * K[157];
-        let e47 = u_transverse_3_1 * K[154];
-        let e48 = u_transverse_1_1 * K[146] + e46 + e47;
-        let e49 = u_transverse_1_1 * K[147];
-        let e50 = u_transverse_3_1 * K[159];
-        let e51 = e49 + u_transverse_2_1 * K[158] + e50;
-        let e52 = u_stretch_x_1_1 * K[241];
-        let e53 = u_stretch_x_2_1 * K[247];
-        let e54 = u_stretch_y_1_1 * K[92];
-        let e55 = K[84] + K[182];
-        let e56 = K[77] + K[175];
-        let e57 = K[80] + K[178];
-        let e58 = u_transverse_2_1 * K[154];
-        let e59 = e49 + e58 + u_transverse_3_1 * K[161];
-        let e60 = u_transverse_3_1 * K[163];
-        let e61 = u_transverse_1_1 * K[148] + u_transverse_2_1 * K[159] + e60;
-        let e62 = u_stretch_x_1_1 * K[242];
-        let e63 = u_stretch_x_2_1 * K[248];
-        let e64 = u_stretch_y_1_1 * K[93];
-        let e65 = u_transverse_3_1 * u_transverse_3_1;
-        let e66 = e50 + e58 + u_transverse_1_1 * K[152];
-        let e67 = K[86] + K[193];
-        let e68 = u_transverse_2_1 * K[184];
-        let e69 = u_transverse_3_1 * K[185];
-        let e70 = u_transverse_1_1 * K[154] + e68 + e69;
-        let e71 = K[89] + K[196];
-        let e72 = K[87] + K[194];
-        let e73 = u_transverse_3_1 * K[189];
-        let e74 = u_transverse_1_1 * K[159] + u_transverse_2_1 * K[185] + e73;
-        let e75 = u_stretch_x_1_1 * K[244];
-        let e76 = u_stretch_x_2_1 * K[250];
-        let e77 = u_stretch_y_1_1 * K[95];
-        let e78 = u_transverse_2_1 * K[155];
-        let e79 = u_transverse_1_1
-            * (e78 + u_transverse_3_1 * K[160] + u_transverse_1_1 * K[166]);
-        let e80 = u_transverse_2_1
-            * (u_transverse_3_1 * K[186] + u_transverse_2_1 * K[190]);
-        let e81 = u_transverse_1_1 * (e50 + e58 + u_transverse_1_1 * K[165]);
-        let e82 = u_transverse_2_1 * (e69 + u_transverse_2_1 * K[186]);
-        let e83 = u_transverse_1_1
-            * (u_transverse_2_1 * K[156] + u_transverse_3_1 * K[162]
-                + u_transverse_1_1 * K[167]);
-        let e84 = u_transverse_2_1
-            * (u_transverse_3_1 * K[188] + u_transverse_2_1 * K[191]);
-        let e85 = u_transverse_3_2 * u_transverse_3_2;
-        let e86 = e65 + e85;
-        let e87 = u_transverse_2_2 * K[155];
-        let e88 = u_transverse_3_2 * K[159];
-        let e89 = q_transverse_2_1
-            * (q_transverse_3_1 * K[99] + q_transverse_2_1 * K[270]);
-        let e90 = q_stretch_x_1_1 * K[253];
-        let e91 = q_stretch_x_2_1 * K[256];
-        let e92 = q_stretch_x_1_1 * K[290];
-        let e93 = q_stretch_x_2_1 * K[293];
-        let e94 = q_stretch_x_1_1 * K[291];
-        let e95 = q_stretch_x_2_1 * K[294];
-        let e96 = q_stretch_x_1_1 * K[254];
-        let e97 = q_stretch_x_2_1 * K[257];
-        let e98 = q_stretch_x_1_1 * K[292];
-        let e99 = q_stretch_x_2_1 * K[295];
-        let e100 = q_stretch_x_1_1 * K[255];
-        let e101 = q_stretch_x_2_1 * K[258];
+                    * (q_transverse_3_2 * K[74] - q_transverse_2_2 * K[72])
+                - e1 * K[77]);
+        let e34 = -u_transverse_1_1 * K[157];
+        let e35 = u_transverse_2_1 * K[159];
+        let e36 = -u_transverse_3_1 * K[160];
+        let e37 = e34 + e35 + e36;
+        let e38 = -u_transverse_1_1 * K[158];
+        let e39 = -u_transverse_2_1 * K[160];
+        let e40 = u_transverse_3_1 * K[161];
+        let e41 = -u_stretch_x_1_1 * K[142];
+        let e42 = u_stretch_x_2_1 * K[146];
+        let e43 = -u_transverse_2_1 * K[170];
+        let e44 = u_transverse_1_1 * K[159] + e43 + u_transverse_3_1 * K[167];
+        let e45 = -u_transverse_1_1 * K[160];
+        let e46 = -u_transverse_3_1 * K[172];
+        let e47 = u_stretch_x_1_1 * K[79];
+        let e48 = -u_stretch_x_2_1 * K[86];
+        let e49 = u_stretch_y_1_1 * K[151];
+        let e50 = u_transverse_2_1 * K[167];
+        let e51 = e45 + e50 - u_transverse_3_1 * K[174];
+        let e52 = u_stretch_x_1_1 * K[80];
+        let e53 = -u_stretch_x_2_1 * K[87];
+        let e54 = u_transverse_3_1 * u_transverse_3_1;
+        let e55 = -u_transverse_2_1 * K[199];
+        let e56 = u_transverse_3_1 * K[200];
+        let e57 = u_transverse_1_1
+            * (u_transverse_3_1 * K[173] - u_transverse_2_1 * K[168]
+                + u_transverse_1_1 * K[180]);
+        let e58 = u_transverse_2_1
+            * (u_transverse_2_1 * K[206] - u_transverse_3_1 * K[201]);
+        let e59 = u_transverse_1_1 * (e46 + e50 - u_transverse_1_1 * K[179]);
+        let e60 = u_transverse_2_1 * (e56 - u_transverse_2_1 * K[201]);
+        let e61 = -u_transverse_2_2 * K[160];
+        let e62 = u_transverse_3_2 * K[161];
+        let e63 = -q_transverse_2_1 * K[168];
+        let e64 = e63 + q_transverse_3_1 * K[173] + q_transverse_1_1 * K[180];
+        let e65 = q_transverse_2_1 * K[167] - q_transverse_3_1 * K[172]
+            - q_transverse_1_1 * K[179];
+        let e66 = -u_transverse_3_2 * K[172];
+        let e67 = q_transverse_1_1 * K[181] - q_transverse_2_1 * K[169]
+            - q_transverse_3_1 * K[175];
+        let e68 = u_transverse_3_2 * u_transverse_3_2;
+        let e69 = e54 + e68;
+        let e70 = u_transverse_2_2 * K[167];
+        let e71 = u_transverse_3_2 * K[200];
+        let e72 = -u_transverse_3_2 * K[204];
+        let e73 = u_transverse_1_1
+            * (u_transverse_1_1 * K[181] - u_transverse_2_1 * K[169]
+                - u_transverse_3_1 * K[175]);
+        let e74 = u_transverse_2_1
+            * (u_transverse_2_1 * K[207] - u_transverse_3_1 * K[203]);
+        let e75 = q_transverse_2_1
+            * (q_transverse_2_1 * K[236] - q_transverse_3_1 * K[94]);
+        let e76 = -q_stretch_x_1_1 * K[142];
+        let e77 = q_stretch_x_2_1 * K[146];
+        let e78 = -K[28];
+        let e79 = q_stretch_x_1_1 * K[220];
+        let e80 = -q_stretch_x_2_1 * K[223];
+        let e81 = q_stretch_x_1_1 * K[221];
+        let e82 = -q_stretch_x_2_1 * K[224];
+        let e83 = -q_stretch_x_1_1 * K[143];
+        let e84 = q_stretch_x_2_1 * K[147];
+        let e85 = -K[35];
+        let e86 = -q_stretch_x_1_1 * K[222];
+        let e87 = -q_stretch_x_2_1 * K[225];
+        let e88 = -K[47];
+        let e89 = -q_stretch_x_1_1 * K[144];
+        let e90 = q_stretch_x_2_1 * K[148];
+        let e91 = -K[40];
         out[0] = 2.0f64 * q_transverse_1_1 + 2.0f64 * q_transverse_3_1
             - 2.000000000000001f64 * q_transverse_2_1;
         out[1] = omega
             * (omega
-                * (K[97] + K[259]
+                * (K[78]
                     + q_transverse_1_1
                         * (q_transverse_1_1
-                            * (K[66]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * K[115] + q_transverse_3_1 * K[116]
-                                        + q_transverse_1_1 * K[117])
+                            * (q_transverse_1_1
+                                * (q_transverse_1_1 * K[113] - q_transverse_2_1 * K[111]
+                                    - q_transverse_3_1 * K[112])
                                 + q_transverse_1_2
-                                    * (q_transverse_2_2 * K[101] + q_transverse_3_2 * K[102]
-                                        + q_transverse_1_2 * K[111]) + e2
+                                    * (q_transverse_1_2 * K[107] - q_transverse_2_2 * K[96]
+                                        - q_transverse_3_2 * K[97]) + e2
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[112] + q_transverse_2_2 * K[113])
-                                + K[114] * e3 + e4 + e5)
+                                    * (q_transverse_2_2 * K[109] - q_transverse_3_2 * K[108])
+                                + K[110] * e3 + e4 + e5 + e6)
                             + q_transverse_2_1
-                                * (K[40]
+                                * (K[29]
                                     + q_transverse_1_2
-                                        * (q_transverse_2_2 * K[98] + e6
-                                            + q_transverse_1_2 * K[101])
+                                        * (q_transverse_2_2 * K[93] + e7 - q_transverse_1_2 * K[96])
                                     + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[106] + q_transverse_2_1 * K[107])
+                                        * (q_transverse_3_1 * K[101] - q_transverse_2_1 * K[102])
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[103] + q_transverse_2_2 * K[104])
-                                    + K[105] * e3 + e7 + e8)
+                                        * (q_transverse_3_2 * K[98] - q_transverse_2_2 * K[99])
+                                    + K[100] * e8 + e9 + e10)
                             + q_transverse_3_1
-                                * (K[41]
+                                * (K[30]
                                     + q_transverse_1_2
-                                        * (q_transverse_2_2 * K[99] + q_transverse_3_2 * K[100]
-                                            + q_transverse_1_2 * K[102])
+                                        * (q_transverse_3_2 * K[95] - q_transverse_2_2 * K[94]
+                                            - q_transverse_1_2 * K[97])
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[108] + q_transverse_2_2 * K[106])
-                                    + e9 + e10 + e1 * K[109] + e0 * K[110]))
+                                        * (q_transverse_2_2 * K[101] - q_transverse_3_2 * K[103])
+                                    + e11 + e12 - e1 * K[104] - e0 * K[105]))
                     + q_transverse_1_2
                         * (q_transverse_1_2
-                            * (K[66] + e2 + e4 + e5
+                            * (e2 + e4 + e5 + e6
                                 + q_transverse_1_2
-                                    * (q_transverse_2_2 * K[125] + q_transverse_3_2 * K[126]
-                                        + q_transverse_1_2 * K[127])
+                                    * (q_transverse_1_2 * K[123] - q_transverse_2_2 * K[121]
+                                        - q_transverse_3_2 * K[122])
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[122] + q_transverse_2_2 * K[123])
-                                + e0 * K[114] + e1 * K[124])
+                                    * (q_transverse_2_2 * K[119] - q_transverse_3_2 * K[118])
+                                + e0 * K[110] + e1 * K[120])
                             + q_transverse_2_2
-                                * (K[40] + e7 + e8
-                                    + q_transverse_2_1 * (e11 + q_transverse_2_1 * K[104])
+                                * (K[29] + e9 + e10
+                                    + q_transverse_2_1 * (e13 - q_transverse_2_1 * K[99])
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[119] + q_transverse_2_2 * K[120])
-                                    + e0 * K[105] + e1 * K[118])
+                                        * (q_transverse_3_2 * K[115] - q_transverse_2_2 * K[116])
+                                    - e0 * K[100] - e1 * K[114])
                             + q_transverse_3_2
-                                * (K[41] + e9 + e10
+                                * (K[30] + e11 + e12
                                     + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[108] + q_transverse_2_1 * K[106])
-                                    + e0 * K[109] + e1 * K[121]))
+                                        * (q_transverse_2_1 * K[101] - q_transverse_3_1 * K[103])
+                                    - e0 * K[104] - e1 * K[117]))
                     + q_transverse_2_1
                         * (q_transverse_2_1
-                            * (K[67]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[134] + q_transverse_2_1 * K[135])
+                            * (q_transverse_2_1
+                                * (q_transverse_2_1 * K[132] - q_transverse_3_1 * K[131])
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[129] + q_transverse_2_2 * K[132])
-                                + K[133] * e3 + e12 + e13)
+                                    * (q_transverse_2_2 * K[129] - q_transverse_3_2 * K[125])
+                                + K[130] * e3 + e14 + e15 + e16)
                             + q_transverse_3_1
-                                * (K[49]
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[128] + q_transverse_2_2 * K[129])
-                                    + e14 + e15 + e1 * K[130] + e0 * K[131]))
+                                * (q_transverse_2_2
+                                    * (q_transverse_3_2 * K[124] - q_transverse_2_2 * K[125])
+                                    + e17 + e18 - e1 * K[126] + e19 - e0 * K[127]))
                     + q_transverse_2_2
                         * (q_transverse_2_2
-                            * (K[67] + e12 + e13
+                            * (e14 + e15 + e16
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[138] + q_transverse_2_2 * K[139])
-                                + e0 * K[133] + e1 * K[137])
+                                    * (q_transverse_2_2 * K[136] - q_transverse_3_2 * K[135])
+                                + e0 * K[130] + e1 * K[134])
                             + q_transverse_3_2
-                                * (K[49] + e14 + e15 + e0 * K[130] + e1 * K[136]))
-                    + e0 * (K[68] + e16 + e17 + e1 * K[140] + e0 * K[141])
-                    + e1 * (K[68] + e16 + e17 + e1 * K[142])
-                    + q_stretch_x_1_1 * (K[29] + q_stretch_x_1_1 * K[64])
-                    + q_stretch_x_2_1 * (K[34] + q_stretch_x_2_1 * K[65])) + e21 + e24
-                + e25 + e26 + e27 + e28)
+                                * (e17 + e18 + e19 - e0 * K[126] - e1 * K[133]))
+                    + e0 * (e20 + e21 + e1 * K[138] + e22 + e0 * K[139])
+                    + e1 * (e20 + e21 + e22 + e1 * K[140])
+                    + q_stretch_x_1_1 * (K[20] + q_stretch_x_1_1 * K[85])
+                    + q_stretch_x_2_1 * (q_stretch_x_2_1 * K[92] - K[25])) + e26 + e29
+                + e30 + e31 + e32 + e33)
             + q_transverse_1_2
-                * (u_transverse_1_2
-                    * (q_transverse_1_2
-                        * (u_transverse_1_2 * (K[81] + K[179]) + u_transverse_2_2 * e29
-                            + u_transverse_3_2 * e30)
-                        + q_transverse_2_2
-                            * (u_transverse_1_2 * e29
-                                + u_transverse_2_2 * (K[70] + K[168])
-                                + u_transverse_3_2 * e31)
-                        + q_transverse_3_2
-                            * (u_transverse_1_2 * e30 + u_transverse_2_2 * e31
-                                + u_transverse_3_2 * (K[72] + K[170]))
-                        + q_transverse_1_1
-                            * (u_transverse_1_1 * K[143] + u_transverse_2_1 * K[144]
-                                + u_transverse_3_1 * K[145]) + q_transverse_2_1 * e35
-                        + q_transverse_3_1 * e39 + u_stretch_x_1_1 * K[253]
-                        + u_stretch_x_2_1 * K[256] + u_stretch_y_1_1 * K[91])
+                * (q_transverse_3_2 * K[34]
+                    + u_transverse_1_2
+                        * (q_transverse_1_1
+                            * (u_transverse_1_1 * K[156] - u_transverse_2_1 * K[157]
+                                - u_transverse_3_1 * K[158])
+                            + q_transverse_1_2
+                                * (u_transverse_3_2 * K[186] - u_transverse_2_2 * K[185]
+                                    + u_transverse_1_2 * K[194]) + q_transverse_2_1 * e37
+                            + q_transverse_2_2
+                                * (u_transverse_2_2 * K[182] - u_transverse_3_2 * K[183]
+                                    - u_transverse_1_2 * K[185])
+                            + q_transverse_3_1 * (e38 + e39 + e40)
+                            + q_transverse_3_2
+                                * (u_transverse_3_2 * K[184] - u_transverse_2_2 * K[183]
+                                    + u_transverse_1_2 * K[186]) + e41 + e42
+                            - u_stretch_y_1_1 * K[150])
                     + u_transverse_2_2
-                        * (u_transverse_2_2
-                            * (q_transverse_1_2 * e40 + q_transverse_2_2 * e41
-                                + q_transverse_3_2 * e42)
+                        * (q_transverse_1_1
+                            * (e34 + u_transverse_2_1 * K[164]
+                                - u_transverse_3_1 * K[165]) + q_transverse_2_1 * e44
+                            + u_transverse_2_2
+                                * (q_transverse_3_2 * K[191] - q_transverse_2_2 * K[188]
+                                    + q_transverse_1_2 * K[196])
+                            + q_transverse_3_1 * (e45 + u_transverse_2_1 * K[171] + e46)
                             + u_transverse_3_2
-                                * (q_transverse_1_2 * e43 + q_transverse_2_2 * e44
-                                    + q_transverse_3_2 * e45)
-                            + q_transverse_1_1
-                                * (e32 + u_transverse_2_1 * K[151]
-                                    + u_transverse_3_1 * K[152]) + q_transverse_2_1 * e48
-                            + q_transverse_3_1 * e51 + e52 + e53 + e54)
+                                * (q_transverse_2_2 * K[187] - q_transverse_3_2 * K[190]
+                                    - q_transverse_1_2 * K[195]) + e47 + e48 + e49)
                     + u_transverse_3_2
-                        * (u_transverse_3_2
-                            * (q_transverse_1_2 * e55 + q_transverse_2_2 * e56
-                                + q_transverse_3_2 * e57)
-                            + q_transverse_1_1
-                                * (e36 + u_transverse_2_1 * K[152]
-                                    + u_transverse_3_1 * K[153]) + q_transverse_2_1 * e59
-                            + q_transverse_3_1 * e61 + e62 + e63 + e64)
+                        * (q_transverse_1_1
+                            * (e38 - u_transverse_2_1 * K[165]
+                                + u_transverse_3_1 * K[166]) + q_transverse_2_1 * e51
+                            + q_transverse_3_1
+                                * (u_transverse_1_1 * K[161] - u_transverse_2_1 * K[172]
+                                    - u_transverse_3_1 * K[176])
+                            + u_transverse_3_2
+                                * (q_transverse_3_2 * K[192] - q_transverse_2_2 * K[189]
+                                    + q_transverse_1_2 * K[197]) + e52 + e53
+                            + u_stretch_y_1_1 * K[152])
                     + u_transverse_1_1
                         * (u_transverse_1_1
-                            * (q_transverse_2_2 * K[149] + q_transverse_3_2 * K[150]
-                                + q_transverse_1_2 * K[164])
+                            * (q_transverse_1_2 * K[178] - q_transverse_2_2 * K[162]
+                                - q_transverse_3_2 * K[163])
                             + u_transverse_2_1
-                                * (q_transverse_2_2 * K[146] + q_transverse_3_2 * K[147]
-                                    + q_transverse_1_2 * K[149])
+                                * (q_transverse_2_2 * K[159] - q_transverse_3_2 * K[160]
+                                    - q_transverse_1_2 * K[162])
                             + u_transverse_3_1
-                                * (q_transverse_2_2 * K[147] + q_transverse_3_2 * K[148]
-                                    + q_transverse_1_2 * K[150]))
+                                * (q_transverse_3_2 * K[161] - q_transverse_2_2 * K[160]
+                                    - q_transverse_1_2 * K[163]))
                     + u_transverse_2_1
                         * (u_transverse_2_1
-                            * (q_transverse_2_2 * K[155] + q_transverse_3_2 * K[160]
-                                + q_transverse_1_2 * K[166])
+                            * (q_transverse_3_2 * K[173] - q_transverse_2_2 * K[168]
+                                + q_transverse_1_2 * K[180])
                             + u_transverse_3_1
-                                * (q_transverse_2_2 * K[154] + q_transverse_3_2 * K[159]
-                                    + q_transverse_1_2 * K[165]))
-                    + q_transverse_1_2 * (K[205] + K[209] + K[167] * e65)
-                    + q_transverse_2_2 * (K[203] + K[156] * e65)
-                    + q_transverse_3_2 * (K[204] + K[162] * e65))
+                                * (q_transverse_2_2 * K[167] - q_transverse_3_2 * K[172]
+                                    - q_transverse_1_2 * K[179]))
+                    + (q_transverse_1_2 * K[181] - q_transverse_2_2 * K[169]
+                        - q_transverse_3_2 * K[175]) * e54 - q_transverse_2_2 * K[33]
+                    + q_transverse_1_2 * K[193])
             + q_transverse_2_2
                 * (u_transverse_1_2
-                    * (e52 + e53 + e54
-                        + q_transverse_2_2
-                            * (u_transverse_1_2 * e40 + u_transverse_2_2 * e41
-                                + u_transverse_3_2 * e42)
-                        + q_transverse_3_2
-                            * (u_transverse_1_2 * e43 + u_transverse_2_2 * e44
-                                + u_transverse_3_2 * e45) + q_transverse_1_1 * e35
+                    * (e47 + e48 + e49 + q_transverse_1_1 * e37
                         + q_transverse_2_1
-                            * (e46 + u_transverse_1_1 * K[151]
-                                + u_transverse_3_1 * K[158]) + q_transverse_3_1 * e66)
+                            * (e43 + u_transverse_1_1 * K[164]
+                                + u_transverse_3_1 * K[171])
+                        + q_transverse_2_2
+                            * (u_transverse_3_2 * K[191] - u_transverse_2_2 * K[188]
+                                + u_transverse_1_2 * K[196])
+                        + q_transverse_3_1 * (e46 + e50 - u_transverse_1_1 * K[165])
+                        + q_transverse_3_2
+                            * (u_transverse_2_2 * K[187] - u_transverse_3_2 * K[190]
+                                - u_transverse_1_2 * K[195]))
                     + u_transverse_2_2
-                        * (q_transverse_2_2
-                            * (u_transverse_2_2 * (K[88] + K[195])
-                                + u_transverse_3_2 * e67)
+                        * (q_transverse_1_1 * e44
+                            + q_transverse_2_1
+                                * (u_transverse_2_1 * K[198] - u_transverse_1_1 * K[170]
+                                    - u_transverse_3_1 * K[199])
+                            + q_transverse_3_1 * (u_transverse_1_1 * K[167] + e55 + e56)
+                            + q_transverse_2_2
+                                * (u_transverse_2_2 * K[213] - u_transverse_3_2 * K[210])
                             + q_transverse_3_2
-                                * (u_transverse_2_2 * e67
-                                    + u_transverse_3_2 * (K[85] + K[192]))
-                            + q_transverse_1_1 * e48
-                            + q_transverse_2_1
-                                * (u_transverse_1_1 * K[157] + u_transverse_2_1 * K[183]
-                                    + u_transverse_3_1 * K[184]) + q_transverse_3_1 * e70
-                            + u_stretch_x_1_1 * K[254] + u_stretch_x_2_1 * K[257]
-                            + u_stretch_y_1_1 * K[94])
+                                * (u_transverse_3_2 * K[209] - u_transverse_2_2 * K[210])
+                            - u_stretch_x_1_1 * K[143] + u_stretch_x_2_1 * K[147]
+                            - u_stretch_y_1_1 * K[153])
                     + u_transverse_3_2
-                        * (u_transverse_3_2
-                            * (q_transverse_2_2 * e71 + q_transverse_3_2 * e72)
-                            + q_transverse_1_1 * e59
+                        * (q_transverse_1_1 * e51
                             + q_transverse_2_1
-                                * (e68 + u_transverse_1_1 * K[158]
-                                    + u_transverse_3_1 * K[187]) + q_transverse_3_1 * e74 + e75
-                            + e76 + e77)
-                    + q_transverse_2_2 * (K[207] + K[210] + e79 + e80 + K[191] * e65)
-                    + q_transverse_3_2 * (K[206] + e81 + e82 + K[188] * e65))
-            + q_transverse_3_2
-                * (q_transverse_3_2
-                    * (K[208] + K[211]
-                        + u_transverse_1_2
-                            * (u_transverse_1_2 * e55 + u_transverse_2_2 * e56
-                                + u_transverse_3_2 * e57)
-                        + u_transverse_2_2
-                            * (u_transverse_2_2 * e71 + u_transverse_3_2 * e72) + e83
-                        + e84 + (K[90] + K[199]) * e85 + K[198] * e65)
-                    + u_transverse_1_2
-                        * (e62 + e63 + e64 + q_transverse_1_1 * e39
-                            + q_transverse_2_1 * e66
+                                * (e55 + u_transverse_1_1 * K[171]
+                                    + u_transverse_3_1 * K[202])
                             + q_transverse_3_1
-                                * (e60 + u_transverse_1_1 * K[153]
-                                    + u_transverse_2_1 * K[161]))
-                    + u_transverse_2_2
-                        * (e75 + e76 + e77 + q_transverse_1_1 * e51
-                            + q_transverse_2_1 * e70
-                            + q_transverse_3_1
-                                * (e73 + u_transverse_1_1 * K[161]
-                                    + u_transverse_2_1 * K[187]))
-                    + u_transverse_3_2
-                        * (q_transverse_1_1 * e61 + q_transverse_2_1 * e74
-                            + q_transverse_3_1
-                                * (u_transverse_1_1 * K[163] + u_transverse_2_1 * K[189]
-                                    + u_transverse_3_1 * K[197]) + u_stretch_x_1_1 * K[255]
-                            + u_stretch_x_2_1 * K[258] + u_stretch_y_1_1 * K[96]))
+                                * (u_transverse_2_1 * K[200] - u_transverse_1_1 * K[172]
+                                    - u_transverse_3_1 * K[204])
+                            + u_transverse_3_2
+                                * (q_transverse_2_2 * K[214] - q_transverse_3_2 * K[211])
+                            - u_stretch_x_1_1 * K[82] - u_stretch_x_2_1 * K[89]
+                            + u_stretch_y_1_1 * K[154])
+                    + q_transverse_2_2 * (K[212] + e57 + e58 + K[207] * e54)
+                    + q_transverse_3_2 * (e59 + e60 - K[203] * e54 - K[39]))
             + q_transverse_1_1
-                * (q_transverse_1_1
-                    * (K[209]
-                        + u_transverse_1_1
-                            * (u_transverse_2_1 * K[149] + u_transverse_3_1 * K[150]
-                                + u_transverse_1_1 * K[164])
-                        + u_transverse_1_2
-                            * (u_transverse_2_2 * K[149] + u_transverse_3_2 * K[150]
-                                + u_transverse_1_2 * K[164])
-                        + u_transverse_2_1
-                            * (u_transverse_3_1 * K[165] + u_transverse_2_1 * K[166])
-                        + u_transverse_2_2
-                            * (u_transverse_3_2 * K[165] + u_transverse_2_2 * K[166])
-                        + K[167] * e86)
-                    + q_transverse_2_1
-                        * (u_transverse_1_1 * (e33 + e34 + u_transverse_1_1 * K[149])
-                            + u_transverse_1_2
-                                * (u_transverse_2_2 * K[146] + u_transverse_3_2 * K[147]
-                                    + u_transverse_1_2 * K[149])
-                            + u_transverse_2_1 * (e47 + e78)
-                            + u_transverse_2_2 * (u_transverse_3_2 * K[154] + e87)
-                            + K[156] * e86)
-                    + q_transverse_3_1
-                        * (u_transverse_1_1 * (e37 + e38 + u_transverse_1_1 * K[150])
-                            + u_transverse_1_2
-                                * (u_transverse_2_2 * K[147] + u_transverse_3_2 * K[148]
-                                    + u_transverse_1_2 * K[150])
-                            + u_transverse_2_1 * (e50 + u_transverse_2_1 * K[160])
-                            + u_transverse_2_2 * (e88 + u_transverse_2_2 * K[160])
-                            + K[162] * e86)
-                    + u_stretch_x_1_1
-                        * (u_transverse_1_1 * K[253] + u_transverse_2_1 * K[241]
-                            + u_transverse_3_1 * K[242])
-                    + u_stretch_x_2_1
-                        * (u_transverse_1_1 * K[256] + u_transverse_2_1 * K[247]
-                            + u_transverse_3_1 * K[248]))
+                * (u_transverse_1_1
+                    * (e41 + e42
+                        + q_transverse_1_1
+                            * (u_transverse_1_1 * K[178] - u_transverse_2_1 * K[162]
+                                - u_transverse_3_1 * K[163])
+                        + q_transverse_2_1 * (e35 + e36 - u_transverse_1_1 * K[162])
+                        + q_transverse_3_1 * (e39 + e40 - u_transverse_1_1 * K[163])
+                        + q_transverse_3_2 * (e61 - u_transverse_1_2 * K[158] + e62))
+                    + u_transverse_1_2
+                        * (q_transverse_1_1
+                            * (u_transverse_1_2 * K[178] - u_transverse_2_2 * K[162]
+                                - u_transverse_3_2 * K[163])
+                            + q_transverse_2_1
+                                * (u_transverse_2_2 * K[159] - u_transverse_3_2 * K[160]
+                                    - u_transverse_1_2 * K[162])
+                            + q_transverse_3_1 * (e61 + e62 - u_transverse_1_2 * K[163])
+                            + q_transverse_3_2 * (e39 + e40))
+                    + u_transverse_2_1
+                        * (e47 + e48 + u_transverse_2_1 * e64 + u_transverse_3_1 * e65
+                            + q_transverse_3_2 * (u_transverse_2_2 * K[171] + e66))
+                    + u_transverse_2_2
+                        * (u_transverse_2_2 * e64 + u_transverse_3_2 * e65
+                            - u_transverse_3_1 * q_transverse_3_2 * K[172])
+                    + u_transverse_3_1
+                        * (e52 + e53 + u_transverse_3_1 * e67
+                            - q_transverse_3_2 * u_transverse_3_2 * K[176]) + e67 * e68
+                    + q_transverse_1_1 * K[177])
             + q_transverse_2_1
                 * (q_transverse_2_1
-                    * (K[210] + e79 + e80
+                    * (K[205] + e57 + e58
                         + u_transverse_1_2
-                            * (e87 + u_transverse_3_2 * K[160]
-                                + u_transverse_1_2 * K[166])
+                            * (u_transverse_3_2 * K[173] - u_transverse_2_2 * K[168]
+                                + u_transverse_1_2 * K[180])
                         + u_transverse_2_2
-                            * (u_transverse_3_2 * K[186] + u_transverse_2_2 * K[190])
-                        + K[191] * e86)
+                            * (u_transverse_2_2 * K[206] - u_transverse_3_2 * K[201])
+                        + K[207] * e69)
                     + q_transverse_3_1
-                        * (e81 + e82
-                            + u_transverse_1_2
-                                * (e88 + u_transverse_2_2 * K[154]
-                                    + u_transverse_1_2 * K[165])
-                            + u_transverse_2_2
-                                * (u_transverse_3_2 * K[185] + u_transverse_2_2 * K[186])
-                            + K[188] * e86)
+                        * (e59 + e60
+                            + u_transverse_1_2 * (e66 + e70 - u_transverse_1_2 * K[179])
+                            + u_transverse_2_2 * (e71 - u_transverse_2_2 * K[201])
+                            + K[203] * (-e54 - e68))
+                    + q_transverse_3_2
+                        * (u_transverse_1_1 * (e66 + e70 - u_transverse_1_2 * K[165])
+                            + u_transverse_2_1
+                                * (e71 + u_transverse_1_2 * K[167]
+                                    - u_transverse_2_2 * K[199])
+                            + u_transverse_3_1
+                                * (u_transverse_2_2 * K[200] - u_transverse_1_2 * K[172]
+                                    + e72))
                     + u_stretch_x_1_1
-                        * (u_transverse_1_1 * K[241] + u_transverse_2_1 * K[254]
-                            + u_transverse_3_1 * K[244])
+                        * (u_transverse_1_1 * K[79] - u_transverse_2_1 * K[143]
+                            - u_transverse_3_1 * K[82])
                     + u_stretch_x_2_1
-                        * (u_transverse_1_1 * K[247] + u_transverse_2_1 * K[257]
-                            + u_transverse_3_1 * K[250]))
+                        * (u_transverse_2_1 * K[147] - u_transverse_1_1 * K[86]
+                            - u_transverse_3_1 * K[89]))
+            + q_transverse_3_2
+                * (q_transverse_3_2
+                    * (K[218] + e73
+                        + u_transverse_1_2
+                            * (u_transverse_3_2 * K[192] - u_transverse_2_2 * K[189]
+                                + u_transverse_1_2 * K[197]) + e74
+                        + u_transverse_2_2
+                            * (u_transverse_2_2 * K[214] - u_transverse_3_2 * K[211])
+                        + K[217] * e54 + K[219] * e68)
+                    + q_transverse_3_1
+                        * (u_transverse_1_1
+                            * (u_transverse_1_2 * K[166] - u_transverse_2_2 * K[174]
+                                - u_transverse_3_2 * K[176])
+                            + u_transverse_2_1
+                                * (e72 - u_transverse_1_2 * K[174]
+                                    + u_transverse_2_2 * K[202])
+                            + u_transverse_3_1
+                                * (u_transverse_3_2 * K[215] - u_transverse_1_2 * K[176]
+                                    - u_transverse_2_2 * K[204]))
+                    + u_stretch_x_1_1
+                        * (u_transverse_1_2 * K[80] - u_transverse_2_2 * K[82]
+                            - u_transverse_3_2 * K[144])
+                    + u_stretch_x_2_1
+                        * (u_transverse_3_2 * K[148] - u_transverse_1_2 * K[87]
+                            - u_transverse_2_2 * K[89])
+                    + u_stretch_y_1_1
+                        * (u_transverse_1_2 * K[152] + u_transverse_2_2 * K[154]
+                            - u_transverse_3_2 * K[155]))
             + q_transverse_3_1
                 * (q_transverse_3_1
-                    * (K[211] + e83 + e84
+                    * (K[216] + e73 + e74
                         + u_transverse_1_2
-                            * (u_transverse_2_2 * K[156] + u_transverse_3_2 * K[162]
-                                + u_transverse_1_2 * K[167])
+                            * (u_transverse_1_2 * K[181] - u_transverse_2_2 * K[169]
+                                - u_transverse_3_2 * K[175])
                         + u_transverse_2_2
-                            * (u_transverse_3_2 * K[188] + u_transverse_2_2 * K[191])
-                        + K[198] * e86)
+                            * (u_transverse_2_2 * K[207] - u_transverse_3_2 * K[203])
+                        + K[217] * e69)
                     + u_stretch_x_1_1
-                        * (u_transverse_1_1 * K[242] + u_transverse_2_1 * K[244]
-                            + u_transverse_3_1 * K[255])
+                        * (u_transverse_1_1 * K[80] - u_transverse_2_1 * K[82]
+                            - u_transverse_3_1 * K[144])
                     + u_stretch_x_2_1
-                        * (u_transverse_1_1 * K[248] + u_transverse_2_1 * K[250]
-                            + u_transverse_3_1 * K[258]))
-            + K[19]
+                        * (u_transverse_3_1 * K[148] - u_transverse_1_1 * K[87]
+                            - u_transverse_2_1 * K[89]))
+            + K[12]
                 * (u_transverse_1_1 * u_transverse_1_1
-                    + u_transverse_1_2 * u_transverse_1_2) + K[20] * e86
-            + K[64]
+                    + u_transverse_1_2 * u_transverse_1_2) + K[13] * e69
+            + K[85]
                 * (u_stretch_x_1_1 * u_stretch_x_1_1 + u_stretch_y_1_1 * u_stretch_y_1_1)
-            + K[69]
+            + K[208]
                 * (u_transverse_2_1 * u_transverse_2_1
                     + u_transverse_2_2 * u_transverse_2_2)
-            + K[200] * (q_stretch_x_1_1 * q_stretch_x_1_1)
-            + K[201] * (q_stretch_x_2_1 * q_stretch_x_2_1)
-            + K[65] * (u_stretch_x_2_1 * u_stretch_x_2_1)
-            + K[202] * (q_stretch_y_1_1 * q_stretch_y_1_1);
-        out[2] = e21 + e24 + e25 + e26 + e27 + e28
+            + K[141] * (q_stretch_x_1_1 * q_stretch_x_1_1)
+            + K[145] * (q_stretch_x_2_1 * q_stretch_x_2_1)
+            + K[92] * (u_stretch_x_2_1 * u_stretch_x_2_1)
+            + K[149] * (q_stretch_y_1_1 * q_stretch_y_1_1);
+        out[2] = e26 + e29 + e30 + e31 + e32 + e33
             + omega
-                * (K[2] + K[3]
+                * (K[0]
                     + q_transverse_1_1
                         * (q_transverse_1_1
-                            * (K[39]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * K[149] + q_transverse_3_1 * K[150]
-                                        + q_transverse_1_1 * K[272])
+                            * (q_transverse_1_1
+                                * (q_transverse_1_1 * K[238] - q_transverse_2_1 * K[162]
+                                    - q_transverse_3_1 * K[163])
                                 + q_transverse_1_2
-                                    * (q_transverse_2_2 * K[263] + q_transverse_3_2 * K[264]
-                                        + q_transverse_1_2 * K[269]) + e89
-                                + q_transverse_2_2 * (e6 + q_transverse_2_2 * K[270])
-                                + K[271] * e3 + e90 + e91)
+                                    * (q_transverse_1_2 * K[235] - q_transverse_2_2 * K[229]
+                                        - q_transverse_3_2 * K[230]) + e75
+                                + q_transverse_2_2 * (e7 + q_transverse_2_2 * K[236])
+                                + K[237] * e3 + e76 + e77 + e78)
                             + q_transverse_2_1
-                                * (K[59]
+                                * (K[44]
                                     + q_transverse_1_2
-                                        * (q_transverse_2_2 * K[260] + q_transverse_3_2 * K[261]
-                                            + q_transverse_1_2 * K[263])
-                                    + q_transverse_2_1 * (e11 + q_transverse_2_1 * K[155])
+                                        * (q_transverse_2_2 * K[226] - q_transverse_3_2 * K[227]
+                                            - q_transverse_1_2 * K[229])
+                                    + q_transverse_2_1 * (e13 + e63)
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[265] + q_transverse_2_2 * K[266])
-                                    + K[108] * e3 + e92 + e93)
+                                        * (q_transverse_3_2 * K[231] - q_transverse_2_2 * K[232])
+                                    + K[103] * e8 + e79 + e80)
                             + q_transverse_3_1
-                                * (K[60]
+                                * (K[45]
                                     + q_transverse_1_2
-                                        * (q_transverse_2_2 * K[261] + q_transverse_3_2 * K[262]
-                                            + q_transverse_1_2 * K[264])
+                                        * (q_transverse_3_2 * K[228] - q_transverse_2_2 * K[227]
+                                            - q_transverse_1_2 * K[230])
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[267] + q_transverse_2_2 * K[103])
-                                    + e94 + e95 + e1 * K[268] + e0 * K[162]))
+                                        * (q_transverse_2_2 * K[98] - q_transverse_3_2 * K[233])
+                                    + e81 + e82 - e1 * K[234] - e0 * K[175]))
                     + q_transverse_1_2
                         * (q_transverse_1_2
-                            * (K[39] + e89 + e90 + e91
+                            * (e75 + e76 + e77 + e78
                                 + q_transverse_1_2
-                                    * (q_transverse_2_2 * K[171] + q_transverse_3_2 * K[172]
-                                        + q_transverse_1_2 * K[278])
+                                    * (q_transverse_1_2 * K[248] - q_transverse_2_2 * K[246]
+                                        - q_transverse_3_2 * K[247])
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[275] + q_transverse_2_2 * K[276])
-                                + e0 * K[271] + e1 * K[277])
+                                    * (q_transverse_2_2 * K[244] - q_transverse_3_2 * K[243])
+                                + e0 * K[237] + e1 * K[245])
                             + q_transverse_2_2
-                                * (K[59] + e92 + e93
+                                * (K[44] + e79 + e80
                                     + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[265] + q_transverse_2_1 * K[266])
+                                        * (q_transverse_3_1 * K[231] - q_transverse_2_1 * K[232])
                                     + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[274] + q_transverse_2_2 * K[174])
-                                    + e0 * K[108] + e1 * K[273])
+                                        * (q_transverse_3_2 * K[240] - q_transverse_2_2 * K[241])
+                                    - e0 * K[103] - e1 * K[239])
                             + q_transverse_3_2
-                                * (K[60] + e94 + e95
+                                * (K[45] + e81 + e82
                                     + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[267] + q_transverse_2_1 * K[103])
-                                    + e0 * K[268] + e1 * K[178]))
+                                        * (q_transverse_2_1 * K[98] - q_transverse_3_1 * K[233])
+                                    - e0 * K[234] - e1 * K[242]))
                     + q_transverse_2_1
                         * (q_transverse_2_1
-                            * (K[48]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[186] + q_transverse_2_1 * K[284])
+                            * (q_transverse_2_1
+                                * (q_transverse_2_1 * K[254] - q_transverse_3_1 * K[201])
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[280] + q_transverse_2_2 * K[282])
-                                + K[283] * e3 + e96 + e97)
+                                    * (q_transverse_2_2 * K[252] - q_transverse_3_2 * K[250])
+                                + K[253] * e3 + e83 + e84 + e85)
                             + q_transverse_3_1
-                                * (K[62]
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[279] + q_transverse_2_2 * K[280])
-                                    + e98 + e99 + e1 * K[281] + e0 * K[188]))
+                                * (q_transverse_2_2
+                                    * (q_transverse_3_2 * K[249] - q_transverse_2_2 * K[250])
+                                    + e86 + e87 - e1 * K[251] + e88 - e0 * K[203]))
                     + q_transverse_2_2
                         * (q_transverse_2_2
-                            * (K[48] + e96 + e97
+                            * (e83 + e84 + e85
                                 + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[193] + q_transverse_2_2 * K[286])
-                                + e0 * K[283] + e1 * K[285])
+                                    * (q_transverse_2_2 * K[258] - q_transverse_3_2 * K[257])
+                                + e0 * K[253] + e1 * K[256])
                             + q_transverse_3_2
-                                * (K[62] + e98 + e99 + e0 * K[281] + e1 * K[194]))
-                    + e0 * (K[55] + e100 + e101 + e1 * K[287] + e0 * K[288])
-                    + e1 * (K[55] + e100 + e101 + e1 * K[289])
-                    + q_stretch_x_1_1 * (K[0] + q_stretch_x_1_1 * K[19])
-                    + q_stretch_x_2_1 * (K[1] + q_stretch_x_2_1 * K[20]));
+                                * (e86 + e87 + e88 - e0 * K[251] - e1 * K[255]))
+                    + e0 * (e89 + e90 + e1 * K[259] + e91 + e0 * K[260])
+                    + e1 * (e89 + e90 + e91 + e1 * K[261])
+                    + q_stretch_x_1_1 * (K[1] + q_stretch_x_1_1 * K[12])
+                    + q_stretch_x_2_1 * (q_stretch_x_2_1 * K[13] - K[2]));
         kanegen_runtime::Outputs {
             omega,
             theta: q[0],
@@ -1580,10 +1568,10 @@ impl kanegen_runtime::Acceleration for Model {
         let e7 = G[255] + q_stretch_x_1_1 * G[237] + q_stretch_x_2_1 * G[246];
         let e8 = G[257] + q_stretch_x_1_1 * G[239] + q_stretch_x_2_1 * G[248];
         let e9 = G[259] + q_stretch_x_1_1 * G[241] + q_stretch_x_2_1 * G[250];
-        let e10 = omega * (u_stretch_x_1_1 * K[24] + u_stretch_x_2_1 * K[25])
-            - (K[12] * (e1 + e2) + K[15] * (e3 + e4) + K[18] * (e5 + e6));
-        let e11 = K[2] + K[3] + q_stretch_x_1_1 * K[0] + q_stretch_x_2_1 * K[1]
-            - (K[12] * e7 + K[15] * e8 + K[18] * e9);
+        let e10 = omega * (u_stretch_x_2_1 * K[2] - u_stretch_x_1_1 * K[1])
+            - (-K[9] * (e1 + e2) - K[10] * (e3 + e4) - K[11] * (e5 + e6));
+        let e11 = K[0] + q_stretch_x_1_1 * K[1] - q_stretch_x_2_1 * K[2]
+            - (-K[9] * e7 - K[10] * e8 - K[11] * e9);
         let e12 = 1.0f64 / e11;
         out[0] = e10 * e12;
         out[1] = omega

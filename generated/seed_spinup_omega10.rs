@@ -5,12 +5,12 @@
 // CSV rows: acceleration, outputs and required torque also at 4 states at once
 // operation counts after CSE (adds/muls/divs/calls/negs):
 //   mass            0      0    0    0    0
-//   forcing        58     78    0    0    0
-//   forcing_dq     14     21    0    0    0
-//   forcing_du      0     12    0    0    0
+//   forcing        55     78    0    0    2
+//   forcing_dq     11     21    0    0   11
+//   forcing_du      0     12    0    0    6
 //   mass_v_dq       0      0    0    0    0
-//   outputs       571    639    0    0    0
-//   all            72    110    0    0    0
+//   outputs       558    654    0    0   42
+//   all            66    110    0    0   19
 
 /// The model file this code was generated from (`kanegen inspect` re-derives it).
 pub const SOURCE: (&str, &str) = (
@@ -112,7 +112,7 @@ const fn coefficients(v: &[f64; 10]) -> [f64; NC] {
     ]
 }
 /// Number of compound coefficients.
-const NK: usize = 346;
+const NK: usize = 313;
 /// The compound coefficients the programs read, one per distinct term: a number of the
 /// mode set (its modal integrals, which no value of the model file changes) times a
 /// product of coefficients.
@@ -125,420 +125,411 @@ const fn compounds(c: &[f64; NC]) -> [f64; NK] {
         1.0000000000000009f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]
         1.0000000000000013f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]
         1.0000000000000007f64 * c_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]
-        -1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
-        -0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
-        -0.08161958005189311f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_3_1
-        -0.6778618667868118f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_1_1
-        -0.19359540993458704f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_2_1
-        -0.040809790025946556f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_3_1
+        1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
+        0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
+        0.08161958005189311f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_3_1
         0.40528473456935143f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2
-        -1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
+        0.6778618667868118f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_1_1
+        0.19359540993458704f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_2_1
+        0.040809790025946556f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega_dot q_transverse_3_1
+        1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
         0.39217287437710396f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_1_1
-        -1.2238351951656614f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_2_1
-        -0.5613952435594656f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_3_1
+        1.2238351951656614f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_2_1
+        0.5613952435594656f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega u_transverse_3_1
+        0.04503163717437234f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2
         0.19608643718855198f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_1_1
-        -0.6119175975828307f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_2_1
-        -0.2806976217797328f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_3_1
-        -0.04503163717437234f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_2_1]: omega^2
-        -11.103304951225539f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_2_1]: q_stretch_x_2_1
-        -1.2337005501361709f64 * c_inv_a * c_b * c_beta2, // f[q_stretch_y_1_1]: q_stretch_y_1_1
-        1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega u_stretch_x_1_1
-        -0.39217287437710396f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega u_stretch_x_2_1
-        -0.1933363741082561f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1
+        0.6119175975828307f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_2_1
+        0.2806976217797328f64 * c_a * c_b * c_rho, // f[q_stretch_x_2_1]: omega_dot q_transverse_3_1
+        11.103304951225539f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_2_1]: q_stretch_x_2_1
+        1.2337005501361709f64 * c_inv_a * c_b * c_beta2, // f[q_stretch_y_1_1]: q_stretch_y_1_1
+        0.1933363741082561f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1
         0.6858552834474279f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1
         0.7923792203095822f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1
-        0.6778618667868118f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_stretch_x_1_1
-        -0.19608643718855198f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega_dot q_stretch_x_2_1
         0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // f[q_transverse_1_1]: omega_dot
-        -12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
-        -55.77333982414371f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_1_2]: q_transverse_1_2
+        12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
+        55.77333982414371f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_2]: q_transverse_1_2
         88.55850323594385f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_1_2]: q_transverse_2_2
-        -47.298185845519264f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_1_2]: q_transverse_3_2
-        0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega u_stretch_x_1_1
-        1.2238351951656614f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega u_stretch_x_2_1
-        -5.478224864076083f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1
-        -0.1694078847615228f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1
-        0.19359540993458704f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_stretch_x_1_1
-        0.6119175975828307f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega_dot q_stretch_x_2_1
+        47.298185845519264f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_1_2]: q_transverse_3_2
+        5.478224864076083f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1
+        0.1694078847615228f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1
         0.09076678688638685f64 * (c_a * c_a) * c_b * c_rho, // f[q_transverse_2_1]: omega_dot
-        -485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
-        -389.00878833562786f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_2_2]: q_transverse_2_2
+        485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
+        389.00878833562786f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_2]: q_transverse_2_2
         268.22933327864246f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_2_2]: q_transverse_3_2
-        0.08161958005189311f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega u_stretch_x_1_1
-        0.5613952435594656f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega u_stretch_x_2_1
-        -16.85951987986099f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_3_1
-        0.040809790025946556f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_stretch_x_1_1
-        0.2806976217797328f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega_dot q_stretch_x_2_1
+        16.85951987986099f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_3_1
         0.03241637436974448f64 * (c_a * c_a) * c_b * c_rho, // f[q_transverse_3_1]: omega_dot
-        -3806.5462663914545f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_1]: q_transverse_3_1
-        -927.5866896275548f64 * c_inv_a * c_inv_b * c_beta3_twist, // f[q_transverse_3_2]: q_transverse_3_2
-        0.2500000000000002f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1^2
-        0.25000000000000017f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1^2
-        -0.09666818705412805f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2
-        -2.7391124320380413f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2
-        -8.429759939930495f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2
-        0.5000000000000007f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
-        123.27210407397995f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 u_transverse_2_2
-        -84.57941292796812f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 u_transverse_3_2
-        106.61517567288315f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_3_2 u_transverse_3_2
-        -48.21534491477588f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2^2 q_transverse_2_2
-        17.163907818662477f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2^2 q_transverse_3_2
-        57.6984096532959f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_2_2 u_transverse_3_2
-        -12.526542160578932f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_2_2^2
-        -9.17804762168143f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_3_2^2
-        -18.35609524336286f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        28.84920482664795f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 u_transverse_2_2^2 q_transverse_3_2
-        11.797443208348533f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2 q_transverse_3_2 u_transverse_3_2^2
-        56.367758892808965f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_1_2^2
-        -42.28970646398406f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2 u_transverse_3_2
-        30.818026018494987f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2^2
-        26.65379391822079f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_3_2^2
-        115.9656720301957f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_2_2 u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -12.991065069941005f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_2_2 u_transverse_2_2^2 q_transverse_3_2
-        -2.6993291244377255f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_2_2 q_transverse_3_2 u_transverse_3_2^2
-        42.735065676734344f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_2_2^2
-        28.991418007548926f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_3_2^2
-        40.62832635299321f64 * c_a * c_inv_b * c_rho, // energy: q_transverse_3_2^2 u_transverse_3_2^2
-        -5.5622777268469905f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_1_2 u_transverse_1_2
-        0.6090264745876968f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_1_2 u_transverse_2_2
-        0.10196250235336227f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_1_2 u_transverse_3_2
-        -4.45498736879192f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_2_2 u_transverse_2_2
-        1.048139940672173f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_2_2 u_transverse_3_2
-        -4.029759229805129f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_3_2 u_transverse_3_2
-        -0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // energy: omega u_transverse_1_1
-        -0.09076678688638685f64 * (c_a * c_a) * c_b * c_rho, // energy: omega u_transverse_2_1
-        -0.03241637436974448f64 * (c_a * c_a) * c_b * c_rho, // energy: omega u_transverse_3_1
-        0.16666666666666674f64 * (c_a * c_a * c_a) * c_b * c_rho, // energy: omega^2
-        37.408893284584266f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_2_2
-        -3.5722002698669537f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_3_2
-        80.66573632666795f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2 q_transverse_3_1 q_transverse_3_2
-        -5.393956270383824f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2^2 q_transverse_2_1
-        -3.993643430685104f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2^2 q_transverse_3_1
-        16.381822641262552f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_2_2 q_transverse_3_2
-        -33.286740756129426f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_2_2^2
-        -34.35738386925304f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_3_1^2
-        8.190911320631276f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1^2 q_transverse_3_1
-        -11.095580252043142f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1^3
-        -68.71476773850608f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        -55.06056361968179f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_3_1 q_transverse_3_2^2
-        -18.353521206560597f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_3_1^3
-        3.4475793756834614f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_1_2^2
-        -1.7861001349334769f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1 q_transverse_3_1
-        9.352223321146067f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1^2
-        20.16643408166699f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_3_1^2
-        -1.7979854234612747f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^3 q_transverse_2_1
-        -1.3312144768950347f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^3 q_transverse_3_1
-        0.5745965626139102f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^4
-        -61.843290964655466f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_2_2 q_transverse_3_2^2
-        14.743640377136295f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_2_2^2 q_transverse_3_2
-        -19.97204445367765f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_2_2^3
-        -33.03633817180907f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_3_2^3
-        -3.214980242880258f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_2_2 q_transverse_3_2
-        16.83400197806292f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_2_2^2
-        36.29958134700057f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_3_2^2
-        -3.2363737622302935f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^3 q_transverse_2_2
-        -2.396186058411062f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^3 q_transverse_3_2
-        1.0342738127050384f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^4
-        459.1789840972974f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        -36.525508054693375f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_2_2^2 q_transverse_3_1
-        -44.50640366025601f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_3_2^2
-        -14.835467886752003f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_3_1^3
-        108.5441741462563f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_2_2^2
-        114.79474602432435f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_3_1^2
-        -12.175169351564458f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^3 q_transverse_3_1
-        18.090695691042715f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^4
-        -26.703842196153598f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2 q_transverse_3_2^3
-        206.6305428437838f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^2 q_transverse_3_2^2
-        -21.91530483281602f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^3 q_transverse_3_2
-        32.56325224387688f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^4
-        749.8706376965422f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2 q_transverse_3_2^2
-        124.97843961609036f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^4
-        224.9611913089626f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_2^4
-        9.193545001822564f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 u_transverse_1_2
-        -7.191941693845099f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 u_transverse_2_2
-        -5.324857907580139f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 u_transverse_3_2
-        31.29152570682579f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -2.9776419151156945f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
-        73.78132313667822f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -3.5959708469225493f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1^2 q_transverse_2_1
-        -2.6624289537900694f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1^2 q_transverse_3_1
-        12.234735155516953f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_1_2 u_transverse_2_1 u_transverse_2_2
-        -1.1891167095025184f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_1_2 u_transverse_2_1 u_transverse_3_2
-        13.768826379979453f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_1_2 u_transverse_3_1 u_transverse_3_2
-        3.891766478131675f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
-        -22.191160504086284f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_2_1^2
-        -10.218030936883967f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_3_1^2
-        -44.38232100817257f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        24.980112326261754f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 u_transverse_2_2 q_transverse_3_2
-        -58.49673680162212f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        12.490056163130877f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1^2 q_transverse_3_1
-        -20.436061873767933f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
-        -36.707042413121194f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_3_1 u_transverse_3_1^2
-        -73.41408482624239f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        2.298386250455641f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_1_1^2
-        -0.5945583547512592f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1 u_transverse_3_1
-        3.058683788879238f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1^2
-        3.4422065949948633f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_3_1^2
-        56.32474627228642f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 u_transverse_2_2
-        -5.359755447208249f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 u_transverse_3_2
-        132.80638164602078f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_3_2 u_transverse_3_2
-        -6.472747524460587f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2^2 q_transverse_2_2
-        -4.792372116822124f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2^2 q_transverse_3_2
-        7.005179660637014f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_2_2 u_transverse_3_2
-        -39.9440889073553f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_2_2^2
-        -18.392455686391134f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_3_2^2
-        -105.29412624291979f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        22.482101093635574f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_2_2^2 q_transverse_3_2
-        -66.07267634361814f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_3_2 u_transverse_3_2^2
-        4.1370952508201535f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_1_2^2
-        -1.0702050385522663f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2 u_transverse_3_2
-        5.505630819982628f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2^2
-        6.195971870990753f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_3_2^2
-        289.45113105668344f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        -48.70067740625783f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_2_2 u_transverse_3_2
-        414.44132381954626f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        -24.350338703128916f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1^2 q_transverse_3_1
-        89.47532055550226f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
-        -29.670935773504006f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 q_transverse_3_1 u_transverse_3_1^2
-        -59.34187154700801f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        72.36278276417086f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_2_1^2
-        22.368830138875566f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_3_1^2
-        745.9943828751832f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2 u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -43.83060966563204f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2 u_transverse_2_2^2 q_transverse_3_2
-        -53.407684392307196f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2 q_transverse_3_2 u_transverse_3_2^2
-        130.25300897550753f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_2_2^2
-        40.26389424997601f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_3_2^2
-        1999.6550338574457f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1 u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        499.9137584643614f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1^2 u_transverse_3_1^2
-        899.8447652358504f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_2^2 u_transverse_3_2^2
-        0.6168502750680854f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_1_1^2
-        5.551652475612769f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_2_1^2
-        0.6168502750680854f64 * c_inv_a * c_b * c_beta2, // energy: q_stretch_y_1_1^2
-        -88.55850323594385f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_1_2 q_transverse_2_2
-        47.298185845519264f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_1_2 q_transverse_3_2
-        27.886669912071856f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_1_2^2
-        -268.22933327864246f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_2_2 q_transverse_3_2
-        194.50439416781393f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_2_2^2
-        463.7933448137774f64 * c_inv_a * c_inv_b * c_beta3_twist, // energy: q_transverse_3_2^2
-        6.181181684163099f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_1^2
-        242.75940925668584f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_1^2
-        1903.2731331957273f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_3_1^2
+        3806.5462663914545f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_1]: q_transverse_3_1
+        927.5866896275548f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 3806.5462663914545f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_2]: q_transverse_3_2
         0.21216880750601447f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1
         0.02499341957757128f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_1_1 q_transverse_3_1
-        -2.133333333333335f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_1_2 u_transverse_1_2
+        2.133333333333335f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_1_2 u_transverse_1_2
         2.779850873789449f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_1_2 u_transverse_2_2
         2.6312526668363714f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_1_2 u_transverse_3_2
-        -11.613956902712856f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        11.613956902712856f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
         1.287593711041997f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_2_1 u_transverse_3_1
-        -0.15807824614458188f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_2_1 q_transverse_3_1
-        -31.340841685310647f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -1.0666666666666675f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_1_1
+        0.15807824614458188f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_2_1 q_transverse_3_1
+        31.340841685310647f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_3_1 u_transverse_3_1
+        1.0666666666666675f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_1_1
         1.3899254368947245f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_2_1
         1.3156263334181857f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_3_1
         0.7723179013909046f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_2_1 q_transverse_3_1
         3.8628147043003276f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_2_1^2
         13.693479931496546f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_3_1^2
-        -31.34084168531065f64 * c_b * c_rho, // energy: omega q_transverse_1_2 q_transverse_3_1 u_transverse_3_2
+        31.34084168531065f64 * c_b * c_rho, // energy: omega q_transverse_1_2 q_transverse_3_1 u_transverse_3_2
         7.725629408600655f64 * c_b * c_rho, // energy: omega u_transverse_1_2 q_transverse_2_1 q_transverse_2_2
         27.38695986299309f64 * c_b * c_rho, // energy: omega u_transverse_1_2 q_transverse_3_1 q_transverse_3_2
-        -2.2671025847713686f64 * c_b * c_rho, // energy: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1
+        2.2671025847713686f64 * c_b * c_rho, // energy: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1
         2.1333333333333413f64 * c_b * c_rho, // energy: omega q_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        -9.230758191380177f64 * c_b * c_rho, // energy: omega q_transverse_2_1 q_transverse_2_2 u_transverse_3_2
+        9.230758191380177f64 * c_b * c_rho, // energy: omega q_transverse_2_1 q_transverse_2_2 u_transverse_3_2
         0.409294630982262f64 * c_b * c_rho, // energy: omega q_transverse_2_1 q_transverse_3_1 u_transverse_3_1
         1.0666666666666706f64 * c_b * c_rho, // energy: omega q_transverse_2_1^2 u_transverse_2_1
-        -4.615379095690089f64 * c_b * c_rho, // energy: omega q_transverse_2_1^2 u_transverse_3_1
+        4.615379095690089f64 * c_b * c_rho, // energy: omega q_transverse_2_1^2 u_transverse_3_1
         1.8816754628531234f64 * c_b * c_rho, // energy: omega u_transverse_2_1 q_transverse_3_1^2
         0.40929463098226204f64 * c_b * c_rho, // energy: omega q_transverse_2_2 q_transverse_3_1 u_transverse_3_2
         3.7633509257062467f64 * c_b * c_rho, // energy: omega u_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        -2.133333333333334f64 * c_b * c_rho, // energy: omega q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        -1.066666666666667f64 * c_b * c_rho, // energy: omega q_transverse_3_1^2 u_transverse_3_1
+        2.133333333333334f64 * c_b * c_rho, // energy: omega q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        1.066666666666667f64 * c_b * c_rho, // energy: omega q_transverse_3_1^2 u_transverse_3_1
+        0.16666666666666674f64 * (c_a * c_a * c_a) * c_b * c_rho, // energy: omega^2
         0.6526684471693744f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
         1.0320308213726133f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_1_1 q_transverse_3_1
-        -0.7019270020415677f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_1_1^2
-        -0.712455660272482f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
-        -3.7693480719623484f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_2_1^2
-        -10.620567753700424f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_3_1^2
-        -1.3922120050381894f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_1_1 q_transverse_2_1
-        -0.16014208850735892f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_1_1 q_transverse_3_1
+        0.7019270020415677f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_1_1^2
+        0.712455660272482f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
+        3.7693480719623484f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_2_1^2
+        10.620567753700424f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_3_1^2
+        0.2500000000000002f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1^2
+        1.3922120050381894f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_1_1 q_transverse_2_1
+        0.16014208850735892f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_1_1 q_transverse_3_1
         0.27773451275127564f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_1_1^2
-        -3.1273711543916116f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_2_1 q_transverse_3_1
+        3.1273711543916116f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_2_1 q_transverse_3_1
         1.4878121274885405f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_2_1^2
         2.8467681410176344f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1 q_transverse_3_1^2
-        -1.4038540040831353f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
-        -7.538696143924697f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
-        -21.24113550740085f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_3_1 u_transverse_3_1
+        0.25000000000000017f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_2_1^2
+        37.408893284584266f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_2_2
+        3.5722002698669537f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_3_2
+        80.66573632666795f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2 q_transverse_3_1 q_transverse_3_2
+        5.393956270383824f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2^2 q_transverse_2_1
+        3.993643430685104f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_1_2^2 q_transverse_3_1
+        16.381822641262552f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_2_2 q_transverse_3_2
+        33.286740756129426f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_2_2^2
+        34.35738386925304f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_3_1^2
+        8.190911320631276f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1^2 q_transverse_3_1
+        11.095580252043142f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1^3
+        68.71476773850608f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
+        55.06056361968179f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_3_1 q_transverse_3_2^2
+        18.353521206560597f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_3_1^3
+        0.09666818705412805f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2
+        3.4475793756834614f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_1_2^2
+        1.7861001349334769f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1 q_transverse_3_1
+        9.352223321146067f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1^2
+        20.16643408166699f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_3_1^2
+        1.7979854234612747f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^3 q_transverse_2_1
+        1.3312144768950347f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^3 q_transverse_3_1
+        0.5745965626139102f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^4
+        61.843290964655466f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_2_2 q_transverse_3_2^2
+        14.743640377136295f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_2_2^2 q_transverse_3_2
+        19.97204445367765f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_2_2^3
+        33.03633817180907f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2 q_transverse_3_2^3
+        3.214980242880258f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_2_2 q_transverse_3_2
+        16.83400197806292f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_2_2^2
+        36.29958134700057f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^2 q_transverse_3_2^2
+        3.2363737622302935f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^3 q_transverse_2_2
+        2.396186058411062f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^3 q_transverse_3_2
+        1.0342738127050384f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_2^4
+        459.1789840972974f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
+        36.525508054693375f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_2_2^2 q_transverse_3_1
+        44.50640366025601f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_3_1 q_transverse_3_2^2
+        14.835467886752003f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_3_1^3
+        2.7391124320380413f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2
+        108.5441741462563f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_2_2^2
+        114.79474602432435f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_3_1^2
+        12.175169351564458f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^3 q_transverse_3_1
+        18.090695691042715f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^4
+        26.703842196153598f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2 q_transverse_3_2^3
+        206.6305428437838f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^2 q_transverse_3_2^2
+        21.91530483281602f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^3 q_transverse_3_2
+        32.56325224387688f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_2^4
+        8.429759939930495f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2
+        749.8706376965422f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2 q_transverse_3_2^2
+        124.97843961609036f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^4
+        224.9611913089626f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_2^4
+        0.6168502750680854f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_1_1^2
+        1.4038540040831353f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
+        7.538696143924697f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
+        21.24113550740085f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_3_1 u_transverse_3_1
+        5.551652475612769f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_2_1^2
         0.5554690255025513f64 * c_b * c_rho, // energy: u_stretch_x_2_1 q_transverse_1_1 u_transverse_1_1
         2.975624254977081f64 * c_b * c_rho, // energy: u_stretch_x_2_1 q_transverse_2_1 u_transverse_2_1
         5.693536282035269f64 * c_b * c_rho, // energy: u_stretch_x_2_1 q_transverse_3_1 u_transverse_3_1
-        1.3717105668948557f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1
-        1.5847584406191644f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_3_1
-        -0.3388157695230456f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_3_1
-        0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // momentum: omega q_stretch_x_1_1
-        -0.09006327434874468f64 * (c_a * c_a) * c_b * c_rho, // momentum: omega q_stretch_x_2_1
+        0.6168502750680854f64 * c_inv_a * c_b * c_beta2, // energy: q_stretch_y_1_1^2
+        5.5622777268469905f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_1_2 u_transverse_1_2
+        0.6090264745876968f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_1_2 u_transverse_2_2
+        0.10196250235336227f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_1_2 u_transverse_3_2
+        4.45498736879192f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_2_2 u_transverse_2_2
+        1.048139940672173f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_2_2 u_transverse_3_2
+        4.029759229805129f64 * c_a * c_rho, // energy: u_stretch_y_1_1 q_transverse_3_2 u_transverse_3_2
+        9.193545001822564f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 u_transverse_1_2
+        7.191941693845099f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 u_transverse_2_2
+        5.324857907580139f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 u_transverse_3_2
+        31.29152570682579f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        2.9776419151156945f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
+        73.78132313667822f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
+        3.5959708469225493f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1^2 q_transverse_2_1
+        2.6624289537900694f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1^2 q_transverse_3_1
+        12.234735155516953f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_1_2 u_transverse_2_1 u_transverse_2_2
+        1.1891167095025184f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_1_2 u_transverse_2_1 u_transverse_3_2
+        13.768826379979453f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_1_2 u_transverse_3_1 u_transverse_3_2
+        3.891766478131675f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
+        22.191160504086284f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_2_1^2
+        10.218030936883967f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_3_1^2
+        44.38232100817257f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
+        24.980112326261754f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 u_transverse_2_2 q_transverse_3_2
+        58.49673680162212f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
+        12.490056163130877f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1^2 q_transverse_3_1
+        20.436061873767933f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
+        36.707042413121194f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_3_1 u_transverse_3_1^2
+        73.41408482624239f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        6.181181684163099f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_1^2
+        2.298386250455641f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_1_1^2
+        0.5945583547512592f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1 u_transverse_3_1
+        3.058683788879238f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1^2
+        3.4422065949948633f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_3_1^2
+        123.27210407397995f64 * c_a * c_inv_b * c_rho
+            + 56.32474627228642f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 u_transverse_2_2
+        84.57941292796812f64 * c_a * c_inv_b * c_rho
+            + 5.359755447208249f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 u_transverse_3_2
+        106.61517567288315f64 * c_a * c_inv_b * c_rho
+            + 132.80638164602078f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2 q_transverse_3_2 u_transverse_3_2
+        48.21534491477588f64 * c_a * c_inv_b * c_rho
+            + 6.472747524460587f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2^2 q_transverse_2_2
+        17.163907818662477f64 * c_a * c_inv_b * c_rho
+            + -4.792372116822124f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_1_2^2 q_transverse_3_2
+        57.6984096532959f64 * c_a * c_inv_b * c_rho
+            + 7.005179660637014f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_2_2 u_transverse_3_2
+        12.526542160578932f64 * c_a * c_inv_b * c_rho
+            + 39.9440889073553f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_2_2^2
+        9.17804762168143f64 * c_a * c_inv_b * c_rho
+            + 18.392455686391134f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_2_2 u_transverse_3_2^2
+        18.35609524336286f64 * c_a * c_inv_b * c_rho
+            + 105.29412624291979f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
+        28.84920482664795f64 * c_a * c_inv_b * c_rho
+            + 22.482101093635574f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 u_transverse_2_2^2 q_transverse_3_2
+        11.797443208348533f64 * c_a * c_inv_b * c_rho
+            + -66.07267634361814f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2 q_transverse_3_2 u_transverse_3_2^2
+        27.886669912071856f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 6.181181684163099f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_2^2
+        56.367758892808965f64 * c_a * c_inv_b * c_rho
+            + 4.1370952508201535f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_1_2^2
+        42.28970646398406f64 * c_a * c_inv_b * c_rho
+            + 1.0702050385522663f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2 u_transverse_3_2
+        30.818026018494987f64 * c_a * c_inv_b * c_rho
+            + 5.505630819982628f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_2_2^2
+        26.65379391822079f64 * c_a * c_inv_b * c_rho
+            + 6.195971870990753f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_2^2 u_transverse_3_2^2
+        289.45113105668344f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
+        48.70067740625783f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_2_2 u_transverse_3_2
+        414.44132381954626f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
+        24.350338703128916f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1^2 q_transverse_3_1
+        89.47532055550226f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
+        29.670935773504006f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 q_transverse_3_1 u_transverse_3_1^2
+        59.34187154700801f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        242.75940925668584f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_1^2
+        72.36278276417086f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_2_1^2
+        22.368830138875566f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_3_1^2
+        0.5000000000000007f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
+        115.9656720301957f64 * c_a * c_inv_b * c_rho
+            + 745.9943828751832f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2 u_transverse_2_2 q_transverse_3_2 u_transverse_3_2
+        12.991065069941005f64 * c_a * c_inv_b * c_rho
+            + 43.83060966563204f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2 u_transverse_2_2^2 q_transverse_3_2
+        2.6993291244377255f64 * c_a * c_inv_b * c_rho
+            + 53.407684392307196f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2 q_transverse_3_2 u_transverse_3_2^2
+        194.50439416781393f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 242.75940925668584f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_2^2
+        42.735065676734344f64 * c_a * c_inv_b * c_rho
+            + 130.25300897550753f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_2_2^2
+        28.991418007548926f64 * c_a * c_inv_b * c_rho
+            + 40.26389424997601f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_2^2 u_transverse_3_2^2
+        1999.6550338574457f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1 u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        1903.2731331957273f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_3_1^2
+        499.9137584643614f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1^2 u_transverse_3_1^2
+        463.7933448137774f64 * c_inv_a * c_inv_b * c_beta3_twist
+            + 1903.2731331957273f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_3_2^2
+        40.62832635299321f64 * c_a * c_inv_b * c_rho
+            + 899.8447652358504f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_2^2 u_transverse_3_2^2
         0.3333333333333335f64 * (c_a * c_a * c_a) * c_b * c_rho, // momentum: omega
+        0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // momentum: omega q_stretch_x_1_1
+        1.3053368943387489f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
+        2.0640616427452265f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_3_1
+        1.424911320544964f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
+        0.09006327434874468f64 * (c_a * c_a) * c_b * c_rho, // momentum: omega q_stretch_x_2_1
+        2.784424010076379f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_1_1 q_transverse_2_1
+        0.32028417701471784f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_1_1 q_transverse_3_1
+        6.254742308783223f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_2_1 q_transverse_3_1
         74.81778656916853f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_2_2
-        -7.144400539733907f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_3_2
+        7.144400539733907f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2 q_transverse_2_1 q_transverse_3_2
         161.3314726533359f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2 q_transverse_3_1 q_transverse_3_2
-        -10.787912540767648f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2^2 q_transverse_2_1
-        -7.987286861370208f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2^2 q_transverse_3_1
+        10.787912540767648f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2^2 q_transverse_2_1
+        7.987286861370208f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_1_2^2 q_transverse_3_1
+        1.3717105668948557f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1
         32.763645282525104f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1 q_transverse_2_2 q_transverse_3_2
-        -66.57348151225885f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1 q_transverse_2_2^2
-        -137.42953547701217f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        -110.12112723936357f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_3_1 q_transverse_3_2^2
+        66.57348151225885f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1 q_transverse_2_2^2
+        137.42953547701217f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
+        1.5847584406191644f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_3_1
+        110.12112723936357f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_3_1 q_transverse_3_2^2
         6.895158751366923f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1^2 q_transverse_1_2^2
         18.704446642292133f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1^2 q_transverse_2_1^2
         40.33286816333398f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1^2 q_transverse_3_1^2
         1.1491931252278205f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1^4
-        -123.68658192931093f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_2^2
+        123.68658192931093f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_2^2
         29.48728075427259f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2 q_transverse_2_2^2 q_transverse_3_2
-        -6.429960485760516f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^2 q_transverse_2_2 q_transverse_3_2
+        39.9440889073553f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2 q_transverse_2_2^3
+        66.07267634361814f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2 q_transverse_3_2^3
+        6.429960485760516f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^2 q_transverse_2_2 q_transverse_3_2
         33.66800395612584f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^2 q_transverse_2_2^2
         72.59916269400114f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^2 q_transverse_3_2^2
+        6.472747524460587f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^3 q_transverse_2_2
+        4.792372116822124f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^3 q_transverse_3_2
         2.0685476254100768f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_2^4
         918.3579681945948f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_2_2 q_transverse_3_1 q_transverse_3_2
-        -73.05101610938675f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_2_2^2 q_transverse_3_1
-        -89.01280732051202f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_3_1 q_transverse_3_2^2
+        73.05101610938675f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_2_2^2 q_transverse_3_1
+        0.3388157695230456f64 * c_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_3_1
+        89.01280732051202f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1 q_transverse_3_1 q_transverse_3_2^2
         217.0883482925126f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1^2 q_transverse_2_2^2
         229.5894920486487f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1^2 q_transverse_3_1^2
         36.18139138208543f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1^4
+        53.407684392307196f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_2 q_transverse_3_2^3
         413.2610856875676f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_2^2 q_transverse_3_2^2
+        43.83060966563204f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_2^3 q_transverse_3_2
         65.12650448775376f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_2^4
         1499.7412753930844f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_3_1^2 q_transverse_3_2^2
         249.9568792321807f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_3_1^4
         449.9223826179252f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_3_2^4
-        1.3053368943387489f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
-        2.0640616427452265f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_3_1
-        -1.424911320544964f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
-        -2.784424010076379f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_1_1 q_transverse_2_1
-        -0.32028417701471784f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_1_1 q_transverse_3_1
-        -6.254742308783223f64 * c_b * c_rho, // momentum: omega q_stretch_x_2_1 q_transverse_2_1 q_transverse_3_1
-        -0.3866727482165122f64 * c_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1
-        -10.956449728152165f64 * c_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 u_transverse_2_1
-        -33.71903975972198f64 * c_a * c_b * c_rho, // τ_req: omega q_transverse_3_1 u_transverse_3_1
-        -21.575825081535296f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 q_transverse_2_2
-        -15.974573722740416f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 q_transverse_3_2
-        13.790317502733846f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_1_2^2
-        -133.1469630245177f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        -220.24225447872715f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        4.596772500911282f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1^3 u_transverse_1_1
-        -12.859920971521031f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 q_transverse_3_2
-        67.33600791225167f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 u_transverse_1_2 q_transverse_2_2^2
-        145.19832538800227f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 u_transverse_1_2 q_transverse_3_2^2
-        58.97456150854518f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 q_transverse_2_2 u_transverse_2_2 q_transverse_3_2
-        -247.37316385862187f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_2 u_transverse_3_2
-        -119.8322667220659f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 q_transverse_2_2^2 u_transverse_2_2
-        -198.21802903085444f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 q_transverse_3_2^2 u_transverse_3_2
-        -19.41824257338176f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2^2 u_transverse_1_2 q_transverse_2_2
-        -14.377116350466371f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2^2 u_transverse_1_2 q_transverse_3_2
-        8.274190501640307f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2^3 u_transverse_1_2
-        -146.1020322187735f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 u_transverse_2_1 q_transverse_2_2 q_transverse_3_2
-        434.1766965850252f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 u_transverse_2_1 q_transverse_2_2^2
-        -178.02561464102405f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
-        144.72556552834172f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1^3 u_transverse_2_1
-        826.5221713751351f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_2 u_transverse_2_2 q_transverse_3_2^2
-        -160.22305317692158f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_2 q_transverse_3_2^2 u_transverse_3_2
-        -131.49182899689612f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_2^2 u_transverse_2_2 q_transverse_3_2
-        260.50601795101505f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_2^3 u_transverse_2_2
-        2999.4825507861688f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_3_1 u_transverse_3_1 q_transverse_3_2^2
-        999.8275169287228f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_3_1^3 u_transverse_3_1
-        1799.689530471701f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_3_2^3 u_transverse_3_2
-        -2.8077080081662706f64 * c_b * c_rho, // τ_req: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
-        -15.077392287849394f64 * c_b * c_rho, // τ_req: omega q_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
-        -42.4822710148017f64 * c_b * c_rho, // τ_req: omega q_stretch_x_1_1 q_transverse_3_1 u_transverse_3_1
+        2.8077080081662706f64 * c_b * c_rho, // τ_req: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
+        15.077392287849394f64 * c_b * c_rho, // τ_req: omega q_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
+        42.4822710148017f64 * c_b * c_rho, // τ_req: omega q_stretch_x_1_1 q_transverse_3_1 u_transverse_3_1
         1.1109380510051026f64 * c_b * c_rho, // τ_req: omega q_stretch_x_2_1 q_transverse_1_1 u_transverse_1_1
         5.951248509954162f64 * c_b * c_rho, // τ_req: omega q_stretch_x_2_1 q_transverse_2_1 u_transverse_2_1
         11.387072564070538f64 * c_b * c_rho, // τ_req: omega q_stretch_x_2_1 q_transverse_3_1 u_transverse_3_1
+        0.3866727482165122f64 * c_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1
+        21.575825081535296f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 q_transverse_2_2
+        15.974573722740416f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_1_2 q_transverse_3_2
+        13.790317502733846f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 u_transverse_1_1 q_transverse_1_2^2
+        133.1469630245177f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_2_1 q_transverse_2_2 u_transverse_2_2
+        220.24225447872715f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1 q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        4.596772500911282f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_1^3 u_transverse_1_1
+        12.859920971521031f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 u_transverse_1_2 q_transverse_2_2 q_transverse_3_2
+        67.33600791225167f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 u_transverse_1_2 q_transverse_2_2^2
+        145.19832538800227f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 u_transverse_1_2 q_transverse_3_2^2
+        58.97456150854518f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 q_transverse_2_2 u_transverse_2_2 q_transverse_3_2
+        247.37316385862187f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 q_transverse_2_2 q_transverse_3_2 u_transverse_3_2
+        119.8322667220659f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 q_transverse_2_2^2 u_transverse_2_2
+        198.21802903085444f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2 q_transverse_3_2^2 u_transverse_3_2
+        19.41824257338176f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2^2 u_transverse_1_2 q_transverse_2_2
+        14.377116350466371f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2^2 u_transverse_1_2 q_transverse_3_2
+        8.274190501640307f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_1_2^3 u_transverse_1_2
+        10.956449728152165f64 * c_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 u_transverse_2_1
+        146.1020322187735f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 u_transverse_2_1 q_transverse_2_2 q_transverse_3_2
+        434.1766965850252f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 u_transverse_2_1 q_transverse_2_2^2
+        178.02561464102405f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1 q_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        144.72556552834172f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_1^3 u_transverse_2_1
+        826.5221713751351f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_2 u_transverse_2_2 q_transverse_3_2^2
+        160.22305317692158f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_2 q_transverse_3_2^2 u_transverse_3_2
+        131.49182899689612f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_2^2 u_transverse_2_2 q_transverse_3_2
+        260.50601795101505f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_2_2^3 u_transverse_2_2
+        33.71903975972198f64 * c_a * c_b * c_rho, // τ_req: omega q_transverse_3_1 u_transverse_3_1
+        2999.4825507861688f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_3_1 u_transverse_3_1 q_transverse_3_2^2
+        999.8275169287228f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_3_1^3 u_transverse_3_1
+        1799.689530471701f64 * c_inv_a * c_b * c_rho, // τ_req: omega q_transverse_3_2^3 u_transverse_3_2
         2.9920196812954636f64 * c_b * c_rho, // τ_req: q_transverse_1_1 u_transverse_1_1 u_transverse_2_1
         2.6562460864139426f64 * c_b * c_rho, // τ_req: q_transverse_1_1 u_transverse_1_1 u_transverse_3_1
         1.1295154648974153f64 * c_b * c_rho, // τ_req: q_transverse_1_1 u_transverse_2_1 u_transverse_3_1
-        -4.26666666666667f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_1_2 u_transverse_1_2
+        4.26666666666667f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_1_2 u_transverse_1_2
         0.42433761501202893f64 * c_b * c_rho, // τ_req: u_transverse_1_1 u_transverse_1_2 q_transverse_2_2
         0.04998683915514256f64 * c_b * c_rho, // τ_req: u_transverse_1_1 u_transverse_1_2 q_transverse_3_2
-        -3.8883274941122f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        3.8883274941122f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
         2.0599116124329018f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
         0.6142396552463227f64 * c_b * c_rho, // τ_req: u_transverse_1_1 u_transverse_2_1 q_transverse_3_1
-        -3.9538818223175567f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -23.22791380542571f64 * c_b * c_rho, // τ_req: q_transverse_1_2 u_transverse_2_1 u_transverse_2_2
-        -62.68168337062129f64 * c_b * c_rho, // τ_req: q_transverse_1_2 u_transverse_3_1 u_transverse_3_2
-        -11.497860776151546f64 * c_b * c_rho, // τ_req: q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
+        3.9538818223175567f64 * c_b * c_rho, // τ_req: u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
+        23.22791380542571f64 * c_b * c_rho, // τ_req: q_transverse_1_2 u_transverse_2_1 u_transverse_2_2
+        62.68168337062129f64 * c_b * c_rho, // τ_req: q_transverse_1_2 u_transverse_3_1 u_transverse_3_2
+        11.497860776151546f64 * c_b * c_rho, // τ_req: q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
         4.266666666666683f64 * c_b * c_rho, // τ_req: u_transverse_2_1 q_transverse_2_2 u_transverse_2_2
-        -4.534205169542737f64 * c_b * c_rho, // τ_req: u_transverse_2_1 u_transverse_2_2 q_transverse_3_2
+        4.534205169542737f64 * c_b * c_rho, // τ_req: u_transverse_2_1 u_transverse_2_2 q_transverse_3_2
         4.172645556688509f64 * c_b * c_rho, // τ_req: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
         0.818589261964524f64 * c_b * c_rho, // τ_req: q_transverse_2_2 u_transverse_3_1 u_transverse_3_2
-        -4.266666666666668f64 * c_b * c_rho, // τ_req: u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
+        4.266666666666668f64 * c_b * c_rho, // τ_req: u_transverse_3_1 q_transverse_3_2 u_transverse_3_2
     ]
 }
 /// Number of gains (run-time matrix products the acceleration reads).
 const NG: usize = 261;
 /// Block 0 of the gains: (9 rows) × (29 basis monomials), terms (row, monomial, number, compound).
-const GAIN_TERMS_0: [(usize, usize, f64, usize); 67] = [
-    (0, 0, 1.0f64, 5),
-    (0, 1, 1.0f64, 6),
-    (0, 2, 1.0f64, 7),
+const GAIN_TERMS_0: [(usize, usize, f64, usize); 64] = [
+    (0, 0, -1.0f64, 5),
+    (0, 1, -1.0f64, 6),
+    (0, 2, -1.0f64, 7),
     (0, 3, 1.0f64, 0),
-    (0, 4, 1.0f64, 11),
-    (0, 5, 1.0f64, 8),
-    (0, 6, 1.0f64, 9),
-    (0, 7, 1.0f64, 10),
-    (0, 8, 1.0f64, 12),
+    (0, 4, 1.0f64, 8),
+    (0, 5, -1.0f64, 9),
+    (0, 6, -1.0f64, 10),
+    (0, 7, -1.0f64, 11),
+    (0, 8, -1.0f64, 12),
     (1, 0, 1.0f64, 13),
-    (1, 1, 1.0f64, 14),
-    (1, 2, 1.0f64, 15),
+    (1, 1, -1.0f64, 14),
+    (1, 2, -1.0f64, 15),
     (1, 9, 1.0f64, 1),
-    (1, 4, 1.0f64, 19),
-    (1, 5, 1.0f64, 16),
-    (1, 6, 1.0f64, 17),
-    (1, 7, 1.0f64, 18),
-    (1, 10, 1.0f64, 20),
-    (2, 11, 1.0f64, 21),
-    (3, 12, 1.0f64, 22),
-    (3, 13, 1.0f64, 23),
-    (3, 14, 1.0f64, 24),
-    (3, 15, 1.0f64, 25),
-    (3, 16, 1.0f64, 26),
-    (3, 17, 1.0f64, 27),
-    (3, 18, 1.0f64, 28),
-    (3, 19, 1.0f64, 29),
-    (3, 20, 1.0f64, 30),
-    (4, 21, 1.0f64, 24),
-    (4, 22, 1.0f64, 25),
-    (4, 23, 1.0f64, 26),
-    (4, 24, 1.0f64, 30),
-    (4, 24, 1.0f64, 31),
-    (4, 25, 1.0f64, 32),
-    (4, 26, 1.0f64, 33),
-    (5, 12, 1.0f64, 34),
-    (5, 13, 1.0f64, 35),
-    (5, 14, 1.0f64, 25),
-    (5, 15, 1.0f64, 36),
-    (5, 16, 1.0f64, 37),
-    (5, 17, 1.0f64, 38),
-    (5, 18, 1.0f64, 39),
-    (5, 19, 1.0f64, 40),
-    (5, 27, 1.0f64, 41),
-    (6, 21, 1.0f64, 25),
-    (6, 22, 1.0f64, 36),
-    (6, 23, 1.0f64, 37),
-    (6, 24, 1.0f64, 32),
-    (6, 25, 1.0f64, 41),
-    (6, 25, 1.0f64, 42),
-    (6, 26, 1.0f64, 43),
-    (7, 12, 1.0f64, 44),
-    (7, 13, 1.0f64, 45),
-    (7, 14, 1.0f64, 26),
-    (7, 15, 1.0f64, 37),
-    (7, 16, 1.0f64, 46),
-    (7, 17, 1.0f64, 47),
-    (7, 18, 1.0f64, 48),
-    (7, 19, 1.0f64, 49),
-    (7, 28, 1.0f64, 50),
-    (8, 21, 1.0f64, 26),
-    (8, 22, 1.0f64, 37),
-    (8, 23, 1.0f64, 46),
-    (8, 24, 1.0f64, 33),
-    (8, 25, 1.0f64, 43),
-    (8, 26, 1.0f64, 50),
-    (8, 26, 1.0f64, 51),
+    (1, 4, -1.0f64, 16),
+    (1, 5, 1.0f64, 17),
+    (1, 6, -1.0f64, 18),
+    (1, 7, -1.0f64, 19),
+    (1, 10, -1.0f64, 20),
+    (2, 11, -1.0f64, 21),
+    (3, 12, 1.0f64, 5),
+    (3, 13, -1.0f64, 13),
+    (3, 14, -1.0f64, 22),
+    (3, 15, 1.0f64, 23),
+    (3, 16, 1.0f64, 24),
+    (3, 17, 1.0f64, 9),
+    (3, 18, -1.0f64, 17),
+    (3, 19, 1.0f64, 25),
+    (3, 20, -1.0f64, 26),
+    (4, 21, -1.0f64, 22),
+    (4, 22, 1.0f64, 23),
+    (4, 23, 1.0f64, 24),
+    (4, 24, -1.0f64, 27),
+    (4, 25, 1.0f64, 28),
+    (4, 26, -1.0f64, 29),
+    (5, 12, 1.0f64, 6),
+    (5, 13, 1.0f64, 14),
+    (5, 14, 1.0f64, 23),
+    (5, 15, -1.0f64, 30),
+    (5, 16, -1.0f64, 31),
+    (5, 17, 1.0f64, 10),
+    (5, 18, 1.0f64, 18),
+    (5, 19, 1.0f64, 32),
+    (5, 27, -1.0f64, 33),
+    (6, 21, 1.0f64, 23),
+    (6, 22, -1.0f64, 30),
+    (6, 23, -1.0f64, 31),
+    (6, 24, 1.0f64, 28),
+    (6, 25, -1.0f64, 34),
+    (6, 26, 1.0f64, 35),
+    (7, 12, 1.0f64, 7),
+    (7, 13, 1.0f64, 15),
+    (7, 14, 1.0f64, 24),
+    (7, 15, -1.0f64, 31),
+    (7, 16, -1.0f64, 36),
+    (7, 17, 1.0f64, 11),
+    (7, 18, 1.0f64, 19),
+    (7, 19, 1.0f64, 37),
+    (7, 28, -1.0f64, 38),
+    (8, 21, 1.0f64, 24),
+    (8, 22, -1.0f64, 31),
+    (8, 23, -1.0f64, 36),
+    (8, 24, -1.0f64, 29),
+    (8, 25, 1.0f64, 35),
+    (8, 26, -1.0f64, 39),
 ];
 /// The gains from the compounds: G = T P̂, T the inverse of M (constant, 9 × 9); `None` when it is singular.
 const fn gains(k: &[f64; NK]) -> Option<[f64; NG]> {
@@ -705,1275 +696,1303 @@ pub static SPIN_MATRICES: kanegen_runtime::SpinMatrices = kanegen_runtime::SpinM
     spin_zero: std::borrow::Cow::Borrowed(&SPIN[3]),
     spin_first: std::borrow::Cow::Borrowed(&SPIN[4]),
 };
-/// The programs below evaluated at `LANES` states at once (`kanegen_runtime::lanes`):
-/// bit for bit the scalar methods' results in every lane. For the CSV rows, and
-/// where M and f are here, for the stages of the implicit integrators.
-mod lane_programs {
-    /// Tip, energy and momentum, as `Model::outputs` computes them.
-    pub(super) fn outputs_lanes(
-        spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
-        q: &[kanegen_runtime::Lanes],
-        u: &[kanegen_runtime::Lanes],
-        _u_dot: &[kanegen_runtime::Lanes],
-        out: &mut [kanegen_runtime::Lanes],
-    ) {
-        let q = &q[..9];
-        let u = &u[..9];
-        let out = &mut out[..3];
-        let (omega, _) = spin;
-        let q_stretch_x_1_1 = q[0];
-        let u_stretch_x_1_1 = u[0];
-        let q_stretch_x_2_1 = q[1];
-        let u_stretch_x_2_1 = u[1];
-        let q_stretch_y_1_1 = q[2];
-        let u_stretch_y_1_1 = u[2];
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_1_2 = q[4];
-        let u_transverse_1_2 = u[4];
-        let q_transverse_2_1 = q[5];
-        let u_transverse_2_1 = u[5];
-        let q_transverse_2_2 = q[6];
-        let u_transverse_2_2 = u[6];
-        let q_transverse_3_1 = q[7];
-        let u_transverse_3_1 = u[7];
-        let q_transverse_3_2 = q[8];
-        let u_transverse_3_2 = u[8];
-        let e0 = q_transverse_3_1 * q_transverse_3_1;
-        let e1 = q_transverse_3_2 * q_transverse_3_2;
-        let e2 = q_transverse_2_1
-            * (q_transverse_3_1 * super::K[103] + q_transverse_2_1 * super::K[104]);
-        let e3 = e0 + e1;
-        let e4 = q_stretch_x_1_1 * super::K[234];
-        let e5 = q_stretch_x_2_1 * super::K[240];
-        let e6 = q_transverse_3_2 * super::K[90];
-        let e7 = q_stretch_x_1_1 * super::K[232];
-        let e8 = q_stretch_x_2_1 * super::K[238];
-        let e9 = q_stretch_x_1_1 * super::K[233];
-        let e10 = q_stretch_x_2_1 * super::K[239];
-        let e11 = q_transverse_3_1 * super::K[94];
-        let e12 = q_stretch_x_1_1 * super::K[236];
-        let e13 = q_stretch_x_2_1 * super::K[242];
-        let e14 = q_stretch_x_1_1 * super::K[235];
-        let e15 = q_stretch_x_2_1 * super::K[241];
-        let e16 = q_stretch_x_1_1 * super::K[237];
-        let e17 = q_stretch_x_2_1 * super::K[243];
-        let e18 = u_transverse_1_2 * super::K[203] + u_transverse_2_2 * super::K[208]
-            + u_transverse_3_2 * super::K[209];
-        let e19 = u_transverse_1_2 * super::K[204];
-        let e20 = u_transverse_2_2 * super::K[210];
-        let e21 = q_transverse_1_1
-            * (q_transverse_1_1
-                * (u_transverse_1_1 * super::K[212] + u_transverse_2_1 * super::K[213]
-                    + u_transverse_3_1 * super::K[214])
-                + q_transverse_1_2
-                    * (u_transverse_1_2 * super::K[205]
-                        + u_transverse_2_2 * super::K[206]
-                        + u_transverse_3_2 * super::K[207])
-                + q_transverse_2_1
-                    * (u_transverse_1_1 * super::K[203]
-                        + u_transverse_2_1 * super::K[208]
-                        + u_transverse_3_1 * super::K[209]) + q_transverse_2_2 * e18
-                + q_transverse_3_1
-                    * (u_transverse_1_1 * super::K[204]
-                        + u_transverse_2_1 * super::K[210]
-                        + u_transverse_3_1 * super::K[211])
-                + q_transverse_3_2 * (e19 + e20 + u_transverse_3_2 * super::K[211])
-                + u_stretch_x_1_1 * super::K[27] + u_stretch_x_2_1 * super::K[28]);
-        let e22 = u_transverse_1_2 * super::K[215];
-        let e23 = u_transverse_2_2 * super::K[221];
-        let e24 = q_transverse_2_1
-            * (q_transverse_1_2 * e18
-                + q_transverse_2_1
-                    * (u_transverse_1_1 * super::K[216]
-                        + u_transverse_2_1 * super::K[225]
-                        + u_transverse_3_1 * super::K[226])
-                + q_transverse_2_2
-                    * (u_transverse_1_2 * super::K[219]
-                        + u_transverse_2_2 * super::K[222]
-                        + u_transverse_3_2 * super::K[223])
-                + q_transverse_3_1
-                    * (u_transverse_1_1 * super::K[215]
-                        + u_transverse_2_1 * super::K[221]
-                        + u_transverse_3_1 * super::K[224])
-                + q_transverse_3_2 * (e22 + e23 + u_transverse_3_2 * super::K[224])
-                + u_stretch_x_1_1 * super::K[38] + u_stretch_x_2_1 * super::K[39]);
-        let e25 = q_transverse_3_1
-            * (q_transverse_1_2 * (e19 + e20 + u_transverse_3_2 * super::K[218])
-                + q_transverse_2_2 * (e22 + e23 + u_transverse_3_2 * super::K[228])
-                + q_transverse_3_1
-                    * (u_transverse_1_1 * super::K[217]
-                        + u_transverse_2_1 * super::K[227]
-                        + u_transverse_3_1 * super::K[231])
-                + q_transverse_3_2
-                    * (u_transverse_1_2 * super::K[220]
-                        + u_transverse_2_2 * super::K[229]
-                        + u_transverse_3_2 * super::K[230])
-                + u_stretch_x_1_1 * super::K[47] + u_stretch_x_2_1 * super::K[48]);
-        let e26 = u_transverse_1_1
-            * (super::K[85]
-                + q_transverse_1_2
-                    * (q_transverse_2_2 * super::K[203]
-                        + q_transverse_3_2 * super::K[204]
-                        + q_transverse_1_2 * super::K[212])
-                + q_transverse_2_2
-                    * (q_transverse_3_2 * super::K[215]
-                        + q_transverse_2_2 * super::K[216])
-                + q_stretch_x_1_1 * super::K[8] + q_stretch_x_2_1 * super::K[16]
-                + e1 * super::K[217]);
-        let e27 = u_transverse_2_1
-            * (super::K[86]
-                + q_transverse_1_2
-                    * (q_transverse_2_2 * super::K[208]
-                        + q_transverse_3_2 * super::K[210]
-                        + q_transverse_1_2 * super::K[213])
-                + q_transverse_2_2
-                    * (q_transverse_3_2 * super::K[221]
-                        + q_transverse_2_2 * super::K[225])
-                + q_stretch_x_1_1 * super::K[9] + q_stretch_x_2_1 * super::K[17]
-                + e1 * super::K[227]);
-        let e28 = u_transverse_3_1
-            * (super::K[87]
-                + q_transverse_1_2
-                    * (q_transverse_2_2 * super::K[209]
-                        + q_transverse_3_2 * super::K[211]
-                        + q_transverse_1_2 * super::K[214])
-                + q_transverse_2_2
-                    * (q_transverse_3_2 * super::K[228]
-                        + q_transverse_2_2 * super::K[226])
-                + q_stretch_x_1_1 * super::K[10] + q_stretch_x_2_1 * super::K[18]
-                + e1 * super::K[231]);
-        let e29 = kanegen_runtime::Lanes::splat(super::K[61] + super::K[162]);
-        let e30 = kanegen_runtime::Lanes::splat(super::K[62] + super::K[163]);
-        let e31 = kanegen_runtime::Lanes::splat(super::K[59] + super::K[160]);
-        let e32 = u_transverse_1_1 * super::K[135];
-        let e33 = u_transverse_2_1 * super::K[137];
-        let e34 = u_transverse_3_1 * super::K[138];
-        let e35 = e32 + e33 + e34;
-        let e36 = u_transverse_1_1 * super::K[136];
-        let e37 = u_transverse_2_1 * super::K[138];
-        let e38 = u_transverse_3_1 * super::K[139];
-        let e39 = e36 + e37 + e38;
-        let e40 = kanegen_runtime::Lanes::splat(super::K[71] + super::K[172]);
-        let e41 = kanegen_runtime::Lanes::splat(super::K[64] + super::K[165]);
-        let e42 = kanegen_runtime::Lanes::splat(super::K[67] + super::K[168]);
-        let e43 = kanegen_runtime::Lanes::splat(super::K[70] + super::K[171]);
-        let e44 = kanegen_runtime::Lanes::splat(super::K[63] + super::K[164]);
-        let e45 = kanegen_runtime::Lanes::splat(super::K[66] + super::K[167]);
-        let e46 = u_transverse_2_1 * super::K[148];
-        let e47 = u_transverse_3_1 * super::K[145];
-        let e48 = u_transverse_1_1 * super::K[137] + e46 + e47;
-        let e49 = u_transverse_1_1 * super::K[138];
-        let e50 = u_transverse_3_1 * super::K[150];
-        let e51 = e49 + u_transverse_2_1 * super::K[149] + e50;
-        let e52 = u_stretch_x_1_1 * super::K[232];
-        let e53 = u_stretch_x_2_1 * super::K[238];
-        let e54 = u_stretch_y_1_1 * super::K[80];
-        let e55 = kanegen_runtime::Lanes::splat(super::K[72] + super::K[173]);
-        let e56 = kanegen_runtime::Lanes::splat(super::K[65] + super::K[166]);
-        let e57 = kanegen_runtime::Lanes::splat(super::K[68] + super::K[169]);
-        let e58 = u_transverse_2_1 * super::K[145];
-        let e59 = e49 + e58 + u_transverse_3_1 * super::K[152];
-        let e60 = u_transverse_3_1 * super::K[154];
-        let e61 = u_transverse_1_1 * super::K[139] + u_transverse_2_1 * super::K[150]
-            + e60;
-        let e62 = u_stretch_x_1_1 * super::K[233];
-        let e63 = u_stretch_x_2_1 * super::K[239];
-        let e64 = u_stretch_y_1_1 * super::K[81];
-        let e65 = u_transverse_3_1 * u_transverse_3_1;
-        let e66 = e50 + e58 + u_transverse_1_1 * super::K[143];
-        let e67 = kanegen_runtime::Lanes::splat(super::K[74] + super::K[184]);
-        let e68 = u_transverse_2_1 * super::K[175];
-        let e69 = u_transverse_3_1 * super::K[176];
-        let e70 = u_transverse_1_1 * super::K[145] + e68 + e69;
-        let e71 = kanegen_runtime::Lanes::splat(super::K[77] + super::K[187]);
-        let e72 = kanegen_runtime::Lanes::splat(super::K[75] + super::K[185]);
-        let e73 = u_transverse_3_1 * super::K[180];
-        let e74 = u_transverse_1_1 * super::K[150] + u_transverse_2_1 * super::K[176]
-            + e73;
-        let e75 = u_stretch_x_1_1 * super::K[235];
-        let e76 = u_stretch_x_2_1 * super::K[241];
-        let e77 = u_stretch_y_1_1 * super::K[83];
-        let e78 = u_transverse_2_1 * super::K[146];
-        let e79 = u_transverse_1_1
-            * (e78 + u_transverse_3_1 * super::K[151]
-                + u_transverse_1_1 * super::K[157]);
-        let e80 = u_transverse_2_1
-            * (u_transverse_3_1 * super::K[177] + u_transverse_2_1 * super::K[181]);
-        let e81 = u_transverse_1_1 * (e50 + e58 + u_transverse_1_1 * super::K[156]);
-        let e82 = u_transverse_2_1 * (e69 + u_transverse_2_1 * super::K[177]);
-        let e83 = u_transverse_1_1
-            * (u_transverse_2_1 * super::K[147] + u_transverse_3_1 * super::K[153]
-                + u_transverse_1_1 * super::K[158]);
-        let e84 = u_transverse_2_1
-            * (u_transverse_3_1 * super::K[179] + u_transverse_2_1 * super::K[182]);
-        let e85 = u_transverse_3_2 * u_transverse_3_2;
-        let e86 = e65 + e85;
-        let e87 = u_transverse_2_2 * super::K[146];
-        let e88 = u_transverse_3_2 * super::K[150];
-        let e89 = q_transverse_2_1
-            * (q_transverse_3_1 * super::K[90] + q_transverse_2_1 * super::K[266]);
-        let e90 = q_stretch_x_1_1 * super::K[244];
-        let e91 = q_stretch_x_2_1 * super::K[247];
-        let e92 = q_stretch_x_1_1 * super::K[286];
-        let e93 = q_stretch_x_2_1 * super::K[289];
-        let e94 = q_stretch_x_1_1 * super::K[287];
-        let e95 = q_stretch_x_2_1 * super::K[290];
-        let e96 = q_stretch_x_1_1 * super::K[245];
-        let e97 = q_stretch_x_2_1 * super::K[248];
-        let e98 = q_stretch_x_1_1 * super::K[288];
-        let e99 = q_stretch_x_2_1 * super::K[291];
-        let e100 = q_stretch_x_1_1 * super::K[246];
-        let e101 = q_stretch_x_2_1 * super::K[249];
-        out[0] = 2.0f64 * q_transverse_1_1 + 2.0f64 * q_transverse_3_1
-            - 2.000000000000001f64 * q_transverse_2_1;
-        out[1] = omega
-            * (omega
-                * (super::K[88]
-                    + q_transverse_1_1
-                        * (q_transverse_1_1
-                            * (super::K[54]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * super::K[106]
-                                        + q_transverse_3_1 * super::K[107]
-                                        + q_transverse_1_1 * super::K[108])
-                                + q_transverse_1_2
-                                    * (q_transverse_2_2 * super::K[92]
-                                        + q_transverse_3_2 * super::K[93]
-                                        + q_transverse_1_2 * super::K[102]) + e2
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * super::K[103]
-                                        + q_transverse_2_2 * super::K[104]) + super::K[105] * e3
-                                + e4 + e5)
-                            + q_transverse_2_1
-                                * (super::K[25]
-                                    + q_transverse_1_2
-                                        * (q_transverse_2_2 * super::K[89] + e6
-                                            + q_transverse_1_2 * super::K[92])
-                                    + q_transverse_2_1
-                                        * (q_transverse_3_1 * super::K[97]
-                                            + q_transverse_2_1 * super::K[98])
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * super::K[94]
-                                            + q_transverse_2_2 * super::K[95]) + super::K[96] * e3 + e7
-                                    + e8)
-                            + q_transverse_3_1
-                                * (super::K[26]
-                                    + q_transverse_1_2
-                                        * (q_transverse_2_2 * super::K[90]
-                                            + q_transverse_3_2 * super::K[91]
-                                            + q_transverse_1_2 * super::K[93])
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * super::K[99]
-                                            + q_transverse_2_2 * super::K[97]) + e9 + e10
-                                    + e1 * super::K[100] + e0 * super::K[101]))
-                    + q_transverse_1_2
-                        * (q_transverse_1_2
-                            * (super::K[54] + e2 + e4 + e5
-                                + q_transverse_1_2
-                                    * (q_transverse_2_2 * super::K[116]
-                                        + q_transverse_3_2 * super::K[117]
-                                        + q_transverse_1_2 * super::K[118])
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * super::K[113]
-                                        + q_transverse_2_2 * super::K[114]) + e0 * super::K[105]
-                                + e1 * super::K[115])
-                            + q_transverse_2_2
-                                * (super::K[25] + e7 + e8
-                                    + q_transverse_2_1 * (e11 + q_transverse_2_1 * super::K[95])
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * super::K[110]
-                                            + q_transverse_2_2 * super::K[111]) + e0 * super::K[96]
-                                    + e1 * super::K[109])
-                            + q_transverse_3_2
-                                * (super::K[26] + e9 + e10
-                                    + q_transverse_2_1
-                                        * (q_transverse_3_1 * super::K[99]
-                                            + q_transverse_2_1 * super::K[97]) + e0 * super::K[100]
-                                    + e1 * super::K[112]))
-                    + q_transverse_2_1
-                        * (q_transverse_2_1
-                            * (super::K[55]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * super::K[125]
-                                        + q_transverse_2_1 * super::K[126])
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * super::K[120]
-                                        + q_transverse_2_2 * super::K[123]) + super::K[124] * e3
-                                + e12 + e13)
-                            + q_transverse_3_1
-                                * (super::K[37]
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * super::K[119]
-                                            + q_transverse_2_2 * super::K[120]) + e14 + e15
-                                    + e1 * super::K[121] + e0 * super::K[122]))
-                    + q_transverse_2_2
-                        * (q_transverse_2_2
-                            * (super::K[55] + e12 + e13
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * super::K[129]
-                                        + q_transverse_2_2 * super::K[130]) + e0 * super::K[124]
-                                + e1 * super::K[128])
-                            + q_transverse_3_2
-                                * (super::K[37] + e14 + e15 + e0 * super::K[121]
-                                    + e1 * super::K[127]))
-                    + e0
-                        * (super::K[56] + e16 + e17 + e1 * super::K[131]
-                            + e0 * super::K[132])
-                    + e1 * (super::K[56] + e16 + e17 + e1 * super::K[133])
-                    + q_stretch_x_1_1 * (super::K[11] + q_stretch_x_1_1 * super::K[52])
-                    + q_stretch_x_2_1 * (super::K[19] + q_stretch_x_2_1 * super::K[53]))
-                + e21 + e24 + e25 + e26 + e27 + e28)
+/// Tip, energy and momentum (`Model::outputs`, and `RowLanes::rows` at four states).
+#[inline(always)]
+fn outputs_program<T: kanegen_runtime::Value>(
+    spin: (T, T),
+    q: &[T],
+    u: &[T],
+    _u_dot: &[T],
+    out: &mut [T],
+) {
+    let q = &q[..9];
+    let u = &u[..9];
+    let out = &mut out[..3];
+    let (omega, _) = spin;
+    let q_stretch_x_1_1 = q[0];
+    let u_stretch_x_1_1 = u[0];
+    let q_stretch_x_2_1 = q[1];
+    let u_stretch_x_2_1 = u[1];
+    let q_stretch_y_1_1 = q[2];
+    let u_stretch_y_1_1 = u[2];
+    let q_transverse_1_1 = q[3];
+    let u_transverse_1_1 = u[3];
+    let q_transverse_1_2 = q[4];
+    let u_transverse_1_2 = u[4];
+    let q_transverse_2_1 = q[5];
+    let u_transverse_2_1 = u[5];
+    let q_transverse_2_2 = q[6];
+    let u_transverse_2_2 = u[6];
+    let q_transverse_3_1 = q[7];
+    let u_transverse_3_1 = u[7];
+    let q_transverse_3_2 = q[8];
+    let u_transverse_3_2 = u[8];
+    let e0 = q_transverse_3_1 * q_transverse_3_1;
+    let e1 = q_transverse_3_2 * q_transverse_3_2;
+    let e2 = q_transverse_2_1
+        * (q_transverse_2_1 * T::from(K[100]) - q_transverse_3_1 * T::from(K[99]));
+    let e3 = e0 + e1;
+    let e4 = -q_stretch_x_1_1 * T::from(K[72]);
+    let e5 = q_stretch_x_2_1 * T::from(K[79]);
+    let e6 = T::from(-K[97]);
+    let e7 = -q_transverse_3_2 * T::from(K[85]);
+    let e8 = -e0 - e1;
+    let e9 = q_stretch_x_1_1 * T::from(K[70]);
+    let e10 = -q_stretch_x_2_1 * T::from(K[77]);
+    let e11 = q_stretch_x_1_1 * T::from(K[71]);
+    let e12 = -q_stretch_x_2_1 * T::from(K[78]);
+    let e13 = q_transverse_3_1 * T::from(K[89]);
+    let e14 = -q_stretch_x_1_1 * T::from(K[74]);
+    let e15 = q_stretch_x_2_1 * T::from(K[81]);
+    let e16 = T::from(-K[119]);
+    let e17 = -q_stretch_x_1_1 * T::from(K[73]);
+    let e18 = -q_stretch_x_2_1 * T::from(K[80]);
+    let e19 = T::from(-K[31]);
+    let e20 = -q_stretch_x_1_1 * T::from(K[75]);
+    let e21 = q_stretch_x_2_1 * T::from(K[82]);
+    let e22 = T::from(-K[128]);
+    let e23 = u_transverse_1_2 * T::from(K[40]) - u_transverse_2_2 * T::from(K[45])
+        + u_transverse_3_2 * T::from(K[46]);
+    let e24 = u_transverse_1_2 * T::from(K[41]);
+    let e25 = -u_transverse_2_2 * T::from(K[47]);
+    let e26 = q_transverse_1_1
+        * (q_transverse_1_1
+            * (u_transverse_2_1 * T::from(K[50]) - u_transverse_1_1 * T::from(K[49])
+                + u_transverse_3_1 * T::from(K[51]))
             + q_transverse_1_2
-                * (u_transverse_1_2
-                    * (q_transverse_1_2
-                        * (u_transverse_1_2 * (super::K[69] + super::K[170])
-                            + u_transverse_2_2 * e29 + u_transverse_3_2 * e30)
-                        + q_transverse_2_2
-                            * (u_transverse_1_2 * e29
-                                + u_transverse_2_2 * (super::K[58] + super::K[159])
-                                + u_transverse_3_2 * e31)
-                        + q_transverse_3_2
-                            * (u_transverse_1_2 * e30 + u_transverse_2_2 * e31
-                                + u_transverse_3_2 * (super::K[60] + super::K[161]))
-                        + q_transverse_1_1
-                            * (u_transverse_1_1 * super::K[134]
-                                + u_transverse_2_1 * super::K[135]
-                                + u_transverse_3_1 * super::K[136]) + q_transverse_2_1 * e35
-                        + q_transverse_3_1 * e39 + u_stretch_x_1_1 * super::K[244]
-                        + u_stretch_x_2_1 * super::K[247]
-                        + u_stretch_y_1_1 * super::K[79])
-                    + u_transverse_2_2
-                        * (u_transverse_2_2
-                            * (q_transverse_1_2 * e40 + q_transverse_2_2 * e41
-                                + q_transverse_3_2 * e42)
-                            + u_transverse_3_2
-                                * (q_transverse_1_2 * e43 + q_transverse_2_2 * e44
-                                    + q_transverse_3_2 * e45)
-                            + q_transverse_1_1
-                                * (e32 + u_transverse_2_1 * super::K[142]
-                                    + u_transverse_3_1 * super::K[143]) + q_transverse_2_1 * e48
-                            + q_transverse_3_1 * e51 + e52 + e53 + e54)
-                    + u_transverse_3_2
-                        * (u_transverse_3_2
-                            * (q_transverse_1_2 * e55 + q_transverse_2_2 * e56
-                                + q_transverse_3_2 * e57)
-                            + q_transverse_1_1
-                                * (e36 + u_transverse_2_1 * super::K[143]
-                                    + u_transverse_3_1 * super::K[144]) + q_transverse_2_1 * e59
-                            + q_transverse_3_1 * e61 + e62 + e63 + e64)
-                    + u_transverse_1_1
-                        * (u_transverse_1_1
-                            * (q_transverse_2_2 * super::K[140]
-                                + q_transverse_3_2 * super::K[141]
-                                + q_transverse_1_2 * super::K[155])
-                            + u_transverse_2_1
-                                * (q_transverse_2_2 * super::K[137]
-                                    + q_transverse_3_2 * super::K[138]
-                                    + q_transverse_1_2 * super::K[140])
-                            + u_transverse_3_1
-                                * (q_transverse_2_2 * super::K[138]
-                                    + q_transverse_3_2 * super::K[139]
-                                    + q_transverse_1_2 * super::K[141]))
-                    + u_transverse_2_1
-                        * (u_transverse_2_1
-                            * (q_transverse_2_2 * super::K[146]
-                                + q_transverse_3_2 * super::K[151]
-                                + q_transverse_1_2 * super::K[157])
-                            + u_transverse_3_1
-                                * (q_transverse_2_2 * super::K[145]
-                                    + q_transverse_3_2 * super::K[150]
-                                    + q_transverse_1_2 * super::K[156]))
-                    + q_transverse_1_2
-                        * (super::K[196] + super::K[200] + super::K[158] * e65)
-                    + q_transverse_2_2 * (super::K[194] + super::K[147] * e65)
-                    + q_transverse_3_2 * (super::K[195] + super::K[153] * e65))
-            + q_transverse_2_2
-                * (u_transverse_1_2
-                    * (e52 + e53 + e54
-                        + q_transverse_2_2
-                            * (u_transverse_1_2 * e40 + u_transverse_2_2 * e41
-                                + u_transverse_3_2 * e42)
-                        + q_transverse_3_2
-                            * (u_transverse_1_2 * e43 + u_transverse_2_2 * e44
-                                + u_transverse_3_2 * e45) + q_transverse_1_1 * e35
-                        + q_transverse_2_1
-                            * (e46 + u_transverse_1_1 * super::K[142]
-                                + u_transverse_3_1 * super::K[149])
-                        + q_transverse_3_1 * e66)
-                    + u_transverse_2_2
-                        * (q_transverse_2_2
-                            * (u_transverse_2_2 * (super::K[76] + super::K[186])
-                                + u_transverse_3_2 * e67)
-                            + q_transverse_3_2
-                                * (u_transverse_2_2 * e67
-                                    + u_transverse_3_2 * (super::K[73] + super::K[183]))
-                            + q_transverse_1_1 * e48
-                            + q_transverse_2_1
-                                * (u_transverse_1_1 * super::K[148]
-                                    + u_transverse_2_1 * super::K[174]
-                                    + u_transverse_3_1 * super::K[175]) + q_transverse_3_1 * e70
-                            + u_stretch_x_1_1 * super::K[245]
-                            + u_stretch_x_2_1 * super::K[248]
-                            + u_stretch_y_1_1 * super::K[82])
-                    + u_transverse_3_2
-                        * (u_transverse_3_2
-                            * (q_transverse_2_2 * e71 + q_transverse_3_2 * e72)
-                            + q_transverse_1_1 * e59
-                            + q_transverse_2_1
-                                * (e68 + u_transverse_1_1 * super::K[149]
-                                    + u_transverse_3_1 * super::K[178]) + q_transverse_3_1 * e74
-                            + e75 + e76 + e77)
-                    + q_transverse_2_2
-                        * (super::K[198] + super::K[201] + e79 + e80
-                            + super::K[182] * e65)
-                    + q_transverse_3_2
-                        * (super::K[197] + e81 + e82 + super::K[179] * e65))
-            + q_transverse_3_2
-                * (q_transverse_3_2
-                    * (super::K[199] + super::K[202]
-                        + u_transverse_1_2
-                            * (u_transverse_1_2 * e55 + u_transverse_2_2 * e56
-                                + u_transverse_3_2 * e57)
-                        + u_transverse_2_2
-                            * (u_transverse_2_2 * e71 + u_transverse_3_2 * e72) + e83
-                        + e84 + (super::K[78] + super::K[190]) * e85
-                        + super::K[189] * e65)
-                    + u_transverse_1_2
-                        * (e62 + e63 + e64 + q_transverse_1_1 * e39
-                            + q_transverse_2_1 * e66
-                            + q_transverse_3_1
-                                * (e60 + u_transverse_1_1 * super::K[144]
-                                    + u_transverse_2_1 * super::K[152]))
-                    + u_transverse_2_2
-                        * (e75 + e76 + e77 + q_transverse_1_1 * e51
-                            + q_transverse_2_1 * e70
-                            + q_transverse_3_1
-                                * (e73 + u_transverse_1_1 * super::K[152]
-                                    + u_transverse_2_1 * super::K[178]))
-                    + u_transverse_3_2
-                        * (q_transverse_1_1 * e61 + q_transverse_2_1 * e74
-                            + q_transverse_3_1
-                                * (u_transverse_1_1 * super::K[154]
-                                    + u_transverse_2_1 * super::K[180]
-                                    + u_transverse_3_1 * super::K[188])
-                            + u_stretch_x_1_1 * super::K[246]
-                            + u_stretch_x_2_1 * super::K[249]
-                            + u_stretch_y_1_1 * super::K[84]))
-            + q_transverse_1_1
-                * (q_transverse_1_1
-                    * (super::K[200]
-                        + u_transverse_1_1
-                            * (u_transverse_2_1 * super::K[140]
-                                + u_transverse_3_1 * super::K[141]
-                                + u_transverse_1_1 * super::K[155])
-                        + u_transverse_1_2
-                            * (u_transverse_2_2 * super::K[140]
-                                + u_transverse_3_2 * super::K[141]
-                                + u_transverse_1_2 * super::K[155])
-                        + u_transverse_2_1
-                            * (u_transverse_3_1 * super::K[156]
-                                + u_transverse_2_1 * super::K[157])
-                        + u_transverse_2_2
-                            * (u_transverse_3_2 * super::K[156]
-                                + u_transverse_2_2 * super::K[157]) + super::K[158] * e86)
-                    + q_transverse_2_1
-                        * (u_transverse_1_1
-                            * (e33 + e34 + u_transverse_1_1 * super::K[140])
-                            + u_transverse_1_2
-                                * (u_transverse_2_2 * super::K[137]
-                                    + u_transverse_3_2 * super::K[138]
-                                    + u_transverse_1_2 * super::K[140])
-                            + u_transverse_2_1 * (e47 + e78)
-                            + u_transverse_2_2 * (u_transverse_3_2 * super::K[145] + e87)
-                            + super::K[147] * e86)
-                    + q_transverse_3_1
-                        * (u_transverse_1_1
-                            * (e37 + e38 + u_transverse_1_1 * super::K[141])
-                            + u_transverse_1_2
-                                * (u_transverse_2_2 * super::K[138]
-                                    + u_transverse_3_2 * super::K[139]
-                                    + u_transverse_1_2 * super::K[141])
-                            + u_transverse_2_1 * (e50 + u_transverse_2_1 * super::K[151])
-                            + u_transverse_2_2 * (e88 + u_transverse_2_2 * super::K[151])
-                            + super::K[153] * e86)
-                    + u_stretch_x_1_1
-                        * (u_transverse_1_1 * super::K[244]
-                            + u_transverse_2_1 * super::K[232]
-                            + u_transverse_3_1 * super::K[233])
-                    + u_stretch_x_2_1
-                        * (u_transverse_1_1 * super::K[247]
-                            + u_transverse_2_1 * super::K[238]
-                            + u_transverse_3_1 * super::K[239]))
+                * (u_transverse_2_2 * T::from(K[43]) - u_transverse_1_2 * T::from(K[42])
+                    + u_transverse_3_2 * T::from(K[44]))
             + q_transverse_2_1
-                * (q_transverse_2_1
-                    * (super::K[201] + e79 + e80
-                        + u_transverse_1_2
-                            * (e87 + u_transverse_3_2 * super::K[151]
-                                + u_transverse_1_2 * super::K[157])
-                        + u_transverse_2_2
-                            * (u_transverse_3_2 * super::K[177]
-                                + u_transverse_2_2 * super::K[181]) + super::K[182] * e86)
-                    + q_transverse_3_1
-                        * (e81 + e82
-                            + u_transverse_1_2
-                                * (e88 + u_transverse_2_2 * super::K[145]
-                                    + u_transverse_1_2 * super::K[156])
-                            + u_transverse_2_2
-                                * (u_transverse_3_2 * super::K[176]
-                                    + u_transverse_2_2 * super::K[177]) + super::K[179] * e86)
-                    + u_stretch_x_1_1
-                        * (u_transverse_1_1 * super::K[232]
-                            + u_transverse_2_1 * super::K[245]
-                            + u_transverse_3_1 * super::K[235])
-                    + u_stretch_x_2_1
-                        * (u_transverse_1_1 * super::K[238]
-                            + u_transverse_2_1 * super::K[248]
-                            + u_transverse_3_1 * super::K[241]))
+                * (u_transverse_1_1 * T::from(K[40]) - u_transverse_2_1 * T::from(K[45])
+                    + u_transverse_3_1 * T::from(K[46])) + q_transverse_2_2 * e23
             + q_transverse_3_1
-                * (q_transverse_3_1
-                    * (super::K[202] + e83 + e84
-                        + u_transverse_1_2
-                            * (u_transverse_2_2 * super::K[147]
-                                + u_transverse_3_2 * super::K[153]
-                                + u_transverse_1_2 * super::K[158])
-                        + u_transverse_2_2
-                            * (u_transverse_3_2 * super::K[179]
-                                + u_transverse_2_2 * super::K[182]) + super::K[189] * e86)
-                    + u_stretch_x_1_1
-                        * (u_transverse_1_1 * super::K[233]
-                            + u_transverse_2_1 * super::K[235]
-                            + u_transverse_3_1 * super::K[246])
-                    + u_stretch_x_2_1
-                        * (u_transverse_1_1 * super::K[239]
-                            + u_transverse_2_1 * super::K[241]
-                            + u_transverse_3_1 * super::K[249]))
-            + super::K[0]
-                * (u_transverse_1_1 * u_transverse_1_1
-                    + u_transverse_1_2 * u_transverse_1_2) + super::K[1] * e86
-            + super::K[52]
-                * (u_stretch_x_1_1 * u_stretch_x_1_1 + u_stretch_y_1_1 * u_stretch_y_1_1)
-            + super::K[57]
-                * (u_transverse_2_1 * u_transverse_2_1
-                    + u_transverse_2_2 * u_transverse_2_2)
-            + super::K[191] * (q_stretch_x_1_1 * q_stretch_x_1_1)
-            + super::K[192] * (q_stretch_x_2_1 * q_stretch_x_2_1)
-            + super::K[53] * (u_stretch_x_2_1 * u_stretch_x_2_1)
-            + super::K[193] * (q_stretch_y_1_1 * q_stretch_y_1_1);
-        out[2] = e21 + e24 + e25 + e26 + e27 + e28
-            + omega
-                * (super::K[255]
-                    + q_transverse_1_1
+                * (u_transverse_1_1 * T::from(K[41]) - u_transverse_2_1 * T::from(K[47])
+                    - u_transverse_3_1 * T::from(K[48]))
+            + q_transverse_3_2 * (e24 + e25 - u_transverse_3_2 * T::from(K[48]))
+            + u_stretch_x_1_1 * T::from(K[9]) - u_stretch_x_2_1 * T::from(K[17]));
+    let e27 = u_transverse_1_2 * T::from(K[52]);
+    let e28 = -u_transverse_2_2 * T::from(K[58]);
+    let e29 = q_transverse_2_1
+        * (q_transverse_1_2 * e23
+            + q_transverse_2_1
+                * (u_transverse_1_1 * T::from(K[53]) + u_transverse_2_1 * T::from(K[62])
+                    - u_transverse_3_1 * T::from(K[63]))
+            + q_transverse_2_2
+                * (u_transverse_1_2 * T::from(K[56]) + u_transverse_2_2 * T::from(K[59])
+                    - u_transverse_3_2 * T::from(K[60]))
+            + q_transverse_3_1
+                * (u_transverse_1_1 * T::from(K[52]) - u_transverse_2_1 * T::from(K[58])
+                    + u_transverse_3_1 * T::from(K[61]))
+            + q_transverse_3_2 * (e27 + e28 + u_transverse_3_2 * T::from(K[61]))
+            + u_stretch_x_1_1 * T::from(K[10]) + u_stretch_x_2_1 * T::from(K[18]));
+    let e30 = q_transverse_3_1
+        * (q_transverse_1_2 * (e24 + e25 - u_transverse_3_2 * T::from(K[55]))
+            + q_transverse_2_2 * (e27 + e28 + u_transverse_3_2 * T::from(K[65]))
+            + q_transverse_3_1
+                * (u_transverse_1_1 * T::from(K[54]) + u_transverse_2_1 * T::from(K[64])
+                    - u_transverse_3_1 * T::from(K[68]))
+            + q_transverse_3_2
+                * (u_transverse_1_2 * T::from(K[57]) + u_transverse_2_2 * T::from(K[66])
+                    - u_transverse_3_2 * T::from(K[67]))
+            + u_stretch_x_1_1 * T::from(K[11]) + u_stretch_x_2_1 * T::from(K[19]));
+    let e31 = u_transverse_1_1
+        * (q_stretch_x_2_1 * T::from(K[17])
+            + q_transverse_1_2
+                * (q_transverse_2_2 * T::from(K[40]) + q_transverse_3_2 * T::from(K[41])
+                    - q_transverse_1_2 * T::from(K[49]))
+            + q_transverse_2_2
+                * (q_transverse_3_2 * T::from(K[52]) + q_transverse_2_2 * T::from(K[53]))
+            - q_stretch_x_1_1 * T::from(K[9]) + e1 * T::from(K[54]) - T::from(K[25]));
+    let e32 = u_transverse_2_1
+        * (q_transverse_1_2
+            * (q_transverse_1_2 * T::from(K[50]) - q_transverse_2_2 * T::from(K[45])
+                - q_transverse_3_2 * T::from(K[47]))
+            + q_transverse_2_2
+                * (q_transverse_2_2 * T::from(K[62]) - q_transverse_3_2 * T::from(K[58]))
+            - q_stretch_x_1_1 * T::from(K[10]) - q_stretch_x_2_1 * T::from(K[18])
+            + e1 * T::from(K[64]) - T::from(K[32]));
+    let e33 = u_transverse_3_1
+        * (q_transverse_1_2
+            * (q_transverse_2_2 * T::from(K[46]) - q_transverse_3_2 * T::from(K[48])
+                + q_transverse_1_2 * T::from(K[51]))
+            + q_transverse_2_2
+                * (q_transverse_3_2 * T::from(K[65]) - q_transverse_2_2 * T::from(K[63]))
+            - q_stretch_x_1_1 * T::from(K[11]) - q_stretch_x_2_1 * T::from(K[19])
+            - e1 * T::from(K[68]) - T::from(K[37]));
+    let e34 = -u_transverse_1_1 * T::from(K[148]);
+    let e35 = u_transverse_2_1 * T::from(K[150]);
+    let e36 = -u_transverse_3_1 * T::from(K[151]);
+    let e37 = e34 + e35 + e36;
+    let e38 = -u_transverse_1_1 * T::from(K[149]);
+    let e39 = -u_transverse_2_1 * T::from(K[151]);
+    let e40 = u_transverse_3_1 * T::from(K[152]);
+    let e41 = -u_stretch_x_1_1 * T::from(K[133]);
+    let e42 = u_stretch_x_2_1 * T::from(K[137]);
+    let e43 = -u_transverse_2_1 * T::from(K[161]);
+    let e44 = u_transverse_1_1 * T::from(K[150]) + e43
+        + u_transverse_3_1 * T::from(K[158]);
+    let e45 = -u_transverse_1_1 * T::from(K[151]);
+    let e46 = -u_transverse_3_1 * T::from(K[163]);
+    let e47 = u_stretch_x_1_1 * T::from(K[70]);
+    let e48 = -u_stretch_x_2_1 * T::from(K[77]);
+    let e49 = u_stretch_y_1_1 * T::from(K[142]);
+    let e50 = u_transverse_2_1 * T::from(K[158]);
+    let e51 = e45 + e50 - u_transverse_3_1 * T::from(K[165]);
+    let e52 = u_stretch_x_1_1 * T::from(K[71]);
+    let e53 = -u_stretch_x_2_1 * T::from(K[78]);
+    let e54 = u_transverse_3_1 * u_transverse_3_1;
+    let e55 = -u_transverse_2_1 * T::from(K[190]);
+    let e56 = u_transverse_3_1 * T::from(K[191]);
+    let e57 = u_transverse_1_1
+        * (u_transverse_3_1 * T::from(K[164]) - u_transverse_2_1 * T::from(K[159])
+            + u_transverse_1_1 * T::from(K[171]));
+    let e58 = u_transverse_2_1
+        * (u_transverse_2_1 * T::from(K[197]) - u_transverse_3_1 * T::from(K[192]));
+    let e59 = u_transverse_1_1 * (e46 + e50 - u_transverse_1_1 * T::from(K[170]));
+    let e60 = u_transverse_2_1 * (e56 - u_transverse_2_1 * T::from(K[192]));
+    let e61 = -u_transverse_2_2 * T::from(K[151]);
+    let e62 = u_transverse_3_2 * T::from(K[152]);
+    let e63 = -q_transverse_2_1 * T::from(K[159]);
+    let e64 = e63 + q_transverse_3_1 * T::from(K[164])
+        + q_transverse_1_1 * T::from(K[171]);
+    let e65 = q_transverse_2_1 * T::from(K[158]) - q_transverse_3_1 * T::from(K[163])
+        - q_transverse_1_1 * T::from(K[170]);
+    let e66 = -u_transverse_3_2 * T::from(K[163]);
+    let e67 = q_transverse_1_1 * T::from(K[172]) - q_transverse_2_1 * T::from(K[160])
+        - q_transverse_3_1 * T::from(K[166]);
+    let e68 = u_transverse_3_2 * u_transverse_3_2;
+    let e69 = e54 + e68;
+    let e70 = u_transverse_2_2 * T::from(K[158]);
+    let e71 = u_transverse_3_2 * T::from(K[191]);
+    let e72 = -u_transverse_3_2 * T::from(K[195]);
+    let e73 = u_transverse_1_1
+        * (u_transverse_1_1 * T::from(K[172]) - u_transverse_2_1 * T::from(K[160])
+            - u_transverse_3_1 * T::from(K[166]));
+    let e74 = u_transverse_2_1
+        * (u_transverse_2_1 * T::from(K[198]) - u_transverse_3_1 * T::from(K[194]));
+    let e75 = q_transverse_2_1
+        * (q_transverse_2_1 * T::from(K[232]) - q_transverse_3_1 * T::from(K[85]));
+    let e76 = -q_stretch_x_1_1 * T::from(K[133]);
+    let e77 = q_stretch_x_2_1 * T::from(K[137]);
+    let e78 = T::from(-K[22]);
+    let e79 = q_stretch_x_1_1 * T::from(K[213]);
+    let e80 = -q_stretch_x_2_1 * T::from(K[217]);
+    let e81 = q_stretch_x_1_1 * T::from(K[214]);
+    let e82 = -q_stretch_x_2_1 * T::from(K[218]);
+    let e83 = -q_stretch_x_1_1 * T::from(K[134]);
+    let e84 = q_stretch_x_2_1 * T::from(K[138]);
+    let e85 = T::from(-K[30]);
+    let e86 = -q_stretch_x_1_1 * T::from(K[215]);
+    let e87 = -q_stretch_x_2_1 * T::from(K[219]);
+    let e88 = T::from(-K[247]);
+    let e89 = -q_stretch_x_1_1 * T::from(K[135]);
+    let e90 = q_stretch_x_2_1 * T::from(K[139]);
+    let e91 = T::from(-K[36]);
+    out[0] = T::from(2.0f64) * q_transverse_1_1 + T::from(2.0f64) * q_transverse_3_1
+        - T::from(2.000000000000001f64) * q_transverse_2_1;
+    out[1] = omega
+        * (omega
+            * (T::from(K[69])
+                + q_transverse_1_1
+                    * (q_transverse_1_1
                         * (q_transverse_1_1
-                            * (super::K[24]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * super::K[140]
-                                        + q_transverse_3_1 * super::K[141]
-                                        + q_transverse_1_1 * super::K[268])
-                                + q_transverse_1_2
-                                    * (q_transverse_2_2 * super::K[259]
-                                        + q_transverse_3_2 * super::K[260]
-                                        + q_transverse_1_2 * super::K[265]) + e89
-                                + q_transverse_2_2 * (e6 + q_transverse_2_2 * super::K[266])
-                                + super::K[267] * e3 + e90 + e91)
-                            + q_transverse_2_1
-                                * (super::K[250]
-                                    + q_transverse_1_2
-                                        * (q_transverse_2_2 * super::K[256]
-                                            + q_transverse_3_2 * super::K[257]
-                                            + q_transverse_1_2 * super::K[259])
-                                    + q_transverse_2_1
-                                        * (e11 + q_transverse_2_1 * super::K[146])
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * super::K[261]
-                                            + q_transverse_2_2 * super::K[262]) + super::K[99] * e3
-                                    + e92 + e93)
-                            + q_transverse_3_1
-                                * (super::K[251]
-                                    + q_transverse_1_2
-                                        * (q_transverse_2_2 * super::K[257]
-                                            + q_transverse_3_2 * super::K[258]
-                                            + q_transverse_1_2 * super::K[260])
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * super::K[263]
-                                            + q_transverse_2_2 * super::K[94]) + e94 + e95
-                                    + e1 * super::K[264] + e0 * super::K[153]))
-                    + q_transverse_1_2
-                        * (q_transverse_1_2
-                            * (super::K[24] + e89 + e90 + e91
-                                + q_transverse_1_2
-                                    * (q_transverse_2_2 * super::K[162]
-                                        + q_transverse_3_2 * super::K[163]
-                                        + q_transverse_1_2 * super::K[274])
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * super::K[271]
-                                        + q_transverse_2_2 * super::K[272]) + e0 * super::K[267]
-                                + e1 * super::K[273])
-                            + q_transverse_2_2
-                                * (super::K[250] + e92 + e93
-                                    + q_transverse_2_1
-                                        * (q_transverse_3_1 * super::K[261]
-                                            + q_transverse_2_1 * super::K[262])
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * super::K[270]
-                                            + q_transverse_2_2 * super::K[165]) + e0 * super::K[99]
-                                    + e1 * super::K[269])
-                            + q_transverse_3_2
-                                * (super::K[251] + e94 + e95
-                                    + q_transverse_2_1
-                                        * (q_transverse_3_1 * super::K[263]
-                                            + q_transverse_2_1 * super::K[94]) + e0 * super::K[264]
-                                    + e1 * super::K[169]))
-                    + q_transverse_2_1
-                        * (q_transverse_2_1
-                            * (super::K[36]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * super::K[177]
-                                        + q_transverse_2_1 * super::K[280])
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * super::K[276]
-                                        + q_transverse_2_2 * super::K[278]) + super::K[279] * e3
-                                + e96 + e97)
-                            + q_transverse_3_1
-                                * (super::K[252]
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * super::K[275]
-                                            + q_transverse_2_2 * super::K[276]) + e98 + e99
-                                    + e1 * super::K[277] + e0 * super::K[179]))
-                    + q_transverse_2_2
-                        * (q_transverse_2_2
-                            * (super::K[36] + e96 + e97
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * super::K[184]
-                                        + q_transverse_2_2 * super::K[282]) + e0 * super::K[279]
-                                + e1 * super::K[281])
-                            + q_transverse_3_2
-                                * (super::K[252] + e98 + e99 + e0 * super::K[277]
-                                    + e1 * super::K[185]))
-                    + e0
-                        * (super::K[46] + e100 + e101 + e1 * super::K[283]
-                            + e0 * super::K[284])
-                    + e1 * (super::K[46] + e100 + e101 + e1 * super::K[285])
-                    + q_stretch_x_1_1 * (super::K[253] + q_stretch_x_1_1 * super::K[0])
-                    + q_stretch_x_2_1 * (super::K[254] + q_stretch_x_2_1 * super::K[1]));
-    }
-    /// The required torque, as `RequiredTorque::required_torque` computes it.
-    pub(super) fn required_torque_lanes(
-        spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
-        q: &[kanegen_runtime::Lanes],
-        u: &[kanegen_runtime::Lanes],
-        u_dot: &[kanegen_runtime::Lanes],
-        out: &mut [kanegen_runtime::Lanes],
-    ) {
-        let q = &q[..9];
-        let u = &u[..9];
-        let u_dot = &u_dot[..9];
-        let out = &mut out[..1];
-        let (omega, omega_dot) = spin;
-        let q_stretch_x_1_1 = q[0];
-        let u_stretch_x_1_1 = u[0];
-        let q_stretch_x_2_1 = q[1];
-        let u_stretch_x_2_1 = u[1];
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_1_2 = q[4];
-        let u_transverse_1_2 = u[4];
-        let q_transverse_2_1 = q[5];
-        let u_transverse_2_1 = u[5];
-        let q_transverse_2_2 = q[6];
-        let u_transverse_2_2 = u[6];
-        let q_transverse_3_1 = q[7];
-        let u_transverse_3_1 = u[7];
-        let q_transverse_3_2 = q[8];
-        let u_transverse_3_2 = u[8];
-        let ud_stretch_x_1_1 = u_dot[0];
-        let ud_stretch_x_2_1 = u_dot[1];
-        let ud_transverse_1_1 = u_dot[3];
-        let ud_transverse_1_2 = u_dot[4];
-        let ud_transverse_2_1 = u_dot[5];
-        let ud_transverse_2_2 = u_dot[6];
-        let ud_transverse_3_1 = u_dot[7];
-        let ud_transverse_3_2 = u_dot[8];
-        let e0 = q_transverse_3_1 * q_transverse_3_1;
-        let e1 = q_transverse_3_2 * q_transverse_3_2;
-        let e2 = e0 + e1;
-        let e3 = q_transverse_2_2 * super::K[203];
-        let e4 = q_transverse_3_2 * super::K[204];
-        let e5 = u_stretch_x_1_1 * super::K[244];
-        let e6 = u_stretch_x_2_1 * super::K[247];
-        let e7 = u_transverse_3_1 * u_transverse_3_1;
-        let e8 = u_stretch_x_1_1 * super::K[245];
-        let e9 = u_stretch_x_2_1 * super::K[248];
-        let e10 = u_transverse_3_2 * u_transverse_3_2;
-        let e11 = u_stretch_x_1_1 * super::K[246];
-        let e12 = u_stretch_x_2_1 * super::K[249];
-        let e13 = q_transverse_2_2 * super::K[259];
-        let e14 = q_transverse_3_2 * super::K[260];
-        let e15 = q_transverse_2_1
-            * (q_transverse_3_1 * super::K[90] + q_transverse_2_1 * super::K[266]);
-        let e16 = q_stretch_x_1_1 * super::K[244];
-        let e17 = q_stretch_x_2_1 * super::K[247];
-        let e18 = q_transverse_3_2 * super::K[257];
-        let e19 = q_transverse_1_2
-            * (q_transverse_2_2 * super::K[256] + e18
-                + q_transverse_1_2 * super::K[259]);
-        let e20 = q_transverse_2_2
-            * (q_transverse_3_2 * super::K[261] + q_transverse_2_2 * super::K[262]);
-        let e21 = q_stretch_x_1_1 * super::K[286];
-        let e22 = q_stretch_x_2_1 * super::K[289];
-        let e23 = q_transverse_1_2
-            * (q_transverse_2_2 * super::K[257] + q_transverse_3_2 * super::K[258]
-                + q_transverse_1_2 * super::K[260]);
-        let e24 = q_transverse_2_2
-            * (q_transverse_3_2 * super::K[263] + q_transverse_2_2 * super::K[94]);
-        let e25 = q_stretch_x_1_1 * super::K[287];
-        let e26 = q_stretch_x_2_1 * super::K[290];
-        let e27 = e1 * super::K[264];
-        let e28 = q_transverse_2_1
-            * (q_transverse_3_1 * super::K[261] + q_transverse_2_1 * super::K[262]);
-        let e29 = e0 * super::K[99];
-        let e30 = q_transverse_2_1
-            * (q_transverse_3_1 * super::K[263] + q_transverse_2_1 * super::K[94]);
-        let e31 = e0 * super::K[264];
-        let e32 = q_stretch_x_1_1 * super::K[245];
-        let e33 = q_stretch_x_2_1 * super::K[248];
-        let e34 = q_transverse_2_2
-            * (q_transverse_3_2 * super::K[275] + q_transverse_2_2 * super::K[276]);
-        let e35 = q_stretch_x_1_1 * super::K[288];
-        let e36 = q_stretch_x_2_1 * super::K[291];
-        let e37 = e1 * super::K[277];
-        let e38 = e0 * super::K[277];
-        let e39 = q_stretch_x_1_1 * super::K[246];
-        let e40 = q_stretch_x_2_1 * super::K[249];
-        let e41 = u_transverse_1_1 * super::K[257] + u_transverse_2_1 * super::K[261]
-            + u_transverse_3_1 * super::K[263];
-        let e42 = q_transverse_3_1 * e41;
-        let e43 = u_transverse_1_2 * super::K[257] + u_transverse_2_2 * super::K[261]
-            + u_transverse_3_2 * super::K[263];
-        let e44 = u_stretch_x_1_1 * super::K[286];
-        let e45 = u_stretch_x_2_1 * super::K[289];
-        let e46 = u_stretch_x_1_1 * super::K[287];
-        let e47 = u_stretch_x_2_1 * super::K[290];
-        let e48 = q_stretch_x_1_1 * super::K[322];
-        let e49 = q_stretch_x_2_1 * super::K[325];
-        let e50 = e1 * super::K[99];
-        let e51 = q_transverse_3_1
-            * (u_transverse_1_1 * super::K[94] + u_transverse_2_1 * super::K[276]
-                + u_transverse_3_1 * super::K[119]);
-        let e52 = u_stretch_x_1_1 * super::K[288];
-        let e53 = u_stretch_x_2_1 * super::K[291];
-        let e54 = q_stretch_x_1_1 * super::K[323];
-        let e55 = q_stretch_x_2_1 * super::K[326];
-        let e56 = e7 + e10 + q_transverse_3_1 * ud_transverse_3_1
-            + q_transverse_3_2 * ud_transverse_3_2;
-        let e57 = u_transverse_2_2 * super::K[328];
-        let e58 = u_transverse_3_2 * super::K[329];
-        let e59 = u_transverse_2_2 * super::K[334];
-        let e60 = u_transverse_3_2 * super::K[335];
-        let e61 = ud_transverse_1_1 * super::K[216] + ud_transverse_2_1 * super::K[225]
-            + ud_transverse_3_1 * super::K[226];
-        let e62 = u_transverse_3_2 * super::K[340];
-        let e63 = ud_transverse_1_1 * super::K[215];
-        let e64 = ud_transverse_2_1 * super::K[221];
-        let e65 = ud_transverse_1_2 * super::K[215];
-        let e66 = ud_transverse_2_2 * super::K[221];
-        let e67 = u_transverse_2_2 * super::K[336];
-        let e68 = u_transverse_3_2 * super::K[337];
-        let e69 = ud_transverse_1_1 * super::K[217] + ud_transverse_2_1 * super::K[227]
-            + ud_transverse_3_1 * super::K[231];
-        let e70 = u_transverse_3_2 * super::K[343];
-        out[0] = omega
-            * (q_transverse_1_1
-                * (q_transverse_1_1
-                    * (e5 + e6
-                        + super::K[90]
-                            * (q_transverse_2_1 * u_transverse_3_1
-                                + u_transverse_2_1 * q_transverse_3_1
-                                + q_transverse_2_2 * u_transverse_3_2
-                                + u_transverse_2_2 * q_transverse_3_2)
-                        + q_transverse_1_1
-                            * (u_transverse_2_1 * super::K[140]
-                                + u_transverse_3_1 * super::K[141]
-                                + u_transverse_1_1 * super::K[300])
-                        + q_transverse_1_2
-                            * (u_transverse_1_2 * super::K[297]
-                                + u_transverse_2_2 * super::K[259]
-                                + u_transverse_3_2 * super::K[260])
-                        + u_transverse_1_1
-                            * (q_transverse_2_1 * super::K[259]
-                                + q_transverse_3_1 * super::K[260])
-                        + u_transverse_1_2 * (e13 + e14)
-                        + super::K[89]
-                            * (q_transverse_2_1 * u_transverse_2_1
-                                + q_transverse_2_2 * u_transverse_2_2)
-                        + super::K[91]
-                            * (q_transverse_3_1 * u_transverse_3_1
-                                + q_transverse_3_2 * u_transverse_3_2))
-                    + q_transverse_2_1
-                        * (q_transverse_1_2
-                            * (u_transverse_1_2 * super::K[295]
-                                + u_transverse_2_2 * super::K[256]
-                                + u_transverse_3_2 * super::K[257])
-                            + q_transverse_2_1
-                                * (u_transverse_1_1 * super::K[89]
-                                    + u_transverse_2_1 * super::K[262]
-                                    + u_transverse_3_1 * super::K[94])
-                            + q_transverse_2_2
-                                * (u_transverse_1_2 * super::K[256]
-                                    + u_transverse_2_2 * super::K[298]
-                                    + u_transverse_3_2 * super::K[261]) + e42
-                            + q_transverse_3_2 * e43 + e44 + e45)
-                    + q_transverse_3_1
-                        * (q_transverse_1_2
-                            * (u_transverse_1_2 * super::K[296]
-                                + u_transverse_2_2 * super::K[257]
-                                + u_transverse_3_2 * super::K[258]) + q_transverse_2_2 * e43
-                            + q_transverse_3_1
-                                * (u_transverse_1_1 * super::K[91]
-                                    + u_transverse_2_1 * super::K[99]
-                                    + u_transverse_3_1 * super::K[264])
-                            + q_transverse_3_2
-                                * (u_transverse_1_2 * super::K[258]
-                                    + u_transverse_2_2 * super::K[263]
-                                    + u_transverse_3_2 * super::K[299]) + e46 + e47)
-                    + u_transverse_1_1
-                        * (super::K[292]
+                            * (q_transverse_1_1 * T::from(K[104])
+                                - q_transverse_2_1 * T::from(K[102])
+                                - q_transverse_3_1 * T::from(K[103]))
                             + q_transverse_1_2
-                                * (q_transverse_2_2 * super::K[295]
-                                    + q_transverse_3_2 * super::K[296]
-                                    + q_transverse_1_2 * super::K[297])
-                            + q_transverse_2_2 * (q_transverse_2_2 * super::K[89] + e18)
-                            + e48 + e49 + e1 * super::K[91])
-                    + u_transverse_2_1 * (super::K[250] + e19 + e20 + e21 + e22 + e50)
-                    + u_transverse_3_1 * (super::K[251] + e23 + e24 + e25 + e26 + e27))
+                                * (q_transverse_1_2 * T::from(K[98])
+                                    - q_transverse_2_2 * T::from(K[87])
+                                    - q_transverse_3_2 * T::from(K[88])) + e2
+                            + q_transverse_2_2
+                                * (q_transverse_2_2 * T::from(K[100])
+                                    - q_transverse_3_2 * T::from(K[99])) + T::from(K[101]) * e3
+                            + e4 + e5 + e6)
+                        + q_transverse_2_1
+                            * (T::from(K[23])
+                                + q_transverse_1_2
+                                    * (q_transverse_2_2 * T::from(K[84]) + e7
+                                        - q_transverse_1_2 * T::from(K[87]))
+                                + q_transverse_2_1
+                                    * (q_transverse_3_1 * T::from(K[92])
+                                        - q_transverse_2_1 * T::from(K[93]))
+                                + q_transverse_2_2
+                                    * (q_transverse_3_2 * T::from(K[89])
+                                        - q_transverse_2_2 * T::from(K[90])) + T::from(K[91]) * e8
+                                + e9 + e10)
+                        + q_transverse_3_1
+                            * (T::from(K[24])
+                                + q_transverse_1_2
+                                    * (q_transverse_3_2 * T::from(K[86])
+                                        - q_transverse_2_2 * T::from(K[85])
+                                        - q_transverse_1_2 * T::from(K[88]))
+                                + q_transverse_2_2
+                                    * (q_transverse_2_2 * T::from(K[92])
+                                        - q_transverse_3_2 * T::from(K[94])) + e11 + e12
+                                - e1 * T::from(K[95]) - e0 * T::from(K[96])))
                 + q_transverse_1_2
                     * (q_transverse_1_2
-                        * (e5 + e6
+                        * (e2 + e4 + e5 + e6
                             + q_transverse_1_2
-                                * (u_transverse_1_2 * super::K[310]
-                                    + u_transverse_2_2 * super::K[162]
-                                    + u_transverse_3_2 * super::K[163])
-                            + q_transverse_2_1
-                                * (u_transverse_1_1 * super::K[259]
-                                    + u_transverse_2_1 * super::K[89]
-                                    + u_transverse_3_1 * super::K[90])
+                                * (q_transverse_1_2 * T::from(K[114])
+                                    - q_transverse_2_2 * T::from(K[112])
+                                    - q_transverse_3_2 * T::from(K[113]))
                             + q_transverse_2_2
-                                * (u_transverse_1_2 * super::K[308]
-                                    + u_transverse_2_2 * super::K[302]
-                                    + u_transverse_3_2 * super::K[271])
-                            + q_transverse_3_1
-                                * (u_transverse_1_1 * super::K[260]
-                                    + u_transverse_2_1 * super::K[90]
-                                    + u_transverse_3_1 * super::K[91])
-                            + q_transverse_3_2
-                                * (u_transverse_1_2 * super::K[309]
-                                    + u_transverse_2_2 * super::K[271]
-                                    + u_transverse_3_2 * super::K[303]))
+                                * (q_transverse_2_2 * T::from(K[110])
+                                    - q_transverse_3_2 * T::from(K[109])) + e0 * T::from(K[101])
+                            + e1 * T::from(K[111]))
                         + q_transverse_2_2
-                            * (e42 + e44 + e45
+                            * (T::from(K[23]) + e9 + e10
                                 + q_transverse_2_1
-                                    * (u_transverse_1_1 * super::K[256]
-                                        + u_transverse_2_1 * super::K[298]
-                                        + u_transverse_3_1 * super::K[261])
+                                    * (e13 - q_transverse_2_1 * T::from(K[90]))
                                 + q_transverse_2_2
-                                    * (u_transverse_1_2 * super::K[302]
-                                        + u_transverse_2_2 * super::K[306]
-                                        + u_transverse_3_2 * super::K[270])
-                                + q_transverse_3_2
-                                    * (u_transverse_1_2 * super::K[301]
-                                        + u_transverse_2_2 * super::K[304]
-                                        + u_transverse_3_2 * super::K[305]))
+                                    * (q_transverse_3_2 * T::from(K[106])
+                                        - q_transverse_2_2 * T::from(K[107])) - e0 * T::from(K[91])
+                                - e1 * T::from(K[105]))
                         + q_transverse_3_2
-                            * (e46 + e47 + q_transverse_2_1 * e41
-                                + q_transverse_3_1
-                                    * (u_transverse_1_1 * super::K[258]
-                                        + u_transverse_2_1 * super::K[263]
-                                        + u_transverse_3_1 * super::K[299])
-                                + q_transverse_3_2
-                                    * (u_transverse_1_2 * super::K[303]
-                                        + u_transverse_2_2 * super::K[269]
-                                        + u_transverse_3_2 * super::K[307]))
-                        + u_transverse_1_2
-                            * (super::K[292] + e48 + e49
+                            * (T::from(K[24]) + e11 + e12
                                 + q_transverse_2_1
-                                    * (q_transverse_3_1 * super::K[257]
-                                        + q_transverse_2_1 * super::K[89]) + e0 * super::K[91])
-                        + u_transverse_2_2 * (super::K[250] + e21 + e22 + e28 + e29)
-                        + u_transverse_3_2 * (super::K[251] + e25 + e26 + e30 + e31))
+                                    * (q_transverse_2_1 * T::from(K[92])
+                                        - q_transverse_3_1 * T::from(K[94])) - e0 * T::from(K[95])
+                                - e1 * T::from(K[108])))
                 + q_transverse_2_1
                     * (q_transverse_2_1
-                        * (e8 + e9
-                            + q_transverse_2_1
-                                * (u_transverse_3_1 * super::K[177]
-                                    + u_transverse_1_1 * super::K[146]
-                                    + u_transverse_2_1 * super::K[314])
+                        * (q_transverse_2_1
+                            * (q_transverse_2_1 * T::from(K[123])
+                                - q_transverse_3_1 * T::from(K[122]))
                             + q_transverse_2_2
-                                * (u_transverse_1_2 * super::K[262]
-                                    + u_transverse_2_2 * super::K[312]
-                                    + u_transverse_3_2 * super::K[276]) + e51
-                            + q_transverse_3_2
-                                * (u_transverse_1_2 * super::K[94]
-                                    + u_transverse_2_2 * super::K[276]
-                                    + u_transverse_3_2 * super::K[119]))
+                                * (q_transverse_2_2 * T::from(K[120])
+                                    - q_transverse_3_2 * T::from(K[116])) + T::from(K[121]) * e3
+                            + e14 + e15 + e16)
                         + q_transverse_3_1
                             * (q_transverse_2_2
-                                * (u_transverse_1_2 * super::K[261]
-                                    + u_transverse_2_2 * super::K[311]
-                                    + u_transverse_3_2 * super::K[275])
-                                + q_transverse_3_1
-                                    * (u_transverse_1_1 * super::K[99]
-                                        + u_transverse_2_1 * super::K[119]
-                                        + u_transverse_3_1 * super::K[277])
-                                + q_transverse_3_2
-                                    * (u_transverse_1_2 * super::K[263]
-                                        + u_transverse_2_2 * super::K[275]
-                                        + u_transverse_3_2 * super::K[313]) + e52 + e53)
-                        + u_transverse_1_1 * (super::K[250] + e20 + e21 + e22 + e50)
-                        + u_transverse_2_1
-                            * (super::K[293]
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * super::K[311]
-                                        + q_transverse_2_2 * super::K[312]) + e54 + e55
-                                + e1 * super::K[119])
-                        + u_transverse_3_1 * (super::K[252] + e34 + e35 + e36 + e37))
+                                * (q_transverse_3_2 * T::from(K[115])
+                                    - q_transverse_2_2 * T::from(K[116])) + e17 + e18
+                                - e1 * T::from(K[117]) + e19 - e0 * T::from(K[118])))
                 + q_transverse_2_2
                     * (q_transverse_2_2
-                        * (e8 + e9 + e51
+                        * (e14 + e15 + e16
                             + q_transverse_2_2
-                                * (u_transverse_1_2 * super::K[165]
-                                    + u_transverse_2_2 * super::K[318]
-                                    + u_transverse_3_2 * super::K[184])
-                            + q_transverse_3_2
-                                * (u_transverse_1_2 * super::K[270]
-                                    + u_transverse_2_2 * super::K[317]
-                                    + u_transverse_3_2 * super::K[315]))
+                                * (q_transverse_2_2 * T::from(K[127])
+                                    - q_transverse_3_2 * T::from(K[126])) + e0 * T::from(K[121])
+                            + e1 * T::from(K[125]))
                         + q_transverse_3_2
-                            * (e52 + e53
-                                + q_transverse_3_1
-                                    * (u_transverse_1_1 * super::K[263]
-                                        + u_transverse_2_1 * super::K[275]
-                                        + u_transverse_3_1 * super::K[313])
-                                + q_transverse_3_2
-                                    * (u_transverse_1_2 * super::K[269]
-                                        + u_transverse_2_2 * super::K[315]
-                                        + u_transverse_3_2 * super::K[316]))
-                        + u_transverse_1_2 * (super::K[250] + e21 + e22 + e29)
+                            * (e17 + e18 + e19 - e0 * T::from(K[117])
+                                - e1 * T::from(K[124])))
+                + e0 * (e20 + e21 + e1 * T::from(K[129]) + e22 + e0 * T::from(K[130]))
+                + e1 * (e20 + e21 + e22 + e1 * T::from(K[131]))
+                + q_stretch_x_1_1 * (T::from(K[8]) + q_stretch_x_1_1 * T::from(K[76]))
+                + q_stretch_x_2_1 * (q_stretch_x_2_1 * T::from(K[83]) - T::from(K[16])))
+            + e26 + e29 + e30 + e31 + e32 + e33)
+        + q_transverse_1_2
+            * (q_transverse_3_2 * T::from(K[29])
+                + u_transverse_1_2
+                    * (q_transverse_1_1
+                        * (u_transverse_1_1 * T::from(K[147])
+                            - u_transverse_2_1 * T::from(K[148])
+                            - u_transverse_3_1 * T::from(K[149]))
+                        + q_transverse_1_2
+                            * (u_transverse_3_2 * T::from(K[177])
+                                - u_transverse_2_2 * T::from(K[176])
+                                + u_transverse_1_2 * T::from(K[185]))
+                        + q_transverse_2_1 * e37
+                        + q_transverse_2_2
+                            * (u_transverse_2_2 * T::from(K[173])
+                                - u_transverse_3_2 * T::from(K[174])
+                                - u_transverse_1_2 * T::from(K[176]))
+                        + q_transverse_3_1 * (e38 + e39 + e40)
+                        + q_transverse_3_2
+                            * (u_transverse_3_2 * T::from(K[175])
+                                - u_transverse_2_2 * T::from(K[174])
+                                + u_transverse_1_2 * T::from(K[177])) + e41 + e42
+                        - u_stretch_y_1_1 * T::from(K[141]))
+                + u_transverse_2_2
+                    * (q_transverse_1_1
+                        * (e34 + u_transverse_2_1 * T::from(K[155])
+                            - u_transverse_3_1 * T::from(K[156]))
+                        + q_transverse_2_1 * e44
                         + u_transverse_2_2
-                            * (super::K[293] + e54 + e55 + e0 * super::K[119])
-                        + u_transverse_3_2 * (super::K[252] + e35 + e36 + e38))
-                + q_transverse_3_1
-                    * (q_transverse_3_1
-                        * (e11 + e12
-                            + q_transverse_3_1
-                                * (u_transverse_1_1 * super::K[153]
-                                    + u_transverse_2_1 * super::K[179]
-                                    + u_transverse_3_1 * super::K[320])
-                            + q_transverse_3_2
-                                * (u_transverse_1_2 * super::K[264]
-                                    + u_transverse_2_2 * super::K[277]
-                                    + u_transverse_3_2 * super::K[319]))
-                        + u_transverse_1_1 * (super::K[251] + e25 + e26 + e27)
-                        + u_transverse_2_1 * (super::K[252] + e35 + e36 + e37)
+                            * (q_transverse_3_2 * T::from(K[182])
+                                - q_transverse_2_2 * T::from(K[179])
+                                + q_transverse_1_2 * T::from(K[187]))
+                        + q_transverse_3_1
+                            * (e45 + u_transverse_2_1 * T::from(K[162]) + e46)
+                        + u_transverse_3_2
+                            * (q_transverse_2_2 * T::from(K[178])
+                                - q_transverse_3_2 * T::from(K[181])
+                                - q_transverse_1_2 * T::from(K[186])) + e47 + e48 + e49)
+                + u_transverse_3_2
+                    * (q_transverse_1_1
+                        * (e38 - u_transverse_2_1 * T::from(K[156])
+                            + u_transverse_3_1 * T::from(K[157]))
+                        + q_transverse_2_1 * e51
+                        + q_transverse_3_1
+                            * (u_transverse_1_1 * T::from(K[152])
+                                - u_transverse_2_1 * T::from(K[163])
+                                - u_transverse_3_1 * T::from(K[167]))
+                        + u_transverse_3_2
+                            * (q_transverse_3_2 * T::from(K[183])
+                                - q_transverse_2_2 * T::from(K[180])
+                                + q_transverse_1_2 * T::from(K[188])) + e52 + e53
+                        + u_stretch_y_1_1 * T::from(K[143]))
+                + u_transverse_1_1
+                    * (u_transverse_1_1
+                        * (q_transverse_1_2 * T::from(K[169])
+                            - q_transverse_2_2 * T::from(K[153])
+                            - q_transverse_3_2 * T::from(K[154]))
+                        + u_transverse_2_1
+                            * (q_transverse_2_2 * T::from(K[150])
+                                - q_transverse_3_2 * T::from(K[151])
+                                - q_transverse_1_2 * T::from(K[153]))
                         + u_transverse_3_1
-                            * (super::K[294] + q_stretch_x_1_1 * super::K[324]
-                                + q_stretch_x_2_1 * super::K[327] + e1 * super::K[319]))
-                + q_transverse_3_2
-                    * (q_transverse_3_2
-                        * (e11 + e12
-                            + q_transverse_3_2
-                                * (u_transverse_1_2 * super::K[169]
-                                    + u_transverse_2_2 * super::K[185]
-                                    + u_transverse_3_2 * super::K[321]))
-                        + q_stretch_x_1_1
-                            * (u_transverse_1_2 * super::K[287]
-                                + u_transverse_2_2 * super::K[288]
-                                + u_transverse_3_2 * super::K[324])
-                        + q_stretch_x_2_1
-                            * (u_transverse_1_2 * super::K[290]
-                                + u_transverse_2_2 * super::K[291]
-                                + u_transverse_3_2 * super::K[327])
-                        + u_transverse_1_2 * super::K[251]
-                        + u_transverse_2_2 * super::K[252]
-                        + u_transverse_3_2 * super::K[294])
-                + u_stretch_x_1_1 * (super::K[253] + q_stretch_x_1_1 * super::K[2])
-                + u_stretch_x_2_1 * (super::K[254] + q_stretch_x_2_1 * super::K[4]))
-            + omega_dot
-                * (super::K[255]
-                    + q_transverse_1_1
-                        * (q_transverse_1_1
-                            * (super::K[24]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * super::K[140]
-                                        + q_transverse_3_1 * super::K[141]
-                                        + q_transverse_1_1 * super::K[268])
-                                + q_transverse_1_2
-                                    * (e13 + e14 + q_transverse_1_2 * super::K[265]) + e15
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * super::K[90]
-                                        + q_transverse_2_2 * super::K[266]) + super::K[267] * e2
-                                + e16 + e17)
-                            + q_transverse_2_1
-                                * (super::K[250] + e19
-                                    + q_transverse_2_1
-                                        * (q_transverse_3_1 * super::K[94]
-                                            + q_transverse_2_1 * super::K[146]) + e20
-                                    + super::K[99] * e2 + e21 + e22)
-                            + q_transverse_3_1
-                                * (super::K[251] + e23 + e24 + e25 + e26 + e27
-                                    + e0 * super::K[153]))
-                    + q_transverse_1_2
-                        * (q_transverse_1_2
-                            * (super::K[24] + e15 + e16 + e17
-                                + q_transverse_1_2
-                                    * (q_transverse_2_2 * super::K[162]
-                                        + q_transverse_3_2 * super::K[163]
-                                        + q_transverse_1_2 * super::K[274])
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * super::K[271]
-                                        + q_transverse_2_2 * super::K[272]) + e0 * super::K[267]
-                                + e1 * super::K[273])
-                            + q_transverse_2_2
-                                * (super::K[250] + e21 + e22 + e28
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * super::K[270]
-                                            + q_transverse_2_2 * super::K[165]) + e29
-                                    + e1 * super::K[269])
-                            + q_transverse_3_2
-                                * (super::K[251] + e25 + e26 + e30 + e31
-                                    + e1 * super::K[169]))
+                            * (q_transverse_3_2 * T::from(K[152])
+                                - q_transverse_2_2 * T::from(K[151])
+                                - q_transverse_1_2 * T::from(K[154])))
+                + u_transverse_2_1
+                    * (u_transverse_2_1
+                        * (q_transverse_3_2 * T::from(K[164])
+                            - q_transverse_2_2 * T::from(K[159])
+                            + q_transverse_1_2 * T::from(K[171]))
+                        + u_transverse_3_1
+                            * (q_transverse_2_2 * T::from(K[158])
+                                - q_transverse_3_2 * T::from(K[163])
+                                - q_transverse_1_2 * T::from(K[170])))
+                + (q_transverse_1_2 * T::from(K[172])
+                    - q_transverse_2_2 * T::from(K[160])
+                    - q_transverse_3_2 * T::from(K[166])) * e54
+                - q_transverse_2_2 * T::from(K[28]) + q_transverse_1_2 * T::from(K[184]))
+        + q_transverse_2_2
+            * (u_transverse_1_2
+                * (e47 + e48 + e49 + q_transverse_1_1 * e37
                     + q_transverse_2_1
-                        * (q_transverse_2_1
-                            * (super::K[36]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * super::K[177]
-                                        + q_transverse_2_1 * super::K[280])
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * super::K[276]
-                                        + q_transverse_2_2 * super::K[278]) + super::K[279] * e2
-                                + e32 + e33)
-                            + q_transverse_3_1
-                                * (super::K[252] + e34 + e35 + e36 + e37
-                                    + e0 * super::K[179]))
+                        * (e43 + u_transverse_1_1 * T::from(K[155])
+                            + u_transverse_3_1 * T::from(K[162]))
                     + q_transverse_2_2
-                        * (q_transverse_2_2
-                            * (super::K[36] + e32 + e33
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * super::K[184]
-                                        + q_transverse_2_2 * super::K[282]) + e0 * super::K[279]
-                                + e1 * super::K[281])
-                            + q_transverse_3_2
-                                * (super::K[252] + e35 + e36 + e38 + e1 * super::K[185]))
-                    + e0
-                        * (super::K[46] + e39 + e40 + e1 * super::K[283]
-                            + e0 * super::K[284])
-                    + e1 * (super::K[46] + e39 + e40 + e1 * super::K[285])
-                    + q_stretch_x_1_1 * (super::K[253] + q_stretch_x_1_1 * super::K[0])
-                    + q_stretch_x_2_1 * (super::K[254] + q_stretch_x_2_1 * super::K[1]))
-            + q_transverse_1_1
-                * (super::K[208]
-                    * (u_transverse_2_1 * u_transverse_2_1
-                        + u_transverse_2_2 * u_transverse_2_2
-                        + q_transverse_2_1 * ud_transverse_2_1
-                        + q_transverse_2_2 * ud_transverse_2_2) + super::K[211] * e56
-                    + q_transverse_1_1
-                        * (ud_transverse_1_1 * super::K[212]
-                            + ud_transverse_2_1 * super::K[213]
-                            + ud_transverse_3_1 * super::K[214])
-                    + u_transverse_1_1
-                        * (u_transverse_2_1 * super::K[328]
-                            + u_transverse_3_1 * super::K[329]
-                            + u_transverse_1_1 * super::K[205])
-                    + q_transverse_1_2
-                        * (ud_transverse_1_2 * super::K[205]
-                            + ud_transverse_2_2 * super::K[206]
-                            + ud_transverse_3_2 * super::K[207])
-                    + u_transverse_1_2 * (u_transverse_1_2 * super::K[205] + e57 + e58)
-                    + ud_transverse_1_1
-                        * (q_transverse_2_1 * super::K[203]
-                            + q_transverse_3_1 * super::K[204])
-                    + ud_transverse_1_2 * (e3 + e4)
-                    + super::K[209]
-                        * (q_transverse_2_1 * ud_transverse_3_1
-                            + q_transverse_2_2 * ud_transverse_3_2)
-                    + super::K[210]
-                        * (ud_transverse_2_1 * q_transverse_3_1
-                            + ud_transverse_2_2 * q_transverse_3_2)
-                    + super::K[330]
-                        * (u_transverse_2_1 * u_transverse_3_1
-                            + u_transverse_2_2 * u_transverse_3_2)
-                    + ud_stretch_x_1_1 * super::K[27] + ud_stretch_x_2_1 * super::K[28])
-            + q_transverse_2_1
-                * (super::K[224] * e56
-                    + u_transverse_1_1
-                        * (u_transverse_1_1 * super::K[203]
-                            + u_transverse_2_1 * super::K[334]
-                            + u_transverse_3_1 * super::K[335])
-                    + q_transverse_1_2
-                        * (ud_transverse_1_2 * super::K[203]
-                            + ud_transverse_2_2 * super::K[208]
-                            + ud_transverse_3_2 * super::K[209])
-                    + u_transverse_1_2 * (u_transverse_1_2 * super::K[203] + e59 + e60)
-                    + q_transverse_2_1 * e61
-                    + q_transverse_2_2
-                        * (ud_transverse_1_2 * super::K[219]
-                            + ud_transverse_2_2 * super::K[222]
-                            + ud_transverse_3_2 * super::K[223])
-                    + u_transverse_2_1
-                        * (u_transverse_3_1 * super::K[340]
-                            + u_transverse_2_1 * super::K[222])
-                    + u_transverse_2_2 * (u_transverse_2_2 * super::K[222] + e62)
-                    + q_transverse_3_1 * (e63 + e64) + q_transverse_3_2 * (e65 + e66)
-                    + ud_stretch_x_1_1 * super::K[38] + ud_stretch_x_2_1 * super::K[39])
-            + q_transverse_3_1
-                * (u_transverse_1_1
-                    * (u_transverse_1_1 * super::K[204]
-                        + u_transverse_2_1 * super::K[336]
-                        + u_transverse_3_1 * super::K[337])
-                    + q_transverse_1_2
-                        * (ud_transverse_1_2 * super::K[204]
-                            + ud_transverse_2_2 * super::K[210]
-                            + ud_transverse_3_2 * super::K[218])
-                    + u_transverse_1_2 * (u_transverse_1_2 * super::K[204] + e67 + e68)
-                    + q_transverse_2_2 * (e65 + e66 + ud_transverse_3_2 * super::K[228])
-                    + q_transverse_3_1 * e69
+                        * (u_transverse_3_2 * T::from(K[182])
+                            - u_transverse_2_2 * T::from(K[179])
+                            + u_transverse_1_2 * T::from(K[187]))
+                    + q_transverse_3_1 * (e46 + e50 - u_transverse_1_1 * T::from(K[156]))
                     + q_transverse_3_2
-                        * (ud_transverse_1_2 * super::K[220]
-                            + ud_transverse_2_2 * super::K[229]
-                            + ud_transverse_3_2 * super::K[230])
-                    + u_transverse_2_1
-                        * (u_transverse_2_1 * super::K[221]
-                            + u_transverse_3_1 * super::K[343])
-                    + u_transverse_2_2 * (u_transverse_2_2 * super::K[221] + e70)
-                    + super::K[230] * (e7 + e10) + ud_stretch_x_1_1 * super::K[47]
-                    + ud_stretch_x_2_1 * super::K[48])
+                        * (u_transverse_2_2 * T::from(K[178])
+                            - u_transverse_3_2 * T::from(K[181])
+                            - u_transverse_1_2 * T::from(K[186])))
+                + u_transverse_2_2
+                    * (q_transverse_1_1 * e44
+                        + q_transverse_2_1
+                            * (u_transverse_2_1 * T::from(K[189])
+                                - u_transverse_1_1 * T::from(K[161])
+                                - u_transverse_3_1 * T::from(K[190]))
+                        + q_transverse_3_1
+                            * (u_transverse_1_1 * T::from(K[158]) + e55 + e56)
+                        + q_transverse_2_2
+                            * (u_transverse_2_2 * T::from(K[204])
+                                - u_transverse_3_2 * T::from(K[201]))
+                        + q_transverse_3_2
+                            * (u_transverse_3_2 * T::from(K[200])
+                                - u_transverse_2_2 * T::from(K[201]))
+                        - u_stretch_x_1_1 * T::from(K[134])
+                        + u_stretch_x_2_1 * T::from(K[138])
+                        - u_stretch_y_1_1 * T::from(K[144]))
+                + u_transverse_3_2
+                    * (q_transverse_1_1 * e51
+                        + q_transverse_2_1
+                            * (e55 + u_transverse_1_1 * T::from(K[162])
+                                + u_transverse_3_1 * T::from(K[193]))
+                        + q_transverse_3_1
+                            * (u_transverse_2_1 * T::from(K[191])
+                                - u_transverse_1_1 * T::from(K[163])
+                                - u_transverse_3_1 * T::from(K[195]))
+                        + u_transverse_3_2
+                            * (q_transverse_2_2 * T::from(K[205])
+                                - q_transverse_3_2 * T::from(K[202]))
+                        - u_stretch_x_1_1 * T::from(K[73])
+                        - u_stretch_x_2_1 * T::from(K[80])
+                        + u_stretch_y_1_1 * T::from(K[145]))
+                + q_transverse_2_2
+                    * (T::from(K[203]) + e57 + e58 + T::from(K[198]) * e54)
+                + q_transverse_3_2
+                    * (e59 + e60 - T::from(K[194]) * e54 - T::from(K[35])))
+        + q_transverse_1_1
+            * (u_transverse_1_1
+                * (e41 + e42
+                    + q_transverse_1_1
+                        * (u_transverse_1_1 * T::from(K[169])
+                            - u_transverse_2_1 * T::from(K[153])
+                            - u_transverse_3_1 * T::from(K[154]))
+                    + q_transverse_2_1 * (e35 + e36 - u_transverse_1_1 * T::from(K[153]))
+                    + q_transverse_3_1 * (e39 + e40 - u_transverse_1_1 * T::from(K[154]))
+                    + q_transverse_3_2
+                        * (e61 - u_transverse_1_2 * T::from(K[149]) + e62))
+                + u_transverse_1_2
+                    * (q_transverse_1_1
+                        * (u_transverse_1_2 * T::from(K[169])
+                            - u_transverse_2_2 * T::from(K[153])
+                            - u_transverse_3_2 * T::from(K[154]))
+                        + q_transverse_2_1
+                            * (u_transverse_2_2 * T::from(K[150])
+                                - u_transverse_3_2 * T::from(K[151])
+                                - u_transverse_1_2 * T::from(K[153]))
+                        + q_transverse_3_1
+                            * (e61 + e62 - u_transverse_1_2 * T::from(K[154]))
+                        + q_transverse_3_2 * (e39 + e40))
+                + u_transverse_2_1
+                    * (e47 + e48 + u_transverse_2_1 * e64 + u_transverse_3_1 * e65
+                        + q_transverse_3_2 * (u_transverse_2_2 * T::from(K[162]) + e66))
+                + u_transverse_2_2
+                    * (u_transverse_2_2 * e64 + u_transverse_3_2 * e65
+                        - u_transverse_3_1 * q_transverse_3_2 * T::from(K[163]))
+                + u_transverse_3_1
+                    * (e52 + e53 + u_transverse_3_1 * e67
+                        - q_transverse_3_2 * u_transverse_3_2 * T::from(K[167]))
+                + e67 * e68 + q_transverse_1_1 * T::from(K[168]))
+        + q_transverse_2_1
+            * (q_transverse_2_1
+                * (T::from(K[196]) + e57 + e58
+                    + u_transverse_1_2
+                        * (u_transverse_3_2 * T::from(K[164])
+                            - u_transverse_2_2 * T::from(K[159])
+                            + u_transverse_1_2 * T::from(K[171]))
+                    + u_transverse_2_2
+                        * (u_transverse_2_2 * T::from(K[197])
+                            - u_transverse_3_2 * T::from(K[192]))
+                    + T::from(K[198]) * e69)
+                + q_transverse_3_1
+                    * (e59 + e60
+                        + u_transverse_1_2
+                            * (e66 + e70 - u_transverse_1_2 * T::from(K[170]))
+                        + u_transverse_2_2 * (e71 - u_transverse_2_2 * T::from(K[192]))
+                        + T::from(K[194]) * (-e54 - e68))
+                + q_transverse_3_2
+                    * (u_transverse_1_1
+                        * (e66 + e70 - u_transverse_1_2 * T::from(K[156]))
+                        + u_transverse_2_1
+                            * (e71 + u_transverse_1_2 * T::from(K[158])
+                                - u_transverse_2_2 * T::from(K[190]))
+                        + u_transverse_3_1
+                            * (u_transverse_2_2 * T::from(K[191])
+                                - u_transverse_1_2 * T::from(K[163]) + e72))
+                + u_stretch_x_1_1
+                    * (u_transverse_1_1 * T::from(K[70])
+                        - u_transverse_2_1 * T::from(K[134])
+                        - u_transverse_3_1 * T::from(K[73]))
+                + u_stretch_x_2_1
+                    * (u_transverse_2_1 * T::from(K[138])
+                        - u_transverse_1_1 * T::from(K[77])
+                        - u_transverse_3_1 * T::from(K[80])))
+        + q_transverse_3_2
+            * (q_transverse_3_2
+                * (T::from(K[209]) + e73
+                    + u_transverse_1_2
+                        * (u_transverse_3_2 * T::from(K[183])
+                            - u_transverse_2_2 * T::from(K[180])
+                            + u_transverse_1_2 * T::from(K[188])) + e74
+                    + u_transverse_2_2
+                        * (u_transverse_2_2 * T::from(K[205])
+                            - u_transverse_3_2 * T::from(K[202])) + T::from(K[208]) * e54
+                    + T::from(K[210]) * e68)
+                + q_transverse_3_1
+                    * (u_transverse_1_1
+                        * (u_transverse_1_2 * T::from(K[157])
+                            - u_transverse_2_2 * T::from(K[165])
+                            - u_transverse_3_2 * T::from(K[167]))
+                        + u_transverse_2_1
+                            * (e72 - u_transverse_1_2 * T::from(K[165])
+                                + u_transverse_2_2 * T::from(K[193]))
+                        + u_transverse_3_1
+                            * (u_transverse_3_2 * T::from(K[206])
+                                - u_transverse_1_2 * T::from(K[167])
+                                - u_transverse_2_2 * T::from(K[195])))
+                + u_stretch_x_1_1
+                    * (u_transverse_1_2 * T::from(K[71])
+                        - u_transverse_2_2 * T::from(K[73])
+                        - u_transverse_3_2 * T::from(K[135]))
+                + u_stretch_x_2_1
+                    * (u_transverse_3_2 * T::from(K[139])
+                        - u_transverse_1_2 * T::from(K[78])
+                        - u_transverse_2_2 * T::from(K[80]))
+                + u_stretch_y_1_1
+                    * (u_transverse_1_2 * T::from(K[143])
+                        + u_transverse_2_2 * T::from(K[145])
+                        - u_transverse_3_2 * T::from(K[146])))
+        + q_transverse_3_1
+            * (q_transverse_3_1
+                * (T::from(K[207]) + e73 + e74
+                    + u_transverse_1_2
+                        * (u_transverse_1_2 * T::from(K[172])
+                            - u_transverse_2_2 * T::from(K[160])
+                            - u_transverse_3_2 * T::from(K[166]))
+                    + u_transverse_2_2
+                        * (u_transverse_2_2 * T::from(K[198])
+                            - u_transverse_3_2 * T::from(K[194]))
+                    + T::from(K[208]) * e69)
+                + u_stretch_x_1_1
+                    * (u_transverse_1_1 * T::from(K[71])
+                        - u_transverse_2_1 * T::from(K[73])
+                        - u_transverse_3_1 * T::from(K[135]))
+                + u_stretch_x_2_1
+                    * (u_transverse_3_1 * T::from(K[139])
+                        - u_transverse_1_1 * T::from(K[78])
+                        - u_transverse_2_1 * T::from(K[80])))
+        + T::from(K[0])
+            * (u_transverse_1_1 * u_transverse_1_1 + u_transverse_1_2 * u_transverse_1_2)
+        + T::from(K[1]) * e69
+        + T::from(K[76])
+            * (u_stretch_x_1_1 * u_stretch_x_1_1 + u_stretch_y_1_1 * u_stretch_y_1_1)
+        + T::from(K[199])
+            * (u_transverse_2_1 * u_transverse_2_1 + u_transverse_2_2 * u_transverse_2_2)
+        + T::from(K[132]) * (q_stretch_x_1_1 * q_stretch_x_1_1)
+        + T::from(K[136]) * (q_stretch_x_2_1 * q_stretch_x_2_1)
+        + T::from(K[83]) * (u_stretch_x_2_1 * u_stretch_x_2_1)
+        + T::from(K[140]) * (q_stretch_y_1_1 * q_stretch_y_1_1);
+    out[2] = e26 + e29 + e30 + e31 + e32 + e33
+        + omega
+            * (T::from(K[211])
+                + q_transverse_1_1
+                    * (q_transverse_1_1
+                        * (q_transverse_1_1
+                            * (q_transverse_1_1 * T::from(K[234])
+                                - q_transverse_2_1 * T::from(K[153])
+                                - q_transverse_3_1 * T::from(K[154]))
+                            + q_transverse_1_2
+                                * (q_transverse_1_2 * T::from(K[231])
+                                    - q_transverse_2_2 * T::from(K[223])
+                                    - q_transverse_3_2 * T::from(K[224])) + e75
+                            + q_transverse_2_2
+                                * (e7 + q_transverse_2_2 * T::from(K[232]))
+                            + T::from(K[233]) * e3 + e76 + e77 + e78)
+                        + q_transverse_2_1
+                            * (T::from(K[225])
+                                + q_transverse_1_2
+                                    * (q_transverse_2_2 * T::from(K[220])
+                                        - q_transverse_3_2 * T::from(K[221])
+                                        - q_transverse_1_2 * T::from(K[223]))
+                                + q_transverse_2_1 * (e13 + e63)
+                                + q_transverse_2_2
+                                    * (q_transverse_3_2 * T::from(K[226])
+                                        - q_transverse_2_2 * T::from(K[227])) + T::from(K[94]) * e8
+                                + e79 + e80)
+                        + q_transverse_3_1
+                            * (T::from(K[229])
+                                + q_transverse_1_2
+                                    * (q_transverse_3_2 * T::from(K[222])
+                                        - q_transverse_2_2 * T::from(K[221])
+                                        - q_transverse_1_2 * T::from(K[224]))
+                                + q_transverse_2_2
+                                    * (q_transverse_2_2 * T::from(K[89])
+                                        - q_transverse_3_2 * T::from(K[228])) + e81 + e82
+                                - e1 * T::from(K[230]) - e0 * T::from(K[166])))
+                + q_transverse_1_2
+                    * (q_transverse_1_2
+                        * (e75 + e76 + e77 + e78
+                            + q_transverse_1_2
+                                * (q_transverse_1_2 * T::from(K[244])
+                                    - q_transverse_2_2 * T::from(K[242])
+                                    - q_transverse_3_2 * T::from(K[243]))
+                            + q_transverse_2_2
+                                * (q_transverse_2_2 * T::from(K[240])
+                                    - q_transverse_3_2 * T::from(K[239])) + e0 * T::from(K[233])
+                            + e1 * T::from(K[241]))
+                        + q_transverse_2_2
+                            * (T::from(K[225]) + e79 + e80
+                                + q_transverse_2_1
+                                    * (q_transverse_3_1 * T::from(K[226])
+                                        - q_transverse_2_1 * T::from(K[227]))
+                                + q_transverse_2_2
+                                    * (q_transverse_3_2 * T::from(K[236])
+                                        - q_transverse_2_2 * T::from(K[237])) - e0 * T::from(K[94])
+                                - e1 * T::from(K[235]))
+                        + q_transverse_3_2
+                            * (T::from(K[229]) + e81 + e82
+                                + q_transverse_2_1
+                                    * (q_transverse_2_1 * T::from(K[89])
+                                        - q_transverse_3_1 * T::from(K[228])) - e0 * T::from(K[230])
+                                - e1 * T::from(K[238])))
+                + q_transverse_2_1
+                    * (q_transverse_2_1
+                        * (q_transverse_2_1
+                            * (q_transverse_2_1 * T::from(K[251])
+                                - q_transverse_3_1 * T::from(K[192]))
+                            + q_transverse_2_2
+                                * (q_transverse_2_2 * T::from(K[249])
+                                    - q_transverse_3_2 * T::from(K[246])) + T::from(K[250]) * e3
+                            + e83 + e84 + e85)
+                        + q_transverse_3_1
+                            * (q_transverse_2_2
+                                * (q_transverse_3_2 * T::from(K[245])
+                                    - q_transverse_2_2 * T::from(K[246])) + e86 + e87
+                                - e1 * T::from(K[248]) + e88 - e0 * T::from(K[194])))
+                + q_transverse_2_2
+                    * (q_transverse_2_2
+                        * (e83 + e84 + e85
+                            + q_transverse_2_2
+                                * (q_transverse_2_2 * T::from(K[255])
+                                    - q_transverse_3_2 * T::from(K[254])) + e0 * T::from(K[250])
+                            + e1 * T::from(K[253]))
+                        + q_transverse_3_2
+                            * (e86 + e87 + e88 - e0 * T::from(K[248])
+                                - e1 * T::from(K[252])))
+                + e0 * (e89 + e90 + e1 * T::from(K[256]) + e91 + e0 * T::from(K[257]))
+                + e1 * (e89 + e90 + e91 + e1 * T::from(K[258]))
+                + q_stretch_x_1_1 * (T::from(K[212]) + q_stretch_x_1_1 * T::from(K[0]))
+                + q_stretch_x_2_1 * (q_stretch_x_2_1 * T::from(K[1]) - T::from(K[216])));
+}
+/// The required torque τ_req = −F*_ω at (q, u, u̇) (`RequiredTorque`, and the CSV rows).
+#[inline(always)]
+fn required_torque_program<T: kanegen_runtime::Value>(
+    spin: (T, T),
+    q: &[T],
+    u: &[T],
+    u_dot: &[T],
+    out: &mut [T],
+) {
+    let q = &q[..9];
+    let u = &u[..9];
+    let u_dot = &u_dot[..9];
+    let out = &mut out[..1];
+    let (omega, omega_dot) = spin;
+    let q_stretch_x_1_1 = q[0];
+    let u_stretch_x_1_1 = u[0];
+    let q_stretch_x_2_1 = q[1];
+    let u_stretch_x_2_1 = u[1];
+    let q_transverse_1_1 = q[3];
+    let u_transverse_1_1 = u[3];
+    let q_transverse_1_2 = q[4];
+    let u_transverse_1_2 = u[4];
+    let q_transverse_2_1 = q[5];
+    let u_transverse_2_1 = u[5];
+    let q_transverse_2_2 = q[6];
+    let u_transverse_2_2 = u[6];
+    let q_transverse_3_1 = q[7];
+    let u_transverse_3_1 = u[7];
+    let q_transverse_3_2 = q[8];
+    let u_transverse_3_2 = u[8];
+    let ud_stretch_x_1_1 = u_dot[0];
+    let ud_stretch_x_2_1 = u_dot[1];
+    let ud_transverse_1_1 = u_dot[3];
+    let ud_transverse_1_2 = u_dot[4];
+    let ud_transverse_2_1 = u_dot[5];
+    let ud_transverse_2_2 = u_dot[6];
+    let ud_transverse_3_1 = u_dot[7];
+    let ud_transverse_3_2 = u_dot[8];
+    let e0 = q_transverse_3_1 * q_transverse_3_1;
+    let e1 = q_transverse_3_2 * q_transverse_3_2;
+    let e2 = e0 + e1;
+    let e3 = q_transverse_2_2 * T::from(K[40]);
+    let e4 = q_transverse_3_2 * T::from(K[41]);
+    let e5 = -u_stretch_x_1_1 * T::from(K[133]);
+    let e6 = u_stretch_x_2_1 * T::from(K[137]);
+    let e7 = u_transverse_3_1 * u_transverse_3_1;
+    let e8 = -u_stretch_x_1_1 * T::from(K[134]);
+    let e9 = u_stretch_x_2_1 * T::from(K[138]);
+    let e10 = u_transverse_3_2 * u_transverse_3_2;
+    let e11 = -e7;
+    let e12 = -e10;
+    let e13 = -q_transverse_2_2 * T::from(K[223]);
+    let e14 = -q_transverse_3_2 * T::from(K[224]);
+    let e15 = q_transverse_2_1
+        * (q_transverse_2_1 * T::from(K[232]) - q_transverse_3_1 * T::from(K[85]));
+    let e16 = -q_stretch_x_1_1 * T::from(K[133]);
+    let e17 = q_stretch_x_2_1 * T::from(K[137]);
+    let e18 = T::from(-K[22]);
+    let e19 = -q_transverse_3_2 * T::from(K[221]);
+    let e20 = q_transverse_1_2
+        * (q_transverse_2_2 * T::from(K[220]) + e19
+            - q_transverse_1_2 * T::from(K[223]));
+    let e21 = q_transverse_2_2
+        * (q_transverse_3_2 * T::from(K[226]) - q_transverse_2_2 * T::from(K[227]));
+    let e22 = q_stretch_x_1_1 * T::from(K[213]);
+    let e23 = -q_stretch_x_2_1 * T::from(K[217]);
+    let e24 = q_transverse_1_2
+        * (q_transverse_3_2 * T::from(K[222]) - q_transverse_2_2 * T::from(K[221])
+            - q_transverse_1_2 * T::from(K[224]));
+    let e25 = q_transverse_2_2
+        * (q_transverse_2_2 * T::from(K[89]) - q_transverse_3_2 * T::from(K[228]));
+    let e26 = q_stretch_x_1_1 * T::from(K[214]);
+    let e27 = -q_stretch_x_2_1 * T::from(K[218]);
+    let e28 = -e1 * T::from(K[230]);
+    let e29 = q_transverse_2_1
+        * (q_transverse_3_1 * T::from(K[226]) - q_transverse_2_1 * T::from(K[227]));
+    let e30 = -e0 * T::from(K[94]);
+    let e31 = q_transverse_2_1
+        * (q_transverse_2_1 * T::from(K[89]) - q_transverse_3_1 * T::from(K[228]));
+    let e32 = -e0 * T::from(K[230]);
+    let e33 = -q_stretch_x_1_1 * T::from(K[134]);
+    let e34 = q_stretch_x_2_1 * T::from(K[138]);
+    let e35 = T::from(-K[30]);
+    let e36 = q_transverse_2_2
+        * (q_transverse_3_2 * T::from(K[245]) - q_transverse_2_2 * T::from(K[246]));
+    let e37 = -q_stretch_x_1_1 * T::from(K[215]);
+    let e38 = -q_stretch_x_2_1 * T::from(K[219]);
+    let e39 = -e1 * T::from(K[248]);
+    let e40 = T::from(-K[247]);
+    let e41 = -e0 * T::from(K[248]);
+    let e42 = -q_stretch_x_1_1 * T::from(K[135]);
+    let e43 = q_stretch_x_2_1 * T::from(K[139]);
+    let e44 = T::from(-K[36]);
+    let e45 = T::from(-K[216]);
+    let e46 = u_transverse_2_1 * T::from(K[226]) - u_transverse_1_1 * T::from(K[221])
+        - u_transverse_3_1 * T::from(K[228]);
+    let e47 = q_transverse_3_1 * e46;
+    let e48 = u_transverse_2_2 * T::from(K[226]) - u_transverse_1_2 * T::from(K[221])
+        - u_transverse_3_2 * T::from(K[228]);
+    let e49 = u_stretch_x_1_1 * T::from(K[213]);
+    let e50 = -u_stretch_x_2_1 * T::from(K[217]);
+    let e51 = u_stretch_x_1_1 * T::from(K[214]);
+    let e52 = -u_stretch_x_2_1 * T::from(K[218]);
+    let e53 = -q_stretch_x_1_1 * T::from(K[259]);
+    let e54 = q_stretch_x_2_1 * T::from(K[262]);
+    let e55 = T::from(-K[265]);
+    let e56 = -e1 * T::from(K[94]);
+    let e57 = q_transverse_3_1
+        * (u_transverse_1_1 * T::from(K[89]) - u_transverse_2_1 * T::from(K[246])
+            + u_transverse_3_1 * T::from(K[115]));
+    let e58 = -u_stretch_x_1_1 * T::from(K[215]);
+    let e59 = -u_stretch_x_2_1 * T::from(K[219]);
+    let e60 = -q_stretch_x_1_1 * T::from(K[260]);
+    let e61 = q_stretch_x_2_1 * T::from(K[263]);
+    let e62 = T::from(-K[282]);
+    let e63 = -u_stretch_x_1_1 * T::from(K[135]);
+    let e64 = u_stretch_x_2_1 * T::from(K[139]);
+    let e65 = u_transverse_2_2 * T::from(K[295]);
+    let e66 = u_transverse_3_2 * T::from(K[296]);
+    let e67 = -u_transverse_2_2 * T::from(K[301]);
+    let e68 = u_transverse_3_2 * T::from(K[302]);
+    let e69 = ud_transverse_1_1 * T::from(K[53]) + ud_transverse_2_1 * T::from(K[62])
+        - ud_transverse_3_1 * T::from(K[63]);
+    let e70 = -u_transverse_3_2 * T::from(K[307]);
+    let e71 = ud_transverse_1_1 * T::from(K[52]);
+    let e72 = -ud_transverse_2_1 * T::from(K[58]);
+    let e73 = ud_transverse_1_2 * T::from(K[52]);
+    let e74 = -ud_transverse_2_2 * T::from(K[58]);
+    let e75 = u_transverse_2_2 * T::from(K[303]);
+    let e76 = -u_transverse_3_2 * T::from(K[304]);
+    let e77 = ud_transverse_1_1 * T::from(K[54]) + ud_transverse_2_1 * T::from(K[64])
+        - ud_transverse_3_1 * T::from(K[68]);
+    let e78 = u_transverse_3_2 * T::from(K[310]);
+    out[0] = omega
+        * (q_transverse_1_1
+            * (q_transverse_1_1
+                * (e5 + e6
+                    + T::from(K[85])
+                        * (-q_transverse_2_1 * u_transverse_3_1
+                            - u_transverse_2_1 * q_transverse_3_1
+                            - q_transverse_2_2 * u_transverse_3_2
+                            - u_transverse_2_2 * q_transverse_3_2)
+                    + q_transverse_1_1
+                        * (u_transverse_1_1 * T::from(K[271])
+                            - u_transverse_2_1 * T::from(K[153])
+                            - u_transverse_3_1 * T::from(K[154]))
+                    + q_transverse_1_2
+                        * (u_transverse_1_2 * T::from(K[268])
+                            - u_transverse_2_2 * T::from(K[223])
+                            - u_transverse_3_2 * T::from(K[224]))
+                    + u_transverse_1_1
+                        * (-q_transverse_2_1 * T::from(K[223])
+                            - q_transverse_3_1 * T::from(K[224]))
+                    + u_transverse_1_2 * (e13 + e14)
+                    + T::from(K[84])
+                        * (q_transverse_2_1 * u_transverse_2_1
+                            + q_transverse_2_2 * u_transverse_2_2)
+                    + T::from(K[86])
+                        * (q_transverse_3_1 * u_transverse_3_1
+                            + q_transverse_3_2 * u_transverse_3_2))
+                + q_transverse_2_1
+                    * (q_transverse_1_2
+                        * (u_transverse_2_2 * T::from(K[220])
+                            - u_transverse_1_2 * T::from(K[266])
+                            - u_transverse_3_2 * T::from(K[221]))
+                        + q_transverse_2_1
+                            * (u_transverse_1_1 * T::from(K[84])
+                                - u_transverse_2_1 * T::from(K[227])
+                                + u_transverse_3_1 * T::from(K[89]))
+                        + q_transverse_2_2
+                            * (u_transverse_1_2 * T::from(K[220])
+                                - u_transverse_2_2 * T::from(K[269])
+                                + u_transverse_3_2 * T::from(K[226])) + e47
+                        + q_transverse_3_2 * e48 + e49 + e50)
+                + q_transverse_3_1
+                    * (q_transverse_1_2
+                        * (u_transverse_3_2 * T::from(K[222])
+                            - u_transverse_1_2 * T::from(K[267])
+                            - u_transverse_2_2 * T::from(K[221]))
+                        + q_transverse_2_2 * e48
+                        + q_transverse_3_1
+                            * (u_transverse_1_1 * T::from(K[86])
+                                - u_transverse_2_1 * T::from(K[94])
+                                - u_transverse_3_1 * T::from(K[230]))
+                        + q_transverse_3_2
+                            * (u_transverse_1_2 * T::from(K[222])
+                                - u_transverse_2_2 * T::from(K[228])
+                                - u_transverse_3_2 * T::from(K[270])) + e51 + e52)
+                + u_transverse_1_1
+                    * (q_transverse_1_2
+                        * (q_transverse_1_2 * T::from(K[268])
+                            - q_transverse_2_2 * T::from(K[266])
+                            - q_transverse_3_2 * T::from(K[267]))
+                        + q_transverse_2_2 * (q_transverse_2_2 * T::from(K[84]) + e19)
+                        + e53 + e54 + e1 * T::from(K[86]) + e55)
+                + u_transverse_2_1 * (T::from(K[225]) + e20 + e21 + e22 + e23 + e56)
+                + u_transverse_3_1 * (T::from(K[229]) + e24 + e25 + e26 + e27 + e28))
             + q_transverse_1_2
-                * (u_transverse_1_1 * (e57 + e58 + u_transverse_1_2 * super::K[331])
-                    + ud_transverse_1_1 * (e3 + e4 + q_transverse_1_2 * super::K[212])
+                * (q_transverse_1_2
+                    * (e5 + e6
+                        + q_transverse_1_2
+                            * (u_transverse_1_2 * T::from(K[281])
+                                - u_transverse_2_2 * T::from(K[242])
+                                - u_transverse_3_2 * T::from(K[243]))
+                        + q_transverse_2_1
+                            * (u_transverse_2_1 * T::from(K[84])
+                                - u_transverse_1_1 * T::from(K[223])
+                                - u_transverse_3_1 * T::from(K[85]))
+                        + q_transverse_2_2
+                            * (u_transverse_2_2 * T::from(K[273])
+                                - u_transverse_1_2 * T::from(K[279])
+                                - u_transverse_3_2 * T::from(K[239]))
+                        + q_transverse_3_1
+                            * (u_transverse_3_1 * T::from(K[86])
+                                - u_transverse_1_1 * T::from(K[224])
+                                - u_transverse_2_1 * T::from(K[85]))
+                        + q_transverse_3_2
+                            * (u_transverse_3_2 * T::from(K[274])
+                                - u_transverse_1_2 * T::from(K[280])
+                                - u_transverse_2_2 * T::from(K[239])))
+                    + q_transverse_2_2
+                        * (e47 + e49 + e50
+                            + q_transverse_2_1
+                                * (u_transverse_1_1 * T::from(K[220])
+                                    - u_transverse_2_1 * T::from(K[269])
+                                    + u_transverse_3_1 * T::from(K[226]))
+                            + q_transverse_2_2
+                                * (u_transverse_1_2 * T::from(K[273])
+                                    - u_transverse_2_2 * T::from(K[277])
+                                    + u_transverse_3_2 * T::from(K[236]))
+                            + q_transverse_3_2
+                                * (u_transverse_2_2 * T::from(K[275])
+                                    - u_transverse_1_2 * T::from(K[272])
+                                    - u_transverse_3_2 * T::from(K[276])))
+                    + q_transverse_3_2
+                        * (e51 + e52 + q_transverse_2_1 * e46
+                            + q_transverse_3_1
+                                * (u_transverse_1_1 * T::from(K[222])
+                                    - u_transverse_2_1 * T::from(K[228])
+                                    - u_transverse_3_1 * T::from(K[270]))
+                            + q_transverse_3_2
+                                * (u_transverse_1_2 * T::from(K[274])
+                                    - u_transverse_2_2 * T::from(K[235])
+                                    - u_transverse_3_2 * T::from(K[278])))
+                    + u_transverse_1_2
+                        * (e53 + e54 + e55
+                            + q_transverse_2_1
+                                * (q_transverse_2_1 * T::from(K[84])
+                                    - q_transverse_3_1 * T::from(K[221])) + e0 * T::from(K[86]))
+                    + u_transverse_2_2 * (T::from(K[225]) + e22 + e23 + e29 + e30)
+                    + u_transverse_3_2 * (T::from(K[229]) + e26 + e27 + e31 + e32))
+            + q_transverse_2_1
+                * (q_transverse_2_1
+                    * (e8 + e9
+                        + q_transverse_2_1
+                            * (u_transverse_2_1 * T::from(K[286])
+                                - u_transverse_3_1 * T::from(K[192])
+                                - u_transverse_1_1 * T::from(K[159]))
+                        + q_transverse_2_2
+                            * (u_transverse_2_2 * T::from(K[284])
+                                - u_transverse_1_2 * T::from(K[227])
+                                - u_transverse_3_2 * T::from(K[246])) + e57
+                        + q_transverse_3_2
+                            * (u_transverse_1_2 * T::from(K[89])
+                                - u_transverse_2_2 * T::from(K[246])
+                                + u_transverse_3_2 * T::from(K[115])))
+                    + q_transverse_3_1
+                        * (q_transverse_2_2
+                            * (u_transverse_1_2 * T::from(K[226])
+                                - u_transverse_2_2 * T::from(K[283])
+                                + u_transverse_3_2 * T::from(K[245]))
+                            + q_transverse_3_1
+                                * (u_transverse_2_1 * T::from(K[115])
+                                    - u_transverse_1_1 * T::from(K[94])
+                                    - u_transverse_3_1 * T::from(K[248]))
+                            + q_transverse_3_2
+                                * (u_transverse_2_2 * T::from(K[245])
+                                    - u_transverse_1_2 * T::from(K[228])
+                                    - u_transverse_3_2 * T::from(K[285])) + e58 + e59)
+                    + u_transverse_1_1 * (T::from(K[225]) + e21 + e22 + e23 + e56)
                     + u_transverse_2_1
-                        * (u_transverse_1_2 * super::K[328]
-                            + u_transverse_2_2 * super::K[338]
-                            + u_transverse_3_2 * super::K[330])
-                    + ud_transverse_2_1
-                        * (q_transverse_2_2 * super::K[208]
-                            + q_transverse_3_2 * super::K[210]
-                            + q_transverse_1_2 * super::K[213])
-                    + u_transverse_3_1
-                        * (u_transverse_1_2 * super::K[329]
-                            + u_transverse_2_2 * super::K[330]
-                            + u_transverse_3_2 * super::K[339])
-                    + ud_transverse_3_1
-                        * (q_transverse_2_2 * super::K[209]
-                            + q_transverse_3_2 * super::K[211]
-                            + q_transverse_1_2 * super::K[214]))
+                        * (q_transverse_2_2
+                            * (q_transverse_2_2 * T::from(K[284])
+                                - q_transverse_3_2 * T::from(K[283])) + e60 + e61
+                            + e1 * T::from(K[115]) + e62)
+                    + u_transverse_3_1 * (e36 + e37 + e38 + e39 + e40))
             + q_transverse_2_2
-                * (u_transverse_1_1 * (e59 + e60 + u_transverse_1_2 * super::K[332])
-                    + u_transverse_2_1
-                        * (e62 + u_transverse_1_2 * super::K[334]
-                            + u_transverse_2_2 * super::K[341]) + q_transverse_2_2 * e61
+                * (q_transverse_2_2
+                    * (e8 + e9 + e57
+                        + q_transverse_2_2
+                            * (u_transverse_2_2 * T::from(K[290])
+                                - u_transverse_1_2 * T::from(K[237])
+                                - u_transverse_3_2 * T::from(K[254]))
+                        + q_transverse_3_2
+                            * (u_transverse_1_2 * T::from(K[236])
+                                - u_transverse_2_2 * T::from(K[289])
+                                + u_transverse_3_2 * T::from(K[287])))
+                    + q_transverse_3_2
+                        * (e58 + e59
+                            + q_transverse_3_1
+                                * (u_transverse_2_1 * T::from(K[245])
+                                    - u_transverse_1_1 * T::from(K[228])
+                                    - u_transverse_3_1 * T::from(K[285]))
+                            + q_transverse_3_2
+                                * (u_transverse_2_2 * T::from(K[287])
+                                    - u_transverse_1_2 * T::from(K[235])
+                                    - u_transverse_3_2 * T::from(K[288])))
+                    + u_transverse_1_2 * (T::from(K[225]) + e22 + e23 + e30)
+                    + u_transverse_2_2 * (e60 + e61 + e62 + e0 * T::from(K[115]))
+                    + u_transverse_3_2 * (e37 + e38 + e40 + e41))
+            + q_transverse_3_1
+                * (q_transverse_3_1
+                    * (q_transverse_3_1
+                        * (u_transverse_3_1 * T::from(K[293])
+                            - u_transverse_1_1 * T::from(K[166])
+                            - u_transverse_2_1 * T::from(K[194]))
+                        + q_transverse_3_2
+                            * (u_transverse_3_2 * T::from(K[292])
+                                - u_transverse_1_2 * T::from(K[230])
+                                - u_transverse_2_2 * T::from(K[248])) + e63 + e64)
+                    + u_transverse_1_1 * (T::from(K[229]) + e26 + e27 + e28)
+                    + u_transverse_2_1 * (e37 + e38 + e39 + e40)
                     + u_transverse_3_1
-                        * (u_transverse_1_2 * super::K[335]
-                            + u_transverse_2_2 * super::K[340]
-                            + u_transverse_3_2 * super::K[344])
-                    + q_transverse_3_2 * (e63 + e64 + ud_transverse_3_1 * super::K[228]))
+                        * (q_stretch_x_2_1 * T::from(K[264])
+                            - q_stretch_x_1_1 * T::from(K[261]) + e1 * T::from(K[292])
+                            - T::from(K[291])))
             + q_transverse_3_2
-                * (u_transverse_1_1 * (e67 + e68 + u_transverse_1_2 * super::K[333])
-                    + u_transverse_2_1
-                        * (e70 + u_transverse_1_2 * super::K[336]
-                            + u_transverse_2_2 * super::K[342])
-                    + u_transverse_3_1
-                        * (u_transverse_1_2 * super::K[337]
-                            + u_transverse_2_2 * super::K[343]
-                            + u_transverse_3_2 * super::K[345]) + q_transverse_3_2 * e69)
-            + q_stretch_x_1_1
-                * (ud_transverse_1_1 * super::K[8] + ud_transverse_2_1 * super::K[9]
-                    + ud_transverse_3_1 * super::K[10])
-            + q_stretch_x_2_1
-                * (ud_transverse_1_1 * super::K[16] + ud_transverse_2_1 * super::K[17]
-                    + ud_transverse_3_1 * super::K[18])
-            + ud_transverse_1_1 * super::K[85] + ud_transverse_2_1 * super::K[86]
-            + ud_transverse_3_1 * super::K[87];
-    }
-    /// u̇, as `Acceleration::acceleration` computes it.
-    pub(super) fn acceleration_lanes(
-        spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
-        q: &[kanegen_runtime::Lanes],
-        u: &[kanegen_runtime::Lanes],
-        _u_dot: &[kanegen_runtime::Lanes],
-        out: &mut [kanegen_runtime::Lanes],
-    ) {
-        let q = &q[..9];
-        let u = &u[..9];
-        let out = &mut out[..9];
-        let (omega, omega_dot) = spin;
-        let q_stretch_x_1_1 = q[0];
-        let u_stretch_x_1_1 = u[0];
-        let q_stretch_x_2_1 = q[1];
-        let u_stretch_x_2_1 = u[1];
-        let q_stretch_y_1_1 = q[2];
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_1_2 = q[4];
-        let q_transverse_2_1 = q[5];
-        let u_transverse_2_1 = u[5];
-        let q_transverse_2_2 = q[6];
-        let q_transverse_3_1 = q[7];
-        let u_transverse_3_1 = u[7];
-        let q_transverse_3_2 = q[8];
-        let e0 = omega * omega;
-        out[0] = omega
-            * (omega * (super::G[36] + q_stretch_x_1_1 * super::G[27])
-                + u_transverse_1_1 * super::G[0] + u_transverse_2_1 * super::G[9]
-                + u_transverse_3_1 * super::G[18])
-            + omega_dot
-                * (q_transverse_1_1 * super::G[45] + q_transverse_2_1 * super::G[54]
-                    + q_transverse_3_1 * super::G[63]) + q_stretch_x_1_1 * super::G[72];
-        out[1] = omega
-            * (omega * (super::G[37] + q_stretch_x_2_1 * super::G[82])
-                + u_transverse_1_1 * super::G[1] + u_transverse_2_1 * super::G[10]
-                + u_transverse_3_1 * super::G[19])
-            + omega_dot
-                * (q_transverse_1_1 * super::G[46] + q_transverse_2_1 * super::G[55]
-                    + q_transverse_3_1 * super::G[64]) + q_stretch_x_2_1 * super::G[91];
-        out[2] = q_stretch_y_1_1 * super::G[101];
-        out[3] = omega
-            * (omega
-                * (q_transverse_1_1 * super::G[129] + q_transverse_2_1 * super::G[138]
-                    + q_transverse_3_1 * super::G[147]) + u_stretch_x_1_1 * super::G[111]
-                + u_stretch_x_2_1 * super::G[120])
-            + omega_dot
-                * (super::G[174] + q_stretch_x_1_1 * super::G[156]
-                    + q_stretch_x_2_1 * super::G[165])
-            + q_transverse_1_1 * super::G[183];
-        out[4] = e0
-            * (q_transverse_1_2 * super::G[193] + q_transverse_2_2 * super::G[202]
-                + q_transverse_3_2 * super::G[211]) + q_transverse_1_2 * super::G[220]
-            + q_transverse_2_2 * super::G[229] + q_transverse_3_2 * super::G[238];
-        out[5] = omega
-            * (omega
-                * (q_transverse_1_1 * super::G[131] + q_transverse_2_1 * super::G[140]
-                    + q_transverse_3_1 * super::G[149]) + u_stretch_x_1_1 * super::G[113]
-                + u_stretch_x_2_1 * super::G[122])
-            + omega_dot
-                * (super::G[176] + q_stretch_x_1_1 * super::G[158]
-                    + q_stretch_x_2_1 * super::G[167])
-            + q_transverse_2_1 * super::G[248];
-        out[6] = e0
-            * (q_transverse_1_2 * super::G[195] + q_transverse_2_2 * super::G[204]
-                + q_transverse_3_2 * super::G[213]) + q_transverse_1_2 * super::G[222]
-            + q_transverse_2_2 * super::G[231] + q_transverse_3_2 * super::G[240];
-        out[7] = omega
-            * (omega
-                * (q_transverse_1_1 * super::G[133] + q_transverse_2_1 * super::G[142]
-                    + q_transverse_3_1 * super::G[151]) + u_stretch_x_1_1 * super::G[115]
-                + u_stretch_x_2_1 * super::G[124])
-            + omega_dot
-                * (super::G[178] + q_stretch_x_1_1 * super::G[160]
-                    + q_stretch_x_2_1 * super::G[169])
-            + q_transverse_3_1 * super::G[259];
-        out[8] = e0
-            * (q_transverse_1_2 * super::G[197] + q_transverse_2_2 * super::G[206]
-                + q_transverse_3_2 * super::G[215]) + q_transverse_1_2 * super::G[224]
-            + q_transverse_2_2 * super::G[233] + q_transverse_3_2 * super::G[242];
+                * (q_transverse_3_2
+                    * (e63 + e64
+                        + q_transverse_3_2
+                            * (u_transverse_3_2 * T::from(K[294])
+                                - u_transverse_1_2 * T::from(K[238])
+                                - u_transverse_2_2 * T::from(K[252])))
+                    + q_stretch_x_1_1
+                        * (u_transverse_1_2 * T::from(K[214])
+                            - u_transverse_2_2 * T::from(K[215])
+                            - u_transverse_3_2 * T::from(K[261]))
+                    + q_stretch_x_2_1
+                        * (u_transverse_3_2 * T::from(K[264])
+                            - u_transverse_1_2 * T::from(K[218])
+                            - u_transverse_2_2 * T::from(K[219]))
+                    + u_transverse_1_2 * T::from(K[229])
+                    - u_transverse_2_2 * T::from(K[247])
+                    - u_transverse_3_2 * T::from(K[291]))
+            + u_stretch_x_1_1 * (T::from(K[212]) + q_stretch_x_1_1 * T::from(K[2]))
+            + u_stretch_x_2_1 * (e45 + q_stretch_x_2_1 * T::from(K[4])))
+        + omega_dot
+            * (T::from(K[211])
+                + q_transverse_1_1
+                    * (q_transverse_1_1
+                        * (q_transverse_1_1
+                            * (q_transverse_1_1 * T::from(K[234])
+                                - q_transverse_2_1 * T::from(K[153])
+                                - q_transverse_3_1 * T::from(K[154]))
+                            + q_transverse_1_2
+                                * (e13 + e14 + q_transverse_1_2 * T::from(K[231])) + e15
+                            + q_transverse_2_2
+                                * (q_transverse_2_2 * T::from(K[232])
+                                    - q_transverse_3_2 * T::from(K[85])) + T::from(K[233]) * e2
+                            + e16 + e17 + e18)
+                        + q_transverse_2_1
+                            * (T::from(K[225]) + e20
+                                + q_transverse_2_1
+                                    * (q_transverse_3_1 * T::from(K[89])
+                                        - q_transverse_2_1 * T::from(K[159])) + e21
+                                + T::from(K[94]) * (-e0 - e1) + e22 + e23)
+                        + q_transverse_3_1
+                            * (T::from(K[229]) + e24 + e25 + e26 + e27 + e28
+                                - e0 * T::from(K[166])))
+                + q_transverse_1_2
+                    * (q_transverse_1_2
+                        * (e15 + e16 + e17 + e18
+                            + q_transverse_1_2
+                                * (q_transverse_1_2 * T::from(K[244])
+                                    - q_transverse_2_2 * T::from(K[242])
+                                    - q_transverse_3_2 * T::from(K[243]))
+                            + q_transverse_2_2
+                                * (q_transverse_2_2 * T::from(K[240])
+                                    - q_transverse_3_2 * T::from(K[239])) + e0 * T::from(K[233])
+                            + e1 * T::from(K[241]))
+                        + q_transverse_2_2
+                            * (T::from(K[225]) + e22 + e23 + e29
+                                + q_transverse_2_2
+                                    * (q_transverse_3_2 * T::from(K[236])
+                                        - q_transverse_2_2 * T::from(K[237])) + e30
+                                - e1 * T::from(K[235]))
+                        + q_transverse_3_2
+                            * (T::from(K[229]) + e26 + e27 + e31 + e32
+                                - e1 * T::from(K[238])))
+                + q_transverse_2_1
+                    * (q_transverse_2_1
+                        * (q_transverse_2_1
+                            * (q_transverse_2_1 * T::from(K[251])
+                                - q_transverse_3_1 * T::from(K[192]))
+                            + q_transverse_2_2
+                                * (q_transverse_2_2 * T::from(K[249])
+                                    - q_transverse_3_2 * T::from(K[246])) + T::from(K[250]) * e2
+                            + e33 + e34 + e35)
+                        + q_transverse_3_1
+                            * (e36 + e37 + e38 + e39 + e40 - e0 * T::from(K[194])))
+                + q_transverse_2_2
+                    * (q_transverse_2_2
+                        * (e33 + e34 + e35
+                            + q_transverse_2_2
+                                * (q_transverse_2_2 * T::from(K[255])
+                                    - q_transverse_3_2 * T::from(K[254])) + e0 * T::from(K[250])
+                            + e1 * T::from(K[253]))
+                        + q_transverse_3_2
+                            * (e37 + e38 + e40 + e41 - e1 * T::from(K[252])))
+                + e0 * (e42 + e43 + e1 * T::from(K[256]) + e44 + e0 * T::from(K[257]))
+                + e1 * (e42 + e43 + e44 + e1 * T::from(K[258]))
+                + q_stretch_x_1_1 * (T::from(K[212]) + q_stretch_x_1_1 * T::from(K[0]))
+                + q_stretch_x_2_1 * (q_stretch_x_2_1 * T::from(K[1]) + e45))
+        + q_transverse_1_1
+            * (T::from(K[45])
+                * (-q_transverse_2_1 * ud_transverse_2_1
+                    - u_transverse_2_1 * u_transverse_2_1
+                    - q_transverse_2_2 * ud_transverse_2_2
+                    - u_transverse_2_2 * u_transverse_2_2)
+                + T::from(K[48])
+                    * (e11 + e12 - q_transverse_3_1 * ud_transverse_3_1
+                        - q_transverse_3_2 * ud_transverse_3_2)
+                + q_transverse_1_1
+                    * (ud_transverse_2_1 * T::from(K[50])
+                        - ud_transverse_1_1 * T::from(K[49])
+                        + ud_transverse_3_1 * T::from(K[51]))
+                + u_transverse_1_1
+                    * (u_transverse_2_1 * T::from(K[295])
+                        + u_transverse_3_1 * T::from(K[296])
+                        - u_transverse_1_1 * T::from(K[42]))
+                + q_transverse_1_2
+                    * (ud_transverse_2_2 * T::from(K[43])
+                        - ud_transverse_1_2 * T::from(K[42])
+                        + ud_transverse_3_2 * T::from(K[44]))
+                + u_transverse_1_2 * (e65 - u_transverse_1_2 * T::from(K[42]) + e66)
+                + ud_transverse_1_1
+                    * (q_transverse_2_1 * T::from(K[40])
+                        + q_transverse_3_1 * T::from(K[41]))
+                + ud_transverse_1_2 * (e3 + e4)
+                + T::from(K[46])
+                    * (q_transverse_2_1 * ud_transverse_3_1
+                        + q_transverse_2_2 * ud_transverse_3_2)
+                + T::from(K[47])
+                    * (-ud_transverse_2_1 * q_transverse_3_1
+                        - ud_transverse_2_2 * q_transverse_3_2)
+                + T::from(K[297])
+                    * (u_transverse_2_1 * u_transverse_3_1
+                        + u_transverse_2_2 * u_transverse_3_2)
+                + ud_stretch_x_1_1 * T::from(K[9]) - ud_stretch_x_2_1 * T::from(K[17]))
+        + q_transverse_2_1
+            * (T::from(K[61])
+                * (e7 + e10 + q_transverse_3_1 * ud_transverse_3_1
+                    + q_transverse_3_2 * ud_transverse_3_2)
+                + u_transverse_1_1
+                    * (u_transverse_1_1 * T::from(K[40])
+                        - u_transverse_2_1 * T::from(K[301])
+                        + u_transverse_3_1 * T::from(K[302]))
+                + q_transverse_1_2
+                    * (ud_transverse_1_2 * T::from(K[40])
+                        - ud_transverse_2_2 * T::from(K[45])
+                        + ud_transverse_3_2 * T::from(K[46]))
+                + u_transverse_1_2 * (u_transverse_1_2 * T::from(K[40]) + e67 + e68)
+                + q_transverse_2_1 * e69
+                + q_transverse_2_2
+                    * (ud_transverse_1_2 * T::from(K[56])
+                        + ud_transverse_2_2 * T::from(K[59])
+                        - ud_transverse_3_2 * T::from(K[60]))
+                + u_transverse_2_1
+                    * (u_transverse_2_1 * T::from(K[59])
+                        - u_transverse_3_1 * T::from(K[307]))
+                + u_transverse_2_2 * (u_transverse_2_2 * T::from(K[59]) + e70)
+                + q_transverse_3_1 * (e71 + e72) + q_transverse_3_2 * (e73 + e74)
+                + ud_stretch_x_1_1 * T::from(K[10]) + ud_stretch_x_2_1 * T::from(K[18]))
+        + q_transverse_3_1
+            * (u_transverse_1_1
+                * (u_transverse_1_1 * T::from(K[41]) + u_transverse_2_1 * T::from(K[303])
+                    - u_transverse_3_1 * T::from(K[304]))
+                + q_transverse_1_2
+                    * (ud_transverse_1_2 * T::from(K[41])
+                        - ud_transverse_2_2 * T::from(K[47])
+                        - ud_transverse_3_2 * T::from(K[55]))
+                + u_transverse_1_2 * (u_transverse_1_2 * T::from(K[41]) + e75 + e76)
+                + q_transverse_2_2 * (e73 + e74 + ud_transverse_3_2 * T::from(K[65]))
+                + q_transverse_3_1 * e77
+                + q_transverse_3_2
+                    * (ud_transverse_1_2 * T::from(K[57])
+                        + ud_transverse_2_2 * T::from(K[66])
+                        - ud_transverse_3_2 * T::from(K[67]))
+                + u_transverse_2_1
+                    * (u_transverse_3_1 * T::from(K[310])
+                        - u_transverse_2_1 * T::from(K[58]))
+                + u_transverse_2_2 * (e78 - u_transverse_2_2 * T::from(K[58]))
+                + T::from(K[67]) * (e11 + e12) + ud_stretch_x_1_1 * T::from(K[11])
+                + ud_stretch_x_2_1 * T::from(K[19]))
+        + q_transverse_1_2
+            * (u_transverse_1_1 * (e65 + e66 - u_transverse_1_2 * T::from(K[298]))
+                + ud_transverse_1_1 * (e3 + e4 - q_transverse_1_2 * T::from(K[49]))
+                + u_transverse_2_1
+                    * (u_transverse_1_2 * T::from(K[295])
+                        - u_transverse_2_2 * T::from(K[305])
+                        + u_transverse_3_2 * T::from(K[297]))
+                + ud_transverse_2_1
+                    * (q_transverse_1_2 * T::from(K[50])
+                        - q_transverse_2_2 * T::from(K[45])
+                        - q_transverse_3_2 * T::from(K[47]))
+                + u_transverse_3_1
+                    * (u_transverse_1_2 * T::from(K[296])
+                        + u_transverse_2_2 * T::from(K[297])
+                        - u_transverse_3_2 * T::from(K[306]))
+                + ud_transverse_3_1
+                    * (q_transverse_2_2 * T::from(K[46])
+                        - q_transverse_3_2 * T::from(K[48])
+                        + q_transverse_1_2 * T::from(K[51])))
+        + q_transverse_2_2
+            * (u_transverse_1_1 * (e67 + e68 + u_transverse_1_2 * T::from(K[299]))
+                + u_transverse_2_1
+                    * (e70 - u_transverse_1_2 * T::from(K[301])
+                        + u_transverse_2_2 * T::from(K[308])) + q_transverse_2_2 * e69
+                + u_transverse_3_1
+                    * (u_transverse_1_2 * T::from(K[302])
+                        - u_transverse_2_2 * T::from(K[307])
+                        + u_transverse_3_2 * T::from(K[311]))
+                + q_transverse_3_2 * (e71 + e72 + ud_transverse_3_1 * T::from(K[65])))
+        + q_transverse_3_2
+            * (u_transverse_1_1 * (e75 + e76 + u_transverse_1_2 * T::from(K[300]))
+                + u_transverse_2_1
+                    * (e78 + u_transverse_1_2 * T::from(K[303])
+                        - u_transverse_2_2 * T::from(K[309]))
+                + u_transverse_3_1
+                    * (u_transverse_2_2 * T::from(K[310])
+                        - u_transverse_1_2 * T::from(K[304])
+                        - u_transverse_3_2 * T::from(K[312])) + q_transverse_3_2 * e77)
+        + q_stretch_x_1_1
+            * (-ud_transverse_1_1 * T::from(K[9]) - ud_transverse_2_1 * T::from(K[10])
+                - ud_transverse_3_1 * T::from(K[11]))
+        + q_stretch_x_2_1
+            * (ud_transverse_1_1 * T::from(K[17]) - ud_transverse_2_1 * T::from(K[18])
+                - ud_transverse_3_1 * T::from(K[19]))
+        - ud_transverse_1_1 * T::from(K[25]) - ud_transverse_2_1 * T::from(K[32])
+        - ud_transverse_3_1 * T::from(K[37]);
+}
+/// u̇ = M⁻¹ f, M⁻¹ read from the gains (`Acceleration`, and the CSV rows).
+#[inline(always)]
+fn acceleration_program<T: kanegen_runtime::Value>(
+    spin: (T, T),
+    q: &[T],
+    u: &[T],
+    _u_dot: &[T],
+    out: &mut [T],
+) {
+    let q = &q[..9];
+    let u = &u[..9];
+    let out = &mut out[..9];
+    let (omega, omega_dot) = spin;
+    let q_stretch_x_1_1 = q[0];
+    let u_stretch_x_1_1 = u[0];
+    let q_stretch_x_2_1 = q[1];
+    let u_stretch_x_2_1 = u[1];
+    let q_stretch_y_1_1 = q[2];
+    let q_transverse_1_1 = q[3];
+    let u_transverse_1_1 = u[3];
+    let q_transverse_1_2 = q[4];
+    let q_transverse_2_1 = q[5];
+    let u_transverse_2_1 = u[5];
+    let q_transverse_2_2 = q[6];
+    let q_transverse_3_1 = q[7];
+    let u_transverse_3_1 = u[7];
+    let q_transverse_3_2 = q[8];
+    let e0 = omega * omega;
+    out[0] = omega
+        * (omega * (T::from(G[36]) + q_stretch_x_1_1 * T::from(G[27]))
+            + u_transverse_1_1 * T::from(G[0]) + u_transverse_2_1 * T::from(G[9])
+            + u_transverse_3_1 * T::from(G[18]))
+        + omega_dot
+            * (q_transverse_1_1 * T::from(G[45]) + q_transverse_2_1 * T::from(G[54])
+                + q_transverse_3_1 * T::from(G[63])) + q_stretch_x_1_1 * T::from(G[72]);
+    out[1] = omega
+        * (omega * (T::from(G[37]) + q_stretch_x_2_1 * T::from(G[82]))
+            + u_transverse_1_1 * T::from(G[1]) + u_transverse_2_1 * T::from(G[10])
+            + u_transverse_3_1 * T::from(G[19]))
+        + omega_dot
+            * (q_transverse_1_1 * T::from(G[46]) + q_transverse_2_1 * T::from(G[55])
+                + q_transverse_3_1 * T::from(G[64])) + q_stretch_x_2_1 * T::from(G[91]);
+    out[2] = q_stretch_y_1_1 * T::from(G[101]);
+    out[3] = omega
+        * (omega
+            * (q_transverse_1_1 * T::from(G[129]) + q_transverse_2_1 * T::from(G[138])
+                + q_transverse_3_1 * T::from(G[147])) + u_stretch_x_1_1 * T::from(G[111])
+            + u_stretch_x_2_1 * T::from(G[120]))
+        + omega_dot
+            * (T::from(G[174]) + q_stretch_x_1_1 * T::from(G[156])
+                + q_stretch_x_2_1 * T::from(G[165]))
+        + q_transverse_1_1 * T::from(G[183]);
+    out[4] = e0
+        * (q_transverse_1_2 * T::from(G[193]) + q_transverse_2_2 * T::from(G[202])
+            + q_transverse_3_2 * T::from(G[211])) + q_transverse_1_2 * T::from(G[220])
+        + q_transverse_2_2 * T::from(G[229]) + q_transverse_3_2 * T::from(G[238]);
+    out[5] = omega
+        * (omega
+            * (q_transverse_1_1 * T::from(G[131]) + q_transverse_2_1 * T::from(G[140])
+                + q_transverse_3_1 * T::from(G[149])) + u_stretch_x_1_1 * T::from(G[113])
+            + u_stretch_x_2_1 * T::from(G[122]))
+        + omega_dot
+            * (T::from(G[176]) + q_stretch_x_1_1 * T::from(G[158])
+                + q_stretch_x_2_1 * T::from(G[167]))
+        + q_transverse_2_1 * T::from(G[248]);
+    out[6] = e0
+        * (q_transverse_1_2 * T::from(G[195]) + q_transverse_2_2 * T::from(G[204])
+            + q_transverse_3_2 * T::from(G[213])) + q_transverse_1_2 * T::from(G[222])
+        + q_transverse_2_2 * T::from(G[231]) + q_transverse_3_2 * T::from(G[240]);
+    out[7] = omega
+        * (omega
+            * (q_transverse_1_1 * T::from(G[133]) + q_transverse_2_1 * T::from(G[142])
+                + q_transverse_3_1 * T::from(G[151])) + u_stretch_x_1_1 * T::from(G[115])
+            + u_stretch_x_2_1 * T::from(G[124]))
+        + omega_dot
+            * (T::from(G[178]) + q_stretch_x_1_1 * T::from(G[160])
+                + q_stretch_x_2_1 * T::from(G[169]))
+        + q_transverse_3_1 * T::from(G[259]);
+    out[8] = e0
+        * (q_transverse_1_2 * T::from(G[197]) + q_transverse_2_2 * T::from(G[206])
+            + q_transverse_3_2 * T::from(G[215])) + q_transverse_1_2 * T::from(G[224])
+        + q_transverse_2_2 * T::from(G[233]) + q_transverse_3_2 * T::from(G[242]);
+}
+/// The programs above at `LANES` states at once (`kanegen_runtime::lanes`): bit for
+/// bit the one-state results in every lane. For the CSV rows, and where M and f
+/// are here, for the stages of the implicit integrators.
+mod lanes {
+    impl kanegen_runtime::RowLanes for super::Model {
+        fn rows(
+            &self,
+            hub: &[kanegen_runtime::HubState; kanegen_runtime::LANES],
+            q: &[kanegen_runtime::Lanes],
+            u: &[kanegen_runtime::Lanes],
+            out: &mut [(kanegen_runtime::Outputs, f64); kanegen_runtime::LANES],
+        ) {
+            kanegen_runtime::rows::prescribed(
+                self,
+                hub,
+                q,
+                u,
+                out,
+                |spin, q, u, u_dot: &mut [kanegen_runtime::Lanes; 9]| {
+                    super::acceleration_program(spin, q, u, &[], u_dot);
+                    [true; kanegen_runtime::LANES]
+                },
+                |spin, q, u| {
+                    let mut o = [kanegen_runtime::Lanes::ZERO; 3];
+                    super::outputs_program(spin, q, u, &[], &mut o);
+                    o
+                },
+                |spin, q, u, u_dot| {
+                    let mut o = [kanegen_runtime::Lanes::ZERO; 1];
+                    super::required_torque_program(spin, q, u, u_dot, &mut o);
+                    o[0]
+                },
+            );
+        }
     }
 }
 /// The generated equations of motion.
@@ -2023,50 +2042,50 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_3_2 = q[8];
         let e0 = omega * omega;
         out[0] = omega
-            * (omega * (K[11] + q_stretch_x_1_1 * K[0]) + u_transverse_1_1 * K[5]
-                + u_transverse_2_1 * K[6] + u_transverse_3_1 * K[7])
+            * (omega * (K[8] + q_stretch_x_1_1 * K[0]) - u_transverse_1_1 * K[5]
+                - u_transverse_2_1 * K[6] - u_transverse_3_1 * K[7])
             + omega_dot
-                * (q_transverse_1_1 * K[8] + q_transverse_2_1 * K[9]
-                    + q_transverse_3_1 * K[10]) + q_stretch_x_1_1 * K[12];
+                * (-q_transverse_1_1 * K[9] - q_transverse_2_1 * K[10]
+                    - q_transverse_3_1 * K[11]) - q_stretch_x_1_1 * K[12];
         out[1] = omega
-            * (omega * (K[19] + q_stretch_x_2_1 * K[1]) + u_transverse_1_1 * K[13]
-                + u_transverse_2_1 * K[14] + u_transverse_3_1 * K[15])
+            * (omega * (q_stretch_x_2_1 * K[1] - K[16]) + u_transverse_1_1 * K[13]
+                - u_transverse_2_1 * K[14] - u_transverse_3_1 * K[15])
             + omega_dot
-                * (q_transverse_1_1 * K[16] + q_transverse_2_1 * K[17]
-                    + q_transverse_3_1 * K[18]) + q_stretch_x_2_1 * K[20];
-        out[2] = q_stretch_y_1_1 * K[21];
+                * (q_transverse_1_1 * K[17] - q_transverse_2_1 * K[18]
+                    - q_transverse_3_1 * K[19]) - q_stretch_x_2_1 * K[20];
+        out[2] = -q_stretch_y_1_1 * K[21];
         out[3] = omega
             * (omega
-                * (q_transverse_1_1 * K[24] + q_transverse_2_1 * K[25]
-                    + q_transverse_3_1 * K[26]) + u_stretch_x_1_1 * K[22]
-                + u_stretch_x_2_1 * K[23])
-            + omega_dot * (K[29] + q_stretch_x_1_1 * K[27] + q_stretch_x_2_1 * K[28])
-            + q_transverse_1_1 * K[30];
-        out[4] = (q_transverse_1_2 * K[24] + q_transverse_2_2 * K[25]
-            + q_transverse_3_2 * K[26]) * e0 + q_transverse_1_2 * (K[30] + K[31])
-            + q_transverse_2_2 * K[32] + q_transverse_3_2 * K[33];
+                * (q_transverse_2_1 * K[23] - q_transverse_1_1 * K[22]
+                    + q_transverse_3_1 * K[24]) + u_stretch_x_1_1 * K[5]
+                - u_stretch_x_2_1 * K[13])
+            + omega_dot * (K[25] + q_stretch_x_1_1 * K[9] - q_stretch_x_2_1 * K[17])
+            - q_transverse_1_1 * K[26];
+        out[4] = (q_transverse_2_2 * K[23] - q_transverse_1_2 * K[22]
+            + q_transverse_3_2 * K[24]) * e0 - q_transverse_1_2 * K[27]
+            + q_transverse_2_2 * K[28] - q_transverse_3_2 * K[29];
         out[5] = omega
             * (omega
-                * (q_transverse_1_1 * K[25] + q_transverse_2_1 * K[36]
-                    + q_transverse_3_1 * K[37]) + u_stretch_x_1_1 * K[34]
-                + u_stretch_x_2_1 * K[35])
-            + omega_dot * (K[40] + q_stretch_x_1_1 * K[38] + q_stretch_x_2_1 * K[39])
-            + q_transverse_2_1 * K[41];
+                * (q_transverse_1_1 * K[23] - q_transverse_2_1 * K[30]
+                    - q_transverse_3_1 * K[31]) + u_stretch_x_1_1 * K[6]
+                + u_stretch_x_2_1 * K[14])
+            + omega_dot * (K[32] + q_stretch_x_1_1 * K[10] + q_stretch_x_2_1 * K[18])
+            - q_transverse_2_1 * K[33];
         out[6] = e0
-            * (q_transverse_1_2 * K[25] + q_transverse_2_2 * K[36]
-                + q_transverse_3_2 * K[37]) + q_transverse_2_2 * (K[41] + K[42])
-            + q_transverse_1_2 * K[32] + q_transverse_3_2 * K[43];
+            * (q_transverse_1_2 * K[23] - q_transverse_2_2 * K[30]
+                - q_transverse_3_2 * K[31]) + q_transverse_1_2 * K[28]
+            - q_transverse_2_2 * K[34] + q_transverse_3_2 * K[35];
         out[7] = omega
             * (omega
-                * (q_transverse_1_1 * K[26] + q_transverse_2_1 * K[37]
-                    + q_transverse_3_1 * K[46]) + u_stretch_x_1_1 * K[44]
-                + u_stretch_x_2_1 * K[45])
-            + omega_dot * (K[49] + q_stretch_x_1_1 * K[47] + q_stretch_x_2_1 * K[48])
-            + q_transverse_3_1 * K[50];
+                * (q_transverse_1_1 * K[24] - q_transverse_2_1 * K[31]
+                    - q_transverse_3_1 * K[36]) + u_stretch_x_1_1 * K[7]
+                + u_stretch_x_2_1 * K[15])
+            + omega_dot * (K[37] + q_stretch_x_1_1 * K[11] + q_stretch_x_2_1 * K[19])
+            - q_transverse_3_1 * K[38];
         out[8] = e0
-            * (q_transverse_1_2 * K[26] + q_transverse_2_2 * K[37]
-                + q_transverse_3_2 * K[46]) + q_transverse_3_2 * (K[50] + K[51])
-            + q_transverse_1_2 * K[33] + q_transverse_2_2 * K[43];
+            * (q_transverse_1_2 * K[24] - q_transverse_2_2 * K[31]
+                - q_transverse_3_2 * K[36]) - q_transverse_1_2 * K[29]
+            + q_transverse_2_2 * K[35] - q_transverse_3_2 * K[39];
     }
     fn mass_v_dq(
         &self,
@@ -2111,15 +2130,15 @@ impl kanegen_runtime::Model for Model {
         let u_transverse_3_1 = u[7];
         let q_transverse_3_2 = q[8];
         let e0 = omega * omega;
-        let e1 = K[24] * e0;
-        let e2 = K[25] * e0;
-        let e3 = K[26] * e0;
-        let e4 = K[32] + e2;
-        let e5 = K[33] + e3;
-        let e6 = K[36] * e0;
-        let e7 = K[37] * e0;
-        let e8 = K[43] + e7;
-        let e9 = K[46] * e0;
+        let e1 = -K[22] * e0;
+        let e2 = K[23] * e0;
+        let e3 = K[24] * e0;
+        let e4 = K[28] + e2;
+        let e5 = e3 - K[29];
+        let e6 = -K[30] * e0;
+        let e7 = -K[31] * e0;
+        let e8 = K[35] + e7;
+        let e9 = -K[36] * e0;
         m.fill(0.0);
         m[0] = K[0];
         m[10] = K[1];
@@ -2131,97 +2150,97 @@ impl kanegen_runtime::Model for Model {
         m[70] = K[4];
         m[80] = K[4];
         f[0] = omega
-            * (omega * (K[11] + q_stretch_x_1_1 * K[0]) + u_transverse_1_1 * K[5]
-                + u_transverse_2_1 * K[6] + u_transverse_3_1 * K[7])
+            * (omega * (K[8] + q_stretch_x_1_1 * K[0]) - u_transverse_1_1 * K[5]
+                - u_transverse_2_1 * K[6] - u_transverse_3_1 * K[7])
             + omega_dot
-                * (q_transverse_1_1 * K[8] + q_transverse_2_1 * K[9]
-                    + q_transverse_3_1 * K[10]) + q_stretch_x_1_1 * K[12];
+                * (-q_transverse_1_1 * K[9] - q_transverse_2_1 * K[10]
+                    - q_transverse_3_1 * K[11]) - q_stretch_x_1_1 * K[12];
         f[1] = omega
-            * (omega * (K[19] + q_stretch_x_2_1 * K[1]) + u_transverse_1_1 * K[13]
-                + u_transverse_2_1 * K[14] + u_transverse_3_1 * K[15])
+            * (omega * (q_stretch_x_2_1 * K[1] - K[16]) + u_transverse_1_1 * K[13]
+                - u_transverse_2_1 * K[14] - u_transverse_3_1 * K[15])
             + omega_dot
-                * (q_transverse_1_1 * K[16] + q_transverse_2_1 * K[17]
-                    + q_transverse_3_1 * K[18]) + q_stretch_x_2_1 * K[20];
-        f[2] = q_stretch_y_1_1 * K[21];
+                * (q_transverse_1_1 * K[17] - q_transverse_2_1 * K[18]
+                    - q_transverse_3_1 * K[19]) - q_stretch_x_2_1 * K[20];
+        f[2] = -q_stretch_y_1_1 * K[21];
         f[3] = omega
             * (omega
-                * (q_transverse_1_1 * K[24] + q_transverse_2_1 * K[25]
-                    + q_transverse_3_1 * K[26]) + u_stretch_x_1_1 * K[22]
-                + u_stretch_x_2_1 * K[23])
-            + omega_dot * (K[29] + q_stretch_x_1_1 * K[27] + q_stretch_x_2_1 * K[28])
-            + q_transverse_1_1 * K[30];
-        f[4] = (q_transverse_1_2 * K[24] + q_transverse_2_2 * K[25]
-            + q_transverse_3_2 * K[26]) * e0 + q_transverse_1_2 * (K[30] + K[31])
-            + q_transverse_2_2 * K[32] + q_transverse_3_2 * K[33];
+                * (q_transverse_2_1 * K[23] - q_transverse_1_1 * K[22]
+                    + q_transverse_3_1 * K[24]) + u_stretch_x_1_1 * K[5]
+                - u_stretch_x_2_1 * K[13])
+            + omega_dot * (K[25] + q_stretch_x_1_1 * K[9] - q_stretch_x_2_1 * K[17])
+            - q_transverse_1_1 * K[26];
+        f[4] = (q_transverse_2_2 * K[23] - q_transverse_1_2 * K[22]
+            + q_transverse_3_2 * K[24]) * e0 - q_transverse_1_2 * K[27]
+            + q_transverse_2_2 * K[28] - q_transverse_3_2 * K[29];
         f[5] = omega
             * (omega
-                * (q_transverse_1_1 * K[25] + q_transverse_2_1 * K[36]
-                    + q_transverse_3_1 * K[37]) + u_stretch_x_1_1 * K[34]
-                + u_stretch_x_2_1 * K[35])
-            + omega_dot * (K[40] + q_stretch_x_1_1 * K[38] + q_stretch_x_2_1 * K[39])
-            + q_transverse_2_1 * K[41];
+                * (q_transverse_1_1 * K[23] - q_transverse_2_1 * K[30]
+                    - q_transverse_3_1 * K[31]) + u_stretch_x_1_1 * K[6]
+                + u_stretch_x_2_1 * K[14])
+            + omega_dot * (K[32] + q_stretch_x_1_1 * K[10] + q_stretch_x_2_1 * K[18])
+            - q_transverse_2_1 * K[33];
         f[6] = e0
-            * (q_transverse_1_2 * K[25] + q_transverse_2_2 * K[36]
-                + q_transverse_3_2 * K[37]) + q_transverse_2_2 * (K[41] + K[42])
-            + q_transverse_1_2 * K[32] + q_transverse_3_2 * K[43];
+            * (q_transverse_1_2 * K[23] - q_transverse_2_2 * K[30]
+                - q_transverse_3_2 * K[31]) + q_transverse_1_2 * K[28]
+            - q_transverse_2_2 * K[34] + q_transverse_3_2 * K[35];
         f[7] = omega
             * (omega
-                * (q_transverse_1_1 * K[26] + q_transverse_2_1 * K[37]
-                    + q_transverse_3_1 * K[46]) + u_stretch_x_1_1 * K[44]
-                + u_stretch_x_2_1 * K[45])
-            + omega_dot * (K[49] + q_stretch_x_1_1 * K[47] + q_stretch_x_2_1 * K[48])
-            + q_transverse_3_1 * K[50];
+                * (q_transverse_1_1 * K[24] - q_transverse_2_1 * K[31]
+                    - q_transverse_3_1 * K[36]) + u_stretch_x_1_1 * K[7]
+                + u_stretch_x_2_1 * K[15])
+            + omega_dot * (K[37] + q_stretch_x_1_1 * K[11] + q_stretch_x_2_1 * K[19])
+            - q_transverse_3_1 * K[38];
         f[8] = e0
-            * (q_transverse_1_2 * K[26] + q_transverse_2_2 * K[37]
-                + q_transverse_3_2 * K[46]) + q_transverse_3_2 * (K[50] + K[51])
-            + q_transverse_1_2 * K[33] + q_transverse_2_2 * K[43];
+            * (q_transverse_1_2 * K[24] - q_transverse_2_2 * K[31]
+                - q_transverse_3_2 * K[36]) - q_transverse_1_2 * K[29]
+            + q_transverse_2_2 * K[35] - q_transverse_3_2 * K[39];
         dq.fill(0.0);
-        dq[0] = K[12] + K[0] * e0;
-        dq[3] = omega_dot * K[27];
-        dq[5] = omega_dot * K[38];
-        dq[7] = omega_dot * K[47];
-        dq[10] = K[20] + K[1] * e0;
-        dq[12] = omega_dot * K[28];
-        dq[14] = omega_dot * K[39];
-        dq[16] = omega_dot * K[48];
-        dq[20] = K[21];
-        dq[27] = omega_dot * K[8];
-        dq[28] = omega_dot * K[16];
-        dq[30] = K[30] + e1;
+        dq[0] = K[0] * e0 - K[12];
+        dq[3] = omega_dot * K[9];
+        dq[5] = omega_dot * K[10];
+        dq[7] = omega_dot * K[11];
+        dq[10] = K[1] * e0 - K[20];
+        dq[12] = -omega_dot * K[17];
+        dq[14] = omega_dot * K[18];
+        dq[16] = omega_dot * K[19];
+        dq[20] = -K[21];
+        dq[27] = -omega_dot * K[9];
+        dq[28] = omega_dot * K[17];
+        dq[30] = e1 - K[26];
         dq[32] = e2;
         dq[34] = e3;
-        dq[40] = K[30] + K[31] + e1;
+        dq[40] = e1 - K[27];
         dq[42] = e4;
         dq[44] = e5;
-        dq[45] = omega_dot * K[9];
-        dq[46] = omega_dot * K[17];
+        dq[45] = -omega_dot * K[10];
+        dq[46] = -omega_dot * K[18];
         dq[48] = e2;
-        dq[50] = K[41] + e6;
+        dq[50] = e6 - K[33];
         dq[52] = e7;
         dq[58] = e4;
-        dq[60] = K[41] + K[42] + e6;
+        dq[60] = e6 - K[34];
         dq[62] = e8;
-        dq[63] = omega_dot * K[10];
-        dq[64] = omega_dot * K[18];
+        dq[63] = -omega_dot * K[11];
+        dq[64] = -omega_dot * K[19];
         dq[66] = e3;
         dq[68] = e7;
-        dq[70] = K[50] + e9;
+        dq[70] = e9 - K[38];
         dq[76] = e5;
         dq[78] = e8;
-        dq[80] = K[50] + K[51] + e9;
+        dq[80] = e9 - K[39];
         du.fill(0.0);
-        du[3] = omega * K[22];
-        du[5] = omega * K[34];
-        du[7] = omega * K[44];
-        du[12] = omega * K[23];
-        du[14] = omega * K[35];
-        du[16] = omega * K[45];
-        du[27] = omega * K[5];
+        du[3] = omega * K[5];
+        du[5] = omega * K[6];
+        du[7] = omega * K[7];
+        du[12] = -omega * K[13];
+        du[14] = omega * K[14];
+        du[16] = omega * K[15];
+        du[27] = -omega * K[5];
         du[28] = omega * K[13];
-        du[45] = omega * K[6];
-        du[46] = omega * K[14];
-        du[63] = omega * K[7];
-        du[64] = omega * K[15];
+        du[45] = -omega * K[6];
+        du[46] = -omega * K[14];
+        du[63] = -omega * K[7];
+        du[64] = -omega * K[15];
     }
     fn outputs(
         &self,
@@ -2229,557 +2248,10 @@ impl kanegen_runtime::Model for Model {
         q: &[f64],
         u: &[f64],
     ) -> kanegen_runtime::Outputs {
-        let q = &q[..9];
-        let u = &u[..9];
         let mut out = [0.0f64; 3];
-        let omega = hub.omega;
-        let q_stretch_x_1_1 = q[0];
-        let u_stretch_x_1_1 = u[0];
-        let q_stretch_x_2_1 = q[1];
-        let u_stretch_x_2_1 = u[1];
-        let q_stretch_y_1_1 = q[2];
-        let u_stretch_y_1_1 = u[2];
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_1_2 = q[4];
-        let u_transverse_1_2 = u[4];
-        let q_transverse_2_1 = q[5];
-        let u_transverse_2_1 = u[5];
-        let q_transverse_2_2 = q[6];
-        let u_transverse_2_2 = u[6];
-        let q_transverse_3_1 = q[7];
-        let u_transverse_3_1 = u[7];
-        let q_transverse_3_2 = q[8];
-        let u_transverse_3_2 = u[8];
-        let e0 = q_transverse_3_1 * q_transverse_3_1;
-        let e1 = q_transverse_3_2 * q_transverse_3_2;
-        let e2 = q_transverse_2_1
-            * (q_transverse_3_1 * K[103] + q_transverse_2_1 * K[104]);
-        let e3 = e0 + e1;
-        let e4 = q_stretch_x_1_1 * K[234];
-        let e5 = q_stretch_x_2_1 * K[240];
-        let e6 = q_transverse_3_2 * K[90];
-        let e7 = q_stretch_x_1_1 * K[232];
-        let e8 = q_stretch_x_2_1 * K[238];
-        let e9 = q_stretch_x_1_1 * K[233];
-        let e10 = q_stretch_x_2_1 * K[239];
-        let e11 = q_transverse_3_1 * K[94];
-        let e12 = q_stretch_x_1_1 * K[236];
-        let e13 = q_stretch_x_2_1 * K[242];
-        let e14 = q_stretch_x_1_1 * K[235];
-        let e15 = q_stretch_x_2_1 * K[241];
-        let e16 = q_stretch_x_1_1 * K[237];
-        let e17 = q_stretch_x_2_1 * K[243];
-        let e18 = u_transverse_1_2 * K[203] + u_transverse_2_2 * K[208]
-            + u_transverse_3_2 * K[209];
-        let e19 = u_transverse_1_2 * K[204];
-        let e20 = u_transverse_2_2 * K[210];
-        let e21 = q_transverse_1_1
-            * (q_transverse_1_1
-                * (u_transverse_1_1 * K[212] + u_transverse_2_1 * K[213]
-                    + u_transverse_3_1 * K[214])
-                + q_transverse_1_2
-                    * (u_transverse_1_2 * K[205] + u_transverse_2_2 * K[206]
-                        + u_transverse_3_2 * K[207])
-                + q_transverse_2_1
-                    * (u_transverse_1_1 * K[203] + u_transverse_2_1 * K[208]
-                        + u_transverse_3_1 * K[209]) + q_transverse_2_2 * e18
-                + q_transverse_3_1
-                    * (u_transverse_1_1 * K[204] + u_transverse_2_1 * K[210]
-                        + u_transverse_3_1 * K[211])
-                + q_transverse_3_2 * (e19 + e20 + u_transverse_3_2 * K[211])
-                + u_stretch_x_1_1 * K[27] + u_stretch_x_2_1 * K[28]);
-        let e22 = u_transverse_1_2 * K[215];
-        let e23 = u_transverse_2_2 * K[221];
-        let e24 = q_transverse_2_1
-            * (q_transverse_1_2 * e18
-                + q_transverse_2_1
-                    * (u_transverse_1_1 * K[216] + u_transverse_2_1 * K[225]
-                        + u_transverse_3_1 * K[226])
-                + q_transverse_2_2
-                    * (u_transverse_1_2 * K[219] + u_transverse_2_2 * K[222]
-                        + u_transverse_3_2 * K[223])
-                + q_transverse_3_1
-                    * (u_transverse_1_1 * K[215] + u_transverse_2_1 * K[221]
-                        + u_transverse_3_1 * K[224])
-                + q_transverse_3_2 * (e22 + e23 + u_transverse_3_2 * K[224])
-                + u_stretch_x_1_1 * K[38] + u_stretch_x_2_1 * K[39]);
-        let e25 = q_transverse_3_1
-            * (q_transverse_1_2 * (e19 + e20 + u_transverse_3_2 * K[218])
-                + q_transverse_2_2 * (e22 + e23 + u_transverse_3_2 * K[228])
-                + q_transverse_3_1
-                    * (u_transverse_1_1 * K[217] + u_transverse_2_1 * K[227]
-                        + u_transverse_3_1 * K[231])
-                + q_transverse_3_2
-                    * (u_transverse_1_2 * K[220] + u_transverse_2_2 * K[229]
-                        + u_transverse_3_2 * K[230]) + u_stretch_x_1_1 * K[47]
-                + u_stretch_x_2_1 * K[48]);
-        let e26 = u_transverse_1_1
-            * (K[85]
-                + q_transverse_1_2
-                    * (q_transverse_2_2 * K[203] + q_transverse_3_2 * K[204]
-                        + q_transverse_1_2 * K[212])
-                + q_transverse_2_2
-                    * (q_transverse_3_2 * K[215] + q_transverse_2_2 * K[216])
-                + q_stretch_x_1_1 * K[8] + q_stretch_x_2_1 * K[16] + e1 * K[217]);
-        let e27 = u_transverse_2_1
-            * (K[86]
-                + q_transverse_1_2
-                    * (q_transverse_2_2 * K[208] + q_transverse_3_2 * K[210]
-                        + q_transverse_1_2 * K[213])
-                + q_transverse_2_2
-                    * (q_transverse_3_2 * K[221] + q_transverse_2_2 * K[225])
-                + q_stretch_x_1_1 * K[9] + q_stretch_x_2_1 * K[17] + e1 * K[227]);
-        let e28 = u_transverse_3_1
-            * (K[87]
-                + q_transverse_1_2
-                    * (q_transverse_2_2 * K[209] + q_transverse_3_2 * K[211]
-                        + q_transverse_1_2 * K[214])
-                + q_transverse_2_2
-                    * (q_transverse_3_2 * K[228] + q_transverse_2_2 * K[226])
-                + q_stretch_x_1_1 * K[10] + q_stretch_x_2_1 * K[18] + e1 * K[231]);
-        let e29 = K[61] + K[162];
-        let e30 = K[62] + K[163];
-        let e31 = K[59] + K[160];
-        let e32 = u_transverse_1_1 * K[135];
-        let e33 = u_transverse_2_1 * K[137];
-        let e34 = u_transverse_3_1 * K[138];
-        let e35 = e32 + e33 + e34;
-        let e36 = u_transverse_1_1 * K[136];
-        let e37 = u_transverse_2_1 * K[138];
-        let e38 = u_transverse_3_1 * K[139];
-        let e39 = e36 + e37 + e38;
-        let e40 = K[71] + K[172];
-        let e41 = K[64] + K[165];
-        let e42 = K[67] + K[168];
-        let e43 = K[70] + K[171];
-        let e44 = K[63] + K[164];
-        let e45 = K[66] + K[167];
-        let e46 = u_transverse_2_1 * K[148];
-        let e47 = u_transverse_3_1 * K[145];
-        let e48 = u_transverse_1_1 * K[137] + e46 + e47;
-        let e49 = u_transverse_1_1 * K[138];
-        let e50 = u_transverse_3_1 * K[150];
-        let e51 = e49 + u_transverse_2_1 * K[149] + e50;
-        let e52 = u_stretch_x_1_1 * K[232];
-        let e53 = u_stretch_x_2_1 * K[238];
-        let e54 = u_stretch_y_1_1 * K[80];
-        let e55 = K[72] + K[173];
-        let e56 = K[65] + K[166];
-        let e57 = K[68] + K[169];
-        let e58 = u_transverse_2_1 * K[145];
-        let e59 = e49 + e58 + u_transverse_3_1 * K[152];
-        let e60 = u_transverse_3_1 * K[154];
-        let e61 = u_transverse_1_1 * K[139] + u_transverse_2_1 * K[150] + e60;
-        let e62 = u_stretch_x_1_1 * K[233];
-        let e63 = u_stretch_x_2_1 * K[239];
-        let e64 = u_stretch_y_1_1 * K[81];
-        let e65 = u_transverse_3_1 * u_transverse_3_1;
-        let e66 = e50 + e58 + u_transverse_1_1 * K[143];
-        let e67 = K[74] + K[184];
-        let e68 = u_transverse_2_1 * K[175];
-        let e69 = u_transverse_3_1 * K[176];
-        let e70 = u_transverse_1_1 * K[145] + e68 + e69;
-        let e71 = K[77] + K[187];
-        let e72 = K[75] + K[185];
-        let e73 = u_transverse_3_1 * K[180];
-        let e74 = u_transverse_1_1 * K[150] + u_transverse_2_1 * K[176] + e73;
-        let e75 = u_stretch_x_1_1 * K[235];
-        let e76 = u_stretch_x_2_1 * K[241];
-        let e77 = u_stretch_y_1_1 * K[83];
-        let e78 = u_transverse_2_1 * K[146];
-        let e79 = u_transverse_1_1
-            * (e78 + u_transverse_3_1 * K[151] + u_transverse_1_1 * K[157]);
-        let e80 = u_transverse_2_1
-            * (u_transverse_3_1 * K[177] + u_transverse_2_1 * K[181]);
-        let e81 = u_transverse_1_1 * (e50 + e58 + u_transverse_1_1 * K[156]);
-        let e82 = u_transverse_2_1 * (e69 + u_transverse_2_1 * K[177]);
-        let e83 = u_transverse_1_1
-            * (u_transverse_2_1 * K[147] + u_transverse_3_1 * K[153]
-                + u_transverse_1_1 * K[158]);
-        let e84 = u_transverse_2_1
-            * (u_transverse_3_1 * K[179] + u_transverse_2_1 * K[182]);
-        let e85 = u_transverse_3_2 * u_transverse_3_2;
-        let e86 = e65 + e85;
-        let e87 = u_transverse_2_2 * K[146];
-        let e88 = u_transverse_3_2 * K[150];
-        let e89 = q_transverse_2_1
-            * (q_transverse_3_1 * K[90] + q_transverse_2_1 * K[266]);
-        let e90 = q_stretch_x_1_1 * K[244];
-        let e91 = q_stretch_x_2_1 * K[247];
-        let e92 = q_stretch_x_1_1 * K[286];
-        let e93 = q_stretch_x_2_1 * K[289];
-        let e94 = q_stretch_x_1_1 * K[287];
-        let e95 = q_stretch_x_2_1 * K[290];
-        let e96 = q_stretch_x_1_1 * K[245];
-        let e97 = q_stretch_x_2_1 * K[248];
-        let e98 = q_stretch_x_1_1 * K[288];
-        let e99 = q_stretch_x_2_1 * K[291];
-        let e100 = q_stretch_x_1_1 * K[246];
-        let e101 = q_stretch_x_2_1 * K[249];
-        out[0] = 2.0f64 * q_transverse_1_1 + 2.0f64 * q_transverse_3_1
-            - 2.000000000000001f64 * q_transverse_2_1;
-        out[1] = omega
-            * (omega
-                * (K[88]
-                    + q_transverse_1_1
-                        * (q_transverse_1_1
-                            * (K[54]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * K[106] + q_transverse_3_1 * K[107]
-                                        + q_transverse_1_1 * K[108])
-                                + q_transverse_1_2
-                                    * (q_transverse_2_2 * K[92] + q_transverse_3_2 * K[93]
-                                        + q_transverse_1_2 * K[102]) + e2
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[103] + q_transverse_2_2 * K[104])
-                                + K[105] * e3 + e4 + e5)
-                            + q_transverse_2_1
-                                * (K[25]
-                                    + q_transverse_1_2
-                                        * (q_transverse_2_2 * K[89] + e6 + q_transverse_1_2 * K[92])
-                                    + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[97] + q_transverse_2_1 * K[98])
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[94] + q_transverse_2_2 * K[95])
-                                    + K[96] * e3 + e7 + e8)
-                            + q_transverse_3_1
-                                * (K[26]
-                                    + q_transverse_1_2
-                                        * (q_transverse_2_2 * K[90] + q_transverse_3_2 * K[91]
-                                            + q_transverse_1_2 * K[93])
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[99] + q_transverse_2_2 * K[97]) + e9
-                                    + e10 + e1 * K[100] + e0 * K[101]))
-                    + q_transverse_1_2
-                        * (q_transverse_1_2
-                            * (K[54] + e2 + e4 + e5
-                                + q_transverse_1_2
-                                    * (q_transverse_2_2 * K[116] + q_transverse_3_2 * K[117]
-                                        + q_transverse_1_2 * K[118])
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[113] + q_transverse_2_2 * K[114])
-                                + e0 * K[105] + e1 * K[115])
-                            + q_transverse_2_2
-                                * (K[25] + e7 + e8
-                                    + q_transverse_2_1 * (e11 + q_transverse_2_1 * K[95])
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[110] + q_transverse_2_2 * K[111])
-                                    + e0 * K[96] + e1 * K[109])
-                            + q_transverse_3_2
-                                * (K[26] + e9 + e10
-                                    + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[99] + q_transverse_2_1 * K[97])
-                                    + e0 * K[100] + e1 * K[112]))
-                    + q_transverse_2_1
-                        * (q_transverse_2_1
-                            * (K[55]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[125] + q_transverse_2_1 * K[126])
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[120] + q_transverse_2_2 * K[123])
-                                + K[124] * e3 + e12 + e13)
-                            + q_transverse_3_1
-                                * (K[37]
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[119] + q_transverse_2_2 * K[120])
-                                    + e14 + e15 + e1 * K[121] + e0 * K[122]))
-                    + q_transverse_2_2
-                        * (q_transverse_2_2
-                            * (K[55] + e12 + e13
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[129] + q_transverse_2_2 * K[130])
-                                + e0 * K[124] + e1 * K[128])
-                            + q_transverse_3_2
-                                * (K[37] + e14 + e15 + e0 * K[121] + e1 * K[127]))
-                    + e0 * (K[56] + e16 + e17 + e1 * K[131] + e0 * K[132])
-                    + e1 * (K[56] + e16 + e17 + e1 * K[133])
-                    + q_stretch_x_1_1 * (K[11] + q_stretch_x_1_1 * K[52])
-                    + q_stretch_x_2_1 * (K[19] + q_stretch_x_2_1 * K[53])) + e21 + e24
-                + e25 + e26 + e27 + e28)
-            + q_transverse_1_2
-                * (u_transverse_1_2
-                    * (q_transverse_1_2
-                        * (u_transverse_1_2 * (K[69] + K[170]) + u_transverse_2_2 * e29
-                            + u_transverse_3_2 * e30)
-                        + q_transverse_2_2
-                            * (u_transverse_1_2 * e29
-                                + u_transverse_2_2 * (K[58] + K[159])
-                                + u_transverse_3_2 * e31)
-                        + q_transverse_3_2
-                            * (u_transverse_1_2 * e30 + u_transverse_2_2 * e31
-                                + u_transverse_3_2 * (K[60] + K[161]))
-                        + q_transverse_1_1
-                            * (u_transverse_1_1 * K[134] + u_transverse_2_1 * K[135]
-                                + u_transverse_3_1 * K[136]) + q_transverse_2_1 * e35
-                        + q_transverse_3_1 * e39 + u_stretch_x_1_1 * K[244]
-                        + u_stretch_x_2_1 * K[247] + u_stretch_y_1_1 * K[79])
-                    + u_transverse_2_2
-                        * (u_transverse_2_2
-                            * (q_transverse_1_2 * e40 + q_transverse_2_2 * e41
-                                + q_transverse_3_2 * e42)
-                            + u_transverse_3_2
-                                * (q_transverse_1_2 * e43 + q_transverse_2_2 * e44
-                                    + q_transverse_3_2 * e45)
-                            + q_transverse_1_1
-                                * (e32 + u_transverse_2_1 * K[142]
-                                    + u_transverse_3_1 * K[143]) + q_transverse_2_1 * e48
-                            + q_transverse_3_1 * e51 + e52 + e53 + e54)
-                    + u_transverse_3_2
-                        * (u_transverse_3_2
-                            * (q_transverse_1_2 * e55 + q_transverse_2_2 * e56
-                                + q_transverse_3_2 * e57)
-                            + q_transverse_1_1
-                                * (e36 + u_transverse_2_1 * K[143]
-                                    + u_transverse_3_1 * K[144]) + q_transverse_2_1 * e59
-                            + q_transverse_3_1 * e61 + e62 + e63 + e64)
-                    + u_transverse_1_1
-                        * (u_transverse_1_1
-                            * (q_transverse_2_2 * K[140] + q_transverse_3_2 * K[141]
-                                + q_transverse_1_2 * K[155])
-                            + u_transverse_2_1
-                                * (q_transverse_2_2 * K[137] + q_transverse_3_2 * K[138]
-                                    + q_transverse_1_2 * K[140])
-                            + u_transverse_3_1
-                                * (q_transverse_2_2 * K[138] + q_transverse_3_2 * K[139]
-                                    + q_transverse_1_2 * K[141]))
-                    + u_transverse_2_1
-                        * (u_transverse_2_1
-                            * (q_transverse_2_2 * K[146] + q_transverse_3_2 * K[151]
-                                + q_transverse_1_2 * K[157])
-                            + u_transverse_3_1
-                                * (q_transverse_2_2 * K[145] + q_transverse_3_2 * K[150]
-                                    + q_transverse_1_2 * K[156]))
-                    + q_transverse_1_2 * (K[196] + K[200] + K[158] * e65)
-                    + q_transverse_2_2 * (K[194] + K[147] * e65)
-                    + q_transverse_3_2 * (K[195] + K[153] * e65))
-            + q_transverse_2_2
-                * (u_transverse_1_2
-                    * (e52 + e53 + e54
-                        + q_transverse_2_2
-                            * (u_transverse_1_2 * e40 + u_transverse_2_2 * e41
-                                + u_transverse_3_2 * e42)
-                        + q_transverse_3_2
-                            * (u_transverse_1_2 * e43 + u_transverse_2_2 * e44
-                                + u_transverse_3_2 * e45) + q_transverse_1_1 * e35
-                        + q_transverse_2_1
-                            * (e46 + u_transverse_1_1 * K[142]
-                                + u_transverse_3_1 * K[149]) + q_transverse_3_1 * e66)
-                    + u_transverse_2_2
-                        * (q_transverse_2_2
-                            * (u_transverse_2_2 * (K[76] + K[186])
-                                + u_transverse_3_2 * e67)
-                            + q_transverse_3_2
-                                * (u_transverse_2_2 * e67
-                                    + u_transverse_3_2 * (K[73] + K[183]))
-                            + q_transverse_1_1 * e48
-                            + q_transverse_2_1
-                                * (u_transverse_1_1 * K[148] + u_transverse_2_1 * K[174]
-                                    + u_transverse_3_1 * K[175]) + q_transverse_3_1 * e70
-                            + u_stretch_x_1_1 * K[245] + u_stretch_x_2_1 * K[248]
-                            + u_stretch_y_1_1 * K[82])
-                    + u_transverse_3_2
-                        * (u_transverse_3_2
-                            * (q_transverse_2_2 * e71 + q_transverse_3_2 * e72)
-                            + q_transverse_1_1 * e59
-                            + q_transverse_2_1
-                                * (e68 + u_transverse_1_1 * K[149]
-                                    + u_transverse_3_1 * K[178]) + q_transverse_3_1 * e74 + e75
-                            + e76 + e77)
-                    + q_transverse_2_2 * (K[198] + K[201] + e79 + e80 + K[182] * e65)
-                    + q_transverse_3_2 * (K[197] + e81 + e82 + K[179] * e65))
-            + q_transverse_3_2
-                * (q_transverse_3_2
-                    * (K[199] + K[202]
-                        + u_transverse_1_2
-                            * (u_transverse_1_2 * e55 + u_transverse_2_2 * e56
-                                + u_transverse_3_2 * e57)
-                        + u_transverse_2_2
-                            * (u_transverse_2_2 * e71 + u_transverse_3_2 * e72) + e83
-                        + e84 + (K[78] + K[190]) * e85 + K[189] * e65)
-                    + u_transverse_1_2
-                        * (e62 + e63 + e64 + q_transverse_1_1 * e39
-                            + q_transverse_2_1 * e66
-                            + q_transverse_3_1
-                                * (e60 + u_transverse_1_1 * K[144]
-                                    + u_transverse_2_1 * K[152]))
-                    + u_transverse_2_2
-                        * (e75 + e76 + e77 + q_transverse_1_1 * e51
-                            + q_transverse_2_1 * e70
-                            + q_transverse_3_1
-                                * (e73 + u_transverse_1_1 * K[152]
-                                    + u_transverse_2_1 * K[178]))
-                    + u_transverse_3_2
-                        * (q_transverse_1_1 * e61 + q_transverse_2_1 * e74
-                            + q_transverse_3_1
-                                * (u_transverse_1_1 * K[154] + u_transverse_2_1 * K[180]
-                                    + u_transverse_3_1 * K[188]) + u_stretch_x_1_1 * K[246]
-                            + u_stretch_x_2_1 * K[249] + u_stretch_y_1_1 * K[84]))
-            + q_transverse_1_1
-                * (q_transverse_1_1
-                    * (K[200]
-                        + u_transverse_1_1
-                            * (u_transverse_2_1 * K[140] + u_transverse_3_1 * K[141]
-                                + u_transverse_1_1 * K[155])
-                        + u_transverse_1_2
-                            * (u_transverse_2_2 * K[140] + u_transverse_3_2 * K[141]
-                                + u_transverse_1_2 * K[155])
-                        + u_transverse_2_1
-                            * (u_transverse_3_1 * K[156] + u_transverse_2_1 * K[157])
-                        + u_transverse_2_2
-                            * (u_transverse_3_2 * K[156] + u_transverse_2_2 * K[157])
-                        + K[158] * e86)
-                    + q_transverse_2_1
-                        * (u_transverse_1_1 * (e33 + e34 + u_transverse_1_1 * K[140])
-                            + u_transverse_1_2
-                                * (u_transverse_2_2 * K[137] + u_transverse_3_2 * K[138]
-                                    + u_transverse_1_2 * K[140])
-                            + u_transverse_2_1 * (e47 + e78)
-                            + u_transverse_2_2 * (u_transverse_3_2 * K[145] + e87)
-                            + K[147] * e86)
-                    + q_transverse_3_1
-                        * (u_transverse_1_1 * (e37 + e38 + u_transverse_1_1 * K[141])
-                            + u_transverse_1_2
-                                * (u_transverse_2_2 * K[138] + u_transverse_3_2 * K[139]
-                                    + u_transverse_1_2 * K[141])
-                            + u_transverse_2_1 * (e50 + u_transverse_2_1 * K[151])
-                            + u_transverse_2_2 * (e88 + u_transverse_2_2 * K[151])
-                            + K[153] * e86)
-                    + u_stretch_x_1_1
-                        * (u_transverse_1_1 * K[244] + u_transverse_2_1 * K[232]
-                            + u_transverse_3_1 * K[233])
-                    + u_stretch_x_2_1
-                        * (u_transverse_1_1 * K[247] + u_transverse_2_1 * K[238]
-                            + u_transverse_3_1 * K[239]))
-            + q_transverse_2_1
-                * (q_transverse_2_1
-                    * (K[201] + e79 + e80
-                        + u_transverse_1_2
-                            * (e87 + u_transverse_3_2 * K[151]
-                                + u_transverse_1_2 * K[157])
-                        + u_transverse_2_2
-                            * (u_transverse_3_2 * K[177] + u_transverse_2_2 * K[181])
-                        + K[182] * e86)
-                    + q_transverse_3_1
-                        * (e81 + e82
-                            + u_transverse_1_2
-                                * (e88 + u_transverse_2_2 * K[145]
-                                    + u_transverse_1_2 * K[156])
-                            + u_transverse_2_2
-                                * (u_transverse_3_2 * K[176] + u_transverse_2_2 * K[177])
-                            + K[179] * e86)
-                    + u_stretch_x_1_1
-                        * (u_transverse_1_1 * K[232] + u_transverse_2_1 * K[245]
-                            + u_transverse_3_1 * K[235])
-                    + u_stretch_x_2_1
-                        * (u_transverse_1_1 * K[238] + u_transverse_2_1 * K[248]
-                            + u_transverse_3_1 * K[241]))
-            + q_transverse_3_1
-                * (q_transverse_3_1
-                    * (K[202] + e83 + e84
-                        + u_transverse_1_2
-                            * (u_transverse_2_2 * K[147] + u_transverse_3_2 * K[153]
-                                + u_transverse_1_2 * K[158])
-                        + u_transverse_2_2
-                            * (u_transverse_3_2 * K[179] + u_transverse_2_2 * K[182])
-                        + K[189] * e86)
-                    + u_stretch_x_1_1
-                        * (u_transverse_1_1 * K[233] + u_transverse_2_1 * K[235]
-                            + u_transverse_3_1 * K[246])
-                    + u_stretch_x_2_1
-                        * (u_transverse_1_1 * K[239] + u_transverse_2_1 * K[241]
-                            + u_transverse_3_1 * K[249]))
-            + K[0]
-                * (u_transverse_1_1 * u_transverse_1_1
-                    + u_transverse_1_2 * u_transverse_1_2) + K[1] * e86
-            + K[52]
-                * (u_stretch_x_1_1 * u_stretch_x_1_1 + u_stretch_y_1_1 * u_stretch_y_1_1)
-            + K[57]
-                * (u_transverse_2_1 * u_transverse_2_1
-                    + u_transverse_2_2 * u_transverse_2_2)
-            + K[191] * (q_stretch_x_1_1 * q_stretch_x_1_1)
-            + K[192] * (q_stretch_x_2_1 * q_stretch_x_2_1)
-            + K[53] * (u_stretch_x_2_1 * u_stretch_x_2_1)
-            + K[193] * (q_stretch_y_1_1 * q_stretch_y_1_1);
-        out[2] = e21 + e24 + e25 + e26 + e27 + e28
-            + omega
-                * (K[255]
-                    + q_transverse_1_1
-                        * (q_transverse_1_1
-                            * (K[24]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * K[140] + q_transverse_3_1 * K[141]
-                                        + q_transverse_1_1 * K[268])
-                                + q_transverse_1_2
-                                    * (q_transverse_2_2 * K[259] + q_transverse_3_2 * K[260]
-                                        + q_transverse_1_2 * K[265]) + e89
-                                + q_transverse_2_2 * (e6 + q_transverse_2_2 * K[266])
-                                + K[267] * e3 + e90 + e91)
-                            + q_transverse_2_1
-                                * (K[250]
-                                    + q_transverse_1_2
-                                        * (q_transverse_2_2 * K[256] + q_transverse_3_2 * K[257]
-                                            + q_transverse_1_2 * K[259])
-                                    + q_transverse_2_1 * (e11 + q_transverse_2_1 * K[146])
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[261] + q_transverse_2_2 * K[262])
-                                    + K[99] * e3 + e92 + e93)
-                            + q_transverse_3_1
-                                * (K[251]
-                                    + q_transverse_1_2
-                                        * (q_transverse_2_2 * K[257] + q_transverse_3_2 * K[258]
-                                            + q_transverse_1_2 * K[260])
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[263] + q_transverse_2_2 * K[94])
-                                    + e94 + e95 + e1 * K[264] + e0 * K[153]))
-                    + q_transverse_1_2
-                        * (q_transverse_1_2
-                            * (K[24] + e89 + e90 + e91
-                                + q_transverse_1_2
-                                    * (q_transverse_2_2 * K[162] + q_transverse_3_2 * K[163]
-                                        + q_transverse_1_2 * K[274])
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[271] + q_transverse_2_2 * K[272])
-                                + e0 * K[267] + e1 * K[273])
-                            + q_transverse_2_2
-                                * (K[250] + e92 + e93
-                                    + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[261] + q_transverse_2_1 * K[262])
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[270] + q_transverse_2_2 * K[165])
-                                    + e0 * K[99] + e1 * K[269])
-                            + q_transverse_3_2
-                                * (K[251] + e94 + e95
-                                    + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[263] + q_transverse_2_1 * K[94])
-                                    + e0 * K[264] + e1 * K[169]))
-                    + q_transverse_2_1
-                        * (q_transverse_2_1
-                            * (K[36]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[177] + q_transverse_2_1 * K[280])
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[276] + q_transverse_2_2 * K[278])
-                                + K[279] * e3 + e96 + e97)
-                            + q_transverse_3_1
-                                * (K[252]
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[275] + q_transverse_2_2 * K[276])
-                                    + e98 + e99 + e1 * K[277] + e0 * K[179]))
-                    + q_transverse_2_2
-                        * (q_transverse_2_2
-                            * (K[36] + e96 + e97
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[184] + q_transverse_2_2 * K[282])
-                                + e0 * K[279] + e1 * K[281])
-                            + q_transverse_3_2
-                                * (K[252] + e98 + e99 + e0 * K[277] + e1 * K[185]))
-                    + e0 * (K[46] + e100 + e101 + e1 * K[283] + e0 * K[284])
-                    + e1 * (K[46] + e100 + e101 + e1 * K[285])
-                    + q_stretch_x_1_1 * (K[253] + q_stretch_x_1_1 * K[0])
-                    + q_stretch_x_2_1 * (K[254] + q_stretch_x_2_1 * K[1]));
+        outputs_program((hub.omega, hub.omega_dot), q, u, &[], &mut out);
         kanegen_runtime::Outputs {
-            omega,
+            omega: hub.omega,
             theta: hub.theta,
             tip: out[0],
             energy: out[1],
@@ -2789,118 +2261,11 @@ impl kanegen_runtime::Model for Model {
     fn capabilities(&self) -> kanegen_runtime::Capabilities<'_> {
         kanegen_runtime::Capabilities {
             spin_matrices: Some(&SPIN_MATRICES),
-            acceleration: Some(self),
-            row_lanes: Some(self),
             required_torque: Some(self),
+            row_lanes: Some(self),
+            acceleration: Some(self),
             ..kanegen_runtime::Capabilities::default()
         }
-    }
-}
-impl kanegen_runtime::Acceleration for Model {
-    fn acceleration(
-        &self,
-        hub: kanegen_runtime::HubState,
-        q: &[f64],
-        u: &[f64],
-        out: &mut [f64],
-    ) {
-        let q = &q[..9];
-        let u = &u[..9];
-        let out = &mut out[..9];
-        let omega = hub.omega;
-        let omega_dot = hub.omega_dot;
-        let q_stretch_x_1_1 = q[0];
-        let u_stretch_x_1_1 = u[0];
-        let q_stretch_x_2_1 = q[1];
-        let u_stretch_x_2_1 = u[1];
-        let q_stretch_y_1_1 = q[2];
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_1_2 = q[4];
-        let q_transverse_2_1 = q[5];
-        let u_transverse_2_1 = u[5];
-        let q_transverse_2_2 = q[6];
-        let q_transverse_3_1 = q[7];
-        let u_transverse_3_1 = u[7];
-        let q_transverse_3_2 = q[8];
-        let e0 = omega * omega;
-        out[0] = omega
-            * (omega * (G[36] + q_stretch_x_1_1 * G[27]) + u_transverse_1_1 * G[0]
-                + u_transverse_2_1 * G[9] + u_transverse_3_1 * G[18])
-            + omega_dot
-                * (q_transverse_1_1 * G[45] + q_transverse_2_1 * G[54]
-                    + q_transverse_3_1 * G[63]) + q_stretch_x_1_1 * G[72];
-        out[1] = omega
-            * (omega * (G[37] + q_stretch_x_2_1 * G[82]) + u_transverse_1_1 * G[1]
-                + u_transverse_2_1 * G[10] + u_transverse_3_1 * G[19])
-            + omega_dot
-                * (q_transverse_1_1 * G[46] + q_transverse_2_1 * G[55]
-                    + q_transverse_3_1 * G[64]) + q_stretch_x_2_1 * G[91];
-        out[2] = q_stretch_y_1_1 * G[101];
-        out[3] = omega
-            * (omega
-                * (q_transverse_1_1 * G[129] + q_transverse_2_1 * G[138]
-                    + q_transverse_3_1 * G[147]) + u_stretch_x_1_1 * G[111]
-                + u_stretch_x_2_1 * G[120])
-            + omega_dot * (G[174] + q_stretch_x_1_1 * G[156] + q_stretch_x_2_1 * G[165])
-            + q_transverse_1_1 * G[183];
-        out[4] = e0
-            * (q_transverse_1_2 * G[193] + q_transverse_2_2 * G[202]
-                + q_transverse_3_2 * G[211]) + q_transverse_1_2 * G[220]
-            + q_transverse_2_2 * G[229] + q_transverse_3_2 * G[238];
-        out[5] = omega
-            * (omega
-                * (q_transverse_1_1 * G[131] + q_transverse_2_1 * G[140]
-                    + q_transverse_3_1 * G[149]) + u_stretch_x_1_1 * G[113]
-                + u_stretch_x_2_1 * G[122])
-            + omega_dot * (G[176] + q_stretch_x_1_1 * G[158] + q_stretch_x_2_1 * G[167])
-            + q_transverse_2_1 * G[248];
-        out[6] = e0
-            * (q_transverse_1_2 * G[195] + q_transverse_2_2 * G[204]
-                + q_transverse_3_2 * G[213]) + q_transverse_1_2 * G[222]
-            + q_transverse_2_2 * G[231] + q_transverse_3_2 * G[240];
-        out[7] = omega
-            * (omega
-                * (q_transverse_1_1 * G[133] + q_transverse_2_1 * G[142]
-                    + q_transverse_3_1 * G[151]) + u_stretch_x_1_1 * G[115]
-                + u_stretch_x_2_1 * G[124])
-            + omega_dot * (G[178] + q_stretch_x_1_1 * G[160] + q_stretch_x_2_1 * G[169])
-            + q_transverse_3_1 * G[259];
-        out[8] = e0
-            * (q_transverse_1_2 * G[197] + q_transverse_2_2 * G[206]
-                + q_transverse_3_2 * G[215]) + q_transverse_1_2 * G[224]
-            + q_transverse_2_2 * G[233] + q_transverse_3_2 * G[242];
-    }
-}
-impl kanegen_runtime::RowLanes for Model {
-    fn rows(
-        &self,
-        hub: &[kanegen_runtime::HubState; kanegen_runtime::LANES],
-        q: &[kanegen_runtime::Lanes],
-        u: &[kanegen_runtime::Lanes],
-        out: &mut [(kanegen_runtime::Outputs, f64); kanegen_runtime::LANES],
-    ) {
-        kanegen_runtime::rows::prescribed(
-            self,
-            hub,
-            q,
-            u,
-            out,
-            |spin, q, u, u_dot: &mut [kanegen_runtime::Lanes; 9]| {
-                lane_programs::acceleration_lanes(spin, q, u, &[], u_dot);
-                [true; kanegen_runtime::LANES]
-            },
-            |spin, q, u| {
-                let mut o = [kanegen_runtime::Lanes::ZERO; 3];
-                lane_programs::outputs_lanes(spin, q, u, &[], &mut o);
-                o
-            },
-            |spin, q, u, u_dot| {
-                let mut o = [kanegen_runtime::Lanes::ZERO; 1];
-                lane_programs::required_torque_lanes(spin, q, u, u_dot, &mut o);
-                o[0]
-            },
-        );
     }
 }
 impl kanegen_runtime::RequiredTorque for Model {
@@ -2911,460 +2276,19 @@ impl kanegen_runtime::RequiredTorque for Model {
         u: &[f64],
         u_dot: &[f64],
     ) -> f64 {
-        let q = &q[..9];
-        let u = &u[..9];
-        let u_dot = &u_dot[..9];
         let mut out = [0.0f64; 1];
-        let omega = hub.omega;
-        let omega_dot = hub.omega_dot;
-        let q_stretch_x_1_1 = q[0];
-        let u_stretch_x_1_1 = u[0];
-        let q_stretch_x_2_1 = q[1];
-        let u_stretch_x_2_1 = u[1];
-        let q_transverse_1_1 = q[3];
-        let u_transverse_1_1 = u[3];
-        let q_transverse_1_2 = q[4];
-        let u_transverse_1_2 = u[4];
-        let q_transverse_2_1 = q[5];
-        let u_transverse_2_1 = u[5];
-        let q_transverse_2_2 = q[6];
-        let u_transverse_2_2 = u[6];
-        let q_transverse_3_1 = q[7];
-        let u_transverse_3_1 = u[7];
-        let q_transverse_3_2 = q[8];
-        let u_transverse_3_2 = u[8];
-        let ud_stretch_x_1_1 = u_dot[0];
-        let ud_stretch_x_2_1 = u_dot[1];
-        let ud_transverse_1_1 = u_dot[3];
-        let ud_transverse_1_2 = u_dot[4];
-        let ud_transverse_2_1 = u_dot[5];
-        let ud_transverse_2_2 = u_dot[6];
-        let ud_transverse_3_1 = u_dot[7];
-        let ud_transverse_3_2 = u_dot[8];
-        let e0 = q_transverse_3_1 * q_transverse_3_1;
-        let e1 = q_transverse_3_2 * q_transverse_3_2;
-        let e2 = e0 + e1;
-        let e3 = q_transverse_2_2 * K[203];
-        let e4 = q_transverse_3_2 * K[204];
-        let e5 = u_stretch_x_1_1 * K[244];
-        let e6 = u_stretch_x_2_1 * K[247];
-        let e7 = u_transverse_3_1 * u_transverse_3_1;
-        let e8 = u_stretch_x_1_1 * K[245];
-        let e9 = u_stretch_x_2_1 * K[248];
-        let e10 = u_transverse_3_2 * u_transverse_3_2;
-        let e11 = u_stretch_x_1_1 * K[246];
-        let e12 = u_stretch_x_2_1 * K[249];
-        let e13 = q_transverse_2_2 * K[259];
-        let e14 = q_transverse_3_2 * K[260];
-        let e15 = q_transverse_2_1
-            * (q_transverse_3_1 * K[90] + q_transverse_2_1 * K[266]);
-        let e16 = q_stretch_x_1_1 * K[244];
-        let e17 = q_stretch_x_2_1 * K[247];
-        let e18 = q_transverse_3_2 * K[257];
-        let e19 = q_transverse_1_2
-            * (q_transverse_2_2 * K[256] + e18 + q_transverse_1_2 * K[259]);
-        let e20 = q_transverse_2_2
-            * (q_transverse_3_2 * K[261] + q_transverse_2_2 * K[262]);
-        let e21 = q_stretch_x_1_1 * K[286];
-        let e22 = q_stretch_x_2_1 * K[289];
-        let e23 = q_transverse_1_2
-            * (q_transverse_2_2 * K[257] + q_transverse_3_2 * K[258]
-                + q_transverse_1_2 * K[260]);
-        let e24 = q_transverse_2_2
-            * (q_transverse_3_2 * K[263] + q_transverse_2_2 * K[94]);
-        let e25 = q_stretch_x_1_1 * K[287];
-        let e26 = q_stretch_x_2_1 * K[290];
-        let e27 = e1 * K[264];
-        let e28 = q_transverse_2_1
-            * (q_transverse_3_1 * K[261] + q_transverse_2_1 * K[262]);
-        let e29 = e0 * K[99];
-        let e30 = q_transverse_2_1
-            * (q_transverse_3_1 * K[263] + q_transverse_2_1 * K[94]);
-        let e31 = e0 * K[264];
-        let e32 = q_stretch_x_1_1 * K[245];
-        let e33 = q_stretch_x_2_1 * K[248];
-        let e34 = q_transverse_2_2
-            * (q_transverse_3_2 * K[275] + q_transverse_2_2 * K[276]);
-        let e35 = q_stretch_x_1_1 * K[288];
-        let e36 = q_stretch_x_2_1 * K[291];
-        let e37 = e1 * K[277];
-        let e38 = e0 * K[277];
-        let e39 = q_stretch_x_1_1 * K[246];
-        let e40 = q_stretch_x_2_1 * K[249];
-        let e41 = u_transverse_1_1 * K[257] + u_transverse_2_1 * K[261]
-            + u_transverse_3_1 * K[263];
-        let e42 = q_transverse_3_1 * e41;
-        let e43 = u_transverse_1_2 * K[257] + u_transverse_2_2 * K[261]
-            + u_transverse_3_2 * K[263];
-        let e44 = u_stretch_x_1_1 * K[286];
-        let e45 = u_stretch_x_2_1 * K[289];
-        let e46 = u_stretch_x_1_1 * K[287];
-        let e47 = u_stretch_x_2_1 * K[290];
-        let e48 = q_stretch_x_1_1 * K[322];
-        let e49 = q_stretch_x_2_1 * K[325];
-        let e50 = e1 * K[99];
-        let e51 = q_transverse_3_1
-            * (u_transverse_1_1 * K[94] + u_transverse_2_1 * K[276]
-                + u_transverse_3_1 * K[119]);
-        let e52 = u_stretch_x_1_1 * K[288];
-        let e53 = u_stretch_x_2_1 * K[291];
-        let e54 = q_stretch_x_1_1 * K[323];
-        let e55 = q_stretch_x_2_1 * K[326];
-        let e56 = e7 + e10 + q_transverse_3_1 * ud_transverse_3_1
-            + q_transverse_3_2 * ud_transverse_3_2;
-        let e57 = u_transverse_2_2 * K[328];
-        let e58 = u_transverse_3_2 * K[329];
-        let e59 = u_transverse_2_2 * K[334];
-        let e60 = u_transverse_3_2 * K[335];
-        let e61 = ud_transverse_1_1 * K[216] + ud_transverse_2_1 * K[225]
-            + ud_transverse_3_1 * K[226];
-        let e62 = u_transverse_3_2 * K[340];
-        let e63 = ud_transverse_1_1 * K[215];
-        let e64 = ud_transverse_2_1 * K[221];
-        let e65 = ud_transverse_1_2 * K[215];
-        let e66 = ud_transverse_2_2 * K[221];
-        let e67 = u_transverse_2_2 * K[336];
-        let e68 = u_transverse_3_2 * K[337];
-        let e69 = ud_transverse_1_1 * K[217] + ud_transverse_2_1 * K[227]
-            + ud_transverse_3_1 * K[231];
-        let e70 = u_transverse_3_2 * K[343];
-        out[0] = omega
-            * (q_transverse_1_1
-                * (q_transverse_1_1
-                    * (e5 + e6
-                        + K[90]
-                            * (q_transverse_2_1 * u_transverse_3_1
-                                + u_transverse_2_1 * q_transverse_3_1
-                                + q_transverse_2_2 * u_transverse_3_2
-                                + u_transverse_2_2 * q_transverse_3_2)
-                        + q_transverse_1_1
-                            * (u_transverse_2_1 * K[140] + u_transverse_3_1 * K[141]
-                                + u_transverse_1_1 * K[300])
-                        + q_transverse_1_2
-                            * (u_transverse_1_2 * K[297] + u_transverse_2_2 * K[259]
-                                + u_transverse_3_2 * K[260])
-                        + u_transverse_1_1
-                            * (q_transverse_2_1 * K[259] + q_transverse_3_1 * K[260])
-                        + u_transverse_1_2 * (e13 + e14)
-                        + K[89]
-                            * (q_transverse_2_1 * u_transverse_2_1
-                                + q_transverse_2_2 * u_transverse_2_2)
-                        + K[91]
-                            * (q_transverse_3_1 * u_transverse_3_1
-                                + q_transverse_3_2 * u_transverse_3_2))
-                    + q_transverse_2_1
-                        * (q_transverse_1_2
-                            * (u_transverse_1_2 * K[295] + u_transverse_2_2 * K[256]
-                                + u_transverse_3_2 * K[257])
-                            + q_transverse_2_1
-                                * (u_transverse_1_1 * K[89] + u_transverse_2_1 * K[262]
-                                    + u_transverse_3_1 * K[94])
-                            + q_transverse_2_2
-                                * (u_transverse_1_2 * K[256] + u_transverse_2_2 * K[298]
-                                    + u_transverse_3_2 * K[261]) + e42 + q_transverse_3_2 * e43
-                            + e44 + e45)
-                    + q_transverse_3_1
-                        * (q_transverse_1_2
-                            * (u_transverse_1_2 * K[296] + u_transverse_2_2 * K[257]
-                                + u_transverse_3_2 * K[258]) + q_transverse_2_2 * e43
-                            + q_transverse_3_1
-                                * (u_transverse_1_1 * K[91] + u_transverse_2_1 * K[99]
-                                    + u_transverse_3_1 * K[264])
-                            + q_transverse_3_2
-                                * (u_transverse_1_2 * K[258] + u_transverse_2_2 * K[263]
-                                    + u_transverse_3_2 * K[299]) + e46 + e47)
-                    + u_transverse_1_1
-                        * (K[292]
-                            + q_transverse_1_2
-                                * (q_transverse_2_2 * K[295] + q_transverse_3_2 * K[296]
-                                    + q_transverse_1_2 * K[297])
-                            + q_transverse_2_2 * (q_transverse_2_2 * K[89] + e18) + e48
-                            + e49 + e1 * K[91])
-                    + u_transverse_2_1 * (K[250] + e19 + e20 + e21 + e22 + e50)
-                    + u_transverse_3_1 * (K[251] + e23 + e24 + e25 + e26 + e27))
-                + q_transverse_1_2
-                    * (q_transverse_1_2
-                        * (e5 + e6
-                            + q_transverse_1_2
-                                * (u_transverse_1_2 * K[310] + u_transverse_2_2 * K[162]
-                                    + u_transverse_3_2 * K[163])
-                            + q_transverse_2_1
-                                * (u_transverse_1_1 * K[259] + u_transverse_2_1 * K[89]
-                                    + u_transverse_3_1 * K[90])
-                            + q_transverse_2_2
-                                * (u_transverse_1_2 * K[308] + u_transverse_2_2 * K[302]
-                                    + u_transverse_3_2 * K[271])
-                            + q_transverse_3_1
-                                * (u_transverse_1_1 * K[260] + u_transverse_2_1 * K[90]
-                                    + u_transverse_3_1 * K[91])
-                            + q_transverse_3_2
-                                * (u_transverse_1_2 * K[309] + u_transverse_2_2 * K[271]
-                                    + u_transverse_3_2 * K[303]))
-                        + q_transverse_2_2
-                            * (e42 + e44 + e45
-                                + q_transverse_2_1
-                                    * (u_transverse_1_1 * K[256] + u_transverse_2_1 * K[298]
-                                        + u_transverse_3_1 * K[261])
-                                + q_transverse_2_2
-                                    * (u_transverse_1_2 * K[302] + u_transverse_2_2 * K[306]
-                                        + u_transverse_3_2 * K[270])
-                                + q_transverse_3_2
-                                    * (u_transverse_1_2 * K[301] + u_transverse_2_2 * K[304]
-                                        + u_transverse_3_2 * K[305]))
-                        + q_transverse_3_2
-                            * (e46 + e47 + q_transverse_2_1 * e41
-                                + q_transverse_3_1
-                                    * (u_transverse_1_1 * K[258] + u_transverse_2_1 * K[263]
-                                        + u_transverse_3_1 * K[299])
-                                + q_transverse_3_2
-                                    * (u_transverse_1_2 * K[303] + u_transverse_2_2 * K[269]
-                                        + u_transverse_3_2 * K[307]))
-                        + u_transverse_1_2
-                            * (K[292] + e48 + e49
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[257] + q_transverse_2_1 * K[89])
-                                + e0 * K[91])
-                        + u_transverse_2_2 * (K[250] + e21 + e22 + e28 + e29)
-                        + u_transverse_3_2 * (K[251] + e25 + e26 + e30 + e31))
-                + q_transverse_2_1
-                    * (q_transverse_2_1
-                        * (e8 + e9
-                            + q_transverse_2_1
-                                * (u_transverse_3_1 * K[177] + u_transverse_1_1 * K[146]
-                                    + u_transverse_2_1 * K[314])
-                            + q_transverse_2_2
-                                * (u_transverse_1_2 * K[262] + u_transverse_2_2 * K[312]
-                                    + u_transverse_3_2 * K[276]) + e51
-                            + q_transverse_3_2
-                                * (u_transverse_1_2 * K[94] + u_transverse_2_2 * K[276]
-                                    + u_transverse_3_2 * K[119]))
-                        + q_transverse_3_1
-                            * (q_transverse_2_2
-                                * (u_transverse_1_2 * K[261] + u_transverse_2_2 * K[311]
-                                    + u_transverse_3_2 * K[275])
-                                + q_transverse_3_1
-                                    * (u_transverse_1_1 * K[99] + u_transverse_2_1 * K[119]
-                                        + u_transverse_3_1 * K[277])
-                                + q_transverse_3_2
-                                    * (u_transverse_1_2 * K[263] + u_transverse_2_2 * K[275]
-                                        + u_transverse_3_2 * K[313]) + e52 + e53)
-                        + u_transverse_1_1 * (K[250] + e20 + e21 + e22 + e50)
-                        + u_transverse_2_1
-                            * (K[293]
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[311] + q_transverse_2_2 * K[312])
-                                + e54 + e55 + e1 * K[119])
-                        + u_transverse_3_1 * (K[252] + e34 + e35 + e36 + e37))
-                + q_transverse_2_2
-                    * (q_transverse_2_2
-                        * (e8 + e9 + e51
-                            + q_transverse_2_2
-                                * (u_transverse_1_2 * K[165] + u_transverse_2_2 * K[318]
-                                    + u_transverse_3_2 * K[184])
-                            + q_transverse_3_2
-                                * (u_transverse_1_2 * K[270] + u_transverse_2_2 * K[317]
-                                    + u_transverse_3_2 * K[315]))
-                        + q_transverse_3_2
-                            * (e52 + e53
-                                + q_transverse_3_1
-                                    * (u_transverse_1_1 * K[263] + u_transverse_2_1 * K[275]
-                                        + u_transverse_3_1 * K[313])
-                                + q_transverse_3_2
-                                    * (u_transverse_1_2 * K[269] + u_transverse_2_2 * K[315]
-                                        + u_transverse_3_2 * K[316]))
-                        + u_transverse_1_2 * (K[250] + e21 + e22 + e29)
-                        + u_transverse_2_2 * (K[293] + e54 + e55 + e0 * K[119])
-                        + u_transverse_3_2 * (K[252] + e35 + e36 + e38))
-                + q_transverse_3_1
-                    * (q_transverse_3_1
-                        * (e11 + e12
-                            + q_transverse_3_1
-                                * (u_transverse_1_1 * K[153] + u_transverse_2_1 * K[179]
-                                    + u_transverse_3_1 * K[320])
-                            + q_transverse_3_2
-                                * (u_transverse_1_2 * K[264] + u_transverse_2_2 * K[277]
-                                    + u_transverse_3_2 * K[319]))
-                        + u_transverse_1_1 * (K[251] + e25 + e26 + e27)
-                        + u_transverse_2_1 * (K[252] + e35 + e36 + e37)
-                        + u_transverse_3_1
-                            * (K[294] + q_stretch_x_1_1 * K[324]
-                                + q_stretch_x_2_1 * K[327] + e1 * K[319]))
-                + q_transverse_3_2
-                    * (q_transverse_3_2
-                        * (e11 + e12
-                            + q_transverse_3_2
-                                * (u_transverse_1_2 * K[169] + u_transverse_2_2 * K[185]
-                                    + u_transverse_3_2 * K[321]))
-                        + q_stretch_x_1_1
-                            * (u_transverse_1_2 * K[287] + u_transverse_2_2 * K[288]
-                                + u_transverse_3_2 * K[324])
-                        + q_stretch_x_2_1
-                            * (u_transverse_1_2 * K[290] + u_transverse_2_2 * K[291]
-                                + u_transverse_3_2 * K[327]) + u_transverse_1_2 * K[251]
-                        + u_transverse_2_2 * K[252] + u_transverse_3_2 * K[294])
-                + u_stretch_x_1_1 * (K[253] + q_stretch_x_1_1 * K[2])
-                + u_stretch_x_2_1 * (K[254] + q_stretch_x_2_1 * K[4]))
-            + omega_dot
-                * (K[255]
-                    + q_transverse_1_1
-                        * (q_transverse_1_1
-                            * (K[24]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * K[140] + q_transverse_3_1 * K[141]
-                                        + q_transverse_1_1 * K[268])
-                                + q_transverse_1_2 * (e13 + e14 + q_transverse_1_2 * K[265])
-                                + e15
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[90] + q_transverse_2_2 * K[266])
-                                + K[267] * e2 + e16 + e17)
-                            + q_transverse_2_1
-                                * (K[250] + e19
-                                    + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[94] + q_transverse_2_1 * K[146])
-                                    + e20 + K[99] * e2 + e21 + e22)
-                            + q_transverse_3_1
-                                * (K[251] + e23 + e24 + e25 + e26 + e27 + e0 * K[153]))
-                    + q_transverse_1_2
-                        * (q_transverse_1_2
-                            * (K[24] + e15 + e16 + e17
-                                + q_transverse_1_2
-                                    * (q_transverse_2_2 * K[162] + q_transverse_3_2 * K[163]
-                                        + q_transverse_1_2 * K[274])
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[271] + q_transverse_2_2 * K[272])
-                                + e0 * K[267] + e1 * K[273])
-                            + q_transverse_2_2
-                                * (K[250] + e21 + e22 + e28
-                                    + q_transverse_2_2
-                                        * (q_transverse_3_2 * K[270] + q_transverse_2_2 * K[165])
-                                    + e29 + e1 * K[269])
-                            + q_transverse_3_2
-                                * (K[251] + e25 + e26 + e30 + e31 + e1 * K[169]))
-                    + q_transverse_2_1
-                        * (q_transverse_2_1
-                            * (K[36]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[177] + q_transverse_2_1 * K[280])
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[276] + q_transverse_2_2 * K[278])
-                                + K[279] * e2 + e32 + e33)
-                            + q_transverse_3_1
-                                * (K[252] + e34 + e35 + e36 + e37 + e0 * K[179]))
-                    + q_transverse_2_2
-                        * (q_transverse_2_2
-                            * (K[36] + e32 + e33
-                                + q_transverse_2_2
-                                    * (q_transverse_3_2 * K[184] + q_transverse_2_2 * K[282])
-                                + e0 * K[279] + e1 * K[281])
-                            + q_transverse_3_2
-                                * (K[252] + e35 + e36 + e38 + e1 * K[185]))
-                    + e0 * (K[46] + e39 + e40 + e1 * K[283] + e0 * K[284])
-                    + e1 * (K[46] + e39 + e40 + e1 * K[285])
-                    + q_stretch_x_1_1 * (K[253] + q_stretch_x_1_1 * K[0])
-                    + q_stretch_x_2_1 * (K[254] + q_stretch_x_2_1 * K[1]))
-            + q_transverse_1_1
-                * (K[208]
-                    * (u_transverse_2_1 * u_transverse_2_1
-                        + u_transverse_2_2 * u_transverse_2_2
-                        + q_transverse_2_1 * ud_transverse_2_1
-                        + q_transverse_2_2 * ud_transverse_2_2) + K[211] * e56
-                    + q_transverse_1_1
-                        * (ud_transverse_1_1 * K[212] + ud_transverse_2_1 * K[213]
-                            + ud_transverse_3_1 * K[214])
-                    + u_transverse_1_1
-                        * (u_transverse_2_1 * K[328] + u_transverse_3_1 * K[329]
-                            + u_transverse_1_1 * K[205])
-                    + q_transverse_1_2
-                        * (ud_transverse_1_2 * K[205] + ud_transverse_2_2 * K[206]
-                            + ud_transverse_3_2 * K[207])
-                    + u_transverse_1_2 * (u_transverse_1_2 * K[205] + e57 + e58)
-                    + ud_transverse_1_1
-                        * (q_transverse_2_1 * K[203] + q_transverse_3_1 * K[204])
-                    + ud_transverse_1_2 * (e3 + e4)
-                    + K[209]
-                        * (q_transverse_2_1 * ud_transverse_3_1
-                            + q_transverse_2_2 * ud_transverse_3_2)
-                    + K[210]
-                        * (ud_transverse_2_1 * q_transverse_3_1
-                            + ud_transverse_2_2 * q_transverse_3_2)
-                    + K[330]
-                        * (u_transverse_2_1 * u_transverse_3_1
-                            + u_transverse_2_2 * u_transverse_3_2)
-                    + ud_stretch_x_1_1 * K[27] + ud_stretch_x_2_1 * K[28])
-            + q_transverse_2_1
-                * (K[224] * e56
-                    + u_transverse_1_1
-                        * (u_transverse_1_1 * K[203] + u_transverse_2_1 * K[334]
-                            + u_transverse_3_1 * K[335])
-                    + q_transverse_1_2
-                        * (ud_transverse_1_2 * K[203] + ud_transverse_2_2 * K[208]
-                            + ud_transverse_3_2 * K[209])
-                    + u_transverse_1_2 * (u_transverse_1_2 * K[203] + e59 + e60)
-                    + q_transverse_2_1 * e61
-                    + q_transverse_2_2
-                        * (ud_transverse_1_2 * K[219] + ud_transverse_2_2 * K[222]
-                            + ud_transverse_3_2 * K[223])
-                    + u_transverse_2_1
-                        * (u_transverse_3_1 * K[340] + u_transverse_2_1 * K[222])
-                    + u_transverse_2_2 * (u_transverse_2_2 * K[222] + e62)
-                    + q_transverse_3_1 * (e63 + e64) + q_transverse_3_2 * (e65 + e66)
-                    + ud_stretch_x_1_1 * K[38] + ud_stretch_x_2_1 * K[39])
-            + q_transverse_3_1
-                * (u_transverse_1_1
-                    * (u_transverse_1_1 * K[204] + u_transverse_2_1 * K[336]
-                        + u_transverse_3_1 * K[337])
-                    + q_transverse_1_2
-                        * (ud_transverse_1_2 * K[204] + ud_transverse_2_2 * K[210]
-                            + ud_transverse_3_2 * K[218])
-                    + u_transverse_1_2 * (u_transverse_1_2 * K[204] + e67 + e68)
-                    + q_transverse_2_2 * (e65 + e66 + ud_transverse_3_2 * K[228])
-                    + q_transverse_3_1 * e69
-                    + q_transverse_3_2
-                        * (ud_transverse_1_2 * K[220] + ud_transverse_2_2 * K[229]
-                            + ud_transverse_3_2 * K[230])
-                    + u_transverse_2_1
-                        * (u_transverse_2_1 * K[221] + u_transverse_3_1 * K[343])
-                    + u_transverse_2_2 * (u_transverse_2_2 * K[221] + e70)
-                    + K[230] * (e7 + e10) + ud_stretch_x_1_1 * K[47]
-                    + ud_stretch_x_2_1 * K[48])
-            + q_transverse_1_2
-                * (u_transverse_1_1 * (e57 + e58 + u_transverse_1_2 * K[331])
-                    + ud_transverse_1_1 * (e3 + e4 + q_transverse_1_2 * K[212])
-                    + u_transverse_2_1
-                        * (u_transverse_1_2 * K[328] + u_transverse_2_2 * K[338]
-                            + u_transverse_3_2 * K[330])
-                    + ud_transverse_2_1
-                        * (q_transverse_2_2 * K[208] + q_transverse_3_2 * K[210]
-                            + q_transverse_1_2 * K[213])
-                    + u_transverse_3_1
-                        * (u_transverse_1_2 * K[329] + u_transverse_2_2 * K[330]
-                            + u_transverse_3_2 * K[339])
-                    + ud_transverse_3_1
-                        * (q_transverse_2_2 * K[209] + q_transverse_3_2 * K[211]
-                            + q_transverse_1_2 * K[214]))
-            + q_transverse_2_2
-                * (u_transverse_1_1 * (e59 + e60 + u_transverse_1_2 * K[332])
-                    + u_transverse_2_1
-                        * (e62 + u_transverse_1_2 * K[334] + u_transverse_2_2 * K[341])
-                    + q_transverse_2_2 * e61
-                    + u_transverse_3_1
-                        * (u_transverse_1_2 * K[335] + u_transverse_2_2 * K[340]
-                            + u_transverse_3_2 * K[344])
-                    + q_transverse_3_2 * (e63 + e64 + ud_transverse_3_1 * K[228]))
-            + q_transverse_3_2
-                * (u_transverse_1_1 * (e67 + e68 + u_transverse_1_2 * K[333])
-                    + u_transverse_2_1
-                        * (e70 + u_transverse_1_2 * K[336] + u_transverse_2_2 * K[342])
-                    + u_transverse_3_1
-                        * (u_transverse_1_2 * K[337] + u_transverse_2_2 * K[343]
-                            + u_transverse_3_2 * K[345]) + q_transverse_3_2 * e69)
-            + q_stretch_x_1_1
-                * (ud_transverse_1_1 * K[8] + ud_transverse_2_1 * K[9]
-                    + ud_transverse_3_1 * K[10])
-            + q_stretch_x_2_1
-                * (ud_transverse_1_1 * K[16] + ud_transverse_2_1 * K[17]
-                    + ud_transverse_3_1 * K[18]) + ud_transverse_1_1 * K[85]
-            + ud_transverse_2_1 * K[86] + ud_transverse_3_1 * K[87];
+        required_torque_program((hub.omega, hub.omega_dot), q, u, u_dot, &mut out);
         out[0]
+    }
+}
+impl kanegen_runtime::Acceleration for Model {
+    fn acceleration(
+        &self,
+        hub: kanegen_runtime::HubState,
+        q: &[f64],
+        u: &[f64],
+        out: &mut [f64],
+    ) {
+        acceleration_program((hub.omega, hub.omega_dot), q, u, &[], out);
     }
 }

@@ -3,14 +3,14 @@
 // values: VALUES; the programs read compounds K computed from them at compile time; the deformation block of M inverted (bordered solve)
 // mass constant: false, symmetric: false; linear in the state: false
 // operation counts after CSE (adds/muls/divs/calls/negs):
-//   mass            7      7    0    0    0
-//   forcing        17     30    0    0    0
-//   forcing_dq      4      8    0    0    0
-//   forcing_du     13     28    0    0    0
-//   mass_v_dq       0      7    0    0    0
-//   outputs       149    193    0    0    0
-//   all            41     67    0    0    0
-//   acceleration     37     52    1    0    0
+//   mass            6      7    0    0    3
+//   forcing        17     30    0    0    1
+//   forcing_dq      4      8    0    0    4
+//   forcing_du     13     28    0    0    5
+//   mass_v_dq       0      7    0    0    3
+//   outputs       147    193    0    0    7
+//   all            40     67    0    0   16
+//   acceleration     36     52    1    0    3
 
 /// The model file this code was generated from (`kanegen inspect` re-derives it).
 pub const SOURCE: (&str, &str) = (
@@ -92,187 +92,179 @@ const fn coefficients(v: &[f64; 10]) -> [f64; NC] {
     ]
 }
 /// Number of compound coefficients.
-const NK: usize = 127;
+const NK: usize = 118;
 /// The compound coefficients the programs read, one per distinct term: a number of the
 /// mode set (its modal integrals, which no value of the model file changes) times a
 /// product of coefficients.
 const fn compounds(c: &[f64; NC]) -> [f64; NK] {
     let [c_a, c_inv_a, c_b, _, c_rho, c_hub_inertia, c_beta1, _, _, c_beta3, _, _] = *c;
     [
+        0.3333333333333335f64 * (c_a * c_a * c_a) * c_b * c_rho + 1.0f64 * c_hub_inertia, // M[theta, theta]
         0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1
-        0.3333333333333335f64 * (c_a * c_a * c_a) * c_b * c_rho, // M[theta, theta]
-        1.0f64 * c_hub_inertia, // M[theta, theta]
         0.6778618667868118f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, theta]: q_transverse_1_1
         0.19359540993458704f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, theta]: q_transverse_2_1
         0.040809790025946556f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, theta]: q_transverse_3_1
-        -0.6778618667868118f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, theta]: q_stretch_x_1_1
-        -0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_1_1, theta]
-        -0.19359540993458704f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, theta]: q_stretch_x_1_1
-        -0.09076678688638685f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_2_1, theta]
-        -0.040809790025946556f64 * c_a * c_b * c_rho, // M[q_transverse_3_1, theta]: q_stretch_x_1_1
-        -0.03241637436974448f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_3_1, theta]
+        0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_1_1, theta]
+        0.09076678688638685f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_2_1, theta]
+        0.03241637436974448f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_3_1, theta]
         0.5000000000000004f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, q_stretch_x_1_1]
         1.0000000000000009f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]
         1.0000000000000013f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]
         1.0000000000000007f64 * c_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]
-        -0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1
-        -1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
-        -0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
-        -0.08161958005189311f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_3_1
+        1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
+        0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
+        0.08161958005189311f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_3_1
         0.40528473456935143f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2
-        -1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
-        1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega u_stretch_x_1_1
-        -0.1933363741082561f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1
+        1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
+        0.1933363741082561f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1
         0.6858552834474279f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1
         0.7923792203095822f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1
-        -12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
-        0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega u_stretch_x_1_1
-        -5.478224864076083f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1
-        -0.1694078847615228f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1
-        -485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
-        0.08161958005189311f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega u_stretch_x_1_1
-        -16.85951987986099f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_3_1
-        -3806.5462663914545f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_1]: q_transverse_3_1
-        -0.3866727482165122f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_transverse_1_1
+        12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
+        5.478224864076083f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1
+        0.1694078847615228f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1
+        485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
+        16.85951987986099f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_3_1
+        3806.5462663914545f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_1]: q_transverse_3_1
+        0.3866727482165122f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_transverse_1_1
         1.3717105668948557f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_transverse_2_1
         1.5847584406191644f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_transverse_3_1
-        -10.956449728152165f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_transverse_2_1
-        -0.3388157695230456f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_transverse_3_1
-        -33.71903975972198f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, theta]: omega q_transverse_3_1
-        0.2500000000000002f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1^2
-        -0.09666818705412805f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2
-        -2.7391124320380413f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2
-        -8.429759939930495f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2
-        0.5000000000000007f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
-        0.5000000000000003f64 * c_a * c_b * c_rho, // energy: u_transverse_3_1^2
-        0.16666666666666674f64 * (c_a * c_a * c_a) * c_b * c_rho, // energy: omega^2
-        -34.35738386925304f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_3_1^2
-        8.190911320631276f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1^2 q_transverse_3_1
-        -11.095580252043142f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1^3
-        -18.353521206560597f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_3_1^3
-        -1.7861001349334769f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1 q_transverse_3_1
-        9.352223321146067f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1^2
-        20.16643408166699f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_3_1^2
-        -1.7979854234612747f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^3 q_transverse_2_1
-        -1.3312144768950347f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^3 q_transverse_3_1
-        0.5745965626139102f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^4
-        -14.835467886752003f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_3_1^3
-        114.79474602432435f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_3_1^2
-        -12.175169351564458f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^3 q_transverse_3_1
-        18.090695691042715f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^4
-        124.97843961609036f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^4
-        31.29152570682579f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -2.9776419151156945f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
-        73.78132313667822f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -3.5959708469225493f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1^2 q_transverse_2_1
-        -2.6624289537900694f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1^2 q_transverse_3_1
-        3.891766478131675f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
-        -22.191160504086284f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_2_1^2
-        -10.218030936883967f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_3_1^2
-        -58.49673680162212f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        12.490056163130877f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1^2 q_transverse_3_1
-        -36.707042413121194f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_3_1 u_transverse_3_1^2
-        2.298386250455641f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_1_1^2
-        -0.5945583547512592f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1 u_transverse_3_1
-        3.058683788879238f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1^2
-        3.4422065949948633f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_3_1^2
-        414.44132381954626f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        -24.350338703128916f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1^2 q_transverse_3_1
-        -29.670935773504006f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 q_transverse_3_1 u_transverse_3_1^2
-        72.36278276417086f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_2_1^2
-        22.368830138875566f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_3_1^2
-        499.9137584643614f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1^2 u_transverse_3_1^2
-        0.6168502750680854f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_1_1^2
-        6.181181684163099f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_1^2
-        242.75940925668584f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_1^2
-        1903.2731331957273f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_3_1^2
+        10.956449728152165f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_transverse_2_1
+        0.3388157695230456f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_transverse_3_1
+        33.71903975972198f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, theta]: omega q_transverse_3_1
         0.21216880750601447f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1
         0.02499341957757128f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_1_1 q_transverse_3_1
-        -11.613956902712856f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        11.613956902712856f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
         1.287593711041997f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_2_1 u_transverse_3_1
-        -0.15807824614458188f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_2_1 q_transverse_3_1
-        -31.340841685310647f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -1.0666666666666675f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_1_1
+        0.15807824614458188f64 * c_b * c_rho, // energy: omega q_transverse_1_1 u_transverse_2_1 q_transverse_3_1
+        31.340841685310647f64 * c_b * c_rho, // energy: omega q_transverse_1_1 q_transverse_3_1 u_transverse_3_1
+        1.0666666666666675f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_1_1
         1.3899254368947245f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_2_1
         1.3156263334181857f64 * c_b * c_rho, // energy: omega q_transverse_1_1^2 u_transverse_3_1
         0.7723179013909046f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_2_1 q_transverse_3_1
         3.8628147043003276f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_2_1^2
         13.693479931496546f64 * c_b * c_rho, // energy: omega u_transverse_1_1 q_transverse_3_1^2
-        -2.2671025847713686f64 * c_b * c_rho, // energy: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1
+        2.2671025847713686f64 * c_b * c_rho, // energy: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1
         0.409294630982262f64 * c_b * c_rho, // energy: omega q_transverse_2_1 q_transverse_3_1 u_transverse_3_1
         1.0666666666666706f64 * c_b * c_rho, // energy: omega q_transverse_2_1^2 u_transverse_2_1
-        -4.615379095690089f64 * c_b * c_rho, // energy: omega q_transverse_2_1^2 u_transverse_3_1
+        4.615379095690089f64 * c_b * c_rho, // energy: omega q_transverse_2_1^2 u_transverse_3_1
         1.8816754628531234f64 * c_b * c_rho, // energy: omega u_transverse_2_1 q_transverse_3_1^2
-        -1.066666666666667f64 * c_b * c_rho, // energy: omega q_transverse_3_1^2 u_transverse_3_1
+        1.066666666666667f64 * c_b * c_rho, // energy: omega q_transverse_3_1^2 u_transverse_3_1
+        0.16666666666666674f64 * (c_a * c_a * c_a) * c_b * c_rho
+            + 0.5f64 * c_hub_inertia, // energy: omega^2
         0.6526684471693744f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
         1.0320308213726133f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_1_1 q_transverse_3_1
-        -0.7019270020415677f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_1_1^2
-        -0.712455660272482f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
-        -3.7693480719623484f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_2_1^2
-        -10.620567753700424f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_3_1^2
-        -1.4038540040831353f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
-        -7.538696143924697f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
-        -21.24113550740085f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_3_1 u_transverse_3_1
-        0.5f64 * c_hub_inertia, // energy: omega^2
-        -68.71476773850608f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1 q_transverse_3_1^2
+        0.7019270020415677f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_1_1^2
+        0.712455660272482f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
+        3.7693480719623484f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_2_1^2
+        10.620567753700424f64 * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1 q_transverse_3_1^2
+        0.2500000000000002f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1^2
+        34.35738386925304f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1 q_transverse_3_1^2
+        8.190911320631276f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1^2 q_transverse_3_1
+        11.095580252043142f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_2_1^3
+        18.353521206560597f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1 q_transverse_3_1^3
+        0.09666818705412805f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2
+        1.7861001349334769f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1 q_transverse_3_1
+        9.352223321146067f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1^2
+        20.16643408166699f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_3_1^2
+        1.7979854234612747f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^3 q_transverse_2_1
+        1.3312144768950347f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^3 q_transverse_3_1
+        0.5745965626139102f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^4
+        14.835467886752003f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1 q_transverse_3_1^3
+        2.7391124320380413f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2
+        114.79474602432435f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_3_1^2
+        12.175169351564458f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^3 q_transverse_3_1
+        18.090695691042715f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^4
+        8.429759939930495f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2
+        124.97843961609036f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^4
+        0.6168502750680854f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_1_1^2
+        1.4038540040831353f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
+        7.538696143924697f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
+        21.24113550740085f64 * c_b * c_rho, // energy: u_stretch_x_1_1 q_transverse_3_1 u_transverse_3_1
+        31.29152570682579f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        2.9776419151156945f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
+        73.78132313667822f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
+        3.5959708469225493f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1^2 q_transverse_2_1
+        2.6624289537900694f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_1_1^2 q_transverse_3_1
+        3.891766478131675f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
+        22.191160504086284f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_2_1^2
+        10.218030936883967f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_2_1 u_transverse_3_1^2
+        58.49673680162212f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
+        12.490056163130877f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 u_transverse_2_1^2 q_transverse_3_1
+        36.707042413121194f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1 q_transverse_3_1 u_transverse_3_1^2
+        6.181181684163099f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_1^2
+        2.298386250455641f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_1_1^2
+        0.5945583547512592f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1 u_transverse_3_1
+        3.058683788879238f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1^2
+        3.4422065949948633f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_3_1^2
+        414.44132381954626f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
+        24.350338703128916f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 u_transverse_2_1^2 q_transverse_3_1
+        29.670935773504006f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1 q_transverse_3_1 u_transverse_3_1^2
+        242.75940925668584f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_1^2
+        72.36278276417086f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_2_1^2
+        22.368830138875566f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_3_1^2
+        0.5000000000000007f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
+        1903.2731331957273f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_3_1^2
+        499.9137584643614f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_3_1^2 u_transverse_3_1^2
+        0.5000000000000003f64 * c_a * c_b * c_rho, // energy: u_transverse_3_1^2
+        1.3053368943387489f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
+        2.0640616427452265f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_3_1
+        1.424911320544964f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
+        68.71476773850608f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1 q_transverse_3_1^2
         16.381822641262552f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1 q_transverse_2_1^2 q_transverse_3_1
-        -3.5722002698669537f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1^2 q_transverse_2_1 q_transverse_3_1
+        3.5722002698669537f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1^2 q_transverse_2_1 q_transverse_3_1
         18.704446642292133f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1^2 q_transverse_2_1^2
         40.33286816333398f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1^2 q_transverse_3_1^2
         1.1491931252278205f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_1_1^4
         229.5894920486487f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1^2 q_transverse_3_1^2
         36.18139138208543f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_2_1^4
         249.9568792321807f64 * c_inv_a * c_b * c_rho, // momentum: omega q_transverse_3_1^4
-        1.3053368943387489f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
-        2.0640616427452265f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_1_1 q_transverse_3_1
-        -1.424911320544964f64 * c_b * c_rho, // momentum: omega q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
     ]
 }
 /// Number of gains (run-time matrix products the acceleration reads).
 const NG: usize = 72;
 /// Block 0 of the gains: (4 rows) × (13 basis monomials), terms (row, monomial, number, compound).
 const GAIN_TERMS_0: [(usize, usize, f64, usize); 21] = [
-    (0, 0, 1.0f64, 17),
-    (0, 1, 1.0f64, 18),
-    (0, 2, 1.0f64, 19),
-    (0, 3, 1.0f64, 12),
-    (0, 4, 1.0f64, 20),
-    (0, 5, 1.0f64, 21),
-    (1, 6, 1.0f64, 22),
-    (1, 7, 1.0f64, 23),
-    (1, 8, 1.0f64, 24),
-    (1, 9, 1.0f64, 25),
-    (1, 10, 1.0f64, 26),
-    (2, 6, 1.0f64, 27),
-    (2, 7, 1.0f64, 24),
-    (2, 8, 1.0f64, 28),
-    (2, 9, 1.0f64, 29),
-    (2, 11, 1.0f64, 30),
-    (3, 6, 1.0f64, 31),
-    (3, 7, 1.0f64, 25),
-    (3, 8, 1.0f64, 29),
-    (3, 9, 1.0f64, 32),
-    (3, 12, 1.0f64, 33),
+    (0, 0, -1.0f64, 12),
+    (0, 1, -1.0f64, 13),
+    (0, 2, -1.0f64, 14),
+    (0, 3, 1.0f64, 8),
+    (0, 4, 1.0f64, 15),
+    (0, 5, -1.0f64, 16),
+    (1, 6, 1.0f64, 12),
+    (1, 7, -1.0f64, 17),
+    (1, 8, 1.0f64, 18),
+    (1, 9, 1.0f64, 19),
+    (1, 10, -1.0f64, 20),
+    (2, 6, 1.0f64, 13),
+    (2, 7, 1.0f64, 18),
+    (2, 8, -1.0f64, 21),
+    (2, 9, -1.0f64, 22),
+    (2, 11, -1.0f64, 23),
+    (3, 6, 1.0f64, 14),
+    (3, 7, 1.0f64, 19),
+    (3, 8, -1.0f64, 22),
+    (3, 9, -1.0f64, 24),
+    (3, 12, -1.0f64, 25),
 ];
 /// Block 1 of the gains: (4 rows) × (5 basis monomials), terms (row, monomial, number, compound).
 const GAIN_TERMS_1: [(usize, usize, f64, usize); 9] = [
-    (0, 0, 1.0f64, 3),
-    (0, 1, 1.0f64, 4),
-    (0, 2, 1.0f64, 5),
-    (1, 3, 1.0f64, 6),
-    (1, 4, 1.0f64, 7),
-    (2, 3, 1.0f64, 8),
-    (2, 4, 1.0f64, 9),
-    (3, 3, 1.0f64, 10),
-    (3, 4, 1.0f64, 11),
+    (0, 0, 1.0f64, 2),
+    (0, 1, 1.0f64, 3),
+    (0, 2, 1.0f64, 4),
+    (1, 3, -1.0f64, 2),
+    (1, 4, -1.0f64, 5),
+    (2, 3, -1.0f64, 3),
+    (2, 4, -1.0f64, 6),
+    (3, 3, -1.0f64, 4),
+    (3, 4, -1.0f64, 7),
 ];
 /// The gains from the compounds: G = T P̂, T the inverse of the deformation block of M (free hub) (constant, 4 × 4); `None` when it is singular.
 const fn gains(k: &[f64; NK]) -> Option<[f64; NG]> {
     let mut m = [0.0f64; 4 * 4];
-    m[0] = k[12];
-    m[5] = k[13];
-    m[10] = k[14];
-    m[15] = k[15];
+    m[0] = k[8];
+    m[5] = k[9];
+    m[10] = k[10];
+    m[15] = k[11];
     let (mut work, mut t) = ([0.0f64; 4 * 4], [0.0f64; 4 * 4]);
     if !kanegen_runtime::coef::invert(&m, 4, &mut work, &mut t) {
         return None;
@@ -389,20 +381,23 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_1_1 = q[2];
         let q_transverse_2_1 = q[3];
         let q_transverse_3_1 = q[4];
+        let e0 = -K[5];
+        let e1 = -K[6];
+        let e2 = -K[7];
         out.fill(0.0);
-        out[0] = K[1] + K[2] + q_stretch_x_1_1 * K[0];
-        out[1] = q_transverse_1_1 * K[3] + q_transverse_2_1 * K[4]
-            + q_transverse_3_1 * K[5];
-        out[2] = K[7] + q_stretch_x_1_1 * K[6];
-        out[3] = K[9] + q_stretch_x_1_1 * K[8];
-        out[4] = K[11] + q_stretch_x_1_1 * K[10];
-        out[6] = K[12];
-        out[10] = K[7];
-        out[12] = K[13];
-        out[15] = K[9];
-        out[18] = K[14];
-        out[20] = K[11];
-        out[24] = K[15];
+        out[0] = K[0] + q_stretch_x_1_1 * K[1];
+        out[1] = q_transverse_1_1 * K[2] + q_transverse_2_1 * K[3]
+            + q_transverse_3_1 * K[4];
+        out[2] = e0 - q_stretch_x_1_1 * K[2];
+        out[3] = e1 - q_stretch_x_1_1 * K[3];
+        out[4] = e2 - q_stretch_x_1_1 * K[4];
+        out[6] = K[8];
+        out[10] = e0;
+        out[12] = K[9];
+        out[15] = e1;
+        out[18] = K[10];
+        out[20] = e2;
+        out[24] = K[11];
     }
     fn forcing(
         &self,
@@ -423,26 +418,26 @@ impl kanegen_runtime::Model for Model {
         let u_transverse_2_1 = u[3];
         let q_transverse_3_1 = q[4];
         let u_transverse_3_1 = u[4];
-        out[0] = omega * u_stretch_x_1_1 * K[16];
+        out[0] = -omega * u_stretch_x_1_1 * K[1];
         out[1] = omega
-            * (omega * (K[20] + q_stretch_x_1_1 * K[12]) + u_transverse_1_1 * K[17]
-                + u_transverse_2_1 * K[18] + u_transverse_3_1 * K[19])
-            + q_stretch_x_1_1 * K[21];
+            * (omega * (K[15] + q_stretch_x_1_1 * K[8]) - u_transverse_1_1 * K[12]
+                - u_transverse_2_1 * K[13] - u_transverse_3_1 * K[14])
+            - q_stretch_x_1_1 * K[16];
         out[2] = omega
             * (omega
-                * (q_transverse_1_1 * K[23] + q_transverse_2_1 * K[24]
-                    + q_transverse_3_1 * K[25]) + u_stretch_x_1_1 * K[22])
-            + q_transverse_1_1 * K[26];
+                * (q_transverse_2_1 * K[18] - q_transverse_1_1 * K[17]
+                    + q_transverse_3_1 * K[19]) + u_stretch_x_1_1 * K[12])
+            - q_transverse_1_1 * K[20];
         out[3] = omega
             * (omega
-                * (q_transverse_1_1 * K[24] + q_transverse_2_1 * K[28]
-                    + q_transverse_3_1 * K[29]) + u_stretch_x_1_1 * K[27])
-            + q_transverse_2_1 * K[30];
+                * (q_transverse_1_1 * K[18] - q_transverse_2_1 * K[21]
+                    - q_transverse_3_1 * K[22]) + u_stretch_x_1_1 * K[13])
+            - q_transverse_2_1 * K[23];
         out[4] = omega
             * (omega
-                * (q_transverse_1_1 * K[25] + q_transverse_2_1 * K[29]
-                    + q_transverse_3_1 * K[32]) + u_stretch_x_1_1 * K[31])
-            + q_transverse_3_1 * K[33];
+                * (q_transverse_1_1 * K[19] - q_transverse_2_1 * K[22]
+                    - q_transverse_3_1 * K[24]) + u_stretch_x_1_1 * K[14])
+            - q_transverse_3_1 * K[25];
     }
     fn mass_v_dq(
         &self,
@@ -455,13 +450,13 @@ impl kanegen_runtime::Model for Model {
         let out = &mut out[..25];
         let v_omega = v[0];
         out.fill(0.0);
-        out[5] = v_omega * K[0];
-        out[7] = v_omega * K[6];
-        out[8] = v_omega * K[8];
-        out[9] = v_omega * K[10];
-        out[11] = v_omega * K[3];
-        out[16] = v_omega * K[4];
-        out[21] = v_omega * K[5];
+        out[5] = v_omega * K[1];
+        out[7] = -v_omega * K[2];
+        out[8] = -v_omega * K[3];
+        out[9] = -v_omega * K[4];
+        out[11] = v_omega * K[2];
+        out[16] = v_omega * K[3];
+        out[21] = v_omega * K[4];
     }
     fn evaluate_all(
         &self,
@@ -488,78 +483,81 @@ impl kanegen_runtime::Model for Model {
         let u_transverse_2_1 = u[3];
         let q_transverse_3_1 = q[4];
         let u_transverse_3_1 = u[4];
-        let e0 = u_transverse_1_1 * K[17];
-        let e1 = u_transverse_2_1 * K[18];
-        let e2 = u_transverse_3_1 * K[19];
-        let e3 = u_stretch_x_1_1 * K[22];
-        let e4 = u_stretch_x_1_1 * K[27];
-        let e5 = u_stretch_x_1_1 * K[31];
-        let e6 = omega * omega;
-        let e7 = K[24] * e6;
-        let e8 = K[25] * e6;
-        let e9 = K[29] * e6;
+        let e0 = -K[5];
+        let e1 = -K[6];
+        let e2 = -K[7];
+        let e3 = -u_transverse_1_1 * K[12];
+        let e4 = -u_transverse_2_1 * K[13];
+        let e5 = -u_transverse_3_1 * K[14];
+        let e6 = u_stretch_x_1_1 * K[12];
+        let e7 = u_stretch_x_1_1 * K[13];
+        let e8 = u_stretch_x_1_1 * K[14];
+        let e9 = omega * omega;
+        let e10 = K[18] * e9;
+        let e11 = K[19] * e9;
+        let e12 = -K[22] * e9;
         m.fill(0.0);
-        m[0] = K[1] + K[2] + q_stretch_x_1_1 * K[0];
-        m[1] = q_transverse_1_1 * K[3] + q_transverse_2_1 * K[4]
-            + q_transverse_3_1 * K[5];
-        m[2] = K[7] + q_stretch_x_1_1 * K[6];
-        m[3] = K[9] + q_stretch_x_1_1 * K[8];
-        m[4] = K[11] + q_stretch_x_1_1 * K[10];
-        m[6] = K[12];
-        m[10] = K[7];
-        m[12] = K[13];
-        m[15] = K[9];
-        m[18] = K[14];
-        m[20] = K[11];
-        m[24] = K[15];
-        f[0] = omega * u_stretch_x_1_1 * K[16];
-        f[1] = omega * (omega * (K[20] + q_stretch_x_1_1 * K[12]) + e0 + e1 + e2)
-            + q_stretch_x_1_1 * K[21];
+        m[0] = K[0] + q_stretch_x_1_1 * K[1];
+        m[1] = q_transverse_1_1 * K[2] + q_transverse_2_1 * K[3]
+            + q_transverse_3_1 * K[4];
+        m[2] = e0 - q_stretch_x_1_1 * K[2];
+        m[3] = e1 - q_stretch_x_1_1 * K[3];
+        m[4] = e2 - q_stretch_x_1_1 * K[4];
+        m[6] = K[8];
+        m[10] = e0;
+        m[12] = K[9];
+        m[15] = e1;
+        m[18] = K[10];
+        m[20] = e2;
+        m[24] = K[11];
+        f[0] = -omega * u_stretch_x_1_1 * K[1];
+        f[1] = omega * (omega * (K[15] + q_stretch_x_1_1 * K[8]) + e3 + e4 + e5)
+            - q_stretch_x_1_1 * K[16];
         f[2] = omega
             * (omega
-                * (q_transverse_1_1 * K[23] + q_transverse_2_1 * K[24]
-                    + q_transverse_3_1 * K[25]) + e3) + q_transverse_1_1 * K[26];
+                * (q_transverse_2_1 * K[18] - q_transverse_1_1 * K[17]
+                    + q_transverse_3_1 * K[19]) + e6) - q_transverse_1_1 * K[20];
         f[3] = omega
             * (omega
-                * (q_transverse_1_1 * K[24] + q_transverse_2_1 * K[28]
-                    + q_transverse_3_1 * K[29]) + e4) + q_transverse_2_1 * K[30];
+                * (q_transverse_1_1 * K[18] - q_transverse_2_1 * K[21]
+                    - q_transverse_3_1 * K[22]) + e7) - q_transverse_2_1 * K[23];
         f[4] = omega
             * (omega
-                * (q_transverse_1_1 * K[25] + q_transverse_2_1 * K[29]
-                    + q_transverse_3_1 * K[32]) + e5) + q_transverse_3_1 * K[33];
+                * (q_transverse_1_1 * K[19] - q_transverse_2_1 * K[22]
+                    - q_transverse_3_1 * K[24]) + e8) - q_transverse_3_1 * K[25];
         dq.fill(0.0);
-        dq[6] = K[21] + K[12] * e6;
-        dq[12] = K[26] + K[23] * e6;
-        dq[13] = e7;
-        dq[14] = e8;
-        dq[17] = e7;
-        dq[18] = K[30] + K[28] * e6;
-        dq[19] = e9;
-        dq[22] = e8;
-        dq[23] = e9;
-        dq[24] = K[33] + K[32] * e6;
+        dq[6] = K[8] * e9 - K[16];
+        dq[12] = -K[17] * e9 - K[20];
+        dq[13] = e10;
+        dq[14] = e11;
+        dq[17] = e10;
+        dq[18] = -K[21] * e9 - K[23];
+        dq[19] = e12;
+        dq[22] = e11;
+        dq[23] = e12;
+        dq[24] = -K[24] * e9 - K[25];
         du.fill(0.0);
-        du[0] = u_stretch_x_1_1 * K[16];
-        du[1] = e0 + e1 + e2 + omega * (K[0] + q_stretch_x_1_1 * K[13]);
-        du[2] = e3
+        du[0] = -u_stretch_x_1_1 * K[1];
+        du[1] = e3 + e4 + e5 + omega * (K[1] + q_stretch_x_1_1 * K[9]);
+        du[2] = e6
             + omega
-                * (q_transverse_1_1 * K[34] + q_transverse_2_1 * K[35]
-                    + q_transverse_3_1 * K[36]);
-        du[3] = e4
+                * (q_transverse_2_1 * K[27] - q_transverse_1_1 * K[26]
+                    + q_transverse_3_1 * K[28]);
+        du[3] = e7
             + omega
-                * (q_transverse_1_1 * K[35] + q_transverse_2_1 * K[37]
-                    + q_transverse_3_1 * K[38]);
-        du[4] = e5
+                * (q_transverse_1_1 * K[27] - q_transverse_2_1 * K[29]
+                    - q_transverse_3_1 * K[30]);
+        du[4] = e8
             + omega
-                * (q_transverse_1_1 * K[36] + q_transverse_2_1 * K[38]
-                    + q_transverse_3_1 * K[39]);
-        du[5] = omega * K[16];
-        du[7] = omega * K[22];
-        du[8] = omega * K[27];
-        du[9] = omega * K[31];
-        du[11] = omega * K[17];
-        du[16] = omega * K[18];
-        du[21] = omega * K[19];
+                * (q_transverse_1_1 * K[28] - q_transverse_2_1 * K[30]
+                    - q_transverse_3_1 * K[31]);
+        du[5] = -omega * K[1];
+        du[7] = omega * K[12];
+        du[8] = omega * K[13];
+        du[9] = omega * K[14];
+        du[11] = -omega * K[12];
+        du[16] = -omega * K[13];
+        du[21] = -omega * K[14];
     }
     fn outputs(
         &self,
@@ -582,150 +580,146 @@ impl kanegen_runtime::Model for Model {
         let e0 = q_transverse_3_1 * q_transverse_3_1;
         let e1 = q_transverse_1_1
             * (q_transverse_1_1
-                * (u_transverse_1_1 * K[93] + u_transverse_2_1 * K[94]
-                    + u_transverse_3_1 * K[95])
+                * (u_transverse_2_1 * K[39] - u_transverse_1_1 * K[38]
+                    + u_transverse_3_1 * K[40])
                 + q_transverse_2_1
-                    * (u_transverse_1_1 * K[87] + u_transverse_2_1 * K[89]
-                        + u_transverse_3_1 * K[90])
+                    * (u_transverse_1_1 * K[32] - u_transverse_2_1 * K[34]
+                        + u_transverse_3_1 * K[35])
                 + q_transverse_3_1
-                    * (u_transverse_1_1 * K[88] + u_transverse_2_1 * K[91]
-                        + u_transverse_3_1 * K[92]) + u_stretch_x_1_1 * K[3]);
+                    * (u_transverse_1_1 * K[33] - u_transverse_2_1 * K[36]
+                        - u_transverse_3_1 * K[37]) + u_stretch_x_1_1 * K[2]);
         let e2 = q_transverse_2_1
             * (q_transverse_2_1
-                * (u_transverse_1_1 * K[97] + u_transverse_2_1 * K[101]
-                    + u_transverse_3_1 * K[102])
+                * (u_transverse_1_1 * K[42] + u_transverse_2_1 * K[46]
+                    - u_transverse_3_1 * K[47])
                 + q_transverse_3_1
-                    * (u_transverse_1_1 * K[96] + u_transverse_2_1 * K[99]
-                        + u_transverse_3_1 * K[100]) + u_stretch_x_1_1 * K[4]);
+                    * (u_transverse_1_1 * K[41] - u_transverse_2_1 * K[44]
+                        + u_transverse_3_1 * K[45]) + u_stretch_x_1_1 * K[3]);
         let e3 = q_transverse_3_1
             * (q_transverse_3_1
-                * (u_transverse_1_1 * K[98] + u_transverse_2_1 * K[103]
-                    + u_transverse_3_1 * K[104]) + u_stretch_x_1_1 * K[5]);
+                * (u_transverse_1_1 * K[43] + u_transverse_2_1 * K[48]
+                    - u_transverse_3_1 * K[49]) + u_stretch_x_1_1 * K[4]);
         let e4 = q_stretch_x_1_1
-            * (u_transverse_1_1 * K[6] + u_transverse_2_1 * K[8]
-                + u_transverse_3_1 * K[10]);
-        let e5 = u_transverse_1_1 * K[7];
-        let e6 = u_transverse_2_1 * K[9];
-        let e7 = u_transverse_3_1 * K[11];
-        let e8 = q_transverse_2_1 * K[68];
-        let e9 = u_stretch_x_1_1 * K[105];
+            * (-u_transverse_1_1 * K[2] - u_transverse_2_1 * K[3]
+                - u_transverse_3_1 * K[4]);
+        let e5 = -u_transverse_1_1 * K[5];
+        let e6 = -u_transverse_2_1 * K[6];
+        let e7 = -u_transverse_3_1 * K[7];
+        let e8 = -q_transverse_2_1 * K[86];
+        let e9 = u_stretch_x_1_1 * K[51];
         let e10 = u_transverse_3_1 * u_transverse_3_1;
         out[0] = 2.0f64 * q_transverse_1_1 + 2.0f64 * q_transverse_3_1
             - 2.000000000000001f64 * q_transverse_2_1;
         out[1] = omega
             * (omega
-                * (K[46] + K[114]
+                * (K[50]
                     + q_transverse_1_1
                         * (q_transverse_1_1
-                            * (K[41]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * K[54] + q_transverse_3_1 * K[55]
-                                        + q_transverse_1_1 * K[56])
+                            * (q_transverse_1_1
+                                * (q_transverse_1_1 * K[68] - q_transverse_2_1 * K[66]
+                                    - q_transverse_3_1 * K[67])
                                 + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[51] + q_transverse_2_1 * K[52])
-                                + q_stretch_x_1_1 * K[107] + e0 * K[53])
+                                    * (q_transverse_2_1 * K[64] - q_transverse_3_1 * K[63])
+                                - q_stretch_x_1_1 * K[53] + e0 * K[65] - K[62])
                             + q_transverse_2_1
-                                * (K[24]
+                                * (K[18]
                                     + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[48] + q_transverse_2_1 * K[49])
-                                    + q_stretch_x_1_1 * K[105] + e0 * K[47])
+                                        * (q_transverse_3_1 * K[59] - q_transverse_2_1 * K[60])
+                                    + q_stretch_x_1_1 * K[51] - e0 * K[58])
                             + q_transverse_3_1
-                                * (K[25] + q_stretch_x_1_1 * K[106] + e0 * K[50]))
+                                * (K[19] + q_stretch_x_1_1 * K[52] - e0 * K[61]))
                     + q_transverse_2_1
                         * (q_transverse_2_1
-                            * (K[42]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[59] + q_transverse_2_1 * K[60])
-                                + q_stretch_x_1_1 * K[109] + e0 * K[58])
+                            * (q_transverse_2_1
+                                * (q_transverse_2_1 * K[73] - q_transverse_3_1 * K[72])
+                                - q_stretch_x_1_1 * K[55] + e0 * K[71] - K[70])
                             + q_transverse_3_1
-                                * (K[29] + q_stretch_x_1_1 * K[108] + e0 * K[57]))
-                    + q_stretch_x_1_1 * (K[20] + e0 * K[110] + q_stretch_x_1_1 * K[40])
-                    + e0 * (K[43] + e0 * K[61])) + e1 + e2 + e3 + e4 + e5 + e6 + e7)
+                                * (-q_stretch_x_1_1 * K[54] - K[22] - e0 * K[69]))
+                    + q_stretch_x_1_1 * (K[15] - e0 * K[56] + q_stretch_x_1_1 * K[57])
+                    + e0 * (e0 * K[75] - K[74])) + e1 + e2 + e3 + e4 + e5 + e6 + e7)
             + q_transverse_1_1
                 * (u_transverse_1_1
                     * (q_transverse_1_1
-                        * (u_transverse_2_1 * K[65] + u_transverse_3_1 * K[66]
-                            + u_transverse_1_1 * K[73])
+                        * (u_transverse_1_1 * K[92] - u_transverse_2_1 * K[83]
+                            - u_transverse_3_1 * K[84])
                         + q_transverse_2_1
-                            * (u_transverse_2_1 * K[62] + u_transverse_3_1 * K[63]
-                                + u_transverse_1_1 * K[65])
+                            * (u_transverse_2_1 * K[80] - u_transverse_3_1 * K[81]
+                                - u_transverse_1_1 * K[83])
                         + q_transverse_3_1
-                            * (u_transverse_2_1 * K[63] + u_transverse_3_1 * K[64]
-                                + u_transverse_1_1 * K[66]) + u_stretch_x_1_1 * K[111])
+                            * (u_transverse_3_1 * K[82] - u_transverse_2_1 * K[81]
+                                - u_transverse_1_1 * K[84]) - u_stretch_x_1_1 * K[77])
                     + u_transverse_2_1
                         * (u_transverse_2_1
-                            * (e8 + q_transverse_3_1 * K[71] + q_transverse_1_1 * K[75])
+                            * (e8 + q_transverse_3_1 * K[89] + q_transverse_1_1 * K[94])
                             + u_transverse_3_1
-                                * (q_transverse_2_1 * K[67] + q_transverse_3_1 * K[70]
-                                    + q_transverse_1_1 * K[74]) + e9)
+                                * (q_transverse_2_1 * K[85] - q_transverse_3_1 * K[88]
+                                    - q_transverse_1_1 * K[93]) + e9)
                     + u_transverse_3_1
                         * (u_transverse_3_1
-                            * (q_transverse_2_1 * K[69] + q_transverse_3_1 * K[72]
-                                + q_transverse_1_1 * K[76]) + u_stretch_x_1_1 * K[106])
-                    + q_transverse_1_1 * K[84])
+                            * (q_transverse_1_1 * K[95] - q_transverse_2_1 * K[87]
+                                - q_transverse_3_1 * K[90]) + u_stretch_x_1_1 * K[52])
+                    + q_transverse_1_1 * K[91])
             + q_transverse_2_1
                 * (u_transverse_1_1
                     * (e9
                         + q_transverse_2_1
-                            * (u_transverse_2_1 * K[68] + u_transverse_3_1 * K[71]
-                                + u_transverse_1_1 * K[75])
+                            * (u_transverse_3_1 * K[89] - u_transverse_2_1 * K[86]
+                                + u_transverse_1_1 * K[94])
                         + q_transverse_3_1
-                            * (u_transverse_2_1 * K[67] + u_transverse_3_1 * K[70]
-                                + u_transverse_1_1 * K[74]))
+                            * (u_transverse_2_1 * K[85] - u_transverse_3_1 * K[88]
+                                - u_transverse_1_1 * K[93]))
                     + u_transverse_2_1
                         * (q_transverse_2_1
-                            * (u_transverse_3_1 * K[78] + u_transverse_2_1 * K[80])
+                            * (u_transverse_2_1 * K[100] - u_transverse_3_1 * K[97])
                             + q_transverse_3_1
-                                * (u_transverse_3_1 * K[77] + u_transverse_2_1 * K[78])
-                            + u_stretch_x_1_1 * K[112])
+                                * (u_transverse_3_1 * K[96] - u_transverse_2_1 * K[97])
+                            - u_stretch_x_1_1 * K[78])
                     + u_transverse_3_1
                         * (u_transverse_3_1
-                            * (q_transverse_3_1 * K[79] + q_transverse_2_1 * K[81])
-                            + u_stretch_x_1_1 * K[108]) + q_transverse_2_1 * K[85])
+                            * (q_transverse_2_1 * K[101] - q_transverse_3_1 * K[98])
+                            - u_stretch_x_1_1 * K[54]) + q_transverse_2_1 * K[99])
             + q_transverse_3_1
                 * (q_transverse_3_1
-                    * (K[86]
+                    * (K[103]
                         + u_transverse_1_1
-                            * (u_transverse_2_1 * K[69] + u_transverse_3_1 * K[72]
-                                + u_transverse_1_1 * K[76])
+                            * (u_transverse_1_1 * K[95] - u_transverse_2_1 * K[87]
+                                - u_transverse_3_1 * K[90])
                         + u_transverse_2_1
-                            * (u_transverse_3_1 * K[79] + u_transverse_2_1 * K[81])
-                        + K[82] * e10)
+                            * (u_transverse_2_1 * K[101] - u_transverse_3_1 * K[98])
+                        + K[104] * e10)
                     + u_stretch_x_1_1
-                        * (u_transverse_1_1 * K[106] + u_transverse_2_1 * K[108]
-                            + u_transverse_3_1 * K[113]))
-            + K[83] * (q_stretch_x_1_1 * q_stretch_x_1_1)
-            + K[40] * (u_stretch_x_1_1 * u_stretch_x_1_1)
-            + K[12] * (u_transverse_1_1 * u_transverse_1_1)
-            + K[44] * (u_transverse_2_1 * u_transverse_2_1) + K[45] * e10;
+                        * (u_transverse_1_1 * K[52] - u_transverse_2_1 * K[54]
+                            - u_transverse_3_1 * K[79]))
+            + K[76] * (q_stretch_x_1_1 * q_stretch_x_1_1)
+            + K[57] * (u_stretch_x_1_1 * u_stretch_x_1_1)
+            + K[8] * (u_transverse_1_1 * u_transverse_1_1)
+            + K[102] * (u_transverse_2_1 * u_transverse_2_1) + K[105] * e10;
         out[2] = e1 + e2 + e3 + e4 + e5 + e6 + e7
             + omega
-                * (K[1] + K[2]
+                * (K[0]
                     + q_transverse_1_1
                         * (q_transverse_1_1
-                            * (K[23]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * K[65] + q_transverse_3_1 * K[66]
-                                        + q_transverse_1_1 * K[120])
+                            * (q_transverse_1_1
+                                * (q_transverse_1_1 * K[114] - q_transverse_2_1 * K[83]
+                                    - q_transverse_3_1 * K[84])
                                 + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[117] + q_transverse_2_1 * K[118])
-                                + q_stretch_x_1_1 * K[111] + e0 * K[119])
+                                    * (q_transverse_2_1 * K[112] - q_transverse_3_1 * K[111])
+                                - q_stretch_x_1_1 * K[77] + e0 * K[113] - K[17])
                             + q_transverse_2_1
-                                * (K[35]
-                                    + q_transverse_2_1 * (e8 + q_transverse_3_1 * K[116])
-                                    + q_stretch_x_1_1 * K[124] + e0 * K[115])
+                                * (K[27]
+                                    + q_transverse_2_1 * (e8 + q_transverse_3_1 * K[110])
+                                    + q_stretch_x_1_1 * K[106] - e0 * K[109])
                             + q_transverse_3_1
-                                * (K[36] + q_stretch_x_1_1 * K[125] + e0 * K[72]))
+                                * (K[28] + q_stretch_x_1_1 * K[107] - e0 * K[90]))
                     + q_transverse_2_1
                         * (q_transverse_2_1
-                            * (K[28]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[78] + q_transverse_2_1 * K[122])
-                                + q_stretch_x_1_1 * K[112] + e0 * K[121])
+                            * (q_transverse_2_1
+                                * (q_transverse_2_1 * K[116] - q_transverse_3_1 * K[97])
+                                - q_stretch_x_1_1 * K[78] + e0 * K[115] - K[21])
                             + q_transverse_3_1
-                                * (K[38] + q_stretch_x_1_1 * K[126] + e0 * K[79]))
-                    + q_stretch_x_1_1 * (K[0] + q_stretch_x_1_1 * K[12] + e0 * K[113])
-                    + e0 * (K[32] + e0 * K[123]));
+                                * (-q_stretch_x_1_1 * K[108] - K[30] - e0 * K[98]))
+                    + q_stretch_x_1_1 * (K[1] + q_stretch_x_1_1 * K[8] - e0 * K[79])
+                    + e0 * (e0 * K[117] - K[24]));
         kanegen_runtime::Outputs {
             omega,
             theta: q[0],
@@ -780,10 +774,9 @@ impl kanegen_runtime::Acceleration for Model {
         let e6 = G[69] + q_stretch_x_1_1 * G[65];
         let e7 = G[70] + q_stretch_x_1_1 * G[66];
         let e8 = G[71] + q_stretch_x_1_1 * G[67];
-        let e9 = omega * u_stretch_x_1_1 * K[16]
-            - (K[7] * (e0 + e1) + K[9] * (e2 + e3) + K[11] * (e4 + e5));
-        let e10 = K[1] + K[2] + q_stretch_x_1_1 * K[0]
-            - (K[7] * e6 + K[9] * e7 + K[11] * e8);
+        let e9 = -omega * u_stretch_x_1_1 * K[1]
+            - (-K[5] * (e0 + e1) - K[6] * (e2 + e3) - K[7] * (e4 + e5));
+        let e10 = K[0] + q_stretch_x_1_1 * K[1] - (-K[5] * e6 - K[6] * e7 - K[7] * e8);
         let e11 = 1.0f64 / e10;
         out[0] = e9 * e11;
         out[1] = omega

@@ -3,13 +3,13 @@
 // values: VALUES; the programs read compounds K computed from them at compile time
 // mass constant: false, symmetric: true; linear in the state: false
 // operation counts after CSE (adds/muls/divs/calls/negs):
-//   mass           92    119    0    0    0
-//   forcing       207    283    0    0    0
-//   forcing_dq    210    280    0    0    0
-//   forcing_du    309    370    0    0    0
-//   mass_v_dq     169    210    0    0    0
-//   outputs       149    193    0    0    0
-//   all           691    759    0    0    0
+//   mass           91    119    0    0    4
+//   forcing       207    283    0    0    8
+//   forcing_dq    210    280    0    0    4
+//   forcing_du    309    370    0    0   24
+//   mass_v_dq     169    210    0    0   16
+//   outputs       147    193    0    0    7
+//   all           690    759    0    0   70
 
 /// The model file this code was generated from (`kanegen inspect` re-derives it).
 pub const SOURCE: (&str, &str) = (
@@ -92,318 +92,237 @@ const fn coefficients(v: &[f64; 10]) -> [f64; NC] {
     ]
 }
 /// Number of compound coefficients.
-const NK: usize = 305;
+const NK: usize = 223;
 /// The compound coefficients the programs read, one per distinct term: a number of the
 /// mode set (its modal integrals, which no value of the model file changes) times a
 /// product of coefficients.
 const fn compounds(c: &[f64; NC]) -> [f64; NK] {
     let [c_a, c_inv_a, c_b, _, c_rho, c_hub_inertia, c_beta1, _, _, c_beta3, _, _] = *c;
     [
-        0.5000000000000004f64 * c_a * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1^2
-        1.3717105668948557f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1
-        1.5847584406191644f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_3_1
-        -0.1933363741082561f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2
-        -0.3388157695230456f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_3_1
-        -5.478224864076083f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2
-        -16.85951987986099f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_3_1^2
+        0.3333333333333335f64 * (c_a * c_a * c_a) * c_b * c_rho + 1.0f64 * c_hub_inertia, // M[theta, theta]
         0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1
-        0.3333333333333335f64 * (c_a * c_a * c_a) * c_b * c_rho, // M[theta, theta]
-        -68.71476773850608f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1 q_transverse_3_1^2
-        16.381822641262552f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1^2 q_transverse_3_1
-        -22.191160504086284f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1^3
-        -36.707042413121194f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_3_1^3
-        -3.5722002698669537f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_2_1 q_transverse_3_1
-        18.704446642292133f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_2_1^2
-        40.33286816333398f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_3_1^2
-        -3.5959708469225493f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^3 q_transverse_2_1
-        -2.6624289537900694f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^3 q_transverse_3_1
-        1.1491931252278205f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^4
-        -29.670935773504006f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_3_1^3
-        229.5894920486487f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2 q_transverse_3_1^2
-        -24.350338703128916f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^3 q_transverse_3_1
-        36.18139138208543f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^4
-        249.9568792321807f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_3_1^4
         1.3053368943387489f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
         2.0640616427452265f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1 q_transverse_3_1
-        -1.4038540040831353f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1^2
-        -1.424911320544964f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
-        -7.538696143924697f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_1^2
-        -21.24113550740085f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_3_1^2
-        1.0f64 * c_hub_inertia, // M[theta, theta]
+        1.4038540040831353f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1^2
+        1.424911320544964f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_1 q_transverse_3_1
+        7.538696143924697f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_1^2
+        21.24113550740085f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_3_1^2
+        0.5000000000000004f64 * c_a * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1^2
+        1.3717105668948557f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1
+        68.71476773850608f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1 q_transverse_3_1^2
+        16.381822641262552f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1^2 q_transverse_3_1
+        22.191160504086284f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1^3
+        1.5847584406191644f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_3_1
+        36.707042413121194f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_3_1^3
+        0.1933363741082561f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2
+        3.5722002698669537f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_2_1 q_transverse_3_1
+        18.704446642292133f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_2_1^2
+        40.33286816333398f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_3_1^2
+        3.5959708469225493f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^3 q_transverse_2_1
+        2.6624289537900694f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^3 q_transverse_3_1
+        1.1491931252278205f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^4
+        0.3388157695230456f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_3_1
+        29.670935773504006f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1 q_transverse_3_1^3
+        5.478224864076083f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2
+        229.5894920486487f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2 q_transverse_3_1^2
+        24.350338703128916f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^3 q_transverse_3_1
+        36.18139138208543f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^4
+        16.85951987986099f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_3_1^2
+        249.9568792321807f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_3_1^4
         0.6778618667868118f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, theta]: q_transverse_1_1
         0.19359540993458704f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, theta]: q_transverse_2_1
         0.040809790025946556f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, theta]: q_transverse_3_1
-        -0.6778618667868118f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, theta]: q_stretch_x_1_1
-        -0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_1_1, theta]
+        0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_1_1, theta]
         0.21216880750601447f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1 q_transverse_2_1
         0.02499341957757128f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1 q_transverse_3_1
-        -1.0666666666666675f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1^2
+        1.0666666666666675f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1^2
         0.7723179013909046f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_2_1 q_transverse_3_1
         3.8628147043003276f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_2_1^2
         13.693479931496546f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_3_1^2
-        -0.19359540993458704f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, theta]: q_stretch_x_1_1
-        -0.09076678688638685f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_2_1, theta]
-        -11.613956902712856f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1 q_transverse_2_1
-        -0.15807824614458188f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1 q_transverse_3_1
+        0.09076678688638685f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_2_1, theta]
+        11.613956902712856f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1 q_transverse_2_1
+        0.15807824614458188f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1 q_transverse_3_1
         1.3899254368947245f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1^2
-        -2.2671025847713686f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_2_1 q_transverse_3_1
+        2.2671025847713686f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_2_1 q_transverse_3_1
         1.0666666666666706f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_2_1^2
         1.8816754628531234f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_3_1^2
-        -0.040809790025946556f64 * c_a * c_b * c_rho, // M[q_transverse_3_1, theta]: q_stretch_x_1_1
-        -0.03241637436974448f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_3_1, theta]
+        0.03241637436974448f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_3_1, theta]
         1.287593711041997f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_1 q_transverse_2_1
-        -31.340841685310647f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_1 q_transverse_3_1
+        31.340841685310647f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_1 q_transverse_3_1
         1.3156263334181857f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_1_1^2
         0.409294630982262f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_2_1 q_transverse_3_1
-        -4.615379095690089f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_2_1^2
-        -1.066666666666667f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_3_1^2
+        4.615379095690089f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_2_1^2
+        1.066666666666667f64 * c_b * c_rho, // M[q_transverse_3_1, theta]: q_transverse_3_1^2
         0.6526684471693744f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_1_1]: q_transverse_2_1
         1.0320308213726133f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_1_1]: q_transverse_3_1
-        -0.712455660272482f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_1_1]: q_transverse_3_1
+        0.712455660272482f64 * c_b * c_rho, // M[q_transverse_2_1, q_stretch_x_1_1]: q_transverse_3_1
         1.0000000000000009f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]
-        -7.191941693845099f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_2_1
-        -5.324857907580139f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_3_1
+        7.191941693845099f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_2_1
+        5.324857907580139f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_3_1
         4.596772500911282f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1^2
-        -1.1891167095025184f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_3_1
+        1.1891167095025184f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_3_1
         6.117367577758476f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_2_1^2
         6.8844131899897265f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_3_1^2
         31.29152570682579f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_2_1
-        -2.9776419151156945f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_3_1
+        2.9776419151156945f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_3_1
         3.891766478131675f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_3_1
-        -10.218030936883967f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_3_1^2
+        10.218030936883967f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_3_1^2
         73.78132313667822f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_3_1
-        -58.49673680162212f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_3_1
+        58.49673680162212f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_2_1 q_transverse_3_1
         12.490056163130877f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_1_1]: q_transverse_2_1^2
         1.0000000000000013f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]
-        -44.38232100817257f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_1_1 q_transverse_2_1
+        44.38232100817257f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_1_1 q_transverse_2_1
         24.980112326261754f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_1_1 q_transverse_3_1
-        -48.70067740625783f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_3_1
+        48.70067740625783f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_3_1
         144.72556552834172f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1^2
         44.73766027775113f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_3_1^2
-        -0.5945583547512592f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_1_1^2
+        0.5945583547512592f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_1_1^2
         414.44132381954626f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_2_1]: q_transverse_2_1 q_transverse_3_1
         1.0000000000000007f64 * c_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]
-        -20.436061873767933f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_1_1 q_transverse_2_1
-        -73.41408482624239f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_1_1 q_transverse_3_1
-        -59.34187154700801f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_2_1 q_transverse_3_1
+        20.436061873767933f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_1_1 q_transverse_2_1
+        73.41408482624239f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_1_1 q_transverse_3_1
+        59.34187154700801f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_2_1 q_transverse_3_1
         999.8275169287228f64 * c_inv_a * c_b * c_rho, // M[q_transverse_3_1, q_transverse_3_1]: q_transverse_3_1^2
-        -1.0000000000000009f64 * c_a * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 u_stretch_x_1_1
+        2.8077080081662706f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
+        15.077392287849394f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
+        42.4822710148017f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_3_1 u_transverse_3_1
         0.3866727482165122f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1
-        -1.3717105668948557f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_2_1
-        -1.5847584406191644f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_3_1
-        10.956449728152165f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1
-        0.3388157695230456f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_3_1
-        33.71903975972198f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_3_1 u_transverse_3_1
-        -0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1
         7.144400539733907f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1 q_transverse_3_1
-        -37.408893284584266f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1^2
-        -80.66573632666795f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_3_1^2
-        -32.763645282525104f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1 q_transverse_3_1
+        37.408893284584266f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1^2
+        80.66573632666795f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_3_1^2
+        32.763645282525104f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1 q_transverse_3_1
         137.42953547701217f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1 q_transverse_3_1 u_transverse_3_1
         66.57348151225885f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1^2 u_transverse_2_1
-        -16.381822641262552f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1^2 u_transverse_3_1
-        68.71476773850608f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_2_1 q_transverse_3_1^2
         110.12112723936357f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_3_1^2 u_transverse_3_1
         10.787912540767648f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^2 u_transverse_1_1 q_transverse_2_1
         7.987286861370208f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^2 u_transverse_1_1 q_transverse_3_1
-        3.5722002698669537f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^2 q_transverse_2_1 u_transverse_3_1
-        -4.596772500911282f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^3 u_transverse_1_1
-        3.5959708469225493f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^3 u_transverse_2_1
-        2.6624289537900694f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^3 u_transverse_3_1
-        22.191160504086284f64 * c_inv_a * c_b * c_rho, // f[theta]: omega u_transverse_1_1 q_transverse_2_1^3
-        36.707042413121194f64 * c_inv_a * c_b * c_rho, // f[theta]: omega u_transverse_1_1 q_transverse_3_1^3
-        -459.1789840972974f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1^2
+        10.956449728152165f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1
+        459.1789840972974f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1^2
         89.01280732051202f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 q_transverse_3_1^2 u_transverse_3_1
         73.05101610938675f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1^2 u_transverse_2_1 q_transverse_3_1
-        -144.72556552834172f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1^3 u_transverse_2_1
-        24.350338703128916f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1^3 u_transverse_3_1
-        29.670935773504006f64 * c_inv_a * c_b * c_rho, // f[theta]: omega u_transverse_2_1 q_transverse_3_1^3
-        -999.8275169287228f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_3_1^3 u_transverse_3_1
-        2.8077080081662706f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
-        -1.3053368943387489f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_2_1
-        -2.0640616427452265f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_3_1
-        15.077392287849394f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
-        1.424911320544964f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_2_1 u_transverse_3_1
-        42.4822710148017f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_3_1 u_transverse_3_1
-        1.4038540040831353f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1 q_transverse_1_1^2
-        7.538696143924697f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1 q_transverse_2_1^2
-        21.24113550740085f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1 q_transverse_3_1^2
-        -2.9920196812954636f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_1 u_transverse_2_1
-        -2.6562460864139426f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_1 u_transverse_3_1
+        33.71903975972198f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_3_1 u_transverse_3_1
+        2.9920196812954636f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_1 u_transverse_2_1
+        2.6562460864139426f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_1 u_transverse_3_1
         2.133333333333335f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_1^2
-        -1.1295154648974153f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_2_1 u_transverse_3_1
-        11.613956902712856f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_2_1^2
-        31.340841685310647f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_3_1^2
+        1.1295154648974153f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_2_1 u_transverse_3_1
         3.8883274941122f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -2.0599116124329018f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
-        -0.6142396552463227f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 u_transverse_2_1 q_transverse_3_1
+        2.0599116124329018f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
+        0.6142396552463227f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 u_transverse_2_1 q_transverse_3_1
         3.9538818223175567f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -0.21216880750601447f64 * c_b * c_rho, // f[theta]: u_transverse_1_1^2 q_transverse_2_1
-        -0.02499341957757128f64 * c_b * c_rho, // f[theta]: u_transverse_1_1^2 q_transverse_3_1
         11.497860776151546f64 * c_b * c_rho, // f[theta]: q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
-        -2.1333333333333413f64 * c_b * c_rho, // f[theta]: q_transverse_2_1 u_transverse_2_1^2
-        -0.409294630982262f64 * c_b * c_rho, // f[theta]: q_transverse_2_1 u_transverse_3_1^2
-        -4.172645556688509f64 * c_b * c_rho, // f[theta]: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        2.2671025847713686f64 * c_b * c_rho, // f[theta]: u_transverse_2_1^2 q_transverse_3_1
+        2.1333333333333413f64 * c_b * c_rho, // f[theta]: q_transverse_2_1 u_transverse_2_1^2
+        4.172645556688509f64 * c_b * c_rho, // f[theta]: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
         2.133333333333334f64 * c_b * c_rho, // f[theta]: q_transverse_3_1 u_transverse_3_1^2
-        -1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
-        -0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
-        -0.08161958005189311f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_3_1
+        1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
+        0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
+        0.08161958005189311f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_3_1
         0.40528473456935143f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2
-        -1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
-        -0.7019270020415677f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_1_1^2
-        -3.7693480719623484f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_2_1^2
-        -10.620567753700424f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_3_1^2
-        1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega u_stretch_x_1_1
-        0.6858552834474279f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1
-        0.7923792203095822f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1
-        -5.393956270383824f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_2_1
-        -3.993643430685104f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_3_1
-        2.298386250455641f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^3
-        -34.35738386925304f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_3_1^2
-        8.190911320631276f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^2 q_transverse_3_1
-        -11.095580252043142f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^3
-        -18.353521206560597f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1^3
-        7.191941693845099f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1 u_transverse_2_1
-        5.324857907580139f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1 u_transverse_3_1
-        4.766167120728871f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1 u_transverse_3_1
-        -25.174158129067315f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1^2
-        -66.8969099466885f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_3_1^2
-        -12.234735155516953f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        1.1891167095025184f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
-        -13.768826379979453f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -24.980112326261754f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
-        48.27870586473815f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_3_1^2
-        20.436061873767933f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        8.598289684999202f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1^2 q_transverse_3_1
-        -12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
+        0.7019270020415677f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_1_1^2
+        3.7693480719623484f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_2_1^2
+        10.620567753700424f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_3_1^2
+        1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
         2.5676820662834348f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_1_1 u_transverse_2_1
         2.6062592472588f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_1_1 u_transverse_3_1
-        -19.33958631131351f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_1 u_transverse_2_1
+        19.33958631131351f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_1 u_transverse_2_1
         0.5152758096510925f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_1 u_transverse_3_1
-        -0.9303961475354865f64 * c_b * c_rho, // f[q_transverse_1_1]: omega u_transverse_2_1 q_transverse_3_1
-        -58.72780154830374f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_3_1 u_transverse_3_1
-        0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega u_stretch_x_1_1
-        -0.1694078847615228f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1
-        -33.286740756129426f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1^2
-        -1.7861001349334769f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^2 q_transverse_3_1
-        -1.7979854234612747f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^3
-        -36.525508054693375f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1^2 q_transverse_3_1
+        0.9303961475354865f64 * c_b * c_rho, // f[q_transverse_1_1]: omega u_transverse_2_1 q_transverse_3_1
+        58.72780154830374f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_3_1 u_transverse_3_1
+        5.393956270383824f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_2_1
+        3.993643430685104f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_3_1
+        2.298386250455641f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^3
+        0.6858552834474279f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1
+        34.35738386925304f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1 q_transverse_3_1^2
+        8.190911320631276f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^2 q_transverse_3_1
+        11.095580252043142f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^3
+        0.7923792203095822f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1
+        18.353521206560597f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_3_1^3
+        12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
+        4.766167120728871f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1 u_transverse_3_1
+        25.174158129067315f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1^2
+        66.8969099466885f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_3_1^2
+        12.234735155516953f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        13.768826379979453f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
+        48.27870586473815f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_2_1 u_transverse_3_1^2
+        8.598289684999202f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_2_1^2 q_transverse_3_1
+        1.445671957186579f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_1 u_transverse_3_1
+        6.963655606608809f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_2_1 u_transverse_3_1
+        3.3540562947239847f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_3_1 u_transverse_3_1
+        33.286740756129426f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1^2
+        1.7861001349334769f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^2 q_transverse_3_1
+        1.7979854234612747f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^3
+        36.525508054693375f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1^2 q_transverse_3_1
         72.36278276417086f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1^3
-        -14.835467886752003f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1^3
-        44.38232100817257f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        0.1694078847615228f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1
+        14.835467886752003f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_3_1^3
         17.196579369998403f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_3_1
         2.3830835603644354f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_1^2 q_transverse_3_1
-        48.70067740625783f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1 u_transverse_3_1
-        -369.70366354179515f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_3_1^2
-        -89.47532055550226f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        -485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
-        -2.5676820662834348f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_1 u_transverse_1_1
-        1.445671957186579f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_1 u_transverse_3_1
-        19.33958631131351f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_1_1 q_transverse_2_1
-        0.9303961475354865f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_1_1 q_transverse_3_1
-        -6.963655606608809f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_2_1 u_transverse_3_1
-        -3.3540562947239847f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_3_1 u_transverse_3_1
-        0.08161958005189311f64 * c_a * c_b * c_rho, // f[q_transverse_3_1]: omega u_stretch_x_1_1
-        -55.06056361968179f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_1_1 q_transverse_3_1^2
-        -1.3312144768950347f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_1_1^3
-        -44.50640366025601f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_2_1 q_transverse_3_1^2
-        -12.175169351564458f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_2_1^3
+        485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
+        369.70366354179515f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: q_transverse_2_1 u_transverse_3_1^2
+        89.47532055550226f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
+        55.06056361968179f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_1_1 q_transverse_3_1^2
+        1.3312144768950347f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_1_1^3
+        44.50640366025601f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_2_1 q_transverse_3_1^2
+        12.175169351564458f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_2_1^3
         499.9137584643614f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: omega^2 q_transverse_3_1^3
         96.5574117294763f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_1_1 u_transverse_2_1 q_transverse_3_1
-        73.41408482624239f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        59.34187154700801f64 * c_inv_a * c_b * c_rho, // f[q_transverse_3_1]: u_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        -3806.5462663914545f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_1]: q_transverse_3_1
-        -2.6062592472588f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_1_1 u_transverse_1_1
-        -1.445671957186579f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_1_1 u_transverse_2_1
-        -0.5152758096510925f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_1_1 q_transverse_2_1
-        58.72780154830374f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_1_1 q_transverse_3_1
-        6.963655606608809f64 * c_b * c_rho, // f[q_transverse_3_1]: omega q_transverse_2_1 u_transverse_2_1
-        3.3540562947239847f64 * c_b * c_rho, // f[q_transverse_3_1]: omega u_transverse_2_1 q_transverse_3_1
+        3806.5462663914545f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_3_1]: q_transverse_3_1
         21.575825081535296f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1
         15.974573722740416f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_3_1
-        -74.81778656916853f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -161.3314726533359f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 q_transverse_3_1 u_transverse_3_1
-        -13.790317502733846f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1^2 u_transverse_1_1
-        -10.787912540767648f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_2_1
-        -7.987286861370208f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_3_1
+        74.81778656916853f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        161.3314726533359f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 q_transverse_3_1 u_transverse_3_1
+        13.790317502733846f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1^2 u_transverse_1_1
         6.895158751366923f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega^2 q_transverse_1_1^2
-        37.408893284584266f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_2_1
-        80.66573632666795f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_3_1
         133.1469630245177f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
         146.1020322187735f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_2_1 u_transverse_2_1 q_transverse_3_1
-        -918.3579681945948f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        -434.1766965850252f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_2_1^2 u_transverse_2_1
-        -66.57348151225885f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1
-        -73.05101610938675f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_3_1
+        918.3579681945948f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_2_1 q_transverse_3_1 u_transverse_3_1
+        434.1766965850252f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_2_1^2 u_transverse_2_1
         217.0883482925126f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega^2 q_transverse_2_1^2
-        459.1789840972974f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_2_1]: omega^2 q_transverse_2_1 q_transverse_3_1
         220.24225447872715f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_1]: omega q_transverse_1_1 q_transverse_3_1 u_transverse_3_1
         178.02561464102405f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_1]: omega q_transverse_2_1 q_transverse_3_1 u_transverse_3_1
-        -2999.4825507861688f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_1]: omega q_transverse_3_1^2 u_transverse_3_1
-        -110.12112723936357f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_3_1]: omega^2 q_transverse_1_1 q_transverse_3_1
-        -89.01280732051202f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_3_1]: omega^2 q_transverse_2_1 q_transverse_3_1
+        2999.4825507861688f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_3_1]: omega q_transverse_3_1^2 u_transverse_3_1
         1499.7412753930844f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_3_1, q_transverse_3_1]: omega^2 q_transverse_3_1^2
-        -0.3866727482165122f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_transverse_1_1
-        -7.144400539733907f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_transverse_1_1 q_transverse_2_1 q_transverse_3_1
-        -2.8077080081662706f64 * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_stretch_x_1_1 q_transverse_1_1
-        -10.956449728152165f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_transverse_2_1
-        32.763645282525104f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_transverse_1_1 q_transverse_2_1 q_transverse_3_1
-        -15.077392287849394f64 * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_stretch_x_1_1 q_transverse_2_1
-        -33.71903975972198f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, theta]: omega q_transverse_3_1
-        -137.42953547701217f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, theta]: omega q_transverse_1_1 q_transverse_2_1 q_transverse_3_1
-        -42.4822710148017f64 * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, theta]: omega q_stretch_x_1_1 q_transverse_3_1
         4.26666666666667f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1
-        -0.42433761501202893f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1
-        -0.04998683915514256f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_1_1]: u_transverse_1_1 q_transverse_3_1
-        -9.193545001822564f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1
-        -50.34831625813463f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1
-        -133.793819893377f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_3_1
+        0.42433761501202893f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1
+        0.04998683915514256f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_1_1]: u_transverse_1_1 q_transverse_3_1
+        9.193545001822564f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1
+        50.34831625813463f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1
+        133.793819893377f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_3_1
         23.22791380542571f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_2_1]: q_transverse_1_1 u_transverse_2_1
-        -4.266666666666683f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1
+        4.266666666666683f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1
         4.534205169542737f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_2_1]: u_transverse_2_1 q_transverse_3_1
-        -289.45113105668344f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1
-        -739.4073270835903f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, q_transverse_2_1]: u_transverse_2_1 q_transverse_3_1
+        289.45113105668344f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1
+        739.4073270835903f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, q_transverse_2_1]: u_transverse_2_1 q_transverse_3_1
         62.68168337062129f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_3_1]: q_transverse_1_1 u_transverse_3_1
-        -0.818589261964524f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_3_1]: q_transverse_2_1 u_transverse_3_1
+        0.818589261964524f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_3_1]: q_transverse_2_1 u_transverse_3_1
         4.266666666666668f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_3_1]: q_transverse_3_1 u_transverse_3_1
-        -1999.6550338574457f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, q_transverse_3_1]: q_transverse_3_1 u_transverse_3_1
-        -2.133333333333335f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_1_1]: q_transverse_1_1 v_transverse_1_1
+        1999.6550338574457f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_3_1, q_transverse_3_1]: q_transverse_3_1 u_transverse_3_1
         2.779850873789449f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_1_1]: q_transverse_1_1 v_transverse_2_1
         2.6312526668363714f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_1_1]: q_transverse_1_1 v_transverse_3_1
-        9.193545001822564f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 v_transverse_1_1
-        12.234735155516953f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 v_transverse_2_1
-        13.768826379979453f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_3_1, q_transverse_1_1]: q_transverse_1_1 v_transverse_3_1
         7.725629408600655f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_2_1]: v_transverse_1_1 q_transverse_2_1
-        2.1333333333333413f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_2_1]: q_transverse_2_1 v_transverse_2_1
-        -9.230758191380177f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_2_1]: q_transverse_2_1 v_transverse_3_1
-        289.45113105668344f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 v_transverse_2_1
-        89.47532055550226f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_3_1, q_transverse_2_1]: q_transverse_2_1 v_transverse_3_1
+        9.230758191380177f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_2_1]: q_transverse_2_1 v_transverse_3_1
         27.38695986299309f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_3_1]: v_transverse_1_1 q_transverse_3_1
         3.7633509257062467f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_3_1]: v_transverse_2_1 q_transverse_3_1
-        -2.133333333333334f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_3_1]: q_transverse_3_1 v_transverse_3_1
-        1999.6550338574457f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_3_1, q_transverse_3_1]: q_transverse_3_1 v_transverse_3_1
+        0.16666666666666674f64 * (c_a * c_a * c_a) * c_b * c_rho
+            + 0.5f64 * c_hub_inertia, // energy: omega^2
         0.2500000000000002f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1^2
-        -0.09666818705412805f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2
-        -2.7391124320380413f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2
-        -8.429759939930495f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2
-        0.5000000000000007f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
-        0.5000000000000003f64 * c_a * c_b * c_rho, // energy: u_transverse_3_1^2
-        0.16666666666666674f64 * (c_a * c_a * c_a) * c_b * c_rho, // energy: omega^2
+        0.09666818705412805f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2
         9.352223321146067f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1^2
         20.16643408166699f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_3_1^2
         0.5745965626139102f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^4
+        2.7391124320380413f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2
         114.79474602432435f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2 q_transverse_3_1^2
         18.090695691042715f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^4
+        8.429759939930495f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^2
         124.97843961609036f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_3_1^4
-        3.058683788879238f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1^2
-        3.4422065949948633f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_3_1^2
-        22.368830138875566f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_3_1^2
         0.6168502750680854f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_1_1^2
         6.181181684163099f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_1^2
+        3.058683788879238f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1^2
+        3.4422065949948633f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_3_1^2
         242.75940925668584f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_1^2
+        22.368830138875566f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_2_1^2 u_transverse_3_1^2
+        0.5000000000000007f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
         1903.2731331957273f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_3_1^2
-        0.5f64 * c_hub_inertia, // energy: omega^2
+        0.5000000000000003f64 * c_a * c_b * c_rho, // energy: u_transverse_3_1^2
     ]
 }
 /// Number of gains (run-time matrix products the acceleration reads).
@@ -491,111 +410,106 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_2_1 = q[3];
         let q_transverse_3_1 = q[4];
         let e0 = q_transverse_3_1 * q_transverse_3_1;
-        let e1 = q_transverse_2_1 * K[11];
-        let e2 = e0 * K[12];
-        let e3 = e0 * K[19];
-        let e4 = q_transverse_1_1 * K[31] + q_transverse_2_1 * K[32]
-            + q_transverse_3_1 * K[33];
-        let e5 = K[35]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[36] + q_transverse_3_1 * K[37]
-                    + q_transverse_1_1 * K[38])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[39] + q_transverse_2_1 * K[40])
-            + q_stretch_x_1_1 * K[34] + e0 * K[41];
-        let e6 = K[43]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[44] + q_transverse_3_1 * K[45]
-                    + q_transverse_1_1 * K[46])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[47] + q_transverse_2_1 * K[48])
-            + q_stretch_x_1_1 * K[42] + e0 * K[49];
-        let e7 = K[51]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[52] + q_transverse_3_1 * K[53]
-                    + q_transverse_1_1 * K[54])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[55] + q_transverse_2_1 * K[56])
-            + q_stretch_x_1_1 * K[50] + e0 * K[57];
-        let e8 = q_transverse_1_1 * K[26] + q_transverse_2_1 * K[58]
-            + q_transverse_3_1 * K[59];
-        let e9 = q_transverse_1_1 * K[58] + q_transverse_2_1 * K[28]
-            + q_transverse_3_1 * K[60];
-        let e10 = q_transverse_1_1 * K[59] + q_transverse_2_1 * K[60]
-            + q_transverse_3_1 * K[29];
+        let e1 = -q_transverse_2_1 * K[12];
+        let e2 = -e0 * K[14];
+        let e3 = -e0 * K[23];
+        let e4 = q_transverse_1_1 * K[30] + q_transverse_2_1 * K[31]
+            + q_transverse_3_1 * K[32];
+        let e5 = q_transverse_1_1
+            * (q_transverse_2_1 * K[34] + q_transverse_3_1 * K[35]
+                - q_transverse_1_1 * K[36])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[37] + q_transverse_2_1 * K[38])
+            - q_stretch_x_1_1 * K[30] + e0 * K[39] - K[33];
+        let e6 = q_transverse_1_1
+            * (q_transverse_1_1 * K[43] - q_transverse_2_1 * K[41]
+                - q_transverse_3_1 * K[42])
+            + q_transverse_2_1 * (q_transverse_2_1 * K[45] - q_transverse_3_1 * K[44])
+            - q_stretch_x_1_1 * K[31] + e0 * K[46] - K[40];
+        let e7 = q_transverse_1_1
+            * (q_transverse_2_1 * K[48] - q_transverse_3_1 * K[49]
+                + q_transverse_1_1 * K[50])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[51] - q_transverse_2_1 * K[52])
+            - q_stretch_x_1_1 * K[32] - e0 * K[53] - K[47];
+        let e8 = q_transverse_2_1 * K[54] - q_transverse_1_1 * K[4]
+            + q_transverse_3_1 * K[55];
+        let e9 = q_transverse_1_1 * K[54] - q_transverse_2_1 * K[6]
+            - q_transverse_3_1 * K[56];
+        let e10 = q_transverse_1_1 * K[55] - q_transverse_2_1 * K[56]
+            - q_transverse_3_1 * K[7];
         let e11 = q_transverse_1_1
-            * (q_transverse_2_1 * K[68] + q_transverse_3_1 * K[69]
-                + q_transverse_1_1 * K[16])
-            + q_transverse_2_1 * (e1 + q_transverse_3_1 * K[70]) + e0 * K[71];
-        let e12 = q_transverse_3_1 * K[73];
+            * (q_transverse_2_1 * K[64] - q_transverse_3_1 * K[65]
+                - q_transverse_1_1 * K[19])
+            + q_transverse_2_1 * (e1 + q_transverse_3_1 * K[66]) - e0 * K[67];
+        let e12 = -q_transverse_3_1 * K[69];
         let e13 = e2
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[69] + q_transverse_3_1 * K[72]
-                    + q_transverse_1_1 * K[17])
-            + q_transverse_2_1 * (e12 + q_transverse_2_1 * K[74]);
+                * (q_transverse_3_1 * K[68] - q_transverse_2_1 * K[65]
+                    - q_transverse_1_1 * K[20])
+            + q_transverse_2_1 * (e12 + q_transverse_2_1 * K[70]);
         let e14 = e3
             + q_transverse_1_1
-                * (e12 + q_transverse_2_1 * K[70] + q_transverse_1_1 * K[81])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[82] + q_transverse_2_1 * K[21]);
-        out[0] = K[8] + K[30]
+                * (e12 + q_transverse_2_1 * K[66] - q_transverse_1_1 * K[77])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[78] - q_transverse_2_1 * K[26]);
+        out[0] = K[0]
             + q_transverse_1_1
                 * (q_transverse_1_1
-                    * (K[3]
-                        + q_transverse_1_1
-                            * (q_transverse_2_1 * K[16] + q_transverse_3_1 * K[17]
-                                + q_transverse_1_1 * K[18])
+                    * (q_transverse_1_1
+                        * (q_transverse_1_1 * K[21] - q_transverse_2_1 * K[19]
+                            - q_transverse_3_1 * K[20])
                         + q_transverse_2_1
-                            * (q_transverse_3_1 * K[13] + q_transverse_2_1 * K[14])
-                        + q_stretch_x_1_1 * K[26] + e0 * K[15])
+                            * (q_transverse_2_1 * K[17] - q_transverse_3_1 * K[16])
+                        - q_stretch_x_1_1 * K[4] + e0 * K[18] - K[15])
                     + q_transverse_2_1
-                        * (K[1] + q_transverse_2_1 * (q_transverse_3_1 * K[10] + e1)
-                            + q_stretch_x_1_1 * K[24] + e0 * K[9])
-                    + q_transverse_3_1 * (K[2] + q_stretch_x_1_1 * K[25] + e2))
+                        * (K[9] + q_transverse_2_1 * (q_transverse_3_1 * K[11] + e1)
+                            + q_stretch_x_1_1 * K[2] - e0 * K[10])
+                    + q_transverse_3_1 * (K[13] + q_stretch_x_1_1 * K[3] + e2))
             + q_transverse_2_1
                 * (q_transverse_2_1
-                    * (K[5]
-                        + q_transverse_2_1
-                            * (q_transverse_3_1 * K[21] + q_transverse_2_1 * K[22])
-                        + q_stretch_x_1_1 * K[28] + e0 * K[20])
-                    + q_transverse_3_1 * (K[4] + q_stretch_x_1_1 * K[27] + e3))
-            + q_stretch_x_1_1 * (K[7] + e0 * K[29] + q_stretch_x_1_1 * K[0])
-            + e0 * (K[6] + e0 * K[23]);
+                    * (q_transverse_2_1
+                        * (q_transverse_2_1 * K[27] - q_transverse_3_1 * K[26])
+                        - q_stretch_x_1_1 * K[6] + e0 * K[25] - K[24])
+                    + q_transverse_3_1 * (e3 - q_stretch_x_1_1 * K[5] - K[22]))
+            + q_stretch_x_1_1 * (K[1] - e0 * K[7] + q_stretch_x_1_1 * K[8])
+            + e0 * (e0 * K[29] - K[28]);
         out[1] = e4;
         out[2] = e5;
         out[3] = e6;
         out[4] = e7;
         out[5] = e4;
-        out[6] = K[0];
+        out[6] = K[8];
         out[7] = e8;
         out[8] = e9;
         out[9] = e10;
         out[10] = e5;
         out[11] = e8;
-        out[12] = K[61]
+        out[12] = K[57]
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[62] + q_transverse_3_1 * K[63]
-                    + q_transverse_1_1 * K[64])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[65] + q_transverse_2_1 * K[66])
-            + e0 * K[67];
+                * (q_transverse_1_1 * K[60] - q_transverse_2_1 * K[58]
+                    - q_transverse_3_1 * K[59])
+            + q_transverse_2_1 * (q_transverse_2_1 * K[62] - q_transverse_3_1 * K[61])
+            + e0 * K[63];
         out[13] = e11;
         out[14] = e13;
         out[15] = e6;
         out[16] = e9;
         out[17] = e11;
-        out[18] = K[75]
+        out[18] = K[71]
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[76] + q_transverse_3_1 * K[77]
-                    + q_transverse_1_1 * K[66])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[78] + q_transverse_2_1 * K[79])
-            + e0 * K[80];
+                * (q_transverse_3_1 * K[73] - q_transverse_2_1 * K[72]
+                    + q_transverse_1_1 * K[62])
+            + q_transverse_2_1 * (q_transverse_2_1 * K[75] - q_transverse_3_1 * K[74])
+            + e0 * K[76];
         out[19] = e14;
         out[20] = e7;
         out[21] = e10;
         out[22] = e13;
         out[23] = e14;
-        out[24] = K[83]
+        out[24] = K[79]
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[84] + q_transverse_3_1 * K[85]
-                    + q_transverse_1_1 * K[67])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[86] + q_transverse_2_1 * K[80])
-            + e0 * K[87];
+                * (q_transverse_1_1 * K[63] - q_transverse_2_1 * K[80]
+                    - q_transverse_3_1 * K[81])
+            + q_transverse_2_1 * (q_transverse_2_1 * K[76] - q_transverse_3_1 * K[82])
+            + e0 * K[83];
     }
     fn forcing(
         &self,
@@ -617,210 +531,211 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_3_1 = q[4];
         let u_transverse_3_1 = u[4];
         let e0 = q_transverse_3_1 * q_transverse_3_1;
-        let e1 = q_transverse_2_1 * K[14];
-        let e2 = u_transverse_1_1 * K[108];
-        let e3 = u_transverse_2_1 * K[121];
-        let e4 = u_transverse_3_1 * K[122];
-        let e5 = u_transverse_3_1 * K[124];
+        let e1 = q_transverse_2_1 * K[17];
+        let e2 = -u_transverse_1_1 * K[60];
+        let e3 = -u_transverse_2_1 * K[2];
+        let e4 = -u_transverse_3_1 * K[3];
+        let e5 = u_transverse_3_1 * K[5];
         let e6 = u_transverse_3_1 * u_transverse_3_1;
-        let e7 = q_stretch_x_1_1 * K[58];
-        let e8 = e0 * K[161];
-        let e9 = q_stretch_x_1_1 * K[59];
-        let e10 = u_transverse_2_1 * K[170] + u_transverse_3_1 * K[171]
-            + u_transverse_1_1 * K[109];
-        let e11 = u_transverse_2_1 * K[171] + u_transverse_3_1 * K[172]
-            + u_transverse_1_1 * K[110];
-        let e12 = q_stretch_x_1_1 * K[60];
-        let e13 = u_transverse_2_1 * K[173] + u_transverse_3_1 * K[175]
-            + u_transverse_1_1 * K[194];
+        let e7 = q_stretch_x_1_1 * K[54];
+        let e8 = -e0 * K[132];
+        let e9 = q_stretch_x_1_1 * K[55];
+        let e10 = u_transverse_3_1 * K[61] - u_transverse_2_1 * K[141]
+            + u_transverse_1_1 * K[19];
+        let e11 = u_transverse_2_1 * K[61] - u_transverse_3_1 * K[142]
+            + u_transverse_1_1 * K[20];
+        let e12 = -q_stretch_x_1_1 * K[56];
+        let e13 = -K[153];
+        let e14 = u_transverse_3_1 * K[80] - u_transverse_2_1 * K[73]
+            + u_transverse_1_1 * K[156];
         out[0] = omega
             * (q_transverse_1_1
                 * (q_transverse_1_1
                     * (q_transverse_1_1
-                        * (e2 + u_transverse_2_1 * K[109] + u_transverse_3_1 * K[110])
+                        * (e2 + u_transverse_2_1 * K[19] + u_transverse_3_1 * K[20])
                         + q_transverse_2_1
-                            * (u_transverse_1_1 * K[105] + u_transverse_2_1 * K[97]
-                                + u_transverse_3_1 * K[107])
+                            * (u_transverse_1_1 * K[95] - u_transverse_2_1 * K[89]
+                                + u_transverse_3_1 * K[16])
                         + q_transverse_3_1
-                            * (u_transverse_1_1 * K[106] + u_transverse_2_1 * K[107]
-                                + u_transverse_3_1 * K[98]) + u_stretch_x_1_1 * K[126])
+                            * (u_transverse_1_1 * K[96] + u_transverse_2_1 * K[16]
+                                - u_transverse_3_1 * K[90]) + u_stretch_x_1_1 * K[4])
                     + q_transverse_2_1
                         * (q_transverse_2_1
-                            * (u_transverse_1_1 * K[97] + u_transverse_2_1 * K[101]
-                                + u_transverse_3_1 * K[102])
+                            * (u_transverse_2_1 * K[93] - u_transverse_1_1 * K[89]
+                                - u_transverse_3_1 * K[11])
                             + q_transverse_3_1
-                                * (u_transverse_1_1 * K[96] + u_transverse_2_1 * K[99]
-                                    + u_transverse_3_1 * K[100]) + u_stretch_x_1_1 * K[121])
+                                * (u_transverse_1_1 * K[88] - u_transverse_2_1 * K[91]
+                                    + u_transverse_3_1 * K[92]) - u_stretch_x_1_1 * K[2])
                     + q_transverse_3_1
                         * (q_transverse_3_1
-                            * (u_transverse_1_1 * K[98] + u_transverse_2_1 * K[103]
-                                + u_transverse_3_1 * K[104]) + u_stretch_x_1_1 * K[122])
-                    + q_stretch_x_1_1 * (u_transverse_1_1 * K[120] + e3 + e4)
-                    + u_transverse_1_1 * K[89] + u_transverse_2_1 * K[90]
-                    + u_transverse_3_1 * K[91])
+                            * (u_transverse_2_1 * K[10] - u_transverse_1_1 * K[90]
+                                + u_transverse_3_1 * K[94]) - u_stretch_x_1_1 * K[3])
+                    + q_stretch_x_1_1 * (u_transverse_1_1 * K[84] + e3 + e4)
+                    + u_transverse_1_1 * K[87] - u_transverse_2_1 * K[9]
+                    - u_transverse_3_1 * K[13])
                 + q_transverse_2_1
                     * (q_transverse_2_1
                         * (q_transverse_2_1
-                            * (u_transverse_1_1 * K[111] + u_transverse_2_1 * K[116]
-                                + u_transverse_3_1 * K[117])
+                            * (u_transverse_1_1 * K[12] - u_transverse_2_1 * K[75]
+                                + u_transverse_3_1 * K[26])
                             + q_transverse_3_1
-                                * (u_transverse_1_1 * K[102] + u_transverse_2_1 * K[115]
-                                    + u_transverse_3_1 * K[113]) + u_stretch_x_1_1 * K[127])
+                                * (u_transverse_2_1 * K[100] - u_transverse_1_1 * K[11]
+                                    - u_transverse_3_1 * K[98]) + u_stretch_x_1_1 * K[6])
                         + q_transverse_3_1
                             * (q_transverse_3_1
-                                * (u_transverse_1_1 * K[103] + u_transverse_2_1 * K[113]
-                                    + u_transverse_3_1 * K[114]) + u_stretch_x_1_1 * K[124])
+                                * (u_transverse_1_1 * K[10] - u_transverse_2_1 * K[98]
+                                    + u_transverse_3_1 * K[99]) + u_stretch_x_1_1 * K[5])
                         + q_stretch_x_1_1
-                            * (u_transverse_1_1 * K[121] + u_transverse_2_1 * K[123]
-                                + e5) + u_transverse_1_1 * K[90] + u_transverse_2_1 * K[92]
-                        + u_transverse_3_1 * K[93])
+                            * (u_transverse_2_1 * K[85] - u_transverse_1_1 * K[2] + e5)
+                        - u_transverse_1_1 * K[9] + u_transverse_2_1 * K[97]
+                        + u_transverse_3_1 * K[22])
                 + q_transverse_3_1
                     * (q_transverse_3_1
                         * (q_transverse_3_1
-                            * (u_transverse_1_1 * K[112] + u_transverse_2_1 * K[118]
-                                + u_transverse_3_1 * K[119]) + u_stretch_x_1_1 * K[128])
+                            * (u_transverse_1_1 * K[14] + u_transverse_2_1 * K[23]
+                                - u_transverse_3_1 * K[83]) + u_stretch_x_1_1 * K[7])
                         + q_stretch_x_1_1
-                            * (u_transverse_1_1 * K[122] + u_transverse_2_1 * K[124]
-                                + u_transverse_3_1 * K[125]) + u_transverse_1_1 * K[91]
-                        + u_transverse_2_1 * K[93] + u_transverse_3_1 * K[94])
-                + u_stretch_x_1_1 * (K[95] + q_stretch_x_1_1 * K[88]))
+                            * (u_transverse_2_1 * K[5] - u_transverse_1_1 * K[3]
+                                + u_transverse_3_1 * K[86]) - u_transverse_1_1 * K[13]
+                        + u_transverse_2_1 * K[22] + u_transverse_3_1 * K[101])
+                + u_stretch_x_1_1 * (-q_stretch_x_1_1 * K[57] - K[1]))
             + u_transverse_1_1
                 * (q_transverse_1_1
-                    * (u_transverse_2_1 * K[129] + u_transverse_3_1 * K[130]
-                        + u_transverse_1_1 * K[131])
+                    * (u_transverse_1_1 * K[104] - u_transverse_2_1 * K[102]
+                        - u_transverse_3_1 * K[103])
                     + q_transverse_2_1
-                        * (u_transverse_2_1 * K[135] + u_transverse_3_1 * K[136]
-                            + u_transverse_1_1 * K[139])
+                        * (u_transverse_2_1 * K[106] - u_transverse_3_1 * K[107]
+                            - u_transverse_1_1 * K[34])
                     + q_transverse_3_1
-                        * (u_transverse_2_1 * K[137] + u_transverse_3_1 * K[138]
-                            + u_transverse_1_1 * K[140]))
+                        * (u_transverse_3_1 * K[109] - u_transverse_2_1 * K[108]
+                            - u_transverse_1_1 * K[35]))
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[133] + q_transverse_2_1 * K[142]
-                        + q_transverse_3_1 * K[145])
+                    * (q_transverse_3_1 * K[44] + q_transverse_1_1 * K[41]
+                        - q_transverse_2_1 * K[111])
                     + u_transverse_3_1
-                        * (q_transverse_1_1 * K[132] + q_transverse_2_1 * K[141]
-                            + q_transverse_3_1 * K[144]))
-            + (q_transverse_1_1 * K[134] + q_transverse_2_1 * K[143]
-                + q_transverse_3_1 * K[146]) * e6;
+                        * (q_transverse_2_1 * K[110] - q_transverse_1_1 * K[105]
+                            - q_transverse_3_1 * K[112]))
+            + (q_transverse_1_1 * K[49] - q_transverse_2_1 * K[51]
+                + q_transverse_3_1 * K[113]) * e6;
         out[1] = omega
             * (omega
-                * (K[150] + q_stretch_x_1_1 * K[0]
+                * (K[117] + q_stretch_x_1_1 * K[8]
                     + q_transverse_1_1
-                        * (q_transverse_2_1 * K[58] + q_transverse_3_1 * K[59]
-                            + q_transverse_1_1 * K[152])
+                        * (q_transverse_2_1 * K[54] + q_transverse_3_1 * K[55]
+                            - q_transverse_1_1 * K[118])
                     + q_transverse_2_1
-                        * (q_transverse_3_1 * K[60] + q_transverse_2_1 * K[153])
-                    + e0 * K[154]) + u_transverse_1_1 * K[147]
-                + u_transverse_2_1 * K[148] + u_transverse_3_1 * K[149])
-            + u_transverse_1_1 * (e3 + e4 + u_transverse_1_1 * K[126])
-            + u_transverse_2_1 * (e5 + u_transverse_2_1 * K[127])
-            + q_stretch_x_1_1 * K[151] + K[128] * e6;
+                        * (-q_transverse_3_1 * K[56] - q_transverse_2_1 * K[119])
+                    - e0 * K[120]) - u_transverse_1_1 * K[114]
+                - u_transverse_2_1 * K[115] - u_transverse_3_1 * K[116])
+            + u_transverse_1_1 * (e3 + e4 + u_transverse_1_1 * K[4])
+            + u_transverse_2_1 * (e5 + u_transverse_2_1 * K[6])
+            - q_stretch_x_1_1 * K[121] + K[7] * e6;
         out[2] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[3] + q_transverse_2_1 * (q_transverse_3_1 * K[13] + e1)
-                        + q_stretch_x_1_1 * K[26] + e0 * K[15]
+                    * (q_transverse_2_1 * (e1 - q_transverse_3_1 * K[16])
+                        - q_stretch_x_1_1 * K[4] + e0 * K[18] - K[15]
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[158] + q_transverse_3_1 * K[159]
-                                + q_transverse_1_1 * K[160]))
+                            * (q_transverse_1_1 * K[130] - q_transverse_2_1 * K[128]
+                                - q_transverse_3_1 * K[129]))
                     + q_transverse_2_1
-                        * (K[156]
+                        * (K[131]
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[162] + q_transverse_2_1 * K[163])
-                            + e7 + e8) + q_transverse_3_1 * (K[157] + e9 + e0 * K[164]))
+                                * (q_transverse_3_1 * K[133] - q_transverse_2_1 * K[134])
+                            + e7 + e8) + q_transverse_3_1 * (K[135] + e9 - e0 * K[136]))
                 + u_transverse_2_1
-                    * (q_transverse_1_1 * K[178] + q_transverse_2_1 * K[180]
-                        + q_transverse_3_1 * K[182])
+                    * (q_transverse_1_1 * K[122] - q_transverse_2_1 * K[124]
+                        - q_transverse_3_1 * K[126])
                 + u_transverse_3_1
-                    * (q_transverse_1_1 * K[179] + q_transverse_2_1 * K[181]
-                        + q_transverse_3_1 * K[183]) + u_stretch_x_1_1 * K[155])
+                    * (q_transverse_1_1 * K[123] + q_transverse_2_1 * K[125]
+                        - q_transverse_3_1 * K[127]) + u_stretch_x_1_1 * K[114])
             + u_transverse_1_1
                 * (q_transverse_1_1
-                    * (e2 + u_transverse_2_1 * K[165] + u_transverse_3_1 * K[166])
+                    * (e2 + u_transverse_2_1 * K[58] + u_transverse_3_1 * K[59])
                     + q_transverse_2_1 * e10 + q_transverse_3_1 * e11)
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[168] + q_transverse_2_1 * K[111]
-                        + q_transverse_3_1 * K[176])
+                    * (q_transverse_2_1 * K[12] - q_transverse_1_1 * K[139]
+                        + q_transverse_3_1 * K[144])
                     + u_transverse_3_1
-                        * (q_transverse_1_1 * K[167] + q_transverse_2_1 * K[173]
-                            + q_transverse_3_1 * K[175]))
+                        * (q_transverse_1_1 * K[138] - q_transverse_2_1 * K[73]
+                            + q_transverse_3_1 * K[80]))
             + e6
-                * (q_transverse_1_1 * K[169] + q_transverse_2_1 * K[174]
-                    + q_transverse_3_1 * K[112]) + q_transverse_1_1 * K[177];
+                * (q_transverse_2_1 * K[143] - q_transverse_1_1 * K[140]
+                    + q_transverse_3_1 * K[14]) - q_transverse_1_1 * K[137];
         out[3] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[156] + e7 + e8
+                    * (K[131] + e7 + e8
                         + q_transverse_1_1
-                            * (e1 + q_transverse_3_1 * K[187]
-                                + q_transverse_1_1 * K[188])
+                            * (e1 - q_transverse_3_1 * K[149]
+                                - q_transverse_1_1 * K[150])
                         + q_transverse_2_1
-                            * (q_transverse_3_1 * K[10] + q_transverse_2_1 * K[186]))
+                            * (q_transverse_3_1 * K[11] - q_transverse_2_1 * K[148]))
                     + q_transverse_2_1
-                        * (K[5] + q_stretch_x_1_1 * K[28] + e0 * K[20]
+                        * (e0 * K[25] - q_stretch_x_1_1 * K[6] - K[24]
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[189] + q_transverse_2_1 * K[190]))
-                    + q_transverse_3_1 * (K[185] + e12 + e0 * K[191]))
+                                * (q_transverse_2_1 * K[152] - q_transverse_3_1 * K[151]))
+                    + q_transverse_3_1 * (e12 + e13 - e0 * K[154]))
                 + u_transverse_1_1
-                    * (q_transverse_1_1 * K[199] + q_transverse_2_1 * K[201]
-                        + q_transverse_3_1 * K[202])
+                    * (q_transverse_2_1 * K[124] + q_transverse_3_1 * K[126]
+                        - q_transverse_1_1 * K[122])
                 + u_transverse_3_1
-                    * (q_transverse_1_1 * K[200] + q_transverse_2_1 * K[203]
-                        + q_transverse_3_1 * K[204]) + u_stretch_x_1_1 * K[184])
+                    * (q_transverse_1_1 * K[145] - q_transverse_2_1 * K[146]
+                        - q_transverse_3_1 * K[147]) + u_stretch_x_1_1 * K[115])
             + u_transverse_1_1
                 * (q_transverse_1_1 * e10
                     + q_transverse_2_1
-                        * (u_transverse_2_1 * K[192] + u_transverse_3_1 * K[193]
-                            + u_transverse_1_1 * K[168]) + q_transverse_3_1 * e13)
+                        * (u_transverse_2_1 * K[72] + u_transverse_3_1 * K[155]
+                            - u_transverse_1_1 * K[139]) + q_transverse_3_1 * e14)
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[111] + q_transverse_2_1 * K[116]
-                        + q_transverse_3_1 * K[117])
+                    * (q_transverse_3_1 * K[26] + q_transverse_1_1 * K[12]
+                        - q_transverse_2_1 * K[75])
                     + u_transverse_3_1
-                        * (q_transverse_1_1 * K[173] + q_transverse_2_1 * K[195]
-                            + q_transverse_3_1 * K[197]))
+                        * (q_transverse_2_1 * K[74] - q_transverse_1_1 * K[73]
+                            - q_transverse_3_1 * K[159]))
             + e6
-                * (q_transverse_1_1 * K[174] + q_transverse_2_1 * K[196]
-                    + q_transverse_3_1 * K[118]) + q_transverse_2_1 * K[198];
+                * (q_transverse_1_1 * K[143] - q_transverse_2_1 * K[158]
+                    + q_transverse_3_1 * K[23]) - q_transverse_2_1 * K[157];
         out[4] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[157] + e9
+                    * (K[135] + e9
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[187] + q_transverse_3_1 * K[15]
-                                + q_transverse_1_1 * K[207])
+                            * (q_transverse_3_1 * K[18] - q_transverse_2_1 * K[149]
+                                - q_transverse_1_1 * K[161])
                         + q_transverse_2_1
-                            * (q_transverse_3_1 * K[9] + q_transverse_2_1 * K[162])
-                        + e0 * K[206])
+                            * (q_transverse_2_1 * K[133] - q_transverse_3_1 * K[10])
+                        - e0 * K[160])
                     + q_transverse_2_1
-                        * (K[185] + e12
+                        * (e12 + e13
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[20] + q_transverse_2_1 * K[209])
-                            + e0 * K[208])
-                    + q_transverse_3_1 * (K[6] + q_stretch_x_1_1 * K[29] + e0 * K[210]))
+                                * (q_transverse_3_1 * K[25] - q_transverse_2_1 * K[163])
+                            - e0 * K[162])
+                    + q_transverse_3_1 * (e0 * K[164] - K[28] - q_stretch_x_1_1 * K[7]))
                 + u_transverse_1_1
-                    * (q_transverse_1_1 * K[215] + q_transverse_2_1 * K[217]
-                        + q_transverse_3_1 * K[218])
+                    * (q_transverse_3_1 * K[127] - q_transverse_1_1 * K[123]
+                        - q_transverse_2_1 * K[125])
                 + u_transverse_2_1
-                    * (q_transverse_1_1 * K[216] + q_transverse_2_1 * K[219]
-                        + q_transverse_3_1 * K[220]) + u_stretch_x_1_1 * K[205])
+                    * (q_transverse_2_1 * K[146] + q_transverse_3_1 * K[147]
+                        - q_transverse_1_1 * K[145]) + u_stretch_x_1_1 * K[116])
             + u_transverse_1_1
-                * (q_transverse_1_1 * e11 + q_transverse_2_1 * e13
+                * (q_transverse_1_1 * e11 + q_transverse_2_1 * e14
                     + q_transverse_3_1
-                        * (u_transverse_2_1 * K[211] + u_transverse_3_1 * K[212]
-                            + u_transverse_1_1 * K[169]))
+                        * (u_transverse_2_1 * K[165] + u_transverse_3_1 * K[81]
+                            - u_transverse_1_1 * K[140]))
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[176] + q_transverse_2_1 * K[117]
-                        + q_transverse_3_1 * K[196])
+                    * (q_transverse_2_1 * K[26] + q_transverse_1_1 * K[144]
+                        - q_transverse_3_1 * K[158])
                     + u_transverse_3_1
-                        * (q_transverse_1_1 * K[175] + q_transverse_2_1 * K[197]
-                            + q_transverse_3_1 * K[213]))
+                        * (q_transverse_3_1 * K[82] + q_transverse_1_1 * K[80]
+                            - q_transverse_2_1 * K[159]))
             + e6
-                * (q_transverse_1_1 * K[112] + q_transverse_2_1 * K[118]
-                    + q_transverse_3_1 * K[119]) + q_transverse_3_1 * K[214];
+                * (q_transverse_1_1 * K[14] + q_transverse_2_1 * K[23]
+                    - q_transverse_3_1 * K[83]) - q_transverse_3_1 * K[166];
     }
     fn mass_v_dq(
         &self,
@@ -842,154 +757,154 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_3_1 = q[4];
         let v_transverse_3_1 = v[4];
         let e0 = q_transverse_3_1 * q_transverse_3_1;
-        let e1 = q_stretch_x_1_1 * K[24];
-        let e2 = e0 * K[9];
-        let e3 = q_stretch_x_1_1 * K[25];
-        let e4 = q_stretch_x_1_1 * K[27];
-        let e5 = q_transverse_2_1 * K[229];
-        let e6 = v_transverse_1_1 * K[36] + v_transverse_2_1 * K[44]
-            + v_transverse_3_1 * K[52];
-        let e7 = v_transverse_1_1 * K[37] + v_transverse_2_1 * K[45]
-            + v_transverse_3_1 * K[53];
-        let e8 = v_transverse_1_1 * K[62];
-        let e9 = v_omega * K[36] + e8 + v_transverse_2_1 * K[68]
-            + v_transverse_3_1 * K[69];
-        let e10 = v_transverse_1_1 * K[63];
-        let e11 = v_omega * K[37] + e10 + v_transverse_2_1 * K[69]
-            + v_transverse_3_1 * K[72];
-        let e12 = v_transverse_2_1 * K[76];
-        let e13 = v_omega * K[44] + v_transverse_1_1 * K[68] + e12
-            + v_transverse_3_1 * K[70];
-        let e14 = v_transverse_1_1 * K[69];
-        let e15 = v_transverse_3_1 * K[73];
-        let e16 = v_omega * K[45] + e14 + v_transverse_2_1 * K[77] + e15;
-        let e17 = v_stretch_x_1_1 * K[58];
-        let e18 = v_transverse_2_1 * K[70];
-        let e19 = e14 + v_omega * K[52] + e18 + v_transverse_3_1 * K[84];
-        let e20 = v_transverse_3_1 * K[85];
-        let e21 = v_omega * K[53] + v_transverse_1_1 * K[72] + v_transverse_2_1 * K[73]
-            + e20;
-        let e22 = v_stretch_x_1_1 * K[59];
-        let e23 = v_transverse_1_1 * K[39] + v_transverse_2_1 * K[47]
-            + v_transverse_3_1 * K[55];
-        let e24 = e15 + e18 + v_omega * K[39] + v_transverse_1_1 * K[65];
-        let e25 = v_transverse_2_1 * K[78];
-        let e26 = v_omega * K[47] + v_transverse_1_1 * K[70] + e25
-            + v_transverse_3_1 * K[82];
-        let e27 = v_transverse_3_1 * K[86];
-        let e28 = v_omega * K[55] + v_transverse_1_1 * K[73] + v_transverse_2_1 * K[82]
-            + e27;
-        let e29 = v_stretch_x_1_1 * K[60];
+        let e1 = q_stretch_x_1_1 * K[2];
+        let e2 = -e0 * K[10];
+        let e3 = q_stretch_x_1_1 * K[3];
+        let e4 = -q_stretch_x_1_1 * K[5];
+        let e5 = -K[22];
+        let e6 = q_transverse_2_1 * K[89];
+        let e7 = v_transverse_1_1 * K[34] - v_transverse_2_1 * K[41]
+            + v_transverse_3_1 * K[48];
+        let e8 = v_transverse_1_1 * K[35] - v_transverse_2_1 * K[42]
+            - v_transverse_3_1 * K[49];
+        let e9 = -v_transverse_1_1 * K[58];
+        let e10 = v_omega * K[34] + e9 + v_transverse_2_1 * K[64]
+            - v_transverse_3_1 * K[65];
+        let e11 = -v_transverse_1_1 * K[59];
+        let e12 = v_omega * K[35] + e11 - v_transverse_2_1 * K[65]
+            + v_transverse_3_1 * K[68];
+        let e13 = -v_transverse_2_1 * K[72];
+        let e14 = v_transverse_1_1 * K[64] - v_omega * K[41] + e13
+            + v_transverse_3_1 * K[66];
+        let e15 = -v_transverse_1_1 * K[65];
+        let e16 = -v_transverse_3_1 * K[69];
+        let e17 = e15 - v_omega * K[42] + v_transverse_2_1 * K[73] + e16;
+        let e18 = v_stretch_x_1_1 * K[54];
+        let e19 = v_transverse_2_1 * K[66];
+        let e20 = e15 + v_omega * K[48] + e19 - v_transverse_3_1 * K[80];
+        let e21 = -v_transverse_3_1 * K[81];
+        let e22 = v_transverse_1_1 * K[68] - v_omega * K[49] - v_transverse_2_1 * K[69]
+            + e21;
+        let e23 = v_stretch_x_1_1 * K[55];
+        let e24 = v_transverse_1_1 * K[37] - v_transverse_2_1 * K[44]
+            + v_transverse_3_1 * K[51];
+        let e25 = e16 + e19 + v_omega * K[37] - v_transverse_1_1 * K[61];
+        let e26 = -v_transverse_2_1 * K[74];
+        let e27 = v_transverse_1_1 * K[66] - v_omega * K[44] + e26
+            + v_transverse_3_1 * K[78];
+        let e28 = -v_transverse_3_1 * K[82];
+        let e29 = v_omega * K[51] - v_transverse_1_1 * K[69] + v_transverse_2_1 * K[78]
+            + e28;
+        let e30 = -v_stretch_x_1_1 * K[56];
         out.fill(0.0);
         out[5] = v_omega
-            * (K[7] + e0 * K[29]
+            * (K[1] - e0 * K[7] + q_stretch_x_1_1 * K[57]
                 + q_transverse_1_1
-                    * (q_transverse_1_1 * K[26] + q_transverse_2_1 * K[24]
-                        + q_transverse_3_1 * K[25])
+                    * (q_transverse_2_1 * K[2] - q_transverse_1_1 * K[4]
+                        + q_transverse_3_1 * K[3])
                 + q_transverse_2_1
-                    * (q_transverse_2_1 * K[28] + q_transverse_3_1 * K[27])
-                + q_stretch_x_1_1 * K[61]) + v_transverse_1_1 * K[34]
-            + v_transverse_2_1 * K[42] + v_transverse_3_1 * K[50];
-        out[7] = v_omega * K[34];
-        out[8] = v_omega * K[42];
-        out[9] = v_omega * K[50];
+                    * (-q_transverse_2_1 * K[6] - q_transverse_3_1 * K[5]))
+            - v_transverse_1_1 * K[30] - v_transverse_2_1 * K[31]
+            - v_transverse_3_1 * K[32];
+        out[7] = -v_omega * K[30];
+        out[8] = -v_omega * K[31];
+        out[9] = -v_omega * K[32];
         out[10] = v_omega
             * (q_transverse_2_1
-                * (K[1]
+                * (K[9]
                     + q_transverse_2_1
-                        * (q_transverse_3_1 * K[10] + q_transverse_2_1 * K[11]) + e1
-                    + e2) + q_transverse_3_1 * (K[2] + e3 + e0 * K[12])
+                        * (q_transverse_3_1 * K[11] - q_transverse_2_1 * K[12]) + e1
+                    + e2) + q_transverse_3_1 * (K[13] + e3 - e0 * K[14])
                 + q_transverse_1_1
-                    * (K[245]
-                        + q_transverse_1_1
-                            * (q_transverse_1_1 * K[64] + q_transverse_2_1 * K[226]
-                                + q_transverse_3_1 * K[227])
-                        + q_transverse_2_1 * (e5 + q_transverse_3_1 * K[246])
-                        + q_stretch_x_1_1 * K[247] + e0 * K[230]))
+                    * (q_transverse_1_1
+                        * (q_transverse_1_1 * K[60] - q_transverse_2_1 * K[95]
+                            - q_transverse_3_1 * K[96])
+                        + q_transverse_2_1 * (e6 - q_transverse_3_1 * K[88])
+                        - q_stretch_x_1_1 * K[84] + e0 * K[90] - K[87]))
             + q_transverse_1_1
-                * (v_transverse_1_1 * K[269] + v_transverse_2_1 * K[270]
-                    + v_transverse_3_1 * K[271]) + q_transverse_2_1 * e6
-            + q_transverse_3_1 * e7 + v_stretch_x_1_1 * K[31];
-        out[11] = v_omega * K[31] + v_transverse_1_1 * K[26] + v_transverse_2_1 * K[58]
-            + v_transverse_3_1 * K[59];
+                * (v_transverse_2_1 * K[197] - v_transverse_1_1 * K[104]
+                    + v_transverse_3_1 * K[198]) + q_transverse_2_1 * e7
+            + q_transverse_3_1 * e8 + v_stretch_x_1_1 * K[30];
+        out[11] = v_omega * K[30] - v_transverse_1_1 * K[4] + v_transverse_2_1 * K[54]
+            + v_transverse_3_1 * K[55];
         out[12] = q_transverse_1_1
-            * (v_omega * K[269] + v_transverse_1_1 * K[272] + v_transverse_2_1 * K[62]
-                + v_transverse_3_1 * K[63]) + q_transverse_2_1 * e9
-            + q_transverse_3_1 * e11 + v_stretch_x_1_1 * K[26];
+            * (v_transverse_1_1 * K[185] - v_omega * K[104] - v_transverse_2_1 * K[58]
+                - v_transverse_3_1 * K[59]) + q_transverse_2_1 * e10
+            + q_transverse_3_1 * e12 - v_stretch_x_1_1 * K[4];
         out[13] = q_transverse_1_1
-            * (e8 + v_omega * K[270] + v_transverse_2_1 * K[273]
-                + v_transverse_3_1 * K[65]) + q_transverse_2_1 * e13
-            + q_transverse_3_1 * e16 + e17;
+            * (e9 + v_omega * K[197] + v_transverse_2_1 * K[141]
+                - v_transverse_3_1 * K[61]) + q_transverse_2_1 * e14
+            + q_transverse_3_1 * e17 + e18;
         out[14] = q_transverse_1_1
-            * (e10 + v_omega * K[271] + v_transverse_2_1 * K[65]
-                + v_transverse_3_1 * K[274]) + q_transverse_2_1 * e19
-            + q_transverse_3_1 * e21 + e22;
+            * (e11 + v_omega * K[198] - v_transverse_2_1 * K[61]
+                + v_transverse_3_1 * K[142]) + q_transverse_2_1 * e20
+            + q_transverse_3_1 * e22 + e23;
         out[15] = v_omega
-            * (q_transverse_3_1 * (K[4] + e4 + e0 * K[19])
+            * (q_transverse_3_1 * (e4 + e5 - e0 * K[23])
                 + q_transverse_1_1
-                    * (K[1] + e1 + e2
+                    * (K[9] + e1 + e2
                         + q_transverse_1_1
-                            * (q_transverse_3_1 * K[13] + q_transverse_1_1 * K[16] + e5)
+                            * (e6 - q_transverse_3_1 * K[16] - q_transverse_1_1 * K[19])
                         + q_transverse_2_1
-                            * (q_transverse_2_1 * K[235] + q_transverse_3_1 * K[249]))
+                            * (q_transverse_3_1 * K[91] - q_transverse_2_1 * K[93]))
                 + q_transverse_2_1
-                    * (K[248]
-                        + q_transverse_2_1
-                            * (q_transverse_2_1 * K[79] + q_transverse_3_1 * K[236])
-                        + q_stretch_x_1_1 * K[250] + e0 * K[238]))
-            + q_transverse_1_1 * e6
+                    * (q_transverse_2_1
+                        * (q_transverse_2_1 * K[75] - q_transverse_3_1 * K[100])
+                        - q_stretch_x_1_1 * K[85] + e0 * K[98] - K[97]))
+            + q_transverse_1_1 * e7
             + q_transverse_2_1
-                * (v_transverse_1_1 * K[275] + v_transverse_2_1 * K[276]
-                    + v_transverse_3_1 * K[277]) + q_transverse_3_1 * e23
-            + v_stretch_x_1_1 * K[32];
-        out[16] = v_omega * K[32] + v_transverse_1_1 * K[58] + v_transverse_2_1 * K[28]
-            + v_transverse_3_1 * K[60];
-        out[17] = e17 + q_transverse_1_1 * e9
+                * (v_transverse_1_1 * K[199] + v_transverse_2_1 * K[111]
+                    - v_transverse_3_1 * K[200]) + q_transverse_3_1 * e24
+            + v_stretch_x_1_1 * K[31];
+        out[16] = v_omega * K[31] + v_transverse_1_1 * K[54] - v_transverse_2_1 * K[6]
+            - v_transverse_3_1 * K[56];
+        out[17] = e18 + q_transverse_1_1 * e10
             + q_transverse_2_1
-                * (e12 + v_omega * K[275] + v_transverse_1_1 * K[273]
-                    + v_transverse_3_1 * K[77]) + q_transverse_3_1 * e24;
-        out[18] = q_transverse_1_1 * e13
+                * (e13 + v_omega * K[199] + v_transverse_1_1 * K[141]
+                    + v_transverse_3_1 * K[73]) + q_transverse_3_1 * e25;
+        out[18] = q_transverse_1_1 * e14
             + q_transverse_2_1
-                * (v_omega * K[276] + v_transverse_1_1 * K[76]
-                    + v_transverse_2_1 * K[278] + v_transverse_3_1 * K[78])
-            + q_transverse_3_1 * e26 + v_stretch_x_1_1 * K[28];
-        out[19] = q_transverse_1_1 * e19
+                * (v_omega * K[111] - v_transverse_1_1 * K[72]
+                    + v_transverse_2_1 * K[191] - v_transverse_3_1 * K[74])
+            + q_transverse_3_1 * e27 - v_stretch_x_1_1 * K[6];
+        out[19] = q_transverse_1_1 * e20
             + q_transverse_2_1
-                * (e25 + v_omega * K[277] + v_transverse_1_1 * K[77]
-                    + v_transverse_3_1 * K[279]) + q_transverse_3_1 * e28 + e29;
+                * (e26 - v_omega * K[200] + v_transverse_1_1 * K[73]
+                    + v_transverse_3_1 * K[159]) + q_transverse_3_1 * e29 + e30;
         out[20] = v_omega
             * (q_transverse_1_1
-                * (K[2] + e3
+                * (K[13] + e3
                     + q_transverse_1_1
-                        * (q_transverse_1_1 * K[17] + q_transverse_2_1 * K[13]
-                            + q_transverse_3_1 * K[230])
+                        * (q_transverse_3_1 * K[90] - q_transverse_1_1 * K[20]
+                            - q_transverse_2_1 * K[16])
                     + q_transverse_2_1
-                        * (q_transverse_2_1 * K[10] + q_transverse_3_1 * K[252])
-                    + e0 * K[242])
+                        * (q_transverse_2_1 * K[11] - q_transverse_3_1 * K[92])
+                    - e0 * K[94])
                 + q_transverse_2_1
-                    * (K[4] + e4
+                    * (e4 + e5
                         + q_transverse_2_1
-                            * (q_transverse_2_1 * K[21] + q_transverse_3_1 * K[238])
-                        + e0 * K[243])
-                + q_transverse_3_1 * (K[251] + e0 * K[87] + q_stretch_x_1_1 * K[253]))
-            + q_transverse_1_1 * e7 + q_transverse_2_1 * e23
+                            * (q_transverse_3_1 * K[98] - q_transverse_2_1 * K[26])
+                        - e0 * K[99])
+                + q_transverse_3_1 * (e0 * K[83] - q_stretch_x_1_1 * K[86] - K[101]))
+            + q_transverse_1_1 * e8 + q_transverse_2_1 * e24
             + q_transverse_3_1
-                * (v_transverse_1_1 * K[280] + v_transverse_2_1 * K[281]
-                    + v_transverse_3_1 * K[282]) + v_stretch_x_1_1 * K[33];
-        out[21] = v_omega * K[33] + v_transverse_1_1 * K[59] + v_transverse_2_1 * K[60]
-            + v_transverse_3_1 * K[29];
-        out[22] = e22 + q_transverse_1_1 * e11 + q_transverse_2_1 * e24
+                * (v_transverse_1_1 * K[201] + v_transverse_2_1 * K[202]
+                    - v_transverse_3_1 * K[113]) + v_stretch_x_1_1 * K[32];
+        out[21] = v_omega * K[32] + v_transverse_1_1 * K[55] - v_transverse_2_1 * K[56]
+            - v_transverse_3_1 * K[7];
+        out[22] = e23 + q_transverse_1_1 * e12 + q_transverse_2_1 * e25
             + q_transverse_3_1
-                * (e20 + v_omega * K[280] + v_transverse_1_1 * K[274]
-                    + v_transverse_2_1 * K[84]);
-        out[23] = e29 + q_transverse_1_1 * e16 + q_transverse_2_1 * e26
+                * (e21 + v_omega * K[201] + v_transverse_1_1 * K[142]
+                    - v_transverse_2_1 * K[80]);
+        out[23] = e30 + q_transverse_1_1 * e17 + q_transverse_2_1 * e27
             + q_transverse_3_1
-                * (e27 + v_omega * K[281] + v_transverse_1_1 * K[84]
-                    + v_transverse_2_1 * K[279]);
-        out[24] = q_transverse_1_1 * e21 + q_transverse_2_1 * e28
+                * (e28 + v_omega * K[202] - v_transverse_1_1 * K[80]
+                    + v_transverse_2_1 * K[159]);
+        out[24] = q_transverse_1_1 * e22 + q_transverse_2_1 * e29
             + q_transverse_3_1
-                * (v_omega * K[282] + v_transverse_1_1 * K[85] + v_transverse_2_1 * K[86]
-                    + v_transverse_3_1 * K[283]) + v_stretch_x_1_1 * K[29];
+                * (v_transverse_3_1 * K[196] - v_omega * K[113]
+                    - v_transverse_1_1 * K[81] - v_transverse_2_1 * K[82])
+            - v_stretch_x_1_1 * K[7];
     }
     fn evaluate_all(
         &self,
@@ -1017,654 +932,652 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_3_1 = q[4];
         let u_transverse_3_1 = u[4];
         let e0 = q_transverse_3_1 * q_transverse_3_1;
-        let e1 = q_transverse_3_1 * K[13];
-        let e2 = q_transverse_2_1 * K[14];
+        let e1 = -q_transverse_3_1 * K[16];
+        let e2 = q_transverse_2_1 * K[17];
         let e3 = q_transverse_2_1 * (e1 + e2);
-        let e4 = q_stretch_x_1_1 * K[26];
-        let e5 = e0 * K[15];
-        let e6 = q_transverse_3_1 * K[10];
-        let e7 = q_transverse_2_1 * K[11];
-        let e8 = q_stretch_x_1_1 * K[24];
-        let e9 = e0 * K[9];
-        let e10 = q_transverse_2_1 * (K[1] + q_transverse_2_1 * (e6 + e7) + e8 + e9);
-        let e11 = q_stretch_x_1_1 * K[25];
-        let e12 = e0 * K[12];
-        let e13 = q_transverse_3_1 * (K[2] + e11 + e12);
-        let e14 = q_stretch_x_1_1 * K[28];
-        let e15 = e0 * K[20];
-        let e16 = q_stretch_x_1_1 * K[27];
-        let e17 = e0 * K[19];
-        let e18 = q_transverse_3_1 * (K[4] + e16 + e17);
-        let e19 = e0 * K[29];
-        let e20 = q_stretch_x_1_1 * K[0];
-        let e21 = q_transverse_1_1 * K[31] + q_transverse_2_1 * K[32]
-            + q_transverse_3_1 * K[33];
-        let e22 = K[35]
+        let e4 = -q_stretch_x_1_1 * K[4];
+        let e5 = e0 * K[18];
+        let e6 = -K[15];
+        let e7 = q_transverse_3_1 * K[11];
+        let e8 = -q_transverse_2_1 * K[12];
+        let e9 = q_transverse_2_1 * K[12];
+        let e10 = q_stretch_x_1_1 * K[2];
+        let e11 = -e0 * K[10];
+        let e12 = e0 * K[10];
+        let e13 = q_transverse_2_1 * (K[9] + q_transverse_2_1 * (e7 + e8) + e10 + e11);
+        let e14 = q_stretch_x_1_1 * K[3];
+        let e15 = -e0 * K[14];
+        let e16 = q_transverse_3_1 * (K[13] + e14 + e15);
+        let e17 = -q_stretch_x_1_1 * K[6];
+        let e18 = e0 * K[25];
+        let e19 = -K[24];
+        let e20 = -q_stretch_x_1_1 * K[5];
+        let e21 = -K[22];
+        let e22 = -e0 * K[23];
+        let e23 = q_stretch_x_1_1 * K[5];
+        let e24 = q_transverse_3_1 * (e20 + e21 + e22);
+        let e25 = -e0 * K[7];
+        let e26 = q_stretch_x_1_1 * K[8];
+        let e27 = -K[28];
+        let e28 = q_transverse_1_1 * K[30] + q_transverse_2_1 * K[31]
+            + q_transverse_3_1 * K[32];
+        let e29 = q_transverse_1_1
+            * (q_transverse_2_1 * K[34] + q_transverse_3_1 * K[35]
+                - q_transverse_1_1 * K[36])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[37] + q_transverse_2_1 * K[38])
+            - q_stretch_x_1_1 * K[30] + e0 * K[39] - K[33];
+        let e30 = q_transverse_1_1
+            * (q_transverse_1_1 * K[43] - q_transverse_2_1 * K[41]
+                - q_transverse_3_1 * K[42])
+            + q_transverse_2_1 * (q_transverse_2_1 * K[45] - q_transverse_3_1 * K[44])
+            - q_stretch_x_1_1 * K[31] + e0 * K[46] - K[40];
+        let e31 = q_transverse_1_1
+            * (q_transverse_2_1 * K[48] - q_transverse_3_1 * K[49]
+                + q_transverse_1_1 * K[50])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[51] - q_transverse_2_1 * K[52])
+            - q_stretch_x_1_1 * K[32] - e0 * K[53] - K[47];
+        let e32 = -q_transverse_1_1 * K[4];
+        let e33 = q_transverse_2_1 * K[54];
+        let e34 = q_transverse_3_1 * K[55];
+        let e35 = e32 + e33 + e34;
+        let e36 = -q_transverse_2_1 * K[6];
+        let e37 = -q_transverse_3_1 * K[56];
+        let e38 = q_transverse_1_1 * K[54] + e36 + e37;
+        let e39 = q_transverse_1_1 * K[55] - q_transverse_2_1 * K[56]
+            - q_transverse_3_1 * K[7];
+        let e40 = q_transverse_1_1 * K[60];
+        let e41 = -q_transverse_1_1 * K[19];
+        let e42 = q_transverse_1_1
+            * (q_transverse_2_1 * K[64] - q_transverse_3_1 * K[65] + e41)
+            + q_transverse_2_1 * (e8 + q_transverse_3_1 * K[66]) - e0 * K[67];
+        let e43 = -q_transverse_1_1 * K[20];
+        let e44 = -q_transverse_3_1 * K[69];
+        let e45 = e15
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[36] + q_transverse_3_1 * K[37]
-                    + q_transverse_1_1 * K[38])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[39] + q_transverse_2_1 * K[40])
-            + q_stretch_x_1_1 * K[34] + e0 * K[41];
-        let e23 = K[43]
+                * (q_transverse_3_1 * K[68] - q_transverse_2_1 * K[65] + e43)
+            + q_transverse_2_1 * (e44 + q_transverse_2_1 * K[70]);
+        let e46 = q_transverse_2_1 * K[75];
+        let e47 = -q_transverse_2_1 * K[26];
+        let e48 = q_transverse_2_1 * K[26];
+        let e49 = e22
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[44] + q_transverse_3_1 * K[45]
-                    + q_transverse_1_1 * K[46])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[47] + q_transverse_2_1 * K[48])
-            + q_stretch_x_1_1 * K[42] + e0 * K[49];
-        let e24 = K[51]
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[52] + q_transverse_3_1 * K[53]
-                    + q_transverse_1_1 * K[54])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[55] + q_transverse_2_1 * K[56])
-            + q_stretch_x_1_1 * K[50] + e0 * K[57];
-        let e25 = q_transverse_1_1 * K[26];
-        let e26 = q_transverse_2_1 * K[58];
-        let e27 = q_transverse_3_1 * K[59];
-        let e28 = e25 + e26 + e27;
-        let e29 = q_transverse_2_1 * K[28];
-        let e30 = q_transverse_3_1 * K[60];
-        let e31 = q_transverse_1_1 * K[58] + e29 + e30;
-        let e32 = q_transverse_1_1 * K[59] + q_transverse_2_1 * K[60]
-            + q_transverse_3_1 * K[29];
-        let e33 = q_transverse_1_1 * K[64];
-        let e34 = q_transverse_1_1 * K[16];
-        let e35 = q_transverse_1_1
-            * (q_transverse_2_1 * K[68] + q_transverse_3_1 * K[69] + e34)
-            + q_transverse_2_1 * (e7 + q_transverse_3_1 * K[70]) + e0 * K[71];
-        let e36 = q_transverse_1_1 * K[17];
-        let e37 = q_transverse_3_1 * K[73];
-        let e38 = e12
-            + q_transverse_1_1
-                * (q_transverse_2_1 * K[69] + q_transverse_3_1 * K[72] + e36)
-            + q_transverse_2_1 * (e37 + q_transverse_2_1 * K[74]);
-        let e39 = q_transverse_2_1 * K[79];
-        let e40 = q_transverse_2_1 * K[21];
-        let e41 = e17
-            + q_transverse_1_1
-                * (e37 + q_transverse_2_1 * K[70] + q_transverse_1_1 * K[81])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[82] + e40);
-        let e42 = e0 * K[87];
-        let e43 = u_transverse_1_1 * K[108];
-        let e44 = u_transverse_1_1 * K[105] + u_transverse_2_1 * K[97]
-            + u_transverse_3_1 * K[107];
-        let e45 = u_transverse_1_1 * K[106] + u_transverse_2_1 * K[107]
-            + u_transverse_3_1 * K[98];
-        let e46 = u_transverse_1_1 * K[96] + u_transverse_2_1 * K[99]
-            + u_transverse_3_1 * K[100];
-        let e47 = q_transverse_3_1 * e46;
-        let e48 = u_stretch_x_1_1 * K[121];
-        let e49 = q_transverse_2_1
+                * (e44 + q_transverse_2_1 * K[66] - q_transverse_1_1 * K[77])
+            + q_transverse_2_1 * (q_transverse_3_1 * K[78] + e47);
+        let e50 = e0 * K[83];
+        let e51 = -u_transverse_1_1 * K[60];
+        let e52 = u_transverse_1_1 * K[95] - u_transverse_2_1 * K[89]
+            + u_transverse_3_1 * K[16];
+        let e53 = u_transverse_1_1 * K[96] + u_transverse_2_1 * K[16]
+            - u_transverse_3_1 * K[90];
+        let e54 = u_transverse_1_1 * K[88] - u_transverse_2_1 * K[91]
+            + u_transverse_3_1 * K[92];
+        let e55 = q_transverse_3_1 * e54;
+        let e56 = -u_stretch_x_1_1 * K[2];
+        let e57 = q_transverse_2_1
             * (q_transverse_2_1
-                * (u_transverse_1_1 * K[97] + u_transverse_2_1 * K[101]
-                    + u_transverse_3_1 * K[102]) + e47 + e48);
-        let e50 = u_stretch_x_1_1 * K[122];
-        let e51 = q_transverse_3_1
+                * (u_transverse_2_1 * K[93] - u_transverse_1_1 * K[89]
+                    - u_transverse_3_1 * K[11]) + e55 + e56);
+        let e58 = -u_stretch_x_1_1 * K[3];
+        let e59 = q_transverse_3_1
             * (q_transverse_3_1
-                * (u_transverse_1_1 * K[98] + u_transverse_2_1 * K[103]
-                    + u_transverse_3_1 * K[104]) + e50);
-        let e52 = u_transverse_1_1 * K[120];
-        let e53 = u_transverse_2_1 * K[121];
-        let e54 = u_transverse_3_1 * K[122];
-        let e55 = e52 + e53 + e54;
-        let e56 = q_stretch_x_1_1 * e55;
-        let e57 = u_transverse_1_1 * K[89];
-        let e58 = u_transverse_2_1 * K[90];
-        let e59 = u_transverse_3_1 * K[91];
-        let e60 = u_transverse_2_1 * K[116];
-        let e61 = u_transverse_1_1 * K[102] + u_transverse_2_1 * K[115]
-            + u_transverse_3_1 * K[113];
-        let e62 = u_stretch_x_1_1 * K[124];
-        let e63 = q_transverse_3_1
+                * (u_transverse_2_1 * K[10] - u_transverse_1_1 * K[90]
+                    + u_transverse_3_1 * K[94]) + e58);
+        let e60 = u_transverse_1_1 * K[84];
+        let e61 = -u_transverse_2_1 * K[2];
+        let e62 = -u_transverse_3_1 * K[3];
+        let e63 = e60 + e61 + e62;
+        let e64 = q_stretch_x_1_1 * e63;
+        let e65 = u_transverse_1_1 * K[87];
+        let e66 = -u_transverse_2_1 * K[9];
+        let e67 = -u_transverse_3_1 * K[13];
+        let e68 = -u_transverse_2_1 * K[75];
+        let e69 = u_transverse_2_1 * K[100] - u_transverse_1_1 * K[11]
+            - u_transverse_3_1 * K[98];
+        let e70 = u_stretch_x_1_1 * K[5];
+        let e71 = q_transverse_3_1
             * (q_transverse_3_1
-                * (u_transverse_1_1 * K[103] + u_transverse_2_1 * K[113]
-                    + u_transverse_3_1 * K[114]) + e62);
-        let e64 = u_transverse_1_1 * K[121];
-        let e65 = u_transverse_2_1 * K[123];
-        let e66 = u_transverse_3_1 * K[124];
-        let e67 = e64 + e65 + e66;
-        let e68 = q_stretch_x_1_1 * e67;
-        let e69 = u_transverse_1_1 * K[90];
-        let e70 = u_transverse_2_1 * K[92];
-        let e71 = u_transverse_3_1 * K[93];
-        let e72 = u_transverse_1_1 * K[122];
-        let e73 = u_transverse_2_1 * K[124];
-        let e74 = u_transverse_3_1 * K[125];
+                * (u_transverse_1_1 * K[10] - u_transverse_2_1 * K[98]
+                    + u_transverse_3_1 * K[99]) + e70);
+        let e72 = -u_transverse_1_1 * K[2];
+        let e73 = u_transverse_2_1 * K[85];
+        let e74 = u_transverse_3_1 * K[5];
         let e75 = e72 + e73 + e74;
         let e76 = q_stretch_x_1_1 * e75;
-        let e77 = u_transverse_1_1 * K[91];
-        let e78 = u_transverse_2_1 * K[93];
-        let e79 = u_transverse_3_1 * K[94];
-        let e80 = q_stretch_x_1_1 * K[88];
-        let e81 = q_transverse_1_1
+        let e77 = -u_transverse_1_1 * K[9];
+        let e78 = u_transverse_2_1 * K[97];
+        let e79 = u_transverse_3_1 * K[22];
+        let e80 = -u_transverse_1_1 * K[3];
+        let e81 = u_transverse_2_1 * K[5];
+        let e82 = u_transverse_3_1 * K[86];
+        let e83 = e80 + e81 + e82;
+        let e84 = q_stretch_x_1_1 * e83;
+        let e85 = -u_transverse_1_1 * K[13];
+        let e86 = u_transverse_2_1 * K[22];
+        let e87 = u_transverse_3_1 * K[101];
+        let e88 = -q_stretch_x_1_1 * K[57];
+        let e89 = -K[1];
+        let e90 = q_transverse_1_1
             * (q_transverse_1_1
                 * (q_transverse_1_1
-                    * (e43 + u_transverse_2_1 * K[109] + u_transverse_3_1 * K[110])
-                    + q_transverse_2_1 * e44 + q_transverse_3_1 * e45
-                    + u_stretch_x_1_1 * K[126]) + e49 + e51 + e56 + e57 + e58 + e59)
+                    * (e51 + u_transverse_2_1 * K[19] + u_transverse_3_1 * K[20])
+                    + q_transverse_2_1 * e52 + q_transverse_3_1 * e53
+                    + u_stretch_x_1_1 * K[4]) + e57 + e59 + e64 + e65 + e66 + e67)
             + q_transverse_2_1
                 * (q_transverse_2_1
                     * (q_transverse_2_1
-                        * (u_transverse_1_1 * K[111] + e60 + u_transverse_3_1 * K[117])
-                        + q_transverse_3_1 * e61 + u_stretch_x_1_1 * K[127]) + e63 + e68
-                    + e69 + e70 + e71)
+                        * (u_transverse_1_1 * K[12] + e68 + u_transverse_3_1 * K[26])
+                        + q_transverse_3_1 * e69 + u_stretch_x_1_1 * K[6]) + e71 + e76
+                    + e77 + e78 + e79)
             + q_transverse_3_1
                 * (q_transverse_3_1
                     * (q_transverse_3_1
-                        * (u_transverse_1_1 * K[112] + u_transverse_2_1 * K[118]
-                            + u_transverse_3_1 * K[119]) + u_stretch_x_1_1 * K[128])
-                    + e76 + e77 + e78 + e79) + u_stretch_x_1_1 * (K[95] + e80);
-        let e82 = u_transverse_2_1 * K[129];
-        let e83 = u_transverse_3_1 * K[130];
-        let e84 = e82 + e83 + u_transverse_1_1 * K[131];
-        let e85 = u_transverse_2_1 * K[135];
-        let e86 = u_transverse_3_1 * K[136];
-        let e87 = e85 + e86 + u_transverse_1_1 * K[139];
-        let e88 = u_transverse_2_1 * K[137];
-        let e89 = u_transverse_3_1 * K[138];
-        let e90 = e88 + e89 + u_transverse_1_1 * K[140];
-        let e91 = u_transverse_3_1 * u_transverse_3_1;
-        let e92 = u_transverse_1_1 * K[147];
-        let e93 = u_transverse_2_1 * K[148];
-        let e94 = u_transverse_3_1 * K[149];
-        let e95 = q_stretch_x_1_1 * K[58];
-        let e96 = e0 * K[161];
-        let e97 = q_stretch_x_1_1 * K[59];
-        let e98 = u_transverse_2_1
-            * (q_transverse_1_1 * K[178] + q_transverse_2_1 * K[180]
-                + q_transverse_3_1 * K[182]);
-        let e99 = u_transverse_3_1
-            * (q_transverse_1_1 * K[179] + q_transverse_2_1 * K[181]
-                + q_transverse_3_1 * K[183]);
-        let e100 = u_stretch_x_1_1 * K[155];
-        let e101 = u_transverse_2_1 * K[165];
-        let e102 = u_transverse_3_1 * K[166];
-        let e103 = e43 + e101 + e102;
-        let e104 = u_transverse_2_1 * K[170];
-        let e105 = u_transverse_3_1 * K[171];
-        let e106 = e104 + e105 + u_transverse_1_1 * K[109];
-        let e107 = u_transverse_2_1 * K[171];
-        let e108 = u_transverse_3_1 * K[172];
-        let e109 = e107 + e108 + u_transverse_1_1 * K[110];
-        let e110 = q_transverse_2_1 * K[111];
-        let e111 = q_transverse_2_1 * (e6 + q_transverse_2_1 * K[186]);
-        let e112 = q_stretch_x_1_1 * K[60];
-        let e113 = u_transverse_1_1
-            * (q_transverse_1_1 * K[199] + q_transverse_2_1 * K[201]
-                + q_transverse_3_1 * K[202]);
-        let e114 = u_transverse_3_1
-            * (q_transverse_1_1 * K[200] + q_transverse_2_1 * K[203]
-                + q_transverse_3_1 * K[204]);
-        let e115 = u_stretch_x_1_1 * K[184];
-        let e116 = u_transverse_2_1 * K[192];
-        let e117 = u_transverse_3_1 * K[193];
-        let e118 = e116 + e117 + u_transverse_1_1 * K[168];
-        let e119 = u_transverse_2_1 * K[173];
-        let e120 = u_transverse_3_1 * K[175];
-        let e121 = e119 + e120 + u_transverse_1_1 * K[194];
-        let e122 = q_transverse_2_1 * K[116];
-        let e123 = q_transverse_3_1 * K[9];
-        let e124 = q_transverse_2_1 * (e123 + q_transverse_2_1 * K[162]);
-        let e125 = e0 * K[206];
-        let e126 = e0 * K[208];
-        let e127 = q_stretch_x_1_1 * K[29];
-        let e128 = u_transverse_1_1
-            * (q_transverse_1_1 * K[215] + q_transverse_2_1 * K[217]
-                + q_transverse_3_1 * K[218]);
-        let e129 = u_transverse_2_1
-            * (q_transverse_1_1 * K[216] + q_transverse_2_1 * K[219]
-                + q_transverse_3_1 * K[220]);
-        let e130 = u_stretch_x_1_1 * K[205];
-        let e131 = u_transverse_2_1 * K[211];
-        let e132 = u_transverse_3_1 * K[212];
-        let e133 = e131 + e132 + u_transverse_1_1 * K[169];
-        let e134 = q_transverse_2_1 * K[117];
-        let e135 = omega * omega;
-        let e136 = e28 * e135;
-        let e137 = e31 * e135;
-        let e138 = e32 * e135;
-        let e139 = u_transverse_3_1 * K[132];
-        let e140 = q_transverse_2_1 * K[226];
-        let e141 = q_transverse_3_1 * K[227];
-        let e142 = u_transverse_3_1 * K[167];
-        let e143 = q_transverse_2_1 * K[229];
-        let e144 = omega
-            * (K[156] + e95 + e96 + e111
-                + q_transverse_1_1 * (e1 + e143 + q_transverse_1_1 * K[158]));
-        let e145 = u_transverse_1_1 * e106;
-        let e146 = u_transverse_3_1 * K[173];
-        let e147 = u_transverse_2_1 * (e146 + u_transverse_2_1 * K[111]);
-        let e148 = K[174] * e91;
-        let e149 = q_transverse_2_1 * K[13];
-        let e150 = q_transverse_3_1 * K[230];
-        let e151 = omega
-            * (K[157] + e97 + e124 + e125
-                + q_transverse_1_1 * (e149 + e150 + q_transverse_1_1 * K[159]));
-        let e152 = u_transverse_1_1 * e109;
-        let e153 = u_transverse_2_1 * (e120 + u_transverse_2_1 * K[176]);
-        let e154 = K[112] * e91;
-        let e155 = u_transverse_3_1 * K[141];
-        let e156 = q_transverse_2_1 * K[235];
-        let e157 = q_transverse_3_1 * K[236];
-        let e158 = u_transverse_3_1 * K[195];
-        let e159 = q_transverse_2_1 * K[10];
-        let e160 = q_transverse_3_1 * K[238];
-        let e161 = omega
-            * (K[185] + e112 + e126
-                + q_transverse_1_1 * (e123 + e159 + q_transverse_1_1 * K[187])
-                + q_transverse_2_1 * (e160 + q_transverse_2_1 * K[189]));
-        let e162 = u_transverse_1_1 * e121;
-        let e163 = u_transverse_3_1 * K[197];
-        let e164 = u_transverse_2_1 * (e163 + u_transverse_2_1 * K[117]);
-        let e165 = K[118] * e91;
-        let e166 = u_transverse_3_1 * K[144];
-        let e167 = u_transverse_3_1 * K[213];
-        let e168 = q_transverse_2_1 * K[97];
-        let e169 = q_stretch_x_1_1 * K[121];
-        let e170 = e0 * K[103];
-        let e171 = q_stretch_x_1_1 * K[122];
-        let e172 = u_transverse_1_1 * K[165];
-        let e173 = u_transverse_1_1 * K[166];
-        let e174 = u_transverse_1_1 * K[167];
-        let e175 = q_stretch_x_1_1 * K[124];
-        let e176 = u_transverse_1_1 * K[170];
-        let e177 = u_transverse_1_1 * K[171];
-        let e178 = u_transverse_2_1 * K[193];
-        let e179 = u_transverse_1_1 * K[173];
-        let e180 = u_transverse_2_1 * K[195];
-        let e181 = u_transverse_3_1 * K[211];
-        let e182 = u_transverse_1_1 * K[172];
-        let e183 = u_transverse_2_1 * K[175];
-        let e184 = u_transverse_1_1 * K[175];
-        let e185 = u_transverse_2_1 * K[197];
-        m[0] = K[8] + K[30]
+                        * (u_transverse_1_1 * K[14] + u_transverse_2_1 * K[23]
+                            - u_transverse_3_1 * K[83]) + u_stretch_x_1_1 * K[7]) + e84
+                    + e85 + e86 + e87) + u_stretch_x_1_1 * (e88 + e89);
+        let e91 = -u_transverse_2_1 * K[102];
+        let e92 = -u_transverse_3_1 * K[103];
+        let e93 = e91 + e92 + u_transverse_1_1 * K[104];
+        let e94 = u_transverse_2_1 * K[106];
+        let e95 = -u_transverse_3_1 * K[107];
+        let e96 = e94 + e95 - u_transverse_1_1 * K[34];
+        let e97 = -u_transverse_2_1 * K[108];
+        let e98 = u_transverse_3_1 * K[109];
+        let e99 = e97 + e98 - u_transverse_1_1 * K[35];
+        let e100 = u_transverse_3_1 * u_transverse_3_1;
+        let e101 = -u_transverse_1_1 * K[114];
+        let e102 = -u_transverse_2_1 * K[115];
+        let e103 = -u_transverse_3_1 * K[116];
+        let e104 = q_stretch_x_1_1 * K[54];
+        let e105 = -e0 * K[132];
+        let e106 = q_stretch_x_1_1 * K[55];
+        let e107 = u_transverse_2_1
+            * (q_transverse_1_1 * K[122] - q_transverse_2_1 * K[124]
+                - q_transverse_3_1 * K[126]);
+        let e108 = u_transverse_3_1
+            * (q_transverse_1_1 * K[123] + q_transverse_2_1 * K[125]
+                - q_transverse_3_1 * K[127]);
+        let e109 = u_stretch_x_1_1 * K[114];
+        let e110 = u_transverse_2_1 * K[58];
+        let e111 = u_transverse_3_1 * K[59];
+        let e112 = e51 + e110 + e111;
+        let e113 = -u_transverse_2_1 * K[141];
+        let e114 = u_transverse_3_1 * K[61];
+        let e115 = e113 + e114 + u_transverse_1_1 * K[19];
+        let e116 = u_transverse_2_1 * K[61];
+        let e117 = -u_transverse_3_1 * K[142];
+        let e118 = e116 + e117 + u_transverse_1_1 * K[20];
+        let e119 = q_transverse_2_1 * (e7 - q_transverse_2_1 * K[148]);
+        let e120 = -q_stretch_x_1_1 * K[56];
+        let e121 = -K[153];
+        let e122 = u_transverse_1_1
+            * (q_transverse_2_1 * K[124] + q_transverse_3_1 * K[126]
+                - q_transverse_1_1 * K[122]);
+        let e123 = u_transverse_3_1
+            * (q_transverse_1_1 * K[145] - q_transverse_2_1 * K[146]
+                - q_transverse_3_1 * K[147]);
+        let e124 = u_stretch_x_1_1 * K[115];
+        let e125 = u_transverse_2_1 * K[72];
+        let e126 = u_transverse_3_1 * K[155];
+        let e127 = e125 + e126 - u_transverse_1_1 * K[139];
+        let e128 = -u_transverse_2_1 * K[73];
+        let e129 = u_transverse_3_1 * K[80];
+        let e130 = e128 + e129 + u_transverse_1_1 * K[156];
+        let e131 = -q_transverse_2_1 * K[75];
+        let e132 = -q_transverse_3_1 * K[10];
+        let e133 = q_transverse_2_1 * (e132 + q_transverse_2_1 * K[133]);
+        let e134 = -e0 * K[160];
+        let e135 = -e0 * K[162];
+        let e136 = -q_stretch_x_1_1 * K[7];
+        let e137 = u_transverse_1_1
+            * (q_transverse_3_1 * K[127] - q_transverse_1_1 * K[123]
+                - q_transverse_2_1 * K[125]);
+        let e138 = u_transverse_2_1
+            * (q_transverse_2_1 * K[146] + q_transverse_3_1 * K[147]
+                - q_transverse_1_1 * K[145]);
+        let e139 = u_stretch_x_1_1 * K[116];
+        let e140 = u_transverse_2_1 * K[165];
+        let e141 = u_transverse_3_1 * K[81];
+        let e142 = e140 + e141 - u_transverse_1_1 * K[140];
+        let e143 = omega * omega;
+        let e144 = e35 * e143;
+        let e145 = e38 * e143;
+        let e146 = e39 * e143;
+        let e147 = -u_transverse_3_1 * K[105];
+        let e148 = -q_transverse_2_1 * K[95];
+        let e149 = -q_transverse_3_1 * K[96];
+        let e150 = u_transverse_3_1 * K[138];
+        let e151 = q_transverse_2_1 * K[89];
+        let e152 = omega
+            * (K[131] + e104 + e105 + e119
+                + q_transverse_1_1 * (e1 + e151 - q_transverse_1_1 * K[128]));
+        let e153 = u_transverse_1_1 * e115;
+        let e154 = -u_transverse_3_1 * K[73];
+        let e155 = u_transverse_2_1 * (e154 + u_transverse_2_1 * K[12]);
+        let e156 = K[143] * e100;
+        let e157 = -q_transverse_2_1 * K[16];
+        let e158 = q_transverse_3_1 * K[90];
+        let e159 = omega
+            * (K[135] + e106 + e133 + e134
+                + q_transverse_1_1 * (e157 + e158 - q_transverse_1_1 * K[129]));
+        let e160 = u_transverse_1_1 * e118;
+        let e161 = u_transverse_2_1 * (e129 + u_transverse_2_1 * K[144]);
+        let e162 = K[14] * e100;
+        let e163 = u_transverse_3_1 * K[110];
+        let e164 = -q_transverse_2_1 * K[93];
+        let e165 = -q_transverse_3_1 * K[100];
+        let e166 = u_transverse_3_1 * K[74];
+        let e167 = q_transverse_2_1 * K[11];
+        let e168 = q_transverse_3_1 * K[98];
+        let e169 = omega
+            * (e120 + e121 + e135
+                + q_transverse_1_1 * (e132 + e167 - q_transverse_1_1 * K[149])
+                + q_transverse_2_1 * (e168 - q_transverse_2_1 * K[151]));
+        let e170 = u_transverse_1_1 * e130;
+        let e171 = -u_transverse_3_1 * K[159];
+        let e172 = u_transverse_2_1 * (e171 + u_transverse_2_1 * K[26]);
+        let e173 = K[23] * e100;
+        let e174 = -u_transverse_3_1 * K[112];
+        let e175 = u_transverse_3_1 * K[82];
+        let e176 = -q_transverse_2_1 * K[89];
+        let e177 = -q_stretch_x_1_1 * K[2];
+        let e178 = -K[9];
+        let e179 = -q_stretch_x_1_1 * K[3];
+        let e180 = -K[13];
+        let e181 = u_transverse_1_1 * K[58];
+        let e182 = u_transverse_1_1 * K[59];
+        let e183 = u_transverse_1_1 * K[138];
+        let e184 = -u_transverse_1_1 * K[141];
+        let e185 = u_transverse_1_1 * K[61];
+        let e186 = u_transverse_2_1 * K[155];
+        let e187 = -u_transverse_1_1 * K[73];
+        let e188 = u_transverse_2_1 * K[74];
+        let e189 = u_transverse_3_1 * K[165];
+        let e190 = -u_transverse_1_1 * K[142];
+        let e191 = u_transverse_2_1 * K[80];
+        let e192 = u_transverse_1_1 * K[80];
+        let e193 = -u_transverse_2_1 * K[159];
+        m[0] = K[0]
             + q_transverse_1_1
                 * (q_transverse_1_1
-                    * (K[3]
-                        + q_transverse_1_1
-                            * (q_transverse_2_1 * K[16] + q_transverse_3_1 * K[17]
-                                + q_transverse_1_1 * K[18]) + e3 + e4 + e5) + e10 + e13)
+                    * (q_transverse_1_1
+                        * (q_transverse_1_1 * K[21] - q_transverse_2_1 * K[19]
+                            - q_transverse_3_1 * K[20]) + e3 + e4 + e5 + e6) + e13 + e16)
             + q_transverse_2_1
                 * (q_transverse_2_1
-                    * (K[5]
-                        + q_transverse_2_1
-                            * (q_transverse_3_1 * K[21] + q_transverse_2_1 * K[22]) + e14
-                        + e15) + e18) + q_stretch_x_1_1 * (K[7] + e19 + e20)
-            + e0 * (K[6] + e0 * K[23]);
-        m[1] = e21;
-        m[2] = e22;
-        m[3] = e23;
-        m[4] = e24;
-        m[5] = e21;
-        m[6] = K[0];
-        m[7] = e28;
-        m[8] = e31;
-        m[9] = e32;
-        m[10] = e22;
-        m[11] = e28;
-        m[12] = K[61]
+                    * (q_transverse_2_1
+                        * (q_transverse_2_1 * K[27] - q_transverse_3_1 * K[26]) + e17
+                        + e18 + e19) + e24) + q_stretch_x_1_1 * (K[1] + e25 + e26)
+            + e0 * (e27 + e0 * K[29]);
+        m[1] = e28;
+        m[2] = e29;
+        m[3] = e30;
+        m[4] = e31;
+        m[5] = e28;
+        m[6] = K[8];
+        m[7] = e35;
+        m[8] = e38;
+        m[9] = e39;
+        m[10] = e29;
+        m[11] = e35;
+        m[12] = K[57]
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[62] + q_transverse_3_1 * K[63] + e33)
-            + q_transverse_2_1 * (q_transverse_3_1 * K[65] + q_transverse_2_1 * K[66])
-            + e0 * K[67];
-        m[13] = e35;
-        m[14] = e38;
-        m[15] = e23;
-        m[16] = e31;
-        m[17] = e35;
-        m[18] = K[75]
+                * (e40 - q_transverse_2_1 * K[58] - q_transverse_3_1 * K[59])
+            + q_transverse_2_1 * (q_transverse_2_1 * K[62] - q_transverse_3_1 * K[61])
+            + e0 * K[63];
+        m[13] = e42;
+        m[14] = e45;
+        m[15] = e30;
+        m[16] = e38;
+        m[17] = e42;
+        m[18] = K[71]
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[76] + q_transverse_3_1 * K[77]
-                    + q_transverse_1_1 * K[66])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[78] + e39) + e0 * K[80];
-        m[19] = e41;
-        m[20] = e24;
-        m[21] = e32;
-        m[22] = e38;
-        m[23] = e41;
-        m[24] = K[83]
+                * (q_transverse_3_1 * K[73] - q_transverse_2_1 * K[72]
+                    + q_transverse_1_1 * K[62])
+            + q_transverse_2_1 * (e46 - q_transverse_3_1 * K[74]) + e0 * K[76];
+        m[19] = e49;
+        m[20] = e31;
+        m[21] = e39;
+        m[22] = e45;
+        m[23] = e49;
+        m[24] = K[79]
             + q_transverse_1_1
-                * (q_transverse_2_1 * K[84] + q_transverse_3_1 * K[85]
-                    + q_transverse_1_1 * K[67])
-            + q_transverse_2_1 * (q_transverse_3_1 * K[86] + q_transverse_2_1 * K[80])
-            + e42;
-        f[0] = omega * e81
+                * (q_transverse_1_1 * K[63] - q_transverse_2_1 * K[80]
+                    - q_transverse_3_1 * K[81])
+            + q_transverse_2_1 * (q_transverse_2_1 * K[76] - q_transverse_3_1 * K[82])
+            + e50;
+        f[0] = omega * e90
             + u_transverse_1_1
-                * (q_transverse_1_1 * e84 + q_transverse_2_1 * e87
-                    + q_transverse_3_1 * e90)
+                * (q_transverse_1_1 * e93 + q_transverse_2_1 * e96
+                    + q_transverse_3_1 * e99)
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[133] + q_transverse_2_1 * K[142]
-                        + q_transverse_3_1 * K[145])
+                    * (q_transverse_3_1 * K[44] + q_transverse_1_1 * K[41]
+                        - q_transverse_2_1 * K[111])
                     + u_transverse_3_1
-                        * (q_transverse_1_1 * K[132] + q_transverse_2_1 * K[141]
-                            + q_transverse_3_1 * K[144]))
-            + (q_transverse_1_1 * K[134] + q_transverse_2_1 * K[143]
-                + q_transverse_3_1 * K[146]) * e91;
+                        * (q_transverse_2_1 * K[110] - q_transverse_1_1 * K[105]
+                            - q_transverse_3_1 * K[112]))
+            + (q_transverse_1_1 * K[49] - q_transverse_2_1 * K[51]
+                + q_transverse_3_1 * K[113]) * e100;
         f[1] = omega
             * (omega
-                * (K[150] + e20
-                    + q_transverse_1_1 * (e26 + e27 + q_transverse_1_1 * K[152])
-                    + q_transverse_2_1 * (e30 + q_transverse_2_1 * K[153]) + e0 * K[154])
-                + e92 + e93 + e94)
-            + u_transverse_1_1 * (e53 + e54 + u_transverse_1_1 * K[126])
-            + u_transverse_2_1 * (e66 + u_transverse_2_1 * K[127])
-            + q_stretch_x_1_1 * K[151] + K[128] * e91;
+                * (K[117] + e26
+                    + q_transverse_1_1 * (e33 + e34 - q_transverse_1_1 * K[118])
+                    + q_transverse_2_1 * (e37 - q_transverse_2_1 * K[119]) - e0 * K[120])
+                + e101 + e102 + e103)
+            + u_transverse_1_1 * (e61 + e62 + u_transverse_1_1 * K[4])
+            + u_transverse_2_1 * (e74 + u_transverse_2_1 * K[6])
+            - q_stretch_x_1_1 * K[121] + K[7] * e100;
         f[2] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[3] + e3 + e4 + e5
+                    * (e3 + e4 + e5 + e6
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[158] + q_transverse_3_1 * K[159]
-                                + q_transverse_1_1 * K[160]))
+                            * (q_transverse_1_1 * K[130] - q_transverse_2_1 * K[128]
+                                - q_transverse_3_1 * K[129]))
                     + q_transverse_2_1
-                        * (K[156]
+                        * (K[131]
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[162] + q_transverse_2_1 * K[163])
-                            + e95 + e96)
-                    + q_transverse_3_1 * (K[157] + e97 + e0 * K[164])) + e98 + e99
-                + e100)
+                                * (q_transverse_3_1 * K[133] - q_transverse_2_1 * K[134])
+                            + e104 + e105)
+                    + q_transverse_3_1 * (K[135] + e106 - e0 * K[136])) + e107 + e108
+                + e109)
             + u_transverse_1_1
-                * (q_transverse_1_1 * e103 + q_transverse_2_1 * e106
-                    + q_transverse_3_1 * e109)
+                * (q_transverse_1_1 * e112 + q_transverse_2_1 * e115
+                    + q_transverse_3_1 * e118)
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[168] + e110 + q_transverse_3_1 * K[176])
+                    * (e9 - q_transverse_1_1 * K[139] + q_transverse_3_1 * K[144])
                     + u_transverse_3_1
-                        * (q_transverse_1_1 * K[167] + q_transverse_2_1 * K[173]
-                            + q_transverse_3_1 * K[175]))
-            + e91
-                * (q_transverse_1_1 * K[169] + q_transverse_2_1 * K[174]
-                    + q_transverse_3_1 * K[112]) + q_transverse_1_1 * K[177];
+                        * (q_transverse_1_1 * K[138] - q_transverse_2_1 * K[73]
+                            + q_transverse_3_1 * K[80]))
+            + e100
+                * (q_transverse_2_1 * K[143] - q_transverse_1_1 * K[140]
+                    + q_transverse_3_1 * K[14]) - q_transverse_1_1 * K[137];
         f[3] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[156] + e95 + e96
+                    * (K[131] + e104 + e105
                         + q_transverse_1_1
-                            * (e2 + q_transverse_3_1 * K[187]
-                                + q_transverse_1_1 * K[188]) + e111)
+                            * (e2 - q_transverse_3_1 * K[149]
+                                - q_transverse_1_1 * K[150]) + e119)
                     + q_transverse_2_1
-                        * (K[5] + e14 + e15
+                        * (e17 + e18 + e19
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[189] + q_transverse_2_1 * K[190]))
-                    + q_transverse_3_1 * (K[185] + e112 + e0 * K[191])) + e113 + e114
-                + e115)
+                                * (q_transverse_2_1 * K[152] - q_transverse_3_1 * K[151]))
+                    + q_transverse_3_1 * (e120 + e121 - e0 * K[154])) + e122 + e123
+                + e124)
             + u_transverse_1_1
-                * (q_transverse_1_1 * e106 + q_transverse_2_1 * e118
-                    + q_transverse_3_1 * e121)
+                * (q_transverse_1_1 * e115 + q_transverse_2_1 * e127
+                    + q_transverse_3_1 * e130)
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[111] + e122 + q_transverse_3_1 * K[117])
+                    * (q_transverse_3_1 * K[26] + q_transverse_1_1 * K[12] + e131)
                     + u_transverse_3_1
-                        * (q_transverse_1_1 * K[173] + q_transverse_2_1 * K[195]
-                            + q_transverse_3_1 * K[197]))
-            + e91
-                * (q_transverse_1_1 * K[174] + q_transverse_2_1 * K[196]
-                    + q_transverse_3_1 * K[118]) + q_transverse_2_1 * K[198];
+                        * (q_transverse_2_1 * K[74] - q_transverse_1_1 * K[73]
+                            - q_transverse_3_1 * K[159]))
+            + e100
+                * (q_transverse_1_1 * K[143] - q_transverse_2_1 * K[158]
+                    + q_transverse_3_1 * K[23]) - q_transverse_2_1 * K[157];
         f[4] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[157] + e97
+                    * (K[135] + e106
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[187] + q_transverse_3_1 * K[15]
-                                + q_transverse_1_1 * K[207]) + e124 + e125)
+                            * (q_transverse_3_1 * K[18] - q_transverse_2_1 * K[149]
+                                - q_transverse_1_1 * K[161]) + e133 + e134)
                     + q_transverse_2_1
-                        * (K[185] + e112
+                        * (e120 + e121
                             + q_transverse_2_1
-                                * (q_transverse_3_1 * K[20] + q_transverse_2_1 * K[209])
-                            + e126) + q_transverse_3_1 * (K[6] + e127 + e0 * K[210]))
-                + e128 + e129 + e130)
+                                * (q_transverse_3_1 * K[25] - q_transverse_2_1 * K[163])
+                            + e135) + q_transverse_3_1 * (e27 + e136 + e0 * K[164]))
+                + e137 + e138 + e139)
             + u_transverse_1_1
-                * (q_transverse_1_1 * e109 + q_transverse_2_1 * e121
-                    + q_transverse_3_1 * e133)
+                * (q_transverse_1_1 * e118 + q_transverse_2_1 * e130
+                    + q_transverse_3_1 * e142)
             + u_transverse_2_1
                 * (u_transverse_2_1
-                    * (q_transverse_1_1 * K[176] + e134 + q_transverse_3_1 * K[196])
+                    * (e48 + q_transverse_1_1 * K[144] - q_transverse_3_1 * K[158])
                     + u_transverse_3_1
-                        * (q_transverse_1_1 * K[175] + q_transverse_2_1 * K[197]
-                            + q_transverse_3_1 * K[213]))
-            + e91
-                * (q_transverse_1_1 * K[112] + q_transverse_2_1 * K[118]
-                    + q_transverse_3_1 * K[119]) + q_transverse_3_1 * K[214];
+                        * (q_transverse_3_1 * K[82] + q_transverse_1_1 * K[80]
+                            - q_transverse_2_1 * K[159]))
+            + e100
+                * (q_transverse_1_1 * K[14] + q_transverse_2_1 * K[23]
+                    - q_transverse_3_1 * K[83]) - q_transverse_3_1 * K[166];
         dq.fill(0.0);
         dq[5] = omega
-            * (q_transverse_1_1 * e55 + q_transverse_2_1 * e67 + q_transverse_3_1 * e75
-                + u_stretch_x_1_1 * K[88]);
-        dq[6] = K[151] + K[0] * e135;
-        dq[7] = e136;
-        dq[8] = e137;
-        dq[9] = e138;
+            * (q_transverse_1_1 * e63 + q_transverse_2_1 * e75 + q_transverse_3_1 * e83
+                - u_stretch_x_1_1 * K[57]);
+        dq[6] = K[8] * e143 - K[121];
+        dq[7] = e144;
+        dq[8] = e145;
+        dq[9] = e146;
         dq[10] = omega
-            * (e49 + e51 + e56 + e57 + e58 + e59
+            * (e57 + e59 + e64 + e65 + e66 + e67
                 + q_transverse_1_1
                     * (q_transverse_1_1
-                        * (u_transverse_1_1 * K[225] + u_transverse_2_1 * K[105]
-                            + u_transverse_3_1 * K[106])
+                        * (u_transverse_2_1 * K[95] - u_transverse_1_1 * K[171]
+                            + u_transverse_3_1 * K[96])
                         + q_transverse_2_1
-                            * (u_transverse_1_1 * K[221] + u_transverse_2_1 * K[223]
-                                + u_transverse_3_1 * K[96])
+                            * (u_transverse_1_1 * K[167] - u_transverse_2_1 * K[169]
+                                + u_transverse_3_1 * K[88])
                         + q_transverse_3_1
-                            * (u_transverse_1_1 * K[222] + u_transverse_2_1 * K[96]
-                                + u_transverse_3_1 * K[224]) + u_stretch_x_1_1 * K[120]))
-            + u_transverse_1_1 * e84
-            + u_transverse_2_1 * (e139 + u_transverse_2_1 * K[133]) + K[134] * e91;
-        dq[11] = e136;
-        dq[12] = K[177]
-            + omega
-                * (omega
-                    * (K[3] + e3 + e4 + e5
-                        + q_transverse_1_1 * (e140 + e141 + q_transverse_1_1 * K[228]))
-                    + u_transverse_2_1 * K[178] + u_transverse_3_1 * K[179])
-            + u_transverse_1_1 * e103
-            + u_transverse_2_1 * (e142 + u_transverse_2_1 * K[168]) + K[169] * e91;
-        dq[13] = omega * (e144 + u_transverse_1_1 * K[199] + u_transverse_3_1 * K[200])
-            + e145 + e147 + e148;
-        dq[14] = omega * (e151 + u_transverse_1_1 * K[215] + u_transverse_2_1 * K[216])
-            + e152 + e153 + e154;
+                            * (u_transverse_1_1 * K[168] + u_transverse_2_1 * K[88]
+                                - u_transverse_3_1 * K[170]) + u_stretch_x_1_1 * K[84]))
+            + u_transverse_1_1 * e93
+            + u_transverse_2_1 * (e147 + u_transverse_2_1 * K[41]) + K[49] * e100;
+        dq[11] = e144;
+        dq[12] = omega
+            * (omega
+                * (e3 + e4 + e5 + e6
+                    + q_transverse_1_1 * (e148 + e149 + q_transverse_1_1 * K[172]))
+                + u_transverse_2_1 * K[122] + u_transverse_3_1 * K[123])
+            + u_transverse_1_1 * e112
+            + u_transverse_2_1 * (e150 - u_transverse_2_1 * K[139]) - K[140] * e100
+            - K[137];
+        dq[13] = omega * (e152 - u_transverse_1_1 * K[122] + u_transverse_3_1 * K[145])
+            + e153 + e155 + e156;
+        dq[14] = omega * (e159 - u_transverse_1_1 * K[123] - u_transverse_2_1 * K[145])
+            + e160 + e161 + e162;
         dq[15] = omega
-            * (e63 + e68 + e69 + e70 + e71
+            * (e71 + e76 + e77 + e78 + e79
                 + q_transverse_1_1
-                    * (e47 + e48 + q_transverse_1_1 * e44
+                    * (e55 + e56 + q_transverse_1_1 * e52
                         + q_transverse_2_1
-                            * (u_transverse_1_1 * K[223] + u_transverse_2_1 * K[231]
-                                + u_transverse_3_1 * K[99]))
+                            * (u_transverse_2_1 * K[173] - u_transverse_1_1 * K[169]
+                                - u_transverse_3_1 * K[91]))
                 + q_transverse_2_1
                     * (q_transverse_2_1
-                        * (u_transverse_1_1 * K[101] + u_transverse_2_1 * K[234]
-                            + u_transverse_3_1 * K[115])
+                        * (u_transverse_1_1 * K[93] - u_transverse_2_1 * K[176]
+                            + u_transverse_3_1 * K[100])
                         + q_transverse_3_1
-                            * (u_transverse_1_1 * K[99] + u_transverse_2_1 * K[232]
-                                + u_transverse_3_1 * K[233]) + u_stretch_x_1_1 * K[123]))
-            + u_transverse_1_1 * e87
-            + u_transverse_2_1 * (e155 + u_transverse_2_1 * K[142]) + K[143] * e91;
-        dq[16] = e137;
-        dq[17] = e145 + e147 + e148
-            + omega * (e144 + u_transverse_2_1 * K[180] + u_transverse_3_1 * K[181]);
-        dq[18] = K[198]
-            + omega
-                * (omega
-                    * (K[5] + e14 + e15
-                        + q_transverse_1_1 * (e6 + e156 + q_transverse_1_1 * K[14])
-                        + q_transverse_2_1 * (e157 + q_transverse_2_1 * K[237]))
-                    + u_transverse_1_1 * K[201] + u_transverse_3_1 * K[203])
-            + u_transverse_1_1 * e118 + u_transverse_2_1 * (e60 + e158) + K[196] * e91;
-        dq[19] = omega * (e161 + u_transverse_1_1 * K[217] + u_transverse_2_1 * K[219])
-            + e162 + e164 + e165;
+                            * (u_transverse_2_1 * K[174] - u_transverse_1_1 * K[91]
+                                - u_transverse_3_1 * K[175]) + u_stretch_x_1_1 * K[85]))
+            + u_transverse_1_1 * e96
+            + u_transverse_2_1 * (e163 - u_transverse_2_1 * K[111]) - K[51] * e100;
+        dq[16] = e145;
+        dq[17] = e153 + e155 + e156
+            + omega * (e152 - u_transverse_2_1 * K[124] + u_transverse_3_1 * K[125]);
+        dq[18] = omega
+            * (omega
+                * (e17 + e18 + e19
+                    + q_transverse_1_1 * (e7 + e164 + q_transverse_1_1 * K[17])
+                    + q_transverse_2_1 * (e165 + q_transverse_2_1 * K[177]))
+                + u_transverse_1_1 * K[124] - u_transverse_3_1 * K[146])
+            + u_transverse_1_1 * e127 + u_transverse_2_1 * (e68 + e166) - K[158] * e100
+            - K[157];
+        dq[19] = omega * (e169 - u_transverse_1_1 * K[125] + u_transverse_2_1 * K[146])
+            + e170 + e172 + e173;
         dq[20] = omega
-            * (e76 + e77 + e78 + e79
+            * (e84 + e85 + e86 + e87
                 + q_transverse_1_1
-                    * (e50 + q_transverse_1_1 * e45 + q_transverse_2_1 * e46
+                    * (e58 + q_transverse_1_1 * e53 + q_transverse_2_1 * e54
                         + q_transverse_3_1
-                            * (u_transverse_1_1 * K[224] + u_transverse_2_1 * K[100]
-                                + u_transverse_3_1 * K[239]))
+                            * (u_transverse_2_1 * K[92] - u_transverse_1_1 * K[170]
+                                + u_transverse_3_1 * K[178]))
                 + q_transverse_2_1
-                    * (e62 + q_transverse_2_1 * e61
+                    * (e70 + q_transverse_2_1 * e69
                         + q_transverse_3_1
-                            * (u_transverse_1_1 * K[100] + u_transverse_2_1 * K[233]
-                                + u_transverse_3_1 * K[240]))
+                            * (u_transverse_1_1 * K[92] - u_transverse_2_1 * K[175]
+                                + u_transverse_3_1 * K[179]))
                 + q_transverse_3_1
                     * (q_transverse_3_1
-                        * (u_transverse_1_1 * K[104] + u_transverse_2_1 * K[114]
-                            + u_transverse_3_1 * K[241]) + u_stretch_x_1_1 * K[125]))
-            + u_transverse_1_1 * e90
-            + u_transverse_2_1 * (e166 + u_transverse_2_1 * K[145]) + K[146] * e91;
-        dq[21] = e138;
-        dq[22] = e152 + e153 + e154
-            + omega * (e151 + u_transverse_2_1 * K[182] + u_transverse_3_1 * K[183]);
-        dq[23] = e162 + e164 + e165
-            + omega * (e161 + u_transverse_1_1 * K[202] + u_transverse_3_1 * K[204]);
-        dq[24] = K[214]
-            + omega
-                * (omega
-                    * (K[6] + e127
-                        + q_transverse_1_1
-                            * (q_transverse_2_1 * K[9] + q_transverse_3_1 * K[242]
-                                + q_transverse_1_1 * K[15])
-                        + q_transverse_2_1
-                            * (q_transverse_3_1 * K[243] + q_transverse_2_1 * K[20])
-                        + e0 * K[244]) + u_transverse_1_1 * K[218]
-                    + u_transverse_2_1 * K[220]) + u_transverse_1_1 * e133
-            + u_transverse_2_1 * (e167 + u_transverse_2_1 * K[196]) + K[119] * e91;
-        du.fill(0.0);
-        du[0] = e81;
-        du[1] = e92 + e93 + e94
-            + omega
-                * (K[7] + e19
+                        * (u_transverse_1_1 * K[94] + u_transverse_2_1 * K[99]
+                            - u_transverse_3_1 * K[180]) + u_stretch_x_1_1 * K[86]))
+            + u_transverse_1_1 * e99
+            + u_transverse_2_1 * (e174 + u_transverse_2_1 * K[44]) + K[113] * e100;
+        dq[21] = e146;
+        dq[22] = e160 + e161 + e162
+            + omega * (e159 - u_transverse_2_1 * K[126] - u_transverse_3_1 * K[127]);
+        dq[23] = e170 + e172 + e173
+            + omega * (e169 + u_transverse_1_1 * K[126] - u_transverse_3_1 * K[147]);
+        dq[24] = omega
+            * (omega
+                * (e27 + e136
                     + q_transverse_1_1
-                        * (e25 + q_transverse_2_1 * K[24] + q_transverse_3_1 * K[25])
-                    + q_transverse_2_1 * (e29 + q_transverse_3_1 * K[27])
-                    + q_stretch_x_1_1 * K[61]);
-        du[2] = e98 + e99 + e100
-            + omega
-                * (e10 + e13
-                    + q_transverse_1_1
-                        * (K[245] + q_transverse_1_1 * (e33 + e140 + e141)
-                            + q_transverse_2_1 * (e143 + q_transverse_3_1 * K[246])
-                            + q_stretch_x_1_1 * K[247] + e0 * K[230]));
-        du[3] = e113 + e114 + e115
-            + omega
-                * (e18
-                    + q_transverse_1_1
-                        * (K[1] + e8 + e9 + q_transverse_1_1 * (e1 + e34 + e143)
-                            + q_transverse_2_1 * (e156 + q_transverse_3_1 * K[249]))
+                        * (q_transverse_1_1 * K[18] - q_transverse_2_1 * K[10]
+                            - q_transverse_3_1 * K[94])
                     + q_transverse_2_1
-                        * (K[248] + q_transverse_2_1 * (e39 + e157)
-                            + q_stretch_x_1_1 * K[250] + e0 * K[238]));
-        du[4] = e128 + e129 + e130
+                        * (q_transverse_2_1 * K[25] - q_transverse_3_1 * K[99])
+                    + e0 * K[181]) + u_transverse_1_1 * K[127]
+                + u_transverse_2_1 * K[147]) + u_transverse_1_1 * e142
+            + u_transverse_2_1 * (e175 - u_transverse_2_1 * K[158]) - K[83] * e100
+            - K[166];
+        du.fill(0.0);
+        du[0] = e90;
+        du[1] = e101 + e102 + e103
+            + omega
+                * (K[1] + e25 + q_stretch_x_1_1 * K[57]
+                    + q_transverse_1_1
+                        * (e32 + q_transverse_2_1 * K[2] + q_transverse_3_1 * K[3])
+                    + q_transverse_2_1 * (e36 - q_transverse_3_1 * K[5]));
+        du[2] = e107 + e108 + e109
+            + omega
+                * (e13 + e16
+                    + q_transverse_1_1
+                        * (q_transverse_1_1 * (e40 + e148 + e149)
+                            + q_transverse_2_1 * (e151 - q_transverse_3_1 * K[88])
+                            - q_stretch_x_1_1 * K[84] + e0 * K[90] - K[87]));
+        du[3] = e122 + e123 + e124
+            + omega
+                * (e24
+                    + q_transverse_1_1
+                        * (K[9] + e10 + e11 + q_transverse_1_1 * (e1 + e41 + e151)
+                            + q_transverse_2_1 * (e164 + q_transverse_3_1 * K[91]))
+                    + q_transverse_2_1
+                        * (q_transverse_2_1 * (e46 + e165) - q_stretch_x_1_1 * K[85]
+                            + e0 * K[98] - K[97]));
+        du[4] = e137 + e138 + e139
             + omega
                 * (q_transverse_1_1
-                    * (K[2] + e11 + q_transverse_1_1 * (e36 + e149 + e150)
-                        + q_transverse_2_1 * (e159 + q_transverse_3_1 * K[252])
-                        + e0 * K[242])
+                    * (K[13] + e14 + q_transverse_1_1 * (e43 + e157 + e158)
+                        + q_transverse_2_1 * (e167 - q_transverse_3_1 * K[92])
+                        - e0 * K[94])
                     + q_transverse_2_1
-                        * (K[4] + e16 + q_transverse_2_1 * (e40 + e160) + e0 * K[243])
-                    + q_transverse_3_1 * (K[251] + e42 + q_stretch_x_1_1 * K[253]));
+                        * (e20 + e21 + q_transverse_2_1 * (e47 + e168) - e0 * K[99])
+                    + q_transverse_3_1 * (e50 - q_stretch_x_1_1 * K[86] - K[101]));
         du[5] = omega
-            * (K[95] + e80
+            * (e0 * K[7] + e88 + e89
                 + q_transverse_1_1
-                    * (q_transverse_2_1 * K[121] + q_transverse_3_1 * K[122]
-                        + q_transverse_1_1 * K[126])
+                    * (q_transverse_1_1 * K[4] - q_transverse_2_1 * K[2]
+                        - q_transverse_3_1 * K[3])
                 + q_transverse_2_1
-                    * (q_transverse_3_1 * K[124] + q_transverse_2_1 * K[127])
-                + e0 * K[128]);
-        du[7] = omega * K[155];
-        du[8] = omega * K[184];
-        du[9] = omega * K[205];
+                    * (q_transverse_2_1 * K[6] + q_transverse_3_1 * K[5]));
+        du[7] = omega * K[114];
+        du[8] = omega * K[115];
+        du[9] = omega * K[116];
         du[10] = omega
             * (q_transverse_1_1
-                * (K[89]
+                * (K[87] + q_stretch_x_1_1 * K[84]
                     + q_transverse_1_1
-                        * (q_transverse_2_1 * K[105] + q_transverse_3_1 * K[106]
-                            + q_transverse_1_1 * K[108])
-                    + q_transverse_2_1 * (q_transverse_3_1 * K[96] + e168)
-                    + q_stretch_x_1_1 * K[120] + e0 * K[98])
+                        * (q_transverse_2_1 * K[95] + q_transverse_3_1 * K[96]
+                            - q_transverse_1_1 * K[60])
+                    + q_transverse_2_1 * (q_transverse_3_1 * K[88] + e176) - e0 * K[90])
                 + q_transverse_2_1
-                    * (K[90] + q_transverse_2_1 * (e110 + q_transverse_3_1 * K[102])
-                        + e169 + e170) + q_transverse_3_1 * (K[91] + e171 + e0 * K[112]))
-            + q_transverse_1_1 * (e82 + e83 + u_transverse_1_1 * K[254])
-            + q_transverse_2_1 * (e85 + e86 + u_transverse_1_1 * K[255])
-            + q_transverse_3_1 * (e88 + e89 + u_transverse_1_1 * K[256]);
-        du[11] = e52 + e53 + e54 + omega * K[147];
-        du[12] = q_transverse_1_1 * (e101 + e102 + u_transverse_1_1 * K[257])
-            + q_transverse_2_1 * (e104 + e105 + e172)
-            + q_transverse_3_1 * (e107 + e108 + e173);
-        du[13] = q_transverse_1_1 * (e104 + e105 + e172 + omega * K[199])
+                    * (e12 + q_transverse_2_1 * (e9 - q_transverse_3_1 * K[11]) + e177
+                        + e178) + q_transverse_3_1 * (e0 * K[14] + e179 + e180))
+            + q_transverse_1_1 * (e91 + e92 + u_transverse_1_1 * K[182])
+            + q_transverse_2_1 * (e94 + e95 - u_transverse_1_1 * K[183])
+            + q_transverse_3_1 * (e97 + e98 - u_transverse_1_1 * K[184]);
+        du[11] = e60 + e61 + e62 - omega * K[114];
+        du[12] = q_transverse_1_1 * (e110 + e111 - u_transverse_1_1 * K[185])
+            + q_transverse_2_1 * (e113 + e114 + e181)
+            + q_transverse_3_1 * (e116 + e117 + e182);
+        du[13] = q_transverse_1_1 * (e113 + e114 + e181 - omega * K[122])
             + q_transverse_2_1
-                * (e116 + e117 + omega * K[201] + u_transverse_1_1 * K[258])
-            + q_transverse_3_1 * (e119 + e120 + omega * K[202] + e174);
-        du[14] = q_transverse_1_1 * (e107 + e108 + e173 + omega * K[215])
-            + q_transverse_2_1 * (e119 + e120 + e174 + omega * K[217])
+                * (e125 + e126 + omega * K[124] - u_transverse_1_1 * K[186])
+            + q_transverse_3_1 * (e128 + e129 + omega * K[126] + e183);
+        du[14] = q_transverse_1_1 * (e116 + e117 + e182 - omega * K[123])
+            + q_transverse_2_1 * (e128 + e129 + e183 - omega * K[125])
             + q_transverse_3_1
-                * (e131 + e132 + omega * K[218] + u_transverse_1_1 * K[259]);
+                * (e140 + e141 + omega * K[127] - u_transverse_1_1 * K[187]);
         du[15] = omega
             * (q_transverse_1_1
-                * (K[90] + e169 + e170
+                * (e12 + e177 + e178
                     + q_transverse_1_1
-                        * (e168 + q_transverse_3_1 * K[107] + q_transverse_1_1 * K[109])
+                        * (q_transverse_3_1 * K[16] + q_transverse_1_1 * K[19] + e176)
                     + q_transverse_2_1
-                        * (q_transverse_3_1 * K[99] + q_transverse_2_1 * K[101]))
+                        * (q_transverse_2_1 * K[93] - q_transverse_3_1 * K[91]))
                 + q_transverse_2_1
-                    * (K[92] + q_transverse_2_1 * (e122 + q_transverse_3_1 * K[115])
-                        + q_stretch_x_1_1 * K[123] + e0 * K[113])
-                + q_transverse_3_1 * (K[93] + e175 + e0 * K[118]))
+                    * (K[97] + q_stretch_x_1_1 * K[85]
+                        + q_transverse_2_1 * (e131 + q_transverse_3_1 * K[100])
+                        - e0 * K[98]) + q_transverse_3_1 * (K[22] + e23 + e0 * K[23]))
             + q_transverse_1_1
-                * (e139 + u_transverse_1_1 * K[129] + u_transverse_2_1 * K[260])
+                * (e147 - u_transverse_1_1 * K[102] + u_transverse_2_1 * K[188])
             + q_transverse_2_1
-                * (e155 + u_transverse_1_1 * K[135] + u_transverse_2_1 * K[261])
+                * (e163 + u_transverse_1_1 * K[106] - u_transverse_2_1 * K[189])
             + q_transverse_3_1
-                * (e166 + u_transverse_1_1 * K[137] + u_transverse_2_1 * K[262]);
-        du[16] = e64 + e65 + e66 + omega * K[148];
+                * (e174 - u_transverse_1_1 * K[108] + u_transverse_2_1 * K[190]);
+        du[16] = e72 + e73 + e74 - omega * K[115];
         du[17] = q_transverse_1_1
-            * (e142 + e172 + omega * K[178] + u_transverse_2_1 * K[258])
-            + q_transverse_2_1 * (e116 + e146 + omega * K[180] + e176)
-            + q_transverse_3_1 * (e120 + omega * K[182] + e177 + e178);
-        du[18] = q_transverse_1_1 * (e116 + e146 + e176)
+            * (e150 + e181 + omega * K[122] - u_transverse_2_1 * K[186])
+            + q_transverse_2_1 * (e125 + e154 - omega * K[124] + e184)
+            + q_transverse_3_1 * (e129 - omega * K[126] + e185 + e186);
+        du[18] = q_transverse_1_1 * (e125 + e154 + e184)
             + q_transverse_2_1
-                * (e158 + u_transverse_1_1 * K[192] + u_transverse_2_1 * K[263])
-            + q_transverse_3_1 * (e163 + e179 + e180);
-        du[19] = q_transverse_1_1 * (e120 + e177 + e178 + omega * K[216])
-            + q_transverse_2_1 * (e163 + e179 + e180 + omega * K[219])
+                * (e166 + u_transverse_1_1 * K[72] - u_transverse_2_1 * K[191])
+            + q_transverse_3_1 * (e171 + e187 + e188);
+        du[19] = q_transverse_1_1 * (e129 + e185 + e186 - omega * K[145])
+            + q_transverse_2_1 * (e171 + e187 + e188 + omega * K[146])
             + q_transverse_3_1
-                * (e167 + omega * K[220] + u_transverse_1_1 * K[211]
-                    + u_transverse_2_1 * K[264]);
+                * (e175 + omega * K[147] + u_transverse_1_1 * K[165]
+                    - u_transverse_2_1 * K[192]);
         du[20] = omega
             * (q_transverse_1_1
-                * (K[91] + e171
+                * (e0 * K[94] + e179 + e180
                     + q_transverse_1_1
-                        * (q_transverse_2_1 * K[107] + q_transverse_3_1 * K[98]
-                            + q_transverse_1_1 * K[110])
+                        * (q_transverse_1_1 * K[20] + q_transverse_2_1 * K[16]
+                            - q_transverse_3_1 * K[90])
                     + q_transverse_2_1
-                        * (q_transverse_3_1 * K[100] + q_transverse_2_1 * K[102])
-                    + e0 * K[104])
+                        * (q_transverse_3_1 * K[92] - q_transverse_2_1 * K[11]))
                 + q_transverse_2_1
-                    * (K[93] + e175
-                        + q_transverse_2_1 * (e134 + q_transverse_3_1 * K[113])
-                        + e0 * K[114])
-                + q_transverse_3_1 * (K[94] + q_stretch_x_1_1 * K[125] + e0 * K[119]))
+                    * (K[22] + e23 + e0 * K[99]
+                        + q_transverse_2_1 * (e48 - q_transverse_3_1 * K[98]))
+                + q_transverse_3_1 * (K[101] + q_stretch_x_1_1 * K[86] - e0 * K[83]))
             + q_transverse_1_1
-                * (u_transverse_1_1 * K[130] + u_transverse_2_1 * K[132]
-                    + u_transverse_3_1 * K[265])
+                * (u_transverse_3_1 * K[193] - u_transverse_1_1 * K[103]
+                    - u_transverse_2_1 * K[105])
             + q_transverse_2_1
-                * (u_transverse_1_1 * K[136] + u_transverse_2_1 * K[141]
-                    + u_transverse_3_1 * K[266])
+                * (u_transverse_2_1 * K[110] - u_transverse_1_1 * K[107]
+                    - u_transverse_3_1 * K[194])
             + q_transverse_3_1
-                * (u_transverse_1_1 * K[138] + u_transverse_2_1 * K[144]
-                    + u_transverse_3_1 * K[267]);
-        du[21] = e72 + e73 + e74 + omega * K[149];
+                * (u_transverse_1_1 * K[109] - u_transverse_2_1 * K[112]
+                    + u_transverse_3_1 * K[195]);
+        du[21] = e80 + e81 + e82 - omega * K[116];
         du[22] = q_transverse_1_1
-            * (e173 + omega * K[179] + u_transverse_2_1 * K[167]
-                + u_transverse_3_1 * K[259])
-            + q_transverse_2_1 * (e119 + e177 + omega * K[181] + e181)
-            + q_transverse_3_1 * (e132 + omega * K[183] + e182 + e183);
-        du[23] = q_transverse_1_1 * (e119 + e177 + e181 + omega * K[200])
+            * (e182 + omega * K[123] + u_transverse_2_1 * K[138]
+                - u_transverse_3_1 * K[187])
+            + q_transverse_2_1 * (e128 + omega * K[125] + e185 + e189)
+            + q_transverse_3_1 * (e141 - omega * K[127] + e190 + e191);
+        du[23] = q_transverse_1_1 * (e128 + e185 + omega * K[145] + e189)
             + q_transverse_2_1
-                * (e180 + omega * K[203] + u_transverse_1_1 * K[193]
-                    + u_transverse_3_1 * K[264])
-            + q_transverse_3_1 * (e167 + omega * K[204] + e184 + e185);
-        du[24] = q_transverse_1_1 * (e132 + e182 + e183)
-            + q_transverse_2_1 * (e167 + e184 + e185)
+                * (e188 - omega * K[146] + u_transverse_1_1 * K[155]
+                    - u_transverse_3_1 * K[192])
+            + q_transverse_3_1 * (e175 - omega * K[147] + e192 + e193);
+        du[24] = q_transverse_1_1 * (e141 + e190 + e191)
+            + q_transverse_2_1 * (e175 + e192 + e193)
             + q_transverse_3_1
-                * (u_transverse_1_1 * K[212] + u_transverse_2_1 * K[213]
-                    + u_transverse_3_1 * K[268]);
+                * (u_transverse_1_1 * K[81] + u_transverse_2_1 * K[82]
+                    - u_transverse_3_1 * K[196]);
     }
     fn outputs(
         &self,
@@ -1685,151 +1598,147 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_3_1 = q[4];
         let u_transverse_3_1 = u[4];
         let e0 = q_transverse_3_1 * q_transverse_3_1;
-        let e1 = q_transverse_2_1 * K[11];
+        let e1 = -q_transverse_2_1 * K[12];
         let e2 = u_transverse_3_1 * u_transverse_3_1;
         let e3 = q_transverse_1_1
             * (q_transverse_1_1
-                * (u_transverse_1_1 * K[38] + u_transverse_2_1 * K[46]
-                    + u_transverse_3_1 * K[54])
+                * (u_transverse_2_1 * K[43] - u_transverse_1_1 * K[36]
+                    + u_transverse_3_1 * K[50])
                 + q_transverse_2_1
-                    * (u_transverse_1_1 * K[36] + u_transverse_2_1 * K[44]
-                        + u_transverse_3_1 * K[52])
+                    * (u_transverse_1_1 * K[34] - u_transverse_2_1 * K[41]
+                        + u_transverse_3_1 * K[48])
                 + q_transverse_3_1
-                    * (u_transverse_1_1 * K[37] + u_transverse_2_1 * K[45]
-                        + u_transverse_3_1 * K[53]) + u_stretch_x_1_1 * K[31]);
+                    * (u_transverse_1_1 * K[35] - u_transverse_2_1 * K[42]
+                        - u_transverse_3_1 * K[49]) + u_stretch_x_1_1 * K[30]);
         let e4 = q_transverse_2_1
             * (q_transverse_2_1
-                * (u_transverse_1_1 * K[40] + u_transverse_2_1 * K[48]
-                    + u_transverse_3_1 * K[56])
+                * (u_transverse_1_1 * K[38] + u_transverse_2_1 * K[45]
+                    - u_transverse_3_1 * K[52])
                 + q_transverse_3_1
-                    * (u_transverse_1_1 * K[39] + u_transverse_2_1 * K[47]
-                        + u_transverse_3_1 * K[55]) + u_stretch_x_1_1 * K[32]);
+                    * (u_transverse_1_1 * K[37] - u_transverse_2_1 * K[44]
+                        + u_transverse_3_1 * K[51]) + u_stretch_x_1_1 * K[31]);
         let e5 = q_transverse_3_1
             * (q_transverse_3_1
-                * (u_transverse_1_1 * K[41] + u_transverse_2_1 * K[49]
-                    + u_transverse_3_1 * K[57]) + u_stretch_x_1_1 * K[33]);
+                * (u_transverse_1_1 * K[39] + u_transverse_2_1 * K[46]
+                    - u_transverse_3_1 * K[53]) + u_stretch_x_1_1 * K[32]);
         let e6 = q_stretch_x_1_1
-            * (u_transverse_1_1 * K[34] + u_transverse_2_1 * K[42]
-                + u_transverse_3_1 * K[50]);
-        let e7 = u_transverse_1_1 * K[35];
-        let e8 = u_transverse_2_1 * K[43];
-        let e9 = u_transverse_3_1 * K[51];
-        let e10 = u_stretch_x_1_1 * K[58];
+            * (-u_transverse_1_1 * K[30] - u_transverse_2_1 * K[31]
+                - u_transverse_3_1 * K[32]);
+        let e7 = -u_transverse_1_1 * K[33];
+        let e8 = -u_transverse_2_1 * K[40];
+        let e9 = -u_transverse_3_1 * K[47];
+        let e10 = u_stretch_x_1_1 * K[54];
         out[0] = 2.0f64 * q_transverse_1_1 + 2.0f64 * q_transverse_3_1
             - 2.000000000000001f64 * q_transverse_2_1;
         out[1] = omega
             * (omega
-                * (K[290] + K[304]
+                * (K[203]
                     + q_transverse_1_1
                         * (q_transverse_2_1
-                            * (K[156]
+                            * (K[131]
                                 + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[162] + q_transverse_2_1 * K[163])
-                                + q_stretch_x_1_1 * K[58] + e0 * K[161])
+                                    * (q_transverse_3_1 * K[133] - q_transverse_2_1 * K[134])
+                                + q_stretch_x_1_1 * K[54] - e0 * K[132])
                             + q_transverse_3_1
-                                * (K[157] + q_stretch_x_1_1 * K[59] + e0 * K[164])
+                                * (K[135] + q_stretch_x_1_1 * K[55] - e0 * K[136])
                             + q_transverse_1_1
-                                * (K[285]
-                                    + q_transverse_1_1
-                                        * (q_transverse_2_1 * K[188] + q_transverse_3_1 * K[207]
-                                            + q_transverse_1_1 * K[293])
+                                * (q_transverse_1_1
+                                    * (q_transverse_1_1 * K[208] - q_transverse_2_1 * K[150]
+                                        - q_transverse_3_1 * K[161])
                                     + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[187] + q_transverse_2_1 * K[291])
-                                    + q_stretch_x_1_1 * K[152] + e0 * K[292]))
+                                        * (q_transverse_2_1 * K[206] - q_transverse_3_1 * K[149])
+                                    - q_stretch_x_1_1 * K[118] + e0 * K[207] - K[205]))
                     + q_transverse_2_1
                         * (q_transverse_3_1
-                            * (K[185] + q_stretch_x_1_1 * K[60] + e0 * K[191])
+                            * (-q_stretch_x_1_1 * K[56] - K[153] - e0 * K[154])
                             + q_transverse_2_1
-                                * (K[286]
-                                    + q_transverse_2_1
-                                        * (q_transverse_3_1 * K[209] + q_transverse_2_1 * K[295])
-                                    + q_stretch_x_1_1 * K[153] + e0 * K[294]))
-                    + q_stretch_x_1_1 * (K[150] + e0 * K[154] + q_stretch_x_1_1 * K[284])
-                    + e0 * (K[287] + e0 * K[296])) + e3 + e4 + e5 + e6 + e7 + e8 + e9)
+                                * (q_transverse_2_1
+                                    * (q_transverse_2_1 * K[211] - q_transverse_3_1 * K[163])
+                                    - q_stretch_x_1_1 * K[119] + e0 * K[210] - K[209]))
+                    + q_stretch_x_1_1 * (K[117] - e0 * K[120] + q_stretch_x_1_1 * K[204])
+                    + e0 * (e0 * K[213] - K[212])) + e3 + e4 + e5 + e6 + e7 + e8 + e9)
             + q_transverse_1_1
                 * (u_transverse_1_1
                     * (q_transverse_1_1
-                        * (u_transverse_2_1 * K[16] + u_transverse_3_1 * K[17]
-                            + u_transverse_1_1 * K[160])
+                        * (u_transverse_1_1 * K[130] - u_transverse_2_1 * K[19]
+                            - u_transverse_3_1 * K[20])
                         + q_transverse_2_1
-                            * (u_transverse_2_1 * K[68] + u_transverse_3_1 * K[69]
-                                + u_transverse_1_1 * K[16])
+                            * (u_transverse_2_1 * K[64] - u_transverse_3_1 * K[65]
+                                - u_transverse_1_1 * K[19])
                         + q_transverse_3_1
-                            * (u_transverse_2_1 * K[69] + u_transverse_3_1 * K[72]
-                                + u_transverse_1_1 * K[17]) + u_stretch_x_1_1 * K[26])
+                            * (u_transverse_3_1 * K[68] - u_transverse_2_1 * K[65]
+                                - u_transverse_1_1 * K[20]) - u_stretch_x_1_1 * K[4])
                     + u_transverse_2_1
                         * (u_transverse_2_1
-                            * (e1 + q_transverse_3_1 * K[74] + q_transverse_1_1 * K[297])
+                            * (e1 + q_transverse_3_1 * K[70] + q_transverse_1_1 * K[216])
                             + u_transverse_3_1
-                                * (q_transverse_3_1 * K[73] + q_transverse_2_1 * K[70]
-                                    + q_transverse_1_1 * K[81]) + e10)
+                                * (q_transverse_2_1 * K[66] - q_transverse_3_1 * K[69]
+                                    - q_transverse_1_1 * K[77]) + e10)
                     + u_transverse_3_1
                         * (u_transverse_3_1
-                            * (q_transverse_2_1 * K[71] + q_transverse_3_1 * K[12]
-                                + q_transverse_1_1 * K[298]) + u_stretch_x_1_1 * K[59])
-                    + q_transverse_1_1 * K[301])
+                            * (q_transverse_1_1 * K[217] - q_transverse_2_1 * K[67]
+                                - q_transverse_3_1 * K[14]) + u_stretch_x_1_1 * K[55])
+                    + q_transverse_1_1 * K[215])
             + q_transverse_2_1
                 * (u_transverse_1_1
                     * (e10
                         + q_transverse_2_1
-                            * (u_transverse_2_1 * K[11] + u_transverse_3_1 * K[74]
-                                + u_transverse_1_1 * K[297])
+                            * (u_transverse_3_1 * K[70] - u_transverse_2_1 * K[12]
+                                + u_transverse_1_1 * K[216])
                         + q_transverse_3_1
-                            * (u_transverse_2_1 * K[70] + u_transverse_3_1 * K[73]
-                                + u_transverse_1_1 * K[81]))
+                            * (u_transverse_2_1 * K[66] - u_transverse_3_1 * K[69]
+                                - u_transverse_1_1 * K[77]))
                     + u_transverse_2_1
                         * (q_transverse_2_1
-                            * (u_transverse_3_1 * K[21] + u_transverse_2_1 * K[190])
+                            * (u_transverse_2_1 * K[152] - u_transverse_3_1 * K[26])
                             + q_transverse_3_1
-                                * (u_transverse_3_1 * K[82] + u_transverse_2_1 * K[21])
-                            + u_stretch_x_1_1 * K[28])
+                                * (u_transverse_3_1 * K[78] - u_transverse_2_1 * K[26])
+                            - u_stretch_x_1_1 * K[6])
                     + u_transverse_3_1
                         * (u_transverse_3_1
-                            * (q_transverse_3_1 * K[19] + q_transverse_2_1 * K[299])
-                            + u_stretch_x_1_1 * K[60]) + q_transverse_2_1 * K[302])
+                            * (q_transverse_2_1 * K[219] - q_transverse_3_1 * K[23])
+                            - u_stretch_x_1_1 * K[56]) + q_transverse_2_1 * K[218])
             + q_transverse_3_1
                 * (q_transverse_3_1
-                    * (K[303]
+                    * (K[221]
                         + u_transverse_1_1
-                            * (u_transverse_2_1 * K[71] + u_transverse_3_1 * K[12]
-                                + u_transverse_1_1 * K[298])
+                            * (u_transverse_1_1 * K[217] - u_transverse_2_1 * K[67]
+                                - u_transverse_3_1 * K[14])
                         + u_transverse_2_1
-                            * (u_transverse_3_1 * K[19] + u_transverse_2_1 * K[299])
-                        + K[210] * e2)
+                            * (u_transverse_2_1 * K[219] - u_transverse_3_1 * K[23])
+                        + K[164] * e2)
                     + u_stretch_x_1_1
-                        * (u_transverse_1_1 * K[59] + u_transverse_2_1 * K[60]
-                            + u_transverse_3_1 * K[29]))
-            + K[300] * (q_stretch_x_1_1 * q_stretch_x_1_1)
-            + K[284] * (u_stretch_x_1_1 * u_stretch_x_1_1)
-            + K[0] * (u_transverse_1_1 * u_transverse_1_1)
-            + K[288] * (u_transverse_2_1 * u_transverse_2_1) + K[289] * e2;
+                        * (u_transverse_1_1 * K[55] - u_transverse_2_1 * K[56]
+                            - u_transverse_3_1 * K[7]))
+            + K[214] * (q_stretch_x_1_1 * q_stretch_x_1_1)
+            + K[204] * (u_stretch_x_1_1 * u_stretch_x_1_1)
+            + K[8] * (u_transverse_1_1 * u_transverse_1_1)
+            + K[220] * (u_transverse_2_1 * u_transverse_2_1) + K[222] * e2;
         out[2] = e3 + e4 + e5 + e6 + e7 + e8 + e9
             + omega
-                * (K[8] + K[30]
+                * (K[0]
                     + q_transverse_1_1
                         * (q_transverse_1_1
-                            * (K[3]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * K[16] + q_transverse_3_1 * K[17]
-                                        + q_transverse_1_1 * K[18])
+                            * (q_transverse_1_1
+                                * (q_transverse_1_1 * K[21] - q_transverse_2_1 * K[19]
+                                    - q_transverse_3_1 * K[20])
                                 + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[13] + q_transverse_2_1 * K[14])
-                                + q_stretch_x_1_1 * K[26] + e0 * K[15])
+                                    * (q_transverse_2_1 * K[17] - q_transverse_3_1 * K[16])
+                                - q_stretch_x_1_1 * K[4] + e0 * K[18] - K[15])
                             + q_transverse_2_1
-                                * (K[1] + q_transverse_2_1 * (q_transverse_3_1 * K[10] + e1)
-                                    + q_stretch_x_1_1 * K[24] + e0 * K[9])
+                                * (K[9] + q_transverse_2_1 * (q_transverse_3_1 * K[11] + e1)
+                                    + q_stretch_x_1_1 * K[2] - e0 * K[10])
                             + q_transverse_3_1
-                                * (K[2] + q_stretch_x_1_1 * K[25] + e0 * K[12]))
+                                * (K[13] + q_stretch_x_1_1 * K[3] - e0 * K[14]))
                     + q_transverse_2_1
                         * (q_transverse_2_1
-                            * (K[5]
-                                + q_transverse_2_1
-                                    * (q_transverse_3_1 * K[21] + q_transverse_2_1 * K[22])
-                                + q_stretch_x_1_1 * K[28] + e0 * K[20])
+                            * (q_transverse_2_1
+                                * (q_transverse_2_1 * K[27] - q_transverse_3_1 * K[26])
+                                - q_stretch_x_1_1 * K[6] + e0 * K[25] - K[24])
                             + q_transverse_3_1
-                                * (K[4] + q_stretch_x_1_1 * K[27] + e0 * K[19]))
-                    + q_stretch_x_1_1 * (K[7] + e0 * K[29] + q_stretch_x_1_1 * K[0])
-                    + e0 * (K[6] + e0 * K[23]));
+                                * (-q_stretch_x_1_1 * K[5] - K[22] - e0 * K[23]))
+                    + q_stretch_x_1_1 * (K[1] - e0 * K[7] + q_stretch_x_1_1 * K[8])
+                    + e0 * (e0 * K[29] - K[28]));
         kanegen_runtime::Outputs {
             omega,
             theta: q[0],

@@ -3,13 +3,13 @@
 // values: VALUES; the programs read compounds K computed from them at compile time
 // mass constant: false, symmetric: true; linear in the state: false
 // operation counts after CSE (adds/muls/divs/calls/negs):
-//   mass           33     43    0    0    0
-//   forcing        69    102    0    0    0
-//   forcing_dq     62     96    0    0    0
-//   forcing_du     88    122    0    0    0
-//   mass_v_dq      53     75    0    0    0
-//   outputs        66     87    0    0    0
-//   all           216    263    0    0    0
+//   mass           32     43    0    0    1
+//   forcing        69    102    0    0    6
+//   forcing_dq     62     96    0    0    1
+//   forcing_du     88    122    0    0    7
+//   mass_v_dq      53     75    0    0    4
+//   outputs        64     87    0    0    0
+//   all           215    263    0    0   30
 
 /// The model file this code was generated from (`kanegen inspect` re-derives it).
 pub const SOURCE: (&str, &str) = (
@@ -85,7 +85,7 @@ const fn coefficients(v: &[f64; 10]) -> [f64; NC] {
     ]
 }
 /// Number of compound coefficients.
-const NK: usize = 127;
+const NK: usize = 93;
 /// The compound coefficients the programs read, one per distinct term: a number of the
 /// mode set (its modal integrals, which no value of the model file changes) times a
 /// product of coefficients.
@@ -93,133 +93,100 @@ const fn compounds(c: &[f64; NC]) -> [f64; NK] {
     let [c_a, c_inv_a, c_b, _, c_rho, c_hub_inertia, c_beta1, _, c_beta2, c_beta3, _, _,
     ] = *c;
     [
+        0.3333333333333335f64 * (c_a * c_a * c_a) * c_b * c_rho + 1.0f64 * c_hub_inertia, // M[theta, theta]
+        0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1
+        1.3053368943387489f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
+        1.4038540040831353f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1^2
+        7.538696143924697f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_1^2
         0.5000000000000004f64 * c_a * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1^2
         1.3717105668948557f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1
-        -0.1933363741082561f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2
-        -5.478224864076083f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2
-        0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1
-        0.3333333333333335f64 * (c_a * c_a * c_a) * c_b * c_rho, // M[theta, theta]
-        -22.191160504086284f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1^3
+        22.191160504086284f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1 q_transverse_2_1^3
+        0.1933363741082561f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2
         18.704446642292133f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^2 q_transverse_2_1^2
-        -3.5959708469225493f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^3 q_transverse_2_1
+        3.5959708469225493f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^3 q_transverse_2_1
         1.1491931252278205f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_1_1^4
+        5.478224864076083f64 * c_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^2
         36.18139138208543f64 * c_inv_a * c_b * c_rho, // M[theta, theta]: q_transverse_2_1^4
-        1.3053368943387489f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1 q_transverse_2_1
-        -1.4038540040831353f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_1_1^2
-        -7.538696143924697f64 * c_b * c_rho, // M[theta, theta]: q_stretch_x_1_1 q_transverse_2_1^2
-        1.0f64 * c_hub_inertia, // M[theta, theta]
         0.6778618667868118f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, theta]: q_transverse_1_1
         0.19359540993458704f64 * c_a * c_b * c_rho, // M[q_stretch_x_1_1, theta]: q_transverse_2_1
-        -0.6778618667868118f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, theta]: q_stretch_x_1_1
-        -0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_1_1, theta]
+        0.5688257437099112f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_1_1, theta]
         0.21216880750601447f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1 q_transverse_2_1
-        -1.0666666666666675f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1^2
+        1.0666666666666675f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_1_1^2
         3.8628147043003276f64 * c_b * c_rho, // M[q_transverse_1_1, theta]: q_transverse_2_1^2
-        -0.19359540993458704f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, theta]: q_stretch_x_1_1
-        -0.09076678688638685f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_2_1, theta]
-        -11.613956902712856f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1 q_transverse_2_1
+        0.09076678688638685f64 * (c_a * c_a) * c_b * c_rho, // M[q_transverse_2_1, theta]
+        11.613956902712856f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1 q_transverse_2_1
         1.3899254368947245f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_1_1^2
         1.0666666666666706f64 * c_b * c_rho, // M[q_transverse_2_1, theta]: q_transverse_2_1^2
         0.6526684471693744f64 * c_b * c_rho, // M[q_transverse_1_1, q_stretch_x_1_1]: q_transverse_2_1
         1.0000000000000009f64 * c_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]
-        -7.191941693845099f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_2_1
+        7.191941693845099f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_2_1
         4.596772500911282f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1^2
         6.117367577758476f64 * c_inv_a * c_b * c_rho, // M[q_transverse_1_1, q_transverse_1_1]: q_transverse_2_1^2
         31.29152570682579f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 q_transverse_2_1
         1.0000000000000013f64 * c_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]
-        -44.38232100817257f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_1_1 q_transverse_2_1
+        44.38232100817257f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_1_1 q_transverse_2_1
         144.72556552834172f64 * c_inv_a * c_b * c_rho, // M[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1^2
-        -1.0000000000000009f64 * c_a * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 u_stretch_x_1_1
+        2.8077080081662706f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
+        15.077392287849394f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
         0.3866727482165122f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1
-        -1.3717105668948557f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_2_1
-        10.956449728152165f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1
-        -0.8105694691387029f64 * (c_a * c_a) * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1
-        -37.408893284584266f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1^2
+        37.408893284584266f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1^2
         66.57348151225885f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1 q_transverse_2_1^2 u_transverse_2_1
         10.787912540767648f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^2 u_transverse_1_1 q_transverse_2_1
-        -4.596772500911282f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^3 u_transverse_1_1
-        3.5959708469225493f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_1_1^3 u_transverse_2_1
-        22.191160504086284f64 * c_inv_a * c_b * c_rho, // f[theta]: omega u_transverse_1_1 q_transverse_2_1^3
-        -144.72556552834172f64 * c_inv_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1^3 u_transverse_2_1
-        2.8077080081662706f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_1_1
-        -1.3053368943387489f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_1_1 u_transverse_2_1
-        15.077392287849394f64 * c_b * c_rho, // f[theta]: omega q_stretch_x_1_1 q_transverse_2_1 u_transverse_2_1
-        1.4038540040831353f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1 q_transverse_1_1^2
-        7.538696143924697f64 * c_b * c_rho, // f[theta]: omega u_stretch_x_1_1 q_transverse_2_1^2
-        -2.9920196812954636f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_1 u_transverse_2_1
+        10.956449728152165f64 * c_a * c_b * c_rho, // f[theta]: omega q_transverse_2_1 u_transverse_2_1
+        2.9920196812954636f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_1 u_transverse_2_1
         2.133333333333335f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_1_1^2
-        11.613956902712856f64 * c_b * c_rho, // f[theta]: q_transverse_1_1 u_transverse_2_1^2
         3.8883274941122f64 * c_b * c_rho, // f[theta]: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -0.21216880750601447f64 * c_b * c_rho, // f[theta]: u_transverse_1_1^2 q_transverse_2_1
-        -2.1333333333333413f64 * c_b * c_rho, // f[theta]: q_transverse_2_1 u_transverse_2_1^2
-        -1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
-        -0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
+        2.1333333333333413f64 * c_b * c_rho, // f[theta]: q_transverse_2_1 u_transverse_2_1^2
+        1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_1_1
+        0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_stretch_x_1_1]: omega u_transverse_2_1
         0.40528473456935143f64 * (c_a * c_a) * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2
-        -1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
-        -0.7019270020415677f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_1_1^2
-        -3.7693480719623484f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_2_1^2
-        -1.2337005501361709f64 * c_inv_a * c_b * c_beta2, // f[q_stretch_y_1_1]: q_stretch_y_1_1
-        1.3557237335736236f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega u_stretch_x_1_1
-        0.6858552834474279f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1
-        -5.393956270383824f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_2_1
-        2.298386250455641f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^3
-        -11.095580252043142f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^3
-        7.191941693845099f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1 u_transverse_2_1
-        -25.174158129067315f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1^2
-        -12.234735155516953f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
+        0.7019270020415677f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_1_1^2
+        3.7693480719623484f64 * c_b * c_rho, // f[q_stretch_x_1_1]: omega^2 q_transverse_2_1^2
+        1.2337005501361709f64 * c_inv_a * c_b * c_beta1, // f[q_stretch_x_1_1]: q_stretch_x_1_1
+        1.2337005501361709f64 * c_inv_a * c_b * c_beta2, // f[q_stretch_y_1_1]: q_stretch_y_1_1
         2.5676820662834348f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_1_1 u_transverse_2_1
-        -19.33958631131351f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_1 u_transverse_2_1
-        0.3871908198691741f64 * c_a * c_b * c_rho, // f[q_transverse_2_1]: omega u_stretch_x_1_1
-        -33.286740756129426f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1^2
-        -1.7979854234612747f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^3
+        19.33958631131351f64 * c_b * c_rho, // f[q_transverse_1_1]: omega q_transverse_2_1 u_transverse_2_1
+        5.393956270383824f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^2 q_transverse_2_1
+        2.298386250455641f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_1_1^3
+        0.6858552834474279f64 * c_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1
+        11.095580252043142f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: omega^2 q_transverse_2_1^3
+        12.362363368326198f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_1_1]: q_transverse_1_1
+        25.174158129067315f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: q_transverse_1_1 u_transverse_2_1^2
+        12.234735155516953f64 * c_inv_a * c_b * c_rho, // f[q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        33.286740756129426f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1^2
+        1.7979854234612747f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_1_1^3
         72.36278276417086f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: omega^2 q_transverse_2_1^3
-        44.38232100817257f64 * c_inv_a * c_b * c_rho, // f[q_transverse_2_1]: u_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
-        -2.5676820662834348f64 * c_b * c_rho, // f[q_transverse_2_1]: omega q_transverse_1_1 u_transverse_1_1
-        19.33958631131351f64 * c_b * c_rho, // f[q_transverse_2_1]: omega u_transverse_1_1 q_transverse_2_1
+        485.5188185133717f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // f[q_transverse_2_1]: q_transverse_2_1
         21.575825081535296f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 u_transverse_1_1 q_transverse_2_1
-        -74.81778656916853f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -13.790317502733846f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1^2 u_transverse_1_1
-        -10.787912540767648f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_2_1
+        74.81778656916853f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
+        13.790317502733846f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_1_1]: omega q_transverse_1_1^2 u_transverse_1_1
         6.895158751366923f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_1_1, q_transverse_1_1]: omega^2 q_transverse_1_1^2
-        37.408893284584266f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_1_1]: omega^2 q_transverse_1_1 q_transverse_2_1
         133.1469630245177f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_1_1 q_transverse_2_1 u_transverse_2_1
-        -434.1766965850252f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_2_1^2 u_transverse_2_1
-        -66.57348151225885f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega^2 q_transverse_1_1 q_transverse_2_1
+        434.1766965850252f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[theta, q_transverse_2_1]: omega q_transverse_2_1^2 u_transverse_2_1
         217.0883482925126f64 * c_inv_a * c_b * c_rho, // ∂f/∂q[q_transverse_2_1, q_transverse_2_1]: omega^2 q_transverse_2_1^2
-        -0.3866727482165122f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_transverse_1_1
-        -2.8077080081662706f64 * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, theta]: omega q_stretch_x_1_1 q_transverse_1_1
-        -10.956449728152165f64 * c_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_transverse_2_1
-        -15.077392287849394f64 * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, theta]: omega q_stretch_x_1_1 q_transverse_2_1
         4.26666666666667f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1
-        -0.42433761501202893f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1
-        -9.193545001822564f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1
-        -50.34831625813463f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1
+        0.42433761501202893f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1
+        9.193545001822564f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 u_transverse_1_1
+        50.34831625813463f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, q_transverse_1_1]: u_transverse_1_1 q_transverse_2_1
         23.22791380542571f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_2_1]: q_transverse_1_1 u_transverse_2_1
-        -4.266666666666683f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1
-        -289.45113105668344f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1
-        -2.133333333333335f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_1_1]: q_transverse_1_1 v_transverse_1_1
+        4.266666666666683f64 * c_b * c_rho, // ∂f/∂u[theta, q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1
+        289.45113105668344f64 * c_inv_a * c_b * c_rho, // ∂f/∂u[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 u_transverse_2_1
         2.779850873789449f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_1_1]: q_transverse_1_1 v_transverse_2_1
-        9.193545001822564f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_1_1, q_transverse_1_1]: q_transverse_1_1 v_transverse_1_1
-        12.234735155516953f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_2_1, q_transverse_1_1]: q_transverse_1_1 v_transverse_2_1
         7.725629408600655f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_2_1]: v_transverse_1_1 q_transverse_2_1
-        2.1333333333333413f64 * c_b * c_rho, // ∂(Mv)/∂q[theta, q_transverse_2_1]: q_transverse_2_1 v_transverse_2_1
-        289.45113105668344f64 * c_inv_a * c_b * c_rho, // ∂(Mv)/∂q[q_transverse_2_1, q_transverse_2_1]: q_transverse_2_1 v_transverse_2_1
+        0.16666666666666674f64 * (c_a * c_a * c_a) * c_b * c_rho
+            + 0.5f64 * c_hub_inertia, // energy: omega^2
         0.2500000000000002f64 * c_a * c_b * c_rho, // energy: omega^2 q_stretch_x_1_1^2
-        -0.09666818705412805f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2
-        -2.7391124320380413f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2
-        0.5000000000000007f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
-        0.16666666666666674f64 * (c_a * c_a * c_a) * c_b * c_rho, // energy: omega^2
+        0.09666818705412805f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2
         9.352223321146067f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^2 q_transverse_2_1^2
         0.5745965626139102f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_1_1^4
+        2.7391124320380413f64 * c_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^2
         18.090695691042715f64 * c_inv_a * c_b * c_rho, // energy: omega^2 q_transverse_2_1^4
-        3.058683788879238f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1^2
         0.6168502750680854f64 * c_inv_a * c_b * c_beta1, // energy: q_stretch_x_1_1^2
         0.6168502750680854f64 * c_inv_a * c_b * c_beta2, // energy: q_stretch_y_1_1^2
         6.181181684163099f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_1_1^2
+        3.058683788879238f64 * c_inv_a * c_b * c_rho, // energy: q_transverse_1_1^2 u_transverse_2_1^2
         242.75940925668584f64 * (c_inv_a * c_inv_a * c_inv_a) * c_b * c_beta3, // energy: q_transverse_2_1^2
-        0.5f64 * c_hub_inertia, // energy: omega^2
+        0.5000000000000007f64 * c_a * c_b * c_rho, // energy: u_transverse_2_1^2
     ]
 }
 /// Number of gains (run-time matrix products the acceleration reads).
@@ -298,49 +265,46 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_1_1 = q[3];
         let q_transverse_2_1 = q[4];
         let e0 = q_transverse_2_1 * q_transverse_2_1;
-        let e1 = e0 * K[6];
-        let e2 = q_transverse_1_1 * K[15] + q_transverse_2_1 * K[16];
-        let e3 = K[18]
-            + q_transverse_1_1 * (q_transverse_2_1 * K[19] + q_transverse_1_1 * K[20])
-            + q_stretch_x_1_1 * K[17] + e0 * K[21];
-        let e4 = K[23]
-            + q_transverse_1_1 * (q_transverse_2_1 * K[24] + q_transverse_1_1 * K[25])
-            + q_stretch_x_1_1 * K[22] + e0 * K[26];
-        let e5 = q_transverse_1_1 * K[12] + q_transverse_2_1 * K[27];
-        let e6 = q_transverse_1_1 * K[27] + q_transverse_2_1 * K[13];
+        let e1 = -e0 * K[7];
+        let e2 = q_transverse_1_1 * K[14] + q_transverse_2_1 * K[15];
+        let e3 = q_transverse_1_1 * (q_transverse_2_1 * K[17] - q_transverse_1_1 * K[18])
+            - q_stretch_x_1_1 * K[14] + e0 * K[19] - K[16];
+        let e4 = q_transverse_1_1 * (q_transverse_1_1 * K[22] - q_transverse_2_1 * K[21])
+            - q_stretch_x_1_1 * K[15] + e0 * K[23] - K[20];
+        let e5 = q_transverse_2_1 * K[24] - q_transverse_1_1 * K[3];
+        let e6 = q_transverse_1_1 * K[24] - q_transverse_2_1 * K[4];
         let e7 = e1
-            + q_transverse_1_1 * (q_transverse_2_1 * K[32] + q_transverse_1_1 * K[8]);
+            + q_transverse_1_1 * (q_transverse_2_1 * K[29] - q_transverse_1_1 * K[10]);
         out.fill(0.0);
-        out[0] = K[5] + K[14]
+        out[0] = K[0]
             + q_transverse_1_1
                 * (q_transverse_1_1
-                    * (K[2]
-                        + q_transverse_1_1
-                            * (q_transverse_2_1 * K[8] + q_transverse_1_1 * K[9])
-                        + q_stretch_x_1_1 * K[12] + e0 * K[7])
-                    + q_transverse_2_1 * (K[1] + q_stretch_x_1_1 * K[11] + e1))
-            + q_stretch_x_1_1 * (K[4] + e0 * K[13] + q_stretch_x_1_1 * K[0])
-            + e0 * (K[3] + e0 * K[10]);
+                    * (q_transverse_1_1
+                        * (q_transverse_1_1 * K[11] - q_transverse_2_1 * K[10])
+                        - q_stretch_x_1_1 * K[3] + e0 * K[9] - K[8])
+                    + q_transverse_2_1 * (K[6] + q_stretch_x_1_1 * K[2] + e1))
+            + q_stretch_x_1_1 * (K[1] - e0 * K[4] + q_stretch_x_1_1 * K[5])
+            + e0 * (e0 * K[13] - K[12]);
         out[1] = e2;
         out[3] = e3;
         out[4] = e4;
         out[5] = e2;
-        out[6] = K[0];
+        out[6] = K[5];
         out[8] = e5;
         out[9] = e6;
-        out[12] = K[0];
+        out[12] = K[5];
         out[15] = e3;
         out[16] = e5;
-        out[18] = K[28]
-            + q_transverse_1_1 * (q_transverse_2_1 * K[29] + q_transverse_1_1 * K[30])
-            + e0 * K[31];
+        out[18] = K[25]
+            + q_transverse_1_1 * (q_transverse_1_1 * K[27] - q_transverse_2_1 * K[26])
+            + e0 * K[28];
         out[19] = e7;
         out[20] = e4;
         out[21] = e6;
         out[23] = e7;
-        out[24] = K[33]
-            + q_transverse_1_1 * (q_transverse_2_1 * K[34] + q_transverse_1_1 * K[31])
-            + e0 * K[35];
+        out[24] = K[30]
+            + q_transverse_1_1 * (q_transverse_1_1 * K[28] - q_transverse_2_1 * K[31])
+            + e0 * K[32];
     }
     fn forcing(
         &self,
@@ -361,72 +325,72 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_2_1 = q[4];
         let u_transverse_2_1 = u[4];
         let e0 = q_transverse_2_1 * q_transverse_2_1;
-        let e1 = u_transverse_1_1 * K[44];
-        let e2 = q_stretch_x_1_1 * K[49];
-        let e3 = u_transverse_2_1 * u_transverse_2_1;
-        let e4 = q_stretch_x_1_1 * K[27];
-        let e5 = u_transverse_2_1 * K[73] + u_transverse_1_1 * K[45];
+        let e1 = -u_transverse_1_1 * K[27];
+        let e2 = -q_stretch_x_1_1 * K[2];
+        let e3 = -K[6];
+        let e4 = u_transverse_2_1 * u_transverse_2_1;
+        let e5 = q_stretch_x_1_1 * K[24];
+        let e6 = u_transverse_1_1 * K[10] - u_transverse_2_1 * K[59];
         out[0] = omega
             * (q_transverse_1_1
                 * (q_transverse_1_1
-                    * (q_transverse_1_1 * (e1 + u_transverse_2_1 * K[45])
+                    * (q_transverse_1_1 * (e1 + u_transverse_2_1 * K[10])
                         + q_transverse_2_1
-                            * (u_transverse_1_1 * K[43] + u_transverse_2_1 * K[41])
-                        + u_stretch_x_1_1 * K[51])
-                    + u_transverse_1_1 * (K[37] + q_stretch_x_1_1 * K[48] + e0 * K[41])
-                    + u_transverse_2_1 * (K[38] + e2 + e0 * K[42])
-                    + u_stretch_x_1_1 * q_transverse_2_1 * K[49])
+                            * (u_transverse_1_1 * K[38] - u_transverse_2_1 * K[36])
+                        + u_stretch_x_1_1 * K[3])
+                    + u_transverse_1_1 * (K[35] + q_stretch_x_1_1 * K[33] - e0 * K[36])
+                    + u_transverse_2_1 * (e2 + e0 * K[37] + e3)
+                    - u_stretch_x_1_1 * q_transverse_2_1 * K[2])
                 + q_transverse_2_1
-                    * (u_transverse_1_1 * (K[38] + e2 + e0 * K[46])
+                    * (u_transverse_1_1 * (e0 * K[7] + e2 + e3)
                         + u_transverse_2_1
-                            * (K[39] + q_stretch_x_1_1 * K[50] + e0 * K[47])
-                        + u_stretch_x_1_1 * q_transverse_2_1 * K[52])
-                + u_stretch_x_1_1 * (K[40] + q_stretch_x_1_1 * K[36]))
+                            * (K[39] + q_stretch_x_1_1 * K[34] - e0 * K[32])
+                        + u_stretch_x_1_1 * q_transverse_2_1 * K[4])
+                + u_stretch_x_1_1 * (-q_stretch_x_1_1 * K[25] - K[1]))
             + u_transverse_1_1
                 * (q_transverse_1_1
-                    * (u_transverse_2_1 * K[53] + u_transverse_1_1 * K[54])
+                    * (u_transverse_1_1 * K[41] - u_transverse_2_1 * K[40])
                     + q_transverse_2_1
-                        * (u_transverse_2_1 * K[56] + u_transverse_1_1 * K[57]))
-            + (q_transverse_1_1 * K[55] + q_transverse_2_1 * K[58]) * e3;
+                        * (u_transverse_2_1 * K[42] - u_transverse_1_1 * K[17]))
+            + (q_transverse_1_1 * K[21] - q_transverse_2_1 * K[43]) * e4;
         out[1] = omega
             * (omega
-                * (K[61] + q_stretch_x_1_1 * K[0]
+                * (K[46] + q_stretch_x_1_1 * K[5]
                     + q_transverse_1_1
-                        * (q_transverse_2_1 * K[27] + q_transverse_1_1 * K[63])
-                    + e0 * K[64]) + u_transverse_1_1 * K[59] + u_transverse_2_1 * K[60])
-            + u_transverse_1_1 * (u_transverse_2_1 * K[49] + u_transverse_1_1 * K[51])
-            + q_stretch_x_1_1 * K[62] + K[52] * e3;
-        out[2] = q_stretch_y_1_1 * K[65];
+                        * (q_transverse_2_1 * K[24] - q_transverse_1_1 * K[47])
+                    - e0 * K[48]) - u_transverse_1_1 * K[44] - u_transverse_2_1 * K[45])
+            + u_transverse_1_1 * (u_transverse_1_1 * K[3] - u_transverse_2_1 * K[2])
+            - q_stretch_x_1_1 * K[49] + K[4] * e4;
+        out[2] = -q_stretch_y_1_1 * K[50];
         out[3] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[2] + q_stretch_x_1_1 * K[12] + e0 * K[7]
+                    * (e0 * K[9] - q_stretch_x_1_1 * K[3] - K[8]
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[68] + q_transverse_1_1 * K[69]))
-                    + q_transverse_2_1 * (K[67] + e4 + e0 * K[70]))
+                            * (q_transverse_1_1 * K[54] - q_transverse_2_1 * K[53]))
+                    + q_transverse_2_1 * (K[55] + e5 - e0 * K[56]))
                 + u_transverse_2_1
-                    * (q_transverse_1_1 * K[75] + q_transverse_2_1 * K[76])
-                + u_stretch_x_1_1 * K[66])
+                    * (q_transverse_1_1 * K[51] - q_transverse_2_1 * K[52])
+                + u_stretch_x_1_1 * K[44])
             + q_transverse_1_1
-                * (K[74] + u_transverse_1_1 * (e1 + u_transverse_2_1 * K[71])
-                    + K[72] * e3)
-            + q_transverse_2_1 * (u_transverse_1_1 * e5 + K[46] * e3);
+                * (u_transverse_1_1 * (e1 + u_transverse_2_1 * K[26]) - K[58] * e4
+                    - K[57]) + q_transverse_2_1 * (u_transverse_1_1 * e6 + K[7] * e4);
         out[4] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[67] + e4
+                    * (K[55] + e5
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[7] + q_transverse_1_1 * K[79])
-                        + e0 * K[78])
-                    + q_transverse_2_1 * (K[3] + q_stretch_x_1_1 * K[13] + e0 * K[80]))
+                            * (q_transverse_2_1 * K[9] - q_transverse_1_1 * K[61])
+                        - e0 * K[60])
+                    + q_transverse_2_1 * (e0 * K[62] - K[12] - q_stretch_x_1_1 * K[4]))
                 + u_transverse_1_1
-                    * (q_transverse_1_1 * K[83] + q_transverse_2_1 * K[84])
-                + u_stretch_x_1_1 * K[77])
+                    * (q_transverse_2_1 * K[52] - q_transverse_1_1 * K[51])
+                + u_stretch_x_1_1 * K[45])
             + u_transverse_1_1
-                * (q_transverse_1_1 * e5
+                * (q_transverse_1_1 * e6
                     + q_transverse_2_1
-                        * (u_transverse_2_1 * K[81] + u_transverse_1_1 * K[72]))
-            + q_transverse_2_1 * (K[82] + K[47] * e3) + q_transverse_1_1 * K[46] * e3;
+                        * (u_transverse_2_1 * K[31] - u_transverse_1_1 * K[58]))
+            + q_transverse_2_1 * (-K[32] * e4 - K[63]) + q_transverse_1_1 * K[7] * e4;
     }
     fn mass_v_dq(
         &self,
@@ -446,54 +410,52 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_2_1 = q[4];
         let v_transverse_2_1 = v[4];
         let e0 = q_transverse_2_1 * q_transverse_2_1;
-        let e1 = q_stretch_x_1_1 * K[11];
-        let e2 = v_transverse_1_1 * K[19] + v_transverse_2_1 * K[24];
-        let e3 = v_transverse_1_1 * K[29];
-        let e4 = v_omega * K[19] + e3 + v_transverse_2_1 * K[32];
-        let e5 = v_transverse_2_1 * K[34];
-        let e6 = v_omega * K[24] + v_transverse_1_1 * K[32] + e5;
-        let e7 = v_stretch_x_1_1 * K[27];
+        let e1 = q_stretch_x_1_1 * K[2];
+        let e2 = v_transverse_1_1 * K[17] - v_transverse_2_1 * K[21];
+        let e3 = -v_transverse_1_1 * K[26];
+        let e4 = v_omega * K[17] + e3 + v_transverse_2_1 * K[29];
+        let e5 = -v_transverse_2_1 * K[31];
+        let e6 = v_transverse_1_1 * K[29] - v_omega * K[21] + e5;
+        let e7 = v_stretch_x_1_1 * K[24];
         out.fill(0.0);
         out[5] = v_omega
-            * (K[4] + e0 * K[13]
-                + q_transverse_1_1
-                    * (q_transverse_1_1 * K[12] + q_transverse_2_1 * K[11])
-                + q_stretch_x_1_1 * K[28]) + v_transverse_1_1 * K[17]
-            + v_transverse_2_1 * K[22];
-        out[8] = v_omega * K[17];
-        out[9] = v_omega * K[22];
+            * (K[1] - e0 * K[4] + q_stretch_x_1_1 * K[25]
+                + q_transverse_1_1 * (q_transverse_2_1 * K[2] - q_transverse_1_1 * K[3]))
+            - v_transverse_1_1 * K[14] - v_transverse_2_1 * K[15];
+        out[8] = -v_omega * K[14];
+        out[9] = -v_omega * K[15];
         out[15] = v_omega
-            * (q_transverse_2_1 * (K[1] + e1 + e0 * K[6])
+            * (q_transverse_2_1 * (K[6] + e1 - e0 * K[7])
                 + q_transverse_1_1
-                    * (K[95]
+                    * (e0 * K[36]
                         + q_transverse_1_1
-                            * (q_transverse_1_1 * K[30] + q_transverse_2_1 * K[88])
-                        + q_stretch_x_1_1 * K[96] + e0 * K[90]))
-            + q_transverse_1_1 * (v_transverse_1_1 * K[106] + v_transverse_2_1 * K[107])
-            + q_transverse_2_1 * e2 + v_stretch_x_1_1 * K[15];
-        out[16] = v_omega * K[15] + v_transverse_1_1 * K[12] + v_transverse_2_1 * K[27];
+                            * (q_transverse_1_1 * K[27] - q_transverse_2_1 * K[38])
+                        - q_stretch_x_1_1 * K[33] - K[35]))
+            + q_transverse_1_1 * (v_transverse_2_1 * K[78] - v_transverse_1_1 * K[41])
+            + q_transverse_2_1 * e2 + v_stretch_x_1_1 * K[14];
+        out[16] = v_omega * K[14] - v_transverse_1_1 * K[3] + v_transverse_2_1 * K[24];
         out[18] = q_transverse_1_1
-            * (v_omega * K[106] + v_transverse_1_1 * K[108] + v_transverse_2_1 * K[29])
-            + q_transverse_2_1 * e4 + v_stretch_x_1_1 * K[12];
-        out[19] = q_transverse_1_1 * (e3 + v_omega * K[107] + v_transverse_2_1 * K[109])
+            * (v_transverse_1_1 * K[73] - v_omega * K[41] - v_transverse_2_1 * K[26])
+            + q_transverse_2_1 * e4 - v_stretch_x_1_1 * K[3];
+        out[19] = q_transverse_1_1 * (e3 + v_omega * K[78] + v_transverse_2_1 * K[59])
             + q_transverse_2_1 * e6 + e7;
         out[20] = v_omega
             * (q_transverse_1_1
-                * (K[1] + e1
+                * (K[6] + e1
                     + q_transverse_1_1
-                        * (q_transverse_1_1 * K[8] + q_transverse_2_1 * K[90])
-                    + e0 * K[93])
-                + q_transverse_2_1 * (K[97] + e0 * K[35] + q_stretch_x_1_1 * K[98]))
+                        * (q_transverse_2_1 * K[36] - q_transverse_1_1 * K[10])
+                    - e0 * K[37])
+                + q_transverse_2_1 * (e0 * K[32] - q_stretch_x_1_1 * K[34] - K[39]))
             + q_transverse_1_1 * e2
-            + q_transverse_2_1 * (v_transverse_1_1 * K[110] + v_transverse_2_1 * K[111])
-            + v_stretch_x_1_1 * K[16];
-        out[21] = v_omega * K[16] + v_transverse_1_1 * K[27] + v_transverse_2_1 * K[13];
+            + q_transverse_2_1 * (v_transverse_1_1 * K[79] + v_transverse_2_1 * K[43])
+            + v_stretch_x_1_1 * K[15];
+        out[21] = v_omega * K[15] + v_transverse_1_1 * K[24] - v_transverse_2_1 * K[4];
         out[23] = e7 + q_transverse_1_1 * e4
-            + q_transverse_2_1 * (e5 + v_omega * K[110] + v_transverse_1_1 * K[109]);
+            + q_transverse_2_1 * (e5 + v_omega * K[79] + v_transverse_1_1 * K[59]);
         out[24] = q_transverse_1_1 * e6
             + q_transverse_2_1
-                * (v_omega * K[111] + v_transverse_1_1 * K[34]
-                    + v_transverse_2_1 * K[112]) + v_stretch_x_1_1 * K[13];
+                * (v_omega * K[43] - v_transverse_1_1 * K[31] + v_transverse_2_1 * K[77])
+            - v_stretch_x_1_1 * K[4];
     }
     fn evaluate_all(
         &self,
@@ -520,238 +482,241 @@ impl kanegen_runtime::Model for Model {
         let q_transverse_2_1 = q[4];
         let u_transverse_2_1 = u[4];
         let e0 = q_transverse_2_1 * q_transverse_2_1;
-        let e1 = q_stretch_x_1_1 * K[12];
-        let e2 = e0 * K[7];
-        let e3 = q_stretch_x_1_1 * K[11];
-        let e4 = e0 * K[6];
-        let e5 = q_transverse_2_1 * (K[1] + e3 + e4);
-        let e6 = e0 * K[13];
-        let e7 = q_stretch_x_1_1 * K[0];
-        let e8 = q_transverse_1_1 * K[15] + q_transverse_2_1 * K[16];
-        let e9 = K[18]
-            + q_transverse_1_1 * (q_transverse_2_1 * K[19] + q_transverse_1_1 * K[20])
-            + q_stretch_x_1_1 * K[17] + e0 * K[21];
-        let e10 = K[23]
-            + q_transverse_1_1 * (q_transverse_2_1 * K[24] + q_transverse_1_1 * K[25])
-            + q_stretch_x_1_1 * K[22] + e0 * K[26];
-        let e11 = q_transverse_1_1 * K[12];
-        let e12 = q_transverse_2_1 * K[27];
-        let e13 = e11 + e12;
-        let e14 = q_transverse_1_1 * K[27] + q_transverse_2_1 * K[13];
-        let e15 = q_transverse_1_1 * K[30];
-        let e16 = q_transverse_1_1 * K[8];
-        let e17 = e4 + q_transverse_1_1 * (q_transverse_2_1 * K[32] + e16);
-        let e18 = e0 * K[35];
-        let e19 = u_transverse_1_1 * K[44];
-        let e20 = u_transverse_1_1 * K[43] + u_transverse_2_1 * K[41];
-        let e21 = q_stretch_x_1_1 * K[48];
-        let e22 = e0 * K[41];
-        let e23 = u_transverse_1_1 * (K[37] + e21 + e22);
-        let e24 = q_stretch_x_1_1 * K[49];
-        let e25 = e0 * K[42];
-        let e26 = K[38] + e24 + e25;
-        let e27 = u_transverse_2_1 * e26;
-        let e28 = u_stretch_x_1_1 * q_transverse_2_1 * K[49];
-        let e29 = K[38] + e24 + e0 * K[46];
-        let e30 = q_stretch_x_1_1 * K[50];
-        let e31 = K[39] + e30 + e0 * K[47];
-        let e32 = q_stretch_x_1_1 * K[36];
-        let e33 = q_transverse_1_1
+        let e1 = -q_stretch_x_1_1 * K[3];
+        let e2 = e0 * K[9];
+        let e3 = -K[8];
+        let e4 = q_stretch_x_1_1 * K[2];
+        let e5 = -e0 * K[7];
+        let e6 = q_transverse_2_1 * (K[6] + e4 + e5);
+        let e7 = -e0 * K[4];
+        let e8 = q_stretch_x_1_1 * K[5];
+        let e9 = -K[12];
+        let e10 = q_transverse_1_1 * K[14] + q_transverse_2_1 * K[15];
+        let e11 = q_transverse_1_1
+            * (q_transverse_2_1 * K[17] - q_transverse_1_1 * K[18])
+            - q_stretch_x_1_1 * K[14] + e0 * K[19] - K[16];
+        let e12 = q_transverse_1_1
+            * (q_transverse_1_1 * K[22] - q_transverse_2_1 * K[21])
+            - q_stretch_x_1_1 * K[15] + e0 * K[23] - K[20];
+        let e13 = -q_transverse_1_1 * K[3];
+        let e14 = q_transverse_2_1 * K[24];
+        let e15 = e13 + e14;
+        let e16 = q_transverse_1_1 * K[24] - q_transverse_2_1 * K[4];
+        let e17 = q_transverse_1_1 * K[27];
+        let e18 = -q_transverse_1_1 * K[10];
+        let e19 = e5 + q_transverse_1_1 * (q_transverse_2_1 * K[29] + e18);
+        let e20 = e0 * K[32];
+        let e21 = -u_transverse_1_1 * K[27];
+        let e22 = u_transverse_1_1 * K[38] - u_transverse_2_1 * K[36];
+        let e23 = q_stretch_x_1_1 * K[33];
+        let e24 = -e0 * K[36];
+        let e25 = u_transverse_1_1 * (K[35] + e23 + e24);
+        let e26 = -q_stretch_x_1_1 * K[2];
+        let e27 = e0 * K[37];
+        let e28 = -K[6];
+        let e29 = e26 + e27 + e28;
+        let e30 = u_transverse_2_1 * e29;
+        let e31 = -u_stretch_x_1_1 * q_transverse_2_1 * K[2];
+        let e32 = e0 * K[7] + e26 + e28;
+        let e33 = q_stretch_x_1_1 * K[34];
+        let e34 = K[39] + e33 - e0 * K[32];
+        let e35 = -q_stretch_x_1_1 * K[25];
+        let e36 = -K[1];
+        let e37 = q_transverse_1_1
             * (q_transverse_1_1
-                * (q_transverse_1_1 * (e19 + u_transverse_2_1 * K[45])
-                    + q_transverse_2_1 * e20 + u_stretch_x_1_1 * K[51]) + e23 + e27
-                + e28)
+                * (q_transverse_1_1 * (e21 + u_transverse_2_1 * K[10])
+                    + q_transverse_2_1 * e22 + u_stretch_x_1_1 * K[3]) + e25 + e30 + e31)
             + q_transverse_2_1
-                * (u_transverse_1_1 * e29 + u_transverse_2_1 * e31
-                    + u_stretch_x_1_1 * q_transverse_2_1 * K[52])
-            + u_stretch_x_1_1 * (K[40] + e32);
-        let e34 = u_transverse_2_1 * K[53];
-        let e35 = e34 + u_transverse_1_1 * K[54];
-        let e36 = u_transverse_2_1 * K[56];
-        let e37 = e36 + u_transverse_1_1 * K[57];
-        let e38 = u_transverse_2_1 * u_transverse_2_1;
-        let e39 = u_transverse_1_1 * K[59];
-        let e40 = u_transverse_2_1 * K[60];
-        let e41 = u_transverse_2_1 * K[49];
-        let e42 = q_stretch_x_1_1 * K[27];
-        let e43 = u_transverse_2_1
-            * (q_transverse_1_1 * K[75] + q_transverse_2_1 * K[76]);
-        let e44 = u_stretch_x_1_1 * K[66];
-        let e45 = u_transverse_2_1 * K[71];
-        let e46 = u_transverse_1_1 * (e19 + e45);
-        let e47 = K[72] * e38;
-        let e48 = u_transverse_2_1 * K[73];
-        let e49 = e48 + u_transverse_1_1 * K[45];
-        let e50 = u_transverse_1_1 * e49;
-        let e51 = K[46] * e38;
-        let e52 = e0 * K[78];
-        let e53 = q_stretch_x_1_1 * K[13];
-        let e54 = u_transverse_1_1
-            * (q_transverse_1_1 * K[83] + q_transverse_2_1 * K[84]);
-        let e55 = u_stretch_x_1_1 * K[77];
-        let e56 = u_transverse_2_1 * K[81];
-        let e57 = e56 + u_transverse_1_1 * K[72];
-        let e58 = K[47] * e38;
-        let e59 = u_transverse_1_1 * K[48];
-        let e60 = u_transverse_1_1 * K[49];
-        let e61 = u_transverse_2_1 * K[50];
-        let e62 = omega * omega;
-        let e63 = e13 * e62;
-        let e64 = e14 * e62;
-        let e65 = q_transverse_2_1 * K[88];
-        let e66 = q_transverse_2_1 * K[90];
-        let e67 = omega
-            * (K[67] + e42 + e52 + q_transverse_1_1 * (e66 + q_transverse_1_1 * K[68]));
-        let e68 = u_transverse_1_1 * K[71];
-        let e69 = u_transverse_1_1 * K[73];
+                * (u_transverse_1_1 * e32 + u_transverse_2_1 * e34
+                    + u_stretch_x_1_1 * q_transverse_2_1 * K[4])
+            + u_stretch_x_1_1 * (e35 + e36);
+        let e38 = -u_transverse_2_1 * K[40];
+        let e39 = e38 + u_transverse_1_1 * K[41];
+        let e40 = u_transverse_2_1 * K[42];
+        let e41 = e40 - u_transverse_1_1 * K[17];
+        let e42 = u_transverse_2_1 * u_transverse_2_1;
+        let e43 = -u_transverse_1_1 * K[44];
+        let e44 = -u_transverse_2_1 * K[45];
+        let e45 = -u_transverse_2_1 * K[2];
+        let e46 = q_stretch_x_1_1 * K[24];
+        let e47 = u_transverse_2_1
+            * (q_transverse_1_1 * K[51] - q_transverse_2_1 * K[52]);
+        let e48 = u_stretch_x_1_1 * K[44];
+        let e49 = u_transverse_2_1 * K[26];
+        let e50 = u_transverse_1_1 * (e21 + e49);
+        let e51 = -K[58] * e42;
+        let e52 = -K[57];
+        let e53 = -u_transverse_2_1 * K[59];
+        let e54 = e53 + u_transverse_1_1 * K[10];
+        let e55 = u_transverse_1_1 * e54;
+        let e56 = K[7] * e42;
+        let e57 = -e0 * K[60];
+        let e58 = -q_stretch_x_1_1 * K[4];
+        let e59 = u_transverse_1_1
+            * (q_transverse_2_1 * K[52] - q_transverse_1_1 * K[51]);
+        let e60 = u_stretch_x_1_1 * K[45];
+        let e61 = u_transverse_2_1 * K[31];
+        let e62 = e61 - u_transverse_1_1 * K[58];
+        let e63 = -K[32] * e42;
+        let e64 = -K[63];
+        let e65 = u_transverse_1_1 * K[33];
+        let e66 = -u_transverse_1_1 * K[2];
+        let e67 = u_transverse_2_1 * K[34];
+        let e68 = omega * omega;
+        let e69 = e15 * e68;
+        let e70 = e16 * e68;
+        let e71 = -q_transverse_2_1 * K[38];
+        let e72 = q_transverse_2_1 * K[36];
+        let e73 = omega
+            * (K[55] + e46 + e57 + q_transverse_1_1 * (e72 - q_transverse_1_1 * K[53]));
+        let e74 = u_transverse_1_1 * K[26];
+        let e75 = -u_transverse_1_1 * K[59];
         m.fill(0.0);
-        m[0] = K[5] + K[14]
+        m[0] = K[0]
             + q_transverse_1_1
                 * (q_transverse_1_1
-                    * (K[2]
-                        + q_transverse_1_1
-                            * (q_transverse_2_1 * K[8] + q_transverse_1_1 * K[9]) + e1
-                        + e2) + e5) + q_stretch_x_1_1 * (K[4] + e6 + e7)
-            + e0 * (K[3] + e0 * K[10]);
-        m[1] = e8;
-        m[3] = e9;
-        m[4] = e10;
-        m[5] = e8;
-        m[6] = K[0];
-        m[8] = e13;
-        m[9] = e14;
-        m[12] = K[0];
-        m[15] = e9;
-        m[16] = e13;
-        m[18] = K[28] + q_transverse_1_1 * (q_transverse_2_1 * K[29] + e15) + e0 * K[31];
-        m[19] = e17;
-        m[20] = e10;
-        m[21] = e14;
-        m[23] = e17;
-        m[24] = K[33]
-            + q_transverse_1_1 * (q_transverse_2_1 * K[34] + q_transverse_1_1 * K[31])
-            + e18;
-        f[0] = omega * e33
-            + u_transverse_1_1 * (q_transverse_1_1 * e35 + q_transverse_2_1 * e37)
-            + (q_transverse_1_1 * K[55] + q_transverse_2_1 * K[58]) * e38;
+                    * (q_transverse_1_1
+                        * (q_transverse_1_1 * K[11] - q_transverse_2_1 * K[10]) + e1 + e2
+                        + e3) + e6) + q_stretch_x_1_1 * (K[1] + e7 + e8)
+            + e0 * (e9 + e0 * K[13]);
+        m[1] = e10;
+        m[3] = e11;
+        m[4] = e12;
+        m[5] = e10;
+        m[6] = K[5];
+        m[8] = e15;
+        m[9] = e16;
+        m[12] = K[5];
+        m[15] = e11;
+        m[16] = e15;
+        m[18] = K[25] + q_transverse_1_1 * (e17 - q_transverse_2_1 * K[26]) + e0 * K[28];
+        m[19] = e19;
+        m[20] = e12;
+        m[21] = e16;
+        m[23] = e19;
+        m[24] = K[30]
+            + q_transverse_1_1 * (q_transverse_1_1 * K[28] - q_transverse_2_1 * K[31])
+            + e20;
+        f[0] = omega * e37
+            + u_transverse_1_1 * (q_transverse_1_1 * e39 + q_transverse_2_1 * e41)
+            + (q_transverse_1_1 * K[21] - q_transverse_2_1 * K[43]) * e42;
         f[1] = omega
             * (omega
-                * (K[61] + e7 + q_transverse_1_1 * (e12 + q_transverse_1_1 * K[63])
-                    + e0 * K[64]) + e39 + e40)
-            + u_transverse_1_1 * (e41 + u_transverse_1_1 * K[51])
-            + q_stretch_x_1_1 * K[62] + K[52] * e38;
-        f[2] = q_stretch_y_1_1 * K[65];
+                * (K[46] + e8 + q_transverse_1_1 * (e14 - q_transverse_1_1 * K[47])
+                    - e0 * K[48]) + e43 + e44)
+            + u_transverse_1_1 * (e45 + u_transverse_1_1 * K[3])
+            - q_stretch_x_1_1 * K[49] + K[4] * e42;
+        f[2] = -q_stretch_y_1_1 * K[50];
         f[3] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[2] + e1 + e2
+                    * (e1 + e2 + e3
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[68] + q_transverse_1_1 * K[69]))
-                    + q_transverse_2_1 * (K[67] + e42 + e0 * K[70])) + e43 + e44)
-            + q_transverse_1_1 * (K[74] + e46 + e47) + q_transverse_2_1 * (e50 + e51);
+                            * (q_transverse_1_1 * K[54] - q_transverse_2_1 * K[53]))
+                    + q_transverse_2_1 * (K[55] + e46 - e0 * K[56])) + e47 + e48)
+            + q_transverse_1_1 * (e50 + e51 + e52) + q_transverse_2_1 * (e55 + e56);
         f[4] = omega
             * (omega
                 * (q_transverse_1_1
-                    * (K[67] + e42
+                    * (K[55] + e46
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[7] + q_transverse_1_1 * K[79]) + e52)
-                    + q_transverse_2_1 * (K[3] + e53 + e0 * K[80])) + e54 + e55)
-            + u_transverse_1_1 * (q_transverse_1_1 * e49 + q_transverse_2_1 * e57)
-            + q_transverse_2_1 * (K[82] + e58) + q_transverse_1_1 * K[46] * e38;
+                            * (q_transverse_2_1 * K[9] - q_transverse_1_1 * K[61]) + e57)
+                    + q_transverse_2_1 * (e9 + e58 + e0 * K[62])) + e59 + e60)
+            + u_transverse_1_1 * (q_transverse_1_1 * e54 + q_transverse_2_1 * e62)
+            + q_transverse_2_1 * (e63 + e64) + q_transverse_1_1 * K[7] * e42;
         dq.fill(0.0);
         dq[5] = omega
-            * (q_transverse_1_1 * (e41 + e59) + q_transverse_2_1 * (e60 + e61)
-                + u_stretch_x_1_1 * K[36]);
-        dq[6] = K[62] + K[0] * e62;
-        dq[8] = e63;
-        dq[9] = e64;
-        dq[12] = K[65];
+            * (q_transverse_1_1 * (e45 + e65) + q_transverse_2_1 * (e66 + e67)
+                - u_stretch_x_1_1 * K[25]);
+        dq[6] = K[5] * e68 - K[49];
+        dq[8] = e69;
+        dq[9] = e70;
+        dq[12] = -K[50];
         dq[15] = omega
-            * (e23 + e27 + e28
+            * (e25 + e30 + e31
                 + q_transverse_1_1
                     * (q_transverse_1_1
-                        * (u_transverse_1_1 * K[87] + u_transverse_2_1 * K[43])
+                        * (u_transverse_2_1 * K[38] - u_transverse_1_1 * K[66])
                         + q_transverse_2_1
-                            * (u_transverse_1_1 * K[85] + u_transverse_2_1 * K[86])
-                        + u_stretch_x_1_1 * K[48])) + u_transverse_1_1 * e35
-            + K[55] * e38;
-        dq[16] = e63;
-        dq[18] = K[74] + e46 + e47
+                            * (u_transverse_1_1 * K[64] - u_transverse_2_1 * K[65])
+                        + u_stretch_x_1_1 * K[33])) + u_transverse_1_1 * e39
+            + K[21] * e42;
+        dq[16] = e69;
+        dq[18] = e50 + e51 + e52
             + omega
                 * (omega
-                    * (K[2] + e1 + e2
-                        + q_transverse_1_1 * (e65 + q_transverse_1_1 * K[89]))
-                    + u_transverse_2_1 * K[75]);
-        dq[19] = e50 + e51 + omega * (e67 + u_transverse_1_1 * K[83]);
+                    * (e1 + e2 + e3
+                        + q_transverse_1_1 * (e71 + q_transverse_1_1 * K[67]))
+                    + u_transverse_2_1 * K[51]);
+        dq[19] = e55 + e56 + omega * (e73 - u_transverse_1_1 * K[51]);
         dq[20] = omega
             * (q_transverse_1_1
-                * (q_transverse_1_1 * e20
+                * (q_transverse_1_1 * e22
                     + q_transverse_2_1
-                        * (u_transverse_1_1 * K[86] + u_transverse_2_1 * K[91])
-                    + u_stretch_x_1_1 * K[49]) + u_transverse_1_1 * e26
-                + u_transverse_2_1 * (K[39] + e30 + e0 * K[92])
-                + u_stretch_x_1_1 * q_transverse_2_1 * K[50]) + u_transverse_1_1 * e37
-            + K[58] * e38;
-        dq[21] = e64;
-        dq[23] = e50 + e51 + omega * (e67 + u_transverse_2_1 * K[76]);
-        dq[24] = K[82] + e58
+                        * (u_transverse_2_1 * K[68] - u_transverse_1_1 * K[65])
+                    - u_stretch_x_1_1 * K[2]) + u_transverse_1_1 * e29
+                + u_transverse_2_1 * (K[39] + e33 - e0 * K[69])
+                + u_stretch_x_1_1 * q_transverse_2_1 * K[34]) + u_transverse_1_1 * e41
+            - K[43] * e42;
+        dq[21] = e70;
+        dq[23] = e55 + e56 + omega * (e73 - u_transverse_2_1 * K[52]);
+        dq[24] = e63 + e64
             + omega
                 * (omega
-                    * (K[3] + e53
+                    * (e9 + e58
                         + q_transverse_1_1
-                            * (q_transverse_2_1 * K[93] + q_transverse_1_1 * K[7])
-                        + e0 * K[94]) + u_transverse_1_1 * K[84])
-            + u_transverse_1_1 * e57;
+                            * (q_transverse_1_1 * K[9] - q_transverse_2_1 * K[37])
+                        + e0 * K[70]) + u_transverse_1_1 * K[52])
+            + u_transverse_1_1 * e62;
         du.fill(0.0);
-        du[0] = e33;
-        du[1] = e39 + e40
+        du[0] = e37;
+        du[1] = e43 + e44
             + omega
-                * (K[4] + e6 + q_transverse_1_1 * (e11 + q_transverse_2_1 * K[11])
-                    + q_stretch_x_1_1 * K[28]);
-        du[3] = e43 + e44
+                * (K[1] + e7 + q_stretch_x_1_1 * K[25]
+                    + q_transverse_1_1 * (e13 + q_transverse_2_1 * K[2]));
+        du[3] = e47 + e48
             + omega
-                * (e5
+                * (e6
                     + q_transverse_1_1
-                        * (K[95] + q_transverse_1_1 * (e15 + e65)
-                            + q_stretch_x_1_1 * K[96] + e0 * K[90]));
-        du[4] = e54 + e55
+                        * (e0 * K[36] + q_transverse_1_1 * (e17 + e71)
+                            - q_stretch_x_1_1 * K[33] - K[35]));
+        du[4] = e59 + e60
             + omega
                 * (q_transverse_1_1
-                    * (K[1] + e3 + q_transverse_1_1 * (e16 + e66) + e0 * K[93])
-                    + q_transverse_2_1 * (K[97] + e18 + q_stretch_x_1_1 * K[98]));
+                    * (K[6] + e4 + q_transverse_1_1 * (e18 + e72) - e0 * K[37])
+                    + q_transverse_2_1 * (e20 - q_stretch_x_1_1 * K[34] - K[39]));
         du[5] = omega
-            * (K[40] + e32
+            * (e0 * K[4] + e35 + e36
                 + q_transverse_1_1
-                    * (q_transverse_2_1 * K[49] + q_transverse_1_1 * K[51])
-                + e0 * K[52]);
-        du[8] = omega * K[66];
-        du[9] = omega * K[77];
+                    * (q_transverse_1_1 * K[3] - q_transverse_2_1 * K[2]));
+        du[8] = omega * K[44];
+        du[9] = omega * K[45];
         du[15] = omega
             * (q_transverse_1_1
-                * (K[37] + e21 + e22
+                * (K[35] + e23 + e24
                     + q_transverse_1_1
-                        * (q_transverse_2_1 * K[43] + q_transverse_1_1 * K[44]))
-                + q_transverse_2_1 * e29)
-            + q_transverse_1_1 * (e34 + u_transverse_1_1 * K[99])
-            + q_transverse_2_1 * (e36 + u_transverse_1_1 * K[100]);
-        du[16] = e41 + e59 + omega * K[59];
-        du[18] = q_transverse_1_1 * (e45 + u_transverse_1_1 * K[101])
-            + q_transverse_2_1 * (e48 + e68);
-        du[19] = q_transverse_1_1 * (e48 + e68 + omega * K[83])
-            + q_transverse_2_1 * (e56 + omega * K[84] + u_transverse_1_1 * K[102]);
+                        * (q_transverse_2_1 * K[38] - q_transverse_1_1 * K[27]))
+                + q_transverse_2_1 * e32)
+            + q_transverse_1_1 * (e38 + u_transverse_1_1 * K[71])
+            + q_transverse_2_1 * (e40 - u_transverse_1_1 * K[72]);
+        du[16] = e45 + e65 - omega * K[44];
+        du[18] = q_transverse_1_1 * (e49 - u_transverse_1_1 * K[73])
+            + q_transverse_2_1 * (e53 + e74);
+        du[19] = q_transverse_1_1 * (e53 + e74 - omega * K[51])
+            + q_transverse_2_1 * (e61 + omega * K[52] - u_transverse_1_1 * K[74]);
         du[20] = omega
             * (q_transverse_1_1
-                * (K[38] + e24 + e25
+                * (e26 + e27 + e28
                     + q_transverse_1_1
-                        * (q_transverse_2_1 * K[41] + q_transverse_1_1 * K[45]))
-                + q_transverse_2_1 * e31)
-            + q_transverse_1_1 * (u_transverse_1_1 * K[53] + u_transverse_2_1 * K[103])
-            + q_transverse_2_1 * (u_transverse_1_1 * K[56] + u_transverse_2_1 * K[104]);
-        du[21] = e60 + e61 + omega * K[60];
-        du[23] = q_transverse_1_1 * (e68 + omega * K[75] + u_transverse_2_1 * K[102])
-            + q_transverse_2_1 * (e56 + omega * K[76] + e69);
-        du[24] = q_transverse_1_1 * (e56 + e69)
-            + q_transverse_2_1 * (u_transverse_1_1 * K[81] + u_transverse_2_1 * K[105]);
+                        * (q_transverse_1_1 * K[10] - q_transverse_2_1 * K[36]))
+                + q_transverse_2_1 * e34)
+            + q_transverse_1_1 * (u_transverse_2_1 * K[75] - u_transverse_1_1 * K[40])
+            + q_transverse_2_1 * (u_transverse_1_1 * K[42] - u_transverse_2_1 * K[76]);
+        du[21] = e66 + e67 - omega * K[45];
+        du[23] = q_transverse_1_1 * (e74 + omega * K[51] - u_transverse_2_1 * K[74])
+            + q_transverse_2_1 * (e61 - omega * K[52] + e75);
+        du[24] = q_transverse_1_1 * (e61 + e75)
+            + q_transverse_2_1 * (u_transverse_1_1 * K[31] - u_transverse_2_1 * K[77]);
     }
     fn outputs(
         &self,
@@ -774,64 +739,62 @@ impl kanegen_runtime::Model for Model {
         let e0 = q_transverse_2_1 * q_transverse_2_1;
         let e1 = u_transverse_2_1 * u_transverse_2_1;
         let e2 = q_transverse_1_1
-            * (q_transverse_1_1 * (u_transverse_1_1 * K[20] + u_transverse_2_1 * K[25])
+            * (q_transverse_1_1 * (u_transverse_2_1 * K[22] - u_transverse_1_1 * K[18])
                 + q_transverse_2_1
-                    * (u_transverse_1_1 * K[19] + u_transverse_2_1 * K[24])
-                + u_stretch_x_1_1 * K[15]);
-        let e3 = u_transverse_1_1 * (K[18] + q_stretch_x_1_1 * K[17] + e0 * K[21]);
-        let e4 = u_transverse_2_1 * (K[23] + q_stretch_x_1_1 * K[22] + e0 * K[26]);
-        let e5 = u_stretch_x_1_1 * q_transverse_2_1 * K[16];
+                    * (u_transverse_1_1 * K[17] - u_transverse_2_1 * K[21])
+                + u_stretch_x_1_1 * K[14]);
+        let e3 = u_transverse_1_1 * (e0 * K[19] - q_stretch_x_1_1 * K[14] - K[16]);
+        let e4 = u_transverse_2_1 * (e0 * K[23] - q_stretch_x_1_1 * K[15] - K[20]);
+        let e5 = u_stretch_x_1_1 * q_transverse_2_1 * K[15];
         out[0] = 2.0f64 * q_transverse_1_1 - 2.000000000000001f64 * q_transverse_2_1;
         out[1] = omega
             * (omega
-                * (K[117] + K[126]
+                * (K[80]
                     + q_transverse_1_1
                         * (q_transverse_2_1
-                            * (K[67] + q_stretch_x_1_1 * K[27] + e0 * K[70])
+                            * (K[55] + q_stretch_x_1_1 * K[24] - e0 * K[56])
                             + q_transverse_1_1
-                                * (K[114]
-                                    + q_transverse_1_1
-                                        * (q_transverse_2_1 * K[79] + q_transverse_1_1 * K[119])
-                                    + q_stretch_x_1_1 * K[63] + e0 * K[118]))
-                    + q_stretch_x_1_1 * (K[61] + e0 * K[64] + q_stretch_x_1_1 * K[113])
-                    + e0 * (K[115] + e0 * K[120])) + e2 + e3 + e4 + e5)
+                                * (q_transverse_1_1
+                                    * (q_transverse_1_1 * K[84] - q_transverse_2_1 * K[61])
+                                    - q_stretch_x_1_1 * K[47] + e0 * K[83] - K[82]))
+                    + q_stretch_x_1_1 * (K[46] - e0 * K[48] + q_stretch_x_1_1 * K[81])
+                    + e0 * (e0 * K[86] - K[85])) + e2 + e3 + e4 + e5)
             + q_transverse_1_1
                 * (u_transverse_1_1
                     * (q_transverse_1_1
-                        * (u_transverse_2_1 * K[8] + u_transverse_1_1 * K[69])
+                        * (u_transverse_1_1 * K[54] - u_transverse_2_1 * K[10])
                         + q_transverse_2_1
-                            * (u_transverse_2_1 * K[32] + u_transverse_1_1 * K[8])
-                        + u_stretch_x_1_1 * K[12])
+                            * (u_transverse_2_1 * K[29] - u_transverse_1_1 * K[10])
+                        - u_stretch_x_1_1 * K[3])
                     + u_transverse_2_1
                         * (u_transverse_2_1
-                            * (q_transverse_2_1 * K[6] + q_transverse_1_1 * K[121])
-                            + u_stretch_x_1_1 * K[27]) + q_transverse_1_1 * K[124])
+                            * (q_transverse_1_1 * K[90] - q_transverse_2_1 * K[7])
+                            + u_stretch_x_1_1 * K[24]) + q_transverse_1_1 * K[89])
             + q_transverse_2_1
                 * (q_transverse_2_1
-                    * (K[125]
+                    * (K[91]
                         + u_transverse_1_1
-                            * (u_transverse_2_1 * K[6] + u_transverse_1_1 * K[121])
-                        + K[80] * e1)
+                            * (u_transverse_1_1 * K[90] - u_transverse_2_1 * K[7])
+                        + K[62] * e1)
                     + u_stretch_x_1_1
-                        * (u_transverse_1_1 * K[27] + u_transverse_2_1 * K[13]))
-            + K[113]
+                        * (u_transverse_1_1 * K[24] - u_transverse_2_1 * K[4]))
+            + K[81]
                 * (u_stretch_y_1_1 * u_stretch_y_1_1 + u_stretch_x_1_1 * u_stretch_x_1_1)
-            + K[122] * (q_stretch_x_1_1 * q_stretch_x_1_1)
-            + K[123] * (q_stretch_y_1_1 * q_stretch_y_1_1)
-            + K[0] * (u_transverse_1_1 * u_transverse_1_1) + K[116] * e1;
+            + K[87] * (q_stretch_x_1_1 * q_stretch_x_1_1)
+            + K[88] * (q_stretch_y_1_1 * q_stretch_y_1_1)
+            + K[5] * (u_transverse_1_1 * u_transverse_1_1) + K[92] * e1;
         out[2] = e2 + e3 + e4 + e5
             + omega
-                * (K[5] + K[14]
+                * (K[0]
                     + q_transverse_1_1
                         * (q_transverse_1_1
-                            * (K[2]
-                                + q_transverse_1_1
-                                    * (q_transverse_2_1 * K[8] + q_transverse_1_1 * K[9])
-                                + q_stretch_x_1_1 * K[12] + e0 * K[7])
+                            * (q_transverse_1_1
+                                * (q_transverse_1_1 * K[11] - q_transverse_2_1 * K[10])
+                                - q_stretch_x_1_1 * K[3] + e0 * K[9] - K[8])
                             + q_transverse_2_1
-                                * (K[1] + q_stretch_x_1_1 * K[11] + e0 * K[6]))
-                    + q_stretch_x_1_1 * (K[4] + e0 * K[13] + q_stretch_x_1_1 * K[0])
-                    + e0 * (K[3] + e0 * K[10]));
+                                * (K[6] + q_stretch_x_1_1 * K[2] - e0 * K[7]))
+                    + q_stretch_x_1_1 * (K[1] - e0 * K[4] + q_stretch_x_1_1 * K[5])
+                    + e0 * (e0 * K[13] - K[12]));
         kanegen_runtime::Outputs {
             omega,
             theta: q[0],

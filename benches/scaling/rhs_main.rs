@@ -29,11 +29,12 @@ fn main() {
     // The RHS as integrators see it: `acceleration` (M⁻¹ folded in, table-driven above
     // the generator's threshold), checked against forcing + solve before timing.
     let mut check = vec![0.0; n];
-    m.forcing(t, &q, &u, &mut check);
+    let hub = info.hub_at(t);
+    m.forcing(hub, &q, &u, &mut check);
     solver
         .solve(&m, t, &q, &mut check)
         .expect("mass matrix factors");
-    m.acceleration(t, &q, &u, &mut f);
+    kanegen_runtime::acceleration(&m, hub, &q, &u, &mut f);
     let scale = check.iter().fold(0.0f64, |a, v| a.max(v.abs()));
     for (a, b) in f.iter().zip(&check) {
         assert!(
@@ -42,7 +43,13 @@ fn main() {
         );
     }
     let mut eval = |f: &mut [f64]| {
-        m.acceleration(black_box(t), black_box(&q), black_box(&u), f);
+        kanegen_runtime::acceleration(
+            &m,
+            info.hub_at(black_box(t)),
+            black_box(&q),
+            black_box(&u),
+            f,
+        );
     };
     let per_batch = (2_000_000 / (n * n)).max(10);
     for _ in 0..per_batch {

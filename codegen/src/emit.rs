@@ -64,6 +64,22 @@ pub fn float(v: f64) -> TokenStream {
 }
 
 fn expr_tokens(e: &PExpr, names: &[TokenStream]) -> TokenStream {
+    expr_generic(e, names, None)
+}
+
+/// [`expr_tokens`] in a program generic over `T: kanegen_runtime::Value` when `generic` is
+/// `Some(constant)` (the symbols that are numbers): every number that meets a `T` becomes
+/// one, `T::from(…)` of the largest constant subexpression, so that all arithmetic with a
+/// state is between `T`s (the same IEEE operations in the same order as the `f64` text).
+fn expr_generic(e: &PExpr, names: &[TokenStream], generic: Option<&[bool]>) -> TokenStream {
+    if let Some(constant) = generic
+        && is_constant(e, constant)
+    {
+        let plain = expr_generic(e, names, None);
+        return quote!(T::from(#plain));
+    }
+    let atom = |x: &PExpr| atom_generic(x, names, generic);
+    let term = |x: &PExpr| term_generic(x, names, generic);
     match e {
         PExpr::Input(s) => {
             let n = &names[*s as usize];
@@ -75,13 +91,13 @@ fn expr_tokens(e: &PExpr, names: &[TokenStream]) -> TokenStream {
             quote!(#n)
         }
         PExpr::Neg(x) => {
-            let x = atom(x, names);
+            let x = atom(x);
             quote!(-#x)
         }
         PExpr::Add(ts) => {
             let mut out = TokenStream::new();
             for (k, (neg, t)) in ts.iter().enumerate() {
-                let tt = term(t, names);
+                let tt = term(t);
                 out.extend(match (k, neg) {
                     (0, false) => quote!(#tt),
                     (0, true) => quote!(-#tt),
@@ -94,18 +110,18 @@ fn expr_tokens(e: &PExpr, names: &[TokenStream]) -> TokenStream {
         PExpr::Mul(fs) => {
             let mut out = TokenStream::new();
             for (k, f) in fs.iter().enumerate() {
-                let a = atom(f, names);
+                let a = atom(f);
                 out.extend(if k == 0 { quote!(#a) } else { quote!(* #a) });
             }
             out
         }
         PExpr::Div(a, b) => {
-            let a = term(a, names);
-            let b = atom(b, names);
+            let a = term(a);
+            let b = atom(b);
             quote!(#a / #b)
         }
         PExpr::Pow(x, p) => {
-            let x = atom(x, names);
+            let x = atom(x);
             match p {
                 2 => quote!(#x * #x),
                 3 => quote!(#x * #x * #x),
@@ -116,19 +132,27 @@ fn expr_tokens(e: &PExpr, names: &[TokenStream]) -> TokenStream {
             }
         }
         PExpr::Sin(x) => {
-            let x = atom(x, names);
+            let x = atom(x);
             quote!(#x.sin())
         }
         PExpr::Cos(x) => {
-            let x = atom(x, names);
+            let x = atom(x);
             quote!(#x.cos())
         }
     }
 }
 
+/// True when [`expr_generic`] writes `e` as one `T::from(…)` call.
+fn converted(e: &PExpr, generic: Option<&[bool]>) -> bool {
+    generic.is_some_and(|c| is_constant(e, c))
+}
+
 /// Tokens safe as an operand of `*` and `/` (parenthesised sums).
-fn atom(e: &PExpr, names: &[TokenStream]) -> TokenStream {
-    let t = expr_tokens(e, names);
+fn atom_generic(e: &PExpr, names: &[TokenStream], generic: Option<&[bool]>) -> TokenStream {
+    let t = expr_generic(e, names, generic);
+    if converted(e, generic) {
+        return t;
+    }
     match e {
         PExpr::Add(ts) if ts.len() > 1 => quote!((#t)),
         PExpr::Add(ts) if ts.first().is_some_and(|(neg, _)| *neg) => quote!((#t)),
@@ -139,8 +163,11 @@ fn atom(e: &PExpr, names: &[TokenStream]) -> TokenStream {
 }
 
 /// Tokens safe as a term of a sum (products need no parentheses).
-fn term(e: &PExpr, names: &[TokenStream]) -> TokenStream {
-    let t = expr_tokens(e, names);
+fn term_generic(e: &PExpr, names: &[TokenStream], generic: Option<&[bool]>) -> TokenStream {
+    let t = expr_generic(e, names, generic);
+    if converted(e, generic) {
+        return t;
+    }
     match e {
         PExpr::Add(ts) if ts.len() > 1 => quote!((#t)),
         PExpr::Neg(_) => quote!((#t)),
@@ -355,28 +382,19 @@ fn const_body(p: &Program, names: &[TokenStream], segments: &[(syn::Ident, usize
     body
 }
 
-/// [`program_body_split`] over `f64` (`lanes` `None`) or `kanegen_runtime::Lanes` values
-/// (`lanes` the symbols that are numbers, [`is_constant`]): the same text but for numbers
-/// standing alone, which become `Lanes::splat(…)` (an operation with a number and a `Lanes`
-/// value is a `Lanes` value).
+/// [`program_body_split`] over `f64` (`generic` `None`) or a generic
+/// `T: kanegen_runtime::Value` (`generic` the symbols that are numbers, [`is_constant`]):
+/// the same text but for numbers standing alone, which become `T::from(…)` (an operation
+/// with a number and a `T` is a `T`).
 fn program_body_typed(
     p: &Program,
     names: &[TokenStream],
     segments: &[(syn::Ident, usize)],
-    lanes: Option<&[bool]>,
+    generic: Option<&[bool]>,
 ) -> TokenStream {
-    let value = |e: &PExpr| -> TokenStream {
-        let t = expr_tokens(e, names);
-        if let Some(constant) = lanes
-            && is_constant(e, constant)
-        {
-            quote!(kanegen_runtime::Lanes::splat(#t))
-        } else {
-            t
-        }
-    };
-    let zero = if lanes.is_some() {
-        quote!(kanegen_runtime::Lanes::ZERO)
+    let value = |e: &PExpr| -> TokenStream { expr_generic(e, names, generic) };
+    let zero = if generic.is_some() {
+        quote!(T::from(0.0))
     } else {
         quote!(0.0)
     };
@@ -611,14 +629,17 @@ fn acceleration_loads(
     (rest, loads, !acc.is_empty())
 }
 
-/// A module-level function evaluating `p` at [`LANES`](kanegen_runtime) states at once:
-/// `fn name(spin, q, u, u_dot, out)` over `kanegen_runtime::Lanes` values, the hub motion
-/// given (the arguments a program does not read are named `_…`). Bit for bit the scalar
-/// method's results in every lane (see `kanegen_runtime::lanes`).
-fn lane_function(
+/// A module-level function evaluating `p` over any `T: kanegen_runtime::Value` — `f64` for
+/// one state, `kanegen_runtime::Lanes` for [`LANES`](kanegen_runtime) states at once, bit for
+/// bit the one-state result in every lane: `fn name(spin, q, u, u_dot, out)`, the hub
+/// motion given (the arguments a program does not read are named `_…`). One text for both
+/// (`#[inline(always)]`: each caller, in its own module and so its own codegen unit, gets
+/// its own copy). Returns the function and whether the program reads ω or ω̇.
+fn generic_function(
     eom: &EquationsOfMotion,
     names: &[TokenStream],
     name: &str,
+    doc: &str,
     p: &Program,
 ) -> (TokenStream, bool) {
     let (rest, loads, reads_acc) = acceleration_loads(eom, names, p);
@@ -657,12 +678,14 @@ fn lane_function(
     let pro_body = pro.body;
     let fname = ident(name);
     let tokens = quote! {
-        pub(super) fn #fname(
-            #spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
-            #qn: &[kanegen_runtime::Lanes],
-            #un: &[kanegen_runtime::Lanes],
-            #an: &[kanegen_runtime::Lanes],
-            out: &mut [kanegen_runtime::Lanes],
+        #[doc = #doc]
+        #[inline(always)]
+        fn #fname<T: kanegen_runtime::Value>(
+            #spin: (T, T),
+            #qn: &[T],
+            #un: &[T],
+            #an: &[T],
+            out: &mut [T],
         ) {
             #cq
             #cu
@@ -674,6 +697,16 @@ fn lane_function(
         }
     };
     (tokens, pro.uses_spin)
+}
+
+/// `(hub.omega, hub.omega_dot)` for a program that reads the hub motion, `(0.0, 0.0)`
+/// otherwise, and the hub argument's name to go with it.
+fn spin_of_hub(reads: bool) -> (syn::Ident, TokenStream) {
+    if reads {
+        (ident("hub"), quote!((hub.omega, hub.omega_dot)))
+    } else {
+        (ident("_hub"), quote!((0.0, 0.0)))
+    }
 }
 
 /// `Model::outputs`: the outputs program (tip, energy, momentum), with ω read for the
@@ -743,11 +776,24 @@ struct ModelEmitter<'a> {
     source_text: &'a str,
     /// How the code reads every symbol of the graph ([`symbol_reads`]).
     names: Vec<TokenStream>,
-    /// The same in the lane functions (a submodule).
-    lane_names: Vec<TokenStream>,
     progs: Programs,
     /// Forcing, acceleration and Jacobians are emitted as linear tables.
     table_driven: bool,
+}
+
+/// The programs of a model with lanes as generic functions ([`ModelEmitter::generic_programs`]).
+struct Generic {
+    /// The generic functions and `mod lanes`.
+    items: TokenStream,
+    /// `Model::mass` and `Model::forcing` calling them (a state-dependent M).
+    mass: Option<TokenStream>,
+    forcing: Option<TokenStream>,
+    /// `Model::outputs` calling them.
+    outputs: TokenStream,
+    /// `impl RequiredTorque` (and for a constant M `impl Acceleration`) calling them.
+    impls: TokenStream,
+    /// The capability fields they provide.
+    caps: TokenStream,
 }
 
 /// The evaluation methods of `impl Model` and the static tables some of them read.
@@ -782,7 +828,6 @@ impl<'a> ModelEmitter<'a> {
             source_path,
             source_text,
             names,
-            lane_names: symbol_reads(eom, false, true),
             progs: Programs::new(eom),
             table_driven: eom.linear && !eom.free_hub && eom.dof >= TABLE_DRIVEN_MIN_DOF,
         }
@@ -1158,7 +1203,12 @@ impl<'a> ModelEmitter<'a> {
             caps,
             ..
         } = m;
-        let required = self.required_torque_method();
+        let required = if self.lane_rows_kind().is_some() {
+            // With its lane twin in `generic_programs`.
+            TokenStream::new()
+        } else {
+            self.required_torque_method()
+        };
         let mut caps = caps;
         if !required.is_empty() {
             caps.extend(quote!(required_torque: Some(self),));
@@ -1236,11 +1286,33 @@ impl<'a> ModelEmitter<'a> {
     /// The evaluation methods in impl order, with the tables the table-driven ones read.
     fn methods(&self) -> Methods {
         let (eom, names, progs) = (self.eom, &self.names, &self.progs);
-        let m_mass = method(eom, names, "mass", None, &progs.mass);
+        let generic = self.generic_programs();
         let (m_forcing, jacobians, mut table_items) = self.forcing_methods();
+        let (mut impls, mut caps) = if generic.is_some() {
+            (TokenStream::new(), TokenStream::new())
+        } else {
+            self.acceleration_impl(&mut table_items)
+        };
+        let (m_mass, m_forcing, m_out, out_items) = match &generic {
+            Some(g) => (
+                g.mass
+                    .clone()
+                    .unwrap_or_else(|| method(eom, names, "mass", None, &progs.mass)),
+                g.forcing.clone().unwrap_or(m_forcing),
+                g.outputs.clone(),
+                TokenStream::new(),
+            ),
+            None => {
+                let (m_out, out_items) = self.outputs();
+                (
+                    method(eom, names, "mass", None, &progs.mass),
+                    m_forcing,
+                    m_out,
+                    out_items,
+                )
+            }
+        };
         let m_mvdq = method(eom, names, "mass_v_dq", Some("v"), &progs.mass_v_dq);
-        let (m_out, out_items) = self.outputs();
-        let (mut impls, mut caps) = self.acceleration_impl(&mut table_items);
         // Sharing subexpressions across M, f and both Jacobians pays for small models; for
         // large ones the combined program only repeats the four methods' code (and doubles
         // the compile time), so `evaluate_all` calls the separate ones.
@@ -1267,11 +1339,11 @@ impl<'a> ModelEmitter<'a> {
                 }
             }
         };
-        let mut row_items = TokenStream::new();
-        if let Some((row_impls, row_caps, items)) = self.lane_rows() {
-            impls.extend(row_impls);
-            caps.extend(row_caps);
-            row_items = items;
+        let mut generic_items = TokenStream::new();
+        if let Some(g) = generic {
+            impls.extend(g.impls);
+            caps.extend(g.caps);
+            generic_items = g.items;
         }
         Methods {
             methods: quote! {
@@ -1283,7 +1355,7 @@ impl<'a> ModelEmitter<'a> {
             },
             impls,
             caps,
-            out_items: quote!(#out_items #row_items),
+            out_items: quote!(#out_items #generic_items),
             table_items,
         }
     }
@@ -1311,67 +1383,128 @@ impl<'a> ModelEmitter<'a> {
         }
     }
 
-    /// `impl RowLanes` (and for a state-dependent M `impl StageLanes`), the capability
-    /// fields they provide, and the lane functions they call (the module-level items), for
-    /// the models [`Self::lane_rows_kind`] names.
-    fn lane_rows(&self) -> Option<(TokenStream, TokenStream, TokenStream)> {
+    /// The programs of a model with lanes ([`Self::lane_rows_kind`]) as one generic text each
+    /// ([`generic_function`]): the outputs, the required torque and u̇ — its acceleration
+    /// program (constant M), or M and f (a Cholesky solve). The scalar methods call them at
+    /// `f64`; `mod lanes` holds `impl RowLanes` (and for M and f `impl StageLanes`), which
+    /// call them at `Lanes`, in a codegen unit of its own (on two cores a rebuild takes the
+    /// longer of the two, not their sum).
+    fn generic_programs(&self) -> Option<Generic> {
         let kind = self.lane_rows_kind()?;
-        let (eom, names, progs) = (self.eom, &self.lane_names, &self.progs);
+        let (eom, names, progs) = (self.eom, &self.names, &self.progs);
         let torque = Program::build(&eom.graph, &[eom.required_torque?]);
         let n = index(eom.dof);
-        let mut items = quote! {
-            /// Tip, energy and momentum, as `Model::outputs` computes them.
+        let mut items = TokenStream::new();
+        let (f, _) = generic_function(
+            eom,
+            names,
+            "outputs_program",
+            " Tip, energy and momentum (`Model::outputs`, and `RowLanes::rows` at four states).",
+            &progs.outputs,
+        );
+        items.extend(f);
+        let (f, torque_spin) = generic_function(
+            eom,
+            names,
+            "required_torque_program",
+            " The required torque τ_req = −F*_ω at (q, u, u̇) (`RequiredTorque`, and the CSV rows).",
+            &torque,
+        );
+        items.extend(f);
+        let outputs = quote! {
+            fn outputs(&self, hub: kanegen_runtime::HubState, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
+                let mut out = [0.0f64; 3];
+                outputs_program((hub.omega, hub.omega_dot), q, u, &[], &mut out);
+                kanegen_runtime::Outputs {
+                    omega: hub.omega,
+                    theta: hub.theta,
+                    tip: out[0],
+                    energy: out[1],
+                    momentum: out[2],
+                }
+            }
         };
-        items.extend(lane_function(eom, names, "outputs_lanes", &progs.outputs).0);
-        items.extend(quote! {
-            /// The required torque, as `RequiredTorque::required_torque` computes it.
-        });
-        items.extend(lane_function(eom, names, "required_torque_lanes", &torque).0);
+        let (th, ts) = spin_of_hub(torque_spin);
+        let mut impls = quote! {
+            impl kanegen_runtime::RequiredTorque for Model {
+                fn required_torque(&self, #th: kanegen_runtime::HubState, q: &[f64], u: &[f64], u_dot: &[f64]) -> f64 {
+                    let mut out = [0.0f64; 1];
+                    required_torque_program(#ts, q, u, u_dot, &mut out);
+                    out[0]
+                }
+            }
+        };
+        let mut caps = quote!(required_torque: Some(self), row_lanes: Some(self),);
+        let (mut mass, mut forcing) = (None, None);
         let mut stage_impl = TokenStream::new();
-        let mut caps = quote!(row_lanes: Some(self),);
         let acceleration = match kind {
             LaneAcceleration::Program => {
                 let ids = eom.acceleration.as_ref()?;
-                items.extend(quote! {
-                    /// u̇, as `Acceleration::acceleration` computes it.
-                });
-                items.extend(
-                    lane_function(
-                        eom,
-                        names,
-                        "acceleration_lanes",
-                        &Program::build(&eom.graph, ids),
-                    )
-                    .0,
+                let (f, spin) = generic_function(
+                    eom,
+                    names,
+                    "acceleration_program",
+                    " u̇ = M⁻¹ f, M⁻¹ read from the gains (`Acceleration`, and the CSV rows).",
+                    &Program::build(&eom.graph, ids),
                 );
+                items.extend(f);
+                let (h, sp) = spin_of_hub(spin);
+                impls.extend(quote! {
+                    impl kanegen_runtime::Acceleration for Model {
+                        fn acceleration(&self, #h: kanegen_runtime::HubState, q: &[f64], u: &[f64], out: &mut [f64]) {
+                            acceleration_program(#sp, q, u, &[], out);
+                        }
+                    }
+                });
+                caps.extend(quote!(acceleration: Some(self),));
                 quote! {
                     |spin, q, u, u_dot: &mut [kanegen_runtime::Lanes; #n]| {
-                        lane_programs::acceleration_lanes(spin, q, u, &[], u_dot);
+                        super::acceleration_program(spin, q, u, &[], u_dot);
                         [true; kanegen_runtime::LANES]
                     }
                 }
             }
             LaneAcceleration::Cholesky => {
                 let nn = index(eom.dof * eom.dof);
-                items.extend(quote! {
-                    /// M, as `Model::mass` computes it.
+                let (f, mass_spin) = generic_function(
+                    eom,
+                    names,
+                    "mass_program",
+                    " M (`Model::mass`, and at four states).",
+                    &progs.mass,
+                );
+                items.extend(f);
+                let (f, forcing_spin) = generic_function(
+                    eom,
+                    names,
+                    "forcing_program",
+                    " f (`Model::forcing`, and at four states).",
+                    &progs.forcing,
+                );
+                items.extend(f);
+                let (mh, ms) = spin_of_hub(mass_spin);
+                let (fh, fs) = spin_of_hub(forcing_spin);
+                mass = Some(quote! {
+                    fn mass(&self, #mh: kanegen_runtime::HubState, q: &[f64], out: &mut [f64]) {
+                        mass_program(#ms, q, &[], &[], out);
+                    }
                 });
-                items.extend(lane_function(eom, names, "mass_lanes", &progs.mass).0);
-                items.extend(quote! {
-                    /// f, as `Model::forcing` computes it.
+                forcing = Some(quote! {
+                    fn forcing(&self, #fh: kanegen_runtime::HubState, q: &[f64], u: &[f64], out: &mut [f64]) {
+                        forcing_program(#fs, q, u, &[], out);
+                    }
                 });
-                items.extend(lane_function(eom, names, "forcing_lanes", &progs.forcing).0);
                 // The integrators' stages: the same programs at states of several times.
                 caps.extend(quote!(stage_lanes: Some(self),));
                 stage_impl = quote! {
-                    impl kanegen_runtime::StageLanes for Model {
+                    impl kanegen_runtime::StageLanes for super::Model {
                         fn mass(
                             &self,
                             hub: &[kanegen_runtime::HubState; kanegen_runtime::LANES],
                             q: &[kanegen_runtime::Lanes],
                             out: &mut [kanegen_runtime::Lanes],
                         ) {
-                            lane_programs::mass_lanes(kanegen_runtime::rows::spin(hub), q, &[], &[], out);
+                            super::mass_program(kanegen_runtime::rows::spin(hub), q, &[], &[], out);
                         }
                         fn forcing(
                             &self,
@@ -1380,63 +1513,64 @@ impl<'a> ModelEmitter<'a> {
                             u: &[kanegen_runtime::Lanes],
                             out: &mut [kanegen_runtime::Lanes],
                         ) {
-                            lane_programs::forcing_lanes(kanegen_runtime::rows::spin(hub), q, u, &[], out);
+                            super::forcing_program(kanegen_runtime::rows::spin(hub), q, u, &[], out);
                         }
                     }
                 };
                 quote! {
                     |spin, q, u, u_dot: &mut [kanegen_runtime::Lanes; #n]| {
-                        lane_programs::forcing_lanes(spin, q, u, &[], u_dot);
+                        super::forcing_program(spin, q, u, &[], u_dot);
                         let mut m = [kanegen_runtime::Lanes::ZERO; #nn];
-                        lane_programs::mass_lanes(spin, q, u, &[], &mut m);
+                        super::mass_program(spin, q, u, &[], &mut m);
                         kanegen_runtime::lanes::cholesky_solve::<#n>(&mut m, u_dot)
                     }
                 }
             }
         };
-        // In a module of their own, so that rustc compiles them in a codegen unit of their
-        // own, beside the scalar methods' (on two cores a rebuild takes the longer of the
-        // two, not their sum).
-        let items = quote! {
-            /// The programs below evaluated at `LANES` states at once (`kanegen_runtime::lanes`):
-            /// bit for bit the scalar methods' results in every lane. For the CSV rows, and
-            /// where M and f are here, for the stages of the implicit integrators.
-            mod lane_programs {
-                #items
-            }
-        };
-        let impls = quote! {
-            impl kanegen_runtime::RowLanes for Model {
-                fn rows(
-                    &self,
-                    hub: &[kanegen_runtime::HubState; kanegen_runtime::LANES],
-                    q: &[kanegen_runtime::Lanes],
-                    u: &[kanegen_runtime::Lanes],
-                    out: &mut [(kanegen_runtime::Outputs, f64); kanegen_runtime::LANES],
-                ) {
-                    kanegen_runtime::rows::prescribed(
-                        self,
-                        hub,
-                        q,
-                        u,
-                        out,
-                        #acceleration,
-                        |spin, q, u| {
-                            let mut o = [kanegen_runtime::Lanes::ZERO; 3];
-                            lane_programs::outputs_lanes(spin, q, u, &[], &mut o);
-                            o
-                        },
-                        |spin, q, u, u_dot| {
-                            let mut o = [kanegen_runtime::Lanes::ZERO; 1];
-                            lane_programs::required_torque_lanes(spin, q, u, u_dot, &mut o);
-                            o[0]
-                        },
-                    );
+        items.extend(quote! {
+            /// The programs above at `LANES` states at once (`kanegen_runtime::lanes`): bit for
+            /// bit the one-state results in every lane. For the CSV rows, and where M and f
+            /// are here, for the stages of the implicit integrators.
+            mod lanes {
+                impl kanegen_runtime::RowLanes for super::Model {
+                    fn rows(
+                        &self,
+                        hub: &[kanegen_runtime::HubState; kanegen_runtime::LANES],
+                        q: &[kanegen_runtime::Lanes],
+                        u: &[kanegen_runtime::Lanes],
+                        out: &mut [(kanegen_runtime::Outputs, f64); kanegen_runtime::LANES],
+                    ) {
+                        kanegen_runtime::rows::prescribed(
+                            self,
+                            hub,
+                            q,
+                            u,
+                            out,
+                            #acceleration,
+                            |spin, q, u| {
+                                let mut o = [kanegen_runtime::Lanes::ZERO; 3];
+                                super::outputs_program(spin, q, u, &[], &mut o);
+                                o
+                            },
+                            |spin, q, u, u_dot| {
+                                let mut o = [kanegen_runtime::Lanes::ZERO; 1];
+                                super::required_torque_program(spin, q, u, u_dot, &mut o);
+                                o[0]
+                            },
+                        );
+                    }
                 }
+                #stage_impl
             }
-            #stage_impl
-        };
-        Some((impls, caps, items))
+        });
+        Some(Generic {
+            items,
+            mass,
+            forcing,
+            outputs,
+            impls,
+            caps,
+        })
     }
 
     /// `forcing` (a trait method); the code of `evaluate_all` that computes ∂f/∂q and
@@ -1491,9 +1625,18 @@ impl<'a> ModelEmitter<'a> {
         let eom = self.eom;
         let body = match &eom.acceleration {
             Some(_) if self.table_driven => {
-                if let Some(ps) = &eom.acceleration_polys {
-                    table_items.extend(linear_table(eom, ps, "ACCELERATION_TABLE"));
-                }
+                // M⁻¹ times the forcing's table, built on first use (a constant M).
+                table_items.extend(quote! {
+                    /// The acceleration's table: `FORCING_TABLE` with M⁻¹ (M constant) multiplied
+                    /// in, built once, on first use.
+                    static ACCELERATION_TABLE: std::sync::LazyLock<kanegen_runtime::linear_tables::LinearTable> =
+                        std::sync::LazyLock::new(|| {
+                            let mut m = vec![0.0f64; DOF * DOF];
+                            kanegen_runtime::Model::mass(&Model, kanegen_runtime::HubState::default(), &[0.0f64; DOF], &mut m);
+                            kanegen_runtime::linear_tables::premultiplied(&FORCING_TABLE, &m)
+                                .expect("the generator found the mass matrix regular")
+                        });
+                });
                 quote! {
                     fn acceleration(&self, hub: kanegen_runtime::HubState, q: &[f64], u: &[f64], out: &mut [f64]) {
                         kanegen_runtime::linear_tables::eval(&ACCELERATION_TABLE, (hub.omega, hub.omega_dot), q, u, out);
@@ -1559,24 +1702,28 @@ impl<'a> ModelEmitter<'a> {
         let compound_exprs: Vec<TokenStream> = eom
             .compounds
             .iter()
-            .map(|(number, m)| {
-                let mut t = float(*number);
-                for &(s, e) in m {
-                    let i = coefficient_index(eom, s);
-                    used[i] = true;
-                    let name = &coef_names[i];
-                    let factor = if e == 1 {
-                        quote!(#name)
-                    } else {
-                        let mut p = quote!(#name);
-                        for _ in 1..e {
-                            p = quote!(#p * #name);
-                        }
-                        quote!((#p))
-                    };
-                    t = quote!(#t * #factor);
+            .map(|terms| {
+                let mut sum = TokenStream::new();
+                for (k, (number, m)) in terms.iter().enumerate() {
+                    let mut t = float(*number);
+                    for &(s, e) in m {
+                        let i = coefficient_index(eom, s);
+                        used[i] = true;
+                        let name = &coef_names[i];
+                        let factor = if e == 1 {
+                            quote!(#name)
+                        } else {
+                            let mut p = quote!(#name);
+                            for _ in 1..e {
+                                p = quote!(#p * #name);
+                            }
+                            quote!((#p))
+                        };
+                        t = quote!(#t * #factor);
+                    }
+                    sum = if k == 0 { t } else { quote!(#sum + #t) };
                 }
-                t
+                sum
             })
             .collect();
         let pattern: Vec<TokenStream> = coef_names
@@ -2099,10 +2246,10 @@ fn linear_table(eom: &EquationsOfMotion, polys: &[crate::expr::Poly], name: &str
             kanegen_runtime::linear_tables::HubTerm {
                 omega: #a,
                 omega_dot: #b,
-                constant: &[#(#c),*],
-                q: &[#(#q),*],
-                q_dense: #q_dense,
-                u: &[#(#u),*],
+                constant: std::borrow::Cow::Borrowed(&[#(#c),*]),
+                q: std::borrow::Cow::Borrowed(&[#(#q),*]),
+                q_dense: std::borrow::Cow::Borrowed(#q_dense),
+                u: std::borrow::Cow::Borrowed(&[#(#u),*]),
             }
         }
     });
@@ -2111,7 +2258,7 @@ fn linear_table(eom: &EquationsOfMotion, polys: &[crate::expr::Poly], name: &str
     quote! {
         static #id: kanegen_runtime::linear_tables::LinearTable = kanegen_runtime::linear_tables::LinearTable {
             len: #n,
-            terms: &[#(#terms),*],
+            terms: std::borrow::Cow::Borrowed(&[#(#terms),*]),
         };
     }
 }

@@ -158,17 +158,39 @@ fn jacobian_polys(eom: &EquationsOfMotion) -> [Vec<Poly>; 3] {
     [jac(&eom.q), jac(&eom.u), mv]
 }
 
+/// True when the generator names the coefficients of `spec` (what it emits is then what is
+/// counted here).
+fn named(spec: &ModelSpec) -> bool {
+    spec.plan().coefficients == crate::plan::Coefficients::Named
+}
+
 /// Operations of one u̇ = M⁻¹ f as the generated code computes it, and how.
 fn acceleration_cost(
     eom: &EquationsOfMotion,
     progs: &crate::emit::Programs,
+    runtime: bool,
 ) -> (OpCount, &'static str) {
     let n = eom.dof;
     let mut c = progs.forcing.op_count();
     if let Some(ids) = &eom.acceleration {
         let p = crate::optimize::Program::build(&eom.graph, ids);
-        let how = if !eom.gains.is_empty() {
-            "the products of the run-time inverse and the coefficients (gains) computed once per parameter set"
+        let how = if !eom.gains.is_empty()
+            && eom
+                .runtime_inverse
+                .as_ref()
+                .is_some_and(|r| r.kind == crate::kane::RuntimeInverseKind::DeformationBlock)
+        {
+            if runtime {
+                "bordered solve, the deformation block's inverse and its products with the coefficients (gains) computed once per parameter set"
+            } else {
+                "bordered solve, the deformation block's inverse and its products with the coefficients (gains) computed at compile time from the values"
+            }
+        } else if !eom.gains.is_empty() {
+            if runtime {
+                "the products of the run-time inverse and the coefficients (gains) computed once per parameter set"
+            } else {
+                "M⁻¹ and its products with the coefficients (gains) computed at compile time from the values"
+            }
         } else if eom.bordered {
             "bordered solve, block inverse folded in"
         } else {
@@ -199,12 +221,13 @@ fn parameter_cost(
         &folded_spec,
         DeriveOptions {
             outputs: false,
+            named_coefficients: named(&folded_spec),
             ..DeriveOptions::default()
         },
     );
     let fprogs = crate::emit::Programs::new(&folded);
-    let (acc, how) = acceleration_cost(eom, progs);
-    let (facc, fhow) = acceleration_cost(&folded, &fprogs);
+    let (acc, how) = acceleration_cost(eom, progs, !spec.parameters.is_empty());
+    let (facc, fhow) = acceleration_cost(&folded, &fprogs, false);
     let pairs = [
         ("mass", &progs.mass, &fprogs.mass),
         ("forcing", &progs.forcing, &fprogs.forcing),
@@ -248,11 +271,14 @@ pub fn inspect(spec: &ModelSpec) -> Report {
         spec,
         DeriveOptions {
             outputs: false,
+            named_coefficients: named(spec),
             ..DeriveOptions::default()
         },
     );
     let raw = kane::derive(
         spec,
+        // The unspecialised reference keeps the values folded into numbers, as every
+        // count of it in the documentation has.
         DeriveOptions {
             exploit_symmetry: false,
             outputs: false,

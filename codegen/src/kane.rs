@@ -369,9 +369,9 @@ pub struct EquationsOfMotion {
     /// must be taken when the parameters are known: of the constant M, or of a free hub's
     /// constant deformation block. `None`: no such inverse (or folded in already).
     pub runtime_inverse: Option<RuntimeInverse>,
-    /// The compound coefficients the lowered expressions read: `(number, monomial of
-    /// run-time coefficient symbols)`, value = number × Π coefficient^exponent.
-    pub compounds: Vec<(f64, Monomial)>,
+    /// The compound coefficients the lowered expressions read: one per distinct coefficient
+    /// of a term, a polynomial in the coefficient symbols ([`compound_value`]).
+    pub compounds: Vec<Compound>,
     /// Where each compound is first used (`M[q_a, q_b]`, `f[q_a]: omega^2 q_b`, …): the
     /// comment of its line in the generated table.
     pub compound_uses: Vec<String>,
@@ -1916,35 +1916,50 @@ fn gain_polys(
     out
 }
 
-/// The compound coefficients of one derivation, deduplicated by (number, monomial), with
-/// where each is first used (a label and the term's other symbols).
+/// The compound coefficients of one derivation, one per distinct coefficient of a term of
+/// the lowered polynomials: a polynomial in the coefficient symbols (numbers of the mode set
+/// times products of coefficients), its sign left with the term, with where each is first
+/// used (a label and the term's other symbols).
 #[derive(Default)]
 struct CompoundTable {
-    index: BTreeMap<(u64, Monomial), Sym>,
-    list: Vec<(f64, Monomial)>,
+    index: BTreeMap<Vec<(u64, Monomial)>, Sym>,
+    list: Vec<Compound>,
     uses: Vec<String>,
 }
 
 impl CompoundTable {
-    /// `p` with every term that reads run-time coefficients rewritten as
-    /// K · (its other symbols), K a compound coefficient symbol; `label` says where `p` is.
+    /// `p` with the coefficient of every monomial of its state (and spatial, temporal)
+    /// symbols that reads coefficient symbols rewritten as ±K, K a compound coefficient
+    /// symbol whose value is that coefficient (the folded number a model with its values
+    /// folded has there); `label` says where `p` is.
     fn apply(&mut self, d: &mut Deriver<'_>, p: &Poly, label: &str) -> Poly {
-        let mut out = Poly::zero();
+        let mut groups: BTreeMap<Monomial, Compound> = BTreeMap::new();
         for (m, &c) in &p.terms {
             let (par, rest): (Monomial, Monomial) =
                 m.iter().partition(|&&(s, _)| is_parameter(&d.kinds, s));
-            if par.is_empty() {
+            groups.entry(rest).or_default().push((c, par));
+        }
+        let mut out = Poly::zero();
+        for (rest, terms) in groups {
+            if terms.iter().all(|(_, par)| par.is_empty()) {
+                let c = terms.iter().map(|t| t.0).sum();
                 out.add_term(rest, c);
                 continue;
             }
-            let key = (c.to_bits(), par.clone());
+            // K and −K are one compound: the sign of the first number goes to the term.
+            let sign = 1.0f64.copysign(terms[0].0);
+            let terms: Compound = terms.into_iter().map(|(c, m)| (c * sign, m)).collect();
+            let key: Vec<(u64, Monomial)> = terms
+                .iter()
+                .map(|(c, m)| (c.to_bits(), m.clone()))
+                .collect();
             let sym = match self.index.get(&key) {
                 Some(&s) => s,
                 None => {
                     let j = self.list.len();
                     let (s, _) = d.sym(&format!("k{j}"), SymbolKind::Compound(j));
                     self.index.insert(key, s);
-                    self.list.push((c, par));
+                    self.list.push(terms);
                     let rest_text: Vec<String> = rest
                         .iter()
                         .map(|&(s, e)| {
@@ -1960,18 +1975,29 @@ impl CompoundTable {
                     s
                 }
             };
-            out.add_term(crate::expr::monomial_mul(&rest, &[(sym, 1)]), 1.0);
+            out.add_term(crate::expr::monomial_mul(&rest, &[(sym, 1)]), sign);
         }
         out
     }
 }
 
-/// The value of compound coefficient `(number, monomial)` with the run-time coefficients
-/// at `value(coef)`, multiplied in monomial order (the arithmetic the generated code does).
-pub fn compound_value(number: f64, monomial: &[(Sym, u32)], value: impl Fn(Sym) -> f64) -> f64 {
-    monomial.iter().fold(number, |acc, &(s, e)| {
-        acc * kanegen_core::coef::power(value(s), e)
-    })
+/// A compound coefficient: Σ number × monomial of coefficient symbols (an empty monomial
+/// for a number alone), summed in order.
+pub type Compound = Vec<(f64, Monomial)>;
+
+/// The value of compound coefficient `terms` with the coefficients at `value(coef)`: each
+/// term its number times the powers of its coefficients in monomial order
+/// ([`kanegen_core::coef::compound`]), the terms summed in order (the arithmetic the
+/// generated code does).
+pub fn compound_value(terms: &[(f64, Monomial)], value: impl Fn(Sym) -> f64) -> f64 {
+    let mut sum = 0.0;
+    for (k, (number, monomial)) in terms.iter().enumerate() {
+        let t = monomial.iter().fold(*number, |acc, &(s, e)| {
+            acc * kanegen_core::coef::power(value(s), e)
+        });
+        sum = if k == 0 { t } else { sum + t };
+    }
+    sum
 }
 
 /// The inverse of a column-major n × n matrix ([`kanegen_core::coef::invert`], the

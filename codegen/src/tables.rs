@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 use proc_macro2::{Literal, TokenStream};
 use quote::quote;
 
-use kanegen_core::grid::{Axis, Family, GridOptions, GridSpec, OutputTables};
+use kanegen_core::grid::{GridOptions, GridSpec, OutputTables};
 
 use crate::emit::float;
 use crate::expr::Sym;
@@ -85,12 +85,6 @@ pub struct TableOutputTokens {
     pub method: TokenStream,
 }
 
-/// Largest table (number of values) emitted as literals; larger tables are rebuilt once
-/// at run time from the numbers of a [`GridSpec`] (`kanegen_runtime::fields::build_tables`,
-/// the same builder the generator uses), which keeps the generated file and its compile
-/// time small: a [100, 1] model's tables hold 308k values (7.6 MB of source).
-pub const MAX_LITERAL_TABLE: usize = 40_000;
-
 /// The `(u32, u32, f64)` entries of a stiffness literal.
 fn stiffness_entries(k: &[(u32, u32, f64)]) -> Vec<TokenStream> {
     k.iter()
@@ -101,24 +95,21 @@ fn stiffness_entries(k: &[(u32, u32, f64)]) -> Vec<TokenStream> {
         .collect()
 }
 
-/// Table-driven outputs of a model, on the default grid.
+/// Table-driven outputs of a model, on the default grid: the tables are built once, on
+/// first use, from the few numbers of a [`GridSpec`] (`kanegen_runtime::fields`, the same
+/// builder the generator uses, so they are the tables the generator would compute), which
+/// keeps them out of the generated file: a [6, 2] model's tables hold 12k values, a [100, 1]
+/// model's 308k.
 pub fn emit_table_outputs(spec: &ModelSpec, eom: &EquationsOfMotion) -> TableOutputTokens {
     let grid = grid_spec(spec, strain_stiffness(eom));
-    let family = spec.modes.transverse_family;
-    let data = OutputTables::build_for(&grid, family, GridOptions::default());
-    let items = if data.table_len() <= MAX_LITERAL_TABLE {
-        emit_tables(&data)
-    } else {
-        emit_grid_spec(&grid, family)
-    };
     TableOutputTokens {
-        items,
+        items: emit_grid_spec(&grid, spec.modes.transverse_family),
         method: outputs_method(eom),
     }
 }
 
 /// `OUTPUT_TABLES` as a `LazyLock` built on first use from the numbers of `g` (and the
-/// transverse basis `family`: beam models call `build_tables`, as they always have).
+/// transverse basis `family`: beam models call `build_tables`).
 fn emit_grid_spec(g: &GridSpec, family: kanegen_core::TransverseFamily) -> TokenStream {
     let len = Literal::usize_unsuffixed(g.stiffness.len());
     let entries = stiffness_entries(&g.stiffness);
@@ -150,7 +141,7 @@ fn emit_grid_spec(g: &GridSpec, family: kanegen_core::TransverseFamily) -> Token
     quote! {
         /// Strain stiffness (upper triangle) for the run-time output tables.
         static OUTPUT_STIFFNESS: [(u32, u32, f64); #len] = [#(#entries),*];
-        /// Output tables, built once on first use (too large to emit as literals).
+        /// Output tables, built once on first use.
         static OUTPUT_TABLES: std::sync::LazyLock<kanegen_runtime::fields::OutputTables> =
             std::sync::LazyLock::new(|| {
                 #build(&kanegen_runtime::fields::GridSpec {
@@ -166,97 +157,6 @@ fn emit_grid_spec(g: &GridSpec, family: kanegen_core::TransverseFamily) -> Token
                 } #family_arg)
             });
     }
-}
-
-/// The `static`s of `data`, ending with `static OUTPUT_TABLES`.
-pub fn emit_tables(data: &OutputTables) -> TokenStream {
-    let mut items = TokenStream::new();
-    let mut array = |name: &str, v: &[f64]| -> TokenStream {
-        let id = quote::format_ident!("OUTPUT_{}", name.to_uppercase());
-        let len = Literal::usize_unsuffixed(v.len());
-        let vals = v.iter().map(|&x| float(x));
-        items.extend(quote!(static #id: [f64; #len] = [#(#vals),*];));
-        quote!(std::borrow::Cow::Borrowed(&#id))
-    };
-    let mut axis = |name: &str, a: &Axis| -> TokenStream {
-        let p = Literal::usize_unsuffixed(a.per_panel);
-        let nodes = array(&format!("{name}_nodes"), &a.nodes);
-        let weights = array(&format!("{name}_weights"), &a.weights);
-        let s = array(&format!("{name}_panel_integral"), &a.panel_integral);
-        quote!(kanegen_runtime::fields::Axis {
-            per_panel: #p,
-            nodes: #nodes,
-            weights: #weights,
-            panel_integral: #s,
-        })
-    };
-    let ax = axis("x", &data.x);
-    let ay = axis("y", &data.y);
-    let mut fam = |name: &str, f: &Family| -> TokenStream {
-        if f.nx == 0 || f.ny == 0 {
-            return quote!(kanegen_runtime::fields::Family::EMPTY);
-        }
-        let (nx, ny) = (
-            Literal::usize_unsuffixed(f.nx),
-            Literal::usize_unsuffixed(f.ny),
-        );
-        let x = array(&format!("{name}_x"), &f.x);
-        let y = array(&format!("{name}_y"), &f.y);
-        let (x_d, y_d) = if f.x_d.is_empty() {
-            (
-                quote!(std::borrow::Cow::Borrowed(&[])),
-                quote!(std::borrow::Cow::Borrowed(&[])),
-            )
-        } else {
-            (
-                array(&format!("{name}_x_d"), &f.x_d),
-                array(&format!("{name}_y_d"), &f.y_d),
-            )
-        };
-        quote!(kanegen_runtime::fields::Family {
-            nx: #nx,
-            ny: #ny,
-            x: #x,
-            x_d: #x_d,
-            y: #y,
-            y_d: #y_d,
-        })
-    };
-    let sx = fam("stretch_x", &data.stretch_x);
-    let sy = fam("stretch_y", &data.stretch_y);
-    let tr = fam("transverse", &data.transverse);
-    let tip = array("tip", &data.tip);
-    let nk = Literal::usize_unsuffixed(data.stiffness.len());
-    let kv = stiffness_entries(&data.stiffness);
-    items.extend(quote! {
-        static OUTPUT_STIFFNESS: [(u32, u32, f64); #nk] = [#(#kv),*];
-    });
-    let (a, b, r0, rho, j) = (
-        float(data.length),
-        float(data.width),
-        float(data.hub_radius),
-        float(data.areal_density),
-        float(data.hub_inertia),
-    );
-    items.extend(quote! {
-        /// Tables of the outputs evaluated at run time by quadrature over the plate.
-        static OUTPUT_TABLES: kanegen_runtime::fields::OutputTables =
-            kanegen_runtime::fields::OutputTables {
-                length: #a,
-                width: #b,
-                hub_radius: #r0,
-                areal_density: #rho,
-                hub_inertia: #j,
-                x: #ax,
-                y: #ay,
-                stretch_x: #sx,
-                stretch_y: #sy,
-                transverse: #tr,
-                tip: #tip,
-                stiffness: std::borrow::Cow::Borrowed(&OUTPUT_STIFFNESS),
-            };
-    });
-    items
 }
 
 /// `fn outputs` calling `kanegen_runtime::fields::outputs(&OUTPUT_TABLES, …)`: a free hub's

@@ -87,8 +87,7 @@ fn eval_nodes(
         .map(|s| match &e.symbols[s] {
             SymbolKind::Parameter(c) => kanegen_codegen::params::value(*c, spec),
             SymbolKind::Compound(j) => {
-                let (number, m) = &e.compounds[*j];
-                kane::compound_value(*number, m, |c| match &e.symbols[c as usize] {
+                kane::compound_value(&e.compounds[*j], |c| match &e.symbols[c as usize] {
                     SymbolKind::Parameter(k) => kanegen_codegen::params::value(*k, spec),
                     other => panic!("compound reads {other:?}"),
                 })

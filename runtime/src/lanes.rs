@@ -107,6 +107,65 @@ impl Neg for Lanes {
     }
 }
 
+impl From<f64> for Lanes {
+    /// Every lane `x` ([`Lanes::splat`]).
+    #[inline(always)]
+    fn from(x: f64) -> Lanes {
+        Lanes::splat(x)
+    }
+}
+
+/// A number a generated program evaluates with: `f64` for one state, [`Lanes`] for
+/// [`LANES`] states at once. Generated programs are written once, generic over it (numbers
+/// enter as `T::from(x)`), and every operation is the scalar IEEE one in every lane, so a
+/// lane is bit for bit the one-state result.
+pub trait Value:
+    Copy
+    + From<f64>
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+{
+    /// `f64::powi`.
+    fn powi(self, n: i32) -> Self;
+    /// `f64::sin`.
+    fn sin(self) -> Self;
+    /// `f64::cos`.
+    fn cos(self) -> Self;
+}
+
+impl Value for f64 {
+    #[inline(always)]
+    fn powi(self, n: i32) -> f64 {
+        f64::powi(self, n)
+    }
+    #[inline(always)]
+    fn sin(self) -> f64 {
+        f64::sin(self)
+    }
+    #[inline(always)]
+    fn cos(self) -> f64 {
+        f64::cos(self)
+    }
+}
+
+impl Value for Lanes {
+    #[inline(always)]
+    fn powi(self, n: i32) -> Lanes {
+        Lanes::powi(self, n)
+    }
+    #[inline(always)]
+    fn sin(self) -> Lanes {
+        Lanes::sin(self)
+    }
+    #[inline(always)]
+    fn cos(self) -> Lanes {
+        Lanes::cos(self)
+    }
+}
+
 impl crate::linalg::Entry for Lanes {
     type Pivots = [bool; LANES];
     const ALL: [bool; LANES] = [true; LANES];

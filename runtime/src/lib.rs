@@ -120,7 +120,7 @@ pub use kanegen_core::{
     HubState, Method, ModeFamily, Motion, Order, Parameter, ParseError, TorqueLaw, TransverseFamily,
 };
 pub use kanegen_core::{coef, gains, plate};
-pub use lanes::{LANES, Lanes};
+pub use lanes::{LANES, Lanes, Value};
 pub use model::{
     Acceleration, AppliedTorque, Capabilities, Model, ModelInfo, Outputs, ParameterError,
     Parameters, RequiredTorque, RowLanes, SimulationDefaults, SpinMatrices, StageLanes,
