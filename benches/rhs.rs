@@ -90,6 +90,9 @@ struct Generated {
     solver: MassSolver,
     /// The model's `acceleration` needs no run-time solve (constant M, or bordered).
     folded: bool,
+    /// Its hub law and u̇ program, held as an integrator holds them.
+    law: kanegen_runtime::HubLaw,
+    acceleration: Option<&'static dyn kanegen_runtime::Acceleration>,
 }
 
 impl Generated {
@@ -98,6 +101,8 @@ impl Generated {
             model,
             solver: MassSolver::new(model.info()),
             folded,
+            law: model.info().motion.law(),
+            acceleration: model.capabilities().acceleration,
         };
         // A constant M is evaluated and factored here, once.
         let mut out = vec![0.0; s.q.len()];
@@ -106,20 +111,14 @@ impl Generated {
     }
 
     fn rhs(&mut self, s: &State, out: &mut [f64]) {
-        if self.folded {
+        let hub = self.law.at(s.t);
+        if let (true, Some(acceleration)) = (self.folded, self.acceleration) {
             // M⁻¹ (or the deformation block's inverse) folded into the generated
             // coefficients: no factorization at run time.
-            kanegen_runtime::acceleration(
-                self.model,
-                self.model.info().hub_at(s.t),
-                &s.q,
-                &s.u,
-                out,
-            );
+            acceleration.acceleration(hub, &s.q, &s.u, out);
             return;
         }
-        self.model
-            .forcing(self.model.info().hub_at(s.t), &s.q, &s.u, out);
+        self.model.forcing(hub, &s.q, &s.u, out);
         self.solver
             .solve(self.model, s.t, &s.q, out)
             .expect("mass matrix factors");

@@ -250,52 +250,83 @@ impl Motion {
     /// The hub state at time `t`: for a prescribed hub ω, ω̇ and θ = ∫₀ᵗ ω dt of its law
     /// (the spin-up of paper eq. 31, the one definition of it: generated code, the runtime
     /// and the tools all evaluate it here); for a free hub only `t`, its ω and θ being
-    /// part of the state.
+    /// part of the state. A loop that evaluates it at many times keeps [`Motion::law`].
     #[inline]
     pub fn hub_state(&self, t: f64) -> HubState {
+        self.law().at(t)
+    }
+
+    /// The law with its constants computed once (2π/T and Ω/T): what an integrator keeps.
+    #[inline]
+    pub fn law(&self) -> HubLaw {
         match *self {
             Motion::SpinUp {
                 steady_rate,
                 ramp_time,
-            } => {
-                let (omega, omega_dot) = spin_up_rate(steady_rate, ramp_time, t);
-                HubState {
-                    t,
-                    omega,
-                    omega_dot,
-                    theta: spin_up_angle(steady_rate, ramp_time, t),
-                }
-            }
-            Motion::Free => HubState::free(t),
+            } => HubLaw::SpinUp {
+                steady_rate,
+                ramp_time,
+                k: core::f64::consts::TAU / ramp_time,
+                r: steady_rate / ramp_time,
+            },
+            Motion::Free => HubLaw::Free,
         }
     }
 }
 
-/// (ω, ω̇) of the spin-up law (paper eq. 31) with steady rate Ω = `w` and ramp time T =
-/// `tt` at time t: ω = Ω/T (t − sin(2πt/T) T/(2π)) on the ramp, Ω after.
-#[inline]
-fn spin_up_rate(w: f64, tt: f64, t: f64) -> (f64, f64) {
-    if t <= 0.0 {
-        (0.0, 0.0)
-    } else if t < tt {
-        let k = core::f64::consts::TAU / tt;
-        let r = w / tt;
-        (r * (t - (k * t).sin() / k), r * (1.0 - (k * t).cos()))
-    } else {
-        (w, 0.0)
-    }
+/// A [`Motion`] ready to be evaluated ([`Motion::law`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum HubLaw {
+    /// The spin-up law of paper eq. 31 with Ω = `steady_rate`, T = `ramp_time`,
+    /// `k` = 2π/T and `r` = Ω/T.
+    SpinUp {
+        /// Ω, rad/s.
+        steady_rate: f64,
+        /// T, s.
+        ramp_time: f64,
+        /// 2π/T.
+        k: f64,
+        /// Ω/T.
+        r: f64,
+    },
+    /// A free hub.
+    Free,
 }
 
-/// θ = ∫₀ᵗ ω dt of [`spin_up_rate`].
-#[inline]
-fn spin_up_angle(w: f64, tt: f64, t: f64) -> f64 {
-    if t <= 0.0 {
-        0.0
-    } else if t < tt {
-        let k = core::f64::consts::TAU / tt;
-        w / tt * (0.5 * t * t + ((k * t).cos() - 1.0) / (k * k))
-    } else {
-        w * (t - 0.5 * tt)
+impl HubLaw {
+    /// The hub state at time `t` ([`Motion::hub_state`]): on the ramp ω = Ω/T (t −
+    /// sin(2πt/T) T/(2π)), ω̇ = Ω/T (1 − cos(2πt/T)), θ = Ω/T (t²/2 + (cos(2πt/T) − 1)
+    /// (T/2π)²); after it ω = Ω, ω̇ = 0, θ = Ω (t − T/2); before t = 0 at rest.
+    #[inline]
+    pub fn at(&self, t: f64) -> HubState {
+        match *self {
+            HubLaw::SpinUp {
+                steady_rate: w,
+                ramp_time: tt,
+                k,
+                r,
+            } => {
+                let (omega, omega_dot, theta) = if t <= 0.0 {
+                    (0.0, 0.0, 0.0)
+                } else if t < tt {
+                    let (s, c) = ((k * t).sin(), (k * t).cos());
+                    (
+                        r * (t - s / k),
+                        r * (1.0 - c),
+                        r * (0.5 * t * t + (c - 1.0) / (k * k)),
+                    )
+                } else {
+                    (w, 0.0, w * (t - 0.5 * tt))
+                };
+                HubState {
+                    t,
+                    omega,
+                    omega_dot,
+                    theta,
+                }
+            }
+            HubLaw::Free => HubState::free(t),
+        }
     }
 }
 

@@ -117,7 +117,8 @@ macro_rules! include_models {
 }
 
 pub use kanegen_core::{
-    HubState, Method, ModeFamily, Motion, Order, Parameter, ParseError, TorqueLaw, TransverseFamily,
+    HubLaw, HubState, Method, ModeFamily, Motion, Order, Parameter, ParseError, TorqueLaw,
+    TransverseFamily,
 };
 pub use kanegen_core::{coef, gains, plate};
 pub use lanes::{LANES, Lanes, Value};

@@ -538,6 +538,8 @@ pub(crate) fn linalg_error(t: f64, matrix: &'static str, error: LinalgError) -> 
 /// as its diagonal (n products).
 pub(crate) struct FirstOrder {
     n: usize,
+    /// The model's hub law, its constants computed once.
+    law: crate::HubLaw,
     mass: MassSolver,
     constant: bool,
     /// M⁻¹ of a constant mass matrix, once known: its diagonal, or all of it
@@ -564,6 +566,7 @@ impl FirstOrder {
     pub(crate) fn new(info: &ModelInfo) -> Self {
         FirstOrder {
             n: info.dof(),
+            law: info.motion.law(),
             mass: MassSolver::new(info),
             constant: info.mass_constant,
             inverse: None,
@@ -603,8 +606,7 @@ impl FirstOrder {
                 self.lane_q[k] = Lanes::gather(y, k);
                 self.lane_u[k] = Lanes::gather(y, n + k);
             }
-            let info = model.info();
-            let hub = t.map(|t| info.hub_at(t));
+            let hub = t.map(|t| self.law.at(t));
             stages.forcing(&hub, &self.lane_q, &self.lane_u, &mut self.lane_f);
             stages.mass(&hub, &self.lane_q, &mut self.lane_m);
         }
@@ -653,7 +655,7 @@ impl FirstOrder {
         let (q, u) = y.split_at(n);
         let (dq, du) = dy.split_at_mut(n);
         dq.copy_from_slice(u);
-        model.forcing(model.info().hub_at(t), q, u, du);
+        model.forcing(self.law.at(t), q, u, du);
         self.forcing_evals += 1;
         if self.constant && self.inverse.is_none() {
             let mut inv = vec![0.0; n * n];
