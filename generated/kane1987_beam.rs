@@ -4194,6 +4194,46 @@ fn forcing_program<T: kanegen_runtime::Value>(
 /// bit the one-state results in every lane. For the CSV rows, and where M and f
 /// are here, for the stages of the implicit integrators.
 mod lanes {
+    #[inline(never)]
+    fn outputs_lanes(
+        spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
+        q: &[kanegen_runtime::Lanes],
+        u: &[kanegen_runtime::Lanes],
+        u_dot: &[kanegen_runtime::Lanes],
+        out: &mut [kanegen_runtime::Lanes],
+    ) {
+        super::outputs_program(spin, q, u, u_dot, out);
+    }
+    #[inline(never)]
+    fn required_torque_lanes(
+        spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
+        q: &[kanegen_runtime::Lanes],
+        u: &[kanegen_runtime::Lanes],
+        u_dot: &[kanegen_runtime::Lanes],
+        out: &mut [kanegen_runtime::Lanes],
+    ) {
+        super::required_torque_program(spin, q, u, u_dot, out);
+    }
+    #[inline(never)]
+    fn mass_lanes(
+        spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
+        q: &[kanegen_runtime::Lanes],
+        u: &[kanegen_runtime::Lanes],
+        u_dot: &[kanegen_runtime::Lanes],
+        out: &mut [kanegen_runtime::Lanes],
+    ) {
+        super::mass_program(spin, q, u, u_dot, out);
+    }
+    #[inline(never)]
+    fn forcing_lanes(
+        spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
+        q: &[kanegen_runtime::Lanes],
+        u: &[kanegen_runtime::Lanes],
+        u_dot: &[kanegen_runtime::Lanes],
+        out: &mut [kanegen_runtime::Lanes],
+    ) {
+        super::forcing_program(spin, q, u, u_dot, out);
+    }
     impl kanegen_runtime::RowLanes for super::Model {
         fn rows(
             &self,
@@ -4209,19 +4249,19 @@ mod lanes {
                 u,
                 out,
                 |spin, q, u, u_dot: &mut [kanegen_runtime::Lanes; 8]| {
-                    super::forcing_program(spin, q, u, &[], u_dot);
+                    forcing_lanes(spin, q, u, &[], u_dot);
                     let mut m = [kanegen_runtime::Lanes::ZERO; 64];
-                    super::mass_program(spin, q, u, &[], &mut m);
+                    mass_lanes(spin, q, u, &[], &mut m);
                     kanegen_runtime::lanes::cholesky_solve::<8>(&mut m, u_dot)
                 },
                 |spin, q, u| {
                     let mut o = [kanegen_runtime::Lanes::ZERO; 3];
-                    super::outputs_program(spin, q, u, &[], &mut o);
+                    outputs_lanes(spin, q, u, &[], &mut o);
                     o
                 },
                 |spin, q, u, u_dot| {
                     let mut o = [kanegen_runtime::Lanes::ZERO; 1];
-                    super::required_torque_program(spin, q, u, u_dot, &mut o);
+                    required_torque_lanes(spin, q, u, u_dot, &mut o);
                     o[0]
                 },
             );
@@ -4234,7 +4274,7 @@ mod lanes {
             q: &[kanegen_runtime::Lanes],
             out: &mut [kanegen_runtime::Lanes],
         ) {
-            super::mass_program(kanegen_runtime::rows::spin(hub), q, &[], &[], out);
+            mass_lanes(kanegen_runtime::rows::spin(hub), q, &[], &[], out);
         }
         fn forcing(
             &self,
@@ -4243,7 +4283,7 @@ mod lanes {
             u: &[kanegen_runtime::Lanes],
             out: &mut [kanegen_runtime::Lanes],
         ) {
-            super::forcing_program(kanegen_runtime::rows::spin(hub), q, u, &[], out);
+            forcing_lanes(kanegen_runtime::rows::spin(hub), q, u, &[], out);
         }
     }
 }

@@ -1963,6 +1963,36 @@ fn acceleration_program<T: kanegen_runtime::Value>(
 /// bit the one-state results in every lane. For the CSV rows, and where M and f
 /// are here, for the stages of the implicit integrators.
 mod lanes {
+    #[inline(never)]
+    fn outputs_lanes(
+        spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
+        q: &[kanegen_runtime::Lanes],
+        u: &[kanegen_runtime::Lanes],
+        u_dot: &[kanegen_runtime::Lanes],
+        out: &mut [kanegen_runtime::Lanes],
+    ) {
+        super::outputs_program(spin, q, u, u_dot, out);
+    }
+    #[inline(never)]
+    fn required_torque_lanes(
+        spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
+        q: &[kanegen_runtime::Lanes],
+        u: &[kanegen_runtime::Lanes],
+        u_dot: &[kanegen_runtime::Lanes],
+        out: &mut [kanegen_runtime::Lanes],
+    ) {
+        super::required_torque_program(spin, q, u, u_dot, out);
+    }
+    #[inline(never)]
+    fn acceleration_lanes(
+        spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
+        q: &[kanegen_runtime::Lanes],
+        u: &[kanegen_runtime::Lanes],
+        u_dot: &[kanegen_runtime::Lanes],
+        out: &mut [kanegen_runtime::Lanes],
+    ) {
+        super::acceleration_program(spin, q, u, u_dot, out);
+    }
     impl kanegen_runtime::RowLanes for super::Model {
         fn rows(
             &self,
@@ -1978,17 +2008,17 @@ mod lanes {
                 u,
                 out,
                 |spin, q, u, u_dot: &mut [kanegen_runtime::Lanes; 9]| {
-                    super::acceleration_program(spin, q, u, &[], u_dot);
+                    acceleration_lanes(spin, q, u, &[], u_dot);
                     [true; kanegen_runtime::LANES]
                 },
                 |spin, q, u| {
                     let mut o = [kanegen_runtime::Lanes::ZERO; 3];
-                    super::outputs_program(spin, q, u, &[], &mut o);
+                    outputs_lanes(spin, q, u, &[], &mut o);
                     o
                 },
                 |spin, q, u, u_dot| {
                     let mut o = [kanegen_runtime::Lanes::ZERO; 1];
-                    super::required_torque_program(spin, q, u, u_dot, &mut o);
+                    required_torque_lanes(spin, q, u, u_dot, &mut o);
                     o[0]
                 },
             );

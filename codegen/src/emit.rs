@@ -1435,6 +1435,7 @@ impl<'a> ModelEmitter<'a> {
             }
         };
         let mut caps = quote!(required_torque: Some(self), row_lanes: Some(self),);
+        let mut lane_programs = vec!["outputs", "required_torque"];
         let (mut mass, mut forcing) = (None, None);
         let mut stage_impl = TokenStream::new();
         let acceleration = match kind {
@@ -1457,9 +1458,10 @@ impl<'a> ModelEmitter<'a> {
                     }
                 });
                 caps.extend(quote!(acceleration: Some(self),));
+                lane_programs.push("acceleration");
                 quote! {
                     |spin, q, u, u_dot: &mut [kanegen_runtime::Lanes; #n]| {
-                        super::acceleration_program(spin, q, u, &[], u_dot);
+                        acceleration_lanes(spin, q, u, &[], u_dot);
                         [true; kanegen_runtime::LANES]
                     }
                 }
@@ -1496,6 +1498,7 @@ impl<'a> ModelEmitter<'a> {
                 });
                 // The integrators' stages: the same programs at states of several times.
                 caps.extend(quote!(stage_lanes: Some(self),));
+                lane_programs.extend(["mass", "forcing"]);
                 stage_impl = quote! {
                     impl kanegen_runtime::StageLanes for super::Model {
                         fn mass(
@@ -1504,7 +1507,7 @@ impl<'a> ModelEmitter<'a> {
                             q: &[kanegen_runtime::Lanes],
                             out: &mut [kanegen_runtime::Lanes],
                         ) {
-                            super::mass_program(kanegen_runtime::rows::spin(hub), q, &[], &[], out);
+                            mass_lanes(kanegen_runtime::rows::spin(hub), q, &[], &[], out);
                         }
                         fn forcing(
                             &self,
@@ -1513,25 +1516,47 @@ impl<'a> ModelEmitter<'a> {
                             u: &[kanegen_runtime::Lanes],
                             out: &mut [kanegen_runtime::Lanes],
                         ) {
-                            super::forcing_program(kanegen_runtime::rows::spin(hub), q, u, &[], out);
+                            forcing_lanes(kanegen_runtime::rows::spin(hub), q, u, &[], out);
                         }
                     }
                 };
                 quote! {
                     |spin, q, u, u_dot: &mut [kanegen_runtime::Lanes; #n]| {
-                        super::forcing_program(spin, q, u, &[], u_dot);
+                        forcing_lanes(spin, q, u, &[], u_dot);
                         let mut m = [kanegen_runtime::Lanes::ZERO; #nn];
-                        super::mass_program(spin, q, u, &[], &mut m);
+                        mass_lanes(spin, q, u, &[], &mut m);
                         kanegen_runtime::lanes::cholesky_solve::<#n>(&mut m, u_dot)
                     }
                 }
             }
         };
+        // One `Lanes` instance of each program, in this module's codegen unit: the rows
+        // and the stages call the same one.
+        let mut wrappers = TokenStream::new();
+        for name in lane_programs {
+            let (w, g) = (
+                format_ident!("{}_lanes", name),
+                format_ident!("{}_program", name),
+            );
+            wrappers.extend(quote! {
+                #[inline(never)]
+                fn #w(
+                    spin: (kanegen_runtime::Lanes, kanegen_runtime::Lanes),
+                    q: &[kanegen_runtime::Lanes],
+                    u: &[kanegen_runtime::Lanes],
+                    u_dot: &[kanegen_runtime::Lanes],
+                    out: &mut [kanegen_runtime::Lanes],
+                ) {
+                    super::#g(spin, q, u, u_dot, out);
+                }
+            });
+        }
         items.extend(quote! {
             /// The programs above at `LANES` states at once (`kanegen_runtime::lanes`): bit for
             /// bit the one-state results in every lane. For the CSV rows, and where M and f
             /// are here, for the stages of the implicit integrators.
             mod lanes {
+                #wrappers
                 impl kanegen_runtime::RowLanes for super::Model {
                     fn rows(
                         &self,
@@ -1549,12 +1574,12 @@ impl<'a> ModelEmitter<'a> {
                             #acceleration,
                             |spin, q, u| {
                                 let mut o = [kanegen_runtime::Lanes::ZERO; 3];
-                                super::outputs_program(spin, q, u, &[], &mut o);
+                                outputs_lanes(spin, q, u, &[], &mut o);
                                 o
                             },
                             |spin, q, u, u_dot| {
                                 let mut o = [kanegen_runtime::Lanes::ZERO; 1];
-                                super::required_torque_program(spin, q, u, u_dot, &mut o);
+                                required_torque_lanes(spin, q, u, u_dot, &mut o);
                                 o[0]
                             },
                         );
