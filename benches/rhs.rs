@@ -35,9 +35,9 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use kanegen_codegen::kane::{DeriveOptions, derive};
+use kanegen_codegen::internal::kane::{DeriveOptions, derive};
+use kanegen_codegen::internal::optimize::Program;
 use kanegen_codegen::model::{ModelSpec, Motion};
-use kanegen_codegen::optimize::Program;
 use kanegen_runtime::Model;
 use kanegen_runtime::linalg::{LinearSolver, MassSolver};
 use kanegen_testkit::hand_dense::{DenseRhs, FixedRhs};

@@ -4,7 +4,7 @@
 //! deformation block's inverse folded in, the bordered structure is detected exactly when
 //! it holds and the result equals the solve at random states.
 
-use kanegen_codegen::kane::{DeriveOptions, derive};
+use kanegen_codegen::internal::kane::{DeriveOptions, derive};
 use kanegen_core::{Motion, Order};
 use kanegen_runtime::linalg::MassSolver;
 
@@ -120,10 +120,9 @@ fn bordered_solve_is_detected_exactly_when_the_deformation_block_is_constant() {
         );
         // Folded: the block's inverse folded in (`bordered`); with run-time parameters in
         // M: taken per parameter set (`runtime_inverse`), the bordered solve all the same.
-        let runtime_block = eom
-            .runtime_inverse
-            .as_ref()
-            .is_some_and(|r| r.kind == kanegen_codegen::kane::RuntimeInverseKind::DeformationBlock);
+        let runtime_block = eom.runtime_inverse.as_ref().is_some_and(|r| {
+            r.kind == kanegen_codegen::internal::kane::RuntimeInverseKind::DeformationBlock
+        });
         let bordered_solve = eom.bordered || runtime_block;
         assert_eq!(
             bordered_solve, constant,

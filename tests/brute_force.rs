@@ -30,7 +30,7 @@
 use std::collections::HashMap;
 use std::time::Instant;
 
-use kanegen_codegen::kane::{self, EquationsOfMotion};
+use kanegen_codegen::internal::kane::{self, EquationsOfMotion};
 use kanegen_codegen::model::{ModelSpec, Motion, Order, parse_model};
 use kanegen_codegen::modes::{Fn1, eval};
 

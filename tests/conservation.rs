@@ -7,7 +7,7 @@
 //! conserves T + U and H exactly in continuous time, so dE/dt and dH/dt vanish to
 //! rounding; the first and zero orders (negative controls) do not.
 
-use kanegen_codegen::kane::EquationsOfMotion;
+use kanegen_codegen::internal::kane::EquationsOfMotion;
 use kanegen_codegen::model::ModelSpec;
 use kanegen_runtime::Model;
 
@@ -27,7 +27,7 @@ struct Derived {
 fn load(name: &str) -> Derived {
     let model = kanegen::find(name).unwrap_or_else(|| panic!("model {name} is not compiled"));
     let spec = kanegen_testkit::spec(name);
-    let eom = kanegen_codegen::kane::derive(&spec, Default::default());
+    let eom = kanegen_codegen::internal::kane::derive(&spec, Default::default());
     assert_eq!(eom.dof, model.info().dof(), "{name}: dof");
     Derived { model, spec, eom }
 }
@@ -96,10 +96,10 @@ fn random_state(rng: &mut Lcg, n: usize, def_lo: f64, def_hi: f64) -> (Vec<f64>,
 
 /// Exact gradients of E and H: (∂E/∂q, ∂E/∂u, ∂H/∂q, ∂H/∂u) as graph ids.
 struct Gradients {
-    de_dq: Vec<kanegen_codegen::expr::Id>,
-    de_du: Vec<kanegen_codegen::expr::Id>,
-    dh_dq: Vec<kanegen_codegen::expr::Id>,
-    dh_du: Vec<kanegen_codegen::expr::Id>,
+    de_dq: Vec<kanegen_codegen::internal::expr::Id>,
+    de_du: Vec<kanegen_codegen::internal::expr::Id>,
+    dh_dq: Vec<kanegen_codegen::internal::expr::Id>,
+    dh_du: Vec<kanegen_codegen::internal::expr::Id>,
 }
 
 fn gradients(eom: &mut EquationsOfMotion) -> Gradients {
@@ -143,7 +143,7 @@ fn rates(d: &Derived, grads: &Gradients, q: &[f64], u: &[f64]) -> Rates {
         );
     }
     let vals = values(&d.eom, q, u);
-    let ev = |ids: &[kanegen_codegen::expr::Id]| d.eom.graph.eval(ids, &vals);
+    let ev = |ids: &[kanegen_codegen::internal::expr::Id]| d.eom.graph.eval(ids, &vals);
     let (eq, eu, hq, hu) = (
         ev(&grads.de_dq),
         ev(&grads.de_du),

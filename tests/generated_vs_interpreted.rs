@@ -5,7 +5,7 @@
 
 use std::f64::consts::PI;
 
-use kanegen_codegen::kane::EquationsOfMotion;
+use kanegen_codegen::internal::kane::EquationsOfMotion;
 use kanegen_codegen::model::{ModelSpec, Motion};
 
 // ---------------------------------------------------------------------------------------
@@ -233,7 +233,7 @@ fn generated_equals_interpreted() {
     for model in kanegen::all() {
         let info = model.info();
         let spec = spec_of(info.name);
-        let eom = kanegen_codegen::kane::derive(&spec, Default::default());
+        let eom = kanegen_codegen::internal::kane::derive(&spec, Default::default());
         let n = eom.dof;
         assert_eq!(n, info.dof(), "{}: dof", info.name);
         assert_eq!(
@@ -525,9 +525,9 @@ fn time_dependence_is_through_the_spin_law() {
             continue;
         };
         // Only M and f are compared: the outputs (O(N⁴) for many modes) are not derived.
-        let eom = kanegen_codegen::kane::derive(
+        let eom = kanegen_codegen::internal::kane::derive(
             &spec,
-            kanegen_codegen::kane::DeriveOptions {
+            kanegen_codegen::internal::kane::DeriveOptions {
                 outputs: false,
                 ..Default::default()
             },

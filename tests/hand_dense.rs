@@ -214,9 +214,9 @@ fn seed_free_fast_zero_matches_generated() {
 /// transverse function F_3, against the generator's interpreter (no compiled model exists).
 #[test]
 fn variants_match_interpreter() {
-    use kanegen_codegen::kane::{DeriveOptions, derive};
+    use kanegen_codegen::internal::kane::{DeriveOptions, derive};
+    use kanegen_codegen::internal::optimize::Program;
     use kanegen_codegen::model::Order;
-    use kanegen_codegen::optimize::Program;
     use kanegen_runtime::linalg::LinearSolver;
 
     for (base, order) in [

@@ -1,4 +1,4 @@
-//! Table-driven outputs (`kanegen_codegen::tables` + `kanegen_runtime::fields`) against the
+//! Table-driven outputs (`kanegen_codegen::internal::tables` + `kanegen_runtime::fields`) against the
 //! symbolic outputs of the derivation, evaluated by the expression graph.
 //!
 //! The tables are built by `kanegen_core::grid` (through the generator's
@@ -10,10 +10,10 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use kanegen_codegen::kane::{self, DeriveOptions, EquationsOfMotion};
+use kanegen_codegen::internal::kane::{self, DeriveOptions, EquationsOfMotion};
+use kanegen_codegen::internal::tables;
 use kanegen_codegen::model::{ModelSpec, parse_model};
 use kanegen_codegen::modes::{self, Fn1, Integrator1D};
-use kanegen_codegen::tables;
 use kanegen_core::grid::{self, Axis, GridOptions, OutputTables};
 use kanegen_core::quadrature;
 use kanegen_runtime::fields;
@@ -178,7 +178,9 @@ fn table_outputs_match_the_symbolic_outputs() {
         // with its symbolic outputs by generated_vs_interpreted's
         // generated_equals_interpreted, through the very tables it was compiled with;
         // deriving its O(N⁴) symbolic outputs a second time here would double the cost.
-        if !kanegen_codegen::emit::symbolic_outputs(&spec) && !label.starts_with("custom") {
+        if spec.plan().outputs == kanegen_codegen::plan::Outputs::Tables
+            && !label.starts_with("custom")
+        {
             continue;
         }
         let eom = kane::derive(&spec, DeriveOptions::default());

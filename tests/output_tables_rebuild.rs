@@ -2,14 +2,14 @@
 //! large to emit) gives exactly the tables the generator would have emitted: both come
 //! from the few numbers of a `GridSpec`, with no model file parsed at run time.
 
-use kanegen_codegen::tables::{grid_spec, output_tables, strain_stiffness};
+use kanegen_codegen::internal::tables::{grid_spec, output_tables, strain_stiffness};
 use kanegen_core::grid::GridOptions;
 use kanegen_runtime::fields::{build_tables, outputs};
 
 #[test]
 fn tables_rebuilt_from_the_grid_spec_equal_the_emitted_ones() {
     let spec = kanegen_testkit::spec("seed_free_full");
-    let eom = kanegen_codegen::kane::derive(&spec, Default::default());
+    let eom = kanegen_codegen::internal::kane::derive(&spec, Default::default());
     let emitted = output_tables(&spec, &eom, GridOptions::default());
     let rebuilt = build_tables(&grid_spec(&spec, strain_stiffness(&eom)));
     assert_eq!(emitted, rebuilt, "the two builds differ");

@@ -3,7 +3,7 @@
 //! centrifugal softening / dynamic stiffening of the transverse modes at constant spin
 //! (docs/physics.md §5, §7: Δω² ≈ 0.19 Ω² for the first mode at first order, −Ω² at zero order).
 
-use kanegen_codegen::kane::EquationsOfMotion;
+use kanegen_codegen::internal::kane::EquationsOfMotion;
 use kanegen_codegen::model::{ModelSpec, Motion, Order};
 use kanegen_runtime::Model;
 
@@ -23,7 +23,7 @@ struct Derived {
 fn load(name: &str) -> Derived {
     let model = kanegen::find(name).unwrap_or_else(|| panic!("model {name} is not compiled"));
     let spec = kanegen_testkit::spec(name);
-    let eom = kanegen_codegen::kane::derive(&spec, Default::default());
+    let eom = kanegen_codegen::internal::kane::derive(&spec, Default::default());
     assert_eq!(eom.dof, model.info().dof(), "{name}: dof");
     Derived { model, spec, eom }
 }

@@ -5,8 +5,8 @@
 
 use std::ops::ControlFlow;
 
-use kanegen_codegen::expr::Id;
-use kanegen_codegen::kane::EquationsOfMotion;
+use kanegen_codegen::internal::expr::Id;
+use kanegen_codegen::internal::kane::EquationsOfMotion;
 use kanegen_runtime::integrate::{OutputSpec, Run, Settings, by_method, simulate};
 use kanegen_runtime::problems::Lcg;
 use kanegen_runtime::torque::{HubTorque, TorqueLaw, WithTorque, from_fn};
@@ -17,7 +17,7 @@ fn model(name: &str) -> &'static dyn Model {
 }
 
 fn derive(name: &str) -> EquationsOfMotion {
-    kanegen_codegen::kane::derive(&kanegen_testkit::spec(name), Default::default())
+    kanegen_codegen::internal::kane::derive(&kanegen_testkit::spec(name), Default::default())
 }
 
 fn random_state(rng: &mut Lcg, n: usize) -> (Vec<f64>, Vec<f64>) {

@@ -759,7 +759,7 @@ pub fn rhs(m: &dyn Model, t: f64, q: &[f64], u: &[f64]) -> Result<Vec<f64>, Stri
 ///
 /// # Errors
 /// When the model carries no source (hand-written models) or it no longer validates.
-pub fn inspect(m: &dyn Model) -> Result<kanegen_codegen::inspect::Report, String> {
+pub fn inspect(m: &dyn Model) -> Result<kanegen_codegen::internal::inspect::Report, String> {
     let (path, text) = m
         .info()
         .source
@@ -770,10 +770,10 @@ pub fn inspect(m: &dyn Model) -> Result<kanegen_codegen::inspect::Report, String
             .collect::<Vec<_>>()
             .join("\n")
     })?;
-    Ok(kanegen_codegen::inspect::inspect(&spec))
+    Ok(kanegen_codegen::internal::inspect::inspect(&spec))
 }
 
-fn ops_json(c: &kanegen_codegen::optimize::OpCount) -> serde_json::Value {
+fn ops_json(c: &kanegen_codegen::internal::optimize::OpCount) -> serde_json::Value {
     serde_json::json!({
         "adds": c.adds, "muls": c.muls, "divs": c.divs, "calls": c.calls, "negs": c.negs,
         "total": c.total(),
@@ -781,7 +781,7 @@ fn ops_json(c: &kanegen_codegen::optimize::OpCount) -> serde_json::Value {
 }
 
 /// The inspection as JSON.
-pub fn inspect_json(r: &kanegen_codegen::inspect::Report) -> serde_json::Value {
+pub fn inspect_json(r: &kanegen_codegen::internal::inspect::Report) -> serde_json::Value {
     serde_json::json!({
         "model": r.name,
         "dof": r.dof,
@@ -816,7 +816,7 @@ pub fn inspect_json(r: &kanegen_codegen::inspect::Report) -> serde_json::Value {
 }
 
 /// The inspection as text tables.
-pub fn inspect_text(r: &kanegen_codegen::inspect::Report) -> String {
+pub fn inspect_text(r: &kanegen_codegen::internal::inspect::Report) -> String {
     use std::fmt::Write as _;
     let mut s = String::new();
     let _ = writeln!(
@@ -852,7 +852,7 @@ pub fn inspect_text(r: &kanegen_codegen::inspect::Report) -> String {
         "\n{:<12} {:>30} {:>30}",
         "operations", "specialised (+ * / call neg)", "unspecialised (+ * / call neg)"
     );
-    let row = |c: &kanegen_codegen::optimize::OpCount| {
+    let row = |c: &kanegen_codegen::internal::optimize::OpCount| {
         format!(
             "{} {} {} {} {} = {}",
             c.adds,

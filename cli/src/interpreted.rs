@@ -1,16 +1,16 @@
 //! A model file that is not compiled in, derived at start-up and evaluated without a
 //! rebuild: [`Interpreted`] runs the straight-line programs the emitter would turn into
-//! Rust (`kanegen_codegen::emit::Programs`, CSE'd, interpreted by
-//! `kanegen_codegen::optimize::Program::eval`) — the same derivation, slower evaluation.
+//! Rust (`kanegen_codegen::internal::emit::Programs`, CSE'd, interpreted by
+//! `kanegen_codegen::internal::optimize::Program::eval`) — the same derivation, slower evaluation.
 //! Large models' outputs use the same quadrature tables the generated code would carry.
 
 use std::time::{Duration, Instant};
 
-use kanegen_codegen::emit::{self, Programs};
-use kanegen_codegen::expr::Sym;
-use kanegen_codegen::kane::{self, DeriveOptions};
+use kanegen_codegen::Derived;
+use kanegen_codegen::internal::emit::Programs;
+use kanegen_codegen::internal::expr::Sym;
+use kanegen_codegen::internal::optimize::Program;
 use kanegen_codegen::model::ModelSpec;
-use kanegen_codegen::optimize::Program;
 use kanegen_runtime::fields::{GridOptions, OutputTables};
 use kanegen_runtime::{
     Acceleration, Capabilities, HubState, Model, ModelInfo, Outputs, RequiredTorque,
@@ -45,21 +45,16 @@ impl Interpreted {
     /// with the values the spec has, so a value set per run is simply derived in.
     pub fn derive(spec: &ModelSpec, file: &str, text: &str) -> Interpreted {
         let start = Instant::now();
-        let mut folded = spec.clone();
-        folded.parameters.clear();
+        let derived = Derived::folded(spec);
+        let tables = derived.output_tables(GridOptions::default());
+        let Derived {
+            spec: folded,
+            eom,
+            spin,
+            ..
+        } = derived;
         let spec = &folded;
-        let symbolic = emit::symbolic_outputs(spec);
-        let eom = kane::derive(
-            spec,
-            DeriveOptions {
-                outputs: symbolic,
-                ..DeriveOptions::default()
-            },
-        );
-        let spin = kane::spin_matrices_with(spec, DeriveOptions::default(), Some(&eom));
-        let tables = (!symbolic)
-            .then(|| kanegen_codegen::tables::output_tables(spec, &eom, GridOptions::default()));
-        let (q0, u0) = emit::initial_state(spec, &eom);
+        let (q0, u0) = spec.initial_state();
         let coordinates: Vec<&'static str> = eom
             .coordinates
             .iter()

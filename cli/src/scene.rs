@@ -326,42 +326,13 @@ impl Scene<'_> {
 
 /// `base` with the motion and initial state of `spec`.
 fn configured_info(base: &ModelInfo, spec: &ModelSpec) -> ModelInfo {
-    let (q, u) = initial_state(spec);
+    let (q, u) = spec.initial_state();
     ModelInfo {
         motion: spec.hub.motion,
         initial_q: Box::leak(q.into_boxed_slice()),
         initial_u: Box::leak(u.into_boxed_slice()),
         ..*base
     }
-}
-
-/// The initial (q, u) of a spec in coordinate order (what the generated `INITIAL_Q`,
-/// `INITIAL_U` hold), from the mode list alone.
-pub fn initial_state(spec: &ModelSpec) -> (Vec<f64>, Vec<f64>) {
-    use kanegen_core::ModeFamily;
-    let init = &spec.initial;
-    let modes = kanegen_codegen::kane::modes_of(spec);
-    let (mut q, mut u) = (Vec::new(), Vec::new());
-    if matches!(spec.hub.motion, kanegen_runtime::Motion::Free) {
-        q.push(init.theta);
-        u.push(init.omega);
-    }
-    for (fam, vals, rates) in [
-        (ModeFamily::StretchX, &init.stretch_x, &init.stretch_x_rate),
-        (ModeFamily::StretchY, &init.stretch_y, &init.stretch_y_rate),
-        (
-            ModeFamily::Transverse,
-            &init.transverse,
-            &init.transverse_rate,
-        ),
-    ] {
-        let count = modes.iter().filter(|m| m.family == fam).count();
-        for k in 0..count {
-            q.push(vals.get(k).copied().unwrap_or(0.0));
-            u.push(rates.get(k).copied().unwrap_or(0.0));
-        }
-    }
-    (q, u)
 }
 
 /// The model file's text with each `KEY=VALUE` written into its table (created when

@@ -2,13 +2,13 @@
 //! Table 2 (Jiang & Li 2006) with increasing mode counts, the rotating cantilever beam against
 //! the published rotating-beam frequencies, and the non-rotating cantilever plate against
 //! Leissa's Ritz values. Every number is computed here, by the generator
-//! (`kanegen_codegen::kane::spin_matrices` / `derive`) and [`kanegen_runtime::analysis::frequencies`]; only the
+//! (`kanegen_codegen::internal::kane::spin_matrices` / `derive`) and [`kanegen_runtime::analysis::frequencies`]; only the
 //! reference values below are transcribed.
 
 use std::f64::consts::PI;
 use std::fmt::Write as _;
 
-use kanegen_codegen::kane::{self, DeriveOptions};
+use kanegen_codegen::internal::kane::{self, DeriveOptions};
 use kanegen_codegen::model::{ModelSpec, parse_model};
 
 use kanegen_runtime::analysis::beam::{self, Plane};
@@ -1498,16 +1498,16 @@ fn leissa(out: &mut String, opts: &StudyOptions) -> Result<(), AnalysisError> {
 /// for the linearisation: M, f and both Jacobians at a hub state (∂(Mv)/∂q and the outputs
 /// are not needed there and are not evaluated).
 struct Interpreted<'a> {
-    eom: &'a kanegen_codegen::kane::EquationsOfMotion,
+    eom: &'a kanegen_codegen::internal::kane::EquationsOfMotion,
     info: ModelInfo,
     /// ∂f_r/∂q_c and ∂f_r/∂u_c, column-major.
-    dq: Vec<kanegen_codegen::expr::Poly>,
-    du: Vec<kanegen_codegen::expr::Poly>,
+    dq: Vec<kanegen_codegen::internal::expr::Poly>,
+    du: Vec<kanegen_codegen::internal::expr::Poly>,
 }
 
 impl<'a> Interpreted<'a> {
     fn new(
-        eom: &'a kanegen_codegen::kane::EquationsOfMotion,
+        eom: &'a kanegen_codegen::internal::kane::EquationsOfMotion,
         name: &'static str,
         order: Order,
         coordinates: &'static [&'static str],
@@ -1567,7 +1567,7 @@ impl<'a> Interpreted<'a> {
         v
     }
 
-    fn eval(polys: &[kanegen_codegen::expr::Poly], v: &[f64], out: &mut [f64]) {
+    fn eval(polys: &[kanegen_codegen::internal::expr::Poly], v: &[f64], out: &mut [f64]) {
         for (o, p) in out.iter_mut().zip(polys) {
             *o = p.eval(v);
         }
@@ -1616,12 +1616,12 @@ impl Model for Interpreted<'_> {
 }
 
 /// As [`frequencies::linearize`], for equations derived in-process by the generator
-/// (`kanegen_codegen::kane::derive`), evaluated from its polynomials.
+/// (`kanegen_codegen::internal::kane::derive`), evaluated from its polynomials.
 ///
 /// # Errors
 /// As [`frequencies::linearize`].
 pub fn linearize_derived(
-    eom: &kanegen_codegen::kane::EquationsOfMotion,
+    eom: &kanegen_codegen::internal::kane::EquationsOfMotion,
     name: &str,
     order: Order,
     omega: f64,

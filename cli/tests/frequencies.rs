@@ -9,7 +9,7 @@ use kanegen_cli::output::write_atomic;
 use kanegen_cli::validation::{
     self, Counts, Derived, LEISSA_SQUARE, Plate, StudyOptions, TABLE1_PLATE, WRIGHT_FLAPWISE,
 };
-use kanegen_codegen::kane::{self, DeriveOptions};
+use kanegen_codegen::internal::kane::{self, DeriveOptions};
 use kanegen_runtime::Order;
 use kanegen_runtime::analysis::Truncation;
 use kanegen_runtime::analysis::beam::{self, Plane};

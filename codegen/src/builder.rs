@@ -18,7 +18,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::{Error, Generated, emit, model, model_files, try_generate_spec, write_if_changed};
+use crate::{Error, Generated, model, model_files, try_generate_spec, write_if_changed};
 
 /// What [`Builder::compile`] does with a snapshot folder (the checked-in copy of the
 /// generated code, reviewed as a diff).
@@ -353,7 +353,7 @@ pub(crate) fn write_outputs(out_dir: &Path, generated: &[Generated]) -> Result<(
     for g in generated {
         write_if_changed(&out_dir.join(format!("{}.rs", g.spec.name)), &g.source)?;
     }
-    let registry = emit::emit_registry(
+    let registry = crate::internal::emit::emit_registry(
         &generated
             .iter()
             .map(|g| g.spec.name.clone())

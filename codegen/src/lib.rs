@@ -1,11 +1,17 @@
 //! kanegen-codegen: from a TOML model of a hub with a cantilevered plate to specialised
 //! Rust code for its Kane equations.
 //!
-//! The pipeline has one module per stage:
-//! [`model`] (TOML → [`model::ModelSpec`]) → [`modes`] (mode functions, modal integrals) →
-//! [`expr`] (the expression graph) → [`kane`] (kinematics, partial velocities,
-//! generalized forces → [`kane::EquationsOfMotion`]) → [`optimize`] (CSE →
-//! [`optimize::Program`]) → [`emit`] (formatted Rust).
+//! The pipeline, one stage after another:
+//! [`model`] (TOML → a validated [`model::ModelSpec`]) → [`plan`] (every strategy decision,
+//! from the model's shape) → the derivation ([`internal::kane`] on the expression graph of
+//! [`internal::expr`]: kinematics, partial velocities, generalized forces) → CSE
+//! ([`internal::optimize`]) → emission ([`internal::emit`], formatted Rust).
+//! [`Derived`] holds a model's spec, plan and derivation for whatever reads them: the
+//! emitter, and the CLI's interpreter of model files given by path.
+//!
+//! Public API: [`Builder`] (what a `build.rs` calls), [`generate`] (one file's text to
+//! Rust), [`model::check_files`] (validation with located errors) and [`Derived`]; the
+//! stages themselves are in [`internal`] (no stability promise).
 //!
 //! [`generate`] runs the whole pipeline on one file's text; [`Builder`] is what a
 //! `build.rs` calls ([`build_models`] is the same without options).
@@ -36,18 +42,15 @@
 #![forbid(unsafe_code)]
 
 mod builder;
-pub mod emit;
-pub mod expr;
-pub mod inspect;
-pub mod kane;
+mod derived;
+pub mod internal;
 pub mod model;
-pub use kanegen_core::{grid, modes, quadrature};
-pub mod optimize;
-pub mod params;
 pub mod plan;
-pub mod tables;
+use internal::kane::DeriveOptions;
+pub use kanegen_core::{grid, modes, quadrature};
 
 pub use builder::{Builder, Compiled, Snapshots};
+pub use derived::Derived;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -136,18 +139,14 @@ pub struct Generated {
 /// # Errors
 /// [`Error::Model`] with every validation problem of the file.
 pub fn generate(file: &str, text: &str) -> Result<Generated, Error> {
-    generate_with(file, text, kane::DeriveOptions::default())
+    generate_with(file, text, DeriveOptions::default())
 }
 
 /// [`generate`] with explicit derivation options.
 ///
 /// # Errors
 /// As [`generate`].
-pub fn generate_with(
-    file: &str,
-    text: &str,
-    opts: kane::DeriveOptions,
-) -> Result<Generated, Error> {
+pub fn generate_with(file: &str, text: &str, opts: DeriveOptions) -> Result<Generated, Error> {
     let spec = model::parse_model(file, text).map_err(Error::Model)?;
     try_generate_spec(spec, file, text, opts)
 }
@@ -162,7 +161,7 @@ pub fn try_generate_spec(
     spec: model::ModelSpec,
     file: &str,
     text: &str,
-    opts: kane::DeriveOptions,
+    opts: DeriveOptions,
 ) -> Result<Generated, Error> {
     if let Err(e) = model::check_derived(&spec) {
         return Err(Error::Generate {
@@ -200,23 +199,15 @@ pub fn generate_spec(
     spec: model::ModelSpec,
     file: &str,
     text: &str,
-    opts: kane::DeriveOptions,
+    opts: DeriveOptions,
 ) -> Generated {
-    // Outputs are symbolic for small models and table-driven above the threshold (the
-    // O(N⁴) exact-kinematics energy is then never expanded); values are named unless the
-    // model is table-driven.
-    let plan = spec.plan();
-    let eom = kane::derive(
-        &spec,
-        kane::DeriveOptions {
-            outputs: opts.outputs && plan.outputs == plan::Outputs::Symbolic,
-            named_coefficients: plan.coefficients == plan::Coefficients::Named,
-            ..opts
-        },
-    );
-    let spin = kane::spin_matrices_with(&spec, opts, Some(&eom));
-    let source = emit::emit_model(&spec, &eom, &spin, file, text);
-    Generated { spec, source }
+    // The plan decides outputs (symbolic or by tables) and values (named or folded).
+    let derived = Derived::new(spec, opts);
+    let source = derived.emit(file, text);
+    Generated {
+        spec: derived.spec,
+        source,
+    }
 }
 
 /// The model files of a folder (`*.toml`), sorted by file name.

@@ -151,6 +151,33 @@ impl ModelSpec {
         }
     }
 
+    /// The initial (q, u) in coordinate order (θ, ω first for a free hub; then the stretch-x,
+    /// stretch-y and transverse families, each mode's `[initial]` value or 0): what the
+    /// generated `INITIAL_Q`, `INITIAL_U` hold.
+    pub fn initial_state(&self) -> (Vec<f64>, Vec<f64>) {
+        let init = &self.initial;
+        let (mut q, mut u) = (Vec::new(), Vec::new());
+        if self.hub.motion == Motion::Free {
+            q.push(init.theta);
+            u.push(init.omega);
+        }
+        for (counts, vals, rates) in [
+            (self.modes.stretch_x, &init.stretch_x, &init.stretch_x_rate),
+            (self.modes.stretch_y, &init.stretch_y, &init.stretch_y_rate),
+            (
+                self.modes.transverse,
+                &init.transverse,
+                &init.transverse_rate,
+            ),
+        ] {
+            for k in 0..family_len(counts) {
+                q.push(vals.get(k).copied().unwrap_or(0.0));
+                u.push(rates.get(k).copied().unwrap_or(0.0));
+            }
+        }
+        (q, u)
+    }
+
     /// The generator's strategy decisions for this model ([`crate::plan`]).
     pub fn plan(&self) -> crate::plan::Plan {
         crate::plan::Plan::new(self.shape())

@@ -14,7 +14,7 @@ use kanegen_core::Order;
 /// the exact kinematics) are emitted symbolically. The exact energy has O(N⁴) terms in the
 /// transverse count N (12 modes: 13k generated lines, 24 modes: 150k); above this the
 /// outputs are evaluated by quadrature from tables in O(points · N) per call
-/// (`crate::tables`), which agrees with the symbolic form to 1e-15 on the seed models.
+/// (`crate::internal::tables`), which agrees with the symbolic form to 1e-15 on the seed models.
 pub const SYMBOLIC_OUTPUT_MAX_TRANSVERSE: u32 = 8;
 
 /// Smallest number of degrees of freedom for which a model that is linear in the state

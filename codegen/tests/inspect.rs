@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use kanegen_codegen::inspect::inspect;
+use kanegen_codegen::internal::inspect::inspect;
 use kanegen_codegen::model::parse_model;
 
 fn seeds() -> Vec<kanegen_codegen::model::ModelSpec> {

@@ -8,10 +8,12 @@
 //!
 //! Also: the model-file rules of `[parameters]`, located.
 
-use kanegen_codegen::expr::Poly;
-use kanegen_codegen::kane::{self, DeriveOptions, EquationsOfMotion, SymbolKind, fold_parameters};
+use kanegen_codegen::internal::expr::Poly;
+use kanegen_codegen::internal::kane::{
+    self, DeriveOptions, EquationsOfMotion, SymbolKind, fold_parameters,
+};
+use kanegen_codegen::internal::optimize::Program;
 use kanegen_codegen::model::{ModelSpec, Parameter, parse_model};
-use kanegen_codegen::optimize::Program;
 
 /// A small model of each kind: `motion` free or spin_up, with damping and a hub radius so
 /// that every key enters.
@@ -80,15 +82,15 @@ fn same_poly(what: &str, a: &Poly, ea: &EquationsOfMotion, b: &Poly, eb: &Equati
 fn eval_nodes(
     e: &EquationsOfMotion,
     spec: &ModelSpec,
-    ids: &[kanegen_codegen::expr::Id],
+    ids: &[kanegen_codegen::internal::expr::Id],
     state: &dyn Fn(&str) -> f64,
 ) -> Vec<f64> {
     let values: Vec<f64> = (0..e.graph.symbol_count())
         .map(|s| match &e.symbols[s] {
-            SymbolKind::Parameter(c) => kanegen_codegen::params::value(*c, spec),
+            SymbolKind::Parameter(c) => kanegen_codegen::internal::params::value(*c, spec),
             SymbolKind::Compound(j) => {
                 kane::compound_value(&e.compounds[*j], |c| match &e.symbols[c as usize] {
-                    SymbolKind::Parameter(k) => kanegen_codegen::params::value(*k, spec),
+                    SymbolKind::Parameter(k) => kanegen_codegen::internal::params::value(*k, spec),
                     other => panic!("compound reads {other:?}"),
                 })
             }

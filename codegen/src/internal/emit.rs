@@ -3,65 +3,16 @@
 //! Names go through [`ident`], the one identifier helper; literals through [`float`]
 //! (shortest round-trip). No format string ever builds code.
 
-use proc_macro2::{Span, TokenStream};
+use proc_macro2::TokenStream;
 use quote::{format_ident, quote};
 
-use crate::expr::Sym;
-use crate::kane::{EquationsOfMotion, RuntimeInverseKind, SpinMatrices, SymbolKind};
-use kanegen_core::ModeFamily;
+use super::expr::Sym;
+use super::kane::{EquationsOfMotion, RuntimeInverseKind, SpinMatrices, SymbolKind};
+use super::tokens::{float, ident, index, variant};
 
+use super::optimize::{OpCount, PExpr, Program};
 use crate::model::{ModelSpec, Motion, TorqueLaw};
-use crate::optimize::{OpCount, PExpr, Program};
-
-/// An identifier from a name made of ASCII lower-case letters, digits and `_`, not
-/// starting with a digit.
-///
-/// # Panics
-/// On a name outside that alphabet: names are validated by [`crate::model`] and built by
-/// the generator, so this is a bug, not a user error.
-pub fn ident(name: &str) -> syn::Ident {
-    let ok = !name.is_empty()
-        && !name.starts_with(|c: char| c.is_ascii_digit())
-        && name
-            .chars()
-            .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_');
-    assert!(ok, "invalid identifier {name:?}");
-    syn::Ident::new(name, Span::call_site())
-}
-
-/// The identifier of an enum variant of the runtime's vocabulary (`Order::First`,
-/// `Method::Radau5`): its `Debug` name, which is CamelCase ASCII by construction.
-///
-/// # Panics
-/// On a name outside `[A-Z][A-Za-z0-9]*` (a bug, not a user error).
-pub fn variant(value: impl std::fmt::Debug) -> syn::Ident {
-    let name = format!("{value:?}");
-    let ok = name.starts_with(|c: char| c.is_ascii_uppercase())
-        && name.chars().all(|c| c.is_ascii_alphanumeric());
-    assert!(ok, "invalid variant name {name:?}");
-    syn::Ident::new(&name, Span::call_site())
-}
-
-/// A float literal with the shortest representation that round-trips (plain or
-/// exponent form, whichever is shorter), suffixed `f64`; negative values as `-lit`.
-pub fn float(v: f64) -> TokenStream {
-    assert!(v.is_finite(), "non-finite literal {v}");
-    let a = v.abs();
-    let plain = format!("{a}");
-    let plain = if plain.contains('.') {
-        plain
-    } else {
-        format!("{plain}.0")
-    };
-    let exp = format!("{a:e}");
-    let text = if exp.len() < plain.len() { exp } else { plain };
-    let lit = syn::LitFloat::new(&format!("{text}f64"), Span::call_site());
-    if v.is_sign_negative() && v != 0.0 {
-        quote!(-#lit)
-    } else {
-        quote!(#lit)
-    }
-}
+use crate::plan::{self, Plan};
 
 fn expr_tokens(e: &PExpr, names: &[TokenStream]) -> TokenStream {
     expr_generic(e, names, None)
@@ -176,11 +127,6 @@ fn term_generic(e: &PExpr, names: &[TokenStream], generic: Option<&[bool]>) -> T
     }
 }
 
-/// An unsuffixed integer literal (indices and sizes).
-fn index(i: usize) -> proc_macro2::Literal {
-    proc_macro2::Literal::usize_unsuffixed(i)
-}
-
 /// What an emitted method reads, so its prologue loads exactly that.
 struct Prologue {
     /// The program reads ω or ω̇.
@@ -268,9 +214,8 @@ fn hub_arg(pro: &Prologue) -> syn::Ident {
 /// How generated code reads each symbol of the graph: a state symbol by its name (a local
 /// the prologue binds); a coefficient, compound or gain where it is used — `COEF[i]`,
 /// `K[j]`, `G[j]` (the model file's values, consts), `self.coef[i]`, `self.k[j]`,
-/// `self.g[j]` with run-time parameters (`instance`), `super::K[j]` … in a submodule
-/// (`nested`).
-fn symbol_reads(eom: &EquationsOfMotion, instance: bool, nested: bool) -> Vec<TokenStream> {
+/// `self.g[j]` with run-time parameters (`instance`).
+fn symbol_reads(eom: &EquationsOfMotion, instance: bool) -> Vec<TokenStream> {
     let table = |konst: &str, field: &str, i: usize| -> TokenStream {
         let i = index(i);
         if instance {
@@ -278,11 +223,7 @@ fn symbol_reads(eom: &EquationsOfMotion, instance: bool, nested: bool) -> Vec<To
             quote!(self.#f[#i])
         } else {
             let c = format_ident!("{}", konst);
-            if nested {
-                quote!(super::#c[#i])
-            } else {
-                quote!(#c[#i])
-            }
+            quote!(#c[#i])
         }
     };
     (0..eom.graph.symbol_count())
@@ -777,7 +718,10 @@ struct ModelEmitter<'a> {
     /// How the code reads every symbol of the graph ([`symbol_reads`]).
     names: Vec<TokenStream>,
     progs: Programs,
-    /// Forcing, acceleration and Jacobians are emitted as linear tables.
+    /// The strategy decisions ([`crate::plan`]), made once from the model's shape.
+    plan: Plan,
+    /// Forcing, acceleration and Jacobians are emitted as linear tables (the plan's
+    /// [`plan::Equations::TableDriven`]).
     table_driven: bool,
 }
 
@@ -820,7 +764,14 @@ impl<'a> ModelEmitter<'a> {
         source_path: &'a str,
         source_text: &'a str,
     ) -> Self {
-        let names = symbol_reads(eom, !spec.parameters.is_empty(), false);
+        let names = symbol_reads(eom, !spec.parameters.is_empty());
+        let plan = spec.plan();
+        let table_driven = plan.equations == plan::Equations::TableDriven;
+        // The plan is decided from the shape alone; the derivation must agree with it.
+        assert!(
+            !table_driven || (eom.linear && !eom.free_hub),
+            "the plan's table-driven equations need a linear prescribed-hub derivation"
+        );
         ModelEmitter {
             spec,
             eom,
@@ -829,7 +780,8 @@ impl<'a> ModelEmitter<'a> {
             source_text,
             names,
             progs: Programs::new(eom),
-            table_driven: eom.linear && !eom.free_hub && eom.dof >= TABLE_DRIVEN_MIN_DOF,
+            plan,
+            table_driven,
         }
     }
 
@@ -963,7 +915,7 @@ impl<'a> ModelEmitter<'a> {
             spec.hub.motion.as_str(),
             eom.dof,
         );
-        let symbolic = symbolic_outputs(spec);
+        let symbolic = self.plan.outputs == plan::Outputs::Symbolic;
         let mut counts = self.progs.counts().to_vec();
         // Only bordered models list `acceleration`.
         let bordered_inverse = eom.runtime_inverse.as_ref().map(|r| r.kind)
@@ -992,7 +944,8 @@ impl<'a> ModelEmitter<'a> {
         let n = index(eom.dof);
         let name = &spec.name;
         let coords = &eom.coordinates;
-        let (q0, u0) = initial_state(spec, eom);
+        let (q0, u0) = spec.initial_state();
+        debug_assert_eq!(q0.len(), eom.dof);
         let q0: Vec<TokenStream> = q0.into_iter().map(float).collect();
         let u0: Vec<TokenStream> = u0.into_iter().map(float).collect();
         let order = variant(spec.order);
@@ -1316,7 +1269,7 @@ impl<'a> ModelEmitter<'a> {
         // Sharing subexpressions across M, f and both Jacobians pays for small models; for
         // large ones the combined program only repeats the four methods' code (and doubles
         // the compile time), so `evaluate_all` calls the separate ones.
-        let m_all = if eom.dof <= SHARED_EVALUATE_ALL_MAX_DOF && !self.table_driven {
+        let m_all = if self.plan.shared_evaluate_all {
             evaluate_all_method(eom, names, &progs.all)
         } else {
             let (dq, du, inherent) = jacobians;
@@ -1367,20 +1320,24 @@ impl<'a> ModelEmitter<'a> {
     /// else M and f with a Cholesky solve (M symmetric, as `solve_acceleration` does).
     fn lane_rows_kind(&self) -> Option<LaneAcceleration> {
         let eom = self.eom;
-        let eligible = !eom.free_hub
-            && !self.table_driven
-            && self.spec.parameters.is_empty()
-            && eom.required_torque.is_some()
-            && symbolic_outputs(self.spec);
-        if !eligible {
-            None
-        } else if eom.acceleration.is_some() {
-            Some(LaneAcceleration::Program)
-        } else if eom.mass_symmetric {
-            Some(LaneAcceleration::Cholesky)
-        } else {
-            None
-        }
+        let kind = match self.plan.lanes? {
+            plan::Lanes::Acceleration => LaneAcceleration::Program,
+            plan::Lanes::Cholesky => LaneAcceleration::Cholesky,
+        };
+        // The plan is decided from the shape alone; the derivation must agree with it.
+        assert!(
+            eom.required_torque.is_some()
+                && match kind {
+                    LaneAcceleration::Program => eom.acceleration.is_some(),
+                    LaneAcceleration::Cholesky => eom.mass_symmetric,
+                },
+            "the plan's lane programs need a required torque and {}",
+            match kind {
+                LaneAcceleration::Program => "an acceleration program (constant M)",
+                LaneAcceleration::Cholesky => "a symmetric M",
+            }
+        );
+        Some(kind)
     }
 
     /// The programs of a model with lanes ([`Self::lane_rows_kind`]) as one generic text each
@@ -1698,7 +1655,7 @@ impl<'a> ModelEmitter<'a> {
             return TokenStream::new();
         }
         let params = !spec.parameters.is_empty();
-        let values: Vec<TokenStream> = crate::params::values(spec)
+        let values: Vec<TokenStream> = super::params::values(spec)
             .iter()
             .map(|&v| float(v))
             .collect();
@@ -1924,16 +1881,16 @@ impl<'a> ModelEmitter<'a> {
     /// constant spin, docs/physics.md §7) as a `const fn` of the coefficients.
     fn spin_matrices_fn(&self) -> TokenStream {
         let (spec, eom) = (self.spec, self.eom);
-        let polys = crate::kane::spin_matrix_polys(
+        let polys = super::kane::spin_matrix_polys(
             spec,
-            crate::kane::DeriveOptions {
+            super::kane::DeriveOptions {
                 outputs: false,
                 named_coefficients: true,
                 ..Default::default()
             },
             Some(eom),
         );
-        let mut g = crate::expr::Graph::new();
+        let mut g = super::expr::Graph::new();
         let mut names = Vec::new();
         for (k, (c, s)) in eom.coefficients.iter().enumerate() {
             assert_eq!(
@@ -1944,7 +1901,7 @@ impl<'a> ModelEmitter<'a> {
             let n = ident(c.name());
             names.push(quote!(#n));
         }
-        let ids: Vec<crate::expr::Id> = polys
+        let ids: Vec<super::expr::Id> = polys
             .matrices
             .iter()
             .flatten()
@@ -1999,7 +1956,7 @@ impl<'a> ModelEmitter<'a> {
         let nb = (inv.block.len() as f64).sqrt() as usize;
         let nbl = index(nb);
         // The inverted matrix from the compounds: a program over compound symbols.
-        let mut g = crate::expr::Graph::new();
+        let mut g = super::expr::Graph::new();
         let mut names = Vec::new();
         for j in 0..eom.compounds.len() {
             g.new_symbol(&format!("k{j}"));
@@ -2010,11 +1967,11 @@ impl<'a> ModelEmitter<'a> {
             SymbolKind::Compound(j) => j as Sym,
             ref k => unreachable!("the inverted matrix reads compounds only, not {k:?}"),
         };
-        let ids: Vec<crate::expr::Id> = inv
+        let ids: Vec<super::expr::Id> = inv
             .block
             .iter()
             .map(|p| {
-                let mut q = crate::expr::Poly::zero();
+                let mut q = super::expr::Poly::zero();
                 for (m, &v) in &p.terms {
                     q.add_term(m.iter().map(|&(s, e)| (compound_of(s), e)).collect(), v);
                 }
@@ -2081,15 +2038,15 @@ impl<'a> ModelEmitter<'a> {
     }
 
     /// `outputs` and the items it needs: symbolic for few transverse modes, otherwise
-    /// quadrature from static tables (see [`SYMBOLIC_OUTPUT_MAX_TRANSVERSE`]).
+    /// quadrature from static tables (the plan's [`plan::Outputs`]).
     fn outputs(&self) -> (TokenStream, TokenStream) {
-        if symbolic_outputs(self.spec) {
+        if self.plan.outputs == plan::Outputs::Symbolic {
             (
                 outputs_method(self.eom, &self.names, &self.progs.outputs),
                 TokenStream::new(),
             )
         } else {
-            let t = crate::tables::emit_table_outputs(self.spec, self.eom);
+            let t = super::tables::emit_table_outputs(self.spec, self.eom);
             (t.method, t.items)
         }
     }
@@ -2190,18 +2147,8 @@ pub(crate) fn annotate_array(
     joined
 }
 
-/// Smallest number of degrees of freedom for which a model that is linear in the state
-/// gets table-driven forcing, acceleration and Jacobians (`kanegen_runtime::linear_tables`)
-/// instead of unrolled code. Chosen with `benches/scaling.sh` ([n, 1] spin-up models):
-/// unrolled, 48 modes compile in 2.5 s and take 0.33 µs per RHS against 0.48 µs
-/// table-driven, so unrolled wins there; at 100 modes unrolled code takes 16 s to compile
-/// and 4.9 µs per RHS (it leaves the instruction cache) against 0.7 s and 2.2–2.5 µs
-/// table-driven. The crossover lies between, and 64 keeps every model up to 48 modes
-/// unrolled.
-pub const TABLE_DRIVEN_MIN_DOF: usize = 64;
-
 /// COO tables of polynomials that are affine in (q, u) with hub-monomial coefficients.
-fn linear_table(eom: &EquationsOfMotion, polys: &[crate::expr::Poly], name: &str) -> TokenStream {
+fn linear_table(eom: &EquationsOfMotion, polys: &[super::expr::Poly], name: &str) -> TokenStream {
     use std::collections::BTreeMap;
     type Parts = (Vec<(u32, f64)>, Vec<(u32, u32, f64)>, Vec<(u32, u32, f64)>);
     let mut hubs: BTreeMap<(u8, u8), Parts> = BTreeMap::new();
@@ -2286,51 +2233,6 @@ fn linear_table(eom: &EquationsOfMotion, polys: &[crate::expr::Poly], name: &str
             terms: std::borrow::Cow::Borrowed(&[#(#terms),*]),
         };
     }
-}
-
-/// Largest number of degrees of freedom for which `evaluate_all` is emitted as one program
-/// sharing subexpressions across M, f and the Jacobians.
-pub const SHARED_EVALUATE_ALL_MAX_DOF: usize = 40;
-
-/// Largest number of transverse modes whose outputs (tip, energy, momentum with the
-/// exact kinematics) are emitted symbolically. The exact energy has O(N⁴) terms in the
-/// transverse count N (12 modes: 13k generated lines, 24 modes: 150k); above this the
-/// outputs are evaluated by quadrature from static tables in O(points · N) per call
-/// (`crate::tables`), which agrees with the symbolic form to 1e-15 on the seed models.
-pub const SYMBOLIC_OUTPUT_MAX_TRANSVERSE: u32 = 8;
-
-/// True when the model's outputs are emitted symbolically (see
-/// [`SYMBOLIC_OUTPUT_MAX_TRANSVERSE`]).
-pub fn symbolic_outputs(spec: &ModelSpec) -> bool {
-    let [nx, ny] = spec.modes.transverse;
-    nx * ny <= SYMBOLIC_OUTPUT_MAX_TRANSVERSE
-}
-
-/// The initial (q, u) of the model in coordinate order.
-pub fn initial_state(spec: &ModelSpec, eom: &EquationsOfMotion) -> (Vec<f64>, Vec<f64>) {
-    let init = &spec.initial;
-    let mut q = Vec::with_capacity(eom.dof);
-    let mut u = Vec::with_capacity(eom.dof);
-    if eom.free_hub {
-        q.push(init.theta);
-        u.push(init.omega);
-    }
-    for (fam, vals, rates) in [
-        (ModeFamily::StretchX, &init.stretch_x, &init.stretch_x_rate),
-        (ModeFamily::StretchY, &init.stretch_y, &init.stretch_y_rate),
-        (
-            ModeFamily::Transverse,
-            &init.transverse,
-            &init.transverse_rate,
-        ),
-    ] {
-        let count = eom.modes.iter().filter(|m| m.family == fam).count();
-        for k in 0..count {
-            q.push(vals.get(k).copied().unwrap_or(0.0));
-            u.push(rates.get(k).copied().unwrap_or(0.0));
-        }
-    }
-    (q, u)
 }
 
 /// The registry module that `build.rs` writes beside the models: one `pub mod` per

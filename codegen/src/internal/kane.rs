@@ -13,12 +13,12 @@
 
 use std::collections::BTreeMap;
 
-use crate::expr::{Graph, Id, Monomial, Poly, Sym, Truncation};
+use super::expr::{Graph, Id, Monomial, Poly, Sym, Truncation};
+use super::params::{self, Coef, symbolic_coefficients};
 use crate::model::{Damping, ModelSpec, Motion, Order};
-use crate::params::{self, Coef, symbolic_coefficients};
 use kanegen_core::{ModeFamily, TransverseFamily};
 
-use crate::modes::{self, Fn1, Integrator1D};
+use kanegen_core::modes::{self, Fn1, Integrator1D};
 
 /// Relative size (to ∫|integrand|) below which a modal integral is zero to rounding.
 /// The quadrature is accurate to ~1e-15 of that scale (see `modes`).
@@ -653,12 +653,12 @@ impl<'a> Deriver<'a> {
             let (v, pows) = self.integrate_spatial(&spatial);
             let mut extra = factor.1.clone();
             if pows != [0, 0] {
-                extra = crate::expr::monomial_mul(&extra, &self.length_monomial(pows));
+                extra = super::expr::monomial_mul(&extra, &self.length_monomial(pows));
             }
             let mono = if extra.is_empty() {
                 temporal
             } else {
-                crate::expr::monomial_mul(&temporal, &extra)
+                super::expr::monomial_mul(&temporal, &extra)
             };
             out.add_term(mono, c * v * factor.0);
         }
@@ -847,7 +847,7 @@ fn add_damping_symbolic(
     let times = |p: &Poly, (f, m): &(f64, Monomial)| -> Poly {
         let mut out = Poly::zero();
         for (pm, c) in &p.terms {
-            out.add_term(crate::expr::monomial_mul(pm, m), c * f);
+            out.add_term(super::expr::monomial_mul(pm, m), c * f);
         }
         out
     };
@@ -1052,7 +1052,7 @@ impl<'a> Deriver<'a> {
         let m = if cm.is_empty() {
             m
         } else {
-            crate::expr::monomial_mul(&m, &cm)
+            super::expr::monomial_mul(&m, &cm)
         };
         poly.add_term(m, scale * f);
     }
@@ -1069,7 +1069,7 @@ impl<'a> Deriver<'a> {
             }
             let c = if *p > 0 { pos } else { neg };
             let (s, _) = self.coef[&c];
-            m = crate::expr::monomial_mul(&m, &[(s, p.unsigned_abs())]);
+            m = super::expr::monomial_mul(&m, &[(s, p.unsigned_abs())]);
         }
         m
     }
@@ -1903,7 +1903,7 @@ fn gain_polys(
     for (m, &k) in &basis {
         for (i, o) in out.iter_mut().enumerate() {
             if let Some(s) = syms[i + k * rows] {
-                o.add_term(crate::expr::monomial_mul(m, &[(s, 1)]), 1.0);
+                o.add_term(super::expr::monomial_mul(m, &[(s, 1)]), 1.0);
             }
         }
     }
@@ -1975,7 +1975,7 @@ impl CompoundTable {
                     s
                 }
             };
-            out.add_term(crate::expr::monomial_mul(&rest, &[(sym, 1)]), sign);
+            out.add_term(super::expr::monomial_mul(&rest, &[(sym, 1)]), sign);
         }
         out
     }

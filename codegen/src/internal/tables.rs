@@ -2,7 +2,7 @@
 //! [`kanegen_core::grid`]) from which `kanegen_runtime::fields::outputs` evaluates tip
 //! deflection, energy and momentum by quadrature at run time.
 //!
-//! The symbolic energy of [`crate::kane`] expands (Σ H1_kl q_k u_l)² into O(N⁴) terms for
+//! The symbolic energy of [`super::kane`] expands (Σ H1_kl q_k u_l)² into O(N⁴) terms for
 //! N transverse modes; above a size threshold a model emits these tables instead
 //! ([`emit_table_outputs`]) and its outputs cost O(P·(nx + p)) per call (P points, nx
 //! transverse x-indices, p points per panel). The grid and why it is sized as it is are
@@ -15,9 +15,9 @@ use quote::quote;
 
 use kanegen_core::grid::{GridOptions, GridSpec, OutputTables};
 
-use crate::emit::float;
-use crate::expr::Sym;
-use crate::kane::EquationsOfMotion;
+use super::expr::Sym;
+use super::kane::EquationsOfMotion;
+use super::tokens::float;
 use crate::model::ModelSpec;
 
 /// The strain stiffness K = ∂²U/∂q∂q over the deformation coordinates, upper triangle.

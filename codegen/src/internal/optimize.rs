@@ -2,7 +2,7 @@
 //! subexpressions (every node used twice or more becomes one `let`), and operator
 //! selection (negation and subtraction instead of multiplications by −1).
 
-use crate::expr::{Graph, Id, Node, Sym};
+use super::expr::{Graph, Id, Node, Sym};
 
 /// An expression of the straight-line program.
 #[derive(Clone, Debug, PartialEq)]

@@ -9,10 +9,10 @@
 //! constant the quadrature returns is kept, each entry is a flat sum of monomials
 //! evaluated on its own, and M is rebuilt at every call.
 
-use crate::expr::Poly;
-use crate::kane::{self, DeriveOptions, EquationsOfMotion, SymbolKind};
+use super::expr::Poly;
+use super::kane::{self, DeriveOptions, EquationsOfMotion, SymbolKind};
+use super::optimize::OpCount;
 use crate::model::ModelSpec;
-use crate::optimize::OpCount;
 
 /// Counts of one matrix or vector.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -167,18 +167,18 @@ fn named(spec: &ModelSpec) -> bool {
 /// Operations of one u̇ = M⁻¹ f as the generated code computes it, and how.
 fn acceleration_cost(
     eom: &EquationsOfMotion,
-    progs: &crate::emit::Programs,
+    progs: &super::emit::Programs,
     runtime: bool,
 ) -> (OpCount, &'static str) {
     let n = eom.dof;
     let mut c = progs.forcing.op_count();
     if let Some(ids) = &eom.acceleration {
-        let p = crate::optimize::Program::build(&eom.graph, ids);
+        let p = super::optimize::Program::build(&eom.graph, ids);
         let how = if !eom.gains.is_empty()
             && eom
                 .runtime_inverse
                 .as_ref()
-                .is_some_and(|r| r.kind == crate::kane::RuntimeInverseKind::DeformationBlock)
+                .is_some_and(|r| r.kind == super::kane::RuntimeInverseKind::DeformationBlock)
         {
             if runtime {
                 "bordered solve, the deformation block's inverse and its products with the coefficients (gains) computed once per parameter set"
@@ -213,7 +213,7 @@ fn acceleration_cost(
 fn parameter_cost(
     spec: &ModelSpec,
     eom: &EquationsOfMotion,
-    progs: &crate::emit::Programs,
+    progs: &super::emit::Programs,
 ) -> ParameterCost {
     let mut folded_spec = spec.clone();
     folded_spec.parameters.clear();
@@ -225,7 +225,7 @@ fn parameter_cost(
             ..DeriveOptions::default()
         },
     );
-    let fprogs = crate::emit::Programs::new(&folded);
+    let fprogs = super::emit::Programs::new(&folded);
     let (acc, how) = acceleration_cost(eom, progs, !spec.parameters.is_empty());
     let (facc, fhow) = acceleration_cost(&folded, &fprogs, false);
     let pairs = [
@@ -285,7 +285,7 @@ pub fn inspect(spec: &ModelSpec) -> Report {
             ..DeriveOptions::default()
         },
     );
-    let progs = crate::emit::Programs::new(&eom);
+    let progs = super::emit::Programs::new(&eom);
     let [dq, du, mv] = jacobian_polys(&eom);
     let [rdq, rdu, rmv] = jacobian_polys(&raw);
     let entries = vec![

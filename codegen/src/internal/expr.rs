@@ -1010,7 +1010,11 @@ mod tests {
         let got = g.eval(&[flat, horner], &vals);
         assert!((got[0] - want).abs() < 1e-13);
         assert!((got[1] - want).abs() < 1e-13);
-        let muls = |id| crate::optimize::Program::build(&g, &[id]).op_count().muls;
+        let muls = |id| {
+            crate::internal::optimize::Program::build(&g, &[id])
+                .op_count()
+                .muls
+        };
         assert!(
             muls(horner) < muls(flat),
             "{} vs {}",
