@@ -76,6 +76,7 @@ pub mod inputs;
 pub mod integrate;
 pub mod lanes;
 pub mod linalg;
+pub mod linear;
 pub mod linear_tables;
 pub mod model;
 pub mod problems;

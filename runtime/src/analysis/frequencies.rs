@@ -463,7 +463,7 @@ pub fn linearize(model: &dyn Model, omega: f64) -> Result<Linearization, Analysi
 }
 
 /// Newton on the deformation rows of f(Ω, q, u) = 0 (u̇ = 0, the steady deformed state).
-fn steady_state(
+pub(crate) fn steady_state(
     model: &dyn Model,
     hub: HubState,
     q: &mut [f64],
@@ -513,20 +513,153 @@ fn steady_state(
 pub struct Spectrum {
     /// The linearisation the modes come from.
     pub linearization: Linearization,
-    /// Every mode, ascending.
+    /// Every mode, ascending: the hub-held modes (a free hub locked at ω = Ω).
     pub modes: Vec<Mode>,
+    /// A free hub's unconstrained modes and the hub coupling of the hub-held ones
+    /// (`None` for a prescribed hub).
+    pub free_hub: Option<FreeHubModes>,
 }
 
-/// [`linearize`] then [`solve`].
+/// A free hub's modes besides the hub-held ones (docs/physics.md, "Linear plants").
+#[derive(Clone, Debug, PartialEq)]
+pub struct FreeHubModes {
+    /// The flexible modes of the free system (hub angle and rate free, its rigid-body
+    /// mode excluded), ascending: the quadratic eigenproblem over all coordinates at the
+    /// relative equilibrium.
+    pub unconstrained: Vec<Mode>,
+    /// δ_k = ψ_kᵀ c for the hub-held modes ψ_k (mass-normalised, ψᵀ M_ee ψ = 1, of the
+    /// symmetric part of the hub-held stiffness: at Ω = 0 exactly the modes of
+    /// [`Spectrum::modes`], gyroscopic coupling neglected otherwise), c the hub–panel
+    /// column of M; in ascending order of ψ's frequency, sign chosen δ_k ≥ 0; kg^½ m.
+    pub participation: Vec<f64>,
+    /// δ_k², kg m².
+    pub effective_inertia: Vec<f64>,
+    /// Σ δ_k² / (J_total − J): the share of the panel's inertia about the hub axis that the
+    /// kept modes represent (Hablani's completeness index, → 1 as the mode set is complete).
+    pub completeness: f64,
+    /// J_total = M_ωω at the operating point, kg m².
+    pub total_inertia: f64,
+    /// The hub's own J, kg m².
+    pub hub_inertia: f64,
+}
+
+/// [`linearize`] then [`solve`]; for a free hub also [`free_hub_modes`].
 ///
 /// # Errors
-/// As [`linearize`] and [`solve`].
+/// As [`linearize`], [`solve`] and [`free_hub_modes`].
 pub fn spectrum(model: &dyn Model, omega: f64) -> Result<Spectrum, AnalysisError> {
     let linearization = linearize(model, omega)?;
     let modes = linearization.modes()?;
+    let free_hub = if model.info().motion == Motion::Free {
+        Some(free_hub_modes(model, &linearization)?)
+    } else {
+        None
+    };
     Ok(Spectrum {
         linearization,
         modes,
+        free_hub,
+    })
+}
+
+/// The unconstrained modes of a free hub at the spin of `held` (its hub-held
+/// linearisation), and the participation of the hub-held modes.
+///
+/// The unconstrained modes solve `M ẍ + C ẋ + K x = 0` over all coordinates x = (θ, q)
+/// at the relative equilibrium ([`crate::linear::OperatingPoint::steady_spin`]), with
+/// M the generated mass matrix, C = −∂f/∂u, K = −(∂f/∂q − ∂(M u̇)/∂q); θ is cyclic, so one
+/// mode is the rigid rotation (eigenvalue 0) and is left out.
+///
+/// # Errors
+/// A prescribed hub, no relative equilibrium, or a failed eigenproblem.
+pub fn free_hub_modes(
+    model: &dyn Model,
+    held: &Linearization,
+) -> Result<FreeHubModes, AnalysisError> {
+    let info = model.info();
+    if info.motion != Motion::Free {
+        return Err(AnalysisError::InvalidInput(format!(
+            "`{}` has a prescribed hub: it has no unconstrained modes",
+            info.name
+        )));
+    }
+    let n = info.dof();
+    let point = crate::linear::OperatingPoint::steady_spin(model, held.omega)?;
+    let hub = HubState::spinning(held.omega);
+    let (mut m, mut f, mut dq, mut du) = (
+        vec![0.0; n * n],
+        vec![0.0; n],
+        vec![0.0; n * n],
+        vec![0.0; n * n],
+    );
+    model.evaluate_all(hub, &point.q, &point.u, &mut m, &mut f, &mut dq, &mut du);
+    let mass = DMatrix::from_column_slice(n, n, &m);
+    let udot = mass
+        .clone()
+        .lu()
+        .solve(&DVector::from_column_slice(&f))
+        .ok_or(AnalysisError::SingularMass)?;
+    let mut mv = vec![0.0; n * n];
+    model.mass_v_dq(hub, &point.q, udot.as_slice(), &mut mv);
+    let sys = QuadraticSystem {
+        mass: mass.clone(),
+        damping: -DMatrix::from_column_slice(n, n, &du),
+        stiffness: DMatrix::from_fn(n, n, |r, c| mv[r + c * n] - dq[r + c * n]),
+    };
+    let mut flags = vec![false];
+    flags.extend(held.transverse.iter().copied());
+    let mut unconstrained = solve(&sys, &flags)?;
+    // The rigid rotation: the mode nearest to zero.
+    if let Some(rigid) = unconstrained
+        .iter()
+        .enumerate()
+        .min_by(|a, b| {
+            (a.1.frequency_hz.abs() + a.1.growth_rate.abs())
+                .total_cmp(&(b.1.frequency_hz.abs() + b.1.growth_rate.abs()))
+        })
+        .map(|(i, _)| i)
+    {
+        unconstrained.remove(rigid);
+    }
+
+    // Participation of the hub-held modes: K_s ψ = λ M_ee ψ, ψᵀ M_ee ψ = 1.
+    let nd = n - 1;
+    let m_ee = &held.system.mass;
+    let k_ee = &held.system.stiffness;
+    let c = DVector::from_fn(nd, |r, _| 0.5 * (mass[(r + 1, 0)] + mass[(0, r + 1)]));
+    let msym = (m_ee + m_ee.transpose()) * 0.5;
+    let ksym = (k_ee + k_ee.transpose()) * 0.5;
+    let chol = Cholesky::new(msym).ok_or(AnalysisError::SingularMass)?;
+    let linv = chol
+        .l()
+        .solve_lower_triangular(&DMatrix::identity(nd, nd))
+        .ok_or(AnalysisError::SingularMass)?;
+    let kt = &linv * ksym * linv.transpose();
+    let eig = SymmetricEigen::try_new(
+        (&kt + kt.transpose()) * 0.5,
+        f64::EPSILON,
+        10_000 * nd.max(1),
+    )
+    .ok_or_else(|| AnalysisError::NoConvergence("the symmetric eigenvalue iteration".to_owned()))?;
+    let mut order: Vec<usize> = (0..nd).collect();
+    order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+    let psi = linv.transpose() * &eig.eigenvectors;
+    let participation: Vec<f64> = order.iter().map(|&k| psi.column(k).dot(&c).abs()).collect();
+    let effective_inertia: Vec<f64> = participation.iter().map(|d| d * d).collect();
+    let total_inertia = mass[(0, 0)];
+    let appendage = total_inertia - info.hub_inertia;
+    let completeness = if appendage > 0.0 {
+        effective_inertia.iter().sum::<f64>() / appendage
+    } else {
+        f64::NAN
+    };
+    Ok(FreeHubModes {
+        unconstrained,
+        participation,
+        effective_inertia,
+        completeness,
+        total_inertia,
+        hub_inertia: info.hub_inertia,
     })
 }
 
