@@ -45,7 +45,7 @@ pub fn frequencies_command(
         _ => None,
     };
     if json {
-        let v = serde_json::json!({
+        let mut v = serde_json::json!({
             "model": info.name,
             "omega": w,
             "order": info.order.as_str(),
@@ -53,6 +53,19 @@ pub fn frequencies_command(
             "stability": s.modes.iter().map(|m| m.stability.as_str()).collect::<Vec<_>>(),
             "transverse_share": s.modes.iter().map(|m| m.transverse_share).collect::<Vec<_>>(),
         });
+        if let (Some(free), Some(obj)) = (&s.free_hub, v.as_object_mut()) {
+            let hz: Vec<f64> = free.unconstrained.iter().map(|m| m.frequency_hz).collect();
+            obj.insert("unconstrained_hz".into(), serde_json::json!(hz));
+            obj.insert(
+                "participation".into(),
+                serde_json::json!(free.participation),
+            );
+            obj.insert(
+                "effective_inertia".into(),
+                serde_json::json!(free.effective_inertia),
+            );
+            obj.insert("completeness".into(), serde_json::json!(free.completeness));
+        }
         return Ok(format!("{v}\n"));
     }
     let mut out = String::new();
@@ -70,20 +83,36 @@ pub fn frequencies_command(
         info.order.as_str(),
         info.motion.as_str()
     );
-    let _ = writeln!(
-        out,
-        "{:>4}  {:>14}  {:<10}  {:<24}  {:>10}  note",
-        "#", "frequency_Hz", "kind", "dominant coordinate", "transverse"
-    );
-    for (k, m) in s.modes.iter().enumerate() {
-        let note = match m.stability {
-            Stability::Stable => String::new(),
-            Stability::Divergent => format!("DIVERGENT (σ = {:.6} 1/s)", m.growth_rate),
-            Stability::Flutter => format!("FLUTTER (growth {:.6} 1/s)", m.growth_rate),
-        };
+    let free = s.free_hub.as_ref();
+    let note_of = |m: &frequencies::Mode| match m.stability {
+        Stability::Stable => String::new(),
+        Stability::Divergent => format!("DIVERGENT (σ = {:.6} 1/s)", m.growth_rate),
+        Stability::Flutter => format!("FLUTTER (growth {:.6} 1/s)", m.growth_rate),
+    };
+    if free.is_some() {
         let _ = writeln!(
             out,
-            "{:>4}  {:>14.6}  {:<10}  {:<24}  {:>10.3}  {note}",
+            "hub-held modes (hub locked at Ω) beside the unconstrained modes (hub free), each ascending"
+        );
+    }
+    let _ = write!(
+        out,
+        "{:>4}  {:>14}  {:<10}  {:<24}  {:>10}",
+        "#", "frequency_Hz", "kind", "dominant coordinate", "transverse"
+    );
+    if free.is_some() {
+        let _ = write!(
+            out,
+            "  {:>13}  {:>17}  {:>16}",
+            "participation", "eff_inertia_kgm2", "unconstrained_Hz"
+        );
+    }
+    let _ = writeln!(out, "  note");
+    for (k, m) in s.modes.iter().enumerate() {
+        let mut note = note_of(m);
+        let _ = write!(
+            out,
+            "{:>4}  {:>14.6}  {:<10}  {:<24}  {:>10.3}",
             k + 1,
             m.frequency_hz,
             if m.is_transverse() {
@@ -93,6 +122,33 @@ pub fn frequencies_command(
             },
             lin.coordinates.get(m.dominant).map_or("?", String::as_str),
             m.transverse_share,
+        );
+        if let Some(f) = free {
+            let (d, e) = (
+                f.participation.get(k).copied().unwrap_or(f64::NAN),
+                f.effective_inertia.get(k).copied().unwrap_or(f64::NAN),
+            );
+            let _ = write!(out, "  {d:>13.6e}  {e:>17.6e}");
+            match f.unconstrained.get(k) {
+                Some(u) => {
+                    let _ = write!(out, "  {:>16.6}", u.frequency_hz);
+                    let un = note_of(u);
+                    if !un.is_empty() {
+                        note = format!("{note} unconstrained {un}").trim().to_owned();
+                    }
+                }
+                None => {
+                    let _ = write!(out, "  {:>16}", "");
+                }
+            }
+        }
+        let _ = writeln!(out, "  {note}");
+    }
+    if let Some(f) = free {
+        let _ = writeln!(
+            out,
+            "completeness Σδ²/(J_total − J) = {:.6} (J_total = {:.6} kg m², J = {} kg m²)",
+            f.completeness, f.total_inertia, f.hub_inertia
         );
     }
     if s.modes.iter().any(|m| m.stability == Stability::Divergent) {

@@ -266,6 +266,14 @@ pub enum Command {
     /// Simulate a grid of run-time inputs in parallel: the product of every --vary, N
     /// points each, ends included; one CSV row per point, a plot of a metric.
     Sweep(crate::sweep::SweepArgs),
+    /// The linear plant at a steady spin: ẋ = A x + B v, y = C x + D v from the generated
+    /// Jacobians at the relative equilibrium, with poles and zeros; --out writes it as
+    /// FILE.json, FILE.mat (MATLAB level 5) or FILE.npz (NumPy).
+    Linearize(crate::linearize::LinearizeArgs),
+    /// Frequency response of one input → output of the linear plant on log-spaced
+    /// frequencies: CSV frequency_hz,magnitude,magnitude_db,phase_deg and a plot with the
+    /// poles and zeros marked.
+    Bode(crate::bode::BodeArgs),
     /// Validate model files with the build's own code path; exit 1 on any error.
     Check {
         /// Model files.
@@ -406,6 +414,8 @@ fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
         } => cmd_stability(models, &mut out, (json, markdown), quick),
         Command::Check { files } => cmd_check(&mut out, &files),
         Command::Generate { file, out: rs } => cmd_generate(&mut out, &file, rs.as_deref()),
+        Command::Linearize(args) => w(write!(out, "{}", crate::linearize::command(models, &args)?)),
+        Command::Bode(args) => w(write!(out, "{}", crate::bode::command(models, &args)?)),
         Command::Sweep(args) => {
             if crate::sweep::command(models, &args)? {
                 INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed);

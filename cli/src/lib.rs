@@ -13,9 +13,11 @@
 
 pub mod analysis;
 pub mod app;
+pub mod bode;
 pub mod demo;
 pub mod figure;
 pub mod interpreted;
+pub mod linearize;
 pub mod output;
 pub mod plot;
 pub mod registry;
