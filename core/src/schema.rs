@@ -93,6 +93,10 @@ pub struct Rule {
     /// Inclusive `lo..=hi` in which every quantity derived from the value stays finite
     /// and representable (README "Limits"); `None`: the bound alone.
     pub range: Option<(f64, f64)>,
+    /// The value enters the derived equations (a parameter: plate, hub inertia and
+    /// radius, damping), so its range is the one keeping D = E h³/12(1−ν²), the modal
+    /// masses, stiffnesses and frequencies finite; messages say so only for these.
+    pub derived: bool,
 }
 
 /// The sign bound of a number.
@@ -249,7 +253,14 @@ const fn parameter(
     rule: Rule,
     omitted: Omitted,
 ) -> Key {
-    number(path, doc, unit, rule, omitted, Kind::Parameter(p))
+    number(
+        path,
+        doc,
+        unit,
+        rule.entering_derivation(),
+        omitted,
+        Kind::Parameter(p),
+    )
 }
 
 /// An `[initial]` vector: modal coordinates or rates, zeros when omitted.
@@ -591,7 +602,11 @@ pub const KEYS: &[Key] = &[
 impl Rule {
     /// The bound alone.
     pub const fn bound(bound: Bound) -> Rule {
-        Rule { bound, range: None }
+        Rule {
+            bound,
+            range: None,
+            derived: false,
+        }
     }
 
     /// The bound, then the inclusive range `lo..=hi`.
@@ -599,6 +614,15 @@ impl Rule {
         Rule {
             bound,
             range: Some((lo, hi)),
+            derived: false,
+        }
+    }
+
+    /// The same rule for a value that enters the derived equations ([`Rule::derived`]).
+    pub const fn entering_derivation(self) -> Rule {
+        Rule {
+            derived: true,
+            ..self
         }
     }
 
@@ -639,10 +663,16 @@ impl Rule {
         } else {
             format!(" {unit}")
         };
+        let why = if self.derived {
+            ", in which D = E h^3/12(1-nu^2), the modal masses, stiffnesses and frequencies \
+             stay finite and representable"
+        } else {
+            ""
+        };
         Some(format!(
-            "must be in {lo:e}..={hi:e}{unit}: kanegen's range, in which D = E h^3/12(1-nu^2), \
-             the modal masses, stiffnesses and frequencies stay finite and representable \
-             (see README \"Limits\")"
+            "must be in {} ..= {}{unit}: kanegen's range{why} (see README \"Limits\")",
+            num(lo),
+            num(hi)
         ))
     }
 
