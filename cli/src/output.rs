@@ -1,29 +1,402 @@
-//! Output files: atomic writes, CSV of trajectories, SVG line charts (drawn by
-//! [`crate::figure`], which formats the ticks, places the legend and clips runaway curves).
+//! Output files: where they go, how they are written, CSV of trajectories, SVG line charts
+//! (drawn by [`crate::figure`], which formats the ticks, places the legend and clips runaway
+//! curves).
 //!
-//! Every file is written to a temporary file in the destination folder and renamed into
-//! place, so a reader never sees a half-written file, whatever happens to the run.
+//! The rules (docs/cli.md, "Output files"):
+//! - A regular file (or a new one) is written to a temporary file beside it and renamed
+//!   into place, so a reader never sees a half-written file. A symlink is written
+//!   through: its target is replaced that way and the link kept.
+//! - Anything that is not a regular file — a device (`/dev/null`, `/dev/full`), a FIFO, a
+//!   socket, a file descriptor (`/dev/stdout`, `/dev/fd/N`, `/proc/self/fd/N`) — is
+//!   opened and written as a stream, never renamed over.
+//! - [`reserve`] checks every output of a command before it computes (the folder exists
+//!   or can be created, the path is not a folder, the file is not read-only, two outputs
+//!   are not the same file) and takes an advisory lock per file (`.NAME.lock` beside it,
+//!   holding the writer's pid, removed when done): a second kanegen writing the same file
+//!   is refused with a message instead of interleaving its files with the first's.
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, PoisonError};
 
 use plotters::style::RGBColor;
 
 use crate::figure::{self, Curve, Spec, Style};
 
-/// Write `bytes` to `path` atomically (temporary file beside it, then rename), creating
-/// the parent folder if needed.
+/// How an output path is written.
+#[derive(Clone, Debug, PartialEq, Eq)]
+enum Dest {
+    /// A regular file (existing or new) at this resolved path (symlinks followed):
+    /// temporary file beside it, then rename.
+    Replace(PathBuf),
+    /// Not a regular file (a device, FIFO, socket or file descriptor): opened and
+    /// written directly.
+    Stream,
+}
+
+/// One output path of a command, resolved and checked ([`reserve`]); it holds the
+/// advisory lock of its file while alive.
+#[derive(Debug)]
+pub struct Output {
+    /// The path as given (messages name it).
+    given: PathBuf,
+    dest: Dest,
+    lock: Option<LockRef>,
+}
+
+/// The outputs of one command, checked and locked until it is dropped.
+#[derive(Debug, Default)]
+pub struct Reservation {
+    outputs: Vec<Output>,
+}
+
+impl Reservation {
+    /// How many outputs are held.
+    pub fn len(&self) -> usize {
+        self.outputs.len()
+    }
+
+    /// True when no output is held.
+    pub fn is_empty(&self) -> bool {
+        self.outputs.is_empty()
+    }
+}
+
+/// Check every `(flag, path)` of a command before it computes, and lock each file:
+/// [`Output`]'s rules, and no two paths naming the same file. While the reservation
+/// lives, [`write_atomic`], [`write_svg`] and [`CsvStream::create`] on these paths use
+/// its locks.
+///
+/// # Errors
+/// A message naming the flag, the path and what is wrong: a folder, a read-only file, a
+/// folder that cannot be created or written in, the same file given twice, or another
+/// kanegen process writing it (its pid).
+pub fn reserve(outputs: &[(&str, Option<&Path>)]) -> Result<Reservation, String> {
+    let mut planned: Vec<(&str, Output)> = Vec::new();
+    for &(flag, path) in outputs {
+        let Some(path) = path else { continue };
+        let o = plan(path).map_err(|e| format!("{flag} {}: {e}", path.display()))?;
+        if let Some((other, _)) = planned.iter().find(|(_, p)| p.same_file(&o)) {
+            return Err(format!(
+                "{other} and {flag} name the same file ({}); give them different paths",
+                path.display()
+            ));
+        }
+        planned.push((flag, o));
+    }
+    let mut held = Reservation::default();
+    for (flag, mut o) in planned {
+        o.lock()
+            .map_err(|e| format!("{flag} {}: {e}", o.given.display()))?;
+        held.outputs.push(o);
+    }
+    Ok(held)
+}
+
+/// Check that `dir` can hold a command's output files (it is a folder or can be created as
+/// one, and files can be created in it), creating it; `flag` names it in messages.
+///
+/// # Errors
+/// A message naming the flag and the folder.
+pub fn prepare_folder(flag: &str, dir: &Path) -> Result<(), String> {
+    let fail = |why: String| format!("{flag} {}: {why}", dir.display());
+    if let Ok(m) = std::fs::metadata(dir)
+        && !m.is_dir()
+    {
+        return Err(fail(
+            "exists and is not a folder; give a folder name".into(),
+        ));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| fail(format!("cannot create the folder: {e}")))?;
+    let probe = dir.join(format!(".kanegen-probe{}", std::process::id()));
+    std::fs::File::create(&probe).map_err(|e| fail(format!("cannot write in the folder: {e}")))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+impl Output {
+    /// Resolve and check `path` and lock it (as [`reserve`] does for one path).
+    ///
+    /// # Errors
+    /// As [`reserve`], without the flag.
+    pub fn open(path: &Path) -> Result<Output, String> {
+        let mut o = plan(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        o.lock().map_err(|e| format!("{}: {e}", path.display()))?;
+        Ok(o)
+    }
+
+    /// The path as given.
+    pub fn path(&self) -> &Path {
+        &self.given
+    }
+
+    /// True when the path is written as a stream (not a regular file).
+    pub fn is_stream(&self) -> bool {
+        self.dest == Dest::Stream
+    }
+
+    fn same_file(&self, other: &Output) -> bool {
+        match (&self.dest, &other.dest) {
+            (Dest::Replace(a), Dest::Replace(b)) => a == b,
+            (Dest::Stream, Dest::Stream) => {
+                let key = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_owned());
+                key(&self.given) == key(&other.given)
+            }
+            _ => false,
+        }
+    }
+
+    fn lock(&mut self) -> Result<(), String> {
+        if let Dest::Replace(target) = &self.dest {
+            self.lock = Some(LockRef::acquire(&beside(target, ".lock"))?);
+        }
+        Ok(())
+    }
+
+    /// Write `bytes`: atomically (temporary file, rename) for a regular file, as a stream
+    /// otherwise.
+    ///
+    /// # Errors
+    /// A message naming the file.
+    pub fn write(&self, bytes: &[u8]) -> Result<(), String> {
+        match &self.dest {
+            Dest::Stream => {
+                let mut f = open_stream(&self.given)?;
+                std::io::Write::write_all(&mut f, bytes)
+                    .and_then(|()| std::io::Write::flush(&mut f))
+                    .map_err(|e| format!("cannot write {}: {e}", self.given.display()))
+            }
+            Dest::Replace(target) => {
+                let tmp = beside(target, &format!(".tmp{}", std::process::id()));
+                std::fs::write(&tmp, bytes).map_err(|e| {
+                    let _ = std::fs::remove_file(&tmp);
+                    format!("cannot write {}: {e}", tmp.display())
+                })?;
+                keep_permissions(target, &tmp);
+                move_into_place(&tmp, target).inspect_err(|_| {
+                    let _ = std::fs::remove_file(&tmp);
+                })
+            }
+        }
+    }
+}
+
+/// Resolve `path` to where it is written: symlinks followed (their target is replaced,
+/// the link kept), the parent folder created when missing, a file descriptor or any file
+/// that is not a regular one taken as a stream.
+fn plan(path: &Path) -> Result<Output, String> {
+    let text = path.as_os_str().to_string_lossy();
+    if text.is_empty() {
+        return Err("an empty path".into());
+    }
+    if text.ends_with('/') || text.ends_with(std::path::MAIN_SEPARATOR) {
+        return Err("names a folder; give a file name".into());
+    }
+    let output = |dest| Output {
+        given: path.to_owned(),
+        dest,
+        lock: None,
+    };
+    let mut p = std::path::absolute(path).map_err(|e| e.to_string())?;
+    for _ in 0..40 {
+        let name = p
+            .file_name()
+            .ok_or_else(|| "is not a file name".to_owned())?
+            .to_owned();
+        let parent = p
+            .parent()
+            .map_or_else(|| PathBuf::from("/"), Path::to_path_buf);
+        if std::fs::symlink_metadata(&parent).is_err() {
+            std::fs::create_dir_all(&parent)
+                .map_err(|e| format!("cannot create the folder {}: {e}", parent.display()))?;
+        }
+        let parent = std::fs::canonicalize(&parent)
+            .map_err(|e| format!("cannot resolve the folder {}: {e}", parent.display()))?;
+        if !parent.is_dir() {
+            return Err(format!("{} is not a folder", parent.display()));
+        }
+        if is_descriptor_folder(&parent) {
+            return Ok(output(Dest::Stream));
+        }
+        p = parent.join(&name);
+        let meta = match std::fs::symlink_metadata(&p) {
+            Ok(m) => m,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                return Ok(output(Dest::Replace(p)));
+            }
+            Err(e) => return Err(format!("cannot inspect {}: {e}", p.display())),
+        };
+        let kind = meta.file_type();
+        if kind.is_symlink() {
+            let link = std::fs::read_link(&p)
+                .map_err(|e| format!("cannot read the link {}: {e}", p.display()))?;
+            p = parent.join(link);
+            continue;
+        }
+        if kind.is_dir() {
+            return Err("is a folder; give a file name".into());
+        }
+        if !kind.is_file() {
+            return Ok(output(Dest::Stream));
+        }
+        if meta.permissions().readonly() {
+            return Err(format!(
+                "{} is read-only; make it writable or give another path",
+                p.display()
+            ));
+        }
+        return Ok(output(Dest::Replace(p)));
+    }
+    Err("too many levels of symbolic links".into())
+}
+
+/// `/proc/<pid>/fd` (and `/proc/self/fd`, `/dev/fd` resolved there): its entries are open
+/// file descriptors, written as streams.
+fn is_descriptor_folder(dir: &Path) -> bool {
+    dir.starts_with("/proc") && dir.file_name().is_some_and(|n| n == "fd")
+}
+
+/// Open a stream destination for writing (no truncation of a device; a FIFO blocks until
+/// a reader opens it, as with any writer).
+fn open_stream(path: &Path) -> Result<std::fs::File, String> {
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+/// A replaced file keeps its permissions (the temporary file takes them before the rename).
+fn keep_permissions(target: &Path, tmp: &Path) {
+    if let Ok(m) = std::fs::metadata(target) {
+        let _ = std::fs::set_permissions(tmp, m.permissions());
+    }
+}
+
+/// `.NAME<suffix>` in the folder of `target`.
+fn beside(target: &Path, suffix: &str) -> PathBuf {
+    let mut name = std::ffi::OsString::from(".");
+    name.push(target.file_name().unwrap_or_default());
+    name.push(suffix);
+    target.with_file_name(name)
+}
+
+/// The advisory locks this process holds, by lock-file path, with a count so that a
+/// reserved output written later by [`write_atomic`] reuses the reservation's lock.
+static LOCKS: Mutex<Option<HashMap<PathBuf, (usize, std::fs::File)>>> = Mutex::new(None);
+
+/// One use of a held lock; the last one dropped removes the lock file and releases it.
+#[derive(Debug)]
+struct LockRef {
+    path: PathBuf,
+}
+
+impl LockRef {
+    fn acquire(path: &Path) -> Result<LockRef, String> {
+        let mut locks = LOCKS.lock().unwrap_or_else(PoisonError::into_inner);
+        let map = locks.get_or_insert_with(HashMap::new);
+        if let Some((count, _)) = map.get_mut(path) {
+            *count += 1;
+            return Ok(LockRef {
+                path: path.to_owned(),
+            });
+        }
+        let file = lock_file(path)?;
+        map.insert(path.to_owned(), (1, file));
+        Ok(LockRef {
+            path: path.to_owned(),
+        })
+    }
+}
+
+impl Drop for LockRef {
+    fn drop(&mut self) {
+        let mut locks = LOCKS.lock().unwrap_or_else(PoisonError::into_inner);
+        let Some(map) = locks.as_mut() else { return };
+        if let Some((count, _)) = map.get_mut(&self.path) {
+            *count -= 1;
+            if *count == 0 {
+                // Removed while still locked, then released: a process that opened the
+                // old file sees it is no longer the one at the path ([`lock_file`]).
+                let _ = std::fs::remove_file(&self.path);
+                map.remove(&self.path);
+            }
+        }
+    }
+}
+
+/// Create (or open) the lock file, lock it exclusively without waiting, check that it is
+/// still the file at `path` (another process may have removed it meanwhile) and write the
+/// pid into it.
+fn lock_file(path: &Path) -> Result<std::fs::File, String> {
+    use std::io::Write as _;
+    for _ in 0..100 {
+        let mut file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(path)
+            .map_err(|e| {
+                format!(
+                    "cannot write in the folder {}: {e}",
+                    path.parent().unwrap_or(Path::new(".")).display()
+                )
+            })?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let pid = std::fs::read_to_string(path).unwrap_or_default();
+                let pid = pid.trim();
+                let who = if pid.is_empty() {
+                    "another kanegen process".to_owned()
+                } else {
+                    format!("another kanegen process (pid {pid})")
+                };
+                return Err(format!(
+                    "{who} is writing this file (lock {}); wait for it to finish or give \
+                     another path",
+                    path.display()
+                ));
+            }
+            Err(std::fs::TryLockError::Error(e)) => {
+                return Err(format!("cannot lock {}: {e}", path.display()));
+            }
+        }
+        if !same_inode(&file, path) {
+            continue;
+        }
+        let _ = file.set_len(0);
+        let _ = write!(file, "{}", std::process::id());
+        return Ok(file);
+    }
+    Err(format!(
+        "cannot lock {}: it keeps being replaced",
+        path.display()
+    ))
+}
+
+#[cfg(unix)]
+fn same_inode(file: &std::fs::File, path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt as _;
+    match (file.metadata(), std::fs::metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+#[cfg(not(unix))]
+fn same_inode(_: &std::fs::File, path: &Path) -> bool {
+    path.exists()
+}
+
+/// Write `bytes` to `path` by [`Output`]'s rules: atomically (temporary file beside the
+/// file, symlinks followed, then rename), a special file as a stream; the parent folder is
+/// created if needed, and the file locked while it is written.
 ///
 /// # Errors
 /// A message naming the file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
-    let tmp = temporary_beside(path)?;
-    std::fs::write(&tmp, bytes).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        format!("cannot write {}: {e}", tmp.display())
-    })?;
-    move_into_place(&tmp, path).inspect_err(|_| {
-        let _ = std::fs::remove_file(&tmp);
-    })
+    Output::open(path)?.write(bytes)
 }
 
 /// Rename the finished `tmp` to `path`. An existing file at `path` is first moved aside
@@ -38,10 +411,7 @@ fn move_into_place(tmp: &Path, path: &Path) -> Result<(), String> {
     if !existing {
         return std::fs::rename(tmp, path).map_err(fail);
     }
-    let mut old_name = std::ffi::OsString::from(".");
-    old_name.push(path.file_name().unwrap_or_default());
-    old_name.push(format!(".old{}", std::process::id()));
-    let old = path.with_file_name(old_name);
+    let old = beside(path, &format!(".old{}", std::process::id()));
     if std::fs::rename(path, &old).is_err() {
         // Cannot move it aside (permissions, say): replace it in one rename.
         return std::fs::rename(tmp, path).map_err(fail);
@@ -54,31 +424,15 @@ fn move_into_place(tmp: &Path, path: &Path) -> Result<(), String> {
     Ok(())
 }
 
-/// The temporary file beside `path` that [`write_atomic`] and [`CsvStream`] write first:
-/// `.NAME.tmpPID` in the same folder (created if needed).
-fn temporary_beside(path: &Path) -> Result<PathBuf, String> {
-    let parent = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .map_or_else(|| PathBuf::from("."), Path::to_path_buf);
-    std::fs::create_dir_all(&parent)
-        .map_err(|e| format!("cannot create folder {}: {e}", parent.display()))?;
-    let name = path
-        .file_name()
-        .ok_or_else(|| format!("{} is not a file name", path.display()))?;
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(name);
-    tmp_name.push(format!(".tmp{}", std::process::id()));
-    Ok(parent.join(tmp_name))
-}
-
-/// A CSV file written row by row as a run computes them: into a temporary file in the
-/// destination folder, renamed into place by [`CsvStream::finish`]. Dropped unfinished
-/// (an error, a panic unwinding), it removes the temporary file, so none is left behind;
-/// only complete rows are ever written.
+/// A CSV file written row by row as a run computes them: for a regular file into a
+/// temporary file beside it, renamed into place by [`CsvStream::finish`]; for a special
+/// file (device, FIFO, descriptor) straight into it. Dropped unfinished (an error, a
+/// panic unwinding), it removes its temporary file, so none is left behind; only complete
+/// rows are ever written.
 pub struct CsvStream {
-    path: PathBuf,
-    tmp: PathBuf,
+    output: Output,
+    /// The temporary file (a regular destination only).
+    tmp: Option<PathBuf>,
     writer: Option<std::io::BufWriter<std::fs::File>>,
     columns: usize,
     rows: u64,
@@ -88,16 +442,24 @@ pub struct CsvStream {
 }
 
 impl CsvStream {
-    /// Create the temporary file beside `path` and write the header.
+    /// Open `path` by [`Output`]'s rules (locking it) and write the header.
     ///
     /// # Errors
     /// A message naming the file.
     pub fn create<H: AsRef<str>>(path: &Path, header: &[H]) -> Result<CsvStream, String> {
-        let tmp = temporary_beside(path)?;
-        let file = std::fs::File::create(&tmp)
-            .map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
+        let output = Output::open(path)?;
+        let (tmp, file) = match &output.dest {
+            Dest::Stream => (None, open_stream(path)?),
+            Dest::Replace(target) => {
+                let tmp = beside(target, &format!(".tmp{}", std::process::id()));
+                let file = std::fs::File::create(&tmp)
+                    .map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
+                keep_permissions(target, &tmp);
+                (Some(tmp), file)
+            }
+        };
         let mut stream = CsvStream {
-            path: path.to_path_buf(),
+            output,
             tmp,
             writer: Some(std::io::BufWriter::with_capacity(1 << 16, file)),
             columns: header.len(),
@@ -116,7 +478,8 @@ impl CsvStream {
     }
 
     fn error(&self, e: &dyn std::fmt::Display) -> String {
-        format!("cannot write {}: {e}", self.tmp.display())
+        let p = self.tmp.as_deref().unwrap_or(&self.output.given);
+        format!("cannot write {}: {e}", p.display())
     }
 
     /// Append one row (shortest round-trip numbers, as [`Table::to_csv`]).
@@ -151,12 +514,42 @@ impl CsvStream {
         Ok(())
     }
 
+    /// Append rows of already formatted fields (text columns welcome), quoted as the
+    /// `csv` crate quotes them.
+    ///
+    /// # Errors
+    /// A row of the wrong length, or a write failure naming the file.
+    pub fn write_text_rows(&mut self, rows: &[Vec<String>]) -> Result<(), String> {
+        let mut w = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(Vec::new());
+        for r in rows {
+            if r.len() != self.columns {
+                return Err(format!(
+                    "row {} has {} values for {} columns",
+                    self.rows,
+                    r.len(),
+                    self.columns
+                ));
+            }
+            w.write_record(r).map_err(|e| e.to_string())?;
+        }
+        let text = w.into_inner().map_err(|e| e.to_string())?;
+        let r = match self.writer.as_mut() {
+            Some(w) => std::io::Write::write_all(w, &text),
+            None => Ok(()),
+        };
+        r.map_err(|e| self.error(&e))?;
+        self.rows += rows.len() as u64;
+        Ok(())
+    }
+
     /// Rows written so far (header not counted).
     pub fn rows(&self) -> u64 {
         self.rows
     }
 
-    /// Flush, close and rename the file into place.
+    /// Flush, close and rename the file into place (a stream: flush).
     ///
     /// # Errors
     /// A message naming the file (the temporary file is removed).
@@ -171,63 +564,174 @@ impl CsvStream {
             w.into_inner()
                 .map_err(|e| self.error(&e.error().to_string()))?,
         );
-        move_into_place(&self.tmp, &self.path)
+        match (&self.tmp, &self.output.dest) {
+            (Some(tmp), Dest::Replace(target)) => move_into_place(tmp, target),
+            _ => Ok(()),
+        }
     }
 }
 
 impl Drop for CsvStream {
     fn drop(&mut self) {
         // Finished streams were renamed; an unfinished one leaves nothing behind.
-        let _ = std::fs::remove_file(&self.tmp);
+        if let Some(tmp) = &self.tmp {
+            let _ = std::fs::remove_file(tmp);
+        }
     }
 }
 
-/// A bounded, thinned copy of a long series for a plot: at most about `2·cap` points in
-/// memory whatever the length of the run, keeping per bucket the first, lowest and highest
-/// point (so peaks survive) and always the last point.
+/// A bounded, shape-keeping copy of a long series for a plot: the x axis is cut into
+/// `columns` equal columns (pixel columns, in effect) and each keeps its first, lowest,
+/// highest and last point, so every peak and trough of any part of the run survives
+/// whatever the run's length. When a point falls beyond the columns, the column width
+/// doubles and neighbouring columns merge (exactly: first of the first, last of the last,
+/// the extremes of both), so the range need not be known in advance; memory is at most
+/// `4·columns` points.
 #[derive(Clone, Debug)]
 pub struct Decimator {
-    cap: usize,
-    points: Vec<(f64, f64)>,
-    last: Option<(f64, f64)>,
+    columns: usize,
+    /// Left edge of column 0, and the column width (0 until two distinct x were seen).
+    x0: Option<f64>,
+    width: f64,
+    buckets: Vec<Option<Bucket>>,
+    /// Points added.
+    count: u64,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Bucket {
+    first: (f64, f64),
+    lo: (f64, f64),
+    hi: (f64, f64),
+    last: (f64, f64),
+}
+
+impl Bucket {
+    fn of(p: (f64, f64)) -> Bucket {
+        Bucket {
+            first: p,
+            lo: p,
+            hi: p,
+            last: p,
+        }
+    }
+
+    fn push(&mut self, p: (f64, f64)) {
+        if p.1 < self.lo.1 || self.lo.1.is_nan() {
+            self.lo = p;
+        }
+        if p.1 > self.hi.1 || self.hi.1.is_nan() {
+            self.hi = p;
+        }
+        self.last = p;
+    }
+
+    fn merge(self, later: Bucket) -> Bucket {
+        let mut b = self;
+        b.push(later.lo);
+        b.push(later.hi);
+        b.last = later.last;
+        b
+    }
+
+    fn points(&self, out: &mut Vec<(f64, f64)>) {
+        let mut four = [self.first, self.lo, self.hi, self.last];
+        four.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for p in four {
+            if out.last() != Some(&p) {
+                out.push(p);
+            }
+        }
+    }
 }
 
 impl Decimator {
-    /// Keep about `cap` points (at least 6).
+    /// Keep about `cap` points (at least 8): `cap/4` columns over the x range seen.
     pub fn new(cap: usize) -> Decimator {
+        let columns = (cap / 4).max(2);
         Decimator {
-            cap: cap.max(6),
-            points: Vec::new(),
-            last: None,
+            columns,
+            x0: None,
+            width: 0.0,
+            buckets: vec![None; columns],
+            count: 0,
         }
     }
 
-    /// Add a point.
+    /// As [`Decimator::new`] with the x range known in advance (`from..to`, e.g. a run's
+    /// 0..t_end): the columns start at their final width.
+    pub fn over(cap: usize, from: f64, to: f64) -> Decimator {
+        let mut d = Decimator::new(cap);
+        if from.is_finite() && to.is_finite() && to > from {
+            d.x0 = Some(from);
+            // A hair wider so that `to` falls in the last column.
+            d.width = (to - from) / d.columns as f64 * (1.0 + 1e-12);
+        }
+        d
+    }
+
+    /// Add a point (x should not decrease; an x before the first column joins column 0).
     pub fn push(&mut self, p: (f64, f64)) {
-        self.points.push(p);
-        self.last = Some(p);
-        if self.points.len() >= 2 * self.cap {
-            self.points = thin(std::mem::take(&mut self.points), self.cap);
+        if !p.0.is_finite() {
+            return;
+        }
+        self.count += 1;
+        let x0 = *self.x0.get_or_insert(p.0);
+        if self.width == 0.0 {
+            if p.0 > x0 {
+                // The first step sets a width; doubling widens it as the run goes on.
+                self.width = (p.0 - x0) * 2.0;
+            } else {
+                Self::add(&mut self.buckets[0], p);
+                return;
+            }
+        }
+        let mut k = ((p.0 - x0) / self.width).floor().max(0.0);
+        while k >= self.columns as f64 {
+            self.double();
+            k = ((p.0 - x0) / self.width).floor().max(0.0);
+        }
+        Self::add(&mut self.buckets[k as usize], p);
+    }
+
+    fn add(b: &mut Option<Bucket>, p: (f64, f64)) {
+        match b {
+            Some(b) => b.push(p),
+            None => *b = Some(Bucket::of(p)),
         }
     }
 
-    /// Points held now (bounded by about `2·cap`).
+    fn double(&mut self) {
+        let n = self.columns;
+        let mut merged = vec![None; n];
+        for (i, slot) in merged.iter_mut().enumerate().take(n.div_ceil(2)) {
+            let a = self.buckets.get(2 * i).copied().flatten();
+            let b = self.buckets.get(2 * i + 1).copied().flatten();
+            *slot = match (a, b) {
+                (Some(a), Some(b)) => Some(a.merge(b)),
+                (a, b) => a.or(b),
+            };
+        }
+        self.buckets = merged;
+        self.width *= 2.0;
+    }
+
+    /// Points added.
     pub fn len(&self) -> usize {
-        self.points.len()
+        self.count as usize
     }
 
     /// True when no point was added.
     pub fn is_empty(&self) -> bool {
-        self.points.is_empty()
+        self.count == 0
     }
 
-    /// The thinned series, ending with the last point added.
+    /// The kept points in x order: per column its first, lowest, highest and last point
+    /// (the very first and last points added among them).
     pub fn points(&self) -> Vec<(f64, f64)> {
-        let mut out = thin(self.points.clone(), self.cap);
-        if let Some(l) = self.last
-            && out.last() != Some(&l)
-        {
-            out.push(l);
+        let mut out = Vec::with_capacity(4 * self.columns);
+        for b in self.buckets.iter().flatten() {
+            b.points(&mut out);
         }
         out
     }
@@ -387,29 +891,34 @@ impl Series {
     }
 }
 
-/// Keep at most ~`max` points: per bucket the first, minimum and maximum.
+/// Keep at most ~`max` points of a series, keeping its shape: for x in increasing order,
+/// per column of x ([`Decimator`]) the first, lowest, highest and last point; otherwise
+/// per run of consecutive points the first, lowest and highest.
 fn thin(points: Vec<(f64, f64)>, max: usize) -> Vec<(f64, f64)> {
-    if points.len() <= max || max < 6 {
+    if points.len() <= max || max < 8 {
         return points;
+    }
+    let ordered = points.windows(2).all(|w| w[0].0 <= w[1].0);
+    let finite = points.iter().all(|p| p.0.is_finite());
+    if ordered && finite {
+        let (from, to) = (points[0].0, points[points.len() - 1].0);
+        let mut d = Decimator::over(max, from, to);
+        for &p in &points {
+            d.push(p);
+        }
+        return d.points();
     }
     let bucket = points.len().div_ceil(max / 3);
     let mut out = Vec::with_capacity(max + 3);
     for chunk in points.chunks(bucket) {
-        let lo = chunk
-            .iter()
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .copied()
-            .unwrap_or(chunk[0]);
-        let hi = chunk
-            .iter()
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-            .copied()
-            .unwrap_or(chunk[0]);
-        let mut three = [chunk[0], lo, hi];
-        three.sort_by(|a, b| a.0.total_cmp(&b.0));
-        for p in three {
-            if out.last() != Some(&p) {
-                out.push(p);
+        let index = |pick: fn(f64, f64) -> bool| {
+            (0..chunk.len()).fold(0, |k, i| if pick(chunk[i].1, chunk[k].1) { i } else { k })
+        };
+        let mut three = [0, index(|a, b| a < b), index(|a, b| a > b)];
+        three.sort_unstable();
+        for i in three {
+            if out.last() != Some(&chunk[i]) {
+                out.push(chunk[i]);
             }
         }
     }
