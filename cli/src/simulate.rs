@@ -87,26 +87,38 @@ pub struct RunStats {
     pub tip: Decimator,
     /// (t, ω), thinned.
     pub omega: Decimator,
+    /// (t, τ), thinned (the `torque` column).
+    pub torque: Decimator,
+    /// Some row had a nonzero torque.
+    pub torqued: bool,
 }
 
 impl Default for RunStats {
     fn default() -> Self {
+        RunStats::over(f64::NAN)
+    }
+}
+
+impl RunStats {
+    /// Statistics of a run over 0..`t_end`: the plot series keep, per pixel column of
+    /// that range, the first, lowest, highest and last point ([`Decimator::over`]).
+    pub fn over(t_end: f64) -> Self {
         RunStats {
             rows: 0,
             max_tip: 0.0,
             last_tip: f64::NAN,
             energy: Drift::default(),
             momentum: Drift::default(),
-            tip: Decimator::new(PLOT_POINTS),
-            omega: Decimator::new(PLOT_POINTS),
+            tip: Decimator::over(PLOT_POINTS, 0.0, t_end),
+            omega: Decimator::over(PLOT_POINTS, 0.0, t_end),
+            torque: Decimator::over(PLOT_POINTS, 0.0, t_end),
+            torqued: false,
         }
     }
-}
 
-impl RunStats {
     /// Take one row `t, omega, tip, energy, momentum, …`.
     fn push(&mut self, row: &[f64]) {
-        let [t, omega, tip, energy, momentum, ..] = *row else {
+        let [t, omega, tip, energy, momentum, torque, ..] = *row else {
             return;
         };
         self.rows += 1;
@@ -116,6 +128,8 @@ impl RunStats {
         self.momentum.push(momentum);
         self.tip.push((t, tip));
         self.omega.push((t, omega));
+        self.torque.push((t, torque));
+        self.torqued |= torque.is_finite() && torque != 0.0;
     }
 }
 
@@ -272,6 +286,7 @@ impl SimResult {
         let series = |name: &str| -> Vec<(f64, f64)> {
             match name {
                 "tip" => self.stats.tip.points(),
+                "torque" => self.stats.torque.points(),
                 _ => self.stats.omega.points(),
             }
         };
@@ -289,13 +304,12 @@ impl SimResult {
             series: vec![Series::line("tip", series("tip"), PLOT_POINTS)],
             log: (false, false),
         }];
-        let torque = self.table.column("torque").unwrap_or_default();
-        if free_hub && torque.iter().any(|v| v.is_finite() && *v != 0.0) {
+        if free_hub && self.stats.torqued {
             panels.push(Panel {
                 title: "hub torque".into(),
                 x_label: "t [s]".into(),
                 y_label: "τ [N m]".into(),
-                series: vec![Series::line("torque", series("torque"), 4000)],
+                series: vec![Series::line("torque", series("torque"), PLOT_POINTS)],
                 log: (false, false),
             });
         }
@@ -369,6 +383,31 @@ pub fn resolve(
         integrate::IntegrateError::UnknownIntegrator { name: name.clone() }.to_string()
     })?;
     let adaptive = method.is_adaptive();
+    // A method's own parameter given to another method would be silently ignored.
+    for (flag, given, owner) in [
+        (
+            "--theta",
+            o.theta.is_some(),
+            kanegen_runtime::Method::WilsonTheta,
+        ),
+        (
+            "--rho-inf",
+            o.rho_inf.is_some(),
+            kanegen_runtime::Method::GeneralizedAlpha,
+        ),
+        (
+            "--hht-alpha",
+            o.hht_alpha.is_some(),
+            kanegen_runtime::Method::Hht,
+        ),
+    ] {
+        if given && method != owner {
+            return Err(format!(
+                "{flag} is a parameter of `{owner}`; `{name}` does not use it (drop it, or use \
+                 --integrator {owner})"
+            ));
+        }
+    }
     if adaptive && o.step.is_some() {
         return Err(format!(
             "--step is for fixed-step methods; `{name}` is adaptive: use --rtol/--atol"
@@ -377,6 +416,24 @@ pub fn resolve(
     if !adaptive && (o.rtol.is_some() || o.atol.is_some()) {
         return Err(format!(
             "--rtol/--atol are for adaptive methods; `{name}` takes a fixed --step"
+        ));
+    }
+    for (flag, key, value) in [
+        ("--t-end", "simulation.t_end", o.t_end),
+        ("--step", "simulation.step", o.step),
+        ("--rtol", "simulation.rtol", o.rtol),
+        ("--atol", "simulation.atol", o.atol),
+    ] {
+        if let Some(x) = value {
+            check_flag(flag, key, x)?;
+        }
+    }
+    if let Some(dt) = o.dt_out
+        && !(dt.is_finite() && dt > 0.0)
+    {
+        return Err(format!(
+            "--dt-out {}: must be a finite number > 0 (s)",
+            number_text(dt)
         ));
     }
     let t_end = o.t_end.unwrap_or(info.simulation.t_end);
@@ -389,6 +446,36 @@ pub fn resolve(
         format!("h = {:e} s", s.step)
     };
     Ok((name, s, t_end, setting))
+}
+
+/// Check a flag's value against the rule of the model-file key it overrides (the key
+/// schema, [`kanegen_core::schema`]): the same bound and range, the message naming the flag.
+///
+/// # Errors
+/// The value outside the bound or range, with what is allowed.
+pub fn check_flag(flag: &str, key: &str, x: f64) -> Result<(), String> {
+    let k = kanegen_core::schema::key(key);
+    let kanegen_core::schema::Value::Number(rule) = k.value else {
+        return Ok(());
+    };
+    if !rule.accepts(x) {
+        return Err(format!(
+            "{flag} {}: {}",
+            number_text(x),
+            rule.describe(k.unit)
+        ));
+    }
+    match rule.outside(x, k.unit) {
+        Some(why) => Err(format!("{flag} {}: {why}", number_text(x))),
+        None => Ok(()),
+    }
+}
+
+/// A number as a message shows it: the shorter of the plain and the exponent form (as
+/// one would type it: `-1e-3`, `0.01`, `1e10`).
+pub fn number_text(x: f64) -> String {
+    let (plain, exp) = (format!("{x}"), format!("{x:e}"));
+    if exp.len() < plain.len() { exp } else { plain }
 }
 
 /// Run a model, keeping every row in [`SimResult::table`].
@@ -562,7 +649,12 @@ fn stream(
     let mut integ = integrate::by_name(&name, &settings).map_err(|e| e.to_string())?;
     let output = match o.dt_out {
         Some(dt) if dt.is_finite() && dt > 0.0 => OutputSpec::Interval(dt),
-        Some(dt) => return Err(format!("--dt-out must be a finite number > 0, got {dt}")),
+        Some(dt) => {
+            return Err(format!(
+                "--dt-out {}: must be a finite number > 0 (s)",
+                number_text(dt)
+            ));
+        }
         None => OutputSpec::Steps,
     };
     let run = Run::new(t_end, output);
@@ -603,6 +695,21 @@ fn stream(
     };
     let interrupted_by = |stop: Option<&AtomicBool>| stop.is_some_and(|f| f.load(Ordering::SeqCst));
     let mut interrupted = false;
+    // The time of the last row handed out: with --dt-out not dividing t_end the driver's
+    // last sample falls short of t_end, and the final state is added as a row of its own.
+    let mut last_t = f64::NEG_INFINITY;
+    let final_row_missing = |report: &Result<Report, _>, last_t: f64, t: f64| {
+        let dt = o.dt_out.unwrap_or(0.0);
+        dt > 0.0
+            && matches!(
+                report,
+                Ok(Report {
+                    outcome: Outcome::Completed,
+                    ..
+                })
+            )
+            && t > last_t + 1e-9 * dt
+    };
     let (report, stats, sink_error) = if threaded {
         // The integrating thread fills batches of (t, q…, u…); the row thread turns them
         // into rows and hands the emptied batches back for reuse.
@@ -616,7 +723,7 @@ fn stream(
             let failed = &failed;
             let rows = scope.spawn(move || {
                 let mut maker = RowMaker::new(model);
-                let mut stats = RunStats::default();
+                let mut stats = RunStats::over(t_end);
                 let mut error = None;
                 // Each row of a batch to the statistics and the sink, until the sink fails.
                 let mut take = |rows: &[f64], stats: &mut RunStats, error: &mut Option<String>| {
@@ -654,6 +761,7 @@ fn stream(
             let mut own_rows = RowMaker::new(model);
             let mut hang_up = false;
             let mut observer = |t: f64, q: &[f64], u: &[f64]| {
+                last_t = t;
                 batch.push(t);
                 batch.extend_from_slice(q);
                 batch.extend_from_slice(u);
@@ -690,6 +798,11 @@ fn stream(
                 &mut observer,
                 Some(&mut progress),
             );
+            if final_row_missing(&report, last_t, integ.t()) {
+                batch.push(integ.t());
+                batch.extend_from_slice(integ.q());
+                batch.extend_from_slice(integ.u());
+            }
             if !batch.is_empty() {
                 // The last states: their rows made here, while the row thread finishes
                 // what it has.
@@ -704,9 +817,10 @@ fn stream(
         })
     } else {
         let mut maker = RowMaker::new(model);
-        let mut stats = RunStats::default();
+        let mut stats = RunStats::over(t_end);
         let mut sink_error = None;
         let mut observer = |t: f64, q: &[f64], u: &[f64]| {
+            last_t = t;
             let row = maker.make(t, q, u);
             stats.push(row);
             if let Err(e) = sink(row) {
@@ -726,6 +840,13 @@ fn stream(
             &mut observer,
             Some(&mut progress),
         );
+        if final_row_missing(&report, last_t, integ.t()) {
+            let row = maker.make(integ.t(), integ.q(), integ.u());
+            stats.push(row);
+            if let Err(e) = sink(row) {
+                sink_error = Some(e);
+            }
+        }
         (report, stats, sink_error)
     };
     let report = report.map_err(|e| format!("{}: integration failed: {e}", info.name))?;
