@@ -38,6 +38,27 @@ pub struct Setting {
     pub value: String,
 }
 
+impl Setting {
+    /// A number in the value too large for an f64 (`1e400`): TOML refuses it, and the
+    /// model file's validation would call the value a string.
+    fn overflow(&self) -> Option<String> {
+        let t = self
+            .value
+            .trim_matches(|c| c == '[' || c == ']')
+            .split(',')
+            .map(str::trim)
+            .find(|t| {
+                t.starts_with(|c: char| c.is_ascii_digit() || "+-.".contains(c))
+                    && t.parse::<f64>().is_ok_and(|x| x.is_infinite())
+            })?;
+        Some(format!(
+            "--set {}={}: {t} overflows a 64-bit float (the largest finite value is about \
+             1.8e308)",
+            self.key, self.value
+        ))
+    }
+}
+
 impl std::str::FromStr for Setting {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
@@ -51,6 +72,44 @@ impl std::str::FromStr for Setting {
             )),
         }
     }
+}
+
+/// Largest model file read, bytes (1 MiB; the largest model of `models/` is a few kB):
+/// anything larger is refused before it is read whole.
+pub const MAX_MODEL_FILE_BYTES: u64 = 1 << 20;
+
+/// The bytes of a model file, refusing a folder and anything above
+/// [`MAX_MODEL_FILE_BYTES`] — by its size when it is a regular file, before reading it;
+/// by reading at most one byte more otherwise (`/dev/zero`, a FIFO).
+///
+/// # Errors
+/// A message naming the file and the limit.
+pub fn read_model_file(path: &Path) -> Result<Vec<u8>, String> {
+    use std::io::Read as _;
+    let fail = |why: String| format!("cannot read model file {}: {why}", path.display());
+    let file = std::fs::File::open(path).map_err(|e| fail(e.to_string()))?;
+    let meta = file.metadata().map_err(|e| fail(e.to_string()))?;
+    if meta.is_dir() {
+        return Err(fail("it is a folder".into()));
+    }
+    let too_big = |what: String| {
+        format!(
+            "model file {}: {what} the {} MiB limit of a model file",
+            path.display(),
+            MAX_MODEL_FILE_BYTES >> 20
+        )
+    };
+    if meta.is_file() && meta.len() > MAX_MODEL_FILE_BYTES {
+        return Err(too_big(format!("{} bytes, more than", meta.len())));
+    }
+    let mut bytes = Vec::new();
+    file.take(MAX_MODEL_FILE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| fail(e.to_string()))?;
+    if bytes.len() as u64 > MAX_MODEL_FILE_BYTES {
+        return Err(too_big("more than".into()));
+    }
+    Ok(bytes)
 }
 
 /// How a key may be set.
@@ -131,8 +190,13 @@ impl<'a> Loaded<'a> {
                 source: m.info().source.map(|(p, t)| (p.to_owned(), t.to_owned())),
             });
         }
-        let text = std::fs::read_to_string(arg)
-            .map_err(|e| format!("cannot read model file {arg}: {e}"))?;
+        let text = String::from_utf8(read_model_file(Path::new(arg))?).map_err(|e| {
+            format!(
+                "model file {arg}: not valid UTF-8 (at byte {}); a TOML model file must be UTF-8 \
+                 text",
+                e.utf8_error().valid_up_to()
+            )
+        })?;
         let label = arg.replace('\\', "/");
         let spec = kanegen_codegen::model::parse_model(&label, &text).map_err(errors)?;
         if let Ok(m) = models.find(&spec.name)
@@ -181,6 +245,17 @@ impl<'a> Loaded<'a> {
             .as_ref()
             .ok_or_else(|| format!("model `{name}` carries no model file to apply --set to"))?;
         let listed = self.runtime_keys();
+        for (i, s) in sets.iter().enumerate() {
+            if let Some(e) = s.overflow() {
+                return Err(e);
+            }
+            if let Some(first) = sets[..i].iter().find(|f| f.key == s.key) {
+                return Err(format!(
+                    "--set {} is given twice ({}={} and {}={}); give each key once",
+                    s.key, first.key, first.value, s.key, s.value
+                ));
+            }
+        }
         for s in sets {
             let kind = if listed.iter().any(|k| *k == s.key) {
                 KeyKind::Runtime
