@@ -23,6 +23,7 @@ fn args(threads: usize) -> SweepArgs {
         plot: None,
         metric: "residual_tip".into(),
         log_y: false,
+        force: false,
     }
 }
 

@@ -392,6 +392,7 @@ fn sweep_rows_equal_single_runs() {
         plot: None,
         metric: "residual_tip".into(),
         log_y: false,
+        force: false,
     };
     let rows = kanegen_cli::sweep::run(&reg, &args, false).unwrap();
     assert_eq!(rows.len(), 3);

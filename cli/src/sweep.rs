@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::output::{Panel, Series};
+use crate::output::{Decimator, Panel, Series};
 use crate::registry::Registry;
 use crate::scene::{Loaded, Setting};
 use crate::simulate::{SimOptions, SimResult};
@@ -56,16 +56,16 @@ pub struct SweepArgs {
     #[arg(long)]
     pub integrator: Option<String>,
     /// Fixed step, s.
-    #[arg(long, conflicts_with_all = ["rtol", "atol"])]
+    #[arg(long, conflicts_with_all = ["rtol", "atol"], allow_hyphen_values = true)]
     pub step: Option<f64>,
     /// Relative tolerance (adaptive methods).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub rtol: Option<f64>,
     /// Absolute tolerance (adaptive methods).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub atol: Option<f64>,
     /// End time, s.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub t_end: Option<f64>,
     /// CSV output: the varied keys, then max_tip, residual_tip, diverged, t_diverged,
     /// final_theta, final_omega, steps, wall_s.
@@ -81,15 +81,40 @@ pub struct SweepArgs {
     /// Logarithmic metric axis in the plot.
     #[arg(long)]
     pub log_y: bool,
+    /// Run a grid of more than 10 000 runs (models × points; refused without it, with
+    /// the estimate).
+    #[arg(long)]
+    pub force: bool,
 }
 
-/// One `--vary KEY=FROM:TO:N`.
+/// One `--vary KEY=FROM:TO:N`: N values from FROM to TO, ends included, computed when
+/// needed ([`Vary::value`]), so a grid of any size takes no memory.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Vary {
     /// The key as spelled.
     pub key: String,
-    /// The N values, FROM and TO included.
-    pub values: Vec<f64>,
+    /// FROM.
+    pub from: f64,
+    /// TO.
+    pub to: f64,
+    /// N ≥ 2.
+    pub n: u64,
+}
+
+impl Vary {
+    /// The `i`-th value (`i < n`): FROM + (TO − FROM) i/(N − 1), TO exactly at the end.
+    pub fn value(&self, i: u64) -> f64 {
+        if i + 1 >= self.n {
+            self.to
+        } else {
+            self.from + (self.to - self.from) * i as f64 / (self.n - 1) as f64
+        }
+    }
+
+    /// The N values (for small N).
+    pub fn values(&self) -> Vec<f64> {
+        (0..self.n).map(|i| self.value(i)).collect()
+    }
 }
 
 impl std::str::FromStr for Vary {
@@ -111,7 +136,7 @@ impl std::str::FromStr for Vary {
                 .ok_or_else(|| bad(&format!("{what} `{v}` is not a finite number")))
         };
         let (from, to) = (num(from, "FROM")?, num(to, "TO")?);
-        let n: usize = n
+        let n: u64 = n
             .trim()
             .parse()
             .map_err(|_| bad(&format!("N `{n}` is not a whole number")))?;
@@ -123,18 +148,11 @@ impl std::str::FromStr for Vary {
                 "FROM = TO: the range is empty (use --set for a single value)",
             ));
         }
-        let values = (0..n)
-            .map(|i| {
-                if i + 1 == n {
-                    to
-                } else {
-                    from + (to - from) * i as f64 / (n - 1) as f64
-                }
-            })
-            .collect();
         Ok(Vary {
             key: key.trim().to_owned(),
-            values,
+            from,
+            to,
+            n,
         })
     }
 }
@@ -181,36 +199,68 @@ impl Row {
     }
 }
 
-/// The metrics of one finished run (`t_end`: the run's end time).
-pub fn row_of(r: &SimResult, model: &dyn kanegen_runtime::Model, t_end: f64) -> Row {
-    let t = r.table.column("t").unwrap_or_default();
-    let tip = r.table.column("tip").unwrap_or_default();
-    let omega = r.table.column("omega").unwrap_or_default();
+/// What a point's row needs from its run, taken row by row as the run streams (memory
+/// independent of the run's length): max |tip| over the last quarter, the last row's t,
+/// θ and ω.
+struct PointStats {
+    from: f64,
+    theta: Option<usize>,
+    residual: f64,
+    last_t: f64,
+    last_theta: f64,
+    last_omega: f64,
+}
+
+impl PointStats {
+    fn new(model: &dyn kanegen_runtime::Model, t_end: f64) -> Self {
+        let theta = crate::simulate::header(model)
+            .iter()
+            .position(|h| h == "theta");
+        PointStats {
+            from: 0.75 * t_end,
+            theta,
+            residual: 0.0,
+            last_t: 0.0,
+            last_theta: f64::NAN,
+            last_omega: f64::NAN,
+        }
+    }
+
+    /// One row `t, omega, tip, …`.
+    fn push(&mut self, row: &[f64]) {
+        let [t, omega, tip, ..] = *row else { return };
+        if t >= self.from {
+            self.residual = self.residual.max(tip.abs());
+        }
+        self.last_t = t;
+        self.last_omega = omega;
+        if let Some(i) = self.theta {
+            self.last_theta = row.get(i).copied().unwrap_or(f64::NAN);
+        }
+    }
+}
+
+/// The metrics of one finished run.
+fn row_of(r: &SimResult, p: &PointStats, model: &dyn kanegen_runtime::Model) -> Row {
     let diverged = r.diverged();
     let t_diverged = match r.report.outcome {
         kanegen_runtime::integrate::Outcome::Diverged { t, .. } => Some(t),
         _ => None,
     };
-    let residual_tip = (!diverged).then(|| residual_tip(&t, &tip, t_end));
-    let t_last = t.last().copied().unwrap_or(0.0);
     let motion = model.info().motion;
     let final_theta = match motion.is_free() {
-        false => motion.hub_state(t_last).theta,
-        true => r
-            .table
-            .column("theta")
-            .and_then(|c| c.last().copied())
-            .unwrap_or(f64::NAN),
+        false => motion.hub_state(p.last_t).theta,
+        true => p.last_theta,
     };
     Row {
         model: 0,
         point: Vec::new(),
         max_tip: r.max_tip(),
-        residual_tip,
+        residual_tip: (!diverged).then_some(p.residual),
         diverged,
         t_diverged,
         final_theta,
-        final_omega: omega.last().copied().unwrap_or(f64::NAN),
+        final_omega: p.last_omega,
         steps: r.report.stats.steps,
         wall_s: r.wall.as_secs_f64(),
     }
@@ -224,22 +274,97 @@ pub fn residual_tip(t: &[f64], tip: &[f64], t_end: f64) -> f64 {
         .fold(0.0, |m, (_, v)| m.max(v.abs()))
 }
 
-/// Every point of the product grid, first key outermost.
-pub fn grid(varies: &[Vary]) -> Vec<Vec<f64>> {
-    let mut points = vec![Vec::new()];
-    for v in varies {
-        points = points
-            .into_iter()
-            .flat_map(|p| {
-                v.values.iter().map(move |x| {
-                    let mut q = p.clone();
-                    q.push(*x);
-                    q
-                })
-            })
-            .collect();
+/// Largest number of runs (models × grid points) a sweep starts without `--force`.
+pub const MAX_RUNS: u64 = 10_000;
+
+/// Largest number of curves of a sweep plot (a curve per model and combination of the
+/// varied keys after the first).
+pub const MAX_CURVES: u64 = 100;
+
+/// Points computed in parallel at a time: rows are written in grid order after each
+/// batch, so memory does not grow with the grid.
+fn batch_len(threads: usize) -> u64 {
+    (4 * threads).max(8) as u64
+}
+
+/// The grid: its keys, and the number of points (None: more than `u64` counts).
+pub struct Grid {
+    /// The `--vary`s, first key outermost.
+    pub varies: Vec<Vary>,
+    /// Models × points.
+    pub runs: Option<u64>,
+    /// Models.
+    pub models: u64,
+}
+
+impl Grid {
+    /// Parse the `--vary`s of `a` (a key varied twice, or also given by `--set`, refused).
+    ///
+    /// # Errors
+    /// A bad `--vary`, a repeated key.
+    pub fn of(a: &SweepArgs) -> Result<Grid, String> {
+        let varies: Vec<Vary> = a.vary.iter().map(|v| v.parse()).collect::<Result<_, _>>()?;
+        for (i, v) in varies.iter().enumerate() {
+            if varies[..i].iter().any(|w| w.key == v.key) {
+                return Err(format!("--vary {} is given twice", v.key));
+            }
+            if let Some(s) = a.set.iter().find(|s| s.key == v.key) {
+                return Err(format!(
+                    "--set {}={} and --vary {} both give `{}`: the --vary would override the \
+                     --set; drop one",
+                    s.key, s.value, v.key, v.key
+                ));
+            }
+        }
+        let models = a.model.len() as u64;
+        let runs = varies
+            .iter()
+            .try_fold(models, |acc, v| acc.checked_mul(v.n));
+        Ok(Grid {
+            varies,
+            runs,
+            models,
+        })
     }
-    points
+
+    /// Points per model.
+    fn points(&self) -> u64 {
+        self.runs.map_or(u64::MAX, |r| r / self.models.max(1))
+    }
+
+    /// Run `k` (model outermost, then the first key): (model index, the point's values).
+    pub fn run(&self, k: u64) -> (usize, Vec<f64>) {
+        let per_model = self.points();
+        let mut rest = k % per_model;
+        let mut point = vec![0.0; self.varies.len()];
+        for (v, x) in self.varies.iter().zip(&mut point).rev() {
+            *x = v.value(rest % v.n);
+            rest /= v.n;
+        }
+        ((k / per_model) as usize, point)
+    }
+
+    /// The 2^k corners of the grid (every key at FROM or TO; at most 256, else the two
+    /// all-FROM and all-TO corners): validated before the sweep starts, so a value out
+    /// of range at an end fails before anything is computed.
+    fn corners(&self) -> Vec<Vec<f64>> {
+        let k = self.varies.len();
+        if k > 8 {
+            return vec![
+                self.varies.iter().map(|v| v.from).collect(),
+                self.varies.iter().map(|v| v.to).collect(),
+            ];
+        }
+        (0..1u32 << k)
+            .map(|bits| {
+                self.varies
+                    .iter()
+                    .enumerate()
+                    .map(|(i, v)| if bits >> i & 1 == 1 { v.to } else { v.from })
+                    .collect()
+            })
+            .collect()
+    }
 }
 
 /// A value as `--set` text that reads back as the same float.
@@ -270,45 +395,121 @@ pub fn run_until(
     progress: bool,
     stop: Option<&AtomicBool>,
 ) -> Result<(Vec<Row>, bool), String> {
-    let varies: Vec<Vary> = a.vary.iter().map(|v| v.parse()).collect::<Result<_, _>>()?;
-    if let Some(k) = varies.iter().enumerate().find_map(|(i, v)| {
-        varies[..i]
-            .iter()
-            .any(|w| w.key == v.key)
-            .then(|| v.key.clone())
-    }) {
-        return Err(format!("--vary {k} is given twice"));
+    let mut rows = Vec::new();
+    let interrupted = run_each(models, a, progress, stop, &mut |r| {
+        rows.push(r);
+        Ok(())
+    })?;
+    Ok((rows, interrupted))
+}
+
+/// The sweep's checks before anything runs: the grid's size against [`MAX_RUNS`] (unless
+/// `--force`), the models, the options, and the grid's corners.
+fn prepare<'a>(
+    models: &Registry<'a>,
+    a: &SweepArgs,
+    opts: &SimOptions,
+) -> Result<(Grid, Vec<Loaded<'a>>), String> {
+    let grid = Grid::of(a)?;
+    match grid.runs {
+        None => {
+            return Err(format!(
+                "the grid of {} is too large to count (more than 1.8e19 runs); vary fewer \
+                 points",
+                a.vary.join(" × ")
+            ));
+        }
+        Some(runs) if runs > MAX_RUNS && !a.force => {
+            let columns = grid.varies.len() + METRICS.len() + usize::from(a.model.len() > 1);
+            return Err(format!(
+                "the grid has {runs} runs ({} model(s) × {}), more than the {MAX_RUNS} a sweep \
+                 starts without --force; its CSV would be about {} ({columns} columns × <= 24 \
+                 bytes per run); use fewer points per --vary, or pass --force to run it \
+                 (points are generated as they run: memory does not grow with the grid)",
+                grid.models,
+                grid.varies
+                    .iter()
+                    .map(|v| format!("{} {}", v.n, v.key))
+                    .collect::<Vec<_>>()
+                    .join(" × "),
+                bytes_text(runs as f64 * columns as f64 * 24.0)
+            ));
+        }
+        Some(_) => {}
     }
-    let points = grid(&varies);
     let loaded: Vec<Loaded<'_>> = a
         .model
         .iter()
         .map(|m| Loaded::open(models, m))
         .collect::<Result<_, _>>()?;
-    // Every scene validated before anything runs.
-    let mut scenes = Vec::with_capacity(loaded.len() * points.len());
-    for (mi, l) in loaded.iter().enumerate() {
-        for p in &points {
-            let mut sets = a.set.clone();
-            sets.extend(varies.iter().zip(p).map(|(v, x)| Setting {
-                key: v.key.clone(),
-                value: float_text(*x),
-            }));
-            let scene = l.with_sets(&sets).map_err(|e| format!("--vary: {e}"))?;
-            scenes.push((mi, p.clone(), scene));
+    for l in &loaded {
+        crate::simulate::resolve(l.model(), opts)?;
+        for corner in grid.corners() {
+            let scene = l
+                .with_sets(&settings(a, &grid, &corner))
+                .map_err(|e| format!("--vary: {e}"))?;
+            crate::simulate::resolve(scene.model(), opts)?;
         }
     }
-    let opts = SimOptions {
+    Ok((grid, loaded))
+}
+
+fn bytes_text(b: f64) -> String {
+    if b >= 1e9 {
+        format!("{:.1} GB", b / 1e9)
+    } else if b >= 1e6 {
+        format!("{:.1} MB", b / 1e6)
+    } else {
+        format!("{:.0} kB", (b / 1e3).ceil())
+    }
+}
+
+/// The `--set`s of one point: the command's, then the varied keys at the point's values.
+fn settings(a: &SweepArgs, grid: &Grid, point: &[f64]) -> Vec<Setting> {
+    let mut sets = a.set.clone();
+    sets.extend(grid.varies.iter().zip(point).map(|(v, x)| Setting {
+        key: v.key.clone(),
+        value: float_text(*x),
+    }));
+    sets
+}
+
+/// Run the sweep handing each complete row to `each` in grid order (memory independent
+/// of the grid's size: the points are generated batch by batch). Returns whether it was
+/// interrupted.
+fn run_each(
+    models: &Registry<'_>,
+    a: &SweepArgs,
+    progress: bool,
+    stop: Option<&AtomicBool>,
+    each: &mut dyn FnMut(Row) -> Result<(), String>,
+) -> Result<bool, String> {
+    let opts = options(a);
+    let (grid, loaded) = prepare(models, a, &opts)?;
+    run_prepared(a, (&grid, &loaded), &opts, (progress, stop), each)
+}
+
+/// The simulate options of every point.
+fn options(a: &SweepArgs) -> SimOptions {
+    SimOptions {
         t_end: a.t_end,
         integrator: a.integrator.clone(),
         step: a.step,
         rtol: a.rtol,
         atol: a.atol,
         ..SimOptions::default()
-    };
-    for l in &loaded {
-        crate::simulate::resolve(l.model(), &opts)?;
     }
+}
+
+/// [`run_each`] on a grid and models [`prepare`] checked.
+fn run_prepared(
+    a: &SweepArgs,
+    (grid, loaded): (&Grid, &[Loaded<'_>]),
+    opts: &SimOptions,
+    (progress, stop): (bool, Option<&AtomicBool>),
+    each: &mut dyn FnMut(Row) -> Result<(), String>,
+) -> Result<bool, String> {
+    let total = grid.runs.unwrap_or(u64::MAX);
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = a.threads {
         if n == 0 {
@@ -319,66 +520,80 @@ pub fn run_until(
     let pool = builder
         .build()
         .map_err(|e| format!("cannot start the thread pool: {e}"))?;
-    let bar = progress_bar(progress, scenes.len());
+    let bar = progress_bar(progress, total);
     let start = Instant::now();
     let stopped = || stop.is_some_and(|f| f.load(Ordering::SeqCst));
-    let results: Vec<Result<Option<Row>, String>> = pool.install(|| {
-        scenes
-            .par_iter()
-            .map(|(mi, p, scene)| {
-                if stopped() {
-                    return Ok(None);
-                }
-                let m = scene.model();
-                let (_, _, t_end, _) = crate::simulate::resolve(m, &opts)?;
-                let r = crate::simulate::run_scene_until(m, &opts, stop)?;
-                if r.interrupted {
-                    return Ok(None);
-                }
-                let mut row = row_of(&r, m, t_end);
-                row.model = *mi;
-                row.point = p.clone();
-                if let Some(b) = &bar {
-                    b.inc(1);
-                }
-                Ok(Some(row))
-            })
-            .collect()
-    });
+    let batch = batch_len(pool.current_num_threads());
+    let (mut done, mut diverged) = (0u64, 0u64);
+    let mut next = 0u64;
+    while next < total && !stopped() {
+        let end = next.saturating_add(batch).min(total);
+        let results: Vec<Result<Option<Row>, String>> = pool.install(|| {
+            (next..end)
+                .into_par_iter()
+                .map(|k| {
+                    if stopped() {
+                        return Ok(None);
+                    }
+                    let (mi, point) = grid.run(k);
+                    let scene = loaded[mi]
+                        .with_sets(&settings(a, grid, &point))
+                        .map_err(|e| format!("--vary: {e}"))?;
+                    let m = scene.model();
+                    let (_, _, t_end, _) = crate::simulate::resolve(m, opts)?;
+                    let mut stats = PointStats::new(m, t_end);
+                    let mut sink = |row: &[f64]| {
+                        stats.push(row);
+                        Ok(())
+                    };
+                    let r = crate::simulate::run_streaming(m, opts, &mut sink, stop)?;
+                    if r.interrupted {
+                        return Ok(None);
+                    }
+                    let mut row = row_of(&r, &stats, m);
+                    row.model = mi;
+                    row.point = point;
+                    if let Some(b) = &bar {
+                        b.inc(1);
+                    }
+                    Ok(Some(row))
+                })
+                .collect()
+        });
+        for r in results {
+            if let Some(row) = r? {
+                done += 1;
+                diverged += u64::from(row.diverged);
+                each(row)?;
+            }
+        }
+        next = end;
+    }
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let total = results.len();
-    let rows: Vec<Row> = results
-        .into_iter()
-        .collect::<Result<Vec<_>, _>>()?
-        .into_iter()
-        .flatten()
-        .collect();
     let interrupted = stopped();
     if progress {
-        let diverged = rows.iter().filter(|r| r.diverged).count();
         eprintln!(
-            "sweep: {} point(s) on {} thread(s) in {:.2} s; {diverged} diverged{}",
-            rows.len(),
+            "sweep: {done} point(s) on {} thread(s) in {:.2} s; {diverged} diverged{}",
             pool.current_num_threads(),
             start.elapsed().as_secs_f64(),
             if interrupted {
-                format!("; interrupted: {} of {total} points complete", rows.len())
+                format!("; interrupted: {done} of {total} points complete")
             } else {
                 String::new()
             }
         );
     }
-    Ok((rows, interrupted))
+    Ok(interrupted)
 }
 
-fn progress_bar(on: bool, len: usize) -> Option<indicatif::ProgressBar> {
+fn progress_bar(on: bool, len: u64) -> Option<indicatif::ProgressBar> {
     use std::io::IsTerminal;
     if !on || !std::io::stderr().is_terminal() {
         return None;
     }
-    let b = indicatif::ProgressBar::new(len as u64);
+    let b = indicatif::ProgressBar::new(len);
     b.set_style(
         indicatif::ProgressStyle::with_template(
             "sweep [{bar:40}] {pos}/{len} points {elapsed_precise} (eta {eta})",
@@ -389,62 +604,90 @@ fn progress_bar(on: bool, len: usize) -> Option<indicatif::ProgressBar> {
     Some(b)
 }
 
+/// The CSV header of a sweep: `[model,]` the varied keys as spelled, then [`METRICS`].
+fn csv_header(a: &SweepArgs, keys: &[String]) -> Vec<String> {
+    let mut header: Vec<String> = Vec::new();
+    if a.model.len() > 1 {
+        header.push("model".into());
+    }
+    header.extend(keys.iter().cloned());
+    header.extend(METRICS.iter().map(|s| s.to_string()));
+    header
+}
+
+/// One row's CSV fields; empty cells where a value does not apply.
+fn csv_fields(a: &SweepArgs, r: &Row) -> Vec<String> {
+    let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
+    let mut c = Vec::new();
+    if a.model.len() > 1 {
+        c.push(a.model[r.model].clone());
+    }
+    c.extend(r.point.iter().map(|x| x.to_string()));
+    c.push(r.max_tip.to_string());
+    c.push(opt(r.residual_tip));
+    c.push(u8::from(r.diverged).to_string());
+    c.push(opt(r.t_diverged));
+    c.push(r.final_theta.to_string());
+    c.push(r.final_omega.to_string());
+    c.push(r.steps.to_string());
+    c.push(r.wall_s.to_string());
+    c
+}
+
 /// The CSV of a sweep: `[model,]` the varied keys as spelled, then [`METRICS`]; empty
 /// cells where a value does not apply.
 ///
 /// # Errors
 /// A CSV writer error.
 pub fn csv(a: &SweepArgs, keys: &[String], rows: &[Row]) -> Result<Vec<u8>, String> {
-    let several = a.model.len() > 1;
-    let mut header: Vec<String> = Vec::new();
-    if several {
-        header.push("model".into());
-    }
-    header.extend(keys.iter().cloned());
-    header.extend(METRICS.iter().map(|s| s.to_string()));
-    let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
-    let body: Vec<Vec<String>> = rows
-        .iter()
-        .map(|r| {
-            let mut c = Vec::new();
-            if several {
-                c.push(a.model[r.model].clone());
-            }
-            c.extend(r.point.iter().map(|x| x.to_string()));
-            c.push(r.max_tip.to_string());
-            c.push(opt(r.residual_tip));
-            c.push(u8::from(r.diverged).to_string());
-            c.push(opt(r.t_diverged));
-            c.push(r.final_theta.to_string());
-            c.push(r.final_omega.to_string());
-            c.push(r.steps.to_string());
-            c.push(r.wall_s.to_string());
-            c
-        })
-        .collect();
-    crate::output::csv_text(&header, &body)
+    let body: Vec<Vec<String>> = rows.iter().map(|r| csv_fields(a, r)).collect();
+    crate::output::csv_text(&csv_header(a, keys), &body)
 }
 
-/// The plot: `metric` against the first varied key, a curve per model and value of the
-/// second key (further keys: a curve per combination).
+/// Check `--metric` (before anything runs).
 ///
 /// # Errors
-/// An unknown metric.
-pub fn panels(a: &SweepArgs, keys: &[String], rows: &[Row]) -> Result<Vec<Panel>, String> {
-    if !METRICS.contains(&a.metric.as_str()) || a.metric == "diverged" {
-        return Err(format!(
-            "--metric {}: not a plottable metric; use one of {}",
-            a.metric,
-            METRICS
-                .iter()
-                .filter(|m| **m != "diverged")
-                .copied()
-                .collect::<Vec<_>>()
-                .join(", ")
-        ));
+/// Not a plottable metric, with the list.
+pub fn check_metric(metric: &str) -> Result<(), String> {
+    if METRICS.contains(&metric) && metric != "diverged" {
+        return Ok(());
     }
-    let mut curves: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
-    for r in rows {
+    Err(format!(
+        "--metric {metric}: not a plottable metric; use one of {}",
+        METRICS
+            .iter()
+            .filter(|m| **m != "diverged")
+            .copied()
+            .collect::<Vec<_>>()
+            .join(", ")
+    ))
+}
+
+/// Points kept per curve of a sweep plot (a shape-keeping [`Decimator`] beyond that).
+const PLOT_POINTS_PER_CURVE: usize = 4000;
+
+/// The plot of a sweep, fed row by row: per curve a bounded, shape-keeping series of the
+/// metric and the diverged points.
+struct PlotData {
+    metric: String,
+    curves: Vec<(String, Decimator, Vec<f64>)>,
+    /// Range of the first key.
+    x: (f64, f64),
+    points: u64,
+}
+
+impl PlotData {
+    fn new(a: &SweepArgs, grid: &Grid) -> PlotData {
+        let first = &grid.varies[0];
+        PlotData {
+            metric: a.metric.clone(),
+            curves: Vec::new(),
+            x: (first.from.min(first.to), first.from.max(first.to)),
+            points: 0,
+        }
+    }
+
+    fn push(&mut self, a: &SweepArgs, keys: &[String], r: &Row) {
         let mut label: Vec<String> = Vec::new();
         if a.model.len() > 1 {
             label.push(a.model[r.model].clone());
@@ -457,61 +700,185 @@ pub fn panels(a: &SweepArgs, keys: &[String], rows: &[Row]) -> Result<Vec<Panel>
         } else {
             label.join(", ")
         };
-        let idx = match curves.iter().position(|(l, _)| *l == label) {
+        let idx = match self.curves.iter().rposition(|(l, _, _)| *l == label) {
             Some(i) => i,
             None => {
-                curves.push((label, Vec::new()));
-                curves.len() - 1
+                let d = Decimator::over(PLOT_POINTS_PER_CURVE, self.x.0, self.x.1);
+                self.curves.push((label, d, Vec::new()));
+                self.curves.len() - 1
             }
         };
-        if let (Some(&x), Some(y)) = (r.point.first(), r.metric(&a.metric)) {
-            curves[idx].1.push((x, y));
+        let Some(&x) = r.point.first() else { return };
+        match r.metric(&self.metric) {
+            Some(y) => {
+                self.curves[idx].1.push((x, y));
+                self.points += 1;
+            }
+            None if r.diverged => {
+                let c = &mut self.curves[idx].2;
+                if c.len() < PLOT_POINTS_PER_CURVE {
+                    c.push(x);
+                }
+            }
+            None => {}
         }
     }
-    for c in &mut curves {
-        c.1.sort_by(|p, q| p.0.total_cmp(&q.0));
+
+    fn panels(&self, a: &SweepArgs, keys: &[String]) -> Result<Vec<Panel>, String> {
+        if self.points == 0 && !self.curves.is_empty() {
+            return Err(format!(
+                "--metric {}: no point has a value to plot{} (the CSV has its cells empty); \
+                 choose another --metric",
+                self.metric,
+                match self.metric.as_str() {
+                    "t_diverged" => ": no run diverged",
+                    "residual_tip" => ": every run diverged",
+                    _ => "",
+                }
+            ));
+        }
+        let mut series = Vec::new();
+        for (label, d, _) in &self.curves {
+            series.push(Series::line(label, d.points(), PLOT_POINTS_PER_CURVE));
+            series.push(Series::markers(label, d.points()));
+        }
+        // Diverged points have no value of most metrics: marked on the lowest value
+        // plotted, so that they do not vanish.
+        let floor = self
+            .curves
+            .iter()
+            .flat_map(|(_, d, _)| d.points())
+            .map(|p| p.1)
+            .filter(|y| y.is_finite() && (!a.log_y || *y > 0.0))
+            .fold(f64::INFINITY, f64::min);
+        let diverged: Vec<(f64, f64)> = self
+            .curves
+            .iter()
+            .flat_map(|(_, _, xs)| xs.iter().map(|&x| (x, floor)))
+            .collect();
+        if !diverged.is_empty() && floor.is_finite() {
+            series.push(Series::highlight(
+                "diverged (no value; marked at the lowest)",
+                diverged,
+            ));
+        }
+        Ok(vec![Panel {
+            title: format!("sweep: {} against {}", a.metric, keys[0]),
+            x_label: keys[0].clone(),
+            y_label: a.metric.clone(),
+            series,
+            log: (false, a.log_y),
+        }])
     }
-    let series = curves
-        .into_iter()
-        .map(|(l, p)| Series::line(&l, p, 10_000))
-        .collect();
-    Ok(vec![Panel {
-        title: format!("sweep: {} against {}", a.metric, keys[0]),
-        x_label: keys[0].clone(),
-        y_label: a.metric.clone(),
-        series,
-        log: (false, a.log_y),
-    }])
+}
+
+/// The plot: `metric` against the first varied key, a curve per model and value of the
+/// second key (further keys: a curve per combination).
+///
+/// # Errors
+/// An unknown metric, or no point with a value of the metric.
+pub fn panels(a: &SweepArgs, keys: &[String], rows: &[Row]) -> Result<Vec<Panel>, String> {
+    check_metric(&a.metric)?;
+    let grid = Grid::of(a)?;
+    let mut plot = PlotData::new(a, &grid);
+    for r in rows {
+        plot.push(a, keys, r);
+    }
+    plot.panels(a, keys)
+}
+
+/// Where the sweep's CSV goes: a file (streamed, renamed into place at the end) or stdout.
+enum CsvSink {
+    File(Box<crate::output::CsvStream>),
+    Stdout(std::io::Stdout),
+}
+
+impl CsvSink {
+    fn rows(&mut self, rows: &[Vec<String>]) -> Result<(), String> {
+        match self {
+            CsvSink::File(f) => f.write_text_rows(rows),
+            CsvSink::Stdout(out) => {
+                let mut w = csv::WriterBuilder::new()
+                    .has_headers(false)
+                    .from_writer(Vec::new());
+                for r in rows {
+                    w.write_record(r).map_err(|e| e.to_string())?;
+                }
+                let text = w.into_inner().map_err(|e| e.to_string())?;
+                std::io::Write::write_all(&mut out.lock(), &text)
+                    .map_err(|e| format!("cannot write to stdout: {e}"))
+            }
+        }
+    }
 }
 
 /// `kanegen sweep`: run, write the CSV and the plot, summarise on stderr.
 ///
 /// # Errors
-/// As [`run`], and unwritable outputs.
+/// As [`run`], and unwritable outputs (checked before anything runs).
 /// Returns whether the sweep was interrupted (SIGINT/SIGTERM): the rows of the points
 /// completed by then are written all the same.
 pub fn command(models: &Registry<'_>, a: &SweepArgs) -> Result<bool, String> {
+    // Everything that can be checked is checked before the first point runs.
+    let _reserved =
+        crate::output::reserve(&[("--out", a.out.as_deref()), ("--plot", a.plot.as_deref())])?;
+    if a.plot.is_some() {
+        check_metric(&a.metric)?;
+    }
+    let opts = options(a);
+    let (grid, loaded) = prepare(models, a, &opts)?;
+    let keys: Vec<String> = grid.varies.iter().map(|v| v.key.clone()).collect();
+    if a.plot.is_some() {
+        let curves = grid
+            .varies
+            .iter()
+            .skip(1)
+            .try_fold(grid.models, |acc, v| acc.checked_mul(v.n));
+        if curves.is_none_or(|c| c > MAX_CURVES) {
+            return Err(format!(
+                "--plot: the grid gives {} curves (one per model and value of the keys after \
+                 the first), more than the {MAX_CURVES} a plot can show; plot fewer, or write \
+                 the CSV with --out alone",
+                curves.map_or("too many".to_owned(), |c| c.to_string())
+            ));
+        }
+    }
     let stop = crate::simulate::interrupt_flag()?;
-    let (rows, interrupted) = run_until(models, a, true, Some(stop))?;
-    let keys: Vec<String> = a
-        .vary
-        .iter()
-        .map(|v| {
-            v.split_once('=')
-                .map_or(v.clone(), |(k, _)| k.trim().to_owned())
-        })
-        .collect();
+    let header = csv_header(a, &keys);
+    let mut sink = match (&a.out, &a.plot) {
+        (Some(p), _) => Some(CsvSink::File(Box::new(crate::output::CsvStream::create(
+            p, &header,
+        )?))),
+        (None, Some(_)) => None,
+        (None, None) => {
+            let mut s = CsvSink::Stdout(std::io::stdout());
+            if let CsvSink::Stdout(out) = &mut s {
+                let text = crate::output::csv_text(&header, &[])?;
+                std::io::Write::write_all(&mut out.lock(), &text)
+                    .map_err(|e| format!("cannot write to stdout: {e}"))?;
+            }
+            Some(s)
+        }
+    };
+    let mut plot = a.plot.as_ref().map(|_| PlotData::new(a, &grid));
+    let interrupted = run_prepared(a, (&grid, &loaded), &opts, (true, Some(stop)), &mut |row| {
+        if let Some(p) = plot.as_mut() {
+            p.push(a, &keys, &row);
+        }
+        match sink.as_mut() {
+            Some(s) => s.rows(&[csv_fields(a, &row)]),
+            None => Ok(()),
+        }
+    })?;
+    if let Some(CsvSink::File(f)) = sink {
+        f.finish()?;
+    }
     if let Some(p) = &a.out {
-        crate::output::write_atomic(p, &csv(a, &keys, &rows)?)?;
         eprintln!("  CSV: {}", p.display());
     }
-    if let Some(p) = &a.plot {
-        crate::output::write_svg(p, &panels(a, &keys, &rows)?)?;
+    if let (Some(p), Some(data)) = (&a.plot, &plot) {
+        crate::output::write_svg(p, &data.panels(a, &keys)?)?;
         eprintln!("  plot: {}", p.display());
-    }
-    if a.out.is_none() && a.plot.is_none() {
-        let text = csv(a, &keys, &rows)?;
-        print!("{}", String::from_utf8_lossy(&text));
     }
     Ok(interrupted)
 }
