@@ -63,13 +63,13 @@ pub enum Command {
         )]
         set: Vec<crate::scene::Setting>,
         /// Time, s.
-        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
         t: f64,
         /// Generalized coordinates, comma-separated (free hub: θ first).
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         q: Vec<f64>,
         /// Generalized speeds, comma-separated (free hub: ω first).
-        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         u: Vec<f64>,
     },
     /// Integrate a model; write its trajectory (CSV) and a plot (SVG). Defaults come
@@ -88,32 +88,32 @@ pub enum Command {
         )]
         set: Vec<crate::scene::Setting>,
         /// End time, s.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         t_end: Option<f64>,
         /// Integrator: wilson-theta, newmark, hht, generalized-alpha, rk4, dopri5, dop853,
         /// radau5, radau9, exact-linear.
         #[arg(long)]
         integrator: Option<String>,
         /// Fixed step, s (wilson-theta, newmark, hht, generalized-alpha, rk4).
-        #[arg(long, conflicts_with_all = ["rtol", "atol"])]
+        #[arg(long, conflicts_with_all = ["rtol", "atol"], allow_hyphen_values = true)]
         step: Option<f64>,
         /// Relative tolerance (adaptive methods).
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         rtol: Option<f64>,
         /// Absolute tolerance (adaptive methods).
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         atol: Option<f64>,
         /// Wilson's θ (default 1.4).
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         theta: Option<f64>,
         /// Generalized-α's ρ∞ in [0, 1] (default 0.9).
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         rho_inf: Option<f64>,
         /// HHT's α in [0, 1/3] (default 0.05).
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         hht_alpha: Option<f64>,
         /// Write rows at exactly t = 0, S, 2S, …; without it every step is written.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         dt_out: Option<f64>,
         /// CSV output file (columns: see the help text).
         #[arg(
@@ -159,7 +159,7 @@ pub enum Command {
         )]
         set: Vec<crate::scene::Setting>,
         /// Spin rate Ω, rad/s (default: the model's steady rate, or ω(0) of a free hub).
-        #[arg(long, allow_negative_numbers = true)]
+        #[arg(long, allow_hyphen_values = true)]
         omega: Option<f64>,
         /// Print {"model", "omega", "frequencies_hz", …} as JSON.
         #[arg(long)]
@@ -226,7 +226,7 @@ pub enum Command {
         #[arg(long, value_delimiter = ',')]
         methods: Vec<String>,
         /// End time, s (default: the model's).
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         t_end: Option<f64>,
         /// Comma-separated rtols of the adaptive methods (default: half-decade steps
         /// 1e-3, 3e-4, …, 1e-11), e.g. `--rtols 7e-7,5e-7,3e-7`.
@@ -484,9 +484,15 @@ fn cmd_simulate(
     plot: Option<&PathBuf>,
     force: bool,
 ) -> Result<(), String> {
+    // Every output checked and locked before anything is computed.
+    let _reserved = crate::output::reserve(&[
+        ("--out", csv_path.map(PathBuf::as_path)),
+        ("--plot", plot.map(PathBuf::as_path)),
+    ])?;
     let loaded = crate::scene::Loaded::open(models, model.0)?;
     let scene = loaded.with_sets(model.1)?;
     let m = scene.model();
+    crate::simulate::resolve(m, opts)?;
     if let Some(p) = csv_path
         && !force
     {
@@ -552,6 +558,8 @@ fn output_size_guard(
 
 /// `kanegen demo`: the paper's scenes into a folder; the report also goes to stdout.
 fn cmd_demo(models: &Registry<'_>, out: &mut impl Write, dir: &Path) -> Result<(), String> {
+    crate::output::prepare_folder("--out", dir)?;
+    let _reserved = crate::output::reserve(&[("--out", Some(&dir.join("report.md")))])?;
     let report = crate::demo::run_demo(models, dir)?;
     w(writeln!(out, "{report}\ndemo written to {}", dir.display()))
 }
@@ -596,6 +604,7 @@ fn cmd_campbell(
     (plot, csv): (Option<&Path>, Option<&Path>),
     modes: usize,
 ) -> Result<(), String> {
+    let _reserved = crate::output::reserve(&[("--plot", plot), ("--out", csv)])?;
     let loaded = crate::scene::Loaded::open(models, model.0)?;
     let scene = loaded.with_sets(model.1)?;
     let m = scene.model();
@@ -611,6 +620,7 @@ fn cmd_validate_frequencies(
     md: Option<&Path>,
     plot: Option<&Path>,
 ) -> Result<(), String> {
+    let _reserved = crate::output::reserve(&[("--out", md), ("--plot", plot)])?;
     let text =
         crate::analysis::validate_command_with_plot(quick, md, plot).map_err(|e| e.to_string())?;
     w(write!(out, "{text}"))
@@ -642,6 +652,13 @@ fn cmd_work_precision(
     (t_end, rtols): (Option<f64>, &[f64]),
     (csv_path, plot): (Option<&PathBuf>, Option<&PathBuf>),
 ) -> Result<(), String> {
+    let _reserved = crate::output::reserve(&[
+        ("--out", csv_path.map(PathBuf::as_path)),
+        ("--plot", plot.map(PathBuf::as_path)),
+    ])?;
+    if let Some(t) = t_end {
+        crate::simulate::check_flag("--t-end", "simulation.t_end", t)?;
+    }
     let loaded = crate::scene::Loaded::open(models, model.0)?;
     let scene = loaded.with_sets(model.1)?;
     let m = scene.model();
@@ -690,14 +707,36 @@ fn cmd_stability(
 /// `kanegen check`: validate model files; each problem on stderr, and an error (exit 1)
 /// when there is any.
 fn cmd_check(out: &mut impl Write, files: &[PathBuf]) -> Result<(), String> {
-    let errs = kanegen_codegen::model::check_files(files);
-    if errs.is_empty() {
+    // Each file read with a bound (a model file above 1 MiB, /dev/zero, is refused before
+    // it is read whole), then validated as the build does.
+    let mut texts = Vec::new();
+    let mut not_text = Vec::new();
+    let mut problems = 0;
+    for f in files {
+        match crate::scene::read_model_file(f) {
+            Ok(bytes) => match String::from_utf8(bytes) {
+                Ok(text) => texts.push((f.display().to_string(), text)),
+                // The generator's own reader locates the bad byte (the file is small).
+                Err(_) => not_text.push(f.clone()),
+            },
+            Err(e) => {
+                eprintln!("{e}");
+                problems += 1;
+            }
+        }
+    }
+    let mut errs = kanegen_codegen::model::load_texts(&texts)
+        .err()
+        .unwrap_or_default();
+    errs.extend(kanegen_codegen::model::check_files(&not_text));
+    problems += errs.len();
+    if problems == 0 {
         w(writeln!(out, "{} model file(s) valid", files.len()))
     } else {
         for e in &errs {
             eprintln!("{e}");
         }
-        Err(format!("{} problem(s) in the model files", errs.len()))
+        Err(format!("{problems} problem(s) in the model files"))
     }
 }
 
@@ -705,8 +744,14 @@ fn cmd_check(out: &mut impl Write, files: &[PathBuf]) -> Result<(), String> {
 /// header names the file as given (relative to the current folder when inside it), as
 /// `build.rs` names `models/<name>.toml` from the repository root.
 fn cmd_generate(out: &mut impl Write, file: &Path, rs: Option<&Path>) -> Result<(), String> {
-    let text = std::fs::read_to_string(file)
-        .map_err(|e| format!("cannot read model file {}: {e}", file.display()))?;
+    let _reserved = crate::output::reserve(&[("--out", rs)])?;
+    let text = String::from_utf8(crate::scene::read_model_file(file)?).map_err(|e| {
+        format!(
+            "model file {}: not valid UTF-8 (at byte {}); a TOML model file must be UTF-8 text",
+            file.display(),
+            e.utf8_error().valid_up_to()
+        )
+    })?;
     let label = crate::scene::file_label(file);
     match kanegen_codegen::generate(&label, &text) {
         Ok(g) => match rs {
@@ -752,6 +797,15 @@ pub fn rhs(m: &dyn Model, t: f64, q: &[f64], u: &[f64]) -> Result<Vec<f64>, Stri
     kanegen_runtime::linalg::MassSolver::new(info)
         .solve(m, t, q, &mut f)
         .map_err(|e| format!("model `{}` at this state: {e}", info.name))?;
+    if let Some(k) = f.iter().position(|x| !x.is_finite()) {
+        return Err(format!(
+            "model `{}` at this state: u̇ is not finite (u̇[{k}] = {}, coordinate {}): the \
+             state is too large for the equations to be evaluated in f64",
+            info.name,
+            f[k],
+            info.coordinates.get(k).copied().unwrap_or("?")
+        ));
+    }
     Ok(f)
 }
 
