@@ -696,3 +696,83 @@ fn rhs_with_non_finite_output_fails() {
     ]);
     assert_eq!(code, 0, "{err}");
 }
+
+// ---- figures --------------------------------------------------------------------------
+
+/// One unit notation ([unit]), the tip axis named one way, no legend for a single curve,
+/// the torque panel of a driven free hub drawn from its own column.
+#[test]
+fn simulate_figures_are_labelled_one_way() {
+    let dir = scratch("figures");
+    let svg = dir.join("slew.svg");
+    let (code, _, err) = kanegen(&["simulate", "slew_bang_bang", "--plot", s(&svg)]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("tip deflection [m]"), "tip axis");
+    assert!(!text.contains("u3(a, b/2)"), "tip axis named two ways");
+    assert!(
+        text.contains("hub torque") && text.contains("τ [N m]"),
+        "torque panel"
+    );
+    assert!(
+        !text.contains(">tip<") && !text.contains(">omega<"),
+        "a one-curve legend"
+    );
+    let campbell = dir.join("campbell.svg");
+    let (code, _, err) = kanegen(&[
+        "campbell",
+        "seed_spinup_omega10",
+        "--omega",
+        "0:20:5",
+        "--plot",
+        s(&campbell),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&campbell).unwrap();
+    assert!(
+        text.contains("[rad/s]") && text.contains("frequency [Hz]"),
+        "units"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Sweep plots: units on both axes, markers, diverged points marked; a metric empty at
+/// every point is refused with the reason.
+#[test]
+fn sweep_plots_have_units_markers_and_diverged_marks() {
+    let dir = scratch("sweep-plot");
+    let svg = dir.join("s.svg");
+    let (code, _, err) = kanegen(&[
+        "sweep",
+        "seed_spinup_omega15_zero",
+        "--vary",
+        "hub.steady_rate=6:16:3",
+        "--t-end",
+        "8",
+        "--step",
+        "1e-3",
+        "--plot",
+        s(&svg),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("hub.steady_rate [rad/s]"), "x unit");
+    assert!(text.contains("residual_tip [m]"), "y unit");
+    assert!(text.contains("<circle"), "markers");
+    assert!(text.contains("diverged"), "diverged points marked");
+    let (code, _, err) = kanegen(&[
+        "sweep",
+        "seed_spinup_omega10",
+        "--vary",
+        "hub.steady_rate=1:2:2",
+        "--t-end",
+        "0.1",
+        "--metric",
+        "t_diverged",
+        "--plot",
+        s(&svg),
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("no run diverged"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

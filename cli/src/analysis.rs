@@ -302,8 +302,8 @@ pub fn campbell_chart(c: &Campbell, count: usize) -> Chart {
             "Campbell diagram of {} (first {count} transverse modes; divergent modes plotted as −σ/2π)",
             c.model
         ),
-        x_label: "spin rate Ω (rad/s)".to_owned(),
-        y_label: "frequency (Hz)".to_owned(),
+        x_label: "spin rate Ω [rad/s]".to_owned(),
+        y_label: "frequency [Hz]".to_owned(),
         series,
     }
 }

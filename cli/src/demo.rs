@@ -273,7 +273,13 @@ fn write_free_hub_figures(dir: &Path, h: &FreeHub) -> Result<(), String> {
                 "omega",
                 "ω [rad/s]",
             ),
-            pair("ω0 = 0.02 rad/s: tip", &h.slow, &h.slow_z, "tip", "tip [m]"),
+            pair(
+                "ω0 = 0.02 rad/s: tip",
+                &h.slow,
+                &h.slow_z,
+                "tip",
+                "tip deflection [m]",
+            ),
         ],
     )?;
     write_svg(
@@ -286,7 +292,13 @@ fn write_free_hub_figures(dir: &Path, h: &FreeHub) -> Result<(), String> {
                 "omega",
                 "ω [rad/s]",
             ),
-            pair("ω0 = 1.6 rad/s: tip", &h.fast, &h.fast_z, "tip", "tip [m]"),
+            pair(
+                "ω0 = 1.6 rad/s: tip",
+                &h.fast,
+                &h.fast_z,
+                "tip",
+                "tip deflection [m]",
+            ),
         ],
     )
 }
@@ -300,7 +312,7 @@ fn write_drift_figure(dir: &Path, h: &FreeHub) -> Result<(), String> {
             Panel {
                 title: "ω0 = 1.6 rad/s: full and first order".into(),
                 x_label: "t [s]".into(),
-                y_label: "tip [m]".into(),
+                y_label: "tip deflection [m]".into(),
                 series: vec![
                     curve(&h.full, "tip", "full order"),
                     curve(&h.fast, "tip", "first order"),

@@ -327,7 +327,11 @@ where
     let (w, _) = area.dim_in_pixel();
     let width = f64::from(w) / sf;
     let (title_size, legend_size) = (17.0, 13.0);
-    let legend: Vec<&Curve<'_>> = spec.curves.iter().filter(|c| c.label.is_some()).collect();
+    let mut legend: Vec<&Curve<'_>> = spec.curves.iter().filter(|c| c.label.is_some()).collect();
+    // One curve needs no legend: the title and the axis say what it is.
+    if legend.len() == 1 {
+        legend.clear();
+    }
     let mut rows: Vec<Vec<(&Curve<'_>, f64)>> = Vec::new();
     let (left, avail) = (72.0, width - 84.0);
     let mut x = 0.0;

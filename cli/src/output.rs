@@ -1176,6 +1176,42 @@ mod tests {
         assert_eq!(th.last(), pts.last());
     }
 
+    /// Without a known range the columns double as the series grows, and every part of
+    /// a long series keeps its extremes (the old decimator thinned the early part again
+    /// at every refill, leaving a handful of its points).
+    #[test]
+    fn decimation_keeps_the_shape_of_every_part() {
+        let mut d = Decimator::new(400);
+        let raw: Vec<(f64, f64)> = (0..1_000_000)
+            .map(|i| {
+                let t = i as f64 * 1e-4;
+                (t, (7.0 * t).sin() * (1.0 + 0.01 * t))
+            })
+            .collect();
+        for &p in &raw {
+            d.push(p);
+        }
+        let kept = d.points();
+        assert!(kept.len() <= 400, "{}", kept.len());
+        assert_eq!(kept.first(), raw.first());
+        assert_eq!(kept.last(), raw.last());
+        assert!(kept.windows(2).all(|w| w[0].0 <= w[1].0));
+        for w in 0..10 {
+            let window = |pts: &[(f64, f64)]| {
+                pts.iter()
+                    .filter(|p| p.0 >= 10.0 * w as f64 && p.0 < 10.0 * (w + 1) as f64)
+                    .fold((f64::MAX, f64::MIN), |(lo, hi), p| {
+                        (lo.min(p.1), hi.max(p.1))
+                    })
+            };
+            let (a, b) = (window(&raw), window(&kept));
+            assert!(
+                (a.0 - b.0).abs() < 0.02 && (a.1 - b.1).abs() < 0.02,
+                "{w}: {a:?} {b:?}"
+            );
+        }
+    }
+
     #[test]
     fn csv_rows_must_match_header() {
         let t = Table {

@@ -77,9 +77,10 @@ impl Chart {
             x0 -= 0.5;
             x1 += 0.5;
         }
-        // The legend sits in a band above the plot (crate::figure), so no headroom.
+        // The legend sits in a band above the plot (crate::figure); a little headroom keeps
+        // the top curve off the frame.
         let span = (y1 - y0).max(1e-12);
-        let (y0, y1) = (y0 - 0.03 * span, y1 + 0.03 * span);
+        let (y0, y1) = (y0 - 0.03 * span, y1 + 0.08 * span);
         let curves = self
             .series
             .iter()

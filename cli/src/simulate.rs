@@ -300,7 +300,7 @@ impl SimResult {
         let mut panels = vec![Panel {
             title,
             x_label: "t [s]".into(),
-            y_label: "tip deflection u3(a, b/2) [m]".into(),
+            y_label: "tip deflection [m]".into(),
             series: vec![Series::line("tip", series("tip"), PLOT_POINTS)],
             log: (false, false),
         }];

@@ -764,11 +764,36 @@ impl PlotData {
         }
         Ok(vec![Panel {
             title: format!("sweep: {} against {}", a.metric, keys[0]),
-            x_label: keys[0].clone(),
-            y_label: a.metric.clone(),
+            x_label: with_unit(&keys[0], key_unit(&keys[0])),
+            y_label: with_unit(&a.metric, metric_unit(&a.metric)),
             series,
             log: (false, a.log_y),
         }])
+    }
+}
+
+/// The unit of a varied key (the key schema's; empty when it has none or is unknown).
+fn key_unit(key: &str) -> &'static str {
+    kanegen_core::schema::find(key).map_or("", |k| k.unit)
+}
+
+/// The unit of a result column.
+fn metric_unit(metric: &str) -> &'static str {
+    match metric {
+        "max_tip" | "residual_tip" => "m",
+        "t_diverged" | "wall_s" => "s",
+        "final_theta" => "rad",
+        "final_omega" => "rad/s",
+        _ => "",
+    }
+}
+
+/// An axis label: the name, then the unit in brackets as every figure writes it.
+fn with_unit(name: &str, unit: &str) -> String {
+    if unit.is_empty() {
+        name.to_owned()
+    } else {
+        format!("{name} [{unit}]")
     }
 }
 
