@@ -239,6 +239,10 @@ fn campbell_command_writes_csv_and_svg() {
         bad.to_str().unwrap(),
     ]);
     assert_eq!(code, 1);
-    assert!(err.contains("error: cannot"), "{err}");
+    // Refused before computing, the message naming the flag and what is wrong.
+    assert!(
+        err.contains("error: --plot") && err.contains("cannot write into"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -213,7 +213,10 @@ fn plan(path: &Path) -> Result<Output, String> {
         let parent = std::fs::canonicalize(&parent)
             .map_err(|e| format!("cannot resolve the folder {}: {e}", parent.display()))?;
         if !parent.is_dir() {
-            return Err(format!("{} is not a folder", parent.display()));
+            return Err(format!(
+                "cannot write into {}: it is a file, not a folder",
+                parent.display()
+            ));
         }
         if is_descriptor_folder(&parent) {
             return Ok(output(Dest::Stream));
