@@ -24,7 +24,7 @@ pub struct BodeArgs {
     /// Model name (see `kanegen list`) or path to a model file.
     pub model: String,
     /// Spin rate Ω of the operating point, rad/s (default as `kanegen linearize`).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub omega: Option<f64>,
     /// Set a run-time input or parameter (repeatable; validated like the model file).
     #[arg(
@@ -233,6 +233,9 @@ pub fn command(models: &Registry<'_>, a: &BodeArgs) -> Result<String, String> {
         outputs: Some(vec![a.output.clone()]),
         closed_loop: a.closed_loop,
     };
+    // Checked (and locked) before computing, as every command's outputs.
+    let _reserved =
+        crate::output::reserve(&[("--out", a.out.as_deref()), ("--plot", a.plot.as_deref())])?;
     let p = open_plant(models, &a.model, &a.set, a.omega, &selection)?;
     let e = |e: AnalysisError| e.to_string();
     let rows = response(&p, &a.input, &a.output, &f_hz).map_err(e)?;

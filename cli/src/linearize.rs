@@ -22,7 +22,7 @@ pub struct LinearizeArgs {
     pub model: String,
     /// Spin rate Ω of the operating point, rad/s (default: the model's steady rate, or
     /// `initial.omega` of a free hub).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub omega: Option<f64>,
     /// Set a run-time input or parameter (repeatable; validated like the model file).
     #[arg(
@@ -268,6 +268,8 @@ pub fn command(models: &Registry<'_>, a: &LinearizeArgs) -> Result<String, Strin
         Some(p) => Some(OutKind::of(p)?),
         None => None,
     };
+    // Checked (and locked) before computing, as every command's outputs.
+    let _reserved = crate::output::reserve(&[("--out", a.out.as_deref())])?;
     let p = open_plant(models, &a.model, &a.set, a.omega, &selection)?;
     let e = |e: AnalysisError| e.to_string();
     let mut text = if a.json {
