@@ -182,6 +182,10 @@ fn frequencies_command_prints_json_and_text() {
         .collect();
     assert_eq!(f.len(), 9);
     assert!(f.windows(2).all(|w| w[0] <= w[1]), "ascending: {f:?}");
+    // A regression pin, not independent evidence: 2.1567 Hz is what kanegen printed when
+    // this test was written. The first-order frequencies are checked against independent
+    // values by `validate-frequencies` (Wright et al. 1982, the power-series beam) and
+    // tests/linear.rs (poles of the exact plant).
     assert!(rel(f[0], 2.1567) <= 1e-4, "{}", f[0]);
 
     let (code, out, _) = kanegen(&["frequencies", "seed_spinup_omega15_zero", "--omega", "15"]);
@@ -214,6 +218,27 @@ fn campbell_command_writes_csv_and_svg() {
     ]);
     assert_eq!(code, 0, "{err}");
     assert!(out.contains("zero order: unstable from Ω = 12.84"), "{out}");
+    // Independent evidence for the 12.84: the zero order has no stiffening, so it diverges
+    // where the spin reaches the first non-rotating bending frequency, which for this
+    // cantilever (a = 1 m, h = 2.5 mm, E = 7e10 Pa, ν = 0.3, ρ = 7.5 kg/m²) is the beam's
+    // 3.5160 √(D / (ρ a⁴)) up to the plate's small Poisson effect (Leissa 1973: within
+    // 0.5 %).
+    let d = 7.0e10 * 0.0025f64.powi(3) / (12.0 * (1.0 - 0.3f64.powi(2)));
+    let beam = 3.5160 * (d / 7.5f64).sqrt();
+    let printed: f64 = out
+        .split("unstable from Ω = ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|w| {
+            w.trim_end_matches(|c: char| !c.is_ascii_digit())
+                .parse()
+                .ok()
+        })
+        .expect("the critical spin in the output");
+    assert!(
+        rel(printed, beam) <= 5e-3,
+        "critical spin {printed} vs beam {beam}"
+    );
     assert!(out.contains("first order: stable"), "{out}");
     let text = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(text.lines().count(), 42);

@@ -142,6 +142,25 @@ fn nearest(rows: &[Row], f: f64, pick: fn(&Row) -> f64) -> f64 {
         .map_or(f64::NAN, pick)
 }
 
+/// The unit of a signal of the plant (a coordinate's: m for a deformation coordinate or its
+/// rate per second, rad for θ).
+fn unit(name: &str) -> &'static str {
+    match name {
+        "theta" => "rad",
+        "omega" | "delta_omega" => "rad/s",
+        "tip" => "m",
+        "torque" => "N m",
+        "hub_acceleration" => "rad/s²",
+        n if n.starts_with("u_") => "m/s",
+        _ => "m",
+    }
+}
+
+/// The unit of the gain output / input.
+fn gain_unit(output: &str, input: &str) -> String {
+    format!("{}/({})", unit(output), unit(input))
+}
+
 /// The magnitude (log-log) and phase panels, poles and zeros marked on both.
 ///
 /// # Errors
@@ -188,15 +207,15 @@ pub fn panels(
     Ok(vec![
         Panel {
             title: format!("{title}: magnitude"),
-            x_label: "frequency (Hz)".to_owned(),
-            y_label: "|G|".to_owned(),
+            x_label: "frequency [Hz]".to_owned(),
+            y_label: format!("|{output} / {input}| [{}]", gain_unit(output, input)),
             series: mark(|r| r.1),
             log: (true, true),
         },
         Panel {
             title: format!("{title}: phase"),
-            x_label: "frequency (Hz)".to_owned(),
-            y_label: "phase (deg)".to_owned(),
+            x_label: "frequency [Hz]".to_owned(),
+            y_label: "phase [deg]".to_owned(),
             series: mark(|r| r.3),
             log: (true, false),
         },

@@ -1241,11 +1241,18 @@ fn published_rotating_beam(out: &mut String, opts: &StudyOptions) -> Result<(), 
     let _ = writeln!(
         out,
         "### The rotating beam against published tables (Bir 2009, Hamza-Cherif & Houmat 2004)\n\n\
+         *What these sources are worth:* Bir's Table 3a reproduces Wright et al.'s (1982) \
+         values rounded to three decimals: not a second, independent source, only Wright's \
+         numbers at lower precision. The Hamza-Cherif & Houmat (2004) values below are \
+         second-hand (as other papers quote them; not yet read from the paper itself). The \
+         independent check of both tables is kanegen's power-series solution of the beam \
+         equation (previous section), which shares no code with the assumed-mode \
+         derivation.\n\n\
          Reproduce with `cargo run --release -- validate-frequencies`. A beam-like plate: \
          ν = 0, L = 1 m, b = 0.05 m, h = 2.5 mm, transverse modes [{n}, 1] (one width \
          function: a uniform Euler–Bernoulli beam, hub radius 0), no stretch families, first \
          order. Published: the out-of-plane ω̄ = ω √(m L⁴/EI) of Wright et al. (1982) as \
-         tabulated by Bir (2009), AIAA 2009-1035, Table 3a, at Ω̄ = Ω √(m L⁴/EI). kanegen's \
+         tabulated (rounded) by Bir (2009), AIAA 2009-1035, Table 3a, at Ω̄ = Ω √(m L⁴/EI). kanegen's \
          plate bends in the plane of rotation, where the inextensible beam has \
          ω̄²(in-plane) = ω̄²(out-of-plane) − Ω̄²: \"derived in-plane\" is that relation \
          applied to the published value; the relative difference is kanegen's to it.\n"
