@@ -1918,6 +1918,18 @@ impl<'a> ModelEmitter<'a> {
         let segs: Vec<(syn::Ident, usize)> = arrays.iter().map(|a| (ident(a), nn)).collect();
         let body = const_body(&prog, &names, &segs);
         let decls: Vec<syn::Ident> = arrays.iter().map(|a| ident(a)).collect();
+        // An array the program never writes (the gyroscopic matrix of a mode set without
+        // stretch modes) is declared without `mut`: `unused_mut` in a downstream crate.
+        let lets: Vec<TokenStream> = (0..arrays.len())
+            .map(|k| {
+                let (d, range) = (&decls[k], k * nn..(k + 1) * nn);
+                if prog.outputs.iter().any(|(s, _)| range.contains(s)) {
+                    quote!(let mut #d = [0.0f64; ND * ND];)
+                } else {
+                    quote!(let #d = [0.0f64; ND * ND];)
+                }
+            })
+            .collect();
         let c = if prog.inputs().is_empty() {
             quote!(_c)
         } else {
@@ -1931,7 +1943,7 @@ impl<'a> ModelEmitter<'a> {
             /// the coefficients: mass, gyroscopic, stiffness, zero-order and first-order spin
             /// stiffness (column-major ND × ND).
             const fn spin_matrices(#c: &[f64; NC]) -> [[f64; ND * ND]; 5] {
-                #(let mut #decls = [0.0f64; ND * ND];)*
+                #(#lets)*
                 #loads
                 #body
                 [#(#decls),*]
