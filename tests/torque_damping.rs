@@ -9,7 +9,9 @@ use kanegen_codegen::internal::expr::Id;
 use kanegen_codegen::internal::kane::EquationsOfMotion;
 use kanegen_runtime::integrate::{OutputSpec, Run, Settings, by_method, simulate};
 use kanegen_runtime::problems::Lcg;
-use kanegen_runtime::torque::{HubTorque, TorqueLaw, WithTorque, from_fn};
+use kanegen_runtime::torque::{
+    HubTorque, NotFreeHub, TorqueError, TorqueJacobian, TorqueLaw, WithTorque, from_fn,
+};
 use kanegen_runtime::{Method, Model};
 
 fn model(name: &str) -> &'static dyn Model {
@@ -420,6 +422,111 @@ fn a_torque_on_a_prescribed_hub_is_refused_by_the_wrapper() {
         .err()
         .unwrap();
     assert!(err.to_string().contains("free hub"));
+}
+
+/// A closure torque τ = −θ − ω with an analytic Jacobian whose `d_q`, `d_u` have
+/// `n + dq`, `n + du` entries for `n` deformation coordinates.
+fn torque_with_lengths(dq: isize, du: isize) -> impl HubTorque {
+    from_fn(|_t, theta, omega, _q: &[f64], _u: &[f64]| -theta - omega).with_jacobian(
+        move |_t, _theta, _omega, q: &[f64], _u: &[f64]| TorqueJacobian {
+            d_theta: -1.0,
+            d_omega: -1.0,
+            d_q: vec![0.0; q.len().saturating_add_signed(dq)],
+            d_u: vec![0.0; q.len().saturating_add_signed(du)],
+        },
+    )
+}
+
+#[test]
+fn a_torque_jacobian_of_the_wrong_length_is_a_typed_error_naming_the_lengths() {
+    let m = model("seed_free_slow");
+    let n = m.info().dof() - 1;
+    for (dq, du, field, given) in [
+        (1, 0, "d_q", n + 1),
+        (-1, 0, "d_q", n - 1),
+        (0, 2, "d_u", n + 2),
+        (0, -(n as isize), "d_u", 0),
+    ] {
+        let torque = torque_with_lengths(dq, du);
+        let err = WithTorque::new(m, &torque).err().expect("refused");
+        assert_eq!(
+            err,
+            TorqueError::JacobianLength {
+                model: "seed_free_slow",
+                field,
+                expected: n,
+                given,
+            }
+        );
+        let text = err.to_string();
+        assert!(
+            text.contains(&format!("{field} of length {given}, expected {n}")),
+            "{text}"
+        );
+    }
+    // The right lengths are accepted, and NotFreeHub is a variant of the same error type.
+    assert!(WithTorque::new(m, &torque_with_lengths(0, 0)).is_ok());
+    let law = TorqueLaw::Pd {
+        target_angle: 0.0,
+        stiffness: 1.0,
+        damping: 1.0,
+    };
+    let err = WithTorque::new(model("seed_spinup_omega10"), &law)
+        .err()
+        .unwrap();
+    assert!(matches!(err, TorqueError::NotFreeHub(NotFreeHub { .. })));
+}
+
+#[test]
+fn a_torque_jacobian_whose_length_changes_in_a_run_falls_back_to_differences() {
+    // Right at the initial state (probed by `new`), wrong elsewhere: θ ≠ θ0 gives a
+    // shorter d_q, d_u. Before the check, forcing_du indexed out of bounds (a panic) or
+    // added the row with the wrong stride.
+    let m = model("seed_free_slow");
+    let n = m.info().dof();
+    let theta0 = m.info().initial_q[0];
+    let torque = from_fn(|_t, theta, omega, _q: &[f64], _u: &[f64]| -theta - omega).with_jacobian(
+        move |_t, theta, _omega, q: &[f64], _u: &[f64]| {
+            let len = if theta == theta0 { q.len() } else { 1 };
+            TorqueJacobian {
+                d_theta: -1.0,
+                d_omega: -1.0,
+                d_q: vec![0.0; len],
+                d_u: vec![0.0; len],
+            }
+        },
+    );
+    let w = WithTorque::new(m, &torque).expect("right at the initial state");
+    assert_eq!(w.bad_jacobians(), 0);
+    let mut q = m.info().initial_q.to_vec();
+    let u = m.info().initial_u.to_vec();
+    q[0] = theta0 + 0.5;
+    let mut du = vec![0.0; n * n];
+    kanegen_runtime::forcing_du(&w, w.info().hub_at(0.0), &q, &u, &mut du);
+    let mut du0 = vec![0.0; n * n];
+    kanegen_runtime::forcing_du(m, m.info().hub_at(0.0), &q, &u, &mut du0);
+    // Central differences of τ = −θ − ω: ∂τ/∂ω = −1, the rest 0.
+    assert!((du[0] - du0[0] + 1.0).abs() < 1e-8, "{} {}", du[0], du0[0]);
+    for c in 1..n {
+        assert!((du[c * n] - du0[c * n]).abs() < 1e-8);
+    }
+    // forcing_du evaluates both gradients (∂τ/∂q and ∂τ/∂u): both fell back.
+    assert_eq!(w.bad_jacobians(), 2);
+    // A whole implicit run completes (counting the fallbacks) instead of panicking.
+    let mut integ = by_method(Method::Radau5, &Settings::default()).unwrap();
+    let report = simulate(
+        &w,
+        integ.as_mut(),
+        &Run::new(0.5, OutputSpec::Steps),
+        &mut |_, _, _| ControlFlow::Continue(()),
+        None,
+    )
+    .unwrap();
+    assert_eq!(
+        report.outcome,
+        kanegen_runtime::integrate::Outcome::Completed
+    );
+    assert!(w.bad_jacobians() > 1);
 }
 
 // ---------------------------------------------------------------------------------------

@@ -34,6 +34,7 @@
 //! ```
 
 use std::fmt;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 pub use kanegen_core::TorqueLaw;
 
@@ -268,23 +269,95 @@ impl fmt::Display for NotFreeHub {
 
 impl std::error::Error for NotFreeHub {}
 
+/// Why [`WithTorque::new`] refused a model and torque.
+#[derive(Clone, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum TorqueError {
+    /// The model's hub is prescribed.
+    NotFreeHub(NotFreeHub),
+    /// The torque's analytic Jacobian ([`HubTorque::jacobian`]), probed at the model's
+    /// initial state, has a `d_q` or `d_u` whose length is not the number of deformation
+    /// coordinates.
+    JacobianLength {
+        /// The model's name.
+        model: &'static str,
+        /// `"d_q"` or `"d_u"`.
+        field: &'static str,
+        /// The number of deformation coordinates (the model's dof − 1).
+        expected: usize,
+        /// The length given.
+        given: usize,
+    },
+}
+
+impl fmt::Display for TorqueError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            TorqueError::NotFreeHub(e) => e.fmt(f),
+            TorqueError::JacobianLength {
+                model,
+                field,
+                expected,
+                given,
+            } => write!(
+                f,
+                "model {model}: the hub torque's Jacobian has {field} of length {given}, \
+                 expected {expected} (one per deformation coordinate, the model's q[1..])"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for TorqueError {}
+
+impl From<NotFreeHub> for TorqueError {
+    fn from(e: NotFreeHub) -> Self {
+        TorqueError::NotFreeHub(e)
+    }
+}
+
 /// A free-hub [`Model`] with a hub torque added to its hub equation.
 pub struct WithTorque<'a> {
     model: &'a dyn Model,
     torque: &'a dyn HubTorque,
     info: ModelInfo,
     piece: Option<(f64, f64)>,
+    /// Jacobians of the wrong length met at run time (shared with the pieces).
+    bad_jacobians: std::sync::Arc<AtomicU64>,
 }
 
 impl<'a> WithTorque<'a> {
     /// `model` driven by `torque`.
     ///
+    /// The torque's analytic Jacobian, if it has one, is probed once at the model's initial
+    /// state (t = 0): its `d_q` and `d_u` must have one entry per deformation coordinate.
+    /// A Jacobian of the wrong length met later in a run (one whose length depends on the
+    /// state) never panics: that evaluation uses central differences instead, and
+    /// [`WithTorque::bad_jacobians`] counts it.
+    ///
     /// # Errors
-    /// [`NotFreeHub`] when the model's hub motion is prescribed.
-    pub fn new(model: &'a dyn Model, torque: &'a dyn HubTorque) -> Result<Self, NotFreeHub> {
+    /// [`TorqueError::NotFreeHub`] when the model's hub motion is prescribed;
+    /// [`TorqueError::JacobianLength`] naming the field and the expected and given lengths.
+    pub fn new(model: &'a dyn Model, torque: &'a dyn HubTorque) -> Result<Self, TorqueError> {
         let inner = model.info();
         if inner.motion != Motion::Free {
-            return Err(NotFreeHub { model: inner.name });
+            return Err(NotFreeHub { model: inner.name }.into());
+        }
+        let (q0, u0) = (inner.initial_q, inner.initial_u);
+        if let (Some(&theta), Some(&omega)) = (q0.first(), u0.first())
+            && let Some(j) = torque.jacobian(0.0, theta, omega, &q0[1..], &u0[1..])
+        {
+            let expected = inner.dof() - 1;
+            for (field, given) in [("d_q", j.d_q.len()), ("d_u", j.d_u.len())] {
+                if given != expected {
+                    return Err(TorqueError::JacobianLength {
+                        model: inner.name,
+                        field,
+                        expected,
+                        given,
+                    });
+                }
+            }
         }
         // A torque that is not affine makes the equations non-linear; the integrators
         // read that from `info`.
@@ -297,7 +370,15 @@ impl<'a> WithTorque<'a> {
             torque,
             info,
             piece: None,
+            bad_jacobians: Default::default(),
         })
+    }
+
+    /// How many evaluations of the torque's analytic Jacobian had a `d_q` or `d_u` of the
+    /// wrong length (each replaced by central differences), over this wrapper and its
+    /// pieces.
+    pub fn bad_jacobians(&self) -> u64 {
+        self.bad_jacobians.load(Ordering::Relaxed)
     }
 
     /// `model` driven by the torque law of its model file ([`ModelInfo::torque_law`]);
@@ -328,11 +409,16 @@ impl<'a> WithTorque<'a> {
             _ => t,
         };
         if let Some(j) = self.torque.jacobian(t_eval, q[0], u[0], &q[1..], &u[1..]) {
-            return if wrt_q {
-                std::iter::once(j.d_theta).chain(j.d_q).collect()
+            let (d0, rest) = if wrt_q {
+                (j.d_theta, j.d_q)
             } else {
-                std::iter::once(j.d_omega).chain(j.d_u).collect()
+                (j.d_omega, j.d_u)
             };
+            if rest.len() + 1 == q.len() {
+                return std::iter::once(d0).chain(rest).collect();
+            }
+            // A wrong length: central differences instead, counted.
+            self.bad_jacobians.fetch_add(1, Ordering::Relaxed);
         }
         let x = if wrt_q { q } else { u };
         let mut xx = x.to_vec();
@@ -426,6 +512,7 @@ impl AppliedTorque for WithTorque<'_> {
             torque: self.torque,
             info: self.info,
             piece: Some((lo, hi)),
+            bad_jacobians: self.bad_jacobians.clone(),
         })
     }
 }
