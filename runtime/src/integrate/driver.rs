@@ -213,6 +213,37 @@ pub struct Report {
 /// The observer of [`simulate`]: `(t, q, u)`, `Break` to stop the run.
 pub type Observer<'a> = dyn FnMut(f64, &[f64], &[f64]) -> ControlFlow<()> + 'a;
 
+/// Called after every accepted, healthy step with the model (or the smooth piece between
+/// two torque breakpoints) the step was taken on and the integrator (its state, last step
+/// and dense output): see [`simulate_observing_steps`].
+pub type StepHook<'a> = dyn FnMut(&dyn Model, &dyn Integrator) + 'a;
+
+/// [`simulate`], with `on_step` called after every accepted step that did not diverge
+/// (before the observer's samples of that step), whatever `run.output` says — for
+/// quantities accumulated over every step, such as the balances of
+/// [`crate::balance::Balance`].
+///
+/// # Errors
+/// As [`simulate`].
+pub fn simulate_observing_steps(
+    model: &dyn Model,
+    integrator: &mut dyn Integrator,
+    run: &Run,
+    observer: &mut Observer<'_>,
+    on_step: &mut StepHook<'_>,
+    progress: Option<&mut dyn FnMut(f64)>,
+) -> Result<Report, IntegrateError> {
+    drive(
+        model,
+        integrator,
+        run,
+        Schedule::Spec(run.output),
+        observer,
+        Some(on_step),
+        progress,
+    )
+}
+
 /// Integrate `model` with `integrator` as `run` says.
 ///
 /// `observer(t, q, u)` is called at the start and then per [`OutputSpec`]; returning
@@ -246,6 +277,7 @@ pub fn simulate(
         run,
         Schedule::Spec(run.output),
         observer,
+        None,
         progress,
     )
 }
@@ -270,6 +302,7 @@ pub fn simulate_at(
         run,
         Schedule::Times(times),
         observer,
+        None,
         progress,
     )
 }
@@ -287,6 +320,7 @@ fn drive(
     run: &Run,
     schedule: Schedule<'_>,
     observer: &mut Observer<'_>,
+    mut on_step: Option<&mut StepHook<'_>>,
     mut progress: Option<&mut dyn FnMut(f64)>,
 ) -> Result<Report, IntegrateError> {
     let info = model.info();
@@ -359,16 +393,25 @@ fn drive(
     // Corners of the right-hand side in (t0, t_end): every step ends on them, and the
     // method restarts there on the next smooth piece (its history belongs to the last).
     let torque = model.capabilities().applied_torque;
-    let mut corners: Vec<f64> = torque
+    // The pieces are bounded by every breakpoint, also those at or beyond t_end and at or
+    // before t0: a piece (−∞, ∞) would leave the law to guess which piece a run between two
+    // breakpoints lies on (a bang-bang run ending before its switch got no torque at all).
+    let mut breakpoints: Vec<f64> = torque
         .map(|a| a.breakpoints())
         .unwrap_or_default()
         .into_iter()
-        .filter(|&b| b.is_finite() && b > t0 && b < t_end)
+        .filter(|b| b.is_finite())
         .collect();
-    corners.sort_by(f64::total_cmp);
-    corners.dedup();
-    let mut corners = corners.into_iter().peekable();
-    let mut piece_lo = f64::NEG_INFINITY;
+    breakpoints.sort_by(f64::total_cmp);
+    breakpoints.dedup();
+    let before = breakpoints.iter().rev().find(|&&b| b <= t0).copied();
+    let mut corners = breakpoints
+        .into_iter()
+        .filter(|&b| b > t0)
+        .collect::<Vec<_>>()
+        .into_iter()
+        .peekable();
+    let mut piece_lo = before.unwrap_or(f64::NEG_INFINITY);
     let mut piece_hi = corners.peek().copied().unwrap_or(f64::INFINITY);
     let mut piece_model = torque.map(|a| a.piece(piece_lo, piece_hi));
     let mut done = Stats::default();
@@ -411,7 +454,7 @@ fn drive(
                 }
             }
         };
-        let (t, q, u) = (integrator.t(), integrator.q(), integrator.u());
+        let t = integrator.t();
         if let Some(reason) = reason {
             let step = integrator.last_step();
             let explicit_step_limit_exceeded = integrator.stability_polynomial().and_then(|p| {
@@ -427,6 +470,10 @@ fn drive(
             };
             return Ok(report(outcome, &*integrator, &done, samples));
         }
+        if let Some(hook) = on_step.as_mut() {
+            hook(model, &*integrator);
+        }
+        let (t, q, u) = (integrator.t(), integrator.q(), integrator.u());
         if max_abs(&q[skip..]).max(max_abs(u)) <= 1e-3 * bound {
             reference.t = t;
             reference.q.copy_from_slice(q);

@@ -71,7 +71,7 @@ use std::fmt;
 pub use controller::{ControllerSettings, StepController, StepDecision};
 pub use driver::{
     DivergenceLimits, DivergenceReason, Observer, Outcome, OutputSpec, Report, Run, State,
-    simulate, simulate_at,
+    StepHook, simulate, simulate_at, simulate_observing_steps,
 };
 pub use exact::ExactLinear;
 pub use newmark::{AlphaParameters, GeneralizedAlpha};
