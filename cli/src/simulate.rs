@@ -8,6 +8,7 @@ use std::sync::mpsc::TrySendError;
 use std::time::{Duration, Instant};
 
 use crate::output::{Decimator, Panel, Series, Table};
+use kanegen_runtime::balance::{Balance, BalanceSummary, damping_matrix};
 use kanegen_runtime::integrate::{self, Outcome, OutputSpec, Report, Run, Settings};
 use kanegen_runtime::model::{Model, Motion, Outputs, outputs_and_torque};
 use kanegen_runtime::{LANES, Lanes};
@@ -203,6 +204,9 @@ pub struct SimResult {
     /// The hub is free (θ, ω are coordinates; energy and momentum are conserved by the
     /// exact equations).
     pub free_hub: bool,
+    /// The work–energy and momentum balances over every accepted step
+    /// ([`kanegen_runtime::balance`]).
+    pub balance: BalanceSummary,
 }
 
 impl SimResult {
@@ -226,30 +230,31 @@ impl SimResult {
         matches!(self.report.outcome, Outcome::Diverged { .. })
     }
 
-    /// The energy drift as text: relative (end, max) for a free hub; a prescribed hub does
-    /// work on the plate, so its energy is not conserved and no drift is quoted.
-    pub fn energy_drift_text(&self) -> String {
-        let torqued = self
-            .table
-            .column("torque")
-            .unwrap_or_default()
-            .iter()
-            .any(|&v| v != 0.0);
-        if self.free_hub && torqued {
-            "n/a (the hub torque does work on the system)".into()
-        } else if self.free_hub {
-            let (end, max) = self.energy_drift();
-            format!("({end:.3e}, {max:.3e}) relative")
-        } else {
-            "n/a (the prescribed hub does work on the plate)".into()
+    /// The balances as text: the work–energy residual
+    /// E − E0 − ∫τω dt + ∫q̇ᵀCq̇ dt and the momentum residual H − H0 − ∫τ dt, (end, max)
+    /// relative to their scales (docs/physics.md §10), with the work and the dissipation.
+    pub fn balance_text(&self) -> String {
+        let b = &self.balance;
+        let (e_end, e_max) = b.energy_relative();
+        let (h_end, h_max) = b.momentum_relative();
+        if !(e_max.is_finite() && h_max.is_finite()) && !self.diverged() {
+            return "work–energy and momentum balances n/a (the model does not generate the \
+                    required hub torque τ_req)"
+                .into();
         }
+        format!(
+            "work–energy balance residual (end, max) = ({e_end:.3e}, {e_max:.3e}) of {:.6e} J \
+             (work ∫τω dt = {:.6e} J, dissipated ∫q̇ᵀCq̇ dt = {:.6e} J)\n  momentum balance \
+             residual (end, max) = ({h_end:.3e}, {h_max:.3e}) of {:.6e} kg m²/s (∫τ dt = {:.6e} N m s)",
+            b.energy_scale, b.work, b.dissipated, b.momentum_scale, b.impulse
+        )
     }
 
     /// The closing summary, several lines of plain text.
     pub fn summary(&self) -> String {
         let s = &self.report.stats;
         let mut out = format!(
-            "model {}: {} ({}), t = {:.6} s reached\n  steps {}, rejected {}, RHS evaluations {}, Jacobian evaluations {}, Newton iterations {}, factorizations {}\n  wall time {:.3} s; max |tip| = {:.6e} m; energy drift (end, max) = {}",
+            "model {}: {} ({}), t = {:.6} s reached\n  steps {}, rejected {}, RHS evaluations {}, Jacobian evaluations {}, Newton iterations {}, factorizations {}\n  wall time {:.3} s; max |tip| = {:.6e} m\n  {}",
             self.model,
             self.integrator,
             self.setting,
@@ -262,7 +267,7 @@ impl SimResult {
             s.factorizations,
             self.wall.as_secs_f64(),
             self.max_tip(),
-            self.energy_drift_text()
+            self.balance_text()
         );
         match &self.report.outcome {
             Outcome::Stopped { t } if self.interrupted => out.push_str(&format!(
@@ -638,6 +643,8 @@ fn stream(
     stop: Option<&AtomicBool>,
     threaded: bool,
 ) -> Result<SimResult, String> {
+    // The damping matrix of the model's own equations (a torque law's damping is work).
+    let damping = damping_matrix(model);
     // The model file's `[hub.torque]` law acts on the free hub at run time.
     let driven = kanegen_runtime::torque::WithTorque::from_model_file(model);
     let model: &dyn Model = match &driven {
@@ -659,6 +666,8 @@ fn stream(
     };
     let run = Run::new(t_end, output);
     let free = matches!(info.motion, Motion::Free);
+    let mut balance = Balance::new(model, damping, 0.0, info.initial_q, info.initial_u);
+    let mut on_step = |m: &dyn Model, i: &dyn integrate::Integrator| balance.step(m, i);
     let table = Table {
         header: header(model),
         rows: Vec::new(),
@@ -791,11 +800,12 @@ fn stream(
                 }
                 ControlFlow::Continue(())
             };
-            let report = integrate::simulate(
+            let report = integrate::simulate_observing_steps(
                 model,
                 integ.as_mut(),
                 &run,
                 &mut observer,
+                &mut on_step,
                 Some(&mut progress),
             );
             if final_row_missing(&report, last_t, integ.t()) {
@@ -833,11 +843,12 @@ fn stream(
             }
             ControlFlow::Continue(())
         };
-        let report = integrate::simulate(
+        let report = integrate::simulate_observing_steps(
             model,
             integ.as_mut(),
             &run,
             &mut observer,
+            &mut on_step,
             Some(&mut progress),
         );
         if final_row_missing(&report, last_t, integ.t()) {
@@ -866,5 +877,6 @@ fn stream(
         report,
         wall: start.elapsed(),
         free_hub: free,
+        balance: balance.summary(),
     })
 }

@@ -70,6 +70,7 @@
 #![forbid(unsafe_code)]
 
 pub mod analysis;
+pub mod balance;
 pub mod check;
 pub mod fields;
 pub mod inputs;
