@@ -237,7 +237,7 @@ impl SimResult {
         let b = &self.balance;
         let (e_end, e_max) = b.energy_relative();
         let (h_end, h_max) = b.momentum_relative();
-        if !(e_max.is_finite() && h_max.is_finite()) && !self.diverged() {
+        if b.impulse.is_nan() {
             return "work–energy and momentum balances n/a (the model does not generate the \
                     required hub torque τ_req)"
                 .into();
