@@ -353,6 +353,7 @@ fn execute(models: &Registry<'_>, cmd: Command) -> Result<(), String> {
                 rho_inf,
                 hht_alpha,
                 progress: true,
+                speeds: false,
             };
             cmd_simulate(
                 models,

@@ -183,12 +183,30 @@ impl<'a> Loaded<'a> {
     /// An unknown name (listing the compiled models), an unreadable file (naming it) or
     /// an invalid one (every problem, located, as `kanegen check` reports them).
     pub fn open(models: &Registry<'a>, arg: &str) -> Result<Loaded<'a>, String> {
+        let (loaded, note) = Loaded::open_quietly(models, arg)?;
+        if let Some(note) = note {
+            eprintln!("note: {note}");
+        }
+        Ok(loaded)
+    }
+
+    /// [`Loaded::open`] without writing to stderr: the note that a file is derived now and
+    /// interpreted (what `open` prints after `note: `) is returned instead (the Python
+    /// package turns it into a warning).
+    ///
+    /// # Errors
+    /// As [`Loaded::open`].
+    pub fn open_quietly(
+        models: &Registry<'a>,
+        arg: &str,
+    ) -> Result<(Loaded<'a>, Option<String>), String> {
         if !is_path(arg) {
             let m = models.find(arg)?;
-            return Ok(Loaded {
+            let loaded = Loaded {
                 base: Base::Compiled(m),
                 source: m.info().source.map(|(p, t)| (p.to_owned(), t.to_owned())),
-            });
+            };
+            return Ok((loaded, None));
         }
         let text = String::from_utf8(read_model_file(Path::new(arg))?).map_err(|e| {
             format!(
@@ -202,23 +220,25 @@ impl<'a> Loaded<'a> {
         if let Ok(m) = models.find(&spec.name)
             && m.info().source.is_some_and(|(_, t)| t == text)
         {
-            return Ok(Loaded {
+            let loaded = Loaded {
                 base: Base::Compiled(m),
                 source: Some((label, text)),
-            });
+            };
+            return Ok((loaded, None));
         }
         let m = Interpreted::derive(&spec, &label, &text);
-        eprintln!(
-            "note: {arg} (model `{}`) is not compiled in: derived in {:.2} s and evaluated by the \
+        let note = format!(
+            "{arg} (model `{}`) is not compiled in: derived in {:.2} s and evaluated by the \
              interpreter, slower than compiled code; for full speed copy it to models/ and rebuild \
              (cargo build --release)",
             spec.name,
             m.derivation_time().as_secs_f64()
         );
-        Ok(Loaded {
+        let loaded = Loaded {
             base: Base::Interpreted(Box::new(m)),
             source: Some((label, text)),
-        })
+        };
+        Ok((loaded, Some(note)))
     }
 
     /// The model as loaded (no `--set`).

@@ -36,6 +36,9 @@ pub struct SimOptions {
     pub hht_alpha: Option<f64>,
     /// Show a progress bar on stderr (for runs longer than about a second, on a terminal).
     pub progress: bool,
+    /// Also keep the generalized speeds of the deformation coordinates: the rows end with
+    /// the columns [`speed_names`] (`u_…`, after the `q_…`). Off for the CLI's CSV.
+    pub speeds: bool,
 }
 
 /// Points kept per plotted series (the plot of a run of any length is drawn from about
@@ -351,6 +354,27 @@ pub fn header(model: &dyn Model) -> Vec<String> {
     h
 }
 
+/// The names of the speed columns ([`SimOptions::speeds`]): `u_<name>` for every
+/// coordinate `q_<name>` other than θ (whose speed is the `omega` column).
+pub fn speed_names(model: &dyn Model) -> Vec<String> {
+    model
+        .info()
+        .coordinates
+        .iter()
+        .filter(|c| **c != "theta")
+        .map(|c| format!("u_{}", c.strip_prefix("q_").unwrap_or(c)))
+        .collect()
+}
+
+/// [`header`], followed by [`speed_names`] when `speeds`.
+pub fn header_with(model: &dyn Model, speeds: bool) -> Vec<String> {
+    let mut h = header(model);
+    if speeds {
+        h.extend(speed_names(model));
+    }
+    h
+}
+
 /// Resolve the options against the model's defaults into (integrator name, settings,
 /// t_end, description of the setting).
 ///
@@ -568,6 +592,7 @@ enum Batch {
 struct RowMaker<'m> {
     model: &'m dyn Model,
     free: bool,
+    speeds: bool,
     n: usize,
     row: Vec<f64>,
     q: Vec<Lanes>,
@@ -575,14 +600,15 @@ struct RowMaker<'m> {
 }
 
 impl<'m> RowMaker<'m> {
-    fn new(model: &'m dyn Model) -> Self {
+    fn new(model: &'m dyn Model, speeds: bool) -> Self {
         let info = model.info();
         let n = info.dof();
         RowMaker {
             model,
             free: matches!(info.motion, Motion::Free),
+            speeds,
             n,
-            row: Vec::with_capacity(header(model).len()),
+            row: Vec::with_capacity(header_with(model, speeds).len()),
             q: vec![Lanes::ZERO; n],
             u: vec![Lanes::ZERO; n],
         }
@@ -607,7 +633,8 @@ impl<'m> RowMaker<'m> {
             let mut out = [(Outputs::default(), 0.0); LANES];
             kanegen_runtime::rows::rows_at(self.model, t, &self.q, &self.u, &mut out);
             for (s, (o, torque)) in states.iter().zip(out) {
-                rows.extend_from_slice(self.row_of(s[0], &s[1..1 + n], o, torque));
+                let (q, u) = s[1..].split_at(n);
+                rows.extend_from_slice(self.row_of(s[0], q, u, o, torque));
             }
         }
         for state in rest.chunks_exact(width) {
@@ -619,10 +646,10 @@ impl<'m> RowMaker<'m> {
 
     fn make(&mut self, t: f64, q: &[f64], u: &[f64]) -> &[f64] {
         let (out, torque) = outputs_and_torque(self.model, t, q, u);
-        self.row_of(t, q, out, torque)
+        self.row_of(t, q, u, out, torque)
     }
 
-    fn row_of(&mut self, t: f64, q: &[f64], out: Outputs, torque: f64) -> &[f64] {
+    fn row_of(&mut self, t: f64, q: &[f64], u: &[f64], out: Outputs, torque: f64) -> &[f64] {
         let row = &mut self.row;
         row.clear();
         row.extend_from_slice(&[t, out.omega, out.tip, out.energy, out.momentum, torque]);
@@ -631,6 +658,10 @@ impl<'m> RowMaker<'m> {
             row.extend_from_slice(q.get(1..).unwrap_or_default());
         } else {
             row.extend_from_slice(q);
+        }
+        if self.speeds {
+            let own = usize::from(self.free);
+            row.extend_from_slice(u.get(own..).unwrap_or_default());
         }
         &self.row
     }
@@ -669,7 +700,7 @@ fn stream(
     let mut balance = Balance::new(model, damping, 0.0, info.initial_q, info.initial_u);
     let mut on_step = |m: &dyn Model, i: &dyn integrate::Integrator| balance.step(m, i);
     let table = Table {
-        header: header(model),
+        header: header_with(model, o.speeds),
         rows: Vec::new(),
     };
     let start = Instant::now();
@@ -731,7 +762,7 @@ fn stream(
             let (give_back, returned) = std::sync::mpsc::channel::<Vec<f64>>();
             let failed = &failed;
             let rows = scope.spawn(move || {
-                let mut maker = RowMaker::new(model);
+                let mut maker = RowMaker::new(model, o.speeds);
                 let mut stats = RunStats::over(t_end);
                 let mut error = None;
                 // Each row of a batch to the statistics and the sink, until the sink fails.
@@ -767,7 +798,7 @@ fn stream(
                 (stats, error)
             });
             let mut batch = Vec::with_capacity(BATCH * width);
-            let mut own_rows = RowMaker::new(model);
+            let mut own_rows = RowMaker::new(model, o.speeds);
             let mut hang_up = false;
             let mut observer = |t: f64, q: &[f64], u: &[f64]| {
                 last_t = t;
@@ -826,7 +857,7 @@ fn stream(
             (report, stats, error)
         })
     } else {
-        let mut maker = RowMaker::new(model);
+        let mut maker = RowMaker::new(model, o.speeds);
         let mut stats = RunStats::over(t_end);
         let mut sink_error = None;
         let mut observer = |t: f64, q: &[f64], u: &[f64]| {

@@ -605,7 +605,7 @@ fn progress_bar(on: bool, len: u64) -> Option<indicatif::ProgressBar> {
 }
 
 /// The CSV header of a sweep: `[model,]` the varied keys as spelled, then [`METRICS`].
-fn csv_header(a: &SweepArgs, keys: &[String]) -> Vec<String> {
+pub fn csv_header(a: &SweepArgs, keys: &[String]) -> Vec<String> {
     let mut header: Vec<String> = Vec::new();
     if a.model.len() > 1 {
         header.push("model".into());
@@ -616,7 +616,7 @@ fn csv_header(a: &SweepArgs, keys: &[String]) -> Vec<String> {
 }
 
 /// One row's CSV fields; empty cells where a value does not apply.
-fn csv_fields(a: &SweepArgs, r: &Row) -> Vec<String> {
+pub fn csv_fields(a: &SweepArgs, r: &Row) -> Vec<String> {
     let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
     let mut c = Vec::new();
     if a.model.len() > 1 {
