@@ -229,6 +229,21 @@ fn the_readme_commands_are_the_ones_ci_runs() {
 }
 
 #[test]
+fn the_readme_python_install_is_the_one_ci_runs() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let ci = std::fs::read_to_string(root().join(".ci/run")).unwrap();
+    assert!(
+        readme.contains("\npip install ./python "),
+        "README.md: `pip install ./python`"
+    );
+    assert!(
+        ci.lines()
+            .any(|l| l.contains("/pip install") && l.trim_end().ends_with(" ./python")),
+        ".ci/run must install the package as the README says: pip install ./python"
+    );
+}
+
+#[test]
 fn the_checker_finds_what_it_should() {
     assert_eq!(
         slug("Model files by path, `generate`, `--set`"),

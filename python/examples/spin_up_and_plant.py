@@ -45,7 +45,14 @@ def pd(t, theta, omega, q, u):
     return -kp * (theta - target) - kd * omega
 
 
-run = slew.simulate(t_end=10.0, method="dopri5", dt_out=0.01, torque=pd)
+def pd_jacobian(t, theta, omega, q, u):  # lets an implicit method take long steps
+    return (-kp, -kd, [0.0] * len(q), [0.0] * len(u))
+
+
+t0 = time.perf_counter()
+run = slew.simulate(t_end=10.0, method="radau5", rtol=1e-8, atol=1e-10, dt_out=0.01,
+                    torque=pd, torque_jacobian=pd_jacobian)
+print(f"slew: {time.perf_counter() - t0:.3f} s")
 print(f"slew: theta(10 s) = {run['theta'][-1]:.4f} rad, "
       f"max |tip| = {np.max(np.abs(run['tip'])):.3e} m")
 print(run.outcome)

@@ -217,6 +217,17 @@ def test_ctrl_c_raises_keyboard_interrupt_promptly():
     assert elapsed < 5.0, f"KeyboardInterrupt after {elapsed:.1f} s"
 
 
+def test_ctrl_c_stops_a_sweep_promptly():
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    start = time.monotonic()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        kanegen.sweep("stab_long_horizon", vary={"initial.omega": (0.01, 0.03, 50)},
+                      t_end=1e5, threads=2)
+    elapsed = time.monotonic() - start
+    assert elapsed < 5.0, f"KeyboardInterrupt after {elapsed:.1f} s"
+
+
 def test_docstrings_and_help():
     for obj in (kanegen, kanegen.load, kanegen.models, kanegen.sweep, kanegen.Model,
                 kanegen.Model.simulate, kanegen.Model.linearize, kanegen.Run):
