@@ -238,7 +238,7 @@ fn the_readme_python_install_is_the_one_ci_runs() {
     );
     assert!(
         ci.lines()
-            .any(|l| l.contains("/pip install") && l.trim_end().ends_with(" ./python")),
+            .any(|l| l.contains("/pip install") && l.contains(" ./python ")),
         ".ci/run must install the package as the README says: pip install ./python"
     );
 }
