@@ -359,38 +359,6 @@ impl HubTorque for PyTorque<'_> {
     }
 }
 
-/// The options of `simulate` and `sweep`, as the CLI's flags.
-#[derive(Clone, Default)]
-struct RunOptions {
-    t_end: Option<f64>,
-    method: Option<String>,
-    rtol: Option<f64>,
-    atol: Option<f64>,
-    step: Option<f64>,
-    dt_out: Option<f64>,
-    theta: Option<f64>,
-    rho_inf: Option<f64>,
-    hht_alpha: Option<f64>,
-}
-
-impl RunOptions {
-    fn sim(&self) -> SimOptions {
-        SimOptions {
-            t_end: self.t_end,
-            integrator: self.method.clone(),
-            step: self.step,
-            rtol: self.rtol,
-            atol: self.atol,
-            dt_out: self.dt_out,
-            theta: self.theta,
-            rho_inf: self.rho_inf,
-            hht_alpha: self.hht_alpha,
-            progress: false,
-            speeds: true,
-        }
-    }
-}
-
 impl PyModel {
     fn info(&self) -> &ModelInfo {
         self.loaded.model().info()
@@ -411,7 +379,7 @@ impl PyModel {
     fn run(
         &self,
         py: Python<'_>,
-        options: RunOptions,
+        opts: SimOptions,
         sets: Vec<Setting>,
         torque: Option<(Py<PyAny>, Option<Py<PyAny>>)>,
     ) -> PyResult<SimResult> {
@@ -419,7 +387,6 @@ impl PyModel {
         let outcome = interruptible(py, |stop| -> Result<SimResult, Failure> {
             let scene = loaded.with_sets(&sets)?;
             let model = scene.model();
-            let opts = options.sim();
             let Some((f, jacobian)) = torque else {
                 return Ok(run_scene_until(model, &opts, Some(stop))?);
             };
@@ -640,16 +607,19 @@ impl PyModel {
         rho_inf: Option<f64>,
         hht_alpha: Option<f64>,
     ) -> PyResult<PyRun> {
-        let options = RunOptions {
+        // As the CLI's flags; the rows also keep the speeds (`u_…`, `run["u"]`).
+        let options = SimOptions {
             t_end,
-            method,
+            integrator: method,
+            step,
             rtol,
             atol,
-            step,
             dt_out,
             theta,
             rho_inf,
             hht_alpha,
+            progress: false,
+            speeds: true,
         };
         for (what, f) in [("torque", &torque), ("torque_jacobian", &torque_jacobian)] {
             if let Some(f) = f
