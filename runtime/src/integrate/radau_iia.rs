@@ -100,6 +100,46 @@ pub(super) struct Tableau<const S: usize, const P: usize> {
     pub(super) lands_on_ramp_end: bool,
 }
 
+/// The coordinate size on which the absolute tolerance is transformed as a relative one
+/// (see [`transform_tolerances`]): the generalized coordinates of the scenes are of order
+/// 1e-3–1, and the work-precision ladders and stability campaign run at atol = 1e-3 rtol,
+/// where the transform is Hairer's.
+pub(super) const ATOL_SCALE: f64 = 1e-3;
+
+/// The smallest rtol the transform honours: Hairer refuses RTOL ≤ 10 UROUND.
+pub(super) const MIN_RTOL: f64 = 10.0 * UROUND;
+
+/// The tolerances (rtol', atol') the embedded error estimate (of order s, where the
+/// solution is of order 2s − 1) is held to, for the user's (rtol, atol) and the exponent
+/// expm = (s + 1)/(2s).
+///
+/// The relative part is Hairer's, rtol' = 0.1 rtol^expm. Hairer's `radau5.f`/`radau.f`
+/// then set atol' = rtol'·atol/rtol, which treats atol as a relative tolerance on a
+/// component of size atol/rtol: at a fixed atol, atol' = 0.1 atol rtol^(expm − 1) *grows*
+/// as rtol tightens, and where the absolute part dominates the error grows with it (issue
+/// 23: seed_spinup_omega10, atol 1e-10, radau5 error ×60 and fewer steps from rtol 1e-5 to
+/// 1e-12). Here atol is transformed the way rtol is, on a component of the fixed size
+/// [`ATOL_SCALE`]: atol' = Y·0.1·(atol/Y)^expm with Y = [`ATOL_SCALE`], independent of
+/// rtol and monotone in atol. It equals Hairer's where atol = Y·rtol.
+///
+/// rtol must lie in [`MIN_RTOL`] ..= 1 (the model files and the CLI accept 1e-12 ..= 1).
+pub(super) fn transform_tolerances(
+    rtol: f64,
+    atol: f64,
+    expm: f64,
+) -> Result<(f64, f64), IntegrateError> {
+    if rtol.is_nan() || !(MIN_RTOL..=1.0).contains(&rtol) {
+        return invalid(
+            "rtol",
+            rtol,
+            "in 1e-15 ..= 1 (Hairer's transform: rtol > 10 u)",
+        );
+    }
+    let rtol_t = 0.1 * rtol.powf(expm);
+    let atol_t = ATOL_SCALE * 0.1 * (atol / ATOL_SCALE).powf(expm);
+    Ok((rtol_t, atol_t))
+}
+
 /// Fixed or adaptive stepping.
 #[derive(Clone, Debug)]
 enum Stepping {
@@ -581,12 +621,8 @@ impl<const S: usize, const P: usize> RadauIIA<S, P> {
                 "s stages: one real eigenvalue and (s − 1)/2 pairs"
             )
         };
-        require_positive("rtol", settings.rtol)?;
         require_positive("atol", settings.atol)?;
-        // Hairer's transformation of the tolerances for s stages.
-        let quot = settings.atol / settings.rtol;
-        let rtol = 0.1 * settings.rtol.powf(tab.expm);
-        let atol = rtol * quot;
+        let (rtol, atol) = transform_tolerances(settings.rtol, settings.atol, tab.expm)?;
         let fnewt = (10.0 * UROUND / rtol).max(0.03f64.min((tab.newton_power)(rtol)));
         Ok(RadauIIA {
             diff_inv: difference_reciprocals(&tab.c),
