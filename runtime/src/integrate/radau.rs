@@ -15,8 +15,11 @@
 //! values extrapolated from the last collocation polynomial; the Jacobian kept while Newton
 //! converges fast (θ ≤ 0.001) and the factorizations kept while h changes by less than
 //! 20 %. Hairer's tolerance transformation is
-//! used: the error is measured against rtol' = 0.1 rtol^(2/3) (atol scaled alike), which
-//! makes the achieved error follow the requested rtol.
+//! used for rtol: the error is measured against rtol' = 0.1 rtol^(2/3), which makes the
+//! achieved error follow the requested rtol; atol is transformed the same way on a
+//! component of size 1e-3, atol' = 1e-3 · 0.1 (atol/1e-3)^(2/3), not Hairer's
+//! rtol'·atol/rtol, which loosens atol' as rtol tightens (see `transform_tolerances` in
+//! the engine; the two agree at atol = 1e-3 rtol). rtol must lie in 1e-15 ..= 1.
 //!
 //! Two departures exploit the structure of M(t, q) u̇ = f, q̇ = u. The Jacobian of
 //! y' = F(y) = (u, M⁻¹f) is J = [[0, I], [M⁻¹K, M⁻¹f_u]] with K = ∂f/∂q − ∂(M a)/∂q, so each

@@ -18,7 +18,9 @@
 //!
 //! As `RADAU` does for s stages:
 //! - the tolerances are transformed with the exponent (s + 1)/(2s) = 0.6:
-//!   rtol' = 0.1 rtol^0.6, atol' = rtol' · atol/rtol (`radau5`'s 2/3 for s = 3);
+//!   rtol' = 0.1 rtol^0.6 (`radau5`'s 2/3 for s = 3); atol' = 1e-3 · 0.1 (atol/1e-3)^0.6,
+//!   where `RADAU` has rtol' · atol/rtol (the same at atol = 1e-3 rtol; Hairer's grows as
+//!   rtol tightens at a fixed atol, and the error with it);
 //! - Newton stops at faccon·‖ΔW‖ ≤ max(10 u/rtol', min(0.03, rtol'^(1/0.6 − 1))), with at
 //!   most NIT = 7 + ⌊2.5 (s − 3)⌋ = 12 iterations;
 //! - the error estimate is the embedded one of order s, γ₀ h f(y₀) + Σ eᵢ Zᵢ with
