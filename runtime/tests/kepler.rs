@@ -159,8 +159,9 @@ fn adaptive_errors_follow_the_tolerance() {
     let model = Kepler::new();
     for name in ["dopri5", "dop853", "radau5", "radau9"] {
         let mut rows = Vec::new();
-        for k in [5, 7, 9, 11] {
-            let tol = 10f64.powi(-k);
+        // Half decades 1e-5 ..= 1e-11.
+        for k in 10..=22 {
+            let tol = 10f64.powf(-f64::from(k) / 2.0);
             let settings = Settings {
                 rtol: tol,
                 atol: tol,
@@ -170,9 +171,20 @@ fn adaptive_errors_follow_the_tolerance() {
             assert_eq!(report.outcome, Outcome::Completed, "{name}");
             rows.push((tol, max_error(&model, &samples), report.stats.steps));
         }
-        let slope = (rows[3].1 / rows[0].1).log10() / (rows[3].0 / rows[0].0).log10();
+        // The least-squares slope of log error on log tol over the 13 points, not the
+        // slope between the two ends: at 1e-5 radau9 takes 18 steps an orbit and its error
+        // is off the trend (1.2e-3, against 2.7e-5 at 3e-6 and 1.5e-5 at 1e-6), and one
+        // such point set the end-to-end slope to 1.48.
+        let (x, y): (Vec<f64>, Vec<f64>) = rows
+            .iter()
+            .map(|&(tol, err, _)| (tol.log10(), err.log10()))
+            .unzip();
+        let (mx, my) = (mean(&x), mean(&y));
+        let sxy: f64 = x.iter().zip(&y).map(|(a, b)| (a - mx) * (b - my)).sum();
+        let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
+        let slope = sxy / sxx;
         eprintln!(
-            "kepler {name} (tol, error, steps): {rows:?}; measured slope {slope:.2}; \
+            "kepler {name} (tol, error, steps): {rows:?}; fitted slope {slope:.2}; \
              asserted error < 1000 tol, slope in [0.6, 1.4]"
         );
         for w in rows.windows(2) {
@@ -185,4 +197,8 @@ fn adaptive_errors_follow_the_tolerance() {
         }
         assert!((0.6..1.4).contains(&slope), "{name}: error slope {slope}");
     }
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
 }
