@@ -14,26 +14,41 @@
 //! - r_E = E − E0 − ∫ τ ω dt + ∫ q̇ᵀ C q̇ dt, relative to S_E = max(max |E|, ∫ |τ ω| dt, ∫ q̇ᵀ C q̇ dt),
 //! - r_H = H − H0 − ∫ τ dt, relative to S_H = max(max |H|, ∫ |τ| dt),
 //!
-//! scales that are zero only for a run that never moves. Each step's integrals are 3-point
-//! Gauss–Legendre quadrature of the method's dense output over that step (exact for
-//! polynomials of degree 5; the nodes are inside the step, so the one-sided torque of a
-//! piece between two breakpoints is used, never the value across a corner): the
-//! quadrature error is O(h⁷) per step, below the integration error of every method, and the
-//! residual measures the integration (and, at zero and first order, the truncation of the
-//! equations, since E and H are computed with the exact kinematics).
+//! scales that are zero only for a run that never moves. Each step's integrals are
+//! Gauss–Lobatto quadrature of the method's dense output over that step, whose end nodes
+//! are the step's own ends: the value at the end of a step is the one the outputs need
+//! there anyway, and it is the start value of the next step (evaluated again only when the
+//! next step is taken on another smooth piece of a torque law, so the one-sided torque of
+//! the piece the step was taken on is used at both ends, never the value across a corner).
+//!
+//! - For the second-order structural methods (Wilson-θ, Newmark, HHT-α, generalized-α),
+//!   3-point Lobatto (Simpson: nodes 0, ½, 1, weights 1/6, 4/6, 1/6; exact for degree 3):
+//!   one new evaluation inside the step. Its error is −h⁵ g⁗/2880 per step, O(h⁴) over a
+//!   run, two orders below the methods' O(h²) error; their dense output is a cubic Hermite
+//!   (O(h⁴) off the solution inside a step), so a higher rule would only integrate the
+//!   interpolation error more exactly.
+//! - For every other method, 4-point Lobatto (nodes 0, (1 ∓ 1/√5)/2, 1, weights 1/12,
+//!   5/12, 5/12, 1/12; exact for degree 5, error O(h⁷) per step like the 3-point Gauss rule
+//!   it replaces): two new evaluations inside the step.
+//!
+//! The residual measures the integration (and, at zero and first order, the truncation of
+//! the equations, since E and H are computed with the exact kinematics).
 //!
 //! C is read from the model itself: the deformation rows' damping force is the only part
 //! of f linear in u at q = 0, u = 0 with the hub at rest (the gyroscopic terms are
 //! proportional to the spin or to products of speeds), so C = −∂f/∂u there, restricted to
 //! the deformation block; zero for a model without `[damping]`.
 //!
-//! Cost per accepted step: three dense-output evaluations, each with the torque (for a
-//! prescribed hub an acceleration solve and τ_req) and one n × n product, and the outputs
-//! at the step's end.
+//! Cost per accepted step: one (structural methods) or two dense-output evaluations inside
+//! the step and the step's end, each with the outputs, the torque (for a prescribed hub an
+//! acceleration solve and τ_req) and one n × n product. (The 3-point Gauss rule used
+//! before took three evaluations inside the step and the outputs at its end: an
+//! every-step Wilson-θ run of `seed_spinup_omega10` spent more time in the balance than in
+//! the integration; docs/performance.md, "Cost of the balance residuals in `simulate`".)
 
 use crate::integrate::Integrator;
 use crate::model::{forcing_du, outputs_and_torque_at};
-use crate::{HubState, Model, Motion};
+use crate::{HubState, Model, Motion, Outputs};
 
 /// Running work–energy and momentum balances of one run (see the module documentation).
 #[derive(Clone, Debug)]
@@ -63,6 +78,11 @@ pub struct Balance {
     steps: u64,
     q: Vec<f64>,
     u: Vec<f64>,
+    /// The integrand at the end of the last step (the start of the next) and the address
+    /// of the model (or piece) it was evaluated on: reused while the steps stay on it.
+    /// The driver makes a piece's model before it drops the previous one, so consecutive
+    /// pieces have distinct addresses.
+    end: Option<(usize, Integrand)>,
 }
 
 /// What [`Balance::summary`] reports.
@@ -113,12 +133,38 @@ fn relative(end: f64, max: f64, scale: f64) -> (f64, f64) {
     }
 }
 
-/// 3-point Gauss–Legendre on [0, 1]: nodes and weights.
-const GAUSS: [(f64, f64); 3] = [
-    (0.5 - 0.387_298_334_620_741_7, 5.0 / 18.0),
-    (0.5, 8.0 / 18.0),
-    (0.5 + 0.387_298_334_620_741_7, 5.0 / 18.0),
-];
+/// A Gauss–Lobatto rule on [0, 1]: the weight of each end node and the interior nodes
+/// with their weights.
+struct Lobatto {
+    end: f64,
+    interior: &'static [(f64, f64)],
+}
+
+/// 3-point Lobatto (Simpson), exact for degree 3.
+const LOBATTO3: Lobatto = Lobatto {
+    end: 1.0 / 6.0,
+    interior: &[(0.5, 4.0 / 6.0)],
+};
+
+/// 4-point Lobatto, exact for degree 5: interior nodes (1 ∓ 1/√5)/2.
+const LOBATTO4: Lobatto = Lobatto {
+    end: 1.0 / 12.0,
+    interior: &[
+        (0.5 - 0.223_606_797_749_978_97, 5.0 / 12.0),
+        (0.5 + 0.223_606_797_749_978_97, 5.0 / 12.0),
+    ],
+};
+
+/// The rule for the method `name` (see the module documentation).
+fn rule(name: &str) -> &'static Lobatto {
+    match name {
+        "wilson-theta" | "newmark" | "hht" | "generalized-alpha" => &LOBATTO3,
+        _ => &LOBATTO4,
+    }
+}
+
+/// (τ, τ ω, q̇ᵀ C q̇) at one node.
+type Integrand = (f64, f64, f64);
 
 /// The damping matrix of `model`'s deformation rows, C = −∂f/∂u at q = 0, u = 0 with the
 /// hub at rest, symmetrised (n × n column-major; the hub row and column of a free hub
@@ -172,6 +218,7 @@ impl Balance {
             steps: 0,
             q: vec![0.0; n],
             u: vec![0.0; n],
+            end: None,
         }
     }
 
@@ -180,17 +227,39 @@ impl Balance {
         &self.damping
     }
 
-    /// (τ, τ ω, q̇ᵀ C q̇) at (t, self.q, self.u).
-    fn integrand(&self, model: &dyn Model, t: f64) -> (f64, f64, f64) {
-        let (out, tau) = outputs_and_torque_at(model, model.info().hub_at(t), &self.q, &self.u);
+    /// The outputs and (τ, τ ω, q̇ᵀ C q̇) at (t, q, u).
+    fn integrand(&self, model: &dyn Model, t: f64, q: &[f64], u: &[f64]) -> (Outputs, Integrand) {
+        let (out, tau) = outputs_and_torque_at(model, model.info().hub_at(t), q, u);
         let n = self.n;
         let mut p = 0.0;
         for j in 0..n {
             let col = &self.damping[j * n..(j + 1) * n];
-            let cu: f64 = col.iter().zip(&self.u).map(|(c, u)| c * u).sum();
-            p += cu * self.u[j];
+            let cu: f64 = col.iter().zip(u).map(|(c, u)| c * u).sum();
+            p += cu * u[j];
         }
-        (tau, tau * out.omega, p)
+        (out, (tau, tau * out.omega, p))
+    }
+
+    /// The integrand at the dense output's time t.
+    fn integrand_at(
+        &mut self,
+        model: &dyn Model,
+        integrator: &dyn Integrator,
+        t: f64,
+    ) -> Integrand {
+        let (mut q, mut u) = (std::mem::take(&mut self.q), std::mem::take(&mut self.u));
+        integrator.interpolate(t, &mut q, &mut u);
+        let value = self.integrand(model, t, &q, &u).1;
+        (self.q, self.u) = (q, u);
+        value
+    }
+
+    fn add(&mut self, w: f64, (tau, power, dissipation): Integrand) {
+        self.work += w * power;
+        self.work_abs += w * power.abs();
+        self.dissipated += w * dissipation;
+        self.impulse += w * tau;
+        self.impulse_abs += w * tau.abs();
     }
 
     /// Add the step the integrator has just taken (from the time of the previous call, or
@@ -198,22 +267,24 @@ impl Balance {
     pub fn step(&mut self, model: &dyn Model, integrator: &dyn Integrator) {
         let (a, b) = (self.t, integrator.t());
         let h = b - a;
+        let key = std::ptr::from_ref(model).cast::<()>() as usize;
+        let (out, end) = self.integrand(model, b, integrator.q(), integrator.u());
         if h > 0.0 {
-            for (x, w) in GAUSS {
-                let t = a + x * h;
-                integrator.interpolate(t, &mut self.q, &mut self.u);
-                let (tau, power, dissipation) = self.integrand(model, t);
-                self.work += w * h * power;
-                self.work_abs += w * h * power.abs();
-                self.dissipated += w * h * dissipation;
-                self.impulse += w * h * tau;
-                self.impulse_abs += w * h * tau.abs();
+            let rule = rule(integrator.name());
+            let start = match self.end {
+                Some((k, value)) if k == key => value,
+                _ => self.integrand_at(model, integrator, a),
+            };
+            self.add(rule.end * h, start);
+            for &(x, w) in rule.interior {
+                let value = self.integrand_at(model, integrator, a + x * h);
+                self.add(w * h, value);
             }
+            self.add(rule.end * h, end);
         }
+        self.end = Some((key, end));
         self.t = b;
         self.steps += 1;
-        let (q, u) = (integrator.q(), integrator.u());
-        let out = model.outputs(model.info().hub_at(b), q, u);
         self.max_e = self.max_e.max(out.energy.abs());
         self.max_h = self.max_h.max(out.momentum.abs());
         self.last_r_e = out.energy - self.e0 - self.work + self.dissipated;
