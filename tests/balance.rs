@@ -132,3 +132,140 @@ fn dropping_the_dissipation_fails_the_check() {
     assert!(right <= 1e-5, "{right:e}");
     assert!(wrong > 1e-4 && wrong > 50.0 * right, "{wrong:e}");
 }
+
+/// Balance's integrals of one run of `name` by `method` (step or rtol `tol`, atol 1e-3 tol)
+/// to `t_end`, beside the same integrals by 5-point Gauss–Legendre quadrature of the dense
+/// output over every step, or every millisecond of a longer step (exact for degree 9),
+/// computed here from the public API:
+/// (summary, [∫τω, ∫q̇ᵀCq̇, ∫τ] of the reference).
+fn with_reference(
+    name: &str,
+    method: &str,
+    tol: f64,
+    t_end: f64,
+) -> (kanegen_runtime::balance::BalanceSummary, [f64; 3]) {
+    const X: [f64; 5] = [
+        -0.906_179_845_938_664,
+        -0.538_469_310_105_683_1,
+        0.0,
+        0.538_469_310_105_683_1,
+        0.906_179_845_938_664,
+    ];
+    const W: [f64; 5] = [
+        0.236_926_885_056_189_1,
+        0.478_628_670_499_366_5,
+        0.568_888_888_888_888_9,
+        0.478_628_670_499_366_5,
+        0.236_926_885_056_189_1,
+    ];
+    let bare = model(name);
+    let c = damping_matrix(bare);
+    let driven = kanegen_runtime::torque::WithTorque::from_model_file(bare);
+    let m: &dyn Model = match &driven {
+        Some(d) => d,
+        None => bare,
+    };
+    let info = m.info();
+    let n = info.dof();
+    let mut settings = Settings::from_defaults(&info.simulation);
+    settings.step = tol;
+    settings.rtol = tol;
+    settings.atol = 1e-3 * tol;
+    let mut integ = kanegen_runtime::integrate::by_name(method, &settings).unwrap();
+    let mut b = Balance::new(m, c.clone(), 0.0, info.initial_q, info.initial_u);
+    let mut reference = [0.0; 3];
+    let mut t_last = 0.0;
+    let (mut q, mut u) = (vec![0.0; n], vec![0.0; n]);
+    simulate_observing_steps(
+        m,
+        integ.as_mut(),
+        &Run::new(t_end, OutputSpec::Steps),
+        &mut |_, _, _| ControlFlow::Continue(()),
+        &mut |piece, i| {
+            b.step(piece, i);
+            // Composite over pieces of at most 1 ms (exact-linear's exact steps span the
+            // rest of the run).
+            let pieces = ((i.t() - t_last) / 1e-3).ceil().max(1.0);
+            let h = (i.t() - t_last) / pieces;
+            let nodes = (0..pieces as usize).flat_map(|k| {
+                let t0 = t_last + k as f64 * h;
+                X.iter()
+                    .zip(W)
+                    .map(move |(x, w)| (t0 + 0.5 * h * (1.0 + x), w))
+            });
+            for (t, w) in nodes {
+                i.interpolate(t, &mut q, &mut u);
+                let (out, tau) =
+                    kanegen_runtime::outputs_and_torque_at(piece, piece.info().hub_at(t), &q, &u);
+                let cu = (0..n).map(|r| (0..n).map(|k| c[r + k * n] * u[k]).sum::<f64>());
+                let dissipation: f64 = cu.zip(&u).map(|(cu, u)| cu * u).sum();
+                reference[0] += 0.5 * h * w * tau * out.omega;
+                reference[1] += 0.5 * h * w * dissipation;
+                reference[2] += 0.5 * h * w * tau;
+            }
+            t_last = i.t();
+        },
+        None,
+    )
+    .unwrap();
+    (b.summary(), reference)
+}
+
+#[test]
+fn the_quadrature_is_far_below_the_residual_it_reports() {
+    // (model, method, step or rtol, end time): the rule without nodes inside the step
+    // (second-order structural methods), with pieces of a torque law (slew_bang_bang), a
+    // damped model, and the 4-point Lobatto rule (radau5, radau9, dop853).
+    for (name, method, tol, t_end) in [
+        ("damped_free_full", "wilson-theta", 1e-4, 5.0),
+        ("damped_free_full", "newmark", 2e-4, 5.0),
+        ("slew_bang_bang", "wilson-theta", 1e-4, 20.0),
+        ("slew_bang_bang", "radau5", 1e-8, 20.0),
+        ("seed_spinup_omega10", "hht", 1e-4, 5.0),
+        ("seed_spinup_omega10", "radau9", 1e-8, 5.0),
+        ("slew_pd", "dop853", 1e-9, 10.0),
+        ("slew_pd", "dopri5", 1e-8, 10.0),
+        ("seed_spinup_omega10", "exact-linear", 1e-8, 20.0),
+        ("damped_free_full", "rk4", 1e-4, 2.0),
+    ] {
+        let (s, reference) = with_reference(name, method, tol, t_end);
+        let d_energy = (s.work - reference[0]).abs() + (s.dissipated - reference[1]).abs();
+        let d_momentum = (s.impulse - reference[2]).abs();
+        println!(
+            "{name} {method} {tol:e}: |Δ∫τω| + |Δ∫q̇ᵀCq̇| = {d_energy:.2e} J against max |r_E| {:.2e} J; |Δ∫τ| = {d_momentum:.2e} against max |r_H| {:.2e}",
+            s.energy_max, s.momentum_max
+        );
+        // The quadrature's error is at most a tenth of the residual the run reports, so
+        // the residual measures the integration, not the quadrature (or both are at the
+        // rounding of sums over the scale: slew_pd by dop853).
+        let floor = |scale: f64| 1e-13 * scale;
+        assert!(
+            d_energy <= 0.1 * s.energy_max + floor(s.energy_scale),
+            "{name} {method}"
+        );
+        assert!(
+            d_momentum <= 0.1 * s.momentum_max + floor(s.momentum_scale),
+            "{name} {method}"
+        );
+    }
+}
+
+#[test]
+fn the_structural_residual_falls_as_the_methods_error() {
+    // Wilson-θ is second order: halving its step divides the residual by about 4. Were the
+    // balance's quadrature (O(h³) over a run for these methods) to dominate, by about 8.
+    let residuals: Vec<f64> = [4e-4, 2e-4, 1e-4, 5e-5]
+        .iter()
+        .map(|&h| {
+            with_reference("damped_free_full", "wilson-theta", h, 5.0)
+                .0
+                .energy_max
+        })
+        .collect();
+    let text: Vec<String> = residuals.iter().map(|r| format!("{r:.3e}")).collect();
+    println!("damped_free_full, Wilson-θ h = 4e-4 … 5e-5: max |r_E| {text:?} J");
+    for w in residuals.windows(2) {
+        let ratio = w[0] / w[1];
+        assert!((3.5..4.6).contains(&ratio), "ratio {ratio}");
+    }
+}

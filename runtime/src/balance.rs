@@ -15,21 +15,33 @@
 //! - r_H = H − H0 − ∫ τ dt, relative to S_H = max(max |H|, ∫ |τ| dt),
 //!
 //! scales that are zero only for a run that never moves. Each step's integrals are
-//! Gauss–Lobatto quadrature of the method's dense output over that step, whose end nodes
-//! are the step's own ends: the value at the end of a step is the one the outputs need
-//! there anyway, and it is the start value of the next step (evaluated again only when the
-//! next step is taken on another smooth piece of a torque law, so the one-sided torque of
-//! the piece the step was taken on is used at both ends, never the value across a corner).
+//! quadrature rules whose nodes include the step's ends: the value at the end of a step is
+//! computed with the outputs, which the balance needs there anyway, and it is the start
+//! value of the next step (evaluated again, from the dense output, only when the next step
+//! is taken on another smooth piece of a torque law, so the one-sided torque of the piece
+//! a step was taken on is used at all its nodes, never the value across a corner).
 //!
 //! - For the second-order structural methods (Wilson-θ, Newmark, HHT-α, generalized-α),
-//!   3-point Lobatto (Simpson: nodes 0, ½, 1, weights 1/6, 4/6, 1/6; exact for degree 3):
-//!   one new evaluation inside the step. Its error is −h⁵ g⁗/2880 per step, O(h⁴) over a
-//!   run, two orders below the methods' O(h²) error; their dense output is a cubic Hermite
-//!   (O(h⁴) off the solution inside a step), so a higher rule would only integrate the
-//!   interpolation error more exactly.
-//! - For every other method, 4-point Lobatto (nodes 0, (1 ∓ 1/√5)/2, 1, weights 1/12,
-//!   5/12, 5/12, 1/12; exact for degree 5, error O(h⁷) per step like the 3-point Gauss rule
-//!   it replaces): two new evaluations inside the step.
+//!   no evaluation inside the step: the integral over [tₖ, tₖ₊₁] is that of the quadratic
+//!   through the values at tₖ₋₁, tₖ and tₖ₊₁ (for equal steps h (5 gₖ₊₁ + 8 gₖ − gₖ₋₁)/12,
+//!   the two-step Adams–Moulton rule), with Simpson (one evaluation at the middle) on the
+//!   first step of a run or of a piece. Its error is −h⁴ g‴/24 per step, O(h³) over a run,
+//!   an order below the methods' O(h²) error, which `tests/balance.rs` checks: halving
+//!   Wilson-θ's step divides the residual by about 4, as the method's error, not by 8.
+//!   (Their dense output is a cubic Hermite, O(h⁴) off the solution inside a step, so a
+//!   rule with nodes inside the step would not measure the solution much better.)
+//! - For the other methods, Gauss–Lobatto rules of a degree at least the method's order:
+//!   4 points (nodes 0, ½ ∓ 1/(2√5), 1, weights 1/12, 5/12, 5/12, 1/12; exact for degree
+//!   5, error O(h⁷) per step) for `rk4`, `dopri5`, `radau5` and `exact-linear`, 6 points
+//!   (exact for degree 9, error O(h¹¹)) for `dop853` and `radau9`, whose steps are long:
+//!   two or four evaluations of the dense output inside the step. `exact-linear`'s exact
+//!   steps span the rest of the run: there the rule is bisected until the halves agree
+//!   with the whole to 1e-11 of the run's scales (at most 2¹⁴ pieces a step; 0.24 s for
+//!   `kanegen simulate seed_spinup_omega10 --integrator exact-linear` instead of 0.006 s,
+//!   whose residual, 6.9e-3 of the scale, was the quadrature's error over one 15 s step). (The 3-point Gauss rule
+//!   used for all before was, on radau9's steps, in error by about half the momentum
+//!   residual it reported; `tests/balance.rs` holds every rule's integrals to a tenth of
+//!   the reported residuals against 5-point Gauss–Legendre.)
 //!
 //! The residual measures the integration (and, at zero and first order, the truncation of
 //! the equations, since E and H are computed with the exact kinematics).
@@ -39,12 +51,13 @@
 //! proportional to the spin or to products of speeds), so C = −∂f/∂u there, restricted to
 //! the deformation block; zero for a model without `[damping]`.
 //!
-//! Cost per accepted step: one (structural methods) or two dense-output evaluations inside
-//! the step and the step's end, each with the outputs, the torque (for a prescribed hub an
-//! acceleration solve and τ_req) and one n × n product. (The 3-point Gauss rule used
-//! before took three evaluations inside the step and the outputs at its end: an
-//! every-step Wilson-θ run of `seed_spinup_omega10` spent more time in the balance than in
-//! the integration; docs/performance.md, "Cost of the balance residuals in `simulate`".)
+//! Cost per accepted step: the step's end (the outputs, needed there anyway, the torque —
+//! for a prescribed hub an acceleration solve and τ_req — and one n × n product), and for
+//! the methods other than the structural ones the same at two (four for `radau9` and
+//! `dop853`) points of the dense output inside the step. (The 3-point Gauss rule used before took three evaluations inside the
+//! step and the outputs at its end: an every-step Wilson-θ run of `seed_spinup_omega10`
+//! spent more time in the balance than in the integration; docs/performance.md, "Cost of
+//! the balance residuals in `simulate`".)
 
 use crate::integrate::Integrator;
 use crate::model::{forcing_du, outputs_and_torque_at};
@@ -78,11 +91,9 @@ pub struct Balance {
     steps: u64,
     q: Vec<f64>,
     u: Vec<f64>,
-    /// The integrand at the end of the last step (the start of the next) and the address
-    /// of the model (or piece) it was evaluated on: reused while the steps stay on it.
-    /// The driver makes a piece's model before it drops the previous one, so consecutive
-    /// pieces have distinct addresses.
-    end: Option<(usize, Integrand)>,
+    /// The end of the last step (the start of the next) and the end of the one before it.
+    last: Option<Node>,
+    before: Option<Node>,
 }
 
 /// What [`Balance::summary`] reports.
@@ -133,38 +144,71 @@ fn relative(end: f64, max: f64, scale: f64) -> (f64, f64) {
     }
 }
 
-/// A Gauss–Lobatto rule on [0, 1]: the weight of each end node and the interior nodes
-/// with their weights.
-struct Lobatto {
-    end: f64,
-    interior: &'static [(f64, f64)],
+/// How a step's integrals are taken (see the module documentation).
+#[derive(Clone, Copy)]
+enum Rule {
+    /// The quadratic through the ends of this step and the previous one (Simpson on the
+    /// first step of a run or of a piece).
+    Quadratic,
+    /// Gauss–Lobatto: the weight of each end and the interior nodes with their weights,
+    /// on [0, 1].
+    Lobatto(f64, &'static [(f64, f64)]),
 }
 
-/// 3-point Lobatto (Simpson), exact for degree 3.
-const LOBATTO3: Lobatto = Lobatto {
-    end: 1.0 / 6.0,
-    interior: &[(0.5, 4.0 / 6.0)],
-};
-
-/// 4-point Lobatto, exact for degree 5: interior nodes (1 ∓ 1/√5)/2.
-const LOBATTO4: Lobatto = Lobatto {
-    end: 1.0 / 12.0,
-    interior: &[
+/// 4-point Gauss–Lobatto on [0, 1], exact for degree 5: interior nodes ½ ∓ 1/(2√5).
+const LOBATTO4: Rule = Rule::Lobatto(
+    1.0 / 12.0,
+    &[
         (0.5 - 0.223_606_797_749_978_97, 5.0 / 12.0),
         (0.5 + 0.223_606_797_749_978_97, 5.0 / 12.0),
     ],
-};
+);
+
+/// 6-point Gauss–Lobatto on [0, 1], exact for degree 9: interior nodes ½ ∓ x/2 with x the
+/// roots of P₅′ (0.285 231 516 480 645 1, 0.765 055 323 929 464 7 on [−1, 1], weights
+/// 0.554 858 377 035 486 3 and 0.378 474 956 297 847 0 there, 1/15 at the ends).
+const LOBATTO6: Rule = Rule::Lobatto(
+    1.0 / 30.0,
+    &[
+        (0.5 - 0.382_527_661_964_732_35, 0.189_237_478_148_923_5),
+        (0.5 - 0.142_615_758_240_322_55, 0.277_429_188_517_743_2),
+        (0.5 + 0.142_615_758_240_322_55, 0.277_429_188_517_743_2),
+        (0.5 + 0.382_527_661_964_732_35, 0.189_237_478_148_923_5),
+    ],
+);
 
 /// The rule for the method `name` (see the module documentation).
-fn rule(name: &str) -> &'static Lobatto {
+fn rule(name: &str) -> Rule {
     match name {
-        "wilson-theta" | "newmark" | "hht" | "generalized-alpha" => &LOBATTO3,
-        _ => &LOBATTO4,
+        "wilson-theta" | "newmark" | "hht" | "generalized-alpha" => Rule::Quadratic,
+        "radau9" | "dop853" => LOBATTO6,
+        _ => LOBATTO4,
     }
+}
+
+/// The integrand at a step end and the address of the model (or piece) it was evaluated
+/// on. The driver makes a piece's model before it drops the previous one, so
+/// consecutive pieces have distinct addresses.
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    key: usize,
+    t: f64,
+    value: Integrand,
 }
 
 /// (τ, τ ω, q̇ᵀ C q̇) at one node.
 type Integrand = (f64, f64, f64);
+
+/// Weighted sums of τ ω, |τ ω|, q̇ᵀ C q̇, τ, |τ|.
+type Sums = [f64; 5];
+
+fn accumulate(sums: &mut Sums, w: f64, (tau, power, dissipation): Integrand) {
+    sums[0] += w * power;
+    sums[1] += w * power.abs();
+    sums[2] += w * dissipation;
+    sums[3] += w * tau;
+    sums[4] += w * tau.abs();
+}
 
 /// The damping matrix of `model`'s deformation rows, C = −∂f/∂u at q = 0, u = 0 with the
 /// hub at rest, symmetrised (n × n column-major; the hub row and column of a free hub
@@ -218,7 +262,8 @@ impl Balance {
             steps: 0,
             q: vec![0.0; n],
             u: vec![0.0; n],
-            end: None,
+            last: None,
+            before: None,
         }
     }
 
@@ -254,12 +299,71 @@ impl Balance {
         value
     }
 
-    fn add(&mut self, w: f64, (tau, power, dissipation): Integrand) {
-        self.work += w * power;
-        self.work_abs += w * power.abs();
-        self.dissipated += w * dissipation;
-        self.impulse += w * tau;
-        self.impulse_abs += w * tau.abs();
+    fn add(&mut self, w: f64, g: Integrand) {
+        let mut sums = [0.0; 5];
+        accumulate(&mut sums, w, g);
+        self.add_sums(sums);
+    }
+
+    fn add_sums(&mut self, [work, work_abs, dissipated, impulse, impulse_abs]: Sums) {
+        self.work += work;
+        self.work_abs += work_abs;
+        self.dissipated += dissipated;
+        self.impulse += impulse;
+        self.impulse_abs += impulse_abs;
+    }
+
+    /// The Lobatto rule (`w_end`, `interior`) over [a, b], the values at the ends given.
+    fn lobatto(
+        &mut self,
+        model: &dyn Model,
+        integrator: &dyn Integrator,
+        (w_end, interior): (f64, &[(f64, f64)]),
+        (a, b): (f64, f64),
+        (fa, fb): (Integrand, Integrand),
+    ) -> Sums {
+        let h = b - a;
+        let mut sums = [0.0; 5];
+        accumulate(&mut sums, w_end * h, fa);
+        for &(x, w) in interior {
+            let value = self.integrand_at(model, integrator, a + x * h);
+            accumulate(&mut sums, w * h, value);
+        }
+        accumulate(&mut sums, w_end * h, fb);
+        sums
+    }
+
+    /// `whole`, the rule over [a, b], or the rule over its halves where the two differ
+    /// by more than a part in 1e10 of the run's scales, bisected again at most `depth`
+    /// times: for the exact steps of `exact-linear`, which span the rest of the run.
+    #[allow(clippy::too_many_arguments)]
+    fn bisected(
+        &mut self,
+        model: &dyn Model,
+        integrator: &dyn Integrator,
+        rule: (f64, &[(f64, f64)]),
+        (a, b): (f64, f64),
+        (fa, fb): (Integrand, Integrand),
+        whole: Sums,
+        depth: u32,
+    ) -> Sums {
+        let m = 0.5 * (a + b);
+        let fm = self.integrand_at(model, integrator, m);
+        let left = self.lobatto(model, integrator, rule, (a, m), (fa, fm));
+        let right = self.lobatto(model, integrator, rule, (m, b), (fm, fb));
+        let halves: Sums = std::array::from_fn(|i| left[i] + right[i]);
+        let scale_e = self.max_e.max(self.work_abs).max(self.dissipated);
+        let scale_h = self.max_h.max(self.impulse_abs);
+        let close = |i: usize, scale: f64| {
+            (halves[i] - whole[i]).abs()
+                <= 1e-11 * scale.max(halves[i].abs()).max(f64::MIN_POSITIVE)
+        };
+        if depth == 0 || (close(0, scale_e) && close(2, scale_e) && close(3, scale_h)) {
+            return halves;
+        }
+        let left = self.bisected(model, integrator, rule, (a, m), (fa, fm), left, depth - 1);
+        let right = self.bisected(model, integrator, rule, (m, b), (fm, fb), right, depth - 1);
+        std::array::from_fn(|i| left[i] + right[i])
     }
 
     /// Add the step the integrator has just taken (from the time of the previous call, or
@@ -269,20 +373,50 @@ impl Balance {
         let h = b - a;
         let key = std::ptr::from_ref(model).cast::<()>() as usize;
         let (out, end) = self.integrand(model, b, integrator.q(), integrator.u());
+        // The start node: the last step's end while the steps stay on one model (or piece).
+        let last = self.last.filter(|n| n.key == key);
+        let before = self.before.filter(|n| n.key == key);
         if h > 0.0 {
-            let rule = rule(integrator.name());
-            let start = match self.end {
-                Some((k, value)) if k == key => value,
-                _ => self.integrand_at(model, integrator, a),
+            let start = match last {
+                Some(n) => n.value,
+                None => self.integrand_at(model, integrator, a),
             };
-            self.add(rule.end * h, start);
-            for &(x, w) in rule.interior {
-                let value = self.integrand_at(model, integrator, a + x * h);
-                self.add(w * h, value);
+            match (rule(integrator.name()), before) {
+                (Rule::Quadratic, Some(prev)) => {
+                    // ∫ over [a, b] of the quadratic through the nodes at prev.t, a and b.
+                    let k = a - prev.t;
+                    self.add(-h * h * h / (6.0 * k * (k + h)), prev.value);
+                    self.add(h * (h + 3.0 * k) / (6.0 * k), start);
+                    self.add(h * (2.0 * h + 3.0 * k) / (6.0 * (h + k)), end);
+                }
+                (Rule::Quadratic, None) => {
+                    // The first step of a run or of a piece: Simpson.
+                    let mid = self.integrand_at(model, integrator, a + 0.5 * h);
+                    self.add(h / 6.0, start);
+                    self.add(4.0 * h / 6.0, mid);
+                    self.add(h / 6.0, end);
+                }
+                (Rule::Lobatto(w_end, interior), _) => {
+                    let rule = (w_end, interior);
+                    let ends = (start, end);
+                    let mut sums = self.lobatto(model, integrator, rule, (a, b), ends);
+                    if integrator.name() == "exact-linear" {
+                        sums = self.bisected(model, integrator, rule, (a, b), ends, sums, 14);
+                    }
+                    self.add_sums(sums);
+                }
             }
-            self.add(rule.end * h, end);
+            self.before = Some(Node {
+                key,
+                t: a,
+                value: start,
+            });
         }
-        self.end = Some((key, end));
+        self.last = Some(Node {
+            key,
+            t: b,
+            value: end,
+        });
         self.t = b;
         self.steps += 1;
         self.max_e = self.max_e.max(out.energy.abs());
