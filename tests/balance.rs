@@ -223,6 +223,7 @@ fn the_quadrature_is_far_below_the_residual_it_reports() {
         ("slew_bang_bang", "radau5", 1e-8, 20.0),
         ("seed_spinup_omega10", "hht", 1e-4, 5.0),
         ("seed_spinup_omega10", "radau9", 1e-8, 5.0),
+        ("kane1987_beam", "radau9", 1e-8, 30.0),
         ("slew_pd", "dop853", 1e-9, 10.0),
         ("slew_pd", "dopri5", 1e-8, 10.0),
         ("seed_spinup_omega10", "exact-linear", 1e-8, 20.0),

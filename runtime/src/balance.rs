@@ -32,9 +32,10 @@
 //!   rule with nodes inside the step would not measure the solution much better.)
 //! - For the other methods, Gauss–Lobatto rules of a degree at least the method's order:
 //!   4 points (nodes 0, ½ ∓ 1/(2√5), 1, weights 1/12, 5/12, 5/12, 1/12; exact for degree
-//!   5, error O(h⁷) per step) for `rk4`, `dopri5`, `radau5` and `exact-linear`, 6 points
-//!   (exact for degree 9, error O(h¹¹)) for `dop853` and `radau9`, whose steps are long:
-//!   two or four evaluations of the dense output inside the step. `exact-linear`'s exact
+//!   5, error O(h⁷) per step) for `rk4`, `dopri5`, `radau5` and `exact-linear`, 5 points
+//!   (nodes 0, ½ ∓ √(3/7)/2, ½, 1; exact for degree 7, error O(h⁹)) for `dop853` and
+//!   `radau9`, whose steps are long: two or three evaluations of the dense output inside
+//!   the step. `exact-linear`'s exact
 //!   steps span the rest of the run: there the rule is bisected until the halves agree
 //!   with the whole to 1e-11 of the run's scales (at most 2¹⁴ pieces a step; 0.24 s for
 //!   `kanegen simulate seed_spinup_omega10 --integrator exact-linear` instead of 0.006 s,
@@ -53,7 +54,7 @@
 //!
 //! Cost per accepted step: the step's end (the outputs, needed there anyway, the torque —
 //! for a prescribed hub an acceleration solve and τ_req — and one n × n product), and for
-//! the methods other than the structural ones the same at two (four for `radau9` and
+//! the methods other than the structural ones the same at two (three for `radau9` and
 //! `dop853`) points of the dense output inside the step. (The 3-point Gauss rule used before took three evaluations inside the
 //! step and the outputs at its end: an every-step Wilson-θ run of `seed_spinup_omega10`
 //! spent more time in the balance than in the integration; docs/performance.md, "Cost of
@@ -164,16 +165,13 @@ const LOBATTO4: Rule = Rule::Lobatto(
     ],
 );
 
-/// 6-point Gauss–Lobatto on [0, 1], exact for degree 9: interior nodes ½ ∓ x/2 with x the
-/// roots of P₅′ (0.285 231 516 480 645 1, 0.765 055 323 929 464 7 on [−1, 1], weights
-/// 0.554 858 377 035 486 3 and 0.378 474 956 297 847 0 there, 1/15 at the ends).
-const LOBATTO6: Rule = Rule::Lobatto(
-    1.0 / 30.0,
+/// 5-point Gauss–Lobatto on [0, 1], exact for degree 7: interior nodes ½ ∓ √(3/7)/2, ½.
+const LOBATTO5: Rule = Rule::Lobatto(
+    1.0 / 20.0,
     &[
-        (0.5 - 0.382_527_661_964_732_35, 0.189_237_478_148_923_5),
-        (0.5 - 0.142_615_758_240_322_55, 0.277_429_188_517_743_2),
-        (0.5 + 0.142_615_758_240_322_55, 0.277_429_188_517_743_2),
-        (0.5 + 0.382_527_661_964_732_35, 0.189_237_478_148_923_5),
+        (0.5 - 0.327_326_835_353_988_54, 49.0 / 180.0),
+        (0.5, 16.0 / 45.0),
+        (0.5 + 0.327_326_835_353_988_54, 49.0 / 180.0),
     ],
 );
 
@@ -181,7 +179,7 @@ const LOBATTO6: Rule = Rule::Lobatto(
 fn rule(name: &str) -> Rule {
     match name {
         "wilson-theta" | "newmark" | "hht" | "generalized-alpha" => Rule::Quadratic,
-        "radau9" | "dop853" => LOBATTO6,
+        "radau9" | "dop853" => LOBATTO5,
         _ => LOBATTO4,
     }
 }
