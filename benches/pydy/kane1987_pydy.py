@@ -406,7 +406,7 @@ def main():
     # The reference: kanegen radau5 at rtol 1e-12.
     ref_csv = os.path.join(tmp, "ref.csv")
     _, cmd = run_kanegen(a.kanegen, "kane1987_beam",
-                         ["--integrator", "radau5", "--rtol", "1e-12", "--atol", "1e-14",
+                         ["--integrator", "radau5", "--rtol", "1e-12", "--atol", "1e-12",
                           "--dt-out", str(a.dt_out)], ref_csv, 1)
     tg, ref = read_csv(ref_csv)
     assert np.allclose(tg, grid, atol=1e-9), "output grids differ"
