@@ -240,9 +240,9 @@ pub enum Command {
         plot: Option<PathBuf>,
     },
     /// The numerical-stability campaign: every integrator on the stiff and extreme scenes
-    /// of models/stab_*.toml; bounded or not, drifts, steps, time, verdict.
+    /// of models/stab_*.toml; bounded or not, balance residuals, steps, time, verdict.
     Stability {
-        /// Print a JSON array of {scene, method, bounded, energy_drift, steps, rejected,
+        /// Print a JSON array of {scene, method, bounded, energy_balance, steps, rejected,
         /// time_s, verdict, …} instead of tables.
         #[arg(long)]
         json: bool,

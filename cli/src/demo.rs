@@ -77,7 +77,7 @@ struct RunTable(String);
 impl RunTable {
     fn new() -> Self {
         RunTable(String::from(
-            "| scene | model | order | integrator | steps | RHS evals | wall [s] | max abs(tip) [m] | energy drift (max, rel.) | result |\n|---|---|---|---|---:|---:|---:|---:|---:|---|\n",
+            "| scene | model | order | integrator | steps | RHS evals | wall [s] | max abs(tip) [m] | work–energy balance residual (max, rel.) | result |\n|---|---|---|---|---:|---:|---:|---:|---:|---|\n",
         ))
     }
 
@@ -96,10 +96,15 @@ impl RunTable {
             r.report.stats.rhs_evals,
             r.wall.as_secs_f64(),
             r.max_tip(),
-            if r.free_hub {
-                format!("{:.2e}", r.energy_drift().1)
-            } else {
-                "n/a".into()
+            {
+                // The balance residual of every step (docs/physics.md §10): driven and
+                // prescribed runs too; n/a without the model's required torque.
+                let e = r.balance.energy_relative().1;
+                if e.is_finite() {
+                    format!("{e:.2e}")
+                } else {
+                    "n/a".into()
+                }
             },
             outcome_word(r)
         );
@@ -238,13 +243,13 @@ fn scene_free_hub(
     let slow_diff = relative_difference(&h.slow_z, &h.slow, "tip");
     let _ = writeln!(
         log,
-        "- ω0 = 0.02 rad/s: zero and first order differ by {slow_diff:.3e} of the peak tip deflection\n- ω0 = 1.6 rad/s: zero order {}, first order {}\n- full order: energy drift (end, max) = ({:.3e}, {:.3e}), angular momentum drift (end, max) = ({:.3e}, {:.3e}), relative\n",
+        "- ω0 = 0.02 rad/s: zero and first order differ by {slow_diff:.3e} of the peak tip deflection\n- ω0 = 1.6 rad/s: zero order {}, first order {}\n- full order: work–energy balance residual (end, max) = ({:.3e}, {:.3e}), momentum balance residual (end, max) = ({:.3e}, {:.3e}), relative\n",
         outcome_word(&h.fast_z),
         outcome_word(&h.fast),
-        h.full.energy_drift().0,
-        h.full.energy_drift().1,
-        h.full.momentum_drift().0,
-        h.full.momentum_drift().1,
+        h.full.balance.energy_relative().0,
+        h.full.balance.energy_relative().1,
+        h.full.balance.momentum_relative().0,
+        h.full.balance.momentum_relative().1,
     );
     Ok(h)
 }

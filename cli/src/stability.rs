@@ -10,8 +10,10 @@
 //! cannot run for hours.
 //!
 //! For each (scene, method) the campaign reports whether the solution stayed bounded, the
-//! energy and momentum drift (free full-order scenes, where the equations conserve both),
-//! steps, rejected steps, wall time and a verdict in words. An explicit method beyond its
+//! work–energy and momentum balance residuals over every step
+//! ([`kanegen_runtime::balance`]: E − E0 − ∫τω dt + ∫q̇ᵀCq̇ dt and H − H0 − ∫τ dt relative
+//! to their scales, for driven, damped and free runs alike; at zero and first order they
+//! also hold the truncation of the equations), steps, rejected steps, wall time and a verdict in words. An explicit method beyond its
 //! stability limit is stopped by the driver's divergence detection, and the verdict quotes
 //! the limit estimated from the linearization ([`kanegen_runtime::integrate::stability`]); no
 //! non-finite number is ever printed (absent values are `—` in text, `null` in JSON).
@@ -21,11 +23,12 @@ use std::ops::ControlFlow;
 use std::time::Instant;
 
 use kanegen_runtime::Method;
+use kanegen_runtime::balance::{Balance, damping_matrix};
 use kanegen_runtime::integrate::stability::{explicit_step_limit, linearized_eigenvalues};
 use kanegen_runtime::integrate::{
     self, DivergenceReason, Outcome, OutputSpec, Run, Settings, State,
 };
-use kanegen_runtime::model::{Model, Motion, Order};
+use kanegen_runtime::model::{Model, Motion};
 
 use crate::Registry;
 
@@ -143,10 +146,11 @@ pub struct Case {
     pub bounded: bool,
     /// The run reached `t_end`.
     pub completed: bool,
-    /// max |E − E0| / |E0| (free full-order scenes that stayed bounded).
-    pub energy_drift: Option<f64>,
-    /// max |H − H0| / |H0| (same).
-    pub momentum_drift: Option<f64>,
+    /// max |r_E| / S_E, the work–energy balance residual over the steps taken (bounded
+    /// runs whose model gives the torque the balance needs).
+    pub energy_balance: Option<f64>,
+    /// max |r_H| / S_H, the momentum balance residual (same).
+    pub momentum_balance: Option<f64>,
     /// max |tip| over the samples, m (bounded runs).
     pub max_tip: Option<f64>,
     /// Accepted steps.
@@ -200,8 +204,8 @@ pub fn run_one(model: &dyn Model, scene: &Scene, method: Method, quick: bool) ->
         t_reached: 0.0,
         bounded: false,
         completed: false,
-        energy_drift: None,
-        momentum_drift: None,
+        energy_balance: None,
+        momentum_balance: None,
         max_tip: None,
         steps: 0,
         rejected: 0,
@@ -219,13 +223,21 @@ pub fn run_one(model: &dyn Model, scene: &Scene, method: Method, quick: bool) ->
     case.explicit_limit = integrator
         .stability_polynomial()
         .and_then(|p| explicit_limit(model, p));
-    let conserving = info.motion == Motion::Free && info.order == Order::Full;
     let dt_sample = t_end / 1000.0;
     let (mut next_sample, mut steps) = (0.0, 0usize);
-    let (mut e0, mut h0) = (None::<f64>, None::<f64>);
-    let (mut de, mut dh, mut tip) = (0.0f64, 0.0f64, 0.0f64);
+    let mut tip = 0.0f64;
+    // The balance of a prescribed hub needs the model's required torque; without it the
+    // residual is n/a and not computed (its evaluations would only cost time).
+    let balanced = info.motion == Motion::Free || model.capabilities().required_torque.is_some();
+    let mut balance = Balance::new(
+        model,
+        damping_matrix(model),
+        0.0,
+        info.initial_q,
+        info.initial_u,
+    );
     let start = Instant::now();
-    let result = integrate::simulate(
+    let result = integrate::simulate_observing_steps(
         model,
         integrator.as_mut(),
         &Run::new(t_end, OutputSpec::Steps),
@@ -233,9 +245,6 @@ pub fn run_one(model: &dyn Model, scene: &Scene, method: Method, quick: bool) ->
             if t >= next_sample || t >= t_end {
                 next_sample = t + dt_sample;
                 let o = model.outputs(model.info().hub_at(t), q, u);
-                let (e, h) = (*e0.get_or_insert(o.energy), *h0.get_or_insert(o.momentum));
-                de = de.max((o.energy - e).abs() / e.abs().max(f64::MIN_POSITIVE));
-                dh = dh.max((o.momentum - h).abs() / h.abs().max(f64::MIN_POSITIVE));
                 tip = tip.max(o.tip.abs());
             }
             steps += 1;
@@ -245,9 +254,23 @@ pub fn run_one(model: &dyn Model, scene: &Scene, method: Method, quick: bool) ->
                 ControlFlow::Continue(())
             }
         },
+        &mut |m, i| {
+            if balanced {
+                balance.step(m, i);
+            }
+        },
         None,
     );
     case.time_s = start.elapsed().as_secs_f64();
+    let residuals = balance.summary();
+    let (r_e, r_h) = if balanced {
+        (
+            residuals.energy_relative().1,
+            residuals.momentum_relative().1,
+        )
+    } else {
+        (f64::NAN, f64::NAN)
+    };
     let report = match result {
         Ok(r) => r,
         Err(e) => {
@@ -269,10 +292,8 @@ pub fn run_one(model: &dyn Model, scene: &Scene, method: Method, quick: bool) ->
     let healthy = |case: &mut Case| {
         case.bounded = true;
         case.max_tip = tip.is_finite().then_some(tip);
-        if conserving && de.is_finite() && dh.is_finite() {
-            case.energy_drift = Some(de);
-            case.momentum_drift = Some(dh);
-        }
+        case.energy_balance = r_e.is_finite().then_some(r_e);
+        case.momentum_balance = r_h.is_finite().then_some(r_h);
     };
     case.verdict = match (&report.outcome, scene.physics_bounded) {
         (Outcome::Completed, bounded) => {
@@ -285,8 +306,8 @@ pub fn run_one(model: &dyn Model, scene: &Scene, method: Method, quick: bool) ->
                  instability"
                     .to_string()
             };
-            if let Some(d) = case.energy_drift {
-                let _ = write!(v, "; energy drift {d:.1e}");
+            if let Some(d) = case.energy_balance {
+                let _ = write!(v, "; energy balance residual {d:.1e}");
             }
             if method.is_adaptive() {
                 let _ = write!(v, "; mean step {mean_step:.2e} s");
@@ -385,8 +406,9 @@ fn opt(v: Option<f64>) -> String {
     v.map_or_else(|| "—".to_string(), |x| format!("{x:.1e}"))
 }
 
-/// The campaign as JSON: an array of objects with `scene, method, bounded, energy_drift,
-/// steps, rejected, time_s, verdict` and more (`null` where a value does not apply).
+/// The campaign as JSON: an array of objects with `scene, method, bounded,
+/// energy_balance, steps, rejected, time_s, verdict` and more (`null` where a value does
+/// not apply).
 pub fn json(cases: &[Case]) -> serde_json::Value {
     let finite = |v: Option<f64>| v.filter(|x| x.is_finite());
     serde_json::Value::Array(
@@ -401,8 +423,8 @@ pub fn json(cases: &[Case]) -> serde_json::Value {
                     "completed": c.completed,
                     "t_end": c.t_end,
                     "t_reached": c.t_reached,
-                    "energy_drift": finite(c.energy_drift),
-                    "momentum_drift": finite(c.momentum_drift),
+                    "energy_balance": finite(c.energy_balance),
+                    "momentum_balance": finite(c.momentum_balance),
                     "max_tip": finite(c.max_tip),
                     "steps": c.steps,
                     "rejected": c.rejected,
@@ -441,7 +463,7 @@ pub fn text(cases: &[Case]) -> String {
         let _ = writeln!(
             s,
             "  {:<18} {:<15} {:<8} {:>8} {:>8} {:>9} {:>7} {:>8}  verdict",
-            "method", "setting", "bounded", "E drift", "H drift", "steps", "rejected", "time [s]"
+            "method", "setting", "bounded", "r_E", "r_H", "steps", "rejected", "time [s]"
         );
         for c in rows {
             let _ = writeln!(
@@ -450,8 +472,8 @@ pub fn text(cases: &[Case]) -> String {
                 c.method,
                 c.setting,
                 if c.bounded { "yes" } else { "no" },
-                opt(c.energy_drift),
-                opt(c.momentum_drift),
+                opt(c.energy_balance),
+                opt(c.momentum_balance),
                 c.steps,
                 c.rejected,
                 c.time_s,
@@ -557,7 +579,8 @@ pub fn summary(cases: &[Case]) -> String {
 /// One cell of [`markdown`]: the outcome of a (scene, method) in a few deterministic
 /// words (no wall time).
 fn cell(c: &Case) -> String {
-    let drift = c.energy_drift.map(|d| format!("ΔE {d:.1e}"));
+    let residual = c.energy_balance.map(|d| format!("r_E {d:.1e}"));
+    let steps = c.method.is_adaptive().then(|| format!("{} steps", c.steps));
     if c.verdict.starts_with("not run") || c.verdict.starts_with("FAILED") {
         return format!("FAILED at t = {:.3} s", c.t_reached);
     }
@@ -565,14 +588,17 @@ fn cell(c: &Case) -> String {
         let note = if c.verdict.starts_with("DID NOT DIVERGE") {
             Some("did not diverge".to_string())
         } else {
-            drift.or_else(|| c.method.is_adaptive().then(|| format!("{} steps", c.steps)))
+            match (residual, steps) {
+                (Some(r), Some(n)) => Some(format!("{r}, {n}")),
+                (r, n) => r.or(n),
+            }
         };
         return note.map_or_else(|| "✓".to_string(), |n| format!("✓ {n}"));
     }
     if c.bounded {
         let mut s = format!("step budget at t = {:.1} s", c.t_reached);
-        if let Some(d) = drift {
-            let _ = write!(s, ", {d}");
+        if let Some(r) = residual {
+            let _ = write!(s, ", {r}");
         }
         return s;
     }
@@ -592,7 +618,7 @@ fn cell(c: &Case) -> String {
 
 /// The campaign as Markdown (`kanegen stability --markdown`): one row per scene, one
 /// column per method, a legend and the summary. Only deterministic quantities (verdicts,
-/// steps, drifts, limits, times reached), no wall time, so that the documentation's copy
+/// steps, balance residuals, limits, times reached), no wall time, so that the documentation's copy
 /// can be compared with a fresh run.
 pub fn markdown(cases: &[Case], o: CampaignOptions) -> String {
     let mut methods: Vec<Method> = Vec::new();
@@ -630,9 +656,11 @@ pub fn markdown(cases: &[Case], o: CampaignOptions) -> String {
     let _ = writeln!(
         s,
         "\nFixed-step methods at the scene's step, adaptive ones at rtol {:e}, atol {:e}; \
-         explicit runs capped at {} steps. ✓ bounded to the end (ΔE: max relative energy \
-         drift |E − E0|/E0 on the free full-order scenes, whose equations conserve energy; \
-         otherwise the adaptive methods' accepted steps); ✗ stopped by the driver because the \
+         explicit runs capped at {} steps. ✓ bounded to the end (r_E: the work–energy \
+         balance residual, max over the steps of |E − E0 − ∫τω dt + ∫q̇ᵀCq̇ dt| relative to \
+         max(max |E|, ∫|τω| dt, ∫q̇ᵀCq̇ dt), docs/physics.md §10; at zero and first order it \
+         also holds the truncation of the equations, the same for every method; the adaptive \
+         methods' accepted steps); ✗ stopped by the driver because the \
          step exceeds the explicit stability limit estimated from the linearization (the \
          limit shown); ↗ diverged where the physics diverges, at the time shown; step budget: \
          bounded, but stopped by the step budget at the time shown.\n",

@@ -108,8 +108,8 @@ fn campaign_json_has_the_fields_and_no_non_finite_numbers() {
         t_reached: 0.01,
         bounded: false,
         completed: false,
-        energy_drift: None,
-        momentum_drift: Some(f64::NAN),
+        energy_balance: None,
+        momentum_balance: Some(f64::NAN),
         max_tip: None,
         steps: 10,
         rejected: 0,
@@ -123,7 +123,8 @@ fn campaign_json_has_the_fields_and_no_non_finite_numbers() {
         "scene",
         "method",
         "bounded",
-        "energy_drift",
+        "energy_balance",
+        "momentum_balance",
         "steps",
         "rejected",
         "time_s",
@@ -131,7 +132,7 @@ fn campaign_json_has_the_fields_and_no_non_finite_numbers() {
     ] {
         assert!(o.get(key).is_some(), "{key}");
     }
-    assert!(o["energy_drift"].is_null() && o["momentum_drift"].is_null());
+    assert!(o["energy_balance"].is_null() && o["momentum_balance"].is_null());
     assert_eq!(o["explicit_limit"], 1e-4);
     assert!(!v.to_string().contains("NaN"));
 }
