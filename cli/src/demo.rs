@@ -39,6 +39,13 @@ fn curve(r: &SimResult, column: &str, label: &str) -> Series {
     Series::line(label, t.into_iter().zip(v).collect(), 4000)
 }
 
+fn dashed(r: &SimResult, column: &str, label: &str) -> Series {
+    Series {
+        dashed: true,
+        ..curve(r, column, label)
+    }
+}
+
 fn outcome_word(r: &SimResult) -> String {
     if r.diverged() {
         match &r.report.outcome {
@@ -155,10 +162,14 @@ fn scene_spinup(
                 title: "Ω = 15 rad/s: the zero-order model diverges".into(),
                 x_label: "t [s]".into(),
                 y_label: "tip deflection [m]".into(),
-                series: vec![
-                    curve(&s15z, "tip", "zero order"),
-                    curve(&s15, "tip", "first order"),
-                ],
+                series: [
+                    Some(curve(&s15z, "tip", "zero order")),
+                    Some(curve(&s15, "tip", "first order")),
+                    s15z.divergence_marker("zero order"),
+                ]
+                .into_iter()
+                .flatten()
+                .collect(),
                 log: (false, false),
             },
         ],
@@ -260,7 +271,17 @@ fn pair(title: &str, a: &SimResult, b: &SimResult, col: &str, y: &str) -> Panel 
         title: title.into(),
         x_label: "t [s]".into(),
         y_label: y.into(),
-        series: vec![curve(a, col, "first order"), curve(b, col, "zero order")],
+        // Zero order dashed over the solid first order: where the two coincide (the slow
+        // free hub, Fig. 5) both stay visible.
+        series: [
+            Some(curve(a, col, "first order")),
+            Some(dashed(b, col, "zero order")),
+            a.divergence_marker("first order"),
+            b.divergence_marker("zero order"),
+        ]
+        .into_iter()
+        .flatten()
+        .collect(),
         log: (false, false),
     }
 }

@@ -39,6 +39,10 @@ pub enum Style {
     Markers,
     /// Larger filled circles ringed in black, no line: a point singled out.
     Highlight,
+    /// A dashed vertical line across the whole plot at the x of the curve's first point
+    /// (its y is ignored, e.g. NaN): an event such as the time a run diverged. Not data:
+    /// it sets no range and is never the runaway curve.
+    VerticalMarker,
 }
 
 /// One curve of a [`Spec`].
@@ -164,6 +168,35 @@ fn log_label(v: f64, scientific: bool) -> String {
     }
 }
 
+/// A logarithmic axis range widened to whole decades, so that the lowest and highest
+/// points lie inside the labelled range and every log axis has at least two labels.
+pub fn decades((lo, hi): (f64, f64)) -> (f64, f64) {
+    if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi >= lo) {
+        return (lo, hi);
+    }
+    let (a, mut b) = (lo.log10().floor(), hi.log10().ceil());
+    if b <= a {
+        b = a + 1.0;
+    }
+    // A hair wider than the decades, so that the decade ticks themselves (computed by
+    // plotters, not bit for bit 10^k) fall inside the range and are labelled.
+    (10f64.powf(a) * (1.0 - 1e-9), 10f64.powf(b) * (1.0 + 1e-9))
+}
+
+/// The label of the tick `v` of a log axis over `range` (whole decades): the decades
+/// only, and on an axis of at most two decades also 2× and 5×; empty for the other key
+/// points plotters draws, so labels never crowd (`90 100`).
+fn log_axis_label(v: f64, range: (f64, f64), scientific: bool) -> String {
+    let m = v / 10f64.powf(v.log10().floor());
+    let near = |x: f64| (m - x).abs() < 1e-6 * x;
+    let span = (range.1 / range.0).log10();
+    if near(1.0) || near(10.0) || (span <= 2.0 + 1e-9 && (near(2.0) || near(5.0))) {
+        log_label(v, scientific)
+    } else {
+        String::new()
+    }
+}
+
 /// The labels plotters will draw on a linear axis over `range`.
 fn linear_axis(range: (f64, f64)) -> (Vec<f64>, Vec<String>) {
     let coord = RangedCoordf64::from(range.0..range.1);
@@ -176,7 +209,10 @@ fn linear_axis(range: (f64, f64)) -> (Vec<f64>, Vec<String>) {
 /// curve whose extent is more than 10× the extent of all the others together, while its
 /// first tenth (by x) stays within 3× of it. Returns (curve index, clipped y range).
 pub fn runaway(curves: &[Curve<'_>], log_y: bool) -> Option<(usize, (f64, f64))> {
-    if log_y || curves.len() < 2 {
+    let data: Vec<usize> = (0..curves.len())
+        .filter(|&i| curves[i].style != Style::VerticalMarker)
+        .collect();
+    if log_y || data.len() < 2 {
         return None;
     }
     let extent = |pts: &mut dyn Iterator<Item = f64>| {
@@ -187,21 +223,19 @@ pub fn runaway(curves: &[Curve<'_>], log_y: bool) -> Option<(usize, (f64, f64))>
         }
         (lo, hi)
     };
-    let spans: Vec<(f64, f64)> = curves
+    let spans: Vec<(usize, (f64, f64))> = data
         .iter()
-        .map(|c| extent(&mut c.points.iter().map(|p| p.1)))
+        .map(|&i| (i, extent(&mut curves[i].points.iter().map(|p| p.1))))
         .collect();
-    let (k, &(klo, khi)) = spans
+    let &(k, (klo, khi)) = spans
         .iter()
-        .enumerate()
         .filter(|(_, s)| s.0.is_finite())
         .max_by(|a, b| (a.1.1 - a.1.0).total_cmp(&(b.1.1 - b.1.0)))?;
     let (lo, hi) = extent(
-        &mut curves
+        &mut data
             .iter()
-            .enumerate()
-            .filter(|(i, _)| *i != k)
-            .flat_map(|(_, c)| c.points.iter().map(|p| p.1)),
+            .filter(|&&i| i != k)
+            .flat_map(|&i| curves[i].points.iter().map(|p| p.1)),
     );
     let others = hi - lo;
     if !(others.is_finite() && others > 0.0) || khi - klo <= 10.0 * others {
@@ -273,22 +307,26 @@ fn text_width(text: &str, size: f64) -> f64 {
 
 /// The y range drawn: the spec's, or the clipped one when a curve runs away.
 fn drawn_y(spec: &Spec<'_>) -> (f64, f64) {
+    if spec.log.1 {
+        return decades(spec.y);
+    }
     runaway(&spec.curves, spec.log.1).map_or(spec.y, |(_, y)| y)
 }
 
 /// Width in px of the left label area: the widest y tick label, the axis description and
 /// a margin.
-fn y_label_area(spec: &Spec<'_>) -> f64 {
+fn y_label_area(spec: &Spec<'_>, sci_all: bool) -> f64 {
     let (tick_size, desc_size) = (13.0, 14.0);
     let y = drawn_y(spec);
     let widest = if spec.log.1 {
         let (lo, hi) = y;
-        let sci = log_axis_scientific(y);
+        let sci = sci_all || log_axis_scientific(y);
         let mut v = 10f64.powf(lo.max(1e-300).log10().floor());
-        let mut wd: usize = 4;
-        while v <= hi * 10.0 {
-            wd = wd.max(log_label(v, sci).chars().count());
-            wd = wd.max(log_label(2.5 * v, sci).chars().count());
+        let mut wd: usize = 3;
+        while v <= hi * 1.000_001 {
+            for m in [1.0, 2.0, 5.0] {
+                wd = wd.max(log_axis_label(m * v, y, sci).chars().count());
+            }
             v *= 10.0;
         }
         wd
@@ -300,7 +338,8 @@ fn y_label_area(spec: &Spec<'_>) -> f64 {
 }
 
 /// Draw one plot into `area` (of a backend drawn at [`SCALE`]), with a left label area of
-/// at least `y_area` px (so stacked plots share their left edge).
+/// at least `y_area` px (so stacked plots share their left edge); `sci_all`: every log
+/// axis in scientific notation (one notation for the whole figure).
 ///
 /// # Errors
 /// A drawing failure, as text.
@@ -308,6 +347,7 @@ pub fn draw<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     spec: &Spec<'_>,
     y_area: f64,
+    sci_all: bool,
 ) -> Result<(), String>
 where
     DB::ErrorType: 'static,
@@ -321,6 +361,12 @@ where
     let clip = runaway(&spec.curves, spec.log.1);
     if let Some((_, y)) = clip {
         spec.y = y;
+    }
+    if spec.log.0 {
+        spec.x = decades(spec.x);
+    }
+    if spec.log.1 {
+        spec.y = decades(spec.y);
     }
 
     // The head: title, then the legend band (entries in rows), then the clipping note.
@@ -416,11 +462,11 @@ where
     } else {
         linear_axis(spec.y)
     };
-    let y_area = y_area.max(y_label_area(&spec));
-    let label_of = |ticks: Vec<f64>, labels: Vec<String>, log: Option<bool>| {
+    let y_area = y_area.max(y_label_area(&spec, sci_all));
+    let label_of = |ticks: Vec<f64>, labels: Vec<String>, log: Option<(bool, (f64, f64))>| {
         move |v: &f64| {
-            if let Some(sci) = log {
-                return log_label(*v, sci);
+            if let Some((sci, range)) = log {
+                return log_axis_label(*v, range, sci);
             }
             ticks
                 .iter()
@@ -428,8 +474,20 @@ where
                 .map_or_else(|| significant(*v), |i| labels[i].clone())
         }
     };
-    let fx = label_of(xt, xl, spec.log.0.then(|| log_axis_scientific(spec.x)));
-    let fy = label_of(yt, yl, spec.log.1.then(|| log_axis_scientific(spec.y)));
+    let fx = label_of(
+        xt,
+        xl,
+        spec.log
+            .0
+            .then(|| (sci_all || log_axis_scientific(spec.x), spec.x)),
+    );
+    let fy = label_of(
+        yt,
+        yl,
+        spec.log
+            .1
+            .then(|| (sci_all || log_axis_scientific(spec.y), spec.y)),
+    );
     let mut b = ChartBuilder::on(&body);
     b.margin_left(px(6.0))
         .margin_right(px(18.0))
@@ -459,6 +517,24 @@ where
                 .light_line_style(RGBColor(240, 240, 240).stroke_width(s))
                 .draw()
                 .map_err(|x| x.to_string())?;
+            for c in spec
+                .curves
+                .iter()
+                .filter(|c| c.style == Style::VerticalMarker)
+            {
+                if let Some(&(x, _)) = c.points.first()
+                    && x.is_finite()
+                {
+                    chart
+                        .draw_series(DashedLineSeries::new(
+                            [(x, spec.y.0), (x, spec.y.1)],
+                            8 * s,
+                            5 * s,
+                            stroke(c),
+                        ))
+                        .map_err(|x| x.to_string())?;
+                }
+            }
             let keep = |q: &(f64, f64)| {
                 q.0.is_finite()
                     && q.1.is_finite()
@@ -488,6 +564,7 @@ where
                                 .draw_series(piece.iter().flat_map(|&q| highlight(q, c.color)))
                                 .map_err(|x| x.to_string())?;
                         }
+                        Style::VerticalMarker => {}
                         Style::Solid => {
                             chart
                                 .draw_series(LineSeries::new(piece, stroke(c)))
@@ -585,8 +662,8 @@ where
             .into_iter()
             .try_for_each(|e| area.draw(&e)),
         Style::Solid => area.draw(&PathElement::new(vec![(x, y), (x + 24 * s, y)], stroke(c))),
-        Style::Dashed | Style::Dotted => {
-            let (on, off) = if c.style == Style::Dashed {
+        Style::Dashed | Style::Dotted | Style::VerticalMarker => {
+            let (on, off) = if c.style != Style::Dotted {
                 (8, 5)
             } else {
                 (2, 4)
@@ -621,9 +698,18 @@ pub fn render(specs: &[Spec<'_>], width: u32, height: u32) -> Result<String, Str
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let areas = root.split_evenly((specs.len().max(1), 1));
         // One left edge for stacked plots: the widest label area of them all.
-        let y_area = specs.iter().map(y_label_area).fold(0.0, f64::max);
+        // One notation for the whole figure: scientific on every log axis when any of
+        // them needs it (work-precision: `1e-13` on x and `0.001` on y otherwise).
+        let sci_all = specs.iter().any(|s| {
+            (s.log.0 && log_axis_scientific(decades(s.x)))
+                || (s.log.1 && log_axis_scientific(decades(s.y)))
+        });
+        let y_area = specs
+            .iter()
+            .map(|s| y_label_area(s, sci_all))
+            .fold(0.0, f64::max);
         for (a, s) in areas.iter().zip(specs) {
-            draw(a, s, y_area)?;
+            draw(a, s, y_area, sci_all)?;
         }
         root.present().map_err(|e| e.to_string())?;
     }
@@ -719,6 +805,49 @@ mod tests {
         assert_eq!(log_label(0.01, true), "1e-2");
         assert!(log_axis_scientific((3e-6, 0.05)));
         assert!(!log_axis_scientific((6e-4, 1.6)));
+    }
+
+    #[test]
+    fn log_axes_span_whole_decades_and_label_at_least_two() {
+        // The work-precision wall times reached 2.6 s above the last label, 1.
+        let close = |(a, b): (f64, f64), (c, d): (f64, f64)| {
+            (
+                (a / c - 1.0).abs() < 1e-8 && (b / d - 1.0).abs() < 1e-8,
+                (a, b),
+            )
+        };
+        assert!(close(decades((4e-4, 2.6)), (1e-4, 10.0)).0);
+        // Within one decade (validate-frequencies' 4 … 12 degrees of freedom): two.
+        assert!(close(decades((4.0, 9.0)), (1.0, 10.0)).0);
+        assert!(close(decades((3.0, 80.0)), (1.0, 100.0)).0);
+        let (lo, hi) = decades((3.0, 80.0));
+        assert!(lo < 1.0 && hi > 100.0, "the decade ticks lie inside");
+        for range in [(1.0, 10.0), (1.0, 100.0), (1e-13, 1e-2)] {
+            let (lo, hi) = range;
+            let mut labelled = Vec::new();
+            let mut v = lo;
+            while v <= hi * 1.000_001 {
+                for m in 1..10 {
+                    let t = v * f64::from(m);
+                    if t <= hi * 1.000_001 && !log_axis_label(t, range, false).is_empty() {
+                        labelled.push(t);
+                    }
+                }
+                v *= 10.0;
+            }
+            assert!(labelled.len() >= 2, "{range:?}: {labelled:?}");
+            // No crowding: 2× and 5× only on axes of at most two decades.
+            let wide = (hi / lo).log10() > 2.0;
+            assert_eq!(
+                labelled.len(),
+                if wide {
+                    (hi / lo).log10().round() as usize + 1
+                } else {
+                    3 * (hi / lo).log10().round() as usize + 1
+                },
+                "{range:?}: {labelled:?}"
+            );
+        }
     }
 
     #[test]

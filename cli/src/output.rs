@@ -861,6 +861,11 @@ pub struct Series {
     /// Draw the markers enlarged and ringed in black (a point singled out, e.g. the
     /// paper's choice on a work-precision diagram).
     pub highlight: bool,
+    /// Draw the line dashed (a curve that may lie on another one).
+    pub dashed: bool,
+    /// A dashed vertical line across the plot at the x of the first point (an event: the
+    /// time a run diverged), not data.
+    pub vertical: bool,
 }
 
 impl Series {
@@ -872,6 +877,24 @@ impl Series {
             points: thin(points, max_points),
             markers: false,
             highlight: false,
+            dashed: false,
+            vertical: false,
+        }
+    }
+
+    /// [`Series::line`], dashed.
+    pub fn dashed(label: &str, points: Vec<(f64, f64)>, max_points: usize) -> Series {
+        Series {
+            dashed: true,
+            ..Series::line(label, points, max_points)
+        }
+    }
+
+    /// A dashed vertical line at x = `x` across the plot, labelled `label`.
+    pub fn vertical_marker(label: &str, x: f64) -> Series {
+        Series {
+            vertical: true,
+            ..Series::line(label, vec![(x, f64::NAN)], 2)
         }
     }
 
@@ -882,6 +905,8 @@ impl Series {
             points,
             markers: true,
             highlight: false,
+            dashed: false,
+            vertical: false,
         }
     }
 
@@ -1003,10 +1028,14 @@ fn spec(p: &Panel) -> Spec<'_> {
                 label: first.then_some(s.label.as_str()),
                 points: &s.points,
                 color: COLORS[k % COLORS.len()],
-                style: if s.highlight {
+                style: if s.vertical {
+                    Style::VerticalMarker
+                } else if s.highlight {
                     Style::Highlight
                 } else if s.markers {
                     Style::Markers
+                } else if s.dashed {
+                    Style::Dashed
                 } else {
                     Style::Solid
                 },

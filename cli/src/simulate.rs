@@ -230,6 +230,27 @@ impl SimResult {
         matches!(self.report.outcome, Outcome::Diverged { .. })
     }
 
+    /// The time the driver found the run diverged, if it did.
+    pub fn divergence_time(&self) -> Option<f64> {
+        match self.report.outcome {
+            Outcome::Diverged { t, .. } => Some(t),
+            _ => None,
+        }
+    }
+
+    /// A dashed vertical line at the divergence time, labelled, for a plot of the run
+    /// (`who`: whose divergence, e.g. "zero order"; empty for the run alone).
+    pub fn divergence_marker(&self, who: &str) -> Option<Series> {
+        self.divergence_time().map(|t| {
+            let who = if who.is_empty() {
+                String::new()
+            } else {
+                format!("{who} ")
+            };
+            Series::vertical_marker(&format!("{who}diverged at t = {t:.3} s"), t)
+        })
+    }
+
     /// The balances as text: the work–energy residual
     /// E − E0 − ∫τω dt + ∫q̇ᵀCq̇ dt and the momentum residual H − H0 − ∫τ dt, (end, max)
     /// relative to their scales (docs/physics.md §10), with the work and the dissipation.
@@ -326,6 +347,11 @@ impl SimResult {
                 series: vec![Series::line("omega", series("omega"), PLOT_POINTS)],
                 log: (false, false),
             });
+        }
+        if let Some(marker) = self.divergence_marker("") {
+            for p in &mut panels {
+                p.series.push(marker.clone());
+            }
         }
         panels
     }
