@@ -137,7 +137,15 @@ fn max_abs(a: &[f64]) -> f64 {
     a.iter().fold(0.0f64, |m, x| m.max(x.abs()))
 }
 
-/// Entry-wise |a − b| ≤ rel · max(max|a|, max|b|) (both exactly zero if that max is 0).
+/// The absolute floor of [`assert_close`], relative to the largest entry of the matrix:
+/// an entry that is a sum of terms cancelling down to rounding (an off-diagonal coupling
+/// of two symmetric modes, ~1e-17 of the diagonal) has no relative accuracy to test, so it
+/// is held to 1e-15 of the largest entry — a thousand times tighter than the old
+/// whole-matrix bound of 1e-12 of the largest entry.
+const FLOOR: f64 = 1e-15;
+
+/// Entry-wise |a − b| ≤ rel · max(|a|, |b|) + [`FLOOR`] · max(max|a|, max|b|): relative
+/// per entry, with an absolute floor for entries at the rounding of the matrix.
 fn assert_close(what: &str, n: usize, a: &[f64], b: &[f64], rel: f64) {
     assert_eq!(a.len(), b.len(), "{what}: lengths");
     assert!(
@@ -146,9 +154,11 @@ fn assert_close(what: &str, n: usize, a: &[f64], b: &[f64], rel: f64) {
     );
     let scale = max_abs(a).max(max_abs(b));
     for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        let bound = rel * x.abs().max(y.abs()) + FLOOR * scale;
         assert!(
-            (x - y).abs() <= rel * scale,
-            "{what}: entry {i} (row {}, col {}): {x:e} vs {y:e}, |diff| {:e} > {rel:e} × {scale:e}",
+            (x - y).abs() <= bound,
+            "{what}: entry {i} (row {}, col {}): {x:e} vs {y:e}, |diff| {:e} > {rel:e} × \
+             max(|a|, |b|) + {FLOOR:e} × {scale:e}",
             i % n,
             i / n,
             (x - y).abs()
@@ -227,7 +237,8 @@ fn registry_matches_model_files() {
 }
 
 /// Generated mass, forcing, Jacobians and outputs equal the graph interpreter's to 1e-12
-/// of the largest entry of each matrix, at random states of every compiled model.
+/// relative per entry (with an absolute floor of 1e-15 of the largest entry of each
+/// matrix, [`assert_close`]), at random states of every compiled model.
 #[test]
 fn generated_equals_interpreted() {
     for model in kanegen::all() {
@@ -310,27 +321,58 @@ fn generated_equals_interpreted() {
     }
 }
 
+/// Central differences with the step chosen for the model: the smallest of `h_min` and
+/// up that keeps the differences' rounding (4 ε max|g| / h) below a hundredth of
+/// `tol` × the largest analytic entry, `scale`. With `richardson`, (4 D(h/2) − D(h))/3
+/// (truncation O(h⁴) instead of O(h²); rounding (4·8 + 4)/3 ε max|g| / h): for q, where
+/// the extreme models need steps of 1e-3 and more.
+#[allow(clippy::too_many_arguments)]
+fn difference(
+    g: &Eval<'_>,
+    q: &[f64],
+    u: &[f64],
+    wrt_u: bool,
+    h_min: f64,
+    scale: f64,
+    tol: f64,
+    richardson: bool,
+) -> (Vec<f64>, f64, f64) {
+    let gmax = max_abs(&g(q, u)).max(f64::MIN_POSITIVE);
+    let k = if richardson { 12.0 } else { 4.0 };
+    let h = h_min.max(k * f64::EPSILON * gmax / (0.01 * tol * scale.max(f64::MIN_POSITIVE)));
+    let (d, round) = central_difference(g, q, u, wrt_u, h);
+    if !richardson {
+        return (d, round, h);
+    }
+    let (d2, round2) = central_difference(g, q, u, wrt_u, 0.5 * h);
+    let r = d2
+        .iter()
+        .zip(&d)
+        .map(|(a, b)| (4.0 * a - b) / 3.0)
+        .collect();
+    (r, (4.0 * round2 + round) / 3.0, h)
+}
+
 /// forcing_dq, forcing_du and mass_v_dq against central differences of the generated
-/// forcing and mass, to 1e-6 of the largest entry (plus the differences' own rounding).
+/// forcing and mass, to 1e-6 of the largest entry (plus the differences' own rounding),
+/// on every compiled model.
 ///
-/// Steps: 1e-6 in q. In u the step is 0.1: with deformations of 0.05–0.3 the stretch
-/// forces reach ~1e8 while ∂f/∂u is ~1e2, so a 1e-6 step would drown the difference in
-/// rounding (ε·1e8/1e-6 ≈ 1e-2); f is at most quadratic in u (a is quadratic in the
-/// speeds), so central differences in u carry no truncation error at any step.
+/// Steps: in q Richardson-extrapolated central differences from 1e-6 up, as the model's
+/// magnitudes need ([`difference`]): the `stab_*` scenes are extreme by design (a hub
+/// 1e6 times heavier than the panel leaves M v's q-dependence at the rounding of its
+/// constant part at 1e-6) and `large_table_driven` has elastic terms 1e5 times mode 1's;
+/// at fixed steps of 1e-6 both were pure rounding and were left out. In u from 0.1 up:
+/// with deformations of 0.05–0.3 the stretch forces reach ~1e8 while ∂f/∂u is ~1e2, so a
+/// 1e-6 step would drown the difference in rounding; f is at most quadratic in u (a is
+/// quadratic in the speeds), so central differences in u carry no truncation error at
+/// any step.
 #[test]
 fn jacobians_match_finite_differences() {
     const HQ: f64 = 1e-6;
     const HU: f64 = 0.1;
     const TOL: f64 = 1e-6;
-    // The stability campaign's `stab_*` scenes are extreme by design (a hub 1e6 times
-    // heavier than the panel makes central differences of M v pure rounding); they are
-    // covered exactly by `generated_equals_interpreted`. So is `large_table_driven`
-    // (modes up to C_8 F_7: elastic terms 1e5 times mode 1's, central differences
-    // dominated by rounding), which `tests/hand_dense.rs` checks as well.
-    for model in kanegen::all()
-        .iter()
-        .filter(|m| !m.info().name.starts_with("stab_") && m.info().name != "large_table_driven")
-    {
+    let mut widest = (0.0f64, "");
+    for model in kanegen::all() {
         let info = model.info();
         let spec = spec_of(info.name);
         let n = info.dof();
@@ -355,9 +397,13 @@ fn jacobians_match_finite_differences() {
             let mut buf = vec![0.0; n * n];
 
             kanegen_runtime::forcing_dq(model, model.info().hub_at(t), &s.q, &s.u, &mut buf);
-            let (fd, round) = central_difference(&forcing, &s.q, &s.u, false, HQ);
+            let (fd, round, h) =
+                difference(&forcing, &s.q, &s.u, false, HQ, max_abs(&buf), TOL, true);
+            if h > widest.0 {
+                widest = (h, info.name);
+            }
             assert_close_fd(
-                &format!("{ctx}: forcing_dq vs FD"),
+                &format!("{ctx}: forcing_dq vs FD (h = {h:e})"),
                 n,
                 &buf,
                 &fd,
@@ -366,9 +412,10 @@ fn jacobians_match_finite_differences() {
             );
 
             kanegen_runtime::forcing_du(model, model.info().hub_at(t), &s.q, &s.u, &mut buf);
-            let (fd, round) = central_difference(&forcing, &s.q, &s.u, true, HU);
+            let (fd, round, h) =
+                difference(&forcing, &s.q, &s.u, true, HU, max_abs(&buf), TOL, false);
             assert_close_fd(
-                &format!("{ctx}: forcing_du vs FD"),
+                &format!("{ctx}: forcing_du vs FD (h = {h:e})"),
                 n,
                 &buf,
                 &fd,
@@ -377,18 +424,35 @@ fn jacobians_match_finite_differences() {
             );
 
             model.mass_v_dq(model.info().hub_at(t), &s.q, &s.v, &mut buf);
-            let (fd, round) = central_difference(&mass_v, &s.q, &s.u, false, HQ);
-            if max_abs(&fd) == 0.0 {
-                // Constant mass: the generated derivative must be exactly zero too.
+            if info.mass_constant {
+                // Constant mass: the generated derivative must be exactly zero.
                 assert!(
                     buf.iter().all(|&x| x == 0.0),
                     "{ctx}: mass_v_dq of a constant M"
                 );
-            } else {
-                assert_close_fd(&format!("{ctx}: mass_v_dq vs FD"), n, &buf, &fd, TOL, round);
+                continue;
             }
+            let (fd, round, h) =
+                difference(&mass_v, &s.q, &s.u, false, HQ, max_abs(&buf), TOL, true);
+            if h > widest.0 {
+                widest = (h, info.name);
+            }
+            assert_close_fd(
+                &format!("{ctx}: mass_v_dq vs FD (h = {h:e})"),
+                n,
+                &buf,
+                &fd,
+                TOL,
+                round,
+            );
         }
     }
+    println!(
+        "{} models; widest step in q {:e} ({})",
+        kanegen::all().len(),
+        widest.0,
+        widest.1
+    );
 }
 
 /// The prescribed models' spin(t) is eq. 31 with the TOML's Ω and T, θ its integral;
