@@ -30,19 +30,18 @@
 //!   Wilson-θ's step divides the residual by about 4, as the method's error, not by 8.
 //!   (Their dense output is a cubic Hermite, O(h⁴) off the solution inside a step, so a
 //!   rule with nodes inside the step would not measure the solution much better.)
-//! - For the other methods, Gauss–Lobatto rules of a degree at least the method's order:
-//!   4 points (nodes 0, ½ ∓ 1/(2√5), 1, weights 1/12, 5/12, 5/12, 1/12; exact for degree
-//!   5, error O(h⁷) per step) for `rk4`, `dopri5`, `radau5` and `exact-linear`, 5 points
-//!   (nodes 0, ½ ∓ √(3/7)/2, ½, 1; exact for degree 7, error O(h⁹)) for `dop853` and
-//!   `radau9`, whose steps are long: two or three evaluations of the dense output inside
-//!   the step. `exact-linear`'s exact
-//!   steps span the rest of the run: there the rule is bisected until the halves agree
-//!   with the whole to 1e-11 of the run's scales (at most 2¹⁴ pieces a step; 0.24 s for
-//!   `kanegen simulate seed_spinup_omega10 --integrator exact-linear` instead of 0.006 s,
-//!   whose residual, 6.9e-3 of the scale, was the quadrature's error over one 15 s step). (The 3-point Gauss rule
-//!   used for all before was, on radau9's steps, in error by about half the momentum
-//!   residual it reported; `tests/balance.rs` holds every rule's integrals to a tenth of
-//!   the reported residuals against 5-point Gauss–Legendre.)
+//! - For the other methods, Gauss–Lobatto rules: 4 points (nodes 0, ½ ∓ 1/(2√5), 1,
+//!   weights 1/12, 5/12, 5/12, 1/12; exact for degree 5, error O(h⁷) per step) for `rk4`,
+//!   `dopri5`, `radau5` and `exact-linear`; 5 points (nodes 0, ½ ∓ √(3/7)/2, ½, 1; exact
+//!   for degree 7, error O(h⁹)) for `dop853` and `radau9`, whose steps are long: two or
+//!   three evaluations of the dense output inside the step. (The 3-point Gauss rule used
+//!   for all before was, on radau9's steps, in error by about half the momentum residual
+//!   it reported; `tests/balance.rs` holds every rule's integrals to a tenth of the
+//!   reported residuals against 5-point Gauss–Legendre.) `exact-linear`'s exact steps
+//!   span the rest of the run: there the rule is bisected until the halves agree with the
+//!   whole to 1e-11 of the run's scales (at most 2¹⁴ pieces a step; 0.24 s for `kanegen
+//!   simulate seed_spinup_omega10 --integrator exact-linear` instead of 0.006 s, whose
+//!   residual, 6.9e-3 of the scale, was the quadrature's error over one 15 s step).
 //!
 //! The residual measures the integration (and, at zero and first order, the truncation of
 //! the equations, since E and H are computed with the exact kinematics).
@@ -55,10 +54,11 @@
 //! Cost per accepted step: the step's end (the outputs, needed there anyway, the torque —
 //! for a prescribed hub an acceleration solve and τ_req — and one n × n product), and for
 //! the methods other than the structural ones the same at two (three for `radau9` and
-//! `dop853`) points of the dense output inside the step. (The 3-point Gauss rule used before took three evaluations inside the
-//! step and the outputs at its end: an every-step Wilson-θ run of `seed_spinup_omega10`
-//! spent more time in the balance than in the integration; docs/performance.md, "Cost of
-//! the balance residuals in `simulate`".)
+//! `dop853`) points of the dense output inside the step. (The 3-point Gauss rule used
+//! before took three evaluations inside the step and the outputs at its end: an
+//! every-step Wilson-θ run of `seed_spinup_omega10` spent more time in the balance than
+//! in the integration; docs/performance.md, "Cost of the balance residuals in
+//! `simulate`".)
 
 use crate::integrate::Integrator;
 use crate::model::{forcing_du, outputs_and_torque_at};
