@@ -63,7 +63,7 @@ fn check(name: &str, t_end: f64) {
         &Settings {
             rtol: 1e-13,
             atol: 1e-16,
-            ..defaults.clone()
+            ..defaults
         },
         t_end,
     );
@@ -73,10 +73,7 @@ fn check(name: &str, t_end: f64) {
         let mut best: Option<(f64, f64)> = None;
         let mut most_steps = 0;
         for rtol in LADDER {
-            let settings = Settings {
-                rtol,
-                ..defaults.clone()
-            };
+            let settings = Settings { rtol, ..defaults };
             let (tip, steps) = tips(model, method, &settings, t_end);
             let e = error(&tip, &reference);
             eprintln!(
