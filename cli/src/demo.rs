@@ -39,6 +39,13 @@ fn curve(r: &SimResult, column: &str, label: &str) -> Series {
     Series::line(label, t.into_iter().zip(v).collect(), 4000)
 }
 
+fn dashed(r: &SimResult, column: &str, label: &str) -> Series {
+    Series {
+        dashed: true,
+        ..curve(r, column, label)
+    }
+}
+
 fn outcome_word(r: &SimResult) -> String {
     if r.diverged() {
         match &r.report.outcome {
@@ -77,7 +84,7 @@ struct RunTable(String);
 impl RunTable {
     fn new() -> Self {
         RunTable(String::from(
-            "| scene | model | order | integrator | steps | RHS evals | wall [s] | max abs(tip) [m] | energy drift (max, rel.) | result |\n|---|---|---|---|---:|---:|---:|---:|---:|---|\n",
+            "| scene | model | order | integrator | steps | RHS evals | wall [s] | max abs(tip) [m] | work–energy balance residual (max, rel.) | result |\n|---|---|---|---|---:|---:|---:|---:|---:|---|\n",
         ))
     }
 
@@ -96,10 +103,15 @@ impl RunTable {
             r.report.stats.rhs_evals,
             r.wall.as_secs_f64(),
             r.max_tip(),
-            if r.free_hub {
-                format!("{:.2e}", r.energy_drift().1)
-            } else {
-                "n/a".into()
+            {
+                // The balance residual of every step (docs/physics.md §10): driven and
+                // prescribed runs too; n/a without the model's required torque.
+                let e = r.balance.energy_relative().1;
+                if e.is_finite() {
+                    format!("{e:.2e}")
+                } else {
+                    "n/a".into()
+                }
             },
             outcome_word(r)
         );
@@ -150,10 +162,14 @@ fn scene_spinup(
                 title: "Ω = 15 rad/s: the zero-order model diverges".into(),
                 x_label: "t [s]".into(),
                 y_label: "tip deflection [m]".into(),
-                series: vec![
-                    curve(&s15z, "tip", "zero order"),
-                    curve(&s15, "tip", "first order"),
-                ],
+                series: [
+                    Some(curve(&s15z, "tip", "zero order")),
+                    Some(curve(&s15, "tip", "first order")),
+                    s15z.divergence_marker("zero order"),
+                ]
+                .into_iter()
+                .flatten()
+                .collect(),
                 log: (false, false),
             },
         ],
@@ -238,13 +254,13 @@ fn scene_free_hub(
     let slow_diff = relative_difference(&h.slow_z, &h.slow, "tip");
     let _ = writeln!(
         log,
-        "- ω0 = 0.02 rad/s: zero and first order differ by {slow_diff:.3e} of the peak tip deflection\n- ω0 = 1.6 rad/s: zero order {}, first order {}\n- full order: energy drift (end, max) = ({:.3e}, {:.3e}), angular momentum drift (end, max) = ({:.3e}, {:.3e}), relative\n",
+        "- ω0 = 0.02 rad/s: zero and first order differ by {slow_diff:.3e} of the peak tip deflection\n- ω0 = 1.6 rad/s: zero order {}, first order {}\n- full order: work–energy balance residual (end, max) = ({:.3e}, {:.3e}), momentum balance residual (end, max) = ({:.3e}, {:.3e}), relative\n",
         outcome_word(&h.fast_z),
         outcome_word(&h.fast),
-        h.full.energy_drift().0,
-        h.full.energy_drift().1,
-        h.full.momentum_drift().0,
-        h.full.momentum_drift().1,
+        h.full.balance.energy_relative().0,
+        h.full.balance.energy_relative().1,
+        h.full.balance.momentum_relative().0,
+        h.full.balance.momentum_relative().1,
     );
     Ok(h)
 }
@@ -255,7 +271,17 @@ fn pair(title: &str, a: &SimResult, b: &SimResult, col: &str, y: &str) -> Panel 
         title: title.into(),
         x_label: "t [s]".into(),
         y_label: y.into(),
-        series: vec![curve(a, col, "first order"), curve(b, col, "zero order")],
+        // Zero order dashed over the solid first order: where the two coincide (the slow
+        // free hub, Fig. 5) both stay visible.
+        series: [
+            Some(curve(a, col, "first order")),
+            Some(dashed(b, col, "zero order")),
+            a.divergence_marker("first order"),
+            b.divergence_marker("zero order"),
+        ]
+        .into_iter()
+        .flatten()
+        .collect(),
         log: (false, false),
     }
 }
