@@ -1,5 +1,6 @@
 //! Test support shared by every test root and bench of the kanegen workspace.
 //!
+//! - [`beam_exact`]: the exact frequency equation of a cantilever with a tip mass.
 //! - [`hand_dense`]: a hand-written dense formulation of the zero- and first-order
 //!   equations (the paper's eq. 23–30 re-derived), the baseline of the benches and an
 //!   independent check of the generator.
@@ -11,6 +12,7 @@
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub mod beam_exact;
 pub mod hand_dense;
 
 use std::path::PathBuf;
