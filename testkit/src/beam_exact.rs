@@ -11,6 +11,8 @@
 //! solved here by scanning λ and bisecting each sign change to rounding. Divided by cosh λ
 //! (so that nothing overflows): sech λ + cos λ + μ λ (cos λ tanh λ − sin λ).
 
+use kanegen_runtime::analysis::beam::scan_roots;
+
 /// The frequency function divided by cosh λ (same roots).
 fn characteristic(mu: f64, l: f64) -> f64 {
     1.0 / l.cosh() + l.cos() + mu * l * (l.cos() * l.tanh() - l.sin())
@@ -21,38 +23,14 @@ fn characteristic(mu: f64, l: f64) -> f64 {
 ///
 /// # Panics
 /// For a negative or non-finite `mu` (a test setup error).
+/// The roots are [`scan_roots`]'s (the scan of the rotating-beam reference).
 pub fn tip_mass_roots(mu: f64, count: usize) -> Vec<f64> {
     assert!(mu.is_finite() && mu >= 0.0, "mass ratio {mu}");
-    let mut roots = Vec::with_capacity(count);
     // Consecutive roots are about π apart, and the first lies within 1 % below Rayleigh's
     // (3/(μ + 33/140))^{1/4}, above the step for μ up to ~10⁹: a scan in steps of 1e-3
     // cannot jump over a pair of roots.
-    let step = 1e-3;
-    let mut a = step;
-    let mut fa = characteristic(mu, a);
-    while roots.len() < count {
-        let b = a + step;
-        let fb = characteristic(mu, b);
-        if fa == 0.0 {
-            roots.push(a);
-        } else if fa.signum() != fb.signum() {
-            let (mut lo, mut hi, mut flo) = (a, b, fa);
-            for _ in 0..200 {
-                let mid = 0.5 * (lo + hi);
-                if mid <= lo || mid >= hi {
-                    break;
-                }
-                let fm = characteristic(mu, mid);
-                if fm.signum() == flo.signum() {
-                    (lo, flo) = (mid, fm);
-                } else {
-                    hi = mid;
-                }
-            }
-            roots.push(0.5 * (lo + hi));
-        }
-        (a, fa) = (b, fb);
-    }
+    let roots = scan_roots(|l| characteristic(mu, l), (1e-3, 1e-3, 1e4), count);
+    assert_eq!(roots.len(), count, "mass ratio {mu}: roots below 1e4");
     roots
 }
 

@@ -81,13 +81,28 @@ fn determinant(gamma: f64, plane: Plane, lambda: f64) -> f64 {
 /// case a divergent mode (λ² < 0, at γ above the first non-rotating frequency) is not
 /// reported: the list starts with the lowest vibrating mode.
 pub fn rotating_cantilever(gamma: f64, plane: Plane, count: usize) -> Vec<f64> {
+    scan_roots(
+        |l| determinant(gamma, plane, l),
+        (1e-6, 0.01, 1000.0),
+        count,
+    )
+}
+
+/// The first `count` roots of `f` in (`from`, `limit`): `f` sampled every `step` from
+/// `from`, each sign change bisected to rounding (an exact zero of a sample is a root).
+/// Fewer when `limit` is reached first. `step` must be below the spacing of the roots: a
+/// pair of roots within one step is missed.
+pub fn scan_roots(
+    f: impl Fn(f64) -> f64,
+    (from, step, limit): (f64, f64, f64),
+    count: usize,
+) -> Vec<f64> {
     let mut out = Vec::with_capacity(count);
-    let step = 0.01;
-    let mut lo = 1e-6;
-    let mut dlo = determinant(gamma, plane, lo);
-    while out.len() < count && lo < 1000.0 {
+    let mut lo = from;
+    let mut dlo = f(lo);
+    while out.len() < count && lo < limit {
         let hi = lo + step;
-        let dhi = determinant(gamma, plane, hi);
+        let dhi = f(hi);
         if dlo == 0.0 {
             out.push(lo);
         } else if dlo.signum() != dhi.signum() {
@@ -97,7 +112,7 @@ pub fn rotating_cantilever(gamma: f64, plane: Plane, count: usize) -> Vec<f64> {
                 if m <= a || m >= b {
                     break;
                 }
-                let dm = determinant(gamma, plane, m);
+                let dm = f(m);
                 if dm.signum() == da.signum() {
                     a = m;
                     da = dm;
