@@ -70,7 +70,7 @@ pub fn frequencies_command(
     }
     let mut out = String::new();
     let point = match info.order {
-        Order::Full => format!(
+        o if o.is_nonlinear_in_state() => format!(
             "about the steady deformed state ({} Newton iteration(s))",
             lin.newton_iterations
         ),

@@ -403,6 +403,10 @@ pub mod limits {
     pub const MAX_TRANSVERSE: u32 = 100;
     /// Most transverse modes nx·ny of a full-order model.
     pub const MAX_TRANSVERSE_FULL: u32 = 20;
+    /// Most transverse modes nx·ny of a nonlinear-order model: its energy and momentum
+    /// are derived symbolically (the quadrature tables of larger models hold the full
+    /// order's quadratic expressions), which the plan does up to 8 transverse modes.
+    pub const MAX_TRANSVERSE_NONLINEAR: u32 = crate::plan::SYMBOLIC_OUTPUT_MAX_TRANSVERSE;
     /// Most modes nx·ny of each stretch family.
     pub const MAX_STRETCH: u32 = 40;
     /// Most degrees of freedom in total (modes, plus the hub angle of a free hub).
@@ -1972,13 +1976,15 @@ fn mode_limits(
     motion: Option<MotionKind>,
 ) -> bool {
     let why = "which generate in <= 60 s and 4 GB on a 2-core machine (see README \"Limits\")";
-    let full = order == Some(Order::Full);
-    let max_transverse = if full {
-        limits::MAX_TRANSVERSE_FULL
-    } else {
-        limits::MAX_TRANSVERSE
+    let max_transverse = match order {
+        Some(Order::Full) => limits::MAX_TRANSVERSE_FULL,
+        Some(Order::Nonlinear) => limits::MAX_TRANSVERSE_NONLINEAR,
+        _ => limits::MAX_TRANSVERSE,
     };
-    let order_name = if full { " at order \"full\"" } else { "" };
+    let order_name = match order {
+        Some(o) if o.is_nonlinear_in_state() => format!(" at order \"{o}\""),
+        _ => String::new(),
+    };
     let mut ok = true;
     for (key, c, max, what) in [
         ("transverse", m.transverse, max_transverse, "transverse"),
@@ -1988,6 +1994,12 @@ fn mode_limits(
         let n = family_len(c);
         if n > max as usize {
             let span = tab.get(key).map(|v| v.span());
+            let why = if key == "transverse" && order == Some(Order::Nonlinear) {
+                "the most whose energy and momentum this order derives symbolically (see \
+                 docs/limits.md)"
+            } else {
+                why
+            };
             let msg = format!(
                 "[{}, {}] is {n} {what} modes; at most {max}{order_name}, {why}",
                 c[0], c[1]

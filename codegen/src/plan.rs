@@ -132,7 +132,7 @@ impl Plan {
         } else {
             Outputs::Tables
         };
-        let linear_prescribed = !shape.free_hub && shape.order != Order::Full;
+        let linear_prescribed = !shape.free_hub && !shape.order.is_nonlinear_in_state();
         let equations = if linear_prescribed && shape.dof >= TABLE_DRIVEN_MIN_DOF {
             Equations::TableDriven
         } else {
@@ -147,7 +147,7 @@ impl Plan {
             Coefficients::Folded
         };
         let acceleration = match (shape.order, shape.free_hub) {
-            (Order::Full, _) => Acceleration::Solve,
+            (o, _) if o.is_nonlinear_in_state() => Acceleration::Solve,
             (_, false) => Acceleration::Inverse,
             (_, true) => Acceleration::Bordered,
         };

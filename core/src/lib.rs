@@ -126,14 +126,26 @@ macro_rules! spelled_enum {
 
 spelled_enum! {
     /// Order of approximation (docs/physics.md, "Orders of approximation").
-    /// TOML: `order = "zero" | "first" | "full"`.
+    /// TOML: `order = "zero" | "first" | "full" | "nonlinear"`.
     Order, "order" {
         /// Traditional linear model: no foreshortening, degree ≤ 1 in the deformation.
         Zero => "zero",
         /// Kane/Yoo first-order model: foreshortening kept, degree ≤ 1 in the deformation.
         First => "first",
-        /// Nothing truncated.
+        /// Nothing truncated (the paper's second-order geometry).
         Full => "full",
+        /// The geometry carried one order further (quartic foreshortening, curvature and
+        /// membrane shear of the deflection; docs/physics.md §16), T and U to degree 4.
+        Nonlinear => "nonlinear",
+    }
+}
+
+impl Order {
+    /// Whether the equations keep terms beyond degree 1 in the deformation (full and
+    /// nonlinear): their mass matrix depends on q and their equilibrium under spin is a
+    /// deformed state.
+    pub const fn is_nonlinear_in_state(self) -> bool {
+        matches!(self, Order::Full | Order::Nonlinear)
     }
 }
 

@@ -103,6 +103,81 @@ pub enum Fn1 {
         /// Second mode index.
         l: u32,
     },
+    /// Cumulative product ∫₀^ξ Π f_k(s) ds of the first `len` (≤ 4) `factors`, each
+    /// `(mode index, derivative order)` of the one-variable family `basis`: the quartic
+    /// foreshortening kernels of the nonlinear order (docs/physics.md §16). Canonical
+    /// with the factors sorted (the product commutes) and the unused ones `(0, 0)`.
+    Cumulative {
+        /// The family of every factor.
+        basis: Basis1,
+        /// `(index, derivative)` of each factor; entries from `len` on are `(0, 0)`.
+        factors: [(u32, u8); 4],
+        /// Number of factors used, 1..=4.
+        len: u8,
+    },
+}
+
+/// A one-variable family of mode functions, the factors of [`Fn1::Cumulative`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Basis1 {
+    /// The clamped-free beam functions C_m ([`Fn1::Clamped`]).
+    Clamped,
+    /// The free-free functions F_n ([`Fn1::FreeFree`]).
+    FreeFree,
+    /// The polynomials X_m ([`Fn1::PolyX`]).
+    PolyX,
+    /// The shifted Legendre polynomials Y_n ([`Fn1::PolyY`]).
+    PolyY,
+}
+
+impl Basis1 {
+    /// The function of index `i`, derivative `d`, of this family.
+    pub fn function(self, i: u32, d: u8) -> Fn1 {
+        match self {
+            Basis1::Clamped => Fn1::Clamped { m: i, d },
+            Basis1::FreeFree => Fn1::FreeFree { n: i, d },
+            Basis1::PolyX => Fn1::PolyX { m: i, d },
+            Basis1::PolyY => Fn1::PolyY { n: i, d },
+        }
+    }
+}
+
+impl Fn1 {
+    /// The cumulative product ∫₀^ξ Π f ds of `factors` (1..=4 `(index, derivative)` pairs
+    /// of `basis`), canonical.
+    ///
+    /// # Panics
+    /// If `factors` is empty or longer than 4.
+    pub fn cumulative(basis: Basis1, factors: &[(u32, u8)]) -> Fn1 {
+        assert!(
+            (1..=4).contains(&factors.len()),
+            "a cumulative product has 1 to 4 factors, got {}",
+            factors.len()
+        );
+        let mut f = [(0, 0); 4];
+        f[..factors.len()].copy_from_slice(factors);
+        f[..factors.len()].sort_unstable();
+        Fn1::Cumulative {
+            basis,
+            factors: f,
+            len: factors.len() as u8,
+        }
+    }
+
+    /// The factor functions of a [`Fn1::Cumulative`] (empty for the other variants).
+    pub fn cumulative_factors(self) -> Vec<Fn1> {
+        match self {
+            Fn1::Cumulative {
+                basis,
+                factors,
+                len,
+            } => factors[..usize::from(len)]
+                .iter()
+                .map(|&(i, d)| basis.function(i, d))
+                .collect(),
+            _ => Vec::new(),
+        }
+    }
 }
 
 impl Fn1 {
@@ -114,6 +189,11 @@ impl Fn1 {
             Fn1::FreeFreeKernel { n, l } if n > l => Fn1::FreeFreeKernel { n: l, l: n },
             Fn1::PolyXKernel { m, l } if m > l => Fn1::PolyXKernel { m: l, l: m },
             Fn1::PolyYKernel { n, l } if n > l => Fn1::PolyYKernel { n: l, l: n },
+            Fn1::Cumulative {
+                basis,
+                factors,
+                len,
+            } => Fn1::cumulative(basis, &factors[..usize::from(len)]),
             f => f,
         }
     }
@@ -135,6 +215,11 @@ impl Fn1 {
             Fn1::PolyYKernel { n, l } => {
                 poly_frequency(n.saturating_sub(1)) + poly_frequency(l.saturating_sub(1))
             }
+            Fn1::Cumulative { .. } => self
+                .cumulative_factors()
+                .iter()
+                .map(|f| f.frequency())
+                .sum(),
         }
     }
 
@@ -148,6 +233,10 @@ impl Fn1 {
             Fn1::PolyX { m, d } => u32::from(d) > m + 1,
             Fn1::PolyY { n, d } => u32::from(d) >= n,
             Fn1::PolyYKernel { n, l } => n == 1 || l == 1,
+            Fn1::Cumulative { .. } => self
+                .cumulative_factors()
+                .iter()
+                .any(|f| f.is_identically_zero()),
             _ => false,
         }
     }
@@ -472,7 +561,7 @@ impl Pointwise {
 /// product it integrates.
 enum Prepared {
     Point(Pointwise),
-    Kernel(Fn1, Fn1),
+    Kernel(Vec<Fn1>),
 }
 
 fn prepare(f: Fn1) -> Prepared {
@@ -497,10 +586,13 @@ fn prepare(f: Fn1) -> Prepared {
             Pointwise::Sine(sine_wavenumber(i), u32::from(d))
         }
         Fn1::ClampedKernel { m, l } => {
-            return Prepared::Kernel(Fn1::Clamped { m, d: 1 }, Fn1::Clamped { m: l, d: 1 });
+            return Prepared::Kernel(vec![Fn1::Clamped { m, d: 1 }, Fn1::Clamped { m: l, d: 1 }]);
         }
         Fn1::FreeFreeKernel { n, l } => {
-            return Prepared::Kernel(Fn1::FreeFree { n, d: 1 }, Fn1::FreeFree { n: l, d: 1 });
+            return Prepared::Kernel(vec![
+                Fn1::FreeFree { n, d: 1 },
+                Fn1::FreeFree { n: l, d: 1 },
+            ]);
         }
         Fn1::PolyX { m, d } => Pointwise::Legendre {
             index: m,
@@ -513,11 +605,12 @@ fn prepare(f: Fn1) -> Prepared {
             x_basis: false,
         },
         Fn1::PolyXKernel { m, l } => {
-            return Prepared::Kernel(Fn1::PolyX { m, d: 1 }, Fn1::PolyX { m: l, d: 1 });
+            return Prepared::Kernel(vec![Fn1::PolyX { m, d: 1 }, Fn1::PolyX { m: l, d: 1 }]);
         }
         Fn1::PolyYKernel { n, l } => {
-            return Prepared::Kernel(Fn1::PolyY { n, d: 1 }, Fn1::PolyY { n: l, d: 1 });
+            return Prepared::Kernel(vec![Fn1::PolyY { n, d: 1 }, Fn1::PolyY { n: l, d: 1 }]);
         }
+        Fn1::Cumulative { .. } => return Prepared::Kernel(f.cumulative_factors()),
     };
     Prepared::Point(p)
 }
@@ -565,8 +658,8 @@ impl Sum {
     }
 }
 
-/// ∫₀^x f(s) g(s) ds by composite Gauss–Legendre sized for total frequency `freq`.
-fn product_integral(f: &Pointwise, g: &Pointwise, freq: f64, x: f64) -> f64 {
+/// ∫₀^x Π fs(s) ds by composite Gauss–Legendre sized for total frequency `freq`.
+fn product_integral(fs: &[Pointwise], freq: f64, x: f64) -> f64 {
     if x == 0.0 {
         return 0.0;
     }
@@ -580,7 +673,11 @@ fn product_integral(f: &Pointwise, g: &Pointwise, freq: f64, x: f64) -> f64 {
         let a = p as f64 * h;
         for (ti, wi) in t.iter().zip(w) {
             let s = a + 0.5 * h * (ti + 1.0);
-            sum.add(0.5 * h * wi * f.at(s) * g.at(s));
+            let mut v = 0.5 * h * wi;
+            for f in fs {
+                v *= f.at(s);
+            }
+            sum.add(v);
         }
     }
     sum.value()
@@ -596,13 +693,18 @@ fn product_integral(f: &Pointwise, g: &Pointwise, freq: f64, x: f64) -> f64 {
 pub fn eval(f: Fn1, x: f64) -> f64 {
     match prepare(f) {
         Prepared::Point(p) => p.at(x),
-        Prepared::Kernel(a, b) => match (prepare(a), prepare(b)) {
-            (Prepared::Point(pa), Prepared::Point(pb)) => {
-                product_integral(&pa, &pb, f.frequency(), x)
+        Prepared::Kernel(factors) => {
+            let mut points = Vec::with_capacity(factors.len());
+            for g in factors {
+                match prepare(g) {
+                    Prepared::Point(p) => points.push(p),
+                    // prepare() returns a kernel only for kernel variants, never for
+                    // the derivative functions a kernel multiplies.
+                    Prepared::Kernel(_) => return f64::NAN,
+                }
             }
-            // prepare() returns a kernel only for kernel variants, never for derivatives.
-            _ => f64::NAN,
-        },
+            product_integral(&points, f.frequency(), x)
+        }
     }
 }
 
@@ -766,7 +868,7 @@ impl Integrator1D {
         }
         let values: Arc<[f64]> = match prepare(f) {
             Prepared::Point(p) => self.nodes.iter().map(|x| p.at(*x)).collect(),
-            Prepared::Kernel(a, b) => self.kernel_table(a, b).into(),
+            Prepared::Kernel(factors) => self.kernel_table(&factors).into(),
         };
         self.tables.insert(f, Arc::clone(&values));
         values
@@ -786,40 +888,34 @@ impl Integrator1D {
         values
     }
 
-    /// Cumulative ∫₀^{x_j} a(s) b(s) ds at every outer node x_j.
-    fn kernel_table(&mut self, a: Fn1, b: Fn1) -> Vec<f64> {
-        let oa = self.table(a);
-        let ob = self.table(b);
-        let ia = self.inner_table(a);
-        let ib = self.inner_table(b);
+    /// Cumulative ∫₀^{x_j} Π factors(s) ds at every outer node x_j.
+    fn kernel_table(&mut self, factors: &[Fn1]) -> Vec<f64> {
+        let outer: Vec<Arc<[f64]>> = factors.iter().map(|&f| self.table(f)).collect();
+        let inner: Vec<Arc<[f64]>> = factors.iter().map(|&f| self.inner_table(f)).collect();
+        // w · Π f_k at point i of a table set: left to right, as w * x * y for two.
+        let product = |w: f64, tabs: &[Arc<[f64]>], i: usize| {
+            let mut p = w;
+            for t in tabs {
+                p *= t[i];
+            }
+            p
+        };
         let mut out = Vec::with_capacity(self.nodes.len());
         let mut below = Sum::default();
-        let per_panel = GL_N * INNER_N;
-        let inner = self
-            .inner_weights
-            .chunks_exact(per_panel)
-            .zip(ia.chunks_exact(per_panel))
-            .zip(ib.chunks_exact(per_panel));
-        let outer = self
-            .weights
-            .chunks_exact(GL_N)
-            .zip(oa.chunks_exact(GL_N))
-            .zip(ob.chunks_exact(GL_N));
-        for (((iw, ia), ib), ((w, oa), ob)) in inner.zip(outer) {
+        for panel in 0..self.panels {
             // Partial panel: the sub-intervals between consecutive nodes, accumulated.
             let mut partial = Sum::default();
-            let segments = iw
-                .chunks_exact(INNER_N)
-                .zip(ia.chunks_exact(INNER_N))
-                .zip(ib.chunks_exact(INNER_N));
-            for ((sw, sa), sb) in segments {
-                let seg: f64 = sw.iter().zip(sa).zip(sb).map(|((w, x), y)| w * x * y).sum();
+            for node in 0..GL_N {
+                let first = (panel * GL_N + node) * INNER_N;
+                let seg: f64 = (first..first + INNER_N)
+                    .map(|i| product(self.inner_weights[i], &inner, i))
+                    .sum();
                 partial.add(seg);
                 out.push(below.value() + partial.value());
             }
             // Full panel, by the outer rule.
-            for ((w, x), y) in w.iter().zip(oa.iter()).zip(ob.iter()) {
-                below.add(w * x * y);
+            for j in panel * GL_N..(panel + 1) * GL_N {
+                below.add(product(self.weights[j], &outer, j));
             }
         }
         out

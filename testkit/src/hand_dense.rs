@@ -353,7 +353,8 @@ pub fn spin_law(steady_rate: f64, ramp_time: f64, t: f64) -> (f64, f64) {
 /// Why a model has no dense formulation here.
 #[derive(Clone, Debug, PartialEq)]
 pub enum HandDenseError {
-    /// The full-order equations are polynomials of degree 4 in q3, not modal matrices.
+    /// The full- and nonlinear-order equations are polynomials of degree 3 in q3, not
+    /// modal matrices.
     FullOrder,
     /// The dimension type does not match the model's degrees of freedom.
     Dimension {
@@ -370,7 +371,7 @@ impl std::fmt::Display for HandDenseError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             HandDenseError::FullOrder => {
-                f.write_str("the full-order model has no modal-matrix form")
+                f.write_str("a full- or nonlinear-order model has no modal-matrix form")
             }
             HandDenseError::Dimension { dof, given } => {
                 write!(
@@ -467,7 +468,7 @@ where
     /// [`HandDenseError::FullOrder`] for a full-order model, [`HandDenseError::Dimension`]
     /// if `dim` is not the model's number of degrees of freedom.
     pub fn new(spec: &ModelSpec, dim: D) -> Result<Self, HandDenseError> {
-        if spec.order == Order::Full {
+        if spec.order.is_nonlinear_in_state() {
             return Err(HandDenseError::FullOrder);
         }
         let n = dof(spec);

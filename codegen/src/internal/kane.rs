@@ -18,7 +18,7 @@ use super::params::{self, Coef, symbolic_coefficients};
 use crate::model::{Damping, ModelSpec, Motion, Order, Panel, Plate};
 use kanegen_core::{ModeFamily, TransverseFamily};
 
-use kanegen_core::modes::{self, Fn1, Integrator1D};
+use kanegen_core::modes::{self, Basis1, Fn1, Integrator1D};
 
 /// Relative size (to ∫|integrand|) below which a modal integral is zero to rounding.
 /// The quadrature is accurate to ~1e-15 of that scale (see `modes`).
@@ -83,6 +83,7 @@ fn is_zero_fn(f: Fn1) -> bool {
     matches!(f, Fn1::FreeFree { n: 1, d } if d >= 1)
         || matches!(f, Fn1::FreeFree { n: 2, d: 2 })
         || (matches!(f, Fn1::PolyX { .. } | Fn1::PolyY { .. }) && f.is_identically_zero())
+        || (matches!(f, Fn1::Cumulative { .. }) && f.is_identically_zero())
 }
 
 /// A separable spatial function: `scale · a^pows[0] · b^pows[1] · Π xi(ξ) · Π eta(η)`.
@@ -305,6 +306,10 @@ pub enum Mutation {
     TipMassWithoutForeshortening,
     /// The hub row takes the first panel's inertia forces only.
     HubRowFirstPanelOnly,
+    /// The nonlinear order's quartic foreshortening enters u1 as + ⅛ ∫ w_ξ⁴ instead of −.
+    QuarticForeshorteningSign,
+    /// The nonlinear order's membrane shear N = w_x w_y − A − B left out of U_m.
+    DropMembraneShearN,
 }
 
 impl Default for DeriveOptions {
@@ -575,8 +580,9 @@ impl<'a> Deriver<'a> {
         self.g.add(terms)
     }
 
-    /// Hub-frame position of a plate point: (r0 + x + u1, y + u2, u3).
-    fn position(&mut self, foreshortening: bool) -> [Id; 3] {
+    /// Hub-frame position of a plate point: (r0 + x + u1, y + u2, u3); `quartic` adds
+    /// the nonlinear order's foreshortening of u1 (docs/physics.md §10c).
+    fn position(&mut self, foreshortening: bool, quartic: bool) -> [Id; 3] {
         let r0 = self.coef_node(Coef::R0, self.panel().radius);
         let q = self.cur().q.clone();
         let s = self.field(ModeFamily::StretchX, 0, 0, &q);
@@ -602,8 +608,121 @@ impl<'a> Deriver<'a> {
                     }
                 }
             }
+            if quartic {
+                self.quartic_foreshortening(&mut r1);
+            }
         }
         [self.g.add(r1), self.g.add(r2), w]
+    }
+
+    /// The transverse modes of the current panel (indices into its modes).
+    fn transverse_modes(&self) -> Vec<usize> {
+        (0..self.cur().modes.len())
+            .filter(|&k| self.cur().modes[k].family == ModeFamily::Transverse)
+            .collect()
+    }
+
+    /// The families of the ξ- and η-functions of the current panel's transverse modes.
+    fn transverse_bases(&self) -> (Basis1, Basis1) {
+        match self.panel().modes.transverse_family {
+            TransverseFamily::Beam => (Basis1::Clamped, Basis1::FreeFree),
+            TransverseFamily::Polynomial => (Basis1::PolyX, Basis1::PolyY),
+        }
+    }
+
+    /// −∫₀ˣ [⅛ w_ξ⁴ + ½ B²] dξ of the nonlinear order (docs/physics.md §10c), pushed onto
+    /// the terms of u1. The y-fibres' quartic terms are not built: they reach T only at
+    /// degree ≥ 5 (u2 meets no centrifugal lever), beyond what the order keeps.
+    fn quartic_foreshortening(&mut self, r1: &mut Vec<Id>) {
+        let tr = self.transverse_modes();
+        let q = self.cur().q.clone();
+        let (bx, _) = self.transverse_bases();
+        let p = self.cur().modes[tr.first().copied().unwrap_or(0)].prefix();
+        let mut sign = -1.0;
+        if self.opts.mutation == Some(Mutation::QuarticForeshorteningSign) {
+            sign = 1.0;
+        }
+        // ⅛ Σ_klmn q_k q_l q_m q_n ∫₀ˣ w_ξ⁴: over multisets k ≤ l ≤ m ≤ n, each with its
+        // multinomial count 4! / Π (repeats)!.
+        let (sa, pa) = self.length_power(0, -3);
+        let n = tr.len();
+        for a in 0..n {
+            for b in a..n {
+                for c in b..n {
+                    for e in c..n {
+                        let ks = [tr[a], tr[b], tr[c], tr[e]];
+                        let count = multinomial4([a, b, c, e]);
+                        let modes: Vec<Mode> =
+                            ks.iter().map(|&k| self.cur().modes[k].clone()).collect();
+                        let factors: Vec<(u32, u8)> = modes.iter().map(|m| (m.i, 1)).collect();
+                        let sep = Separable {
+                            scale: sa,
+                            pows: [pa, 0],
+                            xi: vec![Fn1::cumulative(bx, &factors)],
+                            eta: modes.iter().map(|m| m.yfn(0)).collect(),
+                        };
+                        let name = format!(
+                            "{p}g1_{}",
+                            modes
+                                .iter()
+                                .map(|m| format!("{}_{}", m.i, m.j))
+                                .collect::<Vec<_>>()
+                                .join("_")
+                        );
+                        let gk = self.spatial(name, sep);
+                        let cc = self.g.constant(sign * 0.125 * count);
+                        r1.push(self.g.mul([cc, gk, q[ks[0]], q[ks[1]], q[ks[2]], q[ks[3]]]));
+                    }
+                }
+            }
+        }
+        // ½ ∫₀ˣ B² dξ, B = Σ_kl q_k q_l C_k C_l' K2_kl / (a b) (K2 the η-kernel): over
+        // ordered (k, l, m, n), the pairs (k, l) and (m, n) interchangeable.
+        let (sa, pa) = self.length_power(0, -1);
+        let (sb, pb) = self.length_power(1, -2);
+        let width: Vec<usize> = tr
+            .iter()
+            .copied()
+            .filter(|&k| self.cur().modes[k].j > 1)
+            .collect();
+        for &k in &width {
+            for &l in &width {
+                for &m in &width {
+                    for &nn in &width {
+                        if (m, nn) < (k, l) {
+                            continue;
+                        }
+                        let twice = if (m, nn) == (k, l) { 1.0 } else { 2.0 };
+                        let md: Vec<Mode> = [k, l, m, nn]
+                            .iter()
+                            .map(|&i| self.cur().modes[i].clone())
+                            .collect();
+                        let factors = [(md[0].i, 0), (md[1].i, 1), (md[2].i, 0), (md[3].i, 1)];
+                        let mut eta = vec![
+                            Mode::kernel_fn(md[0].basis, 2, md[0].j, md[1].j),
+                            Mode::kernel_fn(md[2].basis, 2, md[2].j, md[3].j),
+                        ];
+                        eta.sort();
+                        let sep = Separable {
+                            scale: sa * sb,
+                            pows: [pa, pb],
+                            xi: vec![Fn1::cumulative(bx, &factors)],
+                            eta,
+                        };
+                        let name = format!(
+                            "{p}b1_{}",
+                            md.iter()
+                                .map(|m| format!("{}_{}", m.i, m.j))
+                                .collect::<Vec<_>>()
+                                .join("_")
+                        );
+                        let bk = self.spatial(name, sep);
+                        let cc = self.g.constant(-0.5 * twice);
+                        r1.push(self.g.mul([cc, bk, q[k], q[l], q[m], q[nn]]));
+                    }
+                }
+            }
+        }
     }
 
     /// V = ω a2 × R + dR/dt in hub components (a2 × a1 = −a3, a2 × a3 = a1).
@@ -754,6 +873,7 @@ impl<'a> Deriver<'a> {
                     | Fn1::FreeFreeKernel { .. }
                     | Fn1::PolyXKernel { .. }
                     | Fn1::PolyYKernel { .. }
+                    | Fn1::Cumulative { .. }
             )
         })
     }
@@ -781,6 +901,54 @@ impl<'a> Deriver<'a> {
         v
     }
 
+    /// Σ_kl q_k q_l of a product of two transverse modes with one foreshortening kernel:
+    /// `dir` 1, K1_kl(ξ) F_k^(dk) F_l^(dl)(η) / (a b^(dk+dl)) (the shape of A and A_y);
+    /// `dir` 2, C_k^(dk) C_l^(dl)(ξ) K2_kl(η) / (b a^(dk+dl)) (B and B_x). Kernels of a
+    /// constant width function (F_1' = 0) vanish and are left out.
+    fn kernel_pairs(&mut self, dir: u8, dk: u8, dl: u8) -> Id {
+        let tr = self.transverse_modes();
+        let q = self.cur().q.clone();
+        let mut terms = Vec::new();
+        for &k in &tr {
+            for &l in &tr {
+                let (mk, ml) = (self.cur().modes[k].clone(), self.cur().modes[l].clone());
+                let sep = if dir == 1 {
+                    let (sa, pa) = self.length_power(0, -1);
+                    let (sb, pb) = self.length_power(1, -i32::from(dk + dl));
+                    Separable {
+                        scale: sa * sb,
+                        pows: [pa, pb],
+                        xi: vec![Mode::kernel_fn(mk.basis, 1, mk.i, ml.i)],
+                        eta: vec![mk.yfn(dk), ml.yfn(dl)],
+                    }
+                } else {
+                    if mk.j == 1 || ml.j == 1 {
+                        continue;
+                    }
+                    let (sa, pa) = self.length_power(0, -i32::from(dk + dl));
+                    let (sb, pb) = self.length_power(1, -1);
+                    Separable {
+                        scale: sa * sb,
+                        pows: [pa, pb],
+                        xi: vec![mk.xfn(dk), ml.xfn(dl)],
+                        eta: vec![Mode::kernel_fn(mk.basis, 2, mk.j, ml.j)],
+                    }
+                };
+                let name = format!(
+                    "{}kp{dir}_{}_{}_d{dk}_{}_{}_d{dl}",
+                    mk.prefix(),
+                    mk.i,
+                    mk.j,
+                    ml.i,
+                    ml.j
+                );
+                let f = self.spatial(name, sep);
+                terms.push(self.g.mul([f, q[k], q[l]]));
+            }
+        }
+        self.g.add(terms)
+    }
+
     /// The strain fields s_x, s_y, r_x, r_y, w_xx, w_yy, w_xy of the strain energy.
     fn strain_fields(&mut self) -> [Id; 7] {
         let q = self.cur().q.clone();
@@ -802,6 +970,9 @@ impl<'a> Deriver<'a> {
         let beta1 = kanegen_core::plate::membrane(e, h, nu);
         let beta2 = kanegen_core::plate::shear(e, h, nu);
         let beta3 = kanegen_core::plate::rigidity(e, h, nu);
+        if self.spec.order == Order::Nonlinear {
+            return self.strain_energy_nonlinear();
+        }
         if self.coef.contains_key(&Coef::Beta1) {
             return self.strain_energy_symbolic();
         }
@@ -886,13 +1057,135 @@ impl<'a> Deriver<'a> {
 }
 
 impl Deriver<'_> {
+    /// The strain energy of the nonlinear order (docs/physics.md §10c): the membrane
+    /// shear with N = w_x w_y − A − B, the curvatures κ_αβ to degree 3 in w, U kept to
+    /// degree 4. The stiffness coefficients are nodes (symbols when run-time or named,
+    /// the model's numbers otherwise).
+    fn strain_energy_nonlinear(&mut self) -> Poly {
+        let c = |d: &mut Self, k: Coef| {
+            let v = params::value(k, d.spec);
+            d.coef_node(k, v)
+        };
+        let (b1, b1nu, b2) = (
+            c(self, Coef::Beta1),
+            c(self, Coef::Beta1Nu),
+            c(self, Coef::Beta2),
+        );
+        let (b3, b3nu, b3tw) = (
+            c(self, Coef::Beta3),
+            c(self, Coef::Beta3Nu),
+            c(self, Coef::Beta3Twist),
+        );
+        let [sx, sy, rx, ry, wxx, wyy, wxy] = self.strain_fields();
+        let q = self.cur().q.clone();
+        let wx = self.field(ModeFamily::Transverse, 1, 0, &q);
+        let wy = self.field(ModeFamily::Transverse, 0, 1, &q);
+        let a = self.kernel_pairs(1, 0, 1);
+        let b = self.kernel_pairs(2, 0, 1);
+        let ay = {
+            let t1 = self.kernel_pairs(1, 1, 1);
+            let t2 = self.kernel_pairs(1, 0, 2);
+            self.g.add([t1, t2])
+        };
+        let bx = {
+            let t1 = self.kernel_pairs(2, 1, 1);
+            let t2 = self.kernel_pairs(2, 0, 2);
+            self.g.add([t1, t2])
+        };
+        let drop_n = self.opts.mutation == Some(Mutation::DropMembraneShearN);
+        let g = &mut self.g;
+        let half = g.constant(0.5);
+        let wx2 = g.pow(wx, 2);
+        let wy2 = g.pow(wy, 2);
+        let hx = g.mul([half, wx2]);
+        let hy = g.mul([half, wy2]);
+        let one = g.constant(1.0);
+        // κ_xx = w_xx (1 + ½w_x² − ½w_y²) + w_y B_x, κ_yy likewise, κ_xy = w_xy (1 + ½w_x² + ½w_y²).
+        let fxx = {
+            let t = g.sub(hx, hy);
+            g.add([one, t])
+        };
+        let fyy = {
+            let t = g.sub(hy, hx);
+            g.add([one, t])
+        };
+        let fxy = g.add([one, hx, hy]);
+        let kxx = {
+            let t = g.mul([wxx, fxx]);
+            let u = g.mul([wy, bx]);
+            g.add([t, u])
+        };
+        let kyy = {
+            let t = g.mul([wyy, fyy]);
+            let u = g.mul([wx, ay]);
+            g.add([t, u])
+        };
+        let kxy = g.mul([wxy, fxy]);
+        // N = w_x w_y − A − B.
+        let n = {
+            let t = g.mul([wx, wy]);
+            let ab = g.add([a, b]);
+            g.sub(t, ab)
+        };
+        let sx2 = g.pow(sx, 2);
+        let ry2 = g.pow(ry, 2);
+        let sq = g.add([sx2, ry2]);
+        let t1 = g.mul([b1, sq]);
+        let t2 = g.mul([b1nu, sx, ry]);
+        let shear = if drop_n {
+            g.add([sy, rx])
+        } else {
+            g.add([sy, rx, n])
+        };
+        let shear = g.pow(shear, 2);
+        let t3 = g.mul([b2, shear]);
+        let kxx2 = g.pow(kxx, 2);
+        let kyy2 = g.pow(kyy, 2);
+        let ksq = g.add([kxx2, kyy2]);
+        let t4 = g.mul([b3, ksq]);
+        let t5 = g.mul([b3nu, kxx, kyy]);
+        let twist = g.pow(kxy, 2);
+        let t6 = g.mul([b3tw, twist]);
+        let dens = g.add([t1, t2, t3, t4, t5, t6]);
+        let trunc = self.deformation_truncation(0, Some(4));
+        let poly = self
+            .g
+            .expand(dens, &trunc)
+            .expect("strain energy density is a polynomial");
+        self.integrate_poly(&poly, 0.5)
+    }
+
+    /// Truncation by degree in the deformation variables: the coordinates, speeds and
+    /// accelerations from index `off` on weigh 1 (a free hub's θ, ω, ω̇ are index 0),
+    /// everything else 0.
+    fn deformation_truncation(&self, off: usize, max_degree: Option<u32>) -> Truncation {
+        let weight = self
+            .kinds
+            .iter()
+            .map(|kind| match kind {
+                SymbolKind::Coordinate(i) | SymbolKind::Speed(i) | SymbolKind::Acceleration(i) => {
+                    u32::from(*i >= off)
+                }
+                _ => 0,
+            })
+            .collect();
+        Truncation { weight, max_degree }
+    }
+
     /// τ_req = −F*_ω of a prescribed hub with the exact kinematics (foreshortening on):
     /// J ω̇ + ρ ∫∫ (∂V/∂ω) · a dA, ∂V/∂ω = a2 × R the partial velocity of the hub rate.
     fn required_torque(&mut self, syms: &TemporalSymbols) -> Poly {
         let mut tau = Poly::zero();
+        // The nonlinear order's own geometry, kept to degree 4 like its T (§10c).
+        let nonlinear = self.spec.order == Order::Nonlinear;
+        let trunc = if nonlinear {
+            self.deformation_truncation(0, Some(4))
+        } else {
+            Truncation::none()
+        };
         for p in 0..self.panels.len() {
             self.enter(p);
-            let r = self.position(true);
+            let r = self.position(true, nonlinear);
             let vel = self.velocity(r);
             let acc = self.acceleration(vel);
             let v_omega = [
@@ -903,7 +1196,7 @@ impl Deriver<'_> {
             let integrand = self.dot(v_omega, acc);
             let expanded = self
                 .g
-                .expand(integrand, &Truncation::none())
+                .expand(integrand, &trunc)
                 .expect("kinematics are polynomial");
             let rho = self.coef_factor(Coef::Rho, self.plate().areal_density);
             let part = self.body_integral(&expanded, rho, 1.0);
@@ -1344,7 +1637,7 @@ impl<'a> Deriver<'a> {
     /// Foreshortening is left out at zero order, where it is not part of the model.
     fn kinematics(&mut self, u: &[Sym]) -> Kinematics {
         let foreshortening = self.spec.order != Order::Zero;
-        let r = self.position(foreshortening);
+        let r = self.position(foreshortening, self.spec.order == Order::Nonlinear);
         let vel = self.velocity(r);
         let mut acc = self.acceleration(vel);
         if self.opts.mutation == Some(Mutation::DropCoriolis) {
@@ -1383,30 +1676,33 @@ impl<'a> Deriver<'a> {
     /// added once by [`derive`].
     fn inertia_forces(&mut self, kin: &Kinematics, free_hub: bool) -> Vec<Poly> {
         let off = usize::from(free_hub);
-        // Truncation weights: deformation coordinates, speeds and accelerations weigh 1.
-        let mut weight = vec![0u32; self.kinds.len()];
-        for (s, kind) in self.kinds.iter().enumerate() {
-            let deformation = match kind {
-                SymbolKind::Coordinate(i) | SymbolKind::Speed(i) | SymbolKind::Acceleration(i) => {
-                    *i >= off
-                }
-                _ => false,
-            };
-            if deformation {
-                weight[s] = 1;
-            }
-        }
-        let trunc = Truncation {
-            weight,
-            max_degree: match self.spec.order {
+        let trunc = self.deformation_truncation(
+            off,
+            match self.spec.order {
                 Order::Zero | Order::First => Some(1),
                 Order::Full => None,
+                // T to degree 4: deformation rows to degree 3 (§10c).
+                Order::Nonlinear => Some(3),
             },
+        );
+        let expanded = if self.spec.order == Order::Nonlinear && free_hub {
+            // The hub row keeps degree 4 (∂T/∂ω has the degree of T).
+            let hub = self.deformation_truncation(off, Some(4));
+            let mut e = self
+                .g
+                .expand_all(&kin.integrands[..1], &hub)
+                .expect("kinematics are polynomial");
+            e.extend(
+                self.g
+                    .expand_all(&kin.integrands[1..], &trunc)
+                    .expect("kinematics are polynomial"),
+            );
+            e
+        } else {
+            self.g
+                .expand_all(&kin.integrands, &trunc)
+                .expect("kinematics are polynomial")
         };
-        let expanded = self
-            .g
-            .expand_all(&kin.integrands, &trunc)
-            .expect("kinematics are polynomial");
         let rho = self.coef_factor(Coef::Rho, self.plate().areal_density);
         expanded
             .iter()
@@ -1478,7 +1774,7 @@ impl<'a> Deriver<'a> {
             let r_exact = if kin.foreshortening {
                 kin.position
             } else {
-                self.position(true)
+                self.position(true, false)
             };
             let v_exact = self.velocity(r_exact);
             let vv = self.dot(v_exact, v_exact);
@@ -1486,10 +1782,15 @@ impl<'a> Deriver<'a> {
             let r3v1 = self.g.mul([r_exact[2], v_exact[0]]);
             let r1v3 = self.g.mul([r_exact[0], v_exact[2]]);
             let h_dens = self.g.sub(r3v1, r1v3);
-            let none = Truncation::none();
+            // The nonlinear order reports the T₄ and H₄ it conserves (§10c).
+            let trunc = if self.spec.order == Order::Nonlinear {
+                self.deformation_truncation(off, Some(4))
+            } else {
+                Truncation::none()
+            };
             let out_polys = self
                 .g
-                .expand_all(&[vv, h_dens], &none)
+                .expand_all(&[vv, h_dens], &trunc)
                 .expect("kinematics are polynomial");
             let (rf, rm) = self.coef_factor(Coef::Rho, rho);
             let e = self.body_integral(&out_polys[0], (rf, rm.clone()), 0.5);
@@ -1507,6 +1808,22 @@ impl<'a> Deriver<'a> {
             tips,
         }
     }
+}
+
+/// 4! / Π (multiplicity)! of a sorted index quadruple: the number of ordered 4-tuples
+/// with these entries.
+fn multinomial4(idx: [usize; 4]) -> f64 {
+    let mut count = 24.0;
+    let mut run = 1.0;
+    for w in idx.windows(2) {
+        if w[0] == w[1] {
+            run += 1.0;
+            count /= run;
+        } else {
+            run = 1.0;
+        }
+    }
+    count
 }
 
 /// `target += part`, taking `part` as it is when `target` is still empty (so that a model

@@ -7,7 +7,7 @@ use std::str::FromStr;
 use super::frequencies::{self, Mode};
 use super::{AnalysisError, Truncation, spin_system};
 use crate::SpinMatrices;
-use crate::model::{Model, Motion, Order};
+use crate::model::{Model, Motion};
 
 /// Most spin rates one diagram evaluates.
 pub const MAX_POINTS: usize = 100_000;
@@ -175,11 +175,12 @@ impl Campbell {
         let flags = transverse_flags(model);
         let omegas = range.values();
         let mut c = Campbell::of_spin_matrices(info.name, view, &flags, &omegas)?;
-        if info.order == Order::Full {
+        if info.order.is_nonlinear_in_state() {
             let eval = |w: f64| -> Result<Vec<Mode>, AnalysisError> {
                 frequencies::spectrum(model, w).map(|s| s.modes)
             };
-            c.branches.push(branch("full", &omegas, &eval)?);
+            c.branches
+                .push(branch(info.order.as_str(), &omegas, &eval)?);
         }
         Ok(c)
     }

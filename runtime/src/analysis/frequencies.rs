@@ -428,7 +428,7 @@ pub fn linearize(model: &dyn Model, omega: f64) -> Result<Linearization, Analysi
         u[0] = omega;
     }
     let mut newton_iterations = 0;
-    if order == Order::Full {
+    if order.is_nonlinear_in_state() {
         newton_iterations = steady_state(model, hub, &mut q, &u)?;
     }
     let (mut m, mut f, mut dq, mut du) = (
