@@ -195,9 +195,126 @@ fn full_order_polynomial_family_conserves_energy_and_momentum() {
     check_conservation("poly_free_full");
 }
 
+/// A model file derived here and evaluated by the CLI's interpreter (the same code path
+/// as `kanegen simulate FILE.toml`), for orders and layouts no compiled model has.
+fn load_text(name: &str, text: &str) -> Derived {
+    let spec = kanegen_codegen::model::parse_model(name, text).expect("valid model");
+    let model = kanegen_cli::interpreted::Interpreted::derive(&spec, name, text);
+    let model: &'static dyn Model = Box::leak(Box::new(model));
+    let eom = kanegen_codegen::internal::kane::derive(&spec, Default::default());
+    assert_eq!(eom.dof, model.info().dof(), "{name}: dof");
+    Derived { model, spec, eom }
+}
+
+/// A free plate at the nonlinear order (docs/physics.md §10c) with width modes (so A, B, the
+/// membrane shear N and the plate's curvature terms are all there) and an offset radius.
+const NONLINEAR_PLATE: &str = r#"
+name = "nonlinear_free_plate"
+order = "nonlinear"
+[hub]
+motion = "free"
+inertia = 500.0
+radius = 0.3
+[plate]
+length = 4.0
+width = 1.5
+thickness = 0.003
+youngs_modulus = 7.0e10
+poisson_ratio = 0.3
+areal_density = 8.1
+[modes]
+transverse = [2, 3]
+stretch_x = [2, 2]
+stretch_y = [1, 2]
+"#;
+
+/// Two unequal panels with tip masses at the nonlinear order (the tip masses' point terms
+/// of the quartic kernels).
+const NONLINEAR_PANELS: &str = r#"
+name = "nonlinear_free_panels"
+order = "nonlinear"
+[hub]
+motion = "free"
+inertia = 300.0
+radius = 0.5
+[[panel]]
+name = "wing"
+length = 4.0
+width = 1.5
+thickness = 0.003
+youngs_modulus = 7.0e10
+poisson_ratio = 0.3
+areal_density = 8.1
+[panel.modes]
+transverse = [2, 2]
+stretch_x = [1, 1]
+[panel.tip_mass]
+mass = 3.0
+position = [4.0, 0.4]
+[[panel]]
+name = "boom"
+length = 6.0
+width = 0.2
+thickness = 0.01
+youngs_modulus = 7.0e10
+poisson_ratio = 0.0
+areal_density = 20.0
+mount_angle = 1.0
+[panel.modes]
+transverse = [3, 1]
+stretch_x = [2, 1]
+[panel.tip_mass]
+mass = 2.0
+"#;
+
+/// Nonlinear order, free hub, τ = 0: its equations are those of T₄ − U₄, so T₄ + U₄ and
+/// H₄ (what it reports) are conserved exactly: dE/dt = dH/dt = 0 to 1e-10 at 20 random
+/// states, as for the full order.
+#[test]
+fn nonlinear_order_conserves_its_energy_and_momentum() {
+    for (name, text) in [
+        ("nonlinear_free_plate", NONLINEAR_PLATE),
+        ("nonlinear_free_panels", NONLINEAR_PANELS),
+    ] {
+        let d = load_text(name, text);
+        check_derived_conservation(d, name);
+    }
+}
+
+/// Negative control of the test above: the nonlinear equations do not conserve the full
+/// order's E and H (the second-order geometry's), at deformations of this size.
+#[test]
+fn nonlinear_equations_do_not_conserve_the_full_orders_energy() {
+    let d = load_text("nonlinear_free_plate", NONLINEAR_PLATE);
+    let full_text = NONLINEAR_PLATE.replace("order = \"nonlinear\"", "order = \"full\"");
+    let full_spec = kanegen_codegen::model::parse_model("full", &full_text).expect("valid");
+    let mut full = Derived {
+        model: d.model,
+        spec: full_spec.clone(),
+        eom: kanegen_codegen::internal::kane::derive(&full_spec, Default::default()),
+    };
+    let grads = gradients(&mut full.eom);
+    let mut rng = Lcg::new(3);
+    let mut worst = 0.0f64;
+    for _ in 0..5 {
+        let (q, u) = random_state(&mut rng, full.eom.dof, 0.1, 0.3);
+        let r = rates(&full, &grads, &q, &u);
+        worst = worst.max(r.de.abs() / r.de_scale);
+    }
+    eprintln!("nonlinear dynamics, full-order E: max relative dE/dt {worst:e}");
+    assert!(
+        worst > 1e-6,
+        "relative dE/dt {worst:e}: the check cannot tell the orders apart"
+    );
+}
+
 fn check_conservation(name: &str) {
-    let mut d = load(name);
+    let d = load(name);
     assert_eq!(d.spec.order, kanegen_codegen::model::Order::Full);
+    check_derived_conservation(d, name);
+}
+
+fn check_derived_conservation(mut d: Derived, name: &str) {
     assert!(d.eom.free_hub);
     let grads = gradients(&mut d.eom);
     let n = d.eom.dof;
