@@ -4,7 +4,8 @@
 //! benches/exudyn/). The full order carries the geometry to second order in the slopes
 //! (docs/physics.md §5), so it stands a known distance off: 1.2 % of the peak at the fast
 //! ramp, falling as the square of the amplitude at a ten times slower one. These tests pin
-//! that distance — the measure the nonlinear order of issue 26 has to shrink.
+//! that distance, and the nonlinear order (docs/physics.md §10c) within 2e-3 of the peak of
+//! the same reference.
 
 use kanegen_cli::simulate::{SimOptions, run_scene};
 
@@ -22,17 +23,37 @@ fn reference(name: &str) -> (Vec<f64>, Vec<f64>) {
         .unzip()
 }
 
-/// The largest gap between kanegen's full order and the reference, relative to the
-/// reference's peak, with the time of the largest gap and both peaks.
-fn gap(name: &str, ramp: f64, t_end: f64, dt_out: f64) -> (f64, f64, f64, f64) {
-    let (t_ref, tip_ref) = reference(name);
-    let model = kanegen::find("kane1987_beam").expect("kane1987_beam is compiled");
+/// The tip series of `model` (a compiled model's name, or a model file's text with its
+/// modes edited by `edit`) with the ramp time `ramp`, on the output grid `dt_out`.
+fn tip_series(model: &str, edit: &[(&str, &str)], ramp: f64, t_end: f64, dt_out: f64) -> Vec<f64> {
     let registry = kanegen_cli::registry::Registry::new(kanegen::all());
-    let loaded = kanegen_cli::scene::Loaded::open(&registry, "kane1987_beam").unwrap();
+    let arg = if edit.is_empty() {
+        model.to_owned()
+    } else {
+        // A copy of the compiled model's file with some lines replaced, as a user would
+        // edit it (mode counts cannot be `--set`): derived now and interpreted.
+        let m = kanegen::find(model).expect("compiled");
+        let (_, text) = m.info().source.expect("a model file");
+        let mut text = text.to_owned();
+        for (from, to) in edit {
+            assert!(text.contains(from), "{model}: no line {from}");
+            text = text.replace(from, to);
+        }
+        let dir = std::env::temp_dir().join(format!("kanegen-exudyn-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(format!("{model}_edited.toml"));
+        std::fs::write(&path, text).unwrap();
+        path.to_string_lossy().into_owned()
+    };
+    let loaded = kanegen_cli::scene::Loaded::open(&registry, &arg).unwrap();
+    if !edit.is_empty() {
+        // The derived model holds the file's text: the copy is no longer needed.
+        let _ = std::fs::remove_file(&arg);
+    }
     let sets = [format!("hub.ramp_time={ramp}").parse().unwrap()];
     let scene = loaded.with_sets(&sets).unwrap();
     let run = run_scene(
-        if ramp == 15.0 { model } else { scene.model() },
+        scene.model(),
         &SimOptions {
             t_end: Some(t_end),
             dt_out: Some(dt_out),
@@ -40,23 +61,41 @@ fn gap(name: &str, ramp: f64, t_end: f64, dt_out: f64) -> (f64, f64, f64, f64) {
         },
     )
     .unwrap();
-    let (t, tip) = (
-        run.table.column("t").unwrap(),
-        run.table.column("tip").unwrap(),
-    );
-    assert_eq!(t.len(), t_ref.len(), "{name}: the same output grid");
+    run.table.column("tip").unwrap().to_vec()
+}
+
+/// The largest gap between a series and the reference, relative to the reference's peak,
+/// with the time of the largest gap and both peaks.
+fn gap_of(name: &str, tip: &[f64], dt_out: f64) -> (f64, f64, f64, f64) {
+    let (t_ref, tip_ref) = reference(name);
+    assert_eq!(tip.len(), t_ref.len(), "{name}: the same output grid");
     let peak = tip_ref.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let (mut worst, mut at) = (0.0f64, 0.0);
-    for k in 0..t.len() {
-        assert!((t[k] - t_ref[k]).abs() < 1e-9, "{name}: grid at row {k}");
+    for k in 0..tip.len() {
+        assert!(
+            (k as f64 * dt_out - t_ref[k]).abs() < 1e-9,
+            "{name}: grid at row {k}"
+        );
         let g = (tip[k] - tip_ref[k]).abs();
         if g > worst {
-            (worst, at) = (g, t[k]);
+            (worst, at) = (g, t_ref[k]);
         }
     }
     let own = tip.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     (worst / peak, at, peak, own)
 }
+
+/// [`gap_of`] the full order's `kane1987_beam` with ramp time `ramp`.
+fn gap(name: &str, ramp: f64, t_end: f64, dt_out: f64) -> (f64, f64, f64, f64) {
+    let tip = tip_series("kane1987_beam", &[], ramp, t_end, dt_out);
+    gap_of(name, &tip, dt_out)
+}
+
+/// Eight transverse and six axial modes (the issue's budget) instead of the files' 5 and 3.
+const MORE_MODES: [(&str, &str); 2] = [
+    ("transverse = [5, 1]", "transverse = [8, 1]"),
+    ("stretch_x = [3, 1]", "stretch_x = [6, 1]"),
+];
 
 #[test]
 fn full_order_is_one_percent_off_the_geometrically_exact_solution() {
@@ -89,5 +128,56 @@ fn the_gap_falls_as_the_square_of_the_amplitude() {
     assert!(
         (0.5..=2.0).contains(&ratio),
         "gap ratio / amplitude² = {ratio}"
+    );
+}
+
+#[test]
+fn nonlinear_order_is_within_2e_3_of_the_geometrically_exact_solution() {
+    let (full, ..) = gap("kane1987_reference.csv", 15.0, 30.0, 0.01);
+    let tip = tip_series("kane1987_beam_nonlinear", &[], 15.0, 30.0, 0.01);
+    let (g, at, peak, own) = gap_of("kane1987_reference.csv", &tip, 0.01);
+    println!(
+        "nonlinear, 5 + 3 modes: gap {g:.3e} of the peak {peak:.6} m at t = {at} s (own peak {own:.6})"
+    );
+    let tip = tip_series("kane1987_beam_nonlinear", &MORE_MODES, 15.0, 30.0, 0.01);
+    let (g8, at8, ..) = gap_of("kane1987_reference.csv", &tip, 0.01);
+    println!(
+        "nonlinear, 8 + 6 modes: gap {g8:.3e} of the peak at t = {at8} s (full order {full:.3e})"
+    );
+    // The issue's bound, at the model file's modes and at the issue's budget of modes
+    // (measured 2026-12-24: 2.9e-4 and 8.0e-5; the full order 1.19e-2).
+    assert!(g <= 2e-3, "gap {g:e}");
+    assert!(g8 <= 2e-3, "gap {g8:e}");
+    // More modes bring it closer: what is left at 5 modes is mode truncation.
+    assert!(g8 < 0.5 * g, "{g8:e} vs {g:e}");
+    assert!(g8 < 0.02 * full, "{g8:e} vs the full order's {full:e}");
+}
+
+#[test]
+fn nonlinear_and_full_orders_differ_as_the_square_of_the_amplitude() {
+    // The new terms are of degree 3 in the equations: relative to the peak, the two orders
+    // differ as the amplitude squared (here the amplitude falls 10x with a 10x slower ramp).
+    let diff = |ramp: f64, t_end: f64, dt: f64| {
+        let full = tip_series("kane1987_beam", &[], ramp, t_end, dt);
+        let nl = tip_series("kane1987_beam_nonlinear", &[], ramp, t_end, dt);
+        let peak = nl.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let d = full
+            .iter()
+            .zip(&nl)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        (d / peak, peak)
+    };
+    let (fast, peak_fast) = diff(15.0, 30.0, 0.01);
+    let (slow, peak_slow) = diff(150.0, 300.0, 0.05);
+    let a2 = (peak_slow / peak_fast).powi(2);
+    println!(
+        "nonlinear - full: fast {fast:.3e}, slow {slow:.3e} of the peak; ratio {:.4}, amplitude² {a2:.4}",
+        slow / fast
+    );
+    // Measured 1.185e-2 and 1.024e-4: ratio / amplitude² = 0.90.
+    assert!(
+        (0.7..=1.3).contains(&(slow / fast / a2)),
+        "ratio {}",
+        slow / fast / a2
     );
 }
