@@ -125,9 +125,9 @@ def run(d, elements, step, dt_out, tol):
     return np.interp(grid, t, u3), grid, wall
 
 
-def kanegen_run(exe, grid_dt, args):
+def kanegen_run(exe, model, grid_dt, args):
     out = os.path.join(ROOT, "target", "exudyn-kanegen.csv")
-    cmd = [exe, "simulate", "kane1987_beam", "--dt-out", str(grid_dt), "--out", out] + args
+    cmd = [exe, "simulate", model, "--dt-out", str(grid_dt), "--out", out] + args
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, capture_output=True)
     wall = time.perf_counter() - t0
@@ -145,8 +145,14 @@ def main():
     ap.add_argument("--write", action="store_true", help="write the reference CSV")
     ap.add_argument("--ramp-scale", type=float, default=1.0,
                     help="ramp time and end time times this (10: the slow ramp, its own CSV)")
+    ap.add_argument("--model", default=None,
+                    help="another beam model file (default models/kane1987_beam.toml; the "
+                         "reference CSV is only written for the default)")
+    ap.add_argument("--compare", default="kane1987_beam,kane1987_beam_nonlinear",
+                    help="kanegen models (names or files) compared with the reference")
     a = ap.parse_args()
-    d = beam_data(os.path.join(ROOT, "models", "kane1987_beam.toml"))
+    model_path = a.model or os.path.join(ROOT, "models", "kane1987_beam.toml")
+    d = beam_data(model_path)
     d["T"] *= a.ramp_scale
     d["t_end"] *= a.ramp_scale
     suffix = "" if a.ramp_scale == 1.0 else f"_ramp{a.ramp_scale:g}"
@@ -184,7 +190,7 @@ def main():
         coarse = results[(elements[-2], steps[-1])][0]
         print(f"  mesh: {elements[-2]} against {ne} elements at step {steps[-1]:g}: "
               f"{np.max(np.abs(coarse - u2)) / peak:.2e} of the peak")
-    if a.write:
+    if a.write and a.model is None:
         path = os.path.join(HERE, f"kane1987{suffix}_reference.csv")
         with open(path, "w") as f:
             f.write(f"# Exudyn {exu.__version__} ANCF cable reference of models/kane1987_beam.toml: "
@@ -196,18 +202,19 @@ def main():
                 f.write(f"{t:.2f},{v:.9e}\n")
         print(f"wrote {path}")
     if os.path.exists(a.kanegen):
-        t, tip, wall = kanegen_run(a.kanegen, a.dt_out, sets)
-        n = min(len(tip), len(ref))
-        gap = np.abs(tip[:n] - ref[:n])
-        k = int(np.argmax(gap))
-        after = grid[:n] > d["T"]
-        print(f"kanegen full order (the model file's settings): peak {np.max(np.abs(tip)):.7f} m, "
-              f"wall {wall * 1e3:.1f} ms (whole process)")
-        print(f"  gap to the reference: {gap[k] / peak:.2e} of the peak (at t = {grid[k]:.2f} s); "
-              f"residual vibration after the ramp: kanegen {np.max(np.abs(tip[:n][after])):.5f} m, "
-              f"Exudyn {np.max(np.abs(ref[:n][after])):.5f} m")
         best = min(w for (_, w) in results.values())
-        print(f"  time: Exudyn's fastest run here {best:.2f} s = {best / wall:.0f}x kanegen's process")
+        after = grid > d["T"]
+        for model in a.compare.split(","):
+            t, tip, wall = kanegen_run(a.kanegen, model, a.dt_out, sets)
+            n = min(len(tip), len(ref))
+            gap = np.abs(tip[:n] - ref[:n])
+            k = int(np.argmax(gap))
+            print(f"kanegen {model} (the model file's settings): peak {np.max(np.abs(tip)):.7f} m, "
+                  f"wall {wall * 1e3:.1f} ms (whole process)")
+            print(f"  gap to the reference: {gap[k] / peak:.2e} of the peak (at t = {grid[k]:.2f} s); "
+                  f"residual vibration after the ramp: kanegen {np.max(np.abs(tip[:n][after[:n]])):.5f} m, "
+                  f"Exudyn {np.max(np.abs(ref[:n][after[:n]])):.5f} m")
+            print(f"  time: Exudyn's fastest run here {best:.2f} s = {best / wall:.0f}x kanegen's process")
     else:
         print(f"(no kanegen binary at {a.kanegen}: build it with cargo build --release)")
 
