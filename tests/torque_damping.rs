@@ -682,3 +682,55 @@ fn work_precision_applies_the_model_files_torque_law() {
         assert!((a - b).abs() <= 1e-8 * wp.reference.tip_scale, "{a} vs {b}");
     }
 }
+
+/// A model file run by path (derived and interpreted) applies its `[hub.torque]` like the
+/// compiled model of the same file: the same slew, θ and tip to 1e-9 of their peaks. (The
+/// interpreter once left the law out, and a file's slew ran torque-free: zero work.)
+#[test]
+fn a_model_file_run_by_path_applies_its_torque_law() {
+    use kanegen_cli::registry::Registry;
+    use kanegen_cli::scene::Loaded;
+    use kanegen_cli::simulate::{SimOptions, run_scene};
+    let compiled = model("slew_bang_bang");
+    let (_, text) = compiled.info().source.expect("a model file");
+    let text = text.replace(
+        "name = \"slew_bang_bang\"",
+        "name = \"slew_bang_bang_by_path\"",
+    );
+    let dir = std::env::temp_dir().join(format!("kanegen-torque-path-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("slew_bang_bang_by_path.toml");
+    std::fs::write(&path, &text).unwrap();
+    let registry = Registry::new(kanegen::all());
+    let loaded = Loaded::open(&registry, &path.to_string_lossy()).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(
+        loaded.interpreted(),
+        "a renamed file is derived, not the compiled model"
+    );
+    assert!(
+        loaded.model().info().torque_law.is_some(),
+        "the file's law is carried"
+    );
+    let opts = SimOptions {
+        t_end: Some(8.0),
+        dt_out: Some(0.1),
+        integrator: Some("radau5".into()),
+        rtol: Some(1e-11),
+        atol: Some(1e-12),
+        ..SimOptions::default()
+    };
+    let by_path = run_scene(loaded.model(), &opts).unwrap();
+    let reference = run_scene(compiled, &opts).unwrap();
+    for column in ["theta", "tip", "torque"] {
+        let a = by_path.table.column(column).unwrap();
+        let b = reference.table.column(column).unwrap();
+        let peak = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(peak > 1e-6, "{column}: the compiled slew moves ({peak:e})");
+        let worst = a
+            .iter()
+            .zip(&b)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        assert!(worst <= 1e-9 * peak, "{column}: {worst:e} of {peak:e}");
+    }
+}

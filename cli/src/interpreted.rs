@@ -79,7 +79,9 @@ impl Interpreted {
                 rtol: sim.rtol,
                 atol: sim.atol,
             },
-            torque_law: None,
+            // The file's `[hub.torque]` (leaked once per derivation, like the names above:
+            // `ModelInfo` hands out `&'static`).
+            torque_law: spec.torque.clone().map(|law| &*Box::leak(Box::new(law))),
             source: Some((
                 Box::leak(file.to_owned().into_boxed_str()),
                 Box::leak(text.to_owned().into_boxed_str()),
