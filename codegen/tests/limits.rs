@@ -13,17 +13,23 @@ use kanegen_codegen::model::limits;
 
 /// The largest accepted model of an order: every family at its limit, a free hub.
 fn largest(order: &str) -> String {
-    let t = if order == "full" {
-        limits::MAX_TRANSVERSE_FULL
-    } else {
-        limits::MAX_TRANSVERSE
+    let t = match order {
+        "full" => limits::MAX_TRANSVERSE_FULL,
+        "nonlinear" => limits::MAX_TRANSVERSE_NONLINEAR,
+        _ => limits::MAX_TRANSVERSE,
     };
-    // Near-square transverse counts (the shape the limit was measured with).
+    // Near-square transverse counts (the shape the limit was measured with); at the
+    // nonlinear order every mode across the width ([1, 8]: the most terms of A, B and the
+    // membrane shear, measured the costliest of [4, 2], [2, 4], [1, 8]).
     let nx = (1..=t)
         .rev()
         .find(|n| t % n == 0 && n * n <= t)
         .unwrap_or(1);
-    let (tx, ty) = (t / nx, nx);
+    let (tx, ty) = if order == "nonlinear" {
+        (1, t)
+    } else {
+        (t / nx, nx)
+    };
     let s = limits::MAX_STRETCH / 2;
     format!(
         "order = \"{order}\"\n[hub]\nmotion = \"free\"\ninertia = 500.0\n[plate]\n\
@@ -55,7 +61,7 @@ fn largest_accepted_model_generates_within_limits() {
         );
         return;
     }
-    for order in ["zero", "first", "full"] {
+    for order in ["zero", "first", "full", "nonlinear"] {
         let text = largest(order);
         assert!(
             kanegen_codegen::model::parse_model("models/largest.toml", &text).is_ok(),
