@@ -35,7 +35,7 @@ fn generated_jacobians_agree_with_the_generated_spin_matrices() {
         let truncation = match info.order {
             Order::Zero => Truncation::Zero,
             Order::First => Truncation::First,
-            Order::Full => continue,
+            Order::Full | Order::Nonlinear => continue,
         };
         let view = m
             .capabilities()
@@ -270,4 +270,64 @@ fn campbell_command_writes_csv_and_svg() {
         "{err}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// The nonlinear order's new terms are of degree ≥ 3 in the beam's equations (no membrane
+/// shear without width modes), so about the spinning equilibrium (undeflected, stretched)
+/// its frequencies are the full order's exactly; a plate with width modes adds the degree-2
+/// coupling β2 (s_y + r_x) N, which vanishes at rest and shifts them under spin.
+#[test]
+fn nonlinear_frequencies_about_the_spinning_equilibrium() {
+    let full = model("kane1987_beam");
+    let nl = model("kane1987_beam_nonlinear");
+    assert_eq!(nl.info().order, Order::Nonlinear);
+    for omega in [0.0, 3.0, 6.0] {
+        let a = frequencies::spectrum(full, omega).unwrap().modes;
+        let b = frequencies::spectrum(nl, omega).unwrap().modes;
+        assert_eq!(a.len(), b.len());
+        for (x, y) in a.iter().zip(&b) {
+            assert!(
+                rel(x.frequency_hz, y.frequency_hz) <= 1e-9,
+                "beam at Ω = {omega}: {} vs {} Hz",
+                x.frequency_hz,
+                y.frequency_hz
+            );
+        }
+    }
+    // The seed-size plate with width modes: equal at rest, apart under spin.
+    let text = |order: &str| {
+        format!(
+            "name = \"nl_plate_{order}\"\norder = \"{order}\"\n[hub]\nmotion = \"spin_up\"\n\
+             inertia = 0.0\nsteady_rate = 15.0\nramp_time = 1.0\n[plate]\nlength = 1.0\n\
+             width = 0.5\nthickness = 0.0025\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\n\
+             areal_density = 7.5\n[modes]\ntransverse = [2, 4]\nstretch_x = [2, 2]\n\
+             stretch_y = [1, 2]\n"
+        )
+    };
+    let derive = |order: &str| -> &'static dyn Model {
+        let t = text(order);
+        let spec = kanegen_codegen::model::parse_model("plate.toml", &t).unwrap();
+        Box::leak(Box::new(kanegen_cli::interpreted::Interpreted::derive(
+            &spec,
+            "plate.toml",
+            &t,
+        )))
+    };
+    let (full, nl) = (derive("full"), derive("nonlinear"));
+    let modes = |m: &dyn Model, w: f64| frequencies::spectrum(m, w).unwrap().modes;
+    let (a, b) = (modes(full, 0.0), modes(nl, 0.0));
+    for (x, y) in a.iter().zip(&b) {
+        assert!(rel(x.frequency_hz, y.frequency_hz) <= 1e-9, "plate at rest");
+    }
+    let (a, b) = (modes(full, 15.0), modes(nl, 15.0));
+    let shift = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| rel(x.frequency_hz, y.frequency_hz))
+        .fold(0.0f64, f64::max);
+    println!("plate at Ω = 15: largest relative shift nonlinear vs full {shift:e}");
+    assert!(
+        shift > 1e-5,
+        "the membrane-shear coupling shifts the spinning plate's modes"
+    );
 }
