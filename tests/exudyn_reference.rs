@@ -23,33 +23,50 @@ fn reference(name: &str) -> (Vec<f64>, Vec<f64>) {
         .unzip()
 }
 
-/// The tip series of `model` (a compiled model's name, or a model file's text with its
-/// modes edited by `edit`) with the ramp time `ramp`, on the output grid `dt_out`.
+/// The tip series of `model` (a compiled model's name; with `edit`, a copy of its model
+/// file with those lines replaced) with the ramp time `ramp`, on the output grid `dt_out`.
 fn tip_series(model: &str, edit: &[(&str, &str)], ramp: f64, t_end: f64, dt_out: f64) -> Vec<f64> {
-    let registry = kanegen_cli::registry::Registry::new(kanegen::all());
-    let arg = if edit.is_empty() {
-        model.to_owned()
-    } else {
-        // A copy of the compiled model's file with some lines replaced, as a user would
-        // edit it (mode counts cannot be `--set`): derived now and interpreted.
-        let m = kanegen::find(model).expect("compiled");
-        let (_, text) = m.info().source.expect("a model file");
-        let mut text = text.to_owned();
-        for (from, to) in edit {
-            assert!(text.contains(from), "{model}: no line {from}");
-            text = text.replace(from, to);
-        }
-        let dir = std::env::temp_dir().join(format!("kanegen-exudyn-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join(format!("{model}_edited.toml"));
-        std::fs::write(&path, text).unwrap();
-        path.to_string_lossy().into_owned()
-    };
-    let loaded = kanegen_cli::scene::Loaded::open(&registry, &arg).unwrap();
-    if !edit.is_empty() {
-        // The derived model holds the file's text: the copy is no longer needed.
-        let _ = std::fs::remove_file(&arg);
+    if edit.is_empty() {
+        return run_tip(model, ramp, t_end, dt_out);
     }
+    // A copy of the compiled model's file with some lines replaced, as a user would edit it
+    // (mode counts cannot be `--set`): derived now and interpreted.
+    let m = kanegen::find(model).expect("compiled");
+    let (_, text) = m.info().source.expect("a model file");
+    tip_series_of_text(text, edit, ramp, t_end, dt_out)
+}
+
+/// [`tip_series`] of a model file's `text` with the lines `edit` replaced (derived and
+/// interpreted).
+fn tip_series_of_text(
+    text: &str,
+    edit: &[(&str, &str)],
+    ramp: f64,
+    t_end: f64,
+    dt_out: f64,
+) -> Vec<f64> {
+    let mut text = text.to_owned();
+    for (from, to) in edit {
+        assert!(text.contains(from), "no line {from}");
+        text = text.replace(from, to);
+    }
+    let dir = std::env::temp_dir().join(format!("kanegen-exudyn-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let n = COPIES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let path = dir.join(format!("edited_{n}.toml"));
+    std::fs::write(&path, text).unwrap();
+    let tip = run_tip(&path.to_string_lossy(), ramp, t_end, dt_out);
+    let _ = std::fs::remove_file(&path);
+    tip
+}
+
+/// Distinct names for the edited copies of concurrently running tests.
+static COPIES: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// The tip column of `simulate ARG --set hub.ramp_time=RAMP --t-end T_END --dt-out DT_OUT`.
+fn run_tip(arg: &str, ramp: f64, t_end: f64, dt_out: f64) -> Vec<f64> {
+    let registry = kanegen_cli::registry::Registry::new(kanegen::all());
+    let loaded = kanegen_cli::scene::Loaded::open(&registry, arg).unwrap();
     let sets = [format!("hub.ramp_time={ramp}").parse().unwrap()];
     let scene = loaded.with_sets(&sets).unwrap();
     let run = run_scene(
@@ -180,4 +197,56 @@ fn nonlinear_and_full_orders_differ_as_the_square_of_the_amplitude() {
         "ratio {}",
         slow / fast / a2
     );
+}
+
+#[test]
+fn without_the_stretch_floor_the_nonlinear_gap_falls_as_the_fourth_power() {
+    // The beam with EA x100 at equal EI and rho A (benches/exudyn/kane1987_beam_stiff_axial.toml):
+    // its axial strain, 1e-6, no longer floors the comparison (the nonlinear order drops its
+    // products with the slope, docs/physics.md §10c), so what is left is the geometric
+    // truncation. Three ramps, three amplitudes, each against its own converged Exudyn
+    // series (64 elements, Richardson in the step; 32 against 64 elements: 1.3e-5, 3.0e-5,
+    // 6.0e-5 of the peaks).
+    let path = format!(
+        "{}/benches/exudyn/kane1987_beam_stiff_axial.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut rows = Vec::new();
+    for ramp in [15.0, 10.0, 7.5] {
+        let name = format!("kane1987_beam_stiff_axial_T{ramp}_reference.csv");
+        let nl = tip_series_of_text(&text, &[], ramp, 2.0 * ramp, 0.01);
+        let full = tip_series_of_text(
+            &text,
+            &[("order = \"nonlinear\"", "order = \"full\"")],
+            ramp,
+            2.0 * ramp,
+            0.01,
+        );
+        let (g_nl, _, peak, _) = gap_of(&name, &nl, 0.01);
+        let (g_full, ..) = gap_of(&name, &full, 0.01);
+        println!("T = {ramp} s: peak {peak:.4} m, gap full {g_full:.3e}, nonlinear {g_nl:.3e}");
+        rows.push((peak, g_full, g_nl));
+    }
+    for w in rows.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let ratio = (b.0 / a.0).ln();
+        let (p_full, p_nl) = ((b.1 / a.1).ln() / ratio, (b.2 / a.2).ln() / ratio);
+        println!(
+            "amplitude x{:.3}: gap exponents full {p_full:.2}, nonlinear {p_nl:.2}",
+            b.0 / a.0
+        );
+        // Measured 2026-12-24: full 2.27 and 2.07, nonlinear 4.38 and 4.31 (the largest peak is
+        // a fifth of the length: higher powers start to show).
+        assert!(
+            (1.6..=2.8).contains(&p_full),
+            "full order exponent {p_full}"
+        );
+        assert!(
+            (3.5..=5.0).contains(&p_nl),
+            "nonlinear order exponent {p_nl}"
+        );
+    }
+    // And the nonlinear order stays within 2e-3 of the peak even at a fifth of the length.
+    assert!(rows.iter().all(|r| r.2 <= 2e-3), "{rows:?}");
 }

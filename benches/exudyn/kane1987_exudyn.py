@@ -150,14 +150,24 @@ def main():
                          "reference CSV is only written for the default)")
     ap.add_argument("--compare", default="kane1987_beam,kane1987_beam_nonlinear",
                     help="kanegen models (names or files) compared with the reference")
+    ap.add_argument("--ramp-time", type=float, default=None,
+                    help="ramp time T in s (end time 2 T; its CSV ends in _T<T>), instead of "
+                         "--ramp-scale")
     a = ap.parse_args()
     model_path = a.model or os.path.join(ROOT, "models", "kane1987_beam.toml")
     d = beam_data(model_path)
-    d["T"] *= a.ramp_scale
-    d["t_end"] *= a.ramp_scale
-    suffix = "" if a.ramp_scale == 1.0 else f"_ramp{a.ramp_scale:g}"
-    sets = [] if a.ramp_scale == 1.0 else [
+    if a.ramp_time is not None:
+        d["T"], d["t_end"] = a.ramp_time, 2.0 * a.ramp_time
+        suffix = f"_T{a.ramp_time:g}"
+    else:
+        d["T"] *= a.ramp_scale
+        d["t_end"] *= a.ramp_scale
+        suffix = "" if a.ramp_scale == 1.0 else f"_ramp{a.ramp_scale:g}"
+    sets = [] if suffix == "" else [
         "--set", f"hub.ramp_time={d['T']}", "--t-end", str(d["t_end"])]
+    # The reference CSV: kane1987[_rampS]_reference.csv for the default model, else
+    # <model file stem><suffix>_reference.csv.
+    stem = "kane1987" if a.model is None else os.path.splitext(os.path.basename(a.model))[0]
     elements = [int(x) for x in a.elements.split(",")]
     steps = [float(x) for x in a.steps.split(",")]
     print(f"Exudyn {exu.__version__}: ANCF cable, L = {d['L']} m, EA = {d['EA']:.6g} N, "
@@ -190,12 +200,14 @@ def main():
         coarse = results[(elements[-2], steps[-1])][0]
         print(f"  mesh: {elements[-2]} against {ne} elements at step {steps[-1]:g}: "
               f"{np.max(np.abs(coarse - u2)) / peak:.2e} of the peak")
-    if a.write and a.model is None:
-        path = os.path.join(HERE, f"kane1987{suffix}_reference.csv")
+    if a.write:
+        path = os.path.join(HERE, f"{stem}{suffix}_reference.csv")
+        shown = os.path.relpath(model_path, ROOT)
+        how = " ".join(sys.argv[1:])
         with open(path, "w") as f:
-            f.write(f"# Exudyn {exu.__version__} ANCF cable reference of models/kane1987_beam.toml: "
+            f.write(f"# Exudyn {exu.__version__} ANCF cable reference of {shown}: "
                     f"{ne} elements, generalized-alpha, Richardson of steps {steps[-2]:g}, {steps[-1]:g} s "
-                    f"(benches/exudyn/kane1987_exudyn.py --write{'' if not suffix else f' --ramp-scale {a.ramp_scale:g}'}); "
+                    f"(benches/exudyn/kane1987_exudyn.py {how}); "
                     f"T = {d['T']:g} s\n")
             f.write("t,tip\n")
             for t, v in zip(grid, ref):
