@@ -76,3 +76,62 @@ fn a_failing_sink_stops_the_threaded_run_with_its_error() {
     // Rows after the failure are not handed to the sink.
     assert_eq!(seen, 150);
 }
+
+/// With two threads the balance's evaluations run on the row thread when the rule allows it
+/// (`Balance::can_defer`: Gauss–Lobatto rules on one model): the balance summary must be
+/// the one-thread run's bit for bit — for a deferred run (radau9, radau5 and dop853 on
+/// prescribed and free models without a torque law) and for runs that stay on the
+/// integrating thread (Wilson-θ's rule; a torque law's pieces).
+#[test]
+fn threaded_balances_equal_the_single_thread_balances_bit_for_bit() {
+    for (name, integrator) in [
+        ("kane1987_beam", "radau9"),
+        ("kane1987_beam", "radau5"),
+        ("seed_free_fast", "dop853"),
+        ("seed_free_fast", "wilson-theta"),
+        ("slew_bang_bang", "radau5"),
+    ] {
+        let m = kanegen::find(name).unwrap();
+        let opts = SimOptions {
+            dt_out: Some(0.01),
+            t_end: Some(4.0),
+            integrator: Some(integrator.into()),
+            ..SimOptions::default()
+        };
+        let mut sink = |_: &[f64]| Ok(());
+        let one = run_streaming(m, &opts, &mut sink, None).unwrap().balance;
+        for slow in [false, true] {
+            let mut sink = |_: &[f64]| {
+                if slow {
+                    std::thread::sleep(std::time::Duration::from_micros(40));
+                }
+                Ok(())
+            };
+            let two = run_streaming_threaded(m, &opts, &mut sink, None)
+                .unwrap()
+                .balance;
+            assert!(one.steps > 10, "{name} {integrator}: steps");
+            let bits = |b: &kanegen_runtime::balance::BalanceSummary| {
+                [
+                    b.energy_end,
+                    b.energy_max,
+                    b.energy_scale,
+                    b.momentum_end,
+                    b.momentum_max,
+                    b.momentum_scale,
+                    b.work,
+                    b.dissipated,
+                    b.impulse,
+                    b.t,
+                ]
+                .map(f64::to_bits)
+            };
+            assert_eq!(
+                bits(&one),
+                bits(&two),
+                "{name} {integrator} (slow sink {slow})"
+            );
+            assert_eq!(one.steps, two.steps);
+        }
+    }
+}

@@ -8,7 +8,7 @@ use std::sync::mpsc::TrySendError;
 use std::time::{Duration, Instant};
 
 use crate::output::{Decimator, Panel, Series, Table};
-use kanegen_runtime::balance::{Balance, BalanceSummary, damping_matrix};
+use kanegen_runtime::balance::{Balance, BalanceSummary, StepNodes, damping_matrix};
 use kanegen_runtime::integrate::{self, Outcome, OutputSpec, Report, Run, Settings};
 use kanegen_runtime::model::{Model, Motion, Outputs, outputs_and_torque};
 use kanegen_runtime::{LANES, Lanes};
@@ -648,6 +648,9 @@ enum Batch {
     States(Vec<f64>),
     /// Rows the integrating thread made itself while the row thread was behind.
     Rows(Vec<f64>),
+    /// An accepted step's states at the balance's nodes, for the row thread's
+    /// [`Balance::consume`] (in the steps' order: these are always sent, never made here).
+    Step(Box<StepNodes>),
 }
 
 /// Makes the CSV rows `t, omega, tip, energy, momentum, torque, [theta], [tip_<panel>…],
@@ -765,7 +768,6 @@ fn stream(
     let run = Run::new(t_end, output);
     let free = matches!(info.motion, Motion::Free);
     let mut balance = Balance::new(model, damping, 0.0, info.initial_q, info.initial_u);
-    let mut on_step = |m: &dyn Model, i: &dyn integrate::Integrator| balance.step(m, i);
     let table = Table {
         header: header_with(model, o.speeds),
         rows: Vec::new(),
@@ -817,6 +819,10 @@ fn stream(
             )
             && t > last_t + 1e-9 * dt
     };
+    // With two threads the balance's evaluations go to the row thread when they can (the
+    // integrating thread only reads the dense output at the rule's nodes): the same
+    // numbers, off the integration's path.
+    let deferred = threaded && Balance::can_defer(model, integ.as_ref());
     let (report, stats, sink_error) = if threaded {
         // The integrating thread fills batches of (t, q…, u…); the row thread turns them
         // into rows and hands the emptied batches back for reuse.
@@ -828,6 +834,13 @@ fn stream(
             let (to_rows, batches) = std::sync::mpsc::sync_channel::<Batch>(BATCHES_IN_FLIGHT);
             let (give_back, returned) = std::sync::mpsc::channel::<Vec<f64>>();
             let failed = &failed;
+            let mut gatherer = deferred.then(|| balance.gatherer());
+            // The balance lives on the thread that evaluates it.
+            let (mut here, mut there) = if deferred {
+                (None, Some(&mut balance))
+            } else {
+                (Some(&mut balance), None)
+            };
             let rows = scope.spawn(move || {
                 let mut maker = RowMaker::new(model, o.speeds);
                 let mut stats = RunStats::for_model(model, t_end);
@@ -856,6 +869,12 @@ fn stream(
                         Batch::Rows(rows) => {
                             take(&rows, &mut stats, &mut error);
                             rows
+                        }
+                        Batch::Step(nodes) => {
+                            if let Some(b) = there.as_deref_mut() {
+                                b.consume(model, &nodes);
+                            }
+                            continue;
                         }
                     };
                     buffer.clear();
@@ -898,6 +917,17 @@ fn stream(
                 }
                 ControlFlow::Continue(())
             };
+            let steps = to_rows.clone();
+            let mut on_step = |m: &dyn Model, i: &dyn integrate::Integrator| {
+                if let Some(g) = gatherer.as_mut() {
+                    let mut nodes = Box::<StepNodes>::default();
+                    g.gather(i, &mut nodes);
+                    // A row thread that has ended (its sink failed) stops the run anyway.
+                    let _ = steps.send(Batch::Step(nodes));
+                } else if let Some(b) = here.as_deref_mut() {
+                    b.step(m, i);
+                }
+            };
             let report = integrate::simulate_observing_steps(
                 model,
                 integ.as_mut(),
@@ -906,6 +936,7 @@ fn stream(
                 &mut on_step,
                 Some(&mut progress),
             );
+            drop(steps);
             if final_row_missing(&report, last_t, integ.t()) {
                 batch.push(integ.t());
                 batch.extend_from_slice(integ.q());
@@ -924,6 +955,7 @@ fn stream(
             (report, stats, error)
         })
     } else {
+        let mut on_step = |m: &dyn Model, i: &dyn integrate::Integrator| balance.step(m, i);
         let mut maker = RowMaker::new(model, o.speeds);
         let mut stats = RunStats::for_model(model, t_end);
         let mut sink_error = None;

@@ -60,6 +60,13 @@
 //! every-step Wilson-θ run of `seed_spinup_omega10` spent more time in the balance than
 //! in the integration; docs/performance.md, "Cost of the balance residuals in
 //! `simulate`".)
+//!
+//! Where the evaluations run: [`Balance::step`] does everything on the integrating thread.
+//! For the Gauss–Lobatto rules on one model ([`Balance::can_defer`]) the step splits in two:
+//! [`Gatherer::gather`] reads the dense output at the rule's nodes on the integrating
+//! thread (the only work there), and [`Balance::consume`] evaluates and sums them — the same
+//! evaluations in the same order, so the same numbers bit for bit — wherever the caller
+//! runs it. `kanegen simulate` runs it on its row thread, off the integration's path.
 
 use crate::integrate::Integrator;
 use crate::model::{forcing_du, outputs_and_torque_at, torque_and_rate_at};
@@ -372,6 +379,73 @@ impl Balance {
         std::array::from_fn(|i| left[i] + right[i])
     }
 
+    /// Whether [`Balance::step`] may be split into [`Gatherer::gather`] on the integrating
+    /// thread and [`Balance::consume`] on another: a Gauss–Lobatto rule (not `exact-linear`'s
+    /// bisection) on one model throughout (no smooth pieces of a torque law, whose piece
+    /// models live on the integrating thread).
+    pub fn can_defer(model: &dyn Model, integrator: &dyn Integrator) -> bool {
+        model.capabilities().applied_torque.is_none()
+            && integrator.name() != "exact-linear"
+            && matches!(rule(integrator.name()), Rule::Lobatto(..))
+    }
+
+    /// The integrating thread's part of a deferred balance (see [`Balance::can_defer`]).
+    pub fn gatherer(&self) -> Gatherer {
+        Gatherer {
+            t: self.t,
+            started: self.last.is_some(),
+            q: vec![0.0; self.n],
+            u: vec![0.0; self.n],
+        }
+    }
+
+    /// [`Balance::step`] from the states [`Gatherer::gather`] took of the step: the same
+    /// nodes, the same evaluations and sums in the same order, so the same numbers bit for
+    /// bit — only on the thread that calls this.
+    pub fn consume(&mut self, model: &dyn Model, nodes: &StepNodes) {
+        let n = self.n;
+        let (a, b) = (nodes.a, nodes.b);
+        let h = b - a;
+        let key = std::ptr::from_ref(model).cast::<()>() as usize;
+        let state = |k: usize| {
+            let s = &nodes.states[k * (2 * n + 2)..(k + 1) * (2 * n + 2)];
+            (s[0], s[1], &s[2..2 + n], &s[2 + n..])
+        };
+        let (_, _, q_end, u_end) = state(nodes.interior);
+        let (out, end) = self.integrand(model, b, q_end, u_end);
+        let last = self.last.filter(|n| n.key == key);
+        if h > 0.0 {
+            let start = match last {
+                Some(n) => n.value,
+                None => {
+                    let (t, _, q, u) = state(nodes.interior + 1);
+                    let (tau, omega) = torque_and_rate_at(model, model.info().hub_at(t), q, u);
+                    (tau, tau * omega, self.dissipation(u))
+                }
+            };
+            let mut sums = [0.0; 5];
+            accumulate(&mut sums, nodes.w_end * h, start);
+            for k in 0..nodes.interior {
+                let (t, w, q, u) = state(k);
+                let (tau, omega) = torque_and_rate_at(model, model.info().hub_at(t), q, u);
+                accumulate(&mut sums, w * h, (tau, tau * omega, self.dissipation(u)));
+            }
+            accumulate(&mut sums, nodes.w_end * h, end);
+            self.add_sums(sums);
+            self.before = Some(Node {
+                key,
+                t: a,
+                value: start,
+            });
+        }
+        self.last = Some(Node {
+            key,
+            t: b,
+            value: end,
+        });
+        self.finish_step(b, out);
+    }
+
     /// Add the step the integrator has just taken (from the time of the previous call, or
     /// t0, to `integrator.t()`), `model` the model (or piece) it was taken on.
     pub fn step(&mut self, model: &dyn Model, integrator: &dyn Integrator) {
@@ -423,6 +497,11 @@ impl Balance {
             t: b,
             value: end,
         });
+        self.finish_step(b, out);
+    }
+
+    /// The step's end: the time, the scales and the residuals at the outputs `out`.
+    fn finish_step(&mut self, b: f64, out: Outputs) {
         self.t = b;
         self.steps += 1;
         self.max_e = self.max_e.max(out.energy.abs());
@@ -457,5 +536,63 @@ impl Balance {
             steps: self.steps,
             t: self.t,
         }
+    }
+}
+/// One accepted step's states at the nodes of its balance rule, taken by
+/// [`Gatherer::gather`] for [`Balance::consume`]: each node (t, w, q…, u…) — the interior
+/// nodes, then the end, then (on the first step) the start.
+#[derive(Clone, Debug, Default)]
+pub struct StepNodes {
+    a: f64,
+    b: f64,
+    w_end: f64,
+    interior: usize,
+    states: Vec<f64>,
+}
+
+/// The integrating thread's part of a deferred balance ([`Balance::gatherer`]): it reads the
+/// dense output at the rule's nodes, which only that thread can.
+#[derive(Clone, Debug)]
+pub struct Gatherer {
+    t: f64,
+    started: bool,
+    q: Vec<f64>,
+    u: Vec<f64>,
+}
+
+impl Gatherer {
+    /// The step the integrator has just taken, as [`Balance::step`] would read it.
+    pub fn gather(&mut self, integrator: &dyn Integrator, out: &mut StepNodes) {
+        let (a, b) = (self.t, integrator.t());
+        let h = b - a;
+        out.a = a;
+        out.b = b;
+        out.states.clear();
+        out.interior = 0;
+        out.w_end = 0.0;
+        let push = |out: &mut StepNodes, t: f64, w: f64, q: &[f64], u: &[f64]| {
+            out.states.push(t);
+            out.states.push(w);
+            out.states.extend_from_slice(q);
+            out.states.extend_from_slice(u);
+        };
+        if h > 0.0
+            && let Rule::Lobatto(w_end, interior) = rule(integrator.name())
+        {
+            out.w_end = w_end;
+            for &(x, w) in interior {
+                let t = a + x * h;
+                integrator.interpolate(t, &mut self.q, &mut self.u);
+                push(out, t, w, &self.q, &self.u);
+            }
+            out.interior = interior.len();
+        }
+        push(out, b, 0.0, integrator.q(), integrator.u());
+        if h > 0.0 && !self.started {
+            integrator.interpolate(a, &mut self.q, &mut self.u);
+            push(out, a, 0.0, &self.q, &self.u);
+        }
+        self.started = true;
+        self.t = b;
     }
 }
