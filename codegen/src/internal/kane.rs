@@ -1062,8 +1062,12 @@ impl Deriver<'_> {
     /// degree 4. The stiffness coefficients are nodes (symbols when run-time or named,
     /// the model's numbers otherwise).
     fn strain_energy_nonlinear(&mut self) -> Poly {
+        // The current panel's values (a `[[panel]]` model folds each panel's own; the
+        // coefficients of `params` read `spec.plate`, the first panel's).
+        let mut view = self.spec.clone();
+        view.plate = self.plate().clone();
         let c = |d: &mut Self, k: Coef| {
-            let v = params::value(k, d.spec);
+            let v = params::value(k, &view);
             d.coef_node(k, v)
         };
         let (b1, b1nu, b2) = (
