@@ -639,6 +639,8 @@ pub fn run_streaming_threaded(
 /// Sampled states handed to the row thread at a time (small, so that little is left for
 /// the row thread alone when the integration ends).
 const BATCH: usize = 16;
+/// Accepted steps handed to the row thread's balance at a time.
+const STEPS_PER_BATCH: usize = 16;
 /// Batches in flight before the integrating thread makes rows itself.
 const BATCHES_IN_FLIGHT: usize = 4;
 
@@ -648,9 +650,10 @@ enum Batch {
     States(Vec<f64>),
     /// Rows the integrating thread made itself while the row thread was behind.
     Rows(Vec<f64>),
-    /// An accepted step's states at the balance's nodes, for the row thread's
-    /// [`Balance::consume`] (in the steps' order: these are always sent, never made here).
-    Step(Box<StepNodes>),
+    /// Accepted steps' states at the balance's nodes, for the row thread's
+    /// [`Balance::consume`] (in the steps' order: these are always sent, never made here;
+    /// [`STEPS_PER_BATCH`] at a time, so the row thread wakes once for several steps).
+    Steps(Vec<StepNodes>),
 }
 
 /// Makes the CSV rows `t, omega, tip, energy, momentum, torque, [theta], [tip_<panel>…],
@@ -870,9 +873,11 @@ fn stream(
                             take(&rows, &mut stats, &mut error);
                             rows
                         }
-                        Batch::Step(nodes) => {
+                        Batch::Steps(steps) => {
                             if let Some(b) = there.as_deref_mut() {
-                                b.consume(model, &nodes);
+                                for nodes in &steps {
+                                    b.consume(model, nodes);
+                                }
                             }
                             continue;
                         }
@@ -918,12 +923,18 @@ fn stream(
                 ControlFlow::Continue(())
             };
             let steps = to_rows.clone();
+            let mut pending: Vec<StepNodes> = Vec::with_capacity(STEPS_PER_BATCH);
             let mut on_step = |m: &dyn Model, i: &dyn integrate::Integrator| {
                 if let Some(g) = gatherer.as_mut() {
-                    let mut nodes = Box::<StepNodes>::default();
+                    let mut nodes = StepNodes::default();
                     g.gather(i, &mut nodes);
-                    // A row thread that has ended (its sink failed) stops the run anyway.
-                    let _ = steps.send(Batch::Step(nodes));
+                    pending.push(nodes);
+                    if pending.len() >= STEPS_PER_BATCH {
+                        let full =
+                            std::mem::replace(&mut pending, Vec::with_capacity(STEPS_PER_BATCH));
+                        // A row thread that has ended (its sink failed) stops the run anyway.
+                        let _ = steps.send(Batch::Steps(full));
+                    }
                 } else if let Some(b) = here.as_deref_mut() {
                     b.step(m, i);
                 }
@@ -936,6 +947,10 @@ fn stream(
                 &mut on_step,
                 Some(&mut progress),
             );
+            drop(on_step);
+            if !pending.is_empty() {
+                let _ = steps.send(Batch::Steps(pending));
+            }
             drop(steps);
             if final_row_missing(&report, last_t, integ.t()) {
                 batch.push(integ.t());
