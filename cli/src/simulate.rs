@@ -947,7 +947,6 @@ fn stream(
                 &mut on_step,
                 Some(&mut progress),
             );
-            drop(on_step);
             if !pending.is_empty() {
                 let _ = steps.send(Batch::Steps(pending));
             }
