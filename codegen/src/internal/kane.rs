@@ -1006,26 +1006,30 @@ impl<'a> Deriver<'a> {
         self.integrate_poly(&poly, 0.5)
     }
 
+    /// The nodes of β1, 2νβ1, β2, β3, 2νβ3 and 2(1−ν)β3 of the current panel: symbols when
+    /// run-time or named, its numbers otherwise. (A `[[panel]]` model folds each panel's
+    /// own values; `params` reads `spec.plate`, the first panel's, hence the view. A
+    /// coefficient that is zero in a named derivation — 2νβ1 and 2νβ3 with ν = 0 — is a
+    /// zero constant: its terms vanish.)
+    fn stiffness_nodes(&mut self) -> [Id; 6] {
+        let mut view = self.spec.clone();
+        view.plate = self.plate().clone();
+        [
+            Coef::Beta1,
+            Coef::Beta1Nu,
+            Coef::Beta2,
+            Coef::Beta3,
+            Coef::Beta3Nu,
+            Coef::Beta3Twist,
+        ]
+        .map(|k| self.coef_node(k, params::value(k, &view)))
+    }
+
     /// The strain energy with the stiffness coefficients as run-time symbols:
     /// β1 (s_x² + r_y²) + 2νβ1 s_x r_y + β2 (s_y + r_x)² + β3 (w_xx² + w_yy²)
     /// + 2νβ3 w_xx w_yy + 2(1−ν)β3 w_xy², the density of [`Self::strain_energy`] regrouped.
     fn strain_energy_symbolic(&mut self) -> Poly {
-        // A coefficient that is zero in a named derivation (2νβ1 and 2νβ3 with ν = 0) is
-        // a zero constant: its terms vanish.
-        let c = |d: &mut Self, k: Coef| {
-            let v = params::value(k, d.spec);
-            d.coef_node(k, v)
-        };
-        let (b1, b1nu, b2) = (
-            c(self, Coef::Beta1),
-            c(self, Coef::Beta1Nu),
-            c(self, Coef::Beta2),
-        );
-        let (b3, b3nu, b3tw) = (
-            c(self, Coef::Beta3),
-            c(self, Coef::Beta3Nu),
-            c(self, Coef::Beta3Twist),
-        );
+        let [b1, b1nu, b2, b3, b3nu, b3tw] = self.stiffness_nodes();
         let [sx, sy, rx, ry, wxx, wyy, wxy] = self.strain_fields();
         let mutated = self.opts.mutation == Some(Mutation::ShearTypo);
         let g = &mut self.g;
@@ -1062,24 +1066,7 @@ impl Deriver<'_> {
     /// degree 4. The stiffness coefficients are nodes (symbols when run-time or named,
     /// the model's numbers otherwise).
     fn strain_energy_nonlinear(&mut self) -> Poly {
-        // The current panel's values (a `[[panel]]` model folds each panel's own; the
-        // coefficients of `params` read `spec.plate`, the first panel's).
-        let mut view = self.spec.clone();
-        view.plate = self.plate().clone();
-        let c = |d: &mut Self, k: Coef| {
-            let v = params::value(k, &view);
-            d.coef_node(k, v)
-        };
-        let (b1, b1nu, b2) = (
-            c(self, Coef::Beta1),
-            c(self, Coef::Beta1Nu),
-            c(self, Coef::Beta2),
-        );
-        let (b3, b3nu, b3tw) = (
-            c(self, Coef::Beta3),
-            c(self, Coef::Beta3Nu),
-            c(self, Coef::Beta3Twist),
-        );
+        let [b1, b1nu, b2, b3, b3nu, b3tw] = self.stiffness_nodes();
         let [sx, sy, rx, ry, wxx, wyy, wxy] = self.strain_fields();
         let q = self.cur().q.clone();
         let wx = self.field(ModeFamily::Transverse, 1, 0, &q);
