@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use kanegen_codegen::internal::kane::{self, DeriveOptions, EquationsOfMotion};
 use kanegen_codegen::internal::tables;
-use kanegen_codegen::model::{ModelSpec, parse_model};
+use kanegen_codegen::model::{ModelSpec, Order, parse_model};
 use kanegen_codegen::modes::{self, Fn1, Integrator1D};
 use kanegen_core::grid::{self, Axis, GridOptions, OutputTables};
 use kanegen_core::quadrature;
@@ -114,9 +114,10 @@ fn seed_models() -> Vec<(String, ModelSpec)> {
             spec.parameters.clear();
             (label, spec)
         })
-        // Output tables are those of one plate: a model of `[[panel]]` tables always has
-        // its outputs generated as code (docs/physics.md §10b).
-        .filter(|(_, spec)| spec.panels.is_empty())
+        // Output tables are those of one plate with the full order's quadratic strain
+        // energy: a model of `[[panel]]` tables (docs/physics.md §10b) and the nonlinear
+        // order (§10c, at most 8 transverse modes) always have their outputs as code.
+        .filter(|(_, spec)| spec.panels.is_empty() && spec.order != Order::Nonlinear)
         .collect()
 }
 
