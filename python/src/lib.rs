@@ -440,7 +440,7 @@ impl PyModel {
         self.info().name
     }
 
-    /// The order of approximation: "zero", "first" or "full".
+    /// The order of approximation: "zero", "first", "full" or "nonlinear".
     #[getter]
     fn order(&self) -> &'static str {
         self.info().order.as_str()

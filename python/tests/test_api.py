@@ -25,7 +25,7 @@ def test_models_are_the_model_files(repo):
 
 
 @pytest.mark.parametrize("name", ["seed_free_fast", "seed_spinup_omega10", "kane1987_beam",
-                                  "slew_pd", "param_spinup"])
+                                  "kane1987_beam_nonlinear", "slew_pd", "param_spinup"])
 def test_properties_match_the_model_file(repo, name):
     with open(repo / "models" / f"{name}.toml", "rb") as f:
         spec = tomllib.load(f)
