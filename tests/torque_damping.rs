@@ -734,3 +734,68 @@ fn a_model_file_run_by_path_applies_its_torque_law() {
         assert!(worst <= 1e-9 * peak, "{column}: {worst:e} of {peak:e}");
     }
 }
+
+/// The nonlinear order (docs/physics.md §10c) with a torque law and damping: its reported
+/// energy and momentum (T₄ + U₄, H₄) are those its equations conserve, so the work–energy
+/// and momentum balances of a bang-bang slew of a damped free plate with width modes close
+/// to the integration's accuracy — the torque's work and the damping's dissipation enter
+/// exactly as the energy says. A first-order run of the same file, whose equations are
+/// truncated below its exact-kinematics energy, does not close them (negative control).
+#[test]
+fn nonlinear_order_slew_with_damping_balances_its_energy() {
+    use kanegen_cli::registry::Registry;
+    use kanegen_cli::scene::Loaded;
+    use kanegen_cli::simulate::{SimOptions, run_scene};
+    let text = |order: &str| {
+        format!(
+            "name = \"nl_slew_{order}\"\norder = \"{order}\"\n[hub]\nmotion = \"free\"\n\
+             inertia = 500.0\nradius = 0.3\n[hub.torque]\nlaw = \"bang_bang\"\n\
+             magnitude = 20.0\nswitch_time = 10.0\n[plate]\nlength = 4.0\nwidth = 1.5\n\
+             thickness = 0.003\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\n\
+             areal_density = 8.1\n[modes]\ntransverse = [3, 2]\nstretch_x = [2, 1]\n\
+             stretch_y = [1, 1]\n[damping]\nstiffness_proportional = 1.0e-3\n[initial]\n\
+             omega = 0.5\ntransverse = [0.25, 0.0, 0.0, 0.0, 0.0, 0.0]\n"
+        )
+    };
+    let dir = std::env::temp_dir().join(format!("kanegen-nl-slew-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let registry = Registry::new(kanegen::all());
+    let mut relative = Vec::new();
+    for order in ["nonlinear", "first"] {
+        let path = dir.join(format!("nl_slew_{order}.toml"));
+        std::fs::write(&path, text(order)).unwrap();
+        let loaded = Loaded::open(&registry, &path.to_string_lossy()).unwrap();
+        let run = run_scene(
+            loaded.model(),
+            &SimOptions {
+                t_end: Some(20.0),
+                integrator: Some("radau5".into()),
+                rtol: Some(1e-9),
+                atol: Some(1e-12),
+                ..SimOptions::default()
+            },
+        )
+        .unwrap();
+        let b = run.balance;
+        assert!(
+            b.work.abs() > 1e-2,
+            "{order}: the torque does work ({})",
+            b.work
+        );
+        assert!(
+            b.dissipated > 1e-3,
+            "{order}: the damping dissipates ({})",
+            b.dissipated
+        );
+        let (e, h) = (b.energy_relative().1, b.momentum_relative().1);
+        println!("{order}: max relative residuals energy {e:.2e}, momentum {h:.2e}");
+        relative.push((e, h));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let (nl, first) = (relative[0], relative[1]);
+    assert!(nl.0 <= 1e-8 && nl.1 <= 1e-8, "nonlinear: {nl:?}");
+    assert!(
+        first.0 > 1e3 * nl.0,
+        "first order closes too: {first:?} vs {nl:?}"
+    );
+}
