@@ -438,12 +438,7 @@ impl Balance {
                 value: start,
             });
         }
-        self.last = Some(Node {
-            key,
-            t: b,
-            value: end,
-        });
-        self.finish_step(b, out);
+        self.finish_step(key, b, end, out);
     }
 
     /// Add the step the integrator has just taken (from the time of the previous call, or
@@ -492,16 +487,17 @@ impl Balance {
                 value: start,
             });
         }
+        self.finish_step(key, b, end, out);
+    }
+
+    /// The step's end at `b` (on the model `key`): its integrand `end` kept as the next
+    /// step's start, the time, the scales and the residuals at the outputs `out`.
+    fn finish_step(&mut self, key: usize, b: f64, end: Integrand, out: Outputs) {
         self.last = Some(Node {
             key,
             t: b,
             value: end,
         });
-        self.finish_step(b, out);
-    }
-
-    /// The step's end: the time, the scales and the residuals at the outputs `out`.
-    fn finish_step(&mut self, b: f64, out: Outputs) {
         self.t = b;
         self.steps += 1;
         self.max_e = self.max_e.max(out.energy.abs());
