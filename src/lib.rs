@@ -27,6 +27,12 @@
 //! ```
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
+// Clippy's `short_circuit_statement` pass takes ~10 minutes on the generated models (77k
+// lines of straight-line code, measured with `cargo clippy --release -p kanegen --lib`:
+// 640 s with it, 50 s without); clippy skips a pass only when its lint is allowed for the
+// whole crate, so it is allowed here (no hand-written statement of this crate is a bare
+// `a && b;`). Every other lint still runs over the generated code.
+#![allow(clippy::short_circuit_statement)]
 
 kanegen_runtime::include_models!(
     /// The generated models, one module per `models/<name>.toml`.
