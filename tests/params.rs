@@ -437,3 +437,83 @@ fn sweep_rows_equal_single_runs() {
         )
     );
 }
+
+/// A sweep of a `[[panel]]` model reports each panel's tip (`max_tip_<name>`,
+/// `residual_tip_<name>`), equal to the `tip_<name>` columns of single runs; the two
+/// identical wings at 0 and π, slewed from rest, bend alike (the C2 symmetry of the scene,
+/// which the sweep does not know of), and `max_tip` stays the first panel's. A per-panel
+/// metric is plottable, and one of a panel the model does not have is refused by name.
+#[test]
+fn sweep_reports_every_panels_tip() {
+    let reg = registry();
+    let args = kanegen_cli::sweep::SweepArgs {
+        model: vec!["two_wings".into()],
+        vary: vec!["hub.torque.magnitude=10:20:2".into()],
+        set: vec!["hub.torque.switch_time=1".parse().unwrap()],
+        threads: Some(2),
+        integrator: None,
+        step: None,
+        rtol: None,
+        atol: None,
+        t_end: Some(4.0),
+        out: None,
+        plot: None,
+        metric: "residual_tip_right".into(),
+        log_y: false,
+        force: false,
+    };
+    let rows = kanegen_cli::sweep::run(&reg, &args, false).unwrap();
+    assert_eq!(rows.len(), 2);
+    let loaded = Loaded::open(&reg, "two_wings").unwrap();
+    for (row, magnitude) in rows.iter().zip([10.0, 20.0]) {
+        let s = loaded
+            .with_sets(&[
+                "hub.torque.switch_time=1".parse().unwrap(),
+                format!("hub.torque.magnitude={magnitude:?}")
+                    .parse()
+                    .unwrap(),
+            ])
+            .unwrap();
+        let opts = SimOptions {
+            t_end: Some(4.0),
+            ..SimOptions::default()
+        };
+        let r = run_scene(s.model(), &opts).unwrap();
+        assert!(!r.diverged());
+        let t = r.table.column("t").unwrap();
+        let names: Vec<&str> = row.panels.iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(names, ["left", "right"]);
+        for p in &row.panels {
+            let tip = r.table.column(&format!("tip_{}", p.name)).unwrap();
+            let max = tip.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert_eq!(p.max_tip, max, "{} at {magnitude}", p.name);
+            let residual = kanegen_cli::sweep::residual_tip(&t, &tip, 4.0);
+            assert_eq!(p.residual_tip, Some(residual), "{} at {magnitude}", p.name);
+            assert!(max > 1e-6, "{}: the slew must bend the wing", p.name);
+        }
+        assert_eq!(row.max_tip, row.panels[0].max_tip);
+        let (l, r) = (row.panels[0].max_tip, row.panels[1].max_tip);
+        assert!((l - r).abs() <= 1e-9 * l, "mirror symmetry: {l:e} vs {r:e}");
+        assert_eq!(row.metric("max_tip_right"), Some(r));
+        assert_eq!(row.metric("max_tip_nose"), None);
+    }
+    let keys = vec!["hub.torque.magnitude".to_string()];
+    let csv = String::from_utf8(kanegen_cli::sweep::csv(&args, &keys, &rows).unwrap()).unwrap();
+    assert_eq!(
+        csv.lines().next(),
+        Some(
+            "hub.torque.magnitude,max_tip,residual_tip,diverged,t_diverged,final_theta,final_omega,steps,wall_s,max_tip_left,residual_tip_left,max_tip_right,residual_tip_right"
+        )
+    );
+    let panels = kanegen_cli::sweep::panels(&args, &keys, &rows).unwrap();
+    assert_eq!(panels[0].y_label, "residual_tip_right [m]");
+    let bad = kanegen_cli::sweep::SweepArgs {
+        metric: "max_tip_nose".into(),
+        ..args
+    };
+    let e = kanegen_cli::sweep::panels(&bad, &keys, &rows).unwrap_err();
+    assert!(
+        e.contains("--metric max_tip_nose") && e.contains("max_tip_left, residual_tip_left"),
+        "{e}"
+    );
+}

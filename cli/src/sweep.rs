@@ -68,14 +68,15 @@ pub struct SweepArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub t_end: Option<f64>,
     /// CSV output: the varied keys, then max_tip, residual_tip, diverged, t_diverged,
-    /// final_theta, final_omega, steps, wall_s.
+    /// final_theta, final_omega, steps, wall_s, and for a model of `[[panel]]` tables
+    /// max_tip_<name>, residual_tip_<name> per panel.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// SVG plot of --metric against the first varied key, a curve per value of the second.
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// The plotted metric: one of max_tip, residual_tip, t_diverged, final_theta,
-    /// final_omega, steps, wall_s.
+    /// final_omega, steps, wall_s, or a panel's max_tip_<name>, residual_tip_<name>.
     #[arg(long, default_value = "residual_tip")]
     pub metric: String,
     /// Logarithmic metric axis in the plot.
@@ -180,6 +181,26 @@ pub struct Row {
     pub steps: usize,
     /// Wall time of the run, s.
     pub wall_s: f64,
+    /// A `[[panel]]` model's panels: the tip metrics of each (`tip_<name>`; empty for the
+    /// `[plate]` form, whose one tip is `max_tip`, `residual_tip`).
+    pub panels: Vec<PanelTip>,
+}
+
+/// One panel's tip metrics of a sweep point (columns `max_tip_<name>`,
+/// `residual_tip_<name>`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PanelTip {
+    /// The panel's `name`.
+    pub name: String,
+    /// max |tip_<name>| over the run.
+    pub max_tip: f64,
+    /// max |tip_<name>| over the last quarter of the run (None when the run diverged).
+    pub residual_tip: Option<f64>,
+}
+
+/// The per-panel metric names of a panel called `name`, in column order.
+fn panel_metrics(name: &str) -> [String; 2] {
+    [format!("max_tip_{name}"), format!("residual_tip_{name}")]
 }
 
 impl Row {
@@ -194,9 +215,48 @@ impl Row {
             "final_omega" => Some(self.final_omega),
             "steps" => Some(self.steps as f64),
             "wall_s" => Some(self.wall_s),
-            _ => None,
+            other => self.panels.iter().find_map(|p| {
+                let [max, residual] = panel_metrics(&p.name);
+                if other == max {
+                    Some(p.max_tip)
+                } else if other == residual {
+                    p.residual_tip
+                } else {
+                    None
+                }
+            }),
         }
     }
+}
+
+/// The panel names of `models` in order of first appearance (each panel's columns once,
+/// however many models have a panel of that name).
+pub fn panel_names<'m>(
+    models: impl IntoIterator<Item = &'m dyn kanegen_runtime::Model>,
+) -> Vec<String> {
+    let mut names: Vec<String> = Vec::new();
+    for m in models {
+        for p in m.info().panels {
+            if !names.iter().any(|n| n == p.name) {
+                names.push(p.name.to_owned());
+            }
+        }
+    }
+    names
+}
+
+/// The panel names of the rows, in order of first appearance (as [`panel_names`] gives
+/// them for the models that produced the rows).
+pub fn row_panel_names(rows: &[Row]) -> Vec<String> {
+    let mut names: Vec<String> = Vec::new();
+    for r in rows {
+        for p in &r.panels {
+            if !names.contains(&p.name) {
+                names.push(p.name.clone());
+            }
+        }
+    }
+    names
 }
 
 /// What a point's row needs from its run, taken row by row as the run streams (memory
@@ -205,6 +265,8 @@ impl Row {
 struct PointStats {
     from: f64,
     theta: Option<usize>,
+    /// Each panel's name, its `tip_<name>` column, max |tip| and max over the last quarter.
+    panels: Vec<(String, usize, f64, f64)>,
     residual: f64,
     last_t: f64,
     last_theta: f64,
@@ -213,12 +275,22 @@ struct PointStats {
 
 impl PointStats {
     fn new(model: &dyn kanegen_runtime::Model, t_end: f64) -> Self {
-        let theta = crate::simulate::header(model)
+        let header = crate::simulate::header(model);
+        let theta = header.iter().position(|h| h == "theta");
+        let panels = model
+            .info()
+            .panels
             .iter()
-            .position(|h| h == "theta");
+            .filter_map(|p| {
+                let col = format!("tip_{}", p.name);
+                let i = header.iter().position(|h| *h == col)?;
+                Some((p.name.to_owned(), i, 0.0, 0.0))
+            })
+            .collect();
         PointStats {
             from: 0.75 * t_end,
             theta,
+            panels,
             residual: 0.0,
             last_t: 0.0,
             last_theta: f64::NAN,
@@ -229,8 +301,17 @@ impl PointStats {
     /// One row `t, omega, tip, …`.
     fn push(&mut self, row: &[f64]) {
         let [t, omega, tip, ..] = *row else { return };
-        if t >= self.from {
+        let late = t >= self.from;
+        if late {
             self.residual = self.residual.max(tip.abs());
+        }
+        for (_, i, max, residual) in &mut self.panels {
+            let v = row.get(*i).copied().unwrap_or(f64::NAN).abs();
+            // NaN (a diverged row) propagates as in `max_tip` (f64::max keeps the number).
+            *max = max.max(v);
+            if late {
+                *residual = residual.max(v);
+            }
         }
         self.last_t = t;
         self.last_omega = omega;
@@ -260,6 +341,15 @@ fn row_of(r: &SimResult, p: &PointStats, model: &dyn kanegen_runtime::Model) -> 
         final_omega: p.last_omega,
         steps: r.report.stats.steps,
         wall_s: r.wall.as_secs_f64(),
+        panels: p
+            .panels
+            .iter()
+            .map(|(name, _, max, residual)| PanelTip {
+                name: name.clone(),
+                max_tip: *max,
+                residual_tip: (!diverged).then_some(*residual),
+            })
+            .collect(),
     }
 }
 
@@ -601,19 +691,22 @@ fn progress_bar(on: bool, len: u64) -> Option<indicatif::ProgressBar> {
     Some(b)
 }
 
-/// The CSV header of a sweep: `[model,]` the varied keys as spelled, then [`METRICS`].
-pub fn csv_header(a: &SweepArgs, keys: &[String]) -> Vec<String> {
+/// The CSV header of a sweep: `[model,]` the varied keys as spelled, then [`METRICS`],
+/// then `max_tip_<name>`, `residual_tip_<name>` for each of `panels` ([`panel_names`]).
+pub fn csv_header(a: &SweepArgs, keys: &[String], panels: &[String]) -> Vec<String> {
     let mut header: Vec<String> = Vec::new();
     if a.model.len() > 1 {
         header.push("model".into());
     }
     header.extend(keys.iter().cloned());
     header.extend(METRICS.iter().map(|s| s.to_string()));
+    header.extend(panels.iter().flat_map(|p| panel_metrics(p)));
     header
 }
 
-/// One row's CSV fields; empty cells where a value does not apply.
-pub fn csv_fields(a: &SweepArgs, r: &Row) -> Vec<String> {
+/// One row's CSV fields for the header of `panels`; empty cells where a value does not
+/// apply (a panel the row's model does not have included).
+pub fn csv_fields(a: &SweepArgs, r: &Row, panels: &[String]) -> Vec<String> {
     let opt = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
     let mut c = Vec::new();
     if a.model.len() > 1 {
@@ -628,6 +721,15 @@ pub fn csv_fields(a: &SweepArgs, r: &Row) -> Vec<String> {
     c.push(r.final_omega.to_string());
     c.push(r.steps.to_string());
     c.push(r.wall_s.to_string());
+    for name in panels {
+        match r.panels.iter().find(|p| p.name == *name) {
+            Some(p) => {
+                c.push(p.max_tip.to_string());
+                c.push(opt(p.residual_tip));
+            }
+            None => c.extend([String::new(), String::new()]),
+        }
+    }
     c
 }
 
@@ -637,26 +739,36 @@ pub fn csv_fields(a: &SweepArgs, r: &Row) -> Vec<String> {
 /// # Errors
 /// A CSV writer error.
 pub fn csv(a: &SweepArgs, keys: &[String], rows: &[Row]) -> Result<Vec<u8>, String> {
-    let body: Vec<Vec<String>> = rows.iter().map(|r| csv_fields(a, r)).collect();
-    crate::output::csv_text(&csv_header(a, keys), &body)
+    let panels = row_panel_names(rows);
+    let body: Vec<Vec<String>> = rows.iter().map(|r| csv_fields(a, r, &panels)).collect();
+    crate::output::csv_text(&csv_header(a, keys, &panels), &body)
 }
 
-/// Check `--metric` (before anything runs).
+/// Check `--metric` (before anything runs) against the metrics of models whose panels
+/// are `panels` ([`panel_names`]).
 ///
 /// # Errors
 /// Not a plottable metric, with the list.
-pub fn check_metric(metric: &str) -> Result<(), String> {
-    if METRICS.contains(&metric) && metric != "diverged" {
+pub fn check_metric(metric: &str, panels: &[String]) -> Result<(), String> {
+    let mut allowed: Vec<String> = METRICS
+        .iter()
+        .filter(|m| **m != "diverged")
+        .map(|m| m.to_string())
+        .collect();
+    allowed.extend(panels.iter().flat_map(|p| panel_metrics(p)));
+    if allowed.iter().any(|m| m == metric) {
         return Ok(());
     }
     Err(format!(
-        "--metric {metric}: not a plottable metric; use one of {}",
-        METRICS
-            .iter()
-            .filter(|m| **m != "diverged")
-            .copied()
-            .collect::<Vec<_>>()
-            .join(", ")
+        "--metric {metric}: not a plottable metric{}; use one of {}",
+        if panels.is_empty()
+            && (metric.starts_with("max_tip_") || metric.starts_with("residual_tip_"))
+        {
+            " (the per-panel metrics are those of a model with [[panel]] tables)"
+        } else {
+            ""
+        },
+        allowed.join(", ")
     ))
 }
 
@@ -729,7 +841,9 @@ impl PlotData {
                 self.metric,
                 match self.metric.as_str() {
                     "t_diverged" => ": no run diverged",
-                    "residual_tip" => ": every run diverged",
+                    m if m == "residual_tip" || m.starts_with("residual_tip_") => {
+                        ": every run diverged"
+                    }
                     _ => "",
                 }
             ));
@@ -778,6 +892,7 @@ fn key_unit(key: &str) -> &'static str {
 fn metric_unit(metric: &str) -> &'static str {
     match metric {
         "max_tip" | "residual_tip" => "m",
+        m if m.starts_with("max_tip_") || m.starts_with("residual_tip_") => "m",
         "t_diverged" | "wall_s" => "s",
         "final_theta" => "rad",
         "final_omega" => "rad/s",
@@ -800,7 +915,7 @@ fn with_unit(name: &str, unit: &str) -> String {
 /// # Errors
 /// An unknown metric, or no point with a value of the metric.
 pub fn panels(a: &SweepArgs, keys: &[String], rows: &[Row]) -> Result<Vec<Panel>, String> {
-    check_metric(&a.metric)?;
+    check_metric(&a.metric, &row_panel_names(rows))?;
     let grid = Grid::of(a)?;
     let mut plot = PlotData::new(a, &grid);
     for r in rows {
@@ -844,11 +959,12 @@ pub fn command(models: &Registry<'_>, a: &SweepArgs) -> Result<bool, String> {
     // Everything that can be checked is checked before the first point runs.
     let _reserved =
         crate::output::reserve(&[("--out", a.out.as_deref()), ("--plot", a.plot.as_deref())])?;
-    if a.plot.is_some() {
-        check_metric(&a.metric)?;
-    }
     let opts = options(a);
     let (grid, loaded) = prepare(models, a, &opts)?;
+    let panel_columns = panel_names(loaded.iter().map(|l| l.model()));
+    if a.plot.is_some() {
+        check_metric(&a.metric, &panel_columns)?;
+    }
     let keys: Vec<String> = grid.varies.iter().map(|v| v.key.clone()).collect();
     if a.plot.is_some() {
         let curves = grid
@@ -866,7 +982,7 @@ pub fn command(models: &Registry<'_>, a: &SweepArgs) -> Result<bool, String> {
         }
     }
     let stop = crate::simulate::interrupt_flag()?;
-    let header = csv_header(a, &keys);
+    let header = csv_header(a, &keys, &panel_columns);
     let mut sink = match (&a.out, &a.plot) {
         (Some(p), _) => Some(CsvSink::File(Box::new(crate::output::CsvStream::create(
             p, &header,
@@ -888,7 +1004,7 @@ pub fn command(models: &Registry<'_>, a: &SweepArgs) -> Result<bool, String> {
             p.push(a, &keys, &row);
         }
         match sink.as_mut() {
-            Some(s) => s.rows(&[csv_fields(a, &row)]),
+            Some(s) => s.rows(&[csv_fields(a, &row, &panel_columns)]),
             None => Ok(()),
         }
     })?;

@@ -1050,7 +1050,7 @@ fn run_sweep<'py>(
         grid::run_until(&registry(), &args, false, Some(stop))
     })?
     .map_err(PyValueError::new_err)?;
-    let header = grid::csv_header(&args, &keys);
+    let header = grid::csv_header(&args, &keys, &grid::row_panel_names(&rows));
     let out = PyDict::new(py);
     let mut column = 0;
     if args.model.len() > 1 {

@@ -54,3 +54,21 @@ def test_panel_tip_outputs_of_the_plant_are_the_tip_weights():
     coords = m.coordinates
     k = coords.index("q_boom_transverse_1_1")
     assert abs(c[1][k] - 2.0) <= 1e-12  # C_1(1) F_1(1/2) = 2 · 1 (docs/physics.md §3)
+
+
+def test_sweep_of_two_wings_has_each_panels_tip(cli, csv_reader, tmp_path):
+    out = tmp_path / "s.csv"
+    cli("sweep", "two_wings", "--vary", "hub.torque.magnitude=10:20:2", "--t-end", "2",
+        "--threads", "2", "--out", out)
+    header, cols = csv_reader(out)
+    got = kanegen.sweep("two_wings", vary={"hub.torque.magnitude": (10.0, 20.0, 2)},
+                        t_end=2.0, threads=2)
+    assert list(got) == header
+    assert header[-4:] == ["max_tip_left", "residual_tip_left", "max_tip_right",
+                           "residual_tip_right"]
+    for name in header[-4:]:
+        np.testing.assert_allclose(got[name], np.asarray(cols[name], dtype=float),
+                                   rtol=1e-12, err_msg=name)
+    # The first panel's are the compatibility columns; the mirrored wing bends alike.
+    np.testing.assert_array_equal(got["max_tip"], got["max_tip_left"])
+    np.testing.assert_allclose(got["max_tip_right"], got["max_tip_left"], rtol=1e-9)
