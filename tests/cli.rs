@@ -223,3 +223,37 @@ fn structural_method_parameters_are_settable_and_checked() {
     assert_eq!(code, 1);
     assert!(err.contains("rho_inf") && err.contains("[0, 1]"), "{err}");
 }
+
+/// Two identical wings deflected in mirror image, without torque: the angular momentum is
+/// zero by symmetry, so the summary says it stays at rounding level instead of quoting a
+/// residual "of" a scale of rounding noise (1e-14 kg m²/s: a relative residual of 1 before);
+/// deflected alike, the hub turns and the residual is quoted as before.
+#[test]
+fn momentum_balance_of_a_symmetric_run_is_reported_as_rounding_level() {
+    let out = scratch("mirrored").join("run.csv");
+    let run = |right: &str| {
+        let (code, _, e) = kanegen(&[
+            "simulate",
+            "two_wings",
+            "--set",
+            "hub.torque.magnitude=0",
+            "--set",
+            "panel.left.initial.transverse=[0.02,0,0,0,0,0]",
+            "--set",
+            &format!("panel.right.initial.transverse=[{right},0,0,0,0,0]"),
+            "--t-end",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{e}");
+        e
+    };
+    let e = run("-0.02");
+    assert!(
+        e.contains("momentum balance: H and ∫τ dt stay at rounding level"),
+        "{e}"
+    );
+    let e = run("0.02");
+    assert!(e.contains("momentum balance residual (end, max)"), "{e}");
+}

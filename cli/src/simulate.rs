@@ -239,7 +239,17 @@ pub struct SimResult {
     /// The work–energy and momentum balances over every accepted step
     /// ([`kanegen_runtime::balance`]).
     pub balance: BalanceSummary,
+    /// The hub's moment of inertia J (the model's `hub.inertia`), kg m²: with the energy
+    /// scale it sets the momentum below which H is at rounding level
+    /// ([`SimResult::balance_text`]).
+    pub hub_inertia: f64,
 }
+
+/// [`SimResult::balance_text`]: a momentum scale at or below this fraction of √(2 J S_E) (the
+/// hub's momentum at the energy of the run) is rounding noise — far above the 1e-16 relative
+/// rounding of terms of that size summed over a run, far below any residual the balance
+/// reports for a moving hub.
+const MOMENTUM_ROUNDING: f64 = 1e-10;
 
 impl SimResult {
     /// max |tip| over the rows.
@@ -295,11 +305,27 @@ impl SimResult {
                     required hub torque τ_req)"
                 .into();
         }
-        format!(
+        let energy = format!(
             "work–energy balance residual (end, max) = ({e_end:.3e}, {e_max:.3e}) of {:.6e} J \
-             (work ∫τω dt = {:.6e} J, dissipated ∫q̇ᵀCq̇ dt = {:.6e} J)\n  momentum balance \
-             residual (end, max) = ({h_end:.3e}, {h_max:.3e}) of {:.6e} kg m²/s (∫τ dt = {:.6e} N m s)",
-            b.energy_scale, b.work, b.dissipated, b.momentum_scale, b.impulse
+             (work ∫τω dt = {:.6e} J, dissipated ∫q̇ᵀCq̇ dt = {:.6e} J)",
+            b.energy_scale, b.work, b.dissipated
+        );
+        // A run whose angular momentum is zero by symmetry (mirrored wings, no torque) has
+        // a scale S_H of rounding noise, and a residual "of" it says nothing: compared
+        // instead with the momentum the hub would carry at the run's energy, √(2 J S_E).
+        let hub_momentum = (2.0 * self.hub_inertia * b.energy_scale).sqrt();
+        if hub_momentum > 0.0 && b.momentum_scale <= MOMENTUM_ROUNDING * hub_momentum {
+            return format!(
+                "{energy}\n  momentum balance: H and ∫τ dt stay at rounding level (max |H|, |∫τ dt| \
+                 = {:.3e} kg m²/s against √(2 J E) = {hub_momentum:.6e} kg m²/s): no momentum to \
+                 balance",
+                b.momentum_scale
+            );
+        }
+        format!(
+            "{energy}\n  momentum balance residual (end, max) = ({h_end:.3e}, {h_max:.3e}) of \
+             {:.6e} kg m²/s (∫τ dt = {:.6e} N m s)",
+            b.momentum_scale, b.impulse
         )
     }
 
@@ -1022,5 +1048,6 @@ fn stream(
         wall: start.elapsed(),
         free_hub: free,
         balance: balance.summary(),
+        hub_inertia: info.hub_inertia,
     })
 }
