@@ -174,7 +174,9 @@ pub fn decades((lo, hi): (f64, f64)) -> (f64, f64) {
     if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi >= lo) {
         return (lo, hi);
     }
-    let (a, mut b) = (lo.log10().floor(), hi.log10().ceil());
+    // The decade of a bound within a hair of 10^k is k: a range this function returned
+    // (its ends 1e-9 beyond whole decades) comes back unchanged rather than a decade wider.
+    let (a, mut b) = ((lo.log10() + 1e-8).floor(), (hi.log10() - 1e-8).ceil());
     if b <= a {
         b = a + 1.0;
     }
@@ -726,6 +728,29 @@ pub fn render(specs: &[Spec<'_>], width: u32, height: u32) -> Result<String, Str
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn decades_widen_to_whole_decades_once() {
+        for (lo, hi) in [
+            (0.3, 7.0),
+            (1.0, 10.0),
+            (2e-7, 3e-3),
+            (5.0, 5.0),
+            (0.999, 1001.0),
+        ] {
+            let d = super::decades((lo, hi));
+            assert!(d.0 <= lo && d.1 >= hi, "{d:?} must hold ({lo}, {hi})");
+            let (a, b) = (d.0.log10(), d.1.log10());
+            assert!(
+                (a - a.round()).abs() < 1e-8 && (b - b.round()).abs() < 1e-8,
+                "{d:?}"
+            );
+            assert!(b - a >= 1.0 - 1e-8, "{d:?}: at least one decade");
+            assert_eq!(super::decades(d), d, "({lo}, {hi}): applied twice");
+        }
+        assert_eq!(super::decades((0.3, 7.0)).0.log10().round(), -1.0);
+        assert_eq!(super::decades((0.999, 1001.0)).1.log10().round(), 4.0);
+    }
+
     use super::*;
 
     /// Significant digits of a label: digits between the first and last non-zero digit of
