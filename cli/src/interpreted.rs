@@ -11,7 +11,7 @@ use kanegen_codegen::internal::emit::Programs;
 use kanegen_codegen::internal::expr::Sym;
 use kanegen_codegen::internal::optimize::Program;
 use kanegen_codegen::model::ModelSpec;
-use kanegen_runtime::fields::{GridOptions, OutputTables};
+use kanegen_runtime::fields::{GridOptions, ModelTables};
 use kanegen_runtime::{
     Acceleration, Capabilities, HubState, Model, ModelInfo, Outputs, PanelInfo, RequiredTorque,
     SimulationDefaults, SpinMatrices,
@@ -31,7 +31,7 @@ pub struct Interpreted {
     acceleration: Option<Program>,
     /// τ_req of a prescribed hub and the generalized-acceleration symbols it reads.
     required: Option<(Program, Vec<Sym>)>,
-    tables: Option<OutputTables>,
+    tables: Option<ModelTables>,
     spin: &'static SpinMatrices,
     derivation: Duration,
 }
@@ -143,7 +143,7 @@ impl Interpreted {
         let n = self.q.len();
         let off = usize::from(self.free);
         if let Some(t) = &self.tables {
-            return kanegen_runtime::fields::outputs(t, omega, theta, &q[off..n], &u[off..n]);
+            return kanegen_runtime::fields::model_outputs(t, omega, theta, &q[off..n], &u[off..n]);
         }
         let mut out = [0.0; 3];
         let vals = self.values(HubState::spinning(omega), q, Some(u), None);

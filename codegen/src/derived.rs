@@ -7,7 +7,7 @@ use crate::internal::kane::{self, DeriveOptions, EquationsOfMotion, SpinMatrices
 use crate::internal::tables;
 use crate::model::ModelSpec;
 use crate::plan::{self, Plan};
-use kanegen_core::grid::{GridOptions, OutputTables};
+use kanegen_core::grid::{GridOptions, ModelTables};
 
 /// A derived model: what every later stage reads.
 pub struct Derived {
@@ -67,10 +67,11 @@ impl Derived {
     }
 
     /// The output tables (quadrature of tip, energy, momentum) when the plan evaluates the
-    /// outputs by tables; `None` when they are symbolic.
-    pub fn output_tables(&self, grid: GridOptions) -> Option<OutputTables> {
+    /// outputs by tables — one plate's, or every panel's of a `[[panel]]` model; `None`
+    /// when they are symbolic.
+    pub fn output_tables(&self, grid: GridOptions) -> Option<ModelTables> {
         (self.plan.outputs == plan::Outputs::Tables)
-            .then(|| tables::output_tables(&self.spec, &self.eom, grid))
+            .then(|| tables::model_tables(&self.spec, &self.eom, grid))
     }
 
     /// The generated Rust source of the model read from `file` with contents `text`.

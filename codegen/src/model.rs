@@ -1689,21 +1689,6 @@ fn validate_panels(
                     (Got::Ok(t), Some(m)) => mode_limits(cx, t, m, order, motion).then_some(m),
                     (_, m) => m,
                 };
-                let most = crate::plan::SYMBOLIC_OUTPUT_MAX_TRANSVERSE as usize;
-                let m = match (other, m) {
-                    (Got::Ok(t), Some(m)) if family_len(m.transverse) > most => {
-                        let span = t.get("transverse").map(|v| v.span());
-                        let msg = format!(
-                            "{} transverse modes; a [[panel]] has at most {most} (its outputs \
-                             are generated as code; the table-evaluated outputs of larger \
-                             models are those of one [plate])",
-                            family_len(m.transverse)
-                        );
-                        cx.push(span.as_ref(), Some(t.key("transverse")), msg);
-                        None
-                    }
-                    (_, m) => m,
-                };
                 (Some(f), m)
             }
         };

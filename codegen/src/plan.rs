@@ -37,7 +37,9 @@ pub const SHARED_EVALUATE_ALL_MAX_DOF: usize = 40;
 pub struct Shape {
     /// Degrees of freedom (θ included for a free hub).
     pub dof: usize,
-    /// Transverse mode counts `[nx, ny]`.
+    /// Transverse mode counts `[nx, ny]`; of a `[[panel]]` model, those of the panel with
+    /// the most transverse modes: one panel above [`SYMBOLIC_OUTPUT_MAX_TRANSVERSE`] puts
+    /// every panel's outputs on tables (one evaluation sums them, docs/physics.md §10b).
     pub transverse: [u32; 2],
     /// Order of approximation.
     pub order: Order,
@@ -46,7 +48,9 @@ pub struct Shape {
     /// `[parameters] runtime` lists at least one key.
     pub runtime_parameters: bool,
     /// The model is written with `[[panel]]` tables (docs/physics.md §10b): its values are
-    /// folded (the named coefficients are those of one plate).
+    /// folded (the named coefficients are those of one plate), and it has fewer than
+    /// [`TABLE_DRIVEN_MIN_DOF`] degrees of freedom (validation refuses more: the
+    /// table-driven equations are those of one plate), so its equations are unrolled.
     pub panel_tables: bool,
 }
 
@@ -257,5 +261,43 @@ mod tests {
             Equations::Unrolled
         );
         assert!(!Plan::new(shape(41, [4, 2], Order::Full, false)).shared_evaluate_all);
+    }
+
+    #[test]
+    fn a_panel_above_eight_modes_puts_every_panels_outputs_on_tables() {
+        let panels = |dof, transverse, order, free_hub| Shape {
+            panel_tables: true,
+            ..shape(dof, transverse, order, free_hub)
+        };
+        // Two wings of [3, 2] keep symbolic outputs; of [3, 3] (or one of them) tables.
+        let small = Plan::new(panels(25, [3, 2], Order::First, true));
+        assert_eq!(
+            (small.outputs, small.coefficients),
+            (Outputs::Symbolic, Coefficients::Folded)
+        );
+        for (free, order) in [
+            (true, Order::First),
+            (false, Order::First),
+            (false, Order::Full),
+        ] {
+            let p = Plan::new(panels(27, [3, 3], order, free));
+            assert_eq!(
+                (p.outputs, p.equations, p.coefficients, p.lanes),
+                (
+                    Outputs::Tables,
+                    Equations::Unrolled,
+                    Coefficients::Folded,
+                    None
+                ),
+                "{order:?}, free hub {free}"
+            );
+            assert!(p.shared_evaluate_all && p.refuses_runtime_parameters().is_some());
+        }
+        // The largest panel models validation accepts stay unrolled.
+        let largest = Plan::new(panels(63, [10, 6], Order::Zero, false));
+        assert_eq!(
+            (largest.outputs, largest.equations, largest.acceleration),
+            (Outputs::Tables, Equations::Unrolled, Acceleration::Inverse)
+        );
     }
 }

@@ -1533,3 +1533,59 @@ fn panel_rules_are_located() {
         "{e:#?}"
     );
 }
+
+/// A `[[panel]]` has the one plate's per-order limits on its transverse modes (above 8 its
+/// outputs are evaluated from tables): [3, 3] and the zero/first-order limit are accepted,
+/// the nonlinear order (whose outputs are code) refuses 9 and the full order 21, each at
+/// the panel's key with the limit; more than 63 degrees of freedom in all are refused at
+/// `panel`.
+#[test]
+fn panel_mode_limits_are_the_plates_per_order() {
+    use kanegen_codegen::model::limits;
+    let with_modes = |order: &str, counts: &str| {
+        with(
+            &panels_model(&[panel("w", ""), panel("v", "")]),
+            "order = \"first\"",
+            &format!("order = \"{order}\""),
+        )
+        .replacen("transverse = [3, 1]", &format!("transverse = {counts}"), 1)
+    };
+    for (order, counts) in [("first", "[3, 3]"), ("zero", "[6, 5]"), ("full", "[5, 4]")] {
+        let spec = parse_model(FILE, &with_modes(order, counts))
+            .unwrap_or_else(|e| panic!("{order} {counts}: {e:#?}"));
+        assert_eq!(
+            spec.plan().outputs,
+            kanegen_codegen::plan::Outputs::Tables,
+            "{order} {counts}"
+        );
+    }
+    let n = limits::MAX_TRANSVERSE_NONLINEAR;
+    let e = only_error(&with_modes("nonlinear", "[3, 3]"));
+    let text = e.to_string();
+    assert!(
+        e.key.as_deref() == Some("panel.w.modes.transverse")
+            && text.contains("9 transverse modes")
+            && text.contains(&format!("at most {n} at order \"nonlinear\"")),
+        "{text}"
+    );
+    let m = limits::MAX_TRANSVERSE_FULL;
+    let e = only_error(&with_modes("full", "[7, 3]"));
+    let text = e.to_string();
+    assert!(
+        e.key.as_deref() == Some("panel.w.modes.transverse")
+            && text.contains("21 transverse modes")
+            && text.contains(&format!("at most {m} at order \"full\"")),
+        "{text}"
+    );
+    assert!(e.location.is_some(), "{text}");
+    // 60 + 3 modes (a prescribed hub) are accepted, 61 + 3 are not.
+    assert!(parse_model(FILE, &with_modes("first", "[60, 1]")).is_ok());
+    let e = only_error(&with_modes("first", "[61, 1]"));
+    let text = e.to_string();
+    assert!(
+        e.key.as_deref() == Some("panel")
+            && text.contains("64 degrees of freedom")
+            && text.contains("at most 63"),
+        "{text}"
+    );
+}

@@ -487,6 +487,230 @@ impl OutputTables {
     }
 }
 
+/// A point mass on a panel (docs/physics.md §10b): `mass` kg at `position` = [x, y] m of
+/// the undeformed plate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointMass {
+    /// m, kg.
+    pub mass: f64,
+    /// [x_p, y_p], m (0 ≤ x_p ≤ a, 0 ≤ y_p ≤ b).
+    pub position: [f64; 2],
+}
+
+/// What the tables of one panel of a `[[panel]]` model depend on.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PanelGridSpec {
+    /// The panel's plate and modes, with `hub_radius` its own r0, `hub_inertia` 0 (the
+    /// hub is the model's, [`PanelSetTables::hub_inertia`]) and `stiffness` its block of
+    /// the strain stiffness over its own coordinates (U has no terms coupling panels).
+    pub grid: GridSpec,
+    /// The basis of the panel's transverse family.
+    pub family: TransverseFamily,
+    /// The panel's tip mass, if any.
+    pub tip_mass: Option<PointMass>,
+}
+
+/// The exact kinematics of a point mass (x_p, y_p) on a panel, from tables at the point
+/// itself: the mode values there, and a Gauss rule of its own on each of the two lines
+/// the foreshortening integrates along, u1 = s − ½∫₀^{x_p} u3_x² dx along y = y_p and
+/// u2 = r − ½∫₀^{y_p} u3_y² dy along x = x_p (no interpolation of the plate's grid).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointTables {
+    /// m, kg.
+    pub mass: f64,
+    /// [x_p, y_p], m.
+    pub position: [f64; 2],
+    /// φ1 at the point, one per stretch_x coordinate.
+    pub stretch_x: Vec<f64>,
+    /// φ2 at the point, one per stretch_y coordinate.
+    pub stretch_y: Vec<f64>,
+    /// φ3 at the point, one per transverse coordinate.
+    pub transverse: Vec<f64>,
+    /// X_i(ξ_p), one per transverse x-index.
+    pub x_at: Vec<f64>,
+    /// Y_n(η_p), one per transverse y-index.
+    pub y_at: Vec<f64>,
+    /// Weights (m) of the rule on 0 ≤ x ≤ x_p: ∫₀^{x_p} g dx ≈ Σ_k w_k g(x_k).
+    pub line_x_weights: Vec<f64>,
+    /// ∂X_i/∂x at that rule's nodes, `nx × len`, i outer.
+    pub line_x_d: Vec<f64>,
+    /// Weights (m) of the rule on 0 ≤ y ≤ y_p.
+    pub line_y_weights: Vec<f64>,
+    /// ∂Y_n/∂y at that rule's nodes, `ny × len`, n outer.
+    pub line_y_d: Vec<f64>,
+}
+
+impl PointTables {
+    /// The tables of `mass` on a panel of `spec` (transverse basis `family`); the line
+    /// rules are the grid's rules in ξ and in η ([`Axis::resolving`] with `opts`) mapped
+    /// onto [0, ξ_p] and [0, η_p].
+    pub fn build(
+        spec: &GridSpec,
+        family: TransverseFamily,
+        mass: PointMass,
+        opts: GridOptions,
+    ) -> PointTables {
+        let (a, b) = (spec.length, spec.width);
+        let [xp, yp] = mass.position;
+        let (xi, eta) = (xp / a, yp / b);
+        let (fx, fy) = frequencies_for(spec, family);
+        let (tx, ty) = transverse_functions(family);
+        let at = |c: [u32; 2], xf: &dyn Fn(u32) -> Fn1, yf: &dyn Fn(u32) -> Fn1| -> Vec<f64> {
+            if c[0] == 0 || c[1] == 0 {
+                return Vec::new();
+            }
+            (1..=c[0])
+                .flat_map(|i| (1..=c[1]).map(move |n| (i, n)))
+                .map(|(i, n)| eval(xf(i), xi) * eval(yf(n), eta))
+                .collect()
+        };
+        let sine = |i| Fn1::Sine { i, d: 0 };
+        let free_free = |n| Fn1::FreeFree { n, d: 0 };
+        let [nx, ny] = spec.transverse;
+        let present = nx > 0 && ny > 0;
+        let (nx, ny) = if present { (nx, ny) } else { (0, 0) };
+        // A line rule: the grid's rule of that direction on [0, end] (in the
+        // non-dimensional coordinate), weights in m (× `scale`, the side).
+        let line = |omega: f64, end: f64, scale: f64| -> (Vec<f64>, Vec<f64>) {
+            let axis = Axis::resolving(opts.factors * omega, opts);
+            let nodes = axis.nodes.iter().map(|s| s * end).collect();
+            let weights = axis.weights.iter().map(|w| w * end * scale).collect();
+            (nodes, weights)
+        };
+        let (xn, line_x_weights) = line(fx, xi, a);
+        let (yn, line_y_weights) = line(fy, eta, b);
+        let line_x_d = (1..=nx)
+            .flat_map(|i| xn.iter().map(move |&s| eval(tx(i, 1), s) / a))
+            .collect();
+        let line_y_d = (1..=ny)
+            .flat_map(|n| yn.iter().map(move |&s| eval(ty(n, 1), s) / b))
+            .collect();
+        PointTables {
+            mass: mass.mass,
+            position: mass.position,
+            stretch_x: at(spec.stretch_x, &sine, &free_free),
+            stretch_y: at(spec.stretch_y, &sine, &free_free),
+            transverse: at(spec.transverse, &|i| tx(i, 0), &|n| ty(n, 0)),
+            x_at: (1..=nx).map(|i| eval(tx(i, 0), xi)).collect(),
+            y_at: (1..=ny).map(|n| eval(ty(n, 0), eta)).collect(),
+            line_x_weights,
+            line_x_d,
+            line_y_weights,
+            line_y_d,
+        }
+    }
+}
+
+/// The output tables of one panel: its plate's ([`OutputTables`], its own r0, no hub
+/// inertia, its block of the stiffness) and its tip mass's.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PanelTables {
+    /// The plate's tables.
+    pub plate: OutputTables,
+    /// The tip mass's, if any.
+    pub point: Option<PointTables>,
+}
+
+/// The output tables of a `[[panel]]` model: T and H sum the panels' (each with its tip
+/// mass) and the hub's ½ J ω² and J ω; U sums the panels' strain energies. The mount
+/// angles do not enter (docs/physics.md §10b: V·V and (R × V)·a2 are the same in a panel's
+/// components and the hub's).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PanelSetTables {
+    /// The hub's moment of inertia J, kg m².
+    pub hub_inertia: f64,
+    /// The panels, in the model's order (their coordinates follow each other in it).
+    pub panels: Vec<PanelTables>,
+}
+
+impl PanelSetTables {
+    /// The tables of a model of the panels `specs` on a hub of inertia `hub_inertia`, on
+    /// the grid `opts`.
+    pub fn build(hub_inertia: f64, specs: &[PanelGridSpec], opts: GridOptions) -> PanelSetTables {
+        let panels = specs
+            .iter()
+            .map(|p| PanelTables {
+                plate: OutputTables::build_for(&p.grid, p.family, opts),
+                point: p
+                    .tip_mass
+                    .map(|m| PointTables::build(&p.grid, p.family, m, opts)),
+            })
+            .collect();
+        PanelSetTables {
+            hub_inertia,
+            panels,
+        }
+    }
+
+    /// Number of deformation coordinates, every panel's.
+    pub fn deformation_count(&self) -> usize {
+        self.panels
+            .iter()
+            .map(|p| p.plate.deformation_count())
+            .sum()
+    }
+
+    /// Checks every panel's tables (O(panels)).
+    ///
+    /// # Errors
+    /// [`InconsistentTables`] naming the first inconsistent table.
+    pub fn check(&self) -> Result<(), InconsistentTables> {
+        if self.panels.is_empty() {
+            return Err(InconsistentTables("no panels"));
+        }
+        for p in &self.panels {
+            p.plate.check()?;
+            if let Some(pt) = &p.point {
+                let (t, sx, sy) = (&p.plate.transverse, &p.plate.stretch_x, &p.plate.stretch_y);
+                if !(pt.stretch_x.len() == sx.len()
+                    && pt.stretch_y.len() == sy.len()
+                    && pt.transverse.len() == t.len()
+                    && pt.x_at.len() == t.nx
+                    && pt.y_at.len() == t.ny
+                    && pt.line_x_d.len() == t.nx * pt.line_x_weights.len()
+                    && pt.line_y_d.len() == t.ny * pt.line_y_weights.len())
+                {
+                    return Err(InconsistentTables("point mass"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Length of the scratch buffer the runtime's output evaluation uses (the largest
+    /// panel's, with room for a point mass's line contractions).
+    pub fn scratch_len(&self) -> usize {
+        self.panels
+            .iter()
+            .map(|p| {
+                let t = &p.plate.transverse;
+                p.plate.scratch_len().max(2 * (t.nx + t.ny))
+            })
+            .max()
+            .unwrap_or(0)
+    }
+}
+
+/// The output tables of a model whose outputs are evaluated by quadrature: one plate
+/// (the `[plate]` form) or several panels.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ModelTables {
+    /// A `[plate]` model (boxed: its tables are the larger struct).
+    Plate(Box<OutputTables>),
+    /// A `[[panel]]` model.
+    Panels(PanelSetTables),
+}
+
+impl ModelTables {
+    /// Number of deformation coordinates.
+    pub fn deformation_count(&self) -> usize {
+        match self {
+            ModelTables::Plate(t) => t.deformation_count(),
+            ModelTables::Panels(t) => t.deformation_count(),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

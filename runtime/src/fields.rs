@@ -26,7 +26,8 @@ use std::cell::RefCell;
 use crate::model::Outputs;
 
 pub use kanegen_core::grid::{
-    Axis, Family, GridOptions, GridSpec, MAX_PER_PANEL, OutputTables, Values,
+    Axis, Family, GridOptions, GridSpec, MAX_PER_PANEL, ModelTables, OutputTables, PanelGridSpec,
+    PanelSetTables, PanelTables, PointMass, PointTables, Values,
 };
 
 /// The output tables of `spec` on the default grid: what the generator would have
@@ -98,6 +99,223 @@ pub fn outputs_with_scratch(
     if scratch.len() < need {
         scratch.resize(need, 0.0);
     }
+    let (t_sum, h_sum) = kinetic_sums(tables, scratch, omega, q_def, u_def);
+    let (a, b) = (tables.length, tables.width);
+    let mass_scale = tables.areal_density * a * b;
+    let j_hub = tables.hub_inertia;
+
+    let strain = strain_energy(tables, q_def);
+    let tip = tip_deflection(tables, q_def);
+
+    Outputs {
+        omega,
+        theta,
+        tip,
+        energy: 0.5 * j_hub * omega * omega + 0.5 * mass_scale * t_sum + strain,
+        momentum: j_hub * omega + mass_scale * h_sum,
+    }
+}
+
+/// The outputs of a `[[panel]]` model (docs/physics.md §10b) at one state: T and H sum
+/// every panel's quadrature and its tip mass's point term, and the hub's ½ J ω² and J ω;
+/// U sums the panels' strain energies; the tip is the first panel's. Allocation-free
+/// after the first call on a thread, as [`outputs`].
+///
+/// `q_def`, `u_def`: every panel's deformation coordinates and speeds, panel after panel
+/// in the model's order.
+///
+/// # Panics
+/// If `q_def` or `u_def` does not have [`PanelSetTables::deformation_count`] entries, or
+/// the tables are inconsistent ([`PanelSetTables::check`]).
+pub fn panel_outputs(
+    tables: &PanelSetTables,
+    omega: f64,
+    theta: f64,
+    q_def: &[f64],
+    u_def: &[f64],
+) -> Outputs {
+    thread_local! {
+        static SCRATCH: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+    }
+    SCRATCH.with(|s| match s.try_borrow_mut() {
+        Ok(mut buf) => panel_outputs_with_scratch(tables, &mut buf, omega, theta, q_def, u_def),
+        Err(_) => panel_outputs_with_scratch(tables, &mut Vec::new(), omega, theta, q_def, u_def),
+    })
+}
+
+/// [`panel_outputs`] with a caller-owned scratch buffer (grown to
+/// [`PanelSetTables::scratch_len`] when shorter; never shrunk).
+///
+/// # Panics
+/// As [`panel_outputs`].
+pub fn panel_outputs_with_scratch(
+    tables: &PanelSetTables,
+    scratch: &mut Vec<f64>,
+    omega: f64,
+    theta: f64,
+    q_def: &[f64],
+    u_def: &[f64],
+) -> Outputs {
+    if let Err(e) = tables.check() {
+        panic!("{e}");
+    }
+    let nd = tables.deformation_count();
+    assert_eq!(
+        q_def.len(),
+        nd,
+        "q_def: expected {nd} deformation coordinates"
+    );
+    assert_eq!(u_def.len(), nd, "u_def: expected {nd} deformation speeds");
+    let need = tables.scratch_len();
+    if scratch.len() < need {
+        scratch.resize(need, 0.0);
+    }
+    let j_hub = tables.hub_inertia;
+    let mut kinetic = 0.5 * j_hub * omega * omega;
+    let mut momentum = j_hub * omega;
+    let mut strain = 0.0;
+    let mut tip = 0.0;
+    let mut start = 0;
+    for (k, panel) in tables.panels.iter().enumerate() {
+        let plate = &panel.plate;
+        let range = start..start + plate.deformation_count();
+        start = range.end;
+        let (q, u) = (&q_def[range.clone()], &u_def[range]);
+        let (t_sum, h_sum) = kinetic_sums(plate, scratch, omega, q, u);
+        let mass_scale = plate.areal_density * plate.length * plate.width;
+        kinetic += 0.5 * mass_scale * t_sum;
+        momentum += mass_scale * h_sum;
+        if let Some(point) = &panel.point {
+            let (t, h) = point_terms(plate, point, scratch, omega, q, u);
+            kinetic += t;
+            momentum += h;
+        }
+        strain += strain_energy(plate, q);
+        if k == 0 {
+            tip = tip_deflection(plate, q);
+        }
+    }
+    Outputs {
+        omega,
+        theta,
+        tip,
+        energy: kinetic + strain,
+        momentum,
+    }
+}
+
+/// The outputs of a model from its tables, a `[plate]`'s ([`outputs`]) or a `[[panel]]`
+/// model's ([`panel_outputs`]).
+///
+/// # Panics
+/// As those.
+pub fn model_outputs(
+    tables: &ModelTables,
+    omega: f64,
+    theta: f64,
+    q_def: &[f64],
+    u_def: &[f64],
+) -> Outputs {
+    match tables {
+        ModelTables::Plate(t) => outputs(t, omega, theta, q_def, u_def),
+        ModelTables::Panels(t) => panel_outputs(t, omega, theta, q_def, u_def),
+    }
+}
+
+/// The output tables of a `[[panel]]` model on the default grid, built from the few
+/// numbers of its panels (what its generated code does once, on first use).
+pub fn build_panel_tables(hub_inertia: f64, panels: &[PanelGridSpec]) -> PanelSetTables {
+    PanelSetTables::build(hub_inertia, panels, GridOptions::default())
+}
+
+/// ½ m V·V and m (R3 V1 − R1 V3) of a point mass at (x_p, y_p) with the exact kinematics
+/// the plate's quadrature uses there: R = (r0 + x_p + s − ½∫₀^{x_p} u3_x² dx, ·, u3),
+/// Ṙ1 = ṡ − ∫₀^{x_p} u3_x u̇3_x dx along y = y_p, Ṙ2 = ṙ − ∫₀^{y_p} u3_y u̇3_y dy along
+/// x = x_p, the line integrals by the point's own Gauss rules; `scratch` holds at least
+/// 2 (nx + ny) values.
+fn point_terms(
+    plate: &OutputTables,
+    point: &PointTables,
+    scratch: &mut [f64],
+    omega: f64,
+    q: &[f64],
+    u: &[f64],
+) -> (f64, f64) {
+    let (nsx, nsy) = (plate.stretch_x.len(), plate.stretch_y.len());
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let s = dot(&point.stretch_x, &q[..nsx]);
+    let sd = dot(&point.stretch_x, &u[..nsx]);
+    let rd = dot(&point.stretch_y, &u[nsx..nsx + nsy]);
+    let (qt, ut) = (&q[nsx + nsy..], &u[nsx + nsy..]);
+    let (w, wd) = (dot(&point.transverse, qt), dot(&point.transverse, ut));
+    let (mut fx, mut fxd, mut fyd) = (0.0, 0.0, 0.0);
+    let t = &plate.transverse;
+    if !t.is_empty() {
+        let (nx, ny) = (t.nx, t.ny);
+        let (zx, rest) = scratch.split_at_mut(nx);
+        let (zxd, rest) = rest.split_at_mut(nx);
+        let (zy, rest) = rest.split_at_mut(ny);
+        let zyd = &mut rest[..ny];
+        // Along y = y_p: u3_x = Σ_i X_i'(x)/a Σ_n Y_n(η_p) q_in; along x = x_p:
+        // u3_y = Σ_n Y_n'(y)/b Σ_i X_i(ξ_p) q_in.
+        zy.fill(0.0);
+        zyd.fill(0.0);
+        for i in 0..nx {
+            let (mut a, mut ad) = (0.0, 0.0);
+            for n in 0..ny {
+                let k = i * ny + n;
+                a += point.y_at[n] * qt[k];
+                ad += point.y_at[n] * ut[k];
+                zy[n] += point.x_at[i] * qt[k];
+                zyd[n] += point.x_at[i] * ut[k];
+            }
+            zx[i] = a;
+            zxd[i] = ad;
+        }
+        let lx = point.line_x_weights.len();
+        for (k, wk) in point.line_x_weights.iter().enumerate() {
+            let (mut g, mut gd) = (0.0, 0.0);
+            for i in 0..nx {
+                let d = point.line_x_d[i * lx + k];
+                g += d * zx[i];
+                gd += d * zxd[i];
+            }
+            fx += wk * g * g;
+            fxd += wk * g * gd;
+        }
+        let ly = point.line_y_weights.len();
+        for (k, wk) in point.line_y_weights.iter().enumerate() {
+            let (mut g, mut gd) = (0.0, 0.0);
+            for n in 0..ny {
+                let d = point.line_y_d[n * ly + k];
+                g += d * zy[n];
+                gd += d * zyd[n];
+            }
+            fyd += wk * g * gd;
+        }
+    }
+    let r1 = plate.hub_radius + point.position[0] + s - 0.5 * fx;
+    let r1d = sd - fxd;
+    let r2d = rd - fyd;
+    let v1 = r1d + omega * w;
+    let v3 = wd - omega * r1;
+    let m = point.mass;
+    (
+        0.5 * m * (v1 * v1 + r2d * r2d + v3 * v3),
+        m * (w * v1 - r1 * v3),
+    )
+}
+
+/// ∫∫ V·V dA and ∫∫ (R3 V1 − R1 V3) dA over the plate of `tables`, each divided by a b
+/// (steps 1–3 of the module's summary); `scratch` holds at least
+/// [`OutputTables::scratch_len`] values.
+fn kinetic_sums(
+    tables: &OutputTables,
+    scratch: &mut [f64],
+    omega: f64,
+    q_def: &[f64],
+    u_def: &[f64],
+) -> (f64, f64) {
     let (px, py) = (tables.x.len(), tables.y.len());
     let p = px * py;
     let (nsx, nsy) = (tables.stretch_x.len(), tables.stretch_y.len());
@@ -190,24 +408,24 @@ pub fn outputs_with_scratch(
         t_sum += tables.y.weights[j] * t_row;
         h_sum += tables.y.weights[j] * h_row;
     }
-    let mass_scale = tables.areal_density * a * b;
-    let j_hub = tables.hub_inertia;
+    (t_sum, h_sum)
+}
 
+/// U = ½ qᵀ K q from the strain stiffness of `tables`.
+fn strain_energy(tables: &OutputTables, q_def: &[f64]) -> f64 {
     let mut strain = 0.0;
     for &(r, c, k) in tables.stiffness.iter() {
         let (r, c) = (r as usize, c as usize);
         let f = if r == c { 0.5 } else { 1.0 };
         strain += f * k * q_def[r] * q_def[c];
     }
-    let tip = tables.tip.iter().zip(qtr).map(|(c, q)| c * q).sum();
+    strain
+}
 
-    Outputs {
-        omega,
-        theta,
-        tip,
-        energy: 0.5 * j_hub * omega * omega + 0.5 * mass_scale * t_sum + strain,
-        momentum: j_hub * omega + mass_scale * h_sum,
-    }
+/// u3(a, b/2) of the plate of `tables`.
+fn tip_deflection(tables: &OutputTables, q_def: &[f64]) -> f64 {
+    let qtr = &q_def[q_def.len() - tables.transverse.len()..];
+    tables.tip.iter().zip(qtr).map(|(c, q)| c * q).sum()
 }
 
 /// z[m·py + j] = Σ_n Y_n(η_j) c[m·ny + n].

@@ -13,7 +13,9 @@ use std::collections::BTreeMap;
 use proc_macro2::{Literal, TokenStream};
 use quote::quote;
 
-use kanegen_core::grid::{GridOptions, GridSpec, OutputTables};
+use kanegen_core::grid::{
+    GridOptions, GridSpec, ModelTables, OutputTables, PanelGridSpec, PanelSetTables, PointMass,
+};
 
 use super::expr::Sym;
 use super::kane::EquationsOfMotion;
@@ -69,10 +71,77 @@ pub fn grid_spec(spec: &ModelSpec, stiffness: Vec<(u32, u32, f64)>) -> GridSpec 
     }
 }
 
-/// The tables of a model on the grid `opts`.
+/// The tables of a `[plate]` model on the grid `opts`.
 pub fn output_tables(spec: &ModelSpec, eom: &EquationsOfMotion, opts: GridOptions) -> OutputTables {
     let grid = grid_spec(spec, strain_stiffness(eom));
     OutputTables::build_for(&grid, spec.modes.transverse_family, opts)
+}
+
+/// What each panel's tables depend on (docs/physics.md §10b): its plate, r0, modes, tip
+/// mass and its block of the strain stiffness `stiffness` (renumbered to the panel's own
+/// coordinates), in the model's order. A `[plate]` model is one panel without a tip mass.
+///
+/// # Panics
+/// If the stiffness couples two panels (each panel's strain energy is its own).
+pub fn panel_grid_specs(spec: &ModelSpec, stiffness: &[(u32, u32, f64)]) -> Vec<PanelGridSpec> {
+    let mut start = 0u32;
+    spec.panel_list()
+        .iter()
+        .map(|p| {
+            let len = p.dof() as u32;
+            let range = start..start + len;
+            let block: Vec<(u32, u32, f64)> = stiffness
+                .iter()
+                .filter(|&&(r, _, _)| range.contains(&r))
+                .map(|&(r, c, v)| {
+                    assert!(
+                        range.contains(&c),
+                        "strain stiffness couples panels at ({r}, {c})"
+                    );
+                    (r - start, c - start, v)
+                })
+                .collect();
+            start = range.end;
+            PanelGridSpec {
+                grid: GridSpec {
+                    length: p.plate.length,
+                    width: p.plate.width,
+                    hub_radius: p.radius,
+                    areal_density: p.plate.areal_density,
+                    hub_inertia: 0.0,
+                    stretch_x: p.modes.stretch_x,
+                    stretch_y: p.modes.stretch_y,
+                    transverse: p.modes.transverse,
+                    stiffness: block.into(),
+                },
+                family: p.modes.transverse_family,
+                tip_mass: p.tip_mass.map(|t| PointMass {
+                    mass: t.mass,
+                    position: t.position,
+                }),
+            }
+        })
+        .collect()
+}
+
+/// The tables of a `[[panel]]` model on the grid `opts`.
+pub fn panel_output_tables(
+    spec: &ModelSpec,
+    eom: &EquationsOfMotion,
+    opts: GridOptions,
+) -> PanelSetTables {
+    let panels = panel_grid_specs(spec, &strain_stiffness(eom));
+    PanelSetTables::build(spec.hub.inertia, &panels, opts)
+}
+
+/// The tables of a model whose outputs the plan evaluates by quadrature: a `[plate]`'s
+/// ([`output_tables`]) or a `[[panel]]` model's ([`panel_output_tables`]).
+pub fn model_tables(spec: &ModelSpec, eom: &EquationsOfMotion, opts: GridOptions) -> ModelTables {
+    if spec.panels.is_empty() {
+        ModelTables::Plate(Box::new(output_tables(spec, eom, opts)))
+    } else {
+        ModelTables::Panels(panel_output_tables(spec, eom, opts))
+    }
 }
 
 /// The generated pieces of table-driven outputs.
@@ -100,12 +169,95 @@ fn stiffness_entries(k: &[(u32, u32, f64)]) -> Vec<TokenStream> {
 /// builder the generator uses, so they are the tables the generator would compute), which
 /// keeps them out of the generated file: a [6, 2] model's tables hold 12k values, a [100, 1]
 /// model's 308k.
+///
+/// A `[[panel]]` model emits one [`PanelGridSpec`] per panel and calls
+/// `kanegen_runtime::fields::panel_outputs`.
 pub fn emit_table_outputs(spec: &ModelSpec, eom: &EquationsOfMotion) -> TableOutputTokens {
+    if !spec.panels.is_empty() {
+        let panels = panel_grid_specs(spec, &strain_stiffness(eom));
+        return TableOutputTokens {
+            items: emit_panel_specs(spec.hub.inertia, &panels),
+            method: outputs_method(eom, quote!(kanegen_runtime::fields::panel_outputs)),
+        };
+    }
     let grid = grid_spec(spec, strain_stiffness(eom));
     TableOutputTokens {
         items: emit_grid_spec(&grid, spec.modes.transverse_family),
-        method: outputs_method(eom),
+        method: outputs_method(eom, quote!(kanegen_runtime::fields::outputs)),
     }
+}
+
+/// `OUTPUT_TABLES` of a `[[panel]]` model: a `LazyLock` building every panel's tables on
+/// first use from its [`PanelGridSpec`] (its stiffness block one entry of
+/// `OUTPUT_STIFFNESS`).
+fn emit_panel_specs(hub_inertia: f64, panels: &[PanelGridSpec]) -> TokenStream {
+    let np = Literal::usize_unsuffixed(panels.len());
+    let blocks = panels.iter().map(|p| {
+        let entries = stiffness_entries(&p.grid.stiffness);
+        quote!(&[#(#entries),*])
+    });
+    let specs = panels.iter().enumerate().map(|(k, p)| {
+        let g = &p.grid;
+        let k = Literal::usize_unsuffixed(k);
+        let (a, b, r0, rho) = (
+            float(g.length),
+            float(g.width),
+            float(g.hub_radius),
+            float(g.areal_density),
+        );
+        let (sx, sy, tr) = (
+            counts(g.stretch_x),
+            counts(g.stretch_y),
+            counts(g.transverse),
+        );
+        let family = match p.family {
+            kanegen_core::TransverseFamily::Beam => quote!(kanegen_runtime::TransverseFamily::Beam),
+            kanegen_core::TransverseFamily::Polynomial => {
+                quote!(kanegen_runtime::TransverseFamily::Polynomial)
+            }
+        };
+        let tip = match p.tip_mass {
+            None => quote!(None),
+            Some(m) => {
+                let (mass, x, y) = (float(m.mass), float(m.position[0]), float(m.position[1]));
+                quote!(Some(kanegen_runtime::fields::PointMass { mass: #mass, position: [#x, #y] }))
+            }
+        };
+        quote! {
+            kanegen_runtime::fields::PanelGridSpec {
+                grid: kanegen_runtime::fields::GridSpec {
+                    length: #a,
+                    width: #b,
+                    hub_radius: #r0,
+                    areal_density: #rho,
+                    hub_inertia: 0.0,
+                    stretch_x: #sx,
+                    stretch_y: #sy,
+                    transverse: #tr,
+                    stiffness: std::borrow::Cow::Borrowed(OUTPUT_STIFFNESS[#k]),
+                },
+                family: #family,
+                tip_mass: #tip,
+            }
+        }
+    });
+    let j = float(hub_inertia);
+    quote! {
+        /// Each panel's strain stiffness (upper triangle, its own coordinates) for the
+        /// run-time output tables.
+        static OUTPUT_STIFFNESS: [&[(u32, u32, f64)]; #np] = [#(#blocks),*];
+        /// Output tables of every panel, built once on first use.
+        static OUTPUT_TABLES: std::sync::LazyLock<kanegen_runtime::fields::PanelSetTables> =
+            std::sync::LazyLock::new(|| {
+                kanegen_runtime::fields::build_panel_tables(#j, &[#(#specs),*])
+            });
+    }
+}
+
+/// `[x, y]` mode counts as a literal.
+fn counts(c: [u32; 2]) -> TokenStream {
+    let (x, y) = (Literal::u32_suffixed(c[0]), Literal::u32_suffixed(c[1]));
+    quote!([#x, #y])
 }
 
 /// `OUTPUT_TABLES` as a `LazyLock` built on first use from the numbers of `g` (and the
@@ -120,10 +272,6 @@ fn emit_grid_spec(g: &GridSpec, family: kanegen_core::TransverseFamily) -> Token
         float(g.areal_density),
         float(g.hub_inertia),
     );
-    let counts = |c: [u32; 2]| {
-        let (x, y) = (Literal::u32_suffixed(c[0]), Literal::u32_suffixed(c[1]));
-        quote!([#x, #y])
-    };
     let (build, family_arg) = match family {
         kanegen_core::TransverseFamily::Beam => {
             (quote!(kanegen_runtime::fields::build_tables), quote!())
@@ -159,20 +307,21 @@ fn emit_grid_spec(g: &GridSpec, family: kanegen_core::TransverseFamily) -> Token
     }
 }
 
-/// `fn outputs` calling `kanegen_runtime::fields::outputs(&OUTPUT_TABLES, …)`: a free hub's
-/// ω and θ are in the state, a prescribed hub's in the hub state.
-fn outputs_method(eom: &EquationsOfMotion) -> TokenStream {
+/// `fn outputs` calling `evaluate(&OUTPUT_TABLES, …)` (`kanegen_runtime::fields::outputs`
+/// or `panel_outputs`): a free hub's ω and θ are in the state, a prescribed hub's in the
+/// hub state.
+fn outputs_method(eom: &EquationsOfMotion, evaluate: TokenStream) -> TokenStream {
     let n = Literal::usize_unsuffixed(eom.dof);
     if eom.free_hub {
         quote! {
             fn outputs(&self, _hub: kanegen_runtime::HubState, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
-                kanegen_runtime::fields::outputs(&OUTPUT_TABLES, u[0], q[0], &q[1..#n], &u[1..#n])
+                #evaluate(&OUTPUT_TABLES, u[0], q[0], &q[1..#n], &u[1..#n])
             }
         }
     } else {
         quote! {
             fn outputs(&self, hub: kanegen_runtime::HubState, q: &[f64], u: &[f64]) -> kanegen_runtime::Outputs {
-                kanegen_runtime::fields::outputs(&OUTPUT_TABLES, hub.omega, hub.theta, &q[..#n], &u[..#n])
+                #evaluate(&OUTPUT_TABLES, hub.omega, hub.theta, &q[..#n], &u[..#n])
             }
         }
     }
