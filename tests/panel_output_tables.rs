@@ -734,3 +734,120 @@ fn a_free_run_of_wings_above_eight_modes_conserves_energy_and_momentum() {
     assert!(e_max <= 1e-8, "energy drifts by {e_max:e} of its scale");
     assert!(h_max <= 1e-8, "momentum drifts by {h_max:e} of its scale");
 }
+
+/// The compiled `models/wings_many_modes.toml` (two wings of [4, 3], tip masses, first
+/// order): its generated outputs are the tables' (built here by the generator's function,
+/// bit for bit) and the derivation's symbolic outputs (to [`AGREE`]). A free run by its
+/// generated code does not conserve the exact T + U and H (the equations are truncated,
+/// docs/physics.md §5): their residuals are the truncation, at least quadratic in the
+/// deformation (the first order keeps every term of degree 0 and 1), so they fall at least
+/// as the square of the deflection: measured on the file's start (not ω(0)) scaled by 1,
+/// 1/2, 1/4.
+#[test]
+fn the_compiled_wings_outputs_are_the_tables() {
+    use kanegen_runtime::balance::Balance;
+    use kanegen_runtime::integrate::{
+        OutputSpec, Run, Settings, State as Start, by_method, simulate_observing_steps,
+    };
+    use std::ops::ControlFlow;
+    let name = "wings_many_modes";
+    let model = kanegen::find(name).expect("wings_many_modes is compiled");
+    let spec = kanegen_testkit::spec(name);
+    assert_eq!(spec.plan().outputs, Outputs::Tables);
+    let eom = derive(&spec, true);
+    let t = tables::panel_output_tables(&spec, &eom, GridOptions::default());
+    let mut rng = Lcg::new(5);
+    let mut worst = [0.0f64; 3];
+    for _ in 0..10 {
+        let st = random_state(&spec, &mut rng);
+        let q: Vec<f64> = std::iter::once(st.theta)
+            .chain(st.q.iter().copied())
+            .collect();
+        let u: Vec<f64> = std::iter::once(st.omega)
+            .chain(st.u.iter().copied())
+            .collect();
+        let o = model.outputs(model.info().hub_at(0.0), &q, &u);
+        let v = table(&t, &st);
+        assert_eq!([o.tip, o.energy, o.momentum], v, "generated vs tables");
+        let s = symbolic(&eom, &st);
+        let e = [
+            rel(s[0], v[0], tip_scale(&t, &st)),
+            rel(s[1], v[1], 0.0),
+            rel(s[2], v[2], 0.0),
+        ];
+        for k in 0..3 {
+            worst[k] = worst[k].max(e[k]);
+        }
+        assert!(e.iter().all(|&e| e <= AGREE), "{e:?}");
+    }
+    println!(
+        "{name}: generated outputs = tables bit for bit; vs symbolic measured tip {:.1e} \
+         energy {:.1e} momentum {:.1e} (asserted <= {AGREE:.0e})",
+        worst[0], worst[1], worst[2]
+    );
+    let info = model.info();
+    let settings = Settings {
+        rtol: 1e-11,
+        atol: 1e-12,
+        ..Settings::from_defaults(&info.simulation)
+    };
+    let residuals = |scale: f64| {
+        let q0: Vec<f64> = info
+            .initial_q
+            .iter()
+            .enumerate()
+            .map(|(k, &v)| if k == 0 { v } else { scale * v })
+            .collect();
+        let u0: Vec<f64> = info
+            .initial_u
+            .iter()
+            .enumerate()
+            .map(|(k, &v)| if k == 0 { v } else { scale * v })
+            .collect();
+        let mut integ = by_method(kanegen_runtime::Method::Dop853, &settings).unwrap();
+        let mut b = Balance::new(model, vec![0.0; info.dof() * info.dof()], 0.0, &q0, &u0);
+        simulate_observing_steps(
+            model,
+            integ.as_mut(),
+            &Run {
+                start: Some(Start {
+                    t: 0.0,
+                    q: q0.clone(),
+                    u: u0.clone(),
+                }),
+                ..Run::new(1.0, OutputSpec::Steps)
+            },
+            &mut |_, _, _| ControlFlow::Continue(()),
+            &mut |model, i| b.step(model, i),
+            None,
+        )
+        .unwrap();
+        let s = b.summary();
+        (s.energy_max, s.momentum_max)
+    };
+    let r: Vec<(f64, f64)> = [1.0, 0.5, 0.25].into_iter().map(residuals).collect();
+    let rates: Vec<(f64, f64)> = r
+        .windows(2)
+        .map(|w| ((w[0].0 / w[1].0).log2(), (w[0].1 / w[1].1).log2()))
+        .collect();
+    println!(
+        "{name}: free run 1 s, dop853 rtol 1e-11, start scaled by 1, 1/2, 1/4: max |E - E0| \
+         {:.2e}, {:.2e}, {:.2e} J, max |H - H0| {:.2e}, {:.2e}, {:.2e} N m s; measured \
+         exponents E {:.2}, {:.2}, H {:.2}, {:.2} (asserted >= 1.8)",
+        r[0].0,
+        r[1].0,
+        r[2].0,
+        r[0].1,
+        r[1].1,
+        r[2].1,
+        rates[0].0,
+        rates[1].0,
+        rates[0].1,
+        rates[1].1
+    );
+    assert!(
+        rates.iter().all(|&(e, h)| e >= 1.8 && h >= 1.8),
+        "the residuals must be the truncation's, at least quadratic in the deflection: \
+         {rates:?}"
+    );
+}
