@@ -39,6 +39,50 @@ fn largest(order: &str) -> String {
     )
 }
 
+/// The largest accepted `[[panel]]` model of an order (docs/physics.md §10b): 63 degrees
+/// of freedom on a free hub (the most a panel model has), each panel at its order's
+/// transverse limit where the total allows it. Full order: three wings of [5, 4] (the
+/// order's 20 each) with tip masses and stretch_x [2, 1] on the first — measured the
+/// costliest beside [4, 5] and [2, 10] wings; zero and first order: one wing of [62, 1]
+/// (beside [8, 7] with stretch_x [6, 1], and three [5, 4] wings: all under 2 s).
+fn largest_panels(order: &str) -> String {
+    let wing = |k: usize, transverse: &str, stretch: &str| {
+        format!(
+            "[[panel]]\nname = \"w{k}\"\nmount_angle = {}\nlength = 4.0\nwidth = 1.5\n\
+             thickness = 0.003\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.3\n\
+             areal_density = 8.1\n[panel.modes]\ntransverse = {transverse}\n{stretch}\
+             [panel.tip_mass]\nmass = 2.0\n",
+            0.7 * k as f64
+        )
+    };
+    let panels = if order == "full" {
+        let t = limits::MAX_TRANSVERSE_FULL;
+        assert_eq!(t, 20, "restate the largest full-order panel model");
+        (0..3)
+            .map(|k| {
+                wing(
+                    k,
+                    "[5, 4]",
+                    if k == 0 { "stretch_x = [2, 1]\n" } else { "" },
+                )
+            })
+            .collect::<String>()
+    } else {
+        wing(0, "[62, 1]", "")
+    };
+    format!(
+        "order = \"{order}\"\n[hub]\nmotion = \"free\"\ninertia = 500.0\nradius = 1.0\n{panels}"
+    )
+}
+
+/// The model text of a case: an order (`largest`) or `panels-<order>` (`largest_panels`).
+fn case_text(case: &str) -> String {
+    match case.strip_prefix("panels-") {
+        Some(order) => largest_panels(order),
+        None => largest(case),
+    }
+}
+
 fn peak_kib() -> Option<u64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
     let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
@@ -48,8 +92,8 @@ fn peak_kib() -> Option<u64> {
 #[test]
 #[ignore = "minutes: run by .ci/run in release"]
 fn largest_accepted_model_generates_within_limits() {
-    if let Ok(order) = std::env::var("KANEGEN_LIMITS_CASE") {
-        let text = largest(&order);
+    if let Ok(case) = std::env::var("KANEGEN_LIMITS_CASE") {
+        let text = case_text(&case);
         let start = Instant::now();
         let g = kanegen_codegen::generate("models/largest.toml", &text)
             .unwrap_or_else(|e| panic!("the largest accepted model must generate: {e}"));
@@ -61,12 +105,21 @@ fn largest_accepted_model_generates_within_limits() {
         );
         return;
     }
-    for order in ["zero", "first", "full", "nonlinear"] {
-        let text = largest(order);
-        assert!(
-            kanegen_codegen::model::parse_model("models/largest.toml", &text).is_ok(),
-            "{order}: the largest model must be accepted"
-        );
+    for order in [
+        "zero",
+        "first",
+        "full",
+        "nonlinear",
+        "panels-zero",
+        "panels-first",
+        "panels-full",
+    ] {
+        let text = case_text(order);
+        let spec = kanegen_codegen::model::parse_model("models/largest.toml", &text)
+            .unwrap_or_else(|e| panic!("{order}: the largest model must be accepted: {e:#?}"));
+        if order.starts_with("panels-") {
+            assert_eq!(spec.shape().dof, 63, "{order}: the most a panel model has");
+        }
         let out = std::process::Command::new(std::env::current_exe().unwrap())
             .args([
                 "--exact",
@@ -97,7 +150,7 @@ fn largest_accepted_model_generates_within_limits() {
             .collect::<Vec<_>>()
             .join(", ");
         println!(
-            "largest accepted {order}-order model ({modes}): generated in {secs:.1} s, \
+            "largest accepted model, case {order} ({modes}): generated in {secs:.1} s, \
              peak memory {peak_mib:.0} MiB, {} lines",
             result[2]
         );
