@@ -18,6 +18,11 @@
 //!    and U = ½ qᵀ K q from the strain stiffness K (exact: the derivation's own quadratic
 //!    form).
 //!
+//! A `[[panel]]` model ([`PanelSetTables`], [`panel_outputs`]) sums these over its panels,
+//! each with its own tables, adds each tip mass's ½ m V·V and m (R3 V1 − R1 V3) with the
+//! same exact kinematics at its point (its line integrals by Gauss rules of their own,
+//! [`PointTables`]) and the hub's ½ J ω² and J ω (docs/physics.md §10b).
+//!
 //! The hot path does not allocate: [`outputs`] keeps its scratch in a thread-local buffer
 //! that grows once; [`outputs_with_scratch`] takes the buffer from the caller.
 

@@ -6,7 +6,9 @@
 //! N transverse modes; above a size threshold a model emits these tables instead
 //! ([`emit_table_outputs`]) and its outputs cost O(P·(nx + p)) per call (P points, nx
 //! transverse x-indices, p points per panel). The grid and why it is sized as it is are
-//! documented in [`kanegen_core::grid`].
+//! documented in [`kanegen_core::grid`]. A `[[panel]]` model emits one
+//! [`PanelGridSpec`] per panel ([`panel_grid_specs`]) and evaluates them with
+//! `kanegen_runtime::fields::panel_outputs` (docs/physics.md §10b).
 
 use std::collections::BTreeMap;
 
