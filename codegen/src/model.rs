@@ -1741,7 +1741,9 @@ fn validate_panels(
     if ok && dof > most {
         let msg = format!(
             "{dof} degrees of freedom in total; a model with [[panel]] tables has at most \
-             {most} (larger ones are table-driven, which takes one [plate])"
+             {most} (from {} a prescribed zero- or first-order model takes table-driven \
+             equations, which are those of one [plate])",
+            most + 1
         );
         cx.push(Some(&span), Some("panel".to_owned()), msg);
         ok = false;
