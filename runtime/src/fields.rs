@@ -65,14 +65,20 @@ pub fn outputs(
     q_def: &[f64],
     u_def: &[f64],
 ) -> Outputs {
+    with_thread_scratch(|buf| outputs_with_scratch(tables, buf, omega, theta, q_def, u_def))
+}
+
+/// `f` with this thread's scratch buffer (grown by the callee once, then reused: the hot
+/// path does not allocate).
+fn with_thread_scratch<R>(f: impl FnOnce(&mut Vec<f64>) -> R) -> R {
     thread_local! {
         static SCRATCH: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
     }
     SCRATCH.with(|s| match s.try_borrow_mut() {
-        Ok(mut buf) => outputs_with_scratch(tables, &mut buf, omega, theta, q_def, u_def),
+        Ok(mut buf) => f(&mut buf),
         // Re-entered on the same thread (cannot happen through this module): use a
         // buffer of its own rather than fail.
-        Err(_) => outputs_with_scratch(tables, &mut Vec::new(), omega, theta, q_def, u_def),
+        Err(_) => f(&mut Vec::new()),
     })
 }
 
@@ -139,13 +145,7 @@ pub fn panel_outputs(
     q_def: &[f64],
     u_def: &[f64],
 ) -> Outputs {
-    thread_local! {
-        static SCRATCH: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
-    }
-    SCRATCH.with(|s| match s.try_borrow_mut() {
-        Ok(mut buf) => panel_outputs_with_scratch(tables, &mut buf, omega, theta, q_def, u_def),
-        Err(_) => panel_outputs_with_scratch(tables, &mut Vec::new(), omega, theta, q_def, u_def),
-    })
+    with_thread_scratch(|buf| panel_outputs_with_scratch(tables, buf, omega, theta, q_def, u_def))
 }
 
 /// [`panel_outputs`] with a caller-owned scratch buffer (grown to
