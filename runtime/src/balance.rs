@@ -70,7 +70,7 @@
 
 use crate::integrate::Integrator;
 use crate::model::{forcing_du, outputs_and_torque_at, torque_and_rate_at};
-use crate::{HubState, Model, Motion, Outputs};
+use crate::{HubState, LANES, Lanes, Model, Motion, Outputs};
 
 /// Running work–energy and momentum balances of one run (see the module documentation).
 #[derive(Clone, Debug)]
@@ -411,8 +411,19 @@ impl Balance {
             let s = &nodes.states[k * (2 * n + 2)..(k + 1) * (2 * n + 2)];
             (s[0], s[1], &s[2..2 + n], &s[2 + n..])
         };
+        // The interior nodes and the end in one pass of the model's row lanes when they fit
+        // (radau9's three interior nodes and its end are four states): each lane is bit for
+        // bit the one-state evaluation (`tests/lanes_rows.rs`), so the sums are those of
+        // `step` (`tests/threaded_rows.rs`).
+        let lanes = self.lane_values(model, nodes);
         let (_, _, q_end, u_end) = state(nodes.interior);
-        let (out, end) = self.integrand(model, b, q_end, u_end);
+        let (out, end) = match &lanes {
+            Some(v) => {
+                let (out, tau) = v[nodes.interior];
+                (out, (tau, tau * out.omega, self.dissipation(u_end)))
+            }
+            None => self.integrand(model, b, q_end, u_end),
+        };
         let last = self.last.filter(|n| n.key == key);
         if h > 0.0 {
             let start = match last {
@@ -427,7 +438,10 @@ impl Balance {
             accumulate(&mut sums, nodes.w_end * h, start);
             for k in 0..nodes.interior {
                 let (t, w, q, u) = state(k);
-                let (tau, omega) = torque_and_rate_at(model, model.info().hub_at(t), q, u);
+                let (tau, omega) = match &lanes {
+                    Some(v) => (v[k].1, v[k].0.omega),
+                    None => torque_and_rate_at(model, model.info().hub_at(t), q, u),
+                };
                 accumulate(&mut sums, w * h, (tau, tau * omega, self.dissipation(u)));
             }
             accumulate(&mut sums, nodes.w_end * h, end);
@@ -439,6 +453,34 @@ impl Balance {
             });
         }
         self.finish_step(key, b, end, out);
+    }
+
+    /// Outputs and torque at the step's interior nodes and its end (states 0..=interior of
+    /// `nodes`), from one pass of the model's row lanes; `None` when the model has none or
+    /// the nodes do not fit in [`LANES`] (they are then evaluated one by one).
+    fn lane_values(&self, model: &dyn Model, nodes: &StepNodes) -> Option<[(Outputs, f64); LANES]> {
+        let rows = model.capabilities().row_lanes?;
+        let count = nodes.interior + 1;
+        if count > LANES || model.info().motion == Motion::Free {
+            return None;
+        }
+        let n = self.n;
+        let width = 2 * n + 2;
+        // Unused lanes repeat the end node (evaluated, not read).
+        let at = |l: usize| &nodes.states[l.min(count - 1) * width..][..width];
+        let hub: [HubState; LANES] = std::array::from_fn(|l| model.info().hub_at(at(l)[0]));
+        let mut q = vec![Lanes::ZERO; n];
+        let mut u = vec![Lanes::ZERO; n];
+        for l in 0..LANES {
+            let s = at(l);
+            for j in 0..n {
+                q[j].0[l] = s[2 + j];
+                u[j].0[l] = s[2 + n + j];
+            }
+        }
+        let mut out = [(Outputs::default(), 0.0); LANES];
+        rows.rows(&hub, &q, &u, &mut out);
+        Some(out)
     }
 
     /// Add the step the integrator has just taken (from the time of the previous call, or
