@@ -199,19 +199,8 @@ fn emit_panel_specs(hub_inertia: f64, panels: &[PanelGridSpec]) -> TokenStream {
         quote!(&[#(#entries),*])
     });
     let specs = panels.iter().enumerate().map(|(k, p)| {
-        let g = &p.grid;
         let k = Literal::usize_unsuffixed(k);
-        let (a, b, r0, rho) = (
-            float(g.length),
-            float(g.width),
-            float(g.hub_radius),
-            float(g.areal_density),
-        );
-        let (sx, sy, tr) = (
-            counts(g.stretch_x),
-            counts(g.stretch_y),
-            counts(g.transverse),
-        );
+        let grid = grid_spec_tokens(&p.grid, quote!(OUTPUT_STIFFNESS[#k]));
         let family = match p.family {
             kanegen_core::TransverseFamily::Beam => quote!(kanegen_runtime::TransverseFamily::Beam),
             kanegen_core::TransverseFamily::Polynomial => {
@@ -227,17 +216,7 @@ fn emit_panel_specs(hub_inertia: f64, panels: &[PanelGridSpec]) -> TokenStream {
         };
         quote! {
             kanegen_runtime::fields::PanelGridSpec {
-                grid: kanegen_runtime::fields::GridSpec {
-                    length: #a,
-                    width: #b,
-                    hub_radius: #r0,
-                    areal_density: #rho,
-                    hub_inertia: 0.0,
-                    stretch_x: #sx,
-                    stretch_y: #sy,
-                    transverse: #tr,
-                    stiffness: std::borrow::Cow::Borrowed(OUTPUT_STIFFNESS[#k]),
-                },
+                grid: #grid,
                 family: #family,
                 tip_mass: #tip,
             }
@@ -256,6 +235,36 @@ fn emit_panel_specs(hub_inertia: f64, panels: &[PanelGridSpec]) -> TokenStream {
     }
 }
 
+/// The `kanegen_runtime::fields::GridSpec` literal of `g`, its stiffness borrowed from the
+/// static `stiffness` (a `[plate]`'s whole table or a panel's block).
+fn grid_spec_tokens(g: &GridSpec, stiffness: TokenStream) -> TokenStream {
+    let (a, b, r0, rho, j) = (
+        float(g.length),
+        float(g.width),
+        float(g.hub_radius),
+        float(g.areal_density),
+        float(g.hub_inertia),
+    );
+    let (sx, sy, tr) = (
+        counts(g.stretch_x),
+        counts(g.stretch_y),
+        counts(g.transverse),
+    );
+    quote! {
+        kanegen_runtime::fields::GridSpec {
+            length: #a,
+            width: #b,
+            hub_radius: #r0,
+            areal_density: #rho,
+            hub_inertia: #j,
+            stretch_x: #sx,
+            stretch_y: #sy,
+            transverse: #tr,
+            stiffness: std::borrow::Cow::Borrowed(#stiffness),
+        }
+    }
+}
+
 /// `[x, y]` mode counts as a literal.
 fn counts(c: [u32; 2]) -> TokenStream {
     let (x, y) = (Literal::u32_suffixed(c[0]), Literal::u32_suffixed(c[1]));
@@ -267,13 +276,7 @@ fn counts(c: [u32; 2]) -> TokenStream {
 fn emit_grid_spec(g: &GridSpec, family: kanegen_core::TransverseFamily) -> TokenStream {
     let len = Literal::usize_unsuffixed(g.stiffness.len());
     let entries = stiffness_entries(&g.stiffness);
-    let (a, b, r0, rho, j) = (
-        float(g.length),
-        float(g.width),
-        float(g.hub_radius),
-        float(g.areal_density),
-        float(g.hub_inertia),
-    );
+    let grid = grid_spec_tokens(g, quote!(&OUTPUT_STIFFNESS));
     let (build, family_arg) = match family {
         kanegen_core::TransverseFamily::Beam => {
             (quote!(kanegen_runtime::fields::build_tables), quote!())
@@ -283,28 +286,13 @@ fn emit_grid_spec(g: &GridSpec, family: kanegen_core::TransverseFamily) -> Token
             quote!(, kanegen_runtime::TransverseFamily::Polynomial),
         ),
     };
-    let (sx, sy, tr) = (
-        counts(g.stretch_x),
-        counts(g.stretch_y),
-        counts(g.transverse),
-    );
     quote! {
         /// Strain stiffness (upper triangle) for the run-time output tables.
         static OUTPUT_STIFFNESS: [(u32, u32, f64); #len] = [#(#entries),*];
         /// Output tables, built once on first use.
         static OUTPUT_TABLES: std::sync::LazyLock<kanegen_runtime::fields::OutputTables> =
             std::sync::LazyLock::new(|| {
-                #build(&kanegen_runtime::fields::GridSpec {
-                    length: #a,
-                    width: #b,
-                    hub_radius: #r0,
-                    areal_density: #rho,
-                    hub_inertia: #j,
-                    stretch_x: #sx,
-                    stretch_y: #sy,
-                    transverse: #tr,
-                    stiffness: std::borrow::Cow::Borrowed(&OUTPUT_STIFFNESS),
-                } #family_arg)
+                #build(&#grid #family_arg)
             });
     }
 }
