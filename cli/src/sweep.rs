@@ -234,29 +234,31 @@ impl Row {
 pub fn panel_names<'m>(
     models: impl IntoIterator<Item = &'m dyn kanegen_runtime::Model>,
 ) -> Vec<String> {
-    let mut names: Vec<String> = Vec::new();
-    for m in models {
-        for p in m.info().panels {
-            if !names.iter().any(|n| n == p.name) {
-                names.push(p.name.to_owned());
-            }
-        }
-    }
-    names
+    first_appearance(
+        models
+            .into_iter()
+            .flat_map(|m| m.info().panels.iter().map(|p| p.name)),
+    )
 }
 
 /// The panel names of the rows, in order of first appearance (as [`panel_names`] gives
 /// them for the models that produced the rows).
 pub fn row_panel_names(rows: &[Row]) -> Vec<String> {
-    let mut names: Vec<String> = Vec::new();
-    for r in rows {
-        for p in &r.panels {
-            if !names.contains(&p.name) {
-                names.push(p.name.clone());
-            }
+    first_appearance(
+        rows.iter()
+            .flat_map(|r| r.panels.iter().map(|p| p.name.as_str())),
+    )
+}
+
+/// Each name once, in the order it first appears.
+fn first_appearance<'a>(names: impl IntoIterator<Item = &'a str>) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for n in names {
+        if !out.iter().any(|o| o == n) {
+            out.push(n.to_owned());
         }
     }
-    names
+    out
 }
 
 /// What a point's row needs from its run, taken row by row as the run streams (memory
