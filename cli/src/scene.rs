@@ -121,6 +121,9 @@ pub enum KeyKind {
     Runtime,
     /// Folded into the generated code: refused.
     Folded,
+    /// A key that decides the form of the equations (a panel's mount angle, tip mass,
+    /// mode counts): refused.
+    Structural,
     /// Not a key that can be set.
     Unknown,
 }
@@ -131,7 +134,8 @@ pub enum KeyKind {
 /// `damping.*`) takes that table's kind, so that the re-validation names the typo.
 pub fn key_kind(key: &str) -> KeyKind {
     // `panel.<name>.initial.<key>`: a panel's initial deformation is an input as
-    // `initial.<key>` is; its other keys are folded (docs/physics.md §10b).
+    // `initial.<key>` is; its plate's keys and radius are run-time parameters when listed
+    // (docs/physics.md §10b, §12), folded otherwise; the rest are structural.
     if let Some(rest) = key.strip_prefix("panel.") {
         return match rest.split_once('.') {
             Some((_, k))
@@ -139,7 +143,8 @@ pub fn key_kind(key: &str) -> KeyKind {
             {
                 key_kind(k)
             }
-            Some(_) => KeyKind::Folded,
+            Some(_) if Parameter::parse_runtime_key(key).is_some() => KeyKind::Folded,
+            Some(_) => KeyKind::Structural,
             None => KeyKind::Unknown,
         };
     }
@@ -171,9 +176,21 @@ pub fn set_help() -> String {
          (repeatable; validated like the model file; VALUE is a TOML value).\n\n\
          Inputs, settable per run in the models they apply to: {}.\n\n\
          Run-time parameters, settable when the model lists them under `[parameters] \
-         runtime` (else folded into the generated code): {}.",
+         runtime` (else folded into the generated code): {}; of a model of [[panel]] tables \
+         {} and each panel's panel.<name>.<key> of {}.",
         inputs.join(", "),
-        Parameter::NAMES.join(", ")
+        Parameter::NAMES.join(", "),
+        Parameter::ALL
+            .iter()
+            .filter(|p| !p.is_per_panel())
+            .map(|p| p.as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
+        Parameter::PANEL
+            .iter()
+            .map(|p| p.panel_key())
+            .collect::<Vec<_>>()
+            .join(", ")
     )
 }
 
@@ -290,20 +307,26 @@ impl<'a> Loaded<'a> {
             }
         }
         for s in sets {
-            let kind = if listed.iter().any(|k| *k == s.key) {
+            let kind = if listed.contains(&s.key) {
                 KeyKind::Runtime
             } else {
                 key_kind(&s.key)
             };
             match kind {
                 KeyKind::Input | KeyKind::Runtime => {}
-                KeyKind::Folded if s.key.starts_with("panel.") => {
+                KeyKind::Structural => {
                     return Err(format!(
-                        "--set {}: not a key that can be set per run: a [[panel]]'s values are \
-                         folded into the generated code of model `{name}` (run-time parameters \
-                         of panels are not available yet); its initial deformation is settable \
-                         as panel.<name>.initial.<key>",
-                        s.key
+                        "--set {}: not a key that can be set per run: a structural key of the \
+                         panel (its mount angle, tip mass and mode counts decide the form of \
+                         the equations of model `{name}`; edit {label}); per run a panel takes \
+                         panel.<name>.initial.<key>, and as run-time parameters, when listed \
+                         under `[parameters] runtime`, panel.<name>.<key> of {}",
+                        s.key,
+                        Parameter::PANEL
+                            .iter()
+                            .map(|p| p.panel_key())
+                            .collect::<Vec<_>>()
+                            .join(", ")
                     ));
                 }
                 KeyKind::Folded => {
@@ -370,7 +393,7 @@ impl<'a> Loaded<'a> {
         // run: `Model::torque_law` hands out `&'static`).
         let torque = spec.torque.clone().map(|law| &*Box::leak(Box::new(law)));
         let listed = self.runtime_keys();
-        let sets_parameter = sets.iter().any(|s| listed.iter().any(|k| *k == s.key));
+        let sets_parameter = sets.iter().any(|s| listed.contains(&s.key));
         let configured = if !sets_parameter {
             Configured::new(base, configured_info(base.info(), &spec))
         } else {
@@ -380,10 +403,7 @@ impl<'a> Loaded<'a> {
                 Base::Compiled(m) => {
                     let values: Vec<f64> = kanegen_runtime::runtime_parameters(*m)
                         .iter()
-                        .map(|k| match k.parse::<Parameter>() {
-                            Ok(p) => spec.parameter_value(p),
-                            Err(_) => f64::NAN,
-                        })
+                        .map(|k| spec.runtime_value(k).unwrap_or(f64::NAN))
                         .collect();
                     match kanegen_runtime::with_parameters(*m, &values) {
                         Some(r) => r.map_err(|e| format!("--set: {e}"))?,
@@ -410,14 +430,17 @@ impl<'a> Loaded<'a> {
     }
 
     /// The keys of `[parameters] runtime` of the model file (empty when none or unknown).
-    pub fn runtime_keys(&self) -> Vec<&'static str> {
+    pub fn runtime_keys(&self) -> Vec<String> {
         match &self.base {
-            Base::Compiled(m) => kanegen_runtime::runtime_parameters(*m).to_vec(),
+            Base::Compiled(m) => kanegen_runtime::runtime_parameters(*m)
+                .iter()
+                .map(|&k| k.to_owned())
+                .collect(),
             Base::Interpreted(_) => self
                 .source
                 .as_ref()
                 .and_then(|(l, t)| kanegen_codegen::model::parse_model(l, t).ok())
-                .map(|s| s.parameters.iter().map(|p| p.as_str()).collect())
+                .map(|s| s.parameter_paths())
                 .unwrap_or_default(),
         }
     }

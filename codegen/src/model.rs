@@ -111,15 +111,101 @@ pub struct ModelSpec {
     pub damping: Damping,
     /// `[parameters] runtime`: keys kept as symbols of the generated code (their file
     /// values are the defaults), in the order listed; empty: everything folded.
-    pub parameters: Vec<Parameter>,
+    pub parameters: Vec<RuntimeKey>,
     /// The `[[panel]]` tables; empty for the `[plate]` form (one panel of `plate`,
     /// `modes`, `initial` and `hub.radius`). With panels, `plate`, `modes` and
     /// `initial`'s vectors are the first panel's.
     pub panels: Vec<Panel>,
 }
 
+/// A key listed under `[parameters] runtime` (docs/physics.md §12): a key of `[hub]`,
+/// `[damping]` or (the `[plate]` form) `[plate]`, or one panel's key, listed as
+/// `panel.<name>.<key>` (docs/physics.md §10b).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct RuntimeKey {
+    /// The key; of a panel one of [`Parameter::PANEL`] ([`Parameter::HubRadius`] stands
+    /// for the panel's `radius`).
+    pub parameter: Parameter,
+    /// The panel whose key it is (an index into [`ModelSpec::panels`]); `None` for the
+    /// hub's and the damping's keys and every key of the `[plate]` form.
+    pub panel: Option<usize>,
+}
+
+impl RuntimeKey {
+    /// A key of the hub, the damping or the `[plate]` form's plate.
+    pub const fn global(parameter: Parameter) -> RuntimeKey {
+        RuntimeKey {
+            parameter,
+            panel: None,
+        }
+    }
+}
+
 impl ModelSpec {
-    /// The value of a run-time parameter key in this spec.
+    /// The spelling of a run-time key, as in `[parameters] runtime` and `--set`:
+    /// `plate.length`, `hub.inertia`, …, or `panel.<name>.<key>`.
+    pub fn key_path(&self, k: RuntimeKey) -> String {
+        match k.panel {
+            Some(i) => k.parameter.panel_path(&self.panels[i].name),
+            None => k.parameter.as_str().to_owned(),
+        }
+    }
+
+    /// The spellings of `[parameters] runtime`, in the order listed.
+    pub fn parameter_paths(&self) -> Vec<String> {
+        self.parameters.iter().map(|&k| self.key_path(k)).collect()
+    }
+
+    /// The value of a run-time key in this spec.
+    pub fn key_value(&self, k: RuntimeKey) -> f64 {
+        self.panel_parameter_value(k.panel, k.parameter)
+    }
+
+    /// The value of the run-time key spelt `path` in this spec (`None`: not a run-time
+    /// key of this model).
+    pub fn runtime_value(&self, path: &str) -> Option<f64> {
+        let (panel, p) = Parameter::parse_runtime_key(path)?;
+        match panel {
+            Some(name) => {
+                let i = self.panels.iter().position(|q| q.name == name)?;
+                Some(self.panel_parameter_value(Some(i), p))
+            }
+            None => Some(self.parameter_value(p)),
+        }
+    }
+
+    /// The value of key `p` as panel `panel` sees it: its plate's keys and its radius,
+    /// and the hub's and the damping's (`None`: [`ModelSpec::parameter_value`]).
+    pub fn panel_parameter_value(&self, panel: Option<usize>, p: Parameter) -> f64 {
+        let Some(panel) = panel.map(|i| &self.panels[i]) else {
+            return self.parameter_value(p);
+        };
+        let plate = &panel.plate;
+        match p {
+            Parameter::PlateLength => plate.length,
+            Parameter::PlateWidth => plate.width,
+            Parameter::PlateThickness => plate.thickness,
+            Parameter::YoungsModulus => plate.youngs_modulus,
+            Parameter::PoissonRatio => plate.poisson_ratio,
+            Parameter::ArealDensity => plate.areal_density,
+            Parameter::HubRadius => panel.radius,
+            _ => self.parameter_value(p),
+        }
+    }
+
+    /// True when key `p` as panel `panel` sees it is listed under `[parameters]
+    /// runtime`: the panel's own key for a key of [`Parameter::PANEL`], else the hub's or
+    /// the damping's.
+    pub fn is_runtime_in(&self, panel: Option<usize>, p: Parameter) -> bool {
+        let panel = panel.filter(|_| p.is_per_panel());
+        self.parameters.contains(&RuntimeKey {
+            parameter: p,
+            panel,
+        })
+    }
+
+    /// The value of a run-time parameter key in this spec (of the `[plate]` form, or the
+    /// hub's and the damping's).
     pub fn parameter_value(&self, p: Parameter) -> f64 {
         match p {
             Parameter::PlateLength => self.plate.length,
@@ -135,9 +221,10 @@ impl ModelSpec {
         }
     }
 
-    /// True when `p` is listed under `[parameters] runtime`.
+    /// True when `p` (a key of the hub, the damping or the `[plate]` form) is listed
+    /// under `[parameters] runtime`.
     pub fn is_runtime(&self, p: Parameter) -> bool {
-        self.parameters.contains(&p)
+        self.parameters.contains(&RuntimeKey::global(p))
     }
 
     /// The panels on the hub: the `[[panel]]` tables, or the `[plate]` form as one panel
@@ -1276,8 +1363,11 @@ fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
     };
 
     let parameters = match sub_table(cx, root, "parameters") {
-        Got::Ok(t) if root.get("panel").is_some() => refuse_panel_parameters(cx, &t),
-        Got::Ok(t) => validate_parameters(cx, &t, modes, motion_kind, order),
+        Got::Ok(t) if root.get("panel").is_some() => match panels.as_deref() {
+            Some(p) => validate_parameters(cx, &t, None, p),
+            None => None,
+        },
+        Got::Ok(t) => validate_parameters(cx, &t, Some((modes, motion_kind, order)), &[]),
         Got::Absent => Some(Vec::new()),
         Got::Bad => None,
     };
@@ -1309,6 +1399,17 @@ fn validate(cx: &mut Cx<'_>, root: &Tab<'_, '_>) -> Option<Parsed> {
             let span = root.get("panel").map(|v| v.span());
             cx.push(span.as_ref(), Some(key), e.message);
         }
+    }
+    // Run-time parameters of panels need their equations and outputs generated as code
+    // (the `[plate]` form is checked where its keys are read).
+    if !spec.panels.is_empty()
+        && !spec.parameters.is_empty()
+        && let Some(msg) = spec.plan().refuses_runtime_parameters()
+        && let Got::Ok(t) = sub_table(cx, root, "parameters")
+    {
+        let runtime = const { schema::key("parameters.runtime") }.name();
+        let span = t.get(runtime).map(|v| v.span());
+        cx.push(span.as_ref(), Some(t.key(runtime)), msg);
     }
     if let Err(e) = check_derived(&spec)
         && spec.panels.is_empty()
@@ -1824,23 +1925,6 @@ fn panel_form_initial(
     }
 }
 
-/// `[parameters]` of a model with `[[panel]]` tables: run-time parameters are not offered
-/// there yet (each panel's values are folded into the generated code).
-fn refuse_panel_parameters(cx: &mut Cx<'_>, tab: &Tab<'_, '_>) -> Option<Vec<Parameter>> {
-    let runtime = const { schema::key("parameters.runtime") }.name();
-    match tab.get(runtime) {
-        Some(v) if !matches!(v.get_ref(), DeValue::Array(a) if a.is_empty()) => {
-            let msg = "run-time parameters are not available for a model with [[panel]] \
-                       tables yet: its values are folded into the generated code; remove \
-                       the list (or use the [plate] form for one panel)"
-                .to_owned();
-            cx.push(Some(&v.span()), Some(tab.key(runtime)), msg);
-            None
-        }
-        _ => Some(Vec::new()),
-    }
-}
-
 fn validate_plate(cx: &mut Cx<'_>, tab: &Tab<'_, '_>) -> Option<Plate> {
     let mut get = |n: Numeric| read_number(cx, Some(tab), n);
     let length = get(const { numeric("plate.length") });
@@ -2351,16 +2435,33 @@ fn validate_damping(cx: &mut Cx<'_>, tab: Option<&Tab<'_, '_>>) -> Option<Dampin
 /// `[parameters] runtime = ["plate.youngs_modulus", …]`: each entry one of
 /// [`Parameter::NAMES`], listed once; refused for table-driven models (many transverse
 /// modes or degrees of freedom), whose tables hold numbers.
+/// `[parameters]`: the keys of `runtime`. `plate_form` carries the `[plate]` form's mode
+/// counts, motion and order (for the plan's refusal of table-driven models; a model of
+/// `[[panel]]` tables is checked once its spec is whole) and `None` for a model of the
+/// `panels`.
 fn validate_parameters(
     cx: &mut Cx<'_>,
     tab: &Tab<'_, '_>,
-    modes: Option<Modes>,
-    motion: Option<MotionKind>,
-    order: Option<Order>,
-) -> Option<Vec<Parameter>> {
+    plate_form: Option<(Option<Modes>, Option<MotionKind>, Option<Order>)>,
+    panels: &[Panel],
+) -> Option<Vec<RuntimeKey>> {
     let runtime = const { schema::key("parameters.runtime") }.name();
     let key = tab.key(runtime);
-    let allowed = quoted_list(Parameter::NAMES);
+    let names: Vec<String> = if plate_form.is_some() {
+        Parameter::NAMES.iter().map(|&n| n.to_owned()).collect()
+    } else {
+        Parameter::ALL
+            .iter()
+            .filter(|p| !p.is_per_panel())
+            .map(|p| p.as_str().to_owned())
+            .chain(
+                Parameter::PANEL
+                    .iter()
+                    .map(|p| format!("panel.<name>.{}", p.panel_key())),
+            )
+            .collect()
+    };
+    let allowed = quoted_list(&names.iter().map(String::as_str).collect::<Vec<_>>());
     let Some(v) = tab.get(runtime) else {
         return Some(Vec::new());
     };
@@ -2389,18 +2490,19 @@ fn validate_parameters(
             ok = false;
             continue;
         };
-        match s.parse::<Parameter>() {
-            Ok(p) if out.contains(&p) => {
+        match runtime_key(s, plate_form.is_some(), panels) {
+            Ok(k) if out.contains(&k) => {
                 let msg = format!("`{s}` is listed twice; list each key once");
                 cx.push(Some(&ispan), Some(ikey), msg);
                 ok = false;
             }
-            Ok(p) => out.push(p),
-            Err(_) => {
+            Ok(k) => out.push(k),
+            Err(why) => {
                 let what = if schema::kind_of(s) == Some(schema::Kind::Input) {
                     " (it is an input of the equations, always settable with --set: do not list it)"
+                        .to_owned()
                 } else {
-                    ""
+                    why.map(|w| format!(": {w}")).unwrap_or_default()
                 };
                 let msg =
                     format!("unknown run-time parameter `{s}`{what}; allowed keys: {allowed}");
@@ -2410,7 +2512,7 @@ fn validate_parameters(
         }
     }
     if !out.is_empty()
-        && let (Some(m), Some(order)) = (modes, order)
+        && let Some((Some(m), motion, Some(order))) = plate_form
     {
         let plan = crate::plan::Plan::new(crate::plan::Shape {
             dof: family_len(m.transverse)
@@ -2429,4 +2531,71 @@ fn validate_parameters(
         }
     }
     ok.then_some(out)
+}
+
+/// The run-time key spelt `s` in a model of the `[plate]` form (`plate_form`) or of the
+/// `panels`; `Err(Some(why))` when the spelling names a key this model cannot list,
+/// `Err(None)` when it names none.
+fn runtime_key(s: &str, plate_form: bool, panels: &[Panel]) -> Result<RuntimeKey, Option<String>> {
+    let Some((panel, parameter)) = Parameter::parse_runtime_key(s) else {
+        return Err(s.strip_prefix("panel.").map(|_| {
+            format!(
+                "a panel's run-time keys are panel.<name>.<key> with <key> one of {}",
+                Parameter::PANEL
+                    .iter()
+                    .map(|p| p.panel_key())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        }));
+    };
+    let names = || {
+        panels
+            .iter()
+            .map(|p| p.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    match (panel, plate_form) {
+        (None, true) => Ok(RuntimeKey::global(parameter)),
+        (Some(_), true) => Err(Some(
+            "this model has no [[panel]] tables (its plate is [plate]: list `plate.<key>`, \
+             and `hub.radius` for its r0)"
+                .to_owned(),
+        )),
+        (None, false) if parameter.is_per_panel() => Err(Some(format!(
+            "this model's plates are [[panel]] tables, each with its own values: list \
+             `panel.<name>.{}` (panels: {})",
+            parameter.panel_key(),
+            names()
+        ))),
+        (None, false) => Ok(RuntimeKey::global(parameter)),
+        (Some(name), false) => {
+            let Some(i) = panels.iter().position(|p| p.name == name) else {
+                return Err(Some(format!(
+                    "the model has no panel named `{name}` (panels: {})",
+                    names()
+                )));
+            };
+            // A tip mass at the tip stays there as the lengths change (its mode-function
+            // values are those of ξ = 1, η = ½); one elsewhere sits at a point given in
+            // metres, whose mode-function values are no power of a or b.
+            let plate = &panels[i].plate;
+            if let Some(tip) = panels[i].tip_mass
+                && tip.position != [plate.length, plate.width / 2.0]
+                && matches!(parameter, Parameter::PlateLength | Parameter::PlateWidth)
+            {
+                return Err(Some(format!(
+                    "panel `{name}` carries a tip mass away from its tip, at a position given \
+                     in metres: the mode functions there are no power of the panel's {} (keep \
+                     the key folded, or put the mass at the tip, the default position)",
+                    parameter.panel_key()
+                )));
+            }
+            Ok(RuntimeKey {
+                parameter,
+                panel: Some(i),
+            })
+        }
+    }
 }

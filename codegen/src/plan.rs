@@ -47,10 +47,10 @@ pub struct Shape {
     pub free_hub: bool,
     /// `[parameters] runtime` lists at least one key.
     pub runtime_parameters: bool,
-    /// The model is written with `[[panel]]` tables (docs/physics.md §10b): its values are
-    /// folded (the named coefficients are those of one plate), and it has fewer than
-    /// [`TABLE_DRIVEN_MIN_DOF`] degrees of freedom (validation refuses more: the
-    /// table-driven equations are those of one plate), so its equations are unrolled.
+    /// The model is written with `[[panel]]` tables (docs/physics.md §10b): each panel has
+    /// named coefficients of its own, and it has fewer than [`TABLE_DRIVEN_MIN_DOF`]
+    /// degrees of freedom (validation refuses more: the table-driven equations are those
+    /// of one plate), so its equations are unrolled.
     pub panel_tables: bool,
 }
 
@@ -142,10 +142,7 @@ impl Plan {
         } else {
             Equations::Unrolled
         };
-        let coefficients = if equations == Equations::Unrolled
-            && outputs == Outputs::Symbolic
-            && !shape.panel_tables
-        {
+        let coefficients = if equations == Equations::Unrolled && outputs == Outputs::Symbolic {
             Coefficients::Named
         } else {
             Coefficients::Folded
@@ -269,12 +266,14 @@ mod tests {
             panel_tables: true,
             ..shape(dof, transverse, order, free_hub)
         };
-        // Two wings of [3, 2] keep symbolic outputs; of [3, 3] (or one of them) tables.
+        // Two wings of [3, 2] keep symbolic outputs and named coefficients (each panel's
+        // own); of [3, 3] (or one of them) tables, with folded values.
         let small = Plan::new(panels(25, [3, 2], Order::First, true));
         assert_eq!(
             (small.outputs, small.coefficients),
-            (Outputs::Symbolic, Coefficients::Folded)
+            (Outputs::Symbolic, Coefficients::Named)
         );
+        assert!(small.refuses_runtime_parameters().is_none());
         for (free, order) in [
             (true, Order::First),
             (false, Order::First),

@@ -1517,12 +1517,14 @@ fn panel_rules_are_located() {
             .any(|e| e.contains("key `initial.transverse`") && e.contains("[panel.initial]")),
         "{e:#?}"
     );
-    // Run-time parameters are refused for panel models, naming the key.
-    let params = panels_model(&[panel("w", "")]) + "[parameters]\nruntime = [\"hub.inertia\"]\n";
+    // A panel model's run-time parameters are the hub's, the damping's and each panel's
+    // `panel.<name>.<key>`; a `[plate]` key is refused naming the panel form, located.
+    let params = panels_model(&[panel("w", "")]) + "[parameters]\nruntime = [\"plate.length\"]\n";
     let e = errors(FILE, &params);
     assert!(
-        e.iter()
-            .any(|e| e.contains("key `parameters.runtime`") && e.contains("[[panel]]")),
+        e.iter().any(|e| e.contains("key `parameters.runtime[0]`")
+            && e.contains("[[panel]] tables")
+            && e.contains("`panel.<name>.length` (panels: w)")),
         "{e:#?}"
     );
     // A panel's own value out of range names the panel's key.

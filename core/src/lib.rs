@@ -473,6 +473,25 @@ mod tests {
         );
         assert_eq!(Parameter::StiffnessProportional.out_of_range(1e300), None);
         assert_eq!(
+            Parameter::parse_runtime_key("panel.left.thickness"),
+            Some((Some("left"), Parameter::PlateThickness))
+        );
+        assert_eq!(
+            Parameter::parse_runtime_key("panel.boom.radius"),
+            Some((Some("boom"), Parameter::HubRadius))
+        );
+        assert_eq!(
+            Parameter::parse_runtime_key("hub.inertia"),
+            Some((None, Parameter::HubInertia))
+        );
+        assert_eq!(Parameter::parse_runtime_key("panel.left.inertia"), None);
+        assert_eq!(Parameter::parse_runtime_key("panel.left.mount_angle"), None);
+        assert_eq!(Parameter::parse_runtime_key("panel..length"), None);
+        assert_eq!(Parameter::HubRadius.panel_path("boom"), "panel.boom.radius");
+        for p in Parameter::ALL {
+            assert_eq!(p.is_per_panel(), Parameter::PANEL.contains(p), "{p}");
+        }
+        assert_eq!(
             "initial.omega".parse::<Parameter>().unwrap_err().what,
             "run-time parameter"
         );
@@ -570,6 +589,56 @@ impl Parameter {
     ];
     /// The spellings of [`Self::ALL`], in the same order.
     pub const NAMES: &'static [&'static str] = &PARAMETER_NAMES;
+    /// The keys of one `[[panel]]` table that can be run-time parameters, listed as
+    /// `panel.<name>.<key>`: the plate's six and the panel's `radius` (its r0, which
+    /// [`Parameter::HubRadius`] stands for in a panel). The others (J, α, β) are the
+    /// hub's and the damping's, shared by every panel.
+    pub const PANEL: &'static [Parameter] = &[
+        Parameter::PlateLength,
+        Parameter::PlateWidth,
+        Parameter::PlateThickness,
+        Parameter::YoungsModulus,
+        Parameter::PoissonRatio,
+        Parameter::ArealDensity,
+        Parameter::HubRadius,
+    ];
+
+    /// True for a key of one panel ([`Parameter::PANEL`]).
+    pub const fn is_per_panel(self) -> bool {
+        !matches!(
+            self,
+            Parameter::HubInertia | Parameter::MassProportional | Parameter::StiffnessProportional
+        )
+    }
+
+    /// Its key inside a `[[panel]]` table (`length`, …, `radius`): the last segment of
+    /// its dotted key.
+    pub fn panel_key(self) -> &'static str {
+        self.key().name()
+    }
+
+    /// The spelling of this key of panel `panel` as a run-time parameter:
+    /// `panel.<panel>.<key>`.
+    pub fn panel_path(self, panel: &str) -> String {
+        format!("panel.{panel}.{}", self.panel_key())
+    }
+
+    /// The key a run-time parameter's spelling names: a dotted key of [`Parameter::ALL`]
+    /// (`(None, p)`), or `panel.<name>.<key>` of a key in [`Parameter::PANEL`]
+    /// (`(Some(name), p)`). `None` for anything else.
+    pub fn parse_runtime_key(s: &str) -> Option<(Option<&str>, Parameter)> {
+        if let Some(rest) = s.strip_prefix("panel.") {
+            let (name, key) = rest.rsplit_once('.')?;
+            if name.is_empty() {
+                return None;
+            }
+            return Parameter::PANEL
+                .iter()
+                .find(|p| p.panel_key() == key)
+                .map(|&p| (Some(name), p));
+        }
+        s.parse().ok().map(|p| (None, p))
+    }
 
     /// Its key in the schema.
     pub const fn key(self) -> &'static schema::Key {

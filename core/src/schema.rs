@@ -592,7 +592,8 @@ pub const KEYS: &[Key] = &[
     ),
     Key {
         path: "parameters.runtime",
-        doc: "keys kept as symbols of the generated code, settable per run",
+        doc: "keys kept as symbols of the generated code, settable per run (of a model of \
+              `[[panel]]` tables each panel's as `panel.<name>.<key>`)",
         unit: "",
         value: Value::Keys,
         omitted: Omitted::Empty,

@@ -468,7 +468,7 @@ impl PyModel {
     /// The run-time parameters (`[parameters] runtime` of the model file): the keys
     /// `with_parameters` takes.
     #[getter]
-    fn parameters(&self) -> Vec<&'static str> {
+    fn parameters(&self) -> Vec<String> {
         self.loaded.runtime_keys()
     }
 
@@ -508,15 +508,15 @@ impl PyModel {
             for (k, v) in kw.iter() {
                 let word: String = k.extract()?;
                 let dotted = word.replace("__", ".");
-                let key = if keys.contains(&dotted.as_str()) {
+                let key = if keys.contains(&dotted) {
                     dotted
                 } else {
-                    let matches: Vec<&&str> = keys
+                    let matches: Vec<&String> = keys
                         .iter()
                         .filter(|k| k.rsplit('.').next() == Some(word.as_str()))
                         .collect();
                     match matches.as_slice() {
-                        [one] => (**one).to_owned(),
+                        [one] => (*one).clone(),
                         [] => dotted,
                         several => {
                             return Err(PyValueError::new_err(format!(
@@ -536,7 +536,7 @@ impl PyModel {
             }
         }
         for s in &given {
-            if !keys.contains(&s.key.as_str()) {
+            if !keys.contains(&s.key) {
                 let what =
                     if kanegen_cli::scene::key_kind(&s.key) == kanegen_cli::scene::KeyKind::Input {
                         format!(

@@ -308,9 +308,9 @@ pub fn check_parameters(names: &[&str], values: &[f64]) -> Result<(), ParameterE
         });
     }
     for (name, &v) in names.iter().zip(values) {
-        let rule = match name.parse::<kanegen_core::Parameter>() {
-            Ok(p) => p.out_of_range(v),
-            Err(_) => Some("is not a run-time parameter key".to_owned()),
+        let rule = match kanegen_core::Parameter::parse_runtime_key(name) {
+            Some((_, p)) => p.out_of_range(v),
+            None => Some("is not a run-time parameter key".to_owned()),
         };
         if let Some(rule) = rule {
             return Err(ParameterError {

@@ -239,6 +239,11 @@ fn symbol_reads(eom: &EquationsOfMotion, instance: bool) -> Vec<TokenStream> {
         .collect()
 }
 
+/// The name of the value table of panel `name` (`VALUES_<NAME>`).
+fn panel_values_name(name: &str) -> String {
+    format!("VALUES_{}", name.to_uppercase())
+}
+
 /// The position of a run-time coefficient's symbol in the model's `coef` array.
 fn coefficient_index(eom: &EquationsOfMotion, s: Sym) -> usize {
     eom.coefficients
@@ -827,18 +832,30 @@ impl<'a> ModelEmitter<'a> {
         if self.eom.coefficients.is_empty() {
             return text;
         }
-        let keys: Vec<String> = kanegen_core::Parameter::ALL
-            .iter()
-            .map(|p| {
-                let unit = p.unit();
-                if unit.is_empty() {
-                    p.as_str().to_owned()
-                } else {
-                    format!("{} ({unit})", p.as_str())
-                }
-            })
-            .collect();
-        let text = annotate_array(text, "pub const VALUES: [f64; 10] = [", false, &keys);
+        let keys = |panel: Option<&str>| -> Vec<String> {
+            kanegen_core::Parameter::ALL
+                .iter()
+                .map(|p| {
+                    let key = match panel {
+                        Some(name) if p.is_per_panel() => p.panel_path(name),
+                        _ => p.as_str().to_owned(),
+                    };
+                    match p.unit() {
+                        "" => key,
+                        unit => format!("{key} ({unit})"),
+                    }
+                })
+                .collect()
+        };
+        let mut text = text;
+        if self.spec.panels.is_empty() {
+            text = annotate_array(text, "pub const VALUES: [f64; 10] = [", false, &keys(None));
+        } else {
+            for panel in &self.spec.panels {
+                let opener = format!("const {}: [f64; 10] = [", panel_values_name(&panel.name));
+                text = annotate_array(text, &opener, false, &keys(Some(&panel.name)));
+            }
+        }
         annotate_array(text, "const fn compounds(", true, &self.eom.compound_uses)
     }
 
@@ -855,8 +872,8 @@ impl<'a> ModelEmitter<'a> {
         let runtime = if spec.parameters.is_empty() {
             String::new()
         } else {
-            let keys: Vec<&str> = spec.parameters.iter().map(|p| p.as_str()).collect();
-            let coefs: Vec<&str> = eom.coefficients.iter().map(|(c, _)| c.name()).collect();
+            let keys = spec.parameter_paths();
+            let coefs: Vec<String> = eom.coefficients.iter().map(|(c, _)| c.name(spec)).collect();
             let inverse = match eom.runtime_inverse.as_ref().map(|r| r.kind) {
                 Some(RuntimeInverseKind::Mass) => "; M inverted once per parameter set",
                 Some(RuntimeInverseKind::DeformationBlock) => {
@@ -1663,28 +1680,84 @@ impl<'a> ModelEmitter<'a> {
             return TokenStream::new();
         }
         let params = !spec.parameters.is_empty();
-        let values: Vec<TokenStream> = super::params::values(spec)
-            .iter()
-            .map(|&v| float(v))
-            .collect();
+        let panels = !spec.panels.is_empty();
+        let floats = |v: &super::params::Values| -> Vec<TokenStream> {
+            v.iter().map(|&x| float(x)).collect()
+        };
+        // The values: one table of the ten keys (`[plate]`), or one per panel, each the
+        // ten as that panel sees them (its plate and r0, the hub's J and the damping).
+        let blocks = super::params::value_blocks(spec);
+        let (values_ty, values_items) = if panels {
+            let n = index(blocks.len());
+            let names: Vec<syn::Ident> = spec
+                .panels
+                .iter()
+                .map(|p| format_ident!("{}", panel_values_name(&p.name)))
+                .collect();
+            let items = spec
+                .panels
+                .iter()
+                .zip(&names)
+                .zip(&blocks)
+                .map(|((p, n), b)| {
+                    let doc = format!(
+                        " The values panel `{}` reads, in the order of \
+                     `kanegen_runtime::Parameter::ALL` (its plate's keys and its radius; the \
+                     hub's and the damping's as every panel reads them).",
+                        p.name
+                    );
+                    let vals = floats(b);
+                    quote! {
+                        #[doc = #doc]
+                        const #n: [f64; 10] = [#(#vals),*];
+                    }
+                });
+            (
+                quote!([[f64; 10]; #n]),
+                quote! {
+                    /// The model file's values that enter the equations, one table per panel
+                    /// (docs/physics.md §10b, §12): a change of one of them changes a table,
+                    /// not a program.
+                    pub const VALUES: [[f64; 10]; #n] = [#(#names),*];
+                    #(#items)*
+                },
+            )
+        } else {
+            let vals = floats(&blocks[0]);
+            (
+                quote!([f64; 10]),
+                quote! {
+                    /// The model file's values that enter the equations, in the order of
+                    /// `kanegen_runtime::Parameter::ALL` (docs/physics.md §12): a change of one of them
+                    /// changes this table, not a program.
+                    pub const VALUES: [f64; 10] = [#(#vals),*];
+                },
+            )
+        };
         let nc = index(eom.coefficients.len());
         let nk = index(eom.compounds.len());
         let coef_exprs = eom.coefficients.iter().map(|(c, _)| {
-            let v = variant(c);
-            quote!(kanegen_runtime::coef::Coef::#v.value(v))
+            let v = variant(c.coef);
+            match (panels, c.panel) {
+                (false, _) => quote!(kanegen_runtime::coef::Coef::#v.value(v)),
+                (true, p) => {
+                    let p = index(p.unwrap_or(0));
+                    quote!(kanegen_runtime::coef::Coef::#v.value(&v[#p]))
+                }
+            }
         });
         let coef_doc = format!(
             " The coefficients the compounds and the spin matrices read ({}), from the values.",
             eom.coefficients
                 .iter()
-                .map(|(c, _)| format!("{} = {}", c.name(), c.symbol()))
+                .map(|(c, _)| format!("{} = {}", c.name(spec), c.symbol(spec)))
                 .collect::<Vec<_>>()
                 .join(", ")
         );
         let coef_names: Vec<syn::Ident> = eom
             .coefficients
             .iter()
-            .map(|(c, _)| ident(c.name()))
+            .map(|(c, _)| ident(&c.name(spec)))
             .collect();
         // compounds(c): number × product of coefficients, in the arithmetic of
         // `kanegen_core::coef::compound` (each power a product of its own).
@@ -1754,14 +1827,11 @@ impl<'a> ModelEmitter<'a> {
             }
         };
         let shared = quote! {
-            /// The model file's values that enter the equations, in the order of
-            /// `kanegen_runtime::Parameter::ALL` (docs/physics.md §12): a change of one of them
-            /// changes this table, not a program.
-            pub const VALUES: [f64; 10] = [#(#values),*];
+            #values_items
             /// Number of coefficients.
             const NC: usize = #nc;
             #[doc = #coef_doc]
-            const fn coefficients(v: &[f64; 10]) -> [f64; NC] {
+            const fn coefficients(v: &#values_ty) -> [f64; NC] {
                 [#(#coef_exprs),*]
             }
             /// Number of compound coefficients.
@@ -1792,17 +1862,54 @@ impl<'a> ModelEmitter<'a> {
             };
         }
         let np = index(spec.parameters.len());
-        let keys: Vec<&str> = spec.parameters.iter().map(|p| p.as_str()).collect();
+        let keys = spec.parameter_paths();
         let defaults: Vec<TokenStream> = spec
             .parameters
             .iter()
-            .map(|p| float(spec.parameter_value(*p)))
+            .map(|&k| float(spec.key_value(k)))
             .collect();
-        let positions: Vec<proc_macro2::Literal> =
-            spec.parameters.iter().map(|p| index(*p as usize)).collect();
+        // Where each run-time value goes in the values: `POSITIONS` into the one table of
+        // the `[plate]` form; of panels one assignment per table it enters (a panel's key
+        // its panel's, the hub's and the damping's every panel's).
+        let (positions_item, place_values) = if panels {
+            let mut sets = TokenStream::new();
+            for (j, k) in spec.parameters.iter().enumerate() {
+                let (j, i) = (index(j), index(k.parameter as usize));
+                let blocks: Vec<usize> = match k.panel {
+                    Some(p) => vec![p],
+                    None => (0..spec.panels.len()).collect(),
+                };
+                for b in blocks.into_iter().map(index) {
+                    sets.extend(quote!(v[#b][#i] = values[#j];));
+                }
+            }
+            (TokenStream::new(), sets)
+        } else {
+            let positions: Vec<proc_macro2::Literal> = spec
+                .parameters
+                .iter()
+                .map(|k| index(k.parameter as usize))
+                .collect();
+            (
+                quote! {
+                    /// Where each run-time parameter is in `VALUES`.
+                    const POSITIONS: [usize; NP] = [#(#positions),*];
+                },
+                quote! {
+                    for (&i, &x) in POSITIONS.iter().zip(&values) {
+                        v[i] = x;
+                    }
+                },
+            )
+        };
         let set_j = if spec.is_runtime(kanegen_core::Parameter::HubInertia) {
             let k = index(kanegen_core::Parameter::HubInertia as usize);
-            quote!(let mut info = INFO; info.hub_inertia = v[#k];)
+            let at = if panels {
+                quote!(v[0][#k])
+            } else {
+                quote!(v[#k])
+            };
+            quote!(let mut info = INFO; info.hub_inertia = #at;)
         } else {
             quote!(let info = INFO;)
         };
@@ -1824,8 +1931,7 @@ impl<'a> ModelEmitter<'a> {
             pub static PARAMETERS: [&str; NP] = [#(#keys),*];
             /// Their values in the model file: the defaults, what `MODEL` evaluates with.
             pub static DEFAULTS: [f64; NP] = [#(#defaults),*];
-            /// Where each run-time parameter is in `VALUES`.
-            const POSITIONS: [usize; NP] = [#(#positions),*];
+            #positions_item
             /// The generated equations of motion with run-time parameters (docs/physics.md §12).
             pub struct Model {
                 values: [f64; NP],
@@ -1853,9 +1959,7 @@ impl<'a> ModelEmitter<'a> {
                 pub fn with_parameters(values: [f64; NP]) -> Result<Model, kanegen_runtime::ParameterError> {
                     kanegen_runtime::check_parameters(&PARAMETERS, &values)?;
                     let mut v = VALUES;
-                    for (&i, &x) in POSITIONS.iter().zip(&values) {
-                        v[i] = x;
-                    }
+                    #place_values
                     #set_j
                     let coef = coefficients(&v);
                     let k = compounds(&coef);
@@ -1905,8 +2009,8 @@ impl<'a> ModelEmitter<'a> {
                 *s as usize, k,
                 "run-time coefficients are the first symbols"
             );
-            g.new_symbol(c.name());
-            let n = ident(c.name());
+            g.new_symbol(&c.name(spec));
+            let n = ident(&c.name(spec));
             names.push(quote!(#n));
         }
         let ids: Vec<super::expr::Id> = polys

@@ -249,16 +249,8 @@ fn parameter_cost(
         unspecialised: facc,
     });
     ParameterCost {
-        keys: spec
-            .parameters
-            .iter()
-            .map(|p| p.as_str().to_owned())
-            .collect(),
-        coefficients: eom
-            .coefficients
-            .iter()
-            .map(|(c, _)| c.name().to_owned())
-            .collect(),
+        keys: spec.parameter_paths(),
+        coefficients: eom.coefficients.iter().map(|(c, _)| c.name(spec)).collect(),
         methods,
         acceleration: how,
         acceleration_folded: fhow,

@@ -14,7 +14,7 @@
 use std::collections::BTreeMap;
 
 use super::expr::{Graph, Id, Monomial, Poly, Sym, Truncation};
-use super::params::{self, Coef, symbolic_coefficients};
+use super::params::{Coef, Coefficient, symbolic_coefficients};
 use crate::model::{Damping, ModelSpec, Motion, Order, Panel, Plate};
 use kanegen_core::{ModeFamily, TransverseFamily};
 
@@ -118,7 +118,7 @@ pub enum SymbolKind {
     /// A function of the plate coordinates.
     Spatial(Separable),
     /// A run-time parameter coefficient (docs/physics.md §12), constant in time.
-    Parameter(Coef),
+    Parameter(Coefficient),
     /// A compound coefficient (index into `EquationsOfMotion::compounds`): a term's
     /// number times its product of run-time coefficients, computed once per parameter
     /// set so that a term costs what it costs folded.
@@ -400,7 +400,7 @@ pub struct EquationsOfMotion {
     /// The run-time parameter coefficients and their symbols (created first, so that
     /// every derivation of the same spec gives them the same symbols); empty when every
     /// key is folded.
-    pub coefficients: Vec<(Coef, Sym)>,
+    pub coefficients: Vec<(Coefficient, Sym)>,
     /// With run-time parameters, the inverse that folded models take at generation time
     /// must be taken when the parameters are known: of the constant M, or of a free hub's
     /// constant deformation block. `None`: no such inverse (or folded in already).
@@ -474,10 +474,8 @@ struct Deriver<'a> {
     /// Rates for the chain rule: q → u, u → u̇, ω → ω̇.
     rates: Vec<(Sym, Id)>,
     spatial_memo: BTreeMap<String, Id>,
-    /// Symbol and node of each symbolic run-time coefficient.
-    coef: BTreeMap<Coef, (Sym, Id)>,
-    /// a and b are symbolic (run-time `plate.length` / `plate.width`).
-    symbolic_ab: [bool; 2],
+    /// Symbol and node of each symbolic coefficient (run-time or named).
+    coef: BTreeMap<Coefficient, (Sym, Id)>,
 }
 
 impl<'a> Deriver<'a> {
@@ -539,7 +537,7 @@ impl<'a> Deriver<'a> {
     fn kernel(&mut self, which: u8, k: usize, l: usize) -> Id {
         let (mk, ml) = (self.cur().modes[k].clone(), self.cur().modes[l].clone());
         let (a, b) = (self.plate().length, self.plate().width);
-        let [sa, sb] = self.symbolic_ab;
+        let [sa, sb] = self.symbolic_ab();
         let sep = if which == 1 {
             Separable {
                 scale: if sa { 1.0 } else { 1.0 / a },
@@ -846,15 +844,22 @@ impl<'a> Deriver<'a> {
                 let (spatial, temporal): (Monomial, Monomial) = m
                     .iter()
                     .partition(|&&(s, _)| matches!(self.kinds[s as usize], SymbolKind::Spatial(_)));
-                let v = if self.opts.mutation == Some(Mutation::TipMassWithoutForeshortening)
+                let (v, pows) = if self.opts.mutation
+                    == Some(Mutation::TipMassWithoutForeshortening)
                     && spatial.iter().any(|&(s, _)| self.is_kernel(s))
                 {
-                    0.0
+                    (0.0, [0, 0])
                 } else {
                     self.point_value(&spatial, at)
                 };
                 if v != 0.0 {
-                    out.add_term(temporal, c * v * scale * tip.mass);
+                    // Named lengths: the powers of a and b the spatial factors keep.
+                    let mono = if pows == [0, 0] {
+                        temporal
+                    } else {
+                        super::expr::monomial_mul(&temporal, &self.length_monomial(pows))
+                    };
+                    out.add_term(mono, c * v * scale * tip.mass);
                 }
             }
         }
@@ -878,15 +883,20 @@ impl<'a> Deriver<'a> {
         })
     }
 
-    /// The value of a monomial of spatial symbols at (ξ, η) = `at`; exactly zero where a
-    /// factor vanishes to rounding (an even free-free function on the centre line).
-    fn point_value(&self, m: &[(Sym, u32)], at: (f64, f64)) -> f64 {
+    /// The value of a monomial of spatial symbols at (ξ, η) = `at`, and the powers of a
+    /// and b its factors keep symbolic (named lengths; `[0, 0]` when folded); exactly zero
+    /// where a factor vanishes to rounding (an even free-free function on the centre
+    /// line).
+    fn point_value(&self, m: &[(Sym, u32)], at: (f64, f64)) -> (f64, [i32; 2]) {
         let mut v = 1.0;
+        let mut pows = [0, 0];
         for &(s, e) in m {
             let SymbolKind::Spatial(sep) = &self.kinds[s as usize] else {
                 unreachable!("point_value called with a temporal symbol")
             };
-            debug_assert_eq!(sep.pows, [0, 0], "a tip mass has folded lengths");
+            for (p, sp) in pows.iter_mut().zip(sep.pows) {
+                *p += sp * e as i32;
+            }
             let mut f = sep.scale;
             for (fns, t) in [(&sep.xi, at.0), (&sep.eta, at.1)] {
                 for &x in fns {
@@ -898,7 +908,7 @@ impl<'a> Deriver<'a> {
                 v *= f;
             }
         }
-        v
+        (v, pows)
     }
 
     /// Σ_kl q_k q_l of a product of two transverse modes with one foreshortening kernel:
@@ -973,7 +983,7 @@ impl<'a> Deriver<'a> {
         if self.spec.order == Order::Nonlinear {
             return self.strain_energy_nonlinear();
         }
-        if self.coef.contains_key(&Coef::Beta1) {
+        if self.coef.contains_key(&self.key(Coef::Beta1)) {
             return self.strain_energy_symbolic();
         }
         let [sx, sy, rx, ry, wxx, wyy, wxy] = self.strain_fields();
@@ -1007,13 +1017,9 @@ impl<'a> Deriver<'a> {
     }
 
     /// The nodes of β1, 2νβ1, β2, β3, 2νβ3 and 2(1−ν)β3 of the current panel: symbols when
-    /// run-time or named, its numbers otherwise. (A `[[panel]]` model folds each panel's
-    /// own values; `params` reads `spec.plate`, the first panel's, hence the view. A
-    /// coefficient that is zero in a named derivation — 2νβ1 and 2νβ3 with ν = 0 — is a
-    /// zero constant: its terms vanish.)
+    /// run-time or named, its numbers otherwise. (A coefficient that is zero in a named
+    /// derivation — 2νβ1 and 2νβ3 with ν = 0 — is a zero constant: its terms vanish.)
     fn stiffness_nodes(&mut self) -> [Id; 6] {
-        let mut view = self.spec.clone();
-        view.plate = self.plate().clone();
         [
             Coef::Beta1,
             Coef::Beta1Nu,
@@ -1022,7 +1028,10 @@ impl<'a> Deriver<'a> {
             Coef::Beta3Nu,
             Coef::Beta3Twist,
         ]
-        .map(|k| self.coef_node(k, params::value(k, &view)))
+        .map(|k| {
+            let value = self.key(k).value(self.spec);
+            self.coef_node(k, value)
+        })
     }
 
     /// The strain energy with the stiffness coefficients as run-time symbols:
@@ -1306,7 +1315,7 @@ pub fn fold_parameters(p: &Poly, kinds: &[SymbolKind], spec: &ModelSpec) -> Poly
         let mut rest = Vec::with_capacity(m.len());
         for &(s, e) in m {
             match &kinds[s as usize] {
-                SymbolKind::Parameter(k) => f *= params::value(*k, spec).powi(e as i32),
+                SymbolKind::Parameter(k) => f *= k.value(spec).powi(e as i32),
                 _ => rest.push((s, e)),
             }
         }
@@ -1443,15 +1452,13 @@ impl<'a> Deriver<'a> {
             rates: Vec::new(),
             spatial_memo: BTreeMap::new(),
             coef: BTreeMap::new(),
-            symbolic_ab: [false; 2],
         };
         // Run-time coefficients first, in `Coef::ALL` order: every derivation of the spec
         // (its own order and the spin matrices' zero/first) gives them the same symbols.
         for c in symbolic_coefficients(spec, opts.named_coefficients) {
-            let (s, id) = d.sym(c.name(), SymbolKind::Parameter(c));
+            let (s, id) = d.sym(&c.name(spec), SymbolKind::Parameter(c));
             d.coef.insert(c, (s, id));
         }
-        d.symbolic_ab = [d.coef.contains_key(&Coef::A), d.coef.contains_key(&Coef::B)];
         d
     }
 
@@ -1476,10 +1483,22 @@ impl<'a> Deriver<'a> {
         &self.panels[self.current].panel.plate
     }
 
-    /// The node of coefficient `c`: its symbol when it is a run-time parameter, otherwise
-    /// the constant `value` (exactly the node a folded model has always had).
+    /// Coefficient `c` as the current panel reads it (its own, or the hub's and the
+    /// damping's).
+    fn key(&self, c: Coef) -> Coefficient {
+        Coefficient::of(self.spec, self.current, c)
+    }
+
+    /// a and b of the current panel are symbolic (run-time or named lengths).
+    fn symbolic_ab(&self) -> [bool; 2] {
+        [Coef::A, Coef::B].map(|c| self.coef.contains_key(&self.key(c)))
+    }
+
+    /// The node of coefficient `c` (of the current panel): its symbol when it is a
+    /// run-time parameter, otherwise the constant `value` (exactly the node a folded model
+    /// has always had).
     fn coef_node(&mut self, c: Coef, value: f64) -> Id {
-        match self.coef.get(&c) {
+        match self.coef.get(&self.key(c)) {
             Some(&(_, id)) => id,
             None => self.g.constant(value),
         }
@@ -1488,7 +1507,7 @@ impl<'a> Deriver<'a> {
     /// `(factor, monomial)` of coefficient `c` in a polynomial term: `(1, c)` when it is
     /// a run-time parameter, `(value, 1)` when folded.
     fn coef_factor(&self, c: Coef, value: f64) -> (f64, Monomial) {
-        match self.coef.get(&c) {
+        match self.coef.get(&self.key(c)) {
             Some(&(s, _)) => (1.0, vec![(s, 1)]),
             None => (value, Vec::new()),
         }
@@ -1516,7 +1535,7 @@ impl<'a> Deriver<'a> {
                 continue;
             }
             let c = if *p > 0 { pos } else { neg };
-            let (s, _) = self.coef[&c];
+            let (s, _) = self.coef[&self.key(c)];
             m = super::expr::monomial_mul(&m, &[(s, p.unsigned_abs())]);
         }
         m
@@ -1525,7 +1544,7 @@ impl<'a> Deriver<'a> {
     /// `a^-d` as (numeric factor, power kept symbolic) for the length `which` (0: a, 1: b).
     fn length_power(&self, which: usize, exp: i32) -> (f64, i32) {
         let len = [self.plate().length, self.plate().width][which];
-        if self.symbolic_ab[which] {
+        if self.symbolic_ab()[which] {
             (1.0, exp)
         } else {
             (len.powi(exp), 0)
@@ -2130,8 +2149,8 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
     } = Deriver::active_forces(fstar, strain_energy, &syms.q);
     let has_parameters = !d.coef.is_empty();
     let damped = !spec.damping.is_none()
-        || d.coef.contains_key(&Coef::Alpha)
-        || d.coef.contains_key(&Coef::BetaDamping);
+        || d.coef.contains_key(&d.key(Coef::Alpha))
+        || d.coef.contains_key(&d.key(Coef::BetaDamping));
     let damping = if !damped {
         None
     } else if has_parameters {
@@ -2596,7 +2615,7 @@ pub fn spin_matrices_with(
             .symbols
             .iter()
             .map(|k| match k {
-                SymbolKind::Parameter(c) => params::value(*c, spec),
+                SymbolKind::Parameter(c) => c.value(spec),
                 _ => 0.0,
             })
             .collect();

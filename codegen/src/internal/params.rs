@@ -10,37 +10,116 @@
 //! value is not zero (its terms vanish otherwise), so that the generated programs read
 //! compounds computed from one table of values; with folded coefficients only those formed
 //! from a key listed under `[parameters] runtime`.
+//!
+//! In a model of `[[panel]]` tables each panel has coefficients of its own, formed from its
+//! plate and its radius (docs/physics.md §10b): [`Coefficient::panel`] names it. J, α and
+//! β are the hub's and the damping's, one each.
 
 use kanegen_core::Parameter;
 pub use kanegen_core::coef::{Coef, Values};
 
 use crate::model::ModelSpec;
 
-/// The values of the ten keys of `spec` that enter the equations, in [`Parameter::ALL`]
-/// order (what [`Coef::value`] reads).
-pub fn values(spec: &ModelSpec) -> Values {
-    std::array::from_fn(|i| spec.parameter_value(Parameter::ALL[i]))
+/// One coefficient of a derivation: a [`Coef`] and the panel whose values it is formed
+/// from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Coefficient {
+    /// The panel (index into [`ModelSpec::panels`]); `None` for the hub's and the
+    /// damping's (J, α, β) and for every coefficient of the `[plate]` form.
+    pub panel: Option<usize>,
+    /// The quantity.
+    pub coef: Coef,
 }
 
-/// The value of coefficient `c` in `spec`.
-pub fn value(c: Coef, spec: &ModelSpec) -> f64 {
-    c.value(&values(spec))
+/// True for a coefficient formed from one panel's values (its plate and its r0).
+pub fn is_per_panel(c: Coef) -> bool {
+    !matches!(c, Coef::J | Coef::Alpha | Coef::BetaDamping)
 }
 
-/// True when a key that `c` is formed from is listed under `[parameters] runtime`.
-pub fn is_runtime(c: Coef, spec: &ModelSpec) -> bool {
-    c.depends_on().iter().any(|p| spec.is_runtime(*p))
+impl Coefficient {
+    /// Coefficient `coef` as panel `panel` of `spec` reads it (`None` for the `[plate]`
+    /// form): the panel's own for a per-panel quantity, else the hub's or the damping's.
+    pub fn of(spec: &ModelSpec, panel: usize, coef: Coef) -> Coefficient {
+        let panel = (!spec.panels.is_empty() && is_per_panel(coef)).then_some(panel);
+        Coefficient { panel, coef }
+    }
+
+    /// The symbol's name in the generated code: `c_a`, …, and of a panel
+    /// `c_a_<panel>`.
+    pub fn name(self, spec: &ModelSpec) -> String {
+        match self.panel {
+            Some(i) => format!("{}_{}", self.coef.name(), spec.panels[i].name),
+            None => self.coef.name().to_owned(),
+        }
+    }
+
+    /// What it is, in the notation of docs/physics.md (of a panel: `a (left)`).
+    pub fn symbol(self, spec: &ModelSpec) -> String {
+        match self.panel {
+            Some(i) => format!("{} ({})", self.coef.symbol(), spec.panels[i].name),
+            None => self.coef.symbol().to_owned(),
+        }
+    }
+
+    /// Its value in `spec`.
+    pub fn value(self, spec: &ModelSpec) -> f64 {
+        self.coef.value(&values(spec, self.panel))
+    }
+
+    /// True when a key it is formed from is listed under `[parameters] runtime`.
+    pub fn is_runtime(self, spec: &ModelSpec) -> bool {
+        self.coef
+            .depends_on()
+            .iter()
+            .any(|p| spec.is_runtime_in(self.panel, *p))
+    }
 }
 
-/// The coefficients of `spec` that stay symbols, in [`Coef::ALL`] order: those of run-time
-/// keys and, when `named`, every other one whose value is not zero.
-pub fn symbolic_coefficients(spec: &ModelSpec, named: bool) -> Vec<Coef> {
-    Coef::ALL
+/// The values of the ten keys that enter the equations, in [`Parameter::ALL`] order (what
+/// [`Coef::value`] reads), as panel `panel` of `spec` sees them (`None`: the `[plate]`
+/// form's, or the hub's and the damping's).
+pub fn values(spec: &ModelSpec, panel: Option<usize>) -> Values {
+    std::array::from_fn(|i| spec.panel_parameter_value(panel, Parameter::ALL[i]))
+}
+
+/// The value table of `spec` as the generated code holds it: one block of
+/// [`values`] for the `[plate]` form, one per panel for `[[panel]]` tables (each holding
+/// the hub's and the damping's values too).
+pub fn value_blocks(spec: &ModelSpec) -> Vec<Values> {
+    if spec.panels.is_empty() {
+        vec![values(spec, None)]
+    } else {
+        (0..spec.panels.len())
+            .map(|i| values(spec, Some(i)))
+            .collect()
+    }
+}
+
+/// The coefficients of `spec` that stay symbols: those of run-time keys and, when
+/// `named`, every other one whose value is not zero. In the order of [`Coefficient`]
+/// (that of [`Coef::ALL`]; of a model of `[[panel]]` tables the hub's and the damping's
+/// first, then each panel's in turn).
+pub fn symbolic_coefficients(spec: &ModelSpec, named: bool) -> Vec<Coefficient> {
+    let keep = |c: &Coefficient| c.is_runtime(spec) || (named && c.value(spec) != 0.0);
+    if spec.panels.is_empty() {
+        return Coef::ALL
+            .into_iter()
+            .map(|coef| Coefficient { panel: None, coef })
+            .filter(keep)
+            .collect();
+    }
+    let per_panel = (0..spec.panels.len()).flat_map(|i| {
+        Coef::ALL
+            .into_iter()
+            .filter(|&c| is_per_panel(c))
+            .map(move |coef| Coefficient {
+                panel: Some(i),
+                coef,
+            })
+    });
+    let shared = Coef::ALL
         .into_iter()
-        // A model of `[[panel]]` tables has its values folded (the coefficients name one
-        // plate's values).
-        .filter(|&c| {
-            spec.panels.is_empty() && (is_runtime(c, spec) || (named && value(c, spec) != 0.0))
-        })
-        .collect()
+        .filter(|&c| !is_per_panel(c))
+        .map(|coef| Coefficient { panel: None, coef });
+    shared.chain(per_panel).filter(keep).collect()
 }
