@@ -1,12 +1,15 @@
 //! Run-time parameters end to end (issue 10 §3, docs/physics.md §12): the compiled models
-//! `param_free_fast` (E, ρ, J symbolic; a free hub with the bordered solve) and
-//! `param_spinup` (a, b, h, ν, r0 symbolic; a prescribed hub with constant M).
+//! `param_free_fast` (E, ρ, J symbolic; a free hub with the bordered solve),
+//! `param_spinup` (a, b, h, ν, r0 symbolic; a prescribed hub with constant M) and
+//! `param_wings` (two panels with tip masses, docs/physics.md §10b: each wing's h, the
+//! right wing's a, ρ and r0, and J symbolic).
 //!
 //! Independent paths compared: the compiled model instantiated with values (generated
 //! code with the parameters as symbols, its inverse computed at run time) against the
 //! model file with those values written in, derived folded and interpreted; and at the
 //! file's values, against the compiled folded models seed_free_fast / seed_spinup_omega10
-//! (same equations, generated with every key folded).
+//! (same equations, generated with every key folded), and `param_wings` against
+//! `two_wings`.
 
 use kanegen::models::{param_free_fast, param_spinup};
 use kanegen_cli::Registry;
@@ -142,6 +145,7 @@ fn defaults_equal_the_folded_models() {
     for (p, f) in [
         ("param_free_fast", "seed_free_fast"),
         ("param_spinup", "seed_spinup_omega10"),
+        ("param_wings", "two_wings"),
     ] {
         let (pm, fm) = (reg.find(p).unwrap(), reg.find(f).unwrap());
         assert!(
@@ -397,4 +401,135 @@ fn sweep_over_a_runtime_parameter() {
         .map(|r| r.split(',').nth(1).unwrap().parse().unwrap())
         .collect();
     assert!(tips[0] < tips[1] && tips[1] < tips[2], "{tips:?}");
+}
+
+/// The model file `name` with each `key=value` of `sets` written into its table (a
+/// panel's key into the `[[panel]]` of that name) and `[parameters]` removed, in a scratch
+/// folder: the same scene with every key folded.
+fn folded_panel_copy(tag: &str, name: &str, sets: &[&str]) -> std::path::PathBuf {
+    let (_, text) = kanegen_testkit::model_text(name);
+    let mut doc: toml::Table = text.parse().unwrap();
+    doc.remove("parameters").unwrap();
+    for set in sets {
+        let (key, value) = set.split_once('=').unwrap();
+        let value: f64 = value.parse().unwrap();
+        let parts: Vec<&str> = key.split('.').collect();
+        let table = match parts.as_slice() {
+            ["panel", panel, _] => doc["panel"]
+                .as_array_mut()
+                .unwrap()
+                .iter_mut()
+                .map(|t| t.as_table_mut().unwrap())
+                .find(|t| t["name"].as_str() == Some(*panel))
+                .unwrap(),
+            [table, _] => doc[*table].as_table_mut().unwrap(),
+            _ => panic!("{key}"),
+        };
+        let k = parts.last().unwrap();
+        assert!(table.contains_key(*k) || *k == "radius", "{key}");
+        table.insert((*k).to_owned(), toml::Value::Float(value));
+    }
+    let dir = common::scratch(tag, name);
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, toml::to_string(&doc).unwrap()).unwrap();
+    p
+}
+
+/// Per-panel run-time parameters (`panel.<name>.<key>`): the compiled `param_wings` with
+/// values set equals the model file with those values folded in (derived now,
+/// interpreted), to 1e-12, and the values change the equations. The right wing's length
+/// moves its tip mass with the tip (the default position), as the folded file does.
+#[test]
+fn panel_parameters_equal_the_file_with_values_folded_in() {
+    let reg = registry();
+    let loaded = Loaded::open(&reg, "param_wings").unwrap();
+    let cases: [&[&str]; 2] = [
+        &[
+            "panel.right.length=5.6",
+            "panel.right.thickness=0.013",
+            "hub.inertia=420",
+        ],
+        &[
+            "panel.left.thickness=0.008",
+            "panel.right.radius=1.3",
+            "panel.right.areal_density=6.5",
+        ],
+    ];
+    let base = reg.find("param_wings").unwrap();
+    for (k, sets) in cases.iter().enumerate() {
+        let settings: Vec<Setting> = sets.iter().map(|s| s.parse().unwrap()).collect();
+        let scene = loaded.with_sets(&settings).unwrap();
+        let path = folded_panel_copy(&format!("panels{k}"), "param_wings", sets);
+        let folded = Loaded::open(&reg, path.to_str().unwrap()).unwrap();
+        assert!(folded.interpreted());
+        same_model(
+            &format!("param_wings case {k}"),
+            scene.model(),
+            folded.model(),
+            0xb0a7 + k as u64,
+        );
+        let n = base.info().dof();
+        let (q, u) = (vec![0.01; n], vec![0.1; n]);
+        assert_ne!(
+            kanegen_cli::app::rhs(base, 1.0, &q, &u).unwrap(),
+            kanegen_cli::app::rhs(scene.model(), 1.0, &q, &u).unwrap(),
+            "case {k}"
+        );
+    }
+    // A panel's key that is not listed is folded; a structural one is not settable.
+    let err = |set: &str| match loaded.with_sets(&[set.parse().unwrap()]) {
+        Ok(_) => panic!("--set {set} accepted"),
+        Err(e) => e,
+    };
+    let e = err("panel.left.length=4.5");
+    assert!(
+        e.contains("folded") && e.contains("runtime = [\"panel.left.length\"]"),
+        "{e}"
+    );
+    let e = err("panel.left.mount_angle=0.1");
+    assert!(
+        e.contains("panel.left.mount_angle") && e.contains("structural"),
+        "{e}"
+    );
+}
+
+/// A sweep over one panel's run-time key through the command line: the column is the
+/// key, and under the constant torque before the bang-bang switch (10 s) the longer right
+/// wing bends more (its quasi-static tip grows as the fourth power of its length, and the
+/// peak of a step response is twice it, whatever the wing's period).
+#[test]
+fn sweep_over_a_panel_parameter() {
+    let dir = common::scratch("sweep", "panels");
+    let csv = dir.join("s.csv");
+    let (code, _, err) = kanegen(&[
+        "sweep",
+        "param_wings",
+        "--vary",
+        "panel.right.length=4.5:5.5:3",
+        "--t-end",
+        "8",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<&str> = text.lines().collect();
+    let header: Vec<&str> = rows[0].split(',').collect();
+    assert_eq!(header[0], "panel.right.length", "{text}");
+    assert_eq!(rows.len(), 4, "{text}");
+    let col = |name: &str| -> Vec<f64> {
+        let i = header.iter().position(|h| *h == name).unwrap();
+        rows[1..]
+            .iter()
+            .map(|r| r.split(',').nth(i).unwrap().parse().unwrap())
+            .collect()
+    };
+    let right = col("max_tip_right");
+    assert!(right[0] < right[1] && right[1] < right[2], "{right:?}");
+    // At the file's length the wings are mirror images: equal peaks.
+    let left = col("max_tip_left");
+    assert!(
+        (left[1] - right[1]).abs() <= 1e-6 * right[1],
+        "{left:?} {right:?}"
+    );
 }

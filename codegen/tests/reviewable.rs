@@ -110,8 +110,20 @@ fn every_table_line_of_every_model_says_what_it_is() {
             continue; // a table-driven model: its numbers are tables
         };
         named += 1;
-        for l in lines[v + 1..].iter().take_while(|l| !l.starts_with("];")) {
-            assert!(l.contains("// "), "{label}: a value without its key: {l}");
+        // One table, or (`[[panel]]` tables) `VALUES` made of one table per panel.
+        let tables: Vec<usize> = if lines[v].ends_with("= [") {
+            vec![v]
+        } else {
+            let t: Vec<usize> = (0..lines.len())
+                .filter(|&k| lines[k].starts_with("const VALUES_"))
+                .collect();
+            assert!(!t.is_empty(), "{label}: {}", lines[v]);
+            t
+        };
+        for t in tables {
+            for l in lines[t + 1..].iter().take_while(|l| !l.starts_with("];")) {
+                assert!(l.contains("// "), "{label}: a value without its key: {l}");
+            }
         }
         let c = lines
             .iter()
@@ -130,4 +142,31 @@ fn every_table_line_of_every_model_says_what_it_is() {
         assert!(entries > 0, "{label}: no annotated compound");
     }
     assert!(named >= 20, "only {named} models with named coefficients");
+}
+
+#[test]
+fn a_panel_edit_changes_that_panels_table_only() {
+    // two_wings: the right wing's thickness and density. Its `[[panel]]` table is the
+    // second, so the edit goes to the second `thickness =` and `areal_density =` lines.
+    let base = model("two_wings");
+    let second = |text: &str, key: &str, value: &str| -> String {
+        let at = text.match_indices(&format!("\n{key} = ")).nth(1).unwrap().0 + 1;
+        let end = at + text[at..].find('\n').unwrap();
+        format!("{}{key} = {value}{}", &text[..at], &text[end..])
+    };
+    let edited = second(&second(&base, "thickness", "0.012"), "areal_density", "5.5");
+    let emit = |t: &str| generate("models/two_wings.toml", t).unwrap().source;
+    let (a, b) = (emit(&base), emit(&edited));
+    let diff = changed(&a, &b);
+    // The two values in VALUES_RIGHT and the embedded model text.
+    assert_eq!(diff.len(), 3, "{diff:#?}");
+    for (old, new) in &diff {
+        let value_line = old.contains("// panel.right.thickness")
+            || old.contains("// panel.right.areal_density");
+        let source_line = old.trim_start().starts_with("\"# Two identical");
+        assert!(
+            value_line || source_line,
+            "a program line changed:\n{old}\n{new}"
+        );
+    }
 }

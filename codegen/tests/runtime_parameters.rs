@@ -87,10 +87,10 @@ fn eval_nodes(
 ) -> Vec<f64> {
     let values: Vec<f64> = (0..e.graph.symbol_count())
         .map(|s| match &e.symbols[s] {
-            SymbolKind::Parameter(c) => kanegen_codegen::internal::params::value(*c, spec),
+            SymbolKind::Parameter(c) => c.value(spec),
             SymbolKind::Compound(j) => {
                 kane::compound_value(&e.compounds[*j], |c| match &e.symbols[c as usize] {
-                    SymbolKind::Parameter(k) => kanegen_codegen::internal::params::value(*k, spec),
+                    SymbolKind::Parameter(k) => k.value(spec),
                     other => panic!("compound reads {other:?}"),
                 })
             }
@@ -108,8 +108,13 @@ fn check(order: &str, free: bool, runtime: &[&str]) {
         "{order} {} {runtime:?}",
         if free { "free" } else { "spin_up" }
     );
-    let sym_spec = spec(order, free, runtime);
-    let fold_spec = spec(order, free, &[]);
+    check_specs(&what, &spec(order, free, runtime), &spec(order, free, &[]));
+}
+
+/// The derivation of `sym_spec` (keys symbolic) with its symbols folded equals that of
+/// `fold_spec` (the same file without `[parameters]`).
+fn check_specs(what: &str, sym_spec: &ModelSpec, fold_spec: &ModelSpec) {
+    let (sym_spec, fold_spec) = (sym_spec.clone(), fold_spec.clone());
     let (es, ef) = (derive(&sym_spec), derive(&fold_spec));
     assert!(!es.coefficients.is_empty(), "{what}: symbols expected");
     assert_eq!(es.dof, ef.dof);
@@ -220,6 +225,65 @@ fn every_key_symbolic_then_folded_equals_folded() {
     }
 }
 
+/// Two unequal panels (docs/physics.md §10b): a wing at 0 with damping, and a boom at
+/// 2 rad on its own radius with a tip mass at its tip; `runtime` lists keys of either.
+fn panels_text(order: &str, free: bool, runtime: &[&str]) -> String {
+    let hub = if free {
+        "motion = \"free\"\ninertia = 40.0\nradius = 0.2"
+    } else {
+        "motion = \"spin_up\"\ninertia = 3.0\nradius = 0.2\nsteady_rate = 4.0\nramp_time = 2.0"
+    };
+    let list: Vec<String> = runtime.iter().map(|k| format!("\"{k}\"")).collect();
+    format!(
+        "name = \"p\"\norder = \"{order}\"\n[hub]\n{hub}\n\
+         [[panel]]\nname = \"wing\"\nlength = 1.3\nwidth = 0.6\nthickness = 0.004\n\
+         youngs_modulus = 6.0e10\npoisson_ratio = 0.28\nareal_density = 9.0\n\
+         [panel.modes]\ntransverse = [2, 2]\nstretch_x = [1, 2]\nstretch_y = [1, 1]\n\
+         [[panel]]\nname = \"boom\"\nmount_angle = 2.0\nradius = 0.35\nlength = 2.1\n\
+         width = 0.2\nthickness = 0.01\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.0\n\
+         areal_density = 4.0\n[panel.modes]\ntransverse = [3, 1]\nstretch_x = [1, 1]\n\
+         [panel.tip_mass]\nmass = 0.8\n\
+         [damping]\nmass_proportional = 0.03\nstiffness_proportional = 0.002\n\
+         [parameters]\nruntime = [{}]\n",
+        list.join(", ")
+    )
+}
+
+/// Every key of each panel on its own, the hub's and the damping's beside them, and all
+/// together: symbolic then folded equals folded, at every order and for both hubs. The
+/// boom's tip mass sits at its tip, so its lengths are symbolic too (its kinematics are
+/// those of ξ = 1, η = ½ times powers of a and b).
+#[test]
+fn every_panel_key_symbolic_then_folded_equals_folded() {
+    let parse = |t: String| parse_model("p.toml", &t).unwrap_or_else(|e| panic!("{e:?}\n{t}"));
+    let mut all: Vec<String> = Vec::new();
+    for panel in ["wing", "boom"] {
+        for p in Parameter::PANEL {
+            all.push(p.panel_path(panel));
+        }
+    }
+    all.extend(["hub.inertia", "damping.mass_proportional"].map(str::to_owned));
+    for order in ["zero", "first", "full"] {
+        for free in [false, true] {
+            let fold = parse(panels_text(order, free, &[]));
+            let hub = if free { "free" } else { "spin_up" };
+            // Each key alone at zero and first order; the full order (slower to derive)
+            // with all of them.
+            let mut lists: Vec<Vec<&str>> = if order == "full" {
+                Vec::new()
+            } else {
+                all.iter().map(|k| vec![k.as_str()]).collect()
+            };
+            lists.push(all.iter().map(String::as_str).collect());
+            for list in lists {
+                let sym = parse(panels_text(order, free, &list));
+                assert_eq!(sym.parameters.len(), list.len());
+                check_specs(&format!("panels {order} {hub} {list:?}"), &sym, &fold);
+            }
+        }
+    }
+}
+
 #[test]
 fn folded_models_have_no_coefficients() {
     let e = derive(&spec("first", true, &[]));
@@ -279,4 +343,75 @@ fn parameters_table_is_validated_with_located_errors() {
     // An empty list is the folded model.
     let s = parse_model("m.toml", &with("runtime = []")).unwrap();
     assert!(s.parameters.is_empty());
+}
+
+/// The rules of `[parameters]` in a model of `[[panel]]` tables, each located and saying
+/// what is allowed.
+#[test]
+fn panel_keys_are_validated_with_located_errors() {
+    let with = |list: &str| panels_text("first", true, &[]).replace("runtime = []", list);
+    let e = errors(&with("runtime = [\"panel.mast.thickness\"]"));
+    assert!(
+        e.contains("parameters.runtime[0]")
+            && e.contains("no panel named `mast`")
+            && e.contains("panels: wing, boom"),
+        "{e}"
+    );
+    let e = errors(&with("runtime = [\"panel.wing.mount_angle\"]"));
+    assert!(
+        e.contains("parameters.runtime[0]")
+            && e.contains("panel.<name>.<key> with <key> one of length, width, thickness")
+            && e.contains("radius"),
+        "{e}"
+    );
+    let e = errors(&with("runtime = [\"plate.thickness\"]"));
+    assert!(
+        e.contains("[[panel]] tables") && e.contains("`panel.<name>.thickness`"),
+        "{e}"
+    );
+    let e = errors(&with("runtime = [\"hub.radius\"]"));
+    assert!(e.contains("`panel.<name>.radius`"), "{e}");
+    let e = errors(&with(
+        "runtime = [\"panel.boom.radius\", \"panel.boom.radius\"]",
+    ));
+    assert!(
+        e.contains("parameters.runtime[1]") && e.contains("listed twice"),
+        "{e}"
+    );
+    // A tip mass away from the tip sits at a point given in metres: its panel's lengths
+    // stay folded; its other keys are allowed.
+    let off_tip = with("runtime = [\"panel.boom.length\"]")
+        .replace("mass = 0.8", "mass = 0.8\nposition = [1.5, 0.1]");
+    let e = errors(&off_tip);
+    assert!(
+        e.contains("parameters.runtime[0]") && e.contains("away from its tip"),
+        "{e}"
+    );
+    assert!(
+        parse_model(
+            "m.toml",
+            &off_tip.replace("panel.boom.length", "panel.boom.thickness")
+        )
+        .is_ok()
+    );
+    // The `[plate]` form has no panels to name.
+    let e = errors(&text("first", true, &["panel.wing.length"]));
+    assert!(e.contains("no [[panel]] tables"), "{e}");
+    // A panel model above eight transverse modes has its outputs on tables: refused.
+    let e = errors(
+        &with("runtime = [\"panel.wing.thickness\"]")
+            .replace("transverse = [2, 2]", "transverse = [3, 3]"),
+    );
+    assert!(
+        e.contains("parameters.runtime") && e.contains("table-driven"),
+        "{e}"
+    );
+    let s = parse_model(
+        "m.toml",
+        &with("runtime = [\"panel.boom.radius\", \"hub.inertia\"]"),
+    )
+    .unwrap();
+    assert_eq!(s.parameter_paths(), ["panel.boom.radius", "hub.inertia"],);
+    assert_eq!(s.runtime_value("panel.boom.radius"), Some(0.35));
+    assert_eq!(s.runtime_value("panel.wing.radius"), Some(0.2));
 }

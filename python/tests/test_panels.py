@@ -3,6 +3,7 @@ panel's initial deformation through ``set``, the mirror symmetry of two identica
 ``tip_<panel>`` outputs of the linear plant equal to the tip weights."""
 
 import numpy as np
+import pytest
 
 import kanegen
 
@@ -72,3 +73,26 @@ def test_sweep_of_two_wings_has_each_panels_tip(cli, csv_reader, tmp_path):
     # The first panel's are the compatibility columns; the mirrored wing bends alike.
     np.testing.assert_array_equal(got["max_tip"], got["max_tip_left"])
     np.testing.assert_allclose(got["max_tip_right"], got["max_tip_left"], rtol=1e-9)
+
+
+def test_panel_parameters_equal_cli_set(cli, csv_reader, tmp_path):
+    # `panel.<name>.<key>` run-time parameters (param_wings): the dict, the `__` keyword
+    # and the CLI's --set give one run; the last part alone is ambiguous between the wings.
+    m = kanegen.load("param_wings")
+    assert {"panel.left.thickness", "panel.right.thickness", "panel.right.length"} <= set(
+        m.parameters)
+    out = tmp_path / "p.csv"
+    cli("simulate", "param_wings", "--set", "panel.right.thickness=0.012",
+        "--set", "panel.right.length=5.5", "--t-end", "2", "--dt-out", "0.05", "--out", out)
+    header, cols = csv_reader(out)
+    for model in (m.with_parameters({"panel.right.thickness": 0.012,
+                                     "panel.right.length": 5.5}),
+                  m.with_parameters(panel__right__thickness=0.012, length=5.5)):
+        assert model.parameter_values["panel.right.length"] == 5.5
+        assert_columns_equal(header, cols, model.simulate(t_end=2.0, dt_out=0.05))
+    # The wings differ now: their tips part (they are mirror images at the file's values).
+    run = m.with_parameters(panel__right__thickness=0.012).simulate(t_end=2.0, dt_out=0.05)
+    left, right = np.max(np.abs(run["tip_left"])), np.max(np.abs(run["tip_right"]))
+    assert abs(left - right) > 1e-3 * left
+    with pytest.raises(ValueError, match="last part of"):
+        m.with_parameters(thickness=0.012)
