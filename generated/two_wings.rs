@@ -125,7 +125,7 @@ pub static INFO: kanegen_runtime::ModelInfo = kanegen_runtime::ModelInfo {
 /// (docs/physics.md §10b, §12): a change of one of them changes a table,
 /// not a program.
 pub const VALUES: [[f64; 10]; 2] = [VALUES_LEFT, VALUES_RIGHT];
-/// The values panel `left` reads, in the order of `kanegen_runtime::Parameter::ALL` (its plate's keys and its radius; the hub's and the damping's as every panel reads them).
+/// The values panel `left` reads, in the order of `kanegen_runtime::Parameter::ALL` (its plate's keys, its radius and its damping; the hub's as every panel reads it).
 const VALUES_LEFT: [f64; 10] = [
     5.0f64, // panel.left.length (m)
     2.0f64, // panel.left.width (m)
@@ -138,7 +138,7 @@ const VALUES_LEFT: [f64; 10] = [
     0.0f64, // damping.mass_proportional (1/s)
     0.0f64, // damping.stiffness_proportional (s)
 ];
-/// The values panel `right` reads, in the order of `kanegen_runtime::Parameter::ALL` (its plate's keys and its radius; the hub's and the damping's as every panel reads them).
+/// The values panel `right` reads, in the order of `kanegen_runtime::Parameter::ALL` (its plate's keys, its radius and its damping; the hub's as every panel reads it).
 const VALUES_RIGHT: [f64; 10] = [
     5.0f64, // panel.right.length (m)
     2.0f64, // panel.right.width (m)

@@ -113,7 +113,7 @@ pub static INFO: kanegen_runtime::ModelInfo = kanegen_runtime::ModelInfo {
 /// (docs/physics.md §10b, §12): a change of one of them changes a table,
 /// not a program.
 pub const VALUES: [[f64; 10]; 2] = [VALUES_WING, VALUES_BOOM];
-/// The values panel `wing` reads, in the order of `kanegen_runtime::Parameter::ALL` (its plate's keys and its radius; the hub's and the damping's as every panel reads them).
+/// The values panel `wing` reads, in the order of `kanegen_runtime::Parameter::ALL` (its plate's keys, its radius and its damping; the hub's as every panel reads it).
 const VALUES_WING: [f64; 10] = [
     4.0f64, // panel.wing.length (m)
     1.5f64, // panel.wing.width (m)
@@ -126,7 +126,7 @@ const VALUES_WING: [f64; 10] = [
     0.0f64, // damping.mass_proportional (1/s)
     0.0f64, // damping.stiffness_proportional (s)
 ];
-/// The values panel `boom` reads, in the order of `kanegen_runtime::Parameter::ALL` (its plate's keys and its radius; the hub's and the damping's as every panel reads them).
+/// The values panel `boom` reads, in the order of `kanegen_runtime::Parameter::ALL` (its plate's keys, its radius and its damping; the hub's as every panel reads it).
 const VALUES_BOOM: [f64; 10] = [
     8.0f64, // panel.boom.length (m)
     0.1f64, // panel.boom.width (m)

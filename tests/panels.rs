@@ -438,13 +438,27 @@ fn global_damping_gives_every_panel_mode_its_rayleigh_ratio() {
         free_hub("first", 500.0, &panels)
     );
     let damped = interpreted("d.toml", &damped_text);
+    let compared = assert_rayleigh_ratios(&undamped, &damped, |_| (0, alpha, beta));
+    assert!(compared[0] >= 12, "{compared:?} modes compared");
+}
+
+/// Every underdamped mode of `damped` at Ω = 0 against the same mode of `undamped`: decay
+/// rate ζω and damped frequency ω√(1 − ζ²), ζ = α/(2ω) + βω/2 with `(group, α, β) =
+/// damping(undamped frequency in Hz)`, to 1e-8. Returns the number of modes compared per
+/// group (0 or 1).
+fn assert_rayleigh_ratios(
+    undamped: &Interpreted,
+    damped: &Interpreted,
+    damping: impl Fn(f64) -> (usize, f64, f64),
+) -> [usize; 2] {
     let (m0, m1) = (
-        spectrum(&undamped, 0.0).unwrap().modes,
-        spectrum(&damped, 0.0).unwrap().modes,
+        spectrum(undamped, 0.0).unwrap().modes,
+        spectrum(damped, 0.0).unwrap().modes,
     );
     assert_eq!(m0.len(), m1.len());
-    let mut compared = 0;
+    let mut compared = [0, 0];
     for (a, b) in m0.iter().zip(&m1) {
+        let (group, alpha, beta) = damping(a.frequency_hz);
         let w = 2.0 * std::f64::consts::PI * a.frequency_hz;
         let zeta = alpha / (2.0 * w) + beta * w / 2.0;
         if zeta >= 1.0 {
@@ -453,7 +467,8 @@ fn global_damping_gives_every_panel_mode_its_rayleigh_ratio() {
         let wd = 2.0 * std::f64::consts::PI * b.frequency_hz;
         assert!(
             rel(-b.growth_rate, zeta * w) <= 1e-8,
-            "σ {} vs ζω {}",
+            "group {group}, mode at {} Hz: σ {} vs ζω {}",
+            a.frequency_hz,
             -b.growth_rate,
             zeta * w
         );
@@ -461,7 +476,58 @@ fn global_damping_gives_every_panel_mode_its_rayleigh_ratio() {
             rel(wd, w * (1.0 - zeta * zeta).sqrt()) <= 1e-8,
             "ω_d {wd} vs {w}"
         );
-        compared += 1;
+        compared[group] += 1;
     }
-    assert!(compared >= 12, "{compared} modes compared");
+    compared
+}
+
+#[test]
+fn each_panels_damping_gives_its_own_modes_their_rayleigh_ratio() {
+    // A wing damped by [damping] and a shorter one by its own [panel.damping]
+    // (docs/physics.md §10b): with the hub held at Ω = 0 the panels decouple, M0 and K are
+    // block diagonal, and each mode takes the Rayleigh ratio ζ = α/(2ω) + βω/2 of its own
+    // panel. A mode is the right wing's when its undamped frequency is one of the right
+    // wing alone (the wings' lengths differ, so no frequency is shared).
+    let (global, own) = ((0.05, 2e-4), (0.3, 5e-5));
+    let right = wing("right", 2.5, "").replace("length = 5.0", "length = 4.0");
+    let right_damped = right.replace(
+        "[panel.initial]",
+        &format!(
+            "[panel.damping]\nmass_proportional = {:?}\nstiffness_proportional = {:?}\n\
+             [panel.initial]",
+            own.0, own.1
+        ),
+    );
+    assert_ne!(right, right_damped);
+    let panels = [wing("left", 0.0, ""), right_damped];
+    let text = format!(
+        "{}[damping]\nmass_proportional = {:?}\nstiffness_proportional = {:?}\n",
+        free_hub("first", 500.0, &panels),
+        global.0,
+        global.1
+    );
+    let damped = interpreted("d.toml", &text);
+    let undamped = interpreted(
+        "u.toml",
+        &free_hub("first", 500.0, &[wing("left", 0.0, ""), right.clone()]),
+    );
+    let right_alone = interpreted("r.toml", &free_hub("first", 500.0, &[right]));
+    let right_hz: Vec<f64> = spectrum(&right_alone, 0.0)
+        .unwrap()
+        .modes
+        .iter()
+        .map(|m| m.frequency_hz)
+        .collect();
+    // Group 1: the right wing's modes (with its own damping), 0: the left wing's.
+    let compared = assert_rayleigh_ratios(&undamped, &damped, |hz| {
+        if right_hz.iter().any(|&f| rel(hz, f) <= 1e-9) {
+            (1, own.0, own.1)
+        } else {
+            (0, global.0, global.1)
+        }
+    });
+    assert!(
+        compared[0] >= 5 && compared[1] >= 5,
+        "{compared:?} modes compared"
+    );
 }

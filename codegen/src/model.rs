@@ -174,12 +174,42 @@ impl ModelSpec {
         }
     }
 
-    /// The value of key `p` as panel `panel` sees it: its plate's keys and its radius,
-    /// and the hub's and the damping's (`None`: [`ModelSpec::parameter_value`]).
+    /// The panel whose own key `p` is, as panel `panel` reads it: `panel` for its plate's
+    /// keys and its radius, and for the damping's when it has `[panel.damping]`; `None`
+    /// for the hub's, for `[damping]`'s and for every key of the `[plate]` form.
+    pub fn key_owner(&self, panel: Option<usize>, p: Parameter) -> Option<usize> {
+        let i = panel?;
+        let q = self.panels.get(i)?;
+        match p {
+            Parameter::HubInertia => None,
+            Parameter::MassProportional | Parameter::StiffnessProportional => {
+                q.damping.is_some().then_some(i)
+            }
+            _ => Some(i),
+        }
+    }
+
+    /// The damping panel `panel` has: its `[panel.damping]`, else `[damping]`.
+    pub fn damping_of(&self, panel: Option<usize>) -> Damping {
+        panel
+            .and_then(|i| self.panels.get(i))
+            .and_then(|q| q.damping)
+            .unwrap_or(self.damping)
+    }
+
+    /// True when some panel is damped (by its own `[panel.damping]` or by `[damping]`).
+    pub fn is_damped(&self) -> bool {
+        let panels = !self.panels.is_empty();
+        (0..self.panels.len().max(1)).any(|i| !self.damping_of(panels.then_some(i)).is_none())
+    }
+
+    /// The value of key `p` as panel `panel` sees it: its plate's keys, its radius and its
+    /// damping, and the hub's (`None`: [`ModelSpec::parameter_value`]).
     pub fn panel_parameter_value(&self, panel: Option<usize>, p: Parameter) -> f64 {
-        let Some(panel) = panel.map(|i| &self.panels[i]) else {
+        let Some(i) = self.key_owner(panel, p) else {
             return self.parameter_value(p);
         };
+        let panel = &self.panels[i];
         let plate = &panel.plate;
         match p {
             Parameter::PlateLength => plate.length,
@@ -189,18 +219,19 @@ impl ModelSpec {
             Parameter::PoissonRatio => plate.poisson_ratio,
             Parameter::ArealDensity => plate.areal_density,
             Parameter::HubRadius => panel.radius,
-            _ => self.parameter_value(p),
+            Parameter::MassProportional => self.damping_of(Some(i)).mass_proportional,
+            Parameter::StiffnessProportional => self.damping_of(Some(i)).stiffness_proportional,
+            Parameter::HubInertia => self.parameter_value(p),
         }
     }
 
     /// True when key `p` as panel `panel` sees it is listed under `[parameters]
-    /// runtime`: the panel's own key for a key of [`Parameter::PANEL`], else the hub's or
-    /// the damping's.
+    /// runtime`: the panel's own key ([`ModelSpec::key_owner`]), else the hub's or
+    /// `[damping]`'s.
     pub fn is_runtime_in(&self, panel: Option<usize>, p: Parameter) -> bool {
-        let panel = panel.filter(|_| p.is_per_panel());
         self.parameters.contains(&RuntimeKey {
             parameter: p,
-            panel,
+            panel: self.key_owner(panel, p),
         })
     }
 
@@ -241,6 +272,7 @@ impl ModelSpec {
             mount_angle: 0.0,
             tip_mass: None,
             initial: self.initial.clone(),
+            damping: None,
         }]
     }
 
@@ -312,6 +344,9 @@ pub struct Panel {
     pub tip_mass: Option<TipMass>,
     /// `[panel.initial]` (its `omega` and `theta` are the hub's, unused here).
     pub initial: Initial,
+    /// `[panel.damping]`: this panel's own α, β (docs/physics.md §10b); `None`: the
+    /// model's `[damping]`.
+    pub damping: Option<Damping>,
 }
 
 impl Panel {
@@ -1617,7 +1652,14 @@ fn validate_hub(cx: &mut Cx<'_>, tab: &Tab<'_, '_>) -> Option<Hub> {
 fn panel_keys() -> Vec<&'static str> {
     let mut keys = vec!["name"];
     keys.extend(schema::children("plate"));
-    keys.extend(["mount_angle", "radius", "modes", "tip_mass", "initial"]);
+    keys.extend([
+        "mount_angle",
+        "radius",
+        "modes",
+        "tip_mass",
+        "initial",
+        "damping",
+    ]);
     keys
 }
 
@@ -1810,6 +1852,11 @@ fn validate_panels(
             (Got::Ok(t), Some(p)) => validate_tip_mass(cx, &t, p).map(Some),
             _ => None,
         };
+        let damping = match child_table(cx, &tab, "damping", &schema::children("damping")) {
+            Got::Absent => Some(None),
+            Got::Ok(t) => validate_damping(cx, Some(&t)).map(Some),
+            Got::Bad => None,
+        };
         let panel = (|| {
             Some(Panel {
                 name: name?.0,
@@ -1819,6 +1866,7 @@ fn validate_panels(
                 mount_angle: mount_angle?,
                 tip_mass: tip_mass?,
                 initial: initial?,
+                damping: damping?,
             })
         })();
         match panel {
@@ -2432,10 +2480,9 @@ fn validate_damping(cx: &mut Cx<'_>, tab: Option<&Tab<'_, '_>>) -> Option<Dampin
     })
 }
 
-/// `[parameters] runtime = ["plate.youngs_modulus", …]`: each entry one of
-/// [`Parameter::NAMES`], listed once; refused for table-driven models (many transverse
-/// modes or degrees of freedom), whose tables hold numbers.
-/// `[parameters]`: the keys of `runtime`. `plate_form` carries the `[plate]` form's mode
+/// `[parameters] runtime = ["plate.youngs_modulus", …]`: each entry a run-time key,
+/// listed once; refused for table-driven models (many transverse modes or degrees of
+/// freedom), whose tables hold numbers. `[parameters]`: the keys of `runtime`. `plate_form` carries the `[plate]` form's mode
 /// counts, motion and order (for the plan's refusal of table-driven models; a model of
 /// `[[panel]]` tables is checked once its spec is whole) and `None` for a model of the
 /// `panels`.
@@ -2452,7 +2499,7 @@ fn validate_parameters(
     } else {
         Parameter::ALL
             .iter()
-            .filter(|p| !p.is_per_panel())
+            .filter(|p| !p.is_panel_only())
             .map(|p| p.as_str().to_owned())
             .chain(
                 Parameter::PANEL
@@ -2563,7 +2610,7 @@ fn runtime_key(s: &str, plate_form: bool, panels: &[Panel]) -> Result<RuntimeKey
              and `hub.radius` for its r0)"
                 .to_owned(),
         )),
-        (None, false) if parameter.is_per_panel() => Err(Some(format!(
+        (None, false) if parameter.is_panel_only() => Err(Some(format!(
             "this model's plates are [[panel]] tables, each with its own values: list \
              `panel.<name>.{}` (panels: {})",
             parameter.panel_key(),
@@ -2577,6 +2624,13 @@ fn runtime_key(s: &str, plate_form: bool, panels: &[Panel]) -> Result<RuntimeKey
                     names()
                 )));
             };
+            if !parameter.is_panel_only() && panels[i].damping.is_none() {
+                return Err(Some(format!(
+                    "panel `{name}` has no [panel.damping] of its own: its damping is the \
+                     model's [damping] (list `{}`), or give the panel a [panel.damping] table",
+                    parameter.as_str()
+                )));
+            }
             // A tip mass at the tip stays there as the lengths change (its mode-function
             // values are those of ξ = 1, η = ½); one elsewhere sits at a point given in
             // metres, whose mode-function values are no power of a or b.

@@ -1527,6 +1527,21 @@ fn panel_rules_are_located() {
             && e.contains("`panel.<name>.length` (panels: w)")),
         "{e:#?}"
     );
+    // A panel's own damping: its rule and its keys, located under the panel's name.
+    let negative = panels_model(&[panel("w", "")]) + "[panel.damping]\nmass_proportional = -0.1\n";
+    let e = errors(FILE, &negative);
+    assert!(
+        e.iter()
+            .any(|e| e.contains("key `panel.w.damping.mass_proportional`")),
+        "{e:#?}"
+    );
+    let unknown = panels_model(&[panel("w", "")]) + "[panel.damping]\nalpha = 0.1\n";
+    let e = errors(FILE, &unknown);
+    assert!(
+        e.iter()
+            .any(|e| e.contains("panel.w.damping.alpha") && e.contains("mass_proportional")),
+        "{e:#?}"
+    );
     // A panel's own value out of range names the panel's key.
     let thick = panels_model(&[panel("w", "").replace("thickness = 0.0025", "thickness = 5.0")]);
     let e = errors(FILE, &thick);

@@ -225,8 +225,9 @@ fn every_key_symbolic_then_folded_equals_folded() {
     }
 }
 
-/// Two unequal panels (docs/physics.md §10b): a wing at 0 with damping, and a boom at
-/// 2 rad on its own radius with a tip mass at its tip; `runtime` lists keys of either.
+/// Two unequal panels (docs/physics.md §10b): a wing at 0 damped by `[damping]`, and a
+/// boom at 2 rad on its own radius with a tip mass at its tip and a `[panel.damping]` of
+/// its own; `runtime` lists keys of either.
 fn panels_text(order: &str, free: bool, runtime: &[&str]) -> String {
     let hub = if free {
         "motion = \"free\"\ninertia = 40.0\nradius = 0.2"
@@ -243,6 +244,7 @@ fn panels_text(order: &str, free: bool, runtime: &[&str]) -> String {
          width = 0.2\nthickness = 0.01\nyoungs_modulus = 7.0e10\npoisson_ratio = 0.0\n\
          areal_density = 4.0\n[panel.modes]\ntransverse = [3, 1]\nstretch_x = [1, 1]\n\
          [panel.tip_mass]\nmass = 0.8\n\
+         [panel.damping]\nmass_proportional = 0.05\nstiffness_proportional = 0.0007\n\
          [damping]\nmass_proportional = 0.03\nstiffness_proportional = 0.002\n\
          [parameters]\nruntime = [{}]\n",
         list.join(", ")
@@ -259,10 +261,20 @@ fn every_panel_key_symbolic_then_folded_equals_folded() {
     let mut all: Vec<String> = Vec::new();
     for panel in ["wing", "boom"] {
         for p in Parameter::PANEL {
-            all.push(p.panel_path(panel));
+            // The wing's damping is [damping]'s (listed below); the boom's its own.
+            if panel == "boom" || p.is_panel_only() {
+                all.push(p.panel_path(panel));
+            }
         }
     }
-    all.extend(["hub.inertia", "damping.mass_proportional"].map(str::to_owned));
+    all.extend(
+        [
+            "hub.inertia",
+            "damping.mass_proportional",
+            "damping.stiffness_proportional",
+        ]
+        .map(str::to_owned),
+    );
     for order in ["zero", "first", "full"] {
         for free in [false, true] {
             let fold = parse(panels_text(order, free, &[]));
@@ -393,6 +405,16 @@ fn panel_keys_are_validated_with_located_errors() {
             &off_tip.replace("panel.boom.length", "panel.boom.thickness")
         )
         .is_ok()
+    );
+    // A panel damped by [damping] has no damping keys of its own.
+    let e = errors(&with(
+        "runtime = [\"panel.wing.damping.mass_proportional\"]",
+    ));
+    assert!(
+        e.contains("parameters.runtime[0]")
+            && e.contains("no [panel.damping] of its own")
+            && e.contains("`damping.mass_proportional`"),
+        "{e}"
     );
     // The `[plate]` form has no panels to name.
     let e = errors(&text("first", true, &["panel.wing.length"]));

@@ -297,6 +297,16 @@ fn default_in(spec: &ModelSpec, k: &Key) -> Omitted {
     let i = &spec.initial;
     match k.path {
         "panel.mount_angle" => Omitted::Number(spec.panels[0].mount_angle),
+        // Within a [panel.damping] table an omitted coefficient is 0 (without the table
+        // the panel takes [damping]'s).
+        "panel.damping.mass_proportional" => {
+            Omitted::Number(spec.panels[0].damping.map_or(0.0, |d| d.mass_proportional))
+        }
+        "panel.damping.stiffness_proportional" => Omitted::Number(
+            spec.panels[0]
+                .damping
+                .map_or(0.0, |d| d.stiffness_proportional),
+        ),
         "panel.radius" => {
             assert_eq!(spec.panels[0].radius, spec.hub.radius);
             k.omitted

@@ -488,6 +488,15 @@ mod tests {
         assert_eq!(Parameter::parse_runtime_key("panel.left.mount_angle"), None);
         assert_eq!(Parameter::parse_runtime_key("panel..length"), None);
         assert_eq!(Parameter::HubRadius.panel_path("boom"), "panel.boom.radius");
+        assert_eq!(
+            Parameter::parse_runtime_key("panel.boom.damping.mass_proportional"),
+            Some((Some("boom"), Parameter::MassProportional))
+        );
+        assert_eq!(Parameter::parse_runtime_key("panel.a.b.length"), None);
+        assert_eq!(
+            Parameter::StiffnessProportional.panel_path("boom"),
+            "panel.boom.damping.stiffness_proportional"
+        );
         for p in Parameter::ALL {
             assert_eq!(p.is_per_panel(), Parameter::PANEL.contains(p), "{p}");
         }
@@ -590,9 +599,10 @@ impl Parameter {
     /// The spellings of [`Self::ALL`], in the same order.
     pub const NAMES: &'static [&'static str] = &PARAMETER_NAMES;
     /// The keys of one `[[panel]]` table that can be run-time parameters, listed as
-    /// `panel.<name>.<key>`: the plate's six and the panel's `radius` (its r0, which
-    /// [`Parameter::HubRadius`] stands for in a panel). The others (J, α, β) are the
-    /// hub's and the damping's, shared by every panel.
+    /// `panel.<name>.<key>`: the plate's six, the panel's `radius` (its r0, which
+    /// [`Parameter::HubRadius`] stands for in a panel) and, of a panel with a
+    /// `[panel.damping]` table of its own, `damping.mass_proportional` and
+    /// `damping.stiffness_proportional`. J is the hub's, shared by every panel.
     pub const PANEL: &'static [Parameter] = &[
         Parameter::PlateLength,
         Parameter::PlateWidth,
@@ -601,20 +611,32 @@ impl Parameter {
         Parameter::PoissonRatio,
         Parameter::ArealDensity,
         Parameter::HubRadius,
+        Parameter::MassProportional,
+        Parameter::StiffnessProportional,
     ];
 
-    /// True for a key of one panel ([`Parameter::PANEL`]).
+    /// True for a key a panel can have ([`Parameter::PANEL`]).
     pub const fn is_per_panel(self) -> bool {
+        !matches!(self, Parameter::HubInertia)
+    }
+
+    /// True for a key every panel has of its own (its plate's and its radius): in a model
+    /// of `[[panel]]` tables it is only `panel.<name>.<key>`. The damping's keys are a
+    /// panel's own only when it has `[panel.damping]`; `damping.*` is the others'.
+    pub const fn is_panel_only(self) -> bool {
         !matches!(
             self,
             Parameter::HubInertia | Parameter::MassProportional | Parameter::StiffnessProportional
         )
     }
 
-    /// Its key inside a `[[panel]]` table (`length`, …, `radius`): the last segment of
-    /// its dotted key.
+    /// Its key inside a `[[panel]]` table (`length`, …, `radius`,
+    /// `damping.mass_proportional`, `damping.stiffness_proportional`).
     pub fn panel_key(self) -> &'static str {
-        self.key().name()
+        match self {
+            Parameter::MassProportional | Parameter::StiffnessProportional => self.key().path,
+            _ => self.key().name(),
+        }
     }
 
     /// The spelling of this key of panel `panel` as a run-time parameter:
@@ -628,14 +650,10 @@ impl Parameter {
     /// (`(Some(name), p)`). `None` for anything else.
     pub fn parse_runtime_key(s: &str) -> Option<(Option<&str>, Parameter)> {
         if let Some(rest) = s.strip_prefix("panel.") {
-            let (name, key) = rest.rsplit_once('.')?;
-            if name.is_empty() {
-                return None;
-            }
-            return Parameter::PANEL
-                .iter()
-                .find(|p| p.panel_key() == key)
-                .map(|&p| (Some(name), p));
+            return Parameter::PANEL.iter().find_map(|&p| {
+                let name = rest.strip_suffix(p.panel_key())?.strip_suffix('.')?;
+                (!name.is_empty() && !name.contains('.')).then_some((Some(name), p))
+            });
         }
         s.parse().ok().map(|p| (None, p))
     }

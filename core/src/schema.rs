@@ -630,6 +630,23 @@ pub const KEYS: &[Key] = &[
         kind: Kind::Structural,
     },
     number(
+        "panel.damping.mass_proportional",
+        "this panel's α of Rayleigh damping (docs/physics.md §10b); a panel without \
+         [panel.damping] takes [damping]'s",
+        "1/s",
+        Rule::bound(Bound::NonNegative),
+        Omitted::Number(0.0),
+        Kind::Structural,
+    ),
+    number(
+        "panel.damping.stiffness_proportional",
+        "this panel's β of Rayleigh damping",
+        "s",
+        Rule::bound(Bound::NonNegative),
+        Omitted::Number(0.0),
+        Kind::Structural,
+    ),
+    number(
         "panel.tip_mass.mass",
         "a point mass on the panel",
         "kg",

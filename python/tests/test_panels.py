@@ -88,7 +88,7 @@ def test_panel_parameters_equal_cli_set(cli, csv_reader, tmp_path):
     for model in (m.with_parameters({"panel.right.thickness": 0.012,
                                      "panel.right.length": 5.5}),
                   m.with_parameters(panel__right__thickness=0.012, length=5.5)):
-        assert model.parameter_values["panel.right.length"] == 5.5
+        assert float(model.parameter_values["panel.right.length"]) == 5.5
         assert_columns_equal(header, cols, model.simulate(t_end=2.0, dt_out=0.05))
     # The wings differ now: their tips part (they are mirror images at the file's values).
     run = m.with_parameters(panel__right__thickness=0.012).simulate(t_end=2.0, dt_out=0.05)

@@ -832,13 +832,14 @@ impl<'a> ModelEmitter<'a> {
         if self.eom.coefficients.is_empty() {
             return text;
         }
-        let keys = |panel: Option<&str>| -> Vec<String> {
+        let spec = self.spec;
+        let keys = |panel: Option<usize>| -> Vec<String> {
             kanegen_core::Parameter::ALL
                 .iter()
                 .map(|p| {
-                    let key = match panel {
-                        Some(name) if p.is_per_panel() => p.panel_path(name),
-                        _ => p.as_str().to_owned(),
+                    let key = match spec.key_owner(panel, *p) {
+                        Some(i) => p.panel_path(&spec.panels[i].name),
+                        None => p.as_str().to_owned(),
                     };
                     match p.unit() {
                         "" => key,
@@ -851,9 +852,9 @@ impl<'a> ModelEmitter<'a> {
         if self.spec.panels.is_empty() {
             text = annotate_array(text, "pub const VALUES: [f64; 10] = [", false, &keys(None));
         } else {
-            for panel in &self.spec.panels {
+            for (i, panel) in self.spec.panels.iter().enumerate() {
                 let opener = format!("const {}: [f64; 10] = [", panel_values_name(&panel.name));
-                text = annotate_array(text, &opener, false, &keys(Some(&panel.name)));
+                text = annotate_array(text, &opener, false, &keys(Some(i)));
             }
         }
         annotate_array(text, "const fn compounds(", true, &self.eom.compound_uses)
@@ -1702,8 +1703,8 @@ impl<'a> ModelEmitter<'a> {
                 .map(|((p, n), b)| {
                     let doc = format!(
                         " The values panel `{}` reads, in the order of \
-                     `kanegen_runtime::Parameter::ALL` (its plate's keys and its radius; the \
-                     hub's and the damping's as every panel reads them).",
+                     `kanegen_runtime::Parameter::ALL` (its plate's keys, its radius and its \
+                     damping; the hub's as every panel reads it).",
                         p.name
                     );
                     let vals = floats(b);
@@ -1740,8 +1741,8 @@ impl<'a> ModelEmitter<'a> {
             let v = variant(c.coef);
             match (panels, c.panel) {
                 (false, _) => quote!(kanegen_runtime::coef::Coef::#v.value(v)),
-                (true, p) => {
-                    let p = index(p.unwrap_or(0));
+                (true, _) => {
+                    let p = index(super::params::value_block(spec, *c));
                     quote!(kanegen_runtime::coef::Coef::#v.value(&v[#p]))
                 }
             }
@@ -1877,7 +1878,9 @@ impl<'a> ModelEmitter<'a> {
                 let (j, i) = (index(j), index(k.parameter as usize));
                 let blocks: Vec<usize> = match k.panel {
                     Some(p) => vec![p],
-                    None => (0..spec.panels.len()).collect(),
+                    None => (0..spec.panels.len())
+                        .filter(|&b| spec.key_owner(Some(b), k.parameter).is_none())
+                        .collect(),
                 };
                 for b in blocks.into_iter().map(index) {
                     sets.extend(quote!(v[#b][#i] = values[#j];));

@@ -1222,12 +1222,16 @@ fn add_damping(
     strain_energy: &Poly,
     syms: &TemporalSymbols,
     off: usize,
-    damping: Damping,
+    damping: &[Damping],
 ) -> Vec<f64> {
     let nd = residual.len() - off;
-    let (alpha, beta) = (damping.mass_proportional, damping.stiffness_proportional);
     let mut c = vec![0.0; nd * nd];
     for r in 0..nd {
+        // Row r's panel's α and β (M0 and K couple no two panels' coordinates).
+        let (alpha, beta) = (
+            damping[r].mass_proportional,
+            damping[r].stiffness_proportional,
+        );
         let du = strain_energy.diff(syms.q[off + r]);
         for s in 0..nd {
             let m0 = -coef(&residual[off + r], vec![(syms.u_dot[off + s], 1)]);
@@ -1247,15 +1251,16 @@ fn add_damping(
 }
 
 /// [`add_damping`] with run-time coefficients: M0 and K are polynomials in them, and α, β
-/// may be symbols (`alpha`, `beta` as `(factor, monomial)`). Returns C as polynomials.
+/// may be symbols (`alpha[r]`, `beta[r]` of row r's panel as `(factor, monomial)`).
+/// Returns C as polynomials.
 fn add_damping_symbolic(
     residual: &mut [Poly],
     strain_energy: &Poly,
     syms: &TemporalSymbols,
     off: usize,
     kinds: &[SymbolKind],
-    alpha: (f64, Monomial),
-    beta: (f64, Monomial),
+    alpha: &[(f64, Monomial)],
+    beta: &[(f64, Monomial)],
 ) -> Vec<Poly> {
     let nd = residual.len() - off;
     let times = |p: &Poly, (f, m): &(f64, Monomial)| -> Poly {
@@ -1272,8 +1277,8 @@ fn add_damping_symbolic(
             let mut m0 = parameter_part(kinds, &residual[off + r], &[(syms.u_dot[off + s], 1)]);
             m0.terms.values_mut().for_each(|v| *v = -*v);
             let k = parameter_part(kinds, &du.diff(syms.q[off + s]), &[]);
-            let mut entry = times(&m0, &alpha);
-            entry.add_scaled(&times(&k, &beta), 1.0);
+            let mut entry = times(&m0, &alpha[r]);
+            entry.add_scaled(&times(&k, &beta[r]), 1.0);
             c[r + s * nd] = entry;
         }
     }
@@ -2148,22 +2153,36 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
         mut residual,
     } = Deriver::active_forces(fstar, strain_energy, &syms.q);
     let has_parameters = !d.coef.is_empty();
-    let damped = !spec.damping.is_none()
-        || d.coef.contains_key(&d.key(Coef::Alpha))
-        || d.coef.contains_key(&d.key(Coef::BetaDamping));
+    // Each deformation row's damping: its panel's [panel.damping], else [damping].
+    let mut row_damping = Vec::new();
+    let mut row_factors = (Vec::new(), Vec::new());
+    for p in 0..d.panels.len() {
+        d.enter(p);
+        let panel = (!spec.panels.is_empty()).then_some(p);
+        let damping = spec.damping_of(panel);
+        let alpha = d.coef_factor(Coef::Alpha, damping.mass_proportional);
+        let beta = d.coef_factor(Coef::BetaDamping, damping.stiffness_proportional);
+        for _ in 0..d.cur().modes.len() {
+            row_damping.push(damping);
+            row_factors.0.push(alpha.clone());
+            row_factors.1.push(beta.clone());
+        }
+    }
+    let damped = spec.is_damped()
+        || d.coef
+            .keys()
+            .any(|c| matches!(c.coef, Coef::Alpha | Coef::BetaDamping));
     let damping = if !damped {
         None
     } else if has_parameters {
-        let alpha = d.coef_factor(Coef::Alpha, spec.damping.mass_proportional);
-        let beta = d.coef_factor(Coef::BetaDamping, spec.damping.stiffness_proportional);
         let c = add_damping_symbolic(
             &mut residual,
             &strain_energy,
             &syms,
             off,
             &d.kinds,
-            alpha,
-            beta,
+            &row_factors.0,
+            &row_factors.1,
         );
         Some(
             c.iter()
@@ -2176,7 +2195,7 @@ pub fn derive(spec: &ModelSpec, opts: DeriveOptions) -> EquationsOfMotion {
             &strain_energy,
             &syms,
             off,
-            spec.damping,
+            &row_damping,
         ))
     };
     let assembled = assemble(&residual, &syms, &d.kinds);

@@ -12,8 +12,9 @@
 //! from a key listed under `[parameters] runtime`.
 //!
 //! In a model of `[[panel]]` tables each panel has coefficients of its own, formed from its
-//! plate and its radius (docs/physics.md §10b): [`Coefficient::panel`] names it. J, α and
-//! β are the hub's and the damping's, one each.
+//! plate, its radius and its `[panel.damping]` (docs/physics.md §10b):
+//! [`Coefficient::panel`] names it. J is the hub's; α and β of the panels without a
+//! `[panel.damping]` are `[damping]`'s, one each.
 
 use kanegen_core::Parameter;
 pub use kanegen_core::coef::{Coef, Values};
@@ -24,23 +25,19 @@ use crate::model::ModelSpec;
 /// from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct Coefficient {
-    /// The panel (index into [`ModelSpec::panels`]); `None` for the hub's and the
-    /// damping's (J, α, β) and for every coefficient of the `[plate]` form.
+    /// The panel (index into [`ModelSpec::panels`]); `None` for the hub's J, for
+    /// `[damping]`'s α and β and for every coefficient of the `[plate]` form.
     pub panel: Option<usize>,
     /// The quantity.
     pub coef: Coef,
 }
 
-/// True for a coefficient formed from one panel's values (its plate and its r0).
-pub fn is_per_panel(c: Coef) -> bool {
-    !matches!(c, Coef::J | Coef::Alpha | Coef::BetaDamping)
-}
-
 impl Coefficient {
-    /// Coefficient `coef` as panel `panel` of `spec` reads it (`None` for the `[plate]`
-    /// form): the panel's own for a per-panel quantity, else the hub's or the damping's.
+    /// Coefficient `coef` as panel `panel` of `spec` reads it (any panel of the `[plate]`
+    /// form): the panel's own when the keys it is formed from are
+    /// ([`ModelSpec::key_owner`]), else the hub's or `[damping]`'s.
     pub fn of(spec: &ModelSpec, panel: usize, coef: Coef) -> Coefficient {
-        let panel = (!spec.panels.is_empty() && is_per_panel(coef)).then_some(panel);
+        let panel = spec.key_owner(Some(panel), coef.depends_on()[0]);
         Coefficient { panel, coef }
     }
 
@@ -101,25 +98,19 @@ pub fn value_blocks(spec: &ModelSpec) -> Vec<Values> {
 /// first, then each panel's in turn).
 pub fn symbolic_coefficients(spec: &ModelSpec, named: bool) -> Vec<Coefficient> {
     let keep = |c: &Coefficient| c.is_runtime(spec) || (named && c.value(spec) != 0.0);
-    if spec.panels.is_empty() {
-        return Coef::ALL
-            .into_iter()
-            .map(|coef| Coefficient { panel: None, coef })
-            .filter(keep)
-            .collect();
-    }
-    let per_panel = (0..spec.panels.len()).flat_map(|i| {
-        Coef::ALL
-            .into_iter()
-            .filter(|&c| is_per_panel(c))
-            .map(move |coef| Coefficient {
-                panel: Some(i),
-                coef,
-            })
-    });
-    let shared = Coef::ALL
-        .into_iter()
-        .filter(|&c| !is_per_panel(c))
-        .map(|coef| Coefficient { panel: None, coef });
-    shared.chain(per_panel).filter(keep).collect()
+    // Those some panel reads, each once, in their order.
+    let read: std::collections::BTreeSet<Coefficient> = (0..spec.panels.len().max(1))
+        .flat_map(|i| Coef::ALL.map(|c| Coefficient::of(spec, i, c)))
+        .collect();
+    read.into_iter().filter(keep).collect()
+}
+
+/// The panel whose value table a generated program reads coefficient `c` from: its own
+/// panel's, or for a shared one the first panel that reads it (0 for the `[plate]` form).
+pub fn value_block(spec: &ModelSpec, c: Coefficient) -> usize {
+    c.panel.unwrap_or_else(|| {
+        (0..spec.panels.len())
+            .find(|&i| Coefficient::of(spec, i, c.coef) == c)
+            .unwrap_or(0)
+    })
 }
