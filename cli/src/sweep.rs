@@ -885,9 +885,38 @@ impl PlotData {
     }
 }
 
-/// The unit of a varied key (the key schema's; empty when it has none or is unknown).
+/// The unit of a varied key (the key schema's; empty when it has none or is unknown). A
+/// panel's key `panel.<name>.<key>` has the unit of the key it names: a run-time
+/// parameter's, or its `initial.*` key's.
 fn key_unit(key: &str) -> &'static str {
-    kanegen_core::schema::find(key).map_or("", |k| k.unit)
+    use kanegen_core::schema::find;
+    if let Some((_, p)) = kanegen_core::Parameter::parse_runtime_key(key) {
+        return p.unit();
+    }
+    let panel_key = key
+        .strip_prefix("panel.")
+        .and_then(|r| r.split_once('.'))
+        .map(|(_, k)| k);
+    match panel_key {
+        Some(k) => find(k).or_else(|| find(&format!("panel.{k}"))),
+        None => find(key),
+    }
+    .map_or("", |k| k.unit)
+}
+
+#[cfg(test)]
+mod unit_tests {
+    #[test]
+    fn a_panels_key_has_the_unit_of_the_key_it_names() {
+        use super::key_unit;
+        assert_eq!(key_unit("plate.length"), "m");
+        assert_eq!(key_unit("panel.right.length"), "m");
+        assert_eq!(key_unit("panel.boom.radius"), "m");
+        assert_eq!(key_unit("panel.boom.damping.stiffness_proportional"), "s");
+        assert_eq!(key_unit("panel.left.areal_density"), "kg/m^2");
+        assert_eq!(key_unit("panel.left.mount_angle"), "rad");
+        assert_eq!(key_unit("panel.left.bogus"), "");
+    }
 }
 
 /// The unit of a result column.
