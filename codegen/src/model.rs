@@ -291,7 +291,6 @@ impl ModelSpec {
             order: self.order,
             free_hub: self.hub.motion == Motion::Free,
             runtime_parameters: !self.parameters.is_empty(),
-            panel_tables: !self.panels.is_empty(),
         }
     }
 
@@ -2570,7 +2569,6 @@ fn validate_parameters(
             order,
             free_hub: motion == Some(MotionKind::Free),
             runtime_parameters: true,
-            panel_tables: false,
         });
         if let Some(msg) = plan.refuses_runtime_parameters() {
             cx.push(Some(&span), Some(key), msg);

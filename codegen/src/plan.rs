@@ -47,11 +47,6 @@ pub struct Shape {
     pub free_hub: bool,
     /// `[parameters] runtime` lists at least one key.
     pub runtime_parameters: bool,
-    /// The model is written with `[[panel]]` tables (docs/physics.md §10b): each panel has
-    /// named coefficients of its own, and it has fewer than [`TABLE_DRIVEN_MIN_DOF`]
-    /// degrees of freedom (validation refuses more: the table-driven equations are those
-    /// of one plate), so its equations are unrolled.
-    pub panel_tables: bool,
 }
 
 /// How tip, energy and momentum are evaluated.
@@ -203,7 +198,6 @@ mod tests {
             order,
             free_hub,
             runtime_parameters: false,
-            panel_tables: false,
         }
     }
 
@@ -262,10 +256,8 @@ mod tests {
 
     #[test]
     fn a_panel_above_eight_modes_puts_every_panels_outputs_on_tables() {
-        let panels = |dof, transverse, order, free_hub| Shape {
-            panel_tables: true,
-            ..shape(dof, transverse, order, free_hub)
-        };
+        // A panel model's shape is any other's: its DOF and its largest panel's modes.
+        let panels = shape;
         // Two wings of [3, 2] keep symbolic outputs and named coefficients (each panel's
         // own); of [3, 3] (or one of them) tables, with folded values.
         let small = Plan::new(panels(25, [3, 2], Order::First, true));
