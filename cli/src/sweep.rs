@@ -904,21 +904,6 @@ fn key_unit(key: &str) -> &'static str {
     .map_or("", |k| k.unit)
 }
 
-#[cfg(test)]
-mod unit_tests {
-    #[test]
-    fn a_panels_key_has_the_unit_of_the_key_it_names() {
-        use super::key_unit;
-        assert_eq!(key_unit("plate.length"), "m");
-        assert_eq!(key_unit("panel.right.length"), "m");
-        assert_eq!(key_unit("panel.boom.radius"), "m");
-        assert_eq!(key_unit("panel.boom.damping.stiffness_proportional"), "s");
-        assert_eq!(key_unit("panel.left.areal_density"), "kg/m^2");
-        assert_eq!(key_unit("panel.left.mount_angle"), "rad");
-        assert_eq!(key_unit("panel.left.bogus"), "");
-    }
-}
-
 /// The unit of a result column.
 fn metric_unit(metric: &str) -> &'static str {
     match metric {
@@ -1050,4 +1035,19 @@ pub fn command(models: &Registry<'_>, a: &SweepArgs) -> Result<bool, String> {
         eprintln!("  plot: {}", p.display());
     }
     Ok(interrupted)
+}
+
+#[cfg(test)]
+mod unit_tests {
+    #[test]
+    fn a_panels_key_has_the_unit_of_the_key_it_names() {
+        use super::key_unit;
+        assert_eq!(key_unit("plate.length"), "m");
+        assert_eq!(key_unit("panel.right.length"), "m");
+        assert_eq!(key_unit("panel.boom.radius"), "m");
+        assert_eq!(key_unit("panel.boom.damping.stiffness_proportional"), "s");
+        assert_eq!(key_unit("panel.left.areal_density"), "kg/m^2");
+        assert_eq!(key_unit("panel.left.mount_angle"), "rad");
+        assert_eq!(key_unit("panel.left.bogus"), "");
+    }
 }
