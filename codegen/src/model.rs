@@ -2614,6 +2614,17 @@ fn runtime_key(s: &str, plate_form: bool, panels: &[Panel]) -> Result<RuntimeKey
             parameter.panel_key(),
             names()
         ))),
+        (None, false)
+            if parameter != Parameter::HubInertia && panels.iter().all(|p| p.damping.is_some()) =>
+        {
+            Err(Some(format!(
+                "every panel has a [panel.damping] of its own, so [damping]'s {} damps \
+                 nothing: list `panel.<name>.{}` (panels: {})",
+                parameter.panel_key().trim_start_matches("damping."),
+                parameter.panel_key(),
+                names()
+            )))
+        }
         (None, false) => Ok(RuntimeKey::global(parameter)),
         (Some(name), false) => {
             let Some(i) = panels.iter().position(|p| p.name == name) else {

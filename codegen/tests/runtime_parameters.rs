@@ -416,6 +416,18 @@ fn panel_keys_are_validated_with_located_errors() {
             && e.contains("`damping.mass_proportional`"),
         "{e}"
     );
+    // With every panel damped by its own table, [damping]'s keys damp nothing.
+    let both = panels_text("first", true, &["damping.mass_proportional"]).replace(
+        "[panel.modes]\ntransverse = [2, 2]",
+        "[panel.damping]\nmass_proportional = 0.01\n[panel.modes]\ntransverse = [2, 2]",
+    );
+    let e = errors(&both);
+    assert!(
+        e.contains("parameters.runtime[0]")
+            && e.contains("damps nothing")
+            && e.contains("`panel.<name>.damping.mass_proportional` (panels: wing, boom)"),
+        "{e}"
+    );
     // The `[plate]` form has no panels to name.
     let e = errors(&text("first", true, &["panel.wing.length"]));
     assert!(e.contains("no [[panel]] tables"), "{e}");
