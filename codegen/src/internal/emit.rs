@@ -1739,12 +1739,11 @@ impl<'a> ModelEmitter<'a> {
         let nk = index(eom.compounds.len());
         let coef_exprs = eom.coefficients.iter().map(|(c, _)| {
             let v = variant(c.coef);
-            match (panels, c.panel) {
-                (false, _) => quote!(kanegen_runtime::coef::Coef::#v.value(v)),
-                (true, _) => {
-                    let p = index(super::params::value_block(spec, *c));
-                    quote!(kanegen_runtime::coef::Coef::#v.value(&v[#p]))
-                }
+            if panels {
+                let p = index(super::params::value_block(spec, *c));
+                quote!(kanegen_runtime::coef::Coef::#v.value(&v[#p]))
+            } else {
+                quote!(kanegen_runtime::coef::Coef::#v.value(v))
             }
         });
         let coef_doc = format!(
