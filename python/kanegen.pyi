@@ -73,7 +73,10 @@ class Model:
     def parameter_values(self) -> dict[str, str]: ...
     def with_parameters(
         self, values: Optional[Mapping[str, Value]] = None, **kwargs: Value
-    ) -> Model: ...
+    ) -> Model:
+        """The model with run-time parameters set: `{"plate.thickness": 0.003}`, a
+        panel's `{"panel.right.length": 5.5}`, or as keywords with `__` for the dot
+        (`panel__right__length=5.5`) or the key's last part when it is unique."""
     def simulate(
         self,
         t_end: Optional[float] = None,

@@ -490,7 +490,8 @@ impl PyModel {
 
     /// The same model with run-time parameters set: `with_parameters({"plate.thickness":
     /// 0.003})`, or as keywords `with_parameters(plate__thickness=0.003)` (`__` for the
-    /// dot) or by the key's last part when it is unique (`thickness=0.003`).
+    /// dot) or by the key's last part when it is unique (`thickness=0.003`). A panel's key
+    /// is `panel.<name>.<key>` (`panel__right__length=5.5`).
     ///
     /// Validated as the model file would be (the CLI's messages). Inputs (`hub.*`,
     /// `initial.*`, `hub.torque.*`) are per run: pass them to `simulate(set=...)`.
