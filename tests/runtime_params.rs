@@ -491,6 +491,18 @@ fn panel_parameters_equal_the_file_with_values_folded_in() {
         e.contains("panel.left.mount_angle") && e.contains("structural"),
         "{e}"
     );
+    // A panel the model does not have is named as such, with the ones it has.
+    let e = err("panel.boom.length=1.5");
+    assert!(
+        e.contains("no panel named `boom`") && e.contains("it has: left, right"),
+        "{e}"
+    );
+    let plate = Loaded::open(&reg, "param_spinup").unwrap();
+    let e = match plate.with_sets(&["panel.left.thickness=0.01".parse().unwrap()]) {
+        Ok(_) => panic!("accepted"),
+        Err(e) => e,
+    };
+    assert!(e.contains("it has no [[panel]] tables"), "{e}");
 }
 
 /// A sweep over one panel's run-time key through the command line: the column is the

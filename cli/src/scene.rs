@@ -155,6 +155,22 @@ pub fn key_kind(key: &str) -> KeyKind {
     }
 }
 
+/// The names of the `[[panel]]` tables of a model file's text (empty when it has none or
+/// does not parse: the validation says why).
+fn panel_names(text: &str) -> Vec<String> {
+    let Ok(doc) = text.parse::<toml::Table>() else {
+        return Vec::new();
+    };
+    doc.get("panel")
+        .and_then(toml::Value::as_array)
+        .map(|a| {
+            a.iter()
+                .filter_map(|t| t.get("name")?.as_str().map(str::to_owned))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 /// The keys `--set` accepts in every model (the schema's inputs), in the schema's order.
 pub fn input_keys() -> Vec<&'static str> {
     schema::input_keys().map(|k| k.path).collect()
@@ -307,6 +323,22 @@ impl<'a> Loaded<'a> {
             }
         }
         for s in sets {
+            // A panel's key names a panel of the model file: say so before its kind.
+            if let Some((panel, _)) = s.key.strip_prefix("panel.").and_then(|r| r.split_once('.')) {
+                let names = panel_names(text);
+                if !names.iter().any(|n| n == panel) {
+                    return Err(format!(
+                        "--set {}: not a key that can be set per run: the model has no \
+                         panel named `{panel}` ({}); a panel's keys are panel.<name>.<key>",
+                        s.key,
+                        if names.is_empty() {
+                            "it has no [[panel]] tables".to_owned()
+                        } else {
+                            format!("it has: {}", names.join(", "))
+                        }
+                    ));
+                }
+            }
             let kind = if listed.contains(&s.key) {
                 KeyKind::Runtime
             } else {
