@@ -198,7 +198,7 @@ pub fn set_help() -> String {
         Parameter::NAMES.join(", "),
         Parameter::ALL
             .iter()
-            .filter(|p| !p.is_per_panel())
+            .filter(|p| !p.is_panel_only())
             .map(|p| p.as_str())
             .collect::<Vec<_>>()
             .join(", "),

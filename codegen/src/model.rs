@@ -210,7 +210,11 @@ impl ModelSpec {
             return self.parameter_value(p);
         };
         let panel = &self.panels[i];
-        let plate = &panel.plate;
+        self.value_among(&panel.plate, panel.radius, self.damping_of(Some(i)), p)
+    }
+
+    /// Key `p`'s value among a plate, its r0 and its damping, and the hub's J.
+    fn value_among(&self, plate: &Plate, radius: f64, damping: Damping, p: Parameter) -> f64 {
         match p {
             Parameter::PlateLength => plate.length,
             Parameter::PlateWidth => plate.width,
@@ -218,10 +222,10 @@ impl ModelSpec {
             Parameter::YoungsModulus => plate.youngs_modulus,
             Parameter::PoissonRatio => plate.poisson_ratio,
             Parameter::ArealDensity => plate.areal_density,
-            Parameter::HubRadius => panel.radius,
-            Parameter::MassProportional => self.damping_of(Some(i)).mass_proportional,
-            Parameter::StiffnessProportional => self.damping_of(Some(i)).stiffness_proportional,
-            Parameter::HubInertia => self.parameter_value(p),
+            Parameter::HubInertia => self.hub.inertia,
+            Parameter::HubRadius => radius,
+            Parameter::MassProportional => damping.mass_proportional,
+            Parameter::StiffnessProportional => damping.stiffness_proportional,
         }
     }
 
@@ -238,18 +242,7 @@ impl ModelSpec {
     /// The value of a run-time parameter key in this spec (of the `[plate]` form, or the
     /// hub's and the damping's).
     pub fn parameter_value(&self, p: Parameter) -> f64 {
-        match p {
-            Parameter::PlateLength => self.plate.length,
-            Parameter::PlateWidth => self.plate.width,
-            Parameter::PlateThickness => self.plate.thickness,
-            Parameter::YoungsModulus => self.plate.youngs_modulus,
-            Parameter::PoissonRatio => self.plate.poisson_ratio,
-            Parameter::ArealDensity => self.plate.areal_density,
-            Parameter::HubInertia => self.hub.inertia,
-            Parameter::HubRadius => self.hub.radius,
-            Parameter::MassProportional => self.damping.mass_proportional,
-            Parameter::StiffnessProportional => self.damping.stiffness_proportional,
-        }
+        self.value_among(&self.plate, self.hub.radius, self.damping, p)
     }
 
     /// True when `p` (a key of the hub, the damping or the `[plate]` form) is listed

@@ -498,7 +498,7 @@ mod tests {
             "panel.boom.damping.stiffness_proportional"
         );
         for p in Parameter::ALL {
-            assert_eq!(p.is_per_panel(), Parameter::PANEL.contains(p), "{p}");
+            assert!(!p.is_panel_only() || Parameter::PANEL.contains(p), "{p}");
         }
         assert_eq!(
             "initial.omega".parse::<Parameter>().unwrap_err().what,
@@ -614,11 +614,6 @@ impl Parameter {
         Parameter::MassProportional,
         Parameter::StiffnessProportional,
     ];
-
-    /// True for a key a panel can have ([`Parameter::PANEL`]).
-    pub const fn is_per_panel(self) -> bool {
-        !matches!(self, Parameter::HubInertia)
-    }
 
     /// True for a key every panel has of its own (its plate's and its radius): in a model
     /// of `[[panel]]` tables it is only `panel.<name>.<key>`. The damping's keys are a
