@@ -368,8 +368,15 @@ fn lock_file(path: &Path) -> Result<std::fs::File, String> {
         if !same_inode(&file, path) {
             continue;
         }
-        let _ = file.set_len(0);
-        let _ = write!(file, "{}", std::process::id());
+        // The pid over whatever a stale lock file held, cut to its length only when the old
+        // text was longer: never truncated to zero, since ext4 (auto_da_alloc) then writes
+        // the file out when it is closed, a quarter of a millisecond or more per command.
+        let pid = std::process::id().to_string();
+        let stale = file.metadata().map_or(0, |m| m.len());
+        let _ = file.write_all(pid.as_bytes());
+        if stale > pid.len() as u64 {
+            let _ = file.set_len(pid.len() as u64);
+        }
         return Ok(file);
     }
     Err(format!(
@@ -1189,6 +1196,30 @@ mod tests {
         drop(s);
         assert_eq!(std::fs::read_to_string(&p).unwrap(), "third\n");
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A lock file left by a process that died holds its pid; the next writer's lock
+    /// holds exactly its own pid (the stale text cut, also when it was longer), and
+    /// the lock file is gone when the output is done.
+    #[test]
+    fn a_stale_lock_file_is_taken_over_with_this_pid() {
+        let dir = std::env::temp_dir().join(format!("kanegen-stale-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("run.csv");
+        let lock = dir.join(".run.csv.lock");
+        let pid = std::process::id().to_string();
+        for stale in ["", "7", "123456789012345"] {
+            std::fs::write(&lock, stale).unwrap();
+            let o = Output::open(&p).unwrap();
+            assert_eq!(
+                std::fs::read_to_string(&lock).unwrap(),
+                pid,
+                "stale {stale:?}"
+            );
+            drop(o);
+            assert!(!lock.exists(), "stale {stale:?}");
+        }
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
