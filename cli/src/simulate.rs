@@ -197,21 +197,29 @@ pub fn estimate_output(
     Ok(Some((rows, columns, rows * columns as f64 * 24.0)))
 }
 
-/// The process-wide flag set by SIGINT (Ctrl-C) and SIGTERM, installing the handler on
-/// first use. A run given it stops at its next output row.
+/// The process-wide flag set by SIGINT (Ctrl-C), SIGTERM and SIGHUP, installing the
+/// handlers on first use. A run given it stops at its next output row.
+///
+/// The handlers set the flag themselves (`signal_hook::flag`), with no thread of their
+/// own: starting one cost every command about a tenth of a millisecond.
 ///
 /// # Errors
-/// The handler could not be installed.
+/// A handler could not be installed.
 pub fn interrupt_flag() -> Result<&'static AtomicBool, String> {
-    static FLAG: AtomicBool = AtomicBool::new(false);
-    static INSTALLED: OnceLock<Result<(), String>> = OnceLock::new();
-    INSTALLED
-        .get_or_init(|| {
-            ctrlc::set_handler(|| FLAG.store(true, Ordering::SeqCst))
-                .map_err(|e| format!("cannot install the SIGINT/SIGTERM handler: {e}"))
-        })
-        .clone()?;
-    Ok(&FLAG)
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    static FLAG: OnceLock<Result<std::sync::Arc<AtomicBool>, String>> = OnceLock::new();
+    let flag = FLAG.get_or_init(|| {
+        let flag = std::sync::Arc::new(AtomicBool::new(false));
+        for signal in [SIGINT, SIGTERM, SIGHUP] {
+            signal_hook::flag::register(signal, std::sync::Arc::clone(&flag))
+                .map_err(|e| format!("cannot install the SIGINT/SIGTERM handler: {e}"))?;
+        }
+        Ok(flag)
+    });
+    match flag {
+        Ok(flag) => Ok(flag.as_ref()),
+        Err(e) => Err(e.clone()),
+    }
 }
 
 /// A finished (or diverged) run.
