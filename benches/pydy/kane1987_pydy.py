@@ -376,6 +376,10 @@ def main():
                     "radau9:1e-8:7e-11,radau9:1e-8:5e-11,1e-8:5e-11,1e-8:3e-11,1e-7:3e-11",
                     help="rtol:atol pairs tried, radau5 unless written method:rtol:atol "
                     "(the tip error is set mostly by atol)")
+    ap.add_argument("--rounds", type=int, default=0,
+                    help="after the comparison, this many rounds of one PyDy solve followed by "
+                    "the fastest kanegen setting (--repeats processes), so that both sides are "
+                    "timed on the same state of a shared machine; prints each round's ratio")
     ap.add_argument("--no-crosscheck", action="store_true",
                     help="skip scipy Radau at rtol 1e-11 on the PyDy model")
     a = ap.parse_args()
@@ -459,8 +463,36 @@ def main():
           f"PyDy solve / kanegen whole process = {t_pydy / tb:.0f}x wall (best/best), "
           f"{statistics.median(pydy_walls) / tm:.0f}x wall (median/median), "
           f"{c_pydy / cb:.0f}x CPU (best/best)")
+    if a.rounds > 0:
+        rounds_ratio(a, P, n, grid, rhs, pair, tmp)
     print(f"load average after: {os.getloadavg()[0]:.2f}")
     return 0
+
+
+def rounds_ratio(a, P, n, grid, rhs, pair, tmp):
+    """Alternate one PyDy solve with `repeats` kanegen processes of one setting, `rounds`
+    times: the host's speed drifts on a shared machine (PyDy's solve has moved by 1.7x
+    between runs 20 s apart), and a ratio taken within one round sees both sides on the
+    same state of it."""
+    parts = pair.split(":")
+    method, (rt, at) = (parts[0], parts[1:]) if len(parts) == 3 else ("radau5", parts)
+    out = os.path.join(tmp, f"r_{method}_{rt}_{at}.csv")
+    args = ["--integrator", method, "--rtol", rt, "--atol", at, "--dt-out", str(a.dt_out)]
+    print(f"{a.rounds} rounds of one PyDy solve, then {a.repeats} kanegen processes ({pair}):")
+    ratios, medians = [], []
+    for i in range(a.rounds):
+        _, wall = pydy_solve(rhs, P, n, grid, "Radau", a.pydy_rtol, a.pydy_atol)
+        t, _ = run_kanegen(a.kanegen, "kane1987_beam", args, out, a.repeats)
+        tb, tm = min(t["wall"]), statistics.median(t["wall"])
+        ratios.append(wall / tb)
+        medians.append(wall / tm)
+        print(f"  round {i + 1}: PyDy solve {wall * 1e3:.0f} ms, kanegen best {tb * 1e3:.2f} ms, "
+              f"median {tm * 1e3:.2f} ms: {wall / tb:.0f}x (to best), {wall / tm:.0f}x (to median); "
+              f"load {os.getloadavg()[0]:.2f}")
+    print(f"rounds: PyDy solve / kanegen whole process, median over {a.rounds} rounds: "
+          f"{statistics.median(ratios):.0f}x to kanegen's best, "
+          f"{statistics.median(medians):.0f}x to its median "
+          f"(range {min(ratios):.0f}-{max(ratios):.0f}x to best)")
 
 
 if __name__ == "__main__":
