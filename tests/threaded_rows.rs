@@ -3,7 +3,9 @@
 //! order and every bit of their values must be those of the one-thread `run_streaming`,
 //! and a failing sink must still stop the run with its error.
 
-use kanegen_cli::simulate::{SimOptions, run_streaming, run_streaming_threaded};
+use kanegen_cli::simulate::{
+    SimOptions, run_scene, run_scene_threaded_until, run_streaming, run_streaming_threaded,
+};
 
 fn rows(name: &str, threaded: bool, slow_sink: bool) -> Vec<Vec<f64>> {
     let m = kanegen::find(name).unwrap_or_else(|| panic!("model {name} compiled"));
@@ -51,6 +53,33 @@ fn threaded_rows_equal_the_single_thread_rows_bit_for_bit() {
             }
         }
     }
+}
+
+/// The Python module's `Model.simulate` keeps every row through
+/// `run_scene_threaded_until`: its table and summary are those of `run_scene`.
+#[test]
+fn kept_rows_of_the_threaded_scene_equal_run_scene_bit_for_bit() {
+    let m = kanegen::find("kane1987_beam").unwrap();
+    let opts = SimOptions {
+        dt_out: Some(0.01),
+        t_end: Some(4.0),
+        ..SimOptions::default()
+    };
+    let one = run_scene(m, &opts).unwrap();
+    let two = run_scene_threaded_until(m, &opts, None).unwrap();
+    assert_eq!(one.table.rows.len(), 401);
+    let bits = |r: &[Vec<f64>]| -> Vec<Vec<u64>> {
+        r.iter()
+            .map(|row| row.iter().map(|x| x.to_bits()).collect())
+            .collect()
+    };
+    assert_eq!(bits(&one.table.rows), bits(&two.table.rows));
+    assert_eq!(one.table.header, two.table.header);
+    assert_eq!(one.stats.max_tip.to_bits(), two.stats.max_tip.to_bits());
+    assert_eq!(
+        format!("{:?}", one.report.stats),
+        format!("{:?}", two.report.stats)
+    );
 }
 
 #[test]

@@ -622,12 +622,38 @@ pub fn run_scene_until(
     o: &SimOptions,
     stop: Option<&AtomicBool>,
 ) -> Result<SimResult, String> {
+    keep_rows(model, o, stop, false)
+}
+
+/// [`run_scene_until`] with the rows made on a second thread when the machine has two
+/// cores or more, as [`run_streaming_threaded`]: the same rows, bit for bit, sooner. For
+/// a caller that runs one scene at a time (the Python module's `Model.simulate`), not for
+/// scenes already run in parallel.
+///
+/// # Errors
+/// As [`run_scene`].
+pub fn run_scene_threaded_until(
+    model: &dyn Model,
+    o: &SimOptions,
+    stop: Option<&AtomicBool>,
+) -> Result<SimResult, String> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    keep_rows(model, o, stop, threads > 1)
+}
+
+/// Run a model, keeping every row ([`run_scene_until`], [`run_scene_threaded_until`]).
+fn keep_rows(
+    model: &dyn Model,
+    o: &SimOptions,
+    stop: Option<&AtomicBool>,
+    threaded: bool,
+) -> Result<SimResult, String> {
     let mut rows = Vec::new();
     let mut keep = |row: &[f64]| {
         rows.push(row.to_vec());
         Ok(())
     };
-    let mut r = run_streaming(model, o, &mut keep, stop)?;
+    let mut r = stream(model, o, &mut keep, stop, threaded)?;
     r.table.rows = rows;
     Ok(r)
 }

@@ -47,7 +47,7 @@ for _ in range(a.repeat):
 rust, py = statistics.median(rust_times), statistics.median(py_times)
 rows = len(run)
 print(f"kane1987_beam, dt_out = 0.01 ({rows} rows), median of {a.repeat} interleaved runs:")
-print(f"  Rust library call (run_scene, inside the extension) {rust * 1e3:9.2f} ms"
+print(f"  Rust library call (same run, in the extension)      {rust * 1e3:9.2f} ms"
       f"   (min {min(rust_times) * 1e3:.2f})")
 print(f"  Model.simulate (Python, NumPy columns)              {py * 1e3:9.2f} ms"
       f"   (min {min(py_times) * 1e3:.2f})   {py / rust:6.3f} x the Rust call")

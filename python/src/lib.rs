@@ -17,7 +17,7 @@ use std::time::Duration;
 use kanegen_cli::linearize::{plant, to_json};
 use kanegen_cli::registry::Registry;
 use kanegen_cli::scene::{Loaded, Setting, is_path, read_model_file};
-use kanegen_cli::simulate::{SimOptions, SimResult, run_scene_until};
+use kanegen_cli::simulate::{SimOptions, SimResult, run_scene_threaded_until, run_scene_until};
 use kanegen_cli::sweep::{self as grid, SweepArgs};
 use kanegen_runtime::inputs::Configured;
 use kanegen_runtime::linear::Selection;
@@ -387,7 +387,7 @@ impl PyModel {
             let scene = loaded.with_sets(&sets)?;
             let model = scene.model();
             let Some((f, jacobian)) = torque else {
-                return Ok(run_scene_until(model, &opts, Some(stop))?);
+                return Ok(run_scene_threaded_until(model, &opts, Some(stop))?);
             };
             let info = model.info();
             if info.motion != Motion::Free {
@@ -1106,7 +1106,7 @@ fn _rust_simulate_seconds(
     };
     interruptible(py, |stop| {
         let start = std::time::Instant::now();
-        run_scene_until(model, &opts, Some(stop)).map(|_| start.elapsed().as_secs_f64())
+        run_scene_threaded_until(model, &opts, Some(stop)).map(|_| start.elapsed().as_secs_f64())
     })?
     .map_err(PyValueError::new_err)
 }
