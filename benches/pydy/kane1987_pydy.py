@@ -380,6 +380,10 @@ def main():
                     help="after the comparison, this many rounds of one PyDy solve followed by "
                     "the fastest kanegen setting (--repeats processes), so that both sides are "
                     "timed on the same state of a shared machine; prints each round's ratio")
+    ap.add_argument("--in-process", type=int, default=0, metavar="ROUNDS",
+                    help="also time kanegen in this Python process (the `kanegen` module, "
+                    "docs/python.md: Model.simulate, rows returned as arrays) against PyDy's "
+                    "solve, ROUNDS rounds alternated; both sides then pay no process start")
     ap.add_argument("--no-crosscheck", action="store_true",
                     help="skip scipy Radau at rtol 1e-11 on the PyDy model")
     a = ap.parse_args()
@@ -465,8 +469,47 @@ def main():
           f"{c_pydy / cb:.0f}x CPU (best/best)")
     if a.rounds > 0:
         rounds_ratio(a, P, n, grid, rhs, pair, tmp)
+    if a.in_process > 0:
+        in_process_ratio(a, P, n, grid, rhs, pair, ref, peak, e_pydy)
     print(f"load average after: {os.getloadavg()[0]:.2f}")
     return 0
+
+
+def in_process_ratio(a, P, n, grid, rhs, pair, ref, peak, e_pydy):
+    """PyDy's solve against `kanegen.Model.simulate` in the same Python process, alternated
+    `in_process` rounds (one PyDy solve, then `repeats` kanegen runs, best and median)."""
+    try:
+        import kanegen
+    except ImportError:
+        print("in-process: skipped (no `kanegen` module in this Python: pip install ./python)")
+        return
+    parts = pair.split(":")
+    method, (rt, at) = (parts[0], parts[1:]) if len(parts) == 3 else ("radau5", parts)
+    model = kanegen.load("kane1987_beam")  # the compiled model, not the file by path
+    assert not model.interpreted
+    run = lambda: model.simulate(method=method, rtol=float(rt), atol=float(at),  # noqa: E731
+                                 dt_out=a.dt_out)
+    r = run()
+    e = err(np.asarray(r["tip"]), ref, peak)
+    print(f"in-process: the kanegen module, Model.simulate({method}, rtol {rt}, "
+          f"atol {at}, dt_out {a.dt_out}): error {e:.2e}"
+          f"{'  <= PyDy error' if e <= e_pydy else '  > PyDy error'}; {a.in_process} rounds:")
+    ratios, medians = [], []
+    for i in range(a.in_process):
+        _, wall = pydy_solve(rhs, P, n, grid, "Radau", a.pydy_rtol, a.pydy_atol)
+        ts = []
+        for _ in range(a.repeats):
+            t0 = time.perf_counter()
+            run()
+            ts.append(time.perf_counter() - t0)
+        tb, tm = min(ts), statistics.median(ts)
+        ratios.append(wall / tb)
+        medians.append(wall / tm)
+        print(f"  round {i + 1}: PyDy solve {wall * 1e3:.0f} ms, kanegen best {tb * 1e3:.2f} ms, "
+              f"median {tm * 1e3:.2f} ms: {wall / tb:.0f}x (to best), {wall / tm:.0f}x (to median)")
+    print(f"in-process: PyDy solve / kanegen Model.simulate, median over {a.in_process} rounds: "
+          f"{statistics.median(ratios):.0f}x to kanegen's best, "
+          f"{statistics.median(medians):.0f}x to its median")
 
 
 def rounds_ratio(a, P, n, grid, rhs, pair, tmp):
