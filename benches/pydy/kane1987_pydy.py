@@ -445,8 +445,7 @@ def main():
           f"--atol A --dt-out {a.dt_out} --out <csv>`, {a.repeats} runs each:")
     best = None
     for pair in a.kanegen_tol.split(","):
-        parts = pair.split(":")
-        method, (rt, at) = (parts[0], parts[1:]) if len(parts) == 3 else ("radau5", parts)
+        method, rt, at = parse_pair(pair)
         out = os.path.join(tmp, f"k_{method}_{rt}_{at}.csv")
         args = ["--integrator", method, "--rtol", rt, "--atol", at, "--dt-out", str(a.dt_out)]
         t, _ = run_kanegen(a.kanegen, "kane1987_beam", args, out, a.repeats)
@@ -475,67 +474,72 @@ def main():
     return 0
 
 
-def in_process_ratio(a, P, n, grid, rhs, pair, ref, peak, e_pydy):
-    """PyDy's solve against `kanegen.Model.simulate` in the same Python process, alternated
-    `in_process` rounds (one PyDy solve, then `repeats` kanegen runs, best and median)."""
-    try:
-        import kanegen
-    except ImportError:
-        print("in-process: skipped (no `kanegen` module in this Python: pip install ./python)")
-        return
+def parse_pair(pair):
+    """`method:rtol:atol` or `rtol:atol` (radau5) as (method, rtol, atol) strings."""
     parts = pair.split(":")
-    method, (rt, at) = (parts[0], parts[1:]) if len(parts) == 3 else ("radau5", parts)
-    model = kanegen.load("kane1987_beam")  # the compiled model, not the file by path
-    assert not model.interpreted
-    run = lambda: model.simulate(method=method, rtol=float(rt), atol=float(at),  # noqa: E731
-                                 dt_out=a.dt_out)
-    r = run()
-    e = err(np.asarray(r["tip"]), ref, peak)
-    print(f"in-process: the kanegen module, Model.simulate({method}, rtol {rt}, "
-          f"atol {at}, dt_out {a.dt_out}): error {e:.2e}"
-          f"{'  <= PyDy error' if e <= e_pydy else '  > PyDy error'}; {a.in_process} rounds:")
+    return (parts[0], *parts[1:]) if len(parts) == 3 else ("radau5", *parts)
+
+
+def alternate(a, P, n, grid, rhs, rounds, kanegen_times, what):
+    """`rounds` rounds of one PyDy solve followed by kanegen_times() (a list of seconds):
+    the host's speed drifts on a shared machine (PyDy's solve has moved by 1.7x between
+    runs 20 s apart), and a ratio taken within one round sees both sides on the same state
+    of it. Prints each round's ratio and their median."""
     ratios, medians = [], []
-    for i in range(a.in_process):
+    for i in range(rounds):
         _, wall = pydy_solve(rhs, P, n, grid, "Radau", a.pydy_rtol, a.pydy_atol)
-        ts = []
-        for _ in range(a.repeats):
-            t0 = time.perf_counter()
-            run()
-            ts.append(time.perf_counter() - t0)
+        ts = kanegen_times()
         tb, tm = min(ts), statistics.median(ts)
-        ratios.append(wall / tb)
-        medians.append(wall / tm)
-        print(f"  round {i + 1}: PyDy solve {wall * 1e3:.0f} ms, kanegen best {tb * 1e3:.2f} ms, "
-              f"median {tm * 1e3:.2f} ms: {wall / tb:.0f}x (to best), {wall / tm:.0f}x (to median)")
-    print(f"in-process: PyDy solve / kanegen Model.simulate, median over {a.in_process} rounds: "
-          f"{statistics.median(ratios):.0f}x to kanegen's best, "
-          f"{statistics.median(medians):.0f}x to its median")
-
-
-def rounds_ratio(a, P, n, grid, rhs, pair, tmp):
-    """Alternate one PyDy solve with `repeats` kanegen processes of one setting, `rounds`
-    times: the host's speed drifts on a shared machine (PyDy's solve has moved by 1.7x
-    between runs 20 s apart), and a ratio taken within one round sees both sides on the
-    same state of it."""
-    parts = pair.split(":")
-    method, (rt, at) = (parts[0], parts[1:]) if len(parts) == 3 else ("radau5", parts)
-    out = os.path.join(tmp, f"r_{method}_{rt}_{at}.csv")
-    args = ["--integrator", method, "--rtol", rt, "--atol", at, "--dt-out", str(a.dt_out)]
-    print(f"{a.rounds} rounds of one PyDy solve, then {a.repeats} kanegen processes ({pair}):")
-    ratios, medians = [], []
-    for i in range(a.rounds):
-        _, wall = pydy_solve(rhs, P, n, grid, "Radau", a.pydy_rtol, a.pydy_atol)
-        t, _ = run_kanegen(a.kanegen, "kane1987_beam", args, out, a.repeats)
-        tb, tm = min(t["wall"]), statistics.median(t["wall"])
         ratios.append(wall / tb)
         medians.append(wall / tm)
         print(f"  round {i + 1}: PyDy solve {wall * 1e3:.0f} ms, kanegen best {tb * 1e3:.2f} ms, "
               f"median {tm * 1e3:.2f} ms: {wall / tb:.0f}x (to best), {wall / tm:.0f}x (to median); "
               f"load {os.getloadavg()[0]:.2f}")
-    print(f"rounds: PyDy solve / kanegen whole process, median over {a.rounds} rounds: "
-          f"{statistics.median(ratios):.0f}x to kanegen's best, "
-          f"{statistics.median(medians):.0f}x to its median "
+    print(f"{what}, median over {rounds} rounds: {statistics.median(ratios):.0f}x to kanegen's "
+          f"best, {statistics.median(medians):.0f}x to its median "
           f"(range {min(ratios):.0f}-{max(ratios):.0f}x to best)")
+
+
+def in_process_ratio(a, P, n, grid, rhs, pair, ref, peak, e_pydy):
+    """PyDy's solve against `kanegen.Model.simulate` in the same Python process, alternated
+    `in_process` rounds (one PyDy solve, then `repeats` kanegen runs)."""
+    try:
+        import kanegen
+    except ImportError:
+        print("in-process: skipped (no `kanegen` module in this Python: pip install ./python)")
+        return
+    method, rt, at = parse_pair(pair)
+    model = kanegen.load("kane1987_beam")  # the compiled model, not the file by path
+    assert not model.interpreted
+    run = lambda: model.simulate(method=method, rtol=float(rt), atol=float(at),  # noqa: E731
+                                 dt_out=a.dt_out)
+    e = err(np.asarray(run()["tip"]), ref, peak)
+    print(f"in-process: the kanegen module, Model.simulate({method}, rtol {rt}, "
+          f"atol {at}, dt_out {a.dt_out}): error {e:.2e}"
+          f"{'  <= PyDy error' if e <= e_pydy else '  > PyDy error'}; {a.in_process} rounds:")
+
+    def times():
+        ts = []
+        for _ in range(a.repeats):
+            t0 = time.perf_counter()
+            run()
+            ts.append(time.perf_counter() - t0)
+        return ts
+
+    alternate(a, P, n, grid, rhs, a.in_process, times,
+              "in-process: PyDy solve / kanegen Model.simulate")
+
+
+def rounds_ratio(a, P, n, grid, rhs, pair, tmp):
+    """PyDy's solve against `repeats` kanegen processes of one setting, alternated
+    `rounds` times."""
+    method, rt, at = parse_pair(pair)
+    out = os.path.join(tmp, f"r_{method}_{rt}_{at}.csv")
+    args = ["--integrator", method, "--rtol", rt, "--atol", at, "--dt-out", str(a.dt_out)]
+    print(f"{a.rounds} rounds of one PyDy solve, then {a.repeats} kanegen processes ({pair}):")
+    alternate(a, P, n, grid, rhs, a.rounds,
+              lambda: run_kanegen(a.kanegen, "kane1987_beam", args, out, a.repeats)[0]["wall"],
+              "rounds: PyDy solve / kanegen whole process")
 
 
 if __name__ == "__main__":
