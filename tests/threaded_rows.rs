@@ -35,6 +35,13 @@ fn rows(name: &str, threaded: bool, slow_sink: bool) -> Vec<Vec<f64>> {
     out
 }
 
+/// The rows' bits, to compare them exactly.
+fn bits(rows: &[Vec<f64>]) -> Vec<Vec<u64>> {
+    rows.iter()
+        .map(|row| row.iter().map(|x| x.to_bits()).collect())
+        .collect()
+}
+
 #[test]
 fn threaded_rows_equal_the_single_thread_rows_bit_for_bit() {
     // A prescribed full-order model (the torque column needs u̇) and a free hub.
@@ -44,11 +51,7 @@ fn threaded_rows_equal_the_single_thread_rows_bit_for_bit() {
         for slow in [false, true] {
             let two = rows(name, true, slow);
             assert_eq!(one.len(), two.len(), "{name}");
-            for (a, b) in one.iter().zip(&two) {
-                let (a, b): (Vec<u64>, Vec<u64>) = (
-                    a.iter().map(|x| x.to_bits()).collect(),
-                    b.iter().map(|x| x.to_bits()).collect(),
-                );
+            for (a, b) in bits(&one).iter().zip(&bits(&two)) {
                 assert_eq!(a, b, "{name} (slow sink: {slow})");
             }
         }
@@ -68,11 +71,6 @@ fn kept_rows_of_the_threaded_scene_equal_run_scene_bit_for_bit() {
     let one = run_scene(m, &opts).unwrap();
     let two = run_scene_threaded_until(m, &opts, None).unwrap();
     assert_eq!(one.table.rows.len(), 401);
-    let bits = |r: &[Vec<f64>]| -> Vec<Vec<u64>> {
-        r.iter()
-            .map(|row| row.iter().map(|x| x.to_bits()).collect())
-            .collect()
-    };
     assert_eq!(bits(&one.table.rows), bits(&two.table.rows));
     assert_eq!(one.table.header, two.table.header);
     assert_eq!(one.stats.max_tip.to_bits(), two.stats.max_tip.to_bits());

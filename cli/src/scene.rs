@@ -155,22 +155,6 @@ pub fn key_kind(key: &str) -> KeyKind {
     }
 }
 
-/// The names of the `[[panel]]` tables of a model file's text (empty when it has none or
-/// does not parse: the validation says why).
-fn panel_names(text: &str) -> Vec<String> {
-    let Ok(doc) = text.parse::<toml::Table>() else {
-        return Vec::new();
-    };
-    doc.get("panel")
-        .and_then(toml::Value::as_array)
-        .map(|a| {
-            a.iter()
-                .filter_map(|t| t.get("name")?.as_str().map(str::to_owned))
-                .collect()
-        })
-        .unwrap_or_default()
-}
-
 /// The keys `--set` accepts in every model (the schema's inputs), in the schema's order.
 pub fn input_keys() -> Vec<&'static str> {
     schema::input_keys().map(|k| k.path).collect()
@@ -325,8 +309,8 @@ impl<'a> Loaded<'a> {
         for s in sets {
             // A panel's key names a panel of the model file: say so before its kind.
             if let Some((panel, _)) = s.key.strip_prefix("panel.").and_then(|r| r.split_once('.')) {
-                let names = panel_names(text);
-                if !names.iter().any(|n| n == panel) {
+                let names: Vec<&str> = self.model().info().panels.iter().map(|p| p.name).collect();
+                if !names.contains(&panel) {
                     return Err(format!(
                         "--set {}: not a key that can be set per run: the model has no \
                          panel named `{panel}` ({}); a panel's keys are panel.<name>.<key>",

@@ -637,8 +637,12 @@ pub fn run_scene_threaded_until(
     o: &SimOptions,
     stop: Option<&AtomicBool>,
 ) -> Result<SimResult, String> {
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    keep_rows(model, o, stop, threads > 1)
+    keep_rows(model, o, stop, two_cores())
+}
+
+/// True when the machine has a core for the row thread beside the integrating one.
+fn two_cores() -> bool {
+    std::thread::available_parallelism().is_ok_and(|n| n.get() > 1)
 }
 
 /// Run a model, keeping every row ([`run_scene_until`], [`run_scene_threaded_until`]).
@@ -692,8 +696,7 @@ pub fn run_streaming_threaded(
     sink: &mut (dyn FnMut(&[f64]) -> Result<(), String> + Send),
     stop: Option<&AtomicBool>,
 ) -> Result<SimResult, String> {
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    stream(model, o, sink, stop, threads > 1)
+    stream(model, o, sink, stop, two_cores())
 }
 
 /// Sampled states handed to the row thread at a time (small, so that little is left for
