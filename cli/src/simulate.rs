@@ -210,9 +210,9 @@ pub fn interrupt_flag() -> Result<&'static AtomicBool, String> {
     static FLAG: OnceLock<Result<std::sync::Arc<AtomicBool>, String>> = OnceLock::new();
     let flag = FLAG.get_or_init(|| {
         let flag = std::sync::Arc::new(AtomicBool::new(false));
-        for signal in [SIGINT, SIGTERM, SIGHUP] {
+        for (signal, name) in [(SIGINT, "SIGINT"), (SIGTERM, "SIGTERM"), (SIGHUP, "SIGHUP")] {
             signal_hook::flag::register(signal, std::sync::Arc::clone(&flag))
-                .map_err(|e| format!("cannot install the SIGINT/SIGTERM handler: {e}"))?;
+                .map_err(|e| format!("cannot install the {name} handler: {e}"))?;
         }
         Ok(flag)
     });

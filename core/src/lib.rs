@@ -498,6 +498,12 @@ mod tests {
             "panel.boom.damping.stiffness_proportional"
         );
         for p in Parameter::ALL {
+            // Every key but the hub's J is a panel's; the panel-only ones among them.
+            assert_eq!(
+                Parameter::PANEL.contains(p),
+                *p != Parameter::HubInertia,
+                "{p}"
+            );
             assert!(!p.is_panel_only() || Parameter::PANEL.contains(p), "{p}");
         }
         assert_eq!(
